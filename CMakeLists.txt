@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.20)
+project(irmocap VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the detector and reconstruction are the hot path.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(IRMOCAP_BUILD_TESTS "Build the C++ unit tests (GoogleTest, ctest)" ON)
+option(IRMOCAP_BUILD_BENCH "Build the C++ benchmarks in bench/" ON)
+option(IRMOCAP_BUILD_PYTHON "Build the irmocap._core Python extension" OFF)
+# Shared layer libraries for C++ users (private dependencies stay private);
+# the Python wheel links them statically into _core.
+option(BUILD_SHARED_LIBS "Build the layer libraries as shared libraries" ON)
+
+include(GNUInstallDirs)
+include(cpp/cmake/IrmocapHelpers.cmake)
+
+find_package(Threads REQUIRED)
+find_package(glm REQUIRED)  # public: glm types appear in our headers
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)  # private
+find_package(tomlplusplus REQUIRED)  # private: rig/session/config files
+
+if(IRMOCAP_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+
+add_subdirectory(cpp)
+
+if(IRMOCAP_BUILD_PYTHON)
+  add_subdirectory(bindings)
+endif()
+
+if(IRMOCAP_BUILD_TESTS)
+  add_subdirectory(tests/cpp)
+endif()
+
+if(IRMOCAP_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+# ---- CMake package: find_package(irmocap) + irmocap::irmocap ----
+if(NOT IRMOCAP_BUILD_PYTHON)
+  include(CMakePackageConfigHelpers)
+  set(IRMOCAP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/irmocap)
+  install(EXPORT irmocapTargets NAMESPACE irmocap:: DESTINATION ${IRMOCAP_CMAKE_DIR})
+  configure_package_config_file(cpp/cmake/irmocapConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfig.cmake INSTALL_DESTINATION ${IRMOCAP_CMAKE_DIR})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/irmocapConfigVersion.cmake
+    COMPATIBILITY SameMajorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfigVersion.cmake
+          DESTINATION ${IRMOCAP_CMAKE_DIR})
+endif()

@@ -1,0 +1,16 @@
+add_subdirectory(irmocap/util)
+add_subdirectory(irmocap/geometry)
+add_subdirectory(irmocap/camera)
+add_subdirectory(irmocap/source)
+add_subdirectory(irmocap/detect)
+add_subdirectory(irmocap/reconstruct)
+add_subdirectory(irmocap/engine)
+
+# irmocap::irmocap: every layer plus the umbrella header <irmocap/irmocap.h>.
+add_library(irmocap INTERFACE)
+add_library(irmocap::irmocap ALIAS irmocap)
+target_link_libraries(irmocap INTERFACE irmocap_engine)
+if(NOT IRMOCAP_BUILD_PYTHON)
+  install(TARGETS irmocap EXPORT irmocapTargets)
+  install(FILES irmocap/irmocap.h irmocap/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/irmocap)
+endif()

@@ -1,0 +1,105 @@
+#include "irmocap/camera/rig.h"
+
+#include <iomanip>
+#include <set>
+#include <sstream>
+
+#include "irmocap/util/atomic_file.h"
+#include "irmocap/util/check.h"
+#include "irmocap/util/internal/toml_helpers.h"
+
+namespace irmocap {
+
+Rig::Rig(std::vector<Camera> cameras) : cameras_(std::move(cameras)) {
+  std::set<std::string> names;
+  for (const Camera& camera : cameras_) {
+    IRMOCAP_THROW_CHECK(!camera.name.empty()) << "every camera needs a name";
+    IRMOCAP_THROW_CHECK(names.insert(camera.name).second) << "camera name '" << camera.name << "' used twice";
+    camera.model.Check();
+    IRMOCAP_THROW_CHECK(IsRotation(camera.cam_from_world.rotation, 1e-6))
+        << "camera '" << camera.name << "': rotation is not orthonormal with det +1";
+  }
+}
+
+Rig Rig::Load(const std::filesystem::path& path) {
+  const toml::table root = internal::ParseTomlFile(path);
+  internal::CheckFormat(root, path, "irmocap.rig", 1);
+  internal::TableReader(root, path.string()).WarnUnknownKeys({"format", "camera"});
+  const toml::array* array = root["camera"].as_array();
+  if (array == nullptr || array->empty()) {
+    IRMOCAP_THROW(FileError) << path.string() << ": no [[camera]] tables; a rig needs at least one camera";
+  }
+  std::vector<Camera> cameras;
+  for (size_t i = 0; i < array->size(); ++i) {
+    const toml::table* table = (*array)[i].as_table();
+    if (table == nullptr) IRMOCAP_THROW(FileError) << path.string() << ": camera #" << i << " is not a table";
+    std::string where = path.string() + ": camera #" + std::to_string(i);
+    if (auto name = (*table)["name"].value<std::string>()) where = path.string() + ": camera '" + *name + "'";
+    const internal::TableReader reader(*table, where);
+    reader.WarnUnknownKeys(
+        {"name", "width", "height", "fx", "fy", "cx", "cy", "distortion", "rotation", "translation"});
+    Camera camera;
+    camera.name = reader.RequireString("name");
+    camera.model.width = static_cast<int>(reader.RequireInteger("width"));
+    camera.model.height = static_cast<int>(reader.RequireInteger("height"));
+    camera.model.fx = reader.RequireNumber("fx");
+    camera.model.fy = reader.RequireNumber("fy");
+    camera.model.cx = reader.RequireNumber("cx");
+    camera.model.cy = reader.RequireNumber("cy");
+    const auto distortion = reader.RequireNumbers("distortion", 5);
+    std::copy(distortion.begin(), distortion.end(), camera.model.distortion.begin());
+    camera.cam_from_world.rotation = Rigid3::RotationFromRowMajor(reader.RequireMatrix3("rotation"));
+    const auto t = reader.RequireNumbers("translation", 3);
+    camera.cam_from_world.translation = Vec3d(t[0], t[1], t[2]);
+    try {
+      camera.model.Check();
+    } catch (const std::invalid_argument& e) {
+      IRMOCAP_THROW(FileError) << where << ": " << e.what();
+    }
+    if (!IsRotation(camera.cam_from_world.rotation, 1e-6)) {
+      IRMOCAP_THROW(FileError) << where << ": key 'rotation' is not a rotation matrix (orthonormal, det +1)";
+    }
+    for (const Camera& other : cameras) {
+      if (other.name == camera.name) IRMOCAP_THROW(FileError) << where << ": camera name used twice";
+    }
+    cameras.push_back(std::move(camera));
+  }
+  return Rig(std::move(cameras));
+}
+
+std::string Rig::ToToml() const {
+  std::ostringstream out;
+  out << std::setprecision(17);
+  out << "format = \"irmocap.rig/1\"\n";
+  for (const Camera& camera : cameras_) {
+    const CameraModel& m = camera.model;
+    out << "\n[[camera]]\nname = \"" << camera.name << "\"\nwidth = " << m.width << "\nheight = " << m.height
+        << "\nfx = " << m.fx << "\nfy = " << m.fy << "\ncx = " << m.cx << "\ncy = " << m.cy << "\ndistortion = [";
+    for (size_t i = 0; i < 5; ++i) out << (i ? ", " : "") << m.distortion[i];
+    out << "]   # k1 k2 p1 p2 k3\nrotation = [";
+    const auto rows = Rigid3::RowMajorFromRotation(camera.cam_from_world.rotation);
+    for (size_t r = 0; r < 3; ++r) {
+      out << (r ? ", " : "") << "[" << rows[r * 3] << ", " << rows[r * 3 + 1] << ", " << rows[r * 3 + 2] << "]";
+    }
+    const Vec3d& t = camera.cam_from_world.translation;
+    out << "]  # cam_from_world, row-major\ntranslation = [" << t.x << ", " << t.y << ", " << t.z
+        << "]  # cam_from_world, mm\n";
+  }
+  return out.str();
+}
+
+void Rig::Save(const std::filesystem::path& path) const { WriteFileAtomically(path, ToToml()); }
+
+std::optional<size_t> Rig::IndexOf(const std::string& name) const {
+  for (size_t i = 0; i < cameras_.size(); ++i)
+    if (cameras_[i].name == name) return i;
+  return std::nullopt;
+}
+
+std::vector<std::string> Rig::Names() const {
+  std::vector<std::string> names;
+  for (const Camera& camera : cameras_) names.push_back(camera.name);
+  return names;
+}
+
+}  // namespace irmocap

@@ -1,0 +1,3 @@
+irmocap_add_library(detect
+  SOURCES blob_detector.cc image_filter.cc
+  PUBLIC_DEPS irmocap_source)

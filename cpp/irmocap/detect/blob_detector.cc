@@ -1,0 +1,188 @@
+#include "irmocap/detect/blob_detector.h"
+
+#include <cmath>
+#include <iostream>
+#include <stdexcept>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace irmocap {
+namespace {
+
+// First x in [x, width) with row[x] >= threshold, or width.
+inline int FindForeground(const uint8_t* row, int x, int width, uint8_t threshold) {
+#if defined(__SSE2__)
+  const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
+  for (; x + 16 <= width; x += 16) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x));
+    const int mask = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v));  // v >= t
+    if (mask != 0) return x + __builtin_ctz(static_cast<unsigned>(mask));
+  }
+#endif
+  for (; x < width; ++x)
+    if (row[x] >= threshold) return x;
+  return width;
+}
+
+// First x in [x, width) with row[x] < threshold, or width.
+inline int FindBackground(const uint8_t* row, int x, int width, uint8_t threshold) {
+  for (; x < width; ++x)
+    if (row[x] < threshold) return x;
+  return width;
+}
+
+}  // namespace
+
+bool BlobDetectorOptions::Check() const {
+  auto fail = [](const char* message) {
+    std::cerr << "irmocap: BlobDetectorOptions: " << message << "\n";
+    return false;
+  };
+  if (threshold < 1 || threshold > 255) return fail("threshold must be in 1..255");
+  if (!(min_area_px >= 1.0)) return fail("min_area_px must be at least 1");
+  if (!(max_area_px >= min_area_px)) return fail("max_area_px must be at least min_area_px");
+  if (!(min_roundness >= 0.0 && min_roundness <= 1.0)) return fail("min_roundness must be in [0, 1]");
+  if (!(merged_roundness >= min_roundness && merged_roundness <= 1.0))
+    return fail("merged_roundness must be in [min_roundness, 1]");
+  if (max_blobs == 0) return fail("max_blobs must be positive");
+  return true;
+}
+
+BlobDetector::BlobDetector(BlobDetectorOptions options) { set_options(options); }
+
+void BlobDetector::set_options(const BlobDetectorOptions& options) {
+  if (!options.Check()) throw std::invalid_argument("invalid BlobDetectorOptions (see the message above)");
+  options_ = options;
+}
+
+int BlobDetector::FindRoot(int label) {
+  while (parent_[static_cast<size_t>(label)] != label) {
+    parent_[static_cast<size_t>(label)] = parent_[static_cast<size_t>(parent_[static_cast<size_t>(label)])];
+    label = parent_[static_cast<size_t>(label)];
+  }
+  return label;
+}
+
+void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers) {
+  markers->clear();
+  previous_runs_.clear();
+  parent_.clear();
+  moments_.clear();
+  ++stats_.frames;
+  const auto threshold = static_cast<uint8_t>(options_.threshold);
+  const double weight_offset = options_.threshold - 1.0;
+
+  for (int y = 0; y < image.height; ++y) {
+    const uint8_t* row = image.Row(y);
+    current_runs_.clear();
+    size_t p = 0;  // first previous run that may still touch
+    int x = 0;
+    while (true) {
+      x = FindForeground(row, x, image.width, threshold);
+      if (x >= image.width) break;
+      const int x0 = x;
+      x = FindBackground(row, x, image.width, threshold);
+      const int x1 = x;
+      // Moments of this run.
+      Moments m;
+      for (int i = x0; i < x1; ++i) {
+        const double w = row[i] - weight_offset;
+        m.w += w;
+        m.wx += w * i;
+        m.wxx += w * i * i;
+        if (row[i] > m.peak) m.peak = row[i];
+      }
+      m.wy = m.w * y;
+      m.wyy = m.w * y * y;
+      m.wxy = m.wx * y;
+      m.area = x1 - x0;
+      // 8-connectivity: previous runs overlapping [x0-1, x1] join this one.
+      int label = -1;
+      while (p < previous_runs_.size() && previous_runs_[p].x1 < x0) ++p;  // ends before x0-1+1
+      for (size_t q = p; q < previous_runs_.size() && previous_runs_[q].x0 <= x1; ++q) {
+        const int root = FindRoot(previous_runs_[q].label);
+        if (label < 0) {
+          label = root;
+        } else if (root != label) {
+          parent_[static_cast<size_t>(root)] = label;  // merge: moments of `root` are summed at the end
+        }
+      }
+      if (label < 0) {
+        label = static_cast<int>(parent_.size());
+        parent_.push_back(label);
+        moments_.emplace_back();
+      }
+      Moments& target = moments_[static_cast<size_t>(label)];
+      target.w += m.w;
+      target.wx += m.wx;
+      target.wy += m.wy;
+      target.wxx += m.wxx;
+      target.wyy += m.wyy;
+      target.wxy += m.wxy;
+      target.area += m.area;
+      if (m.peak > target.peak) target.peak = m.peak;
+      current_runs_.push_back({x0, x1, label});
+      if (x >= image.width) break;
+    }
+    std::swap(previous_runs_, current_runs_);
+  }
+
+  // Fold merged labels into their roots (children always have larger labels than... not
+  // necessarily; resolve roots first, then sum).
+  for (size_t i = 0; i < parent_.size(); ++i) {
+    const int root = FindRoot(static_cast<int>(i));
+    if (static_cast<size_t>(root) == i) continue;
+    Moments& r = moments_[static_cast<size_t>(root)];
+    const Moments& m = moments_[i];
+    r.w += m.w;
+    r.wx += m.wx;
+    r.wy += m.wy;
+    r.wxx += m.wxx;
+    r.wyy += m.wyy;
+    r.wxy += m.wxy;
+    r.area += m.area;
+    if (m.peak > r.peak) r.peak = m.peak;
+    moments_[i].area = 0;  // consumed
+  }
+
+  for (size_t i = 0; i < parent_.size(); ++i) {
+    if (parent_[i] != static_cast<int>(i)) continue;
+    const Moments& m = moments_[i];
+    if (m.area < options_.min_area_px || m.area > options_.max_area_px) {
+      ++stats_.rejected_area;
+      continue;
+    }
+    const double cx = m.wx / m.w, cy = m.wy / m.w;
+    const double sxx = m.wxx / m.w - cx * cx, syy = m.wyy / m.w - cy * cy, sxy = m.wxy / m.w - cx * cy;
+    const double half_trace = 0.5 * (sxx + syy);
+    const double disc = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+    const double major = half_trace + disc, minor = std::max(0.0, half_trace - disc);
+    const double roundness = major > 0.0 ? std::sqrt(minor / major) : 1.0;
+    Marker2D marker;
+    marker.pixel = Vec2d(cx, cy);
+    marker.area_px = m.area;
+    marker.flux = m.w;
+    marker.peak = m.peak;
+    marker.roundness = roundness;
+    if (m.area >= options_.min_merged_area_px) {
+      if (roundness < options_.min_roundness) {
+        ++stats_.rejected_shape;
+        continue;
+      }
+      if (roundness < options_.merged_roundness) {
+        marker.merged = true;
+        ++stats_.merged;
+      }
+    }
+    marker.undistorted = camera != nullptr ? camera->UndistortPixel(marker.pixel) : marker.pixel;
+    if (markers->size() >= options_.max_blobs) {
+      ++stats_.clipped_frames;
+      break;
+    }
+    markers->push_back(marker);
+  }
+}
+
+}  // namespace irmocap

@@ -1,0 +1,65 @@
+#pragma once
+// Finds bright markers in an 8-bit grey image in one pass: runs of pixels at or above the
+// threshold are joined into 8-connected components (union-find on runs), while each run adds
+// its weighted moments; the centroid weights each pixel by (grey - threshold + 1), which
+// makes it continuous at the blob edge and keeps the sub-pixel error small.
+// No allocation per frame once the internal buffers have grown to the scene's size.
+#include <cstdint>
+#include <vector>
+
+#include "irmocap/camera/camera_model.h"
+#include "irmocap/detect/marker2d.h"
+#include "irmocap/source/frame.h"
+
+namespace irmocap {
+
+struct BlobDetectorOptions {
+  int threshold = 20;           // grey level: pixels >= threshold are foreground (1-255)
+  double min_area_px = 2.0;     // smaller blobs are noise
+  double max_area_px = 5000.0;  // larger blobs are lamps, reflections, not markers
+  double min_roundness = 0.3;   // below: a streak or an edge, rejected
+  double merged_roundness = 0.86; // below (and >= min_roundness): flagged as merged markers (single blobs: >= 0.92)
+  double min_merged_area_px = 6.0; // shape of smaller blobs is too noisy to judge
+  size_t max_blobs = 4096;      // a frame with more blobs is clipped (Stats().clipped_frames)
+  bool Check() const;           // prints the first violated constraint to stderr, returns false
+};
+
+struct BlobDetectorStats {
+  uint64_t frames = 0;
+  uint64_t rejected_area = 0;
+  uint64_t rejected_shape = 0;
+  uint64_t merged = 0;
+  uint64_t clipped_frames = 0;
+};
+
+class BlobDetector {
+ public:
+  explicit BlobDetector(BlobDetectorOptions options = {});  // throws std::invalid_argument on bad options
+
+  // Replaces *markers with the blobs of `image`. With `camera`, also fills Marker2D::undistorted.
+  void Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers);
+
+  const BlobDetectorOptions& options() const { return options_; }
+  void set_options(const BlobDetectorOptions& options);
+  const BlobDetectorStats& stats() const { return stats_; }
+
+ private:
+  struct Run {
+    int x0, x1;  // [x0, x1)
+    int label;
+  };
+  struct Moments {
+    double w = 0, wx = 0, wy = 0, wxx = 0, wyy = 0, wxy = 0;
+    int area = 0;
+    uint8_t peak = 0;
+  };
+  int FindRoot(int label);
+
+  BlobDetectorOptions options_;
+  BlobDetectorStats stats_;
+  std::vector<Run> previous_runs_, current_runs_;
+  std::vector<int> parent_;
+  std::vector<Moments> moments_;
+};
+
+}  // namespace irmocap

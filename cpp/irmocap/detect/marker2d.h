@@ -1,0 +1,19 @@
+#pragma once
+#include <cstdint>
+
+#include "irmocap/geometry/types.h"
+
+namespace irmocap {
+
+// One detected blob in one camera image.
+struct Marker2D {
+  Vec2d pixel{0.0};        // intensity-weighted centroid, distorted image (pixel centres at integers)
+  Vec2d undistorted{0.0};  // the same point with lens distortion removed (ideal pixel)
+  double area_px = 0.0;    // foreground pixels
+  double flux = 0.0;       // sum of (grey - threshold + 1) over the blob
+  double roundness = 1.0;  // sqrt(minor / major second moment): 1 = circle
+  uint8_t peak = 0;        // brightest pixel
+  bool merged = false;     // shape says: two or more markers run together; not used for 3D
+};
+
+}  // namespace irmocap

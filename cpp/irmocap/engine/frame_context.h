@@ -1,0 +1,49 @@
+#pragma once
+// FrameContext: the one object per frame set that flows through the pipeline (ARCHITECTURE.md).
+// Contexts come from a pool and are reused; vectors keep their capacity between frames.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "irmocap/camera/rig.h"
+#include "irmocap/detect/marker2d.h"
+#include "irmocap/reconstruct/reconstructor.h"
+#include "irmocap/source/frame.h"
+
+namespace irmocap {
+
+enum class EventKind : uint8_t {
+  kCameraDropped = 0,  // a camera delivered no image for this frame set
+  kModuleError = 1,    // a module threw; the frame went on without its result
+  kWarning = 2,
+};
+
+struct Event {
+  EventKind kind = EventKind::kWarning;
+  int camera = -1;  // camera index, or -1
+  std::string message;
+};
+
+struct FrameContext {
+  uint64_t index = 0;
+  std::vector<int64_t> timestamps_ns;  // mid-exposure time per camera
+  std::shared_ptr<const FrameSet> frames;  // the images (keeps the pooled buffers alive)
+  const Rig* rig = nullptr;
+  std::vector<std::vector<Marker2D>> markers2d;  // per camera
+  Reconstruction reconstruction;                  // 3D markers (confirmed and ghost candidates)
+  std::vector<int64_t> module_ns;                 // per pipeline module, same order as Pipeline::ModuleNames()
+  const std::vector<std::string>* module_names = nullptr;
+  int64_t pipeline_ns = 0;       // all modules
+  int64_t delivered_host_ns = 0; // when the source handed the frame set over (steady clock)
+  int64_t processed_host_ns = 0; // when the pipeline finished it
+  std::vector<Event> events;
+
+  size_t NumCameras() const { return timestamps_ns.size(); }
+  ImageView Image(size_t camera) const {
+    return frames && camera < frames->frames.size() ? frames->frames[camera].image : ImageView{};
+  }
+  void Reset(size_t num_cameras, size_t num_modules);
+};
+
+}  // namespace irmocap

@@ -1,0 +1,25 @@
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "irmocap/engine/module.h"
+
+namespace irmocap {
+
+// Runs modules in an explicit order and times each one.
+class Pipeline {
+ public:
+  void Add(std::shared_ptr<Module> module);
+  void Configure(const ModuleSetup& setup);
+  // Runs every module on `frame` (fills module_ns, pipeline_ns; module errors become events).
+  void Run(FrameContext& frame);
+  const std::vector<std::string>& ModuleNames() const { return names_; }
+  size_t size() const { return modules_.size(); }
+
+ private:
+  std::vector<std::shared_ptr<Module>> modules_;
+  std::vector<std::string> names_;
+};
+
+}  // namespace irmocap

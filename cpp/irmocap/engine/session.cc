@@ -1,0 +1,288 @@
+#include "irmocap/engine/session.h"
+
+#include <chrono>
+#include <sstream>
+
+#include "irmocap/engine/builtin_modules.h"
+#include "irmocap/source/replay_source.h"
+#include "irmocap/util/check.h"
+#include "irmocap/util/clock.h"
+
+namespace irmocap {
+namespace {
+
+constexpr auto kPollInterval = std::chrono::milliseconds(50);
+
+// `rig` reordered to the source's camera order; every source camera must be in it with the
+// same image size.
+Rig MatchRigToSource(const Rig& rig, const FrameSource& source, const std::string& rig_name) {
+  std::vector<Camera> ordered;
+  for (const CameraStream& stream : source.Cameras()) {
+    const auto index = rig.IndexOf(stream.name);
+    if (!index) {
+      std::ostringstream names;
+      for (const auto& n : rig.Names()) names << " '" << n << "'";
+      IRMOCAP_THROW(FileError) << rig_name << ": has no camera '" << stream.name << "' but " << source.Describe()
+                               << " delivers it (rig cameras:" << names.str() << ")";
+    }
+    const Camera& camera = rig[*index];
+    if (camera.model.width != stream.width || camera.model.height != stream.height) {
+      IRMOCAP_THROW(FileError) << rig_name << ": camera '" << stream.name << "' is " << camera.model.width << "x"
+                               << camera.model.height << " but " << source.Describe() << " delivers " << stream.width
+                               << "x" << stream.height << " images";
+    }
+    ordered.push_back(camera);
+  }
+  return Rig(std::move(ordered));
+}
+
+}  // namespace
+
+void SessionOptions::Check() const {
+  source_options.Check();
+  IRMOCAP_THROW_CHECK(detector.Check()) << "SessionOptions.detector is invalid (see the message above)";
+  IRMOCAP_THROW_CHECK(!use_filter || filter.Check()) << "SessionOptions.filter is invalid (see the message above)";
+  IRMOCAP_THROW_CHECK(reconstructor.Check()) << "SessionOptions.reconstructor is invalid (see the message above)";
+  IRMOCAP_THROW_CHECK(iteration_queue >= 1 && callback_queue >= 1) << "SessionOptions queues need room for 1 frame";
+  IRMOCAP_THROW_CHECK(context_pool >= iteration_queue + callback_queue + 2)
+      << "SessionOptions.context_pool must be at least iteration_queue + callback_queue + 2";
+  IRMOCAP_THROW_CHECK(speed > 0.0) << "SessionOptions.speed must be positive";
+}
+
+std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options) {
+  std::string folder = spec;
+  const auto colon = spec.find(':');
+  if (colon != std::string::npos && colon > 1) {  // "C:" style paths are not a concern on Linux
+    const std::string scheme = spec.substr(0, colon);
+    if (scheme != "replay") {
+      IRMOCAP_THROW_CHECK(false) << "unknown source '" << spec
+                                 << "': use \"replay:<session folder>\" (live cameras come with the camera backends)";
+    }
+    folder = spec.substr(colon + 1);
+  }
+  IRMOCAP_THROW_CHECK(!folder.empty()) << "source '" << spec << "' names no folder";
+  return std::make_unique<ReplaySource>(folder, options);
+}
+
+Session::Session(SessionOptions options) : options_(std::move(options)) {
+  options_.source_options.paced = options_.paced;
+  options_.source_options.speed = options_.speed;
+  options_.Check();
+  IRMOCAP_THROW_CHECK(!options_.source.empty()) << "SessionOptions.source is empty: give \"replay:<folder>\"";
+  source_ = OpenSource(options_.source, options_.source_options);
+  source_->Open();
+  if (options_.rig.empty()) {
+    auto* replay = dynamic_cast<ReplaySource*>(source_.get());
+    IRMOCAP_THROW_CHECK(replay != nullptr) << "SessionOptions.rig is empty and the source has no rig of its own";
+    rig_ = replay->SessionRig();
+  } else {
+    rig_ = MatchRigToSource(Rig::Load(options_.rig), *source_, options_.rig);
+  }
+  Init();
+}
+
+Session::Session(std::unique_ptr<FrameSource> source, Rig rig, SessionOptions options)
+    : options_(std::move(options)), source_(std::move(source)) {
+  IRMOCAP_THROW_CHECK(source_ != nullptr) << "Session: null source";
+  options_.Check();
+  source_->Open();
+  rig_ = MatchRigToSource(rig, *source_, "the given rig");
+  Init();
+}
+
+void Session::Init() {
+  detect_ = std::make_shared<DetectModule>(options_.detector, options_.use_filter, options_.filter);
+  pipeline_.Add(detect_);
+  if (rig_.size() >= 2) pipeline_.Add(std::make_shared<ReconstructModule>(options_.reconstructor));
+  const size_t num_cameras = rig_.size();
+  contexts_ = std::make_unique<ObjectPool<FrameContext>>(options_.context_pool, [num_cameras] {
+    auto context = std::make_shared<FrameContext>();
+    context->Reset(num_cameras, 0);
+    return context;
+  });
+  iteration_queue_ = std::make_unique<BoundedQueue<std::shared_ptr<const FrameContext>>>(options_.iteration_queue,
+                                                                                          QueueFullPolicy::kBlock);
+  callback_queue_ = std::make_unique<BoundedQueue<std::shared_ptr<const FrameContext>>>(
+      options_.callback_queue, QueueFullPolicy::kDropOldest);
+  // Configure the built-in stages now so that e.g. background learning works before Start().
+  pipeline_.Configure({&rig_, source_->NominalFps()});
+}
+
+Session::~Session() {
+  try {
+    Stop();
+  } catch (...) {
+  }
+}
+
+void Session::AddModule(std::shared_ptr<Module> module) {
+  IRMOCAP_THROW_CHECK(!running_) << "AddModule: stop the session first";
+  IRMOCAP_THROW_CHECK(module != nullptr) << "AddModule: null module";
+  module->Configure({&rig_, source_->NominalFps()});
+  pipeline_.Add(std::move(module));
+}
+
+void Session::OnFrame(FrameCallback callback) {
+  IRMOCAP_THROW_CHECK(!running_) << "OnFrame: stop the session first";
+  IRMOCAP_THROW_CHECK(static_cast<bool>(callback)) << "OnFrame: empty callback";
+  callbacks_.push_back(std::move(callback));
+}
+
+void Session::EnableIteration() {
+  IRMOCAP_THROW_CHECK(!running_) << "EnableIteration: stop the session first";
+  iterate_ = true;
+}
+
+void Session::Start() {
+  if (running_) return;
+  {
+    std::lock_guard lock(mutex_);
+    error_ = nullptr;
+  }
+  iteration_queue_->Reopen();
+  callback_queue_->Reopen();
+  pipeline_done_ = false;
+  running_ = true;
+  source_->Start();
+  pipeline_thread_ = std::jthread([this](std::stop_token stop) { PipelineLoop(stop); });
+  if (!callbacks_.empty()) callback_thread_ = std::jthread([this](std::stop_token stop) { CallbackLoop(stop); });
+}
+
+void Session::Stop() {
+  if (!running_) return;
+  pipeline_thread_.request_stop();
+  callback_thread_.request_stop();
+  iteration_queue_->Close();
+  callback_queue_->Close();
+  source_->Stop();
+  if (pipeline_thread_.joinable()) pipeline_thread_.join();
+  if (callback_thread_.joinable()) callback_thread_.join();
+  running_ = false;
+}
+
+void Session::Wait() {
+  IRMOCAP_THROW_CHECK(running_ || pipeline_done_) << "Wait: the session was not started";
+  IRMOCAP_THROW_CHECK(!iterate_) << "Wait: this session delivers frames by iteration; iterate with Next() instead";
+  if (pipeline_thread_.joinable()) pipeline_thread_.join();
+  if (callback_thread_.joinable()) callback_thread_.join();
+  source_->Stop();
+  running_ = false;
+  RethrowError();
+}
+
+std::shared_ptr<const FrameContext> Session::Next() {
+  IRMOCAP_THROW_CHECK(iterate_) << "Next: call EnableIteration() before Start()";
+  IRMOCAP_THROW_CHECK(running_ || pipeline_done_) << "Next: the session was not started";
+  while (true) {
+    auto item = iteration_queue_->Pop(kPollInterval);
+    if (item) return std::move(*item);
+    if (iteration_queue_->IsClosedAndEmpty()) {
+      if (callback_thread_.joinable()) callback_thread_.join();
+      if (pipeline_thread_.joinable()) pipeline_thread_.join();
+      running_ = false;
+      RethrowError();
+      return nullptr;
+    }
+  }
+}
+
+void Session::Seek(uint64_t frame_index) {
+  const bool was_running = running_;
+  Stop();
+  source_->Seek(frame_index);
+  if (was_running) Start();
+}
+
+void Session::RecordError(std::exception_ptr error) {
+  std::lock_guard lock(mutex_);
+  if (!error_) error_ = error;
+}
+
+void Session::RethrowError() {
+  std::exception_ptr error;
+  {
+    std::lock_guard lock(mutex_);
+    std::swap(error, error_);
+  }
+  if (error) std::rethrow_exception(error);
+}
+
+void Session::PipelineLoop(std::stop_token stop) {
+  try {
+    // Idle pooled contexts still reference the frame sets (images) of their last use; those
+    // must go back to the source's pool or the source would run dry.
+    auto release_idle_frames = [this] { contexts_->ForEachIdle([](FrameContext& fc) { fc.frames.reset(); }); };
+    while (!stop.stop_requested()) {
+      release_idle_frames();
+      std::shared_ptr<const FrameSet> set = source_->WaitForFrameSet(kPollInterval);
+      if (!set) {
+        if (source_->Finished()) break;
+        continue;
+      }
+      std::shared_ptr<FrameContext> context = contexts_->TryAcquire();
+      if (!context) {  // consumers hold every pooled context: grow rather than deadlock
+        context = std::make_shared<FrameContext>();
+        std::lock_guard lock(mutex_);
+        ++stats_.context_pool_growth;
+      }
+      FrameContext& fc = *context;
+      fc.Reset(rig_.size(), pipeline_.size());
+      fc.index = set->index;
+      fc.rig = &rig_;
+      fc.delivered_host_ns = set->frames.empty() ? SteadyNowNs() : set->frames[0].host_timestamp_ns;
+      for (size_t c = 0; c < set->frames.size() && c < fc.timestamps_ns.size(); ++c) {
+        fc.timestamps_ns[c] = set->frames[c].timestamp_ns;
+        if (!set->frames[c].valid) {
+          fc.events.push_back({EventKind::kCameraDropped, static_cast<int>(c), "no image from " + rig_[c].name});
+        }
+      }
+      fc.frames = std::move(set);
+      pipeline_.Run(fc);
+      fc.processed_host_ns = SteadyNowNs();
+      {
+        std::lock_guard lock(mutex_);
+        ++stats_.frames_processed;
+      }
+      std::shared_ptr<const FrameContext> done = std::move(context);
+      if (!callbacks_.empty()) callback_queue_->Push(done);
+      if (iterate_ && !iteration_queue_->Push(std::move(done))) break;  // closed by Stop()
+    }
+  } catch (...) {
+    RecordError(std::current_exception());
+  }
+  pipeline_done_ = true;
+  iteration_queue_->Close();
+  callback_queue_->Close();
+}
+
+void Session::CallbackLoop(std::stop_token stop) {
+  while (!stop.stop_requested()) {
+    auto item = callback_queue_->Pop(kPollInterval);
+    if (!item) {
+      if (callback_queue_->IsClosedAndEmpty()) break;
+      continue;
+    }
+    for (const auto& callback : callbacks_) {
+      try {
+        callback(**item);
+      } catch (...) {
+        RecordError(std::current_exception());
+      }
+    }
+    std::lock_guard lock(mutex_);
+    ++stats_.callback_delivered;
+  }
+}
+
+SessionStats Session::Stats() const {
+  SessionStats stats;
+  {
+    std::lock_guard lock(mutex_);
+    stats = stats_;
+  }
+  stats.callback_dropped = callback_queue_ ? callback_queue_->Dropped() : 0;
+  stats.source = source_->Stats();
+  return stats;
+}
+
+}  // namespace irmocap

@@ -1,0 +1,124 @@
+#pragma once
+// Session = source + rig + pipeline + sinks (ARCHITECTURE.md).
+//
+// Threads: the source decodes/captures on its own thread; the pipeline runs on one worker
+// thread; frame callbacks run on a third thread fed by a bounded queue that drops the OLDEST
+// undelivered frame when a callback falls behind (the pipeline never waits for callbacks;
+// drops are counted in SessionStats::callback_dropped). Iteration (Next) is lossless: the
+// pipeline waits for the consumer, so iterate or use callbacks, not neither.
+#include <atomic>
+#include <exception>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "irmocap/camera/rig.h"
+#include "irmocap/detect/blob_detector.h"
+#include "irmocap/detect/image_filter.h"
+#include "irmocap/engine/builtin_modules.h"
+#include "irmocap/engine/frame_context.h"
+#include "irmocap/engine/module.h"
+#include "irmocap/engine/pipeline.h"
+#include "irmocap/reconstruct/reconstructor.h"
+#include "irmocap/source/frame_source.h"
+#include "irmocap/util/bounded_queue.h"
+#include "irmocap/util/object_pool.h"
+
+namespace irmocap {
+
+struct SessionOptions {
+  std::string rig;     // rig.toml; empty: the replayed session's own rig
+  std::string source;  // "replay:<session folder>" (a plain folder path works too)
+  bool paced = false;  // replay at the recorded rate
+  double speed = 1.0;
+  SourceOptions source_options;
+  BlobDetectorOptions detector;
+  bool use_filter = false;
+  ImageFilterOptions filter;
+  ReconstructorOptions reconstructor;
+  size_t iteration_queue = 4;  // frames waiting for Next()
+  size_t callback_queue = 8;   // frames waiting for callbacks (then the oldest is dropped)
+  size_t context_pool = 24;    // FrameContexts in circulation before the pool grows (counted)
+  void Check() const;          // throws std::invalid_argument
+};
+
+struct SessionStats {
+  uint64_t frames_processed = 0;
+  uint64_t callback_delivered = 0;
+  uint64_t callback_dropped = 0;  // frames a slow callback never saw
+  uint64_t context_pool_growth = 0;  // contexts allocated because consumers held too many
+  SourceStats source;
+};
+
+class Session {
+ public:
+  using FrameCallback = std::function<void(const FrameContext&)>;
+
+  // Opens the source named by options.source (throws FileError / std::invalid_argument).
+  explicit Session(SessionOptions options);
+  // Uses the given source and rig (e.g. a SyntheticSource); rig cameras must match the source.
+  Session(std::unique_ptr<FrameSource> source, Rig rig, SessionOptions options = {});
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  // Before Start(): modules run after the built-in stages, in the order added.
+  void AddModule(std::shared_ptr<Module> module);
+  // Before Start(): called for every frame on the callback thread (never the pipeline thread).
+  void OnFrame(FrameCallback callback);
+  // Before Start(): deliver every frame to Next() (lossless).
+  void EnableIteration();
+
+  void Start();
+  // Stops the pipeline and the source; returns after every thread has finished.
+  void Stop();
+  // Blocks until the source has ended and every frame has been processed and handed to the
+  // callbacks. Rethrows the first error of the source, the pipeline or a callback.
+  void Wait();
+  // Iteration: the next processed frame, or nullptr at the end. Rethrows errors as Wait() does.
+  std::shared_ptr<const FrameContext> Next();
+  // Seeks a replay source (pipeline restarts at that frame).
+  void Seek(uint64_t frame_index);
+
+  const Rig& rig() const { return rig_; }
+  const FrameSource& source() const { return *source_; }
+  DetectModule& detect_module() { return *detect_; }
+  const Pipeline& pipeline() const { return pipeline_; }
+  SessionStats Stats() const;
+  bool IsRunning() const { return running_; }
+
+ private:
+  void Init();
+  void PipelineLoop(std::stop_token stop);
+  void CallbackLoop(std::stop_token stop);
+  void RecordError(std::exception_ptr error);
+  void RethrowError();
+
+  SessionOptions options_;
+  std::unique_ptr<FrameSource> source_;
+  Rig rig_;
+  Pipeline pipeline_;
+  std::shared_ptr<DetectModule> detect_;
+  std::vector<FrameCallback> callbacks_;
+  bool iterate_ = false;
+  bool configured_ = false;
+  std::atomic<bool> running_{false};
+  std::unique_ptr<ObjectPool<FrameContext>> contexts_;
+  std::unique_ptr<BoundedQueue<std::shared_ptr<const FrameContext>>> iteration_queue_;
+  std::unique_ptr<BoundedQueue<std::shared_ptr<const FrameContext>>> callback_queue_;
+  std::jthread pipeline_thread_, callback_thread_;
+  std::atomic<bool> pipeline_done_{false};
+
+  mutable std::mutex mutex_;
+  std::exception_ptr error_;
+  SessionStats stats_;
+};
+
+// "replay:<folder>" or "<folder>" -> a ReplaySource. Throws std::invalid_argument for an
+// unknown scheme.
+std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options);
+
+}  // namespace irmocap

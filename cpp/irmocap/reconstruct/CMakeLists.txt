@@ -1,0 +1,3 @@
+irmocap_add_library(reconstruct
+  SOURCES triangulate.cc reconstructor.cc
+  PUBLIC_DEPS irmocap_camera)

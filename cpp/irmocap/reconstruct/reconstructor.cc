@@ -1,0 +1,312 @@
+#include "irmocap/reconstruct/reconstructor.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <numeric>
+#include <stdexcept>
+
+namespace irmocap {
+namespace {
+
+Mat3d Skew(const Vec3d& t) {
+  Mat3d m(0.0);  // column-major: m[col][row]
+  m[1][0] = -t.z;
+  m[2][0] = t.y;
+  m[0][1] = t.z;
+  m[2][1] = -t.x;
+  m[0][2] = -t.y;
+  m[1][2] = t.x;
+  return m;
+}
+
+Mat3d IntrinsicMatrix(const CameraModel& m) {
+  Mat3d k(1.0);
+  k[0][0] = m.fx;
+  k[1][1] = m.fy;
+  k[2][0] = m.cx;
+  k[2][1] = m.cy;
+  return k;
+}
+
+// Distance of x_j from the epipolar line F x_i, and of x_i from F^T x_j; the larger.
+double EpipolarDistance(const Mat3d& f, const Vec2d& xi, const Vec2d& xj) {
+  const Vec3d a(xi, 1.0), b(xj, 1.0);
+  const Vec3d line_j = f * a;
+  const Vec3d line_i = glm::transpose(f) * b;
+  const double algebraic = std::abs(glm::dot(b, line_j));
+  const double dj = algebraic / std::sqrt(line_j.x * line_j.x + line_j.y * line_j.y);
+  const double di = algebraic / std::sqrt(line_i.x * line_i.x + line_i.y * line_i.y);
+  return std::max(di, dj);
+}
+
+}  // namespace
+
+bool ReconstructorOptions::Check() const {
+  auto fail = [](const char* message) {
+    std::cerr << "irmocap: ReconstructorOptions: " << message << "\n";
+    return false;
+  };
+  if (!(epipolar_tolerance_px > 0.0)) return fail("epipolar_tolerance_px must be positive");
+  if (!(reprojection_tolerance_px > 0.0)) return fail("reprojection_tolerance_px must be positive");
+  if (!(ghost_margin_px >= 0.0)) return fail("ghost_margin_px must not be negative");
+  if (!(min_depth_mm >= 0.0 && max_depth_mm > min_depth_mm)) return fail("need 0 <= min_depth_mm < max_depth_mm");
+  if (use_volume && !(volume_min_mm.x < volume_max_mm.x && volume_min_mm.y < volume_max_mm.y &&
+                      volume_min_mm.z < volume_max_mm.z))
+    return fail("volume_min_mm must be below volume_max_mm on every axis");
+  return true;
+}
+
+Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::move(rig)), options_(options) {
+  if (!options_.Check()) throw std::invalid_argument("invalid ReconstructorOptions (see the message above)");
+  if (rig_.size() < 2) throw std::invalid_argument("reconstruction needs a rig with at least 2 cameras");
+  if (rig_.size() > 64) throw std::invalid_argument("reconstruction supports at most 64 cameras");
+  const size_t n = rig_.size();
+  fundamental_.assign(n * n, Mat3d(0.0));
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = 0; j < n; ++j) {
+      if (i == j) continue;
+      const Rigid3 j_from_i = rig_[j].cam_from_world * rig_[i].cam_from_world.Inverse();
+      const Mat3d essential = Skew(j_from_i.translation) * j_from_i.rotation;
+      const Mat3d ki_inv = glm::inverse(IntrinsicMatrix(rig_[i].model));
+      const Mat3d kj_inv = glm::inverse(IntrinsicMatrix(rig_[j].model));
+      fundamental_[i * n + j] = glm::transpose(kj_inv) * essential * ki_inv;
+    }
+  }
+}
+
+bool Reconstructor::InsideLimits(const Vec3d& point) const {
+  if (options_.use_volume) {
+    for (int a = 0; a < 3; ++a)
+      if (point[a] < options_.volume_min_mm[a] || point[a] > options_.volume_max_mm[a]) return false;
+  }
+  return true;
+}
+
+bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px) {
+  const size_t n = rig_.size();
+  observations_.clear();
+  for (size_t c = 0; c < n; ++c) {
+    const int32_t k = keys_[candidate.key_offset + c];
+    if (k >= 0) observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)]});
+  }
+  const TriangulationResult t = Triangulate(observations_);
+  if (!t.ok) return false;
+  for (size_t c = 0; c < n; ++c) {
+    if (keys_[candidate.key_offset + c] < 0) continue;
+    const double depth = rig_[c].DepthOf(t.point);
+    if (depth < options_.min_depth_mm || depth > options_.max_depth_mm) return false;
+  }
+  if (!InsideLimits(t.point)) return false;
+  candidate.point = t.point;
+  candidate.error_px = t.rms_error_px;
+  candidate.num_views = static_cast<int>(observations_.size());
+  return true;
+}
+
+void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
+                                std::span<const std::vector<uint32_t>> index_of) {
+  const size_t n = rig_.size();
+  if (points_px.size() != n) throw std::invalid_argument("Reconstruct: need one point list per rig camera");
+  if (!index_of.empty() && index_of.size() != n) throw std::invalid_argument("Reconstruct: index_of needs one list per camera");
+  out->Clear();
+  ++stats_.frames;
+  candidates_.clear();
+  keys_.clear();
+
+  // 1. Pairwise epipolar candidates, extended into the other cameras.
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = i + 1; j < n; ++j) {
+      const Mat3d& f = fundamental_[i * n + j];
+      for (size_t a = 0; a < points_px[i].size(); ++a) {
+        for (size_t b = 0; b < points_px[j].size(); ++b) {
+          if (EpipolarDistance(f, points_px[i][a], points_px[j][b]) > options_.epipolar_tolerance_px) continue;
+          Candidate candidate{};
+          candidate.key_offset = static_cast<uint32_t>(keys_.size());
+          keys_.resize(keys_.size() + n, -1);
+          keys_[candidate.key_offset + i] = static_cast<int32_t>(a);
+          keys_[candidate.key_offset + j] = static_cast<int32_t>(b);
+          if (!TriangulateCandidate(candidate, points_px)) {
+            keys_.resize(candidate.key_offset);
+            continue;
+          }
+          bool extended = false;
+          for (size_t k = 0; k < n; ++k) {
+            if (k == i || k == j || points_px[k].empty()) continue;
+            if (rig_[k].DepthOf(candidate.point) <= 0.0) continue;
+            double best = options_.reprojection_tolerance_px;
+            int32_t best_index = -1;
+            for (size_t p = 0; p < points_px[k].size(); ++p) {
+              const double e = ReprojectionError(rig_[k], candidate.point, points_px[k][p]);
+              if (e < best) {
+                best = e;
+                best_index = static_cast<int32_t>(p);
+              }
+            }
+            if (best_index >= 0) {
+              keys_[candidate.key_offset + k] = best_index;
+              extended = true;
+            }
+          }
+          if (extended) {
+            const Candidate pair_only = candidate;
+            if (!TriangulateCandidate(candidate, points_px)) candidate = pair_only;
+            // Drop added views that no longer fit after re-triangulation.
+            bool removed = false;
+            for (size_t k = 0; k < n; ++k) {
+              const int32_t p = keys_[candidate.key_offset + k];
+              if (p < 0 || k == i || k == j) continue;
+              if (ReprojectionError(rig_[k], candidate.point, points_px[k][static_cast<size_t>(p)]) >
+                  options_.reprojection_tolerance_px) {
+                keys_[candidate.key_offset + k] = -1;
+                removed = true;
+              }
+            }
+            if (removed && !TriangulateCandidate(candidate, points_px)) {
+              keys_.resize(candidate.key_offset);
+              continue;
+            }
+          }
+          candidates_.push_back(candidate);
+        }
+      }
+    }
+  }
+  stats_.candidates += candidates_.size();
+
+  // Duplicates and subsets: the same marker found from several pairs.
+  const size_t num_candidates = candidates_.size();
+  auto key = [&](const Candidate& c, size_t camera) { return keys_[c.key_offset + camera]; };
+  for (size_t x = 0; x < num_candidates; ++x) {
+    Candidate& cx = candidates_[x];
+    if (cx.state == 3) continue;
+    for (size_t y = x + 1; y < num_candidates; ++y) {
+      Candidate& cy = candidates_[y];
+      if (cy.state == 3) continue;
+      bool x_in_y = true, y_in_x = true;
+      for (size_t c = 0; c < n && (x_in_y || y_in_x); ++c) {
+        const int32_t kx = key(cx, c), ky = key(cy, c);
+        if (kx >= 0 && kx != ky) x_in_y = false;
+        if (ky >= 0 && ky != kx) y_in_x = false;
+      }
+      if (y_in_x) {
+        cy.state = 3;  // equal or subset of x
+      } else if (x_in_y) {
+        cx.state = 3;
+        break;
+      }
+    }
+  }
+
+  // 2. Resolution: who uses which 2D point.
+  point_offset_.assign(n + 1, 0);
+  for (size_t c = 0; c < n; ++c) point_offset_[c + 1] = point_offset_[c] + static_cast<uint32_t>(points_px[c].size());
+  if (users_.size() < point_offset_[n]) users_.resize(point_offset_[n]);
+  for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
+  order_.clear();
+  for (uint32_t x = 0; x < num_candidates; ++x) {
+    if (candidates_[x].state == 3) continue;
+    order_.push_back(x);
+    for (size_t c = 0; c < n; ++c) {
+      const int32_t k = key(candidates_[x], c);
+      if (k >= 0) users_[point_offset_[c] + static_cast<uint32_t>(k)].push_back(x);
+    }
+  }
+  std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
+    const Candidate &ca = candidates_[a], &cb = candidates_[b];
+    if (ca.num_views != cb.num_views) return ca.num_views > cb.num_views;
+    if (ca.error_px != cb.error_px) return ca.error_px < cb.error_px;
+    return a < b;  // deterministic
+  });
+
+  bool changed = true;
+  while (changed) {
+    changed = false;
+    for (uint32_t x : order_) {
+      Candidate& cx = candidates_[x];
+      if (cx.state != 0) continue;
+      bool point_taken = false, has_rival = false, beats_all = true;
+      for (size_t c = 0; c < n && !point_taken; ++c) {
+        const int32_t k = key(cx, c);
+        if (k < 0) continue;
+        for (uint32_t y : users_[point_offset_[c] + static_cast<uint32_t>(k)]) {
+          if (y == x) continue;
+          const Candidate& cy = candidates_[y];
+          if (cy.state == 1) {
+            point_taken = true;
+            break;
+          }
+          if (cy.state != 0) continue;
+          has_rival = true;
+          const bool more_views = cx.num_views >= 3 && cx.num_views > cy.num_views;
+          const bool clearly_better = cy.num_views <= cx.num_views && cy.error_px > cx.error_px + options_.ghost_margin_px;
+          if (!more_views && !clearly_better) beats_all = false;
+        }
+      }
+      if (point_taken) {
+        cx.state = 2;
+        ++stats_.ruled_out;
+        changed = true;
+      } else if (!has_rival || beats_all) {
+        cx.state = 1;
+        changed = true;
+      }
+    }
+  }
+
+  // 3. Output: confirmed, then ambiguous with group ids (connected rivals).
+  group_of_.assign(num_candidates, -1);
+  int32_t next_group = 0;
+  for (uint32_t x : order_) {
+    const Candidate& cx = candidates_[x];
+    if (cx.state != 0 || group_of_[x] >= 0) continue;
+    // Flood fill over shared 2D points among open candidates.
+    group_of_[x] = next_group;
+    // Closure: repeat until no new rival joins (groups are small; no allocation).
+    bool grew = true;
+    while (grew) {
+      grew = false;
+      for (uint32_t y : order_) {
+        if (candidates_[y].state != 0 || group_of_[y] != next_group) continue;
+        for (size_t c = 0; c < n; ++c) {
+          const int32_t k = key(candidates_[y], c);
+          if (k < 0) continue;
+          for (uint32_t z : users_[point_offset_[c] + static_cast<uint32_t>(k)]) {
+            if (candidates_[z].state == 0 && group_of_[z] < 0) {
+              group_of_[z] = next_group;
+              grew = true;
+            }
+          }
+        }
+      }
+    }
+    ++next_group;
+  }
+  for (int pass = 0; pass < 2; ++pass) {
+    for (uint32_t x : order_) {
+      const Candidate& cx = candidates_[x];
+      const bool wanted = pass == 0 ? cx.state == 1 : cx.state == 0;
+      if (!wanted) continue;
+      Marker3D marker;
+      marker.position = cx.point;
+      marker.reprojection_error_px = cx.error_px;
+      marker.first_view = static_cast<uint32_t>(out->views.size());
+      marker.num_views = static_cast<uint16_t>(cx.num_views);
+      marker.status = pass == 0 ? MarkerStatus::kConfirmed : MarkerStatus::kAmbiguous;
+      marker.group = pass == 0 ? -1 : group_of_[x];
+      for (size_t c = 0; c < n; ++c) {
+        const int32_t k = key(cx, c);
+        if (k < 0) continue;
+        MarkerView view;
+        view.camera = static_cast<uint16_t>(c);
+        view.index = index_of.empty() ? static_cast<uint32_t>(k) : index_of[c][static_cast<size_t>(k)];
+        view.residual_px = ReprojectionError(rig_[c], cx.point, points_px[c][static_cast<size_t>(k)]);
+        out->views.push_back(view);
+      }
+      out->markers.push_back(marker);
+      if (pass == 0) ++stats_.confirmed; else ++stats_.ambiguous;
+    }
+  }
+}
+
+}  // namespace irmocap

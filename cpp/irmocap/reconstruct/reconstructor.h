@@ -1,0 +1,98 @@
+#pragma once
+// Epipolar correspondence across any number of cameras (>= 2), ghost candidates, and
+// triangulation (SYSTEM.md §2.4).
+//
+// 1. Candidates: for every camera pair, every pair of 2D points within `epipolar_tolerance_px`
+//    of each other's epipolar line is triangulated (all of them: n points on one line give n
+//    candidates, n-1 of them ghosts). Each candidate is extended with the nearest 2D point in
+//    every other camera that reprojects within `reprojection_tolerance_px`, then triangulated
+//    from all its views. Candidates behind a camera, outside the depth range or the optional
+//    capture volume are dropped; duplicates and candidates whose views are a subset of
+//    another's are merged.
+// 2. Resolution, "each 2D point is used once": candidates are taken best first (more views,
+//    then lower error). One whose 2D points no other open candidate uses is confirmed; one
+//    that shares a point with a confirmed candidate is ruled out. A candidate also wins over
+//    its rivals when it has >= 3 views and they have fewer, or when every rival's error
+//    exceeds its own by more than `ghost_margin_px`. This repeats until nothing changes.
+// 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "irmocap/camera/rig.h"
+#include "irmocap/reconstruct/marker3d.h"
+#include "irmocap/reconstruct/triangulate.h"
+
+namespace irmocap {
+
+struct ReconstructorOptions {
+  double epipolar_tolerance_px = 1.5;     // max distance of a 2D point from the epipolar line
+  double reprojection_tolerance_px = 1.5; // max residual of a view added to a candidate
+  double ghost_margin_px = 0.5;           // error lead that rules a rival out
+  double min_depth_mm = 100.0;            // candidates closer to a camera are dropped
+  double max_depth_mm = 30000.0;
+  bool use_volume = false;                // drop candidates outside [volume_min, volume_max] (world, mm)
+  Vec3d volume_min_mm{-1e9};
+  Vec3d volume_max_mm{1e9};
+  bool Check() const;  // prints the first violated constraint to stderr, returns false
+};
+
+struct ReconstructorStats {
+  uint64_t frames = 0;
+  uint64_t candidates = 0;   // before resolution
+  uint64_t ruled_out = 0;    // ghosts geometry ruled out
+  uint64_t confirmed = 0;
+  uint64_t ambiguous = 0;
+};
+
+struct Reconstruction {
+  std::vector<Marker3D> markers;
+  std::vector<MarkerView> views;  // referenced by Marker3D::first_view / num_views
+  void Clear() {
+    markers.clear();
+    views.clear();
+  }
+  std::span<const MarkerView> ViewsOf(const Marker3D& marker) const {
+    return {views.data() + marker.first_view, marker.num_views};
+  }
+};
+
+class Reconstructor {
+ public:
+  Reconstructor(Rig rig, ReconstructorOptions options = {});  // throws std::invalid_argument
+
+  // points_px[c]: ideal (undistorted) pixel positions of the usable 2D markers of camera c.
+  // `index_of[c]` (optional, same length) maps them back to the detector's list for MarkerView::index.
+  void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
+                   std::span<const std::vector<uint32_t>> index_of = {});
+
+  const Rig& rig() const { return rig_; }
+  const ReconstructorOptions& options() const { return options_; }
+  const ReconstructorStats& stats() const { return stats_; }
+
+ private:
+  struct Candidate {
+    Vec3d point;
+    double error_px;
+    int num_views;
+    uint32_t key_offset;  // into keys_: one entry per camera, -1 = no view
+    int state;            // 0 open, 1 confirmed, 2 ruled out, 3 removed (duplicate/subset)
+  };
+  bool TriangulateCandidate(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
+  bool InsideLimits(const Vec3d& point) const;
+
+  Rig rig_;
+  ReconstructorOptions options_;
+  ReconstructorStats stats_;
+  std::vector<Mat3d> fundamental_;  // [i * n + j]: x_j^T F x_i = 0 in ideal pixels
+  // Scratch, reused every frame.
+  std::vector<Candidate> candidates_;
+  std::vector<int32_t> keys_;
+  std::vector<Observation> observations_;
+  std::vector<uint32_t> order_;
+  std::vector<std::vector<uint32_t>> users_;  // per camera point offset: candidates using it
+  std::vector<uint32_t> point_offset_;        // first users_ slot of each camera
+  std::vector<int32_t> group_of_;
+};
+
+}  // namespace irmocap

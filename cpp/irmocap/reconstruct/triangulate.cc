@@ -1,0 +1,78 @@
+#include "irmocap/reconstruct/triangulate.h"
+
+#include <cmath>
+
+namespace irmocap {
+namespace {
+
+bool Solve3(const Mat3d& a, const Vec3d& b, Vec3d* x) {
+  const double det = glm::determinant(a);
+  if (!(std::abs(det) > 1e-18)) return false;
+  *x = glm::inverse(a) * b;
+  return true;
+}
+
+}  // namespace
+
+double ReprojectionError(const Camera& camera, const Vec3d& point_in_world, const Vec2d& undistorted_px) {
+  const Vec3d q = camera.cam_from_world * point_in_world;
+  if (q.z <= 0.0) return INFINITY;
+  const Vec2d p = camera.model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
+  return glm::length(p - undistorted_px);
+}
+
+TriangulationResult Triangulate(std::span<const Observation> observations, int refine_iterations) {
+  TriangulationResult result;
+  if (observations.size() < 2) return result;
+  // Point closest to all rays: sum (I - d d^T) (X - c) = 0.
+  Mat3d a(0.0);
+  Vec3d b(0.0);
+  for (const Observation& o : observations) {
+    const CameraModel& m = o.camera->model;
+    const Vec3d ray_in_cam((o.undistorted_px.x - m.cx) / m.fx, (o.undistorted_px.y - m.cy) / m.fy, 1.0);
+    const Mat3d world_from_cam_rotation = glm::transpose(o.camera->cam_from_world.rotation);
+    const Vec3d d = glm::normalize(world_from_cam_rotation * ray_in_cam);
+    const Vec3d c = o.camera->CenterInWorld();
+    const Mat3d projector = Mat3d(1.0) - glm::outerProduct(d, d);
+    a += projector;
+    b += projector * c;
+  }
+  Vec3d x;
+  if (!Solve3(a, b, &x)) return result;
+  // Gauss-Newton on pixel residuals.
+  for (int iteration = 0; iteration < refine_iterations; ++iteration) {
+    Mat3d jtj(0.0);
+    Vec3d jtr(0.0);
+    for (const Observation& o : observations) {
+      const CameraModel& m = o.camera->model;
+      const Mat3d& r = o.camera->cam_from_world.rotation;
+      const Vec3d q = o.camera->cam_from_world * x;
+      if (q.z <= 0.0) return result;
+      const double iz = 1.0 / q.z;
+      const Vec2d residual(m.fx * q.x * iz + m.cx - o.undistorted_px.x, m.fy * q.y * iz + m.cy - o.undistorted_px.y);
+      // d(residual)/dq, then chain with dq/dx = R.
+      const Vec3d du_dq(m.fx * iz, 0.0, -m.fx * q.x * iz * iz);
+      const Vec3d dv_dq(0.0, m.fy * iz, -m.fy * q.y * iz * iz);
+      const Vec3d ju = glm::transpose(r) * du_dq;  // row of J as a vector
+      const Vec3d jv = glm::transpose(r) * dv_dq;
+      jtj += glm::outerProduct(ju, ju) + glm::outerProduct(jv, jv);
+      jtr += ju * residual.x + jv * residual.y;
+    }
+    Vec3d step;
+    if (!Solve3(jtj, jtr, &step)) break;
+    x -= step;
+    if (glm::length(step) < 1e-9) break;
+  }
+  double sum_sq = 0.0;
+  for (const Observation& o : observations) {
+    if (o.camera->DepthOf(x) <= 0.0) return result;
+    const double e = ReprojectionError(*o.camera, x, o.undistorted_px);
+    sum_sq += e * e;
+  }
+  result.point = x;
+  result.rms_error_px = std::sqrt(sum_sq / static_cast<double>(observations.size()));
+  result.ok = std::isfinite(result.rms_error_px);
+  return result;
+}
+
+}  // namespace irmocap

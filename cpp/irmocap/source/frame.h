@@ -1,0 +1,54 @@
+#pragma once
+// One camera image (Frame) and one synchronized set of them (FrameSet), in rig camera order.
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace irmocap {
+
+// A read-only view of an 8-bit grey image; `stride` is bytes per row.
+struct ImageView {
+  const uint8_t* data = nullptr;
+  int width = 0;
+  int height = 0;
+  int stride = 0;
+
+  bool empty() const { return data == nullptr; }
+  const uint8_t* Row(int y) const { return data + static_cast<ptrdiff_t>(y) * stride; }
+  uint8_t At(int x, int y) const { return Row(y)[x]; }
+};
+
+// Pixel storage owned by a frame pool; reused frame after frame.
+struct FrameBuffer {
+  int width = 0;
+  int height = 0;
+  std::vector<uint8_t> pixels;  // width * height, row-major, no padding
+
+  FrameBuffer() = default;
+  FrameBuffer(int w, int h) : width(w), height(h), pixels(static_cast<size_t>(w) * static_cast<size_t>(h)) {}
+  uint8_t* data() { return pixels.data(); }
+  ImageView View() const { return ImageView{pixels.data(), width, height, width}; }
+};
+
+struct Frame {
+  uint64_t index = 0;        // frame number within the stream
+  int64_t timestamp_ns = 0;  // mid-exposure time, session clock (recorded or device clock)
+  int64_t host_timestamp_ns = 0;  // steady clock when the source delivered it
+  bool valid = false;        // false: this camera delivered nothing for this set (dropped)
+  std::shared_ptr<const FrameBuffer> buffer;  // keeps the pixels alive; returns to the pool when released
+  ImageView image;
+};
+
+struct FrameSet {
+  uint64_t index = 0;
+  std::vector<Frame> frames;  // one per rig camera, in rig order
+};
+
+// Counters every source keeps; live sources count drops, replay sources never drop.
+struct SourceStats {
+  uint64_t delivered = 0;       // frame sets handed to the consumer
+  uint64_t dropped = 0;         // frame sets lost (queue full, incomplete set, camera drop)
+  uint64_t pool_underruns = 0;  // times no free buffer was available when one was needed
+};
+
+}  // namespace irmocap

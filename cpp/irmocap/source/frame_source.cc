@@ -1,0 +1,193 @@
+#include "irmocap/source/frame_source.h"
+
+#include "irmocap/util/check.h"
+#include "irmocap/util/clock.h"
+
+namespace irmocap {
+
+void SourceOptions::Check() const {
+  IRMOCAP_THROW_CHECK(pool_size >= 2) << "SourceOptions.pool_size must be at least 2, got " << pool_size;
+  IRMOCAP_THROW_CHECK(queue_size >= 1) << "SourceOptions.queue_size must be at least 1";
+  IRMOCAP_THROW_CHECK(queue_size < pool_size)
+      << "SourceOptions.queue_size (" << queue_size << ") must be smaller than pool_size (" << pool_size
+      << ") or the consumer could never hold a frame set";
+  IRMOCAP_THROW_CHECK(speed > 0.0) << "SourceOptions.speed must be positive, got " << speed;
+}
+
+FrameSource::FrameSource(SourceOptions options) : options_(options) { options_.Check(); }
+
+FrameSource::~FrameSource() = default;  // backends call Stop()/Close() in their destructors
+
+void FrameSource::Open() {
+  if (open_) return;
+  OpenImpl();
+  IRMOCAP_CHECK(!cameras_.empty()) << "a source must have cameras after OpenImpl";
+  const size_t num_cameras = cameras_.size();
+  set_pool_ = std::make_unique<ObjectPool<FrameSet>>(options_.pool_size, [num_cameras] {
+    auto set = std::make_shared<FrameSet>();
+    set->frames.resize(num_cameras);
+    return set;
+  });
+  buffer_pools_.clear();
+  for (const CameraStream& camera : cameras_) {
+    const int w = camera.width, h = camera.height;
+    buffer_pools_.push_back(std::make_unique<ObjectPool<FrameBuffer>>(
+        options_.pool_size, [w, h] { return std::make_shared<FrameBuffer>(w, h); }));
+  }
+  queue_ = std::make_unique<BoundedQueue<std::shared_ptr<const FrameSet>>>(options_.queue_size, options_.queue_policy);
+  open_ = true;
+}
+
+void FrameSource::Start() {
+  IRMOCAP_THROW_CHECK(open_) << Describe() << ": Start() before Open()";
+  if (running_) return;
+  {
+    std::lock_guard lock(mutex_);
+    finished_ = false;
+    error_ = nullptr;
+  }
+  queue_->Reopen();
+  running_ = true;
+  producer_ = std::jthread([this](std::stop_token stop) { ProducerLoop(stop); });
+}
+
+void FrameSource::Stop() {
+  if (!running_) return;
+  producer_.request_stop();
+  queue_->Close();  // wakes a producer blocked on a full queue
+  if (producer_.joinable()) producer_.join();
+  running_ = false;
+}
+
+void FrameSource::Close() {
+  Stop();
+  if (!open_) return;
+  queue_.reset();
+  buffer_pools_.clear();
+  set_pool_.reset();
+  CloseImpl();
+  open_ = false;
+}
+
+void FrameSource::Seek(uint64_t frame_index) {
+  IRMOCAP_THROW_CHECK(IsSeekable()) << Describe() << " cannot seek";
+  if (auto count = FrameCount()) {
+    IRMOCAP_THROW_CHECK(frame_index < *count)
+        << Describe() << ": seek to frame " << frame_index << " but the session has " << *count << " frames";
+  }
+  const bool was_running = running_;
+  Stop();
+  SeekImpl(frame_index);
+  next_index_ = frame_index;
+  if (queue_) queue_->Clear();
+  if (was_running) Start();
+}
+
+void FrameSource::ProducerLoop(std::stop_token stop) {
+  int64_t pace_origin_host_ns = 0, pace_origin_stream_ns = 0;
+  bool pace_started = false;
+  try {
+    while (!stop.stop_requested()) {
+      // Replay waits for a free set; a live source (drop policy) does not.
+      const bool may_wait = options_.queue_policy == QueueFullPolicy::kBlock;
+      std::shared_ptr<FrameSet> set;
+      while (!set && !stop.stop_requested()) {
+        set = may_wait ? set_pool_->Acquire(std::chrono::milliseconds(50)) : set_pool_->TryAcquire();
+        if (!set && !may_wait) break;
+      }
+      if (stop.stop_requested()) break;
+      std::vector<std::shared_ptr<FrameBuffer>>& buffers = producer_buffers_;
+      buffers.assign(cameras_.size(), nullptr);  // capacity kept: no allocation after the first set
+      // A recycled set still references the buffers of its previous use: release them first.
+      if (set) for (Frame& frame : set->frames) frame.buffer.reset();
+      bool have_buffers = set != nullptr;
+      for (size_t c = 0; have_buffers && c < cameras_.size(); ++c) {
+        while (!buffers[c] && !stop.stop_requested()) {
+          buffers[c] = may_wait ? buffer_pools_[c]->Acquire(std::chrono::milliseconds(50))
+                                : buffer_pools_[c]->TryAcquire();
+          if (!buffers[c] && !may_wait) break;
+        }
+        have_buffers = buffers[c] != nullptr;
+      }
+      if (stop.stop_requested()) break;
+      if (!have_buffers) {  // live: no room, the frame is lost
+        std::lock_guard lock(mutex_);
+        ++stats_.dropped;
+        continue;
+      }
+      const uint64_t index = next_index_;
+      if (!ProduceNext(index, *set, buffers)) break;
+      set->index = index;
+      const int64_t now_ns = SteadyNowNs();
+      for (size_t c = 0; c < cameras_.size(); ++c) {
+        Frame& frame = set->frames[c];
+        frame.index = index;
+        frame.host_timestamp_ns = now_ns;
+        frame.image = buffers[c]->View();
+        frame.buffer = std::move(buffers[c]);
+      }
+      if (options_.paced) {
+        const int64_t stream_ns = set->frames[0].timestamp_ns;
+        if (!pace_started) {
+          pace_origin_host_ns = now_ns;
+          pace_origin_stream_ns = stream_ns;
+          pace_started = true;
+        }
+        const auto offset_ns = static_cast<int64_t>(static_cast<double>(stream_ns - pace_origin_stream_ns) / options_.speed);
+        SleepUntilSteadyNs(pace_origin_host_ns + offset_ns);
+        if (stop.stop_requested()) break;
+      }
+      ++next_index_;
+      const bool accepted = queue_->Push(std::move(set));
+      std::lock_guard lock(mutex_);
+      if (!accepted && options_.queue_policy != QueueFullPolicy::kBlock) ++stats_.dropped;
+      if (!accepted && options_.queue_policy == QueueFullPolicy::kBlock) break;  // closed by Stop()
+    }
+    if (!stop.stop_requested()) {
+      std::lock_guard lock(mutex_);
+      finished_ = true;
+    }
+  } catch (...) {
+    std::lock_guard lock(mutex_);
+    error_ = std::current_exception();
+    finished_ = true;
+  }
+  // Counters of the pools are read in Stats(); close the queue so the consumer sees the end.
+  if (!stop.stop_requested()) queue_->Close();
+}
+
+std::shared_ptr<const FrameSet> FrameSource::WaitForFrameSet(std::chrono::nanoseconds timeout) {
+  IRMOCAP_THROW_CHECK(open_) << Describe() << ": WaitForFrameSet() before Open()";
+  auto item = queue_->Pop(timeout);
+  if (item) {
+    std::lock_guard lock(mutex_);
+    ++stats_.delivered;
+    return std::move(*item);
+  }
+  std::lock_guard lock(mutex_);
+  if (error_) {
+    std::exception_ptr error = error_;
+    error_ = nullptr;
+    std::rethrow_exception(error);
+  }
+  return nullptr;
+}
+
+bool FrameSource::Finished() const {
+  std::lock_guard lock(mutex_);
+  return finished_ && !error_ && (!queue_ || queue_->Size() == 0);
+}
+
+SourceStats FrameSource::Stats() const {
+  SourceStats stats;
+  {
+    std::lock_guard lock(mutex_);
+    stats = stats_;
+  }
+  if (set_pool_) stats.pool_underruns += set_pool_->Underruns();
+  for (const auto& pool : buffer_pools_) stats.pool_underruns += pool->Underruns();
+  if (queue_) stats.dropped += queue_->Dropped();
+  return stats;
+}
+
+}  // namespace irmocap

@@ -1,0 +1,109 @@
+#pragma once
+// FrameSource: the lifecycle every backend (replay, synthetic, later aravis and v4l2) follows.
+//
+//   Open()  -> validates and allocates (pools sized by SourceOptions); throws on bad input
+//   Start() -> starts the producer thread (capture/decoding runs there, never on the caller)
+//   WaitForFrameSet(timeout) -> next frame set; nullptr on timeout or at the end of the stream
+//   Stop()  -> returns after the producer thread has finished
+//   Close() -> releases devices and files
+//
+// Frame sets come from a pool of `pool_size` sets; the consumer returns one by dropping its
+// shared_ptr. When the pool is exhausted a live source drops the frame (counted as an underrun
+// and a drop); a replay source waits instead, so replay never loses a frame.
+#include <chrono>
+#include <exception>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "irmocap/source/frame.h"
+#include "irmocap/util/bounded_queue.h"
+#include "irmocap/util/object_pool.h"
+
+namespace irmocap {
+
+struct SourceOptions {
+  // Frame sets in the pool (each holds one image buffer per camera). It bounds how many
+  // sets can be alive at once: queued, in the pipeline, and held by consumers.
+  size_t pool_size = 8;
+  // Decoded frame sets waiting for the consumer.
+  size_t queue_size = 4;
+  // Replay only: deliver at the recorded rate (timestamps) instead of as fast as possible.
+  bool paced = false;
+  double speed = 1.0;  // pacing speed factor (2.0 = twice as fast as recorded)
+  // Live sources drop the oldest queued set when the consumer is slow; replay blocks.
+  QueueFullPolicy queue_policy = QueueFullPolicy::kBlock;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+struct CameraStream {
+  std::string name;
+  int width = 0;
+  int height = 0;
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource();
+  FrameSource(const FrameSource&) = delete;
+  FrameSource& operator=(const FrameSource&) = delete;
+
+  void Open();
+  void Start();
+  void Stop();
+  void Close();
+
+  // Next frame set in order. nullptr on timeout, or at the end of the stream (then Finished()).
+  // Rethrows an error raised on the producer thread (e.g. a corrupt image) exactly once.
+  std::shared_ptr<const FrameSet> WaitForFrameSet(std::chrono::nanoseconds timeout);
+  bool Finished() const;
+
+  SourceStats Stats() const;
+  const std::vector<CameraStream>& Cameras() const { return cameras_; }
+  virtual std::optional<uint64_t> FrameCount() const { return std::nullopt; }
+  virtual double NominalFps() const = 0;
+  virtual std::string Describe() const = 0;
+  // Repositions a seekable source; the next set delivered has index `frame_index`.
+  // Allowed while stopped or running. Throws std::invalid_argument if out of range or unsupported.
+  void Seek(uint64_t frame_index);
+  virtual bool IsSeekable() const { return false; }
+  bool IsOpen() const { return open_; }
+  bool IsRunning() const { return running_; }
+
+ protected:
+  explicit FrameSource(SourceOptions options);
+
+  // Backend hooks. OpenImpl fills cameras_ (and may throw FileError). ProduceNext fills the
+  // buffers and timestamps of frame `index` in `set`; returns false at the end of the stream.
+  // It runs on the producer thread and may throw: the error is passed to the consumer.
+  virtual void OpenImpl() = 0;
+  virtual void CloseImpl() {}
+  virtual bool ProduceNext(uint64_t index, FrameSet& set, std::vector<std::shared_ptr<FrameBuffer>>& buffers) = 0;
+  virtual void SeekImpl(uint64_t /*frame_index*/) {}
+
+  std::vector<CameraStream> cameras_;
+  SourceOptions options_;
+
+ private:
+  void ProducerLoop(std::stop_token stop);
+
+  bool open_ = false;
+  bool running_ = false;
+  std::unique_ptr<ObjectPool<FrameSet>> set_pool_;
+  std::vector<std::unique_ptr<ObjectPool<FrameBuffer>>> buffer_pools_;  // one per camera
+  std::unique_ptr<BoundedQueue<std::shared_ptr<const FrameSet>>> queue_;
+  std::jthread producer_;
+  uint64_t next_index_ = 0;
+  std::vector<std::shared_ptr<FrameBuffer>> producer_buffers_;  // producer thread only
+
+  mutable std::mutex mutex_;
+  std::exception_ptr error_;
+  bool finished_ = false;
+  SourceStats stats_;
+};
+
+}  // namespace irmocap

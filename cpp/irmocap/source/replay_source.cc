@@ -1,0 +1,156 @@
+#include "irmocap/source/replay_source.h"
+
+#include <algorithm>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+
+struct ReplaySource::Decoders {
+  struct Camera {
+    std::unique_ptr<cv::VideoCapture> video;  // null: PNG sequence
+    std::filesystem::path video_path;
+    uint64_t next_video_frame = 0;
+    cv::Mat decoded;  // reused between frames (video decode target)
+  };
+  std::vector<Camera> cameras;
+  std::vector<uint8_t> file_bytes;  // reused PNG read buffer
+};
+
+ReplaySource::ReplaySource(std::filesystem::path folder, SourceOptions options)
+    : FrameSource(options), folder_(std::move(folder)) {}
+
+ReplaySource::~ReplaySource() { Close(); }
+
+namespace {
+
+const char* DescribeType(int type) {
+  switch (type) {
+    case CV_8UC1: return "8-bit grey";
+    case CV_8UC3: return "8-bit colour";
+    case CV_8UC4: return "8-bit colour with alpha";
+    case CV_16UC1: return "16-bit grey";
+    case CV_16UC3: return "16-bit colour";
+    default: return "an unsupported pixel type";
+  }
+}
+
+}  // namespace
+
+void ReplaySource::OpenImpl() {
+  info_ = SessionInfo::Load(folder_);
+  const Rig full_rig = info_.LoadRig();
+  std::vector<Camera> ordered;
+  for (const auto& name : info_.cameras) ordered.push_back(full_rig[*full_rig.IndexOf(name)]);
+  rig_ = Rig(std::move(ordered));
+
+  decoders_ = std::make_unique<Decoders>();
+  cameras_.clear();
+  for (size_t c = 0; c < info_.cameras.size(); ++c) {
+    const Camera& camera = rig_[c];
+    cameras_.push_back({camera.name, camera.model.width, camera.model.height});
+    Decoders::Camera decoder;
+    auto video = info_.video.find(camera.name);
+    if (video != info_.video.end()) {
+      decoder.video_path = folder_ / video->second;
+      if (!std::filesystem::exists(decoder.video_path)) {
+        IRMOCAP_THROW(FileError) << decoder.video_path.string() << ": video file for camera '" << camera.name
+                                 << "' not found";
+      }
+      decoder.video = std::make_unique<cv::VideoCapture>(decoder.video_path.string(), cv::CAP_FFMPEG);
+      if (!decoder.video->isOpened()) {
+        IRMOCAP_THROW(FileError) << decoder.video_path.string() << ": cannot open the video (corrupt or an unknown codec)";
+      }
+      const int w = static_cast<int>(decoder.video->get(cv::CAP_PROP_FRAME_WIDTH));
+      const int h = static_cast<int>(decoder.video->get(cv::CAP_PROP_FRAME_HEIGHT));
+      if (w != camera.model.width || h != camera.model.height) {
+        IRMOCAP_THROW(FileError) << decoder.video_path.string() << ": video is " << w << "x" << h << " but rig camera '"
+                                 << camera.name << "' is " << camera.model.width << "x" << camera.model.height;
+      }
+    } else if (!std::filesystem::is_directory(folder_ / camera.name)) {
+      IRMOCAP_THROW(FileError) << (folder_ / camera.name).string() << ": image folder for camera '" << camera.name
+                               << "' not found (and session.toml names no video for it)";
+    }
+    decoders_->cameras.push_back(std::move(decoder));
+  }
+}
+
+void ReplaySource::CloseImpl() { decoders_.reset(); }
+
+void ReplaySource::SeekImpl(uint64_t frame_index) {
+  if (!decoders_) return;
+  for (auto& decoder : decoders_->cameras) {
+    if (!decoder.video) continue;
+    decoder.video->set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(frame_index));
+    decoder.next_video_frame = frame_index;
+  }
+}
+
+bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::shared_ptr<FrameBuffer>>& buffers) {
+  if (index >= info_.frame_count) return false;
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    FrameBuffer& buffer = *buffers[c];
+    auto& decoder = decoders_->cameras[c];
+    cv::Mat target(buffer.height, buffer.width, CV_8UC1, buffer.data());
+    if (decoder.video) {
+      if (decoder.next_video_frame != index) {
+        decoder.video->set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(index));
+        decoder.next_video_frame = index;
+      }
+      if (!decoder.video->read(decoder.decoded) || decoder.decoded.empty()) {
+        IRMOCAP_THROW(FileError) << decoder.video_path.string() << ": video ends at frame " << index
+                                 << " but the session has " << info_.frame_count
+                                 << " frames (file truncated or corrupt; re-record or fix frame_count)";
+      }
+      ++decoder.next_video_frame;
+      if (decoder.decoded.type() == CV_8UC3) {
+        cv::cvtColor(decoder.decoded, target, cv::COLOR_BGR2GRAY);
+      } else if (decoder.decoded.type() == CV_8UC1) {
+        decoder.decoded.copyTo(target);
+      } else {
+        IRMOCAP_THROW(FileError) << decoder.video_path.string() << ": frame " << index << " is "
+                                 << DescribeType(decoder.decoded.type()) << "; expected 8-bit grey";
+      }
+      IRMOCAP_CHECK(target.data == buffer.data());
+    } else {
+      const std::filesystem::path path = info_.ImagePath(c, index);
+      std::ifstream file(path, std::ios::binary | std::ios::ate);
+      if (!file) {
+        IRMOCAP_THROW(FileError) << path.string() << ": image missing (frame " << index << " of camera '"
+                                 << cameras_[c].name << "')";
+      }
+      const auto size = static_cast<size_t>(file.tellg());
+      decoders_->file_bytes.resize(size);
+      file.seekg(0);
+      file.read(reinterpret_cast<char*>(decoders_->file_bytes.data()), static_cast<std::streamsize>(size));
+      if (size == 0 || !file) {
+        IRMOCAP_THROW(FileError) << path.string() << ": cannot read the image file";
+      }
+      static constexpr uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+      if (size < 8 || !std::equal(kPngSignature, kPngSignature + 8, decoders_->file_bytes.data())) {
+        IRMOCAP_THROW(FileError) << path.string() << ": not a PNG file (corrupt, or written in another format)";
+      }
+      cv::Mat encoded(1, static_cast<int>(size), CV_8UC1, decoders_->file_bytes.data());
+      cv::Mat decoded = target;  // imdecode writes in place when size and type match
+      cv::imdecode(encoded, cv::IMREAD_UNCHANGED, &decoded);
+      if (decoded.empty()) {
+        IRMOCAP_THROW(FileError) << path.string() << ": not a readable image (corrupt or truncated PNG)";
+      }
+      if (decoded.type() != CV_8UC1 || decoded.cols != buffer.width || decoded.rows != buffer.height) {
+        IRMOCAP_THROW(FileError) << path.string() << ": image is " << decoded.cols << "x" << decoded.rows << " "
+                                 << DescribeType(decoded.type()) << " but rig camera '" << cameras_[c].name
+                                 << "' needs " << buffer.width << "x" << buffer.height << " 8-bit grey";
+      }
+      if (decoded.data != buffer.data()) decoded.copyTo(target);
+    }
+    set.frames[c].timestamp_ns = info_.timestamps_ns[index][c];
+    set.frames[c].valid = true;
+  }
+  return true;
+}
+
+}  // namespace irmocap

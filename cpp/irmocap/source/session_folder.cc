@@ -1,0 +1,160 @@
+#include "irmocap/source/session_folder.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "irmocap/util/atomic_file.h"
+#include "irmocap/util/check.h"
+#include "irmocap/util/internal/toml_helpers.h"
+
+namespace irmocap {
+namespace {
+
+std::vector<std::string> SplitCsvLine(const std::string& line) {
+  std::vector<std::string> fields;
+  std::string field;
+  std::istringstream in(line);
+  while (std::getline(in, field, ',')) {
+    while (!field.empty() && (field.back() == '\r' || field.back() == ' ')) field.pop_back();
+    fields.push_back(field);
+  }
+  return fields;
+}
+
+}  // namespace
+
+SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
+  if (!std::filesystem::is_directory(folder)) {
+    IRMOCAP_THROW(FileError) << folder.string() << ": not a session folder (it does not exist or is not a folder)";
+  }
+  const std::filesystem::path toml_path = folder / "session.toml";
+  const toml::table root = internal::ParseTomlFile(toml_path);
+  internal::CheckFormat(root, toml_path, "irmocap.session", 1);
+  const internal::TableReader reader(root, toml_path.string());
+  reader.WarnUnknownKeys({"format", "cameras", "fps", "frame_count", "rig", "video", "truth", "simulator"});
+  SessionInfo info;
+  info.folder = folder;
+  info.cameras = reader.RequireStrings("cameras");
+  if (info.cameras.empty()) reader.Fail("cameras", "must list at least one camera");
+  info.fps = reader.RequireNumber("fps");
+  if (!(info.fps > 0.0)) reader.Fail("fps", "must be positive");
+  const int64_t count = reader.RequireInteger("frame_count");
+  if (count < 0) reader.Fail("frame_count", "must not be negative");
+  info.frame_count = static_cast<uint64_t>(count);
+  if (reader.Has("rig")) info.rig_file = reader.RequireString("rig");
+  if (reader.Has("truth")) info.truth_folder = reader.RequireString("truth");
+  if (const toml::table* video = root["video"].as_table()) {
+    for (const auto& [key, value] : *video) {
+      auto file = value.value_exact<std::string>();
+      if (!file) reader.Fail("video." + std::string(key.str()), "must be a file name");
+      info.video[std::string(key.str())] = *file;
+    }
+  }
+  for (const auto& [camera, file] : info.video) {
+    if (std::find(info.cameras.begin(), info.cameras.end(), camera) == info.cameras.end()) {
+      IRMOCAP_THROW(FileError) << toml_path.string() << ": [video] names camera '" << camera
+                               << "' which is not in 'cameras'";
+    }
+  }
+
+  const std::filesystem::path csv_path = folder / "frames.csv";
+  std::ifstream csv(csv_path);
+  if (!csv) IRMOCAP_THROW(FileError) << csv_path.string() << ": file not found (every session needs frames.csv)";
+  std::string line;
+  std::getline(csv, line);
+  const auto header = SplitCsvLine(line);
+  std::vector<std::string> expected{"frame"};
+  for (const auto& camera : info.cameras) expected.push_back(camera + "_t_ns");
+  if (header != expected) {
+    std::ostringstream want;
+    for (size_t i = 0; i < expected.size(); ++i) want << (i ? "," : "") << expected[i];
+    IRMOCAP_THROW(FileError) << csv_path.string() << ":1: header is '" << line << "' but session.toml's cameras need '"
+                             << want.str() << "'";
+  }
+  info.timestamps_ns.reserve(info.frame_count);
+  size_t line_number = 1;
+  while (std::getline(csv, line)) {
+    ++line_number;
+    if (line.empty() || line == "\r") continue;
+    const auto fields = SplitCsvLine(line);
+    if (fields.size() != expected.size()) {
+      IRMOCAP_THROW(FileError) << csv_path.string() << ":" << line_number << ": expected " << expected.size()
+                               << " fields, found " << fields.size();
+    }
+    std::vector<int64_t> row;
+    for (size_t i = 0; i < fields.size(); ++i) {
+      int64_t value = 0;
+      const auto [ptr, ec] = std::from_chars(fields[i].data(), fields[i].data() + fields[i].size(), value);
+      if (ec != std::errc() || ptr != fields[i].data() + fields[i].size()) {
+        IRMOCAP_THROW(FileError) << csv_path.string() << ":" << line_number << ": field '" << expected[i]
+                                 << "' is not an integer: '" << fields[i] << "'";
+      }
+      if (i == 0) {
+        if (value != static_cast<int64_t>(info.timestamps_ns.size())) {
+          IRMOCAP_THROW(FileError) << csv_path.string() << ":" << line_number << ": frame number " << value
+                                   << " where " << info.timestamps_ns.size() << " was expected (rows must be 0,1,2,...)";
+        }
+      } else {
+        row.push_back(value);
+      }
+    }
+    info.timestamps_ns.push_back(std::move(row));
+  }
+  if (info.timestamps_ns.size() != info.frame_count) {
+    IRMOCAP_THROW(FileError) << csv_path.string() << ": has " << info.timestamps_ns.size()
+                             << " frame rows but session.toml says frame_count = " << info.frame_count;
+  }
+  return info;
+}
+
+Rig SessionInfo::LoadRig() const {
+  const std::filesystem::path rig_path = folder / rig_file;
+  Rig rig = Rig::Load(rig_path);
+  for (const auto& camera : cameras) {
+    if (!rig.IndexOf(camera)) {
+      std::ostringstream names;
+      for (const auto& n : rig.Names()) names << " '" << n << "'";
+      IRMOCAP_THROW(FileError) << (folder / "session.toml").string() << ": camera '" << camera
+                               << "' is not in the rig " << rig_path.string() << " (its cameras:" << names.str() << ")";
+    }
+  }
+  return rig;
+}
+
+std::filesystem::path SessionInfo::ImagePath(size_t camera, uint64_t frame) const {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06llu.png", static_cast<unsigned long long>(frame));
+  return folder / cameras.at(camera) / name;
+}
+
+std::string SessionInfo::SessionToml() const {
+  std::ostringstream out;
+  out << std::setprecision(17) << "format = \"irmocap.session/1\"\ncameras = [";
+  for (size_t i = 0; i < cameras.size(); ++i) out << (i ? ", " : "") << '"' << cameras[i] << '"';
+  out << "]\nfps = " << fps << "\nframe_count = " << frame_count << "\nrig = \"" << rig_file << "\"\n";
+  if (!truth_folder.empty()) out << "truth = \"" << truth_folder << "\"\n";
+  if (!video.empty()) {
+    out << "\n[video]\n";
+    for (const auto& [camera, file] : video) out << camera << " = \"" << file << "\"\n";
+  }
+  return out.str();
+}
+
+std::string SessionInfo::FramesCsv() const {
+  std::ostringstream out;
+  out << "frame";
+  for (const auto& camera : cameras) out << ',' << camera << "_t_ns";
+  out << '\n';
+  for (size_t f = 0; f < timestamps_ns.size(); ++f) {
+    out << f;
+    for (int64_t t : timestamps_ns[f]) out << ',' << t;
+    out << '\n';
+  }
+  return out.str();
+}
+
+}  // namespace irmocap

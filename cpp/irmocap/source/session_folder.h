@@ -1,0 +1,38 @@
+#pragma once
+// A recorded session folder (ARCHITECTURE.md):
+//   session.toml   format = "irmocap.session/1", cameras, fps, frame_count, rig
+//                  optional [video] table: camera name -> video file (lossless, e.g. FFV1/MKV)
+//   rig.toml
+//   frames.csv     header frame,<cam>_t_ns,...; one row per frame set (mid-exposure times)
+//   <cam>/000000.png ...   8-bit grey PNG per frame (when the camera has no video file)
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "irmocap/camera/rig.h"
+
+namespace irmocap {
+
+struct SessionInfo {
+  std::filesystem::path folder;
+  std::vector<std::string> cameras;  // order of frames.csv columns and of FrameSet::frames
+  double fps = 0.0;
+  uint64_t frame_count = 0;
+  std::string rig_file = "rig.toml";       // relative to the folder
+  std::map<std::string, std::string> video;  // camera -> video file (relative); absent: PNG folder
+  std::string truth_folder;                // simulator ground truth, relative; empty if none
+  std::vector<std::vector<int64_t>> timestamps_ns;  // [frame][camera]
+
+  // Reads session.toml and frames.csv; throws FileError naming the file and the problem.
+  static SessionInfo Load(const std::filesystem::path& folder);
+  // Loads the rig and checks that every session camera is in it (names and image sizes are
+  // checked against the images when they are read).
+  Rig LoadRig() const;
+  std::filesystem::path ImagePath(size_t camera, uint64_t frame) const;
+  std::string SessionToml() const;
+  std::string FramesCsv() const;
+};
+
+}  // namespace irmocap

@@ -1,0 +1,151 @@
+#include "irmocap/source/session_writer.h"
+
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+#include <sstream>
+
+#include "irmocap/util/atomic_file.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+
+struct SessionWriter::Videos {
+  std::vector<cv::VideoWriter> writers;
+};
+
+SessionWriter::SessionWriter(std::filesystem::path folder, Rig rig, double fps, SessionWriterOptions options)
+    : folder_(std::move(folder)), rig_(std::move(rig)), options_(options) {
+  IRMOCAP_THROW_CHECK(fps > 0.0) << "SessionWriter: fps must be positive";
+  IRMOCAP_THROW_CHECK(rig_.size() > 0) << "SessionWriter: the rig has no cameras";
+  if (std::filesystem::exists(folder_) && !options_.overwrite) {
+    IRMOCAP_THROW(FileError) << folder_.string() << ": already exists; choose another folder or allow overwrite";
+  }
+  partial_ = folder_.string() + ".partial";
+  std::error_code ec;
+  std::filesystem::remove_all(partial_, ec);
+  if (!std::filesystem::create_directories(partial_, ec) || ec) {
+    IRMOCAP_THROW(FileError) << partial_.string() << ": cannot create the folder (" << ec.message() << ")";
+  }
+  info_.folder = folder_;
+  info_.cameras = rig_.Names();
+  info_.fps = fps;
+  videos_ = std::make_unique<Videos>();
+  for (const Camera& camera : rig_.cameras()) {
+    if (options_.storage == ImageStorage::kPng) {
+      std::filesystem::create_directories(partial_ / camera.name);
+    } else {
+      const std::string file = camera.name + ".mkv";
+      info_.video[camera.name] = file;
+      cv::VideoWriter writer;
+      const cv::Size size(camera.model.width, camera.model.height);
+      if (!writer.open((partial_ / file).string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), fps,
+                       size, false)) {
+        IRMOCAP_THROW(FileError) << (partial_ / file).string() << ": cannot open an FFV1 video writer";
+      }
+      videos_->writers.push_back(std::move(writer));
+    }
+  }
+}
+
+SessionWriter::~SessionWriter() {
+  if (!committed_) {
+    videos_.reset();
+    std::error_code ec;
+    std::filesystem::remove_all(partial_, ec);
+  }
+}
+
+void SessionWriter::Write(const std::vector<ImageView>& images, const std::vector<int64_t>& timestamps_ns) {
+  IRMOCAP_THROW_CHECK(!committed_) << "SessionWriter: Write() after Commit()";
+  IRMOCAP_THROW_CHECK(images.size() == rig_.size() && timestamps_ns.size() == rig_.size())
+      << "SessionWriter: need one image and one timestamp per camera (" << rig_.size() << ")";
+  const uint64_t frame = info_.frame_count;
+  for (size_t c = 0; c < rig_.size(); ++c) {
+    const ImageView& image = images[c];
+    const CameraModel& model = rig_[c].model;
+    IRMOCAP_THROW_CHECK(image.width == model.width && image.height == model.height)
+        << "SessionWriter: image of camera '" << rig_[c].name << "' is " << image.width << "x" << image.height
+        << " but the rig says " << model.width << "x" << model.height;
+    const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data),
+                      static_cast<size_t>(image.stride));
+    if (options_.storage == ImageStorage::kPng) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06llu.png", static_cast<unsigned long long>(frame));
+      const auto path = partial_ / rig_[c].name / name;
+      if (!cv::imwrite(path.string(), mat, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
+        IRMOCAP_THROW(FileError) << path.string() << ": cannot write the image";
+      }
+    } else {
+      videos_->writers[c].write(mat);
+    }
+  }
+  info_.timestamps_ns.push_back(timestamps_ns);
+  ++info_.frame_count;
+}
+
+std::filesystem::path SessionWriter::TruthFolder() {
+  info_.truth_folder = "truth";
+  const auto path = partial_ / info_.truth_folder;
+  std::filesystem::create_directories(path);
+  return path;
+}
+
+void SessionWriter::Commit() {
+  IRMOCAP_THROW_CHECK(!committed_) << "SessionWriter: Commit() twice";
+  for (auto& writer : videos_->writers) writer.release();
+  rig_.Save(partial_ / "rig.toml");
+  WriteFileAtomically(partial_ / "frames.csv", info_.FramesCsv());
+  WriteFileAtomically(partial_ / "session.toml", info_.SessionToml());
+  std::error_code ec;
+  if (std::filesystem::exists(folder_)) std::filesystem::remove_all(folder_, ec);
+  std::filesystem::rename(partial_, folder_, ec);
+  if (ec) IRMOCAP_THROW(FileError) << folder_.string() << ": cannot move the finished session into place (" << ec.message() << ")";
+  committed_ = true;
+}
+
+void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, const SyntheticScene& scene,
+                           const SyntheticOptions& options, SessionWriterOptions writer_options) {
+  scene.Check();
+  SyntheticRenderer renderer(rig, options);
+  SessionWriter writer(folder, rig, scene.fps, writer_options);
+  std::vector<FrameBuffer> buffers;
+  std::vector<FrameBuffer*> targets;
+  std::vector<ImageView> views;
+  for (const Camera& camera : rig.cameras()) buffers.emplace_back(camera.model.width, camera.model.height);
+  for (FrameBuffer& buffer : buffers) {
+    targets.push_back(&buffer);
+    views.push_back(buffer.View());
+  }
+  std::ostringstream markers_csv, blobs_csv;
+  markers_csv << std::setprecision(10) << "frame,marker,name,x_mm,y_mm,z_mm\n";
+  blobs_csv << std::setprecision(10) << "frame,camera,marker,u_px,v_px,radius_px,depth_mm,state,min_gap_px,nearest_marker\n";
+  std::vector<std::vector<BlobTruth>> truth;
+  static const std::vector<Capsule> kNoOccluders;
+  for (size_t f = 0; f < scene.markers_in_world.size(); ++f) {
+    const auto& markers = scene.markers_in_world[f];
+    renderer.Render(f, markers, scene.occluders.empty() ? kNoOccluders : scene.occluders[f], targets, &truth);
+    const auto t_ns = static_cast<int64_t>(std::llround(static_cast<double>(f) * 1e9 / scene.fps));
+    writer.Write(views, std::vector<int64_t>(rig.size(), t_ns));
+    for (size_t m = 0; m < markers.size(); ++m) {
+      const std::string name = m < scene.marker_names.size() ? scene.marker_names[m] : "m" + std::to_string(m);
+      markers_csv << f << ',' << m << ',' << name << ',' << markers[m].x << ',' << markers[m].y << ',' << markers[m].z
+                  << '\n';
+    }
+    for (size_t c = 0; c < truth.size(); ++c) {
+      for (const BlobTruth& b : truth[c]) {
+        blobs_csv << f << ',' << rig[c].name << ',' << b.marker << ',' << b.pixel.x << ',' << b.pixel.y << ','
+                  << b.radius_px << ',' << b.depth_mm << ',' << ToString(b.state) << ',' << b.min_gap_px << ','
+                  << b.nearest_marker << '\n';
+      }
+    }
+  }
+  const auto truth_folder = writer.TruthFolder();
+  WriteFileAtomically(truth_folder / "markers3d.csv", markers_csv.str());
+  WriteFileAtomically(truth_folder / "blobs.csv", blobs_csv.str());
+  writer.Commit();
+}
+
+}  // namespace irmocap

@@ -1,0 +1,58 @@
+#pragma once
+// Writes a recorded session folder (session_folder.h) so that nothing half-written is ever
+// visible: everything goes into "<folder>.partial" and is renamed into place by Commit().
+// A writer destroyed without Commit() removes its partial folder.
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "irmocap/camera/rig.h"
+#include "irmocap/source/frame.h"
+#include "irmocap/source/session_folder.h"
+#include "irmocap/source/synthetic.h"
+
+namespace irmocap {
+
+enum class ImageStorage {
+  kPng,   // <cam>/000000.png ...
+  kFfv1,  // <cam>.mkv, FFV1 lossless video
+};
+
+struct SessionWriterOptions {
+  ImageStorage storage = ImageStorage::kPng;
+  bool overwrite = false;  // replace an existing folder (otherwise an existing folder is an error)
+};
+
+class SessionWriter {
+ public:
+  SessionWriter(std::filesystem::path folder, Rig rig, double fps, SessionWriterOptions options = {});
+  ~SessionWriter();
+  SessionWriter(const SessionWriter&) = delete;
+  SessionWriter& operator=(const SessionWriter&) = delete;
+
+  // One image per rig camera (rig order) and their mid-exposure timestamps.
+  void Write(const std::vector<ImageView>& images, const std::vector<int64_t>& timestamps_ns);
+  // The session's ground-truth folder ("truth", recorded in session.toml); created on demand.
+  std::filesystem::path TruthFolder();
+  void Commit();
+  uint64_t FramesWritten() const { return info_.frame_count; }
+
+ private:
+  struct Videos;
+  std::filesystem::path folder_, partial_;
+  Rig rig_;
+  SessionWriterOptions options_;
+  SessionInfo info_;
+  std::unique_ptr<Videos> videos_;
+  bool committed_ = false;
+};
+
+// Renders `scene` with the simulator and writes a session folder with ground truth:
+//   truth/markers3d.csv  frame,marker,name,x_mm,y_mm,z_mm   (nan where absent)
+//   truth/blobs.csv      frame,camera,marker,u_px,v_px,radius_px,depth_mm,state,min_gap_px,nearest_marker
+// (marker -1 = glint; state names as in BlobState, e.g. "visible", "occluded_by_body").
+void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, const SyntheticScene& scene,
+                           const SyntheticOptions& options, SessionWriterOptions writer_options = {});
+
+}  // namespace irmocap

@@ -1,0 +1,17 @@
+# One gtest binary per test file; ctest names them <layer>/<name> (ctest -R detect/).
+irmocap_add_test(util bounded_queue)
+irmocap_add_test(util object_pool)
+irmocap_add_test(util atomic_file)
+irmocap_add_test(geometry rigid3)
+irmocap_add_test(camera camera_model DEPS opencv_core opencv_calib3d)
+irmocap_add_test(camera rig)
+irmocap_add_test(source synthetic)
+irmocap_add_test(source replay_source DEPS opencv_core opencv_imgcodecs opencv_videoio)
+irmocap_add_test(detect blob_detector DEPS irmocap_source)
+irmocap_add_test(detect image_filter DEPS irmocap_source)
+irmocap_add_test(reconstruct reconstructor DEPS irmocap_source irmocap_detect)
+irmocap_add_test(engine session)
+foreach(t test_source_synthetic test_source_replay_source test_detect_blob_detector test_detect_image_filter
+          test_reconstruct_reconstructor test_engine_session)
+  target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+endforeach()

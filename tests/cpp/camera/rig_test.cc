@@ -1,0 +1,105 @@
+#include "irmocap/camera/rig.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+std::filesystem::path Folder() {
+  const auto path = std::filesystem::temp_directory_path() / ("irmocap_rig_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(path);
+  return path;
+}
+
+Rig TwoCameras() {
+  Camera a{"left", CameraModel{640, 480, 800.0, 801.0, 319.5, 239.5, {-0.1, 0.01, 0.001, 0.0, 0.0}}, {}};
+  Camera b = a;
+  b.name = "right";
+  b.cam_from_world = Rigid3{Rigid3::RotationFromAxisAngle(Vec3d(0.01, -0.2, 0.003)), Vec3d(-1000.0, 5.0, 20.0)};
+  return Rig({a, b});
+}
+
+void WriteText(const std::filesystem::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+std::string ErrorOf(const std::filesystem::path& path) {
+  try {
+    Rig::Load(path);
+  } catch (const FileError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const char* kCamera = R"([[camera]]
+name = "cam0"
+width = 640
+height = 480
+fx = 800.0
+fy = 800.0
+cx = 319.5
+cy = 239.5
+distortion = [0.0, 0.0, 0.0, 0.0, 0.0]
+rotation = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+translation = [0.0, 0.0, 0.0]
+)";
+
+TEST(Rig, SaveLoadRoundTripIsExact) {
+  const auto path = Folder() / "rig.toml";
+  const Rig rig = TwoCameras();
+  rig.Save(path);
+  const Rig back = Rig::Load(path);
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].name, "right");
+  EXPECT_EQ(back[1].model.fy, 801.0);
+  EXPECT_EQ(back[1].model.distortion, rig[1].model.distortion);
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) EXPECT_EQ(back[1].cam_from_world.rotation[c][r], rig[1].cam_from_world.rotation[c][r]);
+  EXPECT_EQ(back[1].cam_from_world.translation, rig[1].cam_from_world.translation);
+  EXPECT_EQ(back.IndexOf("right"), 1u);
+}
+
+TEST(Rig, ReadsTheArchitectureExample) {
+  const auto path = Folder() / "example.toml";
+  WriteText(path, std::string("format = \"irmocap.rig/1\"\n") + kCamera);
+  const Rig rig = Rig::Load(path);
+  EXPECT_EQ(rig[0].name, "cam0");
+  EXPECT_EQ(rig[0].model.cx, 319.5);
+}
+
+TEST(Rig, MissingKeyNamesKeyCameraAndFile) {
+  const auto path = Folder() / "missing.toml";
+  std::string text = std::string("format = \"irmocap.rig/1\"\n") + kCamera;
+  text.replace(text.find("fy = 800.0\n"), 11, "");
+  WriteText(path, text);
+  const std::string error = ErrorOf(path);
+  EXPECT_NE(error.find("'fy'"), std::string::npos) << error;
+  EXPECT_NE(error.find("cam0"), std::string::npos) << error;
+  EXPECT_NE(error.find(path.string()), std::string::npos) << error;
+}
+
+TEST(Rig, RejectsBadFilesWithClearErrors) {
+  const auto folder = Folder();
+  WriteText(folder / "syntax.toml", "format = \"irmocap.rig/1\"\n[[camera]\n");
+  EXPECT_NE(ErrorOf(folder / "syntax.toml").find("not valid TOML"), std::string::npos);
+  WriteText(folder / "format.toml", std::string("format = \"irmocap.rig/2\"\n") + kCamera);
+  EXPECT_NE(ErrorOf(folder / "format.toml").find("irmocap.rig/1"), std::string::npos);
+  std::string rotation = std::string("format = \"irmocap.rig/1\"\n") + kCamera;
+  rotation.replace(rotation.find("[[1.0, 0.0, 0.0]"), 16, "[[2.0, 0.0, 0.0]");
+  WriteText(folder / "rotation.toml", rotation);
+  EXPECT_NE(ErrorOf(folder / "rotation.toml").find("'rotation'"), std::string::npos);
+  std::string type = std::string("format = \"irmocap.rig/1\"\n") + kCamera;
+  type.replace(type.find("width = 640"), 11, "width = \"a\"");
+  WriteText(folder / "type.toml", type);
+  EXPECT_NE(ErrorOf(folder / "type.toml").find("'width' must be an integer"), std::string::npos);
+  WriteText(folder / "twice.toml", std::string("format = \"irmocap.rig/1\"\n") + kCamera + kCamera);
+  EXPECT_NE(ErrorOf(folder / "twice.toml").find("used twice"), std::string::npos);
+  EXPECT_NE(ErrorOf(folder / "absent.toml").find("file not found"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace irmocap

@@ -1,0 +1,44 @@
+#include "irmocap/geometry/rigid3.h"
+
+#include <gtest/gtest.h>
+
+namespace irmocap {
+namespace {
+
+void ExpectNear(const Vec3d& a, const Vec3d& b, double tolerance) {
+  EXPECT_NEAR(a.x, b.x, tolerance);
+  EXPECT_NEAR(a.y, b.y, tolerance);
+  EXPECT_NEAR(a.z, b.z, tolerance);
+}
+
+TEST(Rigid3, InverseAndCompose) {
+  const Rigid3 b_from_a{Rigid3::RotationFromAxisAngle(Vec3d(0.3, -0.2, 1.1)), Vec3d(10, -20, 30)};
+  const Vec3d x(1, 2, 3);
+  ExpectNear(b_from_a.Inverse() * (b_from_a * x), x, 1e-12);
+  ExpectNear((b_from_a * b_from_a.Inverse()) * x, x, 1e-12);
+  EXPECT_TRUE(IsRotation(b_from_a.rotation));
+}
+
+TEST(Rigid3, RowMajorRoundTrip) {
+  const Mat3d r = Rigid3::RotationFromAxisAngle(Vec3d(0.1, 0.5, -0.7));
+  const Mat3d back = Rigid3::RotationFromRowMajor(Rigid3::RowMajorFromRotation(r));
+  for (int c = 0; c < 3; ++c) ExpectNear(back[c], r[c], 0.0);
+  // Row-major means rows[1] is the second row: r[0][1] (column 0, row 1).
+  EXPECT_EQ(Rigid3::RowMajorFromRotation(r)[3], r[0][1]);
+}
+
+TEST(Rigid3, LookAtPutsTheTargetOnTheOpticalAxisWithUpUp) {
+  const Vec3d eye(3000, 500, 1500), target(0, 0, 1000);
+  const Rigid3 cam_from_world = Rigid3::LookAt(eye, target, Vec3d(0, 0, 1));
+  const Vec3d t = cam_from_world * target;
+  EXPECT_NEAR(t.x, 0.0, 1e-9);
+  EXPECT_NEAR(t.y, 0.0, 1e-9);
+  EXPECT_NEAR(t.z, glm::length(target - eye), 1e-9);
+  // A point above the target appears higher in the image: smaller y (OpenCV y down).
+  EXPECT_LT((cam_from_world * (target + Vec3d(0, 0, 100))).y, 0.0);
+  EXPECT_TRUE(IsRotation(cam_from_world.rotation));
+  EXPECT_THROW(Rigid3::LookAt(Vec3d(0, 0, 5), Vec3d(0, 0, 0), Vec3d(0, 0, 1)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace irmocap

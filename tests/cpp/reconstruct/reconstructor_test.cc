@@ -1,0 +1,207 @@
+#include "irmocap/reconstruct/reconstructor.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+
+#include "alloc_counter.h"
+#include "test_scenes.h"
+
+namespace irmocap {
+namespace {
+
+// Ideal pixels of `markers` in every camera, with Gaussian noise, in shuffled order.
+std::vector<std::vector<Vec2d>> Observe(const Rig& rig, const std::vector<Vec3d>& markers, double noise_px,
+                                        uint64_t seed, std::vector<std::vector<int>>* truth = nullptr) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, noise_px);
+  std::vector<std::vector<Vec2d>> points(rig.size());
+  if (truth) truth->assign(rig.size(), {});
+  for (size_t c = 0; c < rig.size(); ++c) {
+    std::vector<int> order(markers.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), rng);
+    for (int m : order) {
+      const Vec2d p = rig[c].ProjectWorld(markers[static_cast<size_t>(m)]);
+      if (!rig[c].model.InImage(p)) continue;
+      points[c].push_back(p + Vec2d(noise(rng), noise(rng)));
+      if (truth) (*truth)[c].push_back(m);
+    }
+  }
+  return points;
+}
+
+double NearestDistance(const std::vector<Vec3d>& markers, const Vec3d& p) {
+  double best = 1e30;
+  for (const Vec3d& m : markers) best = std::min(best, glm::length(m - p));
+  return best;
+}
+
+TEST(Triangulate, ExactWithPerfectObservationsForAnyNumberOfViews) {
+  for (int n : {2, 3, 4, 8}) {
+    const Rig rig = testing::ThesisRig(n);
+    const Vec3d x(120.0, -340.0, 1450.0);
+    std::vector<Observation> observations;
+    for (const Camera& camera : rig.cameras()) observations.push_back({&camera, camera.ProjectWorld(x)});
+    const TriangulationResult t = Triangulate(observations);
+    ASSERT_TRUE(t.ok);
+    EXPECT_LT(glm::length(t.point - x), 1e-6) << n << " views";
+    EXPECT_LT(t.rms_error_px, 1e-6);
+  }
+}
+
+TEST(Reconstructor, ReconstructsEveryMarkerWithNoisyCentroids) {
+  for (int n : {2, 3, 4, 8}) {
+    const Rig rig = testing::ThesisRig(n);
+    Reconstructor reconstructor(rig);
+    double sum_sq = 0.0;
+    int count = 0, found = 0, total = 0;
+    for (uint64_t f = 0; f < 10; ++f) {
+      const auto markers = testing::RandomMarkers(25, 500 + f);
+      const auto points = Observe(rig, markers, 0.02, f);  // per axis: 0.028 px RMS, the detector's budget
+      Reconstruction out;
+      reconstructor.Reconstruct(points, &out);
+      for (const Vec3d& m : markers) {
+        ++total;
+        double best = 1e30;
+        for (const Marker3D& r : out.markers) best = std::min(best, glm::length(r.position - m));
+        if (best < 5.0) {
+          ++found;
+          sum_sq += best * best;
+          ++count;
+        }
+      }
+      for (const Marker3D& r : out.markers) {
+        if (r.status == MarkerStatus::kConfirmed) {
+          EXPECT_LT(NearestDistance(markers, r.position), 5.0) << n << " cameras: a confirmed ghost";
+        }
+      }
+    }
+    EXPECT_EQ(found, total) << n << " cameras";
+    std::printf("%d cameras: RMS %.3f mm\n", n, std::sqrt(sum_sq / count));
+    EXPECT_LT(std::sqrt(sum_sq / count), n == 2 ? 0.5 : 0.3) << n << " cameras";
+  }
+}
+
+TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
+  // Two cameras side by side (baseline along world Y), parallel: epipolar lines are image rows.
+  Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
+              Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
+  Camera right = left;
+  right.name = "right";
+  right.cam_from_world = Rigid3::LookAt(Vec3d(3000, 500, 1000), Vec3d(0, 500, 1000), Vec3d(0, 0, 1));
+  const Rig rig({left, right});
+  // Same height (Z) and same depth: both on one epipolar line in both views.
+  const std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200)};
+  Reconstruction out;
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(Observe(rig, markers, 0.0, 1), &out);
+  ASSERT_EQ(out.markers.size(), 4u);
+  int real = 0;
+  for (const Marker3D& m : out.markers) {
+    EXPECT_EQ(m.status, MarkerStatus::kAmbiguous);
+    EXPECT_EQ(m.group, out.markers[0].group);
+    EXPECT_EQ(m.num_views, 2);
+    real += NearestDistance(markers, m.position) < 1e-3;
+  }
+  EXPECT_EQ(real, 2) << "the two real markers are among the candidates";
+
+  // A third camera above resolves it: the ghosts are ruled out.
+  Camera top = left;
+  top.name = "top";
+  top.cam_from_world = Rigid3::LookAt(Vec3d(2500, 0, 2800), Vec3d(0, 0, 1000), Vec3d(0, 0, 1));
+  const Rig rig3({left, right, top});
+  Reconstructor reconstructor3(rig3);
+  reconstructor3.Reconstruct(Observe(rig3, markers, 0.0, 1), &out);
+  ASSERT_EQ(out.markers.size(), 2u);
+  for (const Marker3D& m : out.markers) {
+    EXPECT_EQ(m.status, MarkerStatus::kConfirmed);
+    EXPECT_EQ(m.num_views, 3);
+    EXPECT_LT(NearestDistance(markers, m.position), 1e-3);
+  }
+}
+
+TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
+  Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
+              Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
+  Camera right = left;
+  right.name = "right";
+  right.cam_from_world = Rigid3::LookAt(Vec3d(3000, 500, 1000), Vec3d(0, 500, 1000), Vec3d(0, 0, 1));
+  const Rig rig({left, right});
+  // Marker B is 1.2 px lower than A in the images: within the epipolar tolerance (1.5 px) of
+  // A's line, but much worse than the true pairing.
+  const Vec3d a(0, -200, 1200);
+  const Vec3d b(0, 150, 1200 - 1.2 * 3000.0 / 600.0);
+  Reconstruction out;
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(Observe(rig, {a, b}, 0.0, 1), &out);
+  ASSERT_EQ(out.markers.size(), 2u);
+  for (const Marker3D& m : out.markers) {
+    EXPECT_EQ(m.status, MarkerStatus::kConfirmed);
+    EXPECT_LT(NearestDistance({a, b}, m.position), 1e-3);
+  }
+  EXPECT_EQ(reconstructor.stats().ruled_out, 2u);
+}
+
+TEST(Reconstructor, AMarkerSeenByOneCameraGivesNoConfirmedPoint) {
+  const Rig rig = testing::ThesisRig(2);
+  const Vec3d x(0, 0, 1000);
+  std::vector<std::vector<Vec2d>> points(2);
+  points[0].push_back(rig[0].ProjectWorld(x));
+  Reconstruction out;
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(points, &out);
+  EXPECT_TRUE(out.markers.empty());
+}
+
+TEST(Reconstructor, ViewsNameTheCamerasAndTheDetectorIndices) {
+  const Rig rig = testing::ThesisRig(3);
+  const std::vector<Vec3d> markers{Vec3d(0, 0, 1000)};
+  std::vector<std::vector<int>> truth;
+  auto points = Observe(rig, markers, 0.0, 3, &truth);
+  std::vector<std::vector<uint32_t>> index_of{{7}, {3}, {11}};
+  Reconstruction out;
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(points, &out, index_of);
+  ASSERT_EQ(out.markers.size(), 1u);
+  const auto views = out.ViewsOf(out.markers[0]);
+  ASSERT_EQ(views.size(), 3u);
+  EXPECT_EQ(views[0].camera, 0);
+  EXPECT_EQ(views[0].index, 7u);
+  EXPECT_EQ(views[2].index, 11u);
+  EXPECT_LT(views[1].residual_px, 1e-6);
+}
+
+TEST(Reconstructor, VolumeLimitsDropCandidatesOutside) {
+  const Rig rig = testing::ThesisRig(2);
+  ReconstructorOptions options;
+  options.use_volume = true;
+  options.volume_min_mm = Vec3d(-1000, -1000, 0);
+  options.volume_max_mm = Vec3d(1000, 1000, 2000);
+  Reconstructor reconstructor(rig, options);
+  Reconstruction out;
+  reconstructor.Reconstruct(Observe(rig, {Vec3d(0, 0, 1000), Vec3d(1500, 0, 1000)}, 0.0, 1), &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_LT(glm::length(out.markers[0].position - Vec3d(0, 0, 1000)), 1e-3);
+  options.volume_max_mm = Vec3d(-2000, 0, 0);
+  EXPECT_THROW(Reconstructor(rig, options), std::invalid_argument);
+  EXPECT_THROW(Reconstructor(Rig({rig[0]})), std::invalid_argument);
+}
+
+TEST(Reconstructor, NoAllocationAfterWarmUp) {
+  const Rig rig = testing::ThesisRig(4);
+  Reconstructor reconstructor(rig);
+  std::vector<std::vector<std::vector<Vec2d>>> frames;
+  for (uint64_t f = 0; f < 5; ++f) frames.push_back(Observe(rig, testing::RandomMarkers(40, 900 + f), 0.03, f));
+  Reconstruction out;
+  for (int warm = 0; warm < 2; ++warm)
+    for (const auto& points : frames) reconstructor.Reconstruct(points, &out);
+  const long before = testing::g_allocations.load();
+  for (const auto& points : frames) reconstructor.Reconstruct(points, &out);
+  EXPECT_EQ(testing::g_allocations.load() - before, 0);
+}
+
+}  // namespace
+}  // namespace irmocap

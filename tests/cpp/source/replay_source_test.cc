@@ -1,0 +1,199 @@
+#include "irmocap/source/replay_source.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+
+#include "irmocap/source/session_writer.h"
+#include "irmocap/util/check.h"
+#include "test_scenes.h"
+
+namespace irmocap {
+namespace {
+
+using namespace std::chrono_literals;
+
+SyntheticScene Scene(int frames) {
+  SyntheticScene scene;
+  scene.fps = 50.0;
+  for (int f = 0; f < frames; ++f) scene.markers_in_world.push_back(testing::RandomMarkers(12, 100 + f));
+  return scene;
+}
+
+std::vector<std::vector<uint8_t>> ReplayAll(const std::filesystem::path& folder, SourceOptions options = {}) {
+  ReplaySource source(folder, options);
+  source.Open();
+  source.Start();
+  std::vector<std::vector<uint8_t>> images;
+  while (auto set = source.WaitForFrameSet(5s)) {
+    EXPECT_EQ(set->index, images.size() / 2);
+    for (const Frame& frame : set->frames) images.push_back(frame.buffer->pixels);
+  }
+  EXPECT_TRUE(source.Finished());
+  EXPECT_EQ(source.Stats().dropped, 0u);
+  return images;
+}
+
+std::string ReplayError(const std::filesystem::path& folder) {
+  try {
+    ReplaySource source(folder);
+    source.Open();
+    source.Start();
+    while (source.WaitForFrameSet(5s)) {
+    }
+  } catch (const FileError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+class ReplayTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    folder_ = testing::TempFolder("replay");
+    rig_ = testing::ThesisRig(2);
+  }
+  void TearDown() override { std::filesystem::remove_all(folder_); }
+  std::filesystem::path Write(const std::string& name, ImageStorage storage, int frames = 6) {
+    const auto path = folder_ / name;
+    WriteSyntheticSession(path, rig_, Scene(frames), SyntheticOptions{}, {storage, false});
+    return path;
+  }
+  std::filesystem::path folder_;
+  Rig rig_;
+};
+
+TEST_F(ReplayTest, PngAndFfv1ReplayTheSamePixelsEveryRun) {
+  const auto png = Write("png", ImageStorage::kPng);
+  const auto mkv = Write("mkv", ImageStorage::kFfv1);
+  EXPECT_FALSE(std::filesystem::exists(folder_ / "png.partial"));
+  const auto a = ReplayAll(png), b = ReplayAll(png), c = ReplayAll(mkv);
+  ASSERT_EQ(a.size(), 12u);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(a, c) << "FFV1 must be lossless";
+  // Pixels equal what the simulator rendered.
+  SyntheticRenderer renderer(rig_, SyntheticOptions{});
+  std::vector<FrameBuffer> images(2, FrameBuffer(640, 480));
+  renderer.Render(3, Scene(6).markers_in_world[3], {}, {&images[0], &images[1]}, nullptr);
+  EXPECT_EQ(a[6], images[0].pixels);
+  EXPECT_TRUE(std::filesystem::exists(png / "truth" / "blobs.csv"));
+}
+
+TEST_F(ReplayTest, TimestampsComeFromFramesCsvAndSeekWorks) {
+  const auto path = Write("seek", ImageStorage::kFfv1, 10);
+  ReplaySource source(path);
+  source.Open();
+  EXPECT_EQ(source.FrameCount(), 10u);
+  source.Start();
+  auto first = source.WaitForFrameSet(5s);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->frames[1].timestamp_ns, 0);
+  source.Seek(7);
+  auto seven = source.WaitForFrameSet(5s);
+  ASSERT_TRUE(seven);
+  EXPECT_EQ(seven->index, 7u);
+  EXPECT_EQ(seven->frames[0].timestamp_ns, 140'000'000);
+  const auto all = ReplayAll(path);
+  EXPECT_EQ(seven->frames[0].buffer->pixels, all[14]);
+  EXPECT_THROW(source.Seek(10), std::invalid_argument);
+}
+
+TEST_F(ReplayTest, PacedReplayTakesTheRecordedTime) {
+  const auto path = Write("paced", ImageStorage::kPng, 6);
+  SourceOptions options;
+  options.paced = true;
+  const auto start = std::chrono::steady_clock::now();
+  ReplayAll(path, options);
+  const auto elapsed = std::chrono::steady_clock::now() - start;
+  EXPECT_GE(elapsed, 100ms) << "6 frames at 50 fps span 100 ms";
+}
+
+TEST_F(ReplayTest, MissingImageNamesTheFile) {
+  const auto path = Write("missing", ImageStorage::kPng);
+  std::filesystem::remove(path / "cam1" / "000004.png");
+  const std::string error = ReplayError(path);
+  EXPECT_NE(error.find("cam1/000004.png"), std::string::npos) << error;
+  EXPECT_NE(error.find("missing"), std::string::npos) << error;
+}
+
+TEST_F(ReplayTest, CorruptImageNamesTheFile) {
+  const auto path = Write("corrupt", ImageStorage::kPng);
+  std::ofstream(path / "cam0" / "000002.png", std::ios::trunc) << "not a png";
+  const std::string error = ReplayError(path);
+  EXPECT_NE(error.find("cam0/000002.png"), std::string::npos) << error;
+  EXPECT_NE(error.find("corrupt"), std::string::npos) << error;
+}
+
+TEST_F(ReplayTest, WrongImageSizeOrTypeNamesTheFile) {
+  const auto path = Write("size", ImageStorage::kPng);
+  cv::imwrite((path / "cam0" / "000001.png").string(), cv::Mat(100, 100, CV_8UC3, cv::Scalar(1, 2, 3)));
+  const std::string error = ReplayError(path);
+  EXPECT_NE(error.find("000001.png: image is 100x100 8-bit colour"), std::string::npos) << error;
+}
+
+TEST_F(ReplayTest, TruncatedVideoNamesTheFile) {
+  const auto path = Write("truncated", ImageStorage::kFfv1, 8);
+  const auto video = path / "cam1.mkv";
+  const auto size = std::filesystem::file_size(video);
+  std::filesystem::resize_file(video, size / 2);
+  const std::string error = ReplayError(path);
+  EXPECT_NE(error.find("cam1.mkv"), std::string::npos) << error;
+  EXPECT_NE(error.find("truncated"), std::string::npos) << error;
+}
+
+TEST_F(ReplayTest, CamerasNotInTheRigAreNamed) {
+  const auto path = Write("rigmismatch", ImageStorage::kPng);
+  Rig other({rig_[0]});
+  other.Save(path / "rig.toml");
+  const std::string error = ReplayError(path);
+  EXPECT_NE(error.find("camera 'cam1' is not in the rig"), std::string::npos) << error;
+}
+
+TEST_F(ReplayTest, BrokenSessionFilesAreNamed) {
+  const auto path = Write("broken", ImageStorage::kPng);
+  {
+    std::ofstream csv(path / "frames.csv", std::ios::app);
+    csv << "6,1,2\n";
+  }
+  EXPECT_NE(ReplayError(path).find("frames.csv: has 7 frame rows but session.toml says frame_count = 6"),
+            std::string::npos);
+  std::ofstream(path / "session.toml", std::ios::trunc) << "format = \"irmocap.session/1\"\ncameras = [\"cam0\"]\n";
+  EXPECT_NE(ReplayError(path).find("missing required key 'fps'"), std::string::npos);
+  EXPECT_NE(ReplayError(folder_ / "nothing").find("not a session folder"), std::string::npos);
+}
+
+TEST_F(ReplayTest, WriterRefusesToOverwriteAndCleansUpWhenAbandoned) {
+  const auto path = Write("exists", ImageStorage::kPng);
+  EXPECT_THROW(SessionWriter(path, rig_, 50.0), FileError);
+  {
+    SessionWriter abandoned(folder_ / "abandoned", rig_, 50.0);
+    std::vector<FrameBuffer> images(2, FrameBuffer(640, 480));
+    abandoned.Write({images[0].View(), images[1].View()}, {0, 0});
+  }
+  EXPECT_FALSE(std::filesystem::exists(folder_ / "abandoned"));
+  EXPECT_FALSE(std::filesystem::exists(folder_ / "abandoned.partial"));
+}
+
+TEST_F(ReplayTest, PoolSizeBoundsTheFramesInFlight) {
+  const auto path = Write("pool", ImageStorage::kPng, 8);
+  SourceOptions options;
+  options.pool_size = 3;
+  options.queue_size = 2;
+  ReplaySource source(path, options);
+  source.Open();
+  source.Start();
+  std::vector<std::shared_ptr<const FrameSet>> held;
+  for (int i = 0; i < 3; ++i) held.push_back(source.WaitForFrameSet(5s));
+  EXPECT_TRUE(held[2] != nullptr);
+  EXPECT_EQ(source.WaitForFrameSet(100ms), nullptr) << "all 3 sets are held: the producer must wait";
+  EXPECT_GT(source.Stats().pool_underruns, 0u);
+  held.clear();
+  int rest = 0;
+  while (source.WaitForFrameSet(5s)) ++rest;
+  EXPECT_EQ(rest, 5) << "replay waits for buffers and loses nothing";
+  EXPECT_EQ(source.Stats().dropped, 0u);
+}
+
+}  // namespace
+}  // namespace irmocap
