@@ -1,1 +1,13 @@
+# Benchmarks (IRMOCAP_BUILD_BENCH): plain C++ harnesses, no benchmark framework.
+# Run them all and write BENCHMARKS.md with bench/run_benchmarks.py <build dir>.
+function(irmocap_add_bench name)
+  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  add_executable(irmocap_bench_${name} ${name}_bench.cc)
+  target_link_libraries(irmocap_bench_${name} PRIVATE ${ARG_DEPS})
+  target_compile_options(irmocap_bench_${name} PRIVATE -Wall -Wextra)
+endfunction()
 
+# The OpenCV baselines: core + imgproc, privately and only here.
+irmocap_add_bench(detect DEPS irmocap::detect irmocap::source opencv_core opencv_imgproc)
+irmocap_add_bench(triangulate DEPS irmocap::reconstruct)
+irmocap_add_bench(pipeline DEPS irmocap::irmocap)

@@ -125,6 +125,12 @@ void Session::AddModule(std::shared_ptr<Module> module) {
 void Session::OnFrame(FrameCallback callback) {
   IRMOCAP_THROW_CHECK(!running_) << "OnFrame: stop the session first";
   IRMOCAP_THROW_CHECK(static_cast<bool>(callback)) << "OnFrame: empty callback";
+  callbacks_.push_back([callback = std::move(callback)](const std::shared_ptr<const FrameContext>& fc) { callback(*fc); });
+}
+
+void Session::OnFrameShared(SharedFrameCallback callback) {
+  IRMOCAP_THROW_CHECK(!running_) << "OnFrame: stop the session first";
+  IRMOCAP_THROW_CHECK(static_cast<bool>(callback)) << "OnFrame: empty callback";
   callbacks_.push_back(std::move(callback));
 }
 
@@ -264,7 +270,7 @@ void Session::CallbackLoop(std::stop_token stop) {
     }
     for (const auto& callback : callbacks_) {
       try {
-        callback(**item);
+        callback(*item);
       } catch (...) {
         RecordError(std::current_exception());
       }

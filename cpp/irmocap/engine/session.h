@@ -56,6 +56,8 @@ struct SessionStats {
 class Session {
  public:
   using FrameCallback = std::function<void(const FrameContext&)>;
+  // Same, but the callback may keep the context (and its images) alive beyond the call.
+  using SharedFrameCallback = std::function<void(const std::shared_ptr<const FrameContext>&)>;
 
   // Opens the source named by options.source (throws FileError / std::invalid_argument).
   explicit Session(SessionOptions options);
@@ -69,6 +71,7 @@ class Session {
   void AddModule(std::shared_ptr<Module> module);
   // Before Start(): called for every frame on the callback thread (never the pipeline thread).
   void OnFrame(FrameCallback callback);
+  void OnFrameShared(SharedFrameCallback callback);
   // Before Start(): deliver every frame to Next() (lossless).
   void EnableIteration();
 
@@ -102,7 +105,7 @@ class Session {
   Rig rig_;
   Pipeline pipeline_;
   std::shared_ptr<DetectModule> detect_;
-  std::vector<FrameCallback> callbacks_;
+  std::vector<SharedFrameCallback> callbacks_;
   bool iterate_ = false;
   bool configured_ = false;
   std::atomic<bool> running_{false};

@@ -1,0 +1,220 @@
+// irmocap_bench_detect: irmocap::BlobDetector::Detect against the usual OpenCV blob pipelines,
+// on simulator frames (one camera 3.5 m from the volume, blobs 1.7-2.5 px radius, markers well
+// separated), at 640x480 and 1280x1024 with 10, 50 and 200 blobs.
+//
+//   (a) irmocap  BlobDetector::Detect (camera = nullptr: no undistortion, like the baselines)
+//   (b) cv-bin   cv::threshold(THRESH_BINARY) + cv::findContours(RETR_EXTERNAL, CHAIN_APPROX_NONE)
+//                + cv::moments(contour) -> m10/m00 (the centroid of the binary blob outline)
+//   (c) cv-grey  as (b), then grey-level cv::moments over each contour's bounding rect with the
+//                weight irmocap uses, max(0, grey - threshold + 1)
+//
+// Same threshold for all: BlobDetectorOptions{}.threshold (foreground = grey >= threshold, so
+// cv::threshold gets threshold - 1 because THRESH_BINARY keeps grey > thresh).
+// Prints markdown tables on stdout. --quick: fewer repetitions.
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "bench_common.h"
+#include "irmocap/detect/blob_detector.h"
+#include "irmocap/source/synthetic.h"
+
+namespace irmocap::bench {
+namespace {
+
+constexpr double kFocalPx = 1000.0;     // blob radius = 1000 * 7 mm / depth: 1.7-2.5 px at 2.8-4.2 m
+constexpr double kMinDistancePx = 16.0; // centre to centre: gaps of >= 11 px between discs
+constexpr int kFramesPerConfig = 8;     // distinct rendered frames, cycled through while timing
+
+struct Frameset {
+  std::vector<FrameBuffer> images;
+  std::vector<std::vector<BlobTruth>> truth;  // per frame: the blobs fit for the error
+};
+
+using Centroids = std::vector<Vec2d>;
+
+// (b) and (c): the OpenCV pipelines. Buffers are members so that they are reused like ours.
+class OpenCvDetector {
+ public:
+  explicit OpenCvDetector(int threshold) : threshold_(threshold) {}
+
+  void DetectBinary(const ImageView& image, Centroids* out) {
+    Contours(image);
+    out->clear();
+    for (const auto& contour : contours_) {
+      const cv::Moments m = cv::moments(contour);
+      if (m.m00 > 0.0) {
+        out->push_back({m.m10 / m.m00, m.m01 / m.m00});
+      } else {  // 1-pixel or 1-pixel-wide blob: the outline has no area; average its points
+        Vec2d sum(0.0);
+        for (const cv::Point& p : contour) sum += Vec2d(p.x, p.y);
+        out->push_back(sum / static_cast<double>(contour.size()));
+      }
+    }
+  }
+
+  void DetectGrey(const ImageView& image, Centroids* out) {
+    Contours(image);
+    out->clear();
+    const cv::Mat grey = Wrap(image);
+    for (const auto& contour : contours_) {
+      const cv::Rect r = cv::boundingRect(contour);
+      cv::subtract(grey(r), cv::Scalar(threshold_ - 1), weights_);  // saturating: background -> 0
+      const cv::Moments m = cv::moments(weights_, false);
+      if (m.m00 > 0.0) out->push_back({r.x + m.m10 / m.m00, r.y + m.m01 / m.m00});
+    }
+  }
+
+  // Stages of (b), for the time breakdown.
+  void ThresholdOnly(const ImageView& image) { cv::threshold(Wrap(image), binary_, threshold_ - 1, 255, cv::THRESH_BINARY); }
+  void Contours(const ImageView& image) {
+    ThresholdOnly(image);
+    cv::findContours(binary_, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  }
+  size_t NumContours() const { return contours_.size(); }
+
+ private:
+  static cv::Mat Wrap(const ImageView& image) {
+    return cv::Mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data),
+                   static_cast<size_t>(image.stride));
+  }
+  int threshold_;
+  cv::Mat binary_, weights_;
+  std::vector<std::vector<cv::Point>> contours_;
+};
+
+Frameset Render(int width, int height, int blobs, uint64_t seed) {
+  Rig rig({BenchCamera("cam0", width, height, kFocalPx, 3500.0)});
+  SyntheticOptions options;
+  options.seed = seed;
+  SyntheticRenderer renderer(rig, options);
+  Frameset set;
+  for (int f = 0; f < kFramesPerConfig; ++f) {
+    const auto markers = SeparatedMarkers(rig[0], blobs, seed * 1000 + static_cast<uint64_t>(f), kMinDistancePx, 8.0,
+                                          2800.0, 4200.0);
+    set.images.emplace_back(width, height);
+    std::vector<std::vector<BlobTruth>> truth;
+    renderer.Render(static_cast<uint64_t>(f), markers, {}, {&set.images.back()}, &truth);
+    std::vector<BlobTruth> fit;
+    for (const BlobTruth& b : truth[0]) {
+      if (b.marker < 0 || b.state != BlobState::kVisible || b.min_gap_px < 3.0) continue;
+      if (!rig[0].model.InImage(b.pixel, b.radius_px + 1.0)) continue;  // disc fully inside
+      fit.push_back(b);
+    }
+    set.truth.push_back(std::move(fit));
+  }
+  return set;
+}
+
+struct Accuracy {
+  double rms_px = 0.0;
+  double recall = 0.0;  // truth blobs with a detection within 1.5 px
+  size_t truth = 0;
+};
+
+Accuracy Score(const std::vector<std::vector<BlobTruth>>& truth, const std::vector<Centroids>& found) {
+  double sum_sq = 0.0;
+  size_t matched = 0, total = 0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    for (const BlobTruth& t : truth[f]) {
+      ++total;
+      double best = std::numeric_limits<double>::infinity();
+      for (const Vec2d& c : found[f]) best = std::min(best, glm::length(c - t.pixel));
+      if (best <= 1.5) {
+        sum_sq += best * best;
+        ++matched;
+      }
+    }
+  }
+  Accuracy a;
+  a.truth = total;
+  a.recall = total ? static_cast<double>(matched) / static_cast<double>(total) : 0.0;
+  a.rms_px = matched ? std::sqrt(sum_sq / static_cast<double>(matched)) : NAN;
+  return a;
+}
+
+}  // namespace
+}  // namespace irmocap::bench
+
+int main(int argc, char** argv) {
+  using namespace irmocap;
+  using namespace irmocap::bench;
+  const bool quick = HasFlag(argc, argv, "--quick");
+  const double seconds = quick ? 0.15 : 0.8;  // per method and config
+  const int threshold = BlobDetectorOptions{}.threshold;
+
+  struct Size {
+    int w, h;
+  };
+  const Size sizes[] = {{640, 480}, {1280, 1024}};
+  const int counts[] = {10, 50, 200};
+
+  std::printf("OpenCV %s. ", CV_VERSION);
+  std::printf("Detector: threshold %d (grey >= %d is foreground), focal %.0f px, camera 3.5 m, depth 2.8-4.2 m, "
+              "%d frames per config cycled, %.2f s of calls per method and config after warm-up.\n\n",
+              threshold, threshold, kFocalPx, kFramesPerConfig, seconds);
+  std::printf("| image | blobs | irmocap median / p90 (us) | cv-bin (b) median / p90 (us) | cv-grey (c) median / p90 (us) "
+              "| speedup vs (b) | RMS px irmocap / (b) / (c) | recall irmocap / (b) / (c) |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|---:|\n");
+
+  struct Breakdown {
+    std::string config;
+    double threshold_us, contours_us, binary_us, grey_us, irmocap_us;
+    size_t contours;
+  };
+  std::vector<Breakdown> breakdowns;
+
+  uint64_t seed = 1;
+  for (const Size& size : sizes) {
+    for (int count : counts) {
+      const Frameset set = Render(size.w, size.h, count, seed++);
+      BlobDetector detector;
+      OpenCvDetector opencv(threshold);
+      std::vector<Marker2D> markers;
+      Centroids centroids;
+      size_t k = 0;
+      auto view = [&]() { return set.images[k++ % set.images.size()].View(); };
+
+      const auto t_ours = Summarize(TimeCalls([&] { detector.Detect(view(), nullptr, &markers); DoNotOptimize(markers.data()); }, 20, 50, seconds));
+      const auto t_bin = Summarize(TimeCalls([&] { opencv.DetectBinary(view(), &centroids); DoNotOptimize(centroids.data()); }, 20, 50, seconds));
+      const auto t_grey = Summarize(TimeCalls([&] { opencv.DetectGrey(view(), &centroids); DoNotOptimize(centroids.data()); }, 20, 50, seconds));
+      const auto t_thr = Summarize(TimeCalls([&] { opencv.ThresholdOnly(view()); }, 20, 50, seconds / 2));
+      const auto t_cont = Summarize(TimeCalls([&] { opencv.Contours(view()); }, 20, 50, seconds / 2));
+
+      // Accuracy (untimed).
+      std::vector<Centroids> ours(set.images.size()), bin(set.images.size()), grey(set.images.size());
+      for (size_t f = 0; f < set.images.size(); ++f) {
+        detector.Detect(set.images[f].View(), nullptr, &markers);
+        for (const Marker2D& m : markers) ours[f].push_back(m.pixel);
+        opencv.DetectBinary(set.images[f].View(), &bin[f]);
+        opencv.DetectGrey(set.images[f].View(), &grey[f]);
+      }
+      const Accuracy a_ours = Score(set.truth, ours), a_bin = Score(set.truth, bin), a_grey = Score(set.truth, grey);
+
+      char config[64];
+      std::snprintf(config, sizeof config, "%dx%d", size.w, size.h);
+      std::printf("| %s | %d | %.1f / %.1f | %.1f / %.1f | %.1f / %.1f | %.2fx | %.3f / %.3f / %.3f | %.3f / %.3f / %.3f |\n",
+                  config, count, t_ours.median, t_ours.p90, t_bin.median, t_bin.p90, t_grey.median, t_grey.p90,
+                  t_bin.median / t_ours.median, a_ours.rms_px, a_bin.rms_px, a_grey.rms_px, a_ours.recall, a_bin.recall,
+                  a_grey.recall);
+      std::fflush(stdout);
+      opencv.Contours(set.images[0].View());
+      breakdowns.push_back({std::string(config) + ", " + std::to_string(count) + " blobs", t_thr.median, t_cont.median,
+                            t_bin.median, t_grey.median, t_ours.median, opencv.NumContours()});
+    }
+  }
+
+  std::printf("\nWhere the baseline's time goes (medians, us per frame): cv::threshold alone, + cv::findContours, "
+              "+ cv::moments per contour (= b), grey moments instead (= c), and irmocap for reference.\n\n");
+  std::printf("| config | threshold | threshold + findContours | (b) full | (c) full | irmocap | contours |\n");
+  std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
+  for (const Breakdown& b : breakdowns) {
+    std::printf("| %s | %.1f | %.1f | %.1f | %.1f | %.1f | %zu |\n", b.config.c_str(), b.threshold_us, b.contours_us,
+                b.binary_us, b.grey_us, b.irmocap_us, b.contours);
+  }
+  return 0;
+}

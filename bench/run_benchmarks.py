@@ -1,0 +1,205 @@
+#!/usr/bin/env python3
+"""Runs the irmocap benchmarks and writes BENCHMARKS.md at the repository root.
+
+Builds nothing: build first with
+  cmake -S . -B build-bench -G Ninja -DIRMOCAP_BUILD_TESTS=OFF -DIRMOCAP_BUILD_BENCH=ON
+  cmake --build build-bench -j2
+then run
+  python3 bench/run_benchmarks.py [build-dir]      (default /work/main/build-bench)
+
+Runs irmocap_bench_detect, irmocap_bench_triangulate (--export to a temporary folder),
+bench/triangulate_numpy.py on that folder, and irmocap_bench_pipeline; each prints markdown
+tables, which are copied into BENCHMARKS.md together with the machine, the date and the exact
+commands. The whole run takes about two minutes on a 2-core machine (--quick: seconds).
+"""
+import argparse
+import datetime
+import os
+import pathlib
+import platform
+import re
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+
+BENCH_DIR = pathlib.Path(__file__).resolve().parent
+REPO = BENCH_DIR.parent
+
+
+def sh(cmd):
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, check=False).stdout
+    except OSError:
+        return ""
+
+
+def machine():
+    lscpu = sh(["lscpu"])
+    field = lambda name: next((l.split(":", 1)[1].strip() for l in lscpu.splitlines() if l.startswith(name + ":")), "?")
+    cache = {}
+    cache_file = None
+    for candidate in (pathlib.Path(a) / "CMakeCache.txt" for a in sys.argv[1:] if not a.startswith("-")):
+        cache_file = candidate if candidate.exists() else cache_file
+    if cache_file:
+        for line in cache_file.read_text().splitlines():
+            m = re.match(r"(CMAKE_BUILD_TYPE|CMAKE_CXX_COMPILER|CMAKE_CXX_FLAGS_RELEASE):\w+=(.*)", line)
+            if m:
+                cache[m.group(1)] = m.group(2)
+    compiler = cache.get("CMAKE_CXX_COMPILER", "c++")
+    version = sh([compiler, "--version"]).splitlines()
+    return {
+        "cpu": field("Model name"),
+        "cores": field("CPU(s)"),
+        "threads_per_core": field("Thread(s) per core"),
+        "kernel": sh(["uname", "-r"]).strip(),
+        "compiler": version[0] if version else compiler,
+        "build": f"{cache.get('CMAKE_BUILD_TYPE', '?')} ({cache.get('CMAKE_CXX_FLAGS_RELEASE', '')})",
+        "python": platform.python_version(),
+    }
+
+
+def run(cmd, log):
+    """Runs cmd, returns stdout; records the command and its wall time in `log`."""
+    print("+", shlex.join(cmd), flush=True)
+    t0 = time.monotonic()
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    elapsed = time.monotonic() - t0
+    if result.returncode != 0:
+        sys.stderr.write(result.stdout + result.stderr)
+        raise SystemExit(f"{cmd[0]} failed with exit code {result.returncode}")
+    if result.stderr.strip():
+        sys.stderr.write(result.stderr)
+    log.append((shlex.join(cmd), elapsed))
+    return result.stdout.strip()
+
+
+def table_rows(text):
+    """Markdown table rows (lists of cells), header and separator excluded."""
+    rows = []
+    for line in text.splitlines():
+        if line.startswith("|") and not line.startswith("|---"):
+            rows.append([c.strip() for c in line.strip().strip("|").split("|")])
+    return rows
+
+
+def detector_check(detect_out):
+    for row in table_rows(detect_out):
+        if row[:2] == ["640x480", "50"]:
+            ours = float(row[2].split("/")[0])
+            base = float(row[3].split("/")[0])
+            speedup = base / ours
+            verdict = "meets" if speedup >= 3.0 else "does NOT meet"
+            return (f"VGA, 50 blobs: irmocap {ours:.1f} us vs OpenCV (b) {base:.1f} us per frame = "
+                    f"**{speedup:.2f}x**, which {verdict} the 3x target.")
+    return "VGA, 50 blobs: row not found."
+
+
+def triangulate_summary(cpp_out, numpy_out):
+    ours = {r[0]: float(r[1].split("/")[0]) for r in table_rows(cpp_out) if r[0].isdigit()}
+    lin = {r[0]: float(r[2].split("/")[0]) for r in table_rows(cpp_out) if r[0].isdigit()}
+    npy = {r[0]: float(r[2].split("/")[0]) for r in table_rows(numpy_out) if r[0].isdigit()}
+    parts = []
+    for n in sorted(ours, key=int):
+        if n in npy:
+            parts.append(f"{n} cameras: numpy DLT / irmocap = {npy[n] / ours[n]:.1f}x (full Triangulate), "
+                         f"{npy[n] / lin[n]:.1f}x (linear step only)")
+    return "; ".join(parts) + "."
+
+
+def main():
+    parser = argparse.ArgumentParser(description="Run the irmocap benchmarks and write BENCHMARKS.md")
+    parser.add_argument("build_dir", nargs="?", default="/work/main/build-bench")
+    parser.add_argument("--quick", action="store_true", help="few repetitions (smoke test)")
+    parser.add_argument("--output", default=str(REPO / "BENCHMARKS.md"))
+    args = parser.parse_args()
+    bin_dir = pathlib.Path(args.build_dir).resolve() / "bench"
+    for name in ("detect", "triangulate", "pipeline"):
+        if not (bin_dir / f"irmocap_bench_{name}").exists():
+            raise SystemExit(f"{bin_dir}/irmocap_bench_{name} missing: build with -DIRMOCAP_BUILD_BENCH=ON first")
+    quick = ["--quick"] if args.quick else []
+    log = []
+    started = datetime.datetime.now().astimezone()
+    t0 = time.monotonic()
+
+    detect_out = run([str(bin_dir / "irmocap_bench_detect"), *quick], log)
+    with tempfile.TemporaryDirectory(prefix="irmocap_bench_tri_") as tri_dir:
+        tri_out = run([str(bin_dir / "irmocap_bench_triangulate"), "--export", tri_dir, *quick], log)
+        numpy_out = run([sys.executable, str(BENCH_DIR / "triangulate_numpy.py"), tri_dir, *quick], log)
+    pipeline_out = run([str(bin_dir / "irmocap_bench_pipeline"), *quick], log)
+    total = time.monotonic() - t0
+
+    m = machine()
+    commands = "\n".join(f"{c}    # {s:.1f} s" for c, s in log)
+    text = f"""# irmocap benchmarks
+
+Generated by `bench/run_benchmarks.py` on {started:%Y-%m-%d %H:%M %Z} (total {total:.0f} s{", --quick" if quick else ""}).
+Numbers are per call, median and p90 (nearest rank) over many timed calls after a warm-up,
+`std::chrono::steady_clock` (C++) / `time.perf_counter` (Python). Single-threaded unless stated.
+
+## Machine
+
+| | |
+|---|---|
+| CPU | {m['cpu']} |
+| cores | {m['cores']} (threads per core: {m['threads_per_core']}) |
+| kernel | {m['kernel']} |
+| compiler | {m['compiler']} |
+| build | {m['build']} |
+| Python | {m['python']} |
+
+## Commands
+
+```
+cmake -S /work/main -B {args.build_dir} -G Ninja -DIRMOCAP_BUILD_TESTS=OFF -DIRMOCAP_BUILD_BENCH=ON
+cmake --build {args.build_dir} -j2
+python3 {' '.join(shlex.quote(a) for a in sys.argv)}
+```
+which ran:
+```
+{commands}
+```
+
+## 1. Blob detection (`irmocap_bench_detect`)
+
+(a) `irmocap::BlobDetector::Detect`; (b) OpenCV `threshold(THRESH_BINARY)` + `findContours(RETR_EXTERNAL,
+CHAIN_APPROX_NONE)` + `moments(contour)` (binary outline centroid, the usual hobby pipeline);
+(c) as (b) plus grey-level `moments` over each contour's bounding rect, weighted by
+max(0, grey - threshold + 1) like irmocap. Same threshold (default 20) for all. RMS error against the
+simulator truth `BlobTruth::pixel` over markers that are visible, fully inside the image and
+`min_gap_px >= 3`; recall = such markers with a detection within 1.5 px. Speedup = (b) / (a), medians.
+
+{detect_out}
+
+**Check:** {detector_check(detect_out)}
+
+## 2. Triangulation (`irmocap_bench_triangulate`, `triangulate_numpy.py`)
+
+Same points and observations in both (exported by the C++ bench: `Rig::Save` -> `rig_N.toml`, read
+with `tomllib`; observations in `obs_N.csv`).
+
+{tri_out}
+
+{numpy_out}
+
+**Summary:** {triangulate_summary(tri_out, numpy_out)}
+
+## 3. Whole pipeline (`irmocap_bench_pipeline`)
+
+Session (detect + reconstruct) replaying a PNG session folder written with `WriteSyntheticSession`,
+iterated with `Session::Next()`, unpaced. "memory" serves the same decoded pixels from RAM (no
+decoding); "synthetic" renders frames on the fly (`SyntheticSource`); "decode only" drains the
+`ReplaySource` without a pipeline. End-to-end frames/s is bounded by the slower of the source
+thread and the pipeline thread. Baseline: the thesis' measured pipeline, **7.3-9.0 ms per frame,
+20.5-21.1 frames/s in a session with 2 cameras (SYSTEM.md §9)** — other hardware and a pipeline
+that also fitted the skeleton, so the ratio is indicative only.
+
+{pipeline_out}
+"""
+    pathlib.Path(args.output).write_text(text)
+    print(f"wrote {args.output} ({total:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,95 @@
+#pragma once
+// Shared helpers for the per-layer binding files (bindings/<layer>.cc).
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <memory>
+#include <vector>
+
+#include "irmocap/geometry/types.h"
+
+namespace irmocap::bindings {
+
+namespace py = pybind11;
+
+void BindCamera(py::module_& m);
+void BindSource(py::module_& m);
+void BindDetect(py::module_& m);
+void BindReconstruct(py::module_& m);
+void BindEngine(py::module_& m);
+
+// (N, 2) / (N, 3) float64 arrays from and to vectors of GLM vectors.
+inline py::array_t<double> ToArray(const std::vector<Vec2d>& points) {
+  py::array_t<double> out({static_cast<py::ssize_t>(points.size()), py::ssize_t{2}});
+  auto a = out.mutable_unchecked<2>();
+  for (size_t i = 0; i < points.size(); ++i) {
+    a(static_cast<py::ssize_t>(i), 0) = points[i].x;
+    a(static_cast<py::ssize_t>(i), 1) = points[i].y;
+  }
+  return out;
+}
+inline py::array_t<double> ToArray(const std::vector<Vec3d>& points) {
+  py::array_t<double> out({static_cast<py::ssize_t>(points.size()), py::ssize_t{3}});
+  auto a = out.mutable_unchecked<2>();
+  for (size_t i = 0; i < points.size(); ++i)
+    for (int k = 0; k < 3; ++k) a(static_cast<py::ssize_t>(i), k) = points[i][k];
+  return out;
+}
+inline std::vector<Vec2d> ToVec2(const py::handle& object, const char* what) {
+  auto array = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(object);
+  if (!array || array.ndim() != 2 || (array.shape(1) != 2 && array.shape(0) != 0)) {
+    throw py::value_error(std::string(what) + " must be an (N, 2) array of pixel coordinates");
+  }
+  std::vector<Vec2d> out(static_cast<size_t>(array.shape(0)));
+  auto a = array.unchecked<2>();
+  for (py::ssize_t i = 0; i < array.shape(0); ++i) out[static_cast<size_t>(i)] = Vec2d(a(i, 0), a(i, 1));
+  return out;
+}
+inline std::vector<Vec3d> ToVec3(const py::handle& object, const char* what) {
+  auto array = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(object);
+  if (!array || array.ndim() != 2 || (array.shape(1) != 3 && array.shape(0) != 0)) {
+    throw py::value_error(std::string(what) + " must be an (N, 3) array of positions in mm");
+  }
+  std::vector<Vec3d> out(static_cast<size_t>(array.shape(0)));
+  auto a = array.unchecked<2>();
+  for (py::ssize_t i = 0; i < array.shape(0); ++i) out[static_cast<size_t>(i)] = Vec3d(a(i, 0), a(i, 1), a(i, 2));
+  return out;
+}
+inline Vec3d ToVec3Single(const py::handle& object, const char* what) {
+  auto array = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(object);
+  if (!array || array.size() != 3) throw py::value_error(std::string(what) + " must have 3 values");
+  const double* d = array.data();
+  return Vec3d(d[0], d[1], d[2]);
+}
+inline py::array_t<double> MatToArray(const Mat3d& m) {  // row-major numpy (3, 3)
+  py::array_t<double> out({py::ssize_t{3}, py::ssize_t{3}});
+  auto a = out.mutable_unchecked<2>();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) a(r, c) = m[c][r];
+  return out;
+}
+inline Mat3d ArrayToMat(const py::handle& object) {
+  auto array = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(object);
+  if (!array || array.ndim() != 2 || array.shape(0) != 3 || array.shape(1) != 3) {
+    throw py::value_error("rotation must be a 3x3 array");
+  }
+  Mat3d m;
+  auto a = array.unchecked<2>();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m[c][r] = a(r, c);
+  return m;
+}
+
+// A Python object that may be released from any thread: its last reference is dropped
+// with the GIL held.
+inline std::shared_ptr<py::object> GilSafe(py::object object) {
+  return std::shared_ptr<py::object>(new py::object(std::move(object)), [](py::object* o) {
+    py::gil_scoped_acquire gil;
+    delete o;
+  });
+}
+
+}  // namespace irmocap::bindings

@@ -1,0 +1,105 @@
+#include "common.h"
+#include "irmocap/detect/blob_detector.h"
+#include "irmocap/detect/image_filter.h"
+
+namespace irmocap::bindings {
+
+// Columns of a per-camera 2D marker list, as numpy arrays.
+py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
+  const auto n = static_cast<py::ssize_t>(markers.size());
+  py::array_t<double> pixel({n, py::ssize_t{2}}), undistorted({n, py::ssize_t{2}}), area(n), roundness(n), flux(n);
+  py::array_t<bool> merged(n);
+  py::array_t<uint8_t> peak(n);
+  for (py::ssize_t i = 0; i < n; ++i) {
+    const Marker2D& m = markers[static_cast<size_t>(i)];
+    pixel.mutable_at(i, 0) = m.pixel.x;
+    pixel.mutable_at(i, 1) = m.pixel.y;
+    undistorted.mutable_at(i, 0) = m.undistorted.x;
+    undistorted.mutable_at(i, 1) = m.undistorted.y;
+    area.mutable_at(i) = m.area_px;
+    roundness.mutable_at(i) = m.roundness;
+    flux.mutable_at(i) = m.flux;
+    merged.mutable_at(i) = m.merged;
+    peak.mutable_at(i) = m.peak;
+  }
+  py::dict d;
+  d["pixel"] = pixel;
+  d["undistorted"] = undistorted;
+  d["area_px"] = area;
+  d["roundness"] = roundness;
+  d["flux"] = flux;
+  d["merged"] = merged;
+  d["peak"] = peak;
+  return d;
+}
+
+namespace {
+
+ImageView ViewOf(const py::array_t<uint8_t, py::array::c_style>& image) {
+  if (image.ndim() != 2) throw py::value_error("image must be a 2-D uint8 array (grey, H x W)");
+  return ImageView{image.data(), static_cast<int>(image.shape(1)), static_cast<int>(image.shape(0)),
+                   static_cast<int>(image.shape(1))};
+}
+
+template <typename Options>
+void SetFromKwargs(Options& options, const py::kwargs& kwargs, const char* type_name) {
+  py::object self = py::cast(options);
+  for (auto item : kwargs) {
+    if (!py::hasattr(self, item.first)) {
+      throw py::type_error(std::string(type_name) + " has no option '" + item.first.cast<std::string>() + "'");
+    }
+    py::setattr(self, item.first, item.second);
+  }
+  options = self.cast<Options>();
+}
+
+}  // namespace
+
+void BindDetect(py::module_& m) {
+  py::class_<BlobDetectorOptions>(m, "BlobDetectorOptions", "Threshold, area and shape limits of the blob detector.")
+      .def(py::init([](py::kwargs kwargs) {
+        BlobDetectorOptions o;
+        SetFromKwargs(o, kwargs, "BlobDetectorOptions");
+        if (!o.Check()) throw py::value_error("invalid BlobDetectorOptions (see the message on stderr)");
+        return o;
+      }))
+      .def_readwrite("threshold", &BlobDetectorOptions::threshold)
+      .def_readwrite("min_area_px", &BlobDetectorOptions::min_area_px)
+      .def_readwrite("max_area_px", &BlobDetectorOptions::max_area_px)
+      .def_readwrite("min_roundness", &BlobDetectorOptions::min_roundness)
+      .def_readwrite("merged_roundness", &BlobDetectorOptions::merged_roundness)
+      .def_readwrite("min_merged_area_px", &BlobDetectorOptions::min_merged_area_px)
+      .def_readwrite("max_blobs", &BlobDetectorOptions::max_blobs);
+
+  py::class_<BlobDetector>(m, "BlobDetector", "One-pass blob detector with intensity-weighted sub-pixel centroids.")
+      .def(py::init<BlobDetectorOptions>(), py::arg("options") = BlobDetectorOptions{})
+      .def(
+          "detect",
+          [](BlobDetector& detector, const py::array_t<uint8_t, py::array::c_style>& image, const CameraModel* camera) {
+            const ImageView view = ViewOf(image);
+            std::vector<Marker2D> markers;
+            {
+              py::gil_scoped_release release;
+              detector.Detect(view, camera, &markers);
+            }
+            return Markers2DToDict(markers);
+          },
+          py::arg("image"), py::arg("camera") = nullptr,
+          "Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),\n"
+          "area_px, roundness, flux, peak, merged (bool). With `camera`, `undistorted` has distortion removed.")
+      .def_property_readonly("options", &BlobDetector::options);
+
+  py::class_<ImageFilterOptions>(m, "ImageFilterOptions", "Background suppression and contrast of the image filter.")
+      .def(py::init([](py::kwargs kwargs) {
+        ImageFilterOptions o;
+        SetFromKwargs(o, kwargs, "ImageFilterOptions");
+        if (!o.Check()) throw py::value_error("invalid ImageFilterOptions (see the message on stderr)");
+        return o;
+      }))
+      .def_readwrite("background_strength", &ImageFilterOptions::background_strength)
+      .def_readwrite("offset", &ImageFilterOptions::offset)
+      .def_readwrite("gain", &ImageFilterOptions::gain)
+      .def_readwrite("background_dilate_px", &ImageFilterOptions::background_dilate_px);
+}
+
+}  // namespace irmocap::bindings

@@ -1,0 +1,271 @@
+#include <chrono>
+
+#include "common.h"
+#include "irmocap/engine/session.h"
+
+namespace irmocap::bindings {
+
+py::dict Markers2DToDict(const std::vector<Marker2D>& markers);
+py::dict ReconstructionToDict(const Reconstruction& r);
+
+namespace {
+
+// Zero-copy, read-only view of a camera image; the array keeps the frame set (pooled buffer) alive.
+py::array ImageArray(const std::shared_ptr<const FrameSet>& frames, size_t camera) {
+  if (!frames || camera >= frames->frames.size() || frames->frames[camera].image.empty()) return py::none();
+  const ImageView& view = frames->frames[camera].image;
+  auto* keep = new std::shared_ptr<const FrameSet>(frames);
+  py::capsule owner(keep, [](void* p) { delete static_cast<std::shared_ptr<const FrameSet>*>(p); });
+  py::array array(py::dtype::of<uint8_t>(), {view.height, view.width}, {view.stride, 1}, view.data, owner);
+  py::detail::array_proxy(array.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return array;
+}
+
+// A Python subclass of irmocap.Module; Process runs on the pipeline thread with the GIL held.
+class PyModule : public Module {
+ public:
+  std::string Name() const override { PYBIND11_OVERRIDE_PURE_NAME(std::string, Module, "name", Name); }
+  void Configure(const ModuleSetup& setup) override {
+    py::gil_scoped_acquire gil;
+    py::function override = py::get_override(static_cast<const Module*>(this), "configure");
+    if (override) override(py::cast(setup.rig, py::return_value_policy::copy), setup.nominal_fps);
+  }
+  void Process(FrameContext& frame) override {
+    py::gil_scoped_acquire gil;
+    py::function override = py::get_override(static_cast<const Module*>(this), "process");
+    if (!override) throw std::runtime_error("Module subclass must define process(self, frame)");
+    try {
+      override(py::cast(&frame, py::return_value_policy::reference));
+    } catch (py::error_already_set& e) {
+      throw std::runtime_error(e.what());  // becomes a kModuleError event
+    }
+  }
+};
+
+// Owns the C++ session; stops it with the GIL released (threads may be waiting for the GIL).
+class PySession {
+ public:
+  explicit PySession(SessionOptions options) : session_(std::make_unique<Session>(std::move(options))) {}
+  ~PySession() { Close(); }
+  Session& get() {
+    if (!session_) throw py::value_error("the session is closed");
+    return *session_;
+  }
+  void Close() {
+    py::gil_scoped_release release;
+    session_.reset();
+  }
+  std::vector<std::shared_ptr<py::object>> keep_alive;  // Python modules and callbacks
+  bool started = false;
+
+ private:
+  std::unique_ptr<Session> session_;
+};
+
+}  // namespace
+
+void BindEngine(py::module_& m) {
+  py::enum_<EventKind>(m, "EventKind")
+      .value("CAMERA_DROPPED", EventKind::kCameraDropped)
+      .value("MODULE_ERROR", EventKind::kModuleError)
+      .value("WARNING", EventKind::kWarning);
+
+  py::class_<FrameContext, std::shared_ptr<FrameContext>>(
+      m, "FrameContext", "Everything the pipeline knows about one frame set: images, 2D and 3D markers, timings.")
+      .def_readonly("index", &FrameContext::index)
+      .def_property_readonly("timestamps_ns",
+                             [](const FrameContext& fc) { return py::array_t<int64_t>(static_cast<py::ssize_t>(fc.timestamps_ns.size()), fc.timestamps_ns.data()); },
+                             "mid-exposure time per camera (ns)")
+      .def_property_readonly("num_cameras", &FrameContext::NumCameras)
+      .def("image", [](const FrameContext& fc, size_t camera) { return ImageArray(fc.frames, camera); },
+           py::arg("camera"), "camera image as a read-only (H, W) uint8 array (zero-copy)")
+      .def_property_readonly("images", [](const FrameContext& fc) {
+        py::list images;
+        for (size_t c = 0; c < fc.NumCameras(); ++c) images.append(ImageArray(fc.frames, c));
+        return images;
+      })
+      .def_property_readonly("markers2d", [](const FrameContext& fc) {
+        py::list out;
+        for (const auto& list : fc.markers2d) {
+          std::vector<Vec2d> pixels;
+          for (const Marker2D& marker : list) pixels.push_back(marker.pixel);
+          out.append(ToArray(pixels));
+        }
+        return out;
+      }, "per camera an (N, 2) float64 array of blob centroids (distorted pixels)")
+      .def("blobs", [](const FrameContext& fc, size_t camera) {
+        if (camera >= fc.markers2d.size()) throw py::index_error("camera index out of range");
+        return Markers2DToDict(fc.markers2d[camera]);
+      }, py::arg("camera"), "all detector columns of one camera (pixel, undistorted, area_px, roundness, merged, ...)")
+      .def_property_readonly("markers3d", [](const FrameContext& fc) {
+        std::vector<Vec3d> points;
+        for (const Marker3D& marker : fc.reconstruction.markers) points.push_back(marker.position);
+        return ToArray(points);
+      }, "(N, 3) float64 world positions (mm) of every 3D marker, confirmed and ghost candidates")
+      .def_property_readonly("confirmed3d", [](const FrameContext& fc) {
+        std::vector<Vec3d> points;
+        for (const Marker3D& marker : fc.reconstruction.markers)
+          if (marker.status == MarkerStatus::kConfirmed) points.push_back(marker.position);
+        return ToArray(points);
+      }, "(K, 3) positions of the markers geometry confirmed (no ghost candidates)")
+      .def_property_readonly("reconstruction", [](const FrameContext& fc) { return ReconstructionToDict(fc.reconstruction); },
+                             "markers3d with status, group, error and views (see Reconstructor.reconstruct)")
+      .def_property_readonly("timings_ms", [](const FrameContext& fc) {
+        py::dict d;
+        for (size_t i = 0; i < fc.module_ns.size(); ++i) {
+          const std::string name = fc.module_names && i < fc.module_names->size() ? (*fc.module_names)[i] : std::to_string(i);
+          d[py::str(name)] = fc.module_ns[i] * 1e-6;
+        }
+        return d;
+      }, "per-module processing time of this frame (ms)")
+      .def_property_readonly("pipeline_ms", [](const FrameContext& fc) { return fc.pipeline_ns * 1e-6; })
+      .def_property_readonly("latency_ms", [](const FrameContext& fc) {
+        return (fc.processed_host_ns - fc.delivered_host_ns) * 1e-6;
+      }, "from the source handing over the frame set to the end of the pipeline (ms)")
+      .def_property_readonly("events", [](const FrameContext& fc) {
+        py::list out;
+        for (const Event& e : fc.events) out.append(py::make_tuple(e.kind, e.camera, e.message));
+        return out;
+      })
+      .def("add_event", [](FrameContext& fc, const std::string& message) {
+        fc.events.push_back({EventKind::kWarning, -1, message});
+      }, py::arg("message"), "record a warning for this frame (from a module)")
+      .def("__repr__", [](const FrameContext& fc) {
+        return "FrameContext(index=" + std::to_string(fc.index) + ", markers3d=" +
+               std::to_string(fc.reconstruction.markers.size()) + ")";
+      });
+
+  py::class_<Module, PyModule, std::shared_ptr<Module>>(
+      m, "Module",
+      "Subclass and define name(self) -> str and process(self, frame: FrameContext); optionally\n"
+      "configure(self, rig, nominal_fps). process runs on the pipeline thread for every frame, in order.\n"
+      "Do not keep `frame` beyond the call; copy what you need.")
+      .def(py::init<>())
+      .def("name", &Module::Name);
+
+  py::class_<PySession>(m, "Session",
+                        "A replay (or later live) capture session: source + rig + pipeline.\n\n"
+                        "    with irmocap.Session(source='replay:rec/') as s:\n"
+                        "        for fc in s: ...\n")
+      .def(py::init([](const std::string& source, const std::string& rig, bool paced, double speed,
+                       const BlobDetectorOptions& detector, const ReconstructorOptions& reconstructor,
+                       const py::object& filter, size_t callback_queue, size_t iteration_queue,
+                       const SourceOptions& source_options) {
+             SessionOptions options;
+             options.source = source;
+             options.rig = rig;
+             options.paced = paced;
+             options.speed = speed;
+             options.detector = detector;
+             options.reconstructor = reconstructor;
+             options.source_options = source_options;
+             if (!filter.is_none()) {
+               options.use_filter = true;
+               options.filter = filter.cast<ImageFilterOptions>();
+             }
+             options.callback_queue = callback_queue;
+             options.iteration_queue = iteration_queue;
+             options.context_pool = std::max<size_t>(options.context_pool, callback_queue + iteration_queue + 2);
+             py::gil_scoped_release release;
+             return std::make_unique<PySession>(std::move(options));
+           }),
+           py::kw_only(), py::arg("source"), py::arg("rig") = "", py::arg("paced") = false, py::arg("speed") = 1.0,
+           py::arg("detector") = BlobDetectorOptions{}, py::arg("reconstructor") = ReconstructorOptions{},
+           py::arg("filter") = py::none(), py::arg("callback_queue") = 8, py::arg("iteration_queue") = 4,
+           py::arg("source_options") = SourceOptions{})
+      .def("add_module", [](PySession& self, const py::object& module) {
+        if (self.started) throw py::value_error("add_module: the session is already running");
+        if (py::isinstance<Module>(module)) {
+          self.keep_alive.push_back(GilSafe(module));
+          self.get().AddModule(module.cast<std::shared_ptr<Module>>());
+        } else if (PyCallable_Check(module.ptr())) {
+          auto fn = GilSafe(module);
+          self.keep_alive.push_back(fn);
+          self.get().OnFrameShared([fn](const std::shared_ptr<const FrameContext>& fc) {
+            py::gil_scoped_acquire gil;
+            (*fn)(std::const_pointer_cast<FrameContext>(fc));
+          });
+        } else {
+          throw py::type_error("add_module needs an irmocap.Module subclass instance or a callable(frame)");
+        }
+      }, py::arg("module"),
+         "Add a Module (runs in the pipeline, every frame, in order) or a plain callable(frame), which\n"
+         "is called off the hot path on the callback thread (a slow one misses frames: see stats).")
+      .def("on_frame", [](PySession& self, const py::function& callback) {
+        if (self.started) throw py::value_error("on_frame: the session is already running");
+        auto fn = GilSafe(callback);
+        self.keep_alive.push_back(fn);
+        self.get().OnFrameShared([fn](const std::shared_ptr<const FrameContext>& fc) {
+          py::gil_scoped_acquire gil;
+          (*fn)(std::const_pointer_cast<FrameContext>(fc));
+        });
+      }, py::arg("callback"))
+      .def("learn_background", [](PySession& self, size_t camera, const py::array_t<uint8_t, py::array::c_style>& image) {
+        if (image.ndim() != 2) throw py::value_error("image must be (H, W) uint8");
+        self.get().detect_module().LearnBackground(
+            camera, ImageView{image.data(), static_cast<int>(image.shape(1)), static_cast<int>(image.shape(0)),
+                              static_cast<int>(image.shape(1))});
+      }, py::arg("camera"), py::arg("image"), "teach the image filter the empty volume (needs filter=...)")
+      .def("__enter__", [](PySession& self) -> PySession& { return self; }, py::return_value_policy::reference)
+      .def("__exit__", [](PySession& self, const py::args&) {
+        {
+          py::gil_scoped_release release;
+          self.get().Stop();
+        }
+        return false;
+      })
+      .def("__iter__", [](PySession& self) -> PySession& {
+        if (!self.started) {
+          self.get().EnableIteration();
+          py::gil_scoped_release release;
+          self.get().Start();
+          self.started = true;
+        }
+        return self;
+      }, py::return_value_policy::reference)
+      .def("__next__", [](PySession& self) {
+        std::shared_ptr<const FrameContext> fc;
+        {
+          py::gil_scoped_release release;
+          fc = self.get().Next();
+        }
+        if (!fc) throw py::stop_iteration();
+        return std::const_pointer_cast<FrameContext>(fc);
+      })
+      .def("run", [](PySession& self) {
+        if (self.started) throw py::value_error("run: the session was already started");
+        self.started = true;
+        py::gil_scoped_release release;
+        self.get().Start();
+        self.get().Wait();
+      }, "process the whole source (modules and callbacks see every frame they can), then return")
+      .def("stop", [](PySession& self) {
+        py::gil_scoped_release release;
+        self.get().Stop();
+      })
+      .def("close", &PySession::Close)
+      .def("seek", [](PySession& self, uint64_t frame) {
+        py::gil_scoped_release release;
+        self.get().Seek(frame);
+      }, py::arg("frame"))
+      .def_property_readonly("rig", [](PySession& self) { return self.get().rig(); })
+      .def_property_readonly("frame_count", [](PySession& self) -> py::object {
+        auto count = self.get().source().FrameCount();
+        return count ? py::cast(*count) : py::none();
+      })
+      .def_property_readonly("module_names", [](PySession& self) { return self.get().pipeline().ModuleNames(); })
+      .def_property_readonly("stats", [](PySession& self) {
+        const SessionStats s = self.get().Stats();
+        py::dict d;
+        d["frames_processed"] = s.frames_processed;
+        d["callback_delivered"] = s.callback_delivered;
+        d["callback_dropped"] = s.callback_dropped;
+        d["context_pool_growth"] = s.context_pool_growth;
+        d["source_delivered"] = s.source.delivered;
+        d["source_dropped"] = s.source.dropped;
+        d["source_pool_underruns"] = s.source.pool_underruns;
+        return d;
+      });
+}
+
+}  // namespace irmocap::bindings

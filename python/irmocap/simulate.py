@@ -1,0 +1,172 @@
+"""Simulator helpers: thesis-layout rigs, scenes from real trials, ground truth of rendered sessions.
+
+The images themselves are rendered in C++ (:func:`irmocap.render_session`); this module builds
+its inputs and reads back what it wrote into ``<session>/truth/``.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import _core
+from .sample_data import WalkingTrial, body_proxy_capsules, load_walking_trial
+
+#: Blob states written by the simulator (truth/blobs.csv), as codes.
+BLOB_STATES = ("visible", "occluded_by_body", "hidden_by_marker", "dropped", "outside_image", "absent")
+
+
+def thesis_rig(
+    num_cameras: int = 2,
+    *,
+    focal_px: float = 620.0,
+    baseline_mm: float = 1600.0,
+    distance_mm: float = 3500.0,
+    height_mm: float = 1300.0,
+    target_mm: tuple[float, float, float] = (0.0, 0.0, 1000.0),
+    width: int = 640,
+    height: int = 480,
+    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0),
+) -> _core.Rig:
+    """VGA cameras in front of the volume (world Z up), facing -X towards `target_mm`.
+
+    Two cameras give the thesis' layout: nearly parallel, side by side `baseline_mm` apart,
+    the actor facing them. More cameras spread over a 3 m wide arc at two heights.
+    """
+    if num_cameras < 1:
+        raise ValueError("num_cameras must be at least 1")
+    tx, ty, tz = target_mm
+    cameras = []
+    for i in range(num_cameras):
+        spread = 0.0 if num_cameras == 1 else i / (num_cameras - 1) - 0.5
+        if num_cameras <= 2:
+            y, z, x = ty + spread * baseline_mm, height_mm, tx + distance_mm
+        else:
+            y = ty + spread * 3000.0
+            z = height_mm + (500.0 if i % 2 else -300.0)
+            x = tx + distance_mm - abs(spread) * 1200.0
+        model = _core.CameraModel(width, height, focal_px, focal_px, (width - 1) / 2, (height - 1) / 2, list(distortion))
+        cameras.append(_core.Camera.look_at(f"cam{i}", model, eye=(x, y, z), target=target_mm, up=(0.0, 0.0, 1.0)))
+    return _core.Rig(cameras)
+
+
+@dataclass
+class Scene:
+    """Per-frame marker positions for the simulator."""
+
+    positions_mm: np.ndarray  # (frames, markers, 3), NaN = absent
+    labels: list[str]
+    rate_hz: float
+    occluders: np.ndarray | None  # (frames, capsules, 7) body proxy, or None
+    first_frame: int  # index of the first used frame in the source trial
+
+
+def walking_scene(
+    trial: WalkingTrial | None = None, *, volume_half_depth_mm: float = 1000.0, body_proxy: bool = True
+) -> Scene:
+    """The real walking trial, cut to the frames where the pelvis is inside a 2 m deep volume
+    centred on X = 0 (the thesis' 2 x 2 x 2 m volume)."""
+    trial = trial or load_walking_trial()
+    positions = np.asarray(trial.positions_mm, dtype=np.float64)
+    pelvis = [trial.labels.index(name) for name in ("LASI", "RASI", "LPSI", "RPSI")]
+    pelvis_x = np.nanmean(positions[:, pelvis, 0], axis=1)
+    frames = np.flatnonzero(np.abs(pelvis_x) <= volume_half_depth_mm)
+    if frames.size == 0:
+        raise ValueError("no frame of the trial lies inside the volume")
+    cut = positions[frames[0] : frames[-1] + 1]
+    occluders = body_proxy_capsules(cut, trial.labels) if body_proxy else None
+    return Scene(cut, list(trial.labels), float(trial.rate_hz), occluders, int(frames[0]))
+
+
+def walking_target_mm(scene: Scene) -> tuple[float, float, float]:
+    """A camera target at the middle of the scene's markers (X = 0, mean Y, Z = 1000 mm)."""
+    return (0.0, float(np.nanmean(scene.positions_mm[..., 1])), 1000.0)
+
+
+def render_walking_session(
+    folder: str | Path,
+    *,
+    num_cameras: int = 2,
+    options: _core.SyntheticOptions | None = None,
+    storage: str = "png",
+    overwrite: bool = False,
+    body_proxy: bool = True,
+    max_frames: int | None = None,
+    rig: _core.Rig | None = None,
+) -> Path:
+    """Render the real walking trial as seen by `num_cameras` thesis-layout VGA cameras."""
+    scene = walking_scene(body_proxy=body_proxy)
+    if rig is None:
+        rig = thesis_rig(num_cameras, target_mm=walking_target_mm(scene))
+    positions, occluders = scene.positions_mm, scene.occluders
+    if max_frames is not None:
+        positions = positions[:max_frames]
+        occluders = occluders[:max_frames] if occluders is not None else None
+    _core.render_session(
+        str(folder),
+        rig,
+        positions,
+        scene.rate_hz,
+        options or _core.SyntheticOptions(),
+        occluders=occluders,
+        marker_names=scene.labels,
+        storage=storage,
+        overwrite=overwrite,
+    )
+    return Path(folder)
+
+
+@dataclass
+class SessionTruth:
+    """What the simulator rendered: 3D positions and, per camera and frame, every blob."""
+
+    positions_mm: np.ndarray  # (frames, markers, 3)
+    marker_names: list[str]
+    cameras: list[str]
+    blobs: np.ndarray  # structured: frame, camera, marker, u_px, v_px, radius_px, depth_mm, state, min_gap_px, nearest_marker
+
+    def blobs_of(self, frame: int, camera: int) -> np.ndarray:
+        b = self.blobs
+        return b[(b["frame"] == frame) & (b["camera"] == camera)]
+
+
+def load_truth(session_folder: str | Path) -> SessionTruth:
+    """Read ``truth/markers3d.csv`` and ``truth/blobs.csv`` of a simulator session."""
+    folder = Path(session_folder)
+    truth = folder / "truth"
+    if not (truth / "markers3d.csv").exists():
+        raise FileNotFoundError(f"{truth}: no simulator ground truth in this session")
+    rows = list(csv.DictReader(open(truth / "markers3d.csv", newline="")))
+    frames = max(int(r["frame"]) for r in rows) + 1
+    markers = max(int(r["marker"]) for r in rows) + 1
+    positions = np.full((frames, markers, 3), np.nan)
+    names = [""] * markers
+    for r in rows:
+        f, m = int(r["frame"]), int(r["marker"])
+        positions[f, m] = (float(r["x_mm"]), float(r["y_mm"]), float(r["z_mm"]))
+        names[m] = r["name"]
+    blob_rows = list(csv.DictReader(open(truth / "blobs.csv", newline="")))
+    cameras: list[str] = []
+    for r in blob_rows:
+        if r["camera"] not in cameras:
+            cameras.append(r["camera"])
+    dtype = [
+        ("frame", np.int32), ("camera", np.int32), ("marker", np.int32), ("u_px", np.float64), ("v_px", np.float64),
+        ("radius_px", np.float64), ("depth_mm", np.float64), ("state", np.int32), ("min_gap_px", np.float64),
+        ("nearest_marker", np.int32),
+    ]
+    blobs = np.array(
+        [
+            (
+                int(r["frame"]), cameras.index(r["camera"]), int(r["marker"]), float(r["u_px"]), float(r["v_px"]),
+                float(r["radius_px"]), float(r["depth_mm"]), BLOB_STATES.index(r["state"]), float(r["min_gap_px"]),
+                int(r["nearest_marker"]),
+            )
+            for r in blob_rows
+        ],
+        dtype=dtype,
+    )
+    return SessionTruth(positions, names, cameras, blobs)
