@@ -15,6 +15,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -147,6 +148,23 @@ int main(int argc, char** argv) {
   const double seconds = quick ? 0.15 : 0.8;  // per method and config
   const int threshold = BlobDetectorOptions{}.threshold;
 
+  // --profile WxHxN [--seconds S]: only irmocap on that config, for perf record / perf stat.
+  if (const char* spec = FlagValue(argc, argv, "--profile", nullptr)) {
+    int w = 0, h = 0, n = 0;
+    if (std::sscanf(spec, "%dx%dx%d", &w, &h, &n) != 3) {
+      std::fprintf(stderr, "--profile wants WxHxN, e.g. 640x480x50\n");
+      return 2;
+    }
+    const Frameset set = Render(w, h, n, 1);
+    BlobDetector detector;
+    std::vector<Marker2D> markers;
+    size_t k = 0;
+    const auto t = Summarize(TimeCalls([&] { detector.Detect(set.images[k++ % set.images.size()].View(), nullptr, &markers); }, 20, 50,
+                                       std::atof(FlagValue(argc, argv, "--seconds", "3"))));
+    std::printf("%s: irmocap median %.1f us, p90 %.1f us, %zu calls\n", spec, t.median, t.p90, t.n);
+    return 0;
+  }
+
   struct Size {
     int w, h;
   };
@@ -155,7 +173,7 @@ int main(int argc, char** argv) {
 
   std::printf("OpenCV %s. ", CV_VERSION);
   std::printf("Detector: threshold %d (grey >= %d is foreground), focal %.0f px, camera 3.5 m, depth 2.8-4.2 m, "
-              "%d frames per config cycled, %.2f s of calls per method and config after warm-up.\n\n",
+              "%d frames per config cycled, %.2f s of calls per method and config after warm-up, methods taking turns in 8 rounds.\n\n",
               threshold, threshold, kFocalPx, kFramesPerConfig, seconds);
   std::printf("| image | blobs | irmocap median / p90 (us) | cv-bin (b) median / p90 (us) | cv-grey (c) median / p90 (us) "
               "| speedup vs (b) | RMS px irmocap / (b) / (c) | recall irmocap / (b) / (c) |\n");
@@ -179,11 +197,28 @@ int main(int argc, char** argv) {
       size_t k = 0;
       auto view = [&]() { return set.images[k++ % set.images.size()].View(); };
 
-      const auto t_ours = Summarize(TimeCalls([&] { detector.Detect(view(), nullptr, &markers); DoNotOptimize(markers.data()); }, 20, 50, seconds));
-      const auto t_bin = Summarize(TimeCalls([&] { opencv.DetectBinary(view(), &centroids); DoNotOptimize(centroids.data()); }, 20, 50, seconds));
-      const auto t_grey = Summarize(TimeCalls([&] { opencv.DetectGrey(view(), &centroids); DoNotOptimize(centroids.data()); }, 20, 50, seconds));
-      const auto t_thr = Summarize(TimeCalls([&] { opencv.ThresholdOnly(view()); }, 20, 50, seconds / 2));
-      const auto t_cont = Summarize(TimeCalls([&] { opencv.Contours(view()); }, 20, 50, seconds / 2));
+      // The methods take turns (8 rounds), so that a slow spell of the machine hits all of them.
+      struct Method {
+        std::function<void()> fn;
+        double share;  // of `seconds` per round
+        std::vector<double> us;
+      };
+      Method methods[] = {
+          {[&] { detector.Detect(view(), nullptr, &markers); DoNotOptimize(markers.data()); }, 1.0, {}},
+          {[&] { opencv.DetectBinary(view(), &centroids); DoNotOptimize(centroids.data()); }, 1.0, {}},
+          {[&] { opencv.DetectGrey(view(), &centroids); DoNotOptimize(centroids.data()); }, 1.0, {}},
+          {[&] { opencv.ThresholdOnly(view()); }, 0.5, {}},
+          {[&] { opencv.Contours(view()); }, 0.5, {}},
+      };
+      constexpr int kRounds = 8;
+      for (int round = 0; round < kRounds; ++round) {
+        for (Method& m : methods) {
+          const auto us = TimeCalls(m.fn, round == 0 ? 20 : 3, 10, seconds * m.share / kRounds);
+          m.us.insert(m.us.end(), us.begin(), us.end());
+        }
+      }
+      const auto t_ours = Summarize(methods[0].us), t_bin = Summarize(methods[1].us), t_grey = Summarize(methods[2].us);
+      const auto t_thr = Summarize(methods[3].us), t_cont = Summarize(methods[4].us);
 
       // Accuracy (untimed).
       std::vector<Centroids> ours(set.images.size()), bin(set.images.size()), grey(set.images.size());

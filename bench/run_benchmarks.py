@@ -35,14 +35,12 @@ def sh(cmd):
         return ""
 
 
-def machine():
+def machine(build_dir):
     lscpu = sh(["lscpu"])
     field = lambda name: next((l.split(":", 1)[1].strip() for l in lscpu.splitlines() if l.startswith(name + ":")), "?")
     cache = {}
-    cache_file = None
-    for candidate in (pathlib.Path(a) / "CMakeCache.txt" for a in sys.argv[1:] if not a.startswith("-")):
-        cache_file = candidate if candidate.exists() else cache_file
-    if cache_file:
+    cache_file = pathlib.Path(build_dir) / "CMakeCache.txt"
+    if cache_file.exists():
         for line in cache_file.read_text().splitlines():
             m = re.match(r"(CMAKE_BUILD_TYPE|CMAKE_CXX_COMPILER|CMAKE_CXX_FLAGS_RELEASE):\w+=(.*)", line)
             if m:
@@ -85,15 +83,20 @@ def table_rows(text):
 
 
 def detector_check(detect_out):
+    speedups = {}
     for row in table_rows(detect_out):
-        if row[:2] == ["640x480", "50"]:
-            ours = float(row[2].split("/")[0])
-            base = float(row[3].split("/")[0])
-            speedup = base / ours
-            verdict = "meets" if speedup >= 3.0 else "does NOT meet"
-            return (f"VGA, 50 blobs: irmocap {ours:.1f} us vs OpenCV (b) {base:.1f} us per frame = "
-                    f"**{speedup:.2f}x**, which {verdict} the 3x target.")
-    return "VGA, 50 blobs: row not found."
+        if len(row) >= 6 and row[1].isdigit():
+            ours, base = float(row[2].split("/")[0]), float(row[3].split("/")[0])
+            speedups[(row[0], row[1])] = (ours, base, base / ours)
+    if ("640x480", "50") not in speedups:
+        return "VGA, 50 blobs: row not found."
+    ours, base, speedup = speedups[("640x480", "50")]
+    verdict = "meets" if speedup >= 3.0 else "does NOT meet"
+    text = (f"VGA, 50 blobs: irmocap {ours:.1f} us vs OpenCV (b) {base:.1f} us per frame = "
+            f"**{speedup:.2f}x**, which {verdict} the 3x target.")
+    below = [f"{size}/{n} blobs {s:.2f}x" for (size, n), (_, _, s) in speedups.items() if s < 3.0]
+    text += " Configurations below 3x: " + (", ".join(below) if below else "none") + "."
+    return text
 
 
 def triangulate_summary(cpp_out, numpy_out):
@@ -130,7 +133,7 @@ def main():
     pipeline_out = run([str(bin_dir / "irmocap_bench_pipeline"), *quick], log)
     total = time.monotonic() - t0
 
-    m = machine()
+    m = machine(args.build_dir)
     commands = "\n".join(f"{c}    # {s:.1f} s" for c, s in log)
     text = f"""# irmocap benchmarks
 
@@ -154,7 +157,7 @@ Numbers are per call, median and p90 (nearest rank) over many timed calls after 
 ```
 cmake -S /work/main -B {args.build_dir} -G Ninja -DIRMOCAP_BUILD_TESTS=OFF -DIRMOCAP_BUILD_BENCH=ON
 cmake --build {args.build_dir} -j2
-python3 {' '.join(shlex.quote(a) for a in sys.argv)}
+cd {os.getcwd()} && python3 {' '.join(shlex.quote(a) for a in sys.argv)}
 ```
 which ran:
 ```
@@ -169,6 +172,8 @@ CHAIN_APPROX_NONE)` + `moments(contour)` (binary outline centroid, the usual hob
 max(0, grey - threshold + 1) like irmocap. Same threshold (default 20) for all. RMS error against the
 simulator truth `BlobTruth::pixel` over markers that are visible, fully inside the image and
 `min_gap_px >= 3`; recall = such markers with a detection within 1.5 px. Speedup = (b) / (a), medians.
+To profile one configuration alone: `perf record -e cpu-clock {args.build_dir}/bench/irmocap_bench_detect
+--profile 640x480x50 --seconds 3`.
 
 {detect_out}
 
@@ -192,8 +197,11 @@ iterated with `Session::Next()`, unpaced. "memory" serves the same decoded pixel
 decoding); "synthetic" renders frames on the fly (`SyntheticSource`); "decode only" drains the
 `ReplaySource` without a pipeline. End-to-end frames/s is bounded by the slower of the source
 thread and the pipeline thread. Baseline: the thesis' measured pipeline, **7.3-9.0 ms per frame,
-20.5-21.1 frames/s in a session with 2 cameras (SYSTEM.md §9)** — other hardware and a pipeline
-that also fitted the skeleton, so the ratio is indicative only.
+20.5-21.1 frames/s in a session with 2 cameras (SYSTEM.md §9)**. That figure is from 2004 hardware
+and (SYSTEM.md §2) a per-frame pipeline that also filtered the images and ran model recognition and
+the MoCap module, so the ratio is indicative only. The pipeline thread and the source thread share
+the machine's cores: under "replay" and "synthetic" the module times include that contention,
+"memory" shows them nearly alone.
 
 {pipeline_out}
 """

@@ -15,3 +15,13 @@ foreach(t test_source_synthetic test_source_replay_source test_detect_blob_detec
           test_reconstruct_reconstructor test_engine_session)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 endforeach()
+
+# The installed package, used from outside the tree (find_package(irmocap)).
+if(NOT IRMOCAP_BUILD_PYTHON)
+  add_test(NAME install/find_package
+           COMMAND ${CMAKE_COMMAND} -DIRMOCAP_BUILD_DIR=${PROJECT_BINARY_DIR}
+                   -DCONSUMER_SOURCE_DIR=${PROJECT_SOURCE_DIR}/tests/cmake_consumer
+                   -DWORK_DIR=${PROJECT_BINARY_DIR}/consumer_test
+                   -P ${PROJECT_SOURCE_DIR}/tests/cmake_consumer/run_consumer_test.cmake)
+  set_tests_properties(install/find_package PROPERTIES TIMEOUT 600)
+endif()

@@ -17,7 +17,7 @@ struct BlobDetectorOptions {
   int threshold = 20;           // grey level: pixels >= threshold are foreground (1-255)
   double min_area_px = 2.0;     // smaller blobs are noise
   double max_area_px = 5000.0;  // larger blobs are lamps, reflections, not markers
-  double min_roundness = 0.3;   // below: a streak or an edge, rejected
+  double min_roundness = 0.1;   // below: a streak or an edge, rejected (two touching markers: ~0.3)
   double merged_roundness = 0.86; // below (and >= min_roundness): flagged as merged markers (single blobs: >= 0.92)
   double min_merged_area_px = 6.0; // shape of smaller blobs is too noisy to judge
   size_t max_blobs = 4096;      // a frame with more blobs is clipped (Stats().clipped_frames)

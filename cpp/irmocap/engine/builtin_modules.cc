@@ -1,5 +1,7 @@
 #include "irmocap/engine/builtin_modules.h"
 
+#include <cmath>
+
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -45,21 +47,26 @@ void ReconstructModule::Configure(const ModuleSetup& setup) {
   reconstructor_ = std::make_unique<Reconstructor>(*setup.rig, options_);
   points_.resize(setup.rig->size());
   index_of_.resize(setup.rig->size());
+  merged_.resize(setup.rig->size());
 }
 
 void ReconstructModule::Process(FrameContext& frame) {
   for (size_t c = 0; c < points_.size(); ++c) {
     points_[c].clear();
     index_of_[c].clear();
+    merged_[c].clear();
     if (c >= frame.markers2d.size()) continue;
     const auto& markers = frame.markers2d[c];
     for (size_t i = 0; i < markers.size(); ++i) {
-      if (markers[i].merged) continue;  // a merged blob is no marker's position
+      if (markers[i].merged) {  // a merged blob is no marker's position, but may hide one
+        merged_[c].emplace_back(markers[i].undistorted, std::sqrt(markers[i].area_px / 3.14159265358979));
+        continue;
+      }
       points_[c].push_back(markers[i].undistorted);
       index_of_[c].push_back(static_cast<uint32_t>(i));
     }
   }
-  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_);
+  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_);
 }
 
 }  // namespace irmocap

@@ -41,6 +41,7 @@ class ReconstructModule : public Module {
   std::unique_ptr<Reconstructor> reconstructor_;
   std::vector<std::vector<Vec2d>> points_;
   std::vector<std::vector<uint32_t>> index_of_;
+  std::vector<std::vector<Vec3d>> merged_;  // per camera: merged blobs (x, y, radius), ideal pixels
 };
 
 }  // namespace irmocap

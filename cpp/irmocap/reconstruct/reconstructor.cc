@@ -105,10 +105,12 @@ bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const s
 }
 
 void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
-                                std::span<const std::vector<uint32_t>> index_of) {
+                                std::span<const std::vector<uint32_t>> index_of,
+                                std::span<const std::vector<Vec3d>> merged_px) {
   const size_t n = rig_.size();
   if (points_px.size() != n) throw std::invalid_argument("Reconstruct: need one point list per rig camera");
   if (!index_of.empty() && index_of.size() != n) throw std::invalid_argument("Reconstruct: index_of needs one list per camera");
+  if (!merged_px.empty() && merged_px.size() != n) throw std::invalid_argument("Reconstruct: merged_px needs one list per camera");
   out->Clear();
   ++stats_.frames;
   candidates_.clear();
@@ -189,11 +191,34 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
         if (kx >= 0 && kx != ky) x_in_y = false;
         if (ky >= 0 && ky != kx) y_in_x = false;
       }
-      if (y_in_x) {
-        cy.state = 3;  // equal or subset of x
-      } else if (x_in_y) {
-        cx.state = 3;
-        break;
+      // Exact duplicates go. A strict subset stays: it is the same marker with fewer views and
+      // loses to its superset in the resolution, unless the superset's extra view belongs to
+      // another marker and the superset is ruled out; then the subset is the right answer.
+      if (x_in_y && y_in_x) cy.state = 3;
+    }
+  }
+
+  // A two-view candidate is doubtful when a merged blob in one of its cameras lies on the
+  // epipolar line of its point in the other: that blob may hold the point's true partner.
+  if (!merged_px.empty()) {
+    for (Candidate& c : candidates_) {
+      c.doubtful = false;
+      if (c.state == 3 || c.num_views != 2) continue;
+      size_t cams[2], k = 0;
+      for (size_t cam = 0; cam < n && k < 2; ++cam)
+        if (key(c, cam) >= 0) cams[k++] = cam;
+      for (int side = 0; side < 2 && !c.doubtful; ++side) {
+        const size_t from = cams[side], to = cams[1 - side];
+        const Vec2d& x = points_px[from][static_cast<size_t>(key(c, from))];
+        const Vec3d line = fundamental_[from * n + to] * Vec3d(x, 1.0);
+        const double norm = std::sqrt(line.x * line.x + line.y * line.y);
+        for (const Vec3d& blob : merged_px[to]) {
+          const double distance = std::abs(line.x * blob.x + line.y * blob.y + line.z) / norm;
+          if (distance <= options_.epipolar_tolerance_px + blob.z) {
+            c.doubtful = true;
+            break;
+          }
+        }
       }
     }
   }
@@ -247,7 +272,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
         cx.state = 2;
         ++stats_.ruled_out;
         changed = true;
-      } else if (!has_rival || beats_all) {
+      } else if ((!has_rival || beats_all) && (!cx.doubtful || cx.num_views >= 3)) {
         cx.state = 1;
         changed = true;
       }

@@ -7,13 +7,15 @@
 //    candidates, n-1 of them ghosts). Each candidate is extended with the nearest 2D point in
 //    every other camera that reprojects within `reprojection_tolerance_px`, then triangulated
 //    from all its views. Candidates behind a camera, outside the depth range or the optional
-//    capture volume are dropped; duplicates and candidates whose views are a subset of
-//    another's are merged.
+//    capture volume are dropped, and so are duplicates (the same views found from several pairs).
 // 2. Resolution, "each 2D point is used once": candidates are taken best first (more views,
 //    then lower error). One whose 2D points no other open candidate uses is confirmed; one
 //    that shares a point with a confirmed candidate is ruled out. A candidate also wins over
 //    its rivals when it has >= 3 views and they have fewer, or when every rival's error
 //    exceeds its own by more than `ghost_margin_px`. This repeats until nothing changes.
+//    A merged blob (two or more markers in one spot, not used for 3D) may hide the true partner
+//    of a 2D point: a two-view candidate whose point's epipolar line crosses a merged blob in
+//    the other camera is never confirmed (a marker seen in one camera only gives only ghosts).
 // 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
 #include <cstdint>
 #include <span>
@@ -63,8 +65,10 @@ class Reconstructor {
 
   // points_px[c]: ideal (undistorted) pixel positions of the usable 2D markers of camera c.
   // `index_of[c]` (optional, same length) maps them back to the detector's list for MarkerView::index.
+  // `merged_px[c]` (optional): merged blobs of camera c as (x, y, radius) in ideal pixels.
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
-                   std::span<const std::vector<uint32_t>> index_of = {});
+                   std::span<const std::vector<uint32_t>> index_of = {},
+                   std::span<const std::vector<Vec3d>> merged_px = {});
 
   const Rig& rig() const { return rig_; }
   const ReconstructorOptions& options() const { return options_; }
@@ -77,6 +81,7 @@ class Reconstructor {
     int num_views;
     uint32_t key_offset;  // into keys_: one entry per camera, -1 = no view
     int state;            // 0 open, 1 confirmed, 2 ruled out, 3 removed (duplicate/subset)
+    bool doubtful;        // a merged blob may hold the true partner of one of its points
   };
   bool TriangulateCandidate(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
   bool InsideLimits(const Vec3d& point) const;
