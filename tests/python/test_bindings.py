@@ -86,7 +86,7 @@ def test_stub_file_lists_every_public_name_of_the_extension():
             declared.update(t.id for t in node.targets if isinstance(t, ast.Name))
     public = {name for name in dir(_core) if not name.startswith("_")}
     assert public - declared == set(), "add these to python/irmocap/_core.pyi"
-    assert declared - public - {"__version__"} == set(), "the stub declares names the extension lacks"
+    assert declared - public - {"__version__", "__all__"} == set(), "the stub declares names the extension lacks"
     # Every method of every class is declared too.
     classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
     for name, node in classes.items():
