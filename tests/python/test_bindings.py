@@ -93,5 +93,5 @@ def test_stub_file_lists_every_public_name_of_the_extension():
         members = {b.name for b in node.body if isinstance(b, ast.FunctionDef)} | {
             b.target.id for b in node.body if isinstance(b, ast.AnnAssign) and isinstance(b.target, ast.Name)
         }
-        actual = {m for m in dir(getattr(_core, name)) if not m.startswith("_")}
+        actual = {m for m in vars(getattr(_core, name)) if not m.startswith("_")}
         assert actual - members == set(), f"{name}: add {sorted(actual - members)} to the stub"
