@@ -15,6 +15,13 @@ namespace {
 inline int FindForeground(const uint8_t* row, int x, int width, uint8_t threshold) {
 #if defined(__SSE2__)
   const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
+  // Most of an IR image is dark: skip 64 bytes per step while their maximum is below threshold.
+  for (; x + 64 <= width; x += 64) {
+    const auto* p = reinterpret_cast<const __m128i*>(row + x);
+    const __m128i m = _mm_max_epu8(_mm_max_epu8(_mm_loadu_si128(p), _mm_loadu_si128(p + 1)),
+                                   _mm_max_epu8(_mm_loadu_si128(p + 2), _mm_loadu_si128(p + 3)));
+    if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(m, t), m)) != 0) break;
+  }
   for (; x + 16 <= width; x += 16) {
     const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x));
     const int mask = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v));  // v >= t
@@ -72,7 +79,7 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
   moments_.clear();
   ++stats_.frames;
   const auto threshold = static_cast<uint8_t>(options_.threshold);
-  const double weight_offset = options_.threshold - 1.0;
+  const int weight_offset = options_.threshold - 1;  // weight = grey - threshold + 1
 
   for (int y = 0; y < image.height; ++y) {
     const uint8_t* row = image.Row(y);
@@ -86,14 +93,19 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
       x = FindBackground(row, x, image.width, threshold);
       const int x1 = x;
       // Moments of this run.
+      // Integer sums over the run (exact), converted once.
       Moments m;
+      int64_t sw = 0, swx = 0, swxx = 0;
       for (int i = x0; i < x1; ++i) {
-        const double w = row[i] - weight_offset;
-        m.w += w;
-        m.wx += w * i;
-        m.wxx += w * i * i;
+        const int64_t w = row[i] - weight_offset;
+        sw += w;
+        swx += w * i;
+        swxx += w * i * i;
         if (row[i] > m.peak) m.peak = row[i];
       }
+      m.w = static_cast<double>(sw);
+      m.wx = static_cast<double>(swx);
+      m.wxx = static_cast<double>(swxx);
       m.wy = m.w * y;
       m.wyy = m.w * y * y;
       m.wxy = m.wx * y;

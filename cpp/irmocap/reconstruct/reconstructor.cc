@@ -116,13 +116,26 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   candidates_.clear();
   keys_.clear();
 
+  // Who uses which 2D point (filled as candidates are made; used again for the resolution).
+  point_offset_.assign(n + 1, 0);
+  for (size_t c = 0; c < n; ++c) point_offset_[c + 1] = point_offset_[c] + static_cast<uint32_t>(points_px[c].size());
+  if (users_.size() < point_offset_[n]) users_.resize(point_offset_[n]);
+  for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
+  auto key = [&](const Candidate& c, size_t camera) { return keys_[c.key_offset + camera]; };
+
   // 1. Pairwise epipolar candidates, extended into the other cameras.
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
       const Mat3d& f = fundamental_[i * n + j];
       for (size_t a = 0; a < points_px[i].size(); ++a) {
+        const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         for (size_t b = 0; b < points_px[j].size(); ++b) {
           if (EpipolarDistance(f, points_px[i][a], points_px[j][b]) > options_.epipolar_tolerance_px) continue;
+          // Already part of a candidate found from an earlier camera pair (a marker seen by
+          // many cameras is generated once, then extended).
+          bool known = false;
+          for (uint32_t u : users_of_a) known |= key(candidates_[u], j) == static_cast<int32_t>(b);
+          if (known) continue;
           Candidate candidate{};
           candidate.key_offset = static_cast<uint32_t>(keys_.size());
           keys_.resize(keys_.size() + n, -1);
@@ -169,7 +182,12 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
               continue;
             }
           }
+          const auto index = static_cast<uint32_t>(candidates_.size());
           candidates_.push_back(candidate);
+          for (size_t cam = 0; cam < n; ++cam) {
+            const int32_t p = keys_[candidate.key_offset + cam];
+            if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
+          }
         }
       }
     }
@@ -178,7 +196,6 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
 
   // Duplicates and subsets: the same marker found from several pairs.
   const size_t num_candidates = candidates_.size();
-  auto key = [&](const Candidate& c, size_t camera) { return keys_[c.key_offset + camera]; };
   for (size_t x = 0; x < num_candidates; ++x) {
     Candidate& cx = candidates_[x];
     if (cx.state == 3) continue;
@@ -223,19 +240,10 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
   }
 
-  // 2. Resolution: who uses which 2D point.
-  point_offset_.assign(n + 1, 0);
-  for (size_t c = 0; c < n; ++c) point_offset_[c + 1] = point_offset_[c] + static_cast<uint32_t>(points_px[c].size());
-  if (users_.size() < point_offset_[n]) users_.resize(point_offset_[n]);
-  for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
+  // 2. Resolution, best candidates first.
   order_.clear();
   for (uint32_t x = 0; x < num_candidates; ++x) {
-    if (candidates_[x].state == 3) continue;
-    order_.push_back(x);
-    for (size_t c = 0; c < n; ++c) {
-      const int32_t k = key(candidates_[x], c);
-      if (k >= 0) users_[point_offset_[c] + static_cast<uint32_t>(k)].push_back(x);
-    }
+    if (candidates_[x].state != 3) order_.push_back(x);
   }
   std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
     const Candidate &ca = candidates_[a], &cb = candidates_[b];
