@@ -5,7 +5,7 @@ Builds nothing: build first with
   cmake -S . -B build-bench -G Ninja -DIRMOCAP_BUILD_TESTS=OFF -DIRMOCAP_BUILD_BENCH=ON
   cmake --build build-bench -j2
 then run
-  python3 bench/run_benchmarks.py [build-dir]      (default /work/main/build-bench)
+  python3 bench/run_benchmarks.py [build-dir]      (default: <repo>/build-bench)
 
 Runs irmocap_bench_detect, irmocap_bench_triangulate (--export to a temporary folder),
 bench/triangulate_numpy.py on that folder, and irmocap_bench_pipeline; each prints markdown
@@ -113,7 +113,7 @@ def triangulate_summary(cpp_out, numpy_out):
 
 def main():
     parser = argparse.ArgumentParser(description="Run the irmocap benchmarks and write BENCHMARKS.md")
-    parser.add_argument("build_dir", nargs="?", default="/work/main/build-bench")
+    parser.add_argument("build_dir", nargs="?", default=str(REPO / "build-bench"))
     parser.add_argument("--quick", action="store_true", help="few repetitions (smoke test)")
     parser.add_argument("--output", default=str(REPO / "BENCHMARKS.md"))
     args = parser.parse_args()
@@ -155,7 +155,7 @@ Numbers are per call, median and p90 (nearest rank) over many timed calls after 
 ## Commands
 
 ```
-cmake -S /work/main -B {args.build_dir} -G Ninja -DIRMOCAP_BUILD_TESTS=OFF -DIRMOCAP_BUILD_BENCH=ON
+cmake -S . -B {args.build_dir} -G Ninja -DIRMOCAP_BUILD_TESTS=OFF -DIRMOCAP_BUILD_BENCH=ON
 cmake --build {args.build_dir} -j2
 cd {os.getcwd()} && python3 {' '.join(shlex.quote(a) for a in sys.argv)}
 ```
