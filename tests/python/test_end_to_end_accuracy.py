@@ -62,14 +62,15 @@ def score_session(folder, reconstructor=None) -> Score:
                 if status[i] == irmocap.MARKER_AMBIGUOUS:
                     continue
                 score.ghosts_unflagged += 1
-                # Which true markers made its 2D points, and can the other cameras see them?
+                # Which true markers (or glints) made its 2D points, and can the other cameras
+                # see them? A glint is seen by no other camera.
                 undetectable = True
                 for camera, index, _ in rec["views"][i]:
                     pixel = blob_lists[camera]["pixel"][index]
-                    cam_blobs = frame_blobs[(frame_blobs["camera"] == camera) & (frame_blobs["marker"] >= 0)]
+                    cam_blobs = frame_blobs[(frame_blobs["camera"] == camera) & (frame_blobs["state"] == VISIBLE)]
                     marker = cam_blobs["marker"][np.argmin(np.hypot(cam_blobs["u_px"] - pixel[0], cam_blobs["v_px"] - pixel[1]))]
                     others = [c for c, _, _ in rec["views"][i] if c != camera]
-                    undetectable &= not any(seen[c, marker] for c in others)
+                    undetectable &= marker < 0 or not any(seen[c, marker] for c in others)
                 score.ghosts_unflagged_undetectable += undetectable
             # Merged blobs: two visible markers whose discs overlap in one camera, at least 0.8
             # radius apart (closer is indistinguishable from one blob by shape).
@@ -139,3 +140,20 @@ def test_merged_blobs_are_flagged_and_never_reported_as_a_marker_between(score_2
     assert s.merged_pairs >= 20, "the walking trial has wrist and head markers that merge"
     assert s.merged_flagged == s.merged_pairs
     assert s.between == 0
+
+
+def test_lens_distortion_glints_and_dropped_markers(tmp_path):
+    """Harder conditions: barrel distortion, static glints, 3 % of markers dropped at random.
+    Distortion is removed from the centroids, so accuracy holds; glints only add ghost
+    candidates, which are flagged."""
+    scene = simulate.walking_scene()
+    rig = simulate.thesis_rig(2, target_mm=simulate.walking_target_mm(scene), distortion=(-0.22, 0.09, 0.0005, -0.0003, 0.0))
+    options = irmocap.SyntheticOptions(glints_per_camera=4, drop_probability=0.03, seed=7)
+    folder = simulate.render_walking_session(tmp_path / "hard", rig=rig, options=options, max_frames=80)
+    truth = simulate.load_truth(folder)
+    assert np.sum(truth.blobs["state"] == simulate.BLOB_STATES.index("dropped")) > 50
+    assert np.sum(truth.blobs["marker"] == -1) == 80 * 2 * 4
+    s = score_session(folder, volume_options())
+    assert s.found / s.wanted >= 0.99, f"{s.found}/{s.wanted}"
+    assert float(np.sqrt(np.mean(np.square(s.errors_mm)))) <= 0.5
+    assert s.ghosts_unflagged == s.ghosts_unflagged_undetectable
