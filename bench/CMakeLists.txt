@@ -9,5 +9,5 @@ endfunction()
 
 # The OpenCV baselines: core + imgproc, privately and only here.
 irmocap_add_bench(detect DEPS irmocap::detect irmocap::source opencv_core opencv_imgproc)
-irmocap_add_bench(triangulate DEPS irmocap::reconstruct)
+irmocap_add_bench(triangulate DEPS irmocap::reconstruct irmocap::source)
 irmocap_add_bench(pipeline DEPS irmocap::irmocap)

@@ -14,6 +14,7 @@
 
 #include "irmocap/camera/rig.h"
 #include "irmocap/geometry/rigid3.h"
+#include "irmocap/source/thesis_rig.h"
 
 namespace irmocap::bench {
 
@@ -91,24 +92,13 @@ inline Camera BenchCamera(const std::string& name, int width, int height, double
   return camera;
 }
 
-// `n` cameras (VGA unless told) on an arc 3.5 m in front of a volume centred at (0, 0, 1000) mm,
-// all looking at its centre: the layout of the thesis (n = 2: nearly parallel pair, baseline
-// 1.6 m), spread out in height for n > 2 (same as the tests' ThesisRig).
+// The thesis layout (irmocap::ThesisRig), VGA unless told.
 inline Rig ArcRig(int n, double focal_px = 620.0, int width = 640, int height = 480) {
-  std::vector<Camera> cameras;
-  const Vec3d target(0.0, 0.0, 1000.0);
-  for (int i = 0; i < n; ++i) {
-    const double spread = n == 1 ? 0.0 : (static_cast<double>(i) / (n - 1) - 0.5);
-    const double y = spread * (n <= 2 ? 1600.0 : 3000.0);
-    const double z = 1300.0 + (n > 2 ? 500.0 * ((i % 2) ? 1.0 : -0.6) : 0.0);
-    const double x = 3500.0 - (n > 2 ? std::abs(spread) * 1200.0 : 0.0);
-    Camera camera;
-    camera.name = "cam" + std::to_string(i);
-    camera.model = CameraModel{width, height, focal_px, focal_px, 0.5 * (width - 1), 0.5 * (height - 1), {}};
-    camera.cam_from_world = Rigid3::LookAt(Vec3d(x, y, z), target, Vec3d(0, 0, 1));
-    cameras.push_back(camera);
-  }
-  return Rig(std::move(cameras));
+  ThesisRigOptions options;
+  options.focal_px = focal_px;
+  options.width = width;
+  options.height = height;
+  return ThesisRig(n, options);
 }
 
 // `count` markers uniformly in a box around the volume centre (mm).

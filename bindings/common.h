@@ -83,6 +83,21 @@ inline Mat3d ArrayToMat(const py::handle& object) {
   return m;
 }
 
+// Options structs from keyword arguments: Options(threshold=30, ...). Unknown names are a
+// TypeError naming the option (a typo must not pass silently).
+template <typename Options>
+Options OptionsFromKwargs(const py::kwargs& kwargs, const char* type_name) {
+  Options options;
+  py::object self = py::cast(options);
+  for (auto item : kwargs) {
+    if (!py::hasattr(self, item.first)) {
+      throw py::type_error(std::string(type_name) + " has no option '" + item.first.cast<std::string>() + "'");
+    }
+    py::setattr(self, item.first, item.second);
+  }
+  return self.cast<Options>();
+}
+
 // A Python object that may be released from any thread: its last reference is dropped
 // with the GIL held.
 inline std::shared_ptr<py::object> GilSafe(py::object object) {

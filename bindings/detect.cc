@@ -41,25 +41,12 @@ ImageView ViewOf(const py::array_t<uint8_t, py::array::c_style>& image) {
                    static_cast<int>(image.shape(1))};
 }
 
-template <typename Options>
-void SetFromKwargs(Options& options, const py::kwargs& kwargs, const char* type_name) {
-  py::object self = py::cast(options);
-  for (auto item : kwargs) {
-    if (!py::hasattr(self, item.first)) {
-      throw py::type_error(std::string(type_name) + " has no option '" + item.first.cast<std::string>() + "'");
-    }
-    py::setattr(self, item.first, item.second);
-  }
-  options = self.cast<Options>();
-}
-
 }  // namespace
 
 void BindDetect(py::module_& m) {
   py::class_<BlobDetectorOptions>(m, "BlobDetectorOptions", "Threshold, area and shape limits of the blob detector.")
       .def(py::init([](py::kwargs kwargs) {
-        BlobDetectorOptions o;
-        SetFromKwargs(o, kwargs, "BlobDetectorOptions");
+        auto o = OptionsFromKwargs<BlobDetectorOptions>(kwargs, "BlobDetectorOptions");
         if (!o.Check()) throw py::value_error("invalid BlobDetectorOptions (see the message on stderr)");
         return o;
       }))
@@ -91,8 +78,7 @@ void BindDetect(py::module_& m) {
 
   py::class_<ImageFilterOptions>(m, "ImageFilterOptions", "Background suppression and contrast of the image filter.")
       .def(py::init([](py::kwargs kwargs) {
-        ImageFilterOptions o;
-        SetFromKwargs(o, kwargs, "ImageFilterOptions");
+        auto o = OptionsFromKwargs<ImageFilterOptions>(kwargs, "ImageFilterOptions");
         if (!o.Check()) throw py::value_error("invalid ImageFilterOptions (see the message on stderr)");
         return o;
       }))

@@ -39,15 +39,7 @@ void BindReconstruct(py::module_& m) {
 
   py::class_<ReconstructorOptions>(m, "ReconstructorOptions", "Epipolar matching and ghost resolution settings.")
       .def(py::init([](py::kwargs kwargs) {
-        ReconstructorOptions o;
-        py::object self = py::cast(o);
-        for (auto item : kwargs) {
-          if (!py::hasattr(self, item.first)) {
-            throw py::type_error("ReconstructorOptions has no option '" + item.first.cast<std::string>() + "'");
-          }
-          py::setattr(self, item.first, item.second);
-        }
-        o = self.cast<ReconstructorOptions>();
+        auto o = OptionsFromKwargs<ReconstructorOptions>(kwargs, "ReconstructorOptions");
         if (!o.Check()) throw py::value_error("invalid ReconstructorOptions (see the message on stderr)");
         return o;
       }))

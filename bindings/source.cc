@@ -3,6 +3,7 @@
 #include "common.h"
 #include "irmocap/source/session_writer.h"
 #include "irmocap/source/synthetic.h"
+#include "irmocap/source/thesis_rig.h"
 
 namespace irmocap::bindings {
 namespace {
@@ -54,15 +55,7 @@ void BindSource(py::module_& m) {
 
   py::class_<SyntheticOptions>(m, "SyntheticOptions", "Simulator settings (marker size, blur, noise, glints, drops).")
       .def(py::init([](py::kwargs kwargs) {
-        SyntheticOptions o;
-        py::object self = py::cast(o);
-        for (auto item : kwargs) {
-          if (!py::hasattr(self, item.first)) {
-            throw py::type_error("SyntheticOptions has no option '" + item.first.cast<std::string>() + "'");
-          }
-          py::setattr(self, item.first, item.second);
-        }
-        o = self.cast<SyntheticOptions>();
+        auto o = OptionsFromKwargs<SyntheticOptions>(kwargs, "SyntheticOptions");
         o.Check();
         return o;
       }))
@@ -76,6 +69,29 @@ void BindSource(py::module_& m) {
       .def_readwrite("glints_per_camera", &SyntheticOptions::glints_per_camera)
       .def_readwrite("drop_probability", &SyntheticOptions::drop_probability)
       .def_readwrite("seed", &SyntheticOptions::seed);
+
+  m.def(
+      "thesis_rig",
+      [](int num_cameras, double focal_px, double baseline_mm, double distance_mm, double height_mm,
+         const py::object& target_mm, int width, int height, std::array<double, 5> distortion) {
+        ThesisRigOptions o;
+        o.focal_px = focal_px;
+        o.baseline_mm = baseline_mm;
+        o.distance_mm = distance_mm;
+        o.height_mm = height_mm;
+        o.target_mm = ToVec3Single(target_mm, "target_mm");
+        o.width = width;
+        o.height = height;
+        o.distortion = distortion;
+        return ThesisRig(num_cameras, o);
+      },
+      py::arg("num_cameras") = 2, py::kw_only(), py::arg("focal_px") = 620.0, py::arg("baseline_mm") = 1600.0,
+      py::arg("distance_mm") = 3500.0, py::arg("height_mm") = 1300.0,
+      py::arg("target_mm") = std::array<double, 3>{0.0, 0.0, 1000.0}, py::arg("width") = 640, py::arg("height") = 480,
+      py::arg("distortion") = std::array<double, 5>{},
+      "VGA cameras in front of the volume (world Z up), facing -X towards target_mm. Two cameras give the\n"
+      "thesis' layout: nearly parallel, side by side baseline_mm apart, the actor facing them. More\n"
+      "cameras spread over a 3 m wide arc at two heights.");
 
   m.def(
       "render_session",

@@ -21,5 +21,6 @@
 #include "irmocap/source/session_folder.h"
 #include "irmocap/source/session_writer.h"
 #include "irmocap/source/synthetic.h"
+#include "irmocap/source/thesis_rig.h"
 #include "irmocap/util/check.h"
 #include "irmocap/version.h"

@@ -26,6 +26,7 @@ from ._core import (
     __version__,
     render_frame,
     render_session,
+    thesis_rig,
     triangulate,
 )
 
@@ -50,5 +51,6 @@ __all__ = [
     "__version__",
     "render_frame",
     "render_session",
+    "thesis_rig",
     "triangulate",
 ]

@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'Session', 'SourceOptions', 'SyntheticOptions', 'render_frame', 'render_session', 'triangulate']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'Session', 'SourceOptions', 'SyntheticOptions', 'render_frame', 'render_session', 'thesis_rig', 'triangulate']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -570,6 +570,12 @@ def render_session(folder: os.PathLike | str | bytes, rig: Rig, positions_mm: ty
     """
     Render a recorded session folder with the simulator, with ground truth in <folder>/truth/.
     positions_mm: (frames, markers, 3), NaN = absent. occluders: (frames, capsules, 7) body proxy.
+    """
+def thesis_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 2, *, focal_px: typing.SupportsFloat | typing.SupportsIndex = 620.0, baseline_mm: typing.SupportsFloat | typing.SupportsIndex = 1600.0, distance_mm: typing.SupportsFloat | typing.SupportsIndex = 3500.0, height_mm: typing.SupportsFloat | typing.SupportsIndex = 1300.0, target_mm: typing.Any = [0.0, 0.0, 1000.0], width: typing.SupportsInt | typing.SupportsIndex = 640, height: typing.SupportsInt | typing.SupportsIndex = 480, distortion: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(5)"] = [0.0, 0.0, 0.0, 0.0, 0.0]) -> Rig:
+    """
+    VGA cameras in front of the volume (world Z up), facing -X towards target_mm. Two cameras give the
+    thesis' layout: nearly parallel, side by side baseline_mm apart, the actor facing them. More
+    cameras spread over a 3 m wide arc at two heights.
     """
 def triangulate(rig: Rig, cameras: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], undistorted_px: typing.Any) -> tuple[numpy.typing.NDArray[numpy.float64], float]:
     """

@@ -19,38 +19,8 @@ from .sample_data import WalkingTrial, body_proxy_capsules, load_walking_trial
 BLOB_STATES = ("visible", "occluded_by_body", "hidden_by_marker", "dropped", "outside_image", "absent")
 
 
-def thesis_rig(
-    num_cameras: int = 2,
-    *,
-    focal_px: float = 620.0,
-    baseline_mm: float = 1600.0,
-    distance_mm: float = 3500.0,
-    height_mm: float = 1300.0,
-    target_mm: tuple[float, float, float] = (0.0, 0.0, 1000.0),
-    width: int = 640,
-    height: int = 480,
-    distortion: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0),
-) -> _core.Rig:
-    """VGA cameras in front of the volume (world Z up), facing -X towards `target_mm`.
-
-    Two cameras give the thesis' layout: nearly parallel, side by side `baseline_mm` apart,
-    the actor facing them. More cameras spread over a 3 m wide arc at two heights.
-    """
-    if num_cameras < 1:
-        raise ValueError("num_cameras must be at least 1")
-    tx, ty, tz = target_mm
-    cameras = []
-    for i in range(num_cameras):
-        spread = 0.0 if num_cameras == 1 else i / (num_cameras - 1) - 0.5
-        if num_cameras <= 2:
-            y, z, x = ty + spread * baseline_mm, height_mm, tx + distance_mm
-        else:
-            y = ty + spread * 3000.0
-            z = height_mm + (500.0 if i % 2 else -300.0)
-            x = tx + distance_mm - abs(spread) * 1200.0
-        model = _core.CameraModel(width, height, focal_px, focal_px, (width - 1) / 2, (height - 1) / 2, list(distortion))
-        cameras.append(_core.Camera.look_at(f"cam{i}", model, eye=(x, y, z), target=target_mm, up=(0.0, 0.0, 1.0)))
-    return _core.Rig(cameras)
+#: Thesis-layout rigs (C++ ``irmocap::ThesisRig``): ``thesis_rig(2)`` is the nearly parallel pair.
+thesis_rig = _core.thesis_rig
 
 
 @dataclass

@@ -9,26 +9,16 @@
 
 #include "irmocap/camera/rig.h"
 #include "irmocap/geometry/rigid3.h"
+#include "irmocap/source/thesis_rig.h"
 
 namespace irmocap::testing {
 
-// `n` VGA cameras on an arc 3.5 m in front of a volume centred at (0, 0, 1000) mm (Z up),
-// all looking at its centre; n = 2 gives the thesis' nearly parallel pair (baseline 1.6 m).
+// The thesis layout (irmocap::ThesisRig): n = 2 gives the nearly parallel pair, baseline 1.6 m.
 inline Rig ThesisRig(int n, double focal_px = 620.0, double baseline_mm = 1600.0) {
-  std::vector<Camera> cameras;
-  const Vec3d target(0.0, 0.0, 1000.0);
-  for (int i = 0; i < n; ++i) {
-    const double spread = n == 1 ? 0.0 : (static_cast<double>(i) / (n - 1) - 0.5);
-    const double y = spread * (n <= 2 ? baseline_mm : 3000.0);
-    const double z = 1300.0 + (n > 2 ? 500.0 * ((i % 2) ? 1.0 : -0.6) : 0.0);
-    const double x = 3500.0 - (n > 2 ? std::abs(spread) * 1200.0 : 0.0);
-    Camera camera;
-    camera.name = "cam" + std::to_string(i);
-    camera.model = CameraModel{640, 480, focal_px, focal_px, 319.5, 239.5, {}};
-    camera.cam_from_world = Rigid3::LookAt(Vec3d(x, y, z), target, Vec3d(0, 0, 1));
-    cameras.push_back(camera);
-  }
-  return Rig(std::move(cameras));
+  ThesisRigOptions options;
+  options.focal_px = focal_px;
+  options.baseline_mm = baseline_mm;
+  return irmocap::ThesisRig(n, options);
 }
 
 // `count` markers uniformly in a box around the volume centre (mm).

@@ -126,37 +126,18 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         parent_.push_back(label);
         moments_.emplace_back();
       }
-      Moments& target = moments_[static_cast<size_t>(label)];
-      target.w += m.w;
-      target.wx += m.wx;
-      target.wy += m.wy;
-      target.wxx += m.wxx;
-      target.wyy += m.wyy;
-      target.wxy += m.wxy;
-      target.area += m.area;
-      if (m.peak > target.peak) target.peak = m.peak;
+      moments_[static_cast<size_t>(label)].Add(m);
       current_runs_.push_back({x0, x1, label});
       if (x >= image.width) break;
     }
     std::swap(previous_runs_, current_runs_);
   }
 
-  // Fold merged labels into their roots (children always have larger labels than... not
-  // necessarily; resolve roots first, then sum).
+  // Fold each label's own runs into its final root (labels joined by a later row).
   for (size_t i = 0; i < parent_.size(); ++i) {
     const int root = FindRoot(static_cast<int>(i));
     if (static_cast<size_t>(root) == i) continue;
-    Moments& r = moments_[static_cast<size_t>(root)];
-    const Moments& m = moments_[i];
-    r.w += m.w;
-    r.wx += m.wx;
-    r.wy += m.wy;
-    r.wxx += m.wxx;
-    r.wyy += m.wyy;
-    r.wxy += m.wxy;
-    r.area += m.area;
-    if (m.peak > r.peak) r.peak = m.peak;
-    moments_[i].area = 0;  // consumed
+    moments_[static_cast<size_t>(root)].Add(moments_[i]);
   }
 
   for (size_t i = 0; i < parent_.size(); ++i) {

@@ -52,6 +52,16 @@ class BlobDetector {
     double w = 0, wx = 0, wy = 0, wxx = 0, wyy = 0, wxy = 0;
     int area = 0;
     uint8_t peak = 0;
+    void Add(const Moments& m) {
+      w += m.w;
+      wx += m.wx;
+      wy += m.wy;
+      wxx += m.wxx;
+      wyy += m.wyy;
+      wxy += m.wxy;
+      area += m.area;
+      if (m.peak > peak) peak = m.peak;
+    }
   };
   int FindRoot(int label);
 
