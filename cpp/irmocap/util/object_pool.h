@@ -28,14 +28,14 @@ class ObjectPool {
     for (size_t i = 0; i < size; ++i) objects_.push_back(make());
   }
 
-  // A free object, or nullptr if all are in use (counted as an underrun).
+  // The free object with the lowest index, or nullptr if all are in use (counted as an
+  // underrun). Lowest first keeps the working set small: the same few objects (and their
+  // grown buffers) are reused while the consumer keeps up.
   std::shared_ptr<T> TryAcquire() {
     std::lock_guard lock(mutex_);
-    for (size_t k = 0; k < objects_.size(); ++k) {
-      size_t i = (next_ + k) % objects_.size();
+    for (size_t i = 0; i < objects_.size(); ++i) {
       if (objects_[i].use_count() == 1) {
         std::atomic_thread_fence(std::memory_order_acquire);  // see the last user's writes
-        next_ = (i + 1) % objects_.size();
         ++acquired_;
         return objects_[i];
       }
@@ -89,7 +89,6 @@ class ObjectPool {
  private:
   mutable std::mutex mutex_;
   std::vector<std::shared_ptr<T>> objects_;
-  size_t next_ = 0;
   uint64_t underruns_ = 0;
   uint64_t acquired_ = 0;
 };

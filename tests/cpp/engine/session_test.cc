@@ -5,6 +5,7 @@
 #include <fstream>
 #include <thread>
 
+#include "alloc_counter.h"
 #include "irmocap/source/session_writer.h"
 #include "irmocap/source/synthetic.h"
 #include "irmocap/util/check.h"
@@ -180,6 +181,31 @@ TEST_F(SessionTest, SyntheticSourceRunsWithoutFiles) {
     EXPECT_GE(fc->reconstruction.markers.size(), 9u);
   }
   EXPECT_EQ(frames, 5);
+}
+
+}  // namespace
+}  // namespace irmocap
+
+namespace irmocap {
+namespace {
+
+TEST_F(SessionTest, NoAllocationPerFrameAfterWarmUpFromSourceToConsumer) {
+  // The simulator source, detection, reconstruction, pools and queues: once buffers have grown
+  // to the scene's size (the first pass over 20 distinct frames), a frame costs no heap
+  // allocation anywhere in the process.
+  SyntheticScene scene;
+  for (int f = 0; f < 60; ++f) scene.markers_in_world.push_back(testing::RandomMarkers(30, 700 + f % 20));
+  const Rig rig = testing::ThesisRig(3);
+  Session session(std::make_unique<SyntheticSource>(rig, scene, SyntheticOptions{}), rig);
+  session.EnableIteration();
+  session.Start();
+  long at_warm = 0, at_end = 0;
+  while (auto fc = session.Next()) {
+    if (fc->index == 25) at_warm = testing::g_allocations.load();
+    if (fc->index == 55) at_end = testing::g_allocations.load();
+  }
+  EXPECT_GT(at_warm, 0);
+  EXPECT_EQ(at_end - at_warm, 0) << "allocations during 30 frames";
 }
 
 }  // namespace
