@@ -237,3 +237,32 @@ def test_seek_restarts_at_the_frame(small_session):
     s.seek(30)
     assert next(it).index == 30
     s.stop()
+
+
+def test_image_filter_learns_the_empty_volume_and_removes_glints(tmp_path):
+    rig = simulate.thesis_rig(2)
+    options = irmocap.SyntheticOptions(glints_per_camera=6, seed=3)
+    rng = np.random.default_rng(1)
+    positions = rng.uniform([-500, -500, 500], [500, 500, 1500], size=(10, 8, 3))
+    folder = tmp_path / "glints"
+    irmocap.render_session(str(folder), rig, positions, 100.0, options)
+    empty_images, _ = irmocap.render_frame(rig, np.zeros((0, 3)), options, frame_index=1000)
+
+    def blob_counts(session):
+        return [sum(len(m) for m in fc.markers2d) for fc in session]
+
+    plain = blob_counts(irmocap.Session(source=f"replay:{folder}"))
+    filtered_session = irmocap.Session(source=f"replay:{folder}", filter=irmocap.ImageFilterOptions())
+    for camera, image in enumerate(empty_images):
+        filtered_session.learn_background(camera, image)
+    filtered = blob_counts(filtered_session)
+    clean_folder = tmp_path / "no_glints"
+    irmocap.render_session(str(clean_folder), rig, positions, 100.0, irmocap.SyntheticOptions(seed=3))
+    clean = blob_counts(irmocap.Session(source=f"replay:{clean_folder}"))
+    assert all(p >= c + 10 for p, c in zip(plain, clean)), "glints add blobs without the filter"
+    # With the learnt background the glints are gone. +-1: a marker passing over a glint may be
+    # lost, and subtracting the background can split two touching markers into two blobs.
+    assert all(abs(f - c) <= 1 for f, c in zip(filtered, clean)), (filtered, clean)
+    assert sum(filtered) >= sum(clean) - 2
+    with pytest.raises(ValueError, match="filter is off"):
+        irmocap.Session(source=f"replay:{folder}").learn_background(0, empty_images[0])
