@@ -62,6 +62,7 @@ Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::
   if (rig_.size() < 2) throw std::invalid_argument("reconstruction needs a rig with at least 2 cameras");
   if (rig_.size() > 64) throw std::invalid_argument("reconstruction supports at most 64 cameras");
   const size_t n = rig_.size();
+  grids_.resize(n);
   fundamental_.assign(n * n, Mat3d(0.0));
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = 0; j < n; ++j) {
@@ -123,6 +124,13 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
   auto key = [&](const Candidate& c, size_t camera) { return keys_[c.key_offset + camera]; };
 
+  if (n > 2) {  // grids for the extension into third cameras
+    for (size_t c = 0; c < n; ++c) {
+      grids_[c].Build(points_px[c], rig_[c].model.width, rig_[c].model.height,
+                      std::max(4.0, 2.0 * options_.reprojection_tolerance_px));
+    }
+  }
+
   // 1. Pairwise epipolar candidates, extended into the other cameras.
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
@@ -151,13 +159,15 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
             if (rig_[k].DepthOf(candidate.point) <= 0.0) continue;
             double best = options_.reprojection_tolerance_px;
             int32_t best_index = -1;
-            for (size_t p = 0; p < points_px[k].size(); ++p) {
-              const double e = ReprojectionError(rig_[k], candidate.point, points_px[k][p]);
+            const Vec3d q = rig_[k].cam_from_world * candidate.point;
+            const Vec2d projected = rig_[k].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
+            grids_[k].ForEachNear(projected, options_.reprojection_tolerance_px, [&](uint32_t p) {
+              const double e = glm::length(points_px[k][p] - projected);
               if (e < best) {
                 best = e;
                 best_index = static_cast<int32_t>(p);
               }
-            }
+            });
             if (best_index >= 0) {
               keys_[candidate.key_offset + k] = best_index;
               extended = true;
@@ -194,24 +204,22 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   }
   stats_.candidates += candidates_.size();
 
-  // Duplicates and subsets: the same marker found from several pairs.
+  // Exact duplicates (the same views found from several camera pairs) go; duplicates share
+  // every point, so only candidates sharing the first point are compared. A strict subset
+  // stays: it is the same marker with fewer views and loses to its superset in the
+  // resolution, unless the superset's extra view belongs to another marker and the superset
+  // is ruled out; then the subset is the right answer.
   const size_t num_candidates = candidates_.size();
   for (size_t x = 0; x < num_candidates; ++x) {
     Candidate& cx = candidates_[x];
     if (cx.state == 3) continue;
-    for (size_t y = x + 1; y < num_candidates; ++y) {
-      Candidate& cy = candidates_[y];
-      if (cy.state == 3) continue;
-      bool x_in_y = true, y_in_x = true;
-      for (size_t c = 0; c < n && (x_in_y || y_in_x); ++c) {
-        const int32_t kx = key(cx, c), ky = key(cy, c);
-        if (kx >= 0 && kx != ky) x_in_y = false;
-        if (ky >= 0 && ky != kx) y_in_x = false;
-      }
-      // Exact duplicates go. A strict subset stays: it is the same marker with fewer views and
-      // loses to its superset in the resolution, unless the superset's extra view belongs to
-      // another marker and the superset is ruled out; then the subset is the right answer.
-      if (x_in_y && y_in_x) cy.state = 3;
+    size_t first = 0;
+    while (key(cx, first) < 0) ++first;
+    for (uint32_t y : users_[point_offset_[first] + static_cast<uint32_t>(key(cx, first))]) {
+      if (y <= x || candidates_[y].state == 3) continue;
+      bool same = true;
+      for (size_t c = 0; c < n && same; ++c) same = key(cx, c) == key(candidates_[y], c);
+      if (same) candidates_[y].state = 3;
     }
   }
 

@@ -23,6 +23,7 @@
 
 #include "irmocap/camera/rig.h"
 #include "irmocap/reconstruct/marker3d.h"
+#include "irmocap/reconstruct/point_grid.h"
 #include "irmocap/reconstruct/triangulate.h"
 
 namespace irmocap {
@@ -98,6 +99,7 @@ class Reconstructor {
   std::vector<std::vector<uint32_t>> users_;  // per camera point offset: candidates using it
   std::vector<uint32_t> point_offset_;        // first users_ slot of each camera
   std::vector<int32_t> group_of_;
+  std::vector<PointGrid> grids_;  // per camera, for the extension into other views
 };
 
 }  // namespace irmocap
