@@ -30,8 +30,13 @@ def _match_errors(confirmed: np.ndarray, truth: np.ndarray, max_mm: float = 5.0)
 
 
 def run(cameras: int, every: int, session: Path | None, out=sys.stdout) -> int:
-    work = Path(tempfile.mkdtemp(prefix="irmocap-demo-")) if session is None else session
-    folder = work / f"walk_{cameras}cam" if session is None else session
+    if session is None:
+        with tempfile.TemporaryDirectory(prefix="irmocap-demo-") as work:
+            return _run(cameras, every, Path(work) / f"walk_{cameras}cam", out)
+    return _run(cameras, every, session, out)
+
+
+def _run(cameras: int, every: int, folder: Path, out) -> int:
     if not (folder / "session.toml").exists():
         print(f"rendering the sample session (real walking trial, {cameras} VGA cameras) into {folder} ...", file=out)
         t0 = time.perf_counter()
@@ -46,7 +51,8 @@ def run(cameras: int, every: int, session: Path | None, out=sys.stdout) -> int:
     pipeline_ms: list[float] = []
     frames = 0
     t_start = time.perf_counter()
-    with _core.Session(source=f"replay:{folder}") as s:
+    # The sample sessions' capture volume: candidates outside it are ghosts geometry rules out.
+    with _core.Session(source=f"replay:{folder}", reconstructor=simulate.walking_volume_options()) as s:
         for fc in s:
             frames += 1
             rec = fc.reconstruction

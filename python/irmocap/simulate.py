@@ -51,6 +51,19 @@ def walking_scene(
     return Scene(cut, list(trial.labels), float(trial.rate_hz), occluders, int(frames[0]))
 
 
+#: The capture volume of the walking sessions (world mm, Z up): the 2 m deep walk plus margins.
+#: Pass it to the reconstruction (``walking_volume_options()``) to rule out ghosts outside it.
+WALKING_VOLUME_MIN_MM = (-1800.0, -1200.0, -200.0)
+WALKING_VOLUME_MAX_MM = (1800.0, 1800.0, 2300.0)
+
+
+def walking_volume_options() -> _core.ReconstructorOptions:
+    """Reconstruction options that drop candidates outside the walking sessions' volume."""
+    return _core.ReconstructorOptions(
+        use_volume=True, volume_min_mm=WALKING_VOLUME_MIN_MM, volume_max_mm=WALKING_VOLUME_MAX_MM
+    )
+
+
 def walking_target_mm(scene: Scene) -> tuple[float, float, float]:
     """A camera target at the middle of the scene's markers (X = 0, mean Y, Z = 1000 mm)."""
     return (0.0, float(np.nanmean(scene.positions_mm[..., 1])), 1000.0)

@@ -9,13 +9,8 @@ import pytest
 import irmocap
 from irmocap import simulate
 
-#: The capture volume of the sample sessions (world mm): candidates outside it are ruled out.
-VOLUME_MIN_MM = (-1800.0, -1200.0, -200.0)
-VOLUME_MAX_MM = (1800.0, 1800.0, 2300.0)
-
-
 def volume_options() -> irmocap.ReconstructorOptions:
-    return irmocap.ReconstructorOptions(use_volume=True, volume_min_mm=VOLUME_MIN_MM, volume_max_mm=VOLUME_MAX_MM)
+    return simulate.walking_volume_options()
 
 
 @pytest.fixture(scope="session")
