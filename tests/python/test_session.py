@@ -266,3 +266,24 @@ def test_image_filter_learns_the_empty_volume_and_removes_glints(tmp_path):
     assert sum(filtered) >= sum(clean) - 2
     with pytest.raises(ValueError, match="filter is off"):
         irmocap.Session(source=f"replay:{folder}").learn_background(0, empty_images[0])
+
+
+def test_leaving_the_loop_early_stops_cleanly_with_python_modules_and_callbacks(small_session):
+    """Stop while the pipeline thread wants the GIL (Python module, callback): no deadlock."""
+    module = Recorder()
+    seen = []
+    with irmocap.Session(source=f"replay:{small_session}") as s:
+        s.add_module(module)
+        s.add_module(lambda fc: seen.append(fc.index))
+        for fc in s:
+            if fc.index == 3:
+                break
+    assert module.indices[:4] == [0, 1, 2, 3]
+    s.close()
+    with pytest.raises(ValueError, match="closed"):
+        s.stats
+    # Dropping a running session without stopping it must not hang either.
+    t = irmocap.Session(source=f"replay:{small_session}")
+    t.add_module(Recorder())
+    next(iter(t))
+    del t

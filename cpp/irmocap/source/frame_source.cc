@@ -110,7 +110,8 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         have_buffers = buffers[c] != nullptr;
       }
       if (stop.stop_requested()) break;
-      if (!have_buffers) {  // live: no room, the frame is lost
+      if (!have_buffers) {  // live: no room, this frame is lost (the camera does not wait)
+        ++next_index_;
         std::lock_guard lock(mutex_);
         ++stats_.dropped;
         continue;
@@ -138,10 +139,10 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         if (stop.stop_requested()) break;
       }
       ++next_index_;
+      // A drop policy's losses are counted by the queue (Stats() adds them); a blocking push
+      // only fails when Stop() closed the queue.
       const bool accepted = queue_->Push(std::move(set));
-      std::lock_guard lock(mutex_);
-      if (!accepted && options_.queue_policy != QueueFullPolicy::kBlock) ++stats_.dropped;
-      if (!accepted && options_.queue_policy == QueueFullPolicy::kBlock) break;  // closed by Stop()
+      if (!accepted && options_.queue_policy == QueueFullPolicy::kBlock) break;
     }
     if (!stop.stop_requested()) {
       std::lock_guard lock(mutex_);

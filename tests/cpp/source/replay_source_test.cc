@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <thread>
 #include <opencv2/imgcodecs.hpp>
 
 #include "irmocap/source/session_writer.h"
@@ -193,6 +194,38 @@ TEST_F(ReplayTest, PoolSizeBoundsTheFramesInFlight) {
   while (source.WaitForFrameSet(5s)) ++rest;
   EXPECT_EQ(rest, 5) << "replay waits for buffers and loses nothing";
   EXPECT_EQ(source.Stats().dropped, 0u);
+}
+
+}  // namespace
+}  // namespace irmocap
+
+namespace irmocap {
+namespace {
+
+TEST(LiveStyleSource, DropOldestCountsWhatASlowConsumerMisses) {
+  // A live camera cannot wait: with the drop-oldest policy a slow consumer loses frames,
+  // and the source counts every one of them.
+  SyntheticScene scene;
+  for (int f = 0; f < 40; ++f) scene.markers_in_world.push_back(testing::RandomMarkers(5, f));
+  SourceOptions options;
+  options.queue_policy = QueueFullPolicy::kDropOldest;
+  options.queue_size = 2;
+  options.pool_size = 4;
+  SyntheticSource source(testing::ThesisRig(2), scene, SyntheticOptions{}, options);
+  source.Open();
+  source.Start();
+  uint64_t received = 0, last = 0;
+  while (auto set = source.WaitForFrameSet(std::chrono::seconds(5))) {
+    EXPECT_TRUE(received == 0 || set->index > last) << "frames stay in order";
+    last = set->index;
+    ++received;
+    std::this_thread::sleep_for(std::chrono::milliseconds(15));
+  }
+  const SourceStats stats = source.Stats();
+  EXPECT_EQ(last, 39u) << "the newest frame always arrives";
+  EXPECT_GT(stats.dropped, 0u);
+  EXPECT_EQ(received + stats.dropped, 40u);
+  EXPECT_EQ(stats.delivered, received);
 }
 
 }  // namespace
