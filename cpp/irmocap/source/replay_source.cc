@@ -1,7 +1,10 @@
 #include "irmocap/source/replay_source.h"
 
 #include <algorithm>
+#include <condition_variable>
 #include <fstream>
+#include <mutex>
+#include <thread>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -15,10 +18,61 @@ struct ReplaySource::Decoders {
     std::unique_ptr<cv::VideoCapture> video;  // null: PNG sequence
     std::filesystem::path video_path;
     uint64_t next_video_frame = 0;
-    cv::Mat decoded;  // reused between frames (video decode target)
+    cv::Mat decoded;                  // reused between frames (video decode target)
+    std::vector<uint8_t> file_bytes;  // reused PNG read buffer
+    std::exception_ptr error;         // of the current frame
   };
   std::vector<Camera> cameras;
-  std::vector<uint8_t> file_bytes;  // reused PNG read buffer
+
+  // Cameras of one frame are decoded in parallel: the producer thread and `workers` claim
+  // cameras one at a time. Each camera has its own decoder state, so the result does not
+  // depend on who decoded what.
+  std::vector<std::jthread> workers;
+  std::mutex mutex;
+  std::condition_variable work_ready, work_done;
+  uint64_t generation = 0;  // bumped per frame
+  size_t next_camera = 0;   // next camera to claim
+  size_t unfinished = 0;    // cameras not decoded yet
+  ReplaySource* owner = nullptr;  // the current frame: owner->DecodeCamera(c, frame, buffers[c])
+  uint64_t frame = 0;
+  std::vector<std::shared_ptr<FrameBuffer>>* buffers = nullptr;
+  bool quit = false;
+
+  // Claims and decodes cameras of the current frame until none is left.
+  void Drain() {
+    std::unique_lock lock(mutex);
+    while (next_camera < cameras.size()) {
+      const size_t c = next_camera++;
+      lock.unlock();
+      try {
+        owner->DecodeCamera(c, frame, *(*buffers)[c]);
+      } catch (...) {
+        cameras[c].error = std::current_exception();
+      }
+      lock.lock();
+      if (--unfinished == 0) work_done.notify_all();
+    }
+  }
+  void WorkerLoop() {
+    uint64_t seen = 0;
+    while (true) {
+      {
+        std::unique_lock lock(mutex);
+        work_ready.wait(lock, [&] { return quit || generation != seen; });
+        if (quit) return;
+        seen = generation;
+      }
+      Drain();
+    }
+  }
+  ~Decoders() {
+    {
+      std::lock_guard lock(mutex);
+      quit = true;
+    }
+    work_ready.notify_all();
+    workers.clear();  // joins
+  }
 };
 
 ReplaySource::ReplaySource(std::filesystem::path folder, SourceOptions options)
@@ -77,6 +131,12 @@ void ReplaySource::OpenImpl() {
     }
     decoders_->cameras.push_back(std::move(decoder));
   }
+  // Helpers beside the producer thread: one per extra camera, at most one per extra core.
+  const size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  const size_t helpers = std::min(decoders_->cameras.size(), cores) - 1;
+  for (size_t i = 0; i < helpers; ++i) {
+    decoders_->workers.emplace_back([d = decoders_.get()] { d->WorkerLoop(); });
+  }
 }
 
 void ReplaySource::CloseImpl() { decoders_.reset(); }
@@ -92,8 +152,33 @@ void ReplaySource::SeekImpl(uint64_t frame_index) {
 
 bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::shared_ptr<FrameBuffer>>& buffers) {
   if (index >= info_.frame_count) return false;
+  Decoders& d = *decoders_;
+  {
+    std::lock_guard lock(d.mutex);
+    d.owner = this;
+    d.frame = index;
+    d.buffers = &buffers;
+    d.next_camera = 0;
+    d.unfinished = d.cameras.size();
+    for (auto& camera : d.cameras) camera.error = nullptr;
+    ++d.generation;
+  }
+  d.work_ready.notify_all();
+  d.Drain();
+  {
+    std::unique_lock lock(d.mutex);
+    d.work_done.wait(lock, [&] { return d.unfinished == 0; });
+  }
   for (size_t c = 0; c < cameras_.size(); ++c) {
-    FrameBuffer& buffer = *buffers[c];
+    if (d.cameras[c].error) std::rethrow_exception(d.cameras[c].error);  // lowest camera first: deterministic
+    set.frames[c].timestamp_ns = info_.timestamps_ns[index][c];
+    set.frames[c].valid = true;
+  }
+  return true;
+}
+
+void ReplaySource::DecodeCamera(size_t c, uint64_t index, FrameBuffer& buffer) {
+  {
     auto& decoder = decoders_->cameras[c];
     cv::Mat target(buffer.height, buffer.width, CV_8UC1, buffer.data());
     if (decoder.video) {
@@ -124,17 +209,17 @@ bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::s
                                  << cameras_[c].name << "')";
       }
       const auto size = static_cast<size_t>(file.tellg());
-      decoders_->file_bytes.resize(size);
+      decoder.file_bytes.resize(size);
       file.seekg(0);
-      file.read(reinterpret_cast<char*>(decoders_->file_bytes.data()), static_cast<std::streamsize>(size));
+      file.read(reinterpret_cast<char*>(decoder.file_bytes.data()), static_cast<std::streamsize>(size));
       if (size == 0 || !file) {
         IRMOCAP_THROW(FileError) << path.string() << ": cannot read the image file";
       }
       static constexpr uint8_t kPngSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-      if (size < 8 || !std::equal(kPngSignature, kPngSignature + 8, decoders_->file_bytes.data())) {
+      if (size < 8 || !std::equal(kPngSignature, kPngSignature + 8, decoder.file_bytes.data())) {
         IRMOCAP_THROW(FileError) << path.string() << ": not a PNG file (corrupt, or written in another format)";
       }
-      cv::Mat encoded(1, static_cast<int>(size), CV_8UC1, decoders_->file_bytes.data());
+      cv::Mat encoded(1, static_cast<int>(size), CV_8UC1, decoder.file_bytes.data());
       cv::Mat decoded = target;  // imdecode writes in place when size and type match
       cv::imdecode(encoded, cv::IMREAD_UNCHANGED, &decoded);
       if (decoded.empty()) {
@@ -147,10 +232,7 @@ bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::s
       }
       if (decoded.data != buffer.data()) decoded.copyTo(target);
     }
-    set.frames[c].timestamp_ns = info_.timestamps_ns[index][c];
-    set.frames[c].valid = true;
   }
-  return true;
 }
 
 }  // namespace irmocap

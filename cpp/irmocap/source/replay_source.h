@@ -31,6 +31,8 @@ class ReplaySource : public FrameSource {
   void SeekImpl(uint64_t frame_index) override;
 
  private:
+  // Decodes camera `c` of frame `index` into `buffer`; throws FileError naming the file.
+  void DecodeCamera(size_t c, uint64_t index, FrameBuffer& buffer);
   struct Decoders;
   std::filesystem::path folder_;
   SessionInfo info_;
