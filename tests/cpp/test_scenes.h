@@ -23,11 +23,7 @@ inline Rig ThesisRig(int n, double focal_px = 620.0, double baseline_mm = 1600.0
 
 // `count` markers uniformly in a box around the volume centre (mm).
 inline std::vector<Vec3d> RandomMarkers(int count, uint64_t seed, double half_size_mm = 700.0) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-half_size_mm, half_size_mm);
-  std::vector<Vec3d> markers;
-  for (int i = 0; i < count; ++i) markers.push_back(Vec3d(u(rng), u(rng), 1000.0 + u(rng)));
-  return markers;
+  return RandomMarkersInVolume(count, seed, half_size_mm);
 }
 
 inline std::filesystem::path TempFolder(const std::string& name) {

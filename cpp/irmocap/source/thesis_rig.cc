@@ -1,6 +1,7 @@
 #include "irmocap/source/thesis_rig.h"
 
 #include <cmath>
+#include <random>
 #include <string>
 
 #include "irmocap/util/check.h"
@@ -28,6 +29,14 @@ Rig ThesisRig(int num_cameras, const ThesisRigOptions& o) {
     cameras.push_back(camera);
   }
   return Rig(std::move(cameras));
+}
+
+std::vector<Vec3d> RandomMarkersInVolume(int count, uint64_t seed, double half_size_mm, const Vec3d& center_mm) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-half_size_mm, half_size_mm);
+  std::vector<Vec3d> markers;
+  for (int i = 0; i < count; ++i) markers.push_back(center_mm + Vec3d(u(rng), u(rng), u(rng)));
+  return markers;
 }
 
 }  // namespace irmocap

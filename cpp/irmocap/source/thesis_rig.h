@@ -1,6 +1,8 @@
 #pragma once
 // Rigs in the thesis' layout for the simulator, tests and benchmarks (SYSTEM.md §1).
 #include <array>
+#include <cstdint>
+#include <vector>
 
 #include "irmocap/camera/rig.h"
 
@@ -21,5 +23,10 @@ struct ThesisRigOptions {
 // Two cameras give the thesis' pair: nearly parallel, side by side, the actor facing them.
 // More cameras spread over a 3 m wide arc at two heights (1.0 m and 1.8 m by default).
 Rig ThesisRig(int num_cameras, const ThesisRigOptions& options = {});
+
+// `count` markers uniformly in a cube of half size `half_size_mm` around `center_mm` (the
+// thesis volume's centre by default): a reproducible random scene for tests and benchmarks.
+std::vector<Vec3d> RandomMarkersInVolume(int count, uint64_t seed, double half_size_mm = 700.0,
+                                         const Vec3d& center_mm = Vec3d(0.0, 0.0, 1000.0));
 
 }  // namespace irmocap
