@@ -26,6 +26,7 @@ find_package(Threads REQUIRED)
 find_package(glm REQUIRED)  # public: glm types appear in our headers
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)  # private
 find_package(tomlplusplus REQUIRED)  # private: rig/session/config files
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)  # private, header-only: small dense solvers (rigid fit)
 
 if(IRMOCAP_BUILD_TESTS)
   enable_testing()
