@@ -18,6 +18,8 @@
 #include "irmocap/reconstruct/marker3d.h"
 #include "irmocap/reconstruct/reconstructor.h"
 #include "irmocap/reconstruct/triangulate.h"
+#include "irmocap/skeleton/mocap_config.h"
+#include "irmocap/skeleton/skeleton.h"
 #include "irmocap/source/frame.h"
 #include "irmocap/source/frame_source.h"
 #include "irmocap/source/replay_source.h"

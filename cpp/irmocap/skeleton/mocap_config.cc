@@ -1,0 +1,227 @@
+#include "irmocap/skeleton/mocap_config.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <map>
+#include <set>
+#include <sstream>
+#include <vector>
+
+#include "irmocap/util/atomic_file.h"
+#include "irmocap/util/check.h"
+#include "irmocap/util/internal/toml_helpers.h"
+
+namespace irmocap {
+namespace {
+
+// One scalar parameter: where it lives in the file, what it means, and its smallest value.
+struct NumberParameter {
+  const char* section;
+  const char* key;
+  double MocapConfig::*member;
+  double LimbDistances::*limb;  // with section "distances_mm.left/right"
+  double MaxStep::*step;        // with section "history.max_step_mm"
+  const char* meaning;
+};
+
+std::vector<NumberParameter> NumberParameters() {
+  std::vector<NumberParameter> p;
+  auto top = [&](const char* section, const char* key, double MocapConfig::*m, const char* meaning) {
+    p.push_back({section, key, m, nullptr, nullptr, meaning});
+  };
+  top("spine", "vt10_fraction", &MocapConfig::vt10_fraction, "vt10 at this fraction of vc7 -> sacroiliac");
+  top("spine", "vl15_fraction", &MocapConfig::vl15_fraction, "vl15 at this fraction of vc7 -> sacroiliac");
+  top("spine", "curve_mm", &MocapConfig::spine_curve_mm, "vt10/vl15 shift along body Z (spine curve)");
+  top("tolerance_mm", "arm", &MocapConfig::arm_accuracy_mm, "arm accuracy: sphere-shell tolerance");
+  top("tolerance_mm", "leg", &MocapConfig::leg_accuracy_mm, "leg accuracy: sphere-shell tolerance");
+  top("filter", "vest_radius_mm", &MocapConfig::vest_filter_radius_mm, "free-marker filter radius");
+  top("history", "factor", &MocapConfig::history_factor, "allowed step = max step x age x factor");
+  top("body", "tilt_max_deg", &MocapConfig::tilt_max_deg, "reject the body model beyond this tilt");
+  for (const char* side : {"distances_mm.left", "distances_mm.right"}) {
+    auto limb = [&](const char* key, double LimbDistances::*m, const char* meaning) {
+      p.push_back({side, key, nullptr, m, nullptr, meaning});
+    };
+    limb("shoulder_elbow", &LimbDistances::shoulder_elbow_mm, "shoulder to elbow marker");
+    limb("elbow_wrist", &LimbDistances::elbow_wrist_mm, "elbow to wrist marker");
+    limb("hip_knee", &LimbDistances::hip_knee_mm, "hip to knee marker");
+    limb("knee_ankle", &LimbDistances::knee_ankle_mm, "knee to ankle marker");
+    limb("ankle_foot", &LimbDistances::ankle_foot_mm, "ankle to foot marker");
+  }
+  auto step = [&](const char* key, double MaxStep::*m) {
+    p.push_back({"history.max_step_mm", key, nullptr, nullptr, m, "largest movement per frame"});
+  };
+  step("head", &MaxStep::head_mm);
+  step("body", &MaxStep::body_mm);
+  step("elbow", &MaxStep::elbow_mm);
+  step("wrist", &MaxStep::wrist_mm);
+  step("knee", &MaxStep::knee_mm);
+  step("ankle", &MaxStep::ankle_mm);
+  step("foot", &MaxStep::foot_mm);
+  return p;
+}
+
+double& Value(MocapConfig& c, const NumberParameter& p) {
+  if (p.member) return c.*(p.member);
+  if (p.limb) return std::string(p.section).ends_with("left") ? c.left.*(p.limb) : c.right.*(p.limb);
+  return c.max_step.*(p.step);
+}
+double Value(const MocapConfig& c, const NumberParameter& p) { return Value(const_cast<MocapConfig&>(c), p); }
+
+struct VectorParameter {
+  const char* section;
+  const char* key;
+  Vec3d MocapConfig::*member;
+  const char* meaning;
+};
+const VectorParameter kVectors[] = {
+    {"head", "offset_mm", &MocapConfig::head_offset_mm, "skullbase = head centroid + offset (head frame)"},
+    {"head", "rotation_deg", &MocapConfig::head_rotation_deg, "head rotation offset, Euler X Y Z"},
+    {"spine", "root_offset_mm", &MocapConfig::root_offset_mm, "humanoidroot = body origin + offset (body frame)"},
+};
+
+std::string Name(const char* section, const char* key) { return std::string(section) + "." + key; }
+
+const toml::table* Section(const toml::table& root, const std::string& dotted) {
+  const toml::table* t = &root;
+  std::istringstream in(dotted);
+  std::string part;
+  while (std::getline(in, part, '.')) {
+    const toml::node* node = t->get(part);
+    if (node == nullptr) return nullptr;
+    t = node->as_table();
+    if (t == nullptr) return nullptr;
+  }
+  return t;
+}
+
+}  // namespace
+
+std::optional<std::string> MocapConfig::Validate() const {
+  for (const NumberParameter& p : NumberParameters()) {
+    const double v = Value(*this, p);
+    if (!std::isfinite(v)) return Name(p.section, p.key) + ": must be a finite number";
+    const std::string section = p.section;
+    const bool may_be_negative = std::string(p.key) == "curve_mm";
+    if (!may_be_negative && v <= 0.0 && section != "filter") {
+      return Name(p.section, p.key) + " = " + std::to_string(v) + ": must be positive";
+    }
+    if (section == "filter" && v < 0.0) return Name(p.section, p.key) + ": must not be negative";
+  }
+  for (const VectorParameter& p : kVectors) {
+    const Vec3d& v = this->*(p.member);
+    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return Name(p.section, p.key) + ": must be finite";
+  }
+  if (!(vt10_fraction < vl15_fraction && vl15_fraction < 1.0)) {
+    return "spine: need 0 < vt10_fraction < vl15_fraction < 1 (vt10 lies above vl15)";
+  }
+  if (tilt_max_deg > 180.0) return "body.tilt_max_deg: must be at most 180";
+  for (const auto* limbs : {&left, &right}) {
+    const char* side = limbs == &left ? "left" : "right";
+    for (double segment : {limbs->shoulder_elbow_mm, limbs->elbow_wrist_mm}) {
+      if (arm_accuracy_mm >= segment) {
+        return StrCat("tolerance_mm.arm = ", arm_accuracy_mm, " is not smaller than a ", side,
+                      " arm segment (", segment, " mm): the inner shell radius would vanish");
+      }
+    }
+    for (double segment : {limbs->hip_knee_mm, limbs->knee_ankle_mm, limbs->ankle_foot_mm}) {
+      if (leg_accuracy_mm >= segment) {
+        return StrCat("tolerance_mm.leg = ", leg_accuracy_mm, " is not smaller than a ", side,
+                      " leg segment (", segment, " mm): the inner shell radius would vanish");
+      }
+    }
+  }
+  return std::nullopt;
+}
+
+MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
+  const toml::table root = internal::ParseTomlFile(path);
+  internal::CheckFormat(root, path, "irmocap.mocap", 1);
+  MocapConfig config;
+  const internal::TableReader top(root, path.string());
+  top.WarnUnknownKeys({"format", "actor", "head", "spine", "distances_mm", "tolerance_mm", "filter", "history", "ik", "body"});
+  if (top.Has("actor")) config.actor = top.RequireString("actor");
+  // Known keys per section, for the unknown-key warnings.
+  std::map<std::string, std::set<std::string>> known;
+  for (const NumberParameter& p : NumberParameters()) {
+    known[p.section].insert(p.key);
+    const toml::table* section = Section(root, p.section);
+    if (section == nullptr) continue;
+    const internal::TableReader reader(*section, path.string() + ": [" + p.section + "]");
+    if (reader.Has(p.key)) Value(config, p) = reader.RequireNumber(p.key);
+  }
+  for (const VectorParameter& p : kVectors) {
+    known[p.section].insert(p.key);
+    const toml::table* section = Section(root, p.section);
+    if (section == nullptr) continue;
+    const internal::TableReader reader(*section, path.string() + ": [" + p.section + "]");
+    if (!reader.Has(p.key)) continue;
+    const auto v = reader.RequireNumbers(p.key, 3);
+    config.*(p.member) = Vec3d(v[0], v[1], v[2]);
+  }
+  known["history"].insert({"depth", "max_step_mm"});
+  known["ik"].insert("enabled");
+  known["distances_mm"] = {"left", "right"};
+  if (const toml::table* history = Section(root, "history")) {
+    const internal::TableReader reader(*history, path.string() + ": [history]");
+    if (reader.Has("depth")) config.history_depth = static_cast<int>(reader.RequireInteger("depth"));
+  }
+  if (const toml::table* ik = Section(root, "ik")) {
+    const internal::TableReader reader(*ik, path.string() + ": [ik]");
+    if (reader.Has("enabled")) config.ik_enabled = reader.RequireBool("enabled");
+  }
+  for (const auto& [section, keys] : known) {
+    if (const toml::table* table = Section(root, section)) {
+      internal::TableReader(*table, path.string() + ": [" + section + "]").WarnUnknownKeys(keys);
+    }
+  }
+  if (auto problem = config.Validate()) IRMOCAP_THROW(FileError) << path.string() << ": " << *problem;
+  return config;
+}
+
+std::string MocapConfig::ToToml() const {
+  std::ostringstream out;
+  out << std::setprecision(17) << "format = \"irmocap.mocap/1\"\nactor = \"" << actor << "\"\n";
+  const std::vector<NumberParameter> numbers = NumberParameters();
+  for (const std::string section : {"head", "spine", "distances_mm.left", "distances_mm.right", "tolerance_mm", "filter",
+                                    "history", "history.max_step_mm", "ik", "body"}) {
+    out << "\n[" << section << "]\n";
+    for (const VectorParameter& p : kVectors) {
+      if (section != p.section) continue;
+      const Vec3d& v = this->*(p.member);
+      out << p.key << " = [" << v.x << ", " << v.y << ", " << v.z << "]  # " << p.meaning << "\n";
+    }
+    for (const NumberParameter& p : numbers) {
+      if (section == p.section) out << p.key << " = " << Value(*this, p) << "  # " << p.meaning << "\n";
+    }
+    if (section == "history") out << "depth = " << history_depth << "  # past skeletons kept; <= 0 disables the check\n";
+    if (section == "ik") out << "enabled = " << (ik_enabled ? "true" : "false") << "  # elbow by two-bone IK\n";
+  }
+  return out.str();
+}
+
+void MocapConfig::Save(const std::filesystem::path& path) const {
+  if (auto problem = Validate()) IRMOCAP_THROW_CHECK(false) << "MocapConfig::Save: " << *problem;
+  WriteFileAtomically(path, ToToml());
+}
+
+std::string MocapConfig::Listing() const {
+  std::ostringstream out;
+  out << "MoCap configuration for actor '" << actor << "'\n";
+  for (const VectorParameter& p : kVectors) {
+    const Vec3d& v = this->*(p.member);
+    out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28)
+        << StrCat(v.x, " ", v.y, " ", v.z) << p.meaning << "\n";
+  }
+  for (const NumberParameter& p : NumberParameters()) {
+    out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28) << Value(*this, p) << p.meaning
+        << "\n";
+  }
+  out << "  " << std::left << std::setw(34) << "history.depth" << std::setw(28) << history_depth
+      << "past skeletons kept (<= 0: off)\n";
+  out << "  " << std::left << std::setw(34) << "ik.enabled" << std::setw(28) << (ik_enabled ? "true" : "false")
+      << "elbow by two-bone IK\n";
+  return out.str();
+}
+
+}  // namespace irmocap

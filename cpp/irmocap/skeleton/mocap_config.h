@@ -1,0 +1,67 @@
+#pragma once
+// The actor configuration of the MoCap module (SYSTEM.md §6), one `.mocap` file per actor:
+//   format = "irmocap.mocap/1"
+//   [head] [spine] [distances_mm.left] [distances_mm.right] [tolerance_mm] [filter]
+//   [history] [history.max_step_mm] [ik] [body]
+// Every parameter has a default; a file may set any subset. Unknown keys warn, bad values
+// fail with the file, the key and what is allowed. Lengths in mm, angles in degrees.
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "irmocap/geometry/types.h"
+
+namespace irmocap {
+
+// Marker-to-marker distances along one side's limbs (measured on the actor, or by the initial pose).
+struct LimbDistances {
+  double shoulder_elbow_mm = 290.0;
+  double elbow_wrist_mm = 250.0;
+  double hip_knee_mm = 420.0;
+  double knee_ankle_mm = 410.0;
+  double ankle_foot_mm = 150.0;
+};
+
+// Largest plausible movement of a joint between two frames (the history check).
+struct MaxStep {
+  double head_mm = 60.0;
+  double body_mm = 60.0;
+  double elbow_mm = 100.0;
+  double wrist_mm = 150.0;
+  double knee_mm = 100.0;
+  double ankle_mm = 120.0;
+  double foot_mm = 150.0;
+};
+
+struct MocapConfig {
+  std::string actor = "default";
+  // Head (§5.6.1): skullbase = head model centroid + offset (head model frame).
+  Vec3d head_offset_mm{0.0, -100.0, -30.0};
+  Vec3d head_rotation_deg{0.0, 0.0, 0.0};  // user rotation offset, Euler X, Y, Z
+  // Vertebrae (§5.6.3): humanoidroot = sacroiliac = body origin + offset (body frame);
+  // vt10 and vl15 at fractions of vc7 -> sacroiliac, shifted along body Z for the curve.
+  Vec3d root_offset_mm{0.0, -20.0, -80.0};
+  double vt10_fraction = 0.4;
+  double vl15_fraction = 0.7;
+  double spine_curve_mm = -20.0;
+  LimbDistances left, right;
+  double arm_accuracy_mm = 40.0;  // sphere-shell tolerance of the arms
+  double leg_accuracy_mm = 50.0;  // and of the legs
+  double vest_filter_radius_mm = 25.0;  // free markers this close to a model marker are dropped
+  int history_depth = 5;                // past skeletons kept; <= 0 disables the history check
+  double history_factor = 1.0;          // max step x age x factor
+  MaxStep max_step;
+  bool ik_enabled = true;               // elbow by two-bone IK
+  double tilt_max_deg = 60.0;           // body model Y axis vs world Z beyond this: wrong model
+
+  // The first problem, as "key: what is wrong and what is allowed", or nullopt.
+  std::optional<std::string> Validate() const;
+  // Throws FileError naming the file and the key.
+  static MocapConfig Load(const std::filesystem::path& path);
+  void Save(const std::filesystem::path& path) const;  // atomic
+  std::string ToToml() const;
+  // Every parameter, one per line, for people ("view all parameters", printable).
+  std::string Listing() const;
+};
+
+}  // namespace irmocap

@@ -1,0 +1,102 @@
+#include "irmocap/skeleton/mocap_config.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+std::filesystem::path Temp(const std::string& name) {
+  const auto folder = std::filesystem::temp_directory_path() / ("irmocap_mocap_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(folder);
+  return folder / name;
+}
+
+std::string LoadError(const std::string& text) {
+  const auto path = Temp("bad.mocap");
+  std::ofstream(path) << text;
+  try {
+    MocapConfig::Load(path);
+  } catch (const FileError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(MocapConfig, DefaultsAreValidAndRoundTripExactly) {
+  MocapConfig config;
+  EXPECT_FALSE(config.Validate().has_value());
+  config.actor = "anna";
+  config.left.elbow_wrist_mm = 243.25;
+  config.right.hip_knee_mm = 431.5;
+  config.head_rotation_deg = Vec3d(5, -10, 2.5);
+  config.history_depth = 0;
+  config.ik_enabled = false;
+  config.max_step.wrist_mm = 175.0;
+  config.spine_curve_mm = -12.0;
+  const auto path = Temp("anna.mocap");
+  config.Save(path);
+  const MocapConfig back = MocapConfig::Load(path);
+  EXPECT_EQ(back.ToToml(), config.ToToml());
+  EXPECT_EQ(back.actor, "anna");
+  EXPECT_EQ(back.left.elbow_wrist_mm, 243.25);
+  EXPECT_EQ(back.right.hip_knee_mm, 431.5);
+  EXPECT_EQ(back.head_rotation_deg, Vec3d(5, -10, 2.5));
+  EXPECT_EQ(back.history_depth, 0);
+  EXPECT_FALSE(back.ik_enabled);
+  EXPECT_EQ(back.max_step.wrist_mm, 175.0);
+}
+
+TEST(MocapConfig, AFileMaySetAnySubsetTheRestAreDefaults) {
+  const auto path = Temp("partial.mocap");
+  std::ofstream(path) << "format = \"irmocap.mocap/1\"\n[tolerance_mm]\narm = 30\n";
+  const MocapConfig config = MocapConfig::Load(path);
+  EXPECT_EQ(config.arm_accuracy_mm, 30.0);
+  EXPECT_EQ(config.leg_accuracy_mm, MocapConfig{}.leg_accuracy_mm);
+  EXPECT_EQ(config.left.shoulder_elbow_mm, MocapConfig{}.left.shoulder_elbow_mm);
+}
+
+TEST(MocapConfig, BadValuesNameTheKey) {
+  const std::string header = "format = \"irmocap.mocap/1\"\n";
+  std::string e = LoadError(header + "[distances_mm.left]\nelbow_wrist = -5\n");
+  EXPECT_NE(e.find("distances_mm.left.elbow_wrist = -5"), std::string::npos) << e;
+  EXPECT_NE(e.find("must be positive"), std::string::npos) << e;
+  e = LoadError(header + "[tolerance_mm]\nleg = 200\n[distances_mm.right]\nankle_foot = 150\n");
+  EXPECT_NE(e.find("tolerance_mm.leg = 200 is not smaller than a left leg segment (150 mm)"), std::string::npos) << e;
+  e = LoadError(header + "[spine]\nvt10_fraction = 0.8\n");
+  EXPECT_NE(e.find("vt10_fraction < vl15_fraction"), std::string::npos) << e;
+  e = LoadError(header + "[ik]\nenabled = 3\n");
+  EXPECT_NE(e.find("[ik]: key 'enabled' must be true or false"), std::string::npos) << e;
+  e = LoadError("format = \"irmocap.rig/1\"\n");
+  EXPECT_NE(e.find("irmocap.mocap/1"), std::string::npos) << e;
+  MocapConfig bad;
+  bad.arm_accuracy_mm = 500;
+  EXPECT_THROW(bad.Save(Temp("never.mocap")), std::invalid_argument);
+  EXPECT_FALSE(std::filesystem::exists(Temp("never.mocap")));
+}
+
+TEST(MocapConfig, UnknownKeysWarnWithTheirName) {
+  const auto path = Temp("typo.mocap");
+  std::ofstream(path) << "format = \"irmocap.mocap/1\"\n[tolerance_mm]\narn = 30\n";
+  ::testing::internal::CaptureStderr();
+  const MocapConfig config = MocapConfig::Load(path);
+  const std::string warnings = ::testing::internal::GetCapturedStderr();
+  EXPECT_NE(warnings.find("[tolerance_mm]: unknown key 'arn'"), std::string::npos) << warnings;
+  EXPECT_EQ(config.arm_accuracy_mm, MocapConfig{}.arm_accuracy_mm);
+}
+
+TEST(MocapConfig, ListingShowsEveryParameter) {
+  const std::string listing = MocapConfig{}.Listing();
+  for (const char* key : {"head.offset_mm", "head.rotation_deg", "spine.root_offset_mm", "distances_mm.left.shoulder_elbow",
+                          "distances_mm.right.ankle_foot", "tolerance_mm.arm", "tolerance_mm.leg", "filter.vest_radius_mm",
+                          "history.depth", "history.factor", "history.max_step_mm.foot", "ik.enabled", "body.tilt_max_deg"}) {
+    EXPECT_NE(listing.find(key), std::string::npos) << key;
+  }
+}
+
+}  // namespace
+}  // namespace irmocap
