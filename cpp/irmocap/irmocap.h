@@ -20,6 +20,7 @@
 #include "irmocap/reconstruct/triangulate.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/skeleton/skeleton.h"
+#include "irmocap/skeleton/skeleton_queue.h"
 #include "irmocap/source/frame.h"
 #include "irmocap/source/frame_source.h"
 #include "irmocap/source/replay_source.h"
