@@ -28,5 +28,7 @@
 #include "irmocap/source/session_writer.h"
 #include "irmocap/source/synthetic.h"
 #include "irmocap/source/thesis_rig.h"
+#include "irmocap/track/model_recognizer.h"
+#include "irmocap/track/rigid_model.h"
 #include "irmocap/util/check.h"
 #include "irmocap/version.h"

@@ -1,0 +1,123 @@
+#include "irmocap/track/model_recognizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "irmocap/geometry/rigid_fit.h"
+
+namespace irmocap {
+
+ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models) : models_(std::move(models)) {
+  for (const RigidModel& model : models_) {
+    model.Check();
+    const size_t n = model.markers_mm.size();
+    std::vector<double> d(n * n, 0.0);
+    for (size_t i = 0; i < n; ++i)
+      for (size_t j = 0; j < n; ++j) d[i * n + j] = glm::length(model.markers_mm[i] - model.markers_mm[j]);
+    model_distances_.push_back(std::move(d));
+  }
+  search_order_.resize(models_.size());
+  std::iota(search_order_.begin(), search_order_.end(), size_t{0});
+  std::stable_sort(search_order_.begin(), search_order_.end(), [&](size_t a, size_t b) {
+    return models_[a].markers_mm.size() > models_[b].markers_mm.size();
+  });
+}
+
+bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h) {
+  const size_t n = model.markers_mm.size();
+  for (int pass = 0; pass < 2; ++pass) {
+    assignment_.assign(n, -1);
+    fit_source_.clear();
+    fit_target_.clear();
+    for (size_t m = 0; m < n; ++m) {
+      const Vec3d predicted = h->world_from_model * model.markers_mm[m];
+      double best = model.tolerance_mm;
+      for (size_t p = 0; p < points.size(); ++p) {
+        if (used_[p] || std::find(assignment_.begin(), assignment_.end(), static_cast<int32_t>(p)) != assignment_.end())
+          continue;
+        const double d = glm::length(points[p] - predicted);
+        if (d <= best) {
+          best = d;
+          assignment_[m] = static_cast<int32_t>(p);
+        }
+      }
+      if (assignment_[m] >= 0) {
+        fit_source_.push_back(model.markers_mm[m]);
+        fit_target_.push_back(points[static_cast<size_t>(assignment_[m])]);
+      }
+    }
+    if (fit_source_.size() < 3) return false;
+    const auto fit = FitRigid(fit_source_, fit_target_);
+    if (!fit) return false;
+    h->world_from_model = fit->target_from_source;
+    h->rms_mm = fit->rms_error_mm;
+    h->matched = static_cast<int>(fit_source_.size());
+  }
+  return true;
+}
+
+void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<ModelMatch>* matches) {
+  matches->resize(models_.size());
+  used_.assign(points.size(), false);
+  for (size_t model_index : search_order_) {
+    const RigidModel& model = models_[model_index];
+    const std::vector<double>& distances = model_distances_[model_index];
+    const size_t n = model.markers_mm.size();
+    const double tol = model.tolerance_mm;
+    ModelMatch& match = (*matches)[model_index];
+    match = ModelMatch{};
+    match.point_of_marker.assign(n, -1);
+    Hypothesis best;
+    best_assignment_.clear();
+    for (size_t i = 0; i < n && best.matched < static_cast<int>(n); ++i) {
+      for (size_t j = i + 1; j < n && best.matched < static_cast<int>(n); ++j) {
+        const double dij = distances[i * n + j];
+        for (size_t a = 0; a < points.size(); ++a) {
+          if (used_[a]) continue;
+          for (size_t b = 0; b < points.size(); ++b) {
+            if (b == a || used_[b] || std::abs(glm::length(points[a] - points[b]) - dij) > tol) continue;
+            for (size_t k = 0; k < n; ++k) {
+              if (k == i || k == j) continue;
+              const double dik = distances[i * n + k], djk = distances[j * n + k];
+              for (size_t c = 0; c < points.size(); ++c) {
+                if (c == a || c == b || used_[c]) continue;
+                if (std::abs(glm::length(points[a] - points[c]) - dik) > tol ||
+                    std::abs(glm::length(points[b] - points[c]) - djk) > tol)
+                  continue;
+                const Vec3d source[3] = {model.markers_mm[i], model.markers_mm[j], model.markers_mm[k]};
+                const Vec3d target[3] = {points[a], points[b], points[c]};
+                const auto fit = FitRigid(source, target);
+                if (!fit || fit->rms_error_mm > tol) continue;
+                Hypothesis h{fit->target_from_source, fit->rms_error_mm, 3};
+                if (!Evaluate(model, points, &h)) continue;
+                if (h.matched > best.matched || (h.matched == best.matched && h.rms_mm < best.rms_mm)) {
+                  best = h;
+                  best_assignment_ = assignment_;
+                }
+              }
+            }
+          }
+        }
+      }
+    }
+    if (best.matched < 3) continue;
+    match.found = true;
+    match.world_from_model = best.world_from_model;
+    match.rms_mm = best.rms_mm;
+    match.num_matched = best.matched;
+    match.point_of_marker = best_assignment_;
+    match.marker_in_world.clear();
+    Vec3d centroid(0.0);
+    for (const Vec3d& m : model.markers_mm) {
+      match.marker_in_world.push_back(best.world_from_model * m);
+      centroid += match.marker_in_world.back();
+    }
+    match.position_mm = model.position_marker >= 0 ? match.marker_in_world[static_cast<size_t>(model.position_marker)]
+                                                   : centroid / static_cast<double>(n);
+    for (int32_t p : best_assignment_)
+      if (p >= 0) used_[static_cast<size_t>(p)] = true;
+  }
+}
+
+}  // namespace irmocap

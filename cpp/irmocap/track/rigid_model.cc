@@ -1,0 +1,31 @@
+#include "irmocap/track/rigid_model.h"
+
+#include <cmath>
+
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+
+void RigidModel::Check() const {
+  IRMOCAP_THROW_CHECK(markers_mm.size() >= 3)
+      << "model '" << name << "' has " << markers_mm.size() << " markers; a rigid model needs at least 3";
+  for (const Vec3d& m : markers_mm) {
+    IRMOCAP_THROW_CHECK(std::isfinite(m.x) && std::isfinite(m.y) && std::isfinite(m.z))
+        << "model '" << name << "': marker positions must be finite";
+  }
+  IRMOCAP_THROW_CHECK(tolerance_mm > 0.0 && std::isfinite(tolerance_mm))
+      << "model '" << name << "': tolerance_mm must be positive";
+  IRMOCAP_THROW_CHECK(position_marker >= -1 && position_marker < static_cast<int>(markers_mm.size()))
+      << "model '" << name << "': position_marker " << position_marker << " is not one of its "
+      << markers_mm.size() << " markers (or -1 for the centroid)";
+  // Not collinear: some marker lies off the line through the first two distinct ones.
+  double best = 0.0;
+  for (size_t i = 0; i < markers_mm.size(); ++i)
+    for (size_t j = i + 1; j < markers_mm.size(); ++j)
+      for (size_t k = j + 1; k < markers_mm.size(); ++k)
+        best = std::max(best, glm::length(glm::cross(markers_mm[j] - markers_mm[i], markers_mm[k] - markers_mm[i])));
+  IRMOCAP_THROW_CHECK(best > tolerance_mm * tolerance_mm)
+      << "model '" << name << "': its markers are (nearly) collinear, so its rotation cannot be found";
+}
+
+}  // namespace irmocap
