@@ -8,7 +8,7 @@ then run
   python3 bench/run_benchmarks.py [build-dir]      (default: <repo>/build-bench)
 
 Runs irmocap_bench_detect, irmocap_bench_triangulate (--export to a temporary folder),
-bench/triangulate_numpy.py on that folder, and irmocap_bench_pipeline; each prints markdown
+bench/triangulate_numpy.py on that folder, irmocap_bench_pipeline and irmocap_bench_track; each prints markdown
 tables, which are copied into BENCHMARKS.md together with the machine, the date and the exact
 commands. The whole run takes about two minutes on a 2-core machine (--quick: seconds).
 """
@@ -118,7 +118,7 @@ def main():
     parser.add_argument("--output", default=str(REPO / "BENCHMARKS.md"))
     args = parser.parse_args()
     bin_dir = pathlib.Path(args.build_dir).resolve() / "bench"
-    for name in ("detect", "triangulate", "pipeline"):
+    for name in ("detect", "triangulate", "pipeline", "track"):
         if not (bin_dir / f"irmocap_bench_{name}").exists():
             raise SystemExit(f"{bin_dir}/irmocap_bench_{name} missing: build with -DIRMOCAP_BUILD_BENCH=ON first")
     quick = ["--quick"] if args.quick else []
@@ -131,6 +131,7 @@ def main():
         tri_out = run([str(bin_dir / "irmocap_bench_triangulate"), "--export", tri_dir, *quick], log)
         numpy_out = run([sys.executable, str(BENCH_DIR / "triangulate_numpy.py"), tri_dir, *quick], log)
     pipeline_out = run([str(bin_dir / "irmocap_bench_pipeline"), *quick], log)
+    track_out = run([str(bin_dir / "irmocap_bench_track"), *quick], log)
     total = time.monotonic() - t0
 
     m = machine(args.build_dir)
@@ -204,6 +205,13 @@ the machine's cores: under "replay" and "synthetic" the module times include tha
 "memory" shows them nearly alone.
 
 {pipeline_out}
+
+## 4. Model recognition (`irmocap_bench_track`)
+
+`ModelRecognizer::Recognize` on one core. Baseline: issue 3's target, 20 us per frame for two
+models among 40 markers and 10 ghosts (the thesis gives no separate figure for its recognition).
+
+{track_out}
 """
     pathlib.Path(args.output).write_text(text)
     print(f"wrote {args.output} ({total:.0f} s)")

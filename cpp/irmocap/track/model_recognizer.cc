@@ -60,6 +60,16 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
 void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<ModelMatch>* matches) {
   matches->resize(models_.size());
   used_.assign(points.size(), false);
+  // All point-to-point distances once per frame, shared by every model.
+  const size_t np = points.size();
+  point_distances_.resize(np * np);
+  for (size_t a = 0; a < np; ++a) {
+    point_distances_[a * np + a] = 0.0;
+    for (size_t b = a + 1; b < np; ++b) {
+      point_distances_[a * np + b] = point_distances_[b * np + a] = glm::length(points[a] - points[b]);
+    }
+  }
+  auto distance = [&](size_t a, size_t b) { return point_distances_[a * np + b]; };
   for (size_t model_index : search_order_) {
     const RigidModel& model = models_[model_index];
     const std::vector<double>& distances = model_distances_[model_index];
@@ -70,21 +80,21 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     match.point_of_marker.assign(n, -1);
     Hypothesis best;
     best_assignment_.clear();
-    for (size_t i = 0; i < n && best.matched < static_cast<int>(n); ++i) {
-      for (size_t j = i + 1; j < n && best.matched < static_cast<int>(n); ++j) {
+    // Every marker matched: no hypothesis can beat it on count, stop searching.
+    auto complete = [&] { return best.matched == static_cast<int>(n); };
+    for (size_t i = 0; i < n && !complete(); ++i) {
+      for (size_t j = i + 1; j < n && !complete(); ++j) {
         const double dij = distances[i * n + j];
-        for (size_t a = 0; a < points.size(); ++a) {
+        for (size_t a = 0; a < points.size() && !complete(); ++a) {
           if (used_[a]) continue;
-          for (size_t b = 0; b < points.size(); ++b) {
-            if (b == a || used_[b] || std::abs(glm::length(points[a] - points[b]) - dij) > tol) continue;
-            for (size_t k = 0; k < n; ++k) {
+          for (size_t b = 0; b < points.size() && !complete(); ++b) {
+            if (b == a || used_[b] || std::abs(distance(a, b) - dij) > tol) continue;
+            for (size_t k = 0; k < n && !complete(); ++k) {
               if (k == i || k == j) continue;
               const double dik = distances[i * n + k], djk = distances[j * n + k];
-              for (size_t c = 0; c < points.size(); ++c) {
+              for (size_t c = 0; c < points.size() && !complete(); ++c) {
                 if (c == a || c == b || used_[c]) continue;
-                if (std::abs(glm::length(points[a] - points[c]) - dik) > tol ||
-                    std::abs(glm::length(points[b] - points[c]) - djk) > tol)
-                  continue;
+                if (std::abs(distance(a, c) - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
                 const Vec3d source[3] = {model.markers_mm[i], model.markers_mm[j], model.markers_mm[k]};
                 const Vec3d target[3] = {points[a], points[b], points[c]};
                 const auto fit = FitRigid(source, target);

@@ -6,8 +6,9 @@
 // matches within the tolerance; a third point matching both distances to a third marker gives
 // a hypothesis, posed by a rigid fit. The pose predicts the other markers, which take the
 // nearest unused point within the tolerance; the pose is refit over all matched markers. The
-// hypothesis with the most matched markers (then the lowest residual) wins. Models are
-// searched largest first and a point serves one model only.
+// hypothesis with the most matched markers (then the lowest residual) wins; the search stops
+// at the first hypothesis that matches every marker. Models are searched largest first and a
+// point serves one model only.
 #include <span>
 #include <vector>
 
@@ -39,6 +40,7 @@ class ModelRecognizer {
   std::vector<bool> used_;
   std::vector<int32_t> assignment_, best_assignment_;
   std::vector<Vec3d> fit_source_, fit_target_;
+  std::vector<double> point_distances_;  // np x np
 };
 
 }  // namespace irmocap
