@@ -19,6 +19,8 @@ void BindCamera(py::module_& m);
 void BindSource(py::module_& m);
 void BindDetect(py::module_& m);
 void BindReconstruct(py::module_& m);
+void BindTrack(py::module_& m);
+void BindSkeleton(py::module_& m);
 void BindEngine(py::module_& m);
 
 // (N, 2) / (N, 3) float64 arrays from and to vectors of GLM vectors.

@@ -21,5 +21,7 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindSource(m);
   irmocap::bindings::BindDetect(m);
   irmocap::bindings::BindReconstruct(m);
+  irmocap::bindings::BindTrack(m);
+  irmocap::bindings::BindSkeleton(m);
   irmocap::bindings::BindEngine(m);
 }

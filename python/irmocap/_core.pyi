@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'Session', 'SourceOptions', 'SyntheticOptions', 'render_frame', 'render_session', 'thesis_rig', 'triangulate']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'Session', 'SourceOptions', 'SyntheticOptions', 'render_frame', 'render_session', 'thesis_rig', 'triangulate']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -385,6 +385,226 @@ class Reconstructor:
         points_px: per camera an (N, 2) array of ideal (undistorted) pixels. Returns a dict: positions (N, 3) mm,
         error_px, status (MARKER_CONFIRMED / MARKER_AMBIGUOUS), group, num_views, views.
         """
+class RigidModel:
+    """
+    A rigid constellation of >= 3 markers (model frame, mm).
+    """
+    def __init__(self, name: str, markers_mm: typing.Any, tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1) -> None:
+        """
+        position_marker: -1 = the centroid is the model's position, else that marker
+        """
+    @property
+    def markers_mm(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def position_marker(self) -> int:
+        ...
+    @property
+    def tolerance_mm(self) -> float:
+        ...
+class ModelRecognizer:
+    """
+    Finds rigid models among unlabeled 3D points by their inter-marker distances.
+    """
+    def __init__(self, models: collections.abc.Sequence[RigidModel]) -> None:
+        ...
+    def recognize(self, points_mm: typing.Any) -> dict:
+        """
+        points_mm: (N, 3) world positions. Returns {model name: {found, rotation, translation
+        (world_from_model), position_mm, rms_mm, num_matched, point_of_marker (-1 hidden),
+        marker_in_world}}.
+        """
+class LimbDistances:
+    """
+    Marker distances along one side's limbs (mm).
+    """
+    def __init__(self) -> None:
+        ...
+    @property
+    def ankle_foot_mm(self) -> float:
+        ...
+    @ankle_foot_mm.setter
+    def ankle_foot_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def elbow_wrist_mm(self) -> float:
+        ...
+    @elbow_wrist_mm.setter
+    def elbow_wrist_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def hip_knee_mm(self) -> float:
+        ...
+    @hip_knee_mm.setter
+    def hip_knee_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def knee_ankle_mm(self) -> float:
+        ...
+    @knee_ankle_mm.setter
+    def knee_ankle_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def shoulder_elbow_mm(self) -> float:
+        ...
+    @shoulder_elbow_mm.setter
+    def shoulder_elbow_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class MaxStep:
+    """
+    Largest plausible movement per frame of each joint class (mm).
+    """
+    def __init__(self) -> None:
+        ...
+    @property
+    def ankle_mm(self) -> float:
+        ...
+    @ankle_mm.setter
+    def ankle_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def body_mm(self) -> float:
+        ...
+    @body_mm.setter
+    def body_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def elbow_mm(self) -> float:
+        ...
+    @elbow_mm.setter
+    def elbow_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def foot_mm(self) -> float:
+        ...
+    @foot_mm.setter
+    def foot_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def head_mm(self) -> float:
+        ...
+    @head_mm.setter
+    def head_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def knee_mm(self) -> float:
+        ...
+    @knee_mm.setter
+    def knee_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wrist_mm(self) -> float:
+        ...
+    @wrist_mm.setter
+    def wrist_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class MocapConfig:
+    """
+    The actor configuration of the MoCap module (.mocap, SYSTEM.md §6).
+    """
+    actor: str
+    ik_enabled: bool
+    left: LimbDistances
+    max_step: MaxStep
+    right: LimbDistances
+    @staticmethod
+    def load(path: os.PathLike | str | bytes) -> MocapConfig:
+        """
+        read a .mocap file; FileError names the key
+        """
+    def __init__(self) -> None:
+        """
+        all defaults
+        """
+    def listing(self) -> str:
+        """
+        every parameter, one per line (view/print all parameters)
+        """
+    def save(self, path: os.PathLike | str | bytes) -> None:
+        """
+        write atomically (ValueError if invalid)
+        """
+    def to_toml(self) -> str:
+        ...
+    def validate(self) -> str | None:
+        """
+        the first problem as a message, or None
+        """
+    @property
+    def arm_accuracy_mm(self) -> float:
+        ...
+    @arm_accuracy_mm.setter
+    def arm_accuracy_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def head_offset_mm(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        ...
+    @head_offset_mm.setter
+    def head_offset_mm(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def head_rotation_deg(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        ...
+    @head_rotation_deg.setter
+    def head_rotation_deg(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def history_depth(self) -> int:
+        ...
+    @history_depth.setter
+    def history_depth(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def history_factor(self) -> float:
+        ...
+    @history_factor.setter
+    def history_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def leg_accuracy_mm(self) -> float:
+        ...
+    @leg_accuracy_mm.setter
+    def leg_accuracy_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def root_offset_mm(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        ...
+    @root_offset_mm.setter
+    def root_offset_mm(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def spine_curve_mm(self) -> float:
+        ...
+    @spine_curve_mm.setter
+    def spine_curve_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def tilt_max_deg(self) -> float:
+        ...
+    @tilt_max_deg.setter
+    def tilt_max_deg(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def vest_filter_radius_mm(self) -> float:
+        ...
+    @vest_filter_radius_mm.setter
+    def vest_filter_radius_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def vl15_fraction(self) -> float:
+        ...
+    @vl15_fraction.setter
+    def vl15_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def vt10_fraction(self) -> float:
+        ...
+    @vt10_fraction.setter
+    def vt10_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class EventKind:
     """
     Members:
@@ -581,6 +801,7 @@ def triangulate(rig: Rig, cameras: collections.abc.Sequence[typing.SupportsInt |
     """
     Triangulate one point from ideal pixels in the given cameras: (position (3,), rms_error_px).
     """
+JOINT_NAMES: list = ['skullbase', 'vc7', 'vt10', 'vl15', 'humanoidroot', 'sacroiliac', 'l_shoulder', 'r_shoulder', 'l_elbow', 'r_elbow', 'l_wrist', 'r_wrist', 'l_hip', 'r_hip', 'l_knee', 'r_knee', 'l_ankle', 'r_ankle', 'l_metatarsal', 'r_metatarsal']
 MARKER_AMBIGUOUS: int = 1
 MARKER_CONFIRMED: int = 0
 __version__: str = '0.1.0'
