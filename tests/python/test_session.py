@@ -38,17 +38,12 @@ def test_images_are_zero_copy_read_only_views_that_outlive_the_frame(small_sessi
             assert not image.flags.writeable
             assert not image.flags.owndata  # a view of the pooled frame buffer
             if fc.index < 3:
-                kept.append((fc.index, image))
-
-
-def test_held_images_keep_their_pixels(small_session):
-    first = None
-    with irmocap.Session(source=f"replay:{small_session}") as s:
-        for fc in s:
-            if fc.index == 0:
-                first = fc.image(1)
-                copy = first.copy()
-    assert np.array_equal(first, copy), "a held view must not be overwritten by later frames"
+                kept.append((image, image.copy()))
+    # 40 frames went through a pool of 8 buffers, yet the held views still show their own frames.
+    assert len(kept) == 3
+    for view, copy in kept:
+        assert np.array_equal(view, copy)
+    assert not np.array_equal(kept[0][0], kept[2][0])
 
 
 def test_replay_is_bit_identical_and_png_equals_ffv1(small_session, tmp_path):
