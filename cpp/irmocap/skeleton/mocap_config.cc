@@ -80,6 +80,23 @@ const VectorParameter kVectors[] = {
     {"spine", "root_offset_mm", &MocapConfig::root_offset_mm, "humanoidroot = body origin + offset (body frame)"},
 };
 
+struct StringParameter {
+  const char* section;
+  const char* key;
+  std::string MocapConfig::*member;
+  const char* meaning;
+};
+const StringParameter kStrings[] = {
+    {"models", "head", &MocapConfig::head_model, "head model (models.toml name)"},
+    {"models", "body", &MocapConfig::body_model, "rigid vest model"},
+    {"models", "chest", &MocapConfig::chest_model, "chest model (with pelvis: two torso models)"},
+    {"models", "pelvis", &MocapConfig::pelvis_model, "pelvis model (with chest: two torso models)"},
+    {"body", "left_shoulder_marker", &MocapConfig::left_shoulder_marker, "marker name; empty: largest local Y"},
+    {"body", "right_shoulder_marker", &MocapConfig::right_shoulder_marker, "marker name; empty: largest local Y"},
+    {"body", "left_hip_marker", &MocapConfig::left_hip_marker, "marker name; empty: smallest local Y"},
+    {"body", "right_hip_marker", &MocapConfig::right_hip_marker, "marker name; empty: smallest local Y"},
+};
+
 std::string Name(const char* section, const char* key) { return std::string(section) + "." + key; }
 
 const toml::table* Section(const toml::table& root, const std::string& dotted) {
@@ -115,6 +132,13 @@ std::optional<std::string> MocapConfig::Validate() const {
   if (!(vt10_fraction < vl15_fraction && vl15_fraction < 1.0)) {
     return "spine: need 0 < vt10_fraction < vl15_fraction < 1 (vt10 lies above vl15)";
   }
+  if (head_model.empty()) return "models.head: must name the head model";
+  if (!TwoTorsoModels() && body_model.empty()) {
+    return "models: name the rigid vest (models.body) or both torso models (models.chest and models.pelvis)";
+  }
+  if (chest_model.empty() != pelvis_model.empty()) {
+    return "models: two torso models need both models.chest and models.pelvis (or neither, for the vest)";
+  }
   if (tilt_max_deg > 180.0) return "body.tilt_max_deg: must be at most 180";
   for (const auto* limbs : {&left, &right}) {
     const char* side = limbs == &left ? "left" : "right";
@@ -139,7 +163,8 @@ MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
   internal::CheckFormat(root, path, "irmocap.mocap", 1);
   MocapConfig config;
   const internal::TableReader top(root, path.string());
-  top.WarnUnknownKeys({"format", "actor", "head", "spine", "distances_mm", "tolerance_mm", "filter", "history", "ik", "body"});
+  top.WarnUnknownKeys(
+      {"format", "actor", "head", "spine", "distances_mm", "tolerance_mm", "filter", "history", "ik", "body", "models"});
   if (top.Has("actor")) config.actor = top.RequireString("actor");
   // Known keys per section, for the unknown-key warnings.
   std::map<std::string, std::set<std::string>> known;
@@ -159,12 +184,20 @@ MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
     const auto v = reader.RequireNumbers(p.key, 3);
     config.*(p.member) = Vec3d(v[0], v[1], v[2]);
   }
-  known["history"].insert({"depth", "max_step_mm"});
+  for (const StringParameter& p : kStrings) {
+    known[p.section].insert(p.key);
+    const toml::table* section = Section(root, p.section);
+    if (section == nullptr) continue;
+    const internal::TableReader reader(*section, path.string() + ": [" + p.section + "]");
+    if (reader.Has(p.key)) config.*(p.member) = reader.RequireString(p.key);
+  }
+  known["history"].insert({"depth", "max_step_mm", "prefer_continuity"});
   known["ik"].insert("enabled");
   known["distances_mm"] = {"left", "right"};
   if (const toml::table* history = Section(root, "history")) {
     const internal::TableReader reader(*history, path.string() + ": [history]");
     if (reader.Has("depth")) config.history_depth = static_cast<int>(reader.RequireInteger("depth"));
+    if (reader.Has("prefer_continuity")) config.prefer_continuity = reader.RequireBool("prefer_continuity");
   }
   if (const toml::table* ik = Section(root, "ik")) {
     const internal::TableReader reader(*ik, path.string() + ": [ik]");
@@ -184,7 +217,7 @@ std::string MocapConfig::ToToml() const {
   out << std::setprecision(17) << "format = \"irmocap.mocap/1\"\nactor = \"" << actor << "\"\n";
   const std::vector<NumberParameter> numbers = NumberParameters();
   for (const std::string section : {"head", "spine", "distances_mm.left", "distances_mm.right", "tolerance_mm", "filter",
-                                    "history", "history.max_step_mm", "ik", "body"}) {
+                                    "history", "history.max_step_mm", "ik", "body", "models"}) {
     out << "\n[" << section << "]\n";
     for (const VectorParameter& p : kVectors) {
       if (section != p.section) continue;
@@ -194,7 +227,14 @@ std::string MocapConfig::ToToml() const {
     for (const NumberParameter& p : numbers) {
       if (section == p.section) out << p.key << " = " << Value(*this, p) << "  # " << p.meaning << "\n";
     }
-    if (section == "history") out << "depth = " << history_depth << "  # past skeletons kept; <= 0 disables the check\n";
+    for (const StringParameter& p : kStrings) {
+      if (section == p.section) out << p.key << " = \"" << this->*(p.member) << "\"  # " << p.meaning << "\n";
+    }
+    if (section == "history") {
+      out << "depth = " << history_depth << "  # past skeletons kept; <= 0 disables the check\n";
+      out << "prefer_continuity = " << (prefer_continuity ? "true" : "false")
+          << "  # keep limb markers from frame to frame\n";
+    }
     if (section == "ik") out << "enabled = " << (ik_enabled ? "true" : "false") << "  # elbow by two-bone IK\n";
   }
   return out.str();
@@ -219,6 +259,12 @@ std::string MocapConfig::Listing() const {
   }
   out << "  " << std::left << std::setw(34) << "history.depth" << std::setw(28) << history_depth
       << "past skeletons kept (<= 0: off)\n";
+  out << "  " << std::left << std::setw(34) << "history.prefer_continuity" << std::setw(28)
+      << (prefer_continuity ? "true" : "false") << "keep limb markers from frame to frame\n";
+  for (const StringParameter& p : kStrings) {
+    out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28)
+        << ("\"" + this->*(p.member) + "\"") << p.meaning << "\n";
+  }
   out << "  " << std::left << std::setw(34) << "ik.enabled" << std::setw(28) << (ik_enabled ? "true" : "false")
       << "elbow by two-bone IK\n";
   return out.str();

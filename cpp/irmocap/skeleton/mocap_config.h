@@ -2,7 +2,7 @@
 // The actor configuration of the MoCap module (SYSTEM.md §6), one `.mocap` file per actor:
 //   format = "irmocap.mocap/1"
 //   [head] [spine] [distances_mm.left] [distances_mm.right] [tolerance_mm] [filter]
-//   [history] [history.max_step_mm] [ik] [body]
+//   [history] [history.max_step_mm] [ik] [body] [models]
 // Every parameter has a default; a file may set any subset. Unknown keys warn, bad values
 // fail with the file, the key and what is allowed. Lengths in mm, angles in degrees.
 #include <filesystem>
@@ -40,7 +40,7 @@ struct MocapConfig {
   Vec3d head_rotation_deg{0.0, 0.0, 0.0};  // user rotation offset, Euler X, Y, Z
   // Vertebrae (§5.6.3): humanoidroot = sacroiliac = body origin + offset (body frame);
   // vt10 and vl15 at fractions of vc7 -> sacroiliac, shifted along body Z for the curve.
-  Vec3d root_offset_mm{0.0, -20.0, -80.0};
+  Vec3d root_offset_mm{0.0, -20.0, 80.0};  // the vest's central marker sits on the back: the root is in front
   double vt10_fraction = 0.4;
   double vl15_fraction = 0.7;
   double spine_curve_mm = -20.0;
@@ -53,6 +53,21 @@ struct MocapConfig {
   MaxStep max_step;
   bool ik_enabled = true;               // elbow by two-bone IK
   double tilt_max_deg = 60.0;           // body model Y axis vs world Z beyond this: wrong model
+  // Identity over time: of the limb candidates, prefer the one whose joints stay nearest to the
+  // joints of the previous skeleton (within the history limits); the thesis' rule decides otherwise.
+  bool prefer_continuity = true;
+
+  // Which rigid models (models.toml names) play which part. One rigid vest (`body_model`), or,
+  // when both `chest_model` and `pelvis_model` are named, two torso models (SYSTEM.md §10):
+  // shoulders and vt10 from the chest, hips, root and vl15 from the pelvis.
+  std::string head_model = "head";
+  std::string body_model = "vest";
+  std::string chest_model;
+  std::string pelvis_model;
+  // Shoulder and hip markers by name in their model; empty: the thesis' rule (the two markers
+  // with the largest local Y are the shoulders, the two with the smallest the hips; left = +X).
+  std::string left_shoulder_marker, right_shoulder_marker, left_hip_marker, right_hip_marker;
+  bool TwoTorsoModels() const { return !chest_model.empty() && !pelvis_model.empty(); }
 
   // The first problem, as "key: what is wrong and what is allowed", or nullopt.
   std::optional<std::string> Validate() const;

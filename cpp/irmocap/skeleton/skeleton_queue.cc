@@ -42,6 +42,18 @@ int SkeletonQueue::Filter(Skeleton& current, uint64_t frame_index, const MaxStep
   return dropped;
 }
 
+bool SkeletonQueue::Youngest(Joint joint, Vec3d* position_mm, uint64_t* frame_index) const {
+  for (size_t k = 0; k < size_; ++k) {
+    const Entry& past = FromYoungest(k);
+    if (const auto before = past.skeleton.Get(joint)) {
+      *position_mm = *before;
+      *frame_index = past.frame;
+      return true;
+    }
+  }
+  return false;
+}
+
 void SkeletonQueue::Push(const Skeleton& skeleton, uint64_t frame_index) {
   if (depth_ <= 0) return;
   ring_[next_] = Entry{skeleton, frame_index};

@@ -24,6 +24,8 @@ class SkeletonQueue {
   int Filter(Skeleton& current, uint64_t frame_index, const MaxStep& max_step, double factor) const;
   // Remembers `skeleton` as frame `frame_index`; the oldest entry goes beyond `depth`.
   void Push(const Skeleton& skeleton, uint64_t frame_index);
+  // The youngest queued position of `joint` and its frame; false when no queued skeleton has it.
+  bool Youngest(Joint joint, Vec3d* position_mm, uint64_t* frame_index) const;
   void Clear() { size_ = 0; }
   size_t size() const { return size_; }
   int depth() const { return depth_; }

@@ -76,8 +76,14 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     const size_t n = model.markers_mm.size();
     const double tol = model.tolerance_mm;
     ModelMatch& match = (*matches)[model_index];
-    match = ModelMatch{};
+    // Reset field by field: the vectors keep their capacity (no allocation per frame).
+    match.found = false;
+    match.world_from_model = Rigid3{};
+    match.position_mm = Vec3d(0.0);
+    match.rms_mm = 0.0;
+    match.num_matched = 0;
     match.point_of_marker.assign(n, -1);
+    match.marker_in_world.clear();
     Hypothesis best;
     best_assignment_.clear();
     // Every marker matched: no hypothesis can beat it on count, stop searching.
@@ -117,7 +123,6 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     match.rms_mm = best.rms_mm;
     match.num_matched = best.matched;
     match.point_of_marker = best_assignment_;
-    match.marker_in_world.clear();
     Vec3d centroid(0.0);
     for (const Vec3d& m : model.markers_mm) {
       match.marker_in_world.push_back(best.world_from_model * m);

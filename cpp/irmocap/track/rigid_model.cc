@@ -18,6 +18,18 @@ void RigidModel::Check() const {
   IRMOCAP_THROW_CHECK(position_marker >= -1 && position_marker < static_cast<int>(markers_mm.size()))
       << "model '" << name << "': position_marker " << position_marker << " is not one of its "
       << markers_mm.size() << " markers (or -1 for the centroid)";
+  if (!marker_names.empty()) {
+    IRMOCAP_THROW_CHECK(marker_names.size() == markers_mm.size())
+        << "model '" << name << "' has " << markers_mm.size() << " markers but " << marker_names.size()
+        << " marker names; give every marker a name or none";
+    for (size_t i = 0; i < marker_names.size(); ++i) {
+      IRMOCAP_THROW_CHECK(!marker_names[i].empty()) << "model '" << name << "': marker " << i << " has an empty name";
+      for (size_t j = 0; j < i; ++j) {
+        IRMOCAP_THROW_CHECK(marker_names[i] != marker_names[j])
+            << "model '" << name << "': two markers are called '" << marker_names[i] << "'";
+      }
+    }
+  }
   // Not collinear: some marker lies off the line through the first two distinct ones.
   double best = 0.0;
   for (size_t i = 0; i < markers_mm.size(); ++i)
@@ -26,6 +38,16 @@ void RigidModel::Check() const {
         best = std::max(best, glm::length(glm::cross(markers_mm[j] - markers_mm[i], markers_mm[k] - markers_mm[i])));
   IRMOCAP_THROW_CHECK(best > tolerance_mm * tolerance_mm)
       << "model '" << name << "': its markers are (nearly) collinear, so its rotation cannot be found";
+}
+
+int RigidModel::MarkerIndex(const std::string& marker_name) const {
+  for (size_t i = 0; i < marker_names.size(); ++i)
+    if (marker_names[i] == marker_name) return static_cast<int>(i);
+  return -1;
+}
+
+std::string RigidModel::MarkerName(size_t index) const {
+  return index < marker_names.size() ? marker_names[index] : "#" + std::to_string(index);
 }
 
 }  // namespace irmocap

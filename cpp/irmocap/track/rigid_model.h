@@ -13,10 +13,15 @@ struct RigidModel {
   std::vector<Vec3d> markers_mm;  // in the model's local frame
   double tolerance_mm = 4.0;      // a measured distance matches within this
   int position_marker = -1;       // the model's position: -1 = centroid of its markers, else this marker
+  std::vector<std::string> marker_names;  // optional: empty, or one unique name per marker
 
   // Throws std::invalid_argument: fewer than 3 markers, non-finite values, collinear markers,
   // a bad tolerance or position marker.
   void Check() const;
+  // Index of the marker called `marker_name`, or -1.
+  int MarkerIndex(const std::string& marker_name) const;
+  // Its name, or "#<index>" when the model's markers have no names.
+  std::string MarkerName(size_t index) const;
 };
 
 // One model in one frame.

@@ -1,0 +1,291 @@
+#include "irmocap/skeleton/fitting_steps.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "irmocap/geometry/sphere_shell.h"
+#include "irmocap/geometry/two_bone_ik.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap::fitting {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+Mat3d RotationAbout(int axis, double angle_rad) {
+  const double c = std::cos(angle_rad), s = std::sin(angle_rad);
+  Mat3d r(1.0);  // glm: r[column][row]
+  const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+  r[a][a] = c;
+  r[b][b] = c;
+  r[a][b] = s;   // column a, row b
+  r[b][a] = -s;  // column b, row a
+  return r;
+}
+
+// Marker index by name (when given) or the two extreme markers in local Y.
+std::array<int, 2> LeftRightMarkers(const RigidModel& model, const std::string& left_name,
+                                    const std::string& right_name, bool largest_y, const char* what) {
+  const size_t n = model.markers_mm.size();
+  std::array<int, 2> result{-1, -1};
+  const std::string* names[2] = {&left_name, &right_name};
+  for (int side = 0; side < 2; ++side) {
+    if (names[side]->empty()) continue;
+    result[static_cast<size_t>(side)] = model.MarkerIndex(*names[side]);
+    IRMOCAP_THROW_CHECK(result[static_cast<size_t>(side)] >= 0)
+        << "the .mocap names marker '" << *names[side] << "' as a " << what << " but model '" << model.name
+        << "' has no marker of that name";
+  }
+  if (result[0] >= 0 && result[1] >= 0) return result;
+  IRMOCAP_THROW_CHECK(n >= 2) << "model '" << model.name << "' has too few markers to give two " << what << "s";
+  // The thesis' rule: the two markers with the largest (shoulders) or smallest (hips) local Y.
+  std::vector<int> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = static_cast<int>(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    const double ya = model.markers_mm[static_cast<size_t>(a)].y, yb = model.markers_mm[static_cast<size_t>(b)].y;
+    return largest_y ? ya > yb : ya < yb;
+  });
+  std::vector<int> pick;
+  for (int i : order) {
+    if (i == result[0] || i == result[1]) continue;
+    pick.push_back(i);
+    if (pick.size() == 2) break;
+  }
+  if (result[0] < 0 && result[1] < 0) {
+    const bool first_is_left = model.markers_mm[static_cast<size_t>(pick[0])].x >= model.markers_mm[static_cast<size_t>(pick[1])].x;
+    result = first_is_left ? std::array<int, 2>{pick[0], pick[1]} : std::array<int, 2>{pick[1], pick[0]};
+  } else if (result[0] < 0) {
+    result[0] = pick[0];
+  } else {
+    result[1] = pick[0];
+  }
+  return result;
+}
+
+// Point index of a chain joint, or -1.
+const Vec3d& At(std::span<const Vec3d> points, int32_t index) { return points[static_cast<size_t>(index)]; }
+
+void Extend(const Vec3d& parent, std::span<const double> segment_mm, double tolerance_mm, std::span<const Vec3d> points,
+            std::span<const int32_t> free_points, Chain& chain, size_t depth, std::vector<Chain>* chains,
+            size_t max_chains, bool* truncated) {
+  if (depth == segment_mm.size()) {
+    if (chains->size() >= max_chains) {
+      *truncated = true;
+      return;
+    }
+    chains->push_back(chain);
+    return;
+  }
+  const SphereShell shell(parent, std::max(0.0, segment_mm[depth] - tolerance_mm), segment_mm[depth] + tolerance_mm);
+  for (int32_t p : free_points) {
+    if (!shell.Contains(At(points, p))) continue;
+    // No rings: a point appears once in a chain.
+    if (std::find(chain.points.begin(), chain.points.begin() + static_cast<std::ptrdiff_t>(depth), p) !=
+        chain.points.begin() + static_cast<std::ptrdiff_t>(depth))
+      continue;
+    chain.points[depth] = p;  // forks: the parents stay, the child varies
+    Extend(At(points, p), segment_mm, tolerance_mm, points, free_points, chain, depth + 1, chains, max_chains,
+           truncated);
+    if (*truncated) return;
+  }
+  chain.points[depth] = -1;
+}
+
+}  // namespace
+
+Mat3d RotationFromEulerXyzDeg(const Vec3d& euler_deg) {
+  return RotationAbout(2, euler_deg.z * kDegToRad) * RotationAbout(1, euler_deg.y * kDegToRad) *
+         RotationAbout(0, euler_deg.x * kDegToRad);
+}
+
+HeadPose HeadFromModel(const ModelMatch& head, const MocapConfig& config) {
+  HeadPose pose;
+  pose.skullbase_mm = head.position_mm + head.world_from_model.rotation * config.head_offset_mm;
+  pose.world_from_head = head.world_from_model.rotation * RotationFromEulerXyzDeg(config.head_rotation_deg);
+  return pose;
+}
+
+std::array<int, 2> ShoulderMarkers(const RigidModel& chest, const MocapConfig& config) {
+  return LeftRightMarkers(chest, config.left_shoulder_marker, config.right_shoulder_marker, true, "shoulder");
+}
+
+std::array<int, 2> HipMarkers(const RigidModel& pelvis, const MocapConfig& config) {
+  return LeftRightMarkers(pelvis, config.left_hip_marker, config.right_hip_marker, false, "hip");
+}
+
+Spine Vertebrae(const Vec3d& left_shoulder, const Vec3d& right_shoulder, const Rigid3& world_from_chest,
+                const Rigid3& world_from_pelvis, const MocapConfig& config) {
+  Spine spine;
+  spine.root_mm = world_from_pelvis * config.root_offset_mm;
+  spine.vc7_mm = 0.5 * (left_shoulder + right_shoulder);
+  const Vec3d chest_z = world_from_chest.rotation[2];  // glm column 2 = local Z in world
+  const Vec3d pelvis_z = world_from_pelvis.rotation[2];
+  const Vec3d down = spine.root_mm - spine.vc7_mm;
+  spine.vt10_mm = spine.vc7_mm + config.vt10_fraction * down + config.spine_curve_mm * chest_z;
+  spine.vl15_mm = spine.vc7_mm + config.vl15_fraction * down + config.spine_curve_mm * pelvis_z;
+  return spine;
+}
+
+void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> models, double radius_mm,
+                 std::vector<int32_t>* free_points) {
+  free_points->clear();
+  const double r2 = radius_mm * radius_mm;
+  for (size_t p = 0; p < points.size(); ++p) {
+    bool taken = false;
+    for (const ModelMatch& model : models) {
+      if (!model.found) continue;
+      for (size_t m = 0; m < model.marker_in_world.size() && !taken; ++m) {
+        if (model.point_of_marker[m] == static_cast<int32_t>(p)) taken = true;
+        const Vec3d d = points[p] - model.marker_in_world[m];
+        if (glm::dot(d, d) <= r2) taken = true;
+      }
+      if (taken) break;
+    }
+    if (!taken) free_points->push_back(static_cast<int32_t>(p));
+  }
+}
+
+bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, double tolerance_mm,
+                std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
+                const ChainSearch& search) {
+  IRMOCAP_THROW_CHECK(!segment_mm.empty() && segment_mm.size() <= kMaxChainJoints)
+      << "FindChains: a limb chain has 1 to " << kMaxChainJoints << " segments";
+  chains->clear();
+  Chain chain;
+  bool truncated = false;
+  Extend(fixed_joint, segment_mm, tolerance_mm, points, free_points, chain, 0, chains, search.max_chains, &truncated);
+  return !truncated;
+}
+
+void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
+                std::vector<Chain>* legs) {
+  const Rigid3 pelvis_from_world = world_from_pelvis.Inverse();
+  const Vec3d hip_local = pelvis_from_world * hip;
+  std::erase_if(*legs, [&](const Chain& leg) {
+    const Vec3d knee = pelvis_from_world * At(points, leg.points[0]);
+    const Vec3d ankle = pelvis_from_world * At(points, leg.points[1]);
+    const Vec3d toe = pelvis_from_world * At(points, leg.points[2]);
+    const bool knee_above_hip = knee.y > hip_local.y;
+    const bool ankle_above_knee = ankle.y > knee.y;
+    const bool toe_not_in_front = toe.z <= ankle.z;
+    return knee_above_hip || ankle_above_knee || toe_not_in_front;
+  });
+}
+
+double DistanceFromSpineLine(const Spine& spine, const Vec3d& p) {
+  const Vec3d axis = spine.root_mm - spine.vc7_mm;
+  const double length = glm::length(axis);
+  if (length < 1e-9) return glm::length(p - spine.root_mm);
+  return glm::length(glm::cross(p - spine.vc7_mm, axis)) / length;
+}
+
+int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> arms) {
+  int best = -1;
+  double best_distance = -1.0;
+  for (size_t i = 0; i < arms.size(); ++i) {
+    const double d = DistanceFromSpineLine(spine, At(points, arms[i].points[0])) +
+                     DistanceFromSpineLine(spine, At(points, arms[i].points[1]));
+    if (d > best_distance) {
+      best_distance = d;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> legs) {
+  int best = -1;
+  double best_distance = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < legs.size(); ++i) {
+    const double d = DistanceFromSpineLine(spine, At(points, legs[i].points[0])) +
+                     DistanceFromSpineLine(spine, At(points, legs[i].points[1]));
+    if (d < best_distance) {
+      best_distance = d;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+int ChooseByContinuity(std::span<const Vec3d> points, std::span<const Chain> chains, size_t joints,
+                       std::span<const std::optional<Vec3d>> previous, std::span<const double> max_distance) {
+  int best = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < chains.size(); ++i) {
+    double cost = 0.0;
+    int compared = 0;
+    bool within = true;
+    for (size_t j = 0; j < joints && within; ++j) {
+      if (!previous[j]) continue;
+      const double d = glm::length(At(points, chains[i].points[j]) - *previous[j]);
+      within = d <= max_distance[j];
+      cost += d;
+      ++compared;
+    }
+    if (!within || compared == 0) continue;
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+int SideOfSpine(const Spine& spine, const Rigid3& world_from_pelvis, const Vec3d& p) {
+  const Vec3d left = world_from_pelvis.rotation[0];
+  const Vec3d forward = world_from_pelvis.rotation[2];
+  Vec3d normal = glm::cross(spine.root_mm - spine.vc7_mm, forward);
+  if (glm::dot(normal, normal) < 1e-12) normal = left;
+  if (glm::dot(normal, left) < 0.0) normal = -normal;  // points to the actor's left
+  const double s = glm::dot(p - spine.root_mm, normal);
+  return s > 0.0 ? 1 : (s < 0.0 ? -1 : 0);
+}
+
+int RepairSwappedLegs(const Spine& spine, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
+                      Chain* left_leg, Chain* right_leg) {
+  int swapped = 0;
+  for (size_t j = 0; j < kMaxChainJoints; ++j) {
+    const int32_t l = left_leg->points[j], r = right_leg->points[j];
+    if (l < 0 || r < 0 || l == r) continue;
+    if (SideOfSpine(spine, world_from_pelvis, At(points, l)) < 0 &&
+        SideOfSpine(spine, world_from_pelvis, At(points, r)) > 0) {
+      std::swap(left_leg->points[j], right_leg->points[j]);
+      ++swapped;
+    }
+  }
+  return swapped;
+}
+
+int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
+                             int hip_side, Chain* leg) {
+  int dropped = 0;
+  for (int32_t& p : leg->points) {
+    if (p < 0) continue;
+    if (SideOfSpine(spine, world_from_pelvis, At(points, p)) == -hip_side) {
+      p = -1;
+      ++dropped;
+    }
+  }
+  return dropped;
+}
+
+Vec3d ElbowIkTarget(const Rigid3& world_from_pelvis, const Vec3d& elbow, bool left) {
+  const Vec3d elbow_local = world_from_pelvis.Inverse() * elbow;
+  return world_from_pelvis * Vec3d(left ? 300.0 : -300.0, elbow_local.y, -300.0);
+}
+
+Vec3d ElbowByIk(const Vec3d& shoulder, const Vec3d& elbow, const Vec3d& wrist, double upper_mm, double lower_mm,
+                const Rigid3& world_from_pelvis, bool left) {
+  const auto solved =
+      SolveTwoBoneIk(shoulder, wrist, upper_mm, lower_mm, ElbowIkTarget(world_from_pelvis, elbow, left), 1e-3);
+  return solved ? *solved : elbow;
+}
+
+double BodyTiltDeg(const Rigid3& world_from_body) {
+  const Vec3d up = glm::normalize(world_from_body.rotation[1]);
+  return std::acos(std::clamp(up.z, -1.0, 1.0)) / kDegToRad;
+}
+
+}  // namespace irmocap::fitting

@@ -1,0 +1,118 @@
+#pragma once
+// The steps of skeleton fitting (SYSTEM.md §5, thesis §5.5.2 and §5.6), one named function each,
+// in processing order. SkeletonFitter chains them; tests exercise each rule on its own.
+//
+// Frames: the world is right-handed with Z up; a torso model's local frame is H-Anim's
+// (X to the actor's left, Y up, Z forward). In one-vest mode the chest and the pelvis are the
+// same model.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "irmocap/geometry/rigid3.h"
+#include "irmocap/skeleton/mocap_config.h"
+#include "irmocap/skeleton/skeleton.h"
+#include "irmocap/track/rigid_model.h"
+
+namespace irmocap::fitting {
+
+// --- Step 1: head (§5.6.1) -----------------------------------------------------------------
+// Rotation matrix of Euler angles in degrees, applied X first, then Y, then Z (R = Rz Ry Rx).
+Mat3d RotationFromEulerXyzDeg(const Vec3d& euler_deg);
+struct HeadPose {
+  Vec3d skullbase_mm{0.0};
+  Mat3d world_from_head{1.0};  // model rotation x user rotation offset
+};
+// skullbase = head model position (centroid or its position marker) + offset in the head frame.
+HeadPose HeadFromModel(const ModelMatch& head, const MocapConfig& config);
+
+// --- Step 2: shoulders and hips (§5.6.2) ----------------------------------------------------
+// Model marker indices [left, right]. The thesis' rule: the two markers with the largest
+// local Y (shoulders) or the smallest (hips); of the two, the one with larger local X is left.
+// A name given in the config overrides the rule for that marker. Throws std::invalid_argument
+// when a named marker is not in the model or the model has fewer than 2 candidates.
+std::array<int, 2> ShoulderMarkers(const RigidModel& chest, const MocapConfig& config);
+std::array<int, 2> HipMarkers(const RigidModel& pelvis, const MocapConfig& config);
+
+// --- Step 3: vertebrae (§5.6.3) ---------------------------------------------------------------
+struct Spine {
+  Vec3d vc7_mm{0.0}, vt10_mm{0.0}, vl15_mm{0.0}, root_mm{0.0};  // root = humanoidroot = sacroiliac
+};
+// humanoidroot = sacroiliac = pelvis origin + root offset (pelvis frame); vc7 = shoulder midpoint;
+// vt10 and vl15 at the configured fractions of vc7 -> root, shifted by the spine curve along
+// the chest's (vt10) and the pelvis' (vl15) local Z.
+Spine Vertebrae(const Vec3d& left_shoulder_mm, const Vec3d& right_shoulder_mm, const Rigid3& world_from_chest,
+                const Rigid3& world_from_pelvis, const MocapConfig& config);
+
+// --- Step 4: free-marker filter (§5.5.6.4) ------------------------------------------------
+// The points no found model uses and that lie farther than `radius_mm` from every marker of
+// every found model (its theoretical position, hidden markers included). Indices into points.
+void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> models, double radius_mm,
+                 std::vector<int32_t>* free_points);
+
+// --- Step 5: limb chains by sphere shells (§5.6.4.1-3) -------------------------------------
+// One generic routine for all four limbs: the joints after the fixed one (shoulder or hip).
+inline constexpr size_t kMaxChainJoints = 3;  // leg: knee, ankle, foot; arm: elbow, wrist
+struct Chain {
+  std::array<int32_t, kMaxChainJoints> points{-1, -1, -1};  // per joint after the fixed one
+};
+struct ChainSearch {
+  size_t max_chains = 4096;  // bounds the work on pathological clouds (counted as truncated)
+};
+// Every free point inside the shell (segment length +- tolerance) around the parent becomes a
+// child candidate; each candidate forks a chain (parents copied); no point twice in a chain;
+// chains that cannot be completed are dropped. `segment_mm.size()` joints per chain.
+// Returns false when the search stopped at `max_chains`.
+bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, double tolerance_mm,
+                std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
+                const ChainSearch& search = {});
+
+// --- Step 6: leg reduction (§5.6.4.4), in pelvis-local coordinates --------------------------
+// Drops leg chains whose knee lies above the hip, ankle above the knee, or toe not in front of
+// the ankle. Arm chains are not reduced.
+void ReduceLegs(const Vec3d& hip_mm, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
+                std::vector<Chain>* legs);
+
+// --- Step 7: final choice (§5.6.4.5) ------------------------------------------------------
+// Distance of a point from the spine line vc7 -> root (extended both ways).
+double DistanceFromSpineLine(const Spine& spine, const Vec3d& p_mm);
+// Arm: the candidate whose elbow and wrist are farthest from the body (sum of distances from
+// the spine line). Leg: the one whose knee and ankle are closest to the downward extension of
+// the spine. Index into `chains`, or -1 when empty.
+int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> arms);
+int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> legs);
+// Identity over time (beyond the thesis): the candidate whose joints lie nearest to where the
+// same joints were (`previous_mm`, unset joints are skipped), each within `max_distance_mm`;
+// -1 when no candidate qualifies (the thesis' rule decides then).
+int ChooseByContinuity(std::span<const Vec3d> points, std::span<const Chain> chains, size_t joints,
+                       std::span<const std::optional<Vec3d>> previous_mm, std::span<const double> max_distance_mm);
+
+// --- Step 8: validation (§5.6.5) ------------------------------------------------------------
+// +1 when p lies on the actor's left of the plane through the spine line that contains the
+// pelvis' forward (Z) axis, -1 on the right, 0 on it.
+int SideOfSpine(const Spine& spine, const Rigid3& world_from_pelvis, const Vec3d& p_mm);
+// Swapped leg joints: where the left leg's joint lies right of the spine and the right leg's
+// same joint lies left of it (e.g. left hip, right knee, left ankle), the two are exchanged.
+// Legs: chains (knee, ankle, foot) or -1 entries. Returns the number of swapped joints.
+int RepairSwappedLegs(const Spine& spine, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
+                      Chain* left_leg, Chain* right_leg);
+// Drops (sets -1) the leg joints lying on the other side of the spine than the leg's hip.
+int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
+                             int hip_side, Chain* leg);
+
+// --- Step 9: elbow by inverse kinematics (§5.6.5.1) ----------------------------------------
+// The IK target: at the elbow's height (pelvis local Y), 300 mm behind (-Z) and 300 mm to the
+// side (+X for the left arm) of the pelvis origin.
+Vec3d ElbowIkTarget(const Rigid3& world_from_pelvis, const Vec3d& elbow_mm, bool left);
+// The elbow on the IK circle nearest to the target, or the found elbow when the arm is straight
+// or out of reach.
+Vec3d ElbowByIk(const Vec3d& shoulder_mm, const Vec3d& elbow_mm, const Vec3d& wrist_mm, double upper_mm,
+                double lower_mm, const Rigid3& world_from_pelvis, bool left);
+
+// --- Step 11: body model problems (§5.5.6) ------------------------------------------------
+// Angle between the body model's local Y axis and world Z, degrees.
+double BodyTiltDeg(const Rigid3& world_from_body);
+
+}  // namespace irmocap::fitting

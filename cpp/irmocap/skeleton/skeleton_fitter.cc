@@ -1,0 +1,244 @@
+#include "irmocap/skeleton/skeleton_fitter.h"
+
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+int ModelIndex(const std::vector<RigidModel>& models, const std::string& name, const char* key) {
+  for (size_t i = 0; i < models.size(); ++i)
+    if (models[i].name == name) return static_cast<int>(i);
+  std::string known;
+  for (const RigidModel& m : models) known += (known.empty() ? "'" : ", '") + m.name + "'";
+  IRMOCAP_THROW_CHECK(false) << "the .mocap's " << key << " names model '" << name << "' but the models are "
+                             << (known.empty() ? std::string("none") : known)
+                             << "; teach it or change " << key;
+  return -1;
+}
+
+constexpr Joint kShoulder[2] = {Joint::kLShoulder, Joint::kRShoulder};
+constexpr Joint kHip[2] = {Joint::kLHip, Joint::kRHip};
+constexpr Joint kArm[2][2] = {{Joint::kLElbow, Joint::kLWrist}, {Joint::kRElbow, Joint::kRWrist}};
+constexpr Joint kLeg[2][3] = {{Joint::kLKnee, Joint::kLAnkle, Joint::kLMetatarsal},
+                              {Joint::kRKnee, Joint::kRAnkle, Joint::kRMetatarsal}};
+
+}  // namespace
+
+const char* FitStatusName(FitStatus status) {
+  switch (status) {
+    case FitStatus::kFitted: return "fitted";
+    case FitStatus::kNoBodyModel: return "no body model (last valid skeleton)";
+    case FitStatus::kBodyTilted: return "body model tilted (last valid skeleton)";
+  }
+  return "?";
+}
+
+SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig config)
+    : config_(std::move(config)), recognizer_(std::move(models)), queue_(config_.history_depth) {
+  if (auto problem = config_.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
+  ResolveRoles();
+  matches_.reserve(recognizer_.models().size());
+  free_points_.reserve(256);
+  for (auto& c : chains_) c.reserve(256);
+}
+
+void SkeletonFitter::ResolveRoles() {
+  const auto& models = recognizer_.models();
+  head_index_ = ModelIndex(models, config_.head_model, "models.head");
+  if (config_.TwoTorsoModels()) {
+    chest_index_ = ModelIndex(models, config_.chest_model, "models.chest");
+    pelvis_index_ = ModelIndex(models, config_.pelvis_model, "models.pelvis");
+  } else {
+    chest_index_ = pelvis_index_ = ModelIndex(models, config_.body_model, "models.body");
+  }
+  shoulder_markers_ = fitting::ShoulderMarkers(models[static_cast<size_t>(chest_index_)], config_);
+  hip_markers_ = fitting::HipMarkers(models[static_cast<size_t>(pelvis_index_)], config_);
+}
+
+void SkeletonFitter::SetConfig(MocapConfig config) {
+  if (auto problem = config.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
+  const bool new_depth = config.history_depth != config_.history_depth;
+  const MocapConfig old = config_;
+  config_ = std::move(config);
+  try {
+    ResolveRoles();
+  } catch (...) {
+    config_ = old;
+    ResolveRoles();
+    throw;
+  }
+  if (new_depth) queue_ = SkeletonQueue(config_.history_depth);
+}
+
+void SkeletonFitter::Reset() {
+  queue_.Clear();
+  has_last_valid_ = has_last_head_ = false;
+}
+
+const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
+  recognizer_.Recognize(points, &matches_);
+  return FitRecognized(points, matches_, frame_index);
+}
+
+std::optional<Vec3d> SkeletonFitter::Previous(Joint joint, uint64_t frame_index, double* max_step_mm) const {
+  Vec3d position;
+  uint64_t frame = 0;
+  if (!queue_.Youngest(joint, &position, &frame)) return std::nullopt;
+  const double age = frame_index > frame ? static_cast<double>(frame_index - frame) : 1.0;
+  *max_step_mm = MaxStepOf(joint, config_.max_step) * age * config_.history_factor;
+  return position;
+}
+
+const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, std::span<const ModelMatch> matches,
+                                                 uint64_t frame_index) {
+  IRMOCAP_THROW_CHECK(matches.size() == recognizer_.models().size())
+      << "FitRecognized: " << matches.size() << " model matches for " << recognizer_.models().size() << " models";
+  const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
+  const ModelMatch& pelvis = matches[static_cast<size_t>(pelvis_index_)];
+  const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
+
+  // Step 11: no body model, or one leaning further than an actor can -> the last valid skeleton.
+  auto send_last_valid = [&](FitStatus status) -> const SkeletonFit& {
+    if (has_last_valid_) {
+      fit_ = last_valid_;
+    } else {
+      fit_ = SkeletonFit{};
+      fit_.point_of_joint.fill(-1);
+    }
+    fit_.status = status;
+    return fit_;
+  };
+  if (!chest.found || !pelvis.found) return send_last_valid(FitStatus::kNoBodyModel);
+  if (fitting::BodyTiltDeg(chest.world_from_model) > config_.tilt_max_deg ||
+      fitting::BodyTiltDeg(pelvis.world_from_model) > config_.tilt_max_deg) {
+    return send_last_valid(FitStatus::kBodyTilted);
+  }
+
+  fit_.status = FitStatus::kFitted;
+  fit_.skeleton.Clear();
+  fit_.point_of_joint.fill(-1);
+  fit_.head_from_past = false;
+  fit_.history_dropped = fit_.legs_swapped = fit_.joints_across_spine = 0;
+  fit_.candidates.fill(0);
+  fit_.chains_truncated = false;
+
+  // Step 1: head; without a head model the last head stands in.
+  if (head.found) {
+    const fitting::HeadPose pose = fitting::HeadFromModel(head, config_);
+    fit_.skeleton.Set(Joint::kSkullbase, pose.skullbase_mm);
+    fit_.world_from_head = pose.world_from_head;
+    last_head_ = pose.skullbase_mm;
+    last_head_rotation_ = pose.world_from_head;
+    has_last_head_ = true;
+  } else if (has_last_head_) {
+    fit_.skeleton.Set(Joint::kSkullbase, last_head_);
+    fit_.world_from_head = last_head_rotation_;
+    fit_.head_from_past = true;
+  }
+
+  // Step 2: shoulders and hips from the torso model(s)' own marker lists (hidden ones count).
+  Vec3d shoulder[2], hip[2];
+  for (size_t side = 0; side < 2; ++side) {
+    const auto s = static_cast<size_t>(shoulder_markers_[side]);
+    const auto h = static_cast<size_t>(hip_markers_[side]);
+    shoulder[side] = chest.marker_in_world[s];
+    hip[side] = pelvis.marker_in_world[h];
+    fit_.skeleton.Set(kShoulder[side], shoulder[side]);
+    fit_.skeleton.Set(kHip[side], hip[side]);
+    fit_.point_of_joint[static_cast<size_t>(kShoulder[side])] = chest.point_of_marker[s];
+    fit_.point_of_joint[static_cast<size_t>(kHip[side])] = pelvis.point_of_marker[h];
+  }
+
+  // Step 3: vertebrae.
+  const fitting::Spine spine =
+      fitting::Vertebrae(shoulder[0], shoulder[1], chest.world_from_model, pelvis.world_from_model, config_);
+  fit_.skeleton.Set(Joint::kVc7, spine.vc7_mm);
+  fit_.skeleton.Set(Joint::kVt10, spine.vt10_mm);
+  fit_.skeleton.Set(Joint::kVl15, spine.vl15_mm);
+  fit_.skeleton.Set(Joint::kHumanoidRoot, spine.root_mm);
+  fit_.skeleton.Set(Joint::kSacroiliac, spine.root_mm);
+
+  // Step 4: free markers.
+  fitting::FreeMarkers(points, matches, config_.vest_filter_radius_mm, &free_points_);
+
+  // Steps 5-9: limbs.
+  FitLimbs(points, spine, pelvis.world_from_model, frame_index);
+
+  // Step 10: history.
+  fit_.history_dropped = queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor);
+  for (size_t j = 0; j < kNumJoints; ++j)
+    if (!fit_.skeleton.IsSet(static_cast<Joint>(j))) fit_.point_of_joint[j] = -1;
+  queue_.Push(fit_.skeleton, frame_index);
+  last_valid_ = fit_;
+  has_last_valid_ = true;
+  return fit_;
+}
+
+void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spine& spine,
+                              const Rigid3& world_from_pelvis, uint64_t frame_index) {
+  const LimbDistances* distances[2] = {&config_.left, &config_.right};
+  fitting::Chain chosen_arm[2], chosen_leg[2];
+  for (size_t side = 0; side < 2; ++side) {
+    const LimbDistances& d = *distances[side];
+    const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
+    const Vec3d hip = *fit_.skeleton.Get(kHip[side]);
+    const double arm_segments[2] = {d.shoulder_elbow_mm, d.elbow_wrist_mm};
+    const double leg_segments[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
+    std::vector<fitting::Chain>& arms = chains_[side];
+    std::vector<fitting::Chain>& legs = chains_[2 + side];
+    // Step 5: chains through the free markers.
+    bool complete = fitting::FindChains(shoulder, arm_segments, config_.arm_accuracy_mm, points, free_points_, &arms);
+    complete &= fitting::FindChains(hip, leg_segments, config_.leg_accuracy_mm, points, free_points_, &legs);
+    fit_.chains_truncated |= !complete;
+    // Step 6: leg reduction.
+    fitting::ReduceLegs(hip, world_from_pelvis, points, &legs);
+    fit_.candidates[side] = arms.size();
+    fit_.candidates[2 + side] = legs.size();
+
+    // Step 7: final choice; continuity with the past skeletons first.
+    std::array<std::optional<Vec3d>, fitting::kMaxChainJoints> previous;
+    std::array<double, fitting::kMaxChainJoints> max_step{};
+    int arm = -1, leg = -1;
+    if (config_.prefer_continuity) {
+      for (size_t j = 0; j < 2; ++j) previous[j] = Previous(kArm[side][j], frame_index, &max_step[j]);
+      arm = fitting::ChooseByContinuity(points, arms, 2, previous, max_step);
+      for (size_t j = 0; j < 3; ++j) previous[j] = Previous(kLeg[side][j], frame_index, &max_step[j]);
+      leg = fitting::ChooseByContinuity(points, legs, 3, previous, max_step);
+    }
+    if (arm < 0) arm = fitting::ChooseArm(spine, points, arms);
+    if (leg < 0) leg = fitting::ChooseLeg(spine, points, legs);
+    if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
+    if (leg >= 0) chosen_leg[side] = legs[static_cast<size_t>(leg)];
+  }
+
+  // Step 8: validation of the legs.
+  fit_.legs_swapped = fitting::RepairSwappedLegs(spine, world_from_pelvis, points, &chosen_leg[0], &chosen_leg[1]);
+  fit_.joints_across_spine = fitting::DropLegJointsAcrossSpine(spine, world_from_pelvis, points, +1, &chosen_leg[0]) +
+                             fitting::DropLegJointsAcrossSpine(spine, world_from_pelvis, points, -1, &chosen_leg[1]);
+
+  for (size_t side = 0; side < 2; ++side) {
+    for (size_t j = 0; j < 2; ++j) {
+      const int32_t p = chosen_arm[side].points[j];
+      if (p < 0) continue;
+      fit_.skeleton.Set(kArm[side][j], points[static_cast<size_t>(p)]);
+      fit_.point_of_joint[static_cast<size_t>(kArm[side][j])] = p;
+    }
+    for (size_t j = 0; j < 3; ++j) {
+      const int32_t p = chosen_leg[side].points[j];
+      if (p < 0) continue;
+      fit_.skeleton.Set(kLeg[side][j], points[static_cast<size_t>(p)]);
+      fit_.point_of_joint[static_cast<size_t>(kLeg[side][j])] = p;
+    }
+    // Step 9: the elbow by IK (it keeps its marker's label; only the position moves).
+    const auto elbow = fit_.skeleton.Get(kArm[side][0]);
+    const auto wrist = fit_.skeleton.Get(kArm[side][1]);
+    if (config_.ik_enabled && elbow && wrist) {
+      const LimbDistances& d = *distances[side];
+      fit_.skeleton.Set(kArm[side][0],
+                        fitting::ElbowByIk(*fit_.skeleton.Get(kShoulder[side]), *elbow, *wrist, d.shoulder_elbow_mm,
+                                           d.elbow_wrist_mm, world_from_pelvis, side == 0));
+    }
+  }
+}
+
+}  // namespace irmocap

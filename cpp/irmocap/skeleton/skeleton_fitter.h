@@ -1,0 +1,95 @@
+#pragma once
+// SkeletonFitter: one frame's unlabeled 3D markers -> recognized models -> the 20-joint skeleton
+// (SYSTEM.md §5, every step in order; the steps are in fitting_steps.h).
+//
+//   1 head from the head model (missing: the last head)   2 shoulders/hips from the torso model(s)
+//   3 vertebrae   4 free-marker filter   5 limb chains by sphere shells   6 leg reduction
+//   7 final choice (continuity first, then the thesis' rule)   8 leg-swap repair, spine-side rule
+//   9 elbow IK (optional)   10 history check (SkeletonQueue)   11 body model problems: none or
+//   tilted beyond tilt_max_deg -> the last valid skeleton is sent again.
+//
+// Not thread-safe; one fitter per actor and stream. No allocation per frame after warm-up.
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "irmocap/skeleton/fitting_steps.h"
+#include "irmocap/skeleton/mocap_config.h"
+#include "irmocap/skeleton/skeleton.h"
+#include "irmocap/skeleton/skeleton_queue.h"
+#include "irmocap/track/model_recognizer.h"
+
+namespace irmocap {
+
+enum class FitStatus : uint8_t {
+  kFitted = 0,       // this frame's skeleton
+  kNoBodyModel = 1,  // the torso model(s) not found: the last valid skeleton, sent again
+  kBodyTilted = 2,   // the torso model leans beyond tilt_max_deg: taken as a wrong model
+};
+const char* FitStatusName(FitStatus status);
+
+struct SkeletonFit {
+  FitStatus status = FitStatus::kNoBodyModel;
+  Skeleton skeleton;
+  // Per joint: the index of the point it was taken from, or -1 (not set, computed from a model
+  // or the spine, or from the past). Offline labelling reads this.
+  std::array<int32_t, kNumJoints> point_of_joint{};
+  Mat3d world_from_head{1.0};  // model rotation x user offset
+  bool head_from_past = false;
+  int history_dropped = 0;     // joints the history check removed
+  int legs_swapped = 0;        // joints the leg-swap repair exchanged
+  int joints_across_spine = 0; // leg joints dropped by the spine-side rule
+  std::array<size_t, 4> candidates{};  // chains found: left arm, right arm, left leg, right leg
+  bool chains_truncated = false;
+};
+
+class SkeletonFitter {
+ public:
+  // Throws std::invalid_argument when the config is invalid or names models/markers that are
+  // not among `models`.
+  SkeletonFitter(std::vector<RigidModel> models, MocapConfig config);
+
+  // Recognizes the models among `points` (world mm) and fits. `frame_index` orders frames for
+  // the history (ages); use consecutive numbers for consecutive frames.
+  const SkeletonFit& Fit(std::span<const Vec3d> points, uint64_t frame_index);
+  // Same, with the models already recognized (matches in the order of models()).
+  const SkeletonFit& FitRecognized(std::span<const Vec3d> points, std::span<const ModelMatch> matches,
+                                   uint64_t frame_index);
+
+  // Applies a new configuration between frames (the UI's sliders); same model names required.
+  void SetConfig(MocapConfig config);
+  const MocapConfig& config() const { return config_; }
+  const std::vector<RigidModel>& models() const { return recognizer_.models(); }
+  const std::vector<ModelMatch>& matches() const { return matches_; }  // of the last Fit()
+  const SkeletonFit& last() const { return fit_; }
+  // Forgets the history (a new take).
+  void Reset();
+
+ private:
+  void ResolveRoles();
+  void FitLimbs(std::span<const Vec3d> points, const fitting::Spine& spine, const Rigid3& world_from_pelvis,
+                uint64_t frame_index);
+  std::optional<Vec3d> Previous(Joint joint, uint64_t frame_index, double* max_step_mm) const;
+
+  MocapConfig config_;
+  ModelRecognizer recognizer_;
+  int head_index_ = -1, chest_index_ = -1, pelvis_index_ = -1;
+  std::array<int, 2> shoulder_markers_{}, hip_markers_{};
+  SkeletonQueue queue_;
+  SkeletonFit fit_, last_valid_;
+  bool has_last_valid_ = false;
+  // The last frame's fit, for continuity, and the last head.
+  Skeleton previous_;
+  uint64_t previous_frame_ = 0;
+  bool has_previous_ = false;
+  Vec3d last_head_{0.0};
+  Mat3d last_head_rotation_{1.0};
+  bool has_last_head_ = false;
+  // Scratch, reused every frame.
+  std::vector<ModelMatch> matches_;
+  std::vector<int32_t> free_points_;
+  std::array<std::vector<fitting::Chain>, 4> chains_;
+};
+
+}  // namespace irmocap

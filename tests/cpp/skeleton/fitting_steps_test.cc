@@ -1,0 +1,291 @@
+// One test (or more) per rule of SYSTEM.md §5, each built so that it fails when the rule goes.
+#include "irmocap/skeleton/fitting_steps.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace irmocap::fitting {
+namespace {
+
+constexpr double kEps = 1e-9;
+
+void ExpectNear(const Vec3d& a, const Vec3d& b, double tol = 1e-6) {
+  EXPECT_NEAR(a.x, b.x, tol);
+  EXPECT_NEAR(a.y, b.y, tol);
+  EXPECT_NEAR(a.z, b.z, tol);
+}
+
+// The pelvis/body frame of an actor facing +X (left = +Y, up = +Z), origin at height 1 m.
+Rigid3 FacingPlusX(const Vec3d& origin = Vec3d(0, 0, 1000)) {
+  return Rigid3{Mat3d(Vec3d(0, 1, 0), Vec3d(0, 0, 1), Vec3d(1, 0, 0)), origin};
+}
+
+Spine UprightSpine() {
+  Spine s;
+  s.vc7_mm = Vec3d(0, 0, 1450);
+  s.root_mm = Vec3d(0, 0, 1000);
+  return s;
+}
+
+// --- Step 1 ---
+TEST(Head, SkullbaseIsTheModelPositionPlusTheOffsetInTheHeadFrame) {
+  ModelMatch head;
+  head.found = true;
+  head.position_mm = Vec3d(100, 200, 1700);
+  head.world_from_model = FacingPlusX(Vec3d(0));  // head Y = world Z, head Z = world X
+  MocapConfig config;
+  config.head_offset_mm = Vec3d(0, -100, -30);
+  const HeadPose pose = HeadFromModel(head, config);
+  ExpectNear(pose.skullbase_mm, Vec3d(100 - 30, 200, 1700 - 100));
+  // The user rotation offset is applied after the model rotation.
+  config.head_rotation_deg = Vec3d(0, 0, 90);
+  const HeadPose rotated = HeadFromModel(head, config);
+  ExpectNear(rotated.world_from_head * Vec3d(1, 0, 0), head.world_from_model.rotation * Vec3d(0, 1, 0));
+}
+
+TEST(Head, EulerAnglesApplyXThenYThenZ) {
+  const Mat3d r = RotationFromEulerXyzDeg(Vec3d(90, 0, 90));
+  // X first: y -> z; then Z by 90: z stays z. And x -> (Z 90) -> y.
+  ExpectNear(r * Vec3d(0, 1, 0), Vec3d(0, 0, 1));
+  ExpectNear(r * Vec3d(1, 0, 0), Vec3d(0, 1, 0));
+  EXPECT_TRUE(IsRotation(r));
+}
+
+// --- Step 2 ---
+RigidModel Vest() {
+  return RigidModel{"vest",
+                    {{0, 0, 0}, {120, -70, 120}, {-120, -70, 120}, {170, 470, 0}, {-170, 470, 0}, {0, 360, 120}},
+                    5.0,
+                    0,
+                    {"sacrum", "lasi", "rasi", "lsho", "rsho", "strn"}};
+}
+
+TEST(ShouldersAndHips, LargestLocalYAreShouldersSmallestAreHipsLeftIsPlusX) {
+  MocapConfig config;
+  EXPECT_EQ(ShoulderMarkers(Vest(), config), (std::array<int, 2>{3, 4}));
+  EXPECT_EQ(HipMarkers(Vest(), config), (std::array<int, 2>{1, 2}));
+  // Mirror the X coordinates: left and right exchange.
+  RigidModel mirrored = Vest();
+  for (Vec3d& m : mirrored.markers_mm) m.x = -m.x;
+  EXPECT_EQ(ShoulderMarkers(mirrored, config), (std::array<int, 2>{4, 3}));
+}
+
+TEST(ShouldersAndHips, NamedMarkersOverrideTheRuleAndUnknownNamesFail) {
+  MocapConfig config;
+  config.left_shoulder_marker = "strn";  // odd but explicit
+  EXPECT_EQ(ShoulderMarkers(Vest(), config)[0], 5);
+  EXPECT_EQ(ShoulderMarkers(Vest(), config)[1], 3) << "the other shoulder: the highest marker left";
+  config.left_hip_marker = "nope";
+  EXPECT_THROW(HipMarkers(Vest(), config), std::invalid_argument);
+}
+
+// --- Step 3 ---
+TEST(Vertebrae, RootFromPelvisOffsetVc7MidShouldersAndFractionsWithCurve) {
+  MocapConfig config;
+  config.root_offset_mm = Vec3d(0, -20, 80);
+  config.vt10_fraction = 0.4;
+  config.vl15_fraction = 0.7;
+  config.spine_curve_mm = -20;
+  const Rigid3 body = FacingPlusX();
+  const Spine s = Vertebrae(Vec3d(0, 170, 1470), Vec3d(0, -170, 1470), body, body, config);
+  ExpectNear(s.root_mm, Vec3d(80, 0, 980));
+  ExpectNear(s.vc7_mm, Vec3d(0, 0, 1470));
+  const Vec3d down = s.root_mm - s.vc7_mm;
+  ExpectNear(s.vt10_mm, s.vc7_mm + 0.4 * down + Vec3d(-20, 0, 0));
+  ExpectNear(s.vl15_mm, s.vc7_mm + 0.7 * down + Vec3d(-20, 0, 0));
+}
+
+// --- Step 4 ---
+TEST(FreeMarkerFilter, DropsModelPointsAndPointsNearAnyTheoreticalModelMarker) {
+  ModelMatch vest;
+  vest.found = true;
+  vest.point_of_marker = {0, -1};                                   // marker 1 hidden
+  vest.marker_in_world = {Vec3d(0, 0, 1000), Vec3d(200, 0, 1000)};  // its theoretical position
+  ModelMatch absent;                                                // not found: ignored
+  absent.marker_in_world = {Vec3d(500, 0, 1000)};
+  absent.point_of_marker = {-1};
+  const std::vector<Vec3d> points = {Vec3d(0, 0, 1000), Vec3d(210, 0, 1000), Vec3d(240, 0, 1000),
+                                     Vec3d(500, 0, 1000)};
+  std::vector<int32_t> free_points;
+  const ModelMatch models[] = {vest, absent};
+  FreeMarkers(points, models, 25.0, &free_points);
+  EXPECT_EQ(free_points, (std::vector<int32_t>{2, 3}));
+  FreeMarkers(points, models, 0.0, &free_points);
+  EXPECT_EQ(free_points, (std::vector<int32_t>{1, 2, 3})) << "radius 0: only the model's own points";
+}
+
+// --- Step 5 ---
+TEST(LimbChains, EveryCandidateInTheShellForksAChain) {
+  // Shoulder at the origin; two elbow candidates at 300 mm, one wrist 250 mm from each.
+  const std::vector<Vec3d> points = {Vec3d(0, 300, 0), Vec3d(0, -300, 0), Vec3d(0, 300, -250),
+                                     Vec3d(0, -300, -250), Vec3d(0, 0, 1000)};
+  const std::vector<int32_t> free_points = {0, 1, 2, 3, 4};
+  const double segments[] = {300.0, 250.0};
+  std::vector<Chain> chains;
+  EXPECT_TRUE(FindChains(Vec3d(0), segments, 10.0, points, free_points, &chains));
+  ASSERT_EQ(chains.size(), 2u);
+  EXPECT_EQ(chains[0].points[0], 0);
+  EXPECT_EQ(chains[0].points[1], 2);
+  EXPECT_EQ(chains[1].points[0], 1);
+  EXPECT_EQ(chains[1].points[1], 3);
+}
+
+TEST(LimbChains, NoPointTwiceInAChain) {
+  // Shoulder S, elbow E 300 away; the wrist shell (300 +- 10 around E) contains S's position only
+  // through a point that is already the elbow's parent... build a ring E -> F -> E.
+  const std::vector<Vec3d> points = {Vec3d(0, 300, 0), Vec3d(0, 600, 0)};
+  const std::vector<int32_t> free_points = {0, 1};
+  const double segments[] = {300.0, 300.0, 300.0};
+  std::vector<Chain> chains;
+  FindChains(Vec3d(0), segments, 10.0, points, free_points, &chains);
+  // 0 -> 1 -> (0 again would close a ring): no complete chain of three joints.
+  EXPECT_TRUE(chains.empty());
+  const double two[] = {300.0, 300.0};
+  FindChains(Vec3d(0), two, 10.0, points, free_points, &chains);
+  ASSERT_EQ(chains.size(), 1u);
+  EXPECT_EQ(chains[0].points[0], 0);
+  EXPECT_EQ(chains[0].points[1], 1);
+}
+
+TEST(LimbChains, IncompleteChainsAreDroppedAndShellEdgesCount) {
+  const std::vector<Vec3d> points = {Vec3d(310, 0, 0), Vec3d(290, 0, 0) + Vec3d(0, 0, -500)};
+  const std::vector<int32_t> free_points = {0, 1};
+  const double segments[] = {300.0, 250.0};
+  std::vector<Chain> chains;
+  FindChains(Vec3d(0), segments, 10.0, points, free_points, &chains);
+  EXPECT_TRUE(chains.empty()) << "the elbow has no wrist: the chain is dropped";
+  // The elbow exactly on the outer sphere and the wrist exactly on the inner one are inside.
+  const std::vector<Vec3d> edge = {Vec3d(310, 0, 0), Vec3d(310, 0, -240)};
+  FindChains(Vec3d(0), segments, 10.0, edge, free_points, &chains);
+  EXPECT_EQ(chains.size(), 1u);
+}
+
+TEST(LimbChains, OnlyFreePointsAreCandidatesAndTheSearchIsBounded) {
+  std::vector<Vec3d> points;
+  for (int i = 0; i < 40; ++i) points.push_back(Vec3d(300.0 * std::cos(i * 0.15), 300.0 * std::sin(i * 0.15), 0));
+  std::vector<int32_t> free_points;
+  for (int32_t i = 0; i < 40; ++i) free_points.push_back(i);
+  std::vector<Chain> chains;
+  const double wide[] = {300.0, 300.0};  // a very loose shell: every pair of points is an arm
+  EXPECT_FALSE(FindChains(Vec3d(0), wide, 290.0, points, free_points, &chains, ChainSearch{100}));
+  EXPECT_EQ(chains.size(), 100u);
+  const std::vector<int32_t> none;
+  EXPECT_TRUE(FindChains(Vec3d(0), wide, 10.0, points, none, &chains));
+  EXPECT_TRUE(chains.empty());
+}
+
+// --- Step 6 ---
+TEST(LegReduction, KneeAboveHipAnkleAboveKneeAndToeBehindAnkleAreDropped) {
+  const Rigid3 pelvis = FacingPlusX();
+  const Vec3d hip(0, 120, 950);
+  // points: 0 knee ok, 1 ankle ok, 2 toe ok (forward = +X), 3 knee above hip, 4 ankle above knee,
+  // 5 toe behind the ankle.
+  const std::vector<Vec3d> points = {Vec3d(20, 120, 520), Vec3d(0, 120, 100),  Vec3d(140, 120, 50),
+                                     Vec3d(0, 120, 1000), Vec3d(0, 120, 600), Vec3d(-140, 120, 50)};
+  std::vector<Chain> legs = {Chain{{0, 1, 2}}, Chain{{3, 1, 2}}, Chain{{0, 4, 2}}, Chain{{0, 1, 5}}};
+  ReduceLegs(hip, pelvis, points, &legs);
+  ASSERT_EQ(legs.size(), 1u);
+  EXPECT_EQ(legs[0].points, (std::array<int32_t, 3>{0, 1, 2}));
+  // The tests run in the pelvis frame: the same legs of an actor lying on the floor survive too.
+  Rigid3 lying = FacingPlusX();
+  lying.rotation = Rigid3::RotationFromAxisAngle(Vec3d(0, 1, 0) * (std::numbers::pi / 2)) * lying.rotation;
+  std::vector<Vec3d> turned;
+  for (const Vec3d& p : points) turned.push_back(lying * (FacingPlusX().Inverse() * p));
+  std::vector<Chain> legs2 = {Chain{{0, 1, 2}}, Chain{{3, 1, 2}}};
+  ReduceLegs(lying * (FacingPlusX().Inverse() * hip), lying, turned, &legs2);
+  EXPECT_EQ(legs2.size(), 1u);
+}
+
+// --- Step 7 ---
+TEST(FinalChoice, ArmWithElbowAndWristFarthestFromTheBody) {
+  const Spine spine = UprightSpine();
+  const std::vector<Vec3d> points = {Vec3d(0, 200, 1200), Vec3d(50, 220, 950), Vec3d(0, 400, 1300),
+                                     Vec3d(0, 600, 1400)};
+  const Chain arms[] = {Chain{{0, 1, -1}}, Chain{{2, 3, -1}}};
+  EXPECT_EQ(ChooseArm(spine, points, arms), 1);
+  EXPECT_EQ(ChooseArm(spine, points, std::span<const Chain>{}), -1);
+}
+
+TEST(FinalChoice, LegWithKneeAndAnkleClosestToTheSpineExtension) {
+  const Spine spine = UprightSpine();
+  const std::vector<Vec3d> points = {Vec3d(0, 300, 500), Vec3d(0, 350, 80), Vec3d(0, 110, 520),
+                                     Vec3d(0, 120, 90), Vec3d(140, 120, 40)};
+  const Chain legs[] = {Chain{{0, 1, 4}}, Chain{{2, 3, 4}}};
+  EXPECT_EQ(ChooseLeg(spine, points, legs), 1);
+  EXPECT_NEAR(DistanceFromSpineLine(spine, Vec3d(0, 110, -2000)), 110.0, kEps) << "the line extends downwards";
+}
+
+TEST(FinalChoice, ContinuityPrefersTheCandidateNearestThePreviousJointsWithinTheirLimits) {
+  const std::vector<Vec3d> points = {Vec3d(0, 300, 1000), Vec3d(0, 330, 760), Vec3d(0, 320, 1010),
+                                     Vec3d(0, 600, 1000)};
+  const Chain arms[] = {Chain{{0, 1, -1}}, Chain{{2, 3, -1}}};
+  // Last frame: elbow near point 2, wrist near point 3.
+  const std::optional<Vec3d> previous[] = {Vec3d(0, 322, 1012), Vec3d(0, 598, 1001)};
+  const double limit[] = {50.0, 50.0};
+  EXPECT_EQ(ChooseByContinuity(points, arms, 2, previous, limit), 1);
+  // Beyond the limits (or no past at all) the thesis' rule must decide: -1.
+  const double tight[] = {1.0, 1.0};
+  EXPECT_EQ(ChooseByContinuity(points, arms, 2, previous, tight), -1);
+  const std::optional<Vec3d> nothing[] = {std::nullopt, std::nullopt};
+  EXPECT_EQ(ChooseByContinuity(points, arms, 2, nothing, limit), -1);
+  // One joint known is enough.
+  const std::optional<Vec3d> elbow_only[] = {Vec3d(0, 301, 999), std::nullopt};
+  EXPECT_EQ(ChooseByContinuity(points, arms, 2, elbow_only, limit), 0);
+}
+
+// --- Step 8 ---
+TEST(LegValidation, SwappedKneesAreExchanged) {
+  const Spine spine = UprightSpine();
+  const Rigid3 pelvis = FacingPlusX();
+  // Left is +Y. 0: a knee on the left, 1: on the right; the left leg took the right knee.
+  const std::vector<Vec3d> points = {Vec3d(0, 120, 520), Vec3d(0, -120, 520), Vec3d(0, 120, 90),
+                                     Vec3d(0, -120, 90), Vec3d(140, 120, 40), Vec3d(140, -120, 40)};
+  Chain left{{1, 2, 4}}, right{{0, 3, 5}};
+  EXPECT_EQ(RepairSwappedLegs(spine, pelvis, points, &left, &right), 1);
+  EXPECT_EQ(left.points, (std::array<int32_t, 3>{0, 2, 4}));
+  EXPECT_EQ(right.points, (std::array<int32_t, 3>{1, 3, 5}));
+  EXPECT_EQ(RepairSwappedLegs(spine, pelvis, points, &left, &right), 0) << "nothing left to repair";
+}
+
+TEST(LegValidation, JointsOnTheOtherSideOfTheSpineThanTheirHipAreDropped) {
+  const Spine spine = UprightSpine();
+  const Rigid3 pelvis = FacingPlusX();
+  const std::vector<Vec3d> points = {Vec3d(0, -120, 520), Vec3d(0, 120, 90), Vec3d(140, 120, 40)};
+  Chain left{{0, 1, 2}};  // only one leg found; its knee is the right one
+  EXPECT_EQ(SideOfSpine(spine, pelvis, points[0]), -1);
+  EXPECT_EQ(SideOfSpine(spine, pelvis, points[1]), +1);
+  EXPECT_EQ(DropLegJointsAcrossSpine(spine, pelvis, points, +1, &left), 1);
+  EXPECT_EQ(left.points, (std::array<int32_t, 3>{-1, 1, 2}));
+}
+
+// --- Step 9 ---
+TEST(ElbowIk, TargetIsBehindAndBesideTheBodyAtElbowHeight) {
+  const Rigid3 pelvis = FacingPlusX();
+  ExpectNear(ElbowIkTarget(pelvis, Vec3d(50, 200, 1250), true), Vec3d(-300, 300, 1250));
+  ExpectNear(ElbowIkTarget(pelvis, Vec3d(50, -200, 1250), false), Vec3d(-300, -300, 1250));
+}
+
+TEST(ElbowIk, ElbowMovesOntoTheCircleTowardsTheTargetAndAStraightArmKeepsIt) {
+  const Rigid3 pelvis = FacingPlusX();
+  const Vec3d shoulder(0, 170, 1470), wrist(0, 170, 1470 - 400);
+  const Vec3d found(60, 170, 1470 - 200);  // in front of the body: the target pulls it back
+  const Vec3d elbow = ElbowByIk(shoulder, found, wrist, 250, 250, pelvis, true);
+  EXPECT_NEAR(glm::length(elbow - shoulder), 250, 1e-6);
+  EXPECT_NEAR(glm::length(elbow - wrist), 250, 1e-6);
+  EXPECT_LT(elbow.x, 0.0) << "towards the target behind the body";
+  const Vec3d straight_wrist(0, 170, 1470 - 500);
+  ExpectNear(ElbowByIk(shoulder, found, straight_wrist, 250, 250, pelvis, true), found);
+}
+
+// --- Step 11 ---
+TEST(BodyModelProblems, TiltIsTheAngleOfTheLocalYAxisFromWorldZ) {
+  Rigid3 body = FacingPlusX();
+  EXPECT_NEAR(BodyTiltDeg(body), 0.0, 1e-9);
+  body.rotation = Rigid3::RotationFromAxisAngle(Vec3d(0, 1, 0) * (61.0 * std::numbers::pi / 180)) * body.rotation;
+  EXPECT_NEAR(BodyTiltDeg(body), 61.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace irmocap::fitting

@@ -1,0 +1,265 @@
+#include "irmocap/skeleton/skeleton_fitter.h"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+#include <random>
+
+#include "alloc_counter.h"
+#include "irmocap/skeleton/synthetic_actor.h"
+
+namespace irmocap {
+namespace {
+
+constexpr Joint kLimbJoints[] = {Joint::kLElbow, Joint::kRElbow, Joint::kLWrist,      Joint::kRWrist,
+                                 Joint::kLKnee,  Joint::kRKnee,  Joint::kLAnkle,      Joint::kRAnkle,
+                                 Joint::kLMetatarsal, Joint::kRMetatarsal};
+
+// Index of the marker labelled `label`.
+int32_t PointOf(const ActorFrame& frame, std::string_view label) {
+  for (size_t i = 0; i < frame.labels.size(); ++i)
+    if (frame.labels[i] == label) return static_cast<int32_t>(i);
+  return -1;
+}
+
+void AddNoise(std::vector<Vec3d>& points, double sigma_mm, std::mt19937& rng) {
+  std::normal_distribution<double> noise(0.0, sigma_mm);
+  for (Vec3d& p : points) p += Vec3d(noise(rng), noise(rng), noise(rng));
+}
+
+// Every limb joint must come from the marker that carries its name.
+void ExpectRightLabels(const SkeletonFit& fit, const ActorFrame& frame, const std::string& where) {
+  for (Joint joint : kLimbJoints) {
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(joint)], PointOf(frame, JointName(joint)))
+        << where << ": " << JointName(joint);
+  }
+}
+
+class FitterOnActor : public ::testing::TestWithParam<ActorMotion> {};
+
+TEST_P(FitterOnActor, CompleteSkeletonWithEveryLimbJointOnItsMarker) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  std::mt19937 rng(7);
+  ActorFrame frame;
+  for (int i = 0; i < 60; ++i) {
+    actor.Pose(GetParam(), i / 60.0, &frame);
+    AddNoise(frame.markers_mm, 0.3, rng);
+    const SkeletonFit& fit = fitter.Fit(frame.markers_mm, static_cast<uint64_t>(i));
+    ASSERT_EQ(fit.status, FitStatus::kFitted) << "frame " << i;
+    EXPECT_TRUE(fit.skeleton.IsComplete()) << "frame " << i << ": " << fit.skeleton.NumSet() << " joints";
+    ExpectRightLabels(fit, frame, "frame " + std::to_string(i));
+    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLShoulder) - *frame.truth.Get(Joint::kLShoulder)), 3.0);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Motions, FitterOnActor,
+                         ::testing::Values(ActorMotion::kStanding, ActorMotion::kWaving, ActorMotion::kWalking));
+
+TEST(SkeletonFitter, NoAllocationPerFrameAfterWarmUp) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kWalking, 0.0, &frame);
+  std::vector<Vec3d> points = frame.markers_mm;
+  points.reserve(64);
+  for (int i = 0; i < 5; ++i) fitter.Fit(points, static_cast<uint64_t>(i));
+  const long before = testing::g_allocations.load();
+  for (int i = 5; i < 40; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    std::copy(frame.markers_mm.begin(), frame.markers_mm.end(), points.begin());
+    fitter.Fit(points, static_cast<uint64_t>(i));
+  }
+  // ActorFrame::Pose builds label strings: count only the fitter by subtracting a dry run.
+  const long with_pose = testing::g_allocations.load() - before;
+  const long before_dry = testing::g_allocations.load();
+  for (int i = 5; i < 40; ++i) actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+  const long pose_only = testing::g_allocations.load() - before_dry;
+  EXPECT_EQ(with_pose - pose_only, 0);
+}
+
+TEST(SkeletonFitter, DistractorsAndGhostsDoNotChangeTheLabels) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> box(-900.0, 900.0);
+  ActorFrame frame;
+  int complete = 0;
+  for (int i = 0; i < 40; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    AddNoise(frame.markers_mm, 0.3, rng);
+    // Ghosts far from the actor's limbs (beyond 2 m): shells must ignore them.
+    for (int g = 0; g < 8; ++g) frame.markers_mm.push_back(Vec3d(box(rng), 2500.0 + box(rng), 1000.0 + box(rng)));
+    const SkeletonFit& fit = fitter.Fit(frame.markers_mm, static_cast<uint64_t>(i));
+    complete += fit.skeleton.IsComplete();
+    ExpectRightLabels(fit, frame, "frame " + std::to_string(i));
+  }
+  EXPECT_EQ(complete, 40);
+}
+
+TEST(SkeletonFitter, NoBodyModelSendsTheLastValidSkeleton) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  const Skeleton valid = fitter.Fit(frame.markers_mm, 0).skeleton;
+  ASSERT_TRUE(valid.IsComplete());
+  // Remove every vest marker but two: no body model.
+  std::vector<Vec3d> points;
+  for (size_t i = 0; i < frame.markers_mm.size(); ++i)
+    if (!frame.labels[i].starts_with("vest/") || frame.labels[i] == "vest/sacrum" || frame.labels[i] == "vest/back")
+      points.push_back(frame.markers_mm[i] + Vec3d(100, 0, 0));
+  const SkeletonFit& fit = fitter.Fit(points, 1);
+  EXPECT_EQ(fit.status, FitStatus::kNoBodyModel);
+  EXPECT_EQ(glm::length(*fit.skeleton.Get(Joint::kLWrist) - *valid.Get(Joint::kLWrist)), 0.0)
+      << "the last valid skeleton, not one from this frame's markers";
+  // Before any valid skeleton: an empty one.
+  SkeletonFitter fresh(actor.Models(), actor.Config());
+  EXPECT_EQ(fresh.Fit(points, 0).skeleton.NumSet(), 0u);
+}
+
+// Rotates the whole actor about the horizontal axis through its feet (a lean).
+std::vector<Vec3d> Leaned(const ActorFrame& frame, double degrees) {
+  const Mat3d r = Rigid3::RotationFromAxisAngle(Vec3d(0, 1, 0) * (degrees * std::numbers::pi / 180.0));
+  const Vec3d pivot = frame.world_from_vest.translation - Vec3d(0, 0, 1000);
+  std::vector<Vec3d> points;
+  for (const Vec3d& p : frame.markers_mm) points.push_back(pivot + r * (p - pivot));
+  return points;
+}
+
+TEST(SkeletonFitter, ABodyModelTiltedBeyondTheLimitIsRejected) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  EXPECT_EQ(fitter.Fit(Leaned(frame, 55.0), 0).status, FitStatus::kFitted);
+  EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 1).status, FitStatus::kBodyTilted);
+  MocapConfig tolerant = actor.Config();
+  tolerant.tilt_max_deg = 70.0;
+  fitter.SetConfig(tolerant);
+  EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 2).status, FitStatus::kFitted);
+}
+
+TEST(SkeletonFitter, WithoutTheHeadModelThePastHeadIsUsed) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  const Vec3d head = *fitter.Fit(frame.markers_mm, 0).skeleton.Get(Joint::kSkullbase);
+  std::vector<Vec3d> no_cap;
+  for (size_t i = 0; i < frame.markers_mm.size(); ++i)
+    if (!frame.labels[i].starts_with("head/")) no_cap.push_back(frame.markers_mm[i]);
+  const SkeletonFit& fit = fitter.Fit(no_cap, 1);
+  EXPECT_EQ(fit.status, FitStatus::kFitted);
+  EXPECT_TRUE(fit.head_from_past);
+  EXPECT_EQ(glm::length(*fit.skeleton.Get(Joint::kSkullbase) - head), 0.0);
+  EXPECT_TRUE(fit.skeleton.IsSet(Joint::kLWrist));
+}
+
+TEST(SkeletonFitter, TheHistoryDropsJointsThatJumpAndDepthZeroDisablesIt) {
+  const SyntheticActor actor;
+  MocapConfig config = actor.Config();
+  config.history_depth = 5;
+  SkeletonFitter fitter(actor.Models(), config);
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  fitter.Fit(frame.markers_mm, 0);
+  // The whole actor 400 mm further in one frame: more than any class allows in one frame.
+  std::vector<Vec3d> moved = frame.markers_mm;
+  for (Vec3d& p : moved) p += Vec3d(400, 0, 0);
+  const SkeletonFit& fit = fitter.Fit(moved, 1);
+  EXPECT_EQ(fit.history_dropped, static_cast<int>(kNumJoints));
+  config.history_depth = 0;
+  SkeletonFitter without(actor.Models(), config);
+  without.Fit(frame.markers_mm, 0);
+  EXPECT_EQ(without.Fit(moved, 1).history_dropped, 0);
+  EXPECT_TRUE(without.last().skeleton.IsComplete());
+}
+
+// A second marker on the elbow band (the thesis' bands carry five): continuity keeps the elbow
+// on the marker it had, the thesis' rule alone jumps to whichever lies farther from the body.
+TEST(SkeletonFitter, ContinuityKeepsTheElbowOnItsBandMarker) {
+  const SyntheticActor actor;
+  for (bool continuity : {true, false}) {
+    MocapConfig config = actor.Config();
+    config.prefer_continuity = continuity;
+    config.vest_filter_radius_mm = 0.0;
+    SkeletonFitter fitter(actor.Models(), config);
+    ActorFrame frame;
+    actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+    const int32_t elbow = PointOf(frame, "l_elbow");
+    const Vec3d left = frame.world_from_vest.rotation[0];
+    const Vec3d forward = frame.world_from_vest.rotation[2];
+    std::vector<Vec3d> points = frame.markers_mm;
+    // Frame 0: the band marker lies 25 mm outside the elbow marker: the rule picks it.
+    points.push_back(frame.markers_mm[static_cast<size_t>(elbow)] + 25.0 * left);
+    const int32_t band = static_cast<int32_t>(points.size() - 1);
+    EXPECT_EQ(fitter.Fit(points, 0).point_of_joint[static_cast<size_t>(Joint::kLElbow)], band);
+    // Frame 1: the band marker barely moved; the elbow marker slid outwards past it.
+    points[static_cast<size_t>(band)] = frame.markers_mm[static_cast<size_t>(elbow)] + 22.0 * left;
+    points[static_cast<size_t>(elbow)] += 35.0 * left + 10.0 * forward;
+    const int32_t chosen = fitter.Fit(points, 1).point_of_joint[static_cast<size_t>(Joint::kLElbow)];
+    EXPECT_EQ(chosen, continuity ? band : elbow) << (continuity ? "with" : "without") << " continuity";
+  }
+}
+
+// Two torso models (SYSTEM.md §10): the chest bends over the pelvis, the skeleton follows.
+TEST(SkeletonFitter, TwoTorsoModelsLetTheSpineBend) {
+  const SyntheticActor actor;
+  const RigidModel vest = actor.Models()[1];
+  RigidModel chest{"chest", {}, 6.0, -1, {}}, pelvis{"pelvis", {}, 6.0, 0, {}};
+  for (size_t i = 0; i < vest.markers_mm.size(); ++i) {
+    RigidModel& part = vest.markers_mm[i].y > 150.0 ? chest : pelvis;
+    part.markers_mm.push_back(vest.markers_mm[i]);
+    part.marker_names.push_back(vest.marker_names[i]);
+  }
+  ASSERT_EQ(pelvis.markers_mm.size(), 3u);  // sacrum and the two hips
+  MocapConfig config = actor.Config();
+  config.chest_model = "chest";
+  config.pelvis_model = "pelvis";
+  config.left_hip_marker = "l_hip";
+  config.right_hip_marker = "r_hip";
+  SkeletonFitter fitter({actor.Models()[0], chest, pelvis}, config);
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  ASSERT_TRUE(fitter.Fit(frame.markers_mm, 0).skeleton.IsComplete());
+  // Bend the upper body (cap, chest markers, arms) 20 degrees forward about the pelvis' X axis.
+  const Vec3d pivot = frame.world_from_vest * Vec3d(0, 150, 0);
+  const Mat3d bend = Rigid3::RotationFromAxisAngle(frame.world_from_vest.rotation[0] * (20.0 * std::numbers::pi / 180));
+  std::vector<Vec3d> bent = frame.markers_mm;
+  for (size_t i = 0; i < bent.size(); ++i) {
+    const std::string& label = frame.labels[i];
+    const bool upper = label.starts_with("head/") || label.ends_with("elbow") || label.ends_with("wrist") ||
+                       (label.starts_with("vest/") && vest.markers_mm[static_cast<size_t>(vest.MarkerIndex(label.substr(5)))].y > 150.0);
+    if (upper) bent[i] = pivot + bend * (bent[i] - pivot);
+  }
+  const SkeletonFit& fit = fitter.Fit(bent, 100);  // much later: the history allows the move
+  ASSERT_EQ(fit.status, FitStatus::kFitted);
+  EXPECT_TRUE(fit.skeleton.IsComplete()) << fit.skeleton.NumSet();
+  const Vec3d expected_vc7 = pivot + bend * (0.5 * (*frame.truth.Get(Joint::kLShoulder) + *frame.truth.Get(Joint::kRShoulder)) - pivot);
+  EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kVc7) - expected_vc7), 1e-6);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLWrist)], PointOf(frame, "l_wrist"));
+  EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLHip) - *frame.truth.Get(Joint::kLHip)), 1e-6);
+  // The rigid vest cannot follow: it is found from its chest markers, so its hips tilt away.
+  SkeletonFitter rigid(actor.Models(), actor.Config());
+  rigid.Fit(frame.markers_mm, 0);
+  const SkeletonFit& rigid_fit = rigid.Fit(bent, 100);
+  ASSERT_TRUE(rigid_fit.skeleton.IsSet(Joint::kLHip));
+  EXPECT_GT(glm::length(*rigid_fit.skeleton.Get(Joint::kLHip) - *frame.truth.Get(Joint::kLHip)), 50.0);
+}
+
+TEST(SkeletonFitter, ConfigNamingAMissingModelFailsClearly) {
+  const SyntheticActor actor;
+  MocapConfig config = actor.Config();
+  config.body_model = "jacket";
+  try {
+    SkeletonFitter fitter(actor.Models(), config);
+    FAIL() << "expected an error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'jacket'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'vest'"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace irmocap
