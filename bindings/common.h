@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "irmocap/geometry/types.h"
+#include "irmocap/track/rigid_model.h"
 
 namespace irmocap::bindings {
 
@@ -84,6 +85,10 @@ inline Mat3d ArrayToMat(const py::handle& object) {
     for (int c = 0; c < 3; ++c) m[c][r] = a(r, c);
   return m;
 }
+
+// {model name: {found, rotation, translation, position_mm, rms_mm, num_matched, point_of_marker,
+// marker_in_world}} for one frame's matches (defined in track.cc).
+py::dict MatchesToDict(const std::vector<RigidModel>& models, const std::vector<ModelMatch>& matches);
 
 // Options structs from keyword arguments: Options(threshold=30, ...). Unknown names are a
 // TypeError naming the option (a typo must not pass silently).

@@ -1,8 +1,54 @@
+#include <cmath>
+#include <optional>
+
 #include "common.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/skeleton/skeleton.h"
+#include "irmocap/skeleton/skeleton_fitter.h"
+#include "irmocap/skeleton/synthetic_actor.h"
 
 namespace irmocap::bindings {
+namespace {
+
+Joint JointArg(const std::string& name) {
+  const auto joint = JointFromName(name);
+  if (!joint) throw py::key_error("no joint '" + name + "'; the joints are irmocap.JOINT_NAMES");
+  return *joint;
+}
+
+// (20, 3) float64, NaN where a joint is not set.
+py::array_t<double> PositionsArray(const Skeleton& skeleton) {
+  py::array_t<double> out({static_cast<py::ssize_t>(kNumJoints), py::ssize_t{3}});
+  auto a = out.mutable_unchecked<2>();
+  for (size_t j = 0; j < kNumJoints; ++j) {
+    const auto p = skeleton.Get(static_cast<Joint>(j));
+    for (int k = 0; k < 3; ++k) a(static_cast<py::ssize_t>(j), k) = p ? (*p)[k] : std::nan("");
+  }
+  return out;
+}
+
+// Rows with a non-finite coordinate are left out (C3D gaps); `rows` maps kept -> original row.
+std::vector<Vec3d> FinitePoints(const py::handle& points_mm, std::vector<int32_t>* rows) {
+  std::vector<Vec3d> all = ToVec3(points_mm, "points_mm"), kept;
+  rows->clear();
+  for (size_t i = 0; i < all.size(); ++i) {
+    const Vec3d& p = all[i];
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+      kept.push_back(p);
+      rows->push_back(static_cast<int32_t>(i));
+    }
+  }
+  return kept;
+}
+
+ActorMotion MotionArg(const std::string& name) {
+  if (name == "standing") return ActorMotion::kStanding;
+  if (name == "waving") return ActorMotion::kWaving;
+  if (name == "walking") return ActorMotion::kWalking;
+  throw py::value_error("motion '" + name + "' is not one of 'standing', 'waving', 'walking'");
+}
+
+}  // namespace
 
 void BindSkeleton(py::module_& m) {
   py::class_<LimbDistances>(m, "LimbDistances", "Marker distances along one side's limbs (mm).")
@@ -12,6 +58,15 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("hip_knee_mm", &LimbDistances::hip_knee_mm)
       .def_readwrite("knee_ankle_mm", &LimbDistances::knee_ankle_mm)
       .def_readwrite("ankle_foot_mm", &LimbDistances::ankle_foot_mm);
+
+  py::class_<SegmentTolerances>(m, "SegmentTolerances",
+                                "Per-segment sphere-shell tolerances (mm); 0 = the arm or leg accuracy.")
+      .def(py::init<>())
+      .def_readwrite("shoulder_elbow_mm", &SegmentTolerances::shoulder_elbow_mm)
+      .def_readwrite("elbow_wrist_mm", &SegmentTolerances::elbow_wrist_mm)
+      .def_readwrite("hip_knee_mm", &SegmentTolerances::hip_knee_mm)
+      .def_readwrite("knee_ankle_mm", &SegmentTolerances::knee_ankle_mm)
+      .def_readwrite("ankle_foot_mm", &SegmentTolerances::ankle_foot_mm);
 
   py::class_<MaxStep>(m, "MaxStep", "Largest plausible movement per frame of each joint class (mm).")
       .def(py::init<>())
@@ -48,12 +103,176 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("right", &MocapConfig::right)
       .def_readwrite("arm_accuracy_mm", &MocapConfig::arm_accuracy_mm)
       .def_readwrite("leg_accuracy_mm", &MocapConfig::leg_accuracy_mm)
+      .def_readwrite("segment_tolerance", &MocapConfig::segment_tolerance)
       .def_readwrite("vest_filter_radius_mm", &MocapConfig::vest_filter_radius_mm)
       .def_readwrite("history_depth", &MocapConfig::history_depth)
       .def_readwrite("history_factor", &MocapConfig::history_factor)
       .def_readwrite("max_step", &MocapConfig::max_step)
       .def_readwrite("ik_enabled", &MocapConfig::ik_enabled)
-      .def_readwrite("tilt_max_deg", &MocapConfig::tilt_max_deg);
+      .def_readwrite("tilt_max_deg", &MocapConfig::tilt_max_deg)
+      .def_readwrite("prefer_continuity", &MocapConfig::prefer_continuity)
+      .def_readwrite("head_model", &MocapConfig::head_model)
+      .def_readwrite("body_model", &MocapConfig::body_model)
+      .def_readwrite("chest_model", &MocapConfig::chest_model)
+      .def_readwrite("pelvis_model", &MocapConfig::pelvis_model)
+      .def_readwrite("left_shoulder_marker", &MocapConfig::left_shoulder_marker)
+      .def_readwrite("right_shoulder_marker", &MocapConfig::right_shoulder_marker)
+      .def_readwrite("left_hip_marker", &MocapConfig::left_hip_marker)
+      .def_readwrite("right_hip_marker", &MocapConfig::right_hip_marker);
+
+  py::class_<Skeleton>(m, "Skeleton", "The 20 H-Anim joints (world mm); skeleton['l_wrist'] is (3,) or None.")
+      .def(py::init<>())
+      .def("__getitem__",
+           [](const Skeleton& s, const std::string& name) -> py::object {
+             const auto p = s.Get(JointArg(name));
+             if (!p) return py::none();
+             return py::array_t<double>(3, &p->x);
+           })
+      .def("__setitem__", [](Skeleton& s, const std::string& name, const py::object& position_mm) {
+        s.Set(JointArg(name), ToVec3Single(position_mm, "position_mm"));
+      })
+      .def("__contains__", [](const Skeleton& s, const std::string& name) { return s.IsSet(JointArg(name)); })
+      .def("is_set", [](const Skeleton& s, const std::string& name) { return s.IsSet(JointArg(name)); }, py::arg("joint"))
+      .def_property_readonly("is_complete", &Skeleton::IsComplete)
+      .def_property_readonly("num_set", &Skeleton::NumSet)
+      .def_property_readonly("positions_mm", &PositionsArray, "(20, 3) in JOINT_NAMES order, NaN where not set")
+      .def("__repr__", [](const Skeleton& s) {
+        return "Skeleton(" + std::to_string(s.NumSet()) + "/20 joints" + (s.IsComplete() ? ", complete)" : ")");
+      });
+
+  py::class_<SkeletonFit>(m, "SkeletonFit", "One frame's fit: skeleton, status, and which point became which joint.")
+      .def_property_readonly("status", [](const SkeletonFit& f) { return std::string(FitStatusName(f.status)); })
+      .def_property_readonly("fitted", [](const SkeletonFit& f) { return f.status == FitStatus::kFitted; })
+      .def_readonly("skeleton", &SkeletonFit::skeleton)
+      .def_property_readonly(
+          "point_of_joint",
+          [](const SkeletonFit& f) { return py::array_t<int32_t>(static_cast<py::ssize_t>(kNumJoints), f.point_of_joint.data()); },
+          "(20,) int32: index of the input point each joint came from, -1 = none/computed")
+      .def_property_readonly("labels",
+                             [](const SkeletonFit& f) {
+                               py::dict d;
+                               for (size_t j = 0; j < kNumJoints; ++j)
+                                 if (f.point_of_joint[j] >= 0)
+                                   d[py::str(std::string(JointName(static_cast<Joint>(j))))] = f.point_of_joint[j];
+                               return d;
+                             },
+                             "{joint name: point index} for the joints taken from a point")
+      .def_property_readonly("world_from_head", [](const SkeletonFit& f) { return MatToArray(f.world_from_head); })
+      .def_readonly("head_from_past", &SkeletonFit::head_from_past)
+      .def_readonly("history_dropped", &SkeletonFit::history_dropped)
+      .def_readonly("legs_swapped", &SkeletonFit::legs_swapped)
+      .def_readonly("joints_across_spine", &SkeletonFit::joints_across_spine)
+      .def_readonly("candidates", &SkeletonFit::candidates, "chains found: left arm, right arm, left leg, right leg");
+
+  py::class_<SkeletonFitter>(m, "SkeletonFitter",
+                             "Unlabeled 3D markers -> models -> 20-joint skeleton (SYSTEM.md §5). One per actor.")
+      .def(py::init([](std::vector<RigidModel> models, std::optional<MocapConfig> config) {
+             return std::make_unique<SkeletonFitter>(std::move(models), config ? *config : MocapConfig{});
+           }),
+           py::arg("models"), py::arg("config") = py::none())
+      .def(
+          "fit",
+          [](SkeletonFitter& fitter, const py::object& points_mm, std::optional<uint64_t> frame_index) {
+            std::vector<int32_t> rows;
+            const std::vector<Vec3d> points = FinitePoints(points_mm, &rows);
+            const uint64_t frame = frame_index ? *frame_index : fitter.last_frame_index() + 1;
+            SkeletonFit fit;
+            {
+              py::gil_scoped_release release;
+              fit = fitter.Fit(points, frame);
+            }
+            for (int32_t& p : fit.point_of_joint)
+              if (p >= 0) p = rows[static_cast<size_t>(p)];
+            return fit;
+          },
+          py::arg("points_mm"), py::arg("frame_index") = py::none(),
+          "points_mm: (N, 3) unlabeled markers of one frame (rows with NaN are skipped; indices refer\n"
+          "to the rows given). frame_index: orders frames for the history (default: the next one).")
+      .def(
+          "fit_trial",
+          [](SkeletonFitter& fitter, const py::object& frames_mm) {
+            auto frames = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(frames_mm);
+            if (!frames || frames.ndim() != 3 || frames.shape(2) != 3) {
+              throw py::value_error("frames_mm must be an (F, N, 3) array: F frames of N points in mm (NaN = gap)");
+            }
+            const auto num_frames = frames.shape(0), num_points = frames.shape(1);
+            py::array_t<double> joints({num_frames, static_cast<py::ssize_t>(kNumJoints), py::ssize_t{3}});
+            py::array_t<int32_t> labels({num_frames, static_cast<py::ssize_t>(kNumJoints)});
+            py::array_t<uint8_t> status(num_frames);
+            const auto num_models = static_cast<py::ssize_t>(fitter.models().size());
+            py::array_t<bool> found({num_frames, num_models});
+            auto out_found = found.mutable_unchecked<2>();
+            auto in = frames.unchecked<3>();
+            auto out_joints = joints.mutable_unchecked<3>();
+            auto out_labels = labels.mutable_unchecked<2>();
+            auto out_status = status.mutable_unchecked<1>();
+            {
+              py::gil_scoped_release release;
+              std::vector<Vec3d> points;
+              std::vector<int32_t> rows;
+              const uint64_t first = fitter.last_frame_index() + 1;
+              for (py::ssize_t f = 0; f < num_frames; ++f) {
+                points.clear();
+                rows.clear();
+                for (py::ssize_t i = 0; i < num_points; ++i) {
+                  const Vec3d p(in(f, i, 0), in(f, i, 1), in(f, i, 2));
+                  if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
+                  points.push_back(p);
+                  rows.push_back(static_cast<int32_t>(i));
+                }
+                const SkeletonFit& fit = fitter.Fit(points, first + static_cast<uint64_t>(f));
+                out_status(f) = static_cast<uint8_t>(fit.status);
+                for (py::ssize_t m = 0; m < num_models; ++m) out_found(f, m) = fitter.matches()[static_cast<size_t>(m)].found;
+                for (size_t j = 0; j < kNumJoints; ++j) {
+                  const auto p = fit.skeleton.Get(static_cast<Joint>(j));
+                  for (int k = 0; k < 3; ++k) out_joints(f, static_cast<py::ssize_t>(j), k) = p ? (*p)[k] : std::nan("");
+                  const int32_t point = fit.point_of_joint[j];
+                  out_labels(f, static_cast<py::ssize_t>(j)) = point >= 0 ? rows[static_cast<size_t>(point)] : -1;
+                }
+              }
+            }
+            py::dict out;
+            out["joints_mm"] = joints;
+            out["point_of_joint"] = labels;
+            out["status"] = status;
+            out["models_found"] = found;
+            return out;
+          },
+          py::arg("frames_mm"),
+          "A whole trial: frames_mm (F, N, 3), NaN rows are gaps. Returns {'joints_mm': (F, 20, 3) NaN\n"
+          "where unset, 'point_of_joint': (F, 20) row index or -1, 'status': (F,) 0 fitted, 1 no body\n"
+          "model, 2 body tilted, 'models_found': (F, M) bool in the order of models}.")
+      .def("set_config", &SkeletonFitter::SetConfig, py::arg("config"), "apply new parameters between frames")
+      .def_property_readonly("config", &SkeletonFitter::config)
+      .def_property_readonly("models", &SkeletonFitter::models)
+      .def_property_readonly("matches", [](const SkeletonFitter& f) { return MatchesToDict(f.models(), f.matches()); },
+                             "the models found in the last frame (as ModelRecognizer.recognize)")
+      .def("reset", &SkeletonFitter::Reset, "forget the history (a new take)");
+
+  py::class_<SyntheticActor>(m, "SyntheticActor",
+                             "An actor in the thesis' suit (cap, vest, limb markers) that stands, waves or walks.")
+      .def(py::init([](std::array<double, 3> start_mm, double walk_speed_mm_s, double step_hz, double heading_deg) {
+             return SyntheticActor(SyntheticActorOptions{Vec3d(start_mm[0], start_mm[1], start_mm[2]), walk_speed_mm_s,
+                                                         step_hz, heading_deg});
+           }),
+           py::arg("start_mm") = std::array<double, 3>{-500.0, 0.0, 0.0}, py::arg("walk_speed_mm_s") = 700.0,
+           py::arg("step_hz") = 0.9, py::arg("heading_deg") = 0.0)
+      .def("models", &SyntheticActor::Models, "the cap ('head') and the vest ('vest')")
+      .def("config", &SyntheticActor::Config, "a MocapConfig with this actor's distances")
+      .def(
+          "pose",
+          [](const SyntheticActor& actor, const std::string& motion, double t_s) {
+            ActorFrame frame;
+            actor.Pose(MotionArg(motion), t_s, &frame);
+            py::dict d;
+            d["markers_mm"] = ToArray(frame.markers_mm);
+            d["labels"] = frame.labels;
+            d["truth_mm"] = PositionsArray(frame.truth);
+            return d;
+          },
+          py::arg("motion"), py::arg("t_s"),
+          "motion: 'standing', 'waving' or 'walking'. Returns {'markers_mm': (N, 3), 'labels': [str],\n"
+          "'truth_mm': (20, 3) true joints, NaN where the suit has no marker}.");
 
   std::vector<std::string> names;
   for (size_t i = 0; i < kNumJoints; ++i) names.emplace_back(JointName(static_cast<Joint>(i)));

@@ -67,7 +67,8 @@ std::array<int, 2> LeftRightMarkers(const RigidModel& model, const std::string& 
 // Point index of a chain joint, or -1.
 const Vec3d& At(std::span<const Vec3d> points, int32_t index) { return points[static_cast<size_t>(index)]; }
 
-void Extend(const Vec3d& parent, std::span<const double> segment_mm, double tolerance_mm, std::span<const Vec3d> points,
+void Extend(const Vec3d& parent, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
+            std::span<const Vec3d> points,
             std::span<const int32_t> free_points, Chain& chain, size_t depth, std::vector<Chain>* chains,
             size_t max_chains, bool* truncated) {
   if (depth == segment_mm.size()) {
@@ -78,7 +79,8 @@ void Extend(const Vec3d& parent, std::span<const double> segment_mm, double tole
     chains->push_back(chain);
     return;
   }
-  const SphereShell shell(parent, std::max(0.0, segment_mm[depth] - tolerance_mm), segment_mm[depth] + tolerance_mm);
+  const SphereShell shell(parent, std::max(0.0, segment_mm[depth] - tolerance_mm[depth]),
+                          segment_mm[depth] + tolerance_mm[depth]);
   for (int32_t p : free_points) {
     if (!shell.Contains(At(points, p))) continue;
     // No rings: a point appears once in a chain.
@@ -150,8 +152,18 @@ void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> mode
 bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, double tolerance_mm,
                 std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
                 const ChainSearch& search) {
-  IRMOCAP_THROW_CHECK(!segment_mm.empty() && segment_mm.size() <= kMaxChainJoints)
-      << "FindChains: a limb chain has 1 to " << kMaxChainJoints << " segments";
+  std::array<double, kMaxChainJoints> tolerances;
+  tolerances.fill(tolerance_mm);
+  return FindChains(fixed_joint, segment_mm, std::span<const double>(tolerances.data(), segment_mm.size()), points,
+                    free_points, chains, search);
+}
+
+bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
+                std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
+                const ChainSearch& search) {
+  IRMOCAP_THROW_CHECK(!segment_mm.empty() && segment_mm.size() <= kMaxChainJoints &&
+                      tolerance_mm.size() == segment_mm.size())
+      << "FindChains: a limb chain has 1 to " << kMaxChainJoints << " segments, one tolerance each";
   chains->clear();
   Chain chain;
   bool truncated = false;

@@ -65,6 +65,11 @@ struct ChainSearch {
 // child candidate; each candidate forks a chain (parents copied); no point twice in a chain;
 // chains that cannot be completed are dropped. `segment_mm.size()` joints per chain.
 // Returns false when the search stopped at `max_chains`.
+// `tolerance_mm` holds one tolerance per segment.
+bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
+                std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
+                const ChainSearch& search = {});
+// The same tolerance for every segment (the thesis' arm/leg accuracy).
 bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, double tolerance_mm,
                 std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
                 const ChainSearch& search = {});

@@ -23,6 +23,7 @@ struct NumberParameter {
   double LimbDistances::*limb;  // with section "distances_mm.left/right"
   double MaxStep::*step;        // with section "history.max_step_mm"
   const char* meaning;
+  double SegmentTolerances::*segment = nullptr;  // with section "tolerance_mm.segments"
 };
 
 std::vector<NumberParameter> NumberParameters() {
@@ -48,6 +49,14 @@ std::vector<NumberParameter> NumberParameters() {
     limb("knee_ankle", &LimbDistances::knee_ankle_mm, "knee to ankle marker");
     limb("ankle_foot", &LimbDistances::ankle_foot_mm, "ankle to foot marker");
   }
+  auto segment = [&](const char* key, double SegmentTolerances::*m) {
+    p.push_back({"tolerance_mm.segments", key, nullptr, nullptr, nullptr, "shell tolerance of this segment (0: arm/leg)", m});
+  };
+  segment("shoulder_elbow", &SegmentTolerances::shoulder_elbow_mm);
+  segment("elbow_wrist", &SegmentTolerances::elbow_wrist_mm);
+  segment("hip_knee", &SegmentTolerances::hip_knee_mm);
+  segment("knee_ankle", &SegmentTolerances::knee_ankle_mm);
+  segment("ankle_foot", &SegmentTolerances::ankle_foot_mm);
   auto step = [&](const char* key, double MaxStep::*m) {
     p.push_back({"history.max_step_mm", key, nullptr, nullptr, m, "largest movement per frame"});
   };
@@ -63,6 +72,7 @@ std::vector<NumberParameter> NumberParameters() {
 
 double& Value(MocapConfig& c, const NumberParameter& p) {
   if (p.member) return c.*(p.member);
+  if (p.segment) return c.segment_tolerance.*(p.segment);
   if (p.limb) return std::string(p.section).ends_with("left") ? c.left.*(p.limb) : c.right.*(p.limb);
   return c.max_step.*(p.step);
 }
@@ -120,10 +130,11 @@ std::optional<std::string> MocapConfig::Validate() const {
     if (!std::isfinite(v)) return Name(p.section, p.key) + ": must be a finite number";
     const std::string section = p.section;
     const bool may_be_negative = std::string(p.key) == "curve_mm";
-    if (!may_be_negative && v <= 0.0 && section != "filter") {
+    const bool may_be_zero = section == "filter" || section == "tolerance_mm.segments";
+    if (!may_be_negative && v <= 0.0 && !may_be_zero) {
       return Name(p.section, p.key) + " = " + std::to_string(v) + ": must be positive";
     }
-    if (section == "filter" && v < 0.0) return Name(p.section, p.key) + ": must not be negative";
+    if (may_be_zero && v < 0.0) return Name(p.section, p.key) + ": must not be negative";
   }
   for (const VectorParameter& p : kVectors) {
     const Vec3d& v = this->*(p.member);
@@ -140,22 +151,39 @@ std::optional<std::string> MocapConfig::Validate() const {
     return "models: two torso models need both models.chest and models.pelvis (or neither, for the vest)";
   }
   if (tilt_max_deg > 180.0) return "body.tilt_max_deg: must be at most 180";
+  static const char* const kArmSegments[] = {"shoulder_elbow", "elbow_wrist"};
+  static const char* const kLegSegments[] = {"hip_knee", "knee_ankle", "ankle_foot"};
   for (const auto* limbs : {&left, &right}) {
     const char* side = limbs == &left ? "left" : "right";
-    for (double segment : {limbs->shoulder_elbow_mm, limbs->elbow_wrist_mm}) {
-      if (arm_accuracy_mm >= segment) {
-        return StrCat("tolerance_mm.arm = ", arm_accuracy_mm, " is not smaller than a ", side,
-                      " arm segment (", segment, " mm): the inner shell radius would vanish");
+    const std::array<double, 2> arm = {limbs->shoulder_elbow_mm, limbs->elbow_wrist_mm};
+    const std::array<double, 3> leg = {limbs->hip_knee_mm, limbs->knee_ankle_mm, limbs->ankle_foot_mm};
+    for (size_t i = 0; i < arm.size(); ++i) {
+      if (ArmTolerances()[i] >= arm[i]) {
+        return StrCat("the ", kArmSegments[i], " tolerance (", ArmTolerances()[i], " mm, tolerance_mm.arm or .segments) ",
+                      "is not smaller than the ", side, " ", kArmSegments[i], " distance (", arm[i],
+                      " mm): the inner shell radius would vanish");
       }
     }
-    for (double segment : {limbs->hip_knee_mm, limbs->knee_ankle_mm, limbs->ankle_foot_mm}) {
-      if (leg_accuracy_mm >= segment) {
-        return StrCat("tolerance_mm.leg = ", leg_accuracy_mm, " is not smaller than a ", side,
-                      " leg segment (", segment, " mm): the inner shell radius would vanish");
+    for (size_t i = 0; i < leg.size(); ++i) {
+      if (LegTolerances()[i] >= leg[i]) {
+        return StrCat("the ", kLegSegments[i], " tolerance (", LegTolerances()[i], " mm, tolerance_mm.leg or .segments) ",
+                      "is not smaller than the ", side, " ", kLegSegments[i], " distance (", leg[i],
+                      " mm): the inner shell radius would vanish");
       }
     }
   }
   return std::nullopt;
+}
+
+std::array<double, 2> MocapConfig::ArmTolerances() const {
+  auto pick = [&](double segment) { return segment > 0.0 ? segment : arm_accuracy_mm; };
+  return {pick(segment_tolerance.shoulder_elbow_mm), pick(segment_tolerance.elbow_wrist_mm)};
+}
+
+std::array<double, 3> MocapConfig::LegTolerances() const {
+  auto pick = [&](double segment) { return segment > 0.0 ? segment : leg_accuracy_mm; };
+  return {pick(segment_tolerance.hip_knee_mm), pick(segment_tolerance.knee_ankle_mm),
+          pick(segment_tolerance.ankle_foot_mm)};
 }
 
 MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
@@ -194,6 +222,7 @@ MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
   known["history"].insert({"depth", "max_step_mm", "prefer_continuity"});
   known["ik"].insert("enabled");
   known["distances_mm"] = {"left", "right"};
+  known["tolerance_mm"].insert("segments");
   if (const toml::table* history = Section(root, "history")) {
     const internal::TableReader reader(*history, path.string() + ": [history]");
     if (reader.Has("depth")) config.history_depth = static_cast<int>(reader.RequireInteger("depth"));
@@ -216,7 +245,8 @@ std::string MocapConfig::ToToml() const {
   std::ostringstream out;
   out << std::setprecision(17) << "format = \"irmocap.mocap/1\"\nactor = \"" << actor << "\"\n";
   const std::vector<NumberParameter> numbers = NumberParameters();
-  for (const std::string section : {"head", "spine", "distances_mm.left", "distances_mm.right", "tolerance_mm", "filter",
+  for (const std::string section : {"head", "spine", "distances_mm.left", "distances_mm.right", "tolerance_mm",
+                                    "tolerance_mm.segments", "filter",
                                     "history", "history.max_step_mm", "ik", "body", "models"}) {
     out << "\n[" << section << "]\n";
     for (const VectorParameter& p : kVectors) {

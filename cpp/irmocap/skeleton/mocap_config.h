@@ -5,6 +5,7 @@
 //   [history] [history.max_step_mm] [ik] [body] [models]
 // Every parameter has a default; a file may set any subset. Unknown keys warn, bad values
 // fail with the file, the key and what is allowed. Lengths in mm, angles in degrees.
+#include <array>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -20,6 +21,18 @@ struct LimbDistances {
   double hip_knee_mm = 420.0;
   double knee_ankle_mm = 410.0;
   double ankle_foot_mm = 150.0;
+};
+
+// Per-segment sphere-shell tolerances; 0 = the arm or leg accuracy. Markers that sit beside a
+// joint change their distance with flexion by different amounts per segment (a hip marker on
+// the pelvis far more than an ankle marker): a tight shell where the distance is stable keeps
+// nearby extra markers (a heel beside the ankle) out.
+struct SegmentTolerances {
+  double shoulder_elbow_mm = 0.0;
+  double elbow_wrist_mm = 0.0;
+  double hip_knee_mm = 0.0;
+  double knee_ankle_mm = 0.0;
+  double ankle_foot_mm = 0.0;
 };
 
 // Largest plausible movement of a joint between two frames (the history check).
@@ -47,6 +60,11 @@ struct MocapConfig {
   LimbDistances left, right;
   double arm_accuracy_mm = 40.0;  // sphere-shell tolerance of the arms
   double leg_accuracy_mm = 50.0;  // and of the legs
+  SegmentTolerances segment_tolerance;  // overrides per segment (0 = the accuracy above)
+  // The tolerances in use, segment by segment: arm (shoulder-elbow, elbow-wrist), leg
+  // (hip-knee, knee-ankle, ankle-foot).
+  std::array<double, 2> ArmTolerances() const;
+  std::array<double, 3> LegTolerances() const;
   double vest_filter_radius_mm = 25.0;  // free markers this close to a model marker are dropped
   int history_depth = 5;                // past skeletons kept; <= 0 disables the history check
   double history_factor = 1.0;          // max step x age x factor

@@ -72,6 +72,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
 
 void SkeletonFitter::Reset() {
   queue_.Clear();
+  recognizer_.ResetTracking();
   has_last_valid_ = has_last_head_ = false;
 }
 
@@ -93,6 +94,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
                                                  uint64_t frame_index) {
   IRMOCAP_THROW_CHECK(matches.size() == recognizer_.models().size())
       << "FitRecognized: " << matches.size() << " model matches for " << recognizer_.models().size() << " models";
+  last_frame_ = frame_index;
   const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
   const ModelMatch& pelvis = matches[static_cast<size_t>(pelvis_index_)];
   const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
@@ -187,8 +189,10 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
     std::vector<fitting::Chain>& arms = chains_[side];
     std::vector<fitting::Chain>& legs = chains_[2 + side];
     // Step 5: chains through the free markers.
-    bool complete = fitting::FindChains(shoulder, arm_segments, config_.arm_accuracy_mm, points, free_points_, &arms);
-    complete &= fitting::FindChains(hip, leg_segments, config_.leg_accuracy_mm, points, free_points_, &legs);
+    const std::array<double, 2> arm_tolerances = config_.ArmTolerances();
+    const std::array<double, 3> leg_tolerances = config_.LegTolerances();
+    bool complete = fitting::FindChains(shoulder, arm_segments, arm_tolerances, points, free_points_, &arms);
+    complete &= fitting::FindChains(hip, leg_segments, leg_tolerances, points, free_points_, &legs);
     fit_.chains_truncated |= !complete;
     // Step 6: leg reduction.
     fitting::ReduceLegs(hip, world_from_pelvis, points, &legs);

@@ -63,6 +63,7 @@ class SkeletonFitter {
   const std::vector<RigidModel>& models() const { return recognizer_.models(); }
   const std::vector<ModelMatch>& matches() const { return matches_; }  // of the last Fit()
   const SkeletonFit& last() const { return fit_; }
+  uint64_t last_frame_index() const { return last_frame_; }  // of the last Fit (0 before any)
   // Forgets the history (a new take).
   void Reset();
 
@@ -79,10 +80,8 @@ class SkeletonFitter {
   SkeletonQueue queue_;
   SkeletonFit fit_, last_valid_;
   bool has_last_valid_ = false;
-  // The last frame's fit, for continuity, and the last head.
-  Skeleton previous_;
-  uint64_t previous_frame_ = 0;
-  bool has_previous_ = false;
+  uint64_t last_frame_ = 0;
+  // The last head, for frames without the head model.
   Vec3d last_head_{0.0};
   Mat3d last_head_rotation_{1.0};
   bool has_last_head_ = false;

@@ -2,13 +2,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 
 #include "irmocap/geometry/rigid_fit.h"
+#include "irmocap/util/check.h"
 
 namespace irmocap {
 
-ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models) : models_(std::move(models)) {
+void ModelRecognizerOptions::Check() const {
+  IRMOCAP_THROW_CHECK(track_radius_mm > 0.0 && std::isfinite(track_radius_mm))
+      << "ModelRecognizerOptions: track_radius_mm must be positive";
+  IRMOCAP_THROW_CHECK(max_track_gap_frames >= 0) << "ModelRecognizerOptions: max_track_gap_frames must not be negative";
+}
+
+ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizerOptions options)
+    : models_(std::move(models)), options_(options) {
+  options_.Check();
+  tracks_.resize(models_.size());
   for (const RigidModel& model : models_) {
     model.Check();
     const size_t n = model.markers_mm.size();
@@ -24,15 +35,26 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models) : models_(std::
   });
 }
 
-bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h) {
+void ModelRecognizer::ResetTracking() {
+  for (Track& t : tracks_) t = Track{};
+}
+
+bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h,
+                               double first_radius_mm) {
   const size_t n = model.markers_mm.size();
+  const double min_up = std::cos(model.max_tilt_deg * std::numbers::pi / 180.0);
+  // glm column 1 = the model's Y axis in world; its Z component is cos(tilt).
+  auto plausible = [&](const Rigid3& pose) { return model.max_tilt_deg >= 180.0 || pose.rotation[1].z >= min_up; };
+  if (!plausible(h->world_from_model)) return false;
   for (int pass = 0; pass < 2; ++pass) {
+    const double radius = pass == 0 ? first_radius_mm : model.tolerance_mm;
     assignment_.assign(n, -1);
     fit_source_.clear();
     fit_target_.clear();
     for (size_t m = 0; m < n; ++m) {
+      if (!model.IsRigid(m)) continue;  // loose markers are placed after the pose is known
       const Vec3d predicted = h->world_from_model * model.markers_mm[m];
-      double best = model.tolerance_mm;
+      double best = radius;
       for (size_t p = 0; p < points.size(); ++p) {
         if (used_[p] || std::find(assignment_.begin(), assignment_.end(), static_cast<int32_t>(p)) != assignment_.end())
           continue;
@@ -49,7 +71,7 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     }
     if (fit_source_.size() < 3) return false;
     const auto fit = FitRigid(fit_source_, fit_target_);
-    if (!fit) return false;
+    if (!fit || (pass == 1 && fit->rms_error_mm > model.tolerance_mm) || !plausible(fit->target_from_source)) return false;
     h->world_from_model = fit->target_from_source;
     h->rms_mm = fit->rms_error_mm;
     h->matched = static_cast<int>(fit_source_.size());
@@ -86,17 +108,35 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     match.marker_in_world.clear();
     Hypothesis best;
     best_assignment_.clear();
+    // Tracking: the pose predicted from the last two poses (constant velocity) is tried first.
+    Track& track = tracks_[model_index];
+    if (options_.track && track.has_last && track.frames_since < options_.max_track_gap_frames + 1) {
+      Rigid3 predicted = track.last;
+      if (track.has_before && track.frames_since == 0) {  // seen in the previous frame
+        const Rigid3 step = track.last * track.before.Inverse();  // world motion over one frame
+        predicted = step * track.last;
+      }
+      Hypothesis h{predicted, 0.0, 0, true};
+      if (Evaluate(model, points, &h, options_.track_radius_mm)) {
+        best = h;
+        best_assignment_ = assignment_;
+      }
+    }
     // Every marker matched: no hypothesis can beat it on count, stop searching.
-    auto complete = [&] { return best.matched == static_cast<int>(n); };
+    const int num_rigid = static_cast<int>(model.NumRigid());
+    auto complete = [&] { return best.matched == num_rigid; };
+    if (complete()) ++tracked_hits_;
     for (size_t i = 0; i < n && !complete(); ++i) {
+      if (!model.IsRigid(i)) continue;
       for (size_t j = i + 1; j < n && !complete(); ++j) {
+        if (!model.IsRigid(j)) continue;
         const double dij = distances[i * n + j];
         for (size_t a = 0; a < points.size() && !complete(); ++a) {
           if (used_[a]) continue;
           for (size_t b = 0; b < points.size() && !complete(); ++b) {
             if (b == a || used_[b] || std::abs(distance(a, b) - dij) > tol) continue;
             for (size_t k = 0; k < n && !complete(); ++k) {
-              if (k == i || k == j) continue;
+              if (k == i || k == j || !model.IsRigid(k)) continue;
               const double dik = distances[i * n + k], djk = distances[j * n + k];
               for (size_t c = 0; c < points.size() && !complete(); ++c) {
                 if (c == a || c == b || used_[c]) continue;
@@ -105,9 +145,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                 const Vec3d target[3] = {points[a], points[b], points[c]};
                 const auto fit = FitRigid(source, target);
                 if (!fit || fit->rms_error_mm > tol) continue;
-                Hypothesis h{fit->target_from_source, fit->rms_error_mm, 3};
-                if (!Evaluate(model, points, &h)) continue;
-                if (h.matched > best.matched || (h.matched == best.matched && h.rms_mm < best.rms_mm)) {
+                Hypothesis h{fit->target_from_source, fit->rms_error_mm, 3, false};
+                if (!Evaluate(model, points, &h, tol)) continue;
+                if (h.matched > best.matched ||
+                    (h.matched == best.matched && !best.tracked && h.rms_mm < best.rms_mm)) {
                   best = h;
                   best_assignment_ = assignment_;
                 }
@@ -117,21 +158,53 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         }
       }
     }
-    if (best.matched < 3) continue;
+    ++track.frames_since;
+    if (best.matched < 3) {
+      if (track.frames_since > options_.max_track_gap_frames) track = Track{};
+      continue;
+    }
+    track.before = track.last;
+    track.has_before = track.has_last && track.frames_since == 1;
+    track.last = best.world_from_model;
+    track.has_last = true;
+    track.frames_since = 0;
     match.found = true;
     match.world_from_model = best.world_from_model;
     match.rms_mm = best.rms_mm;
-    match.num_matched = best.matched;
     match.point_of_marker = best_assignment_;
-    Vec3d centroid(0.0);
-    for (const Vec3d& m : model.markers_mm) {
-      match.marker_in_world.push_back(best.world_from_model * m);
-      centroid += match.marker_in_world.back();
-    }
-    match.position_mm = model.position_marker >= 0 ? match.marker_in_world[static_cast<size_t>(model.position_marker)]
-                                                   : centroid / static_cast<double>(n);
     for (int32_t p : best_assignment_)
       if (p >= 0) used_[static_cast<size_t>(p)] = true;
+    // Loose markers: the nearest free point within the slack of the theoretical position.
+    int loose_found = 0;
+    for (size_t m = 0; m < n; ++m) {
+      if (model.IsRigid(m)) continue;
+      const Vec3d theoretical = best.world_from_model * model.markers_mm[m];
+      double nearest = model.marker_slack_mm[m];
+      for (size_t p = 0; p < points.size(); ++p) {
+        if (used_[p]) continue;
+        const double d = glm::length(points[p] - theoretical);
+        if (d <= nearest) {
+          nearest = d;
+          match.point_of_marker[m] = static_cast<int32_t>(p);
+        }
+      }
+      if (match.point_of_marker[m] >= 0) {
+        used_[static_cast<size_t>(match.point_of_marker[m])] = true;
+        ++loose_found;
+      }
+    }
+    match.num_matched = best.matched + loose_found;
+    Vec3d centroid(0.0);
+    for (size_t m = 0; m < n; ++m) {
+      // A loose marker that found its point is where that point is.
+      const int32_t p = match.point_of_marker[m];
+      match.marker_in_world.push_back(!model.IsRigid(m) && p >= 0 ? points[static_cast<size_t>(p)]
+                                                                  : best.world_from_model * model.markers_mm[m]);
+      centroid += best.world_from_model * model.markers_mm[m];  // the pose's, loose markers included
+    }
+    match.position_mm = model.position_marker >= 0
+                            ? best.world_from_model * model.markers_mm[static_cast<size_t>(model.position_marker)]
+                            : centroid / static_cast<double>(n);
   }
 }
 

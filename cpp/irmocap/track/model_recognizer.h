@@ -9,6 +9,11 @@
 // hypothesis with the most matched markers (then the lowest residual) wins; the search stops
 // at the first hypothesis that matches every marker. Models are searched largest first and a
 // point serves one model only.
+//
+// Tracking (identity between frames): a model found in a recent frame is first looked for where
+// its pose predicts it (constant velocity); that hypothesis wins ties against the full search, so
+// a near-symmetric model does not flip to its mirror pose, and when it matches every marker the
+// full search is skipped. Feed frames in time order; ResetTracking() between takes.
 #include <span>
 #include <vector>
 
@@ -16,24 +21,49 @@
 
 namespace irmocap {
 
+struct ModelRecognizerOptions {
+  bool track = true;               // predict from the previous frames' poses
+  double track_radius_mm = 50.0;   // a predicted marker takes the nearest point this close (then refit)
+  int max_track_gap_frames = 10;   // frames a model may go unseen and still be predicted
+  void Check() const;              // throws std::invalid_argument
+};
+
 class ModelRecognizer {
  public:
-  explicit ModelRecognizer(std::vector<RigidModel> models);  // checks every model
+  // Checks every model and the options (std::invalid_argument).
+  explicit ModelRecognizer(std::vector<RigidModel> models, ModelRecognizerOptions options = {});
 
   // matches->at(m) for models()[m]; `points` in world mm (ghosts and free markers included).
   void Recognize(std::span<const Vec3d> points, std::vector<ModelMatch>* matches);
 
   const std::vector<RigidModel>& models() const { return models_; }
+  const ModelRecognizerOptions& options() const { return options_; }
+  // Forgets the previous poses (a new take, or frames out of order).
+  void ResetTracking();
+  // How often the prediction alone found a model (the full search was skipped), for statistics.
+  uint64_t tracked_hits() const { return tracked_hits_; }
 
  private:
   struct Hypothesis {
     Rigid3 world_from_model;
     double rms_mm = 0.0;
     int matched = 0;
+    bool tracked = false;  // from the prediction: wins ties
   };
-  bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis);
+  struct Track {
+    Rigid3 last, before;  // the two most recent poses
+    bool has_last = false, has_before = false;
+    int frames_since = 0;  // frames since `last`
+  };
+  // Assigns to every model marker the nearest free point within `first_radius_mm` of where the
+  // hypothesis puts it, refits, then again within the model's tolerance.
+  bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
+                double first_radius_mm);
 
   std::vector<RigidModel> models_;
+  ModelRecognizerOptions options_;
+  std::vector<Track> tracks_;
+  uint64_t tracked_hits_ = 0;
   std::vector<std::vector<double>> model_distances_;  // per model, i * n + j
   std::vector<size_t> search_order_;                  // largest model first
   // Scratch, reused.

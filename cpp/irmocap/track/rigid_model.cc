@@ -18,6 +18,8 @@ void RigidModel::Check() const {
   IRMOCAP_THROW_CHECK(position_marker >= -1 && position_marker < static_cast<int>(markers_mm.size()))
       << "model '" << name << "': position_marker " << position_marker << " is not one of its "
       << markers_mm.size() << " markers (or -1 for the centroid)";
+  IRMOCAP_THROW_CHECK(max_tilt_deg > 0.0 && max_tilt_deg <= 180.0)
+      << "model '" << name << "': max_tilt_deg must be in (0, 180] (180 = any orientation)";
   if (!marker_names.empty()) {
     IRMOCAP_THROW_CHECK(marker_names.size() == markers_mm.size())
         << "model '" << name << "' has " << markers_mm.size() << " markers but " << marker_names.size()
@@ -30,14 +32,32 @@ void RigidModel::Check() const {
       }
     }
   }
-  // Not collinear: some marker lies off the line through the first two distinct ones.
+  if (!marker_slack_mm.empty()) {
+    IRMOCAP_THROW_CHECK(marker_slack_mm.size() == markers_mm.size())
+        << "model '" << name << "': marker_slack_mm has " << marker_slack_mm.size() << " values for "
+        << markers_mm.size() << " markers";
+    for (double slack : marker_slack_mm) {
+      IRMOCAP_THROW_CHECK(slack >= 0.0 && std::isfinite(slack))
+          << "model '" << name << "': a marker slack must be 0 (rigid) or a positive radius in mm";
+    }
+  }
+  IRMOCAP_THROW_CHECK(NumRigid() >= 3) << "model '" << name << "' has " << NumRigid()
+                                      << " rigid markers; recognition needs at least 3 (loose markers do not count)";
+  // Not collinear (rigid markers): some marker lies off the line through two others.
   double best = 0.0;
   for (size_t i = 0; i < markers_mm.size(); ++i)
     for (size_t j = i + 1; j < markers_mm.size(); ++j)
       for (size_t k = j + 1; k < markers_mm.size(); ++k)
+        if (IsRigid(i) && IsRigid(j) && IsRigid(k))
         best = std::max(best, glm::length(glm::cross(markers_mm[j] - markers_mm[i], markers_mm[k] - markers_mm[i])));
   IRMOCAP_THROW_CHECK(best > tolerance_mm * tolerance_mm)
       << "model '" << name << "': its markers are (nearly) collinear, so its rotation cannot be found";
+}
+
+size_t RigidModel::NumRigid() const {
+  size_t rigid = 0;
+  for (size_t i = 0; i < markers_mm.size(); ++i) rigid += IsRigid(i);
+  return rigid;
 }
 
 int RigidModel::MarkerIndex(const std::string& marker_name) const {

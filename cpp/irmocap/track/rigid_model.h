@@ -14,6 +14,18 @@ struct RigidModel {
   double tolerance_mm = 4.0;      // a measured distance matches within this
   int position_marker = -1;       // the model's position: -1 = centroid of its markers, else this marker
   std::vector<std::string> marker_names;  // optional: empty, or one unique name per marker
+  // Plausible orientations only: the model's local Y axis within this angle of world +Z (a cap
+  // or a vest is never upside down). 180 = any orientation. Resolves the flip of (nearly)
+  // symmetric layouts, e.g. four pelvis markers.
+  double max_tilt_deg = 180.0;
+  // Per marker (empty: every marker rigid): 0 = rigid, > 0 = a loose marker (skin over a moving
+  // bone, e.g. an acromion marker on a chest model). Loose markers take no part in recognizing
+  // or posing the model; afterwards each takes the nearest free point within its slack of its
+  // theoretical position (else it is hidden and keeps the theoretical one). >= 3 rigid markers.
+  std::vector<double> marker_slack_mm;
+
+  bool IsRigid(size_t marker) const { return marker_slack_mm.empty() || marker_slack_mm[marker] == 0.0; }
+  size_t NumRigid() const;
 
   // Throws std::invalid_argument: fewer than 3 markers, non-finite values, collinear markers,
   // a bad tolerance or position marker.
@@ -30,7 +42,7 @@ struct ModelMatch {
   Rigid3 world_from_model;
   Vec3d position_mm{0.0};              // world: centroid or the position marker
   double rms_mm = 0.0;                 // least-squares residual over the matched markers
-  int num_matched = 0;
+  int num_matched = 0;                 // rigid and loose markers that found a point
   std::vector<int32_t> point_of_marker;  // per model marker: index into the frame's points, -1 = hidden
   std::vector<Vec3d> marker_in_world;    // where every model marker is (hidden ones: theoretical)
 };

@@ -60,13 +60,32 @@ TEST(MocapConfig, AFileMaySetAnySubsetTheRestAreDefaults) {
   EXPECT_EQ(config.left.shoulder_elbow_mm, MocapConfig{}.left.shoulder_elbow_mm);
 }
 
+TEST(MocapConfig, SegmentTolerancesOverrideTheArmAndLegAccuracy) {
+  const auto path = Temp("segments.mocap");
+  std::ofstream(path) << "format = \"irmocap.mocap/1\"\n[tolerance_mm]\narm = 40\nleg = 45\n"
+                      << "[tolerance_mm.segments]\nknee_ankle = 25\nelbow_wrist = 30\n";
+  const MocapConfig config = MocapConfig::Load(path);
+  EXPECT_EQ(config.ArmTolerances(), (std::array<double, 2>{40.0, 30.0}));
+  EXPECT_EQ(config.LegTolerances(), (std::array<double, 3>{45.0, 25.0, 45.0}));
+  // Round trip through the file keeps them.
+  config.Save(path);
+  EXPECT_EQ(MocapConfig::Load(path).LegTolerances(), config.LegTolerances());
+}
+
 TEST(MocapConfig, BadValuesNameTheKey) {
   const std::string header = "format = \"irmocap.mocap/1\"\n";
   std::string e = LoadError(header + "[distances_mm.left]\nelbow_wrist = -5\n");
   EXPECT_NE(e.find("distances_mm.left.elbow_wrist = -5"), std::string::npos) << e;
   EXPECT_NE(e.find("must be positive"), std::string::npos) << e;
   e = LoadError(header + "[tolerance_mm]\nleg = 200\n[distances_mm.right]\nankle_foot = 150\n");
-  EXPECT_NE(e.find("tolerance_mm.leg = 200 is not smaller than a left leg segment (150 mm)"), std::string::npos) << e;
+  EXPECT_NE(e.find("ankle_foot tolerance (200 mm, tolerance_mm.leg or .segments) is not smaller than the left "
+                   "ankle_foot distance (150 mm)"),
+            std::string::npos)
+      << e;
+  e = LoadError(header + "[tolerance_mm.segments]\nelbow_wrist = 260\n");
+  EXPECT_NE(e.find("elbow_wrist tolerance (260 mm"), std::string::npos) << e;
+  e = LoadError(header + "[tolerance_mm.segments]\nknee_ankle = -1\n");
+  EXPECT_NE(e.find("tolerance_mm.segments.knee_ankle: must not be negative"), std::string::npos) << e;
   e = LoadError(header + "[spine]\nvt10_fraction = 0.8\n");
   EXPECT_NE(e.find("vt10_fraction < vl15_fraction"), std::string::npos) << e;
   e = LoadError(header + "[ik]\nenabled = 3\n");
