@@ -111,6 +111,8 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("ik_enabled", &MocapConfig::ik_enabled)
       .def_readwrite("tilt_max_deg", &MocapConfig::tilt_max_deg)
       .def_readwrite("prefer_continuity", &MocapConfig::prefer_continuity)
+      .def_readwrite("identity_gate_mm", &MocapConfig::identity_gate_mm)
+      .def_readwrite("predict_frames", &MocapConfig::predict_frames)
       .def_readwrite("head_model", &MocapConfig::head_model)
       .def_readwrite("body_model", &MocapConfig::body_model)
       .def_readwrite("chest_model", &MocapConfig::chest_model)
@@ -159,6 +161,16 @@ void BindSkeleton(py::module_& m) {
                              "{joint name: point index} for the joints taken from a point")
       .def_property_readonly("world_from_head", [](const SkeletonFit& f) { return MatToArray(f.world_from_head); })
       .def_readonly("head_from_past", &SkeletonFit::head_from_past)
+      .def_readonly("body_predicted", &SkeletonFit::body_predicted, "a torso model's pose was predicted (not seen)")
+      .def_property_readonly(
+          "predicted",
+          [](const SkeletonFit& f) {
+            py::list names;
+            for (size_t j = 0; j < kNumJoints; ++j)
+              if (f.predicted[j]) names.append(std::string(JointName(static_cast<Joint>(j))));
+            return names;
+          },
+          "joints placed at a hidden marker's predicted position")
       .def_readonly("history_dropped", &SkeletonFit::history_dropped)
       .def_readonly("legs_swapped", &SkeletonFit::legs_swapped)
       .def_readonly("joints_across_spine", &SkeletonFit::joints_across_spine)
@@ -166,10 +178,19 @@ void BindSkeleton(py::module_& m) {
 
   py::class_<SkeletonFitter>(m, "SkeletonFitter",
                              "Unlabeled 3D markers -> models -> 20-joint skeleton (SYSTEM.md §5). One per actor.")
-      .def(py::init([](std::vector<RigidModel> models, std::optional<MocapConfig> config) {
-             return std::make_unique<SkeletonFitter>(std::move(models), config ? *config : MocapConfig{});
+      .def(py::init([](std::vector<RigidModel> models, std::optional<MocapConfig> config, bool track,
+                       double track_radius_mm, int coast_frames) {
+             ModelRecognizerOptions options;
+             options.track = track;
+             options.track_radius_mm = track_radius_mm;
+             options.coast_frames = coast_frames;
+             return std::make_unique<SkeletonFitter>(std::move(models), config ? *config : MocapConfig{}, options);
            }),
-           py::arg("models"), py::arg("config") = py::none())
+           py::arg("models"), py::arg("config") = py::none(), py::arg("track") = true,
+           py::arg("track_radius_mm") = ModelRecognizerOptions{}.track_radius_mm,
+           py::arg("coast_frames") = ModelRecognizerOptions{}.coast_frames,
+           "models: the actor's rigid models; config: its MocapConfig (default: all defaults).\n"
+           "track / track_radius_mm / coast_frames: model tracking between frames (ModelRecognizer).")
       .def(
           "fit",
           [](SkeletonFitter& fitter, const py::object& points_mm, std::optional<uint64_t> frame_index) {

@@ -64,12 +64,9 @@ std::array<int, 2> LeftRightMarkers(const RigidModel& model, const std::string& 
   return result;
 }
 
-// Point index of a chain joint, or -1.
-const Vec3d& At(std::span<const Vec3d> points, int32_t index) { return points[static_cast<size_t>(index)]; }
-
 void Extend(const Vec3d& parent, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
-            std::span<const Vec3d> points,
-            std::span<const int32_t> free_points, Chain& chain, size_t depth, std::vector<Chain>* chains,
+            std::span<const Vec3d> points, std::span<const int32_t> free_points,
+            std::span<const ExpectedJoint> expected, Chain& chain, size_t depth, std::vector<Chain>* chains,
             size_t max_chains, bool* truncated) {
   if (depth == segment_mm.size()) {
     if (chains->size() >= max_chains) {
@@ -82,15 +79,26 @@ void Extend(const Vec3d& parent, std::span<const double> segment_mm, std::span<c
   const SphereShell shell(parent, std::max(0.0, segment_mm[depth] - tolerance_mm[depth]),
                           segment_mm[depth] + tolerance_mm[depth]);
   for (int32_t p : free_points) {
-    if (!shell.Contains(At(points, p))) continue;
+    if (!shell.Contains(points[static_cast<size_t>(p)])) continue;
     // No rings: a point appears once in a chain.
     if (std::find(chain.points.begin(), chain.points.begin() + static_cast<std::ptrdiff_t>(depth), p) !=
         chain.points.begin() + static_cast<std::ptrdiff_t>(depth))
       continue;
     chain.points[depth] = p;  // forks: the parents stay, the child varies
-    Extend(At(points, p), segment_mm, tolerance_mm, points, free_points, chain, depth + 1, chains, max_chains,
-           truncated);
+    Extend(points[static_cast<size_t>(p)], segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1,
+           chains, max_chains, truncated);
     if (*truncated) return;
+  }
+  // The hidden marker's stand-in: where the history puts it relative to this chain's parent.
+  if (depth < expected.size() && expected[depth].valid && expected[depth].stand_in) {
+    const Vec3d stand_in = parent + expected[depth].offset_from_parent_mm;
+    if (shell.Contains(stand_in)) {
+      chain.points[depth] = kStandIn;
+      chain.stand_in_mm[depth] = stand_in;
+      Extend(stand_in, segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1, chains, max_chains,
+             truncated);
+      if (*truncated) return;
+    }
   }
   chain.points[depth] = -1;
 }
@@ -137,7 +145,7 @@ void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> mode
   for (size_t p = 0; p < points.size(); ++p) {
     bool taken = false;
     for (const ModelMatch& model : models) {
-      if (!model.found) continue;
+      if (!model.HasPose()) continue;  // a predicted model still claims its markers
       for (size_t m = 0; m < model.marker_in_world.size() && !taken; ++m) {
         if (model.point_of_marker[m] == static_cast<int32_t>(p)) taken = true;
         const Vec3d d = points[p] - model.marker_in_world[m];
@@ -154,20 +162,22 @@ bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, do
                 const ChainSearch& search) {
   std::array<double, kMaxChainJoints> tolerances;
   tolerances.fill(tolerance_mm);
-  return FindChains(fixed_joint, segment_mm, std::span<const double>(tolerances.data(), segment_mm.size()), points,
+  return FindChains(fixed_joint, segment_mm,
+                    std::span<const double>(tolerances.data(), std::min(segment_mm.size(), kMaxChainJoints)), points,
                     free_points, chains, search);
 }
 
 bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
                 std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
-                const ChainSearch& search) {
+                const ChainSearch& search, std::span<const ExpectedJoint> expected) {
   IRMOCAP_THROW_CHECK(!segment_mm.empty() && segment_mm.size() <= kMaxChainJoints &&
                       tolerance_mm.size() == segment_mm.size())
       << "FindChains: a limb chain has 1 to " << kMaxChainJoints << " segments, one tolerance each";
   chains->clear();
   Chain chain;
   bool truncated = false;
-  Extend(fixed_joint, segment_mm, tolerance_mm, points, free_points, chain, 0, chains, search.max_chains, &truncated);
+  Extend(fixed_joint, segment_mm, tolerance_mm, points, free_points, expected, chain, 0, chains, search.max_chains,
+         &truncated);
   return !truncated;
 }
 
@@ -176,9 +186,9 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
   const Rigid3 pelvis_from_world = world_from_pelvis.Inverse();
   const Vec3d hip_local = pelvis_from_world * hip;
   std::erase_if(*legs, [&](const Chain& leg) {
-    const Vec3d knee = pelvis_from_world * At(points, leg.points[0]);
-    const Vec3d ankle = pelvis_from_world * At(points, leg.points[1]);
-    const Vec3d toe = pelvis_from_world * At(points, leg.points[2]);
+    const Vec3d knee = pelvis_from_world * leg.Position(points, 0);
+    const Vec3d ankle = pelvis_from_world * leg.Position(points, 1);
+    const Vec3d toe = pelvis_from_world * leg.Position(points, 2);
     const bool knee_above_hip = knee.y > hip_local.y;
     const bool ankle_above_knee = ankle.y > knee.y;
     const bool toe_not_in_front = toe.z <= ankle.z;
@@ -197,8 +207,8 @@ int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const
   int best = -1;
   double best_distance = -1.0;
   for (size_t i = 0; i < arms.size(); ++i) {
-    const double d = DistanceFromSpineLine(spine, At(points, arms[i].points[0])) +
-                     DistanceFromSpineLine(spine, At(points, arms[i].points[1]));
+    const double d = DistanceFromSpineLine(spine, arms[i].Position(points, 0)) +
+                     DistanceFromSpineLine(spine, arms[i].Position(points, 1));
     if (d > best_distance) {
       best_distance = d;
       best = static_cast<int>(i);
@@ -211,8 +221,8 @@ int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const
   int best = -1;
   double best_distance = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < legs.size(); ++i) {
-    const double d = DistanceFromSpineLine(spine, At(points, legs[i].points[0])) +
-                     DistanceFromSpineLine(spine, At(points, legs[i].points[1]));
+    const double d = DistanceFromSpineLine(spine, legs[i].Position(points, 0)) +
+                     DistanceFromSpineLine(spine, legs[i].Position(points, 1));
     if (d < best_distance) {
       best_distance = d;
       best = static_cast<int>(i);
@@ -221,23 +231,32 @@ int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const
   return best;
 }
 
-int ChooseByContinuity(std::span<const Vec3d> points, std::span<const Chain> chains, size_t joints,
-                       std::span<const std::optional<Vec3d>> previous, std::span<const double> max_distance) {
-  int best = -1;
+int RealJoints(const Chain& chain, size_t joints) {
+  int real = 0;
+  for (size_t j = 0; j < joints; ++j) real += chain.points[j] >= 0;
+  return real;
+}
+
+int ChooseByContinuity(const Vec3d& fixed_joint, std::span<const Vec3d> points, std::span<const Chain> chains,
+                       size_t joints, std::span<const ExpectedJoint> expected) {
+  int best = -1, best_real = -1;
   double best_cost = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < chains.size(); ++i) {
     double cost = 0.0;
     int compared = 0;
     bool within = true;
-    for (size_t j = 0; j < joints && within; ++j) {
-      if (!previous[j]) continue;
-      const double d = glm::length(At(points, chains[i].points[j]) - *previous[j]);
-      within = d <= max_distance[j];
+    for (size_t j = 0; j < joints && j < expected.size() && within; ++j) {
+      if (!expected[j].valid) continue;
+      const Vec3d& parent = j == 0 ? fixed_joint : chains[i].Position(points, j - 1);
+      const double d = glm::length(chains[i].Position(points, j) - (parent + expected[j].offset_from_parent_mm));
+      within = d <= expected[j].gate_mm;
       cost += d;
       ++compared;
     }
     if (!within || compared == 0) continue;
-    if (cost < best_cost) {
+    const int real = RealJoints(chains[i], joints);
+    if (real > best_real || (real == best_real && cost < best_cost)) {
+      best_real = real;
       best_cost = cost;
       best = static_cast<int>(i);
     }
@@ -260,10 +279,11 @@ int RepairSwappedLegs(const Spine& spine, const Rigid3& world_from_pelvis, std::
   int swapped = 0;
   for (size_t j = 0; j < kMaxChainJoints; ++j) {
     const int32_t l = left_leg->points[j], r = right_leg->points[j];
-    if (l < 0 || r < 0 || l == r) continue;
-    if (SideOfSpine(spine, world_from_pelvis, At(points, l)) < 0 &&
-        SideOfSpine(spine, world_from_pelvis, At(points, r)) > 0) {
+    if (l == -1 || r == -1 || (l >= 0 && l == r)) continue;
+    if (SideOfSpine(spine, world_from_pelvis, left_leg->Position(points, j)) < 0 &&
+        SideOfSpine(spine, world_from_pelvis, right_leg->Position(points, j)) > 0) {
       std::swap(left_leg->points[j], right_leg->points[j]);
+      std::swap(left_leg->stand_in_mm[j], right_leg->stand_in_mm[j]);
       ++swapped;
     }
   }
@@ -273,10 +293,10 @@ int RepairSwappedLegs(const Spine& spine, const Rigid3& world_from_pelvis, std::
 int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
                              int hip_side, Chain* leg) {
   int dropped = 0;
-  for (int32_t& p : leg->points) {
-    if (p < 0) continue;
-    if (SideOfSpine(spine, world_from_pelvis, At(points, p)) == -hip_side) {
-      p = -1;
+  for (size_t j = 0; j < kMaxChainJoints; ++j) {
+    if (leg->points[j] == -1) continue;
+    if (SideOfSpine(spine, world_from_pelvis, leg->Position(points, j)) == -hip_side) {
+      leg->points[j] = -1;
       ++dropped;
     }
   }

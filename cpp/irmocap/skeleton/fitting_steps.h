@@ -48,31 +48,49 @@ Spine Vertebrae(const Vec3d& left_shoulder_mm, const Vec3d& right_shoulder_mm, c
 
 // --- Step 4: free-marker filter (§5.5.6.4) ------------------------------------------------
 // The points no found model uses and that lie farther than `radius_mm` from every marker of
-// every found model (its theoretical position, hidden markers included). Indices into points.
+// every found (or predicted) model (its theoretical position, hidden markers included).
 void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> models, double radius_mm,
                  std::vector<int32_t>* free_points);
 
 // --- Step 5: limb chains by sphere shells (§5.6.4.1-3) -------------------------------------
 // One generic routine for all four limbs: the joints after the fixed one (shoulder or hip).
 inline constexpr size_t kMaxChainJoints = 3;  // leg: knee, ankle, foot; arm: elbow, wrist
+inline constexpr int32_t kStandIn = -2;       // a chain joint at a hidden marker's predicted place
 struct Chain {
   std::array<int32_t, kMaxChainJoints> points{-1, -1, -1};  // per joint after the fixed one
+  std::array<Vec3d, kMaxChainJoints> stand_in_mm{};         // where points[j] == kStandIn
+  bool IsStandIn(size_t j) const { return points[j] == kStandIn; }
+  const Vec3d& Position(std::span<const Vec3d> all_points, size_t j) const {
+    return IsStandIn(j) ? stand_in_mm[j] : all_points[static_cast<size_t>(points[j])];
+  }
 };
 struct ChainSearch {
   size_t max_chains = 4096;  // bounds the work on pathological clouds (counted as truncated)
 };
-// Every free point inside the shell (segment length +- tolerance) around the parent becomes a
-// child candidate; each candidate forks a chain (parents copied); no point twice in a chain;
-// chains that cannot be completed are dropped. `segment_mm.size()` joints per chain.
-// Returns false when the search stopped at `max_chains`.
-// `tolerance_mm` holds one tolerance per segment.
+// What the history says about one joint of a limb (beyond the thesis: marker identity over
+// time): where its marker should be relative to its parent joint (the previous joint of the
+// chain, or the fixed joint), and how far a candidate may lie from there and still be the same
+// marker. With `stand_in`, a chain may place the joint there when its marker is hidden.
+struct ExpectedJoint {
+  bool valid = false;
+  Vec3d offset_from_parent_mm{0.0};
+  double gate_mm = 0.0;
+  bool stand_in = false;
+};
+// Every free point inside the shell (segment length +- tolerance, one per segment) around the
+// parent becomes a child candidate; each candidate forks a chain (parents copied); no point
+// twice in a chain; chains that cannot be completed are dropped. `segment_mm.size()` joints per
+// chain. `expected` (optional, one per joint) adds the stand-in candidates. Returns false when
+// the search stopped at `max_chains`.
 bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
                 std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
-                const ChainSearch& search = {});
+                const ChainSearch& search = {}, std::span<const ExpectedJoint> expected = {});
 // The same tolerance for every segment (the thesis' arm/leg accuracy).
 bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, double tolerance_mm,
                 std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
                 const ChainSearch& search = {});
+// Number of joints of `chain` taken from real points (not stand-ins).
+int RealJoints(const Chain& chain, size_t joints);
 
 // --- Step 6: leg reduction (§5.6.4.4), in pelvis-local coordinates --------------------------
 // Drops leg chains whose knee lies above the hip, ankle above the knee, or toe not in front of
@@ -88,11 +106,12 @@ double DistanceFromSpineLine(const Spine& spine, const Vec3d& p_mm);
 // the spine. Index into `chains`, or -1 when empty.
 int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> arms);
 int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> legs);
-// Identity over time (beyond the thesis): the candidate whose joints lie nearest to where the
-// same joints were (`previous_mm`, unset joints are skipped), each within `max_distance_mm`;
-// -1 when no candidate qualifies (the thesis' rule decides then).
-int ChooseByContinuity(std::span<const Vec3d> points, std::span<const Chain> chains, size_t joints,
-                       std::span<const std::optional<Vec3d>> previous_mm, std::span<const double> max_distance_mm);
+// Identity over time (beyond the thesis): of the candidates whose joints all lie within their
+// gate of where `expected` puts them (joints without an expectation are skipped), the one with
+// the most real points, then the smallest total distance. -1 when no candidate qualifies (the
+// thesis' rule decides then).
+int ChooseByContinuity(const Vec3d& fixed_joint_mm, std::span<const Vec3d> points, std::span<const Chain> chains,
+                       size_t joints, std::span<const ExpectedJoint> expected);
 
 // --- Step 8: validation (§5.6.5) ------------------------------------------------------------
 // +1 when p lies on the actor's left of the plane through the spine line that contains the

@@ -38,6 +38,7 @@ std::vector<NumberParameter> NumberParameters() {
   top("tolerance_mm", "leg", &MocapConfig::leg_accuracy_mm, "leg accuracy: sphere-shell tolerance");
   top("filter", "vest_radius_mm", &MocapConfig::vest_filter_radius_mm, "free-marker filter radius");
   top("history", "factor", &MocapConfig::history_factor, "allowed step = max step x age x factor");
+  top("history", "identity_gate_mm", &MocapConfig::identity_gate_mm, "same marker: within this of its prediction");
   top("body", "tilt_max_deg", &MocapConfig::tilt_max_deg, "reject the body model beyond this tilt");
   for (const char* side : {"distances_mm.left", "distances_mm.right"}) {
     auto limb = [&](const char* key, double LimbDistances::*m, const char* meaning) {
@@ -143,6 +144,7 @@ std::optional<std::string> MocapConfig::Validate() const {
   if (!(vt10_fraction < vl15_fraction && vl15_fraction < 1.0)) {
     return "spine: need 0 < vt10_fraction < vl15_fraction < 1 (vt10 lies above vl15)";
   }
+  if (predict_frames < 0) return "history.predict_frames: must not be negative (0 disables the prediction)";
   if (head_model.empty()) return "models.head: must name the head model";
   if (!TwoTorsoModels() && body_model.empty()) {
     return "models: name the rigid vest (models.body) or both torso models (models.chest and models.pelvis)";
@@ -219,7 +221,7 @@ MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
     const internal::TableReader reader(*section, path.string() + ": [" + p.section + "]");
     if (reader.Has(p.key)) config.*(p.member) = reader.RequireString(p.key);
   }
-  known["history"].insert({"depth", "max_step_mm", "prefer_continuity"});
+  known["history"].insert({"depth", "max_step_mm", "prefer_continuity", "predict_frames"});
   known["ik"].insert("enabled");
   known["distances_mm"] = {"left", "right"};
   known["tolerance_mm"].insert("segments");
@@ -227,6 +229,7 @@ MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
     const internal::TableReader reader(*history, path.string() + ": [history]");
     if (reader.Has("depth")) config.history_depth = static_cast<int>(reader.RequireInteger("depth"));
     if (reader.Has("prefer_continuity")) config.prefer_continuity = reader.RequireBool("prefer_continuity");
+    if (reader.Has("predict_frames")) config.predict_frames = static_cast<int>(reader.RequireInteger("predict_frames"));
   }
   if (const toml::table* ik = Section(root, "ik")) {
     const internal::TableReader reader(*ik, path.string() + ": [ik]");
@@ -264,6 +267,7 @@ std::string MocapConfig::ToToml() const {
       out << "depth = " << history_depth << "  # past skeletons kept; <= 0 disables the check\n";
       out << "prefer_continuity = " << (prefer_continuity ? "true" : "false")
           << "  # keep limb markers from frame to frame\n";
+      out << "predict_frames = " << predict_frames << "  # hidden limb markers predicted this long; 0 = off\n";
     }
     if (section == "ik") out << "enabled = " << (ik_enabled ? "true" : "false") << "  # elbow by two-bone IK\n";
   }
@@ -291,6 +295,8 @@ std::string MocapConfig::Listing() const {
       << "past skeletons kept (<= 0: off)\n";
   out << "  " << std::left << std::setw(34) << "history.prefer_continuity" << std::setw(28)
       << (prefer_continuity ? "true" : "false") << "keep limb markers from frame to frame\n";
+  out << "  " << std::left << std::setw(34) << "history.predict_frames" << std::setw(28) << predict_frames
+      << "hidden limb markers predicted this long (0: off)\n";
   for (const StringParameter& p : kStrings) {
     out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28)
         << ("\"" + this->*(p.member) + "\"") << p.meaning << "\n";

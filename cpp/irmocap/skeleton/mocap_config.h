@@ -74,6 +74,13 @@ struct MocapConfig {
   // Identity over time: of the limb candidates, prefer the one whose joints stay nearest to the
   // joints of the previous skeleton (within the history limits); the thesis' rule decides otherwise.
   bool prefer_continuity = true;
+  // Of the candidates, only those whose joints lie within (this + the marker's last speed per
+  // frame) x frames since it was seen, of where their markers are predicted, count as "the same
+  // marker".
+  double identity_gate_mm = 30.0;
+  // A limb marker hidden for up to this many frames is predicted from its history (moving with
+  // the chest or pelvis), so its chain still completes and it keeps its label; 0 disables.
+  int predict_frames = 10;
 
   // Which rigid models (models.toml names) play which part. One rigid vest (`body_model`), or,
   // when both `chest_model` and `pelvis_model` are named, two torso models (SYSTEM.md §10):

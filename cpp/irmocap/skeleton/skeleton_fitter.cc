@@ -1,5 +1,7 @@
 #include "irmocap/skeleton/skeleton_fitter.h"
 
+#include <algorithm>
+
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -33,12 +35,13 @@ const char* FitStatusName(FitStatus status) {
   return "?";
 }
 
-SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig config)
-    : config_(std::move(config)), recognizer_(std::move(models)), queue_(config_.history_depth) {
+SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions recognizer)
+    : config_(std::move(config)), recognizer_(std::move(models), recognizer), queue_(config_.history_depth) {
   if (auto problem = config_.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
   ResolveRoles();
   matches_.reserve(recognizer_.models().size());
   free_points_.reserve(256);
+  extended_points_.reserve(512);
   for (auto& c : chains_) c.reserve(256);
 }
 
@@ -72,6 +75,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
 
 void SkeletonFitter::Reset() {
   queue_.Clear();
+  memory_.fill(JointMemory{});
   recognizer_.ResetTracking();
   has_last_valid_ = has_last_head_ = false;
 }
@@ -81,13 +85,20 @@ const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t f
   return FitRecognized(points, matches_, frame_index);
 }
 
-std::optional<Vec3d> SkeletonFitter::Previous(Joint joint, uint64_t frame_index, double* max_step_mm) const {
-  Vec3d position;
-  uint64_t frame = 0;
-  if (!queue_.Youngest(joint, &position, &frame)) return std::nullopt;
-  const double age = frame_index > frame ? static_cast<double>(frame_index - frame) : 1.0;
-  *max_step_mm = MaxStepOf(joint, config_.max_step) * age * config_.history_factor;
-  return position;
+fitting::ExpectedJoint SkeletonFitter::Expected(Joint joint, uint64_t frame_index) const {
+  const JointMemory& m = memory_[static_cast<size_t>(joint)];
+  fitting::ExpectedJoint e;
+  if (!m.valid || frame_index <= m.frame) return e;
+  const uint64_t age = frame_index - m.frame;
+  if (age > static_cast<uint64_t>(config_.predict_frames)) return e;
+  e.valid = true;
+  e.stand_in = m.confirmed >= kConfirmedToStandIn;
+  e.offset_from_parent_mm = m.offset_mm + (m.has_velocity ? m.offset_velocity_mm * static_cast<double>(age) : Vec3d(0.0));
+  // The gate grows with how fast the segment turns: a prediction is off by up to about one
+  // frame's change when the motion stops dead (a foot at heel strike).
+  const double rate = m.has_velocity ? glm::length(m.offset_velocity_mm) : 0.0;
+  e.gate_mm = config_.identity_gate_mm + rate * static_cast<double>(age);
+  return e;
 }
 
 const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, std::span<const ModelMatch> matches,
@@ -105,12 +116,12 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
       fit_ = last_valid_;
     } else {
       fit_ = SkeletonFit{};
-      fit_.point_of_joint.fill(-1);
     }
+    fit_.point_of_joint.fill(-1);  // the old skeleton's points are not this frame's
     fit_.status = status;
     return fit_;
   };
-  if (!chest.found || !pelvis.found) return send_last_valid(FitStatus::kNoBodyModel);
+  if (!chest.HasPose() || !pelvis.HasPose()) return send_last_valid(FitStatus::kNoBodyModel);
   if (fitting::BodyTiltDeg(chest.world_from_model) > config_.tilt_max_deg ||
       fitting::BodyTiltDeg(pelvis.world_from_model) > config_.tilt_max_deg) {
     return send_last_valid(FitStatus::kBodyTilted);
@@ -120,12 +131,14 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   fit_.skeleton.Clear();
   fit_.point_of_joint.fill(-1);
   fit_.head_from_past = false;
+  fit_.predicted.fill(false);
+  fit_.body_predicted = !chest.found || !pelvis.found;
   fit_.history_dropped = fit_.legs_swapped = fit_.joints_across_spine = 0;
   fit_.candidates.fill(0);
   fit_.chains_truncated = false;
 
   // Step 1: head; without a head model the last head stands in.
-  if (head.found) {
+  if (head.HasPose()) {
     const fitting::HeadPose pose = fitting::HeadFromModel(head, config_);
     fit_.skeleton.Set(Joint::kSkullbase, pose.skullbase_mm);
     fit_.world_from_head = pose.world_from_head;
@@ -168,8 +181,12 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
 
   // Step 10: history.
   fit_.history_dropped = queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor);
-  for (size_t j = 0; j < kNumJoints; ++j)
-    if (!fit_.skeleton.IsSet(static_cast<Joint>(j))) fit_.point_of_joint[j] = -1;
+  for (size_t j = 0; j < kNumJoints; ++j) {
+    if (fit_.skeleton.IsSet(static_cast<Joint>(j))) continue;
+    fit_.point_of_joint[j] = -1;
+    fit_.predicted[j] = false;
+  }
+  RememberLimbs(frame_index);
   queue_.Push(fit_.skeleton, frame_index);
   last_valid_ = fit_;
   has_last_valid_ = true;
@@ -188,29 +205,52 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
     const double leg_segments[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
     std::vector<fitting::Chain>& arms = chains_[side];
     std::vector<fitting::Chain>& legs = chains_[2 + side];
-    // Step 5: chains through the free markers.
     const std::array<double, 2> arm_tolerances = config_.ArmTolerances();
     const std::array<double, 3> leg_tolerances = config_.LegTolerances();
-    bool complete = fitting::FindChains(shoulder, arm_segments, arm_tolerances, points, free_points_, &arms);
-    complete &= fitting::FindChains(hip, leg_segments, leg_tolerances, points, free_points_, &legs);
+    // Marker identity over time: where the history expects each joint's marker.
+    std::array<fitting::ExpectedJoint, 2> arm_expected{};
+    std::array<fitting::ExpectedJoint, 3> leg_expected{};
+    if (config_.prefer_continuity) {
+      for (size_t j = 0; j < 2; ++j) arm_expected[j] = Expected(kArm[side][j], frame_index);
+      for (size_t j = 0; j < 3; ++j) leg_expected[j] = Expected(kLeg[side][j], frame_index);
+    }
+    if (config_.predict_frames <= 0) {
+      for (auto& e : arm_expected) e.stand_in = false;
+      for (auto& e : leg_expected) e.stand_in = false;
+    }
+    for (size_t j = 0; j < 2; ++j) expected_[static_cast<size_t>(kArm[side][j])] = arm_expected[j];
+    for (size_t j = 0; j < 3; ++j) expected_[static_cast<size_t>(kLeg[side][j])] = leg_expected[j];
+    // Step 5: chains through the free markers (and the stand-ins of hidden ones).
+    bool complete =
+        fitting::FindChains(shoulder, arm_segments, arm_tolerances, points, free_points_, &arms, {}, arm_expected);
+    complete &= fitting::FindChains(hip, leg_segments, leg_tolerances, points, free_points_, &legs, {}, leg_expected);
     fit_.chains_truncated |= !complete;
     // Step 6: leg reduction.
     fitting::ReduceLegs(hip, world_from_pelvis, points, &legs);
     fit_.candidates[side] = arms.size();
     fit_.candidates[2 + side] = legs.size();
 
-    // Step 7: final choice; continuity with the past skeletons first.
-    std::array<std::optional<Vec3d>, fitting::kMaxChainJoints> previous;
-    std::array<double, fitting::kMaxChainJoints> max_step{};
-    int arm = -1, leg = -1;
-    if (config_.prefer_continuity) {
-      for (size_t j = 0; j < 2; ++j) previous[j] = Previous(kArm[side][j], frame_index, &max_step[j]);
-      arm = fitting::ChooseByContinuity(points, arms, 2, previous, max_step);
-      for (size_t j = 0; j < 3; ++j) previous[j] = Previous(kLeg[side][j], frame_index, &max_step[j]);
-      leg = fitting::ChooseByContinuity(points, legs, 3, previous, max_step);
+    // Predictions alone do not outvote real markers: a chain of stand-ins only counts when no
+    // chain has a real marker (the whole limb is hidden).
+    auto drop_stand_in_only = [](std::vector<fitting::Chain>& chains, size_t joints) {
+      const bool any_real = std::any_of(chains.begin(), chains.end(),
+                                        [&](const fitting::Chain& c) { return fitting::RealJoints(c, joints) > 0; });
+      if (any_real) std::erase_if(chains, [&](const fitting::Chain& c) { return fitting::RealJoints(c, joints) == 0; });
+    };
+    drop_stand_in_only(arms, 2);
+    drop_stand_in_only(legs, 3);
+    // Step 7: final choice. Continuity first (the same markers as before), else the thesis' rule
+    // among the chains of real markers only.
+    int arm = config_.prefer_continuity ? fitting::ChooseByContinuity(shoulder, points, arms, 2, arm_expected) : -1;
+    int leg = config_.prefer_continuity ? fitting::ChooseByContinuity(hip, points, legs, 3, leg_expected) : -1;
+    if (arm < 0) {
+      std::erase_if(arms, [](const fitting::Chain& c) { return fitting::RealJoints(c, 2) < 2; });
+      arm = fitting::ChooseArm(spine, points, arms);
     }
-    if (arm < 0) arm = fitting::ChooseArm(spine, points, arms);
-    if (leg < 0) leg = fitting::ChooseLeg(spine, points, legs);
+    if (leg < 0) {
+      std::erase_if(legs, [](const fitting::Chain& c) { return fitting::RealJoints(c, 3) < 3; });
+      leg = fitting::ChooseLeg(spine, points, legs);
+    }
     if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
     if (leg >= 0) chosen_leg[side] = legs[static_cast<size_t>(leg)];
   }
@@ -220,18 +260,26 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
   fit_.joints_across_spine = fitting::DropLegJointsAcrossSpine(spine, world_from_pelvis, points, +1, &chosen_leg[0]) +
                              fitting::DropLegJointsAcrossSpine(spine, world_from_pelvis, points, -1, &chosen_leg[1]);
 
+  auto take = [&](const fitting::Chain& chain, size_t j, Joint joint, const Vec3d& fixed) {
+    if (chain.points[j] == -1) return;
+    const auto index = static_cast<size_t>(joint);
+    const Vec3d& position = chain.Position(points, j);
+    fit_.skeleton.Set(joint, position);
+    fit_.point_of_joint[index] = chain.IsStandIn(j) ? -1 : chain.points[j];
+    fit_.predicted[index] = chain.IsStandIn(j);
+    chain_position_[index] = position;
+    chain_parent_[index] = j == 0 ? fixed : chain.Position(points, j - 1);
+    const fitting::ExpectedJoint& e = expected_[index];
+    agreed_[index] = e.valid && glm::length(position - (chain_parent_[index] + e.offset_from_parent_mm)) <= e.gate_mm;
+  };
   for (size_t side = 0; side < 2; ++side) {
-    for (size_t j = 0; j < 2; ++j) {
-      const int32_t p = chosen_arm[side].points[j];
-      if (p < 0) continue;
-      fit_.skeleton.Set(kArm[side][j], points[static_cast<size_t>(p)]);
-      fit_.point_of_joint[static_cast<size_t>(kArm[side][j])] = p;
-    }
+    const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
+    const Vec3d hip = *fit_.skeleton.Get(kHip[side]);
+    for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
+    // A leg joint dropped by step 8 leaves its children without a parent: they go too.
     for (size_t j = 0; j < 3; ++j) {
-      const int32_t p = chosen_leg[side].points[j];
-      if (p < 0) continue;
-      fit_.skeleton.Set(kLeg[side][j], points[static_cast<size_t>(p)]);
-      fit_.point_of_joint[static_cast<size_t>(kLeg[side][j])] = p;
+      if (j > 0 && chosen_leg[side].points[j - 1] == -1) chosen_leg[side].points[j] = -1;
+      take(chosen_leg[side], j, kLeg[side][j], hip);
     }
     // Step 9: the elbow by IK (it keeps its marker's label; only the position moves).
     const auto elbow = fit_.skeleton.Get(kArm[side][0]);
@@ -239,8 +287,31 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
     if (config_.ik_enabled && elbow && wrist) {
       const LimbDistances& d = *distances[side];
       fit_.skeleton.Set(kArm[side][0],
-                        fitting::ElbowByIk(*fit_.skeleton.Get(kShoulder[side]), *elbow, *wrist, d.shoulder_elbow_mm,
-                                           d.elbow_wrist_mm, world_from_pelvis, side == 0));
+                        fitting::ElbowByIk(shoulder, *elbow, *wrist, d.shoulder_elbow_mm, d.elbow_wrist_mm,
+                                           world_from_pelvis, side == 0));
+    }
+  }
+}
+
+void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
+  // Only markers measured in this frame (and kept by the history check) feed the memory.
+  for (size_t side = 0; side < 2; ++side) {
+    for (const Joint* joints : {kArm[side], kLeg[side]}) {
+      const size_t count = joints == kArm[side] ? 2 : 3;
+      for (size_t j = 0; j < count; ++j) {
+        const auto index = static_cast<size_t>(joints[j]);
+        if (fit_.point_of_joint[index] < 0) continue;
+        JointMemory& m = memory_[index];
+        const Vec3d offset = chain_position_[index] - chain_parent_[index];
+        // A rate from measurements at most 3 frames apart: older ones say little about now.
+        m.has_velocity = m.valid && frame_index > m.frame && frame_index <= m.frame + 3;
+        m.offset_velocity_mm =
+            m.has_velocity ? (offset - m.offset_mm) / static_cast<double>(frame_index - m.frame) : Vec3d(0.0);
+        m.confirmed = agreed_[index] ? m.confirmed + 1 : 1;
+        m.offset_mm = offset;
+        m.frame = frame_index;
+        m.valid = true;
+      }
     }
   }
 }

@@ -33,10 +33,14 @@ struct SkeletonFit {
   FitStatus status = FitStatus::kNoBodyModel;
   Skeleton skeleton;
   // Per joint: the index of the point it was taken from, or -1 (not set, computed from a model
-  // or the spine, or from the past). Offline labelling reads this.
+  // or the spine, or from the past; all -1 unless kFitted). Offline labelling reads this.
   std::array<int32_t, kNumJoints> point_of_joint{};
+  // Per joint: the joint is a hidden marker's predicted position (SkeletonFitter keeps limb
+  // markers moving with the chest/pelvis while hidden, up to config.predict_frames).
+  std::array<bool, kNumJoints> predicted{};
   Mat3d world_from_head{1.0};  // model rotation x user offset
   bool head_from_past = false;
+  bool body_predicted = false; // a torso model was not seen: its pose is the tracker's prediction
   int history_dropped = 0;     // joints the history check removed
   int legs_swapped = 0;        // joints the leg-swap repair exchanged
   int joints_across_spine = 0; // leg joints dropped by the spine-side rule
@@ -48,7 +52,7 @@ class SkeletonFitter {
  public:
   // Throws std::invalid_argument when the config is invalid or names models/markers that are
   // not among `models`.
-  SkeletonFitter(std::vector<RigidModel> models, MocapConfig config);
+  SkeletonFitter(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions recognizer = {});
 
   // Recognizes the models among `points` (world mm) and fits. `frame_index` orders frames for
   // the history (ages); use consecutive numbers for consecutive frames.
@@ -71,7 +75,27 @@ class SkeletonFitter {
   void ResolveRoles();
   void FitLimbs(std::span<const Vec3d> points, const fitting::Spine& spine, const Rigid3& world_from_pelvis,
                 uint64_t frame_index);
-  std::optional<Vec3d> Previous(Joint joint, uint64_t frame_index, double* max_step_mm) const;
+  // What the memory says about a limb joint's marker now: its last offset from its parent joint,
+  // moved on at the offset's last rate of change. Invalid beyond predict_frames.
+  fitting::ExpectedJoint Expected(Joint joint, uint64_t frame_index) const;
+  void RememberLimbs(uint64_t frame_index);
+
+  // Last measurement of each limb joint's marker, relative to its parent joint then.
+  struct JointMemory {
+    Vec3d offset_mm{0.0}, offset_velocity_mm{0.0};  // velocity per frame
+    uint64_t frame = 0;
+    int confirmed = 0;  // consecutive measurements that agreed with the memory
+    bool valid = false, has_velocity = false;
+  };
+  // A memory stands in for a hidden marker only once this many measurements agreed with it: one
+  // wrong pick (a ghost) must not lock out the real marker for predict_frames.
+  static constexpr int kConfirmedToStandIn = 3;
+  // This frame's chosen limb joints and their parents (before IK), for the memory, and whether
+  // each agreed with what the memory expected.
+  std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
+  std::array<bool, kNumJoints> agreed_{};
+  std::array<fitting::ExpectedJoint, kNumJoints> expected_{};
+  std::array<JointMemory, kNumJoints> memory_{};
 
   MocapConfig config_;
   ModelRecognizer recognizer_;
@@ -89,6 +113,7 @@ class SkeletonFitter {
   std::vector<ModelMatch> matches_;
   std::vector<int32_t> free_points_;
   std::array<std::vector<fitting::Chain>, 4> chains_;
+  std::vector<Vec3d> extended_points_;  // the frame's points, then predicted stand-ins
 };
 
 }  // namespace irmocap

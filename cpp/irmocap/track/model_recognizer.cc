@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <numeric>
 
@@ -13,13 +14,18 @@ namespace irmocap {
 void ModelRecognizerOptions::Check() const {
   IRMOCAP_THROW_CHECK(track_radius_mm > 0.0 && std::isfinite(track_radius_mm))
       << "ModelRecognizerOptions: track_radius_mm must be positive";
+  IRMOCAP_THROW_CHECK(track_max_rotation_deg > 0.0 && track_max_rotation_deg <= 180.0)
+      << "ModelRecognizerOptions: track_max_rotation_deg must be in (0, 180]";
   IRMOCAP_THROW_CHECK(max_track_gap_frames >= 0) << "ModelRecognizerOptions: max_track_gap_frames must not be negative";
+  IRMOCAP_THROW_CHECK(coast_frames >= 0 && coast_frames <= max_track_gap_frames)
+      << "ModelRecognizerOptions: coast_frames must lie in [0, max_track_gap_frames]";
 }
 
 ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizerOptions options)
     : models_(std::move(models)), options_(options) {
   options_.Check();
   tracks_.resize(models_.size());
+  for (size_t m = 0; m < models_.size(); ++m) ResetTrack(m);
   for (const RigidModel& model : models_) {
     model.Check();
     const size_t n = model.markers_mm.size();
@@ -35,8 +41,15 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   });
 }
 
+void ModelRecognizer::ResetTrack(size_t model_index) {
+  Track& t = tracks_[model_index];
+  t.has_last = t.has_before = false;
+  t.frames_since = 0;
+  t.loose_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
+}
+
 void ModelRecognizer::ResetTracking() {
-  for (Track& t : tracks_) t = Track{};
+  for (size_t m = 0; m < tracks_.size(); ++m) ResetTrack(m);
 }
 
 bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h,
@@ -100,6 +113,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     ModelMatch& match = (*matches)[model_index];
     // Reset field by field: the vectors keep their capacity (no allocation per frame).
     match.found = false;
+    match.predicted = false;
     match.world_from_model = Rigid3{};
     match.position_mm = Vec3d(0.0);
     match.rms_mm = 0.0;
@@ -110,14 +124,26 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     best_assignment_.clear();
     // Tracking: the pose predicted from the last two poses (constant velocity) is tried first.
     Track& track = tracks_[model_index];
-    if (options_.track && track.has_last && track.frames_since < options_.max_track_gap_frames + 1) {
-      Rigid3 predicted = track.last;
-      if (track.has_before && track.frames_since == 0) {  // seen in the previous frame
-        const Rigid3 step = track.last * track.before.Inverse();  // world motion over one frame
-        predicted = step * track.last;
-      }
+    const bool tracking = options_.track && track.has_last && track.frames_since < options_.max_track_gap_frames + 1;
+    Rigid3 predicted = track.last;
+    if (tracking && track.has_before && track.frames_since == 0) {  // seen in the previous frame
+      const Rigid3 step = track.last * track.before.Inverse();       // world motion over one frame
+      predicted = step * track.last;
+    }
+    auto near_prediction = [&](const Rigid3& pose) {
+      const Mat3d delta = glm::transpose(predicted.rotation) * pose.rotation;
+      const double cos_angle = std::clamp((delta[0][0] + delta[1][1] + delta[2][2] - 1.0) / 2.0, -1.0, 1.0);
+      return std::acos(cos_angle) <= options_.track_max_rotation_deg * std::numbers::pi / 180.0 &&
+             glm::length(pose.translation - predicted.translation) <= options_.track_radius_mm;
+    };
+    // While the track is fresh, a pose far from the prediction needs more evidence than the bare
+    // minimum: 3 markers that happen to match (two of the model's and a stray point) are not enough.
+    const bool fresh = tracking && track.frames_since <= options_.coast_frames;
+    const int reacquire_markers = std::min(static_cast<int>(model.NumRigid()), 4);
+    if (tracking) {
       Hypothesis h{predicted, 0.0, 0, true};
-      if (Evaluate(model, points, &h, options_.track_radius_mm)) {
+      // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction.
+      if (Evaluate(model, points, &h, options_.track_radius_mm) && near_prediction(h.world_from_model)) {
         best = h;
         best_assignment_ = assignment_;
       }
@@ -147,6 +173,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                 if (!fit || fit->rms_error_mm > tol) continue;
                 Hypothesis h{fit->target_from_source, fit->rms_error_mm, 3, false};
                 if (!Evaluate(model, points, &h, tol)) continue;
+                if (fresh && h.matched < reacquire_markers && !near_prediction(h.world_from_model)) continue;
                 if (h.matched > best.matched ||
                     (h.matched == best.matched && !best.tracked && h.rms_mm < best.rms_mm)) {
                   best = h;
@@ -160,7 +187,16 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     }
     ++track.frames_since;
     if (best.matched < 3) {
-      if (track.frames_since > options_.max_track_gap_frames) track = Track{};
+      // Not seen: coast on the prediction for a few frames, then forget the track.
+      if (options_.track && track.has_last && track.frames_since <= options_.coast_frames) {
+        Rigid3 predicted = track.last;
+        if (track.has_before) {
+          const Rigid3 step = track.last * track.before.Inverse();
+          for (int f = 0; f < track.frames_since; ++f) predicted = step * predicted;
+        }
+        Publish(model, points, predicted, false, track.loose_local, &match);
+      }
+      if (track.frames_since > options_.max_track_gap_frames) ResetTrack(model_index);
       continue;
     }
     track.before = track.last;
@@ -168,44 +204,60 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     track.last = best.world_from_model;
     track.has_last = true;
     track.frames_since = 0;
-    match.found = true;
-    match.world_from_model = best.world_from_model;
     match.rms_mm = best.rms_mm;
     match.point_of_marker = best_assignment_;
     for (int32_t p : best_assignment_)
       if (p >= 0) used_[static_cast<size_t>(p)] = true;
-    // Loose markers: the nearest free point within the slack of the theoretical position.
-    int loose_found = 0;
-    for (size_t m = 0; m < n; ++m) {
-      if (model.IsRigid(m)) continue;
-      const Vec3d theoretical = best.world_from_model * model.markers_mm[m];
-      double nearest = model.marker_slack_mm[m];
-      for (size_t p = 0; p < points.size(); ++p) {
-        if (used_[p]) continue;
-        const double d = glm::length(points[p] - theoretical);
-        if (d <= nearest) {
-          nearest = d;
-          match.point_of_marker[m] = static_cast<int32_t>(p);
-        }
-      }
-      if (match.point_of_marker[m] >= 0) {
-        used_[static_cast<size_t>(match.point_of_marker[m])] = true;
-        ++loose_found;
-      }
-    }
-    match.num_matched = best.matched + loose_found;
-    Vec3d centroid(0.0);
-    for (size_t m = 0; m < n; ++m) {
-      // A loose marker that found its point is where that point is.
-      const int32_t p = match.point_of_marker[m];
-      match.marker_in_world.push_back(!model.IsRigid(m) && p >= 0 ? points[static_cast<size_t>(p)]
-                                                                  : best.world_from_model * model.markers_mm[m]);
-      centroid += best.world_from_model * model.markers_mm[m];  // the pose's, loose markers included
-    }
-    match.position_mm = model.position_marker >= 0
-                            ? best.world_from_model * model.markers_mm[static_cast<size_t>(model.position_marker)]
-                            : centroid / static_cast<double>(n);
+    Publish(model, points, best.world_from_model, true, track.loose_local, &match);
+    match.num_matched += best.matched;
   }
+}
+
+void ModelRecognizer::Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
+                              bool found, std::vector<Vec3d>& loose_local, ModelMatch* match) {
+  const size_t n = model.markers_mm.size();
+  match->found = found;
+  match->predicted = !found;
+  match->world_from_model = world_from_model;
+  match->num_matched = 0;
+  if (!found) match->point_of_marker.assign(n, -1);
+  // Loose markers: the nearest free point to where the marker was last seen, within its slack of
+  // the taught position (so it cannot wander off).
+  for (size_t m = 0; m < n && found; ++m) {
+    if (model.IsRigid(m)) continue;
+    const Vec3d last_seen = world_from_model * loose_local[m];
+    const Vec3d taught = world_from_model * model.markers_mm[m];
+    const double slack = model.marker_slack_mm[m];
+    double nearest = std::numeric_limits<double>::infinity();
+    for (size_t p = 0; p < points.size(); ++p) {
+      if (used_[p] || glm::length(points[p] - taught) > slack) continue;
+      const double d = glm::length(points[p] - last_seen);
+      if (d < nearest) {
+        nearest = d;
+        match->point_of_marker[m] = static_cast<int32_t>(p);
+      }
+    }
+    if (match->point_of_marker[m] >= 0) {
+      const Vec3d& seen = points[static_cast<size_t>(match->point_of_marker[m])];
+      used_[static_cast<size_t>(match->point_of_marker[m])] = true;
+      loose_local[m] = world_from_model.Inverse() * seen;
+      ++match->num_matched;
+    }
+  }
+  match->marker_in_world.clear();
+  Vec3d centroid(0.0);
+  for (size_t m = 0; m < n; ++m) {
+    // A loose marker that found its point is where that point is.
+    const int32_t p = match->point_of_marker[m];
+    const Vec3d theoretical = world_from_model * model.markers_mm[m];
+    // A loose marker: where it is, or (hidden) where it was last seen on the model.
+    const Vec3d loose = p >= 0 ? points[static_cast<size_t>(p)] : world_from_model * loose_local[m];
+    match->marker_in_world.push_back(model.IsRigid(m) ? theoretical : loose);
+    centroid += theoretical;  // the pose's, loose markers included
+  }
+  match->position_mm = model.position_marker >= 0
+                           ? world_from_model * model.markers_mm[static_cast<size_t>(model.position_marker)]
+                           : centroid / static_cast<double>(n);
 }
 
 }  // namespace irmocap

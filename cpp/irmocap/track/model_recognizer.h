@@ -24,7 +24,9 @@ namespace irmocap {
 struct ModelRecognizerOptions {
   bool track = true;               // predict from the previous frames' poses
   double track_radius_mm = 50.0;   // a predicted marker takes the nearest point this close (then refit)
+  double track_max_rotation_deg = 15.0;  // the tracked pose may turn this far from the prediction
   int max_track_gap_frames = 10;   // frames a model may go unseen and still be predicted
+  int coast_frames = 3;            // report the predicted pose (ModelMatch::predicted) this many frames
   void Check() const;              // throws std::invalid_argument
 };
 
@@ -54,11 +56,18 @@ class ModelRecognizer {
     Rigid3 last, before;  // the two most recent poses
     bool has_last = false, has_before = false;
     int frames_since = 0;  // frames since `last`
+    // Where each loose marker was last seen, in the model frame (starts at the taught position):
+    // a hidden loose marker stays where the skin last put it, not where it was at teaching time.
+    std::vector<Vec3d> loose_local;
   };
+  void ResetTrack(size_t model_index);
   // Assigns to every model marker the nearest free point within `first_radius_mm` of where the
   // hypothesis puts it, refits, then again within the model's tolerance.
   bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
                 double first_radius_mm);
+  // Fills `match` from a pose: found (with the matched points) or predicted (all theoretical).
+  void Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
+               bool found, std::vector<Vec3d>& loose_local, ModelMatch* match);
 
   std::vector<RigidModel> models_;
   ModelRecognizerOptions options_;

@@ -39,6 +39,10 @@ struct RigidModel {
 // One model in one frame.
 struct ModelMatch {
   bool found = false;
+  // Not found in this frame, but seen a few frames ago: the pose is the tracker's prediction
+  // (constant velocity) and every marker is theoretical. Users decide whether to trust it.
+  bool predicted = false;
+  bool HasPose() const { return found || predicted; }
   Rigid3 world_from_model;
   Vec3d position_mm{0.0};              // world: centroid or the position marker
   double rms_mm = 0.0;                 // least-squares residual over the matched markers

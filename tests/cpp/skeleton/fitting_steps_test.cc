@@ -217,22 +217,67 @@ TEST(FinalChoice, LegWithKneeAndAnkleClosestToTheSpineExtension) {
   EXPECT_NEAR(DistanceFromSpineLine(spine, Vec3d(0, 110, -2000)), 110.0, kEps) << "the line extends downwards";
 }
 
-TEST(FinalChoice, ContinuityPrefersTheCandidateNearestThePreviousJointsWithinTheirLimits) {
+ExpectedJoint Expect(const Vec3d& offset, double gate_mm, bool stand_in = false) {
+  return ExpectedJoint{true, offset, gate_mm, stand_in};
+}
+
+TEST(FinalChoice, ContinuityPrefersTheCandidateWhereTheHistoryExpectsItsMarkers) {
+  const Vec3d shoulder(0, 170, 1300);
   const std::vector<Vec3d> points = {Vec3d(0, 300, 1000), Vec3d(0, 330, 760), Vec3d(0, 320, 1010),
                                      Vec3d(0, 600, 1000)};
   const Chain arms[] = {Chain{{0, 1, -1}}, Chain{{2, 3, -1}}};
-  // Last frame: elbow near point 2, wrist near point 3.
-  const std::optional<Vec3d> previous[] = {Vec3d(0, 322, 1012), Vec3d(0, 598, 1001)};
-  const double limit[] = {50.0, 50.0};
-  EXPECT_EQ(ChooseByContinuity(points, arms, 2, previous, limit), 1);
-  // Beyond the limits (or no past at all) the thesis' rule must decide: -1.
-  const double tight[] = {1.0, 1.0};
-  EXPECT_EQ(ChooseByContinuity(points, arms, 2, previous, tight), -1);
-  const std::optional<Vec3d> nothing[] = {std::nullopt, std::nullopt};
-  EXPECT_EQ(ChooseByContinuity(points, arms, 2, nothing, limit), -1);
+  // The history: the elbow near point 2 (relative to the shoulder), the wrist near point 3
+  // (relative to the elbow).
+  const ExpectedJoint expected[] = {Expect(points[2] - shoulder + Vec3d(0, 2, 2), 50.0),
+                                    Expect(points[3] - points[2] + Vec3d(0, -2, 1), 50.0)};
+  EXPECT_EQ(ChooseByContinuity(shoulder, points, arms, 2, expected), 1);
+  // Beyond the gates (or no history at all) the thesis' rule must decide: -1.
+  const ExpectedJoint tight[] = {Expect(expected[0].offset_from_parent_mm, 1.0),
+                                 Expect(expected[1].offset_from_parent_mm, 1.0)};
+  EXPECT_EQ(ChooseByContinuity(shoulder, points, arms, 2, tight), -1);
+  const ExpectedJoint nothing[2] = {};
+  EXPECT_EQ(ChooseByContinuity(shoulder, points, arms, 2, nothing), -1);
   // One joint known is enough.
-  const std::optional<Vec3d> elbow_only[] = {Vec3d(0, 301, 999), std::nullopt};
-  EXPECT_EQ(ChooseByContinuity(points, arms, 2, elbow_only, limit), 0);
+  const ExpectedJoint elbow_only[] = {Expect(points[0] - shoulder + Vec3d(1, 1, 1), 50.0), ExpectedJoint{}};
+  EXPECT_EQ(ChooseByContinuity(shoulder, points, arms, 2, elbow_only), 0);
+}
+
+TEST(FinalChoice, AHiddenMarkersStandInCompletesTheChainButRealMarkersWin) {
+  const Vec3d shoulder(0, 0, 0);
+  const double segments[] = {300.0, 250.0};
+  // The elbow marker is hidden; the history puts it 300 mm below the shoulder.
+  const std::vector<Vec3d> points = {Vec3d(0, 0, -550)};  // only the wrist is visible
+  const std::vector<int32_t> free_points = {0};
+  const ExpectedJoint expected[] = {Expect(Vec3d(0, 0, -300), 30.0, true), Expect(Vec3d(0, 0, -250), 30.0, true)};
+  std::vector<Chain> chains;
+  FindChains(shoulder, segments, std::vector<double>{20.0, 20.0}, points, free_points, &chains, {}, expected);
+  // Chains: [stand-in elbow, wrist 0] and [stand-in elbow, stand-in wrist].
+  ASSERT_EQ(chains.size(), 2u);
+  EXPECT_TRUE(chains[0].IsStandIn(0));
+  EXPECT_EQ(chains[0].points[1], 0);
+  const int chosen = ChooseByContinuity(shoulder, points, chains, 2, expected);
+  ASSERT_GE(chosen, 0);
+  EXPECT_EQ(chains[static_cast<size_t>(chosen)].points[1], 0) << "the real wrist beats its stand-in";
+  EXPECT_EQ(RealJoints(chains[static_cast<size_t>(chosen)], 2), 1);
+  // Without stand-ins the chain cannot complete.
+  const ExpectedJoint no_stand_in[] = {Expect(Vec3d(0, 0, -300), 30.0), Expect(Vec3d(0, 0, -250), 30.0)};
+  FindChains(shoulder, segments, std::vector<double>{20.0, 20.0}, points, free_points, &chains, {}, no_stand_in);
+  EXPECT_TRUE(chains.empty());
+}
+
+TEST(LimbChains, PerSegmentTolerancesKeepANearbyExtraMarkerOut) {
+  // Knee at 450 mm below the hip, the ankle 446 mm below the knee, a heel marker beside the ankle, far from the
+  // knee (491 mm): a leg accuracy of 45 mm takes both, a knee-ankle tolerance of 25 mm only the ankle.
+  const Vec3d hip(0, 0, 1000);
+  const std::vector<Vec3d> points = {Vec3d(0, 0, 550), Vec3d(0, 0, 104), Vec3d(-30, 0, 60), Vec3d(170, 0, 50)};
+  const std::vector<int32_t> free_points = {0, 1, 2, 3};
+  const double segments[] = {450.0, 446.0, 178.0};
+  std::vector<Chain> chains;
+  FindChains(hip, segments, 45.0, points, free_points, &chains);
+  EXPECT_EQ(chains.size(), 2u);
+  FindChains(hip, segments, std::vector<double>{45.0, 25.0, 25.0}, points, free_points, &chains);
+  ASSERT_EQ(chains.size(), 1u);
+  EXPECT_EQ(chains[0].points[1], 1);
 }
 
 // --- Step 8 ---

@@ -97,9 +97,15 @@ TEST(SkeletonFitter, DistractorsAndGhostsDoNotChangeTheLabels) {
   EXPECT_EQ(complete, 40);
 }
 
+ModelRecognizerOptions NoCoasting() {
+  ModelRecognizerOptions options;
+  options.coast_frames = 0;
+  return options;
+}
+
 TEST(SkeletonFitter, NoBodyModelSendsTheLastValidSkeleton) {
   const SyntheticActor actor;
-  SkeletonFitter fitter(actor.Models(), actor.Config());
+  SkeletonFitter fitter(actor.Models(), actor.Config(), NoCoasting());
   ActorFrame frame;
   actor.Pose(ActorMotion::kStanding, 0.0, &frame);
   const Skeleton valid = fitter.Fit(frame.markers_mm, 0).skeleton;
@@ -111,10 +117,11 @@ TEST(SkeletonFitter, NoBodyModelSendsTheLastValidSkeleton) {
       points.push_back(frame.markers_mm[i] + Vec3d(100, 0, 0));
   const SkeletonFit& fit = fitter.Fit(points, 1);
   EXPECT_EQ(fit.status, FitStatus::kNoBodyModel);
-  EXPECT_EQ(glm::length(*fit.skeleton.Get(Joint::kLWrist) - *valid.Get(Joint::kLWrist)), 0.0)
+  EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - *valid.Get(Joint::kLWrist)), 1e-6)
       << "the last valid skeleton, not one from this frame's markers";
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLWrist)], -1) << "its points are not this frame's";
   // Before any valid skeleton: an empty one.
-  SkeletonFitter fresh(actor.Models(), actor.Config());
+  SkeletonFitter fresh(actor.Models(), actor.Config(), NoCoasting());
   EXPECT_EQ(fresh.Fit(points, 0).skeleton.NumSet(), 0u);
 }
 
@@ -140,9 +147,35 @@ TEST(SkeletonFitter, ABodyModelTiltedBeyondTheLimitIsRejected) {
   EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 2).status, FitStatus::kFitted);
 }
 
-TEST(SkeletonFitter, WithoutTheHeadModelThePastHeadIsUsed) {
+TEST(SkeletonFitter, AShortlyHiddenVestCoastsOnItsPredictedPose) {
   const SyntheticActor actor;
   SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  const int coast = ModelRecognizerOptions{}.coast_frames;
+  for (int i = 0; i < 2 + coast + 1; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    std::vector<Vec3d> points;
+    const bool vest_hidden = i >= 2;
+    for (size_t k = 0; k < frame.markers_mm.size(); ++k)
+      if (!(vest_hidden && frame.labels[k].starts_with("vest/"))) points.push_back(frame.markers_mm[k]);
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
+    if (i < 2) {
+      EXPECT_FALSE(fit.body_predicted);
+    } else if (i < 2 + coast) {
+      EXPECT_EQ(fit.status, FitStatus::kFitted) << i;
+      EXPECT_TRUE(fit.body_predicted) << i;
+      // Walking at 700 mm/s: the predicted hips follow the actor (constant velocity).
+      EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLHip) - *frame.truth.Get(Joint::kLHip)), 5.0) << i;
+      EXPECT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << i;
+    } else {
+      EXPECT_EQ(fit.status, FitStatus::kNoBodyModel) << "beyond the coasting frames";
+    }
+  }
+}
+
+TEST(SkeletonFitter, WithoutTheHeadModelThePastHeadIsUsed) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config(), NoCoasting());
   ActorFrame frame;
   actor.Pose(ActorMotion::kStanding, 0.0, &frame);
   const Vec3d head = *fitter.Fit(frame.markers_mm, 0).skeleton.Get(Joint::kSkullbase);
