@@ -1,5 +1,7 @@
 #include "common.h"
+#include "irmocap/track/model_file.h"
 #include "irmocap/track/model_recognizer.h"
+#include "irmocap/track/model_teaching.h"
 
 namespace irmocap::bindings {
 
@@ -23,6 +25,18 @@ py::dict MatchesToDict(const std::vector<RigidModel>& models, const std::vector<
   }
   return out;
 }
+
+namespace {
+// A pose from Python: (rotation (3, 3), translation (3,)).
+Rigid3 PoseArg(const py::object& rotation, const py::object& translation) {
+  Rigid3 pose{ArrayToMat(rotation), ToVec3Single(translation, "translation")};
+  if (!IsRotation(pose.rotation, 1e-6)) throw py::value_error("rotation must be a proper rotation matrix (orthonormal, det +1)");
+  return pose;
+}
+py::tuple PoseTuple(const Rigid3& pose) {
+  return py::make_tuple(MatToArray(pose.rotation), py::array_t<double>(3, &pose.translation.x));
+}
+}  // namespace
 
 void BindTrack(py::module_& m) {
   py::class_<RigidModel>(m, "RigidModel", "A rigid constellation of >= 3 markers (model frame, mm).")
@@ -79,6 +93,57 @@ void BindTrack(py::module_& m) {
           "points_mm: (N, 3) world positions. Returns {model name: {found, rotation, translation\n"
           "(world_from_model), position_mm, rms_mm, num_matched, point_of_marker (-1 hidden),\n"
           "marker_in_world}}.");
+
+  m.def(
+      "frame_from_markers",
+      [](const py::object& origin, const py::object& x_toward, const py::object& xy_plane) {
+        return PoseTuple(FrameFromMarkers(ToVec3Single(origin, "origin_mm"), ToVec3Single(x_toward, "x_toward_mm"),
+                                          ToVec3Single(xy_plane, "xy_plane_mm")));
+      },
+      py::arg("origin_mm"), py::arg("x_toward_mm"), py::arg("xy_plane_mm"),
+      "A model frame (rotation, translation) = world_from_model: origin, +X towards the second point, the\n"
+      "third in the XY plane (+Y side). Body models: origin = back marker, x = a left marker, xy = origin + up.");
+  m.def(
+      "teach_model",
+      [](std::string name, const py::object& markers_mm, const py::object& rotation, const py::object& translation,
+         std::vector<std::string> marker_names, double tolerance_mm, int position_marker, double max_tilt_deg,
+         std::vector<double> marker_slack_mm) {
+        const std::vector<Vec3d> markers = ToVec3(markers_mm, "markers_mm");
+        Rigid3 pose;
+        if (rotation.is_none() != translation.is_none()) {
+          throw py::value_error("give both rotation and translation (world_from_model), or neither");
+        }
+        if (rotation.is_none()) {
+          if (markers.size() < 3) throw py::value_error("a model needs at least 3 markers");
+          pose = FrameFromMarkers(markers[0], markers[1], markers[2]);  // origin marker 0, X to 1, plane of 2
+        } else {
+          pose = PoseArg(rotation, translation);
+        }
+        return TeachModel(std::move(name), markers, pose, std::move(marker_names),
+                          TeachOptions{tolerance_mm, position_marker, max_tilt_deg, std::move(marker_slack_mm)});
+      },
+      py::arg("name"), py::arg("markers_mm"), py::arg("rotation") = py::none(), py::arg("translation") = py::none(),
+      py::arg("marker_names") = std::vector<std::string>{}, py::arg("tolerance_mm") = 4.0, py::arg("position_marker") = -1,
+      py::arg("max_tilt_deg") = 180.0, py::arg("marker_slack_mm") = std::vector<double>{},
+      "Teach a model from markers seen in the world (N, 3). Its frame: world_from_model = (rotation,\n"
+      "translation), or by default origin at marker 0, +X towards marker 1, marker 2 in the XY plane.");
+  m.def(
+      "add_marker",
+      [](RigidModel model, const py::object& rotation, const py::object& translation, const py::object& marker_mm,
+         const std::string& name, double slack_mm) {
+        AddMarker(&model, PoseArg(rotation, translation), ToVec3Single(marker_mm, "marker_mm"), name, slack_mm);
+        return model;
+      },
+      py::arg("model"), py::arg("rotation"), py::arg("translation"), py::arg("marker_mm"), py::arg("name") = "",
+      py::arg("slack_mm") = 0.0,
+      "The model with one more marker, seen at marker_mm while the model was at (rotation, translation).");
+  m.def(
+      "check_distinct",
+      [](const RigidModel& model, const std::vector<RigidModel>& others) { return CheckDistinct(model, others); },
+      py::arg("model"), py::arg("others") = std::vector<RigidModel>{},
+        "Problems in words: symmetric layouts, markers shared with other models (empty list: none).");
+  m.def("load_models", &LoadModels, py::arg("path"), "read models.toml (FileError names the model and the key)");
+  m.def("save_models", &SaveModels, py::arg("path"), py::arg("models"), "write models.toml atomically");
 }
 
 }  // namespace irmocap::bindings

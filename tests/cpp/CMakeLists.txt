@@ -18,6 +18,7 @@ irmocap_add_test(skeleton skeleton)
 irmocap_add_test(skeleton mocap_config)
 irmocap_add_test(skeleton skeleton_queue)
 irmocap_add_test(track model_recognizer)
+irmocap_add_test(track model_teaching)
 irmocap_add_test(skeleton fitting_steps)
 irmocap_add_test(skeleton skeleton_fitter)
 foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_replay_source test_detect_blob_detector test_detect_image_filter
