@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 namespace irmocap {
@@ -96,6 +97,139 @@ TEST(ModelRecognizer, AbsentModelIsNotFoundAndAPointServesOneModel) {
   EXPECT_TRUE(matches[1].found);
   EXPECT_THROW(ModelRecognizer({RigidModel{"line", {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, 0.1, -1}}), std::invalid_argument);
   EXPECT_THROW(ModelRecognizer({RigidModel{"two", {{0, 0, 0}, {1, 0, 0}}, 1.0, -1}}), std::invalid_argument);
+}
+
+// A nearly symmetric pelvis: a trapezoid that a half turn maps onto itself but for marker 3,
+// which sits 3 mm off the symmetry (tolerance 5 mm).
+RigidModel Pelvis() { return {"pelvis", {{115, 0, 0}, {-115, 0, 0}, {50, 10, -160}, {-53, 10, -160}}, 5.0, -1}; }
+
+// Angle between two rotations, degrees.
+double AngleDeg(const Mat3d& a, const Mat3d& b) {
+  const Mat3d d = glm::transpose(a) * b;
+  return std::acos(std::clamp((d[0][0] + d[1][1] + d[2][2] - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / 3.14159265358979;
+}
+
+// The pelvis walking along X, marker 3 hidden after the first frame.
+int CountFlips(bool track) {
+  ModelRecognizerOptions options;
+  options.track = track;
+  ModelRecognizer recognizer({Pelvis()}, options);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  std::vector<ModelMatch> matches;
+  int flips = 0;
+  for (int f = 0; f < 60; ++f) {
+    const Rigid3 truth{Rigid3::RotationFromAxisAngle(Vec3d(0, 0, 0.01 * f)), Vec3d(8.0 * f, 0, 1000)};
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 4; ++m) {
+      if (f > 0 && m == 3) continue;
+      points.push_back(truth * Pelvis().markers_mm[m] + Vec3d(noise(rng), noise(rng), noise(rng)));
+    }
+    recognizer.Recognize(points, &matches);
+    EXPECT_TRUE(matches[0].found) << f;
+    flips += AngleDeg(matches[0].world_from_model.rotation, truth.rotation) > 90.0;
+  }
+  return flips;
+}
+
+TEST(ModelRecognizerTracking, ANearlySymmetricModelDoesNotFlip) {
+  EXPECT_EQ(CountFlips(true), 0);
+  EXPECT_GT(CountFlips(false), 5) << "without tracking the half-turned pose wins about half the time";
+}
+
+TEST(ModelRecognizerTracking, MaxTiltRejectsImplausibleOrientations) {
+  RigidModel cap = Cap();
+  std::vector<Vec3d> upside_down;
+  const Rigid3 flipped{Rigid3::RotationFromAxisAngle(Vec3d(3.14159265358979, 0, 0)), Vec3d(0, 0, 1700)};
+  for (const Vec3d& m : cap.markers_mm) upside_down.push_back(flipped * m);
+  std::vector<ModelMatch> matches;
+  ModelRecognizer any({cap});
+  any.Recognize(upside_down, &matches);
+  EXPECT_TRUE(matches[0].found);
+  cap.max_tilt_deg = 60.0;
+  ModelRecognizer upright({cap});
+  upright.Recognize(upside_down, &matches);
+  EXPECT_FALSE(matches[0].found);
+}
+
+TEST(ModelRecognizerTracking, AShortlyHiddenModelCoastsOnItsPredictedPose) {
+  ModelRecognizer recognizer({Vest()});
+  const int coast = recognizer.options().coast_frames;
+  std::vector<ModelMatch> matches;
+  for (int f = 0; f < 3 + coast + 1; ++f) {
+    const Rigid3 truth{Mat3d(1.0), Vec3d(10.0 * f, 0, 1000)};
+    std::vector<Vec3d> points;
+    if (f < 3)
+      for (const Vec3d& m : Vest().markers_mm) points.push_back(truth * m);
+    recognizer.Recognize(points, &matches);
+    if (f < 3) {
+      EXPECT_TRUE(matches[0].found && !matches[0].predicted);
+    } else if (f < 3 + coast) {
+      EXPECT_FALSE(matches[0].found);
+      EXPECT_TRUE(matches[0].predicted) << f;
+      EXPECT_LT(glm::length(matches[0].world_from_model.translation - truth.translation), 1e-6)
+          << "constant velocity, frame " << f;
+      EXPECT_TRUE(std::all_of(matches[0].point_of_marker.begin(), matches[0].point_of_marker.end(),
+                              [](int32_t p) { return p == -1; }));
+    } else {
+      EXPECT_FALSE(matches[0].found || matches[0].predicted) << "beyond coast_frames";
+    }
+  }
+}
+
+TEST(ModelRecognizerTracking, FarFromThePredictionThreeMarkersAreNotEnough) {
+  std::vector<ModelMatch> matches;
+  auto scene = [](const Vec3d& at, size_t visible) {
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < visible; ++m) points.push_back(Vest().markers_mm[m] + at);
+    return points;
+  };
+  ModelRecognizer tracked({Vest()});
+  tracked.Recognize(scene(Vec3d(0, 0, 1000), 7), &matches);
+  ASSERT_TRUE(matches[0].found);
+  // One metre away with all markers: a real move (or a new take) is taken.
+  tracked.Recognize(scene(Vec3d(1000, 0, 1000), 7), &matches);
+  EXPECT_TRUE(matches[0].found);
+  // Then a metre sideways (not where it was heading) with 3 markers only: not enough evidence
+  // against the track.
+  tracked.Recognize(scene(Vec3d(1000, 1000, 1000), 3), &matches);
+  EXPECT_FALSE(matches[0].found);
+  ModelRecognizerOptions untracked_options;
+  untracked_options.track = false;
+  ModelRecognizer untracked({Vest()}, untracked_options);
+  untracked.Recognize(scene(Vec3d(1000, 1000, 1000), 3), &matches);
+  EXPECT_TRUE(matches[0].found);
+}
+
+TEST(ModelRecognizerLooseMarkers, TakeTheNearestPointWithinTheirSlackAndDoNotPoseTheModel) {
+  RigidModel chest = Vest();
+  chest.marker_slack_mm.assign(chest.markers_mm.size(), 0.0);
+  chest.marker_slack_mm[3] = 40.0;  // marker 3 rides loose (an acromion marker)
+  const Rigid3 pose{Mat3d(1.0), Vec3d(0, 0, 1000)};
+  std::vector<Vec3d> points;
+  for (const Vec3d& m : chest.markers_mm) points.push_back(pose * m);
+  points[3] += Vec3d(0, 25, 10);  // 27 mm off its taught place
+  ModelRecognizer recognizer({chest});
+  std::vector<ModelMatch> matches;
+  recognizer.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found);
+  EXPECT_EQ(matches[0].point_of_marker[3], 3);
+  EXPECT_EQ(matches[0].num_matched, 7);
+  EXPECT_LT(matches[0].rms_mm, 1e-6) << "the loose marker does not pull the pose";
+  EXPECT_EQ(matches[0].marker_in_world[3], points[3]) << "a loose marker is where its point is";
+  // Hidden next frame: it stays where it was last seen on the model, not at the taught place.
+  points[3] = Vec3d(5000, 0, 0);
+  recognizer.Recognize(points, &matches);
+  EXPECT_EQ(matches[0].point_of_marker[3], -1);
+  EXPECT_LT(glm::length(matches[0].marker_in_world[3] - (pose * chest.markers_mm[3] + Vec3d(0, 25, 10))), 1e-6);
+  // Beyond its slack it is not taken.
+  points[3] = pose * chest.markers_mm[3] + Vec3d(0, 45, 0);
+  recognizer.Recognize(points, &matches);
+  EXPECT_EQ(matches[0].point_of_marker[3], -1);
+  // Loose markers cannot make up for missing rigid ones.
+  RigidModel mostly_loose = Vest();
+  mostly_loose.marker_slack_mm = {0, 0, 10, 10, 10, 10, 10};
+  EXPECT_THROW(mostly_loose.Check(), std::invalid_argument);
 }
 
 }  // namespace
