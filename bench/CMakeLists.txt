@@ -12,3 +12,4 @@ irmocap_add_bench(detect DEPS irmocap::detect irmocap::source opencv_core opencv
 irmocap_add_bench(triangulate DEPS irmocap::reconstruct irmocap::source)
 irmocap_add_bench(pipeline DEPS irmocap::irmocap)
 irmocap_add_bench(track DEPS irmocap::track)
+irmocap_add_bench(skeleton DEPS irmocap::skeleton)

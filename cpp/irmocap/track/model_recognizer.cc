@@ -95,15 +95,21 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
 void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<ModelMatch>* matches) {
   matches->resize(models_.size());
   used_.assign(points.size(), false);
-  // All point-to-point distances once per frame, shared by every model.
+  // All point-to-point distances, once per frame and shared by every model, but only when a
+  // model needs the full search (tracked models usually do not).
   const size_t np = points.size();
-  point_distances_.resize(np * np);
-  for (size_t a = 0; a < np; ++a) {
-    point_distances_[a * np + a] = 0.0;
-    for (size_t b = a + 1; b < np; ++b) {
-      point_distances_[a * np + b] = point_distances_[b * np + a] = glm::length(points[a] - points[b]);
+  bool have_distances = false;
+  auto compute_distances = [&] {
+    if (have_distances) return;
+    point_distances_.resize(np * np);
+    for (size_t a = 0; a < np; ++a) {
+      point_distances_[a * np + a] = 0.0;
+      for (size_t b = a + 1; b < np; ++b) {
+        point_distances_[a * np + b] = point_distances_[b * np + a] = glm::length(points[a] - points[b]);
+      }
     }
-  }
+    have_distances = true;
+  };
   auto distance = [&](size_t a, size_t b) { return point_distances_[a * np + b]; };
   for (size_t model_index : search_order_) {
     const RigidModel& model = models_[model_index];
@@ -151,7 +157,11 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // Every marker matched: no hypothesis can beat it on count, stop searching.
     const int num_rigid = static_cast<int>(model.NumRigid());
     auto complete = [&] { return best.matched == num_rigid; };
-    if (complete()) ++tracked_hits_;
+    if (complete()) {
+      ++tracked_hits_;
+    } else {
+      compute_distances();
+    }
     for (size_t i = 0; i < n && !complete(); ++i) {
       if (!model.IsRigid(i)) continue;
       for (size_t j = i + 1; j < n && !complete(); ++j) {
