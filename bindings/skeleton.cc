@@ -57,7 +57,9 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("elbow_wrist_mm", &LimbDistances::elbow_wrist_mm)
       .def_readwrite("hip_knee_mm", &LimbDistances::hip_knee_mm)
       .def_readwrite("knee_ankle_mm", &LimbDistances::knee_ankle_mm)
-      .def_readwrite("ankle_foot_mm", &LimbDistances::ankle_foot_mm);
+      .def_readwrite("ankle_foot_mm", &LimbDistances::ankle_foot_mm)
+      .def_readwrite("wrist_band_mm", &LimbDistances::wrist_band_mm,
+                     "two-marker wrist band: the markers' distance (0: one wrist marker)");
 
   py::class_<SegmentTolerances>(m, "SegmentTolerances",
                                 "Per-segment sphere-shell tolerances (mm); 0 = the arm or leg accuracy.")
@@ -66,7 +68,8 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("elbow_wrist_mm", &SegmentTolerances::elbow_wrist_mm)
       .def_readwrite("hip_knee_mm", &SegmentTolerances::hip_knee_mm)
       .def_readwrite("knee_ankle_mm", &SegmentTolerances::knee_ankle_mm)
-      .def_readwrite("ankle_foot_mm", &SegmentTolerances::ankle_foot_mm);
+      .def_readwrite("ankle_foot_mm", &SegmentTolerances::ankle_foot_mm)
+      .def_readwrite("wrist_band_mm", &SegmentTolerances::wrist_band_mm, "band distance tolerance (0: 10 mm)");
 
   py::class_<MaxStep>(m, "MaxStep", "Largest plausible movement per frame of each joint class (mm).")
       .def(py::init<>())
@@ -174,6 +177,8 @@ void BindSkeleton(py::module_& m) {
       .def_readonly("history_dropped", &SkeletonFit::history_dropped)
       .def_readonly("legs_swapped", &SkeletonFit::legs_swapped)
       .def_readonly("joints_across_spine", &SkeletonFit::joints_across_spine)
+      .def_readonly("wrist_band_partner", &SkeletonFit::wrist_band_partner,
+                    "left, right: the second wrist band marker's point, or -1")
       .def_readonly("candidates", &SkeletonFit::candidates, "chains found: left arm, right arm, left leg, right leg");
 
   py::class_<SkeletonFitter>(m, "SkeletonFitter",

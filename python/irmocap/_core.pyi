@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'Session', 'SourceOptions', 'SyntheticOptions', 'render_frame', 'render_session', 'thesis_rig', 'triangulate']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'render_frame', 'render_session', 'save_models', 'teach_model', 'thesis_rig', 'triangulate']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -389,12 +389,26 @@ class RigidModel:
     """
     A rigid constellation of >= 3 markers (model frame, mm).
     """
-    def __init__(self, name: str, markers_mm: typing.Any, tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1) -> None:
+    def __init__(self, name: str, markers_mm: typing.Any, tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1, marker_names: collections.abc.Sequence[str] = [], max_tilt_deg: typing.SupportsFloat | typing.SupportsIndex = 180.0, marker_slack_mm: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> None:
         """
-        position_marker: -1 = the centroid is the model's position, else that marker
+        position_marker: -1 = the centroid is the model's position, else that marker;
+        marker_names: optional, one unique name per marker; max_tilt_deg: only poses whose local
+        Y axis lies within this angle of world +Z (180 = any); marker_slack_mm: per marker, 0 =
+        rigid, > 0 = loose (not used to find or pose the model; takes the nearest point this close)
         """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def marker_names(self) -> list[str]:
+        ...
+    @property
+    def marker_slack_mm(self) -> list[float]:
+        ...
     @property
     def markers_mm(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def max_tilt_deg(self) -> float:
         ...
     @property
     def name(self) -> str:
@@ -409,13 +423,23 @@ class ModelRecognizer:
     """
     Finds rigid models among unlabeled 3D points by their inter-marker distances.
     """
-    def __init__(self, models: collections.abc.Sequence[RigidModel]) -> None:
-        ...
+    def __init__(self, models: collections.abc.Sequence[RigidModel], track: bool = True, track_radius_mm: typing.SupportsFloat | typing.SupportsIndex = 50.0, max_track_gap_frames: typing.SupportsInt | typing.SupportsIndex = 10) -> None:
+        """
+        track: look for each model where its last poses predict it first (keeps identity, no
+        flips); feed frames in time order and call reset_tracking() between takes.
+        """
     def recognize(self, points_mm: typing.Any) -> dict:
         """
         points_mm: (N, 3) world positions. Returns {model name: {found, rotation, translation
         (world_from_model), position_mm, rms_mm, num_matched, point_of_marker (-1 hidden),
         marker_in_world}}.
+        """
+    def reset_tracking(self) -> None:
+        ...
+    @property
+    def tracked_hits(self) -> int:
+        """
+        frames in which the prediction alone found a model
         """
 class LimbDistances:
     """
@@ -452,6 +476,58 @@ class LimbDistances:
         ...
     @shoulder_elbow_mm.setter
     def shoulder_elbow_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wrist_band_mm(self) -> float:
+        """
+        two-marker wrist band: the markers' distance (0: one wrist marker)
+        """
+    @wrist_band_mm.setter
+    def wrist_band_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class SegmentTolerances:
+    """
+    Per-segment sphere-shell tolerances (mm); 0 = the arm or leg accuracy.
+    """
+    def __init__(self) -> None:
+        ...
+    @property
+    def ankle_foot_mm(self) -> float:
+        ...
+    @ankle_foot_mm.setter
+    def ankle_foot_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def elbow_wrist_mm(self) -> float:
+        ...
+    @elbow_wrist_mm.setter
+    def elbow_wrist_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def hip_knee_mm(self) -> float:
+        ...
+    @hip_knee_mm.setter
+    def hip_knee_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def knee_ankle_mm(self) -> float:
+        ...
+    @knee_ankle_mm.setter
+    def knee_ankle_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def shoulder_elbow_mm(self) -> float:
+        ...
+    @shoulder_elbow_mm.setter
+    def shoulder_elbow_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def wrist_band_mm(self) -> float:
+        """
+        band distance tolerance (0: 10 mm)
+        """
+    @wrist_band_mm.setter
+    def wrist_band_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
 class MaxStep:
     """
@@ -506,10 +582,20 @@ class MocapConfig:
     The actor configuration of the MoCap module (.mocap, SYSTEM.md §6).
     """
     actor: str
+    body_model: str
+    chest_model: str
+    head_model: str
     ik_enabled: bool
     left: LimbDistances
+    left_hip_marker: str
+    left_shoulder_marker: str
     max_step: MaxStep
+    pelvis_model: str
+    prefer_continuity: bool
     right: LimbDistances
+    right_hip_marker: str
+    right_shoulder_marker: str
+    segment_tolerance: SegmentTolerances
     @staticmethod
     def load(path: os.PathLike | str | bytes) -> MocapConfig:
         """
@@ -564,10 +650,22 @@ class MocapConfig:
     def history_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def identity_gate_mm(self) -> float:
+        ...
+    @identity_gate_mm.setter
+    def identity_gate_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def leg_accuracy_mm(self) -> float:
         ...
     @leg_accuracy_mm.setter
     def leg_accuracy_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def predict_frames(self) -> int:
+        ...
+    @predict_frames.setter
+    def predict_frames(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
     @property
     def root_offset_mm(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
@@ -605,6 +703,149 @@ class MocapConfig:
     @vt10_fraction.setter
     def vt10_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+class Skeleton:
+    """
+    The 20 H-Anim joints (world mm); skeleton['l_wrist'] is (3,) or None.
+    """
+    def __contains__(self, arg0: str) -> bool:
+        ...
+    def __getitem__(self, arg0: str) -> typing.Any:
+        ...
+    def __init__(self) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setitem__(self, arg0: str, arg1: typing.Any) -> None:
+        ...
+    def is_set(self, joint: str) -> bool:
+        ...
+    @property
+    def is_complete(self) -> bool:
+        ...
+    @property
+    def num_set(self) -> int:
+        ...
+    @property
+    def positions_mm(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (20, 3) in JOINT_NAMES order, NaN where not set
+        """
+class SkeletonFit:
+    """
+    One frame's fit: skeleton, status, and which point became which joint.
+    """
+    @property
+    def body_predicted(self) -> bool:
+        """
+        a torso model's pose was predicted (not seen)
+        """
+    @property
+    def candidates(self) -> typing.Annotated[list[int], "FixedSize(4)"]:
+        """
+        chains found: left arm, right arm, left leg, right leg
+        """
+    @property
+    def fitted(self) -> bool:
+        ...
+    @property
+    def head_from_past(self) -> bool:
+        ...
+    @property
+    def history_dropped(self) -> int:
+        ...
+    @property
+    def joints_across_spine(self) -> int:
+        ...
+    @property
+    def labels(self) -> dict:
+        """
+        {joint name: point index} for the joints taken from a point
+        """
+    @property
+    def legs_swapped(self) -> int:
+        ...
+    @property
+    def point_of_joint(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        (20,) int32: index of the input point each joint came from, -1 = none/computed
+        """
+    @property
+    def predicted(self) -> list:
+        """
+        joints placed at a hidden marker's predicted position
+        """
+    @property
+    def skeleton(self) -> Skeleton:
+        ...
+    @property
+    def status(self) -> str:
+        ...
+    @property
+    def world_from_head(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def wrist_band_partner(self) -> typing.Annotated[list[int], "FixedSize(2)"]:
+        """
+        left, right: the second wrist band marker's point, or -1
+        """
+class SkeletonFitter:
+    """
+    Unlabeled 3D markers -> models -> 20-joint skeleton (SYSTEM.md §5). One per actor.
+    """
+    def __init__(self, models: collections.abc.Sequence[RigidModel], config: MocapConfig | None = None, track: bool = True, track_radius_mm: typing.SupportsFloat | typing.SupportsIndex = 50.0, coast_frames: typing.SupportsInt | typing.SupportsIndex = 3) -> None:
+        """
+        models: the actor's rigid models; config: its MocapConfig (default: all defaults).
+        track / track_radius_mm / coast_frames: model tracking between frames (ModelRecognizer).
+        """
+    def fit(self, points_mm: typing.Any, frame_index: typing.SupportsInt | typing.SupportsIndex | None = None) -> SkeletonFit:
+        """
+        points_mm: (N, 3) unlabeled markers of one frame (rows with NaN are skipped; indices refer
+        to the rows given). frame_index: orders frames for the history (default: the next one).
+        """
+    def fit_trial(self, frames_mm: typing.Any) -> dict:
+        """
+        A whole trial: frames_mm (F, N, 3), NaN rows are gaps. Returns {'joints_mm': (F, 20, 3) NaN
+        where unset, 'point_of_joint': (F, 20) row index or -1, 'status': (F,) 0 fitted, 1 no body
+        model, 2 body tilted, 'models_found': (F, M) bool in the order of models}.
+        """
+    def reset(self) -> None:
+        """
+        forget the history (a new take)
+        """
+    def set_config(self, config: MocapConfig) -> None:
+        """
+        apply new parameters between frames
+        """
+    @property
+    def config(self) -> MocapConfig:
+        ...
+    @property
+    def matches(self) -> dict:
+        """
+        the models found in the last frame (as ModelRecognizer.recognize)
+        """
+    @property
+    def models(self) -> list[RigidModel]:
+        ...
+class SyntheticActor:
+    """
+    An actor in the thesis' suit (cap, vest, limb markers) that stands, waves or walks.
+    """
+    def __init__(self, start_mm: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(3)"] = [-500.0, 0.0, 0.0], walk_speed_mm_s: typing.SupportsFloat | typing.SupportsIndex = 700.0, step_hz: typing.SupportsFloat | typing.SupportsIndex = 0.9, heading_deg: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+        ...
+    def config(self) -> MocapConfig:
+        """
+        a MocapConfig with this actor's distances
+        """
+    def models(self) -> list[RigidModel]:
+        """
+        the cap ('head') and the vest ('vest')
+        """
+    def pose(self, motion: str, t_s: typing.SupportsFloat | typing.SupportsIndex) -> dict:
+        """
+        motion: 'standing', 'waving' or 'walking'. Returns {'markers_mm': (N, 3), 'labels': [str],
+        'truth_mm': (20, 3) true joints, NaN where the suit has no marker}.
+        """
 class EventKind:
     """
     Members:
@@ -781,6 +1022,23 @@ class Session:
     @property
     def stats(self) -> dict:
         ...
+def add_marker(model: RigidModel, rotation: typing.Any, translation: typing.Any, marker_mm: typing.Any, name: str = '', slack_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> RigidModel:
+    """
+    The model with one more marker, seen at marker_mm while the model was at (rotation, translation).
+    """
+def check_distinct(model: RigidModel, others: collections.abc.Sequence[RigidModel] = []) -> list[str]:
+    """
+    Problems in words: symmetric layouts, markers shared with other models (empty list: none).
+    """
+def frame_from_markers(origin_mm: typing.Any, x_toward_mm: typing.Any, xy_plane_mm: typing.Any) -> tuple:
+    """
+    A model frame (rotation, translation) = world_from_model: origin, +X towards the second point, the
+    third in the XY plane (+Y side). Body models: origin = back marker, x = a left marker, xy = origin + up.
+    """
+def load_models(path: os.PathLike | str | bytes) -> list[RigidModel]:
+    """
+    read models.toml (FileError names the model and the key)
+    """
 def render_frame(rig: Rig, markers_mm: typing.Any, options: SyntheticOptions = ..., frame_index: typing.SupportsInt | typing.SupportsIndex = 0, occluders: typing.Any = None) -> tuple[list, list]:
     """
     Render one frame: (list of (H, W) uint8 images, list of per-camera truth dicts).
@@ -790,6 +1048,15 @@ def render_session(folder: os.PathLike | str | bytes, rig: Rig, positions_mm: ty
     """
     Render a recorded session folder with the simulator, with ground truth in <folder>/truth/.
     positions_mm: (frames, markers, 3), NaN = absent. occluders: (frames, capsules, 7) body proxy.
+    """
+def save_models(path: os.PathLike | str | bytes, models: collections.abc.Sequence[RigidModel]) -> None:
+    """
+    write models.toml atomically
+    """
+def teach_model(name: str, markers_mm: typing.Any, rotation: typing.Any = None, translation: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1, max_tilt_deg: typing.SupportsFloat | typing.SupportsIndex = 180.0, marker_slack_mm: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> RigidModel:
+    """
+    Teach a model from markers seen in the world (N, 3). Its frame: world_from_model = (rotation,
+    translation), or by default origin at marker 0, +X towards marker 1, marker 2 in the XY plane.
     """
 def thesis_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 2, *, focal_px: typing.SupportsFloat | typing.SupportsIndex = 620.0, baseline_mm: typing.SupportsFloat | typing.SupportsIndex = 1600.0, distance_mm: typing.SupportsFloat | typing.SupportsIndex = 3500.0, height_mm: typing.SupportsFloat | typing.SupportsIndex = 1300.0, target_mm: typing.Any = [0.0, 0.0, 1000.0], width: typing.SupportsInt | typing.SupportsIndex = 640, height: typing.SupportsInt | typing.SupportsIndex = 480, distortion: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(5)"] = [0.0, 0.0, 0.0, 0.0, 0.0]) -> Rig:
     """

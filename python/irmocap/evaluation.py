@@ -65,7 +65,7 @@ class LabellingReport:
     models_found: dict[str, float]         # fraction of frames each model was found in
     fitted_fraction: float                 # frames with status "fitted"
     jumps: list[tuple[str, int, float]] = field(default_factory=list)  # (joint, frame, mm)
-    error_to_marker_mm: dict[str, float] = field(default_factory=dict)  # median |joint - true marker|
+    error_to_marker_mm: dict[str, float] = field(default_factory=dict)  # median |joint - true marker (band centre)|
     error_to_centre_mm: dict[str, float] = field(default_factory=dict)  # median |joint - PiG joint centre|
 
     def summary(self) -> str:
@@ -122,10 +122,12 @@ def evaluate_labelling(
             is_set = bool(np.all(np.isfinite(position)))
             if taken in true_labels:
                 ok = True
-                marker_errors.append(np.linalg.norm(position - truth_mm[f, origin]))
+                # One true marker: the joint is that marker; a band of markers: their centre.
+                marker_errors.append(np.linalg.norm(position - truth_mm[f, true_rows].mean(axis=0)))
             elif taken is None:
-                near_hidden = is_set and any(
-                    np.linalg.norm(position - truth_mm[f, r]) <= stand_in_radius_mm for r in hidden
+                # Standing in for a hidden marker: near the true joint (the band centre for a band).
+                near_hidden = bool(hidden) and is_set and (
+                    np.linalg.norm(position - truth_mm[f, true_rows].mean(axis=0)) <= stand_in_radius_mm
                 )
                 ok = near_hidden or (not visible and not is_set)
             else:

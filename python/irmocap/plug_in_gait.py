@@ -73,6 +73,7 @@ def _limb_distances(p: Mapping[str, np.ndarray], side: str) -> LimbDistances:
     d.hip_knee_mm = dist("ASI", "KNE")
     d.knee_ankle_mm = dist("KNE", "ANK")
     d.ankle_foot_mm = dist("ANK", "TOE")
+    d.wrist_band_mm = dist("WRA", "WRB")  # the wrist joint is the band's centre
     return d
 
 
@@ -133,6 +134,7 @@ def teach_from_static(
     tolerances.elbow_wrist_mm = 30.0
     tolerances.knee_ankle_mm = 25.0  # keeps the heel marker (LHEE) out of the ankle's shell
     tolerances.ankle_foot_mm = 25.0
+    tolerances.wrist_band_mm = 15.0  # WRA-WRB: 78 mm standing, 78-91 mm while walking
     config.segment_tolerance = tolerances
     config.ik_enabled = False  # the markers are the joints (SYSTEM.md §4); IK would move them
     problem = config.validate()

@@ -84,7 +84,7 @@ def test_shuffled_noisy_walk_is_labelled(subject, walk, seed: int) -> None:
     assert max(report.error_to_marker_mm.values()) < 1.0, report.error_to_marker_mm
 
 
-@pytest.mark.parametrize("seed", [2, 3, 4, 5])
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
 def test_hidden_markers_and_ghosts(subject, walk, seed: int) -> None:
     report = run(subject, walk, seed, hide=0.10, ghosts=5)
     print(report.summary())

@@ -126,6 +126,17 @@ int RepairSwappedLegs(const Spine& spine, const Rigid3& world_from_pelvis, std::
 int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
                              int hip_side, Chain* leg);
 
+// --- Wrist band (beyond the thesis) ------------------------------------------------------
+// The second marker of a two-marker wrist band: a free point other than the wrist marker and the
+// elbow's at the band distance (+- band tolerance) from the wrist marker and at the elbow-wrist
+// distance (+- its tolerance) from the elbow; the best band distance wins, or, when the band's
+// last state predicts the partner (`expected_partner_mm`), the nearest point within `gate_mm` of
+// that prediction. -1 when none.
+int32_t FindWristBandPartner(std::span<const Vec3d> points, std::span<const int32_t> free_points, int32_t wrist_point,
+                             int32_t elbow_point, const Vec3d& elbow_mm, double band_mm, double band_tolerance_mm,
+                             double elbow_wrist_mm, double elbow_wrist_tolerance_mm,
+                             const std::optional<Vec3d>& expected_partner_mm = std::nullopt, double gate_mm = 0.0);
+
 // --- Step 9: elbow by inverse kinematics (§5.6.5.1) ----------------------------------------
 // The IK target: at the elbow's height (pelvis local Y), 300 mm behind (-Z) and 300 mm to the
 // side (+X for the left arm) of the pelvis origin.

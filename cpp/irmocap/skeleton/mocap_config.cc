@@ -49,6 +49,7 @@ std::vector<NumberParameter> NumberParameters() {
     limb("hip_knee", &LimbDistances::hip_knee_mm, "hip to knee marker");
     limb("knee_ankle", &LimbDistances::knee_ankle_mm, "knee to ankle marker");
     limb("ankle_foot", &LimbDistances::ankle_foot_mm, "ankle to foot marker");
+    limb("wrist_band", &LimbDistances::wrist_band_mm, "two-marker wrist band: their distance (0: one marker)");
   }
   auto segment = [&](const char* key, double SegmentTolerances::*m) {
     p.push_back({"tolerance_mm.segments", key, nullptr, nullptr, nullptr, "shell tolerance of this segment (0: arm/leg)", m});
@@ -58,6 +59,7 @@ std::vector<NumberParameter> NumberParameters() {
   segment("hip_knee", &SegmentTolerances::hip_knee_mm);
   segment("knee_ankle", &SegmentTolerances::knee_ankle_mm);
   segment("ankle_foot", &SegmentTolerances::ankle_foot_mm);
+  segment("wrist_band", &SegmentTolerances::wrist_band_mm);
   auto step = [&](const char* key, double MaxStep::*m) {
     p.push_back({"history.max_step_mm", key, nullptr, nullptr, m, "largest movement per frame"});
   };
@@ -131,7 +133,8 @@ std::optional<std::string> MocapConfig::Validate() const {
     if (!std::isfinite(v)) return Name(p.section, p.key) + ": must be a finite number";
     const std::string section = p.section;
     const bool may_be_negative = std::string(p.key) == "curve_mm";
-    const bool may_be_zero = section == "filter" || section == "tolerance_mm.segments";
+    const bool may_be_zero =
+        section == "filter" || section == "tolerance_mm.segments" || std::string(p.key) == "wrist_band";
     if (!may_be_negative && v <= 0.0 && !may_be_zero) {
       return Name(p.section, p.key) + " = " + std::to_string(v) + ": must be positive";
     }

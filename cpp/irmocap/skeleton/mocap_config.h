@@ -21,6 +21,9 @@ struct LimbDistances {
   double hip_knee_mm = 420.0;
   double knee_ankle_mm = 410.0;
   double ankle_foot_mm = 150.0;
+  // A wrist band with two markers (front/back, e.g. Plug-in-Gait's WRA/WRB): their distance. The
+  // wrist joint is then the band's centre, whichever of its markers are seen. 0: one marker.
+  double wrist_band_mm = 0.0;
 };
 
 // Per-segment sphere-shell tolerances; 0 = the arm or leg accuracy. Markers that sit beside a
@@ -33,6 +36,7 @@ struct SegmentTolerances {
   double hip_knee_mm = 0.0;
   double knee_ankle_mm = 0.0;
   double ankle_foot_mm = 0.0;
+  double wrist_band_mm = 0.0;  // the band markers' distance may differ this much (0: 10 mm)
 };
 
 // Largest plausible movement of a joint between two frames (the history check).
@@ -65,6 +69,7 @@ struct MocapConfig {
   // (hip-knee, knee-ankle, ankle-foot).
   std::array<double, 2> ArmTolerances() const;
   std::array<double, 3> LegTolerances() const;
+  double WristBandTolerance() const { return segment_tolerance.wrist_band_mm > 0.0 ? segment_tolerance.wrist_band_mm : 10.0; }
   double vest_filter_radius_mm = 25.0;  // free markers this close to a model marker are dropped
   int history_depth = 5;                // past skeletons kept; <= 0 disables the history check
   double history_factor = 1.0;          // max step x age x factor

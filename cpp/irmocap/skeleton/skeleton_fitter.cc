@@ -76,6 +76,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
 void SkeletonFitter::Reset() {
   queue_.Clear();
   memory_.fill(JointMemory{});
+  band_.fill(BandMemory{});
   recognizer_.ResetTracking();
   has_last_valid_ = has_last_head_ = false;
 }
@@ -135,6 +136,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   fit_.body_predicted = !chest.found || !pelvis.found;
   fit_.history_dropped = fit_.legs_swapped = fit_.joints_across_spine = 0;
   fit_.candidates.fill(0);
+  fit_.wrist_band_partner = {-1, -1};
   fit_.chains_truncated = false;
 
   // Step 1: head; without a head model the last head stands in.
@@ -276,6 +278,9 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
     const Vec3d hip = *fit_.skeleton.Get(kHip[side]);
     for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
+    if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1) {
+      fit_.skeleton.Set(kArm[side][1], WristBandCentre(side, points, chosen_arm[side], frame_index));
+    }
     // A leg joint dropped by step 8 leaves its children without a parent: they go too.
     for (size_t j = 0; j < 3; ++j) {
       if (j > 0 && chosen_leg[side].points[j - 1] == -1) chosen_leg[side].points[j] = -1;
@@ -291,6 +296,50 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
                                            world_from_pelvis, side == 0));
     }
   }
+}
+
+Vec3d SkeletonFitter::WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm,
+                                      uint64_t frame_index) {
+  const LimbDistances& d = side == 0 ? config_.left : config_.right;
+  const Vec3d marker = arm.Position(points, 1);
+  const Vec3d elbow = arm.Position(points, 0);
+  BandMemory& band = band_[side];
+  const bool recent = band.valid && frame_index > band.frame &&
+                      frame_index - band.frame <= static_cast<uint64_t>(std::max(config_.predict_frames, 1));
+  // Which band marker the chain took, by nearness to where the band would be had it moved with
+  // the elbow; its partner is then expected at the other marker's place.
+  const Vec3d moved = elbow - band.elbow;
+  size_t k = 0;
+  if (recent && !arm.IsStandIn(1)) {
+    k = glm::length(marker - (band.marker[0] + moved)) <= glm::length(marker - (band.marker[1] + moved)) ? 0 : 1;
+  }
+  if (!arm.IsStandIn(1)) {
+    std::optional<Vec3d> expected_partner;
+    if (recent) expected_partner = band.marker[1 - k] + (marker - band.marker[k]);
+    const double gate = config_.identity_gate_mm;
+    const int32_t partner = fitting::FindWristBandPartner(
+        points, free_points_, arm.points[1], arm.IsStandIn(0) ? -1 : arm.points[0], elbow, d.wrist_band_mm,
+        config_.WristBandTolerance(), d.elbow_wrist_mm, config_.ArmTolerances()[1], expected_partner, gate);
+    if (partner >= 0) {
+      fit_.wrist_band_partner[side] = partner;
+      const Vec3d& other = points[static_cast<size_t>(partner)];
+      band = BandMemory{{marker, other}, 0.5 * (marker + other), elbow, frame_index, true};
+      return band.centre;
+    }
+  }
+  if (!recent) return marker;  // no band known: the marker is the best we have
+  // One band marker (or the stand-in of the one the chain tracks): the centre keeps its offset.
+  const Vec3d shift = marker - band.marker[k];
+  const Vec3d centre = band.centre + shift;
+  if (!arm.IsStandIn(1)) {
+    band.marker[1 - k] += shift;
+    band.marker[k] = marker;
+    if (k == 1) std::swap(band.marker[0], band.marker[1]);  // [0] is the chain's marker
+    band.centre = centre;
+    band.elbow = elbow;
+    band.frame = frame_index;
+  }
+  return centre;
 }
 
 void SkeletonFitter::RememberLimbs(uint64_t frame_index) {

@@ -41,6 +41,9 @@ struct SkeletonFit {
   Mat3d world_from_head{1.0};  // model rotation x user offset
   bool head_from_past = false;
   bool body_predicted = false; // a torso model was not seen: its pose is the tracker's prediction
+  // Two-marker wrist bands (distances wrist_band_mm > 0): the second marker's point, or -1. The
+  // wrist joint is the band's centre; point_of_joint holds the band marker the chain found.
+  std::array<int32_t, 2> wrist_band_partner{-1, -1};
   int history_dropped = 0;     // joints the history check removed
   int legs_swapped = 0;        // joints the leg-swap repair exchanged
   int joints_across_spine = 0; // leg joints dropped by the spine-side rule
@@ -95,6 +98,17 @@ class SkeletonFitter {
   std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
   std::array<bool, kNumJoints> agreed_{};
   std::array<fitting::ExpectedJoint, kNumJoints> expected_{};
+  // The last wrist band per side: both markers and the centre, moved along with the marker seen.
+  struct BandMemory {
+    std::array<Vec3d, 2> marker{};  // [0]: the marker the arm's chain took, [1]: its partner
+    Vec3d centre{0.0};
+    Vec3d elbow{0.0};               // where the elbow was then: the band moves along with it
+    uint64_t frame = 0;
+    bool valid = false;
+  };
+  std::array<BandMemory, 2> band_{};
+  // The wrist joint of a band: its centre from the marker(s) seen this frame and the memory.
+  Vec3d WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm, uint64_t frame_index);
   std::array<JointMemory, kNumJoints> memory_{};
 
   MocapConfig config_;
