@@ -69,4 +69,77 @@ void ReconstructModule::Process(FrameContext& frame) {
   reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_);
 }
 
+namespace {
+
+void CopyPositions(const Reconstruction& reconstruction, std::vector<Vec3d>* points) {
+  points->clear();
+  for (const Marker3D& marker : reconstruction.markers) points->push_back(marker.position);
+}
+
+// The markers no model claims (found or predicted).
+void UnclaimedMarkers(size_t num_points, const std::vector<ModelMatch>& models, std::vector<int32_t>* free_markers) {
+  free_markers->clear();
+  for (size_t p = 0; p < num_points; ++p) {
+    bool claimed = false;
+    for (const ModelMatch& model : models) {
+      if (!model.found) continue;
+      for (int32_t q : model.point_of_marker) claimed |= q == static_cast<int32_t>(p);
+    }
+    if (!claimed) free_markers->push_back(static_cast<int32_t>(p));
+  }
+}
+
+}  // namespace
+
+TrackModule::TrackModule(std::vector<RigidModel> models, ModelRecognizerOptions options)
+    : recognizer_(std::move(models), options) {
+  points_.reserve(256);
+}
+
+void TrackModule::Process(FrameContext& frame) {
+  CopyPositions(frame.reconstruction, &points_);
+  recognizer_.Recognize(points_, &matches_);
+  frame.models = matches_;  // element-wise copy: the frame's vectors keep their storage
+  frame.model_definitions = &recognizer_.models();
+  UnclaimedMarkers(points_.size(), frame.models, &frame.free_markers);
+}
+
+MocapModule::MocapModule(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions options)
+    : fitter_(std::move(models), config, options), current_(std::move(config)) {
+  points_.reserve(256);
+}
+
+void MocapModule::SetConfig(MocapConfig config) {
+  if (auto problem = config.Validate()) IRMOCAP_THROW_CHECK(false) << "MocapModule::SetConfig: " << *problem;
+  std::lock_guard lock(config_mutex_);
+  pending_ = std::move(config);
+}
+
+MocapConfig MocapModule::config() const {
+  std::lock_guard lock(config_mutex_);
+  return pending_ ? *pending_ : current_;
+}
+
+void MocapModule::Process(FrameContext& frame) {
+  {
+    std::unique_lock lock(config_mutex_, std::try_to_lock);  // never wait on the frame path
+    if (lock.owns_lock() && pending_) {
+      try {
+        fitter_.SetConfig(*pending_);
+        current_ = std::move(*pending_);
+      } catch (const std::exception& e) {
+        frame.events.push_back({EventKind::kWarning, -1, std::string("mocap: configuration not applied: ") + e.what()});
+      }
+      pending_.reset();
+    }
+  }
+  CopyPositions(frame.reconstruction, &points_);
+  const SkeletonFit& fit = fitter_.Fit(points_, frame.index);
+  frame.models = fitter_.matches();
+  frame.model_definitions = &fitter_.models();
+  frame.skeleton = fit;
+  frame.has_skeleton = true;
+  UnclaimedMarkers(points_.size(), frame.models, &frame.free_markers);
+}
+
 }  // namespace irmocap

@@ -7,6 +7,11 @@
 #include "irmocap/detect/image_filter.h"
 #include "irmocap/engine/module.h"
 #include "irmocap/reconstruct/reconstructor.h"
+#include "irmocap/skeleton/skeleton_fitter.h"
+#include "irmocap/track/model_recognizer.h"
+
+#include <mutex>
+#include <optional>
 
 namespace irmocap {
 
@@ -42,6 +47,42 @@ class ReconstructModule : public Module {
   std::vector<std::vector<Vec2d>> points_;
   std::vector<std::vector<uint32_t>> index_of_;
   std::vector<std::vector<Vec3d>> merged_;  // per camera: merged blobs (x, y, radius), ideal pixels
+};
+
+// Recognizes the rigid models among the frame's 3D markers (SYSTEM.md §2.5): frame.models,
+// frame.free_markers. For sessions with models but no actor.
+class TrackModule : public Module {
+ public:
+  explicit TrackModule(std::vector<RigidModel> models, ModelRecognizerOptions options = {});
+  std::string Name() const override { return "track"; }
+  void Process(FrameContext& frame) override;
+  const std::vector<RigidModel>& models() const { return recognizer_.models(); }
+
+ private:
+  ModelRecognizer recognizer_;
+  std::vector<Vec3d> points_;
+  std::vector<ModelMatch> matches_;
+};
+
+// The MoCap module (SYSTEM.md §2.6, §5): models and the skeleton of one actor: frame.models,
+// frame.free_markers, frame.skeleton. Its configuration may change while the session runs
+// (SetConfig from any thread; applied before the next frame).
+class MocapModule : public Module {
+ public:
+  MocapModule(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions options = {});
+  std::string Name() const override { return "mocap"; }
+  void Process(FrameContext& frame) override;
+  // Validates now (std::invalid_argument); takes effect at the next frame.
+  void SetConfig(MocapConfig config);
+  MocapConfig config() const;  // the configuration in use (or pending)
+  const std::vector<RigidModel>& models() const { return fitter_.models(); }
+
+ private:
+  SkeletonFitter fitter_;
+  mutable std::mutex config_mutex_;
+  std::optional<MocapConfig> pending_;
+  MocapConfig current_;
+  std::vector<Vec3d> points_;
 };
 
 }  // namespace irmocap

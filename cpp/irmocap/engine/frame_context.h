@@ -9,7 +9,9 @@
 #include "irmocap/camera/rig.h"
 #include "irmocap/detect/marker2d.h"
 #include "irmocap/reconstruct/reconstructor.h"
+#include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/source/frame.h"
+#include "irmocap/track/rigid_model.h"
 
 namespace irmocap {
 
@@ -32,6 +34,15 @@ struct FrameContext {
   const Rig* rig = nullptr;
   std::vector<std::vector<Marker2D>> markers2d;  // per camera
   Reconstruction reconstruction;                  // 3D markers (confirmed and ghost candidates)
+  // Rigid models (the "track" or "mocap" stage), in the order of *model_definitions; points are
+  // indices into reconstruction.markers. Empty when the session has no models.
+  std::vector<ModelMatch> models;
+  const std::vector<RigidModel>* model_definitions = nullptr;
+  // Indices of the 3D markers no model claims (the limb search's candidates).
+  std::vector<int32_t> free_markers;
+  // The skeleton (the "mocap" stage); has_skeleton is false without an actor configuration.
+  bool has_skeleton = false;
+  SkeletonFit skeleton;
   std::vector<int64_t> module_ns;                 // per pipeline module, same order as Pipeline::ModuleNames()
   const std::vector<std::string>* module_names = nullptr;
   int64_t pipeline_ns = 0;       // all modules

@@ -14,6 +14,10 @@ void FrameContext::Reset(size_t num_cameras, size_t num_modules) {
   markers2d.resize(num_cameras);
   for (auto& list : markers2d) list.clear();
   reconstruction.Clear();
+  // Keep the model vectors' storage (no allocation per frame); the stages overwrite them.
+  for (ModelMatch& model : models) model.found = model.predicted = false;
+  free_markers.clear();
+  has_skeleton = false;
   module_ns.assign(num_modules, 0);
   pipeline_ns = 0;
   delivered_host_ns = processed_host_ns = 0;

@@ -5,6 +5,7 @@
 
 #include "irmocap/engine/builtin_modules.h"
 #include "irmocap/source/replay_source.h"
+#include "irmocap/track/model_file.h"
 #include "irmocap/util/check.h"
 #include "irmocap/util/clock.h"
 
@@ -47,6 +48,11 @@ void SessionOptions::Check() const {
   IRMOCAP_THROW_CHECK(context_pool >= iteration_queue + callback_queue + 2)
       << "SessionOptions.context_pool must be at least iteration_queue + callback_queue + 2";
   IRMOCAP_THROW_CHECK(speed > 0.0) << "SessionOptions.speed must be positive";
+  recognizer.Check();
+  const bool has_models = !models.empty() || !rigid_models.empty();
+  const bool has_actor = !mocap.empty() || mocap_config.has_value();
+  IRMOCAP_THROW_CHECK(has_models || !has_actor)
+      << "SessionOptions: an actor (.mocap) needs the rigid models too: set models = \"models.toml\"";
 }
 
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options) {
@@ -94,6 +100,19 @@ void Session::Init() {
   detect_ = std::make_shared<DetectModule>(options_.detector, options_.use_filter, options_.filter);
   pipeline_.Add(detect_);
   if (rig_.size() >= 2) pipeline_.Add(std::make_shared<ReconstructModule>(options_.reconstructor));
+  std::vector<RigidModel> models = options_.models.empty() ? options_.rigid_models : LoadModels(options_.models);
+  if (!models.empty()) {
+    IRMOCAP_THROW_CHECK(rig_.size() >= 2) << "Session: rigid models need 3D markers, i.e. at least 2 cameras";
+    std::optional<MocapConfig> actor = options_.mocap_config;
+    if (!options_.mocap.empty()) actor = MocapConfig::Load(options_.mocap);
+    if (actor) {
+      mocap_ = std::make_shared<MocapModule>(std::move(models), *actor, options_.recognizer);
+      pipeline_.Add(mocap_);
+    } else {
+      track_ = std::make_shared<TrackModule>(std::move(models), options_.recognizer);
+      pipeline_.Add(track_);
+    }
+  }
   const size_t num_cameras = rig_.size();
   contexts_ = std::make_unique<ObjectPool<FrameContext>>(options_.context_pool, [num_cameras] {
     auto context = std::make_shared<FrameContext>();

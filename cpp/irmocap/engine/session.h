@@ -11,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -39,6 +40,14 @@ struct SessionOptions {
   bool use_filter = false;
   ImageFilterOptions filter;
   ReconstructorOptions reconstructor;
+  // Rigid models: a models.toml file, or models given directly (used when `models` is empty).
+  std::string models;
+  std::vector<RigidModel> rigid_models;
+  // The actor (a .mocap file, or a configuration given directly): with models, the MoCap module
+  // fits a skeleton every frame; without, the models alone are tracked.
+  std::string mocap;
+  std::optional<MocapConfig> mocap_config;
+  ModelRecognizerOptions recognizer;
   size_t iteration_queue = 4;  // frames waiting for Next()
   size_t callback_queue = 8;   // frames waiting for callbacks (then the oldest is dropped)
   size_t context_pool = 24;    // FrameContexts in circulation before the pool grows (counted)
@@ -89,6 +98,9 @@ class Session {
   const Rig& rig() const { return rig_; }
   const FrameSource& source() const { return *source_; }
   DetectModule& detect_module() { return *detect_; }
+  // The MoCap module when the session has models and an actor (else nullptr): live configuration.
+  MocapModule* mocap_module() { return mocap_.get(); }
+  TrackModule* track_module() { return track_.get(); }
   const Pipeline& pipeline() const { return pipeline_; }
   SessionStats Stats() const;
   bool IsRunning() const { return running_; }
@@ -105,6 +117,8 @@ class Session {
   Rig rig_;
   Pipeline pipeline_;
   std::shared_ptr<DetectModule> detect_;
+  std::shared_ptr<TrackModule> track_;
+  std::shared_ptr<MocapModule> mocap_;
   std::vector<SharedFrameCallback> callbacks_;
   bool iterate_ = false;
   bool configured_ = false;

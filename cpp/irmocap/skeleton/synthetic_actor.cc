@@ -17,9 +17,10 @@ const Vec3d kVestMarkers[] = {
     {0.0, 0.0, 0.0},       {125.0, -70.0, 120.0}, {-125.0, -70.0, 120.0}, {175.0, 470.0, 10.0},
     {-175.0, 470.0, 10.0}, {0.0, 360.0, 125.0},   {35.0, 300.0, -55.0},   {-60.0, 215.0, 120.0},
 };
-// Head frame: same axes; markers around the cap's crown.
+// Head frame: same axes; markers around the cap at different heights, so that cameras below the
+// head (the thesis' rig) do not see them collapse onto one image row and merge.
 const char* const kCapNames[] = {"front_left", "front_right", "back_left", "back_right"};
-const Vec3d kCapMarkers[] = {{70.0, 0.0, 55.0}, {-62.0, 8.0, 48.0}, {45.0, 18.0, -72.0}, {-35.0, -6.0, -66.0}};
+const Vec3d kCapMarkers[] = {{70.0, 0.0, 55.0}, {-62.0, 35.0, 48.0}, {25.0, 75.0, -60.0}, {-58.0, 10.0, -62.0}};
 const Vec3d kHeadInBody{0.0, 740.0, 40.0};  // head frame origin in the body frame
 
 constexpr double kUpperArm = 290.0, kForearm = 250.0, kThigh = 430.0, kShank = 410.0, kFoot = 150.0;

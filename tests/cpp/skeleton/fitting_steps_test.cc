@@ -305,6 +305,25 @@ TEST(LegValidation, JointsOnTheOtherSideOfTheSpineThanTheirHipAreDropped) {
   EXPECT_EQ(left.points, (std::array<int32_t, 3>{-1, 1, 2}));
 }
 
+// --- Wrist band ---
+TEST(WristBand, ThePartnerIsAtTheBandDistanceAndTheForearmLength) {
+  const Vec3d elbow(0, 0, 1000);
+  // 0: the chain's wrist marker, 1: its band partner (80 mm away, 250 from the elbow),
+  // 2: a finger marker 85 mm away but 330 from the elbow, 3: a point at the band distance and
+  // forearm length that fits worse than 1.
+  const std::vector<Vec3d> points = {Vec3d(40, 0, 752), Vec3d(-40, 0, 752), Vec3d(40, 0, 667),
+                                     Vec3d(20, 88, 760)};
+  const std::vector<int32_t> free_points = {0, 1, 2, 3};
+  EXPECT_EQ(FindWristBandPartner(points, free_points, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0), 1);
+  const std::vector<int32_t> no_partner = {0, 2};
+  EXPECT_EQ(FindWristBandPartner(points, no_partner, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0), -1)
+      << "the finger is too far from the elbow";
+  // With the band's predicted partner position, the point there wins even if its band distance
+  // fits worse; nothing within the gate: no partner.
+  EXPECT_EQ(FindWristBandPartner(points, free_points, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0, Vec3d(20, 85, 760), 30.0), 3);
+  EXPECT_EQ(FindWristBandPartner(points, free_points, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0, Vec3d(0, -300, 700), 30.0), -1);
+}
+
 // --- Step 9 ---
 TEST(ElbowIk, TargetIsBehindAndBesideTheBodyAtElbowHeight) {
   const Rigid3 pelvis = FacingPlusX();

@@ -236,6 +236,38 @@ TEST(SkeletonFitter, ContinuityKeepsTheElbowOnItsBandMarker) {
   }
 }
 
+// A two-marker wrist band: the wrist joint is the band's centre, whether the chain finds one
+// marker or the other, or one is hidden.
+TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsItsCentreWhicheverMarkerIsSeen) {
+  const SyntheticActor actor;
+  MocapConfig config = actor.Config();
+  config.left.wrist_band_mm = 60.0;
+  SkeletonFitter fitter(actor.Models(), config);
+  ActorFrame frame;
+  for (int i = 0; i < 12; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 100.0, &frame);
+    const int32_t wrist = PointOf(frame, "l_wrist");
+    const Vec3d centre = frame.markers_mm[static_cast<size_t>(wrist)];
+    const Vec3d across = 30.0 * frame.world_from_vest.rotation[2];  // the band runs front to back
+    std::vector<Vec3d> points = frame.markers_mm;
+    points[static_cast<size_t>(wrist)] = centre + across;              // front marker
+    if (i % 4 != 3) points.push_back(centre - across);                  // back marker, hidden every 4th frame
+    if (i % 4 == 1) points[static_cast<size_t>(wrist)] = Vec3d(9000);   // front marker hidden
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
+    ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << i;
+    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - centre), 3.0) << "frame " << i;
+    EXPECT_EQ(fit.wrist_band_partner[0] >= 0, i % 4 == 0 || i % 4 == 2) << "frame " << i;
+  }
+  // Without the band setting the wrist is the marker itself (30 mm off the centre).
+  SkeletonFitter single(actor.Models(), actor.Config());
+  actor.Pose(ActorMotion::kWalking, 0.0, &frame);
+  std::vector<Vec3d> points = frame.markers_mm;
+  const int32_t wrist = PointOf(frame, "l_wrist");
+  points[static_cast<size_t>(wrist)] += 30.0 * frame.world_from_vest.rotation[2];
+  EXPECT_NEAR(glm::length(*single.Fit(points, 0).skeleton.Get(Joint::kLWrist) - frame.markers_mm[static_cast<size_t>(wrist)]),
+              30.0, 1e-6);
+}
+
 // Two torso models (SYSTEM.md §10): the chest bends over the pelvis, the skeleton follows.
 TEST(SkeletonFitter, TwoTorsoModelsLetTheSpineBend) {
   const SyntheticActor actor;
