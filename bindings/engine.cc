@@ -1,6 +1,7 @@
 #include <chrono>
 
 #include "common.h"
+#include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
 
 namespace irmocap::bindings {
@@ -110,6 +111,22 @@ void BindEngine(py::module_& m) {
       }, "(K, 3) positions of the markers geometry confirmed (no ghost candidates)")
       .def_property_readonly("reconstruction", [](const FrameContext& fc) { return ReconstructionToDict(fc.reconstruction); },
                              "markers3d with status, group, error and views (see Reconstructor.reconstruct)")
+      .def_property_readonly("models", [](const FrameContext& fc) {
+        py::dict d;
+        if (!fc.model_definitions) return d;
+        for (size_t i = 0; i < fc.models.size() && i < fc.model_definitions->size(); ++i)
+          d[py::str((*fc.model_definitions)[i].name)] = fc.models[i];
+        return d;
+      }, "{model name: ModelMatch} (empty without models); point indices refer to markers3d")
+      .def_property_readonly("free_markers", [](const FrameContext& fc) {
+        return py::array_t<int32_t>(static_cast<py::ssize_t>(fc.free_markers.size()), fc.free_markers.data());
+      }, "indices into markers3d of the markers no model claims")
+      .def_property_readonly("skeleton", [](const FrameContext& fc) -> py::object {
+        return fc.has_skeleton ? py::cast(fc.skeleton.skeleton) : py::none();
+      }, "the actor's Skeleton (fc.skeleton['l_wrist'], .is_complete), or None without an actor")
+      .def_property_readonly("skeleton_fit", [](const FrameContext& fc) -> py::object {
+        return fc.has_skeleton ? py::cast(fc.skeleton) : py::none();
+      }, "the SkeletonFit: status, which marker became which joint, ...")
       .def_property_readonly("timings_ms", [](const FrameContext& fc) {
         py::dict d;
         for (size_t i = 0; i < fc.module_ns.size(); ++i) {
@@ -150,8 +167,27 @@ void BindEngine(py::module_& m) {
       .def(py::init([](const std::string& source, const std::string& rig, bool paced, double speed,
                        const BlobDetectorOptions& detector, const ReconstructorOptions& reconstructor,
                        const py::object& filter, size_t callback_queue, size_t iteration_queue,
-                       const SourceOptions& source_options) {
+                       const SourceOptions& source_options, const py::object& models, const py::object& mocap) {
              SessionOptions options;
+             // models: a models.toml path or a list of RigidModel; mocap: a .mocap path or a MocapConfig.
+             auto is_path = [](const py::object& o) { return py::isinstance<py::str>(o) || py::hasattr(o, "__fspath__"); };
+             auto path = [](const py::object& o) { return py::module_::import("os").attr("fspath")(o).cast<std::string>(); };
+             if (!models.is_none()) {
+               if (is_path(models)) {
+                 options.models = path(models);
+               } else {
+                 options.rigid_models = models.cast<std::vector<RigidModel>>();
+               }
+             }
+             if (!mocap.is_none()) {
+               if (py::isinstance<MocapConfig>(mocap)) {
+                 options.mocap_config = mocap.cast<MocapConfig>();
+               } else if (is_path(mocap)) {
+                 options.mocap = path(mocap);
+               } else {
+                 throw py::type_error("mocap must be a .mocap path or a MocapConfig");
+               }
+             }
              options.source = source;
              options.rig = rig;
              options.paced = paced;
@@ -172,7 +208,9 @@ void BindEngine(py::module_& m) {
            py::kw_only(), py::arg("source"), py::arg("rig") = "", py::arg("paced") = false, py::arg("speed") = 1.0,
            py::arg("detector") = BlobDetectorOptions{}, py::arg("reconstructor") = ReconstructorOptions{},
            py::arg("filter") = py::none(), py::arg("callback_queue") = 8, py::arg("iteration_queue") = 4,
-           py::arg("source_options") = SourceOptions{})
+           py::arg("source_options") = SourceOptions{}, py::arg("models") = py::none(), py::arg("mocap") = py::none(),
+           "models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.\n"
+           "With models the frames carry fc.models; with models and mocap also fc.skeleton.")
       .def("add_module", [](PySession& self, const py::object& module) {
         if (self.started) throw py::value_error("add_module: the session is already running");
         if (py::isinstance<Module>(module)) {
@@ -254,6 +292,19 @@ void BindEngine(py::module_& m) {
         return count ? py::cast(*count) : py::none();
       })
       .def_property_readonly("module_names", [](PySession& self) { return self.get().pipeline().ModuleNames(); })
+      .def_property(
+          "mocap_config",
+          [](PySession& self) -> py::object {
+            MocapModule* mocap = self.get().mocap_module();
+            return mocap ? py::cast(mocap->config()) : py::none();
+          },
+          [](PySession& self, const MocapConfig& config) {
+            MocapModule* mocap = self.get().mocap_module();
+            if (!mocap) throw py::value_error("this session has no actor: open it with models=... and mocap=...");
+            mocap->SetConfig(config);
+          },
+          "the actor's MocapConfig (None without one); assign a new one to tune the running fitter\n"
+          "(it applies from the next frame)")
       .def_property_readonly("stats", [](PySession& self) {
         const SessionStats s = self.get().Stats();
         py::dict d;

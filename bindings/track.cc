@@ -5,27 +5,6 @@
 
 namespace irmocap::bindings {
 
-py::dict MatchesToDict(const std::vector<RigidModel>& models, const std::vector<ModelMatch>& matches) {
-  py::dict out;
-  for (size_t i = 0; i < matches.size() && i < models.size(); ++i) {
-    const ModelMatch& match = matches[i];
-    py::dict d;
-    d["found"] = match.found;
-    if (match.found) {
-      d["rotation"] = MatToArray(match.world_from_model.rotation);
-      d["translation"] = py::array_t<double>(3, &match.world_from_model.translation.x);
-      d["position_mm"] = py::array_t<double>(3, &match.position_mm.x);
-      d["rms_mm"] = match.rms_mm;
-      d["num_matched"] = match.num_matched;
-      d["point_of_marker"] = py::array_t<int32_t>(static_cast<py::ssize_t>(match.point_of_marker.size()),
-                                                  match.point_of_marker.data());
-      d["marker_in_world"] = ToArray(match.marker_in_world);
-    }
-    out[py::str(models[i].name)] = d;
-  }
-  return out;
-}
-
 namespace {
 // A pose from Python: (rotation (3, 3), translation (3,)).
 Rigid3 PoseArg(const py::object& rotation, const py::object& translation) {
@@ -37,6 +16,12 @@ py::tuple PoseTuple(const Rigid3& pose) {
   return py::make_tuple(MatToArray(pose.rotation), py::array_t<double>(3, &pose.translation.x));
 }
 }  // namespace
+
+py::dict MatchesToDict(const std::vector<RigidModel>& models, const std::vector<ModelMatch>& matches) {
+  py::dict out;
+  for (size_t i = 0; i < matches.size() && i < models.size(); ++i) out[py::str(models[i].name)] = matches[i];
+  return out;
+}
 
 void BindTrack(py::module_& m) {
   py::class_<RigidModel>(m, "RigidModel", "A rigid constellation of >= 3 markers (model frame, mm).")
@@ -65,6 +50,31 @@ void BindTrack(py::module_& m) {
       .def_readonly("tolerance_mm", &RigidModel::tolerance_mm)
       .def_readonly("position_marker", &RigidModel::position_marker);
 
+  py::class_<ModelMatch>(m, "ModelMatch", "One model in one frame: found (or predicted), its pose and its markers.")
+      .def_readonly("found", &ModelMatch::found)
+      .def_readonly("predicted", &ModelMatch::predicted, "not seen: the pose is the tracker's prediction")
+      .def_property_readonly("rotation", [](const ModelMatch& mm) { return MatToArray(mm.world_from_model.rotation); },
+                             "world_from_model rotation (3, 3)")
+      .def_property_readonly("translation",
+                             [](const ModelMatch& mm) { return py::array_t<double>(3, &mm.world_from_model.translation.x); })
+      .def_property_readonly("world_from_model", [](const ModelMatch& mm) { return PoseTuple(mm.world_from_model); },
+                             "(rotation, translation)")
+      .def_property_readonly("position_mm", [](const ModelMatch& mm) { return py::array_t<double>(3, &mm.position_mm.x); })
+      .def_readonly("rms_mm", &ModelMatch::rms_mm)
+      .def_readonly("num_matched", &ModelMatch::num_matched)
+      .def_property_readonly(
+          "point_of_marker",
+          [](const ModelMatch& mm) {
+            return py::array_t<int32_t>(static_cast<py::ssize_t>(mm.point_of_marker.size()), mm.point_of_marker.data());
+          },
+          "per model marker: the index of its point, -1 = hidden")
+      .def_property_readonly("marker_in_world", [](const ModelMatch& mm) { return ToArray(mm.marker_in_world); },
+                             "(M, 3): every model marker, hidden ones where the pose puts them")
+      .def("__repr__", [](const ModelMatch& mm) {
+        return std::string("ModelMatch(") + (mm.found ? "found" : mm.predicted ? "predicted" : "not found") + ", " +
+               std::to_string(mm.num_matched) + " markers)";
+      });
+
   py::class_<ModelRecognizer>(m, "ModelRecognizer",
                               "Finds rigid models among unlabeled 3D points by their inter-marker distances.")
       .def(py::init([](std::vector<RigidModel> models, bool track, double track_radius_mm, int max_track_gap_frames) {
@@ -90,9 +100,8 @@ void BindTrack(py::module_& m) {
             return MatchesToDict(recognizer.models(), matches);
           },
           py::arg("points_mm"),
-          "points_mm: (N, 3) world positions. Returns {model name: {found, rotation, translation\n"
-          "(world_from_model), position_mm, rms_mm, num_matched, point_of_marker (-1 hidden),\n"
-          "marker_in_world}}.");
+          "points_mm: (N, 3) world positions, frames in time order (tracking). Returns {model name:\n"
+          "ModelMatch}.");
 
   m.def(
       "frame_from_markers",

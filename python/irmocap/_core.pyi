@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'render_frame', 'render_session', 'save_models', 'teach_model', 'thesis_rig', 'triangulate']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'render_frame', 'render_session', 'save_models', 'teach_model', 'thesis_rig', 'triangulate']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -419,6 +419,52 @@ class RigidModel:
     @property
     def tolerance_mm(self) -> float:
         ...
+class ModelMatch:
+    """
+    One model in one frame: found (or predicted), its pose and its markers.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def found(self) -> bool:
+        ...
+    @property
+    def marker_in_world(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (M, 3): every model marker, hidden ones where the pose puts them
+        """
+    @property
+    def num_matched(self) -> int:
+        ...
+    @property
+    def point_of_marker(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        per model marker: the index of its point, -1 = hidden
+        """
+    @property
+    def position_mm(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def predicted(self) -> bool:
+        """
+        not seen: the pose is the tracker's prediction
+        """
+    @property
+    def rms_mm(self) -> float:
+        ...
+    @property
+    def rotation(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        world_from_model rotation (3, 3)
+        """
+    @property
+    def translation(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def world_from_model(self) -> tuple:
+        """
+        (rotation, translation)
+        """
 class ModelRecognizer:
     """
     Finds rigid models among unlabeled 3D points by their inter-marker distances.
@@ -430,9 +476,8 @@ class ModelRecognizer:
         """
     def recognize(self, points_mm: typing.Any) -> dict:
         """
-        points_mm: (N, 3) world positions. Returns {model name: {found, rotation, translation
-        (world_from_model), position_mm, rms_mm, num_matched, point_of_marker (-1 hidden),
-        marker_in_world}}.
+        points_mm: (N, 3) world positions, frames in time order (tracking). Returns {model name:
+        ModelMatch}.
         """
     def reset_tracking(self) -> None:
         ...
@@ -921,6 +966,11 @@ class FrameContext:
     def events(self) -> list:
         ...
     @property
+    def free_markers(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        indices into markers3d of the markers no model claims
+        """
+    @property
     def images(self) -> list:
         ...
     @property
@@ -942,6 +992,11 @@ class FrameContext:
         (N, 3) float64 world positions (mm) of every 3D marker, confirmed and ghost candidates
         """
     @property
+    def models(self) -> dict:
+        """
+        {model name: ModelMatch} (empty without models); point indices refer to markers3d
+        """
+    @property
     def num_cameras(self) -> int:
         ...
     @property
@@ -951,6 +1006,16 @@ class FrameContext:
     def reconstruction(self) -> dict:
         """
         markers3d with status, group, error and views (see Reconstructor.reconstruct)
+        """
+    @property
+    def skeleton(self) -> typing.Any:
+        """
+        the actor's Skeleton (fc.skeleton['l_wrist'], .is_complete), or None without an actor
+        """
+    @property
+    def skeleton_fit(self) -> typing.Any:
+        """
+        the SkeletonFit: status, which marker became which joint, ...
         """
     @property
     def timestamps_ns(self) -> numpy.typing.NDArray[numpy.int64]:
@@ -983,8 +1048,11 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ...) -> None:
-        ...
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None) -> None:
+        """
+        models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.
+        With models the frames carry fc.models; with models and mocap also fc.skeleton.
+        """
     def __iter__(self) -> Session:
         ...
     def __next__(self) -> FrameContext:
@@ -1012,6 +1080,15 @@ class Session:
         ...
     @property
     def frame_count(self) -> typing.Any:
+        ...
+    @property
+    def mocap_config(self) -> typing.Any:
+        """
+        the actor's MocapConfig (None without one); assign a new one to tune the running fitter
+        (it applies from the next frame)
+        """
+    @mocap_config.setter
+    def mocap_config(self, arg1: MocapConfig) -> None:
         ...
     @property
     def module_names(self) -> list[str]:

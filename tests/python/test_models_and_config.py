@@ -20,11 +20,11 @@ def test_recognizer_finds_a_cap_among_shuffled_points():
     points = points[order]
     recognizer = irmocap.ModelRecognizer([irmocap.RigidModel("cap", CAP, tolerance_mm=3.0)])
     match = recognizer.recognize(points)["cap"]
-    assert match["found"] and match["num_matched"] == 4
+    assert match.found and match.num_matched == 4
     expected = [int(np.flatnonzero(order == 20 + k)[0]) for k in range(4)]
-    assert list(match["point_of_marker"]) == expected
-    assert np.allclose(match["rotation"], rotation, atol=0.01)
-    assert np.allclose(match["position_mm"], cap_world.mean(axis=0), atol=0.5)
+    assert list(match.point_of_marker) == expected
+    assert np.allclose(match.rotation, rotation, atol=0.01)
+    assert np.allclose(match.position_mm, cap_world.mean(axis=0), atol=0.5)
     with pytest.raises(ValueError, match="at least 3"):
         irmocap.RigidModel("two", CAP[:2])
 
