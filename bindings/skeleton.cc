@@ -4,6 +4,7 @@
 #include "common.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/skeleton/skeleton.h"
+#include "irmocap/skeleton/initial_pose.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/skeleton/synthetic_actor.h"
 
@@ -45,7 +46,8 @@ ActorMotion MotionArg(const std::string& name) {
   if (name == "standing") return ActorMotion::kStanding;
   if (name == "waving") return ActorMotion::kWaving;
   if (name == "walking") return ActorMotion::kWalking;
-  throw py::value_error("motion '" + name + "' is not one of 'standing', 'waving', 'walking'");
+  if (name == "tpose") return ActorMotion::kTPose;
+  throw py::value_error("motion '" + name + "' is not one of 'standing', 'waving', 'walking', 'tpose'");
 }
 
 }  // namespace
@@ -163,6 +165,25 @@ void BindSkeleton(py::module_& m) {
                              },
                              "{joint name: point index} for the joints taken from a point")
       .def_property_readonly("world_from_head", [](const SkeletonFit& f) { return MatToArray(f.world_from_head); })
+      .def_property_readonly(
+          "rotations",
+          [](const SkeletonFit& f) {
+            py::array_t<double> out({static_cast<py::ssize_t>(kNumJoints), py::ssize_t{3}, py::ssize_t{3}});
+            auto a = out.mutable_unchecked<3>();
+            for (size_t j = 0; j < kNumJoints; ++j)
+              for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c)
+                  a(static_cast<py::ssize_t>(j), r, c) = f.rotations.known[j] ? f.rotations.world_from_joint[j][c][r] : std::nan("");
+            return out;
+          },
+          "(20, 3, 3) world_from_joint per joint (H-Anim frames, JOINT_NAMES order), NaN where unknown")
+      .def(
+          "local_rotation",
+          [](const SkeletonFit& f, const std::string& joint) -> py::object {
+            const auto local = f.rotations.Local(JointArg(joint));
+            return local ? py::object(MatToArray(*local)) : py::object(py::none());
+          },
+          py::arg("joint"), "parent_from_joint (3, 3) in the H-Anim hierarchy, or None")
       .def_readonly("head_from_past", &SkeletonFit::head_from_past)
       .def_readonly("body_predicted", &SkeletonFit::body_predicted, "a torso model's pose was predicted (not seen)")
       .def_property_readonly(
@@ -297,12 +318,47 @@ void BindSkeleton(py::module_& m) {
             return d;
           },
           py::arg("motion"), py::arg("t_s"),
-          "motion: 'standing', 'waving' or 'walking'. Returns {'markers_mm': (N, 3), 'labels': [str],\n"
+          "motion: 'standing', 'waving', 'walking' or 'tpose'. Returns {'markers_mm': (N, 3), 'labels': [str],\n"
           "'truth_mm': (20, 3) true joints, NaN where the suit has no marker}.");
+
+  m.def(
+      "teach_from_initial_pose",
+      [](const py::object& points_mm, int cap_markers, double cap_radius_mm, double head_tolerance_mm,
+         double vest_tolerance_mm, const std::string& actor) {
+        const std::vector<Vec3d> points = ToVec3(points_mm, "points_mm");
+        InitialPose pose;
+        {
+          py::gil_scoped_release release;
+          pose = TeachFromInitialPose(points, InitialPoseOptions{cap_markers, cap_radius_mm, head_tolerance_mm,
+                                                                 vest_tolerance_mm, actor});
+        }
+        py::dict labels;
+        for (size_t j = 0; j < kNumJoints; ++j)
+          if (pose.point_of_joint[j] >= 0) labels[py::str(std::string(JointName(static_cast<Joint>(j))))] = pose.point_of_joint[j];
+        py::dict out;
+        out["models"] = pose.models;
+        out["config"] = pose.config;
+        out["labels"] = labels;
+        out["cap_points"] = pose.cap_points;
+        out["vest_points"] = pose.vest_points;
+        out["notes"] = pose.notes;
+        return out;
+      },
+      py::arg("points_mm"), py::arg("cap_markers") = 4, py::arg("cap_radius_mm") = 200.0,
+      py::arg("head_tolerance_mm") = 4.0, py::arg("vest_tolerance_mm") = 6.0, py::arg("actor") = "actor",
+      "The initial pose: one frame of unlabeled markers of the actor in a T-pose (world Z up). Finds\n"
+      "the cap, vest and limb markers, teaches 'head' and 'vest' and measures the limb distances.\n"
+      "Returns {'models', 'config', 'labels' {joint: point}, 'cap_points', 'vest_points', 'notes'}.");
 
   std::vector<std::string> names;
   for (size_t i = 0; i < kNumJoints; ++i) names.emplace_back(JointName(static_cast<Joint>(i)));
   m.attr("JOINT_NAMES") = names;  // the 20 H-Anim joints, in skeleton order
+  py::list parents;
+  for (size_t i = 0; i < kNumJoints; ++i) {
+    const auto parent = ParentOf(static_cast<Joint>(i));
+    parents.append(parent ? py::object(py::str(std::string(JointName(*parent)))) : py::none());
+  }
+  m.attr("JOINT_PARENTS") = parents;  // H-Anim parent of each joint (None for humanoidroot)
 }
 
 }  // namespace irmocap::bindings

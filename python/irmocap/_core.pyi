@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'render_frame', 'render_session', 'save_models', 'teach_model', 'thesis_rig', 'triangulate']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -779,6 +779,10 @@ class SkeletonFit:
     """
     One frame's fit: skeleton, status, and which point became which joint.
     """
+    def local_rotation(self, joint: str) -> typing.Any:
+        """
+        parent_from_joint (3, 3) in the H-Anim hierarchy, or None
+        """
     @property
     def body_predicted(self) -> bool:
         """
@@ -818,6 +822,11 @@ class SkeletonFit:
     def predicted(self) -> list:
         """
         joints placed at a hidden marker's predicted position
+        """
+    @property
+    def rotations(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (20, 3, 3) world_from_joint per joint (H-Anim frames, JOINT_NAMES order), NaN where unknown
         """
     @property
     def skeleton(self) -> Skeleton:
@@ -888,7 +897,7 @@ class SyntheticActor:
         """
     def pose(self, motion: str, t_s: typing.SupportsFloat | typing.SupportsIndex) -> dict:
         """
-        motion: 'standing', 'waving' or 'walking'. Returns {'markers_mm': (N, 3), 'labels': [str],
+        motion: 'standing', 'waving', 'walking' or 'tpose'. Returns {'markers_mm': (N, 3), 'labels': [str],
         'truth_mm': (20, 3) true joints, NaN where the suit has no marker}.
         """
 class EventKind:
@@ -1130,6 +1139,12 @@ def save_models(path: os.PathLike | str | bytes, models: collections.abc.Sequenc
     """
     write models.toml atomically
     """
+def teach_from_initial_pose(points_mm: typing.Any, cap_markers: typing.SupportsInt | typing.SupportsIndex = 4, cap_radius_mm: typing.SupportsFloat | typing.SupportsIndex = 200.0, head_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, vest_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 6.0, actor: str = 'actor') -> dict:
+    """
+    The initial pose: one frame of unlabeled markers of the actor in a T-pose (world Z up). Finds
+    the cap, vest and limb markers, teaches 'head' and 'vest' and measures the limb distances.
+    Returns {'models', 'config', 'labels' {joint: point}, 'cap_points', 'vest_points', 'notes'}.
+    """
 def teach_model(name: str, markers_mm: typing.Any, rotation: typing.Any = None, translation: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1, max_tilt_deg: typing.SupportsFloat | typing.SupportsIndex = 180.0, marker_slack_mm: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> RigidModel:
     """
     Teach a model from markers seen in the world (N, 3). Its frame: world_from_model = (rotation,
@@ -1146,6 +1161,7 @@ def triangulate(rig: Rig, cameras: collections.abc.Sequence[typing.SupportsInt |
     Triangulate one point from ideal pixels in the given cameras: (position (3,), rms_error_px).
     """
 JOINT_NAMES: list = ['skullbase', 'vc7', 'vt10', 'vl15', 'humanoidroot', 'sacroiliac', 'l_shoulder', 'r_shoulder', 'l_elbow', 'r_elbow', 'l_wrist', 'r_wrist', 'l_hip', 'r_hip', 'l_knee', 'r_knee', 'l_ankle', 'r_ankle', 'l_metatarsal', 'r_metatarsal']
+JOINT_PARENTS: list = ['vc7', 'vt10', 'vl15', 'humanoidroot', None, 'humanoidroot', 'vc7', 'vc7', 'l_shoulder', 'r_shoulder', 'l_elbow', 'r_elbow', 'sacroiliac', 'sacroiliac', 'l_hip', 'r_hip', 'l_knee', 'r_knee', 'l_ankle', 'r_ankle']
 MARKER_AMBIGUOUS: int = 1
 MARKER_CONFIRMED: int = 0
 __version__: str = '0.1.0'

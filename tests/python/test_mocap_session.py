@@ -126,3 +126,19 @@ def test_teaching_from_an_array_warns_about_symmetry() -> None:
     rotation, translation = irmocap.frame_from_markers(square[0], square[1], square[3])
     grown = irmocap.add_marker(model, rotation, translation, [50.0, 50.0, 1060.0])
     assert len(grown.markers_mm) == 5 and len(model.markers_mm) == 4
+
+
+def test_initial_pose_teaches_an_actor_from_unlabeled_markers() -> None:
+    actor = irmocap.SyntheticActor(heading_deg=30.0)
+    tpose = actor.pose("tpose", 0.0)
+    rng = np.random.default_rng(4)
+    order = rng.permutation(len(tpose["markers_mm"]))
+    taught = irmocap.teach_from_initial_pose(tpose["markers_mm"][order] + rng.normal(0, 0.3, (len(order), 3)))
+    for joint, point in taught["labels"].items():
+        assert tpose["labels"][order[point]] == joint
+    assert [m.name for m in taught["models"]] == ["head", "vest"]
+    assert taught["config"].left.elbow_wrist_mm == pytest.approx(actor.config().left.elbow_wrist_mm, abs=1.5)
+    fitter = irmocap.SkeletonFitter(taught["models"], taught["config"])
+    assert fitter.fit(actor.pose("walking", 0.5)["markers_mm"]).skeleton.is_complete
+    with pytest.raises(ValueError, match="T-pose"):
+        irmocap.teach_from_initial_pose(actor.pose("standing", 0.0)["markers_mm"])

@@ -189,6 +189,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
     fit_.predicted[j] = false;
   }
   RememberLimbs(frame_index);
+  ComputeJointRotations(fit_.skeleton, fit_.world_from_head, chest.world_from_model.rotation,
+                        pelvis.world_from_model.rotation, &fit_.rotations);
   queue_.Push(fit_.skeleton, frame_index);
   last_valid_ = fit_;
   has_last_valid_ = true;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "irmocap/skeleton/fitting_steps.h"
+#include "irmocap/skeleton/joint_rotations.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/skeleton/skeleton.h"
 #include "irmocap/skeleton/skeleton_queue.h"
@@ -39,6 +40,8 @@ struct SkeletonFit {
   // markers moving with the chest/pelvis while hidden, up to config.predict_frames).
   std::array<bool, kNumJoints> predicted{};
   Mat3d world_from_head{1.0};  // model rotation x user offset
+  // A frame per joint (H-Anim hierarchy, joint_rotations.h), for driving avatars.
+  JointRotations rotations;
   bool head_from_past = false;
   bool body_predicted = false; // a torso model was not seen: its pose is the tracker's prediction
   // Two-marker wrist bands (distances wrist_band_mm > 0): the second marker's point, or -1. The

@@ -104,6 +104,10 @@ void SyntheticActor::Pose(ActorMotion motion, double t, ActorFrame* frame) const
     const double swing = walking ? 22.0 * kDeg * std::sin(phase + (side == 0 ? kPi : 0.0)) : 0.0;
     Vec3d upper = LimbDirection(s, 14.0 * kDeg, swing);
     Vec3d fore = LimbDirection(s, 10.0 * kDeg, swing + 25.0 * kDeg);
+    if (motion == ActorMotion::kTPose) {  // arms out, nearly straight
+      upper = LimbDirection(s, 88.0 * kDeg, 0.0);
+      fore = LimbDirection(s, 86.0 * kDeg, 6.0 * kDeg);
+    }
     if (motion == ActorMotion::kWaving && side == 1) {
       upper = LimbDirection(s, 80.0 * kDeg, 15.0 * kDeg);
       const double wave = 25.0 * kDeg * std::sin(2.0 * phase);

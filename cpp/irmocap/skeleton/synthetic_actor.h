@@ -15,7 +15,8 @@
 
 namespace irmocap {
 
-enum class ActorMotion : uint8_t { kStanding = 0, kWaving = 1, kWalking = 2 };
+// kTPose: standing, arms out sideways (the initial pose that teaches the actor).
+enum class ActorMotion : uint8_t { kStanding = 0, kWaving = 1, kWalking = 2, kTPose = 3 };
 
 struct SyntheticActorOptions {
   Vec3d start_mm{-500.0, 0.0, 0.0};  // floor point below the vest origin at t = 0

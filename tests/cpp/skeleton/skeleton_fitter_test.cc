@@ -313,6 +313,30 @@ TEST(SkeletonFitter, TwoTorsoModelsLetTheSpineBend) {
   EXPECT_GT(glm::length(*rigid_fit.skeleton.Get(Joint::kLHip) - *frame.truth.Get(Joint::kLHip)), 50.0);
 }
 
+TEST(SkeletonFitter, JointRotationsFollowTheLimbs) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  for (int i = 0; i < 30; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    const SkeletonFit& fit = fitter.Fit(frame.markers_mm, static_cast<uint64_t>(i));
+    ASSERT_TRUE(fit.skeleton.IsComplete());
+    for (size_t j = 0; j < kNumJoints; ++j) {
+      ASSERT_TRUE(fit.rotations.known[j]) << JointName(static_cast<Joint>(j));
+      EXPECT_TRUE(IsRotation(fit.rotations.world_from_joint[j], 1e-9));
+    }
+    // The root turns with the vest; the knee's local rotation is the knee's flexion angle.
+    const Mat3d root = fit.rotations.world_from_joint[static_cast<size_t>(Joint::kHumanoidRoot)];
+    EXPECT_LT(glm::length(root[1] - frame.world_from_vest.rotation[1]), 1e-3);
+    const Vec3d hip = *frame.truth.Get(Joint::kLHip), knee = *frame.truth.Get(Joint::kLKnee);
+    const Vec3d ankle = *frame.truth.Get(Joint::kLAnkle);
+    const double flexion = std::acos(glm::dot(glm::normalize(knee - hip), glm::normalize(ankle - knee)));
+    const Mat3d local = *fit.rotations.Local(Joint::kLKnee);
+    const double angle = std::acos(std::clamp((local[0][0] + local[1][1] + local[2][2] - 1.0) / 2.0, -1.0, 1.0));
+    EXPECT_NEAR(angle, flexion, 0.01) << "frame " << i;
+  }
+}
+
 TEST(SkeletonFitter, ConfigNamingAMissingModelFailsClearly) {
   const SyntheticActor actor;
   MocapConfig config = actor.Config();
