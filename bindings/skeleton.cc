@@ -73,6 +73,17 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("ankle_foot_mm", &SegmentTolerances::ankle_foot_mm)
       .def_readwrite("wrist_band_mm", &SegmentTolerances::wrist_band_mm, "band distance tolerance (0: 10 mm)");
 
+  py::class_<LimbModel>(m, "LimbModel", "A rigid model on a limb segment that gives a joint (skips the shell search).")
+      .def(py::init([](std::string joint, std::string model, const py::object& joint_in_model_mm) {
+             return LimbModel{std::move(joint), std::move(model), ToVec3Single(joint_in_model_mm, "joint_in_model_mm")};
+           }),
+           py::arg("joint"), py::arg("model"), py::arg("joint_in_model_mm"))
+      .def_readwrite("joint", &LimbModel::joint)
+      .def_readwrite("model", &LimbModel::model)
+      .def_property(
+          "joint_in_model_mm", [](const LimbModel& l) { return py::array_t<double>(3, &l.joint_in_model_mm.x); },
+          [](LimbModel& l, const py::object& v) { l.joint_in_model_mm = ToVec3Single(v, "joint_in_model_mm"); });
+
   py::class_<MaxStep>(m, "MaxStep", "Largest plausible movement per frame of each joint class (mm).")
       .def(py::init<>())
       .def_readwrite("head_mm", &MaxStep::head_mm)
@@ -125,7 +136,8 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("left_shoulder_marker", &MocapConfig::left_shoulder_marker)
       .def_readwrite("right_shoulder_marker", &MocapConfig::right_shoulder_marker)
       .def_readwrite("left_hip_marker", &MocapConfig::left_hip_marker)
-      .def_readwrite("right_hip_marker", &MocapConfig::right_hip_marker);
+      .def_readwrite("right_hip_marker", &MocapConfig::right_hip_marker)
+      .def_readwrite("limb_models", &MocapConfig::limb_models, "rigid models on limb segments (list of LimbModel)");
 
   py::class_<Skeleton>(m, "Skeleton", "The 20 H-Anim joints (world mm); skeleton['l_wrist'] is (3,) or None.")
       .def(py::init<>())

@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -574,6 +574,20 @@ class SegmentTolerances:
     @wrist_band_mm.setter
     def wrist_band_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+class LimbModel:
+    """
+    A rigid model on a limb segment that gives a joint (skips the shell search).
+    """
+    joint: str
+    model: str
+    def __init__(self, joint: str, model: str, joint_in_model_mm: typing.Any) -> None:
+        ...
+    @property
+    def joint_in_model_mm(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @joint_in_model_mm.setter
+    def joint_in_model_mm(self, arg1: typing.Any) -> None:
+        ...
 class MaxStep:
     """
     Largest plausible movement per frame of each joint class (mm).
@@ -705,6 +719,14 @@ class MocapConfig:
         ...
     @leg_accuracy_mm.setter
     def leg_accuracy_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def limb_models(self) -> list[LimbModel]:
+        """
+        rigid models on limb segments (list of LimbModel)
+        """
+    @limb_models.setter
+    def limb_models(self, arg0: collections.abc.Sequence[LimbModel]) -> None:
         ...
     @property
     def predict_frames(self) -> int:

@@ -105,10 +105,15 @@ def test_models_and_mocap_files_round_trip(tmp_path) -> None:
     assert loaded[1].marker_names == actor.models()[1].marker_names
     assert np.allclose(loaded[0].markers_mm, actor.models()[0].markers_mm)
     config = actor.config()
-    config.segment_tolerance.knee_ankle_mm = 20.0
+    tolerances = config.segment_tolerance
+    tolerances.knee_ankle_mm = 20.0
+    config.segment_tolerance = tolerances
+    config.limb_models = [irmocap.LimbModel("l_wrist", "head", [0.0, 1.0, 2.0])]
     config.save(tmp_path / "actor.mocap")
     again = irmocap.MocapConfig.load(tmp_path / "actor.mocap")
     assert again.to_toml() == config.to_toml()
+    assert again.segment_tolerance.knee_ankle_mm == 20.0
+    assert again.limb_models[0].joint == "l_wrist" and list(again.limb_models[0].joint_in_model_mm) == [0, 1, 2]
     (tmp_path / "bad.toml").write_text('format = "irmocap.models/1"\n[[model]]\nname = "cap"\n')
     with pytest.raises(irmocap.FileError, match="model 'cap'.*tolerance_mm"):
         irmocap.load_models(tmp_path / "bad.toml")

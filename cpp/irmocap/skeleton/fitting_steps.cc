@@ -76,6 +76,15 @@ void Extend(const Vec3d& parent, std::span<const double> segment_mm, std::span<c
     chains->push_back(chain);
     return;
   }
+  // A limb model gives the joint: no search at this depth.
+  if (depth < expected.size() && expected[depth].from_model_mm) {
+    chain.points[depth] = kFromModel;
+    chain.stand_in_mm[depth] = *expected[depth].from_model_mm;
+    Extend(chain.stand_in_mm[depth], segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1, chains,
+           max_chains, truncated);
+    chain.points[depth] = -1;
+    return;
+  }
   const SphereShell shell(parent, std::max(0.0, segment_mm[depth] - tolerance_mm[depth]),
                           segment_mm[depth] + tolerance_mm[depth]);
   for (int32_t p : free_points) {
@@ -233,7 +242,7 @@ int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const
 
 int RealJoints(const Chain& chain, size_t joints) {
   int real = 0;
-  for (size_t j = 0; j < joints; ++j) real += chain.points[j] >= 0;
+  for (size_t j = 0; j < joints; ++j) real += chain.points[j] >= 0 || chain.points[j] == kFromModel;
   return real;
 }
 
@@ -246,7 +255,7 @@ int ChooseByContinuity(const Vec3d& fixed_joint, std::span<const Vec3d> points, 
     int compared = 0;
     bool within = true;
     for (size_t j = 0; j < joints && j < expected.size() && within; ++j) {
-      if (!expected[j].valid) continue;
+      if (!expected[j].valid || chains[i].IsFromModel(j)) continue;
       const Vec3d& parent = j == 0 ? fixed_joint : chains[i].Position(points, j - 1);
       const double d = glm::length(chains[i].Position(points, j) - (parent + expected[j].offset_from_parent_mm));
       within = d <= expected[j].gate_mm;

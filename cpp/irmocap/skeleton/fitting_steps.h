@@ -56,12 +56,14 @@ void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> mode
 // One generic routine for all four limbs: the joints after the fixed one (shoulder or hip).
 inline constexpr size_t kMaxChainJoints = 3;  // leg: knee, ankle, foot; arm: elbow, wrist
 inline constexpr int32_t kStandIn = -2;       // a chain joint at a hidden marker's predicted place
+inline constexpr int32_t kFromModel = -3;     // a chain joint given by a rigid model on the limb
 struct Chain {
   std::array<int32_t, kMaxChainJoints> points{-1, -1, -1};  // per joint after the fixed one
-  std::array<Vec3d, kMaxChainJoints> stand_in_mm{};         // where points[j] == kStandIn
+  std::array<Vec3d, kMaxChainJoints> stand_in_mm{};         // where points[j] is kStandIn or kFromModel
   bool IsStandIn(size_t j) const { return points[j] == kStandIn; }
+  bool IsFromModel(size_t j) const { return points[j] == kFromModel; }
   const Vec3d& Position(std::span<const Vec3d> all_points, size_t j) const {
-    return IsStandIn(j) ? stand_in_mm[j] : all_points[static_cast<size_t>(points[j])];
+    return points[j] < 0 ? stand_in_mm[j] : all_points[static_cast<size_t>(points[j])];
   }
 };
 struct ChainSearch {
@@ -76,6 +78,9 @@ struct ExpectedJoint {
   Vec3d offset_from_parent_mm{0.0};
   double gate_mm = 0.0;
   bool stand_in = false;
+  // A rigid model on the limb gives this joint (beyond the thesis): the chain takes it as the
+  // only candidate, without the shell search.
+  std::optional<Vec3d> from_model_mm;
 };
 // Every free point inside the shell (segment length +- tolerance, one per segment) around the
 // parent becomes a child candidate; each candidate forks a chain (parents copied); no point
@@ -89,7 +94,7 @@ bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm,
 bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, double tolerance_mm,
                 std::span<const Vec3d> points, std::span<const int32_t> free_points, std::vector<Chain>* chains,
                 const ChainSearch& search = {});
-// Number of joints of `chain` taken from real points (not stand-ins).
+// Number of joints of `chain` taken from real points or limb models (not stand-ins).
 int RealJoints(const Chain& chain, size_t joints);
 
 // --- Step 6: leg reduction (§5.6.4.4), in pelvis-local coordinates --------------------------

@@ -147,6 +147,20 @@ std::optional<std::string> MocapConfig::Validate() const {
   if (!(vt10_fraction < vl15_fraction && vl15_fraction < 1.0)) {
     return "spine: need 0 < vt10_fraction < vl15_fraction < 1 (vt10 lies above vl15)";
   }
+  static const std::set<std::string> kLimbJoints = {"l_elbow", "r_elbow", "l_wrist", "r_wrist", "l_knee", "r_knee",
+                                                    "l_ankle", "r_ankle", "l_metatarsal", "r_metatarsal"};
+  std::set<std::string> limb_joints_seen;
+  for (const LimbModel& limb : limb_models) {
+    if (!kLimbJoints.count(limb.joint)) {
+      return "limb_model: joint '" + limb.joint + "' is not a limb joint (l_/r_ elbow, wrist, knee, ankle, metatarsal)";
+    }
+    if (!limb_joints_seen.insert(limb.joint).second) return "limb_model: two models give joint '" + limb.joint + "'";
+    if (limb.model.empty()) return "limb_model '" + limb.joint + "': name its model";
+    const Vec3d& o = limb.joint_in_model_mm;
+    if (!std::isfinite(o.x) || !std::isfinite(o.y) || !std::isfinite(o.z)) {
+      return "limb_model '" + limb.joint + "': joint_in_model_mm must be finite";
+    }
+  }
   if (predict_frames < 0) return "history.predict_frames: must not be negative (0 disables the prediction)";
   if (head_model.empty()) return "models.head: must name the head model";
   if (!TwoTorsoModels() && body_model.empty()) {
@@ -197,7 +211,22 @@ MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
   MocapConfig config;
   const internal::TableReader top(root, path.string());
   top.WarnUnknownKeys(
-      {"format", "actor", "head", "spine", "distances_mm", "tolerance_mm", "filter", "history", "ik", "body", "models"});
+      {"format", "actor", "head", "spine", "distances_mm", "tolerance_mm", "filter", "history", "ik", "body", "models",
+       "limb_model"});
+  if (const toml::array* limbs = root["limb_model"].as_array()) {
+    for (size_t i = 0; i < limbs->size(); ++i) {
+      const toml::table* table = (*limbs)[i].as_table();
+      if (table == nullptr) IRMOCAP_THROW(FileError) << path.string() << ": limb_model " << i << " is not a table";
+      const internal::TableReader reader(*table, StrCat(path.string(), ": limb_model ", i));
+      reader.WarnUnknownKeys({"joint", "model", "joint_in_model_mm"});
+      LimbModel limb;
+      limb.joint = reader.RequireString("joint");
+      limb.model = reader.RequireString("model");
+      const auto o = reader.RequireNumbers("joint_in_model_mm", 3);
+      limb.joint_in_model_mm = Vec3d(o[0], o[1], o[2]);
+      config.limb_models.push_back(std::move(limb));
+    }
+  }
   if (top.Has("actor")) config.actor = top.RequireString("actor");
   // Known keys per section, for the unknown-key warnings.
   std::map<std::string, std::set<std::string>> known;
@@ -274,6 +303,11 @@ std::string MocapConfig::ToToml() const {
     }
     if (section == "ik") out << "enabled = " << (ik_enabled ? "true" : "false") << "  # elbow by two-bone IK\n";
   }
+  for (const LimbModel& limb : limb_models) {
+    const Vec3d& o = limb.joint_in_model_mm;
+    out << "\n[[limb_model]]  # a rigid model on a limb gives this joint\njoint = \"" << limb.joint << "\"\nmodel = \""
+        << limb.model << "\"\njoint_in_model_mm = [" << o.x << ", " << o.y << ", " << o.z << "]\n";
+  }
   return out.str();
 }
 
@@ -303,6 +337,10 @@ std::string MocapConfig::Listing() const {
   for (const StringParameter& p : kStrings) {
     out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28)
         << ("\"" + this->*(p.member) + "\"") << p.meaning << "\n";
+  }
+  for (const LimbModel& limb : limb_models) {
+    out << "  " << std::left << std::setw(34) << ("limb_model." + limb.joint) << std::setw(28) << ("\"" + limb.model + "\"")
+        << "rigid model giving this joint\n";
   }
   out << "  " << std::left << std::setw(34) << "ik.enabled" << std::setw(28) << (ik_enabled ? "true" : "false")
       << "elbow by two-bone IK\n";

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "irmocap/geometry/types.h"
 
@@ -48,6 +49,14 @@ struct MaxStep {
   double knee_mm = 100.0;
   double ankle_mm = 120.0;
   double foot_mm = 150.0;
+};
+
+// A rigid model on a limb segment (beyond the thesis): when found, it gives `joint` directly
+// (the joint's place in the model's frame), and the shell search for that joint is skipped.
+struct LimbModel {
+  std::string joint;               // an H-Anim limb joint: l_elbow, r_wrist, l_knee, ...
+  std::string model;               // a models.toml name
+  Vec3d joint_in_model_mm{0.0};
 };
 
 struct MocapConfig {
@@ -98,6 +107,7 @@ struct MocapConfig {
   // with the largest local Y are the shoulders, the two with the smallest the hips; left = +X).
   std::string left_shoulder_marker, right_shoulder_marker, left_hip_marker, right_hip_marker;
   bool TwoTorsoModels() const { return !chest_model.empty() && !pelvis_model.empty(); }
+  std::vector<LimbModel> limb_models;  // [[limb_model]] tables
 
   // The first problem, as "key: what is wrong and what is allowed", or nullopt.
   std::optional<std::string> Validate() const;

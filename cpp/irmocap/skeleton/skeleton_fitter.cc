@@ -54,6 +54,12 @@ void SkeletonFitter::ResolveRoles() {
   } else {
     chest_index_ = pelvis_index_ = ModelIndex(models, config_.body_model, "models.body");
   }
+  limb_model_of_.fill(-1);
+  for (const LimbModel& limb : config_.limb_models) {
+    const auto joint = JointFromName(limb.joint);
+    IRMOCAP_THROW_CHECK(joint.has_value()) << "limb_model: no joint '" << limb.joint << "'";
+    limb_model_of_[static_cast<size_t>(*joint)] = ModelIndex(models, limb.model, "limb_model");
+  }
   shoulder_markers_ = fitting::ShoulderMarkers(models[static_cast<size_t>(chest_index_)], config_);
   hip_markers_ = fitting::HipMarkers(models[static_cast<size_t>(pelvis_index_)], config_);
 }
@@ -179,7 +185,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   fitting::FreeMarkers(points, matches, config_.vest_filter_radius_mm, &free_points_);
 
   // Steps 5-9: limbs.
-  FitLimbs(points, spine, pelvis.world_from_model, frame_index);
+  FitLimbs(points, matches, spine, pelvis.world_from_model, frame_index);
 
   // Step 10: history.
   fit_.history_dropped = queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor);
@@ -197,8 +203,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   return fit_;
 }
 
-void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spine& spine,
-                              const Rigid3& world_from_pelvis, uint64_t frame_index) {
+void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const ModelMatch> matches,
+                              const fitting::Spine& spine, const Rigid3& world_from_pelvis, uint64_t frame_index) {
   const LimbDistances* distances[2] = {&config_.left, &config_.right};
   fitting::Chain chosen_arm[2], chosen_leg[2];
   for (size_t side = 0; side < 2; ++side) {
@@ -222,6 +228,18 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
       for (auto& e : arm_expected) e.stand_in = false;
       for (auto& e : leg_expected) e.stand_in = false;
     }
+    // Rigid models on the limbs give their joints directly.
+    auto from_model = [&](Joint joint, fitting::ExpectedJoint& e) {
+      const int m = limb_model_of_[static_cast<size_t>(joint)];
+      if (m < 0 || !matches[static_cast<size_t>(m)].HasPose()) return;
+      for (const LimbModel& limb : config_.limb_models) {
+        if (JointFromName(limb.joint) == joint) {
+          e.from_model_mm = matches[static_cast<size_t>(m)].world_from_model * limb.joint_in_model_mm;
+        }
+      }
+    };
+    for (size_t j = 0; j < 2; ++j) from_model(kArm[side][j], arm_expected[j]);
+    for (size_t j = 0; j < 3; ++j) from_model(kLeg[side][j], leg_expected[j]);
     for (size_t j = 0; j < 2; ++j) expected_[static_cast<size_t>(kArm[side][j])] = arm_expected[j];
     for (size_t j = 0; j < 3; ++j) expected_[static_cast<size_t>(kLeg[side][j])] = leg_expected[j];
     // Step 5: chains through the free markers (and the stand-ins of hidden ones).
@@ -269,7 +287,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
     const auto index = static_cast<size_t>(joint);
     const Vec3d& position = chain.Position(points, j);
     fit_.skeleton.Set(joint, position);
-    fit_.point_of_joint[index] = chain.IsStandIn(j) ? -1 : chain.points[j];
+    fit_.point_of_joint[index] = chain.points[j] < 0 ? -1 : chain.points[j];
     fit_.predicted[index] = chain.IsStandIn(j);
     chain_position_[index] = position;
     chain_parent_[index] = j == 0 ? fixed : chain.Position(points, j - 1);
@@ -280,7 +298,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, const fitting::Spin
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
     const Vec3d hip = *fit_.skeleton.Get(kHip[side]);
     for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
-    if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1) {
+    if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1 && !chosen_arm[side].IsFromModel(1)) {
       fit_.skeleton.Set(kArm[side][1], WristBandCentre(side, points, chosen_arm[side], frame_index));
     }
     // A leg joint dropped by step 8 leaves its children without a parent: they go too.
@@ -320,7 +338,7 @@ Vec3d SkeletonFitter::WristBandCentre(size_t side, std::span<const Vec3d> points
     if (recent) expected_partner = band.marker[1 - k] + (marker - band.marker[k]);
     const double gate = config_.identity_gate_mm;
     const int32_t partner = fitting::FindWristBandPartner(
-        points, free_points_, arm.points[1], arm.IsStandIn(0) ? -1 : arm.points[0], elbow, d.wrist_band_mm,
+        points, free_points_, arm.points[1], arm.points[0] < 0 ? -1 : arm.points[0], elbow, d.wrist_band_mm,
         config_.WristBandTolerance(), d.elbow_wrist_mm, config_.ArmTolerances()[1], expected_partner, gate);
     if (partner >= 0) {
       fit_.wrist_band_partner[side] = partner;

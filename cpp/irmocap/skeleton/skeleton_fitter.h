@@ -79,8 +79,8 @@ class SkeletonFitter {
 
  private:
   void ResolveRoles();
-  void FitLimbs(std::span<const Vec3d> points, const fitting::Spine& spine, const Rigid3& world_from_pelvis,
-                uint64_t frame_index);
+  void FitLimbs(std::span<const Vec3d> points, std::span<const ModelMatch> matches, const fitting::Spine& spine,
+                const Rigid3& world_from_pelvis, uint64_t frame_index);
   // What the memory says about a limb joint's marker now: its last offset from its parent joint,
   // moved on at the offset's last rate of change. Invalid beyond predict_frames.
   fitting::ExpectedJoint Expected(Joint joint, uint64_t frame_index) const;
@@ -118,6 +118,7 @@ class SkeletonFitter {
   ModelRecognizer recognizer_;
   int head_index_ = -1, chest_index_ = -1, pelvis_index_ = -1;
   std::array<int, 2> shoulder_markers_{}, hip_markers_{};
+  std::array<int, kNumJoints> limb_model_of_{};  // model index giving a limb joint, or -1
   SkeletonQueue queue_;
   SkeletonFit fit_, last_valid_;
   bool has_last_valid_ = false;

@@ -60,6 +60,25 @@ TEST(MocapConfig, AFileMaySetAnySubsetTheRestAreDefaults) {
   EXPECT_EQ(config.left.shoulder_elbow_mm, MocapConfig{}.left.shoulder_elbow_mm);
 }
 
+TEST(MocapConfig, LimbModelsRoundTripAndAreValidated) {
+  MocapConfig config;
+  config.limb_models.push_back(LimbModel{"l_wrist", "l_hand", Vec3d(1.5, -20, 33)});
+  const auto path = Temp("limbs.mocap");
+  config.Save(path);
+  const MocapConfig loaded = MocapConfig::Load(path);
+  ASSERT_EQ(loaded.limb_models.size(), 1u);
+  EXPECT_EQ(loaded.limb_models[0].joint, "l_wrist");
+  EXPECT_EQ(loaded.limb_models[0].model, "l_hand");
+  EXPECT_EQ(loaded.limb_models[0].joint_in_model_mm, Vec3d(1.5, -20, 33));
+  EXPECT_NE(config.Listing().find("limb_model.l_wrist"), std::string::npos);
+  MocapConfig bad = config;
+  bad.limb_models[0].joint = "vc7";
+  EXPECT_NE(bad.Validate()->find("not a limb joint"), std::string::npos);
+  bad = config;
+  bad.limb_models.push_back(config.limb_models[0]);
+  EXPECT_NE(bad.Validate()->find("two models give joint 'l_wrist'"), std::string::npos);
+}
+
 TEST(MocapConfig, SegmentTolerancesOverrideTheArmAndLegAccuracy) {
   const auto path = Temp("segments.mocap");
   std::ofstream(path) << "format = \"irmocap.mocap/1\"\n[tolerance_mm]\narm = 40\nleg = 45\n"

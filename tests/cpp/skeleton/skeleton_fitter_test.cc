@@ -7,6 +7,7 @@
 
 #include "alloc_counter.h"
 #include "irmocap/skeleton/synthetic_actor.h"
+#include "irmocap/track/model_teaching.h"
 
 namespace irmocap {
 namespace {
@@ -335,6 +336,51 @@ TEST(SkeletonFitter, JointRotationsFollowTheLimbs) {
     const double angle = std::acos(std::clamp((local[0][0] + local[1][1] + local[2][2] - 1.0) / 2.0, -1.0, 1.0));
     EXPECT_NEAR(angle, flexion, 0.01) << "frame " << i;
   }
+}
+
+// A rigid plate of three markers on the left forearm near the wrist (beyond the thesis: rigid
+// models on limb segments). It gives the wrist without the shell search.
+TEST(SkeletonFitter, ARigidModelOnALimbGivesItsJointWithoutTheShellSearch) {
+  const SyntheticActor actor;
+  ActorFrame frame;
+  auto plate = [](const ActorFrame& f) {
+    const Vec3d elbow = *f.truth.Get(Joint::kLElbow), wrist = *f.truth.Get(Joint::kLWrist);
+    const Rigid3 world_from_forearm = FrameFromMarkers(wrist, wrist + f.world_from_vest.rotation[0], elbow);
+    return std::vector<Vec3d>{world_from_forearm * Vec3d(0, 30, 40), world_from_forearm * Vec3d(50, 60, 0),
+                              world_from_forearm * Vec3d(-40, 45, -30)};
+  };
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  const std::vector<Vec3d> plate0 = plate(frame);
+  const Rigid3 world_from_plate = FrameFromMarkers(plate0[0], plate0[1], plate0[2]);
+  std::vector<RigidModel> models = actor.Models();
+  models.push_back(TeachModel("l_forearm", plate0, world_from_plate, {}, TeachOptions{3.0}));
+  MocapConfig config = actor.Config();
+  config.limb_models.push_back(
+      LimbModel{"l_wrist", "l_forearm", world_from_plate.Inverse() * *frame.truth.Get(Joint::kLWrist)});
+  SkeletonFitter fitter(models, config);
+  for (int i = 0; i < 20; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    std::vector<Vec3d> points;
+    for (size_t k = 0; k < frame.markers_mm.size(); ++k)
+      if (frame.labels[k] != "l_wrist") points.push_back(frame.markers_mm[k]);  // no wrist marker at all
+    for (const Vec3d& p : plate(frame)) points.push_back(p);
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
+    ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << i;
+    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - *frame.truth.Get(Joint::kLWrist)), 1e-6) << i;
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLWrist)], -1);
+    EXPECT_FALSE(fit.predicted[static_cast<size_t>(Joint::kLWrist)]);
+    EXPECT_TRUE(fit.skeleton.IsComplete()) << i;
+  }
+  // Without the limb model the wrist is gone (no marker).
+  SkeletonFitter plain(actor.Models(), actor.Config());
+  actor.Pose(ActorMotion::kWalking, 0.0, &frame);
+  std::vector<Vec3d> points;
+  for (size_t k = 0; k < frame.markers_mm.size(); ++k)
+    if (frame.labels[k] != "l_wrist") points.push_back(frame.markers_mm[k]);
+  EXPECT_FALSE(plain.Fit(points, 0).skeleton.IsSet(Joint::kLWrist));
+  // A limb model naming an unknown model fails clearly.
+  config.limb_models[0].model = "nope";
+  EXPECT_THROW(SkeletonFitter(models, config), std::invalid_argument);
 }
 
 TEST(SkeletonFitter, ConfigNamingAMissingModelFailsClearly) {
