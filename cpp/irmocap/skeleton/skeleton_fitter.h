@@ -72,6 +72,8 @@ class SkeletonFitter {
   const MocapConfig& config() const { return config_; }
   const std::vector<RigidModel>& models() const { return recognizer_.models(); }
   const std::vector<ModelMatch>& matches() const { return matches_; }  // of the last Fit()
+  // The limb search's candidates of the last frame (step 4's output), indices into its points.
+  const std::vector<int32_t>& free_points() const { return free_points_; }
   const SkeletonFit& last() const { return fit_; }
   uint64_t last_frame_index() const { return last_frame_; }  // of the last Fit (0 before any)
   // Forgets the history (a new take).

@@ -383,6 +383,147 @@ TEST(SkeletonFitter, ARigidModelOnALimbGivesItsJointWithoutTheShellSearch) {
   EXPECT_THROW(SkeletonFitter(models, config), std::invalid_argument);
 }
 
+// --- Each rule of SYSTEM.md §5 as the fitter applies it (the step functions have their own
+// tests in fitting_steps_test.cc; these fail when the fitter stops calling them). ---
+
+// The standing actor without its leg markers, one frame, no history or continuity: the scene is
+// built by the test in the vest's frame (H-Anim: X left, Y up, Z forward).
+struct LegScene {
+  SyntheticActor actor;
+  ActorFrame frame;
+  std::vector<Vec3d> points;
+  MocapConfig config;
+  LegScene() {
+    actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+    for (size_t k = 0; k < frame.markers_mm.size(); ++k) {
+      const std::string& label = frame.labels[k];
+      if (label.ends_with("knee") || label.ends_with("ankle") || label.ends_with("metatarsal")) continue;
+      points.push_back(frame.markers_mm[k]);
+    }
+    config = actor.Config();
+    config.prefer_continuity = false;
+    config.history_depth = 0;
+    config.leg_accuracy_mm = 15.0;
+  }
+  // Adds a point given in the vest frame; returns its index.
+  int32_t Add(const Vec3d& in_vest) {
+    points.push_back(frame.world_from_vest * in_vest);
+    return static_cast<int32_t>(points.size() - 1);
+  }
+  // A knee with an ankle 410 mm straight below and a toe in front of it; returns the knee.
+  int32_t AddLeg(const Vec3d& knee) {
+    const int32_t k = Add(knee);
+    Add(knee + Vec3d(0, -410, 0));
+    Add(knee + Vec3d(0, -410 - 51, 141));
+    return k;
+  }
+  const SkeletonFit& Fit(SkeletonFitter& fitter) { return fitter.Fit(points, 0); }
+};
+
+TEST(FitterRules, LegReductionDropsAKneeAboveTheHip) {
+  LegScene scene;
+  const int32_t knee = scene.AddLeg({147.5, -499, 120});  // under the left hip (125, -70, 120)
+  scene.AddLeg({125, -70 + 426, 150});                      // above the hip, nearer the spine
+  SkeletonFitter fitter(scene.actor.Models(), scene.config);
+  EXPECT_EQ(scene.Fit(fitter).point_of_joint[static_cast<size_t>(Joint::kLKnee)], knee);
+}
+
+TEST(FitterRules, TheLegNearestTheSpinesExtensionIsChosen) {
+  for (bool decoy_first : {true, false}) {
+    LegScene scene;
+    int32_t knee = -1;
+    if (decoy_first) scene.AddLeg({300, -455, 120});  // in the left hip's shell, far out to the side
+    knee = scene.AddLeg({147.5, -499, 120});
+    if (!decoy_first) scene.AddLeg({300, -455, 120});
+    SkeletonFitter fitter(scene.actor.Models(), scene.config);
+    EXPECT_EQ(scene.Fit(fitter).point_of_joint[static_cast<size_t>(Joint::kLKnee)], knee) << decoy_first;
+  }
+}
+
+TEST(FitterRules, TheSkullbaseIsTheHeadPositionPlusTheOffsetInTheHeadFrame) {
+  const SyntheticActor actor;
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kWaving, 0.4, &frame);  // the head nods
+  MocapConfig config = actor.Config();
+  config.head_offset_mm = Vec3d(10, -110, -40);
+  SkeletonFitter fitter(actor.Models(), config);
+  const SkeletonFit& fit = fitter.Fit(frame.markers_mm, 0);
+  Vec3d centroid(0.0);
+  for (size_t k = 0; k < frame.labels.size(); ++k)
+    if (frame.labels[k].starts_with("head/")) centroid += frame.markers_mm[k] / 4.0;
+  const Vec3d expected = centroid + frame.world_from_head.rotation * config.head_offset_mm;
+  EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kSkullbase) - expected), 1e-6);
+}
+
+TEST(FitterRules, SwappedKneesAreRepaired) {
+  // K1 (left of the spine) is in both hips' shells; K2 (right of it, nearer the spine) only in
+  // the left hip's: the left leg takes K2, the right leg K1 -- crossed, so the repair swaps them.
+  LegScene scene;
+  const int32_t k1 = scene.AddLeg({20, -480, 120});
+  const int32_t k2 = scene.AddLeg({-10, -465.5, 120});
+  SkeletonFitter fitter(scene.actor.Models(), scene.config);
+  const SkeletonFit& fit = scene.Fit(fitter);
+  EXPECT_GE(fit.legs_swapped, 1);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k1);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kRKnee)], k2);
+}
+
+TEST(FitterRules, ALegJointAcrossTheSpineIsDropped) {
+  LegScene scene;
+  const int32_t k2 = scene.AddLeg({-10, -465.5, 120});  // right of the spine, only in the left hip's shell
+  SkeletonFitter fitter(scene.actor.Models(), scene.config);
+  const SkeletonFit& fit = scene.Fit(fitter);
+  EXPECT_NE(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k2);
+  EXPECT_GE(fit.joints_across_spine, 1);
+}
+
+TEST(FitterRules, ElbowIkMovesTheElbowOntoTheCircleOfItsSegmentLengths) {
+  const SyntheticActor actor;
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kWalking, 0.2, &frame);
+  // The elbow marker sits 20 mm in front of the joint (on a band), off the IK circle.
+  const int32_t marker = PointOf(frame, "l_elbow");
+  frame.markers_mm[static_cast<size_t>(marker)] += 20.0 * frame.world_from_vest.rotation[2];
+  MocapConfig config = actor.Config();
+  config.ik_enabled = true;
+  SkeletonFitter with_ik(actor.Models(), config);
+  const SkeletonFit& fit = with_ik.Fit(frame.markers_mm, 0);
+  const Vec3d shoulder = *fit.skeleton.Get(Joint::kLShoulder), elbow = *fit.skeleton.Get(Joint::kLElbow);
+  const Vec3d wrist = *fit.skeleton.Get(Joint::kLWrist);
+  EXPECT_NEAR(glm::length(elbow - shoulder), config.left.shoulder_elbow_mm, 1e-6);
+  EXPECT_NEAR(glm::length(elbow - wrist), config.left.elbow_wrist_mm, 1e-6);
+  // It is the IK's elbow (towards the target behind the body), not the marker, and keeps the label.
+  EXPECT_GT(glm::length(elbow - frame.markers_mm[static_cast<size_t>(marker)]), 5.0);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLElbow)], marker);
+  const Vec3d target = fitting::ElbowIkTarget(frame.world_from_vest, frame.markers_mm[static_cast<size_t>(marker)], true);
+  EXPECT_LE(glm::length(elbow - target), glm::length(frame.markers_mm[static_cast<size_t>(marker)] - target));
+}
+
+TEST(FitterRules, FreeMarkersNearAModelMarkersPlaceAreNoLimbCandidates) {
+  const SyntheticActor actor;
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  std::vector<Vec3d> points = frame.markers_mm;
+  const size_t sternum = static_cast<size_t>(PointOf(frame, "vest/sternum"));
+  points[sternum] += Vec3d(0, 0, 5000);  // hidden...
+  points.push_back(frame.markers_mm[sternum] + Vec3d(15, 0, 0));  // ... a stray point near its place
+  const int32_t stray = static_cast<int32_t>(points.size() - 1);
+  MocapConfig config = actor.Config();
+  config.vest_filter_radius_mm = 25.0;
+  SkeletonFitter filtered(actor.Models(), config);
+  filtered.Fit(points, 0);
+  const auto& free_points = filtered.free_points();
+  EXPECT_EQ(std::count(free_points.begin(), free_points.end(), stray), 0);
+  EXPECT_EQ(std::count(free_points.begin(), free_points.end(), PointOf(frame, "l_elbow")), 1);
+  EXPECT_EQ(std::count(free_points.begin(), free_points.end(), PointOf(frame, "head/front_left")), 0);
+  config.vest_filter_radius_mm = 0.0;
+  SkeletonFitter unfiltered(actor.Models(), config);
+  unfiltered.Fit(points, 0);
+  EXPECT_EQ(std::count(unfiltered.free_points().begin(), unfiltered.free_points().end(), stray), 1)
+      << "vest markers: " << ::testing::PrintToString(unfiltered.matches()[1].point_of_marker) << " stray " << stray
+      << " found " << unfiltered.matches()[1].found << " status " << FitStatusName(unfiltered.last().status);
+}
+
 TEST(SkeletonFitter, ConfigNamingAMissingModelFailsClearly) {
   const SyntheticActor actor;
   MocapConfig config = actor.Config();
