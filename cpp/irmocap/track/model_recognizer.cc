@@ -53,7 +53,7 @@ void ModelRecognizer::ResetTracking() {
 }
 
 bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h,
-                               double first_radius_mm) {
+                               double first_radius_mm, int min_matched) {
   const size_t n = model.markers_mm.size();
   const double min_up = std::cos(model.max_tilt_deg * std::numbers::pi / 180.0);
   // glm column 1 = the model's Y axis in world; its Z component is cos(tilt).
@@ -64,25 +64,28 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     assignment_.assign(n, -1);
     fit_source_.clear();
     fit_target_.clear();
+    ++stamp_;  // points taken in this pass carry the current stamp
     for (size_t m = 0; m < n; ++m) {
       if (!model.IsRigid(m)) continue;  // loose markers are placed after the pose is known
       const Vec3d predicted = h->world_from_model * model.markers_mm[m];
-      double best = radius;
+      double best2 = radius * radius;
       for (size_t p = 0; p < points.size(); ++p) {
-        if (used_[p] || std::find(assignment_.begin(), assignment_.end(), static_cast<int32_t>(p)) != assignment_.end())
-          continue;
-        const double d = glm::length(points[p] - predicted);
-        if (d <= best) {
-          best = d;
+        if (used_[p] || taken_stamp_[p] == stamp_) continue;
+        const Vec3d d = points[p] - predicted;
+        const double d2 = glm::dot(d, d);
+        if (d2 <= best2) {
+          best2 = d2;
           assignment_[m] = static_cast<int32_t>(p);
         }
       }
       if (assignment_[m] >= 0) {
+        taken_stamp_[static_cast<size_t>(assignment_[m])] = stamp_;
         fit_source_.push_back(model.markers_mm[m]);
         fit_target_.push_back(points[static_cast<size_t>(assignment_[m])]);
       }
     }
-    if (fit_source_.size() < 3) return false;
+    // Too few markers to beat (or tie) the best hypothesis so far: no refit needed.
+    if (fit_source_.size() < 3 || static_cast<int>(fit_source_.size()) < min_matched) return false;
     const auto fit = FitRigid(fit_source_, fit_target_);
     if (!fit || (pass == 1 && fit->rms_error_mm > model.tolerance_mm) || !plausible(fit->target_from_source)) return false;
     h->world_from_model = fit->target_from_source;
@@ -95,6 +98,9 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
 void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<ModelMatch>* matches) {
   matches->resize(models_.size());
   used_.assign(points.size(), false);
+  taken_stamp_.resize(points.size());
+  std::fill(taken_stamp_.begin(), taken_stamp_.end(), 0u);
+  stamp_ = 0;
   // All point-to-point distances, once per frame and shared by every model, but only when a
   // model needs the full search (tracked models usually do not).
   const size_t np = points.size();
@@ -149,7 +155,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     if (tracking) {
       Hypothesis h{predicted, 0.0, 0, true};
       // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction.
-      if (Evaluate(model, points, &h, options_.track_radius_mm) && near_prediction(h.world_from_model)) {
+      if (Evaluate(model, points, &h, options_.track_radius_mm, 3) && near_prediction(h.world_from_model)) {
         best = h;
         best_assignment_ = assignment_;
       }
@@ -162,32 +168,52 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     } else {
       compute_distances();
     }
-    for (size_t i = 0; i < n && !complete(); ++i) {
-      if (!model.IsRigid(i)) continue;
-      for (size_t j = i + 1; j < n && !complete(); ++j) {
-        if (!model.IsRigid(j)) continue;
-        const double dij = distances[i * n + j];
-        for (size_t a = 0; a < points.size() && !complete(); ++a) {
-          if (used_[a]) continue;
-          for (size_t b = 0; b < points.size() && !complete(); ++b) {
-            if (b == a || used_[b] || std::abs(distance(a, b) - dij) > tol) continue;
-            for (size_t k = 0; k < n && !complete(); ++k) {
-              if (k == i || k == j || !model.IsRigid(k)) continue;
-              const double dik = distances[i * n + k], djk = distances[j * n + k];
-              for (size_t c = 0; c < points.size() && !complete(); ++c) {
-                if (c == a || c == b || used_[c]) continue;
-                if (std::abs(distance(a, c) - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
-                const Vec3d source[3] = {model.markers_mm[i], model.markers_mm[j], model.markers_mm[k]};
-                const Vec3d target[3] = {points[a], points[b], points[c]};
-                const auto fit = FitRigid(source, target);
-                if (!fit || fit->rms_error_mm > tol) continue;
-                Hypothesis h{fit->target_from_source, fit->rms_error_mm, 3, false};
-                if (!Evaluate(model, points, &h, tol)) continue;
-                if (fresh && h.matched < reacquire_markers && !near_prediction(h.world_from_model)) continue;
-                if (h.matched > best.matched ||
-                    (h.matched == best.matched && !best.tracked && h.rms_mm < best.rms_mm)) {
-                  best = h;
-                  best_assignment_ = assignment_;
+    // A triple (i, j, k) -> (a, b, c) is supported when some fourth marker finds a point at its
+    // three distances: most true triples are, most chance matches are not. Supported triples are
+    // tried first (pass 0), the rest only when no hypothesis matched every marker (pass 1).
+    auto supported = [&](size_t i, size_t j, size_t k, size_t a, size_t b, size_t c) {
+      for (size_t l = 0; l < n; ++l) {
+        if (l == i || l == j || l == k || !model.IsRigid(l)) continue;
+        const double dil = distances[i * n + l], djl = distances[j * n + l], dkl = distances[k * n + l];
+        for (size_t d = 0; d < np; ++d) {
+          if (d == a || d == b || d == c || used_[d]) continue;
+          if (std::abs(distance(a, d) - dil) <= tol && std::abs(distance(b, d) - djl) <= tol &&
+              std::abs(distance(c, d) - dkl) <= tol)
+            return true;
+        }
+      }
+      return false;
+    };
+    const int passes = num_rigid >= 4 ? 2 : 1;
+    for (int pass = 0; pass < passes && !complete(); ++pass) {
+      for (size_t i = 0; i < n && !complete(); ++i) {
+        if (!model.IsRigid(i)) continue;
+        for (size_t j = i + 1; j < n && !complete(); ++j) {
+          if (!model.IsRigid(j)) continue;
+          const double dij = distances[i * n + j];
+          for (size_t a = 0; a < np && !complete(); ++a) {
+            if (used_[a]) continue;
+            for (size_t b = 0; b < np && !complete(); ++b) {
+              if (b == a || used_[b] || std::abs(distance(a, b) - dij) > tol) continue;
+              for (size_t k = 0; k < n && !complete(); ++k) {
+                if (k == i || k == j || !model.IsRigid(k)) continue;
+                const double dik = distances[i * n + k], djk = distances[j * n + k];
+                for (size_t c = 0; c < np && !complete(); ++c) {
+                  if (c == a || c == b || used_[c]) continue;
+                  if (std::abs(distance(a, c) - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
+                  if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
+                  const Vec3d source[3] = {model.markers_mm[i], model.markers_mm[j], model.markers_mm[k]};
+                  const Vec3d target[3] = {points[a], points[b], points[c]};
+                  const auto fit = FitRigid(source, target);
+                  if (!fit || fit->rms_error_mm > tol) continue;
+                  Hypothesis h{fit->target_from_source, fit->rms_error_mm, 3, false};
+                  if (!Evaluate(model, points, &h, tol, std::max(3, best.matched))) continue;
+                  if (fresh && h.matched < reacquire_markers && !near_prediction(h.world_from_model)) continue;
+                  if (h.matched > best.matched ||
+                      (h.matched == best.matched && !best.tracked && h.rms_mm < best.rms_mm)) {
+                    best = h;
+                    best_assignment_ = assignment_;
+                  }
                 }
               }
             }
@@ -199,12 +225,12 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     if (best.matched < 3) {
       // Not seen: coast on the prediction for a few frames, then forget the track.
       if (options_.track && track.has_last && track.frames_since <= options_.coast_frames) {
-        Rigid3 predicted = track.last;
+        Rigid3 coasted = track.last;
         if (track.has_before) {
           const Rigid3 step = track.last * track.before.Inverse();
-          for (int f = 0; f < track.frames_since; ++f) predicted = step * predicted;
+          for (int f = 0; f < track.frames_since; ++f) coasted = step * coasted;
         }
-        Publish(model, points, predicted, false, track.loose_local, &match);
+        Publish(model, points, coasted, false, track.loose_local, &match);
       }
       if (track.frames_since > options_.max_track_gap_frames) ResetTrack(model_index);
       continue;

@@ -63,8 +63,9 @@ class ModelRecognizer {
   void ResetTrack(size_t model_index);
   // Assigns to every model marker the nearest free point within `first_radius_mm` of where the
   // hypothesis puts it, refits, then again within the model's tolerance.
+  // False when fewer than `min_matched` markers find a point (the hypothesis cannot win).
   bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
-                double first_radius_mm);
+                double first_radius_mm, int min_matched);
   // Fills `match` from a pose: found (with the matched points) or predicted (all theoretical).
   void Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
                bool found, std::vector<Vec3d>& loose_local, ModelMatch* match);
@@ -76,7 +77,9 @@ class ModelRecognizer {
   std::vector<std::vector<double>> model_distances_;  // per model, i * n + j
   std::vector<size_t> search_order_;                  // largest model first
   // Scratch, reused.
-  std::vector<bool> used_;
+  std::vector<uint8_t> used_;  // per point: taken by a model this frame
+  std::vector<uint32_t> taken_stamp_;  // per point: == stamp_ when taken in the current pass
+  uint32_t stamp_ = 0;
   std::vector<int32_t> assignment_, best_assignment_;
   std::vector<Vec3d> fit_source_, fit_target_;
   std::vector<double> point_distances_;  // np x np
