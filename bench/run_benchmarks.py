@@ -8,7 +8,8 @@ then run
   python3 bench/run_benchmarks.py [build-dir]      (default: <repo>/build-bench)
 
 Runs irmocap_bench_detect, irmocap_bench_triangulate (--export to a temporary folder),
-bench/triangulate_numpy.py on that folder, irmocap_bench_pipeline and irmocap_bench_track; each prints markdown
+bench/triangulate_numpy.py on that folder, irmocap_bench_pipeline, irmocap_bench_track, irmocap_bench_skeleton and
+bench/evaluate_labelling.py (real data, needs the installed package and ../shared/data/real); each prints markdown
 tables, which are copied into BENCHMARKS.md together with the machine, the date and the exact
 commands. The whole run takes about two minutes on a 2-core machine (--quick: seconds).
 """
@@ -118,7 +119,7 @@ def main():
     parser.add_argument("--output", default=str(REPO / "BENCHMARKS.md"))
     args = parser.parse_args()
     bin_dir = pathlib.Path(args.build_dir).resolve() / "bench"
-    for name in ("detect", "triangulate", "pipeline", "track"):
+    for name in ("detect", "triangulate", "pipeline", "track", "skeleton"):
         if not (bin_dir / f"irmocap_bench_{name}").exists():
             raise SystemExit(f"{bin_dir}/irmocap_bench_{name} missing: build with -DIRMOCAP_BUILD_BENCH=ON first")
     quick = ["--quick"] if args.quick else []
@@ -132,6 +133,8 @@ def main():
         numpy_out = run([sys.executable, str(BENCH_DIR / "triangulate_numpy.py"), tri_dir, *quick], log)
     pipeline_out = run([str(bin_dir / "irmocap_bench_pipeline"), *quick], log)
     track_out = run([str(bin_dir / "irmocap_bench_track"), *quick], log)
+    skeleton_out = run([str(bin_dir / "irmocap_bench_skeleton"), *quick], log)
+    labelling_out = run([sys.executable, str(BENCH_DIR / "evaluate_labelling.py"), "--seeds", "2" if quick else "8"], log)
     total = time.monotonic() - t0
 
     m = machine(args.build_dir)
@@ -212,6 +215,23 @@ the machine's cores: under "replay" and "synthetic" the module times include tha
 models among 40 markers and 10 ghosts (the thesis gives no separate figure for its recognition).
 
 {track_out}
+
+## 5. Skeleton fitting (`irmocap_bench_skeleton`)
+
+`SkeletonFitter` on one core: every step of SYSTEM.md §5 (issue 3's target: 30 us per frame for the
+fit; the thesis' whole pipeline, MoCap module included, took 7.3-9.0 ms per frame).
+
+{skeleton_out}
+
+## 6. Labelling real recordings (`bench/evaluate_labelling.py`)
+
+Issue 3's evaluation on the BTKData Plug-in-Gait walking trial (a Vicon recording none of us made),
+read with ezc3d. The subject's models and distances come from the static trial only.
+"Right": the joint took one of its true markers, or, with the marker hidden, took none or stands
+in for it within 20 mm. A jump: a frame-to-frame move of a joint that differs from the true joint's
+move by more than 50 mm.
+
+{labelling_out}
 """
     pathlib.Path(args.output).write_text(text)
     print(f"wrote {args.output} ({total:.0f} s)")

@@ -160,9 +160,24 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         best_assignment_ = assignment_;
       }
     }
-    // Every marker matched: no hypothesis can beat it on count, stop searching.
+    // Every marker matched: no hypothesis can beat it on count, stop searching. A tracked pose
+    // whose unmatched markers have no point anywhere near their predicted places explains the
+    // frame as well (those markers are hidden): no search either.
     const int num_rigid = static_cast<int>(model.NumRigid());
-    auto complete = [&] { return best.matched == num_rigid; };
+    bool explained = false;
+    if (best.tracked && best.matched >= 3 && best.matched >= num_rigid - 2) {
+      explained = true;
+      const double near2 = 9.0 * tol * tol;  // 3 x tolerance
+      for (size_t m = 0; m < n && explained; ++m) {
+        if (!model.IsRigid(m) || best_assignment_[m] >= 0) continue;
+        const Vec3d predicted_marker = best.world_from_model * model.markers_mm[m];
+        for (size_t p = 0; p < np && explained; ++p) {
+          const Vec3d d = points[p] - predicted_marker;
+          if (!used_[p] && glm::dot(d, d) <= near2) explained = false;
+        }
+      }
+    }
+    auto complete = [&] { return best.matched == num_rigid || explained; };
     if (complete()) {
       ++tracked_hits_;
     } else {
