@@ -9,29 +9,17 @@ namespace {
 
 constexpr double kEps = 1e-9;
 
-// A frame with Y along `y_axis`, X as close to `x_hint` as orthogonality allows; nullopt when
-// degenerate.
-std::optional<Mat3d> FrameFromYAndX(const Vec3d& y_axis, const Vec3d& x_hint) {
-  const double ly = glm::length(y_axis);
-  if (ly < kEps) return std::nullopt;
-  const Vec3d y = y_axis / ly;
-  Vec3d x = x_hint - y * glm::dot(x_hint, y);
+// A frame whose column `axis` (1: Y, 2: Z) points along `direction`, with X as close to
+// `x_hint` as orthogonality allows; nullopt when degenerate.
+std::optional<Mat3d> FrameAlong(int axis, const Vec3d& direction, const Vec3d& x_hint) {
+  const double length = glm::length(direction);
+  if (length < kEps) return std::nullopt;
+  const Vec3d d = direction / length;
+  Vec3d x = x_hint - d * glm::dot(x_hint, d);
   const double lx = glm::length(x);
   if (lx < 1e-6 * std::max(1.0, glm::length(x_hint))) return std::nullopt;
   x /= lx;
-  return Mat3d(x, y, glm::cross(x, y));
-}
-
-// A frame with Z along `z_axis`, X as close to `x_hint` as orthogonality allows.
-std::optional<Mat3d> FrameFromZAndX(const Vec3d& z_axis, const Vec3d& x_hint) {
-  const double lz = glm::length(z_axis);
-  if (lz < kEps) return std::nullopt;
-  const Vec3d z = z_axis / lz;
-  Vec3d x = x_hint - z * glm::dot(x_hint, z);
-  const double lx = glm::length(x);
-  if (lx < 1e-6 * std::max(1.0, glm::length(x_hint))) return std::nullopt;
-  x /= lx;
-  return Mat3d(x, glm::cross(z, x), z);
+  return axis == 1 ? Mat3d(x, d, glm::cross(x, d)) : Mat3d(x, glm::cross(d, x), d);
 }
 
 // The hinge axis of joint -> child -> grandchild, signed towards `left`; the body's left when
@@ -140,7 +128,7 @@ void ComputeJointRotations(const Skeleton& s, const Mat3d& world_from_head, cons
     const Vec3d left = limb.leg ? pelvis_left : chest_left;
     const Vec3d hinge = limb.grandchild ? HingeAxis(*joint, *child, grandchild, left)
                                         : (hinge_parent ? HingeAxis(*hinge_parent, *joint, child, left) : left);
-    if (const auto frame = FrameFromYAndX(*joint - *child, hinge)) set(limb.joint, *frame);
+    if (const auto frame = FrameAlong(1, *joint - *child, hinge)) set(limb.joint, *frame);
   }
   // Wrists: no hand marker, so the hand keeps the forearm's frame.
   for (auto [wrist, elbow] : {std::pair{Joint::kLWrist, Joint::kLElbow}, std::pair{Joint::kRWrist, Joint::kRElbow}}) {
@@ -151,7 +139,7 @@ void ComputeJointRotations(const Skeleton& s, const Mat3d& world_from_head, cons
   for (auto [ankle, toe] : {std::pair{Joint::kLAnkle, Joint::kLMetatarsal}, std::pair{Joint::kRAnkle, Joint::kRMetatarsal}}) {
     const auto a = s.Get(ankle), t = s.Get(toe);
     if (!a || !t) continue;
-    if (const auto frame = FrameFromZAndX(*t - *a, pelvis_left)) {
+    if (const auto frame = FrameAlong(2, *t - *a, pelvis_left)) {
       set(ankle, *frame);
       set(toe, *frame);
     }

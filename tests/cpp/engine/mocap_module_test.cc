@@ -16,6 +16,20 @@ constexpr Joint kLimbs[] = {Joint::kLElbow, Joint::kRElbow, Joint::kLWrist,     
                             Joint::kLKnee,  Joint::kRKnee,  Joint::kLAnkle,      Joint::kRAnkle,
                             Joint::kLMetatarsal, Joint::kRMetatarsal};
 
+// The actor's markers over `num_frames` frames at `fps`, as a simulator scene.
+SyntheticScene ActorScene(const SyntheticActor& actor, ActorMotion motion, int num_frames, double fps,
+                          std::vector<Skeleton>* truth = nullptr) {
+  SyntheticScene scene;
+  scene.fps = fps;
+  ActorFrame frame;
+  for (int f = 0; f < num_frames; ++f) {
+    actor.Pose(motion, f / fps, &frame);
+    scene.markers_in_world.push_back(frame.markers_mm);
+    if (truth) truth->push_back(frame.truth);
+  }
+  return scene;
+}
+
 struct Outcome {
   int frames = 0, complete = 0, limb_joints = 0, limb_joints_right = 0;
   double worst_error_mm = 0.0;
@@ -23,15 +37,8 @@ struct Outcome {
 
 Outcome RunActor(ActorMotion motion, int num_frames, double fps) {
   const SyntheticActor actor;
-  SyntheticScene scene;
-  scene.fps = fps;
   std::vector<Skeleton> truth;
-  ActorFrame frame;
-  for (int f = 0; f < num_frames; ++f) {
-    actor.Pose(motion, f / fps, &frame);
-    scene.markers_in_world.push_back(frame.markers_mm);
-    truth.push_back(frame.truth);
-  }
+  const SyntheticScene scene = ActorScene(actor, motion, num_frames, fps, &truth);
   const Rig rig = testing::ThesisRig(2);
   SessionOptions options;
   options.rigid_models = actor.Models();
@@ -79,13 +86,7 @@ TEST(MocapModule, SessionLoadsModelsAndActorFilesAndTakesANewConfigWhileRunning)
   const auto folder = testing::TempFolder("mocap_module");
   SaveModels(folder / "models.toml", actor.Models());
   actor.Config().Save(folder / "actor.mocap");
-  SyntheticScene scene;
-  scene.fps = 60.0;
-  ActorFrame frame;
-  for (int f = 0; f < 20; ++f) {
-    actor.Pose(ActorMotion::kStanding, f / 60.0, &frame);
-    scene.markers_in_world.push_back(frame.markers_mm);
-  }
+  const SyntheticScene scene = ActorScene(actor, ActorMotion::kStanding, 20, 60.0);
   const Rig rig = testing::ThesisRig(2);
   SessionOptions options;
   options.models = (folder / "models.toml").string();
@@ -114,12 +115,7 @@ TEST(MocapModule, SessionLoadsModelsAndActorFilesAndTakesANewConfigWhileRunning)
 
 TEST(MocapModule, ModelsWithoutAnActorAreTrackedAlone) {
   const SyntheticActor actor;
-  SyntheticScene scene;
-  ActorFrame frame;
-  for (int f = 0; f < 5; ++f) {
-    actor.Pose(ActorMotion::kStanding, f / 60.0, &frame);
-    scene.markers_in_world.push_back(frame.markers_mm);
-  }
+  const SyntheticScene scene = ActorScene(actor, ActorMotion::kStanding, 5, 60.0);
   const Rig rig = testing::ThesisRig(2);
   SessionOptions options;
   options.rigid_models = actor.Models();
