@@ -10,6 +10,32 @@
 #include "irmocap/util/check.h"
 
 namespace irmocap {
+namespace {
+
+// target_from_source mapping the triad (origin p0, X towards p1, p2 in the XY plane) of the source
+// points onto that of the target points; nullopt when either triple is (nearly) collinear.
+std::optional<Rigid3> TriadPose(const Vec3d& s0, const Vec3d& s1, const Vec3d& s2, const Vec3d& t0, const Vec3d& t1,
+                                const Vec3d& t2) {
+  auto triad = [](const Vec3d& p0, const Vec3d& p1, const Vec3d& p2) -> std::optional<Mat3d> {
+    const Vec3d x = p1 - p0;
+    const double lx = glm::length(x);
+    if (lx < 1e-9) return std::nullopt;
+    const Vec3d ux = x / lx;
+    Vec3d y = (p2 - p0) - ux * glm::dot(p2 - p0, ux);
+    const double ly = glm::length(y);
+    if (ly < 1e-6 * lx) return std::nullopt;
+    y /= ly;
+    return Mat3d(ux, y, glm::cross(ux, y));
+  };
+  const auto source = triad(s0, s1, s2), target = triad(t0, t1, t2);
+  if (!source || !target) return std::nullopt;
+  // Centroids make the translation fair to all three points.
+  const Mat3d rotation = *target * glm::transpose(*source);
+  const Vec3d source_centre = (s0 + s1 + s2) / 3.0, target_centre = (t0 + t1 + t2) / 3.0;
+  return Rigid3{rotation, target_centre - rotation * source_centre};
+}
+
+}  // namespace
 
 void ModelRecognizerOptions::Check() const {
   IRMOCAP_THROW_CHECK(track_radius_mm > 0.0 && std::isfinite(track_radius_mm))
@@ -55,6 +81,7 @@ void ModelRecognizer::ResetTracking() {
 bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h,
                                double first_radius_mm, int min_matched) {
   const size_t n = model.markers_mm.size();
+  rigid_count_ = model.NumRigid();
   const double min_up = std::cos(model.max_tilt_deg * std::numbers::pi / 180.0);
   // glm column 1 = the model's Y axis in world; its Z component is cos(tilt).
   auto plausible = [&](const Rigid3& pose) { return model.max_tilt_deg >= 180.0 || pose.rotation[1].z >= min_up; };
@@ -65,8 +92,12 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     fit_source_.clear();
     fit_target_.clear();
     ++stamp_;  // points taken in this pass carry the current stamp
+    size_t rigid_left = rigid_count_;
     for (size_t m = 0; m < n; ++m) {
       if (!model.IsRigid(m)) continue;  // loose markers are placed after the pose is known
+      // Even if every marker still to come finds a point, too few to win: give up early.
+      if (static_cast<int>(fit_source_.size() + rigid_left) < min_matched) return false;
+      --rigid_left;
       const Vec3d predicted = h->world_from_model * model.markers_mm[m];
       double best2 = radius * radius;
       for (size_t p = 0; p < points.size(); ++p) {
@@ -217,11 +248,12 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                   if (c == a || c == b || used_[c]) continue;
                   if (std::abs(distance(a, c) - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
                   if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
-                  const Vec3d source[3] = {model.markers_mm[i], model.markers_mm[j], model.markers_mm[k]};
-                  const Vec3d target[3] = {points[a], points[b], points[c]};
-                  const auto fit = FitRigid(source, target);
-                  if (!fit || fit->rms_error_mm > tol) continue;
-                  Hypothesis h{fit->target_from_source, fit->rms_error_mm, 3, false};
+                  // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
+                  // refits over every matched marker anyway).
+                  const auto pose = TriadPose(model.markers_mm[i], model.markers_mm[j], model.markers_mm[k], points[a],
+                                              points[b], points[c]);
+                  if (!pose) continue;
+                  Hypothesis h{*pose, 0.0, 3, false};
                   if (!Evaluate(model, points, &h, tol, std::max(3, best.matched))) continue;
                   if (fresh && h.matched < reacquire_markers && !near_prediction(h.world_from_model)) continue;
                   if (h.matched > best.matched ||

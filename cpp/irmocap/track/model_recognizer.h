@@ -80,6 +80,7 @@ class ModelRecognizer {
   std::vector<uint8_t> used_;  // per point: taken by a model this frame
   std::vector<uint32_t> taken_stamp_;  // per point: == stamp_ when taken in the current pass
   uint32_t stamp_ = 0;
+  size_t rigid_count_ = 0;  // of the model being evaluated
   std::vector<int32_t> assignment_, best_assignment_;
   std::vector<Vec3d> fit_source_, fit_target_;
   std::vector<double> point_distances_;  // np x np
