@@ -24,4 +24,5 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindTrack(m);
   irmocap::bindings::BindSkeleton(m);
   irmocap::bindings::BindEngine(m);
+  irmocap::bindings::BindIo(m);
 }

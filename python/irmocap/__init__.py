@@ -42,12 +42,14 @@ from ._core import (
     check_distinct,
     frame_from_markers,
     load_models,
+    read_c3d,
     render_frame,
     render_session,
     save_models,
     teach_from_initial_pose,
     teach_model,
     thesis_rig,
+    write_c3d,
     triangulate,
 )
 
@@ -88,11 +90,13 @@ __all__ = [
     "check_distinct",
     "frame_from_markers",
     "load_models",
+    "read_c3d",
     "render_frame",
     "render_session",
     "save_models",
     "teach_from_initial_pose",
     "teach_model",
     "thesis_rig",
+    "write_c3d",
     "triangulate",
 ]

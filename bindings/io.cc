@@ -1,0 +1,84 @@
+#include <cmath>
+
+#include "common.h"
+#include "irmocap/io/c3d.h"
+
+namespace irmocap::bindings {
+
+void BindIo(py::module_& m) {
+  m.def(
+      "read_c3d",
+      [](const std::filesystem::path& path) {
+        C3dPoints c3d;
+        {
+          py::gil_scoped_release release;
+          c3d = ReadC3d(path);
+        }
+        const auto frames = static_cast<py::ssize_t>(c3d.num_frames), points = static_cast<py::ssize_t>(c3d.NumPoints());
+        py::array_t<double> positions({frames, points, py::ssize_t{3}});
+        py::array_t<float> residuals({frames, points});
+        py::array_t<uint8_t> masks({frames, points});
+        auto p = positions.mutable_unchecked<3>();
+        auto r = residuals.mutable_unchecked<2>();
+        auto k = masks.mutable_unchecked<2>();
+        for (py::ssize_t f = 0; f < frames; ++f)
+          for (py::ssize_t i = 0; i < points; ++i) {
+            const size_t at = static_cast<size_t>(f * points + i);
+            for (int c = 0; c < 3; ++c) p(f, i, c) = c3d.positions_mm[at][c];
+            r(f, i) = c3d.residuals_mm[at];
+            k(f, i) = c3d.camera_masks[at];
+          }
+        py::dict out;
+        out["labels"] = c3d.labels;
+        out["descriptions"] = c3d.descriptions;
+        out["rate_hz"] = c3d.rate_hz;
+        out["units"] = c3d.units;
+        out["first_frame"] = c3d.first_frame;
+        out["positions_mm"] = positions;
+        out["residuals_mm"] = residuals;
+        out["camera_masks"] = masks;
+        return out;
+      },
+      py::arg("path"),
+      "Read a C3D file's 3D points: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3)\n"
+      "in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N)}.");
+  m.def(
+      "write_c3d",
+      [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
+         double rate_hz, const py::object& residuals_mm, const py::object& camera_masks,
+         std::vector<std::string> descriptions, uint32_t first_frame, bool overwrite) {
+        auto positions = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(positions_mm);
+        if (!positions || positions.ndim() != 3 || positions.shape(2) != 3 ||
+            positions.shape(1) != static_cast<py::ssize_t>(labels.size())) {
+          throw py::value_error("positions_mm must be an (F, N, 3) array with N = len(labels)");
+        }
+        C3dPoints c3d;
+        c3d.rate_hz = rate_hz;
+        c3d.first_frame = first_frame;
+        c3d.labels = std::move(labels);
+        c3d.descriptions = std::move(descriptions);
+        c3d.num_frames = static_cast<size_t>(positions.shape(0));
+        const size_t total = c3d.num_frames * c3d.labels.size();
+        const double* data = positions.data();
+        for (size_t i = 0; i < total; ++i) c3d.positions_mm.emplace_back(data[3 * i], data[3 * i + 1], data[3 * i + 2]);
+        if (!residuals_mm.is_none()) {
+          auto r = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(residuals_mm);
+          if (!r || static_cast<size_t>(r.size()) != total) throw py::value_error("residuals_mm must be (F, N)");
+          c3d.residuals_mm.assign(r.data(), r.data() + total);
+        }
+        if (!camera_masks.is_none()) {
+          auto k = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(camera_masks);
+          if (!k || static_cast<size_t>(k.size()) != total) throw py::value_error("camera_masks must be (F, N)");
+          c3d.camera_masks.assign(k.data(), k.data() + total);
+        }
+        py::gil_scoped_release release;
+        WriteC3d(path, c3d, C3dWriteOptions{overwrite});
+      },
+      py::arg("path"), py::arg("labels"), py::arg("positions_mm"), py::arg("rate_hz"),
+      py::arg("residuals_mm") = py::none(), py::arg("camera_masks") = py::none(),
+      py::arg("descriptions") = std::vector<std::string>{}, py::arg("first_frame") = 1, py::arg("overwrite") = false,
+      "Write labelled 3D points (F, N, 3) mm as a C3D file (Intel float), atomically; NaN = invalid.\n"
+      "Refuses to overwrite an existing file unless overwrite=True.");
+}
+
+}  // namespace irmocap::bindings

@@ -1,0 +1,102 @@
+#include "irmocap/io/c3d.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+std::filesystem::path Temp(const std::string& name) {
+  return std::filesystem::temp_directory_path() / ("irmocap_c3d_" + std::to_string(::getpid()) + "_" + name);
+}
+
+C3dPoints Sample(size_t frames, size_t points) {
+  C3dPoints c;
+  c.rate_hz = 120.0;
+  for (size_t p = 0; p < points; ++p) c.labels.push_back("M" + std::to_string(p));
+  c.num_frames = frames;
+  for (size_t f = 0; f < frames; ++f)
+    for (size_t p = 0; p < points; ++p) {
+      c.positions_mm.push_back(Vec3d(100.25 * p + f, -3.5 * f, 1000.0 + 0.125 * p));
+      c.residuals_mm.push_back(0.1f * static_cast<float>((f + p) % 20));
+      c.camera_masks.push_back(static_cast<uint8_t>((1 << (p % 7)) | 1));
+    }
+  c.positions_mm[3] = Vec3d(std::nan(""));  // frame 0, point 3: not seen
+  return c;
+}
+
+TEST(C3d, WriteThenReadGivesEverySampleBack) {
+  const C3dPoints written = Sample(30, 7);
+  const auto path = Temp("roundtrip.c3d");
+  std::filesystem::remove(path);
+  WriteC3d(path, written);
+  const C3dPoints read = ReadC3d(path);
+  EXPECT_EQ(read.labels, written.labels);
+  EXPECT_EQ(read.num_frames, 30u);
+  EXPECT_EQ(read.rate_hz, 120.0);
+  EXPECT_EQ(read.units, "mm");
+  for (size_t i = 0; i < written.positions_mm.size(); ++i) {
+    if (i == 3) {
+      EXPECT_TRUE(std::isnan(read.positions_mm[i].x));
+      EXPECT_EQ(read.residuals_mm[i], -1.0f);
+      continue;
+    }
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(read.positions_mm[i][k], static_cast<float>(written.positions_mm[i][k]));
+    EXPECT_NEAR(read.residuals_mm[i], written.residuals_mm[i], 0.051);
+    EXPECT_EQ(read.camera_masks[i], written.camera_masks[i]);
+  }
+  std::filesystem::remove(path);
+}
+
+TEST(C3d, ManyLabelsSpillIntoLabels2) {
+  const C3dPoints written = Sample(2, 300);
+  const auto path = Temp("many.c3d");
+  std::filesystem::remove(path);
+  WriteC3d(path, written);
+  const C3dPoints read = ReadC3d(path);
+  EXPECT_EQ(read.labels, written.labels);
+  EXPECT_EQ(read.At(1, 299), Vec3d(static_cast<float>(100.25 * 299 + 1), -3.5, static_cast<float>(1000.0 + 0.125 * 299)));
+  std::filesystem::remove(path);
+}
+
+TEST(C3d, RefusesToOverwriteAndNamesBadFiles) {
+  const auto path = Temp("exists.c3d");
+  std::filesystem::remove(path);
+  WriteC3d(path, Sample(1, 3));
+  try {
+    WriteC3d(path, Sample(1, 3));
+    FAIL();
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("exists"), std::string::npos);
+  }
+  WriteC3d(path, Sample(2, 3), C3dWriteOptions{.overwrite = true});
+  EXPECT_EQ(ReadC3d(path).num_frames, 2u);
+  // Truncated: the data section is cut.
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 20);
+  try {
+    ReadC3d(path);
+    FAIL();
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+  }
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << std::string(2000, 'x');
+  EXPECT_THROW(ReadC3d(path), FileError);
+  EXPECT_THROW(ReadC3d(Temp("missing.c3d")), FileError);
+  std::filesystem::remove(path);
+}
+
+TEST(C3d, DecFloatsConvert) {
+  const uint8_t one[4] = {0x80, 0x40, 0x00, 0x00};  // 1.0 in VAX F
+  EXPECT_EQ(DecToIeee(one), 1.0f);
+  const uint8_t minus_two[4] = {0x00, 0xC1, 0x00, 0x00};  // -2.0
+  EXPECT_EQ(DecToIeee(minus_two), -2.0f);
+  const uint8_t zero[4] = {0, 0, 0, 0};
+  EXPECT_EQ(DecToIeee(zero), 0.0f);
+}
+
+}  // namespace
+}  // namespace irmocap
