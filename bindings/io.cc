@@ -2,6 +2,7 @@
 
 #include "common.h"
 #include "irmocap/io/c3d.h"
+#include "irmocap/io/trc.h"
 
 namespace irmocap::bindings {
 
@@ -79,6 +80,49 @@ void BindIo(py::module_& m) {
       py::arg("descriptions") = std::vector<std::string>{}, py::arg("first_frame") = 1, py::arg("overwrite") = false,
       "Write labelled 3D points (F, N, 3) mm as a C3D file (Intel float), atomically; NaN = invalid.\n"
       "Refuses to overwrite an existing file unless overwrite=True.");
+  m.def(
+      "read_trc",
+      [](const std::filesystem::path& path) {
+        TrcData trc;
+        {
+          py::gil_scoped_release release;
+          trc = ReadTrc(path);
+        }
+        const auto frames = static_cast<py::ssize_t>(trc.num_frames), markers = static_cast<py::ssize_t>(trc.labels.size());
+        py::array_t<double> positions({frames, markers, py::ssize_t{3}});
+        std::copy(&trc.positions_mm.data()->x, &trc.positions_mm.data()->x + 3 * trc.positions_mm.size(),
+                  positions.mutable_data());
+        py::dict out;
+        out["labels"] = trc.labels;
+        out["rate_hz"] = trc.rate_hz;
+        out["units"] = trc.units;
+        out["first_frame"] = trc.first_frame;
+        out["positions_mm"] = positions;
+        return out;
+      },
+      py::arg("path"), "Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.");
+  m.def(
+      "write_trc",
+      [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
+         double rate_hz, uint32_t first_frame, bool overwrite) {
+        auto positions = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(positions_mm);
+        if (!positions || positions.ndim() != 3 || positions.shape(2) != 3 ||
+            positions.shape(1) != static_cast<py::ssize_t>(labels.size())) {
+          throw py::value_error("positions_mm must be an (F, N, 3) array with N = len(labels)");
+        }
+        TrcData trc;
+        trc.rate_hz = rate_hz;
+        trc.first_frame = first_frame;
+        trc.labels = std::move(labels);
+        trc.num_frames = static_cast<size_t>(positions.shape(0));
+        const double* d = positions.data();
+        for (py::ssize_t i = 0; i < positions.shape(0) * positions.shape(1); ++i)
+          trc.positions_mm.emplace_back(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
+        py::gil_scoped_release release;
+        WriteTrc(path, trc, overwrite);
+      },
+      py::arg("path"), py::arg("labels"), py::arg("positions_mm"), py::arg("rate_hz"), py::arg("first_frame") = 1,
+      py::arg("overwrite") = false, "Write labelled markers (F, N, 3) mm as TRC, atomically; NaN = missing.");
 }
 
 }  // namespace irmocap::bindings

@@ -43,6 +43,7 @@ from ._core import (
     frame_from_markers,
     load_models,
     read_c3d,
+    read_trc,
     render_frame,
     render_session,
     save_models,
@@ -50,6 +51,7 @@ from ._core import (
     teach_model,
     thesis_rig,
     write_c3d,
+    write_trc,
     triangulate,
 )
 
@@ -91,6 +93,7 @@ __all__ = [
     "frame_from_markers",
     "load_models",
     "read_c3d",
+    "read_trc",
     "render_frame",
     "render_session",
     "save_models",
@@ -98,5 +101,6 @@ __all__ = [
     "teach_model",
     "thesis_rig",
     "write_c3d",
+    "write_trc",
     "triangulate",
 ]

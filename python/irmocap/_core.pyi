@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'read_c3d', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'read_c3d', 'read_trc', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1152,6 +1152,10 @@ def read_c3d(path: os.PathLike | str | bytes) -> dict:
     Read a C3D file's 3D points: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3)
     in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N)}.
     """
+def read_trc(path: os.PathLike | str | bytes) -> dict:
+    """
+    Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.
+    """
 def render_frame(rig: Rig, markers_mm: typing.Any, options: SyntheticOptions = ..., frame_index: typing.SupportsInt | typing.SupportsIndex = 0, occluders: typing.Any = None) -> tuple[list, list]:
     """
     Render one frame: (list of (H, W) uint8 images, list of per-camera truth dicts).
@@ -1191,6 +1195,10 @@ def write_c3d(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[
     """
     Write labelled 3D points (F, N, 3) mm as a C3D file (Intel float), atomically; NaN = invalid.
     Refuses to overwrite an existing file unless overwrite=True.
+    """
+def write_trc(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[str], positions_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex, first_frame: typing.SupportsInt | typing.SupportsIndex = 1, overwrite: bool = False) -> None:
+    """
+    Write labelled markers (F, N, 3) mm as TRC, atomically; NaN = missing.
     """
 JOINT_NAMES: list = ['skullbase', 'vc7', 'vt10', 'vl15', 'humanoidroot', 'sacroiliac', 'l_shoulder', 'r_shoulder', 'l_elbow', 'r_elbow', 'l_wrist', 'r_wrist', 'l_hip', 'r_hip', 'l_knee', 'r_knee', 'l_ankle', 'r_ankle', 'l_metatarsal', 'r_metatarsal']
 JOINT_PARENTS: list = ['vc7', 'vt10', 'vl15', 'humanoidroot', None, 'humanoidroot', 'vc7', 'vc7', 'l_shoulder', 'r_shoulder', 'l_elbow', 'r_elbow', 'sacroiliac', 'sacroiliac', 'l_hip', 'r_hip', 'l_knee', 'r_knee', 'l_ankle', 'r_ankle']

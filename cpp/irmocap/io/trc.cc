@@ -1,0 +1,161 @@
+#include "irmocap/io/trc.h"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <optional>
+#include <sstream>
+
+#include "irmocap/util/atomic_file.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+std::vector<std::string> SplitTabs(const std::string& line) {
+  std::vector<std::string> out;
+  std::string field;
+  for (char c : line) {
+    if (c == '\t') {
+      out.push_back(field);
+      field.clear();
+    } else if (c != '\r') {
+      field.push_back(c);
+    }
+  }
+  out.push_back(field);
+  return out;
+}
+
+std::string Trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string::npos) return "";
+  return s.substr(b, s.find_last_not_of(" \t\r") - b + 1);
+}
+
+std::optional<double> ParseNumber(const std::string& field) {
+  const std::string t = Trim(field);
+  if (t.empty()) return std::nullopt;
+  double v = 0.0;
+  const auto [end, error] = std::from_chars(t.data(), t.data() + t.size(), v);
+  if (error != std::errc() || end != t.data() + t.size()) return std::nullopt;
+  return v;
+}
+
+}  // namespace
+
+void TrcData::Check() const {
+  IRMOCAP_THROW_CHECK(rate_hz > 0.0 && std::isfinite(rate_hz)) << "TrcData: rate_hz must be positive";
+  IRMOCAP_THROW_CHECK(positions_mm.size() == num_frames * labels.size())
+      << "TrcData: " << positions_mm.size() << " positions for " << num_frames << " frames of " << labels.size()
+      << " markers";
+  for (const std::string& l : labels) {
+    IRMOCAP_THROW_CHECK(!l.empty() && l.find_first_of("\t\n\r") == std::string::npos)
+        << "TrcData: marker labels must be non-empty and free of tabs and line breaks";
+  }
+}
+
+TrcData ReadTrc(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  std::ifstream in(path);
+  if (!in) IRMOCAP_THROW(FileError) << file << ": cannot open (missing or unreadable)";
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  auto fail = [&](size_t line, const std::string& what) {
+    IRMOCAP_THROW(FileError) << file << ":" << line + 1 << ": " << what;
+  };
+  if (lines.size() < 5 || !lines[0].starts_with("PathFileType")) fail(0, "not a TRC file (no PathFileType line)");
+  const std::vector<std::string> keys = SplitTabs(lines[1]), values = SplitTabs(lines[2]);
+  TrcData data;
+  size_t num_markers = 0, num_frames = 0;
+  for (size_t k = 0; k < keys.size() && k < values.size(); ++k) {
+    const std::string key = Trim(keys[k]);
+    const auto v = ParseNumber(values[k]);
+    if (key == "DataRate" && v) data.rate_hz = *v;
+    else if (key == "CameraRate" && v) data.camera_rate_hz = *v;
+    else if (key == "NumFrames" && v) num_frames = static_cast<size_t>(*v);
+    else if (key == "NumMarkers" && v) num_markers = static_cast<size_t>(*v);
+    else if (key == "Units") data.units = Trim(values[k]);
+    else if (key == "OrigDataStartFrame" && v) data.first_frame = static_cast<uint32_t>(*v);
+  }
+  if (!(data.rate_hz > 0.0)) fail(2, "DataRate is missing or not positive");
+  double to_mm = 1.0;
+  if (data.units == "m") to_mm = 1000.0;
+  else if (data.units == "cm") to_mm = 10.0;
+  else if (data.units != "mm") fail(2, "Units is '" + data.units + "'; mm, cm or m expected");
+  // Marker names: every third field from the third on.
+  const std::vector<std::string> header = SplitTabs(lines[3]);
+  for (size_t k = 2; k < header.size(); k += 3) {
+    const std::string name = Trim(header[k]);
+    if (!name.empty()) data.labels.push_back(name);
+  }
+  if (num_markers != 0 && data.labels.size() != num_markers) {
+    fail(3, "names " + std::to_string(data.labels.size()) + " markers but NumMarkers is " + std::to_string(num_markers));
+  }
+  const size_t n = data.labels.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (size_t line = 5; line < lines.size(); ++line) {
+    if (Trim(lines[line]).empty()) continue;
+    const std::vector<std::string> fields = SplitTabs(lines[line]);
+    if (!ParseNumber(fields[0])) fail(line, "a data row must start with its frame number");
+    for (size_t m = 0; m < n; ++m) {
+      Vec3d p(nan);
+      bool missing = false;
+      for (size_t c = 0; c < 3; ++c) {
+        const size_t k = 2 + 3 * m + c;
+        const auto v = k < fields.size() ? ParseNumber(fields[k]) : std::nullopt;
+        if (!v) {
+          if (k < fields.size() && !Trim(fields[k]).empty()) fail(line, "field " + std::to_string(k + 1) + " is not a number");
+          missing = true;
+          continue;
+        }
+        p[static_cast<int>(c)] = *v * to_mm;
+      }
+      data.positions_mm.push_back(missing ? Vec3d(nan) : p);
+    }
+    ++data.num_frames;
+  }
+  if (num_frames != 0 && data.num_frames != num_frames) {
+    fail(2, "NumFrames is " + std::to_string(num_frames) + " but the file has " + std::to_string(data.num_frames) +
+                " data rows (truncated?)");
+  }
+  return data;
+}
+
+void WriteTrc(const std::filesystem::path& path, const TrcData& data, bool overwrite) {
+  data.Check();
+  if (!overwrite && std::filesystem::exists(path)) {
+    IRMOCAP_THROW(FileError) << path.string() << ": exists; choose another name or allow overwriting";
+  }
+  const size_t n = data.labels.size();
+  const double camera_rate = data.camera_rate_hz > 0.0 ? data.camera_rate_hz : data.rate_hz;
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(2);
+  out << "PathFileType\t4\t(X/Y/Z)\t" << path.filename().string() << "\n";
+  out << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
+  out << data.rate_hz << "\t" << camera_rate << "\t" << data.num_frames << "\t" << n << "\tmm\t" << data.rate_hz << "\t"
+      << data.first_frame << "\t" << data.num_frames << "\n";
+  out << "Frame#\tTime";
+  for (const std::string& l : data.labels) out << "\t" << l << "\t\t";
+  out << "\n\t";
+  for (size_t m = 1; m <= n; ++m) out << "\tX" << m << "\tY" << m << "\tZ" << m;
+  out << "\n\n";
+  out << std::setprecision(5);
+  for (size_t f = 0; f < data.num_frames; ++f) {
+    out << data.first_frame + f << "\t" << static_cast<double>(f) / data.rate_hz;
+    for (size_t m = 0; m < n; ++m) {
+      const Vec3d& p = data.positions_mm[f * n + m];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        out << "\t\t\t";
+      } else {
+        out << "\t" << p.x << "\t" << p.y << "\t" << p.z;
+      }
+    }
+    out << "\n";
+  }
+  WriteFileAtomically(path, out.str());
+}
+
+}  // namespace irmocap

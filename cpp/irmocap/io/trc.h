@@ -1,0 +1,28 @@
+#pragma once
+// TRC (Motion Analysis' track row column text format, read by OpenSim, Cortex, MotionBuilder):
+// labelled 3D markers, one tab-separated row per frame. Missing samples are empty fields.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "irmocap/geometry/types.h"
+
+namespace irmocap {
+
+struct TrcData {
+  double rate_hz = 0.0;
+  double camera_rate_hz = 0.0;  // 0: the data rate
+  uint32_t first_frame = 1;
+  std::vector<std::string> labels;
+  std::string units = "mm";     // as stored; positions are always in mm
+  size_t num_frames = 0;
+  std::vector<Vec3d> positions_mm;  // [frame * labels.size() + marker], NaN where missing
+  void Check() const;               // throws std::invalid_argument
+};
+
+// Throws FileError naming the file, the line and what is wrong.
+TrcData ReadTrc(const std::filesystem::path& path);
+// Atomic; refuses to overwrite unless `overwrite`. Writes millimetres with 5 decimals.
+void WriteTrc(const std::filesystem::path& path, const TrcData& data, bool overwrite = false);
+
+}  // namespace irmocap
