@@ -5,6 +5,23 @@
 #include "irmocap/io/trc.h"
 
 namespace irmocap::bindings {
+namespace {
+
+// (F, N, 3) float64 positions of `num_labels` markers -> frames and a flat vector.
+size_t PositionsFromArray(const py::object& positions_mm, size_t num_labels, std::vector<Vec3d>* out) {
+  auto positions = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(positions_mm);
+  if (!positions || positions.ndim() != 3 || positions.shape(2) != 3 ||
+      positions.shape(1) != static_cast<py::ssize_t>(num_labels)) {
+    throw py::value_error("positions_mm must be an (F, N, 3) array with N = len(labels)");
+  }
+  const double* d = positions.data();
+  const auto total = static_cast<size_t>(positions.shape(0) * positions.shape(1));
+  out->clear();
+  for (size_t i = 0; i < total; ++i) out->emplace_back(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
+  return static_cast<size_t>(positions.shape(0));
+}
+
+}  // namespace
 
 void BindIo(py::module_& m) {
   m.def(
@@ -48,20 +65,13 @@ void BindIo(py::module_& m) {
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
          double rate_hz, const py::object& residuals_mm, const py::object& camera_masks,
          std::vector<std::string> descriptions, uint32_t first_frame, bool overwrite) {
-        auto positions = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(positions_mm);
-        if (!positions || positions.ndim() != 3 || positions.shape(2) != 3 ||
-            positions.shape(1) != static_cast<py::ssize_t>(labels.size())) {
-          throw py::value_error("positions_mm must be an (F, N, 3) array with N = len(labels)");
-        }
         C3dPoints c3d;
+        c3d.num_frames = PositionsFromArray(positions_mm, labels.size(), &c3d.positions_mm);
         c3d.rate_hz = rate_hz;
         c3d.first_frame = first_frame;
         c3d.labels = std::move(labels);
         c3d.descriptions = std::move(descriptions);
-        c3d.num_frames = static_cast<size_t>(positions.shape(0));
-        const size_t total = c3d.num_frames * c3d.labels.size();
-        const double* data = positions.data();
-        for (size_t i = 0; i < total; ++i) c3d.positions_mm.emplace_back(data[3 * i], data[3 * i + 1], data[3 * i + 2]);
+        const size_t total = c3d.positions_mm.size();
         if (!residuals_mm.is_none()) {
           auto r = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(residuals_mm);
           if (!r || static_cast<size_t>(r.size()) != total) throw py::value_error("residuals_mm must be (F, N)");
@@ -105,19 +115,11 @@ void BindIo(py::module_& m) {
       "write_trc",
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
          double rate_hz, uint32_t first_frame, bool overwrite) {
-        auto positions = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(positions_mm);
-        if (!positions || positions.ndim() != 3 || positions.shape(2) != 3 ||
-            positions.shape(1) != static_cast<py::ssize_t>(labels.size())) {
-          throw py::value_error("positions_mm must be an (F, N, 3) array with N = len(labels)");
-        }
         TrcData trc;
+        trc.num_frames = PositionsFromArray(positions_mm, labels.size(), &trc.positions_mm);
         trc.rate_hz = rate_hz;
         trc.first_frame = first_frame;
         trc.labels = std::move(labels);
-        trc.num_frames = static_cast<size_t>(positions.shape(0));
-        const double* d = positions.data();
-        for (py::ssize_t i = 0; i < positions.shape(0) * positions.shape(1); ++i)
-          trc.positions_mm.emplace_back(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
         py::gil_scoped_release release;
         WriteTrc(path, trc, overwrite);
       },
