@@ -2,6 +2,7 @@
 
 #include "common.h"
 #include "irmocap/io/c3d.h"
+#include "irmocap/io/raw.h"
 #include "irmocap/io/trc.h"
 
 namespace irmocap::bindings {
@@ -125,6 +126,45 @@ void BindIo(py::module_& m) {
       },
       py::arg("path"), py::arg("labels"), py::arg("positions_mm"), py::arg("rate_hz"), py::arg("first_frame") = 1,
       py::arg("overwrite") = false, "Write labelled markers (F, N, 3) mm as TRC, atomically; NaN = missing.");
+  m.def(
+      "write_raw",
+      [](const std::filesystem::path& path, const py::object& joints_mm, double rate_hz, bool overwrite) {
+        auto joints = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(joints_mm);
+        if (!joints || joints.ndim() != 3 || joints.shape(1) != static_cast<py::ssize_t>(kNumJoints) ||
+            joints.shape(2) != 3) {
+          throw py::value_error("joints_mm must be an (R, 20, 3) array in JOINT_NAMES order (NaN = not found)");
+        }
+        std::vector<Skeleton> records(static_cast<size_t>(joints.shape(0)));
+        auto a = joints.unchecked<3>();
+        for (py::ssize_t r = 0; r < joints.shape(0); ++r)
+          for (size_t j = 0; j < kNumJoints; ++j) {
+            const auto jj = static_cast<py::ssize_t>(j);
+            const Vec3d p(a(r, jj, 0), a(r, jj, 1), a(r, jj, 2));
+            if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))
+              records[static_cast<size_t>(r)].Set(static_cast<Joint>(j), p);
+          }
+        py::gil_scoped_release release;
+        WriteRaw(path, records, RawWriteOptions{overwrite, rate_hz});
+      },
+      py::arg("path"), py::arg("joints_mm"), py::arg("rate_hz") = 0.0, py::arg("overwrite") = false,
+      "Write skeleton records (R, 20, 3) in the thesis' RAW format (header, count, one 'x y z' per joint).");
+  m.def(
+      "read_raw",
+      [](const std::filesystem::path& path) {
+        const std::vector<Skeleton> records = ReadRaw(path);
+        py::array_t<double> out({static_cast<py::ssize_t>(records.size()), static_cast<py::ssize_t>(kNumJoints), py::ssize_t{3}});
+        auto a = out.mutable_unchecked<3>();
+        for (size_t r = 0; r < records.size(); ++r)
+          for (size_t j = 0; j < kNumJoints; ++j) {
+            const auto p = records[r].Get(static_cast<Joint>(j));
+            for (int k = 0; k < 3; ++k)
+              a(static_cast<py::ssize_t>(r), static_cast<py::ssize_t>(j), k) = p ? (*p)[k] : std::nan("");
+          }
+        return out;
+      },
+      py::arg("path"), "Read a RAW skeleton file: (R, 20, 3) mm, NaN where a joint was not found.");
+  m.def("raw_capacity", &RawRecordCapacity, py::arg("memory_budget_bytes"),
+        "how many skeleton records fit into a memory budget (the capture limit of the RAW export)");
 }
 
 }  // namespace irmocap::bindings

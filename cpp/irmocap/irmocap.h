@@ -16,6 +16,7 @@
 #include "irmocap/geometry/two_bone_ik.h"
 #include "irmocap/geometry/types.h"
 #include "irmocap/io/c3d.h"
+#include "irmocap/io/raw.h"
 #include "irmocap/io/trc.h"
 #include "irmocap/reconstruct/marker3d.h"
 #include "irmocap/reconstruct/reconstructor.h"

@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'read_c3d', 'read_trc', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_trc']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'raw_capacity', 'read_c3d', 'read_raw', 'read_trc', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1147,10 +1147,18 @@ def load_models(path: os.PathLike | str | bytes) -> list[RigidModel]:
     """
     read models.toml (FileError names the model and the key)
     """
+def raw_capacity(memory_budget_bytes: typing.SupportsInt | typing.SupportsIndex) -> int:
+    """
+    how many skeleton records fit into a memory budget (the capture limit of the RAW export)
+    """
 def read_c3d(path: os.PathLike | str | bytes) -> dict:
     """
     Read a C3D file's 3D points: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3)
     in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N)}.
+    """
+def read_raw(path: os.PathLike | str | bytes) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Read a RAW skeleton file: (R, 20, 3) mm, NaN where a joint was not found.
     """
 def read_trc(path: os.PathLike | str | bytes) -> dict:
     """
@@ -1195,6 +1203,10 @@ def write_c3d(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[
     """
     Write labelled 3D points (F, N, 3) mm as a C3D file (Intel float), atomically; NaN = invalid.
     Refuses to overwrite an existing file unless overwrite=True.
+    """
+def write_raw(path: os.PathLike | str | bytes, joints_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex = 0.0, overwrite: bool = False) -> None:
+    """
+    Write skeleton records (R, 20, 3) in the thesis' RAW format (header, count, one 'x y z' per joint).
     """
 def write_trc(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[str], positions_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex, first_frame: typing.SupportsInt | typing.SupportsIndex = 1, overwrite: bool = False) -> None:
     """

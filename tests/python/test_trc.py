@@ -51,3 +51,19 @@ def test_our_reader_agrees_with_a_plain_parse_of_the_real_files() -> None:
     for f, row in enumerate(data):
         values = np.array([float(v) if v.strip() else np.nan for v in row[2 : 2 + 3 * len(labels)]])
         np.testing.assert_allclose(ours["positions_mm"][f].ravel(), values, equal_nan=True)
+
+
+def test_raw_skeleton_export_round_trips(tmp_path) -> None:
+    """The thesis' RAW format: a self-explaining header, the record count, 'x y z' per joint."""
+    actor = irmocap.SyntheticActor()
+    fitter = irmocap.SkeletonFitter(actor.models(), actor.config())
+    trial = fitter.fit_trial(np.stack([actor.pose("walking", f / 60.0)["markers_mm"] for f in range(12)]))
+    joints = trial["joints_mm"]
+    joints[3, irmocap.JOINT_NAMES.index("l_wrist")] = np.nan
+    path = tmp_path / "take.raw"
+    irmocap.write_raw(path, joints, rate_hz=60.0)
+    lines = [line for line in path.read_text().splitlines() if not line.startswith("#")]
+    assert lines[0] == "12" and len(lines) == 1 + 12 * 20
+    assert lines[1 + 3 * 20 + irmocap.JOINT_NAMES.index("l_wrist")] == "nan nan nan"
+    np.testing.assert_allclose(irmocap.read_raw(path), joints, atol=5e-4, equal_nan=True)
+    assert irmocap.raw_capacity(1 << 20) > 1000

@@ -1,0 +1,50 @@
+#include "irmocap/io/raw.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+std::filesystem::path Temp(const std::string& name) {
+  return std::filesystem::temp_directory_path() / ("irmocap_raw_" + std::to_string(::getpid()) + "_" + name);
+}
+
+TEST(Raw, TheFileExplainsItselfAndReadsBack) {
+  std::vector<Skeleton> records(3);
+  for (size_t r = 0; r < 3; ++r)
+    for (size_t j = 0; j < kNumJoints; ++j) records[r].Set(static_cast<Joint>(j), Vec3d(r * 100.0 + j, -1.5 * j, 1000.25));
+  records[1].Unset(Joint::kLWrist);
+  const auto path = Temp("take.raw");
+  std::filesystem::remove(path);
+  WriteRaw(path, records, RawWriteOptions{.rate_hz = 100.0});
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string s = text.str();
+  EXPECT_NE(s.find("#   1 skullbase"), std::string::npos);
+  EXPECT_NE(s.find("#   20 r_metatarsal"), std::string::npos);
+  EXPECT_NE(s.find("\n3\n"), std::string::npos) << "the record count comes first";
+  EXPECT_NE(s.find("nan nan nan"), std::string::npos);
+  const std::vector<Skeleton> read = ReadRaw(path);
+  ASSERT_EQ(read.size(), 3u);
+  EXPECT_FALSE(read[1].IsSet(Joint::kLWrist));
+  EXPECT_EQ(*read[2].Get(Joint::kRMetatarsal), Vec3d(219.0, -28.5, 1000.25));
+  EXPECT_THROW(WriteRaw(path, records), FileError) << "refuses to overwrite";
+  // Truncated: a record is cut.
+  std::ofstream(path, std::ios::trunc) << s.substr(0, s.size() - 30);
+  EXPECT_THROW(ReadRaw(path), FileError);
+  std::filesystem::remove(path);
+}
+
+TEST(Raw, CapacityFollowsTheMemoryBudget) {
+  EXPECT_EQ(RawRecordCapacity(0), 0u);
+  EXPECT_EQ(RawRecordCapacity(100 * sizeof(Skeleton) + 1), 100u);
+}
+
+}  // namespace
+}  // namespace irmocap
