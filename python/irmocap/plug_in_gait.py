@@ -88,7 +88,7 @@ def teach_from_static(
     """
     points_mm = np.asarray(points_mm, dtype=float)
     index = {name: i for i, name in enumerate(labels)}
-    missing = [m for m in HEAD + CHEST + PELVIS + tuple(MARKERS) if m not in index]
+    missing = [m for m in MARKERS if m not in index]
     if missing:
         raise ValueError(f"the static trial lacks Plug-in-Gait markers {missing}; label them or use another trial")
     p = {name: points_mm[index[name]] for name in MARKERS}

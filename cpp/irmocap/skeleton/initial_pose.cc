@@ -75,7 +75,7 @@ InitialPose TeachFromInitialPose(std::span<const Vec3d> points, const InitialPos
   forward = glm::normalize(forward);
   const Vec3d left = glm::cross(kUp, forward);
 
-  // Lateral coordinate relative to the body's centre (the vest and head markers' mean).
+  // Lateral coordinate relative to the body's centre line (the cap's centroid stands above it).
   Vec3d centre(0.0);
   for (int32_t p : pose.cap_points) centre += points[p];
   centre /= static_cast<double>(pose.cap_points.size());

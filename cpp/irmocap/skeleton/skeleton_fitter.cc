@@ -41,7 +41,6 @@ SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig confi
   ResolveRoles();
   matches_.reserve(recognizer_.models().size());
   free_points_.reserve(256);
-  extended_points_.reserve(512);
   for (auto& c : chains_) c.reserve(256);
 }
 

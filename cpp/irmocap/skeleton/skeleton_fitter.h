@@ -133,7 +133,6 @@ class SkeletonFitter {
   std::vector<ModelMatch> matches_;
   std::vector<int32_t> free_points_;
   std::array<std::vector<fitting::Chain>, 4> chains_;
-  std::vector<Vec3d> extended_points_;  // the frame's points, then predicted stand-ins
 };
 
 }  // namespace irmocap
