@@ -24,9 +24,10 @@ include(cpp/cmake/IrmocapHelpers.cmake)
 
 find_package(Threads REQUIRED)
 find_package(glm REQUIRED)  # public: glm types appear in our headers
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)  # private
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d)  # private
 find_package(tomlplusplus REQUIRED)  # private: rig/session/config files
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)  # private, header-only: small dense solvers (rigid fit)
+find_package(Ceres 2 REQUIRED)  # private: bundle adjustment in calibrate
 
 if(IRMOCAP_BUILD_TESTS)
   enable_testing()
