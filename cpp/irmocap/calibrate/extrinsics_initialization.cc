@@ -1,0 +1,378 @@
+#include "irmocap/calibrate/extrinsics_initialization.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+
+#include "irmocap/reconstruct/triangulate.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Undistorted normalized coordinates of every blob: [frame][camera][blob].
+using NormalizedBlobs = std::vector<std::vector<std::vector<Vec2d>>>;
+
+NormalizedBlobs Normalize(const WandRecording& recording) {
+  NormalizedBlobs out(recording.frames.size());
+  for (size_t f = 0; f < recording.frames.size(); ++f) {
+    out[f].resize(recording.num_cameras());
+    for (size_t c = 0; c < recording.num_cameras(); ++c) {
+      for (const Vec2d& px : recording.frames[f].blobs_px[c])
+        out[f][c].push_back(recording.intrinsics[c].NormalizedFromPixel(px));
+    }
+  }
+  return out;
+}
+
+Vec2d Centre(const std::vector<Vec2d>& blobs) {
+  Vec2d sum(0.0);
+  for (const Vec2d& b : blobs) sum += b;
+  return sum / static_cast<double>(blobs.size());
+}
+
+double MeanFocal(const CameraModel& a, const CameraModel& b) { return 0.25 * (a.fx + a.fy + b.fx + b.fy); }
+
+Rigid3 RigidFromCv(const cv::Mat& rotation, const cv::Mat& translation) {
+  Rigid3 pose;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) pose.rotation[c][r] = rotation.at<double>(r, c);
+    pose.translation[r] = translation.at<double>(r);
+  }
+  return pose;
+}
+
+// Sampson distance (normalized units) of x2^T E x1 = 0.
+double Sampson(const cv::Matx33d& e, const Vec2d& n1, const Vec2d& n2) {
+  const cv::Vec3d x1(n1.x, n1.y, 1.0), x2(n2.x, n2.y, 1.0);
+  const cv::Vec3d ex1 = e * x1, etx2 = e.t() * x2;
+  const double v = x2.dot(ex1);
+  return std::abs(v) / std::sqrt(ex1[0] * ex1[0] + ex1[1] * ex1[1] + etx2[0] * etx2[0] + etx2[1] * etx2[1]);
+}
+
+// Relative pose cam_b_from_cam_a from normalized correspondences; false if it fails.
+bool RelativePose(const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, double threshold,
+                  cv::Matx33d& essential, Rigid3& b_from_a) {
+  if (a.size() < 8) return false;
+  cv::Mat mask;
+  const cv::Mat e = cv::findEssentialMat(a, b, cv::Mat::eye(3, 3, CV_64F), cv::RANSAC, 0.9999, threshold, mask);
+  if (e.rows != 3 || e.cols != 3) return false;  // several solutions stacked or none: degenerate
+  cv::Mat rotation, translation;
+  const int inliers = cv::recoverPose(e, a, b, cv::Mat::eye(3, 3, CV_64F), rotation, translation, mask);
+  if (inliers < 8) return false;
+  essential = cv::Matx33d(e);
+  b_from_a = RigidFromCv(rotation, translation);
+  return true;
+}
+
+// Triangulated wand ends per frame in the "label" order of the first labelled camera: NaN = not yet.
+struct Triangulated {
+  std::vector<std::array<Vec3d, 2>> ends;
+  // [frame][camera]: blob index of end 0 in that camera (0 or 1), -1 = not paired.
+  std::vector<std::vector<int>> end0_blob;
+};
+
+class Initializer {
+ public:
+  Initializer(const WandRecording& recording, const ExtrinsicsInitializationOptions& options)
+      : recording_(recording), options_(options), normalized_(Normalize(recording)), ends_(recording.markers_per_frame()) {
+    result_.cameras.resize(recording.num_cameras());
+    for (size_t c = 0; c < recording.num_cameras(); ++c) {
+      result_.cameras[c].name = recording.camera_names[c];
+      result_.cameras[c].model = recording.intrinsics[c];
+    }
+    result_.posed.assign(recording.num_cameras(), false);
+    tri_.ends.assign(recording.frames.size(), {Vec3d(kNaN), Vec3d(kNaN)});
+    tri_.end0_blob.assign(recording.frames.size(), std::vector<int>(recording.num_cameras(), -1));
+  }
+
+  InitialExtrinsics Run() {
+    if (!InitialPair()) return result_;
+    while (true) {
+      const int next = NextCamera();
+      if (next < 0) break;
+      if (!AddCamera(static_cast<size_t>(next))) break;
+    }
+    for (size_t c = 0; c < result_.posed.size(); ++c) {
+      if (!result_.posed[c]) {
+        result_.reasons.push_back(StrCat(recording_.camera_names[c], " could not be placed: it saw the wand in ",
+                                         CountUsable(c), " frames, ", SharedWithPosed(c),
+                                         " of them together with placed cameras (needs ", options_.min_shared_frames,
+                                         "): wave the wand where it and the other cameras overlap"));
+      }
+    }
+    result_.ok = result_.reasons.empty();
+    return result_;
+  }
+
+ private:
+  size_t CountUsable(size_t c) const {
+    size_t n = 0;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) n += recording_.Usable(f, c);
+    return n;
+  }
+  size_t SharedWithPosed(size_t c) const {
+    size_t n = 0;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) n += recording_.Usable(f, c) && std::isfinite(tri_.ends[f][0].x);
+    return n;
+  }
+
+  bool InitialPair() {
+    const size_t n = recording_.num_cameras();
+    size_t best_i = 0, best_j = 1, best_count = 0;
+    for (size_t i = 0; i < n; ++i) {
+      for (size_t j = i + 1; j < n; ++j) {
+        size_t count = 0;
+        for (size_t f = 0; f < recording_.frames.size(); ++f) count += recording_.Usable(f, i) && recording_.Usable(f, j);
+        if (count > best_count) {
+          best_count = count;
+          best_i = i;
+          best_j = j;
+        }
+      }
+    }
+    if (best_count < static_cast<size_t>(options_.min_shared_frames)) {
+      result_.reasons.push_back(StrCat("no two cameras saw the wand together in ", options_.min_shared_frames,
+                                       " frames (best: ", recording_.camera_names[best_i], " and ",
+                                       recording_.camera_names[best_j], ", ", best_count,
+                                       " frames): wave the wand where the cameras' views overlap"));
+      return false;
+    }
+    const double focal = MeanFocal(recording_.intrinsics[best_i], recording_.intrinsics[best_j]);
+    std::vector<cv::Point2d> a, b;
+    std::vector<size_t> frames;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) {
+      if (!recording_.Usable(f, best_i) || !recording_.Usable(f, best_j)) continue;
+      const Vec2d ca = Centre(normalized_[f][best_i]), cb = Centre(normalized_[f][best_j]);
+      a.emplace_back(ca.x, ca.y);
+      b.emplace_back(cb.x, cb.y);
+      frames.push_back(f);
+    }
+    cv::Matx33d essential;
+    Rigid3 j_from_i;
+    const double first_threshold = (ends_ == 2 ? options_.centre_threshold_px : options_.end_threshold_px) / focal;
+    if (!RelativePose(a, b, first_threshold, essential, j_from_i)) return FailPair(best_i, best_j);
+    if (ends_ == 2) {
+      // Pair the ends by the epipolar geometry of the centres, then estimate again from the ends.
+      for (int pass = 0; pass < 2; ++pass) {
+        a.clear();
+        b.clear();
+        for (size_t f : frames) {
+          const auto& na = normalized_[f][best_i];
+          const auto& nb = normalized_[f][best_j];
+          const double straight = Sampson(essential, na[0], nb[0]) + Sampson(essential, na[1], nb[1]);
+          const double crossed = Sampson(essential, na[0], nb[1]) + Sampson(essential, na[1], nb[0]);
+          if (std::max(straight, crossed) < 3.0 * std::min(straight, crossed) + 2.0 / focal) continue;  // ambiguous
+          const int partner0 = straight < crossed ? 0 : 1;
+          for (int k = 0; k < 2; ++k) {
+            a.emplace_back(na[k].x, na[k].y);
+            const Vec2d& m = nb[k == 0 ? partner0 : 1 - partner0];
+            b.emplace_back(m.x, m.y);
+          }
+        }
+        if (!RelativePose(a, b, options_.end_threshold_px / focal, essential, j_from_i)) return FailPair(best_i, best_j);
+      }
+    }
+    result_.reference = best_i;
+    result_.cameras[best_i].cam_from_world = Rigid3{};
+    result_.cameras[best_j].cam_from_world = j_from_i;
+    result_.posed[best_i] = result_.posed[best_j] = true;
+    TriangulateFrames();
+    // Scale: the wand's median length, or the nominal baseline for a single marker.
+    double scale = options_.nominal_baseline_mm;  // translation from recoverPose has unit length
+    if (ends_ == 2) {
+      std::vector<double> lengths;
+      for (const auto& e : tri_.ends)
+        if (std::isfinite(e[0].x) && std::isfinite(e[1].x)) lengths.push_back(glm::length(e[0] - e[1]));
+      if (lengths.size() < static_cast<size_t>(options_.min_shared_frames)) return FailPair(best_i, best_j);
+      std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+      scale = recording_.wand_length_mm / lengths[lengths.size() / 2];
+    }
+    result_.cameras[best_j].cam_from_world.translation *= scale;
+    for (auto& e : tri_.ends) {
+      e[0] *= scale;
+      e[1] *= scale;
+    }
+    return true;
+  }
+
+  bool FailPair(size_t i, size_t j) {
+    result_.reasons.push_back(StrCat("the relative pose of ", recording_.camera_names[i], " and ",
+                                     recording_.camera_names[j],
+                                     " could not be estimated from the wand (degenerate motion or wrong intrinsics):"
+                                     " wave the wand through the whole volume, not along a line or in a plane"));
+    return false;
+  }
+
+  // In frames seen by posed camera c and with triangulated ends, decide which of c's blobs is
+  // end 0 by reprojection; frames whose pairing is unclear stay unpaired for c.
+  void PairEnds(size_t c, double max_error_px) {
+    for (size_t f = 0; f < recording_.frames.size(); ++f) {
+      if (!recording_.Usable(f, c)) continue;
+      if (ends_ == 1) {
+        tri_.end0_blob[f][c] = 0;
+        continue;
+      }
+      // The reference for the labels: a triangulated frame, or the first posed camera seeing it.
+      if (!std::isfinite(tri_.ends[f][0].x)) {
+        // No 3D yet: pair against the reference camera of the initial pair via epipolar geometry later.
+        tri_.end0_blob[f][c] = -1;
+        continue;
+      }
+      const auto& blobs = recording_.frames[f].blobs_px[c];
+      const Camera& camera = result_.cameras[c];
+      const double straight = glm::length(camera.ProjectWorld(tri_.ends[f][0]) - blobs[0]) +
+                              glm::length(camera.ProjectWorld(tri_.ends[f][1]) - blobs[1]);
+      const double crossed = glm::length(camera.ProjectWorld(tri_.ends[f][0]) - blobs[1]) +
+                             glm::length(camera.ProjectWorld(tri_.ends[f][1]) - blobs[0]);
+      if (!(std::max(straight, crossed) >= 3.0 * std::min(straight, crossed) + 2.0) ||
+          std::min(straight, crossed) > max_error_px) {
+        tri_.end0_blob[f][c] = -1;
+        continue;
+      }
+      tri_.end0_blob[f][c] = straight < crossed ? 0 : 1;
+    }
+  }
+
+  // Triangulates every frame seen by >= 2 posed cameras; the first posed camera seeing a frame
+  // that has no labels yet defines end 0 (initial pair: camera `reference`, paired with the
+  // second by the essential matrix).
+  void TriangulateFrames() {
+    std::vector<Observation> observations;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) {
+      if (std::isfinite(tri_.ends[f][0].x)) continue;
+      std::vector<size_t> seen;
+      for (size_t c = 0; c < result_.posed.size(); ++c)
+        if (result_.posed[c] && recording_.Usable(f, c)) seen.push_back(c);
+      if (seen.size() < 2) continue;
+      // Pick end pairing for the two first cameras by the smaller triangulation error.
+      const size_t c0 = seen[0];
+      tri_.end0_blob[f][c0] = 0;
+      std::array<Vec3d, 2> best_ends{Vec3d(kNaN), Vec3d(kNaN)};
+      double best_error = std::numeric_limits<double>::infinity(), second_error = best_error;
+      int best_pairing = 0;
+      for (int pairing = 0; pairing < (ends_ == 2 ? 2 : 1); ++pairing) {
+        std::array<Vec3d, 2> ends{Vec3d(kNaN), Vec3d(kNaN)};
+        double error = 0.0;
+        bool ok = true;
+        for (int end = 0; end < ends_ && ok; ++end) {
+          observations.clear();
+          observations.push_back(
+              {&result_.cameras[c0], result_.cameras[c0].model.UndistortPixel(recording_.frames[f].blobs_px[c0][end])});
+          const size_t c1 = seen[1];
+          const int blob = pairing == 0 ? end : 1 - end;
+          observations.push_back(
+              {&result_.cameras[c1], result_.cameras[c1].model.UndistortPixel(recording_.frames[f].blobs_px[c1][blob])});
+          const TriangulationResult t = Triangulate(observations, 2);
+          ok = t.ok;
+          ends[end] = t.point;
+          error += t.rms_error_px;
+        }
+        if (!ok) continue;
+        if (error < best_error) {
+          second_error = best_error;
+          best_error = error;
+          best_ends = ends;
+          best_pairing = pairing;
+        } else {
+          second_error = std::min(second_error, error);
+        }
+      }
+      if (!std::isfinite(best_error)) continue;
+      if (ends_ == 2 && !(second_error >= 3.0 * best_error + 1.0)) continue;  // ambiguous
+      tri_.ends[f] = best_ends;
+      tri_.end0_blob[f][seen[1]] = best_pairing;
+    }
+  }
+
+  int NextCamera() const {
+    int best = -1;
+    size_t best_count = 0;
+    for (size_t c = 0; c < result_.posed.size(); ++c) {
+      if (result_.posed[c]) continue;
+      const size_t count = SharedWithPosed(c);
+      if (count > best_count) {
+        best_count = count;
+        best = static_cast<int>(c);
+      }
+    }
+    return best_count >= static_cast<size_t>(options_.min_shared_frames) ? best : -1;
+  }
+
+  bool AddCamera(size_t c) {
+    const CameraModel& model = recording_.intrinsics[c];
+    const double focal = 0.5 * (model.fx + model.fy);
+    std::vector<cv::Point3d> object;
+    std::vector<cv::Point2d> image;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) {
+      if (!recording_.Usable(f, c) || !std::isfinite(tri_.ends[f][0].x)) continue;
+      const Vec3d centre = ends_ == 2 ? 0.5 * (tri_.ends[f][0] + tri_.ends[f][1]) : tri_.ends[f][0];
+      const Vec2d n = Centre(normalized_[f][c]);
+      object.emplace_back(centre.x, centre.y, centre.z);
+      image.emplace_back(n.x, n.y);
+    }
+    cv::Mat rvec, tvec;
+    const double threshold = (ends_ == 2 ? options_.centre_threshold_px : options_.end_threshold_px) / focal;
+    bool ok = cv::solvePnPRansac(object, image, cv::Mat::eye(3, 3, CV_64F), cv::Mat(), rvec, tvec, false, 500,
+                                 static_cast<float>(threshold), 0.9999, cv::noArray(), cv::SOLVEPNP_EPNP);
+    if (!ok) return FailCamera(c);
+    cv::Mat rotation;
+    cv::Rodrigues(rvec, rotation);
+    result_.cameras[c].cam_from_world = RigidFromCv(rotation, tvec);
+    if (ends_ == 2) {
+      // Pair the ends by reprojection, then refine the pose on both ends.
+      PairEnds(c, 4.0 * options_.centre_threshold_px);
+      object.clear();
+      image.clear();
+      for (size_t f = 0; f < recording_.frames.size(); ++f) {
+        const int end0 = tri_.end0_blob[f][c];
+        if (end0 < 0 || !std::isfinite(tri_.ends[f][0].x)) continue;
+        for (int end = 0; end < 2; ++end) {
+          const Vec3d& p = tri_.ends[f][end];
+          const Vec2d& n = normalized_[f][c][end == 0 ? end0 : 1 - end0];
+          object.emplace_back(p.x, p.y, p.z);
+          image.emplace_back(n.x, n.y);
+        }
+      }
+      if (object.size() < 12) return FailCamera(c);
+      ok = cv::solvePnPRansac(object, image, cv::Mat::eye(3, 3, CV_64F), cv::Mat(), rvec, tvec, true, 500,
+                              static_cast<float>(options_.end_threshold_px / focal), 0.9999, cv::noArray(),
+                              cv::SOLVEPNP_ITERATIVE);
+      if (!ok) return FailCamera(c);
+      cv::Rodrigues(rvec, rotation);
+      result_.cameras[c].cam_from_world = RigidFromCv(rotation, tvec);
+    }
+    result_.posed[c] = true;
+    PairEnds(c, 4.0 * options_.end_threshold_px);
+    TriangulateFrames();
+    return true;
+  }
+
+  bool FailCamera(size_t c) {
+    result_.reasons.push_back(StrCat("the pose of ", recording_.camera_names[c],
+                                     " could not be found from the frames it shares with the placed cameras: check "
+                                     "its intrinsics and wave the wand through more of its view"));
+    return false;
+  }
+
+  const WandRecording& recording_;
+  const ExtrinsicsInitializationOptions& options_;
+  NormalizedBlobs normalized_;
+  int ends_;
+  Triangulated tri_;
+  InitialExtrinsics result_;
+};
+
+}  // namespace
+
+InitialExtrinsics InitializeExtrinsics(const WandRecording& recording, const ExtrinsicsInitializationOptions& options) {
+  recording.Check();
+  IRMOCAP_THROW_CHECK(options.min_shared_frames >= 8) << "min_shared_frames must be >= 8";
+  return Initializer(recording, options).Run();
+}
+
+}  // namespace irmocap

@@ -1,0 +1,273 @@
+#include "irmocap/calibrate/wand_calibration.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "irmocap/reconstruct/triangulate.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// The bundle problem of an association: one 3D point per used wand end, observations from the
+// paired blobs, a length term per two-ended frame.
+struct AssembledProblem {
+  BundleProblem problem;
+  std::vector<size_t> frame_of_point;
+};
+
+AssembledProblem Assemble(const std::vector<Camera>& cameras, const WandRecording& recording,
+                          const WandAssociation& association) {
+  AssembledProblem out;
+  out.problem.cameras = cameras;
+  const int ends = recording.markers_per_frame();
+  std::vector<Observation> scratch;
+  for (const AssociatedFrame& frame : association.frames) {
+    uint32_t first_point = static_cast<uint32_t>(out.problem.points.size());
+    bool ok = true;
+    std::array<Vec3d, 2> points{};
+    for (int end = 0; end < ends && ok; ++end) {
+      scratch.clear();
+      for (size_t c = 0; c < cameras.size(); ++c) {
+        const int blob = frame.markers[end].blob_of_camera[c];
+        if (blob < 0) continue;
+        scratch.push_back({&cameras[c], cameras[c].model.UndistortPixel(recording.frames[frame.frame].blobs_px[c][blob])});
+      }
+      const TriangulationResult t = Triangulate(scratch, 3);
+      ok = t.ok;
+      points[end] = t.point;
+    }
+    if (!ok) continue;
+    for (int end = 0; end < ends; ++end) {
+      out.problem.points.push_back(points[end]);
+      out.frame_of_point.push_back(frame.frame);
+      for (size_t c = 0; c < cameras.size(); ++c) {
+        const int blob = frame.markers[end].blob_of_camera[c];
+        if (blob < 0) continue;
+        out.problem.observations.push_back(BundleObservation{static_cast<uint32_t>(c), first_point + end,
+                                                             recording.frames[frame.frame].blobs_px[c][blob]});
+      }
+    }
+    if (ends == 2) out.problem.lengths.push_back({first_point, first_point + 1, recording.wand_length_mm});
+  }
+  return out;
+}
+
+}  // namespace
+
+void WandCalibrationOptions::Check() const {
+  adjustment.Check();
+  IRMOCAP_THROW_CHECK(outlier_threshold_px > 0) << "outlier_threshold_px must be > 0, got " << outlier_threshold_px;
+  IRMOCAP_THROW_CHECK(min_frames_per_camera >= 8) << "min_frames_per_camera must be >= 8";
+  IRMOCAP_THROW_CHECK(min_coverage_regions >= 0 && min_coverage_regions <= 9) << "min_coverage_regions must be 0..9";
+}
+
+WandLengthStats LengthStats(const std::vector<double>& length_mm, double nominal_mm) {
+  WandLengthStats s;
+  s.frames = length_mm.size();
+  if (length_mm.empty()) return s;
+  double sum = 0.0, sum_sq_error = 0.0;
+  for (double l : length_mm) {
+    sum += l;
+    sum_sq_error += (l - nominal_mm) * (l - nominal_mm);
+    s.max_error_mm = std::max(s.max_error_mm, std::abs(l - nominal_mm));
+  }
+  s.mean_mm = sum / static_cast<double>(length_mm.size());
+  double var = 0.0;
+  for (double l : length_mm) var += (l - s.mean_mm) * (l - s.mean_mm);
+  s.sd_mm = length_mm.size() > 1 ? std::sqrt(var / static_cast<double>(length_mm.size() - 1)) : 0.0;
+  s.rms_error_mm = std::sqrt(sum_sq_error / static_cast<double>(length_mm.size()));
+  return s;
+}
+
+WandMeasurement MeasureWand(const Rig& rig, const WandRecording& recording, const WandAssociationOptions& options) {
+  IRMOCAP_THROW_CHECK(rig.size() == recording.num_cameras())
+      << "the rig has " << rig.size() << " cameras but the recording " << recording.num_cameras();
+  WandMeasurement m;
+  const std::vector<bool> posed(rig.size(), true);
+  const WandAssociation association = AssociateWandFrames(rig.cameras(), posed, recording, options);
+  const int ends = recording.markers_per_frame();
+  std::vector<Observation> scratch;
+  for (const AssociatedFrame& frame : association.frames) {
+    std::array<Vec3d, 2> points{};
+    double sq = 0.0;
+    int n = 0;
+    bool ok = true;
+    for (int end = 0; end < ends && ok; ++end) {
+      scratch.clear();
+      for (size_t c = 0; c < rig.size(); ++c) {
+        const int blob = frame.markers[end].blob_of_camera[c];
+        if (blob >= 0)
+          scratch.push_back({&rig[c], rig[c].model.UndistortPixel(recording.frames[frame.frame].blobs_px[c][blob])});
+      }
+      const TriangulationResult t = Triangulate(scratch, 3);
+      ok = t.ok;
+      points[end] = t.point;
+      sq += t.rms_error_px * t.rms_error_px * static_cast<double>(scratch.size());
+      n += static_cast<int>(scratch.size());
+    }
+    if (!ok) continue;
+    m.frames.push_back(frame.frame);
+    m.ends.push_back(points);
+    m.length_mm.push_back(ends == 2 ? glm::length(points[0] - points[1]) : 0.0);
+    m.rms_px.push_back(std::sqrt(sq / n));
+  }
+  return m;
+}
+
+WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCalibrationOptions& options) {
+  recording.Check();
+  options.Check();
+  const auto start = std::chrono::steady_clock::now();
+  WandCalibrationResult result;
+  CalibrationReport& report = result.report;
+  const size_t num_cameras = recording.num_cameras();
+  report.frames_total = recording.frames.size();
+  report.wand_length_mm = recording.wand_length_mm;
+  report.cameras.resize(num_cameras);
+  for (size_t c = 0; c < num_cameras; ++c) {
+    report.cameras[c].name = recording.camera_names[c];
+    report.image_sizes.emplace_back(recording.intrinsics[c].width, recording.intrinsics[c].height);
+    for (size_t f = 0; f < recording.frames.size(); ++f) report.cameras[c].frames_seen += recording.Usable(f, c);
+  }
+  auto finish = [&](CalibrationStatus status) {
+    report.status = status;
+    report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    result.ok = status != CalibrationStatus::kFailed;
+    return result;
+  };
+  auto seen_samples = [&](size_t c) {
+    std::vector<Vec2d> samples;
+    for (const WandFrame& frame : recording.frames)
+      if (frame.blobs_px[c].size() == static_cast<size_t>(recording.markers_per_frame()))
+        samples.insert(samples.end(), frame.blobs_px[c].begin(), frame.blobs_px[c].end());
+    return samples;
+  };
+
+  // Too little data for a camera: fail now, saying where it saw the wand.
+  for (size_t c = 0; c < num_cameras; ++c) {
+    CameraCalibrationQuality& q = report.cameras[c];
+    if (q.frames_seen >= options.min_frames_per_camera) continue;
+    std::string reason = StrCat(q.name, " saw the wand in only ", q.frames_seen, " frames (needs ",
+                                options.min_frames_per_camera, ")");
+    if (auto weak = DescribeWeakCoverage(q.name, q.frames_seen, seen_samples(c), recording.intrinsics[c].width,
+                                         recording.intrinsics[c].height, options.min_coverage_regions)) {
+      reason = StrCat(*weak, " (it needs ", options.min_frames_per_camera, " frames)");
+    } else {
+      reason += ": wave the wand longer and where this camera can see it";
+    }
+    report.reasons.push_back(reason);
+  }
+  if (!report.reasons.empty()) return finish(CalibrationStatus::kFailed);
+
+  const InitialExtrinsics initial = InitializeExtrinsics(recording, options.initialization);
+  if (!initial.ok) {
+    report.reasons = initial.reasons;
+    return finish(CalibrationStatus::kFailed);
+  }
+  result.reference = initial.reference;
+
+  // Pass 1: Huber loss from the initial poses; pass 2: outliers removed, re-paired ends.
+  BundleAdjustmentOptions adjustment = options.adjustment;
+  adjustment.fixed_camera = static_cast<int>(initial.reference);
+  std::vector<Camera> cameras = initial.cameras;
+  WandAssociation association;
+  AssembledProblem assembled;
+  std::vector<bool> inlier;
+  for (int pass = 0; pass < 2; ++pass) {
+    association = AssociateWandFrames(cameras, initial.posed, recording, options.association);
+    assembled = Assemble(cameras, recording, association);
+    if (pass == 1) {
+      // Reject what the first pass could not explain.
+      const std::vector<double> errors = ReprojectionErrors(assembled.problem);
+      std::vector<double> finite;
+      for (double e : errors)
+        if (std::isfinite(e)) finite.push_back(e);
+      // The median of a 2D Gaussian error norm is 1.177 sigma.
+      const double sigma = Median(finite) / 1.177;
+      const double threshold = std::max(options.outlier_threshold_px, 5.0 * sigma);
+      BundleProblem kept = assembled.problem;
+      kept.observations.clear();
+      inlier.assign(errors.size(), false);
+      for (size_t i = 0; i < errors.size(); ++i) {
+        if (std::isfinite(errors[i]) && errors[i] <= threshold) {
+          kept.observations.push_back(assembled.problem.observations[i]);
+          inlier[i] = true;
+        } else {
+          ++report.cameras[assembled.problem.observations[i].camera].outliers;
+        }
+      }
+      assembled.problem.observations = std::move(kept.observations);
+    }
+    report.adjustment = BundleAdjust(assembled.problem, adjustment);
+    cameras = assembled.problem.cameras;
+  }
+  report.frames_used = association.frames.size();
+  report.frames_ambiguous = association.ambiguous_frames;
+  report.frames_poor = association.poor_frames;
+  result.rig = Rig(cameras);
+
+  // Per camera: used observations, their RMS and where in the image they were.
+  const std::vector<double> errors = ReprojectionErrors(assembled.problem);
+  std::vector<double> sum_sq(num_cameras, 0.0);
+  for (size_t i = 0; i < errors.size(); ++i) {
+    const BundleObservation& o = assembled.problem.observations[i];
+    CameraCalibrationQuality& q = report.cameras[o.camera];
+    ++q.observations;
+    sum_sq[o.camera] += errors[i] * errors[i];
+    q.samples_px.push_back(o.pixel);
+  }
+  bool weak = false;
+  for (size_t c = 0; c < num_cameras; ++c) {
+    CameraCalibrationQuality& q = report.cameras[c];
+    q.rms_px = q.observations > 0 ? std::sqrt(sum_sq[c] / static_cast<double>(q.observations)) : 0.0;
+    q.coverage = CoverageOf(q.samples_px, recording.intrinsics[c].width, recording.intrinsics[c].height);
+    int regions = 0;
+    for (int count : q.coverage) regions += count >= 3;
+    q.coverage_fraction = regions / 9.0;
+    if (q.observations < options.min_frames_per_camera * recording.markers_per_frame()) {
+      report.reasons.push_back(StrCat(q.name, " has only ", q.observations,
+                                      " usable observations after pairing and outlier removal: wave the wand "
+                                      "longer where it and other cameras overlap"));
+      return finish(CalibrationStatus::kFailed);
+    }
+    if (auto reason = DescribeWeakCoverage(q.name, q.frames_seen, q.samples_px, recording.intrinsics[c].width,
+                                           recording.intrinsics[c].height, options.min_coverage_regions)) {
+      report.reasons.push_back(*reason);
+      weak = true;
+    }
+    if (q.rms_px > options.max_rms_px) {
+      report.reasons.push_back(StrCat(q.name, " reprojects at ", q.rms_px, " px RMS (limit ", options.max_rms_px,
+                                      "): check its intrinsics and that it did not move during the wave"));
+      weak = true;
+    }
+  }
+  for (size_t i = 0; i < assembled.problem.points.size(); i += recording.markers_per_frame()) {
+    result.frames.push_back(assembled.frame_of_point[i]);
+    std::array<Vec3d, 2> ends{assembled.problem.points[i], Vec3d(0.0)};
+    if (recording.markers_per_frame() == 2) ends[1] = assembled.problem.points[i + 1];
+    result.ends.push_back(ends);
+  }
+  if (recording.markers_per_frame() == 2) {
+    const WandMeasurement measured = MeasureWand(result.rig, recording, options.association);
+    report.wand = LengthStats(measured.length_mm, recording.wand_length_mm);
+    if (report.wand.rms_error_mm > options.max_wand_error_mm) {
+      report.reasons.push_back(StrCat("the wand measures ", report.wand.mean_mm, " mm on average (RMS error ",
+                                      report.wand.rms_error_mm, " mm): check wand_length_mm and the intrinsics"));
+      weak = true;
+    }
+  } else {
+    report.reasons.push_back("single marker: the scale is arbitrary until the reference frame (an L-frame) sets it");
+  }
+  return finish(weak ? CalibrationStatus::kWeak : CalibrationStatus::kGood);
+}
+
+}  // namespace irmocap

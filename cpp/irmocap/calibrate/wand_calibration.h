@@ -1,0 +1,57 @@
+#pragma once
+// Extrinsic calibration from a waved wand or single marker (SYSTEM.md §3):
+// initialization (extrinsics_initialization.h) -> which blob is which wand end
+// (wand_association.h) -> robust bundle adjustment (bundle_adjustment.h): a first pass under a
+// Huber loss, outliers rejected, a second pass -> quality report (calibration_report.h).
+// The rig comes out in the frame of the reference camera; put it into the room frame with
+// reference_frame.h. Deterministic: the same recording gives the same rig, bit for bit.
+#include <array>
+#include <vector>
+
+#include "irmocap/calibrate/bundle_adjustment.h"
+#include "irmocap/calibrate/calibration_report.h"
+#include "irmocap/calibrate/extrinsics_initialization.h"
+#include "irmocap/calibrate/wand_association.h"
+#include "irmocap/calibrate/wand_recording.h"
+#include "irmocap/camera/rig.h"
+
+namespace irmocap {
+
+struct WandCalibrationOptions {
+  ExtrinsicsInitializationOptions initialization;
+  WandAssociationOptions association;
+  BundleAdjustmentOptions adjustment;  // fixed_camera is set to the initialization's reference
+  // After the first pass an observation is an outlier beyond max(this, 5 robust sigmas).
+  double outlier_threshold_px = 1.5;
+  size_t min_frames_per_camera = 30;  // fewer: the calibration fails, naming the camera
+  int min_coverage_regions = 6;       // of the 9 image regions; fewer: a warning
+  double max_rms_px = 1.0;            // a camera fitting worse is reported as weak
+  double max_wand_error_mm = 2.0;     // a wand length RMS error above this is reported as weak
+  void Check() const;  // throws std::invalid_argument
+};
+
+struct WandCalibrationResult {
+  bool ok = false;  // false: `rig` is not usable; report.reasons say why
+  Rig rig;          // in the frame of camera report.reference (at the origin)
+  size_t reference = 0;
+  CalibrationReport report;
+  // The wand ends (or the marker) of every used frame, from the adjustment (rig frame).
+  std::vector<size_t> frames;
+  std::vector<std::array<Vec3d, 2>> ends;
+};
+
+WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCalibrationOptions& options = {});
+
+// Measures the wand's length in every frame with a given rig: triangulates both ends with
+// all cameras that saw them. Used by the report and by the accuracy check.
+struct WandMeasurement {
+  std::vector<size_t> frames;
+  std::vector<std::array<Vec3d, 2>> ends;
+  std::vector<double> length_mm;
+  std::vector<double> rms_px;  // reprojection RMS of the two ends
+};
+WandMeasurement MeasureWand(const Rig& rig, const WandRecording& recording, const WandAssociationOptions& options = {});
+
+WandLengthStats LengthStats(const std::vector<double>& length_mm, double nominal_mm);
+
+}  // namespace irmocap

@@ -1,0 +1,216 @@
+// Wand calibration on simulator sessions with a known rig: accuracy after aligning to an
+// L-frame, reprojection at the noise floor, wand length, determinism, and the reasons given
+// when a camera sees too little.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "irmocap/calibrate/reference_frame.h"
+#include "irmocap/calibrate/wand_calibration.h"
+#include "irmocap/calibrate/wand_simulation.h"
+#include "irmocap/source/ring_rig.h"
+#include "irmocap/source/thesis_rig.h"
+
+namespace irmocap {
+namespace {
+
+constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+
+double RotationAngleDeg(const Mat3d& a, const Mat3d& b) {
+  const Mat3d d = glm::transpose(a) * b;
+  const double c = (d[0][0] + d[1][1] + d[2][2] - 1.0) / 2.0;
+  return std::acos(std::clamp(c, -1.0, 1.0)) * kDegPerRad;
+}
+
+// The L-frame of these tests: on a stand in the middle of the volume, turned by 20 degrees.
+// Its frame is the room frame the calibrated rig is aligned to.
+Rigid3 WorldFromLFrame() {
+  return Rigid3{Rigid3::RotationFromAxisAngle(Vec3d(0.0, 0.0, 20.0 * std::numbers::pi / 180.0)),
+                Vec3d(-200.0, -100.0, 750.0)};
+}
+
+// The calibrated rig put into the room frame with an L-frame observed for 100 frames.
+Rig AlignWithLFrame(const Rig& truth, const Rig& calibrated, double noise_px, bool estimate_scale = false) {
+  const LFrameSpec spec;
+  const std::vector<Vec3d> markers = LFrameMarkers(spec, WorldFromLFrame());
+  WandSimulationOptions observe;
+  observe.noise_px = noise_px;
+  observe.seed = 99;
+  const std::vector<std::vector<Vec3d>> still(100, markers);
+  const WandRecording seen = ObserveMarkers(truth, still, observe);
+  std::vector<std::vector<std::vector<Vec2d>>> blobs;
+  for (const WandFrame& f : seen.frames) blobs.push_back(f.blobs_px);
+  const ReferenceFrameResult reference = ReferenceFromLFrameObservations(calibrated, blobs, spec, estimate_scale);
+  EXPECT_TRUE(reference.ok) << (reference.reasons.empty() ? "" : reference.reasons[0]) << " legs "
+                            << reference.x_leg_mm << " " << reference.y_leg_mm << " angle " << reference.corner_angle_deg;
+  return TransformRig(calibrated, reference.world_from_rig, reference.scale);
+}
+
+// The studio of these tests: VGA cameras with 1000 px lenses (about 35 degrees wide) on a
+// 1.8 m ring at 1.6 m height, the wand waved through a 1 x 1 x 0.8 m box. With 0.1 px noise a
+// single frame's wand length is then measured to about 0.25 mm (the thesis' near-parallel pair
+// at 3.5 m sees depth far worse: see BENCHMARKS.md).
+Rig StudioRig(int num_cameras) {
+  RingRigOptions options;
+  options.focal_px = 1000.0;
+  options.radius_mm = 1800.0;
+  options.height_mm = 1600.0;
+  return RingRig(num_cameras, options);
+}
+
+WandSimulationOptions StudioWave() {
+  WandSimulationOptions options;  // 300 frames, 500 mm wand, 0.1 px noise per axis
+  options.volume_half_size_mm = Vec3d(500.0, 500.0, 400.0);
+  return options;
+}
+
+struct RigError {
+  double max_centre_mm = 0.0;
+  double max_rotation_deg = 0.0;
+};
+
+// Compares in the L-frame's frame.
+RigError Compare(const Rig& truth_in_world, const Rig& estimate) {
+  const Rig truth = TransformRig(truth_in_world, WorldFromLFrame().Inverse());
+  RigError e;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    e.max_centre_mm = std::max(e.max_centre_mm, glm::length(truth[c].CenterInWorld() - estimate[c].CenterInWorld()));
+    e.max_rotation_deg = std::max(e.max_rotation_deg, RotationAngleDeg(truth[c].cam_from_world.rotation,
+                                                                       estimate[c].cam_from_world.rotation));
+  }
+  return e;
+}
+
+void ExpectAccurate(int num_cameras) {
+  const Rig truth = StudioRig(num_cameras);
+  const WandSimulationOptions options = StudioWave();
+  // Noise of sigma per axis gives a 2D error whose RMS length is sigma * sqrt(2).
+  const double injected_rms_px = options.noise_px * std::sqrt(2.0);
+  const SimulatedWandSession session = SimulateWandSession(truth, options);
+  const WandCalibrationResult result = CalibrateWand(session.recording);
+  ASSERT_TRUE(result.ok) << (result.report.reasons.empty() ? "" : result.report.reasons[0]);
+  EXPECT_EQ(result.report.status, CalibrationStatus::kGood);
+  for (const CameraCalibrationQuality& q : result.report.cameras) {
+    EXPECT_LE(q.rms_px, 1.2 * injected_rms_px) << q.name;
+    EXPECT_GT(q.observations, 200u) << q.name;
+  }
+  EXPECT_LE(result.report.adjustment.final_rms_px, 1.2 * injected_rms_px);
+  EXPECT_LE(result.report.wand.rms_error_mm, 0.3);
+  EXPECT_GT(result.report.wand.frames, 100u);
+
+  const Rig aligned = AlignWithLFrame(truth, result.rig, options.noise_px);
+  const RigError error = Compare(truth, aligned);
+  EXPECT_LT(error.max_centre_mm, 1.0);
+  EXPECT_LT(error.max_rotation_deg, 0.05);
+  std::printf("%d cameras: centres within %.3f mm, rotations within %.4f deg, reprojection %.4f px, wand RMS %.3f mm, "
+              "%.3f s\n",
+              num_cameras, error.max_centre_mm, error.max_rotation_deg, result.report.adjustment.final_rms_px,
+              result.report.wand.rms_error_mm, result.report.time_s);
+}
+
+TEST(WandCalibration, TwoCamerasRecoverTheRig) { ExpectAccurate(2); }
+
+TEST(WandCalibration, FourCamerasRecoverTheRig) { ExpectAccurate(4); }
+
+TEST(WandCalibration, SameInputGivesTheSameRigBitForBit) {
+  const Rig truth = StudioRig(3);
+  const SimulatedWandSession session = SimulateWandSession(truth, StudioWave());
+  const WandCalibrationResult a = CalibrateWand(session.recording);
+  const WandCalibrationResult b = CalibrateWand(session.recording);
+  ASSERT_TRUE(a.ok && b.ok);
+  for (size_t c = 0; c < truth.size(); ++c) {
+    EXPECT_EQ(std::memcmp(&a.rig[c].cam_from_world, &b.rig[c].cam_from_world, sizeof(Rigid3)), 0) << c;
+  }
+  EXPECT_EQ(a.rig.ToToml(), b.rig.ToToml());
+}
+
+TEST(WandCalibration, ToleratesDropsAndOutliers) {
+  const Rig truth = StudioRig(4);
+  WandSimulationOptions options = StudioWave();
+  options.drop_probability = 0.05;
+  SimulatedWandSession session = SimulateWandSession(truth, options);
+  // Gross outliers: in 3 % of the frames one camera's blob is 15 px off (a glint merged with it).
+  for (size_t f = 0; f < session.recording.frames.size(); f += 33) {
+    auto& blobs = session.recording.frames[f].blobs_px[f % 4];
+    if (!blobs.empty()) blobs[0] += Vec2d(15.0, -9.0);
+  }
+  const WandCalibrationResult result = CalibrateWand(session.recording);
+  ASSERT_TRUE(result.ok);
+  size_t outliers = 0;
+  for (const auto& q : result.report.cameras) {
+    EXPECT_LE(q.rms_px, 1.2 * options.noise_px * std::sqrt(2.0)) << q.name;
+    outliers += q.outliers;
+  }
+  EXPECT_GE(outliers + result.report.frames_poor, 1u);
+  const RigError error = Compare(truth, AlignWithLFrame(truth, result.rig, options.noise_px));
+  EXPECT_LT(error.max_centre_mm, 1.5);
+  EXPECT_LT(error.max_rotation_deg, 0.08);
+}
+
+TEST(WandCalibration, SingleMarkerWithScaleFromTheLFrame) {
+  const Rig truth = ThesisRig(2);
+  WandSimulationOptions options;
+  options.wand_length_mm = 0.0;  // the thesis' method: one marker
+  const SimulatedWandSession session = SimulateWandSession(truth, options);
+  const WandCalibrationResult result = CalibrateWand(session.recording);
+  ASSERT_TRUE(result.ok) << (result.report.reasons.empty() ? "" : result.report.reasons[0]);
+  EXPECT_LE(result.report.adjustment.final_rms_px, 1.2 * options.noise_px * std::sqrt(2.0));
+  const Rig aligned = AlignWithLFrame(truth, result.rig, options.noise_px, /*estimate_scale=*/true);
+  const RigError error = Compare(truth, aligned);
+  // The scale comes from an 800 mm sum of legs measured once: a few mm at 3.5 m.
+  EXPECT_LT(error.max_centre_mm, 10.0);
+  EXPECT_LT(error.max_rotation_deg, 0.1);
+}
+
+TEST(WandCalibration, CameraThatSeesOnlyACornerIsNamedWithItsRegion) {
+  // Wider lenses than the studio's, so that the whole wand fits into a corner of the image.
+  const Rig truth = RingRig(3);
+  WandSimulationOptions options;
+  options.volume_half_size_mm = Vec3d(900.0, 900.0, 600.0);
+  options.restricted_camera = 2;
+  options.restricted_region[0] = 0.0;  // x0
+  options.restricted_region[1] = 0.0;  // y0
+  options.restricted_region[2] = 0.45;  // x1
+  options.restricted_region[3] = 0.45;  // y1
+  const SimulatedWandSession session = SimulateWandSession(truth, options);
+  const WandCalibrationResult result = CalibrateWand(session.recording);
+  EXPECT_NE(result.report.status, CalibrationStatus::kGood);
+  ASSERT_FALSE(result.report.reasons.empty());
+  bool named = false;
+  for (const std::string& reason : result.report.reasons) {
+    std::printf("reason: %s\n", reason.c_str());
+    if (reason.find(truth[2].name) != std::string::npos && reason.find("top-left corner") != std::string::npos &&
+        reason.find("wave the wand through the right side and the bottom") != std::string::npos)
+      named = true;
+  }
+  EXPECT_TRUE(named);
+}
+
+TEST(WandCalibration, TooFewFramesFailsNamingTheCamera) {
+  const Rig truth = ThesisRig(2);
+  WandSimulationOptions options;
+  options.num_frames = 20;
+  const SimulatedWandSession session = SimulateWandSession(truth, options);
+  const WandCalibrationResult result = CalibrateWand(session.recording);
+  EXPECT_FALSE(result.ok);
+  EXPECT_EQ(result.report.status, CalibrationStatus::kFailed);
+  ASSERT_FALSE(result.report.reasons.empty());
+  EXPECT_NE(result.report.reasons[0].find(truth[0].name), std::string::npos) << result.report.reasons[0];
+  EXPECT_NE(result.report.reasons[0].find("20 frames"), std::string::npos) << result.report.reasons[0];
+}
+
+TEST(WandCalibration, BadInputIsRejectedWithAMessage) {
+  WandRecording recording;
+  recording.camera_names = {"cam0"};
+  recording.intrinsics.resize(1);
+  EXPECT_THROW(CalibrateWand(recording), std::invalid_argument);
+  WandCalibrationOptions options;
+  options.outlier_threshold_px = -1;
+  const SimulatedWandSession session = SimulateWandSession(ThesisRig(2), WandSimulationOptions{});
+  EXPECT_THROW(CalibrateWand(session.recording, options), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace irmocap
