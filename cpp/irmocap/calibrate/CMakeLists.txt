@@ -4,7 +4,7 @@
 # matrix and PnP.
 set(calibrate_intrinsics_sources)  # intrinsics: board images and calibration
 set(calibrate_extrinsics_sources wand_recording.cc wand_simulation.cc bundle_adjustment.cc reference_frame.cc
-    wand_association.cc extrinsics_initialization.cc calibration_report.cc wand_calibration.cc static_markers.cc)  # extrinsics: wand sessions, bundle adjustment, reference frame, report
+    wand_association.cc extrinsics_initialization.cc calibration_report.cc wand_calibration.cc static_markers.cc accuracy_check.cc)  # extrinsics: wand sessions, bundle adjustment, reference frame, report
 irmocap_add_library(calibrate
   SOURCES ${calibrate_intrinsics_sources} ${calibrate_extrinsics_sources}
   PUBLIC_DEPS irmocap_reconstruct
