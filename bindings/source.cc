@@ -3,6 +3,7 @@
 #include "common.h"
 #include "irmocap/source/session_writer.h"
 #include "irmocap/source/synthetic.h"
+#include "irmocap/source/ring_rig.h"
 #include "irmocap/source/thesis_rig.h"
 
 namespace irmocap::bindings {
@@ -92,6 +93,28 @@ void BindSource(py::module_& m) {
       "VGA cameras in front of the volume (world Z up), facing -X towards target_mm. Two cameras give the\n"
       "thesis' layout: nearly parallel, side by side baseline_mm apart, the actor facing them. More\n"
       "cameras spread over a 3 m wide arc at two heights.");
+
+  m.def(
+      "ring_rig",
+      [](int num_cameras, double radius_mm, double height_mm, const py::object& target_mm, double step_deg,
+         double focal_px, int width, int height, std::array<double, 5> distortion) {
+        RingRigOptions o;
+        o.radius_mm = radius_mm;
+        o.height_mm = height_mm;
+        o.target_mm = ToVec3Single(target_mm, "target_mm");
+        o.step_deg = step_deg;
+        o.focal_px = focal_px;
+        o.width = width;
+        o.height = height;
+        o.distortion = distortion;
+        return RingRig(num_cameras, o);
+      },
+      py::arg("num_cameras") = 4, py::kw_only(), py::arg("radius_mm") = 2500.0, py::arg("height_mm") = 2200.0,
+      py::arg("target_mm") = std::array<double, 3>{0.0, 0.0, 1000.0}, py::arg("step_deg") = 0.0,
+      py::arg("focal_px") = 620.0, py::arg("width") = 640, py::arg("height") = 480,
+      py::arg("distortion") = std::array<double, 5>{},
+      "A studio rig: cameras on a ring of radius_mm around target_mm, mounted at height_mm and looking at it\n"
+      "(step_deg apart; 0 = evenly round the circle, two cameras 90 degrees apart).");
 
   m.def(
       "render_session",

@@ -10,7 +10,7 @@ import numpy
 import numpy.typing
 import os
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'raw_capacity', 'read_c3d', 'read_raw', 'read_trc', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BundleAdjustmentSummary', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'frame_from_markers', 'lframe_markers', 'load_models', 'raw_capacity', 'read_c3d', 'read_raw', 'read_trc', 'reference_from_four_points', 'reference_from_lframe', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1130,18 +1130,331 @@ class Session:
     @property
     def stats(self) -> dict:
         ...
+class WandRecording:
+    """
+    2D marker centroids per camera and frame of a calibration wave: a two-marker wand of
+    known length (wand_length_mm > 0) or a single marker (0).
+    """
+    def __init__(self, camera_names: collections.abc.Sequence[str], intrinsics: collections.abc.Sequence[CameraModel], blobs: typing.Any, wand_length_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+        """
+        blobs[frame][camera]: an (K, 2) array of distorted pixel centroids (K = 2 for a wand, 1 for a marker).
+        """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def blobs(self) -> list:
+        """
+        [frame][camera] -> (K, 2) pixel centroids
+        """
+    @property
+    def camera_names(self) -> list[str]:
+        ...
+    @property
+    def intrinsics(self) -> list[CameraModel]:
+        ...
+    @property
+    def num_frames(self) -> int:
+        ...
+    @property
+    def wand_length_mm(self) -> float:
+        ...
+class WandLengthStats:
+    """
+    The wand's measured length over the frames (mm).
+    """
+    @property
+    def frames(self) -> int:
+        ...
+    @property
+    def max_error_mm(self) -> float:
+        ...
+    @property
+    def mean_mm(self) -> float:
+        ...
+    @property
+    def rms_error_mm(self) -> float:
+        ...
+    @property
+    def sd_mm(self) -> float:
+        ...
+class BundleAdjustmentSummary:
+    @property
+    def converged(self) -> bool:
+        ...
+    @property
+    def final_rms_px(self) -> float:
+        ...
+    @property
+    def initial_rms_px(self) -> float:
+        ...
+    @property
+    def iterations(self) -> int:
+        ...
+    @property
+    def message(self) -> str:
+        ...
+    @property
+    def time_s(self) -> float:
+        ...
+class CameraCalibrationQuality:
+    @property
+    def coverage(self) -> typing.Annotated[list[int], "FixedSize(9)"]:
+        """
+        observations per image third, row-major
+        """
+    @property
+    def coverage_fraction(self) -> float:
+        ...
+    @property
+    def frames_seen(self) -> int:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def observations(self) -> int:
+        ...
+    @property
+    def outliers(self) -> int:
+        ...
+    @property
+    def rms_px(self) -> float:
+        ...
+class CalibrationReport:
+    """
+    Per-camera quality, the wand's length and the reasons (in words) a calibration is
+    weak or failed.
+    """
+    def coverage_png(self) -> bytes:
+        ...
+    def save(self, rig_path: os.PathLike | str | bytes) -> None:
+        """
+        Writes <rig>.report.json and <rig>.coverage.png beside rig_path (atomic).
+        """
+    def to_json(self) -> str:
+        ...
+    @property
+    def adjustment(self) -> BundleAdjustmentSummary:
+        ...
+    @property
+    def cameras(self) -> list[CameraCalibrationQuality]:
+        ...
+    @property
+    def frames_ambiguous(self) -> int:
+        ...
+    @property
+    def frames_poor(self) -> int:
+        ...
+    @property
+    def frames_total(self) -> int:
+        ...
+    @property
+    def frames_used(self) -> int:
+        ...
+    @property
+    def reasons(self) -> list[str]:
+        ...
+    @property
+    def status(self) -> str:
+        ...
+    @property
+    def time_s(self) -> float:
+        ...
+    @property
+    def wand(self) -> WandLengthStats:
+        ...
+    @property
+    def wand_length_mm(self) -> float:
+        ...
+class WandCalibrationOptions:
+    refine_intrinsics: bool
+    def __init__(self) -> None:
+        ...
+    @property
+    def huber_px(self) -> float:
+        ...
+    @huber_px.setter
+    def huber_px(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def length_weight_px_per_mm(self) -> float:
+        ...
+    @length_weight_px_per_mm.setter
+    def length_weight_px_per_mm(self, arg1: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_rms_px(self) -> float:
+        ...
+    @max_rms_px.setter
+    def max_rms_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_wand_error_mm(self) -> float:
+        ...
+    @max_wand_error_mm.setter
+    def max_wand_error_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_coverage_regions(self) -> int:
+        ...
+    @min_coverage_regions.setter
+    def min_coverage_regions(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_frames_per_camera(self) -> int:
+        ...
+    @min_frames_per_camera.setter
+    def min_frames_per_camera(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def outlier_threshold_px(self) -> float:
+        ...
+    @outlier_threshold_px.setter
+    def outlier_threshold_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class WandCalibrationResult:
+    @property
+    def ends(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def frames(self) -> list[int]:
+        ...
+    @property
+    def ok(self) -> bool:
+        ...
+    @property
+    def reference(self) -> int:
+        ...
+    @property
+    def report(self) -> CalibrationReport:
+        ...
+    @property
+    def rig(self) -> Rig:
+        """
+        in the frame of camera `reference`
+        """
+class LFrameSpec:
+    """
+    A right-angle L-frame: X leg, Y leg (they must differ), marker height.
+    """
+    def __init__(self, x_leg_mm: typing.SupportsFloat | typing.SupportsIndex = 500.0, y_leg_mm: typing.SupportsFloat | typing.SupportsIndex = 300.0, marker_height_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0, leg_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 10.0) -> None:
+        ...
+    @property
+    def leg_tolerance_mm(self) -> float:
+        ...
+    @leg_tolerance_mm.setter
+    def leg_tolerance_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def marker_height_mm(self) -> float:
+        ...
+    @marker_height_mm.setter
+    def marker_height_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def x_leg_mm(self) -> float:
+        ...
+    @x_leg_mm.setter
+    def x_leg_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def y_leg_mm(self) -> float:
+        ...
+    @y_leg_mm.setter
+    def y_leg_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class ReferenceFrameResult:
+    def apply(self, rig: Rig) -> Rig:
+        """
+        The rig moved into the reference frame.
+        """
+    @property
+    def corner_angle_deg(self) -> float:
+        ...
+    @property
+    def ok(self) -> bool:
+        ...
+    @property
+    def reasons(self) -> list[str]:
+        ...
+    @property
+    def scale(self) -> float:
+        ...
+    @property
+    def world_from_rig(self) -> tuple:
+        ...
+    @property
+    def x_leg_mm(self) -> float:
+        ...
+    @property
+    def y_leg_mm(self) -> float:
+        ...
+class AccuracyRegion:
+    @property
+    def length(self) -> WandLengthStats:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+class CameraAccuracy:
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def observations(self) -> int:
+        ...
+    @property
+    def rms_px(self) -> float:
+        ...
+class AccuracyReport:
+    def to_json(self) -> str:
+        ...
+    @property
+    def cameras(self) -> list[CameraAccuracy]:
+        ...
+    @property
+    def drifted(self) -> bool:
+        ...
+    @property
+    def overall(self) -> WandLengthStats:
+        ...
+    @property
+    def reasons(self) -> list[str]:
+        ...
+    @property
+    def regions(self) -> list[AccuracyRegion]:
+        ...
 def add_marker(model: RigidModel, rotation: typing.Any, translation: typing.Any, marker_mm: typing.Any, name: str = '', slack_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> RigidModel:
     """
     The model with one more marker, seen at marker_mm while the model was at (rotation, translation).
+    """
+def bundle_adjust(cameras: collections.abc.Sequence[Camera], points_mm: typing.Any, camera_of: typing.Annotated[numpy.typing.ArrayLike, numpy.int64], point_of: typing.Annotated[numpy.typing.ArrayLike, numpy.int64], pixels: typing.Any, lengths: typing.Any = None, *, fixed_camera: typing.SupportsInt | typing.SupportsIndex = 0, refine_intrinsics: bool = False, huber_px: typing.SupportsFloat | typing.SupportsIndex = 1.0, max_iterations: typing.SupportsInt | typing.SupportsIndex = 100) -> tuple[list[Camera], numpy.typing.NDArray[numpy.float64], BundleAdjustmentSummary]:
+    """
+    Ceres bundle adjustment of camera poses and points from observations (camera_of[i], point_of[i],
+    pixels[i]) with optional wand lengths (K, 3) = (point_a, point_b, length_mm). Returns
+    (cameras, points (N, 3), BundleAdjustmentSummary).
+    """
+def calibrate_wand(recording: WandRecording, options: WandCalibrationOptions | None = None) -> WandCalibrationResult:
+    """
+    Extrinsic calibration from a waved wand or marker: deterministic initialization, robust bundle
+    adjustment, a quality report with reasons. The same recording gives the same rig, bit for bit.
     """
 def check_distinct(model: RigidModel, others: collections.abc.Sequence[RigidModel] = []) -> list[str]:
     """
     Problems in words: symmetric layouts, markers shared with other models (empty list: none).
     """
+def check_wand_accuracy(rig: Rig, recording: WandRecording, *, max_rms_error_mm: typing.SupportsFloat | typing.SupportsIndex = 1.0, max_mean_error_mm: typing.SupportsFloat | typing.SupportsIndex = 0.5, max_camera_rms_px: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> AccuracyReport:
+    """
+    Measures a wand with an existing rig: length error by volume octant, per-camera reprojection, drift.
+    """
 def frame_from_markers(origin_mm: typing.Any, x_toward_mm: typing.Any, xy_plane_mm: typing.Any) -> tuple:
     """
     A model frame (rotation, translation) = world_from_model: origin, +X towards the second point, the
     third in the XY plane (+Y side). Body models: origin = back marker, x = a left marker, xy = origin + up.
+    """
+def lframe_markers(spec: LFrameSpec, rotation: typing.Any = None, translation: typing.Any = None) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    The L-frame's three marker centres (origin, X end, Y end) placed with world_from_lframe.
     """
 def load_models(path: os.PathLike | str | bytes) -> list[RigidModel]:
     """
@@ -1164,6 +1477,14 @@ def read_trc(path: os.PathLike | str | bytes) -> dict:
     """
     Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.
     """
+def reference_from_four_points(origin: typing.Any, on_x: typing.Any, on_y: typing.Any, above: typing.Any, origin_height_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> ReferenceFrameResult:
+    """
+    The room frame from one marker shown at four points (rig frame, mm).
+    """
+def reference_from_lframe(rig: Rig, blobs: typing.Any, spec: LFrameSpec = ..., estimate_scale: bool = False) -> ReferenceFrameResult:
+    """
+    The room frame from a still L-frame: blobs[frame][camera] are (3, 2) pixel centroids.
+    """
 def render_frame(rig: Rig, markers_mm: typing.Any, options: SyntheticOptions = ..., frame_index: typing.SupportsInt | typing.SupportsIndex = 0, occluders: typing.Any = None) -> tuple[list, list]:
     """
     Render one frame: (list of (H, W) uint8 images, list of per-camera truth dicts).
@@ -1174,9 +1495,20 @@ def render_session(folder: os.PathLike | str | bytes, rig: Rig, positions_mm: ty
     Render a recorded session folder with the simulator, with ground truth in <folder>/truth/.
     positions_mm: (frames, markers, 3), NaN = absent. occluders: (frames, capsules, 7) body proxy.
     """
+def ring_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 4, *, radius_mm: typing.SupportsFloat | typing.SupportsIndex = 2500.0, height_mm: typing.SupportsFloat | typing.SupportsIndex = 2200.0, target_mm: typing.Any = [0.0, 0.0, 1000.0], step_deg: typing.SupportsFloat | typing.SupportsIndex = 0.0, focal_px: typing.SupportsFloat | typing.SupportsIndex = 620.0, width: typing.SupportsInt | typing.SupportsIndex = 640, height: typing.SupportsInt | typing.SupportsIndex = 480, distortion: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(5)"] = [0.0, 0.0, 0.0, 0.0, 0.0]) -> Rig:
+    """
+    A studio rig: cameras on a ring of radius_mm around target_mm, mounted at height_mm and looking at it
+    (step_deg apart; 0 = evenly round the circle, two cameras 90 degrees apart).
+    """
 def save_models(path: os.PathLike | str | bytes, models: collections.abc.Sequence[RigidModel]) -> None:
     """
     write models.toml atomically
+    """
+def simulate_wand_session(rig: Rig, *, num_frames: typing.SupportsInt | typing.SupportsIndex = 300, wand_length_mm: typing.SupportsFloat | typing.SupportsIndex = 500.0, volume_center_mm: typing.Any = [0.0, 0.0, 1000.0], volume_half_size_mm: typing.Any = [700.0, 700.0, 700.0], noise_px: typing.SupportsFloat | typing.SupportsIndex = 0.1, drop_probability: typing.SupportsFloat | typing.SupportsIndex = 0.0, restricted_camera: typing.SupportsInt | typing.SupportsIndex = -1, restricted_region: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(4)"] = [0.0, 0.0, 1.0, 1.0], seed: typing.SupportsInt | typing.SupportsIndex = 1) -> tuple[WandRecording, numpy.typing.NDArray[numpy.float64]]:
+    """
+    A wand (or single marker) waved through the volume, seen by `rig` with Gaussian centroid noise of
+    noise_px per axis. Returns (WandRecording, truth (F, ends, 3) mm). restricted_camera sees markers only
+    inside restricted_region = (x0, y0, x1, y1) fractions of its image.
     """
 def teach_from_initial_pose(points_mm: typing.Any, cap_markers: typing.SupportsInt | typing.SupportsIndex = 4, cap_radius_mm: typing.SupportsFloat | typing.SupportsIndex = 200.0, head_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, vest_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 6.0, actor: str = 'actor') -> dict:
     """
