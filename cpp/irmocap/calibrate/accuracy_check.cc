@@ -6,7 +6,6 @@
 
 #include "irmocap/calibrate/wand_association.h"
 #include "irmocap/calibrate/wand_calibration.h"
-#include "irmocap/reconstruct/triangulate.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -24,48 +23,20 @@ AccuracyReport CheckWandAccuracy(const Rig& rig, const WandRecording& recording,
   IRMOCAP_THROW_CHECK(rig.size() == recording.num_cameras())
       << "the rig has " << rig.size() << " cameras but the recording " << recording.num_cameras();
   AccuracyReport report;
-  const std::vector<bool> posed(rig.size(), true);
   // Looser pairing limits than for calibration: a drifted rig fits worse, and that is what we measure.
   WandAssociationOptions association_options;
   association_options.max_rms_px = 10.0;
-  const WandAssociation association = AssociateWandFrames(rig.cameras(), posed, recording, association_options);
-  std::vector<double> sum_sq(rig.size(), 0.0);
+  const WandMeasurement measured = MeasureWand(rig, recording, association_options);
   report.cameras.resize(rig.size());
-  for (size_t c = 0; c < rig.size(); ++c) report.cameras[c].name = rig[c].name;
-  std::vector<Vec3d> centres;
-  std::vector<double> lengths;
-  std::vector<Observation> scratch;
-  for (const AssociatedFrame& frame : association.frames) {
-    std::array<Vec3d, 2> ends{};
-    bool ok = true;
-    for (int end = 0; end < 2 && ok; ++end) {
-      scratch.clear();
-      for (size_t c = 0; c < rig.size(); ++c) {
-        const int blob = frame.markers[end].blob_of_camera[c];
-        if (blob >= 0)
-          scratch.push_back({&rig[c], rig[c].model.UndistortPixel(recording.frames[frame.frame].blobs_px[c][blob])});
-      }
-      const TriangulationResult t = Triangulate(scratch, 3);
-      ok = t.ok;
-      ends[end] = t.point;
-    }
-    if (!ok) continue;
-    for (int end = 0; end < 2; ++end) {
-      for (size_t c = 0; c < rig.size(); ++c) {
-        const int blob = frame.markers[end].blob_of_camera[c];
-        if (blob < 0) continue;
-        const double e = glm::length(rig[c].ProjectWorld(ends[end]) - recording.frames[frame.frame].blobs_px[c][blob]);
-        sum_sq[c] += e * e;
-        ++report.cameras[c].observations;
-      }
-    }
-    centres.push_back(0.5 * (ends[0] + ends[1]));
-    lengths.push_back(glm::length(ends[0] - ends[1]));
-  }
   for (size_t c = 0; c < rig.size(); ++c) {
     CameraAccuracy& a = report.cameras[c];
-    a.rms_px = a.observations ? std::sqrt(sum_sq[c] / static_cast<double>(a.observations)) : 0.0;
+    a.name = rig[c].name;
+    a.observations = measured.camera_observations[c];
+    a.rms_px = a.observations ? std::sqrt(measured.camera_sum_sq_px[c] / static_cast<double>(a.observations)) : 0.0;
   }
+  const std::vector<double>& lengths = measured.length_mm;
+  std::vector<Vec3d> centres;
+  for (const auto& ends : measured.ends) centres.push_back(0.5 * (ends[0] + ends[1]));
   if (lengths.size() < options.min_frames) {
     report.drifted = true;
     report.reasons.push_back(StrCat("the wand was measured in only ", lengths.size(), " frames (needs ",

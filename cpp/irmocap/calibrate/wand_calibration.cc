@@ -92,14 +92,14 @@ WandMeasurement MeasureWand(const Rig& rig, const WandRecording& recording, cons
   IRMOCAP_THROW_CHECK(rig.size() == recording.num_cameras())
       << "the rig has " << rig.size() << " cameras but the recording " << recording.num_cameras();
   WandMeasurement m;
+  m.camera_observations.assign(rig.size(), 0);
+  m.camera_sum_sq_px.assign(rig.size(), 0.0);
   const std::vector<bool> posed(rig.size(), true);
   const WandAssociation association = AssociateWandFrames(rig.cameras(), posed, recording, options);
   const int ends = recording.markers_per_frame();
   std::vector<Observation> scratch;
   for (const AssociatedFrame& frame : association.frames) {
     std::array<Vec3d, 2> points{};
-    double sq = 0.0;
-    int n = 0;
     bool ok = true;
     for (int end = 0; end < ends && ok; ++end) {
       scratch.clear();
@@ -111,10 +111,21 @@ WandMeasurement MeasureWand(const Rig& rig, const WandRecording& recording, cons
       const TriangulationResult t = Triangulate(scratch, 3);
       ok = t.ok;
       points[end] = t.point;
-      sq += t.rms_error_px * t.rms_error_px * static_cast<double>(scratch.size());
-      n += static_cast<int>(scratch.size());
     }
     if (!ok) continue;
+    double sq = 0.0;
+    int n = 0;
+    for (int end = 0; end < ends; ++end) {
+      for (size_t c = 0; c < rig.size(); ++c) {
+        const int blob = frame.markers[end].blob_of_camera[c];
+        if (blob < 0) continue;
+        const double e = glm::length(rig[c].ProjectWorld(points[end]) - recording.frames[frame.frame].blobs_px[c][blob]);
+        m.camera_sum_sq_px[c] += e * e;
+        ++m.camera_observations[c];
+        sq += e * e;
+        ++n;
+      }
+    }
     m.frames.push_back(frame.frame);
     m.ends.push_back(points);
     m.length_mm.push_back(ends == 2 ? glm::length(points[0] - points[1]) : 0.0);

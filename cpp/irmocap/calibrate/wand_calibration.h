@@ -49,6 +49,9 @@ struct WandMeasurement {
   std::vector<std::array<Vec3d, 2>> ends;
   std::vector<double> length_mm;
   std::vector<double> rms_px;  // reprojection RMS of the two ends
+  // Per camera: observations used and the sum of their squared reprojection errors (pixels).
+  std::vector<size_t> camera_observations;
+  std::vector<double> camera_sum_sq_px;
 };
 WandMeasurement MeasureWand(const Rig& rig, const WandRecording& recording, const WandAssociationOptions& options = {});
 
