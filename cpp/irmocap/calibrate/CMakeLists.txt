@@ -2,7 +2,7 @@
 # the reference frame (L-frame, 4 points), quality reports and accuracy checks (SYSTEM.md §3).
 # Ceres (Debian libceres-dev) is the optimizer; OpenCV gives the board detector, the essential
 # matrix and PnP.
-set(calibrate_intrinsics_sources)  # intrinsics: board images and calibration
+set(calibrate_intrinsics_sources calibration_board.cc board_renderer.cc intrinsics.cc image_files.cc)  # intrinsics: board images and calibration
 set(calibrate_extrinsics_sources wand_recording.cc)  # extrinsics: wand sessions, bundle adjustment, reference frame, report
 irmocap_add_library(calibrate
   SOURCES ${calibrate_intrinsics_sources} ${calibrate_extrinsics_sources}
