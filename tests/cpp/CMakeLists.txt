@@ -27,7 +27,7 @@ irmocap_add_test(skeleton fitting_steps)
 irmocap_add_test(skeleton skeleton_fitter)
 irmocap_add_test(skeleton joint_rotations)
 irmocap_add_test(skeleton initial_pose)
-irmocap_add_test(calibrate intrinsics)
+irmocap_add_test(calibrate intrinsics DEPS opencv_core opencv_imgproc)
 foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_replay_source test_detect_blob_detector test_detect_image_filter
           test_reconstruct_reconstructor test_engine_session test_engine_mocap_module)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,7 +1,3 @@
-
-
-
-
 #include "irmocap/calibrate/intrinsics.h"
 
 #include <algorithm>

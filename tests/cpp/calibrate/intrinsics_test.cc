@@ -12,6 +12,8 @@
 #include <fstream>
 #include <random>
 
+#include <opencv2/imgproc.hpp>
+
 #include "irmocap/calibrate/board_renderer.h"
 #include "irmocap/calibrate/calibration_board.h"
 #include "irmocap/calibrate/image_files.h"
@@ -104,6 +106,19 @@ double MaxUndistortDifferencePx(const CameraModel& estimate, const CameraModel& 
   double worst = 0.0;
   for (const Vec2d& p : pixels) worst = std::max(worst, glm::length(estimate.UndistortPixel(p) - truth.UndistortPixel(p)));
   return worst;
+}
+
+// Points of a 10 px grid inside the convex hull of `observed` (the part of the image the boards
+// covered; beyond it the distortion is extrapolated).
+std::vector<Vec2d> GridInsideHull(const std::vector<Vec2d>& observed, int width, int height) {
+  std::vector<cv::Point2f> points, hull;
+  for (const Vec2d& p : observed) points.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+  cv::convexHull(points, hull);
+  std::vector<Vec2d> grid;
+  for (int y = 0; y < height; y += 10)
+    for (int x = 0; x < width; x += 10)
+      if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(x), static_cast<float>(y)), false) >= 0) grid.emplace_back(x, y);
+  return grid;
 }
 
 // The shared scene: 20 varied views of a 9 x 6 board, rendered once.
@@ -204,14 +219,23 @@ TEST(CalibrateIntrinsics, RecoversFocalLengthAndDistortion) {
   for (const Rigid3& pose : scene.poses)
     for (const Vec3d& q : scene.board.CornersInBoard()) corners_px.push_back(truth.Project(pose * q));
   const double corner_error = MaxUndistortDifferencePx(estimate, truth, corners_px);
-  // So does a grid over the image, 10 px in from the border.
-  std::vector<Vec2d> grid_px;
-  for (double y = 10.0; y <= truth.height - 11.0; y += 10.0)
-    for (double x = 10.0; x <= truth.width - 11.0; x += 10.0) grid_px.emplace_back(x, y);
+  // So does every point of a 10 px grid over the part of the image the boards covered.
+  const std::vector<Vec2d> grid_px = GridInsideHull(corners_px, truth.width, truth.height);
+  ASSERT_GT(grid_px.size(), 1500u);  // 60 % of the image
   const double grid_error = MaxUndistortDifferencePx(estimate, truth, grid_px);
-  std::printf("undistortion error: board corners max %.4f px, image grid max %.4f px\n", corner_error, grid_error);
+  // Outside, out to the image corners, the distortion is extrapolated: reported, not asserted.
+  std::vector<Vec2d> whole_px;
+  for (int y = 0; y < truth.height; y += 10)
+    for (int x = 0; x < truth.width; x += 10) whole_px.emplace_back(x, y);
+  std::printf("undistortion error: board corners max %.4f px, grid inside the boards' hull (%zu points) max %.4f px, "
+              "whole image max %.4f px\n",
+              corner_error, grid_px.size(), grid_error, MaxUndistortDifferencePx(estimate, truth, whole_px));
   EXPECT_LT(corner_error, 0.1);
   EXPECT_LT(grid_error, 0.1);
+  // The truth's own images would not pass a model that ignores the distortion: the check has teeth.
+  CameraModel pinhole = estimate;
+  pinhole.distortion = {};
+  EXPECT_GT(MaxUndistortDifferencePx(pinhole, truth, corners_px), 10.0);
 
   // Detected corners sit on the truth's projections.
   for (size_t v = 0; v < scene.images.size(); ++v) {
@@ -245,56 +269,167 @@ TEST(CalibrateIntrinsics, SameInputGivesTheSameResult) {
             }()).pixels);
 }
 
+// `count` good views from the shared scene followed by `extra`.
+std::vector<ImageView> GoodViewsAnd(size_t count, const std::vector<FrameBuffer>& extra) {
+  std::vector<ImageView> views = Views(SharedScene().images);
+  views.resize(count);
+  for (const FrameBuffer& image : extra) views.push_back(image.View());
+  return views;
+}
+
+bool Contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+TEST(CalibrateIntrinsics, RejectsBlurredViewsWithTheReason) {
+  const Scene& scene = SharedScene();
+  BoardRenderOptions blurred;
+  blurred.blur_sigma_px = 3.0;
+  const std::vector<FrameBuffer> extra = {RenderBoardImage(scene.truth, scene.poses[10], scene.board, blurred),
+                                          RenderBoardImage(scene.truth, scene.poses[11], scene.board, blurred)};
+  const IntrinsicsResult result = CalibrateIntrinsics(GoodViewsAnd(8, extra), scene.board);
+  ASSERT_TRUE(result.ok) << result.Summary();
+  EXPECT_EQ(result.num_used_views, 8);
+  for (size_t v : {8u, 9u}) {
+    const IntrinsicsView& view = result.views[v];
+    EXPECT_TRUE(view.found) << "the blurred board is still found, then refused for its blur";
+    EXPECT_EQ(view.status, ViewStatus::kBlurred);
+    EXPECT_GT(view.edge_width_px, IntrinsicsOptions{}.max_edge_width_px);
+    EXPECT_TRUE(Contains(view.reason, "image " + std::to_string(v) + ": the board is blurred")) << view.reason;
+    EXPECT_TRUE(Contains(view.reason, "hold the board still")) << view.reason;
+    EXPECT_TRUE(Contains(result.Summary(), view.reason));
+  }
+  for (size_t v = 0; v < 8; ++v) EXPECT_LT(result.views[v].edge_width_px, IntrinsicsOptions{}.max_edge_width_px);
+}
+
+TEST(CalibrateIntrinsics, RejectsImagesWithoutTheBoard) {
+  const Scene& scene = SharedScene();
+  // A flat grey image, and a board with other corner counts than the one asked for.
+  FrameBuffer empty_scene(640, 480);
+  std::fill(empty_scene.pixels.begin(), empty_scene.pixels.end(), uint8_t{90});
+  const CalibrationBoard other{7, 5, 30.0};
+  const FrameBuffer other_board = RenderBoardImage(scene.truth, BoardPose(other, {0, 0, 500}, 20, 10, 0), other);
+  const IntrinsicsResult result = CalibrateIntrinsics(GoodViewsAnd(6, {empty_scene, other_board}), scene.board);
+  ASSERT_TRUE(result.ok) << result.Summary();
+  for (size_t v : {6u, 7u}) {
+    EXPECT_EQ(result.views[v].status, ViewStatus::kNotFound);
+    EXPECT_FALSE(result.views[v].found);
+    EXPECT_TRUE(result.views[v].corners_px.empty());
+    EXPECT_TRUE(Contains(result.views[v].reason, "the board (9 x 6 inner corners) was not found")) << result.views[v].reason;
+  }
+}
+
+TEST(CalibrateIntrinsics, RejectsDuplicateOutlierAndWrongSizeViews) {
+  const Scene& scene = SharedScene();
+  BoardRenderOptions other_noise;
+  other_noise.seed = 99;
+  // The same pose again (new noise); a view through another lens (no distortion), which no
+  // single model fits together with the rest; and a view of another size.
+  CameraModel other_lens = scene.truth;
+  other_lens.distortion = {};
+  CameraModel small = scene.truth;
+  small.width = 320;
+  small.height = 240;
+  small.cx /= 2;
+  small.cy /= 2;
+  const std::vector<FrameBuffer> extra = {
+      RenderBoardImage(scene.truth, scene.poses[2], scene.board, other_noise),
+      RenderBoardImage(other_lens, scene.poses[13], scene.board),
+      RenderBoardImage(small, BoardPose(scene.board, {0, 0, 900}, 20, 0, 0), scene.board)};
+  const IntrinsicsResult result = CalibrateIntrinsics(GoodViewsAnd(12, extra), scene.board);
+  ASSERT_TRUE(result.ok) << result.Summary();
+  EXPECT_EQ(result.num_used_views, 12);
+  EXPECT_EQ(result.views[12].status, ViewStatus::kDuplicate);
+  EXPECT_TRUE(Contains(result.views[12].reason, "nearly the same view as image 2")) << result.views[12].reason;
+  EXPECT_EQ(result.views[13].status, ViewStatus::kOutlier);
+  EXPECT_TRUE(Contains(result.views[13].reason, "reprojection error")) << result.views[13].reason;
+  EXPECT_GT(result.views[13].rms_px, 10 * result.rms_px);
+  EXPECT_EQ(result.views[14].status, ViewStatus::kWrongSize);
+  EXPECT_TRUE(Contains(result.views[14].reason, "320x240")) << result.views[14].reason;
+  // Without the outlier the estimate is as good as from the clean views.
+  EXPECT_LT(std::abs(result.camera_model.fx / scene.truth.fx - 1.0), 0.002);
+}
+
+TEST(CalibrateIntrinsics, TooFewViewsIsNotOk) {
+  const IntrinsicsResult result = CalibrateIntrinsics(GoodViewsAnd(3, {}), SharedScene().board);
+  EXPECT_FALSE(result.ok);
+  ASSERT_EQ(result.errors.size(), 1u);
+  EXPECT_TRUE(Contains(result.errors[0], "only 3 usable views of 3 (need at least 5)")) << result.errors[0];
+  EXPECT_TRUE(Contains(result.Summary(), "failed"));
+  // Exactly the minimum works.
+  EXPECT_TRUE(CalibrateIntrinsics(GoodViewsAnd(5, {}), SharedScene().board).ok);
+  EXPECT_FALSE(CalibrateIntrinsics({}, SharedScene().board).ok);
+}
+
+TEST(CalibrateIntrinsics, FrontoParallelViewsAskForTilt) {
+  const Scene& scene = SharedScene();
+  std::vector<Rigid3> poses;
+  for (int k = 0; k < 9; ++k) {
+    const double z = 650.0 + 30.0 * k;
+    poses.push_back(BoardPose(scene.board, {40.0 * (k % 3 - 1), 25.0 * (k / 3 - 1), z}, 0.0, 0.0, 5.0 * (k - 4)));
+    ASSERT_TRUE(BoardInImage(scene.truth, scene.board, poses.back(), 25.0, 3.0)) << k;
+  }
+  const std::vector<FrameBuffer> images = Render(scene.truth, scene.board, poses);
+  const IntrinsicsResult result = CalibrateIntrinsics(Views(images), scene.board);
+  std::printf("%s", result.Summary().c_str());
+  EXPECT_FALSE(result.ok);
+  ASSERT_FALSE(result.errors.empty());
+  EXPECT_TRUE(Contains(result.errors[0], "fronto-parallel")) << result.errors[0];
+  EXPECT_TRUE(Contains(result.errors[0], "tilt the board")) << result.errors[0];
+  // The same views plus tilted ones calibrate.
+  std::vector<ImageView> mixed = Views(images);
+  for (size_t v = 0; v < 6; ++v) mixed.push_back(scene.images[v].View());
+  EXPECT_TRUE(CalibrateIntrinsics(mixed, scene.board).ok);
+}
+
+TEST(CalibrateIntrinsics, BadParametersThrowWithTheName) {
+  const std::vector<ImageView> views = GoodViewsAnd(5, {});
+  const auto message_of = [&](const IntrinsicsOptions& options, const CalibrationBoard& board,
+                              const std::vector<ImageView>& images) -> std::string {
+    try {
+      CalibrateIntrinsics(images, board, options);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "";
+  };
+  IntrinsicsOptions few;
+  few.min_views = 2;
+  EXPECT_TRUE(Contains(message_of(few, CalibrationBoard{}, views), "min_views"));
+  IntrinsicsOptions outlier;
+  outlier.outlier_factor = 0.5;
+  EXPECT_TRUE(Contains(message_of(outlier, CalibrationBoard{}, views), "outlier_factor"));
+  EXPECT_TRUE(Contains(message_of({}, CalibrationBoard{9, 6, 0.0}, views), "square_mm"));
+  std::vector<ImageView> with_empty = views;
+  with_empty.push_back(ImageView{});
+  EXPECT_TRUE(Contains(message_of({}, CalibrationBoard{}, with_empty), "image 5 is empty"));
+}
+
+TEST(ImageFiles, ReadsAFolderBackAndNamesBadFiles) {
+  const Scene& scene = SharedScene();
+  const auto folder = std::filesystem::temp_directory_path() / "irmocap_intrinsics_test_images";
+  std::filesystem::remove_all(folder);
+  std::filesystem::create_directories(folder);
+  EXPECT_THROW(ListImageFiles(folder), FileError);  // empty
+  for (int i = 0; i < 3; ++i) WriteGreyImage(folder / ("board_" + std::to_string(i) + ".png"), scene.images[i].View());
+  std::ofstream(folder / "notes.txt") << "not an image";
+  const auto files = ListImageFiles(folder);
+  ASSERT_EQ(files.size(), 3u);
+  EXPECT_EQ(files[0].filename(), "board_0.png");
+  const auto images = ReadGreyImages(files);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(images[static_cast<size_t>(i)].pixels, scene.images[static_cast<size_t>(i)].pixels);
+  const auto message_of = [](const std::vector<std::filesystem::path>& paths) -> std::string {
+    try {
+      ReadGreyImages(paths);
+    } catch (const FileError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_TRUE(Contains(message_of({folder / "absent.png"}), "absent.png: file not found"));
+  std::ofstream(folder / "broken.png") << "not a png";
+  EXPECT_TRUE(Contains(message_of({folder / "broken.png"}), "broken.png: cannot be read as an image"));
+  EXPECT_THROW(ListImageFiles(folder / "absent"), FileError);
+  std::filesystem::remove_all(folder);
+}
+
 }  // namespace
 }  // namespace irmocap
-
-namespace irmocap {
-namespace {
-void DiagnoseDetector(const char* name, BoardDetector detector, const BoardRenderOptions& render) {
-  const Scene& scene = SharedScene();
-  const auto t0 = std::chrono::steady_clock::now();
-  const auto images = Render(scene.truth, scene.board, scene.poses, render);
-  const auto t1 = std::chrono::steady_clock::now();
-  IntrinsicsOptions options;
-  options.detector = detector;
-  const IntrinsicsResult result = CalibrateIntrinsics(Views(images), scene.board, options);
-  const auto t2 = std::chrono::steady_clock::now();
-  double sum2 = 0; Vec2d bias(0); int count = 0; double worst = 0;
-  for (size_t v = 0; v < images.size(); ++v) {
-    const auto& c = result.views[v].corners_px;
-    if (c.empty()) continue;
-    const auto truth = scene.board.CornersInBoard();
-    std::vector<Vec2d> t;
-    for (auto& q : truth) t.push_back(scene.truth.Project(scene.poses[v] * q));
-    bool reversed = glm::length(c[0] - t[0]) > glm::length(c[0] - t.back());
-    double vs = 0, vw = 0;
-    for (size_t i = 0; i < c.size(); ++i) {
-      const Vec2d d = c[i] - t[reversed ? t.size() - 1 - i : i];
-      sum2 += glm::dot(d, d); bias += d; ++count; worst = std::max(worst, glm::length(d));
-      vs += glm::dot(d, d); vw = std::max(vw, glm::length(d));
-    }
-    if (0) std::printf("  view %zu: err rms %.3f max %.3f tilt %.1f z %.0f spacing~%.1f\n", v, std::sqrt(vs / c.size()), vw,
-                std::acos(std::abs(scene.poses[v].rotation[2][2])) * 57.3, scene.poses[v].translation.z,
-                glm::length(t[0] - t[1]));
-  }
-  std::printf("%s: render %.2fs calib %.2fs; corner err rms %.4f max %.4f bias %.4f %.4f (n=%d)\n  %s", name,
-              std::chrono::duration<double>(t1 - t0).count(), std::chrono::duration<double>(t2 - t1).count(),
-              std::sqrt(sum2 / count), worst, bias.x / count, bias.y / count, count, result.Summary().c_str());
-  if (result.ok) std::printf("  fx err %.4f%% undist corners %.4f\n", 100*(result.camera_model.fx/scene.truth.fx-1),
-     [&]{ std::vector<Vec2d> px; for (auto& pose: scene.poses) for (auto& q: scene.board.CornersInBoard()) px.push_back(scene.truth.Project(pose*q)); return MaxUndistortDifferencePx(result.camera_model, scene.truth, px);}());
-  for (size_t v = 0; v < 3; ++v) std::printf("  view %zu edge %.2f area %.3f tilt %.1f\n", v, result.views[v].edge_width_px, result.views[v].area_fraction, result.views[v].tilt_deg);
-}
-TEST(Diag, Detectors) {
-  BoardRenderOptions clean; clean.noise_sigma = 0; clean.blur_sigma_px = 0;
-  BoardRenderOptions def;
-  BoardRenderOptions blur; blur.blur_sigma_px = 1.5;
-  BoardRenderOptions d1; d1.noise_sigma = 0;
-  DiagnoseDetector("classic s4 blur1 clean", BoardDetector::kClassic, d1);
-  d1.noise_sigma = 2;
-  DiagnoseDetector("classic s4 blur1 noise2", BoardDetector::kClassic, d1);
-  DiagnoseDetector("SB s4 blur1 noise2", BoardDetector::kSectorBased, d1);
-  d1.samples_per_axis = 8;
-  DiagnoseDetector("classic s8 blur1 noise2", BoardDetector::kClassic, d1);
-}
-}
-}
