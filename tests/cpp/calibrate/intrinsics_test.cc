@@ -69,10 +69,12 @@ std::vector<Rigid3> VariedPoses(const CameraModel& camera, const CalibrationBoar
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::vector<Rigid3> poses;
-  int attempt = 0;
-  while (static_cast<int>(poses.size()) < count && attempt < 100000) {
-    ++attempt;
-    const int k = static_cast<int>(poses.size());
+  int k = 0, attempt = 0;
+  while (static_cast<int>(poses.size()) < count && k < 10 * count) {
+    if (++attempt > 1000) {  // no board fits this region at the drawn distances: go to the next
+      ++k;
+      attempt = 0;
+    }
     // Aim at a 3 x 3 grid of image regions in turn, so every part of the image is covered.
     const double u = ((k % 3) + unit(rng)) / 3.0 * camera.width, v = (((k / 3) % 3) + unit(rng)) / 3.0 * camera.height;
     const double z = 330.0 + 270.0 * unit(rng);
@@ -80,7 +82,11 @@ std::vector<Rigid3> VariedPoses(const CameraModel& camera, const CalibrationBoar
     const double tilt = 15.0 + 25.0 * unit(rng), direction = 2.0 * M_PI * unit(rng);
     const Rigid3 pose = BoardPose(board, Vec3d(n.x * z, n.y * z, z), tilt * std::cos(direction),
                                   tilt * std::sin(direction), -20.0 + 40.0 * unit(rng));
-    if (BoardInImage(camera, board, pose, BoardRenderOptions{}.margin_mm, 3.0)) poses.push_back(pose);
+    if (BoardInImage(camera, board, pose, BoardRenderOptions{}.margin_mm, 3.0)) {
+      poses.push_back(pose);
+      ++k;
+      attempt = 0;
+    }
   }
   return poses;
 }
