@@ -24,6 +24,7 @@ void BindTrack(py::module_& m);
 void BindSkeleton(py::module_& m);
 void BindEngine(py::module_& m);
 void BindIo(py::module_& m);
+void BindIntrinsics(py::module_& m);
 
 // (N, 2) / (N, 3) float64 arrays from and to vectors of GLM vectors.
 inline py::array_t<double> ToArray(const std::vector<Vec2d>& points) {

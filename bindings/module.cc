@@ -25,4 +25,5 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindSkeleton(m);
   irmocap::bindings::BindEngine(m);
   irmocap::bindings::BindIo(m);
+  irmocap::bindings::BindIntrinsics(m);
 }

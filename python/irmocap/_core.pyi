@@ -9,8 +9,9 @@ import collections.abc
 import numpy
 import numpy.typing
 import os
+import pathlib
 import typing
-__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'add_marker', 'check_distinct', 'frame_from_markers', 'load_models', 'raw_capacity', 'read_c3d', 'read_raw', 'read_trc', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_raw', 'write_trc']
+__all__: list[str] = ['BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'CalibrationBoard', 'Camera', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'add_marker', 'calibrate_intrinsics', 'check_distinct', 'frame_from_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_grey_images', 'read_raw', 'read_trc', 'render_board_image', 'render_frame', 'render_session', 'save_models', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1130,9 +1131,335 @@ class Session:
     @property
     def stats(self) -> dict:
         ...
+class CalibrationBoard:
+    """
+    A printed chessboard: inner corners per row and column, square size in mm.
+    Board frame: origin at the first inner corner, x along a row, y along a column.
+    """
+    def __init__(self, inner_corners_x: typing.SupportsInt | typing.SupportsIndex = 9, inner_corners_y: typing.SupportsInt | typing.SupportsIndex = 6, square_mm: typing.SupportsFloat | typing.SupportsIndex = 25.0) -> None:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def corners_in_board(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (N, 3) inner corners in the board frame (mm, z = 0), row by row as the detector returns them
+        """
+    @property
+    def inner_corners_x(self) -> int:
+        ...
+    @inner_corners_x.setter
+    def inner_corners_x(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def inner_corners_y(self) -> int:
+        ...
+    @inner_corners_y.setter
+    def inner_corners_y(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def num_corners(self) -> int:
+        ...
+    @property
+    def square_mm(self) -> float:
+        ...
+    @square_mm.setter
+    def square_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class BoardRenderOptions:
+    """
+    Simulated board images: anti-aliasing, margin, grey levels, blur, noise.
+    """
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def background_level(self) -> float:
+        ...
+    @background_level.setter
+    def background_level(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def black_level(self) -> float:
+        ...
+    @black_level.setter
+    def black_level(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def blur_sigma_px(self) -> float:
+        ...
+    @blur_sigma_px.setter
+    def blur_sigma_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def margin_mm(self) -> float:
+        ...
+    @margin_mm.setter
+    def margin_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def noise_sigma(self) -> float:
+        ...
+    @noise_sigma.setter
+    def noise_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def samples_per_axis(self) -> int:
+        ...
+    @samples_per_axis.setter
+    def samples_per_axis(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def seed(self) -> int:
+        ...
+    @seed.setter
+    def seed(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def white_level(self) -> float:
+        ...
+    @white_level.setter
+    def white_level(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class BoardDetector:
+    """
+    Members:
+    
+      CLASSIC : cv::findChessboardCorners + cv::cornerSubPix (default)
+    
+      SECTOR_BASED : cv::findChessboardCornersSB
+    """
+    CLASSIC: typing.ClassVar[BoardDetector]
+    SECTOR_BASED: typing.ClassVar[BoardDetector]
+    __members__: typing.ClassVar[dict[str, BoardDetector]]
+    @typing.overload
+    def __eq__(self, other: BoardDetector) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: BoardDetector) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ViewStatus:
+    """
+    Members:
+    
+      USED
+    
+      NOT_FOUND
+    
+      BLURRED
+    
+      TOO_SMALL
+    
+      DUPLICATE
+    
+      OUTLIER
+    
+      WRONG_SIZE
+    """
+    BLURRED: typing.ClassVar[ViewStatus]
+    DUPLICATE: typing.ClassVar[ViewStatus]
+    NOT_FOUND: typing.ClassVar[ViewStatus]
+    OUTLIER: typing.ClassVar[ViewStatus]
+    TOO_SMALL: typing.ClassVar[ViewStatus]
+    USED: typing.ClassVar[ViewStatus]
+    WRONG_SIZE: typing.ClassVar[ViewStatus]
+    __members__: typing.ClassVar[dict[str, ViewStatus]]
+    @typing.overload
+    def __eq__(self, other: ViewStatus) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: ViewStatus) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class IntrinsicsOptions:
+    """
+    Detector, fixed distortion terms and view rejection limits.
+    """
+    detector: BoardDetector
+    fix_k3: bool
+    fix_tangential: bool
+    def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def duplicate_corner_px(self) -> float:
+        ...
+    @duplicate_corner_px.setter
+    def duplicate_corner_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_edge_width_px(self) -> float:
+        """
+        blurred above this mean black-to-white edge width (px)
+        """
+    @max_edge_width_px.setter
+    def max_edge_width_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_board_area_fraction(self) -> float:
+        ...
+    @min_board_area_fraction.setter
+    def min_board_area_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_coverage(self) -> float:
+        ...
+    @min_coverage.setter
+    def min_coverage(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_tilt_deg(self) -> float:
+        ...
+    @min_tilt_deg.setter
+    def min_tilt_deg(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_views(self) -> int:
+        ...
+    @min_views.setter
+    def min_views(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def outlier_factor(self) -> float:
+        ...
+    @outlier_factor.setter
+    def outlier_factor(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def outlier_min_rms_px(self) -> float:
+        ...
+    @outlier_min_rms_px.setter
+    def outlier_min_rms_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class IntrinsicsView:
+    """
+    What became of one calibration image.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def area_fraction(self) -> float:
+        ...
+    @property
+    def cam_from_board(self) -> tuple:
+        """
+        (rotation (3, 3), translation (3,) mm)
+        """
+    @property
+    def corners_px(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (N, 2) detected corners, board order (empty if not found)
+        """
+    @property
+    def edge_width_px(self) -> float:
+        ...
+    @property
+    def found(self) -> bool:
+        ...
+    @property
+    def reason(self) -> str:
+        """
+        why the view is not used and what to do ('' when used)
+        """
+    @property
+    def rms_px(self) -> float:
+        ...
+    @property
+    def status(self) -> ViewStatus:
+        ...
+    @property
+    def tilt_deg(self) -> float:
+        ...
+class IntrinsicsResult:
+    """
+    A camera's intrinsics with per-image and total reprojection error.
+    """
+    def __repr__(self) -> str:
+        ...
+    def summary(self) -> str:
+        ...
+    @property
+    def camera_model(self) -> CameraModel:
+        ...
+    @property
+    def errors(self) -> list[str]:
+        ...
+    @property
+    def num_used_views(self) -> int:
+        ...
+    @property
+    def ok(self) -> bool:
+        ...
+    @property
+    def rms_px(self) -> float:
+        ...
+    @property
+    def views(self) -> list[IntrinsicsView]:
+        ...
+    @property
+    def warnings(self) -> list[str]:
+        ...
 def add_marker(model: RigidModel, rotation: typing.Any, translation: typing.Any, marker_mm: typing.Any, name: str = '', slack_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> RigidModel:
     """
     The model with one more marker, seen at marker_mm while the model was at (rotation, translation).
+    """
+def calibrate_intrinsics(images: collections.abc.Sequence, board: CalibrationBoard, **kwargs) -> IntrinsicsResult:
+    """
+    Calibrate one camera from (H, W) uint8 images of `board`. Keyword options as in IntrinsicsOptions.
+    Returns an IntrinsicsResult: ok, camera_model, rms_px, views (status, reason, rms_px per image),
+    errors and warnings in words. Bad options raise ValueError.
     """
 def check_distinct(model: RigidModel, others: collections.abc.Sequence[RigidModel] = []) -> list[str]:
     """
@@ -1142,6 +1469,10 @@ def frame_from_markers(origin_mm: typing.Any, x_toward_mm: typing.Any, xy_plane_
     """
     A model frame (rotation, translation) = world_from_model: origin, +X towards the second point, the
     third in the XY plane (+Y side). Body models: origin = back marker, x = a left marker, xy = origin + up.
+    """
+def list_image_files(folder: os.PathLike | str | bytes) -> list[pathlib.Path]:
+    """
+    The image files of a folder (.png .jpg .bmp .tif .pgm), sorted; FileError if none.
     """
 def load_models(path: os.PathLike | str | bytes) -> list[RigidModel]:
     """
@@ -1156,6 +1487,10 @@ def read_c3d(path: os.PathLike | str | bytes) -> dict:
     Read a C3D file's 3D points: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3)
     in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N)}.
     """
+def read_grey_images(paths: collections.abc.Sequence[os.PathLike | str | bytes]) -> list:
+    """
+    Read image files as (H, W) uint8 grey arrays; FileError names a missing or unreadable file.
+    """
 def read_raw(path: os.PathLike | str | bytes) -> numpy.typing.NDArray[numpy.float64]:
     """
     Read a RAW skeleton file: (R, 20, 3) mm, NaN where a joint was not found.
@@ -1163,6 +1498,13 @@ def read_raw(path: os.PathLike | str | bytes) -> numpy.typing.NDArray[numpy.floa
 def read_trc(path: os.PathLike | str | bytes) -> dict:
     """
     Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.
+    """
+def render_board_image(camera_model: CameraModel, cam_from_board: typing.Any, board: CalibrationBoard, **kwargs) -> numpy.typing.NDArray[numpy.uint8]:
+    """
+    The board seen through `camera_model` (with its distortion) at cam_from_board = (rotation (3, 3),
+    translation (3,) mm): a (H, W) uint8 image. Keyword options as in BoardRenderOptions
+    (samples_per_axis, margin_mm, black_level, white_level, background_level, blur_sigma_px,
+    noise_sigma, seed). Deterministic for a seed.
     """
 def render_frame(rig: Rig, markers_mm: typing.Any, options: SyntheticOptions = ..., frame_index: typing.SupportsInt | typing.SupportsIndex = 0, occluders: typing.Any = None) -> tuple[list, list]:
     """
@@ -1203,6 +1545,10 @@ def write_c3d(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[
     """
     Write labelled 3D points (F, N, 3) mm as a C3D file (Intel float), atomically; NaN = invalid.
     Refuses to overwrite an existing file unless overwrite=True.
+    """
+def write_grey_image(path: os.PathLike | str | bytes, image: typing.Annotated[numpy.typing.ArrayLike, numpy.uint8]) -> None:
+    """
+    Write a (H, W) uint8 image (format from the extension, e.g. .png).
     """
 def write_raw(path: os.PathLike | str | bytes, joints_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex = 0.0, overwrite: bool = False) -> None:
     """
