@@ -41,9 +41,11 @@ def in_image(pose, margin_mm=25.0) -> bool:
 
 def varied_poses(count: int, seed: int):
     rng = np.random.default_rng(seed)
-    poses = []
+    poses, k, attempts = [], 0, 0
     while len(poses) < count:
-        k = len(poses)
+        attempts += 1
+        if attempts > 300:  # no board fits this image region at the drawn distances: next region
+            k, attempts = k + 1, 0
         u = ((k % 3) + rng.uniform()) / 3 * 640
         v = (((k // 3) % 3) + rng.uniform()) / 3 * 480
         z = rng.uniform(330, 600)
@@ -52,6 +54,7 @@ def varied_poses(count: int, seed: int):
         pose = board_pose([n[0] * z, n[1] * z, z], tilt * np.cos(direction), tilt * np.sin(direction), rng.uniform(-20, 20))
         if in_image(pose):
             poses.append(pose)
+            k, attempts = k + 1, 0
     return poses
 
 
