@@ -2,9 +2,10 @@
 // A simulator of board images: what a camera with lens distortion sees of a chessboard held at a
 // known pose. The ground truth for testing the intrinsic calibration.
 //
-// Each pixel is the mean of samples_per_axis^2 sub-samples; each sub-sample's pixel position is
-// undistorted to a viewing ray (CameraModel::NormalizedFromPixel), intersected with the board
-// plane and coloured black, white (a square or the white margin) or background. Then optional
+// Each pixel is the mean of samples_per_axis^2 sub-samples (an n-rooks pattern); each sub-sample's
+// pixel position is undistorted to a viewing ray (CameraModel::NormalizedFromPixel, exact at the
+// pixel corners and interpolated inside a pixel), intersected with the board plane and coloured
+// black, white (a square or the white margin) or background. Then optional
 // Gaussian blur (the lens), additive Gaussian noise (the sensor) and rounding to 8 bits.
 // Deterministic: the same inputs and seed give the same bytes.
 #include <cstdint>

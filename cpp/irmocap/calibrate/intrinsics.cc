@@ -24,6 +24,8 @@ void IntrinsicsOptions::Check() const {
       << "outlier_factor must be > 1 (a multiple of the median view error), got " << outlier_factor;
   IRMOCAP_THROW_CHECK(std::isfinite(outlier_min_rms_px) && outlier_min_rms_px >= 0.0)
       << "outlier_min_rms_px must be >= 0, got " << outlier_min_rms_px;
+  IRMOCAP_THROW_CHECK(refinement_passes >= 0 && refinement_passes <= 10)
+      << "refinement_passes must be in [0, 10] (0 = off), got " << refinement_passes;
   IRMOCAP_THROW_CHECK(min_views >= 3) << "min_views must be >= 3 (fewer views cannot fix 9 intrinsic parameters), got "
                                       << min_views;
   IRMOCAP_THROW_CHECK(std::isfinite(min_tilt_deg) && min_tilt_deg >= 0.0 && min_tilt_deg < 90.0)
@@ -200,6 +202,47 @@ double ViewRmsPx(const CameraModel& model, const Rigid3& cam_from_board, const s
   return std::sqrt(sum / static_cast<double>(corners_px.size()));
 }
 
+// Corner refinement in a rectified view (after Datta, Kim and Kanade 2009): warp the image onto
+// the board plane with the current model and pose, so that the squares are straight, square and
+// free of lens distortion; find the corners there with cv::cornerSubPix, where its assumption of
+// straight edges through the corner holds; and map them back through the same warp. The warp
+// used to build the view is the one used to map back, so errors of the current model do not bias
+// the result; they only make the rectified squares slightly imperfect.
+void RefineCornersInRectifiedView(const cv::Mat& image, const CameraModel& model, const Rigid3& cam_from_board,
+                                  const CalibrationBoard& board, std::vector<Vec2d>* corners_px) {
+  constexpr int kPxPerSquare = 40;
+  const double px_per_mm = kPxPerSquare / board.square_mm;
+  const double offset = 0.5 * kPxPerSquare - 0.5;  // rectified pixel of the board origin
+  const int width = board.inner_corners_x * kPxPerSquare, height = board.inner_corners_y * kPxPerSquare;
+  const auto board_from_rectified = [&](double u, double v) {
+    return Vec3d((u - offset) / px_per_mm, (v - offset) / px_per_mm, 0.0);
+  };
+  cv::Mat map_x(height, width, CV_32FC1), map_y(height, width, CV_32FC1);
+  for (int v = 0; v < height; ++v)
+    for (int u = 0; u < width; ++u) {
+      const Vec2d p = model.Project(cam_from_board * board_from_rectified(u, v));
+      map_x.at<float>(v, u) = static_cast<float>(p.x);
+      map_y.at<float>(v, u) = static_cast<float>(p.y);
+    }
+  cv::Mat rectified;
+  cv::remap(image, rectified, map_x, map_y, cv::INTER_CUBIC, cv::BORDER_REPLICATE);
+  const std::vector<Vec3d> corners_in_board = board.CornersInBoard();
+  std::vector<cv::Point2f> found;
+  for (const Vec3d& q : corners_in_board) {
+    found.emplace_back(static_cast<float>(q.x * px_per_mm + offset), static_cast<float>(q.y * px_per_mm + offset));
+  }
+  const std::vector<cv::Point2f> start = found;
+  cv::cornerSubPix(rectified, found, cv::Size(12, 12), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-4));
+  std::vector<Vec2d> refined;
+  for (size_t i = 0; i < found.size(); ++i) {
+    // A corner that moved by a tenth of a square was not where the model put it: keep them all.
+    if (!(cv::norm(found[i] - start[i]) < 0.1 * kPxPerSquare)) return;
+    refined.push_back(model.Project(cam_from_board * board_from_rectified(found[i].x, found[i].y)));
+  }
+  *corners_px = std::move(refined);
+}
+
 }  // namespace
 
 IntrinsicsResult CalibrateIntrinsics(const std::vector<ImageView>& images, const CalibrationBoard& board,
@@ -239,20 +282,23 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<ImageView>& images, const
     }
     view.found = true;
     for (const cv::Point2f& p : corners) view.corners_px.emplace_back(p.x, p.y);
-    view.edge_width_px = cv::estimateChessboardSharpness(mat, pattern, corners)[0];
     view.area_fraction = BoardAreaPx(view.corners_px, board) / (static_cast<double>(width) * height);
-    if (!(view.edge_width_px <= options.max_edge_width_px)) {
-      view.status = ViewStatus::kBlurred;
-      view.reason = StrCat("image ", i, ": the board is blurred (edge width ", Fixed(view.edge_width_px, 2), " px > ",
-                           Fixed(options.max_edge_width_px, 2),
-                           " px): hold the board still, focus the lens, or shorten the exposure");
-      continue;
-    }
     if (view.area_fraction < options.min_board_area_fraction) {
       view.status = ViewStatus::kTooSmall;
       view.reason = StrCat("image ", i, ": the board covers only ", Fixed(100.0 * view.area_fraction, 2),
                            " % of the image (< ", Fixed(100.0 * options.min_board_area_fraction, 2),
                            " %): bring it closer or use a larger board");
+      continue;
+    }
+    // OpenCV answers 9999 when the squares are too small to measure an edge profile: then the
+    // sharpness is unknown (NaN) and the reprojection error has to judge the view.
+    const double edge_width_px = cv::estimateChessboardSharpness(mat, pattern, corners)[0];
+    view.edge_width_px = std::isfinite(edge_width_px) && edge_width_px < 1000.0 ? edge_width_px : std::nan("");
+    if (view.edge_width_px > options.max_edge_width_px) {
+      view.status = ViewStatus::kBlurred;
+      view.reason = StrCat("image ", i, ": the board is blurred (edge width ", Fixed(view.edge_width_px, 2), " px > ",
+                           Fixed(options.max_edge_width_px, 2),
+                           " px): hold the board still, focus the lens, or shorten the exposure");
       continue;
     }
     bool duplicate = false;
@@ -285,16 +331,17 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<ImageView>& images, const
   // 2. Calibrate; drop views far worse than the median and calibrate again.
   const std::vector<Vec3d> corners_in_board = board.CornersInBoard();
   Calibration calibration;
-  for (int round = 0;; ++round) {
+  std::vector<double> rms;
+  const auto calibrate = [&]() {
     std::vector<const IntrinsicsView*> views;
     for (size_t i : candidates) views.push_back(&result.views[i]);
     calibration = RunCalibrateCamera(views, board, width, height, options);
     if (!calibration.ok) {
       result.errors.push_back(calibration.error);
-      return result;
+      return false;
     }
     double sum_squared = 0.0;
-    std::vector<double> rms;
+    rms.clear();
     for (size_t k = 0; k < candidates.size(); ++k) {
       IntrinsicsView& view = result.views[candidates[k]];
       view.cam_from_board = calibration.cam_from_board[k];
@@ -304,6 +351,10 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<ImageView>& images, const
       rms.push_back(view.rms_px);
     }
     result.rms_px = std::sqrt(sum_squared / static_cast<double>(candidates.size() * corners_in_board.size()));
+    return true;
+  };
+  for (int round = 0;; ++round) {
+    if (!calibrate()) return result;
     if (round == 3) break;  // outliers of outliers: stop, the median is robust enough by now
     const double median = Median(rms);
     const double limit = std::max(options.outlier_factor * median, options.outlier_min_rms_px);
@@ -325,6 +376,15 @@ IntrinsicsResult CalibrateIntrinsics(const std::vector<ImageView>& images, const
       too_few(candidates.size());
       return result;
     }
+  }
+  // Then find the corners again in fronto-parallel, distortion-free views of each board made with
+  // this calibration, and calibrate again.
+  for (int pass = 0; pass < options.refinement_passes; ++pass) {
+    for (size_t i : candidates) {
+      IntrinsicsView& view = result.views[i];
+      RefineCornersInRectifiedView(MatOf(images[i]), calibration.model, view.cam_from_board, board, &view.corners_px);
+    }
+    if (!calibrate()) return result;
   }
 
   // 3. Judge the set: perspective (tilt) fixes the focal length; corners near the image edges fix

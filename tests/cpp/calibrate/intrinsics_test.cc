@@ -243,15 +243,25 @@ TEST(CalibrateIntrinsics, RecoversFocalLengthAndDistortion) {
   pinhole.distortion = {};
   EXPECT_GT(MaxUndistortDifferencePx(pinhole, truth, corners_px), 10.0);
 
-  // Detected corners sit on the truth's projections.
+  // Detected corners sit on the truth's projections (in board order, or read from the other end).
+  double sum_squared = 0.0;
   for (size_t v = 0; v < scene.images.size(); ++v) {
     const IntrinsicsView& view = result.views[v];
     ASSERT_EQ(view.corners_px.size(), 54u);
+    const Vec2d* truth_px = &corners_px[54 * v];
+    const bool reversed = glm::length(view.corners_px[0] - truth_px[0]) > glm::length(view.corners_px[0] - truth_px[53]);
+    for (size_t i = 0; i < 54; ++i) {
+      const Vec2d d = view.corners_px[i] - truth_px[reversed ? 53 - i : i];
+      sum_squared += glm::dot(d, d);
+    }
     EXPECT_EQ(view.status, ViewStatus::kUsed);
     EXPECT_TRUE(view.reason.empty());
     EXPECT_LT(view.rms_px, 0.15) << "view " << v;
     EXPECT_GT(view.tilt_deg, 10.0) << "view " << v;
   }
+  const double corner_rms_px = std::sqrt(sum_squared / static_cast<double>(corners_px.size()));
+  std::printf("detected corners: %.4f px RMS from the truth\n", corner_rms_px);
+  EXPECT_LT(corner_rms_px, 0.05);
 }
 
 TEST(CalibrateIntrinsics, SameInputGivesTheSameResult) {
@@ -323,7 +333,7 @@ TEST(CalibrateIntrinsics, RejectsImagesWithoutTheBoard) {
   }
 }
 
-TEST(CalibrateIntrinsics, RejectsDuplicateOutlierAndWrongSizeViews) {
+TEST(CalibrateIntrinsics, RejectsDuplicateOutlierWrongSizeAndTinyViews) {
   const Scene& scene = SharedScene();
   BoardRenderOptions other_noise;
   other_noise.seed = 99;
@@ -339,7 +349,8 @@ TEST(CalibrateIntrinsics, RejectsDuplicateOutlierAndWrongSizeViews) {
   const std::vector<FrameBuffer> extra = {
       RenderBoardImage(scene.truth, scene.poses[2], scene.board, other_noise),
       RenderBoardImage(other_lens, scene.poses[13], scene.board),
-      RenderBoardImage(small, BoardPose(scene.board, {0, 0, 900}, 20, 0, 0), scene.board)};
+      RenderBoardImage(small, BoardPose(scene.board, {0, 0, 900}, 20, 0, 0), scene.board),
+      RenderBoardImage(scene.truth, BoardPose(scene.board, {0, 0, 2300}, 15, 10, 0), scene.board)};
   const IntrinsicsResult result = CalibrateIntrinsics(GoodViewsAnd(12, extra), scene.board);
   ASSERT_TRUE(result.ok) << result.Summary();
   EXPECT_EQ(result.num_used_views, 12);
@@ -350,6 +361,9 @@ TEST(CalibrateIntrinsics, RejectsDuplicateOutlierAndWrongSizeViews) {
   EXPECT_GT(result.views[13].rms_px, 10 * result.rms_px);
   EXPECT_EQ(result.views[14].status, ViewStatus::kWrongSize);
   EXPECT_TRUE(Contains(result.views[14].reason, "320x240")) << result.views[14].reason;
+  EXPECT_EQ(result.views[15].status, ViewStatus::kTooSmall) << result.views[15].reason;
+  EXPECT_TRUE(result.views[15].found);
+  EXPECT_TRUE(Contains(result.views[15].reason, "bring it closer")) << result.views[15].reason;
   // Without the outlier the estimate is as good as from the clean views.
   EXPECT_LT(std::abs(result.camera_model.fx / scene.truth.fx - 1.0), 0.002);
 }
