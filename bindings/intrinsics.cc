@@ -114,6 +114,8 @@ void BindIntrinsics(py::module_& m) {
       .def_readwrite("detector", &IntrinsicsOptions::detector)
       .def_readwrite("fix_k3", &IntrinsicsOptions::fix_k3)
       .def_readwrite("fix_tangential", &IntrinsicsOptions::fix_tangential)
+      .def_readwrite("refinement_passes", &IntrinsicsOptions::refinement_passes,
+                     "corner re-detections in rectified board views, each followed by a calibration (0 = off)")
       .def_readwrite("max_edge_width_px", &IntrinsicsOptions::max_edge_width_px,
                      "blurred above this mean black-to-white edge width (px)")
       .def_readwrite("min_board_area_fraction", &IntrinsicsOptions::min_board_area_fraction)

@@ -1383,6 +1383,14 @@ class IntrinsicsOptions:
     @outlier_min_rms_px.setter
     def outlier_min_rms_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+    @property
+    def refinement_passes(self) -> int:
+        """
+        corner re-detections in rectified board views, each followed by a calibration (0 = off)
+        """
+    @refinement_passes.setter
+    def refinement_passes(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
 class IntrinsicsView:
     """
     What became of one calibration image.

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import threading
+import time
+
 import numpy as np
 import pytest
 
@@ -145,3 +148,26 @@ def test_image_files_round_trip(views, tmp_path):
     empty.mkdir()
     with pytest.raises(irmocap.FileError, match="no images"):
         irmocap.list_image_files(empty)
+
+
+def test_calibration_releases_the_gil(views):
+    _, images = views
+    images = images * 2  # long enough to see: about half a second
+    done = threading.Event()
+    duration = []
+
+    def calibrate():
+        start = time.perf_counter()
+        irmocap.calibrate_intrinsics(images, BOARD, duplicate_corner_px=0.0)
+        duration.append(time.perf_counter() - start)
+        done.set()
+
+    worker = threading.Thread(target=calibrate)
+    last, longest_gap = time.perf_counter(), 0.0
+    worker.start()
+    while not done.is_set():  # this thread keeps running while C++ calibrates
+        now = time.perf_counter()
+        longest_gap, last = max(longest_gap, now - last), now
+    worker.join()
+    assert duration[0] > 0.2
+    assert longest_gap < 0.5 * duration[0], (longest_gap, duration[0])

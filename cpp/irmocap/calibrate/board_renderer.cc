@@ -113,13 +113,25 @@ FrameBuffer RenderBoardImage(const CameraModel& camera, const Rigid3& cam_from_b
     return board.IsBlackAt(in_board.x, in_board.y) ? options.black_level : options.white_level;
   };
 
+  // Grey level at every pixel corner. A pixel whose four corners agree lies inside one square
+  // (squares are many pixels wide and edges are straight at this scale), so it needs no sampling.
+  std::vector<double> corner_level(lattice.size());
+  for (size_t i = 0; i < lattice.size(); ++i) corner_level[i] = level_at(lattice[i]);
+
   std::vector<double> image(static_cast<size_t>(width) * static_cast<size_t>(height));
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x) {
       // Pixel (x, y) covers [x - 0.5, x + 0.5) x [y - 0.5, y + 0.5): its lattice corners.
       const size_t at = static_cast<size_t>(y) * lattice_width + static_cast<size_t>(x);
-      const Vec2d n00 = lattice[at], n10 = lattice[at + 1], n01 = lattice[at + lattice_width],
-                  n11 = lattice[at + lattice_width + 1];
+      const size_t corners[4] = {at, at + 1, at + lattice_width, at + lattice_width + 1};
+      double& pixel = image[static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)];
+      const double level = corner_level[corners[0]];
+      if (corner_level[corners[1]] == level && corner_level[corners[2]] == level && corner_level[corners[3]] == level) {
+        pixel = level;
+        continue;
+      }
+      const Vec2d n00 = lattice[corners[0]], n10 = lattice[corners[1]], n01 = lattice[corners[2]],
+                  n11 = lattice[corners[3]];
       double sum = 0.0;
       for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i) {
@@ -129,7 +141,7 @@ FrameBuffer RenderBoardImage(const CameraModel& camera, const Rigid3& cam_from_b
           const double a = (i + (j + 0.5) / n) / n, b = (j + (i + 0.5) / n) / n;
           sum += level_at((1.0 - b) * ((1.0 - a) * n00 + a * n10) + b * ((1.0 - a) * n01 + a * n11));
         }
-      image[static_cast<size_t>(y) * static_cast<size_t>(width) + static_cast<size_t>(x)] = sum / (n * n);
+      pixel = sum / (n * n);
     }
   if (options.blur_sigma_px > 0.0) GaussianBlur(width, height, options.blur_sigma_px, &image);
 

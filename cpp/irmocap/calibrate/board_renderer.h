@@ -2,7 +2,8 @@
 // A simulator of board images: what a camera with lens distortion sees of a chessboard held at a
 // known pose. The ground truth for testing the intrinsic calibration.
 //
-// Each pixel is the mean of samples_per_axis^2 sub-samples (an n-rooks pattern); each sub-sample's
+// A pixel on an edge is the mean of samples_per_axis^2 sub-samples (an n-rooks pattern; pixels
+// whose four corners fall on one colour take that colour without sampling); each sub-sample's
 // pixel position is undistorted to a viewing ray (CameraModel::NormalizedFromPixel, exact at the
 // pixel corners and interpolated inside a pixel), intersected with the board plane and coloured
 // black, white (a square or the white margin) or background. Then optional
@@ -18,7 +19,7 @@
 namespace irmocap {
 
 struct BoardRenderOptions {
-  int samples_per_axis = 4;      // anti-aliasing: sub-samples per pixel along each axis
+  int samples_per_axis = 8;      // anti-aliasing: sub-samples per pixel along each axis
   double margin_mm = 25.0;       // white border around the squares (detectors need about one square)
   double black_level = 30.0;     // grey value of black squares
   double white_level = 220.0;    // grey value of white squares and margin

@@ -22,8 +22,8 @@
 namespace irmocap {
 
 // Measured on 20 rendered VGA views (blur 1 px, noise 2 grey levels, k1 = -0.25): the classic
-// detector's corners are 0.035 px RMS from the truth (0.12 px worst) in 0.2 s for all views; the
-// sector-based one's 0.12 px RMS (0.6 px worst) in 3.5 s, and its focal length is 0.27 % off.
+// detector's corners were 0.035 px RMS from the truth (0.12 px worst), found in 0.2 s for all
+// views; the sector-based one's 0.12 px RMS (0.6 px worst) in 3.5 s, its focal length 0.27 % off.
 enum class BoardDetector {
   kClassic,      // cv::findChessboardCorners + cv::cornerSubPix (the default)
   kSectorBased,  // cv::findChessboardCornersSB: sub-pixel corners from a localized Radon transform
@@ -37,8 +37,9 @@ struct IntrinsicsOptions {
   bool fix_tangential = false;
   // After the first calibration, find the corners again in rectified (fronto-parallel,
   // distortion-free) views of each board and calibrate again, this many times; 0 = off.
-  // Measured on five rendered 20-view sets: the worst undistortion error over the board corners
-  // went from 0.025-0.096 px to 0.046-0.074 px with one pass; more passes change little.
+  // Measured on six rendered 20-view sets (tests/cpp/calibrate): the worst undistortion error over
+  // the board corners was 0.017-0.108 px without and 0.024-0.056 px with one pass; more passes
+  // change little.
   int refinement_passes = 1;
 
   // Rejection of single views.

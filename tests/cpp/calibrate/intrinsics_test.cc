@@ -262,6 +262,17 @@ TEST(CalibrateIntrinsics, RecoversFocalLengthAndDistortion) {
   const double corner_rms_px = std::sqrt(sum_squared / static_cast<double>(corners_px.size()));
   std::printf("detected corners: %.4f px RMS from the truth\n", corner_rms_px);
   EXPECT_LT(corner_rms_px, 0.05);
+
+  // Without the corner refinement in rectified views: still a calibration, from other corners.
+  IntrinsicsOptions unrefined;
+  unrefined.refinement_passes = 0;
+  const IntrinsicsResult plain = CalibrateIntrinsics(Views(scene.images), scene.board, unrefined);
+  ASSERT_TRUE(plain.ok) << plain.Summary();
+  EXPECT_LT(std::abs(plain.camera_model.fx / truth.fx - 1.0), 0.002);
+  EXPECT_NE(plain.views[0].corners_px, result.views[0].corners_px);
+  std::printf("without refinement: fx error %.4f %%, board corners max %.4f px\n",
+              100 * std::abs(plain.camera_model.fx / truth.fx - 1.0),
+              MaxUndistortDifferencePx(plain.camera_model, truth, corners_px));
 }
 
 TEST(CalibrateIntrinsics, SameInputGivesTheSameResult) {
