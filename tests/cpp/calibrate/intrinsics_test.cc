@@ -207,6 +207,7 @@ TEST(CalibrateIntrinsics, RecoversFocalLengthAndDistortion) {
   std::printf("%scalibrated in %.2f s\n", result.Summary().c_str(), seconds);
   ASSERT_TRUE(result.ok) << result.Summary();
   EXPECT_EQ(result.num_used_views, 20) << result.Summary();
+  EXPECT_TRUE(result.warnings.empty()) << result.Summary();
   const CameraModel& estimate = result.camera_model;
   const CameraModel& truth = scene.truth;
   EXPECT_EQ(estimate.width, 640);
@@ -409,6 +410,20 @@ TEST(CalibrateIntrinsics, FrontoParallelViewsAskForTilt) {
   std::vector<ImageView> mixed = Views(images);
   for (size_t v = 0; v < 6; ++v) mixed.push_back(scene.images[v].View());
   EXPECT_TRUE(CalibrateIntrinsics(mixed, scene.board).ok);
+}
+
+TEST(CalibrateIntrinsics, BoardsOnlyInTheMiddleGiveACoverageWarning) {
+  const Scene& scene = SharedScene();
+  std::vector<Rigid3> poses;
+  for (int k = 0; k < 8; ++k) {
+    const double direction = k * M_PI / 4.0;
+    poses.push_back(BoardPose(scene.board, {0.0, 0.0, 650.0}, 30.0 * std::cos(direction), 30.0 * std::sin(direction), 0.0));
+  }
+  const IntrinsicsResult result = CalibrateIntrinsics(Views(Render(scene.truth, scene.board, poses)), scene.board);
+  ASSERT_TRUE(result.ok) << result.Summary();
+  ASSERT_EQ(result.warnings.size(), 1u) << result.Summary();
+  EXPECT_TRUE(Contains(result.warnings[0], "of 16 image regions")) << result.warnings[0];
+  EXPECT_TRUE(Contains(result.warnings[0], "show the board near the image edges")) << result.warnings[0];
 }
 
 TEST(CalibrateIntrinsics, BadParametersThrowWithTheName) {
