@@ -20,11 +20,11 @@ void BindCamera(py::module_& m);
 void BindSource(py::module_& m);
 void BindDetect(py::module_& m);
 void BindReconstruct(py::module_& m);
+void BindIntrinsics(py::module_& m);  // calibrate: board images and intrinsics (intrinsics.cc)
 void BindTrack(py::module_& m);
 void BindSkeleton(py::module_& m);
 void BindEngine(py::module_& m);
 void BindIo(py::module_& m);
-void BindIntrinsics(py::module_& m);
 
 // (N, 2) / (N, 3) float64 arrays from and to vectors of GLM vectors.
 inline py::array_t<double> ToArray(const std::vector<Vec2d>& points) {
