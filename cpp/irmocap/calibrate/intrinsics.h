@@ -7,9 +7,9 @@
 // the image if the board is missing, blurred, too small, or a near copy of an image already used.
 // Then cv::calibrateCamera on the usable views; views whose reprojection RMS is far above the
 // median are dropped as outliers and the calibration runs again. Finally the corners are found
-// again in rectified views of each board and the calibration runs once more (refinement_passes). A set of views that cannot fix
-// the focal length (all boards nearly fronto-parallel) or that is too small gives ok = false with
-// the reasons in words. Bad parameters throw std::invalid_argument.
+// again in rectified views of each board and the calibration runs once more (refinement_passes).
+// A set of views that cannot fix the focal length (all boards nearly fronto-parallel) or that is
+// too small gives ok = false with the reasons in words. Bad parameters throw std::invalid_argument.
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -21,9 +21,10 @@
 
 namespace irmocap {
 
-// Measured on 20 rendered VGA views (blur 1 px, noise 2 grey levels, k1 = -0.25): the classic
-// detector's corners were 0.035 px RMS from the truth (0.12 px worst), found in 0.2 s for all
-// views; the sector-based one's 0.12 px RMS (0.6 px worst) in 3.5 s, its focal length 0.27 % off.
+// Measured on the 20 rendered VGA views of tests/cpp/calibrate (blur 1 px, noise 2 grey levels,
+// k1 = -0.25) without the refinement pass: classic, focal length 0.015 % off and undistorted
+// corners within 0.044 px, 0.1 s for all views; sector-based, 0.19 % and 0.15 px, 3.5 s. After
+// one refinement pass (which finds the corners with cv::cornerSubPix) both reach about 0.04 px.
 enum class BoardDetector {
   kClassic,      // cv::findChessboardCorners + cv::cornerSubPix (the default)
   kSectorBased,  // cv::findChessboardCornersSB: sub-pixel corners from a localized Radon transform
@@ -80,7 +81,8 @@ struct IntrinsicsView {
   std::vector<Vec2d> corners_px;  // detected corners, CalibrationBoard order (empty if not found)
   double edge_width_px = 0.0;     // sharpness: mean edge width (0 if not measured, NaN if not measurable)
   double area_fraction = 0.0;     // image fraction covered by the board's corners
-  // With the final model, for views that went into a calibration (kUsed, kOutlier):
+  // From the last calibration that included the view (kUsed: the final one; kOutlier: the one
+  // that found it an outlier):
   double rms_px = 0.0;       // reprojection RMS of this view's corners
   Rigid3 cam_from_board;     // board pose (mm)
   double tilt_deg = 0.0;     // angle between the board normal and the optical axis
