@@ -20,6 +20,7 @@ void BindCamera(py::module_& m);
 void BindSource(py::module_& m);
 void BindDetect(py::module_& m);
 void BindReconstruct(py::module_& m);
+void BindIntrinsics(py::module_& m);  // calibrate: board images and intrinsics (intrinsics.cc)
 void BindTrack(py::module_& m);
 void BindSkeleton(py::module_& m);
 void BindEngine(py::module_& m);

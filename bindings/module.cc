@@ -26,4 +26,5 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindEngine(m);
   irmocap::bindings::BindIo(m);
   irmocap::bindings::BindCalibrate(m);
+  irmocap::bindings::BindIntrinsics(m);
 }

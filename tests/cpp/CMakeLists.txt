@@ -13,6 +13,7 @@ irmocap_add_test(source replay_source DEPS opencv_core opencv_imgcodecs opencv_v
 irmocap_add_test(detect blob_detector DEPS irmocap_source)
 irmocap_add_test(detect image_filter DEPS irmocap_source)
 irmocap_add_test(reconstruct reconstructor DEPS irmocap_source irmocap_detect)
+irmocap_add_test(calibrate intrinsics DEPS opencv_core opencv_imgproc)
 irmocap_add_test(engine session)
 irmocap_add_test(engine mocap_module)
 irmocap_add_test(skeleton skeleton)
