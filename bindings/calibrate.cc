@@ -4,6 +4,7 @@
 #include "irmocap/calibrate/accuracy_check.h"
 #include "irmocap/calibrate/bundle_adjustment.h"
 #include "irmocap/calibrate/reference_frame.h"
+#include "irmocap/calibrate/session_blobs.h"
 #include "irmocap/calibrate/wand_calibration.h"
 #include "irmocap/calibrate/wand_simulation.h"
 #include "irmocap/util/check.h"
@@ -74,6 +75,48 @@ void BindCalibrate(py::module_& m) {
         return StrCat("<WandRecording ", r.num_cameras(), " cameras, ", r.frames.size(), " frames, wand ",
                       r.wand_length_mm, " mm>");
       });
+
+  // A Python progress callable, called with the GIL held from the releasing C++ loop.
+  auto progress_arg = [](const py::object& progress) -> ProgressCallback {
+    if (progress.is_none()) return {};
+    return [progress](uint64_t done, uint64_t total) {
+      py::gil_scoped_acquire acquire;
+      progress(done, total);
+    };
+  };
+  m.def(
+      "detect_session_blobs",
+      [progress_arg](const std::filesystem::path& folder, const std::optional<BlobDetectorOptions>& detector,
+                     const py::object& progress) {
+        const ProgressCallback callback = progress_arg(progress);
+        SessionBlobs blobs;
+        {
+          py::gil_scoped_release release;
+          blobs = DetectSessionBlobs(folder, detector.value_or(BlobDetectorOptions{}), callback);
+        }
+        py::list frames;
+        for (const auto& frame : blobs.blobs_px) {
+          py::list cameras;
+          for (const auto& b : frame) cameras.append(ToArray(b));
+          frames.append(cameras);
+        }
+        return py::make_tuple(blobs.camera_names, blobs.intrinsics, frames);
+      },
+      py::arg("folder"), py::arg("detector") = py::none(), py::arg("progress") = py::none(),
+      "Every frame of a recorded session through the blob detector: (camera_names, intrinsics,\n"
+      "blobs[frame][camera] (K, 2)). Merged blobs are left out. progress(done, total) after each frame.");
+  m.def(
+      "read_wand_session",
+      [progress_arg](const std::filesystem::path& folder, double wand_length_mm,
+                     const std::optional<BlobDetectorOptions>& detector, const py::object& progress) {
+        const ProgressCallback callback = progress_arg(progress);
+        py::gil_scoped_release release;
+        return WandRecordingFromBlobs(DetectSessionBlobs(folder, detector.value_or(BlobDetectorOptions{}), callback),
+                                      wand_length_mm);
+      },
+      py::arg("folder"), py::arg("wand_length_mm"), py::arg("detector") = py::none(), py::arg("progress") = py::none(),
+      "A recorded calibration wave as a WandRecording (names and intrinsics from the session's rig.toml;\n"
+      "its poses are not used). wand_length_mm = 0 for a single marker.");
 
   m.def(
       "simulate_wand_session",

@@ -9,6 +9,7 @@
 #include "irmocap/calibrate/image_files.h"
 #include "irmocap/calibrate/intrinsics.h"
 #include "irmocap/calibrate/reference_frame.h"
+#include "irmocap/calibrate/session_blobs.h"
 #include "irmocap/calibrate/static_markers.h"
 #include "irmocap/calibrate/wand_association.h"
 #include "irmocap/calibrate/wand_calibration.h"

@@ -82,6 +82,8 @@ from ._core import (
     reference_from_lframe,
     ring_rig,
     simulate_wand_session,
+    read_wand_session,
+    detect_session_blobs,
 )
 
 __all__ = [
@@ -161,4 +163,6 @@ __all__ = [
     "reference_from_lframe",
     "ring_rig",
     "simulate_wand_session",
+    "read_wand_session",
+    "detect_session_blobs",
 ]

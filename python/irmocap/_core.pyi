@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_grey_images', 'read_raw', 'read_trc', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1782,6 +1782,11 @@ def check_wand_accuracy(rig: Rig, recording: WandRecording, *, max_rms_error_mm:
     """
     Measures a wand with an existing rig: length error by volume octant, per-camera reprojection, drift.
     """
+def detect_session_blobs(folder: os.PathLike | str | bytes, detector: BlobDetectorOptions | None = None, progress: typing.Any = None) -> tuple[list[str], list[CameraModel], list]:
+    """
+    Every frame of a recorded session through the blob detector: (camera_names, intrinsics,
+    blobs[frame][camera] (K, 2)). Merged blobs are left out. progress(done, total) after each frame.
+    """
 def frame_from_markers(origin_mm: typing.Any, x_toward_mm: typing.Any, xy_plane_mm: typing.Any) -> tuple:
     """
     A model frame (rotation, translation) = world_from_model: origin, +X towards the second point, the
@@ -1819,6 +1824,11 @@ def read_raw(path: os.PathLike | str | bytes) -> numpy.typing.NDArray[numpy.floa
 def read_trc(path: os.PathLike | str | bytes) -> dict:
     """
     Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.
+    """
+def read_wand_session(folder: os.PathLike | str | bytes, wand_length_mm: typing.SupportsFloat | typing.SupportsIndex, detector: BlobDetectorOptions | None = None, progress: typing.Any = None) -> WandRecording:
+    """
+    A recorded calibration wave as a WandRecording (names and intrinsics from the session's rig.toml;
+    its poses are not used). wand_length_mm = 0 for a single marker.
     """
 def reference_from_four_points(origin: typing.Any, on_x: typing.Any, on_y: typing.Any, above: typing.Any, origin_height_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> ReferenceFrameResult:
     """

@@ -1,0 +1,58 @@
+#include "irmocap/calibrate/session_blobs.h"
+
+#include <chrono>
+
+#include "irmocap/source/replay_source.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+
+SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobDetectorOptions& detector_options,
+                                const ProgressCallback& progress) {
+  ReplaySource source(folder);
+  source.Open();
+  const Rig& rig = source.SessionRig();
+  SessionBlobs out;
+  for (const Camera& camera : rig.cameras()) {
+    out.camera_names.push_back(camera.name);
+    out.intrinsics.push_back(camera.model);
+  }
+  const uint64_t total = source.FrameCount().value_or(0);
+  out.blobs_px.reserve(total);
+  BlobDetector detector(detector_options);
+  std::vector<Marker2D> markers;
+  source.Start();
+  while (true) {
+    const auto set = source.WaitForFrameSet(std::chrono::seconds(10));
+    if (!set) {
+      if (source.Finished()) break;
+      IRMOCAP_THROW(FileError) << folder.string() << ": no frame arrived for 10 s while reading the session";
+    }
+    std::vector<std::vector<Vec2d>> frame(rig.size());
+    for (size_t c = 0; c < set->frames.size() && c < rig.size(); ++c) {
+      const Frame& f = set->frames[c];
+      if (!f.valid) continue;
+      detector.Detect(f.image, &rig[c].model, &markers);
+      for (const Marker2D& m : markers)
+        if (!m.merged) frame[c].push_back(m.pixel);
+    }
+    out.blobs_px.push_back(std::move(frame));
+    if (progress) progress(out.blobs_px.size(), total);
+  }
+  source.Stop();
+  source.Close();
+  return out;
+}
+
+WandRecording WandRecordingFromBlobs(SessionBlobs blobs, double wand_length_mm) {
+  WandRecording recording;
+  recording.camera_names = std::move(blobs.camera_names);
+  recording.intrinsics = std::move(blobs.intrinsics);
+  recording.wand_length_mm = wand_length_mm;
+  for (size_t f = 0; f < blobs.blobs_px.size(); ++f)
+    recording.frames.push_back(WandFrame{f, std::move(blobs.blobs_px[f])});
+  recording.Check();
+  return recording;
+}
+
+}  // namespace irmocap

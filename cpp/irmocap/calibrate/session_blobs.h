@@ -1,0 +1,33 @@
+#pragma once
+// Calibration data from a recorded session folder (ARCHITECTURE.md): every frame of every camera
+// through the blob detector, the centroids kept per frame and camera. The session's rig.toml
+// supplies only what calibration needs from it: camera names and intrinsics (its poses are
+// what the calibration is about to find). Merged blobs (two markers run together) are left out.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "irmocap/calibrate/wand_recording.h"
+#include "irmocap/detect/blob_detector.h"
+
+namespace irmocap {
+
+struct SessionBlobs {
+  std::vector<std::string> camera_names;
+  std::vector<CameraModel> intrinsics;
+  std::vector<std::vector<std::vector<Vec2d>>> blobs_px;  // [frame][camera], distorted centroids
+};
+
+// progress(frames_done, frames_total) is called after every frame (may be empty).
+using ProgressCallback = std::function<void(uint64_t, uint64_t)>;
+
+// Throws FileError naming the folder or file that cannot be read.
+SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobDetectorOptions& detector = {},
+                                const ProgressCallback& progress = {});
+
+// The session as a wand recording: `wand_length_mm` > 0 for a two-marker wand, 0 for a marker.
+WandRecording WandRecordingFromBlobs(SessionBlobs blobs, double wand_length_mm);
+
+}  // namespace irmocap
