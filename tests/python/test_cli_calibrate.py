@@ -1,0 +1,113 @@
+"""`irmocap calibrate ...` on rendered sessions: help, normal runs, and every bad-input path with
+its message and exit code."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import irmocap
+from irmocap.cli import main
+from test_intrinsics import BOARD, TRUTH, varied_poses
+
+VOLUME = (900.0, 900.0, 600.0)
+
+
+def run(*args: str):
+    return CliRunner().invoke(main, [str(a) for a in args], prog_name="irmocap", catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def sessions(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cli_calibrate")
+    rig = irmocap.ring_rig(3)
+    _, wand = irmocap.simulate_wand_session(rig, volume_half_size_mm=VOLUME, num_frames=200, seed=8)
+    irmocap.render_session(root / "wand", rig, wand, 100.0)
+    lframe = np.repeat(irmocap.lframe_markers(irmocap.LFrameSpec(marker_height_mm=7.0))[None], 20, axis=0)
+    irmocap.render_session(root / "lframe", rig, lframe, 100.0)
+    return root, rig
+
+
+def test_every_command_explains_itself_with_an_example():
+    for command in ([], ["calibrate"], ["calibrate", "intrinsics"], ["calibrate", "wand"], ["calibrate", "floor"],
+                    ["calibrate", "check"]):
+        result = run(*command, "--help")
+        assert result.exit_code == 0
+        assert "Example" in result.output, command
+    assert "--wand-mm" in run("calibrate", "wand", "--help").output
+
+
+def test_the_installed_command_runs():
+    script = Path(sys.executable).parent / "irmocap"
+    out = subprocess.run([str(script), "calibrate", "--help"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and "intrinsics" in out.stdout
+
+
+def test_wand_then_floor_then_check(sessions, tmp_path):
+    root, truth = sessions
+    rig_path = tmp_path / "rig.toml"
+    result = run("calibrate", "wand", root / "wand", "--wand-mm", 500, "--out", rig_path)
+    assert result.exit_code == 0, result.output
+    assert "calibration: good" in result.output and "cam2" in result.output
+    report = json.loads((tmp_path / "rig.report.json").read_text())
+    assert report["status"] == "good"
+    assert (tmp_path / "rig.coverage.png").exists()
+
+    again = run("calibrate", "wand", root / "wand", "--wand-mm", 500, "--out", rig_path)
+    assert again.exit_code == 1 and "exists" in again.output and "--overwrite" in again.output
+
+    result = run("calibrate", "floor", root / "lframe", "--rig", rig_path, "--marker-height-mm", 7)
+    assert result.exit_code == 0, result.output
+    aligned = irmocap.Rig.load(rig_path)
+    for true_camera, camera in zip(truth.cameras, aligned.cameras):
+        assert np.linalg.norm(true_camera.center - camera.center) < 1.0
+
+    result = run("calibrate", "check", root / "wand", "--rig", rig_path, "--wand-mm", 500)
+    assert result.exit_code == 0, result.output
+    assert "the rig is fine" in result.output and "+X +Y high" in result.output
+    # The same rig 1 % too large: drifted, exit code 3.
+    stretched = irmocap.Rig([irmocap.Camera(c.name, c.model, c.rotation, 1.01 * np.asarray(c.translation))
+                             for c in aligned.cameras])
+    stretched.save(tmp_path / "stretched.toml")
+    result = run("calibrate", "check", root / "wand", "--rig", tmp_path / "stretched.toml", "--wand-mm", 500)
+    assert result.exit_code == 3, result.output
+    assert "recalibrate" in result.output
+
+
+def test_intrinsics_writes_the_camera_into_the_rig(tmp_path):
+    folder = tmp_path / "boards"
+    folder.mkdir()
+    for i, pose in enumerate(varied_poses(12, seed=5)):
+        irmocap.write_grey_image(folder / f"{i:02d}.png", irmocap.render_board_image(TRUTH, pose, BOARD, seed=i))
+    rig_path = tmp_path / "rig.toml"
+    result = run("calibrate", "intrinsics", folder, "--board", "9x6", "--square-mm", 25, "--rig", rig_path,
+                 "--camera", "cam0")
+    assert result.exit_code == 0, result.output
+    model = irmocap.Rig.load(rig_path).cameras[0].model
+    assert abs(model.fx / TRUTH.fx - 1) < 0.002
+
+
+def test_bad_input_gets_one_clear_line_and_a_nonzero_exit(sessions, tmp_path):
+    root, _ = sessions
+    missing = run("calibrate", "wand", tmp_path / "nowhere", "--wand-mm", 500, "--out", tmp_path / "r.toml")
+    assert missing.exit_code == 1 and "nowhere" in missing.output
+    assert "Traceback" not in missing.output
+    negative = run("calibrate", "wand", root / "wand", "--wand-mm", -5, "--out", tmp_path / "r.toml")
+    assert negative.exit_code == 2 and "must be > 0" in negative.output
+    both = run("calibrate", "wand", root / "wand", "--wand-mm", 500, "--single-marker", "--out", tmp_path / "r.toml")
+    assert both.exit_code == 2 and "either --wand-mm" in both.output
+    board = run("calibrate", "intrinsics", tmp_path, "--board", "nine", "--rig", tmp_path / "r.toml", "--camera", "c")
+    assert board.exit_code == 2 and "COLSxROWS" in board.output
+    empty = run("calibrate", "intrinsics", tmp_path, "--rig", tmp_path / "r.toml", "--camera", "c")
+    assert empty.exit_code == 1
+    no_rig = run("calibrate", "floor", root / "lframe", "--rig", tmp_path / "none.toml")
+    assert no_rig.exit_code == 1 and "none.toml" in no_rig.output
+    # A session that is not an L-frame: the wand session has two markers per camera.
+    not_lframe = run("calibrate", "floor", root / "wand", "--rig", root / "wand" / "rig.toml")
+    assert not_lframe.exit_code == 1 and "floor could not be set" in not_lframe.output
