@@ -149,6 +149,29 @@ TEST(WandCalibration, ToleratesDropsAndOutliers) {
   EXPECT_LT(error.max_rotation_deg, 0.08);
 }
 
+TEST(WandCalibration, RefinesIntrinsicsThatAreSlightlyOff) {
+  const Rig truth = StudioRig(4);
+  SimulatedWandSession session = SimulateWandSession(truth, StudioWave());
+  // The recording's intrinsics are 1 % off in focal length and 3 px off in principal point.
+  for (CameraModel& m : session.recording.intrinsics) {
+    m.fx *= 1.01;
+    m.fy *= 0.99;
+    m.cx += 3.0;
+  }
+  const WandCalibrationResult fixed = CalibrateWand(session.recording);
+  WandCalibrationOptions options;
+  options.adjustment.refine_intrinsics = true;
+  const WandCalibrationResult refined = CalibrateWand(session.recording, options);
+  ASSERT_TRUE(fixed.ok && refined.ok);
+  EXPECT_GT(fixed.report.adjustment.final_rms_px, 2.0 * refined.report.adjustment.final_rms_px);
+  EXPECT_LE(refined.report.adjustment.final_rms_px, 1.2 * 0.1 * std::sqrt(2.0));
+  for (size_t c = 0; c < truth.size(); ++c) {
+    EXPECT_NEAR(refined.rig[c].model.fx / truth[c].model.fx, 1.0, 0.002) << c;
+    EXPECT_NEAR(refined.rig[c].model.fy / truth[c].model.fy, 1.0, 0.002) << c;
+    EXPECT_NEAR(refined.rig[c].model.cx, truth[c].model.cx, 1.0) << c;
+  }
+}
+
 TEST(WandCalibration, SingleMarkerWithScaleFromTheLFrame) {
   const Rig truth = ThesisRig(2);
   WandSimulationOptions options;
