@@ -13,10 +13,6 @@ namespace irmocap::bindings {
 
 namespace {
 
-py::tuple PoseTuple(const Rigid3& pose) {
-  return py::make_tuple(MatToArray(pose.rotation), py::array_t<double>(3, &pose.translation.x));
-}
-
 // [frame][camera] -> (K, 2) arrays, as Python lists.
 std::vector<std::vector<std::vector<Vec2d>>> BlobsArg(const py::object& blobs) {
   std::vector<std::vector<std::vector<Vec2d>>> out;

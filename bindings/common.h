@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "irmocap/geometry/rigid3.h"
 #include "irmocap/geometry/types.h"
 #include "irmocap/track/rigid_model.h"
 
@@ -87,6 +88,11 @@ inline Mat3d ArrayToMat(const py::handle& object) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) m[c][r] = a(r, c);
   return m;
+}
+
+// A pose for Python: (rotation (3, 3) row-major, translation (3,) mm).
+inline py::tuple PoseTuple(const Rigid3& pose) {
+  return py::make_tuple(MatToArray(pose.rotation), py::array_t<double>(3, &pose.translation.x));
 }
 
 // {model name: {found, rotation, translation, position_mm, rms_mm, num_matched, point_of_marker,

@@ -25,10 +25,6 @@ Rigid3 PoseFromPair(const py::object& pose, const char* what) {
   return out;
 }
 
-py::tuple PosePair(const Rigid3& pose) {
-  return py::make_tuple(MatToArray(pose.rotation), py::array_t<double>(3, &pose.translation.x));
-}
-
 py::array_t<uint8_t> ImageArray(const FrameBuffer& image) {
   py::array_t<uint8_t> out({image.height, image.width});
   std::copy(image.pixels.begin(), image.pixels.end(), out.mutable_data());
@@ -135,7 +131,7 @@ void BindIntrinsics(py::module_& m) {
       .def_readonly("edge_width_px", &IntrinsicsView::edge_width_px)
       .def_readonly("area_fraction", &IntrinsicsView::area_fraction)
       .def_readonly("rms_px", &IntrinsicsView::rms_px)
-      .def_property_readonly("cam_from_board", [](const IntrinsicsView& v) { return PosePair(v.cam_from_board); },
+      .def_property_readonly("cam_from_board", [](const IntrinsicsView& v) { return PoseTuple(v.cam_from_board); },
                              "(rotation (3, 3), translation (3,) mm)")
       .def_readonly("tilt_deg", &IntrinsicsView::tilt_deg)
       .def("__repr__", [](const IntrinsicsView& v) {

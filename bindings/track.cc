@@ -12,9 +12,6 @@ Rigid3 PoseArg(const py::object& rotation, const py::object& translation) {
   if (!IsRotation(pose.rotation, 1e-6)) throw py::value_error("rotation must be a proper rotation matrix (orthonormal, det +1)");
   return pose;
 }
-py::tuple PoseTuple(const Rigid3& pose) {
-  return py::make_tuple(MatToArray(pose.rotation), py::array_t<double>(3, &pose.translation.x));
-}
 }  // namespace
 
 py::dict MatchesToDict(const std::vector<RigidModel>& models, const std::vector<ModelMatch>& matches) {
