@@ -8,13 +8,16 @@ then run
   python3 bench/run_benchmarks.py [build-dir]      (default: <repo>/build-bench)
 
 Runs irmocap_bench_detect, irmocap_bench_triangulate (--export to a temporary folder),
-bench/triangulate_numpy.py on that folder, irmocap_bench_pipeline, irmocap_bench_track, irmocap_bench_skeleton and
-bench/evaluate_labelling.py (real data, needs the installed package and ../shared/data/real); each prints markdown
+bench/triangulate_numpy.py on that folder, irmocap_bench_pipeline, irmocap_bench_track, irmocap_bench_skeleton,
+bench/evaluate_labelling.py (real data, needs the installed package and ../shared/data/real) and
+bench/calibration_vs_aniposelib.py (needs the installed package and aniposelib: pip install -r
+bench/requirements.txt; skipped with a note in BENCHMARKS.md when aniposelib is missing); each prints markdown
 tables, which are copied into BENCHMARKS.md together with the machine, the date and the exact
 commands. The whole run takes about two minutes on a 2-core machine (--quick: seconds).
 """
 import argparse
 import datetime
+import importlib.util
 import os
 import pathlib
 import platform
@@ -135,6 +138,11 @@ def main():
     track_out = run([str(bin_dir / "irmocap_bench_track"), *quick], log)
     skeleton_out = run([str(bin_dir / "irmocap_bench_skeleton"), *quick], log)
     labelling_out = run([sys.executable, str(BENCH_DIR / "evaluate_labelling.py"), "--seeds", "2" if quick else "8"], log)
+    if importlib.util.find_spec("aniposelib") is not None:
+        calibration_out = run([sys.executable, str(BENCH_DIR / "calibration_vs_aniposelib.py"), *quick], log)
+    else:
+        calibration_out = ("Skipped: aniposelib is not installed for this Python "
+                           "(`pip install -r bench/requirements.txt`).")
     total = time.monotonic() - t0
 
     m = machine(args.build_dir)
@@ -232,6 +240,18 @@ in for it within 20 mm. A jump: a frame-to-frame move of a joint that differs fr
 move by more than 50 mm.
 
 {labelling_out}
+
+## 7. Bundle adjustment vs aniposelib (`bench/calibration_vs_aniposelib.py`)
+
+Issue: 4 cameras x 300 wand frames, time and final error side by side with aniposelib's bundle
+adjustment (same 2D observations, same initial guess); target: irmocap >= 10x faster with equal or
+lower error. Only the bundle adjustment is compared (not `calibrate_wand`'s initialisation).
+Intrinsics fixed in both (aniposelib `only_extrinsics=True`), plain least squares in both
+(aniposelib `loss='linear'`, irmocap `huber_px=1e6`). aniposelib leaves all seven gauge freedoms
+free; irmocap holds camera 0's pose and camera 1's distance; hence the similarity alignment before
+the camera-centre error.
+
+{calibration_out}
 """
     pathlib.Path(args.output).write_text(text)
     print(f"wrote {args.output} ({total:.0f} s)")
