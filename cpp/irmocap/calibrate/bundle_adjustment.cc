@@ -18,36 +18,49 @@ constexpr int kPoseSize = 6;
 constexpr int kIntrinsicsSize = 9;
 
 // Projection of camera_model.h (OpenCV's pinhole + Brown-Conrady), written for Ceres' jets.
-struct ReprojectionCost {
-  explicit ReprojectionCost(const Vec2d& observed) : observed_px(observed) {}
-
-  template <typename T>
-  bool operator()(const T* pose, const T* intrinsics, const T* point, T* residual) const {
-    T p[3];
-    ceres::AngleAxisRotatePoint(pose, point, p);
-    p[0] += pose[3];
-    p[1] += pose[4];
-    p[2] += pose[5];
-    if (p[2] <= T(0)) {
-      residual[0] = residual[1] = T(1e3);  // behind the camera: a large, smooth penalty
-      return true;
-    }
-    const T x = p[0] / p[2], y = p[1] / p[2];
-    const T& k1 = intrinsics[4];
-    const T& k2 = intrinsics[5];
-    const T& p1 = intrinsics[6];
-    const T& p2 = intrinsics[7];
-    const T& k3 = intrinsics[8];
-    const T r2 = x * x + y * y;
-    const T radial = T(1) + r2 * (k1 + r2 * (k2 + r2 * k3));
-    const T xd = x * radial + T(2) * p1 * x * y + p2 * (r2 + T(2) * x * x);
-    const T yd = y * radial + p1 * (r2 + T(2) * y * y) + T(2) * p2 * x * y;
-    residual[0] = intrinsics[0] * xd + intrinsics[2] - T(observed_px.x);
-    residual[1] = intrinsics[1] * yd + intrinsics[3] - T(observed_px.y);
+// intrinsics = [fx, fy, cx, cy, k1, k2, p1, p2, k3].
+template <typename T, typename K>
+bool ProjectResidual(const T* pose, const K* intrinsics, const T* point, const Vec2d& observed_px, T* residual) {
+  T p[3];
+  ceres::AngleAxisRotatePoint(pose, point, p);
+  p[0] += pose[3];
+  p[1] += pose[4];
+  p[2] += pose[5];
+  if (p[2] <= T(0)) {
+    residual[0] = residual[1] = T(1e3);  // behind the camera: a large, smooth penalty
     return true;
   }
+  const T x = p[0] / p[2], y = p[1] / p[2];
+  const T r2 = x * x + y * y;
+  const T radial = T(1) + r2 * (intrinsics[4] + r2 * (intrinsics[5] + r2 * intrinsics[8]));
+  const T xd = x * radial + T(2) * intrinsics[6] * x * y + intrinsics[7] * (r2 + T(2) * x * x);
+  const T yd = y * radial + intrinsics[6] * (r2 + T(2) * y * y) + T(2) * intrinsics[7] * x * y;
+  residual[0] = intrinsics[0] * xd + intrinsics[2] - T(observed_px.x);
+  residual[1] = intrinsics[1] * yd + intrinsics[3] - T(observed_px.y);
+  return true;
+}
 
+// Intrinsics estimated too: a parameter block.
+struct ReprojectionCost {
+  explicit ReprojectionCost(const Vec2d& observed) : observed_px(observed) {}
+  template <typename T>
+  bool operator()(const T* pose, const T* intrinsics, const T* point, T* residual) const {
+    return ProjectResidual(pose, intrinsics, point, observed_px, residual);
+  }
   Vec2d observed_px;
+};
+
+// Intrinsics held: constants in the functor, so automatic differentiation carries 9 partials
+// per residual instead of 18 (about twice as fast).
+struct FixedIntrinsicsReprojectionCost {
+  FixedIntrinsicsReprojectionCost(const Vec2d& observed, const std::array<double, 9>& k)
+      : observed_px(observed), intrinsics(k) {}
+  template <typename T>
+  bool operator()(const T* pose, const T* point, T* residual) const {
+    return ProjectResidual(pose, intrinsics.data(), point, observed_px, residual);
+  }
+  Vec2d observed_px;
+  std::array<double, 9> intrinsics;
 };
 
 struct LengthCost {
@@ -174,10 +187,17 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   ceres::Problem ceres_problem(problem_options);
   // One loss object per residual: Ceres owns them (shared ownership is not allowed with TAKE_OWNERSHIP).
   for (const BundleObservation& o : problem.observations) {
-    auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, kPoseSize, kIntrinsicsSize, 3>(
-        new ReprojectionCost(o.pixel));
-    ceres_problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), poses[o.camera].data(),
-                                   intrinsics[o.camera].data(), points[o.point].data());
+    if (options.refine_intrinsics) {
+      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, kPoseSize, kIntrinsicsSize, 3>(
+          new ReprojectionCost(o.pixel));
+      ceres_problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), poses[o.camera].data(),
+                                     intrinsics[o.camera].data(), points[o.point].data());
+    } else {
+      auto* cost = new ceres::AutoDiffCostFunction<FixedIntrinsicsReprojectionCost, 2, kPoseSize, 3>(
+          new FixedIntrinsicsReprojectionCost(o.pixel, intrinsics[o.camera]));
+      ceres_problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), poses[o.camera].data(),
+                                     points[o.point].data());
+    }
   }
   for (const BundleLengthConstraint& l : problem.lengths) {
     auto* cost = new ceres::AutoDiffCostFunction<LengthCost, 1, 3, 3>(
@@ -190,9 +210,7 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   for (size_t c = 0; c < num_cameras; ++c) {
     if (!ceres_problem.HasParameterBlock(poses[c].data())) continue;
     if (static_cast<int>(c) == fixed) ceres_problem.SetParameterBlockConstant(poses[c].data());
-    if (!options.refine_intrinsics) {
-      ceres_problem.SetParameterBlockConstant(intrinsics[c].data());
-    } else {
+    if (options.refine_intrinsics && ceres_problem.HasParameterBlock(intrinsics[c].data())) {
       ceres_problem.SetManifold(intrinsics[c].data(), new ceres::SubsetManifold(kIntrinsicsSize, {6, 7, 8}));
     }
   }
