@@ -1,6 +1,7 @@
 #include <cmath>
 
 #include "common.h"
+#include "irmocap/io/bvh.h"
 #include "irmocap/io/c3d.h"
 #include "irmocap/io/raw.h"
 #include "irmocap/io/trc.h"
@@ -20,6 +21,24 @@ size_t PositionsFromArray(const py::object& positions_mm, size_t num_labels, std
   out->clear();
   for (size_t i = 0; i < total; ++i) out->emplace_back(d[3 * i], d[3 * i + 1], d[3 * i + 2]);
   return static_cast<size_t>(positions.shape(0));
+}
+
+// (R, 20, 3) joint positions (NaN = not found) -> skeletons.
+std::vector<Skeleton> SkeletonsFromArray(const py::object& joints_mm) {
+  auto joints = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(joints_mm);
+  if (!joints || joints.ndim() != 3 || joints.shape(1) != static_cast<py::ssize_t>(kNumJoints) || joints.shape(2) != 3) {
+    throw py::value_error("joints_mm must be an (R, 20, 3) array in JOINT_NAMES order (NaN = not found)");
+  }
+  std::vector<Skeleton> records(static_cast<size_t>(joints.shape(0)));
+  auto a = joints.unchecked<3>();
+  for (py::ssize_t r = 0; r < joints.shape(0); ++r)
+    for (size_t j = 0; j < kNumJoints; ++j) {
+      const auto jj = static_cast<py::ssize_t>(j);
+      const Vec3d p(a(r, jj, 0), a(r, jj, 1), a(r, jj, 2));
+      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))
+        records[static_cast<size_t>(r)].Set(static_cast<Joint>(j), p);
+    }
+  return records;
 }
 
 }  // namespace
@@ -129,25 +148,52 @@ void BindIo(py::module_& m) {
   m.def(
       "write_raw",
       [](const std::filesystem::path& path, const py::object& joints_mm, double rate_hz, bool overwrite) {
-        auto joints = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(joints_mm);
-        if (!joints || joints.ndim() != 3 || joints.shape(1) != static_cast<py::ssize_t>(kNumJoints) ||
-            joints.shape(2) != 3) {
-          throw py::value_error("joints_mm must be an (R, 20, 3) array in JOINT_NAMES order (NaN = not found)");
-        }
-        std::vector<Skeleton> records(static_cast<size_t>(joints.shape(0)));
-        auto a = joints.unchecked<3>();
-        for (py::ssize_t r = 0; r < joints.shape(0); ++r)
-          for (size_t j = 0; j < kNumJoints; ++j) {
-            const auto jj = static_cast<py::ssize_t>(j);
-            const Vec3d p(a(r, jj, 0), a(r, jj, 1), a(r, jj, 2));
-            if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))
-              records[static_cast<size_t>(r)].Set(static_cast<Joint>(j), p);
-          }
+        const std::vector<Skeleton> records = SkeletonsFromArray(joints_mm);
         py::gil_scoped_release release;
         WriteRaw(path, records, RawWriteOptions{overwrite, rate_hz});
       },
       py::arg("path"), py::arg("joints_mm"), py::arg("rate_hz") = 0.0, py::arg("overwrite") = false,
       "Write skeleton records (R, 20, 3) in the thesis' RAW format (header, count, one 'x y z' per joint).");
+  m.def(
+      "write_bvh",
+      [](const std::filesystem::path& path, const py::object& joints_mm, const py::object& rotations, double rate_hz,
+         double unit_mm, bool overwrite) {
+        const std::vector<Skeleton> skeletons = SkeletonsFromArray(joints_mm);
+        auto r = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(rotations);
+        if (!r || r.ndim() != 4 || r.shape(0) != static_cast<py::ssize_t>(skeletons.size()) ||
+            r.shape(1) != static_cast<py::ssize_t>(kNumJoints) || r.shape(2) != 3 || r.shape(3) != 3) {
+          throw py::value_error("rotations must be an (R, 20, 3, 3) array of world_from_joint matrices (NaN = unknown), "
+                                "one per record of joints_mm");
+        }
+        std::vector<BvhFrame> frames(skeletons.size());
+        auto a = r.unchecked<4>();
+        for (size_t f = 0; f < frames.size(); ++f) {
+          frames[f].skeleton = skeletons[f];
+          for (size_t j = 0; j < kNumJoints; ++j) {
+            Mat3d m3;
+            bool finite = true;
+            for (int row = 0; row < 3; ++row)
+              for (int col = 0; col < 3; ++col) {
+                const double v = a(static_cast<py::ssize_t>(f), static_cast<py::ssize_t>(j), row, col);
+                finite &= std::isfinite(v);
+                m3[col][row] = v;
+              }
+            frames[f].rotations.known[j] = finite;
+            if (finite) frames[f].rotations.world_from_joint[j] = m3;
+          }
+        }
+        BvhWriteOptions options;
+        options.rate_hz = rate_hz;
+        options.unit_mm = unit_mm;
+        options.overwrite = overwrite;
+        py::gil_scoped_release release;
+        WriteBvh(path, frames, options);
+      },
+      py::arg("path"), py::arg("joints_mm"), py::arg("rotations"), py::arg("rate_hz"), py::arg("unit_mm") = 10.0,
+      py::arg("overwrite") = false,
+      "Write a skeleton take as BVH: the H-Anim hierarchy, offsets from the measured segments, per-frame\n"
+      "joint rotations (rotations = world_from_joint (R, 20, 3, 3), e.g. SkeletonFitter.fit_trial()['rotations']).\n"
+      "unit_mm = 10 writes centimetres. Y up: world (x, y, z) -> (x, z, -y). Atomic; refuses to overwrite.");
   m.def(
       "read_raw",
       [](const std::filesystem::path& path) {

@@ -260,6 +260,8 @@ void BindSkeleton(py::module_& m) {
             py::array_t<uint8_t> status(num_frames);
             const auto num_models = static_cast<py::ssize_t>(fitter.models().size());
             py::array_t<bool> found({num_frames, num_models});
+            py::array_t<double> rotations({num_frames, static_cast<py::ssize_t>(kNumJoints), py::ssize_t{3}, py::ssize_t{3}});
+            auto out_rotations = rotations.mutable_unchecked<4>();
             auto out_found = found.mutable_unchecked<2>();
             auto in = frames.unchecked<3>();
             auto out_joints = joints.mutable_unchecked<3>();
@@ -287,6 +289,11 @@ void BindSkeleton(py::module_& m) {
                   for (int k = 0; k < 3; ++k) out_joints(f, static_cast<py::ssize_t>(j), k) = p ? (*p)[k] : std::nan("");
                   const int32_t point = fit.point_of_joint[j];
                   out_labels(f, static_cast<py::ssize_t>(j)) = point >= 0 ? rows[static_cast<size_t>(point)] : -1;
+                  const bool known = fit.rotations.known[j];
+                  for (int row = 0; row < 3; ++row)
+                    for (int col = 0; col < 3; ++col)
+                      out_rotations(f, static_cast<py::ssize_t>(j), row, col) =
+                          known ? fit.rotations.world_from_joint[j][col][row] : std::nan("");
                 }
               }
             }
@@ -295,12 +302,14 @@ void BindSkeleton(py::module_& m) {
             out["point_of_joint"] = labels;
             out["status"] = status;
             out["models_found"] = found;
+            out["rotations"] = rotations;
             return out;
           },
           py::arg("frames_mm"),
           "A whole trial: frames_mm (F, N, 3), NaN rows are gaps. Returns {'joints_mm': (F, 20, 3) NaN\n"
           "where unset, 'point_of_joint': (F, 20) row index or -1, 'status': (F,) 0 fitted, 1 no body\n"
-          "model, 2 body tilted, 'models_found': (F, M) bool in the order of models}.")
+          "model, 2 body tilted, 'models_found': (F, M) bool in the order of models, 'rotations': (F, 20, 3, 3)\n"
+          "world_from_joint (NaN where unknown)}.")
       .def("set_config", &SkeletonFitter::SetConfig, py::arg("config"), "apply new parameters between frames")
       .def_property_readonly("config", &SkeletonFitter::config)
       .def_property_readonly("models", &SkeletonFitter::models)

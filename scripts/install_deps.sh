@@ -9,16 +9,28 @@ cd "$here"
 debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libglm-dev libtomlplusplus-dev libeigen3-dev
                  libceres-dev
                  libgtest-dev libgmock-dev python3-venv python3-dev)
+# Third-party readers the tests check our outputs with (Blender imports our BVH headless);
+# installed without their recommended extras.
+reader_packages=(blender)
 missing=()
 for p in "${debian_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "irmocap: installing Debian packages: ${missing[*]}"
+missing_readers=()
+for p in "${reader_packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing_readers+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ] || [ ${#missing_readers[@]} -gt 0 ]; then
+  echo "irmocap: installing Debian packages: ${missing[*]} ${missing_readers[*]}"
   sudo_cmd=""
   [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"
   $sudo_cmd apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${missing[@]}" >/dev/null
+  if [ ${#missing[@]} -gt 0 ]; then
+    DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq "${missing[@]}" >/dev/null
+  fi
+  if [ ${#missing_readers[@]} -gt 0 ]; then
+    DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing_readers[@]}" >/dev/null
+  fi
 fi
 
 python="${PYTHON:-python3}"

@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_c3d', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -883,7 +883,8 @@ class SkeletonFitter:
         """
         A whole trial: frames_mm (F, N, 3), NaN rows are gaps. Returns {'joints_mm': (F, 20, 3) NaN
         where unset, 'point_of_joint': (F, 20) row index or -1, 'status': (F,) 0 fitted, 1 no body
-        model, 2 body tilted, 'models_found': (F, M) bool in the order of models}.
+        model, 2 body tilted, 'models_found': (F, M) bool in the order of models, 'rotations': (F, 20, 3, 3)
+        world_from_joint (NaN where unknown)}.
         """
     def reset(self) -> None:
         """
@@ -1890,6 +1891,12 @@ def thesis_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 2, *, fo
 def triangulate(rig: Rig, cameras: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], undistorted_px: typing.Any) -> tuple[numpy.typing.NDArray[numpy.float64], float]:
     """
     Triangulate one point from ideal pixels in the given cameras: (position (3,), rms_error_px).
+    """
+def write_bvh(path: os.PathLike | str | bytes, joints_mm: typing.Any, rotations: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex, unit_mm: typing.SupportsFloat | typing.SupportsIndex = 10.0, overwrite: bool = False) -> None:
+    """
+    Write a skeleton take as BVH: the H-Anim hierarchy, offsets from the measured segments, per-frame
+    joint rotations (rotations = world_from_joint (R, 20, 3, 3), e.g. SkeletonFitter.fit_trial()['rotations']).
+    unit_mm = 10 writes centimetres. Y up: world (x, y, z) -> (x, z, -y). Atomic; refuses to overwrite.
     """
 def write_c3d(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[str], positions_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex, residuals_mm: typing.Any = None, camera_masks: typing.Any = None, descriptions: collections.abc.Sequence[str] = [], first_frame: typing.SupportsInt | typing.SupportsIndex = 1, overwrite: bool = False) -> None:
     """
