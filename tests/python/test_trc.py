@@ -67,3 +67,22 @@ def test_raw_skeleton_export_round_trips(tmp_path) -> None:
     assert lines[1 + 3 * 20 + irmocap.JOINT_NAMES.index("l_wrist")] == "nan nan nan"
     np.testing.assert_allclose(irmocap.read_raw(path), joints, atol=5e-4, equal_nan=True)
     assert irmocap.raw_capacity(1 << 20) > 1000
+
+
+def test_pyomeca_reads_our_trc(tmp_path) -> None:
+    """A TRC reader we did not write (pyomeca, PyPI) gets our labels, rate and every sample."""
+    from pyomeca import Markers
+
+    actor = irmocap.SyntheticActor()
+    poses = [actor.pose("walking", f / 100.0) for f in range(25)]
+    labels = list(poses[0]["labels"])
+    positions = np.stack([p["markers_mm"] for p in poses])
+    positions[3, 2] = np.nan  # a marker missing in one frame
+    path = tmp_path / "walk.trc"
+    irmocap.write_trc(path, labels, positions, 100.0)
+    markers = Markers.from_trc(path, pandas_kwargs={"sep": "\t"})  # TRC is tab-separated
+    assert list(markers.channel.values) == labels
+    assert markers.attrs["rate"] == 100.0
+    theirs = np.moveaxis(markers.values[:3], 0, -1).transpose(1, 0, 2)  # (axis, marker, frame) -> (frame, marker, axis)
+    np.testing.assert_allclose(theirs, positions, atol=5e-6, equal_nan=True)
+    assert np.isnan(theirs[3, 2]).all() and not np.isnan(theirs[2, 2]).any()
