@@ -3,6 +3,7 @@
 #include "common.h"
 #include "irmocap/io/bvh.h"
 #include "irmocap/io/c3d.h"
+#include "irmocap/io/csm.h"
 #include "irmocap/io/raw.h"
 #include "irmocap/io/trc.h"
 
@@ -39,6 +40,20 @@ std::vector<Skeleton> SkeletonsFromArray(const py::object& joints_mm) {
         records[static_cast<size_t>(r)].Set(static_cast<Joint>(j), p);
     }
   return records;
+}
+
+// Trajectories as the dict the readers return.
+py::dict TrajectoriesDict(const MarkerTrajectories& t) {
+  const auto frames = static_cast<py::ssize_t>(t.num_frames), markers = static_cast<py::ssize_t>(t.labels.size());
+  py::array_t<double> positions({frames, markers, py::ssize_t{3}});
+  if (!t.positions_mm.empty())
+    std::copy(&t.positions_mm.data()->x, &t.positions_mm.data()->x + 3 * t.positions_mm.size(), positions.mutable_data());
+  py::dict out;
+  out["labels"] = t.labels;
+  out["rate_hz"] = t.rate_hz;
+  out["first_frame"] = t.first_frame;
+  out["positions_mm"] = positions;
+  return out;
 }
 
 }  // namespace
@@ -118,16 +133,8 @@ void BindIo(py::module_& m) {
           py::gil_scoped_release release;
           trc = ReadTrc(path);
         }
-        const auto frames = static_cast<py::ssize_t>(trc.num_frames), markers = static_cast<py::ssize_t>(trc.labels.size());
-        py::array_t<double> positions({frames, markers, py::ssize_t{3}});
-        std::copy(&trc.positions_mm.data()->x, &trc.positions_mm.data()->x + 3 * trc.positions_mm.size(),
-                  positions.mutable_data());
-        py::dict out;
-        out["labels"] = trc.labels;
-        out["rate_hz"] = trc.rate_hz;
+        py::dict out = TrajectoriesDict(trc);
         out["units"] = trc.units;
-        out["first_frame"] = trc.first_frame;
-        out["positions_mm"] = positions;
         return out;
       },
       py::arg("path"), "Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.");
@@ -145,6 +152,32 @@ void BindIo(py::module_& m) {
       },
       py::arg("path"), py::arg("labels"), py::arg("positions_mm"), py::arg("rate_hz"), py::arg("first_frame") = 1,
       py::arg("overwrite") = false, "Write labelled markers (F, N, 3) mm as TRC, atomically; NaN = missing.");
+  m.def(
+      "read_csm",
+      [](const std::filesystem::path& path) {
+        MarkerTrajectories csm;
+        {
+          py::gil_scoped_release release;
+          csm = ReadCsm(path);
+        }
+        return TrajectoriesDict(csm);
+      },
+      py::arg("path"), "Read a CSM file: {'labels', 'rate_hz', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN = DROPOUT}.");
+  m.def(
+      "write_csm",
+      [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
+         double rate_hz, uint32_t first_frame, bool overwrite) {
+        MarkerTrajectories csm;
+        csm.num_frames = PositionsFromArray(positions_mm, labels.size(), &csm.positions_mm);
+        csm.rate_hz = rate_hz;
+        csm.first_frame = first_frame;
+        csm.labels = std::move(labels);
+        py::gil_scoped_release release;
+        WriteCsm(path, csm, overwrite);
+      },
+      py::arg("path"), py::arg("labels"), py::arg("positions_mm"), py::arg("rate_hz"), py::arg("first_frame") = 1,
+      py::arg("overwrite") = false,
+      "Write labelled markers or joints (F, N, 3) mm as a character studio CSM file, atomically; NaN = DROPOUT.");
   m.def(
       "write_raw",
       [](const std::filesystem::path& path, const py::object& joints_mm, double rate_hz, bool overwrite) {

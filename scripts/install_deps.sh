@@ -9,9 +9,10 @@ cd "$here"
 debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libglm-dev libtomlplusplus-dev libeigen3-dev
                  libceres-dev
                  libgtest-dev libgmock-dev python3-venv python3-dev)
-# Third-party readers the tests check our outputs with (Blender imports our BVH headless);
+# Third-party readers the tests check our outputs with (Blender imports our BVH headless, assimp
+# our CSM);
 # installed without their recommended extras.
-reader_packages=(blender)
+reader_packages=(blender assimp-utils)
 missing=()
 for p in "${debian_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -7,6 +7,7 @@
 #include <optional>
 #include <sstream>
 
+#include "irmocap/io/marker_trajectories.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
 
@@ -196,9 +197,7 @@ std::string BvhText(std::span<const BvhFrame> frames, const BvhWriteOptions& opt
 }
 
 void WriteBvh(const std::filesystem::path& path, std::span<const BvhFrame> frames, const BvhWriteOptions& options) {
-  if (!options.overwrite && std::filesystem::exists(path)) {
-    IRMOCAP_THROW(FileError) << path.string() << ": exists; choose another name or allow overwriting";
-  }
+  RefuseOverwrite(path, options.overwrite);
   WriteFileAtomically(path, BvhText(frames, options));
 }
 

@@ -9,6 +9,7 @@
 #include <map>
 #include <optional>
 
+#include "irmocap/io/marker_trajectories.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
 
@@ -336,9 +337,7 @@ C3dPoints ReadC3d(const std::filesystem::path& path) {
 
 void WriteC3d(const std::filesystem::path& path, const C3dPoints& points, const C3dWriteOptions& options) {
   points.Check();
-  if (!options.overwrite && std::filesystem::exists(path)) {
-    IRMOCAP_THROW(FileError) << path.string() << ": exists; choose another name or allow overwriting";
-  }
+  RefuseOverwrite(path, options.overwrite);
   const size_t n = points.NumPoints();
   IRMOCAP_THROW_CHECK(n <= 255 * 255) << "WriteC3d: too many points";
   IRMOCAP_THROW_CHECK(points.num_frames >= 1 && points.num_frames <= 65535)

@@ -6,15 +6,14 @@
 #include <iomanip>
 #include <sstream>
 
+#include "irmocap/io/marker_trajectories.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
 
 void WriteRaw(const std::filesystem::path& path, std::span<const Skeleton> records, const RawWriteOptions& options) {
-  if (!options.overwrite && std::filesystem::exists(path)) {
-    IRMOCAP_THROW(FileError) << path.string() << ": exists; choose another name or allow overwriting";
-  }
+  RefuseOverwrite(path, options.overwrite);
   std::ostringstream out;
   out << "# irmocap RAW skeleton export (the thesis' RAW format).\n"
       << "# Lines starting with '#' are comments. The first other line is the number of skeleton\n"

@@ -46,17 +46,6 @@ std::optional<double> ParseNumber(const std::string& field) {
 
 }  // namespace
 
-void TrcData::Check() const {
-  IRMOCAP_THROW_CHECK(rate_hz > 0.0 && std::isfinite(rate_hz)) << "TrcData: rate_hz must be positive";
-  IRMOCAP_THROW_CHECK(positions_mm.size() == num_frames * labels.size())
-      << "TrcData: " << positions_mm.size() << " positions for " << num_frames << " frames of " << labels.size()
-      << " markers";
-  for (const std::string& l : labels) {
-    IRMOCAP_THROW_CHECK(!l.empty() && l.find_first_of("\t\n\r") == std::string::npos)
-        << "TrcData: marker labels must be non-empty and free of tabs and line breaks";
-  }
-}
-
 TrcData ReadTrc(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::ifstream in(path);
@@ -126,9 +115,7 @@ TrcData ReadTrc(const std::filesystem::path& path) {
 
 void WriteTrc(const std::filesystem::path& path, const TrcData& data, bool overwrite) {
   data.Check();
-  if (!overwrite && std::filesystem::exists(path)) {
-    IRMOCAP_THROW(FileError) << path.string() << ": exists; choose another name or allow overwriting";
-  }
+  RefuseOverwrite(path, overwrite);
   const size_t n = data.labels.size();
   const double camera_rate = data.camera_rate_hz > 0.0 ? data.camera_rate_hz : data.rate_hz;
   std::ostringstream out;

@@ -5,19 +5,14 @@
 #include <string>
 #include <vector>
 
-#include "irmocap/geometry/types.h"
+#include "irmocap/io/marker_trajectories.h"
 
 namespace irmocap {
 
-struct TrcData {
-  double rate_hz = 0.0;
+struct TrcData : MarkerTrajectories {
   double camera_rate_hz = 0.0;  // 0: the data rate
-  uint32_t first_frame = 1;
-  std::vector<std::string> labels;
   std::string units = "mm";     // as stored; positions are always in mm
-  size_t num_frames = 0;
-  std::vector<Vec3d> positions_mm;  // [frame * labels.size() + marker], NaN where missing
-  void Check() const;               // throws std::invalid_argument
+  void Check() const { MarkerTrajectories::Check("TrcData", "\t\n\r"); }  // throws std::invalid_argument
 };
 
 // Throws FileError naming the file, the line and what is wrong.
