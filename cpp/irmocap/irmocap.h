@@ -24,6 +24,7 @@
 #include "irmocap/engine/frame_context.h"
 #include "irmocap/engine/module.h"
 #include "irmocap/engine/pipeline.h"
+#include "irmocap/engine/raw_capture.h"
 #include "irmocap/engine/session.h"
 #include "irmocap/geometry/rigid3.h"
 #include "irmocap/geometry/rigid_fit.h"

@@ -27,7 +27,7 @@ void WriteRaw(const std::filesystem::path& path, std::span<const Skeleton> recor
     for (size_t j = 0; j < kNumJoints; ++j) {
       const auto p = skeleton.Get(static_cast<Joint>(j));
       if (p) {
-        out << p->x << " " << p->y << " " << p->z << "\n";
+        out << p->x + 0.0 << " " << p->y + 0.0 << " " << p->z + 0.0 << "\n";  // + 0.0: no "-0.000"
       } else {
         out << "nan nan nan\n";
       }

@@ -7,6 +7,7 @@
 #include <span>
 #include <vector>
 
+#include "irmocap/io/marker_trajectories.h"
 #include "irmocap/skeleton/skeleton.h"
 
 namespace irmocap {

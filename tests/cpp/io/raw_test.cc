@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -38,6 +39,28 @@ TEST(Raw, TheFileExplainsItselfAndReadsBack) {
   // Truncated: a record is cut.
   std::ofstream(path, std::ios::trunc) << s.substr(0, s.size() - 30);
   EXPECT_THROW(ReadRaw(path), FileError);
+  std::filesystem::remove(path);
+}
+
+// The thesis' layout, byte for byte (tests/data/golden_take.raw, checked by hand against thesis
+// §5.5.4: a header comment explaining the format, the record count as the first data line, one
+// "x y z" line per joint in the documented order).
+TEST(Raw, MatchesTheGoldenFile) {
+  std::vector<Skeleton> records(2);
+  for (size_t r = 0; r < 2; ++r)
+    for (size_t j = 0; j < kNumJoints; ++j) records[r].Set(static_cast<Joint>(j), Vec3d(r * 100.0 + j, -1.5 * j, 1000.25));
+  records[1].Unset(Joint::kLWrist);
+  const auto path = Temp("golden.raw");
+  std::filesystem::remove(path);
+  WriteRaw(path, records, RawWriteOptions{.rate_hz = 100.0});
+  std::stringstream ours, golden;
+  ours << std::ifstream(path).rdbuf();
+  const char* data = std::getenv("IRMOCAP_TEST_DATA");
+  ASSERT_NE(data, nullptr) << "run through ctest (IRMOCAP_TEST_DATA points at tests/data)";
+  std::ifstream golden_file(std::filesystem::path(data) / "golden_take.raw");
+  ASSERT_TRUE(golden_file) << "tests/data/golden_take.raw is missing";
+  golden << golden_file.rdbuf();
+  EXPECT_EQ(ours.str(), golden.str());
   std::filesystem::remove(path);
 }
 
