@@ -1,6 +1,7 @@
 #include <chrono>
 
 #include "common.h"
+#include "irmocap/engine/raw_capture.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
 
@@ -159,6 +160,48 @@ void BindEngine(py::module_& m) {
       "Do not keep `frame` beyond the call; copy what you need.")
       .def(py::init<>())
       .def("name", &Module::Name);
+
+  py::class_<RawCaptureModule, Module, std::shared_ptr<RawCaptureModule>>(
+      m, "RawCapture",
+      "The thesis' RAW capture: add it to a session (session.add_module(capture)), then start(path, count).\n"
+      "Records (one skeleton per frame) are collected in memory up to count (at most `capacity`, what the\n"
+      "memory budget holds) and written in one go on the capture's own thread: the pipeline never waits.\n"
+      "A failed write keeps the records: write_to(another_path).")
+      .def(py::init<size_t>(), py::arg("memory_budget_bytes") = RawCaptureModule::kDefaultBudgetBytes)
+      .def_property_readonly("capacity", &RawCaptureModule::Capacity, "the most records the memory budget holds")
+      .def(
+          "start",
+          [](RawCaptureModule& c, const std::filesystem::path& path, size_t count, double rate_hz, bool overwrite) {
+            c.Start(path, count, RawWriteOptions{overwrite, rate_hz});
+          },
+          py::arg("path"), py::arg("count"), py::arg("rate_hz") = 0.0, py::arg("overwrite") = false,
+          "Arm a capture of `count` records into `path` (refused: count above capacity, a capture running,\n"
+          "the file exists without overwrite).")
+      .def("stop", &RawCaptureModule::Stop, "end the capture now and write what was collected")
+      .def(
+          "write_to",
+          [](RawCaptureModule& c, const std::filesystem::path& path, bool overwrite) {
+            c.WriteTo(path, RawWriteOptions{overwrite, 0.0});
+          },
+          py::arg("path"), py::arg("overwrite") = false, "write the records in memory (again) to `path`")
+      .def_property_readonly("status", [](const RawCaptureModule& c) {
+        const CaptureStatus st = c.Status();
+        py::dict d;
+        d["state"] = ToString(st.state);
+        d["captured"] = st.captured;
+        d["requested"] = st.requested;
+        d["path"] = st.path.string();
+        d["error"] = st.error;
+        d["write_time_s"] = st.write_time_s;
+        return d;
+      }, "{'state': idle|capturing|writing|written|failed, 'captured', 'requested', 'path', 'error', 'write_time_s'}")
+      .def(
+          "wait",
+          [](const RawCaptureModule& c, double timeout_s) {
+            py::gil_scoped_release release;
+            return c.WaitUntilDone(timeout_s);
+          },
+          py::arg("timeout_s") = 10.0, "block until nothing is captured or written; True if done");
 
   py::class_<PySession>(m, "Session",
                         "A replay (or later live) capture session: source + rig + pipeline.\n\n"

@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1070,6 +1070,42 @@ class Module:
         ...
     def name(self) -> str:
         ...
+class RawCapture(Module):
+    """
+    The thesis' RAW capture: add it to a session (session.add_module(capture)), then start(path, count).
+    Records (one skeleton per frame) are collected in memory up to count (at most `capacity`, what the
+    memory budget holds) and written in one go on the capture's own thread: the pipeline never waits.
+    A failed write keeps the records: write_to(another_path).
+    """
+    def __init__(self, memory_budget_bytes: typing.SupportsInt | typing.SupportsIndex = 268435456) -> None:
+        ...
+    def start(self, path: os.PathLike | str | bytes, count: typing.SupportsInt | typing.SupportsIndex, rate_hz: typing.SupportsFloat | typing.SupportsIndex = 0.0, overwrite: bool = False) -> None:
+        """
+        Arm a capture of `count` records into `path` (refused: count above capacity, a capture running,
+        the file exists without overwrite).
+        """
+    def stop(self) -> None:
+        """
+        end the capture now and write what was collected
+        """
+    def wait(self, timeout_s: typing.SupportsFloat | typing.SupportsIndex = 10.0) -> bool:
+        """
+        block until nothing is captured or written; True if done
+        """
+    def write_to(self, path: os.PathLike | str | bytes, overwrite: bool = False) -> None:
+        """
+        write the records in memory (again) to `path`
+        """
+    @property
+    def capacity(self) -> int:
+        """
+        the most records the memory budget holds
+        """
+    @property
+    def status(self) -> dict:
+        """
+        {'state': idle|capturing|writing|written|failed, 'captured', 'requested', 'path', 'error', 'write_time_s'}
+        """
 class Session:
     """
     A replay (or later live) capture session: source + rig + pipeline.
