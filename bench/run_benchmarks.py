@@ -122,7 +122,7 @@ def main():
     parser.add_argument("--output", default=str(REPO / "BENCHMARKS.md"))
     args = parser.parse_args()
     bin_dir = pathlib.Path(args.build_dir).resolve() / "bench"
-    for name in ("detect", "triangulate", "pipeline", "track", "skeleton"):
+    for name in ("detect", "triangulate", "pipeline", "track", "skeleton", "raw_capture"):
         if not (bin_dir / f"irmocap_bench_{name}").exists():
             raise SystemExit(f"{bin_dir}/irmocap_bench_{name} missing: build with -DIRMOCAP_BUILD_BENCH=ON first")
     quick = ["--quick"] if args.quick else []
@@ -137,6 +137,7 @@ def main():
     pipeline_out = run([str(bin_dir / "irmocap_bench_pipeline"), *quick], log)
     track_out = run([str(bin_dir / "irmocap_bench_track"), *quick], log)
     skeleton_out = run([str(bin_dir / "irmocap_bench_skeleton"), *quick], log)
+    raw_capture_out = run([str(bin_dir / "irmocap_bench_raw_capture"), *quick], log)
     labelling_out = run([sys.executable, str(BENCH_DIR / "evaluate_labelling.py"), "--seeds", "2" if quick else "8"], log)
     if importlib.util.find_spec("aniposelib") is not None:
         calibration_out = run([sys.executable, str(BENCH_DIR / "calibration_vs_aniposelib.py"), *quick], log)
@@ -252,6 +253,16 @@ free; irmocap holds camera 0's pose and camera 1's distance; hence the similarit
 the camera-centre error.
 
 {calibration_out}
+
+## 8. RAW capture while the pipeline runs (`irmocap_bench_raw_capture`)
+
+Issue 5: exporting 10 000 records while the pipeline runs adds no frame-time spike > 1 ms. A session
+(detect, reconstruct, models, MoCap module) on the synthetic actor, rendered on the fly for the
+thesis' two VGA cameras; run A without a capture, run B with a `RawCaptureModule` that collects the
+records in memory and writes them on its own thread while the pipeline goes on. Frame time =
+`FrameContext::pipeline_ns` (every module of the frame).
+
+{raw_capture_out}
 """
     pathlib.Path(args.output).write_text(text)
     print(f"wrote {args.output} ({total:.0f} s)")
