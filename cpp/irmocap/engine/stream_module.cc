@@ -1,0 +1,55 @@
+#include "irmocap/engine/stream_module.h"
+
+#include "irmocap/util/clock.h"
+
+namespace irmocap {
+
+void FillStreamFrame(const FrameContext& frame, StreamFrame* out) {
+  out->frame_number = frame.index;
+  out->timestamp_ns = frame.timestamps_ns.empty() ? 0 : frame.timestamps_ns.front();
+  out->processed_host_ns = frame.processed_host_ns;
+  out->rigid_bodies.resize(frame.models.size());
+  for (size_t i = 0; i < frame.models.size(); ++i) {
+    const ModelMatch& m = frame.models[i];
+    StreamRigidBody& body = out->rigid_bodies[i];
+    body.id = static_cast<int32_t>(i + 1);
+    body.tracked = m.found;
+    body.position_mm = m.position_mm;
+    body.rotation = glm::quat_cast(m.world_from_model.rotation);
+    body.error_mm = m.rms_mm;
+  }
+  out->markers.resize(frame.reconstruction.markers.size());
+  for (size_t i = 0; i < frame.reconstruction.markers.size(); ++i) {
+    out->markers[i].id = 0;
+    out->markers[i].position_mm = frame.reconstruction.markers[i].position;
+  }
+  out->has_skeleton = frame.has_skeleton;
+  if (frame.has_skeleton) {
+    const SkeletonFit& fit = frame.skeleton;
+    for (size_t j = 0; j < kNumJoints; ++j) {
+      const auto p = fit.skeleton.Get(static_cast<Joint>(j));
+      out->joint_known[j] = p.has_value() && fit.rotations.known[j];
+      out->joint_mm[j] = p.value_or(Vec3d(0.0));
+      out->joint_rotation[j] = fit.rotations.known[j] ? glm::quat_cast(fit.rotations.world_from_joint[j])
+                                                      : Quatd(1.0, 0.0, 0.0, 0.0);
+    }
+  }
+}
+
+StreamDescription DescribeStream(const std::vector<RigidModel>& models, bool has_skeleton) {
+  StreamDescription d;
+  for (const RigidModel& m : models) d.rigid_bodies.push_back(m.name);
+  if (!has_skeleton) d.skeleton_name.clear();
+  return d;
+}
+
+StreamModule::StreamModule(std::vector<std::shared_ptr<StreamServer>> servers) : servers_(std::move(servers)) {}
+
+void StreamModule::Process(FrameContext& frame) {
+  // processed_host_ns is set after the last module; stamp "now" for the latency measurement.
+  FillStreamFrame(frame, &scratch_);
+  scratch_.processed_host_ns = SteadyNowNs();
+  for (const auto& server : servers_) server->Publish(scratch_);
+}
+
+}  // namespace irmocap
