@@ -27,4 +27,5 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindIo(m);
   irmocap::bindings::BindCalibrate(m);
   irmocap::bindings::BindIntrinsics(m);
+  irmocap::bindings::BindNet(m);
 }

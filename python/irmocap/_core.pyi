@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1790,6 +1790,72 @@ class IntrinsicsResult:
     @property
     def warnings(self) -> list[str]:
         ...
+class StreamDescription:
+    """
+    What a stream names: rigid bodies, marker labels, the skeleton.
+    """
+    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor') -> None:
+        ...
+    @property
+    def marker_labels(self) -> list[str]:
+        ...
+    @marker_labels.setter
+    def marker_labels(self, arg0: collections.abc.Sequence[str]) -> None:
+        ...
+    @property
+    def rigid_bodies(self) -> list[str]:
+        ...
+    @rigid_bodies.setter
+    def rigid_bodies(self, arg0: collections.abc.Sequence[str]) -> None:
+        ...
+    @property
+    def skeleton_name(self) -> str:
+        """
+        empty: no skeleton
+        """
+    @skeleton_name.setter
+    def skeleton_name(self, arg0: str) -> None:
+        ...
+class StreamServer:
+    """
+    Base of the streaming servers: start() binds (loopback unless told otherwise), stop(), stats.
+    publish(...) hands a frame over without waiting; a slow client loses the oldest frames.
+    """
+    def __enter__(self) -> StreamServer:
+        ...
+    def __exit__(self, arg0: typing.Any, arg1: typing.Any, arg2: typing.Any) -> None:
+        ...
+    def publish(self, frame_number: typing.SupportsInt | typing.SupportsIndex, timestamp_ns: typing.SupportsInt | typing.SupportsIndex, *, rigid_bodies: typing.Any = None, markers_mm: typing.Any = None, joints_mm: typing.Any = None, joint_rotations: typing.Any = None) -> None:
+        """
+        Publish one frame: rigid_bodies = [(tracked, position_mm, (w, x, y, z)), ...] in description order,
+        markers_mm (N, 3), joints_mm (20, 3) and joint_rotations (20, 4) world_from_joint quaternions.
+        """
+    def start(self) -> None:
+        ...
+    def stop(self) -> None:
+        ...
+    @property
+    def description(self) -> StreamDescription:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def running(self) -> bool:
+        ...
+    @property
+    def stats(self) -> dict:
+        ...
+class StreamModule(Module):
+    """
+    Feeds streaming servers from a session: session.add_module(irmocap.StreamModule([server, ...])).
+    Start the servers first; every frame's models, 3D markers and skeleton are published.
+    """
+    def __init__(self, servers: collections.abc.Sequence[StreamServer]) -> None:
+        ...
+    @property
+    def servers(self) -> list[StreamServer]:
+        ...
 def add_marker(model: RigidModel, rotation: typing.Any, translation: typing.Any, marker_mm: typing.Any, name: str = '', slack_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> RigidModel:
     """
     The model with one more marker, seen at marker_mm while the model was at (rotation, translation).
@@ -1818,6 +1884,10 @@ def check_distinct(model: RigidModel, others: collections.abc.Sequence[RigidMode
 def check_wand_accuracy(rig: Rig, recording: WandRecording, *, max_rms_error_mm: typing.SupportsFloat | typing.SupportsIndex = 1.0, max_mean_error_mm: typing.SupportsFloat | typing.SupportsIndex = 0.5, max_camera_rms_px: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> AccuracyReport:
     """
     Measures a wand with an existing rig: length error by volume octant, per-camera reprojection, drift.
+    """
+def describe_stream(models: collections.abc.Sequence[RigidModel], has_skeleton: bool = True) -> StreamDescription:
+    """
+    The stream description of a session: its models' names (rigid body ids 1..N in this order).
     """
 def detect_session_blobs(folder: os.PathLike | str | bytes, detector: BlobDetectorOptions | None = None, progress: typing.Any = None) -> tuple[list[str], list[CameraModel], list]:
     """

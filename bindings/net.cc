@@ -1,0 +1,119 @@
+// Python bindings of the net layer's common part: stream descriptions, the server base (start,
+// stop, stats, publish) and the StreamModule that feeds servers from a session. Each protocol's
+// server is bound in its own file (net_vmc.cc, ...).
+#include "common.h"
+#include "irmocap/engine/stream_module.h"
+#include "irmocap/net/stream_server.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap::bindings {
+
+namespace {
+
+// A frame from Python keyword arguments (tests, scripts that stream their own data).
+StreamFrame FrameFromPython(uint64_t frame_number, int64_t timestamp_ns, const py::object& rigid_bodies,
+                            const py::object& markers_mm, const py::object& joints_mm, const py::object& joint_rotations) {
+  StreamFrame f;
+  f.frame_number = frame_number;
+  f.timestamp_ns = timestamp_ns;
+  if (!rigid_bodies.is_none()) {
+    int32_t id = 0;
+    for (const py::handle& item : rigid_bodies) {
+      auto t = item.cast<py::tuple>();
+      if (t.size() != 3) throw py::value_error("rigid_bodies: each entry is (tracked, position_mm (3,), quaternion (w, x, y, z))");
+      StreamRigidBody body;
+      body.id = ++id;
+      body.tracked = t[0].cast<bool>();
+      body.position_mm = ToVec3Single(t[1], "position_mm");
+      const auto q = t[2].cast<std::array<double, 4>>();
+      body.rotation = glm::normalize(Quatd(q[0], q[1], q[2], q[3]));
+      f.rigid_bodies.push_back(body);
+    }
+  }
+  if (!markers_mm.is_none()) {
+    for (const Vec3d& p : ToVec3(markers_mm, "markers_mm")) f.markers.push_back(StreamMarker{0, p});
+  }
+  if (!joints_mm.is_none()) {
+    const std::vector<Vec3d> joints = ToVec3(joints_mm, "joints_mm");
+    if (joints.size() != kNumJoints) throw py::value_error("joints_mm must be (20, 3) in JOINT_NAMES order");
+    f.has_skeleton = true;
+    std::vector<std::array<double, 4>> rotations(kNumJoints, {1.0, 0.0, 0.0, 0.0});
+    if (!joint_rotations.is_none()) rotations = joint_rotations.cast<std::vector<std::array<double, 4>>>();
+    if (rotations.size() != kNumJoints) throw py::value_error("joint_rotations must be (20, 4) quaternions (w, x, y, z)");
+    for (size_t j = 0; j < kNumJoints; ++j) {
+      f.joint_mm[j] = joints[j];
+      f.joint_known[j] = std::isfinite(joints[j].x);
+      const auto& q = rotations[j];
+      f.joint_rotation[j] = glm::normalize(Quatd(q[0], q[1], q[2], q[3]));
+    }
+  }
+  return f;
+}
+
+}  // namespace
+
+void BindNet(py::module_& m) {
+  py::class_<StreamDescription>(m, "StreamDescription", "What a stream names: rigid bodies, marker labels, the skeleton.")
+      .def(py::init([](std::vector<std::string> rigid_bodies, std::vector<std::string> marker_labels,
+                       std::string skeleton_name) {
+             return StreamDescription{std::move(rigid_bodies), std::move(marker_labels), std::move(skeleton_name)};
+           }),
+           py::arg("rigid_bodies") = std::vector<std::string>{}, py::arg("marker_labels") = std::vector<std::string>{},
+           py::arg("skeleton_name") = "actor")
+      .def_readwrite("rigid_bodies", &StreamDescription::rigid_bodies)
+      .def_readwrite("marker_labels", &StreamDescription::marker_labels)
+      .def_readwrite("skeleton_name", &StreamDescription::skeleton_name, "empty: no skeleton");
+  m.def("describe_stream", &DescribeStream, py::arg("models"), py::arg("has_skeleton") = true,
+        "The stream description of a session: its models' names (rigid body ids 1..N in this order).");
+
+  py::class_<StreamServer, std::shared_ptr<StreamServer>>(
+      m, "StreamServer",
+      "Base of the streaming servers: start() binds (loopback unless told otherwise), stop(), stats.\n"
+      "publish(...) hands a frame over without waiting; a slow client loses the oldest frames.")
+      .def_property_readonly("name", &StreamServer::Name)
+      .def("start", &StreamServer::Start)
+      .def("stop", [](StreamServer& s) {
+        py::gil_scoped_release release;
+        s.Stop();
+      })
+      .def_property_readonly("running", &StreamServer::IsRunning)
+      .def_property_readonly("description", &StreamServer::description)
+      .def_property_readonly("stats", [](const StreamServer& s) {
+        const StreamServerStats st = s.Stats();
+        py::dict d;
+        d["published"] = st.published;
+        d["sent"] = st.sent;
+        d["dropped"] = st.dropped;
+        d["send_errors"] = st.send_errors;
+        return d;
+      })
+      .def(
+          "publish",
+          [](StreamServer& s, uint64_t frame_number, int64_t timestamp_ns, const py::object& rigid_bodies,
+             const py::object& markers_mm, const py::object& joints_mm, const py::object& joint_rotations) {
+            const StreamFrame f = FrameFromPython(frame_number, timestamp_ns, rigid_bodies, markers_mm, joints_mm,
+                                                  joint_rotations);
+            s.Publish(f);
+          },
+          py::arg("frame_number"), py::arg("timestamp_ns"), py::kw_only(), py::arg("rigid_bodies") = py::none(),
+          py::arg("markers_mm") = py::none(), py::arg("joints_mm") = py::none(), py::arg("joint_rotations") = py::none(),
+          "Publish one frame: rigid_bodies = [(tracked, position_mm, (w, x, y, z)), ...] in description order,\n"
+          "markers_mm (N, 3), joints_mm (20, 3) and joint_rotations (20, 4) world_from_joint quaternions.")
+      .def("__enter__", [](StreamServer& s) -> StreamServer& {
+        s.Start();
+        return s;
+      })
+      .def("__exit__", [](StreamServer& s, const py::object&, const py::object&, const py::object&) {
+        py::gil_scoped_release release;
+        s.Stop();
+      });
+
+  py::class_<StreamModule, Module, std::shared_ptr<StreamModule>>(
+      m, "StreamModule",
+      "Feeds streaming servers from a session: session.add_module(irmocap.StreamModule([server, ...])).\n"
+      "Start the servers first; every frame's models, 3D markers and skeleton are published.")
+      .def(py::init<std::vector<std::shared_ptr<StreamServer>>>(), py::arg("servers"))
+      .def_property_readonly("servers", &StreamModule::servers);
+}
+
+}  // namespace irmocap::bindings
