@@ -28,6 +28,9 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d
 find_package(tomlplusplus REQUIRED)  # private: rig/session/config files
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)  # private, header-only: small dense solvers (rigid fit)
 find_package(Ceres 2 REQUIRED)  # private: bundle adjustment in calibrate
+# oscpack (Debian liboscpack-dev, no CMake package): OSC for the VMC stream, private to net.
+find_path(OSCPACK_INCLUDE_DIR oscpack/osc/OscOutboundPacketStream.h REQUIRED)
+find_library(OSCPACK_LIBRARY oscpack REQUIRED)
 
 if(IRMOCAP_BUILD_TESTS)
   enable_testing()

@@ -28,4 +28,5 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindCalibrate(m);
   irmocap::bindings::BindIntrinsics(m);
   irmocap::bindings::BindNet(m);
+  irmocap::bindings::BindVmc(m);
 }
