@@ -122,7 +122,7 @@ def main():
     parser.add_argument("--output", default=str(REPO / "BENCHMARKS.md"))
     args = parser.parse_args()
     bin_dir = pathlib.Path(args.build_dir).resolve() / "bench"
-    for name in ("detect", "triangulate", "pipeline", "track", "skeleton", "raw_capture"):
+    for name in ("detect", "triangulate", "pipeline", "track", "skeleton", "raw_capture", "stream_latency"):
         if not (bin_dir / f"irmocap_bench_{name}").exists():
             raise SystemExit(f"{bin_dir}/irmocap_bench_{name} missing: build with -DIRMOCAP_BUILD_BENCH=ON first")
     quick = ["--quick"] if args.quick else []
@@ -138,6 +138,7 @@ def main():
     track_out = run([str(bin_dir / "irmocap_bench_track"), *quick], log)
     skeleton_out = run([str(bin_dir / "irmocap_bench_skeleton"), *quick], log)
     raw_capture_out = run([str(bin_dir / "irmocap_bench_raw_capture"), *quick], log)
+    latency_out = run([str(bin_dir / "irmocap_bench_stream_latency"), *quick], log)
     labelling_out = run([sys.executable, str(BENCH_DIR / "evaluate_labelling.py"), "--seeds", "2" if quick else "8"], log)
     if importlib.util.find_spec("aniposelib") is not None:
         calibration_out = run([sys.executable, str(BENCH_DIR / "calibration_vs_aniposelib.py"), *quick], log)
@@ -263,6 +264,15 @@ records in memory and writes them on its own thread while the pipeline goes on. 
 `FrameContext::pipeline_ns` (every module of the frame).
 
 {raw_capture_out}
+
+## 9. Streaming latency (`irmocap_bench_stream_latency`)
+
+Issue 5: from the end of the skeleton module to the client's receive, p99 <= 1 ms on loopback at
+240 frames/s with 4 clients. Frames of the fitted synthetic actor are published at 240 Hz (the
+time stamped where the StreamModule runs, just after the MoCap module); each of 4 servers sends from
+its own thread to its client thread, which decodes the frame number. Same host steady clock.
+
+{latency_out}
 """
     pathlib.Path(args.output).write_text(text)
     print(f"wrote {args.output} ({total:.0f} s)")
