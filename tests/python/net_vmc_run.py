@@ -47,6 +47,25 @@ if sys.argv[1] == "publish":
             time.sleep(0.05)
         time.sleep(0.2)
         stats = server.stats
+elif sys.argv[1] == "vanish":
+    # The avatar application goes away after 3 frames; the server keeps sending and never blocks.
+    description = irmocap.StreamDescription(["cap"], [], "")
+    with irmocap.VmcServer(description, port=port) as server:
+        worst = 0.0
+        for frame in range(1, 21):
+            if frame == 4:
+                receiver.shutdown()
+                receiver.server_close()
+            t0 = time.perf_counter()
+            server.publish(frame, frame * 1000, rigid_bodies=[(True, (1.0, 2.0, 3.0), (1.0, 0.0, 0.0, 0.0))])
+            worst = max(worst, time.perf_counter() - t0)
+            sent.append({"frame": frame})
+            time.sleep(0.01)
+        time.sleep(0.2)
+        stats = dict(server.stats, worst_publish_s=worst)
+    with lock:
+        print(json.dumps({"sent": sent, "received": received, "stats": stats}))
+    sys.exit(0)
 else:
     folder = sys.argv[2]
     actor = irmocap.SyntheticActor()

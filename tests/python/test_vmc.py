@@ -101,6 +101,14 @@ def test_a_replayed_session_streams_every_frame(actor_session):  # noqa: F811
     assert checked >= FRAMES - 4
 
 
+def test_a_vanished_receiver_never_stalls_the_server():
+    result = in_namespace("vanish")
+    frames = [m[1] for m in result["received"] if m[0] == "/irmocap/frame"]
+    assert frames == [1, 2, 3]
+    assert result["stats"]["sent"] + result["stats"]["dropped"] == 20  # every frame went out (or was superseded)
+    assert result["stats"]["worst_publish_s"] < 0.005
+
+
 def test_bad_options_are_refused():
     description = irmocap.StreamDescription(["cap"])
     with pytest.raises(ValueError, match="IPv4"):
