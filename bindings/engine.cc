@@ -2,6 +2,7 @@
 
 #include "common.h"
 #include "irmocap/engine/raw_capture.h"
+#include "irmocap/engine/trajectory_export.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
 
@@ -202,6 +203,34 @@ void BindEngine(py::module_& m) {
             return c.WaitUntilDone(timeout_s);
           },
           py::arg("timeout_s") = 10.0, "block until nothing is captured or written; True if done");
+
+  py::class_<TrajectoryExportModule, Module, std::shared_ptr<TrajectoryExportModule>>(
+      m, "TrajectoryExport",
+      "Streaming export of the skeleton for long sessions: every frame's 20 joints go to a TRC or CSM file\n"
+      "as they come (memory stays bounded); finish() writes the complete file (atomic rename). A disk error\n"
+      "shows in status['error'] with the .partial file that holds every frame written so far.")
+      .def(py::init([](const std::filesystem::path& path, const std::string& format, double rate_hz, bool overwrite,
+                       size_t queue_frames) {
+             return std::make_shared<TrajectoryExportModule>(path, TrajectoryFormatFromName(format), rate_hz, overwrite,
+                                                             queue_frames);
+           }),
+           py::arg("path"), py::arg("format") = "trc", py::arg("rate_hz") = 100.0, py::arg("overwrite") = false,
+           py::arg("queue_frames") = 4096)
+      .def("finish", [](TrajectoryExportModule& e) {
+        py::gil_scoped_release release;
+        e.Finish();
+      })
+      .def_property_readonly("status", [](const TrajectoryExportModule& e) {
+        const TrajectoryExportStatus st = e.Status();
+        py::dict d;
+        d["frames_written"] = st.frames_written;
+        d["frames_dropped"] = st.frames_dropped;
+        d["finished"] = st.finished;
+        d["error"] = st.error;
+        d["path"] = st.path.string();
+        d["partial_path"] = st.partial_path.string();
+        return d;
+      });
 
   py::class_<PySession>(m, "Session",
                         "A replay (or later live) capture session: source + rig + pipeline.\n\n"

@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <limits>
@@ -20,31 +21,40 @@ std::string Lower(std::string s) {
 
 }  // namespace
 
+std::string CsmHeader(const std::string& file_name, const MarkerTrajectories& data, size_t num_frames) {
+  std::ostringstream out;
+  out << "$Filename " << file_name << "\n";
+  out << "$Date 1/1/2000\n$Time 00:00:00\n$Actor 1\n$Comments written by irmocap, millimetres\n";
+  out << "$FirstFrame " << data.first_frame << "\n$LastFrame " << data.first_frame + num_frames - 1 << "\n";
+  out << "$Spline\n$Rate " << std::fixed << std::setprecision(3) << data.rate_hz << "\n\n$Order\n";
+  for (size_t m = 0; m < data.labels.size(); ++m) out << (m ? " " : "") << data.labels[m];
+  out << "\n\n$Points\n";
+  return out.str();
+}
+
+void AppendCsmRow(std::string& out, uint64_t frame_number, std::span<const Vec3d> positions) {
+  char buffer[96];
+  int n = std::snprintf(buffer, sizeof(buffer), "%llu", static_cast<unsigned long long>(frame_number));
+  out.append(buffer, static_cast<size_t>(n));
+  for (const Vec3d& p : positions) {
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
+      n = std::snprintf(buffer, sizeof(buffer), " %.5f %.5f %.5f", p.x, p.y, p.z);
+      out.append(buffer, static_cast<size_t>(n));
+    } else {
+      out += " DROPOUT";
+    }
+  }
+  out += "\n";
+}
+
 void WriteCsm(const std::filesystem::path& path, const MarkerTrajectories& data, bool overwrite) {
   data.Check("CSM", " \t\n\r$");
   RefuseOverwrite(path, overwrite);
-  std::ostringstream out;
-  out << std::fixed << std::setprecision(5);
-  out << "$Filename " << path.filename().string() << "\n";
-  out << "$Date 1/1/2000\n$Time 00:00:00\n$Actor 1\n$Comments written by irmocap, millimetres\n";
-  out << "$FirstFrame " << data.first_frame << "\n$LastFrame " << data.first_frame + data.num_frames - 1 << "\n";
-  out << "$Spline\n$Rate " << std::setprecision(3) << data.rate_hz << std::setprecision(5) << "\n\n$Order\n";
-  for (size_t m = 0; m < data.labels.size(); ++m) out << (m ? " " : "") << data.labels[m];
-  out << "\n\n$Points\n";
   const size_t n = data.labels.size();
-  for (size_t f = 0; f < data.num_frames; ++f) {
-    out << data.first_frame + f;
-    for (size_t m = 0; m < n; ++m) {
-      const Vec3d& p = data.positions_mm[f * n + m];
-      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) {
-        out << " " << p.x << " " << p.y << " " << p.z;
-      } else {
-        out << " DROPOUT";
-      }
-    }
-    out << "\n";
-  }
-  WriteFileAtomically(path, out.str());
+  std::string out = CsmHeader(path.filename().string(), data, data.num_frames);
+  for (size_t f = 0; f < data.num_frames; ++f)
+    AppendCsmRow(out, data.first_frame + f, std::span<const Vec3d>(data.positions_mm.data() + f * n, n));
+  WriteFileAtomically(path, out);
 }
 
 MarkerTrajectories ReadCsm(const std::filesystem::path& path) {

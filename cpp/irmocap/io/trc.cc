@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iomanip>
 #include <limits>
@@ -113,36 +114,47 @@ TrcData ReadTrc(const std::filesystem::path& path) {
   return data;
 }
 
-void WriteTrc(const std::filesystem::path& path, const TrcData& data, bool overwrite) {
-  data.Check();
-  RefuseOverwrite(path, overwrite);
+std::string TrcHeader(const std::string& file_name, const MarkerTrajectories& data, size_t num_frames,
+                      double camera_rate_hz) {
   const size_t n = data.labels.size();
-  const double camera_rate = data.camera_rate_hz > 0.0 ? data.camera_rate_hz : data.rate_hz;
+  const double camera_rate = camera_rate_hz > 0.0 ? camera_rate_hz : data.rate_hz;
   std::ostringstream out;
   out << std::fixed << std::setprecision(2);
-  out << "PathFileType\t4\t(X/Y/Z)\t" << path.filename().string() << "\n";
+  out << "PathFileType\t4\t(X/Y/Z)\t" << file_name << "\n";
   out << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n";
-  out << data.rate_hz << "\t" << camera_rate << "\t" << data.num_frames << "\t" << n << "\tmm\t" << data.rate_hz << "\t"
-      << data.first_frame << "\t" << data.num_frames << "\n";
+  out << data.rate_hz << "\t" << camera_rate << "\t" << num_frames << "\t" << n << "\tmm\t" << data.rate_hz << "\t"
+      << data.first_frame << "\t" << num_frames << "\n";
   out << "Frame#\tTime";
   for (const std::string& l : data.labels) out << "\t" << l << "\t\t";
   out << "\n\t";
   for (size_t m = 1; m <= n; ++m) out << "\tX" << m << "\tY" << m << "\tZ" << m;
   out << "\n\n";
-  out << std::setprecision(5);
-  for (size_t f = 0; f < data.num_frames; ++f) {
-    out << data.first_frame + f << "\t" << static_cast<double>(f) / data.rate_hz;
-    for (size_t m = 0; m < n; ++m) {
-      const Vec3d& p = data.positions_mm[f * n + m];
-      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
-        out << "\t\t\t";
-      } else {
-        out << "\t" << p.x << "\t" << p.y << "\t" << p.z;
-      }
+  return out.str();
+}
+
+void AppendTrcRow(std::string& out, uint32_t first_frame, double rate_hz, size_t frame, std::span<const Vec3d> positions) {
+  char buffer[64];
+  int n = std::snprintf(buffer, sizeof(buffer), "%zu\t%.5f", first_frame + frame, static_cast<double>(frame) / rate_hz);
+  out.append(buffer, static_cast<size_t>(n));
+  for (const Vec3d& p : positions) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+      out += "\t\t\t";
+      continue;
     }
-    out << "\n";
+    n = std::snprintf(buffer, sizeof(buffer), "\t%.5f\t%.5f\t%.5f", p.x, p.y, p.z);
+    out.append(buffer, static_cast<size_t>(n));
   }
-  WriteFileAtomically(path, out.str());
+  out += "\n";
+}
+
+void WriteTrc(const std::filesystem::path& path, const TrcData& data, bool overwrite) {
+  data.Check();
+  RefuseOverwrite(path, overwrite);
+  const size_t n = data.labels.size();
+  std::string out = TrcHeader(path.filename().string(), data, data.num_frames, data.camera_rate_hz);
+  for (size_t f = 0; f < data.num_frames; ++f)
+    AppendTrcRow(out, data.first_frame, data.rate_hz, f, std::span<const Vec3d>(data.positions_mm.data() + f * n, n));
+  WriteFileAtomically(path, out);
 }
 
 }  // namespace irmocap
