@@ -42,6 +42,15 @@ std::vector<Skeleton> SkeletonsFromArray(const py::object& joints_mm) {
   return records;
 }
 
+// Labels + (F, N, 3) positions -> trajectories (what the TRC and CSM writers take).
+void FillTrajectories(MarkerTrajectories* t, std::vector<std::string> labels, const py::object& positions_mm,
+                      double rate_hz, uint32_t first_frame) {
+  t->num_frames = PositionsFromArray(positions_mm, labels.size(), &t->positions_mm);
+  t->rate_hz = rate_hz;
+  t->first_frame = first_frame;
+  t->labels = std::move(labels);
+}
+
 // Trajectories as the dict the readers return.
 py::dict TrajectoriesDict(const MarkerTrajectories& t) {
   const auto frames = static_cast<py::ssize_t>(t.num_frames), markers = static_cast<py::ssize_t>(t.labels.size());
@@ -143,10 +152,7 @@ void BindIo(py::module_& m) {
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
          double rate_hz, uint32_t first_frame, bool overwrite) {
         TrcData trc;
-        trc.num_frames = PositionsFromArray(positions_mm, labels.size(), &trc.positions_mm);
-        trc.rate_hz = rate_hz;
-        trc.first_frame = first_frame;
-        trc.labels = std::move(labels);
+        FillTrajectories(&trc, std::move(labels), positions_mm, rate_hz, first_frame);
         py::gil_scoped_release release;
         WriteTrc(path, trc, overwrite);
       },
@@ -168,10 +174,7 @@ void BindIo(py::module_& m) {
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
          double rate_hz, uint32_t first_frame, bool overwrite) {
         MarkerTrajectories csm;
-        csm.num_frames = PositionsFromArray(positions_mm, labels.size(), &csm.positions_mm);
-        csm.rate_hz = rate_hz;
-        csm.first_frame = first_frame;
-        csm.labels = std::move(labels);
+        FillTrajectories(&csm, std::move(labels), positions_mm, rate_hz, first_frame);
         py::gil_scoped_release release;
         WriteCsm(path, csm, overwrite);
       },

@@ -6,6 +6,22 @@
 #include "irmocap/util/check.h"
 
 namespace irmocap {
+namespace {
+
+// Copy-assign that keeps the target's vector capacity: no allocation once warmed up.
+void CopyFrame(const StreamFrame& from, StreamFrame* to) {
+  to->frame_number = from.frame_number;
+  to->timestamp_ns = from.timestamp_ns;
+  to->processed_host_ns = from.processed_host_ns;
+  to->rigid_bodies.assign(from.rigid_bodies.begin(), from.rigid_bodies.end());
+  to->markers.assign(from.markers.begin(), from.markers.end());
+  to->has_skeleton = from.has_skeleton;
+  to->joint_mm = from.joint_mm;
+  to->joint_rotation = from.joint_rotation;
+  to->joint_known = from.joint_known;
+}
+
+}  // namespace
 
 StreamServer::StreamServer(StreamDescription description, size_t queue_frames)
     : description_(std::move(description)), ring_(std::max<size_t>(queue_frames, 2)) {
@@ -58,17 +74,7 @@ void StreamServer::Publish(const StreamFrame& frame) {
       ++tail_;
       dropped_.fetch_add(1, std::memory_order_relaxed);
     }
-    StreamFrame& slot = ring_[head_ % ring_.size()];
-    // Copy-assign keeps the slot's vector capacity: no allocation once warmed up.
-    slot.frame_number = frame.frame_number;
-    slot.timestamp_ns = frame.timestamp_ns;
-    slot.processed_host_ns = frame.processed_host_ns;
-    slot.rigid_bodies.assign(frame.rigid_bodies.begin(), frame.rigid_bodies.end());
-    slot.markers.assign(frame.markers.begin(), frame.markers.end());
-    slot.has_skeleton = frame.has_skeleton;
-    slot.joint_mm = frame.joint_mm;
-    slot.joint_rotation = frame.joint_rotation;
-    slot.joint_known = frame.joint_known;
+    CopyFrame(frame, &ring_[head_ % ring_.size()]);
     ++head_;
   }
   wake_.notify_one();
@@ -94,16 +100,7 @@ void StreamServer::Loop() {
         continue;
       }
     }
-    StreamFrame& slot = ring_[tail_ % ring_.size()];
-    local.frame_number = slot.frame_number;
-    local.timestamp_ns = slot.timestamp_ns;
-    local.processed_host_ns = slot.processed_host_ns;
-    local.rigid_bodies.assign(slot.rigid_bodies.begin(), slot.rigid_bodies.end());
-    local.markers.assign(slot.markers.begin(), slot.markers.end());
-    local.has_skeleton = slot.has_skeleton;
-    local.joint_mm = slot.joint_mm;
-    local.joint_rotation = slot.joint_rotation;
-    local.joint_known = slot.joint_known;
+    CopyFrame(ring_[tail_ % ring_.size()], &local);
     ++tail_;
     lock.unlock();
     try {
