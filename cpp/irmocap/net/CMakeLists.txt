@@ -1,7 +1,7 @@
 # net: streaming servers (VRPN, NatNet, VMC, ...) fed from the pipeline without stalling it.
 set(net_common_sources stream_server.cc udp_socket.cc)
 set(net_vmc_sources)     # VMC (OSC over UDP, liblo)
-set(net_natnet_sources)  # NatNet 4 (OptiTrack)
+set(net_natnet_sources natnet_packets.cc natnet_server.cc)  # NatNet 4 (OptiTrack)
 set(net_vrpn_sources)    # VRPN tracker server
 irmocap_add_library(net
   SOURCES ${net_common_sources} ${net_vmc_sources} ${net_natnet_sources} ${net_vrpn_sources}
