@@ -121,7 +121,8 @@ def run_natnetsdk(server_kwargs):
         client.send_request(client.command_socket, client.NAT_REQUEST_MODELDEF, "", ("127.0.0.1", 1510))
         stream(server, sent, 30)
         time.sleep(0.3)
-        client.shutdown()
+        # Its shutdown() joins a thread blocked in recvfrom on Linux: stop it, leave the rest to exit.
+        client.stop_threads = True
         stats, natnet_stats = server.stats, server.natnet_stats
     return {"info": info, "sent": sent, "stats": stats, "natnet_stats": natnet_stats}
 
@@ -192,7 +193,8 @@ def run_motioncapture(server_kwargs):
         def receive():
             while not stop.is_set():
                 mc.waitForNextFrame()
-                bodies = {name: [list(b.position), [b.rotation.w, b.rotation.x, b.rotation.y, b.rotation.z]]
+                bodies = {name: [[float(v) for v in b.position],
+                                 [float(b.rotation.w), float(b.rotation.x), float(b.rotation.y), float(b.rotation.z)]]
                           for name, b in mc.rigidBodies.items()}
                 with lock:
                     received.append(bodies)

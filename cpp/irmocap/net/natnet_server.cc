@@ -183,7 +183,6 @@ void NatNetServer::HandleDatagram(std::span<const uint8_t> datagram, const socka
       }
       break;
     case natnet::kRequest: {
-      SeeClient(from);
       const std::string_view command = natnet::PayloadString(*request);
       if (command == "Bitstream") {
         natnet::EncodeString(natnet::kResponse, StrCat("Bitstream,", int(natnet::kVersionMajor), ".",
@@ -198,6 +197,7 @@ void NatNetServer::HandleDatagram(std::span<const uint8_t> datagram, const socka
         Refuse(from, StrCat("unknown command '", std::string(command.substr(0, 64)), "'"));
         return;
       }
+      SeeClient(from);
       Reply(from, reply_packet_);
       break;
     }

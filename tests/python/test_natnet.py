@@ -1,0 +1,179 @@
+"""NatNet received by clients we did not write, each inside a private network namespace with the
+server: OptiTrack's own Python sample client (natnetsdk), the natnet PyPI client (unicast and
+multicast) and libmotioncapture (motioncapture, type optitrack, multicast). The values that arrive
+are the published ones in the documented convention (natnet_packets.h: metres, Y up, bones local
+to their parents); every frame carries its number and mid-exposure timestamp. Faults: a client
+that vanishes mid-stream and one that sends garbage are counted, and the server keeps serving."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import irmocap
+
+HERE = Path(__file__).resolve().parent
+Y_UP_FROM_Z_UP = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # (x, y, z) -> (x, z, -y)
+
+
+def in_namespace(mode, timeout=60):
+    assert shutil.which("unshare"), "needs util-linux unshare (and root) for a private network namespace"
+    # Loopback only; multicast stays on lo inside the namespace.
+    script = ("ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && "
+              f"{sys.executable} {HERE / 'net_natnet_run.py'} {mode}")
+    run = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True, timeout=timeout)
+    assert run.returncode == 0, run.stderr[-3000:]
+    lines = [line for line in run.stdout.splitlines() if line.startswith("RESULT ")]
+    assert lines, run.stdout[-2000:] + run.stderr[-2000:]
+    return json.loads(lines[-1][len("RESULT "):])
+
+
+def matrix(w, x, y, z):
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def from_xyzw(q):
+    x, y, z, w = q
+    return matrix(w, x, y, z)
+
+
+def check_frame(got, sent):
+    """One received frame against the published one."""
+    assert got["frame"] == sent["frame"]
+    assert got["mid_exposure"] == sent["timestamp_ns"]
+    assert got["timestamp"] == pytest.approx(sent["timestamp_ns"] * 1e-9, abs=1e-12)
+    bodies = got["rigid_bodies"]
+    assert [b["id"] for b in bodies] == [1, 2]
+    assert [b["tracked"] for b in bodies] == [True, False]
+    for body, (tracked, position, q) in zip(bodies, [sent["cap"], sent["wand"]]):
+        np.testing.assert_allclose(body["pos"], Y_UP_FROM_Z_UP @ np.array(position) / 1000, atol=1e-6)
+        np.testing.assert_allclose(from_xyzw(body["rot_xyzw"]), Y_UP_FROM_Z_UP @ matrix(*q) @ Y_UP_FROM_Z_UP.T,
+                                   atol=1e-6)
+    # Skeleton: id 3 (after the two rigid bodies), bone ids (3 << 16) | (joint + 1).
+    names = list(irmocap.JOINT_NAMES)
+    parent = {j: names.index(p) for j, p in enumerate(parents())}
+    bones = got["bones"]
+    assert [b["id"] for b in bones] == [(3 << 16) | (j + 1) for j in range(20)]
+    assert all(b["tracked"] for b in bones)
+    p = np.array(sent["joints_mm"])
+    r = [matrix(*q) for q in sent["joint_rotations"]]
+    for j, bone in enumerate(bones):
+        if parent[j] is None:
+            np.testing.assert_allclose(bone["pos"], Y_UP_FROM_Z_UP @ p[j] / 1000, atol=1e-6)
+            np.testing.assert_allclose(from_xyzw(bone["rot_xyzw"]), Y_UP_FROM_Z_UP @ r[j], atol=1e-6)
+        else:
+            k = parent[j]
+            np.testing.assert_allclose(bone["pos"], r[k].T @ (p[j] - p[k]) / 1000, atol=2e-6)
+            np.testing.assert_allclose(from_xyzw(bone["rot_xyzw"]), r[k].T @ r[j], atol=2e-6)
+    # Every 3D marker: unlabelled (model 0, ids after the labels, flags 0x02 | 0x10), and in the
+    # legacy "other markers" list.
+    markers = np.array(sent["markers_mm"]) @ Y_UP_FROM_Z_UP.T / 1000
+    assert [m[0] for m in got["labeled_markers"]] == [1, 2, 3, 4]
+    assert [m[2] for m in got["labeled_markers"]] == [0x12] * 4
+    np.testing.assert_allclose([m[1] for m in got["labeled_markers"]], markers, atol=1e-6)
+    np.testing.assert_allclose(got["other_markers"], markers, atol=1e-6)
+    assert got["marker_sets"] == [["cap", 0], ["wand", 0], ["actor", 0], ["all", 0]]
+
+
+def parents():
+    """The H-Anim parent name of each joint in JOINT_NAMES order (None for humanoidroot)."""
+    jp = irmocap.JOINT_PARENTS
+    if isinstance(jp, dict):
+        return [jp.get(n) for n in irmocap.JOINT_NAMES]
+    return [None if p is None or p == "" or p == -1 else (p if isinstance(p, str) else irmocap.JOINT_NAMES[p])
+            for p in jp]
+
+
+def check_descriptions(descriptions):
+    assert descriptions, "no model definitions arrived"
+    d = descriptions[-1]
+    assert d["marker_sets"] == ["cap", "wand", "actor", "all"]
+    assert d["rigid_bodies"] == [["cap", 1, -1], ["wand", 2, -1]]
+    (name, skeleton_id, bones), = d["skeletons"]
+    assert (name, skeleton_id) == ("actor", 3)
+    names = list(irmocap.JOINT_NAMES)
+    assert [b[0] for b in bones] == names
+    assert [b[1] for b in bones] == list(range(1, 21))
+    assert [b[2] for b in bones] == [0 if p is None else names.index(p) + 1 for p in parents()]
+
+
+def check_stream(result, min_frames=20):
+    sent = {f["frame"]: f for f in result["sent"]}
+    got = result["received"]
+    assert len(got) >= min_frames, f"only {len(got)} of {len(sent)} frames arrived"
+    assert len({g["frame"] for g in got}) == len(got), "a frame arrived twice"
+    for g in got:
+        check_frame(g, sent[g["frame"]])
+    assert result["natnet_stats"]["bad_requests"] == 0
+    assert result["stats"]["sent"] == len(sent)
+
+
+def test_optitrack_sample_client_natnetsdk_unicast():
+    result = in_namespace("natnetsdk")
+    assert result["info"]["connected"] and result["info"]["application"] == "irmocap"
+    assert result["info"]["natnet_version"][:2] == [4, 1]
+    for g in result["received"]:
+        assert g["bytes_parsed"] == g["packet_size"] - 4, "the sample parsed the frame up to the end-of-data tag"
+    check_stream(result)
+    check_descriptions(result["descriptions"])
+
+
+@pytest.mark.parametrize("mode", ["natnet-unicast", "natnet-multicast"])
+def test_natnet_client(mode):
+    result = in_namespace(mode)
+    assert result["info"]["connected"] and result["info"]["application"] == "irmocap"
+    assert result["info"]["natnet_version"][:2] == [4, 1]
+    check_stream(result)
+    check_descriptions(result["descriptions"])
+
+
+def test_motioncapture_optitrack_multicast():
+    result = in_namespace("motioncapture")
+    got = [frame for frame in result["received"] if frame]
+    assert len(got) >= 20, f"only {len(got)} frames with rigid bodies arrived"
+    by_position = {tuple(np.round(Y_UP_FROM_Z_UP @ np.array(f["cap"][1]) / 1000, 4)): f for f in result["sent"]}
+    for bodies in got:
+        assert "cap" in bodies
+        position, q = bodies["cap"]
+        sent = by_position[tuple(np.round(position, 4))]  # the frame it came from
+        np.testing.assert_allclose(position, Y_UP_FROM_Z_UP @ np.array(sent["cap"][1]) / 1000, atol=1e-6)
+        np.testing.assert_allclose(matrix(*q), Y_UP_FROM_Z_UP @ matrix(*sent["cap"][2]) @ Y_UP_FROM_Z_UP.T, atol=1e-6)
+
+
+def test_a_vanished_client_and_garbage_are_counted_and_streaming_goes_on():
+    result = in_namespace("faults")
+    assert result["received_by_quitter"] >= 5
+    # Each garbage datagram got a refusal that says why.
+    assert all(r is not None and r[0] == 100 for r in result["refusals"]), result["refusals"]
+    assert "malformed" in result["refusals"][0][1]
+    assert "message id 77" in result["refusals"][3][1]
+    assert "unknown command 'Erase'" in result["refusals"][4][1]
+    after = result["after_garbage"]
+    assert after["bad_requests"] == 5
+    assert after["clients_timed_out"] == 1 and after["clients"] == 0
+    assert "dropped" in after["last_error"]
+    # The pipeline side never waited, and a client connecting afterwards gets the newest frames.
+    assert result["stats"]["published"] == result["sent_count"] == 110
+    assert result["stats"]["sent"] + result["stats"]["dropped"] == 110
+    assert len(result["good_frames"]) >= 15
+    assert max(result["good_frames"]) == 110
+
+
+def test_bad_options_are_refused():
+    description = irmocap.StreamDescription(["cap"], [], "")
+    with pytest.raises(ValueError, match="multicast"):
+        irmocap.NatNetServer(description, multicast_group="10.1.2.3")
+    with pytest.raises(ValueError, match="up_axis"):
+        irmocap.NatNetServer(description, up_axis="x")
+    server = irmocap.NatNetServer(description, local_ip="127.0.0.1", command_port=0, data_port=0, multicast_group=None)
+    with server:
+        assert server.command_port > 0 and server.data_port > 0 and server.command_port != server.data_port
+        assert server.natnet_stats["clients"] == 0
