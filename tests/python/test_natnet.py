@@ -59,7 +59,7 @@ def check_frame(got, sent):
                                    atol=1e-6)
     # Skeleton: id 3 (after the two rigid bodies), bone ids (3 << 16) | (joint + 1).
     names = list(irmocap.JOINT_NAMES)
-    parent = {j: names.index(p) for j, p in enumerate(parents())}
+    parent = {j: None if p is None else names.index(p) for j, p in enumerate(parents())}
     bones = got["bones"]
     assert [b["id"] for b in bones] == [(3 << 16) | (j + 1) for j in range(20)]
     assert all(b["tracked"] for b in bones)
@@ -96,7 +96,8 @@ def check_descriptions(descriptions):
     assert descriptions, "no model definitions arrived"
     d = descriptions[-1]
     assert d["marker_sets"] == ["cap", "wand", "actor", "all"]
-    assert d["rigid_bodies"] == [["cap", 1, -1], ["wand", 2, -1]]
+    # Parent -1 (none); the natnet client reads ids as uint32, OptiTrack's sample as int32.
+    assert [[n, i, p & 0xFFFFFFFF] for n, i, p in d["rigid_bodies"]] == [["cap", 1, 0xFFFFFFFF], ["wand", 2, 0xFFFFFFFF]]
     (name, skeleton_id, bones), = d["skeletons"]
     assert (name, skeleton_id) == ("actor", 3)
     names = list(irmocap.JOINT_NAMES)
