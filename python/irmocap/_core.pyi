@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'VmcServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'ViewStatus', 'VmcServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1864,6 +1864,32 @@ class VmcServer(StreamServer):
     """
     def __init__(self, description: StreamDescription, *, host: str = '127.0.0.1', port: typing.SupportsInt | typing.SupportsIndex = 39539, local_host: str = '127.0.0.1', queue_frames: typing.SupportsInt | typing.SupportsIndex = 4) -> None:
         ...
+class NatNetServer(StreamServer):
+    """
+    NatNet 4.1 server for OptiTrack clients: requests on command_port, frames from data_port to the
+    multicast group (multicast_group=None: unicast to every client that connected and keeps sending
+    keep-alives). Rigid bodies, labelled markers, marker sets (one per rigid body and skeleton, and
+    'all'; a label 'set:name' belongs to that set) and the 20-bone skeleton. Metres; up_axis='y'
+    (NatNet's default) sends (x, z, -y) of irmocap's Z-up world, 'z' sends it unchanged.
+    Binds local_ip (loopback) unless told otherwise; garbage requests are refused and counted.
+    """
+    def __init__(self, description: StreamDescription, *, local_ip: str = '127.0.0.1', command_port: typing.SupportsInt | typing.SupportsIndex = 1510, data_port: typing.SupportsInt | typing.SupportsIndex = 1511, multicast_group: str | None = '239.255.42.99', up_axis: str = 'y', skeleton_local: bool = True, marker_size_mm: typing.SupportsFloat | typing.SupportsIndex = 14.0, max_clients: typing.SupportsInt | typing.SupportsIndex = 16, client_timeout_s: typing.SupportsFloat | typing.SupportsIndex = 5.0, application_name: str = 'irmocap', queue_frames: typing.SupportsInt | typing.SupportsIndex = 4) -> None:
+        ...
+    @property
+    def command_port(self) -> int:
+        """
+        bound command port (0 before start)
+        """
+    @property
+    def data_port(self) -> int:
+        """
+        bound data port (0 before start)
+        """
+    @property
+    def natnet_stats(self) -> dict:
+        """
+        protocol counters: requests, bad_requests (refused), clients, clients_timed_out, ..., last_error
+        """
 def add_marker(model: RigidModel, rotation: typing.Any, translation: typing.Any, marker_mm: typing.Any, name: str = '', slack_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> RigidModel:
     """
     The model with one more marker, seen at marker_mm while the model was at (rotation, translation).
