@@ -4,20 +4,32 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <thread>
 
 #include "irmocap/net/stream_server.h"
 #include "irmocap/net/udp_socket.h"
-#include "irmocap/util/clock.h"
 
 namespace irmocap {
 namespace {
 
-class SlowServer : public StreamServer {
+// A server whose client hangs: Send blocks until the test releases it.
+class HangingServer : public StreamServer {
  public:
-  SlowServer() : StreamServer(StreamDescription{{"cap", "vest"}, {}, "actor"}, 4) {}
-  ~SlowServer() override { Stop(); }
-  std::string Name() const override { return "slow"; }
+  HangingServer() : StreamServer(StreamDescription{{"cap", "vest"}, {}, "actor"}, 4) {}
+  ~HangingServer() override {
+    Release();
+    Stop();
+  }
+  std::string Name() const override { return "hanging"; }
+  void Release() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      released = true;
+    }
+    changed.notify_all();
+  }
   std::atomic<uint64_t> last_frame{0};
   std::atomic<int> sends{0};
 
@@ -25,33 +37,36 @@ class SlowServer : public StreamServer {
   void Open() override {}
   void Close() override {}
   void Send(const StreamFrame& frame) override {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // a client that cannot keep up
+    std::unique_lock<std::mutex> lock(mutex);
+    changed.wait(lock, [this] { return released; });
     last_frame = frame.frame_number;
     ++sends;
   }
+
+ private:
+  std::mutex mutex;
+  std::condition_variable changed;
+  bool released = false;
 };
 
-TEST(StreamServer, ASlowSenderNeverStallsPublish) {
-  SlowServer server;
+TEST(StreamServer, AHangingSenderNeverStallsPublish) {
+  HangingServer server;
   server.Start();
   StreamFrame frame;
   frame.rigid_bodies.resize(2);
-  int64_t worst_ns = 0;
   for (uint64_t f = 1; f <= 200; ++f) {
     frame.frame_number = f;
-    const int64_t t0 = SteadyNowNs();
-    server.Publish(frame);
-    worst_ns = std::max(worst_ns, SteadyNowNs() - t0);
-    std::this_thread::sleep_for(std::chrono::microseconds(500));
+    server.Publish(frame);  // would never return if it waited for the hanging sender
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(150));
-  const StreamServerStats stats = server.Stats();
-  server.Stop();
+  StreamServerStats stats = server.Stats();
   EXPECT_EQ(stats.published, 200u);
-  EXPECT_GT(stats.dropped, 100u);  // ~100 ms of sending for ~5 s worth of frames
-  EXPECT_EQ(stats.sent + stats.dropped, 200u);
+  EXPECT_EQ(server.sends.load(), 0);
+  EXPECT_GE(stats.dropped, 200u - 4u - 1u);  // the ring holds 4; one frame may be in the sender's hands
+  server.Release();
+  for (int i = 0; i < 200 && server.last_frame.load() != 200u; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   EXPECT_EQ(server.last_frame.load(), 200u) << "the newest frame is always sent";
-  EXPECT_LT(worst_ns, 2'000'000) << "Publish waited for the sender";
+  stats = server.Stats();
+  EXPECT_EQ(stats.sent + stats.dropped, 200u);
 }
 
 TEST(UdpSocket, BindsLoopbackByDefaultAndNamesAPortInUse) {
