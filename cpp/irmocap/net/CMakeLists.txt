@@ -2,7 +2,7 @@
 set(net_common_sources stream_server.cc udp_socket.cc)
 set(net_vmc_sources)     # VMC (OSC over UDP, liblo)
 set(net_natnet_sources)  # NatNet 4 (OptiTrack)
-set(net_vrpn_sources)    # VRPN tracker server
+set(net_vrpn_sources vrpn_messages.cc vrpn_server.cc)    # VRPN tracker server
 irmocap_add_library(net
   SOURCES ${net_common_sources} ${net_vmc_sources} ${net_natnet_sources} ${net_vrpn_sources}
   PUBLIC_DEPS irmocap_skeleton irmocap_util Threads::Threads)
