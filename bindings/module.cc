@@ -27,4 +27,6 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindIo(m);
   irmocap::bindings::BindCalibrate(m);
   irmocap::bindings::BindIntrinsics(m);
+  irmocap::bindings::BindNet(m);
+  irmocap::bindings::BindVmc(m);
 }
