@@ -29,6 +29,7 @@ void BindIo(py::module_& m);
 void BindCalibrate(py::module_& m);
 void BindNet(py::module_& m);
 void BindVmc(py::module_& m);
+void BindVrpn(py::module_& m);
 
 // (N, 2) / (N, 3) float64 arrays from and to vectors of GLM vectors.
 inline py::array_t<double> ToArray(const std::vector<Vec2d>& points) {

@@ -29,4 +29,5 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindIntrinsics(m);
   irmocap::bindings::BindNet(m);
   irmocap::bindings::BindVmc(m);
+  irmocap::bindings::BindVrpn(m);
 }

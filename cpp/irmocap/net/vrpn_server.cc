@@ -303,7 +303,16 @@ void VrpnServer::HandleMessage(Client& client, int32_t sender, int32_t type, std
 void VrpnServer::ProcessInput(Client& client) {
   size_t offset = 0;
   if (client.state == Client::State::kAwaitingCookie) {
-    if (client.in.size() < vrpn::kCookieSize) return;
+    if (client.in.size() < vrpn::kCookieSize) {
+      // Refuse a peer that is clearly not VRPN (an HTTP request, ...) without waiting for 24 bytes.
+      const size_t n = std::min(client.in.size(), vrpn::kMajorPrefix.size());
+      if (std::memcmp(client.in.data(), vrpn::kMajorPrefix.data(), n) != 0) {
+        std::array<uint8_t, vrpn::kCookieSize> padded{};
+        std::memcpy(padded.data(), client.in.data(), client.in.size());
+        ProtocolError(client, vrpn::CheckCookie(padded));
+      }
+      return;
+    }
     const std::string problem = vrpn::CheckCookie(std::span<const uint8_t>(client.in.data(), vrpn::kCookieSize));
     if (!problem.empty()) {
       ProtocolError(client, problem);

@@ -306,11 +306,13 @@ TEST(VrpnServer, GarbageDropsThatClientWithACountedErrorAndOthersKeepReceiving) 
   good->Handshake();
   ASSERT_TRUE(WaitFor([&] { return server.ClientStats().clients_connected == 1; }));
 
-  // 1. Not a VRPN cookie.
+  // 1. Not a VRPN cookie, shorter than one: refused at once, not after the 3 s handshake timeout.
   auto http = TestClient::Connect(server.Port());
-  const std::string get = "GET / HTTP/1.1\r\nHost: x\r\n\r\n";
+  const std::string get = "GET / HTTP/1.0\r\n\r\n";
+  const int64_t t0 = SteadyNowNs();
   http->Write(get.data(), get.size());
   EXPECT_TRUE(http->ClosedByServer());
+  EXPECT_LT(SteadyNowNs() - t0, 1'000'000'000);
   ASSERT_TRUE(WaitFor([&] { return server.ClientStats().protocol_errors == 1; }));
   EXPECT_NE(server.ClientStats().last_error.find("not a VRPN 07 cookie"), std::string::npos)
       << server.ClientStats().last_error;
