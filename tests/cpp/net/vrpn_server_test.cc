@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <arpa/inet.h>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -379,12 +380,12 @@ TEST(VrpnServer, AClientThatStopsReadingNeverBlocksPublishAndIsDisconnected) {
   });
 
   constexpr uint64_t kFrames = 1500;  // ~1.9 kB each: ~2.9 MB, far more than the stuck client takes
-  int64_t worst_ns = 0;
+  std::vector<int64_t> publish_ns;
   for (uint64_t f = 1; f <= kFrames; ++f) {
     const StreamFrame frame = MakeFrame(f);
     const int64_t t0 = SteadyNowNs();
     server.Publish(frame);
-    worst_ns = std::max(worst_ns, SteadyNowNs() - t0);
+    publish_ns.push_back(SteadyNowNs() - t0);
     std::this_thread::sleep_for(100us);
   }
   EXPECT_TRUE(WaitFor([&] { return last_frame.load() == kFrames; })) << "reader got up to " << last_frame.load();
@@ -392,9 +393,15 @@ TEST(VrpnServer, AClientThatStopsReadingNeverBlocksPublishAndIsDisconnected) {
   reading = false;
   reader_thread.join();
   const VrpnServerStats stats = server.ClientStats();
-  std::printf("worst Publish %.3f ms; frames skipped for the slow client %llu; last error: %s\n", worst_ns * 1e-6,
+  std::sort(publish_ns.begin(), publish_ns.end());
+  const int64_t median_ns = publish_ns[publish_ns.size() / 2], worst_ns = publish_ns.back();
+  std::printf("Publish median %.4f ms, worst %.3f ms; frames skipped for the slow client %llu; last error: %s\n", median_ns * 1e-6,
+              worst_ns * 1e-6,
               static_cast<unsigned long long>(stats.frames_skipped_for_slow_clients), stats.last_error.c_str());
-  EXPECT_LT(worst_ns, 5'000'000) << "Publish waited (a blocked send would take the 300 ms stuck timeout)";
+  // A Publish that waited for the stuck client would take the 300 ms stuck timeout (or forever); the
+  // worst case allows for preemption on a loaded 2-core machine.
+  EXPECT_LT(median_ns, 100'000) << "Publish waited";
+  EXPECT_LT(worst_ns, 20'000'000) << "Publish waited";
   EXPECT_GT(stats.frames_skipped_for_slow_clients, 0u);
   EXPECT_NE(stats.last_error.find("took no data"), std::string::npos) << stats.last_error;
   EXPECT_EQ(stats.clients_connected, 1u);
