@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1877,6 +1877,31 @@ class VmcServer(StreamServer):
     """
     def __init__(self, description: StreamDescription, *, host: str = '127.0.0.1', port: typing.SupportsInt | typing.SupportsIndex = 39539, local_host: str = '127.0.0.1', queue_frames: typing.SupportsInt | typing.SupportsIndex = 4) -> None:
         ...
+class VrpnServer(StreamServer):
+    """
+    VRPN tracker server (TCP, plus UDP connection requests, on host:port; loopback unless told otherwise).
+    Devices: one tracker per rigid model (name = model name, sensor 0), one for the skeleton (name =
+    description.skeleton_name, sensor = joint index in JOINT_NAMES order) and 'irmocap', whose
+    'irmocap frame' message carries the frame number and mid-exposure ns before each frame's poses.
+    Positions in metres, irmocap's world axes (Z up), quaternions (x, y, z, w) on the wire; the
+    message time is the mid-exposure time. Only tracked bodies and known joints are sent.
+    client_stats: connected/accepted/disconnected/dropped clients, protocol errors, the last error.
+    """
+    def __init__(self, description: StreamDescription, *, host: str = '127.0.0.1', port: typing.SupportsInt | typing.SupportsIndex = 3883, client_buffer_bytes: typing.SupportsInt | typing.SupportsIndex = 262144, stuck_client_timeout_ms: typing.SupportsInt | typing.SupportsIndex = 2000, handshake_timeout_ms: typing.SupportsInt | typing.SupportsIndex = 3000, max_clients: typing.SupportsInt | typing.SupportsIndex = 32) -> None:
+        ...
+    @property
+    def client_stats(self) -> dict:
+        ...
+    @property
+    def device_names(self) -> list[str]:
+        """
+        VRPN device names: rigid models, the skeleton, 'irmocap'
+        """
+    @property
+    def port(self) -> int:
+        """
+        the port in use (the chosen one when port=0)
+        """
 def add_marker(model: RigidModel, rotation: typing.Any, translation: typing.Any, marker_mm: typing.Any, name: str = '', slack_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> RigidModel:
     """
     The model with one more marker, seen at marker_mm while the model was at (rotation, translation).
