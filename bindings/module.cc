@@ -30,4 +30,5 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindNet(m);
   irmocap::bindings::BindVmc(m);
   irmocap::bindings::BindNatNet(m);
+  irmocap::bindings::BindVrpn(m);
 }
