@@ -4,30 +4,19 @@ loopback-only discovery. Received values equal pushed values."""
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
-
 import numpy as np
 import pyxdf
 
+from net_helpers import run_in_network_namespace
 from irmocap.lsl import MARKERS_STREAM, MODELS_STREAM, SKELETON_STREAM, loopback_config
 from test_mocap_session import FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
-
-HERE = Path(__file__).resolve().parent
 
 
 def test_inlet_and_labrecorder_get_what_we_pushed(actor_session, tmp_path):  # noqa: F811
     folder, _, _ = actor_session
-    assert shutil.which("unshare"), "needs util-linux unshare (and root) for a private network namespace"
     config = loopback_config(tmp_path / "lsl_api.cfg")
     xdf = tmp_path / "take.xdf"
-    script = f"ip link set lo up && {sys.executable} {HERE / 'net_lsl_run.py'} {folder} {config} {xdf}"
-    run = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True, timeout=180)
-    assert run.returncode == 0, run.stderr[-3000:]
-    result = json.loads(run.stdout.strip().splitlines()[-1])
+    result = run_in_network_namespace("net_lsl_run.py", folder, config, xdf, timeout=180)
     pushed = result["pushed"]
     assert len(pushed) >= FRAMES - 2  # the callback thread may skip a frame under load, never the pipeline
     sent_skeleton = np.array([p["skeleton"] for p in pushed], dtype=float)

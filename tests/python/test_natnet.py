@@ -7,37 +7,23 @@ that vanishes mid-stream and one that sends garbage are counted, and the server 
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import irmocap
+from net_helpers import quaternion_matrix, run_in_network_namespace
 
-HERE = Path(__file__).resolve().parent
 Y_UP_FROM_Z_UP = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # (x, y, z) -> (x, z, -y)
 
 
 def in_namespace(mode, timeout=60):
-    assert shutil.which("unshare"), "needs util-linux unshare (and root) for a private network namespace"
     # Loopback only; multicast stays on lo inside the namespace.
-    script = ("ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo && "
-              f"{sys.executable} {HERE / 'net_natnet_run.py'} {mode}")
-    run = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True, timeout=timeout)
-    assert run.returncode == 0, run.stderr[-3000:]
-    lines = [line for line in run.stdout.splitlines() if line.startswith("RESULT ")]
-    assert lines, run.stdout[-2000:] + run.stderr[-2000:]
-    return json.loads(lines[-1][len("RESULT "):])
+    return run_in_network_namespace("net_natnet_run.py", mode, timeout=timeout, multicast=True, result_prefix="RESULT ")
 
 
 def matrix(w, x, y, z):
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return quaternion_matrix(w, x, y, z)
 
 
 def from_xyzw(q):

@@ -4,19 +4,14 @@ Unity axes, bones local to their parents), every frame carries its number and ti
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import irmocap
+from net_helpers import quaternion_matrix, run_in_network_namespace
 from test_mocap_session import FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
 
-HERE = Path(__file__).resolve().parent
 UNITY_FROM_WORLD = np.array([[1.0, 0, 0], [0, 0, 1], [0, 1, 0]])
 MIRROR_X = np.diag([-1.0, 1.0, 1.0])
 BONES = {"humanoidroot": "Hips", "vl15": "Spine", "vt10": "Chest", "vc7": "UpperChest", "skullbase": "Head",
@@ -28,18 +23,11 @@ BONE_PARENT = {"vl15": "humanoidroot", "vt10": "vl15", "vc7": "vt10", "skullbase
 
 
 def in_namespace(*args, timeout=120):
-    assert shutil.which("unshare"), "needs util-linux unshare (and root) for a private network namespace"
-    script = f"ip link set lo up && {sys.executable} {HERE / 'net_vmc_run.py'} " + " ".join(str(a) for a in args)
-    run = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True, timeout=timeout)
-    assert run.returncode == 0, run.stderr[-3000:]
-    return json.loads(run.stdout.strip().splitlines()[-1])
+    return run_in_network_namespace("net_vmc_run.py", *args, timeout=timeout)
 
 
 def matrix(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return quaternion_matrix(*q)
 
 
 def same_rotation(received_xyzw, expected_matrix):

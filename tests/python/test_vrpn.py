@@ -6,35 +6,23 @@ expose the message time or the 'irmocap frame' message; the C++ test checks thos
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import irmocap
+from net_helpers import quaternion_matrix, run_in_network_namespace
 from test_mocap_session import FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
 
-HERE = Path(__file__).resolve().parent
 pytest.importorskip("motioncapture")
 
 
 def in_namespace(*args, timeout=60):
-    assert shutil.which("unshare"), "needs util-linux unshare (and root) for a private network namespace"
-    script = f"ip link set lo up && {sys.executable} {HERE / 'net_vrpn_run.py'} " + " ".join(str(a) for a in args)
-    run = subprocess.run(["unshare", "-n", "sh", "-c", script], capture_output=True, text=True, timeout=timeout)
-    assert run.returncode == 0, run.stderr[-3000:]
-    return json.loads(run.stdout.strip().splitlines()[-1])
+    return run_in_network_namespace("net_vrpn_run.py", *args, timeout=timeout)
 
 
 def matrix(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return quaternion_matrix(*q)
 
 
 def normalized(q):
