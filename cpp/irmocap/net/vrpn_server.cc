@@ -183,20 +183,25 @@ void VrpnServer::AcceptClients() {
                          " clients (VrpnServerOptions::max_clients)"));
       continue;
     }
-    SetNoDelay(fd, options_.socket_send_buffer_bytes);
-    auto client = std::make_unique<Client>();
-    client->fd = fd;
-    client->peer = peer;
-    client->address = AddressString(peer);
-    client->state = Client::State::kAwaitingCookie;
-    const int64_t now = SteadyNowNs();
-    client->deadline_ns = now + int64_t{options_.handshake_timeout_ms} * 1'000'000;
-    client->last_progress_ns = now;
+    Client& client = AddClient(fd, peer, static_cast<int>(Client::State::kAwaitingCookie));
     const auto cookie = vrpn::MakeCookie();
-    client->out.assign(cookie.begin(), cookie.end());
+    client.out.assign(cookie.begin(), cookie.end());
     clients_accepted_.fetch_add(1);
-    clients_.push_back(std::move(client));
   }
+}
+
+VrpnServer::Client& VrpnServer::AddClient(int fd, const sockaddr_in& peer, int state) {
+  SetNoDelay(fd, options_.socket_send_buffer_bytes);
+  auto client = std::make_unique<Client>();
+  client->fd = fd;
+  client->peer = peer;
+  client->address = AddressString(peer);
+  client->state = static_cast<Client::State>(state);
+  const int64_t now = SteadyNowNs();
+  client->deadline_ns = now + int64_t{options_.handshake_timeout_ms} * 1'000'000;
+  client->last_progress_ns = now;
+  clients_.push_back(std::move(client));
+  return *clients_.back();
 }
 
 // VRPN's default client sends "<ip> <tcp port>\0" to the server's UDP port and waits for the
@@ -243,16 +248,7 @@ void VrpnServer::HandleConnectionRequests() {
       ReportError(StrCat("VRPN call-back to ", AddressString(target), " failed: ", std::strerror(err)));
       continue;
     }
-    SetNoDelay(fd, options_.socket_send_buffer_bytes);
-    auto client = std::make_unique<Client>();
-    client->fd = fd;
-    client->peer = target;
-    client->address = AddressString(target);
-    client->state = Client::State::kConnecting;
-    const int64_t now = SteadyNowNs();
-    client->deadline_ns = now + int64_t{options_.handshake_timeout_ms} * 1'000'000;
-    client->last_progress_ns = now;
-    clients_.push_back(std::move(client));
+    AddClient(fd, target, static_cast<int>(Client::State::kConnecting));
   }
 }
 

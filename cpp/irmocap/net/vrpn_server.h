@@ -80,6 +80,8 @@ class VrpnServer : public StreamServer {
  private:
   struct Client;
   void AcceptClients();
+  // A new TCP client (accepted, or called back) in `state`, with the handshake deadline set.
+  Client& AddClient(int fd, const sockaddr_in& peer, int state);
   void HandleConnectionRequests();
   void ServiceClient(Client& client, int64_t now_ns);
   void ProcessInput(Client& client);

@@ -15,11 +15,17 @@ std::filesystem::path Temp(const std::string& name) {
   return std::filesystem::temp_directory_path() / ("irmocap_raw_" + std::to_string(::getpid()) + "_" + name);
 }
 
-TEST(Raw, TheFileExplainsItselfAndReadsBack) {
-  std::vector<Skeleton> records(3);
-  for (size_t r = 0; r < 3; ++r)
+// `count` records with known joints; record 1 has no left wrist.
+std::vector<Skeleton> Records(size_t count) {
+  std::vector<Skeleton> records(count);
+  for (size_t r = 0; r < count; ++r)
     for (size_t j = 0; j < kNumJoints; ++j) records[r].Set(static_cast<Joint>(j), Vec3d(r * 100.0 + j, -1.5 * j, 1000.25));
   records[1].Unset(Joint::kLWrist);
+  return records;
+}
+
+TEST(Raw, TheFileExplainsItselfAndReadsBack) {
+  const std::vector<Skeleton> records = Records(3);
   const auto path = Temp("take.raw");
   std::filesystem::remove(path);
   WriteRaw(path, records, RawWriteOptions{.rate_hz = 100.0});
@@ -46,10 +52,7 @@ TEST(Raw, TheFileExplainsItselfAndReadsBack) {
 // §5.5.4: a header comment explaining the format, the record count as the first data line, one
 // "x y z" line per joint in the documented order).
 TEST(Raw, MatchesTheGoldenFile) {
-  std::vector<Skeleton> records(2);
-  for (size_t r = 0; r < 2; ++r)
-    for (size_t j = 0; j < kNumJoints; ++j) records[r].Set(static_cast<Joint>(j), Vec3d(r * 100.0 + j, -1.5 * j, 1000.25));
-  records[1].Unset(Joint::kLWrist);
+  const std::vector<Skeleton> records = Records(2);
   const auto path = Temp("golden.raw");
   std::filesystem::remove(path);
   WriteRaw(path, records, RawWriteOptions{.rate_hz = 100.0});
