@@ -268,9 +268,13 @@ records in memory and writes them on its own thread while the pipeline goes on. 
 ## 9. Streaming latency (`irmocap_bench_stream_latency`)
 
 Issue 5: from the end of the skeleton module to the client's receive, p99 <= 1 ms on loopback at
-240 frames/s with 4 clients. Frames of the fitted synthetic actor are published at 240 Hz (the
-time stamped where the StreamModule runs, just after the MoCap module); each of 4 servers sends from
-its own thread to its client thread, which decodes the frame number. Same host steady clock.
+240 frames/s with 4 clients, for every protocol. Frames of the fitted synthetic actor are published
+at 240 Hz (the time stamped where the StreamModule runs, just after the MoCap module); the servers
+send from their own threads; 4 client threads per protocol receive and decode the frame number.
+Same host steady clock. The clients are served as in a studio: VMC pushes to 4 configured targets
+(one sender each); NatNet is one unicast server with 4 clients that sent NAT_CONNECT (and
+keep-alives); VRPN is one server with 4 TCP clients after the cookie exchange, and a frame counts as
+received when its frame message and all its pose messages are read.
 
 {latency_out}
 """
