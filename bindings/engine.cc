@@ -2,6 +2,7 @@
 
 #include "common.h"
 #include "irmocap/engine/raw_capture.h"
+#include "irmocap/engine/c3d_export.h"
 #include "irmocap/engine/trajectory_export.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
@@ -229,6 +230,36 @@ void BindEngine(py::module_& m) {
         d["error"] = st.error;
         d["path"] = st.path.string();
         d["partial_path"] = st.partial_path.string();
+        return d;
+      });
+
+  py::class_<C3dExportModule, Module, std::shared_ptr<C3dExportModule>>(
+      m, "C3dExport",
+      "C3D export of a running session: every frame's labelled model markers ('<model>:<marker>') with the\n"
+      "residual (mm, the RMS distance from the supporting camera rays) and the camera mask of the 3D marker\n"
+      "each one was matched to, then the 20 H-Anim joints (computed points: residual 0, mask 0). Hidden markers\n"
+      "and missing joints are invalid samples. Frames are kept in memory (up to status['capacity'], from the\n"
+      "memory budget); finish() writes the file atomically. A failed write keeps the frames: write_to() another\n"
+      "path.")
+      .def(py::init<std::filesystem::path, double, bool, size_t>(), py::arg("path"), py::arg("rate_hz"),
+           py::arg("overwrite") = false, py::arg("memory_budget_bytes") = C3dExportModule::kDefaultBudgetBytes)
+      .def("finish", [](C3dExportModule& e) {
+        py::gil_scoped_release release;
+        e.Finish();
+      })
+      .def("write_to", [](C3dExportModule& e, const std::filesystem::path& path, bool overwrite) {
+        py::gil_scoped_release release;
+        e.WriteTo(path, overwrite);
+      }, py::arg("path"), py::arg("overwrite") = false)
+      .def_property_readonly("status", [](const C3dExportModule& e) {
+        const C3dExportStatus st = e.Status();
+        py::dict d;
+        d["frames"] = st.frames;
+        d["frames_dropped"] = st.frames_dropped;
+        d["capacity"] = st.capacity;
+        d["written"] = st.written;
+        d["error"] = st.error;
+        d["path"] = st.path.string();
         return d;
       });
 

@@ -38,7 +38,8 @@ def test_ezc3d_reads_what_we_write(tmp_path) -> None:
     np.testing.assert_allclose(theirs[valid], positions[valid].astype(np.float32), rtol=0, atol=1e-3)
     their_residuals = ezc3d.c3d(str(path))["data"]["meta_points"]["residuals"][0].T
     assert their_residuals[5, 2] < 0
-    np.testing.assert_allclose(their_residuals[valid], residuals[valid], atol=0.051)
+    # 0.1 mm steps; a measured residual never rounds to 0 (C3D's value for computed points).
+    np.testing.assert_allclose(their_residuals[valid], np.maximum(residuals[valid], 0.1), atol=0.051)
     with pytest.raises(irmocap.FileError, match="exists"):
         irmocap.write_c3d(path, labels, positions, 100.0)
 

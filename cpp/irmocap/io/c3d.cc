@@ -426,7 +426,9 @@ void WriteC3d(const std::filesystem::path& path, const C3dPoints& points, const 
       }
       for (int k = 0; k < 3; ++k) PutF32(out, static_cast<float>(x[k]));
       const float residual = points.residuals_mm.empty() ? 0.0f : points.residuals_mm[i];
-      const int steps = std::clamp(static_cast<int>(std::lround(residual / -kScale)), 0, 65535);
+      // A measured point's residual never rounds to 0, which C3D reserves for computed points.
+      const int min_steps = residual > 0.0f ? 1 : 0;
+      const int steps = std::clamp(static_cast<int>(std::lround(residual / -kScale)), min_steps, 65535);
       const int mask = points.camera_masks.empty() ? 0 : (points.camera_masks[i] & 0x7F);
       PutF32(out, static_cast<float>(steps << 8 | mask));
     }

@@ -7,6 +7,8 @@
 // Invalid samples: a negative residual word (or, as some writers do, all-zero coordinates) marks
 // a marker not seen; it reads as NaN with residual -1. Otherwise a sample's fourth value is
 // residual (in steps of |POINT:SCALE|) << 8 | camera mask, as ezc3d reads and writes it.
+// Writing: residuals in steps of 0.1 mm (POINT:SCALE -0.1); a residual of exactly 0 means a computed
+// point (C3D's convention), so a measured one is written as at least one step.
 #include <cstdint>
 #include <filesystem>
 #include <string>
