@@ -55,14 +55,35 @@ StreamFrame FrameFromPython(uint64_t frame_number, int64_t timestamp_ns, const p
 void BindNet(py::module_& m) {
   py::class_<StreamDescription>(m, "StreamDescription", "What a stream names: rigid bodies, marker labels, the skeleton.")
       .def(py::init([](std::vector<std::string> rigid_bodies, std::vector<std::string> marker_labels,
-                       std::string skeleton_name) {
-             return StreamDescription{std::move(rigid_bodies), std::move(marker_labels), std::move(skeleton_name)};
+                       std::string skeleton_name, const std::vector<std::vector<py::tuple>>& markers) {
+             StreamDescription d{std::move(rigid_bodies), std::move(marker_labels), std::move(skeleton_name), {}};
+             IRMOCAP_THROW_CHECK(markers.size() <= d.rigid_bodies.size())
+                 << "rigid_body_markers lists " << markers.size() << " bodies but there are only " << d.rigid_bodies.size();
+             for (const auto& body : markers) {
+               auto& out = d.rigid_body_markers.emplace_back();
+               for (const py::tuple& marker : body) {
+                 if (marker.size() != 2) throw py::value_error("a rigid body marker is a (name, offset_mm) pair");
+                 out.push_back(StreamBodyMarker{marker[0].cast<std::string>(), ToVec3Single(marker[1], "offset_mm")});
+               }
+             }
+             return d;
            }),
            py::arg("rigid_bodies") = std::vector<std::string>{}, py::arg("marker_labels") = std::vector<std::string>{},
-           py::arg("skeleton_name") = "actor")
+           py::arg("skeleton_name") = "actor",
+           py::arg("rigid_body_markers") = std::vector<std::vector<py::tuple>>{},
+           "rigid_body_markers: per rigid body a list of (name, offset_mm) relative to the body's position, in its axes")
       .def_readwrite("rigid_bodies", &StreamDescription::rigid_bodies)
       .def_readwrite("marker_labels", &StreamDescription::marker_labels)
-      .def_readwrite("skeleton_name", &StreamDescription::skeleton_name, "empty: no skeleton");
+      .def_readwrite("skeleton_name", &StreamDescription::skeleton_name, "empty: no skeleton")
+      .def_property_readonly("rigid_body_markers", [](const StreamDescription& d) {
+        py::list out;
+        for (const auto& body : d.rigid_body_markers) {
+          py::list b;
+          for (const StreamBodyMarker& m : body) b.append(py::make_tuple(m.name, py::array_t<double>(3, &m.offset_mm.x)));
+          out.append(b);
+        }
+        return out;
+      }, "per rigid body: (name, offset_mm) of its markers, relative to the body's position in its axes");
   m.def("describe_stream", &DescribeStream, py::arg("models"), py::arg("has_skeleton") = true,
         "The stream description of a session: its models' names (rigid body ids 1..N in this order).");
 

@@ -1825,8 +1825,10 @@ class StreamDescription:
     """
     What a stream names: rigid bodies, marker labels, the skeleton.
     """
-    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor') -> None:
-        ...
+    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor', rigid_body_markers: collections.abc.Sequence[collections.abc.Sequence[tuple]] = []) -> None:
+        """
+        rigid_body_markers: per rigid body a list of (name, offset_mm) relative to the body's position, in its axes
+        """
     @property
     def marker_labels(self) -> list[str]:
         ...
@@ -1839,6 +1841,11 @@ class StreamDescription:
     @rigid_bodies.setter
     def rigid_bodies(self, arg0: collections.abc.Sequence[str]) -> None:
         ...
+    @property
+    def rigid_body_markers(self) -> list:
+        """
+        per rigid body: (name, offset_mm) of its markers, relative to the body's position in its axes
+        """
     @property
     def skeleton_name(self) -> str:
         """

@@ -17,7 +17,9 @@ import numpy as np
 import irmocap
 
 MODE = sys.argv[1]
-DESCRIPTION = irmocap.StreamDescription(["cap", "wand"], [], "actor")
+# The cap's markers, as describe_stream gives them from a model (offsets from the body's position).
+CAP_MARKERS = [("front", (60.0, 0.0, 20.0)), ("left", (-30.0, 50.0, 0.0)), ("right", (-30.0, -50.0, -20.0))]
+DESCRIPTION = irmocap.StreamDescription(["cap", "wand"], [], "actor", rigid_body_markers=[CAP_MARKERS])
 rng = np.random.default_rng(11)
 lock = threading.Lock()
 received = []
@@ -102,6 +104,8 @@ def run_natnetsdk(server_kwargs):
             descriptions.append({
                 "marker_sets": [ms.marker_set_name.decode() for ms in d.marker_set_list],
                 "rigid_bodies": [[r.sz_name.decode(), r.id_num, r.parent_id] for r in d.rigid_body_list],
+                "rigid_body_markers": [[[m.marker_name, m.active_label, list(m.pos)] for m in r.rb_marker_list]
+                                       for r in d.rigid_body_list],
                 "skeletons": [[s.name.decode(), s.id_num,
                                [[b.sz_name.decode(), b.id_num, b.parent_id, list(b.pos)]
                                 for b in s.rigid_body_description_list]] for s in d.skeleton_list],
@@ -156,6 +160,7 @@ def natnet_client(multicast):
             descriptions.append({
                 "marker_sets": [m.name for m in d.marker_sets],
                 "rigid_bodies": [[r.name, r.id_num, r.parent_id] for r in d.rigid_bodies],
+                "rigid_body_markers": [[[m.name, m.active_label, list(m.pos)] for m in r.markers] for r in d.rigid_bodies],
                 "skeletons": [[s.name, s.id_num, [[b.name, b.id_num, b.parent_id, list(b.pos)]
                                                   for b in s.rigid_body_descriptions]] for s in d.skeletons],
             })

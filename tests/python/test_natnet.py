@@ -84,6 +84,11 @@ def check_descriptions(descriptions):
     assert d["marker_sets"] == ["cap", "wand", "actor", "all"]
     # Parent -1 (none); the natnet client reads ids as uint32, OptiTrack's sample as int32.
     assert [[n, i, p & 0xFFFFFFFF] for n, i, p in d["rigid_bodies"]] == [["cap", 1, 0xFFFFFFFF], ["wand", 2, 0xFFFFFFFF]]
+    # The cap lists its markers: names, passive (active label 0), offsets in metres in NatNet's Y-up axes.
+    cap, wand = d["rigid_body_markers"]
+    assert wand == [] and [m[0] for m in cap] == ["front", "left", "right"] and [m[1] for m in cap] == [0, 0, 0]
+    np.testing.assert_allclose([m[2] for m in cap], [[0.06, 0.02, 0.0], [-0.03, 0.0, -0.05], [-0.03, -0.02, 0.05]],
+                               atol=1e-7)
     (name, skeleton_id, bones), = d["skeletons"]
     assert (name, skeleton_id) == ("actor", 3)
     names = list(irmocap.JOINT_NAMES)
@@ -164,3 +169,16 @@ def test_bad_options_are_refused():
     with server:
         assert server.command_port > 0 and server.data_port > 0 and server.command_port != server.data_port
         assert server.natnet_stats["clients"] == 0
+
+
+def test_describe_stream_gives_each_model_marker_relative_to_the_body_position():
+    markers = np.array([[0.0, 0.0, 0.0], [100.0, 0.0, 0.0], [0.0, 80.0, 0.0], [0.0, 0.0, 60.0]])
+    centroid = irmocap.RigidModel("cap", markers, marker_names=["a", "b", "c", "d"])
+    at_marker = irmocap.RigidModel("wand", markers, position_marker=1)
+    d = irmocap.describe_stream([centroid, at_marker])
+    cap, wand = d.rigid_body_markers
+    assert [name for name, _ in cap] == ["a", "b", "c", "d"] and [name for name, _ in wand] == ["M1", "M2", "M3", "M4"]
+    np.testing.assert_allclose([o for _, o in cap], markers - markers.mean(axis=0))
+    np.testing.assert_allclose([o for _, o in wand], markers - markers[1])
+    with pytest.raises(ValueError, match="only 1"):
+        irmocap.StreamDescription(["cap"], [], "", rigid_body_markers=[[], []])

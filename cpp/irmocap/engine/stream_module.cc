@@ -38,7 +38,21 @@ void FillStreamFrame(const FrameContext& frame, StreamFrame* out) {
 
 StreamDescription DescribeStream(const std::vector<RigidModel>& models, bool has_skeleton) {
   StreamDescription d;
-  for (const RigidModel& m : models) d.rigid_bodies.push_back(m.name);
+  for (const RigidModel& m : models) {
+    d.rigid_bodies.push_back(m.name);
+    // Offsets from the body's position (what ModelMatch::position_mm reports) in model axes.
+    Vec3d pivot(0.0);
+    if (m.position_marker >= 0) {
+      pivot = m.markers_mm[static_cast<size_t>(m.position_marker)];
+    } else {
+      for (const Vec3d& x : m.markers_mm) pivot += x / static_cast<double>(m.markers_mm.size());
+    }
+    auto& markers = d.rigid_body_markers.emplace_back();
+    for (size_t i = 0; i < m.markers_mm.size(); ++i) {
+      markers.push_back(StreamBodyMarker{m.marker_names.empty() ? "M" + std::to_string(i + 1) : m.marker_names[i],
+                                         m.markers_mm[i] - pivot});
+    }
+  }
   if (!has_skeleton) d.skeleton_name.clear();
   return d;
 }

@@ -79,13 +79,19 @@ void PutRigidBody(Writer& w, int32_t id, const Vec3d& position_m, const Quatd& r
   w.Put<int16_t>(tracked ? 0x01 : 0x00);
 }
 
-// A rigid body (or bone) description without markers (NatNet 4.1: no quaternion).
-void PutRigidBodyDescription(Writer& w, std::string_view name, int32_t id, int32_t parent_id, const Vec3d& offset_m) {
+// A rigid body (or bone) description (NatNet 4.1: no quaternion), then its markers: the offsets
+// (metres, in the body's axes, which turn with the world: C o), the active labels (0: passive
+// markers) and, since 4.0, the names.
+void PutRigidBodyDescription(Writer& w, std::string_view name, int32_t id, int32_t parent_id, const Vec3d& offset_m,
+                             std::span<const StreamBodyMarker> markers = {}, UpAxis axis = UpAxis::kY) {
   w.PutString(name);
   w.Put<int32_t>(id);
   w.Put<int32_t>(parent_id);
   w.PutVec(offset_m);
-  w.Put<int32_t>(0);  // markers: irmocap's stream description does not carry the model points
+  w.Put<int32_t>(static_cast<int32_t>(markers.size()));
+  for (const StreamBodyMarker& m : markers) w.PutVec(ToNatNetPosition(m.offset_mm, axis));
+  for (size_t i = 0; i < markers.size(); ++i) w.Put<int32_t>(0);
+  for (const StreamBodyMarker& m : markers) w.PutString(m.name);
 }
 
 }  // namespace
@@ -182,7 +188,7 @@ void EncodeServerInfo(const ServerInfo& info, std::vector<uint8_t>* out) {
 }
 
 void EncodeModelDefinitions(const StreamDescription& description, const Layout& layout, const BoneOffsets& offsets,
-                            std::vector<uint8_t>* out) {
+                            UpAxis up_axis, std::vector<uint8_t>* out) {
   Writer w(out);
   w.Header(kModelDef);
   const size_t count_at = w.Reserve32();
@@ -203,7 +209,10 @@ void EncodeModelDefinitions(const StreamDescription& description, const Layout& 
   for (size_t b = 0; b < description.rigid_bodies.size(); ++b) {
     w.Put<int32_t>(1);  // rigid body
     const size_t size_at = w.Reserve32();
-    PutRigidBodyDescription(w, description.rigid_bodies[b], static_cast<int32_t>(b + 1), -1, Vec3d(0.0));
+    const auto markers = b < description.rigid_body_markers.size() ? std::span(description.rigid_body_markers[b])
+                                                                    : std::span<const StreamBodyMarker>{};
+    PutRigidBodyDescription(w, description.rigid_bodies[b], static_cast<int32_t>(b + 1), -1, Vec3d(0.0), markers,
+                            up_axis);
     w.PatchSize(size_at);
     ++count;
   }

@@ -22,6 +22,9 @@
 //    parent_from_world (p - p_parent) and rotation q_parent^-1 q_bone, in the parent bone's
 //    local frame (H-Anim axes, untouched by UpAxis); the root bone is in world axes. Otherwise
 //    every bone is a world pose. A bone is tracked when it and its parent are known.
+//  - rigid body descriptions list the model's markers (StreamDescription::rigid_body_markers):
+//    offsets from the body's position in its axes (turned like positions, C o), passive (active
+//    label 0), with their names, so a client can draw the model and check its markers.
 //  - marker sets: one per rigid body, one for the skeleton, and "all"; a marker label
 //    "<set>:<name>" belongs to that set (set = a rigid body or skeleton name), every label to
 //    "all". Each set lists its markers in label order; a marker missing from the frame is sent at
@@ -112,8 +115,9 @@ BoneOffsets BoneOffsetsFromFrame(const StreamFrame& frame);
 
 // Each writes one whole packet (header included) into *out, replacing its content.
 void EncodeServerInfo(const ServerInfo& info, std::vector<uint8_t>* out);
+// Rigid bodies list their markers (StreamDescription::rigid_body_markers), offsets in `up_axis`.
 void EncodeModelDefinitions(const StreamDescription& description, const Layout& layout, const BoneOffsets& offsets,
-                            std::vector<uint8_t>* out);
+                            UpAxis up_axis, std::vector<uint8_t>* out);
 // Returns the number of markers left out to fit the packet in one datagram (0 normally).
 size_t EncodeFrame(const StreamFrame& frame, const Layout& layout, const EncodeOptions& options,
                    int64_t transmit_host_ns, std::vector<uint8_t>* out);

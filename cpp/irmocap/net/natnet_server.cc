@@ -170,7 +170,7 @@ void NatNetServer::HandleDatagram(std::span<const uint8_t> datagram, const socka
       break;
     case natnet::kRequestModelDef:
       SeeClient(from);
-      natnet::EncodeModelDefinitions(description(), layout_, bone_offsets_, &reply_packet_);
+      natnet::EncodeModelDefinitions(description(), layout_, bone_offsets_, options_.up_axis, &reply_packet_);
       Reply(from, reply_packet_);
       break;
     case natnet::kRequestFrameOfData:

@@ -42,11 +42,20 @@ struct StreamFrame {
   std::array<bool, kNumJoints> joint_known{};
 };
 
+// A rigid body's marker as its model defines it, relative to the body's position (the centroid or
+// the position marker) in the body's own axes.
+struct StreamBodyMarker {
+  std::string name;
+  Vec3d offset_mm{0.0};
+};
+
 // What does not change from frame to frame: names (sent once, or on a client's request).
 struct StreamDescription {
   std::vector<std::string> rigid_bodies;   // names; StreamRigidBody::id = index + 1
   std::vector<std::string> marker_labels;  // names of labelled markers (may be empty)
   std::string skeleton_name = "actor";     // empty: no skeleton in this session
+  // Per rigid body (index as in rigid_bodies; shorter or empty = markers not described).
+  std::vector<std::vector<StreamBodyMarker>> rigid_body_markers;
 };
 
 }  // namespace irmocap
