@@ -380,10 +380,29 @@ void BindEngine(py::module_& m) {
         self.get().Start();
         self.get().Wait();
       }, "process the whole source (modules and callbacks see every frame they can), then return")
+      .def("start", [](PySession& self) {
+        self.started = true;
+        py::gil_scoped_release release;
+        self.get().Start();
+      }, "start the source and the pipeline and return (frames go to the on_frame callbacks); again after stop()")
       .def("stop", [](PySession& self) {
         py::gil_scoped_release release;
         self.get().Stop();
       })
+      .def_property("paused", [](PySession& self) { return self.get().IsPaused(); },
+                    [](PySession& self, bool paused) { self.get().SetPaused(paused); },
+                    "transport: while True the pipeline takes no frame (a replay waits), except step()")
+      .def("step", [](PySession& self, uint64_t frames) { self.get().Step(frames); }, py::arg("frames") = 1,
+           "while paused: let `frames` more frame sets through the pipeline")
+      .def("set_pacing", [](PySession& self, bool paced, double speed) { self.get().SetPacing(paced, speed); },
+           py::arg("paced"), py::arg("speed") = 1.0,
+           "replay at the recorded rate x speed (paced) or as fast as possible, from the next frame on")
+      .def_property_readonly("paced", [](PySession& self) { return self.get().source().Paced(); })
+      .def_property_readonly("speed", [](PySession& self) { return self.get().source().Speed(); })
+      .def_property_readonly("running", [](PySession& self) { return self.get().IsRunning() && !self.get().Finished(); },
+                             "started, not stopped, and the source has not ended")
+      .def_property_readonly("finished", [](PySession& self) { return self.get().Finished(); },
+                             "the source ended and every frame was processed (stop(), seek(0), start() replays)")
       .def("close", &PySession::Close)
       .def("seek", [](PySession& self, uint64_t frame) {
         py::gil_scoped_release release;

@@ -10,9 +10,9 @@ debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libg
                  libceres-dev liboscpack-dev
                  libgtest-dev libgmock-dev python3-venv python3-dev)
 # Third-party readers the tests check our outputs with (Blender imports our BVH headless, assimp
-# our CSM);
-# installed without their recommended extras.
-reader_packages=(blender assimp-utils)
+# our CSM), the browser the `irmocap ui` tests drive (chromium, through playwright) and three.js,
+# which the UI serves itself (no CDN); installed without their recommended extras.
+reader_packages=(blender assimp-utils chromium libjs-three)
 missing=()
 for p in "${debian_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -218,6 +218,37 @@ void Session::Seek(uint64_t frame_index) {
   if (was_running) Start();
 }
 
+void Session::SetPaused(bool paused) {
+  {
+    std::lock_guard lock(gate_mutex_);
+    if (paused_ == paused) return;
+    paused_ = paused;
+    step_credit_ = 0;
+  }
+  if (!paused) source_->RestartPacing();
+  gate_changed_.notify_all();
+}
+
+bool Session::IsPaused() const {
+  std::lock_guard lock(gate_mutex_);
+  return paused_;
+}
+
+void Session::Step(uint64_t frames) {
+  {
+    std::lock_guard lock(gate_mutex_);
+    step_credit_ += frames;
+  }
+  gate_changed_.notify_all();
+}
+
+bool Session::MayTakeFrame(const std::stop_token& stop) {
+  std::unique_lock lock(gate_mutex_);
+  return gate_changed_.wait_for(lock, kPollInterval,
+                                [&] { return !paused_ || step_credit_ > 0 || stop.stop_requested(); }) &&
+         !stop.stop_requested();
+}
+
 void Session::RecordError(std::exception_ptr error) {
   std::lock_guard lock(mutex_);
   if (!error_) error_ = error;
@@ -239,10 +270,15 @@ void Session::PipelineLoop(std::stop_token stop) {
     auto release_idle_frames = [this] { contexts_->ForEachIdle([](FrameContext& fc) { fc.frames.reset(); }); };
     while (!stop.stop_requested()) {
       release_idle_frames();
+      if (!MayTakeFrame(stop)) continue;
       std::shared_ptr<const FrameSet> set = source_->WaitForFrameSet(kPollInterval);
       if (!set) {
         if (source_->Finished()) break;
         continue;
+      }
+      {
+        std::lock_guard lock(gate_mutex_);
+        if (paused_ && step_credit_ > 0) --step_credit_;  // only this thread takes credit
       }
       std::shared_ptr<FrameContext> context = contexts_->TryAcquire();
       if (!context) {  // consumers hold every pooled context: grow rather than deadlock

@@ -7,6 +7,7 @@
 // drops are counted in SessionStats::callback_dropped). Iteration (Next) is lossless: the
 // pipeline waits for the consumer, so iterate or use callbacks, not neither.
 #include <atomic>
+#include <condition_variable>
 #include <exception>
 #include <functional>
 #include <memory>
@@ -94,6 +95,16 @@ class Session {
   std::shared_ptr<const FrameContext> Next();
   // Seeks a replay source (pipeline restarts at that frame).
   void Seek(uint64_t frame_index);
+  // Transport (the UI's play / pause / step): while paused the pipeline takes no frame set
+  // (a replay source waits; a live one drops, counted), except `frames` more per Step().
+  // Resuming restarts the replay pacing from the next frame. Allowed running or stopped.
+  void SetPaused(bool paused);
+  bool IsPaused() const;
+  void Step(uint64_t frames = 1);
+  // Replay pacing while running: the recorded rate x speed, or as fast as possible.
+  void SetPacing(bool paced, double speed) { source_->SetPacing(paced, speed); }
+  // The source has ended and every frame went through the pipeline (Stop() + Seek() + Start() replays).
+  bool Finished() const { return pipeline_done_ && source_->Finished(); }
 
   const Rig& rig() const { return rig_; }
   const FrameSource& source() const { return *source_; }
@@ -108,6 +119,8 @@ class Session {
  private:
   void Init();
   void PipelineLoop(std::stop_token stop);
+  // False while paused without a step to take (after up to one poll interval).
+  bool MayTakeFrame(const std::stop_token& stop);
   void CallbackLoop(std::stop_token stop);
   void RecordError(std::exception_ptr error);
   void RethrowError();
@@ -128,6 +141,11 @@ class Session {
   std::unique_ptr<BoundedQueue<std::shared_ptr<const FrameContext>>> callback_queue_;
   std::jthread pipeline_thread_, callback_thread_;
   std::atomic<bool> pipeline_done_{false};
+
+  mutable std::mutex gate_mutex_;
+  std::condition_variable gate_changed_;
+  bool paused_ = false;
+  uint64_t step_credit_ = 0;  // frames still to let through while paused
 
   mutable std::mutex mutex_;
   std::exception_ptr error_;

@@ -14,7 +14,18 @@ void SourceOptions::Check() const {
   IRMOCAP_THROW_CHECK(speed > 0.0) << "SourceOptions.speed must be positive, got " << speed;
 }
 
-FrameSource::FrameSource(SourceOptions options) : options_(options) { options_.Check(); }
+FrameSource::FrameSource(SourceOptions options) : options_(options) {
+  options_.Check();
+  paced_ = options_.paced;
+  speed_ = options_.speed;
+}
+
+void FrameSource::SetPacing(bool paced, double speed) {
+  IRMOCAP_THROW_CHECK(speed > 0.0) << Describe() << ": pacing speed must be positive, got " << speed;
+  speed_ = speed;
+  paced_ = paced;
+  ++pacing_epoch_;
+}
 
 FrameSource::~FrameSource() = default;  // backends call Stop()/Close() in their destructors
 
@@ -86,6 +97,7 @@ void FrameSource::Seek(uint64_t frame_index) {
 void FrameSource::ProducerLoop(std::stop_token stop) {
   int64_t pace_origin_host_ns = 0, pace_origin_stream_ns = 0;
   bool pace_started = false;
+  uint64_t pace_epoch = pacing_epoch_;
   try {
     while (!stop.stop_requested()) {
       // Replay waits for a free set; a live source (drop policy) does not.
@@ -127,14 +139,18 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         frame.image = buffers[c]->View();
         frame.buffer = std::move(buffers[c]);
       }
-      if (options_.paced) {
+      if (paced_) {
         const int64_t stream_ns = set->frames[0].timestamp_ns;
+        if (pace_epoch != pacing_epoch_) {  // speed changed or pacing restarted: new origin
+          pace_epoch = pacing_epoch_;
+          pace_started = false;
+        }
         if (!pace_started) {
           pace_origin_host_ns = now_ns;
           pace_origin_stream_ns = stream_ns;
           pace_started = true;
         }
-        const auto offset_ns = static_cast<int64_t>(static_cast<double>(stream_ns - pace_origin_stream_ns) / options_.speed);
+        const auto offset_ns = static_cast<int64_t>(static_cast<double>(stream_ns - pace_origin_stream_ns) / speed_);
         SleepUntilSteadyNs(pace_origin_host_ns + offset_ns);
         if (stop.stop_requested()) break;
       }

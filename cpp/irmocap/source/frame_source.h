@@ -10,6 +10,7 @@
 // Frame sets come from a pool of `pool_size` sets; the consumer returns one by dropping its
 // shared_ptr. When the pool is exhausted a live source drops the frame (counted as an underrun
 // and a drop); a replay source waits instead, so replay never loses a frame.
+#include <atomic>
 #include <chrono>
 #include <exception>
 #include <memory>
@@ -71,6 +72,14 @@ class FrameSource {
   // Allowed while stopped or running. Throws std::invalid_argument if out of range or unsupported.
   void Seek(uint64_t frame_index);
   virtual bool IsSeekable() const { return false; }
+  // Replay pacing, changeable while running (the next produced set uses it): deliver at the
+  // recorded rate times `speed`, or as fast as possible. Throws std::invalid_argument if speed <= 0.
+  void SetPacing(bool paced, double speed);
+  bool Paced() const { return paced_; }
+  double Speed() const { return speed_; }
+  // Paces from the next produced set on as if the stream started there (after a pause: without
+  // it a paced source would rush through the frames it owes).
+  void RestartPacing() { ++pacing_epoch_; }
   bool IsOpen() const { return open_; }
   bool IsRunning() const { return running_; }
 
@@ -93,6 +102,9 @@ class FrameSource {
 
   bool open_ = false;
   bool running_ = false;
+  std::atomic<bool> paced_{false};
+  std::atomic<double> speed_{1.0};
+  std::atomic<uint64_t> pacing_epoch_{0};  // bumped when the pace origin must be reset
   std::unique_ptr<ObjectPool<FrameSet>> set_pool_;
   std::vector<std::unique_ptr<ObjectPool<FrameBuffer>>> buffer_pools_;  // one per camera
   std::unique_ptr<BoundedQueue<std::shared_ptr<const FrameSet>>> queue_;

@@ -7,6 +7,7 @@ import click
 
 from .. import __version__
 from .calibrate import calibrate
+from .ui import ui
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -21,5 +22,6 @@ def main() -> None:
 
 
 main.add_command(calibrate)
+main.add_command(ui)
 
 __all__ = ["main"]

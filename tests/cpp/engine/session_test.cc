@@ -65,6 +65,45 @@ TEST_F(SessionTest, ModulesSeeEveryFrameInOrderAfterTheBuiltInStages) {
   EXPECT_EQ(session.pipeline().ModuleNames(), (std::vector<std::string>{"detect", "reconstruct", "order"}));
 }
 
+// Polls `done` for up to 10 s (generous: the machine is shared); structural, not timed.
+template <typename Predicate>
+bool Eventually(Predicate done) {
+  for (int i = 0; i < 1000 && !done(); ++i) std::this_thread::sleep_for(10ms);
+  return done();
+}
+
+TEST_F(SessionTest, PausedTakesNoFrameButStepsAndResumesInOrder) {
+  Session session(SessionOptions{.source = Source()});
+  auto order = std::make_shared<OrderModule>();
+  session.AddModule(order);
+  session.SetPaused(true);
+  session.Start();
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(session.Stats().frames_processed, 0u) << "a paused pipeline took a frame";
+  session.Step(3);
+  ASSERT_TRUE(Eventually([&] { return session.Stats().frames_processed >= 3; }));
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(session.Stats().frames_processed, 3u) << "a step of 3 let more frames through";
+  EXPECT_FALSE(session.Finished());
+  session.SetPaused(false);
+  session.Wait();
+  EXPECT_TRUE(session.Finished());
+  ASSERT_EQ(order->indices.size(), 30u);
+  for (size_t i = 0; i < 30; ++i) EXPECT_EQ(order->indices[i], i);
+}
+
+TEST_F(SessionTest, PacingChangesWhileRunningAndRejectsABadSpeed) {
+  Session session(SessionOptions{.source = Source(), .paced = true, .speed = 0.05});  // 5 frames/s
+  auto order = std::make_shared<OrderModule>();
+  session.AddModule(order);
+  session.Start();
+  session.SetPacing(false, 1.0);  // the rest as fast as possible: 30 frames would take 6 s paced
+  EXPECT_FALSE(session.source().Paced());
+  EXPECT_THROW(session.SetPacing(true, 0.0), std::invalid_argument);
+  session.Wait();
+  EXPECT_EQ(order->indices.size(), 30u);
+}
+
 TEST_F(SessionTest, IterationIsLosslessAndCarriesTimingsAndMarkers) {
   Session session(SessionOptions{.source = Source()});
   session.EnableIteration();

@@ -1,0 +1,85 @@
+"""``irmocap ui``: the studio, a local web UI on a replayed session (SYSTEM.md §8)."""
+
+from __future__ import annotations
+
+import asyncio
+import webbrowser
+from pathlib import Path
+
+import click
+
+from .common import console, friendly_errors
+
+
+def _folder_of(source: str) -> Path:
+    return Path(source[len("replay:"):] if source.startswith("replay:") else source)
+
+
+@click.command()
+@click.argument("source", metavar="SESSION")
+@click.option("--models", type=click.Path(path_type=Path), help="models.toml: the rigid models to track.")
+@click.option("--mocap", type=click.Path(path_type=Path),
+              help="The actor (.mocap): with --models the skeleton is fitted and the MoCap panel tunes it live.")
+@click.option("--rig", type=click.Path(path_type=Path), help="rig.toml (default: the session's own rig).")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Address to listen on. The UI has no login: keep it on 127.0.0.1 unless the network is yours.")
+@click.option("--port", default=8080, show_default=True, type=click.IntRange(0, 65535),
+              help="TCP port (0: any free port).")
+@click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01),
+              help="Replay speed (x the recorded rate).")
+@click.option("--unpaced", is_flag=True, help="Replay as fast as the pipeline runs instead of at the recorded rate.")
+@click.option("--no-loop", is_flag=True, help="Stop at the end of the replay instead of starting again.")
+@click.option("--max-hz", default=30.0, show_default=True, type=click.FloatRange(1.0, 120.0),
+              help="Most frames a second the UI samples and sends to each browser.")
+@click.option("--image-width", default=320, show_default=True, type=click.IntRange(64, 4096),
+              help="Camera images are sent at most this wide (downscaled, bright blobs kept).")
+@click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
+@friendly_errors
+def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, host: str, port: int, speed: float,
+       unpaced: bool, no_loop: bool, max_hz: float, image_width: int, open_browser: bool) -> None:
+    """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
+
+    SESSION is a recorded session folder (or replay:<folder>). The page shows every camera's
+    image with the blobs, reprojected 3D markers, ghosts, merged blobs, model axes and the
+    skeleton drawn over it; a 3D view; the session bar (start/stop, play, pause, step, seek,
+    speed, frames/s, timings, drops, camera health, events); and the MoCap panel, which changes
+    the running fitter live: load, save, reset, all parameters, accuracy, head rotation, marker
+    distances, and the RAW export. The pipeline runs at full rate; the UI samples it.
+    Stop with Ctrl+C.
+
+    \b
+    Example:
+      irmocap ui recordings/take1 --models studio/models.toml --mocap studio/actor.mocap
+      # then open http://127.0.0.1:8080/
+    """
+    from ..ui import SessionRunner, SessionSpec, StudioServer, serve
+
+    spec = SessionSpec(folder=_folder_of(source), rig=rig, models=models, mocap=mocap, paced=not unpaced,
+                       speed=speed, loop=not no_loop)
+    runner = SessionRunner(spec)
+    server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width)
+
+    async def main() -> None:
+        try:
+            app_runner = await serve(server, host, port)
+        except OSError as error:
+            raise click.ClickException(f"cannot listen on {host}:{port} ({error.strerror or error}): "
+                                       "choose another --port") from None
+        bound = app_runner.addresses[0][1]
+        url = f"http://{host}:{bound}/"
+        console.print(f"irmocap studio on [bold]{url}[/] ({runner.frame_count} frames, "
+                      f"{len(runner.rig)} cameras{', actor' if runner.has_actor else ''}); Ctrl+C stops")
+        runner.start()
+        if open_browser:
+            webbrowser.open(url)
+        try:
+            await asyncio.Event().wait()
+        finally:
+            await app_runner.cleanup()
+
+    try:
+        asyncio.run(main())
+    except KeyboardInterrupt:
+        console.print("stopped")
+    finally:
+        runner.close()

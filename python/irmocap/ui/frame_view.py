@@ -1,0 +1,173 @@
+"""One sampled frame as the browser draws it: camera images with overlays, and the 3D scene.
+
+Runs only for the frames the UI samples (at most its display rate), never per pipeline frame.
+Everything the camera views draw is computed here in full-resolution pixels: blobs (merged ones
+flagged), every 3D marker reprojected (ghost candidates flagged), the models' axes and the
+skeleton's bones, so the overlay is the engine's result seen from each camera (the thesis' EOS
+view with the MoCap overlay).
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+
+import numpy as np
+
+from .. import _core
+from .png import downscale_max, encode_grey_png
+
+AXIS_LENGTH_MM = 120.0
+
+
+def _finite_rows(points: np.ndarray, decimals: int = 1) -> list:
+    """(N, k) float -> nested lists with None for NaN rows (JSON has no NaN)."""
+    out = []
+    for row in np.round(points, decimals):
+        out.append(None if not np.all(np.isfinite(row)) else row.tolist())
+    return out
+
+
+def rig_description(rig: _core.Rig) -> list[dict]:
+    """Per camera: name, image size, intrinsics and pose, for the 3D view's camera glyphs."""
+    cameras = []
+    for c in range(len(rig)):
+        cam = rig[c]
+        model = cam.model
+        cameras.append({
+            "name": cam.name,
+            "width": model.width,
+            "height": model.height,
+            "fx": model.fx,
+            "fy": model.fy,
+            "cx": model.cx,
+            "cy": model.cy,
+            "center_mm": np.asarray(cam.center).round(1).tolist(),
+            "rotation": np.asarray(cam.rotation).round(6).tolist(),  # cam_from_world
+        })
+    return cameras
+
+
+def image_scale_for(width: int, max_width: int) -> int:
+    return max(1, math.ceil(width / max(1, max_width)))
+
+
+def encode_camera_image(image: np.ndarray | None, factor: int) -> str | None:
+    if image is None:
+        return None
+    small = downscale_max(np.asarray(image), factor)
+    return "data:image/png;base64," + base64.b64encode(encode_grey_png(small)).decode("ascii")
+
+
+def _project(camera: _core.Camera, points_mm: np.ndarray) -> np.ndarray:
+    if len(points_mm) == 0:
+        return np.zeros((0, 2))
+    return np.asarray(camera.project(np.asarray(points_mm, dtype=np.float64)))
+
+
+def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: int = 320,
+                     with_images: bool = True) -> dict:
+    """The JSON-ready dict of one frame (see static/app.js for how each field is drawn)."""
+    recon = fc.reconstruction
+    positions = np.asarray(recon["positions"]).reshape(-1, 3)
+    status = np.asarray(recon["status"]).astype(int)
+    models = fc.models
+    skeleton = fc.skeleton
+    fit = fc.skeleton_fit
+
+    model_views = []
+    for name, match in models.items():
+        rotation, translation = match.world_from_model
+        rotation = np.asarray(rotation)
+        translation = np.asarray(translation)
+        model_views.append({
+            "name": name,
+            "found": bool(match.found),
+            "predicted": bool(match.predicted),
+            "rms_mm": round(float(match.rms_mm), 2),
+            "num_matched": int(match.num_matched),
+            "rotation": rotation.round(5).tolist(),
+            "translation_mm": translation.round(1).tolist(),
+            "markers_mm": _finite_rows(np.asarray(match.marker_in_world)),
+        })
+
+    joints = None
+    bones_world = np.zeros((0, 2, 3))
+    if skeleton is not None:
+        joint_positions = np.asarray(skeleton.positions_mm)
+        joints = {name: (None if not np.all(np.isfinite(p)) else np.round(p, 1).tolist())
+                  for name, p in zip(_core.JOINT_NAMES, joint_positions)}
+        pairs = []
+        for j, parent in enumerate(_core.JOINT_PARENTS):
+            if parent is None:
+                continue
+            a, b = joint_positions[j], joint_positions[_core.JOINT_NAMES.index(parent)]
+            if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+                pairs.append((a, b))
+        if pairs:
+            bones_world = np.asarray(pairs)
+
+    cameras = []
+    images = fc.images if with_images else [None] * fc.num_cameras
+    for c in range(fc.num_cameras):
+        cam = rig[c]
+        factor = image_scale_for(cam.model.width, max_image_width)
+        blobs = fc.blobs(c)
+        pixels = np.asarray(blobs["pixel"]).reshape(-1, 2)
+        merged = np.asarray(blobs["merged"]).astype(bool)
+        reprojected = _project(cam, positions)
+        axes = []
+        for view in model_views:
+            if not view["found"] and not view["predicted"]:
+                continue
+            r = np.asarray(view["rotation"])
+            origin = np.asarray(view["translation_mm"])
+            ends = origin + AXIS_LENGTH_MM * r.T  # rows: the model's X, Y, Z axes in world
+            px = _project(cam, np.vstack([origin, ends]))
+            if np.all(np.isfinite(px)):
+                axes.append({"model": view["name"], "found": view["found"], "pixels": px.round(1).tolist()})
+        bones = []
+        if len(bones_world):
+            px = _project(cam, bones_world.reshape(-1, 3)).reshape(-1, 2, 2)
+            bones = [seg.round(1).tolist() for seg in px if np.all(np.isfinite(seg))]
+        joint_px = []
+        if joints is not None:
+            known = [(n, p) for n, p in joints.items() if p is not None]
+            if known:
+                px = _project(cam, np.asarray([p for _, p in known]))
+                joint_px = [[n, *np.round(q, 1).tolist()] for (n, _), q in zip(known, px) if np.all(np.isfinite(q))]
+        cameras.append({
+            "name": cam.name,
+            "width": cam.model.width,
+            "height": cam.model.height,
+            "scale": factor,
+            "image": encode_camera_image(images[c], factor) if with_images else None,
+            "blobs": [[round(float(x), 1), round(float(y), 1), bool(m)] for (x, y), m in zip(pixels, merged)],
+            "merged_blobs": int(merged.sum()),
+            "reprojected": [[round(float(x), 1), round(float(y), 1), int(s)]
+                            for (x, y), s in zip(reprojected, status) if math.isfinite(x) and math.isfinite(y)],
+            "axes": axes,
+            "bones": bones,
+            "joints": joint_px,
+        })
+
+    view = {
+        "type": "frame",
+        "index": int(fc.index),
+        "cameras": cameras,
+        "markers3d": [[*np.round(p, 1).tolist(), int(s)] for p, s in zip(positions, status)],
+        "ghosts": int(np.sum(status == _core.MARKER_AMBIGUOUS)),
+        "models": model_views,
+        "skeleton": None,
+        "pipeline_ms": round(float(fc.pipeline_ms), 3),
+        "timings_ms": {k: round(float(v), 3) for k, v in fc.timings_ms.items()},
+        "events": [{"kind": k.name, "camera": cam, "message": msg} for k, cam, msg in fc.events],
+    }
+    if skeleton is not None:
+        view["skeleton"] = {
+            "joints": joints,
+            "complete": bool(skeleton.is_complete),
+            "num_set": int(skeleton.num_set),
+            "status": fit.status if fit is not None else None,
+        }
+    return view

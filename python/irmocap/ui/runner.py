@@ -1,0 +1,266 @@
+"""The session behind the studio: one irmocap.Session, its transport and the latest frame.
+
+The pipeline runs at full rate in C++. This class only hooks one on_frame callback onto it (on
+the session's callback thread, off the hot path) that keeps a reference to the newest frame and
+a few numbers; everything the UI shows is built later, from sampled frames, by whoever asks
+(:mod:`irmocap.ui.frame_view`). A slow UI therefore skips frames; it never holds up the pipeline
+(the callback queue is short and drops the oldest frame).
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import _core
+
+# Frames whose pipeline time is kept for the statistics (ring buffer, no growth).
+TIMING_WINDOW = 1024
+# Events kept for the session bar (camera lost, module errors, warnings).
+EVENT_HISTORY = 50
+
+
+@dataclass
+class SessionSpec:
+    """What `irmocap ui` opens: a replayed session folder and optionally the actor."""
+
+    folder: Path
+    rig: Path | None = None
+    models: Path | None = None
+    mocap: Path | None = None
+    paced: bool = True
+    speed: float = 1.0
+    loop: bool = True
+    # Pool and queues sized so that the UI's frame references never starve the replay source.
+    source_pool: int = 16
+    callback_queue: int = 4
+    raw_budget_bytes: int | None = None  # RAW export memory budget (None: the engine's default)
+    extra: dict = field(default_factory=dict)
+
+
+def check_session_folder(folder: Path) -> None:
+    """A clear message for the usual mistakes before the engine sees the folder."""
+    if not folder.exists():
+        raise FileNotFoundError(f"replay folder {folder} does not exist: give a recorded session folder "
+                                "(with session.toml), e.g. one written by `irmocap record` or irmocap.render_session")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder} is not a folder: give a recorded session folder (with session.toml)")
+    if not (folder / "session.toml").exists():
+        raise FileNotFoundError(f"{folder} has no session.toml: it is not a recorded session folder")
+
+
+class SessionRunner:
+    """Owns the session; thread-safe transport (start, stop, pause, step, seek, speed) and config."""
+
+    def __init__(self, spec: SessionSpec) -> None:
+        check_session_folder(spec.folder)
+        for name, path in (("rig", spec.rig), ("models", spec.models), ("mocap", spec.mocap)):
+            if path is not None and not Path(path).is_file():
+                raise FileNotFoundError(f"--{name} {path} does not exist")
+        if spec.mocap is not None and spec.models is None:
+            raise ValueError("--mocap needs --models too: the actor is fitted to the rigid models (models.toml)")
+        self.spec = spec
+        self.session = _core.Session(
+            source=f"replay:{spec.folder}",
+            rig=str(spec.rig) if spec.rig else "",
+            paced=spec.paced,
+            speed=spec.speed,
+            models=spec.models,
+            mocap=spec.mocap,
+            callback_queue=spec.callback_queue,
+            source_options=_source_options(spec.source_pool),
+            **spec.extra,
+        )
+        self.rig = self.session.rig
+        self.frame_count = self.session.frame_count
+        self.has_actor = self.session.mocap_config is not None
+        self.raw_capture: _core.RawCapture | None = None
+        if self.has_actor:
+            self.raw_capture = (_core.RawCapture() if spec.raw_budget_bytes is None
+                                else _core.RawCapture(spec.raw_budget_bytes))
+            self.session.add_module(self.raw_capture)
+        self.default_config = _core.MocapConfig()
+        self.loaded_config_path: Path | None = spec.mocap
+        self._lock = threading.Lock()  # the latest frame and the counters
+        self._transport = threading.RLock()  # start/stop/seek from the UI and the loop watcher
+        self._latest: _core.FrameContext | None = None
+        self._latest_seq = 0  # bumps for every delivered frame (the samplers compare it)
+        self._pipeline_ms = np.zeros(TIMING_WINDOW)
+        self._timing_count = 0
+        self._camera_drops = np.zeros(len(self.rig), dtype=np.int64)
+        self._events: collections.deque = collections.deque(maxlen=EVENT_HISTORY)
+        self._fps_window: collections.deque = collections.deque(maxlen=64)  # (wall s, frames processed)
+        self._started = False
+        self._stop_watch = threading.Event()
+        self._watch_thread: threading.Thread | None = None
+        self.session.on_frame(self._on_frame)
+
+    # --- the only per-frame Python work: runs on the session's callback thread -----------------
+    def _on_frame(self, fc: _core.FrameContext) -> None:
+        events = fc.events
+        with self._lock:
+            self._latest = fc
+            self._latest_seq += 1
+            self._pipeline_ms[self._timing_count % TIMING_WINDOW] = fc.pipeline_ms
+            self._timing_count += 1
+            if events:
+                for kind, camera, message in events:
+                    if kind == _core.EventKind.CAMERA_DROPPED and 0 <= camera < len(self._camera_drops):
+                        self._camera_drops[camera] += 1
+                    self._events.append({"frame": fc.index, "kind": kind.name, "camera": camera, "message": message})
+
+    # --- what the UI samples ----------------------------------------------------------------------
+    def latest(self) -> tuple[int, _core.FrameContext | None]:
+        with self._lock:
+            return self._latest_seq, self._latest
+
+    def pipeline_times_ms(self) -> np.ndarray:
+        """The pipeline time (ms) of the last delivered frames, oldest first."""
+        with self._lock:
+            n = min(self._timing_count, TIMING_WINDOW)
+            start = self._timing_count - n
+            idx = np.arange(start, self._timing_count) % TIMING_WINDOW
+            return self._pipeline_ms[idx].copy()
+
+    def status(self) -> dict:
+        """Session-bar numbers: state, rate, pipeline timing, drops, camera health, recent events."""
+        stats = self.session.stats
+        now = time.monotonic()
+        self._fps_window.append((now, stats["frames_processed"]))
+        fps = 0.0
+        old_t, old_n = self._fps_window[0]
+        for t, n in self._fps_window:  # rate over roughly the last second
+            if now - t <= 1.0:
+                old_t, old_n = t, n
+                break
+        if now - old_t > 1e-3:
+            fps = (stats["frames_processed"] - old_n) / (now - old_t)
+        times = self.pipeline_times_ms()
+        with self._lock:
+            events = list(self._events)[-10:]
+            drops = self._camera_drops.tolist()
+        state = "stopped"
+        if self._started:
+            state = "finished" if self.session.finished else ("paused" if self.session.paused else "playing")
+        capture = self.raw_capture.status if self.raw_capture else None
+        return {
+            "state": state,
+            "fps": fps,
+            "paced": self.session.paced,
+            "speed": self.session.speed,
+            "loop": self.spec.loop,
+            "frames_processed": stats["frames_processed"],
+            "source_dropped": stats["source_dropped"],
+            "ui_skipped": stats["callback_dropped"],
+            "pipeline_ms_median": float(np.median(times)) if times.size else None,
+            "pipeline_ms_p90": float(np.percentile(times, 90)) if times.size else None,
+            "cameras": [{"name": self.rig[c].name, "dropped": drops[c], "healthy": drops[c] == 0}
+                        for c in range(len(self.rig))],
+            "events": events,
+            "capture": capture,
+        }
+
+    # --- transport (any thread) -------------------------------------------------------------------
+    def start(self) -> None:
+        with self._transport:
+            self._start()
+
+    def _start(self) -> None:
+        if self._started and not self.session.finished:
+            return
+        if self.session.finished:
+            self.session.stop()
+            self.session.seek(0)
+        self.session.start()
+        self._started = True
+        if self._watch_thread is None:
+            self._stop_watch.clear()
+            self._watch_thread = threading.Thread(target=self._watch_end, name="irmocap-ui-loop", daemon=True)
+            self._watch_thread.start()
+
+    def stop(self) -> None:
+        with self._transport:
+            self.session.stop()
+            self._started = False
+
+    def pause(self) -> None:
+        self.session.paused = True
+
+    def play(self) -> None:
+        with self._transport:
+            self.session.paused = False
+            if not self._started or self.session.finished:
+                self._start()
+
+    def step(self, frames: int = 1) -> None:
+        """`frames` frames forward (pauses first)."""
+        with self._transport:
+            self.session.paused = True
+            if not self._started or self.session.finished:
+                self._start()
+            self.session.step(frames)
+
+    def seek(self, frame: int) -> None:
+        """Jump to `frame`; when paused, that frame is processed and shown (one step)."""
+        if self.frame_count is not None and not 0 <= frame < self.frame_count:
+            raise ValueError(f"seek: frame {frame} is outside the session (0 .. {self.frame_count - 1})")
+        with self._transport:
+            paused = self.session.paused
+            if self.session.finished:
+                self.session.stop()
+                self._started = False
+            self.session.seek(frame)
+            if not self._started:
+                self._start()
+            if paused:
+                self.session.step(1)
+
+    def set_speed(self, speed: float, paced: bool = True) -> None:
+        if not speed > 0:
+            raise ValueError(f"speed must be positive, got {speed}")
+        self.session.set_pacing(paced, speed)
+
+    def _watch_end(self) -> None:
+        """Loops the replay: at its end, start again at frame 0 (with --loop)."""
+        while not self._stop_watch.wait(0.05):
+            with self._transport:
+                if not (self.spec.loop and self._started and self.session.finished):
+                    continue
+                try:
+                    self.session.stop()
+                    self.session.seek(0)
+                    self.session.start()
+                except Exception as error:  # reported, never raised on this helper thread
+                    with self._lock:
+                        self._events.append({"frame": -1, "kind": "WARNING", "camera": -1,
+                                             "message": f"restarting the replay failed: {error}"})
+                    self._started = False
+
+    # --- the actor's configuration ----------------------------------------------------------------
+    @property
+    def config(self) -> _core.MocapConfig | None:
+        return self.session.mocap_config
+
+    def apply_config(self, config: _core.MocapConfig) -> None:
+        problem = config.validate()
+        if problem:
+            raise ValueError(problem)
+        self.session.mocap_config = config
+
+    def close(self) -> None:
+        self._stop_watch.set()
+        if self._watch_thread is not None:
+            self._watch_thread.join(timeout=2.0)
+        self.session.stop()
+        self.session.close()
+
+
+def _source_options(pool_size: int) -> _core.SourceOptions:
+    options = _core.SourceOptions()
+    options.pool_size = pool_size
+    return options

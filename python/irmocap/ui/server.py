@@ -1,0 +1,329 @@
+"""The studio's web server (aiohttp): static page, JSON actions, and a WebSocket of sampled frames.
+
+Frames: one sampler task takes the newest frame the session delivered, at most `max_hz` times a
+second and only while a browser is connected, builds its view once (images encoded only for
+these sampled frames) and hands it to every client. Each client has a one-slot mailbox and its
+own sender: a client slower than the sampler gets the newest view when it is ready again and
+misses the ones in between. Nothing here waits on the pipeline or makes it wait.
+
+Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
+transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
+export (RAW capture of N records), and GET /api/state, /api/config/listing.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import os
+import time
+from pathlib import Path
+
+from aiohttp import WSMsgType, web
+
+from .. import _core
+from .config_fields import apply_changes, config_to_dict
+from .frame_view import build_frame_view, rig_description
+from .runner import SessionRunner
+
+log = logging.getLogger("irmocap.ui")
+
+STATIC_DIR = Path(__file__).parent / "static"
+# Debian's libjs-three (three.js r111); IRMOCAP_THREE_DIR points elsewhere. No CDN: served locally.
+THREE_DIR = Path(os.environ.get("IRMOCAP_THREE_DIR", "/usr/share/javascript/three"))
+STATUS_INTERVAL_S = 0.25
+
+
+class _Client:
+    def __init__(self, ws: web.WebSocketResponse) -> None:
+        self.ws = ws
+        self.mailbox: str | None = None  # newest undelivered frame view (older ones are replaced)
+        self.status: str | None = None
+        self.wake = asyncio.Event()
+        self.sent_frames = 0
+        self.replaced_frames = 0
+
+
+class StudioServer:
+    """Serves one SessionRunner to any number of browsers."""
+
+    def __init__(self, runner: SessionRunner, max_hz: float = 30.0, max_image_width: int = 320,
+                 base_dir: Path | None = None) -> None:
+        if not 0 < max_hz <= 240:
+            raise ValueError(f"max_hz must be in (0, 240], got {max_hz}")
+        self.runner = runner
+        self.max_hz = max_hz
+        self.max_image_width = max_image_width
+        self.base_dir = Path(base_dir or Path.cwd())
+        self.clients: set[_Client] = set()
+        self.frames_built = 0
+        self._last_seq = -1
+        self._tasks: list[asyncio.Task] = []
+        self.app = self._make_app()
+
+    # --- app --------------------------------------------------------------------------------------
+    def _make_app(self) -> web.Application:
+        app = web.Application(client_max_size=4 * 1024 * 1024)
+        app.router.add_get("/", self._index)
+        app.router.add_get("/ws", self._websocket)
+        app.router.add_get("/api/state", self._state)
+        app.router.add_get("/api/config/listing", self._listing)
+        app.router.add_post("/api/transport", self._transport)
+        app.router.add_post("/api/config", self._config_change)
+        app.router.add_post("/api/config/reset", self._config_reset)
+        app.router.add_post("/api/config/load", self._config_load)
+        app.router.add_post("/api/config/save", self._config_save)
+        app.router.add_post("/api/export", self._export)
+        app.router.add_static("/static/", STATIC_DIR)
+        if THREE_DIR.is_dir():
+            app.router.add_static("/vendor/three/", THREE_DIR)
+        else:
+            log.warning("three.js not found in %s (apt-get install libjs-three): the 3D view stays empty", THREE_DIR)
+        app.on_startup.append(self._on_startup)
+        app.on_shutdown.append(self._on_shutdown)
+        return app
+
+    async def _on_startup(self, app: web.Application) -> None:
+        self._tasks.append(asyncio.create_task(self._sample_loop()))
+        self._tasks.append(asyncio.create_task(self._status_loop()))
+
+    async def _on_shutdown(self, app: web.Application) -> None:
+        for task in self._tasks:
+            task.cancel()
+        for client in list(self.clients):
+            await client.ws.close()
+
+    # --- sampling ---------------------------------------------------------------------------------
+    async def _sample_loop(self) -> None:
+        loop = asyncio.get_running_loop()
+        period = 1.0 / self.max_hz
+        while True:
+            started = time.monotonic()
+            if self.clients:
+                seq, fc = self.runner.latest()
+                if fc is not None and seq != self._last_seq:
+                    self._last_seq = seq
+                    try:
+                        view = await loop.run_in_executor(None, self._build_view, fc)
+                    except Exception as error:  # a bad frame must not end the stream
+                        log.exception("building the frame view failed")
+                        view = json.dumps({"type": "error", "message": f"frame view failed: {error}"})
+                    del fc
+                    self._publish(view, status=False)
+            await asyncio.sleep(max(0.0, period - (time.monotonic() - started)))
+
+    def _build_view(self, fc: _core.FrameContext) -> str:
+        view = build_frame_view(fc, self.runner.rig, self.max_image_width)
+        view["seq"] = self.frames_built
+        self.frames_built += 1
+        return json.dumps(view, separators=(",", ":"))
+
+    async def _status_loop(self) -> None:
+        while True:
+            if self.clients:
+                self._publish(json.dumps(self._status_message()), status=True)
+            await asyncio.sleep(STATUS_INTERVAL_S)
+
+    def _status_message(self) -> dict:
+        status = self.runner.status()
+        status["type"] = "status"
+        status["clients"] = len(self.clients)
+        status["frames_built"] = self.frames_built
+        return status
+
+    def _publish(self, message: str, status: bool) -> None:
+        for client in self.clients:
+            if status:
+                client.status = message
+            else:
+                if client.mailbox is not None:
+                    client.replaced_frames += 1
+                client.mailbox = message
+            client.wake.set()
+
+    async def _sender(self, client: _Client) -> None:
+        while not client.ws.closed:
+            await client.wake.wait()
+            client.wake.clear()
+            for slot in ("status", "mailbox"):
+                message = getattr(client, slot)
+                setattr(client, slot, None)
+                if message is not None and not client.ws.closed:
+                    await client.ws.send_str(message)  # a slow client waits here; the sampler does not
+                    client.sent_frames += slot == "mailbox"
+
+    # --- handlers ---------------------------------------------------------------------------------
+    async def _index(self, request: web.Request) -> web.FileResponse:
+        return web.FileResponse(STATIC_DIR / "index.html")
+
+    async def _websocket(self, request: web.Request) -> web.WebSocketResponse:
+        ws = web.WebSocketResponse(heartbeat=20.0, max_msg_size=1 << 20)
+        await ws.prepare(request)
+        client = _Client(ws)
+        await ws.send_str(json.dumps(self._hello()))
+        self.clients.add(client)
+        sender = asyncio.create_task(self._sender(client))
+        try:
+            async for message in ws:  # the page sends nothing but pings; actions go through POST
+                if message.type == WSMsgType.ERROR:
+                    break
+        finally:
+            self.clients.discard(client)
+            sender.cancel()
+        return ws
+
+    def _hello(self) -> dict:
+        runner = self.runner
+        capture = runner.raw_capture
+        return {
+            "type": "hello",
+            "source": str(runner.spec.folder),
+            "frame_count": runner.frame_count,
+            "cameras": rig_description(runner.rig),
+            "joint_names": list(_core.JOINT_NAMES),
+            "joint_parents": list(_core.JOINT_PARENTS),
+            "has_actor": runner.has_actor,
+            "config": config_to_dict(runner.config) if runner.has_actor else None,
+            "defaults": config_to_dict(runner.default_config),
+            "config_path": str(runner.loaded_config_path) if runner.loaded_config_path else "",
+            "export_capacity": capture.capacity if capture else 0,
+            "recorder": None,  # no recorder in this build: the record button stays disabled
+            "max_hz": self.max_hz,
+            "status": self._status_message(),
+        }
+
+    async def _state(self, request: web.Request) -> web.Response:
+        return web.json_response(self._hello())
+
+    async def _listing(self, request: web.Request) -> web.Response:
+        config = self.runner.config
+        if config is None:
+            return _error("this session has no actor: start `irmocap ui` with --models and --mocap")
+        return web.Response(text=config.listing(), content_type="text/plain")
+
+    async def _transport(self, request: web.Request) -> web.Response:
+        body = await _json(request)
+        action = body.get("action")
+        runner = self.runner
+        try:
+            if action == "start":
+                await _blocking(runner.start)
+            elif action == "stop":
+                await _blocking(runner.stop)
+            elif action == "play":
+                await _blocking(runner.play)
+            elif action == "pause":
+                runner.pause()
+            elif action == "step":
+                await _blocking(runner.step, int(body.get("frames", 1)))
+            elif action == "seek":
+                if not isinstance(body.get("frame"), int):
+                    return _error("seek needs an integer 'frame'")
+                await _blocking(runner.seek, body["frame"])
+            elif action == "speed":
+                await _blocking(runner.set_speed, float(body.get("speed", 1.0)), bool(body.get("paced", True)))
+            else:
+                return _error(f"unknown transport action {action!r}: use start, stop, play, pause, step, seek, speed")
+        except (ValueError, TypeError) as error:
+            return _error(str(error))
+        return web.json_response(self._status_message())
+
+    def _need_actor(self):
+        if not self.runner.has_actor:
+            raise ValueError("this session has no actor: start `irmocap ui` with --models and --mocap")
+
+    async def _config_change(self, request: web.Request) -> web.Response:
+        body = await _json(request)
+        try:
+            self._need_actor()
+            config = apply_changes(self.runner.config, body.get("changes", {}))
+            self.runner.apply_config(config)
+        except ValueError as error:
+            return _error(str(error))
+        return web.json_response({"config": config_to_dict(self.runner.config)})
+
+    async def _config_reset(self, request: web.Request) -> web.Response:
+        try:
+            self._need_actor()
+            self.runner.apply_config(_core.MocapConfig())
+        except ValueError as error:
+            return _error(str(error))
+        return web.json_response({"config": config_to_dict(self.runner.config)})
+
+    def _path(self, body: dict, key: str = "path") -> Path:
+        value = body.get(key)
+        if not isinstance(value, str) or not value.strip():
+            raise ValueError(f"give a file name ('{key}')")
+        path = Path(value.strip()).expanduser()
+        return path if path.is_absolute() else self.base_dir / path
+
+    async def _config_load(self, request: web.Request) -> web.Response:
+        body = await _json(request)
+        try:
+            self._need_actor()
+            path = self._path(body)
+            if not path.is_file():
+                raise ValueError(f"{path} does not exist: give a .mocap file")
+            config = _core.MocapConfig.load(path)
+            self.runner.apply_config(config)
+            self.runner.loaded_config_path = path
+        except (ValueError, _core.FileError) as error:
+            return _error(str(error))
+        return web.json_response({"config": config_to_dict(self.runner.config), "path": str(path)})
+
+    async def _config_save(self, request: web.Request) -> web.Response:
+        body = await _json(request)
+        try:
+            self._need_actor()
+            path = self._path(body)
+            if path.suffix != ".mocap":
+                path = path.with_name(path.name + ".mocap")
+            if path.exists() and not body.get("overwrite", False):
+                return web.json_response({"exists": True, "path": str(path)}, status=409)
+            self.runner.config.save(path)
+        except (ValueError, _core.FileError, OSError) as error:
+            return _error(str(error))
+        return web.json_response({"path": str(path)})
+
+    async def _export(self, request: web.Request) -> web.Response:
+        body = await _json(request)
+        capture = self.runner.raw_capture
+        try:
+            self._need_actor()
+            path = self._path(body)
+            count = body.get("count")
+            if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+                raise ValueError("give the number of records to export (a whole number >= 1)")
+            if count > capture.capacity:
+                raise ValueError(f"{count} records do not fit the memory budget: at most {capture.capacity}")
+            capture.start(path, count, overwrite=bool(body.get("overwrite", False)))
+        except (ValueError, _core.FileError, OSError, RuntimeError) as error:
+            return _error(str(error))
+        return web.json_response({"path": str(path), "count": count, "capacity": capture.capacity})
+
+
+async def _json(request: web.Request) -> dict:
+    try:
+        body = await request.json()
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return {}
+    return body if isinstance(body, dict) else {}
+
+
+async def _blocking(fn, *args):
+    """Session calls that join threads (stop, seek) run off the event loop."""
+    return await asyncio.get_running_loop().run_in_executor(None, fn, *args)
+
+
+def _error(message: str, status: int = 400) -> web.Response:
+    return web.json_response({"error": message}, status=status)
+
+
+async def serve(server: StudioServer, host: str, port: int) -> web.AppRunner:
+    """Starts serving (returns once listening); stop with `await app_runner.cleanup()`."""
+    app_runner = web.AppRunner(server.app, access_log=None)
+    await app_runner.setup()
+    site = web.TCPSite(app_runner, host, port)
+    await site.start()
+    return app_runner

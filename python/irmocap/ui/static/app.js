@@ -1,0 +1,138 @@
+// The studio page: one WebSocket of sampled frames and status, the session bar, and the views.
+// window.studio exposes what the page last received (for people debugging, and the tests).
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+
+const studio = {
+  hello: null,
+  lastFrame: null,
+  lastStatus: null,
+  framesReceived: 0,
+  cameras: new CameraViews($("cameras")),
+  scene: new Scene3D($("scene"), $("scene-message"), $("joint-label")),
+  mocap: new MocapPanel(),
+  seeking: false,
+};
+window.studio = studio;
+
+function connect() {
+  const ws = new WebSocket(`ws://${location.host}/ws`);
+  ws.onmessage = (event) => {
+    const message = JSON.parse(event.data);
+    if (message.type === "hello") onHello(message);
+    else if (message.type === "frame") onFrame(message);
+    else if (message.type === "status") onStatus(message);
+    else if (message.type === "error") $("events").prepend(listItem(message.message));
+  };
+  ws.onclose = () => { setState("disconnected"); setTimeout(connect, 1000); };
+}
+
+function onHello(hello) {
+  studio.hello = hello;
+  document.title = `irmocap studio · ${hello.source}`;
+  studio.cameras.setup(hello.cameras);
+  studio.scene.setup(hello);
+  studio.mocap.setup(hello);
+  const last = Math.max(0, (hello.frame_count || 1) - 1);
+  $("seek").max = String(last);
+  $("seek-frame").max = String(last);
+  onStatus(hello.status);
+}
+
+function onFrame(frame) {
+  studio.lastFrame = frame;
+  studio.framesReceived++;
+  studio.cameras.draw(frame);
+  studio.scene.draw(frame);
+  const index = $("frame-index");
+  index.textContent = String(frame.index);
+  index.dataset.frame = String(frame.index);
+  if (!studio.seeking) $("seek").value = String(frame.index);
+  const skeleton = frame.skeleton;
+  $("skeleton-status").textContent = skeleton ? `${skeleton.status}${skeleton.complete ? ", complete" : ""}` : "no actor";
+  $("skeleton-joints").textContent = skeleton ? String(skeleton.num_set) : "–";
+  const body = $("timings").querySelector("tbody");
+  body.innerHTML = "";
+  for (const [stage, ms] of Object.entries(frame.timings_ms)) body.append(row(stage, ms.toFixed(3)));
+  body.append(row("pipeline", frame.pipeline_ms.toFixed(3)));
+}
+
+function onStatus(status) {
+  if (!status) return;
+  studio.lastStatus = status;
+  setState(status.state);
+  $("fps").textContent = status.fps.toFixed(0);
+  $("pipeline-ms").textContent = status.pipeline_ms_median == null ? "–" :
+    `${status.pipeline_ms_median.toFixed(2)} (p90 ${status.pipeline_ms_p90.toFixed(2)})`;
+  $("dropped").textContent = String(status.source_dropped);
+  $("skipped").textContent = String(status.ui_skipped);
+  const health = $("camera-health");
+  health.innerHTML = "";
+  for (const cam of status.cameras) {
+    const dot = document.createElement("span");
+    dot.className = `cam-dot${cam.healthy ? "" : " bad"}`;
+    dot.textContent = cam.name;
+    dot.title = cam.healthy ? `${cam.name}: every frame arrived` : `${cam.name}: ${cam.dropped} frames without an image`;
+    health.append(dot);
+  }
+  const events = $("events");
+  events.innerHTML = "";
+  for (const e of status.events.slice().reverse()) {
+    events.append(listItem(`frame ${e.frame}: ${e.kind}${e.camera >= 0 ? ` (camera ${e.camera})` : ""} ${e.message}`));
+  }
+  const speed = status.paced ? String(status.speed) : "max";
+  if ([...$("speed").options].some((o) => o.value === speed) && document.activeElement !== $("speed")) $("speed").value = speed;
+  studio.mocap.showCapture(status.capture);
+}
+
+function setState(state) {
+  const el = $("state");
+  el.textContent = state;
+  el.className = `state ${state}`;
+  document.body.dataset.state = state;
+}
+
+function row(a, b) {
+  const tr = document.createElement("tr");
+  tr.innerHTML = `<td>${a}</td><td>${b}</td>`;
+  return tr;
+}
+
+function listItem(text) {
+  const li = document.createElement("li");
+  li.textContent = text;
+  return li;
+}
+
+async function transport(body) {
+  const { ok, data } = await postJSON("/api/transport", body);
+  if (!ok) { $("events").prepend(listItem(data.error)); return; }
+  onStatus(data);
+}
+
+function currentFrame() { return studio.lastFrame ? studio.lastFrame.index : 0; }
+
+$("btn-start").onclick = () => transport({ action: "start" });
+$("btn-stop").onclick = () => transport({ action: "stop" });
+$("btn-play").onclick = () => transport({ action: "play" });
+$("btn-pause").onclick = () => transport({ action: "pause" });
+$("btn-step").onclick = () => transport({ action: "step", frames: 1 });
+$("btn-back").onclick = async () => {
+  await transport({ action: "pause" });
+  await transport({ action: "seek", frame: Math.max(0, currentFrame() - 1) });
+};
+$("btn-seek").onclick = () => transport({ action: "seek", frame: Number($("seek-frame").value) });
+$("seek-frame").addEventListener("keydown", (e) => { if (e.key === "Enter") $("btn-seek").click(); });
+$("seek").addEventListener("input", () => { studio.seeking = true; $("seek-frame").value = $("seek").value; });
+$("seek").addEventListener("change", async () => {
+  await transport({ action: "seek", frame: Number($("seek").value) });
+  studio.seeking = false;
+});
+$("speed").addEventListener("change", () => {
+  const value = $("speed").value;
+  transport(value === "max" ? { action: "speed", paced: false, speed: 1 } : { action: "speed", paced: true, speed: Number(value) });
+});
+document.querySelectorAll(".scene-buttons button").forEach((b) => { b.onclick = () => studio.scene.setView(b.dataset.view); });
+
+connect();

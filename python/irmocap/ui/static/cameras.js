@@ -1,0 +1,103 @@
+// Camera views: each camera's (downscaled) image with the engine's results drawn over it.
+// Coordinates from the server are full-resolution pixels; the canvas is the image's size.
+"use strict";
+
+const CAMERA_COLORS = {
+  blob: "#39d0ff",          // detected 2D blob (circle)
+  merged: "#ff4fd8",        // blob the detector flagged as two merged markers (double ring)
+  confirmed: "#5dff7a",     // reprojected confirmed 3D marker (cross)
+  ghost: "#ffb020",         // reprojected ghost candidate (dashed cross)
+  bone: "#ffffffcc",
+  joint: "#ffe14f",
+  axes: ["#ff5050", "#50ff50", "#5090ff"],
+};
+
+class CameraViews {
+  constructor(container) {
+    this.container = container;
+    this.views = [];
+  }
+
+  setup(cameras) {
+    this.container.innerHTML = "";
+    this.views = cameras.map((camera, i) => {
+      const box = document.createElement("div");
+      box.className = "camera";
+      const canvas = document.createElement("canvas");
+      canvas.id = `camera-${i}`;
+      canvas.dataset.camera = camera.name;
+      canvas.dataset.frame = "-1";
+      canvas.width = camera.width;
+      canvas.height = camera.height;
+      const caption = document.createElement("span");
+      caption.className = "caption";
+      caption.textContent = camera.name;
+      box.append(canvas, caption);
+      this.container.append(box);
+      return { canvas, ctx: canvas.getContext("2d"), caption, camera, pending: null, image: new Image() };
+    });
+  }
+
+  // Draws one frame; the image decodes asynchronously, the overlay follows it.
+  draw(frame) {
+    frame.cameras.forEach((cam, i) => {
+      const view = this.views[i];
+      if (!view) return;
+      view.wanted = frame.seq;
+      if (!cam.image) { this._paint(view, null, cam, frame.index); return; }
+      const image = new Image();
+      // A slow decode of an older frame must not paint over a newer one.
+      image.onload = () => { if (view.wanted === frame.seq) this._paint(view, image, cam, frame.index); };
+      image.src = cam.image;
+    });
+  }
+
+  _paint(view, image, cam, index) {
+    const { canvas, ctx } = view;
+    if (canvas.width !== cam.width) { canvas.width = cam.width; canvas.height = cam.height; }
+    ctx.imageSmoothingEnabled = false;
+    ctx.fillStyle = "#000";
+    ctx.fillRect(0, 0, canvas.width, canvas.height);
+    if (image) ctx.drawImage(image, 0, 0, cam.width, cam.height);
+    const r = Math.max(4, cam.width / 110);
+    ctx.lineWidth = Math.max(1, cam.width / 400);
+    // Skeleton bones and joints first, markers on top.
+    ctx.strokeStyle = CAMERA_COLORS.bone;
+    for (const [a, b] of cam.bones) { ctx.beginPath(); ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); ctx.stroke(); }
+    ctx.fillStyle = CAMERA_COLORS.joint;
+    for (const [, x, y] of cam.joints) { ctx.fillRect(x - r / 3, y - r / 3, (2 * r) / 3, (2 * r) / 3); }
+    for (const axis of cam.axes) {
+      const [o, ...ends] = axis.pixels;
+      ends.forEach((e, k) => {
+        ctx.strokeStyle = CAMERA_COLORS.axes[k];
+        ctx.setLineDash(axis.found ? [] : [4, 3]);
+        ctx.beginPath(); ctx.moveTo(o[0], o[1]); ctx.lineTo(e[0], e[1]); ctx.stroke();
+      });
+      ctx.setLineDash([]);
+      ctx.fillStyle = "#fff";
+      ctx.fillText(axis.model, o[0] + 4, o[1] - 4);
+    }
+    for (const [x, y, merged] of cam.blobs) {
+      ctx.strokeStyle = merged ? CAMERA_COLORS.merged : CAMERA_COLORS.blob;
+      ctx.beginPath(); ctx.arc(x, y, r, 0, 2 * Math.PI); ctx.stroke();
+      if (merged) { ctx.beginPath(); ctx.arc(x, y, r * 1.6, 0, 2 * Math.PI); ctx.stroke(); }
+    }
+    for (const [x, y, status] of cam.reprojected) {
+      const ghost = status !== 0;
+      ctx.strokeStyle = ghost ? CAMERA_COLORS.ghost : CAMERA_COLORS.confirmed;
+      ctx.setLineDash(ghost ? [2, 2] : []);
+      ctx.beginPath();
+      ctx.moveTo(x - r, y); ctx.lineTo(x + r, y); ctx.moveTo(x, y - r); ctx.lineTo(x, y + r);
+      ctx.stroke();
+    }
+    ctx.setLineDash([]);
+    view.caption.textContent = `${cam.name} · ${cam.blobs.length} blobs` +
+      (cam.merged_blobs ? ` (${cam.merged_blobs} merged)` : "");
+    canvas.dataset.frame = String(index);
+    canvas.dataset.blobs = String(cam.blobs.length);
+    canvas.dataset.merged = String(cam.merged_blobs);
+    canvas.dataset.reprojected = String(cam.reprojected.length);
+  }
+}
+
+window.CameraViews = CameraViews;

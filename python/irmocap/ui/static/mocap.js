@@ -1,0 +1,189 @@
+// The MoCap panel: the thesis' MoCap window (SYSTEM.md §8) applied live to the running fitter.
+// Every control sends only what it changed; the server validates, applies the new MocapConfig
+// from the next frame and answers with the whole configuration, which the panel then shows.
+"use strict";
+
+const LIMB_ROWS = [
+  ["shoulder_elbow_mm", "shoulder – elbow"], ["elbow_wrist_mm", "elbow – wrist"], ["hip_knee_mm", "hip – knee"],
+  ["knee_ankle_mm", "knee – ankle"], ["ankle_foot_mm", "ankle – foot"], ["wrist_band_mm", "wrist band"],
+];
+
+async function postJSON(url, body) {
+  const response = await fetch(url, { method: "POST", headers: { "Content-Type": "application/json" },
+                                      body: JSON.stringify(body || {}) });
+  let data = {};
+  try { data = await response.json(); } catch (e) { data = { error: `HTTP ${response.status}` }; }
+  return { ok: response.ok, status: response.status, data };
+}
+
+class MocapPanel {
+  constructor() {
+    this.$ = (id) => document.getElementById(id);
+    this.message = this.$("mocap-message");
+    this.config = null;
+    this.timers = {};
+  }
+
+  setup(hello) {
+    const enabled = hello.has_actor;
+    this.$("no-actor").hidden = enabled;
+    this.$("mocap-panel").hidden = !enabled;
+    if (!enabled) return;
+    this.$("config-path").value = hello.config_path || "actor.mocap";
+    this.$("export-capacity").textContent = String(hello.export_capacity);
+    this.$("export-count").max = String(hello.export_capacity);
+    this._buildDistances();
+    this._wire();
+    this.show(hello.config);
+  }
+
+  say(text, isError) {
+    this.message.textContent = text;
+    this.message.style.color = isError ? "#f77" : "#fc6";
+  }
+
+  _buildDistances() {
+    const body = this.$("distances").querySelector("tbody");
+    body.innerHTML = "";
+    for (const [field, label] of LIMB_ROWS) {
+      const row = document.createElement("tr");
+      row.innerHTML = `<td>${label}</td>`;
+      for (const side of ["left", "right"]) {
+        const cell = document.createElement("td");
+        const max = field === "wrist_band_mm" ? 150 : 700;
+        cell.innerHTML = `<input type="range" min="0" max="${max}" step="1" id="dist-${side}-${field}"
+                           data-side="${side}" data-field="${field}"><output></output>`;
+        row.append(cell);
+      }
+      body.append(row);
+    }
+  }
+
+  _wire() {
+    const slider = (id, key) => {
+      const input = this.$(id);
+      input.addEventListener("input", () => {
+        this.$(`${id}-out`).textContent = input.value;
+        this._debounced(key, () => this.change({ [key]: Number(input.value) }));
+      });
+    };
+    slider("arm-accuracy", "arm_accuracy_mm");
+    slider("leg-accuracy", "leg_accuracy_mm");
+    document.querySelectorAll(".head-rot").forEach((input) => {
+      input.addEventListener("input", () => {
+        input.nextElementSibling.textContent = input.value;
+        const angles = [...document.querySelectorAll(".head-rot")].map((i) => Number(i.value));
+        this._debounced("head", () => this.change({ head_rotation_deg: angles }));
+      });
+    });
+    this.$("distances").querySelectorAll("input[type=range]").forEach((input) => {
+      input.addEventListener("input", () => {
+        input.nextElementSibling.textContent = input.value;
+        const { side, field } = input.dataset;
+        this._debounced(`${side}.${field}`, () => this.change({ [side]: { [field]: Number(input.value) } }));
+      });
+    });
+    this.$("btn-copy-lr").onclick = () => this.change({ right: { ...this.config.left } }, "left copied to right");
+    this.$("btn-copy-rl").onclick = () => this.change({ left: { ...this.config.right } }, "right copied to left");
+    this.$("btn-reset").onclick = () => this.reset();
+    this.$("btn-load").onclick = () => this.load();
+    this.$("btn-save").onclick = () => this.save(false);
+    this.$("btn-params").onclick = () => this.showParameters();
+    this.$("btn-params-close").onclick = () => this.$("params-dialog").close();
+    this.$("btn-print").onclick = () => window.print();
+    this.$("btn-export").onclick = () => this.exportData();
+  }
+
+  _debounced(key, fn) {
+    clearTimeout(this.timers[key]);
+    this.timers[key] = setTimeout(fn, 80);
+  }
+
+  // Shows a configuration in every control.
+  show(config) {
+    if (!config) return;
+    this.config = config;
+    const set = (id, value) => { this.$(id).value = value; const out = this.$(`${id}-out`); if (out) out.textContent = value; };
+    set("arm-accuracy", config.arm_accuracy_mm);
+    set("leg-accuracy", config.leg_accuracy_mm);
+    document.querySelectorAll(".head-rot").forEach((input) => {
+      input.value = config.head_rotation_deg[Number(input.dataset.axis)];
+      input.nextElementSibling.textContent = input.value;
+    });
+    for (const side of ["left", "right"]) {
+      for (const [field] of LIMB_ROWS) {
+        const input = this.$(`dist-${side}-${field}`);
+        input.value = config[side][field];
+        input.nextElementSibling.textContent = Number(config[side][field]).toFixed(0);
+      }
+    }
+    document.body.dataset.armAccuracy = String(config.arm_accuracy_mm);
+  }
+
+  async change(changes, note) {
+    const { ok, data } = await postJSON("/api/config", { changes });
+    if (!ok) { this.say(data.error, true); if (this.config) this.show(this.config); return; }
+    this.show(data.config);
+    this.say(note || `applied ${Object.keys(changes).join(", ")}`);
+  }
+
+  async reset() {
+    if (!window.confirm("Reset every MoCap parameter to its default? The current values are lost unless saved.")) {
+      this.say("reset cancelled");
+      return;
+    }
+    const { ok, data } = await postJSON("/api/config/reset");
+    if (!ok) { this.say(data.error, true); return; }
+    this.show(data.config);
+    this.say("reset to the defaults");
+  }
+
+  async load() {
+    const { ok, data } = await postJSON("/api/config/load", { path: this.$("config-path").value });
+    if (!ok) { this.say(data.error, true); return; }
+    this.show(data.config);
+    this.say(`loaded ${data.path}`);
+  }
+
+  async save(overwrite) {
+    const path = this.$("config-path").value;
+    const { ok, status, data } = await postJSON("/api/config/save", { path, overwrite });
+    if (status === 409 && data.exists) {
+      if (window.confirm(`${data.path} exists. Overwrite it?`)) return this.save(true);
+      this.say("not saved");
+      return;
+    }
+    if (!ok) { this.say(data.error, true); return; }
+    this.say(`saved ${data.path}`);
+  }
+
+  async showParameters() {
+    const response = await fetch("/api/config/listing");
+    const text = await response.text();
+    this.$("params-text").textContent = text;
+    this.$("params-dialog").showModal();
+  }
+
+  async exportData() {
+    const count = Number(this.$("export-count").value);
+    const body = { path: this.$("export-path").value, count: Number.isInteger(count) ? count : -1 };
+    let { ok, status, data } = await postJSON("/api/export", body);
+    if (!ok && /exist/i.test(data.error || "") && window.confirm(`${body.path} exists. Overwrite it?`)) {
+      ({ ok, status, data } = await postJSON("/api/export", { ...body, overwrite: true }));
+    }
+    if (!ok) { this.say(data.error, true); return; }
+    this.say(`exporting ${data.count} records to ${data.path}`);
+  }
+
+  // From the status stream: the capture's progress.
+  showCapture(capture) {
+    if (!capture) return;
+    const el = this.$("export-status");
+    el.dataset.state = capture.state;
+    el.textContent = capture.state === "idle" ? "" :
+      `${capture.state} ${capture.captured}/${capture.requested}` + (capture.error ? `: ${capture.error}` : "");
+  }
+}
+
+window.MocapPanel = MocapPanel;
+window.postJSON = postJSON;

@@ -1,0 +1,296 @@
+"""The studio in headless Chromium against a replayed simulator session (issue 7, web UI).
+
+One server and one browser for the module: the views update frame by frame (DOM counters, data
+attributes and canvas pixels), the arm-accuracy slider reaches the running fitter, reset asks
+first, the export writes the chosen number of records, the transport seeks and steps, and joint
+labels show on hover. Screenshots go to tests/artifacts/ (set IRMOCAP_UPDATE_SCREENSHOT=1 to
+also refresh docs/ui.png, the README's picture).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import irmocap
+from irmocap import simulate
+
+CHROMIUM = Path("/usr/bin/chromium")
+playwright_sync = pytest.importorskip("playwright.sync_api", reason="playwright (PyPI) is not installed")
+if not CHROMIUM.exists():
+    pytest.skip("Debian chromium is not installed (apt-get install chromium)", allow_module_level=True)
+
+from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+ARTIFACTS = REPO / "tests" / "artifacts"
+FPS = 240.0
+FRAMES = 240
+LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+               "--no-first-run", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
+TIMEOUT_S = 30.0
+
+
+def eventually(condition, what: str, timeout_s: float = TIMEOUT_S, every_s: float = 0.05):
+    """Polls `condition` (generous timeout, shared 2-core machine); returns its last truthy value."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(every_s)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def take(tmp_path_factory):
+    """The synthetic actor walking in front of the thesis' two cameras, 1 s at 240 frames/s."""
+    actor = irmocap.SyntheticActor()
+    poses = [actor.pose("walking", f / FPS) for f in range(FRAMES)]
+    folder = tmp_path_factory.mktemp("ui_take")
+    irmocap.render_session(folder / "rec", simulate.thesis_rig(2), np.stack([p["markers_mm"] for p in poses]), FPS,
+                           marker_names=poses[0]["labels"])
+    irmocap.save_models(folder / "models.toml", actor.models())
+    actor.config().save(folder / "actor.mocap")
+    return folder, actor
+
+
+@pytest.fixture(scope="module")
+def studio(take):
+    folder, _ = take
+    runner = SessionRunner(SessionSpec(folder=folder / "rec", models=folder / "models.toml",
+                                       mocap=folder / "actor.mocap", speed=0.5))
+    server = StudioServer(runner, base_dir=folder)
+    with BackgroundStudio(server, port=0) as background:
+        runner.start()
+        yield runner, background
+    runner.close()
+
+
+@pytest.fixture(scope="module")
+def page(studio):
+    _, background = studio
+    with playwright_sync.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        errors = []
+        page.on("pageerror", lambda error: errors.append(str(error)))
+        page.goto(background.url)
+        page.wait_for_function("document.getElementById('frame-index').dataset.frame >= 0",
+                               timeout=TIMEOUT_S * 1000)
+        yield page
+        assert not errors, f"JavaScript errors on the page: {errors}"
+        browser.close()
+
+
+@pytest.fixture(autouse=True)
+def playing_with_the_actors_config(studio, take):
+    """Every test starts playing with the actor's own configuration."""
+    runner, _ = studio
+    _, actor = take
+    runner.apply_config(actor.config())
+    runner.play()
+    yield
+
+
+def frame_index(page) -> int:
+    return int(page.get_attribute("#frame-index", "data-frame"))
+
+
+def canvas_signature(page, selector: str) -> str:
+    return page.eval_on_selector(selector, "c => c.toDataURL('image/png')")
+
+
+def screenshot(page, name: str) -> Path:
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    path = ARTIFACTS / name
+    page.screenshot(path=str(path))
+    return path
+
+
+def test_camera_views_and_the_3d_skeleton_update_frame_by_frame(page, studio):
+    runner, _ = studio
+    cameras = page.query_selector_all("#cameras canvas")
+    assert len(cameras) == len(runner.rig) == 2
+    seen_frames, camera_pixels, scene_pixels = set(), set(), set()
+    joints = []
+
+    def collect():
+        seen_frames.add(frame_index(page))
+        camera_pixels.add(canvas_signature(page, "#camera-0"))
+        scene_pixels.add(canvas_signature(page, "#scene-canvas"))
+        joints.append(int(page.get_attribute("#scene", "data-joints") or 0))
+        return len(seen_frames) >= 5 and len(camera_pixels) >= 3 and len(scene_pixels) >= 3
+
+    eventually(collect, "five different frames with changing camera and 3D pixels")
+    assert max(joints) >= 15, f"the 3D view shows too few joints: {joints}"
+    # Every camera view carries the frame it drew and its blobs; the frame's data agrees.
+    frame = page.evaluate("window.studio.lastFrame")
+    assert len(frame["cameras"]) == 2 and frame["skeleton"]["num_set"] >= 15
+    for i in range(2):
+        assert int(page.get_attribute(f"#camera-{i}", "data-frame")) >= 0
+        assert int(page.get_attribute(f"#camera-{i}", "data-blobs")) > 10
+        assert int(page.get_attribute(f"#camera-{i}", "data-reprojected")) > 10
+    assert any(axis["model"] == "vest" for axis in frame["cameras"][0]["axes"])
+    assert page.evaluate("window.studio.lastStatus.state") == "playing"
+    shot = screenshot(page, "ui_playing.png")
+    if os.environ.get("IRMOCAP_UPDATE_SCREENSHOT"):
+        shutil.copy(shot, REPO / "docs" / "ui.png")
+
+
+def set_slider(page, selector: str, value: float) -> None:
+    page.eval_on_selector(selector, "(el, v) => { el.value = v; el.dispatchEvent(new Event('input')); }", value)
+
+
+def test_the_arm_accuracy_slider_retunes_the_running_fitter(page, studio):
+    runner, _ = studio
+    assert runner.config.arm_accuracy_mm == pytest.approx(40.0)
+    arms_before = eventually(lambda: page.evaluate("window.studio.lastFrame.skeleton.joints.l_elbow"),
+                             "an elbow with the actor's tolerance")
+    assert arms_before is not None
+    set_slider(page, "#arm-accuracy", 1)
+    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(1.0), "the fitter's new tolerance")
+    assert page.get_attribute("body", "data-arm-accuracy") == "1"
+    # The fitter's output follows: later frames find no arm in shells 1 mm thin.
+    changed_at = runner.session.stats["frames_processed"]
+    later = []
+
+    def arms_gone():
+        frame = page.evaluate("window.studio.lastFrame")
+        if runner.session.stats["frames_processed"] > changed_at + 5:
+            later.append(frame["skeleton"]["joints"]["l_elbow"] is None and frame["skeleton"]["joints"]["r_elbow"] is None)
+        return len(later) >= 5
+
+    eventually(arms_gone, "frames fitted after the change")
+    assert sum(later[-3:]) == 3, f"elbows still found with a 1 mm arm accuracy: {later}"
+    set_slider(page, "#arm-accuracy", 40)
+    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(40.0), "the tolerance back at 40 mm")
+    eventually(lambda: page.evaluate("window.studio.lastFrame.skeleton.joints.l_elbow") is not None,
+               "the elbows back")
+
+
+def test_reset_asks_first_and_dismissing_changes_nothing(page, studio):
+    runner, _ = studio
+    set_slider(page, "#leg-accuracy", 77)
+    eventually(lambda: runner.config.leg_accuracy_mm == pytest.approx(77.0), "leg accuracy 77 mm")
+    asked = []
+
+    def dismiss(dialog):
+        asked.append(dialog.message)
+        dialog.dismiss()
+
+    page.once("dialog", dismiss)
+    page.click("#btn-reset")
+    eventually(lambda: "reset cancelled" in page.inner_text("#mocap-message"), "the cancelled reset")
+    assert asked and "Reset every MoCap parameter" in asked[0]
+    assert runner.config.leg_accuracy_mm == pytest.approx(77.0)
+    page.once("dialog", lambda dialog: dialog.accept())
+    page.click("#btn-reset")
+    defaults = irmocap.MocapConfig()
+    eventually(lambda: runner.config.leg_accuracy_mm == pytest.approx(defaults.leg_accuracy_mm), "the defaults")
+    assert runner.config.left.shoulder_elbow_mm == pytest.approx(defaults.left.shoulder_elbow_mm)
+    assert page.input_value("#leg-accuracy") == str(int(defaults.leg_accuracy_mm))
+
+
+def test_head_rotation_and_distance_sliders_and_copy_left_to_right(page, studio):
+    runner, _ = studio
+    set_slider(page, ".head-rot[data-axis='1']", 15)
+    eventually(lambda: list(runner.config.head_rotation_deg) == pytest.approx([0.0, 15.0, 0.0]), "head rotation")
+    set_slider(page, "#dist-left-elbow_wrist_mm", 263)
+    eventually(lambda: runner.config.left.elbow_wrist_mm == pytest.approx(263.0), "left elbow-wrist distance")
+    assert runner.config.right.elbow_wrist_mm != pytest.approx(263.0)
+    page.click("#btn-copy-lr")
+    eventually(lambda: runner.config.right.elbow_wrist_mm == pytest.approx(263.0), "left copied to right")
+
+
+def test_save_load_and_all_parameters(page, studio, take):
+    runner, _ = studio
+    folder, _ = take
+    set_slider(page, "#arm-accuracy", 33)
+    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(33.0), "arm accuracy 33 mm")
+    page.fill("#config-path", "saved.mocap")
+    page.click("#btn-save")
+    eventually(lambda: (folder / "saved.mocap").exists(), "the saved .mocap")
+    assert irmocap.MocapConfig.load(folder / "saved.mocap").arm_accuracy_mm == pytest.approx(33.0)
+    # Saving again asks before overwriting.
+    asked = []
+    page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.dismiss()))
+    page.click("#btn-save")
+    eventually(lambda: "not saved" in page.inner_text("#mocap-message"), "the refused overwrite")
+    assert "exists" in asked[0]
+    set_slider(page, "#arm-accuracy", 50)
+    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(50.0), "arm accuracy 50 mm")
+    page.click("#btn-load")
+    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(33.0), "the loaded file's accuracy")
+    page.fill("#config-path", "missing.mocap")
+    page.click("#btn-load")
+    eventually(lambda: "does not exist" in page.inner_text("#mocap-message"), "the missing file's message")
+    page.click("#btn-params")
+    page.wait_for_selector("#params-dialog[open]")
+    listing = page.inner_text("#params-text")
+    assert "arm" in listing and "33" in listing
+    page.click("#btn-params-close")
+
+
+def test_export_writes_the_chosen_number_of_records(page, studio, take):
+    runner, _ = studio
+    folder, _ = take
+    assert page.inner_text("#export-capacity") == str(runner.raw_capture.capacity)
+    page.fill("#export-path", "take.raw")
+    page.fill("#export-count", "25")
+    page.click("#btn-export")
+    eventually(lambda: runner.raw_capture.status["state"] == "written", "the RAW file written", timeout_s=60)
+    records = irmocap.read_raw(folder / "take.raw")
+    assert records.shape == (25, 20, 3)
+    eventually(lambda: page.get_attribute("#export-status", "data-state") == "written", "the page showing it")
+    page.fill("#export-count", str(runner.raw_capture.capacity + 1))
+    page.click("#btn-export")
+    eventually(lambda: "do not fit" in page.inner_text("#mocap-message"), "the refused count")
+
+
+def test_the_transport_pauses_seeks_and_steps(page, studio):
+    runner, _ = studio
+    page.click("#btn-pause")
+    eventually(lambda: page.evaluate("window.studio.lastStatus.state") == "paused", "paused")
+    page.fill("#seek-frame", "100")
+    page.click("#btn-seek")
+    eventually(lambda: frame_index(page) == 100, "frame 100 shown")
+    processed = runner.session.stats["frames_processed"]
+    time.sleep(0.3)
+    assert runner.session.stats["frames_processed"] == processed, "the pipeline ran on while paused"
+    assert frame_index(page) == 100
+    page.click("#btn-step")
+    eventually(lambda: frame_index(page) == 101, "one step to frame 101")
+    page.click("#btn-back")
+    eventually(lambda: frame_index(page) == 100, "one step back to frame 100")
+    screenshot(page, "ui_paused_frame100.png")
+    page.select_option("#speed", "max")
+    eventually(lambda: runner.session.paced is False, "unpaced replay")
+    page.select_option("#speed", "0.5")
+    eventually(lambda: runner.session.paced and runner.session.speed == 0.5, "half speed")
+    page.click("#btn-play")
+    eventually(lambda: frame_index(page) > 101 or frame_index(page) < 100, "playing again")
+
+
+def test_a_joint_label_shows_on_hover(page):
+    page.click("#btn-pause")  # hold the skeleton still under the mouse
+    eventually(lambda: page.evaluate("window.studio.lastStatus.state") == "paused", "paused")
+    time.sleep(0.2)  # the last frame in flight reaches the page
+    page.click("button[data-view='front']")
+    point = page.evaluate("""() => {
+        const s = window.studio.scene;
+        s.renderer.render(s.scene, s.camera);
+        const mesh = s.joints['skullbase'];
+        const v = mesh.position.clone().project(s.camera);
+        const r = s.renderer.domElement.getBoundingClientRect();
+        return {x: r.left + (v.x + 1) / 2 * r.width, y: r.top + (1 - v.y) / 2 * r.height, visible: mesh.visible};
+    }""")
+    assert point["visible"]
+    page.mouse.move(point["x"], point["y"])
+    page.wait_for_selector("#joint-label:not([hidden])", timeout=TIMEOUT_S * 1000)
+    assert "skullbase" in page.inner_text("#joint-label")
