@@ -30,7 +30,7 @@ from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServe
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "tests" / "artifacts"
 FPS = 240.0
-FRAMES = 240
+FRAMES = 120
 LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
                "--no-first-run", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
 TIMEOUT_S = 30.0
@@ -147,31 +147,42 @@ def set_slider(page, selector: str, value: float) -> None:
     page.eval_on_selector(selector, "(el, v) => { el.value = v; el.dispatchEvent(new Event('input')); }", value)
 
 
-def test_the_arm_accuracy_slider_retunes_the_running_fitter(page, studio):
+def elbows_after(page, runner, frames_from: int, want: bool, what: str) -> None:
+    """Waits until frames processed after `frames_from` show (want=True) or lack both elbows."""
+    def check():
+        if runner.session.stats["frames_processed"] <= frames_from + 5:
+            return False
+        joints = page.evaluate("window.studio.lastFrame.skeleton.joints")
+        found = joints["l_elbow"] is not None and joints["r_elbow"] is not None
+        lost = joints["l_elbow"] is None and joints["r_elbow"] is None
+        return found if want else lost
+
+    eventually(check, what)
+
+
+def test_the_arm_accuracy_slider_retunes_the_running_fitter(page, studio, take):
+    """The thesis' use of "arm accuracy": the upper arms were measured 60 mm too long, so with the
+    actor's 30 mm no elbow lies in its sphere shell; widening the accuracy finds them again."""
     runner, _ = studio
-    assert runner.config.arm_accuracy_mm == pytest.approx(40.0)
-    arms_before = eventually(lambda: page.evaluate("window.studio.lastFrame.skeleton.joints.l_elbow"),
-                             "an elbow with the actor's tolerance")
-    assert arms_before is not None
-    set_slider(page, "#arm-accuracy", 1)
-    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(1.0), "the fitter's new tolerance")
-    assert page.get_attribute("body", "data-arm-accuracy") == "1"
-    # The fitter's output follows: later frames find no arm in shells 1 mm thin.
-    changed_at = runner.session.stats["frames_processed"]
-    later = []
+    own = take[1].config()
+    assert runner.config.arm_accuracy_mm == pytest.approx(own.arm_accuracy_mm)
+    eventually(lambda: page.input_value("#arm-accuracy") == str(int(own.arm_accuracy_mm)), "the actor's accuracy shown")
+    elbows_after(page, runner, runner.session.stats["frames_processed"], True, "elbows with the actor's config")
+    too_long = own.left.shoulder_elbow_mm + 60
+    page.click("#distances-summary")
+    for side in ("left", "right"):
+        set_slider(page, f"#dist-{side}-shoulder_elbow_mm", too_long)
+    eventually(lambda: runner.config.right.shoulder_elbow_mm == pytest.approx(too_long), "the wrong distances")
+    elbows_after(page, runner, runner.session.stats["frames_processed"], False, "no elbow with 30 mm")
 
-    def arms_gone():
-        frame = page.evaluate("window.studio.lastFrame")
-        if runner.session.stats["frames_processed"] > changed_at + 5:
-            later.append(frame["skeleton"]["joints"]["l_elbow"] is None and frame["skeleton"]["joints"]["r_elbow"] is None)
-        return len(later) >= 5
+    set_slider(page, "#arm-accuracy", 100)
+    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(100.0), "the fitter's new tolerance")
+    eventually(lambda: page.get_attribute("body", "data-arm-accuracy") == "100", "the panel showing 100 mm")
+    elbows_after(page, runner, runner.session.stats["frames_processed"], True, "elbows found within 100 mm")
 
-    eventually(arms_gone, "frames fitted after the change")
-    assert sum(later[-3:]) == 3, f"elbows still found with a 1 mm arm accuracy: {later}"
-    set_slider(page, "#arm-accuracy", 40)
-    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(40.0), "the tolerance back at 40 mm")
-    eventually(lambda: page.evaluate("window.studio.lastFrame.skeleton.joints.l_elbow") is not None,
-               "the elbows back")
+    set_slider(page, "#arm-accuracy", own.arm_accuracy_mm)
+    eventually(lambda: runner.config.arm_accuracy_mm == pytest.approx(own.arm_accuracy_mm), "30 mm again")
+    elbows_after(page, runner, runner.session.stats["frames_processed"], False, "the elbows lost again")
 
 
 def test_reset_asks_first_and_dismissing_changes_nothing(page, studio):
@@ -189,12 +200,13 @@ def test_reset_asks_first_and_dismissing_changes_nothing(page, studio):
     eventually(lambda: "reset cancelled" in page.inner_text("#mocap-message"), "the cancelled reset")
     assert asked and "Reset every MoCap parameter" in asked[0]
     assert runner.config.leg_accuracy_mm == pytest.approx(77.0)
+    assert page.input_value("#leg-accuracy") == "77"
     page.once("dialog", lambda dialog: dialog.accept())
     page.click("#btn-reset")
     defaults = irmocap.MocapConfig()
     eventually(lambda: runner.config.leg_accuracy_mm == pytest.approx(defaults.leg_accuracy_mm), "the defaults")
     assert runner.config.left.shoulder_elbow_mm == pytest.approx(defaults.left.shoulder_elbow_mm)
-    assert page.input_value("#leg-accuracy") == str(int(defaults.leg_accuracy_mm))
+    eventually(lambda: page.input_value("#leg-accuracy") == str(int(defaults.leg_accuracy_mm)), "the panel at defaults")
 
 
 def test_head_rotation_and_distance_sliders_and_copy_left_to_right(page, studio):

@@ -19,8 +19,12 @@ def downscale_max(image: np.ndarray, factor: int) -> np.ndarray:
     if factor <= 1:
         return np.ascontiguousarray(image)
     h, w = image.shape[0] // factor * factor, image.shape[1] // factor * factor
-    blocks = image[:h, :w].reshape(h // factor, factor, w // factor, factor)
-    return blocks.max(axis=(1, 3))
+    out = image[0:h:factor, 0:w:factor].copy()
+    for dy in range(factor):  # elementwise maxima of strided views: far faster than a reduction
+        for dx in range(factor):
+            if dy or dx:
+                np.maximum(out, image[dy:h:factor, dx:w:factor], out=out)
+    return out
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:

@@ -131,15 +131,16 @@ class SessionRunner:
         """Session-bar numbers: state, rate, pipeline timing, drops, camera health, recent events."""
         stats = self.session.stats
         now = time.monotonic()
-        self._fps_window.append((now, stats["frames_processed"]))
+        processed = stats["frames_processed"]
+        # Rate over the last one to two seconds of status calls (or since the previous call).
+        while len(self._fps_window) > 1 and now - self._fps_window[1][0] >= 1.0:
+            self._fps_window.popleft()
         fps = 0.0
-        old_t, old_n = self._fps_window[0]
-        for t, n in self._fps_window:  # rate over roughly the last second
-            if now - t <= 1.0:
-                old_t, old_n = t, n
-                break
-        if now - old_t > 1e-3:
-            fps = (stats["frames_processed"] - old_n) / (now - old_t)
+        if self._fps_window:
+            old_t, old_n = self._fps_window[0]
+            if now - old_t > 1e-3:
+                fps = max(0.0, (processed - old_n) / (now - old_t))
+        self._fps_window.append((now, processed))
         times = self.pipeline_times_ms()
         with self._lock:
             events = list(self._events)[-10:]

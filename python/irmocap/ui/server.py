@@ -130,6 +130,9 @@ class StudioServer:
         status["type"] = "status"
         status["clients"] = len(self.clients)
         status["frames_built"] = self.frames_built
+        # The running configuration, so that every page shows changes made elsewhere (another
+        # browser, a script): small, and only shown by the page when it differs.
+        status["config"] = config_to_dict(self.runner.config) if self.runner.has_actor else None
         return status
 
     def _publish(self, message: str, status: bool) -> None:

@@ -84,6 +84,7 @@ function onStatus(status) {
   const speed = status.paced ? String(status.speed) : "max";
   if ([...$("speed").options].some((o) => o.value === speed) && document.activeElement !== $("speed")) $("speed").value = speed;
   studio.mocap.showCapture(status.capture);
+  studio.mocap.showRunning(status.config);
 }
 
 function setState(state) {

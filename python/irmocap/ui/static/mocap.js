@@ -64,7 +64,8 @@ class MocapPanel {
       const input = this.$(id);
       input.addEventListener("input", () => {
         this.$(`${id}-out`).textContent = input.value;
-        this._debounced(key, () => this.change({ [key]: Number(input.value) }));
+        const value = Number(input.value);  // now: a configuration shown meanwhile resets the control
+        this._debounced(key, () => this.change({ [key]: value }));
       });
     };
     slider("arm-accuracy", "arm_accuracy_mm");
@@ -80,7 +81,8 @@ class MocapPanel {
       input.addEventListener("input", () => {
         input.nextElementSibling.textContent = input.value;
         const { side, field } = input.dataset;
-        this._debounced(`${side}.${field}`, () => this.change({ [side]: { [field]: Number(input.value) } }));
+        const value = Number(input.value);
+        this._debounced(`${side}.${field}`, () => this.change({ [side]: { [field]: value } }));
       });
     });
     this.$("btn-copy-lr").onclick = () => this.change({ right: { ...this.config.left } }, "left copied to right");
@@ -96,7 +98,7 @@ class MocapPanel {
 
   _debounced(key, fn) {
     clearTimeout(this.timers[key]);
-    this.timers[key] = setTimeout(fn, 80);
+    this.timers[key] = setTimeout(async () => { await fn(); this.timers[key] = null; }, 80);
   }
 
   // Shows a configuration in every control.
@@ -173,6 +175,12 @@ class MocapPanel {
     }
     if (!ok) { this.say(data.error, true); return; }
     this.say(`exporting ${data.count} records to ${data.path}`);
+  }
+
+  // From the status stream: the running configuration (shown unless a control is being moved).
+  showRunning(config) {
+    if (!config || Object.values(this.timers).some((t) => t !== null)) return;
+    if (JSON.stringify(config) !== JSON.stringify(this.config)) this.show(config);
   }
 
   // From the status stream: the capture's progress.

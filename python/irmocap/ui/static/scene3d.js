@@ -39,7 +39,7 @@ class Scene3D {
     geometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(MAX_MARKERS * 3), 3));
     geometry.setAttribute("color", new THREE.BufferAttribute(new Float32Array(MAX_MARKERS * 3), 3));
     geometry.setDrawRange(0, 0);
-    this.markers = new THREE.Points(geometry, new THREE.PointsMaterial({ size: 22, vertexColors: THREE.VertexColors }));
+    this.markers = new THREE.Points(geometry, new THREE.PointsMaterial({ size: 30, vertexColors: THREE.VertexColors }));
     this.scene.add(this.markers);
 
     this.models = new THREE.Group();
@@ -56,7 +56,7 @@ class Scene3D {
     this.mouse = new THREE.Vector2();
     this.renderer.domElement.addEventListener("mousemove", (e) => this._hover(e));
     this.renderer.domElement.addEventListener("mouseleave", () => { this.tooltip.hidden = true; });
-    window.addEventListener("resize", () => this.resize());
+    new ResizeObserver(() => this.resize()).observe(container);
     this.setView("orbit");
   }
 
@@ -78,7 +78,16 @@ class Scene3D {
     this.skeleton.add(this.bones);
     this._addVolume(hello.cameras);
     this._addCameras(hello.cameras);
-    this.render();
+    // Look from the cameras' mean horizontal direction (the actor's front); fit them in view.
+    const mean = new THREE.Vector3();
+    let far = 2500;
+    for (const c of hello.cameras) {
+      mean.add(new THREE.Vector3(c.center_mm[0], c.center_mm[1], 0));
+      far = Math.max(far, Math.hypot(c.center_mm[0], c.center_mm[1]));
+    }
+    if (mean.length() > 1) this.front = mean.normalize();
+    this.viewDistance = Math.min(12000, 1.2 * far + 1500);
+    this.setView(this.view || "orbit");
   }
 
   // Capture volume: the floor grid and a 2 x 2 x 2 m box around the origin (the thesis' volume),
@@ -123,17 +132,21 @@ class Scene3D {
     return sprite;
   }
 
+  // Front = from where the cameras are (the actor faces them in the thesis' set-up), side =
+  // 90 degrees to it, top = from above; orbit = a three-quarter view. Mouse: orbit, zoom, pan.
   setView(name) {
     if (!this.ok) return;
     const t = this.target;
-    const positions = {
-      orbit: [3200, -4200, 2600],   // three-quarter view
-      front: [0, -6000, 0],         // from -Y, level
-      side: [6000, 0, 0],
-      top: [0, -1, 7000],
+    const f = this.front || new THREE.Vector3(0, -1, 0);
+    const side = new THREE.Vector3(-f.y, f.x, 0);
+    const d = this.viewDistance || 5000;
+    const offsets = {
+      orbit: f.clone().multiplyScalar(0.75 * d).add(side.clone().multiplyScalar(0.55 * d)).add(new THREE.Vector3(0, 0, 0.45 * d)),
+      front: f.clone().multiplyScalar(d),
+      side: side.clone().multiplyScalar(d),
+      top: new THREE.Vector3(f.x, f.y, 0).multiplyScalar(1).add(new THREE.Vector3(0, 0, d)),
     };
-    const p = positions[name] || positions.orbit;
-    this.camera.position.set(t.x + p[0], t.y + p[1], t.z + p[2]);
+    this.camera.position.copy(t).add(offsets[name] || offsets.orbit);
     this.controls.target.copy(t);
     this.controls.update();
     this.view = name;
@@ -201,6 +214,14 @@ class Scene3D {
       this.bones.geometry.setDrawRange(0, b);
       this.bones.geometry.computeBoundingSphere();
     }
+    if (!this.centred && n > 0) {  // centre the view on the first markers seen
+      const c = new THREE.Vector3();
+      for (let i = 0; i < n; i++) c.add(new THREE.Vector3(frame.markers3d[i][0], frame.markers3d[i][1], frame.markers3d[i][2]));
+      c.divideScalar(n);
+      this.target.set(c.x, c.y, Math.max(800, c.z));
+      this.centred = true;
+      this.setView(this.view);
+    }
     this.container.dataset.frame = String(frame.index);
     this.container.dataset.joints = String(set);
     this.container.dataset.bones = String(b / 2);
@@ -245,6 +266,7 @@ class Scene3D {
   resize() {
     if (!this.ok) return;
     const width = this.container.clientWidth, height = this.container.clientHeight || 360;
+    if (width < 2 || height < 2) return;
     this.renderer.setSize(width, height);
     this.camera.aspect = width / height;
     this.camera.updateProjectionMatrix();
