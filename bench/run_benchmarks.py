@@ -9,7 +9,8 @@ then run
 
 Runs irmocap_bench_detect, irmocap_bench_triangulate (--export to a temporary folder),
 bench/triangulate_numpy.py on that folder, irmocap_bench_pipeline, irmocap_bench_track, irmocap_bench_skeleton,
-bench/evaluate_labelling.py (real data, needs the installed package and ../shared/data/real) and
+bench/evaluate_labelling.py (real data, needs the installed package and ../shared/data/real),
+bench/ui_overhead.py (needs the installed package, playwright and chromium; skipped otherwise) and
 bench/calibration_vs_aniposelib.py (needs the installed package and aniposelib: pip install -r
 bench/requirements.txt; skipped with a note in BENCHMARKS.md when aniposelib is missing); each prints markdown
 tables, which are copied into BENCHMARKS.md together with the machine, the date and the exact
@@ -145,6 +146,10 @@ def main():
     else:
         calibration_out = ("Skipped: aniposelib is not installed for this Python "
                            "(`pip install -r bench/requirements.txt`).")
+    if importlib.util.find_spec("playwright") is not None and pathlib.Path("/usr/bin/chromium").exists():
+        ui_out = run([sys.executable, str(BENCH_DIR / "ui_overhead.py"), *quick], log)
+    else:
+        ui_out = "Skipped: needs playwright (`pip install -r requirements-dev.txt`) and Debian's chromium."
     total = time.monotonic() - t0
 
     m = machine(args.build_dir)
@@ -277,6 +282,16 @@ keep-alives); VRPN is one server with 4 TCP clients after the cookie exchange, a
 received when its frame message and all its pose messages are read.
 
 {latency_out}
+
+## 11. Web UI overhead (`bench/ui_overhead.py`)
+
+Issue 7: the studio (`irmocap ui`) keeps up with a 240 fps replay without slowing the pipeline: the
+pipeline's frame time with a browser connected within 5 % of without. The same paced replay of the
+synthetic actor (detect, reconstruct, models, MoCap module) without and with the UI server sampling
+at 30 Hz for one headless Chromium that draws both camera views and the 3D scene; runs alternate
+(A B A B) so that other load on the machine falls on both. Frame time = `FrameContext.pipeline_ms`.
+
+{ui_out}
 """
     pathlib.Path(args.output).write_text(text)
     print(f"wrote {args.output} ({total:.0f} s)")

@@ -34,6 +34,11 @@ class PyModule : public Module {
     py::function override = py::get_override(static_cast<const Module*>(this), "configure");
     if (override) override(py::cast(setup.rig, py::return_value_policy::copy), setup.nominal_fps);
   }
+  void Reset() override {
+    py::gil_scoped_acquire gil;
+    py::function override = py::get_override(static_cast<const Module*>(this), "reset");
+    if (override) override();
+  }
   void Process(FrameContext& frame) override {
     py::gil_scoped_acquire gil;
     py::function override = py::get_override(static_cast<const Module*>(this), "process");
@@ -158,7 +163,8 @@ void BindEngine(py::module_& m) {
   py::class_<Module, PyModule, std::shared_ptr<Module>>(
       m, "Module",
       "Subclass and define name(self) -> str and process(self, frame: FrameContext); optionally\n"
-      "configure(self, rig, nominal_fps). process runs on the pipeline thread for every frame, in order.\n"
+      "configure(self, rig, nominal_fps) and reset(self) (after a seek). process runs on the pipeline thread\n"
+      "for every frame, in order.\n"
       "Do not keep `frame` beyond the call; copy what you need.")
       .def(py::init<>())
       .def("name", &Module::Name);

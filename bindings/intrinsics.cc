@@ -202,6 +202,21 @@ void BindIntrinsics(py::module_& m) {
                                        static_cast<int>(image.shape(1))});
       },
       py::arg("path"), py::arg("image"), "Write a (H, W) uint8 image (format from the extension, e.g. .png).");
+  m.def(
+      "encode_grey_image",
+      [](const py::array_t<uint8_t, py::array::c_style>& image, const std::string& format, int quality) {
+        if (image.ndim() != 2) throw py::value_error("image must be a 2-D uint8 array (grey, H x W)");
+        const ImageView view{image.data(), static_cast<int>(image.shape(1)), static_cast<int>(image.shape(0)),
+                             static_cast<int>(image.shape(1))};
+        std::vector<uint8_t> bytes;
+        {
+          py::gil_scoped_release release;
+          bytes = EncodeGreyImage(view, format, quality);
+        }
+        return py::bytes(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+      },
+      py::arg("image"), py::arg("format") = ".jpg", py::arg("quality") = 80,
+      "Encode a (H, W) uint8 image in memory as JPEG (quality 1-100) or PNG; returns the file's bytes.");
 }
 
 }  // namespace irmocap::bindings

@@ -63,4 +63,17 @@ void WriteGreyImage(const std::filesystem::path& path, const ImageView& image) {
   if (!written) IRMOCAP_THROW(FileError) << path.string() << ": cannot write the image (check the folder and extension)";
 }
 
+std::vector<uint8_t> EncodeGreyImage(const ImageView& image, const std::string& format, int jpeg_quality) {
+  IRMOCAP_THROW_CHECK(!image.empty() && image.width > 0 && image.height > 0) << "cannot encode an empty image";
+  IRMOCAP_THROW_CHECK(format == ".jpg" || format == ".png")
+      << "image format '" << format << "': use \".jpg\" or \".png\"";
+  IRMOCAP_THROW_CHECK(jpeg_quality >= 1 && jpeg_quality <= 100) << "JPEG quality " << jpeg_quality << ": use 1-100";
+  const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data), static_cast<size_t>(image.stride));
+  std::vector<uint8_t> bytes;
+  const std::vector<int> params = format == ".jpg" ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, jpeg_quality}
+                                                   : std::vector<int>{cv::IMWRITE_PNG_COMPRESSION, 1};
+  IRMOCAP_CHECK(cv::imencode(format, mat, bytes, params)) << "OpenCV could not encode a " << format << " image";
+  return bytes;
+}
+
 }  // namespace irmocap

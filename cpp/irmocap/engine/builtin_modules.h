@@ -55,6 +55,7 @@ class TrackModule : public Module {
  public:
   explicit TrackModule(std::vector<RigidModel> models, ModelRecognizerOptions options = {});
   std::string Name() const override { return "track"; }
+  void Reset() override { recognizer_.ResetTracking(); }
   void Process(FrameContext& frame) override;
   const std::vector<RigidModel>& models() const { return recognizer_.models(); }
 
@@ -71,6 +72,7 @@ class MocapModule : public Module {
  public:
   MocapModule(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions options = {});
   std::string Name() const override { return "mocap"; }
+  void Reset() override { fitter_.Reset(); }  // the history and tracking of the previous frames
   void Process(FrameContext& frame) override;
   // Validates now (std::invalid_argument); takes effect at the next frame.
   void SetConfig(MocapConfig config);

@@ -24,6 +24,9 @@ class Module {
   // report per-frame problems as events. If it throws anyway, the pipeline records a
   // kModuleError event and carries on with the next module.
   virtual void Process(FrameContext& frame) = 0;
+  // The stream jumped (Session::Seek, a replay started again): forget what was learnt from past
+  // frames (tracking, history). Called while the pipeline is stopped.
+  virtual void Reset() {}
 };
 
 }  // namespace irmocap

@@ -34,6 +34,10 @@ void Pipeline::Configure(const ModuleSetup& setup) {
   for (auto& module : modules_) module->Configure(setup);
 }
 
+void Pipeline::Reset() {
+  for (auto& module : modules_) module->Reset();
+}
+
 void Pipeline::Run(FrameContext& frame) {
   frame.module_ns.resize(modules_.size());
   frame.module_names = &names_;

@@ -14,6 +14,8 @@ class Pipeline {
   void Configure(const ModuleSetup& setup);
   // Runs every module on `frame` (fills module_ns, pipeline_ns; module errors become events).
   void Run(FrameContext& frame);
+  // Module::Reset() on every module, in order (the pipeline thread must not be running).
+  void Reset();
   const std::vector<std::string>& ModuleNames() const { return names_; }
   size_t size() const { return modules_.size(); }
 

@@ -215,6 +215,7 @@ void Session::Seek(uint64_t frame_index) {
   const bool was_running = running_;
   Stop();
   source_->Seek(frame_index);
+  pipeline_.Reset();  // the history of the frames before the jump says nothing about the next
   if (was_running) Start();
 }
 

@@ -93,7 +93,7 @@ class Session {
   void Wait();
   // Iteration: the next processed frame, or nullptr at the end. Rethrows errors as Wait() does.
   std::shared_ptr<const FrameContext> Next();
-  // Seeks a replay source (pipeline restarts at that frame).
+  // Seeks a replay source (pipeline restarts at that frame; every module is Reset()).
   void Seek(uint64_t frame_index);
   // Transport (the UI's play / pause / step): while paused the pipeline takes no frame set
   // (a replay source waits; a live one drops, counted), except `frames` more per Step().

@@ -33,10 +33,13 @@ def _folder_of(source: str) -> Path:
               help="Most frames a second the UI samples and sends to each browser.")
 @click.option("--image-width", default=320, show_default=True, type=click.IntRange(64, 4096),
               help="Camera images are sent at most this wide (downscaled, bright blobs kept).")
+@click.option("--image-format", type=click.Choice(["jpg", "png"]), default="jpg", show_default=True,
+              help="Camera images as JPEG (small) or PNG (the exact pixels).")
 @click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
 @friendly_errors
 def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, host: str, port: int, speed: float,
-       unpaced: bool, no_loop: bool, max_hz: float, image_width: int, open_browser: bool) -> None:
+       unpaced: bool, no_loop: bool, max_hz: float, image_width: int, image_format: str,
+       open_browser: bool) -> None:
     """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
 
     SESSION is a recorded session folder (or replay:<folder>). The page shows every camera's
@@ -57,7 +60,7 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     spec = SessionSpec(folder=_folder_of(source), rig=rig, models=models, mocap=mocap, paced=not unpaced,
                        speed=speed, loop=not no_loop)
     runner = SessionRunner(spec)
-    server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width)
+    server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width, image_format=image_format)
 
     async def main() -> None:
         try:

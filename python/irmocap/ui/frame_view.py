@@ -52,11 +52,20 @@ def image_scale_for(width: int, max_width: int) -> int:
     return max(1, math.ceil(width / max(1, max_width)))
 
 
-def encode_camera_image(image: np.ndarray | None, factor: int) -> str | None:
+IMAGE_FORMATS = ("jpg", "png")
+
+
+def encode_camera_image(image: np.ndarray | None, factor: int, image_format: str = "jpg") -> str | None:
+    """A data: URL of the downscaled image. JPEG (OpenCV, the GIL released) is the default: the
+    sensor noise makes PNGs large; PNG (numpy + zlib) shows the exact pixels."""
     if image is None:
         return None
     small = downscale_max(np.asarray(image), factor)
-    return "data:image/png;base64," + base64.b64encode(encode_grey_png(small)).decode("ascii")
+    if image_format == "jpg":
+        return "data:image/jpeg;base64," + base64.b64encode(_core.encode_grey_image(small, ".jpg", 80)).decode("ascii")
+    if image_format == "png":
+        return "data:image/png;base64," + base64.b64encode(encode_grey_png(small)).decode("ascii")
+    raise ValueError(f"image format {image_format!r}: use one of {', '.join(IMAGE_FORMATS)}")
 
 
 def _project(camera: _core.Camera, points_mm: np.ndarray) -> np.ndarray:
@@ -66,7 +75,7 @@ def _project(camera: _core.Camera, points_mm: np.ndarray) -> np.ndarray:
 
 
 def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: int = 320,
-                     with_images: bool = True) -> dict:
+                     with_images: bool = True, image_format: str = "jpg") -> dict:
     """The JSON-ready dict of one frame (see static/app.js for how each field is drawn)."""
     recon = fc.reconstruction
     positions = np.asarray(recon["positions"]).reshape(-1, 3)
@@ -141,7 +150,7 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
             "width": cam.model.width,
             "height": cam.model.height,
             "scale": factor,
-            "image": encode_camera_image(images[c], factor) if with_images else None,
+            "image": encode_camera_image(images[c], factor, image_format) if with_images else None,
             "blobs": [[round(float(x), 1), round(float(y), 1), bool(m)] for (x, y), m in zip(pixels, merged)],
             "merged_blobs": int(merged.sum()),
             "reprojected": [[round(float(x), 1), round(float(y), 1), int(s)]

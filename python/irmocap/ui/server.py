@@ -24,7 +24,7 @@ from aiohttp import WSMsgType, web
 
 from .. import _core
 from .config_fields import apply_changes, config_to_dict
-from .frame_view import build_frame_view, rig_description
+from .frame_view import IMAGE_FORMATS, build_frame_view, rig_description
 from .runner import SessionRunner
 
 log = logging.getLogger("irmocap.ui")
@@ -49,9 +49,12 @@ class StudioServer:
     """Serves one SessionRunner to any number of browsers."""
 
     def __init__(self, runner: SessionRunner, max_hz: float = 30.0, max_image_width: int = 320,
-                 base_dir: Path | None = None) -> None:
+                 base_dir: Path | None = None, image_format: str = "jpg") -> None:
         if not 0 < max_hz <= 240:
             raise ValueError(f"max_hz must be in (0, 240], got {max_hz}")
+        if image_format not in IMAGE_FORMATS:
+            raise ValueError(f"image format {image_format!r}: use one of {', '.join(IMAGE_FORMATS)}")
+        self.image_format = image_format
         self.runner = runner
         self.max_hz = max_hz
         self.max_image_width = max_image_width
@@ -114,7 +117,7 @@ class StudioServer:
             await asyncio.sleep(max(0.0, period - (time.monotonic() - started)))
 
     def _build_view(self, fc: _core.FrameContext) -> str:
-        view = build_frame_view(fc, self.runner.rig, self.max_image_width)
+        view = build_frame_view(fc, self.runner.rig, self.max_image_width, image_format=self.image_format)
         view["seq"] = self.frames_built
         self.frames_built += 1
         return json.dumps(view, separators=(",", ":"))

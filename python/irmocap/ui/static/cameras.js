@@ -52,15 +52,21 @@ class CameraViews {
     });
   }
 
+  // The canvas has the sent image's size (full resolution / scale): 4x fewer pixels to paint
+  // at the default scale; the overlay is drawn in full-resolution pixels through a transform.
   _paint(view, image, cam, index) {
     const { canvas, ctx } = view;
-    if (canvas.width !== cam.width) { canvas.width = cam.width; canvas.height = cam.height; }
+    const w = Math.round(cam.width / cam.scale), h = Math.round(cam.height / cam.scale);
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.imageSmoothingEnabled = false;
     ctx.fillStyle = "#000";
-    ctx.fillRect(0, 0, canvas.width, canvas.height);
-    if (image) ctx.drawImage(image, 0, 0, cam.width, cam.height);
+    ctx.fillRect(0, 0, w, h);
+    if (image) ctx.drawImage(image, 0, 0, w, h);
+    ctx.setTransform(1 / cam.scale, 0, 0, 1 / cam.scale, 0, 0);
+    ctx.font = `${10 * cam.scale}px sans-serif`;
     const r = Math.max(4, cam.width / 110);
-    ctx.lineWidth = Math.max(1, cam.width / 400);
+    ctx.lineWidth = Math.max(1, cam.scale * 0.9);
     // Skeleton bones and joints first, markers on top.
     ctx.strokeStyle = CAMERA_COLORS.bone;
     for (const [a, b] of cam.bones) { ctx.beginPath(); ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); ctx.stroke(); }

@@ -16,7 +16,7 @@ class Scene3D {
       return;
     }
     const width = container.clientWidth || 600, height = container.clientHeight || 360;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(1);
     this.renderer.setSize(width, height);
     this.renderer.domElement.id = "scene-canvas";

@@ -1,0 +1,60 @@
+"""The studio's pieces without a browser: image encoding, config updates, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import irmocap
+from irmocap.ui.config_fields import apply_changes, config_to_dict
+from irmocap.ui.png import downscale_max, encode_grey_png
+from irmocap.ui.runner import SessionRunner, SessionSpec
+
+
+def test_png_and_jpeg_decode_to_the_image(tmp_path):
+    rng = np.random.default_rng(3)
+    image = rng.integers(0, 40, (48, 64), dtype=np.uint8)
+    image[10:13, 20:23] = 250
+    (tmp_path / "a.png").write_bytes(encode_grey_png(image))
+    assert np.array_equal(irmocap.read_grey_images([tmp_path / "a.png"])[0], image)
+    jpeg = irmocap.encode_grey_image(image, ".jpg", 90)
+    assert jpeg[:2] == b"\xff\xd8"
+    (tmp_path / "a.jpg").write_bytes(jpeg)
+    back = irmocap.read_grey_images([tmp_path / "a.jpg"])[0].astype(int)
+    assert np.abs(back - image).mean() < 4 and back[11, 21] > 200
+    with pytest.raises(ValueError, match="use"):
+        irmocap.encode_grey_image(image, ".gif")
+    with pytest.raises(ValueError, match="quality"):
+        irmocap.encode_grey_image(image, ".jpg", 0)
+
+
+def test_downscaling_keeps_a_one_pixel_marker():
+    image = np.zeros((480, 640), dtype=np.uint8)
+    image[101, 333] = 255
+    small = downscale_max(image, 2)
+    assert small.shape == (240, 320) and small[50, 166] == 255 and small.sum() == 255
+    assert downscale_max(image, 3).max() == 255
+
+
+def test_config_changes_name_what_is_wrong():
+    config = irmocap.MocapConfig()
+    changed = apply_changes(config, {"arm_accuracy_mm": 12, "left": {"elbow_wrist_mm": 260},
+                                     "head_rotation_deg": [1, 2, 3]})
+    d = config_to_dict(changed)
+    assert d["arm_accuracy_mm"] == 12 and d["left"]["elbow_wrist_mm"] == 260 and d["head_rotation_deg"] == [1, 2, 3]
+    with pytest.raises(ValueError, match="unknown MoCap parameter.*arm_acuracy_mm"):
+        apply_changes(irmocap.MocapConfig(), {"arm_acuracy_mm": 3})
+    with pytest.raises(ValueError, match="unknown left field"):
+        apply_changes(irmocap.MocapConfig(), {"left": {"elbow": 3}})
+    with pytest.raises(ValueError, match="must be positive"):
+        apply_changes(irmocap.MocapConfig(), {"arm_accuracy_mm": -1})
+    with pytest.raises(ValueError, match="three numbers"):
+        apply_changes(irmocap.MocapConfig(), {"head_rotation_deg": [1, 2]})
+
+
+def test_the_runner_refuses_missing_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        SessionRunner(SessionSpec(folder=tmp_path / "nothing"))
+    (tmp_path / "session.toml").write_text('format = "irmocap.session/1"\n')
+    with pytest.raises(FileNotFoundError, match="--models .*models.toml does not exist"):
+        SessionRunner(SessionSpec(folder=tmp_path, models=tmp_path / "models.toml"))
