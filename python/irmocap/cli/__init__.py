@@ -7,6 +7,13 @@ import click
 
 from .. import __version__
 from .calibrate import calibrate
+from .config import config
+from .demo import demo
+from .export import export
+from .label import label
+from .replay import replay
+from .serve import serve
+from .teach import teach
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -15,11 +22,16 @@ def main() -> None:
     """irmocap: real-time marker-based optical motion capture.
 
     \b
-    Example:
+    Example, from the sample session to a BVH:
+      irmocap demo --session /tmp/walk
+      irmocap replay /tmp/walk
       irmocap calibrate wand recordings/wand --wand-mm 500 --out studio/rig.toml
+      irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
+      irmocap export takes/walk --models actor/models.toml --mocap actor/actor.mocap --out walk.bvh
     """
 
 
-main.add_command(calibrate)
+for command in (demo, replay, calibrate, teach, label, export, serve, config):
+    main.add_command(command)
 
 __all__ = ["main"]

@@ -67,3 +67,33 @@ def table(title: str, columns: list[str]) -> Table:
     for c in columns:
         t.add_column(c, justify="right" if c[:1].islower() else "left")
     return t
+
+
+def session_options(command: Callable) -> Callable:
+    """SESSION (a recorded session folder) and the actor files every replaying command takes."""
+    command = click.option("--rig", "rig", type=click.Path(path_type=Path), default=None,
+                           help="rig.toml to use instead of the session's own.")(command)
+    command = click.option("--mocap", type=click.Path(path_type=Path), default=None,
+                           help="The actor's .mocap configuration (needs --models): fits the skeleton.")(command)
+    command = click.option("--models", type=click.Path(path_type=Path), default=None,
+                           help="models.toml with the rigid models (cap, vest, tools) to recognize.")(command)
+    return click.argument("session", type=click.Path(path_type=Path))(command)
+
+
+def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, **options) -> _core.Session:
+    """A replay Session with checks that name the missing file and what to do."""
+    if not (session / "session.toml").is_file():
+        raise click.ClickException(f"{session} is not a recorded session (no session.toml): give the folder that "
+                                   "`irmocap record` wrote")
+    for path, what in ((models, "--models"), (mocap, "--mocap"), (rig, "--rig")):
+        if path is not None and not path.is_file():
+            raise click.ClickException(f"{what} {path} does not exist")
+    if mocap is not None and models is None:
+        raise click.UsageError("--mocap needs --models (the actor's rigid models)")
+    return _core.Session(source=f"replay:{session}", models=models, mocap=mocap, rig=str(rig or ""), **options)
+
+
+def rate_text(done: int, started_s: float) -> str:
+    import time
+
+    return f"{done / max(time.perf_counter() - started_s, 1e-9):6.0f} frames/s"

@@ -1,0 +1,31 @@
+"""``irmocap demo``: the built-in sample session end to end (what `scripts/demo.sh` runs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .. import demo as demo_session
+from .common import friendly_errors
+
+
+@click.command()
+@click.option("--cameras", default=2, show_default=True, type=click.IntRange(2, 8),
+              help="Cameras of the sample rig (2 = the thesis' pair).")
+@click.option("--every", default=10, show_default=True, type=click.IntRange(min=1), help="Print every Nth frame.")
+@click.option("--session", type=click.Path(path_type=Path), default=None,
+              help="Keep the rendered sample session in this folder (rendered once, replayed afterwards).")
+@friendly_errors
+def demo(cameras: int, every: int, session: Path | None) -> None:
+    """Render the built-in sample session (a real Vicon walking trial seen by simulated cameras) and
+    replay it through the pipeline, printing 3D markers, their error against the truth and timings.
+
+    \b
+    Example:
+      irmocap demo --session /tmp/walk
+      irmocap replay /tmp/walk
+    """
+    status = demo_session.run(cameras, every, session)
+    if status != 0:
+        raise click.ClickException("the demo replayed no frame (see above)")

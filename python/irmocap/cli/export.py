@@ -1,0 +1,119 @@
+"""``irmocap export``: replay a recorded session and write what the engine made of it to files
+other software reads (SYSTEM.md §7; issue 5): C3D, TRC, CSM, BVH and the thesis' RAW."""
+
+from __future__ import annotations
+
+import time
+import tomllib
+from pathlib import Path
+
+import click
+import numpy as np
+
+from .. import _core
+from .common import console, frames_progress, friendly_errors, open_session, rate_text, session_options, table
+
+FORMATS = {".c3d": "C3D (markers with residuals and camera masks, joints)", ".trc": "TRC (joints)",
+           ".csm": "CSM (joints)", ".bvh": "BVH (skeleton with rotations)", ".raw": "RAW (the thesis' joints)"}
+
+
+def session_fps(session: Path) -> float:
+    return float(tomllib.loads((session / "session.toml").read_text()).get("fps", 0.0)) or 100.0
+
+
+class BvhCollector:
+    """Joints and rotations of every frame, written as one BVH at the end (its header holds the offsets)."""
+
+    def __init__(self) -> None:
+        self.joints: list[np.ndarray] = []
+        self.rotations: list[np.ndarray] = []
+
+    def add(self, fc) -> None:
+        fit = fc.skeleton_fit
+        nan = np.full((20, 3), np.nan)
+        self.joints.append(fc.skeleton.positions_mm if fit is not None else nan)
+        self.rotations.append(fit.rotations if fit is not None else np.full((20, 3, 3), np.nan))
+
+
+@click.command()
+@session_options
+@click.option("--out", "outputs", multiple=True, required=True, type=click.Path(path_type=Path),
+              help="A file to write; the format follows the extension: " + ", ".join(FORMATS) + ". Repeat for several.")
+@click.option("--count", type=click.IntRange(min=1), default=None,
+              help="RAW: records to capture (default: every frame, up to the maximum the memory budget holds).")
+@click.option("--overwrite", is_flag=True, help="Replace existing files.")
+@friendly_errors
+def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, outputs: tuple[Path, ...],
+           count: int | None, overwrite: bool) -> None:
+    """Replay SESSION and export the result: each --out file is written once, atomically.
+
+    Skeleton outputs (TRC, CSM, BVH, RAW) need --models and --mocap; C3D needs --models (its model
+    markers carry residuals and camera masks; joints are added with --mocap).
+
+    \b
+    Example:
+      irmocap export takes/walk --models models.toml --mocap actor.mocap --out walk.c3d --out walk.bvh
+    """
+    for out in outputs:
+        if out.suffix.lower() not in FORMATS:
+            raise click.BadParameter(f"{out}: unknown format '{out.suffix}'; use one of {', '.join(FORMATS)}",
+                                     param_hint="--out")
+        if out.exists() and not overwrite:
+            raise click.ClickException(f"{out} exists: choose another --out or pass --overwrite")
+        if out.suffix.lower() != ".c3d" and mocap is None:
+            raise click.UsageError(f"{out} holds the skeleton: give --models and --mocap")
+        if out.suffix.lower() == ".c3d" and models is None:
+            raise click.UsageError(f"{out}: C3D export needs --models (the labelled markers come from the models)")
+    fps = session_fps(session) if (session / "session.toml").is_file() else 100.0
+    with open_session(session, models, mocap, rig) as s:
+        frames = s.frame_count or 0
+        modules, finishers, bvh, raw = [], [], [], None
+        for out in outputs:
+            kind = out.suffix.lower()
+            if kind == ".c3d":
+                module = _core.C3dExport(out, rate_hz=fps, overwrite=overwrite)
+                modules.append(module)
+                finishers.append((out, module.finish, lambda m=module: m.status["frames"]))
+            elif kind in (".trc", ".csm"):
+                module = _core.TrajectoryExport(out, kind[1:], rate_hz=fps, overwrite=overwrite)
+                modules.append(module)
+                finishers.append((out, module.finish, lambda m=module: m.status["frames_written"]))
+            elif kind == ".bvh":
+                collector = BvhCollector()
+                bvh.append((out, collector))
+                finishers.append((out, lambda o=out, c=collector: _core.write_bvh(
+                    o, np.stack(c.joints), np.stack(c.rotations), fps, overwrite=overwrite),
+                    lambda c=collector: len(c.joints)))
+            elif kind == ".raw":
+                raw = _core.RawCapture()
+                records = min(count or frames or raw.capacity, raw.capacity)
+                if count is not None and count > raw.capacity:
+                    raise click.BadParameter(f"{count} records do not fit the memory budget; at most {raw.capacity}",
+                                             param_hint="--count")
+                modules.append(raw)
+                raw.start(out, records, rate_hz=fps, overwrite=overwrite)
+                finishers.append((out, lambda r=raw: _finish_raw(r), lambda r=raw: r.status["captured"]))
+        for module in modules:
+            s.add_module(module)
+        done, started = 0, time.perf_counter()
+        with frames_progress("export") as progress:
+            task = progress.add_task("export", total=frames or None, rate="")
+            for fc in s:
+                for _, collector in bvh:
+                    collector.add(fc)
+                done += 1
+                progress.update(task, completed=done, rate=rate_text(done, started))
+    summary = table(f"export of {session} ({done} frames)", ["File", "format", "frames"])
+    for out, finish, written in finishers:
+        finish()
+        summary.add_row(str(out), FORMATS[out.suffix.lower()].split(" ")[0], str(written()))
+    console.print(summary)
+
+
+def _finish_raw(capture) -> None:
+    capture.stop()
+    if not capture.wait(60.0):
+        raise click.ClickException("the RAW file was still being written after 60 s")
+    status = capture.status
+    if status.get("error"):
+        raise click.ClickException(status["error"])

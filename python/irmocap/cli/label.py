@@ -1,0 +1,89 @@
+"""``irmocap label``: offline labelling of an existing recording — unlabeled 3D markers from a C3D
+or TRC file in, the actor's models and 20-joint skeleton out (SYSTEM.md §5 on recorded data)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from .. import _core
+from .common import console, frames_progress, friendly_errors, table
+
+READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
+WRITERS = (".c3d", ".trc", ".csm", ".bvh", ".raw")
+# Trials are fitted in chunks so the progress bar moves; the fitter keeps its history across chunks.
+CHUNK_FRAMES = 200
+
+
+def write_skeleton(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz: float, overwrite: bool) -> None:
+    kind = out.suffix.lower()
+    labels = list(_core.JOINT_NAMES)
+    if kind == ".c3d":
+        _core.write_c3d(out, labels, joints, rate_hz, overwrite=overwrite)
+    elif kind == ".trc":
+        _core.write_trc(out, labels, joints, rate_hz, overwrite=overwrite)
+    elif kind == ".csm":
+        _core.write_csm(out, labels, joints, rate_hz, overwrite=overwrite)
+    elif kind == ".bvh":
+        _core.write_bvh(out, joints, rotations, rate_hz, overwrite=overwrite)
+    else:
+        _core.write_raw(out, joints, rate_hz, overwrite=overwrite)
+
+
+@click.command()
+@click.argument("trial", type=click.Path(path_type=Path))
+@click.option("--models", required=True, type=click.Path(path_type=Path), help="models.toml of the actor's rigid models.")
+@click.option("--mocap", required=True, type=click.Path(path_type=Path), help="The actor's .mocap configuration.")
+@click.option("--out", required=True, type=click.Path(path_type=Path),
+              help="The labelled skeleton: " + ", ".join(WRITERS) + " (by extension).")
+@click.option("--overwrite", is_flag=True, help="Replace an existing --out file.")
+@friendly_errors
+def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool) -> None:
+    """Label TRIAL (a C3D or TRC file of unlabeled 3D markers, any order, gaps allowed): find the
+    actor's models and fit the skeleton in every frame, then write the joints to --out.
+
+    \b
+    Example:
+      irmocap label session01.c3d --models models.toml --mocap actor.mocap --out session01.bvh
+    """
+    reader = READERS.get(trial.suffix.lower())
+    if reader is None:
+        raise click.BadParameter(f"{trial}: not a C3D or TRC file (by its extension)", param_hint="TRIAL")
+    if out.suffix.lower() not in WRITERS:
+        raise click.BadParameter(f"{out}: unknown format '{out.suffix}'; use one of {', '.join(WRITERS)}",
+                                 param_hint="--out")
+    for path, what in ((trial, "TRIAL"), (models, "--models"), (mocap, "--mocap")):
+        if not path.is_file():
+            raise click.ClickException(f"{what} {path} does not exist")
+    if out.exists() and not overwrite:
+        raise click.ClickException(f"{out} exists: choose another --out or pass --overwrite")
+    data = reader(trial)
+    points, rate_hz = np.asarray(data["positions_mm"], dtype=float), float(data["rate_hz"]) or 100.0
+    model_list = _core.load_models(models)
+    fitter = _core.SkeletonFitter(model_list, _core.MocapConfig.load(mocap))
+    parts = []
+    with frames_progress("label") as progress:
+        task = progress.add_task("label", total=len(points), rate="")
+        import time
+
+        started = time.perf_counter()
+        for first in range(0, len(points), CHUNK_FRAMES):
+            parts.append(fitter.fit_trial(points[first:first + CHUNK_FRAMES]))
+            done = min(first + CHUNK_FRAMES, len(points))
+            progress.update(task, completed=done, rate=f"{done / max(time.perf_counter() - started, 1e-9):6.0f} frames/s")
+    fit = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]} if parts else None
+    if fit is None:
+        raise click.ClickException(f"{trial} holds no frames")
+    write_skeleton(out, fit["joints_mm"], fit["rotations"], rate_hz, overwrite)
+    frames = len(points)
+    summary = table(f"{trial.name} -> {out.name}", ["Quantity", "value"])
+    summary.add_row("frames", str(frames))
+    summary.add_row("markers per frame (max)", str(points.shape[1]))
+    summary.add_row("skeleton fitted", f"{100.0 * np.mean(fit['status'] == 0):.1f} %")
+    for m, model in enumerate(model_list):
+        summary.add_row(f"model {model.name} found", f"{100.0 * np.mean(fit['models_found'][:, m]):.1f} %")
+    joints_known = np.all(np.isfinite(fit["joints_mm"]), axis=2)
+    summary.add_row("joints known (mean of 20)", f"{joints_known.sum(axis=1).mean():.1f}")
+    console.print(summary)

@@ -1,0 +1,100 @@
+"""``irmocap serve``: stream a session live to other software (issue 5's servers): VRPN (Unreal
+LiveLink, Unity, ROS vrpn_mocap), NatNet (OptiTrack clients), VMC (avatar applications) and LSL
+(lab recorders). Everything binds to loopback unless --host names another interface."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import click
+
+from .. import _core
+from .common import console, friendly_errors, open_session, session_options, table
+
+
+def parse_endpoint(text: str) -> tuple[str, int]:
+    host, _, port = text.rpartition(":")
+    try:
+        number = int(port)
+        if not 0 < number < 65536:
+            raise ValueError
+    except ValueError:
+        raise click.BadParameter(f"'{text}' is not HOST:PORT (port 1-65535), e.g. 127.0.0.1:39539",
+                                 param_hint="--vmc") from None
+    return host or "127.0.0.1", number
+
+
+@click.command()
+@session_options
+@click.option("--vrpn", "vrpn_port", type=click.IntRange(1, 65535), default=None,
+              help="Serve VRPN trackers on this TCP/UDP port (VRPN's default is 3883).")
+@click.option("--natnet", is_flag=True, help="Serve NatNet 4.1 (command port 1510, data port 1511).")
+@click.option("--natnet-unicast", is_flag=True, help="NatNet to each connected client instead of multicast.")
+@click.option("--vmc", "vmc_target", default=None, help="Send VMC (OSC) to this HOST:PORT (e.g. 127.0.0.1:39539).")
+@click.option("--lsl", is_flag=True, help="Open Lab Streaming Layer outlets (markers, models, skeleton).")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Interface the servers bind to: loopback unless you name another one (or 0.0.0.0).")
+@click.option("--loop", is_flag=True, help="Replay the session again and again until stopped (Ctrl-C).")
+@click.option("--seconds", type=click.FloatRange(min=0.1), default=None, help="Stop after this long.")
+@click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01, max=100.0),
+              help="Replay speed factor (the stream is paced at the recorded rate times this).")
+@friendly_errors
+def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, vrpn_port: int | None, natnet: bool,
+          natnet_unicast: bool, vmc_target: str | None, lsl: bool, host: str, loop: bool, seconds: float | None,
+          speed: float) -> None:
+    """Replay SESSION at its recorded rate and stream every frame to the chosen outputs.
+
+    \b
+    Example:
+      irmocap serve takes/walk --models models.toml --mocap actor.mocap --vrpn 3883 --natnet --loop
+    """
+    if not (vrpn_port or natnet or natnet_unicast or vmc_target or lsl):
+        raise click.UsageError("choose at least one output: --vrpn PORT, --natnet, --vmc HOST:PORT or --lsl")
+    if models is None:
+        raise click.UsageError("streams carry models and the skeleton: give --models (and --mocap for the skeleton)")
+    model_list = _core.load_models(models) if models.is_file() else []
+    description = _core.describe_stream(model_list, mocap is not None)
+    servers = []
+    if vrpn_port:
+        servers.append(_core.VrpnServer(description, host=host, port=vrpn_port))
+    if natnet or natnet_unicast:
+        servers.append(_core.NatNetServer(description, local_ip=host,
+                                          multicast_group=None if natnet_unicast else "239.255.42.99"))
+    if vmc_target:
+        target_host, target_port = parse_endpoint(vmc_target)
+        servers.append(_core.VmcServer(description, host=target_host, port=target_port, local_host=host))
+    outlet = None
+    if lsl:
+        from ..lsl import LslOutlet
+
+        outlet = LslOutlet([m.name for m in model_list])
+    for server in servers:
+        server.start()
+    frames, started = 0, time.perf_counter()
+    try:
+        while True:
+            with open_session(session, models, mocap, rig, paced=True, speed=speed) as s:
+                s.add_module(_core.StreamModule(servers))
+                if frames == 0:
+                    outputs = [server.name for server in servers] + (["lsl"] if outlet else [])
+                    console.print(f"streaming {session} to {', '.join(outputs)} on {host} (Ctrl-C stops)")
+                for fc in s:
+                    if outlet is not None:
+                        outlet(fc)
+                    frames += 1
+                    if seconds is not None and time.perf_counter() - started >= seconds:
+                        break
+            if not loop or (seconds is not None and time.perf_counter() - started >= seconds):
+                break
+    except KeyboardInterrupt:
+        console.print("stopped")
+    finally:
+        for server in servers:
+            server.stop()
+    summary = table(f"served {frames} frames in {time.perf_counter() - started:.1f} s", ["Output", "frames sent",
+                                                                                         "dropped"])
+    for server in servers:
+        stats = server.stats
+        summary.add_row(server.name, str(stats.get("sent", 0)), str(stats.get("dropped", 0)))
+    console.print(summary)
