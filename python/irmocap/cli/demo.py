@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
@@ -26,6 +27,6 @@ def demo(cameras: int, every: int, session: Path | None) -> None:
       irmocap demo --session /tmp/walk
       irmocap replay /tmp/walk
     """
-    status = demo_session.run(cameras, every, session)
+    status = demo_session.run(cameras, every, session, out=sys.stdout)
     if status != 0:
         raise click.ClickException("the demo replayed no frame (see above)")

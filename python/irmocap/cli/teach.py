@@ -13,8 +13,9 @@ from .. import _core
 from .common import console, friendly_errors, open_session, table
 
 
-def frame_points(source: Path, frame: int) -> np.ndarray:
-    """The 3D markers of `frame`: from a C3D/TRC file, or reconstructed from a recorded session."""
+def frame_points(source: Path, frame: int) -> tuple[np.ndarray, int]:
+    """The 3D markers of `frame` and how many ghost candidates were left out: from a C3D/TRC file,
+    or reconstructed from a recorded session (confirmed markers only)."""
     if source.suffix.lower() in (".c3d", ".trc"):
         if not source.is_file():
             raise click.ClickException(f"{source} does not exist")
@@ -23,7 +24,7 @@ def frame_points(source: Path, frame: int) -> np.ndarray:
         if not 0 <= frame < len(positions):
             raise click.BadParameter(f"{source} has frames 0..{len(positions) - 1}", param_hint="--frame")
         points = positions[frame]
-        return points[np.all(np.isfinite(points), axis=1)]
+        return points[np.all(np.isfinite(points), axis=1)], 0
     with open_session(source, None, None, None) as s:
         if s.frame_count is not None and not 0 <= frame < s.frame_count:
             raise click.BadParameter(f"{source} has frames 0..{s.frame_count - 1}", param_hint="--frame")
@@ -31,7 +32,9 @@ def frame_points(source: Path, frame: int) -> np.ndarray:
             s.seek(frame)
         for fc in s:
             reconstruction = fc.reconstruction
-            return reconstruction["positions"][reconstruction["status"] == _core.MARKER_CONFIRMED]
+            status = reconstruction["status"]
+            return (reconstruction["positions"][status == _core.MARKER_CONFIRMED],
+                    int(np.sum(status == _core.MARKER_AMBIGUOUS)))
     raise click.ClickException(f"{source} delivered no frame {frame}")
 
 
@@ -77,7 +80,7 @@ def teach(source: Path, frame: int, models_path: Path | None, mocap_path: Path |
       irmocap teach takes/wand --frame 10 --list
       irmocap teach takes/wand --frame 10 --model wand --markers 0,2,5 --models actor/models.toml
     """
-    points = frame_points(source, frame)
+    points, ghosts = frame_points(source, frame)
     if list_markers:
         listing = table(f"{source.name}, frame {frame}: {len(points)} markers", ["index", "x mm", "y mm", "z mm"])
         for i, p in enumerate(points):
@@ -105,7 +108,12 @@ def teach(source: Path, frame: int, models_path: Path | None, mocap_path: Path |
     for path in (models_path, mocap_path):
         if path.exists() and not overwrite:
             raise click.ClickException(f"{path} exists: choose another name or pass --overwrite")
-    taught = _core.teach_from_initial_pose(points, actor=actor)
+    try:
+        taught = _core.teach_from_initial_pose(points, actor=actor)
+    except ValueError as error:
+        hint = (f" ({ghosts} ghost candidates of this frame were left out: teach from a frame that more cameras "
+                "see clearly)") if ghosts else ""
+        raise click.ClickException(f"{error}{hint}") from None
     _core.save_models(models_path, taught["models"])
     taught["config"].save(mocap_path)
     summary = table(f"initial pose from {source.name}, frame {frame}", ["Joint", "marker"])

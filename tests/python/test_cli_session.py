@@ -1,0 +1,189 @@
+"""`irmocap demo|replay|export|serve|teach|label` on simulator data: help with an example, a normal
+run whose output files real readers open, and each bad-input path with its message and exit code."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import irmocap
+from irmocap.cli import main
+from test_mocap_session import FPS, FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
+
+ezc3d = pytest.importorskip("ezc3d")
+
+
+def run(*args, input=None):
+    return CliRunner().invoke(main, [str(a) for a in args], input=input, prog_name="irmocap", catch_exceptions=False)
+
+
+def actor_args(folder):
+    return ["--models", folder / "models.toml", "--mocap", folder / "actor.mocap"]
+
+
+def test_every_command_explains_itself_with_an_example():
+    for command in ("demo", "replay", "export", "serve", "teach", "label"):
+        result = run(command, "--help")
+        assert result.exit_code == 0 and "Example" in result.output, command
+    assert "--out" in run("export", "--help").output and "--vrpn" in run("serve", "--help").output
+
+
+def test_the_installed_command_lists_every_subcommand():
+    script = f"{sys.executable[: -len('python')]}irmocap" if sys.executable.endswith("python") else "irmocap"
+    out = subprocess.run([script, "--help"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0
+    for command in ("demo", "replay", "calibrate", "teach", "label", "export", "serve", "config"):
+        assert command in out.stdout
+
+
+def test_replay_reports_models_and_skeleton(actor_session):  # noqa: F811
+    folder, _, _ = actor_session
+    result = run("replay", folder / "rec", *actor_args(folder))
+    assert result.exit_code == 0, result.output
+    assert re.search(rf"^\s*frames\s+{FRAMES}\s*$", result.output, re.MULTILINE), result.output
+    assert "model vest found" in result.output and "skeleton complete" in result.output
+    assert "100.0 %" in result.output
+    short = run("replay", folder / "rec", "--frames", 5)
+    assert short.exit_code == 0 and "3D markers per frame" in short.output
+
+
+def test_replay_bad_input(actor_session, tmp_path):  # noqa: F811
+    folder, _, _ = actor_session
+    missing = run("replay", tmp_path / "nothing")
+    assert missing.exit_code == 1 and "not a recorded session" in missing.output
+    no_models = run("replay", folder / "rec", "--mocap", folder / "actor.mocap")
+    assert no_models.exit_code == 2 and "--mocap needs --models" in no_models.output
+    gone = run("replay", folder / "rec", "--models", tmp_path / "models.toml")
+    assert gone.exit_code == 1 and "--models" in gone.output and "does not exist" in gone.output
+    assert run("replay", folder / "rec", "--speed", 0).exit_code == 2
+
+
+def test_export_writes_every_format_readers_open(actor_session, tmp_path):  # noqa: F811
+    folder, _, _ = actor_session
+    outs = [tmp_path / f"take.{ext}" for ext in ("c3d", "trc", "csm", "bvh", "raw")]
+    args = [a for out in outs for a in ("--out", out)]
+    result = run("export", folder / "rec", *actor_args(folder), *args, "--count", 30)
+    assert result.exit_code == 0, result.output
+    c3d = ezc3d.c3d(str(outs[0]))
+    assert c3d["data"]["points"].shape[2] == FRAMES
+    assert "head:front_left" in [label.strip() for label in c3d["parameters"]["POINT"]["LABELS"]["value"]]
+    trc = irmocap.read_trc(outs[1])
+    assert trc["positions_mm"].shape == (FRAMES, 20, 3) and trc["rate_hz"] == FPS
+    assert irmocap.read_csm(outs[2])["positions_mm"].shape == (FRAMES, 20, 3)
+    assert outs[3].read_text().startswith("HIERARCHY") and f"Frames: {FRAMES}" in outs[3].read_text()
+    assert irmocap.read_raw(outs[4]).shape == (30, 20, 3)  # the record count asked for
+    np.testing.assert_allclose(irmocap.read_raw(outs[4]), trc["positions_mm"][:30], atol=1e-3)
+    again = run("export", folder / "rec", *actor_args(folder), "--out", outs[1])
+    assert again.exit_code == 1 and "exists" in again.output and "--overwrite" in again.output
+
+
+def test_export_bad_input(actor_session, tmp_path):  # noqa: F811
+    folder, _, _ = actor_session
+    wrong = run("export", folder / "rec", *actor_args(folder), "--out", tmp_path / "take.xyz")
+    assert wrong.exit_code == 2 and "unknown format '.xyz'" in wrong.output
+    no_actor = run("export", folder / "rec", "--out", tmp_path / "take.bvh")
+    assert no_actor.exit_code == 2 and "--mocap" in no_actor.output
+    too_many = run("export", folder / "rec", *actor_args(folder), "--out", tmp_path / "t.raw", "--count", 10**9)
+    assert too_many.exit_code == 2 and "memory budget" in too_many.output
+    assert not (tmp_path / "t.raw").exists()
+
+
+def test_serve_streams_and_reports(actor_session):  # noqa: F811
+    folder, _, _ = actor_session
+    # VMC to a port nobody listens on: UDP needs no receiver, the summary counts what was sent.
+    result = run("serve", folder / "rec", *actor_args(folder), "--vmc", "127.0.0.1:39999", "--speed", 20)
+    assert result.exit_code == 0, result.output
+    assert "vmc" in result.output and f"served {FRAMES} frames" in result.output
+    assert run("serve", folder / "rec", *actor_args(folder)).exit_code == 2  # no output chosen
+    bad = run("serve", folder / "rec", *actor_args(folder), "--vmc", "localhost:99999")
+    assert bad.exit_code == 2 and "HOST:PORT" in bad.output
+
+
+@pytest.fixture(scope="module")
+def tpose_session(tmp_path_factory):
+    actor = irmocap.SyntheticActor()
+    pose = actor.pose("tpose", 0.0)
+    folder = tmp_path_factory.mktemp("tpose")
+    positions = np.repeat(pose["markers_mm"][None], 3, axis=0)
+    # Four cameras around the actor: every marker of the T-pose is seen without ghosts.
+    irmocap.render_session(folder / "rec", irmocap.ring_rig(4), positions, FPS, marker_names=pose["labels"])
+    return folder, actor
+
+
+def test_teach_the_initial_pose_from_a_session(tpose_session, actor_session, tmp_path):  # noqa: F811
+    folder, actor = tpose_session
+    models, mocap = tmp_path / "models.toml", tmp_path / "actor.mocap"
+    result = run("teach", folder / "rec", "--models", models, "--mocap", mocap, "--frame", 1)
+    assert result.exit_code == 0, result.output
+    assert [m.name for m in irmocap.load_models(models)] == ["head", "vest"]
+    taught = irmocap.MocapConfig.load(mocap)
+    assert taught.left.elbow_wrist_mm == pytest.approx(actor.config().left.elbow_wrist_mm, abs=3.0)
+    # The taught actor replays the walking session with a complete skeleton.
+    walk, _, _ = actor_session
+    replay = run("replay", walk / "rec", "--models", models, "--mocap", mocap)
+    assert replay.exit_code == 0 and "skeleton complete" in replay.output
+    exists = run("teach", folder / "rec", "--models", models, "--mocap", mocap)
+    assert exists.exit_code == 1 and "exists" in exists.output
+
+
+def test_teach_one_model_from_chosen_markers(tpose_session, tmp_path):
+    folder, _ = tpose_session
+    listing = run("teach", folder / "rec", "--list")
+    assert listing.exit_code == 0 and "x mm" in listing.output
+    models = tmp_path / "tools.toml"
+    result = run("teach", folder / "rec", "--model", "wand", "--markers", "0,1,2,3", "--models", models)
+    assert result.exit_code == 0, result.output
+    (wand,) = irmocap.load_models(models)
+    assert wand.name == "wand" and len(wand.markers_mm) == 4
+    duplicate = run("teach", folder / "rec", "--model", "wand", "--markers", "0,1,2", "--models", models)
+    assert duplicate.exit_code == 1 and "already has a model 'wand'" in duplicate.output
+    for markers in ("0,1", "0,0,1", "0,1,999", "a,b,c"):
+        bad = run("teach", folder / "rec", "--model", "x", "--markers", markers, "--models", models)
+        assert bad.exit_code == 2, markers
+    assert run("teach", folder / "rec", "--frame", 99, "--list").exit_code == 2
+    assert run("teach", folder / "rec", "--model", "x", "--models", models).exit_code == 2  # no --markers
+
+
+def test_label_an_unlabeled_c3d_trial(tmp_path):
+    actor = irmocap.SyntheticActor()
+    poses = [actor.pose("walking", f / 100.0) for f in range(40)]
+    order = np.random.default_rng(5).permutation(len(poses[0]["labels"]))
+    points = np.stack([p["markers_mm"][order] for p in poses])
+    trial = tmp_path / "unlabeled.c3d"
+    irmocap.write_c3d(trial, [f"U{i}" for i in range(points.shape[1])], points, 100.0)
+    models, mocap = tmp_path / "models.toml", tmp_path / "actor.mocap"
+    irmocap.save_models(models, actor.models())
+    actor.config().save(mocap)
+    out = tmp_path / "labelled.trc"
+    result = run("label", trial, "--models", models, "--mocap", mocap, "--out", out)
+    assert result.exit_code == 0, result.output
+    assert "skeleton fitted" in result.output and "100.0 %" in result.output
+    labelled = irmocap.read_trc(out)
+    assert labelled["labels"] == list(irmocap.JOINT_NAMES) and labelled["rate_hz"] == 100.0
+    truth = np.stack([p["truth_mm"] for p in poses])
+    wrist = irmocap.JOINT_NAMES.index("l_wrist")
+    assert np.nanmax(np.linalg.norm(labelled["positions_mm"][:, wrist] - truth[:, wrist], axis=1)) < 5.0
+    bvh = run("label", trial, "--models", models, "--mocap", mocap, "--out", tmp_path / "labelled.bvh")
+    assert bvh.exit_code == 0 and (tmp_path / "labelled.bvh").read_text().startswith("HIERARCHY")
+    # Bad input.
+    assert run("label", tmp_path / "none.c3d", "--models", models, "--mocap", mocap, "--out", out).exit_code == 1
+    wrong = run("label", models, "--models", models, "--mocap", mocap, "--out", tmp_path / "x.trc")
+    assert wrong.exit_code == 2 and "not a C3D or TRC" in wrong.output
+    assert run("label", trial, "--models", models, "--mocap", mocap, "--out", out).exit_code == 1  # exists
+    assert run("label", trial, "--models", models, "--mocap", mocap, "--out", tmp_path / "x.png").exit_code == 2
+    broken = tmp_path / "broken.c3d"
+    broken.write_bytes(b"not a c3d file at all" * 10)
+    bad = run("label", broken, "--models", models, "--mocap", mocap, "--out", tmp_path / "y.trc")
+    assert bad.exit_code == 1 and "broken.c3d" in bad.output
+
+
+def test_demo_runs_the_sample_session(tmp_path):
+    result = run("demo", "--session", tmp_path / "walk", "--every", 100)
+    assert result.exit_code == 0, result.output
+    assert "summary" in result.output and "3D error vs truth" in result.output
+    assert run("demo", "--cameras", 1).exit_code == 2
