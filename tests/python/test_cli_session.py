@@ -45,7 +45,7 @@ def test_replay_reports_models_and_skeleton(actor_session):  # noqa: F811
     folder, _, _ = actor_session
     result = run("replay", folder / "rec", *actor_args(folder))
     assert result.exit_code == 0, result.output
-    assert re.search(rf"^\s*frames\s+{FRAMES}\s*$", result.output, re.MULTILINE), result.output
+    assert re.search(rf"^\s*frames\s+│\s+{FRAMES}\s*$", result.output, re.MULTILINE), result.output
     assert "model vest found" in result.output and "skeleton complete" in result.output
     assert "100.0 %" in result.output
     short = run("replay", folder / "rec", "--frames", 5)
