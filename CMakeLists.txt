@@ -31,6 +31,9 @@ find_package(Ceres 2 REQUIRED)  # private: bundle adjustment in calibrate
 # oscpack (Debian liboscpack-dev, no CMake package): OSC for the VMC stream, private to net.
 find_path(OSCPACK_INCLUDE_DIR oscpack/osc/OscOutboundPacketStream.h REQUIRED)
 find_library(OSCPACK_LIBRARY oscpack REQUIRED)
+# libdeflate (Debian libdeflate-dev): the recorder's fast PNG compression, private to source.
+find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
+find_library(LIBDEFLATE_LIBRARY deflate REQUIRED)
 
 if(IRMOCAP_BUILD_TESTS)
   enable_testing()

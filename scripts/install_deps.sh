@@ -7,7 +7,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 
 debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libglm-dev libtomlplusplus-dev libeigen3-dev
-                 libceres-dev liboscpack-dev
+                 libceres-dev liboscpack-dev libdeflate-dev
                  libgtest-dev libgmock-dev python3-venv python3-dev)
 # Third-party readers the tests check our outputs with (Blender imports our BVH headless, assimp
 # our CSM);

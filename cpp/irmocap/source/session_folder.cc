@@ -25,6 +25,24 @@ std::vector<std::string> SplitCsvLine(const std::string& line) {
   return fields;
 }
 
+// A TOML basic string: quotes, backslashes and control characters escaped.
+std::string TomlQuote(const std::string& text) {
+  std::string out = "\"";
+  for (char c : text) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char escaped[8];
+      std::snprintf(escaped, sizeof(escaped), "\\u%04x", static_cast<unsigned>(c));
+      out += escaped;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
 }  // namespace
 
 SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
@@ -35,7 +53,7 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
   const toml::table root = internal::ParseTomlFile(toml_path);
   internal::CheckFormat(root, toml_path, "irmocap.session", 1);
   const internal::TableReader reader(root, toml_path.string());
-  reader.WarnUnknownKeys({"format", "cameras", "fps", "frame_count", "rig", "video", "truth", "simulator"});
+  reader.WarnUnknownKeys({"format", "cameras", "fps", "frame_count", "rig", "video", "truth", "simulator", "recording"});
   SessionInfo info;
   info.folder = folder;
   info.cameras = reader.RequireStrings("cameras");
@@ -53,6 +71,17 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
       if (!file) reader.Fail("video." + std::string(key.str()), "must be a file name");
       info.video[std::string(key.str())] = *file;
     }
+  }
+  if (const toml::table* recording = root["recording"].as_table()) {
+    const internal::TableReader r(*recording, toml_path.string() + " [recording]");
+    r.WarnUnknownKeys({"dropped_frames", "dropped", "stopped"});
+    if (r.Has("dropped_frames")) {
+      const int64_t dropped = r.RequireInteger("dropped_frames");
+      if (dropped < 0) r.Fail("dropped_frames", "must not be negative");
+      info.dropped_frames = static_cast<uint64_t>(dropped);
+    }
+    if (r.Has("dropped")) info.dropped_file = r.RequireString("dropped");
+    if (r.Has("stopped")) info.stopped = r.RequireString("stopped");
   }
   for (const auto& [camera, file] : info.video) {
     if (std::find(info.cameras.begin(), info.cameras.end(), camera) == info.cameras.end()) {
@@ -140,6 +169,11 @@ std::string SessionInfo::SessionToml() const {
   if (!video.empty()) {
     out << "\n[video]\n";
     for (const auto& [camera, file] : video) out << camera << " = \"" << file << "\"\n";
+  }
+  if (dropped_frames > 0 || !dropped_file.empty() || !stopped.empty()) {
+    out << "\n[recording]\ndropped_frames = " << dropped_frames << "\n";
+    if (!dropped_file.empty()) out << "dropped = \"" << dropped_file << "\"\n";
+    if (!stopped.empty()) out << "stopped = " << TomlQuote(stopped) << "\n";
   }
   return out.str();
 }

@@ -5,6 +5,11 @@
 //   rig.toml
 //   frames.csv     header frame,<cam>_t_ns,...; one row per frame set (mid-exposure times)
 //   <cam>/000000.png ...   8-bit grey PNG per frame (when the camera has no video file)
+// Written by the Recorder (recorder.h), optional for readers:
+//   session.toml [recording]   dropped_frames = N (rows of dropped.csv), dropped = "dropped.csv",
+//                              stopped = "why the recording ended early" (absent: it ended normally)
+//   dropped.csv    recorded_frame,source_frame,camera,reason   one row per frame (or camera image)
+//                  that was not recorded as captured; recorded_frame is the frame it came before
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -24,6 +29,10 @@ struct SessionInfo {
   std::map<std::string, std::string> video;  // camera -> video file (relative); absent: PNG folder
   std::string truth_folder;                // simulator ground truth, relative; empty if none
   std::vector<std::vector<int64_t>> timestamps_ns;  // [frame][camera]
+  // [recording]: what a recorder could not record (dropped.csv rows) and why it stopped early.
+  uint64_t dropped_frames = 0;
+  std::string dropped_file;  // relative; empty if none
+  std::string stopped;       // empty: the recording ended normally
 
   // Reads session.toml and frames.csv; throws FileError naming the file and the problem.
   static SessionInfo Load(const std::filesystem::path& folder);

@@ -7,6 +7,7 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
+#include "irmocap/source/png_writer.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
 
@@ -14,6 +15,8 @@ namespace irmocap {
 
 struct SessionWriter::Videos {
   std::vector<cv::VideoWriter> writers;
+  std::vector<std::unique_ptr<PngWriter>> pngs;  // one per camera: cameras may be written in parallel
+  std::vector<std::string> png_prefix;          // "<partial>/<cam>/" per camera
 };
 
 SessionWriter::SessionWriter(std::filesystem::path folder, Rig rig, double fps, SessionWriterOptions options)
@@ -29,6 +32,8 @@ SessionWriter::SessionWriter(std::filesystem::path folder, Rig rig, double fps, 
   if (!std::filesystem::create_directories(partial_, ec) || ec) {
     IRMOCAP_THROW(FileError) << partial_.string() << ": cannot create the folder (" << ec.message() << ")";
   }
+  IRMOCAP_THROW_CHECK(options_.png_level >= 0 && options_.png_level <= 12)
+      << "SessionWriter: png_level must be 0..12, got " << options_.png_level;
   info_.folder = folder_;
   info_.cameras = rig_.Names();
   info_.fps = fps;
@@ -36,6 +41,8 @@ SessionWriter::SessionWriter(std::filesystem::path folder, Rig rig, double fps, 
   for (const Camera& camera : rig_.cameras()) {
     if (options_.storage == ImageStorage::kPng) {
       std::filesystem::create_directories(partial_ / camera.name);
+      videos_->pngs.push_back(std::make_unique<PngWriter>());
+      videos_->png_prefix.push_back((partial_ / camera.name).string() + "/");
     } else {
       const std::string file = camera.name + ".mkv";
       info_.video[camera.name] = file;
@@ -63,27 +70,59 @@ void SessionWriter::Write(const std::vector<ImageView>& images, const std::vecto
   IRMOCAP_THROW_CHECK(images.size() == rig_.size() && timestamps_ns.size() == rig_.size())
       << "SessionWriter: need one image and one timestamp per camera (" << rig_.size() << ")";
   const uint64_t frame = info_.frame_count;
-  for (size_t c = 0; c < rig_.size(); ++c) {
-    const ImageView& image = images[c];
-    const CameraModel& model = rig_[c].model;
-    IRMOCAP_THROW_CHECK(image.width == model.width && image.height == model.height)
-        << "SessionWriter: image of camera '" << rig_[c].name << "' is " << image.width << "x" << image.height
-        << " but the rig says " << model.width << "x" << model.height;
-    const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data),
-                      static_cast<size_t>(image.stride));
-    if (options_.storage == ImageStorage::kPng) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06llu.png", static_cast<unsigned long long>(frame));
-      const auto path = partial_ / rig_[c].name / name;
-      if (!cv::imwrite(path.string(), mat, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
-        IRMOCAP_THROW(FileError) << path.string() << ": cannot write the image";
-      }
-    } else {
-      videos_->writers[c].write(mat);
-    }
-  }
+  for (size_t c = 0; c < rig_.size(); ++c) WriteCameraImage(frame, c, images[c]);
   info_.timestamps_ns.push_back(timestamps_ns);
   ++info_.frame_count;
+}
+
+size_t SessionWriter::WriteCameraImage(uint64_t frame, size_t c, const ImageView& image, int png_level) {
+  IRMOCAP_THROW_CHECK(!committed_) << "SessionWriter: WriteCameraImage() after Commit()";
+  IRMOCAP_THROW_CHECK(c < rig_.size()) << "SessionWriter: camera " << c << " of " << rig_.size();
+  const CameraModel& model = rig_[c].model;
+  IRMOCAP_THROW_CHECK(image.width == model.width && image.height == model.height)
+      << "SessionWriter: image of camera '" << rig_[c].name << "' is " << image.width << "x" << image.height
+      << " but the rig says " << model.width << "x" << model.height;
+  if (options_.storage == ImageStorage::kPng) {
+    char path[4096];
+    std::snprintf(path, sizeof(path), "%s%06llu.png", videos_->png_prefix[c].c_str(),
+                  static_cast<unsigned long long>(frame));
+    return videos_->pngs[c]->Write(path, image, png_level < 0 ? options_.png_level : png_level);
+  } else {
+    const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data),
+                      static_cast<size_t>(image.stride));
+    videos_->writers[c].write(mat);
+    return 0;
+  }
+}
+
+void SessionWriter::CommitRecording(uint64_t frame_count, const std::vector<int64_t>& timestamps_ns,
+                                    uint64_t images_written_up_to, const SessionInfo& notes,
+                                    const std::vector<std::pair<std::string, std::string>>& extra_files) {
+  IRMOCAP_THROW_CHECK(!committed_) << "SessionWriter: CommitRecording() after Commit()";
+  const size_t cameras = rig_.size();
+  IRMOCAP_THROW_CHECK(timestamps_ns.size() >= frame_count * cameras)
+      << "SessionWriter: " << timestamps_ns.size() << " timestamps for " << frame_count << " frames of " << cameras
+      << " cameras";
+  if (options_.storage == ImageStorage::kPng) {
+    for (uint64_t f = frame_count; f < images_written_up_to; ++f) {
+      for (size_t c = 0; c < cameras; ++c) {
+        char path[4096];
+        std::snprintf(path, sizeof(path), "%s%06llu.png", videos_->png_prefix[c].c_str(),
+                      static_cast<unsigned long long>(f));
+        std::error_code ec;
+        std::filesystem::remove(path, ec);
+      }
+    }
+  }
+  info_.frame_count = frame_count;
+  info_.timestamps_ns.assign(frame_count, std::vector<int64_t>(cameras));
+  for (uint64_t f = 0; f < frame_count; ++f)
+    for (size_t c = 0; c < cameras; ++c) info_.timestamps_ns[f][c] = timestamps_ns[f * cameras + c];
+  info_.dropped_frames = notes.dropped_frames;
+  info_.dropped_file = notes.dropped_file;
+  info_.stopped = notes.stopped;
+  for (const auto& [name, text] : extra_files) WriteFileAtomically(partial_ / name, text);
+  Commit();
 }
 
 std::filesystem::path SessionWriter::TruthFolder() {

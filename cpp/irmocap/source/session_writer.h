@@ -22,6 +22,7 @@ enum class ImageStorage {
 struct SessionWriterOptions {
   ImageStorage storage = ImageStorage::kPng;
   bool overwrite = false;  // replace an existing folder (otherwise an existing folder is an error)
+  int png_level = 1;       // PNG deflate level (png_writer.h): 0 stored .. 12 smallest
 };
 
 class SessionWriter {
@@ -38,13 +39,28 @@ class SessionWriter {
   void Commit();
   uint64_t FramesWritten() const { return info_.frame_count; }
 
+  // For a writer that encodes cameras on several threads (the Recorder) instead of Write():
+  // camera `camera`'s image of frame `frame`. Calls for different cameras may run at the same
+  // time; the frames of one camera must come in order. png_level < 0: the options' level.
+  // Throws FileError (e.g. "No space left on device"). Allocation-free after the first frame.
+  // Returns the bytes written (PNG; 0 for video, whose size FFmpeg does not report per frame).
+  size_t WriteCameraImage(uint64_t frame, size_t camera, const ImageView& image, int png_level = -1);
+  // Ends such a recording: frames [0, frame_count) with their timestamps (frame-major, one per
+  // camera), PNG images of frames [frame_count, images_written_up_to) removed, the [recording]
+  // notes of `notes` (dropped_frames, dropped_file, stopped) into session.toml, `extra_files`
+  // (name, text) beside it. Then Commit(). Throws FileError.
+  void CommitRecording(uint64_t frame_count, const std::vector<int64_t>& timestamps_ns, uint64_t images_written_up_to,
+                       const SessionInfo& notes, const std::vector<std::pair<std::string, std::string>>& extra_files);
+  const std::filesystem::path& partial_folder() const { return partial_; }
+  const Rig& rig() const { return rig_; }
+
  private:
   struct Videos;
   std::filesystem::path folder_, partial_;
   Rig rig_;
   SessionWriterOptions options_;
   SessionInfo info_;
-  std::unique_ptr<Videos> videos_;
+  std::unique_ptr<Videos> videos_;  // FFV1 writers, and the per-camera PNG writers and path prefixes
   bool committed_ = false;
 };
 
