@@ -1,10 +1,16 @@
 #include "irmocap/engine/session.h"
 
 #include <chrono>
+#include <cmath>
 #include <sstream>
 
 #include "irmocap/engine/builtin_modules.h"
+#include "irmocap/skeleton/synthetic_actor.h"
+#include "irmocap/source/nominal_rig.h"
 #include "irmocap/source/replay_source.h"
+#include "irmocap/source/synthetic.h"
+#include "irmocap/source/thesis_rig.h"
+#include "irmocap/source/v4l2_source.h"
 #include "irmocap/track/model_file.h"
 #include "irmocap/util/check.h"
 #include "irmocap/util/clock.h"
@@ -37,6 +43,60 @@ Rig MatchRigToSource(const Rig& rig, const FrameSource& source, const std::strin
   return Rig(std::move(ordered));
 }
 
+// "cameras=2,width=640,..." -> the synthetic source: the simulator's actor walking (4 s loop)
+// in front of the thesis rig.
+std::unique_ptr<FrameSource> OpenSyntheticSource(const std::string& spec, const std::string& text,
+                                                 const SourceOptions& options) {
+  int cameras = 2, width = 640, height = 480, frames = 1200;
+  double fps = 120.0;
+  std::istringstream in(text);
+  std::string pair;
+  while (std::getline(in, pair, ',')) {
+    if (pair.empty()) continue;
+    const auto eq = pair.find('=');
+    const std::string key = pair.substr(0, eq), value = eq == std::string::npos ? "" : pair.substr(eq + 1);
+    double number = 0.0;
+    size_t used = 0;
+    try {
+      number = std::stod(value, &used);
+    } catch (...) {
+      used = 0;
+    }
+    IRMOCAP_THROW_CHECK(eq != std::string::npos && used == value.size() && number > 0.0)
+        << "source '" << spec << "': '" << pair << "' is not key=positive number (keys: cameras, width, height, fps, frames)";
+    if (key == "cameras") {
+      cameras = static_cast<int>(number);
+    } else if (key == "width") {
+      width = static_cast<int>(number);
+    } else if (key == "height") {
+      height = static_cast<int>(number);
+    } else if (key == "fps") {
+      fps = number;
+    } else if (key == "frames") {
+      frames = static_cast<int>(number);
+    } else {
+      IRMOCAP_THROW_CHECK(false) << "source '" << spec << "': unknown key '" << key
+                                 << "' (keys: cameras, width, height, fps, frames)";
+    }
+  }
+  IRMOCAP_THROW_CHECK(cameras >= 1 && cameras <= 16 && width >= 16 && height >= 16 && frames >= 1)
+      << "source '" << spec << "': needs 1-16 cameras, images of at least 16x16 and at least 1 frame";
+  ThesisRigOptions rig_options;
+  rig_options.width = width;
+  rig_options.height = height;
+  rig_options.focal_px = 620.0 * width / 640.0;
+  const Rig rig = ThesisRig(cameras, rig_options);
+  const SyntheticActor actor;
+  SyntheticScene scene;
+  scene.fps = fps;
+  ActorFrame pose;
+  for (int f = 0; f < frames; ++f) {
+    actor.Pose(ActorMotion::kWalking, std::fmod(f / fps, 4.0), &pose);
+    scene.markers_in_world.push_back(pose.markers_mm);
+  }
+  return std::make_unique<SyntheticSource>(rig, std::move(scene), SyntheticOptions{}, options);
+}
+
 }  // namespace
 
 void SessionOptions::Check() const {
@@ -57,14 +117,18 @@ void SessionOptions::Check() const {
 
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options) {
   std::string folder = spec;
+  if (spec == "synthetic") return OpenSyntheticSource(spec, "", options);
   const auto colon = spec.find(':');
   if (colon != std::string::npos && colon > 1) {  // "C:" style paths are not a concern on Linux
-    const std::string scheme = spec.substr(0, colon);
+    const std::string scheme = spec.substr(0, colon), rest = spec.substr(colon + 1);
+    if (scheme == "v4l2") return std::make_unique<V4l2Source>(ParseV4l2Spec(rest), options);
+    if (scheme == "synthetic") return OpenSyntheticSource(spec, rest, options);
     if (scheme != "replay") {
       IRMOCAP_THROW_CHECK(false) << "unknown source '" << spec
-                                 << "': use \"replay:<session folder>\" (live cameras come with the camera backends)";
+                                 << "': use \"replay:<session folder>\", \"v4l2:/dev/video0[,/dev/video1]\" or "
+                                    "\"synthetic\"";
     }
-    folder = spec.substr(colon + 1);
+    folder = rest;
   }
   IRMOCAP_THROW_CHECK(!folder.empty()) << "source '" << spec << "' names no folder";
   return std::make_unique<ReplaySource>(folder, options);
@@ -74,13 +138,22 @@ Session::Session(SessionOptions options) : options_(std::move(options)) {
   options_.source_options.paced = options_.paced;
   options_.source_options.speed = options_.speed;
   options_.Check();
-  IRMOCAP_THROW_CHECK(!options_.source.empty()) << "SessionOptions.source is empty: give \"replay:<folder>\"";
+  IRMOCAP_THROW_CHECK(!options_.source.empty())
+      << "SessionOptions.source is empty: give \"replay:<folder>\", \"v4l2:/dev/video0\" or \"synthetic\"";
   source_ = OpenSource(options_.source, options_.source_options);
   source_->Open();
   if (options_.rig.empty()) {
-    auto* replay = dynamic_cast<ReplaySource*>(source_.get());
-    IRMOCAP_THROW_CHECK(replay != nullptr) << "SessionOptions.rig is empty and the source has no rig of its own";
-    rig_ = replay->SessionRig();
+    if (auto* replay = dynamic_cast<ReplaySource*>(source_.get())) {
+      rig_ = replay->SessionRig();
+    } else if (auto* synthetic = dynamic_cast<SyntheticSource*>(source_.get())) {
+      rig_ = synthetic->rig();
+    } else {
+      IRMOCAP_THROW_CHECK(options_.allow_nominal_rig)
+          << "SessionOptions.rig is empty and " << source_->Describe()
+          << " has no rig of its own: give rig=\"rig.toml\" (irmocap calibrate writes one), or allow a nominal "
+             "uncalibrated rig to record the calibration wave";
+      rig_ = NominalRig(source_->Cameras());
+    }
   } else {
     rig_ = MatchRigToSource(Rig::Load(options_.rig), *source_, options_.rig);
   }

@@ -31,8 +31,14 @@
 namespace irmocap {
 
 struct SessionOptions {
-  std::string rig;     // rig.toml; empty: the replayed session's own rig
-  std::string source;  // "replay:<session folder>" (a plain folder path works too)
+  std::string rig;     // rig.toml; empty: the replayed session's (or the synthetic source's) own rig
+  // "replay:<session folder>" (a plain folder path works too), "v4l2:/dev/video0,/dev/video1[?...]"
+  // (v4l2_source.h), or "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]" (the
+  // simulator's actor walking in front of the thesis rig, rendered on the fly).
+  std::string source;
+  // A live source without `rig`: use NominalRig (uncalibrated placeholder; for recording the
+  // wand wave that calibrates the cameras). Otherwise a live source needs a rig.
+  bool allow_nominal_rig = false;
   bool paced = false;  // replay at the recorded rate
   double speed = 1.0;
   SourceOptions source_options;
@@ -134,8 +140,9 @@ class Session {
   SessionStats stats_;
 };
 
-// "replay:<folder>" or "<folder>" -> a ReplaySource. Throws std::invalid_argument for an
-// unknown scheme.
+// "replay:<folder>" or "<folder>" -> a ReplaySource; "v4l2:..." -> a V4l2Source;
+// "synthetic[:...]" -> a SyntheticSource. Throws std::invalid_argument for an unknown scheme or
+// a bad option (naming it).
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options);
 
 }  // namespace irmocap

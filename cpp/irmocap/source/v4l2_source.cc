@@ -115,7 +115,12 @@ bool ConvertToGrey(const V4l2NegotiatedFormat& format, const uint8_t* data, size
     return true;
   }
   if (format.pixel_format == kPixelMjpeg) {
-    if (bytes < 4 || data[0] != 0xff || data[1] != 0xd8) return false;  // no JPEG start-of-image marker
+    // A truncated frame (USB packets lost) lacks the end-of-image marker FF D9 near its end (some
+    // cameras pad after it); imdecode would fill the missing part grey and call it a success.
+    if (bytes < 4 || data[0] != 0xff || data[1] != 0xd8) return false;  // no start-of-image marker
+    bool has_end = false;
+    for (size_t i = bytes - 1; i >= 1 && i + 64 >= bytes && !has_end; --i) has_end = data[i - 1] == 0xff && data[i] == 0xd9;
+    if (!has_end) return false;
     const cv::Mat encoded(1, static_cast<int>(bytes), CV_8UC1, const_cast<uint8_t*>(data));
     cv::Mat target(h, w, CV_8UC1, out.data());
     cv::Mat decoded = target;  // imdecode decodes in place when size and type match

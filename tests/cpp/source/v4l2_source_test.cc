@@ -243,7 +243,7 @@ TEST(V4l2Source, MjpegIsDecodedAndGarbageCountsAsIncomplete) {
   std::vector<uint8_t> jpeg;
   ASSERT_TRUE(cv::imencode(".jpg", grey, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95}));
   FakeFrame garbage;
-  garbage.bytes = {0xff, 0xd8, 1, 2, 3, 4, 5};  // a JPEG start marker and nothing else
+  garbage.bytes.assign(jpeg.begin(), jpeg.begin() + static_cast<ptrdiff_t>(jpeg.size() / 2));  // truncated
   driver->Deliver(garbage);
   FakeFrame good;
   good.bytes = jpeg;
