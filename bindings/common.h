@@ -25,6 +25,7 @@ void BindIntrinsics(py::module_& m);  // calibrate: board images and intrinsics 
 void BindTrack(py::module_& m);
 void BindSkeleton(py::module_& m);
 void BindEngine(py::module_& m);
+void BindRecord(py::module_& m);  // engine: irmocap.Recording (record.cc)
 void BindIo(py::module_& m);
 void BindCalibrate(py::module_& m);
 void BindNet(py::module_& m);

@@ -233,14 +233,16 @@ void BindEngine(py::module_& m) {
       });
 
   py::class_<PySession>(m, "Session",
-                        "A replay (or later live) capture session: source + rig + pipeline.\n\n"
+                        "A capture session (replay, V4L2 cameras or the simulator): source + rig + pipeline.\n\n"
                         "    with irmocap.Session(source='replay:rec/') as s:\n"
                         "        for fc in s: ...\n")
       .def(py::init([](const std::string& source, const std::string& rig, bool paced, double speed,
                        const BlobDetectorOptions& detector, const ReconstructorOptions& reconstructor,
                        const py::object& filter, size_t callback_queue, size_t iteration_queue,
-                       const SourceOptions& source_options, const py::object& models, const py::object& mocap) {
+                       const SourceOptions& source_options, const py::object& models, const py::object& mocap,
+                       bool allow_nominal_rig) {
              SessionOptions options;
+             options.allow_nominal_rig = allow_nominal_rig;
              // models: a models.toml path or a list of RigidModel; mocap: a .mocap path or a MocapConfig.
              auto is_path = [](const py::object& o) { return py::isinstance<py::str>(o) || py::hasattr(o, "__fspath__"); };
              auto path = [](const py::object& o) { return py::module_::import("os").attr("fspath")(o).cast<std::string>(); };
@@ -281,6 +283,10 @@ void BindEngine(py::module_& m) {
            py::arg("detector") = BlobDetectorOptions{}, py::arg("reconstructor") = ReconstructorOptions{},
            py::arg("filter") = py::none(), py::arg("callback_queue") = 8, py::arg("iteration_queue") = 4,
            py::arg("source_options") = SourceOptions{}, py::arg("models") = py::none(), py::arg("mocap") = py::none(),
+           py::arg("allow_nominal_rig") = false,
+           "source: \"replay:<folder>\", \"v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]\" or\n"
+           "\"synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]\".\n"
+           "allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).\n"
            "models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.\n"
            "With models the frames carry fc.models; with models and mocap also fc.skeleton.")
       .def("add_module", [](PySession& self, const py::object& module) {
@@ -363,6 +369,8 @@ void BindEngine(py::module_& m) {
         auto count = self.get().source().FrameCount();
         return count ? py::cast(*count) : py::none();
       })
+      .def_property_readonly("nominal_fps", [](PySession& self) { return self.get().source().NominalFps(); },
+                             "the source's frame rate (recorded, simulated or negotiated with the cameras)")
       .def_property_readonly("module_names", [](PySession& self) { return self.get().pipeline().ModuleNames(); })
       .def_property(
           "mocap_config",

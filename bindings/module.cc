@@ -24,6 +24,7 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindTrack(m);
   irmocap::bindings::BindSkeleton(m);
   irmocap::bindings::BindEngine(m);
+  irmocap::bindings::BindRecord(m);
   irmocap::bindings::BindIo(m);
   irmocap::bindings::BindCalibrate(m);
   irmocap::bindings::BindIntrinsics(m);
