@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1121,7 +1121,7 @@ class TrajectoryExport(Module):
         ...
 class Session:
     """
-    A replay (or later live) capture session: source + rig + pipeline.
+    A capture session (replay, V4L2 cameras or the simulator): source + rig + pipeline.
     
         with irmocap.Session(source='replay:rec/') as s:
             for fc in s: ...
@@ -1130,8 +1130,11 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None) -> None:
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False) -> None:
         """
+        source: "replay:<folder>", "v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]" or
+        "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]".
+        allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).
         models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.
         With models the frames carry fc.models; with models and mocap also fc.skeleton.
         """
@@ -1176,10 +1179,43 @@ class Session:
     def module_names(self) -> list[str]:
         ...
     @property
+    def nominal_fps(self) -> float:
+        """
+        the source's frame rate (recorded, simulated or negotiated with the cameras)
+        """
+    @property
     def rig(self) -> Rig:
         ...
     @property
     def stats(self) -> dict:
+        ...
+class Recording(Module):
+    """
+    Records a session into a session folder while it tracks (lossless PNG or FFV1; see ARCHITECTURE.md).
+    
+        rec = irmocap.Recording('takes/walk', storage='png', frames=600)
+        session.add_module(rec)   # creates <folder>.partial now (FileError if the folder exists)
+        for fc in session:
+            if rec.done: break
+        status = rec.finish()     # commits the folder; status['error'] says why it stopped early
+    
+    The pipeline never waits for the disk: when the writers fall behind, frames are dropped for the
+    recording and listed in dropped.csv (wait_when_full=True waits instead: for replayed sources).
+    A live source needs source_options.pool_size >= queue_size + queue_frames + 4.
+    """
+    def __init__(self, folder: os.PathLike | str | bytes, *, storage: str = 'png', frames: typing.Any = None, overwrite: bool = False, png_level: typing.SupportsInt | typing.SupportsIndex = 1, adaptive_png: bool = True, queue_frames: typing.SupportsInt | typing.SupportsIndex = 16, writer_threads: typing.SupportsInt | typing.SupportsIndex = 0, wait_when_full: bool = False) -> None:
+        ...
+    def finish(self) -> dict:
+        """
+        write what is queued and commit the folder; returns the status (FileError if it cannot be committed)
+        """
+    @property
+    def done(self) -> bool:
+        """
+        frames recorded, or a failure stopped the recording
+        """
+    @property
+    def status(self) -> dict:
         ...
 class WandRecording:
     """

@@ -127,7 +127,7 @@ def test_a_full_disk_stops_the_recording_and_keeps_what_was_written(small_sessio
     command = (f"from irmocap.cli import main; main(['record', '--source', 'replay:{small_session}', "
                f"'--out', '{out}', '--frames', '40'])")
     script = f"mount -t tmpfs -o size=1m tmpfs {tiny} && {sys.executable} -c \"{command}\"; echo exit=$?; " \
-             f"cp -r {out} {tmp_path / 'kept'} 2>/dev/null; ls {tiny}"
+             f"cp -r {out} {tmp_path / 'kept'} 2>/dev/null; echo listing:; ls {tiny}"
     done = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=120)
     output = done.stdout + done.stderr
     if "mount: " in output and "permission denied" in output.lower():
@@ -141,4 +141,4 @@ def test_a_full_disk_stops_the_recording_and_keeps_what_was_written(small_sessio
     assert "stopped = " in (kept / "session.toml").read_text()
     assert "No space left on device" in (kept / "session.toml").read_text()
     assert frame_hashes(kept) == frame_hashes(small_session, limit=written)
-    assert "take.partial" not in output.split("exit=")[1]  # nothing half-written left behind
+    assert done.stdout.split("listing:")[1].split() == ["take"]  # nothing half-written left behind

@@ -16,7 +16,7 @@ namespace irmocap {
 namespace {
 
 constexpr uint64_t kReserveBaseBytes = 64 * 1024;  // session.toml, rig.toml and slack
-constexpr uint64_t kReserveStepBytes = 1 << 20;
+constexpr uint64_t kReserveStepBytes = 64 * 1024;  // growth granularity
 constexpr uint64_t kCsvBytesPerTimestamp = 21;     // ",<19 digits>" + slack
 constexpr uint64_t kCsvBytesPerNote = 96;
 
@@ -161,7 +161,9 @@ bool Recorder::Done() const {
 void Recorder::GrowReserve(uint64_t needed_bytes) {
   std::lock_guard reserve_lock(reserve_mutex_);
   if (needed_bytes <= reserved_bytes_ || reserve_fd_ < 0) return;
-  const uint64_t target = (needed_bytes / kReserveStepBytes + 1) * kReserveStepBytes;
+  // Grow by a quarter (at least a step) so that long recordings call fallocate rarely.
+  const uint64_t wanted = needed_bytes + std::max(kReserveStepBytes, needed_bytes / 4);
+  const uint64_t target = (wanted / kReserveStepBytes + 1) * kReserveStepBytes;
   const int error = ::posix_fallocate(reserve_fd_, 0, static_cast<off_t>(target));
   if (error != 0) {
     std::lock_guard lock(mutex_);
