@@ -75,7 +75,6 @@ Recorder::Recorder(std::filesystem::path folder, Rig rig, double fps, RecorderOp
   const size_t cores = std::max(1u, std::thread::hardware_concurrency());
   size_t threads = options_.writer_threads > 0 ? static_cast<size_t>(options_.writer_threads) : std::min(num_cameras_, cores);
   threads = std::min(threads, num_cameras_);
-  if (options_.storage == ImageStorage::kFfv1) threads = std::min(threads, num_cameras_);
   cameras_of_thread_.assign(threads, {});
   for (size_t c = 0; c < num_cameras_; ++c) cameras_of_thread_[c % threads].push_back(c);
   slots_.resize(options_.queue_frames);
