@@ -7,6 +7,14 @@ import click
 
 from .. import __version__
 from .calibrate import calibrate
+from .config import config
+from .demo import demo
+from .export import export
+from .label import label
+from .record import record
+from .replay import replay
+from .serve import serve
+from .teach import teach
 from .ui import ui
 
 
@@ -16,12 +24,17 @@ def main() -> None:
     """irmocap: real-time marker-based optical motion capture.
 
     \b
-    Example:
+    Example, from the sample session to a BVH:
+      irmocap demo --session /tmp/walk
+      irmocap replay /tmp/walk
       irmocap calibrate wand recordings/wand --wand-mm 500 --out studio/rig.toml
+      irmocap record --source v4l2:/dev/video0,/dev/video2 --out recordings/wand --seconds 30
+      irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
+      irmocap export takes/walk --models actor/models.toml --mocap actor/actor.mocap --out walk.bvh
     """
 
 
-main.add_command(calibrate)
-main.add_command(ui)
+for command in (demo, replay, record, calibrate, teach, label, export, serve, config, ui):
+    main.add_command(command)
 
 __all__ = ["main"]
