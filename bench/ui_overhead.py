@@ -46,7 +46,7 @@ def render_take(folder: Path, frames: int) -> Path:
 
 
 def one_run(folder: Path, with_ui: bool, browser) -> dict:
-    spec = SessionSpec(folder=folder / "rec", models=folder / "models.toml", mocap=folder / "actor.mocap",
+    spec = SessionSpec(source=folder / "rec", models=folder / "models.toml", mocap=folder / "actor.mocap",
                        paced=True, speed=1.0, loop=False)
     runner = SessionRunner(spec)
     times_ms: list[float] = []

@@ -63,7 +63,7 @@ def take(tmp_path_factory):
 @pytest.fixture(scope="module")
 def studio(take):
     folder, _ = take
-    runner = SessionRunner(SessionSpec(folder=folder / "rec", models=folder / "models.toml",
+    runner = SessionRunner(SessionSpec(source=folder / "rec", models=folder / "models.toml",
                                        mocap=folder / "actor.mocap", speed=0.5))
     server = StudioServer(runner, base_dir=folder)
     with BackgroundStudio(server, port=0) as background:

@@ -54,7 +54,7 @@ def test_config_changes_name_what_is_wrong():
 
 def test_the_runner_refuses_missing_files(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
-        SessionRunner(SessionSpec(folder=tmp_path / "nothing"))
+        SessionRunner(SessionSpec(source=tmp_path / "nothing"))
     (tmp_path / "session.toml").write_text('format = "irmocap.session/1"\n')
     with pytest.raises(FileNotFoundError, match="--models .*models.toml does not exist"):
-        SessionRunner(SessionSpec(folder=tmp_path, models=tmp_path / "models.toml"))
+        SessionRunner(SessionSpec(source=tmp_path, models=tmp_path / "models.toml"))

@@ -11,12 +11,8 @@ import click
 from .common import console, friendly_errors
 
 
-def _folder_of(source: str) -> Path:
-    return Path(source[len("replay:"):] if source.startswith("replay:") else source)
-
-
 @click.command()
-@click.argument("source", metavar="SESSION")
+@click.argument("source", metavar="SOURCE")
 @click.option("--models", type=click.Path(path_type=Path), help="models.toml: the rigid models to track.")
 @click.option("--mocap", type=click.Path(path_type=Path),
               help="The actor (.mocap): with --models the skeleton is fitted and the MoCap panel tunes it live.")
@@ -42,7 +38,8 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
        open_browser: bool) -> None:
     """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
 
-    SESSION is a recorded session folder (or replay:<folder>). The page shows every camera's
+    SOURCE is a recorded session folder (or replay:<folder>), or live: synthetic[:cameras=4,...]
+    (the simulator) or v4l2:/dev/video0,/dev/video2 (cameras). The page shows every camera's
     image with the blobs, reprojected 3D markers, ghosts, merged blobs, model axes and the
     skeleton drawn over it; a 3D view; the session bar (start/stop, play, pause, step, seek,
     speed, frames/s, timings, drops, camera health, events); and the MoCap panel, which changes
@@ -54,10 +51,11 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     Example:
       irmocap ui recordings/take1 --models studio/models.toml --mocap studio/actor.mocap
       # then open http://127.0.0.1:8080/
+      irmocap ui synthetic --port 8081
     """
     from ..ui import SessionRunner, SessionSpec, StudioServer, serve
 
-    spec = SessionSpec(folder=_folder_of(source), rig=rig, models=models, mocap=mocap, paced=not unpaced,
+    spec = SessionSpec(source=source, rig=rig, models=models, mocap=mocap, paced=not unpaced,
                        speed=speed, loop=not no_loop)
     runner = SessionRunner(spec)
     server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width, image_format=image_format)

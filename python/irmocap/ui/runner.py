@@ -25,11 +25,15 @@ TIMING_WINDOW = 1024
 EVENT_HISTORY = 50
 
 
+LIVE_SCHEMES = ("synthetic", "v4l2")
+
+
 @dataclass
 class SessionSpec:
-    """What `irmocap ui` opens: a replayed session folder and optionally the actor."""
+    """What `irmocap ui` opens: a source (a recorded session folder, "replay:<folder>", "synthetic[:...]"
+    or "v4l2:/dev/video0,...") and optionally the actor."""
 
-    folder: Path
+    source: str | Path
     rig: Path | None = None
     models: Path | None = None
     mocap: Path | None = None
@@ -41,6 +45,21 @@ class SessionSpec:
     callback_queue: int = 4
     raw_budget_bytes: int | None = None  # RAW export memory budget (None: the engine's default)
     extra: dict = field(default_factory=dict)
+
+
+def source_spec(source: str | Path) -> tuple[str, Path | None]:
+    """(the Session's source string, the replay folder or None for a live source); a replay folder
+    is checked first (clear messages for the usual mistakes)."""
+    text = str(source)
+    scheme, sep, rest = text.partition(":")
+    if text in LIVE_SCHEMES or (sep and scheme in LIVE_SCHEMES):
+        return text, None
+    if sep and scheme != "replay" and len(scheme) > 1:
+        raise ValueError(f"unknown source '{text}': use a session folder, replay:<folder>, synthetic[:...] or "
+                         "v4l2:/dev/video0[,/dev/video1]")
+    folder = Path(rest if sep and scheme == "replay" else text)
+    check_session_folder(folder)
+    return f"replay:{folder}", folder
 
 
 def check_session_folder(folder: Path) -> None:
@@ -58,7 +77,7 @@ class SessionRunner:
     """Owns the session; thread-safe transport (start, stop, pause, step, seek, speed) and config."""
 
     def __init__(self, spec: SessionSpec) -> None:
-        check_session_folder(spec.folder)
+        self.source, self.folder = source_spec(spec.source)
         for name, path in (("rig", spec.rig), ("models", spec.models), ("mocap", spec.mocap)):
             if path is not None and not Path(path).is_file():
                 raise FileNotFoundError(f"--{name} {path} does not exist")
@@ -66,8 +85,9 @@ class SessionRunner:
             raise ValueError("--mocap needs --models too: the actor is fitted to the rigid models (models.toml)")
         self.spec = spec
         self.session = _core.Session(
-            source=f"replay:{spec.folder}",
+            source=self.source,
             rig=str(spec.rig) if spec.rig else "",
+            allow_nominal_rig=self.folder is None and spec.rig is None,
             paced=spec.paced,
             speed=spec.speed,
             models=spec.models,

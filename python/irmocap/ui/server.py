@@ -184,7 +184,8 @@ class StudioServer:
         capture = runner.raw_capture
         return {
             "type": "hello",
-            "source": str(runner.spec.folder),
+            "source": runner.source,
+            "seekable": runner.folder is not None,
             "frame_count": runner.frame_count,
             "cameras": rig_description(runner.rig),
             "joint_names": list(_core.JOINT_NAMES),

@@ -37,6 +37,10 @@ function onHello(hello) {
   const last = Math.max(0, (hello.frame_count || 1) - 1);
   $("seek").max = String(last);
   $("seek-frame").max = String(last);
+  for (const id of ["seek", "seek-frame", "btn-seek", "btn-back"]) {
+    $(id).disabled = !hello.seekable;
+    if (!hello.seekable) $(id).title = "a live source cannot seek";
+  }
   onStatus(hello.status);
 }
 
