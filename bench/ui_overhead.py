@@ -36,10 +36,16 @@ FPS = 240.0
 
 
 def render_take(folder: Path, frames: int) -> Path:
+    """Rendered without sensor noise: the replay's PNG decoding of noisy VGA images (about 7 ms per
+    frame set of two on this machine) would alone exceed the 4.2 ms a 240 fps frame allows; a live
+    camera hands over raw pixels. The pipeline's work is the same."""
     actor = irmocap.SyntheticActor()
     poses = [actor.pose("walking", f / FPS) for f in range(frames)]
+    options = irmocap.SyntheticOptions()
+    options.read_noise_sigma = 0.0
+    options.shot_noise_gain = 0.0
     irmocap.render_session(folder / "rec", simulate.thesis_rig(2), np.stack([p["markers_mm"] for p in poses]), FPS,
-                           marker_names=poses[0]["labels"])
+                           options=options, marker_names=poses[0]["labels"])
     irmocap.save_models(folder / "models.toml", actor.models())
     actor.config().save(folder / "actor.mocap")
     return folder
@@ -119,7 +125,8 @@ def main() -> None:
 
 
 def report(runs: list[dict], frames: int) -> None:
-    print(f"2 VGA cameras, synthetic actor walking, {frames} frames replayed paced at {FPS:.0f} frames/s, "
+    print(f"2 VGA cameras (rendered without sensor noise), synthetic actor walking, {frames} frames replayed paced "
+          f"at {FPS:.0f} frames/s, "
           "detect + reconstruct + models + MoCap module; UI: server sampling at 30 Hz, one headless Chromium "
           "drawing the camera views and the 3D scene.\n")
     print("| run | frames | timed | pipeline ms: median | p90 | frames/s | source dropped | frames in the browser |")

@@ -123,7 +123,7 @@ def test_camera_views_and_the_3d_skeleton_update_frame_by_frame(page, studio):
     def collect():
         seen_frames.add(frame_index(page))
         camera_pixels.add(canvas_signature(page, "#camera-0"))
-        scene_pixels.add(canvas_signature(page, "#scene-canvas"))
+        scene_pixels.add(page.evaluate("window.studio.scene.snapshot()"))
         joints.append(int(page.get_attribute("#scene", "data-joints") or 0))
         return len(seen_frames) >= 5 and len(camera_pixels) >= 3 and len(scene_pixels) >= 3
 

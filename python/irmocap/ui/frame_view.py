@@ -18,14 +18,18 @@ from .. import _core
 from .png import downscale_max, encode_grey_png
 
 AXIS_LENGTH_MM = 120.0
+# Bones as (child, parent) joint indices, H-Anim order.
+_BONES = tuple(np.asarray(v, dtype=int) for v in zip(*[
+    (j, _core.JOINT_NAMES.index(p)) for j, p in enumerate(_core.JOINT_PARENTS) if p is not None]))
 
 
 def _finite_rows(points: np.ndarray, decimals: int = 1) -> list:
-    """(N, k) float -> nested lists with None for NaN rows (JSON has no NaN)."""
-    out = []
-    for row in np.round(points, decimals):
-        out.append(None if not np.all(np.isfinite(row)) else row.tolist())
-    return out
+    """(N, k) float -> nested lists with None for NaN rows (JSON has no NaN). Vectorized: this
+    runs for every sampled frame."""
+    points = np.asarray(points, dtype=np.float64).reshape(len(points), -1)
+    finite = np.isfinite(points).all(axis=1)
+    rows = np.round(np.where(finite[:, None], points, 0.0), decimals).tolist()
+    return [row if ok else None for row, ok in zip(rows, finite.tolist())]
 
 
 def rig_description(rig: _core.Rig) -> list[dict]:
@@ -102,19 +106,15 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
 
     joints = None
     bones_world = np.zeros((0, 2, 3))
+    joint_positions = np.zeros((0, 3))
     if skeleton is not None:
         joint_positions = np.asarray(skeleton.positions_mm)
-        joints = {name: (None if not np.all(np.isfinite(p)) else np.round(p, 1).tolist())
-                  for name, p in zip(_core.JOINT_NAMES, joint_positions)}
-        pairs = []
-        for j, parent in enumerate(_core.JOINT_PARENTS):
-            if parent is None:
-                continue
-            a, b = joint_positions[j], joint_positions[_core.JOINT_NAMES.index(parent)]
-            if np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
-                pairs.append((a, b))
-        if pairs:
-            bones_world = np.asarray(pairs)
+        joints = dict(zip(_core.JOINT_NAMES, _finite_rows(joint_positions)))
+        child, parent = _BONES
+        ok = np.isfinite(joint_positions[child]).all(axis=1) & np.isfinite(joint_positions[parent]).all(axis=1)
+        bones_world = np.stack([joint_positions[child[ok]], joint_positions[parent[ok]]], axis=1)
+    joint_known = np.isfinite(joint_positions).all(axis=1)
+    joint_names_known = [n for n, k in zip(_core.JOINT_NAMES, joint_known.tolist()) if k]
 
     cameras = []
     images = fc.images if with_images else [None] * fc.num_cameras
@@ -125,6 +125,7 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
         pixels = np.asarray(blobs["pixel"]).reshape(-1, 2)
         merged = np.asarray(blobs["merged"]).astype(bool)
         reprojected = _project(cam, positions)
+        shown = np.isfinite(reprojected).all(axis=1)
         axes = []
         for view in model_views:
             if not view["found"] and not view["predicted"]:
@@ -138,23 +139,22 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
         bones = []
         if len(bones_world):
             px = _project(cam, bones_world.reshape(-1, 3)).reshape(-1, 2, 2)
-            bones = [seg.round(1).tolist() for seg in px if np.all(np.isfinite(seg))]
+            bones = np.round(px[np.isfinite(px).all(axis=(1, 2))], 1).tolist()
         joint_px = []
-        if joints is not None:
-            known = [(n, p) for n, p in joints.items() if p is not None]
-            if known:
-                px = _project(cam, np.asarray([p for _, p in known]))
-                joint_px = [[n, *np.round(q, 1).tolist()] for (n, _), q in zip(known, px) if np.all(np.isfinite(q))]
+        if joint_names_known:
+            px = _project(cam, joint_positions[joint_known])
+            ok = np.isfinite(px).all(axis=1).tolist()
+            joint_px = [[n, *q] for n, q, k in zip(joint_names_known, np.round(px, 1).tolist(), ok) if k]
         cameras.append({
             "name": cam.name,
             "width": cam.model.width,
             "height": cam.model.height,
             "scale": factor,
             "image": encode_camera_image(images[c], factor, image_format) if with_images else None,
-            "blobs": [[round(float(x), 1), round(float(y), 1), bool(m)] for (x, y), m in zip(pixels, merged)],
+            "blobs": [[x, y, m] for (x, y), m in zip(np.round(pixels, 1).tolist(), merged.tolist())],
             "merged_blobs": int(merged.sum()),
-            "reprojected": [[round(float(x), 1), round(float(y), 1), int(s)]
-                            for (x, y), s in zip(reprojected, status) if math.isfinite(x) and math.isfinite(y)],
+            "reprojected": [[x, y, s] for (x, y), s in zip(np.round(reprojected[shown], 1).tolist(),
+                                                          status[shown].tolist())],
             "axes": axes,
             "bones": bones,
             "joints": joint_px,
@@ -164,7 +164,7 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
         "type": "frame",
         "index": int(fc.index),
         "cameras": cameras,
-        "markers3d": [[*np.round(p, 1).tolist(), int(s)] for p, s in zip(positions, status)],
+        "markers3d": [[*p, s] for p, s in zip(np.round(positions, 1).tolist(), status.tolist())],
         "ghosts": int(np.sum(status == _core.MARKER_AMBIGUOUS)),
         "models": model_views,
         "skeleton": None,

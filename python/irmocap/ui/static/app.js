@@ -52,38 +52,58 @@ function onFrame(frame) {
   const index = $("frame-index");
   index.textContent = String(frame.index);
   index.dataset.frame = String(frame.index);
+  setText("skeleton-status", frame.skeleton ? `${frame.skeleton.status}${frame.skeleton.complete ? ", complete" : ""}` : "no actor");
+  setText("skeleton-joints", frame.skeleton ? String(frame.skeleton.num_set) : "–");
+  // The slower widgets (seek bar, timings) follow at the status rate: every repaint costs.
+  const now = performance.now();
+  if (now - (studio.lastSlowUpdate || 0) < 250) return;
+  studio.lastSlowUpdate = now;
   if (!studio.seeking) $("seek").value = String(frame.index);
-  const skeleton = frame.skeleton;
-  $("skeleton-status").textContent = skeleton ? `${skeleton.status}${skeleton.complete ? ", complete" : ""}` : "no actor";
-  $("skeleton-joints").textContent = skeleton ? String(skeleton.num_set) : "–";
   const body = $("timings").querySelector("tbody");
-  body.innerHTML = "";
-  for (const [stage, ms] of Object.entries(frame.timings_ms)) body.append(row(stage, ms.toFixed(3)));
-  body.append(row("pipeline", frame.pipeline_ms.toFixed(3)));
+  const stages = [...Object.entries(frame.timings_ms), ["pipeline", frame.pipeline_ms]];
+  if (body.rows.length !== stages.length) {
+    body.innerHTML = "";
+    for (const [stage] of stages) body.append(row(stage, ""));
+  }
+  stages.forEach(([, ms], i) => { body.rows[i].cells[1].textContent = ms.toFixed(3); });
+}
+
+// Changes the DOM only when the text changes (no needless layout and repaint).
+function setText(id, text) {
+  const el = $(id);
+  if (el.textContent !== text) el.textContent = text;
 }
 
 function onStatus(status) {
   if (!status) return;
   studio.lastStatus = status;
   setState(status.state);
-  $("fps").textContent = status.fps.toFixed(0);
-  $("pipeline-ms").textContent = status.pipeline_ms_median == null ? "–" :
-    `${status.pipeline_ms_median.toFixed(2)} (p90 ${status.pipeline_ms_p90.toFixed(2)})`;
-  $("dropped").textContent = String(status.source_dropped);
-  $("skipped").textContent = String(status.ui_skipped);
+  setText("fps", status.fps.toFixed(0));
+  setText("pipeline-ms", status.pipeline_ms_median == null ? "–" :
+    `${status.pipeline_ms_median.toFixed(2)} (p90 ${status.pipeline_ms_p90.toFixed(2)})`);
+  setText("dropped", String(status.source_dropped));
+  setText("skipped", String(status.ui_skipped));
   const health = $("camera-health");
-  health.innerHTML = "";
-  for (const cam of status.cameras) {
-    const dot = document.createElement("span");
-    dot.className = `cam-dot${cam.healthy ? "" : " bad"}`;
-    dot.textContent = cam.name;
-    dot.title = cam.healthy ? `${cam.name}: every frame arrived` : `${cam.name}: ${cam.dropped} frames without an image`;
-    health.append(dot);
+  const healthKey = JSON.stringify(status.cameras);
+  if (health.dataset.key !== healthKey) {
+    health.dataset.key = healthKey;
+    health.innerHTML = "";
+    for (const cam of status.cameras) {
+      const dot = document.createElement("span");
+      dot.className = `cam-dot${cam.healthy ? "" : " bad"}`;
+      dot.textContent = cam.name;
+      dot.title = cam.healthy ? `${cam.name}: every frame arrived` : `${cam.name}: ${cam.dropped} frames without an image`;
+      health.append(dot);
+    }
   }
   const events = $("events");
-  events.innerHTML = "";
-  for (const e of status.events.slice().reverse()) {
-    events.append(listItem(`frame ${e.frame}: ${e.kind}${e.camera >= 0 ? ` (camera ${e.camera})` : ""} ${e.message}`));
+  const eventsKey = JSON.stringify(status.events);
+  if (events.dataset.key !== eventsKey) {
+    events.dataset.key = eventsKey;
+    events.innerHTML = "";
+    for (const e of status.events.slice().reverse()) {
+      events.append(listItem(`frame ${e.frame}: ${e.kind}${e.camera >= 0 ? ` (camera ${e.camera})` : ""} ${e.message}`));
+    }
   }
   const speed = status.paced ? String(status.speed) : "max";
   if ([...$("speed").options].some((o) => o.value === speed) && document.activeElement !== $("speed")) $("speed").value = speed;
@@ -93,6 +113,7 @@ function onStatus(status) {
 
 function setState(state) {
   const el = $("state");
+  if (el.textContent === state) return;
   el.textContent = state;
   el.className = `state ${state}`;
   document.body.dataset.state = state;

@@ -67,38 +67,53 @@ class CameraViews {
     ctx.font = `${10 * cam.scale}px sans-serif`;
     const r = Math.max(4, cam.width / 110);
     ctx.lineWidth = Math.max(1, cam.scale * 0.9);
+    // One path per kind of mark (a stroke per mark would cost a rasterisation pass each).
     // Skeleton bones and joints first, markers on top.
-    ctx.strokeStyle = CAMERA_COLORS.bone;
-    for (const [a, b] of cam.bones) { ctx.beginPath(); ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); ctx.stroke(); }
-    ctx.fillStyle = CAMERA_COLORS.joint;
-    for (const [, x, y] of cam.joints) { ctx.fillRect(x - r / 3, y - r / 3, (2 * r) / 3, (2 * r) / 3); }
-    for (const axis of cam.axes) {
-      const [o, ...ends] = axis.pixels;
-      ends.forEach((e, k) => {
-        ctx.strokeStyle = CAMERA_COLORS.axes[k];
-        ctx.setLineDash(axis.found ? [] : [4, 3]);
-        ctx.beginPath(); ctx.moveTo(o[0], o[1]); ctx.lineTo(e[0], e[1]); ctx.stroke();
-      });
-      ctx.setLineDash([]);
-      ctx.fillStyle = "#fff";
-      ctx.fillText(axis.model, o[0] + 4, o[1] - 4);
-    }
-    for (const [x, y, merged] of cam.blobs) {
-      ctx.strokeStyle = merged ? CAMERA_COLORS.merged : CAMERA_COLORS.blob;
-      ctx.beginPath(); ctx.arc(x, y, r, 0, 2 * Math.PI); ctx.stroke();
-      if (merged) { ctx.beginPath(); ctx.arc(x, y, r * 1.6, 0, 2 * Math.PI); ctx.stroke(); }
-    }
-    for (const [x, y, status] of cam.reprojected) {
-      const ghost = status !== 0;
-      ctx.strokeStyle = ghost ? CAMERA_COLORS.ghost : CAMERA_COLORS.confirmed;
-      ctx.setLineDash(ghost ? [2, 2] : []);
+    const strokePath = (color, dash, build) => {
+      ctx.strokeStyle = color;
+      ctx.setLineDash(dash);
       ctx.beginPath();
-      ctx.moveTo(x - r, y); ctx.lineTo(x + r, y); ctx.moveTo(x, y - r); ctx.lineTo(x, y + r);
+      build();
       ctx.stroke();
+    };
+    strokePath(CAMERA_COLORS.bone, [], () => {
+      for (const [a, b] of cam.bones) { ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); }
+    });
+    ctx.fillStyle = CAMERA_COLORS.joint;
+    for (const [, x, y] of cam.joints) ctx.fillRect(x - r / 3, y - r / 3, (2 * r) / 3, (2 * r) / 3);
+    for (let k = 0; k < 3; k++) {
+      for (const found of [true, false]) {
+        strokePath(CAMERA_COLORS.axes[k], found ? [] : [4, 3], () => {
+          for (const axis of cam.axes) {
+            if (axis.found !== found) continue;
+            const o = axis.pixels[0], e = axis.pixels[k + 1];
+            ctx.moveTo(o[0], o[1]); ctx.lineTo(e[0], e[1]);
+          }
+        });
+      }
     }
+    ctx.fillStyle = "#fff";
+    for (const axis of cam.axes) ctx.fillText(axis.model, axis.pixels[0][0] + 4, axis.pixels[0][1] - 4);
+    const circles = (merged, scale) => () => {
+      for (const [x, y, m] of cam.blobs) {
+        if (m !== merged) continue;
+        ctx.moveTo(x + r * scale, y);
+        ctx.arc(x, y, r * scale, 0, 2 * Math.PI);
+      }
+    };
+    strokePath(CAMERA_COLORS.blob, [], circles(false, 1));
+    strokePath(CAMERA_COLORS.merged, [], () => { circles(true, 1)(); circles(true, 1.6)(); });
+    const crosses = (ghost) => () => {
+      for (const [x, y, status] of cam.reprojected) {
+        if ((status !== 0) !== ghost) continue;
+        ctx.moveTo(x - r, y); ctx.lineTo(x + r, y); ctx.moveTo(x, y - r); ctx.lineTo(x, y + r);
+      }
+    };
+    strokePath(CAMERA_COLORS.confirmed, [], crosses(false));
+    strokePath(CAMERA_COLORS.ghost, [2, 2], crosses(true));
     ctx.setLineDash([]);
-    view.caption.textContent = `${cam.name} · ${cam.blobs.length} blobs` +
-      (cam.merged_blobs ? ` (${cam.merged_blobs} merged)` : "");
+    const caption = `${cam.name} · ${cam.blobs.length} blobs` + (cam.merged_blobs ? ` (${cam.merged_blobs} merged)` : "");
+    if (view.caption.textContent !== caption) view.caption.textContent = caption;
     canvas.dataset.frame = String(index);
     canvas.dataset.blobs = String(cam.blobs.length);
     canvas.dataset.merged = String(cam.merged_blobs);

@@ -16,7 +16,7 @@ class Scene3D {
       return;
     }
     const width = container.clientWidth || 600, height = container.clientHeight || 360;
-    this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
+    this.renderer = new THREE.WebGLRenderer({ antialias: false, powerPreference: "low-power" });
     this.renderer.setPixelRatio(1);
     this.renderer.setSize(width, height);
     this.renderer.domElement.id = "scene-canvas";
@@ -271,6 +271,14 @@ class Scene3D {
     this.camera.aspect = width / height;
     this.camera.updateProjectionMatrix();
     this.render();
+  }
+
+  // The picture as a PNG data URL (rendered now: the drawing buffer is not preserved between
+  // frames, which saves a copy per frame).
+  snapshot() {
+    if (!this.ok) return "";
+    this.renderer.render(this.scene, this.camera);
+    return this.renderer.domElement.toDataURL("image/png");
   }
 
   render() {
