@@ -51,19 +51,67 @@ def render_take(folder: Path, frames: int) -> Path:
     return folder
 
 
-def one_run(folder: Path, with_ui: bool, browser) -> dict:
+class SocketClient:
+    """A WebSocket client without a browser: reads and parses every message the server sends (what
+    the page does before drawing), on its own thread."""
+
+    def __init__(self, url: str) -> None:
+        import asyncio
+        import threading
+
+        self.url = url.replace("http://", "ws://") + "ws"
+        self.frames = 0
+        self._loop = asyncio.new_event_loop()
+        self._stop = None
+        self._connected = threading.Event()
+        self._thread = threading.Thread(target=lambda: self._loop.run_until_complete(self._run()), daemon=True)
+        self._thread.start()
+        if not self._connected.wait(30):
+            raise RuntimeError("the WebSocket client did not connect")
+
+    async def _run(self) -> None:
+        import asyncio
+        import json
+
+        import aiohttp
+
+        self._stop = asyncio.Event()
+        async with aiohttp.ClientSession() as http, http.ws_connect(self.url, max_msg_size=1 << 22) as ws:
+            self._connected.set()
+            while not self._stop.is_set():
+                try:
+                    message = await asyncio.wait_for(ws.receive(), 0.2)
+                except asyncio.TimeoutError:
+                    continue
+                if message.type != aiohttp.WSMsgType.TEXT:
+                    break
+                self.frames += json.loads(message.data).get("type") == "frame"
+
+    def close(self) -> None:
+        self._loop.call_soon_threadsafe(self._stop.set)
+        self._thread.join(timeout=10)
+
+
+MODES = {"none": "A: no UI", "socket": "C: UI server + WebSocket client", "browser": "B: UI server + browser",
+         "browser10": "D: UI server + browser at 10 Hz (/?hz=10)"}
+
+
+def one_run(folder: Path, mode: str, browser) -> dict:
     spec = SessionSpec(source=folder / "rec", models=folder / "models.toml", mocap=folder / "actor.mocap",
                        paced=True, speed=1.0, loop=False)
     runner = SessionRunner(spec)
     times_ms: list[float] = []
     runner.session.on_frame(lambda fc: times_ms.append(fc.pipeline_ms))  # the same in both runs
-    page = studio = None
+    page = studio = client = None
     received = 0
     try:
-        if with_ui:
+        if mode != "none":
             studio = BackgroundStudio(StudioServer(runner, max_hz=30.0), port=0).start()
+        if mode == "socket":
+            client = SocketClient(studio.url)
+        if mode.startswith("browser"):
             page = browser.new_page(viewport={"width": 1400, "height": 900})
-            page.goto(studio.url)
+            page.goto(studio.url + ("?hz=10" if mode == "browser10" else ""))
             page.wait_for_function("window.studio && window.studio.hello !== null", timeout=30000)
         started = time.perf_counter()
         runner.start()
@@ -73,7 +121,11 @@ def one_run(folder: Path, with_ui: bool, browser) -> dict:
         stats = runner.session.stats
         if page is not None:
             received = page.evaluate("window.studio.framesReceived")
+        if client is not None:
+            received = client.frames
     finally:
+        if client is not None:
+            client.close()
         if page is not None:
             page.close()
         if studio is not None:
@@ -81,7 +133,7 @@ def one_run(folder: Path, with_ui: bool, browser) -> dict:
         runner.close()
     t = np.asarray(times_ms)
     return {
-        "with_ui": with_ui,
+        "mode": mode,
         "frames": stats["frames_processed"],
         "timed": len(t),
         "median_ms": float(np.median(t)),
@@ -116,42 +168,46 @@ def main() -> None:
         runs = []
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
-            one_run(folder, False, browser)  # warm-up: file cache, imports
+            one_run(folder, "none", browser)  # warm-up: file cache, imports
             for _ in range(args.repeats):
-                runs.append(one_run(folder, False, browser))
-                runs.append(one_run(folder, True, browser))
+                for mode in MODES:
+                    runs.append(one_run(folder, mode, browser))
             browser.close()
     report(runs, args.frames)
 
 
 def report(runs: list[dict], frames: int) -> None:
     print(f"2 VGA cameras (rendered without sensor noise), synthetic actor walking, {frames} frames replayed paced "
-          f"at {FPS:.0f} frames/s, "
-          "detect + reconstruct + models + MoCap module; UI: server sampling at 30 Hz, one headless Chromium "
-          "drawing the camera views and the 3D scene.\n")
-    print("| run | frames | timed | pipeline ms: median | p90 | frames/s | source dropped | frames in the browser |")
+          f"at {FPS:.0f} frames/s, detect + reconstruct + models + MoCap module. UI: the server sampling at 30 Hz "
+          "for one client, either a plain WebSocket client that parses every message (C) or a headless Chromium "
+          "that also draws both camera views and the 3D scene (B, software WebGL on the same two cores).\n")
+    print("| run | frames | timed | pipeline ms: median | p90 | frames/s | source dropped | frames to the client |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for i, r in enumerate(runs):
-        name = ("B: UI open" if r["with_ui"] else "A: no UI") + f" (#{i // 2 + 1})"
+        name = MODES[r["mode"]] + f" (#{i // len(MODES) + 1})"
         print(f"| {name} | {r['frames']} | {r['timed']} | {r['median_ms']:.3f} | {r['p90_ms']:.3f} | {r['fps']:.1f} | "
-              f"{r['source_dropped']} | {r['browser_frames'] if r['with_ui'] else '-'} |")
-    a = [r for r in runs if not r["with_ui"]]
-    b = [r for r in runs if r["with_ui"]]
-    med_a = statistics.median(r["median_ms"] for r in a)
-    med_b = statistics.median(r["median_ms"] for r in b)
-    p90_a = statistics.median(r["p90_ms"] for r in a)
-    p90_b = statistics.median(r["p90_ms"] for r in b)
-    fps_a = statistics.median(r["fps"] for r in a)
-    fps_b = statistics.median(r["fps"] for r in b)
-    change = 100.0 * (med_b - med_a) / med_a
+              f"{r['source_dropped']} | {r['browser_frames'] if r['mode'] != 'none' else '-'} |")
+    by_mode = {m: [r for r in runs if r["mode"] == m] for m in MODES}
+    pooled = {m: {k: statistics.median(r[k] for r in rs) for k in ("median_ms", "p90_ms", "fps")}
+              for m, rs in by_mode.items()}
+    base = pooled["none"]
     print()
-    print("| | no UI | UI open | change |")
-    print("|---|---:|---:|---:|")
-    print(f"| pipeline ms, median | {med_a:.3f} | {med_b:.3f} | {change:+.1f} % |")
-    print(f"| pipeline ms, p90 | {p90_a:.3f} | {p90_b:.3f} | {100.0 * (p90_b - p90_a) / p90_a:+.1f} % |")
-    print(f"| frames/s | {fps_a:.1f} | {fps_b:.1f} | {100.0 * (fps_b - fps_a) / fps_a:+.1f} % |")
-    verdict = "met" if abs(change) <= 5.0 and fps_b >= 0.98 * fps_a else "NOT met"
-    print(f"\nTarget: median pipeline time with the UI within 5 % of without, and the 240 fps rate kept: {verdict}.")
+    print("| medians over the runs | A: no UI | C: server + socket client | change | B: server + browser | change "
+          "| D: browser at 10 Hz | change |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for key, label, fmt in (("median_ms", "pipeline ms, median", "{:.3f}"), ("p90_ms", "pipeline ms, p90", "{:.3f}"),
+                            ("fps", "frames/s", "{:.1f}")):
+        cells = [fmt.format(base[key])]
+        for m in ("socket", "browser", "browser10"):
+            cells += [fmt.format(pooled[m][key]), f"{100.0 * (pooled[m][key] - base[key]) / base[key]:+.1f} %"]
+        print(f"| {label} | " + " | ".join(cells) + " |")
+    print()
+    for m in ("socket", "browser", "browser10"):
+        change = 100.0 * (pooled[m]["median_ms"] - base["median_ms"]) / base["median_ms"]
+        kept = pooled[m]["fps"] >= 0.98 * base["fps"]
+        verdict = "met" if change <= 5.0 and kept else "NOT met"
+        print(f"{MODES[m]}: median pipeline time {change:+.1f} % (target <= +5 %), "
+              f"{'240 fps kept' if kept else 'frame rate NOT kept'}: {verdict}.")
     sys.stdout.flush()
 
 

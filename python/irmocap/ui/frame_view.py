@@ -26,7 +26,10 @@ _BONES = tuple(np.asarray(v, dtype=int) for v in zip(*[
 def _finite_rows(points: np.ndarray, decimals: int = 1) -> list:
     """(N, k) float -> nested lists with None for NaN rows (JSON has no NaN). Vectorized: this
     runs for every sampled frame."""
-    points = np.asarray(points, dtype=np.float64).reshape(len(points), -1)
+    points = np.asarray(points, dtype=np.float64)
+    if points.size == 0:
+        return []
+    points = points.reshape(len(points), -1)
     finite = np.isfinite(points).all(axis=1)
     rows = np.round(np.where(finite[:, None], points, 0.0), decimals).tolist()
     return [row if ok else None for row, ok in zip(rows, finite.tolist())]

@@ -1,7 +1,7 @@
 """The studio's web server (aiohttp): static page, JSON actions, and a WebSocket of sampled frames.
 
 Frames: one sampler task takes the newest frame the session delivered, at most `max_hz` times a
-second and only while a browser is connected, builds its view once (images encoded only for
+second (a page may ask for fewer: /?hz=10) and only while a browser is connected, builds its view once (images encoded only for
 these sampled frames) and hands it to every client. Each client has a one-slot mailbox and its
 own sender: a client slower than the sampler gets the newest view when it is ready again and
 misses the ones in between. Nothing here waits on the pipeline or makes it wait.
@@ -36,8 +36,10 @@ STATUS_INTERVAL_S = 0.25
 
 
 class _Client:
-    def __init__(self, ws: web.WebSocketResponse) -> None:
+    def __init__(self, ws: web.WebSocketResponse, max_hz: float) -> None:
         self.ws = ws
+        self.min_interval_s = 1.0 / max_hz  # this client's own rate (?hz=N), at most the server's
+        self.last_frame_s = 0.0
         self.mailbox: str | None = None  # newest undelivered frame view (older ones are replaced)
         self.status: str | None = None
         self.wake = asyncio.Event()
@@ -139,10 +141,14 @@ class StudioServer:
         return status
 
     def _publish(self, message: str, status: bool) -> None:
+        now = time.monotonic()
         for client in self.clients:
             if status:
                 client.status = message
             else:
+                if now - client.last_frame_s < 0.9 * client.min_interval_s:
+                    continue  # a client that asked for fewer frames a second
+                client.last_frame_s = now
                 if client.mailbox is not None:
                     client.replaced_frames += 1
                 client.mailbox = message
@@ -166,7 +172,11 @@ class StudioServer:
     async def _websocket(self, request: web.Request) -> web.WebSocketResponse:
         ws = web.WebSocketResponse(heartbeat=20.0, max_msg_size=1 << 20)
         await ws.prepare(request)
-        client = _Client(ws)
+        try:
+            hz = min(self.max_hz, float(request.query.get("hz", self.max_hz)))
+        except ValueError:
+            hz = self.max_hz
+        client = _Client(ws, max(0.5, hz))
         await ws.send_str(json.dumps(self._hello()))
         self.clients.add(client)
         sender = asyncio.create_task(self._sender(client))

@@ -17,7 +17,9 @@ const studio = {
 window.studio = studio;
 
 function connect() {
-  const ws = new WebSocket(`ws://${location.host}/ws`);
+  // /?hz=10 asks the server for fewer frames a second (a slow machine, a remote screen).
+  const hz = new URLSearchParams(location.search).get("hz");
+  const ws = new WebSocket(`ws://${location.host}/ws${hz ? `?hz=${encodeURIComponent(hz)}` : ""}`);
   ws.onmessage = (event) => {
     const message = JSON.parse(event.data);
     if (message.type === "hello") onHello(message);
