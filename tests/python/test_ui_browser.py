@@ -267,10 +267,13 @@ def test_export_writes_the_chosen_number_of_records(page, studio, take):
 
 def test_the_transport_pauses_seeks_and_steps(page, studio):
     runner, _ = studio
+    answered = lambda: int(page.get_attribute("body", "data-transports-done") or 0)  # noqa: E731
+    before = answered()
     page.click("#btn-pause")
     eventually(lambda: page.evaluate("window.studio.lastStatus.state") == "paused", "paused")
     page.fill("#seek-frame", "100")
     page.click("#btn-seek")
+    eventually(lambda: answered() >= before + 2, "the pause and the seek answered")
     eventually(lambda: frame_index(page) == 100, "frame 100 shown")
     processed = runner.session.stats["frames_processed"]
     time.sleep(0.3)

@@ -135,6 +135,8 @@ function listItem(text) {
 
 async function transport(body) {
   const { ok, data } = await postJSON("/api/transport", body);
+  studio.transportsDone = (studio.transportsDone || 0) + 1;  // answered requests (tests wait on it)
+  document.body.dataset.transportsDone = String(studio.transportsDone);
   if (!ok) { $("events").prepend(listItem(data.error)); return; }
   onStatus(data);
 }
