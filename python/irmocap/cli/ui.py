@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import signal
 import webbrowser
 from pathlib import Path
 
@@ -73,8 +74,10 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
         runner.start()
         if open_browser:
             webbrowser.open(url)
+        stop = asyncio.Event()
+        asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, stop.set)  # a service manager's stop
         try:
-            await asyncio.Event().wait()
+            await stop.wait()
         finally:
             await app_runner.cleanup()
 

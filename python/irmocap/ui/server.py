@@ -195,7 +195,7 @@ class StudioServer:
         return {
             "type": "hello",
             "source": runner.source,
-            "seekable": runner.folder is not None,
+            "seekable": runner.frame_count is not None,  # replay and simulator; live cameras cannot
             "frame_count": runner.frame_count,
             "cameras": rig_description(runner.rig),
             "joint_names": list(_core.JOINT_NAMES),
