@@ -2,7 +2,8 @@
 
 The engine is C++ (``irmocap._core``); this package re-exports it and adds what is better in
 Python: the simulator helpers (:mod:`irmocap.simulate`), the built-in sample data
-(:mod:`irmocap.sample_data`) and the demo (``python -m irmocap.demo``).
+(:mod:`irmocap.sample_data`), the demo (``python -m irmocap.demo``) and the studio, a local web UI
+(:mod:`irmocap.ui`, ``irmocap ui``).
 """
 
 from ._core import (

@@ -44,7 +44,7 @@ class SessionSpec:
     source_pool: int = 16
     callback_queue: int = 4
     raw_budget_bytes: int | None = None  # RAW export memory budget (None: the engine's default)
-    extra: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)  # further Session arguments (detector=..., filter=...)
 
 
 def source_spec(source: str | Path) -> tuple[str, Path | None]:
