@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1119,6 +1119,24 @@ class TrajectoryExport(Module):
     @property
     def status(self) -> dict:
         ...
+class C3dExport(Module):
+    """
+    C3D export of a running session: every frame's labelled model markers ('<model>:<marker>') with the
+    residual (mm, the RMS distance from the supporting camera rays) and the camera mask of the 3D marker
+    each one was matched to, then the 20 H-Anim joints (computed points: residual 0, mask 0). Hidden markers
+    and missing joints are invalid samples. Frames are kept in memory (up to status['capacity'], from the
+    memory budget); finish() writes the file atomically. A failed write keeps the frames: write_to() another
+    path.
+    """
+    def __init__(self, path: os.PathLike | str | bytes, rate_hz: typing.SupportsFloat | typing.SupportsIndex, overwrite: bool = False, memory_budget_bytes: typing.SupportsInt | typing.SupportsIndex = 268435456) -> None:
+        ...
+    def finish(self) -> None:
+        ...
+    def write_to(self, path: os.PathLike | str | bytes, overwrite: bool = False) -> None:
+        ...
+    @property
+    def status(self) -> dict:
+        ...
 class Session:
     """
     A capture session (replay, V4L2 cameras or the simulator): source + rig + pipeline.
@@ -1843,8 +1861,10 @@ class StreamDescription:
     """
     What a stream names: rigid bodies, marker labels, the skeleton.
     """
-    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor') -> None:
-        ...
+    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor', rigid_body_markers: collections.abc.Sequence[collections.abc.Sequence[tuple]] = []) -> None:
+        """
+        rigid_body_markers: per rigid body a list of (name, offset_mm) relative to the body's position, in its axes
+        """
     @property
     def marker_labels(self) -> list[str]:
         ...
@@ -1857,6 +1877,11 @@ class StreamDescription:
     @rigid_bodies.setter
     def rigid_bodies(self, arg0: collections.abc.Sequence[str]) -> None:
         ...
+    @property
+    def rigid_body_markers(self) -> list:
+        """
+        per rigid body: (name, offset_mm) of its markers, relative to the body's position in its axes
+        """
     @property
     def skeleton_name(self) -> str:
         """

@@ -37,7 +37,7 @@ def test_the_installed_command_lists_every_subcommand():
     script = f"{sys.executable[: -len('python')]}irmocap" if sys.executable.endswith("python") else "irmocap"
     out = subprocess.run([script, "--help"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0
-    for command in ("demo", "replay", "calibrate", "teach", "label", "export", "serve", "config"):
+    for command in ("demo", "replay", "record", "calibrate", "teach", "label", "export", "serve", "config"):
         assert command in out.stdout
 
 
