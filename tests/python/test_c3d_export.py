@@ -5,10 +5,6 @@ a failed write keeps the frames in memory for another try."""
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,9 +13,9 @@ import pytest
 import irmocap
 from irmocap import simulate
 from test_mocap_session import FRAMES, FPS, actor_session  # noqa: F401  (the rendered actor fixture)
+from tiny_disk import export_on_tiny_disk, needs_unshare
 
 ezc3d = pytest.importorskip("ezc3d")
-HERE = Path(__file__).resolve().parent
 
 
 def expected_marker(fc, rig, index: int) -> tuple[np.ndarray, float, int]:
@@ -151,18 +147,12 @@ def test_frames_beyond_the_memory_budget_are_counted(actor_session, tmp_path):  
     assert ezc3d.c3d(str(tmp_path / "short.c3d"))["data"]["points"].shape[2] == status["capacity"]
 
 
-@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs util-linux unshare")
+@needs_unshare
 def test_a_full_disk_keeps_the_frames_for_another_place(actor_session, tmp_path):  # noqa: F811
     folder, _, _ = actor_session
-    tiny, elsewhere = tmp_path / "tiny", tmp_path / "elsewhere.c3d"
-    tiny.mkdir()
-    script = (f"mount -t tmpfs -o size=8k tmpfs {tiny} && "
-              f"{sys.executable} {HERE / 'c3d_export_on_tiny_disk.py'} {folder} {tiny} {elsewhere}")
-    run = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr[-2000:]
-    result = json.loads(run.stdout.strip().splitlines()[-1])
+    result, elsewhere = export_on_tiny_disk("c3d", folder, tmp_path)
     assert result["frames"] == FRAMES
     assert "No space left on device" in result["finish_error"] and "write_to" in result["finish_error"]
     assert result["files"] == []  # no half-written output on the full disk
-    assert result["status_after_retry"]["written"]
+    assert result["after"]["written"]
     assert ezc3d.c3d(str(elsewhere))["data"]["points"].shape[2] == FRAMES

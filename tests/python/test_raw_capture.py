@@ -4,18 +4,12 @@ running, the error is reported, the records are kept and written elsewhere."""
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
 
 import irmocap
 from test_mocap_session import FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
+from tiny_disk import export_on_tiny_disk, needs_unshare
 
-HERE = Path(__file__).resolve().parent
 
 
 def test_captures_records_while_the_session_runs(actor_session, tmp_path) -> None:  # noqa: F811
@@ -40,21 +34,14 @@ def test_captures_records_while_the_session_runs(actor_session, tmp_path) -> Non
     assert data[0] == "20" and len(data) == 1 + 20 * 20
 
 
-@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs util-linux unshare")
+@needs_unshare
 def test_a_full_disk_during_the_export_is_reported_and_nothing_is_lost(actor_session, tmp_path) -> None:  # noqa: F811
     folder, _, _ = actor_session
-    tiny = tmp_path / "tiny"
-    tiny.mkdir()
-    elsewhere = tmp_path / "saved.raw"
-    script = (f"mount -t tmpfs -o size=8k tmpfs {tiny} && "
-              f"{sys.executable} {HERE / 'raw_capture_on_tiny_disk.py'} {folder} {tiny} {elsewhere}")
-    run = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr[-2000:]
-    result = json.loads(run.stdout.strip().splitlines()[-1])
+    result, elsewhere = export_on_tiny_disk("raw", folder, tmp_path)
     assert result["frames"] == FRAMES  # the pipeline kept running
-    failed = result["failed"]
+    failed = result["status"]
     assert failed["state"] == "failed"
     assert "No space left on device" in failed["error"] and "kept in memory" in failed["error"], failed
-    assert result["tiny_files"] == []  # no half-written file left behind
+    assert result["files"] == []  # no half-written file left behind
     assert result["after"]["state"] == "written"
     assert irmocap.read_raw(elsewhere).shape == (30, 20, 3)

@@ -4,10 +4,6 @@ pipeline keeps running."""
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +11,8 @@ import pytest
 
 import irmocap
 from test_mocap_session import FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
+from tiny_disk import export_on_tiny_disk, needs_unshare
 
-HERE = Path(__file__).resolve().parent
 
 
 @pytest.mark.parametrize("fmt, reader", [("trc", irmocap.read_trc), ("csm", irmocap.read_csm)])
@@ -51,16 +47,10 @@ def test_refuses_an_existing_file_and_a_bad_format(tmp_path):
         irmocap.TrajectoryExport(tmp_path / "take.bvh", "bvh")
 
 
-@pytest.mark.skipif(shutil.which("unshare") is None, reason="needs util-linux unshare")
+@needs_unshare
 def test_a_full_disk_is_reported_and_the_pipeline_keeps_running(actor_session, tmp_path):  # noqa: F811
     folder, _, _ = actor_session
-    tiny = tmp_path / "tiny"
-    tiny.mkdir()
-    script = (f"mount -t tmpfs -o size=8k tmpfs {tiny} && "
-              f"{sys.executable} {HERE / 'export_on_tiny_disk.py'} {folder} {tiny}")
-    run = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0, run.stderr[-2000:]
-    result = json.loads(run.stdout.strip().splitlines()[-1])
+    result, _ = export_on_tiny_disk("trc", folder, tmp_path)
     assert result["frames"] == FRAMES
     status = result["status"]
     assert "No space left on device" in status["error"] and "take.trc.partial" in status["error"], status
