@@ -31,6 +31,9 @@ find_package(Ceres 2 REQUIRED)  # private: bundle adjustment in calibrate
 # oscpack (Debian liboscpack-dev, no CMake package): OSC for the VMC stream, private to net.
 find_path(OSCPACK_INCLUDE_DIR oscpack/osc/OscOutboundPacketStream.h REQUIRED)
 find_library(OSCPACK_LIBRARY oscpack REQUIRED)
+# Aravis 0.8 (Debian libaravis-dev): GigE Vision / USB3 Vision cameras, private to source.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 
 if(IRMOCAP_BUILD_TESTS)
   enable_testing()

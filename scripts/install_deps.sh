@@ -6,8 +6,9 @@ set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 
+# libusb-1.0-0-dev: aravis-0.8.pc requires libusb-1.0.pc, which libaravis-dev does not pull in.
 debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libglm-dev libtomlplusplus-dev libeigen3-dev
-                 libceres-dev liboscpack-dev
+                 libceres-dev liboscpack-dev libaravis-dev libusb-1.0-0-dev aravis-tools
                  libgtest-dev libgmock-dev python3-venv python3-dev)
 # Third-party readers the tests check our outputs with (Blender imports our BVH headless, assimp
 # our CSM);

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "irmocap/engine/builtin_modules.h"
+#include "irmocap/source/aravis_source.h"
 #include "irmocap/source/replay_source.h"
 #include "irmocap/track/model_file.h"
 #include "irmocap/util/check.h"
@@ -60,9 +61,15 @@ std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOpt
   const auto colon = spec.find(':');
   if (colon != std::string::npos && colon > 1) {  // "C:" style paths are not a concern on Linux
     const std::string scheme = spec.substr(0, colon);
+    if (scheme == "aravis") {  // live cameras never wait: a slow consumer loses the oldest sets
+      SourceOptions live = options;
+      live.queue_policy = QueueFullPolicy::kDropOldest;
+      return std::make_unique<AravisSource>(ParseAravisSpec(spec.substr(colon + 1)), live);
+    }
     if (scheme != "replay") {
       IRMOCAP_THROW_CHECK(false) << "unknown source '" << spec
-                                 << "': use \"replay:<session folder>\" (live cameras come with the camera backends)";
+                                 << "': use \"replay:<session folder>\" or \"aravis:<id>,<id>\" (GigE Vision / USB3 "
+                                    "Vision cameras; `irmocap cameras` lists them)";
     }
     folder = spec.substr(colon + 1);
   }

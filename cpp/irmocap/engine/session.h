@@ -32,7 +32,7 @@ namespace irmocap {
 
 struct SessionOptions {
   std::string rig;     // rig.toml; empty: the replayed session's own rig
-  std::string source;  // "replay:<session folder>" (a plain folder path works too)
+  std::string source;  // "replay:<session folder>" (a plain folder path works too), "aravis:<id>,<id>"
   bool paced = false;  // replay at the recorded rate
   double speed = 1.0;
   SourceOptions source_options;
@@ -134,8 +134,9 @@ class Session {
   SessionStats stats_;
 };
 
-// "replay:<folder>" or "<folder>" -> a ReplaySource. Throws std::invalid_argument for an
-// unknown scheme.
+// "replay:<folder>" or "<folder>" -> a ReplaySource; "aravis:<id>,<id>[?options]" -> an
+// AravisSource (see aravis_source.h; its queue always drops the oldest set). Throws
+// std::invalid_argument for an unknown scheme or a bad option.
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options);
 
 }  // namespace irmocap

@@ -34,7 +34,8 @@ struct Frame {
   uint64_t index = 0;        // frame number within the stream
   int64_t timestamp_ns = 0;  // mid-exposure time, session clock (recorded or device clock)
   int64_t host_timestamp_ns = 0;  // steady clock when the source delivered it
-  bool valid = false;        // false: this camera delivered nothing for this set (dropped)
+  bool valid = false;        // false: this camera delivered nothing for this set (dropped, lost); no image
+  uint64_t device_frame_id = 0;  // live cameras: the camera's own frame/trigger id (else 0)
   std::shared_ptr<const FrameBuffer> buffer;  // keeps the pixels alive; returns to the pool when released
   ImageView image;
 };
@@ -49,6 +50,13 @@ struct SourceStats {
   uint64_t delivered = 0;       // frame sets handed to the consumer
   uint64_t dropped = 0;         // frame sets lost (queue full, incomplete set, camera drop)
   uint64_t pool_underruns = 0;  // times no free buffer was available when one was needed
+  // Live cameras (zero for replay and synthetic sources):
+  uint64_t incomplete_sets = 0;     // sets delivered (or dropped) without some active camera
+  uint64_t late_frames = 0;         // frames that came after their set had gone (discarded)
+  uint64_t failed_buffers = 0;      // camera buffers with an error status (discarded)
+  uint64_t incomplete_buffers = 0;  // camera buffers with missing packets (discarded)
+  uint64_t cameras_lost = 0;        // times a camera was lost
+  uint64_t cameras_recovered = 0;   // times a lost camera came back
 };
 
 }  // namespace irmocap

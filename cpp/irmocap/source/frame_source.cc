@@ -5,6 +5,17 @@
 
 namespace irmocap {
 
+const char* ToString(SourceEventKind kind) {
+  switch (kind) {
+    case SourceEventKind::kCameraLost: return "camera_lost";
+    case SourceEventKind::kCameraRecovered: return "camera_recovered";
+    case SourceEventKind::kIncompleteSet: return "incomplete_set";
+    case SourceEventKind::kLateFrame: return "late_frame";
+    case SourceEventKind::kFrameDropped: return "frame_dropped";
+  }
+  return "unknown";
+}
+
 void SourceOptions::Check() const {
   IRMOCAP_THROW_CHECK(pool_size >= 2) << "SourceOptions.pool_size must be at least 2, got " << pool_size;
   IRMOCAP_THROW_CHECK(queue_size >= 1) << "SourceOptions.queue_size must be at least 1";
@@ -47,6 +58,7 @@ void FrameSource::Start() {
     error_ = nullptr;
   }
   queue_->Reopen();
+  StartImpl();
   running_ = true;
   producer_ = std::jthread([this](std::stop_token stop) { ProducerLoop(stop); });
 }
@@ -54,8 +66,10 @@ void FrameSource::Start() {
 void FrameSource::Stop() {
   if (!running_) return;
   producer_.request_stop();
+  InterruptImpl();  // wakes a producer waiting inside the backend (live cameras)
   queue_->Close();  // wakes a producer blocked on a full queue
   if (producer_.joinable()) producer_.join();
+  StopImpl();
   running_ = false;
 }
 
@@ -111,6 +125,10 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
       }
       if (stop.stop_requested()) break;
       if (!have_buffers) {  // live: no room, this frame is lost (the camera does not wait)
+        if (set) for (Frame& frame : set->frames) frame.buffer.reset();
+        set.reset();
+        buffers.assign(cameras_.size(), nullptr);
+        if (!DiscardNext()) break;
         ++next_index_;
         std::lock_guard lock(mutex_);
         ++stats_.dropped;
@@ -124,7 +142,8 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         Frame& frame = set->frames[c];
         frame.index = index;
         frame.host_timestamp_ns = now_ns;
-        frame.image = buffers[c]->View();
+        // A camera missing from this set (dropped, lost) has no image: the pipeline skips it.
+        frame.image = frame.valid ? buffers[c]->View() : ImageView{};
         frame.buffer = std::move(buffers[c]);
       }
       if (options_.paced) {
@@ -188,6 +207,7 @@ SourceStats FrameSource::Stats() const {
   if (set_pool_) stats.pool_underruns += set_pool_->Underruns();
   for (const auto& pool : buffer_pools_) stats.pool_underruns += pool->Underruns();
   if (queue_) stats.dropped += queue_->Dropped();
+  AddBackendStats(stats);
   return stats;
 }
 

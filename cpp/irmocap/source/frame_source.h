@@ -1,5 +1,5 @@
 #pragma once
-// FrameSource: the lifecycle every backend (replay, synthetic, later aravis and v4l2) follows.
+// FrameSource: the lifecycle every backend (replay, synthetic, aravis, later v4l2) follows.
 //
 //   Open()  -> validates and allocates (pools sized by SourceOptions); throws on bad input
 //   Start() -> starts the producer thread (capture/decoding runs there, never on the caller)
@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "irmocap/source/frame.h"
+#include "irmocap/source/source_event.h"
 #include "irmocap/util/bounded_queue.h"
 #include "irmocap/util/object_pool.h"
 
@@ -61,6 +62,9 @@ class FrameSource {
   // Rethrows an error raised on the producer thread (e.g. a corrupt image) exactly once.
   std::shared_ptr<const FrameSet> WaitForFrameSet(std::chrono::nanoseconds timeout);
   bool Finished() const;
+  // Events of a live source (camera lost / recovered, incomplete sets, late frames) since the
+  // last call, oldest first. Sources without events return none.
+  virtual std::vector<SourceEvent> TakeEvents() { return {}; }
 
   SourceStats Stats() const;
   const std::vector<CameraStream>& Cameras() const { return cameras_; }
@@ -84,6 +88,20 @@ class FrameSource {
   virtual void CloseImpl() {}
   virtual bool ProduceNext(uint64_t index, FrameSet& set, std::vector<std::shared_ptr<FrameBuffer>>& buffers) = 0;
   virtual void SeekImpl(uint64_t /*frame_index*/) {}
+  // Live sources only (drop policy). Called instead of ProduceNext when no free frame set or
+  // buffer is left: consume the next frame set without delivering it (the camera does not
+  // wait), so that the drop is counted once per lost set rather than once per retry. May
+  // block until that set exists; returns false at the end of the stream.
+  virtual bool DiscardNext() { return true; }
+  // Called by Stop() after the producer thread was asked to stop and before it is joined:
+  // a backend that blocks inside ProduceNext/DiscardNext wakes up there and returns false.
+  virtual void InterruptImpl() {}
+  // Start(): before the producer thread starts (live sources start acquisition here).
+  // Stop(): after the producer thread has finished (live sources stop acquisition).
+  virtual void StartImpl() {}
+  virtual void StopImpl() {}
+  // Stats(): a backend adds its own counters (failed buffers, lost cameras, ...).
+  virtual void AddBackendStats(SourceStats& /*stats*/) const {}
 
   std::vector<CameraStream> cameras_;
   SourceOptions options_;
