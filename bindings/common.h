@@ -19,6 +19,7 @@ namespace py = pybind11;
 
 void BindCamera(py::module_& m);
 void BindSource(py::module_& m);
+void BindAravis(py::module_& m);  // source: live Aravis cameras (source_aravis.cc)
 void BindDetect(py::module_& m);
 void BindReconstruct(py::module_& m);
 void BindIntrinsics(py::module_& m);  // calibrate: board images and intrinsics (intrinsics.cc)

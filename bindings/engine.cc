@@ -5,6 +5,7 @@
 #include "irmocap/engine/trajectory_export.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
+#include "irmocap/source/aravis_source.h"
 
 namespace irmocap::bindings {
 
@@ -80,6 +81,18 @@ void BindEngine(py::module_& m) {
                              [](const FrameContext& fc) { return py::array_t<int64_t>(static_cast<py::ssize_t>(fc.timestamps_ns.size()), fc.timestamps_ns.data()); },
                              "mid-exposure time per camera (ns)")
       .def_property_readonly("num_cameras", &FrameContext::NumCameras)
+      .def_property_readonly("cameras_present", [](const FrameContext& fc) {
+        std::vector<bool> present(fc.NumCameras(), false);
+        for (size_t c = 0; fc.frames && c < present.size() && c < fc.frames->frames.size(); ++c)
+          present[c] = fc.frames->frames[c].valid;
+        return present;
+      }, "per camera: True if it delivered an image for this set (False: dropped or lost; image(c) is None)")
+      .def_property_readonly("device_frame_ids", [](const FrameContext& fc) {
+        std::vector<uint64_t> ids(fc.NumCameras(), 0);
+        for (size_t c = 0; fc.frames && c < ids.size() && c < fc.frames->frames.size(); ++c)
+          ids[c] = fc.frames->frames[c].device_frame_id;
+        return ids;
+      }, "per camera the camera's own frame id (live cameras; 0 for replay and missing cameras)")
       .def("image", [](const FrameContext& fc, size_t camera) { return ImageArray(fc.frames, camera); },
            py::arg("camera"), "camera image as a read-only (H, W) uint8 array (zero-copy)")
       .def_property_readonly("images", [](const FrameContext& fc) {
@@ -387,8 +400,36 @@ void BindEngine(py::module_& m) {
         d["source_delivered"] = s.source.delivered;
         d["source_dropped"] = s.source.dropped;
         d["source_pool_underruns"] = s.source.pool_underruns;
+        d["source_incomplete_sets"] = s.source.incomplete_sets;
+        d["source_late_frames"] = s.source.late_frames;
+        d["source_failed_buffers"] = s.source.failed_buffers;
+        d["source_incomplete_buffers"] = s.source.incomplete_buffers;
+        d["source_cameras_lost"] = s.source.cameras_lost;
+        d["source_cameras_recovered"] = s.source.cameras_recovered;
         return d;
-      });
+      })
+      .def("source_events", [](PySession& self) { return self.get().TakeSourceEvents(); },
+           "events of a live source since the last call (irmocap.SourceEvent: camera lost / recovered, incomplete\n"
+           "sets, late or dropped frames), oldest first")
+      .def_property_readonly("camera_stats", [](PySession& self) {
+        py::dict out;
+        const auto* aravis = dynamic_cast<const AravisSource*>(&self.get().source());
+        if (!aravis) return out;
+        for (const AravisSourceCameraStats& c : aravis->CameraStats()) {
+          py::dict d;
+          d["frames"] = c.stats.frames;
+          d["failed_buffers"] = c.stats.failed_buffers;
+          d["incomplete_buffers"] = c.stats.incomplete_buffers;
+          d["capture_underruns"] = c.stats.capture_underruns;
+          d["stream_underruns"] = c.stats.stream_underruns;
+          d["lost"] = c.stats.lost;
+          d["recovered"] = c.stats.recovered;
+          d["connected"] = c.stats.connected;
+          d["clock_offset_ns"] = c.stats.clock_offset_ns;
+          out[py::str(c.name)] = d;
+        }
+        return out;
+      }, "per-camera counters of a live (Aravis) source: {camera name: {frames, failed_buffers, lost, ...}}; {} otherwise");
 }
 
 }  // namespace irmocap::bindings

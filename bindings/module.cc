@@ -19,6 +19,7 @@ PYBIND11_MODULE(_core, m) {
   });
   irmocap::bindings::BindCamera(m);
   irmocap::bindings::BindSource(m);
+  irmocap::bindings::BindAravis(m);
   irmocap::bindings::BindDetect(m);
   irmocap::bindings::BindReconstruct(m);
   irmocap::bindings::BindTrack(m);

@@ -12,6 +12,15 @@ irmocap_add_test(source synthetic)
 irmocap_add_test(source replay_source DEPS opencv_core opencv_imgcodecs opencv_videoio)
 irmocap_add_test(source frame_set_synchronizer)
 irmocap_add_test(source mono_pixels)
+irmocap_add_test(source aravis_source DEPS GTest::gmock)
+# Two fake GigE Vision cameras need a private network namespace with a second loopback address.
+# (so ctest runs it through run_in_netns.sh; it skips, saying why, where no namespace can be made).
+add_executable(test_source_aravis_gige ${CMAKE_CURRENT_SOURCE_DIR}/source/aravis_gige_test.cc)
+target_link_libraries(test_source_aravis_gige PRIVATE irmocap::source GTest::gmock GTest::gtest GTest::gtest_main)
+target_compile_options(test_source_aravis_gige PRIVATE -Wall -Wextra)
+add_test(NAME source/aravis_gige
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/source/run_in_netns.sh $<TARGET_FILE:test_source_aravis_gige>)
+set_tests_properties(source/aravis_gige PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TIMEOUT 120)
 irmocap_add_test(detect blob_detector DEPS irmocap_source)
 irmocap_add_test(detect image_filter DEPS irmocap_source)
 irmocap_add_test(reconstruct reconstructor DEPS irmocap_source irmocap_detect)

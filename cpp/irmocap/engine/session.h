@@ -103,6 +103,8 @@ class Session {
   TrackModule* track_module() { return track_.get(); }
   const Pipeline& pipeline() const { return pipeline_; }
   SessionStats Stats() const;
+  // The source's events (a live camera lost or back, incomplete sets) since the last call.
+  std::vector<SourceEvent> TakeSourceEvents() { return source_->TakeEvents(); }
   bool IsRunning() const { return running_; }
 
  private:

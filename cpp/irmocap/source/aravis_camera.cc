@@ -81,6 +81,11 @@ std::vector<CameraDeviceInfo> ListAravisCameras() {
   return cameras;
 }
 
+void EnableAravisFakeInterface() {
+  std::lock_guard lock(AravisSystemMutex());
+  arv_enable_interface("Fake");
+}
+
 void AravisCameraOptions::Check() const {
   IRMOCAP_THROW_CHECK(ParseMonoPixelFormat(pixel_format).has_value())
       << "unknown pixel format '" << pixel_format << "': use one of " << SupportedMonoPixelFormats()
@@ -133,8 +138,20 @@ struct AravisCamera::CaptureRing {
   CaptureRing(size_t n, int w, int h) : pool(n, [w, h] { return std::make_shared<FrameBuffer>(w, h); }) {}
 };
 
-AravisCamera::AravisCamera(size_t index, std::string name, std::string id, AravisCameraOptions options)
-    : index_(index), name_(std::move(name)), id_(std::move(id)), options_(std::move(options)) {
+int64_t CameraClockDomain::Update(size_t camera, int64_t minimum_ns) {
+  std::lock_guard lock(mutex_);
+  minimum_ns_.at(camera) = minimum_ns;
+  return *std::min_element(minimum_ns_.begin(), minimum_ns_.end());
+}
+
+void CameraClockDomain::Forget(size_t camera) {
+  std::lock_guard lock(mutex_);
+  minimum_ns_.at(camera) = kNone;
+}
+
+AravisCamera::AravisCamera(size_t index, std::string name, std::string id, AravisCameraOptions options,
+                           std::shared_ptr<CameraClockDomain> clock)
+    : index_(index), name_(std::move(name)), id_(std::move(id)), options_(std::move(options)), clock_(std::move(clock)) {
   options_.Check();
   IRMOCAP_THROW_CHECK(!id_.empty()) << "camera '" << name_ << "': empty Aravis id (give a serial number, device id or IP)";
   format_ = *ParseMonoPixelFormat(options_.pixel_format);
@@ -264,14 +281,24 @@ void AravisCamera::Configure(Device& device) {
   }
 
   // Region: offsets to 0 first so that any width fits, then the size, then the offsets.
+  // Nothing given (all 0): the camera keeps its current region.
+  const bool set_region = options_.width > 0 || options_.height > 0 || options_.x > 0 || options_.y > 0;
+  int want_x = 0, want_y = 0, want_w = 0, want_h = 0;
   {
+    gint cx = 0, cy = 0, cw = 0, ch = 0;
+    arv_camera_get_region(camera, &cx, &cy, &cw, &ch, error.out());
+    if (error) fail("cannot read its region: " + error.message());
+    want_x = set_region ? options_.x : cx;
+    want_y = set_region ? options_.y : cy;
+    want_w = options_.width > 0 ? options_.width : cw;
+    want_h = options_.height > 0 ? options_.height : ch;
+  }
+  if (set_region) {
     gint min_w = 0, max_w = 0, min_h = 0, max_h = 0;
     arv_camera_get_width_bounds(camera, &min_w, &max_w, error.out());
     if (error) fail("cannot read its width range: " + error.message());
     arv_camera_get_height_bounds(camera, &min_h, &max_h, error.out());
     if (error) fail("cannot read its height range: " + error.message());
-    const int want_w = options_.width > 0 ? options_.width : max_w;
-    const int want_h = options_.height > 0 ? options_.height : max_h;
     if (want_w < min_w || want_w > max_w || want_h < min_h || want_h > max_h) {
       fail("cannot use a " + std::to_string(want_w) + "x" + std::to_string(want_h) + " region (width " +
            std::to_string(min_w) + ".." + std::to_string(max_w) + ", height " + std::to_string(min_h) + ".." +
@@ -279,22 +306,30 @@ void AravisCamera::Configure(Device& device) {
     }
     arv_camera_set_region(camera, 0, 0, want_w, want_h, error.out());
     if (error) fail("refused the region size " + std::to_string(want_w) + "x" + std::to_string(want_h) + ": " + error.message());
-    if (options_.x > 0 || options_.y > 0) {
-      arv_camera_set_region(camera, options_.x, options_.y, want_w, want_h, error.out());
-      if (error) fail("refused the region offset " + std::to_string(options_.x) + "," + std::to_string(options_.y) + ": " + error.message());
+    if (want_x > 0 || want_y > 0) {
+      arv_camera_set_region(camera, want_x, want_y, want_w, want_h, error.out());
+      if (error) fail("refused the region offset " + std::to_string(want_x) + "," + std::to_string(want_y) + ": " + error.message());
     }
+  }
+  {
     gint x = 0, y = 0, w = 0, h = 0;
     arv_camera_get_region(camera, &x, &y, &w, &h, error.out());
     if (error) fail("cannot read its region back: " + error.message());
-    if (w != want_w || h != want_h || x != options_.x || y != options_.y) {
+    if (w != want_w || h != want_h || x != want_x || y != want_y) {
       fail("set the region to x=" + std::to_string(x) + " y=" + std::to_string(y) + " " + std::to_string(w) + "x" +
-           std::to_string(h) + " instead of x=" + std::to_string(options_.x) + " y=" + std::to_string(options_.y) + " " +
+           std::to_string(h) + " instead of x=" + std::to_string(want_x) + " y=" + std::to_string(want_y) + " " +
            std::to_string(want_w) + "x" + std::to_string(want_h) +
            " (its region steps do not allow it): give a region the camera accepts");
     }
     if (width_ != 0 && (w != width_ || h != height_)) {
       fail("came back with a " + std::to_string(w) + "x" + std::to_string(h) + " image instead of " +
            std::to_string(width_) + "x" + std::to_string(height_));
+    }
+    if (width_ == 0) {  // first open: a re-open after a loss sets exactly this region
+      options_.x = x;
+      options_.y = y;
+      options_.width = w;
+      options_.height = h;
     }
     width_ = w;
     height_ = h;
@@ -371,8 +406,18 @@ void AravisCamera::Configure(Device& device) {
     arv_camera_set_gain(camera, options_.gain, error.out());
     if (error) fail("refused Gain = " + std::to_string(options_.gain) + ": " + error.message());
   }
+  // Extra features of any type (integer, float, boolean, enumeration, string), from text.
   for (const auto& [feature, value] : options_.features) {
-    set_string(feature.c_str(), value, "remove it from the camera features");
+    const std::string why = "remove it from the camera features";
+    require(feature.c_str(), why);
+    const auto offered = entries(feature.c_str());
+    if (!offered.empty() && std::find(offered.begin(), offered.end(), value) == offered.end()) {
+      fail("has no '" + value + "' for feature '" + feature + "' (it offers: " + join(offered) + "): " + why);
+    }
+    ArvGcNode* node = arv_device_get_feature(arv_camera_get_device(camera), feature.c_str());
+    if (!node || !ARV_IS_GC_FEATURE_NODE(node)) fail("has no settable feature '" + feature + "': " + why);
+    arv_gc_feature_node_set_value_from_string(ARV_GC_FEATURE_NODE(node), value.c_str(), error.out());
+    if (error) fail("refused " + feature + " = " + value + ": " + error.message());
   }
 
   // What the camera now does.
@@ -464,6 +509,7 @@ AravisCameraStats AravisCamera::Stats() const {
 }
 
 void AravisCamera::ResetClockFit() {
+  if (clock_) clock_->Forget(index_);
   offset_count_ = 0;
   offset_next_ = 0;
   have_raw_id_ = false;
@@ -479,6 +525,7 @@ int64_t AravisCamera::FitHostTime(int64_t camera_ns, int64_t receive_ns) {
   offset_count_ = std::min(offset_count_ + 1, kOffsetWindow);
   int64_t best = std::numeric_limits<int64_t>::max();
   for (size_t i = 0; i < offset_count_; ++i) best = std::min(best, offset_samples_[i]);
+  if (clock_) best = clock_->Update(index_, best);
   const int64_t offset = best - transfer_ns_;
   {
     std::lock_guard lock(stats_mutex_);
@@ -596,7 +643,10 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
         reason << "no frame for " << options_.loss_timeout_ns / 1'000'000 << " ms";
       }
       listener_->OnLost(index_, reason.str());
-      dead.reset();  // after the report: releasing a dead device may wait for its timeouts
+      // After the report: releasing a dead GigE device waits for Aravis' control-channel
+      // retries (about 7.5 s with Aravis 0.8's defaults). It is done here, before re-opening,
+      // so that the old connection's last words cannot reach the camera once it is back.
+      dead.reset();
       recovering = false;
       next_attempt_ns = SteadyNowNs() + options_.reconnect_interval_ns;
       continue;

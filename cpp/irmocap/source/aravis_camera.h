@@ -22,11 +22,18 @@
 // the network and the host scheduler (milliseconds) while the camera clock does not; the
 // price is a constant error of the latency the minimum cannot see (< 0.1 ms on a quiet link).
 // A camera without timestamps (0) gets arrival - transfer - exposure/2.
+// Cameras whose clocks are one (PTP-synchronized GigE Vision cameras, or fake cameras on one
+// host) share a CameraClockDomain: one offset, the smallest over all of them, so their
+// relative timing stays exactly the cameras' own even when one camera's frames always travel
+// longer than another's (a per-camera fit would add that difference to its timestamps).
 //
 // Loss. The camera is lost when no frame came for `loss_timeout_ns` or Aravis reports
 // "control-lost" (heartbeat failed). The capture thread then drops the device (no request is
 // sent to a dead camera), tells the listener, and tries to re-open it by the same id every
 // `reconnect_interval_ns`, configured as before; the first frame after that is "recovered".
+// Releasing the dead connection waits for Aravis' control-channel retries (about 7.5 s with
+// Aravis 0.8 defaults): re-opening starts after that, and StopCapture() right after a loss
+// waits for it too.
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -46,6 +53,10 @@ namespace irmocap {
 // Cameras Aravis finds on every interface (GigE Vision, USB3 Vision). Never throws; an empty
 // list when there are none.
 std::vector<CameraDeviceInfo> ListAravisCameras();
+// Adds Aravis' in-process fake camera (id "Fake_1", serial "1", no network) to the cameras
+// found from now on: for tests and demos without hardware. It has the same GenICam features
+// as arv-fake-gv-camera (no Mono10/12, trigger lines Line0 and Software only).
+void EnableAravisFakeInterface();
 
 enum class TriggerMode : uint8_t {
   kFreeRunning = 0,  // the camera runs at frame_rate_hz (TriggerMode = Off)
@@ -56,7 +67,8 @@ const char* ToString(TriggerMode mode);
 
 struct AravisCameraOptions {
   std::string pixel_format = "Mono8";  // a MonoPixelFormat name; converted to 8-bit grey
-  // Region of interest in sensor pixels; width/height 0 = the camera's full (maximum) size.
+  // Region of interest in sensor pixels; all 0 = keep the camera's current region (a width or
+  // height of 0 beside other values keeps that one). Re-opening after a loss sets the same.
   int x = 0, y = 0, width = 0, height = 0;
   double exposure_us = 0.0;    // 0: leave the camera's setting
   double gain = -1.0;          // < 0: leave the camera's setting (units are the camera's)
@@ -73,6 +85,20 @@ struct AravisCameraOptions {
   int64_t loss_timeout_ns = 150'000'000;
   int64_t reconnect_interval_ns = 250'000'000;
   void Check() const;  // throws std::invalid_argument
+};
+
+// The clock fit shared by cameras on one clock (see above). Thread-safe.
+class CameraClockDomain {
+ public:
+  explicit CameraClockDomain(size_t num_cameras) : minimum_ns_(num_cameras, kNone) {}
+  // Camera `camera`'s smallest receive - camera time now; returns the domain's smallest.
+  int64_t Update(size_t camera, int64_t minimum_ns);
+  void Forget(size_t camera);  // a restarted camera's clock may have jumped
+
+ private:
+  static constexpr int64_t kNone = INT64_MAX;
+  std::mutex mutex_;
+  std::vector<int64_t> minimum_ns_;
 };
 
 struct AravisCameraStats {
@@ -99,7 +125,9 @@ struct AravisCameraListener {
 class AravisCamera {
  public:
   // `name` is the rig camera name, `id` what to open: serial number, Aravis device id or IP.
-  AravisCamera(size_t index, std::string name, std::string id, AravisCameraOptions options);
+  // `clock`: the cameras on one clock (nullptr: this camera's clock is its own).
+  AravisCamera(size_t index, std::string name, std::string id, AravisCameraOptions options,
+               std::shared_ptr<CameraClockDomain> clock = nullptr);
   ~AravisCamera();
   AravisCamera(const AravisCamera&) = delete;
   AravisCamera& operator=(const AravisCamera&) = delete;
@@ -139,6 +167,7 @@ class AravisCamera {
   size_t index_;
   std::string name_, id_;
   AravisCameraOptions options_;
+  std::shared_ptr<CameraClockDomain> clock_;
   MonoPixelFormat format_ = MonoPixelFormat::kMono8;
   CameraDeviceInfo info_;
   int width_ = 0, height_ = 0;

@@ -153,6 +153,10 @@ AravisSourceOptions ParseAravisSpec(const std::string& spec) {
       camera.stream_buffers = static_cast<size_t>(ParseNumber(key, value));
     } else if (key == "link_mbps") {
       camera.link_bits_per_s = ParseNumber(key, value) * 1e6;
+    } else if (key == "clock") {
+      IRMOCAP_THROW_CHECK(value == "shared" || value == "per_camera")
+          << "aravis source: clock=" << value << ": use shared (one clock, e.g. PTP) or per_camera";
+      options.shared_clock = value == "shared";
     } else if (key.starts_with("feature.") && key.size() > 8) {
       camera.features.emplace_back(key.substr(8), value);
     } else {
@@ -160,7 +164,7 @@ AravisSourceOptions ParseAravisSpec(const std::string& spec) {
           << "aravis source: unknown option '" << key
           << "' (known: pixel_format, region, exposure_us, gain, fps, trigger, trigger_hz, trigger_activation, sync, "
              "tolerance_ms, max_wait_ms, incomplete, on_loss, loss_timeout_ms, reconnect_ms, stream_buffers, link_mbps, "
-             "feature.<GenICam name>)";
+             "clock, feature.<GenICam name>)";
     }
   }
   options.Check();
@@ -263,9 +267,10 @@ void AravisSource::OpenImpl() {
   AravisCameraOptions camera_options = aravis_options_.camera;
   camera_options.capture_buffers = options_.pool_size + aravis_options_.sync.max_pending + 2;
   std::vector<std::unique_ptr<AravisCamera>> cameras;
+  auto clock = aravis_options_.shared_clock ? std::make_shared<CameraClockDomain>(aravis_options_.cameras.size()) : nullptr;
   for (size_t c = 0; c < aravis_options_.cameras.size(); ++c) {
     const AravisCameraSpec& spec = aravis_options_.cameras[c];
-    auto camera = std::make_unique<AravisCamera>(c, spec.name, spec.id, camera_options);
+    auto camera = std::make_unique<AravisCamera>(c, spec.name, spec.id, camera_options, clock);
     camera->Open();  // throws; the cameras opened so far close with `cameras`
     cameras.push_back(std::move(camera));
   }

@@ -24,7 +24,8 @@
 // keys: pixel_format, region (x,y,width,height), exposure_us, gain, fps (free-running rate),
 //   trigger (free | software | LineN), trigger_hz (software), sync (timestamp | frame_id),
 //   tolerance_ms, max_wait_ms, incomplete (deliver | drop), on_loss (continue | stop),
-//   loss_timeout_ms, reconnect_ms, stream_buffers
+//   loss_timeout_ms, reconnect_ms, stream_buffers, link_mbps, clock (per_camera | shared),
+//   feature.<GenICam name>=<value> (any further feature, set as text)
 #include <atomic>
 #include <condition_variable>
 #include <memory>
@@ -59,6 +60,9 @@ struct AravisSourceOptions {
   SynchronizerOptions sync;         // how frames become sets
   CameraLossPolicy on_camera_loss = CameraLossPolicy::kContinue;
   double software_trigger_hz = 0.0;  // trigger = kSoftware: the rate the source triggers at
+  // The cameras' clocks are one (PTP, or fake cameras on this host): one clock fit for all
+  // (see CameraClockDomain). false: each camera's clock is fitted on its own.
+  bool shared_clock = false;
   void Check() const;  // throws std::invalid_argument
 };
 
