@@ -7,6 +7,7 @@ import click
 
 from .. import __version__
 from .calibrate import calibrate
+from .cameras import cameras
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
@@ -17,9 +18,11 @@ def main() -> None:
     \b
     Example:
       irmocap calibrate wand recordings/wand --wand-mm 500 --out studio/rig.toml
+      irmocap cameras
     """
 
 
 main.add_command(calibrate)
+main.add_command(cameras)
 
 __all__ = ["main"]
