@@ -15,7 +15,7 @@ py::dict ReconstructionToDict(const Reconstruction& r);
 namespace {
 
 // Zero-copy, read-only view of a camera image; the array keeps the frame set (pooled buffer) alive.
-py::array ImageArray(const std::shared_ptr<const FrameSet>& frames, size_t camera) {
+py::object ImageArray(const std::shared_ptr<const FrameSet>& frames, size_t camera) {  // None: no image
   if (!frames || camera >= frames->frames.size() || frames->frames[camera].image.empty()) return py::none();
   const ImageView& view = frames->frames[camera].image;
   auto* keep = new std::shared_ptr<const FrameSet>(frames);
@@ -94,7 +94,7 @@ void BindEngine(py::module_& m) {
         return ids;
       }, "per camera the camera's own frame id (live cameras; 0 for replay and missing cameras)")
       .def("image", [](const FrameContext& fc, size_t camera) { return ImageArray(fc.frames, camera); },
-           py::arg("camera"), "camera image as a read-only (H, W) uint8 array (zero-copy)")
+           py::arg("camera"), "camera image as a read-only (H, W) uint8 array (zero-copy); None when the camera delivered none")
       .def_property_readonly("images", [](const FrameContext& fc) {
         py::list images;
         for (size_t c = 0; c < fc.NumCameras(); ++c) images.append(ImageArray(fc.frames, c));

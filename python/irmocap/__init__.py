@@ -96,9 +96,21 @@ from ._core import (
     simulate_wand_session,
     read_wand_session,
     detect_session_blobs,
+    CameraDeviceInfo,
+    CameraLostError,
+    SourceEvent,
+    SourceEventKind,
+    enable_aravis_fake_interface,
+    list_aravis_cameras,
 )
 
 __all__ = [
+    "CameraDeviceInfo",
+    "CameraLostError",
+    "SourceEvent",
+    "SourceEventKind",
+    "enable_aravis_fake_interface",
+    "list_aravis_cameras",
     "MARKER_AMBIGUOUS",
     "MARKER_CONFIRMED",
     "BlobDetector",

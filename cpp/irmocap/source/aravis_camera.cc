@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <ctime>
 #include <limits>
@@ -46,6 +47,41 @@ int64_t RealtimeNowNs() {
 }
 
 std::string Str(const char* s) { return s ? std::string(s) : std::string(); }
+
+// Releases dead connections on threads of their own: Aravis waits for its control-channel
+// retries there (about 7.5 s), and neither a capture thread (re-opening) nor Stop() should.
+// A late "leave control" of the dead connection cannot reach a camera that is back: GigE
+// Vision cameras refuse control writes from anyone but the application in control. The
+// threads are joined at process exit.
+class DeviceReaper {
+ public:
+  static DeviceReaper& Instance() {
+    static DeviceReaper reaper;
+    return reaper;
+  }
+  void Release(std::function<void()> release) {
+    std::lock_guard lock(mutex_);
+    std::erase_if(threads_, [](Entry& e) { return e.done->load(); });  // joins the finished ones
+    auto done = std::make_shared<std::atomic<bool>>(false);
+    threads_.push_back({std::jthread([release = std::move(release), done] {
+                          release();
+                          *done = true;
+                        }),
+                        done});
+  }
+  ~DeviceReaper() {
+    std::lock_guard lock(mutex_);
+    threads_.clear();  // joins
+  }
+
+ private:
+  struct Entry {
+    std::jthread thread;
+    std::shared_ptr<std::atomic<bool>> done;
+  };
+  std::mutex mutex_;
+  std::vector<Entry> threads_;
+};
 
 constexpr int64_t kPopTimeoutUs = 20'000;         // capture thread wakes at least this often
 constexpr int64_t kStartupGraceNs = 1'000'000'000;  // first frame after (re)start may take this long
@@ -643,10 +679,9 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
         reason << "no frame for " << options_.loss_timeout_ns / 1'000'000 << " ms";
       }
       listener_->OnLost(index_, reason.str());
-      // After the report: releasing a dead GigE device waits for Aravis' control-channel
-      // retries (about 7.5 s with Aravis 0.8's defaults). It is done here, before re-opening,
-      // so that the old connection's last words cannot reach the camera once it is back.
-      dead.reset();
+      // After the report, and not on this thread (see DeviceReaper).
+      std::shared_ptr<Device> released(std::move(dead));
+      DeviceReaper::Instance().Release([released]() mutable { released.reset(); });
       recovering = false;
       next_attempt_ns = SteadyNowNs() + options_.reconnect_interval_ns;
       continue;

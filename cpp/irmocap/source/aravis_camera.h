@@ -32,8 +32,8 @@
 // sent to a dead camera), tells the listener, and tries to re-open it by the same id every
 // `reconnect_interval_ns`, configured as before; the first frame after that is "recovered".
 // Releasing the dead connection waits for Aravis' control-channel retries (about 7.5 s with
-// Aravis 0.8 defaults): re-opening starts after that, and StopCapture() right after a loss
-// waits for it too.
+// Aravis 0.8 defaults); that happens on a background thread (joined at process exit), so
+// neither re-opening nor Stop()/Close() waits for it.
 #include <atomic>
 #include <cstdint>
 #include <functional>

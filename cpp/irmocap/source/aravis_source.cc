@@ -264,8 +264,16 @@ std::string AravisSource::Describe() const {
 }
 
 void AravisSource::OpenImpl() {
+  // Frames the synchronizer may hold while it waits for a late camera: at the requested rate
+  // (the camera's own rate is known only once it is open; the default covers 100 frames/s).
+  SynchronizerOptions sync = aravis_options_.sync;
+  const double requested_fps =
+      aravis_options_.software_trigger_hz > 0.0 ? aravis_options_.software_trigger_hz : aravis_options_.camera.frame_rate_hz;
+  if (requested_fps > 0.0) {
+    sync.max_pending = std::max(sync.max_pending, static_cast<size_t>(static_cast<double>(sync.max_wait_ns) * requested_fps / 1e9) + 2);
+  }
   AravisCameraOptions camera_options = aravis_options_.camera;
-  camera_options.capture_buffers = options_.pool_size + aravis_options_.sync.max_pending + 2;
+  camera_options.capture_buffers = options_.pool_size + sync.max_pending + 2;
   std::vector<std::unique_ptr<AravisCamera>> cameras;
   auto clock = aravis_options_.shared_clock ? std::make_shared<CameraClockDomain>(aravis_options_.cameras.size()) : nullptr;
   for (size_t c = 0; c < aravis_options_.cameras.size(); ++c) {
@@ -274,7 +282,6 @@ void AravisSource::OpenImpl() {
     camera->Open();  // throws; the cameras opened so far close with `cameras`
     cameras.push_back(std::move(camera));
   }
-  SynchronizerOptions sync = aravis_options_.sync;
   double fps = aravis_options_.software_trigger_hz > 0.0 ? aravis_options_.software_trigger_hz : cameras.front()->frame_rate_hz();
   if (fps > 0.0) {
     sync.period_ns = static_cast<int64_t>(1e9 / fps);
@@ -282,7 +289,8 @@ void AravisSource::OpenImpl() {
         << "aravis source: tolerance_ms = " << static_cast<double>(sync.tolerance_ns) / 1e6
         << " is not below half the frame period (" << static_cast<double>(sync.period_ns) / 1e6
         << " ms at " << fps << " frames/s): one set could mix two instants; lower tolerance_ms";
-    // The synchronizer must hold every frame that comes while it waits for a late camera.
+    // The synchronizer must hold every frame that comes while it waits for a late camera (more
+    // than the capture ring was sized for only shows as counted capture underruns).
     const auto waited = static_cast<size_t>(sync.max_wait_ns / sync.period_ns) + 2;
     sync.max_pending = std::max(sync.max_pending, waited);
   }

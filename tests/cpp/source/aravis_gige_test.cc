@@ -51,10 +51,18 @@ class FakeCamera {
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&actions, 1, 2);
+    // Real-time priority where allowed (chrt): a camera's clock and sensor are not starved by
+    // a busy host, so the fake's frame timing should not be either (it stamps a frame when its
+    // process wakes for it).
+    std::string chrt = "chrt", fifo = "-f", priority = "20";
     std::string program = kFakeCamera;
     std::string i = "-i", s = "-s";
-    char* argv[] = {program.data(), i.data(), address_.data(), s.data(), serial_.data(), nullptr};
-    ASSERT_EQ(posix_spawnp(&pid_, kFakeCamera, &actions, nullptr, argv, environ), 0) << "cannot start " << kFakeCamera;
+    char* with_chrt[] = {chrt.data(), fifo.data(), priority.data(), program.data(), i.data(), address_.data(), s.data(),
+                         serial_.data(), nullptr};
+    char* plain[] = {program.data(), i.data(), address_.data(), s.data(), serial_.data(), nullptr};
+    const bool realtime = std::system("chrt -f 20 true >/dev/null 2>&1") == 0;
+    ASSERT_EQ(posix_spawnp(&pid_, realtime ? "chrt" : kFakeCamera, &actions, nullptr, realtime ? with_chrt : plain, environ), 0)
+        << "cannot start " << kFakeCamera;
     posix_spawn_file_actions_destroy(&actions);
   }
   // SIGKILL: the camera vanishes without a word, like a pulled cable.
@@ -111,9 +119,9 @@ class AravisGigE : public ::testing::Test {
 };
 
 TEST_F(AravisGigE, GrabsSynchronizedFrameSetsForTenSeconds) {
-  // The fake cameras stamp a frame when their process wakes for it: on this shared 2-core
-  // machine that is up to ~10 ms late at times, so the rate is low enough (25 frames/s, 40 ms
-  // apart) for a tolerance that such a frame still meets (12 ms < half a period).
+  // The fake cameras stamp a frame when their process wakes for it: on a busy shared 2-core
+  // machine that can be ~10 ms late (even at real-time priority), so the rate is low enough
+  // (25 frames/s, 40 ms apart) for a tolerance that such a frame still meets (12 < 20 ms).
   constexpr double kFps = 25.0;
   AravisSource source(ParseAravisSpec("cam0=CAM1,cam1=127.0.0.2?fps=25&region=0,0,256,256&clock=shared&tolerance_ms=12&max_wait_ms=100"));
   source.Open();
