@@ -97,9 +97,25 @@ const char* ToString(TriggerMode mode) {
   return "unknown";
 }
 
+namespace {
+
+// GigE discovery waits about 1 s for answers: cameras opened together share one discovery
+// (a list younger than this is reused; ListAravisCameras() always discovers afresh).
+constexpr int64_t kDeviceListReuseNs = 1'500'000'000;
+int64_t g_device_list_ns = std::numeric_limits<int64_t>::min();  // guarded by AravisSystemMutex()
+
+void UpdateDeviceList(bool allow_recent) {  // with AravisSystemMutex() held
+  const int64_t now_ns = SteadyNowNs();
+  if (allow_recent && g_device_list_ns != std::numeric_limits<int64_t>::min() && now_ns - g_device_list_ns < kDeviceListReuseNs) return;
+  arv_update_device_list();
+  g_device_list_ns = SteadyNowNs();
+}
+
+}  // namespace
+
 std::vector<CameraDeviceInfo> ListAravisCameras() {
   std::lock_guard lock(AravisSystemMutex());
-  arv_update_device_list();
+  UpdateDeviceList(false);
   std::vector<CameraDeviceInfo> cameras;
   const unsigned n = arv_get_n_devices();
   for (unsigned i = 0; i < n; ++i) {
@@ -120,6 +136,7 @@ std::vector<CameraDeviceInfo> ListAravisCameras() {
 void EnableAravisFakeInterface() {
   std::lock_guard lock(AravisSystemMutex());
   arv_enable_interface("Fake");
+  g_device_list_ns = std::numeric_limits<int64_t>::min();
 }
 
 void AravisCameraOptions::Check() const {
@@ -205,12 +222,22 @@ std::unique_ptr<AravisCamera::Device> AravisCamera::Connect() {
   auto device = std::make_unique<Device>();
   {
     std::lock_guard lock(AravisSystemMutex());
-    arv_update_device_list();
-    const unsigned n = arv_get_n_devices();
+    // A camera being re-opened after a loss needs a fresh discovery; the first open may share one.
+    UpdateDeviceList(width_ == 0);
+    unsigned n = arv_get_n_devices();
+    auto matches = [&](unsigned i) {
+      return id_ == Str(arv_get_device_id(i)) || id_ == Str(arv_get_device_serial_nbr(i)) ||
+             id_ == Str(arv_get_device_address(i)) || id_ == Str(arv_get_device_physical_id(i));
+    };
+    bool listed = false;
+    for (unsigned i = 0; i < n && !listed; ++i) listed = matches(i);
+    if (!listed && width_ == 0) {  // not in a reused list: discover afresh
+      UpdateDeviceList(false);
+      n = arv_get_n_devices();
+    }
     std::string device_id;
     for (unsigned i = 0; i < n; ++i) {
-      if (id_ == Str(arv_get_device_id(i)) || id_ == Str(arv_get_device_serial_nbr(i)) ||
-          id_ == Str(arv_get_device_address(i)) || id_ == Str(arv_get_device_physical_id(i))) {
+      if (matches(i)) {
         device_id = Str(arv_get_device_id(i));
         info_.backend = "aravis";
         info_.device_id = device_id;
