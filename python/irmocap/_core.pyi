@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'frame_from_markers', 'lframe_markers', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -233,6 +233,123 @@ class SyntheticOptions:
         ...
     @shot_noise_gain.setter
     def shot_noise_gain(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+class CameraLostError(RuntimeError):
+    pass
+class CameraDeviceInfo:
+    """
+    A camera found on this machine (see list_aravis_cameras).
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def address(self) -> str:
+        """
+        IP (GigE Vision) or bus address (USB3 Vision)
+        """
+    @property
+    def backend(self) -> str:
+        """
+        'aravis', ...
+        """
+    @property
+    def device_id(self) -> str:
+        ...
+    @property
+    def model(self) -> str:
+        ...
+    @property
+    def protocol(self) -> str:
+        ...
+    @property
+    def serial(self) -> str:
+        ...
+    @property
+    def source_id(self) -> str:
+        """
+        the id for a source spec: 'aravis:<source_id>,...'
+        """
+    @property
+    def vendor(self) -> str:
+        ...
+class SourceEventKind:
+    """
+    Members:
+    
+      CAMERA_LOST
+    
+      CAMERA_RECOVERED
+    
+      INCOMPLETE_SET
+    
+      LATE_FRAME
+    
+      FRAME_DROPPED
+    """
+    CAMERA_LOST: typing.ClassVar[SourceEventKind]
+    CAMERA_RECOVERED: typing.ClassVar[SourceEventKind]
+    FRAME_DROPPED: typing.ClassVar[SourceEventKind]
+    INCOMPLETE_SET: typing.ClassVar[SourceEventKind]
+    LATE_FRAME: typing.ClassVar[SourceEventKind]
+    __members__: typing.ClassVar[dict[str, SourceEventKind]]
+    @typing.overload
+    def __eq__(self, other: SourceEventKind) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: SourceEventKind) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class SourceEvent:
+    """
+    Something a live source reports beside its frames (camera lost, ...).
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def camera(self) -> int:
+        """
+        camera index in the source's order
+        """
+    @property
+    def camera_name(self) -> str:
+        ...
+    @property
+    def host_time_ns(self) -> int:
+        """
+        steady clock (time.monotonic_ns()) when noticed
+        """
+    @property
+    def kind(self) -> SourceEventKind:
+        ...
+    @property
+    def message(self) -> str:
         ...
 class BlobDetectorOptions:
     """
@@ -986,14 +1103,24 @@ class FrameContext:
         """
         all detector columns of one camera (pixel, undistorted, area_px, roundness, merged, ...)
         """
-    def image(self, camera: typing.SupportsInt | typing.SupportsIndex) -> numpy.ndarray:
+    def image(self, camera: typing.SupportsInt | typing.SupportsIndex) -> typing.Any:
         """
-        camera image as a read-only (H, W) uint8 array (zero-copy)
+        camera image as a read-only (H, W) uint8 array (zero-copy); None when the camera delivered none
+        """
+    @property
+    def cameras_present(self) -> list[bool]:
+        """
+        per camera: True if it delivered an image for this set (False: dropped or lost; image(c) is None)
         """
     @property
     def confirmed3d(self) -> numpy.typing.NDArray[numpy.float64]:
         """
         (K, 3) positions of the markers geometry confirmed (no ghost candidates)
+        """
+    @property
+    def device_frame_ids(self) -> list[int]:
+        """
+        per camera the camera's own frame id (live cameras; 0 for replay and missing cameras)
         """
     @property
     def events(self) -> list:
@@ -1158,8 +1285,18 @@ class Session:
         """
     def seek(self, frame: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
+    def source_events(self) -> list[SourceEvent]:
+        """
+        events of a live source since the last call (irmocap.SourceEvent: camera lost / recovered, incomplete
+        sets, late or dropped frames), oldest first
+        """
     def stop(self) -> None:
         ...
+    @property
+    def camera_stats(self) -> dict:
+        """
+        per-camera counters of a live (Aravis) source: {camera name: {frames, failed_buffers, lost, ...}}; {} otherwise
+        """
     @property
     def frame_count(self) -> typing.Any:
         ...
@@ -1966,6 +2103,10 @@ def detect_session_blobs(folder: os.PathLike | str | bytes, detector: BlobDetect
     Every frame of a recorded session through the blob detector: (camera_names, intrinsics,
     blobs[frame][camera] (K, 2)). Merged blobs are left out. progress(done, total) after each frame.
     """
+def enable_aravis_fake_interface() -> None:
+    """
+    Adds Aravis' in-process fake camera (id 'Fake_1', no network) to the cameras found: for tests and demos.
+    """
 def frame_from_markers(origin_mm: typing.Any, x_toward_mm: typing.Any, xy_plane_mm: typing.Any) -> tuple:
     """
     A model frame (rotation, translation) = world_from_model: origin, +X towards the second point, the
@@ -1974,6 +2115,11 @@ def frame_from_markers(origin_mm: typing.Any, x_toward_mm: typing.Any, xy_plane_
 def lframe_markers(spec: LFrameSpec, rotation: typing.Any = None, translation: typing.Any = None) -> numpy.typing.NDArray[numpy.float64]:
     """
     The L-frame's three marker centres (origin, X end, Y end) placed with world_from_lframe.
+    """
+def list_aravis_cameras() -> list[CameraDeviceInfo]:
+    """
+    GigE Vision and USB3 Vision cameras Aravis finds (about 1 s: GigE discovery waits for answers).
+    Open them with Session(source='aravis:<source_id>,<source_id>', rig=...).
     """
 def list_image_files(folder: os.PathLike | str | bytes) -> list[pathlib.Path]:
     """
