@@ -99,6 +99,28 @@ TEST_F(AravisFake, GrabsTheTestPatternThroughTheSource) {
   EXPECT_TRUE(cameras[0].stats.connected);
 }
 
+// Software trigger mode configures (TriggerMode On, TriggerSource Software, the TriggerSoftware
+// command) and streams with the trigger thread running. The in-process fake then runs at its
+// own 25 Hz (it does not pace frames by TriggerSoftware), so the rate is not checked here.
+TEST_F(AravisFake, SoftwareTriggerModeConfiguresAndStreams) {
+  AravisSource source(OneFake("?trigger=software&trigger_hz=40&region=0,0,32,16"));
+  source.Open();
+  EXPECT_NEAR(source.NominalFps(), 40.0, 1e-9);
+  source.Start();
+  uint64_t last_id = 0;
+  for (int i = 0; i < 8; ++i) {
+    auto set = source.WaitForFrameSet(std::chrono::seconds(5));
+    ASSERT_NE(set, nullptr) << "no triggered frame within 5 s";
+    ASSERT_TRUE(set->frames[0].valid);
+    if (i > 0) {
+      EXPECT_GT(set->frames[0].device_frame_id, last_id);
+    }
+    last_id = set->frames[0].device_frame_id;
+  }
+  source.Stop();
+  EXPECT_EQ(source.Stats().cameras_lost, 0u);
+}
+
 TEST_F(AravisFake, AnUnknownIdSaysWhichCamerasThereAre) {
   const std::string error = ErrorOf([] {
     AravisSource source(ParseAravisSpec("cam0=NO-SUCH-CAMERA"));
