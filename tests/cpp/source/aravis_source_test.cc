@@ -4,6 +4,8 @@
 // and bad trigger or spec options.
 #include "irmocap/source/aravis_source.h"
 
+#include "../alloc_counter.h"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -119,6 +121,20 @@ TEST_F(AravisFake, SoftwareTriggerModeConfiguresAndStreams) {
   }
   source.Stop();
   EXPECT_EQ(source.Stats().cameras_lost, 0u);
+}
+
+// Capture thread, synchronizer and producer reuse their buffers: after warm-up, delivering a
+// frame set allocates nothing on the C++ heap (Aravis' own GLib allocations are not counted).
+TEST_F(AravisFake, NoAllocationPerFrameAfterWarmUp) {
+  AravisSource source(OneFake("?fps=100&region=0,0,64,32"));
+  source.Open();
+  source.Start();
+  for (int i = 0; i < 30; ++i) ASSERT_NE(source.WaitForFrameSet(std::chrono::seconds(5)), nullptr);  // warm-up
+  const long before = testing::g_allocations.load();
+  for (int i = 0; i < 50; ++i) ASSERT_NE(source.WaitForFrameSet(std::chrono::seconds(5)), nullptr);
+  const long allocations = testing::g_allocations.load() - before;
+  source.Stop();
+  EXPECT_EQ(allocations, 0) << "heap allocations while 50 frame sets went through";
 }
 
 TEST_F(AravisFake, AnUnknownIdSaysWhichCamerasThereAre) {
