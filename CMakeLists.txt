@@ -34,6 +34,9 @@ find_library(OSCPACK_LIBRARY oscpack REQUIRED)
 # libdeflate (Debian libdeflate-dev): the recorder's fast PNG compression, private to source.
 find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
 find_library(LIBDEFLATE_LIBRARY deflate REQUIRED)
+# Aravis 0.8 (Debian libaravis-dev): GigE Vision / USB3 Vision cameras, private to source.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 
 if(IRMOCAP_BUILD_TESTS)
   enable_testing()

@@ -32,9 +32,10 @@ namespace irmocap {
 
 struct SessionOptions {
   std::string rig;     // rig.toml; empty: the replayed session's (or the synthetic source's) own rig
-  // "replay:<session folder>" (a plain folder path works too), "v4l2:/dev/video0,/dev/video1[?...]"
-  // (v4l2_source.h), or "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]" (the
-  // simulator's actor walking in front of the thesis rig, rendered on the fly).
+  // "replay:<session folder>" (a plain folder path works too), "aravis:<id>,<id>[?...]"
+  // (aravis_source.h), "v4l2:/dev/video0,/dev/video1[?...]" (v4l2_source.h), or
+  // "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]" (the simulator's actor
+  // walking in front of the thesis rig, rendered on the fly).
   std::string source;
   // A live source without `rig`: use NominalRig (uncalibrated placeholder; for recording the
   // wand wave that calibrates the cameras). Otherwise a live source needs a rig.
@@ -109,6 +110,8 @@ class Session {
   TrackModule* track_module() { return track_.get(); }
   const Pipeline& pipeline() const { return pipeline_; }
   SessionStats Stats() const;
+  // The source's events (a live camera lost or back, incomplete sets) since the last call.
+  std::vector<SourceEvent> TakeSourceEvents() { return source_->TakeEvents(); }
   bool IsRunning() const { return running_; }
 
  private:
@@ -140,9 +143,10 @@ class Session {
   SessionStats stats_;
 };
 
-// "replay:<folder>" or "<folder>" -> a ReplaySource; "v4l2:..." -> a V4l2Source;
-// "synthetic[:...]" -> a SyntheticSource. Throws std::invalid_argument for an unknown scheme or
-// a bad option (naming it).
+// "replay:<folder>" or "<folder>" -> a ReplaySource; "aravis:<id>,<id>[?options]" -> an
+// AravisSource (aravis_source.h); "v4l2:..." -> a V4l2Source; "synthetic[:...]" -> a
+// SyntheticSource. Live sources drop the oldest queued set. Throws std::invalid_argument for an
+// unknown scheme or a bad option (naming it).
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options);
 
 }  // namespace irmocap
