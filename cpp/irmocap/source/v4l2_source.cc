@@ -256,10 +256,7 @@ bool V4l2Source::ProduceNext(uint64_t /*index*/, FrameSet& set, std::vector<std:
     Frame& frame = set.frames[c];
     int64_t t_ns = 0;
     frame.valid = Grab(c, *buffers[c], &t_ns);
-    if (!frame.valid) {
-      std::fill(buffers[c]->pixels.begin(), buffers[c]->pixels.end(), uint8_t{0});
-      t_ns = SteadyNowNs();
-    }
+    if (!frame.valid) t_ns = SteadyNowNs();  // no image: FrameSource leaves the frame's view empty
     frame.timestamp_ns = t_ns;
   }
   return true;  // a live stream has no end

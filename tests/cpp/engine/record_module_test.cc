@@ -80,8 +80,9 @@ TEST(RecordModule, AnExistingFolderFailsWhenTheModuleIsAdded) {
 }
 
 TEST(OpenSource, NamesTheSchemesAndTheirErrors) {
-  EXPECT_NE(MessageOf([] { OpenSource("rtsp://cam", {}); }).find("use \"replay:<session folder>\", \"v4l2:/dev/video0"),
-            std::string::npos);
+  const std::string unknown = MessageOf([] { OpenSource("rtsp://cam", {}); });
+  for (const char* scheme : {"\"replay:<session folder>\"", "\"aravis:<id>,<id>\"", "\"v4l2:/dev/video0", "\"synthetic\""})
+    EXPECT_NE(unknown.find(scheme), std::string::npos) << unknown;
   EXPECT_NE(MessageOf([] { OpenSource("synthetic:cameras=two", {}); }).find("'cameras=two' is not key=positive number"),
             std::string::npos);
   EXPECT_NE(MessageOf([] { OpenSource("synthetic:colour=1", {}); }).find("unknown key 'colour'"), std::string::npos);

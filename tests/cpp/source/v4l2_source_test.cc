@@ -295,14 +295,14 @@ TEST(V4l2Source, SpuriousWakeupsAndTimeouts) {
   auto set = NextValid(source);
   ASSERT_NE(set, nullptr);
   EXPECT_EQ(set->frames[0].image.At(0, 0), 9);
-  // Nothing more comes: sets with an invalid (blank) frame, counted as timeouts.
+  // Nothing more comes: sets with an invalid frame (no image), counted as timeouts.
   std::shared_ptr<const FrameSet> empty;
   for (int i = 0; i < 50 && !empty; ++i) {
     auto next = source.WaitForFrameSet(std::chrono::milliseconds(200));
     if (next && !next->frames[0].valid) empty = next;
   }
   ASSERT_NE(empty, nullptr);
-  EXPECT_EQ(empty->frames[0].image.At(0, 0), 0);
+  EXPECT_TRUE(empty->frames[0].image.empty());
   source.Stop();
   EXPECT_GE(source.CameraStats()[0].timeouts, 1u);
 }
