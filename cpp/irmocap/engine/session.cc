@@ -6,6 +6,7 @@
 
 #include "irmocap/engine/builtin_modules.h"
 #include "irmocap/skeleton/synthetic_actor.h"
+#include "irmocap/source/aravis_source.h"
 #include "irmocap/source/nominal_rig.h"
 #include "irmocap/source/replay_source.h"
 #include "irmocap/source/synthetic.h"
@@ -123,10 +124,16 @@ std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOpt
     const std::string scheme = spec.substr(0, colon), rest = spec.substr(colon + 1);
     if (scheme == "v4l2") return std::make_unique<V4l2Source>(ParseV4l2Spec(rest), options);
     if (scheme == "synthetic") return OpenSyntheticSource(spec, rest, options);
+    if (scheme == "aravis") {  // live cameras never wait: a slow consumer loses the oldest sets
+      SourceOptions live = options;
+      live.queue_policy = QueueFullPolicy::kDropOldest;
+      return std::make_unique<AravisSource>(ParseAravisSpec(rest), live);
+    }
     if (scheme != "replay") {
       IRMOCAP_THROW_CHECK(false) << "unknown source '" << spec
-                                 << "': use \"replay:<session folder>\", \"v4l2:/dev/video0[,/dev/video1]\" or "
-                                    "\"synthetic\"";
+                                 << "': use \"replay:<session folder>\", \"aravis:<id>,<id>\" (GigE Vision / USB3 "
+                                    "Vision cameras; `irmocap cameras` lists them), \"v4l2:/dev/video0[,/dev/video1]\" "
+                                    "or \"synthetic\"";
     }
     folder = rest;
   }

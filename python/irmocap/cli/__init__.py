@@ -7,6 +7,7 @@ import click
 
 from .. import __version__
 from .calibrate import calibrate
+from .cameras import cameras
 from .config import config
 from .demo import demo
 from .export import export
@@ -28,13 +29,14 @@ def main() -> None:
       irmocap demo --session /tmp/walk
       irmocap replay /tmp/walk
       irmocap calibrate wand recordings/wand --wand-mm 500 --out studio/rig.toml
+      irmocap cameras
       irmocap record --source v4l2:/dev/video0,/dev/video2 --out recordings/wand --seconds 30
       irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
       irmocap export takes/walk --models actor/models.toml --mocap actor/actor.mocap --out walk.bvh
     """
 
 
-for command in (demo, replay, record, calibrate, teach, label, export, serve, config, ui):
+for command in (demo, cameras, record, replay, calibrate, teach, label, export, serve, config, ui):
     main.add_command(command)
 
 __all__ = ["main"]
