@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1246,9 +1246,27 @@ class TrajectoryExport(Module):
     @property
     def status(self) -> dict:
         ...
+class C3dExport(Module):
+    """
+    C3D export of a running session: every frame's labelled model markers ('<model>:<marker>') with the
+    residual (mm, the RMS distance from the supporting camera rays) and the camera mask of the 3D marker
+    each one was matched to, then the 20 H-Anim joints (computed points: residual 0, mask 0). Hidden markers
+    and missing joints are invalid samples. Frames are kept in memory (up to status['capacity'], from the
+    memory budget); finish() writes the file atomically. A failed write keeps the frames: write_to() another
+    path.
+    """
+    def __init__(self, path: os.PathLike | str | bytes, rate_hz: typing.SupportsFloat | typing.SupportsIndex, overwrite: bool = False, memory_budget_bytes: typing.SupportsInt | typing.SupportsIndex = 268435456) -> None:
+        ...
+    def finish(self) -> None:
+        ...
+    def write_to(self, path: os.PathLike | str | bytes, overwrite: bool = False) -> None:
+        ...
+    @property
+    def status(self) -> dict:
+        ...
 class Session:
     """
-    A replay (or later live) capture session: source + rig + pipeline.
+    A capture session (replay, V4L2 cameras or the simulator): source + rig + pipeline.
     
         with irmocap.Session(source='replay:rec/') as s:
             for fc in s: ...
@@ -1257,8 +1275,11 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None) -> None:
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False) -> None:
         """
+        source: "replay:<folder>", "v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]" or
+        "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]".
+        allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).
         models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.
         With models the frames carry fc.models; with models and mocap also fc.skeleton.
         """
@@ -1313,10 +1334,43 @@ class Session:
     def module_names(self) -> list[str]:
         ...
     @property
+    def nominal_fps(self) -> float:
+        """
+        the source's frame rate (recorded, simulated or negotiated with the cameras)
+        """
+    @property
     def rig(self) -> Rig:
         ...
     @property
     def stats(self) -> dict:
+        ...
+class Recording(Module):
+    """
+    Records a session into a session folder while it tracks (lossless PNG or FFV1; see ARCHITECTURE.md).
+    
+        rec = irmocap.Recording('takes/walk', storage='png', frames=600)
+        session.add_module(rec)   # creates <folder>.partial now (FileError if the folder exists)
+        for fc in session:
+            if rec.done: break
+        status = rec.finish()     # commits the folder; status['error'] says why it stopped early
+    
+    The pipeline never waits for the disk: when the writers fall behind, frames are dropped for the
+    recording and listed in dropped.csv (wait_when_full=True waits instead: for replayed sources).
+    A live source needs source_options.pool_size >= queue_size + queue_frames + 4.
+    """
+    def __init__(self, folder: os.PathLike | str | bytes, *, storage: str = 'png', frames: typing.Any = None, overwrite: bool = False, png_level: typing.SupportsInt | typing.SupportsIndex = 1, adaptive_png: bool = True, queue_frames: typing.SupportsInt | typing.SupportsIndex = 16, writer_threads: typing.SupportsInt | typing.SupportsIndex = 0, wait_when_full: bool = False) -> None:
+        ...
+    def finish(self) -> dict:
+        """
+        write what is queued and commit the folder; returns the status (FileError if it cannot be committed)
+        """
+    @property
+    def done(self) -> bool:
+        """
+        frames recorded, or a failure stopped the recording
+        """
+    @property
+    def status(self) -> dict:
         ...
 class WandRecording:
     """
@@ -1944,8 +1998,10 @@ class StreamDescription:
     """
     What a stream names: rigid bodies, marker labels, the skeleton.
     """
-    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor') -> None:
-        ...
+    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor', rigid_body_markers: collections.abc.Sequence[collections.abc.Sequence[tuple]] = []) -> None:
+        """
+        rigid_body_markers: per rigid body a list of (name, offset_mm) relative to the body's position, in its axes
+        """
     @property
     def marker_labels(self) -> list[str]:
         ...
@@ -1958,6 +2014,11 @@ class StreamDescription:
     @rigid_bodies.setter
     def rigid_bodies(self, arg0: collections.abc.Sequence[str]) -> None:
         ...
+    @property
+    def rigid_body_markers(self) -> list:
+        """
+        per rigid body: (name, offset_mm) of its markers, relative to the body's position in its axes
+        """
     @property
     def skeleton_name(self) -> str:
         """

@@ -118,7 +118,7 @@ def test_bad_live_sources_say_what_to_do(tmp_path):
         irmocap.Session(source="aravis:cam0=Fake_1?pixel_format=BGR8", rig=str(rig))
     with pytest.raises(ValueError, match="unknown option 'exposure'"):
         irmocap.Session(source="aravis:cam0=Fake_1?exposure=100", rig=str(rig))
-    with pytest.raises(ValueError, match=r"use \"replay:<session folder>\" or \"aravis:<id>,<id>\""):
+    with pytest.raises(ValueError, match=r"use \"replay:<session folder>\", \"aravis:<id>,<id>\""):
         irmocap.Session(source="gige:cam0", rig=str(rig))
     irmocap.enable_aravis_fake_interface()
     with pytest.raises(RuntimeError, match="no Aravis camera 'NOPE' found"):
