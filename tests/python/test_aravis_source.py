@@ -123,3 +123,20 @@ def test_bad_live_sources_say_what_to_do(tmp_path):
     irmocap.enable_aravis_fake_interface()
     with pytest.raises(RuntimeError, match="no Aravis camera 'NOPE' found"):
         irmocap.Session(source="aravis:cam0=NOPE", rig=str(rig))
+
+
+@needs_fake_gige
+def test_a_recording_from_the_fake_cameras_replays_frame_identical():
+    """Issue 6: the recorder writes a session from the GigE cameras while tracking runs; the replay
+    source plays it back with every recorded image identical (SHA-256 per camera and timestamp)."""
+    r = run_in_network_namespace("aravis_record_run.py", timeout=180, result_prefix="RESULT ")
+    assert r["discovered"], "the fake cameras were not discovered"
+    status, captured, replayed = r["status"], r["captured"], r["replayed"]
+    assert status["finished"] and not status["error"], status
+    assert len(captured) >= 2 * 50, len(captured)  # about 4 s of 2 cameras at 25 frames/s
+    # Every image the replay delivers was captured, bit for bit, at the same timestamp...
+    assert replayed and all(captured.get(key) == value for key, value in replayed.items())
+    # ...and every captured image was recorded, except frames the recording lists as dropped.
+    missing = set(captured) - set(replayed)
+    assert len(missing) <= r["dropped_rows"] * 2, (len(missing), r["dropped_rows"])
+    assert r["replayed_frames"] == status["written"]
