@@ -309,3 +309,27 @@ def test_a_joint_label_shows_on_hover(page):
     page.mouse.move(point["x"], point["y"])
     page.wait_for_selector("#joint-label:not([hidden])", timeout=TIMEOUT_S * 1000)
     assert "skullbase" in page.inner_text("#joint-label")
+
+
+def test_rec_records_a_session_folder_that_replays(page, studio, take):
+    runner, _ = studio
+    folder, _ = take
+    assert page.is_enabled("#btn-record")
+    asked = []
+    page.once("dialog", lambda dialog: (asked.append(dialog.type), dialog.accept("rec_take")))
+    page.click("#btn-record")
+    eventually(lambda: runner.recording is not None and runner.recording.status["written"] >= 20, "20 frames recorded")
+    assert asked == ["prompt"]
+    eventually(lambda: page.get_attribute("#record-status", "data-state") == "recording", "the page showing it")
+    shown = frame_index(page)
+    eventually(lambda: frame_index(page) != shown, "the views updating while recording")
+    page.click("#btn-record")  # stop: writes what is queued and commits the folder
+    eventually(lambda: (folder / "rec_take" / "session.toml").exists(), "the committed session folder")
+    status = runner.recording.status
+    assert status["finished"] and not status["error"] and status["dropped"] == 0
+    with irmocap.Session(source=f"replay:{folder / 'rec_take'}") as replay:
+        assert sum(1 for _ in replay) == status["written"]
+    eventually(lambda: page.get_attribute("#record-status", "data-state") == "finished", "the page: recorded")
+    assert "recorded" in page.inner_text("#record-status")
+    # The tuned configuration survived the session being reopened for the recording.
+    assert runner.config.arm_accuracy_mm == pytest.approx(take[1].config().arm_accuracy_mm)

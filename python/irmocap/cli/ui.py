@@ -40,9 +40,9 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
 
     SOURCE is a recorded session folder (or replay:<folder>), or live: synthetic[:cameras=4,...]
-    (the simulator) or v4l2:/dev/video0,/dev/video2 (cameras). The page shows every camera's
-    image with the blobs, reprojected 3D markers, ghosts, merged blobs, model axes and the
-    skeleton drawn over it; a 3D view; the session bar (start/stop, play, pause, step, seek,
+    (the simulator), v4l2:/dev/video0,/dev/video2 or aravis:<id>,<id> (cameras). The page shows
+    every camera's image with the blobs, reprojected 3D markers, ghosts, merged blobs, model axes and the
+    skeleton drawn over it; a 3D view; the session bar (start/stop, record, play, pause, step, seek,
     speed, frames/s, timings, drops, camera health, events); and the MoCap panel, which changes
     the running fitter live: load, save, reset, all parameters, accuracy, head rotation, marker
     distances, and the RAW export. The pipeline runs at full rate; the UI samples it.

@@ -25,7 +25,8 @@ TIMING_WINDOW = 1024
 EVENT_HISTORY = 50
 
 
-LIVE_SCHEMES = ("synthetic", "v4l2")
+LIVE_SCHEMES = ("synthetic", "v4l2", "aravis")
+RECORD_QUEUE_FRAMES = 16
 
 
 @dataclass
@@ -40,8 +41,9 @@ class SessionSpec:
     paced: bool = True
     speed: float = 1.0
     loop: bool = True
-    # Pool and queues sized so that the UI's frame references never starve the replay source.
-    source_pool: int = 16
+    # Pool and queues sized so that the UI's frame references never starve the source, with room
+    # for a recording's queue (a live source needs queue_size + RECORD_QUEUE_FRAMES + 4).
+    source_pool: int = 28
     callback_queue: int = 4
     raw_budget_bytes: int | None = None  # RAW export memory budget (None: the engine's default)
     extra: dict = field(default_factory=dict)  # further Session arguments (detector=..., filter=...)
@@ -84,26 +86,12 @@ class SessionRunner:
         if spec.mocap is not None and spec.models is None:
             raise ValueError("--mocap needs --models too: the actor is fitted to the rigid models (models.toml)")
         self.spec = spec
-        self.session = _core.Session(
-            source=self.source,
-            rig=str(spec.rig) if spec.rig else "",
-            allow_nominal_rig=self.folder is None and spec.rig is None,
-            paced=spec.paced,
-            speed=spec.speed,
-            models=spec.models,
-            mocap=spec.mocap,
-            callback_queue=spec.callback_queue,
-            source_options=_source_options(spec.source_pool),
-            **spec.extra,
-        )
+        self.recording: _core.Recording | None = None
+        self.raw_capture: _core.RawCapture | None = None
+        self.session = self._open_session()
         self.rig = self.session.rig
         self.frame_count = self.session.frame_count
         self.has_actor = self.session.mocap_config is not None
-        self.raw_capture: _core.RawCapture | None = None
-        if self.has_actor:
-            self.raw_capture = (_core.RawCapture() if spec.raw_budget_bytes is None
-                                else _core.RawCapture(spec.raw_budget_bytes))
-            self.session.add_module(self.raw_capture)
         self.default_config = _core.MocapConfig()
         self.loaded_config_path: Path | None = spec.mocap
         self._lock = threading.Lock()  # the latest frame and the counters
@@ -119,6 +107,77 @@ class SessionRunner:
         self._stop_watch = threading.Event()
         self._watch_thread: threading.Thread | None = None
         self.session.on_frame(self._on_frame)
+
+    def _open_session(self, recording: _core.Recording | None = None) -> _core.Session:
+        """A new session on the spec's source, with the RAW capture (with an actor) and optionally a
+        recording; modules must be added before a session starts, hence a new one to record."""
+        spec = self.spec
+        session = _core.Session(
+            source=self.source,
+            rig=str(spec.rig) if spec.rig else "",
+            allow_nominal_rig=self.folder is None and spec.rig is None,
+            paced=spec.paced,
+            speed=spec.speed,
+            models=spec.models,
+            mocap=spec.mocap,
+            callback_queue=spec.callback_queue,
+            source_options=_source_options(spec.source_pool),
+            **spec.extra,
+        )
+        if session.mocap_config is not None:
+            self.raw_capture = (_core.RawCapture() if spec.raw_budget_bytes is None
+                                else _core.RawCapture(spec.raw_budget_bytes))
+            session.add_module(self.raw_capture)
+        if recording is not None:
+            session.add_module(recording)  # creates <folder>.partial now (FileError if the folder exists)
+        return session
+
+    # --- recording (the session bar's Rec) ----------------------------------------------------------
+    def start_recording(self, folder: Path, frames: int | None = None, storage: str = "png",
+                        overwrite: bool = False) -> None:
+        """Records from the current frame on into a session folder. The session is reopened with a
+        Recording module (position, pause state and the live MoCap configuration carried over)."""
+        with self._transport:
+            if self.recording is not None and not self.recording.status.get("finished", False):
+                raise ValueError("a recording is running: stop it first")
+            if self.raw_capture is not None and self.raw_capture.status["state"] in ("capturing", "writing"):
+                raise ValueError("a RAW export is running: wait until it is written, then record")
+            recording = _core.Recording(folder, storage=storage, frames=frames, overwrite=overwrite,
+                                        queue_frames=RECORD_QUEUE_FRAMES, wait_when_full=self.folder is not None)
+            _, latest = self.latest()
+            frame = latest.index if latest is not None else 0
+            del latest
+            paused = self.session.paused
+            config = self.session.mocap_config
+            pacing = (self.session.paced, self.session.speed)
+            old = self.session
+            old.stop()
+            with self._lock:
+                self._latest = None  # holds the old session's frame set
+            try:
+                new = self._open_session(recording)
+            except Exception:
+                if self._started:
+                    old.start()  # carry on as before; the error goes to the page
+                raise
+            old.close()
+            new.on_frame(self._on_frame)
+            if config is not None:
+                new.mocap_config = config
+            new.set_pacing(*pacing)
+            if self.frame_count is not None and frame > 0:
+                new.seek(frame)
+            new.paused = paused
+            self.session = new
+            self.recording = recording
+            self._started = False
+            self._start()
+
+    def stop_recording(self) -> dict:
+        """Writes what is queued and commits the folder; the session runs on."""
+        if self.recording is None:
+            raise ValueError("nothing is being recorded")
+        return self.recording.finish()
 
     # --- the only per-frame Python work: runs on the session's callback thread -----------------
     def _on_frame(self, fc: _core.FrameContext) -> None:
@@ -169,6 +228,7 @@ class SessionRunner:
         if self._started:
             state = "finished" if self.session.finished else ("paused" if self.session.paused else "playing")
         capture = self.raw_capture.status if self.raw_capture else None
+        recording = self.recording.status if self.recording else None
         return {
             "state": state,
             "fps": fps,
@@ -184,6 +244,7 @@ class SessionRunner:
                         for c in range(len(self.rig))],
             "events": events,
             "capture": capture,
+            "recording": recording,
         }
 
     # --- transport (any thread) -------------------------------------------------------------------

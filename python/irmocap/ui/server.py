@@ -8,7 +8,8 @@ misses the ones in between. Nothing here waits on the pipeline or makes it wait.
 
 Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
 transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
-export (RAW capture of N records), and GET /api/state, /api/config/listing.
+export (RAW capture of N records), record (start into a folder, stop), and GET /api/state,
+/api/config/listing.
 """
 
 from __future__ import annotations
@@ -80,6 +81,7 @@ class StudioServer:
         app.router.add_post("/api/config/load", self._config_load)
         app.router.add_post("/api/config/save", self._config_save)
         app.router.add_post("/api/export", self._export)
+        app.router.add_post("/api/record", self._record)
         app.router.add_static("/static/", STATIC_DIR)
         if THREE_DIR.is_dir():
             app.router.add_static("/vendor/three/", THREE_DIR)
@@ -205,7 +207,7 @@ class StudioServer:
             "defaults": config_to_dict(runner.default_config),
             "config_path": str(runner.loaded_config_path) if runner.loaded_config_path else "",
             "export_capacity": capture.capacity if capture else 0,
-            "recorder": None,  # no recorder in this build: the record button stays disabled
+            "recorder": True,  # the session bar's Rec: irmocap.Recording (lossless session folder)
             "max_hz": self.max_hz,
             "status": self._status_message(),
         }
@@ -303,6 +305,13 @@ class StudioServer:
             return _error(str(error))
         return web.json_response({"path": str(path)})
 
+    async def _record(self, request: web.Request) -> web.Response:
+        body = await _json(request)
+        try:
+            return web.json_response(await _record_action(self, body))
+        except (ValueError, _core.FileError, OSError, RuntimeError) as error:
+            return _error(str(error))
+
     async def _export(self, request: web.Request) -> web.Response:
         body = await _json(request)
         capture = self.runner.raw_capture
@@ -318,6 +327,23 @@ class StudioServer:
         except (ValueError, _core.FileError, OSError, RuntimeError) as error:
             return _error(str(error))
         return web.json_response({"path": str(path), "count": count, "capacity": capture.capacity})
+
+
+async def _record_action(server: "StudioServer", body: dict) -> dict:
+    runner = server.runner
+    if body.get("action") == "stop":
+        return {"recording": await _blocking(runner.stop_recording)}
+    if body.get("action") != "start":
+        raise ValueError("record needs action 'start' (with 'path') or 'stop'")
+    frames = body.get("frames")
+    if frames is not None and (isinstance(frames, bool) or not isinstance(frames, int) or frames < 1):
+        raise ValueError("frames must be a whole number >= 1 (or absent: until stopped)")
+    storage = body.get("storage", "png")
+    if storage not in ("png", "ffv1"):
+        raise ValueError(f"storage {storage!r}: use png or ffv1")
+    path = server._path(body)
+    await _blocking(runner.start_recording, path, frames, storage, bool(body.get("overwrite", False)))
+    return {"recording": runner.recording.status}
 
 
 async def _json(request: web.Request) -> dict:

@@ -43,6 +43,7 @@ function onHello(hello) {
     $(id).disabled = !hello.seekable;
     if (!hello.seekable) $(id).title = "a live source cannot seek";
   }
+  $("btn-record").disabled = !hello.recorder;
   onStatus(hello.status);
 }
 
@@ -110,8 +111,36 @@ function onStatus(status) {
   const speed = status.paced ? String(status.speed) : "max";
   if ([...$("speed").options].some((o) => o.value === speed) && document.activeElement !== $("speed")) $("speed").value = speed;
   studio.mocap.showCapture(status.capture);
+  showRecording(status.recording);
   studio.mocap.showRunning(status.config);
 }
+
+// The Rec button shows whether a recording runs; the status line what it wrote.
+function showRecording(recording) {
+  const active = !!recording && !recording.finished;
+  studio.recording = active;
+  const button = $("btn-record");
+  button.classList.toggle("recording", active);
+  button.textContent = active ? "■ Stop rec" : "● Rec";
+  const el = $("record-status");
+  el.dataset.state = !recording ? "none" : recording.finished ? "finished" : "recording";
+  setText("record-status", !recording ? "" :
+    `${recording.finished ? "recorded" : "recording"} ${recording.written} frames` +
+    (recording.dropped ? `, ${recording.dropped} dropped` : "") + ` → ${recording.folder}` +
+    (recording.error ? ` (${recording.error})` : ""));
+}
+
+$("btn-record").onclick = async () => {
+  let body = { action: "stop" };
+  if (!studio.recording) {
+    const path = window.prompt("Record from this frame on into the session folder:", "takes/take1");
+    if (!path) return;
+    body = { action: "start", path };
+  }
+  const { ok, data } = await postJSON("/api/record", body);
+  if (!ok) { $("events").prepend(listItem(data.error)); setText("record-status", data.error); return; }
+  showRecording(data.recording);
+};
 
 function setState(state) {
   const el = $("state");
