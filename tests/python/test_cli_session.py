@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,8 +35,8 @@ def test_every_command_explains_itself_with_an_example():
 
 
 def test_the_installed_command_lists_every_subcommand():
-    script = f"{sys.executable[: -len('python')]}irmocap" if sys.executable.endswith("python") else "irmocap"
-    out = subprocess.run([script, "--help"], capture_output=True, text=True, timeout=60)
+    script = Path(sys.executable).parent / "irmocap"
+    out = subprocess.run([str(script), "--help"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0
     for command in ("demo", "replay", "record", "calibrate", "teach", "label", "export", "serve", "config"):
         assert command in out.stdout
@@ -100,6 +101,8 @@ def test_serve_streams_and_reports(actor_session):  # noqa: F811
     assert result.exit_code == 0, result.output
     assert "vmc" in result.output and f"served {FRAMES} frames" in result.output
     assert run("serve", folder / "rec", *actor_args(folder)).exit_code == 2  # no output chosen
+    missing = run("serve", folder / "rec", "--models", folder / "none.toml", "--vmc", "127.0.0.1:39999")
+    assert missing.exit_code == 1 and "does not exist" in missing.output
     bad = run("serve", folder / "rec", *actor_args(folder), "--vmc", "localhost:99999")
     assert bad.exit_code == 2 and "HOST:PORT" in bad.output
 

@@ -3,6 +3,7 @@ or TRC file in, the actor's models and 20-joint skeleton out (SYSTEM.md §5 on r
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import click
@@ -66,8 +67,6 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool) ->
     parts = []
     with frames_progress("label") as progress:
         task = progress.add_task("label", total=len(points), rate="")
-        import time
-
         started = time.perf_counter()
         for first in range(0, len(points), CHUNK_FRAMES):
             parts.append(fitter.fit_trial(points[first:first + CHUNK_FRAMES]))

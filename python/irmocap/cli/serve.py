@@ -53,7 +53,9 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
         raise click.UsageError("choose at least one output: --vrpn PORT, --natnet, --vmc HOST:PORT or --lsl")
     if models is None:
         raise click.UsageError("streams carry models and the skeleton: give --models (and --mocap for the skeleton)")
-    model_list = _core.load_models(models) if models.is_file() else []
+    if not models.is_file():
+        raise click.ClickException(f"--models {models} does not exist")
+    model_list = _core.load_models(models)
     description = _core.describe_stream(model_list, mocap is not None)
     servers = []
     if vrpn_port:
