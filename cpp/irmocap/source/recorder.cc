@@ -48,9 +48,15 @@ Recorder::Recorder(std::filesystem::path folder, Rig rig, double fps, RecorderOp
   options_.Check();
   num_cameras_ = rig.size();
   IRMOCAP_THROW_CHECK(num_cameras_ > 0) << "Recorder: the rig has no cameras";
+  size_t largest_image = 0;
   for (const Camera& camera : rig.cameras()) {
-    frame_set_bytes_ += static_cast<int64_t>(camera.model.width) * camera.model.height;
+    const size_t pixels = static_cast<size_t>(camera.model.width) * static_cast<size_t>(camera.model.height);
+    frame_set_bytes_ += static_cast<int64_t>(pixels);
+    largest_image = std::max(largest_image, pixels);
+    blank_views_.push_back(ImageView{nullptr, camera.model.width, camera.model.height, camera.model.width});
   }
+  black_pixels_.assign(largest_image, 0);  // shared by every camera's blank view
+  for (ImageView& view : blank_views_) view.data = black_pixels_.data();
   writer_ = std::make_unique<SessionWriter>(folder_, std::move(rig), fps,
                                             SessionWriterOptions{options_.storage, options_.overwrite, options_.png_level});
   min_free_bytes_ = options_.min_free_bytes >= 0 ? options_.min_free_bytes
@@ -189,7 +195,11 @@ void Recorder::WriterLoop(size_t t) {
       frame = next_[t];
       backlog = status_.accepted - frame;
       set = slots_[frame % capacity].set.get();
-      for (size_t c : cameras) images[c] = set->frames[c].image;
+      for (size_t c : cameras) {
+        // A camera that delivered nothing is recorded black (Offer() noted it in dropped.csv).
+        const Frame& f = set->frames[c];
+        images[c] = f.valid && !f.image.empty() ? f.image : blank_views_[c];
+      }
       needed = MetadataBytesNeeded();
     }
     const bool behind = options_.adaptive_png && backlog > capacity / 2;
@@ -205,9 +215,7 @@ void Recorder::WriterLoop(size_t t) {
         }
       }
       for (size_t c : cameras) {
-        ImageView image = images[c];
-        if (image.empty()) throw FileError(StrCat("camera ", c, " of frame ", frame, " has no pixel buffer"));
-        bytes += writer_->WriteCameraImage(frame, c, image, level);
+        bytes += writer_->WriteCameraImage(frame, c, images[c], level);
       }
     } catch (const std::exception& e) {
       std::lock_guard lock(mutex_);

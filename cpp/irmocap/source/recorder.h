@@ -140,6 +140,8 @@ class Recorder {
   std::vector<std::vector<size_t>> cameras_of_thread_;
   std::vector<std::thread> threads_;
   int64_t frame_set_bytes_ = 0;
+  std::vector<uint8_t> black_pixels_;    // the largest camera's size, all 0
+  std::vector<ImageView> blank_views_;   // per camera: black_pixels_ at its size
   int64_t min_free_bytes_ = 0;
 
   mutable std::mutex mutex_;

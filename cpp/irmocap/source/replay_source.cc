@@ -172,7 +172,8 @@ bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::s
   for (size_t c = 0; c < cameras_.size(); ++c) {
     if (d.cameras[c].error) std::rethrow_exception(d.cameras[c].error);  // lowest camera first: deterministic
     set.frames[c].timestamp_ns = info_.timestamps_ns[index][c];
-    set.frames[c].valid = true;
+    // A camera that delivered nothing when recorded (stored black) is missing again on replay.
+    set.frames[c].valid = !info_.IsBlank(index, c);
   }
   return true;
 }

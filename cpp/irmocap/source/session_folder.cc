@@ -43,6 +43,49 @@ std::string TomlQuote(const std::string& text) {
   return out + "\"";
 }
 
+// The no_image rows of a recorder's dropped.csv (recorder.h); the other reasons concern frames
+// that are not in the folder at all.
+std::vector<std::pair<uint64_t, size_t>> ReadBlankImages(const std::filesystem::path& path,
+                                                         const std::vector<std::string>& cameras,
+                                                         uint64_t frame_count) {
+  std::ifstream in(path);
+  if (!in) {
+    IRMOCAP_THROW(FileError) << path.string() << ": session.toml [recording] names this file but it is missing "
+                             << "(restore it, or remove 'dropped' from [recording] if the recording lost nothing)";
+  }
+  std::string line;
+  std::getline(in, line);
+  if (SplitCsvLine(line) != std::vector<std::string>{"recorded_frame", "source_frame", "camera", "reason"}) {
+    IRMOCAP_THROW(FileError) << path.string() << ":1: header is '" << line
+                             << "' but a recorder's dropped.csv starts 'recorded_frame,source_frame,camera,reason'";
+  }
+  std::vector<std::pair<uint64_t, size_t>> blank;
+  size_t line_number = 1;
+  while (std::getline(in, line)) {
+    ++line_number;
+    if (line.empty() || line == "\r") continue;
+    const auto fields = SplitCsvLine(line);
+    if (fields.size() != 4) {
+      IRMOCAP_THROW(FileError) << path.string() << ":" << line_number << ": expected 4 fields, found " << fields.size();
+    }
+    if (fields[3] != "no_image") continue;
+    uint64_t frame = 0;
+    const auto [ptr, ec] = std::from_chars(fields[0].data(), fields[0].data() + fields[0].size(), frame);
+    if (ec != std::errc() || ptr != fields[0].data() + fields[0].size() || frame >= frame_count) {
+      IRMOCAP_THROW(FileError) << path.string() << ":" << line_number << ": recorded_frame '" << fields[0]
+                               << "' is not a frame of the session (it has " << frame_count << ")";
+    }
+    const auto camera = std::find(cameras.begin(), cameras.end(), fields[2]);
+    if (camera == cameras.end()) {
+      IRMOCAP_THROW(FileError) << path.string() << ":" << line_number << ": camera '" << fields[2]
+                               << "' is not in session.toml's cameras";
+    }
+    blank.emplace_back(frame, static_cast<size_t>(camera - cameras.begin()));
+  }
+  std::sort(blank.begin(), blank.end());
+  return blank;
+}
+
 }  // namespace
 
 SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
@@ -136,6 +179,9 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
   if (info.timestamps_ns.size() != info.frame_count) {
     IRMOCAP_THROW(FileError) << csv_path.string() << ": has " << info.timestamps_ns.size()
                              << " frame rows but session.toml says frame_count = " << info.frame_count;
+  }
+  if (!info.dropped_file.empty()) {
+    info.blank_images = ReadBlankImages(folder / info.dropped_file, info.cameras, info.frame_count);
   }
   return info;
 }

@@ -10,10 +10,12 @@
 //                              stopped = "why the recording ended early" (absent: it ended normally)
 //   dropped.csv    recorded_frame,source_frame,camera,reason   one row per frame (or camera image)
 //                  that was not recorded as captured; recorded_frame is the frame it came before
+#include <algorithm>
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "irmocap/camera/rig.h"
@@ -33,6 +35,13 @@ struct SessionInfo {
   uint64_t dropped_frames = 0;
   std::string dropped_file;  // relative; empty if none
   std::string stopped;       // empty: the recording ended normally
+  // The camera images dropped.csv lists as no_image (the camera delivered nothing; the recorder
+  // stored a black image): sorted (frame, camera). The replay delivers them as missing.
+  std::vector<std::pair<uint64_t, size_t>> blank_images;
+
+  bool IsBlank(uint64_t frame, size_t camera) const {
+    return std::binary_search(blank_images.begin(), blank_images.end(), std::pair{frame, camera});
+  }
 
   // Reads session.toml and frames.csv; throws FileError naming the file and the problem.
   static SessionInfo Load(const std::filesystem::path& folder);

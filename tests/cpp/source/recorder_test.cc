@@ -32,6 +32,18 @@ std::string ReadText(const std::filesystem::path& path) {
   return text.str();
 }
 
+void WriteText(const std::filesystem::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+template <typename Action>
+void ExpectFileError(Action action, const std::string& part) {
+  try {
+    action();
+    ADD_FAILURE() << "no FileError (expected one saying '" << part << "')";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  }
+}
+
 Rig SmallRig(int cameras, int width = 160, int height = 120) {
   ThesisRigOptions o;
   o.width = width;
@@ -174,7 +186,9 @@ TEST(Recorder, SourceGapsAndMissingImagesAreNotedInDroppedCsv) {
   const auto root = testing::TempFolder("recorder_notes");
   std::vector<std::shared_ptr<FrameBuffer>> buffers;
   auto sets = HandSets(rig, {0, 1, 4, 5}, &buffers);  // the source lost 2 and 3
-  sets[3]->frames[1].valid = false;                   // cam1 delivered nothing for index 5
+  sets[3]->frames[1].valid = false;                   // cam1 delivered nothing for index 5:
+  sets[3]->frames[1].image = {};                      // a live source leaves no image
+  sets[3]->frames[1].buffer.reset();
   RecorderOptions options;
   options.wait_when_full = true;
   {
@@ -193,6 +207,33 @@ TEST(Recorder, SourceGapsAndMissingImagesAreNotedInDroppedCsv) {
   EXPECT_EQ(info.dropped_file, "dropped.csv");
   EXPECT_EQ(info.frame_count, 4u);
   EXPECT_EQ(info.timestamps_ns[2][1], 4001);  // source index 4, camera 1
+  EXPECT_EQ(info.blank_images, (std::vector<std::pair<uint64_t, size_t>>{{3, 1}}));
+
+  // The missing image was stored black and comes back missing: the replay is the live input again.
+  const cv::Mat black = cv::imread((root / "take" / rig[1].name / "000003.png").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_EQ(black.type(), CV_8UC1);
+  EXPECT_EQ(cv::countNonZero(black), 0);
+  ReplaySource replay(root / "take");
+  replay.Open();
+  replay.Start();
+  std::vector<std::vector<bool>> present;
+  while (auto set = replay.WaitForFrameSet(std::chrono::seconds(20))) {
+    present.emplace_back();
+    for (const Frame& f : set->frames) {
+      present.back().push_back(f.valid);
+      EXPECT_EQ(f.valid, !f.image.empty());
+    }
+  }
+  replay.Stop();
+  EXPECT_EQ(present, (std::vector<std::vector<bool>>{{true, true}, {true, true}, {true, true}, {true, false}}));
+
+  // A damaged dropped.csv is named with its line; a missing one says what to do.
+  WriteText(root / "take" / "dropped.csv", "recorded_frame,source_frame,camera,reason\n3,5,nosuchcam,no_image\n");
+  ExpectFileError([&] { SessionInfo::Load(root / "take"); }, "dropped.csv:2: camera 'nosuchcam' is not in");
+  WriteText(root / "take" / "dropped.csv", "recorded_frame,source_frame,camera,reason\n9,5," + rig[1].name + ",no_image\n");
+  ExpectFileError([&] { SessionInfo::Load(root / "take"); }, "dropped.csv:2: recorded_frame '9' is not a frame");
+  std::filesystem::remove(root / "take" / "dropped.csv");
+  ExpectFileError([&] { SessionInfo::Load(root / "take"); }, "names this file but it is missing");
   std::filesystem::remove_all(root);
 }
 
