@@ -45,12 +45,14 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     skeleton drawn over it; a 3D view; the session bar (start/stop, record, play, pause, step, seek,
     speed, frames/s, timings, drops, camera health, events); and the MoCap panel, which changes
     the running fitter live: load, save, reset, all parameters, accuracy, head rotation, marker
-    distances, and the RAW export. The pipeline runs at full rate; the UI samples it.
-    Stop with Ctrl+C.
+    distances, and the RAW export. Its calibration wizard collects a wand wave from the running
+    session, shows each camera's coverage as you wave, calibrates and saves the rig. The pipeline
+    runs at full rate; the UI samples it. Stop with Ctrl+C.
 
     \b
-    Example:
+    Examples:
       irmocap ui recordings/take1 --models studio/models.toml --mocap studio/actor.mocap
+      irmocap ui recordings/wand        # the calibration wizard on a recorded wand wave
       # then open http://127.0.0.1:8080/
       irmocap ui synthetic --port 8081
     """

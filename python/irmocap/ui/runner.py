@@ -106,6 +106,7 @@ class SessionRunner:
         self._started = False
         self._stop_watch = threading.Event()
         self._watch_thread: threading.Thread | None = None
+        self._frame_listener = None  # the calibration wizard's collector while it collects
         self.session.on_frame(self._on_frame)
 
     def _open_session(self, recording: _core.Recording | None = None) -> _core.Session:
@@ -181,6 +182,9 @@ class SessionRunner:
 
     # --- the only per-frame Python work: runs on the session's callback thread -----------------
     def _on_frame(self, fc: _core.FrameContext) -> None:
+        listener = self._frame_listener
+        if listener is not None:
+            listener(fc)  # sees every frame the callback queue delivers (a slow one makes it drop)
         events = fc.events
         with self._lock:
             self._latest = fc
@@ -192,6 +196,10 @@ class SessionRunner:
                     if kind == _core.EventKind.CAMERA_DROPPED and 0 <= camera < len(self._camera_drops):
                         self._camera_drops[camera] += 1
                     self._events.append({"frame": fc.index, "kind": kind.name, "camera": camera, "message": message})
+
+    def set_frame_listener(self, listener) -> None:
+        """listener(fc) on the callback thread for every delivered frame, or None to stop."""
+        self._frame_listener = listener
 
     # --- what the UI samples ----------------------------------------------------------------------
     def latest(self) -> tuple[int, _core.FrameContext | None]:

@@ -8,8 +8,9 @@ misses the ones in between. Nothing here waits on the pipeline or makes it wait.
 
 Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
 transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
-export (RAW capture of N records), record (start into a folder, stop), and GET /api/state,
-/api/config/listing.
+export (RAW capture of N records), record (start into a folder, stop), calibration (the wizard:
+start collecting a wand wave, stop, clear, calibrate, save the rig), and GET /api/state,
+/api/config/listing, /api/calibration, /api/calibration/coverage.png.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from pathlib import Path
 from aiohttp import WSMsgType, web
 
 from .. import _core
+from .calibration_wizard import CalibrationWizard
 from .config_fields import apply_changes, config_to_dict
 from .frame_view import IMAGE_FORMATS, build_frame_view, rig_description
 from .runner import SessionRunner
@@ -63,6 +65,7 @@ class StudioServer:
         self.max_image_width = max_image_width
         self.base_dir = Path(base_dir or Path.cwd())
         self.clients: set[_Client] = set()
+        self.wizard = CalibrationWizard(runner)
         self.frames_built = 0
         self._last_seq = -1
         self._tasks: list[asyncio.Task] = []
@@ -82,6 +85,9 @@ class StudioServer:
         app.router.add_post("/api/config/save", self._config_save)
         app.router.add_post("/api/export", self._export)
         app.router.add_post("/api/record", self._record)
+        app.router.add_get("/api/calibration", self._calibration_state)
+        app.router.add_get("/api/calibration/coverage.png", self._calibration_coverage)
+        app.router.add_post("/api/calibration", self._calibration)
         app.router.add_static("/static/", STATIC_DIR)
         if THREE_DIR.is_dir():
             app.router.add_static("/vendor/three/", THREE_DIR)
@@ -140,6 +146,8 @@ class StudioServer:
         # The running configuration, so that every page shows changes made elsewhere (another
         # browser, a script): small, and only shown by the page when it differs.
         status["config"] = config_to_dict(self.runner.config) if self.runner.has_actor else None
+        # The wizard's live coverage while it collects (nine counts per camera).
+        status["calibration"] = self.wizard.status() if self.wizard.collector is not None else None
         return status
 
     def _publish(self, message: str, status: bool) -> None:
@@ -309,6 +317,41 @@ class StudioServer:
         body = await _json(request)
         try:
             return web.json_response(await _record_action(self, body))
+        except (ValueError, _core.FileError, OSError, RuntimeError) as error:
+            return _error(str(error))
+
+    async def _calibration_state(self, request: web.Request) -> web.Response:
+        return web.json_response(self.wizard.status())
+
+    async def _calibration_coverage(self, request: web.Request) -> web.Response:
+        try:
+            return web.Response(body=self.wizard.coverage_png(), content_type="image/png")
+        except ValueError as error:
+            return _error(str(error), status=404)
+
+    async def _calibration(self, request: web.Request) -> web.Response:
+        body = await _json(request)
+        action = body.get("action")
+        wizard = self.wizard
+        try:
+            if action == "start":
+                wand_mm = body.get("wand_mm")
+                if isinstance(wand_mm, bool) or not isinstance(wand_mm, (int, float)):
+                    raise ValueError("give the wand length in mm ('wand_mm'; 0 for a single marker)")
+                return web.json_response(wizard.start(float(wand_mm)))
+            if action == "stop":
+                return web.json_response(wizard.stop())
+            if action == "clear":
+                return web.json_response(wizard.clear())
+            if action == "calibrate":
+                return web.json_response(await _blocking(wizard.calibrate))
+            if action == "save":
+                path = self._path(body)
+                try:
+                    return web.json_response(await _blocking(wizard.save, path, bool(body.get("overwrite", False))))
+                except FileExistsError as exists:  # the page asks, then saves again with overwrite
+                    return web.json_response({"exists": True, "path": str(exists)}, status=409)
+            raise ValueError(f"unknown calibration action {action!r}: use start, stop, clear, calibrate or save")
         except (ValueError, _core.FileError, OSError, RuntimeError) as error:
             return _error(str(error))
 

@@ -12,6 +12,7 @@ const studio = {
   cameras: new CameraViews($("cameras")),
   scene: new Scene3D($("scene"), $("scene-message"), $("joint-label")),
   mocap: new MocapPanel(),
+  calibration: new CalibrationWizard(),
   seeking: false,
 };
 window.studio = studio;
@@ -113,6 +114,7 @@ function onStatus(status) {
   studio.mocap.showCapture(status.capture);
   showRecording(status.recording);
   studio.mocap.showRunning(status.config);
+  if (status.calibration) studio.calibration.show(status.calibration);
 }
 
 // The Rec button shows whether a recording runs; the status line what it wrote.

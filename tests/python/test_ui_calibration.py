@@ -1,0 +1,194 @@
+"""The studio's calibration wizard (issue 7, panel 5): a wand wave, rendered by the simulator and
+replayed, collected from the running session, calibrated and saved -- first without a browser
+(the collector gives calibrate_wand exactly what `irmocap calibrate wand` reads from the folder),
+then driven in headless Chromium: the coverage fills in while the wave plays, the report shows
+its reasons, the rig is saved (asking before it overwrites)."""
+
+from __future__ import annotations
+
+import json
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import irmocap
+from irmocap import simulate
+from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
+from irmocap.ui.calibration_wizard import WandCollector
+
+CHROMIUM = Path("/usr/bin/chromium")
+REPO = Path(__file__).resolve().parents[2]
+ARTIFACTS = REPO / "tests" / "artifacts"
+LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+               "--no-first-run", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
+VOLUME = (900.0, 900.0, 600.0)
+WAND_MM = 500.0
+FRAMES = 200
+FPS = 100.0
+
+
+@pytest.fixture(scope="module")
+def wave(tmp_path_factory):
+    """A 500 mm wand waved through the volume in front of the thesis' two cameras, 2 s at 100 fps."""
+    root = tmp_path_factory.mktemp("wand_wave")
+    rig = simulate.thesis_rig(2)
+    _, ends = irmocap.simulate_wand_session(rig, volume_half_size_mm=VOLUME, num_frames=FRAMES, seed=8)
+    irmocap.render_session(root / "wand", rig, ends, FPS)
+    return root / "wand", rig
+
+
+def baseline_mm(rig) -> float:
+    return float(np.linalg.norm(np.asarray(rig[0].center) - np.asarray(rig[1].center)))
+
+
+def without_times(report) -> dict:
+    data = json.loads(report.to_json())
+    data.pop("time_s")
+    data["adjustment"].pop("time_s")
+    return data
+
+
+def test_the_collector_hands_the_calibration_what_the_cli_reads(wave):
+    folder, truth = wave
+    collector = WandCollector(truth, WAND_MM)
+    with irmocap.Session(source=f"replay:{folder}") as session:
+        for fc in session:
+            collector.add(fc)
+    status = collector.status()
+    assert status["frames"] == FRAMES and status["usable_frames"] > 0.9 * FRAMES, status
+    live = collector.recording()
+    cli = irmocap.read_wand_session(folder, WAND_MM)
+    assert live.num_frames == cli.num_frames
+    for a, b in zip(live.blobs, cli.blobs):
+        for pa, pb in zip(a, b):
+            np.testing.assert_array_equal(pa, pb)
+    ours, theirs = irmocap.calibrate_wand(live), irmocap.calibrate_wand(cli)
+    assert ours.ok and without_times(ours.report) == without_times(theirs.report)
+    for c in range(len(truth)):  # the same rig, bit for bit
+        np.testing.assert_array_equal(ours.rig[c].rotation, theirs.rig[c].rotation)
+        np.testing.assert_array_equal(ours.rig[c].translation, theirs.rig[c].translation)
+    assert abs(baseline_mm(ours.rig) - baseline_mm(truth)) < 2.0
+    # The live coverage counts regions the way the report does.
+    for live_cam, report_cam in zip(status["cameras"], ours.report.cameras):
+        assert live_cam["regions_covered"] == round(report_cam.coverage_fraction * 9), (live_cam, report_cam.coverage)
+        assert live_cam["frames_seen"] >= report_cam.frames_seen
+
+
+def test_bad_wand_lengths_and_calibrating_nothing_are_refused(wave):
+    _, truth = wave
+    with pytest.raises(ValueError, match="wand length must be >= 0 mm"):
+        WandCollector(truth, -5.0)
+    with pytest.raises(ValueError, match="no frames collected yet"):
+        WandCollector(truth, WAND_MM).recording()
+
+
+def post(url: str, body: dict) -> tuple[int, dict]:
+    request = urllib.request.Request(url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(request, timeout=30) as response:
+            return response.status, json.loads(response.read())
+    except urllib.error.HTTPError as error:
+        return error.code, json.loads(error.read())
+
+
+@pytest.fixture(scope="module")
+def studio(wave, tmp_path_factory):
+    folder, _ = wave
+    base = tmp_path_factory.mktemp("wizard_out")
+    runner = SessionRunner(SessionSpec(source=folder, loop=False))
+    with BackgroundStudio(StudioServer(runner, base_dir=base), port=0) as background:
+        yield runner, background, base
+    runner.close()
+
+
+def test_the_calibration_api_says_what_is_wrong(studio):
+    _, background, _ = studio
+    api = background.url + "api/calibration"
+    assert post(api, {"action": "calibrate"}) == (400, {"error": "nothing collected: start collecting first"})
+    code, answer = post(api, {"action": "start"})
+    assert code == 400 and "wand length in mm" in answer["error"]
+    code, answer = post(api, {"action": "start", "wand_mm": -1})
+    assert code == 400 and ">= 0 mm" in answer["error"]
+    code, answer = post(api, {"action": "save", "path": "rig.toml"})
+    assert code == 400 and "no calibration to save" in answer["error"]
+    code, answer = post(api, {"action": "spin"})
+    assert code == 400 and "use start, stop, clear, calibrate or save" in answer["error"]
+    with pytest.raises(urllib.error.HTTPError):
+        urllib.request.urlopen(api + "/coverage.png", timeout=30)
+
+
+def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
+    playwright_sync = pytest.importorskip("playwright.sync_api", reason="playwright (PyPI) is not installed")
+    if not CHROMIUM.exists():
+        pytest.skip("Debian chromium is not installed (apt-get install chromium)")
+    runner, background, base = studio
+    _, truth = wave
+    with playwright_sync.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        errors: list[str] = []
+        page.on("pageerror", lambda error: errors.append(str(error)))
+        page.goto(background.url)
+        page.wait_for_function("window.studio && window.studio.hello !== null", timeout=30000)
+        page.click("#calibration summary")
+
+        # A wand length that is not one is refused on the page.
+        page.fill("#calib-wand-mm", "0")
+        page.click("#btn-calib-collect")
+        page.wait_for_function("document.getElementById('calib-message').textContent.includes('wand length')")
+
+        page.fill("#calib-wand-mm", str(WAND_MM))
+        page.click("#btn-calib-collect")
+        page.wait_for_function("document.getElementById('calibration').dataset.state === 'collecting'")
+        page.click("#btn-start")
+        # The coverage fills in while the wave plays: the usable count is seen growing.
+        seen = set()
+        deadline = time.monotonic() + 60
+        while not runner.session.finished and time.monotonic() < deadline:
+            seen.add(int(page.get_attribute("#calibration", "data-usable") or 0))
+            time.sleep(0.1)
+        assert runner.session.finished, "the wave did not play to its end"
+        assert len({n for n in seen if 0 < n < FRAMES}) >= 2, f"the coverage did not update live: {sorted(seen)}"
+        page.wait_for_function(f"Number(document.getElementById('calibration').dataset.usable) > {0.9 * FRAMES}")
+        covered = page.eval_on_selector_all(".calib-camera", "boxes => boxes.map(b => Number(b.dataset.covered))")
+        assert len(covered) == 2 and all(n >= 6 for n in covered), covered
+
+        page.click("#btn-calib-stop")
+        page.wait_for_function("document.getElementById('calibration').dataset.state === 'collected'")
+        page.click("#btn-calib-solve")
+        page.wait_for_selector("#calib-status", timeout=60000)
+        status = page.text_content("#calib-status")
+        assert status in ("good", "weak"), status
+        rows = page.eval_on_selector_all(".calib-table tbody tr", "rows => rows.map(r => r.cells[3].textContent)")
+        assert len(rows) == 2 and all(float(rms) < 0.5 for rms in rows), rows
+        page.wait_for_function("document.getElementById('calib-coverage').naturalWidth > 0")
+        result = runner_result(background)
+        assert result["report"]["ok"]
+
+        # Save, then save again: the page asks before it overwrites.
+        page.fill("#calib-path", "calibrated")
+        page.click("#btn-calib-save")
+        page.wait_for_function("document.getElementById('calib-message').textContent.includes('rig saved')")
+        saved = base / "calibrated.toml"
+        assert saved.exists() and (base / "calibrated.report.json").exists(), sorted(base.iterdir())
+        rig = irmocap.Rig.load(str(saved))
+        assert abs(baseline_mm(rig) - baseline_mm(truth)) < 2.0
+        asked = []
+        page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.dismiss()))
+        page.click("#btn-calib-save")
+        page.wait_for_function("document.getElementById('calib-message').textContent === 'not saved'")
+        assert asked and "exists. Overwrite it?" in asked[0]
+
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "ui_calibration_wizard.png"))
+        assert not errors, f"JavaScript errors on the page: {errors}"
+        browser.close()
+
+
+def runner_result(background) -> dict:
+    with urllib.request.urlopen(background.url + "api/calibration", timeout=30) as response:
+        return json.loads(response.read())
