@@ -33,6 +33,8 @@ function connect() {
 
 function onHello(hello) {
   studio.hello = hello;
+  studio.lastFrame = null;  // a new server counts its frames (seq) from 0
+  studio.pending = null;
   document.title = `irmocap studio · ${hello.source}`;
   studio.cameras.setup(hello.cameras);
   studio.scene.setup(hello);
@@ -48,11 +50,24 @@ function onHello(hello) {
   onStatus(hello.status);
 }
 
-function onFrame(frame) {
-  studio.lastFrame = frame;
+// A sampled frame: its images decode first, then everything the frame changes is painted in one
+// animation frame (a frame that arrives meanwhile replaces one not painted yet).
+async function onFrame(frame) {
   studio.framesReceived++;
-  studio.cameras.draw(frame);
-  studio.scene.draw(frame);
+  const images = await studio.cameras.decode(frame);
+  if (studio.pending && studio.pending.frame.seq > frame.seq) return;  // a newer one is decoded already
+  const queued = !!studio.pending;
+  studio.pending = { frame, images };
+  if (!queued) requestAnimationFrame(paintPending);
+}
+
+function paintPending() {
+  const { frame, images } = studio.pending;
+  studio.pending = null;
+  if (studio.lastFrame && studio.lastFrame.seq > frame.seq) return;
+  studio.lastFrame = frame;
+  studio.cameras.draw(frame, images);
+  studio.scene.draw(frame, true);
   const index = $("frame-index");
   index.textContent = String(frame.index);
   index.dataset.frame = String(frame.index);

@@ -38,17 +38,24 @@ class CameraViews {
     });
   }
 
-  // Draws one frame; the image decodes asynchronously, the overlay follows it.
-  draw(frame) {
+  // Decodes the frame's images (off the main thread); resolves to one Image (or null) per camera.
+  // The page then paints every view of the frame in the same animation frame (app.js): one
+  // composite per sampled frame instead of one per camera image and one for the 3D view.
+  async decode(frame) {
+    return Promise.all(frame.cameras.map(async (cam) => {
+      if (!cam.image) return null;
+      const image = new Image();
+      image.src = cam.image;
+      try { await image.decode(); } catch (e) { return null; }  // a broken image: the overlay alone
+      return image;
+    }));
+  }
+
+  // Paints one frame with its decoded images (from decode()).
+  draw(frame, images) {
     frame.cameras.forEach((cam, i) => {
       const view = this.views[i];
-      if (!view) return;
-      view.wanted = frame.seq;
-      if (!cam.image) { this._paint(view, null, cam, frame.index); return; }
-      const image = new Image();
-      // A slow decode of an older frame must not paint over a newer one.
-      image.onload = () => { if (view.wanted === frame.seq) this._paint(view, image, cam, frame.index); };
-      image.src = cam.image;
+      if (view) this._paint(view, images ? images[i] : null, cam, frame.index);
     });
   }
 

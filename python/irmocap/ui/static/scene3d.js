@@ -153,7 +153,9 @@ class Scene3D {
     this.render();
   }
 
-  draw(frame) {
+  // Updates the scene to `frame`; renders now when called from an animation frame (immediate),
+  // else at the next one.
+  draw(frame, immediate) {
     if (!this.ok) return;
     const positions = this.markers.geometry.attributes.position;
     const colors = this.markers.geometry.attributes.color;
@@ -226,7 +228,7 @@ class Scene3D {
     this.container.dataset.joints = String(set);
     this.container.dataset.bones = String(b / 2);
     this.container.dataset.markers = String(n);
-    this.render();
+    if (immediate) this.renderer.render(this.scene, this.camera); else this.render();
   }
 
   _modelView(model) {
