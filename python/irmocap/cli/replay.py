@@ -60,29 +60,62 @@ class ReplayTally:
 @click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01, max=100.0),
               help="With --paced: speed factor (2 = twice as fast as recorded).")
 @click.option("--frames", "max_frames", type=click.IntRange(min=1), default=None, help="Stop after this many frames.")
+@click.option("--rerun", "rerun_path", type=click.Path(path_type=Path), default=None,
+              help="Also write a Rerun recording (.rrd) of what the pipeline made of every frame (needs rerun-sdk).")
+@click.option("--rerun-images", is_flag=True, help="With --rerun: include every camera image (large files).")
+@click.option("--overwrite", is_flag=True, help="Replace the --rerun file if it exists.")
 @friendly_errors
 def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, paced: bool, speed: float,
-           max_frames: int | None) -> None:
+           max_frames: int | None, rerun_path: Path | None, rerun_images: bool, overwrite: bool) -> None:
     """Replay a recorded session: detection, reconstruction, models and skeleton, with a summary.
 
     SESSION is a folder with session.toml (what `irmocap record` writes). With --models the rigid
     models are recognized; with --models and --mocap the skeleton is fitted as well.
 
+    With --rerun out.rrd the markers, models, skeleton, blobs and cameras of every frame go into a
+    Rerun recording as well (open it with `rerun out.rrd`; install with pip install 'irmocap[rerun]').
+
     \b
-    Example:
+    Examples:
       irmocap replay takes/walk --models actor/models.toml --mocap actor/actor.mocap
+      irmocap replay takes/walk --models actor/models.toml --mocap actor/actor.mocap --rerun walk.rrd
     """
+    if rerun_images and rerun_path is None:
+        raise click.UsageError("--rerun-images needs --rerun FILE.rrd")
     tally = ReplayTally()
     with open_session(session, models, mocap, rig, paced=paced, speed=speed) as s:
+        rerun_log = _open_rerun_log(rerun_path, s.rig, rerun_images, overwrite) if rerun_path else None
         total = s.frame_count if max_frames is None else min(max_frames, s.frame_count or max_frames)
         started = time.perf_counter()
-        with frames_progress("replay") as progress:
-            task = progress.add_task("replay", total=total, rate="")
-            for fc in s:
-                tally.add(fc)
-                progress.update(task, completed=tally.frames, rate=rate_text(tally.frames, started))
-                if max_frames is not None and tally.frames >= max_frames:
-                    break
+        try:
+            with frames_progress("replay") as progress:
+                task = progress.add_task("replay", total=total, rate="")
+                for fc in s:
+                    tally.add(fc)
+                    if rerun_log is not None:
+                        rerun_log.add(fc)
+                    progress.update(task, completed=tally.frames, rate=rate_text(tally.frames, started))
+                    if max_frames is not None and tally.frames >= max_frames:
+                        break
+        except BaseException:
+            if rerun_log is not None:
+                rerun_log.discard()  # no half-written recording under the final name
+            raise
+        if rerun_log is not None:
+            rerun_log.close()
         elapsed = time.perf_counter() - started
         stats = s.stats
     console.print(tally.summary(f"replay of {session}", elapsed, stats))
+    if rerun_log is not None:
+        console.print(f"Rerun recording of {rerun_log.frames} frames -> {rerun_log.path} (open it with: rerun {rerun_log.path})")
+
+
+def _open_rerun_log(path: Path, rig, images: bool, overwrite: bool):
+    from ..rerun_log import RerunLog
+
+    try:
+        return RerunLog(path, rig, images=images, overwrite=overwrite)
+    except ImportError as error:
+        raise click.ClickException(str(error)) from None
+    except FileExistsError as error:
+        raise click.ClickException(f"{error} (--overwrite replaces it)") from None
