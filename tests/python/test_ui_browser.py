@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import irmocap
+from chromium import CHROMIUM, LAUNCH_ARGS
 from irmocap import simulate
 
-CHROMIUM = Path("/usr/bin/chromium")
 playwright_sync = pytest.importorskip("playwright.sync_api", reason="playwright (PyPI) is not installed")
 if not CHROMIUM.exists():
     pytest.skip("Debian chromium is not installed (apt-get install chromium)", allow_module_level=True)
@@ -31,8 +31,6 @@ REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "tests" / "artifacts"
 FPS = 240.0
 FRAMES = 120
-LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-               "--no-first-run", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
 TIMEOUT_S = 30.0
 
 

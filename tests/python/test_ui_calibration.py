@@ -16,15 +16,13 @@ import numpy as np
 import pytest
 
 import irmocap
+from chromium import CHROMIUM, LAUNCH_ARGS
 from irmocap import simulate
 from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
 from irmocap.ui.calibration_wizard import WandCollector
 
-CHROMIUM = Path("/usr/bin/chromium")
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "tests" / "artifacts"
-LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-               "--no-first-run", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
 VOLUME = (900.0, 900.0, 600.0)
 WAND_MM = 500.0
 FRAMES = 200
