@@ -19,7 +19,7 @@ import irmocap
 from chromium import CHROMIUM, LAUNCH_ARGS
 from irmocap import simulate
 from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
-from irmocap.ui.calibration_wizard import WandCollector
+from irmocap.ui.calibration_wizard import CalibrationWizard, WandCollector
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "tests" / "artifacts"
@@ -37,6 +37,76 @@ def wave(tmp_path_factory):
     _, ends = irmocap.simulate_wand_session(rig, volume_half_size_mm=VOLUME, num_frames=FRAMES, seed=8)
     irmocap.render_session(root / "wand", rig, ends, FPS)
     return root / "wand", rig
+
+
+@pytest.fixture(scope="module")
+def lframe(wave):
+    """The L-frame (500 x 300 mm, markers 7 mm above the floor) lying still, 20 frames."""
+    folder, rig = wave
+    spec = irmocap.LFrameSpec(marker_height_mm=7.0)
+    markers = np.repeat(irmocap.lframe_markers(spec)[None], 20, axis=0)
+    irmocap.render_session(folder.parent / "lframe", rig, markers, FPS)
+    return folder.parent / "lframe", spec
+
+
+def collect_floor(wizard: CalibrationWizard, runner: SessionRunner) -> dict:
+    wizard.floor_start(500.0, 300.0, 7.0)
+    runner.start()
+    deadline = time.monotonic() + 60
+    while not runner.session.finished and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.2)  # the last frames through the callback queue
+    return wizard.floor_set()
+
+
+def test_wand_then_floor_in_the_wizard_recovers_the_room_frame(wave, lframe):
+    """The wizard's two steps give the rig `calibrate wand` + `calibrate floor` give: the wand wave
+    calibrated (in camera 0's frame), then the L-frame puts it into the room, where the rendering's
+    true cameras are."""
+    wand_folder, truth = wave
+    lframe_folder, spec = lframe
+    runner = SessionRunner(SessionSpec(source=lframe_folder, loop=False))
+    try:
+        wizard = CalibrationWizard(runner)
+        wizard.collector = WandCollector(truth, WAND_MM)
+        with irmocap.Session(source=f"replay:{wand_folder}") as session:
+            for fc in session:
+                wizard.collector.add(fc)
+        assert wizard.calibrate()["report"]["ok"]
+        state = collect_floor(wizard, runner)
+    finally:
+        runner.close()
+    floor = state["floor"]
+    assert floor["on"] == "the calibrated rig" and floor["collection"]["frames"] == 20, floor
+    assert floor["result"]["ok"], floor["result"]["reasons"]
+    assert abs(floor["result"]["x_leg_mm"] - 500.0) < 2 and abs(floor["result"]["y_leg_mm"] - 300.0) < 2
+    # What the CLI computes from the two folders.
+    cli = irmocap.reference_from_lframe(wizard.result.rig, irmocap.detect_session_blobs(lframe_folder)[2], spec)
+    for c in range(len(truth)):
+        np.testing.assert_allclose(np.asarray(wizard.floored_rig[c].center), np.asarray(cli.apply(wizard.result.rig)[c].center),
+                                   atol=1e-6)
+        np.testing.assert_allclose(np.asarray(wizard.floored_rig[c].center), np.asarray(truth[c].center), atol=5.0)
+
+
+def test_the_floor_alone_aligns_the_sessions_rig_and_saves_it(wave, lframe, tmp_path):
+    lframe_folder, _ = lframe
+    _, truth = wave
+    runner = SessionRunner(SessionSpec(source=lframe_folder, loop=False))
+    try:
+        wizard = CalibrationWizard(runner)
+        with pytest.raises(ValueError, match="no L-frame collected"):
+            wizard.floor_set()
+        with pytest.raises(ValueError, match="must differ"):
+            wizard.floor_start(300.0, 300.0, 0.0)
+        state = collect_floor(wizard, runner)
+        assert state["floor"]["on"] == "the session's rig" and state["floor"]["result"]["ok"]
+        saved = wizard.save(tmp_path / "room", overwrite=False)["saved"]
+    finally:
+        runner.close()
+    rig = irmocap.Rig.load(saved)
+    assert saved.endswith("room.toml") and not (tmp_path / "room.report.json").exists()  # no wand: no report
+    for c in range(len(truth)):  # the session's rig was the true one: it stays where it was
+        np.testing.assert_allclose(np.asarray(rig[c].center), np.asarray(truth[c].center), atol=5.0)
 
 
 def baseline_mm(rig) -> float:
@@ -114,7 +184,11 @@ def test_the_calibration_api_says_what_is_wrong(studio):
     code, answer = post(api, {"action": "save", "path": "rig.toml"})
     assert code == 400 and "no calibration to save" in answer["error"]
     code, answer = post(api, {"action": "spin"})
-    assert code == 400 and "use start, stop, clear, calibrate or save" in answer["error"]
+    assert code == 400 and "use start, stop, clear, calibrate, floor_start" in answer["error"]
+    assert post(api, {"action": "floor_set"}) == (
+        400, {"error": "no L-frame collected: lay the L-frame in the volume and collect it first"})
+    code, answer = post(api, {"action": "floor_start", "x_leg_mm": "long"})
+    assert code == 400 and "the L-frame needs numbers" in answer["error"]
     with pytest.raises(urllib.error.HTTPError):
         urllib.request.urlopen(api + "/coverage.png", timeout=30)
 
@@ -180,6 +254,17 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         page.click("#btn-calib-save")
         page.wait_for_function("document.getElementById('calib-message').textContent === 'not saved'")
         assert asked and "exists. Overwrite it?" in asked[0]
+
+        # The floor step on the wand wave (two markers, not an L-frame): refused, with the reasons.
+        page.click("#btn-floor-collect")
+        page.wait_for_function("document.getElementById('calib-floor').dataset.state === 'collecting'")
+        page.click("#btn-start")
+        page.wait_for_function("!document.getElementById('btn-floor-set').disabled")
+        page.click("#btn-floor-set")
+        page.wait_for_selector("#floor-summary", timeout=60000)
+        assert page.text_content("#floor-summary") == "the floor could not be set"
+        assert page.eval_on_selector_all("#floor-result li", "items => items.length") >= 1
+        assert page.get_attribute("#calib-floor", "data-state") == "failed"
 
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(ARTIFACTS / "ui_calibration_wizard.png"))

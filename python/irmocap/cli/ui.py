@@ -46,8 +46,8 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     speed, frames/s, timings, drops, camera health, events); and the MoCap panel, which changes
     the running fitter live: load, save, reset, all parameters, accuracy, head rotation, marker
     distances, and the RAW export. Its calibration wizard collects a wand wave from the running
-    session, shows each camera's coverage as you wave, calibrates and saves the rig. The pipeline
-    runs at full rate; the UI samples it. Stop with Ctrl+C.
+    session, shows each camera's coverage as you wave, calibrates, sets the floor from an L-frame
+    and saves the rig. The pipeline runs at full rate; the UI samples it. Stop with Ctrl+C.
 
     \b
     Examples:

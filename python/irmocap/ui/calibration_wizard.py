@@ -1,4 +1,5 @@
-"""The studio's calibration wizard: collect a wand wave from the running session, calibrate, save.
+"""The studio's calibration wizard: collect a wand wave from the running session, calibrate, set the
+floor with an L-frame, save.
 
 The session's blob detector already runs on every frame; while the wizard collects, the runner's
 frame callback hands each frame's blobs here (pixel centroids, merged blobs left out: the same
@@ -8,8 +9,11 @@ the calibration report counts them (a region is covered from 3 samples on) -- so
 waving knows where to go next. Calibrate runs irmocap.calibrate_wand off the event loop on the
 collected frames and returns its quality report; Save writes the rig and the report beside it.
 
-The rig that comes out is in the frame of one camera (the report says which) until
-`irmocap calibrate floor` sets the floor; the running session keeps its own rig.
+The rig that comes out of the wand is in the frame of one camera (the report says which). The
+floor step then collects a still L-frame (three markers: corner, X end, Y end) the same way and
+puts the rig into the room frame (irmocap.reference_from_lframe, what `irmocap calibrate floor`
+does): on the rig just calibrated, or without one on the session's own rig (a recorded L-frame
+replayed with `irmocap ui <lframe> --rig rig.toml`). The running session keeps its own rig.
 """
 
 from __future__ import annotations
@@ -30,18 +34,16 @@ REGION_MIN_SAMPLES = 3
 MAX_FRAMES = 20000
 
 
-class WandCollector:
-    """Blobs of the frames seen while collecting, and the live coverage per camera. Thread-safe:
-    add() runs on the session's callback thread, the rest on the server's."""
+class BlobCollector:
+    """Blobs of the frames seen while collecting, and the live coverage per camera of the frames in
+    which a camera saw exactly `ends` blobs. Thread-safe: add() runs on the session's callback
+    thread, the rest on the server's."""
 
-    def __init__(self, rig: _core.Rig, wand_length_mm: float) -> None:
-        if not wand_length_mm >= 0:
-            raise ValueError(f"the wand length must be >= 0 mm (0: a single marker), got {wand_length_mm}")
+    def __init__(self, rig: _core.Rig, ends: int) -> None:
         self.names = [rig[c].name for c in range(len(rig))]
         self.intrinsics = [rig[c].model for c in range(len(rig))]
         self.sizes = [(m.width, m.height) for m in self.intrinsics]
-        self.wand_length_mm = float(wand_length_mm)
-        self.ends = 2 if wand_length_mm > 0 else 1
+        self.ends = ends
         self._lock = threading.Lock()
         self._frames: list[list[np.ndarray]] = []
         self._seen = np.zeros(len(rig), dtype=np.int64)  # frames in which the camera saw exactly `ends` blobs
@@ -96,14 +98,29 @@ class WandCollector:
                 "usable_frames": self._usable,
                 "recommended_frames": RECOMMENDED_FRAMES,
                 "max_frames": MAX_FRAMES,
-                "wand_length_mm": self.wand_length_mm,
                 "seconds": time.monotonic() - self.started_s,
                 "cameras": cameras,
             }
 
-    def recording(self) -> _core.WandRecording:
+    def frames(self) -> list[list[np.ndarray]]:
         with self._lock:
-            frames = list(self._frames)
+            return list(self._frames)
+
+
+class WandCollector(BlobCollector):
+    """A wand of known length (two blobs per camera) or a single marker (wand_length_mm = 0)."""
+
+    def __init__(self, rig: _core.Rig, wand_length_mm: float) -> None:
+        if not wand_length_mm >= 0:
+            raise ValueError(f"the wand length must be >= 0 mm (0: a single marker), got {wand_length_mm}")
+        super().__init__(rig, 2 if wand_length_mm > 0 else 1)
+        self.wand_length_mm = float(wand_length_mm)
+
+    def status(self) -> dict:
+        return {**super().status(), "wand_length_mm": self.wand_length_mm}
+
+    def recording(self) -> _core.WandRecording:
+        frames = self.frames()
         if not frames:
             raise ValueError("no frames collected yet: start collecting and wave the wand through the volume")
         return _core.WandRecording(self.names, self.intrinsics, frames, self.wand_length_mm)
@@ -118,20 +135,28 @@ class CalibrationWizard:
         self.result: _core.WandCalibrationResult | None = None
         self.solving = False
         self.saved_path: Path | None = None
+        # The floor step: a still L-frame collected like the wand, then the rig in the room frame.
+        self.floor_collector: BlobCollector | None = None
+        self.floor_spec: _core.LFrameSpec | None = None
+        self.floor: _core.ReferenceFrameResult | None = None
+        self.floored_rig: _core.Rig | None = None
 
     def start(self, wand_length_mm: float) -> dict:
         if self.solving:
             raise ValueError("a calibration is being computed: wait for its report")
         collector = WandCollector(self.runner.rig, wand_length_mm)
+        self.stop()
         self.result = None
         self.saved_path = None
+        self._forget_floor()
         self.collector = collector
         self.runner.set_frame_listener(collector.add)
         return self.status()
 
     def stop(self) -> dict:
-        if self.collector is not None:
-            self.collector.stop()
+        for collector in (self.collector, self.floor_collector):
+            if collector is not None:
+                collector.stop()
         self.runner.set_frame_listener(None)
         return self.status()
 
@@ -140,7 +165,48 @@ class CalibrationWizard:
         self.collector = None
         self.result = None
         self.saved_path = None
+        self._forget_floor()
         return self.status()
+
+    def _forget_floor(self) -> None:
+        self.floor_collector = None
+        self.floor = None
+        self.floored_rig = None
+
+    # --- the floor step ---------------------------------------------------------------------------
+    def floor_start(self, x_leg_mm: float, y_leg_mm: float, marker_height_mm: float) -> dict:
+        if self.solving:
+            raise ValueError("a calibration is being computed: wait for its report")
+        if self.result is not None and not self.result.ok:
+            raise ValueError("the wand calibration failed: collect the wand again before setting the floor")
+        spec = _core.LFrameSpec(x_leg_mm, y_leg_mm, marker_height_mm)  # ValueError for bad legs
+        self.stop()
+        self.floor_spec = spec
+        self.floor = None
+        self.floored_rig = None
+        self.saved_path = None
+        self.floor_collector = BlobCollector(self.runner.rig, 3)
+        self.runner.set_frame_listener(self.floor_collector.add)
+        return self.status()
+
+    def floor_set(self) -> dict:
+        """Blocking (run in an executor): the rig into the room frame from the collected L-frame."""
+        if self.floor_collector is None:
+            raise ValueError("no L-frame collected: lay the L-frame in the volume and collect it first")
+        self.stop()
+        frames = self.floor_collector.frames()
+        if not frames:
+            raise ValueError("no L-frame frames collected yet: collect while the session runs")
+        rig = self._base_rig()
+        # Without a wand length (single marker) the scale comes from the L-frame's legs.
+        scale = self.result is not None and self.collector is not None and self.collector.wand_length_mm == 0
+        self.floor = _core.reference_from_lframe(rig, frames, self.floor_spec, scale)
+        self.floored_rig = self.floor.apply(rig) if self.floor.ok else None
+        return self.status()
+
+    def _base_rig(self) -> _core.Rig:
+        """The rig the floor step aligns: the one just calibrated, else the session's."""
+        return self.result.rig if self.result is not None else self.runner.rig
 
     def calibrate(self) -> dict:
         """Blocking (the server runs it in an executor): stops collecting and solves."""
@@ -158,17 +224,20 @@ class CalibrationWizard:
         return self.status()
 
     def save(self, path: Path, overwrite: bool) -> dict:
-        if self.result is None:
-            raise ValueError("no calibration to save: collect, then calibrate")
-        if not self.result.ok:
+        """The floored rig if the floor is set, else the wand calibration's rig; the wand
+        calibration's report beside it."""
+        if self.result is None and self.floored_rig is None:
+            raise ValueError("no calibration to save: collect, then calibrate (or set the floor)")
+        if self.result is not None and not self.result.ok and self.floored_rig is None:
             raise ValueError("the calibration failed; it cannot be saved: " + "; ".join(self.result.report.reasons))
         if path.suffix != ".toml":
             path = path.with_name(path.name + ".toml")
         if path.exists() and not overwrite:
             raise FileExistsError(str(path))
         path.parent.mkdir(parents=True, exist_ok=True)
-        self.result.rig.save(path)
-        self.result.report.save(path)
+        (self.floored_rig if self.floored_rig is not None else self.result.rig).save(path)
+        if self.result is not None:
+            self.result.report.save(path)
         self.saved_path = path
         return self.status()
 
@@ -180,10 +249,20 @@ class CalibrationWizard:
             report = json.loads(self.result.report.to_json())
             report["ok"] = self.result.ok
             report["reference_camera"] = self.runner.rig[self.result.reference].name
+        floor = None
+        if self.floor_collector is not None:
+            floor = {"collection": self.floor_collector.status(), "result": None,
+                     "on": "the calibrated rig" if self.result is not None else "the session's rig"}
+            if self.floor is not None:
+                f = self.floor
+                floor["result"] = {"ok": f.ok, "reasons": list(f.reasons), "x_leg_mm": f.x_leg_mm * f.scale,
+                                   "y_leg_mm": f.y_leg_mm * f.scale, "corner_angle_deg": f.corner_angle_deg,
+                                   "scale": f.scale}
         return {
             "collection": self.collector.status() if self.collector is not None else None,
             "solving": self.solving,
             "report": report,
+            "floor": floor,
             "saved": str(self.saved_path) if self.saved_path else None,
         }
 

@@ -9,7 +9,7 @@ misses the ones in between. Nothing here waits on the pipeline or makes it wait.
 Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
 transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
 export (RAW capture of N records), record (start into a folder, stop), calibration (the wizard:
-start collecting a wand wave, stop, clear, calibrate, save the rig), and GET /api/state,
+start collecting a wand wave, stop, clear, calibrate, collect an L-frame and set the floor, save the rig), and GET /api/state,
 /api/config/listing, /api/calibration, /api/calibration/coverage.png.
 """
 
@@ -147,7 +147,9 @@ class StudioServer:
         # browser, a script): small, and only shown by the page when it differs.
         status["config"] = config_to_dict(self.runner.config) if self.runner.has_actor else None
         # The wizard's live coverage while it collects (nine counts per camera).
-        status["calibration"] = self.wizard.status() if self.wizard.collector is not None else None
+        wizard = self.wizard
+        busy = wizard.collector is not None or wizard.floor_collector is not None
+        status["calibration"] = wizard.status() if busy else None
         return status
 
     def _publish(self, message: str, status: bool) -> None:
@@ -345,13 +347,21 @@ class StudioServer:
                 return web.json_response(wizard.clear())
             if action == "calibrate":
                 return web.json_response(await _blocking(wizard.calibrate))
+            if action == "floor_start":
+                legs = [body.get(k, d) for k, d in (("x_leg_mm", 500.0), ("y_leg_mm", 300.0), ("marker_height_mm", 0.0))]
+                if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in legs):
+                    raise ValueError("the L-frame needs numbers: x_leg_mm, y_leg_mm, marker_height_mm")
+                return web.json_response(wizard.floor_start(*map(float, legs)))
+            if action == "floor_set":
+                return web.json_response(await _blocking(wizard.floor_set))
             if action == "save":
                 path = self._path(body)
                 try:
                     return web.json_response(await _blocking(wizard.save, path, bool(body.get("overwrite", False))))
                 except FileExistsError as exists:  # the page asks, then saves again with overwrite
                     return web.json_response({"exists": True, "path": str(exists)}, status=409)
-            raise ValueError(f"unknown calibration action {action!r}: use start, stop, clear, calibrate or save")
+            raise ValueError(f"unknown calibration action {action!r}: use start, stop, clear, calibrate, floor_start, "
+                             "floor_set or save")
         except (ValueError, _core.FileError, OSError, RuntimeError) as error:
             return _error(str(error))
 

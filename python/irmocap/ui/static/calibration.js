@@ -14,6 +14,8 @@ class CalibrationWizard {
     this.$("btn-calib-clear").onclick = () => this.act({ action: "clear" }, "cleared");
     this.$("btn-calib-solve").onclick = () => this.calibrate();
     this.$("btn-calib-save").onclick = () => this.save(false);
+    this.$("btn-floor-collect").onclick = () => this.startFloor();
+    this.$("btn-floor-set").onclick = () => this.setFloor();
     this.$("calib-single").onchange = () => { this.$("calib-wand-mm").disabled = this.$("calib-single").checked; };
   }
 
@@ -36,6 +38,21 @@ class CalibrationWizard {
     if (!single && !(wandMm > 0)) { this.say("give the wand length in mm (or tick single marker)", true); return; }
     return this.act({ action: "start", wand_mm: wandMm },
       single ? "collecting: wave the marker through the whole volume" : "collecting: wave the wand through the whole volume");
+  }
+
+  startFloor() {
+    const legs = ["floor-x-mm", "floor-y-mm", "floor-h-mm"].map((id) => Number(this.$(id).value));
+    return this.act({ action: "floor_start", x_leg_mm: legs[0], y_leg_mm: legs[1], marker_height_mm: legs[2] },
+      "collecting the L-frame: keep it still");
+  }
+
+  async setFloor() {
+    this.say("setting the floor…");
+    const data = await this.act({ action: "floor_set" });
+    if (data && data.floor && data.floor.result) {
+      const ok = data.floor.result.ok;
+      this.say(ok ? "floor set: save the rig" : "the floor could not be set: see the reasons", !ok);
+    }
   }
 
   async calibrate() {
@@ -64,6 +81,37 @@ class CalibrationWizard {
     if (!state) return;
     this.showCollection(state.collection);
     this.showReport(state.report);
+    this.showFloor(state.floor);
+    const saveable = (state.report && state.report.ok) || (state.floor && state.floor.result && state.floor.result.ok);
+    this.$("calib-save-row").hidden = !saveable;
+  }
+
+  showFloor(floor) {
+    const box = this.$("calib-floor");
+    const collection = floor ? floor.collection : null;
+    box.dataset.state = !floor ? "idle" : floor.result ? (floor.result.ok ? "set" : "failed")
+      : collection.collecting ? "collecting" : "collected";
+    this.$("btn-floor-set").disabled = !(collection && collection.frames > 0);
+    this.$("floor-progress").textContent = collection ?
+      `${collection.frames} frames, ${collection.usable_frames} with the three markers in two or more cameras (on ${floor.on})` : "";
+    const result = floor ? floor.result : null;
+    const out = this.$("floor-result");
+    const key = JSON.stringify(result);
+    if (out.dataset.key === key) return;
+    out.dataset.key = key;
+    out.innerHTML = "";
+    if (!result) return;
+    const p = document.createElement("p");
+    p.id = "floor-summary";
+    p.textContent = result.ok ?
+      `floor set: legs ${result.x_leg_mm.toFixed(1)} and ${result.y_leg_mm.toFixed(1)} mm, corner ${result.corner_angle_deg.toFixed(2)}°` :
+      "the floor could not be set";
+    out.append(p);
+    if (result.reasons.length) {
+      const ul = document.createElement("ul");
+      for (const reason of result.reasons) { const li = document.createElement("li"); li.textContent = reason; ul.append(li); }
+      out.append(ul);
+    }
   }
 
   showCollection(collection) {
@@ -109,7 +157,6 @@ class CalibrationWizard {
   showReport(report) {
     const area = this.$("calib-report");
     area.hidden = !report;
-    this.$("calib-save-row").hidden = !(report && report.ok);
     const key = report ? JSON.stringify([report.status, report.time_s, report.frames]) : null;
     if (key === this.reportShown) return;
     this.reportShown = key;
