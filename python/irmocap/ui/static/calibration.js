@@ -170,7 +170,7 @@ class CalibrationWizard {
       `${report.wand.rms_error_mm.toFixed(2)} mm (max ${report.wand.max_error_mm.toFixed(2)})</p>` : "";
     area.innerHTML =
       `<p><b id="calib-status">${report.status}</b>: ${report.frames.used} of ${report.frames.total} frames used, ` +
-      `rig in the frame of ${report.reference_camera} (set the floor next: irmocap calibrate floor)</p>` +
+      `rig in the frame of ${report.reference_camera} until the floor is set (below)</p>` +
       `<table class="calib-table"><thead><tr><th>camera</th><th>frames</th><th>outliers</th><th>rms px</th>` +
       `<th>regions</th></tr></thead><tbody>${rows}</tbody></table>${wand}` +
       `<ul id="calib-reasons">${report.reasons.map((r) => `<li></li>`).join("")}</ul>` +
