@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _core
+from .skeleton_bones import BONE_CHILD, BONE_PARENT
 
 INSTALL_HINT = "pip install 'irmocap[rerun]' (or: pip install rerun-sdk)"
 AXIS_LENGTH_MM = 150.0
@@ -40,9 +41,6 @@ CONFIRMED_RGB = (93, 255, 122)
 AMBIGUOUS_RGB = (255, 176, 32)
 BLOB_RGB = (57, 208, 255)
 MERGED_RGB = (255, 79, 216)
-# Bones as (child, parent) joint indices, H-Anim order.
-_CHILD, _PARENT = (np.asarray(v, dtype=int) for v in zip(*[
-    (j, _core.JOINT_NAMES.index(p)) for j, p in enumerate(_core.JOINT_PARENTS) if p is not None]))
 
 
 def import_rerun():
@@ -76,7 +74,11 @@ class RerunLog:
         self._names = [rig[c].name for c in range(len(rig))]
         self._stream = rr.RecordingStream(application_id)
         self._stream.save(str(self.partial))
-        self._log_rig(rig)
+        try:
+            self._log_rig(rig)
+        except BaseException:
+            self.discard()
+            raise
 
     def _log_rig(self, rig: _core.Rig) -> None:
         rr, log = self._rr, self._stream.log
@@ -142,9 +144,9 @@ class RerunLog:
             log("world/skeleton/joints",
                 rr.Points3D(joints[known], radii=JOINT_RADIUS_MM, colors=(255, 225, 79),
                             labels=[n for n, k in zip(_core.JOINT_NAMES, known.tolist()) if k]))
-            bone = known[_CHILD] & known[_PARENT]
+            bone = known[BONE_CHILD] & known[BONE_PARENT]
             log("world/skeleton/bones",
-                rr.LineStrips3D(np.stack([joints[_CHILD[bone]], joints[_PARENT[bone]]], axis=1),
+                rr.LineStrips3D(np.stack([joints[BONE_CHILD[bone]], joints[BONE_PARENT[bone]]], axis=1),
                                 colors=(255, 255, 255)))
         log("stats/pipeline_ms", rr.Scalars(float(fc.pipeline_ms)))
         self.frames += 1

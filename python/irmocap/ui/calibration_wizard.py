@@ -18,6 +18,7 @@ replayed with `irmocap ui <lframe> --rig rig.toml`). The running session keeps i
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from pathlib import Path
@@ -242,8 +243,6 @@ class CalibrationWizard:
         return self.status()
 
     def status(self) -> dict:
-        import json
-
         report = None
         if self.result is not None:
             report = json.loads(self.result.report.to_json())

@@ -15,12 +15,10 @@ import math
 import numpy as np
 
 from .. import _core
+from ..skeleton_bones import BONE_CHILD, BONE_PARENT
 from .png import downscale_max, encode_grey_png
 
 AXIS_LENGTH_MM = 120.0
-# Bones as (child, parent) joint indices, H-Anim order.
-_BONES = tuple(np.asarray(v, dtype=int) for v in zip(*[
-    (j, _core.JOINT_NAMES.index(p)) for j, p in enumerate(_core.JOINT_PARENTS) if p is not None]))
 
 
 def _finite_rows(points: np.ndarray, decimals: int = 1) -> list:
@@ -113,7 +111,7 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
     if skeleton is not None:
         joint_positions = np.asarray(skeleton.positions_mm)
         joints = dict(zip(_core.JOINT_NAMES, _finite_rows(joint_positions)))
-        child, parent = _BONES
+        child, parent = BONE_CHILD, BONE_PARENT
         ok = np.isfinite(joint_positions[child]).all(axis=1) & np.isfinite(joint_positions[parent]).all(axis=1)
         bones_world = np.stack([joint_positions[child[ok]], joint_positions[parent[ok]]], axis=1)
     joint_known = np.isfinite(joint_positions).all(axis=1)
