@@ -4,12 +4,14 @@
 The same replay (the synthetic actor walking in front of the thesis' two VGA cameras, detect +
 reconstruct + models + MoCap module, paced at 240 frames/s) runs without and with the studio:
 its server sampling frames at 30 Hz for one connected headless Chromium that draws the camera
-views and the 3D scene. The runs alternate (A B A B ...) so that load from other processes on a
-shared machine falls on both. Reported side by side: the pipeline time per frame
-(FrameContext.pipeline_ms, median and p90), frames/s, frames the source dropped, and what the
-browser got. Target: the median pipeline time with the UI within 5 % of without.
+views and the 3D scene. The runs alternate (A C B D, A C B D, ..., A) so that load from other
+processes on a shared machine falls on all. Reported side by side: the pipeline time per frame
+(FrameContext.pipeline_ms, median and p90) and per module, frames/s, frames the source dropped,
+and what the client got. Target: the median pipeline time with the UI within 5 % of without,
+each UI run compared with the no-UI runs on either side of it (the host's drift is larger than
+the effect on a shared machine).
 
-    python3 bench/ui_overhead.py [--frames 1200] [--repeats 2] [--markdown]
+    python3 bench/ui_overhead.py [--frames 1200] [--repeats 8] [--modes none,socket,browser,browser10]
 
 Needs the installed package (pip install .), aiohttp, playwright and Debian's chromium.
 """
@@ -101,7 +103,14 @@ def one_run(folder: Path, mode: str, browser) -> dict:
                        paced=True, speed=1.0, loop=False)
     runner = SessionRunner(spec)
     times_ms: list[float] = []
-    runner.session.on_frame(lambda fc: times_ms.append(fc.pipeline_ms))  # the same in both runs
+    module_ms: dict[str, list[float]] = {}
+
+    def on_frame(fc) -> None:  # the same in every run
+        times_ms.append(fc.pipeline_ms)
+        for name, ms in fc.timings_ms.items():
+            module_ms.setdefault(name, []).append(ms)
+
+    runner.session.on_frame(on_frame)
     page = studio = client = None
     received = 0
     try:
@@ -137,6 +146,7 @@ def one_run(folder: Path, mode: str, browser) -> dict:
         "frames": stats["frames_processed"],
         "timed": len(t),
         "median_ms": float(np.median(t)),
+        "module_median_ms": {name: float(np.median(v)) for name, v in module_ms.items()},
         "p90_ms": float(np.percentile(t, 90)),
         "fps": stats["frames_processed"] / wall_s,
         "source_dropped": stats["source_dropped"],
@@ -149,12 +159,17 @@ def one_run(folder: Path, mode: str, browser) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=1200, help="frames of the 240 fps take (default 5 s)")
-    parser.add_argument("--repeats", type=int, default=2, help="A/B pairs")
+    parser.add_argument("--repeats", type=int, default=8, help="cycles of the runs (A B C D, A B C D, ...)")
     parser.add_argument("--workdir", type=Path, help="keep the rendered take here (default: a temporary folder)")
     parser.add_argument("--quick", action="store_true", help="480 frames, one pair")
+    parser.add_argument("--modes", default=",".join(MODES),
+                        help=f"which runs, in this order, comma-separated (default: all of {','.join(MODES)})")
     args = parser.parse_args()
     if args.quick:
         args.frames, args.repeats = 480, 1
+    modes = args.modes.split(",")
+    if "none" not in modes or any(m not in MODES for m in modes):
+        raise SystemExit(f"--modes: a comma-separated list of {', '.join(MODES)} including 'none', not {args.modes!r}")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
@@ -170,13 +185,14 @@ def main() -> None:
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
             one_run(folder, "none", browser)  # warm-up: file cache, imports
             for _ in range(args.repeats):
-                for mode in MODES:
+                for mode in modes:
                     runs.append(one_run(folder, mode, browser))
+            runs.append(one_run(folder, "none", browser))  # closes the last cycle's bracket
             browser.close()
-    report(runs, args.frames)
+    report(runs, args.frames, modes)
 
 
-def report(runs: list[dict], frames: int) -> None:
+def report(runs: list[dict], frames: int, modes: list[str]) -> None:
     print(f"2 VGA cameras (rendered without sensor noise), synthetic actor walking, {frames} frames replayed paced "
           f"at {FPS:.0f} frames/s, detect + reconstruct + models + MoCap module. UI: the server sampling at 30 Hz "
           "for one client, either a plain WebSocket client that parses every message (C) or a headless Chromium "
@@ -184,31 +200,78 @@ def report(runs: list[dict], frames: int) -> None:
     print("| run | frames | timed | pipeline ms: median | p90 | frames/s | source dropped | frames to the client |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for i, r in enumerate(runs):
-        name = MODES[r["mode"]] + f" (#{i // len(MODES) + 1})"
+        name = MODES[r["mode"]] + f" (#{i // len(modes) + 1})"
         print(f"| {name} | {r['frames']} | {r['timed']} | {r['median_ms']:.3f} | {r['p90_ms']:.3f} | {r['fps']:.1f} | "
               f"{r['source_dropped']} | {r['browser_frames'] if r['mode'] != 'none' else '-'} |")
-    by_mode = {m: [r for r in runs if r["mode"] == m] for m in MODES}
+    by_mode = {m: [r for r in runs if r["mode"] == m] for m in modes}
     pooled = {m: {k: statistics.median(r[k] for r in rs) for k in ("median_ms", "p90_ms", "fps")}
               for m, rs in by_mode.items()}
     base = pooled["none"]
+    others = [m for m in modes if m != "none"]
     print()
-    print("| medians over the runs | A: no UI | C: server + socket client | change | B: server + browser | change "
-          "| D: browser at 10 Hz | change |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| medians over the runs | " + MODES["none"] + "".join(f" | {MODES[m]} | change" for m in others) + " |")
+    print("|---|---:" + "|---:|---:" * len(others) + "|")
     for key, label, fmt in (("median_ms", "pipeline ms, median", "{:.3f}"), ("p90_ms", "pipeline ms, p90", "{:.3f}"),
                             ("fps", "frames/s", "{:.1f}")):
         cells = [fmt.format(base[key])]
-        for m in ("socket", "browser", "browser10"):
+        for m in others:
             cells += [fmt.format(pooled[m][key]), f"{100.0 * (pooled[m][key] - base[key]) / base[key]:+.1f} %"]
         print(f"| {label} | " + " | ".join(cells) + " |")
+    # Where the time goes: each module's median per run, the median over the runs.
+    module_names = list(runs[0]["module_median_ms"])
     print()
-    for m in ("socket", "browser", "browser10"):
-        change = 100.0 * (pooled[m]["median_ms"] - base["median_ms"]) / base["median_ms"]
+    print("| module: median ms over the runs | " + MODES["none"] + "".join(f" | {MODES[m]} | change" for m in others)
+          + " |")
+    print("|---|---:" + "|---:|---:" * len(others) + "|")
+    for name in module_names:
+        per_mode = {m: statistics.median(r["module_median_ms"][name] for r in by_mode[m]) for m in modes}
+        cells = [f"{per_mode['none']:.4f}"]
+        for m in others:
+            change = 100.0 * (per_mode[m] - per_mode["none"]) / per_mode["none"] if per_mode["none"] > 0 else 0.0
+            cells += [f"{per_mode[m]:.4f}", f"{change:+.1f} %"]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    # Paired: each UI run against the no-UI runs just before and after it (the mean of the two), so
+    # that the host's slow drift, larger here than the effect, cancels; the median of those changes
+    # with a bootstrap 90 % interval.
+    paired = paired_changes(runs, modes)
+    print()
+    print("| paired change of the median pipeline time | runs | median | 90 % interval (bootstrap) |")
+    print("|---|---:|---:|---|")
+    for m in others:
+        low, high = bootstrap_interval(paired[m])
+        print(f"| {MODES[m]} | {len(paired[m])} | {statistics.median(paired[m]):+.1f} % | {low:+.1f} % to {high:+.1f} % |")
+    print()
+    for m in others:
+        change = statistics.median(paired[m])
         kept = pooled[m]["fps"] >= 0.98 * base["fps"]
         verdict = "met" if change <= 5.0 and kept else "NOT met"
-        print(f"{MODES[m]}: median pipeline time {change:+.1f} % (target <= +5 %), "
+        print(f"{MODES[m]}: median pipeline time {change:+.1f} % (paired; target <= +5 %), "
               f"{'240 fps kept' if kept else 'frame rate NOT kept'}: {verdict}.")
     sys.stdout.flush()
+
+
+def paired_changes(runs: list[dict], modes: list[str]) -> dict[str, list[float]]:
+    """Per UI run, its median pipeline time's change (%) against the mean of the no-UI runs that
+    bracket it (the next cycle's, or only the one before for the last cycle)."""
+    cycle = len(modes)
+    baselines = [r["median_ms"] for r in runs if r["mode"] == "none"]
+    changes: dict[str, list[float]] = {m: [] for m in modes if m != "none"}
+    for i, r in enumerate(runs):
+        if r["mode"] == "none":
+            continue
+        k = i // cycle
+        around = baselines[k:k + 2]
+        base = sum(around) / len(around)
+        changes[r["mode"]].append(100.0 * (r["median_ms"] - base) / base)
+    return changes
+
+
+def bootstrap_interval(values: list[float], level: float = 0.90, draws: int = 10000) -> tuple[float, float]:
+    rng = np.random.default_rng(7)
+    samples = rng.choice(np.asarray(values), size=(draws, len(values)), replace=True)
+    medians = np.median(samples, axis=1)
+    tail = 100.0 * (1.0 - level) / 2.0
+    return float(np.percentile(medians, tail)), float(np.percentile(medians, 100.0 - tail))
 
 
 if __name__ == "__main__":
