@@ -302,8 +302,10 @@ libdeflate level 1, stored uncompressed while a writer is more than half the que
 Issue 7: the studio (`irmocap ui`) keeps up with a 240 fps replay without slowing the pipeline: the
 pipeline's frame time with a browser connected within 5 % of without. The same paced replay of the
 synthetic actor (detect, reconstruct, models, MoCap module) without and with the UI server sampling
-at 30 Hz for one headless Chromium that draws both camera views and the 3D scene; runs alternate
-(A B A B) so that other load on the machine falls on both. Frame time = `FrameContext.pipeline_ms`.
+at 30 Hz for one client (a plain WebSocket client, or a headless Chromium that draws both camera
+views and the 3D scene); runs alternate (A C B D, ..., A) so that other load on the machine falls on
+all, and each UI run is compared with the no-UI runs on either side of it (paired). Frame time =
+`FrameContext.pipeline_ms`.
 
 {ui_out}
 """
