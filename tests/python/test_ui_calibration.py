@@ -2,7 +2,7 @@
 replayed, collected from the running session, calibrated and saved -- first without a browser
 (the collector gives calibrate_wand exactly what `irmocap calibrate wand` reads from the folder),
 then driven in headless Chromium: the coverage fills in while the wave plays, the report shows
-its reasons, the rig is saved (asking before it overwrites)."""
+its reasons, the rig is saved (asking before it overwrites) and the session goes on with it."""
 
 from __future__ import annotations
 
@@ -107,6 +107,74 @@ def test_the_floor_alone_aligns_the_sessions_rig_and_saves_it(wave, lframe, tmp_
     assert saved.endswith("room.toml") and not (tmp_path / "room.report.json").exists()  # no wand: no report
     for c in range(len(truth)):  # the session's rig was the true one: it stays where it was
         np.testing.assert_allclose(np.asarray(rig[c].center), np.asarray(truth[c].center), atol=5.0)
+
+
+def shifted_rig(rig, offset_mm) -> irmocap.Rig:
+    """The same cameras with the world moved by offset_mm: everything reconstructs offset_mm away
+    (an old calibration after the room's origin moved)."""
+    d = np.asarray(offset_mm, dtype=float)
+    return irmocap.Rig([irmocap.Camera(c.name, c.model, np.asarray(c.rotation), np.asarray(c.translation) - np.asarray(c.rotation) @ d)
+                        for c in rig.cameras])
+
+
+def marker_errors_mm(fc, expected_mm: np.ndarray) -> np.ndarray:
+    """Per expected marker, the distance to the nearest reconstructed one."""
+    found = np.asarray(fc.markers3d, dtype=float).reshape(-1, 3)
+    return np.array([np.min(np.linalg.norm(found - m, axis=1)) for m in expected_mm])
+
+
+def test_the_saved_rig_runs_the_session_from_then_on(wave, lframe, tmp_path):
+    """A session on a rig that puts everything 400 mm off: the wizard's wand and floor steps, saved
+    with 'use', and the session's next frames are reconstructed in the room frame -- the L-frame's
+    markers where they lie. A rig of other cameras, a missing file and a running recording are
+    refused, and the session goes on as it was."""
+    wand_folder, truth = wave
+    lframe_folder, spec = lframe
+    offset = np.array([400.0, -250.0, 100.0])
+    shifted_rig(truth, offset).save(tmp_path / "old.toml")
+    irmocap.Rig([irmocap.Camera(f"other{c}", cam.model, np.asarray(cam.rotation), np.asarray(cam.translation))
+                 for c, cam in enumerate(truth.cameras)]).save(tmp_path / "other.toml")
+    expected = irmocap.lframe_markers(spec)
+    runner = SessionRunner(SessionSpec(source=lframe_folder, rig=tmp_path / "old.toml", loop=False))
+    try:
+        wizard = CalibrationWizard(runner)
+        wizard.collector = WandCollector(runner.rig, WAND_MM)
+        with irmocap.Session(source=f"replay:{wand_folder}") as session:
+            for fc in session:
+                wizard.collector.add(fc)
+        assert wizard.calibrate()["report"]["ok"]
+        assert collect_floor(wizard, runner)["floor"]["result"]["ok"]
+        _, before = runner.latest()
+        assert np.all(marker_errors_mm(before, expected + offset) < 3.0)  # the old rig's frame
+        del before
+
+        with pytest.raises(FileNotFoundError, match="missing.toml does not exist"):
+            runner.use_rig(tmp_path / "missing.toml")
+        with pytest.raises(irmocap.FileError, match="other.toml: has no camera"):
+            runner.use_rig(tmp_path / "other.toml")
+        assert runner.spec.rig == tmp_path / "old.toml"
+        runner.start_recording(tmp_path / "take")
+        with pytest.raises(ValueError, match="a recording is running: stop it first, then use the new rig"):
+            wizard.save(tmp_path / "room", overwrite=False, use=True)
+        assert not (tmp_path / "room.toml").exists()  # refused before anything was written
+        runner.stop_recording()
+
+        state = wizard.save(tmp_path / "room", overwrite=False, use=True)
+        assert state["in_use"] == state["saved"] == str(tmp_path / "room.toml")
+        assert runner.spec.rig == tmp_path / "room.toml"
+        for c in range(len(truth)):
+            np.testing.assert_allclose(np.asarray(runner.rig[c].center), np.asarray(truth[c].center), atol=5.0)
+        runner.seek(0)
+        runner.start()
+        deadline = time.monotonic() + 60
+        while not runner.session.finished and time.monotonic() < deadline:
+            time.sleep(0.02)
+        time.sleep(0.2)
+        _, after = runner.latest()
+        assert after is not None and np.all(marker_errors_mm(after, expected) < 3.0), marker_errors_mm(after, expected)
+        del after
+    finally:
+        runner.close()
 
 
 def baseline_mm(rig) -> float:
@@ -249,6 +317,11 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         assert saved.exists() and (base / "calibrated.report.json").exists(), sorted(base.iterdir())
         rig = irmocap.Rig.load(str(saved))
         assert abs(baseline_mm(rig) - baseline_mm(truth)) < 2.0
+        # "use it in this session" (ticked by default): the session runs on the saved rig, and the
+        # page got a new hello with its cameras (the wand's rig is in camera 0's frame).
+        assert "the session runs on it now" in page.text_content("#calib-message")
+        assert runner.spec.rig == saved and np.linalg.norm(np.asarray(truth[0].center)) > 500
+        page.wait_for_function("window.studio.hello.cameras[0].center_mm.every((v) => Math.abs(v) < 1)")
         asked = []
         page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.dismiss()))
         page.click("#btn-calib-save")

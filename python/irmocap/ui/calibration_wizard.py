@@ -13,7 +13,8 @@ The rig that comes out of the wand is in the frame of one camera (the report say
 floor step then collects a still L-frame (three markers: corner, X end, Y end) the same way and
 puts the rig into the room frame (irmocap.reference_from_lframe, what `irmocap calibrate floor`
 does): on the rig just calibrated, or without one on the session's own rig (a recorded L-frame
-replayed with `irmocap ui <lframe> --rig rig.toml`). The running session keeps its own rig.
+replayed with `irmocap ui <lframe> --rig rig.toml`). The running session keeps its own rig until
+the saved one is put to use (Save with "use it in this session": the session is reopened on it).
 """
 
 from __future__ import annotations
@@ -136,6 +137,7 @@ class CalibrationWizard:
         self.result: _core.WandCalibrationResult | None = None
         self.solving = False
         self.saved_path: Path | None = None
+        self.in_use_path: Path | None = None  # the saved rig the session was switched to
         # The floor step: a still L-frame collected like the wand, then the rig in the room frame.
         self.floor_collector: BlobCollector | None = None
         self.floor_spec: _core.LFrameSpec | None = None
@@ -224,9 +226,10 @@ class CalibrationWizard:
             self.solving = False
         return self.status()
 
-    def save(self, path: Path, overwrite: bool) -> dict:
+    def save(self, path: Path, overwrite: bool, use: bool = False) -> dict:
         """The floored rig if the floor is set, else the wand calibration's rig; the wand
-        calibration's report beside it."""
+        calibration's report beside it. With `use`, the running session goes on with the saved rig
+        (SessionRunner.use_rig); the wizard's results stay for another save."""
         if self.result is None and self.floored_rig is None:
             raise ValueError("no calibration to save: collect, then calibrate (or set the floor)")
         if self.result is not None and not self.result.ok and self.floored_rig is None:
@@ -235,11 +238,16 @@ class CalibrationWizard:
             path = path.with_name(path.name + ".toml")
         if path.exists() and not overwrite:
             raise FileExistsError(str(path))
+        if use:
+            self.runner.refuse_while_writing("use the new rig")  # before anything is written
         path.parent.mkdir(parents=True, exist_ok=True)
         (self.floored_rig if self.floored_rig is not None else self.result.rig).save(path)
         if self.result is not None:
             self.result.report.save(path)
         self.saved_path = path
+        if use:
+            self.runner.use_rig(path)
+            self.in_use_path = path
         return self.status()
 
     def status(self) -> dict:
@@ -263,6 +271,7 @@ class CalibrationWizard:
             "report": report,
             "floor": floor,
             "saved": str(self.saved_path) if self.saved_path else None,
+            "in_use": str(self.in_use_path) if self.in_use_path else None,  # the session runs on it
         }
 
     def coverage_png(self) -> bytes:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import collections
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -139,40 +139,68 @@ class SessionRunner:
         """Records from the current frame on into a session folder. The session is reopened with a
         Recording module (position, pause state and the live MoCap configuration carried over)."""
         with self._transport:
-            if self.recording is not None and not self.recording.status.get("finished", False):
-                raise ValueError("a recording is running: stop it first")
-            if self.raw_capture is not None and self.raw_capture.status["state"] in ("capturing", "writing"):
-                raise ValueError("a RAW export is running: wait until it is written, then record")
+            self.refuse_while_writing("record")
             recording = _core.Recording(folder, storage=storage, frames=frames, overwrite=overwrite,
                                         queue_frames=RECORD_QUEUE_FRAMES, wait_when_full=self.folder is not None)
-            _, latest = self.latest()
-            frame = latest.index if latest is not None else 0
-            del latest
-            paused = self.session.paused
-            config = self.session.mocap_config
-            pacing = (self.session.paced, self.session.speed)
-            old = self.session
-            old.stop()
-            with self._lock:
-                self._latest = None  # holds the old session's frame set
-            try:
-                new = self._open_session(recording)
-            except Exception:
-                if self._started:
-                    old.start()  # carry on as before; the error goes to the page
-                raise
-            old.close()
-            new.on_frame(self._on_frame)
-            if config is not None:
-                new.mocap_config = config
-            new.set_pacing(*pacing)
-            if self.frame_count is not None and frame > 0:
-                new.seek(frame)
-            new.paused = paused
-            self.session = new
+            self._reopen(recording)
             self.recording = recording
-            self._started = False
-            self._start()
+
+    def use_rig(self, path: Path) -> None:
+        """Runs the session on the rig in `path` from now on (the calibration wizard's "use it"):
+        reopened like for a recording, at the frame it was at, paused or not as it was, with the
+        live MoCap configuration. The rig must describe the source's cameras."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"the rig {path} does not exist")
+        with self._transport:
+            self.refuse_while_writing("use the new rig")
+            previous = self.spec
+            self.spec = replace(previous, rig=path)
+            try:
+                self._reopen(None)
+            except Exception:
+                self.spec = previous
+                raise
+            self.rig = self.session.rig
+
+    def refuse_while_writing(self, then: str) -> None:
+        """Reopening the session would cut a running recording or RAW export short."""
+        if self.recording is not None and not self.recording.status.get("finished", False):
+            raise ValueError(f"a recording is running: stop it first, then {then}")
+        if self.raw_capture is not None and self.raw_capture.status["state"] in ("capturing", "writing"):
+            raise ValueError(f"a RAW export is running: wait until it is written, then {then}")
+
+    def _reopen(self, recording: _core.Recording | None) -> None:
+        """Replaces the session with a new one on the current spec (modules must be added before a
+        session starts): position, pause state, pacing and the live MoCap configuration carried
+        over. If the new one cannot be opened, the old one carries on and the error is raised."""
+        _, latest = self.latest()
+        frame = latest.index if latest is not None else 0
+        del latest
+        paused = self.session.paused
+        config = self.session.mocap_config
+        pacing = (self.session.paced, self.session.speed)
+        old = self.session
+        old.stop()
+        with self._lock:
+            self._latest = None  # holds the old session's frame set
+        try:
+            new = self._open_session(recording)
+        except Exception:
+            if self._started:
+                old.start()  # carry on as before; the error goes to the page
+            raise
+        old.close()
+        new.on_frame(self._on_frame)
+        if config is not None:
+            new.mocap_config = config
+        new.set_pacing(*pacing)
+        if self.frame_count is not None and frame > 0:
+            new.seek(frame)
+        new.paused = paused
+        self.session = new
+        self._started = False
+        self._start()
 
     def stop_recording(self) -> dict:
         """Writes what is queued and commits the folder; the session runs on."""

@@ -9,7 +9,8 @@ misses the ones in between. Nothing here waits on the pipeline or makes it wait.
 Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
 transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
 export (RAW capture of N records), record (start into a folder, stop), calibration (the wizard:
-start collecting a wand wave, stop, clear, calibrate, collect an L-frame and set the floor, save the rig), and GET /api/state,
+start collecting a wand wave, stop, clear, calibrate, collect an L-frame and set the floor, save the
+rig and optionally run the session on it: every page then gets a new hello), and GET /api/state,
 /api/config/listing, /api/calibration, /api/calibration/coverage.png.
 """
 
@@ -45,6 +46,7 @@ class _Client:
         self.last_frame_s = 0.0
         self.mailbox: str | None = None  # newest undelivered frame view (older ones are replaced)
         self.status: str | None = None
+        self.hello: str | None = None  # a new hello (the session's rig changed): sent first
         self.wake = asyncio.Event()
         self.sent_frames = 0
         self.replaced_frames = 0
@@ -166,11 +168,18 @@ class StudioServer:
                 client.mailbox = message
             client.wake.set()
 
+    def _announce_hello(self) -> None:
+        hello = json.dumps(self._hello())
+        for client in self.clients:
+            client.hello = hello
+            client.mailbox = None  # drawn on the old rig
+            client.wake.set()
+
     async def _sender(self, client: _Client) -> None:
         while not client.ws.closed:
             await client.wake.wait()
             client.wake.clear()
-            for slot in ("status", "mailbox"):
+            for slot in ("hello", "status", "mailbox"):
                 message = getattr(client, slot)
                 setattr(client, slot, None)
                 if message is not None and not client.ws.closed:
@@ -356,10 +365,14 @@ class StudioServer:
                 return web.json_response(await _blocking(wizard.floor_set))
             if action == "save":
                 path = self._path(body)
+                use = bool(body.get("use", False))
                 try:
-                    return web.json_response(await _blocking(wizard.save, path, bool(body.get("overwrite", False))))
+                    state = await _blocking(wizard.save, path, bool(body.get("overwrite", False)), use)
                 except FileExistsError as exists:  # the page asks, then saves again with overwrite
                     return web.json_response({"exists": True, "path": str(exists)}, status=409)
+                if use:
+                    self._announce_hello()  # every page redraws the cameras of the new rig
+                return web.json_response(state)
             raise ValueError(f"unknown calibration action {action!r}: use start, stop, clear, calibrate, floor_start, "
                              "floor_set or save")
         except (ValueError, _core.FileError, OSError, RuntimeError) as error:

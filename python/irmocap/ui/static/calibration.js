@@ -1,6 +1,6 @@
 // The calibration wizard: collect a wand wave from the running session, see each camera's
 // coverage fill in live (the nine image regions of the calibration report), calibrate, read the
-// report's reasons, save the rig. The server does the work (/api/calibration); this panel shows
+// report's reasons, save the rig (and run the session on it). The server does the work (/api/calibration); this panel shows
 // what the status stream says.
 "use strict";
 
@@ -65,7 +65,8 @@ class CalibrationWizard {
 
   async save(overwrite) {
     const path = this.$("calib-path").value;
-    const { ok, status, data } = await postJSON("/api/calibration", { action: "save", path, overwrite });
+    const use = this.$("calib-use").checked;
+    const { ok, status, data } = await postJSON("/api/calibration", { action: "save", path, overwrite, use });
     if (status === 409 && data.exists) {
       if (window.confirm(`${data.path} exists. Overwrite it?`)) return this.save(true);
       this.say("not saved");
@@ -73,7 +74,8 @@ class CalibrationWizard {
     }
     if (!ok) { this.say(data.error, true); return; }
     this.show(data);
-    this.say(`rig saved to ${data.saved} (report beside it)`);
+    this.say(`rig saved to ${data.saved}` + (data.report ? " (report beside it)" : "") +
+      (use ? "; the session runs on it now" : ""));
   }
 
   // From the status stream (while a collection exists) and from every action's answer.
