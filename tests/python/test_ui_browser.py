@@ -211,8 +211,15 @@ def test_head_rotation_and_distance_sliders_and_copy_left_to_right(page, studio)
     runner, _ = studio
     set_slider(page, ".head-rot[data-axis='1']", 15)
     eventually(lambda: list(runner.config.head_rotation_deg) == pytest.approx([0.0, 15.0, 0.0]), "head rotation")
+    # A status built before the change but arriving after its answer (the status stream and the
+    # POST race) must not put the old values back into the panel -- nor into what Copy copies.
+    stale = page.evaluate("({config: window.studio.lastStatus.config, version: window.studio.lastStatus.config_version})")
     set_slider(page, "#dist-left-elbow_wrist_mm", 263)
     eventually(lambda: runner.config.left.elbow_wrist_mm == pytest.approx(263.0), "left elbow-wrist distance")
+    eventually(lambda: page.evaluate("window.studio.mocap.config.left.elbow_wrist_mm") == 263, "the answer shown")
+    assert stale["config"]["left"]["elbow_wrist_mm"] != 263 and stale["version"] < runner.config_version
+    page.evaluate("(s) => window.studio.mocap.showRunning(s.config, s.version)", stale)
+    assert page.input_value("#dist-left-elbow_wrist_mm") == "263"
     assert runner.config.right.elbow_wrist_mm != pytest.approx(263.0)
     page.click("#btn-copy-lr")
     eventually(lambda: runner.config.right.elbow_wrist_mm == pytest.approx(263.0), "left copied to right")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -58,3 +60,34 @@ def test_the_runner_refuses_missing_files(tmp_path):
     (tmp_path / "session.toml").write_text('format = "irmocap.session/1"\n')
     with pytest.raises(FileNotFoundError, match="--models .*models.toml does not exist"):
         SessionRunner(SessionSpec(source=tmp_path, models=tmp_path / "models.toml"))
+
+
+def test_a_looped_replay_reads_playing_at_its_end_and_an_unlooped_one_finished(tmp_path):
+    """The session bar's state: a looped replay passes its last frame many times here (20 frames at
+    200 frames/s) and never reads "finished" between the end and the restart; without --loop it
+    ends "finished"."""
+    from irmocap import simulate
+
+    markers = np.tile(np.array([[0.0, 0.0, 1000.0]]), (20, 1, 1))
+    irmocap.render_session(tmp_path / "rec", simulate.thesis_rig(2), markers, 200.0)
+    looped = SessionRunner(SessionSpec(source=tmp_path / "rec", loop=True))
+    try:
+        looped.start()
+        states = set()
+        deadline = time.monotonic() + 30
+        while looped.session.stats["frames_processed"] < 100 and time.monotonic() < deadline:
+            states.add(looped.status()["state"])
+            time.sleep(0.002)
+        assert looped.session.stats["frames_processed"] >= 100, "the replay did not loop"
+        assert states == {"playing"}, states
+    finally:
+        looped.close()
+    once = SessionRunner(SessionSpec(source=tmp_path / "rec", loop=False))
+    try:
+        once.start()
+        deadline = time.monotonic() + 30
+        while not once.session.finished and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert once.status()["state"] == "finished"
+    finally:
+        once.close()

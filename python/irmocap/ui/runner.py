@@ -94,6 +94,7 @@ class SessionRunner:
         self.has_actor = self.session.mocap_config is not None
         self.default_config = _core.MocapConfig()
         self.loaded_config_path: Path | None = spec.mocap
+        self.config_version = 0  # counts apply_config calls
         self._lock = threading.Lock()  # the latest frame and the counters
         self._transport = threading.RLock()  # start/stop/seek from the UI and the loop watcher
         self._latest: _core.FrameContext | None = None
@@ -262,7 +263,9 @@ class SessionRunner:
             drops = self._camera_drops.tolist()
         state = "stopped"
         if self._started:
-            state = "finished" if self.session.finished else ("paused" if self.session.paused else "playing")
+            # A looped replay at its end is restarted by the watcher within 50 ms: still playing.
+            ended = self.session.finished and not self.spec.loop
+            state = "finished" if ended else ("paused" if self.session.paused else "playing")
         capture = self.raw_capture.status if self.raw_capture else None
         recording = self.recording.status if self.recording else None
         return {
@@ -369,6 +372,13 @@ class SessionRunner:
         if problem:
             raise ValueError(problem)
         self.session.mocap_config = config
+        self.config_version += 1  # after the change: see config_state
+
+    def config_state(self) -> tuple[int, _core.MocapConfig | None]:
+        """(version, configuration): the version is read first, so a configuration is never paired
+        with a newer version than its own (a page drops what is older than what it shows)."""
+        version = self.config_version
+        return version, self.session.mocap_config
 
     def close(self) -> None:
         self._stop_watch.set()

@@ -147,7 +147,7 @@ class StudioServer:
         status["frames_built"] = self.frames_built
         # The running configuration, so that every page shows changes made elsewhere (another
         # browser, a script): small, and only shown by the page when it differs.
-        status["config"] = config_to_dict(self.runner.config) if self.runner.has_actor else None
+        status.update(self._config_state())
         # The wizard's live coverage while it collects (nine counts per camera).
         wizard = self.wizard
         busy = wizard.collector is not None or wizard.floor_collector is not None
@@ -222,7 +222,7 @@ class StudioServer:
             "joint_names": list(_core.JOINT_NAMES),
             "joint_parents": list(_core.JOINT_PARENTS),
             "has_actor": runner.has_actor,
-            "config": config_to_dict(runner.config) if runner.has_actor else None,
+            **self._config_state(),
             "defaults": config_to_dict(runner.default_config),
             "config_path": str(runner.loaded_config_path) if runner.loaded_config_path else "",
             "export_capacity": capture.capacity if capture else 0,
@@ -267,6 +267,12 @@ class StudioServer:
             return _error(str(error))
         return web.json_response(self._status_message())
 
+    def _config_state(self) -> dict:
+        """The running configuration and its version: a status built before a change can arrive
+        after the change's answer; the page keeps the newer one."""
+        version, config = self.runner.config_state()
+        return {"config": config_to_dict(config) if config is not None else None, "config_version": version}
+
     def _need_actor(self):
         if not self.runner.has_actor:
             raise ValueError("this session has no actor: start `irmocap ui` with --models and --mocap")
@@ -279,7 +285,7 @@ class StudioServer:
             self.runner.apply_config(config)
         except ValueError as error:
             return _error(str(error))
-        return web.json_response({"config": config_to_dict(self.runner.config)})
+        return web.json_response(self._config_state())
 
     async def _config_reset(self, request: web.Request) -> web.Response:
         try:
@@ -287,7 +293,7 @@ class StudioServer:
             self.runner.apply_config(_core.MocapConfig())
         except ValueError as error:
             return _error(str(error))
-        return web.json_response({"config": config_to_dict(self.runner.config)})
+        return web.json_response(self._config_state())
 
     def _path(self, body: dict, key: str = "path") -> Path:
         value = body.get(key)
@@ -308,7 +314,7 @@ class StudioServer:
             self.runner.loaded_config_path = path
         except (ValueError, _core.FileError) as error:
             return _error(str(error))
-        return web.json_response({"config": config_to_dict(self.runner.config), "path": str(path)})
+        return web.json_response({**self._config_state(), "path": str(path)})
 
     async def _config_save(self, request: web.Request) -> web.Response:
         body = await _json(request)

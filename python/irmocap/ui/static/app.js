@@ -128,7 +128,7 @@ function onStatus(status) {
   if ([...$("speed").options].some((o) => o.value === speed) && document.activeElement !== $("speed")) $("speed").value = speed;
   studio.mocap.showCapture(status.capture);
   showRecording(status.recording);
-  studio.mocap.showRunning(status.config);
+  studio.mocap.showRunning(status.config, status.config_version);
   if (status.calibration) studio.calibration.show(status.calibration);
 }
 

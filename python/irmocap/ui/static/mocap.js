@@ -21,6 +21,7 @@ class MocapPanel {
     this.$ = (id) => document.getElementById(id);
     this.message = this.$("mocap-message");
     this.config = null;
+    this.configVersion = -1;  // the server's count of configuration changes, of what is shown
     this.timers = {};
   }
 
@@ -34,7 +35,8 @@ class MocapPanel {
     this.$("export-count").max = String(hello.export_capacity);
     this._buildDistances();
     this._wire();
-    this.show(hello.config);
+    this.configVersion = -1;  // a new server counts from 0
+    this.show(hello.config, hello.config_version);
   }
 
   say(text, isError) {
@@ -101,9 +103,14 @@ class MocapPanel {
     this.timers[key] = setTimeout(async () => { await fn(); this.timers[key] = null; }, 80);
   }
 
-  // Shows a configuration in every control.
-  show(config) {
+  // Shows a configuration in every control (one older than the one shown is dropped: a status
+  // built before a change can arrive after the change's answer).
+  show(config, version) {
     if (!config) return;
+    if (version !== undefined) {
+      if (version < this.configVersion) return;
+      this.configVersion = version;
+    }
     this.config = config;
     const set = (id, value) => { this.$(id).value = value; const out = this.$(`${id}-out`); if (out) out.textContent = value; };
     set("arm-accuracy", config.arm_accuracy_mm);
@@ -125,7 +132,7 @@ class MocapPanel {
   async change(changes, note) {
     const { ok, data } = await postJSON("/api/config", { changes });
     if (!ok) { this.say(data.error, true); if (this.config) this.show(this.config); return; }
-    this.show(data.config);
+    this.show(data.config, data.config_version);
     this.say(note || `applied ${Object.keys(changes).join(", ")}`);
   }
 
@@ -136,14 +143,14 @@ class MocapPanel {
     }
     const { ok, data } = await postJSON("/api/config/reset");
     if (!ok) { this.say(data.error, true); return; }
-    this.show(data.config);
+    this.show(data.config, data.config_version);
     this.say("reset to the defaults");
   }
 
   async load() {
     const { ok, data } = await postJSON("/api/config/load", { path: this.$("config-path").value });
     if (!ok) { this.say(data.error, true); return; }
-    this.show(data.config);
+    this.show(data.config, data.config_version);
     this.say(`loaded ${data.path}`);
   }
 
@@ -178,9 +185,11 @@ class MocapPanel {
   }
 
   // From the status stream: the running configuration (shown unless a control is being moved).
-  showRunning(config) {
+  showRunning(config, version) {
     if (!config || Object.values(this.timers).some((t) => t !== null)) return;
-    if (JSON.stringify(config) !== JSON.stringify(this.config)) this.show(config);
+    if (version < this.configVersion) return;
+    if (JSON.stringify(config) !== JSON.stringify(this.config)) this.show(config, version);
+    else this.configVersion = version;
   }
 
   // From the status stream: the capture's progress.
