@@ -4,7 +4,7 @@ function(irmocap_add_bench name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   add_executable(irmocap_bench_${name} ${name}_bench.cc)
   target_link_libraries(irmocap_bench_${name} PRIVATE ${ARG_DEPS})
-  target_compile_options(irmocap_bench_${name} PRIVATE -Wall -Wextra)
+  target_compile_options(irmocap_bench_${name} PRIVATE ${IRMOCAP_WARNING_FLAGS})
 endfunction()
 
 # The OpenCV baselines: core + imgproc, privately and only here.

@@ -5,5 +5,5 @@ pybind11_add_module(_core MODULE
   module.cc camera.cc source.cc source_aravis.cc detect.cc reconstruct.cc track.cc skeleton.cc engine.cc io.cc calibrate.cc
   intrinsics.cc net.cc net_vmc.cc net_natnet.cc net_vrpn.cc record.cc)
 target_link_libraries(_core PRIVATE irmocap::irmocap)
-target_compile_options(_core PRIVATE -Wall -Wextra)
+target_compile_options(_core PRIVATE ${IRMOCAP_WARNING_FLAGS})
 install(TARGETS _core LIBRARY DESTINATION .)

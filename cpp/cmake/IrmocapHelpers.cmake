@@ -1,3 +1,8 @@
+# Warnings for every target of ours. Options structs are aggregates with a default for every
+# member, built by naming only what differs (SessionOptions{.source = ...}); -Wextra's
+# missing-field-initializers would flag each of those.
+set(IRMOCAP_WARNING_FLAGS -Wall -Wextra -Wno-missing-field-initializers)
+
 # irmocap_add_library(<layer> SOURCES ... PUBLIC_DEPS ... PRIVATE_DEPS ...)
 # One library per layer (cpp/irmocap/<layer>/), exported as irmocap::<layer>.
 function(irmocap_add_library layer)
@@ -12,7 +17,7 @@ function(irmocap_add_library layer)
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/cpp>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_features(${target} PUBLIC cxx_std_20)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+  target_compile_options(${target} PRIVATE ${IRMOCAP_WARNING_FLAGS} -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
   target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   if(NOT IRMOCAP_BUILD_PYTHON)
     install(TARGETS ${target} EXPORT irmocapTargets
@@ -30,7 +35,7 @@ function(irmocap_add_test layer name)
   set(target test_${layer}_${name})
   add_executable(${target} ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/${name}_test.cc)
   target_link_libraries(${target} PRIVATE irmocap::${layer} ${ARG_DEPS} GTest::gtest GTest::gtest_main)
-  target_compile_options(${target} PRIVATE -Wall -Wextra)
+  target_compile_options(${target} PRIVATE ${IRMOCAP_WARNING_FLAGS})
   add_test(NAME ${layer}/${name} COMMAND ${target})
   set_tests_properties(${layer}/${name} PROPERTIES ENVIRONMENT "IRMOCAP_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data")
 endfunction()

@@ -19,7 +19,7 @@ irmocap_add_test(source aravis_source DEPS GTest::gmock)
 # (so ctest runs it through run_in_netns.sh; it skips, saying why, where no namespace can be made).
 add_executable(test_source_aravis_gige ${CMAKE_CURRENT_SOURCE_DIR}/source/aravis_gige_test.cc)
 target_link_libraries(test_source_aravis_gige PRIVATE irmocap::source GTest::gmock GTest::gtest GTest::gtest_main)
-target_compile_options(test_source_aravis_gige PRIVATE -Wall -Wextra)
+target_compile_options(test_source_aravis_gige PRIVATE ${IRMOCAP_WARNING_FLAGS})
 add_test(NAME source/aravis_gige
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/source/run_in_netns.sh $<TARGET_FILE:test_source_aravis_gige>)
 set_tests_properties(source/aravis_gige PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TIMEOUT 120)
