@@ -168,6 +168,10 @@ void BindCalibrate(py::module_& m) {
       .def_readonly("coverage", &CameraCalibrationQuality::coverage, "observations per image third, row-major")
       .def_readonly("coverage_fraction", &CameraCalibrationQuality::coverage_fraction);
 
+  // A coverage region counts as covered from this many used observations on (the report's
+  // coverage_fraction and image; the studio wizard's live count).
+  m.attr("COVERED_REGION_MIN_SAMPLES") = kCoveredRegionMinSamples;
+
   py::class_<CalibrationReport>(m, "CalibrationReport",
                                 "Per-camera quality, the wand's length and the reasons (in words) a calibration is\n"
                                 "weak or failed.")

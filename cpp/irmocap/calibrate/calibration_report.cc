@@ -15,6 +15,7 @@ namespace {
 
 const char* const kColumnNames[kCoverageColumns] = {"left", "centre", "right"};  // region names
 const char* const kRowNames[kCoverageRows] = {"top", "middle", "bottom"};
+const cv::Scalar kCoveredOutline(80, 220, 80);  // BGR: a covered region in the coverage image
 
 std::string RegionName(int row, int column) {
   if (row == 1 && column == 1) return "centre";
@@ -181,9 +182,14 @@ std::vector<uint8_t> CalibrationReport::CoveragePng() const {
       for (int col = 0; col < kCoverageColumns; ++col) {
         const int count = c.coverage[r * kCoverageColumns + col];
         const cv::Rect cell(col * kPanelWidth / 3, r * kPanelHeight / 3, kPanelWidth / 3, kPanelHeight / 3);
+        // The fill deepens with the count (saturating at 30); a covered region (the count that
+        // coverage_fraction uses) is outlined in green, so the picture and "k/9 regions" agree.
         const double shade = std::min(1.0, count / 30.0);
         cv::rectangle(panel, cell, cv::Scalar(40 * (1 - shade), 90 * shade, 140 * (1 - shade)), cv::FILLED);
-        cv::rectangle(panel, cell, cv::Scalar(90, 90, 90), 1);
+        const bool covered = count >= kCoveredRegionMinSamples;
+        const cv::Rect outline(cell.x + 1, cell.y + 1, cell.width - 2, cell.height - 2);
+        cv::rectangle(panel, covered ? outline : cell, covered ? kCoveredOutline : cv::Scalar(90, 90, 90),
+                      covered ? 2 : 1);
         cv::putText(panel, std::to_string(count), cell.tl() + cv::Point(4, 16), cv::FONT_HERSHEY_SIMPLEX, 0.45,
                     cv::Scalar(200, 200, 200), 1);
       }

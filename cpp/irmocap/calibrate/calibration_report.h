@@ -17,6 +17,9 @@ namespace irmocap {
 constexpr int kCoverageColumns = 3;
 constexpr int kCoverageRows = 3;
 using CoverageGrid = std::array<int, kCoverageColumns * kCoverageRows>;
+// A region counts as covered from this many used observations on: coverage_fraction, the
+// coverage image's outlined cells and the studio wizard's live count all use it.
+constexpr int kCoveredRegionMinSamples = 3;
 
 struct CameraCalibrationQuality {
   std::string name;
@@ -26,7 +29,7 @@ struct CameraCalibrationQuality {
   double rms_px = 0.0;       // reprojection RMS of the used observations
   CoverageGrid coverage{};   // used observations per image region
   std::vector<Vec2d> samples_px;  // the used observations (for the coverage image)
-  // Fraction of the 9 regions holding at least `min_samples_per_region` observations.
+  // Fraction of the 9 regions holding at least kCoveredRegionMinSamples observations.
   double coverage_fraction = 0.0;
 };
 
@@ -66,6 +69,7 @@ CoverageGrid CoverageOf(const std::vector<Vec2d>& samples_px, int width, int hei
 // percentiles across and down the image.
 std::optional<std::string> DescribeWeakCoverage(const std::string& camera_name, size_t frames,
                                                 const std::vector<Vec2d>& samples_px, int width, int height,
-                                                int min_regions = 6, int min_samples_per_region = 3);
+                                                int min_regions = 6,
+                                                int min_samples_per_region = kCoveredRegionMinSamples);
 
 }  // namespace irmocap

@@ -242,7 +242,7 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
     q.rms_px = q.observations > 0 ? std::sqrt(sum_sq[c] / static_cast<double>(q.observations)) : 0.0;
     q.coverage = CoverageOf(q.samples_px, recording.intrinsics[c].width, recording.intrinsics[c].height);
     int regions = 0;
-    for (int count : q.coverage) regions += count >= 3;
+    for (int count : q.coverage) regions += count >= kCoveredRegionMinSamples;
     q.coverage_fraction = regions / 9.0;
     if (q.observations < options.min_frames_per_camera * recording.markers_per_frame()) {
       report.reasons.push_back(StrCat(q.name, " has only ", q.observations,

@@ -5,8 +5,8 @@ The session's blob detector already runs on every frame; while the wizard collec
 frame callback hands each frame's blobs here (pixel centroids, merged blobs left out: the same
 input `irmocap calibrate wand` reads from a recorded folder). The page shows, per camera, how
 many frames saw the wand and which of the nine image regions it has covered -- counted the way
-the calibration report counts them (a region is covered from 3 samples on) -- so the person
-waving knows where to go next. Calibrate runs irmocap.calibrate_wand off the event loop on the
+the calibration report counts them (covered from COVERED_REGION_MIN_SAMPLES samples on) -- so the
+person waving knows where to go next. Calibrate runs irmocap.calibrate_wand off the event loop on the
 collected frames and returns its quality report; Save writes the rig and the report beside it.
 
 The rig that comes out of the wand is in the frame of one camera (the report says which). The
@@ -30,8 +30,8 @@ from .. import _core
 
 # About the frames the CLI asks for ("wave the wand through the whole volume ... 300+ frames").
 RECOMMENDED_FRAMES = 300
-# A region counts as covered from this many samples on (wand_calibration.cc, the report's rule).
-REGION_MIN_SAMPLES = 3
+# A region counts as covered from this many samples on (the calibration report's own rule).
+REGION_MIN_SAMPLES = _core.COVERED_REGION_MIN_SAMPLES
 # Collection stops by itself here (about 80 s at 240 frames/s; the solve stays a few seconds).
 MAX_FRAMES = 20000
 
@@ -102,6 +102,7 @@ class BlobCollector:
                 "max_frames": MAX_FRAMES,
                 "seconds": time.monotonic() - self.started_s,
                 "cameras": cameras,
+                "region_min_samples": REGION_MIN_SAMPLES,  # a region's count from here on is covered
             }
 
     def frames(self) -> list[list[np.ndarray]]:

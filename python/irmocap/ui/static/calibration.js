@@ -148,7 +148,7 @@ class CalibrationWizard {
       box.dataset.covered = String(cam.regions_covered);
       const cells = box.querySelectorAll(".calib-regions span");
       cam.regions.forEach((count, k) => {
-        const covered = count >= 3;
+        const covered = count >= collection.region_min_samples;
         cells[k].className = covered ? "covered" : count > 0 ? "few" : "";
         cells[k].title = `${count} samples`;
       });
