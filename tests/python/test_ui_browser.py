@@ -338,3 +338,9 @@ def test_rec_records_a_session_folder_that_replays(page, studio, take):
     assert "recorded" in page.inner_text("#record-status")
     # The tuned configuration survived the session being reopened for the recording.
     assert runner.config.arm_accuracy_mm == pytest.approx(take[1].config().arm_accuracy_mm)
+    # Recording again into the same folder is refused, and the running session keeps its RAW
+    # capture (the export panel's); nothing of the refused reopening is left behind.
+    capture = runner.raw_capture
+    with pytest.raises(irmocap.FileError, match="rec_take"):
+        runner.start_recording(folder / "rec_take")
+    assert runner.raw_capture is capture and capture is not None

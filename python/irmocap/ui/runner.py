@@ -126,12 +126,14 @@ class SessionRunner:
             source_options=_source_options(spec.source_pool),
             **spec.extra,
         )
+        raw_capture = None
         if session.mocap_config is not None:
-            self.raw_capture = (_core.RawCapture() if spec.raw_budget_bytes is None
-                                else _core.RawCapture(spec.raw_budget_bytes))
-            session.add_module(self.raw_capture)
+            raw_capture = (_core.RawCapture() if spec.raw_budget_bytes is None
+                           else _core.RawCapture(spec.raw_budget_bytes))
+            session.add_module(raw_capture)
         if recording is not None:
             session.add_module(recording)  # creates <folder>.partial now (FileError if the folder exists)
+        self.raw_capture = raw_capture  # only now: a refused reopening keeps the running session's
         return session
 
     # --- recording (the session bar's Rec) ----------------------------------------------------------
