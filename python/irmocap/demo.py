@@ -1,10 +1,15 @@
 """Demo: replay a built-in sample session end to end and print per-frame 3D markers and timings.
 
-    python -m irmocap.demo [--cameras 2] [--every 10] [--session DIR]
+    python -m irmocap.demo [--cameras 2] [--every 10] [--session DIR] [--actor]
 
 The sample session is rendered by the simulator from a real Vicon walking trial (BTKData,
 see irmocap/data/README.md) as seen by the thesis' two VGA cameras, then replayed through the
 pipeline (detect -> reconstruct) exactly as a recorded session would be.
+
+With --actor it is instead the simulator's actor in the thesis' suit (cap, vest, limb bands)
+walking in front of the same cameras, with its rigid models (models.toml) and its MoCap
+configuration (actor.mocap) written beside the take, and replayed with model recognition and
+the skeleton: everything `irmocap ui` and `irmocap export --out walk.bvh` need.
 """
 
 from __future__ import annotations
@@ -29,11 +34,73 @@ def _match_errors(confirmed: np.ndarray, truth: np.ndarray, max_mm: float = 5.0)
     return d[d <= max_mm]
 
 
-def run(cameras: int, every: int, session: Path | None, out=sys.stdout) -> int:
+ACTOR_FPS = 120.0
+ACTOR_FRAMES = 216  # 1.8 s of walking: the stride the thesis pair sees whole
+
+
+def run(cameras: int, every: int, session: Path | None, out=sys.stdout, actor: bool = False) -> int:
+    replay = _run_actor if actor else _run
     if session is None:
         with tempfile.TemporaryDirectory(prefix="irmocap-demo-") as work:
-            return _run(cameras, every, Path(work) / f"walk_{cameras}cam", out)
-    return _run(cameras, every, session, out)
+            return replay(cameras, every, Path(work) / f"{'actor' if actor else 'walk'}_{cameras}cam", out)
+    return replay(cameras, every, session, out)
+
+
+def _run_actor(cameras: int, every: int, folder: Path, out) -> int:
+    """The simulated actor in the thesis' suit: render (once), then replay with models and skeleton,
+    printing per frame the models found, the skeleton's state and its joints' error."""
+    actor = _core.SyntheticActor()
+    models, mocap = folder / "models.toml", folder / "actor.mocap"
+    if not (folder / "session.toml").exists():
+        print(f"rendering the actor in the thesis' suit walking ({ACTOR_FRAMES / ACTOR_FPS:.0f} s at "
+              f"{ACTOR_FPS:.0f} frames/s, {cameras} VGA cameras) into {folder} ...", file=out)
+        t0 = time.perf_counter()
+        poses = [actor.pose("walking", f / ACTOR_FPS) for f in range(ACTOR_FRAMES)]
+        _core.render_session(folder, simulate.thesis_rig(cameras), np.stack([p["markers_mm"] for p in poses]),
+                             ACTOR_FPS, marker_names=poses[0]["labels"])
+        print(f"  rendered in {time.perf_counter() - t0:.1f} s", file=out)
+    if not models.exists() or not mocap.exists():
+        _core.save_models(models, actor.models())
+        actor.config().save(mocap)
+        print(f"  the actor's rigid models: {models}; its MoCap configuration: {mocap}", file=out)
+
+    print(f"replaying {folder} with the models and the skeleton", file=out)
+    print(f"{'frame':>5} {'t_ms':>7} {'3D':>4} {'models':>11} {'skeleton':>9} {'joints':>6} {'joint_err_mm':>12} "
+          f"{'pipeline_ms':>11}", file=out)
+    joint_errors: list[np.ndarray] = []
+    pipeline_ms: list[float] = []
+    frames = complete = 0
+    with _core.Session(source=f"replay:{folder}", models=models, mocap=mocap) as s:
+        for fc in s:
+            frames += 1
+            skeleton = fc.skeleton
+            truth = actor.pose("walking", fc.index / ACTOR_FPS)["truth_mm"]
+            error = np.linalg.norm(skeleton.positions_mm - truth, axis=1)
+            error = error[np.isfinite(error)]
+            joint_errors.append(error)
+            complete += skeleton.is_complete
+            pipeline_ms.append(fc.pipeline_ms)
+            if fc.index % every == 0:
+                found = ",".join(name for name, match in fc.models.items() if match.found) or "-"
+                rms = f"{np.sqrt(np.mean(error**2)):.1f}" if error.size else "-"
+                print(f"{fc.index:5d} {fc.timestamps_ns[0] / 1e6:7.1f} {len(fc.markers3d):4d} {found:>11} "
+                      f"{fc.skeleton_fit.status:>9} {skeleton.num_set:6d} {rms:>12} {fc.pipeline_ms:11.3f}", file=out)
+        stats = s.stats
+    all_errors = np.concatenate(joint_errors) if joint_errors else np.empty(0)
+    print("", file=out)
+    print("summary", file=out)
+    print(f"  frames replayed          {frames}", file=out)
+    print(f"  complete skeletons       {complete} ({100.0 * complete / max(frames, 1):.0f} %)", file=out)
+    if all_errors.size:
+        print(f"  joints vs truth          RMS {np.sqrt(np.mean(all_errors**2)):.1f} mm, median "
+              f"{np.median(all_errors):.1f} mm over {all_errors.size} joints (the fitter's joint centres against "
+              "the simulated body's)", file=out)
+    print(f"  pipeline per frame       median {np.median(pipeline_ms):.3f} ms, max {np.max(pipeline_ms):.3f} ms", file=out)
+    print(f"  dropped frames           {stats['source_dropped']}", file=out)
+    print("next", file=out)
+    print(f"  irmocap ui {folder} --models {models} --mocap {mocap}", file=out)
+    print(f"  irmocap export {folder} --models {models} --mocap {mocap} --out walk.bvh", file=out)
+    return 0 if frames > 0 and complete > 0 else 1
 
 
 def _run(cameras: int, every: int, folder: Path, out) -> int:
@@ -91,13 +158,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--every", type=int, default=10, help="print every N-th frame (default 10)")
     parser.add_argument("--session", type=Path, default=None,
                         help="replay this session folder instead (rendered there first if it does not exist)")
+    parser.add_argument("--actor", action="store_true",
+                        help="the simulated actor in the thesis' suit, with its models and MoCap configuration")
     args = parser.parse_args(argv)
     if args.cameras < 2:
         parser.error("--cameras must be at least 2 (3D needs two views)")
     if args.every < 1:
         parser.error("--every must be at least 1")
     try:
-        return run(args.cameras, args.every, args.session)
+        return run(args.cameras, args.every, args.session, actor=args.actor)
     except (ValueError, OSError) as e:
         print(f"irmocap demo: {e}", file=sys.stderr)
         return 2

@@ -190,3 +190,25 @@ def test_demo_runs_the_sample_session(tmp_path):
     assert result.exit_code == 0, result.output
     assert "summary" in result.output and "3D error vs truth" in result.output
     assert run("demo", "--cameras", 1).exit_code == 2
+
+
+def test_the_readme_path_from_the_actor_demo_to_a_bvh(tmp_path):
+    """README: `irmocap demo --actor` leaves a take with the actor's models and configuration, which
+    `irmocap export` turns into a BVH (the same files `irmocap ui` takes); every frame's skeleton is
+    complete and its joints lie on the simulated body's."""
+    folder = tmp_path / "actor"
+    result = run("demo", "--actor", "--session", folder, "--every", 100)
+    assert result.exit_code == 0, result.output
+    assert "complete skeletons       216 (100 %)" in result.output, result.output
+    rms = float(result.output.split("joints vs truth          RMS ")[1].split(" mm")[0])
+    assert rms < 2.0, result.output
+    assert (folder / "models.toml").exists() and (folder / "actor.mocap").exists()
+    assert f"irmocap ui {folder} --models" in result.output
+    exported = run("export", folder, *actor_args(folder), "--out", tmp_path / "walk.bvh")
+    assert exported.exit_code == 0, exported.output
+    text = (tmp_path / "walk.bvh").read_text()
+    assert text.startswith("HIERARCHY\nROOT humanoidroot") and "Frames: 216" in text
+    # Replayed again: the take and the actor files are kept, not rendered over.
+    stamp = (folder / "models.toml").stat().st_mtime_ns
+    assert run("demo", "--actor", "--session", folder, "--every", 100).exit_code == 0
+    assert (folder / "models.toml").stat().st_mtime_ns == stamp

@@ -17,16 +17,22 @@ from .common import friendly_errors
 @click.option("--every", default=10, show_default=True, type=click.IntRange(min=1), help="Print every Nth frame.")
 @click.option("--session", type=click.Path(path_type=Path), default=None,
               help="Keep the rendered sample session in this folder (rendered once, replayed afterwards).")
+@click.option("--actor", is_flag=True,
+              help="Instead: the simulated actor in the thesis' suit (cap, vest, limb bands) walking, with its "
+                   "models.toml and actor.mocap written beside the take, replayed with the skeleton.")
 @friendly_errors
-def demo(cameras: int, every: int, session: Path | None) -> None:
+def demo(cameras: int, every: int, session: Path | None, actor: bool) -> None:
     """Render the built-in sample session (a real Vicon walking trial seen by simulated cameras) and
     replay it through the pipeline, printing 3D markers, their error against the truth and timings.
+    With --actor, an actor in the thesis' suit and the skeleton: ready for `irmocap ui` and a BVH.
 
     \b
     Example:
       irmocap demo --session /tmp/walk
       irmocap replay /tmp/walk
+      irmocap demo --actor --session /tmp/actor
+      irmocap export /tmp/actor --models /tmp/actor/models.toml --mocap /tmp/actor/actor.mocap --out walk.bvh
     """
-    status = demo_session.run(cameras, every, session, out=sys.stdout)
+    status = demo_session.run(cameras, every, session, out=sys.stdout, actor=actor)
     if status != 0:
-        raise click.ClickException("the demo replayed no frame (see above)")
+        raise click.ClickException("the demo replayed no frame or fitted no complete skeleton (see above)")
