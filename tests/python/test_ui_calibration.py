@@ -164,12 +164,14 @@ def test_the_saved_rig_runs_the_session_from_then_on(wave, lframe, tmp_path):
         assert runner.spec.rig == tmp_path / "room.toml"
         for c in range(len(truth)):
             np.testing.assert_allclose(np.asarray(runner.rig[c].center), np.asarray(truth[c].center), atol=5.0)
-        runner.seek(0)
+        # The replay had played to its end: the new session waits there, and Start plays it from 0.
+        assert runner.status()["state"] == "stopped"
         runner.start()
         deadline = time.monotonic() + 60
         while not runner.session.finished and time.monotonic() < deadline:
             time.sleep(0.02)
         time.sleep(0.2)
+        assert runner.session.stats["frames_processed"] == 20
         _, after = runner.latest()
         assert after is not None and np.all(marker_errors_mm(after, expected) < 3.0), marker_errors_mm(after, expected)
         del after

@@ -176,7 +176,13 @@ class SessionRunner:
     def _reopen(self, recording: _core.Recording | None) -> None:
         """Replaces the session with a new one on the current spec (modules must be added before a
         session starts): position, pause state, pacing and the live MoCap configuration carried
-        over. If the new one cannot be opened, the old one carries on and the error is raised."""
+        over. If the new one cannot be opened, the old one carries on and the error is raised. The
+        new session runs if the old one was running; a replay that had played to its end (without
+        --loop) is left stopped there: the next Start plays the new session from frame 0
+        (restarting it at its last frame would end it again at once, and a Start pressed meanwhile
+        would find it still running and do nothing)."""
+        at_end = self.frame_count is not None and not self.spec.loop and self.session.finished
+        resume = self._started and not at_end
         _, latest = self.latest()
         frame = latest.index if latest is not None else 0
         del latest
@@ -190,7 +196,7 @@ class SessionRunner:
         try:
             new = self._open_session(recording)
         except Exception:
-            if self._started:
+            if resume:
                 old.start()  # carry on as before; the error goes to the page
             raise
         old.close()
@@ -198,12 +204,13 @@ class SessionRunner:
         if config is not None:
             new.mocap_config = config
         new.set_pacing(*pacing)
-        if self.frame_count is not None and frame > 0:
+        if self.frame_count is not None and frame > 0 and not at_end:
             new.seek(frame)
         new.paused = paused
         self.session = new
         self._started = False
-        self._start()
+        if resume:
+            self._start()
 
     def stop_recording(self) -> dict:
         """Writes what is queued and commits the folder; the session runs on."""
