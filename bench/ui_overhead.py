@@ -163,13 +163,13 @@ def main() -> None:
     parser.add_argument("--workdir", type=Path, help="keep the rendered take here (default: a temporary folder)")
     parser.add_argument("--quick", action="store_true", help="480 frames, one pair")
     parser.add_argument("--modes", default=",".join(MODES),
-                        help=f"which runs, in this order, comma-separated (default: all of {','.join(MODES)})")
+                        help=f"which runs, in this order, comma-separated, 'none' first (default: {','.join(MODES)})")
     args = parser.parse_args()
     if args.quick:
         args.frames, args.repeats = 480, 1
     modes = args.modes.split(",")
-    if "none" not in modes or any(m not in MODES for m in modes):
-        raise SystemExit(f"--modes: a comma-separated list of {', '.join(MODES)} including 'none', not {args.modes!r}")
+    if modes[0] != "none" or any(m not in MODES for m in modes):  # each cycle opens with its no-UI run
+        raise SystemExit(f"--modes: a comma-separated list of {', '.join(MODES)} starting with 'none', not {args.modes!r}")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:

@@ -51,18 +51,20 @@ def _run_actor(cameras: int, every: int, folder: Path, out) -> int:
     printing per frame the models found, the skeleton's state and its joints' error."""
     actor = _core.SyntheticActor()
     models, mocap = folder / "models.toml", folder / "actor.mocap"
+    if (folder / "session.toml").exists() and not (models.exists() and mocap.exists()):
+        raise ValueError(f"{folder} is a session but not the actor demo's (no models.toml and actor.mocap in it): "
+                         "give --session a new folder")
     if not (folder / "session.toml").exists():
-        print(f"rendering the actor in the thesis' suit walking ({ACTOR_FRAMES / ACTOR_FPS:.0f} s at "
+        print(f"rendering the actor in the thesis' suit walking ({ACTOR_FRAMES / ACTOR_FPS:.1f} s at "
               f"{ACTOR_FPS:.0f} frames/s, {cameras} VGA cameras) into {folder} ...", file=out)
         t0 = time.perf_counter()
         poses = [actor.pose("walking", f / ACTOR_FPS) for f in range(ACTOR_FRAMES)]
         _core.render_session(folder, simulate.thesis_rig(cameras), np.stack([p["markers_mm"] for p in poses]),
                              ACTOR_FPS, marker_names=poses[0]["labels"])
-        print(f"  rendered in {time.perf_counter() - t0:.1f} s", file=out)
-    if not models.exists() or not mocap.exists():
         _core.save_models(models, actor.models())
         actor.config().save(mocap)
-        print(f"  the actor's rigid models: {models}; its MoCap configuration: {mocap}", file=out)
+        print(f"  rendered in {time.perf_counter() - t0:.1f} s; the actor's rigid models: {models}, "
+              f"its MoCap configuration: {mocap}", file=out)
 
     print(f"replaying {folder} with the models and the skeleton", file=out)
     print(f"{'frame':>5} {'t_ms':>7} {'3D':>4} {'models':>11} {'skeleton':>9} {'joints':>6} {'joint_err_mm':>12} "

@@ -212,3 +212,10 @@ def test_the_readme_path_from_the_actor_demo_to_a_bvh(tmp_path):
     stamp = (folder / "models.toml").stat().st_mtime_ns
     assert run("demo", "--actor", "--session", folder, "--every", 100).exit_code == 0
     assert (folder / "models.toml").stat().st_mtime_ns == stamp
+    # Another session folder is not written into.
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "session.toml").write_text('format = "irmocap.session/1"\n')
+    refused = run("demo", "--actor", "--session", other)
+    assert refused.exit_code == 1 and "not the actor demo's" in refused.output, refused.output
+    assert sorted(p.name for p in other.iterdir()) == ["session.toml"]

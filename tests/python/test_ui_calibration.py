@@ -324,6 +324,13 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         assert "the session runs on it now" in page.text_content("#calib-message")
         assert runner.spec.rig == saved and np.linalg.norm(np.asarray(truth[0].center)) > 500
         page.wait_for_function("window.studio.hello.cameras[0].center_mm.every((v) => Math.abs(v) < 1)")
+        # The 3D view rebuilt its cameras from the new hello: two camera labels, cam0's at the new
+        # rig's origin (none left from the old rig), and one set of joints and bones.
+        labels = page.evaluate("""window.studio.scene.rigObjects.children
+            .filter((o) => o.userData.camera).map((o) => [o.userData.camera, o.position.x, o.position.y])""")
+        assert sorted(name for name, _, _ in labels) == ["cam0", "cam1"], labels
+        assert [abs(x) < 1 and abs(y) < 1 for name, x, y in labels if name == "cam0"] == [True], labels
+        assert page.evaluate("window.studio.scene.skeleton.children.length") == 21  # 20 joints + the bones
         asked = []
         page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.dismiss()))
         page.click("#btn-calib-save")

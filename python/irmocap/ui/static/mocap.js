@@ -33,8 +33,11 @@ class MocapPanel {
     this.$("config-path").value = hello.config_path || "actor.mocap";
     this.$("export-capacity").textContent = String(hello.export_capacity);
     this.$("export-count").max = String(hello.export_capacity);
-    this._buildDistances();
-    this._wire();
+    if (!this.built) {  // once: a later hello (a new rig, a restarted server) keeps the controls
+      this._buildDistances();
+      this._wire();
+      this.built = true;
+    }
     this.configVersion = -1;  // a new server counts from 0
     this.show(hello.config, hello.config_version);
   }

@@ -52,6 +52,8 @@ class Scene3D {
     this.scene.add(this.skeleton);
     this.joints = {};       // name -> mesh
     this.bones = null;      // LineSegments
+    this.rigObjects = new THREE.Group();  // the capture volume and the cameras, from the hello
+    this.scene.add(this.rigObjects);
     this.raycaster = new THREE.Raycaster();
     this.mouse = new THREE.Vector2();
     this.renderer.domElement.addEventListener("mousemove", (e) => this._hover(e));
@@ -62,6 +64,13 @@ class Scene3D {
 
   setup(hello) {
     if (!this.ok) return;
+    // A later hello (the server restarted, or the session now runs on a new rig) replaces what
+    // the previous one built: no stale cameras or joints left in the scene.
+    for (const group of [this.skeleton, this.rigObjects]) {
+      group.traverse((o) => { if (o.geometry) o.geometry.dispose(); });
+      while (group.children.length) group.remove(group.children[0]);
+    }
+    this.joints = {};
     this.jointNames = hello.joint_names;
     this.jointParents = hello.joint_parents;
     const sphere = new THREE.SphereBufferGeometry(28, 12, 8);
@@ -97,10 +106,10 @@ class Scene3D {
     for (const c of cameras) half = Math.max(half, Math.min(4000, 0.6 * Math.hypot(c.center_mm[0], c.center_mm[1])));
     const grid = new THREE.GridHelper(2 * half, 10, 0x335566, 0x223344);
     grid.rotation.x = Math.PI / 2;  // GridHelper lies in XZ; the world floor is XY
-    this.scene.add(grid);
+    this.rigObjects.add(grid);
     const box = new THREE.Box3(new THREE.Vector3(-1000, -1000, 0), new THREE.Vector3(1000, 1000, 2000));
-    this.scene.add(new THREE.Box3Helper(box, 0x3a6ea5));
-    this.scene.add(new THREE.AxesHelper(400));
+    this.rigObjects.add(new THREE.Box3Helper(box, 0x3a6ea5));
+    this.rigObjects.add(new THREE.AxesHelper(400));
   }
 
   // Each camera as a small pyramid pointing along its optical axis.
@@ -115,10 +124,11 @@ class Scene3D {
       const pts = [];
       for (let i = 0; i < 4; i++) { pts.push(origin, corners[i], corners[i], corners[(i + 1) % 4]); }
       const geometry = new THREE.BufferGeometry().setFromPoints(pts);
-      this.scene.add(new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: 0x4fb3ff })));
+      this.rigObjects.add(new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: 0x4fb3ff })));
       const label = this._label(c.name);
       label.position.copy(origin).add(new THREE.Vector3(0, 0, 120));
-      this.scene.add(label);
+      label.userData.camera = c.name;
+      this.rigObjects.add(label);
     }
   }
 
