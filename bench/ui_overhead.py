@@ -57,11 +57,11 @@ class SocketClient:
     """A WebSocket client without a browser: reads and parses every message the server sends (what
     the page does before drawing), on its own thread."""
 
-    def __init__(self, url: str) -> None:
+    def __init__(self, studio) -> None:
         import asyncio
         import threading
 
-        self.url = url.replace("http://", "ws://") + "ws"
+        self.url = studio.api("ws").replace("http://", "ws://") + "?token=" + studio.server.token
         self.frames = 0
         self._loop = asyncio.new_event_loop()
         self._stop = None
@@ -117,10 +117,10 @@ def one_run(folder: Path, mode: str, browser) -> dict:
         if mode != "none":
             studio = BackgroundStudio(StudioServer(runner, max_hz=30.0), port=0).start()
         if mode == "socket":
-            client = SocketClient(studio.url)
+            client = SocketClient(studio)
         if mode.startswith("browser"):
             page = browser.new_page(viewport={"width": 1400, "height": 900})
-            page.goto(studio.url + ("?hz=10" if mode == "browser10" else ""))
+            page.goto(studio.url + ("&hz=10" if mode == "browser10" else ""))
             page.wait_for_function("window.studio && window.studio.hello !== null", timeout=30000)
         started = time.perf_counter()
         runner.start()

@@ -63,7 +63,7 @@ def studio(take):
     folder, _ = take
     runner = SessionRunner(SessionSpec(source=folder / "rec", models=folder / "models.toml",
                                        mocap=folder / "actor.mocap", speed=0.5))
-    server = StudioServer(runner, base_dir=folder)
+    server = StudioServer(runner, workdir=folder)
     with BackgroundStudio(server, port=0) as background:
         runner.start()
         yield runner, background
@@ -344,3 +344,20 @@ def test_rec_records_a_session_folder_that_replays(page, studio, take):
     with pytest.raises(irmocap.FileError, match="rec_take"):
         runner.start_recording(folder / "rec_take")
     assert runner.raw_capture is capture and capture is not None
+
+
+def test_the_token_leaves_the_address_bar_and_a_reload_keeps_working(page, studio):
+    """The token came in the URL; the page keeps it for the tab and takes it out of the address
+    (history, screen shares). Without it the studio answers 403 with where to find the address."""
+    _, background = studio
+    assert "token=" not in page.url
+    page.reload()
+    page.wait_for_function("document.getElementById('frame-index').dataset.frame >= 0", timeout=TIMEOUT_S * 1000)
+    assert page.evaluate("window.studio.hello !== null")
+    # A tab opened without the token (its storage is its own) says what to do and connects to nothing.
+    fresh = page.context.browser.new_page()
+    fresh.goto(background.address)
+    fresh.wait_for_selector("#access-problem", timeout=TIMEOUT_S * 1000)
+    assert "irmocap ui printed" in fresh.inner_text("#access-problem")
+    assert fresh.evaluate("window.studio.hello") is None
+    fresh.close()

@@ -18,6 +18,7 @@ import pytest
 import irmocap
 from chromium import CHROMIUM, LAUNCH_ARGS
 from irmocap import simulate
+from irmocap.ui.access import TOKEN_HEADER
 from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
 from irmocap.ui.calibration_wizard import CalibrationWizard, WandCollector
 
@@ -224,8 +225,9 @@ def test_bad_wand_lengths_and_calibrating_nothing_are_refused(wave):
         WandCollector(truth, WAND_MM).recording()
 
 
-def post(url: str, body: dict) -> tuple[int, dict]:
-    request = urllib.request.Request(url, data=json.dumps(body).encode(), headers={"Content-Type": "application/json"})
+def post(url: str, body: dict, token: str) -> tuple[int, dict]:
+    request = urllib.request.Request(url, data=json.dumps(body).encode(),
+                                     headers={"Content-Type": "application/json", TOKEN_HEADER: token})
     try:
         with urllib.request.urlopen(request, timeout=30) as response:
             return response.status, json.loads(response.read())
@@ -238,29 +240,30 @@ def studio(wave, tmp_path_factory):
     folder, _ = wave
     base = tmp_path_factory.mktemp("wizard_out")
     runner = SessionRunner(SessionSpec(source=folder, loop=False))
-    with BackgroundStudio(StudioServer(runner, base_dir=base), port=0) as background:
+    with BackgroundStudio(StudioServer(runner, workdir=base), port=0) as background:
         yield runner, background, base
     runner.close()
 
 
 def test_the_calibration_api_says_what_is_wrong(studio):
     _, background, _ = studio
-    api = background.url + "api/calibration"
-    assert post(api, {"action": "calibrate"}) == (400, {"error": "nothing collected: start collecting first"})
-    code, answer = post(api, {"action": "start"})
+    api = background.api("api/calibration")
+    token = background.server.token
+    assert post(api, {"action": "calibrate"}, token) == (400, {"error": "nothing collected: start collecting first"})
+    code, answer = post(api, {"action": "start"}, token)
     assert code == 400 and "wand length in mm" in answer["error"]
-    code, answer = post(api, {"action": "start", "wand_mm": -1})
+    code, answer = post(api, {"action": "start", "wand_mm": -1}, token)
     assert code == 400 and ">= 0 mm" in answer["error"]
-    code, answer = post(api, {"action": "save", "path": "rig.toml"})
+    code, answer = post(api, {"action": "save", "path": "rig.toml"}, token)
     assert code == 400 and "no calibration to save" in answer["error"]
-    code, answer = post(api, {"action": "spin"})
+    code, answer = post(api, {"action": "spin"}, token)
     assert code == 400 and "use start, stop, clear, calibrate, floor_start" in answer["error"]
-    assert post(api, {"action": "floor_set"}) == (
+    assert post(api, {"action": "floor_set"}, token) == (
         400, {"error": "no L-frame collected: lay the L-frame in the volume and collect it first"})
-    code, answer = post(api, {"action": "floor_start", "x_leg_mm": "long"})
+    code, answer = post(api, {"action": "floor_start", "x_leg_mm": "long"}, token)
     assert code == 400 and "the L-frame needs numbers" in answer["error"]
     with pytest.raises(urllib.error.HTTPError):
-        urllib.request.urlopen(api + "/coverage.png", timeout=30)
+        urllib.request.urlopen(urllib.request.Request(api + "/coverage.png", headers=background.headers), timeout=30)
 
 
 def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
@@ -355,5 +358,5 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
 
 
 def runner_result(background) -> dict:
-    with urllib.request.urlopen(background.url + "api/calibration", timeout=30) as response:
+    with urllib.request.urlopen(urllib.request.Request(background.api("api/calibration"), headers=background.headers), timeout=30) as response:
         return json.loads(response.read())

@@ -19,7 +19,13 @@ from .common import console, friendly_errors
               help="The actor (.mocap): with --models the skeleton is fitted and the MoCap panel tunes it live.")
 @click.option("--rig", type=click.Path(path_type=Path), help="rig.toml (default: the session's own rig).")
 @click.option("--host", default="127.0.0.1", show_default=True,
-              help="Address to listen on. The UI has no login: keep it on 127.0.0.1 unless the network is yours.")
+              help="Address to listen on. Another than loopback needs --allow-remote.")
+@click.option("--allow-remote", is_flag=True,
+              help="Serve on a non-loopback --host: anyone on the network with the printed URL (its token) "
+                   "controls the session and its files. Only on a network that is yours.")
+@click.option("--workdir", type=click.Path(path_type=Path, file_okay=False),
+              help="The folder the page may load from and write into (configs, exports, recordings, rigs); "
+                   "default: the replayed session's folder, or the current folder for a live source.")
 @click.option("--port", default=8080, show_default=True, type=click.IntRange(0, 65535),
               help="TCP port (0: any free port).")
 @click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01),
@@ -34,9 +40,9 @@ from .common import console, friendly_errors
               help="Camera images as JPEG (small) or PNG (the exact pixels).")
 @click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
 @friendly_errors
-def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, host: str, port: int, speed: float,
-       unpaced: bool, no_loop: bool, max_hz: float, image_width: int, image_format: str,
-       open_browser: bool) -> None:
+def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, host: str, allow_remote: bool,
+       workdir: Path | None, port: int, speed: float, unpaced: bool, no_loop: bool, max_hz: float, image_width: int,
+       image_format: str, open_browser: bool) -> None:
     """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
 
     SOURCE is a recorded session folder (or replay:<folder>), or live: synthetic[:cameras=4,...]
@@ -49,19 +55,30 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     session, shows each camera's coverage as you wave, calibrates, sets the floor from an L-frame
     and saves the rig. The pipeline runs at full rate; the UI samples it. Stop with Ctrl+C.
 
+    The page's address carries a secret made for this launch (?token=..., as Jupyter does): only
+    who has it can use the studio, and the page may name files only inside --workdir.
+
     \b
     Examples:
       irmocap ui recordings/take1 --models studio/models.toml --mocap studio/actor.mocap
       irmocap ui recordings/wand        # the calibration wizard on a recorded wand wave
-      # then open http://127.0.0.1:8080/
+      # then open the address it prints: http://127.0.0.1:8080/?token=...
       irmocap ui synthetic --port 8081
     """
     from ..ui import SessionRunner, SessionSpec, StudioServer, serve
+    from ..ui.access import check_bind_address
 
+    try:
+        check_bind_address(host, allow_remote)
+    except ValueError as error:
+        raise click.UsageError(str(error)) from None
+    if workdir is not None and not workdir.is_dir():
+        raise click.UsageError(f"--workdir {workdir} is not an existing folder: create it first")
     spec = SessionSpec(source=source, rig=rig, models=models, mocap=mocap, paced=not unpaced,
                        speed=speed, loop=not no_loop)
     runner = SessionRunner(spec)
-    server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width, image_format=image_format)
+    server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width, image_format=image_format,
+                          workdir=workdir, allow_remote=allow_remote)
 
     async def main() -> None:
         try:
@@ -70,9 +87,11 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
             raise click.ClickException(f"cannot listen on {host}:{port} ({error.strerror or error}): "
                                        "choose another --port") from None
         bound = app_runner.addresses[0][1]
-        url = f"http://{host}:{bound}/"
-        console.print(f"irmocap studio on [bold]{url}[/] ({runner.frame_count} frames, "
-                      f"{len(runner.rig)} cameras{', actor' if runner.has_actor else ''}); Ctrl+C stops")
+        shown_host = f"[{host}]" if ":" in host else host
+        url = f"http://{shown_host}:{bound}/?token={server.token}"
+        console.print(f"irmocap studio ({runner.frame_count} frames, {len(runner.rig)} cameras"
+                      f"{', actor' if runner.has_actor else ''}); open\n  {url}\n"
+                      f"files go to {server.workdir}; Ctrl+C stops", soft_wrap=True)
         runner.start()
         if open_browser:
             webbrowser.open(url)

@@ -1,7 +1,8 @@
 """Runs a StudioServer on its own thread and event loop (tests, benchmarks, notebooks).
 
     with BackgroundStudio(StudioServer(runner), port=0) as studio:
-        print(studio.url)
+        print(studio.url)          # the page, with this launch's token (?token=...)
+        studio.api("api/state")    # an API address; send studio.headers with it
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import threading
 
+from .access import TOKEN_HEADER
 from .server import StudioServer, serve
 
 
@@ -25,8 +27,22 @@ class BackgroundStudio:
         self._thread = threading.Thread(target=self._run, name="irmocap-ui-server", daemon=True)
 
     @property
-    def url(self) -> str:
+    def address(self) -> str:
+        """http://host:port/ (without the token)."""
         return f"http://{self.host}:{self.port}/"
+
+    @property
+    def url(self) -> str:
+        """The page's address with the token, as `irmocap ui` prints it."""
+        return f"{self.address}?token={self.server.token}"
+
+    @property
+    def headers(self) -> dict[str, str]:
+        """What an API call sends besides its body: the token."""
+        return {TOKEN_HEADER: self.server.token}
+
+    def api(self, path: str) -> str:
+        return self.address + path.lstrip("/")
 
     def start(self) -> "BackgroundStudio":
         self._thread.start()

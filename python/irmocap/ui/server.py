@@ -6,6 +6,10 @@ these sampled frames) and hands it to every client. Each client has a one-slot m
 own sender: a client slower than the sampler gets the newest view when it is ready again and
 misses the ones in between. Nothing here waits on the pipeline or makes it wait.
 
+Access (access.py): a per-launch token on the page, every API call and /ws; Host and Origin
+must be the studio's own; POST bodies only as application/json; every path a request names stays
+inside the studio's folder (`workdir`: the replayed session's folder unless given).
+
 Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
 transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
 export (RAW capture of N records), record (start into a folder, stop), calibration (the wizard:
@@ -26,6 +30,7 @@ from pathlib import Path
 from aiohttp import WSMsgType, web
 
 from .. import _core
+from .access import AccessPolicy, confine_path, new_token
 from .calibration_wizard import CalibrationWizard
 from .config_fields import apply_changes, config_to_dict
 from .frame_view import IMAGE_FORMATS, build_frame_view, rig_description
@@ -56,7 +61,8 @@ class StudioServer:
     """Serves one SessionRunner to any number of browsers."""
 
     def __init__(self, runner: SessionRunner, max_hz: float = 30.0, max_image_width: int = 320,
-                 base_dir: Path | None = None, image_format: str = "jpg") -> None:
+                 workdir: Path | None = None, image_format: str = "jpg", token: str | None = None,
+                 allow_remote: bool = False) -> None:
         if not 0 < max_hz <= 240:
             raise ValueError(f"max_hz must be in (0, 240], got {max_hz}")
         if image_format not in IMAGE_FORMATS:
@@ -65,7 +71,13 @@ class StudioServer:
         self.runner = runner
         self.max_hz = max_hz
         self.max_image_width = max_image_width
-        self.base_dir = Path(base_dir or Path.cwd())
+        # Where requests may read and write: the replayed session's folder, else the current one.
+        self.workdir = Path(workdir or runner.folder or Path.cwd()).resolve()
+        if not self.workdir.is_dir():
+            raise ValueError(f"the studio's folder {self.workdir} is not a folder: give an existing --workdir")
+        self.token = token or new_token()
+        self.allow_remote = allow_remote
+        self.access: AccessPolicy | None = None  # set by serve(), which knows the address
         self.clients: set[_Client] = set()
         self.wizard = CalibrationWizard(runner)
         self.frames_built = 0
@@ -75,7 +87,7 @@ class StudioServer:
 
     # --- app --------------------------------------------------------------------------------------
     def _make_app(self) -> web.Application:
-        app = web.Application(client_max_size=4 * 1024 * 1024)
+        app = web.Application(client_max_size=4 * 1024 * 1024, middlewares=[self._access_middleware])
         app.router.add_get("/", self._index)
         app.router.add_get("/ws", self._websocket)
         app.router.add_get("/api/state", self._state)
@@ -98,6 +110,12 @@ class StudioServer:
         app.on_startup.append(self._on_startup)
         app.on_shutdown.append(self._on_shutdown)
         return app
+
+    @web.middleware
+    async def _access_middleware(self, request: web.Request, handler):
+        if self.access is None:
+            return web.Response(status=503, text="the studio is not serving yet")
+        return await self.access.middleware(request, handler)
 
     async def _on_startup(self, app: web.Application) -> None:
         self._tasks.append(asyncio.create_task(self._sample_loop()))
@@ -295,12 +313,8 @@ class StudioServer:
             return _error(str(error))
         return web.json_response(self._config_state())
 
-    def _path(self, body: dict, key: str = "path") -> Path:
-        value = body.get(key)
-        if not isinstance(value, str) or not value.strip():
-            raise ValueError(f"give a file name ('{key}')")
-        path = Path(value.strip()).expanduser()
-        return path if path.is_absolute() else self.base_dir / path
+    def _path(self, body: dict, key: str = "path", suffix: str | None = None) -> Path:
+        return confine_path(self.workdir, body.get(key), key, suffix)
 
     async def _config_load(self, request: web.Request) -> web.Response:
         body = await _json(request)
@@ -308,7 +322,8 @@ class StudioServer:
             self._need_actor()
             path = self._path(body)
             if not path.is_file():
-                raise ValueError(f"{path} does not exist: give a .mocap file")
+                what = "is not a file" if path.exists() else "does not exist"
+                raise ValueError(f"{path.relative_to(self.workdir)} {what} in {self.workdir}: give a .mocap file")
             config = _core.MocapConfig.load(path)
             self.runner.apply_config(config)
             self.runner.loaded_config_path = path
@@ -320,9 +335,7 @@ class StudioServer:
         body = await _json(request)
         try:
             self._need_actor()
-            path = self._path(body)
-            if path.suffix != ".mocap":
-                path = path.with_name(path.name + ".mocap")
+            path = self._path(body, suffix=".mocap")
             if path.exists() and not body.get("overwrite", False):
                 return web.json_response({"exists": True, "path": str(path)}, status=409)
             self.runner.config.save(path)
@@ -370,7 +383,7 @@ class StudioServer:
             if action == "floor_set":
                 return web.json_response(await _blocking(wizard.floor_set))
             if action == "save":
-                path = self._path(body)
+                path = self._path(body, suffix=".toml")
                 use = bool(body.get("use", False))
                 try:
                     state = await _blocking(wizard.save, path, bool(body.get("overwrite", False)), use)
@@ -419,6 +432,7 @@ async def _record_action(server: "StudioServer", body: dict) -> dict:
 
 
 async def _json(request: web.Request) -> dict:
+    """The body as a dict ({} if none); the access middleware has refused any other content type."""
     try:
         body = await request.json()
     except (json.JSONDecodeError, UnicodeDecodeError):
@@ -436,7 +450,9 @@ def _error(message: str, status: int = 400) -> web.Response:
 
 
 async def serve(server: StudioServer, host: str, port: int) -> web.AppRunner:
-    """Starts serving (returns once listening); stop with `await app_runner.cleanup()`."""
+    """Starts serving (returns once listening); stop with `await app_runner.cleanup()`. A
+    non-loopback `host` needs the server's allow_remote (ValueError otherwise)."""
+    server.access = AccessPolicy(server.token, host, server.allow_remote)
     app_runner = web.AppRunner(server.app, access_log=None)
     await app_runner.setup()
     site = web.TCPSite(app_runner, host, port)

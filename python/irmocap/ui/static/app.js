@@ -19,8 +19,9 @@ window.studio = studio;
 
 function connect() {
   // /?hz=10 asks the server for fewer frames a second (a slow machine, a remote screen).
+  if (!STUDIO_TOKEN) { showAccessProblem("This page has no token for the studio."); setState("disconnected"); return; }
   const hz = new URLSearchParams(location.search).get("hz");
-  const ws = new WebSocket(`ws://${location.host}/ws${hz ? `?hz=${encodeURIComponent(hz)}` : ""}`);
+  const ws = new WebSocket(withToken(`ws://${location.host}/ws${hz ? `?hz=${encodeURIComponent(hz)}` : ""}`));
   ws.onmessage = (event) => {
     const message = JSON.parse(event.data);
     if (message.type === "hello") onHello(message);
@@ -28,7 +29,13 @@ function connect() {
     else if (message.type === "status") onStatus(message);
     else if (message.type === "error") $("events").prepend(listItem(message.message));
   };
-  ws.onclose = () => { setState("disconnected"); setTimeout(connect, 1000); };
+  ws.onclose = async () => {
+    setState("disconnected");
+    // A studio started again has a new token: this page's is refused (403), and retrying cannot help.
+    const probe = await apiFetch("/api/state").catch(() => null);
+    if (probe && probe.status === 403) { showAccessProblem("The studio refused this page's token."); return; }
+    setTimeout(connect, 1000);
+  };
 }
 
 function onHello(hello) {

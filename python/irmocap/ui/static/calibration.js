@@ -176,7 +176,7 @@ class CalibrationWizard {
       `<table class="calib-table"><thead><tr><th>camera</th><th>frames</th><th>outliers</th><th>rms px</th>` +
       `<th>regions</th></tr></thead><tbody>${rows}</tbody></table>${wand}` +
       `<ul id="calib-reasons">${report.reasons.map((r) => `<li></li>`).join("")}</ul>` +
-      `<img id="calib-coverage" alt="where each camera saw the wand" src="/api/calibration/coverage.png?t=${Date.now()}">`;
+      `<img id="calib-coverage" alt="where each camera saw the wand" src="${withToken(`/api/calibration/coverage.png?t=${Date.now()}`)}">`;
     area.querySelectorAll("#calib-reasons li").forEach((li, i) => { li.textContent = report.reasons[i]; });
   }
 }

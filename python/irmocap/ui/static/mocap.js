@@ -8,14 +8,6 @@ const LIMB_ROWS = [
   ["knee_ankle_mm", "knee – ankle"], ["ankle_foot_mm", "ankle – foot"], ["wrist_band_mm", "wrist band"],
 ];
 
-async function postJSON(url, body) {
-  const response = await fetch(url, { method: "POST", headers: { "Content-Type": "application/json" },
-                                      body: JSON.stringify(body || {}) });
-  let data = {};
-  try { data = await response.json(); } catch (e) { data = { error: `HTTP ${response.status}` }; }
-  return { ok: response.ok, status: response.status, data };
-}
-
 class MocapPanel {
   constructor() {
     this.$ = (id) => document.getElementById(id);
@@ -170,7 +162,7 @@ class MocapPanel {
   }
 
   async showParameters() {
-    const response = await fetch("/api/config/listing");
+    const response = await apiFetch("/api/config/listing");
     const text = await response.text();
     this.$("params-text").textContent = text;
     this.$("params-dialog").showModal();
