@@ -49,17 +49,19 @@ int64_t RealtimeNowNs() {
 std::string Str(const char* s) { return s ? std::string(s) : std::string(); }
 
 // Releases dead connections on threads of their own: Aravis waits for its control-channel
-// retries there (about 7.5 s), and neither a capture thread (re-opening) nor Stop() should.
-// A late "leave control" of the dead connection cannot reach a camera that is back: GigE
-// Vision cameras refuse control writes from anyone but the application in control. The
-// threads are joined at process exit.
+// retries there (about 7.5 s), and neither Stop() nor the other cameras should. The release
+// ends with a "leave control" write; a camera that identifies its controller by address alone
+// (the fake GigE camera does, and so may a real one) takes it from the dead connection as
+// from the new one, and the new connection loses control. So a camera is re-opened only once
+// its dead connection is released: Release() returns the flag to wait for. The threads are
+// joined at process exit.
 class DeviceReaper {
  public:
   static DeviceReaper& Instance() {
     static DeviceReaper reaper;
     return reaper;
   }
-  void Release(std::function<void()> release) {
+  std::shared_ptr<const std::atomic<bool>> Release(std::function<void()> release) {
     std::lock_guard lock(mutex_);
     std::erase_if(threads_, [](Entry& e) { return e.done->load(); });  // joins the finished ones
     auto done = std::make_shared<std::atomic<bool>>(false);
@@ -68,6 +70,7 @@ class DeviceReaper {
                           *done = true;
                         }),
                         done});
+    return done;
   }
   ~DeviceReaper() {
     std::lock_guard lock(mutex_);
@@ -85,6 +88,9 @@ class DeviceReaper {
 
 constexpr int64_t kPopTimeoutUs = 20'000;         // capture thread wakes at least this often
 constexpr int64_t kStartupGraceNs = 1'000'000'000;  // first frame after (re)start may take this long
+// After a re-open, the camera (and a loaded host) may stall again while its stream settles:
+// for this long after the first frame, a gap counts as a loss only past this, not the timeout.
+constexpr int64_t kReconnectGraceNs = 1'000'000'000;
 
 }  // namespace
 
@@ -597,10 +603,10 @@ int64_t AravisCamera::FitHostTime(int64_t camera_ns, int64_t receive_ns) {
   return camera_ns + offset + to_mid;
 }
 
-bool AravisCamera::CaptureOne(Device& device, int64_t* last_frame_ns) {
+bool AravisCamera::CaptureOne(Device& device, int64_t* last_frame_ns, int64_t loss_timeout_ns) {
   ArvBuffer* buffer = arv_stream_timeout_pop_buffer(device.stream, kPopTimeoutUs);
   const int64_t now_ns = SteadyNowNs();
-  if (!buffer) return !device.control_lost && now_ns - *last_frame_ns < options_.loss_timeout_ns;
+  if (!buffer) return !device.control_lost && now_ns - *last_frame_ns < loss_timeout_ns;
   *last_frame_ns = now_ns;  // the camera is alive, whatever the buffer holds
   const ArvBufferStatus status = arv_buffer_get_status(buffer);
   auto drop = [&](bool incomplete, const std::string& reason) {
@@ -666,6 +672,10 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
   int64_t last_frame_ns = SteadyNowNs() + kStartupGraceNs;
   int64_t next_attempt_ns = 0;
   bool recovering = false;
+  bool reopened = false;            // this connection is a re-open after a loss
+  int64_t grace_until_ns = 0;       // the re-open's grace (kReconnectGraceNs after its first frame)
+  uint64_t frames_at_connect = FramesSoFar();
+  std::shared_ptr<const std::atomic<bool>> previous_released;  // the dead connection's release
   while (!stop.stop_requested()) {
     Device* device = nullptr;
     {
@@ -674,9 +684,13 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
     }
     if (device) {
       const uint64_t frames_before = FramesSoFar();
-      if (CaptureOne(*device, &last_frame_ns)) {
+      const int64_t loss_timeout_ns = SteadyNowNs() < grace_until_ns
+                                          ? std::max(options_.loss_timeout_ns, kReconnectGraceNs)
+                                          : options_.loss_timeout_ns;
+      if (CaptureOne(*device, &last_frame_ns, loss_timeout_ns)) {
         if (recovering && FramesSoFar() > frames_before) {
           recovering = false;
+          grace_until_ns = SteadyNowNs() + kReconnectGraceNs;
           {
             std::lock_guard lock(stats_mutex_);
             ++stats_.recovered;
@@ -686,6 +700,10 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
         continue;
       }
       const bool control_lost = device->control_lost;
+      // A re-opened camera that never delivered a frame is not lost again: it was never back
+      // (a restarted camera may answer its control channel before it streams). Dropped quietly
+      // and re-opened; the loss already reported stands until frames come.
+      const bool never_back = recovering;
       std::unique_ptr<Device> dead;
       guint64 completed = 0, failures = 0, underruns = 0;
       {
@@ -695,28 +713,34 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
       }
       {
         std::lock_guard lock(stats_mutex_);
-        ++stats_.lost;
+        if (!never_back) ++stats_.lost;
         stats_.connected = false;
         stats_.stream_underruns += underruns;
       }
       std::ostringstream reason;
+      const int64_t gap_ms = std::max<int64_t>(0, SteadyNowNs() - last_frame_ns) / 1'000'000;
       if (control_lost) {
         reason << "the camera stopped answering (GigE Vision heartbeat failed)";
       } else {
-        reason << "no frame for " << options_.loss_timeout_ns / 1'000'000 << " ms";
+        reason << "no frame for " << loss_timeout_ns / 1'000'000 << " ms";
       }
-      listener_->OnLost(index_, reason.str());
+      const uint64_t frames = FramesSoFar() - frames_at_connect;
+      reason << " (last frame " << gap_ms << " ms ago; " << frames << " frames since "
+             << (reopened ? "it was re-opened" : "capture started") << ")";
+      if (!never_back) listener_->OnLost(index_, reason.str());
       // After the report, and not on this thread (see DeviceReaper).
       std::shared_ptr<Device> released(std::move(dead));
-      DeviceReaper::Instance().Release([released]() mutable { released.reset(); });
+      previous_released = DeviceReaper::Instance().Release([released]() mutable { released.reset(); });
       recovering = false;
+      grace_until_ns = 0;
       next_attempt_ns = SteadyNowNs() + options_.reconnect_interval_ns;
       continue;
     }
-    if (SteadyNowNs() < next_attempt_ns) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (SteadyNowNs() < next_attempt_ns || (previous_released && !previous_released->load())) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));  // not yet, or the dead connection is not released
       continue;
     }
+    previous_released.reset();
     try {
       auto fresh = Connect();
       GErrorHolder error;
@@ -733,6 +757,8 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
       }
       last_frame_ns = SteadyNowNs() + kStartupGraceNs;
       recovering = true;
+      reopened = true;
+      frames_at_connect = FramesSoFar();
     } catch (const std::exception&) {
       next_attempt_ns = SteadyNowNs() + options_.reconnect_interval_ns;  // not back yet
     }

@@ -32,8 +32,13 @@
 // sent to a dead camera), tells the listener, and tries to re-open it by the same id every
 // `reconnect_interval_ns`, configured as before; the first frame after that is "recovered".
 // Releasing the dead connection waits for Aravis' control-channel retries (about 7.5 s with
-// Aravis 0.8 defaults); that happens on a background thread (joined at process exit), so
-// neither re-opening nor Stop()/Close() waits for it.
+// Aravis 0.8 defaults, less once the camera answers again); that happens on a background
+// thread (joined at process exit), so Stop()/Close() do not wait for it. Re-opening does: the
+// release's "leave control" write would otherwise take control from the new connection on a
+// camera that knows its controller by address alone. For 1 s after a re-opened camera's first
+// frame, a gap is a loss only past 1 s (its stream settling). Every loss message gives the gap
+// and the frames since the camera was (re-)opened. A re-opened camera that delivers no frame is
+// not lost a second time: it is dropped and re-opened quietly (it never came back).
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -156,7 +161,7 @@ class AravisCamera {
   std::unique_ptr<Device> Connect();  // opens, configures, allocates; throws
   void Configure(Device& device);
   void CaptureLoop(std::stop_token stop);
-  bool CaptureOne(Device& device, int64_t* last_frame_ns);  // false: lost
+  bool CaptureOne(Device& device, int64_t* last_frame_ns, int64_t loss_timeout_ns);  // false: lost
   void ResetClockFit();
   uint64_t FramesSoFar() const {
     std::lock_guard lock(stats_mutex_);

@@ -194,8 +194,11 @@ SourceEvent WaitForEvent(AravisSource& source, SourceEventKind kind, std::chrono
       EXPECT_TRUE(set->frames[1].image.empty()) << "a missing camera has no image";
       ++*sets_without_cam1;
     }
-    for (SourceEvent& event : source.TakeEvents())
+    for (SourceEvent& event : source.TakeEvents()) {
       if (event.kind == kind) return event;
+      if (event.kind == SourceEventKind::kCameraLost || event.kind == SourceEventKind::kCameraRecovered)
+        std::printf("while waiting: %s\n", event.message.c_str());  // for a failure's reader
+    }
   }
   return SourceEvent{kind, -1, "", 0, "timed out"};
 }
@@ -215,6 +218,7 @@ TEST_F(AravisGigE, GoesOnWithoutALostCameraAndTakesItBack) {
   EXPECT_EQ(lost.camera_name, "cam1");
   EXPECT_THAT(lost.message, HasSubstr("camera cam1 (127.0.0.2) lost: no frame for 150 ms"));
   EXPECT_THAT(lost.message, HasSubstr("going on without it"));
+  EXPECT_THAT(lost.message, testing::MatchesRegex(".*\\(last frame [0-9]+ ms ago; [0-9]+ frames since capture started\\).*"));
   const double detect_ms = static_cast<double>(lost.host_time_ns - killed_ns) / 1e6;
   std::printf("camera loss reported %.0f ms after the kill\n", detect_ms);
   EXPECT_LT(detect_ms, 1000.0);  // by design 150 ms + one 20 ms poll; generous on a loaded machine
@@ -244,15 +248,16 @@ TEST_F(AravisGigE, GoesOnWithoutALostCameraAndTakesItBack) {
   }
   EXPECT_EQ(complete, 10u);
   for (const SourceEvent& event : source.TakeEvents())
-    if (event.kind == SourceEventKind::kCameraLost) std::printf("lost again after it came back: %s\n", event.message.c_str());
+    EXPECT_NE(event.kind, SourceEventKind::kCameraLost) << "lost again after it came back: " << event.message;
   source.Stop();
   const SourceStats stats = source.Stats();
-  // Lost once by the kill. On the loaded 2-core CI machine the restarted camera was twice counted
-  // lost a second time (cause not found yet; the events printed above say when): at least one.
-  EXPECT_GE(stats.cameras_lost, 1u);
+  // Lost once by the kill, back once. The restarted camera used to be counted lost a second time
+  // in CI: the dead connection's late "leave control" (from the same address) took control from
+  // the new connection; the camera is now re-opened only once the dead connection is released.
+  EXPECT_EQ(stats.cameras_lost, 1u);
   EXPECT_EQ(stats.cameras_recovered, 1u);
   const auto cameras = source.CameraStats();
-  EXPECT_GE(cameras[1].stats.lost, 1u);
+  EXPECT_EQ(cameras[1].stats.lost, 1u);
   EXPECT_EQ(cameras[1].stats.recovered, 1u);
   EXPECT_TRUE(cameras[1].stats.connected);
 }
