@@ -52,6 +52,7 @@ void BindNatNet(py::module_& m) {
         d["clients"] = st.clients;
         d["clients_timed_out"] = st.clients_timed_out;
         d["clients_refused"] = st.clients_refused;
+        d["unanswered"] = st.unanswered;
         d["datagrams_sent"] = st.datagrams_sent;
         d["send_failures"] = st.send_failures;
         d["markers_left_out"] = st.markers_left_out;

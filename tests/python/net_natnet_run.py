@@ -225,16 +225,34 @@ def run_faults(server_kwargs):
         with lock:
             received_by_quitter = len(received)
             received.clear()
+        garbage_list = [b"\x01", b"\x00\x00\xff\xff", os.urandom(700), b"\x4d\x00\x00\x00",
+                        b"\x02\x00\x06\x00Erase\x00"]
+        # A sender that never connected (its address may be forged): nothing bigger than what it sent.
+        stranger = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        stranger.settimeout(0.3)
+        stranger_replies = []
+        for garbage in garbage_list + [b"\x04\x00\x00\x00", b"\x06\x00\x00\x00", b"\x0a\x00\x00\x00"]:
+            stranger.sendto(garbage, ("127.0.0.1", 1510))
+            try:
+                reply, _ = stranger.recvfrom(65536)
+                stranger_replies.append([len(garbage), len(reply)])
+            except socket.timeout:
+                stranger_replies.append([len(garbage), None])
+        after_stranger = server.natnet_stats
+        # A connected client that sends garbage gets a refusal that says why.
         rogue = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         rogue.settimeout(1.0)
+        rogue.sendto(b"\x00\x00\x05\x00Ping\x00", ("127.0.0.1", 1510))  # NAT_CONNECT
+        rogue.recvfrom(65536)  # NAT_SERVERINFO
         refusals = []
-        for garbage in [b"\x01", b"\x00\x00\xff\xff", os.urandom(700), b"\x4d\x00\x00\x00", b"\x02\x00\x06\x00Erase\x00"]:
+        for garbage in garbage_list:
             rogue.sendto(garbage, ("127.0.0.1", 1510))
             try:
                 reply, _ = rogue.recvfrom(65536)
                 refusals.append([int.from_bytes(reply[:2], "little"), reply[4:].split(b"\0")[0].decode()])
             except socket.timeout:
                 refusals.append(None)
+        rogue.sendto(b"\x09\x00\x00\x00", ("127.0.0.1", 1510))  # NAT_DISCONNECT
         stream(server, sent, 80)  # 0.8 s: the quitter times out meanwhile
         after_garbage = server.natnet_stats
         good = natnet_client(False)
@@ -245,6 +263,7 @@ def run_faults(server_kwargs):
         good.shutdown()
         stats, natnet_stats = server.stats, server.natnet_stats
     return {"sent_count": len(sent), "received_by_quitter": received_by_quitter, "refusals": refusals,
+            "stranger_replies": stranger_replies, "after_stranger": after_stranger,
             "after_garbage": after_garbage, "stats": stats, "natnet_stats": natnet_stats,
             "good_frames": [r["frame"] for r in received]}
 

@@ -143,15 +143,23 @@ def test_motioncapture_optitrack_multicast():
 def test_a_vanished_client_and_garbage_are_counted_and_streaming_goes_on():
     result = in_namespace("faults")
     assert result["received_by_quitter"] >= 5
-    # Each garbage datagram got a refusal that says why.
+    # A sender that never connected got no answer bigger than its request (a forged source address
+    # must not turn the server into an amplifier): a 1-byte datagram once got 142 bytes.
+    for sent, received in result["stranger_replies"]:
+        assert received is None or received <= sent, result["stranger_replies"]
+    assert result["stranger_replies"][0] == [1, None]
+    assert result["after_stranger"]["unanswered"] >= 6 and result["after_stranger"]["clients"] == 0
+    # Each garbage datagram of a connected client got a refusal that says why.
     assert all(r is not None and r[0] == 100 for r in result["refusals"]), result["refusals"]
     assert "malformed" in result["refusals"][0][1]
     assert "message id 77" in result["refusals"][3][1]
     assert "unknown command 'Erase'" in result["refusals"][4][1]
     after = result["after_garbage"]
-    assert after["bad_requests"] == 5
+    assert after["bad_requests"] == 10  # the stranger's five and the client's
     assert after["clients_timed_out"] == 1 and after["clients"] == 0
-    assert "dropped" in after["last_error"]
+    # (the quitter timed out while the stranger waited for answers; the client's garbage came after)
+    assert "unknown command 'Erase'" in after["last_error"]
+    assert "has not connected" in result["after_stranger"]["last_error"]
     # The pipeline side never waited, and a client connecting afterwards gets the newest frames.
     assert result["stats"]["published"] == result["sent_count"] == 110
     assert result["stats"]["sent"] + result["stats"]["dropped"] == 110

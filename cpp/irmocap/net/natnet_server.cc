@@ -114,31 +114,44 @@ void NatNetServer::Reply(const sockaddr_in& to, const std::vector<uint8_t>& pack
   }
 }
 
-void NatNetServer::Refuse(const sockaddr_in& from, const std::string& why) {
+void NatNetServer::Answer(const sockaddr_in& to, const std::vector<uint8_t>& packet, size_t request_bytes,
+                          bool client) {
+  if (!client && packet.size() > request_bytes) {
+    unanswered_.fetch_add(1, std::memory_order_relaxed);
+    SetError(StrCat("did not answer ", AddressString(to), ": it has not connected (NAT_CONNECT) and the answer (",
+                    packet.size(), " bytes) is bigger than its request (", request_bytes, " bytes)"));
+    return;
+  }
+  Reply(to, packet);
+}
+
+void NatNetServer::Refuse(const sockaddr_in& from, const std::string& why, size_t request_bytes, bool client) {
   bad_requests_.fetch_add(1, std::memory_order_relaxed);
   SetError(StrCat("refused a request from ", AddressString(from), ": ", why));
   natnet::EncodeString(natnet::kUnrecognizedRequest, StrCat("irmocap NatNet server: ", why), &reply_packet_);
-  Reply(from, reply_packet_);
+  Answer(from, reply_packet_, request_bytes, client);
 }
 
-void NatNetServer::SeeClient(const sockaddr_in& from) {
-  const int64_t now = SteadyNowNs();
+bool NatNetServer::TouchClient(const sockaddr_in& from) {
   for (Client& c : clients_) {
     if (SameAddress(c.address, from)) {
-      c.last_seen_ns = now;
-      return;
+      c.last_seen_ns = SteadyNowNs();
+      return true;
     }
   }
+  return false;
+}
+
+bool NatNetServer::RegisterClient(const sockaddr_in& from) {
+  if (TouchClient(from)) return true;
   if (clients_.size() >= options_.max_clients) {
     clients_refused_.fetch_add(1, std::memory_order_relaxed);
     SetError(StrCat("refused client ", AddressString(from), ": already ", clients_.size(), " clients (max_clients)"));
-    natnet::EncodeString(natnet::kMessageString, "irmocap NatNet server: too many clients, not streaming to you",
-                         &reply_packet_);
-    Reply(from, reply_packet_);
-    return;
+    return false;
   }
-  clients_.push_back(Client{from, now});
+  clients_.push_back(Client{from, SteadyNowNs()});
   clients_now_ = clients_.size();
+  return true;
 }
 
 void NatNetServer::ExpireClients(int64_t now_ns) {
@@ -156,30 +169,38 @@ void NatNetServer::ExpireClients(int64_t now_ns) {
 
 void NatNetServer::HandleDatagram(std::span<const uint8_t> datagram, const sockaddr_in& from) {
   const std::optional<natnet::Request> request = natnet::ParseRequest(datagram);
+  const size_t bytes = datagram.size();
+  if (request && request->id == natnet::kConnect) {
+    if (!RegisterClient(from)) {
+      natnet::EncodeString(natnet::kMessageString, "irmocap NatNet server: too many clients, not streaming to you",
+                           &reply_packet_);
+      Answer(from, reply_packet_, bytes, false);  // not a client: only if no bigger than the request
+      return;
+    }
+    natnet::EncodeServerInfo(info_, &reply_packet_);
+    Reply(from, reply_packet_);
+    requests_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  const bool client = TouchClient(from);
   if (!request) {
-    Refuse(from, StrCat("malformed request (", datagram.size(),
+    Refuse(from, StrCat("malformed request (", bytes,
                         " bytes; a NatNet request is a 4-byte header {uint16 id, uint16 payload bytes} and its "
-                        "payload)"));
+                        "payload)"),
+           bytes, client);
     return;
   }
   switch (request->id) {
-    case natnet::kConnect:
-      SeeClient(from);
-      natnet::EncodeServerInfo(info_, &reply_packet_);
-      Reply(from, reply_packet_);
-      break;
     case natnet::kRequestModelDef:
-      SeeClient(from);
       natnet::EncodeModelDefinitions(description(), layout_, bone_offsets_, options_.up_axis, &reply_packet_);
-      Reply(from, reply_packet_);
+      Answer(from, reply_packet_, bytes, client);
       break;
     case natnet::kRequestFrameOfData:
-      SeeClient(from);
       if (!latest_frame_packet_.empty()) {
-        Reply(from, latest_frame_packet_);
+        Answer(from, latest_frame_packet_, bytes, client);
       } else {
         natnet::EncodeString(natnet::kMessageString, "no frame yet", &reply_packet_);
-        Reply(from, reply_packet_);
+        Answer(from, reply_packet_, bytes, client);
       }
       break;
     case natnet::kRequest: {
@@ -194,22 +215,20 @@ void NatNetServer::HandleDatagram(std::span<const uint8_t> datagram, const socka
                                                      int(natnet::kVersionMinor), "."));
         natnet::EncodeResponseCode(same ? 0 : -1, &reply_packet_);
       } else {
-        Refuse(from, StrCat("unknown command '", std::string(command.substr(0, 64)), "'"));
+        Refuse(from, StrCat("unknown command '", std::string(command.substr(0, 64)), "'"), bytes, client);
         return;
       }
-      SeeClient(from);
-      Reply(from, reply_packet_);
+      Answer(from, reply_packet_, bytes, client);
       break;
     }
     case natnet::kKeepAlive:
-      SeeClient(from);
-      break;
+      break;  // a client's: seen now (TouchClient); anyone else's: nothing
     case natnet::kDisconnect:
       std::erase_if(clients_, [&](const Client& c) { return SameAddress(c.address, from); });
       clients_now_ = clients_.size();
       break;
     default:
-      Refuse(from, StrCat("unrecognized message id ", request->id));
+      Refuse(from, StrCat("unrecognized message id ", request->id), bytes, client);
       return;
   }
   requests_.fetch_add(1, std::memory_order_relaxed);
@@ -251,6 +270,7 @@ NatNetStats NatNetServer::NatNetStatistics() const {
   s.clients = clients_now_.load();
   s.clients_timed_out = clients_timed_out_.load();
   s.clients_refused = clients_refused_.load();
+  s.unanswered = unanswered_.load();
   s.datagrams_sent = datagrams_sent_.load();
   s.send_failures = send_failures_.load();
   s.markers_left_out = markers_left_out_.load();

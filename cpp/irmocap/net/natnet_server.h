@@ -7,9 +7,12 @@
 //    NAT_KEEPALIVE, NAT_DISCONNECT. Anything else, or a datagram shorter than its header says,
 //    gets NAT_UNRECOGNIZED_REQUEST with a text saying why, and is counted; nothing a client sends
 //    can stop the server.
+//    A client is the sender of a NAT_CONNECT (its keep-alives and requests keep it one). UDP
+//    source addresses can be forged, so a sender that is no client gets no answer bigger than
+//    its request (counted in `unanswered`): the server cannot be made to flood a third party.
 //  - the data socket (default 1511) sends every frame: to the multicast group (default
 //    239.255.42.99, port data_port) or, in unicast (multicast_group empty), to each client that
-//    sent a request within `client_timeout_s`, at the address it sent from (where OptiTrack's
+//    connected and sent a request or keep-alive within `client_timeout_s`, at the address it sent from (where OptiTrack's
 //    clients listen). Replies to requests are sent from the data socket too, to the requesting
 //    address, as strict OptiTrack clients expect.
 // Sends never block: a full socket buffer drops that datagram (counted); a client that stops
@@ -49,6 +52,7 @@ struct NatNetStats {
   uint64_t clients = 0;           // unicast clients now
   uint64_t clients_timed_out = 0;
   uint64_t clients_refused = 0;   // more than max_clients
+  uint64_t unanswered = 0;        // requests of senders that never connected, whose answer would be bigger
   uint64_t datagrams_sent = 0;
   uint64_t send_failures = 0;     // datagrams the kernel did not take (buffer full, unreachable)
   uint64_t markers_left_out = 0;  // markers that did not fit one datagram
@@ -80,8 +84,11 @@ class NatNetServer : public StreamServer {
   };
   void HandleDatagram(std::span<const uint8_t> datagram, const sockaddr_in& from);
   void Reply(const sockaddr_in& to, const std::vector<uint8_t>& packet);
-  void Refuse(const sockaddr_in& from, const std::string& why);
-  void SeeClient(const sockaddr_in& from);
+  // Sends `packet` to `to` unless `to` is no client and the packet is bigger than its request.
+  void Answer(const sockaddr_in& to, const std::vector<uint8_t>& packet, size_t request_bytes, bool client);
+  void Refuse(const sockaddr_in& from, const std::string& why, size_t request_bytes, bool client);
+  bool RegisterClient(const sockaddr_in& from);  // NAT_CONNECT; false: refused (max_clients)
+  bool TouchClient(const sockaddr_in& from);     // true (and seen now) if `from` is a client
   void ExpireClients(int64_t now_ns);
   void SetError(std::string message);
 
@@ -98,7 +105,7 @@ class NatNetServer : public StreamServer {
   std::vector<uint8_t> receive_buffer_;
   std::atomic<uint16_t> command_port_{0}, data_port_{0};
   std::atomic<uint64_t> requests_{0}, bad_requests_{0}, clients_now_{0}, clients_timed_out_{0}, clients_refused_{0},
-      datagrams_sent_{0}, send_failures_{0}, markers_left_out_{0};
+      unanswered_{0}, datagrams_sent_{0}, send_failures_{0}, markers_left_out_{0};
   mutable std::mutex error_mutex_;
   std::string last_error_;
 };

@@ -86,6 +86,8 @@ VrpnServer::VrpnServer(StreamDescription description, VrpnServerOptions options)
   add_sender(kFrameSenderName, "frame sender");
   IRMOCAP_THROW_CHECK(options_.client_buffer_bytes >= 4096) << "VRPN: client_buffer_bytes must be at least 4096";
   IRMOCAP_THROW_CHECK(options_.max_clients >= 1) << "VRPN: max_clients must be at least 1";
+  IRMOCAP_THROW_CHECK(options_.max_handshakes_per_address >= 1)
+      << "VRPN: max_handshakes_per_address must be at least 1";
   frame_bytes_.reserve(4096);
 }
 
@@ -143,6 +145,8 @@ VrpnServerStats VrpnServer::ClientStats() const {
   s.clients_accepted = clients_accepted_.load();
   s.clients_disconnected = clients_disconnected_.load();
   s.clients_dropped = clients_dropped_.load();
+  s.handshakes_evicted = handshakes_evicted_.load();
+  s.call_backs_refused = call_backs_refused_.load();
   s.protocol_errors = protocol_errors_.load();
   s.frames_skipped_for_slow_clients = frames_skipped_.load();
   s.messages_sent = messages_sent_.load();
@@ -176,7 +180,7 @@ void VrpnServer::AcceptClients() {
     socklen_t length = sizeof(peer);
     const int fd = ::accept4(listen_fd_, reinterpret_cast<sockaddr*>(&peer), &length, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd < 0) return;  // EAGAIN: nobody waiting (other errors: try again next poll)
-    if (static_cast<int>(clients_.size()) >= options_.max_clients) {
+    if (!MakeRoomFor(peer)) {
       ::close(fd);
       clients_dropped_.fetch_add(1);
       ReportError(StrCat("VRPN client ", AddressString(peer), ": refused, already ", options_.max_clients,
@@ -188,6 +192,37 @@ void VrpnServer::AcceptClients() {
     client.out.assign(cookie.begin(), cookie.end());
     clients_accepted_.fetch_add(1);
   }
+}
+
+bool VrpnServer::MakeRoomFor(const sockaddr_in& peer) {
+  auto unfinished = [](const Client& c) {
+    return c.state == Client::State::kConnecting || c.state == Client::State::kAwaitingCookie;
+  };
+  auto evict_oldest = [&](auto&& which, const char* why) {
+    Client* oldest = nullptr;  // clients_ is in connection order: the first match is the oldest
+    for (const auto& c : clients_) {
+      if (unfinished(*c) && which(*c)) {
+        oldest = c.get();
+        break;
+      }
+    }
+    if (oldest == nullptr) return false;
+    Drop(*oldest, why, true);
+    handshakes_evicted_.fetch_add(1);
+    return true;
+  };
+  const auto same_address = [&](const Client& c) { return c.peer.sin_addr.s_addr == peer.sin_addr.s_addr; };
+  int from_address = 0;
+  for (const auto& c : clients_) from_address += unfinished(*c) && same_address(*c);
+  if (from_address >= options_.max_handshakes_per_address) {
+    evict_oldest(same_address, "replaced by a newer connection from its address before it sent its cookie "
+                               "(VrpnServerOptions::max_handshakes_per_address)");
+  }
+  int open = 0;
+  for (const auto& c : clients_) open += c->state != Client::State::kClosed;
+  if (open < options_.max_clients) return true;
+  return evict_oldest([](const Client&) { return true; },
+                      "replaced by a newer connection before it sent its cookie (the server is full)");
 }
 
 VrpnServer::Client& VrpnServer::AddClient(int fd, const sockaddr_in& peer, int state) {
@@ -234,7 +269,16 @@ void VrpnServer::HandleConnectionRequests() {
       known |= c->state != Client::State::kClosed && c->peer.sin_addr.s_addr == target.sin_addr.s_addr &&
                c->peer.sin_port == target.sin_port;
     if (known) continue;
-    if (static_cast<int>(clients_.size()) >= options_.max_clients) {
+    const bool loopback = (ntohl(from.sin_addr.s_addr) >> 24) == 127;
+    if (options_.call_back == VrpnCallBack::kNone ||
+        (options_.call_back == VrpnCallBack::kLoopback && !loopback)) {
+      call_backs_refused_.fetch_add(1);
+      ReportError(StrCat("VRPN connection request from ", AddressString(from), ": not called back (call_back = ",
+                         options_.call_back == VrpnCallBack::kNone ? "none" : "loopback",
+                         "; a client there can connect directly with tcp://host:port)"));
+      continue;
+    }
+    if (!MakeRoomFor(target)) {
       clients_dropped_.fetch_add(1);
       ReportError(StrCat("VRPN connection request from ", AddressString(from), ": refused, already ",
                          options_.max_clients, " clients"));

@@ -34,6 +34,14 @@
 
 namespace irmocap {
 
+// Whom a UDP connection request ("<ip> <tcp port>") may make the server connect to. The request's
+// source address can be forged; the server calls back that address, never the one named.
+enum class VrpnCallBack {
+  kNone,      // only direct TCP clients ("tcp://host:port")
+  kLoopback,  // only requests from this machine (the default)
+  kAny,       // any sender (a studio network that is yours: serving on another host than loopback)
+};
+
 struct VrpnServerOptions {
   std::string host = "127.0.0.1";  // loopback; another interface (or 0.0.0.0) only when asked
   uint16_t port = 3883;            // TCP and UDP; 0 = any free port (tests)
@@ -42,6 +50,11 @@ struct VrpnServerOptions {
   int handshake_timeout_ms = 3000;          // a client that sends no cookie this long is dropped
   int max_clients = 32;
   int socket_send_buffer_bytes = 0;  // SO_SNDBUF per client; 0 = the kernel's default
+  VrpnCallBack call_back = VrpnCallBack::kLoopback;
+  // Connections from one address not yet past the cookie exchange. A new one beyond this, or one
+  // that finds the server full, replaces the oldest such (idle connections cannot lock a real
+  // client out: it completes its cookie exchange in milliseconds).
+  int max_handshakes_per_address = 4;
 };
 
 struct VrpnServerStats {
@@ -49,6 +62,8 @@ struct VrpnServerStats {
   uint64_t clients_accepted = 0;      // connections made (TCP accept or call-back)
   uint64_t clients_disconnected = 0;  // closed by the client (or its network)
   uint64_t clients_dropped = 0;       // dropped by the server: protocol error, stuck, timeout, refused
+  uint64_t handshakes_evicted = 0;    // unfinished handshakes replaced by newer connections (limits above)
+  uint64_t call_backs_refused = 0;    // UDP connection requests the call-back policy did not allow
   uint64_t protocol_errors = 0;       // malformed cookie, header, description or request
   uint64_t frames_skipped_for_slow_clients = 0;  // (client, frame) pairs not queued: buffer full
   uint64_t messages_sent = 0;         // VRPN messages queued to clients (descriptions included)
@@ -82,6 +97,10 @@ class VrpnServer : public StreamServer {
   void AcceptClients();
   // A new TCP client (accepted, or called back) in `state`, with the handshake deadline set.
   Client& AddClient(int fd, const sockaddr_in& peer, int state);
+  // Makes room for a new connection from `peer`: drops the oldest unfinished handshake of that
+  // address past max_handshakes_per_address, and when the server is full the oldest unfinished
+  // handshake of anyone. False if the server is full of connected clients.
+  bool MakeRoomFor(const sockaddr_in& peer);
   void HandleConnectionRequests();
   void ServiceClient(Client& client, int64_t now_ns);
   void ProcessInput(Client& client);
@@ -104,7 +123,7 @@ class VrpnServer : public StreamServer {
   uint32_t sequence_ = 0;
 
   std::atomic<uint64_t> clients_connected_{0}, clients_accepted_{0}, clients_disconnected_{0}, clients_dropped_{0},
-      protocol_errors_{0}, frames_skipped_{0}, messages_sent_{0};
+      protocol_errors_{0}, frames_skipped_{0}, messages_sent_{0}, handshakes_evicted_{0}, call_backs_refused_{0};
   mutable std::mutex error_mutex_;
   std::string last_error_;
 };

@@ -29,6 +29,11 @@ def parse_endpoint(text: str) -> tuple[str, int]:
 @session_options
 @click.option("--vrpn", "vrpn_port", type=click.IntRange(1, 65535), default=None,
               help="Serve VRPN trackers on this TCP/UDP port (VRPN's default is 3883).")
+@click.option("--vrpn-call-back", type=click.Choice(["loopback", "any", "none"]), default="loopback",
+              show_default=True,
+              help="Whom a VRPN client's UDP connection request may make the server connect back to: clients on "
+                   "this machine (a forged request cannot point it elsewhere), any sender (a network that is yours), "
+                   "or none (clients connect with tcp://host:port).")
 @click.option("--natnet", is_flag=True, help="Serve NatNet 4.1 (command port 1510, data port 1511).")
 @click.option("--natnet-unicast", is_flag=True, help="NatNet to each connected client instead of multicast.")
 @click.option("--vmc", "vmc_target", default=None, help="Send VMC (OSC) to this HOST:PORT (e.g. 127.0.0.1:39539).")
@@ -40,8 +45,8 @@ def parse_endpoint(text: str) -> tuple[str, int]:
 @click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01, max=100.0),
               help="Replay speed factor (the stream is paced at the recorded rate times this).")
 @friendly_errors
-def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, vrpn_port: int | None, natnet: bool,
-          natnet_unicast: bool, vmc_target: str | None, lsl: bool, host: str, loop: bool, seconds: float | None,
+def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, vrpn_port: int | None,
+          vrpn_call_back: str, natnet: bool, natnet_unicast: bool, vmc_target: str | None, lsl: bool, host: str, loop: bool, seconds: float | None,
           speed: float) -> None:
     """Replay SESSION at its recorded rate and stream every frame to the chosen outputs.
 
@@ -59,7 +64,7 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     description = _core.describe_stream(model_list, mocap is not None)
     servers = []
     if vrpn_port:
-        servers.append(_core.VrpnServer(description, host=host, port=vrpn_port))
+        servers.append(_core.VrpnServer(description, host=host, port=vrpn_port, call_back=vrpn_call_back))
     if natnet or natnet_unicast:
         servers.append(_core.NatNetServer(description, local_ip=host,
                                           multicast_group=None if natnet_unicast else "239.255.42.99"))

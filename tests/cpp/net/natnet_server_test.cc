@@ -76,6 +76,22 @@ class Client {
     }
     return std::nullopt;
   }
+  // Every byte that arrives within `window` (to measure what a server sends back).
+  size_t BytesWithin(std::chrono::milliseconds window) {
+    const int64_t end = SteadyNowNs() + std::chrono::nanoseconds(window).count();
+    std::vector<uint8_t> buffer(70000);
+    size_t total = 0;
+    while (SteadyNowNs() < end) {
+      sockaddr_in from{};
+      if (auto n = socket_.ReceiveFrom(buffer, &from)) total += *n;
+      else std::this_thread::sleep_for(1ms);
+    }
+    return total;
+  }
+  void Connect(uint16_t port) {
+    Send(port, natnet::kConnect, "Ping");
+    ASSERT_TRUE(Wait(natnet::kServerInfo)) << "no NAT_SERVERINFO";
+  }
   void Drain() {
     std::vector<uint8_t> buffer(70000);
     sockaddr_in from{};
@@ -147,6 +163,7 @@ TEST(NatNetServer, SendsTheModelDefinitions) {
   NatNetServer server(TestDescription(), UnicastOptions());
   server.Start();
   Client client;
+  client.Connect(server.CommandPort());
   client.Send(server.CommandPort(), natnet::kRequestModelDef);
   const auto def = client.Wait(natnet::kModelDef);
   ASSERT_TRUE(def);
@@ -242,6 +259,7 @@ TEST(NatNetServer, RefusesGarbageAndKeepsServing) {
   NatNetServer server(TestDescription(), UnicastOptions());
   server.Start();
   Client rogue;
+  rogue.Connect(server.CommandPort());  // a stranger gets no refusal bigger than its request (below)
   rogue.SendRaw(server.CommandPort(), {0x07});                    // shorter than a header
   ASSERT_TRUE(rogue.Wait(natnet::kUnrecognizedRequest));
   rogue.SendRaw(server.CommandPort(), {0x00, 0x00, 0xFF, 0x00});  // declares 255 bytes, has none
@@ -274,6 +292,37 @@ TEST(NatNetServer, RefusesGarbageAndKeepsServing) {
   ASSERT_TRUE(frame);
   EXPECT_EQ(Read<int32_t>(frame->bytes, 4), 7);
   EXPECT_TRUE(server.IsRunning());
+}
+
+// UDP source addresses can be forged: a sender that never connected must not get more bytes
+// back than it sent (a spoofed 4-byte request once returned about 1 MB over 6 s), nor become a
+// client by any request but NAT_CONNECT.
+TEST(NatNetServer, AnswersNoStrangerMoreThanItSent) {
+  NatNetServer server(TestDescription(), UnicastOptions());
+  server.Start();
+  server.Publish(TestFrame(1));
+  std::this_thread::sleep_for(50ms);
+  Client stranger;
+  stranger.SendRaw(server.CommandPort(), {0x07});  // 1 byte: once answered with 142
+  stranger.Send(server.CommandPort(), natnet::kRequestModelDef);
+  stranger.Send(server.CommandPort(), natnet::kRequestFrameOfData);
+  stranger.Send(server.CommandPort(), natnet::kKeepAlive);
+  stranger.Send(server.CommandPort(), natnet::kRequest, "Bitstream");
+  stranger.Send(server.CommandPort(), 77, "what");
+  for (uint64_t f = 2; f <= 20; ++f) {
+    server.Publish(TestFrame(f));
+    std::this_thread::sleep_for(5ms);
+  }
+  EXPECT_EQ(stranger.BytesWithin(300ms), 0u);
+  const NatNetStats stats = server.NatNetStatistics();
+  EXPECT_EQ(stats.clients, 0u) << "a keep-alive or request made a stranger a client";
+  EXPECT_GE(stats.unanswered, 5u);
+  EXPECT_NE(stats.last_error.find("has not connected"), std::string::npos) << stats.last_error;
+  // Once connected, the same requests are answered.
+  stranger.Connect(server.CommandPort());
+  stranger.Send(server.CommandPort(), natnet::kRequestModelDef);
+  EXPECT_TRUE(stranger.Wait(natnet::kModelDef));
+  EXPECT_EQ(server.NatNetStatistics().clients, 1u);
 }
 
 TEST(NatNetServer, DropsASilentClientAndKeepsPublishing) {
@@ -312,6 +361,8 @@ TEST(NatNetServer, AnswersAFrameRequestAndFitsHugeFramesInOneDatagram) {
   server.Publish(big);
   std::this_thread::sleep_for(50ms);
   Client client;
+  client.Connect(server.CommandPort());
+  client.Drain();
   client.Send(server.CommandPort(), natnet::kRequestFrameOfData);
   const auto frame = client.Wait(natnet::kFrameOfData);
   ASSERT_TRUE(frame);

@@ -12,6 +12,8 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <optional>
+#include <ifaddrs.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -298,6 +300,92 @@ TEST(VrpnServer, ConnectionRequestIsCalledBack) {
   EXPECT_NEAR(got.poses.at({"cap", 0}).position[0], 0.103, 1e-12);
   ::close(udp);
   ::close(listener);
+}
+
+// A UDP connection request whose call-back the policy does not allow is not called back.
+void ExpectNoCallBack(VrpnServer& server, const sockaddr_in& from, const sockaddr_in& server_address) {
+  const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in at = from;
+  at.sin_port = 0;
+  ASSERT_EQ(::bind(listener, reinterpret_cast<sockaddr*>(&at), sizeof(at)), 0);
+  ASSERT_EQ(::listen(listener, 1), 0);
+  socklen_t length = sizeof(at);
+  ::getsockname(listener, reinterpret_cast<sockaddr*>(&at), &length);
+  char ip[INET_ADDRSTRLEN] = {};
+  ::inet_ntop(AF_INET, &at.sin_addr, ip, sizeof(ip));
+  const std::string request = std::string(ip) + " " + std::to_string(ntohs(at.sin_port));
+  const int udp = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in udp_from = from;
+  udp_from.sin_port = 0;
+  ASSERT_EQ(::bind(udp, reinterpret_cast<sockaddr*>(&udp_from), sizeof(udp_from)), 0);
+  const uint64_t refused = server.ClientStats().call_backs_refused;
+  ASSERT_GT(::sendto(udp, request.c_str(), request.size() + 1, 0, reinterpret_cast<const sockaddr*>(&server_address),
+                     sizeof(server_address)),
+            0);
+  ASSERT_TRUE(WaitFor([&] { return server.ClientStats().call_backs_refused == refused + 1; }));
+  pollfd p{listener, POLLIN, 0};
+  EXPECT_EQ(::poll(&p, 1, 300), 0) << "the server called back " << request;
+  EXPECT_NE(server.ClientStats().last_error.find("not called back"), std::string::npos)
+      << server.ClientStats().last_error;
+  ::close(udp);
+  ::close(listener);
+}
+
+// One forged UDP datagram used to make the server open a TCP connection to any port at the
+// sender's address. Now: never with call_back = none; with the default, only for loopback senders.
+TEST(VrpnServer, CallsBackOnlyWhereItsPolicyAllows) {
+  VrpnServerOptions none = AnyPort();
+  none.call_back = VrpnCallBack::kNone;
+  VrpnServer closed(Description(), none);
+  closed.Start();
+  ExpectNoCallBack(closed, Loopback(0), Loopback(closed.Port()));
+
+  // A sender on another interface of this machine (skipped where there is none, e.g. in a
+  // loopback-only network namespace): refused under the default policy.
+  ifaddrs* interfaces = nullptr;
+  ASSERT_EQ(::getifaddrs(&interfaces), 0);
+  std::optional<sockaddr_in> other;
+  for (ifaddrs* i = interfaces; i != nullptr; i = i->ifa_next) {
+    if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET) continue;
+    const auto* a = reinterpret_cast<const sockaddr_in*>(i->ifa_addr);
+    if ((ntohl(a->sin_addr.s_addr) >> 24) != 127) other = *a;
+  }
+  ::freeifaddrs(interfaces);
+  if (!other) GTEST_SKIP() << "no non-loopback IPv4 interface to send from";
+  VrpnServerOptions everywhere = AnyPort();
+  everywhere.host = "0.0.0.0";
+  VrpnServer open(Description(), everywhere);
+  open.Start();
+  sockaddr_in server_address = *other;
+  server_address.sin_port = htons(open.Port());
+  ExpectNoCallBack(open, *other, server_address);
+}
+
+// 40 idle TCP connections (no cookie) used to lock a real client out in 12 of 27 tries. The
+// oldest unfinished handshakes now make room, so the real client always gets in.
+TEST(VrpnServer, IdleConnectionsCannotLockARealClientOut) {
+  VrpnServerOptions options = AnyPort();
+  options.max_clients = 32;
+  options.handshake_timeout_ms = 10000;  // the idle ones would hold their slots for 10 s
+  VrpnServer server(Description(), options);
+  server.Start();
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    std::vector<std::unique_ptr<TestClient>> idle;
+    for (int i = 0; i < 40; ++i) {
+      idle.push_back(TestClient::Connect(server.Port()));
+      ASSERT_NE(idle.back(), nullptr);
+    }
+    ASSERT_TRUE(WaitFor([&] { return server.ClientStats().clients_accepted >= 40u * (attempt + 1); }));
+    auto real = TestClient::Connect(server.Port());
+    ASSERT_NE(real, nullptr);
+    real->Handshake();
+    ASSERT_TRUE(WaitFor([&] { return server.ClientStats().clients_connected == 1; })) << "attempt " << attempt;
+    real.reset();
+    ASSERT_TRUE(WaitFor([&] { return server.ClientStats().clients_connected == 0; }));
+  }
+  const VrpnServerStats stats = server.ClientStats();
+  EXPECT_GE(stats.handshakes_evicted, 5u * 36u);  // 4 unfinished handshakes from 127.0.0.1 at most
+  EXPECT_NE(stats.last_error.find("replaced by a newer connection"), std::string::npos) << stats.last_error;
 }
 
 TEST(VrpnServer, GarbageDropsThatClientWithACountedErrorAndOthersKeepReceiving) {
