@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cstring>
 #include <memory>
 #include <vector>
 
@@ -16,6 +17,20 @@
 namespace irmocap::bindings {
 
 namespace py = pybind11;
+
+// Sets the Python error `type` with a C++ message: messages quote what a file held, which need
+// not be UTF-8 (pybind11's own translation would raise UnicodeDecodeError instead); invalid bytes
+// become U+FFFD.
+inline void SetErrorReplacingInvalidUtf8(PyObject* type, const char* what) {
+  PyObject* message = PyUnicode_DecodeUTF8(what, static_cast<Py_ssize_t>(std::strlen(what)), "replace");
+  if (message == nullptr) {  // cannot happen with "replace" short of memory
+    PyErr_SetString(type, "(a C++ error whose message could not be decoded)");
+    return;
+  }
+  PyErr_SetObject(type, message);
+  Py_DECREF(message);
+}
+
 
 void BindCamera(py::module_& m);
 void BindSource(py::module_& m);

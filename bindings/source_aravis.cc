@@ -10,7 +10,7 @@ void BindAravis(py::module_& m) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const CameraLostError& e) {
-      py::set_error(camera_lost, e.what());
+      SetErrorReplacingInvalidUtf8(camera_lost.ptr(), e.what());
     }
   });
 
@@ -44,7 +44,8 @@ void BindAravis(py::module_& m) {
       .value("CAMERA_RECOVERED", SourceEventKind::kCameraRecovered)
       .value("INCOMPLETE_SET", SourceEventKind::kIncompleteSet)
       .value("LATE_FRAME", SourceEventKind::kLateFrame)
-      .value("FRAME_DROPPED", SourceEventKind::kFrameDropped);
+      .value("FRAME_DROPPED", SourceEventKind::kFrameDropped)
+      .value("FRAME_CORRUPT", SourceEventKind::kFrameCorrupt);
 
   py::class_<SourceEvent>(m, "SourceEvent", "Something a live source reports beside its frames (camera lost, ...).")
       .def_readonly("kind", &SourceEvent::kind)

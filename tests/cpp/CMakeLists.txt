@@ -2,6 +2,7 @@
 irmocap_add_test(util bounded_queue)
 irmocap_add_test(util object_pool)
 irmocap_add_test(util atomic_file)
+irmocap_add_test(util text)
 irmocap_add_test(geometry rigid3)
 irmocap_add_test(geometry rigid_fit)
 irmocap_add_test(geometry sphere_shell)

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 
 namespace irmocap {
 
@@ -38,8 +39,7 @@ std::vector<FrameBuffer> ReadGreyImages(const std::vector<std::filesystem::path>
   std::vector<FrameBuffer> images;
   images.reserve(paths.size());
   for (const auto& path : paths) {
-    std::error_code error;
-    if (!std::filesystem::is_regular_file(path, error)) IRMOCAP_THROW(FileError) << path.string() << ": file not found";
+    RequireRegularFile(path, UINT64_MAX, "image");
     const cv::Mat mat = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
     if (mat.empty() || mat.type() != CV_8UC1) {
       IRMOCAP_THROW(FileError) << path.string()

@@ -9,6 +9,14 @@
 #include "irmocap/util/internal/toml_helpers.h"
 
 namespace irmocap {
+namespace {
+
+// Sizes a rig may give a camera: every image buffer of a session is allocated from them (a rig
+// with width = height = 100000 once took 9.9 GB). Mocap sensors are at most a few thousand pixels a side.
+constexpr int64_t kMaxImageSide = 16384;
+constexpr int64_t kMaxImagePixels = int64_t{64} << 20;
+
+}  // namespace
 
 Rig::Rig(std::vector<Camera> cameras) : cameras_(std::move(cameras)) {
   std::set<std::string> names;
@@ -40,8 +48,12 @@ Rig Rig::Load(const std::filesystem::path& path) {
         {"name", "width", "height", "fx", "fy", "cx", "cy", "distortion", "rotation", "translation"});
     Camera camera;
     camera.name = reader.RequireString("name");
-    camera.model.width = static_cast<int>(reader.RequireInteger("width"));
-    camera.model.height = static_cast<int>(reader.RequireInteger("height"));
+    camera.model.width = static_cast<int>(reader.RequireIntegerIn("width", 1, kMaxImageSide));
+    camera.model.height = static_cast<int>(reader.RequireIntegerIn("height", 1, kMaxImageSide));
+    if (int64_t{camera.model.width} * camera.model.height > kMaxImagePixels) {
+      IRMOCAP_THROW(FileError) << where << ": " << camera.model.width << " x " << camera.model.height
+                               << " pixels; a camera image is at most " << kMaxImagePixels << " pixels";
+    }
     camera.model.fx = reader.RequireNumber("fx");
     camera.model.fy = reader.RequireNumber("fy");
     camera.model.cx = reader.RequireNumber("cx");

@@ -12,11 +12,15 @@
 #include "irmocap/io/marker_trajectories.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
+#include "irmocap/util/text.h"
 
 namespace irmocap {
 namespace {
 
 constexpr int kBlock = 512;
+// The largest C3D this reader takes (it holds the file in memory, then the points as doubles).
+constexpr uint64_t kMaxC3dBytes = 2ull << 30;
 constexpr uint8_t kIntel = 84, kDec = 85, kMips = 86;
 
 // Reads numbers from the file's bytes in its processor's byte order and float format.
@@ -140,6 +144,23 @@ std::optional<double> Number(const Bytes& bytes, const Parameters& params, const
   }
 }
 
+// A parameter that must be a whole number in [min, max], checked before it is used as a size or
+// an index (a POINT:USED retyped to the float 5e8 once made the reader allocate 16 GB; a float
+// beyond int's range converted to int is undefined). C3D's 16-bit counts are unsigned in
+// practice: a negative int16 reads as its unsigned value where `unsigned16` is set.
+std::optional<int64_t> WholeNumber(const Bytes& bytes, const Parameters& params, const std::string& key, int64_t min,
+                                   int64_t max, const std::string& file, bool unsigned16 = true) {
+  std::optional<double> value = Number(bytes, params, key);
+  if (!value) return std::nullopt;
+  if (unsigned16 && params.at(key).type == 2 && *value < 0) *value += 65536.0;
+  if (!std::isfinite(*value) || *value != std::floor(*value) || *value < static_cast<double>(min) ||
+      *value > static_cast<double>(max)) {
+    IRMOCAP_THROW(FileError) << file << ": " << key << " is " << *value << "; a whole number from " << min << " to "
+                             << max << " expected";
+  }
+  return static_cast<int64_t>(*value);
+}
+
 std::vector<std::string> Strings(const Bytes& bytes, const Parameters& params, const std::string& key) {
   std::vector<std::string> out;
   const auto it = params.find(key);
@@ -152,7 +173,7 @@ std::vector<std::string> Strings(const Bytes& bytes, const Parameters& params, c
   for (size_t i = 0; i < count; ++i) {
     std::string s;
     for (size_t k = 0; k < length; ++k) s.push_back(static_cast<char>(bytes.U8(p.data_pos + i * length + k)));
-    out.push_back(TrimRight(s));
+    out.push_back(Utf8FromUtf8OrLatin1(TrimRight(s)));  // lab files write Latin-1
   }
   return out;
 }
@@ -238,6 +259,7 @@ void C3dPoints::Check() const {
 
 C3dPoints ReadC3d(const std::filesystem::path& path) {
   const std::string file = path.string();
+  RequireRegularFile(path, kMaxC3dBytes, "C3D file");
   std::ifstream in(path, std::ios::binary);
   if (!in) IRMOCAP_THROW(FileError) << file << ": cannot open (missing or unreadable)";
   std::vector<uint8_t> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -257,21 +279,34 @@ C3dPoints ReadC3d(const std::filesystem::path& path) {
   const Parameters params = ParseParameters(bytes, param_start + 4, std::min(data.size(), param_start + param_blocks * kBlock), file);
 
   C3dPoints out;
-  const size_t num_points = static_cast<size_t>(Number(bytes, params, "POINT:USED").value_or(bytes.U16(2)));
+  // Every count and position is checked before it sizes or indexes anything.
+  const auto num_points =
+      static_cast<size_t>(WholeNumber(bytes, params, "POINT:USED", 0, 65535, file).value_or(bytes.U16(2)));
   const double scale = Number(bytes, params, "POINT:SCALE").value_or(bytes.F32(12));
+  if (!std::isfinite(scale) || scale == 0.0) {
+    IRMOCAP_THROW(FileError) << file << ": POINT:SCALE is " << scale
+                             << "; a non-zero number expected (negative: floating-point data)";
+  }
   out.rate_hz = Number(bytes, params, "POINT:RATE").value_or(bytes.F32(20));
-  const size_t data_start = static_cast<size_t>(
-      static_cast<uint16_t>(Number(bytes, params, "POINT:DATA_START").value_or(bytes.U16(16))));
+  if (!std::isfinite(out.rate_hz) || !(out.rate_hz > 0.0) || out.rate_hz > 1e6) {
+    IRMOCAP_THROW(FileError) << file << ": POINT:RATE is " << out.rate_hz << ", not a frame rate (0 to 1e6 Hz)";
+  }
+  const auto data_start =
+      static_cast<size_t>(WholeNumber(bytes, params, "POINT:DATA_START", 0, 65535, file).value_or(bytes.U16(16)));
+  if (data_start == 0) IRMOCAP_THROW(FileError) << file << ": no data section (POINT:DATA_START is 0)";
+  if ((data_start - 1) * kBlock < param_start + kBlock) {
+    IRMOCAP_THROW(FileError) << file << ": POINT:DATA_START is block " << data_start
+                             << ", inside the header or the parameter section (which starts at block "
+                             << param_start / kBlock + 1 << ")";
+  }
   out.first_frame = bytes.U16(6);
   const uint32_t last = bytes.U16(8);
   out.num_frames = last >= out.first_frame ? last - out.first_frame + 1 : 0;
-  if (const auto frames = Number(bytes, params, "POINT:FRAMES")) {
-    const auto stored = static_cast<uint16_t>(static_cast<int16_t>(*frames));
+  if (const auto frames = WholeNumber(bytes, params, "POINT:FRAMES", 0, int64_t{1} << 31, file)) {
+    const auto stored = static_cast<size_t>(*frames);
     if (stored > out.num_frames) out.num_frames = stored;  // the header's 16 bits overflowed
   }
   const size_t analog_per_frame = bytes.U16(4);
-  if (!(out.rate_hz > 0.0)) IRMOCAP_THROW(FileError) << file << ": POINT:RATE is " << out.rate_hz << ", not a frame rate";
-  if (data_start == 0) IRMOCAP_THROW(FileError) << file << ": no data section (POINT:DATA_START is 0)";
 
   out.labels = Strings(bytes, params, "POINT:LABELS");
   const std::vector<std::string> more = Strings(bytes, params, "POINT:LABELS2");
@@ -316,7 +351,8 @@ C3dPoints ReadC3d(const std::filesystem::path& path) {
         for (int k = 0; k < 3; ++k) xyz[k] = bytes.I16(at + 2 * static_cast<size_t>(k)) * abs_scale;
         fourth = bytes.I16(at + 6);
       }
-      const auto bits = fourth < 0.0 || !std::isfinite(fourth) ? -1 : static_cast<int>(fourth);
+      // Beyond int's range the word is no residual (and converting it would be undefined): missing.
+      const auto bits = fourth < 0.0 || !(fourth <= 2147483647.0) ? -1 : static_cast<int>(fourth);
       residual_steps = bits < 0 ? -1 : bits >> 8;
       mask = bits < 0 ? 0 : bits & 0x7F;
       const size_t i = f * num_points + p;
@@ -342,6 +378,11 @@ void WriteC3d(const std::filesystem::path& path, const C3dPoints& points, const 
   IRMOCAP_THROW_CHECK(n <= 255 * 255) << "WriteC3d: too many points";
   IRMOCAP_THROW_CHECK(points.num_frames >= 1 && points.num_frames <= 65535)
       << "WriteC3d: " << points.num_frames << " frames; a C3D header holds 1 to 65535";
+  // The header's first and last frame numbers are 16 bits: refuse what would be read back wrong.
+  const uint64_t last_frame = uint64_t{points.first_frame} + points.num_frames - 1;
+  IRMOCAP_THROW_CHECK(points.first_frame >= 1 && last_frame <= 65535)
+      << "WriteC3d: frames " << points.first_frame << " to " << last_frame
+      << "; a C3D header numbers frames from 1 to 65535: number them from 1 (first_frame = 1)";
   constexpr float kScale = -0.1f;  // floating point; residuals in steps of 0.1 mm
   int label_width = 4;
   for (const std::string& l : points.labels) label_width = std::max(label_width, static_cast<int>(l.size()));
@@ -353,6 +394,14 @@ void WriteC3d(const std::filesystem::path& path, const C3dPoints& points, const 
   };
   std::vector<std::string> descriptions = points.descriptions;
   descriptions.resize(n);
+  // Descriptions: 32 characters wide as usual, wider where one is longer (C3D holds up to 255).
+  int description_width = 32;
+  for (size_t i = 0; i < n; ++i) {
+    IRMOCAP_THROW_CHECK(descriptions[i].size() <= 255)
+        << "WriteC3d: the description of '" << points.labels[i] << "' is " << descriptions[i].size()
+        << " characters; C3D holds at most 255";
+    description_width = std::max(description_width, static_cast<int>(descriptions[i].size()));
+  }
 
   // Parameter section: POINT and ANALOG; DATA_START is patched once the size is known.
   auto section = [&](int data_start) {
@@ -377,7 +426,8 @@ void WriteC3d(const std::filesystem::path& path, const C3dPoints& points, const 
                       ParameterBody(-1, {label_width, static_cast<int>(labels.size())}, TextColumn(labels, label_width),
                                     "point labels")});
       list.push_back({1, "DESCRIPTIONS" + suffix,
-                      ParameterBody(-1, {32, static_cast<int>(descs.size())}, TextColumn(descs, 32), "point descriptions")});
+                      ParameterBody(-1, {description_width, static_cast<int>(descs.size())},
+                                    TextColumn(descs, description_width), "point descriptions")});
     }
     list.push_back({1, "UNITS", ParameterBody(-1, {2}, "mm", "length unit")});
     list.push_back({-2, "ANALOG", GroupBody("analog data")});

@@ -10,6 +10,8 @@
 
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
+#include "irmocap/util/text.h"
 
 namespace irmocap {
 namespace {
@@ -59,6 +61,7 @@ void WriteCsm(const std::filesystem::path& path, const MarkerTrajectories& data,
 
 MarkerTrajectories ReadCsm(const std::filesystem::path& path) {
   const std::string file = path.string();
+  RequireRegularFile(path, UINT64_MAX, "CSM file");
   std::ifstream in(path);
   if (!in) IRMOCAP_THROW(FileError) << file << ": cannot open (missing or unreadable)";
   MarkerTrajectories data;
@@ -79,7 +82,7 @@ MarkerTrajectories ReadCsm(const std::filesystem::path& path) {
         words >> data.first_frame;
       } else if (key == "$order") {
         section = Section::kOrder;
-        for (std::string label; words >> label;) data.labels.push_back(label);
+        for (std::string label; words >> label;) data.labels.push_back(Utf8FromUtf8OrLatin1(label));
         have_order = !data.labels.empty();
       } else if (key == "$points") {
         if (!have_order) IRMOCAP_THROW(FileError) << file << ":" << line_number << ": $Points before any $Order labels";
@@ -90,8 +93,8 @@ MarkerTrajectories ReadCsm(const std::filesystem::path& path) {
       continue;
     }
     if (section == Section::kOrder) {
-      data.labels.push_back(first);
-      for (std::string label; words >> label;) data.labels.push_back(label);
+      data.labels.push_back(Utf8FromUtf8OrLatin1(first));
+      for (std::string label; words >> label;) data.labels.push_back(Utf8FromUtf8OrLatin1(label));
       have_order = true;
       continue;
     }

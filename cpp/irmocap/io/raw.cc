@@ -9,6 +9,7 @@
 #include "irmocap/io/marker_trajectories.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 
 namespace irmocap {
 
@@ -38,6 +39,7 @@ void WriteRaw(const std::filesystem::path& path, std::span<const Skeleton> recor
 
 std::vector<Skeleton> ReadRaw(const std::filesystem::path& path) {
   const std::string file = path.string();
+  const uint64_t file_bytes = RequireRegularFile(path, UINT64_MAX, "RAW file");
   std::ifstream in(path);
   if (!in) IRMOCAP_THROW(FileError) << file << ": cannot open (missing or unreadable)";
   std::vector<Skeleton> records;
@@ -50,6 +52,12 @@ std::vector<Skeleton> ReadRaw(const std::filesystem::path& path) {
     std::istringstream fields(line);
     if (!have_count) {
       if (!(fields >> expected)) IRMOCAP_THROW(FileError) << file << ":" << line_number << ": expected the record count";
+      // A record is 20 lines of at least "x y z\n": a count the file cannot hold is refused
+      // before it sizes anything.
+      if (expected > file_bytes / (kNumJoints * 6)) {
+        IRMOCAP_THROW(FileError) << file << ":" << line_number << ": " << expected << " records cannot fit in "
+                                 << file_bytes << " bytes (the count is wrong, or the file was cut short)";
+      }
       have_count = true;
       records.reserve(expected);
       continue;
@@ -66,7 +74,7 @@ std::vector<Skeleton> ReadRaw(const std::filesystem::path& path) {
         continue;
       }
       const auto [end, error] = std::from_chars(text[k].data(), text[k].data() + text[k].size(), v[k]);
-      if (error != std::errc() || end != text[k].data() + text[k].size()) {
+      if (error != std::errc() || end != text[k].data() + text[k].size() || !std::isfinite(v[k])) {
         IRMOCAP_THROW(FileError) << file << ":" << line_number << ": '" << text[k] << "' is not a number";
       }
     }

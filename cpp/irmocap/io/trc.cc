@@ -11,6 +11,8 @@
 
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
+#include "irmocap/util/text.h"
 
 namespace irmocap {
 namespace {
@@ -49,6 +51,7 @@ std::optional<double> ParseNumber(const std::string& field) {
 
 TrcData ReadTrc(const std::filesystem::path& path) {
   const std::string file = path.string();
+  RequireRegularFile(path, UINT64_MAX, "TRC file");
   std::ifstream in(path);
   if (!in) IRMOCAP_THROW(FileError) << file << ": cannot open (missing or unreadable)";
   std::vector<std::string> lines;
@@ -79,7 +82,7 @@ TrcData ReadTrc(const std::filesystem::path& path) {
   const std::vector<std::string> header = SplitTabs(lines[3]);
   for (size_t k = 2; k < header.size(); k += 3) {
     const std::string name = Trim(header[k]);
-    if (!name.empty()) data.labels.push_back(name);
+    if (!name.empty()) data.labels.push_back(Utf8FromUtf8OrLatin1(name));  // lab files write Latin-1
   }
   if (num_markers != 0 && data.labels.size() != num_markers) {
     fail(3, "names " + std::to_string(data.labels.size()) + " markers but NumMarkers is " + std::to_string(num_markers));

@@ -162,6 +162,13 @@ std::optional<std::string> MocapConfig::Validate() const {
     }
   }
   if (predict_frames < 0) return "history.predict_frames: must not be negative (0 disables the prediction)";
+  if (predict_frames > MocapConfig::kMaxHistoryDepth) {
+    return "history.predict_frames: at most " + std::to_string(MocapConfig::kMaxHistoryDepth);
+  }
+  if (history_depth > MocapConfig::kMaxHistoryDepth) {
+    return "history.depth: " + std::to_string(history_depth) + " past skeletons; at most " +
+           std::to_string(MocapConfig::kMaxHistoryDepth) + " (about 7 minutes at 240 frames/s)";
+  }
   if (head_model.empty()) return "models.head: must name the head model";
   if (!TwoTorsoModels() && body_model.empty()) {
     return "models: name the rigid vest (models.body) or both torso models (models.chest and models.pelvis)";
@@ -259,9 +266,13 @@ MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
   known["tolerance_mm"].insert("segments");
   if (const toml::table* history = Section(root, "history")) {
     const internal::TableReader reader(*history, path.string() + ": [history]");
-    if (reader.Has("depth")) config.history_depth = static_cast<int>(reader.RequireInteger("depth"));
+    if (reader.Has("depth")) {
+      config.history_depth = static_cast<int>(reader.RequireIntegerIn("depth", -1, MocapConfig::kMaxHistoryDepth));
+    }
     if (reader.Has("prefer_continuity")) config.prefer_continuity = reader.RequireBool("prefer_continuity");
-    if (reader.Has("predict_frames")) config.predict_frames = static_cast<int>(reader.RequireInteger("predict_frames"));
+    if (reader.Has("predict_frames")) {
+      config.predict_frames = static_cast<int>(reader.RequireIntegerIn("predict_frames", 0, MocapConfig::kMaxHistoryDepth));
+    }
   }
   if (const toml::table* ik = Section(root, "ik")) {
     const internal::TableReader reader(*ik, path.string() + ": [ik]");

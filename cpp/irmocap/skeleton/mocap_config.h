@@ -81,6 +81,8 @@ struct MocapConfig {
   double WristBandTolerance() const { return segment_tolerance.wrist_band_mm > 0.0 ? segment_tolerance.wrist_band_mm : 10.0; }
   double vest_filter_radius_mm = 25.0;  // free markers this close to a model marker are dropped
   int history_depth = 5;                // past skeletons kept; <= 0 disables the history check
+  // The most past skeletons kept (each a few hundred bytes; 8 million once took 3.8 GB).
+  static constexpr int kMaxHistoryDepth = 100000;
   double history_factor = 1.0;          // max step x age x factor
   MaxStep max_step;
   bool ik_enabled = true;               // elbow by two-bone IK

@@ -65,7 +65,11 @@ void SkeletonFitter::ResolveRoles() {
 
 void SkeletonFitter::SetConfig(MocapConfig config) {
   if (auto problem = config.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
-  const bool new_depth = config.history_depth != config_.history_depth;
+  // What can fail comes first (the new queue's allocation, the roles); then everything is taken
+  // at once: a failed call leaves the fitter as it was (once, a failed allocation kept the new
+  // depth without its queue).
+  std::optional<SkeletonQueue> queue;
+  if (config.history_depth != config_.history_depth) queue.emplace(config.history_depth);
   const MocapConfig old = config_;
   config_ = std::move(config);
   try {
@@ -75,7 +79,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
     ResolveRoles();
     throw;
   }
-  if (new_depth) queue_ = SkeletonQueue(config_.history_depth);
+  if (queue) queue_ = std::move(*queue);
 }
 
 void SkeletonFitter::Reset() {

@@ -11,6 +11,7 @@
 // Not thread-safe; one fitter per actor and stream. No allocation per frame after warm-up.
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 

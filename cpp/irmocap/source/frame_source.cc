@@ -12,6 +12,7 @@ const char* ToString(SourceEventKind kind) {
     case SourceEventKind::kIncompleteSet: return "incomplete_set";
     case SourceEventKind::kLateFrame: return "late_frame";
     case SourceEventKind::kFrameDropped: return "frame_dropped";
+    case SourceEventKind::kFrameCorrupt: return "frame_corrupt";
   }
   return "unknown";
 }

@@ -10,6 +10,9 @@
 #include <opencv2/videoio.hpp>
 
 #include "irmocap/util/check.h"
+#include "irmocap/source/image_checksum.h"
+#include "irmocap/util/clock.h"
+#include "irmocap/util/regular_file.h"
 
 namespace irmocap {
 
@@ -21,6 +24,7 @@ struct ReplaySource::Decoders {
     cv::Mat decoded;                  // reused between frames (video decode target)
     std::vector<uint8_t> file_bytes;  // reused PNG read buffer
     std::exception_ptr error;         // of the current frame
+    uint32_t crc32 = 0;               // of the current frame's decoded pixels (when the session has checksums)
   };
   std::vector<Camera> cameras;
 
@@ -46,6 +50,7 @@ struct ReplaySource::Decoders {
       lock.unlock();
       try {
         owner->DecodeCamera(c, frame, *(*buffers)[c]);
+        if (!owner->info_.image_crc32.empty()) cameras[c].crc32 = ImageCrc32((*buffers)[c]->View());
       } catch (...) {
         cameras[c].error = std::current_exception();
       }
@@ -81,6 +86,9 @@ ReplaySource::ReplaySource(std::filesystem::path folder, SourceOptions options)
 ReplaySource::~ReplaySource() { Close(); }
 
 namespace {
+
+// A camera image file beyond this is no frame of ours (a 16-bit 8k x 8k PNG is 128 MB raw).
+constexpr uint64_t kMaxImageFileBytes = 256ull << 20;
 
 const char* DescribeType(int type) {
   switch (type) {
@@ -174,8 +182,34 @@ bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::s
     set.frames[c].timestamp_ns = info_.timestamps_ns[index][c];
     // A camera that delivered nothing when recorded (stored black) is missing again on replay.
     set.frames[c].valid = !info_.IsBlank(index, c);
+    // An image whose pixels are not the recorded ones (a damaged file: FFV1 decodes flipped bits
+    // into wrong pixels without a word) is missing too, and said so: never wrong pixels.
+    if (!info_.image_crc32.empty() && d.cameras[c].crc32 != info_.image_crc32[index][c]) {
+      set.frames[c].valid = false;
+      char detail[96];
+      std::snprintf(detail, sizeof(detail), " (recorded checksum %08x, read %08x)", info_.image_crc32[index][c],
+                    d.cameras[c].crc32);
+      SourceEvent event{SourceEventKind::kFrameCorrupt, static_cast<int>(c), cameras_[c].name, SteadyNowNs(),
+                        StrCat("frame ", index, " of camera '", cameras_[c].name, "' is damaged in ",
+                               DescribeStorage(c), detail, ": delivered as missing; restore the file from a copy")};
+      std::lock_guard lock(events_mutex_);
+      if (events_.size() < kMaxPendingEvents) events_.push_back(std::move(event));
+      ++corrupt_images_;
+    }
   }
   return true;
+}
+
+std::string ReplaySource::DescribeStorage(size_t c) const {
+  const auto video = info_.video.find(cameras_[c].name);
+  return video != info_.video.end() ? (folder_ / video->second).string() : "its PNG file";
+}
+
+std::vector<SourceEvent> ReplaySource::TakeEvents() {
+  std::lock_guard lock(events_mutex_);
+  std::vector<SourceEvent> out;
+  out.swap(events_);
+  return out;
 }
 
 void ReplaySource::DecodeCamera(size_t c, uint64_t index, FrameBuffer& buffer) {
@@ -204,6 +238,8 @@ void ReplaySource::DecodeCamera(size_t c, uint64_t index, FrameBuffer& buffer) {
       IRMOCAP_CHECK(target.data == buffer.data());
     } else {
       const std::filesystem::path path = info_.ImagePath(c, index);
+      std::error_code missing;
+      if (std::filesystem::exists(path, missing)) RequireRegularFile(path, kMaxImageFileBytes, "PNG image");
       std::ifstream file(path, std::ios::binary | std::ios::ate);
       if (!file) {
         IRMOCAP_THROW(FileError) << path.string() << ": image missing (frame " << index << " of camera '"

@@ -1,8 +1,11 @@
 #pragma once
 // Replays a recorded session folder (see session_folder.h), deterministically: the same
 // folder gives the same pixels and timestamps every run, at full speed or paced.
+#include <atomic>
 #include <filesystem>
 #include <memory>
+#include <mutex>
+#include <vector>
 
 #include "irmocap/camera/rig.h"
 #include "irmocap/source/frame_source.h"
@@ -23,6 +26,9 @@ class ReplaySource : public FrameSource {
   double NominalFps() const override { return info_.fps; }
   std::string Describe() const override { return "replay of " + folder_.string(); }
   bool IsSeekable() const override { return true; }
+  // frame_corrupt events: images whose pixels do not match the recorded checksum (delivered missing).
+  std::vector<SourceEvent> TakeEvents() override;
+  uint64_t CorruptImages() const { return corrupt_images_.load(); }
 
  protected:
   void OpenImpl() override;
@@ -37,7 +43,12 @@ class ReplaySource : public FrameSource {
   std::filesystem::path folder_;
   SessionInfo info_;
   Rig rig_;
+  std::string DescribeStorage(size_t c) const;  // the camera's video file, or "its PNG file"
   std::unique_ptr<Decoders> decoders_;
+  static constexpr size_t kMaxPendingEvents = 1000;  // events nobody takes are not kept forever
+  std::mutex events_mutex_;
+  std::vector<SourceEvent> events_;
+  std::atomic<uint64_t> corrupt_images_{0};
 };
 
 }  // namespace irmocap

@@ -9,6 +9,7 @@
 
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 #include "irmocap/util/internal/toml_helpers.h"
 
 namespace irmocap {
@@ -48,6 +49,7 @@ std::string TomlQuote(const std::string& text) {
 std::vector<std::pair<uint64_t, size_t>> ReadBlankImages(const std::filesystem::path& path,
                                                          const std::vector<std::string>& cameras,
                                                          uint64_t frame_count) {
+  if (std::filesystem::exists(path)) RequireRegularFile(path, UINT64_MAX, "dropped.csv");
   std::ifstream in(path);
   if (!in) {
     IRMOCAP_THROW(FileError) << path.string() << ": session.toml [recording] names this file but it is missing "
@@ -102,9 +104,9 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
   info.cameras = reader.RequireStrings("cameras");
   if (info.cameras.empty()) reader.Fail("cameras", "must list at least one camera");
   info.fps = reader.RequireNumber("fps");
-  if (!(info.fps > 0.0)) reader.Fail("fps", "must be positive");
-  const int64_t count = reader.RequireInteger("frame_count");
-  if (count < 0) reader.Fail("frame_count", "must not be negative");
+  if (!(info.fps > 0.0) || info.fps > 1e6) reader.Fail("fps", "must be positive (at most 1e6 frames/s)");
+  // At most one frame a frames.csv row (checked against the rows below); bounded before use.
+  const int64_t count = reader.RequireIntegerIn("frame_count", 0, int64_t{1} << 40);
   info.frame_count = static_cast<uint64_t>(count);
   if (reader.Has("rig")) info.rig_file = reader.RequireString("rig");
   if (reader.Has("truth")) info.truth_folder = reader.RequireString("truth");
@@ -134,6 +136,7 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
   }
 
   const std::filesystem::path csv_path = folder / "frames.csv";
+  if (std::filesystem::exists(csv_path)) RequireRegularFile(csv_path, UINT64_MAX, "frames.csv");
   std::ifstream csv(csv_path);
   if (!csv) IRMOCAP_THROW(FileError) << csv_path.string() << ": file not found (every session needs frames.csv)";
   std::string line;
@@ -141,13 +144,20 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
   const auto header = SplitCsvLine(line);
   std::vector<std::string> expected{"frame"};
   for (const auto& camera : info.cameras) expected.push_back(camera + "_t_ns");
+  std::vector<std::string> with_checksums = expected;
+  for (const auto& camera : info.cameras) with_checksums.push_back(camera + "_crc32");
+  const bool checksums = header == with_checksums;  // folders before checksums have none
+  if (checksums) expected = with_checksums;
   if (header != expected) {
     std::ostringstream want;
     for (size_t i = 0; i < expected.size(); ++i) want << (i ? "," : "") << expected[i];
     IRMOCAP_THROW(FileError) << csv_path.string() << ":1: header is '" << line << "' but session.toml's cameras need '"
                              << want.str() << "'";
   }
-  info.timestamps_ns.reserve(info.frame_count);
+  // Reserved only as far as the file can hold rows (frame_count comes from a file too).
+  const uint64_t csv_bytes = std::filesystem::file_size(csv_path);
+  info.timestamps_ns.reserve(std::min<uint64_t>(info.frame_count, csv_bytes / (2 + 2 * info.cameras.size())));
+  const size_t cameras = info.cameras.size();
   size_t line_number = 1;
   while (std::getline(csv, line)) {
     ++line_number;
@@ -158,7 +168,18 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
                                << " fields, found " << fields.size();
     }
     std::vector<int64_t> row;
+    std::vector<uint32_t> crcs;
     for (size_t i = 0; i < fields.size(); ++i) {
+      if (i > cameras) {  // a checksum: 8 hex digits
+        uint32_t crc = 0;
+        const auto [ptr, ec] = std::from_chars(fields[i].data(), fields[i].data() + fields[i].size(), crc, 16);
+        if (ec != std::errc() || ptr != fields[i].data() + fields[i].size() || fields[i].size() != 8) {
+          IRMOCAP_THROW(FileError) << csv_path.string() << ":" << line_number << ": field '" << expected[i]
+                                   << "' is not a checksum (8 hex digits): '" << fields[i] << "'";
+        }
+        crcs.push_back(crc);
+        continue;
+      }
       int64_t value = 0;
       const auto [ptr, ec] = std::from_chars(fields[i].data(), fields[i].data() + fields[i].size(), value);
       if (ec != std::errc() || ptr != fields[i].data() + fields[i].size()) {
@@ -175,6 +196,12 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
       }
     }
     info.timestamps_ns.push_back(std::move(row));
+    if (checksums) info.image_crc32.push_back(std::move(crcs));
+    if (info.timestamps_ns.size() > info.frame_count) {
+      // (stops at the first row too many: rows are only kept up to frame_count)
+      IRMOCAP_THROW(FileError) << csv_path.string() << ": has " << info.timestamps_ns.size()
+                               << " frame rows but session.toml says frame_count = " << info.frame_count;
+    }
   }
   if (info.timestamps_ns.size() != info.frame_count) {
     IRMOCAP_THROW(FileError) << csv_path.string() << ": has " << info.timestamps_ns.size()
@@ -228,10 +255,21 @@ std::string SessionInfo::FramesCsv() const {
   std::ostringstream out;
   out << "frame";
   for (const auto& camera : cameras) out << ',' << camera << "_t_ns";
+  const bool checksums = !image_crc32.empty();
+  if (checksums) {
+    for (const auto& camera : cameras) out << ',' << camera << "_crc32";
+  }
   out << '\n';
+  char hex[16];
   for (size_t f = 0; f < timestamps_ns.size(); ++f) {
     out << f;
     for (int64_t t : timestamps_ns[f]) out << ',' << t;
+    if (checksums) {
+      for (uint32_t crc : image_crc32[f]) {
+        std::snprintf(hex, sizeof(hex), "%08x", crc);
+        out << ',' << hex;
+      }
+    }
     out << '\n';
   }
   return out.str();

@@ -31,6 +31,9 @@ struct SessionInfo {
   std::map<std::string, std::string> video;  // camera -> video file (relative); absent: PNG folder
   std::string truth_folder;                // simulator ground truth, relative; empty if none
   std::vector<std::vector<int64_t>> timestamps_ns;  // [frame][camera]
+  // [frame][camera]: CRC-32 of each image's pixels as recorded (frames.csv `<camera>_crc32`,
+  // image_checksum.h); empty for folders written before checksums (nothing is checked then).
+  std::vector<std::vector<uint32_t>> image_crc32;
   // [recording]: what a recorder could not record (dropped.csv rows) and why it stopped early.
   uint64_t dropped_frames = 0;
   std::string dropped_file;  // relative; empty if none

@@ -7,6 +7,7 @@
 #include <opencv2/videoio.hpp>
 #include <sstream>
 
+#include "irmocap/source/image_checksum.h"
 #include "irmocap/source/png_writer.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
@@ -38,6 +39,8 @@ SessionWriter::SessionWriter(std::filesystem::path folder, Rig rig, double fps, 
   info_.cameras = rig_.Names();
   info_.fps = fps;
   videos_ = std::make_unique<Videos>();
+  crc_by_camera_.assign(rig_.size(), {});
+  for (auto& crcs : crc_by_camera_) crcs.reserve(4096);  // as the recorder's timestamps: no allocation per frame
   for (const Camera& camera : rig_.cameras()) {
     if (options_.storage == ImageStorage::kPng) {
       std::filesystem::create_directories(partial_ / camera.name);
@@ -72,6 +75,8 @@ void SessionWriter::Write(const std::vector<ImageView>& images, const std::vecto
   const uint64_t frame = info_.frame_count;
   for (size_t c = 0; c < rig_.size(); ++c) WriteCameraImage(frame, c, images[c]);
   info_.timestamps_ns.push_back(timestamps_ns);
+  std::vector<uint32_t>& crcs = info_.image_crc32.emplace_back(rig_.size());
+  for (size_t c = 0; c < rig_.size(); ++c) crcs[c] = crc_by_camera_[c][frame];
   ++info_.frame_count;
 }
 
@@ -82,6 +87,9 @@ size_t SessionWriter::WriteCameraImage(uint64_t frame, size_t c, const ImageView
   IRMOCAP_THROW_CHECK(image.width == model.width && image.height == model.height)
       << "SessionWriter: image of camera '" << rig_[c].name << "' is " << image.width << "x" << image.height
       << " but the rig says " << model.width << "x" << model.height;
+  std::vector<uint32_t>& crcs = crc_by_camera_[c];
+  if (crcs.size() <= frame) crcs.resize(frame + 1, 0);
+  crcs[frame] = ImageCrc32(image);  // of the pixels, whatever the storage: checked on replay
   if (options_.storage == ImageStorage::kPng) {
     char path[4096];
     std::snprintf(path, sizeof(path), "%s%06llu.png", videos_->png_prefix[c].c_str(),
@@ -118,6 +126,13 @@ void SessionWriter::CommitRecording(uint64_t frame_count, const std::vector<int6
   info_.timestamps_ns.assign(frame_count, std::vector<int64_t>(cameras));
   for (uint64_t f = 0; f < frame_count; ++f)
     for (size_t c = 0; c < cameras; ++c) info_.timestamps_ns[f][c] = timestamps_ns[f * cameras + c];
+  info_.image_crc32.assign(frame_count, std::vector<uint32_t>(cameras));
+  for (size_t c = 0; c < cameras; ++c) {
+    IRMOCAP_THROW_CHECK(crc_by_camera_[c].size() >= frame_count)
+        << "SessionWriter: camera '" << rig_[c].name << "' has " << crc_by_camera_[c].size() << " images written of "
+        << frame_count << " frames";
+    for (uint64_t f = 0; f < frame_count; ++f) info_.image_crc32[f][c] = crc_by_camera_[c][f];
+  }
   info_.dropped_frames = notes.dropped_frames;
   info_.dropped_file = notes.dropped_file;
   info_.stopped = notes.stopped;

@@ -61,6 +61,9 @@ class SessionWriter {
   SessionWriterOptions options_;
   SessionInfo info_;
   std::unique_ptr<Videos> videos_;  // FFV1 writers, and the per-camera PNG writers and path prefixes
+  // [camera][frame]: the CRC-32 of each image written (frames.csv); each camera's list is only
+  // touched by the thread that writes that camera.
+  std::vector<std::vector<uint32_t>> crc_by_camera_;
   bool committed_ = false;
 };
 

@@ -13,6 +13,7 @@ enum class SourceEventKind : uint8_t {
   kIncompleteSet = 2,    // a frame set went out without the frame of `camera` (it never came in time)
   kLateFrame = 3,        // a frame of `camera` came after its set was delivered: discarded
   kFrameDropped = 4,     // a frame of `camera` was discarded (failed/incomplete buffer, no free buffer)
+  kFrameCorrupt = 5,     // a replayed image of `camera` does not match its recorded checksum: delivered missing
 };
 const char* ToString(SourceEventKind kind);
 

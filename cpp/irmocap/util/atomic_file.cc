@@ -10,6 +10,7 @@
 #include <string>
 
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 
 namespace irmocap {
 
@@ -45,6 +46,7 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
 }
 
 std::string ReadFileToString(const std::filesystem::path& path) {
+  RequireRegularFile(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     IRMOCAP_THROW(FileError) << path.string() << ": cannot open file (" << std::strerror(errno) << ")";

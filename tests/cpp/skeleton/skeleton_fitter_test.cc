@@ -148,6 +148,37 @@ TEST(SkeletonFitter, ABodyModelTiltedBeyondTheLimitIsRejected) {
   EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 2).status, FitStatus::kFitted);
 }
 
+// A SetConfig whose allocation fails leaves the fitter as it was: once it kept the new history
+// depth without its queue.
+TEST(SkeletonFitter, AFailedSetConfigChangesNothing) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  ASSERT_EQ(fitter.Fit(frame.markers_mm, 0).status, FitStatus::kFitted);
+  MocapConfig deeper = actor.Config();
+  deeper.history_depth = 50000;  // megabytes of queue
+  deeper.tilt_max_deg = 30.0;
+  testing::g_fail_allocations_from_bytes = 1 << 20;
+  EXPECT_THROW(fitter.SetConfig(deeper), std::bad_alloc);
+  testing::g_fail_allocations_from_bytes = ~std::size_t{0};
+  EXPECT_EQ(fitter.config().history_depth, actor.Config().history_depth);
+  EXPECT_EQ(fitter.config().tilt_max_deg, actor.Config().tilt_max_deg);
+  EXPECT_EQ(fitter.Fit(frame.markers_mm, 1).status, FitStatus::kFitted);
+  // Beyond the limit, refused by name before anything is allocated.
+  deeper.history_depth = 8'000'000;
+  try {
+    fitter.SetConfig(deeper);
+    ADD_FAILURE() << "a depth of 8 million was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("history.depth: 8000000 past skeletons; at most 100000"), std::string::npos)
+        << e.what();
+  }
+  deeper.history_depth = 50000;
+  fitter.SetConfig(deeper);
+  EXPECT_EQ(fitter.config().history_depth, 50000);
+}
+
 TEST(SkeletonFitter, AShortlyHiddenVestCoastsOnItsPredictedPose) {
   const SyntheticActor actor;
   SkeletonFitter fitter(actor.Models(), actor.Config());

@@ -155,7 +155,7 @@ TEST_F(ReplayTest, BrokenSessionFilesAreNamed) {
   const auto path = Write("broken", ImageStorage::kPng);
   {
     std::ofstream csv(path / "frames.csv", std::ios::app);
-    csv << "6,1,2\n";
+    csv << "6,1,2,00000000,00000000\n";  // a row with both timestamps and checksums
   }
   EXPECT_NE(ReplayError(path).find("frames.csv: has 7 frame rows but session.toml says frame_count = 6"),
             std::string::npos);

@@ -4,6 +4,8 @@
 #include <toml++/toml.h>
 
 #include <array>
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -13,14 +15,16 @@
 #include <vector>
 
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 
 namespace irmocap::internal {
 
+// Our TOML files (rigs, models, sessions, actors) are kilobytes; a bigger one is no such file.
+constexpr uint64_t kMaxTomlBytes = 64ull << 20;
+
 // Parses `path`; throws FileError with the file, line and column of a syntax error.
 inline toml::table ParseTomlFile(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) {
-    IRMOCAP_THROW(FileError) << path.string() << ": file not found";
-  }
+  RequireRegularFile(path, kMaxTomlBytes, "TOML file");  // not a FIFO (would block), folder or device
   try {
     return toml::parse_file(path.string());
   } catch (const toml::parse_error& e) {
@@ -52,9 +56,14 @@ class TableReader {
 
   bool Has(const std::string& key) const { return table_.contains(key); }
 
+  // Numbers in our files are finite: TOML's inf and nan are refused (an infinite translation
+  // or focal length is no rig).
   double RequireNumber(const std::string& key) const {
     const auto* node = Node(key);
-    if (auto v = node->value<double>()) return *v;
+    if (auto v = node->value<double>()) {
+      if (!std::isfinite(*v)) Fail(key, "must be a finite number, not " + std::to_string(*v));
+      return *v;
+    }
     Fail(key, "must be a number");
   }
   std::optional<double> OptionalNumber(const std::string& key) const {
@@ -65,6 +74,15 @@ class TableReader {
     const auto* node = Node(key);
     if (auto v = node->value_exact<int64_t>()) return *v;
     Fail(key, "must be an integer");
+  }
+  // An integer in [min, max], checked before it narrows or sizes anything (a width of
+  // 4294967936 once wrapped to 640; a history depth of 2^31 to a negative one).
+  int64_t RequireIntegerIn(const std::string& key, int64_t min, int64_t max) const {
+    const int64_t v = RequireInteger(key);
+    if (v < min || v > max) {
+      Fail(key, "is " + std::to_string(v) + "; it must be from " + std::to_string(min) + " to " + std::to_string(max));
+    }
+    return v;
   }
   std::string RequireString(const std::string& key) const {
     const auto* node = Node(key);
@@ -84,7 +102,7 @@ class TableReader {
     std::vector<double> out;
     for (const auto& element : *array) {
       auto v = element.value<double>();
-      if (!v) Fail(key, "must be an array of " + std::to_string(count) + " numbers");
+      if (!v || !std::isfinite(*v)) Fail(key, "must be an array of " + std::to_string(count) + " finite numbers");
       out.push_back(*v);
     }
     return out;
@@ -110,7 +128,7 @@ class TableReader {
       if (row == nullptr || row->size() != 3) Fail(key, "must be a 3x3 array of arrays (row-major)");
       for (size_t c = 0; c < 3; ++c) {
         auto v = (*row)[c].value<double>();
-        if (!v) Fail(key, "must be a 3x3 array of numbers");
+        if (!v || !std::isfinite(*v)) Fail(key, "must be a 3x3 array of finite numbers");
         out[r * 3 + c] = *v;
       }
     }
