@@ -15,6 +15,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(IRMOCAP_BUILD_TESTS "Build the C++ unit tests (GoogleTest, ctest)" ON)
 option(IRMOCAP_BUILD_BENCH "Build the C++ benchmarks in bench/" ON)
 option(IRMOCAP_BUILD_PYTHON "Build the irmocap._core Python extension" OFF)
+option(IRMOCAP_FUZZ "Build the fuzz targets in tests/fuzz with libFuzzer (clang; scripts/fuzz.sh)" OFF)
 # Shared layer libraries for C++ users (private dependencies stay private);
 # the Python wheel links them statically into _core.
 option(BUILD_SHARED_LIBS "Build the layer libraries as shared libraries" ON)
@@ -51,6 +52,10 @@ endif()
 
 if(IRMOCAP_BUILD_TESTS)
   add_subdirectory(tests/cpp)
+endif()
+# Fuzz targets: replayed on their corpus by ctest; built for libFuzzer with IRMOCAP_FUZZ (scripts/fuzz.sh).
+if(IRMOCAP_BUILD_TESTS OR IRMOCAP_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 if(IRMOCAP_BUILD_BENCH)

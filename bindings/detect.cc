@@ -47,7 +47,7 @@ void BindDetect(py::module_& m) {
   py::class_<BlobDetectorOptions>(m, "BlobDetectorOptions", "Threshold, area and shape limits of the blob detector.")
       .def(py::init([](py::kwargs kwargs) {
         auto o = OptionsFromKwargs<BlobDetectorOptions>(kwargs, "BlobDetectorOptions");
-        if (!o.Check()) throw py::value_error("invalid BlobDetectorOptions (see the message on stderr)");
+        o.Check();
         return o;
       }))
       .def_readwrite("threshold", &BlobDetectorOptions::threshold)
@@ -79,7 +79,7 @@ void BindDetect(py::module_& m) {
   py::class_<ImageFilterOptions>(m, "ImageFilterOptions", "Background suppression and contrast of the image filter.")
       .def(py::init([](py::kwargs kwargs) {
         auto o = OptionsFromKwargs<ImageFilterOptions>(kwargs, "ImageFilterOptions");
-        if (!o.Check()) throw py::value_error("invalid ImageFilterOptions (see the message on stderr)");
+        o.Check();
         return o;
       }))
       .def_readwrite("background_strength", &ImageFilterOptions::background_strength)

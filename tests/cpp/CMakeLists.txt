@@ -24,7 +24,7 @@ target_compile_options(test_source_aravis_gige PRIVATE ${IRMOCAP_WARNING_FLAGS})
 add_test(NAME source/aravis_gige
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/source/run_in_netns.sh $<TARGET_FILE:test_source_aravis_gige>)
 set_tests_properties(source/aravis_gige PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TIMEOUT 120)
-irmocap_add_test(detect blob_detector DEPS irmocap_source)
+irmocap_add_test(detect blob_detector DEPS irmocap_source irmocap_reconstruct)
 irmocap_add_test(detect image_filter DEPS irmocap_source)
 irmocap_add_test(reconstruct reconstructor DEPS irmocap_source irmocap_detect)
 irmocap_add_test(calibrate intrinsics DEPS opencv_core opencv_imgproc)

@@ -247,3 +247,15 @@ def test_a_raw_record_count_the_file_cannot_hold_is_refused(tmp_path):
     path.write_text("1\n" + "inf 2 3\n" + "1 2 3\n" * 19)
     with pytest.raises(irmocap.FileError, match="'inf' is not a number"):
         irmocap.read_raw(path)
+
+
+def test_a_trc_row_shorter_than_its_markers_is_refused(tmp_path):
+    """Positions are kept per marker and row: rows must carry their markers' fields, or a header of
+    many markers over many short rows would cost thousands of bytes a byte."""
+    path = tmp_path / "short.trc"
+    irmocap.write_trc(path, ["A", "B", "C"], np.ones((3, 3, 3)), 100.0)
+    lines = path.read_text().split("\n")
+    lines[6] = "2\t0.01\t1\t1"  # frame 2 with one field of its three markers
+    path.write_text("\n".join(lines))
+    with pytest.raises(irmocap.FileError, match=r"short.trc:7: has 4 fields; with 3 markers a row has 11"):
+        irmocap.read_trc(path)

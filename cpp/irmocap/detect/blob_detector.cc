@@ -42,11 +42,8 @@ inline int FindBackground(const uint8_t* row, int x, int width, uint8_t threshol
 
 }  // namespace
 
-bool BlobDetectorOptions::Check() const {
-  auto fail = [](const char* message) {
-    std::cerr << "irmocap: BlobDetectorOptions: " << message << "\n";
-    return false;
-  };
+void BlobDetectorOptions::Check() const {
+  auto fail = [](const char* message) { throw std::invalid_argument(std::string("BlobDetectorOptions: ") + message); };
   if (threshold < 1 || threshold > 255) return fail("threshold must be in 1..255");
   if (!(min_area_px >= 1.0)) return fail("min_area_px must be at least 1");
   if (!(max_area_px >= min_area_px)) return fail("max_area_px must be at least min_area_px");
@@ -54,13 +51,12 @@ bool BlobDetectorOptions::Check() const {
   if (!(merged_roundness >= min_roundness && merged_roundness <= 1.0))
     return fail("merged_roundness must be in [min_roundness, 1]");
   if (max_blobs == 0) return fail("max_blobs must be positive");
-  return true;
 }
 
 BlobDetector::BlobDetector(BlobDetectorOptions options) { set_options(options); }
 
 void BlobDetector::set_options(const BlobDetectorOptions& options) {
-  if (!options.Check()) throw std::invalid_argument("invalid BlobDetectorOptions (see the message above)");
+  options.Check();
   options_ = options;
 }
 

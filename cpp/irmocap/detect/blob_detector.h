@@ -21,7 +21,7 @@ struct BlobDetectorOptions {
   double merged_roundness = 0.86; // below (and >= min_roundness): flagged as merged markers (single blobs: >= 0.92)
   double min_merged_area_px = 6.0; // shape of smaller blobs is too noisy to judge
   size_t max_blobs = 4096;      // a frame with more blobs is clipped (Stats().clipped_frames)
-  bool Check() const;           // prints the first violated constraint to stderr, returns false
+  void Check() const;           // throws std::invalid_argument naming the field and its allowed range
 };
 
 struct BlobDetectorStats {

@@ -7,20 +7,16 @@
 
 namespace irmocap {
 
-bool ImageFilterOptions::Check() const {
-  auto fail = [](const char* message) {
-    std::cerr << "irmocap: ImageFilterOptions: " << message << "\n";
-    return false;
-  };
+void ImageFilterOptions::Check() const {
+  auto fail = [](const char* message) { throw std::invalid_argument(std::string("ImageFilterOptions: ") + message); };
   if (!(background_strength >= 0.0 && background_strength <= 2.0)) return fail("background_strength must be in [0, 2]");
   if (!(gain > 0.0 && gain <= 16.0)) return fail("gain must be in (0, 16]");
   if (!(offset >= -255.0 && offset <= 255.0)) return fail("offset must be in [-255, 255]");
   if (background_dilate_px < 0 || background_dilate_px > 8) return fail("background_dilate_px must be in 0..8");
-  return true;
 }
 
 ImageFilter::ImageFilter(ImageFilterOptions options) : options_(options) {
-  if (!options_.Check()) throw std::invalid_argument("invalid ImageFilterOptions (see the message above)");
+  options_.Check();
   BuildLookup();
 }
 

@@ -15,7 +15,7 @@ struct ImageFilterOptions {
   double offset = 0.0;               // grey levels subtracted after the background
   double gain = 1.0;                 // contrast factor (> 0)
   int background_dilate_px = 1;      // grow the learnt background by this many pixels (tolerates jitter)
-  bool Check() const;
+  void Check() const;  // throws std::invalid_argument naming the field and its allowed range
 };
 
 class ImageFilter {

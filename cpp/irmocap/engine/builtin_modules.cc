@@ -8,8 +8,8 @@ namespace irmocap {
 
 DetectModule::DetectModule(BlobDetectorOptions options, bool use_filter, ImageFilterOptions filter)
     : options_(options), use_filter_(use_filter), filter_options_(filter) {
-  if (!options_.Check()) throw std::invalid_argument("invalid BlobDetectorOptions (see the message above)");
-  if (use_filter_ && !filter_options_.Check()) throw std::invalid_argument("invalid ImageFilterOptions (see above)");
+  options_.Check();
+  if (use_filter_) filter_options_.Check();
 }
 
 void DetectModule::Configure(const ModuleSetup& setup) {
@@ -39,7 +39,7 @@ void DetectModule::Process(FrameContext& frame) {
 }
 
 ReconstructModule::ReconstructModule(ReconstructorOptions options) : options_(options) {
-  if (!options_.Check()) throw std::invalid_argument("invalid ReconstructorOptions (see the message above)");
+  options_.Check();
 }
 
 void ReconstructModule::Configure(const ModuleSetup& setup) {

@@ -102,9 +102,9 @@ std::unique_ptr<FrameSource> OpenSyntheticSource(const std::string& spec, const 
 
 void SessionOptions::Check() const {
   source_options.Check();
-  IRMOCAP_THROW_CHECK(detector.Check()) << "SessionOptions.detector is invalid (see the message above)";
-  IRMOCAP_THROW_CHECK(!use_filter || filter.Check()) << "SessionOptions.filter is invalid (see the message above)";
-  IRMOCAP_THROW_CHECK(reconstructor.Check()) << "SessionOptions.reconstructor is invalid (see the message above)";
+  detector.Check();
+  if (use_filter) filter.Check();
+  reconstructor.Check();
   IRMOCAP_THROW_CHECK(iteration_queue >= 1 && callback_queue >= 1) << "SessionOptions queues need room for 1 frame";
   IRMOCAP_THROW_CHECK(context_pool >= iteration_queue + callback_queue + 2)
       << "SessionOptions.context_pool must be at least iteration_queue + callback_queue + 2";

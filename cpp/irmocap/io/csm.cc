@@ -71,6 +71,7 @@ MarkerTrajectories ReadCsm(const std::filesystem::path& path) {
   for (std::string line; std::getline(in, line);) {
     ++line_number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;  // blank: no stream for it
     std::istringstream words(line);
     std::string first;
     if (!(words >> first)) continue;

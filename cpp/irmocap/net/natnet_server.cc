@@ -25,11 +25,8 @@ bool SameAddress(const sockaddr_in& a, const sockaddr_in& b) {
 
 }  // namespace
 
-bool NatNetOptions::Check(std::string* error) const {
-  auto fail = [&](std::string message) {
-    if (error) *error = std::move(message);
-    return false;
-  };
+void NatNetOptions::Check() const {
+  auto fail = [](const std::string& message) { throw std::invalid_argument("NatNetOptions: " + message); };
   in_addr a{};
   if (inet_pton(AF_INET, local_ip.c_str(), &a) != 1)
     return fail(StrCat("local_ip '", local_ip, "' is not an IPv4 address (e.g. 127.0.0.1)"));
@@ -45,13 +42,11 @@ bool NatNetOptions::Check(std::string* error) const {
   if (!(client_timeout_s > 0.0)) return fail("client_timeout_s must be positive");
   if (!(marker_size_mm >= 0.0)) return fail("marker_size_mm must not be negative");
   if (application_name.empty()) return fail("application_name must not be empty");
-  return true;
 }
 
 NatNetServer::NatNetServer(StreamDescription description, NatNetOptions options)
     : StreamServer(std::move(description), options.queue_frames), options_(std::move(options)) {
-  std::string error;
-  IRMOCAP_THROW_CHECK(options_.Check(&error)) << "NatNet server: " << error;
+  options_.Check();
   layout_ = natnet::Layout::FromDescription(this->description());
   encode_ = natnet::EncodeOptions{options_.up_axis, options_.skeleton_local, options_.marker_size_mm};
   info_.application_name = options_.application_name;

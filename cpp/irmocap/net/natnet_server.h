@@ -42,8 +42,8 @@ struct NatNetOptions {
   double client_timeout_s = 5.0;   // a unicast client silent this long is dropped
   std::string application_name = "irmocap";
   size_t queue_frames = 4;         // frames waiting for the sender; the oldest are dropped
-  // False with the first violated constraint in *error.
-  bool Check(std::string* error) const;
+  // Throws std::invalid_argument naming the field and what is allowed.
+  void Check() const;
 };
 
 struct NatNetStats {

@@ -42,11 +42,8 @@ double EpipolarDistance(const Mat3d& f, const Vec2d& xi, const Vec2d& xj) {
 
 }  // namespace
 
-bool ReconstructorOptions::Check() const {
-  auto fail = [](const char* message) {
-    std::cerr << "irmocap: ReconstructorOptions: " << message << "\n";
-    return false;
-  };
+void ReconstructorOptions::Check() const {
+  auto fail = [](const char* message) { throw std::invalid_argument(std::string("ReconstructorOptions: ") + message); };
   if (!(epipolar_tolerance_px > 0.0)) return fail("epipolar_tolerance_px must be positive");
   if (!(reprojection_tolerance_px > 0.0)) return fail("reprojection_tolerance_px must be positive");
   if (!(ghost_margin_px >= 0.0)) return fail("ghost_margin_px must not be negative");
@@ -54,11 +51,10 @@ bool ReconstructorOptions::Check() const {
   if (use_volume && !(volume_min_mm.x < volume_max_mm.x && volume_min_mm.y < volume_max_mm.y &&
                       volume_min_mm.z < volume_max_mm.z))
     return fail("volume_min_mm must be below volume_max_mm on every axis");
-  return true;
 }
 
 Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::move(rig)), options_(options) {
-  if (!options_.Check()) throw std::invalid_argument("invalid ReconstructorOptions (see the message above)");
+  options_.Check();
   if (rig_.size() < 2) throw std::invalid_argument("reconstruction needs a rig with at least 2 cameras");
   if (rig_.size() > 64) throw std::invalid_argument("reconstruction supports at most 64 cameras");
   const size_t n = rig_.size();

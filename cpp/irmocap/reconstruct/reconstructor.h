@@ -37,7 +37,7 @@ struct ReconstructorOptions {
   bool use_volume = false;                // drop candidates outside [volume_min, volume_max] (world, mm)
   Vec3d volume_min_mm{-1e9};
   Vec3d volume_max_mm{1e9};
-  bool Check() const;  // prints the first violated constraint to stderr, returns false
+  void Check() const;  // throws std::invalid_argument naming the field and its allowed range
 };
 
 struct ReconstructorStats {

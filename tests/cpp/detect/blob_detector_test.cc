@@ -1,4 +1,6 @@
 #include "irmocap/detect/blob_detector.h"
+#include "irmocap/detect/image_filter.h"
+#include "irmocap/reconstruct/reconstructor.h"
 
 #include <gtest/gtest.h>
 
@@ -166,10 +168,24 @@ TEST(BlobDetector, NoAllocationAfterWarmUp) {
   EXPECT_EQ(testing::g_allocations.load() - before, 0);
 }
 
-TEST(BlobDetectorOptions, CheckRejectsBadValues) {
-  EXPECT_FALSE((BlobDetectorOptions{.threshold = 0}).Check());
-  EXPECT_FALSE((BlobDetectorOptions{.min_area_px = 10, .max_area_px = 5}).Check());
+// One convention for options: Check() throws, naming the field and the allowed range (it used to
+// print to stderr and return false, and the caller's message said "see the message above").
+TEST(BlobDetectorOptions, CheckNamesTheFieldAndItsRange) {
+  auto message = [](const BlobDetectorOptions& o) {
+    try {
+      o.Check();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(message(BlobDetectorOptions{.threshold = 0}), "BlobDetectorOptions: threshold must be in 1..255");
+  EXPECT_EQ(message(BlobDetectorOptions{.min_area_px = 10, .max_area_px = 5}),
+            "BlobDetectorOptions: max_area_px must be at least min_area_px");
+  EXPECT_EQ(message(BlobDetectorOptions{}), "accepted");
   EXPECT_THROW(BlobDetector(BlobDetectorOptions{.threshold = 300}), std::invalid_argument);
+  EXPECT_THROW((ImageFilterOptions{.gain = 0.0}.Check()), std::invalid_argument);
+  EXPECT_THROW((ReconstructorOptions{.epipolar_tolerance_px = -1.0}.Check()), std::invalid_argument);
 }
 
 }  // namespace
