@@ -285,9 +285,12 @@ class SourceEventKind:
       LATE_FRAME
     
       FRAME_DROPPED
+    
+      FRAME_CORRUPT
     """
     CAMERA_LOST: typing.ClassVar[SourceEventKind]
     CAMERA_RECOVERED: typing.ClassVar[SourceEventKind]
+    FRAME_CORRUPT: typing.ClassVar[SourceEventKind]
     FRAME_DROPPED: typing.ClassVar[SourceEventKind]
     INCOMPLETE_SET: typing.ClassVar[SourceEventKind]
     LATE_FRAME: typing.ClassVar[SourceEventKind]
@@ -2148,7 +2151,7 @@ class VrpnServer(StreamServer):
     message time is the mid-exposure time. Only tracked bodies and known joints are sent.
     client_stats: connected/accepted/disconnected/dropped clients, protocol errors, the last error.
     """
-    def __init__(self, description: StreamDescription, *, host: str = '127.0.0.1', port: typing.SupportsInt | typing.SupportsIndex = 3883, client_buffer_bytes: typing.SupportsInt | typing.SupportsIndex = 262144, stuck_client_timeout_ms: typing.SupportsInt | typing.SupportsIndex = 2000, handshake_timeout_ms: typing.SupportsInt | typing.SupportsIndex = 3000, max_clients: typing.SupportsInt | typing.SupportsIndex = 32) -> None:
+    def __init__(self, description: StreamDescription, *, host: str = '127.0.0.1', port: typing.SupportsInt | typing.SupportsIndex = 3883, client_buffer_bytes: typing.SupportsInt | typing.SupportsIndex = 262144, stuck_client_timeout_ms: typing.SupportsInt | typing.SupportsIndex = 2000, handshake_timeout_ms: typing.SupportsInt | typing.SupportsIndex = 3000, max_clients: typing.SupportsInt | typing.SupportsIndex = 32, call_back: str = 'loopback', max_handshakes_per_address: typing.SupportsInt | typing.SupportsIndex = 4) -> None:
         ...
     @property
     def client_stats(self) -> dict:
