@@ -40,7 +40,7 @@ void BindReconstruct(py::module_& m) {
   py::class_<ReconstructorOptions>(m, "ReconstructorOptions", "Epipolar matching and ghost resolution settings.")
       .def(py::init([](py::kwargs kwargs) {
         auto o = OptionsFromKwargs<ReconstructorOptions>(kwargs, "ReconstructorOptions");
-        if (!o.Check()) throw py::value_error("invalid ReconstructorOptions (see the message on stderr)");
+        o.Check();
         return o;
       }))
       .def_readwrite("epipolar_tolerance_px", &ReconstructorOptions::epipolar_tolerance_px)

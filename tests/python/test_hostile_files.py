@@ -259,3 +259,38 @@ def test_a_trc_row_shorter_than_its_markers_is_refused(tmp_path):
     path.write_text("\n".join(lines))
     with pytest.raises(irmocap.FileError, match=r"short.trc:7: has 4 fields; with 3 markers a row has 11"):
         irmocap.read_trc(path)
+
+
+# --- Files we write and files a session names ---------------------------------------------------
+
+def test_an_atomic_write_never_writes_through_a_planted_file(tmp_path):
+    """The temporary file was <path>.tmp-<pid>, opened without O_EXCL: a symlink planted under
+    that name was written through. It is now a new file of a random name."""
+    import os
+    from irmocap import simulate
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me\n")
+    target = tmp_path / "rig.toml"
+    os.symlink(victim, tmp_path / f"rig.toml.tmp-{os.getpid()}")
+    simulate.thesis_rig(2).save(target)
+    assert victim.read_text() == "keep me\n"
+    assert len(irmocap.Rig.load(target)) == 2
+    leftovers = [p.name for p in tmp_path.iterdir() if ".tmp-" in p.name and not p.is_symlink()]
+    assert leftovers == []
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ('rig = "rig.toml"', 'rig = "/etc/passwd"', r"key 'rig' is '/etc/passwd'; name a file inside the session folder"),
+    ('rig = "rig.toml"', 'rig = "../../rig.toml"', r"key 'rig' is '../../rig.toml'; name a file inside"),
+    ('cameras = ["cam0", "cam1"]', 'cameras = ["cam0", "../cam1"]', r"holds '../cam1'; a camera name is a plain folder"),
+])
+def test_a_session_naming_files_outside_its_folder_is_refused(small_session, tmp_path, old, new, message):
+    import shutil
+    folder = tmp_path / "session"
+    shutil.copytree(small_session, folder)
+    toml = folder / "session.toml"
+    text = toml.read_text()
+    assert old in text, text
+    toml.write_text(text.replace(old, new))
+    with pytest.raises(irmocap.FileError, match=message):
+        irmocap.Session(source=f"replay:{folder}")

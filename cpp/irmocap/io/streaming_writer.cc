@@ -8,6 +8,7 @@
 
 #include "irmocap/io/csm.h"
 #include "irmocap/io/trc.h"
+#include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -66,9 +67,16 @@ void StreamingTrajectoryWriter::Finish() {
   const std::string header = format_ == TrajectoryFormat::kTrc
                                  ? TrcHeader(path_.filename().string(), meta_, frames_)
                                  : CsmHeader(path_.filename().string(), meta_, frames_);
-  const std::filesystem::path temp = path_.string() + ".tmp-" + std::to_string(::getpid());
-  std::FILE* out = std::fopen(temp.c_str(), "wb");
-  if (!out) Fail("cannot create the temporary file " + temp.string(), errno);
+  auto created = CreateTemporaryBeside(path_);  // a new file of a random name (O_EXCL)
+  const int temp_fd = created.first;
+  const std::filesystem::path temp = created.second;
+  std::FILE* out = ::fdopen(temp_fd, "wb");
+  if (!out) {
+    const int err = errno;
+    ::close(temp_fd);
+    std::filesystem::remove(temp);
+    Fail("cannot create the temporary file " + temp.string(), err);
+  }
   auto abort_with = [&](const char* what) {
     const int err = errno;
     std::fclose(out);

@@ -44,6 +44,16 @@ std::string TomlQuote(const std::string& text) {
   return out + "\"";
 }
 
+// A file a session.toml names: inside the session folder (one once read rig = "/etc/passwd").
+std::string FileInFolder(const internal::TableReader& reader, const std::string& key, const std::string& name) {
+  const std::filesystem::path path(name);
+  const bool climbs = std::any_of(path.begin(), path.end(), [](const std::filesystem::path& part) { return part == ".."; });
+  if (name.empty() || path.is_absolute() || climbs) {
+    reader.Fail(key, "is '" + name + "'; name a file inside the session folder (no absolute path or '..')");
+  }
+  return name;
+}
+
 // The no_image rows of a recorder's dropped.csv (recorder.h); the other reasons concern frames
 // that are not in the folder at all.
 std::vector<std::pair<uint64_t, size_t>> ReadBlankImages(const std::filesystem::path& path,
@@ -103,18 +113,26 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
   info.folder = folder;
   info.cameras = reader.RequireStrings("cameras");
   if (info.cameras.empty()) reader.Fail("cameras", "must list at least one camera");
+  for (const std::string& camera : info.cameras) {
+    // Each camera's images are <folder>/<camera>/: a name is one folder name, nothing that climbs out.
+    const bool plain = !camera.empty() && camera != "." && camera != ".." &&
+                       std::none_of(camera.begin(), camera.end(), [](char c) {
+                         return c == '/' || c == '\\' || static_cast<unsigned char>(c) < 32;
+                       });
+    if (!plain) reader.Fail("cameras", "holds '" + camera + "'; a camera name is a plain folder name (no '/', '..')");
+  }
   info.fps = reader.RequireNumber("fps");
   if (!(info.fps > 0.0) || info.fps > 1e6) reader.Fail("fps", "must be positive (at most 1e6 frames/s)");
   // At most one frame a frames.csv row (checked against the rows below); bounded before use.
   const int64_t count = reader.RequireIntegerIn("frame_count", 0, int64_t{1} << 40);
   info.frame_count = static_cast<uint64_t>(count);
-  if (reader.Has("rig")) info.rig_file = reader.RequireString("rig");
-  if (reader.Has("truth")) info.truth_folder = reader.RequireString("truth");
+  if (reader.Has("rig")) info.rig_file = FileInFolder(reader, "rig", reader.RequireString("rig"));
+  if (reader.Has("truth")) info.truth_folder = FileInFolder(reader, "truth", reader.RequireString("truth"));
   if (const toml::table* video = root["video"].as_table()) {
     for (const auto& [key, value] : *video) {
       auto file = value.value_exact<std::string>();
       if (!file) reader.Fail("video." + std::string(key.str()), "must be a file name");
-      info.video[std::string(key.str())] = *file;
+      info.video[std::string(key.str())] = FileInFolder(reader, "video." + std::string(key.str()), *file);
     }
   }
   if (const toml::table* recording = root["recording"].as_table()) {
@@ -125,7 +143,7 @@ SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
       if (dropped < 0) r.Fail("dropped_frames", "must not be negative");
       info.dropped_frames = static_cast<uint64_t>(dropped);
     }
-    if (r.Has("dropped")) info.dropped_file = r.RequireString("dropped");
+    if (r.Has("dropped")) info.dropped_file = FileInFolder(r, "dropped", r.RequireString("dropped"));
     if (r.Has("stopped")) info.stopped = r.RequireString("stopped");
   }
   for (const auto& [camera, file] : info.video) {

@@ -1,7 +1,10 @@
 #include "irmocap/util/atomic_file.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cstdlib>
 
 #include <cerrno>
 #include <cstring>
@@ -14,13 +17,21 @@
 
 namespace irmocap {
 
-void WriteFileAtomically(const std::filesystem::path& path, std::string_view contents) {
-  const std::filesystem::path temp = path.string() + ".tmp-" + std::to_string(::getpid());
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+std::pair<int, std::filesystem::path> CreateTemporaryBeside(const std::filesystem::path& path) {
+  std::string name = path.string() + ".tmp-XXXXXX";
+  const int fd = ::mkostemp(name.data(), O_CLOEXEC);  // O_CREAT | O_EXCL with a random name
   if (fd < 0) {
     IRMOCAP_THROW(FileError) << path.string() << ": cannot create a temporary file (" << std::strerror(errno)
                              << "); check that the folder exists and is writable";
   }
+  ::fchmod(fd, 0644);  // mkostemp makes it 0600; the result is an ordinary file
+  return {fd, std::filesystem::path(name)};
+}
+
+void WriteFileAtomically(const std::filesystem::path& path, std::string_view contents) {
+  auto created = CreateTemporaryBeside(path);
+  const int fd = created.first;
+  const std::filesystem::path temp = created.second;
   size_t written = 0;
   while (written < contents.size()) {
     const ssize_t n = ::write(fd, contents.data() + written, contents.size() - written);
