@@ -6,6 +6,7 @@
 
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 #include "irmocap/util/internal/toml_helpers.h"
 
 namespace irmocap {
@@ -29,7 +30,14 @@ Rig::Rig(std::vector<Camera> cameras) : cameras_(std::move(cameras)) {
   }
 }
 
+static Rig RigLoadUnchecked(const std::filesystem::path& path);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 Rig Rig::Load(const std::filesystem::path& path) {
+  return ReadingFile(path, [&] { return RigLoadUnchecked(path); });
+}
+
+static Rig RigLoadUnchecked(const std::filesystem::path& path) {
   const toml::table root = internal::ParseTomlFile(path);
   internal::CheckFormat(root, path, "irmocap.rig", 1);
   internal::TableReader(root, path.string()).WarnUnknownKeys({"format", "camera"});

@@ -257,7 +257,14 @@ void C3dPoints::Check() const {
   IRMOCAP_THROW_CHECK(rate_hz > 0.0 && std::isfinite(rate_hz)) << "C3dPoints: rate_hz must be positive";
 }
 
+static C3dPoints ReadC3dUnchecked(const std::filesystem::path& path);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 C3dPoints ReadC3d(const std::filesystem::path& path) {
+  return ReadingFile(path, [&] { return ReadC3dUnchecked(path); });
+}
+
+static C3dPoints ReadC3dUnchecked(const std::filesystem::path& path) {
   const std::string file = path.string();
   RequireRegularFile(path, kMaxC3dBytes, "C3D file");
   std::ifstream in(path, std::ios::binary);

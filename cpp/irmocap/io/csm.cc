@@ -59,7 +59,14 @@ void WriteCsm(const std::filesystem::path& path, const MarkerTrajectories& data,
   WriteFileAtomically(path, out);
 }
 
+static MarkerTrajectories ReadCsmUnchecked(const std::filesystem::path& path);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 MarkerTrajectories ReadCsm(const std::filesystem::path& path) {
+  return ReadingFile(path, [&] { return ReadCsmUnchecked(path); });
+}
+
+static MarkerTrajectories ReadCsmUnchecked(const std::filesystem::path& path) {
   const std::string file = path.string();
   RequireRegularFile(path, UINT64_MAX, "CSM file");
   std::ifstream in(path);

@@ -37,7 +37,14 @@ void WriteRaw(const std::filesystem::path& path, std::span<const Skeleton> recor
   WriteFileAtomically(path, out.str());
 }
 
+static std::vector<Skeleton> ReadRawUnchecked(const std::filesystem::path& path);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 std::vector<Skeleton> ReadRaw(const std::filesystem::path& path) {
+  return ReadingFile(path, [&] { return ReadRawUnchecked(path); });
+}
+
+static std::vector<Skeleton> ReadRawUnchecked(const std::filesystem::path& path) {
   const std::string file = path.string();
   const uint64_t file_bytes = RequireRegularFile(path, UINT64_MAX, "RAW file");
   std::ifstream in(path);

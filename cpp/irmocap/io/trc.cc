@@ -53,7 +53,14 @@ std::optional<double> ParseNumber(std::string_view field) {
 
 }  // namespace
 
+static TrcData ReadTrcUnchecked(const std::filesystem::path& path);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 TrcData ReadTrc(const std::filesystem::path& path) {
+  return ReadingFile(path, [&] { return ReadTrcUnchecked(path); });
+}
+
+static TrcData ReadTrcUnchecked(const std::filesystem::path& path) {
   const std::string file = path.string();
   RequireRegularFile(path, UINT64_MAX, "TRC file");
   std::ifstream in(path);

@@ -10,6 +10,7 @@
 
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 #include "irmocap/util/internal/toml_helpers.h"
 
 namespace irmocap {
@@ -212,7 +213,14 @@ std::array<double, 3> MocapConfig::LegTolerances() const {
           pick(segment_tolerance.ankle_foot_mm)};
 }
 
+static MocapConfig MocapConfigLoadUnchecked(const std::filesystem::path& path);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 MocapConfig MocapConfig::Load(const std::filesystem::path& path) {
+  return ReadingFile(path, [&] { return MocapConfigLoadUnchecked(path); });
+}
+
+static MocapConfig MocapConfigLoadUnchecked(const std::filesystem::path& path) {
   const toml::table root = internal::ParseTomlFile(path);
   internal::CheckFormat(root, path, "irmocap.mocap", 1);
   MocapConfig config;

@@ -100,7 +100,14 @@ std::vector<std::pair<uint64_t, size_t>> ReadBlankImages(const std::filesystem::
 
 }  // namespace
 
+static SessionInfo SessionInfoLoadUnchecked(const std::filesystem::path& folder);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 SessionInfo SessionInfo::Load(const std::filesystem::path& folder) {
+  return ReadingFile(folder, [&] { return SessionInfoLoadUnchecked(folder); });
+}
+
+static SessionInfo SessionInfoLoadUnchecked(const std::filesystem::path& folder) {
   if (!std::filesystem::is_directory(folder)) {
     IRMOCAP_THROW(FileError) << folder.string() << ": not a session folder (it does not exist or is not a folder)";
   }

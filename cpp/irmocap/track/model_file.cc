@@ -6,6 +6,7 @@
 
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
+#include "irmocap/util/regular_file.h"
 #include "irmocap/util/internal/toml_helpers.h"
 
 namespace irmocap {
@@ -23,7 +24,14 @@ std::string Quoted(const std::string& s) {
 
 }  // namespace
 
+static std::vector<RigidModel> LoadModelsUnchecked(const std::filesystem::path& path);
+
+// Whatever goes wrong reading it (memory, a length, a stream) is a FileError naming the file.
 std::vector<RigidModel> LoadModels(const std::filesystem::path& path) {
+  return ReadingFile(path, [&] { return LoadModelsUnchecked(path); });
+}
+
+static std::vector<RigidModel> LoadModelsUnchecked(const std::filesystem::path& path) {
   const toml::table root = internal::ParseTomlFile(path);
   internal::CheckFormat(root, path, "irmocap.models", 1);
   internal::TableReader(root, path.string()).WarnUnknownKeys({"format", "model"});
