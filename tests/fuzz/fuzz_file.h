@@ -15,15 +15,29 @@
 
 namespace irmocap::fuzz {
 
-// The input as a file `name` in a folder of this process (the readers take paths).
-inline std::filesystem::path WriteInput(const uint8_t* data, size_t size, const std::string& name) {
+inline std::filesystem::path InputFolderOfThisProcess() {
+  const char* tmp = std::getenv("TMPDIR");
+  return std::filesystem::path(tmp ? tmp : "/tmp") / ("irmocap-fuzz-" + std::to_string(::getpid()));
+}
+
+// A folder of this process for the inputs, removed at exit (by its name: the static below is
+// destroyed before the handler runs).
+inline const std::filesystem::path& InputFolder() {
   static const std::filesystem::path folder = [] {
-    const char* tmp = std::getenv("TMPDIR");
-    std::filesystem::path f = std::filesystem::path(tmp ? tmp : "/tmp") / ("irmocap-fuzz-" + std::to_string(::getpid()));
+    std::filesystem::path f = InputFolderOfThisProcess();
     std::filesystem::create_directories(f);
+    std::atexit([] {
+      std::error_code ignored;
+      std::filesystem::remove_all(InputFolderOfThisProcess(), ignored);
+    });
     return f;
   }();
-  const std::filesystem::path path = folder / name;
+  return folder;
+}
+
+// The input as a file `name` in the input folder (the readers take paths).
+inline std::filesystem::path WriteInput(const uint8_t* data, size_t size, const std::string& name) {
+  const std::filesystem::path path = InputFolder() / name;
   std::ofstream(path, std::ios::binary | std::ios::trunc).write(reinterpret_cast<const char*>(data),
                                                                static_cast<std::streamsize>(size));
   return path;
