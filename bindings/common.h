@@ -40,6 +40,7 @@ void BindReconstruct(py::module_& m);
 void BindIntrinsics(py::module_& m);  // calibrate: board images and intrinsics (intrinsics.cc)
 void BindTrack(py::module_& m);
 void BindSkeleton(py::module_& m);
+void BindMarkerSet(py::module_& m);  // skeleton: marker sets, labelled statics (marker_set.cc)
 void BindEngine(py::module_& m);
 void BindRecord(py::module_& m);  // engine: irmocap.Recording (record.cc)
 void BindIo(py::module_& m);

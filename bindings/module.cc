@@ -55,6 +55,7 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindReconstruct(m);
   irmocap::bindings::BindTrack(m);
   irmocap::bindings::BindSkeleton(m);
+  irmocap::bindings::BindMarkerSet(m);
   irmocap::bindings::BindEngine(m);
   irmocap::bindings::BindRecord(m);
   irmocap::bindings::BindIo(m);

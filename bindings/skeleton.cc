@@ -112,6 +112,8 @@ void BindSkeleton(py::module_& m) {
       .def_property("head_rotation_deg", vec3(&MocapConfig::head_rotation_deg),
                     set_vec3(&MocapConfig::head_rotation_deg, "head_rotation_deg"))
       .def_property("root_offset_mm", vec3(&MocapConfig::root_offset_mm), set_vec3(&MocapConfig::root_offset_mm, "root_offset_mm"))
+      .def_property("world_up", vec3(&MocapConfig::world_up), set_vec3(&MocapConfig::world_up, "world_up"),
+                    "the data's up direction (Z up: [0, 0, 1]); the tilt rule measures against it")
       .def_readwrite("vt10_fraction", &MocapConfig::vt10_fraction)
       .def_readwrite("vl15_fraction", &MocapConfig::vl15_fraction)
       .def_readwrite("spine_curve_mm", &MocapConfig::spine_curve_mm)

@@ -76,7 +76,8 @@ void BindTrack(py::module_& m) {
                               "Finds rigid models among unlabeled 3D points by their inter-marker distances.")
       .def(py::init([](std::vector<RigidModel> models, bool track, double track_radius_mm, int max_track_gap_frames) {
              return std::make_unique<ModelRecognizer>(
-                 std::move(models), ModelRecognizerOptions{track, track_radius_mm, max_track_gap_frames});
+                 std::move(models), ModelRecognizerOptions{.track = track, .track_radius_mm = track_radius_mm,
+                                                           .max_track_gap_frames = max_track_gap_frames});
            }),
            py::arg("models"), py::arg("track") = true, py::arg("track_radius_mm") = 50.0,
            py::arg("max_track_gap_frames") = 10,

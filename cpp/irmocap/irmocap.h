@@ -49,6 +49,8 @@
 #include "irmocap/skeleton/fitting_steps.h"
 #include "irmocap/skeleton/initial_pose.h"
 #include "irmocap/skeleton/joint_rotations.h"
+#include "irmocap/skeleton/labelled_static.h"
+#include "irmocap/skeleton/marker_set.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/skeleton/skeleton.h"
 #include "irmocap/skeleton/skeleton_fitter.h"

@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -757,6 +757,92 @@ class MaxStep:
     @wrist_mm.setter
     def wrist_mm(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
+class MarkerSetModel:
+    """
+    A rigid model of a marker set: its role and labels.
+    """
+    def __repr__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def role(self) -> str:
+        ...
+    @property
+    def markers(self) -> list[str]:
+        ...
+    @property
+    def origin(self) -> list[str]:
+        ...
+    @property
+    def left(self) -> list[str]:
+        ...
+    @property
+    def right(self) -> list[str]:
+        ...
+    @property
+    def loose(self) -> list[str]:
+        ...
+class MarkerSet:
+    """
+    A marker set (markerset.toml, format irmocap.markerset/1): which labels play which part.
+    """
+    @staticmethod
+    def load(path: os.PathLike | str | bytes) -> MarkerSet:
+        """
+        Reads a markerset.toml; FileError naming the file and the line of what is wrong.
+        """
+    @staticmethod
+    def parse(text: str, source: str = '<text>') -> MarkerSet:
+        """
+        The same from TOML text.
+        """
+    @staticmethod
+    def builtin(name: str) -> MarkerSet:
+        """
+        A built-in set (builtin_marker_set_names()).
+        """
+    @staticmethod
+    def choose(name_or_path: str, labels: collections.abc.Sequence[str]) -> MarkerSet:
+        """
+        A built-in set or family ('plug-in-gait': the variant the labels fit) or a file.
+        """
+    def __repr__(self) -> str:
+        ...
+    def required_labels(self) -> list[str]:
+        """
+        every model and joint marker
+        """
+    def other_markers(self) -> list[str]:
+        """
+        known markers that are never joints
+        """
+    def missing_labels(self, labels: collections.abc.Sequence[str]) -> list[str]:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def family(self) -> str:
+        ...
+    @property
+    def description(self) -> str:
+        ...
+    @property
+    def source(self) -> str:
+        ...
+    @property
+    def markers(self) -> list[str]:
+        ...
+    @property
+    def models(self) -> list[MarkerSetModel]:
+        ...
+    @property
+    def joints(self) -> dict:
+        """
+        {joint: [its marker] or [the two whose centre it is]}
+        """
 class MocapConfig:
     """
     The actor configuration of the MoCap module (.mocap, SYSTEM.md §6).
@@ -860,6 +946,14 @@ class MocapConfig:
         ...
     @root_offset_mm.setter
     def root_offset_mm(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def world_up(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        """
+        the data's up direction (Z up: [0, 0, 1]); the tilt rule measures against it
+        """
+    @world_up.setter
+    def world_up(self, arg1: typing.Any) -> None:
         ...
     @property
     def spine_curve_mm(self) -> float:
@@ -2303,6 +2397,17 @@ def simulate_wand_session(rig: Rig, *, num_frames: typing.SupportsInt | typing.S
     A wand (or single marker) waved through the volume, seen by `rig` with Gaussian centroid noise of
     noise_px per axis. Returns (WandRecording, truth (F, ends, 3) mm). restricted_camera sees markers only
     inside restricted_region = (x0, y0, x1, y1) fractions of its image.
+    """
+def builtin_marker_set_names() -> list[str]:
+    ...
+def builtin_marker_set_text(name: str) -> str:
+    """
+    The built-in set's markerset.toml text (to copy and edit for another lab's set).
+    """
+def teach_from_labelled_static(marker_set: MarkerSet, labels: collections.abc.Sequence[str], points_mm: typing.Any, up: typing.Any = None, actor: str = 'subject') -> dict:
+    """
+    Subject calibration from one frame of a labelled static trial: the marker set's models and the
+    actor's MocapConfig. Returns {'models', 'config', 'notes'}; ValueError naming missing or invalid markers.
     """
 def teach_from_initial_pose(points_mm: typing.Any, cap_markers: typing.SupportsInt | typing.SupportsIndex = 4, cap_radius_mm: typing.SupportsFloat | typing.SupportsIndex = 200.0, head_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, vest_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 6.0, actor: str = 'actor') -> dict:
     """

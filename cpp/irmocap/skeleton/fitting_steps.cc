@@ -350,9 +350,9 @@ Vec3d ElbowByIk(const Vec3d& shoulder, const Vec3d& elbow, const Vec3d& wrist, d
   return solved ? *solved : elbow;
 }
 
-double BodyTiltDeg(const Rigid3& world_from_body) {
+double BodyTiltDeg(const Rigid3& world_from_body, const Vec3d& world_up) {
   const Vec3d up = glm::normalize(world_from_body.rotation[1]);
-  return std::acos(std::clamp(up.z, -1.0, 1.0)) / kDegToRad;
+  return std::acos(std::clamp(glm::dot(up, glm::normalize(world_up)), -1.0, 1.0)) / kDegToRad;
 }
 
 }  // namespace irmocap::fitting

@@ -152,7 +152,7 @@ Vec3d ElbowByIk(const Vec3d& shoulder_mm, const Vec3d& elbow_mm, const Vec3d& wr
                 double lower_mm, const Rigid3& world_from_pelvis, bool left);
 
 // --- Step 11: body model problems (§5.5.6) ------------------------------------------------
-// Angle between the body model's local Y axis and world Z, degrees.
-double BodyTiltDeg(const Rigid3& world_from_body);
+// Angle between the body model's local Y axis and the world's up, degrees.
+double BodyTiltDeg(const Rigid3& world_from_body, const Vec3d& world_up = Vec3d(0.0, 0.0, 1.0));
 
 }  // namespace irmocap::fitting

@@ -92,6 +92,7 @@ const VectorParameter kVectors[] = {
     {"head", "offset_mm", &MocapConfig::head_offset_mm, "skullbase = head centroid + offset (head frame)"},
     {"head", "rotation_deg", &MocapConfig::head_rotation_deg, "head rotation offset, Euler X Y Z"},
     {"spine", "root_offset_mm", &MocapConfig::root_offset_mm, "humanoidroot = body origin + offset (body frame)"},
+    {"body", "world_up", &MocapConfig::world_up, "the data's up direction (tilt rule, models' max tilt)"},
 };
 
 struct StringParameter {
@@ -145,6 +146,7 @@ std::optional<std::string> MocapConfig::Validate() const {
     const Vec3d& v = this->*(p.member);
     if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return Name(p.section, p.key) + ": must be finite";
   }
+  if (glm::length(world_up) < 1e-6) return "body.world_up: must be a direction, e.g. [0, 0, 1] (Z up) or [0, 1, 0]";
   if (!(vt10_fraction < vl15_fraction && vl15_fraction < 1.0)) {
     return "spine: need 0 < vt10_fraction < vl15_fraction < 1 (vt10 lies above vl15)";
   }

@@ -35,8 +35,18 @@ const char* FitStatusName(FitStatus status) {
   return "?";
 }
 
+namespace {
+// The models' max_tilt_deg is measured against the actor's world up.
+ModelRecognizerOptions WithUp(ModelRecognizerOptions options, const Vec3d& up) {
+  options.up = up;
+  return options;
+}
+}  // namespace
+
 SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions recognizer)
-    : config_(std::move(config)), recognizer_(std::move(models), recognizer), queue_(config_.history_depth) {
+    : config_(std::move(config)),
+      recognizer_(std::move(models), WithUp(recognizer, config_.world_up)),
+      queue_(config_.history_depth) {
   if (auto problem = config_.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
   ResolveRoles();
   matches_.reserve(recognizer_.models().size());
@@ -70,6 +80,8 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
   // depth without its queue).
   std::optional<SkeletonQueue> queue;
   if (config.history_depth != config_.history_depth) queue.emplace(config.history_depth);
+  std::optional<ModelRecognizer> recognizer;
+  if (config.world_up != config_.world_up) recognizer.emplace(recognizer_.models(), WithUp(recognizer_.options(), config.world_up));
   const MocapConfig old = config_;
   config_ = std::move(config);
   try {
@@ -80,6 +92,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
     throw;
   }
   if (queue) queue_ = std::move(*queue);
+  if (recognizer) recognizer_ = std::move(*recognizer);
 }
 
 void SkeletonFitter::Reset() {
@@ -132,8 +145,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
     return fit_;
   };
   if (!chest.HasPose() || !pelvis.HasPose()) return send_last_valid(FitStatus::kNoBodyModel);
-  if (fitting::BodyTiltDeg(chest.world_from_model) > config_.tilt_max_deg ||
-      fitting::BodyTiltDeg(pelvis.world_from_model) > config_.tilt_max_deg) {
+  if (fitting::BodyTiltDeg(chest.world_from_model, config_.world_up) > config_.tilt_max_deg ||
+      fitting::BodyTiltDeg(pelvis.world_from_model, config_.world_up) > config_.tilt_max_deg) {
     return send_last_valid(FitStatus::kBodyTilted);
   }
 

@@ -45,11 +45,14 @@ void ModelRecognizerOptions::Check() const {
   IRMOCAP_THROW_CHECK(max_track_gap_frames >= 0) << "ModelRecognizerOptions: max_track_gap_frames must not be negative";
   IRMOCAP_THROW_CHECK(coast_frames >= 0 && coast_frames <= max_track_gap_frames)
       << "ModelRecognizerOptions: coast_frames must lie in [0, max_track_gap_frames]";
+  const double up_length = glm::length(up);
+  IRMOCAP_THROW_CHECK(std::isfinite(up_length) && up_length > 1e-6) << "ModelRecognizerOptions: up must be a direction";
 }
 
 ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizerOptions options)
     : models_(std::move(models)), options_(options) {
   options_.Check();
+  up_ = glm::normalize(options_.up);
   tracks_.resize(models_.size());
   for (size_t m = 0; m < models_.size(); ++m) ResetTrack(m);
   for (const RigidModel& model : models_) {
@@ -83,8 +86,10 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
   const size_t n = model.markers_mm.size();
   rigid_count_ = model.NumRigid();
   const double min_up = std::cos(model.max_tilt_deg * std::numbers::pi / 180.0);
-  // glm column 1 = the model's Y axis in world; its Z component is cos(tilt).
-  auto plausible = [&](const Rigid3& pose) { return model.max_tilt_deg >= 180.0 || pose.rotation[1].z >= min_up; };
+  // glm column 1 = the model's Y axis in world; along the world's up it is cos(tilt).
+  auto plausible = [&](const Rigid3& pose) {
+    return model.max_tilt_deg >= 180.0 || glm::dot(pose.rotation[1], up_) >= min_up;
+  };
   if (!plausible(h->world_from_model)) return false;
   for (int pass = 0; pass < 2; ++pass) {
     const double radius = pass == 0 ? first_radius_mm : model.tolerance_mm;

@@ -27,6 +27,7 @@ struct ModelRecognizerOptions {
   double track_max_rotation_deg = 15.0;  // the tracked pose may turn this far from the prediction
   int max_track_gap_frames = 10;   // frames a model may go unseen and still be predicted
   int coast_frames = 3;            // report the predicted pose (ModelMatch::predicted) this many frames
+  Vec3d up{0.0, 0.0, 1.0};         // the world's up: RigidModel::max_tilt_deg is measured against it
   void Check() const;              // throws std::invalid_argument
 };
 
@@ -72,6 +73,7 @@ class ModelRecognizer {
 
   std::vector<RigidModel> models_;
   ModelRecognizerOptions options_;
+  Vec3d up_{0.0, 0.0, 1.0};  // options_.up, normalized
   std::vector<Track> tracks_;
   uint64_t tracked_hits_ = 0;
   std::vector<std::vector<double>> model_distances_;  // per model, i * n + j

@@ -10,6 +10,7 @@ import click
 import numpy as np
 
 from .. import _core
+from ..labelled_trial import read_labelled_trial, static_frame
 from .common import console, friendly_errors, open_session, table
 
 
@@ -52,7 +53,11 @@ def parse_markers(text: str, available: int) -> list[int]:
 
 @click.command()
 @click.argument("source", type=click.Path(path_type=Path))
-@click.option("--frame", default=0, show_default=True, type=click.IntRange(min=0), help="The frame to teach from.")
+@click.option("--frame", default=None, type=click.IntRange(min=0),
+              help="The frame to teach from [default: 0; with --markerset the middle frame that shows every marker].")
+@click.option("--markerset", "marker_set_name", default=None,
+              help="SOURCE is a labelled static trial (C3D/TRC) of this marker set: a built-in ("
+                   + ", ".join(_core.builtin_marker_set_names()) + ") or a markerset.toml file.")
 @click.option("--models", "models_path", type=click.Path(path_type=Path), default=None,
               help="models.toml to write (initial pose) or to add the model to (--model).")
 @click.option("--mocap", "mocap_path", type=click.Path(path_type=Path), default=None,
@@ -65,21 +70,27 @@ def parse_markers(text: str, available: int) -> list[int]:
 @click.option("--list", "list_markers", is_flag=True, help="Print the frame's markers with their indices and stop.")
 @click.option("--overwrite", is_flag=True, help="Replace existing files (or a model of the same name).")
 @friendly_errors
-def teach(source: Path, frame: int, models_path: Path | None, mocap_path: Path | None, model_name: str | None,
-          markers: str | None, tolerance_mm: float, actor: str, list_markers: bool, overwrite: bool) -> None:
+def teach(source: Path, frame: int | None, marker_set_name: str | None, models_path: Path | None,
+          mocap_path: Path | None, model_name: str | None, markers: str | None, tolerance_mm: float, actor: str,
+          list_markers: bool, overwrite: bool) -> None:
     """Teach models from one frame of SOURCE (a recorded session folder, or a C3D/TRC file).
 
     Without --model: the initial pose. The actor stands in a T-pose; the cap, the vest and the limb
     markers are found, 'head' and 'vest' taught and the limb distances measured; --models and
     --mocap are written. With --model NAME --markers i,j,k: one rigid model (a tool, a prop) from
-    those markers, added to --models.
+    those markers, added to --models. With --markerset: SOURCE is a lab's labelled static trial
+    (the subject standing still); the set's models and the actor are taught from its labels.
 
     \b
     Example:
       irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
+      irmocap teach static.c3d --markerset plug-in-gait --models subject/models.toml --mocap subject/subject.mocap
       irmocap teach takes/wand --frame 10 --list
       irmocap teach takes/wand --frame 10 --model wand --markers 0,2,5 --models actor/models.toml
     """
+    if marker_set_name is not None:
+        return teach_labelled_static(source, marker_set_name, frame, models_path, mocap_path, actor, overwrite)
+    frame = 0 if frame is None else frame
     points, ghosts = frame_points(source, frame)
     if list_markers:
         listing = table(f"{source.name}, frame {frame}: {len(points)} markers", ["index", "x mm", "y mm", "z mm"])
@@ -119,6 +130,35 @@ def teach(source: Path, frame: int, models_path: Path | None, mocap_path: Path |
     summary = table(f"initial pose from {source.name}, frame {frame}", ["Joint", "marker"])
     for joint, point in taught["labels"].items():
         summary.add_row(joint, str(point))
+    console.print(summary)
+    for note in taught["notes"]:
+        console.print(f"note: {note}")
+    console.print(f"wrote {models_path} ({', '.join(m.name for m in taught['models'])}) and {mocap_path}")
+
+
+def teach_labelled_static(source: Path, marker_set_name: str, frame: int | None, models_path: Path | None,
+                          mocap_path: Path | None, actor: str, overwrite: bool) -> None:
+    """``teach --markerset``: subject calibration from a lab's labelled static trial."""
+    if models_path is None or mocap_path is None:
+        raise click.UsageError("--markerset teaches the models and the actor: give --models and --mocap")
+    for path in (models_path, mocap_path):
+        if path.exists() and not overwrite:
+            raise click.ClickException(f"{path} exists: choose another name or pass --overwrite")
+    if not source.is_file():
+        raise click.ClickException(f"{source} does not exist (with --markerset SOURCE is a labelled .c3d or .trc file)")
+    trial = read_labelled_trial(source)
+    marker_set = _core.MarkerSet.choose(marker_set_name, trial.labels)
+    chosen = static_frame(trial, marker_set.required_labels(), frame)
+    taught = _core.teach_from_labelled_static(marker_set, trial.labels, trial.positions_mm[chosen], actor=actor)
+    for path in (models_path, mocap_path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+    _core.save_models(models_path, taught["models"])
+    taught["config"].save(mocap_path)
+    summary = table(f"{source.name}, frame {chosen}: marker set {marker_set.name}", ["Model / joint", "markers"])
+    for model in marker_set.models:
+        summary.add_row(f"{model.name} ({model.role})", " ".join(model.markers))
+    for joint, labels in marker_set.joints.items():
+        summary.add_row(joint, " ".join(labels))
     console.print(summary)
     for note in taught["notes"]:
         console.print(f"note: {note}")

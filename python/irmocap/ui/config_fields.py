@@ -13,7 +13,7 @@ from .. import _core
 SCALARS = ("arm_accuracy_mm", "leg_accuracy_mm", "vest_filter_radius_mm", "history_depth", "history_factor",
            "ik_enabled", "tilt_max_deg", "vt10_fraction", "vl15_fraction", "spine_curve_mm", "prefer_continuity",
            "identity_gate_mm", "predict_frames", "actor")
-VECTORS = ("head_offset_mm", "head_rotation_deg", "root_offset_mm")
+VECTORS = ("head_offset_mm", "head_rotation_deg", "root_offset_mm", "world_up")
 LIMB_FIELDS = ("shoulder_elbow_mm", "elbow_wrist_mm", "hip_knee_mm", "knee_ankle_mm", "ankle_foot_mm", "wrist_band_mm")
 MAX_STEP_FIELDS = ("head_mm", "body_mm", "elbow_mm", "wrist_mm", "knee_mm", "ankle_mm", "foot_mm")
 

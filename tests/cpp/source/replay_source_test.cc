@@ -214,6 +214,12 @@ TEST(LiveStyleSource, DropOldestCountsWhatASlowConsumerMisses) {
   SyntheticSource source(testing::ThesisRig(2), scene, SyntheticOptions{}, options);
   source.Open();
   source.Start();
+  // Slow from the start: the consumer takes nothing until the source has had to drop (a fixed
+  // sleep per frame was not slow enough on a loaded machine or under the sanitizers).
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (source.Stats().dropped == 0 && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   uint64_t received = 0, last = 0;
   while (auto set = source.WaitForFrameSet(std::chrono::seconds(5))) {
     EXPECT_TRUE(received == 0 || set->index > last) << "frames stay in order";

@@ -1,0 +1,185 @@
+#include "irmocap/skeleton/labelled_static.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "irmocap/track/model_teaching.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+// Recognition and limb-search tolerances for skin-mounted markers (mm, degrees). Measured on
+// the BTKData walk (chest and pelvis markers move up to ~15 mm against each other; acromion
+// markers 25-30 mm against the thorax). Issue 14 replaces these with ranges learned per subject.
+constexpr double kHeadToleranceMm = 5.0;
+constexpr double kTorsoToleranceMm = 12.0;
+constexpr double kLooseSlackMm = 60.0;
+constexpr double kTorsoMaxTiltDeg = 90.0;
+constexpr double kLimbAccuracyMm = 45.0;   // hip and shoulder markers sit beside their joints
+constexpr double kElbowWristMm = 30.0;
+constexpr double kKneeAnkleMm = 25.0;      // keeps the heel marker out of the ankle's shell
+constexpr double kAnkleFootMm = 25.0;
+constexpr double kWristBandMm = 15.0;      // WRA-WRB: 78 mm standing, 78-91 mm while walking
+
+// The subject stands upright in a static: up runs from the feet to the head.
+template <typename Centre>
+Vec3d UpFromStatic(const MarkerSet& set, const Centre& centre, std::vector<std::string>* notes) {
+  std::vector<std::string> feet;
+  for (Joint joint : {Joint::kLAnkle, Joint::kRAnkle, Joint::kLMetatarsal, Joint::kRMetatarsal})
+    for (const std::string& label : set.JointMarkers(joint)) feet.push_back(label);
+  const Vec3d rise = centre(set.ModelWithRole(ModelRole::kHead)->origin) - centre(feet);
+  IRMOCAP_THROW_CHECK(glm::length(rise) > 500.0)
+      << "the static's head is only " << glm::length(rise) << " mm from its feet: the subject does not stand "
+      << "upright (or the labels are wrong); give the world's up instead";
+  Vec3d up = glm::normalize(rise);
+  static const char* const kAxis[3] = {"X", "Y", "Z"};
+  for (int axis = 0; axis < 3; ++axis) {
+    if (std::abs(up[axis]) >= std::cos(20.0 * 3.14159265358979 / 180.0)) {
+      Vec3d snapped(0.0);
+      snapped[axis] = up[axis] > 0.0 ? 1.0 : -1.0;
+      if (axis != 2 || up[axis] < 0.0) {
+        notes->push_back(StrCat("the static stands along ", up[axis] > 0.0 ? "+" : "-", kAxis[axis],
+                                ": that is the world's up for this actor (body.world_up)"));
+      }
+      return snapped;
+    }
+  }
+  notes->push_back(StrCat("the static stands along (", up.x, ", ", up.y, ", ", up.z,
+                          "), no axis: that is the world's up for this actor (body.world_up)"));
+  return up;
+}
+
+std::string Join(const std::vector<std::string>& list) {
+  std::string out;
+  for (const std::string& s : list) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+}  // namespace
+
+TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::string> labels,
+                                    std::span<const Vec3d> points_mm, const LabelledStaticOptions& options) {
+  IRMOCAP_THROW_CHECK(labels.size() == points_mm.size())
+      << "TeachFromLabelledStatic: " << labels.size() << " labels for " << points_mm.size() << " points";
+  const std::vector<std::string> missing = set.MissingLabels(labels);
+  IRMOCAP_THROW_CHECK(missing.empty()) << "the static trial lacks " << set.name << " markers " << Join(missing)
+                                       << "; label them or use another trial or marker set";
+  std::map<std::string, Vec3d> p;
+  std::vector<std::string> invalid;
+  for (const std::string& label : set.RequiredLabels()) {
+    const size_t i = static_cast<size_t>(std::find(labels.begin(), labels.end(), label) - labels.begin());
+    const Vec3d& v = points_mm[i];
+    const bool finite = std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+    if (!finite || (v.x == 0.0 && v.y == 0.0 && v.z == 0.0)) invalid.push_back(label);
+    p[label] = v;
+  }
+  IRMOCAP_THROW_CHECK(invalid.empty()) << "the static trial has no valid position for " << Join(invalid)
+                                       << "; use a frame where every marker is seen";
+  auto centre = [&](const std::vector<std::string>& of) {
+    Vec3d sum(0.0);
+    for (const std::string& label : of) sum += p.at(label);
+    return sum / static_cast<double>(of.size());
+  };
+  TaughtActor taught;
+  const Vec3d up = options.up ? *options.up : UpFromStatic(set, centre, &taught.notes);
+  IRMOCAP_THROW_CHECK(std::isfinite(glm::length(up)) && glm::length(up) > 1e-6)
+      << "TeachFromLabelledStatic: up must be a direction";
+
+  for (const MarkerSetModel& m : set.models) {
+    std::vector<Vec3d> markers;
+    for (const std::string& label : m.markers) markers.push_back(p.at(label));
+    // H-Anim frame: X towards the subject's left, Y up.
+    const Vec3d origin = centre(m.origin);
+    const Vec3d left = centre(m.left) - centre(m.right);  // H-Anim X
+    Rigid3 world_from_model;
+    try {
+      world_from_model = FrameFromMarkers(origin, origin + left, origin + 1000.0 * up);
+    } catch (const std::invalid_argument&) {
+      IRMOCAP_THROW_CHECK(false) << "model '" << m.name << "': its left and right markers ("
+                                 << Join(m.left) << " / " << Join(m.right)
+                                 << ") do not span a left-right direction across world up; check the labels";
+    }
+    TeachOptions teach;
+    teach.tolerance_mm = m.role == ModelRole::kHead ? kHeadToleranceMm : kTorsoToleranceMm;
+    teach.max_tilt_deg = kTorsoMaxTiltDeg;
+    if (!m.loose.empty()) {
+      for (const std::string& label : m.markers) {
+        teach.marker_slack_mm.push_back(std::find(m.loose.begin(), m.loose.end(), label) != m.loose.end() ? kLooseSlackMm : 0.0);
+      }
+    }
+    taught.models.push_back(TeachModel(m.name, markers, world_from_model, m.markers, teach));
+  }
+
+  MocapConfig& config = taught.config;
+  config.actor = options.actor;
+  config.head_model = set.ModelWithRole(ModelRole::kHead)->name;
+  if (const MarkerSetModel* body = set.ModelWithRole(ModelRole::kBody)) {
+    config.body_model = body->name;
+    config.chest_model.clear();
+    config.pelvis_model.clear();
+  } else {
+    config.chest_model = set.ModelWithRole(ModelRole::kChest)->name;
+    config.pelvis_model = set.ModelWithRole(ModelRole::kPelvis)->name;
+  }
+  auto marker_of = [&](Joint joint) -> const std::vector<std::string>& { return set.JointMarkers(joint); };
+  config.left_shoulder_marker = marker_of(Joint::kLShoulder)[0];
+  config.right_shoulder_marker = marker_of(Joint::kRShoulder)[0];
+  config.left_hip_marker = marker_of(Joint::kLHip)[0];
+  config.right_hip_marker = marker_of(Joint::kRHip)[0];
+
+  // Limb chains run marker to marker; a two-marker joint is reached at either marker.
+  for (Joint joint : kMarkerSetJoints) {
+    const bool wrist = joint == Joint::kLWrist || joint == Joint::kRWrist;
+    IRMOCAP_THROW_CHECK(wrist || marker_of(joint).size() == 1)
+        << set.source << ": joints." << JointName(joint) << " is the centre of two markers; so far the fitter "
+        << "takes two-marker joints at the wrists only (a band): give one marker (e.g. the lateral one)";
+  }
+  auto distance = [&](Joint a, Joint b) {
+    double sum = 0.0;
+    for (const std::string& x : marker_of(a))
+      for (const std::string& y : marker_of(b)) sum += glm::length(p.at(x) - p.at(y));
+    return sum / static_cast<double>(marker_of(a).size() * marker_of(b).size());
+  };
+  const Joint kSides[2][7] = {
+      {Joint::kLShoulder, Joint::kLElbow, Joint::kLWrist, Joint::kLHip, Joint::kLKnee, Joint::kLAnkle, Joint::kLMetatarsal},
+      {Joint::kRShoulder, Joint::kRElbow, Joint::kRWrist, Joint::kRHip, Joint::kRKnee, Joint::kRAnkle, Joint::kRMetatarsal}};
+  for (int side = 0; side < 2; ++side) {
+    const auto& j = kSides[side];
+    LimbDistances& d = side == 0 ? config.left : config.right;
+    d.shoulder_elbow_mm = distance(j[0], j[1]);
+    d.elbow_wrist_mm = distance(j[1], j[2]);
+    d.hip_knee_mm = distance(j[3], j[4]);
+    d.knee_ankle_mm = distance(j[4], j[5]);
+    d.ankle_foot_mm = distance(j[5], j[6]);
+    const auto& band = marker_of(j[2]);
+    d.wrist_band_mm = band.size() == 2 ? glm::length(p.at(band[0]) - p.at(band[1])) : 0.0;
+  }
+  config.arm_accuracy_mm = kLimbAccuracyMm;
+  config.leg_accuracy_mm = kLimbAccuracyMm;
+  config.segment_tolerance.elbow_wrist_mm = kElbowWristMm;
+  config.segment_tolerance.knee_ankle_mm = kKneeAnkleMm;
+  config.segment_tolerance.ankle_foot_mm = kAnkleFootMm;
+  config.segment_tolerance.wrist_band_mm = kWristBandMm;
+  config.ik_enabled = false;  // the markers are the joints (SYSTEM.md §4); IK would move them
+  config.world_up = glm::normalize(up);
+  if (auto problem = config.Validate()) {
+    IRMOCAP_THROW_CHECK(false) << "the static trial gives an invalid MoCap configuration: " << *problem;
+  }
+
+  taught.notes.push_back("marker set " + set.name + " (" + set.source + ")");
+  std::vector<std::string> others_seen;
+  for (const std::string& label : set.OtherMarkers())
+    if (std::find(labels.begin(), labels.end(), label) != labels.end()) others_seen.push_back(label);
+  if (!others_seen.empty()) taught.notes.push_back("other markers (never joints): " + Join(others_seen));
+  for (const RigidModel& model : taught.models) {
+    std::vector<RigidModel> others;
+    for (const RigidModel& o : taught.models)
+      if (o.name != model.name) others.push_back(o);
+    for (const std::string& problem : CheckDistinct(model, others)) taught.notes.push_back(problem);
+  }
+  return taught;
+}
+
+}  // namespace irmocap

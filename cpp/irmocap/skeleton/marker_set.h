@@ -1,0 +1,86 @@
+#pragma once
+// A marker set as data (`markerset.toml`, format "irmocap.markerset/1"): how a lab's marker labels
+// map onto the suit's roles, so that a new set is a file, not code.
+//
+//   format = "irmocap.markerset/1"
+//   name = "plug-in-gait"            # what users type (--markerset plug-in-gait)
+//   family = "plug-in-gait"          # optional: variants of one set; the labels choose
+//   markers = ["LFHD", ...]          # every label the set knows (the others are never joints)
+//   [models.<name>]                  # the rigid models: one "head", and "chest" + "pelvis" or "body"
+//   role = "head" | "chest" | "pelvis" | "body"
+//   markers = [...]                  # >= 3 labels
+//   origin = "T10" | ["LPSI", "RPSI"]   # the model frame's origin: a marker or the centre of several
+//   left = ..., right = ...          # the frame's X axis points from the centre of right to left's
+//   loose = [...]                    # markers that move against the model (an acromion on a thorax)
+//   [joints]                         # every limb joint of the skeleton: one marker or the centre of two
+//   l_shoulder = "LSHO"              # shoulders: markers of the chest (or body) model
+//   l_hip = "LASI"                   # hips: markers of the pelvis (or body) model
+//   l_wrist = ["LWRA", "LWRB"]       # ... elbows, wrists, knees, ankles, metatarsals
+//
+// The frame convention of the models is H-Anim's (X to the subject's left, Y up, Z forward); "up"
+// comes from the static trial. Built-in sets: BuiltinMarkerSetNames().
+#include <array>
+#include <filesystem>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "irmocap/skeleton/skeleton.h"
+
+namespace irmocap {
+
+enum class ModelRole : uint8_t { kHead, kChest, kPelvis, kBody };
+std::string_view ModelRoleName(ModelRole role);
+
+struct MarkerSetModel {
+  std::string name;  // the models.toml name it teaches
+  ModelRole role = ModelRole::kHead;
+  std::vector<std::string> markers;
+  std::vector<std::string> origin;       // one label, or several whose centre is the origin
+  std::vector<std::string> left, right;  // X axis: centre(right) -> centre(left)
+  std::vector<std::string> loose;
+};
+
+// The 14 limb joints a marker set names, in this order.
+inline constexpr std::array<Joint, 14> kMarkerSetJoints = {
+    Joint::kLShoulder, Joint::kRShoulder, Joint::kLHip,   Joint::kRHip,   Joint::kLElbow,
+    Joint::kRElbow,    Joint::kLWrist,    Joint::kRWrist, Joint::kLKnee,  Joint::kRKnee,
+    Joint::kLAnkle,    Joint::kRAnkle,    Joint::kLMetatarsal, Joint::kRMetatarsal};
+
+struct MarkerSet {
+  std::string name, family, description;
+  std::string source;  // the file it came from, or "built-in <name>"
+  std::vector<std::string> markers;
+  std::vector<MarkerSetModel> models;
+  // Per kMarkerSetJoints entry: its marker, or the two whose centre is the joint.
+  std::array<std::vector<std::string>, kMarkerSetJoints.size()> joint_markers;
+
+  const MarkerSetModel* ModelWithRole(ModelRole role) const;
+  const std::vector<std::string>& JointMarkers(Joint joint) const;
+  // The labels a static trial must have: every model marker and every joint marker.
+  std::vector<std::string> RequiredLabels() const;
+  // The known markers that are neither model nor joint markers (finger, thigh, heel, ...).
+  std::vector<std::string> OtherMarkers() const;
+  // Of RequiredLabels(), those not in `labels`.
+  std::vector<std::string> MissingLabels(std::span<const std::string> labels) const;
+
+  // Throws FileError naming the file and the line of what is wrong (an unknown label, a model
+  // with fewer than 3 markers, a joint or marker named twice, ...).
+  static MarkerSet Load(const std::filesystem::path& path);
+  // The same from text; `source` names it in messages.
+  static MarkerSet Parse(std::string_view toml_text, const std::string& source);
+};
+
+// "plug-in-gait", "plug-in-gait-sacr", "cmu-41", "thesis-suit".
+std::vector<std::string> BuiltinMarkerSetNames();
+// The built-in's file text (to copy and edit). Throws std::invalid_argument for an unknown name.
+std::string_view BuiltinMarkerSetText(std::string_view name);
+MarkerSet BuiltinMarkerSet(std::string_view name);
+
+// `name_or_path`: a built-in set's name or family (the first variant whose required labels are
+// all in `labels`: Plug-in-Gait with LPSI/RPSI or with SACR), or a markerset.toml file. Throws
+// std::invalid_argument saying what each variant lacks when none fits.
+MarkerSet ChooseMarkerSet(const std::string& name_or_path, std::span<const std::string> labels);
+
+}  // namespace irmocap

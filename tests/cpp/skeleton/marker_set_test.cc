@@ -1,0 +1,232 @@
+#include "irmocap/skeleton/marker_set.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "irmocap/skeleton/labelled_static.h"
+#include "irmocap/skeleton/skeleton_fitter.h"
+#include "irmocap/skeleton/synthetic_actor.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+namespace {
+
+// A small valid set (the thesis' suit with short labels); tests break one thing at a time.
+const char* const kGoodSet = R"(format = "irmocap.markerset/1"
+name = "small"
+markers = ["H1", "H2", "H3", "H4", "S", "LH", "RH", "LS", "RS", "ST", "LE", "RE", "LW", "RW", "LK", "RK",
+           "LA", "RA", "LT", "RT", "LFIN"]
+[models.cap]
+role = "head"
+markers = ["H1", "H2", "H3", "H4"]
+origin = ["H1", "H2", "H3", "H4"]
+left = ["H1", "H3"]
+right = ["H2", "H4"]
+[models.vest]
+role = "body"
+markers = ["S", "LH", "RH", "LS", "RS", "ST"]
+origin = "S"
+left = "LH"
+right = "RH"
+[joints]
+l_shoulder = "LS"
+r_shoulder = "RS"
+l_hip = "LH"
+r_hip = "RH"
+l_elbow = "LE"
+r_elbow = "RE"
+l_wrist = "LW"
+r_wrist = "RW"
+l_knee = "LK"
+r_knee = "RK"
+l_ankle = "LA"
+r_ankle = "RA"
+l_metatarsal = "LT"
+r_metatarsal = "RT"
+)";
+
+std::string Replace(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return text.replace(at, from.size(), to);
+}
+
+// The FileError's message for `text`, or "" when it parses.
+std::string ErrorOf(const std::string& text) {
+  try {
+    MarkerSet::Parse(text, "lab.toml");
+  } catch (const FileError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(MarkerSet, ASmallSetParses) {
+  const MarkerSet set = MarkerSet::Parse(kGoodSet, "lab.toml");
+  EXPECT_EQ(set.name, "small");
+  ASSERT_EQ(set.models.size(), 2u);
+  EXPECT_EQ(set.models[0].name, "cap");  // in the file's order
+  EXPECT_EQ(set.ModelWithRole(ModelRole::kBody)->name, "vest");
+  EXPECT_EQ(set.JointMarkers(Joint::kLWrist), std::vector<std::string>{"LW"});
+  EXPECT_EQ(set.OtherMarkers(), std::vector<std::string>{"LFIN"});
+  EXPECT_EQ(set.RequiredLabels().size(), 20u);
+}
+
+TEST(MarkerSet, ABadSetIsRefusedWithTheFileAndTheLine) {
+  struct Case {
+    std::string from, to, expected;
+  };
+  const Case cases[] = {
+      // An unknown label, on the line that names it.
+      {"l_elbow = \"LE\"", "l_elbow = \"LEB\"", "lab.toml:22: joints.l_elbow: unknown label 'LEB'"},
+      // A model with fewer than 3 markers.
+      {"markers = [\"H1\", \"H2\", \"H3\", \"H4\"]", "markers = [\"H1\", \"H2\"]", "lab.toml:7: models.cap has 2 markers"},
+      // A joint named twice: TOML itself refuses the second key.
+      {"l_knee = \"LK\"", "l_knee = \"LK\"\nl_knee = \"RK\"", "lab.toml:27:"},
+      // One marker for two joints.
+      {"r_knee = \"RK\"", "r_knee = \"LK\"", "lab.toml:27: joints.r_knee: 'LK' is already the marker of l_knee"},
+      // Not a limb joint.
+      {"l_ankle = \"LA\"", "l_ankel = \"LA\"", "lab.toml:28: joints.l_ankel: not a limb joint"},
+      // A shoulder that is not a torso marker, a limb joint on a model.
+      {"l_shoulder = \"LS\"", "l_shoulder = \"LFIN\"", "lab.toml:18: joints.l_shoulder must be one marker of model 'vest'"},
+      {"l_elbow = \"LE\"", "l_elbow = \"ST\"", "lab.toml:22: joints.l_elbow: 'ST' is a marker of model 'vest'"},
+      // A label in two models, a frame marker outside its model, a wrong format.
+      {"markers = [\"S\", \"LH\",", "markers = [\"H1\", \"LH\",", "models.vest: 'H1' is already a marker of model 'cap'"},
+      {"origin = \"S\"", "origin = \"LE\"", "lab.toml:14: models.vest.origin: 'LE' is not one of the model's markers"},
+      {"irmocap.markerset/1", "irmocap.markerset/2", "lab.toml:1: format is \"irmocap.markerset/2\""},
+      {"role = \"body\"", "role = \"torso\"", "lab.toml:12: models.vest.role = \"torso\""},
+      {"r_metatarsal = \"RT\"\n", "", "joints: r_metatarsal is missing"},
+  };
+  for (const Case& c : cases) {
+    const std::string message = ErrorOf(Replace(kGoodSet, c.from, c.to));
+    EXPECT_NE(message.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << message;
+  }
+  EXPECT_EQ(ErrorOf(kGoodSet), "");
+}
+
+TEST(MarkerSet, EveryBuiltInParsesAndPlugInGaitChoosesItsVariantByTheLabels) {
+  for (const std::string& name : BuiltinMarkerSetNames()) {
+    const MarkerSet set = BuiltinMarkerSet(name);
+    EXPECT_EQ(set.name, name);
+    EXPECT_EQ(set.source, "built-in " + name);
+  }
+  MarkerSet pig = BuiltinMarkerSet("plug-in-gait");
+  std::vector<std::string> labels = pig.RequiredLabels();
+  EXPECT_EQ(ChooseMarkerSet("plug-in-gait", labels).name, "plug-in-gait");
+  // The children's set: one SACR marker instead of LPSI/RPSI.
+  std::erase(labels, "LPSI");
+  std::erase(labels, "RPSI");
+  labels.push_back("SACR");
+  EXPECT_EQ(ChooseMarkerSet("plug-in-gait", labels).name, "plug-in-gait-sacr");
+  std::erase(labels, "SACR");
+  try {
+    ChooseMarkerSet("plug-in-gait", labels);
+    FAIL() << "a pelvis without back markers fits no variant";
+  } catch (const std::invalid_argument& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("plug-in-gait lacks LPSI, RPSI"), std::string::npos) << message;
+    EXPECT_NE(message.find("plug-in-gait-sacr lacks SACR"), std::string::npos) << message;
+  }
+  EXPECT_THROW(ChooseMarkerSet("no-such-set", labels), std::invalid_argument);
+}
+
+// The thesis' suit taught from a labelled T-pose gives the actor's own distances, and the
+// taught models fit its walk.
+TEST(LabelledStatic, TheThesisSuitTeachesTheActorItWasBuiltAs) {
+  const SyntheticActor actor(SyntheticActorOptions{.heading_deg = 35.0});
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kTPose, 0.0, &frame);
+  const TaughtActor taught = TeachFromLabelledStatic(BuiltinMarkerSet("thesis-suit"), frame.labels, frame.markers_mm);
+  const MocapConfig truth = actor.Config();
+  EXPECT_NEAR(taught.config.left.shoulder_elbow_mm, truth.left.shoulder_elbow_mm, 0.5);
+  EXPECT_NEAR(taught.config.right.hip_knee_mm, truth.right.hip_knee_mm, 0.5);
+  EXPECT_NEAR(taught.config.left.ankle_foot_mm, truth.left.ankle_foot_mm, 0.5);
+  EXPECT_EQ(taught.config.body_model, "vest");
+  EXPECT_EQ(taught.config.left_hip_marker, "vest/l_hip");
+  ASSERT_EQ(taught.models.size(), 2u);
+  // The vest's frame is H-Anim's: the left hip at +X, below the origin's Y + 0 (the sacrum is the origin).
+  const RigidModel& vest = taught.models[1];
+  const Vec3d l_hip = vest.markers_mm[static_cast<size_t>(vest.MarkerIndex("vest/l_hip"))];
+  EXPECT_GT(l_hip.x, 100.0);
+  EXPECT_NEAR(l_hip.y, -70.0, 1.0);
+
+  SkeletonFitter fitter(taught.models, taught.config);
+  int fitted = 0, right = 0, asked = 0;
+  for (int i = 0; i < 100; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    const SkeletonFit& fit = fitter.Fit(frame.markers_mm, static_cast<uint64_t>(i + 1));
+    fitted += fit.status == FitStatus::kFitted;
+    for (Joint joint : {Joint::kLElbow, Joint::kRWrist, Joint::kLKnee, Joint::kRAnkle, Joint::kLMetatarsal}) {
+      const auto truth_joint = frame.truth.Get(joint);
+      const auto got = fit.skeleton.Get(joint);
+      ++asked;
+      right += got && truth_joint && glm::length(*got - *truth_joint) < 1.0;
+    }
+  }
+  EXPECT_EQ(fitted, 100);
+  EXPECT_GE(right, asked * 99 / 100);
+}
+
+// A Y-up lab (MotionBuilder's TRC files): the static says where up is, and the tilt rule and
+// the models' tilt limits measure against it, so the walk is fitted in the file's own axes.
+TEST(LabelledStatic, AYUpLabsStaticTeachesItsUp) {
+  const SyntheticActor actor(SyntheticActorOptions{.heading_deg = -20.0});
+  auto y_up = [](Vec3d v) { return Vec3d(v.x, v.z, -v.y); };  // Z up -> Y up (a right-handed turn)
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kTPose, 0.0, &frame);
+  for (Vec3d& v : frame.markers_mm) v = y_up(v);
+  const TaughtActor taught = TeachFromLabelledStatic(BuiltinMarkerSet("thesis-suit"), frame.labels, frame.markers_mm);
+  EXPECT_EQ(taught.config.world_up, Vec3d(0.0, 1.0, 0.0));
+  EXPECT_TRUE(std::any_of(taught.notes.begin(), taught.notes.end(),
+                          [](const std::string& n) { return n.find("along +Y") != std::string::npos; }));
+  SkeletonFitter fitter(taught.models, taught.config);
+  int fitted = 0;
+  for (int i = 0; i < 60; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    for (Vec3d& v : frame.markers_mm) v = y_up(v);
+    const SkeletonFit& fit = fitter.Fit(frame.markers_mm, static_cast<uint64_t>(i + 1));
+    fitted += fit.status == FitStatus::kFitted && fit.skeleton.IsSet(Joint::kLAnkle);
+  }
+  EXPECT_EQ(fitted, 60);
+  // Told Z up, the same data is a subject lying down: nothing fits.
+  LabelledStaticOptions z_up;
+  z_up.up = Vec3d(0.0, 0.0, 1.0);
+  actor.Pose(ActorMotion::kTPose, 0.0, &frame);
+  for (Vec3d& v : frame.markers_mm) v = y_up(v);
+  const TaughtActor wrong = TeachFromLabelledStatic(BuiltinMarkerSet("thesis-suit"), frame.labels, frame.markers_mm, z_up);
+  EXPECT_EQ(wrong.config.world_up, Vec3d(0.0, 0.0, 1.0));
+  SkeletonFitter lying(wrong.models, wrong.config);
+  actor.Pose(ActorMotion::kWalking, 0.5, &frame);
+  for (Vec3d& v : frame.markers_mm) v = y_up(v);
+  EXPECT_NE(lying.Fit(frame.markers_mm, 1).status, FitStatus::kFitted);
+}
+
+TEST(LabelledStatic, MissingOrInvalidMarkersAreNamed) {
+  const SyntheticActor actor;
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kTPose, 0.0, &frame);
+  const MarkerSet set = BuiltinMarkerSet("thesis-suit");
+  std::vector<std::string> labels = frame.labels;
+  std::vector<Vec3d> points = frame.markers_mm;
+  const size_t knee = static_cast<size_t>(std::find(labels.begin(), labels.end(), "l_knee") - labels.begin());
+  points[knee] = Vec3d(std::nan(""), 0.0, 0.0);
+  try {
+    TeachFromLabelledStatic(set, labels, points);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no valid position for l_knee"), std::string::npos) << e.what();
+  }
+  labels[knee] = "something";
+  try {
+    TeachFromLabelledStatic(set, labels, points);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("lacks thesis-suit markers l_knee"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace irmocap

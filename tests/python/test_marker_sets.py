@@ -1,0 +1,189 @@
+"""Issue 14, items 1-2: marker sets as data (markerset.toml) and `irmocap teach --markerset` on a
+lab's labelled static trial, then `irmocap label` on its trial with what was taught.
+
+The statics and trials are the real ones of ../shared/data/real (Vicon Plug-in-Gait with LPSI/RPSI,
+the children's set with one SACR marker, the CMU-style 41 set in a Y-up TRC)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import irmocap
+from irmocap import plug_in_gait
+from irmocap.cli import main
+from irmocap.labelled_trial import read_labelled_trial, static_frame
+
+REAL = Path(__file__).resolve().parents[3] / "shared/data/real"
+
+# static -> (marker set, its trial, the variant the labels choose)
+STATICS = {
+    "PiG_Calibration-FlatFoot-One.c3d": ("plug-in-gait", "PiG_Motion-FlatFoot-One.c3d", "plug-in-gait"),
+    "PiG_Calibration-FlatFoot-Hole.c3d": ("plug-in-gait", "PiG_Motion-FlatFoot-Hole.c3d", "plug-in-gait"),
+    "HC033A01.c3d": ("plug-in-gait", "HC033A22.c3d", "plug-in-gait-sacr"),
+    "HC038A01.c3d": ("plug-in-gait", "HC038A11.c3d", "plug-in-gait-sacr"),
+    "HC039A01.c3d": ("plug-in-gait", "HC039A17.c3d", "plug-in-gait-sacr"),
+    "HC040A04.c3d": ("plug-in-gait", "HC040A40.c3d", "plug-in-gait-sacr"),
+    "T.trc": ("cmu-41", "ballet_reduced.trc", "cmu-41"),
+}
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], prog_name="irmocap", catch_exceptions=False)
+
+
+def real(name: str) -> Path:
+    path = REAL / name
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    return path
+
+
+@pytest.mark.parametrize("static", sorted(STATICS))
+def test_teach_on_every_real_static_then_label_its_trial(static, tmp_path):
+    marker_set, trial, variant = STATICS[static]
+    models, mocap, out = tmp_path / "models.toml", tmp_path / "subject.mocap", tmp_path / "labelled.c3d"
+    taught = run("teach", real(static), "--markerset", marker_set, "--models", models, "--mocap", mocap)
+    assert taught.exit_code == 0, taught.output
+    assert f"marker set {variant}" in taught.output
+    names = [m.name for m in irmocap.load_models(models)]
+    assert names == ["head", "chest", "pelvis"]
+    config = irmocap.MocapConfig.load(mocap)
+    assert (config.chest_model, config.pelvis_model) == ("chest", "pelvis")
+    # The CMU files are Y up (MotionBuilder); the labs' C3D files Z up: the static says which.
+    assert list(config.world_up) == ([0.0, 1.0, 0.0] if static.endswith(".trc") else [0.0, 0.0, 1.0])
+    labelled = run("label", real(trial), "--models", models, "--mocap", mocap, "--out", out)
+    assert labelled.exit_code == 0, labelled.output
+    fitted = float(labelled.output.split("skeleton fitted")[1].split("%")[0].strip(" │|"))
+    # The trials' C3D files also hold Plug-in-Gait's model outputs (joint centres, angles) as
+    # points; `label` feeds them all (issue 20 tells them apart). The adults' walk and the ballet
+    # hold the torso in every frame.
+    if static.startswith("PiG") or static.endswith(".trc"):
+        assert fitted >= 99.0, labelled.output
+    else:
+        assert fitted > 0.0, labelled.output
+    assert out.stat().st_size > 0
+
+
+def test_the_labels_choose_the_plug_in_gait_variant_and_a_missing_marker_is_named():
+    pig = irmocap.MarkerSet.builtin("plug-in-gait")
+    labels = pig.required_labels()
+    assert plug_in_gait.marker_set(labels).name == "plug-in-gait"
+    sacr = [label for label in labels if label not in ("LPSI", "RPSI")] + ["SACR"]
+    assert plug_in_gait.marker_set(sacr).name == "plug-in-gait-sacr"
+    with pytest.raises(ValueError, match=r"plug-in-gait lacks LPSI, RPSI; plug-in-gait-sacr lacks SACR"):
+        plug_in_gait.marker_set([label for label in sacr if label != "SACR"])
+    assert set(irmocap.builtin_marker_set_names()) == {"plug-in-gait", "plug-in-gait-sacr", "cmu-41", "thesis-suit"}
+    assert pig.joints["l_wrist"] == ["LWRA", "LWRB"]
+    assert "LHEE" in pig.other_markers()
+
+
+def test_a_bad_marker_set_file_is_refused_with_its_line(tmp_path):
+    text = irmocap.builtin_marker_set_text("plug-in-gait")
+    bad = tmp_path / "lab.toml"
+    bad.write_text(text.replace('l_knee = "LKNE"', 'l_knee = "LKNEE"'))
+    line = next(i for i, row in enumerate(bad.read_text().splitlines(), 1) if "LKNEE" in row)
+    with pytest.raises(irmocap.FileError, match=rf"lab.toml:{line}: joints.l_knee: unknown label 'LKNEE'"):
+        irmocap.MarkerSet.load(bad)
+    result = run("teach", real("PiG_Calibration-FlatFoot-One.c3d"), "--markerset", bad,
+                 "--models", tmp_path / "m.toml", "--mocap", tmp_path / "a.mocap")
+    assert result.exit_code == 1
+    assert f"lab.toml:{line}: joints.l_knee: unknown label 'LKNEE'" in result.output
+    assert not (tmp_path / "m.toml").exists()
+    result = run("teach", real("HC033A01.c3d"), "--markerset", "cmu-41", "--models", tmp_path / "m.toml",
+                 "--mocap", tmp_path / "a.mocap")
+    assert result.exit_code == 1 and "cmu-41 lacks" in result.output
+
+
+# A user's anatomical set (ISB-style landmark names) for the same suit, written as a file; the
+# Plug-in-Gait trials relabelled into it must be labelled exactly as with the built-in set.
+ANATOMICAL = {
+    "LFHD": "LFH", "RFHD": "RFH", "LBHD": "LBH", "RBHD": "RBH", "C7": "C7", "T10": "T8", "CLAV": "IJ",
+    "STRN": "PX", "RBAK": "RSCAP", "LSHO": "LAC", "RSHO": "RAC", "LASI": "LIAS", "RASI": "RIAS",
+    "LPSI": "LIPS", "RPSI": "RIPS", "LELB": "LHLE", "RELB": "RHLE", "LWRA": "LRSP", "LWRB": "LUSP",
+    "RWRA": "RRSP", "RWRB": "RUSP", "LFIN": "LHM2", "RFIN": "RHM2", "LTHI": "LTH", "RTHI": "RTH",
+    "LKNE": "LFLE", "RKNE": "RFLE", "LTIB": "LSK", "RTIB": "RSK", "LANK": "LFAL", "RANK": "RFAL",
+    "LHEE": "LFCC", "RHEE": "RFCC", "LTOE": "LFM2", "RTOE": "RFM2",
+}
+ANATOMICAL_SET = """format = "irmocap.markerset/1"
+name = "anatomical"
+description = "ISB landmarks: acromion, iliac spines, epicondyles, styloids, malleoli"
+markers = ["LFH", "RFH", "LBH", "RBH", "C7", "T8", "IJ", "PX", "RSCAP", "LAC", "RAC",
+           "LIAS", "RIAS", "LIPS", "RIPS", "LHLE", "RHLE", "LRSP", "LUSP", "RRSP", "RUSP", "LHM2", "RHM2",
+           "LTH", "RTH", "LFLE", "RFLE", "LSK", "RSK", "LFAL", "RFAL", "LFCC", "RFCC", "LFM2", "RFM2"]
+
+[models.head]
+role = "head"
+markers = ["LFH", "RFH", "LBH", "RBH"]
+origin = ["LFH", "RFH", "LBH", "RBH"]
+left = ["LFH", "LBH"]
+right = ["RFH", "RBH"]
+
+[models.thorax]
+role = "chest"
+markers = ["C7", "T8", "IJ", "PX", "RSCAP", "LAC", "RAC"]
+origin = "T8"
+left = "LAC"
+right = "RAC"
+loose = ["LAC", "RAC"]
+
+[models.pelvis]
+role = "pelvis"
+markers = ["LIAS", "RIAS", "LIPS", "RIPS"]
+origin = ["LIPS", "RIPS"]
+left = "LIAS"
+right = "RIAS"
+
+[joints]
+l_shoulder = "LAC"
+r_shoulder = "RAC"
+l_hip = "LIAS"
+r_hip = "RIAS"
+l_elbow = "LHLE"
+r_elbow = "RHLE"
+l_wrist = ["LRSP", "LUSP"]
+r_wrist = ["RRSP", "RUSP"]
+l_knee = "LFLE"
+r_knee = "RFLE"
+l_ankle = "LFAL"
+r_ankle = "RFAL"
+l_metatarsal = "LFM2"
+r_metatarsal = "RFM2"
+"""
+
+
+def fitted_joints(marker_set, static, trial, labels_of):
+    static = dataclasses.replace(static, labels=labels_of(static.labels))
+    frame = static_frame(static, marker_set.required_labels())
+    taught = irmocap.teach_from_labelled_static(marker_set, static.labels, static.positions_mm[frame])
+    fitter = irmocap.SkeletonFitter(taught["models"], taught["config"])
+    rng = np.random.default_rng(3)
+    out = []
+    for points in trial.positions_mm:
+        seen = points[np.isfinite(points[:, 0])]
+        fit = fitter.fit(seen[rng.permutation(len(seen))])
+        out.append([np.nan * np.ones(3) if fit.skeleton[j] is None else np.asarray(fit.skeleton[j])
+                    for j in irmocap.JOINT_NAMES])
+    return np.asarray(out), taught["models"]
+
+
+def test_an_anatomical_set_written_as_a_user_would_labels_as_the_built_in_set(tmp_path):
+    path = tmp_path / "anatomical.toml"
+    path.write_text(ANATOMICAL_SET)
+    anatomical = irmocap.MarkerSet.load(path)
+    static = read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d"))
+    trial = read_labelled_trial(real("PiG_Motion-FlatFoot-One.c3d"))
+    keep = [i for i, label in enumerate(trial.labels) if label in ANATOMICAL]
+    trial.positions_mm = trial.positions_mm[:, keep]  # the markers only (no model outputs)
+    same = lambda labels: labels  # noqa: E731
+    renamed = lambda labels: [ANATOMICAL.get(label, label + "?") for label in labels]  # noqa: E731
+    builtin, builtin_models = fitted_joints(irmocap.MarkerSet.builtin("plug-in-gait"), static, trial, same)
+    user, user_models = fitted_joints(anatomical, static, trial, renamed)
+    assert [m.name for m in user_models] == ["head", "thorax", "pelvis"]
+    np.testing.assert_array_equal(np.isfinite(builtin), np.isfinite(user))
+    np.testing.assert_allclose(np.nan_to_num(builtin), np.nan_to_num(user), atol=1e-9)
+    assert np.isfinite(builtin).all(axis=2).sum(axis=1).mean() > 18  # and the labelling is a real one
