@@ -3,6 +3,8 @@
 
 #include "common.h"
 #include "irmocap/skeleton/mocap_config.h"
+#include "irmocap/skeleton/mocap_parameters.h"
+#include "irmocap/util/check.h"
 #include "irmocap/skeleton/skeleton.h"
 #include "irmocap/skeleton/initial_pose.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
@@ -50,6 +52,71 @@ ActorMotion MotionArg(const std::string& name) {
   throw py::value_error("motion '" + name + "' is not one of 'standing', 'waving', 'walking', 'tpose'");
 }
 
+
+const MocapParameter& Parameter(const std::string& name) {
+  if (const MocapParameter* p = FindMocapParameter(name)) return *p;
+  throw py::key_error("no MoCap parameter '" + name + "': MocapConfig.parameters() lists them (e.g. tolerance_mm.arm)");
+}
+
+const char* KindName(MocapParameterKind kind) {
+  static const char* const kNames[] = {"number", "integer", "bool", "vector", "text"};
+  return kNames[static_cast<size_t>(kind)];
+}
+
+py::list ParameterList() {
+  py::list out;
+  for (const MocapParameter& p : MocapParameters()) {
+    py::dict d;
+    d["name"] = p.name;
+    d["attribute"] = p.attribute;
+    d["kind"] = KindName(p.kind());
+    d["unit"] = p.unit;
+    d["min"] = p.min;
+    d["max"] = p.max;
+    d["min_exclusive"] = p.min_exclusive;
+    d["meaning"] = p.meaning;
+    out.append(d);
+  }
+  return out;
+}
+
+py::object ParameterValue(MocapConfig& c, const MocapParameter& p) {
+  const MocapParameterRef ref = p.field(c);
+  if (auto* d = std::get_if<double*>(&ref)) return py::float_(**d);
+  if (auto* i = std::get_if<int*>(&ref)) return py::int_(**i);
+  if (auto* b = std::get_if<bool*>(&ref)) return py::bool_(**b);
+  if (auto* v = std::get_if<Vec3d*>(&ref)) return py::cast(std::array<double, 3>{(*v)->x, (*v)->y, (*v)->z});
+  return py::str(**std::get_if<std::string*>(&ref));
+}
+
+// Sets the value with the parameter's type (a bool is no number, a float with a fraction no
+// integer); the range is not checked here (MocapConfig.set() and validate() do).
+void SetParameterValue(MocapConfig& c, const MocapParameter& p, const py::object& value) {
+  const MocapParameterRef ref = p.field(c);
+  const bool is_bool = py::isinstance<py::bool_>(value);
+  const bool is_number = !is_bool && (py::isinstance<py::int_>(value) || py::isinstance<py::float_>(value) ||
+                                      py::hasattr(value, "__float__"));
+  if (auto* d = std::get_if<double*>(&ref)) {
+    if (!is_number) throw py::type_error(std::string(p.name) + " must be a number");
+    **d = value.cast<double>();
+  } else if (auto* i = std::get_if<int*>(&ref)) {
+    if (!is_number) throw py::type_error(std::string(p.name) + " must be an integer");
+    const double v = value.cast<double>();
+    if (v != std::floor(v) || v < p.min || v > p.max) {
+      throw py::value_error(StrCat(p.name, " = ", std::string(py::str(value)), ": must be an integer from ",
+                                   static_cast<long long>(p.min), " to ", static_cast<long long>(p.max)));
+    }
+    **i = static_cast<int>(v);
+  } else if (auto* b = std::get_if<bool*>(&ref)) {
+    if (!is_bool) throw py::type_error(std::string(p.name) + " must be True or False");
+    **b = value.cast<bool>();
+  } else if (auto* v = std::get_if<Vec3d*>(&ref)) {
+    **v = ToVec3Single(value, p.name);
+  } else {
+    if (!py::isinstance<py::str>(value)) throw py::type_error(std::string(p.name) + " must be a string");
+    **std::get_if<std::string*>(&ref) = value.cast<std::string>();
+  }
+}
 }  // namespace
 
 void BindSkeleton(py::module_& m) {
@@ -94,51 +161,45 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("ankle_mm", &MaxStep::ankle_mm)
       .def_readwrite("foot_mm", &MaxStep::foot_mm);
 
-  auto vec3 = [](Vec3d MocapConfig::*member) {
-    return py::cpp_function([member](const MocapConfig& c) { return std::array<double, 3>{(c.*member).x, (c.*member).y, (c.*member).z}; });
-  };
-  auto set_vec3 = [](Vec3d MocapConfig::*member, const char* name) {
-    return py::cpp_function([member, name](MocapConfig& c, const py::object& v) { c.*member = ToVec3Single(v, name); });
-  };
-  py::class_<MocapConfig>(m, "MocapConfig", "The actor configuration of the MoCap module (.mocap, SYSTEM.md §6).")
-      .def(py::init<>(), "all defaults")
+  py::class_<MocapConfig> config(m, "MocapConfig", "The actor configuration of the MoCap module (.mocap, SYSTEM.md §6).");
+  config.def(py::init<>(), "all defaults")
+      .def("__copy__", [](const MocapConfig& c) { return MocapConfig(c); })
+      .def("__deepcopy__", [](const MocapConfig& c, const py::dict&) { return MocapConfig(c); }, py::arg("memo"))
       .def_static("load", &MocapConfig::Load, py::arg("path"), "read a .mocap file; FileError names the key")
       .def("save", &MocapConfig::Save, py::arg("path"), "write atomically (ValueError if invalid)")
       .def("to_toml", &MocapConfig::ToToml)
       .def("listing", &MocapConfig::Listing, "every parameter, one per line (view/print all parameters)")
       .def("validate", &MocapConfig::Validate, "the first problem as a message, or None")
-      .def_readwrite("actor", &MocapConfig::actor)
-      .def_property("head_offset_mm", vec3(&MocapConfig::head_offset_mm), set_vec3(&MocapConfig::head_offset_mm, "head_offset_mm"))
-      .def_property("head_rotation_deg", vec3(&MocapConfig::head_rotation_deg),
-                    set_vec3(&MocapConfig::head_rotation_deg, "head_rotation_deg"))
-      .def_property("root_offset_mm", vec3(&MocapConfig::root_offset_mm), set_vec3(&MocapConfig::root_offset_mm, "root_offset_mm"))
-      .def_property("world_up", vec3(&MocapConfig::world_up), set_vec3(&MocapConfig::world_up, "world_up"),
-                    "the data's up direction (Z up: [0, 0, 1]); the tilt rule measures against it")
-      .def_readwrite("vt10_fraction", &MocapConfig::vt10_fraction)
-      .def_readwrite("vl15_fraction", &MocapConfig::vl15_fraction)
-      .def_readwrite("spine_curve_mm", &MocapConfig::spine_curve_mm)
-      .def_readwrite("left", &MocapConfig::left)
+      .def_static("parameters", &ParameterList,
+                  "Every parameter (mocap_parameters.h): [{'name': 'tolerance_mm.arm', 'attribute':\n"
+                  "'arm_accuracy_mm', 'kind': 'number'|'integer'|'bool'|'vector'|'text', 'unit', 'min', 'max',\n"
+                  "'min_exclusive', 'meaning'}], in the .mocap file's order.")
+      .def("get", [](MocapConfig& c, const std::string& name) { return ParameterValue(c, Parameter(name)); },
+           py::arg("name"), "A parameter's value by its .mocap name ('tolerance_mm.arm') or attribute.")
+      .def(
+          "set",
+          [](MocapConfig& c, const std::string& name, const py::object& value) {
+            const MocapParameter& p = Parameter(name);
+            MocapConfig changed = c;
+            SetParameterValue(changed, p, value);
+            if (auto problem = p.Check(changed)) throw py::value_error(*problem);
+            c = std::move(changed);
+          },
+          py::arg("name"), py::arg("value"), "Sets one parameter; ValueError (nothing changed) outside its range.");
+  // One property per top-level parameter; the nested ones (left.elbow_wrist_mm, max_step.head_mm,
+  // segment_tolerance.*) live in their structs' classes.
+  for (const MocapParameter& p : MocapParameters()) {
+    if (std::string_view(p.attribute).find('.') != std::string_view::npos) continue;
+    const MocapParameter* parameter = &p;
+    config.def_property(
+        p.attribute, [parameter](MocapConfig& c) { return ParameterValue(c, *parameter); },
+        [parameter](MocapConfig& c, const py::object& value) { SetParameterValue(c, *parameter, value); },
+        (std::string(p.meaning) + (p.unit[0] ? std::string(" (") + p.unit + ")" : "")).c_str());
+  }
+  config.def_readwrite("left", &MocapConfig::left)
       .def_readwrite("right", &MocapConfig::right)
-      .def_readwrite("arm_accuracy_mm", &MocapConfig::arm_accuracy_mm)
-      .def_readwrite("leg_accuracy_mm", &MocapConfig::leg_accuracy_mm)
       .def_readwrite("segment_tolerance", &MocapConfig::segment_tolerance)
-      .def_readwrite("vest_filter_radius_mm", &MocapConfig::vest_filter_radius_mm)
-      .def_readwrite("history_depth", &MocapConfig::history_depth)
-      .def_readwrite("history_factor", &MocapConfig::history_factor)
       .def_readwrite("max_step", &MocapConfig::max_step)
-      .def_readwrite("ik_enabled", &MocapConfig::ik_enabled)
-      .def_readwrite("tilt_max_deg", &MocapConfig::tilt_max_deg)
-      .def_readwrite("prefer_continuity", &MocapConfig::prefer_continuity)
-      .def_readwrite("identity_gate_mm", &MocapConfig::identity_gate_mm)
-      .def_readwrite("predict_frames", &MocapConfig::predict_frames)
-      .def_readwrite("head_model", &MocapConfig::head_model)
-      .def_readwrite("body_model", &MocapConfig::body_model)
-      .def_readwrite("chest_model", &MocapConfig::chest_model)
-      .def_readwrite("pelvis_model", &MocapConfig::pelvis_model)
-      .def_readwrite("left_shoulder_marker", &MocapConfig::left_shoulder_marker)
-      .def_readwrite("right_shoulder_marker", &MocapConfig::right_shoulder_marker)
-      .def_readwrite("left_hip_marker", &MocapConfig::left_hip_marker)
-      .def_readwrite("right_hip_marker", &MocapConfig::right_hip_marker)
       .def_readwrite("limb_models", &MocapConfig::limb_models, "rigid models on limb segments (list of LimbModel)");
 
   py::class_<Skeleton>(m, "Skeleton", "The 20 H-Anim joints (world mm); skeleton['l_wrist'] is (3,) or None.")

@@ -52,6 +52,7 @@
 #include "irmocap/skeleton/labelled_static.h"
 #include "irmocap/skeleton/marker_set.h"
 #include "irmocap/skeleton/mocap_config.h"
+#include "irmocap/skeleton/mocap_parameters.h"
 #include "irmocap/skeleton/skeleton.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/skeleton/skeleton_queue.h"

@@ -885,6 +885,23 @@ class MocapConfig:
         """
         the first problem as a message, or None
         """
+    @staticmethod
+    def parameters() -> list[dict]:
+        """
+        Every parameter (mocap_parameters.h): name, attribute, kind, unit, min, max, min_exclusive, meaning.
+        """
+    def get(self, name: str) -> typing.Any:
+        """
+        A parameter's value by its .mocap name ('tolerance_mm.arm') or attribute.
+        """
+    def set(self, name: str, value: typing.Any) -> None:
+        """
+        Sets one parameter; ValueError (nothing changed) outside its range.
+        """
+    def __copy__(self) -> MocapConfig:
+        ...
+    def __deepcopy__(self, memo: dict) -> MocapConfig:
+        ...
     @property
     def arm_accuracy_mm(self) -> float:
         ...

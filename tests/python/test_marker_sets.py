@@ -187,3 +187,12 @@ def test_an_anatomical_set_written_as_a_user_would_labels_as_the_built_in_set(tm
     np.testing.assert_array_equal(np.isfinite(builtin), np.isfinite(user))
     np.testing.assert_allclose(np.nan_to_num(builtin), np.nan_to_num(user), atol=1e-9)
     assert np.isfinite(builtin).all(axis=2).sum(axis=1).mean() > 18  # and the labelling is a real one
+
+
+def test_the_readme_example_set_is_a_valid_marker_set():
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    block = readme.split('```toml\nformat = "irmocap.markerset/1"')[1].split("```")[0]
+    example = irmocap.MarkerSet.parse('format = "irmocap.markerset/1"' + block, "README.md")
+    assert example.name == "anatomical"
+    assert example.joints["l_wrist"] == ["LRSP", "LUSP"]
+    assert {"LHME", "LFME", "LTAM"} <= set(example.other_markers())

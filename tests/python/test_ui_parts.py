@@ -46,12 +46,30 @@ def test_config_changes_name_what_is_wrong():
     assert d["arm_accuracy_mm"] == 12 and d["left"]["elbow_wrist_mm"] == 260 and d["head_rotation_deg"] == [1, 2, 3]
     with pytest.raises(ValueError, match="unknown MoCap parameter.*arm_acuracy_mm"):
         apply_changes(irmocap.MocapConfig(), {"arm_acuracy_mm": 3})
-    with pytest.raises(ValueError, match="unknown left field"):
+    with pytest.raises(ValueError, match=r"unknown MoCap parameter\(s\) left.elbow: known are .*left.elbow_wrist_mm"):
         apply_changes(irmocap.MocapConfig(), {"left": {"elbow": 3}})
     with pytest.raises(ValueError, match="must be positive"):
         apply_changes(irmocap.MocapConfig(), {"arm_accuracy_mm": -1})
-    with pytest.raises(ValueError, match="three numbers"):
+    with pytest.raises(ValueError, match="3 values"):
         apply_changes(irmocap.MocapConfig(), {"head_rotation_deg": [1, 2]})
+    with pytest.raises(ValueError, match="ik.enabled must be True or False"):
+        apply_changes(irmocap.MocapConfig(), {"ik_enabled": 1})
+    # A failed change leaves the configuration as it was.
+    assert config.arm_accuracy_mm == irmocap.MocapConfig().arm_accuracy_mm
+
+
+def test_the_panel_shows_and_changes_every_parameter_of_the_cpp_list():
+    parameters = irmocap.MocapConfig.parameters()
+    d = config_to_dict(irmocap.MocapConfig())
+    for p in parameters:
+        node = d
+        for part in p["attribute"].split("."):
+            node = node[part]
+    # Anything in the list can be changed by its attribute, nested or not.
+    changed = apply_changes(irmocap.MocapConfig(), {"world_up": [0, 1, 0], "segment_tolerance": {"knee_ankle_mm": 20},
+                                                    "max_step": {"foot_mm": 170}, "predict_frames": 4})
+    assert changed.world_up == [0, 1, 0] and changed.segment_tolerance.knee_ankle_mm == 20
+    assert changed.max_step.foot_mm == 170 and changed.predict_frames == 4
 
 
 def test_the_runner_refuses_missing_files(tmp_path):

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <vector>
 
+#include "irmocap/skeleton/mocap_parameters.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
 #include "irmocap/util/regular_file.h"
@@ -16,107 +17,9 @@
 namespace irmocap {
 namespace {
 
-// One scalar parameter: where it lives in the file, what it means, and its smallest value.
-struct NumberParameter {
-  const char* section;
-  const char* key;
-  double MocapConfig::*member;
-  double LimbDistances::*limb;  // with section "distances_mm.left/right"
-  double MaxStep::*step;        // with section "history.max_step_mm"
-  const char* meaning;
-  double SegmentTolerances::*segment = nullptr;  // with section "tolerance_mm.segments"
-};
-
-std::vector<NumberParameter> NumberParameters() {
-  std::vector<NumberParameter> p;
-  auto top = [&](const char* section, const char* key, double MocapConfig::*m, const char* meaning) {
-    p.push_back({section, key, m, nullptr, nullptr, meaning});
-  };
-  top("spine", "vt10_fraction", &MocapConfig::vt10_fraction, "vt10 at this fraction of vc7 -> sacroiliac");
-  top("spine", "vl15_fraction", &MocapConfig::vl15_fraction, "vl15 at this fraction of vc7 -> sacroiliac");
-  top("spine", "curve_mm", &MocapConfig::spine_curve_mm, "vt10/vl15 shift along body Z (spine curve)");
-  top("tolerance_mm", "arm", &MocapConfig::arm_accuracy_mm, "arm accuracy: sphere-shell tolerance");
-  top("tolerance_mm", "leg", &MocapConfig::leg_accuracy_mm, "leg accuracy: sphere-shell tolerance");
-  top("filter", "vest_radius_mm", &MocapConfig::vest_filter_radius_mm, "free-marker filter radius");
-  top("history", "factor", &MocapConfig::history_factor, "allowed step = max step x age x factor");
-  top("history", "identity_gate_mm", &MocapConfig::identity_gate_mm, "same marker: within this of its prediction");
-  top("body", "tilt_max_deg", &MocapConfig::tilt_max_deg, "reject the body model beyond this tilt");
-  for (const char* side : {"distances_mm.left", "distances_mm.right"}) {
-    auto limb = [&](const char* key, double LimbDistances::*m, const char* meaning) {
-      p.push_back({side, key, nullptr, m, nullptr, meaning});
-    };
-    limb("shoulder_elbow", &LimbDistances::shoulder_elbow_mm, "shoulder to elbow marker");
-    limb("elbow_wrist", &LimbDistances::elbow_wrist_mm, "elbow to wrist marker");
-    limb("hip_knee", &LimbDistances::hip_knee_mm, "hip to knee marker");
-    limb("knee_ankle", &LimbDistances::knee_ankle_mm, "knee to ankle marker");
-    limb("ankle_foot", &LimbDistances::ankle_foot_mm, "ankle to foot marker");
-    limb("wrist_band", &LimbDistances::wrist_band_mm, "two-marker wrist band: their distance (0: one marker)");
-  }
-  auto segment = [&](const char* key, double SegmentTolerances::*m) {
-    p.push_back({"tolerance_mm.segments", key, nullptr, nullptr, nullptr, "shell tolerance of this segment (0: arm/leg)", m});
-  };
-  segment("shoulder_elbow", &SegmentTolerances::shoulder_elbow_mm);
-  segment("elbow_wrist", &SegmentTolerances::elbow_wrist_mm);
-  segment("hip_knee", &SegmentTolerances::hip_knee_mm);
-  segment("knee_ankle", &SegmentTolerances::knee_ankle_mm);
-  segment("ankle_foot", &SegmentTolerances::ankle_foot_mm);
-  segment("wrist_band", &SegmentTolerances::wrist_band_mm);
-  auto step = [&](const char* key, double MaxStep::*m) {
-    p.push_back({"history.max_step_mm", key, nullptr, nullptr, m, "largest movement per frame"});
-  };
-  step("head", &MaxStep::head_mm);
-  step("body", &MaxStep::body_mm);
-  step("elbow", &MaxStep::elbow_mm);
-  step("wrist", &MaxStep::wrist_mm);
-  step("knee", &MaxStep::knee_mm);
-  step("ankle", &MaxStep::ankle_mm);
-  step("foot", &MaxStep::foot_mm);
-  return p;
-}
-
-double& Value(MocapConfig& c, const NumberParameter& p) {
-  if (p.member) return c.*(p.member);
-  if (p.segment) return c.segment_tolerance.*(p.segment);
-  if (p.limb) return std::string(p.section).ends_with("left") ? c.left.*(p.limb) : c.right.*(p.limb);
-  return c.max_step.*(p.step);
-}
-double Value(const MocapConfig& c, const NumberParameter& p) { return Value(const_cast<MocapConfig&>(c), p); }
-
-struct VectorParameter {
-  const char* section;
-  const char* key;
-  Vec3d MocapConfig::*member;
-  const char* meaning;
-};
-const VectorParameter kVectors[] = {
-    {"head", "offset_mm", &MocapConfig::head_offset_mm, "skullbase = head centroid + offset (head frame)"},
-    {"head", "rotation_deg", &MocapConfig::head_rotation_deg, "head rotation offset, Euler X Y Z"},
-    {"spine", "root_offset_mm", &MocapConfig::root_offset_mm, "humanoidroot = body origin + offset (body frame)"},
-    {"body", "world_up", &MocapConfig::world_up, "the data's up direction (tilt rule, models' max tilt)"},
-};
-
-struct StringParameter {
-  const char* section;
-  const char* key;
-  std::string MocapConfig::*member;
-  const char* meaning;
-};
-const StringParameter kStrings[] = {
-    {"models", "head", &MocapConfig::head_model, "head model (models.toml name)"},
-    {"models", "body", &MocapConfig::body_model, "rigid vest model"},
-    {"models", "chest", &MocapConfig::chest_model, "chest model (with pelvis: two torso models)"},
-    {"models", "pelvis", &MocapConfig::pelvis_model, "pelvis model (with chest: two torso models)"},
-    {"body", "left_shoulder_marker", &MocapConfig::left_shoulder_marker, "marker name; empty: largest local Y"},
-    {"body", "right_shoulder_marker", &MocapConfig::right_shoulder_marker, "marker name; empty: largest local Y"},
-    {"body", "left_hip_marker", &MocapConfig::left_hip_marker, "marker name; empty: smallest local Y"},
-    {"body", "right_hip_marker", &MocapConfig::right_hip_marker, "marker name; empty: smallest local Y"},
-};
-
-std::string Name(const char* section, const char* key) { return std::string(section) + "." + key; }
-
-const toml::table* Section(const toml::table& root, const std::string& dotted) {
+const toml::table* Section(const toml::table& root, std::string_view dotted) {
   const toml::table* t = &root;
-  std::istringstream in(dotted);
+  std::istringstream in{std::string(dotted)};
   std::string part;
   while (std::getline(in, part, '.')) {
     const toml::node* node = t->get(part);
@@ -127,26 +30,24 @@ const toml::table* Section(const toml::table& root, const std::string& dotted) {
   return t;
 }
 
+// The sections of the parameter list, in the order they first appear.
+std::vector<std::string> Sections() {
+  std::vector<std::string> sections;
+  for (const MocapParameter& p : MocapParameters()) {
+    const std::string section(p.section());
+    if (!section.empty() && std::find(sections.begin(), sections.end(), section) == sections.end()) {
+      sections.push_back(section);
+    }
+  }
+  return sections;
+}
+
 }  // namespace
 
 std::optional<std::string> MocapConfig::Validate() const {
-  for (const NumberParameter& p : NumberParameters()) {
-    const double v = Value(*this, p);
-    if (!std::isfinite(v)) return Name(p.section, p.key) + ": must be a finite number";
-    const std::string section = p.section;
-    const bool may_be_negative = std::string(p.key) == "curve_mm";
-    const bool may_be_zero =
-        section == "filter" || section == "tolerance_mm.segments" || std::string(p.key) == "wrist_band";
-    if (!may_be_negative && v <= 0.0 && !may_be_zero) {
-      return Name(p.section, p.key) + " = " + std::to_string(v) + ": must be positive";
-    }
-    if (may_be_zero && v < 0.0) return Name(p.section, p.key) + ": must not be negative";
+  for (const MocapParameter& p : MocapParameters()) {
+    if (auto problem = p.Check(*this)) return problem;
   }
-  for (const VectorParameter& p : kVectors) {
-    const Vec3d& v = this->*(p.member);
-    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) return Name(p.section, p.key) + ": must be finite";
-  }
-  if (glm::length(world_up) < 1e-6) return "body.world_up: must be a direction, e.g. [0, 0, 1] (Z up) or [0, 1, 0]";
   if (!(vt10_fraction < vl15_fraction && vl15_fraction < 1.0)) {
     return "spine: need 0 < vt10_fraction < vl15_fraction < 1 (vt10 lies above vl15)";
   }
@@ -164,14 +65,6 @@ std::optional<std::string> MocapConfig::Validate() const {
       return "limb_model '" + limb.joint + "': joint_in_model_mm must be finite";
     }
   }
-  if (predict_frames < 0) return "history.predict_frames: must not be negative (0 disables the prediction)";
-  if (predict_frames > MocapConfig::kMaxHistoryDepth) {
-    return "history.predict_frames: at most " + std::to_string(MocapConfig::kMaxHistoryDepth);
-  }
-  if (history_depth > MocapConfig::kMaxHistoryDepth) {
-    return "history.depth: " + std::to_string(history_depth) + " past skeletons; at most " +
-           std::to_string(MocapConfig::kMaxHistoryDepth) + " (about 7 minutes at 240 frames/s)";
-  }
   if (head_model.empty()) return "models.head: must name the head model";
   if (!TwoTorsoModels() && body_model.empty()) {
     return "models: name the rigid vest (models.body) or both torso models (models.chest and models.pelvis)";
@@ -179,7 +72,6 @@ std::optional<std::string> MocapConfig::Validate() const {
   if (chest_model.empty() != pelvis_model.empty()) {
     return "models: two torso models need both models.chest and models.pelvis (or neither, for the vest)";
   }
-  if (tilt_max_deg > 180.0) return "body.tilt_max_deg: must be at most 180";
   static const char* const kArmSegments[] = {"shoulder_elbow", "elbow_wrist"};
   static const char* const kLegSegments[] = {"hip_knee", "knee_ankle", "ankle_foot"};
   for (const auto* limbs : {&left, &right}) {
@@ -227,9 +119,12 @@ static MocapConfig MocapConfigLoadUnchecked(const std::filesystem::path& path) {
   internal::CheckFormat(root, path, "irmocap.mocap", 1);
   MocapConfig config;
   const internal::TableReader top(root, path.string());
-  top.WarnUnknownKeys(
-      {"format", "actor", "head", "spine", "distances_mm", "tolerance_mm", "filter", "history", "ik", "body", "models",
-       "limb_model"});
+  std::set<std::string> top_keys = {"format", "limb_model"};
+  for (const MocapParameter& p : MocapParameters()) {
+    const std::string name(p.name);
+    top_keys.insert(name.substr(0, name.find('.')));
+  }
+  top.WarnUnknownKeys(top_keys);
   if (const toml::array* limbs = root["limb_model"].as_array()) {
     for (size_t i = 0; i < limbs->size(); ++i) {
       const toml::table* table = (*limbs)[i].as_table();
@@ -244,49 +139,39 @@ static MocapConfig MocapConfigLoadUnchecked(const std::filesystem::path& path) {
       config.limb_models.push_back(std::move(limb));
     }
   }
-  if (top.Has("actor")) config.actor = top.RequireString("actor");
-  // Known keys per section, for the unknown-key warnings.
+  // Every parameter by its kind; the keys each table may hold, for the unknown-key warnings.
   std::map<std::string, std::set<std::string>> known;
-  for (const NumberParameter& p : NumberParameters()) {
-    known[p.section].insert(p.key);
-    const toml::table* section = Section(root, p.section);
-    if (section == nullptr) continue;
-    const internal::TableReader reader(*section, path.string() + ": [" + p.section + "]");
-    if (reader.Has(p.key)) Value(config, p) = reader.RequireNumber(p.key);
-  }
-  for (const VectorParameter& p : kVectors) {
-    known[p.section].insert(p.key);
-    const toml::table* section = Section(root, p.section);
-    if (section == nullptr) continue;
-    const internal::TableReader reader(*section, path.string() + ": [" + p.section + "]");
-    if (!reader.Has(p.key)) continue;
-    const auto v = reader.RequireNumbers(p.key, 3);
-    config.*(p.member) = Vec3d(v[0], v[1], v[2]);
-  }
-  for (const StringParameter& p : kStrings) {
-    known[p.section].insert(p.key);
-    const toml::table* section = Section(root, p.section);
-    if (section == nullptr) continue;
-    const internal::TableReader reader(*section, path.string() + ": [" + p.section + "]");
-    if (reader.Has(p.key)) config.*(p.member) = reader.RequireString(p.key);
-  }
-  known["history"].insert({"depth", "max_step_mm", "prefer_continuity", "predict_frames"});
-  known["ik"].insert("enabled");
-  known["distances_mm"] = {"left", "right"};
-  known["tolerance_mm"].insert("segments");
-  if (const toml::table* history = Section(root, "history")) {
-    const internal::TableReader reader(*history, path.string() + ": [history]");
-    if (reader.Has("depth")) {
-      config.history_depth = static_cast<int>(reader.RequireIntegerIn("depth", -1, MocapConfig::kMaxHistoryDepth));
-    }
-    if (reader.Has("prefer_continuity")) config.prefer_continuity = reader.RequireBool("prefer_continuity");
-    if (reader.Has("predict_frames")) {
-      config.predict_frames = static_cast<int>(reader.RequireIntegerIn("predict_frames", 0, MocapConfig::kMaxHistoryDepth));
+  for (const MocapParameter& p : MocapParameters()) {
+    const std::string section(p.section()), key(p.key());
+    if (section.empty()) continue;  // top-level keys are checked above
+    known[section].insert(key);
+    // A nested table is a key of its parent ("segments" in [tolerance_mm]).
+    for (size_t dot = section.rfind('.'); dot != std::string::npos; dot = section.rfind('.', dot - 1)) {
+      const std::string parent = section.substr(0, dot);
+      const std::string rest = section.substr(dot + 1);
+      known[parent].insert(rest.substr(0, rest.find('.')));
+      if (dot == 0) break;
     }
   }
-  if (const toml::table* ik = Section(root, "ik")) {
-    const internal::TableReader reader(*ik, path.string() + ": [ik]");
-    if (reader.Has("enabled")) config.ik_enabled = reader.RequireBool("enabled");
+  for (const MocapParameter& p : MocapParameters()) {
+    const std::string section(p.section()), key(p.key());
+    const toml::table* table = section.empty() ? &root : Section(root, section);
+    if (table == nullptr) continue;
+    const internal::TableReader reader(*table, section.empty() ? path.string() : path.string() + ": [" + section + "]");
+    if (!reader.Has(key)) continue;
+    const MocapParameterRef ref = p.field(config);
+    if (auto* d = std::get_if<double*>(&ref)) {
+      **d = reader.RequireNumber(key);
+    } else if (auto* i = std::get_if<int*>(&ref)) {
+      **i = static_cast<int>(reader.RequireIntegerIn(key, static_cast<int64_t>(p.min), static_cast<int64_t>(p.max)));
+    } else if (auto* b = std::get_if<bool*>(&ref)) {
+      **b = reader.RequireBool(key);
+    } else if (auto* v = std::get_if<Vec3d*>(&ref)) {
+      const auto xyz = reader.RequireNumbers(key, 3);
+      **v = Vec3d(xyz[0], xyz[1], xyz[2]);
+    } else {
+      **std::get_if<std::string*>(&ref) = reader.RequireString(key);
+    }
   }
   for (const auto& [section, keys] : known) {
     if (const toml::table* table = Section(root, section)) {
@@ -299,30 +184,15 @@ static MocapConfig MocapConfigLoadUnchecked(const std::filesystem::path& path) {
 
 std::string MocapConfig::ToToml() const {
   std::ostringstream out;
-  out << std::setprecision(17) << "format = \"irmocap.mocap/1\"\nactor = \"" << actor << "\"\n";
-  const std::vector<NumberParameter> numbers = NumberParameters();
-  for (const std::string section : {"head", "spine", "distances_mm.left", "distances_mm.right", "tolerance_mm",
-                                    "tolerance_mm.segments", "filter",
-                                    "history", "history.max_step_mm", "ik", "body", "models"}) {
+  out << "format = \"irmocap.mocap/1\"\n";
+  for (const MocapParameter& p : MocapParameters()) {
+    if (p.section().empty()) out << p.key() << " = " << p.ValueText(*this) << "\n";
+  }
+  for (const std::string& section : Sections()) {
     out << "\n[" << section << "]\n";
-    for (const VectorParameter& p : kVectors) {
-      if (section != p.section) continue;
-      const Vec3d& v = this->*(p.member);
-      out << p.key << " = [" << v.x << ", " << v.y << ", " << v.z << "]  # " << p.meaning << "\n";
+    for (const MocapParameter& p : MocapParameters()) {
+      if (p.section() == section) out << p.key() << " = " << p.ValueText(*this) << "  # " << p.meaning << "\n";
     }
-    for (const NumberParameter& p : numbers) {
-      if (section == p.section) out << p.key << " = " << Value(*this, p) << "  # " << p.meaning << "\n";
-    }
-    for (const StringParameter& p : kStrings) {
-      if (section == p.section) out << p.key << " = \"" << this->*(p.member) << "\"  # " << p.meaning << "\n";
-    }
-    if (section == "history") {
-      out << "depth = " << history_depth << "  # past skeletons kept; <= 0 disables the check\n";
-      out << "prefer_continuity = " << (prefer_continuity ? "true" : "false")
-          << "  # keep limb markers from frame to frame\n";
-      out << "predict_frames = " << predict_frames << "  # hidden limb markers predicted this long; 0 = off\n";
-    }
-    if (section == "ik") out << "enabled = " << (ik_enabled ? "true" : "false") << "  # elbow by two-bone IK\n";
   }
   for (const LimbModel& limb : limb_models) {
     const Vec3d& o = limb.joint_in_model_mm;
@@ -340,31 +210,15 @@ void MocapConfig::Save(const std::filesystem::path& path) const {
 std::string MocapConfig::Listing() const {
   std::ostringstream out;
   out << "MoCap configuration for actor '" << actor << "'\n";
-  for (const VectorParameter& p : kVectors) {
-    const Vec3d& v = this->*(p.member);
-    out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28)
-        << StrCat(v.x, " ", v.y, " ", v.z) << p.meaning << "\n";
-  }
-  for (const NumberParameter& p : NumberParameters()) {
-    out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28) << Value(*this, p) << p.meaning
-        << "\n";
-  }
-  out << "  " << std::left << std::setw(34) << "history.depth" << std::setw(28) << history_depth
-      << "past skeletons kept (<= 0: off)\n";
-  out << "  " << std::left << std::setw(34) << "history.prefer_continuity" << std::setw(28)
-      << (prefer_continuity ? "true" : "false") << "keep limb markers from frame to frame\n";
-  out << "  " << std::left << std::setw(34) << "history.predict_frames" << std::setw(28) << predict_frames
-      << "hidden limb markers predicted this long (0: off)\n";
-  for (const StringParameter& p : kStrings) {
-    out << "  " << std::left << std::setw(34) << Name(p.section, p.key) << std::setw(28)
-        << ("\"" + this->*(p.member) + "\"") << p.meaning << "\n";
+  for (const MocapParameter& p : MocapParameters()) {
+    if (p.section().empty()) continue;  // the actor, named above
+    const std::string value = p.ValueText(*this) + (p.unit[0] ? std::string(" ") + p.unit : "");
+    out << "  " << std::left << std::setw(34) << p.name << std::setw(28) << value << p.meaning << "\n";
   }
   for (const LimbModel& limb : limb_models) {
     out << "  " << std::left << std::setw(34) << ("limb_model." + limb.joint) << std::setw(28) << ("\"" + limb.model + "\"")
         << "rigid model giving this joint\n";
   }
-  out << "  " << std::left << std::setw(34) << "ik.enabled" << std::setw(28) << (ik_enabled ? "true" : "false")
-      << "elbow by two-bone IK\n";
   return out.str();
 }
 

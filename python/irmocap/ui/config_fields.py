@@ -8,62 +8,50 @@ are refused with the list of known ones, so a typo never passes silently.
 
 from __future__ import annotations
 
-from .. import _core
+import copy
 
-SCALARS = ("arm_accuracy_mm", "leg_accuracy_mm", "vest_filter_radius_mm", "history_depth", "history_factor",
-           "ik_enabled", "tilt_max_deg", "vt10_fraction", "vl15_fraction", "spine_curve_mm", "prefer_continuity",
-           "identity_gate_mm", "predict_frames", "actor")
-VECTORS = ("head_offset_mm", "head_rotation_deg", "root_offset_mm", "world_up")
-LIMB_FIELDS = ("shoulder_elbow_mm", "elbow_wrist_mm", "hip_knee_mm", "knee_ankle_mm", "ankle_foot_mm", "wrist_band_mm")
-MAX_STEP_FIELDS = ("head_mm", "body_mm", "elbow_mm", "wrist_mm", "knee_mm", "ankle_mm", "foot_mm")
+from .. import _core
 
 
 def config_to_dict(config: _core.MocapConfig) -> dict:
-    d = {name: getattr(config, name) for name in SCALARS}
-    d.update({name: [float(v) for v in getattr(config, name)] for name in VECTORS})
-    for side in ("left", "right"):
-        limb = getattr(config, side)
-        d[side] = {f: getattr(limb, f) for f in LIMB_FIELDS}
-    d["max_step"] = {f: getattr(config.max_step, f) for f in MAX_STEP_FIELDS}
+    """Every parameter of the C++ list (MocapConfig.parameters()) by its Python attribute; the
+    nested ones (``left.elbow_wrist_mm``) as nested objects."""
+    d: dict = {}
+    for parameter in _core.MocapConfig.parameters():
+        *parents, name = parameter["attribute"].split(".")
+        node = d
+        for parent in parents:
+            node = node.setdefault(parent, {})
+        node[name] = config.get(parameter["name"])
     return d
 
 
-def _number(name: str, value, integer: bool = False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    return int(value) if integer else float(value)
+def _flatten(changes: dict) -> list[tuple[str, object]]:
+    attributes = {p["attribute"] for p in _core.MocapConfig.parameters()}
+    flat = []
+    for name, value in changes.items():
+        if isinstance(value, dict) and name not in attributes:
+            flat += [(f"{name}.{field}", v) for field, v in value.items()]
+        else:
+            flat.append((name, value))
+    return flat
 
 
 def apply_changes(config: _core.MocapConfig, changes: dict) -> _core.MocapConfig:
     """A copy of `config` with `changes`; ValueError for unknown names or bad values."""
-    known = set(SCALARS) | set(VECTORS) | {"left", "right", "max_step"}
-    unknown = sorted(set(changes) - known)
+    attributes = {p["attribute"] for p in _core.MocapConfig.parameters()}
+    flat = _flatten(changes)
+    unknown = sorted(name for name, _ in flat if name not in attributes)
     if unknown:
-        raise ValueError(f"unknown MoCap parameter(s) {', '.join(unknown)}: known are {', '.join(sorted(known))}")
-    for name, value in changes.items():
-        if name in ("ik_enabled", "prefer_continuity"):
-            if not isinstance(value, bool):
-                raise ValueError(f"{name} must be true or false, got {value!r}")
-            setattr(config, name, value)
-        elif name == "actor":
-            setattr(config, name, str(value))
-        elif name in SCALARS:
-            setattr(config, name, _number(name, value, integer=name in ("history_depth", "predict_frames")))
-        elif name in VECTORS:
-            if not isinstance(value, (list, tuple)) or len(value) != 3:
-                raise ValueError(f"{name} needs three numbers (x, y, z), got {value!r}")
-            setattr(config, name, [_number(name, v) for v in value])
-        else:
-            fields = LIMB_FIELDS if name in ("left", "right") else MAX_STEP_FIELDS
-            if not isinstance(value, dict):
-                raise ValueError(f"{name} needs an object of {', '.join(fields)}")
-            target = getattr(config, name)  # a copy (pybind11 returns by value): set it back below
-            for field, v in value.items():
-                if field not in fields:
-                    raise ValueError(f"unknown {name} field {field!r}: known are {', '.join(fields)}")
-                setattr(target, field, _number(f"{name}.{field}", v))
-            setattr(config, name, target)
-    problem = config.validate()
+        raise ValueError(f"unknown MoCap parameter(s) {', '.join(unknown)}: known are {', '.join(sorted(attributes))}")
+    changed = copy.copy(config)  # a failed change leaves `config` as it was
+    for name, value in flat:
+        try:
+            changed.set(name, value)
+        except TypeError as error:
+            raise ValueError(f"{error}, got {value!r}") from None
+    problem = changed.validate()
     if problem:
         raise ValueError(problem)
-    return config
+    return changed
+

@@ -5,6 +5,7 @@
 
 #include <fstream>
 
+#include "irmocap/skeleton/mocap_parameters.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -133,6 +134,48 @@ TEST(MocapConfig, ListingShowsEveryParameter) {
                           "distances_mm.right.ankle_foot", "tolerance_mm.arm", "tolerance_mm.leg", "filter.vest_radius_mm",
                           "history.depth", "history.factor", "history.max_step_mm.foot", "ik.enabled", "body.tilt_max_deg"}) {
     EXPECT_NE(listing.find(key), std::string::npos) << key;
+  }
+}
+
+// The parameter list drives the reader, the writer, the listing and the range checks: every
+// entry round-trips with a changed value, shows in the listing, and is refused out of range
+// with its name.
+TEST(MocapParameters, EveryParameterRoundTripsIsListedAndRangeChecked) {
+  ASSERT_GE(MocapParameters().size(), 50u);
+  for (const MocapParameter& p : MocapParameters()) {
+    SCOPED_TRACE(p.name);
+    EXPECT_EQ(FindMocapParameter(p.name), &p);
+    EXPECT_EQ(FindMocapParameter(p.attribute), &p);
+    EXPECT_NE(MocapConfig{}.Listing().find(p.section().empty() ? "actor '" : p.name), std::string::npos);
+    MocapConfig changed;
+    const MocapParameterRef ref = p.field(changed);
+    if (auto* d = std::get_if<double*>(&ref)) {
+      **d = std::min(**d * 1.01 + 0.001, p.max);
+    } else if (auto* i = std::get_if<int*>(&ref)) {
+      **i += 1;
+    } else if (auto* b = std::get_if<bool*>(&ref)) {
+      **b = !**b;
+    } else if (auto* v = std::get_if<Vec3d*>(&ref)) {
+      **v += Vec3d(0.0, 0.5, 0.0);
+    } else if (p.name != std::string("models.head") && p.name != std::string("models.body")) {
+      **std::get_if<std::string*>(&ref) = std::string(p.key()) + "_x";
+    }
+    if (changed.chest_model.empty() != changed.pelvis_model.empty()) continue;  // one torso role alone is invalid
+    ASSERT_EQ(changed.Validate(), std::nullopt);
+    const auto path = Temp("every.mocap");
+    changed.Save(path);
+    const MocapConfig back = MocapConfig::Load(path);
+    EXPECT_EQ(p.ValueText(back), p.ValueText(changed));
+    EXPECT_EQ(back.ToToml(), changed.ToToml());
+    // Out of range (numbers and integers): refused, naming the parameter.
+    if (std::holds_alternative<double*>(ref) || std::holds_alternative<int*>(ref)) {
+      MocapConfig bad;
+      const MocapParameterRef r = p.field(bad);
+      if (auto* d = std::get_if<double*>(&r)) **d = p.max + 1.0;
+      if (auto* i = std::get_if<int*>(&r)) **i = static_cast<int>(p.max) + 1;
+      ASSERT_TRUE(bad.Validate().has_value());
+      EXPECT_EQ(bad.Validate()->rfind(p.name, 0), 0u) << *bad.Validate();
+    }
   }
 }
 

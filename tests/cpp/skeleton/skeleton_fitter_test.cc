@@ -171,7 +171,7 @@ TEST(SkeletonFitter, AFailedSetConfigChangesNothing) {
     fitter.SetConfig(deeper);
     ADD_FAILURE() << "a depth of 8 million was taken";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("history.depth: 8000000 past skeletons; at most 100000"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("history.depth = 8000000: must be from -1 to 100000 frames"), std::string::npos)
         << e.what();
   }
   deeper.history_depth = 50000;
