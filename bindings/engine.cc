@@ -339,11 +339,13 @@ void BindEngine(py::module_& m) {
            "allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).\n"
            "models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.\n"
            "With models the frames carry fc.models; with models and mocap also fc.skeleton.")
-      .def("add_module", [](PySession& self, const py::object& module) {
+      .def("add_module", [](PySession& self, const py::object& module, const std::string& before) {
         if (self.started) throw py::value_error("add_module: the session is already running");
         if (py::isinstance<Module>(module)) {
           self.keep_alive.push_back(GilSafe(module));
-          self.get().AddModule(module.cast<std::shared_ptr<Module>>());
+          self.get().AddModule(module.cast<std::shared_ptr<Module>>(), before);
+        } else if (!before.empty()) {
+          throw py::type_error("add_module(before=...) needs an irmocap.Module subclass instance (it runs in the pipeline)");
         } else if (PyCallable_Check(module.ptr())) {
           auto fn = GilSafe(module);
           self.keep_alive.push_back(fn);
@@ -354,9 +356,11 @@ void BindEngine(py::module_& m) {
         } else {
           throw py::type_error("add_module needs an irmocap.Module subclass instance or a callable(frame)");
         }
-      }, py::arg("module"),
+      }, py::arg("module"), py::arg("before") = "",
          "Add a Module (runs in the pipeline, every frame, in order) or a plain callable(frame), which\n"
-         "is called off the hot path on the callback thread (a slow one misses frames: see stats).")
+         "is called off the hot path on the callback thread (a slow one misses frames: see stats).\n"
+         "before: run the Module just before that stage, e.g. 'mocap' (after 'track' found the models,\n"
+         "before the skeleton is fitted to them).")
       .def("on_frame", [](PySession& self, const py::function& callback) {
         if (self.started) throw py::value_error("on_frame: the session is already running");
         auto fn = GilSafe(callback);

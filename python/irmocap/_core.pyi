@@ -1402,10 +1402,12 @@ class Session:
         ...
     def __next__(self) -> FrameContext:
         ...
-    def add_module(self, module: typing.Any) -> None:
+    def add_module(self, module: typing.Any, before: str = '') -> None:
         """
         Add a Module (runs in the pipeline, every frame, in order) or a plain callable(frame), which
         is called off the hot path on the callback thread (a slow one misses frames: see stats).
+        before: run the Module just before that stage, e.g. 'mocap' (after 'track' found the models,
+        before the skeleton is fitted to them).
         """
     def close(self) -> None:
         ...

@@ -53,6 +53,34 @@ def test_frames_carry_models_and_skeletons(actor_session) -> None:
     assert complete >= FRAMES - 2
 
 
+class SeesTheModelsBeforeTheSkeleton(irmocap.Module):
+    def __init__(self):
+        super().__init__()
+        self.seen = []
+
+    def name(self):
+        return "between"
+
+    def process(self, frame):
+        self.seen.append((frame.models["vest"].found, frame.skeleton_fit is None or not frame.skeleton_fit.fitted))
+
+
+def test_a_module_runs_between_the_models_and_the_skeleton(actor_session) -> None:
+    folder, _, _ = actor_session
+    between = SeesTheModelsBeforeTheSkeleton()
+    with irmocap.Session(source=f"replay:{folder / 'rec'}", models=folder / "models.toml",
+                         mocap=folder / "actor.mocap") as s:
+        s.add_module(between, before="mocap")
+        names = s.module_names
+        assert names.index("track") < names.index("between") < names.index("mocap")
+        fitted = sum(fc.skeleton_fit.fitted for fc in s)
+    assert fitted >= FRAMES - 2
+    assert len(between.seen) == FRAMES and all(found and no_skeleton_yet for found, no_skeleton_yet in between.seen)
+    with irmocap.Session(source=f"replay:{folder / 'rec'}", models=folder / "models.toml") as s:
+        with pytest.raises(ValueError, match="no module 'mocap' to run before"):
+            s.add_module(SeesTheModelsBeforeTheSkeleton(), before="mocap")
+
+
 def test_a_new_config_reaches_the_running_fitter(actor_session) -> None:
     folder, actor, _ = actor_session
     narrow = actor.config()

@@ -96,6 +96,12 @@ TrackModule::TrackModule(std::vector<RigidModel> models, ModelRecognizerOptions 
   points_.reserve(256);
 }
 
+void TrackModule::SetUp(const Vec3d& up) {
+  ModelRecognizerOptions options = recognizer_.options();
+  options.up = up;
+  recognizer_ = ModelRecognizer(recognizer_.models(), options);
+}
+
 void TrackModule::Process(FrameContext& frame) {
   CopyPositions(frame.reconstruction, &points_);
   recognizer_.Recognize(points_, &matches_);
@@ -104,8 +110,9 @@ void TrackModule::Process(FrameContext& frame) {
   UnclaimedMarkers(points_.size(), frame.models, &frame.free_markers);
 }
 
-MocapModule::MocapModule(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions options)
-    : fitter_(std::move(models), config, options), current_(std::move(config)) {
+MocapModule::MocapModule(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions options,
+                         std::shared_ptr<TrackModule> track)
+    : fitter_(std::move(models), config, options), track_(std::move(track)), current_(std::move(config)) {
   points_.reserve(256);
 }
 
@@ -125,8 +132,10 @@ void MocapModule::Process(FrameContext& frame) {
     std::unique_lock lock(config_mutex_, std::try_to_lock);  // never wait on the frame path
     if (lock.owns_lock() && pending_) {
       try {
+        const bool new_up = pending_->world_up != current_.world_up;
         fitter_.SetConfig(*pending_);
         current_ = std::move(*pending_);
+        if (new_up && track_) track_->SetUp(current_.world_up);
       } catch (const std::exception& e) {
         frame.events.push_back({EventKind::kWarning, -1, std::string("mocap: configuration not applied: ") + e.what()});
       }
@@ -134,12 +143,18 @@ void MocapModule::Process(FrameContext& frame) {
     }
   }
   CopyPositions(frame.reconstruction, &points_);
-  const SkeletonFit& fit = fitter_.Fit(points_, frame.index);
-  frame.models = fitter_.matches();
-  frame.model_definitions = &fitter_.models();
-  frame.skeleton = fit;
+  // The models as the stage before found them (or changed them), when it ran on ours.
+  const bool recognized = frame.model_definitions != nullptr && frame.models.size() == fitter_.models().size() &&
+                          frame.model_definitions->size() == fitter_.models().size();
+  if (recognized) {
+    frame.skeleton = fitter_.FitRecognized(points_, frame.models, frame.index);
+  } else {
+    frame.skeleton = fitter_.Fit(points_, frame.index);
+    frame.models = fitter_.matches();
+    frame.model_definitions = &fitter_.models();
+    UnclaimedMarkers(points_.size(), frame.models, &frame.free_markers);
+  }
   frame.has_skeleton = true;
-  UnclaimedMarkers(points_.size(), frame.models, &frame.free_markers);
 }
 
 }  // namespace irmocap

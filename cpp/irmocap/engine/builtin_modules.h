@@ -58,6 +58,8 @@ class TrackModule : public Module {
   void Reset() override { recognizer_.ResetTracking(); }
   void Process(FrameContext& frame) override;
   const std::vector<RigidModel>& models() const { return recognizer_.models(); }
+  // Between frames (the pipeline thread): the world's up that the models' tilt limits use.
+  void SetUp(const Vec3d& up);
 
  private:
   ModelRecognizer recognizer_;
@@ -65,12 +67,15 @@ class TrackModule : public Module {
   std::vector<ModelMatch> matches_;
 };
 
-// The MoCap module (SYSTEM.md §2.6, §5): models and the skeleton of one actor: frame.models,
-// frame.free_markers, frame.skeleton. Its configuration may change while the session runs
-// (SetConfig from any thread; applied before the next frame).
+// The MoCap module (SYSTEM.md §2.6, §5): the skeleton of one actor: frame.skeleton. It fits the
+// models a TrackModule before it found (frame.models, same models in the same order), so a user
+// module between the two can change them; without one before it, it recognizes them itself
+// (frame.models, frame.free_markers). Its configuration may change while the session runs
+// (SetConfig from any thread; applied before the next frame; a new world_up reaches `track`).
 class MocapModule : public Module {
  public:
-  MocapModule(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions options = {});
+  MocapModule(std::vector<RigidModel> models, MocapConfig config, ModelRecognizerOptions options = {},
+              std::shared_ptr<TrackModule> track = nullptr);
   std::string Name() const override { return "mocap"; }
   void Reset() override { fitter_.Reset(); }  // the history and tracking of the previous frames
   void Process(FrameContext& frame) override;
@@ -81,6 +86,7 @@ class MocapModule : public Module {
 
  private:
   SkeletonFitter fitter_;
+  std::shared_ptr<TrackModule> track_;
   mutable std::mutex config_mutex_;
   std::optional<MocapConfig> pending_;
   MocapConfig current_;

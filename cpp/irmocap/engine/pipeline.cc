@@ -16,6 +16,7 @@ void FrameContext::Reset(size_t num_cameras, size_t num_modules) {
   reconstruction.Clear();
   // Keep the model vectors' storage (no allocation per frame); the stages overwrite them.
   for (ModelMatch& model : models) model.found = model.predicted = false;
+  model_definitions = nullptr;  // the stage that recognizes the models sets it again
   free_markers.clear();
   has_skeleton = false;
   module_ns.assign(num_modules, 0);
@@ -28,6 +29,19 @@ void Pipeline::Add(std::shared_ptr<Module> module) {
   IRMOCAP_THROW_CHECK(module != nullptr) << "Pipeline::Add: null module";
   names_.push_back(module->Name());
   modules_.push_back(std::move(module));
+}
+
+void Pipeline::Insert(std::shared_ptr<Module> module, const std::string& before) {
+  IRMOCAP_THROW_CHECK(module != nullptr) << "Pipeline::Insert: null module";
+  for (size_t i = 0; i < names_.size(); ++i) {
+    if (names_[i] != before) continue;
+    names_.insert(names_.begin() + static_cast<std::ptrdiff_t>(i), module->Name());
+    modules_.insert(modules_.begin() + static_cast<std::ptrdiff_t>(i), std::move(module));
+    return;
+  }
+  std::string known;
+  for (const std::string& name : names_) known += (known.empty() ? "" : ", ") + name;
+  IRMOCAP_THROW_CHECK(false) << "no module '" << before << "' to run before (the pipeline runs: " << known << ")";
 }
 
 void Pipeline::Configure(const ModuleSetup& setup) {

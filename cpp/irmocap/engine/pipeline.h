@@ -11,6 +11,9 @@ namespace irmocap {
 class Pipeline {
  public:
   void Add(std::shared_ptr<Module> module);
+  // Runs `module` just before the module named `before` (std::invalid_argument naming the
+  // modules when there is none of that name).
+  void Insert(std::shared_ptr<Module> module, const std::string& before);
   void Configure(const ModuleSetup& setup);
   // Runs every module on `frame` (fills module_ns, pipeline_ns; module errors become events).
   void Run(FrameContext& frame);

@@ -186,7 +186,12 @@ void Session::Init() {
     std::optional<MocapConfig> actor = options_.mocap_config;
     if (!options_.mocap.empty()) actor = MocapConfig::Load(options_.mocap);
     if (actor) {
-      mocap_ = std::make_shared<MocapModule>(std::move(models), *actor, options_.recognizer);
+      // Recognition, then the skeleton from what it found (a user module may run between them).
+      ModelRecognizerOptions recognizer = options_.recognizer;
+      recognizer.up = actor->world_up;
+      track_ = std::make_shared<TrackModule>(models, recognizer);
+      mocap_ = std::make_shared<MocapModule>(std::move(models), *actor, options_.recognizer, track_);
+      pipeline_.Add(track_);
       pipeline_.Add(mocap_);
     } else {
       track_ = std::make_shared<TrackModule>(std::move(models), options_.recognizer);
@@ -214,11 +219,15 @@ Session::~Session() {
   }
 }
 
-void Session::AddModule(std::shared_ptr<Module> module) {
+void Session::AddModule(std::shared_ptr<Module> module, const std::string& before) {
   IRMOCAP_THROW_CHECK(!running_) << "AddModule: stop the session first";
   IRMOCAP_THROW_CHECK(module != nullptr) << "AddModule: null module";
   module->Configure({&rig_, source_->NominalFps()});
-  pipeline_.Add(std::move(module));
+  if (before.empty()) {
+    pipeline_.Add(std::move(module));
+  } else {
+    pipeline_.Insert(std::move(module), before);
+  }
 }
 
 void Session::OnFrame(FrameCallback callback) {

@@ -84,8 +84,10 @@ class Session {
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
-  // Before Start(): modules run after the built-in stages, in the order added.
-  void AddModule(std::shared_ptr<Module> module);
+  // Before Start(): modules run after the built-in stages, in the order added; with `before`,
+  // just before that stage (e.g. "mocap": between the models' recognition, "track", and the
+  // skeleton, so a module may change fc.models that the skeleton then uses).
+  void AddModule(std::shared_ptr<Module> module, const std::string& before = "");
   // Before Start(): called for every frame on the callback thread (never the pipeline thread).
   void OnFrame(FrameCallback callback);
   void OnFrameShared(SharedFrameCallback callback);

@@ -138,5 +138,43 @@ TEST(MocapModule, ModelsWithoutAnActorAreTrackedAlone) {
                std::invalid_argument);
 }
 
+// The skeleton is fitted to the models "track" found, so a module between the two can change
+// them: here one that hides the vest in every other frame. The skeleton follows what it was given.
+class HideTheVestEveryOtherFrame : public Module {
+ public:
+  std::string Name() const override { return "hide_vest"; }
+  void Process(FrameContext& frame) override {
+    ASSERT_EQ(frame.models.size(), 2u) << "runs after track";
+    EXPECT_FALSE(frame.has_skeleton) << "runs before mocap";
+    if (frame.index % 2 == 1) frame.models[1] = ModelMatch{};
+  }
+};
+
+TEST(MocapModule, FitsTheModelsTrackFoundSoAModuleMayRunBetween) {
+  const SyntheticActor actor;
+  const SyntheticScene scene = ActorScene(actor, ActorMotion::kStanding, 20, 60.0);
+  const Rig rig = testing::ThesisRig(2);
+  SessionOptions options;
+  options.rigid_models = actor.Models();
+  options.mocap_config = actor.Config();
+  options.mocap_config->history_depth = 0;
+  Session session(std::make_unique<SyntheticSource>(rig, scene, SyntheticOptions{}), rig, options);
+  ASSERT_NE(session.track_module(), nullptr);
+  session.AddModule(std::make_shared<HideTheVestEveryOtherFrame>(), "mocap");
+  EXPECT_THROW(session.AddModule(std::make_shared<HideTheVestEveryOtherFrame>(), "no_such_stage"), std::invalid_argument);
+  session.EnableIteration();
+  session.Start();
+  int fitted = 0, without_vest = 0;
+  while (auto fc = session.Next()) {
+    if (fc->index % 2 == 1) {
+      without_vest += fc->skeleton.status == FitStatus::kNoBodyModel;
+    } else {
+      fitted += fc->skeleton.status == FitStatus::kFitted;
+    }
+  }
+  EXPECT_EQ(fitted, 10);
+  EXPECT_EQ(without_vest, 10);
+}
+
 }  // namespace
 }  // namespace irmocap
