@@ -196,3 +196,62 @@ def test_the_readme_example_set_is_a_valid_marker_set():
     assert example.name == "anatomical"
     assert example.joints["l_wrist"] == ["LRSP", "LUSP"]
     assert {"LHME", "LFME", "LTAM"} <= set(example.other_markers())
+
+
+def limb_accuracy(marker_set_name, static_name, trial_name, config_change=None, first_frame=False):
+    """Clean labelling of a real trial's own markers (shuffled, 0.3 mm noise): the share of seen
+    limb joints within 2 mm of their marker (a wrist band: either marker or their centre)."""
+    static = read_labelled_trial(real(static_name))
+    marker_set = irmocap.MarkerSet.choose(marker_set_name, static.labels)
+    required = marker_set.required_labels()
+    frame = static_frame(static, required)
+    if first_frame:  # no static trial: the motion's first complete frame
+        columns = [static.labels.index(label) for label in required]
+        frame = int(np.flatnonzero(np.all(np.isfinite(static.positions_mm[:, columns, 0]), axis=1))[0])
+    taught = irmocap.teach_from_labelled_static(marker_set, static.labels, static.positions_mm[frame])
+    if config_change:
+        config_change(taught["config"])
+    fitter = irmocap.SkeletonFitter(taught["models"], taught["config"])
+    trial = read_labelled_trial(real(trial_name))
+    columns = [i for i, label in enumerate(trial.labels) if label in marker_set.markers]
+    labels = [trial.labels[i] for i in columns]
+    rng = np.random.default_rng(0)
+    right = asked = 0
+    for points in trial.positions_mm[:, columns]:
+        seen = np.isfinite(points[:, 0])
+        cloud = points[seen] + rng.normal(0.0, 0.3, (int(seen.sum()), 3))
+        skeleton = fitter.fit(cloud[rng.permutation(len(cloud))]).skeleton
+        for joint, truth_labels in plug_in_gait.LIMB_TRUTH.items():
+            truth = [points[labels.index(m)] for m in truth_labels if np.isfinite(points[labels.index(m), 0])]
+            if not truth:
+                continue
+            if len(truth) == 2:
+                truth.append(0.5 * (truth[0] + truth[1]))
+            asked += 1
+            q = skeleton[joint]
+            right += q is not None and min(np.linalg.norm(np.asarray(q) - t) for t in truth) <= 2.0
+    return right / asked
+
+
+def test_the_legs_start_at_the_hip_joint_centres_so_a_crouch_keeps_them():
+    # An ice-hockey shot: hip flexion moves the ASIS marker up to 100 mm against the knee, the hip
+    # joint centre a few mm. Without the centres the legs' chains break in the crouch.
+    with_centres = limb_accuracy("plug-in-gait", "hockey_ti003.c3d", "hockey_ti003.c3d", first_frame=True)
+
+    def markers_only(config):
+        config.hip_centres = False
+        config.segment_tolerance.hip_knee_mm = 0.0  # the leg accuracy, as before
+        config.left.hip_knee_mm = config.right.hip_knee_mm = 0.0  # measured again below
+
+    static = read_labelled_trial(real("hockey_ti003.c3d"))
+    columns = [static.labels.index(label) for label in ("LASI", "LKNE", "RASI", "RKNE")]
+    first = int(np.flatnonzero(np.all(np.isfinite(static.positions_mm[:, columns, 0]), axis=1))[0])
+    p = {label: static.positions_mm[first, static.labels.index(label)] for label in ("LASI", "LKNE", "RASI", "RKNE")}
+
+    def at_the_markers(config):
+        markers_only(config)
+        config.left.hip_knee_mm = float(np.linalg.norm(p["LASI"] - p["LKNE"]))
+        config.right.hip_knee_mm = float(np.linalg.norm(p["RASI"] - p["RKNE"]))
+
+    without = limb_accuracy("plug-in-gait", "hockey_ti003.c3d", "hockey_ti003.c3d", at_the_markers, first_frame=True)
+    assert with_centres >= 0.80 and with_centres >= without + 0.10, (with_centres, without)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <array>
 #include <map>
 
 #include "irmocap/track/model_teaching.h"
@@ -51,6 +52,27 @@ Vec3d UpFromStatic(const MarkerSet& set, const Centre& centre, std::vector<std::
   return up;
 }
 
+// Harrington et al. 2007 (J Biomech 40:595, from MRI of adults, children and children with
+// cerebral palsy): the hip joint centres from the pelvis width PW (ASIS to ASIS) and depth PD
+// (mid-ASIS to mid-PSIS or the sacrum), in the pelvis' frame at mid-ASIS: 0.24 PD + 9.9 mm
+// posterior, 0.30 PW + 10.9 mm inferior, 0.33 PW + 7.3 mm lateral. [left, right], world mm.
+std::array<Vec3d, 2> HarringtonHipCentres(const Vec3d& left_asis, const Vec3d& right_asis, const Vec3d& back) {
+  const Vec3d mid = 0.5 * (left_asis + right_asis);
+  const double width = glm::length(left_asis - right_asis);
+  const Vec3d left = (left_asis - right_asis) / width;
+  Vec3d forward = mid - back;
+  forward -= left * glm::dot(forward, left);
+  const double depth = glm::length(mid - back);
+  IRMOCAP_THROW_CHECK(width > 50.0 && glm::length(forward) > 20.0)
+      << "the pelvis markers do not span a pelvis (ASIS " << width << " mm apart, " << depth
+      << " mm in front of the back markers): check their labels";
+  forward = glm::normalize(forward);
+  const Vec3d up = glm::cross(forward, left);  // H-Anim: X left, Y up, Z forward
+  const Vec3d common = mid - (0.24 * depth + 9.9) * forward - (0.30 * width + 10.9) * up;
+  const Vec3d lateral = (0.33 * width + 7.3) * left;
+  return {common + lateral, common - lateral};
+}
+
 std::string Join(const std::vector<std::string>& list) {
   std::string out;
   for (const std::string& s : list) out += (out.empty() ? "" : ", ") + s;
@@ -87,6 +109,7 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   IRMOCAP_THROW_CHECK(std::isfinite(glm::length(up)) && glm::length(up) > 1e-6)
       << "TeachFromLabelledStatic: up must be a direction";
 
+  std::map<std::string, Rigid3> world_from_taught;  // each model's frame at the static
   for (const MarkerSetModel& m : set.models) {
     std::vector<Vec3d> markers;
     for (const std::string& label : m.markers) markers.push_back(p.at(label));
@@ -110,6 +133,7 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
       }
     }
     taught.models.push_back(TeachModel(m.name, markers, world_from_model, m.markers, teach));
+    world_from_taught[m.name] = world_from_model;
   }
 
   MocapConfig& config = taught.config;
@@ -136,6 +160,16 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
         << set.source << ": joints." << JointName(joint) << " is the centre of two markers; so far the fitter "
         << "takes two-marker joints at the wrists only (a band): give one marker (e.g. the lateral one)";
   }
+  // The hip joint centres, where the marker set asks for them (the legs' chains start there).
+  std::array<Vec3d, 2> hip_centre{};
+  const MarkerSetModel* pelvis = set.ModelWithRole(ModelRole::kPelvis);
+  if (pelvis != nullptr && pelvis->hip_centres == "harrington") {
+    hip_centre = HarringtonHipCentres(centre(pelvis->left), centre(pelvis->right), centre(pelvis->origin));
+    const Rigid3 pelvis_from_world = world_from_taught.at(pelvis->name).Inverse();
+    config.hip_centres = true;
+    config.left_hip_centre_mm = pelvis_from_world * hip_centre[0];
+    config.right_hip_centre_mm = pelvis_from_world * hip_centre[1];
+  }
   auto distance = [&](Joint a, Joint b) {
     double sum = 0.0;
     for (const std::string& x : marker_of(a))
@@ -151,6 +185,11 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     d.shoulder_elbow_mm = distance(j[0], j[1]);
     d.elbow_wrist_mm = distance(j[1], j[2]);
     d.hip_knee_mm = distance(j[3], j[4]);
+    if (config.hip_centres) {
+      double sum = 0.0;
+      for (const std::string& knee : marker_of(j[4])) sum += glm::length(p.at(knee) - hip_centre[static_cast<size_t>(side)]);
+      d.hip_knee_mm = sum / static_cast<double>(marker_of(j[4]).size());
+    }
     d.knee_ankle_mm = distance(j[4], j[5]);
     d.ankle_foot_mm = distance(j[5], j[6]);
     const auto& band = marker_of(j[2]);
@@ -160,6 +199,9 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   config.leg_accuracy_mm = kLimbAccuracyMm;
   config.segment_tolerance.elbow_wrist_mm = kElbowWristMm;
   config.segment_tolerance.knee_ankle_mm = kKneeAnkleMm;
+  // From the hip joint centre the thigh is a bone like the shank: its tolerance, not the hip
+  // marker's (a wide shell there reaches the other leg's knee when the legs are together).
+  if (config.hip_centres) config.segment_tolerance.hip_knee_mm = kKneeAnkleMm;
   config.segment_tolerance.ankle_foot_mm = kAnkleFootMm;
   config.segment_tolerance.wrist_band_mm = kWristBandMm;
   config.ik_enabled = false;  // the markers are the joints (SYSTEM.md §4); IK would move them

@@ -193,7 +193,7 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
     const std::string path = "models." + name;
     const toml::table* t = node.as_table();
     if (t == nullptr) r.Fail(&node, StrCat(path, " must be a table"));
-    r.WarnUnknownKeys(*t, path, {"role", "markers", "origin", "left", "right", "loose"});
+    r.WarnUnknownKeys(*t, path, {"role", "markers", "origin", "left", "right", "loose", "hip_centres"});
     MarkerSetModel m;
     m.name = name;
     const std::string role = r.String(*t, "role", path + ".role", true);
@@ -225,6 +225,14 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
     m.left = in_model("left", true);
     m.right = in_model("right", true);
     m.loose = in_model("loose", false);
+    m.hip_centres = r.String(*t, "hip_centres", path + ".hip_centres", false);
+    if (!m.hip_centres.empty() && m.hip_centres != "harrington") {
+      r.Fail(t->get("hip_centres"), StrCat(path, ".hip_centres = \"", m.hip_centres,
+                                           "\": use \"harrington\" (or leave it out: the hip markers are the joints)"));
+    }
+    if (!m.hip_centres.empty() && m.role != ModelRole::kPelvis) {
+      r.Fail(t->get("hip_centres"), StrCat(path, ".hip_centres: only the pelvis model (role = \"pelvis\") has them"));
+    }
     set.models.push_back(std::move(m));
   }
   if (!set.ModelWithRole(ModelRole::kHead)) r.Fail(models, "no model with role = \"head\" (the cap)");

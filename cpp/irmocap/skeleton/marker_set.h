@@ -12,6 +12,9 @@
 //   origin = "T10" | ["LPSI", "RPSI"]   # the model frame's origin: a marker or the centre of several
 //   left = ..., right = ...          # the frame's X axis points from the centre of right to left's
 //   loose = [...]                    # markers that move against the model (an acromion on a thorax)
+//   hip_centres = "harrington"       # pelvis only: the legs start at the hip joint centres, from
+//                                    # left/right (the ASIS) and origin (PSIS or sacrum) by
+//                                    # Harrington et al. 2007's regression; default: at the hip markers
 //   [joints]                         # every limb joint of the skeleton: one marker or the centre of two
 //   l_shoulder = "LSHO"              # shoulders: markers of the chest (or body) model
 //   l_hip = "LASI"                   # hips: markers of the pelvis (or body) model
@@ -40,6 +43,7 @@ struct MarkerSetModel {
   std::vector<std::string> origin;       // one label, or several whose centre is the origin
   std::vector<std::string> left, right;  // X axis: centre(right) -> centre(left)
   std::vector<std::string> loose;
+  std::string hip_centres;  // pelvis: "harrington" or "" (the hip markers are the joints)
 };
 
 // The 14 limb joints a marker set names, in this order.

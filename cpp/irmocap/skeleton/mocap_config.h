@@ -90,6 +90,11 @@ struct MocapConfig {
   // The world's up in this actor's data (our world is Z up; a Y-up lab's files are read as they
   // are): the tilt rule and the models' max_tilt_deg measure against it. Taught from the static.
   Vec3d world_up{0.0, 0.0, 1.0};
+  // The legs' chains start at the hip joint centres (in the pelvis model's frame) instead of the
+  // hip markers: an ASIS marker's distance to the knee changes by ~100 mm with hip flexion, the
+  // joint centre's by a few mm. Taught from the static (Harrington et al. 2007).
+  bool hip_centres = false;
+  Vec3d left_hip_centre_mm{0.0}, right_hip_centre_mm{0.0};
   // Identity over time: of the limb candidates, prefer the one whose joints stay nearest to the
   // joints of the previous skeleton (within the history limits); the thesis' rule decides otherwise.
   bool prefer_continuity = true;

@@ -219,6 +219,11 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   return fit_;
 }
 
+Vec3d SkeletonFitter::LegStart(size_t side, const Rigid3& world_from_pelvis) const {
+  if (!config_.hip_centres) return *fit_.skeleton.Get(kHip[side]);
+  return world_from_pelvis * (side == 0 ? config_.left_hip_centre_mm : config_.right_hip_centre_mm);
+}
+
 void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const ModelMatch> matches,
                               const fitting::Spine& spine, const Rigid3& world_from_pelvis, uint64_t frame_index) {
   const LimbDistances* distances[2] = {&config_.left, &config_.right};
@@ -226,7 +231,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
   for (size_t side = 0; side < 2; ++side) {
     const LimbDistances& d = *distances[side];
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
-    const Vec3d hip = *fit_.skeleton.Get(kHip[side]);
+    const Vec3d hip = LegStart(side, world_from_pelvis);
     const double arm_segments[2] = {d.shoulder_elbow_mm, d.elbow_wrist_mm};
     const double leg_segments[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
     std::vector<fitting::Chain>& arms = chains_[side];
@@ -312,7 +317,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
   };
   for (size_t side = 0; side < 2; ++side) {
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
-    const Vec3d hip = *fit_.skeleton.Get(kHip[side]);
+    const Vec3d hip = LegStart(side, world_from_pelvis);
     for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
     if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1 && !chosen_arm[side].IsFromModel(1)) {
       fit_.skeleton.Set(kArm[side][1], WristBandCentre(side, points, chosen_arm[side], frame_index));

@@ -82,6 +82,8 @@ class SkeletonFitter {
 
  private:
   void ResolveRoles();
+  // Where a leg's chain starts: the hip joint centre (config.hip_centres) or the hip marker.
+  Vec3d LegStart(size_t side, const Rigid3& world_from_pelvis) const;
   void FitLimbs(std::span<const Vec3d> points, std::span<const ModelMatch> matches, const fitting::Spine& spine,
                 const Rigid3& world_from_pelvis, uint64_t frame_index);
   // What the memory says about a limb joint's marker now: its last offset from its parent joint,

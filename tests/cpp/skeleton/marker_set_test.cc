@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <string>
 
 #include "irmocap/skeleton/labelled_static.h"
@@ -99,6 +100,10 @@ TEST(MarkerSet, ABadSetIsRefusedWithTheFileAndTheLine) {
       {"irmocap.markerset/1", "irmocap.markerset/2", "lab.toml:1: format is \"irmocap.markerset/2\""},
       {"role = \"body\"", "role = \"torso\"", "lab.toml:12: models.vest.role = \"torso\""},
       {"r_metatarsal = \"RT\"\n", "", "joints: r_metatarsal is missing"},
+      // Hip joint centres: a known method, on the pelvis only.
+      {"right = \"RH\"\n", "right = \"RH\"\nhip_centres = \"davis\"\n", "lab.toml:17: models.vest.hip_centres = \"davis\""},
+      {"right = \"RH\"\n", "right = \"RH\"\nhip_centres = \"harrington\"\n",
+       "lab.toml:17: models.vest.hip_centres: only the pelvis model"},
   };
   for (const Case& c : cases) {
     const std::string message = ErrorOf(Replace(kGoodSet, c.from, c.to));
@@ -202,6 +207,59 @@ TEST(LabelledStatic, AYUpLabsStaticTeachesItsUp) {
   actor.Pose(ActorMotion::kWalking, 0.5, &frame);
   for (Vec3d& v : frame.markers_mm) v = y_up(v);
   EXPECT_NE(lying.Fit(frame.markers_mm, 1).status, FitStatus::kFitted);
+}
+
+// Harrington et al. 2007 from a pelvis with known width and depth: the centres lie where the
+// regression puts them, in the pelvis model's frame, and the legs' chains start there.
+TEST(LabelledStatic, HipJointCentresByHarringtonStartTheLegs) {
+  MarkerSet set = BuiltinMarkerSet("plug-in-gait");
+  ASSERT_EQ(set.ModelWithRole(ModelRole::kPelvis)->hip_centres, "harrington");
+  // A subject standing, facing +Y (its left is -X), world Z up: ASIS 240 mm apart at 1000 mm
+  // height, PSIS 160 mm behind them and 40 mm higher.
+  std::map<std::string, Vec3d> at;
+  at["LASI"] = {-120, 0, 1000};
+  at["RASI"] = {120, 0, 1000};
+  at["LPSI"] = {-45, -160, 1040};
+  at["RPSI"] = {45, -160, 1040};
+  // Everything else somewhere plausible for a standing subject (only its distances matter here).
+  const char* const kOthers[] = {"LFHD", "RFHD", "LBHD", "RBHD", "C7", "T10", "CLAV", "STRN", "RBAK", "LSHO", "RSHO",
+                                 "LELB", "RELB", "LWRA", "LWRB", "RWRA", "RWRB", "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE"};
+  int i = 0;
+  for (const char* label : kOthers) {
+    const double side = label[0] == 'L' ? -1.0 : label[0] == 'R' ? 1.0 : 0.0;
+    at[label] = Vec3d(side * (150.0 + 7.0 * i), 30.0 * (i % 3), 1900.0 - 70.0 * i);
+    ++i;
+  }
+  at["LFHD"] = {-60, 80, 1750}; at["RFHD"] = {60, 80, 1750}; at["LBHD"] = {-60, -80, 1760}; at["RBHD"] = {60, -80, 1765};
+  at["LKNE"] = {-130, 10, 520}; at["RKNE"] = {130, 10, 520};
+  at["LANK"] = {-130, -20, 90}; at["RANK"] = {130, -20, 90};
+  at["LTOE"] = {-120, 120, 40}; at["RTOE"] = {120, 120, 40};
+  std::vector<std::string> labels;
+  std::vector<Vec3d> points;
+  for (const auto& [label, p] : at) {
+    labels.push_back(label);
+    points.push_back(p);
+  }
+  const TaughtActor taught = TeachFromLabelledStatic(set, labels, points);
+  ASSERT_TRUE(taught.config.hip_centres);
+  const double width = 240.0, depth = std::sqrt(160.0 * 160.0 + 40.0 * 40.0);
+  // The pelvis frame: forward is +Y tilted by the PSIS' height; Harrington's axes follow it.
+  const Vec3d forward = glm::normalize(Vec3d(0.0, 160.0, -40.0)), left(-1.0, 0.0, 0.0);
+  const Vec3d up = glm::cross(forward, left);
+  const Vec3d expected_left = Vec3d(0, 0, 1000) - (0.24 * depth + 9.9) * forward - (0.30 * width + 10.9) * up +
+                              (0.33 * width + 7.3) * left;
+  const RigidModel& pelvis = taught.models[2];
+  ASSERT_EQ(pelvis.name, "pelvis");
+  // The model's frame at the static: from its taught markers' positions back to the world's.
+  const Vec3d lasi_local = pelvis.markers_mm[static_cast<size_t>(pelvis.MarkerIndex("LASI"))];
+  const Vec3d rasi_local = pelvis.markers_mm[static_cast<size_t>(pelvis.MarkerIndex("RASI"))];
+  // The centre sits relative to the ASIS as Harrington says (the frame's origin is the PSIS' centre).
+  const Vec3d hjc_from_lasi = taught.config.left_hip_centre_mm - lasi_local;
+  EXPECT_NEAR(glm::length(hjc_from_lasi), glm::length(expected_left - at["LASI"]), 1e-6);
+  EXPECT_NEAR(glm::length(taught.config.right_hip_centre_mm - rasi_local), glm::length(expected_left - at["LASI"]), 1e-6);
+  // The thigh is measured from the centre (this also pins the centre's side, height and depth).
+  EXPECT_NEAR(taught.config.left.hip_knee_mm, glm::length(at["LKNE"] - expected_left), 1e-6);
+  EXPECT_EQ(taught.config.segment_tolerance.hip_knee_mm, taught.config.segment_tolerance.knee_ankle_mm);
 }
 
 TEST(LabelledStatic, MissingOrInvalidMarkersAreNamed) {
