@@ -965,6 +965,30 @@ class MocapConfig:
     def root_offset_mm(self, arg1: typing.Any) -> None:
         ...
     @property
+    def hip_centres(self) -> bool:
+        """
+        legs start at the hip joint centres (not the markers)
+        """
+    @hip_centres.setter
+    def hip_centres(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def left_hip_centre_mm(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        """
+        left hip joint centre (pelvis model frame) (mm)
+        """
+    @left_hip_centre_mm.setter
+    def left_hip_centre_mm(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def right_hip_centre_mm(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        """
+        right hip joint centre (pelvis model frame) (mm)
+        """
+    @right_hip_centre_mm.setter
+    def right_hip_centre_mm(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def world_up(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
         """
         the data's up direction (Z up: [0, 0, 1]); the tilt rule measures against it

@@ -3,7 +3,8 @@
 // .mocap file ("section.key"), its name in Python, unit, allowed range and meaning, and where it
 // lives in a MocapConfig. The .mocap reader and writer, the listing, the range checks, the
 // Python bindings (MocapConfig.parameters(), get/set by name), `irmocap config` and the studio's
-// MoCap panel all read this list: a new parameter is one entry here (and its member).
+// MoCap panel all read this list: a new parameter is one entry here (and its member; a
+// top-level one also gets its line in python/irmocap/_core.pyi, which test_bindings asks for).
 #include <optional>
 #include <span>
 #include <string>
