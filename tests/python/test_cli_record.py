@@ -70,7 +70,9 @@ def test_the_python_recording_records_while_iterating(small_session, tmp_path):
         s.add_module(rec)
         for fc in s:
             seen += 1
-            if rec.done:
+            # The pipeline (and the recording in it) runs ahead of this loop: done may come true
+            # while the loop has seen only 7 of the 8 recorded frames.
+            if rec.done and seen >= 8:
                 break
     status = rec.finish()
     assert status["written"] == 8 and status["finished"] and not status["stopped_early"]
