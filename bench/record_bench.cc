@@ -203,11 +203,9 @@ void EncoderMicro() {
   }
   // The checksum every recorded image gets (frames.csv) and every replayed one is checked
   // against: its cost beside the encoders', in the same run.
-  uint32_t crc = 0;
-  const Summary checksum = Summarize(TimeCalls([&] { crc ^= ImageCrc32(image.View()); }, 2, 10, 0.5, 500));
+  const Summary checksum = Summarize(TimeCalls([&] { DoNotOptimize(ImageCrc32(image.View())); }, 2, 10, 0.5, 500));
   std::printf("| ImageCrc32 (libdeflate CRC-32, frames.csv's checksum; no output) | %.3f | %.0f | - |\n",
               checksum.median * 1e-3, mpix / (checksum.median * 1e-6));
-  if (crc == 1) std::printf(" ");  // keeps the loop from being optimized away
   // The V4L2 backend's MJPEG path: decode a VGA frame to grey.
   cv::Mat vga;
   cv::resize(mat, vga, cv::Size(640, 480));

@@ -48,7 +48,7 @@ void BindMarkerSet(py::module_& m) {
                              },
                              "{joint: [its marker] or [the two whose centre it is]}")
       .def("required_labels", &MarkerSet::RequiredLabels, "every model and joint marker")
-      .def("other_markers", &MarkerSet::OtherMarkers, "known markers that are never joints")
+      .def("other_markers", &MarkerSet::OtherMarkers, "known markers that are no joint's or model's (extras)")
       .def("missing_labels", [](const MarkerSet& set, const std::vector<std::string>& labels) {
              return set.MissingLabels(labels);
            }, py::arg("labels"))

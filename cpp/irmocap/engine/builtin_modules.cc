@@ -143,9 +143,9 @@ void MocapModule::Process(FrameContext& frame) {
     }
   }
   CopyPositions(frame.reconstruction, &points_);
-  // The models as the stage before found them (or changed them), when it ran on ours.
-  const bool recognized = frame.model_definitions != nullptr && frame.models.size() == fitter_.models().size() &&
-                          frame.model_definitions->size() == fitter_.models().size();
+  // The models as our TrackModule found them (or a module after it changed them).
+  const bool recognized = track_ != nullptr && frame.model_definitions == &track_->models() &&
+                          frame.models.size() == fitter_.models().size();
   if (recognized) {
     frame.skeleton = fitter_.FitRecognized(points_, frame.models, frame.index);
   } else {

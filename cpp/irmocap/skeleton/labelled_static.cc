@@ -184,11 +184,12 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     LimbDistances& d = side == 0 ? config.left : config.right;
     d.shoulder_elbow_mm = distance(j[0], j[1]);
     d.elbow_wrist_mm = distance(j[1], j[2]);
-    d.hip_knee_mm = distance(j[3], j[4]);
-    if (config.hip_centres) {
+    if (config.hip_centres) {  // from the hip joint centre, not the hip marker
       double sum = 0.0;
       for (const std::string& knee : marker_of(j[4])) sum += glm::length(p.at(knee) - hip_centre[static_cast<size_t>(side)]);
       d.hip_knee_mm = sum / static_cast<double>(marker_of(j[4]).size());
+    } else {
+      d.hip_knee_mm = distance(j[3], j[4]);
     }
     d.knee_ankle_mm = distance(j[4], j[5]);
     d.ankle_foot_mm = distance(j[5], j[6]);
@@ -210,11 +211,14 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     IRMOCAP_THROW_CHECK(false) << "the static trial gives an invalid MoCap configuration: " << *problem;
   }
 
-  taught.notes.push_back("marker set " + set.name + " (" + set.source + ")");
+  taught.notes.push_back(StrCat("marker set ", set.name, " (", set.source, ")"));
   std::vector<std::string> others_seen;
   for (const std::string& label : set.OtherMarkers())
     if (std::find(labels.begin(), labels.end(), label) != labels.end()) others_seen.push_back(label);
-  if (!others_seen.empty()) taught.notes.push_back("other markers (never joints): " + Join(others_seen));
+  if (!others_seen.empty()) {
+    taught.notes.push_back(StrCat("extra markers of the set in the static (no joint's, but the limb search may still ",
+                                  "take one that sits where a joint marker is expected): ", Join(others_seen)));
+  }
   for (const RigidModel& model : taught.models) {
     std::vector<RigidModel> others;
     for (const RigidModel& o : taught.models)

@@ -5,7 +5,7 @@
 //   format = "irmocap.markerset/1"
 //   name = "plug-in-gait"            # what users type (--markerset plug-in-gait)
 //   family = "plug-in-gait"          # optional: variants of one set; the labels choose
-//   markers = ["LFHD", ...]          # every label the set knows (the others are never joints)
+//   markers = ["LFHD", ...]          # every label the set knows (the rest are extras: no joint)
 //   [models.<name>]                  # the rigid models: one "head", and "chest" + "pelvis" or "body"
 //   role = "head" | "chest" | "pelvis" | "body"
 //   markers = [...]                  # >= 3 labels
@@ -64,7 +64,8 @@ struct MarkerSet {
   const std::vector<std::string>& JointMarkers(Joint joint) const;
   // The labels a static trial must have: every model marker and every joint marker.
   std::vector<std::string> RequiredLabels() const;
-  // The known markers that are neither model nor joint markers (finger, thigh, heel, ...).
+  // The known markers that are neither model nor joint markers (finger, thigh, heel, ...). The
+  // fitter does not yet keep them out of the limb search (issue 14): they only are no joint's.
   std::vector<std::string> OtherMarkers() const;
   // Of RequiredLabels(), those not in `labels`.
   std::vector<std::string> MissingLabels(std::span<const std::string> labels) const;

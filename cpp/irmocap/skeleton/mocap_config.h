@@ -92,7 +92,8 @@ struct MocapConfig {
   Vec3d world_up{0.0, 0.0, 1.0};
   // The legs' chains start at the hip joint centres (in the pelvis model's frame) instead of the
   // hip markers: an ASIS marker's distance to the knee changes by ~100 mm with hip flexion, the
-  // joint centre's by a few mm. Taught from the static (Harrington et al. 2007).
+  // joint centre's by a few mm. Taught from the static (Harrington et al. 2007). The skeleton's
+  // hip joints stay at the hip markers (SYSTEM.md §4: the markers are the joints).
   bool hip_centres = false;
   Vec3d left_hip_centre_mm{0.0}, right_hip_centre_mm{0.0};
   // Identity over time: of the limb candidates, prefer the one whose joints stay nearest to the

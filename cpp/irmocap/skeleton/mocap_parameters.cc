@@ -159,8 +159,8 @@ std::optional<std::string> MocapParameter::Check(const MocapConfig& config) cons
     if (!low && v <= max) return std::nullopt;
     if (min_exclusive && min == 0.0 && v <= 0.0) return StrCat(name, " = ", Number(v), ": must be positive");
     if (!min_exclusive && min == 0.0 && v < 0.0) return StrCat(name, ": must not be negative");
-    return StrCat(name, " = ", Number(v), ": must be ", min_exclusive ? "above " : "from ", Number(min), " to ",
-                  Number(max), unit[0] ? " " : "", unit);
+    return StrCat(name, " = ", Number(v), ": must be ", min_exclusive ? "more than " : "from ", Number(min),
+                  min_exclusive ? " and at most " : " to ", Number(max), unit[0] ? " " : "", unit);
   };
   if (auto* d = std::get_if<double*>(&ref)) {
     if (!std::isfinite(**d)) return StrCat(name, ": must be a finite number");
