@@ -190,6 +190,10 @@ bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, st
   return !truncated;
 }
 
+namespace {
+constexpr double kMaxFootShankCos = -0.7071067811865476;  // cos(135 deg)
+}  // namespace
+
 void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
                 std::vector<Chain>* legs) {
   const Rigid3 pelvis_from_world = world_from_pelvis.Inverse();
@@ -201,7 +205,15 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
     const bool knee_above_hip = knee.y > hip_local.y;
     const bool ankle_above_knee = ankle.y > knee.y;
     const bool toe_not_in_front = toe.z <= ankle.z;
-    return knee_above_hip || ankle_above_knee || toe_not_in_front;
+    // Beyond the thesis: the foot cannot fold back onto the shank. The angle between knee->ankle
+    // and ankle->toe is ~90 deg standing, towards 0 on tiptoe (plantar flexion) and at most
+    // ~120 deg at full dorsiflexion (30 deg past neutral). A shank marker (Plug-in-Gait's TIB,
+    // 150-165 deg on every trial we have) lies beyond the limit even when its distance from the
+    // ankle matches the foot's.
+    const Vec3d shank = ankle - knee, foot = toe - ankle;
+    const double lengths = glm::length(shank) * glm::length(foot);
+    const bool foot_folded_on_shank = lengths > 0.0 && glm::dot(shank, foot) < kMaxFootShankCos * lengths;
+    return knee_above_hip || ankle_above_knee || toe_not_in_front || foot_folded_on_shank;
   });
 }
 

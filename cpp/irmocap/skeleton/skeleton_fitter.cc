@@ -228,6 +228,16 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
                               const fitting::Spine& spine, const Rigid3& world_from_pelvis, uint64_t frame_index) {
   const LimbDistances* distances[2] = {&config_.left, &config_.right};
   fitting::Chain chosen_arm[2], chosen_leg[2];
+  bool leg_followed[2] = {false, false};  // the leg's chain chosen by continuity (the same markers)
+  // The legs hang from the pelvis: with two torso models their rules (the choice, the side of
+  // the body) use the pelvis' own vertical axis through the root, not the spine line vc7 -> root.
+  // A trunk bent forward (a hockey stance, a child picking something up) turns the spine line
+  // towards the pelvis' forward axis, and the plane through both no longer separates the legs.
+  fitting::Spine leg_spine = spine;
+  if (config_.TwoTorsoModels()) {
+    const double length = std::max(glm::length(spine.vc7_mm - spine.root_mm), 1.0);
+    leg_spine.vc7_mm = spine.root_mm + world_from_pelvis.rotation[1] * length;
+  }
   for (size_t side = 0; side < 2; ++side) {
     const LimbDistances& d = *distances[side];
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
@@ -290,18 +300,26 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       std::erase_if(arms, [](const fitting::Chain& c) { return fitting::RealJoints(c, 2) < 2; });
       arm = fitting::ChooseArm(spine, points, arms);
     }
+    leg_followed[side] = leg >= 0;
     if (leg < 0) {
       std::erase_if(legs, [](const fitting::Chain& c) { return fitting::RealJoints(c, 3) < 3; });
-      leg = fitting::ChooseLeg(spine, points, legs);
+      leg = fitting::ChooseLeg(leg_spine, points, legs);
     }
     if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
     if (leg >= 0) chosen_leg[side] = legs[static_cast<size_t>(leg)];
   }
 
-  // Step 8: validation of the legs.
-  fit_.legs_swapped = fitting::RepairSwappedLegs(spine, world_from_pelvis, points, &chosen_leg[0], &chosen_leg[1]);
-  fit_.joints_across_spine = fitting::DropLegJointsAcrossSpine(spine, world_from_pelvis, points, +1, &chosen_leg[0]) +
-                             fitting::DropLegJointsAcrossSpine(spine, world_from_pelvis, points, -1, &chosen_leg[1]);
+  // Step 8: validation of the legs, of new picks only: a leg whose markers were followed from the
+  // last frames keeps them wherever they are (feet close together, crossed in a turn); the
+  // thesis' side rules are for a chain chosen afresh, which may be the other leg.
+  if (!leg_followed[0] || !leg_followed[1]) {
+    fit_.legs_swapped = fitting::RepairSwappedLegs(leg_spine, world_from_pelvis, points, &chosen_leg[0], &chosen_leg[1]);
+  }
+  for (size_t side = 0; side < 2; ++side) {
+    if (leg_followed[side]) continue;
+    fit_.joints_across_spine += fitting::DropLegJointsAcrossSpine(leg_spine, world_from_pelvis, points,
+                                                                  side == 0 ? +1 : -1, &chosen_leg[side]);
+  }
 
   auto take = [&](const fitting::Chain& chain, size_t j, Joint joint, const Vec3d& fixed) {
     if (chain.points[j] == -1) return;

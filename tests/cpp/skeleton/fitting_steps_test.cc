@@ -198,6 +198,25 @@ TEST(LegReduction, KneeAboveHipAnkleAboveKneeAndToeBehindAnkleAreDropped) {
   EXPECT_EQ(legs2.size(), 1u);
 }
 
+TEST(LegReduction, AFootFoldedBackOntoTheShankIsDropped) {
+  // A shank marker (Plug-in-Gait's TIB) in front of the ankle at the foot's distance: its angle
+  // knee->ankle vs ankle->marker is ~160 deg, beyond any dorsiflexion; the real toe is at ~80.
+  const Rigid3 pelvis = FacingPlusX();
+  const Vec3d hip(0, 120, 950);
+  const Vec3d knee(20, 120, 520), ankle(0, 120, 100);
+  const Vec3d shank_marker = ankle + 120.0 * glm::normalize(knee - ankle) + Vec3d(40, 0, 0);
+  const Vec3d toe(125, 120, 60);
+  // A foot on tiptoe (toe straight below the ankle, in front by a little) stays: plantar
+  // flexion is not folding.
+  const Vec3d tiptoe(30, 120, -20);
+  const std::vector<Vec3d> points = {knee, ankle, toe, shank_marker, tiptoe};
+  std::vector<Chain> legs = {Chain{{0, 1, 2}}, Chain{{0, 1, 3}}, Chain{{0, 1, 4}}};
+  ReduceLegs(hip, pelvis, points, &legs);
+  ASSERT_EQ(legs.size(), 2u);
+  EXPECT_EQ(legs[0].points[2], 2);
+  EXPECT_EQ(legs[1].points[2], 4);
+}
+
 // --- Step 7 ---
 TEST(FinalChoice, ArmWithElbowAndWristFarthestFromTheBody) {
   const Spine spine = UprightSpine();
