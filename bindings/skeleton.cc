@@ -261,6 +261,8 @@ void BindSkeleton(py::module_& m) {
           py::arg("joint"), "parent_from_joint (3, 3) in the H-Anim hierarchy, or None")
       .def_readonly("head_from_past", &SkeletonFit::head_from_past)
       .def_readonly("body_predicted", &SkeletonFit::body_predicted, "a torso model's pose was predicted (not seen)")
+      .def_readonly("body_followed", &SkeletonFit::body_followed,
+                    "the torso continues the last frames' (the tilt rule did not judge it)")
       .def_property_readonly(
           "predicted",
           [](const SkeletonFit& f) {

@@ -1067,6 +1067,11 @@ class SkeletonFit:
         a torso model's pose was predicted (not seen)
         """
     @property
+    def body_followed(self) -> bool:
+        """
+        the torso continues the last frames' (the tilt rule did not judge it)
+        """
+    @property
     def candidates(self) -> typing.Annotated[list[int], "FixedSize(4)"]:
         """
         chains found: left arm, right arm, left leg, right leg

@@ -329,25 +329,31 @@ int32_t FindWristBandPartner(std::span<const Vec3d> points, std::span<const int3
                              double elbow_wrist_mm, double elbow_wrist_tolerance_mm,
                              const std::optional<Vec3d>& expected_partner, double gate_mm) {
   const Vec3d& wrist = points[static_cast<size_t>(wrist_point)];
-  int32_t best = -1;
-  double best_score = std::numeric_limits<double>::infinity();
-  for (int32_t p : free_points) {
-    if (p == wrist_point || p == elbow_point) continue;
-    const Vec3d& q = points[static_cast<size_t>(p)];
-    const double band_error = std::abs(glm::length(q - wrist) - band_mm);
-    if (band_error > band_tolerance_mm) continue;
-    if (std::abs(glm::length(q - elbow) - elbow_wrist_mm) > elbow_wrist_tolerance_mm) continue;
-    double score = band_error;
-    if (expected_partner) {
-      score = glm::length(q - *expected_partner);
-      if (score > gate_mm) continue;
+  auto search = [&](bool use_expectation) {
+    int32_t best = -1;
+    double best_score = std::numeric_limits<double>::infinity();
+    for (int32_t p : free_points) {
+      if (p == wrist_point || p == elbow_point) continue;
+      const Vec3d& q = points[static_cast<size_t>(p)];
+      const double band_error = std::abs(glm::length(q - wrist) - band_mm);
+      if (band_error > band_tolerance_mm) continue;
+      if (std::abs(glm::length(q - elbow) - elbow_wrist_mm) > elbow_wrist_tolerance_mm) continue;
+      double score = band_error;
+      if (use_expectation) {
+        score = glm::length(q - *expected_partner);
+        if (score > gate_mm) continue;
+      }
+      if (score < best_score) {
+        best_score = score;
+        best = p;
+      }
     }
-    if (score < best_score) {
-      best_score = score;
-      best = p;
-    }
-  }
-  return best;
+    return best;
+  };
+  // Nothing where the band's last state puts the partner: the state may be wrong (one wrong pick
+  // would otherwise be kept for good), so the band is looked for afresh.
+  const int32_t expected = expected_partner ? search(true) : -1;
+  return expected >= 0 ? expected : search(false);
 }
 
 Vec3d ElbowIkTarget(const Rigid3& world_from_pelvis, const Vec3d& elbow, bool left) {

@@ -137,7 +137,7 @@ int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis
 // elbow's at the band distance (+- band tolerance) from the wrist marker and at the elbow-wrist
 // distance (+- its tolerance) from the elbow; the best band distance wins, or, when the band's
 // last state predicts the partner (`expected_partner_mm`), the nearest point within `gate_mm` of
-// that prediction. -1 when none.
+// that prediction (none there: the best band distance again). -1 when none.
 int32_t FindWristBandPartner(std::span<const Vec3d> points, std::span<const int32_t> free_points, int32_t wrist_point,
                              int32_t elbow_point, const Vec3d& elbow_mm, double band_mm, double band_tolerance_mm,
                              double elbow_wrist_mm, double elbow_wrist_tolerance_mm,

@@ -1,6 +1,8 @@
 #include "irmocap/skeleton/skeleton_fitter.h"
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 
 #include "irmocap/util/check.h"
 
@@ -101,6 +103,7 @@ void SkeletonFitter::Reset() {
   band_.fill(BandMemory{});
   recognizer_.ResetTracking();
   has_last_valid_ = has_last_head_ = false;
+  torso_ = TorsoMemory{};
 }
 
 const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
@@ -145,10 +148,14 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
     return fit_;
   };
   if (!chest.HasPose() || !pelvis.HasPose()) return send_last_valid(FitStatus::kNoBodyModel);
-  if (fitting::BodyTiltDeg(chest.world_from_model, config_.world_up) > config_.tilt_max_deg ||
-      fitting::BodyTiltDeg(pelvis.world_from_model, config_.world_up) > config_.tilt_max_deg) {
+  // The thesis' tilt rule judges a torso found afresh: one that continues the last frames' (a
+  // trunk bending over in a hockey shot, a child picking something up) is not a wrong model.
+  const bool body_followed = TorsoFollowed(chest.world_from_model, pelvis.world_from_model, frame_index);
+  if (!body_followed && (fitting::BodyTiltDeg(chest.world_from_model, config_.world_up) > config_.tilt_max_deg ||
+                         fitting::BodyTiltDeg(pelvis.world_from_model, config_.world_up) > config_.tilt_max_deg)) {
     return send_last_valid(FitStatus::kBodyTilted);
   }
+  torso_ = TorsoMemory{chest.world_from_model, pelvis.world_from_model, frame_index, true};
 
   fit_.status = FitStatus::kFitted;
   fit_.skeleton.Clear();
@@ -156,6 +163,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   fit_.head_from_past = false;
   fit_.predicted.fill(false);
   fit_.body_predicted = !chest.found || !pelvis.found;
+  fit_.body_followed = body_followed;
   fit_.history_dropped = fit_.legs_swapped = fit_.joints_across_spine = 0;
   fit_.candidates.fill(0);
   fit_.wrist_band_partner = {-1, -1};
@@ -219,6 +227,19 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   return fit_;
 }
 
+bool SkeletonFitter::TorsoFollowed(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis,
+                                   uint64_t frame_index) const {
+  if (!torso_.valid || frame_index <= torso_.frame || frame_index - torso_.frame > kTorsoFollowFrames) return false;
+  const double frames = static_cast<double>(frame_index - torso_.frame);
+  auto near = [&](const Rigid3& now, const Rigid3& then) {
+    const Mat3d delta = glm::transpose(then.rotation) * now.rotation;
+    const double cos_angle = std::clamp((delta[0][0] + delta[1][1] + delta[2][2] - 1.0) / 2.0, -1.0, 1.0);
+    return std::acos(cos_angle) * 180.0 / std::numbers::pi <= kTorsoFollowDegPerFrame * frames &&
+           glm::length(now.translation - then.translation) <= kTorsoFollowMmPerFrame * frames;
+  };
+  return near(world_from_chest, torso_.world_from_chest) && near(world_from_pelvis, torso_.world_from_pelvis);
+}
+
 Vec3d SkeletonFitter::LegStart(size_t side, const Rigid3& world_from_pelvis) const {
   if (!config_.hip_centres) return *fit_.skeleton.Get(kHip[side]);
   return world_from_pelvis * (side == 0 ? config_.left_hip_centre_mm : config_.right_hip_centre_mm);
@@ -230,13 +251,16 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
   fitting::Chain chosen_arm[2], chosen_leg[2];
   bool leg_followed[2] = {false, false};  // the leg's chain chosen by continuity (the same markers)
   // The legs hang from the pelvis: with two torso models their rules (the choice, the side of
-  // the body) use the pelvis' own vertical axis through the root, not the spine line vc7 -> root.
-  // A trunk bent forward (a hockey stance, a child picking something up) turns the spine line
-  // towards the pelvis' forward axis, and the plane through both no longer separates the legs.
+  // the body) use the pelvis' own vertical axis midway between the legs' starts, not the spine
+  // line vc7 -> root. A trunk bent forward (a hockey stance, a child picking something up) turns
+  // the spine line towards the pelvis' forward axis, and the plane through both no longer
+  // separates the legs; and the root need not lie midway between the legs (posterior pelvis
+  // markers on a belt off the midline put it 160 mm to one side in a hockey trial).
   fitting::Spine leg_spine = spine;
   if (config_.TwoTorsoModels()) {
     const double length = std::max(glm::length(spine.vc7_mm - spine.root_mm), 1.0);
-    leg_spine.vc7_mm = spine.root_mm + world_from_pelvis.rotation[1] * length;
+    leg_spine.root_mm = 0.5 * (LegStart(0, world_from_pelvis) + LegStart(1, world_from_pelvis));
+    leg_spine.vc7_mm = leg_spine.root_mm + world_from_pelvis.rotation[1] * length;
   }
   for (size_t side = 0; side < 2; ++side) {
     const LimbDistances& d = *distances[side];
@@ -359,46 +383,68 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
 
 Vec3d SkeletonFitter::WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm,
                                       uint64_t frame_index) {
+  // The wrist of a two-marker band: the centre when both markers are seen; with one seen, that
+  // marker. A centre guessed from one marker and the band's last state is off by up to half the
+  // band as the forearm turns (pronation); the skeleton shows what was measured.
   const LimbDistances& d = side == 0 ? config_.left : config_.right;
   const Vec3d marker = arm.Position(points, 1);
   const Vec3d elbow = arm.Position(points, 0);
   BandMemory& band = band_[side];
   const bool recent = band.valid && frame_index > band.frame &&
                       frame_index - band.frame <= static_cast<uint64_t>(std::max(config_.predict_frames, 1));
+  const double gate = config_.identity_gate_mm;
+  if (arm.IsStandIn(1)) {
+    // The chain's band marker is hidden: its partner, where the band's last state puts it, is
+    // the wrist this frame.
+    if (!recent) return marker;
+    const Vec3d expected_partner = band.marker[1] + (marker - band.marker[0]);
+    int32_t partner = -1;
+    double best = gate;
+    for (int32_t p : free_points_) {
+      if (p == arm.points[0]) continue;
+      const double distance = glm::length(points[static_cast<size_t>(p)] - expected_partner);
+      if (distance <= best) {
+        best = distance;
+        partner = p;
+      }
+    }
+    if (partner < 0) return marker;
+    const Vec3d& other = points[static_cast<size_t>(partner)];
+    const Vec3d shift = other - band.marker[1];
+    band = BandMemory{{band.marker[0] + shift, other}, band.centre + shift, elbow, frame_index, true};
+    fit_.wrist_band_partner[side] = partner;
+    fit_.predicted[static_cast<size_t>(kArm[side][1])] = false;
+    return other;
+  }
   // Which band marker the chain took, by nearness to where the band would be had it moved with
   // the elbow; its partner is then expected at the other marker's place.
   const Vec3d moved = elbow - band.elbow;
   size_t k = 0;
-  if (recent && !arm.IsStandIn(1)) {
-    k = glm::length(marker - (band.marker[0] + moved)) <= glm::length(marker - (band.marker[1] + moved)) ? 0 : 1;
+  if (recent) k = glm::length(marker - (band.marker[0] + moved)) <= glm::length(marker - (band.marker[1] + moved)) ? 0 : 1;
+  std::optional<Vec3d> expected_partner;
+  if (recent) expected_partner = band.marker[1 - k] + (marker - band.marker[k]);
+  // The band's width as last measured: a strap that slides along the forearm changes it
+  // (20 mm over a child's trial); the static's width starts it.
+  const double band_mm = recent ? glm::length(band.marker[1] - band.marker[0]) : d.wrist_band_mm;
+  const int32_t partner = fitting::FindWristBandPartner(
+      points, free_points_, arm.points[1], arm.points[0] < 0 ? -1 : arm.points[0], elbow, band_mm,
+      config_.WristBandTolerance(), d.elbow_wrist_mm, config_.ArmTolerances()[1], expected_partner, gate);
+  if (partner >= 0) {
+    fit_.wrist_band_partner[side] = partner;
+    const Vec3d& other = points[static_cast<size_t>(partner)];
+    band = BandMemory{{marker, other}, 0.5 * (marker + other), elbow, frame_index, true};
+    return band.centre;
   }
-  if (!arm.IsStandIn(1)) {
-    std::optional<Vec3d> expected_partner;
-    if (recent) expected_partner = band.marker[1 - k] + (marker - band.marker[k]);
-    const double gate = config_.identity_gate_mm;
-    const int32_t partner = fitting::FindWristBandPartner(
-        points, free_points_, arm.points[1], arm.points[0] < 0 ? -1 : arm.points[0], elbow, d.wrist_band_mm,
-        config_.WristBandTolerance(), d.elbow_wrist_mm, config_.ArmTolerances()[1], expected_partner, gate);
-    if (partner >= 0) {
-      fit_.wrist_band_partner[side] = partner;
-      const Vec3d& other = points[static_cast<size_t>(partner)];
-      band = BandMemory{{marker, other}, 0.5 * (marker + other), elbow, frame_index, true};
-      return band.centre;
-    }
-  }
-  if (!recent) return marker;  // no band known: the marker is the best we have
-  // One band marker (or the stand-in of the one the chain tracks): the centre keeps its offset.
-  const Vec3d shift = marker - band.marker[k];
-  const Vec3d centre = band.centre + shift;
-  if (!arm.IsStandIn(1)) {
+  if (recent) {  // one band marker seen: the band's state moves along with it
+    const Vec3d shift = marker - band.marker[k];
     band.marker[1 - k] += shift;
     band.marker[k] = marker;
     if (k == 1) std::swap(band.marker[0], band.marker[1]);  // [0] is the chain's marker
-    band.centre = centre;
+    band.centre += shift;
     band.elbow = elbow;
     band.frame = frame_index;
   }
-  return centre;
+  return marker;
 }
 
 void SkeletonFitter::RememberLimbs(uint64_t frame_index) {

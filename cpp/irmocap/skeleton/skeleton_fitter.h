@@ -45,6 +45,8 @@ struct SkeletonFit {
   JointRotations rotations;
   bool head_from_past = false;
   bool body_predicted = false; // a torso model was not seen: its pose is the tracker's prediction
+  // The torso continues the last frames' (near their poses): the tilt rule did not judge it.
+  bool body_followed = false;
   // Two-marker wrist bands (distances wrist_band_mm > 0): the second marker's point, or -1. The
   // wrist joint is the band's centre; point_of_joint holds the band marker the chain found.
   std::array<int32_t, 2> wrist_band_partner{-1, -1};
@@ -82,6 +84,18 @@ class SkeletonFitter {
 
  private:
   void ResolveRoles();
+  // Both torso poses lie near the last fitted ones (at most kTorsoFollowFrames ago, turned and
+  // moved at most what a trunk does per frame): the same torso, not a fresh recognition.
+  bool TorsoFollowed(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis, uint64_t frame_index) const;
+  static constexpr uint64_t kTorsoFollowFrames = 3;
+  static constexpr double kTorsoFollowDegPerFrame = 15.0;   // the recognizer's own tracking limit
+  static constexpr double kTorsoFollowMmPerFrame = 150.0;   // 4.5 m/s at 30 frames/s
+  struct TorsoMemory {
+    Rigid3 world_from_chest, world_from_pelvis;
+    uint64_t frame = 0;
+    bool valid = false;
+  };
+  TorsoMemory torso_;
   // Where a leg's chain starts: the hip joint centre (config.hip_centres) or the hip marker.
   Vec3d LegStart(size_t side, const Rigid3& world_from_pelvis) const;
   void FitLimbs(std::span<const Vec3d> points, std::span<const ModelMatch> matches, const fitting::Spine& spine,

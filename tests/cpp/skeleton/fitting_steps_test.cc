@@ -338,9 +338,11 @@ TEST(WristBand, ThePartnerIsAtTheBandDistanceAndTheForearmLength) {
   EXPECT_EQ(FindWristBandPartner(points, no_partner, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0), -1)
       << "the finger is too far from the elbow";
   // With the band's predicted partner position, the point there wins even if its band distance
-  // fits worse; nothing within the gate: no partner.
+  // fits worse; nothing within the gate: the prediction may be wrong, the band distance decides
+  // again (once, a wrong prediction was kept for the rest of the trial).
   EXPECT_EQ(FindWristBandPartner(points, free_points, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0, Vec3d(20, 85, 760), 30.0), 3);
-  EXPECT_EQ(FindWristBandPartner(points, free_points, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0, Vec3d(0, -300, 700), 30.0), -1);
+  EXPECT_EQ(FindWristBandPartner(points, free_points, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0, Vec3d(0, -300, 700), 30.0), 1);
+  EXPECT_EQ(FindWristBandPartner(points, no_partner, 0, -1, elbow, 80.0, 15.0, 250.0, 20.0, Vec3d(0, -300, 700), 30.0), -1);
 }
 
 // --- Step 9 ---

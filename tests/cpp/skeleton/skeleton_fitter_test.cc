@@ -135,17 +135,38 @@ std::vector<Vec3d> Leaned(const ActorFrame& frame, double degrees) {
   return points;
 }
 
-TEST(SkeletonFitter, ABodyModelTiltedBeyondTheLimitIsRejected) {
+TEST(SkeletonFitter, ABodyModelFoundTiltedBeyondTheLimitIsRejected) {
   const SyntheticActor actor;
   SkeletonFitter fitter(actor.Models(), actor.Config());
   ActorFrame frame;
   actor.Pose(ActorMotion::kStanding, 0.0, &frame);
   EXPECT_EQ(fitter.Fit(Leaned(frame, 55.0), 0).status, FitStatus::kFitted);
-  EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 1).status, FitStatus::kBodyTilted);
+  // Frames apart (not the torso of the last frames): judged by the tilt rule.
+  EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 10).status, FitStatus::kBodyTilted);
   MocapConfig tolerant = actor.Config();
   tolerant.tilt_max_deg = 70.0;
   fitter.SetConfig(tolerant);
-  EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 2).status, FitStatus::kFitted);
+  EXPECT_EQ(fitter.Fit(Leaned(frame, 65.0), 20).status, FitStatus::kFitted);
+}
+
+// Issue 14: a trunk that bends over frame by frame (a hockey shot) stays the actor's trunk past
+// the thesis' tilt limit; only a torso found afresh is judged by it.
+TEST(SkeletonFitter, ATorsoFollowedFrameByFrameBendsPastTheTiltLimit) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  uint64_t f = 0;
+  for (double lean = 0.0; lean <= 100.0; lean += 5.0, ++f) {
+    const SkeletonFit& fit = fitter.Fit(Leaned(frame, lean), f);
+    ASSERT_EQ(fit.status, FitStatus::kFitted) << lean << " deg";
+    EXPECT_EQ(fit.body_followed, f > 0) << lean << " deg";
+  }
+  // The same lean after a gap is a fresh recognition: refused.
+  EXPECT_EQ(fitter.Fit(Leaned(frame, 100.0), f + 10).status, FitStatus::kBodyTilted);
+  // And after Reset (a new take).
+  fitter.Reset();
+  EXPECT_EQ(fitter.Fit(Leaned(frame, 100.0), f + 11).status, FitStatus::kBodyTilted);
 }
 
 // A SetConfig whose allocation fails leaves the fitter as it was: once it kept the new history
@@ -268,9 +289,10 @@ TEST(SkeletonFitter, ContinuityKeepsTheElbowOnItsBandMarker) {
   }
 }
 
-// A two-marker wrist band: the wrist joint is the band's centre, whether the chain finds one
-// marker or the other, or one is hidden.
-TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsItsCentreWhicheverMarkerIsSeen) {
+// A two-marker wrist band: the wrist joint is the band's centre where both markers are seen,
+// whichever the chain finds; with one hidden, the marker seen (a measured point, not a centre
+// guessed 30 mm off).
+TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsItsCentreOrTheMarkerSeen) {
   const SyntheticActor actor;
   MocapConfig config = actor.Config();
   config.left.wrist_band_mm = 60.0;
@@ -287,8 +309,10 @@ TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsItsCentreWhicheverMarkerIsSeen) {
     if (i % 4 == 1) points[static_cast<size_t>(wrist)] = Vec3d(9000);   // front marker hidden
     const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
     ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << i;
-    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - centre), 3.0) << "frame " << i;
+    const Vec3d expected = i % 4 == 1 ? centre - across : (i % 4 == 3 ? centre + across : centre);
+    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - expected), 1.5) << "frame " << i;
     EXPECT_EQ(fit.wrist_band_partner[0] >= 0, i % 4 == 0 || i % 4 == 2) << "frame " << i;
+    EXPECT_FALSE(fit.predicted[static_cast<size_t>(Joint::kLWrist)]) << "frame " << i;
   }
   // Without the band setting the wrist is the marker itself (30 mm off the centre).
   SkeletonFitter single(actor.Models(), actor.Config());
