@@ -383,9 +383,11 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
 
 Vec3d SkeletonFitter::WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm,
                                       uint64_t frame_index) {
-  // The wrist of a two-marker band: the centre when both markers are seen; with one seen, that
-  // marker. A centre guessed from one marker and the band's last state is off by up to half the
-  // band as the forearm turns (pronation); the skeleton shows what was measured.
+  // The wrist of a two-marker band: the centre when both markers are seen. With one seen: the
+  // chain's own marker is the wrist (a centre guessed from one marker and the band's last state
+  // is off by up to half the band as the forearm turns); when the chain's marker is hidden, the
+  // partner moves the band's last centre along (taking the partner itself would move the wrist
+  // by the band's full width from one frame to the next).
   const LimbDistances& d = side == 0 ? config_.left : config_.right;
   const Vec3d marker = arm.Position(points, 1);
   const Vec3d elbow = arm.Position(points, 0);
@@ -394,8 +396,8 @@ Vec3d SkeletonFitter::WristBandCentre(size_t side, std::span<const Vec3d> points
                       frame_index - band.frame <= static_cast<uint64_t>(std::max(config_.predict_frames, 1));
   const double gate = config_.identity_gate_mm;
   if (arm.IsStandIn(1)) {
-    // The chain's band marker is hidden: its partner, where the band's last state puts it, is
-    // the wrist this frame.
+    // The chain's band marker is hidden: its partner, where the band's last state puts it,
+    // carries the band's centre.
     if (!recent) return marker;
     const Vec3d expected_partner = band.marker[1] + (marker - band.marker[0]);
     int32_t partner = -1;
@@ -414,7 +416,7 @@ Vec3d SkeletonFitter::WristBandCentre(size_t side, std::span<const Vec3d> points
     band = BandMemory{{band.marker[0] + shift, other}, band.centre + shift, elbow, frame_index, true};
     fit_.wrist_band_partner[side] = partner;
     fit_.predicted[static_cast<size_t>(kArm[side][1])] = false;
-    return other;
+    return band.centre;
   }
   // Which band marker the chain took, by nearness to where the band would be had it moved with
   // the elbow; its partner is then expected at the other marker's place.

@@ -1,0 +1,59 @@
+"""Issue 14's acceptance measure, run on the trials where it already holds: ../shared/eval's own
+scorer (labelling.score) and adapter (check_labelling.adapter: plug_in_gait.teach_from_static,
+SkeletonFitter.fit frame by frame), so a change that breaks the labelling there fails here.
+
+The full table over every listed trial is in BENCHMARKS.md (`python ../shared/eval/check_labelling.py`);
+the trials not asserted here do not reach the thresholds yet (issue 14 stays open)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+EVAL = Path(__file__).resolve().parents[3] / "shared/eval"
+
+# trial -> the conditions asserted: (name, hidden share, ghosts, minimum limb accuracy). The
+# targets are clean 0.995 and hide10 0.97; where a trial is not there yet the minimum is what it
+# reached (a guard against going back), marked "not yet".
+HOLDING = {
+    "PiG_Motion-FlatFoot-One.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.97)],
+    "PiG_Motion-FlatFoot-Hole.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.97)],
+    "hockey_ti003.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.955)],  # hide10: not yet
+    # a child of another lab (one SACR marker)
+    "HC038A27.c3d": [("clean", 0.0, 0, 0.99), ("hide10+5ghosts", 0.10, 5, 0.91)],  # not yet
+}
+
+
+@pytest.fixture(scope="module")
+def acceptance():
+    if not (EVAL / "check_labelling.py").is_file():
+        pytest.skip(f"{EVAL} not present")
+    pytest.importorskip("ezc3d")
+    sys.path.insert(0, str(EVAL))
+    try:
+        import check_labelling
+        import labelling
+        import mocapdata
+    finally:
+        sys.path.remove(str(EVAL))
+    return check_labelling, labelling, mocapdata
+
+
+@pytest.mark.parametrize("trial", sorted(HOLDING))
+def test_the_acceptance_measure_holds(acceptance, trial):
+    check_labelling, labelling, mocapdata = acceptance
+    data = EVAL.parent / "data" / "real"
+    points, labels, _ = mocapdata.load(str(data / trial))
+    static_name = check_labelling.TRIALS[trial]
+    if static_name:
+        static_points, static_labels, _ = mocapdata.load(str(data / static_name))
+    else:
+        static_points, static_labels = points, labels
+    static = check_labelling.static_frame(static_points, first=static_name is None)
+    for condition, hide, ghosts, minimum in HOLDING[trial]:
+        fit_frame, _ = check_labelling.adapter(static_labels, static)
+        score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=hide, ghosts=ghosts)
+        assert score["limb_accuracy"] >= minimum, (trial, condition, score["limb_accuracy"], score["per_joint"])
