@@ -18,7 +18,7 @@ EVAL = Path(__file__).resolve().parents[3] / "shared/eval"
 # trial -> the conditions asserted: (name, hidden share, ghosts, minimum limb accuracy). The
 # targets are clean 0.995 and hide10 0.97; where a trial is not there yet the minimum is what it
 # reached (a guard against going back), marked "not yet".
-HOLDING = {
+ASSERTED = {
     "PiG_Motion-FlatFoot-One.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.97)],
     "PiG_Motion-FlatFoot-Hole.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.97)],
     "hockey_ti003.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.955)],  # hide10: not yet
@@ -42,7 +42,7 @@ def acceptance():
     return check_labelling, labelling, mocapdata
 
 
-@pytest.mark.parametrize("trial", sorted(HOLDING))
+@pytest.mark.parametrize("trial", sorted(ASSERTED))
 def test_the_acceptance_measure_holds(acceptance, trial):
     check_labelling, labelling, mocapdata = acceptance
     data = EVAL.parent / "data" / "real"
@@ -53,7 +53,7 @@ def test_the_acceptance_measure_holds(acceptance, trial):
     else:
         static_points, static_labels = points, labels
     static = check_labelling.static_frame(static_points, first=static_name is None)
-    for condition, hide, ghosts, minimum in HOLDING[trial]:
+    for condition, hide, ghosts, minimum in ASSERTED[trial]:
         fit_frame, _ = check_labelling.adapter(static_labels, static)
         score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=hide, ghosts=ghosts)
         assert score["limb_accuracy"] >= minimum, (trial, condition, score["limb_accuracy"], score["per_joint"])

@@ -1,10 +1,18 @@
 #include "irmocap/geometry/rigid3.h"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "irmocap/util/check.h"
 
 namespace irmocap {
+
+double RotationAngleDeg(const Mat3d& rotation) {
+  // trace = 1 + 2 cos(angle)
+  const double c = std::clamp((rotation[0][0] + rotation[1][1] + rotation[2][2] - 1.0) / 2.0, -1.0, 1.0);
+  return std::acos(c) * 180.0 / std::numbers::pi;
+}
 
 Mat3d Rigid3::RotationFromRowMajor(const std::array<double, 9>& rows) {
   Mat3d m;

@@ -31,6 +31,10 @@ struct Rigid3 {
   static Rigid3 LookAt(const Vec3d& eye, const Vec3d& target, const Vec3d& up);
 };
 
+// The angle of a rotation about its axis, degrees in [0, 180]. The angle between two
+// orientations a and b: RotationAngleDeg(transpose(a) * b).
+double RotationAngleDeg(const Mat3d& rotation);
+
 // True if `rotation` is orthonormal with det +1 within `tolerance`.
 bool IsRotation(const Mat3d& rotation, double tolerance = 1e-6);
 

@@ -86,7 +86,7 @@ struct MocapConfig {
   double history_factor = 1.0;          // max step x age x factor
   MaxStep max_step;
   bool ik_enabled = true;               // elbow by two-bone IK
-  double tilt_max_deg = 60.0;           // body model Y axis vs world up beyond this: wrong model
+  double tilt_max_deg = 60.0;           // a body model found afresh with its Y axis this far from up: wrong
   // The world's up in this actor's data (our world is Z up; a Y-up lab's files are read as they
   // are): the tilt rule and the models' max_tilt_deg measure against it. Taught from the static.
   Vec3d world_up{0.0, 0.0, 1.0};

@@ -86,7 +86,7 @@ const MocapParameter kParameters[] = {
     IRMOCAP_STEP(foot),
 #undef IRMOCAP_STEP
     {"ik.enabled", "ik_enabled", "", 0, 0, false, "elbow by two-bone IK", [](C& c) -> Ref { return &c.ik_enabled; }},
-    {"body.tilt_max_deg", "tilt_max_deg", "deg", 0, 180, true, "reject the body model beyond this tilt",
+    {"body.tilt_max_deg", "tilt_max_deg", "deg", 0, 180, true, "reject a body model found afresh beyond this tilt",
      [](C& c) -> Ref { return &c.tilt_max_deg; }},
     {"body.world_up", "world_up", "", 0, 0, false, "the data's up direction (tilt rule, models' max tilt)",
      [](C& c) -> Ref { return &c.world_up; }},

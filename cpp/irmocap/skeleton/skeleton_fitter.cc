@@ -1,8 +1,6 @@
 #include "irmocap/skeleton/skeleton_fitter.h"
 
 #include <algorithm>
-#include <cmath>
-#include <numbers>
 
 #include "irmocap/util/check.h"
 
@@ -231,10 +229,9 @@ bool SkeletonFitter::TorsoFollowed(const Rigid3& world_from_chest, const Rigid3&
                                    uint64_t frame_index) const {
   if (!torso_.valid || frame_index <= torso_.frame || frame_index - torso_.frame > kTorsoFollowFrames) return false;
   const double frames = static_cast<double>(frame_index - torso_.frame);
+  const double max_deg_per_frame = recognizer_.options().track_max_rotation_deg;
   auto near = [&](const Rigid3& now, const Rigid3& then) {
-    const Mat3d delta = glm::transpose(then.rotation) * now.rotation;
-    const double cos_angle = std::clamp((delta[0][0] + delta[1][1] + delta[2][2] - 1.0) / 2.0, -1.0, 1.0);
-    return std::acos(cos_angle) * 180.0 / std::numbers::pi <= kTorsoFollowDegPerFrame * frames &&
+    return RotationAngleDeg(glm::transpose(then.rotation) * now.rotation) <= max_deg_per_frame * frames &&
            glm::length(now.translation - then.translation) <= kTorsoFollowMmPerFrame * frames;
   };
   return near(world_from_chest, torso_.world_from_chest) && near(world_from_pelvis, torso_.world_from_pelvis);

@@ -5,8 +5,9 @@
 //   1 head from the head model (missing: the last head)   2 shoulders/hips from the torso model(s)
 //   3 vertebrae   4 free-marker filter   5 limb chains by sphere shells   6 leg reduction
 //   7 final choice (continuity first, then the thesis' rule)   8 leg-swap repair, spine-side rule
-//   9 elbow IK (optional)   10 history check (SkeletonQueue)   11 body model problems: none or
-//   tilted beyond tilt_max_deg -> the last valid skeleton is sent again.
+//   (for legs chosen afresh; with two torso models against the pelvis' axis)   9 elbow IK
+//   (optional)   10 history check (SkeletonQueue)   11 body model problems: none, or found afresh
+//   and tilted beyond tilt_max_deg -> the last valid skeleton is sent again.
 //
 // Not thread-safe; one fitter per actor and stream. No allocation per frame after warm-up.
 #include <array>
@@ -27,7 +28,7 @@ namespace irmocap {
 enum class FitStatus : uint8_t {
   kFitted = 0,       // this frame's skeleton
   kNoBodyModel = 1,  // the torso model(s) not found: the last valid skeleton, sent again
-  kBodyTilted = 2,   // the torso model leans beyond tilt_max_deg: taken as a wrong model
+  kBodyTilted = 2,   // a torso model found afresh leans beyond tilt_max_deg: taken as a wrong model
 };
 const char* FitStatusName(FitStatus status);
 
@@ -48,7 +49,9 @@ struct SkeletonFit {
   // The torso continues the last frames' (near their poses): the tilt rule did not judge it.
   bool body_followed = false;
   // Two-marker wrist bands (distances wrist_band_mm > 0): the second marker's point, or -1. The
-  // wrist joint is the band's centre; point_of_joint holds the band marker the chain found.
+  // wrist joint is the band's centre when both are seen, else the marker seen (the chain's own
+  // marker hidden: the band's last centre moved along with its partner); point_of_joint holds
+  // the band marker the chain found.
   std::array<int32_t, 2> wrist_band_partner{-1, -1};
   int history_dropped = 0;     // joints the history check removed
   int legs_swapped = 0;        // joints the leg-swap repair exchanged
@@ -84,11 +87,11 @@ class SkeletonFitter {
 
  private:
   void ResolveRoles();
-  // Both torso poses lie near the last fitted ones (at most kTorsoFollowFrames ago, turned and
-  // moved at most what a trunk does per frame): the same torso, not a fresh recognition.
+  // Both torso poses lie near the last fitted ones (at most kTorsoFollowFrames ago, turned at
+  // most the recognizer's track_max_rotation_deg and moved at most kTorsoFollowMmPerFrame per
+  // frame): the same torso, not a fresh recognition.
   bool TorsoFollowed(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis, uint64_t frame_index) const;
   static constexpr uint64_t kTorsoFollowFrames = 3;
-  static constexpr double kTorsoFollowDegPerFrame = 15.0;   // the recognizer's own tracking limit
   static constexpr double kTorsoFollowMmPerFrame = 150.0;   // 4.5 m/s at 30 frames/s
   struct TorsoMemory {
     Rigid3 world_from_chest, world_from_pelvis;

@@ -179,9 +179,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       predicted = step * track.last;
     }
     auto near_prediction = [&](const Rigid3& pose) {
-      const Mat3d delta = glm::transpose(predicted.rotation) * pose.rotation;
-      const double cos_angle = std::clamp((delta[0][0] + delta[1][1] + delta[2][2] - 1.0) / 2.0, -1.0, 1.0);
-      return std::acos(cos_angle) <= options_.track_max_rotation_deg * std::numbers::pi / 180.0 &&
+      return RotationAngleDeg(glm::transpose(predicted.rotation) * pose.rotation) <= options_.track_max_rotation_deg &&
              glm::length(pose.translation - predicted.translation) <= options_.track_radius_mm;
     };
     // While the track is fresh, a pose far from the prediction needs more evidence than the bare

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
-#include <numbers>
 #include <sstream>
 
 #include "irmocap/geometry/rigid_fit.h"
@@ -13,11 +12,6 @@ namespace irmocap {
 namespace {
 
 double Distance(const RigidModel& m, size_t a, size_t b) { return glm::length(m.markers_mm[a] - m.markers_mm[b]); }
-
-double RotationAngleDeg(const Mat3d& r) {
-  const double c = std::clamp((r[0][0] + r[1][1] + r[2][2] - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(c) * 180.0 / std::numbers::pi;
-}
 
 std::vector<size_t> RigidMarkers(const RigidModel& m) {
   std::vector<size_t> out;

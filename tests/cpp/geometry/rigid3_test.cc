@@ -1,5 +1,7 @@
 #include "irmocap/geometry/rigid3.h"
 
+#include <numbers>
+
 #include <gtest/gtest.h>
 
 namespace irmocap {
@@ -17,6 +19,15 @@ TEST(Rigid3, InverseAndCompose) {
   ExpectNear(b_from_a.Inverse() * (b_from_a * x), x, 1e-12);
   ExpectNear((b_from_a * b_from_a.Inverse()) * x, x, 1e-12);
   EXPECT_TRUE(IsRotation(b_from_a.rotation));
+}
+
+TEST(Rigid3, RotationAngleIsTheAngleAboutTheAxis) {
+  EXPECT_NEAR(RotationAngleDeg(Mat3d(1.0)), 0.0, 1e-9);
+  for (const double deg : {1.0, 15.0, 90.0, 135.0, 179.0}) {
+    const Mat3d r = Rigid3::RotationFromAxisAngle(glm::normalize(Vec3d(1, 2, 3)) * (deg * std::numbers::pi / 180.0));
+    EXPECT_NEAR(RotationAngleDeg(r), deg, 1e-6) << deg;
+    EXPECT_NEAR(RotationAngleDeg(glm::transpose(r)), deg, 1e-6) << "the inverse turns as far";
+  }
 }
 
 TEST(Rigid3, RowMajorRoundTrip) {
