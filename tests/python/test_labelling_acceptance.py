@@ -23,7 +23,9 @@ ASSERTED = {
     "PiG_Motion-FlatFoot-Hole.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.97)],
     "hockey_ti003.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.955)],  # hide10: not yet
     # a child of another lab (one SACR marker)
-    "HC038A27.c3d": [("clean", 0.0, 0, 0.99), ("hide10+5ghosts", 0.10, 5, 0.91)],  # not yet
+    "HC038A27.c3d": [("clean", 0.0, 0, 0.99), ("hide10+5ghosts", 0.10, 5, 0.96)],  # hide10: not yet
+    # a child's turn with a three-marker pelvis (LASI, RASI, SACR)
+    "HC039A17.c3d": [("clean", 0.0, 0, 0.96), ("hide10+5ghosts", 0.10, 5, 0.84)],  # not yet
 }
 
 

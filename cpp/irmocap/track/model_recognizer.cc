@@ -74,6 +74,7 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   Track& t = tracks_[model_index];
   t.has_last = t.has_before = false;
   t.frames_since = 0;
+  t.two_marker_frames = 0;
   t.loose_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
 }
 
@@ -128,6 +129,66 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     h->rms_mm = fit->rms_error_mm;
     h->matched = static_cast<int>(fit_source_.size());
   }
+  return true;
+}
+
+bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h) {
+  const size_t n = model.markers_mm.size();
+  assignment_.assign(n, -1);
+  // Each rigid marker's nearest free point within the tracking radius of its predicted place.
+  const double radius2 = options_.track_radius_mm * options_.track_radius_mm;
+  for (size_t m = 0; m < n; ++m) {
+    if (!model.IsRigid(m)) continue;
+    const Vec3d predicted = h->world_from_model * model.markers_mm[m];
+    double best2 = radius2;
+    for (size_t p = 0; p < points.size(); ++p) {
+      if (used_[p]) continue;
+      const Vec3d d = points[p] - predicted;
+      if (glm::dot(d, d) <= best2) {
+        best2 = glm::dot(d, d);
+        assignment_[m] = static_cast<int32_t>(p);
+      }
+    }
+  }
+  // The pair whose points are as far apart as the model's markers (within its tolerance), the
+  // closest to the prediction if several are.
+  int best_i = -1, best_j = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < n; ++i) {
+    if (assignment_[i] < 0) continue;
+    for (size_t j = i + 1; j < n; ++j) {
+      if (assignment_[j] < 0 || assignment_[j] == assignment_[i]) continue;
+      const Vec3d& qi = points[static_cast<size_t>(assignment_[i])];
+      const Vec3d& qj = points[static_cast<size_t>(assignment_[j])];
+      const double model_length = glm::length(model.markers_mm[i] - model.markers_mm[j]);
+      if (std::abs(glm::length(qi - qj) - model_length) > model.tolerance_mm) continue;
+      const double cost = glm::length(qi - h->world_from_model * model.markers_mm[i]) +
+                          glm::length(qj - h->world_from_model * model.markers_mm[j]);
+      if (cost < best_cost) {
+        best_cost = cost;
+        best_i = static_cast<int>(i);
+        best_j = static_cast<int>(j);
+      }
+    }
+  }
+  if (best_i < 0) return false;
+  const auto i = static_cast<size_t>(best_i), j = static_cast<size_t>(best_j);
+  const Vec3d qi = points[static_cast<size_t>(assignment_[i])], qj = points[static_cast<size_t>(assignment_[j])];
+  const Vec3d pi = h->world_from_model * model.markers_mm[i], pj = h->world_from_model * model.markers_mm[j];
+  // The smallest turn taking the predicted pair's direction onto the seen one, about the
+  // predicted pair's midpoint, then the midpoints brought together.
+  const Vec3d from = glm::normalize(pj - pi), to = glm::normalize(qj - qi);
+  const Vec3d axis = glm::cross(from, to);
+  const double sin_angle = glm::length(axis), cos_angle = glm::dot(from, to);
+  const Mat3d turn =
+      sin_angle > 1e-12 ? Rigid3::RotationFromAxisAngle(axis / sin_angle * std::atan2(sin_angle, cos_angle)) : Mat3d(1.0);
+  const Vec3d predicted_mid = 0.5 * (pi + pj), seen_mid = 0.5 * (qi + qj);
+  h->world_from_model.rotation = turn * h->world_from_model.rotation;
+  h->world_from_model.translation = seen_mid + turn * (h->world_from_model.translation - predicted_mid);
+  h->rms_mm = 0.5 * std::abs(glm::length(qi - qj) - glm::length(model.markers_mm[i] - model.markers_mm[j]));
+  h->matched = 2;
+  for (size_t m = 0; m < n; ++m)
+    if (m != i && m != j) assignment_[m] = -1;
   return true;
 }
 
@@ -194,12 +255,26 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         best_assignment_ = assignment_;
       }
     }
+    // A three-marker model with one marker hidden (a pelvis of LASI, RASI, SACR): its two other
+    // markers where the prediction puts them say the model is there, posed by those two and the
+    // prediction's turn about their axis, for a few frames. Without this the full search takes
+    // the first stray triangle that fits (a model of 4 or more has the reacquire rule below).
+    bool two_marker_track = false;
+    if (tracking && best.matched < 3 && model.NumRigid() == 3 &&
+        track.two_marker_frames < options_.max_track_gap_frames) {
+      Hypothesis h{predicted, 0.0, 0, true};
+      if (TwoMarkerPose(model, points, &h) && near_prediction(h.world_from_model)) {
+        best = h;
+        best_assignment_ = assignment_;
+        two_marker_track = true;
+      }
+    }
     // Every marker matched: no hypothesis can beat it on count, stop searching. A tracked pose
     // whose unmatched markers have no point anywhere near their predicted places explains the
     // frame as well (those markers are hidden): no search either.
     const int num_rigid = static_cast<int>(model.NumRigid());
     bool explained = false;
-    if (best.tracked && best.matched >= 3 && best.matched >= num_rigid - 2) {
+    if (best.tracked && best.matched >= 2 && best.matched >= num_rigid - 2) {
       explained = true;
       const double near2 = 9.0 * tol * tol;  // 3 x tolerance
       for (size_t m = 0; m < n && explained; ++m) {
@@ -211,7 +286,19 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         }
       }
     }
-    auto complete = [&] { return best.matched == num_rigid || explained; };
+    // A full match of a three-marker model is any triangle of the right shape, and stray ones
+    // abound (an elbow, a wrist and a hip): every candidate is weighed, not the first taken.
+    auto complete = [&] { return explained || (best.matched == num_rigid && (best.tracked || num_rigid > 3)); };
+    // Among hypotheses matching as many markers: the lower residual, and for a model with
+    // plausible orientations (a torso) the more upright one, each against its limit.
+    const double max_tilt_rad = model.max_tilt_deg * std::numbers::pi / 180.0;
+    auto cost = [&](const Hypothesis& x) {
+      double c = x.rms_mm / tol;
+      if (model.max_tilt_deg < 180.0) {
+        c += std::acos(std::clamp(glm::dot(x.world_from_model.rotation[1], up_), -1.0, 1.0)) / max_tilt_rad;
+      }
+      return c;
+    };
     if (complete()) {
       ++tracked_hits_;
     } else {
@@ -259,8 +346,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                   Hypothesis h{*pose, 0.0, 3, false};
                   if (!Evaluate(model, points, &h, tol, std::max(3, best.matched))) continue;
                   if (fresh && h.matched < reacquire_markers && !near_prediction(h.world_from_model)) continue;
+                  // Two of the model's markers are where it was: a few points elsewhere are not it.
+                  if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
                   if (h.matched > best.matched ||
-                      (h.matched == best.matched && !best.tracked && h.rms_mm < best.rms_mm)) {
+                      (h.matched == best.matched && !best.tracked && cost(h) < cost(best))) {
                     best = h;
                     best_assignment_ = assignment_;
                   }
@@ -272,7 +361,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       }
     }
     ++track.frames_since;
-    if (best.matched < 3) {
+    if (best.matched < 2 || (best.matched == 2 && !two_marker_track)) {
       // Not seen: coast on the prediction for a few frames, then forget the track.
       if (options_.track && track.has_last && track.frames_since <= options_.coast_frames) {
         Rigid3 coasted = track.last;
@@ -290,6 +379,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     track.last = best.world_from_model;
     track.has_last = true;
     track.frames_since = 0;
+    track.two_marker_frames = best.matched < 3 ? track.two_marker_frames + 1 : 0;
     match.rms_mm = best.rms_mm;
     match.point_of_marker = best_assignment_;
     for (int32_t p : best_assignment_)

@@ -6,14 +6,18 @@
 // matches within the tolerance; a third point matching both distances to a third marker gives
 // a hypothesis, posed by a rigid fit. The pose predicts the other markers, which take the
 // nearest unused point within the tolerance; the pose is refit over all matched markers. The
-// hypothesis with the most matched markers (then the lowest residual) wins; the search stops
-// at the first hypothesis that matches every marker. Models are searched largest first and a
-// point serves one model only.
+// hypothesis with the most matched markers wins, then the lowest residual (for a model with a
+// tilt limit, residual and tilt each against its limit: the more upright of two equal fits); the
+// search stops at the first hypothesis that matches every marker of a model of four or more
+// (three-marker models weigh every candidate: any triangle of the right shape is a full match).
+// Models are searched largest first and a point serves one model only.
 //
 // Tracking (identity between frames): a model found in a recent frame is first looked for where
 // its pose predicts it (constant velocity); that hypothesis wins ties against the full search, so
 // a near-symmetric model does not flip to its mirror pose, and when it matches every marker the
-// full search is skipped. Feed frames in time order; ResetTracking() between takes.
+// full search is skipped. A tracked three-marker model with one marker hidden is posed from the
+// other two and the prediction (ModelMatch::num_matched == 2) for up to max_track_gap_frames.
+// Feed frames in time order; ResetTracking() between takes.
 #include <span>
 #include <vector>
 
@@ -57,6 +61,7 @@ class ModelRecognizer {
     Rigid3 last, before;  // the two most recent poses
     bool has_last = false, has_before = false;
     int frames_since = 0;  // frames since `last`
+    int two_marker_frames = 0;  // consecutive frames posed from two markers and the prediction
     // Where each loose marker was last seen, in the model frame (starts at the taught position):
     // a hidden loose marker stays where the skin last put it, not where it was at teaching time.
     std::vector<Vec3d> loose_local;
@@ -67,6 +72,9 @@ class ModelRecognizer {
   // False when fewer than `min_matched` markers find a point (the hypothesis cannot win).
   bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
                 double first_radius_mm, int min_matched);
+  // The tracked pose (hypothesis in: the prediction) corrected to the two rigid markers that lie
+  // nearest their predicted places at the model's distance; false when no such pair.
+  bool TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis);
   // Fills `match` from a pose: found (with the matched points) or predicted (all theoretical).
   void Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
                bool found, std::vector<Vec3d>& loose_local, ModelMatch* match);

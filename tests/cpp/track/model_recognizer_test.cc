@@ -201,6 +201,82 @@ TEST(ModelRecognizerTracking, FarFromThePredictionThreeMarkersAreNotEnough) {
   EXPECT_TRUE(matches[0].found);
 }
 
+// A child's pelvis of three markers (LASI, RASI, SACR; H-Anim frame: X left, Y up, Z forward),
+// torso tolerance, torso tilt limit.
+RigidModel ThreeMarkerPelvis() {
+  RigidModel pelvis{"pelvis", {{90, 0, 0}, {-90, 0, 0}, {0, 20, -110}}, 12.0, -1};
+  pelvis.max_tilt_deg = 90.0;
+  return pelvis;
+}
+
+// The same triangle lying on its side (an elbow, a wrist and a hip make one): `rotation` about
+// the world's forward axis, placed `at`, its shape off by `stretch_mm` along its base.
+std::vector<Vec3d> Triangle(const RigidModel& model, double rotation_deg, const Vec3d& at, double stretch_mm) {
+  const Rigid3 pose{Rigid3::RotationFromAxisAngle(Vec3d(0, rotation_deg * 3.14159265358979 / 180.0, 0)), at};
+  std::vector<Vec3d> points;
+  for (size_t m = 0; m < model.markers_mm.size(); ++m) {
+    Vec3d local = model.markers_mm[m];
+    if (m < 2) local.x += (m == 0 ? 0.5 : -0.5) * stretch_mm;
+    points.push_back(pose * local);
+  }
+  return points;
+}
+
+TEST(ModelRecognizerThreeMarkers, TheUprightTriangleWinsOverAStrayOneThatFitsBetter) {
+  // The pelvis' markers 8 mm off their taught distances (skin in motion); a stray triangle of
+  // arm and hip markers lying at 85 degrees that fits within 1 mm. World up: +Y here.
+  const RigidModel pelvis = ThreeMarkerPelvis();
+  std::vector<Vec3d> points = Triangle(pelvis, 0.0, Vec3d(0, 1000, 0), 8.0);
+  const Rigid3 lying{Rigid3::RotationFromAxisAngle(Vec3d(0, 0, 85.0 * 3.14159265358979 / 180.0)), Vec3d(400, 1100, 0)};
+  for (const Vec3d& m : pelvis.markers_mm) points.push_back(lying * (m + Vec3d(0.3, 0, 0)));
+  ModelRecognizerOptions options;
+  options.up = Vec3d(0, 1, 0);
+  std::vector<ModelMatch> matches;
+  for (int order = 0; order < 2; ++order) {  // whichever triangle the search meets first
+    if (order == 1) std::rotate(points.begin(), points.begin() + 3, points.end());
+    ModelRecognizer recognizer({pelvis}, options);
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found);
+    EXPECT_LT(glm::length(matches[0].world_from_model.translation - Vec3d(0, 1000, 0)), 20.0) << "order " << order;
+  }
+  // A model that allows any orientation keeps the better fit.
+  RigidModel any = pelvis;
+  any.max_tilt_deg = 180.0;
+  ModelRecognizer recognizer({any}, options);
+  recognizer.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found);
+  EXPECT_GT(glm::length(matches[0].world_from_model.translation - Vec3d(0, 1000, 0)), 200.0);
+}
+
+TEST(ModelRecognizerThreeMarkers, OneMarkerHiddenTheTwoOthersKeepTheModelWhereItIs) {
+  // Walking along X; from frame 5 the back marker is hidden for 6 frames while a stray triangle
+  // of the model's shape stands 500 mm away.
+  const RigidModel pelvis = ThreeMarkerPelvis();
+  ModelRecognizerOptions options;
+  options.up = Vec3d(0, 1, 0);
+  ModelRecognizer recognizer({pelvis}, options);
+  std::vector<ModelMatch> matches;
+  for (int f = 0; f < 14; ++f) {
+    const Rigid3 truth{Rigid3::RotationFromAxisAngle(Vec3d(0, 0.02 * f, 0)), Vec3d(10.0 * f, 1000, 0)};
+    std::vector<Vec3d> points;
+    const bool hidden = f >= 5 && f < 11;
+    for (size_t m = 0; m < 3; ++m)
+      if (!(hidden && m == 2)) points.push_back(truth * pelvis.markers_mm[m]);
+    for (const Vec3d& p : Triangle(pelvis, 10.0, Vec3d(10.0 * f, 1000, 500), 0.0)) points.push_back(p);
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    EXPECT_EQ(matches[0].num_matched, hidden ? 2 : 3) << f;
+    EXPECT_EQ(matches[0].point_of_marker[0], 0) << f;
+    EXPECT_LT(glm::length(matches[0].world_from_model.translation - truth.translation), 2.0) << f;
+    EXPECT_LT(AngleDeg(matches[0].world_from_model.rotation, truth.rotation), 1.0) << f;
+  }
+  // Not where it was with only two markers: no model (two points say too little afresh).
+  ModelRecognizer fresh({pelvis}, options);
+  std::vector<Vec3d> two{pelvis.markers_mm[0] + Vec3d(0, 1000, 0), pelvis.markers_mm[1] + Vec3d(0, 1000, 0)};
+  fresh.Recognize(two, &matches);
+  EXPECT_FALSE(matches[0].found);
+}
+
 TEST(ModelRecognizerLooseMarkers, TakeTheNearestPointWithinTheirSlackAndDoNotPoseTheModel) {
   RigidModel chest = Vest();
   chest.marker_slack_mm.assign(chest.markers_mm.size(), 0.0);
