@@ -23,21 +23,25 @@ py::dict MatchesToDict(const std::vector<RigidModel>& models, const std::vector<
 void BindTrack(py::module_& m) {
   py::class_<RigidModel>(m, "RigidModel", "A rigid constellation of >= 3 markers (model frame, mm).")
       .def(py::init([](std::string name, const py::object& markers_mm, double tolerance_mm, int position_marker,
-                       std::vector<std::string> marker_names, double max_tilt_deg, std::vector<double> marker_slack_mm) {
+                       std::vector<std::string> marker_names, double max_tilt_deg, std::vector<double> marker_slack_mm,
+                       double skin_drift_mm) {
              RigidModel model{std::move(name), ToVec3(markers_mm, "markers_mm"), tolerance_mm, position_marker,
-                              std::move(marker_names), max_tilt_deg, std::move(marker_slack_mm)};
+                              std::move(marker_names), max_tilt_deg, std::move(marker_slack_mm), skin_drift_mm};
              model.Check();
              return model;
            }),
            py::arg("name"), py::arg("markers_mm"), py::arg("tolerance_mm") = 4.0, py::arg("position_marker") = -1,
            py::arg("marker_names") = std::vector<std::string>{}, py::arg("max_tilt_deg") = 180.0,
-           py::arg("marker_slack_mm") = std::vector<double>{},
+           py::arg("marker_slack_mm") = std::vector<double>{}, py::arg("skin_drift_mm") = 0.0,
            "position_marker: -1 = the centroid is the model's position, else that marker;\n"
            "marker_names: optional, one unique name per marker; max_tilt_deg: only poses whose local\n"
            "Y axis lies within this angle of world +Z (180 = any); marker_slack_mm: per marker, 0 =\n"
-           "rigid, > 0 = loose (not used to find or pose the model; takes the nearest point this close)")
+           "rigid, > 0 = loose (not used to find or pose the model; takes the nearest point this close);\n"
+           "skin_drift_mm: 0 = a rigid body, > 0 = markers on skin that the tracker follows this far\n"
+           "from their taught places")
       .def_readonly("marker_slack_mm", &RigidModel::marker_slack_mm)
       .def_readonly("max_tilt_deg", &RigidModel::max_tilt_deg)
+      .def_readonly("skin_drift_mm", &RigidModel::skin_drift_mm)
       .def_readonly("marker_names", &RigidModel::marker_names)
       .def("__repr__", [](const RigidModel& model) {
         return "RigidModel('" + model.name + "', " + std::to_string(model.markers_mm.size()) + " markers)";
@@ -114,7 +118,7 @@ void BindTrack(py::module_& m) {
       "teach_model",
       [](std::string name, const py::object& markers_mm, const py::object& rotation, const py::object& translation,
          std::vector<std::string> marker_names, double tolerance_mm, int position_marker, double max_tilt_deg,
-         std::vector<double> marker_slack_mm) {
+         std::vector<double> marker_slack_mm, double skin_drift_mm) {
         const std::vector<Vec3d> markers = ToVec3(markers_mm, "markers_mm");
         Rigid3 pose;
         if (rotation.is_none() != translation.is_none()) {
@@ -127,11 +131,12 @@ void BindTrack(py::module_& m) {
           pose = PoseArg(rotation, translation);
         }
         return TeachModel(std::move(name), markers, pose, std::move(marker_names),
-                          TeachOptions{tolerance_mm, position_marker, max_tilt_deg, std::move(marker_slack_mm)});
+                          TeachOptions{tolerance_mm, position_marker, max_tilt_deg, std::move(marker_slack_mm), skin_drift_mm});
       },
       py::arg("name"), py::arg("markers_mm"), py::arg("rotation") = py::none(), py::arg("translation") = py::none(),
       py::arg("marker_names") = std::vector<std::string>{}, py::arg("tolerance_mm") = 4.0, py::arg("position_marker") = -1,
       py::arg("max_tilt_deg") = 180.0, py::arg("marker_slack_mm") = std::vector<double>{},
+      py::arg("skin_drift_mm") = 0.0,
       "Teach a model from markers seen in the world (N, 3). Its frame: world_from_model = (rotation,\n"
       "translation), or by default origin at marker 0, +X towards marker 1, marker 2 in the XY plane.");
   m.def(

@@ -510,12 +510,14 @@ class RigidModel:
     """
     A rigid constellation of >= 3 markers (model frame, mm).
     """
-    def __init__(self, name: str, markers_mm: typing.Any, tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1, marker_names: collections.abc.Sequence[str] = [], max_tilt_deg: typing.SupportsFloat | typing.SupportsIndex = 180.0, marker_slack_mm: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> None:
+    def __init__(self, name: str, markers_mm: typing.Any, tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1, marker_names: collections.abc.Sequence[str] = [], max_tilt_deg: typing.SupportsFloat | typing.SupportsIndex = 180.0, marker_slack_mm: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = [], skin_drift_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
         """
         position_marker: -1 = the centroid is the model's position, else that marker;
         marker_names: optional, one unique name per marker; max_tilt_deg: only poses whose local
         Y axis lies within this angle of world +Z (180 = any); marker_slack_mm: per marker, 0 =
-        rigid, > 0 = loose (not used to find or pose the model; takes the nearest point this close)
+        rigid, > 0 = loose (not used to find or pose the model; takes the nearest point this close);
+        skin_drift_mm: 0 = a rigid body, > 0 = markers on skin that the tracker follows this far
+        from their taught places
         """
     def __repr__(self) -> str:
         ...
@@ -533,6 +535,9 @@ class RigidModel:
         ...
     @property
     def name(self) -> str:
+        ...
+    @property
+    def skin_drift_mm(self) -> float:
         ...
     @property
     def position_marker(self) -> int:
@@ -2463,7 +2468,7 @@ def teach_from_initial_pose(points_mm: typing.Any, cap_markers: typing.SupportsI
     the cap, vest and limb markers, teaches 'head' and 'vest' and measures the limb distances.
     Returns {'models', 'config', 'labels' {joint: point}, 'cap_points', 'vest_points', 'notes'}.
     """
-def teach_model(name: str, markers_mm: typing.Any, rotation: typing.Any = None, translation: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1, max_tilt_deg: typing.SupportsFloat | typing.SupportsIndex = 180.0, marker_slack_mm: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> RigidModel:
+def teach_model(name: str, markers_mm: typing.Any, rotation: typing.Any = None, translation: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, position_marker: typing.SupportsInt | typing.SupportsIndex = -1, max_tilt_deg: typing.SupportsFloat | typing.SupportsIndex = 180.0, marker_slack_mm: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = [], skin_drift_mm: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> RigidModel:
     """
     Teach a model from markers seen in the world (N, 3). Its frame: world_from_model = (rotation,
     translation), or by default origin at marker 0, +X towards marker 1, marker 2 in the XY plane.

@@ -15,17 +15,18 @@ import pytest
 
 EVAL = Path(__file__).resolve().parents[3] / "shared/eval"
 
-# trial -> the conditions asserted: (name, hidden share, ghosts, minimum limb accuracy). The
-# targets are clean 0.995 and hide10 0.97; where a trial is not there yet the minimum is what it
-# reached (a guard against going back), marked "not yet".
+# trial -> the conditions asserted: (name, hidden share, ghosts, minimum limb accuracy, most
+# jumps or None). The targets are clean 0.995 and hide10 0.97 with no jump; where a trial is not
+# there yet the minimum is what it reached (a guard against going back), marked "not yet".
 ASSERTED = {
-    "PiG_Motion-FlatFoot-One.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.97)],
-    "PiG_Motion-FlatFoot-Hole.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.97)],
-    "hockey_ti003.c3d": [("clean", 0.0, 0, 0.995), ("hide10+5ghosts", 0.10, 5, 0.955)],  # hide10: not yet
+    "PiG_Motion-FlatFoot-One.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
+    "PiG_Motion-FlatFoot-Hole.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, None)],
+    # an ice-hockey shot (another lab, a motion far from a walk)
+    "hockey_ti003.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
     # a child of another lab (one SACR marker)
-    "HC038A27.c3d": [("clean", 0.0, 0, 0.99), ("hide10+5ghosts", 0.10, 5, 0.96)],  # hide10: not yet
+    "HC038A27.c3d": [("clean", 0.0, 0, 0.99, 0), ("hide10+5ghosts", 0.10, 5, 0.96, None)],  # hide10: not yet
     # a child's turn with a three-marker pelvis (LASI, RASI, SACR)
-    "HC039A17.c3d": [("clean", 0.0, 0, 0.96), ("hide10+5ghosts", 0.10, 5, 0.84)],  # not yet
+    "HC039A17.c3d": [("clean", 0.0, 0, 0.96, 0), ("hide10+5ghosts", 0.10, 5, 0.93, None)],  # not yet
 }
 
 
@@ -55,7 +56,9 @@ def test_the_acceptance_measure_holds(acceptance, trial):
     else:
         static_points, static_labels = points, labels
     static = check_labelling.static_frame(static_points, first=static_name is None)
-    for condition, hide, ghosts, minimum in ASSERTED[trial]:
+    for condition, hide, ghosts, minimum, most_jumps in ASSERTED[trial]:
         fit_frame, _ = check_labelling.adapter(static_labels, static)
         score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=hide, ghosts=ghosts)
         assert score["limb_accuracy"] >= minimum, (trial, condition, score["limb_accuracy"], score["per_joint"])
+        if most_jumps is not None:
+            assert score["jumps"] <= most_jumps, (trial, condition, score["jumps"])

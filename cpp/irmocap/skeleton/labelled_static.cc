@@ -18,11 +18,22 @@ constexpr double kHeadToleranceMm = 5.0;
 constexpr double kTorsoToleranceMm = 12.0;
 constexpr double kLooseSlackMm = 60.0;
 constexpr double kTorsoMaxTiltDeg = 90.0;
+// Skin carries a torso marker against the others by up to ~3 tolerances over a take (a child's
+// chest: 8-16 mm from its static's layout); the tracker follows that far and no further. Pelvis
+// markers sit on bone (ASIS, PSIS, sacrum) and move half as far: with 3 tolerances a ghost near a
+// hidden PSIS was taken in the BTKData walk (24 limb jumps in 30 runs of 10 % hidden + 5 ghosts
+// against 17 with 1.5; the ice-hockey shot needs the drift: 0.968 -> 0.980 with it).
+constexpr double kSkinDriftTolerances = 3.0;
+constexpr double kPelvisSkinDriftTolerances = 1.5;
 constexpr double kLimbAccuracyMm = 45.0;   // hip and shoulder markers sit beside their joints
 constexpr double kElbowWristMm = 30.0;
 constexpr double kKneeAnkleMm = 25.0;      // keeps the heel marker out of the ankle's shell
 constexpr double kAnkleFootMm = 25.0;
 constexpr double kWristBandMm = 15.0;      // WRA-WRB: 78 mm standing, 78-91 mm while walking
+// A set's extra marker on the trunk (T2, T6, T12 of Plug-in-Gait) rides on the torso model it is
+// nearest as a loose marker, so the limb search never takes it for an elbow. Its slack: the
+// acromion's, and at most half its distance at the static to the nearest limb joint marker.
+constexpr double kRidingSlackMm = kLooseSlackMm;
 
 // The subject stands upright in a static: up runs from the feet to the head.
 template <typename Centre>
@@ -79,6 +90,52 @@ std::string Join(const std::vector<std::string>& list) {
   return out;
 }
 
+
+bool IsValidPosition(const Vec3d& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z) && !(v.x == 0.0 && v.y == 0.0 && v.z == 0.0);
+}
+
+// The set's extra markers that sit on the trunk become loose markers of the nearest torso model
+// (chest, pelvis or body; not the head): an extra rides on a model when one of the model's rigid
+// markers is nearer to it than every limb joint marker (elbow down, knee down) is. The rest
+// (finger, thigh, shank, heel) stay extras. Notes say which rode on which model.
+void RideExtrasOnTheTorso(const MarkerSet& set, std::span<const std::string> labels, std::span<const Vec3d> points_mm,
+                          const std::map<std::string, Vec3d>& p, const std::map<std::string, Rigid3>& world_from_taught,
+                          TaughtActor* taught) {
+  std::vector<Vec3d> limb_markers;
+  for (Joint joint : kMarkerSetJoints) {
+    if (joint == Joint::kLShoulder || joint == Joint::kRShoulder || joint == Joint::kLHip || joint == Joint::kRHip)
+      continue;
+    for (const std::string& label : set.JointMarkers(joint)) limb_markers.push_back(p.at(label));
+  }
+  std::vector<std::string> rode;
+  for (const std::string& label : set.OtherMarkers()) {
+    const auto at = std::find(labels.begin(), labels.end(), label);
+    if (at == labels.end()) continue;
+    const Vec3d& extra = points_mm[static_cast<size_t>(at - labels.begin())];
+    if (!IsValidPosition(extra)) continue;
+    double nearest_limb_mm = 1e300;
+    for (const Vec3d& q : limb_markers) nearest_limb_mm = std::min(nearest_limb_mm, glm::length(extra - q));
+    const MarkerSetModel* best = nullptr;
+    double best_mm = nearest_limb_mm;
+    for (const MarkerSetModel& m : set.models) {
+      if (m.role == ModelRole::kHead) continue;
+      for (const std::string& marker : m.markers) {
+        if (std::find(m.loose.begin(), m.loose.end(), marker) != m.loose.end()) continue;
+        const double d = glm::length(extra - p.at(marker));
+        if (d < best_mm) best_mm = d, best = &m;
+      }
+    }
+    if (best == nullptr) continue;
+    RigidModel& model = *std::find_if(taught->models.begin(), taught->models.end(),
+                                      [&](const RigidModel& r) { return r.name == best->name; });
+    AddMarker(&model, world_from_taught.at(best->name), extra, label, std::min(kRidingSlackMm, 0.5 * nearest_limb_mm));
+    rode.push_back(StrCat(label, " on ", best->name));
+  }
+  if (!rode.empty()) {
+    taught->notes.push_back(StrCat("extra markers riding on the torso as loose markers (never a joint): ", Join(rode)));
+  }
+}
 }  // namespace
 
 TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::string> labels,
@@ -92,10 +149,8 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   std::vector<std::string> invalid;
   for (const std::string& label : set.RequiredLabels()) {
     const size_t i = static_cast<size_t>(std::find(labels.begin(), labels.end(), label) - labels.begin());
-    const Vec3d& v = points_mm[i];
-    const bool finite = std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-    if (!finite || (v.x == 0.0 && v.y == 0.0 && v.z == 0.0)) invalid.push_back(label);
-    p[label] = v;
+    if (!IsValidPosition(points_mm[i])) invalid.push_back(label);
+    p[label] = points_mm[i];
   }
   IRMOCAP_THROW_CHECK(invalid.empty()) << "the static trial has no valid position for " << Join(invalid)
                                        << "; use a frame where every marker is seen";
@@ -127,6 +182,8 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     TeachOptions teach;
     teach.tolerance_mm = m.role == ModelRole::kHead ? kHeadToleranceMm : kTorsoToleranceMm;
     teach.max_tilt_deg = kTorsoMaxTiltDeg;
+    teach.skin_drift_mm =
+        (m.role == ModelRole::kPelvis ? kPelvisSkinDriftTolerances : kSkinDriftTolerances) * teach.tolerance_mm;
     if (!m.loose.empty()) {
       for (const std::string& label : m.markers) {
         teach.marker_slack_mm.push_back(std::find(m.loose.begin(), m.loose.end(), label) != m.loose.end() ? kLooseSlackMm : 0.0);
@@ -135,6 +192,7 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     taught.models.push_back(TeachModel(m.name, markers, world_from_model, m.markers, teach));
     world_from_taught[m.name] = world_from_model;
   }
+  RideExtrasOnTheTorso(set, labels, points_mm, p, world_from_taught, &taught);
 
   MocapConfig& config = taught.config;
   config.actor = options.actor;
@@ -213,10 +271,14 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
 
   taught.notes.push_back(StrCat("marker set ", set.name, " (", set.source, ")"));
   std::vector<std::string> others_seen;
-  for (const std::string& label : set.OtherMarkers())
-    if (std::find(labels.begin(), labels.end(), label) != labels.end()) others_seen.push_back(label);
+  for (const std::string& label : set.OtherMarkers()) {
+    if (std::find(labels.begin(), labels.end(), label) == labels.end()) continue;
+    bool riding = false;
+    for (const RigidModel& model : taught.models) riding |= model.MarkerIndex(label) >= 0;
+    if (!riding) others_seen.push_back(label);
+  }
   if (!others_seen.empty()) {
-    taught.notes.push_back(StrCat("extra markers of the set in the static (no joint's, but the limb search may still ",
+    taught.notes.push_back(StrCat("extra markers of the set on the limbs (no joint's, but the limb search may still ",
                                   "take one that sits where a joint marker is expected): ", Join(others_seen)));
   }
   for (const RigidModel& model : taught.models) {

@@ -64,8 +64,9 @@ struct MarkerSet {
   const std::vector<std::string>& JointMarkers(Joint joint) const;
   // The labels a static trial must have: every model marker and every joint marker.
   std::vector<std::string> RequiredLabels() const;
-  // The known markers that are neither model nor joint markers (finger, thigh, heel, ...). The
-  // fitter does not yet keep them out of the limb search (issue 14): they only are no joint's.
+  // The known markers that are neither model nor joint markers (finger, thigh, heel, T12, ...).
+  // Those on the trunk ride on a torso model as loose markers (TeachFromLabelledStatic), so the
+  // limb search never takes them; those on the limbs are no joint's, but may still be taken.
   std::vector<std::string> OtherMarkers() const;
   // Of RequiredLabels(), those not in `labels`.
   std::vector<std::string> MissingLabels(std::span<const std::string> labels) const;

@@ -106,7 +106,16 @@ void SkeletonFitter::Reset() {
 
 const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
   recognizer_.Recognize(points, &matches_);
-  return FitRecognized(points, matches_, frame_index);
+  const SkeletonFit& fit = FitRecognized(points, matches_, frame_index);
+  if (fit.status == FitStatus::kBodyTilted) {
+    // A wrong torso is not held: the tracker would follow the same stray markers next frame.
+    for (const int index : {chest_index_, pelvis_index_}) {
+      const ModelMatch& match = matches_[static_cast<size_t>(index)];
+      if (fitting::BodyTiltDeg(match.world_from_model, config_.world_up) > config_.tilt_max_deg)
+        recognizer_.ForgetTrack(static_cast<size_t>(index));
+    }
+  }
+  return fit;
 }
 
 fitting::ExpectedJoint SkeletonFitter::Expected(Joint joint, uint64_t frame_index) const {

@@ -48,12 +48,13 @@ static std::vector<RigidModel> LoadModelsUnchecked(const std::filesystem::path& 
     RigidModel model;
     model.name = reader.RequireString("name");
     const internal::TableReader named(*table, StrCat(path.string(), ": model '", model.name, "'"));
-    named.WarnUnknownKeys({"name", "tolerance_mm", "position", "max_tilt_deg", "marker"});
+    named.WarnUnknownKeys({"name", "tolerance_mm", "position", "max_tilt_deg", "skin_drift_mm", "marker"});
     if (!names.insert(model.name).second) {
       IRMOCAP_THROW(FileError) << path.string() << ": two models are called '" << model.name << "'";
     }
     model.tolerance_mm = named.RequireNumber("tolerance_mm");
     if (named.Has("max_tilt_deg")) model.max_tilt_deg = named.RequireNumber("max_tilt_deg");
+    if (named.Has("skin_drift_mm")) model.skin_drift_mm = named.RequireNumber("skin_drift_mm");
     const toml::array* markers = (*table)["marker"].as_array();
     if (markers == nullptr) named.Fail("marker", "is missing: give the model's markers as [[model.marker]] tables");
     bool any_slack = false;
@@ -113,6 +114,7 @@ std::string ModelsToToml(const std::vector<RigidModel>& models) {
       out << "position = " << model.position_marker << "\n";
     }
     out << "max_tilt_deg = " << model.max_tilt_deg << "\n";
+    if (model.skin_drift_mm > 0.0) out << "skin_drift_mm = " << model.skin_drift_mm << "\n";
     for (size_t m = 0; m < model.markers_mm.size(); ++m) {
       const Vec3d& p = model.markers_mm[m];
       out << "[[model.marker]]\n";

@@ -12,6 +12,11 @@
 namespace irmocap {
 namespace {
 
+// The tracker follows skin drift on a model of four or more rigid markers: three markers have no
+// redundancy to tell a drifted marker from a wrong point (any triangle near the shape would do).
+bool FollowsSkin(const RigidModel& model) { return model.skin_drift_mm > 0.0 && model.NumRigid() >= 4; }
+
+
 // target_from_source mapping the triad (origin p0, X towards p1, p2 in the XY plane) of the source
 // points onto that of the target points; nullopt when either triple is (nearly) collinear.
 std::optional<Rigid3> TriadPose(const Vec3d& s0, const Vec3d& s1, const Vec3d& s2, const Vec3d& t0, const Vec3d& t1,
@@ -75,7 +80,14 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.has_last = t.has_before = false;
   t.frames_since = 0;
   t.two_marker_frames = 0;
+  t.has_seen_local = false;
+  t.seen_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.loose_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
+}
+
+void ModelRecognizer::ForgetTrack(size_t model_index) {
+  IRMOCAP_THROW_CHECK(model_index < tracks_.size()) << "ForgetTrack: no model " << model_index;
+  ResetTrack(model_index);
 }
 
 void ModelRecognizer::ResetTracking() {
@@ -83,8 +95,11 @@ void ModelRecognizer::ResetTracking() {
 }
 
 bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h,
-                               double first_radius_mm, int min_matched) {
+                               double first_radius_mm, int min_matched, const std::vector<Vec3d>* layout,
+                               std::span<const Vec3d> loose_layout) {
   const size_t n = model.markers_mm.size();
+  const std::vector<Vec3d>& markers = layout != nullptr ? *layout : model.markers_mm;
+  const std::span<const Vec3d> loose_places = loose_layout.empty() ? std::span<const Vec3d>(model.markers_mm) : loose_layout;
   rigid_count_ = model.NumRigid();
   const double min_up = std::cos(model.max_tilt_deg * std::numbers::pi / 180.0);
   // glm column 1 = the model's Y axis in world; along the world's up it is cos(tilt).
@@ -98,26 +113,35 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     fit_source_.clear();
     fit_target_.clear();
     ++stamp_;  // points taken in this pass carry the current stamp
+    loose_in_world_.clear();
+    for (size_t m = 0; m < n; ++m)
+      if (!model.IsRigid(m)) loose_in_world_.push_back(h->world_from_model * loose_places[m]);
     size_t rigid_left = rigid_count_;
     for (size_t m = 0; m < n; ++m) {
       if (!model.IsRigid(m)) continue;  // loose markers are placed after the pose is known
       // Even if every marker still to come finds a point, too few to win: give up early.
       if (static_cast<int>(fit_source_.size() + rigid_left) < min_matched) return false;
       --rigid_left;
-      const Vec3d predicted = h->world_from_model * model.markers_mm[m];
+      const Vec3d predicted = h->world_from_model * markers[m];
       double best2 = radius * radius;
       for (size_t p = 0; p < points.size(); ++p) {
         if (used_[p] || taken_stamp_[p] == stamp_) continue;
         const Vec3d d = points[p] - predicted;
         const double d2 = glm::dot(d, d);
         if (d2 <= best2) {
+          bool at_loose_place = false;
+          for (const Vec3d& loose : loose_in_world_) {
+            const Vec3d e = points[p] - loose;
+            at_loose_place |= glm::dot(e, e) < d2;
+          }
+          if (at_loose_place) continue;
           best2 = d2;
           assignment_[m] = static_cast<int32_t>(p);
         }
       }
       if (assignment_[m] >= 0) {
         taken_stamp_[static_cast<size_t>(assignment_[m])] = stamp_;
-        fit_source_.push_back(model.markers_mm[m]);
+        fit_source_.push_back(markers[m]);
         fit_target_.push_back(points[static_cast<size_t>(assignment_[m])]);
       }
     }
@@ -132,14 +156,15 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
   return true;
 }
 
-bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h) {
+bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points,
+                                    const std::vector<Vec3d>& layout, Hypothesis* h) {
   const size_t n = model.markers_mm.size();
   assignment_.assign(n, -1);
   // Each rigid marker's nearest free point within the tracking radius of its predicted place.
   const double radius2 = options_.track_radius_mm * options_.track_radius_mm;
   for (size_t m = 0; m < n; ++m) {
     if (!model.IsRigid(m)) continue;
-    const Vec3d predicted = h->world_from_model * model.markers_mm[m];
+    const Vec3d predicted = h->world_from_model * layout[m];
     double best2 = radius2;
     for (size_t p = 0; p < points.size(); ++p) {
       if (used_[p]) continue;
@@ -160,10 +185,10 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
       if (assignment_[j] < 0 || assignment_[j] == assignment_[i]) continue;
       const Vec3d& qi = points[static_cast<size_t>(assignment_[i])];
       const Vec3d& qj = points[static_cast<size_t>(assignment_[j])];
-      const double model_length = glm::length(model.markers_mm[i] - model.markers_mm[j]);
+      const double model_length = glm::length(layout[i] - layout[j]);
       if (std::abs(glm::length(qi - qj) - model_length) > model.tolerance_mm) continue;
-      const double cost = glm::length(qi - h->world_from_model * model.markers_mm[i]) +
-                          glm::length(qj - h->world_from_model * model.markers_mm[j]);
+      const double cost = glm::length(qi - h->world_from_model * layout[i]) +
+                          glm::length(qj - h->world_from_model * layout[j]);
       if (cost < best_cost) {
         best_cost = cost;
         best_i = static_cast<int>(i);
@@ -174,7 +199,7 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
   if (best_i < 0) return false;
   const auto i = static_cast<size_t>(best_i), j = static_cast<size_t>(best_j);
   const Vec3d qi = points[static_cast<size_t>(assignment_[i])], qj = points[static_cast<size_t>(assignment_[j])];
-  const Vec3d pi = h->world_from_model * model.markers_mm[i], pj = h->world_from_model * model.markers_mm[j];
+  const Vec3d pi = h->world_from_model * layout[i], pj = h->world_from_model * layout[j];
   // The smallest turn taking the predicted pair's direction onto the seen one, about the
   // predicted pair's midpoint, then the midpoints brought together.
   const Vec3d from = glm::normalize(pj - pi), to = glm::normalize(qj - qi);
@@ -185,10 +210,80 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
   const Vec3d predicted_mid = 0.5 * (pi + pj), seen_mid = 0.5 * (qi + qj);
   h->world_from_model.rotation = turn * h->world_from_model.rotation;
   h->world_from_model.translation = seen_mid + turn * (h->world_from_model.translation - predicted_mid);
-  h->rms_mm = 0.5 * std::abs(glm::length(qi - qj) - glm::length(model.markers_mm[i] - model.markers_mm[j]));
+  h->rms_mm = 0.5 * std::abs(glm::length(qi - qj) - glm::length(layout[i] - layout[j]));
   h->matched = 2;
   for (size_t m = 0; m < n; ++m)
     if (m != i && m != j) assignment_[m] = -1;
+  return true;
+}
+
+int ModelRecognizer::AddDriftedMarkers(const RigidModel& model, std::span<const Vec3d> points,
+                                       const std::vector<Vec3d>& layout, std::span<const Vec3d> loose_layout,
+                                       const Rigid3& world_from_model) {
+  if (!FollowsSkin(model)) return 0;  // a rigid body: its markers are where taught
+  // Twice the allowance: a pose from the other markers alone puts a drifted marker up to about
+  // twice as far off as the fit over all of them (which AnchorToTaughtLayout then checks).
+  const double radius = 2.0 * model.skin_drift_mm;
+  int added = 0;
+  for (size_t m = 0; m < model.markers_mm.size(); ++m) {
+    if (!model.IsRigid(m) || assignment_[m] >= 0) continue;
+    const Vec3d predicted = world_from_model * layout[m];
+    int32_t nearest = -1, second = -1;
+    double nearest_mm = radius, second_mm = radius;
+    for (size_t p = 0; p < points.size(); ++p) {
+      if (used_[p] || std::find(assignment_.begin(), assignment_.end(), static_cast<int32_t>(p)) != assignment_.end())
+        continue;
+      const double d = glm::length(points[p] - predicted);
+      if (d >= second_mm) continue;
+      // A point at one of the model's loose markers' places is that marker (T2 beside C7), not
+      // the drifted one.
+      bool at_loose_place = false;
+      for (size_t k = 0; k < model.markers_mm.size() && !at_loose_place; ++k)
+        at_loose_place = !model.IsRigid(k) && glm::length(points[p] - world_from_model * loose_layout[k]) < d;
+      if (at_loose_place) continue;
+      if (d < nearest_mm) {
+        second = nearest;
+        second_mm = nearest_mm;
+        nearest = static_cast<int32_t>(p);
+        nearest_mm = d;
+      } else if (d < second_mm) {
+        second = static_cast<int32_t>(p);
+        second_mm = d;
+      }
+    }
+    if (nearest >= 0 && second < 0) {  // two candidates: neither is taken
+      assignment_[m] = nearest;
+      ++added;
+    }
+  }
+  return added;
+}
+
+bool ModelRecognizer::AnchorToTaughtLayout(const RigidModel& model, std::span<const Vec3d> points,
+                                           std::span<const int32_t> assignment, Track* track, Hypothesis* h) {
+  if (!FollowsSkin(model)) return false;  // a rigid body: the taught layout is the layout
+  const size_t n = model.markers_mm.size();
+  fit_source_.clear();
+  fit_target_.clear();
+  for (size_t m = 0; m < n; ++m) {
+    if (!model.IsRigid(m) || assignment[m] < 0) continue;
+    fit_source_.push_back(model.markers_mm[m]);
+    fit_target_.push_back(points[static_cast<size_t>(assignment[m])]);
+  }
+  const auto fit = FitRigid(fit_source_, fit_target_);
+  if (!fit) return false;
+  const Rigid3 model_from_world = fit->target_from_source.Inverse();
+  for (size_t k = 0; k < fit_source_.size(); ++k) {
+    if (glm::length(model_from_world * fit_target_[k] - fit_source_[k]) > model.skin_drift_mm) return false;
+  }
+  h->world_from_model = fit->target_from_source;
+  h->rms_mm = fit->rms_error_mm;
+  track->seen_local = model.markers_mm;
+  for (size_t m = 0; m < n; ++m) {
+    if (model.IsRigid(m) && assignment[m] >= 0)
+      track->seen_local[m] = model_from_world * points[static_cast<size_t>(assignment[m])];
+  }
+  track->has_seen_local = true;
   return true;
 }
 
@@ -247,12 +342,27 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // minimum: 3 markers that happen to match (two of the model's and a stray point) are not enough.
     const bool fresh = tracking && track.frames_since <= options_.coast_frames;
     const int reacquire_markers = std::min(static_cast<int>(model.NumRigid()), 4);
+    const int num_rigid = static_cast<int>(model.NumRigid());
+    const std::vector<Vec3d>& tracked_layout = track.has_seen_local ? track.seen_local : model.markers_mm;
     if (tracking) {
       Hypothesis h{predicted, 0.0, 0, true};
       // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction.
-      if (Evaluate(model, points, &h, options_.track_radius_mm, 3) && near_prediction(h.world_from_model)) {
+      if (Evaluate(model, points, &h, options_.track_radius_mm, 3, &tracked_layout, track.loose_local) &&
+          near_prediction(h.world_from_model)) {
         best = h;
         best_assignment_ = assignment_;
+        // Every marker: the pose from the taught layout. A marker the skin has carried beyond
+        // the tolerance of where the layout puts it (a child's chest bending) still belongs to
+        // the model when its point is the only one near and the taught fit holds it.
+        Hypothesis full = h;
+        if (full.matched < num_rigid) full.matched += AddDriftedMarkers(model, points, tracked_layout, track.loose_local, full.world_from_model);
+        if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
+          best = full;
+          best_assignment_ = assignment_;
+        } else if (h.matched == num_rigid && FollowsSkin(model)) {
+          best = Hypothesis{};  // beyond the drift the taught layout allows: not this model's points
+          best_assignment_.clear();
+        }
       }
     }
     // A three-marker model with one marker hidden (a pelvis of LASI, RASI, SACR): its two other
@@ -263,7 +373,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     if (tracking && best.matched < 3 && model.NumRigid() == 3 &&
         track.two_marker_frames < options_.max_track_gap_frames) {
       Hypothesis h{predicted, 0.0, 0, true};
-      if (TwoMarkerPose(model, points, &h) && near_prediction(h.world_from_model)) {
+      if (TwoMarkerPose(model, points, tracked_layout, &h) && near_prediction(h.world_from_model)) {
         best = h;
         best_assignment_ = assignment_;
         two_marker_track = true;
@@ -272,14 +382,13 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // Every marker matched: no hypothesis can beat it on count, stop searching. A tracked pose
     // whose unmatched markers have no point anywhere near their predicted places explains the
     // frame as well (those markers are hidden): no search either.
-    const int num_rigid = static_cast<int>(model.NumRigid());
     bool explained = false;
     if (best.tracked && best.matched >= 2 && best.matched >= num_rigid - 2) {
       explained = true;
       const double near2 = 9.0 * tol * tol;  // 3 x tolerance
       for (size_t m = 0; m < n && explained; ++m) {
         if (!model.IsRigid(m) || best_assignment_[m] >= 0) continue;
-        const Vec3d predicted_marker = best.world_from_model * model.markers_mm[m];
+        const Vec3d predicted_marker = best.world_from_model * tracked_layout[m];
         for (size_t p = 0; p < np && explained; ++p) {
           const Vec3d d = points[p] - predicted_marker;
           if (!used_[p] && glm::dot(d, d) <= near2) explained = false;
@@ -345,7 +454,9 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                   if (!pose) continue;
                   Hypothesis h{*pose, 0.0, 3, false};
                   if (!Evaluate(model, points, &h, tol, std::max(3, best.matched))) continue;
-                  if (fresh && h.matched < reacquire_markers && !near_prediction(h.world_from_model)) continue;
+                  // A three-marker model has no fourth marker to confirm a far pose: it coasts.
+                  if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
+                    continue;
                   // Two of the model's markers are where it was: a few points elsewhere are not it.
                   if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
                   if (h.matched > best.matched ||
@@ -373,6 +484,18 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       }
       if (track.frames_since > options_.max_track_gap_frames) ResetTrack(model_index);
       continue;
+    }
+    if (!best.tracked) {
+      // Found afresh: the layout starts from what this frame shows, markers the skin has carried
+      // beyond the tolerance included (the next frames' tracking then finds them where they are).
+      track.has_seen_local = false;
+      assignment_ = best_assignment_;
+      Hypothesis full = best;
+      full.matched += AddDriftedMarkers(model, points, model.markers_mm, track.loose_local, best.world_from_model);
+      if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
+        best = full;
+        best_assignment_ = assignment_;
+      }
     }
     track.before = track.last;
     track.has_before = track.has_last && track.frames_since == 1;

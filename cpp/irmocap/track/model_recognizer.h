@@ -47,6 +47,9 @@ class ModelRecognizer {
   const ModelRecognizerOptions& options() const { return options_; }
   // Forgets the previous poses (a new take, or frames out of order).
   void ResetTracking();
+  // Forgets one model's track: the next frame looks for it afresh (a caller found the tracked
+  // pose impossible, e.g. a torso lying on its side).
+  void ForgetTrack(size_t model_index);
   // How often the prediction alone found a model (the full search was skipped), for statistics.
   uint64_t tracked_hits() const { return tracked_hits_; }
 
@@ -65,16 +68,36 @@ class ModelRecognizer {
     // Where each loose marker was last seen, in the model frame (starts at the taught position):
     // a hidden loose marker stays where the skin last put it, not where it was at teaching time.
     std::vector<Vec3d> loose_local;
+    // Where each rigid marker sat on the model when every one was last seen (the skin under a
+    // torso model shifts over a take): the tracked pose is fitted to this layout, so hiding one
+    // marker does not turn the model by that marker's share of the deformation.
+    std::vector<Vec3d> seen_local;
+    bool has_seen_local = false;
   };
   void ResetTrack(size_t model_index);
   // Assigns to every model marker the nearest free point within `first_radius_mm` of where the
   // hypothesis puts it, refits, then again within the model's tolerance.
   // False when fewer than `min_matched` markers find a point (the hypothesis cannot win).
+  // `layout`: the model's markers in its frame (default: as taught); `loose_layout`: where its
+  // loose markers are (default: as taught). A point nearer a loose marker's place than a rigid
+  // marker's is not that rigid marker (T2 beside C7).
   bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
-                double first_radius_mm, int min_matched);
+                double first_radius_mm, int min_matched, const std::vector<Vec3d>* layout = nullptr,
+                std::span<const Vec3d> loose_layout = {});
   // The tracked pose (hypothesis in: the prediction) corrected to the two rigid markers that lie
   // nearest their predicted places at the model's distance; false when no such pair.
-  bool TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis);
+  bool TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
+                     Hypothesis* hypothesis);
+  // Gives each rigid marker still unmatched the one free point within twice the drift allowance
+  // of where the layout puts it (none when two are there; a point nearer a loose marker's place
+  // in `loose_layout` is not one); returns how many were given one.
+  int AddDriftedMarkers(const RigidModel& model, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
+                        std::span<const Vec3d> loose_layout, const Rigid3& world_from_model);
+  // A tracked pose matching every rigid marker, refitted to the taught layout (which anchors the
+  // model's frame); false for a rigid body (RigidModel::skin_drift_mm 0) and when the skin has
+  // carried a marker beyond skin_drift_mm from its taught place. Updates the track's seen layout.
+  bool AnchorToTaughtLayout(const RigidModel& model, std::span<const Vec3d> points, std::span<const int32_t> assignment,
+                            Track* track, Hypothesis* h);
   // Fills `match` from a pose: found (with the matched points) or predicted (all theoretical).
   void Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
                bool found, std::vector<Vec3d>& loose_local, ModelMatch* match);
@@ -93,6 +116,7 @@ class ModelRecognizer {
   size_t rigid_count_ = 0;  // of the model being evaluated
   std::vector<int32_t> assignment_, best_assignment_;
   std::vector<Vec3d> fit_source_, fit_target_;
+  std::vector<Vec3d> loose_in_world_;  // Evaluate: the loose markers' places for the hypothesis
   std::vector<double> point_distances_;  // np x np
 };
 

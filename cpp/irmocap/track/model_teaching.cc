@@ -118,6 +118,7 @@ RigidModel TeachModel(std::string name, std::span<const Vec3d> markers_in_world,
   model.position_marker = options.position_marker;
   model.max_tilt_deg = options.max_tilt_deg;
   model.marker_slack_mm = options.marker_slack_mm;
+  model.skin_drift_mm = options.skin_drift_mm;
   model.Check();
   return model;
 }

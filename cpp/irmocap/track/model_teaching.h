@@ -22,6 +22,7 @@ struct TeachOptions {
   int position_marker = -1;         // -1: the centroid
   double max_tilt_deg = 180.0;      // see RigidModel
   std::vector<double> marker_slack_mm;  // see RigidModel (empty: all rigid)
+  double skin_drift_mm = 0.0;           // see RigidModel (0: a rigid body)
 };
 
 // A model from markers seen in the world while the model's frame was `world_from_model`

@@ -32,6 +32,8 @@ void RigidModel::Check() const {
       }
     }
   }
+  IRMOCAP_THROW_CHECK(skin_drift_mm >= 0.0 && std::isfinite(skin_drift_mm))
+      << "model '" << name << "': skin_drift_mm must be 0 (a rigid body) or a positive distance in mm";
   if (!marker_slack_mm.empty()) {
     IRMOCAP_THROW_CHECK(marker_slack_mm.size() == markers_mm.size())
         << "model '" << name << "': marker_slack_mm has " << marker_slack_mm.size() << " values for "

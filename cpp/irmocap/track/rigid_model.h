@@ -23,6 +23,11 @@ struct RigidModel {
   // or posing the model; afterwards each takes the nearest free point within its slack of its
   // theoretical position (else it is hidden and keeps the theoretical one). >= 3 rigid markers.
   std::vector<double> marker_slack_mm;
+  // Skin under the markers (a torso model from a labelled static; 0 = a rigid body): how far a
+  // rigid marker may drift from its taught place over a take while the model is tracked. The
+  // tracker learns the drifted layout and keeps such markers (models of >= 4 rigid markers: three
+  // cannot tell a drifted marker from a wrong point); a hard body (a cap, a tool) has 0.
+  double skin_drift_mm = 0.0;
 
   bool IsRigid(size_t marker) const { return marker_slack_mm.empty() || marker_slack_mm[marker] == 0.0; }
   size_t NumRigid() const;

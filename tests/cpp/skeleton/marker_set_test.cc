@@ -209,19 +209,14 @@ TEST(LabelledStatic, AYUpLabsStaticTeachesItsUp) {
   EXPECT_NE(lying.Fit(frame.markers_mm, 1).status, FitStatus::kFitted);
 }
 
-// Harrington et al. 2007 from a pelvis with known width and depth: the centres lie where the
-// regression puts them, in the pelvis model's frame, and the legs' chains start there.
-TEST(LabelledStatic, HipJointCentresByHarringtonStartTheLegs) {
-  MarkerSet set = BuiltinMarkerSet("plug-in-gait");
-  ASSERT_EQ(set.ModelWithRole(ModelRole::kPelvis)->hip_centres, "harrington");
-  // A subject standing, facing +Y (its left is -X), world Z up: ASIS 240 mm apart at 1000 mm
-  // height, PSIS 160 mm behind them and 40 mm higher.
+// A Plug-in-Gait subject standing, facing +Y (its left is -X), world Z up: ASIS 240 mm apart at
+// 1000 mm height, PSIS 160 mm behind them and 40 mm higher; the rest somewhere plausible.
+std::map<std::string, Vec3d> StandingPlugInGait() {
   std::map<std::string, Vec3d> at;
   at["LASI"] = {-120, 0, 1000};
   at["RASI"] = {120, 0, 1000};
   at["LPSI"] = {-45, -160, 1040};
   at["RPSI"] = {45, -160, 1040};
-  // Everything else somewhere plausible for a standing subject (only its distances matter here).
   const char* const kOthers[] = {"LFHD", "RFHD", "LBHD", "RBHD", "C7", "T10", "CLAV", "STRN", "RBAK", "LSHO", "RSHO",
                                  "LELB", "RELB", "LWRA", "LWRB", "RWRA", "RWRB", "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE"};
   int i = 0;
@@ -234,12 +229,25 @@ TEST(LabelledStatic, HipJointCentresByHarringtonStartTheLegs) {
   at["LKNE"] = {-130, 10, 520}; at["RKNE"] = {130, 10, 520};
   at["LANK"] = {-130, -20, 90}; at["RANK"] = {130, -20, 90};
   at["LTOE"] = {-120, 120, 40}; at["RTOE"] = {120, 120, 40};
+  return at;
+}
+
+void Flatten(const std::map<std::string, Vec3d>& at, std::vector<std::string>* labels, std::vector<Vec3d>* points) {
+  for (const auto& [label, p] : at) {
+    labels->push_back(label);
+    points->push_back(p);
+  }
+}
+
+// Harrington et al. 2007 from a pelvis with known width and depth: the centres lie where the
+// regression puts them, in the pelvis model's frame, and the legs' chains start there.
+TEST(LabelledStatic, HipJointCentresByHarringtonStartTheLegs) {
+  MarkerSet set = BuiltinMarkerSet("plug-in-gait");
+  ASSERT_EQ(set.ModelWithRole(ModelRole::kPelvis)->hip_centres, "harrington");
+  std::map<std::string, Vec3d> at = StandingPlugInGait();
   std::vector<std::string> labels;
   std::vector<Vec3d> points;
-  for (const auto& [label, p] : at) {
-    labels.push_back(label);
-    points.push_back(p);
-  }
+  Flatten(at, &labels, &points);
   const TaughtActor taught = TeachFromLabelledStatic(set, labels, points);
   ASSERT_TRUE(taught.config.hip_centres);
   const double width = 240.0, depth = std::sqrt(160.0 * 160.0 + 40.0 * 40.0);
@@ -284,6 +292,36 @@ TEST(LabelledStatic, MissingOrInvalidMarkersAreNamed) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("lacks thesis-suit markers l_knee"), std::string::npos) << e.what();
   }
+}
+
+// The set's extras on the trunk ride on the nearest torso model as loose markers (the limb search
+// then never takes T12 for an elbow); extras on the limbs (finger, thigh) stay extras.
+TEST(LabelledStatic, TrunkExtrasRideOnTheTorsoAndLimbExtrasStayExtras) {
+  std::map<std::string, Vec3d> at = StandingPlugInGait();
+  at["T12"] = at["T10"] + Vec3d(0, 0, -70);
+  at["LFIN"] = at["LWRA"] + Vec3d(0, 0, -80);
+  at["LTHI"] = {-140, 10, 640};
+  at["SACR"] = 0.5 * (at["LPSI"] + at["RPSI"]);  // the paediatric set: one sacrum marker, T12 known
+  at.erase("LPSI");
+  at.erase("RPSI");
+  std::vector<std::string> labels;
+  std::vector<Vec3d> points;
+  Flatten(at, &labels, &points);
+  const TaughtActor taught = TeachFromLabelledStatic(BuiltinMarkerSet("plug-in-gait-sacr"), labels, points);
+  const RigidModel& chest = taught.models[1];
+  ASSERT_EQ(chest.name, "chest");
+  const int t12 = chest.MarkerIndex("T12");
+  ASSERT_GE(t12, 0);
+  EXPECT_FALSE(chest.IsRigid(static_cast<size_t>(t12)));
+  EXPECT_GT(chest.marker_slack_mm[static_cast<size_t>(t12)], 0.0);
+  EXPECT_LE(chest.marker_slack_mm[static_cast<size_t>(t12)], 60.0);
+  for (const RigidModel& model : taught.models) {
+    EXPECT_LT(model.MarkerIndex("LFIN"), 0) << model.name;
+    EXPECT_LT(model.MarkerIndex("LTHI"), 0) << model.name;
+  }
+  bool noted = false;
+  for (const std::string& note : taught.notes) noted |= note.find("T12 on chest") != std::string::npos;
+  EXPECT_TRUE(noted);
 }
 
 }  // namespace

@@ -169,6 +169,29 @@ TEST(SkeletonFitter, ATorsoFollowedFrameByFrameBendsPastTheTiltLimit) {
   EXPECT_EQ(fitter.Fit(Leaned(frame, 100.0), f + 11).status, FitStatus::kBodyTilted);
 }
 
+// A torso refused by the tilt rule is not tracked into the next frame: the stray markers that
+// made it would be followed again while the actor's real vest stands elsewhere.
+TEST(SkeletonFitter, ATorsoRefusedByTheTiltRuleIsSearchedAfreshNextFrame) {
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  const std::vector<Vec3d> leaned = Leaned(frame, 65.0);
+  ASSERT_EQ(fitter.Fit(leaned, 10).status, FitStatus::kBodyTilted);
+  // Next frame: the leaned vest with one marker hidden (enough to be tracked), and the actor
+  // upright 2 m away with every marker.
+  std::vector<Vec3d> points;
+  const int32_t hidden = PointOf(frame, "vest/" + actor.Models()[1].marker_names[1]);
+  ASSERT_GE(hidden, 0);
+  for (size_t i = 0; i < leaned.size(); ++i)
+    if (static_cast<int32_t>(i) != hidden && frame.labels[i].starts_with("vest/")) points.push_back(leaned[i]);
+  const Vec3d shift(2000.0, 0.0, 0.0);
+  for (const Vec3d& p : frame.markers_mm) points.push_back(p + shift);
+  const SkeletonFit& fit = fitter.Fit(points, 11);
+  ASSERT_EQ(fit.status, FitStatus::kFitted);
+  EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLShoulder) - (*frame.truth.Get(Joint::kLShoulder) + shift)), 3.0);
+}
+
 // A SetConfig whose allocation fails leaves the fitter as it was: once it kept the new history
 // depth without its queue.
 TEST(SkeletonFitter, AFailedSetConfigChangesNothing) {

@@ -277,6 +277,120 @@ TEST(ModelRecognizerThreeMarkers, OneMarkerHiddenTheTwoOthersKeepTheModelWhereIt
   EXPECT_FALSE(matches[0].found);
 }
 
+TEST(ModelRecognizerTracking, SkinDriftIsFollowedAndAHiddenMarkerDoesNotTurnTheModel) {
+  // A four-marker pelvis on skin (tolerance 5 mm, drift 15 mm) walking along X; skin carries
+  // marker 0 by up to 12 mm (beyond the tolerance) over 20 frames, then marker 3 hides.
+  RigidModel pelvis = Pelvis();
+  pelvis.skin_drift_mm = 15.0;
+  ModelRecognizer recognizer({pelvis});
+  std::vector<ModelMatch> matches;
+  Mat3d last_rotation(1.0);
+  for (int f = 0; f < 40; ++f) {
+    const Rigid3 truth{Mat3d(1.0), Vec3d(5.0 * f, 0, 1000)};
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 4; ++m) {
+      if (f >= 30 && m == 3) continue;
+      Vec3d local = pelvis.markers_mm[m];
+      if (m == 0) local += Vec3d(0, 0, 12.0 * std::min(f, 20) / 20.0);
+      points.push_back(truth * local);
+    }
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    EXPECT_EQ(matches[0].num_matched, f >= 30 ? 3 : 4) << "the drifted marker stays the model's, frame " << f;
+    if (f == 30) {
+      EXPECT_LT(AngleDeg(matches[0].world_from_model.rotation, last_rotation), 0.05)
+          << "posed from the layout last seen, not the taught one";
+    }
+    last_rotation = matches[0].world_from_model.rotation;
+  }
+  // Seen first already 13 mm off (a static of another day): found from the other three, the
+  // fourth taken as drifted, then tracked with all four (no full search every frame for it).
+  ModelRecognizer deformed({pelvis});
+  for (int f = 0; f < 5; ++f) {
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 4; ++m)
+      points.push_back(pelvis.markers_mm[m] + Vec3d(5.0 * f, 0, 1000) + (m == 0 ? Vec3d(0, 0, 13.0) : Vec3d(0.0)));
+    deformed.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    EXPECT_EQ(matches[0].num_matched, 4) << f;
+  }
+  // A rigid body (drift 0) does not take it: its markers are where they were taught.
+  RigidModel rigid = Pelvis();
+  ModelRecognizer hard({rigid});
+  for (int f = 0; f < 3; ++f) {
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 4; ++m) points.push_back(rigid.markers_mm[m] + Vec3d(0, 0, 1000) + (m == 0 ? Vec3d(0, 0, 13.0) : Vec3d(0.0)));
+    hard.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    EXPECT_EQ(matches[0].num_matched, 3) << f;
+  }
+  // Beyond the drift off the taught layout fitted to the markers (a marker 1 mm further each
+  // frame: the fit takes up part of it), a marker is not the model's: it has come off.
+  ModelRecognizer again({pelvis});
+  for (int f = 0; f < 40; ++f) {
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 4; ++m)
+      points.push_back(pelvis.markers_mm[m] + Vec3d(0, 0, 1000) + (m == 0 ? Vec3d(0, 0, 1.0 * f) : Vec3d(0.0)));
+    again.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    if (f < 15) {
+      EXPECT_EQ(matches[0].point_of_marker[0], 0) << f;
+    }
+    if (f >= 30) {
+      EXPECT_EQ(matches[0].point_of_marker[0], -1) << f;
+    }
+  }
+}
+
+// A hidden rigid marker of a skin model is not given the point of one of the model's loose
+// markers that sits within the drift allowance of its place (Plug-in-Gait's T2 beside C7).
+TEST(ModelRecognizerTracking, AHiddenMarkersDriftDoesNotTakeALooseMarkersPoint) {
+  RigidModel pelvis = Pelvis();
+  pelvis.skin_drift_mm = 15.0;
+  pelvis.markers_mm.push_back(pelvis.markers_mm[0] + Vec3d(0, 12, 0));  // loose, 12 mm from marker 0
+  pelvis.marker_slack_mm = {0, 0, 0, 0, 20};
+  ModelRecognizer recognizer({pelvis});
+  std::vector<ModelMatch> matches;
+  for (int f = 0; f < 10; ++f) {
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 5; ++m)
+      if (!(f >= 5 && m == 0)) points.push_back(pelvis.markers_mm[m] + Vec3d(5.0 * f, 0, 1000));
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    const int32_t loose_point = static_cast<int32_t>(points.size()) - 1;
+    EXPECT_EQ(matches[0].point_of_marker[4], loose_point) << f;
+    EXPECT_EQ(matches[0].point_of_marker[0], f >= 5 ? -1 : 0) << f;
+  }
+}
+
+// A three-marker model has no fourth marker to confirm a pose far from its track: while the
+// track is fresh it coasts instead of taking a stray triangle of its shape.
+TEST(ModelRecognizerThreeMarkers, WhileTheTrackIsFreshAFarTriangleIsNotTaken) {
+  const RigidModel pelvis = ThreeMarkerPelvis();
+  ModelRecognizerOptions options;
+  options.up = Vec3d(0, 1, 0);
+  ModelRecognizer recognizer({pelvis}, options);
+  std::vector<ModelMatch> matches;
+  const Vec3d stray_at(0, 1000, 600);
+  for (int f = 0; f < 8; ++f) {
+    std::vector<Vec3d> points;
+    if (f < 3)
+      for (const Vec3d& m : pelvis.markers_mm) points.push_back(m + Vec3d(0, 1000, 0));
+    else
+      points = Triangle(pelvis, 5.0, stray_at, 0.0);  // the pelvis hidden, a stray triangle
+    recognizer.Recognize(points, &matches);
+    if (f < 3) {
+      ASSERT_TRUE(matches[0].found) << f;
+    } else if (f <= 3 + options.coast_frames - 1) {
+      EXPECT_FALSE(matches[0].found) << f;
+      EXPECT_TRUE(matches[0].predicted) << f;
+    } else if (f == 7) {  // the track has gone stale: the triangle is taken afresh
+      EXPECT_TRUE(matches[0].found) << f;
+      EXPECT_LT(glm::length(matches[0].world_from_model.translation - stray_at), 20.0);
+    }
+  }
+}
+
 TEST(ModelRecognizerLooseMarkers, TakeTheNearestPointWithinTheirSlackAndDoNotPoseTheModel) {
   RigidModel chest = Vest();
   chest.marker_slack_mm.assign(chest.markers_mm.size(), 0.0);

@@ -106,7 +106,7 @@ TEST(CheckDistinct, ModelsSharingATriangleOrOneInsideAnotherAreReported) {
 
 TEST(ModelsFile, RoundTripKeepsEverything) {
   RigidModel chest{"chest", {{0, 0, 0}, {100, 10, 0}, {-20, 300, 40}, {170, 320, 0}}, 10.0, 2,
-                   {"T10", "STRN", "C7", "LSHO"}, 60.0, {0, 0, 0, 40}};
+                   {"T10", "STRN", "C7", "LSHO"}, 60.0, {0, 0, 0, 40}, 36.0};
   RigidModel cap{"cap", {{0, 0, 0}, {70, 10, 0}, {-60, 25, 5}}, 3.0, -1};
   const auto path = Temp("models.toml");
   SaveModels(path, {chest, cap});
@@ -117,6 +117,8 @@ TEST(ModelsFile, RoundTripKeepsEverything) {
   EXPECT_EQ(loaded[0].position_marker, 2);
   EXPECT_EQ(loaded[0].max_tilt_deg, 60.0);
   EXPECT_EQ(loaded[0].marker_slack_mm, chest.marker_slack_mm);
+  EXPECT_EQ(loaded[0].skin_drift_mm, 36.0);
+  EXPECT_EQ(loaded[1].skin_drift_mm, 0.0);  // a rigid body
   for (size_t i = 0; i < 4; ++i) EXPECT_EQ(loaded[0].markers_mm[i], chest.markers_mm[i]);
   EXPECT_TRUE(loaded[1].marker_names.empty());
   EXPECT_TRUE(loaded[1].marker_slack_mm.empty());
@@ -152,6 +154,8 @@ TEST(ModelsFile, BadFilesNameTheModelAndTheKey) {
   const std::string collinear = head + "[[model]]\nname = \"cap\"\ntolerance_mm = 3\n" +
                                 "[[model.marker]]\nposition_mm = [0, 0, 0]\n[[model.marker]]\nposition_mm = [50, 0, 0]\n"
                                 "[[model.marker]]\nposition_mm = [100, 0, 0]\n";
+  const std::string drift = head + "[[model]]\nname = \"cap\"\ntolerance_mm = 3\nskin_drift_mm = -2\n" + marker;
+  EXPECT_NE(LoadError(drift).find("skin_drift_mm must be 0"), std::string::npos) << LoadError(drift);
   EXPECT_NE(LoadError(collinear).find("collinear"), std::string::npos) << LoadError(collinear);
   EXPECT_NE(LoadError("format = \"irmocap.rig/1\"\n").find("irmocap.models/1"), std::string::npos);
   EXPECT_THROW(SaveModels(Temp("dup.toml"), {RigidModel{"a", {{0, 0, 0}, {50, 0, 0}, {0, 60, 0}}},
