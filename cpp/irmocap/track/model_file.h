@@ -6,6 +6,7 @@
 //   tolerance_mm = 5.0
 //   position = "centroid"        # or the name (or index) of the marker that is the model's position
 //   max_tilt_deg = 90.0          # optional, default 180 (any orientation)
+//   skin_drift_mm = 36.0         # optional, default 0 (a rigid body): markers on skin (RigidModel)
 //   [[model.marker]]
 //   name = "LFHD"                # optional (all or none)
 //   position_mm = [x, y, z]      # in the model's frame
