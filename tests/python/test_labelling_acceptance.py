@@ -23,10 +23,12 @@ ASSERTED = {
     "PiG_Motion-FlatFoot-Hole.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, None)],
     # an ice-hockey shot (another lab, a motion far from a walk)
     "hockey_ti003.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
-    # a child of another lab (one SACR marker)
-    "HC038A27.c3d": [("clean", 0.0, 0, 0.99, 0), ("hide10+5ghosts", 0.10, 5, 0.96, None)],  # hide10: not yet
+    # children of another lab (one SACR marker): a walk, where the leg ranges learned from the
+    # take matter (knee-ankle 30 mm shorter in swing than at the static)
+    "HC033A22.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
+    "HC038A27.c3d": [("clean", 0.0, 0, 0.99, 0), ("hide10+5ghosts", 0.10, 5, 0.96, None)],  # not yet
     # a child's turn with a three-marker pelvis (LASI, RASI, SACR)
-    "HC039A17.c3d": [("clean", 0.0, 0, 0.96, 0), ("hide10+5ghosts", 0.10, 5, 0.93, None)],  # not yet
+    "HC039A17.c3d": [("clean", 0.0, 0, 0.985, 0), ("hide10+5ghosts", 0.10, 5, 0.94, None)],  # not yet
 }
 
 

@@ -198,9 +198,10 @@ def test_the_readme_example_set_is_a_valid_marker_set():
     assert {"LHME", "LFME", "LTAM"} <= set(example.other_markers())
 
 
-def limb_accuracy(marker_set_name, static_name, trial_name, config_change=None, first_frame=False):
+def limb_accuracy(marker_set_name, static_name, trial_name, config_change=None, first_frame=False, cold=False):
     """Clean labelling of a real trial's own markers (shuffled, 0.3 mm noise): the share of seen
-    limb joints within 2 mm of their marker (a wrist band: either marker or their centre)."""
+    limb joints within 2 mm of their marker (a wrist band: either marker or their centre). `cold`:
+    every frame fitted afresh (reset before it), with nothing learned from the frames before."""
     static = read_labelled_trial(real(static_name))
     marker_set = irmocap.MarkerSet.choose(marker_set_name, static.labels)
     required = marker_set.required_labels()
@@ -220,6 +221,8 @@ def limb_accuracy(marker_set_name, static_name, trial_name, config_change=None, 
     for points in trial.positions_mm[:, columns]:
         seen = np.isfinite(points[:, 0])
         cloud = points[seen] + rng.normal(0.0, 0.3, (int(seen.sum()), 3))
+        if cold:
+            fitter.reset()
         skeleton = fitter.fit(cloud[rng.permutation(len(cloud))]).skeleton
         for joint, truth_labels in plug_in_gait.LIMB_TRUTH.items():
             truth = [points[labels.index(m)] for m in truth_labels if np.isfinite(points[labels.index(m), 0])]
@@ -254,4 +257,11 @@ def test_the_legs_start_at_the_hip_joint_centres_so_a_crouch_keeps_them():
         config.right.hip_knee_mm = float(np.linalg.norm(p["RASI"] - p["RKNE"]))
 
     without = limb_accuracy("plug-in-gait", "hockey_ti003.c3d", "hockey_ti003.c3d", at_the_markers, first_frame=True)
-    assert with_centres >= 0.80 and with_centres >= without + 0.10, (with_centres, without)
+    # Followed frame by frame, the fitter learns how the ASIS-knee distance changes (the legs'
+    # learned ranges) and keeps the legs either way; a frame met afresh has only the static.
+    assert with_centres >= 0.99 and without >= 0.99, (with_centres, without)
+    cold_with = limb_accuracy("plug-in-gait", "hockey_ti003.c3d", "hockey_ti003.c3d", first_frame=True, cold=True)
+    cold_without = limb_accuracy(
+        "plug-in-gait", "hockey_ti003.c3d", "hockey_ti003.c3d", at_the_markers, first_frame=True, cold=True
+    )
+    assert cold_with >= 0.80 and cold_with >= cold_without + 0.10, (cold_with, cold_without)

@@ -52,6 +52,42 @@ SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig confi
   matches_.reserve(recognizer_.models().size());
   free_points_.reserve(256);
   for (auto& c : chains_) c.reserve(256);
+  ResetLegRanges();
+}
+
+void SkeletonFitter::ResetLegRanges() {
+  for (size_t side = 0; side < 2; ++side) {
+    const LimbDistances& d = side == 0 ? config_.left : config_.right;
+    const double taught[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
+    for (size_t j = 0; j < 3; ++j) leg_range_mm_[side][j] = {taught[j], taught[j]};
+  }
+}
+
+void SkeletonFitter::LearnLegRanges() {
+  constexpr double kLegRangeFadeMm = 1.0;  // per frame
+  const std::array<double, 3> tolerance = config_.LegTolerances();
+  for (size_t side = 0; side < 2; ++side) {
+    const LimbDistances& d = side == 0 ? config_.left : config_.right;
+    const double taught[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
+    for (size_t j = 0; j < 3; ++j) {
+      const auto index = static_cast<size_t>(kLeg[side][j]);
+      // A marker that the history followed, measured from a measured parent.
+      if (fit_.point_of_joint[index] < 0 || !agreed_[index]) continue;
+      if (j > 0 && fit_.point_of_joint[static_cast<size_t>(kLeg[side][j - 1])] < 0) continue;
+      const double length = std::clamp(glm::length(chain_position_[index] - chain_parent_[index]),
+                                       taught[j] - tolerance[j], taught[j] + tolerance[j]);
+      auto& range = leg_range_mm_[side][j];
+      range[0] = std::min(range[0], length);
+      range[1] = std::max(range[1], length);
+    }
+    // What is not measured again fades back towards the taught length (a wrong pick, a ghost
+    // followed for a frame, must not widen the shell for the rest of the take).
+    for (size_t j = 0; j < 3; ++j) {
+      auto& range = leg_range_mm_[side][j];
+      range[0] = std::min(range[0] + kLegRangeFadeMm, taught[j]);
+      range[1] = std::max(range[1] - kLegRangeFadeMm, taught[j]);
+    }
+  }
 }
 
 void SkeletonFitter::ResolveRoles() {
@@ -93,6 +129,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
   }
   if (queue) queue_ = std::move(*queue);
   if (recognizer) recognizer_ = std::move(*recognizer);
+  ResetLegRanges();
 }
 
 void SkeletonFitter::Reset() {
@@ -102,6 +139,7 @@ void SkeletonFitter::Reset() {
   recognizer_.ResetTracking();
   has_last_valid_ = has_last_head_ = false;
   torso_ = TorsoMemory{};
+  ResetLegRanges();
 }
 
 const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
@@ -226,6 +264,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
     fit_.predicted[j] = false;
   }
   RememberLimbs(frame_index);
+  LearnLegRanges();
   ComputeJointRotations(fit_.skeleton, fit_.world_from_head, chest.world_from_model.rotation,
                         pelvis.world_from_model.rotation, &fit_.rotations);
   queue_.Push(fit_.skeleton, frame_index);
@@ -273,11 +312,17 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
     const Vec3d hip = LegStart(side, world_from_pelvis);
     const double arm_segments[2] = {d.shoulder_elbow_mm, d.elbow_wrist_mm};
-    const double leg_segments[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
+    // The legs' shells: each segment's range as learned so far, grown by its tolerance.
+    double leg_segments[3];
+    std::array<double, 3> leg_tolerances = config_.LegTolerances();
+    for (size_t j = 0; j < 3; ++j) {
+      const auto& range = leg_range_mm_[side][j];
+      leg_segments[j] = 0.5 * (range[0] + range[1]);
+      leg_tolerances[j] += 0.5 * (range[1] - range[0]);
+    }
     std::vector<fitting::Chain>& arms = chains_[side];
     std::vector<fitting::Chain>& legs = chains_[2 + side];
     const std::array<double, 2> arm_tolerances = config_.ArmTolerances();
-    const std::array<double, 3> leg_tolerances = config_.LegTolerances();
     // Marker identity over time: where the history expects each joint's marker.
     std::array<fitting::ExpectedJoint, 2> arm_expected{};
     std::array<fitting::ExpectedJoint, 3> leg_expected{};

@@ -135,6 +135,14 @@ class SkeletonFitter {
   // The wrist joint of a band: its centre from the marker(s) seen this frame and the memory.
   Vec3d WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm, uint64_t frame_index);
   std::array<JointMemory, kNumJoints> memory_{};
+  // Each leg segment's marker distance as measured while its marker was followed: [side][hip-knee,
+  // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and may grow by up
+  // to one tolerance either way; the shell searched is this range grown by the tolerance. Learned
+  // from the take itself: flexion changes the distance between skin markers (a child's knee-ankle
+  // distance shrinks by 30 mm in swing), by an amount no static shows.
+  std::array<std::array<std::array<double, 2>, 3>, 2> leg_range_mm_{};
+  void ResetLegRanges();
+  void LearnLegRanges();
 
   MocapConfig config_;
   ModelRecognizer recognizer_;

@@ -285,6 +285,40 @@ TEST(SkeletonFitter, TheHistoryDropsJointsThatJumpAndDepthZeroDisablesIt) {
   EXPECT_TRUE(without.last().skeleton.IsComplete());
 }
 
+// Issue 14: flexion changes the distance between leg markers beyond the static's tolerance (a
+// child's knee-ankle distance shrinks by 30 mm in swing). The fitter learns the segment's range
+// from the take while it follows the marker; a fitter that meets the same frame cold does not.
+TEST(SkeletonFitter, ALegSegmentThatShrinksGraduallyKeepsItsMarkers) {
+  const SyntheticActor actor;
+  const MocapConfig config = actor.Config();
+  const double tolerance = config.LegTolerances()[1];
+  const double shrink_mm = 1.6 * tolerance;  // beyond the shell, within the learnable range
+  SkeletonFitter fitter(actor.Models(), config);
+  ActorFrame frame;
+  std::vector<Vec3d> points;
+  auto shrunk = [&](int f) {
+    actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+    const double amount = shrink_mm * std::min(f, 40) / 40.0;
+    const Vec3d knee = frame.markers_mm[static_cast<size_t>(PointOf(frame, "l_knee"))];
+    const Vec3d ankle = frame.markers_mm[static_cast<size_t>(PointOf(frame, "l_ankle"))];
+    const Vec3d shift = glm::normalize(knee - ankle) * amount;  // the foot comes along
+    points = frame.markers_mm;
+    for (const char* label : {"l_ankle", "l_metatarsal"}) points[static_cast<size_t>(PointOf(frame, label))] += shift;
+  };
+  for (int f = 0; f < 60; ++f) {
+    shrunk(f);
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(f));
+    ASSERT_EQ(fit.status, FitStatus::kFitted) << f;
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLAnkle)], PointOf(frame, "l_ankle")) << "frame " << f;
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLMetatarsal)], PointOf(frame, "l_metatarsal")) << f;
+  }
+  SkeletonFitter cold(actor.Models(), config);
+  EXPECT_NE(cold.Fit(points, 0).point_of_joint[static_cast<size_t>(Joint::kLAnkle)], PointOf(frame, "l_ankle"));
+  // Reset forgets what the take taught: the next take starts from the static's lengths.
+  fitter.Reset();
+  EXPECT_NE(fitter.Fit(points, 100).point_of_joint[static_cast<size_t>(Joint::kLAnkle)], PointOf(frame, "l_ankle"));
+}
+
 // A second marker on the elbow band (the thesis' bands carry five): continuity keeps the elbow
 // on the marker it had, the thesis' rule alone jumps to whichever lies farther from the body.
 TEST(SkeletonFitter, ContinuityKeepsTheElbowOnItsBandMarker) {
