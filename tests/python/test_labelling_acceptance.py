@@ -64,3 +64,42 @@ def test_the_acceptance_measure_holds(acceptance, trial):
         assert score["limb_accuracy"] >= minimum, (trial, condition, score["limb_accuracy"], score["per_joint"])
         if most_jumps is not None:
             assert score["jumps"] <= most_jumps, (trial, condition, score["jumps"])
+
+
+# Issue 14: "recognition never takes its slow path for more than 5 frames in a row on a clean
+# trial". hockey_wrist_shot_009 is left out: its posterior pelvis markers move against the ASIS
+# (no rigid pelvis to track in that set; BENCHMARKS.md), the one trial where it does not hold.
+SLOW_PATH_TRIALS = [
+    "PiG_Motion-FlatFoot-One.c3d", "PiG_Motion-FlatFoot-Hole.c3d", "HC033A10.c3d", "HC033A22.c3d",
+    "HC038A11.c3d", "HC038A27.c3d", "HC039A17.c3d", "HC040A40.c3d", "hockey_ti003.c3d",
+]
+
+
+@pytest.mark.parametrize("trial", SLOW_PATH_TRIALS)
+def test_recognition_tracks_instead_of_searching_on_clean_trials(acceptance, trial):
+    import irmocap
+    from irmocap import plug_in_gait
+
+    check_labelling, _, mocapdata = acceptance
+    data = EVAL.parent / "data" / "real"
+    points, labels, _ = mocapdata.load(str(data / trial))
+    static_name = check_labelling.TRIALS[trial]
+    if static_name:
+        static_points, static_labels, _ = mocapdata.load(str(data / static_name))
+    else:
+        static_points, static_labels = points, labels
+    models, _ = plug_in_gait.teach_from_static(
+        static_labels, check_labelling.static_frame(static_points, first=static_name is None)
+    )
+    recognizer = irmocap.ModelRecognizer(models)
+    rng = np.random.default_rng(0)
+    run = longest = 0
+    for frame in points:
+        cloud = frame[np.all(np.isfinite(frame), axis=1)]
+        before = recognizer.tracked_hits
+        recognizer.recognize(cloud[rng.permutation(len(cloud))])
+        # every model found where its track put it: no full search this frame
+        searched = recognizer.tracked_hits - before < len(models)
+        run = run + 1 if searched else 0
+        longest = max(longest, run)
+    assert longest <= 5, (trial, longest)
