@@ -26,9 +26,9 @@ ASSERTED = {
     # children of another lab (one SACR marker): a walk, where the leg ranges learned from the
     # take matter (knee-ankle 30 mm shorter in swing than at the static)
     "HC033A22.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
-    "HC038A27.c3d": [("clean", 0.0, 0, 0.99, 0), ("hide10+5ghosts", 0.10, 5, 0.96, None)],  # not yet
+    "HC038A27.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, None)],  # jumps: not yet
     # a child's turn with a three-marker pelvis (LASI, RASI, SACR)
-    "HC039A17.c3d": [("clean", 0.0, 0, 0.985, 0), ("hide10+5ghosts", 0.10, 5, 0.94, None)],  # not yet
+    "HC039A17.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.96, None)],  # hide10: not yet
 }
 
 

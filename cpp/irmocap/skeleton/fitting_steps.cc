@@ -204,7 +204,11 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
     const Vec3d toe = pelvis_from_world * leg.Position(points, 2);
     const bool knee_above_hip = knee.y > hip_local.y;
     const bool ankle_above_knee = ankle.y > knee.y;
-    const bool toe_not_in_front = toe.z <= ankle.z;
+    // The toe may lie up to a quarter of the foot behind the ankle along the pelvis' forward axis:
+    // the foot points down at push-off, and in a turn the pelvis leads the swing foot (a child's
+    // turn: 1-14 mm behind for 10 frames per step, where the whole leg was dropped). A heel
+    // marker is no candidate here: at ~60 mm from the ankle it lies outside the foot's shell.
+    const bool toe_not_in_front = toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
     // Beyond the thesis: the foot cannot fold back onto the shank. The angle between knee->ankle
     // and ankle->toe is ~90 deg standing, towards 0 on tiptoe (plantar flexion) and at most
     // ~120 deg at full dorsiflexion (30 deg past neutral). A shank marker (Plug-in-Gait's TIB,

@@ -99,8 +99,9 @@ int RealJoints(const Chain& chain, size_t joints);
 
 // --- Step 6: leg reduction (§5.6.4.4), in pelvis-local coordinates --------------------------
 // Drops leg chains whose knee lies above the hip, ankle above the knee, or toe not in front of
-// the ankle, and (beyond the thesis) whose foot folds back onto the shank: more than 135 deg
-// between knee->ankle and ankle->toe (full dorsiflexion is ~120). Arm chains are not reduced.
+// the ankle (beyond the thesis: more than a quarter of the foot behind it), and (beyond the
+// thesis) whose foot folds back onto the shank: more than 135 deg between knee->ankle and
+// ankle->toe (full dorsiflexion is ~120). Arm chains are not reduced.
 void ReduceLegs(const Vec3d& hip_mm, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
                 std::vector<Chain>* legs);
 

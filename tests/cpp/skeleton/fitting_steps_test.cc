@@ -181,13 +181,17 @@ TEST(LegReduction, KneeAboveHipAnkleAboveKneeAndToeBehindAnkleAreDropped) {
   const Rigid3 pelvis = FacingPlusX();
   const Vec3d hip(0, 120, 950);
   // points: 0 knee ok, 1 ankle ok, 2 toe ok (forward = +X), 3 knee above hip, 4 ankle above knee,
-  // 5 toe behind the ankle.
+  // 5 toe behind the ankle, 6 a toe pointing down at push-off, 10 mm behind the ankle (a quarter
+  // of the foot is allowed), 7 one 40 mm behind.
   const std::vector<Vec3d> points = {Vec3d(20, 120, 520), Vec3d(0, 120, 100),  Vec3d(140, 120, 50),
-                                     Vec3d(0, 120, 1000), Vec3d(0, 120, 600), Vec3d(-140, 120, 50)};
-  std::vector<Chain> legs = {Chain{{0, 1, 2}}, Chain{{3, 1, 2}}, Chain{{0, 4, 2}}, Chain{{0, 1, 5}}};
+                                     Vec3d(0, 120, 1000), Vec3d(0, 120, 600),  Vec3d(-140, 120, 50),
+                                     Vec3d(-10, 120, -30), Vec3d(-40, 120, -25)};
+  std::vector<Chain> legs = {Chain{{0, 1, 2}}, Chain{{3, 1, 2}}, Chain{{0, 4, 2}},
+                             Chain{{0, 1, 5}}, Chain{{0, 1, 6}}, Chain{{0, 1, 7}}};
   ReduceLegs(hip, pelvis, points, &legs);
-  ASSERT_EQ(legs.size(), 1u);
+  ASSERT_EQ(legs.size(), 2u);
   EXPECT_EQ(legs[0].points, (std::array<int32_t, 3>{0, 1, 2}));
+  EXPECT_EQ(legs[1].points, (std::array<int32_t, 3>{0, 1, 6}));
   // The tests run in the pelvis frame: the same legs of an actor lying on the floor survive too.
   Rigid3 lying = FacingPlusX();
   lying.rotation = Rigid3::RotationFromAxisAngle(Vec3d(0, 1, 0) * (std::numbers::pi / 2)) * lying.rotation;
