@@ -47,9 +47,10 @@ def acceptance():
     return check_labelling, labelling, mocapdata
 
 
-@pytest.mark.parametrize("trial", sorted(ASSERTED))
-def test_the_acceptance_measure_holds(acceptance, trial):
-    check_labelling, labelling, mocapdata = acceptance
+def load_trial(acceptance, trial):
+    """(trial points, trial labels, static labels, static frame) as check_labelling takes them:
+    the trial's static trial, or its own first complete frame where it has none."""
+    check_labelling, _, mocapdata = acceptance
     data = EVAL.parent / "data" / "real"
     points, labels, _ = mocapdata.load(str(data / trial))
     static_name = check_labelling.TRIALS[trial]
@@ -57,7 +58,13 @@ def test_the_acceptance_measure_holds(acceptance, trial):
         static_points, static_labels, _ = mocapdata.load(str(data / static_name))
     else:
         static_points, static_labels = points, labels
-    static = check_labelling.static_frame(static_points, first=static_name is None)
+    return points, labels, static_labels, check_labelling.static_frame(static_points, first=static_name is None)
+
+
+@pytest.mark.parametrize("trial", sorted(ASSERTED))
+def test_the_acceptance_measure_holds(acceptance, trial):
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, trial)
     for condition, hide, ghosts, minimum, most_jumps in ASSERTED[trial]:
         fit_frame, _ = check_labelling.adapter(static_labels, static)
         score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=hide, ghosts=ghosts)
@@ -80,17 +87,8 @@ def test_recognition_tracks_instead_of_searching_on_clean_trials(acceptance, tri
     import irmocap
     from irmocap import plug_in_gait
 
-    check_labelling, _, mocapdata = acceptance
-    data = EVAL.parent / "data" / "real"
-    points, labels, _ = mocapdata.load(str(data / trial))
-    static_name = check_labelling.TRIALS[trial]
-    if static_name:
-        static_points, static_labels, _ = mocapdata.load(str(data / static_name))
-    else:
-        static_points, static_labels = points, labels
-    models, _ = plug_in_gait.teach_from_static(
-        static_labels, check_labelling.static_frame(static_points, first=static_name is None)
-    )
+    points, _, static_labels, static = load_trial(acceptance, trial)
+    models, _ = plug_in_gait.teach_from_static(static_labels, static)
     recognizer = irmocap.ModelRecognizer(models)
     rng = np.random.default_rng(0)
     run = longest = 0

@@ -16,7 +16,6 @@ namespace {
 // redundancy to tell a drifted marker from a wrong point (any triangle near the shape would do).
 bool FollowsSkin(const RigidModel& model) { return model.skin_drift_mm > 0.0 && model.NumRigid() >= 4; }
 
-
 // target_from_source mapping the triad (origin p0, X towards p1, p2 in the XY plane) of the source
 // points onto that of the target points; nullopt when either triple is (nearly) collinear.
 std::optional<Rigid3> TriadPose(const Vec3d& s0, const Vec3d& s1, const Vec3d& s2, const Vec3d& t0, const Vec3d& t1,
@@ -355,7 +354,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         // the tolerance of where the layout puts it (a child's chest bending) still belongs to
         // the model when its point is the only one near and the taught fit holds it.
         Hypothesis full = h;
-        if (full.matched < num_rigid) full.matched += AddDriftedMarkers(model, points, tracked_layout, track.loose_local, full.world_from_model);
+        if (full.matched < num_rigid)
+          full.matched += AddDriftedMarkers(model, points, tracked_layout, track.loose_local, full.world_from_model);
         if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
           best = full;
           best_assignment_ = assignment_;

@@ -209,6 +209,13 @@ RigidModel ThreeMarkerPelvis() {
   return pelvis;
 }
 
+// The three-marker tests' world: +Y up.
+ModelRecognizerOptions YUp() {
+  ModelRecognizerOptions options;
+  options.up = Vec3d(0, 1, 0);
+  return options;
+}
+
 // The same triangle lying on its side (an elbow, a wrist and a hip make one): `rotation` about
 // the world's forward axis, placed `at`, its shape off by `stretch_mm` along its base.
 std::vector<Vec3d> Triangle(const RigidModel& model, double rotation_deg, const Vec3d& at, double stretch_mm) {
@@ -229,8 +236,7 @@ TEST(ModelRecognizerThreeMarkers, TheUprightTriangleWinsOverAStrayOneThatFitsBet
   std::vector<Vec3d> points = Triangle(pelvis, 0.0, Vec3d(0, 1000, 0), 8.0);
   const Rigid3 lying{Rigid3::RotationFromAxisAngle(Vec3d(0, 0, 85.0 * 3.14159265358979 / 180.0)), Vec3d(400, 1100, 0)};
   for (const Vec3d& m : pelvis.markers_mm) points.push_back(lying * (m + Vec3d(0.3, 0, 0)));
-  ModelRecognizerOptions options;
-  options.up = Vec3d(0, 1, 0);
+  const ModelRecognizerOptions options = YUp();
   std::vector<ModelMatch> matches;
   for (int order = 0; order < 2; ++order) {  // whichever triangle the search meets first
     if (order == 1) std::rotate(points.begin(), points.begin() + 3, points.end());
@@ -252,8 +258,7 @@ TEST(ModelRecognizerThreeMarkers, OneMarkerHiddenTheTwoOthersKeepTheModelWhereIt
   // Walking along X; from frame 5 the back marker is hidden for 6 frames while a stray triangle
   // of the model's shape stands 500 mm away.
   const RigidModel pelvis = ThreeMarkerPelvis();
-  ModelRecognizerOptions options;
-  options.up = Vec3d(0, 1, 0);
+  const ModelRecognizerOptions options = YUp();
   ModelRecognizer recognizer({pelvis}, options);
   std::vector<ModelMatch> matches;
   for (int f = 0; f < 14; ++f) {
@@ -367,8 +372,7 @@ TEST(ModelRecognizerTracking, AHiddenMarkersDriftDoesNotTakeALooseMarkersPoint) 
 // track is fresh it coasts instead of taking a stray triangle of its shape.
 TEST(ModelRecognizerThreeMarkers, WhileTheTrackIsFreshAFarTriangleIsNotTaken) {
   const RigidModel pelvis = ThreeMarkerPelvis();
-  ModelRecognizerOptions options;
-  options.up = Vec3d(0, 1, 0);
+  const ModelRecognizerOptions options = YUp();
   ModelRecognizer recognizer({pelvis}, options);
   std::vector<ModelMatch> matches;
   const Vec3d stray_at(0, 1000, 600);
