@@ -16,6 +16,7 @@
 
 #include <cstdio>
 #include <functional>
+#include <random>
 #include <limits>
 #include <string>
 #include <vector>
@@ -111,6 +112,40 @@ Frameset Render(int width, int height, int blobs, uint64_t seed) {
   return set;
 }
 
+// `singles` isolated markers plus `merged` pairs whose discs touch or overlap (centres 1.5-2.2
+// radii apart, at one depth): 50 blobs of which 10 merged = (40, 10), 60 markers.
+Frameset RenderMerged(int width, int height, int singles, int merged, uint64_t seed) {
+  Rig rig({BenchCamera("cam0", width, height, kFocalPx, 3500.0)});
+  SyntheticOptions options;
+  options.seed = seed;
+  SyntheticRenderer renderer(rig, options);
+  const Rigid3 world_from_cam = rig[0].cam_from_world.Inverse();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> spacing(1.5, 2.2), turn(0.0, 6.283185307179586);
+  Frameset set;
+  for (int f = 0; f < kFramesPerConfig; ++f) {
+    auto markers = SeparatedMarkers(rig[0], singles + merged, seed * 1000 + static_cast<uint64_t>(f), kMinDistancePx,
+                                    8.0, 2800.0, 4200.0);
+    for (int i = 0; i < merged; ++i) {
+      const Vec3d in_cam = rig[0].cam_from_world * markers[static_cast<size_t>(i)];
+      const double radius_px = kFocalPx * 7.0 / in_cam.z;
+      const double angle = turn(rng), offset_mm = spacing(rng) * radius_px * in_cam.z / kFocalPx;
+      markers.push_back(world_from_cam * (in_cam + Vec3d(std::cos(angle), std::sin(angle), 0.0) * offset_mm));
+    }
+    set.images.emplace_back(width, height);
+    std::vector<std::vector<BlobTruth>> truth;
+    renderer.Render(static_cast<uint64_t>(f), markers, {}, {&set.images.back()}, &truth);
+    std::vector<BlobTruth> fit;
+    for (const BlobTruth& b : truth[0]) {
+      if (b.marker < 0 || b.state != BlobState::kVisible) continue;
+      if (!rig[0].model.InImage(b.pixel, b.radius_px + 1.0)) continue;
+      fit.push_back(b);
+    }
+    set.truth.push_back(std::move(fit));
+  }
+  return set;
+}
+
 struct Accuracy {
   double rms_px = 0.0;
   double recall = 0.0;  // truth blobs with a detection within 1.5 px
@@ -148,14 +183,15 @@ int main(int argc, char** argv) {
   const double seconds = quick ? 0.15 : 0.8;  // per method and config
   const int threshold = BlobDetectorOptions{}.threshold;
 
-  // --profile WxHxN [--seconds S]: only irmocap on that config, for perf record / perf stat.
+  // --profile WxHxN [--seconds S] [--merged]: only irmocap on that config, for perf record / perf stat.
   if (const char* spec = FlagValue(argc, argv, "--profile", nullptr)) {
     int w = 0, h = 0, n = 0;
     if (std::sscanf(spec, "%dx%dx%d", &w, &h, &n) != 3) {
       std::fprintf(stderr, "--profile wants WxHxN, e.g. 640x480x50\n");
       return 2;
     }
-    const Frameset set = Render(w, h, n, 1);
+    const bool merged = HasFlag(argc, argv, "--merged");  // n blobs of which n / 5 merged pairs
+    const Frameset set = merged ? RenderMerged(w, h, n - n / 5, n / 5, 99) : Render(w, h, n, 1);
     BlobDetector detector;
     std::vector<Marker2D> markers;
     size_t k = 0;
@@ -240,6 +276,55 @@ int main(int argc, char** argv) {
       opencv.Contours(set.images[0].View());
       breakdowns.push_back({std::string(config) + ", " + std::to_string(count) + " blobs", t_thr.median, t_cont.median,
                             t_bin.median, t_grey.median, t_ours.median, opencv.NumContours()});
+    }
+  }
+
+  // Touching markers: the splitter against today's detector (merged blobs flagged, not split)
+  // and OpenCV, which report one centroid between the two.
+  std::printf("\nTouching markers: 640x480, 40 isolated blobs + 10 merged pairs (centres 1.5-2.2 radii apart) = 50 "
+              "blobs, 60 markers. RMS and recall over all 60 (a marker is found by a centre within 1.5 px; a merged "
+              "blob's centroid lies between its two).\n\n");
+  std::printf("| method | median / p90 (us) | RMS px | recall |\n|---|---:|---:|---:|\n");
+  {
+    const Frameset set = RenderMerged(640, 480, 40, 10, 99);
+    BlobDetector splitting, flagging(BlobDetectorOptions{.split_merged = false});
+    OpenCvDetector opencv(threshold);
+    std::vector<Marker2D> markers;
+    Centroids centroids;
+    size_t k = 0;
+    auto view = [&]() { return set.images[k++ % set.images.size()].View(); };
+    struct Method {
+      const char* name;
+      std::function<void()> fn;
+      std::vector<double> us;
+    };
+    Method methods[] = {
+        {"irmocap, merged blobs split", [&] { splitting.Detect(view(), nullptr, &markers); DoNotOptimize(markers.data()); }, {}},
+        {"irmocap, merged blobs flagged (before issue 15)", [&] { flagging.Detect(view(), nullptr, &markers); DoNotOptimize(markers.data()); }, {}},
+        {"OpenCV cv-bin (b)", [&] { opencv.DetectBinary(view(), &centroids); DoNotOptimize(centroids.data()); }, {}},
+        {"OpenCV cv-grey (c)", [&] { opencv.DetectGrey(view(), &centroids); DoNotOptimize(centroids.data()); }, {}},
+    };
+    constexpr int kRounds = 8;
+    for (int round = 0; round < kRounds; ++round)
+      for (Method& m : methods) {
+        const auto us = TimeCalls(m.fn, round == 0 ? 20 : 3, 10, seconds / kRounds);
+        m.us.insert(m.us.end(), us.begin(), us.end());
+      }
+    for (size_t i = 0; i < std::size(methods); ++i) {
+      std::vector<Centroids> found(set.images.size());
+      for (size_t f = 0; f < set.images.size(); ++f) {
+        if (i < 2) {
+          (i == 0 ? splitting : flagging).Detect(set.images[f].View(), nullptr, &markers);
+          for (const Marker2D& m : markers)
+            if (!m.merged) found[f].push_back(m.pixel);  // a merged blob is no marker's position
+        } else {
+          if (i == 2) opencv.DetectBinary(set.images[f].View(), &found[f]);
+          else opencv.DetectGrey(set.images[f].View(), &found[f]);
+        }
+      }
+      const Accuracy a = Score(set.truth, found);
+      const auto t = Summarize(methods[i].us);
+      std::printf("| %s | %.1f / %.1f | %.3f | %.3f |\n", methods[i].name, t.median, t.p90, a.rms_px, a.recall);
     }
   }
 

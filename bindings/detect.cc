@@ -8,7 +8,8 @@ namespace irmocap::bindings {
 py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
   const auto n = static_cast<py::ssize_t>(markers.size());
   py::array_t<double> pixel({n, py::ssize_t{2}}), undistorted({n, py::ssize_t{2}}), area(n), roundness(n), flux(n);
-  py::array_t<bool> merged(n);
+  py::array_t<bool> merged(n), split(n);
+  py::array_t<double> uncertainty(n);
   py::array_t<uint8_t> peak(n);
   for (py::ssize_t i = 0; i < n; ++i) {
     const Marker2D& m = markers[static_cast<size_t>(i)];
@@ -20,6 +21,8 @@ py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
     roundness.mutable_at(i) = m.roundness;
     flux.mutable_at(i) = m.flux;
     merged.mutable_at(i) = m.merged;
+    split.mutable_at(i) = m.split;
+    uncertainty.mutable_at(i) = m.uncertainty_px;
     peak.mutable_at(i) = m.peak;
   }
   py::dict d;
@@ -29,6 +32,8 @@ py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
   d["roundness"] = roundness;
   d["flux"] = flux;
   d["merged"] = merged;
+  d["split"] = split;
+  d["uncertainty_px"] = uncertainty;
   d["peak"] = peak;
   return d;
 }
@@ -56,7 +61,10 @@ void BindDetect(py::module_& m) {
       .def_readwrite("min_roundness", &BlobDetectorOptions::min_roundness)
       .def_readwrite("merged_roundness", &BlobDetectorOptions::merged_roundness)
       .def_readwrite("min_merged_area_px", &BlobDetectorOptions::min_merged_area_px)
-      .def_readwrite("max_blobs", &BlobDetectorOptions::max_blobs);
+      .def_readwrite("max_blobs", &BlobDetectorOptions::max_blobs)
+      .def_readwrite("split_merged", &BlobDetectorOptions::split_merged,
+                     "take merged blobs apart into their markers (flagged split)")
+      .def_readwrite("max_markers_per_blob", &BlobDetectorOptions::max_markers_per_blob);
 
   py::class_<BlobDetector>(m, "BlobDetector", "One-pass blob detector with intensity-weighted sub-pixel centroids.")
       .def(py::init<BlobDetectorOptions>(), py::arg("options") = BlobDetectorOptions{})
@@ -73,7 +81,8 @@ void BindDetect(py::module_& m) {
           },
           py::arg("image"), py::arg("camera") = nullptr,
           "Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),\n"
-          "area_px, roundness, flux, peak, merged (bool). With `camera`, `undistorted` has distortion removed.")
+          "area_px, roundness, flux, peak, merged (bool: not split, no marker's position), split (bool: one marker\n"
+          "of a blob of touching markers), uncertainty_px. With `camera`, `undistorted` has distortion removed.")
       .def_property_readonly("options", &BlobDetector::options);
 
   py::class_<ImageFilterOptions>(m, "ImageFilterOptions", "Background suppression and contrast of the image filter.")

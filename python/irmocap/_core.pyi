@@ -391,6 +391,20 @@ class BlobDetectorOptions:
     def min_merged_area_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def max_markers_per_blob(self) -> int:
+        ...
+    @max_markers_per_blob.setter
+    def max_markers_per_blob(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def split_merged(self) -> bool:
+        """
+        take merged blobs apart into their markers (flagged split)
+        """
+    @split_merged.setter
+    def split_merged(self, arg0: bool) -> None:
+        ...
+    @property
     def min_roundness(self) -> float:
         ...
     @min_roundness.setter
@@ -411,7 +425,8 @@ class BlobDetector:
     def detect(self, image: typing.Annotated[numpy.typing.ArrayLike, numpy.uint8], camera: CameraModel = None) -> dict:
         """
         Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),
-        area_px, roundness, flux, peak, merged (bool). With `camera`, `undistorted` has distortion removed.
+        area_px, roundness, flux, peak, merged (bool: not split, no marker's position), split (bool: one marker
+        of a blob of touching markers), uncertainty_px. With `camera`, `undistorted` has distortion removed.
         """
     @property
     def options(self) -> BlobDetectorOptions:

@@ -339,7 +339,8 @@ def body_proxy_capsules(
 
     Args:
         positions_mm: (frames, markers, 3) or (markers, 3) marker positions, mm.
-        labels: marker labels (must include the 35 Plug-in-Gait markers used above).
+        labels: marker labels (must include the 35 Plug-in-Gait markers used above; SACR may
+            stand for LPSI and RPSI).
         margin_mm: minimum marker-to-surface distance.
 
     Returns:
@@ -353,6 +354,9 @@ def body_proxy_capsules(
     if pos.ndim != 3 or pos.shape[2] != 3 or pos.shape[1] != len(labels):
         raise ValueError(f"positions_mm must be (frames, {len(labels)}, 3), got {pos.shape}")
     index = {str(l): i for i, l in enumerate(labels)}
+    if "SACR" in index:  # a one-marker back of the pelvis (Plug-in-Gait's SACR variant) stands for both PSIS
+        index.setdefault("LPSI", index["SACR"])
+        index.setdefault("RPSI", index["SACR"])
     missing = sorted({m for need in _NEEDED.values() for m in need} - set(index))
     if missing:
         raise ValueError(f"markers missing for the body proxy: {missing}")

@@ -41,7 +41,7 @@ def walking_scene(
     centred on X = 0 (the thesis' 2 x 2 x 2 m volume)."""
     trial = trial or load_walking_trial()
     positions = np.asarray(trial.positions_mm, dtype=np.float64)
-    pelvis = [trial.labels.index(name) for name in ("LASI", "RASI", "LPSI", "RPSI")]
+    pelvis = [trial.labels.index(name) for name in ("LASI", "RASI", "LPSI", "RPSI", "SACR") if name in trial.labels]
     pelvis_x = np.nanmean(positions[:, pelvis, 0], axis=1)
     frames = np.flatnonzero(np.abs(pelvis_x) <= volume_half_depth_mm)
     if frames.size == 0:
@@ -64,6 +64,36 @@ def walking_volume_options() -> _core.ReconstructorOptions:
     )
 
 
+def labelled_walk(path: str | Path) -> WalkingTrial:
+    """A lab's labelled walking trial (C3D/TRC, Plug-in-Gait labels) as a :class:`WalkingTrial` the
+    simulator can render: only the physical markers of the set (not the model's angles and
+    centres), turned about the vertical so that the pelvis travels along +X, and centred so that
+    the middle of its path lies at X = Y = 0 (the thesis' volume)."""
+    from .labelled_trial import read_labelled_trial
+
+    trial = read_labelled_trial(path)
+    marker_set = _core.MarkerSet.choose("plug-in-gait", trial.labels)
+    keep = [i for i, label in enumerate(trial.labels) if label in set(marker_set.markers)]
+    labels = [trial.labels[i] for i in keep]
+    positions = trial.positions_mm[:, keep].astype(np.float64)
+    pelvis = [labels.index(name) for name in ("LASI", "RASI", "LPSI", "RPSI", "SACR") if name in labels]
+    path_xy = np.nanmean(positions[:, pelvis, :2], axis=1)
+    path_xy = path_xy[np.all(np.isfinite(path_xy), axis=1)]
+    if len(path_xy) < 2:
+        raise ValueError(f"{path}: the pelvis is seen in fewer than 2 frames")
+    travel = path_xy[-1] - path_xy[0]
+    angle = -np.arctan2(travel[1], travel[0])
+    c, s = np.cos(angle), np.sin(angle)
+    turned = positions.copy()
+    turned[..., 0] = c * positions[..., 0] - s * positions[..., 1]
+    turned[..., 1] = s * positions[..., 0] + c * positions[..., 1]
+    turned_path = path_xy @ np.array([[c, s], [-s, c]])
+    middle = 0.5 * (turned_path.min(axis=0) + turned_path.max(axis=0))
+    turned[..., 0] -= middle[0]
+    turned[..., 1] -= middle[1]
+    return WalkingTrial(turned.astype(np.float32), labels, trial.rate_hz, source=str(path))
+
+
 def walking_target_mm(scene: Scene) -> tuple[float, float, float]:
     """A camera target at the middle of the scene's markers (X = 0, mean Y, Z = 1000 mm)."""
     return (0.0, float(np.nanmean(scene.positions_mm[..., 1])), 1000.0)
@@ -79,9 +109,11 @@ def render_walking_session(
     body_proxy: bool = True,
     max_frames: int | None = None,
     rig: _core.Rig | None = None,
+    trial: WalkingTrial | None = None,
 ) -> Path:
-    """Render the real walking trial as seen by `num_cameras` thesis-layout VGA cameras."""
-    scene = walking_scene(body_proxy=body_proxy)
+    """Render a real walking trial (the built-in one unless `trial` is given, see
+    :func:`labelled_walk`) as seen by `num_cameras` thesis-layout VGA cameras."""
+    scene = walking_scene(trial, body_proxy=body_proxy)
     if rig is None:
         rig = thesis_rig(num_cameras, target_mm=walking_target_mm(scene))
     positions, occluders = scene.positions_mm, scene.occluders

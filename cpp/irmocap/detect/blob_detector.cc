@@ -51,6 +51,7 @@ void BlobDetectorOptions::Check() const {
   if (!(merged_roundness >= min_roundness && merged_roundness <= 1.0))
     return fail("merged_roundness must be in [min_roundness, 1]");
   if (max_blobs == 0) return fail("max_blobs must be positive");
+  if (max_markers_per_blob < 2 || max_markers_per_blob > 6) return fail("max_markers_per_blob must be in 2..6");
 }
 
 BlobDetector::BlobDetector(BlobDetectorOptions options) { set_options(options); }
@@ -58,6 +59,10 @@ BlobDetector::BlobDetector(BlobDetectorOptions options) { set_options(options); 
 void BlobDetector::set_options(const BlobDetectorOptions& options) {
   options.Check();
   options_ = options;
+  BlobSplitterOptions split_options;
+  split_options.max_markers = options.max_markers_per_blob;
+  splitter_.set_options(split_options);
+  splitter_.Reserve(options.max_area_px);
 }
 
 int BlobDetector::FindRoot(int label) {
@@ -70,6 +75,7 @@ int BlobDetector::FindRoot(int label) {
 
 void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers) {
   markers->clear();
+  if (split_.capacity() < 8) split_.reserve(8);  // (a copied detector has no spare room)
   previous_runs_.clear();
   parent_.clear();
   moments_.clear();
@@ -106,6 +112,7 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
       m.wyy = m.w * y * y;
       m.wxy = m.wx * y;
       m.area = x1 - x0;
+      m.box = {x0, y, x1 - 1, y};
       // 8-connectivity: previous runs overlapping [x0-1, x1] join this one.
       int label = -1;
       while (p < previous_runs_.size() && previous_runs_[p].x1 < x0) ++p;  // ends before x0-1+1
@@ -121,6 +128,9 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         label = static_cast<int>(parent_.size());
         parent_.push_back(label);
         moments_.emplace_back();
+        moments_.back().box = {x0, y, x1 - 1, y};
+        moments_.back().seed_x = x0;
+        moments_.back().seed_y = y;
       }
       moments_[static_cast<size_t>(label)].Add(m);
       current_runs_.push_back({x0, x1, label});
@@ -164,6 +174,28 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         marker.merged = true;
         ++stats_.merged;
       }
+    }
+    if (marker.merged && options_.split_merged &&
+        splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_)) {
+      ++stats_.split_blobs;
+      if (markers->size() + split_.size() > options_.max_blobs) {
+        ++stats_.clipped_frames;
+        break;
+      }
+      for (const SplitMarker& part : split_) {
+        Marker2D one = marker;
+        one.merged = false;
+        one.split = true;
+        one.pixel = part.pixel;
+        one.area_px = 3.14159265358979 * part.radius_px * part.radius_px;
+        one.flux = part.flux;
+        one.roundness = 1.0;
+        one.uncertainty_px = part.uncertainty_px;
+        one.undistorted = camera != nullptr ? camera->UndistortPixel(one.pixel) : one.pixel;
+        markers->push_back(one);
+      }
+      stats_.split_markers += split_.size();
+      continue;
     }
     marker.undistorted = camera != nullptr ? camera->UndistortPixel(marker.pixel) : marker.pixel;
     if (markers->size() >= options_.max_blobs) {

@@ -4,10 +4,12 @@
 // its weighted moments; the centroid weights each pixel by (grey - threshold + 1), which
 // makes it continuous at the blob edge and keeps the sub-pixel error small.
 // No allocation per frame once the internal buffers have grown to the scene's size.
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
 #include "irmocap/camera/camera_model.h"
+#include "irmocap/detect/blob_splitter.h"
 #include "irmocap/detect/marker2d.h"
 #include "irmocap/source/frame.h"
 
@@ -21,6 +23,8 @@ struct BlobDetectorOptions {
   double merged_roundness = 0.86; // below (and >= min_roundness): flagged as merged markers (single blobs: >= 0.92)
   double min_merged_area_px = 6.0; // shape of smaller blobs is too noisy to judge
   size_t max_blobs = 4096;      // a frame with more blobs is clipped (Stats().clipped_frames)
+  bool split_merged = true;     // take merged blobs apart into their markers (BlobSplitter)
+  int max_markers_per_blob = 3; // at most this many markers in one merged blob (2..6)
   void Check() const;           // throws std::invalid_argument naming the field and its allowed range
 };
 
@@ -28,7 +32,9 @@ struct BlobDetectorStats {
   uint64_t frames = 0;
   uint64_t rejected_area = 0;
   uint64_t rejected_shape = 0;
-  uint64_t merged = 0;
+  uint64_t merged = 0;          // blobs flagged merged (before splitting)
+  uint64_t split_blobs = 0;     // of those, taken apart
+  uint64_t split_markers = 0;   // markers they gave
   uint64_t clipped_frames = 0;
 };
 
@@ -52,6 +58,8 @@ class BlobDetector {
     double w = 0, wx = 0, wy = 0, wxx = 0, wyy = 0, wxy = 0;
     int area = 0;
     uint8_t peak = 0;
+    PixelBox box;               // bounding box (inclusive)
+    int seed_x = 0, seed_y = 0; // one pixel of the blob
     void Add(const Moments& m) {
       w += m.w;
       wx += m.wx;
@@ -61,6 +69,10 @@ class BlobDetector {
       wxy += m.wxy;
       area += m.area;
       if (m.peak > peak) peak = m.peak;
+      box.x0 = std::min(box.x0, m.box.x0);
+      box.y0 = std::min(box.y0, m.box.y0);
+      box.x1 = std::max(box.x1, m.box.x1);
+      box.y1 = std::max(box.y1, m.box.y1);
     }
   };
   int FindRoot(int label);
@@ -70,6 +82,8 @@ class BlobDetector {
   std::vector<Run> previous_runs_, current_runs_;
   std::vector<int> parent_;
   std::vector<Moments> moments_;
+  BlobSplitter splitter_;
+  std::vector<SplitMarker> split_;
 };
 
 }  // namespace irmocap

@@ -116,7 +116,14 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   // Who uses which 2D point (filled as candidates are made; used again for the resolution).
   point_offset_.assign(n + 1, 0);
   for (size_t c = 0; c < n; ++c) point_offset_[c + 1] = point_offset_[c] + static_cast<uint32_t>(points_px[c].size());
-  if (users_.size() < point_offset_[n]) users_.resize(point_offset_[n]);
+  if (users_.size() < point_offset_[n]) {
+    // Grown with room to spare (more 2D points than ever before: a frame of split blobs), so
+    // that a frame with a few more points than the last does not allocate again.
+    const size_t grown = std::max<size_t>(point_offset_[n], users_.size() * 2);
+    const size_t before = users_.size();
+    users_.resize(grown);
+    for (size_t p = before; p < grown; ++p) users_[p].reserve(8);
+  }
   for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
   auto key = [&](const Candidate& c, size_t camera) { return keys_[c.key_offset + camera]; };
 

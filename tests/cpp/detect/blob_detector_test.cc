@@ -75,10 +75,11 @@ TEST(BlobDetector, SubPixelCentroidsOnSimulatorBlobs) {
   }
 }
 
-TEST(BlobDetector, MergedBlobsAreFlaggedNotReportedBetween) {
+TEST(BlobDetector, MergedBlobsAreSplitOrFlaggedNeverReportedBetween) {
   const Rig rig = testing::ThesisRig(2, 620.0);
   const Vec3d center = rig[0].CenterInWorld();
-  int flagged = 0, total = 0;
+  int flagged = 0, split = 0, total = 0, centres = 0;
+  double sum_sq_px = 0.0;
   for (int k = 0; k < 40; ++k) {
     // Two markers whose images overlap partly (0.8 to 1.8 radii apart), e.g. the two wrist
     // markers seen nearly end-on.
@@ -92,14 +93,41 @@ TEST(BlobDetector, MergedBlobsAreFlaggedNotReportedBetween) {
     ASSERT_EQ(frame.truth[0].state, BlobState::kVisible);
     ASSERT_EQ(frame.truth[1].state, BlobState::kVisible);
     ASSERT_LT(frame.truth[0].min_gap_px, 0.0);
-    BlobDetector detector;
-    std::vector<Marker2D> found;
-    detector.Detect(frame.image.View(), &rig[0].model, &found);
-    ASSERT_EQ(found.size(), 1u) << "one connected blob";
     ++total;
+    // Without the splitter: one blob, flagged merged (no marker's position).
+    BlobDetector flagging(BlobDetectorOptions{.split_merged = false});
+    std::vector<Marker2D> found;
+    flagging.Detect(frame.image.View(), &rig[0].model, &found);
+    ASSERT_EQ(found.size(), 1u) << "one connected blob";
     flagged += found[0].merged;
+    // With it: the two markers, each on its own centre, or still one merged blob.
+    BlobDetector splitting;
+    splitting.Detect(frame.image.View(), &rig[0].model, &found);
+    if (found.size() == 1) {
+      EXPECT_TRUE(found[0].merged) << "a blob of two markers is never one marker, " << separation_px / radius_px << " radii";
+      continue;
+    }
+    ASSERT_EQ(found.size(), 2u);
+    for (const BlobTruth& t : frame.truth) {
+      const Marker2D* m = Nearest(found, t.pixel, 3.0);
+      ASSERT_NE(m, nullptr) << "split " << separation_px / radius_px << " radii apart";
+      const double error_px = glm::length(m->pixel - t.pixel);
+      EXPECT_LE(error_px, 3.0 * m->uncertainty_px) << "the stated uncertainty holds";
+      sum_sq_px += error_px * error_px;
+      ++centres;
+      EXPECT_TRUE(m->split);
+      EXPECT_FALSE(m->merged);
+    }
+    ++split;
+    EXPECT_EQ(splitting.stats().split_blobs, 1u);
+    EXPECT_EQ(splitting.stats().split_markers, 2u);
   }
   EXPECT_EQ(flagged, total) << "every merged pair must be flagged";
+  EXPECT_GE(split, 10) << "pairs taken apart (centres 1-2.2 px apart: many stay one merged blob)";
+  const double rms_px = std::sqrt(sum_sq_px / std::max(1, centres));
+  EXPECT_LE(rms_px, 0.15);
+  std::printf("%d of %d merged pairs (0.8-1.8 radii apart, radius 1.2 px) split, centre RMS %.3f px\n", split, total,
+              rms_px);
 }
 
 TEST(BlobDetector, AreaLimitsAndThresholdAreHonoured) {

@@ -1,0 +1,456 @@
+#include "irmocap/detect/blob_splitter.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace irmocap {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kMaxIterations = 16;
+constexpr double kConvergedPx = 0.004;
+
+// The limit of the sequence x0, x1, x2 if it converges geometrically; x2 when it does not.
+inline double Aitken(double x0, double x1, double x2) {
+  const double d1 = x1 - x0, d2 = x2 - x1, curvature = d2 - d1;
+  if (std::abs(curvature) < 1e-9 || d1 * d2 <= 0.0) return x2;
+  const double limit = x2 - d2 * d2 / curvature;
+  return std::abs(limit - x2) <= 4.0 * std::abs(d2) ? limit : x2;  // at most a few steps ahead
+}
+
+// Fraction of a unit pixel at signed distance `s` inside a straight edge (s > 0: inside).
+inline float InsideFraction(float s) { return std::clamp(0.5f + s, 0.0f, 1.0f); }
+
+// Area of a disc of radius r inside the slab |u| <= h through its centre.
+double SlabDiscArea(double r, double h) {
+  if (h >= r) return kPi * r * r;
+  return 2.0 * (h * std::sqrt(r * r - h * h) + r * r * std::asin(h / r));
+}
+
+// The radius whose disc has `area` inside the slab |u| <= h, by Newton's method from `start`
+// (the area grows with r; dA/dr = 4 r asin(h / r) while the slab cuts the disc, 2 pi r after).
+double RadiusFromSlabArea(double area, double h, double start, int max_steps = 8) {
+  const double whole = std::sqrt(area / kPi);  // the disc lies inside the slab
+  if (whole <= h) return whole;
+  double r = std::max(start, whole);
+  for (int i = 0; i < max_steps; ++i) {
+    // (SlabDiscArea and its slope, sharing one asin.)
+    const double angle = r > h ? std::asin(h / r) : 0.5 * kPi;
+    const double inside = r > h ? 2.0 * (h * std::sqrt(r * r - h * h) + r * r * angle) : kPi * r * r;
+    const double step = (inside - area) / (4.0 * r * angle);
+    r = std::max(whole, r - step);
+    if (std::abs(step) < 1e-4) break;
+  }
+  return r;
+}
+
+}  // namespace
+
+void BlobSplitterOptions::Check() const {
+  auto fail = [](const char* message) { throw std::invalid_argument(std::string("BlobSplitterOptions: ") + message); };
+  if (max_markers < 2 || max_markers > 6) return fail("max_markers must be in 2..6");
+  if (!(max_mismatch > 0.0 && max_mismatch < 1.0)) return fail("max_mismatch must be in (0, 1)");
+  if (!(min_separation > 0.0 && min_separation <= 2.0)) return fail("min_separation must be in (0, 2]");
+}
+
+BlobSplitter::BlobSplitter(BlobSplitterOptions options) {
+  set_options(options);
+  Reserve(1024);
+}
+
+void BlobSplitter::Reserve(double max_area_px) {
+  max_pixels_ = static_cast<size_t>(std::max(16.0, max_area_px));
+  // Pixel lists padded to a multiple of 4 (SIMD); the grid holds the box grown by a border of 1
+  // and rows padded to a multiple of 4, for boxes of up to 4 max_pixels_.
+  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->reserve(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
+  stack_.reserve(max_pixels_);
+  const size_t grid = 4 * max_pixels_ + 8 * static_cast<size_t>(std::sqrt(4.0 * static_cast<double>(max_pixels_))) + 64;
+  grid_.reserve(grid);
+  foreground_.reserve(grid);
+  peaks_.reserve(max_pixels_);
+  best_.reserve(8);
+  trial_.reserve(8);
+}
+
+void BlobSplitter::set_options(const BlobSplitterOptions& options) {
+  options.Check();
+  options_ = options;
+}
+
+void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
+                                 int area_px) {
+  box_ = box;
+  const int w = box.x1 - box.x0 + 1, h = box.y1 - box.y0 + 1;
+  grid_width_ = (w + 2 + 3) & ~3;
+  grid_height_ = h + 2;
+  grid_.assign(static_cast<size_t>(grid_width_) * static_cast<size_t>(grid_height_), 0);
+  // Sized for the whole box (within the reserve), filled by index, cut to size at the end.
+  const size_t most = static_cast<size_t>(w) * static_cast<size_t>(h) + 4;
+  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(most);
+  size_t n = 0;
+  auto take = [&](int gx, int gy, int weight) {
+    grid_[static_cast<size_t>(gy * grid_width_ + gx)] = static_cast<uint8_t>(std::min(255, weight));
+    px_[n] = static_cast<float>(gx);
+    py_[n] = static_cast<float>(gy);
+    pw_[n] = static_cast<float>(weight);
+    pc_[n] = 1.0f;
+    ++n;
+  };
+  // Usually the box holds this blob alone: every foreground pixel in it is the blob's (the
+  // count says so). The grid holds each pixel's weight (grey - threshold + 1 >= 1), 0 elsewhere.
+  for (int y = box.y0; y <= box.y1; ++y) {
+    const uint8_t* row = image.Row(y);
+    for (int x = box.x0; x <= box.x1; ++x)
+      if (row[x] >= threshold) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
+  }
+  if (static_cast<int>(n) != area_px) {
+    // Another blob reaches into the box: flood fill from the seed (8-connected, as the
+    // detector joins runs).
+    std::fill(grid_.begin(), grid_.end(), uint8_t{0});
+    n = 0;
+    stack_.clear();
+    auto push = [&](int x, int y) {
+      if (x < box.x0 || x > box.x1 || y < box.y0 || y > box.y1) return;
+      const int gx = x - box.x0 + 1, gy = y - box.y0 + 1;
+      const int grey = image.At(x, y);
+      if (grid_[static_cast<size_t>(gy * grid_width_ + gx)] != 0 || grey < threshold) return;
+      take(gx, gy, grey - threshold + 1);
+      stack_.push_back(gy * grid_width_ + gx);
+    };
+    push(seed_x, seed_y);
+    while (!stack_.empty()) {
+      const int k = stack_.back();
+      stack_.pop_back();
+      const int x = box.x0 + k % grid_width_ - 1, y = box.y0 + k / grid_width_ - 1;
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (dx != 0 || dy != 0) push(x + dx, y + dy);
+    }
+  }
+  num_pixels_ = n;
+  while (n % 4 != 0) {  // padding: no weight, no area
+    px_[n] = py_[n] = pw_[n] = pc_[n] = 0.0f;
+    ++n;
+  }
+  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(n);
+  foreground_.resize(grid_.size());
+  for (size_t k = 0; k < grid_.size(); ++k) foreground_[k] = grid_[k] != 0 ? 1.0f : 0.0f;
+}
+
+bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
+  const size_t k_count = discs.size();
+  // Per disc and neighbour: the unit direction to the neighbour, the disc centre's coordinate
+  // along it, and the distance of the dividing line (the two discs' power line) from the centre.
+  float nx[6][6], ny[6][6], offset[6][6], cut[6][6];
+  double sum_w[6], sum_x[6], sum_y[6], sum_a[6];
+  double before[6][4];  // per disc: the last two x, the last two y
+  for (size_t a = 0; a < k_count; ++a) {
+    before[a][0] = before[a][1] = discs[a].x;
+    before[a][2] = before[a][3] = discs[a].y;
+  }
+  const size_t padded = px_.size();
+  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+    for (size_t a = 0; a < k_count; ++a) {
+      for (size_t b = 0; b < k_count; ++b) {
+        if (a == b) continue;
+        const double dx = discs[b].x - discs[a].x, dy = discs[b].y - discs[a].y;
+        const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+        const double power_line = (d * d + discs[a].r * discs[a].r - discs[b].r * discs[b].r) / (2.0 * d);
+        nx[a][b] = static_cast<float>(dx / d);
+        ny[a][b] = static_cast<float>(dy / d);
+        offset[a][b] = static_cast<float>((discs[a].x * dx + discs[a].y * dy) / d);
+        cut[a][b] = static_cast<float>(std::clamp(power_line, 0.2 * d, 0.8 * d));
+      }
+    }
+    // Each disc's window: its own side of every dividing line, and the mirror image of that
+    // side about its centre; a pixel the window's edge cuts counts with the fraction inside.
+    for (size_t a = 0; a < k_count; ++a) {
+#if defined(__SSE2__)
+      const __m128 half = _mm_set1_ps(0.5f), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+      __m128 acc_w = zero, acc_x = zero, acc_y = zero, acc_a = zero;
+      for (size_t i = 0; i < padded; i += 4) {
+        const __m128 x = _mm_loadu_ps(&px_[i]), y = _mm_loadu_ps(&py_[i]);
+        __m128 m = one;
+        for (size_t b = 0; b < k_count; ++b) {
+          if (a == b) continue;
+          const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, _mm_set1_ps(nx[a][b])), _mm_mul_ps(y, _mm_set1_ps(ny[a][b]))),
+                                      _mm_set1_ps(offset[a][b]));
+          const __m128 c = _mm_add_ps(half, _mm_set1_ps(cut[a][b]));
+          const __m128 own = _mm_min_ps(one, _mm_max_ps(zero, _mm_sub_ps(c, u)));
+          const __m128 mirror = _mm_min_ps(one, _mm_max_ps(zero, _mm_add_ps(c, u)));
+          m = _mm_mul_ps(m, _mm_mul_ps(own, mirror));
+        }
+        const __m128 mw = _mm_mul_ps(m, _mm_loadu_ps(&pw_[i]));
+        acc_w = _mm_add_ps(acc_w, mw);
+        acc_x = _mm_add_ps(acc_x, _mm_mul_ps(mw, x));
+        acc_y = _mm_add_ps(acc_y, _mm_mul_ps(mw, y));
+        acc_a = _mm_add_ps(acc_a, _mm_mul_ps(m, _mm_loadu_ps(&pc_[i])));
+      }
+      float lanes[4][4];
+      _mm_storeu_ps(lanes[0], acc_w);
+      _mm_storeu_ps(lanes[1], acc_x);
+      _mm_storeu_ps(lanes[2], acc_y);
+      _mm_storeu_ps(lanes[3], acc_a);
+      sum_w[a] = static_cast<double>(lanes[0][0]) + lanes[0][1] + lanes[0][2] + lanes[0][3];
+      sum_x[a] = static_cast<double>(lanes[1][0]) + lanes[1][1] + lanes[1][2] + lanes[1][3];
+      sum_y[a] = static_cast<double>(lanes[2][0]) + lanes[2][1] + lanes[2][2] + lanes[2][3];
+      sum_a[a] = static_cast<double>(lanes[3][0]) + lanes[3][1] + lanes[3][2] + lanes[3][3];
+#else
+      sum_w[a] = sum_x[a] = sum_y[a] = sum_a[a] = 0.0;
+      for (size_t i = 0; i < padded; ++i) {
+        float m = 1.0f;
+        for (size_t b = 0; b < k_count; ++b) {
+          if (a == b) continue;
+          const float u = px_[i] * nx[a][b] + py_[i] * ny[a][b] - offset[a][b];
+          m *= InsideFraction(cut[a][b] - u) * InsideFraction(cut[a][b] + u);
+        }
+        const double mw = static_cast<double>(m * pw_[i]);
+        sum_w[a] += mw;
+        sum_x[a] += mw * px_[i];
+        sum_y[a] += mw * py_[i];
+        sum_a[a] += m * pc_[i];
+      }
+#endif
+    }
+    double largest_move = 0.0;
+    for (size_t a = 0; a < k_count; ++a) {
+      if (sum_w[a] <= 0.0 || sum_a[a] < 2.0) return false;
+      Disc& disc = discs[a];
+      const double x = sum_x[a] / sum_w[a], y = sum_y[a] / sum_w[a];
+      largest_move = std::max(largest_move, std::sqrt((x - disc.x) * (x - disc.x) + (y - disc.y) * (y - disc.y)));
+      // The windowed centroid approaches its fixed point geometrically (each step about 0.6
+      // of the last, the same way): every third step jumps to the limit (Aitken's delta-squared).
+      if (iteration % 3 == 2) {
+        disc.x = Aitken(before[a][0], before[a][1], x);
+        disc.y = Aitken(before[a][2], before[a][3], y);
+      } else {
+        disc.x = x;
+        disc.y = y;
+      }
+      before[a][0] = before[a][1];
+      before[a][1] = disc.x;
+      before[a][2] = before[a][3];
+      before[a][3] = disc.y;
+      double h = 1e9;
+      for (size_t b = 0; b < k_count; ++b)
+        if (b != a) h = std::min(h, static_cast<double>(cut[a][b]));
+      disc.slab_half_width = h;
+      disc.flux = sum_w[a];
+      disc.area = sum_a[a];
+      // One Newton step per iteration: the radius converges along with the centres.
+      disc.r = RadiusFromSlabArea(sum_a[a], h, disc.r, 1);
+    }
+    if (largest_move < kConvergedPx) break;
+  }
+  for (Disc& disc : discs) disc.r = RadiusFromSlabArea(disc.area, disc.slab_half_width, disc.r);
+  for (size_t a = 0; a < k_count; ++a)
+    for (size_t b = a + 1; b < k_count; ++b)
+      if (std::hypot(discs[a].x - discs[b].x, discs[a].y - discs[b].y) <
+          options_.min_separation * std::max(discs[a].r, discs[b].r))
+        return false;
+  return true;
+}
+
+double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
+  // Over the grid (the box grown by one pixel): |foreground - covered by a disc|, the discs'
+  // edges counted by the fraction of the pixel they cover.
+  const size_t k_count = std::min<size_t>(discs.size(), 6);
+  double mismatch = 0.0;
+#if defined(__SSE2__)
+  const __m128 half = _mm_set1_ps(0.5f), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+  const __m128 sign = _mm_set1_ps(-0.0f);
+  const __m128 step = _mm_set_ps(3.0f, 2.0f, 1.0f, 0.0f);
+  __m128 acc = zero;
+  for (int gy = 0; gy < grid_height_; ++gy) {
+    const float* row = &foreground_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
+    for (int gx = 0; gx < grid_width_; gx += 4) {
+      const __m128 x = _mm_add_ps(_mm_set1_ps(static_cast<float>(gx)), step);
+      const __m128 y = _mm_set1_ps(static_cast<float>(gy));
+      __m128 covered = zero;
+      for (size_t k = 0; k < k_count; ++k) {
+        const __m128 dx = _mm_sub_ps(x, _mm_set1_ps(static_cast<float>(discs[k].x)));
+        const __m128 dy = _mm_sub_ps(y, _mm_set1_ps(static_cast<float>(discs[k].y)));
+        const __m128 d = _mm_sqrt_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)));
+        const __m128 c = _mm_add_ps(half, _mm_sub_ps(_mm_set1_ps(static_cast<float>(discs[k].r)), d));
+        covered = _mm_max_ps(covered, _mm_min_ps(one, _mm_max_ps(zero, c)));
+      }
+      acc = _mm_add_ps(acc, _mm_andnot_ps(sign, _mm_sub_ps(_mm_loadu_ps(row + gx), covered)));
+    }
+  }
+  float lanes[4];
+  _mm_storeu_ps(lanes, acc);
+  mismatch = static_cast<double>(lanes[0]) + lanes[1] + lanes[2] + lanes[3];
+#else
+  for (int gy = 0; gy < grid_height_; ++gy) {
+    for (int gx = 0; gx < grid_width_; ++gx) {
+      float covered = 0.0f;
+      for (size_t k = 0; k < k_count; ++k) {
+        const float d = static_cast<float>(std::hypot(gx - discs[k].x, gy - discs[k].y));
+        covered = std::max(covered, InsideFraction(static_cast<float>(discs[k].r) - d));
+      }
+      mismatch += std::abs(foreground_[static_cast<size_t>(gy * grid_width_ + gx)] - covered);
+    }
+  }
+#endif
+  return mismatch / std::max<double>(1.0, static_cast<double>(num_pixels_));
+}
+
+void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
+  discs->clear();
+  // Local maxima of the weights; of equal neighbours the first in raster order wins (a flat
+  // top gives one). The grid's border of zeros needs no bounds checks.
+  const int gw = grid_width_;
+  const int offsets[8] = {-gw - 1, -gw, -gw + 1, -1, 1, gw - 1, gw, gw + 1};
+  peaks_.clear();
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    const int k = static_cast<int>(py_[i]) * gw + static_cast<int>(px_[i]);
+    const int v = grid_[static_cast<size_t>(k)];
+    bool is_peak = true;
+    for (int j = 0; j < 8 && is_peak; ++j) {
+      const int n = grid_[static_cast<size_t>(k + offsets[j])];
+      is_peak = n < v || (n == v && j >= 4);  // j < 4: the neighbour comes earlier in raster order
+    }
+    if (is_peak) peaks_.push_back(k);
+  }
+  if (peaks_.size() < 2) return;
+  std::sort(peaks_.begin(), peaks_.end(), [&](int32_t a, int32_t b) { return grid_[static_cast<size_t>(a)] > grid_[static_cast<size_t>(b)]; });
+  // A peak is a marker of its own when the dip on the straight way to every brighter distinct
+  // peak falls below 3/4 of its height above the threshold (noise on a flat top does not).
+  size_t distinct = 0;
+  for (size_t i = 0; i < peaks_.size(); ++i) {
+    const int px = peaks_[i] % gw, py = peaks_[i] / gw;
+    const double height = grid_[static_cast<size_t>(peaks_[i])];
+    bool own = true;
+    for (size_t j = 0; j < distinct && own; ++j) {
+      const int qx = peaks_[j] % gw, qy = peaks_[j] / gw;
+      const int steps = 2 * std::max(std::abs(qx - px), std::abs(qy - py));
+      double dip = height;
+      for (int s = 1; s < steps; ++s) {
+        // (grid coordinates are >= 0: truncating x + 0.5 rounds)
+        const int x = static_cast<int>(px + (qx - px) * static_cast<double>(s) / steps + 0.5);
+        const int y = static_cast<int>(py + (qy - py) * static_cast<double>(s) / steps + 0.5);
+        dip = std::min(dip, static_cast<double>(grid_[static_cast<size_t>(y * gw + x)]));
+      }
+      own = dip < 0.75 * height;
+    }
+    if (own) peaks_[distinct++] = peaks_[i];
+  }
+  if (distinct < 2) return;
+  // Each start at the weighted centroid of its peak's 3 x 3 pixels (nearer the centre than
+  // the peak pixel: fewer iterations).
+  const double r = std::sqrt(static_cast<double>(num_pixels_) / (kPi * static_cast<double>(distinct)));
+  for (size_t i = 0; i < distinct && static_cast<int>(i) < options_.max_markers; ++i) {
+    const int k = peaks_[i];
+    static constexpr int kDx[8] = {-1, 0, 1, -1, 1, -1, 0, 1}, kDy[8] = {-1, -1, -1, 0, 0, 1, 1, 1};  // of offsets[]
+    double w = grid_[static_cast<size_t>(k)], wx = 0.0, wy = 0.0;
+    for (int j = 0; j < 8; ++j) {
+      const double n = grid_[static_cast<size_t>(k + offsets[j])];
+      w += n;
+      wx += n * kDx[j];
+      wy += n * kDy[j];
+    }
+    discs->push_back(Disc{k % gw + wx / w, k / gw + wy / w, r});
+  }
+}
+
+bool BlobSplitter::TryFit(double* best_mismatch) {
+  // A further disc must explain clearly more than the discs before it.
+  constexpr double kRequiredGainPerDisc = 0.05;
+  if (!FitDiscs(trial_)) return false;
+  const double mismatch = Mismatch(trial_);
+  const size_t extra = best_.empty() || trial_.size() <= best_.size() ? 0 : trial_.size() - best_.size();
+  if (mismatch < *best_mismatch - kRequiredGainPerDisc * static_cast<double>(extra)) {
+    best_ = trial_;
+    *best_mismatch = mismatch;
+  }
+  return true;
+}
+
+bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
+                         int area_px, std::vector<SplitMarker>* markers) {
+  markers->clear();
+  const size_t box_area = static_cast<size_t>(box.x1 - box.x0 + 1) * static_cast<size_t>(box.y1 - box.y0 + 1);
+  if (box.x1 < box.x0 || box.y1 < box.y0 || box_area > 4 * max_pixels_) return false;
+  // A copied splitter has empty buffers (vector copies keep no spare room): reserve on first use.
+  if (px_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
+  CollectPixels(image, threshold, box, seed_x, seed_y, area_px);
+  if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
+
+  best_.clear();
+  double best_mismatch = std::numeric_limits<double>::infinity();
+
+  // Start 1: the blob's distinct brightness peaks (small blurred blobs, unequal markers).
+  PeakStarts(&trial_);
+  if (trial_.size() >= 2) TryFit(&best_mismatch);
+  if (best_.size() < 2 || best_mismatch > 0.5 * options_.max_mismatch) {
+    // Start 2: two discs along the blob's major axis (from its moments), then one more at a
+    // time where the discs explain the blob worst (flat-topped blobs, whose peaks are noise).
+    double sw = 0, sx = 0, sy = 0;
+    for (size_t i = 0; i < num_pixels_; ++i) {
+      sw += pw_[i];
+      sx += pw_[i] * px_[i];
+      sy += pw_[i] * py_[i];
+    }
+    const double cx = sx / sw, cy = sy / sw;
+    double sxx = 0, syy = 0, sxy = 0;
+    for (size_t i = 0; i < num_pixels_; ++i) {
+      const double dx = px_[i] - cx, dy = py_[i] - cy;
+      sxx += pw_[i] * dx * dx;
+      syy += pw_[i] * dy * dy;
+      sxy += pw_[i] * dx * dy;
+    }
+    sxx /= sw;
+    syy /= sw;
+    sxy /= sw;
+    const double half_trace = 0.5 * (sxx + syy);
+    const double spread = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+    const double major = half_trace + spread, minor = std::max(0.0, half_trace - spread);
+    const double angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+    const double offset = std::sqrt(std::max(major - minor, 0.25));
+    const double r0 = std::max(1.0, 2.0 * std::sqrt(minor));
+    trial_.assign({Disc{cx + offset * std::cos(angle), cy + offset * std::sin(angle), r0},
+                   Disc{cx - offset * std::cos(angle), cy - offset * std::sin(angle), r0}});
+    for (int k = 2; k <= options_.max_markers; ++k) {
+      if (k > 2) {
+        double worst = 1.0;  // a pixel this far outside every disc needs a disc of its own
+        size_t at = num_pixels_;
+        for (size_t i = 0; i < num_pixels_; ++i) {
+          double outside = 1e9;
+          for (const Disc& d : trial_)
+            outside = std::min(outside, std::sqrt((px_[i] - d.x) * (px_[i] - d.x) + (py_[i] - d.y) * (py_[i] - d.y)) - d.r);
+          if (outside > worst) {
+            worst = outside;
+            at = i;
+          }
+        }
+        if (at == num_pixels_) break;
+        double mean_r = 0.0;
+        for (const Disc& d : trial_) mean_r += d.r / static_cast<double>(trial_.size());
+        trial_.push_back(Disc{px_[at], py_[at], mean_r});
+      }
+      if (!TryFit(&best_mismatch)) break;
+    }
+  }
+  if (best_.size() < 2 || best_mismatch > options_.max_mismatch) return false;
+  for (const Disc& d : best_) {
+    SplitMarker m;
+    m.pixel = Vec2d(box.x0 - 1 + d.x, box.y0 - 1 + d.y);  // grid -> image coordinates
+    m.radius_px = d.r;
+    m.flux = d.flux;
+    // The less of its disc a marker keeps, the less its centre is known (a first estimate:
+    // the windowed centroid's spread on rendered pairs, plus what the discs leave unexplained).
+    const double kept = std::min(1.0, d.slab_half_width / std::max(d.r, 1e-6));
+    m.uncertainty_px = 0.03 + 0.25 * (1.0 - kept) + 0.5 * best_mismatch / static_cast<double>(best_.size());
+    markers->push_back(m);
+  }
+  return true;
+}
+
+}  // namespace irmocap

@@ -1,0 +1,95 @@
+#pragma once
+// Takes a blob of touching markers apart (issue 15): how many markers it holds, and each one's
+// sub-pixel centre.
+//
+// A marker's image is a disc, symmetric about its centre. Where two discs touch, the pixels
+// on one marker's side of the line between them are that marker's alone; the far side is lost
+// to the neighbour. Mirrored about the centre, that line bounds a slab of the marker's own
+// pixels that is symmetric about the true centre, so the intensity-weighted centroid of the
+// slab *is* the centre: the windowed centroid. The centres and the slabs are found together
+// by iterating from the blob's moments; pixels that a slab's edge cuts count with the fraction
+// inside. Each marker's radius follows from its slab's area (the area of a disc cut by a slab).
+//
+// The count is chosen by how well K discs explain the blob's pixels: one, two or more discs
+// are fitted, and the fewest whose union matches the blob's foreground (pixels in no disc, and
+// disc area that is background) within `max_mismatch` wins. A blob that no union of discs
+// explains (a crescent, a streak, a reflection) is not split: it stays a merged blob, which is
+// never used for 3D.
+#include <cstdint>
+#include <vector>
+
+#include "irmocap/geometry/types.h"
+#include "irmocap/source/frame.h"
+
+namespace irmocap {
+
+struct BlobSplitterOptions {
+  int max_markers = 3;              // at most this many markers per blob (2..6)
+  double max_mismatch = 0.35;       // (pixels in no disc + disc area outside the blob) / blob area
+  double min_separation = 0.6;      // centres closer than this many radii are one marker
+  void Check() const;               // throws std::invalid_argument naming the field and its range
+};
+
+// One marker of a split blob.
+struct SplitMarker {
+  Vec2d pixel{0.0};            // centre, distorted image pixels
+  double radius_px = 0.0;      // radius of its foreground disc (at the threshold)
+  double flux = 0.0;           // weight of its own pixels (grey - threshold + 1)
+  double uncertainty_px = 0.0; // 1-sigma estimate of the centre's error
+};
+
+// A blob's bounding box, inclusive.
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+};
+
+class BlobSplitter {
+ public:
+  explicit BlobSplitter(BlobSplitterOptions options = {});
+
+  // The markers of the 8-connected blob of `area_px` pixels that holds pixel (seed_x, seed_y)
+  // and lies in `box` (pixels >= threshold). Returns false (and leaves *markers empty) when the blob is best
+  // explained by one disc or by no union of discs at all.
+  bool Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y, int area_px,
+             std::vector<SplitMarker>* markers);
+
+  const BlobSplitterOptions& options() const { return options_; }
+  void set_options(const BlobSplitterOptions& options);
+  // Makes room for blobs of up to `max_area_px` pixels, so that Split never allocates; larger
+  // blobs, and blobs whose box exceeds 4 times that, are not split.
+  void Reserve(double max_area_px);
+
+ private:
+  struct Disc {
+    double x, y, r;
+    double flux = 0.0, area = 0.0, slab_half_width = 0.0;
+  };
+  void CollectPixels(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y, int area_px);
+  // Starts for the discs at the blob's distinct brightness peaks (a peak counts when the dip
+  // on the way to every brighter one is deep against its own height); fewer than 2: none.
+  void PeakStarts(std::vector<Disc>* discs);
+  // Fits `trial_` and keeps it in `best_` when it explains the blob clearly better; false if
+  // the fit failed (a disc lost its pixels, or two discs became one).
+  bool TryFit(double* best_mismatch);
+  // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
+  bool FitDiscs(std::vector<Disc>& discs) const;
+  double Mismatch(const std::vector<Disc>& discs) const;
+
+  BlobSplitterOptions options_;
+  PixelBox box_;
+  size_t max_pixels_ = 1024;
+  // The blob's pixels in grid coordinates (x, y), weight (grey - threshold + 1) and count (1;
+  // 0 for the padding to a multiple of 4).
+  std::vector<float> px_, py_, pw_, pc_;
+  size_t num_pixels_ = 0;
+  // The box grown by a border of one pixel, rows padded to a multiple of 4: each pixel's weight
+  // (0 where the blob is not), and 1 / 0 as float for the mismatch.
+  std::vector<uint8_t> grid_;
+  std::vector<float> foreground_;
+  int grid_width_ = 0, grid_height_ = 0;
+  std::vector<int32_t> stack_;      // flood fill
+  std::vector<Disc> best_, trial_;
+  std::vector<int32_t> peaks_;      // box indices of local maxima
+};
+
+}  // namespace irmocap

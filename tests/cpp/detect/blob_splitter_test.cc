@@ -1,0 +1,160 @@
+#include "irmocap/detect/blob_splitter.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "irmocap/detect/blob_detector.h"
+#include "irmocap/source/synthetic.h"
+#include "test_scenes.h"
+
+namespace irmocap {
+namespace {
+
+constexpr double kFocalPx = 620.0;
+constexpr double kMarkerRadiusMm = 7.0;
+
+struct Rendered {
+  FrameBuffer image;
+  std::vector<BlobTruth> truth;
+};
+
+Rendered Render(SyntheticRenderer& renderer, const std::vector<Vec3d>& markers, uint64_t frame) {
+  const CameraModel& model = renderer.rig()[0].model;
+  Rendered out{FrameBuffer(model.width, model.height), {}};
+  std::vector<std::vector<BlobTruth>> truth;
+  renderer.Render(frame, markers, {}, {&out.image}, &truth);
+  out.truth = truth[0];
+  return out;
+}
+
+// Markers in a row, `spacing_radii` marker radii apart in the image, in a direction that turns
+// with `k`, at a depth giving `radius_px`.
+std::vector<Vec3d> MarkersInARow(const Rig& rig, int count, double spacing_radii, double radius_px, int k) {
+  const Vec3d centre = rig[0].CenterInWorld();
+  const Vec3d look = glm::normalize(rig[0].cam_from_world.Inverse().rotation * Vec3d(0, 0, 1));
+  const double depth = kFocalPx * kMarkerRadiusMm / radius_px;
+  const Vec3d first = centre + look * depth + Vec3d(-200.0 + 10.0 * (k % 40), 0.0, -150.0 + 8.0 * (k % 37));
+  const Vec3d right = glm::normalize(glm::cross(look, Vec3d(0, 0, 1)));
+  const Vec3d up = glm::normalize(glm::cross(right, look));
+  const double angle = 0.37 * k;
+  const Vec3d along = std::cos(angle) * right + std::sin(angle) * up;
+  std::vector<Vec3d> markers;
+  for (int i = 0; i < count; ++i) markers.push_back(first + along * (i * spacing_radii * kMarkerRadiusMm));
+  return markers;
+}
+
+struct SplitScore {
+  int blobs = 0, split_as_expected = 0, missed = 0;
+  double sum_sq_px = 0.0;
+  int centres = 0;
+  double Rms() const { return std::sqrt(sum_sq_px / std::max(1, centres)); }
+};
+
+SplitScore ScoreRows(int count, double spacing_radii, const SyntheticOptions& options, int trials) {
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> radius(2.0, 5.0);
+  SplitScore score;
+  BlobDetector plain(BlobDetectorOptions{.split_merged = false});
+  BlobDetector splitting;
+  std::vector<Marker2D> found;
+  SyntheticRenderer renderer(Rig({rig[0]}), options);
+  for (int k = 0; k < trials; ++k) {
+    const Rendered r = Render(renderer, MarkersInARow(rig, count, spacing_radii, radius(random), k), static_cast<uint64_t>(k));
+    bool all_visible = true;
+    for (const BlobTruth& t : r.truth) all_visible &= t.state == BlobState::kVisible;
+    if (!all_visible) continue;
+    plain.Detect(r.image.View(), nullptr, &found);
+    if (found.size() != 1) continue;  // not merged at this spacing and blur: not a test of the splitter
+    ++score.blobs;
+    splitting.Detect(r.image.View(), nullptr, &found);
+    if (found.size() != static_cast<size_t>(count)) {
+      ++score.missed;
+      continue;
+    }
+    ++score.split_as_expected;
+    for (const BlobTruth& t : r.truth) {
+      double best = 1e9;
+      for (const Marker2D& m : found) best = std::min(best, glm::length(m.pixel - t.pixel));
+      score.sum_sq_px += best * best;
+      ++score.centres;
+    }
+  }
+  return score;
+}
+
+SyntheticOptions Blooming() {
+  SyntheticOptions options;
+  options.psf_sigma_px = 1.0;  // a bright marker's halo: touching blobs at 1.5 diameters
+  return options;
+}
+
+TEST(BlobSplitter, TwoMarkersOneAndAHalfDiametersApartSplitWithinATenthOfAPixel) {
+  const SplitScore s = ScoreRows(2, 3.0, Blooming(), 120);
+  std::printf("2 markers 1.5 diameters apart: %d merged blobs, %d split, centre RMS %.4f px\n", s.blobs,
+              s.split_as_expected, s.Rms());
+  ASSERT_GE(s.blobs, 60) << "the pairs must touch in the image";
+  EXPECT_EQ(s.missed, 0);
+  EXPECT_LE(s.Rms(), 0.1);
+}
+
+TEST(BlobSplitter, OverlappingPairsAndRowsOfThree) {
+  struct Case {
+    int count;
+    double spacing_radii;
+    double max_rms_px;
+    double min_split_fraction;
+  };
+  // Spacing in radii: 2 = the discs touch; 1.2 = they overlap by 40 % of a diameter.
+  for (const Case& c : {Case{2, 2.0, 0.06, 0.95}, Case{2, 1.5, 0.1, 0.95}, Case{2, 1.2, 0.2, 0.9},
+                        Case{3, 2.2, 0.06, 0.95}}) {
+    const SplitScore s = ScoreRows(c.count, c.spacing_radii, SyntheticOptions{}, 120);
+    std::printf("%d markers %.1f radii apart: %d merged blobs, %d split, centre RMS %.4f px\n", c.count,
+                c.spacing_radii, s.blobs, s.split_as_expected, s.Rms());
+    ASSERT_GE(s.blobs, 60);
+    EXPECT_GE(s.split_as_expected, c.min_split_fraction * s.blobs) << c.count << " markers " << c.spacing_radii;
+    EXPECT_LE(s.Rms(), c.max_rms_px) << c.count << " markers " << c.spacing_radii;
+  }
+}
+
+// A hand-drawn blob, for shapes the simulator does not render.
+FrameBuffer Draw(int width, int height, const std::function<double(double, double)>& brightness) {
+  FrameBuffer image(width, height);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      image.pixels[static_cast<size_t>(y * width + x)] =
+          static_cast<uint8_t>(std::clamp(10.0 + brightness(x, y), 0.0, 255.0));
+  return image;
+}
+
+TEST(BlobSplitter, ShapesThatAreNoDiscsStayMerged) {
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  // A streak (a marker smeared along its path): one elongated blob, no row of discs.
+  const FrameBuffer streak = Draw(80, 40, [](double x, double y) {
+    const double along = std::clamp(x, 20.0, 60.0);
+    return std::hypot(x - along, y - 20.0) <= 3.0 ? 200.0 : 0.0;
+  });
+  detector.Detect(streak.View(), nullptr, &found);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_TRUE(found[0].merged);
+  // A ring (a reflection around a lamp).
+  const FrameBuffer ring = Draw(80, 80, [](double x, double y) {
+    const double r = std::hypot(x - 40.0, y - 40.0);
+    return r >= 12.0 && r <= 16.0 ? 200.0 : 0.0;
+  });
+  detector.Detect(ring.View(), nullptr, &found);
+  for (const Marker2D& m : found) EXPECT_FALSE(m.split) << "a ring is no set of markers";
+}
+
+TEST(BlobSplitter, RefusesBadOptions) {
+  EXPECT_THROW(BlobSplitter(BlobSplitterOptions{.max_markers = 1}), std::invalid_argument);
+  EXPECT_THROW(BlobSplitter(BlobSplitterOptions{.max_mismatch = 0.0}), std::invalid_argument);
+  EXPECT_THROW(BlobDetector(BlobDetectorOptions{.max_markers_per_blob = 9}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace irmocap
