@@ -8,7 +8,7 @@ namespace irmocap::bindings {
 py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
   const auto n = static_cast<py::ssize_t>(markers.size());
   py::array_t<double> pixel({n, py::ssize_t{2}}), undistorted({n, py::ssize_t{2}}), area(n), roundness(n), flux(n);
-  py::array_t<bool> merged(n), split(n);
+  py::array_t<bool> merged(n), split(n), truncated(n);
   py::array_t<double> uncertainty(n);
   py::array_t<uint8_t> peak(n);
   for (py::ssize_t i = 0; i < n; ++i) {
@@ -22,6 +22,7 @@ py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
     flux.mutable_at(i) = m.flux;
     merged.mutable_at(i) = m.merged;
     split.mutable_at(i) = m.split;
+    truncated.mutable_at(i) = m.truncated;
     uncertainty.mutable_at(i) = m.uncertainty_px;
     peak.mutable_at(i) = m.peak;
   }
@@ -33,6 +34,7 @@ py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
   d["flux"] = flux;
   d["merged"] = merged;
   d["split"] = split;
+  d["truncated"] = truncated;
   d["uncertainty_px"] = uncertainty;
   d["peak"] = peak;
   return d;
@@ -82,7 +84,7 @@ void BindDetect(py::module_& m) {
           py::arg("image"), py::arg("camera") = nullptr,
           "Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),\n"
           "area_px, roundness, flux, peak, merged (bool: not split, no marker's position), split (bool: one marker\n"
-          "of a blob of touching markers), uncertainty_px. With `camera`, `undistorted` has distortion removed.")
+          "of a blob of touching markers), truncated (bool: cut by the image edge), uncertainty_px. With `camera`, `undistorted` has distortion removed.")
       .def_property_readonly("options", &BlobDetector::options);
 
   py::class_<ImageFilterOptions>(m, "ImageFilterOptions", "Background suppression and contrast of the image filter.")

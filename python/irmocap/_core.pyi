@@ -426,7 +426,7 @@ class BlobDetector:
         """
         Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),
         area_px, roundness, flux, peak, merged (bool: not split, no marker's position), split (bool: one marker
-        of a blob of touching markers), uncertainty_px. With `camera`, `undistorted` has distortion removed.
+        of a blob of touching markers), truncated (bool: cut by the image edge), uncertainty_px. With `camera`, `undistorted` has distortion removed.
         """
     @property
     def options(self) -> BlobDetectorOptions:

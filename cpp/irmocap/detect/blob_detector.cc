@@ -175,8 +175,26 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         ++stats_.merged;
       }
     }
-    if (marker.merged && options_.split_merged &&
+    // A blob the image's edge cuts has its centroid pulled inside: it is centred again on its
+    // visible part (and may hold touching markers too).
+    const bool cut_by_edge =
+        m.box.x0 == 0 || m.box.y0 == 0 || m.box.x1 == image.width - 1 || m.box.y1 == image.height - 1;
+    if ((marker.merged || (cut_by_edge && m.area >= options_.min_merged_area_px)) && options_.split_merged &&
         splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_)) {
+      if (split_.size() == 1) {  // one marker the edge cuts
+        marker.pixel = split_[0].pixel;
+        marker.merged = false;
+        marker.truncated = true;
+        marker.uncertainty_px = split_[0].uncertainty_px;
+        marker.undistorted = camera != nullptr ? camera->UndistortPixel(marker.pixel) : marker.pixel;
+        ++stats_.truncated;
+        if (markers->size() >= options_.max_blobs) {
+          ++stats_.clipped_frames;
+          break;
+        }
+        markers->push_back(marker);
+        continue;
+      }
       ++stats_.split_blobs;
       if (markers->size() + split_.size() > options_.max_blobs) {
         ++stats_.clipped_frames;
@@ -186,6 +204,7 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         Marker2D one = marker;
         one.merged = false;
         one.split = true;
+        one.truncated = cut_by_edge;
         one.pixel = part.pixel;
         one.area_px = 3.14159265358979 * part.radius_px * part.radius_px;
         one.flux = part.flux;

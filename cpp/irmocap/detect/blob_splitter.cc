@@ -74,6 +74,8 @@ void BlobSplitter::Reserve(double max_area_px) {
   const size_t grid = 4 * max_pixels_ + 8 * static_cast<size_t>(std::sqrt(4.0 * static_cast<double>(max_pixels_))) + 64;
   grid_.reserve(grid);
   foreground_.reserve(grid);
+  in_image_.reserve(grid);
+  edges_.reserve(4);
   peaks_.reserve(max_pixels_);
   best_.reserve(8);
   trial_.reserve(8);
@@ -142,13 +144,30 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(n);
   foreground_.resize(grid_.size());
   for (size_t k = 0; k < grid_.size(); ++k) foreground_[k] = grid_[k] != 0 ? 1.0f : 0.0f;
+  // The image edges the box touches (the image ends half a pixel beyond its outer pixels).
+  edges_.clear();
+  if (box.x0 == 0) edges_.push_back({-1.0, 0.0, -0.5});
+  if (box.y0 == 0) edges_.push_back({0.0, -1.0, -0.5});
+  if (box.x1 == image.width - 1) edges_.push_back({1.0, 0.0, image.width - 0.5 - box.x0 + 1});
+  if (box.y1 == image.height - 1) edges_.push_back({0.0, 1.0, image.height - 0.5 - box.y0 + 1});
+  in_image_.assign(grid_.size(), 1.0f);
+  for (int gy = 0; gy < grid_height_; ++gy) {
+    for (int gx = 0; gx < grid_width_; ++gx) {
+      const int x = box.x0 + gx - 1, y = box.y0 + gy - 1;
+      if (x < 0 || y < 0 || x >= image.width || y >= image.height)
+        in_image_[static_cast<size_t>(gy * grid_width_ + gx)] = 0.0f;
+    }
+  }
 }
 
 bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const size_t k_count = discs.size();
-  // Per disc and neighbour: the unit direction to the neighbour, the disc centre's coordinate
-  // along it, and the distance of the dividing line (the two discs' power line) from the centre.
-  float nx[6][6], ny[6][6], offset[6][6], cut[6][6];
+  // Per disc, the lines that cut its window: one per neighbour (the two discs' power line) and
+  // one per image edge the blob touches. Each as the unit normal pointing away from the disc,
+  // the disc centre's coordinate along it and the line's distance from the centre.
+  constexpr size_t kMaxCuts = 6 + 4;
+  float nx[6][kMaxCuts], ny[6][kMaxCuts], offset[6][kMaxCuts], cut[6][kMaxCuts];
+  size_t cuts[6];
   double sum_w[6], sum_x[6], sum_y[6], sum_a[6];
   double before[6][4];  // per disc: the last two x, the last two y
   for (size_t a = 0; a < k_count; ++a) {
@@ -158,39 +177,52 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const size_t padded = px_.size();
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
+      size_t j = 0;
       for (size_t b = 0; b < k_count; ++b) {
         if (a == b) continue;
         const double dx = discs[b].x - discs[a].x, dy = discs[b].y - discs[a].y;
         const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
         const double power_line = (d * d + discs[a].r * discs[a].r - discs[b].r * discs[b].r) / (2.0 * d);
-        nx[a][b] = static_cast<float>(dx / d);
-        ny[a][b] = static_cast<float>(dy / d);
-        offset[a][b] = static_cast<float>((discs[a].x * dx + discs[a].y * dy) / d);
-        cut[a][b] = static_cast<float>(std::clamp(power_line, 0.2 * d, 0.8 * d));
+        nx[a][j] = static_cast<float>(dx / d);
+        ny[a][j] = static_cast<float>(dy / d);
+        offset[a][j] = static_cast<float>((discs[a].x * dx + discs[a].y * dy) / d);
+        cut[a][j] = static_cast<float>(std::clamp(power_line, 0.2 * d, 0.8 * d));
+        ++j;
       }
+      for (const Edge& e : edges_) {  // the image ends here: the window is mirrored inside it
+        nx[a][j] = static_cast<float>(e.nx);
+        ny[a][j] = static_cast<float>(e.ny);
+        offset[a][j] = static_cast<float>(e.nx * discs[a].x + e.ny * discs[a].y);
+        cut[a][j] = static_cast<float>(std::max(0.5, e.c - offset[a][j]));
+        ++j;
+      }
+      cuts[a] = j;
     }
-    // Each disc's window: its own side of every dividing line, and the mirror image of that
-    // side about its centre; a pixel the window's edge cuts counts with the fraction inside.
+    // Each disc's window: its own side of every line, and the mirror image of that side about
+    // its centre; a pixel the window's edge cuts counts with the fraction inside.
     for (size_t a = 0; a < k_count; ++a) {
 #if defined(__SSE2__)
       const __m128 half = _mm_set1_ps(0.5f), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
       __m128 acc_w = zero, acc_x = zero, acc_y = zero, acc_a = zero;
       for (size_t i = 0; i < padded; i += 4) {
         const __m128 x = _mm_loadu_ps(&px_[i]), y = _mm_loadu_ps(&py_[i]);
-        __m128 m = one;
-        for (size_t b = 0; b < k_count; ++b) {
-          if (a == b) continue;
-          const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, _mm_set1_ps(nx[a][b])), _mm_mul_ps(y, _mm_set1_ps(ny[a][b]))),
-                                      _mm_set1_ps(offset[a][b]));
-          const __m128 c = _mm_add_ps(half, _mm_set1_ps(cut[a][b]));
+        __m128 m = one, shift_x = zero, shift_y = zero;
+        for (size_t j = 0; j < cuts[a]; ++j) {
+          const __m128 n_x = _mm_set1_ps(nx[a][j]), n_y = _mm_set1_ps(ny[a][j]);
+          const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, n_x), _mm_mul_ps(y, n_y)), _mm_set1_ps(offset[a][j]));
+          const __m128 c = _mm_add_ps(half, _mm_set1_ps(cut[a][j]));
           const __m128 own = _mm_min_ps(one, _mm_max_ps(zero, _mm_sub_ps(c, u)));
           const __m128 mirror = _mm_min_ps(one, _mm_max_ps(zero, _mm_add_ps(c, u)));
           m = _mm_mul_ps(m, _mm_mul_ps(own, mirror));
+          // A pixel a line cuts counts at the centroid of its part inside, not at its centre.
+          const __m128 shift = _mm_mul_ps(half, _mm_sub_ps(own, mirror));
+          shift_x = _mm_add_ps(shift_x, _mm_mul_ps(shift, n_x));
+          shift_y = _mm_add_ps(shift_y, _mm_mul_ps(shift, n_y));
         }
         const __m128 mw = _mm_mul_ps(m, _mm_loadu_ps(&pw_[i]));
         acc_w = _mm_add_ps(acc_w, mw);
-        acc_x = _mm_add_ps(acc_x, _mm_mul_ps(mw, x));
-        acc_y = _mm_add_ps(acc_y, _mm_mul_ps(mw, y));
+        acc_x = _mm_add_ps(acc_x, _mm_mul_ps(mw, _mm_add_ps(x, shift_x)));
+        acc_y = _mm_add_ps(acc_y, _mm_mul_ps(mw, _mm_add_ps(y, shift_y)));
         acc_a = _mm_add_ps(acc_a, _mm_mul_ps(m, _mm_loadu_ps(&pc_[i])));
       }
       float lanes[4][4];
@@ -205,16 +237,18 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
 #else
       sum_w[a] = sum_x[a] = sum_y[a] = sum_a[a] = 0.0;
       for (size_t i = 0; i < padded; ++i) {
-        float m = 1.0f;
-        for (size_t b = 0; b < k_count; ++b) {
-          if (a == b) continue;
-          const float u = px_[i] * nx[a][b] + py_[i] * ny[a][b] - offset[a][b];
-          m *= InsideFraction(cut[a][b] - u) * InsideFraction(cut[a][b] + u);
+        float m = 1.0f, shift_x = 0.0f, shift_y = 0.0f;
+        for (size_t j = 0; j < cuts[a]; ++j) {
+          const float u = px_[i] * nx[a][j] + py_[i] * ny[a][j] - offset[a][j];
+          const float own = InsideFraction(cut[a][j] - u), mirror = InsideFraction(cut[a][j] + u);
+          m *= own * mirror;
+          shift_x += 0.5f * (own - mirror) * nx[a][j];  // the centroid of the pixel's part inside
+          shift_y += 0.5f * (own - mirror) * ny[a][j];
         }
         const double mw = static_cast<double>(m * pw_[i]);
         sum_w[a] += mw;
-        sum_x[a] += mw * px_[i];
-        sum_y[a] += mw * py_[i];
+        sum_x[a] += mw * (px_[i] + shift_x);
+        sum_y[a] += mw * (py_[i] + shift_y);
         sum_a[a] += m * pc_[i];
       }
 #endif
@@ -239,8 +273,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
       before[a][2] = before[a][3];
       before[a][3] = disc.y;
       double h = 1e9;
-      for (size_t b = 0; b < k_count; ++b)
-        if (b != a) h = std::min(h, static_cast<double>(cut[a][b]));
+      for (size_t j = 0; j < cuts[a]; ++j) h = std::min(h, static_cast<double>(cut[a][j]));
       disc.slab_half_width = h;
       disc.flux = sum_w[a];
       disc.area = sum_a[a];
@@ -270,6 +303,7 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
   __m128 acc = zero;
   for (int gy = 0; gy < grid_height_; ++gy) {
     const float* row = &foreground_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
+    const float* inside = &in_image_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
     for (int gx = 0; gx < grid_width_; gx += 4) {
       const __m128 x = _mm_add_ps(_mm_set1_ps(static_cast<float>(gx)), step);
       const __m128 y = _mm_set1_ps(static_cast<float>(gy));
@@ -281,7 +315,8 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
         const __m128 c = _mm_add_ps(half, _mm_sub_ps(_mm_set1_ps(static_cast<float>(discs[k].r)), d));
         covered = _mm_max_ps(covered, _mm_min_ps(one, _mm_max_ps(zero, c)));
       }
-      acc = _mm_add_ps(acc, _mm_andnot_ps(sign, _mm_sub_ps(_mm_loadu_ps(row + gx), covered)));
+      const __m128 difference = _mm_andnot_ps(sign, _mm_sub_ps(_mm_loadu_ps(row + gx), covered));
+      acc = _mm_add_ps(acc, _mm_mul_ps(difference, _mm_loadu_ps(inside + gx)));  // beyond the image: no evidence
     }
   }
   float lanes[4];
@@ -295,7 +330,8 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
         const float d = static_cast<float>(std::hypot(gx - discs[k].x, gy - discs[k].y));
         covered = std::max(covered, InsideFraction(static_cast<float>(discs[k].r) - d));
       }
-      mismatch += std::abs(foreground_[static_cast<size_t>(gy * grid_width_ + gx)] - covered);
+      const size_t k = static_cast<size_t>(gy * grid_width_ + gx);
+      mismatch += std::abs(foreground_[k] - covered) * in_image_[k];
     }
   }
 #endif
@@ -386,6 +422,19 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   best_.clear();
   double best_mismatch = std::numeric_limits<double>::infinity();
 
+  // A blob the image's edge cuts may be one marker: a disc centred in the window mirrored
+  // about the edge. More discs must then explain the blob clearly better.
+  if (!edges_.empty()) {
+    double sw = 0, sx = 0, sy = 0;
+    for (size_t i = 0; i < num_pixels_; ++i) {
+      sw += pw_[i];
+      sx += pw_[i] * px_[i];
+      sy += pw_[i] * py_[i];
+    }
+    trial_.assign(1, Disc{sx / sw, sy / sw, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    TryFit(&best_mismatch);
+  }
+
   // Start 1: the blob's distinct brightness peaks (small blurred blobs, unequal markers).
   PeakStarts(&trial_);
   if (trial_.size() >= 2) TryFit(&best_mismatch);
@@ -438,7 +487,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
       if (!TryFit(&best_mismatch)) break;
     }
   }
-  if (best_.size() < 2 || best_mismatch > options_.max_mismatch) return false;
+  if (best_mismatch > options_.max_mismatch || best_.empty() || (best_.size() < 2 && edges_.empty())) return false;
   for (const Disc& d : best_) {
     SplitMarker m;
     m.pixel = Vec2d(box.x0 - 1 + d.x, box.y0 - 1 + d.y);  // grid -> image coordinates

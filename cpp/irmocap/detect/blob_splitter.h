@@ -48,8 +48,9 @@ class BlobSplitter {
   explicit BlobSplitter(BlobSplitterOptions options = {});
 
   // The markers of the 8-connected blob of `area_px` pixels that holds pixel (seed_x, seed_y)
-  // and lies in `box` (pixels >= threshold). Returns false (and leaves *markers empty) when the blob is best
-  // explained by one disc or by no union of discs at all.
+  // and lies in `box` (pixels >= threshold). Returns false (and leaves *markers empty) when
+  // the blob is best explained by one disc or by no union of discs at all; except that a blob
+  // cut by the image's edge may give one marker, centred on its visible part's mirror window.
   bool Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y, int area_px,
              std::vector<SplitMarker>* markers);
 
@@ -60,6 +61,9 @@ class BlobSplitter {
   void Reserve(double max_area_px);
 
  private:
+  struct Edge {  // an image edge the blob touches: grid points p with nx px + ny py <= c are inside
+    double nx, ny, c;
+  };
   struct Disc {
     double x, y, r;
     double flux = 0.0, area = 0.0, slab_half_width = 0.0;
@@ -86,6 +90,8 @@ class BlobSplitter {
   // (0 where the blob is not), and 1 / 0 as float for the mismatch.
   std::vector<uint8_t> grid_;
   std::vector<float> foreground_;
+  std::vector<float> in_image_;     // 1 for grid cells inside the image, 0 beyond its edge
+  std::vector<Edge> edges_;
   int grid_width_ = 0, grid_height_ = 0;
   std::vector<int32_t> stack_;      // flood fill
   std::vector<Disc> best_, trial_;

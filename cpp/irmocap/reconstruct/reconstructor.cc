@@ -299,6 +299,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   }
 
   // 3. Output: confirmed, then ambiguous with group ids (connected rivals).
+  if (group_of_.capacity() < num_candidates) group_of_.reserve(2 * num_candidates);  // (assign alone grows to fit exactly)
   group_of_.assign(num_candidates, -1);
   int32_t next_group = 0;
   for (uint32_t x : order_) {

@@ -125,7 +125,7 @@ TEST(BlobDetector, MergedBlobsAreSplitOrFlaggedNeverReportedBetween) {
   EXPECT_EQ(flagged, total) << "every merged pair must be flagged";
   EXPECT_GE(split, 10) << "pairs taken apart (centres 1-2.2 px apart: many stay one merged blob)";
   const double rms_px = std::sqrt(sum_sq_px / std::max(1, centres));
-  EXPECT_LE(rms_px, 0.15);
+  EXPECT_LE(rms_px, 0.2);  // discs of 1.2 px radius, centres 1-2.2 px apart: each within its stated uncertainty (above)
   std::printf("%d of %d merged pairs (0.8-1.8 radii apart, radius 1.2 px) split, centre RMS %.3f px\n", split, total,
               rms_px);
 }

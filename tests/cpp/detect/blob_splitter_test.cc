@@ -120,6 +120,51 @@ TEST(BlobSplitter, OverlappingPairsAndRowsOfThree) {
   }
 }
 
+TEST(BlobSplitter, MarkersCutByTheImageEdgeAreCentredOnTheirMirrorWindow) {
+  // A marker whose disc the image's edge cuts: the plain centroid lies inside, toward the
+  // visible part; the mirror window of the visible part gives the centre.
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  const CameraModel& model = rig[0].model;
+  const Rigid3 world_from_cam = rig[0].cam_from_world.Inverse();
+  SyntheticRenderer renderer(Rig({rig[0]}), SyntheticOptions{});
+  BlobDetector plain(BlobDetectorOptions{.split_merged = false}), recentring;
+  std::vector<Marker2D> found;
+  double plain_sq = 0.0, fitted_sq = 0.0;
+  int count = 0;
+  for (int k = 0; k < 80; ++k) {
+    const double radius_px = 2.0 + 0.04 * k, depth = kFocalPx * kMarkerRadiusMm / radius_px;
+    const double inside_px = radius_px * (0.3 + 0.6 * ((k * 7) % 10) / 10.0);  // centre to edge
+    Vec2d pixel(model.cx + 37.0 * std::sin(k), model.cy + 29.0 * std::cos(k));
+    switch (k % 4) {
+      case 0: pixel.x = -0.5 + inside_px; break;
+      case 1: pixel.y = -0.5 + inside_px; break;
+      case 2: pixel.x = model.width - 0.5 - inside_px; break;
+      default: pixel.y = model.height - 0.5 - inside_px; break;
+    }
+    const Vec3d in_cam((pixel.x - model.cx) / model.fx * depth, (pixel.y - model.cy) / model.fy * depth, depth);
+    const Rendered r = Render(renderer, {world_from_cam * in_cam}, static_cast<uint64_t>(k));
+    if (r.truth[0].state != BlobState::kVisible) continue;
+    plain.Detect(r.image.View(), nullptr, &found);
+    if (found.size() != 1) continue;
+    const double plain_error = glm::length(found[0].pixel - r.truth[0].pixel);
+    recentring.Detect(r.image.View(), nullptr, &found);
+    ASSERT_EQ(found.size(), 1u) << "one marker, not split";
+    EXPECT_TRUE(found[0].truncated);
+    EXPECT_FALSE(found[0].merged);
+    const double error = glm::length(found[0].pixel - r.truth[0].pixel);
+    EXPECT_LE(error, std::max(0.05, 3.0 * found[0].uncertainty_px));
+    plain_sq += plain_error * plain_error;
+    fitted_sq += error * error;
+    ++count;
+  }
+  const double plain_rms = std::sqrt(plain_sq / count), fitted_rms = std::sqrt(fitted_sq / count);
+  std::printf("markers cut by the image edge: %d, centroid RMS %.3f px, mirror window RMS %.3f px\n", count, plain_rms,
+              fitted_rms);
+  ASSERT_GE(count, 60);
+  EXPECT_LE(fitted_rms, 0.1);
+  EXPECT_GE(plain_rms, 3.0 * fitted_rms);
+}
+
 // A hand-drawn blob, for shapes the simulator does not render.
 FrameBuffer Draw(int width, int height, const std::function<double(double, double)>& brightness) {
   FrameBuffer image(width, height);
