@@ -15,7 +15,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 16;
-constexpr double kConvergedPx = 0.004;
+constexpr double kConvergedPx = 0.01;
 
 // The limit of the sequence x0, x1, x2 if it converges geometrically; x2 when it does not.
 inline double Aitken(double x0, double x1, double x2) {
@@ -97,12 +97,15 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   const size_t most = static_cast<size_t>(w) * static_cast<size_t>(h) + 4;
   for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(most);
   size_t n = 0;
+  float *xs = px_.data(), *ys = py_.data(), *ws = pw_.data(), *cs = pc_.data();  // (locals: no reloads)
+  uint8_t* grid = grid_.data();
+  const int grid_width = grid_width_;
   auto take = [&](int gx, int gy, int weight) {
-    grid_[static_cast<size_t>(gy * grid_width_ + gx)] = static_cast<uint8_t>(std::min(255, weight));
-    px_[n] = static_cast<float>(gx);
-    py_[n] = static_cast<float>(gy);
-    pw_[n] = static_cast<float>(weight);
-    pc_[n] = 1.0f;
+    grid[gy * grid_width + gx] = static_cast<uint8_t>(std::min(255, weight));
+    xs[n] = static_cast<float>(gx);
+    ys[n] = static_cast<float>(gy);
+    ws[n] = static_cast<float>(weight);
+    cs[n] = 1.0f;
     ++n;
   };
   // Usually the box holds this blob alone: every foreground pixel in it is the blob's (the
@@ -122,7 +125,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
       if (x < box.x0 || x > box.x1 || y < box.y0 || y > box.y1) return;
       const int gx = x - box.x0 + 1, gy = y - box.y0 + 1;
       const int grey = image.At(x, y);
-      if (grid_[static_cast<size_t>(gy * grid_width_ + gx)] != 0 || grey < threshold) return;
+      if (grid[gy * grid_width + gx] != 0 || grey < threshold) return;
       take(gx, gy, grey - threshold + 1);
       stack_.push_back(gy * grid_width_ + gx);
     };
@@ -138,7 +141,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   }
   num_pixels_ = n;
   while (n % 4 != 0) {  // padding: no weight, no area
-    px_[n] = py_[n] = pw_[n] = pc_[n] = 0.0f;
+    xs[n] = ys[n] = ws[n] = cs[n] = 0.0f;
     ++n;
   }
   for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(n);
@@ -150,6 +153,8 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   if (box.y0 == 0) edges_.push_back({0.0, -1.0, -0.5});
   if (box.x1 == image.width - 1) edges_.push_back({1.0, 0.0, image.width - 0.5 - box.x0 + 1});
   if (box.y1 == image.height - 1) edges_.push_back({0.0, 1.0, image.height - 0.5 - box.y0 + 1});
+  in_image_.clear();  // empty: the whole grid lies inside the image
+  if (edges_.empty()) return;
   in_image_.assign(grid_.size(), 1.0f);
   for (int gy = 0; gy < grid_height_; ++gy) {
     for (int gx = 0; gx < grid_width_; ++gx) {
@@ -159,6 +164,48 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     }
   }
 }
+
+#if defined(__SSE2__)
+void BlobSplitter::WindowSumsOfAPair(float nx, float ny, float offset, float cut_a, float cut_b, double* sum_w,
+                                     double* sum_x, double* sum_y, double* sum_a) const {
+  // Two discs, one line between them: disc b's coordinate along b -> a is the distance
+  // between the centres minus disc a's coordinate along a -> b, so one dot product serves both.
+  const __m128 half = _mm_set1_ps(0.5f), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
+  const __m128 n_x = _mm_set1_ps(nx), n_y = _mm_set1_ps(ny), origin = _mm_set1_ps(offset);
+  const __m128 distance = _mm_set1_ps(cut_a + cut_b);  // the two cuts meet on the line
+  const __m128 ca = _mm_add_ps(half, _mm_set1_ps(cut_a)), cb = _mm_add_ps(half, _mm_set1_ps(cut_b));
+  __m128 w_a = zero, x_a = zero, y_a = zero, area_a = zero, w_b = zero, x_b = zero, y_b = zero, area_b = zero;
+  for (size_t i = 0; i < px_.size(); i += 4) {
+    const __m128 x = _mm_loadu_ps(&px_[i]), y = _mm_loadu_ps(&py_[i]), w = _mm_loadu_ps(&pw_[i]), c = _mm_loadu_ps(&pc_[i]);
+    const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, n_x), _mm_mul_ps(y, n_y)), origin);  // from a toward b
+    const __m128 v = _mm_sub_ps(distance, u);                                                 // from b toward a
+    const __m128 own_a = _mm_min_ps(one, _mm_max_ps(zero, _mm_sub_ps(ca, u)));
+    const __m128 mirror_a = _mm_min_ps(one, _mm_max_ps(zero, _mm_add_ps(ca, u)));
+    const __m128 own_b = _mm_min_ps(one, _mm_max_ps(zero, _mm_sub_ps(cb, v)));
+    const __m128 mirror_b = _mm_min_ps(one, _mm_max_ps(zero, _mm_add_ps(cb, v)));
+    const __m128 m_a = _mm_mul_ps(own_a, mirror_a), m_b = _mm_mul_ps(own_b, mirror_b);
+    // The centroid of a cut pixel's part inside: shifted along the line's normal.
+    const __m128 shift_a = _mm_mul_ps(half, _mm_sub_ps(own_a, mirror_a));
+    const __m128 shift_b = _mm_mul_ps(half, _mm_sub_ps(mirror_b, own_b));  // b's normal is -n
+    const __m128 mw_a = _mm_mul_ps(m_a, w), mw_b = _mm_mul_ps(m_b, w);
+    w_a = _mm_add_ps(w_a, mw_a);
+    x_a = _mm_add_ps(x_a, _mm_mul_ps(mw_a, _mm_add_ps(x, _mm_mul_ps(shift_a, n_x))));
+    y_a = _mm_add_ps(y_a, _mm_mul_ps(mw_a, _mm_add_ps(y, _mm_mul_ps(shift_a, n_y))));
+    area_a = _mm_add_ps(area_a, _mm_mul_ps(m_a, c));
+    w_b = _mm_add_ps(w_b, mw_b);
+    x_b = _mm_add_ps(x_b, _mm_mul_ps(mw_b, _mm_add_ps(x, _mm_mul_ps(shift_b, n_x))));
+    y_b = _mm_add_ps(y_b, _mm_mul_ps(mw_b, _mm_add_ps(y, _mm_mul_ps(shift_b, n_y))));
+    area_b = _mm_add_ps(area_b, _mm_mul_ps(m_b, c));
+  }
+  auto total = [](__m128 v) {
+    float lanes[4];
+    _mm_storeu_ps(lanes, v);
+    return static_cast<double>(lanes[0]) + lanes[1] + lanes[2] + lanes[3];
+  };
+  sum_w[0] = total(w_a), sum_x[0] = total(x_a), sum_y[0] = total(y_a), sum_a[0] = total(area_a);
+  sum_w[1] = total(w_b), sum_x[1] = total(x_b), sum_y[1] = total(y_b), sum_a[1] = total(area_b);
+}
+#endif
 
 bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const size_t k_count = discs.size();
@@ -200,6 +247,11 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
     }
     // Each disc's window: its own side of every line, and the mirror image of that side about
     // its centre; a pixel the window's edge cuts counts with the fraction inside.
+#if defined(__SSE2__)
+    if (k_count == 2 && edges_.empty()) {
+      WindowSumsOfAPair(nx[0][0], ny[0][0], offset[0][0], cut[0][0], cut[1][0], sum_w, sum_x, sum_y, sum_a);
+    } else
+#endif
     for (size_t a = 0; a < k_count; ++a) {
 #if defined(__SSE2__)
       const __m128 half = _mm_set1_ps(0.5f), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
@@ -303,7 +355,7 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
   __m128 acc = zero;
   for (int gy = 0; gy < grid_height_; ++gy) {
     const float* row = &foreground_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
-    const float* inside = &in_image_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
+    const float* inside = in_image_.empty() ? nullptr : &in_image_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
     for (int gx = 0; gx < grid_width_; gx += 4) {
       const __m128 x = _mm_add_ps(_mm_set1_ps(static_cast<float>(gx)), step);
       const __m128 y = _mm_set1_ps(static_cast<float>(gy));
@@ -316,7 +368,7 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
         covered = _mm_max_ps(covered, _mm_min_ps(one, _mm_max_ps(zero, c)));
       }
       const __m128 difference = _mm_andnot_ps(sign, _mm_sub_ps(_mm_loadu_ps(row + gx), covered));
-      acc = _mm_add_ps(acc, _mm_mul_ps(difference, _mm_loadu_ps(inside + gx)));  // beyond the image: no evidence
+      acc = _mm_add_ps(acc, inside != nullptr ? _mm_mul_ps(difference, _mm_loadu_ps(inside + gx)) : difference);  // beyond the image: no evidence
     }
   }
   float lanes[4];
@@ -331,7 +383,7 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
         covered = std::max(covered, InsideFraction(static_cast<float>(discs[k].r) - d));
       }
       const size_t k = static_cast<size_t>(gy * grid_width_ + gx);
-      mismatch += std::abs(foreground_[k] - covered) * in_image_[k];
+      mismatch += std::abs(foreground_[k] - covered) * (in_image_.empty() ? 1.0f : in_image_[k]);
     }
   }
 #endif
@@ -345,12 +397,19 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   const int gw = grid_width_;
   const int offsets[8] = {-gw - 1, -gw, -gw + 1, -1, 1, gw - 1, gw, gw + 1};
   peaks_.clear();
+  // A marker's peak is at least a quarter of the brightest: dimmer pixels are its flanks.
+  const float *weight = pw_.data(), *gx = px_.data(), *gy = py_.data();  // (locals: no reloads in the loop)
+  const uint8_t* grid = grid_.data();
+  float brightest = 0.0f;
+  for (size_t i = 0; i < num_pixels_; ++i) brightest = std::max(brightest, weight[i]);
+  const float dimmest_peak = 0.25f * brightest;
   for (size_t i = 0; i < num_pixels_; ++i) {
-    const int k = static_cast<int>(py_[i]) * gw + static_cast<int>(px_[i]);
-    const int v = grid_[static_cast<size_t>(k)];
+    if (weight[i] < dimmest_peak) continue;
+    const int k = static_cast<int>(gy[i]) * gw + static_cast<int>(gx[i]);
+    const int v = grid[k];
     bool is_peak = true;
     for (int j = 0; j < 8 && is_peak; ++j) {
-      const int n = grid_[static_cast<size_t>(k + offsets[j])];
+      const int n = grid[k + offsets[j]];
       is_peak = n < v || (n == v && j >= 4);  // j < 4: the neighbour comes earlier in raster order
     }
     if (is_peak) peaks_.push_back(k);

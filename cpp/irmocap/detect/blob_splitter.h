@@ -77,6 +77,9 @@ class BlobSplitter {
   bool TryFit(double* best_mismatch);
   // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
   bool FitDiscs(std::vector<Disc>& discs) const;
+  // FitDiscs' sums for two discs and no image edge (the common case), in one pass.
+  void WindowSumsOfAPair(float nx, float ny, float offset, float cut_a, float cut_b, double* sum_w, double* sum_x,
+                         double* sum_y, double* sum_a) const;
   double Mismatch(const std::vector<Disc>& discs) const;
 
   BlobSplitterOptions options_;
