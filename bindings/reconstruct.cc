@@ -60,18 +60,24 @@ void BindReconstruct(py::module_& m) {
       .def(py::init<Rig, ReconstructorOptions>(), py::arg("rig"), py::arg("options") = ReconstructorOptions{})
       .def(
           "reconstruct",
-          [](Reconstructor& reconstructor, const py::list& points_px) {
+          [](Reconstructor& reconstructor, const py::list& points_px, const py::object& uncertainty_px) {
             std::vector<std::vector<Vec2d>> points;
             for (const auto& item : points_px) points.push_back(ToVec2(item, "points_px[camera]"));
+            std::vector<std::vector<double>> uncertainty;
+            if (!uncertainty_px.is_none()) {
+              for (const auto& item : uncertainty_px.cast<py::list>())
+                uncertainty.push_back(py::cast<std::vector<double>>(py::array_t<double>::ensure(item).attr("ravel")().attr("tolist")()));
+            }
             Reconstruction out;
             {
               py::gil_scoped_release release;
-              reconstructor.Reconstruct(points, &out);
+              reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
             }
             return ReconstructionToDict(out);
           },
-          py::arg("points_px"),
-          "points_px: per camera an (N, 2) array of ideal (undistorted) pixels. Returns a dict: positions (N, 3) mm,\n"
+          py::arg("points_px"), py::arg("uncertainty_px") = py::none(),
+          "points_px: per camera an (N, 2) array of ideal (undistorted) pixels; uncertainty_px (optional): per camera\n"
+          "each point's stated uncertainty (a split marker's), which widens its epipolar tolerance and lowers its weight. Returns a dict: positions (N, 3) mm,\n"
           "error_px, status (MARKER_CONFIRMED / MARKER_AMBIGUOUS), group, num_views, views.");
 
   m.def(

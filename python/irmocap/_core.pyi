@@ -516,9 +516,10 @@ class Reconstructor:
     """
     def __init__(self, rig: Rig, options: ReconstructorOptions = ...) -> None:
         ...
-    def reconstruct(self, points_px: list) -> dict:
+    def reconstruct(self, points_px: list, uncertainty_px: typing.Any = None) -> dict:
         """
-        points_px: per camera an (N, 2) array of ideal (undistorted) pixels. Returns a dict: positions (N, 3) mm,
+        points_px: per camera an (N, 2) array of ideal (undistorted) pixels; uncertainty_px (optional): per camera
+        each point's stated uncertainty (a split marker's), which widens its epipolar tolerance and lowers its weight. Returns a dict: positions (N, 3) mm,
         error_px, status (MARKER_CONFIRMED / MARKER_AMBIGUOUS), group, num_views, views.
         """
 class RigidModel:

@@ -48,6 +48,7 @@ void ReconstructModule::Configure(const ModuleSetup& setup) {
   points_.resize(setup.rig->size());
   index_of_.resize(setup.rig->size());
   merged_.resize(setup.rig->size());
+  uncertainty_.resize(setup.rig->size());
 }
 
 void ReconstructModule::Process(FrameContext& frame) {
@@ -55,6 +56,7 @@ void ReconstructModule::Process(FrameContext& frame) {
     points_[c].clear();
     index_of_[c].clear();
     merged_[c].clear();
+    uncertainty_[c].clear();
     if (c >= frame.markers2d.size()) continue;
     const auto& markers = frame.markers2d[c];
     for (size_t i = 0; i < markers.size(); ++i) {
@@ -64,9 +66,10 @@ void ReconstructModule::Process(FrameContext& frame) {
       }
       points_[c].push_back(markers[i].undistorted);
       index_of_[c].push_back(static_cast<uint32_t>(i));
+      uncertainty_[c].push_back(markers[i].uncertainty_px);
     }
   }
-  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_);
+  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_);
 }
 
 namespace {

@@ -85,7 +85,7 @@ bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const s
   observations_.clear();
   for (size_t c = 0; c < n; ++c) {
     const int32_t k = keys_[candidate.key_offset + c];
-    if (k >= 0) observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)]});
+    if (k >= 0) observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)], UncertaintyOf(c, k)});
   }
   const TriangulationResult t = Triangulate(observations_);
   if (!t.ok) return false;
@@ -103,11 +103,19 @@ bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const s
 
 void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                                 std::span<const std::vector<uint32_t>> index_of,
-                                std::span<const std::vector<Vec3d>> merged_px) {
+                                std::span<const std::vector<Vec3d>> merged_px,
+                                std::span<const std::vector<double>> uncertainty_px) {
   const size_t n = rig_.size();
   if (points_px.size() != n) throw std::invalid_argument("Reconstruct: need one point list per rig camera");
   if (!index_of.empty() && index_of.size() != n) throw std::invalid_argument("Reconstruct: index_of needs one list per camera");
   if (!merged_px.empty() && merged_px.size() != n) throw std::invalid_argument("Reconstruct: merged_px needs one list per camera");
+  if (!uncertainty_px.empty()) {
+    if (uncertainty_px.size() != n) throw std::invalid_argument("Reconstruct: uncertainty_px needs one list per camera");
+    for (size_t c = 0; c < n; ++c)
+      if (uncertainty_px[c].size() != points_px[c].size())
+        throw std::invalid_argument("Reconstruct: uncertainty_px needs one value per point");
+  }
+  uncertainty_px_ = uncertainty_px;
   out->Clear();
   ++stats_.frames;
   candidates_.clear();
@@ -141,7 +149,9 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       for (size_t a = 0; a < points_px[i].size(); ++a) {
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         for (size_t b = 0; b < points_px[j].size(); ++b) {
-          if (EpipolarDistance(f, points_px[i][a], points_px[j][b]) > options_.epipolar_tolerance_px) continue;
+          const double tolerance = options_.epipolar_tolerance_px +
+                                   3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
+          if (EpipolarDistance(f, points_px[i][a], points_px[j][b]) > tolerance) continue;
           // Already part of a candidate found from an earlier camera pair (a marker seen by
           // many cameras is generated once, then extended).
           bool known = false;
@@ -352,6 +362,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       if (pass == 0) ++stats_.confirmed; else ++stats_.ambiguous;
     }
   }
+  uncertainty_px_ = {};  // (the caller's lists live for this call only)
 }
 
 }  // namespace irmocap

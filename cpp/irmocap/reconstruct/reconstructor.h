@@ -67,9 +67,13 @@ class Reconstructor {
   // points_px[c]: ideal (undistorted) pixel positions of the usable 2D markers of camera c.
   // `index_of[c]` (optional, same length) maps them back to the detector's list for MarkerView::index.
   // `merged_px[c]` (optional): merged blobs of camera c as (x, y, radius) in ideal pixels.
+  // `uncertainty_px[c]` (optional, same lengths as points_px): each point's stated uncertainty
+  // (Marker2D::uncertainty_px; a split marker's): its pairs' epipolar tolerance grows by three
+  // of them, and triangulation weighs it less.
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
-                   std::span<const std::vector<Vec3d>> merged_px = {});
+                   std::span<const std::vector<Vec3d>> merged_px = {},
+                   std::span<const std::vector<double>> uncertainty_px = {});
 
   const Rig& rig() const { return rig_; }
   const ReconstructorOptions& options() const { return options_; }
@@ -85,6 +89,9 @@ class Reconstructor {
     bool doubtful;        // a merged blob may hold the true partner of one of its points
   };
   bool TriangulateCandidate(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
+  double UncertaintyOf(size_t camera, int32_t point) const {
+    return uncertainty_px_.empty() ? 0.0 : uncertainty_px_[camera][static_cast<size_t>(point)];
+  }
   bool InsideLimits(const Vec3d& point) const;
 
   Rig rig_;
@@ -100,6 +107,7 @@ class Reconstructor {
   std::vector<uint32_t> point_offset_;        // first users_ slot of each camera
   std::vector<int32_t> group_of_;
   std::vector<PointGrid> grids_;  // per camera, for the extension into other views
+  std::span<const std::vector<double>> uncertainty_px_;  // of the frame being reconstructed
 };
 
 }  // namespace irmocap

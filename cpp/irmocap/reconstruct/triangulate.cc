@@ -55,8 +55,10 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
       const Vec3d dv_dq(0.0, m.fy * iz, -m.fy * q.y * iz * iz);
       const Vec3d ju = glm::transpose(r) * du_dq;  // row of J as a vector
       const Vec3d jv = glm::transpose(r) * dv_dq;
-      jtj += glm::outerProduct(ju, ju) + glm::outerProduct(jv, jv);
-      jtr += ju * residual.x + jv * residual.y;
+      const double weight = kCentroidSigmaPx * kCentroidSigmaPx /
+                            (kCentroidSigmaPx * kCentroidSigmaPx + o.uncertainty_px * o.uncertainty_px);
+      jtj += weight * (glm::outerProduct(ju, ju) + glm::outerProduct(jv, jv));
+      jtr += weight * (ju * residual.x + jv * residual.y);
     }
     Vec3d step;
     if (!Solve3(jtj, jtr, &step)) break;

@@ -1,6 +1,6 @@
 #pragma once
 // N-view triangulation: linear least squares on the viewing rays, then Gauss-Newton on the
-// reprojection error in ideal (undistorted) pixels.
+// reprojection error in ideal (undistorted) pixels, each view weighed by its uncertainty.
 #include <span>
 
 #include "irmocap/camera/rig.h"
@@ -10,7 +10,12 @@ namespace irmocap {
 struct Observation {
   const Camera* camera = nullptr;
   Vec2d undistorted_px{0.0};  // ideal pixel (distortion removed)
+  double uncertainty_px = 0.0;  // 1-sigma beyond an isolated blob's (a split marker's, Marker2D::uncertainty_px)
 };
+
+// An isolated blob centroid's error (1 sigma, px): the weight of a view with no stated
+// uncertainty, and the floor under every view's. Views weigh 1 / (floor^2 + uncertainty^2).
+inline constexpr double kCentroidSigmaPx = 0.05;
 
 struct TriangulationResult {
   Vec3d point{0.0};

@@ -52,6 +52,38 @@ TEST(Triangulate, ExactWithPerfectObservationsForAnyNumberOfViews) {
   }
 }
 
+TEST(Triangulate, AViewWithALargeStatedUncertaintyWeighsLess) {
+  // Four views; one is off by 0.6 px (a split marker whose centre is poorly known). Stated as
+  // such, it moves the point much less than as an ordinary view.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d x(120.0, -340.0, 1450.0);
+  std::vector<Observation> observations;
+  for (const Camera& camera : rig.cameras()) observations.push_back({&camera, camera.ProjectWorld(x)});
+  observations[1].undistorted_px += Vec2d(0.6, 0.0);
+  const double plain_mm = glm::length(Triangulate(observations).point - x);
+  observations[1].uncertainty_px = 0.5;
+  const double weighed_mm = glm::length(Triangulate(observations).point - x);
+  EXPECT_LT(weighed_mm, 0.1 * plain_mm) << plain_mm << " mm unweighed";
+}
+
+TEST(Reconstructor, StatedUncertaintyWidensTheEpipolarTolerance) {
+  // A marker seen by two cameras, one view 2 px off its epipolar line: beyond the tolerance
+  // (1.5 px) as an ordinary point, kept when the point says its centre is uncertain (0.3 px).
+  const Rig rig = testing::ThesisRig(2);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  std::vector<std::vector<Vec2d>> points = {{rig[0].ProjectWorld(x)}, {rig[1].ProjectWorld(x) + Vec2d(0.0, 2.0)}};
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out);
+  EXPECT_TRUE(out.markers.empty());
+  const std::vector<std::vector<double>> uncertainty = {{0.0}, {0.3}};
+  reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_LT(glm::length(out.markers[0].position - x), 20.0);
+  const std::vector<std::vector<double>> wrong_length = {{0.0}, {}};
+  EXPECT_THROW(reconstructor.Reconstruct(points, &out, {}, {}, wrong_length), std::invalid_argument);
+}
+
 TEST(Reconstructor, ReconstructsEveryMarkerWithNoisyCentroids) {
   for (int n : {2, 3, 4, 8}) {
     const Rig rig = testing::ThesisRig(n);
