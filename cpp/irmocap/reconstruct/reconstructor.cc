@@ -118,9 +118,22 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   uncertainty_px_ = uncertainty_px;
   out->Clear();
   ++stats_.frames;
+
+  StartFrame(points_px);
+  MakePairCandidates(points_px);
+  stats_.candidates += candidates_.size();
+  RemoveDuplicates();
+  if (!merged_px.empty()) MarkDoubtful(points_px, merged_px);
+  ResolveBestFirst();
+  GroupAmbiguous();
+  WriteOutput(points_px, index_of, out);
+  uncertainty_px_ = {};  // (the caller's lists live for this call only)
+}
+
+void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
+  const size_t n = rig_.size();
   candidates_.clear();
   keys_.clear();
-
   // Who uses which 2D point (filled as candidates are made; used again for the resolution).
   point_offset_.assign(n + 1, 0);
   for (size_t c = 0; c < n; ++c) point_offset_[c + 1] = point_offset_[c] + static_cast<uint32_t>(points_px[c].size());
@@ -133,16 +146,18 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     for (size_t p = before; p < grown; ++p) users_[p].reserve(8);
   }
   for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
-  auto key = [&](const Candidate& c, size_t camera) { return keys_[c.key_offset + camera]; };
-
   if (n > 2) {  // grids for the extension into third cameras
     for (size_t c = 0; c < n; ++c) {
       grids_[c].Build(points_px[c], rig_[c].model.width, rig_[c].model.height,
                       std::max(4.0, 2.0 * options_.reprojection_tolerance_px));
     }
   }
+}
 
-  // 1. Pairwise epipolar candidates, extended into the other cameras.
+void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> points_px) {
+  // For every camera pair, every pair of 2D points on each other's epipolar line; a marker
+  // seen by many cameras is generated once (from its first pair), then extended.
+  const size_t n = rig_.size();
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
       const Mat3d& f = fundamental_[i * n + j];
@@ -152,118 +167,127 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
           const double tolerance = options_.epipolar_tolerance_px +
                                    3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
           if (EpipolarDistance(f, points_px[i][a], points_px[j][b]) > tolerance) continue;
-          // Already part of a candidate found from an earlier camera pair (a marker seen by
-          // many cameras is generated once, then extended).
-          bool known = false;
-          for (uint32_t u : users_of_a) known |= key(candidates_[u], j) == static_cast<int32_t>(b);
+          bool known = false;  // already part of a candidate found from an earlier camera pair
+          for (uint32_t u : users_of_a) known |= Key(candidates_[u], j) == static_cast<int32_t>(b);
           if (known) continue;
           Candidate candidate{};
           candidate.key_offset = static_cast<uint32_t>(keys_.size());
           keys_.resize(keys_.size() + n, -1);
           keys_[candidate.key_offset + i] = static_cast<int32_t>(a);
           keys_[candidate.key_offset + j] = static_cast<int32_t>(b);
-          if (!TriangulateCandidate(candidate, points_px)) {
+          if (!TriangulateCandidate(candidate, points_px) || !ExtendIntoOtherViews(candidate, i, j, points_px)) {
             keys_.resize(candidate.key_offset);
             continue;
-          }
-          bool extended = false;
-          for (size_t k = 0; k < n; ++k) {
-            if (k == i || k == j || points_px[k].empty()) continue;
-            if (rig_[k].DepthOf(candidate.point) <= 0.0) continue;
-            double best = options_.reprojection_tolerance_px;
-            int32_t best_index = -1;
-            const Vec3d q = rig_[k].cam_from_world * candidate.point;
-            const Vec2d projected = rig_[k].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
-            grids_[k].ForEachNear(projected, options_.reprojection_tolerance_px, [&](uint32_t p) {
-              const double e = glm::length(points_px[k][p] - projected);
-              if (e < best) {
-                best = e;
-                best_index = static_cast<int32_t>(p);
-              }
-            });
-            if (best_index >= 0) {
-              keys_[candidate.key_offset + k] = best_index;
-              extended = true;
-            }
-          }
-          if (extended) {
-            const Candidate pair_only = candidate;
-            if (!TriangulateCandidate(candidate, points_px)) candidate = pair_only;
-            // Drop added views that no longer fit after re-triangulation.
-            bool removed = false;
-            for (size_t k = 0; k < n; ++k) {
-              const int32_t p = keys_[candidate.key_offset + k];
-              if (p < 0 || k == i || k == j) continue;
-              if (ReprojectionError(rig_[k], candidate.point, points_px[k][static_cast<size_t>(p)]) >
-                  options_.reprojection_tolerance_px) {
-                keys_[candidate.key_offset + k] = -1;
-                removed = true;
-              }
-            }
-            if (removed && !TriangulateCandidate(candidate, points_px)) {
-              keys_.resize(candidate.key_offset);
-              continue;
-            }
           }
           const auto index = static_cast<uint32_t>(candidates_.size());
           candidates_.push_back(candidate);
           for (size_t cam = 0; cam < n; ++cam) {
-            const int32_t p = keys_[candidate.key_offset + cam];
+            const int32_t p = Key(candidate, cam);
             if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
           }
         }
       }
     }
   }
-  stats_.candidates += candidates_.size();
+}
 
+bool Reconstructor::ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t j,
+                                         std::span<const std::vector<Vec2d>> points_px) {
+  // The nearest 2D point in every other camera that reprojects within tolerance joins; the
+  // candidate is triangulated again from all its views, and views that no longer fit leave.
+  const size_t n = rig_.size();
+  bool extended = false;
+  for (size_t k = 0; k < n; ++k) {
+    if (k == i || k == j || points_px[k].empty()) continue;
+    if (rig_[k].DepthOf(candidate.point) <= 0.0) continue;
+    double best = options_.reprojection_tolerance_px;
+    int32_t best_index = -1;
+    const Vec3d q = rig_[k].cam_from_world * candidate.point;
+    const Vec2d projected = rig_[k].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
+    grids_[k].ForEachNear(projected, options_.reprojection_tolerance_px, [&](uint32_t p) {
+      const double e = glm::length(points_px[k][p] - projected);
+      if (e < best) {
+        best = e;
+        best_index = static_cast<int32_t>(p);
+      }
+    });
+    if (best_index >= 0) {
+      keys_[candidate.key_offset + k] = best_index;
+      extended = true;
+    }
+  }
+  if (!extended) return true;
+  const Candidate pair_only = candidate;
+  if (!TriangulateCandidate(candidate, points_px)) candidate = pair_only;
+  bool removed = false;
+  for (size_t k = 0; k < n; ++k) {
+    const int32_t p = keys_[candidate.key_offset + k];
+    if (p < 0 || k == i || k == j) continue;
+    if (ReprojectionError(rig_[k], candidate.point, points_px[k][static_cast<size_t>(p)]) >
+        options_.reprojection_tolerance_px) {
+      keys_[candidate.key_offset + k] = -1;
+      removed = true;
+    }
+  }
+  return !removed || TriangulateCandidate(candidate, points_px);
+}
+
+void Reconstructor::RemoveDuplicates() {
   // Exact duplicates (the same views found from several camera pairs) go; duplicates share
   // every point, so only candidates sharing the first point are compared. A strict subset
   // stays: it is the same marker with fewer views and loses to its superset in the
   // resolution, unless the superset's extra view belongs to another marker and the superset
   // is ruled out; then the subset is the right answer.
-  const size_t num_candidates = candidates_.size();
-  for (size_t x = 0; x < num_candidates; ++x) {
+  const size_t n = rig_.size();
+  for (size_t x = 0; x < candidates_.size(); ++x) {
     Candidate& cx = candidates_[x];
     if (cx.state == 3) continue;
     size_t first = 0;
-    while (key(cx, first) < 0) ++first;
-    for (uint32_t y : users_[point_offset_[first] + static_cast<uint32_t>(key(cx, first))]) {
+    while (Key(cx, first) < 0) ++first;
+    for (uint32_t y : users_[point_offset_[first] + static_cast<uint32_t>(Key(cx, first))]) {
       if (y <= x || candidates_[y].state == 3) continue;
       bool same = true;
-      for (size_t c = 0; c < n && same; ++c) same = key(cx, c) == key(candidates_[y], c);
+      for (size_t c = 0; c < n && same; ++c) same = Key(cx, c) == Key(candidates_[y], c);
       if (same) candidates_[y].state = 3;
     }
   }
+}
 
+void Reconstructor::MarkDoubtful(std::span<const std::vector<Vec2d>> points_px,
+                                 std::span<const std::vector<Vec3d>> merged_px) {
   // A two-view candidate is doubtful when a merged blob in one of its cameras lies on the
   // epipolar line of its point in the other: that blob may hold the point's true partner.
-  if (!merged_px.empty()) {
-    for (Candidate& c : candidates_) {
-      c.doubtful = false;
-      if (c.state == 3 || c.num_views != 2) continue;
-      size_t cams[2], k = 0;
-      for (size_t cam = 0; cam < n && k < 2; ++cam)
-        if (key(c, cam) >= 0) cams[k++] = cam;
-      for (int side = 0; side < 2 && !c.doubtful; ++side) {
-        const size_t from = cams[side], to = cams[1 - side];
-        const Vec2d& x = points_px[from][static_cast<size_t>(key(c, from))];
-        const Vec3d line = fundamental_[from * n + to] * Vec3d(x, 1.0);
-        const double norm = std::sqrt(line.x * line.x + line.y * line.y);
-        for (const Vec3d& blob : merged_px[to]) {
-          const double distance = std::abs(line.x * blob.x + line.y * blob.y + line.z) / norm;
-          if (distance <= options_.epipolar_tolerance_px + blob.z) {
-            c.doubtful = true;
-            break;
-          }
+  const size_t n = rig_.size();
+  for (Candidate& c : candidates_) {
+    c.doubtful = false;
+    if (c.state == 3 || c.num_views != 2) continue;
+    size_t cams[2], k = 0;
+    for (size_t cam = 0; cam < n && k < 2; ++cam)
+      if (Key(c, cam) >= 0) cams[k++] = cam;
+    for (int side = 0; side < 2 && !c.doubtful; ++side) {
+      const size_t from = cams[side], to = cams[1 - side];
+      const Vec2d& x = points_px[from][static_cast<size_t>(Key(c, from))];
+      const Vec3d line = fundamental_[from * n + to] * Vec3d(x, 1.0);
+      const double norm = std::sqrt(line.x * line.x + line.y * line.y);
+      for (const Vec3d& blob : merged_px[to]) {
+        const double distance = std::abs(line.x * blob.x + line.y * blob.y + line.z) / norm;
+        if (distance <= options_.epipolar_tolerance_px + blob.z) {
+          c.doubtful = true;
+          break;
         }
       }
     }
   }
+}
 
-  // 2. Resolution, best candidates first.
+void Reconstructor::ResolveBestFirst() {
+  // "Each 2D point is used once": best candidates first (more views, then lower error). One
+  // whose points no other open candidate uses is confirmed; one that shares a point with a
+  // confirmed candidate is ruled out; one beats its rivals with >= 3 views against fewer, or
+  // when every rival's error exceeds its own by more than ghost_margin_px. Until nothing changes.
+  const size_t n = rig_.size();
   order_.clear();
-  for (uint32_t x = 0; x < num_candidates; ++x) {
+  for (uint32_t x = 0; x < candidates_.size(); ++x) {
     if (candidates_[x].state != 3) order_.push_back(x);
   }
   std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
@@ -272,7 +296,6 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     if (ca.error_px != cb.error_px) return ca.error_px < cb.error_px;
     return a < b;  // deterministic
   });
-
   bool changed = true;
   while (changed) {
     changed = false;
@@ -281,7 +304,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       if (cx.state != 0) continue;
       bool point_taken = false, has_rival = false, beats_all = true;
       for (size_t c = 0; c < n && !point_taken; ++c) {
-        const int32_t k = key(cx, c);
+        const int32_t k = Key(cx, c);
         if (k < 0) continue;
         for (uint32_t y : users_[point_offset_[c] + static_cast<uint32_t>(k)]) {
           if (y == x) continue;
@@ -307,15 +330,16 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       }
     }
   }
+}
 
-  // 3. Output: confirmed, then ambiguous with group ids (connected rivals).
-  if (group_of_.capacity() < num_candidates) group_of_.reserve(2 * num_candidates);  // (assign alone grows to fit exactly)
-  group_of_.assign(num_candidates, -1);
+void Reconstructor::GroupAmbiguous() {
+  // Open candidates that share 2D points, directly or through others, form one group of rivals.
+  const size_t n = rig_.size();
+  if (group_of_.capacity() < candidates_.size()) group_of_.reserve(2 * candidates_.size());  // (assign alone grows to fit exactly)
+  group_of_.assign(candidates_.size(), -1);
   int32_t next_group = 0;
   for (uint32_t x : order_) {
-    const Candidate& cx = candidates_[x];
-    if (cx.state != 0 || group_of_[x] >= 0) continue;
-    // Flood fill over shared 2D points among open candidates.
+    if (candidates_[x].state != 0 || group_of_[x] >= 0) continue;
     group_of_[x] = next_group;
     // Closure: repeat until no new rival joins (groups are small; no allocation).
     bool grew = true;
@@ -324,7 +348,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       for (uint32_t y : order_) {
         if (candidates_[y].state != 0 || group_of_[y] != next_group) continue;
         for (size_t c = 0; c < n; ++c) {
-          const int32_t k = key(candidates_[y], c);
+          const int32_t k = Key(candidates_[y], c);
           if (k < 0) continue;
           for (uint32_t z : users_[point_offset_[c] + static_cast<uint32_t>(k)]) {
             if (candidates_[z].state == 0 && group_of_[z] < 0) {
@@ -337,6 +361,12 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
     ++next_group;
   }
+}
+
+void Reconstructor::WriteOutput(std::span<const std::vector<Vec2d>> points_px,
+                                std::span<const std::vector<uint32_t>> index_of, Reconstruction* out) {
+  // Confirmed markers first, then the ambiguous ones with their group ids.
+  const size_t n = rig_.size();
   for (int pass = 0; pass < 2; ++pass) {
     for (uint32_t x : order_) {
       const Candidate& cx = candidates_[x];
@@ -350,7 +380,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       marker.status = pass == 0 ? MarkerStatus::kConfirmed : MarkerStatus::kAmbiguous;
       marker.group = pass == 0 ? -1 : group_of_[x];
       for (size_t c = 0; c < n; ++c) {
-        const int32_t k = key(cx, c);
+        const int32_t k = Key(cx, c);
         if (k < 0) continue;
         MarkerView view;
         view.camera = static_cast<uint16_t>(c);
@@ -362,7 +392,6 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       if (pass == 0) ++stats_.confirmed; else ++stats_.ambiguous;
     }
   }
-  uncertainty_px_ = {};  // (the caller's lists live for this call only)
 }
 
 }  // namespace irmocap

@@ -88,7 +88,19 @@ class Reconstructor {
     int state;            // 0 open, 1 confirmed, 2 ruled out, 3 removed (duplicate/subset)
     bool doubtful;        // a merged blob may hold the true partner of one of its points
   };
+  // The steps of Reconstruct, in order.
+  void StartFrame(std::span<const std::vector<Vec2d>> points_px);
+  void MakePairCandidates(std::span<const std::vector<Vec2d>> points_px);
+  bool ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t j, std::span<const std::vector<Vec2d>> points_px);
+  void RemoveDuplicates();
+  void MarkDoubtful(std::span<const std::vector<Vec2d>> points_px, std::span<const std::vector<Vec3d>> merged_px);
+  void ResolveBestFirst();
+  void GroupAmbiguous();
+  void WriteOutput(std::span<const std::vector<Vec2d>> points_px, std::span<const std::vector<uint32_t>> index_of,
+                   Reconstruction* out);
+
   bool TriangulateCandidate(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
+  int32_t Key(const Candidate& candidate, size_t camera) const { return keys_[candidate.key_offset + camera]; }
   double UncertaintyOf(size_t camera, int32_t point) const {
     return uncertainty_px_.empty() ? 0.0 : uncertainty_px_[camera][static_cast<size_t>(point)];
   }
