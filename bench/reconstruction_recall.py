@@ -32,8 +32,15 @@ def main() -> int:
     parser.add_argument("--trials", nargs="+", default=list(WALKS))
     parser.add_argument("--data", type=Path, default=REAL)
     parser.add_argument("--max-frames", type=int, default=None)
+    parser.add_argument("--effects", action="store_true",
+                        help="real-image effects on: the body hides parts of discs, 2 ms exposure (motion blur), "
+                             "saturation, bloom, vignetting, hot pixels")
     args = parser.parse_args()
     options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11)
+    if args.effects:
+        options = irmocap.SyntheticOptions(
+            drop_probability=0.02, seed=11, partial_occlusion=True, exposure_s=0.002, marker_peak=400.0,
+            bloom_fraction=0.1, vignetting=0.3, hot_pixels_per_camera=20)
     print("| trial | cameras | frames | distinct wanted | distinct recall | separable recall | RMS mm (distinct) "
           "| ghosts / confirmed | split markers / wrong / confirmed wrong | split RMS px | merged pairs flagged | s |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")

@@ -54,7 +54,8 @@ void BindSource(py::module_& m) {
       .def_readwrite("paced", &SourceOptions::paced)
       .def_readwrite("speed", &SourceOptions::speed);
 
-  py::class_<SyntheticOptions>(m, "SyntheticOptions", "Simulator settings (marker size, blur, noise, glints, drops).")
+  py::class_<SyntheticOptions>(m, "SyntheticOptions", "Simulator settings (marker size, blur, noise, glints, drops; real-image effects: partial occlusion, motion blur, "
+                                                   "saturation (marker_peak > 255), bloom, strobes, hot pixels, vignetting).")
       .def(py::init([](py::kwargs kwargs) {
         auto o = OptionsFromKwargs<SyntheticOptions>(kwargs, "SyntheticOptions");
         o.Check();
@@ -69,7 +70,15 @@ void BindSource(py::module_& m) {
       .def_readwrite("shot_noise_gain", &SyntheticOptions::shot_noise_gain)
       .def_readwrite("glints_per_camera", &SyntheticOptions::glints_per_camera)
       .def_readwrite("drop_probability", &SyntheticOptions::drop_probability)
-      .def_readwrite("seed", &SyntheticOptions::seed);
+      .def_readwrite("seed", &SyntheticOptions::seed)
+      .def_readwrite("partial_occlusion", &SyntheticOptions::partial_occlusion,
+                     "the body proxy hides the part of a disc behind it (crescents), not only whole markers")
+      .def_readwrite("exposure_s", &SyntheticOptions::exposure_s, "motion blur over the exposure (IR mocap: 0.00025-0.001)")
+      .def_readwrite("bloom_fraction", &SyntheticOptions::bloom_fraction, "halo around every blob, fraction of its peak (~0.1)")
+      .def_readwrite("bloom_sigma_px", &SyntheticOptions::bloom_sigma_px)
+      .def_readwrite("strobes_per_camera", &SyntheticOptions::strobes_per_camera, "other cameras' strobe rings in view")
+      .def_readwrite("hot_pixels_per_camera", &SyntheticOptions::hot_pixels_per_camera)
+      .def_readwrite("vignetting", &SyntheticOptions::vignetting, "brightness lost at the image corners (~0.3)");
 
   m.def(
       "thesis_rig",

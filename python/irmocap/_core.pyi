@@ -170,9 +170,61 @@ class SourceOptions:
         ...
 class SyntheticOptions:
     """
-    Simulator settings (marker size, blur, noise, glints, drops).
+    Simulator settings (marker size, blur, noise, glints, drops; real-image effects: partial occlusion, motion blur, saturation (marker_peak > 255), bloom, strobes, hot pixels, vignetting).
     """
     def __init__(self, **kwargs) -> None:
+        ...
+    @property
+    def bloom_fraction(self) -> float:
+        """
+        halo around every blob, fraction of its peak (~0.1)
+        """
+    @bloom_fraction.setter
+    def bloom_fraction(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def bloom_sigma_px(self) -> float:
+        ...
+    @bloom_sigma_px.setter
+    def bloom_sigma_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def exposure_s(self) -> float:
+        """
+        motion blur over the exposure (IR mocap: 0.00025-0.001)
+        """
+    @exposure_s.setter
+    def exposure_s(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def hot_pixels_per_camera(self) -> int:
+        ...
+    @hot_pixels_per_camera.setter
+    def hot_pixels_per_camera(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def partial_occlusion(self) -> bool:
+        """
+        the body proxy hides the part of a disc behind it (crescents), not only whole markers
+        """
+    @partial_occlusion.setter
+    def partial_occlusion(self, arg0: bool) -> None:
+        ...
+    @property
+    def strobes_per_camera(self) -> int:
+        """
+        other cameras' strobe rings in view
+        """
+    @strobes_per_camera.setter
+    def strobes_per_camera(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def vignetting(self) -> float:
+        """
+        brightness lost at the image corners (~0.3)
+        """
+    @vignetting.setter
+    def vignetting(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def background_level(self) -> float:

@@ -9,6 +9,9 @@ Two sets of *wanted* markers:
 * ``distinct``: visible, and its centre at least 3 px from every other visible blob's centre in
   at least two cameras, even where the blobs touch (merged blobs that a splitter can take apart).
 
+"Visible" means at least half of the disc: where the body hides more of it (the simulator's
+``partial_occlusion``), what is left is a sliver no detector can centre.
+
 A wanted marker is *found* when a 3D point lies within 5 mm of it. A 3D point farther than 5 mm
 from every true marker is a *ghost*. A marker the splitter took out of a merged blob is a *wrong
 split* when its centre lies more than 1 px from every true blob centre in its image; a confirmed
@@ -26,6 +29,7 @@ from . import _core, simulate
 
 FOUND_WITHIN_MM = 5.0
 WRONG_SPLIT_PX = 1.0
+MIN_VISIBLE_FRACTION = 0.5  # of a disc the body partly hides: less is a sliver no detector can centre
 MIN_SEPARATION_PX = 3.0
 _VISIBLE = simulate.BLOB_STATES.index("visible")
 
@@ -117,6 +121,8 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
             if b["marker"] < 0:
                 continue
             seen[camera, b["marker"]] = True
+            if b["visible_fraction"] < MIN_VISIBLE_FRACTION:
+                continue
             separable[camera, b["marker"]] = b["min_gap_px"] >= MIN_SEPARATION_PX
             distinct[camera, b["marker"]] = centre_gap >= MIN_SEPARATION_PX
     distance_to_output = (

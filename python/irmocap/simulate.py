@@ -141,7 +141,7 @@ class SessionTruth:
     positions_mm: np.ndarray  # (frames, markers, 3)
     marker_names: list[str]
     cameras: list[str]
-    blobs: np.ndarray  # structured: frame, camera, marker, u_px, v_px, radius_px, depth_mm, state, min_gap_px, nearest_marker
+    blobs: np.ndarray  # structured: frame, camera, marker, u_px, v_px, radius_px, depth_mm, state, min_gap_px, nearest_marker, visible_fraction
 
     def blobs_of(self, frame: int, camera: int) -> np.ndarray:
         b = self.blobs
@@ -171,14 +171,14 @@ def load_truth(session_folder: str | Path) -> SessionTruth:
     dtype = [
         ("frame", np.int32), ("camera", np.int32), ("marker", np.int32), ("u_px", np.float64), ("v_px", np.float64),
         ("radius_px", np.float64), ("depth_mm", np.float64), ("state", np.int32), ("min_gap_px", np.float64),
-        ("nearest_marker", np.int32),
+        ("nearest_marker", np.int32), ("visible_fraction", np.float64),
     ]
     blobs = np.array(
         [
             (
                 int(r["frame"]), cameras.index(r["camera"]), int(r["marker"]), float(r["u_px"]), float(r["v_px"]),
                 float(r["radius_px"]), float(r["depth_mm"]), BLOB_STATES.index(r["state"]), float(r["min_gap_px"]),
-                int(r["nearest_marker"]),
+                int(r["nearest_marker"]), float(r.get("visible_fraction") or 1.0),
             )
             for r in blob_rows
         ],

@@ -181,7 +181,7 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         m.box.x0 == 0 || m.box.y0 == 0 || m.box.x1 == image.width - 1 || m.box.y1 == image.height - 1;
     if ((marker.merged || (cut_by_edge && m.area >= options_.min_merged_area_px)) && options_.split_merged &&
         splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_)) {
-      if (split_.size() == 1) {  // one marker the edge cuts
+      if (split_.size() == 1) {  // one marker the image edge or a limb cuts
         marker.pixel = split_[0].pixel;
         marker.merged = false;
         marker.truncated = true;

@@ -35,7 +35,7 @@ struct BlobDetectorStats {
   uint64_t merged = 0;          // blobs flagged merged (before splitting)
   uint64_t split_blobs = 0;     // of those, taken apart
   uint64_t split_markers = 0;   // markers they gave
-  uint64_t truncated = 0;       // single blobs cut by the image edge, centred on their visible part
+  uint64_t truncated = 0;       // single blobs cut by the image edge or a limb, centred on their visible part
   uint64_t clipped_frames = 0;
 };
 

@@ -75,6 +75,7 @@ void BlobSplitter::Reserve(double max_area_px) {
   grid_.reserve(grid);
   foreground_.reserve(grid);
   in_image_.reserve(grid);
+  evidence_.reserve(grid);
   edges_.reserve(4);
   peaks_.reserve(max_pixels_);
   best_.reserve(8);
@@ -456,16 +457,189 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
 }
 
 bool BlobSplitter::TryFit(double* best_mismatch) {
-  // A further disc must explain clearly more than the discs before it.
-  constexpr double kRequiredGainPerDisc = 0.05;
   if (!FitDiscs(trial_)) return false;
+  Consider(best_mismatch, false);
+  return true;
+}
+
+void BlobSplitter::Consider(double* best_mismatch, bool cut_by_a_wall) {
+  // The explanation with the lowest mismatch wins, each further disc and an occluding line
+  // paying a toll: more must explain clearly more.
+  constexpr double kTollPerDisc = 0.05, kTollForAWall = 0.05;
   const double mismatch = Mismatch(trial_);
-  const size_t extra = best_.empty() || trial_.size() <= best_.size() ? 0 : trial_.size() - best_.size();
-  if (mismatch < *best_mismatch - kRequiredGainPerDisc * static_cast<double>(extra)) {
+  const double score = mismatch + kTollPerDisc * static_cast<double>(trial_.size() - 1) + (cut_by_a_wall ? kTollForAWall : 0.0);
+  if (score < best_score_) {
     best_ = trial_;
+    best_score_ = score;
+    best_cut_by_a_wall_ = cut_by_a_wall;
     *best_mismatch = mismatch;
   }
-  return true;
+}
+
+void BlobSplitter::TryCrescent(double* best_mismatch) {
+  // A small marker cut is a handful of pixels: its shape cannot tell a crescent from touching
+  // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below these).
+  constexpr double kSmallestCrescentRadiusPx = 3.0;  // at the threshold
+  constexpr size_t kFewestCrescentPixels = 30;
+  if (num_pixels_ < kFewestCrescentPixels) return;
+  // A marker partly behind a limb: a disc cut by a straight line. The line runs along the
+  // blob's long axis, on its flat side (the side its mass leans to: a circular segment is
+  // heaviest at its chord), through its outermost pixels there.
+  double sw = 0, sx = 0, sy = 0;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    sw += pw_[i];
+    sx += pw_[i] * px_[i];
+    sy += pw_[i] * py_[i];
+  }
+  const double cx = sx / sw, cy = sy / sw;
+  double sxx = 0, syy = 0, sxy = 0;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    const double dx = px_[i] - cx, dy = py_[i] - cy;
+    sxx += pw_[i] * dx * dx;
+    syy += pw_[i] * dy * dy;
+    sxy += pw_[i] * dx * dy;
+  }
+  const double major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+  // Touching markers leave a waist between them; a disc cut by a line has none. The blob's
+  // width along its long axis (pixels per 1 px bin) must rise to one maximum and fall.
+  {
+    const double ax = std::cos(major_angle), ay = std::sin(major_angle);
+    int width[64] = {0};
+    double lowest = 1e9;
+    for (size_t i = 0; i < num_pixels_; ++i) lowest = std::min(lowest, (px_[i] - cx) * ax + (py_[i] - cy) * ay);
+    int bins = 0;
+    for (size_t i = 0; i < num_pixels_; ++i) {
+      const int bin = std::min(63, static_cast<int>((px_[i] - cx) * ax + (py_[i] - cy) * ay - lowest));
+      ++width[bin];
+      bins = std::max(bins, bin + 1);
+    }
+    // A waist: after narrowing by a quarter of the widest (and 2 px), it widens as much again.
+    // (Widths smoothed over three bins: a slanted outline steps by a pixel here and there.)
+    double smooth[64], widest = 0.0;
+    for (int b = 0; b < bins; ++b) {
+      smooth[b] = 0.5 * width[b] + 0.25 * (b > 0 ? width[b - 1] : 0) + 0.25 * (b + 1 < bins ? width[b + 1] : 0);
+      widest = std::max(widest, smooth[b]);
+    }
+    const double dip = std::max(2.0, 0.25 * widest);
+    for (int direction : {1, -1}) {
+      double peak_so_far = 0.0, narrowest = 1e9;
+      for (int k = 0; k < bins; ++k) {
+        const int b = direction > 0 ? k : bins - 1 - k;
+        if (smooth[b] >= peak_so_far) {
+          peak_so_far = smooth[b];
+          narrowest = smooth[b];
+          continue;
+        }
+        narrowest = std::min(narrowest, smooth[b]);
+        if (peak_so_far - narrowest >= dip && smooth[b] - narrowest >= dip) return;
+      }
+    }
+  }
+  const double angle = major_angle + 0.5 * kPi;  // the minor axis
+  double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    const double u = (px_[i] - cx) * nx + (py_[i] - cy) * ny;
+    skew += pw_[i] * u * u * u;
+  }
+  if (skew > 0.0) {  // the long tail points away from the chord
+    nx = -nx;
+    ny = -ny;
+  }
+  double reach = -1e9;
+  for (size_t i = 0; i < num_pixels_; ++i) reach = std::max(reach, px_[i] * nx + py_[i] * ny);
+  // The line itself: where the light falls to half the interior's. A pixel the line covers by
+  // a fraction f (its brightness over the interior's) has its centre f - 1/2 inside the line.
+  float interior = 0.0f;
+  for (size_t i = 0; i < num_pixels_; ++i) interior = std::max(interior, pw_[i]);
+  double line = -1e9;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    const double covered = std::min(1.0, static_cast<double>(pw_[i]) / interior);
+    if (covered >= 0.1) line = std::max(line, px_[i] * nx + py_[i] * ny + covered - 0.5);
+  }
+  // A limb cuts through the marker's bright interior: the blob is bright right up to the line.
+  // A round edge (touching markers, a small marker) fades out there.
+  float brightest = 0.0f, brightest_at_line = 0.0f;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    brightest = std::max(brightest, pw_[i]);
+    if (px_[i] * nx + py_[i] * ny >= reach - 0.75) brightest_at_line = std::max(brightest_at_line, pw_[i]);
+  }
+  if (brightest_at_line < 0.4f * brightest) return;
+  const Edge wall{nx, ny, line};
+  // Beyond the line the image holds no evidence (the limb hides what is there).
+  evidence_.assign(grid_.size(), 1.0f);
+  for (int gy = 0; gy < grid_height_; ++gy)
+    for (int gx = 0; gx < grid_width_; ++gx) {
+      const size_t k = static_cast<size_t>(gy * grid_width_ + gx);
+      if ((!in_image_.empty() && in_image_[k] == 0.0f) || gx * nx + gy * ny > wall.c) evidence_[k] = 0.0f;
+    }
+  in_image_.swap(evidence_);
+  edges_.push_back(wall);
+  // The centre: a circle fitted (algebraically, Kasa) to the blob's outline away from the line,
+  // the arc the limb leaves. Outline pixels lie about half a pixel inside the threshold
+  // contour all round: that shrinks the circle, it does not move its centre.
+  double sxx2 = 0, sxy2 = 0, syy2 = 0, sx1 = 0, sy1 = 0, s1 = 0, sxz = 0, syz = 0, sz = 0;
+  const int gw = grid_width_;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    if (px_[i] * nx + py_[i] * ny > line - 1.0) continue;  // on (or near) the line
+    const int k = static_cast<int>(py_[i]) * gw + static_cast<int>(px_[i]);
+    if (grid_[static_cast<size_t>(k - 1)] != 0 && grid_[static_cast<size_t>(k + 1)] != 0 &&
+        grid_[static_cast<size_t>(k - gw)] != 0 && grid_[static_cast<size_t>(k + gw)] != 0)
+      continue;  // inside
+    const double x = px_[i], y = py_[i], z = x * x + y * y;
+    sxx2 += x * x, sxy2 += x * y, syy2 += y * y, sx1 += x, sy1 += y, s1 += 1.0;
+    sxz += x * z, syz += y * z, sz += z;
+  }
+  if (s1 < 8.0) {  // too little arc to fit
+    edges_.pop_back();
+    in_image_.swap(evidence_);
+    return;
+  }
+  // [x y 1] [D E F]^T = -(x^2 + y^2), least squares: the 3 x 3 normal equations (Cramer).
+  const double m[3][3] = {{sxx2, sxy2, sx1}, {sxy2, syy2, sy1}, {sx1, sy1, s1}}, rhs[3] = {-sxz, -syz, -sz};
+  auto det3 = [](const double q[3][3]) {
+    return q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1]) - q[0][1] * (q[1][0] * q[2][2] - q[1][2] * q[2][0]) +
+           q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]);
+  };
+  const double det = det3(m);
+  double solution[3] = {0, 0, 0};
+  for (int col = 0; col < 3 && std::abs(det) > 1e-9; ++col) {
+    double q[3][3];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) q[r][c] = c == col ? rhs[r] : m[r][c];
+    solution[col] = det3(q) / det;
+  }
+  const double centre_x = -0.5 * solution[0], centre_y = -0.5 * solution[1];
+  const double outline_radius_sq = centre_x * centre_x + centre_y * centre_y - solution[2];
+  if (std::abs(det) <= 1e-9 || !(outline_radius_sq > 0.0)) {
+    edges_.pop_back();
+    in_image_.swap(evidence_);
+    return;
+  }
+  Disc disc{centre_x, centre_y, std::sqrt(outline_radius_sq) + 0.5};  // the outline pixels' centres lie inside
+  disc.slab_half_width = line - (centre_x * nx + centre_y * ny);     // the centre's distance to the line
+  // Plausible as a marker behind a limb: big enough, cut by the line in front of its centre
+  // (at least half of it shows) and by a good part, reaching beyond the blob only across the line.
+  double t_low = 1e9, t_high = -1e9, n_low = 1e9;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    const double t = -px_[i] * ny + py_[i] * nx, n = px_[i] * nx + py_[i] * ny;
+    t_low = std::min(t_low, t);
+    t_high = std::max(t_high, t);
+    n_low = std::min(n_low, n);
+  }
+  const double t_centre = -disc.x * ny + disc.y * nx, n_centre = disc.x * nx + disc.y * ny;
+  const bool plausible = disc.r >= kSmallestCrescentRadiusPx && disc.slab_half_width >= 0.0 &&
+                         disc.slab_half_width <= 0.8 * disc.r && t_centre - disc.r >= t_low - 1.5 &&
+                         t_centre + disc.r <= t_high + 1.5 && n_centre - disc.r >= n_low - 1.5;
+  if (plausible) {
+    double flux = 0.0, area = 0.0;
+    for (size_t i = 0; i < num_pixels_; ++i) flux += pw_[i], area += 1.0;
+    disc.flux = flux;
+    disc.area = area;
+    trial_.assign(1, disc);
+    Consider(best_mismatch, true);
+  }
+  edges_.pop_back();
+  in_image_.swap(evidence_);
 }
 
 bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
@@ -479,6 +653,8 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
 
   best_.clear();
+  best_score_ = std::numeric_limits<double>::infinity();
+  best_cut_by_a_wall_ = false;
   double best_mismatch = std::numeric_limits<double>::infinity();
 
   // A blob the image's edge cuts may be one marker: a disc centred in the window mirrored
@@ -546,7 +722,14 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
       if (!TryFit(&best_mismatch)) break;
     }
   }
-  if (best_mismatch > options_.max_mismatch || best_.empty() || (best_.size() < 2 && edges_.empty())) return false;
+  // Start 3: one marker partly hidden behind a limb (a crescent), when no set of whole discs
+  // explains the blob well (touching markers are no crescent) and the image edge does not cut it.
+  constexpr double kWellExplained = 0.15;
+  if (options_.crescents && edges_.empty() && !(best_.size() >= 2 && best_mismatch <= kWellExplained))
+    TryCrescent(&best_mismatch);
+  if (best_mismatch > options_.max_mismatch || best_.empty() ||
+      (best_.size() < 2 && edges_.empty() && !best_cut_by_a_wall_))
+    return false;
   for (const Disc& d : best_) {
     SplitMarker m;
     m.pixel = Vec2d(box.x0 - 1 + d.x, box.y0 - 1 + d.y);  // grid -> image coordinates

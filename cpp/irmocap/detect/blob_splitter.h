@@ -27,6 +27,7 @@ struct BlobSplitterOptions {
   int max_markers = 3;              // at most this many markers per blob (2..6)
   double max_mismatch = 0.35;       // (pixels in no disc + disc area outside the blob) / blob area
   double min_separation = 0.6;      // centres closer than this many radii are one marker
+  bool crescents = true;            // a blob may be one marker partly hidden behind a limb (a disc cut by a line)
   void Check() const;               // throws std::invalid_argument naming the field and its range
 };
 
@@ -75,6 +76,10 @@ class BlobSplitter {
   // Fits `trial_` and keeps it in `best_` when it explains the blob clearly better; false if
   // the fit failed (a disc lost its pixels, or two discs became one).
   bool TryFit(double* best_mismatch);
+  // Keeps `trial_` in `best_` when it explains the blob better (after the tolls).
+  void Consider(double* best_mismatch, bool cut_by_a_wall);
+  // Tries one disc cut by a straight occluding line (a marker partly behind a limb).
+  void TryCrescent(double* best_mismatch);
   // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
   bool FitDiscs(std::vector<Disc>& discs) const;
   // FitDiscs' sums for two discs and no image edge (the common case), in one pass.
@@ -95,6 +100,9 @@ class BlobSplitter {
   std::vector<float> foreground_;
   std::vector<float> in_image_;     // 1 for grid cells inside the image, 0 beyond its edge
   std::vector<Edge> edges_;
+  std::vector<float> evidence_;     // scratch: in_image_ with an occluding line's far side cleared
+  double best_score_ = 0.0;         // of best_: mismatch plus the tolls for its discs and wall
+  bool best_cut_by_a_wall_ = false; // best_ is one disc behind an occluding line
   int grid_width_ = 0, grid_height_ = 0;
   std::vector<int32_t> stack_;      // flood fill
   std::vector<Disc> best_, trial_;

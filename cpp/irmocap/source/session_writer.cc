@@ -175,12 +175,16 @@ void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, 
   }
   std::ostringstream markers_csv, blobs_csv;
   markers_csv << std::setprecision(10) << "frame,marker,name,x_mm,y_mm,z_mm\n";
-  blobs_csv << std::setprecision(10) << "frame,camera,marker,u_px,v_px,radius_px,depth_mm,state,min_gap_px,nearest_marker\n";
+  blobs_csv << std::setprecision(10)
+            << "frame,camera,marker,u_px,v_px,radius_px,depth_mm,state,min_gap_px,nearest_marker,visible_fraction\n";
   std::vector<std::vector<BlobTruth>> truth;
   static const std::vector<Capsule> kNoOccluders;
+  std::vector<Vec3d> velocities;
   for (size_t f = 0; f < scene.markers_in_world.size(); ++f) {
     const auto& markers = scene.markers_in_world[f];
-    renderer.Render(f, markers, scene.occluders.empty() ? kNoOccluders : scene.occluders[f], targets, &truth);
+    velocities.clear();
+    if (options.exposure_s > 0.0) scene.VelocitiesAt(f, &velocities);
+    renderer.Render(f, markers, scene.occluders.empty() ? kNoOccluders : scene.occluders[f], targets, &truth, velocities);
     const auto t_ns = static_cast<int64_t>(std::llround(static_cast<double>(f) * 1e9 / scene.fps));
     writer.Write(views, std::vector<int64_t>(rig.size(), t_ns));
     for (size_t m = 0; m < markers.size(); ++m) {
@@ -192,7 +196,7 @@ void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, 
       for (const BlobTruth& b : truth[c]) {
         blobs_csv << f << ',' << rig[c].name << ',' << b.marker << ',' << b.pixel.x << ',' << b.pixel.y << ','
                   << b.radius_px << ',' << b.depth_mm << ',' << ToString(b.state) << ',' << b.min_gap_px << ','
-                  << b.nearest_marker << '\n';
+                  << b.nearest_marker << ',' << b.visible_fraction << '\n';
       }
     }
   }

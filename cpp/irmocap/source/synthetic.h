@@ -36,6 +36,16 @@ struct SyntheticOptions {
   double drop_probability = 0.0;    // each marker in each camera and frame, independently
   uint64_t seed = 1;
 
+  // Real-image effects (issue 15). Each is off by default; the values it takes when on follow
+  // what IR motion-capture cameras show. marker_peak above 255 saturates (flat-topped blobs).
+  bool partial_occlusion = false;   // the body proxy hides the part of a disc behind it (a crescent), not only whole markers
+  double exposure_s = 0.0;          // motion blur over the exposure (IR mocap: 0.25-1 ms; needs the markers' velocities)
+  double bloom_fraction = 0.0;      // a halo around every blob, its peak this fraction of the blob's (flare, blooming; ~0.1)
+  double bloom_sigma_px = 2.5;      // the halo's width
+  int strobes_per_camera = 0;       // another camera's strobe ring in view: a large, saturated, static blob
+  int hot_pixels_per_camera = 0;    // stuck bright pixels
+  double vignetting = 0.0;          // brightness lost at the image corners: gain 1 - v (r / r_corner)^2 (~0.3)
+
   void Check() const;  // throws std::invalid_argument
 };
 
@@ -56,6 +66,7 @@ struct BlobTruth {
   double radius_px = 0.0;
   double depth_mm = 0.0;
   BlobState state = BlobState::kAbsent;
+  double visible_fraction = 1.0;  // of the disc (partial_occlusion: < 1 where the body hides part of it)
   // Edge-to-edge distance (px) to the nearest other visible blob or glint in this image;
   // negative when the discs overlap (the detector sees one merged blob). +inf if alone.
   double min_gap_px = 0.0;
@@ -69,24 +80,40 @@ class SyntheticRenderer {
   // Renders frame `frame_index` of all cameras into `images` (one per rig camera, sized to
   // match) and, if `truth` is not null, fills truth[camera] with one entry per marker and glint.
   // `markers_in_world`: NaN coordinates mark an absent marker. Deterministic in (seed, frame).
+  // `velocities_mm_s` (one per marker, or empty: still) blur the markers over the exposure
+  // (options.exposure_s); the truth is the mid-exposure position.
   void Render(uint64_t frame_index, const std::vector<Vec3d>& markers_in_world, const std::vector<Capsule>& occluders,
-              const std::vector<FrameBuffer*>& images, std::vector<std::vector<BlobTruth>>* truth);
+              const std::vector<FrameBuffer*>& images, std::vector<std::vector<BlobTruth>>* truth,
+              const std::vector<Vec3d>& velocities_mm_s = {});
 
   const Rig& rig() const { return rig_; }
   const SyntheticOptions& options() const { return options_; }
 
  private:
-  struct Glint {
+  struct Glint {  // (and strobes)
     Vec2d pixel;
     double radius_px;
     double peak;
   };
+  // Per blob of the camera being rendered: half the image motion over the exposure, and the
+  // occluders to test each pixel against (partial occlusion).
+  struct BlobExtras {
+    Vec2d half_motion_px{0.0};
+    bool partly_hidden = false;
+  };
   void RenderCamera(size_t camera, uint64_t frame_index, std::vector<BlobTruth>& blobs, FrameBuffer& image);
+  // Whether the sight line from camera `camera` to the point of marker `x`'s sphere seen at
+  // image offset `offset_px` from its centre is blocked by an occluder.
+  bool HiddenAt(size_t camera, const Vec3d& x, const Vec2d& offset_px, double depth_mm) const;
 
   Rig rig_;
   SyntheticOptions options_;
   std::vector<float> noise_table_;            // N(0,1) samples, reused with per-frame offsets
-  std::vector<std::vector<Glint>> glints_;    // per camera
+  std::vector<std::vector<Glint>> glints_;    // per camera: glints, then strobes
+  std::vector<std::vector<std::pair<int, int>>> hot_pixels_;  // per camera
+  std::vector<BlobExtras> extras_;            // per blob of the camera being rendered
+  const std::vector<Capsule>* occluders_ = nullptr;  // of the frame being rendered
+  const std::vector<Vec3d>* markers_ = nullptr;
   std::vector<double> marker_gain_;           // per marker peak factor (grown on demand)
   std::vector<float> signal_;                 // per-pixel blob signal scratch (one camera)
   std::vector<BlobTruth> scratch_truth_;
@@ -99,6 +126,8 @@ struct SyntheticScene {
   std::vector<std::vector<Capsule>> occluders;       // [frame][k]; may be empty
   std::vector<std::string> marker_names;             // optional, for the truth files
   void Check() const;
+  // Each marker's velocity at `frame` (mm/s, central differences; 0 where a neighbour is absent).
+  void VelocitiesAt(size_t frame, std::vector<Vec3d>* velocities_mm_s) const;
 };
 
 // A frame source that renders a scene on the fly (no files): timestamps are index / fps.
@@ -120,6 +149,7 @@ class SyntheticSource : public FrameSource {
   SyntheticRenderer renderer_;
   SyntheticScene scene_;
   std::vector<FrameBuffer*> targets_;
+  std::vector<Vec3d> velocities_;
 };
 
 }  // namespace irmocap

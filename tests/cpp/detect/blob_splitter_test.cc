@@ -165,6 +165,60 @@ TEST(BlobSplitter, MarkersCutByTheImageEdgeAreCentredOnTheirMirrorWindow) {
   EXPECT_GE(plain_rms, 3.0 * fitted_rms);
 }
 
+TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
+  // A capsule (a forearm) halfway to the camera hides one side of a marker of 4-6 px radius:
+  // the blob is a disc cut by a line. Its centroid lies on the visible part; the crescent fit
+  // finds the disc's centre.
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  const Camera& camera = rig[0];
+  const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({camera}), options);
+  BlobDetector plain(BlobDetectorOptions{.split_merged = false}), fitting;
+  std::vector<Marker2D> found;
+  double plain_sq = 0.0, fitted_sq = 0.0;
+  int count = 0, crescents = 0;
+  for (int k = 0; k < 60; ++k) {
+    const double radius_px = 4.0 + 2.0 * (k % 5) / 4.0, depth = kFocalPx * kMarkerRadiusMm / radius_px;
+    const Vec3d marker_in_cam(-60.0 + 2.0 * k, 40.0 - 1.5 * k, depth);
+    // The limb's edge crosses the disc between 0.4 radii before and 0.5 after its centre.
+    const double edge_px = radius_px * (-0.4 + 0.9 * ((k * 7) % 10) / 9.0);
+    const double limb_depth = 0.5 * depth, limb_radius_mm = 40.0;
+    const double half_width_px = kFocalPx * limb_radius_mm / limb_depth;
+    const double angle = 0.5 * k;  // the limb's direction in the image turns from case to case
+    const Vec2d across(std::cos(angle), std::sin(angle)), along(-std::sin(angle), std::cos(angle));
+    const Vec2d marker_px(kFocalPx * marker_in_cam.x / depth, kFocalPx * marker_in_cam.y / depth);  // from the principal point
+    const Vec2d limb_px = marker_px + across * (edge_px + half_width_px);
+    auto in_world = [&](const Vec2d& px, double z) { return world_from_cam * Vec3d(px.x / kFocalPx * z, px.y / kFocalPx * z, z); };
+    const Capsule limb{in_world(limb_px - along * 200.0, limb_depth), in_world(limb_px + along * 200.0, limb_depth), limb_radius_mm};
+    std::vector<std::vector<BlobTruth>> truth;
+    FrameBuffer image(camera.model.width, camera.model.height);
+    renderer.Render(static_cast<uint64_t>(k), {world_from_cam * marker_in_cam}, {limb}, {&image}, &truth);
+    const BlobTruth& t = truth[0][0];
+    if (t.state != BlobState::kVisible || t.visible_fraction > 0.85 || t.visible_fraction < 0.5) continue;
+    plain.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1) continue;
+    const double plain_error = glm::length(found[0].pixel - t.pixel);
+    fitting.Detect(image.View(), nullptr, &found);
+    ++count;
+    EXPECT_EQ(found.size(), 1u) << "a crescent is one marker, not " << found.size() << " (visible " << t.visible_fraction
+                                << ", radius " << t.radius_px << " px)";
+    if (found.size() != 1 || !found[0].truncated) continue;  // not taken for a crescent (round enough, or merged)
+    ++crescents;
+    const double error = glm::length(found[0].pixel - t.pixel);
+    plain_sq += plain_error * plain_error;
+    fitted_sq += error * error;
+  }
+  const double plain_rms = std::sqrt(plain_sq / std::max(1, crescents)), fitted_rms = std::sqrt(fitted_sq / std::max(1, crescents));
+  std::printf("markers 50-85 %% visible behind a limb: %d, %d centred as crescents: centroid RMS %.3f px, crescent fit RMS %.3f px\n",
+              count, crescents, plain_rms, fitted_rms);
+  ASSERT_GE(count, 25);
+  EXPECT_GE(crescents, count * 2 / 3);
+  EXPECT_LE(fitted_rms, 0.3);
+  EXPECT_GE(plain_rms, 2.0 * fitted_rms);
+}
+
 // A hand-drawn blob, for shapes the simulator does not render.
 FrameBuffer Draw(int width, int height, const std::function<double(double, double)>& brightness) {
   FrameBuffer image(width, height);
