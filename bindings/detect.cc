@@ -66,7 +66,9 @@ void BindDetect(py::module_& m) {
       .def_readwrite("max_blobs", &BlobDetectorOptions::max_blobs)
       .def_readwrite("split_merged", &BlobDetectorOptions::split_merged,
                      "take merged blobs apart into their markers (flagged split)")
-      .def_readwrite("max_markers_per_blob", &BlobDetectorOptions::max_markers_per_blob);
+      .def_readwrite("max_markers_per_blob", &BlobDetectorOptions::max_markers_per_blob)
+      .def_readwrite("crescents", &BlobDetectorOptions::crescents,
+                     "a merged blob may be one marker partly behind a limb (off: touching markers look the same)");
 
   py::class_<BlobDetector>(m, "BlobDetector", "One-pass blob detector with intensity-weighted sub-pixel centroids.")
       .def(py::init<BlobDetectorOptions>(), py::arg("options") = BlobDetectorOptions{})

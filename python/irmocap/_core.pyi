@@ -413,6 +413,14 @@ class BlobDetectorOptions:
     def __init__(self, **kwargs) -> None:
         ...
     @property
+    def crescents(self) -> bool:
+        """
+        a merged blob may be one marker partly behind a limb (off: touching markers look the same)
+        """
+    @crescents.setter
+    def crescents(self, arg0: bool) -> None:
+        ...
+    @property
     def max_area_px(self) -> float:
         ...
     @max_area_px.setter

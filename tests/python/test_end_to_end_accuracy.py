@@ -101,3 +101,25 @@ def test_lens_distortion_glints_and_dropped_markers(tmp_path):
     assert s.separable_recall >= 0.99, f"{s.separable_found}/{s.separable}"
     assert s.rms_mm <= 0.5
     assert s.ghosts_unflagged == s.ghosts_unflagged_undetectable
+
+
+def test_real_image_effects_render_and_no_wrong_split_is_confirmed_behind_the_body(tmp_path):
+    """Issue 15, item 3: the simulator's real-image effects. With the body hiding parts of discs,
+    saturated blobs, vignetting, hot pixels and a 2 ms exposure, crescents appear in the truth,
+    and no confirmed 3D point is built from a wrong split (recall itself drops there: the
+    2-camera VGA walk's markers are 1-2 px in radius, too small to tell a crescent from two
+    touching markers by shape; BENCHMARKS.md has the figures)."""
+    options = irmocap.SyntheticOptions(
+        drop_probability=0.02, seed=5, partial_occlusion=True, exposure_s=0.002, marker_peak=400.0,
+        vignetting=0.3, hot_pixels_per_camera=20)
+    folder = simulate.render_walking_session(tmp_path / "effects", options=options, max_frames=60)
+    truth = simulate.load_truth(folder)
+    visible = truth.blobs[(truth.blobs["marker"] >= 0) & (truth.blobs["state"] == simulate.BLOB_STATES.index("visible"))]
+    partly = np.sum(visible["visible_fraction"] < 1.0)
+    assert partly > 0.03 * len(visible), f"{partly} of {len(visible)} discs partly hidden"
+    s = score_session(folder, volume_options())
+    assert s.split_markers > 50
+    assert s.confirmed_wrong_splits == 0
+    assert s.separable_recall >= 0.8
+    with pytest.raises(ValueError, match="exposure_s"):
+        irmocap.SyntheticOptions(exposure_s=1.0)

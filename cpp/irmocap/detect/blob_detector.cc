@@ -61,6 +61,7 @@ void BlobDetector::set_options(const BlobDetectorOptions& options) {
   options_ = options;
   BlobSplitterOptions split_options;
   split_options.max_markers = options.max_markers_per_blob;
+  split_options.crescents = options.crescents;
   splitter_.set_options(split_options);
   splitter_.Reserve(options.max_area_px);
 }

@@ -25,6 +25,7 @@ struct BlobDetectorOptions {
   size_t max_blobs = 4096;      // a frame with more blobs is clipped (Stats().clipped_frames)
   bool split_merged = true;     // take merged blobs apart into their markers (BlobSplitter)
   int max_markers_per_blob = 3; // at most this many markers in one merged blob (2..6)
+  bool crescents = false;       // a merged blob may be one marker partly behind a limb (BlobSplitterOptions::crescents)
   void Check() const;           // throws std::invalid_argument naming the field and its allowed range
 };
 

@@ -16,6 +16,9 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 16;
 constexpr double kConvergedPx = 0.01;
+// Below this many pixels a blob's outline is too coarse to tell a crescent from touching
+// markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below it).
+constexpr size_t kFewestShapePixels = 30;
 
 // The limit of the sequence x0, x1, x2 if it converges geometrically; x2 when it does not.
 inline double Aitken(double x0, double x1, double x2) {
@@ -393,6 +396,7 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
 
 void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   discs->clear();
+  peaks_distinct_ = false;
   // Local maxima of the weights; of equal neighbours the first in raster order wins (a flat
   // top gives one). The grid's border of zeros needs no bounds checks.
   const int gw = grid_width_;
@@ -439,6 +443,7 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
     if (own) peaks_[distinct++] = peaks_[i];
   }
   if (distinct < 2) return;
+  peaks_distinct_ = true;
   // Each start at the weighted centroid of its peak's 3 x 3 pixels (nearer the centre than
   // the peak pixel: fewer iterations).
   const double r = std::sqrt(static_cast<double>(num_pixels_) / (kPi * static_cast<double>(distinct)));
@@ -476,12 +481,65 @@ void BlobSplitter::Consider(double* best_mismatch, bool cut_by_a_wall) {
   }
 }
 
+bool BlobSplitter::BlobHasAWaist() const {
+  double sw = 0, sx = 0, sy = 0;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    sw += pw_[i];
+    sx += pw_[i] * px_[i];
+    sy += pw_[i] * py_[i];
+  }
+  const double cx = sx / sw, cy = sy / sw;
+  double sxx = 0, syy = 0, sxy = 0;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    const double dx = px_[i] - cx, dy = py_[i] - cy;
+    sxx += pw_[i] * dx * dx;
+    syy += pw_[i] * dy * dy;
+    sxy += pw_[i] * dx * dy;
+  }
+  return HasAWaist(cx, cy, 0.5 * std::atan2(2.0 * sxy, sxx - syy));
+}
+
+bool BlobSplitter::HasAWaist(double cx, double cy, double major_angle) const {
+  // The blob's width along its long axis (pixels per 1 px bin, smoothed over three bins: a
+  // slanted outline steps by a pixel here and there). A waist: after narrowing by a quarter of
+  // the widest (and 2 px), it widens as much again.
+  const double ax = std::cos(major_angle), ay = std::sin(major_angle);
+  int width[64] = {0};
+  double lowest = 1e9;
+  for (size_t i = 0; i < num_pixels_; ++i) lowest = std::min(lowest, (px_[i] - cx) * ax + (py_[i] - cy) * ay);
+  int bins = 0;
+  for (size_t i = 0; i < num_pixels_; ++i) {
+    const int bin = std::min(63, static_cast<int>((px_[i] - cx) * ax + (py_[i] - cy) * ay - lowest));
+    ++width[bin];
+    bins = std::max(bins, bin + 1);
+  }
+  double smooth[64], widest = 0.0;
+  for (int b = 0; b < bins; ++b) {
+    smooth[b] = 0.5 * width[b] + 0.25 * (b > 0 ? width[b - 1] : 0) + 0.25 * (b + 1 < bins ? width[b + 1] : 0);
+    widest = std::max(widest, smooth[b]);
+  }
+  const double dip = std::max(1.0, 0.12 * widest);
+  for (int direction : {1, -1}) {
+    double peak_so_far = 0.0, narrowest = 1e9;
+    for (int k = 0; k < bins; ++k) {
+      const int b = direction > 0 ? k : bins - 1 - k;
+      if (peak_so_far - narrowest >= dip && smooth[b] - narrowest >= dip) return true;
+      if (smooth[b] >= peak_so_far) {
+        peak_so_far = smooth[b];
+        narrowest = smooth[b];
+      } else {
+        narrowest = std::min(narrowest, smooth[b]);
+      }
+    }
+  }
+  return false;
+}
+
 void BlobSplitter::TryCrescent(double* best_mismatch) {
   // A small marker cut is a handful of pixels: its shape cannot tell a crescent from touching
   // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below these).
   constexpr double kSmallestCrescentRadiusPx = 3.0;  // at the threshold
-  constexpr size_t kFewestCrescentPixels = 30;
-  if (num_pixels_ < kFewestCrescentPixels) return;
+  if (num_pixels_ < kFewestShapePixels) return;
   // A marker partly behind a limb: a disc cut by a straight line. The line runs along the
   // blob's long axis, on its flat side (the side its mass leans to: a circular segment is
   // heaviest at its chord), through its outermost pixels there.
@@ -500,41 +558,8 @@ void BlobSplitter::TryCrescent(double* best_mismatch) {
     sxy += pw_[i] * dx * dy;
   }
   const double major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
-  // Touching markers leave a waist between them; a disc cut by a line has none. The blob's
-  // width along its long axis (pixels per 1 px bin) must rise to one maximum and fall.
-  {
-    const double ax = std::cos(major_angle), ay = std::sin(major_angle);
-    int width[64] = {0};
-    double lowest = 1e9;
-    for (size_t i = 0; i < num_pixels_; ++i) lowest = std::min(lowest, (px_[i] - cx) * ax + (py_[i] - cy) * ay);
-    int bins = 0;
-    for (size_t i = 0; i < num_pixels_; ++i) {
-      const int bin = std::min(63, static_cast<int>((px_[i] - cx) * ax + (py_[i] - cy) * ay - lowest));
-      ++width[bin];
-      bins = std::max(bins, bin + 1);
-    }
-    // A waist: after narrowing by a quarter of the widest (and 2 px), it widens as much again.
-    // (Widths smoothed over three bins: a slanted outline steps by a pixel here and there.)
-    double smooth[64], widest = 0.0;
-    for (int b = 0; b < bins; ++b) {
-      smooth[b] = 0.5 * width[b] + 0.25 * (b > 0 ? width[b - 1] : 0) + 0.25 * (b + 1 < bins ? width[b + 1] : 0);
-      widest = std::max(widest, smooth[b]);
-    }
-    const double dip = std::max(2.0, 0.25 * widest);
-    for (int direction : {1, -1}) {
-      double peak_so_far = 0.0, narrowest = 1e9;
-      for (int k = 0; k < bins; ++k) {
-        const int b = direction > 0 ? k : bins - 1 - k;
-        if (smooth[b] >= peak_so_far) {
-          peak_so_far = smooth[b];
-          narrowest = smooth[b];
-          continue;
-        }
-        narrowest = std::min(narrowest, smooth[b]);
-        if (peak_so_far - narrowest >= dip && smooth[b] - narrowest >= dip) return;
-      }
-    }
-  }
+  // Touching markers leave a waist between them; a disc cut by a line has none.
+  if (HasAWaist(cx, cy, major_angle)) return;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
   double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
   for (size_t i = 0; i < num_pixels_; ++i) {
@@ -722,10 +747,18 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
       if (!TryFit(&best_mismatch)) break;
     }
   }
-  // Start 3: one marker partly hidden behind a limb (a crescent), when no set of whole discs
-  // explains the blob well (touching markers are no crescent) and the image edge does not cut it.
-  constexpr double kWellExplained = 0.15;
-  if (options_.crescents && edges_.empty() && !(best_.size() >= 2 && best_mismatch <= kWellExplained))
+  // A large blob is only taken for several markers on evidence of them: two distinct
+  // brightness peaks, or a waist. A large convex blob with one plateau is one marker (behind a
+  // limb, or smeared) or markers too close to tell; either way not a split.
+  if (best_.size() >= 2 && num_pixels_ >= kFewestShapePixels && !peaks_distinct_ && !BlobHasAWaist()) {
+    best_.clear();
+    best_score_ = std::numeric_limits<double>::infinity();
+    best_mismatch = std::numeric_limits<double>::infinity();
+  }
+  // Start 3: one marker partly hidden behind a limb (a crescent), only when no set of whole
+  // discs explains the blob (a crescent taken for touching markers would report one marker
+  // between two) and the image edge does not cut it.
+  if (options_.crescents && edges_.empty() && !(best_.size() >= 2 && best_mismatch <= options_.max_mismatch))
     TryCrescent(&best_mismatch);
   if (best_mismatch > options_.max_mismatch || best_.empty() ||
       (best_.size() < 2 && edges_.empty() && !best_cut_by_a_wall_))

@@ -27,7 +27,10 @@ struct BlobSplitterOptions {
   int max_markers = 3;              // at most this many markers per blob (2..6)
   double max_mismatch = 0.35;       // (pixels in no disc + disc area outside the blob) / blob area
   double min_separation = 0.6;      // centres closer than this many radii are one marker
-  bool crescents = true;            // a blob may be one marker partly hidden behind a limb (a disc cut by a line)
+  // A blob may be one marker partly behind a limb (a disc cut by a line). Off by default: by
+  // shape alone a convex blob of two heavily overlapping markers looks the same (rendered pairs
+  // 1.2-1.5 radii apart: 7-14 of 120 taken for one marker); the prediction will tell them apart.
+  bool crescents = false;
   void Check() const;               // throws std::invalid_argument naming the field and its range
 };
 
@@ -80,6 +83,9 @@ class BlobSplitter {
   void Consider(double* best_mismatch, bool cut_by_a_wall);
   // Tries one disc cut by a straight occluding line (a marker partly behind a limb).
   void TryCrescent(double* best_mismatch);
+  // Whether the blob narrows and widens again along its long axis (touching markers do).
+  bool HasAWaist(double cx, double cy, double major_angle) const;
+  bool BlobHasAWaist() const;
   // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
   bool FitDiscs(std::vector<Disc>& discs) const;
   // FitDiscs' sums for two discs and no image edge (the common case), in one pass.
@@ -103,6 +109,7 @@ class BlobSplitter {
   std::vector<float> evidence_;     // scratch: in_image_ with an occluding line's far side cleared
   double best_score_ = 0.0;         // of best_: mismatch plus the tolls for its discs and wall
   bool best_cut_by_a_wall_ = false; // best_ is one disc behind an occluding line
+  bool peaks_distinct_ = false;     // PeakStarts found two or more distinct brightness peaks
   int grid_width_ = 0, grid_height_ = 0;
   std::vector<int32_t> stack_;      // flood fill
   std::vector<Disc> best_, trial_;

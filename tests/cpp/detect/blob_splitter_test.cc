@@ -48,6 +48,7 @@ std::vector<Vec3d> MarkersInARow(const Rig& rig, int count, double spacing_radii
 
 struct SplitScore {
   int blobs = 0, split_as_expected = 0, missed = 0;
+  int one_marker = 0;  // reported as one (unmerged) marker: a position between the markers
   double sum_sq_px = 0.0;
   int centres = 0;
   double Rms() const { return std::sqrt(sum_sq_px / std::max(1, centres)); }
@@ -73,6 +74,7 @@ SplitScore ScoreRows(int count, double spacing_radii, const SyntheticOptions& op
     splitting.Detect(r.image.View(), nullptr, &found);
     if (found.size() != static_cast<size_t>(count)) {
       ++score.missed;
+      score.one_marker += found.size() == 1 && !found[0].merged;
       continue;
     }
     ++score.split_as_expected;
@@ -108,15 +110,20 @@ TEST(BlobSplitter, OverlappingPairsAndRowsOfThree) {
     double max_rms_px;
     double min_split_fraction;
   };
-  // Spacing in radii: 2 = the discs touch; 1.2 = they overlap by 40 % of a diameter.
-  for (const Case& c : {Case{2, 2.0, 0.06, 0.95}, Case{2, 1.5, 0.1, 0.95}, Case{2, 1.2, 0.2, 0.9},
+  // Spacing in radii: 2 = the discs touch; 1.2 = they overlap by 40 % of a diameter. Markers of
+  // 2-5 px radius: where they overlap this much, the blob is convex with one flat top, and
+  // is only split on the evidence of a waist (a single marker behind a limb looks the same);
+  // what is not split stays merged, never one marker between the two. (With crescents on,
+  // 7 and 14 of these 120 pairs were taken for one marker behind a limb.)
+  for (const Case& c : {Case{2, 2.0, 0.06, 0.95}, Case{2, 1.5, 0.1, 0.3}, Case{2, 1.2, 0.2, 0.05},
                         Case{3, 2.2, 0.06, 0.95}}) {
     const SplitScore s = ScoreRows(c.count, c.spacing_radii, SyntheticOptions{}, 120);
-    std::printf("%d markers %.1f radii apart: %d merged blobs, %d split, centre RMS %.4f px\n", c.count,
-                c.spacing_radii, s.blobs, s.split_as_expected, s.Rms());
+    std::printf("%d markers %.1f radii apart: %d merged blobs, %d split, %d one marker, centre RMS %.4f px\n", c.count,
+                c.spacing_radii, s.blobs, s.split_as_expected, s.one_marker, s.Rms());
     ASSERT_GE(s.blobs, 60);
     EXPECT_GE(s.split_as_expected, c.min_split_fraction * s.blobs) << c.count << " markers " << c.spacing_radii;
     EXPECT_LE(s.Rms(), c.max_rms_px) << c.count << " markers " << c.spacing_radii;
+    EXPECT_EQ(s.one_marker, 0) << c.count << " markers " << c.spacing_radii;
   }
 }
 
@@ -175,7 +182,8 @@ TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
   SyntheticOptions options;
   options.partial_occlusion = true;
   SyntheticRenderer renderer(Rig({camera}), options);
-  BlobDetector plain(BlobDetectorOptions{.split_merged = false}), fitting;
+  BlobDetector plain(BlobDetectorOptions{.split_merged = false}), fitting(BlobDetectorOptions{.crescents = true}),
+      cautious;  // (crescents off, the default: such a blob stays merged)
   std::vector<Marker2D> found;
   double plain_sq = 0.0, fitted_sq = 0.0;
   int count = 0, crescents = 0;
@@ -200,6 +208,9 @@ TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
     plain.Detect(image.View(), nullptr, &found);
     if (found.size() != 1) continue;
     const double plain_error = glm::length(found[0].pixel - t.pixel);
+    cautious.Detect(image.View(), nullptr, &found);
+    EXPECT_TRUE(found.size() == 1 && (found[0].merged || glm::length(found[0].pixel - t.pixel) < 0.5))
+        << "without crescents: merged (or round enough to be centred), never split";
     fitting.Detect(image.View(), nullptr, &found);
     ++count;
     EXPECT_EQ(found.size(), 1u) << "a crescent is one marker, not " << found.size() << " (visible " << t.visible_fraction
