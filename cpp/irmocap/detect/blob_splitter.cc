@@ -535,11 +535,11 @@ bool BlobSplitter::HasAWaist(double cx, double cy, double major_angle) const {
   return false;
 }
 
-void BlobSplitter::TryCrescent(double* best_mismatch) {
+bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   // A small marker cut is a handful of pixels: its shape cannot tell a crescent from touching
   // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below these).
   constexpr double kSmallestCrescentRadiusPx = 3.0;  // at the threshold
-  if (num_pixels_ < kFewestShapePixels) return;
+  if (num_pixels_ < kFewestShapePixels) return false;
   // A marker partly behind a limb: a disc cut by a straight line. The line runs along the
   // blob's long axis, on its flat side (the side its mass leans to: a circular segment is
   // heaviest at its chord), through its outermost pixels there.
@@ -559,7 +559,7 @@ void BlobSplitter::TryCrescent(double* best_mismatch) {
   }
   const double major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
   // Touching markers leave a waist between them; a disc cut by a line has none.
-  if (HasAWaist(cx, cy, major_angle)) return;
+  if (HasAWaist(cx, cy, major_angle)) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
   double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
   for (size_t i = 0; i < num_pixels_; ++i) {
@@ -588,7 +588,7 @@ void BlobSplitter::TryCrescent(double* best_mismatch) {
     brightest = std::max(brightest, pw_[i]);
     if (px_[i] * nx + py_[i] * ny >= reach - 0.75) brightest_at_line = std::max(brightest_at_line, pw_[i]);
   }
-  if (brightest_at_line < 0.4f * brightest) return;
+  if (brightest_at_line < 0.4f * brightest) return false;
   const Edge wall{nx, ny, line};
   // Beyond the line the image holds no evidence (the limb hides what is there).
   evidence_.assign(grid_.size(), 1.0f);
@@ -617,7 +617,7 @@ void BlobSplitter::TryCrescent(double* best_mismatch) {
   if (s1 < 8.0) {  // too little arc to fit
     edges_.pop_back();
     in_image_.swap(evidence_);
-    return;
+    return false;
   }
   // [x y 1] [D E F]^T = -(x^2 + y^2), least squares: the 3 x 3 normal equations (Cramer).
   const double m[3][3] = {{sxx2, sxy2, sx1}, {sxy2, syy2, sy1}, {sx1, sy1, s1}}, rhs[3] = {-sxz, -syz, -sz};
@@ -638,7 +638,7 @@ void BlobSplitter::TryCrescent(double* best_mismatch) {
   if (std::abs(det) <= 1e-9 || !(outline_radius_sq > 0.0)) {
     edges_.pop_back();
     in_image_.swap(evidence_);
-    return;
+    return false;
   }
   Disc disc{centre_x, centre_y, std::sqrt(outline_radius_sq) + 0.5};  // the outline pixels' centres lie inside
   disc.slab_half_width = line - (centre_x * nx + centre_y * ny);     // the centre's distance to the line
@@ -655,7 +655,7 @@ void BlobSplitter::TryCrescent(double* best_mismatch) {
   const bool plausible = disc.r >= kSmallestCrescentRadiusPx && disc.slab_half_width >= 0.0 &&
                          disc.slab_half_width <= 0.8 * disc.r && t_centre - disc.r >= t_low - 1.5 &&
                          t_centre + disc.r <= t_high + 1.5 && n_centre - disc.r >= n_low - 1.5;
-  if (plausible) {
+  if (plausible && consider) {
     double flux = 0.0, area = 0.0;
     for (size_t i = 0; i < num_pixels_; ++i) flux += pw_[i], area += 1.0;
     disc.flux = flux;
@@ -665,6 +665,7 @@ void BlobSplitter::TryCrescent(double* best_mismatch) {
   }
   edges_.pop_back();
   in_image_.swap(evidence_);
+  return plausible;
 }
 
 bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
@@ -747,10 +748,12 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
       if (!TryFit(&best_mismatch)) break;
     }
   }
-  // A large blob is only taken for several markers on evidence of them: two distinct
-  // brightness peaks, or a waist. A large convex blob with one plateau is one marker (behind a
-  // limb, or smeared) or markers too close to tell; either way not a split.
-  if (best_.size() >= 2 && num_pixels_ >= kFewestShapePixels && !peaks_distinct_ && !BlobHasAWaist()) {
+  // A large blob that looks like one marker behind a limb (convex, one plateau, bright up to a
+  // straight side) is only taken for several markers on evidence of them: two distinct
+  // brightness peaks, or a waist. Otherwise it is one marker behind a limb, or markers too
+  // close to tell; either way not a split.
+  if (best_.size() >= 2 && num_pixels_ >= kFewestShapePixels && !peaks_distinct_ && !BlobHasAWaist() &&
+      edges_.empty() && TryCrescent(&best_mismatch, /*consider=*/false)) {
     best_.clear();
     best_score_ = std::numeric_limits<double>::infinity();
     best_mismatch = std::numeric_limits<double>::infinity();
@@ -759,7 +762,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   // discs explains the blob (a crescent taken for touching markers would report one marker
   // between two) and the image edge does not cut it.
   if (options_.crescents && edges_.empty() && !(best_.size() >= 2 && best_mismatch <= options_.max_mismatch))
-    TryCrescent(&best_mismatch);
+    TryCrescent(&best_mismatch, /*consider=*/true);
   if (best_mismatch > options_.max_mismatch || best_.empty() ||
       (best_.size() < 2 && edges_.empty() && !best_cut_by_a_wall_))
     return false;

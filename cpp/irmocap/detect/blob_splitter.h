@@ -81,8 +81,9 @@ class BlobSplitter {
   bool TryFit(double* best_mismatch);
   // Keeps `trial_` in `best_` when it explains the blob better (after the tolls).
   void Consider(double* best_mismatch, bool cut_by_a_wall);
-  // Tries one disc cut by a straight occluding line (a marker partly behind a limb).
-  void TryCrescent(double* best_mismatch);
+  // Whether the blob looks like one disc cut by a straight occluding line (a marker partly
+  // behind a limb); with `consider`, that explanation competes for best_.
+  bool TryCrescent(double* best_mismatch, bool consider);
   // Whether the blob narrows and widens again along its long axis (touching markers do).
   bool HasAWaist(double cx, double cy, double major_angle) const;
   bool BlobHasAWaist() const;

@@ -110,12 +110,9 @@ TEST(BlobSplitter, OverlappingPairsAndRowsOfThree) {
     double max_rms_px;
     double min_split_fraction;
   };
-  // Spacing in radii: 2 = the discs touch; 1.2 = they overlap by 40 % of a diameter. Markers of
-  // 2-5 px radius: where they overlap this much, the blob is convex with one flat top, and
-  // is only split on the evidence of a waist (a single marker behind a limb looks the same);
-  // what is not split stays merged, never one marker between the two. (With crescents on,
-  // 7 and 14 of these 120 pairs were taken for one marker behind a limb.)
-  for (const Case& c : {Case{2, 2.0, 0.06, 0.95}, Case{2, 1.5, 0.1, 0.3}, Case{2, 1.2, 0.2, 0.05},
+  // Spacing in radii: 2 = the discs touch; 1.2 = they overlap by 40 % of a diameter. What is
+  // not split stays merged: never one marker between the two.
+  for (const Case& c : {Case{2, 2.0, 0.06, 0.95}, Case{2, 1.5, 0.1, 0.9}, Case{2, 1.2, 0.2, 0.85},
                         Case{3, 2.2, 0.06, 0.95}}) {
     const SplitScore s = ScoreRows(c.count, c.spacing_radii, SyntheticOptions{}, 120);
     std::printf("%d markers %.1f radii apart: %d merged blobs, %d split, %d one marker, centre RMS %.4f px\n", c.count,
