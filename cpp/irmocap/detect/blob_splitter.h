@@ -11,10 +11,16 @@
 // inside. Each marker's radius follows from its slab's area (the area of a disc cut by a slab).
 //
 // The count is chosen by how well K discs explain the blob's pixels: one, two or more discs
-// are fitted, and the fewest whose union matches the blob's foreground (pixels in no disc, and
-// disc area that is background) within `max_mismatch` wins. A blob that no union of discs
-// explains (a crescent, a streak, a reflection) is not split: it stays a merged blob, which is
-// never used for 3D.
+// are fitted, and the explanation whose union best matches the blob's foreground (pixels in no
+// disc, and disc area that is background), each further disc paying a toll, wins if within
+// `max_mismatch`. A blob that no union of discs explains (a streak, a reflection) is not split:
+// it stays a merged blob, which is never used for 3D.
+//
+// Two cut discs: a blob the image's edge cuts is one disc whose window is mirrored about the
+// edge (the edge is a line like a neighbour's); a large blob that looks like one marker partly
+// behind a limb (convex, bright up to a straight side) is never split without evidence of
+// several markers (two brightness peaks, or a waist), and with `crescents` it is centred by a
+// circle fitted to the arc the limb leaves.
 #include <cstdint>
 #include <vector>
 
