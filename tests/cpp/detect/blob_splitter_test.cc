@@ -227,6 +227,42 @@ TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
   EXPECT_GE(plain_rms, 2.0 * fitted_rms);
 }
 
+TEST(BlobSplitter, AHandMovingThreeMetresASecondIsOneMarkerAtItsMidExposurePosition) {
+  // Motion blur: a wrist marker at 3 m/s across the view, 1-4 ms exposure, 3 m and 1.5 m away
+  // (0.6-5 px of smear on discs of 1.5-3 px radius): one marker, centred within 0.3 px of where
+  // it was mid-exposure, never split.
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  const Camera& camera = rig[0];
+  const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
+  const Mat3d world_from_cam_rotation = glm::transpose(camera.cam_from_world.rotation);
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  double sum_sq = 0.0;
+  int count = 0;
+  for (double exposure_s : {0.001, 0.002, 0.004}) {
+    SyntheticOptions options;
+    options.exposure_s = exposure_s;
+    SyntheticRenderer renderer(Rig({camera}), options);
+    for (int k = 0; k < 40; ++k) {
+      const double depth = k % 2 == 0 ? 3000.0 : 1500.0;
+      const Vec3d marker_in_cam((-300.0 + 15.0 * k) * depth / 3000.0, (-100.0 + 5.0 * k) * depth / 3000.0, depth);
+      const double angle = 0.7 * k;
+      const Vec3d velocity = world_from_cam_rotation * Vec3d(3000.0 * std::cos(angle), 3000.0 * std::sin(angle), 0.0);
+      std::vector<std::vector<BlobTruth>> truth;
+      FrameBuffer image(camera.model.width, camera.model.height);
+      renderer.Render(static_cast<uint64_t>(k), {world_from_cam * marker_in_cam}, {}, {&image}, &truth, {velocity});
+      detector.Detect(image.View(), nullptr, &found);
+      ASSERT_EQ(found.size(), 1u) << exposure_s << " s exposure";
+      EXPECT_FALSE(found[0].split);
+      const double error = glm::length(found[0].pixel - truth[0][0].pixel);
+      EXPECT_LE(error, 0.3) << exposure_s << " s exposure";
+      sum_sq += error * error;
+      ++count;
+    }
+  }
+  std::printf("3 m/s, 1-4 ms exposure, 1.5-3 m: centre RMS %.3f px over %d blobs\n", std::sqrt(sum_sq / count), count);
+}
+
 // A hand-drawn blob, for shapes the simulator does not render.
 FrameBuffer Draw(int width, int height, const std::function<double(double, double)>& brightness) {
   FrameBuffer image(width, height);
