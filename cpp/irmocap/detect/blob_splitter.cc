@@ -31,20 +31,14 @@ inline double Aitken(double x0, double x1, double x2) {
 // Fraction of a unit pixel at signed distance `s` inside a straight edge (s > 0: inside).
 inline float InsideFraction(float s) { return std::clamp(0.5f + s, 0.0f, 1.0f); }
 
-// Area of a disc of radius r inside the slab |u| <= h through its centre.
-double SlabDiscArea(double r, double h) {
-  if (h >= r) return kPi * r * r;
-  return 2.0 * (h * std::sqrt(r * r - h * h) + r * r * std::asin(h / r));
-}
-
-// The radius whose disc has `area` inside the slab |u| <= h, by Newton's method from `start`
-// (the area grows with r; dA/dr = 4 r asin(h / r) while the slab cuts the disc, 2 pi r after).
+// The radius whose disc has `area` inside the slab |u| <= h through its centre, by Newton's
+// method from `start`. That area is 2 (h sqrt(r^2 - h^2) + r^2 asin(h / r)) while the slab cuts
+// the disc (pi r^2 after); it grows with r, dA/dr = 4 r asin(h / r).
 double RadiusFromSlabArea(double area, double h, double start, int max_steps = 8) {
   const double whole = std::sqrt(area / kPi);  // the disc lies inside the slab
   if (whole <= h) return whole;
   double r = std::max(start, whole);
   for (int i = 0; i < max_steps; ++i) {
-    // (SlabDiscArea and its slope, sharing one asin.)
     const double angle = r > h ? std::asin(h / r) : 0.5 * kPi;
     const double inside = r > h ? 2.0 * (h * std::sqrt(r * r - h * h) + r * r * angle) : kPi * r * r;
     const double step = (inside - area) / (4.0 * r * angle);
