@@ -475,23 +475,34 @@ void BlobSplitter::Consider(double* best_mismatch, bool cut_by_a_wall) {
   }
 }
 
-bool BlobSplitter::BlobHasAWaist() const {
+void BlobSplitter::ComputeMoments() {
   double sw = 0, sx = 0, sy = 0;
   for (size_t i = 0; i < num_pixels_; ++i) {
     sw += pw_[i];
     sx += pw_[i] * px_[i];
     sy += pw_[i] * py_[i];
   }
-  const double cx = sx / sw, cy = sy / sw;
+  Moments& m = moments_;
+  m.cx = sx / sw;
+  m.cy = sy / sw;
   double sxx = 0, syy = 0, sxy = 0;
   for (size_t i = 0; i < num_pixels_; ++i) {
-    const double dx = px_[i] - cx, dy = py_[i] - cy;
+    const double dx = px_[i] - m.cx, dy = py_[i] - m.cy;
     sxx += pw_[i] * dx * dx;
     syy += pw_[i] * dy * dy;
     sxy += pw_[i] * dx * dy;
   }
-  return HasAWaist(cx, cy, 0.5 * std::atan2(2.0 * sxy, sxx - syy));
+  sxx /= sw;
+  syy /= sw;
+  sxy /= sw;
+  const double half_trace = 0.5 * (sxx + syy);
+  const double spread = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+  m.major = half_trace + spread;
+  m.minor = std::max(0.0, half_trace - spread);
+  m.major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
 }
+
+bool BlobSplitter::BlobHasAWaist() const { return HasAWaist(moments_.cx, moments_.cy, moments_.major_angle); }
 
 bool BlobSplitter::HasAWaist(double cx, double cy, double major_angle) const {
   // The blob's width along its long axis (pixels per 1 px bin, smoothed over three bins: a
@@ -537,21 +548,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   // A marker partly behind a limb: a disc cut by a straight line. The line runs along the
   // blob's long axis, on its flat side (the side its mass leans to: a circular segment is
   // heaviest at its chord), through its outermost pixels there.
-  double sw = 0, sx = 0, sy = 0;
-  for (size_t i = 0; i < num_pixels_; ++i) {
-    sw += pw_[i];
-    sx += pw_[i] * px_[i];
-    sy += pw_[i] * py_[i];
-  }
-  const double cx = sx / sw, cy = sy / sw;
-  double sxx = 0, syy = 0, sxy = 0;
-  for (size_t i = 0; i < num_pixels_; ++i) {
-    const double dx = px_[i] - cx, dy = py_[i] - cy;
-    sxx += pw_[i] * dx * dx;
-    syy += pw_[i] * dy * dy;
-    sxy += pw_[i] * dx * dy;
-  }
-  const double major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+  const double cx = moments_.cx, cy = moments_.cy, major_angle = moments_.major_angle;
   // Touching markers leave a waist between them; a disc cut by a line has none.
   if (HasAWaist(cx, cy, major_angle)) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
@@ -671,6 +668,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (px_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
   CollectPixels(image, threshold, box, seed_x, seed_y, area_px);
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
+  ComputeMoments();
 
   best_.clear();
   best_score_ = std::numeric_limits<double>::infinity();
@@ -680,13 +678,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   // A blob the image's edge cuts may be one marker: a disc centred in the window mirrored
   // about the edge. More discs must then explain the blob clearly better.
   if (!edges_.empty()) {
-    double sw = 0, sx = 0, sy = 0;
-    for (size_t i = 0; i < num_pixels_; ++i) {
-      sw += pw_[i];
-      sx += pw_[i] * px_[i];
-      sy += pw_[i] * py_[i];
-    }
-    trial_.assign(1, Disc{sx / sw, sy / sw, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    trial_.assign(1, Disc{moments_.cx, moments_.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
     TryFit(&best_mismatch);
   }
 
@@ -696,27 +688,8 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (best_.size() < 2 || best_mismatch > 0.5 * options_.max_mismatch) {
     // Start 2: two discs along the blob's major axis (from its moments), then one more at a
     // time where the discs explain the blob worst (flat-topped blobs, whose peaks are noise).
-    double sw = 0, sx = 0, sy = 0;
-    for (size_t i = 0; i < num_pixels_; ++i) {
-      sw += pw_[i];
-      sx += pw_[i] * px_[i];
-      sy += pw_[i] * py_[i];
-    }
-    const double cx = sx / sw, cy = sy / sw;
-    double sxx = 0, syy = 0, sxy = 0;
-    for (size_t i = 0; i < num_pixels_; ++i) {
-      const double dx = px_[i] - cx, dy = py_[i] - cy;
-      sxx += pw_[i] * dx * dx;
-      syy += pw_[i] * dy * dy;
-      sxy += pw_[i] * dx * dy;
-    }
-    sxx /= sw;
-    syy /= sw;
-    sxy /= sw;
-    const double half_trace = 0.5 * (sxx + syy);
-    const double spread = std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
-    const double major = half_trace + spread, minor = std::max(0.0, half_trace - spread);
-    const double angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+    const double cx = moments_.cx, cy = moments_.cy, major = moments_.major, minor = moments_.minor;
+    const double angle = moments_.major_angle;
     const double offset = std::sqrt(std::max(major - minor, 0.25));
     const double r0 = std::max(1.0, 2.0 * std::sqrt(minor));
     trial_.assign({Disc{cx + offset * std::cos(angle), cy + offset * std::sin(angle), r0},

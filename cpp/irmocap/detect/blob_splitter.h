@@ -92,6 +92,8 @@ class BlobSplitter {
   bool TryCrescent(double* best_mismatch, bool consider);
   // Whether the blob narrows and widens again along its long axis (touching markers do).
   bool HasAWaist(double cx, double cy, double major_angle) const;
+  // The blob's weighted centroid and second moments, into moments_ (once per Split).
+  void ComputeMoments();
   bool BlobHasAWaist() const;
   // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
   bool FitDiscs(std::vector<Disc>& discs) const;
@@ -107,6 +109,11 @@ class BlobSplitter {
   // 0 for the padding to a multiple of 4).
   std::vector<float> px_, py_, pw_, pc_;
   size_t num_pixels_ = 0;
+  struct Moments {
+    double cx = 0, cy = 0;          // weighted centroid, grid coordinates
+    double major = 0, minor = 0;    // second moments along the principal axes (px^2)
+    double major_angle = 0;         // direction of the major axis (radians)
+  } moments_;
   // The box grown by a border of one pixel, rows padded to a multiple of 4: each pixel's weight
   // (0 where the blob is not), and 1 / 0 as float for the mismatch.
   std::vector<uint8_t> grid_;

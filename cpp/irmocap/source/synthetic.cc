@@ -1,6 +1,7 @@
 #include "irmocap/source/synthetic.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -244,6 +245,13 @@ void SyntheticRenderer::RenderCamera(size_t camera, uint64_t frame_index, std::v
   signal_.assign(static_cast<size_t>(w) * static_cast<size_t>(h), 0.0f);
   const double sigma = options_.psf_sigma_px;
   const double inv_sqrt2_sigma = 1.0 / (std::sqrt(2.0) * sigma);
+  // The image's pixels within `reach` of `centre` (inclusive bounds x0, x1, y0, y1).
+  auto pixels_within = [w, h](const Vec2d& centre, double reach) {
+    return std::array<int, 4>{std::max(0, static_cast<int>(std::floor(centre.x - reach))),
+                              std::min(w - 1, static_cast<int>(std::ceil(centre.x + reach))),
+                              std::max(0, static_cast<int>(std::floor(centre.y - reach))),
+                              std::min(h - 1, static_cast<int>(std::ceil(centre.y + reach)))};
+  };
   auto peak_of = [&](const BlobTruth& blob) {
     if (blob.marker >= 0) return options_.marker_peak * marker_gain_[static_cast<size_t>(blob.marker)];
     double peak = glints_[camera][0].peak;
@@ -260,11 +268,7 @@ void SyntheticRenderer::RenderCamera(size_t camera, uint64_t frame_index, std::v
     // Motion blur: the disc at evenly spaced positions over the exposure, at most 0.5 px apart.
     const double motion_px = 2.0 * glm::length(extras.half_motion_px);
     const int positions = std::clamp(static_cast<int>(std::ceil(motion_px / 0.5)) + 1, 1, 64);
-    const double reach = radius + 4.0 * sigma + 1.0 + 0.5 * motion_px;
-    const int x0 = std::max(0, static_cast<int>(std::floor(blob.pixel.x - reach)));
-    const int x1 = std::min(w - 1, static_cast<int>(std::ceil(blob.pixel.x + reach)));
-    const int y0 = std::max(0, static_cast<int>(std::floor(blob.pixel.y - reach)));
-    const int y1 = std::min(h - 1, static_cast<int>(std::ceil(blob.pixel.y + reach)));
+    const auto [x0, x1, y0, y1] = pixels_within(blob.pixel, radius + 4.0 * sigma + 1.0 + 0.5 * motion_px);
     for (int y = y0; y <= y1; ++y) {
       for (int x = x0; x <= x1; ++x) {
         // Pixel integration with 3x3 sub-samples of disc (x) Gaussian, edge profile erfc.
@@ -292,11 +296,7 @@ void SyntheticRenderer::RenderCamera(size_t camera, uint64_t frame_index, std::v
     for (const BlobTruth& blob : blobs) {
       if (blob.state != BlobState::kVisible) continue;
       const double amplitude = options_.bloom_fraction * std::min(peak_of(blob), 1000.0);
-      const double reach = blob.radius_px + 4.0 * bs;
-      const int x0 = std::max(0, static_cast<int>(std::floor(blob.pixel.x - reach)));
-      const int x1 = std::min(w - 1, static_cast<int>(std::ceil(blob.pixel.x + reach)));
-      const int y0 = std::max(0, static_cast<int>(std::floor(blob.pixel.y - reach)));
-      const int y1 = std::min(h - 1, static_cast<int>(std::ceil(blob.pixel.y + reach)));
+      const auto [x0, x1, y0, y1] = pixels_within(blob.pixel, blob.radius_px + 4.0 * bs);
       for (int y = y0; y <= y1; ++y) {
         for (int x = x0; x <= x1; ++x) {
           const double d = std::max(0.0, glm::length(Vec2d(x, y) - blob.pixel) - blob.radius_px);
