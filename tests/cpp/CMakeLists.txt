@@ -27,6 +27,7 @@ set_tests_properties(source/aravis_gige PROPERTIES SKIP_REGULAR_EXPRESSION "\\[ 
 irmocap_add_test(detect blob_detector DEPS irmocap_source irmocap_reconstruct)
 irmocap_add_test(detect image_filter DEPS irmocap_source)
 irmocap_add_test(detect blob_splitter DEPS irmocap_source)
+irmocap_add_test(detect static_mask DEPS irmocap_source)
 irmocap_add_test(reconstruct reconstructor DEPS irmocap_source irmocap_detect)
 irmocap_add_test(calibrate intrinsics DEPS opencv_core opencv_imgproc)
 irmocap_add_test(engine session)
@@ -55,7 +56,7 @@ irmocap_add_test(skeleton marker_set)
 irmocap_add_test(calibrate wand_calibration DEPS irmocap_source)
 irmocap_add_test(calibrate calibration_report DEPS opencv_core opencv_imgcodecs)
 irmocap_add_test(calibrate reference_frame DEPS irmocap_source)
-foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_v4l2_source test_source_recorder test_engine_record_module test_source_replay_source test_detect_blob_detector test_detect_blob_splitter test_detect_image_filter
+foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_v4l2_source test_source_recorder test_engine_record_module test_source_replay_source test_detect_blob_detector test_detect_blob_splitter test_detect_static_mask test_detect_image_filter
           test_reconstruct_reconstructor test_engine_session test_engine_mocap_module)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 endforeach()

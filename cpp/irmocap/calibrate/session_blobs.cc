@@ -19,7 +19,8 @@ SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobD
   }
   const uint64_t total = source.FrameCount().value_or(0);
   out.blobs_px.reserve(total);
-  BlobDetector detector(detector_options);
+  std::vector<BlobDetector> detectors(rig.size(), BlobDetector(detector_options));
+  for (size_t c = 0; c < rig.size(); ++c) detectors[c].set_mask(rig[c].mask);  // static reflections
   std::vector<Marker2D> markers;
   source.Start();
   while (true) {
@@ -32,7 +33,7 @@ SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobD
     for (size_t c = 0; c < set->frames.size() && c < rig.size(); ++c) {
       const Frame& f = set->frames[c];
       if (!f.valid) continue;
-      detector.Detect(f.image, &rig[c].model, &markers);
+      detectors[c].Detect(f.image, &rig[c].model, &markers);
       for (const Marker2D& m : markers)
         if (!m.merged) frame[c].push_back(m.pixel);
     }

@@ -17,6 +17,40 @@ namespace {
 constexpr int64_t kMaxImageSide = 16384;
 constexpr int64_t kMaxImagePixels = int64_t{64} << 20;
 
+// mask = [[x0, y0, x1, y1], ...]: the count is checked before anything is kept.
+ImageMask ReadMask(const toml::table& table, const std::string& where, const CameraModel& model) {
+  const toml::array* array = table["mask"].as_array();
+  if (array == nullptr) IRMOCAP_THROW(FileError) << where << ": key 'mask' must be an array of [x0, y0, x1, y1]";
+  if (array->size() > ImageMask::kMaxRects) {
+    IRMOCAP_THROW(FileError) << where << ": key 'mask' has " << array->size() << " rectangles; at most "
+                             << ImageMask::kMaxRects << " are allowed (learn it again with `irmocap mask`)";
+  }
+  std::vector<MaskRect> rects;
+  rects.reserve(array->size());
+  for (size_t i = 0; i < array->size(); ++i) {
+    const toml::array* r = (*array)[i].as_array();
+    int64_t v[4] = {0, 0, 0, 0};
+    bool ok = r != nullptr && r->size() == 4;
+    for (size_t k = 0; ok && k < 4; ++k) {
+      const auto value = (*r)[k].value_exact<int64_t>();
+      ok = value.has_value() && *value >= 0 && *value < kMaxImageSide;
+      if (ok) v[k] = *value;
+    }
+    if (!ok) {
+      IRMOCAP_THROW(FileError) << where << ": mask rectangle #" << i
+                               << " must be 4 integer pixel coordinates [x0, y0, x1, y1]";
+    }
+    rects.push_back({static_cast<int>(v[0]), static_cast<int>(v[1]), static_cast<int>(v[2]), static_cast<int>(v[3])});
+  }
+  ImageMask mask(std::move(rects));
+  try {
+    mask.Check(model.width, model.height);
+  } catch (const std::invalid_argument& e) {
+    IRMOCAP_THROW(FileError) << where << ": " << e.what();
+  }
+  return mask;
+}
+
 }  // namespace
 
 Rig::Rig(std::vector<Camera> cameras) : cameras_(std::move(cameras)) {
@@ -27,6 +61,11 @@ Rig::Rig(std::vector<Camera> cameras) : cameras_(std::move(cameras)) {
     camera.model.Check();
     IRMOCAP_THROW_CHECK(IsRotation(camera.cam_from_world.rotation, 1e-6))
         << "camera '" << camera.name << "': rotation is not orthonormal with det +1";
+    try {
+      camera.mask.Check(camera.model.width, camera.model.height);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("camera '" + camera.name + "': " + e.what());
+    }
   }
 }
 
@@ -53,7 +92,7 @@ static Rig RigLoadUnchecked(const std::filesystem::path& path) {
     if (auto name = (*table)["name"].value<std::string>()) where = path.string() + ": camera '" + *name + "'";
     const internal::TableReader reader(*table, where);
     reader.WarnUnknownKeys(
-        {"name", "width", "height", "fx", "fy", "cx", "cy", "distortion", "rotation", "translation"});
+        {"name", "width", "height", "fx", "fy", "cx", "cy", "distortion", "rotation", "translation", "mask"});
     Camera camera;
     camera.name = reader.RequireString("name");
     camera.model.width = static_cast<int>(reader.RequireIntegerIn("width", 1, kMaxImageSide));
@@ -79,6 +118,7 @@ static Rig RigLoadUnchecked(const std::filesystem::path& path) {
     if (!IsRotation(camera.cam_from_world.rotation, 1e-6)) {
       IRMOCAP_THROW(FileError) << where << ": key 'rotation' is not a rotation matrix (orthonormal, det +1)";
     }
+    if (reader.Has("mask")) camera.mask = ReadMask(*table, where, camera.model);
     for (const Camera& other : cameras) {
       if (other.name == camera.name) IRMOCAP_THROW(FileError) << where << ": camera name used twice";
     }
@@ -104,6 +144,12 @@ std::string Rig::ToToml() const {
     const Vec3d& t = camera.cam_from_world.translation;
     out << "]  # cam_from_world, row-major\ntranslation = [" << t.x << ", " << t.y << ", " << t.z
         << "]  # cam_from_world, mm\n";
+    if (!camera.mask.empty()) {
+      out << "mask = [  # pixels detection ignores: [x0, y0, x1, y1] inclusive (irmocap mask)\n";
+      for (const MaskRect& r : camera.mask.rects())
+        out << "  [" << r.x0 << ", " << r.y0 << ", " << r.x1 << ", " << r.y1 << "],\n";
+      out << "]\n";
+    }
   }
   return out.str();
 }

@@ -2,13 +2,15 @@
 // A rig: N calibrated cameras in one world frame (mm, Z up), read from and written to rig.toml:
 //   format = "irmocap.rig/1"
 //   [[camera]] name, width, height, fx, fy, cx, cy, distortion = [k1 k2 p1 p2 k3],
-//              rotation = 3x3 row-major cam_from_world, translation = cam_from_world (mm)
+//              rotation = 3x3 row-major cam_from_world, translation = cam_from_world (mm),
+//              mask = [[x0, y0, x1, y1], ...] (optional: pixels detection ignores, image_mask.h)
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "irmocap/camera/camera_model.h"
+#include "irmocap/camera/image_mask.h"
 #include "irmocap/geometry/rigid3.h"
 
 namespace irmocap {
@@ -17,6 +19,7 @@ struct Camera {
   std::string name;
   CameraModel model;
   Rigid3 cam_from_world;
+  ImageMask mask;  // static reflections detection ignores (empty: none)
 
   Vec3d CenterInWorld() const { return cam_from_world.Inverse().translation; }
   Vec2d ProjectWorld(const Vec3d& point_in_world) const { return model.Project(cam_from_world * point_in_world); }

@@ -66,6 +66,43 @@ void BlobDetector::set_options(const BlobDetectorOptions& options) {
   splitter_.Reserve(options.max_area_px);
 }
 
+void BlobDetector::set_mask(ImageMask mask) {
+  mask_ = std::move(mask);
+  mask_width_ = mask_height_ = 0;  // built for the next image's size
+  mask_rows_ = MaskedRows();
+  walls_.reserve(4);
+}
+
+bool BlobDetector::MaskWallsBeside(const PixelBox& box, std::vector<PixelWall>* walls) const {
+  walls->clear();
+  bool touches = false;
+  for (const MaskRect& r : mask_.rects()) {
+    if (r.x0 > box.x1 + 1 || r.x1 < box.x0 - 1 || r.y0 > box.y1 + 1 || r.y1 < box.y0 - 1) continue;
+    const bool rows_meet = r.y0 <= box.y1 && r.y1 >= box.y0, columns_meet = r.x0 <= box.x1 && r.x1 >= box.x0;
+    PixelWall wall;
+    if (box.x1 < r.x0 && rows_meet) {
+      wall = {1.0, 0.0, r.x0 - 0.5};
+    } else if (box.x0 > r.x1 && rows_meet) {
+      wall = {-1.0, 0.0, -(r.x1 + 0.5)};
+    } else if (box.y1 < r.y0 && columns_meet) {
+      wall = {0.0, 1.0, r.y0 - 0.5};
+    } else if (box.y0 > r.y1 && columns_meet) {
+      wall = {0.0, -1.0, -(r.y1 + 0.5)};
+    } else {
+      // Only a corner of the box meets the rectangle, or the rectangle reaches into the box
+      // (the blob wraps it): no one straight side cuts the blob.
+      touches = touches || (rows_meet && columns_meet);
+      continue;
+    }
+    touches = true;
+    const bool known = std::any_of(walls->begin(), walls->end(), [&](const PixelWall& w) {
+      return w.nx == wall.nx && w.ny == wall.ny && w.c == wall.c;
+    });
+    if (!known && walls->size() < 4) walls->push_back(wall);
+  }
+  return touches;
+}
+
 int BlobDetector::FindRoot(int label) {
   while (parent_[static_cast<size_t>(label)] != label) {
     parent_[static_cast<size_t>(label)] = parent_[static_cast<size_t>(parent_[static_cast<size_t>(label)])];
@@ -83,17 +120,37 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
   ++stats_.frames;
   const auto threshold = static_cast<uint8_t>(options_.threshold);
   const int weight_offset = options_.threshold - 1;  // weight = grey - threshold + 1
+  const bool masked = !mask_.empty();
+  if (masked && walls_.capacity() < 4) walls_.reserve(4);  // (a copied detector has no spare room)
+  if (masked && (mask_width_ != image.width || mask_height_ != image.height)) {
+    mask_.Check(image.width, image.height);  // (a mask for another camera's size)
+    mask_rows_.Build(mask_, image.width, image.height);
+    mask_width_ = image.width;
+    mask_height_ = image.height;
+  }
 
   for (int y = 0; y < image.height; ++y) {
     const uint8_t* row = image.Row(y);
     current_runs_.clear();
     size_t p = 0;  // first previous run that may still touch
     int x = 0;
+    const MaskedRows::Span* span = masked ? mask_rows_.begin(y) : nullptr;
+    const MaskedRows::Span* const spans_end = masked ? mask_rows_.end(y) : nullptr;
     while (true) {
       x = FindForeground(row, x, image.width, threshold);
       if (x >= image.width) break;
+      int run_limit = image.width;
+      if (span != spans_end) {  // masked pixels are background
+        while (span != spans_end && span->x1 <= x) ++span;
+        if (span != spans_end && span->x0 <= x) {
+          x = span->x1;
+          if (x >= image.width) break;
+          continue;
+        }
+        if (span != spans_end) run_limit = span->x0;
+      }
       const int x0 = x;
-      x = FindBackground(row, x, image.width, threshold);
+      x = FindBackground(row, x, run_limit, threshold);
       const int x1 = x;
       // Moments of this run.
       // Integer sums over the run (exact), converted once.
@@ -178,10 +235,14 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
     }
     // A blob the image's edge cuts has its centroid pulled inside: it is centred again on its
     // visible part (and may hold touching markers too).
+    // So is a blob beside the mask: its masked pixels are not its own.
+    const bool beside_mask = masked && MaskWallsBeside(m.box, &walls_);
+    if (beside_mask) ++stats_.beside_mask;
     const bool cut_by_edge =
-        m.box.x0 == 0 || m.box.y0 == 0 || m.box.x1 == image.width - 1 || m.box.y1 == image.height - 1;
+        m.box.x0 == 0 || m.box.y0 == 0 || m.box.x1 == image.width - 1 || m.box.y1 == image.height - 1 || beside_mask;
     if ((marker.merged || (cut_by_edge && m.area >= options_.min_merged_area_px)) && options_.split_merged &&
-        splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_)) {
+        splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_,
+                        masked ? &mask_rows_ : nullptr, beside_mask ? &walls_ : nullptr)) {
       if (split_.size() == 1) {  // one marker the image edge or a limb cuts
         marker.pixel = split_[0].pixel;
         marker.merged = false;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "irmocap/camera/camera_model.h"
+#include "irmocap/camera/image_mask.h"
 #include "irmocap/detect/blob_splitter.h"
 #include "irmocap/detect/marker2d.h"
 #include "irmocap/source/frame.h"
@@ -36,7 +37,8 @@ struct BlobDetectorStats {
   uint64_t merged = 0;          // blobs flagged merged (before splitting)
   uint64_t split_blobs = 0;     // of those, taken apart
   uint64_t split_markers = 0;   // markers they gave
-  uint64_t truncated = 0;       // single blobs cut by the image edge or a limb, centred on their visible part
+  uint64_t truncated = 0;       // single blobs cut by the image edge, the mask or a limb, centred on their visible part
+  uint64_t beside_mask = 0;     // blobs that touch the mask (their masked pixels are not theirs)
   uint64_t clipped_frames = 0;
 };
 
@@ -50,6 +52,10 @@ class BlobDetector {
   const BlobDetectorOptions& options() const { return options_; }
   void set_options(const BlobDetectorOptions& options);
   const BlobDetectorStats& stats() const { return stats_; }
+  // Pixels to ignore (static reflections; Camera::mask): background to the scan, and a wall
+  // the blobs beside them are centred against. Checked against each image's size in Detect.
+  void set_mask(ImageMask mask);
+  const ImageMask& mask() const { return mask_; }
 
  private:
   struct Run {
@@ -78,12 +84,19 @@ class BlobDetector {
     }
   };
   int FindRoot(int label);
+  // The straight sides of masked rectangles that cut the blob in `box` (at most 4 walls in all,
+  // with the image's edges); false when the blob touches no masked pixel.
+  bool MaskWallsBeside(const PixelBox& box, std::vector<PixelWall>* walls) const;
 
   BlobDetectorOptions options_;
   BlobDetectorStats stats_;
   std::vector<Run> previous_runs_, current_runs_;
   std::vector<int> parent_;
   std::vector<Moments> moments_;
+  ImageMask mask_;
+  MaskedRows mask_rows_;        // mask_ for the image size last seen
+  int mask_width_ = 0, mask_height_ = 0;
+  std::vector<PixelWall> walls_;
   BlobSplitter splitter_;
   std::vector<SplitMarker> split_;
 };

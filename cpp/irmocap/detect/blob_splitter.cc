@@ -19,6 +19,9 @@ constexpr double kConvergedPx = 0.01;
 // Below this many pixels a blob's outline is too coarse to tell a crescent from touching
 // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below it).
 constexpr size_t kFewestShapePixels = 30;
+// Lines that may end a blob: the image's edges and the masked rectangles' sides (FitDiscs has
+// room for these beside the power lines to its neighbours).
+constexpr size_t kMaxEdges = 4;
 
 // The limit of the sequence x0, x1, x2 if it converges geometrically; x2 when it does not.
 inline double Aitken(double x0, double x1, double x2) {
@@ -73,7 +76,7 @@ void BlobSplitter::Reserve(double max_area_px) {
   foreground_.reserve(grid);
   in_image_.reserve(grid);
   evidence_.reserve(grid);
-  edges_.reserve(4);
+  edges_.reserve(kMaxEdges + 1);  // (+1: a crescent's occluding line)
   peaks_.reserve(max_pixels_);
   best_.reserve(8);
   trial_.reserve(8);
@@ -85,7 +88,8 @@ void BlobSplitter::set_options(const BlobSplitterOptions& options) {
 }
 
 void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
-                                 int area_px) {
+                                 int area_px, const MaskedRows* mask, const std::vector<PixelWall>* walls) {
+  if (mask != nullptr && mask->empty()) mask = nullptr;
   box_ = box;
   const int w = box.x1 - box.x0 + 1, h = box.y1 - box.y0 + 1;
   grid_width_ = (w + 2 + 3) & ~3;
@@ -110,6 +114,11 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   // count says so). The grid holds each pixel's weight (grey - threshold + 1 >= 1), 0 elsewhere.
   for (int y = box.y0; y <= box.y1; ++y) {
     const uint8_t* row = image.Row(y);
+    if (mask != nullptr && mask->begin(y) != mask->end(y)) {
+      for (int x = box.x0; x <= box.x1; ++x)
+        if (row[x] >= threshold && !mask->Masked(x, y)) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
+      continue;
+    }
     for (int x = box.x0; x <= box.x1; ++x)
       if (row[x] >= threshold) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
   }
@@ -124,6 +133,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
       const int gx = x - box.x0 + 1, gy = y - box.y0 + 1;
       const int grey = image.At(x, y);
       if (grid[gy * grid_width + gx] != 0 || grey < threshold) return;
+      if (mask != nullptr && mask->Masked(x, y)) return;
       take(gx, gy, grey - threshold + 1);
       stack_.push_back(gy * grid_width_ + gx);
     };
@@ -151,13 +161,19 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   if (box.y0 == 0) edges_.push_back({0.0, -1.0, -0.5});
   if (box.x1 == image.width - 1) edges_.push_back({1.0, 0.0, image.width - 0.5 - box.x0 + 1});
   if (box.y1 == image.height - 1) edges_.push_back({0.0, 1.0, image.height - 0.5 - box.y0 + 1});
-  in_image_.clear();  // empty: the whole grid lies inside the image
-  if (edges_.empty()) return;
+  if (walls != nullptr) {  // in grid coordinates: x = gx + box.x0 - 1
+    for (const PixelWall& wall : *walls) {
+      if (edges_.size() >= kMaxEdges) break;
+      edges_.push_back({wall.nx, wall.ny, wall.c - wall.nx * (box.x0 - 1) - wall.ny * (box.y0 - 1)});
+    }
+  }
+  in_image_.clear();  // empty: the whole grid lies inside the image and is seen
+  if (edges_.empty() && mask == nullptr) return;
   in_image_.assign(grid_.size(), 1.0f);
   for (int gy = 0; gy < grid_height_; ++gy) {
     for (int gx = 0; gx < grid_width_; ++gx) {
       const int x = box.x0 + gx - 1, y = box.y0 + gy - 1;
-      if (x < 0 || y < 0 || x >= image.width || y >= image.height)
+      if (x < 0 || y < 0 || x >= image.width || y >= image.height || (mask != nullptr && mask->Masked(x, y)))
         in_image_[static_cast<size_t>(gy * grid_width_ + gx)] = 0.0f;
     }
   }
@@ -210,7 +226,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   // Per disc, the lines that cut its window: one per neighbour (the two discs' power line) and
   // one per image edge the blob touches. Each as the unit normal pointing away from the disc,
   // the disc centre's coordinate along it and the line's distance from the centre.
-  constexpr size_t kMaxCuts = 6 + 4;
+  constexpr size_t kMaxCuts = 6 + kMaxEdges;
   float nx[6][kMaxCuts], ny[6][kMaxCuts], offset[6][kMaxCuts], cut[6][kMaxCuts];
   size_t cuts[6];
   double sum_w[6], sum_x[6], sum_y[6], sum_a[6];
@@ -660,13 +676,14 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
 }
 
 bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
-                         int area_px, std::vector<SplitMarker>* markers) {
+                         int area_px, std::vector<SplitMarker>* markers, const MaskedRows* mask,
+                         const std::vector<PixelWall>* walls) {
   markers->clear();
   const size_t box_area = static_cast<size_t>(box.x1 - box.x0 + 1) * static_cast<size_t>(box.y1 - box.y0 + 1);
   if (box.x1 < box.x0 || box.y1 < box.y0 || box_area > 4 * max_pixels_) return false;
   // A copied splitter has empty buffers (vector copies keep no spare room): reserve on first use.
   if (px_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
-  CollectPixels(image, threshold, box, seed_x, seed_y, area_px);
+  CollectPixels(image, threshold, box, seed_x, seed_y, area_px, mask, walls);
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
   ComputeMoments();
 

@@ -24,6 +24,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "irmocap/camera/image_mask.h"
 #include "irmocap/geometry/types.h"
 #include "irmocap/source/frame.h"
 
@@ -53,6 +54,12 @@ struct PixelBox {
   int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
 };
 
+// A straight line that ends what a camera sees of a blob (a masked rectangle's side): image
+// points p with nx p.x + ny p.y <= c lie on the blob's side.
+struct PixelWall {
+  double nx = 0.0, ny = 0.0, c = 0.0;
+};
+
 class BlobSplitter {
  public:
   explicit BlobSplitter(BlobSplitterOptions options = {});
@@ -61,8 +68,11 @@ class BlobSplitter {
   // and lies in `box` (pixels >= threshold). Returns false (and leaves *markers empty) when
   // the blob is best explained by one disc or by no union of discs at all; except that a blob
   // cut by the image's edge may give one marker, centred on its visible part's mirror window.
+  // With `mask`, masked pixels are not the blob's; `walls` (the sides of the masked rectangles
+  // it touches) cut it as the image's edges do.
   bool Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y, int area_px,
-             std::vector<SplitMarker>* markers);
+             std::vector<SplitMarker>* markers, const MaskedRows* mask = nullptr,
+             const std::vector<PixelWall>* walls = nullptr);
 
   const BlobSplitterOptions& options() const { return options_; }
   void set_options(const BlobSplitterOptions& options);
@@ -71,14 +81,15 @@ class BlobSplitter {
   void Reserve(double max_area_px);
 
  private:
-  struct Edge {  // an image edge the blob touches: grid points p with nx px + ny py <= c are inside
+  struct Edge {  // an image edge or wall the blob touches: grid points p with nx px + ny py <= c are inside
     double nx, ny, c;
   };
   struct Disc {
     double x, y, r;
     double flux = 0.0, area = 0.0, slab_half_width = 0.0;
   };
-  void CollectPixels(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y, int area_px);
+  void CollectPixels(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y, int area_px,
+                     const MaskedRows* mask, const std::vector<PixelWall>* walls);
   // Starts for the discs at the blob's distinct brightness peaks (a peak counts when the dip
   // on the way to every brighter one is deep against its own height); fewer than 2: none.
   void PeakStarts(std::vector<Disc>* discs);

@@ -16,6 +16,7 @@ void DetectModule::Configure(const ModuleSetup& setup) {
   rig_ = setup.rig;
   IRMOCAP_THROW_CHECK(rig_ != nullptr) << "DetectModule needs a rig";
   detectors_.assign(rig_->size(), BlobDetector(options_));
+  for (size_t c = 0; c < rig_->size(); ++c) detectors_[c].set_mask((*rig_)[c].mask);
   if (use_filter_ && filters_.size() != rig_->size()) filters_.assign(rig_->size(), ImageFilter(filter_options_));
   filtered_.resize(rig_->size());
 }

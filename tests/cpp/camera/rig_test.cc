@@ -63,6 +63,42 @@ TEST(Rig, SaveLoadRoundTripIsExact) {
   EXPECT_EQ(back.IndexOf("right"), 1u);
 }
 
+TEST(Rig, TheMaskOfStaticReflectionsTravelsWithTheRig) {
+  const auto path = Folder() / "masked.toml";
+  Rig rig = TwoCameras();
+  rig[1].mask = ImageMask({{10, 20, 30, 25}, {600, 0, 639, 479}});
+  rig.Save(path);
+  const Rig back = Rig::Load(path);
+  EXPECT_TRUE(back[0].mask.empty());
+  ASSERT_EQ(back[1].mask.size(), 2u);
+  EXPECT_EQ(back[1].mask.rects()[1].x0, 600);
+  EXPECT_EQ(back[1].mask.rects()[1].y1, 479);
+  EXPECT_EQ(back[1].mask.MaskedPixels(640, 480), 21 * 6 + 40 * 480);
+
+  Rig outside = TwoCameras();
+  outside[0].mask = ImageMask({{0, 0, 640, 10}});  // one column beyond the image
+  EXPECT_THROW(Rig(outside.cameras()), std::invalid_argument);
+}
+
+TEST(Rig, RejectsBadMasksNamingTheCameraAndRectangle) {
+  const auto folder = Folder();
+  const std::string head = std::string("format = \"irmocap.rig/1\"\n") + kCamera;
+  WriteText(folder / "outside.toml", head + "mask = [[0, 0, 9, 9], [630, 470, 640, 479]]\n");
+  const std::string outside = ErrorOf(folder / "outside.toml");
+  EXPECT_NE(outside.find("camera 'cam0'"), std::string::npos) << outside;
+  EXPECT_NE(outside.find("mask rectangle #1"), std::string::npos) << outside;
+  WriteText(folder / "three.toml", head + "mask = [[0, 0, 9]]\n");
+  EXPECT_NE(ErrorOf(folder / "three.toml").find("4 integer pixel coordinates"), std::string::npos);
+  WriteText(folder / "negative.toml", head + "mask = [[-1, 0, 9, 9]]\n");
+  EXPECT_NE(ErrorOf(folder / "negative.toml").find("mask rectangle #0"), std::string::npos);
+  WriteText(folder / "flat.toml", head + "mask = 3\n");
+  EXPECT_NE(ErrorOf(folder / "flat.toml").find("'mask' must be an array"), std::string::npos);
+  std::string many = head + "mask = [";
+  for (int i = 0; i < 5000; ++i) many += "[0, 0, 1, 1],";
+  WriteText(folder / "many.toml", many + "]\n");
+  EXPECT_NE(ErrorOf(folder / "many.toml").find("at most 4096"), std::string::npos);
+}
+
 TEST(Rig, ReadsTheArchitectureExample) {
   const auto path = Folder() / "example.toml";
   WriteText(path, std::string("format = \"irmocap.rig/1\"\n") + kCamera);
