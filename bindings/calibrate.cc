@@ -5,6 +5,7 @@
 #include "irmocap/calibrate/bundle_adjustment.h"
 #include "irmocap/calibrate/reference_frame.h"
 #include "irmocap/calibrate/session_blobs.h"
+#include "irmocap/calibrate/session_mask.h"
 #include "irmocap/calibrate/wand_calibration.h"
 #include "irmocap/calibrate/wand_simulation.h"
 #include "irmocap/util/check.h"
@@ -80,6 +81,24 @@ void BindCalibrate(py::module_& m) {
       progress(done, total);
     };
   };
+  py::class_<SessionMask>(m, "SessionMask", "Each camera's static bright regions, learnt from a session of the empty volume.")
+      .def_readonly("rig", &SessionMask::rig, "the session's rig, each camera with its mask")
+      .def_readonly("cameras", &SessionMask::cameras, "per camera of `rig`: StaticMaskResult")
+      .def_readonly("frames", &SessionMask::frames)
+      .def_readonly("empty_frames", &SessionMask::empty_frames, "frames whose every blob lies in a masked region")
+      .def("apply_to", &SessionMask::ApplyTo, py::arg("rig"),
+           "`rig` with these masks, matched by camera name (ValueError for a missing camera or another image size)");
+  m.def(
+      "learn_session_mask",
+      [progress_arg](const std::filesystem::path& folder, const std::optional<StaticMaskOptions>& options,
+                     uint64_t min_empty_frames, const py::object& progress) {
+        const ProgressCallback callback = progress_arg(progress);
+        py::gil_scoped_release release;
+        return LearnSessionMask(folder, options.value_or(StaticMaskOptions{}), min_empty_frames, callback);
+      },
+      py::arg("folder"), py::arg("options") = py::none(), py::arg("min_empty_frames") = 25, py::arg("progress") = py::none(),
+      "Learn every camera's static reflections from a recorded session of the empty volume. FileError when the\n"
+      "folder is not a session, holds no frames, or fewer than min_empty_frames frames show the empty volume.");
   m.def(
       "detect_session_blobs",
       [progress_arg](const std::filesystem::path& folder, const std::optional<BlobDetectorOptions>& detector,

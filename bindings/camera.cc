@@ -71,6 +71,16 @@ void BindCamera(py::module_& m) {
           "A camera at `eye` (world mm) looking at `target`, with world `up` up in the image.")
       .def_readwrite("name", &Camera::name)
       .def_readwrite("model", &Camera::model)
+      .def_property(
+          "mask", [](const Camera& c) { return MaskToArray(c.mask); },
+          [](Camera& c, const py::object& rects) {
+            ImageMask mask = ArrayToMask(rects);
+            mask.Check(c.model.width, c.model.height);  // std::invalid_argument -> ValueError
+            c.mask = std::move(mask);
+          },
+          "pixels detection ignores (static reflections): (N, 4) int32 rectangles [x0, y0, x1, y1], inclusive")
+      .def_property_readonly("masked_pixels", [](const Camera& c) { return c.mask.MaskedPixels(c.model.width, c.model.height); },
+                             "pixels the mask covers (overlaps counted once)")
       .def_property_readonly("rotation", [](const Camera& c) { return MatToArray(c.cam_from_world.rotation); })
       .def_property_readonly("translation", [](const Camera& c) {
         return py::array_t<double>(3, &c.cam_from_world.translation.x);

@@ -10,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "irmocap/camera/image_mask.h"
 #include "irmocap/geometry/rigid3.h"
 #include "irmocap/geometry/types.h"
 #include "irmocap/track/rigid_model.h"
@@ -110,6 +111,35 @@ inline Mat3d ArrayToMat(const py::handle& object) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) m[c][r] = a(r, c);
   return m;
+}
+
+// A mask for Python: (N, 4) int32 rows [x0, y0, x1, y1], inclusive pixel rectangles.
+inline py::array_t<int32_t> MaskToArray(const ImageMask& mask) {
+  py::array_t<int32_t> out({static_cast<py::ssize_t>(mask.size()), py::ssize_t{4}});
+  auto a = out.mutable_unchecked<2>();
+  for (size_t i = 0; i < mask.size(); ++i) {
+    const MaskRect& r = mask.rects()[i];
+    const auto row = static_cast<py::ssize_t>(i);
+    a(row, 0) = r.x0, a(row, 1) = r.y0, a(row, 2) = r.x1, a(row, 3) = r.y1;
+  }
+  return out;
+}
+inline ImageMask ArrayToMask(const py::handle& object) {
+  auto array = py::array_t<int64_t, py::array::c_style | py::array::forcecast>::ensure(object);
+  if (!array || array.ndim() != 2 || (array.shape(1) != 4 && array.shape(0) != 0)) {
+    throw py::value_error("a mask must be an (N, 4) array of pixel rectangles [x0, y0, x1, y1]");
+  }
+  if (static_cast<size_t>(array.shape(0)) > ImageMask::kMaxRects) {
+    throw py::value_error("a mask has at most " + std::to_string(ImageMask::kMaxRects) + " rectangles");
+  }
+  std::vector<MaskRect> rects;
+  auto a = array.unchecked<2>();
+  for (py::ssize_t i = 0; i < array.shape(0); ++i) {
+    for (int k = 0; k < 4; ++k)
+      if (a(i, k) < 0 || a(i, k) > (1 << 20)) throw py::value_error("mask rectangle #" + std::to_string(i) + " has a coordinate out of range");
+    rects.push_back({static_cast<int>(a(i, 0)), static_cast<int>(a(i, 1)), static_cast<int>(a(i, 2)), static_cast<int>(a(i, 3))});
+  }
+  return ImageMask(std::move(rects));
 }
 
 // A pose for Python: (rotation (3, 3) row-major, translation (3,) mm).

@@ -1,6 +1,7 @@
 #include "common.h"
 #include "irmocap/detect/blob_detector.h"
 #include "irmocap/detect/image_filter.h"
+#include "irmocap/detect/static_mask.h"
 
 namespace irmocap::bindings {
 
@@ -87,7 +88,68 @@ void BindDetect(py::module_& m) {
           "Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),\n"
           "area_px, roundness, flux, peak, merged (bool: not split, no marker's position), split (bool: one marker\n"
           "of a blob of touching markers), truncated (bool: cut by the image edge), uncertainty_px. With `camera`, `undistorted` has distortion removed.")
-      .def_property_readonly("options", &BlobDetector::options);
+      .def_property_readonly("options", &BlobDetector::options)
+      .def_property(
+          "mask", [](const BlobDetector& d) { return MaskToArray(d.mask()); },
+          [](BlobDetector& d, const py::object& rects) { d.set_mask(ArrayToMask(rects)); },
+          "pixels to ignore: (N, 4) rectangles [x0, y0, x1, y1] (Camera.mask); a blob beside them is centred on its whole disc")
+      .def_property_readonly("stats", [](const BlobDetector& d) {
+        const BlobDetectorStats& s = d.stats();
+        py::dict out;
+        out["frames"] = s.frames;
+        out["rejected_area"] = s.rejected_area;
+        out["rejected_shape"] = s.rejected_shape;
+        out["merged"] = s.merged;
+        out["split_blobs"] = s.split_blobs;
+        out["split_markers"] = s.split_markers;
+        out["truncated"] = s.truncated;
+        out["beside_mask"] = s.beside_mask;
+        out["clipped_frames"] = s.clipped_frames;
+        return out;
+      }, "counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, truncated, beside_mask, clipped_frames");
+
+  py::class_<StaticMaskOptions>(m, "StaticMaskOptions", "How static bright regions are learnt from the empty volume.")
+      .def(py::init([](py::kwargs kwargs) {
+        auto o = OptionsFromKwargs<StaticMaskOptions>(kwargs, "StaticMaskOptions");
+        o.Check();
+        return o;
+      }))
+      .def_readwrite("threshold", &StaticMaskOptions::threshold, "the detector's threshold (grey level)")
+      .def_readwrite("min_bright_fraction", &StaticMaskOptions::min_bright_fraction,
+                     "a pixel bright in at least this fraction of the frames is static")
+      .def_readwrite("margin_px", &StaticMaskOptions::margin_px, "static pixels grown by this many pixels")
+      .def_readwrite("max_wander_px", &StaticMaskOptions::max_wander_px,
+                     "a spot whose centre moves more than this is a marker held still: not masked")
+      .def_readwrite("band_rows", &StaticMaskOptions::band_rows, "rows per masking rectangle");
+
+  py::class_<StaticMaskResult>(m, "StaticMaskResult", "One camera's learnt mask and what it was learnt from.")
+      .def_property_readonly("mask", [](const StaticMaskResult& r) { return MaskToArray(r.mask); },
+                             "(N, 4) int32 rectangles [x0, y0, x1, y1]")
+      .def_readonly("masked_pixels", &StaticMaskResult::masked_pixels)
+      .def_readonly("frames", &StaticMaskResult::frames)
+      .def_readonly("static_regions", &StaticMaskResult::static_regions)
+      .def_readonly("moving_spots", &StaticMaskResult::moving_spots,
+                    "spots bright in most frames whose centre wanders (markers held still): not masked")
+      .def_property_readonly("empty", [](const StaticMaskResult& r) {
+        py::array_t<bool> out(static_cast<py::ssize_t>(r.empty.size()));
+        for (size_t i = 0; i < r.empty.size(); ++i) out.mutable_at(static_cast<py::ssize_t>(i)) = r.empty[i] != 0;
+        return out;
+      }, "per frame: every blob in it lies in a masked region (empty for a session's cameras)")
+      .def_property_readonly("empty_frames", &StaticMaskResult::EmptyFrames);
+
+  py::class_<StaticMaskLearner>(m, "StaticMaskLearner", "Learns one camera's static bright regions from frames of the empty volume.")
+      .def(py::init<int, int, StaticMaskOptions>(), py::arg("width"), py::arg("height"),
+           py::arg("options") = StaticMaskOptions{})
+      .def(
+          "add",
+          [](StaticMaskLearner& learner, const py::array_t<uint8_t, py::array::c_style>& image) {
+            const ImageView view = ViewOf(image);
+            py::gil_scoped_release release;
+            learner.Add(view);
+          },
+          py::arg("image"), "Count one (H, W) uint8 frame.")
+      .def_property_readonly("frames", &StaticMaskLearner::frames)
+      .def("finish", &StaticMaskLearner::Finish, py::call_guard<py::gil_scoped_release>(), "The mask learnt so far.");
 
   py::class_<ImageFilterOptions>(m, "ImageFilterOptions", "Background suppression and contrast of the image filter.")
       .def(py::init([](py::kwargs kwargs) {

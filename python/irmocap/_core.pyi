@@ -105,6 +105,19 @@ class Camera:
         camera centre in world coordinates (mm)
         """
     @property
+    def mask(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        pixels detection ignores (static reflections): (N, 4) int32 rectangles [x0, y0, x1, y1], inclusive
+        """
+    @mask.setter
+    def mask(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def masked_pixels(self) -> int:
+        """
+        pixels the mask covers (overlaps counted once)
+        """
+    @property
     def rotation(self) -> numpy.typing.NDArray[numpy.float64]:
         ...
     @property
@@ -490,6 +503,78 @@ class BlobDetector:
         """
     @property
     def options(self) -> BlobDetectorOptions:
+        ...
+    @property
+    def mask(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        pixels to ignore: (N, 4) rectangles [x0, y0, x1, y1] (Camera.mask); a blob beside them is centred on its whole disc
+        """
+    @mask.setter
+    def mask(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def stats(self) -> dict:
+        """
+        counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, truncated, beside_mask, clipped_frames
+        """
+class StaticMaskOptions:
+    """
+    How static bright regions are learnt from the empty volume.
+    """
+    band_rows: int
+    margin_px: int
+    max_wander_px: float
+    min_bright_fraction: float
+    threshold: int
+    def __init__(self, **kwargs) -> None:
+        ...
+class StaticMaskResult:
+    """
+    One camera's learnt mask and what it was learnt from.
+    """
+    @property
+    def mask(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        (N, 4) int32 rectangles [x0, y0, x1, y1]
+        """
+    @property
+    def masked_pixels(self) -> int:
+        ...
+    @property
+    def frames(self) -> int:
+        ...
+    @property
+    def static_regions(self) -> int:
+        ...
+    @property
+    def moving_spots(self) -> int:
+        """
+        spots bright in most frames whose centre wanders (markers held still): not masked
+        """
+    @property
+    def empty(self) -> numpy.typing.NDArray[numpy.bool_]:
+        """
+        per frame: every blob in it lies in a masked region (empty for a session's cameras)
+        """
+    @property
+    def empty_frames(self) -> int:
+        ...
+class StaticMaskLearner:
+    """
+    Learns one camera's static bright regions from frames of the empty volume.
+    """
+    def __init__(self, width: int, height: int, options: StaticMaskOptions = ...) -> None:
+        ...
+    def add(self, image: typing.Annotated[numpy.typing.ArrayLike, numpy.uint8]) -> None:
+        """
+        Count one (H, W) uint8 frame.
+        """
+    def finish(self) -> StaticMaskResult:
+        """
+        The mask learnt so far.
+        """
+    @property
+    def frames(self) -> int:
         ...
 class ImageFilterOptions:
     """
@@ -2421,6 +2506,37 @@ def check_wand_accuracy(rig: Rig, recording: WandRecording, *, max_rms_error_mm:
 def describe_stream(models: collections.abc.Sequence[RigidModel], has_skeleton: bool = True) -> StreamDescription:
     """
     The stream description of a session: its models' names (rigid body ids 1..N in this order).
+    """
+class SessionMask:
+    """
+    Each camera's static bright regions, learnt from a session of the empty volume.
+    """
+    def apply_to(self, rig: Rig) -> Rig:
+        """
+        `rig` with these masks, matched by camera name (ValueError for a missing camera or another image size)
+        """
+    @property
+    def rig(self) -> Rig:
+        """
+        the session's rig, each camera with its mask
+        """
+    @property
+    def cameras(self) -> list[StaticMaskResult]:
+        """
+        per camera of `rig`: StaticMaskResult
+        """
+    @property
+    def frames(self) -> int:
+        ...
+    @property
+    def empty_frames(self) -> int:
+        """
+        frames whose every blob lies in a masked region
+        """
+def learn_session_mask(folder: os.PathLike | str | bytes, options: StaticMaskOptions | None = None, min_empty_frames: int = 25, progress: typing.Any = None) -> SessionMask:
+    """
+    Learn every camera's static reflections from a recorded session of the empty volume. FileError when the
+    folder is not a session, holds no frames, or fewer than min_empty_frames frames show the empty volume.
     """
 def detect_session_blobs(folder: os.PathLike | str | bytes, detector: BlobDetectorOptions | None = None, progress: typing.Any = None) -> tuple[list[str], list[CameraModel], list]:
     """

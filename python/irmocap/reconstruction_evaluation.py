@@ -10,7 +10,9 @@ Two sets of *wanted* markers:
   at least two cameras, even where the blobs touch (merged blobs that a splitter can take apart).
 
 "Visible" means at least half of the disc: where the body hides more of it (the simulator's
-``partial_occlusion``), what is left is a sliver no detector can centre.
+``partial_occlusion``), what is left is a sliver no detector can centre. A disc that reaches into
+the rig's mask of static reflections (``irmocap mask``) is not seen by that camera: the mask hides
+it as the reflection it covers does.
 
 A wanted marker is *found* when a 3D point lies within 5 mm of it. A 3D point farther than 5 mm
 from every true marker is a *ghost*. A marker the splitter took out of a merged blob is a *wrong
@@ -99,12 +101,23 @@ def score_session(
     if reconstructor is not None:
         kwargs["reconstructor"] = reconstructor
     with _core.Session(source=f"replay:{folder}", **kwargs) as session:
+        masks = [session.rig[c].mask for c in range(len(session.rig))]
         for fc in session:
-            _score_frame(fc, truth, blobs[blobs["frame"] == fc.index], num_cameras, score)
+            _score_frame(fc, truth, blobs[blobs["frame"] == fc.index], num_cameras, score, masks)
     return score
 
 
-def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: ReconstructionScore) -> None:
+def distance_to_mask_px(rects: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Distance (px) from each point to the nearest masked pixel of (N, 4) rectangles; inf if none."""
+    x, y = np.asarray(x, float)[:, None], np.asarray(y, float)[:, None]
+    if len(rects) == 0:
+        return np.full(x.shape[0], np.inf)
+    dx = np.maximum(np.maximum(rects[None, :, 0] - 0.5 - x, x - rects[None, :, 2] - 0.5), 0.0)
+    dy = np.maximum(np.maximum(rects[None, :, 1] - 0.5 - y, y - rects[None, :, 3] - 0.5), 0.0)
+    return np.hypot(dx, dy).min(axis=1)
+
+
+def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: ReconstructionScore, masks) -> None:
     rec = fc.reconstruction
     positions, status = rec["positions"], rec["status"]
     true_mm = truth.positions_mm[fc.index]
@@ -117,8 +130,9 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
         cam_blobs = frame_blobs[(frame_blobs["camera"] == camera) & (frame_blobs["state"] == _VISIBLE)]
         visible_by_camera.append(cam_blobs)
         nearest = _nearest_centre_px(cam_blobs)
-        for b, centre_gap in zip(cam_blobs, nearest):
-            if b["marker"] < 0:
+        on_mask = distance_to_mask_px(masks[camera], cam_blobs["u_px"], cam_blobs["v_px"]) <= cam_blobs["radius_px"]
+        for b, centre_gap, masked in zip(cam_blobs, nearest, on_mask):
+            if b["marker"] < 0 or masked:
                 continue
             seen[camera, b["marker"]] = True
             if b["visible_fraction"] < MIN_VISIBLE_FRACTION:

@@ -30,6 +30,11 @@ Rig SessionMask::ApplyTo(const Rig& target) const {
 SessionMask LearnSessionMask(const std::filesystem::path& folder, const StaticMaskOptions& options,
                              uint64_t min_empty_frames, const ProgressCallback& progress) {
   options.Check();
+  if (!std::filesystem::is_regular_file(folder / "session.toml")) {
+    IRMOCAP_THROW(FileError) << folder.string()
+                             << " is not a recorded session (it has no session.toml): give the folder `irmocap record` "
+                                "wrote while the volume was empty";
+  }
   ReplaySource source(folder);
   source.Open();
   const Rig& rig = source.SessionRig();

@@ -240,9 +240,20 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
     if (beside_mask) ++stats_.beside_mask;
     const bool cut_by_edge =
         m.box.x0 == 0 || m.box.y0 == 0 || m.box.x1 == image.width - 1 || m.box.y1 == image.height - 1 || beside_mask;
-    if ((marker.merged || (cut_by_edge && m.area >= options_.min_merged_area_px)) && options_.split_merged &&
-        splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_,
-                        masked ? &mask_rows_ : nullptr, beside_mask ? &walls_ : nullptr)) {
+    bool split = (marker.merged || (cut_by_edge && m.area >= options_.min_merged_area_px)) &&
+                 options_.split_merged &&
+                 splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_,
+                                 masked ? &mask_rows_ : nullptr, beside_mask ? &walls_ : nullptr);
+    // Beside the mask only one marker is recentred: what the mask hid may have been a second
+    // marker's, and touching markers cut by it are too uncertain to split (a wrong split there
+    // made confirmed ghosts on rendered walks). A blob beside the mask that is not recentred
+    // has its centroid pulled off the marker: it gives no position (flagged merged).
+    if (beside_mask && split && split_.size() >= 2) split = false;
+    if (beside_mask && !split) {
+      marker.merged = true;
+      marker.truncated = true;
+    }
+    if (split) {
       if (split_.size() == 1) {  // one marker the image edge or a limb cuts
         marker.pixel = split_[0].pixel;
         marker.merged = false;

@@ -13,7 +13,8 @@ struct Marker2D {
   double flux = 0.0;       // sum of (grey - threshold + 1) over the blob
   double roundness = 1.0;  // sqrt(minor / major second moment): 1 = circle
   uint8_t peak = 0;        // brightest pixel
-  bool merged = false;     // shape says: two or more markers run together, and no split explains it; not used for 3D
+  bool merged = false;     // no one marker's position: markers run together that no split explains, or a sliver
+                           // the mask cuts that cannot be recentred; not used for 3D
   bool split = false;      // one marker of a blob of touching markers, taken apart (BlobSplitter)
   bool truncated = false;  // the image edge or a limb in front cuts the blob: centred on the mirror window of its visible part
   double uncertainty_px = 0.0;  // 1-sigma estimate of the centre's error (0: an isolated blob's, ~0.02 px)

@@ -183,8 +183,19 @@ StaticMaskResult StaticMaskLearner::Finish() const {
     }
   }
   std::vector<MaskRect> rects;
-  for (const MaskRect& b : bands)
-    if (b.x1 >= 0) rects.push_back(b);
+  for (size_t r = 0; r < boxes.size(); ++r) {
+    const size_t first = rects.size();
+    for (size_t k = first_band[r]; k < first_band[r + 1]; ++k) {
+      const MaskRect& b = bands[k];
+      if (b.x1 < 0) continue;
+      MaskRect* last = rects.size() > first ? &rects.back() : nullptr;
+      if (last != nullptr && last->x0 == b.x0 && last->x1 == b.x1 && last->y1 + 1 == b.y0) {
+        last->y1 = b.y1;  // the band below is as wide: one rectangle
+      } else {
+        rects.push_back(b);
+      }
+    }
+  }
   result.static_regions = static_cast<size_t>(std::count(masked.begin(), masked.end(), uint8_t{1}));
   result.mask = ImageMask(std::move(rects));
   result.masked_pixels = result.mask.MaskedPixels(width_, height_);

@@ -12,6 +12,7 @@ from .config import config
 from .demo import demo
 from .export import export
 from .label import label
+from .mask import mask
 from .record import record
 from .replay import replay
 from .serve import serve
@@ -29,6 +30,7 @@ def main() -> None:
       irmocap demo --session /tmp/walk
       irmocap replay /tmp/walk
       irmocap calibrate wand recordings/wand --wand-mm 500 --out studio/rig.toml
+      irmocap mask recordings/empty --rig studio/rig.toml --out studio/rig.toml --overwrite
       irmocap cameras
       irmocap record --source v4l2:/dev/video0,/dev/video2 --out recordings/wand --seconds 30
       irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
@@ -36,7 +38,7 @@ def main() -> None:
     """
 
 
-for command in (demo, cameras, record, replay, calibrate, teach, label, export, serve, config, ui):
+for command in (demo, cameras, record, replay, calibrate, mask, teach, label, export, serve, config, ui):
     main.add_command(command)
 
 __all__ = ["main"]

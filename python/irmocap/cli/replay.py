@@ -37,7 +37,7 @@ class ReplayTally:
             self.has_skeleton = True
             self.skeleton_complete += int(skeleton.is_complete)
 
-    def summary(self, title: str, elapsed_s: float, stats: dict):
+    def summary(self, title: str, elapsed_s: float, stats: dict, rig=None):
         t = table(title, ["Quantity", "value"])
         t.add_row("frames", str(self.frames))
         t.add_row("frames/s (replay)", f"{self.frames / max(elapsed_s, 1e-9):.0f}")
@@ -51,7 +51,19 @@ class ReplayTally:
         if self.has_skeleton:
             t.add_row("skeleton complete", f"{100.0 * self.skeleton_complete / max(self.frames, 1):.1f} %")
         t.add_row("frames dropped by the source", str(stats.get("source_dropped", 0)))
+        if rig is not None:
+            add_mask_rows(t, rig)
         return t
+
+
+def add_mask_rows(t, rig) -> None:
+    """Each camera's mask of static reflections (Camera.mask), or that there is none."""
+    masked = [rig[c] for c in range(len(rig)) if len(rig[c].mask)]
+    if not masked:
+        t.add_row("masks of static reflections", "none (irmocap mask learns them from the empty volume)")
+    for camera in masked:
+        share = 100.0 * camera.masked_pixels / (camera.model.width * camera.model.height)
+        t.add_row(f"mask of {camera.name}", f"{len(camera.mask)} rectangles, {camera.masked_pixels} px ({share:.2f} %)")
 
 
 @click.command()
@@ -105,7 +117,8 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
             rerun_log.close()
         elapsed = time.perf_counter() - started
         stats = s.stats
-    console.print(tally.summary(f"replay of {session}", elapsed, stats))
+        session_rig = s.rig
+    console.print(tally.summary(f"replay of {session}", elapsed, stats, session_rig))
     if rerun_log is not None:
         console.print(f"Rerun recording of {rerun_log.frames} frames -> {rerun_log.path} (open it with: rerun {rerun_log.path})")
 
