@@ -88,6 +88,31 @@ void BindCalibrate(py::module_& m) {
       .def_readonly("empty_frames", &SessionMask::empty_frames, "frames whose every blob lies in a masked region")
       .def("apply_to", &SessionMask::ApplyTo, py::arg("rig"),
            "`rig` with these masks, matched by camera name (ValueError for a missing camera or another image size)");
+  py::class_<RigMaskLearner>(m, "RigMaskLearner", "Learns every camera's mask from frame sets of the empty volume (the studio's mask step).")
+      .def(py::init<Rig, StaticMaskOptions>(), py::arg("rig"), py::arg("options") = StaticMaskOptions{})
+      .def(
+          "add",
+          [](RigMaskLearner& learner, const py::list& images) {
+            std::vector<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> arrays;
+            std::vector<ImageView> views;
+            for (const py::handle& item : images) {
+              if (item.is_none()) {
+                views.emplace_back();
+                continue;
+              }
+              auto array = py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(item);
+              if (!array || array.ndim() != 2) throw py::value_error("each image must be a 2-D uint8 array or None");
+              views.push_back(ImageView{array.data(), static_cast<int>(array.shape(1)), static_cast<int>(array.shape(0)),
+                                        static_cast<int>(array.shape(1))});
+              arrays.push_back(std::move(array));
+            }
+            py::gil_scoped_release release;
+            learner.Add(views);
+          },
+          py::arg("images"), "One frame set: a (H, W) uint8 image per rig camera (None: the camera delivered none).")
+      .def_property_readonly("frames", &RigMaskLearner::frames)
+      .def("finish", &RigMaskLearner::Finish, py::arg("min_empty_frames") = 25, py::call_guard<py::gil_scoped_release>(),
+           "SessionMask; ValueError when fewer than min_empty_frames frame sets show the empty volume.");
   m.def(
       "learn_session_mask",
       [progress_arg](const std::filesystem::path& folder, const std::optional<StaticMaskOptions>& options,

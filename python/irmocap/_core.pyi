@@ -2533,6 +2533,23 @@ class SessionMask:
         """
         frames whose every blob lies in a masked region
         """
+class RigMaskLearner:
+    """
+    Learns every camera's mask from frame sets of the empty volume (the studio's mask step).
+    """
+    def __init__(self, rig: Rig, options: StaticMaskOptions = ...) -> None:
+        ...
+    def add(self, images: list) -> None:
+        """
+        One frame set: a (H, W) uint8 image per rig camera (None: the camera delivered none).
+        """
+    def finish(self, min_empty_frames: int = 25) -> SessionMask:
+        """
+        SessionMask; ValueError when fewer than min_empty_frames frame sets show the empty volume.
+        """
+    @property
+    def frames(self) -> int:
+        ...
 def learn_session_mask(folder: os.PathLike | str | bytes, options: StaticMaskOptions | None = None, min_empty_frames: int = 25, progress: typing.Any = None) -> SessionMask:
     """
     Learn every camera's static reflections from a recorded session of the empty volume. FileError when the

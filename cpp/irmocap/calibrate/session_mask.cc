@@ -27,6 +27,64 @@ Rig SessionMask::ApplyTo(const Rig& target) const {
   return Rig(std::move(cameras));
 }
 
+RigMaskLearner::RigMaskLearner(Rig rig, StaticMaskOptions options) : rig_(std::move(rig)) {
+  options.Check();
+  for (const Camera& camera : rig_.cameras()) learners_.emplace_back(camera.model.width, camera.model.height, options);
+  set_of_frame_.resize(rig_.size());
+}
+
+void RigMaskLearner::Add(const std::vector<ImageView>& images) {
+  for (size_t c = 0; c < images.size() && c < rig_.size(); ++c) {
+    const ImageView& image = images[c];
+    if (image.empty()) continue;
+    if (image.width != rig_[c].model.width || image.height != rig_[c].model.height) {
+      throw std::invalid_argument("camera '" + rig_[c].name + "' delivered a " + std::to_string(image.width) + " x " +
+                                  std::to_string(image.height) + " image; its rig entry says " +
+                                  std::to_string(rig_[c].model.width) + " x " + std::to_string(rig_[c].model.height));
+    }
+    learners_[c].Add(image);
+    set_of_frame_[c].push_back(sets_);
+  }
+  ++sets_;
+}
+
+SessionMask RigMaskLearner::Finish(uint64_t min_empty_frames) const {
+  if (sets_ == 0) throw std::invalid_argument("no frames: nothing to learn a mask from");
+  SessionMask out;
+  out.frames = sets_;
+  std::vector<uint8_t> empty(sets_, 1);
+  std::vector<Camera> cameras = rig_.cameras();
+  for (size_t c = 0; c < rig_.size(); ++c) {
+    StaticMaskResult result = learners_[c].Finish();
+    std::vector<uint8_t> seen(sets_, 0);
+    for (size_t f = 0; f < result.empty.size(); ++f) {
+      seen[set_of_frame_[c][f]] = 1;
+      if (result.empty[f] == 0) empty[set_of_frame_[c][f]] = 0;
+    }
+    for (uint64_t s = 0; s < sets_; ++s)
+      if (seen[s] == 0) empty[s] = 0;  // a camera's image missing: not known to be empty
+    if (result.mask.size() > ImageMask::kMaxRects) {
+      throw std::invalid_argument("camera '" + rig_[c].name + "' has " + std::to_string(result.static_regions) +
+                                  " static bright regions (" + std::to_string(result.mask.size()) +
+                                  " rectangles, at most " + std::to_string(ImageMask::kMaxRects) +
+                                  "): is the detector threshold below the sensor's noise?");
+    }
+    cameras[c].mask = result.mask;
+    result.empty.clear();
+    out.cameras.push_back(std::move(result));
+  }
+  out.empty_frames = static_cast<uint64_t>(std::count(empty.begin(), empty.end(), uint8_t{1}));
+  if (out.empty_frames < min_empty_frames) {
+    throw std::invalid_argument(
+        "only " + std::to_string(out.empty_frames) + " of " + std::to_string(sets_) +
+        " frames show the empty volume (in the others bright spots move: markers); a mask is learnt from at least " +
+        std::to_string(min_empty_frames) +
+        ". Record a few seconds with nobody and nothing in the volume and learn the mask from that recording");
+  }
+  out.rig = Rig(std::move(cameras));
+  return out;
+}
+
 SessionMask LearnSessionMask(const std::filesystem::path& folder, const StaticMaskOptions& options,
                              uint64_t min_empty_frames, const ProgressCallback& progress) {
   options.Check();
@@ -37,12 +95,9 @@ SessionMask LearnSessionMask(const std::filesystem::path& folder, const StaticMa
   }
   ReplaySource source(folder);
   source.Open();
-  const Rig& rig = source.SessionRig();
-  std::vector<StaticMaskLearner> learners;
-  for (const Camera& camera : rig.cameras()) learners.emplace_back(camera.model.width, camera.model.height, options);
-  std::vector<std::vector<uint64_t>> set_of_frame(rig.size());  // per camera: learner frame -> frame set
+  RigMaskLearner learner(source.SessionRig(), options);
   const uint64_t total = source.FrameCount().value_or(0);
-  uint64_t sets = 0;
+  std::vector<ImageView> images;
   source.Start();
   while (true) {
     const auto set = source.WaitForFrameSet(std::chrono::seconds(10));
@@ -50,58 +105,24 @@ SessionMask LearnSessionMask(const std::filesystem::path& folder, const StaticMa
       if (source.Finished()) break;
       IRMOCAP_THROW(FileError) << folder.string() << ": no frame arrived for 10 s while reading the session";
     }
-    for (size_t c = 0; c < set->frames.size() && c < rig.size(); ++c) {
-      const Frame& f = set->frames[c];
-      if (!f.valid) continue;
-      if (f.image.width != rig[c].model.width || f.image.height != rig[c].model.height) {
-        IRMOCAP_THROW(FileError) << folder.string() << ": camera '" << rig[c].name << "' delivered a "
-                                 << f.image.width << " x " << f.image.height << " image; its rig entry says "
-                                 << rig[c].model.width << " x " << rig[c].model.height;
-      }
-      learners[c].Add(f.image);
-      set_of_frame[c].push_back(sets);
+    images.assign(set->frames.size(), ImageView{});
+    for (size_t c = 0; c < set->frames.size(); ++c)
+      if (set->frames[c].valid) images[c] = set->frames[c].image;
+    try {
+      learner.Add(images);
+    } catch (const std::invalid_argument& e) {
+      IRMOCAP_THROW(FileError) << folder.string() << ": " << e.what();
     }
-    ++sets;
-    if (progress) progress(sets, total);
+    if (progress) progress(learner.frames(), total);
   }
   source.Stop();
   source.Close();
-  if (sets == 0) IRMOCAP_THROW(FileError) << folder.string() << ": the session holds no frames";
-
-  SessionMask out;
-  out.frames = sets;
-  std::vector<uint8_t> empty(sets, 1);
-  std::vector<Camera> cameras = rig.cameras();
-  for (size_t c = 0; c < rig.size(); ++c) {
-    StaticMaskResult result = learners[c].Finish();
-    std::vector<uint8_t> seen(sets, 0);
-    for (size_t f = 0; f < result.empty.size(); ++f) {
-      seen[set_of_frame[c][f]] = 1;
-      if (result.empty[f] == 0) empty[set_of_frame[c][f]] = 0;
-    }
-    for (uint64_t s = 0; s < sets; ++s)
-      if (seen[s] == 0) empty[s] = 0;  // a camera's image missing: not known to be empty
-    if (result.mask.size() > ImageMask::kMaxRects) {
-      IRMOCAP_THROW(FileError) << folder.string() << ": camera '" << rig[c].name << "' has "
-                               << result.static_regions << " static bright regions (" << result.mask.size()
-                               << " rectangles, at most " << ImageMask::kMaxRects
-                               << "): is the detector threshold below the sensor's noise?";
-    }
-    cameras[c].mask = result.mask;
-    result.empty.clear();
-    out.cameras.push_back(std::move(result));
+  if (learner.frames() == 0) IRMOCAP_THROW(FileError) << folder.string() << ": the session holds no frames";
+  try {
+    return learner.Finish(min_empty_frames);
+  } catch (const std::invalid_argument& e) {
+    IRMOCAP_THROW(FileError) << folder.string() << ": " << e.what();
   }
-  out.empty_frames = static_cast<uint64_t>(std::count(empty.begin(), empty.end(), uint8_t{1}));
-  if (out.empty_frames < min_empty_frames) {
-    IRMOCAP_THROW(FileError) << folder.string() << ": only " << out.empty_frames << " of " << sets
-                             << " frames show the empty volume (in the others bright spots move: markers); a mask "
-                                "is learnt from at least "
-                             << min_empty_frames
-                             << ". Record a few seconds with nobody and nothing in the volume and run `irmocap "
-                                "mask` on that recording";
-  }
-  out.rig = Rig(std::move(cameras));
-  return out;
 }
 
 }  // namespace irmocap

@@ -1,6 +1,7 @@
 #pragma once
-// `irmocap mask`: each camera's static bright regions learnt from a recorded session of the
-// empty volume (StaticMaskLearner per camera), for the rig to carry (Camera::mask).
+// `irmocap mask` and the studio's mask step: each camera's static bright regions learnt from
+// frame sets of the empty volume (StaticMaskLearner per camera), for the rig to carry
+// (Camera::mask). A frame set is empty when every camera's blobs lie in masked regions.
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -22,8 +23,29 @@ struct SessionMask {
   Rig ApplyTo(const Rig& rig) const;
 };
 
-// Throws FileError naming the folder when it is not a session, holds no frames, or fewer than
-// `min_empty_frames` frame sets show the empty volume (bright spots move in the others).
+// Learns the masks of every camera of a rig, one frame set at a time.
+class RigMaskLearner {
+ public:
+  RigMaskLearner(Rig rig, StaticMaskOptions options = {});  // throws std::invalid_argument on bad options
+
+  // One frame set: an image per rig camera (an empty view: the camera delivered none, and the
+  // set is not known to be empty). Throws std::invalid_argument for an image of the wrong size.
+  void Add(const std::vector<ImageView>& images);
+  uint64_t frames() const { return sets_; }
+
+  // Throws std::invalid_argument when no frame was added, fewer than `min_empty_frames` sets
+  // show the empty volume, or a camera's mask would need more than ImageMask::kMaxRects.
+  SessionMask Finish(uint64_t min_empty_frames = 25) const;
+
+ private:
+  Rig rig_;
+  std::vector<StaticMaskLearner> learners_;
+  std::vector<std::vector<uint64_t>> set_of_frame_;  // per camera: learner frame -> frame set
+  uint64_t sets_ = 0;
+};
+
+// A recorded session through RigMaskLearner. Throws FileError naming the folder when it is not
+// a session, holds no frames, or fewer than `min_empty_frames` frame sets show the empty volume.
 SessionMask LearnSessionMask(const std::filesystem::path& folder, const StaticMaskOptions& options = {},
                              uint64_t min_empty_frames = 25, const ProgressCallback& progress = {});
 

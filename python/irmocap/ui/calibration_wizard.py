@@ -1,5 +1,5 @@
-"""The studio's calibration wizard: collect a wand wave from the running session, calibrate, set the
-floor with an L-frame, save.
+"""The studio's calibration wizard: mask static reflections, collect a wand wave from the running
+session, calibrate, set the floor with an L-frame, save.
 
 The session's blob detector already runs on every frame; while the wizard collects, the runner's
 frame callback hands each frame's blobs here (pixel centroids, merged blobs left out: the same
@@ -15,6 +15,8 @@ puts the rig into the room frame (irmocap.reference_from_lframe, what `irmocap c
 does): on the rig just calibrated, or without one on the session's own rig (a recorded L-frame
 replayed with `irmocap ui <lframe> --rig rig.toml`). The running session keeps its own rig until
 the saved one is put to use (Save with "use it in this session": the session is reopened on it).
+The masks learnt in the first step (mask_collector.py) go into whatever rig is saved: the wand's,
+the floored one, or, with neither, the session's own.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _core
+from .mask_collector import MaskCollector
 
 # About the frames the CLI asks for ("wave the wand through the whole volume ... 300+ frames").
 RECOMMENDED_FRAMES = 300
@@ -144,6 +147,28 @@ class CalibrationWizard:
         self.floor_spec: _core.LFrameSpec | None = None
         self.floor: _core.ReferenceFrameResult | None = None
         self.floored_rig: _core.Rig | None = None
+        self.mask_collector: MaskCollector | None = None
+
+    # --- the mask step ----------------------------------------------------------------------------
+    def mask_start(self) -> dict:
+        if self.solving:
+            raise ValueError("a calibration is being computed: wait for its report")
+        self.stop()
+        self.saved_path = None
+        self.mask_collector = MaskCollector(self.runner.rig)
+        self.runner.set_frame_listener(self.mask_collector.add)
+        return self.status()
+
+    def mask_clear(self) -> dict:
+        if self.mask_collector is not None:
+            self.mask_collector.stop()
+            self.runner.set_frame_listener(None)
+        self.mask_collector = None
+        return self.status()
+
+    def _masked(self, rig: _core.Rig) -> _core.Rig:
+        collector = self.mask_collector
+        return collector.apply_to(rig) if collector is not None and collector.result is not None else rig
 
     def start(self, wand_length_mm: float) -> dict:
         if self.solving:
@@ -158,7 +183,7 @@ class CalibrationWizard:
         return self.status()
 
     def stop(self) -> dict:
-        for collector in (self.collector, self.floor_collector):
+        for collector in (self.collector, self.floor_collector, self.mask_collector):
             if collector is not None:
                 collector.stop()
         self.runner.set_frame_listener(None)
@@ -231,9 +256,10 @@ class CalibrationWizard:
         """The floored rig if the floor is set, else the wand calibration's rig; the wand
         calibration's report beside it. With `use`, the running session goes on with the saved rig
         (SessionRunner.use_rig); the wizard's results stay for another save."""
-        if self.result is None and self.floored_rig is None:
-            raise ValueError("no calibration to save: collect, then calibrate (or set the floor)")
-        if self.result is not None and not self.result.ok and self.floored_rig is None:
+        has_mask = self.mask_collector is not None and self.mask_collector.result is not None
+        if self.result is None and self.floored_rig is None and not has_mask:
+            raise ValueError("no calibration to save: collect, then calibrate (or set the floor, or learn a mask)")
+        if self.result is not None and not self.result.ok and self.floored_rig is None and not has_mask:
             raise ValueError("the calibration failed; it cannot be saved: " + "; ".join(self.result.report.reasons))
         if path.suffix != ".toml":
             path = path.with_name(path.name + ".toml")
@@ -242,8 +268,15 @@ class CalibrationWizard:
         if use:
             self.runner.refuse_while_writing("use the new rig")  # before anything is written
         path.parent.mkdir(parents=True, exist_ok=True)
-        (self.floored_rig if self.floored_rig is not None else self.result.rig).save(path)
-        if self.result is not None:
+        calibrated = self.result is not None and self.result.ok
+        if self.floored_rig is not None:
+            rig = self.floored_rig
+        elif calibrated:
+            rig = self.result.rig
+        else:
+            rig = self.runner.rig  # a mask alone: the session's rig with it
+        self._masked(rig).save(path)
+        if calibrated:
             self.result.report.save(path)
         self.saved_path = path
         if use:
@@ -267,6 +300,7 @@ class CalibrationWizard:
                                    "y_leg_mm": f.y_leg_mm * f.scale, "corner_angle_deg": f.corner_angle_deg,
                                    "scale": f.scale}
         return {
+            "mask": self.mask_collector.status() if self.mask_collector is not None else None,
             "collection": self.collector.status() if self.collector is not None else None,
             "solving": self.solving,
             "report": report,

@@ -34,7 +34,8 @@ def _finite_rows(points: np.ndarray, decimals: int = 1) -> list:
 
 
 def rig_description(rig: _core.Rig) -> list[dict]:
-    """Per camera: name, image size, intrinsics and pose, for the 3D view's camera glyphs."""
+    """Per camera: name, image size, intrinsics, pose (the 3D view's camera glyphs) and mask (the
+    camera views)."""
     cameras = []
     for c in range(len(rig)):
         cam = rig[c]
@@ -49,6 +50,7 @@ def rig_description(rig: _core.Rig) -> list[dict]:
             "cy": model.cy,
             "center_mm": np.asarray(cam.center).round(1).tolist(),
             "rotation": np.asarray(cam.rotation).round(6).tolist(),  # cam_from_world
+            "mask": np.asarray(cam.mask).tolist(),  # [x0, y0, x1, y1] inclusive: static reflections detection ignores
         })
     return cameras
 

@@ -166,9 +166,9 @@ class StudioServer:
         # The running configuration, so that every page shows changes made elsewhere (another
         # browser, a script): small, and only shown by the page when it differs.
         status.update(self._config_state())
-        # The wizard's live coverage while it collects (nine counts per camera).
+        # The wizard's live state while it collects (coverage: nine counts per camera; the mask).
         wizard = self.wizard
-        busy = wizard.collector is not None or wizard.floor_collector is not None
+        busy = wizard.collector is not None or wizard.floor_collector is not None or wizard.mask_collector is not None
         status["calibration"] = wizard.status() if busy else None
         return status
 
@@ -371,6 +371,10 @@ class StudioServer:
                 return web.json_response(wizard.start(float(wand_mm)))
             if action == "stop":
                 return web.json_response(wizard.stop())
+            if action == "mask_start":
+                return web.json_response(wizard.mask_start())
+            if action == "mask_clear":
+                return web.json_response(wizard.mask_clear())
             if action == "clear":
                 return web.json_response(wizard.clear())
             if action == "calibrate":
@@ -393,7 +397,7 @@ class StudioServer:
                     self._announce_hello()  # every page redraws the cameras of the new rig
                 return web.json_response(state)
             raise ValueError(f"unknown calibration action {action!r}: use start, stop, clear, calibrate, floor_start, "
-                             "floor_set or save")
+                             "floor_set, mask_start, mask_clear or save")
         except (ValueError, _core.FileError, OSError, RuntimeError) as error:
             return _error(str(error))
 

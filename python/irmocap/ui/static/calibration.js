@@ -16,6 +16,8 @@ class CalibrationWizard {
     this.$("btn-calib-save").onclick = () => this.save(false);
     this.$("btn-floor-collect").onclick = () => this.startFloor();
     this.$("btn-floor-set").onclick = () => this.setFloor();
+    this.$("btn-mask-learn").onclick = () => this.act({ action: "mask_start" }, "learning the mask: keep the volume empty");
+    this.$("btn-mask-clear").onclick = () => this.act({ action: "mask_clear" }, "mask cleared");
     this.$("calib-single").onchange = () => { this.$("calib-wand-mm").disabled = this.$("calib-single").checked; };
   }
 
@@ -84,8 +86,44 @@ class CalibrationWizard {
     this.showCollection(state.collection);
     this.showReport(state.report);
     this.showFloor(state.floor);
-    const saveable = (state.report && state.report.ok) || (state.floor && state.floor.result && state.floor.result.ok);
+    this.showMask(state.mask);
+    const saveable = (state.report && state.report.ok) || (state.floor && state.floor.result && state.floor.result.ok) ||
+      !!(state.mask && state.mask.cameras);
     this.$("calib-save-row").hidden = !saveable;
+  }
+
+  showMask(mask) {
+    const box = this.$("calib-mask");
+    box.dataset.state = !mask ? "idle" : mask.collecting ? "collecting" : mask.cameras ? "learnt" : "failed";
+    this.$("btn-mask-learn").disabled = !!(mask && mask.collecting);
+    this.$("mask-progress").textContent = !mask ? "" : mask.collecting ?
+      `${mask.frames} of ${mask.target_frames} frames` : mask.cameras ?
+      `learnt from ${mask.frames} frames (${mask.empty_frames} empty): save the rig to use it` : "";
+    const out = this.$("mask-result");
+    const key = JSON.stringify(mask ? [mask.cameras, mask.error] : null);
+    if (out.dataset.key === key) return;
+    out.dataset.key = key;
+    out.innerHTML = "";
+    if (!mask || mask.collecting) return;
+    if (mask.error) {
+      const p = document.createElement("p");
+      p.className = "message";
+      p.style.color = "#f77";
+      p.textContent = mask.error;
+      out.append(p);
+      return;
+    }
+    const table = document.createElement("table");
+    table.className = "calib-table";
+    table.id = "mask-table";
+    table.innerHTML = "<thead><tr><th>camera</th><th>regions</th><th>masked</th><th>moving, unmasked</th></tr></thead><tbody></tbody>";
+    for (const cam of mask.cameras) {
+      const row = table.tBodies[0].insertRow();
+      for (const text of [cam.name, String(cam.regions), `${cam.percent.toFixed(2)} %`, String(cam.moving_spots)]) {
+        row.insertCell().textContent = text;
+      }
+    }
+    out.append(table);
   }
 
   showFloor(floor) {

@@ -5,6 +5,7 @@
 const CAMERA_COLORS = {
   blob: "#39d0ff",          // detected 2D blob (circle)
   merged: "#ff4fd8",        // blob the detector flagged as two merged markers (double ring)
+  mask: "rgba(90, 120, 255, 0.45)",  // static reflections the detector ignores (filled rectangles)
   confirmed: "#5dff7a",     // reprojected confirmed 3D marker (cross)
   ghost: "#ffb020",         // reprojected ghost candidate (dashed cross)
   bone: "#ffffffcc",
@@ -71,6 +72,13 @@ class CameraViews {
     ctx.fillRect(0, 0, w, h);
     if (image) ctx.drawImage(image, 0, 0, w, h);
     ctx.setTransform(1 / cam.scale, 0, 0, 1 / cam.scale, 0, 0);
+    const mask = view.camera.mask || [];
+    if (mask.length) {  // pixel rectangles, inclusive: a pixel's square spans its centre +- 0.5
+      ctx.fillStyle = CAMERA_COLORS.mask;
+      ctx.beginPath();
+      for (const [x0, y0, x1, y1] of mask) ctx.rect(x0 - 0.5, y0 - 0.5, x1 - x0 + 1, y1 - y0 + 1);
+      ctx.fill();
+    }
     ctx.font = `${10 * cam.scale}px sans-serif`;
     const r = Math.max(4, cam.width / 110);
     ctx.lineWidth = Math.max(1, cam.scale * 0.9);
@@ -122,6 +130,7 @@ class CameraViews {
     const caption = `${cam.name} · ${cam.blobs.length} blobs` + (cam.merged_blobs ? ` (${cam.merged_blobs} merged)` : "");
     if (view.caption.textContent !== caption) view.caption.textContent = caption;
     canvas.dataset.frame = String(index);
+    canvas.dataset.masked = String(mask.length);
     canvas.dataset.blobs = String(cam.blobs.length);
     canvas.dataset.merged = String(cam.merged_blobs);
     canvas.dataset.reprojected = String(cam.reprojected.length);
