@@ -23,6 +23,7 @@
 
 #include "bench_common.h"
 #include "irmocap/detect/blob_detector.h"
+#include "irmocap/detect/static_mask.h"
 #include "irmocap/source/synthetic.h"
 
 namespace irmocap::bench {
@@ -144,6 +145,50 @@ Frameset RenderMerged(int width, int height, int singles, int merged, uint64_t s
     set.truth.push_back(std::move(fit));
   }
   return set;
+}
+
+// `blobs` separated markers among static reflections (6 glints, 2 strobe rings, 10 hot pixels),
+// and the mask StaticMaskLearner learns from 60 frames of the same camera's empty volume.
+struct ReflectionScene {
+  Frameset set;
+  std::vector<std::vector<Vec2d>> markers_px;  // per frame: every visible marker's centre
+  ImageMask mask;
+};
+
+ReflectionScene RenderWithReflections(int width, int height, int blobs, uint64_t seed) {
+  Rig rig({BenchCamera("cam0", width, height, kFocalPx, 3500.0)});
+  SyntheticOptions options;
+  options.seed = seed;
+  options.glints_per_camera = 6;
+  options.strobes_per_camera = 2;
+  options.hot_pixels_per_camera = 10;
+  SyntheticRenderer renderer(rig, options);
+  ReflectionScene scene;
+  StaticMaskLearner learner(width, height);
+  FrameBuffer empty(width, height);
+  std::vector<std::vector<BlobTruth>> truth;
+  for (int f = 0; f < 60; ++f) {
+    renderer.Render(static_cast<uint64_t>(1000 + f), {}, {}, {&empty}, &truth);
+    learner.Add(empty.View());
+  }
+  scene.mask = learner.Finish().mask;
+  for (int f = 0; f < kFramesPerConfig; ++f) {
+    const auto markers = SeparatedMarkers(rig[0], blobs, seed * 1000 + static_cast<uint64_t>(f), kMinDistancePx, 8.0,
+                                          2800.0, 4200.0);
+    scene.set.images.emplace_back(width, height);
+    renderer.Render(static_cast<uint64_t>(f), markers, {}, {&scene.set.images.back()}, &truth);
+    std::vector<BlobTruth> fit;
+    std::vector<Vec2d> all;
+    for (const BlobTruth& b : truth[0]) {
+      if (b.marker < 0 || b.state != BlobState::kVisible) continue;
+      all.push_back(b.pixel);
+      if (b.min_gap_px < 3.0 || !rig[0].model.InImage(b.pixel, b.radius_px + 1.0)) continue;
+      fit.push_back(b);
+    }
+    scene.set.truth.push_back(std::move(fit));
+    scene.markers_px.push_back(std::move(all));
+  }
+  return scene;
 }
 
 struct Accuracy {
@@ -325,6 +370,48 @@ int main(int argc, char** argv) {
       const Accuracy a = Score(set.truth, found);
       const auto t = Summarize(methods[i].us);
       std::printf("| %s | %.1f / %.1f | %.3f | %.3f |\n", methods[i].name, t.median, t.p90, a.rms_px, a.recall);
+    }
+  }
+
+  // Static reflections: the learnt mask against none (every reflection a blob in every frame).
+  std::printf("\nStatic reflections: 640x480, 50 markers among 6 glints, 2 strobe rings of other cameras and 10 hot "
+              "pixels; the mask learnt from 60 frames of the empty volume. False blobs: detections farther than 1.5 px "
+              "from every visible marker, per frame.\n\n");
+  std::printf("| method | median / p90 (us) | RMS px | recall | false blobs per frame |\n|---|---:|---:|---:|---:|\n");
+  {
+    const ReflectionScene scene = RenderWithReflections(640, 480, 50, 77);
+    BlobDetector masked, unmasked;
+    masked.set_mask(scene.mask);
+    std::vector<Marker2D> markers;
+    size_t k = 0;
+    auto view = [&]() { return scene.set.images[k++ % scene.set.images.size()].View(); };
+    BlobDetector* detectors[] = {&masked, &unmasked};
+    const char* names[] = {"irmocap, reflections masked", "irmocap, no mask"};
+    std::vector<double> us[2];
+    constexpr int kRounds = 8;
+    for (int round = 0; round < kRounds; ++round)
+      for (int i = 0; i < 2; ++i) {
+        const auto t = TimeCalls([&] { detectors[i]->Detect(view(), nullptr, &markers); DoNotOptimize(markers.data()); },
+                                 round == 0 ? 20 : 3, 10, seconds / kRounds);
+        us[i].insert(us[i].end(), t.begin(), t.end());
+      }
+    for (int i = 0; i < 2; ++i) {
+      std::vector<Centroids> found(scene.set.images.size());
+      size_t false_blobs = 0;
+      for (size_t f = 0; f < scene.set.images.size(); ++f) {
+        detectors[i]->Detect(scene.set.images[f].View(), nullptr, &markers);
+        for (const Marker2D& m : markers) {
+          if (m.merged) continue;
+          found[f].push_back(m.pixel);
+          double best = std::numeric_limits<double>::infinity();
+          for (const Vec2d& p : scene.markers_px[f]) best = std::min(best, glm::length(p - m.pixel));
+          false_blobs += best > 1.5;
+        }
+      }
+      const Accuracy a = Score(scene.set.truth, found);
+      const auto t = Summarize(us[i]);
+      std::printf("| %s | %.1f / %.1f | %.3f | %.3f | %.1f |\n", names[i], t.median, t.p90, a.rms_px, a.recall,
+                  static_cast<double>(false_blobs) / static_cast<double>(scene.set.images.size()));
     }
   }
 

@@ -105,6 +105,12 @@ from ._core import (
     simulate_wand_session,
     read_wand_session,
     detect_session_blobs,
+    RigMaskLearner,
+    SessionMask,
+    StaticMaskLearner,
+    StaticMaskOptions,
+    StaticMaskResult,
+    learn_session_mask,
     CameraDeviceInfo,
     CameraLostError,
     SourceEvent,
@@ -114,6 +120,12 @@ from ._core import (
 )
 
 __all__ = [
+    "RigMaskLearner",
+    "SessionMask",
+    "StaticMaskLearner",
+    "StaticMaskOptions",
+    "StaticMaskResult",
+    "learn_session_mask",
     "CameraDeviceInfo",
     "CameraLostError",
     "SourceEvent",
