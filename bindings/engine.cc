@@ -290,7 +290,7 @@ void BindEngine(py::module_& m) {
                        const BlobDetectorOptions& detector, const ReconstructorOptions& reconstructor,
                        const py::object& filter, size_t callback_queue, size_t iteration_queue,
                        const SourceOptions& source_options, const py::object& models, const py::object& mocap,
-                       bool allow_nominal_rig) {
+                       bool allow_nominal_rig, bool predict) {
              SessionOptions options;
              options.allow_nominal_rig = allow_nominal_rig;
              // models: a models.toml path or a list of RigidModel; mocap: a .mocap path or a MocapConfig.
@@ -323,6 +323,7 @@ void BindEngine(py::module_& m) {
                options.use_filter = true;
                options.filter = filter.cast<ImageFilterOptions>();
              }
+             options.predict = predict;
              options.callback_queue = callback_queue;
              options.iteration_queue = iteration_queue;
              options.context_pool = std::max<size_t>(options.context_pool, callback_queue + iteration_queue + 2);
@@ -333,12 +334,14 @@ void BindEngine(py::module_& m) {
            py::arg("detector") = BlobDetectorOptions{}, py::arg("reconstructor") = ReconstructorOptions{},
            py::arg("filter") = py::none(), py::arg("callback_queue") = 8, py::arg("iteration_queue") = 4,
            py::arg("source_options") = SourceOptions{}, py::arg("models") = py::none(), py::arg("mocap") = py::none(),
-           py::arg("allow_nominal_rig") = false,
+           py::arg("allow_nominal_rig") = false, py::arg("predict") = true,
            "source: \"replay:<folder>\", \"v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]\" or\n"
            "\"synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]\".\n"
            "allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).\n"
            "models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.\n"
-           "With models the frames carry fc.models; with models and mocap also fc.skeleton.")
+           "With models the frames carry fc.models; with models and mocap also fc.skeleton.\n"
+           "predict: the previous frames' markers, projected into each camera, tell the detector how many markers a\n"
+           "merged blob holds (False: every frame detected on its own).")
       .def("add_module", [](PySession& self, const py::object& module, const std::string& before) {
         if (self.started) throw py::value_error("add_module: the session is already running");
         if (py::isinstance<Module>(module)) {

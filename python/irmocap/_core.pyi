@@ -1585,7 +1585,7 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False) -> None:
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True) -> None:
         """
         source: "replay:<folder>", "v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]" or
         "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]".

@@ -123,3 +123,20 @@ def test_real_image_effects_render_and_no_wrong_split_is_confirmed_behind_the_bo
     assert s.separable_recall >= 0.8
     with pytest.raises(ValueError, match="exposure_s"):
         irmocap.SyntheticOptions(exposure_s=1.0)
+
+
+def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
+    """Issue 15, item 2: the previous frames' markers, predicted into each camera, tell a marker
+    whose disc a limb cuts (its blob looks like two merged markers) from a pair: with the
+    prediction more of them are reconstructed, and none of the blobs it keeps whole or splits
+    makes a confirmed wrong point."""
+    options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, partial_occlusion=True)
+    folder = simulate.render_walking_session(tmp_path / "occluded", options=options, max_frames=100)
+    alone = score_session(folder, volume_options(), predict=False)
+    predicted = score_session(folder, volume_options())
+    print(f"distinct recall with the body hiding parts of discs: {alone.distinct_recall:.4f} frame by frame, "
+          f"{predicted.distinct_recall:.4f} with the prediction")
+    assert predicted.distinct_recall >= alone.distinct_recall + 0.02
+    assert predicted.confirmed_wrong_splits == 0
+    assert predicted.ghosts_unflagged <= alone.ghosts_unflagged + 2
+    assert predicted.merged_flagged == predicted.merged_pairs

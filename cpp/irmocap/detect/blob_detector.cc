@@ -111,9 +111,20 @@ int BlobDetector::FindRoot(int label) {
   return label;
 }
 
-void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers) {
+const std::vector<Vec2d>* BlobDetector::PredictedIn(const PixelBox& box, const std::vector<Vec2d>& predicted_px) {
+  predicted_in_blob_.clear();
+  for (const Vec2d& p : predicted_px)
+    if (p.x >= box.x0 - 1.0 && p.x <= box.x1 + 1.0 && p.y >= box.y0 - 1.0 && p.y <= box.y1 + 1.0)
+      predicted_in_blob_.push_back(p);
+  return predicted_in_blob_.empty() ? nullptr : &predicted_in_blob_;
+}
+
+void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers,
+                          const std::vector<Vec2d>* predicted_px) {
   markers->clear();
   if (split_.capacity() < 8) split_.reserve(8);  // (a copied detector has no spare room)
+  if (predicted_px != nullptr && predicted_in_blob_.capacity() < predicted_px->size())
+    predicted_in_blob_.reserve(std::max<size_t>(64, predicted_px->size()));
   previous_runs_.clear();
   parent_.clear();
   moments_.clear();
@@ -243,7 +254,8 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
     bool split = (marker.merged || (cut_by_edge && m.area >= options_.min_merged_area_px)) &&
                  options_.split_merged &&
                  splitter_.Split(image, options_.threshold, m.box, m.seed_x, m.seed_y, m.area, &split_,
-                                 masked ? &mask_rows_ : nullptr, beside_mask ? &walls_ : nullptr);
+                                 SplitHints{masked ? &mask_rows_ : nullptr, beside_mask ? &walls_ : nullptr,
+                                            predicted_px != nullptr ? PredictedIn(m.box, *predicted_px) : nullptr});
     // Beside the mask only one marker is recentred: what the mask hid may have been a second
     // marker's, and touching markers cut by it are too uncertain to split (a wrong split there
     // made confirmed ghosts on rendered walks). A blob beside the mask that is not recentred

@@ -47,7 +47,11 @@ class BlobDetector {
   explicit BlobDetector(BlobDetectorOptions options = {});  // throws std::invalid_argument on bad options
 
   // Replaces *markers with the blobs of `image`. With `camera`, also fills Marker2D::undistorted.
-  void Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers);
+  // `predicted_px` (optional): where the previous frames put markers in this image
+  // (MarkerPredictor::PredictInImage); a merged blob with one inside is one marker, with
+  // several it is split from them (BlobSplitter, SplitHints).
+  void Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers,
+              const std::vector<Vec2d>* predicted_px = nullptr);
 
   const BlobDetectorOptions& options() const { return options_; }
   void set_options(const BlobDetectorOptions& options);
@@ -87,6 +91,8 @@ class BlobDetector {
   // The straight sides of masked rectangles that cut the blob in `box` (at most 4 walls in all,
   // with the image's edges); false when the blob touches no masked pixel.
   bool MaskWallsBeside(const PixelBox& box, std::vector<PixelWall>* walls) const;
+  // The predictions inside `box` grown by a pixel, or null if none.
+  const std::vector<Vec2d>* PredictedIn(const PixelBox& box, const std::vector<Vec2d>& predicted_px);
 
   BlobDetectorOptions options_;
   BlobDetectorStats stats_;
@@ -97,6 +103,7 @@ class BlobDetector {
   MaskedRows mask_rows_;        // mask_ for the image size last seen
   int mask_width_ = 0, mask_height_ = 0;
   std::vector<PixelWall> walls_;
+  std::vector<Vec2d> predicted_in_blob_;
   BlobSplitter splitter_;
   std::vector<SplitMarker> split_;
 };

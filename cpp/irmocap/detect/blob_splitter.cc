@@ -22,6 +22,9 @@ constexpr size_t kFewestShapePixels = 30;
 // Lines that may end a blob: the image's edges and the masked rectangles' sides (FitDiscs has
 // room for these beside the power lines to its neighbours).
 constexpr size_t kMaxEdges = 4;
+// How far a blob's centroid may lie from the one marker predicted inside it for the blob to be
+// taken for that marker alone (twice that for the centre of a disc behind a limb).
+constexpr double kOnePredictedMarkerPx = 0.35;
 
 // The limit of the sequence x0, x1, x2 if it converges geometrically; x2 when it does not.
 inline double Aitken(double x0, double x1, double x2) {
@@ -676,14 +679,13 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
 }
 
 bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
-                         int area_px, std::vector<SplitMarker>* markers, const MaskedRows* mask,
-                         const std::vector<PixelWall>* walls) {
+                         int area_px, std::vector<SplitMarker>* markers, const SplitHints& hints) {
   markers->clear();
   const size_t box_area = static_cast<size_t>(box.x1 - box.x0 + 1) * static_cast<size_t>(box.y1 - box.y0 + 1);
   if (box.x1 < box.x0 || box.y1 < box.y0 || box_area > 4 * max_pixels_) return false;
   // A copied splitter has empty buffers (vector copies keep no spare room): reserve on first use.
   if (px_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
-  CollectPixels(image, threshold, box, seed_x, seed_y, area_px, mask, walls);
+  CollectPixels(image, threshold, box, seed_x, seed_y, area_px, hints.mask, hints.walls);
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
   ComputeMoments();
 
@@ -691,11 +693,31 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   best_score_ = std::numeric_limits<double>::infinity();
   best_cut_by_a_wall_ = false;
   double best_mismatch = std::numeric_limits<double>::infinity();
+  const size_t predicted = hints.predicted_px != nullptr ? hints.predicted_px->size() : 0;
+  auto to_grid = [&](const Vec2d& p) { return Vec2d(p.x - box.x0 + 1, p.y - box.y0 + 1); };
+
+  // One marker predicted here, and no sign of a second (two distinct peaks, a waist): the blob
+  // is that marker, its shape cut by a limb or spread by blooming.
+  if (predicted == 1 && edges_.empty()) {
+    PeakStarts(&trial_);
+    if (!peaks_distinct_ && !BlobHasAWaist() && TakeThePredictedMarker(to_grid((*hints.predicted_px)[0]), &best_mismatch))
+      return WriteMarkers(box, best_mismatch, markers);
+  }
 
   // A blob the image's edge cuts may be one marker: a disc centred in the window mirrored
   // about the edge. More discs must then explain the blob clearly better.
   if (!edges_.empty()) {
     trial_.assign(1, Disc{moments_.cx, moments_.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    TryFit(&best_mismatch);
+  }
+  // Several markers predicted: discs start where they were predicted.
+  if (predicted >= 2 && predicted <= static_cast<size_t>(options_.max_markers)) {
+    trial_.clear();
+    const double r0 = std::max(1.0, std::sqrt(static_cast<double>(num_pixels_) / (kPi * static_cast<double>(predicted))));
+    for (const Vec2d& p : *hints.predicted_px) {
+      const Vec2d g = to_grid(p);
+      trial_.push_back(Disc{g.x, g.y, r0});
+    }
     TryFit(&best_mismatch);
   }
 
@@ -750,6 +772,37 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (best_mismatch > options_.max_mismatch || best_.empty() ||
       (best_.size() < 2 && edges_.empty() && !best_cut_by_a_wall_))
     return false;
+  return WriteMarkers(box, best_mismatch, markers);
+}
+
+bool BlobSplitter::TakeThePredictedMarker(const Vec2d& predicted, double* best_mismatch) {
+  best_.clear();
+  best_score_ = std::numeric_limits<double>::infinity();
+  best_cut_by_a_wall_ = false;
+  double mismatch = std::numeric_limits<double>::infinity();
+  const double from_centroid = std::hypot(predicted.x - moments_.cx, predicted.y - moments_.cy);
+  if (from_centroid <= kOnePredictedMarkerPx) {
+    // The centroid is where the marker was predicted: the blob is that marker, and a second
+    // one the previous frames did not see (it was hidden) would have pulled it away.
+    trial_.assign(1, Disc{moments_.cx, moments_.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    if (!FitDiscs(trial_)) return false;
+    best_ = trial_;
+    mismatch = Mismatch(best_);
+  } else if (!(TryCrescent(&mismatch, /*consider=*/true) && best_.size() == 1 &&
+               std::hypot(predicted.x - best_[0].x, predicted.y - best_[0].y) <= 2.0 * kOnePredictedMarkerPx)) {
+    // Nor is it a disc behind a limb centred where the marker was predicted.
+    best_.clear();
+    return false;
+  }
+  if (mismatch > options_.max_mismatch) {
+    best_.clear();
+    return false;
+  }
+  *best_mismatch = mismatch;
+  return true;
+}
+
+bool BlobSplitter::WriteMarkers(const PixelBox& box, double best_mismatch, std::vector<SplitMarker>* markers) const {
   for (const Disc& d : best_) {
     SplitMarker m;
     m.pixel = Vec2d(box.x0 - 1 + d.x, box.y0 - 1 + d.y);  // grid -> image coordinates

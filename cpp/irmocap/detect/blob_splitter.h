@@ -60,6 +60,16 @@ struct PixelWall {
   double nx = 0.0, ny = 0.0, c = 0.0;
 };
 
+// What the detector knows about a blob beyond its pixels.
+struct SplitHints {
+  const MaskedRows* mask = nullptr;              // masked pixels are not the blob's
+  const std::vector<PixelWall>* walls = nullptr; // the sides of the masked rectangles it touches
+  // Where the previous frames put markers inside the blob (image pixels; MarkerPredictor). One:
+  // the blob is one marker (partly hidden, blooming) unless its peaks say otherwise; two or
+  // more: the discs start there.
+  const std::vector<Vec2d>* predicted_px = nullptr;
+};
+
 class BlobSplitter {
  public:
   explicit BlobSplitter(BlobSplitterOptions options = {});
@@ -68,11 +78,10 @@ class BlobSplitter {
   // and lies in `box` (pixels >= threshold). Returns false (and leaves *markers empty) when
   // the blob is best explained by one disc or by no union of discs at all; except that a blob
   // cut by the image's edge may give one marker, centred on its visible part's mirror window.
-  // With `mask`, masked pixels are not the blob's; `walls` (the sides of the masked rectangles
-  // it touches) cut it as the image's edges do.
+  // `hints.walls` (the sides of the masked rectangles it touches) cut it as the image's edges do;
+  // with one predicted marker inside, one marker is an answer too.
   bool Split(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y, int area_px,
-             std::vector<SplitMarker>* markers, const MaskedRows* mask = nullptr,
-             const std::vector<PixelWall>* walls = nullptr);
+             std::vector<SplitMarker>* markers, const SplitHints& hints = {});
 
   const BlobSplitterOptions& options() const { return options_; }
   void set_options(const BlobSplitterOptions& options);
@@ -98,6 +107,12 @@ class BlobSplitter {
   bool TryFit(double* best_mismatch);
   // Keeps `trial_` in `best_` when it explains the blob better (after the tolls).
   void Consider(double* best_mismatch, bool cut_by_a_wall);
+  // The blob as the one marker predicted at `predicted` (grid coordinates), into best_: its
+  // centroid if that lies at the prediction, else a disc behind a limb centred there; false
+  // (best_ empty) when neither is.
+  bool TakeThePredictedMarker(const Vec2d& predicted, double* best_mismatch);
+  // best_ as split markers (image coordinates, with their uncertainties); true.
+  bool WriteMarkers(const PixelBox& box, double best_mismatch, std::vector<SplitMarker>* markers) const;
   // Whether the blob looks like one disc cut by a straight occluding line (a marker partly
   // behind a limb); with `consider`, that explanation competes for best_.
   bool TryCrescent(double* best_mismatch, bool consider);

@@ -6,8 +6,10 @@
 
 namespace irmocap {
 
-DetectModule::DetectModule(BlobDetectorOptions options, bool use_filter, ImageFilterOptions filter)
-    : options_(options), use_filter_(use_filter), filter_options_(filter) {
+DetectModule::DetectModule(BlobDetectorOptions options, bool use_filter, ImageFilterOptions filter,
+                           std::shared_ptr<const MarkerPredictor> predictor)
+    : options_(options), use_filter_(use_filter), filter_options_(filter), predictor_(std::move(predictor)) {
+  predicted_px_.reserve(256);
   options_.Check();
   if (use_filter_) filter_options_.Check();
 }
@@ -35,12 +37,22 @@ void DetectModule::Process(FrameContext& frame) {
       filters_[c].Apply(image, &filtered_[c]);
       image = filtered_[c].View();
     }
-    detectors_[c].Detect(image, &(*rig_)[c].model, &frame.markers2d[c]);
+    const std::vector<Vec2d>* predicted = nullptr;
+    if (predictor_ != nullptr && predictor_->NumTracks() > 0 && c < frame.timestamps_ns.size()) {
+      predictor_->PredictInImage(frame.timestamps_ns[c], (*rig_)[c], &predicted_px_);
+      predicted = &predicted_px_;
+    }
+    detectors_[c].Detect(image, &(*rig_)[c].model, &frame.markers2d[c], predicted);
   }
 }
 
-ReconstructModule::ReconstructModule(ReconstructorOptions options) : options_(options) {
+ReconstructModule::ReconstructModule(ReconstructorOptions options, std::shared_ptr<MarkerPredictor> predictor)
+    : options_(options), predictor_(std::move(predictor)) {
   options_.Check();
+}
+
+void ReconstructModule::Reset() {
+  if (predictor_ != nullptr) predictor_->Reset();
 }
 
 void ReconstructModule::Configure(const ModuleSetup& setup) {
@@ -71,6 +83,7 @@ void ReconstructModule::Process(FrameContext& frame) {
     }
   }
   reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_);
+  if (predictor_ != nullptr && !frame.timestamps_ns.empty()) predictor_->Update(frame.reconstruction, frame.timestamps_ns[0]);
 }
 
 namespace {

@@ -6,6 +6,7 @@
 #include "irmocap/detect/blob_detector.h"
 #include "irmocap/detect/image_filter.h"
 #include "irmocap/engine/module.h"
+#include "irmocap/reconstruct/marker_predictor.h"
 #include "irmocap/reconstruct/reconstructor.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/track/model_recognizer.h"
@@ -17,7 +18,10 @@ namespace irmocap {
 
 class DetectModule : public Module {
  public:
-  DetectModule(BlobDetectorOptions options, bool use_filter = false, ImageFilterOptions filter = {});
+  // `predictor` (optional, shared with the ReconstructModule that updates it): the previous
+  // frames' markers projected into each camera guide the splitting of merged blobs.
+  DetectModule(BlobDetectorOptions options, bool use_filter = false, ImageFilterOptions filter = {},
+               std::shared_ptr<const MarkerPredictor> predictor = nullptr);
   std::string Name() const override { return "detect"; }
   void Configure(const ModuleSetup& setup) override;
   void Process(FrameContext& frame) override;
@@ -32,17 +36,22 @@ class DetectModule : public Module {
   std::vector<BlobDetector> detectors_;
   std::vector<ImageFilter> filters_;
   std::vector<FrameBuffer> filtered_;
+  std::shared_ptr<const MarkerPredictor> predictor_;
+  std::vector<Vec2d> predicted_px_;
 };
 
 class ReconstructModule : public Module {
  public:
-  explicit ReconstructModule(ReconstructorOptions options);
+  // `predictor` (optional): follows every frame's confirmed markers (for the DetectModule).
+  explicit ReconstructModule(ReconstructorOptions options, std::shared_ptr<MarkerPredictor> predictor = nullptr);
   std::string Name() const override { return "reconstruct"; }
   void Configure(const ModuleSetup& setup) override;
   void Process(FrameContext& frame) override;
+  void Reset() override;
 
  private:
   ReconstructorOptions options_;
+  std::shared_ptr<MarkerPredictor> predictor_;
   std::unique_ptr<Reconstructor> reconstructor_;
   std::vector<std::vector<Vec2d>> points_;
   std::vector<std::vector<uint32_t>> index_of_;

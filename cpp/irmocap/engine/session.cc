@@ -105,6 +105,7 @@ void SessionOptions::Check() const {
   detector.Check();
   if (use_filter) filter.Check();
   reconstructor.Check();
+  if (predict) predictor.Check();
   IRMOCAP_THROW_CHECK(iteration_queue >= 1 && callback_queue >= 1) << "SessionOptions queues need room for 1 frame";
   IRMOCAP_THROW_CHECK(context_pool >= iteration_queue + callback_queue + 2)
       << "SessionOptions.context_pool must be at least iteration_queue + callback_queue + 2";
@@ -177,9 +178,13 @@ Session::Session(std::unique_ptr<FrameSource> source, Rig rig, SessionOptions op
 }
 
 void Session::Init() {
-  detect_ = std::make_shared<DetectModule>(options_.detector, options_.use_filter, options_.filter);
+  // The previous frames' markers guide the detector (issue 15, item 2): reconstruction updates
+  // the predictor, detection of the next frame reads it (the pipeline runs one frame at a time).
+  std::shared_ptr<MarkerPredictor> predictor;
+  if (options_.predict && rig_.size() >= 2) predictor = std::make_shared<MarkerPredictor>(options_.predictor);
+  detect_ = std::make_shared<DetectModule>(options_.detector, options_.use_filter, options_.filter, predictor);
   pipeline_.Add(detect_);
-  if (rig_.size() >= 2) pipeline_.Add(std::make_shared<ReconstructModule>(options_.reconstructor));
+  if (rig_.size() >= 2) pipeline_.Add(std::make_shared<ReconstructModule>(options_.reconstructor, predictor));
   std::vector<RigidModel> models = options_.models.empty() ? options_.rigid_models : LoadModels(options_.models);
   if (!models.empty()) {
     IRMOCAP_THROW_CHECK(rig_.size() >= 2) << "Session: rigid models need 3D markers, i.e. at least 2 cameras";

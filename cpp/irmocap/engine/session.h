@@ -48,6 +48,10 @@ struct SessionOptions {
   bool use_filter = false;
   ImageFilterOptions filter;
   ReconstructorOptions reconstructor;
+  // The previous frames' markers, predicted into each camera, tell the detector how many
+  // markers a merged blob holds (MarkerPredictor). Off: each frame is detected on its own.
+  bool predict = true;
+  MarkerPredictorOptions predictor;
   // Rigid models: a models.toml file, or models given directly (used when `models` is empty).
   std::string models;
   std::vector<RigidModel> rigid_models;

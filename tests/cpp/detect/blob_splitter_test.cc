@@ -169,13 +169,33 @@ TEST(BlobSplitter, MarkersCutByTheImageEdgeAreCentredOnTheirMirrorWindow) {
   EXPECT_GE(plain_rms, 3.0 * fitted_rms);
 }
 
+// One marker of `radius_px` behind a capsule (a forearm) halfway to the camera whose edge
+// crosses the disc `edge_px` from its centre (negative: before it), the limb's direction in the
+// image turning with `k`.
+BlobTruth RenderBehindALimb(SyntheticRenderer& renderer, double radius_px, double edge_px, int k, FrameBuffer* image) {
+  const Camera& camera = renderer.rig()[0];
+  const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
+  const double depth = kFocalPx * kMarkerRadiusMm / radius_px;
+  const Vec3d marker_in_cam(-60.0 + 2.0 * k, 40.0 - 1.5 * k, depth);
+  const double limb_depth = 0.5 * depth, limb_radius_mm = 40.0;
+  const double half_width_px = kFocalPx * limb_radius_mm / limb_depth;
+  const double angle = 0.5 * k;
+  const Vec2d across(std::cos(angle), std::sin(angle)), along(-std::sin(angle), std::cos(angle));
+  const Vec2d marker_px(kFocalPx * marker_in_cam.x / depth, kFocalPx * marker_in_cam.y / depth);  // from the principal point
+  const Vec2d limb_px = marker_px + across * (edge_px + half_width_px);
+  auto in_world = [&](const Vec2d& px, double z) { return world_from_cam * Vec3d(px.x / kFocalPx * z, px.y / kFocalPx * z, z); };
+  const Capsule limb{in_world(limb_px - along * 200.0, limb_depth), in_world(limb_px + along * 200.0, limb_depth), limb_radius_mm};
+  std::vector<std::vector<BlobTruth>> truth;
+  renderer.Render(static_cast<uint64_t>(k), {world_from_cam * marker_in_cam}, {limb}, {image}, &truth);
+  return truth[0][0];
+}
+
 TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
   // A capsule (a forearm) halfway to the camera hides one side of a marker of 4-6 px radius:
   // the blob is a disc cut by a line. Its centroid lies on the visible part; the crescent fit
   // finds the disc's centre.
   const Rig rig = testing::ThesisRig(2, kFocalPx);
   const Camera& camera = rig[0];
-  const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
   SyntheticOptions options;
   options.partial_occlusion = true;
   SyntheticRenderer renderer(Rig({camera}), options);
@@ -185,22 +205,11 @@ TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
   double plain_sq = 0.0, fitted_sq = 0.0;
   int count = 0, crescents = 0;
   for (int k = 0; k < 60; ++k) {
-    const double radius_px = 4.0 + 2.0 * (k % 5) / 4.0, depth = kFocalPx * kMarkerRadiusMm / radius_px;
-    const Vec3d marker_in_cam(-60.0 + 2.0 * k, 40.0 - 1.5 * k, depth);
+    const double radius_px = 4.0 + 2.0 * (k % 5) / 4.0;
     // The limb's edge crosses the disc between 0.4 radii before and 0.5 after its centre.
     const double edge_px = radius_px * (-0.4 + 0.9 * ((k * 7) % 10) / 9.0);
-    const double limb_depth = 0.5 * depth, limb_radius_mm = 40.0;
-    const double half_width_px = kFocalPx * limb_radius_mm / limb_depth;
-    const double angle = 0.5 * k;  // the limb's direction in the image turns from case to case
-    const Vec2d across(std::cos(angle), std::sin(angle)), along(-std::sin(angle), std::cos(angle));
-    const Vec2d marker_px(kFocalPx * marker_in_cam.x / depth, kFocalPx * marker_in_cam.y / depth);  // from the principal point
-    const Vec2d limb_px = marker_px + across * (edge_px + half_width_px);
-    auto in_world = [&](const Vec2d& px, double z) { return world_from_cam * Vec3d(px.x / kFocalPx * z, px.y / kFocalPx * z, z); };
-    const Capsule limb{in_world(limb_px - along * 200.0, limb_depth), in_world(limb_px + along * 200.0, limb_depth), limb_radius_mm};
-    std::vector<std::vector<BlobTruth>> truth;
     FrameBuffer image(camera.model.width, camera.model.height);
-    renderer.Render(static_cast<uint64_t>(k), {world_from_cam * marker_in_cam}, {limb}, {&image}, &truth);
-    const BlobTruth& t = truth[0][0];
+    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
     if (t.state != BlobState::kVisible || t.visible_fraction > 0.85 || t.visible_fraction < 0.5) continue;
     plain.Detect(image.View(), nullptr, &found);
     if (found.size() != 1) continue;
@@ -225,6 +234,86 @@ TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
   EXPECT_GE(crescents, count * 2 / 3);
   EXPECT_LE(fitted_rms, 0.3);
   EXPECT_GE(plain_rms, 2.0 * fitted_rms);
+}
+
+TEST(BlobSplitter, AMarkerPredictedBehindALimbIsOneMarkerAtItsCentre) {
+  // The previous frames predict one marker in the blob (0.1 px off): a small marker whose disc
+  // the limb cuts a little is that marker (without the prediction it stays merged, lost), a
+  // large one is centred as a crescent (crescents off: the prediction tells it from a pair).
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({rig[0]}), options);
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int merged_without = 0, small = 0, large = 0;
+  double small_sq = 0.0, large_sq = 0.0;
+  for (int k = 0; k < 160; ++k) {
+    const bool is_small = k % 2 == 0;
+    const double radius_px = is_small ? 1.2 + 1.3 * (k % 9) / 8.0 : 4.0 + 2.0 * (k % 5) / 4.0;
+    const double edge_px = is_small ? radius_px * (0.5 + 0.5 * ((k * 7) % 10) / 9.0)   // 80-99 % visible
+                                    : radius_px * (-0.4 + 0.9 * ((k * 7) % 10) / 9.0);  // 50-85 %
+    FrameBuffer image(rig[0].model.width, rig[0].model.height);
+    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
+    if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.99) continue;
+    detector.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1 || !found[0].merged) continue;  // round enough already
+    ++merged_without;
+    const std::vector<Vec2d> predicted = {t.pixel + Vec2d(0.07, -0.07)};
+    detector.Detect(image.View(), nullptr, &found, &predicted);
+    ASSERT_EQ(found.size(), 1u) << "one marker predicted, one found";
+    if (found[0].merged) continue;
+    const double error = glm::length(found[0].pixel - t.pixel);
+    (is_small ? small_sq : large_sq) += error * error;
+    ++(is_small ? small : large);
+  }
+  const double small_rms = std::sqrt(small_sq / std::max(1, small)), large_rms = std::sqrt(large_sq / std::max(1, large));
+  std::printf("predicted markers behind a limb, flagged merged without the prediction: %d; with it %d small (RMS %.3f px), "
+              "%d large (RMS %.3f px)\n", merged_without, small, small_rms, large, large_rms);
+  // The rest stay merged: small discs a fifth of which is hidden, whose centroid lies farther
+  // from the prediction than a second marker would pull it (kOnePredictedMarkerPx).
+  EXPECT_GE(small + large, merged_without * 2 / 3);
+  ASSERT_GE(small, 10);
+  ASSERT_GE(large, 15);
+  EXPECT_LE(small_rms, 0.3);
+  EXPECT_LE(large_rms, 0.3);
+}
+
+TEST(BlobSplitter, APairIsNeverTakenForTheOneMarkerPredictedInIt) {
+  // Two touching markers of which the previous frames saw one (the other was hidden): not one
+  // marker between them. With both predicted, both are found.
+  int single = 0, pairs = 0, both_found = 0, both_found_unpredicted = 0;
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticRenderer renderer(Rig({rig[0]}), SyntheticOptions{});
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  for (int k = 0; k < 120; ++k) {
+    const double radius_px = 1.5 + 1.5 * (k % 7) / 6.0, spacing = 1.0 + 0.6 * (k % 5) / 4.0;
+    const Rendered r = Render(renderer, MarkersInARow(rig, 2, spacing, radius_px, k), static_cast<uint64_t>(k));
+    if (r.truth[0].state != BlobState::kVisible || r.truth[1].state != BlobState::kVisible || r.truth[0].min_gap_px >= 0)
+      continue;
+    ++pairs;
+    const std::vector<Vec2d> one = {r.truth[0].pixel}, two = {r.truth[0].pixel, r.truth[1].pixel};
+    detector.Detect(r.image.View(), nullptr, &found, &one);
+    int unmerged = 0;
+    for (const Marker2D& m : found) unmerged += !m.merged;
+    single += unmerged == 1;
+    auto both_near = [&] {
+      int near = 0;
+      for (const BlobTruth& t : {r.truth[0], r.truth[1]})
+        for (const Marker2D& m : found) near += !m.merged && glm::length(m.pixel - t.pixel) < 0.3;
+      return near == 2;
+    };
+    detector.Detect(r.image.View(), nullptr, &found, &two);
+    both_found += both_near();
+    detector.Detect(r.image.View(), nullptr, &found);
+    both_found_unpredicted += both_near();
+  }
+  std::printf("touching pairs 1-1.6 radii apart: %d; one marker reported with one predicted: %d; both found with both "
+              "predicted: %d (without a prediction: %d)\n", pairs, single, both_found, both_found_unpredicted);
+  ASSERT_GE(pairs, 80);
+  EXPECT_EQ(single, 0);
+  EXPECT_GE(both_found, both_found_unpredicted);
 }
 
 TEST(BlobSplitter, AHandMovingThreeMetresASecondIsOneMarkerAtItsMidExposurePosition) {
