@@ -13,7 +13,8 @@ With --reflections each camera also sees static reflections (glints, two other c
 rings, hot pixels): every trial is scored without a mask and with the mask `irmocap mask` learns
 from 1 s of the same rig's empty volume (irmocap.learn_session_mask).
 
-    .venv/bin/python bench/reconstruction_recall.py [--cameras 2 4] [--trials NAME ...] [--effects] [--reflections]
+    .venv/bin/python bench/reconstruction_recall.py [--cameras 2 4] [--trials NAME ...] [--effects]
+        [--occlusion-blur] [--reflections] [--no-predict]
 """
 
 from __future__ import annotations
@@ -41,14 +42,22 @@ def main() -> int:
     parser.add_argument("--effects", action="store_true",
                         help="real-image effects on: the body hides parts of discs, 2 ms exposure (motion blur), "
                              "saturation, bloom, vignetting, hot pixels")
+    parser.add_argument("--occlusion-blur", action="store_true",
+                        help="the issue's conditions: the body hides parts of discs and a 2 ms exposure blurs them "
+                             "(with --reflections: and static reflections, masked)")
+    parser.add_argument("--no-predict", action="store_true",
+                        help="detect every frame on its own (Session(predict=False)), as before the prediction")
     parser.add_argument("--reflections", action="store_true",
                         help="static reflections in every camera (6 glints, 2 strobe rings, 10 hot pixels), scored "
                              "unmasked and with the mask learnt from the empty volume")
     args = parser.parse_args()
     effects = dict(partial_occlusion=True, exposure_s=0.002, marker_peak=400.0, bloom_fraction=0.1, vignetting=0.3,
                    hot_pixels_per_camera=20) if args.effects else {}
+    if args.occlusion_blur:
+        effects.update(partial_occlusion=True, exposure_s=0.002)
     if args.reflections:
         effects.update(glints_per_camera=6, strobes_per_camera=2, hot_pixels_per_camera=10)
+    session = {"predict": False} if args.no_predict else {}
     options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, **effects)
     print("| trial | cameras | reflections | frames | distinct wanted | distinct recall | separable recall | RMS mm (distinct) "
           "| ghosts / confirmed | split markers / wrong / confirmed wrong | split RMS px | merged pairs flagged | s |")
@@ -69,7 +78,8 @@ def main() -> int:
                     runs.append(("masked", {"rig": str(Path(tmp) / f"{name}_{cameras}_masked.toml")}))
                 frames = len(simulate.load_truth(folder).positions_mm)
                 for label, kwargs in runs:
-                    s = reconstruction_evaluation.score_session(folder, simulate.walking_volume_options(), **kwargs)
+                    s = reconstruction_evaluation.score_session(folder, simulate.walking_volume_options(), **kwargs,
+                                                                **session)
                     print(f"| {name} | {cameras} | {label} | {frames} | {s.distinct} | {s.distinct_recall:.4f} | "
                           f"{s.separable_recall:.4f} | {s.distinct_rms_mm:.3f} | {s.ghosts} / {s.ghosts_unflagged} | "
                           f"{s.split_markers} / {s.wrong_splits} / {s.confirmed_wrong_splits} | {s.split_rms_px:.3f} | "

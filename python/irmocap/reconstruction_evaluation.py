@@ -126,11 +126,13 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
     distinct = np.zeros((num_cameras, num_markers), bool)
     seen = np.zeros((num_cameras, num_markers), bool)
     visible_by_camera = []
+    masked_markers = []  # per camera: the markers whose disc reaches into the mask
     for camera in range(num_cameras):
         cam_blobs = frame_blobs[(frame_blobs["camera"] == camera) & (frame_blobs["state"] == _VISIBLE)]
         visible_by_camera.append(cam_blobs)
         nearest = _nearest_centre_px(cam_blobs)
         on_mask = distance_to_mask_px(masks[camera], cam_blobs["u_px"], cam_blobs["v_px"]) <= cam_blobs["radius_px"]
+        masked_markers.append({int(m) for m in cam_blobs["marker"][on_mask]})
         for b, centre_gap, masked in zip(cam_blobs, nearest, on_mask):
             if b["marker"] < 0 or masked:
                 continue
@@ -197,6 +199,8 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
             other = by_marker.get(int(b["nearest_marker"]))
             if b["marker"] < 0 or b["min_gap_px"] >= 0 or other is None or other["marker"] < b["marker"]:
                 continue
+            if {int(b["marker"]), int(other["marker"])} & masked_markers[camera]:
+                continue  # the mask hides (part of) the pair
             centres = np.hypot(b["u_px"] - other["u_px"], b["v_px"] - other["v_px"])
             if centres < 0.8 * max(b["radius_px"], other["radius_px"]) or not len(found["pixel"]):
                 continue
