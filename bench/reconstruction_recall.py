@@ -60,8 +60,9 @@ def main() -> int:
     session = {"predict": False} if args.no_predict else {}
     options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, **effects)
     print("| trial | cameras | reflections | frames | distinct wanted | distinct recall | separable recall | RMS mm (distinct) "
-          "| ghosts / confirmed | split markers / wrong / confirmed wrong | split RMS px | merged pairs flagged | s |")
-    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| ghosts / confirmed | split markers / wrong / confirmed wrong | split RMS px | merged pairs flagged "
+          "| continued / wrong | s |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.trials:
             trial = simulate.labelled_walk(args.data / f"{name}.c3d")
@@ -83,7 +84,8 @@ def main() -> int:
                     print(f"| {name} | {cameras} | {label} | {frames} | {s.distinct} | {s.distinct_recall:.4f} | "
                           f"{s.separable_recall:.4f} | {s.distinct_rms_mm:.3f} | {s.ghosts} / {s.ghosts_unflagged} | "
                           f"{s.split_markers} / {s.wrong_splits} / {s.confirmed_wrong_splits} | {s.split_rms_px:.3f} | "
-                          f"{s.merged_flagged}/{s.merged_pairs} | {time.perf_counter() - start:.0f} |",
+                          f"{s.merged_flagged}/{s.merged_pairs} | {s.continued} / {s.continued_wrong} | "
+                          f"{time.perf_counter() - start:.0f} |",
                           flush=True)
     return 0
 

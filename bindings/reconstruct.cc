@@ -36,6 +36,7 @@ py::dict ReconstructionToDict(const Reconstruction& r) {
 void BindReconstruct(py::module_& m) {
   m.attr("MARKER_CONFIRMED") = static_cast<int>(MarkerStatus::kConfirmed);
   m.attr("MARKER_AMBIGUOUS") = static_cast<int>(MarkerStatus::kAmbiguous);
+  m.attr("MARKER_PREDICTED") = static_cast<int>(MarkerStatus::kPredicted);
 
   py::class_<ReconstructorOptions>(m, "ReconstructorOptions", "Epipolar matching and ghost resolution settings.")
       .def(py::init([](py::kwargs kwargs) {
@@ -78,7 +79,7 @@ void BindReconstruct(py::module_& m) {
           py::arg("points_px"), py::arg("uncertainty_px") = py::none(),
           "points_px: per camera an (N, 2) array of ideal (undistorted) pixels; uncertainty_px (optional): per camera\n"
           "each point's stated uncertainty (a split marker's), which widens its epipolar tolerance and lowers its weight. Returns a dict: positions (N, 3) mm,\n"
-          "error_px, status (MARKER_CONFIRMED / MARKER_AMBIGUOUS), group, num_views, views.");
+          "error_px, status (MARKER_CONFIRMED / MARKER_AMBIGUOUS / MARKER_PREDICTED: continued along one camera's ray), group, num_views, views.");
 
   m.def(
       "triangulate",

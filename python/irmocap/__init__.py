@@ -9,6 +9,7 @@ Python: the simulator helpers (:mod:`irmocap.simulate`), the built-in sample dat
 from ._core import (
     MARKER_AMBIGUOUS,
     MARKER_CONFIRMED,
+    MARKER_PREDICTED,
     BlobDetector,
     BlobDetectorOptions,
     BoardDetector,
@@ -134,6 +135,7 @@ __all__ = [
     "list_aravis_cameras",
     "MARKER_AMBIGUOUS",
     "MARKER_CONFIRMED",
+    "MARKER_PREDICTED",
     "BlobDetector",
     "BlobDetectorOptions",
     "BoardDetector",

@@ -17,7 +17,9 @@ it as the reflection it covers does.
 A wanted marker is *found* when a 3D point lies within 5 mm of it. A 3D point farther than 5 mm
 from every true marker is a *ghost*. A marker the splitter took out of a merged blob is a *wrong
 split* when its centre lies more than 1 px from every true blob centre in its image; a confirmed
-3D point with a wrong split among its views is counted in ``confirmed_wrong_splits``.
+3D point with a wrong split among its views is counted in ``confirmed_wrong_splits``. A marker the
+reconstruction continued along one camera's ray (``MARKER_PREDICTED``) is counted in ``continued``,
+and in ``continued_wrong`` when it lies farther than 5 mm from every true marker (never a ghost).
 """
 
 from __future__ import annotations
@@ -54,6 +56,8 @@ class ReconstructionScore:
     merged_pairs: int = 0      # pairs of overlapping visible markers at least 0.8 radius apart (one blob)
     merged_flagged: int = 0    # of those, the detector's blob nearest their middle is flagged merged or split
     between: int = 0           # 3D views on a merged (unsplit) blob
+    continued: int = 0         # markers continued along one camera's ray from the prediction
+    continued_wrong: int = 0   # of those, farther than 5 mm from every true marker
 
     @property
     def separable_recall(self) -> float:
@@ -172,7 +176,12 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
     for i in np.flatnonzero(status == _core.MARKER_CONFIRMED):
         score.confirmed_wrong_splits += any(wrong_split[c][k] for c, k, _ in rec["views"][i])
     for i in range(len(positions)):
-        if np.nanmin(np.linalg.norm(true_mm - positions[i], axis=1)) <= FOUND_WITHIN_MM:
+        near_a_marker = np.nanmin(np.linalg.norm(true_mm - positions[i], axis=1)) <= FOUND_WITHIN_MM
+        if status[i] == _core.MARKER_PREDICTED:
+            score.continued += 1
+            score.continued_wrong += not near_a_marker
+            continue
+        if near_a_marker:
             continue
         score.ghosts += 1
         if status[i] == _core.MARKER_AMBIGUOUS:

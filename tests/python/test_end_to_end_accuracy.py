@@ -138,5 +138,10 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
           f"{predicted.distinct_recall:.4f} with the prediction")
     assert predicted.distinct_recall >= alone.distinct_recall + 0.02
     assert predicted.confirmed_wrong_splits == 0
+    # Markers one camera lost continue along the other's ray (MARKER_PREDICTED), nearly all of
+    # them within 5 mm of the truth; frame by frame there are none.
+    print(f"continued along one camera's ray: {predicted.continued}, {predicted.continued_wrong} farther than 5 mm")
+    assert predicted.continued > 30 and alone.continued == 0
+    assert predicted.continued_wrong <= 0.1 * predicted.continued
     assert predicted.ghosts_unflagged <= alone.ghosts_unflagged + 2
     assert predicted.merged_flagged == predicted.merged_pairs

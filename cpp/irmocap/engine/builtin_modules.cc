@@ -49,6 +49,7 @@ void DetectModule::Process(FrameContext& frame) {
 ReconstructModule::ReconstructModule(ReconstructorOptions options, std::shared_ptr<MarkerPredictor> predictor)
     : options_(options), predictor_(std::move(predictor)) {
   options_.Check();
+  predictions_.reserve(256);
 }
 
 void ReconstructModule::Reset() {
@@ -83,7 +84,12 @@ void ReconstructModule::Process(FrameContext& frame) {
     }
   }
   reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_);
-  if (predictor_ != nullptr && !frame.timestamps_ns.empty()) predictor_->Update(frame.reconstruction, frame.timestamps_ns[0]);
+  if (predictor_ != nullptr && !frame.timestamps_ns.empty()) {
+    // Markers one camera lost continue along the other's ray for a few frames (kPredicted).
+    predictor_->Predict(frame.timestamps_ns[0], &predictions_);
+    continuation_.Continue(reconstructor_->rig(), points_, index_of_, predictions_, &frame.reconstruction);
+    predictor_->Update(frame.reconstruction, frame.timestamps_ns[0]);
+  }
 }
 
 namespace {

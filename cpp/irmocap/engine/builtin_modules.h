@@ -6,6 +6,7 @@
 #include "irmocap/detect/blob_detector.h"
 #include "irmocap/detect/image_filter.h"
 #include "irmocap/engine/module.h"
+#include "irmocap/reconstruct/marker_continuation.h"
 #include "irmocap/reconstruct/marker_predictor.h"
 #include "irmocap/reconstruct/reconstructor.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
@@ -52,6 +53,8 @@ class ReconstructModule : public Module {
  private:
   ReconstructorOptions options_;
   std::shared_ptr<MarkerPredictor> predictor_;
+  MarkerContinuation continuation_;
+  std::vector<TrackPrediction> predictions_;
   std::unique_ptr<Reconstructor> reconstructor_;
   std::vector<std::vector<Vec2d>> points_;
   std::vector<std::vector<uint32_t>> index_of_;

@@ -13,6 +13,10 @@ enum class MarkerStatus : uint8_t {
   // A ghost candidate (SYSTEM.md §2.4): its 2D points also fit other candidates and geometry
   // cannot tell which is real. Model recognition decides. Rivals share `group`.
   kAmbiguous = 1,
+  // One camera lost the marker (merged, hidden) while another still sees it: continued along that
+  // camera's viewing ray from where the previous frames predicted it (MarkerPredictor), for at
+  // most a few frames (issue 15, item 2). Its depth is the prediction's.
+  kPredicted = 2,
 };
 
 // Which 2D point of which camera supports a 3D marker.

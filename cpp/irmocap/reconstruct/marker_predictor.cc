@@ -41,8 +41,11 @@ void MarkerPredictor::Update(const Reconstruction& reconstruction, int64_t t_ns)
   for (const Track& track : tracks_) predicted_.push_back(PredictTrack(track, t_ns));
   candidates_.clear();
   const double gate_sq = options_.gate_mm * options_.gate_mm;
+  auto followed = [](const Marker3D& m) {
+    return m.status == MarkerStatus::kConfirmed || m.status == MarkerStatus::kPredicted;
+  };
   for (size_t m = 0; m < markers.size(); ++m) {
-    if (markers[m].status != MarkerStatus::kConfirmed) continue;
+    if (!followed(markers[m])) continue;
     for (size_t t = 0; t < tracks_.size(); ++t) {
       const Vec3d d = markers[m].position - predicted_[t];
       const double distance_sq = glm::dot(d, d);
@@ -65,11 +68,16 @@ void MarkerPredictor::Update(const Reconstruction& reconstruction, int64_t t_ns)
     if (m >= 0) {
       const Vec3d position = markers[static_cast<size_t>(m)].position;
       const double dt_s = static_cast<double>(t_ns - track.last_t_ns) * 1e-9;
-      if (dt_s > 0.0) track.velocity = (position - track.position) / dt_s;
+      if (dt_s > 0.0) {
+        const Vec3d velocity = (position - track.position) / dt_s;
+        track.step_change_mm = track.seen >= 2 ? glm::length(velocity - track.velocity) * dt_s : 1e9;
+        track.velocity = velocity;
+      }
       track.position = position;
       track.last_t_ns = t_ns;
       ++track.seen;
       track.missed = 0;
+      track.continued = markers[static_cast<size_t>(m)].status == MarkerStatus::kPredicted ? track.continued + 1 : 0;
     } else if (++track.missed > options_.max_missed_frames) {
       continue;  // dropped
     }
@@ -77,7 +85,7 @@ void MarkerPredictor::Update(const Reconstruction& reconstruction, int64_t t_ns)
   }
   tracks_.resize(kept);
   for (size_t m = 0; m < markers.size(); ++m) {
-    if (markers[m].status != MarkerStatus::kConfirmed || marker_taken_[m]) continue;
+    if (markers[m].status != MarkerStatus::kConfirmed || marker_taken_[m]) continue;  // (a continued one has its track)
     Track track;
     track.position = markers[m].position;
     track.last_t_ns = t_ns;
@@ -90,6 +98,12 @@ void MarkerPredictor::Predict(int64_t t_ns, std::vector<Vec3d>* points_mm) const
   points_mm->clear();
   for (const Track& track : tracks_)
     if (track.seen >= 2) points_mm->push_back(PredictTrack(track, t_ns));
+}
+
+void MarkerPredictor::Predict(int64_t t_ns, std::vector<TrackPrediction>* tracks) const {
+  tracks->clear();
+  for (const Track& track : tracks_)
+    if (track.seen >= 2) tracks->push_back({PredictTrack(track, t_ns), track.continued, track.step_change_mm});
 }
 
 void MarkerPredictor::PredictInImage(int64_t t_ns, const Camera& camera, std::vector<Vec2d>* pixels) const {

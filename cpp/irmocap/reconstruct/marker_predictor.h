@@ -15,6 +15,15 @@
 
 namespace irmocap {
 
+// One track's prediction, and for how many frames in a row it has been continued along a ray.
+struct TrackPrediction {
+  Vec3d position_mm{0.0};
+  int continued_frames = 0;
+  // How far its last step strayed from the step before (mm): what constant velocity got wrong
+  // last time, the scale of this prediction's own error.
+  double last_step_change_mm = 0.0;
+};
+
 struct MarkerPredictorOptions {
   double gate_mm = 40.0;        // a marker farther than this from a track's prediction starts a new track
   int max_missed_frames = 2;    // frames a track may go without a marker before it is dropped
@@ -26,10 +35,12 @@ class MarkerPredictor {
  public:
   explicit MarkerPredictor(MarkerPredictorOptions options = {});
 
-  // Follows the confirmed markers of the frame taken at `t_ns` (mid-exposure).
+  // Follows the confirmed (and continued, MarkerStatus::kPredicted) markers of the frame taken
+  // at `t_ns` (mid-exposure).
   void Update(const Reconstruction& reconstruction, int64_t t_ns);
   // Predicted positions (world mm) at `t_ns` of the tracks that have a velocity.
   void Predict(int64_t t_ns, std::vector<Vec3d>* points_mm) const;
+  void Predict(int64_t t_ns, std::vector<TrackPrediction>* tracks) const;
   // The predictions in `camera`'s image (distorted pixels): those in front of it and inside it.
   void PredictInImage(int64_t t_ns, const Camera& camera, std::vector<Vec2d>* pixels) const;
   void Reset();
@@ -42,6 +53,8 @@ class MarkerPredictor {
     int64_t last_t_ns = 0;
     int seen = 0;          // frames with a marker
     int missed = 0;        // consecutive frames without one
+    int continued = 0;     // consecutive frames its marker was continued along a ray (kPredicted)
+    double step_change_mm = 1e9;  // |velocity change| x frame interval at the last update (unknown: huge)
   };
   Vec3d PredictTrack(const Track& track, int64_t t_ns) const;
 

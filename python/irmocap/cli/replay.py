@@ -20,6 +20,7 @@ class ReplayTally:
         self.pipeline_ms: list[float] = []
         self.markers: list[int] = []
         self.ghosts: list[int] = []
+        self.continued: list[int] = []
         self.model_found: dict[str, int] = {}
         self.skeleton_complete = 0
         self.has_skeleton = False
@@ -30,6 +31,7 @@ class ReplayTally:
         status = fc.reconstruction["status"]
         self.markers.append(int(np.sum(status == _core.MARKER_CONFIRMED)))
         self.ghosts.append(int(np.sum(status == _core.MARKER_AMBIGUOUS)))
+        self.continued.append(int(np.sum(status == _core.MARKER_PREDICTED)))
         for name, match in fc.models.items():
             self.model_found[name] = self.model_found.get(name, 0) + int(match.found)
         skeleton = fc.skeleton
@@ -46,6 +48,7 @@ class ReplayTally:
                       f"{np.median(self.pipeline_ms):.3f} / {np.percentile(self.pipeline_ms, 99):.3f}")
             t.add_row("3D markers per frame (mean)", f"{np.mean(self.markers):.1f}")
             t.add_row("ghost candidates per frame (mean)", f"{np.mean(self.ghosts):.2f}")
+            t.add_row("continued along one camera's ray per frame (mean)", f"{np.mean(self.continued):.2f}")
         for name, found in self.model_found.items():
             t.add_row(f"model {name} found", f"{100.0 * found / max(self.frames, 1):.1f} %")
         if self.has_skeleton:

@@ -8,6 +8,7 @@ const CAMERA_COLORS = {
   mask: "rgba(90, 120, 255, 0.45)",  // static reflections the detector ignores (filled rectangles)
   confirmed: "#5dff7a",     // reprojected confirmed 3D marker (cross)
   ghost: "#ffb020",         // reprojected ghost candidate (dashed cross)
+  predicted: "#b07cff",     // marker continued along one camera's ray from the prediction (cross)
   bone: "#ffffffcc",
   joint: "#ffe14f",
   axes: ["#ff5050", "#50ff50", "#5090ff"],
@@ -118,14 +119,15 @@ class CameraViews {
     };
     strokePath(CAMERA_COLORS.blob, [], circles(false, 1));
     strokePath(CAMERA_COLORS.merged, [], () => { circles(true, 1)(); circles(true, 1.6)(); });
-    const crosses = (ghost) => () => {
+    const crosses = (wanted) => () => {
       for (const [x, y, status] of cam.reprojected) {
-        if ((status !== 0) !== ghost) continue;
+        if (status !== wanted) continue;
         ctx.moveTo(x - r, y); ctx.lineTo(x + r, y); ctx.moveTo(x, y - r); ctx.lineTo(x, y + r);
       }
     };
-    strokePath(CAMERA_COLORS.confirmed, [], crosses(false));
-    strokePath(CAMERA_COLORS.ghost, [2, 2], crosses(true));
+    strokePath(CAMERA_COLORS.confirmed, [], crosses(0));  // statuses: MARKER_CONFIRMED, _AMBIGUOUS, _PREDICTED
+    strokePath(CAMERA_COLORS.ghost, [2, 2], crosses(1));
+    strokePath(CAMERA_COLORS.predicted, [], crosses(2));
     ctx.setLineDash([]);
     const caption = `${cam.name} · ${cam.blobs.length} blobs` + (cam.merged_blobs ? ` (${cam.merged_blobs} merged)` : "");
     if (view.caption.textContent !== caption) view.caption.textContent = caption;

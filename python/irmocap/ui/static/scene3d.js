@@ -173,7 +173,9 @@ class Scene3D {
     for (let i = 0; i < n; i++) {
       const [x, y, z, status] = frame.markers3d[i];
       positions.setXYZ(i, x, y, z);
-      if (status === 0) colors.setXYZ(i, 0.36, 1.0, 0.48); else colors.setXYZ(i, 1.0, 0.69, 0.13);
+      if (status === 0) colors.setXYZ(i, 0.36, 1.0, 0.48);       // confirmed
+      else if (status === 2) colors.setXYZ(i, 0.69, 0.49, 1.0);  // continued along one camera's ray
+      else colors.setXYZ(i, 1.0, 0.69, 0.13);                    // ghost candidate
     }
     positions.needsUpdate = true; colors.needsUpdate = true;
     this.markers.geometry.setDrawRange(0, n);
