@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import irmocap
-from chromium import CHROMIUM, LAUNCH_ARGS
+from chromium import CHROMIUM, open_studio_page
 from irmocap import simulate
 from irmocap.ui.access import TOKEN_HEADER
 from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
@@ -273,13 +273,7 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
     runner, background, base = studio
     _, truth = wave
     with playwright_sync.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
-        page = browser.new_page(viewport={"width": 1400, "height": 900})
-        errors: list[str] = []
-        page.on("pageerror", lambda error: errors.append(str(error)))
-        page.goto(background.url)
-        page.wait_for_function("window.studio && window.studio.hello !== null", timeout=30000)
-        page.click("#calibration summary")
+        browser, page, errors = open_studio_page(p, background.url)
 
         # A wand length that is not one is refused on the page.
         page.fill("#calib-wand-mm", "0")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import irmocap
-from chromium import CHROMIUM, LAUNCH_ARGS
+from chromium import CHROMIUM, open_studio_page
 from irmocap import simulate
 from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
 from irmocap.ui.calibration_wizard import CalibrationWizard
@@ -109,13 +109,7 @@ def test_the_mask_step_in_the_browser_draws_the_mask_in_the_camera_views(empty_v
             code, answer = post(background.api("api/calibration"), {"action": "mask_clear"}, background.server.token)
             assert code == 200 and answer["mask"] is None
             with playwright_sync.sync_playwright() as p:
-                browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
-                page = browser.new_page(viewport={"width": 1400, "height": 900})
-                errors: list[str] = []
-                page.on("pageerror", lambda error: errors.append(str(error)))
-                page.goto(background.url)
-                page.wait_for_function("window.studio && window.studio.hello !== null", timeout=30000)
-                page.click("#calibration summary")
+                browser, page, errors = open_studio_page(p, background.url)
                 page.click("#btn-mask-learn")
                 page.wait_for_function("document.getElementById('calib-mask').dataset.state === 'collecting'")
                 page.click("#btn-start")

@@ -7,6 +7,21 @@
 
 namespace irmocap {
 
+void ForEachFrameSet(ReplaySource& source, const std::filesystem::path& folder,
+                     const std::function<void(const FrameSet&)>& on_set, const ProgressCallback& progress) {
+  const uint64_t total = source.FrameCount().value_or(0);
+  uint64_t done = 0;
+  while (true) {
+    const auto set = source.WaitForFrameSet(std::chrono::seconds(10));
+    if (!set) {
+      if (source.Finished()) break;
+      IRMOCAP_THROW(FileError) << folder.string() << ": no frame arrived for 10 s while reading the session";
+    }
+    on_set(*set);
+    if (progress) progress(++done, total);
+  }
+}
+
 SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobDetectorOptions& detector_options,
                                 const ProgressCallback& progress) {
   ReplaySource source(folder);
@@ -23,23 +38,17 @@ SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobD
   for (size_t c = 0; c < rig.size(); ++c) detectors[c].set_mask(rig[c].mask);  // static reflections
   std::vector<Marker2D> markers;
   source.Start();
-  while (true) {
-    const auto set = source.WaitForFrameSet(std::chrono::seconds(10));
-    if (!set) {
-      if (source.Finished()) break;
-      IRMOCAP_THROW(FileError) << folder.string() << ": no frame arrived for 10 s while reading the session";
-    }
+  ForEachFrameSet(source, folder, [&](const FrameSet& set) {
     std::vector<std::vector<Vec2d>> frame(rig.size());
-    for (size_t c = 0; c < set->frames.size() && c < rig.size(); ++c) {
-      const Frame& f = set->frames[c];
+    for (size_t c = 0; c < set.frames.size() && c < rig.size(); ++c) {
+      const Frame& f = set.frames[c];
       if (!f.valid) continue;
       detectors[c].Detect(f.image, &rig[c].model, &markers);
       for (const Marker2D& m : markers)
         if (!m.merged) frame[c].push_back(m.pixel);
     }
     out.blobs_px.push_back(std::move(frame));
-    if (progress) progress(out.blobs_px.size(), total);
-  }
+  }, progress);
   source.Stop();
   source.Close();
   return out;

@@ -11,6 +11,7 @@
 
 #include "irmocap/calibrate/wand_recording.h"
 #include "irmocap/detect/blob_detector.h"
+#include "irmocap/source/replay_source.h"
 
 namespace irmocap {
 
@@ -22,6 +23,11 @@ struct SessionBlobs {
 
 // progress(frames_done, frames_total) is called after every frame (may be empty).
 using ProgressCallback = std::function<void(uint64_t, uint64_t)>;
+
+// Every frame set of a started ReplaySource of `folder`, in order, to `on_set`; progress after
+// each. Throws FileError naming the folder when no frame arrives for 10 s.
+void ForEachFrameSet(ReplaySource& source, const std::filesystem::path& folder,
+                     const std::function<void(const FrameSet&)>& on_set, const ProgressCallback& progress);
 
 // Throws FileError naming the folder or file that cannot be read.
 SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobDetectorOptions& detector = {},

@@ -1,10 +1,8 @@
 #include "irmocap/calibrate/session_mask.h"
 
 #include <algorithm>
-#include <chrono>
 #include <stdexcept>
 
-#include "irmocap/source/replay_source.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -96,25 +94,18 @@ SessionMask LearnSessionMask(const std::filesystem::path& folder, const StaticMa
   ReplaySource source(folder);
   source.Open();
   RigMaskLearner learner(source.SessionRig(), options);
-  const uint64_t total = source.FrameCount().value_or(0);
   std::vector<ImageView> images;
   source.Start();
-  while (true) {
-    const auto set = source.WaitForFrameSet(std::chrono::seconds(10));
-    if (!set) {
-      if (source.Finished()) break;
-      IRMOCAP_THROW(FileError) << folder.string() << ": no frame arrived for 10 s while reading the session";
-    }
-    images.assign(set->frames.size(), ImageView{});
-    for (size_t c = 0; c < set->frames.size(); ++c)
-      if (set->frames[c].valid) images[c] = set->frames[c].image;
+  ForEachFrameSet(source, folder, [&](const FrameSet& set) {
+    images.assign(set.frames.size(), ImageView{});
+    for (size_t c = 0; c < set.frames.size(); ++c)
+      if (set.frames[c].valid) images[c] = set.frames[c].image;
     try {
       learner.Add(images);
     } catch (const std::invalid_argument& e) {
       IRMOCAP_THROW(FileError) << folder.string() << ": " << e.what();
     }
-    if (progress) progress(learner.frames(), total);
-  }
+  }, progress);
   source.Stop();
   source.Close();
   if (learner.frames() == 0) IRMOCAP_THROW(FileError) << folder.string() << ": the session holds no frames";
