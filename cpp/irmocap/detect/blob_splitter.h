@@ -21,6 +21,10 @@
 // behind a limb (convex, bright up to a straight side) is never split without evidence of
 // several markers (two brightness peaks, or a waist), and with `crescents` it is centred by a
 // circle fitted to the arc the limb leaves.
+//
+// What the previous frames say (SplitHints::predicted_px, MarkerPredictor): one marker predicted
+// where the blob's centroid is, and no sign of a second, makes the blob that one marker (its
+// shape cut by a limb or spread by a halo; a crescent when large); several start the discs.
 #include <cstdint>
 #include <vector>
 
