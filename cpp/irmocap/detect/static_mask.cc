@@ -8,7 +8,11 @@
 namespace irmocap {
 namespace {
 
-constexpr uint64_t kMaxFrames = std::numeric_limits<uint16_t>::max();
+// What is kept is bounded whatever the recording: a minute and a half at 100 frames/s (the
+// empty volume needs a few seconds), and a frame with more spots than this is not empty anyway
+// (its spots are not kept: a noisy sensor under a low threshold gives thousands).
+constexpr uint64_t kMaxFrames = 10000;
+constexpr size_t kMaxSpotsPerFrame = 256;
 
 // `bits` grown by `margin` pixels (a square neighbourhood): rows first, then columns.
 std::vector<uint8_t> Dilate(const std::vector<uint8_t>& bits, int width, int height, int margin) {
@@ -78,8 +82,11 @@ void StaticMaskLearner::Add(const ImageView& image) {
     for (int x = 0; x < width_; ++x) count[x] = static_cast<uint16_t>(count[x] + (row[x] >= threshold ? 1 : 0));
   }
   detector_.Detect(image, nullptr, &markers_);
-  for (const Marker2D& m : markers_)
-    spots_.push_back({static_cast<uint32_t>(frames_), static_cast<float>(m.pixel.x), static_cast<float>(m.pixel.y)});
+  crowded_.push_back(markers_.size() > kMaxSpotsPerFrame ? 1 : 0);
+  if (crowded_.back() == 0) {
+    for (const Marker2D& m : markers_)
+      spots_.push_back({static_cast<uint32_t>(frames_), static_cast<float>(m.pixel.x), static_cast<float>(m.pixel.y)});
+  }
   ++frames_;
 }
 
@@ -87,6 +94,8 @@ StaticMaskResult StaticMaskLearner::Finish() const {
   StaticMaskResult result;
   result.frames = frames_;
   result.empty.assign(frames_, 1);
+  for (size_t f = 0; f < crowded_.size(); ++f)
+    if (crowded_[f]) result.empty[f] = 0;
   if (frames_ == 0) return result;
   const size_t n = bright_count_.size();
   const double least = std::max(1.0, std::ceil(options_.min_bright_fraction * static_cast<double>(frames_) - 1e-9));

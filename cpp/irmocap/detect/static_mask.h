@@ -40,7 +40,7 @@ struct StaticMaskResult {
 
 class StaticMaskLearner {
  public:
-  // Frames of width x height; at most 65535 frames are counted (later ones are ignored).
+  // Frames of width x height; at most 10000 frames are counted (later ones are ignored).
   StaticMaskLearner(int width, int height, StaticMaskOptions options = {});
 
   // Counts the bright pixels of one frame. Throws std::invalid_argument if its size differs.
@@ -60,6 +60,7 @@ class StaticMaskLearner {
   BlobDetector detector_;
   std::vector<Marker2D> markers_;
   std::vector<Spot> spots_;             // every frame's blobs, for the empty frames and the wander
+  std::vector<uint8_t> crowded_;        // per frame: too many blobs to keep (not empty)
 };
 
 }  // namespace irmocap

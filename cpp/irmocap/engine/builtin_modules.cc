@@ -1,5 +1,7 @@
 #include "irmocap/engine/builtin_modules.h"
 
+#include <optional>
+
 #include <cmath>
 
 #include "irmocap/util/check.h"
@@ -46,6 +48,18 @@ void DetectModule::Process(FrameContext& frame) {
   }
 }
 
+namespace {
+
+// The frame set's mid-exposure time: its first delivered image's (a camera that delivered none
+// has no time), or none at all.
+std::optional<int64_t> FrameSetTimeNs(const FrameContext& frame) {
+  for (size_t c = 0; c < frame.timestamps_ns.size(); ++c)
+    if (!frame.Image(c).empty()) return frame.timestamps_ns[c];
+  return std::nullopt;
+}
+
+}  // namespace
+
 ReconstructModule::ReconstructModule(ReconstructorOptions options, std::shared_ptr<MarkerPredictor> predictor)
     : options_(options), predictor_(std::move(predictor)) {
   options_.Check();
@@ -84,11 +98,12 @@ void ReconstructModule::Process(FrameContext& frame) {
     }
   }
   reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_);
-  if (predictor_ != nullptr && !frame.timestamps_ns.empty()) {
+  const std::optional<int64_t> t_ns = FrameSetTimeNs(frame);
+  if (predictor_ != nullptr && t_ns) {
     // Markers one camera lost continue along the other's ray for a few frames (kPredicted).
-    predictor_->Predict(frame.timestamps_ns[0], &predictions_);
+    predictor_->Predict(*t_ns, &predictions_);
     continuation_.Continue(reconstructor_->rig(), points_, index_of_, predictions_, &frame.reconstruction);
-    predictor_->Update(frame.reconstruction, frame.timestamps_ns[0]);
+    predictor_->Update(frame.reconstruction, *t_ns);
   }
 }
 

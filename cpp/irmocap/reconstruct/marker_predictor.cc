@@ -94,12 +94,6 @@ void MarkerPredictor::Update(const Reconstruction& reconstruction, int64_t t_ns)
   }
 }
 
-void MarkerPredictor::Predict(int64_t t_ns, std::vector<Vec3d>* points_mm) const {
-  points_mm->clear();
-  for (const Track& track : tracks_)
-    if (track.seen >= 2) points_mm->push_back(PredictTrack(track, t_ns));
-}
-
 void MarkerPredictor::Predict(int64_t t_ns, std::vector<TrackPrediction>* tracks) const {
   tracks->clear();
   for (const Track& track : tracks_)

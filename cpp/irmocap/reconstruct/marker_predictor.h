@@ -39,7 +39,6 @@ class MarkerPredictor {
   // at `t_ns` (mid-exposure).
   void Update(const Reconstruction& reconstruction, int64_t t_ns);
   // Predicted positions (world mm) at `t_ns` of the tracks that have a velocity.
-  void Predict(int64_t t_ns, std::vector<Vec3d>* points_mm) const;
   void Predict(int64_t t_ns, std::vector<TrackPrediction>* tracks) const;
   // The predictions in `camera`'s image (distorted pixels): those in front of it and inside it.
   void PredictInImage(int64_t t_ns, const Camera& camera, std::vector<Vec2d>* pixels) const;

@@ -20,7 +20,7 @@ Reconstruction Markers(const std::vector<Vec3d>& positions, MarkerStatus status 
 
 TEST(MarkerPredictor, PredictsEachMarkerAtItsVelocityOnceSeenTwice) {
   MarkerPredictor predictor;
-  std::vector<Vec3d> predicted;
+  std::vector<TrackPrediction> predicted;
   const Vec3d v_a(2000.0, 0.0, 0.0), v_b(0.0, -1000.0, 500.0);  // mm/s: a hand and a foot
   for (int f = 0; f < 5; ++f) {
     const double t = f * 0.01;
@@ -31,24 +31,46 @@ TEST(MarkerPredictor, PredictsEachMarkerAtItsVelocityOnceSeenTwice) {
       continue;
     }
     ASSERT_EQ(predicted.size(), 2u);
-    EXPECT_NEAR(glm::length(predicted[0] - (Vec3d(0, 0, 1000) + v_a * (t + 0.01))), 0.0, 1e-6);
-    EXPECT_NEAR(glm::length(predicted[1] - (Vec3d(300, 0, 100) + v_b * (t + 0.01))), 0.0, 1e-6);
+    EXPECT_NEAR(glm::length(predicted[0].position_mm - (Vec3d(0, 0, 1000) + v_a * (t + 0.01))), 0.0, 1e-6);
+    EXPECT_NEAR(glm::length(predicted[1].position_mm - (Vec3d(300, 0, 100) + v_b * (t + 0.01))), 0.0, 1e-6);
   }
 }
 
 TEST(MarkerPredictor, FollowsOnlyConfirmedMarkersAndForgetsLostOnes) {
   MarkerPredictor predictor(MarkerPredictorOptions{.max_missed_frames = 2});
-  std::vector<Vec3d> predicted;
+  std::vector<TrackPrediction> predicted;
   predictor.Update(Markers({Vec3d(0, 0, 0)}), 0);
   predictor.Update(Markers({Vec3d(5, 0, 0)}), kFrameNs);
   predictor.Update(Markers({Vec3d(500, 500, 500)}, MarkerStatus::kAmbiguous), 2 * kFrameNs);  // a ghost: not followed
   predictor.Predict(3 * kFrameNs, &predicted);
   ASSERT_EQ(predicted.size(), 1u);
-  EXPECT_NEAR(predicted[0].x, 15.0, 1e-9);  // went on at its velocity through the missed frame
+  EXPECT_NEAR(predicted[0].position_mm.x, 15.0, 1e-9);  // went on at its velocity through the missed frame
   predictor.Update(Markers({}), 3 * kFrameNs);
   EXPECT_EQ(predictor.NumTracks(), 1u);
   predictor.Update(Markers({}), 4 * kFrameNs);
   EXPECT_EQ(predictor.NumTracks(), 0u) << "dropped after 2 missed frames";
+}
+
+TEST(MarkerPredictor, CountsContinuedFramesAndHowFarEachStepBrokeFromConstantVelocity) {
+  MarkerPredictor predictor;
+  std::vector<TrackPrediction> predicted;
+  auto at = [](double x, MarkerStatus status = MarkerStatus::kConfirmed) { return Markers({Vec3d(x, 0, 0)}, status); };
+  predictor.Update(at(0), 0);
+  predictor.Update(at(10), kFrameNs);
+  predictor.Update(at(20), 2 * kFrameNs);  // a steady step
+  predictor.Predict(3 * kFrameNs, &predicted);
+  ASSERT_EQ(predicted.size(), 1u);
+  EXPECT_NEAR(predicted[0].last_step_change_mm, 0.0, 1e-9);
+  EXPECT_EQ(predicted[0].continued_frames, 0);
+  predictor.Update(at(34, MarkerStatus::kPredicted), 3 * kFrameNs);  // 4 mm more than the step before
+  predictor.Predict(4 * kFrameNs, &predicted);
+  ASSERT_EQ(predicted.size(), 1u);
+  EXPECT_NEAR(predicted[0].last_step_change_mm, 4.0, 1e-9);
+  EXPECT_EQ(predicted[0].continued_frames, 1);
+  predictor.Update(at(48), 4 * kFrameNs);
+  predictor.Predict(5 * kFrameNs, &predicted);
+  EXPECT_EQ(predicted[0].continued_frames, 0) << "measured again";
+  EXPECT_EQ(predictor.NumTracks(), 1u) << "a continued marker keeps its track, it starts none";
 }
 
 TEST(MarkerPredictor, AMarkerBeyondTheGateStartsANewTrack) {
@@ -56,7 +78,7 @@ TEST(MarkerPredictor, AMarkerBeyondTheGateStartsANewTrack) {
   predictor.Update(Markers({Vec3d(0, 0, 0)}), 0);
   predictor.Update(Markers({Vec3d(50, 0, 0)}), kFrameNs);
   EXPECT_EQ(predictor.NumTracks(), 2u);  // the old one (missed once) and a new one
-  std::vector<Vec3d> predicted;
+  std::vector<TrackPrediction> predicted;
   predictor.Predict(2 * kFrameNs, &predicted);
   EXPECT_TRUE(predicted.empty()) << "neither has a velocity";
 }
@@ -66,7 +88,7 @@ TEST(MarkerPredictor, ASeekOrStallForgetsTheHistory) {
   predictor.Update(Markers({Vec3d(0, 0, 0)}), 0);
   predictor.Update(Markers({Vec3d(1, 0, 0)}), kFrameNs);
   predictor.Update(Markers({Vec3d(2, 0, 0)}), kFrameNs / 2);  // back in time: a seek
-  std::vector<Vec3d> predicted;
+  std::vector<TrackPrediction> predicted;
   predictor.Predict(kFrameNs, &predicted);
   EXPECT_TRUE(predicted.empty());
   predictor.Update(Markers({Vec3d(3, 0, 0)}), kFrameNs);
