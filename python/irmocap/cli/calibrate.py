@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
+from .common import console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
 
 # Exit code of `calibrate check` when the rig has drifted (1 is an error, 2 a usage error).
 EXIT_DRIFTED = 3
@@ -56,12 +56,15 @@ def intrinsics(images: Path, board: str, square_mm: float, rig_path: Path, camer
     """
     cols, rows = _parse_board(board)
     files = _core.list_image_files(images) if images.is_dir() else [images]
-    with frames_progress("reading images") as progress:
-        task = progress.add_task("reading images", total=len(files), rate="")
-        pictures = []
-        for f in files:
-            pictures.extend(_core.read_grey_images([f]))
-            progress.advance(task)
+    pictures = []
+    try:
+        with frames_progress("reading images") as progress:
+            task = progress.add_task("reading images", total=len(files), rate="")
+            for f in files:
+                pictures.extend(_core.read_grey_images([f]))
+                progress.advance(task)
+    except KeyboardInterrupt:
+        exit_interrupted(f"after reading {len(pictures)} of {len(files)} images: {rig_path} not changed")
     result = _core.calibrate_intrinsics(pictures, _core.CalibrationBoard(cols, rows, square_mm))
     views = table(f"{camera}: {result.num_used_views} of {len(files)} images used", ["Image", "status", "rms px", "Reason"])
     for f, view in zip(files, result.views):
@@ -129,7 +132,13 @@ def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, o
     refuse_overwrite(out, overwrite)
     with frames_progress("detecting") as progress:
         task = progress.add_task("detecting", total=None, rate="")
-        recording = _core.read_wand_session(session, wand_mm or 0.0, progress=progress_callback(progress, task))
+        detected = progress_callback(progress, task)
+        try:
+            recording = _core.read_wand_session(session, wand_mm or 0.0, progress=detected)
+        except KeyboardInterrupt:
+            recording = None
+    if recording is None:
+        exit_interrupted(f"while detecting the wand, after {detected.done} frames: {out} not written")
     result = _core.calibrate_wand(recording)
     _print_report(result.report)
     if not result.ok:
@@ -195,7 +204,14 @@ def check(session: Path, rig_path: Path, wand_mm: float, max_rms_mm: float) -> N
     rig = _core.Rig.load(rig_path)
     with frames_progress("detecting") as progress:
         task = progress.add_task("detecting", total=None, rate="")
-        recording = _core.read_wand_session(session, wand_mm, progress=progress_callback(progress, task))
+        detected = progress_callback(progress, task)
+        try:
+            recording = _core.read_wand_session(session, wand_mm, progress=detected)
+        except KeyboardInterrupt:
+            recording = None
+    if recording is None:
+        exit_interrupted(f"while detecting the wand, after {detected.done} frames: the rig is not checked "
+                         "(check writes no file)")
     report = _core.check_wand_accuracy(rig, recording, max_rms_error_mm=max_rms_mm)
     t = table(f"wand length by region ({report.overall.frames} frames)", ["Region", "frames", "mean mm", "rms error mm", "max error mm"])
     for r in report.regions:

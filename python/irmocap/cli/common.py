@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import functools
+import os
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NoReturn
 
 import click
 from rich.console import Console
@@ -15,9 +16,21 @@ from .. import _core
 
 console = Console(highlight=False)
 
+#: Exit code of a command stopped with Ctrl-C: 128 + SIGINT, what shells report.
+EXIT_INTERRUPTED = 130
+
+
+def exit_interrupted(what_was_kept: str) -> NoReturn:
+    """Ctrl-C: one line saying what was kept ("after 812 of 3000 frames: walk.bvh written with 812
+    frames"), then exit code 130."""
+    console.print(f"[yellow]interrupted {what_was_kept}")
+    raise SystemExit(EXIT_INTERRUPTED)
+
 
 def friendly_errors(command: Callable) -> Callable:
-    """Turns the engine's errors (bad files, bad values) into one clear line and exit code 1."""
+    """Turns the engine's errors (bad files, bad values) into one clear line and exit code 1, and a
+    Ctrl-C the command does not handle itself into one line and exit code 130 (not click's bare
+    "Aborted!")."""
 
     @functools.wraps(command)
     def wrapper(*args, **kwargs):
@@ -25,6 +38,9 @@ def friendly_errors(command: Callable) -> Callable:
             return command(*args, **kwargs)
         except (_core.FileError, ValueError, FileNotFoundError, FileExistsError, PermissionError) as error:
             raise click.ClickException(str(error)) from None
+        except KeyboardInterrupt:
+            # Every file irmocap writes is written whole (temporary file + rename) or not at all.
+            exit_interrupted("before the end: no file was left half-written")
 
     return wrapper
 
@@ -43,7 +59,8 @@ def frames_progress(description: str) -> Progress:
 
 
 def progress_callback(progress: Progress, task) -> Callable[[int, int], None]:
-    """A (done, total) callback for the engine's long loops that advances `task`."""
+    """A (done, total) callback for the engine's long loops that advances `task`; its `.done` is
+    the last count (for the line a Ctrl-C prints)."""
     started = {}
 
     def update(done: int, total: int) -> None:
@@ -52,14 +69,32 @@ def progress_callback(progress: Progress, task) -> Callable[[int, int], None]:
         now = time.perf_counter()
         started.setdefault("t", now)
         elapsed = max(now - started["t"], 1e-9)
+        update.done = done
         progress.update(task, completed=done, total=total, rate=f"{done / elapsed:6.0f} frames/s")
 
+    update.done = 0
     return update
 
 
 def refuse_overwrite(path: Path, overwrite: bool) -> None:
     if path.exists() and not overwrite:
         raise click.ClickException(f"{path} exists: choose another --out or pass --overwrite")
+
+
+def check_output_writable(path: Path, overwrite: bool, option: str = "--out") -> None:
+    """Before any work starts: `path` can be written at the end, so a long replay does not end in
+    "cannot create". Its folder exists and is writable, and it is not a folder, nor an existing
+    file without --overwrite."""
+    folder = path.parent
+    if not folder.is_dir():
+        raise click.ClickException(f"{option} {path}: the folder {folder} does not exist: create the folder first, "
+                                   f"or choose another {option}")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise click.ClickException(f"{option} {path}: the folder {folder} is not writable; choose another {option}")
+    if path.is_dir():
+        raise click.ClickException(f"{option} {path} is a folder; give a file name")
+    if path.exists() and not overwrite:
+        raise click.ClickException(f"{path} exists: choose another {option} or pass --overwrite")
 
 
 def table(title: str, columns: list[str]) -> Table:

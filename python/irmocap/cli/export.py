@@ -11,7 +11,9 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, open_session, rate_text, session_options, table
+from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors,
+                     open_session, rate_text, session_options, table)
+from .quality import QualityTally, distinct_poses, min_complete_option, require_skeleton_for_min_complete
 
 FORMATS = {".c3d": "C3D (markers with residuals and camera masks, joints)", ".trc": "TRC (joints)",
            ".csm": "CSM (joints)", ".bvh": "BVH (skeleton with rotations)", ".raw": "RAW (the thesis' joints)"}
@@ -42,13 +44,19 @@ class BvhCollector:
 @click.option("--count", type=click.IntRange(min=1), default=None,
               help="RAW: records to capture (default: every frame, up to the maximum the memory budget holds).")
 @click.option("--overwrite", is_flag=True, help="Replace existing files.")
+@min_complete_option
 @friendly_errors
 def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, outputs: tuple[Path, ...],
-           count: int | None, overwrite: bool) -> None:
+           count: int | None, overwrite: bool, min_complete_pct: float | None) -> None:
     """Replay SESSION and export the result: each --out file is written once, atomically.
 
     Skeleton outputs (TRC, CSM, BVH, RAW) need --models and --mocap; C3D needs --models (its model
     markers carry residuals and camera masks; joints are added with --mocap).
+
+    The summary says how often each model was found and the skeleton fitted and complete, and
+    warns when that is low (another actor's models, markers the cameras do not see). Frames
+    without a fit repeat the last fitted skeleton. Ctrl-C writes every file with the frames done
+    so far (exit code 130).
 
     \b
     Example:
@@ -58,12 +66,15 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         if out.suffix.lower() not in FORMATS:
             raise click.BadParameter(f"{out}: unknown format '{out.suffix}'; use one of {', '.join(FORMATS)}",
                                      param_hint="--out")
-        if out.exists() and not overwrite:
-            raise click.ClickException(f"{out} exists: choose another --out or pass --overwrite")
         if out.suffix.lower() != ".c3d" and mocap is None:
             raise click.UsageError(f"{out} holds the skeleton: give --models and --mocap")
         if out.suffix.lower() == ".c3d" and models is None:
             raise click.UsageError(f"{out}: C3D export needs --models (the labelled markers come from the models)")
+    require_skeleton_for_min_complete(min_complete_pct, mocap)
+    if len({out.resolve() for out in outputs}) != len(outputs):
+        raise click.BadParameter("the same file is given twice", param_hint="--out")
+    for out in outputs:
+        check_output_writable(out, overwrite)
     fps = session_fps(session) if (session / "session.toml").is_file() else 100.0
     with open_session(session, models, mocap, rig) as s:
         frames = s.frame_count or 0
@@ -95,19 +106,40 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
                 finishers.append((out, lambda r=raw: _finish_raw(r), lambda r=raw: r.status["captured"]))
         for module in modules:
             s.add_module(module)
-        done, started = 0, time.perf_counter()
-        with frames_progress("export") as progress:
-            task = progress.add_task("export", total=frames or None, rate="")
-            for fc in s:
-                for _, collector in bvh:
-                    collector.add(fc)
-                done += 1
-                progress.update(task, completed=done, rate=rate_text(done, started))
+        tally = QualityTally(has_skeleton=mocap is not None)
+        done, started, interrupted = 0, time.perf_counter(), False
+        try:
+            with frames_progress("export") as progress:
+                task = progress.add_task("export", total=frames or None, rate="")
+                for fc in s:
+                    for _, collector in bvh:
+                        collector.add(fc)
+                    tally.add_frame(fc)
+                    done += 1
+                    progress.update(task, completed=done, rate=rate_text(done, started))
+        except KeyboardInterrupt:
+            interrupted = True  # every file is finished with the frames done so far
     summary = table(f"export of {session} ({done} frames)", ["File", "format", "frames"])
-    for out, finish, written in finishers:
+    written = []
+    for out, finish, frames_written in finishers:
+        if out.suffix.lower() == ".bvh" and done == 0:
+            summary.add_row(str(out), "BVH", "not written (no frames)")
+            continue
         finish()
-        summary.add_row(str(out), FORMATS[out.suffix.lower()].split(" ")[0], str(written()))
+        written.append(f"{out.name} written with {frames_written()} frames")
+        summary.add_row(str(out), FORMATS[out.suffix.lower()].split(" ")[0], str(frames_written()))
     console.print(summary)
+    quality = table("quality", ["Quantity", "value"])
+    tally.add_rows(quality)
+    if quality.row_count:
+        console.print(quality)
+    poses = {out.name: distinct_poses(np.stack(c.joints), np.stack(c.rotations)) for out, c in bvh if c.joints}
+    kept = ", ".join(written) or "no file written"
+    if interrupted:
+        tally.report(bvh_poses=poses)
+        exit_interrupted(f"after {done} of {frames} frames: {kept}" if frames else f"after {done} frames: {kept}")
+    tally.report(min_complete_pct, ("the files are written and kept: " + ", ".join(str(o) for o, *_ in finishers)),
+                 poses)
 
 
 def _finish_raw(capture) -> None:

@@ -10,12 +10,29 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, table
+from .common import check_output_writable, console, exit_interrupted, frames_progress, friendly_errors, rate_text, table
+from .quality import QualityTally, distinct_poses, min_complete_option
 
 READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
 WRITERS = (".c3d", ".trc", ".csm", ".bvh", ".raw")
-# Trials are fitted in chunks so the progress bar moves; the fitter keeps its history across chunks.
-CHUNK_FRAMES = 200
+
+
+class FitChunks:
+    """Sizes of the chunks a trial is fitted in: the fitter keeps its history across chunks (the
+    result does not depend on them), and short calls let the progress bar move and Ctrl-C be
+    answered at once. A trial costs from 50000 frames/s (the right actor) to 12 (another actor
+    among 190 markers), so the size follows the measured rate: each call should last about
+    `target_s`, starting with one frame and at most doubling from one call to the next."""
+
+    def __init__(self, target_s: float = 0.1, most_frames: int = 20000) -> None:
+        self.target_s = target_s
+        self.most_frames = most_frames
+        self.size = 1
+
+    def took(self, frames: int, seconds: float) -> None:
+        """The last call fitted `frames` in `seconds`: size the next one."""
+        per_target = int(self.target_s * frames / max(seconds, 1e-9))
+        self.size = max(1, min(per_target, 2 * max(frames, 1), self.most_frames))
 
 
 def write_skeleton(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz: float, overwrite: bool) -> None:
@@ -40,10 +57,15 @@ def write_skeleton(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz
 @click.option("--out", required=True, type=click.Path(path_type=Path),
               help="The labelled skeleton: " + ", ".join(WRITERS) + " (by extension).")
 @click.option("--overwrite", is_flag=True, help="Replace an existing --out file.")
+@min_complete_option
 @friendly_errors
-def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool) -> None:
+def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, min_complete_pct: float | None) -> None:
     """Label TRIAL (a C3D or TRC file of unlabeled 3D markers, any order, gaps allowed): find the
     actor's models and fit the skeleton in every frame, then write the joints to --out.
+
+    The summary says how often each model was found and the skeleton fitted and complete, and
+    warns when that is low (another actor's models). Ctrl-C writes --out with the frames fitted
+    so far (exit code 130).
 
     \b
     Example:
@@ -58,31 +80,43 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool) ->
     for path, what in ((trial, "TRIAL"), (models, "--models"), (mocap, "--mocap")):
         if not path.is_file():
             raise click.ClickException(f"{what} {path} does not exist")
-    if out.exists() and not overwrite:
-        raise click.ClickException(f"{out} exists: choose another --out or pass --overwrite")
+    check_output_writable(out, overwrite)
     data = reader(trial)
     points, rate_hz = np.asarray(data["positions_mm"], dtype=float), float(data["rate_hz"]) or 100.0
     model_list = _core.load_models(models)
     fitter = _core.SkeletonFitter(model_list, _core.MocapConfig.load(mocap))
-    parts = []
-    with frames_progress("label") as progress:
-        task = progress.add_task("label", total=len(points), rate="")
-        started = time.perf_counter()
-        for first in range(0, len(points), CHUNK_FRAMES):
-            parts.append(fitter.fit_trial(points[first:first + CHUNK_FRAMES]))
-            done = min(first + CHUNK_FRAMES, len(points))
-            progress.update(task, completed=done, rate=f"{done / max(time.perf_counter() - started, 1e-9):6.0f} frames/s")
-    fit = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]} if parts else None
-    if fit is None:
+    if not len(points):
         raise click.ClickException(f"{trial} holds no frames")
+    parts, interrupted, chunks = [], False, FitChunks()
+    try:
+        with frames_progress("label") as progress:
+            task = progress.add_task("label", total=len(points), rate="")
+            started, done = time.perf_counter(), 0
+            while done < len(points):
+                call_started = time.perf_counter()
+                parts.append(fitter.fit_trial(points[done:done + chunks.size]))
+                fitted = len(parts[-1]["status"])
+                chunks.took(fitted, time.perf_counter() - call_started)
+                done += fitted
+                progress.update(task, completed=done, rate=rate_text(done, started))
+    except KeyboardInterrupt:
+        interrupted = True  # --out gets the frames fitted so far
+    done = sum(len(p["status"]) for p in parts)
+    if interrupted and not done:
+        exit_interrupted(f"after 0 of {len(points)} frames: {out} not written")
+    fit = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     write_skeleton(out, fit["joints_mm"], fit["rotations"], rate_hz, overwrite)
-    frames = len(points)
+    tally = QualityTally(has_skeleton=True)
+    tally.add_trial(fit, [model.name for model in model_list])
     summary = table(f"{trial.name} -> {out.name}", ["Quantity", "value"])
-    summary.add_row("frames", str(frames))
+    summary.add_row("frames", str(done) if not interrupted else f"{done} of {len(points)}")
     summary.add_row("markers per frame (max)", str(points.shape[1]))
-    summary.add_row("skeleton fitted", f"{100.0 * np.mean(fit['status'] == 0):.1f} %")
-    for m, model in enumerate(model_list):
-        summary.add_row(f"model {model.name} found", f"{100.0 * np.mean(fit['models_found'][:, m]):.1f} %")
+    tally.add_rows(summary)
     joints_known = np.all(np.isfinite(fit["joints_mm"]), axis=2)
     summary.add_row("joints known (mean of 20)", f"{joints_known.sum(axis=1).mean():.1f}")
     console.print(summary)
+    poses = {out.name: distinct_poses(fit["joints_mm"], fit["rotations"])} if out.suffix.lower() == ".bvh" else None
+    if interrupted:
+        tally.report(bvh_poses=poses)
+        exit_interrupted(f"after {done} of {len(points)} frames: {out} written with {done} frames")
+    tally.report(min_complete_pct, f"{out} is written and kept", poses)

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
+from .common import console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
 
 
 def mask_table(title: str, rig: _core.Rig, cameras=None):
@@ -66,7 +66,13 @@ def mask(session: Path, out: Path, rig_path: Path | None, threshold: int, margin
     target = _core.Rig.load(rig_path) if rig_path is not None else None
     with frames_progress("reading the empty volume") as progress:
         task = progress.add_task("reading the empty volume", total=None, rate="")
-        learnt = _core.learn_session_mask(session, options, min_empty_frames, progress=progress_callback(progress, task))
+        read = progress_callback(progress, task)
+        try:
+            learnt = _core.learn_session_mask(session, options, min_empty_frames, progress=read)
+        except KeyboardInterrupt:
+            learnt = None
+    if learnt is None:
+        exit_interrupted(f"after reading {read.done} frames of the empty volume: {out} not written")
     rig = learnt.apply_to(target) if target is not None else learnt.rig
     console.print(mask_table(f"static reflections masked ({learnt.empty_frames} of {learnt.frames} frames empty)",
                              learnt.rig, learnt.cameras))

@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, refuse_overwrite, table
+from .common import console, exit_interrupted, frames_progress, friendly_errors, refuse_overwrite, table
 
 #: Frame sets the recorder's queue holds (the source's pool is sized to match).
 QUEUE_FRAMES = 24
@@ -64,7 +64,8 @@ def record(source: str, out: Path, frames: int | None, seconds: float | None, st
     writer threads off the frame thread. From a live source, frames the disk cannot keep up with are
     dropped for the recording and listed in <out>/dropped.csv (the tracking never waits); from a
     replayed or simulated source the recording waits instead and is complete. A full disk stops the
-    recording cleanly: the frames written so far stay a valid session (exit code 1).
+    recording cleanly: the frames written so far stay a valid session (exit code 1). So does Ctrl-C
+    (exit code 130).
 
     \b
     Examples:
@@ -119,11 +120,13 @@ def record(source: str, out: Path, frames: int | None, seconds: float | None, st
             status = recording.finish()
             progress.update(task, completed=status["written"])
     _summary(status, storage=storage, elapsed=time.perf_counter() - started)
-    if interrupted:
-        console.print("[yellow]interrupted: the frames recorded so far are kept")
     if status["stopped_early"]:
         raise click.ClickException(f"the recording stopped early: {status['error']} "
                                    f"({status['written']} frames are in {out})")
+    if interrupted:
+        of_wanted = f" of {wanted}" if wanted else ""
+        exit_interrupted(f"after {status['written']}{of_wanted} frames: {out} kept as a complete session of "
+                         f"{status['written']} frames")
 
 
 def _summary(status: dict, storage: str, elapsed: float) -> None:

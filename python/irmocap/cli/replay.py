@@ -9,21 +9,21 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, open_session, rate_text, session_options, table
+from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors,
+                     open_session, rate_text, session_options, table)
+from .quality import QualityTally, min_complete_option, require_skeleton_for_min_complete
 
 
 class ReplayTally:
     """What a replay found, frame by frame, for the summary table."""
 
-    def __init__(self) -> None:
+    def __init__(self, has_skeleton: bool = False) -> None:
         self.frames = 0
         self.pipeline_ms: list[float] = []
         self.markers: list[int] = []
         self.ghosts: list[int] = []
         self.continued: list[int] = []
-        self.model_found: dict[str, int] = {}
-        self.skeleton_complete = 0
-        self.has_skeleton = False
+        self.quality = QualityTally(has_skeleton)
 
     def add(self, fc) -> None:
         self.frames += 1
@@ -32,12 +32,7 @@ class ReplayTally:
         self.markers.append(int(np.sum(status == _core.MARKER_CONFIRMED)))
         self.ghosts.append(int(np.sum(status == _core.MARKER_AMBIGUOUS)))
         self.continued.append(int(np.sum(status == _core.MARKER_PREDICTED)))
-        for name, match in fc.models.items():
-            self.model_found[name] = self.model_found.get(name, 0) + int(match.found)
-        skeleton = fc.skeleton
-        if skeleton is not None:
-            self.has_skeleton = True
-            self.skeleton_complete += int(skeleton.is_complete)
+        self.quality.add_frame(fc)
 
     def summary(self, title: str, elapsed_s: float, stats: dict, rig=None):
         t = table(title, ["Quantity", "value"])
@@ -49,10 +44,7 @@ class ReplayTally:
             t.add_row("3D markers per frame (mean)", f"{np.mean(self.markers):.1f}")
             t.add_row("ghost candidates per frame (mean)", f"{np.mean(self.ghosts):.2f}")
             t.add_row("continued along one camera's ray per frame (mean)", f"{np.mean(self.continued):.2f}")
-        for name, found in self.model_found.items():
-            t.add_row(f"model {name} found", f"{100.0 * found / max(self.frames, 1):.1f} %")
-        if self.has_skeleton:
-            t.add_row("skeleton complete", f"{100.0 * self.skeleton_complete / max(self.frames, 1):.1f} %")
+        self.quality.add_rows(t)
         t.add_row("frames dropped by the source", str(stats.get("source_dropped", 0)))
         if rig is not None:
             add_mask_rows(t, rig)
@@ -79,9 +71,11 @@ def add_mask_rows(t, rig) -> None:
               help="Also write a Rerun recording (.rrd) of what the pipeline made of every frame (needs rerun-sdk).")
 @click.option("--rerun-images", is_flag=True, help="With --rerun: include every camera image (large files).")
 @click.option("--overwrite", is_flag=True, help="Replace the --rerun file if it exists.")
+@min_complete_option
 @friendly_errors
 def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, paced: bool, speed: float,
-           max_frames: int | None, rerun_path: Path | None, rerun_images: bool, overwrite: bool) -> None:
+           max_frames: int | None, rerun_path: Path | None, rerun_images: bool, overwrite: bool,
+           min_complete_pct: float | None) -> None:
     """Replay a recorded session: detection, reconstruction, models and skeleton, with a summary.
 
     SESSION is a folder with session.toml (what `irmocap record` writes). With --models the rigid
@@ -90,6 +84,10 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     With --rerun out.rrd the markers, models, skeleton, blobs and cameras of every frame go into a
     Rerun recording as well (open it with `rerun out.rrd`; install with pip install 'irmocap[rerun]').
 
+    The summary says how often each model was found and the skeleton fitted and complete, and
+    warns when that is low. Ctrl-C ends the replay with its summary (and the --rerun recording of
+    the frames done so far), exit code 130.
+
     \b
     Examples:
       irmocap replay takes/walk --models actor/models.toml --mocap actor/actor.mocap
@@ -97,7 +95,11 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     """
     if rerun_images and rerun_path is None:
         raise click.UsageError("--rerun-images needs --rerun FILE.rrd")
-    tally = ReplayTally()
+    require_skeleton_for_min_complete(min_complete_pct, mocap)
+    if rerun_path is not None:
+        check_output_writable(rerun_path, overwrite, "--rerun")
+    tally = ReplayTally(has_skeleton=mocap is not None)
+    interrupted = False
     with open_session(session, models, mocap, rig, paced=paced, speed=speed) as s:
         rerun_log = _open_rerun_log(rerun_path, s.rig, rerun_images, overwrite) if rerun_path else None
         total = s.frame_count if max_frames is None else min(max_frames, s.frame_count or max_frames)
@@ -112,6 +114,8 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
                     progress.update(task, completed=tally.frames, rate=rate_text(tally.frames, started))
                     if max_frames is not None and tally.frames >= max_frames:
                         break
+        except KeyboardInterrupt:
+            interrupted = True  # the Rerun recording keeps the frames logged so far
         except BaseException:
             if rerun_log is not None:
                 rerun_log.discard()  # no half-written recording under the final name
@@ -122,8 +126,16 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         stats = s.stats
         session_rig = s.rig
     console.print(tally.summary(f"replay of {session}", elapsed, stats, session_rig))
+    kept = "nothing is written without --rerun"
     if rerun_log is not None:
         console.print(f"Rerun recording of {rerun_log.frames} frames -> {rerun_log.path} (open it with: rerun {rerun_log.path})")
+        kept = f"{rerun_log.path} written with {rerun_log.frames} frames"
+    if interrupted:
+        tally.quality.report()
+        exit_interrupted(f"after {tally.frames} of {total} frames: {kept}" if total else
+                         f"after {tally.frames} frames: {kept}")
+    tally.quality.report(min_complete_pct, f"{rerun_log.path} is written and kept" if rerun_log is not None else
+                         "nothing is written without --rerun")
 
 
 def _open_rerun_log(path: Path, rig, images: bool, overwrite: bool):

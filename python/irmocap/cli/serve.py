@@ -10,7 +10,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, friendly_errors, open_session, session_options, table
+from .common import console, exit_interrupted, friendly_errors, open_session, session_options, table
+from .quality import QualityModule, QualityTally, min_complete_option, require_skeleton_for_min_complete
 
 
 def parse_endpoint(text: str) -> tuple[str, int]:
@@ -44,11 +45,15 @@ def parse_endpoint(text: str) -> tuple[str, int]:
 @click.option("--seconds", type=click.FloatRange(min=0.1), default=None, help="Stop after this long.")
 @click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01, max=100.0),
               help="Replay speed factor (the stream is paced at the recorded rate times this).")
+@min_complete_option
 @friendly_errors
 def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, vrpn_port: int | None,
           vrpn_call_back: str, natnet: bool, natnet_unicast: bool, vmc_target: str | None, lsl: bool, host: str, loop: bool, seconds: float | None,
-          speed: float) -> None:
+          speed: float, min_complete_pct: float | None) -> None:
     """Replay SESSION at its recorded rate and stream every frame to the chosen outputs.
+
+    The summary says how often each model was found and the skeleton fitted and complete in the
+    frames streamed, and warns when that is low. Ctrl-C stops with the summary, exit code 130.
 
     \b
     Example:
@@ -60,6 +65,7 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
         raise click.UsageError("streams carry models and the skeleton: give --models (and --mocap for the skeleton)")
     if not models.is_file():
         raise click.ClickException(f"--models {models} does not exist")
+    require_skeleton_for_min_complete(min_complete_pct, mocap)
     model_list = _core.load_models(models)
     description = _core.describe_stream(model_list, mocap is not None)
     servers = []
@@ -78,11 +84,13 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
         outlet = LslOutlet([m.name for m in model_list])
     for server in servers:
         server.start()
-    frames, started = 0, time.perf_counter()
+    frames, started, interrupted = 0, time.perf_counter(), False
+    tally = QualityTally(has_skeleton=mocap is not None)
     try:
         while True:
             with open_session(session, models, mocap, rig, paced=True, speed=speed) as s:
                 s.add_module(_core.StreamModule(servers))
+                s.add_module(QualityModule(tally))
                 if frames == 0:
                     outputs = [server.name for server in servers] + (["lsl"] if outlet else [])
                     console.print(f"streaming {session} to {', '.join(outputs)} on {host} (Ctrl-C stops)")
@@ -95,7 +103,7 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
             if not loop or (seconds is not None and time.perf_counter() - started >= seconds):
                 break
     except KeyboardInterrupt:
-        console.print("stopped")
+        interrupted = True
     finally:
         for server in servers:
             server.stop()
@@ -105,3 +113,10 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
         stats = server.stats
         summary.add_row(server.name, str(stats.get("sent", 0)), str(stats.get("dropped", 0)))
     console.print(summary)
+    quality = table("quality of the frames streamed", ["Quantity", "value"])
+    tally.add_rows(quality)
+    console.print(quality)
+    if interrupted:
+        tally.report()
+        exit_interrupted(f"after streaming {frames} frames (serve writes no file)")
+    tally.report(min_complete_pct, "the frames were streamed")

@@ -1,0 +1,159 @@
+"""Quality gates of the commands that write or stream results (export, label, replay, serve): how
+often each model was found and the skeleton fitted and complete, a warning saying what is likely
+wrong below the thresholds, and ``--min-complete P``'s exit code 3. Bad results are never written
+silently: another actor's models give a BVH that repeats a few poses, with exit code 0 otherwise."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import click
+import numpy as np
+
+from .. import _core
+from .common import console
+
+#: Below these shares of frames the summary warns.
+MODEL_FOUND_WARN_PCT = 80.0
+SKELETON_COMPLETE_WARN_PCT = 90.0
+SKELETON_FITTED_WARN_PCT = 90.0
+#: Exit code when the skeleton is complete in fewer frames than --min-complete asks (the outputs are kept).
+EXIT_BELOW_MIN_COMPLETE = 3
+
+
+def min_complete_option(command: Callable) -> Callable:
+    return click.option(
+        "--min-complete", "min_complete_pct", type=click.FloatRange(0.0, 100.0), default=None, metavar="P",
+        help="Exit with code 3 when the skeleton is complete in fewer than P per cent of the frames (0-100); "
+             "the outputs are still written and kept. Needs --mocap.")(command)
+
+
+class QualityTally:
+    """Per frame: which models were found, whether the skeleton was fitted, and whether all 20 of
+    its joints were (a frame that is not fitted carries the last fitted skeleton, which does not
+    count as complete)."""
+
+    def __init__(self, has_skeleton: bool, model_names: list[str] | tuple[str, ...] = ()) -> None:
+        self.has_skeleton = has_skeleton
+        self.frames = 0
+        self.model_found: dict[str, int] = {name: 0 for name in model_names}
+        self.fitted = 0
+        self.complete = 0
+
+    def add_frame(self, fc) -> None:
+        """One frame of a session (a FrameContext)."""
+        self.frames += 1
+        for name, match in fc.models.items():
+            self.model_found[name] = self.model_found.get(name, 0) + int(match.found)
+        fit = fc.skeleton_fit
+        if fit is not None and fit.fitted:
+            self.fitted += 1
+            self.complete += int(fc.skeleton.is_complete)
+
+    def add_trial(self, fit: dict, model_names: list[str]) -> None:
+        """Frames fitted by SkeletonFitter.fit_trial (status 0 = fitted, joints NaN where unset)."""
+        fitted = np.asarray(fit["status"]) == 0
+        complete = fitted & np.all(np.isfinite(fit["joints_mm"]), axis=(1, 2))
+        self.frames += len(fitted)
+        for m, name in enumerate(model_names):
+            self.model_found[name] = self.model_found.get(name, 0) + int(np.sum(fit["models_found"][:, m]))
+        self.fitted += int(np.sum(fitted))
+        self.complete += int(np.sum(complete))
+
+    def _pct(self, count: int) -> float:
+        return 100.0 * count / self.frames if self.frames else 0.0
+
+    def found_pct(self, name: str) -> float:
+        return self._pct(self.model_found[name])
+
+    @property
+    def fitted_pct(self) -> float:
+        return self._pct(self.fitted)
+
+    @property
+    def complete_pct(self) -> float:
+        return self._pct(self.complete)
+
+    def add_rows(self, t) -> None:
+        """The summary's rows: each model's found %, the skeleton's fitted and complete %."""
+        for name in self.model_found:
+            t.add_row(f"model {name} found", f"{self.found_pct(name):.1f} %")
+        if self.has_skeleton:
+            t.add_row("skeleton fitted", f"{self.fitted_pct:.1f} %")
+            t.add_row("skeleton complete (all 20 joints)", f"{self.complete_pct:.1f} %")
+
+    def warnings(self) -> list[str]:
+        """What is likely wrong and what to do, one line per problem below the thresholds."""
+        lines = []
+        if self.has_skeleton and self.frames and self.complete_pct < SKELETON_COMPLETE_WARN_PCT:
+            if self.fitted_pct < SKELETON_FITTED_WARN_PCT:
+                lines.append(f"skeleton complete in only {self.complete_pct:.1f} % of frames (fitted in "
+                             f"{self.fitted_pct:.1f} %): are --models and --mocap this actor's? Teach them from this "
+                             "actor's T-pose (irmocap teach)")
+            else:
+                lines.append(f"skeleton complete in only {self.complete_pct:.1f} % of frames though fitted in "
+                             f"{self.fitted_pct:.1f} %: limb markers are hidden or --mocap's limb distances are not "
+                             "this actor's; check that the cameras see every limb marker, or teach the actor again")
+        for name in self.model_found:
+            if self.frames and self.found_pct(name) < MODEL_FOUND_WARN_PCT:
+                lines.append(f"model {name} found in only {self.found_pct(name):.1f} % of frames: is it this actor's "
+                             f"(taught from this actor), and do at least two cameras see its markers?")
+        return lines
+
+    def unfitted_note(self, bvh_poses: dict[str, int] | None = None) -> str | None:
+        """What the outputs hold in frames without a fit: the engine repeats the last fitted
+        skeleton (before the first fit the joints are gaps and a BVH shows its rest pose), so a BVH
+        of a badly fitted take holds a few poses, each repeated."""
+        unfitted = self.frames - self.fitted
+        if not self.has_skeleton or unfitted == 0:
+            return None
+        text = (f"no skeleton fit in {unfitted} of {self.frames} frames: the outputs repeat the last fitted skeleton "
+                "there (before the first fit, joints are gaps and a BVH shows its rest pose)")
+        for name, poses in (bvh_poses or {}).items():
+            text += f"; {name} holds {poses} distinct poses in {self.frames} frames"
+        return text
+
+    def report(self, min_complete_pct: float | None = None, kept: str = "",
+               bvh_poses: dict[str, int] | None = None) -> None:
+        """Prints the notes and warnings; exits with code 3 below --min-complete. `kept` says what
+        stays written (e.g. "walk.bvh is written and kept")."""
+        note = self.unfitted_note(bvh_poses)
+        if note:
+            console.print(note)
+        for line in self.warnings():
+            console.print(f"[yellow]warning: {line}")
+        if min_complete_pct is not None and self.complete_pct < min_complete_pct:
+            console.print(f"[red]skeleton complete in {self.complete_pct:.1f} % of frames, below --min-complete "
+                          f"{min_complete_pct:g}: exit code {EXIT_BELOW_MIN_COMPLETE} ({kept})")
+            raise SystemExit(EXIT_BELOW_MIN_COMPLETE)
+
+
+class QualityModule(_core.Module):
+    """Tallies every frame the pipeline makes, for commands that do not iterate the frames
+    themselves (serve streams them from a module)."""
+
+    def __init__(self, tally: QualityTally) -> None:
+        super().__init__()
+        self.tally = tally
+
+    def name(self) -> str:
+        return "quality"
+
+    def process(self, frame) -> None:
+        self.tally.add_frame(frame)
+
+
+def distinct_poses(joints_mm: np.ndarray, rotations: np.ndarray) -> int:
+    """How many different poses a take (F, 20, 3) + (F, 20, 3, 3) holds: frames that repeat the
+    previous one's joints and rotations exactly (a held skeleton) add none."""
+    if len(joints_mm) == 0:
+        return 0
+    pose = np.concatenate([np.reshape(joints_mm, (len(joints_mm), -1)), np.reshape(rotations, (len(rotations), -1))],
+                          axis=1)
+    same = (pose[1:] == pose[:-1]) | (np.isnan(pose[1:]) & np.isnan(pose[:-1]))
+    return 1 + int(np.sum(~np.all(same, axis=1)))
+
+
+def require_skeleton_for_min_complete(min_complete_pct: float | None, mocap) -> None:
+    if min_complete_pct is not None and mocap is None:
+        raise click.UsageError("--min-complete gates the skeleton: give --models and --mocap")
