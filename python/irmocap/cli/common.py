@@ -23,7 +23,7 @@ EXIT_INTERRUPTED = 130
 def exit_interrupted(what_was_kept: str) -> NoReturn:
     """Ctrl-C: one line saying what was kept ("after 812 of 3000 frames: walk.bvh written with 812
     frames"), then exit code 130."""
-    console.print(f"[yellow]interrupted {what_was_kept}")
+    console.print(f"[yellow]interrupted {what_was_kept}", soft_wrap=True)
     raise SystemExit(EXIT_INTERRUPTED)
 
 

@@ -97,7 +97,7 @@ class QualityTally:
         for name in self.model_found:
             if self.frames and self.found_pct(name) < MODEL_FOUND_WARN_PCT:
                 lines.append(f"model {name} found in only {self.found_pct(name):.1f} % of frames: is it this actor's "
-                             f"(taught from this actor), and do at least two cameras see its markers?")
+                             "(teach it from this actor), and are its markers seen (by at least two cameras)?")
         return lines
 
     def unfitted_note(self, bvh_poses: dict[str, int] | None = None) -> str | None:
@@ -118,13 +118,14 @@ class QualityTally:
         """Prints the notes and warnings; exits with code 3 below --min-complete. `kept` says what
         stays written (e.g. "walk.bvh is written and kept")."""
         note = self.unfitted_note(bvh_poses)
+        # One line each (no wrapping at the terminal's width), so that logs can be searched for them.
         if note:
-            console.print(note)
+            console.print(note, soft_wrap=True)
         for line in self.warnings():
-            console.print(f"[yellow]warning: {line}")
+            console.print(f"[yellow]warning: {line}", soft_wrap=True)
         if min_complete_pct is not None and self.complete_pct < min_complete_pct:
             console.print(f"[red]skeleton complete in {self.complete_pct:.1f} % of frames, below --min-complete "
-                          f"{min_complete_pct:g}: exit code {EXIT_BELOW_MIN_COMPLETE} ({kept})")
+                          f"{min_complete_pct:g}: exit code {EXIT_BELOW_MIN_COMPLETE} ({kept})", soft_wrap=True)
             raise SystemExit(EXIT_BELOW_MIN_COMPLETE)
 
 
