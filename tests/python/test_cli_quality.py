@@ -21,6 +21,7 @@ from click.testing import CliRunner
 
 import irmocap
 from irmocap.cli import main
+from irmocap.cli.common import frames_text
 from irmocap.cli.label import FitChunks
 from irmocap.cli.quality import EXIT_BELOW_MIN_COMPLETE, MODEL_FOUND_WARN_PCT, SKELETON_COMPLETE_WARN_PCT
 from test_mocap_session import FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
@@ -314,7 +315,7 @@ def test_ctrl_c_in_label_writes_the_frames_fitted(unlabeled_trial, tmp_path, mon
     assert result.exit_code == 130, result.output
     done = irmocap.read_trc(out)["positions_mm"].shape[0]
     assert 3 <= done < 40  # three calls of at least one frame each
-    assert last_line(result.output) == f"interrupted after {done} of 40 frames: {out} written with {done} frames"
+    assert last_line(result.output) == f"interrupted after {done} of 40 frames: {out} written with {frames_text(done)}"
 
 
 def test_ctrl_c_in_record_keeps_a_complete_session(actor_session, tmp_path, monkeypatch):  # noqa: F811
@@ -440,4 +441,4 @@ def test_ctrl_c_stops_label_of_a_slow_trial_at_once(tmp_path):
     assert latency_s < 2.0, latency_s
     done = irmocap.read_trc(out)["positions_mm"].shape[0]
     assert 0 < done < 300
-    assert stdout.strip().splitlines()[-1] == f"interrupted after {done} of 300 frames: {out} written with {done} frames"
+    assert last_line(stdout) == f"interrupted after {done} of 300 frames: {out} written with {frames_text(done)}"

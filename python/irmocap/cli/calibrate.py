@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
+from .common import (console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite,
+                     table)
 
 # Exit code of `calibrate check` when the rig has drifted (1 is an error, 2 a usage error).
 EXIT_DRIFTED = 3

@@ -27,6 +27,10 @@ def exit_interrupted(what_was_kept: str) -> NoReturn:
     raise SystemExit(EXIT_INTERRUPTED)
 
 
+def frames_text(count: int) -> str:
+    return f"{count} frame" if count == 1 else f"{count} frames"
+
+
 def friendly_errors(command: Callable) -> Callable:
     """Turns the engine's errors (bad files, bad values) into one clear line and exit code 1, and a
     Ctrl-C the command does not handle itself into one line and exit code 130 (not click's bare

@@ -11,8 +11,8 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors,
-                     open_session, rate_text, session_options, table)
+from .common import (check_output_writable, console, exit_interrupted, frames_progress, frames_text,
+                     friendly_errors, open_session, rate_text, session_options, table)
 from .quality import QualityTally, distinct_poses, min_complete_option, require_skeleton_for_min_complete
 
 FORMATS = {".c3d": "C3D (markers with residuals and camera masks, joints)", ".trc": "TRC (joints)",
@@ -126,7 +126,7 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
             summary.add_row(str(out), "BVH", "not written (no frames)")
             continue
         finish()
-        written.append(f"{out.name} written with {frames_written()} frames")
+        written.append(f"{out.name} written with {frames_text(frames_written())}")
         summary.add_row(str(out), FORMATS[out.suffix.lower()].split(" ")[0], str(frames_written()))
     console.print(summary)
     quality = table("quality", ["Quantity", "value"])

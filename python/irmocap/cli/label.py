@@ -10,7 +10,8 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import check_output_writable, console, exit_interrupted, frames_progress, friendly_errors, rate_text, table
+from .common import (check_output_writable, console, exit_interrupted, frames_progress, frames_text, friendly_errors,
+                     rate_text, table)
 from .quality import QualityTally, distinct_poses, min_complete_option
 
 READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
@@ -118,5 +119,5 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     poses = {out.name: distinct_poses(fit["joints_mm"], fit["rotations"])} if out.suffix.lower() == ".bvh" else None
     if interrupted:
         tally.report(bvh_poses=poses)
-        exit_interrupted(f"after {done} of {len(points)} frames: {out} written with {done} frames")
+        exit_interrupted(f"after {done} of {len(points)} frames: {out} written with {frames_text(done)}")
     tally.report(min_complete_pct, f"{out} is written and kept", poses)

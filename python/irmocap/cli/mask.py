@@ -7,7 +7,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
+from .common import (console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite,
+                     table)
 
 
 def mask_table(title: str, rig: _core.Rig, cameras=None):

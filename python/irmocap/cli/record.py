@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, exit_interrupted, frames_progress, friendly_errors, refuse_overwrite, table
+from .common import console, exit_interrupted, frames_progress, frames_text, friendly_errors, refuse_overwrite, table
 
 #: Frame sets the recorder's queue holds (the source's pool is sized to match).
 QUEUE_FRAMES = 24
@@ -126,7 +126,7 @@ def record(source: str, out: Path, frames: int | None, seconds: float | None, st
     if interrupted:
         of_wanted = f" of {wanted}" if wanted else ""
         exit_interrupted(f"after {status['written']}{of_wanted} frames: {out} kept as a complete session of "
-                         f"{status['written']} frames")
+                         f"{frames_text(status['written'])}")
 
 
 def _summary(status: dict, storage: str, elapsed: float) -> None:

@@ -9,8 +9,8 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors,
-                     open_session, rate_text, session_options, table)
+from .common import (check_output_writable, console, exit_interrupted, frames_progress, frames_text,
+                     friendly_errors, open_session, rate_text, session_options, table)
 from .quality import QualityTally, min_complete_option, require_skeleton_for_min_complete
 
 
@@ -129,7 +129,7 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     kept = "nothing is written without --rerun"
     if rerun_log is not None:
         console.print(f"Rerun recording of {rerun_log.frames} frames -> {rerun_log.path} (open it with: rerun {rerun_log.path})")
-        kept = f"{rerun_log.path} written with {rerun_log.frames} frames"
+        kept = f"{rerun_log.path} written with {frames_text(rerun_log.frames)}"
     if interrupted:
         tally.quality.report()
         exit_interrupted(f"after {tally.frames} of {total} frames: {kept}" if total else
