@@ -10,6 +10,10 @@ With --actor it is instead the simulator's actor in the thesis' suit (cap, vest,
 walking in front of the same cameras, with its rigid models (models.toml) and its MoCap
 configuration (actor.mocap) written beside the take, and replayed with model recognition and
 the skeleton: everything `irmocap ui` and `irmocap export --out walk.bvh` need.
+
+With --wand it renders the calibration takes (a wand wave, an L-frame, an empty volume with
+reflections, each with the rig a user starts from) and with --tpose a T-pose of the actor to teach
+from; both print the commands that use them (irmocap.sample_takes).
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _core, simulate
+from . import _core, sample_takes, simulate
 
 
 def _match_errors(confirmed: np.ndarray, truth: np.ndarray, max_mm: float = 5.0) -> np.ndarray:
@@ -44,6 +48,51 @@ def run(cameras: int, every: int, session: Path | None, out=sys.stdout, actor: b
         with tempfile.TemporaryDirectory(prefix="irmocap-demo-") as work:
             return replay(cameras, every, Path(work) / f"{'actor' if actor else 'walk'}_{cameras}cam", out)
     return replay(cameras, every, session, out)
+
+
+def _refuse_existing(folder: Path, what: str) -> None:
+    if folder.exists() and any(folder.iterdir()):
+        raise ValueError(f"{folder} exists and is not empty: give --session a new folder for the {what}")
+
+
+def render_calibration(folder: Path, cameras: int = 4, out=sys.stdout) -> int:
+    """`irmocap demo --wand`: the calibration takes and the commands that calibrate from them."""
+    _refuse_existing(folder, "calibration takes")
+    print(f"rendering the calibration takes ({cameras} VGA cameras in a ring) into {folder} ...", file=out)
+    t0 = time.perf_counter()
+    takes = sample_takes.render_calibration_takes(folder, cameras)
+    print(f"  rendered in {time.perf_counter() - t0:.1f} s:", file=out)
+    print(f"  {takes['wand']}    a {sample_takes.WAND_MM:.0f} mm wand waved through the volume "
+          f"({sample_takes.WAND_FRAMES} frames)", file=out)
+    print(f"  {takes['lframe']}  an L-frame on the floor (markers {sample_takes.LFRAME_MARKER_HEIGHT_MM:.0f} mm "
+          "above it)", file=out)
+    print(f"  {takes['empty']}   the empty volume with static reflections (for the mask)", file=out)
+    print(f"  each take's rig.toml is the rig measured by hand ({sample_takes.NOMINAL_CENTRE_OFF_MM:.0f} mm, "
+          f"{sample_takes.NOMINAL_ROTATION_OFF_DEG:.0f} degrees off); the true one: {takes['truth_rig']}", file=out)
+    rig = folder / "rig.toml"
+    print("next", file=out)
+    print(f"  irmocap calibrate wand {takes['wand']} --wand-mm {sample_takes.WAND_MM:.0f} --out {rig}", file=out)
+    print(f"  irmocap calibrate floor {takes['lframe']} --rig {rig} --marker-height-mm "
+          f"{sample_takes.LFRAME_MARKER_HEIGHT_MM:.0f}", file=out)
+    print(f"  irmocap calibrate check {takes['wand']} --rig {rig} --wand-mm {sample_takes.WAND_MM:.0f}", file=out)
+    print(f"  irmocap mask {takes['empty']} --rig {rig} --out {rig} --overwrite", file=out)
+    return 0
+
+
+def render_tpose(folder: Path, out=sys.stdout) -> int:
+    """`irmocap demo --tpose`: a T-pose take and the command that teaches the actor from it."""
+    _refuse_existing(folder, "T-pose take")
+    print(f"rendering the actor in the thesis' suit in a T-pose ({sample_takes.TPOSE_FRAMES} frames, 4 VGA "
+          f"cameras) into {folder} ...", file=out)
+    t0 = time.perf_counter()
+    sample_takes.render_tpose_take(folder)
+    print(f"  rendered in {time.perf_counter() - t0:.1f} s", file=out)
+    models, mocap = folder.parent / "me" / "models.toml", folder.parent / "me" / "me.mocap"
+    print("next: teach the actor's models and limb distances from it, then use them on the actor's walk", file=out)
+    print(f"  irmocap teach {folder} --models {models} --mocap {mocap}", file=out)
+    print(f"  irmocap demo --actor --session {folder.parent / 'actor'}", file=out)
+    print(f"  irmocap replay {folder.parent / 'actor'} --models {models} --mocap {mocap}", file=out)
+    return 0
 
 
 def _run_actor(cameras: int, every: int, folder: Path, out) -> int:

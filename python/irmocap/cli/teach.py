@@ -125,6 +125,8 @@ def teach(source: Path, frame: int | None, marker_set_name: str | None, models_p
         hint = (f" ({ghosts} ghost candidates of this frame were left out: teach from a frame that more cameras "
                 "see clearly)") if ghosts else ""
         raise click.ClickException(f"{error}{hint}") from None
+    for path in (models_path, mocap_path):
+        path.parent.mkdir(parents=True, exist_ok=True)  # the actor's folder, as --markerset makes it
     _core.save_models(models_path, taught["models"])
     taught["config"].save(mocap_path)
     summary = table(f"initial pose from {source.name}, frame {frame}", ["Joint", "marker"])
