@@ -19,6 +19,9 @@ option(IRMOCAP_FUZZ "Build the fuzz targets in tests/fuzz with libFuzzer (clang;
 # Shared layer libraries for C++ users (private dependencies stay private);
 # the Python wheel links them statically into _core.
 option(BUILD_SHARED_LIBS "Build the layer libraries as shared libraries" ON)
+# Each layer's sources compiled in batches (CMake's unity build): the headers (OpenCV, Eigen, toml++,
+# glm) are parsed once per batch instead of once per file, which halves a fresh build.
+option(IRMOCAP_UNITY_BUILD "Compile each layer's sources in batches (faster fresh builds)" ON)
 
 include(GNUInstallDirs)
 include(cpp/cmake/IrmocapHelpers.cmake)
@@ -44,7 +47,9 @@ if(IRMOCAP_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
 
+set(CMAKE_UNITY_BUILD ${IRMOCAP_UNITY_BUILD})
 add_subdirectory(cpp)
+set(CMAKE_UNITY_BUILD OFF)  # tests, benchmarks and fuzz targets: one source each
 
 if(IRMOCAP_BUILD_PYTHON)
   add_subdirectory(bindings)
@@ -62,16 +67,14 @@ if(IRMOCAP_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-# ---- CMake package: find_package(irmocap) + irmocap::irmocap ----
-if(NOT IRMOCAP_BUILD_PYTHON)
-  include(CMakePackageConfigHelpers)
-  set(IRMOCAP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/irmocap)
-  install(EXPORT irmocapTargets NAMESPACE irmocap:: DESTINATION ${IRMOCAP_CMAKE_DIR})
-  configure_package_config_file(cpp/cmake/irmocapConfig.cmake.in
-    ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfig.cmake INSTALL_DESTINATION ${IRMOCAP_CMAKE_DIR})
-  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/irmocapConfigVersion.cmake
-    COMPATIBILITY SameMajorVersion)
-  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfig.cmake
-                ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfigVersion.cmake
-          DESTINATION ${IRMOCAP_CMAKE_DIR})
-endif()
+# ---- CMake package: find_package(irmocap) + irmocap::irmocap (component "cpp") ----
+include(CMakePackageConfigHelpers)
+set(IRMOCAP_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/irmocap)
+install(EXPORT irmocapTargets NAMESPACE irmocap:: DESTINATION ${IRMOCAP_CMAKE_DIR} COMPONENT cpp)
+configure_package_config_file(cpp/cmake/irmocapConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfig.cmake INSTALL_DESTINATION ${IRMOCAP_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/irmocapConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/irmocapConfigVersion.cmake
+        DESTINATION ${IRMOCAP_CMAKE_DIR} COMPONENT cpp)

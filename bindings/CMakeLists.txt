@@ -4,6 +4,13 @@ find_package(pybind11 CONFIG REQUIRED)
 pybind11_add_module(_core MODULE
   module.cc camera.cc source.cc source_aravis.cc detect.cc reconstruct.cc track.cc skeleton.cc engine.cc io.cc calibrate.cc
   intrinsics.cc net.cc net_vmc.cc net_natnet.cc net_vrpn.cc record.cc marker_set.cc)
-target_link_libraries(_core PRIVATE irmocap::irmocap)
+# The layers' objects themselves (not the layer libraries): the extension holds the whole engine,
+# and a tree that also builds the shared layer libraries compiles each source once.
+get_property(irmocap_layers GLOBAL PROPERTY IRMOCAP_LAYERS)
+foreach(layer IN LISTS irmocap_layers)
+  target_link_libraries(_core PRIVATE irmocap_${layer}_objects)
+endforeach()
+# Glue code: a unity build in batches of 6 parses pybind11 and our headers 3 times, not 18.
+set_target_properties(_core PROPERTIES UNITY_BUILD ${IRMOCAP_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 6)
 target_compile_options(_core PRIVATE ${IRMOCAP_WARNING_FLAGS})
-install(TARGETS _core LIBRARY DESTINATION .)
+install(TARGETS _core LIBRARY DESTINATION . COMPONENT python)

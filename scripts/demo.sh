@@ -3,8 +3,14 @@
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
-bash scripts/install_deps.sh
-echo "irmocap: building and installing the Python package (C++ engine included) ..."
-.venv/bin/python -m pip install -q --no-build-isolation . 2>&1 | grep -v "^WARNING: Location" || true
+bash scripts/install_deps.sh --demo
+bash scripts/build_package.sh
 cd "$(mktemp -d)"  # run from outside the source tree: the installed package is used
-exec "$here/.venv/bin/python" -m irmocap.demo "$@"
+"$here/.venv/bin/python" -m irmocap.demo "$@"
+echo
+echo "Next: activate the environment, then the command line (irmocap --help lists every command):"
+echo "  source $here/.venv/bin/activate"
+echo "  irmocap demo --session /tmp/walk && irmocap replay /tmp/walk   # keep the sample session, replay it"
+echo "  irmocap ui /tmp/walk                                           # watch it in the browser"
+echo "  irmocap demo --actor --session /tmp/actor                      # an actor with models and a skeleton"
+echo "The README's walk-through goes on from there: calibration, teaching an actor, export, streaming."

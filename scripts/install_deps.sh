@@ -2,7 +2,11 @@
 # Installs what irmocap needs on Debian bookworm: the Debian packages (compiler, CMake deps)
 # and a Python virtual environment in .venv with the build and test packages from PyPI.
 # Idempotent: a second run installs nothing new. Needs root (or sudo) for apt-get.
+#   bash scripts/install_deps.sh          everything the tests need
+#   bash scripts/install_deps.sh --demo   only what building and running irmocap needs (the demo)
 set -euo pipefail
+demo_only=false
+[ "${1:-}" = "--demo" ] && demo_only=true
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 
@@ -14,6 +18,7 @@ debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libg
 # our CSM), the browser the `irmocap ui` tests drive (chromium, through playwright) and three.js,
 # which the UI serves itself (no CDN); installed without their recommended extras.
 reader_packages=(blender assimp-utils chromium libjs-three)
+$demo_only && reader_packages=(libjs-three)
 missing=()
 for p in "${debian_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -23,7 +28,7 @@ for p in "${reader_packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing_readers+=("$p")
 done
 if [ ${#missing[@]} -gt 0 ] || [ ${#missing_readers[@]} -gt 0 ]; then
-  echo "irmocap: installing Debian packages: ${missing[*]} ${missing_readers[*]}"
+  echo "irmocap: installing Debian packages (a few minutes): ${missing[*]} ${missing_readers[*]}"
   sudo_cmd=""
   [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"
   $sudo_cmd apt-get update -qq
@@ -38,7 +43,24 @@ fi
 python="${PYTHON:-python3}"
 "$python" -c 'import sys; assert sys.version_info >= (3, 11), "irmocap needs Python >= 3.11"'
 if [ ! -x .venv/bin/python ]; then
+  echo "irmocap: creating the Python environment .venv (activate it with: source .venv/bin/activate)"
   "$python" -m venv .venv
 fi
-.venv/bin/python -m pip install -q --upgrade pip 2>&1 | grep -v "^WARNING: Location" || true
-.venv/bin/python -m pip install -q -r requirements-dev.txt 2>&1 | grep -v "^WARNING: Location" || true
+quiet_pip() {
+  local out
+  if ! out="$(.venv/bin/python -m pip install -q --disable-pip-version-check "$@" 2>&1)"; then
+    printf '%s\n' "$out" >&2
+    echo "irmocap: pip install $* failed (above)" >&2
+    return 1
+  fi
+  printf '%s\n' "$out" | grep -v -e "^WARNING: Location" -e "^$" || true
+}
+if $demo_only; then
+  # The build backend; `pip install .` then brings the run-time packages (pyproject.toml).
+  echo "irmocap: Python build packages (scikit-build-core, pybind11) ..."
+  quiet_pip "scikit-build-core>=0.10" "pybind11>=2.12"
+else
+  echo "irmocap: Python build and test packages (requirements-dev.txt; the first time about a minute) ..."
+  quiet_pip --upgrade pip
+  quiet_pip -r requirements-dev.txt
+fi

@@ -63,8 +63,9 @@ foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_v4l2_s
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 endforeach()
 
-# The installed package, used from outside the tree (find_package(irmocap)).
-if(NOT IRMOCAP_BUILD_PYTHON)
+# The installed package, used from outside the tree (find_package(irmocap)): the shared layer
+# libraries (static ones would need every private dependency found by the consumer).
+if(BUILD_SHARED_LIBS)
   add_test(NAME install/find_package
            COMMAND ${CMAKE_COMMAND} -DIRMOCAP_BUILD_DIR=${PROJECT_BINARY_DIR}
                    -DCONSUMER_SOURCE_DIR=${PROJECT_SOURCE_DIR}/tests/cmake_consumer

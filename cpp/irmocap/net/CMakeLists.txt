@@ -6,5 +6,5 @@ set(net_vrpn_sources vrpn_messages.cc vrpn_server.cc)  # VRPN tracker server
 irmocap_add_library(net
   SOURCES ${net_common_sources} ${net_vmc_sources} ${net_natnet_sources} ${net_vrpn_sources}
   PUBLIC_DEPS irmocap_skeleton irmocap_util Threads::Threads
-  PRIVATE_DEPS ${OSCPACK_LIBRARY})
-target_include_directories(irmocap_net PRIVATE ${OSCPACK_INCLUDE_DIR})
+  PRIVATE_DEPS ${OSCPACK_LIBRARY}
+  PRIVATE_INCLUDE_DIRS ${OSCPACK_INCLUDE_DIR})

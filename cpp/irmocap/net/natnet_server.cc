@@ -13,12 +13,6 @@
 namespace irmocap {
 namespace {
 
-std::string AddressString(const sockaddr_in& a) {
-  char host[INET_ADDRSTRLEN] = {};
-  ::inet_ntop(AF_INET, &a.sin_addr, host, sizeof(host));
-  return StrCat(host, ":", ntohs(a.sin_port));
-}
-
 bool SameAddress(const sockaddr_in& a, const sockaddr_in& b) {
   return a.sin_addr.s_addr == b.sin_addr.s_addr && a.sin_port == b.sin_port;
 }

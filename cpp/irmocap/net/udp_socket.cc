@@ -101,4 +101,10 @@ uint16_t UdpSocket::LocalPort() const {
   return ntohs(a.sin_port);
 }
 
+std::string AddressString(const sockaddr_in& address) {
+  char host[INET_ADDRSTRLEN] = "?";
+  ::inet_ntop(AF_INET, &address.sin_addr, host, sizeof(host));
+  return host + (":" + std::to_string(ntohs(address.sin_port)));
+}
+
 }  // namespace irmocap

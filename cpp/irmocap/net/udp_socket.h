@@ -43,5 +43,7 @@ class UdpSocket {
 
 // "127.0.0.1" + port -> sockaddr_in; throws std::invalid_argument for a bad address.
 sockaddr_in ToSockaddr(const std::string& host, uint16_t port);
+// "127.0.0.1:3883": for messages that name a peer.
+std::string AddressString(const sockaddr_in& address);
 
 }  // namespace irmocap

@@ -28,12 +28,6 @@ constexpr int32_t kTypeFrame = 1;
 constexpr int32_t kTypePong = 2;
 constexpr std::string_view kTypeNames[] = {vrpn::kPosQuatType, vrpn::kFrameType, vrpn::kPongType};
 
-std::string AddressString(const sockaddr_in& a) {
-  char ip[INET_ADDRSTRLEN] = "?";
-  ::inet_ntop(AF_INET, &a.sin_addr, ip, sizeof(ip));
-  return StrCat(ip, ":", ntohs(a.sin_port));
-}
-
 vrpn::TimeVal WallNow() {
   return vrpn::TimeValFromNs(std::chrono::duration_cast<std::chrono::nanoseconds>(
                                  std::chrono::system_clock::now().time_since_epoch())

@@ -4,5 +4,5 @@ irmocap_add_library(source
           frame_set_synchronizer.cc mono_pixels.cc aravis_camera.cc aravis_source.cc
   PUBLIC_DEPS irmocap_camera
   PRIVATE_DEPS tomlplusplus::tomlplusplus opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio ${LIBDEFLATE_LIBRARY}
-               PkgConfig::ARAVIS)
-target_include_directories(irmocap_source PRIVATE ${LIBDEFLATE_INCLUDE_DIR})
+               PkgConfig::ARAVIS
+  PRIVATE_INCLUDE_DIRS ${LIBDEFLATE_INCLUDE_DIR})

@@ -151,7 +151,6 @@ void SyntheticRenderer::Render(uint64_t frame_index, const std::vector<Vec3d>& m
         << "image " << c << " does not match rig camera '" << camera.name << "'";
     std::vector<BlobTruth>& blobs = truth ? (truth->resize(rig_.size()), (*truth)[c]) : scratch_truth_;
     blobs.clear();
-    const Vec3d center = camera.CenterInWorld();
     std::mt19937_64 drop_rng(Mix(options_.seed ^ Mix(frame_index * 131 + c)));
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     for (size_t i = 0; i < markers.size(); ++i) {
