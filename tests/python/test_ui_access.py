@@ -43,9 +43,11 @@ def studio(small_session, tmp_path_factory):
     (workdir / "link").symlink_to(outside, target_is_directory=True)
     (workdir / "out").symlink_to(outside / "planted")  # dangling links: writing them would write outside
     (workdir / "out.mocap").symlink_to(outside / "planted.mocap")
+    (workdir / "out.raw").symlink_to(outside / "planted.raw")  # the RAW export adds .raw
     runner = SessionRunner(SessionSpec(source=small_session, models=root / "models.toml", mocap=root / "actor.mocap",
                                        speed=0.25))
-    with BackgroundStudio(StudioServer(runner, workdir=workdir), port=0) as background:
+    # The RAW exports go into the same folder here: its planted links test their confinement too.
+    with BackgroundStudio(StudioServer(runner, workdir=workdir, exports_dir=workdir), port=0) as background:
         runner.start()
         yield runner, background, workdir, outside
     runner.close()
@@ -166,7 +168,8 @@ def test_no_request_writes_outside_the_studios_folder(studio):
         for bad in BAD_PATHS:
             code, body = request(background, "POST", path, make_body(bad))
             assert code == 400, (path, bad)
-            assert "studio's folder" in json.loads(body)["error"], (path, bad)
+            folder = "the exports folder" if path == "/api/export" else "the studio's folder"
+            assert folder in json.loads(body)["error"], (path, bad)
     assert sorted(p.name for p in outside.iterdir()) == ["secret.mocap"]
     assert not Path("/tmp/irmocap-studio-escape").exists() and not Path("/tmp/irmocap-studio-escape.mocap").exists()
     assert not home_file.exists() and not (Path.home() / "irmocap-studio-escape").exists()

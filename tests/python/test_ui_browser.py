@@ -254,17 +254,37 @@ def test_save_load_and_all_parameters(page, studio, take):
     page.click("#btn-params-close")
 
 
-def test_export_writes_the_chosen_number_of_records(page, studio, take):
+def test_export_writes_into_the_takes_exports_folder_and_never_overwrites(page, studio, take):
+    """The RAW export of a replayed take goes into the take's own exports/ folder (not the folder
+    the studio was started from), the page says the full path, and exporting under a name that
+    exists writes a new numbered file: the first stays as it was."""
     runner, _ = studio
     folder, _ = take
+    exports = (folder / "rec" / "exports").resolve()
     assert page.inner_text("#export-capacity") == str(runner.raw_capture.capacity)
-    page.fill("#export-path", "take.raw")
+    assert page.inner_text("#export-folder") == str(exports)
+    page.fill("#export-path", "take")
     page.fill("#export-count", "25")
     page.click("#btn-export")
+    eventually(lambda: str(exports / "take.raw") in page.inner_text("#mocap-message"), "the full path on the page")
     eventually(lambda: runner.raw_capture.status["state"] == "written", "the RAW file written", timeout_s=60)
-    records = irmocap.read_raw(folder / "take.raw")
+    records = irmocap.read_raw(exports / "take.raw")
     assert records.shape == (25, 20, 3)
     eventually(lambda: page.get_attribute("#export-status", "data-state") == "written", "the page showing it")
+    assert str(exports / "take.raw") in page.inner_text("#export-status")
+    first = (exports / "take.raw").read_bytes()
+
+    page.fill("#export-count", "10")
+    page.click("#btn-export")  # the same name again: a new file, the first one kept
+    eventually(lambda: str(exports / "take-2.raw") in page.inner_text("#mocap-message"), "the numbered name")
+    assert "take.raw exists" in page.inner_text("#mocap-message")
+    eventually(lambda: runner.raw_capture.status["state"] == "written" and (exports / "take-2.raw").exists(),
+               "the second RAW file written", timeout_s=60)
+    assert irmocap.read_raw(exports / "take-2.raw").shape == (10, 20, 3)
+    assert (exports / "take.raw").read_bytes() == first
+    assert sorted(p.name for p in exports.iterdir()) == ["take-2.raw", "take.raw"]
+    assert not list(folder.glob("*.raw")) and not list(Path.cwd().glob("take*.raw"))
+
     page.fill("#export-count", str(runner.raw_capture.capacity + 1))
     page.click("#btn-export")
     eventually(lambda: "do not fit" in page.inner_text("#mocap-message"), "the refused count")

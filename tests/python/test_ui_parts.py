@@ -109,3 +109,34 @@ def test_a_looped_replay_reads_playing_at_its_end_and_an_unlooped_one_finished(t
         assert once.status()["state"] == "finished"
     finally:
         once.close()
+
+
+def test_exports_go_beside_the_take_or_where_asked_and_never_replace_a_file(tmp_path):
+    from irmocap.ui.exports import exports_folder, free_path
+
+    take, studio = tmp_path / "take", tmp_path / "studio"
+    assert exports_folder(None, take, studio) == (take / "exports").resolve()  # a replay: beside the take
+    assert exports_folder(None, None, studio) == (studio / "exports").resolve()  # live: in the studio's folder
+    assert exports_folder(tmp_path / "mine", take, studio) == (tmp_path / "mine").resolve()  # --exports
+    (tmp_path / "a-file").write_text("not a folder")
+    with pytest.raises(ValueError, match="a-file is a file: give --exports a folder"):
+        exports_folder(tmp_path / "a-file", take, studio)
+    path = tmp_path / "capture.raw"
+    assert free_path(path) == path
+    path.write_text("first")
+    assert free_path(path) == tmp_path / "capture-2.raw"
+    (tmp_path / "capture-2.raw").write_text("second")
+    (tmp_path / "capture-3.raw").symlink_to(tmp_path / "nowhere")  # a dangling link is a name taken too
+    assert free_path(path) == tmp_path / "capture-4.raw"
+
+
+def test_a_live_sources_exports_go_into_the_studios_exports_folder(tmp_path):
+    from irmocap.ui import StudioServer
+
+    runner = SessionRunner(SessionSpec(source="synthetic"))
+    try:
+        assert StudioServer(runner, workdir=tmp_path).exports_dir == (tmp_path / "exports").resolve()
+        assert StudioServer(runner, workdir=tmp_path, exports_dir=tmp_path / "out").exports_dir == (tmp_path / "out").resolve()
+        assert StudioServer(runner, workdir=tmp_path)._hello()["exports_dir"] == str((tmp_path / "exports").resolve())
+    finally:
+        runner.close()

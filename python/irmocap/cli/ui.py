@@ -24,8 +24,12 @@ from .common import console, friendly_errors
               help="Serve on a non-loopback --host: anyone on the network with the printed URL (its token) "
                    "controls the session and its files. Only on a network that is yours.")
 @click.option("--workdir", type=click.Path(path_type=Path, file_okay=False),
-              help="The folder the page may load from and write into (configs, exports, recordings, rigs); "
+              help="The folder the page may load from and write into (configs, recordings, rigs); "
                    "default: the replayed session's folder, or the current folder for a live source.")
+@click.option("--exports", "exports_dir", type=click.Path(path_type=Path, file_okay=False),
+              help="The folder the RAW exports go to (created by the first export; an existing file is never "
+                   "replaced: a new numbered name); default: exports/ in the replayed session's folder, or in "
+                   "--workdir (the current folder) for a live source.")
 @click.option("--port", default=8080, show_default=True, type=click.IntRange(0, 65535),
               help="TCP port (0: any free port).")
 @click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01),
@@ -41,7 +45,7 @@ from .common import console, friendly_errors
 @click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
 @friendly_errors
 def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, host: str, allow_remote: bool,
-       workdir: Path | None, port: int, speed: float, unpaced: bool, no_loop: bool, max_hz: float, image_width: int,
+       workdir: Path | None, exports_dir: Path | None, port: int, speed: float, unpaced: bool, no_loop: bool, max_hz: float, image_width: int,
        image_format: str, open_browser: bool) -> None:
     """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
 
@@ -51,12 +55,13 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     skeleton drawn over it; a 3D view; the session bar (start/stop, record, play, pause, step, seek,
     speed, frames/s, timings, drops, camera health, events); and the MoCap panel, which changes
     the running fitter live: load, save, reset, all parameters, accuracy, head rotation, marker
-    distances, and the RAW export. Its calibration wizard collects a wand wave from the running
+    distances, and the RAW export (into --exports). Its calibration wizard collects a wand wave from the running
     session, shows each camera's coverage as you wave, calibrates, sets the floor from an L-frame
     and saves the rig. The pipeline runs at full rate; the UI samples it. Stop with Ctrl+C.
 
     The page's address carries a secret made for this launch (?token=..., as Jupyter does): only
-    who has it can use the studio, and the page may name files only inside --workdir.
+    who has it can use the studio, and the page may name files only inside --workdir (RAW exports:
+    inside --exports).
 
     \b
     Examples:
@@ -77,8 +82,12 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     spec = SessionSpec(source=source, rig=rig, models=models, mocap=mocap, paced=not unpaced,
                        speed=speed, loop=not no_loop)
     runner = SessionRunner(spec)
-    server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width, image_format=image_format,
-                          workdir=workdir, allow_remote=allow_remote)
+    try:
+        server = StudioServer(runner, max_hz=max_hz, max_image_width=image_width, image_format=image_format,
+                              workdir=workdir, allow_remote=allow_remote, exports_dir=exports_dir)
+    except ValueError:
+        runner.close()
+        raise
 
     async def main() -> None:
         try:
@@ -91,7 +100,8 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
         url = f"http://{shown_host}:{bound}/?token={server.token}"
         console.print(f"irmocap studio ({runner.frame_count} frames, {len(runner.rig)} cameras"
                       f"{', actor' if runner.has_actor else ''}); open\n  {url}\n"
-                      f"files go to {server.workdir}; Ctrl+C stops", soft_wrap=True)
+                      f"files go to {server.workdir}; RAW exports to {server.exports_dir}; Ctrl+C stops",
+                      soft_wrap=True)
         runner.start()
         if open_browser:
             webbrowser.open(url)

@@ -152,20 +152,22 @@ def _forbidden(request: web.Request, reason: str) -> web.Response:
                         content_type="text/html", headers={"Referrer-Policy": "no-referrer"})
 
 
-def confine_path(workdir: Path, value: object, key: str = "path", suffix: str | None = None) -> Path:
+def confine_path(workdir: Path, value: object, key: str = "path", suffix: str | None = None,
+                 folder: str = "the studio's folder", option: str = "--workdir") -> Path:
     """The file a request names, inside `workdir`: a relative path without '..' or '~', which
     stays inside the folder once symlinks are followed. `suffix` is added when missing (before the
-    check, so that the file actually written is the one checked)."""
+    check, so that the file actually written is the one checked). `folder` and `option` name the
+    folder and the `irmocap ui` option that chooses it in the messages."""
     if not isinstance(value, str) or not value.strip():
         raise ValueError(f"give a file name ('{key}')")
     text = value.strip()
-    where = f"a path inside the studio's folder {workdir}"
+    where = f"a path inside {folder} {workdir}"
     if "\x00" in text:
         raise ValueError(f"{key} holds a NUL character: give {where}")
     relative = Path(text)
     if text.startswith("~") or relative.is_absolute() or text.startswith(("/", "\\")):
-        raise ValueError(f"{text!r} is not inside the studio's folder: give {where} (no absolute path or '~'; "
-                         "start irmocap ui with --workdir to write elsewhere)")
+        raise ValueError(f"{text!r} is not inside {folder}: give {where} (no absolute path or '~'; "
+                         f"start irmocap ui with {option} to write elsewhere)")
     if ".." in relative.parts:
         raise ValueError(f"{text!r} climbs out with '..': give {where}")
     if suffix is not None and relative.suffix != suffix:
@@ -173,5 +175,5 @@ def confine_path(workdir: Path, value: object, key: str = "path", suffix: str | 
     root = workdir.resolve()
     resolved = (root / relative).resolve()
     if not resolved.is_relative_to(root):
-        raise ValueError(f"{text!r} leads out of the studio's folder through a symlink: give {where}")
+        raise ValueError(f"{text!r} leads out of {folder} through a symlink: give {where}")
     return root / relative

@@ -8,13 +8,16 @@ misses the ones in between. Nothing here waits on the pipeline or makes it wait.
 
 Access (access.py): a per-launch token on the page, every API call and /ws; Host and Origin
 must be the studio's own; POST bodies only as application/json; every path a request names stays
-inside the studio's folder (`workdir`: the replayed session's folder unless given).
+inside the studio's folder (`workdir`: the replayed session's folder unless given), a RAW export's
+inside the exports folder (exports.py: the replayed session's exports/ unless given), under a
+new numbered name where the file exists.
 
 Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
 transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
-export (RAW capture of N records), record (start into a folder, stop), calibration (the wizard:
-start collecting a wand wave, stop, clear, calibrate, collect an L-frame and set the floor, save the
-rig and optionally run the session on it: every page then gets a new hello), and GET /api/state,
+export (RAW capture of N records into the exports folder), record (start into a folder, stop),
+calibration (the wizard: start collecting a wand wave, stop, clear, calibrate, collect an L-frame and
+set the floor, save the rig and optionally run the session on it: every page then gets a new
+hello), and GET /api/state,
 /api/config/listing, /api/calibration, /api/calibration/coverage.png.
 """
 
@@ -33,6 +36,7 @@ from .. import _core
 from .access import AccessPolicy, confine_path, new_token
 from .calibration_wizard import CalibrationWizard
 from .config_fields import apply_changes, config_to_dict
+from .exports import exports_folder, free_path
 from .frame_view import IMAGE_FORMATS, build_frame_view, rig_description
 from .runner import SessionRunner
 
@@ -62,7 +66,7 @@ class StudioServer:
 
     def __init__(self, runner: SessionRunner, max_hz: float = 30.0, max_image_width: int = 320,
                  workdir: Path | None = None, image_format: str = "jpg", token: str | None = None,
-                 allow_remote: bool = False) -> None:
+                 allow_remote: bool = False, exports_dir: Path | None = None) -> None:
         if not 0 < max_hz <= 240:
             raise ValueError(f"max_hz must be in (0, 240], got {max_hz}")
         if image_format not in IMAGE_FORMATS:
@@ -75,6 +79,8 @@ class StudioServer:
         self.workdir = Path(workdir or runner.folder or Path.cwd()).resolve()
         if not self.workdir.is_dir():
             raise ValueError(f"the studio's folder {self.workdir} is not a folder: give an existing --workdir")
+        # Where the RAW exports go: --exports, else the replayed session's exports/, else the workdir's.
+        self.exports_dir = exports_folder(exports_dir, runner.folder, self.workdir)
         self.token = token or new_token()
         self.allow_remote = allow_remote
         self.access: AccessPolicy | None = None  # set by serve(), which knows the address
@@ -244,6 +250,7 @@ class StudioServer:
             "defaults": config_to_dict(runner.default_config),
             "config_path": str(runner.loaded_config_path) if runner.loaded_config_path else "",
             "export_capacity": capture.capacity if capture else 0,
+            "exports_dir": str(self.exports_dir),
             "recorder": True,  # the session bar's Rec: irmocap.Recording (lossless session folder)
             "max_hz": self.max_hz,
             "status": self._status_message(),
@@ -402,20 +409,30 @@ class StudioServer:
             return _error(str(error))
 
     async def _export(self, request: web.Request) -> web.Response:
+        """A RAW export of `count` records into the exports folder: a name that exists already is
+        never overwritten (the next free <name>-2.raw, -3, ... is used, and answered)."""
         body = await _json(request)
         capture = self.runner.raw_capture
         try:
             self._need_actor()
-            path = self._path(body)
+            asked = confine_path(self.exports_dir, body.get("path"), "path", suffix=".raw",
+                                 folder="the exports folder", option="--exports")
             count = body.get("count")
             if isinstance(count, bool) or not isinstance(count, int) or count < 1:
                 raise ValueError("give the number of records to export (a whole number >= 1)")
             if count > capture.capacity:
                 raise ValueError(f"{count} records do not fit the memory budget: at most {capture.capacity}")
-            capture.start(path, count, overwrite=bool(body.get("overwrite", False)))
+            try:
+                asked.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as error:
+                raise ValueError(f"cannot create the exports folder {asked.parent} ({error.strerror or error}): "
+                                 "start irmocap ui with --exports DIR, a folder you can write into") from None
+            path = free_path(asked)
+            capture.start(path, count, overwrite=False)
         except (ValueError, _core.FileError, OSError, RuntimeError) as error:
             return _error(str(error))
-        return web.json_response({"path": str(path), "count": count, "capacity": capture.capacity})
+        return web.json_response({"path": str(path), "asked": str(asked), "renamed": path != asked, "count": count,
+                                  "capacity": capture.capacity, "folder": str(self.exports_dir)})
 
 
 async def _record_action(server: "StudioServer", body: dict) -> dict:

@@ -24,6 +24,7 @@ class MocapPanel {
     if (!enabled) return;
     this.$("config-path").value = hello.config_path || "actor.mocap";
     this.$("export-capacity").textContent = String(hello.export_capacity);
+    this.$("export-folder").textContent = hello.exports_dir;
     this.$("export-count").max = String(hello.export_capacity);
     if (!this.built) {  // once: a later hello (a new rig, a restarted server) keeps the controls
       this._buildDistances();
@@ -168,15 +169,15 @@ class MocapPanel {
     this.$("params-dialog").showModal();
   }
 
+  // Into the exports folder the server names; an existing file is never replaced: the server
+  // picks the next free numbered name and the panel says which file is written.
   async exportData() {
     const count = Number(this.$("export-count").value);
     const body = { path: this.$("export-path").value, count: Number.isInteger(count) ? count : -1 };
-    let { ok, status, data } = await postJSON("/api/export", body);
-    if (!ok && /exist/i.test(data.error || "") && window.confirm(`${body.path} exists. Overwrite it?`)) {
-      ({ ok, status, data } = await postJSON("/api/export", { ...body, overwrite: true }));
-    }
+    const { ok, data } = await postJSON("/api/export", body);
     if (!ok) { this.say(data.error, true); return; }
-    this.say(`exporting ${data.count} records to ${data.path}`);
+    this.say(`exporting ${data.count} records to ${data.path}` +
+      (data.renamed ? ` (${data.asked.split("/").pop()} exists: kept)` : ""));
   }
 
   // From the status stream: the running configuration (shown unless a control is being moved).
@@ -192,8 +193,10 @@ class MocapPanel {
     if (!capture) return;
     const el = this.$("export-status");
     el.dataset.state = capture.state;
+    el.dataset.path = capture.path || "";
     el.textContent = capture.state === "idle" ? "" :
-      `${capture.state} ${capture.captured}/${capture.requested}` + (capture.error ? `: ${capture.error}` : "");
+      `${capture.state} ${capture.captured}/${capture.requested}` + (capture.path ? ` → ${capture.path}` : "") +
+      (capture.error ? `: ${capture.error}` : "");
   }
 }
 
