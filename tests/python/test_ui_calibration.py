@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import irmocap
-from chromium import CHROMIUM, open_studio_page
+from chromium import CHROMIUM, assert_every_camera_framed, open_studio_page
 from irmocap import simulate
 from irmocap.ui.access import TOKEN_HEADER
 from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
@@ -274,6 +274,7 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
     _, truth = wave
     with playwright_sync.sync_playwright() as p:
         browser, page, errors = open_studio_page(p, background.url)
+        assert_every_camera_framed(page, ["cam0", "cam1"])  # the session's own rig
 
         # A wand length that is not one is refused on the page.
         page.fill("#calib-wand-mm", "0")
@@ -296,7 +297,8 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         covered = page.eval_on_selector_all(".calib-camera", "boxes => boxes.map(b => Number(b.dataset.covered))")
         assert len(covered) == 2 and all(n >= 6 for n in covered), covered
 
-        page.click("#btn-calib-stop")
+        if page.is_enabled("#btn-calib-stop"):  # (the collection ends by itself once every frame is in)
+            page.click("#btn-calib-stop")
         page.wait_for_function("document.getElementById('calibration').dataset.state === 'collected'")
         page.click("#btn-calib-solve")
         page.wait_for_selector("#calib-status", timeout=60000)
@@ -304,9 +306,9 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         assert status in ("good", "weak"), status
         rows = page.eval_on_selector_all(".calib-table tbody tr", "rows => rows.map(r => r.cells[3].textContent)")
         assert len(rows) == 2 and all(float(rms) < 0.5 for rms in rows), rows
-        page.wait_for_function("document.getElementById('calib-coverage').naturalWidth > 0")
         result = runner_result(background)
         assert result["report"]["ok"]
+        check_coverage_picture_and_table_agree(page, result["report"])
 
         # Save, then save again: the page asks before it overwrites.
         page.fill("#calib-path", "calibrated")
@@ -321,13 +323,17 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         assert "the session runs on it now" in page.text_content("#calib-message")
         assert runner.spec.rig == saved and np.linalg.norm(np.asarray(truth[0].center)) > 500
         page.wait_for_function("window.studio.hello.cameras[0].center_mm.every((v) => Math.abs(v) < 1)")
-        # The 3D view rebuilt its cameras from the new hello: two camera labels, cam0's at the new
-        # rig's origin (none left from the old rig), and one set of joints and bones.
-        labels = page.evaluate("""window.studio.scene.rigObjects.children
-            .filter((o) => o.userData.camera).map((o) => [o.userData.camera, o.position.x, o.position.y])""")
-        assert sorted(name for name, _, _ in labels) == ["cam0", "cam1"], labels
-        assert [abs(x) < 1 and abs(y) < 1 for name, x, y in labels if name == "cam0"] == [True], labels
+        # The 3D view rebuilt its cameras from the new hello: two camera glyphs and labels, cam0's at
+        # the new rig's origin (none left from the old rig), and one set of joints and bones.
+        glyphs = page.evaluate("""window.studio.scene.rigObjects.children
+            .filter((o) => o.userData.camera).map((o) => [o.userData.camera, ...o.userData.center_mm])""")
+        assert sorted(name for name, *_ in glyphs) == ["cam0", "cam1"], glyphs
+        assert [max(map(abs, xyz)) < 1 for name, *xyz in glyphs if name == "cam0"] == [True], glyphs
+        assert page.eval_on_selector_all("#scene .camera-label", "labels => labels.map((l) => l.textContent)") == ["cam0", "cam1"]
         assert page.evaluate("window.studio.scene.skeleton.children.length") == 21  # 20 joints + the bones
+        # ... and framed the new rig: in the wand's frame the two cameras stand one behind the other
+        # along the front view's line of sight (their names apart all the same).
+        assert_every_camera_framed(page, ["cam0", "cam1"])
         asked = []
         page.once("dialog", lambda dialog: (asked.append(dialog.message), dialog.dismiss()))
         page.click("#btn-calib-save")
@@ -349,6 +355,149 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         page.screenshot(path=str(ARTIFACTS / "ui_calibration_wizard.png"))
         assert not errors, f"JavaScript errors on the page: {errors}"
         browser.close()
+
+
+@pytest.fixture(scope="module")
+def looping_studio(wave, tmp_path_factory):
+    """The wave replayed in a loop, as `irmocap ui recordings/wand` does by default."""
+    folder, _ = wave
+    runner = SessionRunner(SessionSpec(source=folder, loop=True))
+    with BackgroundStudio(StudioServer(runner, workdir=tmp_path_factory.mktemp("looping_out")), port=0) as background:
+        yield runner, background
+    runner.close()
+
+
+def collection_on_page(page) -> dict:
+    """What the wizard's panel shows, read at once (one status message paints all of it)."""
+    return page.evaluate("""() => {
+        const $ = (id) => document.getElementById(id);
+        return {
+            state: $('calibration').dataset.state,
+            frames: Number($('calibration').dataset.frames || 0),
+            calibrate_enabled: !$('btn-calib-solve').disabled,
+            waiting: $('calib-waiting').hidden ? '' : $('calib-waiting').textContent,
+            progress: $('calib-progress-text').textContent,
+            seen: [...document.querySelectorAll('#calib-cameras .calib-camera')].map((b) => Number(b.dataset.framesSeen)),
+            save_row_visible: $('calib-save-row').getClientRects().length > 0,
+        };
+    }""")
+
+
+def wait_for_collected_frames(page, at_least: int) -> dict:
+    page.wait_for_function(f"Number(document.getElementById('calibration').dataset.frames) >= {at_least}", timeout=30000)
+    time.sleep(0.4)  # the status after the last frame (every 0.25 s)
+    return collection_on_page(page)
+
+
+def test_a_looping_replay_counts_each_frame_once_and_calibrate_waits_for_enough_frames(looping_studio, wave):
+    """Issue 17: the Save row showed before anything was calibrated, Calibrate was offered with no
+    frame, and a looping replay counted the wave's frames again on every pass ("373 of 373" from
+    a 300-frame take). Collected from the middle of the take, stepped, sought back over frames
+    already in, and played on through the loop's restart: each of the 200 frames counts once, the
+    collection ends by itself with the whole take, and what it hands the calibration is what
+    `irmocap calibrate wand` reads from the folder, frame for frame. Then the report's coverage
+    picture and its table agree, under a legend."""
+    playwright_sync = pytest.importorskip("playwright.sync_api", reason="playwright (PyPI) is not installed")
+    if not CHROMIUM.exists():
+        pytest.skip("Debian chromium is not installed (apt-get install chromium)")
+    runner, background = looping_studio
+    folder, _ = wave
+    token = background.server.token
+    minimum = irmocap.WandCalibrationOptions().min_frames_per_camera
+
+    def transport(body):
+        assert post(background.api("api/transport"), body, token)[0] == 200, body
+
+    with playwright_sync.sync_playwright() as p:
+        browser, page, errors = open_studio_page(p, background.url)
+        shown = collection_on_page(page)
+        assert not shown["save_row_visible"], "the Save row shows before anything is calibrated"
+        assert not shown["calibrate_enabled"], "Calibrate is offered before anything is collected"
+
+        transport({"action": "pause"})
+        transport({"action": "seek", "frame": 100})  # paused there: frame 100 is shown, before collecting
+        page.click("#btn-calib-collect")
+        page.wait_for_function("document.getElementById('calibration').dataset.state === 'collecting'")
+        shown = collection_on_page(page)
+        assert shown["frames"] == 0 and not shown["calibrate_enabled"] and "no frames yet" in shown["waiting"], shown
+
+        transport({"action": "step", "frames": 20})
+        shown = wait_for_collected_frames(page, 15)
+        assert min(shown["seen"]) < minimum and not shown["calibrate_enabled"], shown
+        assert f"in {minimum} frames to calibrate" in shown["waiting"], shown
+        assert not shown["save_row_visible"]
+
+        transport({"action": "step", "frames": 25})
+        shown = wait_for_collected_frames(page, 40)
+        assert min(shown["seen"]) >= minimum and shown["calibrate_enabled"] and not shown["waiting"], shown
+        before = shown["frames"]
+
+        transport({"action": "seek", "frame": 110})  # back over frames already collected
+        transport({"action": "step", "frames": 10})
+        deadline = time.monotonic() + 30
+        while background.server.wizard.collector.status()["repeated_frames"] < 10 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.4)
+        assert collection_on_page(page)["frames"] == before, "frames delivered again were counted again"
+
+        transport({"action": "play"})  # on to the end, round the loop, and on
+        most = 0
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            shown = collection_on_page(page)
+            most = max(most, shown["frames"])
+            if shown["state"] == "collected":
+                break
+            time.sleep(0.05)
+        assert shown["state"] == "collected", f"the collection did not end with the whole take: {shown}"
+        assert most == shown["frames"] == FRAMES, (most, shown)
+        assert f"of the take's {FRAMES} frames, {FRAMES} collected: the whole take" in shown["progress"], shown
+        status = background.server.wizard.collector.status()
+        assert status["repeated_frames"] >= 10 and status["usable_frames"] <= FRAMES, status
+        live, cli = background.server.wizard.collector.recording(), irmocap.read_wand_session(folder, WAND_MM)
+        assert live.num_frames == cli.num_frames == FRAMES
+        for a, b in zip(live.blobs, cli.blobs):  # every frame once, in the take's order
+            for pa, pb in zip(a, b):
+                np.testing.assert_array_equal(pa, pb)
+        assert page.get_attribute("#calib-legend .legend-item[data-kind='covered']", "data-kind") == "covered"
+
+        page.click("#btn-calib-solve")
+        page.wait_for_selector("#calib-status", timeout=60000)
+        report = runner_result(background)["report"]
+        assert report["ok"] and report["frames"]["total"] == FRAMES, report["frames"]
+        page.wait_for_function("document.getElementById('calib-save-row').getClientRects().length > 0")
+        check_coverage_picture_and_table_agree(page, report)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "ui_calibration_report.png"), full_page=True)
+        assert not errors, f"JavaScript errors on the page: {errors}"
+        browser.close()
+
+
+def check_coverage_picture_and_table_agree(page, report: dict) -> None:
+    """Per camera: the picture's nine cells hold the report's counts, coloured as the legend says
+    for the report's threshold, and the table's "k/9" is the number of cells the picture shows
+    covered."""
+    rows = page.eval_on_selector_all("#calib-report-table tbody tr",
+                                     "rows => rows.map((r) => [r.dataset.camera, r.cells[4].textContent])")
+    pictures = page.eval_on_selector_all("#calib-coverage .calib-camera", """boxes => boxes.map((b) => [b.dataset.camera,
+        [...b.querySelectorAll('.calib-regions span')].map((c) =>
+            [c.className, Number(c.dataset.count), c.textContent, getComputedStyle(c).backgroundColor])])""")
+    legend = page.eval_on_selector_all("#calib-report-legend .legend-item", """items => items.map((i) =>
+        [i.dataset.kind, i.textContent, getComputedStyle(i.querySelector('.swatch')).backgroundColor])""")
+    minimum = report["region_min_samples"]
+    assert minimum == irmocap._core.COVERED_REGION_MIN_SAMPLES
+    colours = {kind: colour for kind, _, colour in legend}
+    assert [kind for kind, _, _ in legend] == ["covered", "few", "none"] and len(set(colours.values())) == 3, legend
+    assert f"covered: {minimum} or more" in legend[0][1], legend
+    assert len(rows) == len(pictures) == len(report["cameras"]) == 2, (rows, pictures)
+    for (row_name, regions), (picture_name, cells), camera in zip(rows, pictures, report["cameras"]):
+        assert row_name == picture_name == camera["name"]
+        assert [count for _, count, _, _ in cells] == camera["coverage"]
+        for kind, count, text, colour in cells:
+            expected = "covered" if count >= minimum else "few" if count > 0 else "none"
+            assert kind == expected and colour == colours[expected] and text == str(count), (camera["name"], cells)
+        covered = sum(kind == "covered" for kind, _, _, _ in cells)
+        assert regions == f"{covered}/9" == f"{round(camera['coverage_fraction'] * 9)}/9", (regions, cells)
 
 
 def runner_result(background) -> dict:

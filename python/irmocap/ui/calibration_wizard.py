@@ -6,8 +6,12 @@ frame callback hands each frame's blobs here (pixel centroids, merged blobs left
 input `irmocap calibrate wand` reads from a recorded folder). The page shows, per camera, how
 many frames saw the wand and which of the nine image regions it has covered -- counted the way
 the calibration report counts them (covered from COVERED_REGION_MIN_SAMPLES samples on) -- so the
-person waving knows where to go next. Calibrate runs irmocap.calibrate_wand off the event loop on the
-collected frames and returns its quality report; Save writes the rig and the report beside it.
+person waving knows where to go next. A replayed take is collected frame by frame: a looping replay
+delivers its frames again, and each frame index counts once (the collection ends by itself once every
+frame of the take is in). Calibrate is offered once every camera saw the wand in as many frames as
+the calibration needs (WandCalibrationOptions.min_frames_per_camera); it runs irmocap.calibrate_wand
+off the event loop on the collected frames, in frame order, and returns its quality report; Save
+writes the rig and the report beside it.
 
 The rig that comes out of the wand is in the frame of one camera (the report says which). The
 floor step then collects a still L-frame (three markers: corner, X end, Y end) the same way and
@@ -37,20 +41,29 @@ RECOMMENDED_FRAMES = 300
 REGION_MIN_SAMPLES = _core.COVERED_REGION_MIN_SAMPLES
 # Collection stops by itself here (about 80 s at 240 frames/s; the solve stays a few seconds).
 MAX_FRAMES = 20000
+# Fewer frames than this for a camera and the calibration fails naming it: Calibrate waits for them.
+MIN_FRAMES_PER_CAMERA = _core.WandCalibrationOptions().min_frames_per_camera
 
 
 class BlobCollector:
     """Blobs of the frames seen while collecting, and the live coverage per camera of the frames in
     which a camera saw exactly `ends` blobs. Thread-safe: add() runs on the session's callback
-    thread, the rest on the server's."""
+    thread, the rest on the server's.
 
-    def __init__(self, rig: _core.Rig, ends: int) -> None:
+    `take_frames`: the number of frames of a replayed take (the session's frame_count). Its frames
+    are kept by frame index, so that a looping replay (or a seek back) does not count a frame
+    twice; once every frame is in, the collection stops. Live frames (None) are all new."""
+
+    def __init__(self, rig: _core.Rig, ends: int, take_frames: int | None = None) -> None:
         self.names = [rig[c].name for c in range(len(rig))]
         self.intrinsics = [rig[c].model for c in range(len(rig))]
         self.sizes = [(m.width, m.height) for m in self.intrinsics]
         self.ends = ends
+        self.take_frames = take_frames
         self._lock = threading.Lock()
-        self._frames: list[list[np.ndarray]] = []
+        self._frames: dict[int, list[np.ndarray]] = {}  # frame index (live: arrival number) -> blobs per camera
+        self._arrivals = 0
+        self._repeats = 0  # frames of the take delivered again (a looping replay), not counted
         self._seen = np.zeros(len(rig), dtype=np.int64)  # frames in which the camera saw exactly `ends` blobs
         self._regions = np.zeros((len(rig), 9), dtype=np.int64)
         self._usable = 0  # frames seen by two or more cameras
@@ -60,6 +73,12 @@ class BlobCollector:
     def add(self, fc: _core.FrameContext) -> None:
         if not self.collecting:
             return
+        with self._lock:
+            key = fc.index if self.take_frames is not None else self._arrivals
+            self._arrivals += 1
+            if key in self._frames:
+                self._repeats += 1
+                return
         per_camera: list[np.ndarray] = []
         seeing = 0
         for c in range(len(self.names)):
@@ -69,9 +88,9 @@ class BlobCollector:
             per_camera.append(pixels)
             seeing += len(pixels) == self.ends
         with self._lock:
-            if not self.collecting:
+            if not self.collecting or key in self._frames:
                 return
-            self._frames.append(per_camera)
+            self._frames[key] = per_camera
             for c, pixels in enumerate(per_camera):
                 if len(pixels) != self.ends:
                     continue
@@ -82,8 +101,11 @@ class BlobCollector:
                     row = np.clip((3 * pixels[:, 1] / height).astype(int), 0, 2)
                     np.add.at(self._regions[c], row * 3 + col, 1)
             self._usable += seeing >= 2
-            if len(self._frames) >= MAX_FRAMES:
+            if len(self._frames) >= MAX_FRAMES or self._whole_take():
                 self.collecting = False
+
+    def _whole_take(self) -> bool:
+        return self.take_frames is not None and len(self._frames) >= self.take_frames
 
     def stop(self) -> None:
         with self._lock:
@@ -101,6 +123,9 @@ class BlobCollector:
                 "collecting": self.collecting,
                 "frames": len(self._frames),
                 "usable_frames": self._usable,
+                "take_frames": self.take_frames,  # a replayed take's length (None: live)
+                "whole_take": self._whole_take(),  # every frame of the take is in
+                "repeated_frames": self._repeats,
                 "recommended_frames": RECOMMENDED_FRAMES,
                 "max_frames": MAX_FRAMES,
                 "seconds": time.monotonic() - self.started_s,
@@ -109,27 +134,47 @@ class BlobCollector:
             }
 
     def frames(self) -> list[list[np.ndarray]]:
+        """The collected frames in frame order (live: in arrival order)."""
         with self._lock:
-            return list(self._frames)
+            return [self._frames[key] for key in sorted(self._frames)]
 
 
 class WandCollector(BlobCollector):
     """A wand of known length (two blobs per camera) or a single marker (wand_length_mm = 0)."""
 
-    def __init__(self, rig: _core.Rig, wand_length_mm: float) -> None:
+    def __init__(self, rig: _core.Rig, wand_length_mm: float, take_frames: int | None = None) -> None:
         if not wand_length_mm >= 0:
             raise ValueError(f"the wand length must be >= 0 mm (0: a single marker), got {wand_length_mm}")
-        super().__init__(rig, 2 if wand_length_mm > 0 else 1)
+        super().__init__(rig, 2 if wand_length_mm > 0 else 1, take_frames)
         self.wand_length_mm = float(wand_length_mm)
 
     def status(self) -> dict:
-        return {**super().status(), "wand_length_mm": self.wand_length_mm}
+        status = super().status()
+        waiting_for = _waiting_for(status, self.wand_length_mm)
+        return {**status, "wand_length_mm": self.wand_length_mm, "min_frames_per_camera": MIN_FRAMES_PER_CAMERA,
+                "ready": waiting_for is None, "waiting_for": waiting_for}
 
     def recording(self) -> _core.WandRecording:
         frames = self.frames()
         if not frames:
             raise ValueError("no frames collected yet: start collecting and wave the wand through the volume")
         return _core.WandRecording(self.names, self.intrinsics, frames, self.wand_length_mm)
+
+
+def _waiting_for(status: dict, wand_length_mm: float) -> str | None:
+    """What the collection still lacks before calibrating can succeed (None: enough frames)."""
+    what = "the marker" if wand_length_mm == 0 else "the wand"
+    if status["frames"] == 0:
+        return f"no frames yet: play the session and wave {what} through the volume"
+    short = [c for c in status["cameras"] if c["frames_seen"] < MIN_FRAMES_PER_CAMERA]
+    if short:
+        listed = ", ".join(f"{c['name']} {c['frames_seen']}" for c in short)
+        return (f"each camera must see {what} in {MIN_FRAMES_PER_CAMERA} frames to calibrate; so far {listed}"
+                + (" (the whole take is in: record a longer wave)" if status["whole_take"] else ""))
+    if status["usable_frames"] < MIN_FRAMES_PER_CAMERA:
+        return (f"{status['usable_frames']} frames show {what} in two or more cameras: calibrating needs "
+                f"{MIN_FRAMES_PER_CAMERA}")
+    return None
 
 
 class CalibrationWizard:
@@ -173,7 +218,7 @@ class CalibrationWizard:
     def start(self, wand_length_mm: float) -> dict:
         if self.solving:
             raise ValueError("a calibration is being computed: wait for its report")
-        collector = WandCollector(self.runner.rig, wand_length_mm)
+        collector = WandCollector(self.runner.rig, wand_length_mm, self.runner.frame_count)
         self.stop()
         self.result = None
         self.saved_path = None
@@ -214,7 +259,7 @@ class CalibrationWizard:
         self.floor = None
         self.floored_rig = None
         self.saved_path = None
-        self.floor_collector = BlobCollector(self.runner.rig, 3)
+        self.floor_collector = BlobCollector(self.runner.rig, 3, self.runner.frame_count)
         self.runner.set_frame_listener(self.floor_collector.add)
         return self.status()
 
@@ -290,6 +335,8 @@ class CalibrationWizard:
             report = json.loads(self.result.report.to_json())
             report["ok"] = self.result.ok
             report["reference_camera"] = self.runner.rig[self.result.reference].name
+            # The page's coverage picture and table both count a region as covered from here on.
+            report["region_min_samples"] = REGION_MIN_SAMPLES
         floor = None
         if self.floor_collector is not None:
             floor = {"collection": self.floor_collector.status(), "result": None,

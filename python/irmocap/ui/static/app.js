@@ -69,6 +69,7 @@ async function onFrame(frame) {
 }
 
 function paintPending() {
+  if (!studio.pending) return;  // a new hello dropped it (drawn on the old rig)
   const { frame, images } = studio.pending;
   studio.pending = null;
   if (studio.lastFrame && studio.lastFrame.seq > frame.seq) return;

@@ -59,9 +59,11 @@ class CalibrationWizard {
 
   async calibrate() {
     this.say("calibrating…");
+    this.solving = true;
     this.$("btn-calib-solve").disabled = true;
     const data = await this.act({ action: "calibrate" });
-    this.$("btn-calib-solve").disabled = false;
+    this.solving = false;
+    this.showCollection(this.lastCollection);
     if (data && data.report) this.say(data.report.ok ? `calibrated: ${data.report.status}` : "the calibration failed: see the reasons", !data.report.ok);
   }
 
@@ -155,43 +157,48 @@ class CalibrationWizard {
   }
 
   showCollection(collection) {
+    this.lastCollection = collection;
     const panel = this.$("calib-collection");
     panel.hidden = !collection;
     this.$("btn-calib-stop").disabled = !(collection && collection.collecting);
-    this.$("btn-calib-solve").disabled = !(collection && collection.frames > 0);
+    // Calibrate waits for the frames the calibration needs (every camera's, seen by the server).
+    const solve = this.$("btn-calib-solve");
+    solve.disabled = this.solving || !(collection && collection.ready);
+    solve.title = !collection ? "collect a wand wave first" :
+      collection.ready ? "camera poses from the collected frames" : collection.waiting_for;
     this.$("btn-calib-collect").disabled = !!(collection && collection.collecting);
     const wizard = this.$("calibration");
     wizard.dataset.state = !collection ? "idle" : collection.collecting ? "collecting" : "collected";
     if (!collection) return;
     wizard.dataset.usable = String(collection.usable_frames);
+    wizard.dataset.frames = String(collection.frames);
     const progress = this.$("calib-progress");
-    progress.max = collection.recommended_frames;
-    progress.value = Math.min(collection.usable_frames, collection.recommended_frames);
-    this.$("calib-progress-text").textContent =
-      `${collection.usable_frames} frames seen by two or more cameras (of ${collection.frames}; ` +
-      `${collection.recommended_frames}+ recommended)`;
+    // A replayed take has its own length: the bar fills when every frame of it is in.
+    const goal = collection.take_frames ? Math.min(collection.take_frames, collection.recommended_frames)
+      : collection.recommended_frames;
+    progress.max = goal;
+    progress.value = Math.min(collection.usable_frames, goal);
+    const of = collection.take_frames ?
+      `of the take's ${collection.take_frames} frames, ${collection.frames} collected` +
+      (collection.whole_take ? ": the whole take" : "") :
+      `of ${collection.frames}; ${collection.recommended_frames}+ recommended`;
+    this.$("calib-progress-text").textContent = `${collection.usable_frames} frames seen by two or more cameras (${of})`;
+    const waiting = this.$("calib-waiting");
+    waiting.textContent = collection.ready ? "" : collection.waiting_for;
+    waiting.hidden = collection.ready;
     const grid = this.$("calib-cameras");
     if (grid.children.length !== collection.cameras.length) {
       grid.innerHTML = "";
-      for (const cam of collection.cameras) {
-        const box = document.createElement("div");
-        box.className = "calib-camera";
-        box.innerHTML = `<div class="calib-regions">${"<span></span>".repeat(9)}</div><div class="calib-caption"></div>`;
-        box.dataset.camera = cam.name;
-        grid.append(box);
-      }
+      for (const cam of collection.cameras) grid.append(regionsBox(cam.name, false));
     }
     collection.cameras.forEach((cam, i) => {
       const box = grid.children[i];
       box.dataset.covered = String(cam.regions_covered);
-      const cells = box.querySelectorAll(".calib-regions span");
-      cam.regions.forEach((count, k) => {
-        const covered = count >= collection.region_min_samples;
-        cells[k].className = covered ? "covered" : count > 0 ? "few" : "";
-        cells[k].title = `${count} samples`;
-      });
+      box.dataset.framesSeen = String(cam.frames_seen);
+      paintRegions(box, cam.regions, collection.region_min_samples, "wand samples");
       box.querySelector(".calib-caption").textContent = `${cam.name}: ${cam.regions_covered}/9 regions, ${cam.frames_seen} frames`;
     });
+    showLegend(this.$("calib-legend"), collection.region_min_samples, "wand samples seen by two or more cameras");
   }
 
   showReport(report) {
@@ -202,20 +209,83 @@ class CalibrationWizard {
     this.reportShown = key;
     if (!report) return;
     area.dataset.status = report.status;
+    // The table's regions and the picture come from the same counts with the same threshold.
+    const min = report.region_min_samples;
+    const covered = (cam) => cam.coverage.filter((n) => n >= min).length;
     const rows = report.cameras.map((cam) =>
-      `<tr><td>${cam.name}</td><td>${cam.frames_seen}</td><td>${cam.outliers}</td>` +
-      `<td>${cam.rms_px.toFixed(3)}</td><td>${Math.round(cam.coverage_fraction * 9)}/9</td></tr>`).join("");
+      `<tr data-camera=""><td></td><td>${cam.frames_seen}</td><td>${cam.outliers}</td>` +
+      `<td>${cam.rms_px.toFixed(3)}</td><td class="regions">${covered(cam)}/9</td></tr>`).join("");
     const wand = report.wand.frames ?
       `<p>wand: ${report.wand.frames} frames, mean ${report.wand.mean_mm.toFixed(2)} mm, RMS error ` +
       `${report.wand.rms_error_mm.toFixed(2)} mm (max ${report.wand.max_error_mm.toFixed(2)})</p>` : "";
     area.innerHTML =
       `<p><b id="calib-status">${report.status}</b>: ${report.frames.used} of ${report.frames.total} frames used, ` +
-      `rig in the frame of ${report.reference_camera} until the floor is set (below)</p>` +
-      `<table class="calib-table"><thead><tr><th>camera</th><th>frames</th><th>outliers</th><th>rms px</th>` +
-      `<th>regions</th></tr></thead><tbody>${rows}</tbody></table>${wand}` +
-      `<ul id="calib-reasons">${report.reasons.map((r) => `<li></li>`).join("")}</ul>` +
-      `<img id="calib-coverage" alt="where each camera saw the wand" src="${withToken(`/api/calibration/coverage.png?t=${Date.now()}`)}">`;
+      `rig in the frame of <span id="calib-reference"></span> until the floor is set (below)</p>` +
+      `<table class="calib-table" id="calib-report-table"><thead><tr><th>camera</th><th>frames</th><th>outliers</th>` +
+      `<th>rms px</th><th>regions</th></tr></thead><tbody>${rows}</tbody></table>${wand}` +
+      `<ul id="calib-reasons">${report.reasons.map(() => "<li></li>").join("")}</ul>` +
+      `<div id="calib-coverage" class="coverage-picture" role="img" aria-label="where each camera saw the wand"></div>` +
+      `<div id="calib-report-legend" class="calib-legend"></div>`;
+    area.querySelector("#calib-reference").textContent = report.reference_camera;
+    area.querySelectorAll("#calib-report-table tbody tr").forEach((tr, i) => {
+      tr.dataset.camera = report.cameras[i].name;
+      tr.cells[0].textContent = report.cameras[i].name;
+    });
     area.querySelectorAll("#calib-reasons li").forEach((li, i) => { li.textContent = report.reasons[i]; });
+    const picture = area.querySelector("#calib-coverage");
+    for (const cam of report.cameras) {
+      const box = regionsBox(cam.name, true);
+      box.dataset.covered = String(covered(cam));
+      paintRegions(box, cam.coverage, min, "used observations");
+      box.querySelector(".calib-caption").textContent = `${cam.name}: ${covered(cam)}/9`;
+      picture.append(box);
+    }
+    showLegend(area.querySelector("#calib-report-legend"), min, "wand observations the calibration used");
+  }
+}
+
+// One camera's nine image regions (row-major from the top left, as the report counts them).
+function regionsBox(name, withCounts) {
+  const box = document.createElement("div");
+  box.className = "calib-camera";
+  box.dataset.camera = name;
+  box.innerHTML = `<div class="calib-regions${withCounts ? " counts" : ""}">${"<span></span>".repeat(9)}</div>` +
+    `<div class="calib-caption"></div>`;
+  return box;
+}
+
+// Covered (the count the "k/9 regions" uses), a few samples, or none: the legend's three colours.
+function regionClass(count, min) {
+  return count >= min ? "covered" : count > 0 ? "few" : "none";
+}
+
+function paintRegions(box, counts, min, what) {
+  const cells = box.querySelectorAll(".calib-regions span");
+  counts.forEach((count, k) => {
+    cells[k].className = regionClass(count, min);
+    cells[k].dataset.count = String(count);
+    cells[k].title = `${count} ${what}`;
+    if (box.querySelector(".calib-regions.counts")) cells[k].textContent = String(count);
+  });
+}
+
+function showLegend(element, min, what) {
+  const key = `${min} ${what}`;
+  if (element.dataset.key === key) return;
+  element.dataset.key = key;
+  element.innerHTML = "";
+  const entries = [
+    ["covered", `covered: ${min} or more ${what} (counted in k/9 regions)`],
+    ["few", `${min > 2 ? `1 to ${min - 1}` : "1"}: too few to count as covered`],
+    ["none", "none"],
+  ];
+  for (const [kind, text] of entries) {
+    const item = document.createElement("span");
+    item.className = "legend-item";
+    item.dataset.kind = kind;
+    item.innerHTML = `<span class="swatch ${kind}"></span>`;
+    item.append(document.createTextNode(text));
+    element.append(item);
   }
 }
 

@@ -1,9 +1,20 @@
 // 3D view (three.js r111, world Z up, mm): markers (confirmed / ghost), models with their axes,
 // the skeleton with bones, the capture volume and the cameras; joint labels on hover.
 // Renders on demand (new frame, camera move), never in a busy loop.
+//
+// Framing: every preset view (orbit, front, side, top) puts every camera of the rig, the capture
+// volume and the first markers seen inside the picture, and is made again for each new rig (a
+// hello: another server, a calibration put to use) and on resizing -- until the user moves the
+// view with the mouse; a preset button frames everything again. The cameras' names are page
+// elements over the picture, placed at each camera's projected centre and moved apart where they
+// would overlap (cameras in a row along the line of sight), so every camera's name stays readable.
 "use strict";
 
 const MAX_MARKERS = 512;
+// Of the picture's half width and half height, the part the framed points may use (the rest: the
+// camera names above their glyphs, the view buttons).
+const FRAME_FILL = 0.8;
+const LABEL_GAP_PX = 4;
 
 class Scene3D {
   constructor(container, messageBox, tooltip) {
@@ -29,6 +40,14 @@ class Scene3D {
     this.controls = new THREE.OrbitControls(this.camera, this.renderer.domElement);
     this.controls.target.copy(this.target);
     this.controls.addEventListener("change", () => this.render());
+    this.controls.addEventListener("start", () => { this.userMoved = true; });  // the mouse takes over the framing
+    this.userMoved = false;
+    this.rigPoints = [];      // what every preset view frames: camera centres and the volume's corners
+    this.markerPoints = [];   // the first markers seen (framed too)
+    this.labels = document.createElement("div");
+    this.labels.className = "scene-labels";
+    container.append(this.labels);
+    this.cameraLabels = [];   // {name, position (world, mm), element}
     this.scene.add(new THREE.AmbientLight(0xffffff, 0.7));
     const light = new THREE.DirectionalLight(0xffffff, 0.6);
     light.position.set(2000, -3000, 4000);
@@ -85,17 +104,15 @@ class Scene3D {
     boneGeometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(this.jointNames.length * 6), 3));
     this.bones = new THREE.LineSegments(boneGeometry, new THREE.LineBasicMaterial({ color: 0xffffff }));
     this.skeleton.add(this.bones);
+    this.rigPoints = [];
+    this.markerPoints = [];
     this._addVolume(hello.cameras);
     this._addCameras(hello.cameras);
-    // Look from the cameras' mean horizontal direction (the actor's front); fit them in view.
+    // Look from the cameras' mean horizontal direction (the actor's front).
     const mean = new THREE.Vector3();
-    let far = 2500;
-    for (const c of hello.cameras) {
-      mean.add(new THREE.Vector3(c.center_mm[0], c.center_mm[1], 0));
-      far = Math.max(far, Math.hypot(c.center_mm[0], c.center_mm[1]));
-    }
-    if (mean.length() > 1) this.front = mean.normalize();
-    this.viewDistance = Math.min(12000, 1.2 * far + 1500);
+    for (const c of hello.cameras) mean.add(new THREE.Vector3(c.center_mm[0], c.center_mm[1], 0));
+    this.front = mean.length() > 1 ? mean.normalize() : new THREE.Vector3(0, -1, 0);
+    this.userMoved = false;  // a new rig: frame it, whatever the view was moved to
     this.setView(this.view || "orbit");
   }
 
@@ -110,10 +127,16 @@ class Scene3D {
     const box = new THREE.Box3(new THREE.Vector3(-1000, -1000, 0), new THREE.Vector3(1000, 1000, 2000));
     this.rigObjects.add(new THREE.Box3Helper(box, 0x3a6ea5));
     this.rigObjects.add(new THREE.AxesHelper(400));
+    for (let k = 0; k < 8; k++) {
+      this.rigPoints.push(new THREE.Vector3(k & 1 ? box.max.x : box.min.x, k & 2 ? box.max.y : box.min.y,
+                                            k & 4 ? box.max.z : box.min.z));
+    }
   }
 
-  // Each camera as a small pyramid pointing along its optical axis.
+  // Each camera as a small pyramid pointing along its optical axis, and its name over the picture.
   _addCameras(cameras) {
+    for (const label of this.cameraLabels) label.element.remove();
+    this.cameraLabels = [];
     for (const c of cameras) {
       const r = c.rotation;  // cam_from_world; its rows are the camera axes in world
       const origin = new THREE.Vector3(...c.center_mm);
@@ -124,43 +147,103 @@ class Scene3D {
       const pts = [];
       for (let i = 0; i < 4; i++) { pts.push(origin, corners[i], corners[i], corners[(i + 1) % 4]); }
       const geometry = new THREE.BufferGeometry().setFromPoints(pts);
-      this.rigObjects.add(new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: 0x4fb3ff })));
-      const label = this._label(c.name);
-      label.position.copy(origin).add(new THREE.Vector3(0, 0, 120));
-      label.userData.camera = c.name;
-      this.rigObjects.add(label);
+      const glyph = new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: 0x4fb3ff }));
+      glyph.userData.camera = c.name;
+      glyph.userData.center_mm = c.center_mm;
+      this.rigObjects.add(glyph);
+      this.rigPoints.push(origin.clone(), ...corners);
+      const element = document.createElement("span");
+      element.className = "camera-label";
+      element.dataset.camera = c.name;
+      element.textContent = c.name;
+      this.labels.append(element);
+      this.cameraLabels.push({ name: c.name, position: origin.clone(), element, size: null });
     }
   }
 
-  _label(text) {
-    const canvas = document.createElement("canvas");
-    canvas.width = 128; canvas.height = 32;
-    const ctx = canvas.getContext("2d");
-    ctx.fillStyle = "#9cf"; ctx.font = "20px sans-serif"; ctx.fillText(text, 4, 22);
-    const sprite = new THREE.Sprite(new THREE.SpriteMaterial({ map: new THREE.CanvasTexture(canvas), depthTest: false }));
-    sprite.scale.set(400, 100, 1);
-    return sprite;
+  // The cameras' names at their projected centres, just above them; a name that would overlap
+  // one placed before moves below it (then above, if the picture ends). Hidden for a camera
+  // outside the picture or behind the viewer (after the user moved the view).
+  _placeLabels() {
+    const width = this.container.clientWidth, height = this.container.clientHeight;
+    const view = this.camera.matrixWorldInverse;
+    const placed = [];
+    const items = this.cameraLabels.map((label) => {
+      const inView = label.position.clone().applyMatrix4(view).z < -this.camera.near;
+      const v = label.position.clone().project(this.camera);
+      return { label, inView, x: (v.x + 1) / 2 * width, y: (1 - v.y) / 2 * height };
+    }).sort((a, b) => a.y - b.y || a.x - b.x);
+    for (const { label, inView, x, y } of items) {
+      const element = label.element;
+      const visible = inView && x >= 0 && x <= width && y >= 0 && y <= height;
+      if (element.hidden === visible) element.hidden = !visible;
+      if (!visible) continue;
+      if (!label.size || !label.size[0]) label.size = [element.offsetWidth, element.offsetHeight];
+      const [w, h] = label.size;
+      const left = Math.min(Math.max(0, x - w / 2), Math.max(0, width - w));
+      let top = Math.min(Math.max(0, y - h - LABEL_GAP_PX), Math.max(0, height - h));
+      const overlapping = (t) => placed.find((r) => left < r.right && r.left < left + w && t < r.bottom && r.top < t + h);
+      for (let r = overlapping(top); r; r = overlapping(top)) top = r.bottom + 1;
+      if (top + h > height) {  // no room below: from the top of the column down to the first free place
+        top = 0;
+        for (let r = overlapping(top); r; r = overlapping(top)) top = r.bottom + 1;
+      }
+      placed.push({ left, right: left + w, top, bottom: top + h });
+      const transform = `translate(${Math.round(left)}px, ${Math.round(top)}px)`;
+      if (element.style.transform !== transform) element.style.transform = transform;
+    }
   }
 
   // Front = from where the cameras are (the actor faces them in the thesis' set-up), side =
   // 90 degrees to it, top = from above; orbit = a three-quarter view. Mouse: orbit, zoom, pan.
+  // Each frames the rig, the volume and the first markers (see _frame).
   setView(name) {
     if (!this.ok) return;
-    const t = this.target;
     const f = this.front || new THREE.Vector3(0, -1, 0);
     const side = new THREE.Vector3(-f.y, f.x, 0);
-    const d = this.viewDistance || 5000;
-    const offsets = {
-      orbit: f.clone().multiplyScalar(0.75 * d).add(side.clone().multiplyScalar(0.55 * d)).add(new THREE.Vector3(0, 0, 0.45 * d)),
-      front: f.clone().multiplyScalar(d),
-      side: side.clone().multiplyScalar(d),
-      top: new THREE.Vector3(f.x, f.y, 0).multiplyScalar(1).add(new THREE.Vector3(0, 0, d)),
+    const directions = {
+      orbit: f.clone().multiplyScalar(0.75).add(side.clone().multiplyScalar(0.55)).add(new THREE.Vector3(0, 0, 0.45)),
+      front: f.clone(),
+      side: side.clone(),
+      top: new THREE.Vector3(f.x, f.y, 0).multiplyScalar(1e-3).add(new THREE.Vector3(0, 0, 1)),  // not straight down: Z is up
     };
-    this.camera.position.copy(t).add(offsets[name] || offsets.orbit);
-    this.controls.target.copy(t);
-    this.controls.update();
-    this.view = name;
+    this.view = directions[name] ? name : "orbit";
+    this.userMoved = false;
+    this._frame(directions[this.view].normalize());
     this.render();
+  }
+
+  // Looks along -direction at the centre of what is framed, from the nearest distance at which
+  // every framed point lies within FRAME_FILL of the picture's half width and half height.
+  _frame(direction) {
+    const points = [...this.rigPoints, ...this.markerPoints];
+    const box = new THREE.Box3().setFromPoints(points.length ? points : [new THREE.Vector3(0, 0, 900)]);
+    const target = box.getCenter(new THREE.Vector3());
+    const camera = this.camera;
+    camera.position.copy(target).add(direction);
+    camera.lookAt(target);
+    camera.updateMatrixWorld();
+    const e = camera.matrixWorld.elements;  // columns: the view's right, up and backwards in world
+    const right = new THREE.Vector3(e[0], e[1], e[2]), up = new THREE.Vector3(e[4], e[5], e[6]);
+    const back = new THREE.Vector3(e[8], e[9], e[10]);
+    const tanV = Math.tan((camera.fov / 2) * Math.PI / 180) * FRAME_FILL;
+    const tanH = tanV * camera.aspect;
+    let distance = 1500, reach = 0;
+    for (const p of points) {
+      const q = p.clone().sub(target);
+      const toward = q.dot(back);  // how far the point stands out towards the viewer
+      distance = Math.max(distance, toward + Math.abs(q.dot(right)) / tanH, toward + Math.abs(q.dot(up)) / tanV,
+                          toward + 200);  // never at the viewer
+      reach = Math.max(reach, q.length());
+    }
+    this.target.copy(target);
+    camera.position.copy(target).add(direction.clone().multiplyScalar(distance));
+    camera.near = Math.max(1, Math.min(100, 0.01 * distance));
+    camera.far = distance + 2 * reach + 20000;  // the floor grid reaches beyond the volume
+    camera.updateProjectionMatrix();
+    this.controls.target.copy(target);
+    this.controls.update();
+    this.viewDistance = distance;
   }
 
   // Updates the scene to `frame`; renders now when called from an animation frame (immediate),
@@ -228,19 +311,18 @@ class Scene3D {
       this.bones.geometry.setDrawRange(0, b);
       this.bones.geometry.computeBoundingSphere();
     }
-    if (!this.centred && n > 0) {  // centre the view on the first markers seen
-      const c = new THREE.Vector3();
-      for (let i = 0; i < n; i++) c.add(new THREE.Vector3(frame.markers3d[i][0], frame.markers3d[i][1], frame.markers3d[i][2]));
-      c.divideScalar(n);
-      this.target.set(c.x, c.y, Math.max(800, c.z));
-      this.centred = true;
-      this.setView(this.view);
+    if (!this.markerPoints.length && n > 0) {  // the first markers seen are framed too
+      for (let i = 0; i < n; i++) {
+        const [x, y, z] = frame.markers3d[i];
+        if (Number.isFinite(x) && Number.isFinite(y) && Number.isFinite(z)) this.markerPoints.push(new THREE.Vector3(x, y, z));
+      }
+      if (!this.userMoved) this.setView(this.view);
     }
     this.container.dataset.frame = String(frame.index);
     this.container.dataset.joints = String(set);
     this.container.dataset.bones = String(b / 2);
     this.container.dataset.markers = String(n);
-    if (immediate) this.renderer.render(this.scene, this.camera); else this.render();
+    if (immediate) this._renderNow(); else this.render();
   }
 
   _modelView(model) {
@@ -284,6 +366,7 @@ class Scene3D {
     this.renderer.setSize(width, height);
     this.camera.aspect = width / height;
     this.camera.updateProjectionMatrix();
+    if (!this.userMoved && this.view) this.setView(this.view);  // framed for the new shape
     this.render();
   }
 
@@ -298,7 +381,12 @@ class Scene3D {
   render() {
     if (!this.ok || this._queued) return;
     this._queued = true;
-    requestAnimationFrame(() => { this._queued = false; this.renderer.render(this.scene, this.camera); });
+    requestAnimationFrame(() => { this._queued = false; this._renderNow(); });
+  }
+
+  _renderNow() {
+    this.renderer.render(this.scene, this.camera);
+    this._placeLabels();
   }
 }
 
