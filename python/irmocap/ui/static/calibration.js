@@ -173,11 +173,12 @@ class CalibrationWizard {
     wizard.dataset.usable = String(collection.usable_frames);
     wizard.dataset.frames = String(collection.frames);
     const progress = this.$("calib-progress");
-    // A replayed take has its own length: the bar fills when every frame of it is in.
-    const goal = collection.take_frames ? Math.min(collection.take_frames, collection.recommended_frames)
-      : collection.recommended_frames;
+    // A replayed take has its own length: the bar fills when every frame of it is in; live, at
+    // the recommended number of frames seen by two or more cameras.
+    const [value, goal] = collection.take_frames ? [collection.frames, collection.take_frames]
+      : [collection.usable_frames, collection.recommended_frames];
     progress.max = goal;
-    progress.value = Math.min(collection.usable_frames, goal);
+    progress.value = Math.min(value, goal);
     const of = collection.take_frames ?
       `of the take's ${collection.take_frames} frames, ${collection.frames} collected` +
       (collection.whole_take ? ": the whole take" : "") :

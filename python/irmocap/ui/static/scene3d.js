@@ -311,12 +311,12 @@ class Scene3D {
       this.bones.geometry.setDrawRange(0, b);
       this.bones.geometry.computeBoundingSphere();
     }
-    if (!this.markerPoints.length && n > 0) {  // the first markers seen are framed too
+    if (!this.markerPoints.length && n > 0) {  // the first confirmed markers seen are framed too (not ghosts)
       for (let i = 0; i < n; i++) {
-        const [x, y, z] = frame.markers3d[i];
-        if (Number.isFinite(x) && Number.isFinite(y) && Number.isFinite(z)) this.markerPoints.push(new THREE.Vector3(x, y, z));
+        const [x, y, z, status] = frame.markers3d[i];
+        if (status === 0 && [x, y, z].every(Number.isFinite)) this.markerPoints.push(new THREE.Vector3(x, y, z));
       }
-      if (!this.userMoved) this.setView(this.view);
+      if (this.markerPoints.length && !this.userMoved) this.setView(this.view);
     }
     this.container.dataset.frame = String(frame.index);
     this.container.dataset.joints = String(set);
