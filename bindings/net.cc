@@ -106,8 +106,10 @@ void BindNet(py::module_& m) {
         d["sent"] = st.sent;
         d["dropped"] = st.dropped;
         d["send_errors"] = st.send_errors;
+        d["clients"] = st.clients ? py::object(py::int_(*st.clients)) : py::object(py::none());
         return d;
-      })
+      }, "published, sent, dropped (frames the sender never got to), send_errors, and clients: connected\n"
+         "now where the protocol knows them (VRPN, NatNet unicast), None where it cannot (multicast, VMC)")
       .def(
           "publish",
           [](StreamServer& s, uint64_t frame_number, int64_t timestamp_ns, const py::object& rigid_bodies,

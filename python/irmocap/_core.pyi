@@ -2404,7 +2404,10 @@ class StreamServer:
         ...
     @property
     def stats(self) -> dict:
-        ...
+        """
+        published, sent, dropped (frames the sender never got to), send_errors, and clients: connected
+        now where the protocol knows them (VRPN, NatNet unicast), None where it cannot (multicast, VMC)
+        """
 class StreamModule(Module):
     """
     Feeds streaming servers from a session: session.add_module(irmocap.StreamModule([server, ...])).

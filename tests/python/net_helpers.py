@@ -14,15 +14,26 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 
 
-def run_in_network_namespace(script: str, *args, timeout: float = 120, multicast: bool = False,
+# The network a test runs in, set up inside its private namespace:
+#  - "loopback": lo only;
+#  - "multicast-lo": lo only, with multicast routed on lo (every receiver joins on lo);
+#  - "host": like a usual machine: lo as it comes (no multicast flag, no multicast route) and an
+#    "eth0" (one end of a veth pair, 10.99.0.2/24) holding the default route, so that a receiver
+#    joining a multicast group on "any interface" gets eth0, as it would on a laptop or desktop.
+NETWORK_SETUP = {
+    "loopback": "ip link set lo up",
+    "multicast-lo": "ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo",
+    "host": "ip link set lo up && ip link add eth0 type veth peer name eth1 && ip addr add 10.99.0.2/24 dev eth0"
+            " && ip link set eth0 up && ip link set eth1 up && ip route add default via 10.99.0.1",
+}
+
+
+def run_in_network_namespace(script: str, *args, timeout: float = 120, network: str = "loopback",
                              result_prefix: str = "") -> dict:
-    """Runs tests/python/<script> with `args` under `unshare -n` (loopback only; with `multicast`,
-    multicast routed on lo) and returns the JSON it printed last (after `result_prefix`)."""
+    """Runs tests/python/<script> with `args` under `unshare -n` in the `network` of NETWORK_SETUP
+    and returns the JSON it printed last (after `result_prefix`)."""
     assert shutil.which("unshare"), "needs util-linux unshare (and root) for a private network namespace"
-    setup = "ip link set lo up"
-    if multicast:
-        setup += " && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo"
-    command = f"{setup} && {sys.executable} {HERE / script} " + " ".join(str(a) for a in args)
+    command = f"{NETWORK_SETUP[network]} && {sys.executable} {HERE / script} " + " ".join(str(a) for a in args)
     run = subprocess.run(["unshare", "-n", "sh", "-c", command], capture_output=True, text=True, timeout=timeout)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-3000:]
     lines = [line for line in run.stdout.splitlines() if line.startswith(result_prefix) and line.strip()]

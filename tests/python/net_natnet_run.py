@@ -2,8 +2,9 @@
 synthetic frames on 127.0.0.1 and a NatNet client we did not write receiving them, chosen by
 argv[1]: 'natnetsdk' (OptiTrack's Python sample client, unicast), 'natnet-unicast',
 'natnet-multicast' (the natnet PyPI client), 'motioncapture' (libmotioncapture type optitrack,
-multicast) or 'faults' (a client that vanishes mid-stream and one that sends garbage, then a good
-client). Prints one line 'RESULT <json>': what was sent, what arrived, the server's counters."""
+multicast; with the count of datagrams seen on eth0 where there is one) or 'faults' (a client
+that vanishes mid-stream and one that sends garbage, then a good client). Prints one line
+'RESULT <json>': what was sent, what arrived, the server's counters."""
 
 import json
 import os
@@ -187,11 +188,50 @@ def run_natnet(server_kwargs, multicast):
 
 
 # --- motioncapture (libmotioncapture, type optitrack: multicast) --------------------------------
+class Eth0Watch:
+    """Counts the UDP datagrams to `port` that go out (or come in) on eth0, where the namespace has
+    one (net_helpers' "host" network): what is served on loopback must not reach the network."""
+
+    def __init__(self, port):
+        self.port, self.count, self.stop = port, 0, threading.Event()
+        try:
+            self.sock = socket.socket(socket.AF_PACKET, socket.SOCK_RAW, socket.htons(0x0003))  # ETH_P_ALL
+            self.sock.bind(("eth0", 0))
+        except OSError:
+            self.sock = None  # no eth0 here
+            return
+        self.sock.settimeout(0.05)
+        self.thread = threading.Thread(target=self.watch, daemon=True)
+        self.thread.start()
+
+    def watch(self):
+        while not self.stop.is_set():
+            try:
+                frame = self.sock.recv(65536)
+            except socket.timeout:
+                continue
+            if len(frame) < 14 + 20 + 8 or frame[12:14] != b"\x08\x00" or frame[14 + 9] != 17:  # IPv4, UDP
+                continue
+            udp = 14 + (frame[14] & 0x0F) * 4
+            if int.from_bytes(frame[udp + 2:udp + 4], "big") == self.port:
+                self.count += 1
+
+    def finish(self):
+        if self.sock is None:
+            return None
+        self.stop.set()
+        self.thread.join()
+        return self.count
+
+
 def run_motioncapture(server_kwargs):
     import motioncapture
 
     sent = []
+    eth0 = Eth0Watch(1511)
     with irmocap.NatNetServer(DESCRIPTION, **server_kwargs) as server:
+        # As a newcomer writes it: the server's address and nothing else (the client joins the group
+        # on "any interface", which the kernel resolves to the interface of the route to the group).
         mc = motioncapture.connect("optitrack", {"hostname": "127.0.0.1"})
         stop = threading.Event()
 
@@ -209,7 +249,7 @@ def run_motioncapture(server_kwargs):
         time.sleep(0.3)
         stop.set()
         stats, natnet_stats = server.stats, server.natnet_stats
-    return {"sent": sent, "stats": stats, "natnet_stats": natnet_stats}
+    return {"sent": sent, "stats": stats, "natnet_stats": natnet_stats, "eth0_datagrams": eth0.finish()}
 
 
 # --- faults: a client vanishes mid-stream, another sends garbage, a third is still served -------

@@ -17,9 +17,10 @@ from net_helpers import quaternion_matrix, run_in_network_namespace
 Y_UP_FROM_Z_UP = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # (x, y, z) -> (x, z, -y)
 
 
-def in_namespace(mode, timeout=60):
-    # Loopback only; multicast stays on lo inside the namespace.
-    return run_in_network_namespace("net_natnet_run.py", mode, timeout=timeout, multicast=True, result_prefix="RESULT ")
+def in_namespace(mode, network="multicast-lo", timeout=60):
+    # Served on loopback; "host" is a usual machine's network (net_helpers.NETWORK_SETUP).
+    return run_in_network_namespace("net_natnet_run.py", mode, timeout=timeout, network=network,
+                                    result_prefix="RESULT ")
 
 
 def matrix(w, x, y, z):
@@ -118,17 +119,27 @@ def test_optitrack_sample_client_natnetsdk_unicast():
     check_descriptions(result["descriptions"])
 
 
-@pytest.mark.parametrize("mode", ["natnet-unicast", "natnet-multicast"])
-def test_natnet_client(mode):
-    result = in_namespace(mode)
+@pytest.mark.parametrize("mode,network", [("natnet-unicast", "multicast-lo"), ("natnet-multicast", "multicast-lo"),
+                                          ("natnet-multicast", "host")])
+def test_natnet_client(mode, network):
+    result = in_namespace(mode, network)
     assert result["info"]["connected"] and result["info"]["application"] == "irmocap"
     assert result["info"]["natnet_version"][:2] == [4, 1]
     check_stream(result)
     check_descriptions(result["descriptions"])
+    # The clients the server knows: the unicast one (it sends keep-alives); multicast receivers
+    # are not known.
+    assert result["stats"]["clients"] == (None if mode == "natnet-multicast" else 1)
 
 
-def test_motioncapture_optitrack_multicast():
-    result = in_namespace("motioncapture")
+# "host": the client on 127.0.0.1 on a usual machine, where it joins the group on the interface of
+# the route to the group (eth0), which never sees loopback traffic: it connected and then waited
+# forever for a frame until the server joined the group on loopback itself.
+@pytest.mark.parametrize("network", ["host", "multicast-lo"])
+def test_motioncapture_optitrack_on_loopback(network):
+    result = in_namespace("motioncapture", network)
+    if network == "host":
+        assert result["eth0_datagrams"] == 0, "frames served on loopback went out on eth0"
     got = [frame for frame in result["received"] if frame]
     assert len(got) >= 20, f"only {len(got)} frames with rigid bodies arrived"
     by_position = {tuple(np.round(Y_UP_FROM_Z_UP @ np.array(f["cap"][1]) / 1000, 4)): f for f in result["sent"]}

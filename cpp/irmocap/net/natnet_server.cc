@@ -76,6 +76,7 @@ void NatNetServer::Open() {
     if (multicast_) {
       data_socket_.SetMulticastInterface(options_.local_ip, 1);
       multicast_to_ = ToSockaddr(options_.multicast_group, data_socket_.LocalPort());
+      JoinGroupOnSendingInterface();
     }
   } catch (...) {
     command_socket_.Close();
@@ -86,6 +87,23 @@ void NatNetServer::Open() {
   info_.data_port = data_port_;
   clients_.clear();
   clients_now_ = 0;
+}
+
+void NatNetServer::JoinGroupOnSendingInterface() {
+  // An interface delivers a multicast datagram to this machine's sockets only if some socket joined
+  // the group on that interface. Receivers that join on "any interface" get the interface of the
+  // route to the group (eth0 on a usual machine: libmotioncapture's optitrack client does this),
+  // which never sees what is sent on loopback, so they waited forever. Joined here, the sending
+  // interface takes the group in, and the kernel hands each frame to every socket of this machine
+  // bound to the data port, whichever interface it joined on (IP_MULTICAST_ALL, Linux's default).
+  // The data socket is bound to local_ip, not the group, so it does not receive its own frames;
+  // with 0.0.0.0 it would, and the kernel's route already picks the receivers' interface: skip.
+  if (options_.local_ip == "0.0.0.0") return;
+  try {
+    data_socket_.JoinMulticast(options_.multicast_group, options_.local_ip);
+  } catch (const std::exception& error) {  // streaming goes on; receivers that joined on local_ip still get it
+    SetError(StrCat(error.what(), ": receivers on this machine must join the group on ", options_.local_ip));
+  }
 }
 
 void NatNetServer::Close() {

@@ -11,10 +11,12 @@
 //    source addresses can be forged, so a sender that is no client gets no answer bigger than
 //    its request (counted in `unanswered`): the server cannot be made to flood a third party.
 //  - the data socket (default 1511) sends every frame: to the multicast group (default
-//    239.255.42.99, port data_port) or, in unicast (multicast_group empty), to each client that
-//    connected and sent a request or keep-alive within `client_timeout_s`, at the address it sent from (where OptiTrack's
-//    clients listen). Replies to requests are sent from the data socket too, to the requesting
-//    address, as strict OptiTrack clients expect.
+//    239.255.42.99, port data_port; the server joins the group on local_ip itself, so that the
+//    frames reach receivers on this machine whichever interface they joined on) or, in unicast
+//    (multicast_group empty), to each client that connected and sent a request or keep-alive
+//    within `client_timeout_s`, at the address it sent from (where OptiTrack's clients listen).
+//    Replies to requests are sent from the data socket too, to the requesting address, as strict
+//    OptiTrack clients expect.
 // Sends never block: a full socket buffer drops that datagram (counted); a client that stops
 // sending keep-alives is dropped after `client_timeout_s` (counted, and named in last_error).
 #include <atomic>
@@ -66,6 +68,11 @@ class NatNetServer : public StreamServer {
   std::string Name() const override { return "natnet"; }
   const NatNetOptions& options() const { return options_; }
   NatNetStats NatNetStatistics() const;
+  // Unicast: the clients served now. Multicast: nullopt (whoever joined the group is not known).
+  std::optional<uint64_t> ClientsConnected() const override {
+    if (multicast_) return std::nullopt;
+    return clients_now_.load();
+  }
   // Bound ports (useful with port 0 in tests); 0 before Start.
   uint16_t CommandPort() const { return command_port_.load(); }
   uint16_t DataPort() const { return data_port_.load(); }
@@ -91,6 +98,7 @@ class NatNetServer : public StreamServer {
   bool TouchClient(const sockaddr_in& from);     // true (and seen now) if `from` is a client
   void ExpireClients(int64_t now_ns);
   void SetError(std::string message);
+  void JoinGroupOnSendingInterface();  // multicast: so that every receiver on this machine gets the frames
 
   NatNetOptions options_;
   natnet::Layout layout_;

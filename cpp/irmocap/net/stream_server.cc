@@ -115,8 +115,9 @@ void StreamServer::Loop() {
 }
 
 StreamServerStats StreamServer::Stats() const {
+  const std::optional<uint64_t> clients = ClientsConnected();
   std::lock_guard<std::mutex> lock(mutex_);
-  return StreamServerStats{head_, sent_.load(), dropped_.load(), send_errors_.load()};
+  return StreamServerStats{head_, sent_.load(), dropped_.load(), send_errors_.load(), clients};
 }
 
 }  // namespace irmocap

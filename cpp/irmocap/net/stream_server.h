@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -20,6 +21,9 @@ struct StreamServerStats {
   uint64_t sent = 0;       // frames the sender thread sent
   uint64_t dropped = 0;    // frames the sender never got to (it was behind)
   uint64_t send_errors = 0;
+  // Clients connected now, where the protocol knows them (VRPN, NatNet unicast); nullopt where it
+  // cannot (multicast receivers, a send-only protocol such as VMC).
+  std::optional<uint64_t> clients;
 };
 
 class StreamServer {
@@ -39,6 +43,8 @@ class StreamServer {
   void Publish(const StreamFrame& frame);
   StreamServerStats Stats() const;
   const StreamDescription& description() const { return description_; }
+  // Any thread. Clients connected now; nullopt when the protocol does not know its receivers.
+  virtual std::optional<uint64_t> ClientsConnected() const { return std::nullopt; }
 
  protected:
   // On the server's thread.

@@ -79,6 +79,7 @@ class VrpnServer : public StreamServer {
   // The TCP/UDP port in use (after Start; the one chosen when options.port was 0).
   uint16_t Port() const { return port_.load(); }
   VrpnServerStats ClientStats() const;
+  std::optional<uint64_t> ClientsConnected() const override { return clients_connected_.load(); }
   const VrpnServerOptions& options() const { return options_; }
   // Sender names in id order: rigid bodies, then the skeleton (if any), then "irmocap".
   const std::vector<std::string>& sender_names() const { return sender_names_; }
