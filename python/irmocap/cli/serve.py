@@ -11,6 +11,7 @@ import click
 
 from .. import _core
 from .common import console, friendly_errors, open_session, session_options, table
+from .stream_status import StreamStatus
 
 
 def parse_endpoint(text: str) -> tuple[str, int]:
@@ -79,6 +80,7 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     for server in servers:
         server.start()
     frames, started = 0, time.perf_counter()
+    status = StreamStatus(servers, outlet)  # the live line on stderr: clients, frames/s, dropped
     try:
         while True:
             with open_session(session, models, mocap, rig, paced=True, speed=speed) as s:
@@ -86,10 +88,12 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
                 if frames == 0:
                     outputs = [server.name for server in servers] + (["lsl"] if outlet else [])
                     console.print(f"streaming {session} to {', '.join(outputs)} on {host} (Ctrl-C stops)")
+                    status.start()
                 for fc in s:
                     if outlet is not None:
                         outlet(fc)
                     frames += 1
+                    status.frames = frames
                     if seconds is not None and time.perf_counter() - started >= seconds:
                         break
             if not loop or (seconds is not None and time.perf_counter() - started >= seconds):
@@ -97,6 +101,7 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     except KeyboardInterrupt:
         console.print("stopped")
     finally:
+        status.stop()
         for server in servers:
             server.stop()
     summary = table(f"served {frames} frames in {time.perf_counter() - started:.1f} s", ["Output", "frames sent",
