@@ -208,6 +208,30 @@ def test_outputs_are_checked_before_the_session_is_opened(actor_session, unlabel
     assert same.exit_code == 2 and "the same file is given twice" in same.output
 
 
+def test_calibrate_and_mask_check_their_output_before_reading_the_session(actor_session, tmp_path,
+                                                                         monkeypatch):  # noqa: F811
+    folder, _, _ = actor_session
+    rig = tmp_path / "rig.toml"
+    irmocap.Rig.load(folder / "rec" / "rig.toml").save(rig)
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the session was read before the output was checked")
+
+    for attribute in ("read_wand_session", "detect_session_blobs", "learn_session_mask"):
+        monkeypatch.setattr(irmocap._core, attribute, no_work)
+    nodir = tmp_path / "nodir" / "rig.toml"
+    cases = [
+        ["calibrate", "wand", folder / "rec", "--wand-mm", 500, "--out", nodir],
+        ["calibrate", "floor", folder / "rec", "--rig", rig, "--out", nodir],
+        ["mask", folder / "rec", "--rig", rig, "--out", nodir],
+    ]
+    for args in cases:
+        result = run(*args)
+        assert result.exit_code == 1, (args, result.output)
+        assert f"the folder {nodir.parent} does not exist" in " ".join(result.output.split()), result.output
+    assert not nodir.parent.exists()
+
+
 # --- Ctrl-C -------------------------------------------------------------------------------------
 
 class SigintAfter:

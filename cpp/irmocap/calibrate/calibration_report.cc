@@ -16,6 +16,8 @@ namespace {
 const char* const kColumnNames[kCoverageColumns] = {"left", "centre", "right"};  // region names
 const char* const kRowNames[kCoverageRows] = {"top", "middle", "bottom"};
 const cv::Scalar kCoveredOutline(80, 220, 80);  // BGR: a covered region in the coverage image
+const cv::Scalar kCoveredFill(40, 150, 40);     // its fill at 30 samples and more (lighter below)
+const cv::Scalar kTooFewFill(40, 40, 150);      // a region with too few samples
 
 std::string RegionName(int row, int column) {
   if (row == 1 && column == 1) return "centre";
@@ -160,9 +162,9 @@ std::string CalibrationReport::ToJson() const {
 }
 
 std::vector<uint8_t> CalibrationReport::CoveragePng() const {
-  constexpr int kPanelWidth = 320, kPanelHeight = 240, kMargin = 24;
+  constexpr int kPanelWidth = 320, kPanelHeight = 240, kMargin = 24, kLegendHeight = 22;
   const int panels = std::max<int>(1, static_cast<int>(cameras.size()));
-  cv::Mat canvas(kPanelHeight + kMargin, panels * (kPanelWidth + 8), CV_8UC3, cv::Scalar(32, 32, 32));
+  cv::Mat canvas(kMargin + kPanelHeight + kLegendHeight, panels * (kPanelWidth + 8), CV_8UC3, cv::Scalar(32, 32, 32));
   for (size_t i = 0; i < cameras.size(); ++i) {
     const CameraCalibrationQuality& c = cameras[i];
     const int x0 = static_cast<int>(i) * (kPanelWidth + 8);
@@ -182,11 +184,12 @@ std::vector<uint8_t> CalibrationReport::CoveragePng() const {
       for (int col = 0; col < kCoverageColumns; ++col) {
         const int count = c.coverage[r * kCoverageColumns + col];
         const cv::Rect cell(col * kPanelWidth / 3, r * kPanelHeight / 3, kPanelWidth / 3, kPanelHeight / 3);
-        // The fill deepens with the count (saturating at 30); a covered region (the count that
-        // coverage_fraction uses) is outlined in green, so the picture and "k/9 regions" agree.
-        const double shade = std::min(1.0, count / 30.0);
-        cv::rectangle(panel, cell, cv::Scalar(40 * (1 - shade), 90 * shade, 140 * (1 - shade)), cv::FILLED);
+        // A covered region (the count coverage_fraction uses) is green, deepening with the count up
+        // to 30 samples, and outlined; one with too few samples is red: the picture and the table's
+        // "k/9 regions" say the same.
         const bool covered = count >= kCoveredRegionMinSamples;
+        const double shade = std::min(1.0, count / 30.0);
+        cv::rectangle(panel, cell, covered ? kCoveredFill * (0.55 + 0.45 * shade) : kTooFewFill, cv::FILLED);
         const cv::Rect outline(cell.x + 1, cell.y + 1, cell.width - 2, cell.height - 2);
         cv::rectangle(panel, covered ? outline : cell, covered ? kCoveredOutline : cv::Scalar(90, 90, 90),
                       covered ? 2 : 1);
@@ -203,6 +206,14 @@ std::vector<uint8_t> CalibrationReport::CoveragePng() const {
     title << c.name << "  " << c.frames_seen << " frames  " << std::fixed << std::setprecision(3) << c.rms_px << " px";
     cv::putText(canvas, title.str(), cv::Point(x0 + 4, 17), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(230, 230, 230), 1);
   }
+  // The legend under the panels: what the colours and the numbers mean.
+  const int legend_y = kMargin + kPanelHeight + 5;
+  cv::rectangle(canvas, cv::Rect(4, legend_y, 12, 12), kCoveredFill, cv::FILLED);
+  cv::putText(canvas, "covered (>= " + std::to_string(kCoveredRegionMinSamples) + " samples)", cv::Point(20, legend_y + 11),
+              cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(220, 220, 220), 1);
+  cv::rectangle(canvas, cv::Rect(180, legend_y, 12, 12), kTooFewFill, cv::FILLED);
+  cv::putText(canvas, "too few; number: samples", cv::Point(196, legend_y + 11), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+              cv::Scalar(220, 220, 220), 1);
   std::vector<uint8_t> png;
   cv::imencode(".png", canvas, png);
   return png;

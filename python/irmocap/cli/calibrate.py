@@ -8,8 +8,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import (console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite,
-                     table)
+from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors,
+                     progress_callback, table)
 
 # Exit code of `calibrate check` when the rig has drifted (1 is an error, 2 a usage error).
 EXIT_DRIFTED = 3
@@ -56,6 +56,7 @@ def intrinsics(images: Path, board: str, square_mm: float, rig_path: Path, camer
       irmocap calibrate intrinsics boards/cam0 --board 9x6 --square-mm 25 --rig rig.toml --camera cam0
     """
     cols, rows = _parse_board(board)
+    check_output_writable(rig_path, overwrite=True, option="--rig")  # the rig is updated in place
     files = _core.list_image_files(images) if images.is_dir() else [images]
     pictures = []
     try:
@@ -130,7 +131,7 @@ def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, o
         raise click.UsageError("give either --wand-mm LENGTH or --single-marker")
     if wand_mm is not None and wand_mm <= 0:
         raise click.BadParameter(f"the wand length must be > 0 mm, got {wand_mm}", param_hint="--wand-mm")
-    refuse_overwrite(out, overwrite)
+    check_output_writable(out, overwrite)  # before the session is read, not after
     with frames_progress("detecting") as progress:
         task = progress.add_task("detecting", total=None, rate="")
         detected = progress_callback(progress, task)
@@ -171,6 +172,7 @@ def floor(session: Path, rig_path: Path, x_leg_mm: float, y_leg_mm: float, marke
       irmocap calibrate floor recordings/lframe --rig rig.toml --marker-height-mm 7
     """
     rig = _core.Rig.load(rig_path)
+    check_output_writable(out or rig_path, overwrite=True, option="--out" if out else "--rig")
     spec = _core.LFrameSpec(x_leg_mm, y_leg_mm, marker_height_mm)
     _, _, blobs = _core.detect_session_blobs(session)
     reference = _core.reference_from_lframe(rig, blobs, spec, scale)

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import (console, exit_interrupted, frames_progress, friendly_errors, progress_callback, refuse_overwrite,
+from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors, progress_callback,
                      table)
 
 
@@ -59,7 +59,7 @@ def mask(session: Path, out: Path, rig_path: Path | None, threshold: int, margin
       irmocap record --source aravis --seconds 3 --out recordings/empty
       irmocap mask recordings/empty --rig studio/rig.toml --out studio/rig.toml --overwrite
     """
-    refuse_overwrite(out, overwrite)
+    check_output_writable(out, overwrite)
     out_folder = out.parent if str(out.parent) else Path(".")
     if not out_folder.is_dir():
         raise click.ClickException(f"{out_folder} is not a folder: create it first, or choose another --out")
