@@ -97,3 +97,19 @@ def test_every_line_of_the_walkthrough_runs_in_order_on_built_in_data(tmp_path):
     bvh = (tmp_path / "walk.bvh").read_text()
     assert "HIERARCHY" in bvh and "MOTION" in bvh
     assert irmocap.read_trc(tmp_path / "walk.trc")["positions_mm"].shape[1] == 20
+
+
+def test_the_help_walkthrough_is_the_readmes():
+    """`irmocap --help` walks through the same built-in takes: each of its lines is a line of the
+    README's walk-through, so none names a folder with nothing behind it."""
+    from click.testing import CliRunner
+
+    from irmocap.cli import main
+
+    help_text = CliRunner().invoke(main, ["--help"], prog_name="irmocap").output
+    section = help_text[help_text.index("The walk-through"):help_text.index("With cameras")]
+    shown = [shlex.split(line) for line in section.splitlines() if line.strip().startswith("irmocap ")]
+    readme = walkthrough_lines()
+    assert len(shown) >= 8
+    for words in shown:
+        assert words in readme, f"`{shlex.join(words)}` is not a line of the README's walk-through"

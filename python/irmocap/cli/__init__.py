@@ -26,15 +26,20 @@ def main() -> None:
     """irmocap: real-time marker-based optical motion capture.
 
     \b
-    Example, from the sample session to a BVH:
+    The walk-through, on built-in sample takes (README.md has it all; your own takes work alike):
       irmocap demo --session /tmp/walk
       irmocap replay /tmp/walk
-      irmocap calibrate wand recordings/wand --wand-mm 500 --out studio/rig.toml
-      irmocap mask recordings/empty --rig studio/rig.toml --out studio/rig.toml --overwrite
-      irmocap cameras
+      irmocap demo --wand --session /tmp/calibration
+      irmocap calibrate wand /tmp/calibration/wand --wand-mm 500 --out /tmp/calibration/rig.toml
+      irmocap calibrate floor /tmp/calibration/lframe --rig /tmp/calibration/rig.toml --marker-height-mm 7
+      irmocap mask /tmp/calibration/empty --rig /tmp/calibration/rig.toml --out /tmp/calibration/rig.toml --overwrite
+      irmocap demo --tpose --session /tmp/tpose
+      irmocap teach /tmp/tpose --models /tmp/me/models.toml --mocap /tmp/me/me.mocap
+      irmocap demo --actor --session /tmp/actor
+      irmocap export /tmp/actor --models /tmp/me/models.toml --mocap /tmp/me/me.mocap --out /tmp/walk.bvh --out /tmp/walk.c3d
+    \b
+    With cameras: irmocap cameras, then
       irmocap record --source v4l2:/dev/video0,/dev/video2 --out recordings/wand --seconds 30
-      irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
-      irmocap export takes/walk --models actor/models.toml --mocap actor/actor.mocap --out walk.bvh
     """
 
 
