@@ -56,12 +56,48 @@ def test_replay_reports_models_and_skeleton(actor_session):  # noqa: F811
 def test_replay_bad_input(actor_session, tmp_path):  # noqa: F811
     folder, _, _ = actor_session
     missing = run("replay", tmp_path / "nothing")
-    assert missing.exit_code == 1 and "not a recorded session" in missing.output
+    assert missing.exit_code == 1 and "nothing does not exist" in missing.output
     no_models = run("replay", folder / "rec", "--mocap", folder / "actor.mocap")
     assert no_models.exit_code == 2 and "--mocap needs --models" in no_models.output
     gone = run("replay", folder / "rec", "--models", tmp_path / "models.toml")
     assert gone.exit_code == 1 and "--models" in gone.output and "does not exist" in gone.output
     assert run("replay", folder / "rec", "--speed", 0).exit_code == 2
+
+
+def test_every_command_taking_a_session_says_which_mistake_the_path_is(tmp_path):
+    """A path that does not exist, a file, a folder without session.toml: each named as what it is,
+    by every command that takes a SESSION folder, with exit code 1 (never "not a recorded session"
+    for a path that is not there)."""
+    irmocap.SyntheticActor().config().save(tmp_path / "actor.mocap")
+    irmocap.save_models(tmp_path / "models.toml", irmocap.SyntheticActor().models())
+    irmocap.thesis_rig(2).save(tmp_path / "rig.toml")
+    actor = ["--models", tmp_path / "models.toml", "--mocap", tmp_path / "actor.mocap"]
+    commands = {
+        "replay": ["replay", "{}"],
+        "export": ["export", "{}", *actor, "--out", tmp_path / "out.trc"],
+        "serve": ["serve", "{}", *actor, "--vmc", "127.0.0.1:39999"],
+        "teach": ["teach", "{}", "--list"],
+        "calibrate wand": ["calibrate", "wand", "{}", "--wand-mm", 500, "--out", tmp_path / "wand.toml"],
+        "calibrate floor": ["calibrate", "floor", "{}", "--rig", tmp_path / "rig.toml"],
+        "calibrate check": ["calibrate", "check", "{}", "--rig", tmp_path / "rig.toml", "--wand-mm", 500],
+        "mask": ["mask", "{}", "--out", tmp_path / "masked.toml"],
+        "ui": ["ui", "{}"],
+    }
+    (tmp_path / "notes.txt").write_text("not a session")
+    (tmp_path / "empty").mkdir()
+    cases = {tmp_path / "nowhere": ["nowhere does not exist"],
+             tmp_path / "notes.txt": ["notes.txt is", "not a folder"],
+             tmp_path / "empty": ["empty", "session.toml"]}
+    for name, args in commands.items():
+        for path, expected in cases.items():
+            result = run(*[path if a == "{}" else a for a in args])
+            assert result.exit_code == 1, (name, path, result.output)
+            line = " ".join(result.output.split())
+            assert all(e in line for e in expected), (name, path, result.output)
+            assert "Traceback" not in result.output
+            if path.name == "nowhere":
+                assert "not a recorded session" not in line, (name, result.output)
+    assert not (tmp_path / "out.trc").exists() and not (tmp_path / "wand.toml").exists()
 
 
 def test_export_writes_every_format_readers_open(actor_session, tmp_path):  # noqa: F811

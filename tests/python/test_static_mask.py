@@ -126,7 +126,7 @@ def test_mask_on_a_folder_that_is_not_a_session_or_holds_no_empty_frames_says_so
     (tmp_path / "notes").mkdir()
     result = run("mask", tmp_path / "notes", "--out", tmp_path / "rig.toml")
     assert result.exit_code == 1
-    assert "is not a recorded session" in result.output
+    assert "notes is a folder without session.toml" in " ".join(result.output.split())
     walk = simulate.render_walking_session(tmp_path / "walk", rig=walking_rig(), options=reflections(), max_frames=30)
     result = run("mask", walk, "--out", tmp_path / "rig.toml")
     assert result.exit_code == 1

@@ -8,7 +8,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
+from .common import (check_session_folder, console, frames_progress, friendly_errors, progress_callback,
+                     refuse_overwrite, table)
 
 # Exit code of `calibrate check` when the rig has drifted (1 is an error, 2 a usage error).
 EXIT_DRIFTED = 3
@@ -122,6 +123,7 @@ def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, o
     Example:
       irmocap calibrate wand recordings/wand --wand-mm 500 --out rig.toml
     """
+    check_session_folder(session, "the wand wave `irmocap record` wrote")
     if single_marker == (wand_mm is not None):
         raise click.UsageError("give either --wand-mm LENGTH or --single-marker")
     if wand_mm is not None and wand_mm <= 0:
@@ -160,6 +162,7 @@ def floor(session: Path, rig_path: Path, x_leg_mm: float, y_leg_mm: float, marke
     Example:
       irmocap calibrate floor recordings/lframe --rig rig.toml --marker-height-mm 7
     """
+    check_session_folder(session, "the L-frame take `irmocap record` wrote")
     rig = _core.Rig.load(rig_path)
     spec = _core.LFrameSpec(x_leg_mm, y_leg_mm, marker_height_mm)
     _, _, blobs = _core.detect_session_blobs(session)
@@ -190,6 +193,7 @@ def check(session: Path, rig_path: Path, wand_mm: float, max_rms_mm: float) -> N
     Example:
       irmocap calibrate check recordings/wand2 --rig rig.toml --wand-mm 500
     """
+    check_session_folder(session, "the wand wave `irmocap record` wrote")
     if wand_mm <= 0:
         raise click.BadParameter(f"the wand length must be > 0 mm, got {wand_mm}", param_hint="--wand-mm")
     rig = _core.Rig.load(rig_path)

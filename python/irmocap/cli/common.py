@@ -80,11 +80,20 @@ def session_options(command: Callable) -> Callable:
     return click.argument("session", type=click.Path(path_type=Path))(command)
 
 
+def check_session_folder(session: Path, what: str = "the folder that `irmocap record` wrote") -> None:
+    """A SESSION argument is a recorded session's folder: say which of the usual mistakes it is (a
+    path that does not exist, a file, a folder without session.toml) and what to give instead."""
+    if not session.exists():
+        raise click.ClickException(f"{session} does not exist: give a recorded session, {what}")
+    if not session.is_dir():
+        raise click.ClickException(f"{session} is a file, not a folder: give a recorded session, {what}")
+    if not (session / "session.toml").is_file():
+        raise click.ClickException(f"{session} is a folder without session.toml, not a recorded session: give {what}")
+
+
 def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, **options) -> _core.Session:
     """A replay Session with checks that name the missing file and what to do."""
-    if not (session / "session.toml").is_file():
-        raise click.ClickException(f"{session} is not a recorded session (no session.toml): give the folder that "
-                                   "`irmocap record` wrote")
+    check_session_folder(session)
     for path, what in ((models, "--models"), (mocap, "--mocap"), (rig, "--rig")):
         if path is not None and not path.is_file():
             raise click.ClickException(f"{what} {path} does not exist")

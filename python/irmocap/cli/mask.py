@@ -7,7 +7,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, progress_callback, refuse_overwrite, table
+from .common import (check_session_folder, console, frames_progress, friendly_errors, progress_callback,
+                     refuse_overwrite, table)
 
 
 def mask_table(title: str, rig: _core.Rig, cameras=None):
@@ -58,6 +59,7 @@ def mask(session: Path, out: Path, rig_path: Path | None, threshold: int, margin
       irmocap record --source aravis --seconds 3 --out recordings/empty
       irmocap mask recordings/empty --rig studio/rig.toml --out studio/rig.toml --overwrite
     """
+    check_session_folder(session, "the folder `irmocap record` wrote while the volume was empty")
     refuse_overwrite(out, overwrite)
     out_folder = out.parent if str(out.parent) else Path(".")
     if not out_folder.is_dir():
