@@ -208,16 +208,27 @@ void MocapConfig::Save(const std::filesystem::path& path) const {
 }
 
 std::string MocapConfig::Listing() const {
-  std::ostringstream out;
-  out << "MoCap configuration for actor '" << actor << "'\n";
+  struct Row {
+    std::string name, value, meaning;
+  };
+  std::vector<Row> rows;
   for (const MocapParameter& p : MocapParameters()) {
     if (p.section().empty()) continue;  // the actor, named above
-    const std::string value = p.ValueText(*this) + (p.unit[0] ? std::string(" ") + p.unit : "");
-    out << "  " << std::left << std::setw(34) << p.name << std::setw(28) << value << p.meaning << "\n";
+    rows.push_back({p.name, p.ValueText(*this) + (p.unit[0] ? std::string(" ") + p.unit : ""), p.meaning});
   }
-  for (const LimbModel& limb : limb_models) {
-    out << "  " << std::left << std::setw(34) << ("limb_model." + limb.joint) << std::setw(28) << ("\"" + limb.model + "\"")
-        << "rigid model giving this joint\n";
+  for (const LimbModel& limb : limb_models)
+    rows.push_back({"limb_model." + limb.joint, "\"" + limb.model + "\"", "rigid model giving this joint"});
+  // Each column as wide as its widest entry and two spaces more: a name never runs into its value.
+  size_t name_width = 0, value_width = 0;
+  for (const Row& row : rows) {
+    name_width = std::max(name_width, row.name.size() + 2);
+    value_width = std::max(value_width, row.value.size() + 2);
+  }
+  std::ostringstream out;
+  out << "MoCap configuration for actor '" << actor << "'\n";
+  for (const Row& row : rows) {
+    out << "  " << std::left << std::setw(static_cast<int>(name_width)) << row.name
+        << std::setw(static_cast<int>(value_width)) << row.value << row.meaning << "\n";
   }
   return out.str();
 }

@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
+import sys
 import tempfile
+import textwrap
 import tomllib
 from pathlib import Path
 
@@ -44,7 +47,66 @@ def show(mocap: Path) -> None:
     Example:
       irmocap config show actor.mocap > parameters.txt
     """
-    click.echo(_load(mocap).listing())
+    click.echo(parameter_table(_load(mocap), _output_width()))
+
+
+def _output_width() -> int | None:
+    """The terminal's width (COLUMNS when set); None when the listing goes to a file or a pipe."""
+    if "COLUMNS" in os.environ or sys.stdout.isatty():
+        return shutil.get_terminal_size().columns
+    return None
+
+
+def _value_text(value, unit: str) -> str:
+    def number(v) -> str:
+        return str(int(v)) if isinstance(v, float) and v.is_integer() else repr(v)
+
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, (int, float)):
+        text = number(value)
+    elif isinstance(value, str):
+        text = json.dumps(value)
+    else:
+        text = "[" + ", ".join(number(v) for v in value) + "]"
+    return f"{text} {unit}" if unit else text
+
+
+# Below this many characters for the meaning column, the meaning goes on the line under its parameter.
+MIN_MEANING_COLUMN = 24
+
+
+def parameter_table(config: _core.MocapConfig, width: int | None) -> str:
+    """Every parameter as NAME  VALUE UNIT  MEANING in columns as wide as their widest entry, two
+    spaces apart, so a name never runs into its value. Fitted to `width` characters (None: one
+    line per parameter): the meaning wraps in its column, or, on a narrow terminal, goes under the
+    name, and the value too when even the two columns do not fit."""
+    rows = [(p["name"], _value_text(config.get(p["name"]), p["unit"]), p["meaning"])
+            for p in _core.MocapConfig.parameters() if p["name"] != "actor"]
+    rows += [(f"limb_model.{m.joint}", json.dumps(m.model), "rigid model giving this joint") for m in config.limb_models]
+    name_width = max(len(name) for name, _, _ in rows) + 2
+    value_width = max(len(value) for _, value, _ in rows) + 2
+    meaning_column = 2 + name_width + value_width
+    title = f"MoCap configuration for actor {json.dumps(config.actor)}"
+    lines = textwrap.wrap(title, max(width, 20), break_long_words=False) if width else [title]
+    for name, value, meaning in rows:
+        if width is None:
+            lines.append(f"  {name:<{name_width}}{value:<{value_width}}{meaning}")
+        elif width - meaning_column >= MIN_MEANING_COLUMN:
+            wrapped = textwrap.wrap(meaning, width - meaning_column, break_long_words=False) or [""]
+            lines.append(f"  {name:<{name_width}}{value:<{value_width}}{wrapped[0]}")
+            lines += [" " * meaning_column + more for more in wrapped[1:]]
+        else:
+            under = "      "
+            if 2 + name_width + len(value) <= width:
+                lines.append(f"  {name:<{name_width}}{value}")
+            elif 2 + len(name) + 2 + len(value) <= width:
+                lines.append(f"  {name}  {value}")
+            else:
+                lines += [f"  {name}", under + value]
+            lines += textwrap.wrap(meaning, max(width, len(under) + 12), initial_indent=under, subsequent_indent=under,
+                                   break_long_words=False)
+    return "\n".join(line.rstrip() for line in lines)
 
 
 def _parse_value(key: str, text: str, current):
