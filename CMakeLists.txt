@@ -35,6 +35,8 @@ find_library(OSCPACK_LIBRARY oscpack REQUIRED)
 # libdeflate (Debian libdeflate-dev): the recorder's fast PNG compression, private to source.
 find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
 find_library(LIBDEFLATE_LIBRARY deflate REQUIRED)
+# libpng (Debian libpng-dev): the replay source decodes recorded PNGs with it, private to source.
+find_package(PNG REQUIRED)
 # Aravis 0.8 (Debian libaravis-dev): GigE Vision / USB3 Vision cameras, private to source.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)

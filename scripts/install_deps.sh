@@ -8,7 +8,7 @@ cd "$here"
 
 # libusb-1.0-0-dev: aravis-0.8.pc requires libusb-1.0.pc, which libaravis-dev does not pull in.
 debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libglm-dev libtomlplusplus-dev libeigen3-dev
-                 libceres-dev liboscpack-dev libdeflate-dev libaravis-dev libusb-1.0-0-dev aravis-tools
+                 libceres-dev liboscpack-dev libdeflate-dev libpng-dev libaravis-dev libusb-1.0-0-dev aravis-tools
                  libgtest-dev libgmock-dev python3-venv python3-dev)
 # Third-party readers the tests check our outputs with (Blender imports our BVH headless, assimp
 # our CSM), the browser the `irmocap ui` tests drive (chromium, through playwright) and three.js,

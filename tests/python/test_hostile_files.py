@@ -186,6 +186,45 @@ except irmocap.FileError as error:
     assert "cam0/000002.png: is a folder, not a regular file" in result.stdout
 
 
+def broken_png(whole: bytes, how: str) -> bytes:
+    """`whole` cut in half, or its deflate data scrambled under a recomputed (valid) CRC."""
+    import struct
+    import zlib
+    if how == "truncated":
+        return whole[: len(whole) // 2]
+    at = 8 + 25  # the signature and the IHDR chunk: the first IDAT
+    length, kind = struct.unpack(">I4s", whole[at:at + 8])
+    assert kind == b"IDAT"
+    data = bytearray(whole[at + 8:at + 8 + length])
+    for i in range(2, len(data), 7):
+        data[i] ^= 0x5A
+    chunk = struct.pack(">I4s", length, kind) + bytes(data) + struct.pack(">I", zlib.crc32(kind + bytes(data)))
+    return whole[:at] + chunk + whole[at + 12 + length:]
+
+
+@pytest.mark.parametrize("how", ["truncated", "scrambled"])
+def test_a_broken_png_in_a_session_is_our_one_error_and_no_libpng_text(small_session, tmp_path, how):
+    """libpng (through OpenCV's decoder) once printed "libpng error: ..." to stderr before our error."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    folder = tmp_path / "session"
+    shutil.copytree(small_session, folder)
+    image = folder / "cam1" / "000004.png"
+    image.write_bytes(broken_png(image.read_bytes(), how))
+    result = subprocess.run([sys.executable, "-c", "from irmocap.cli import main; main()", "replay", str(folder)],
+                            capture_output=True, text=True, timeout=120, env=os.environ.copy())
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "libpng" not in result.stderr and "libpng" not in result.stdout, result.stderr
+    error = " ".join(result.stderr.split())
+    assert f"Error: {image}: not a readable PNG image (" in error, result.stderr
+    assert "frame 4 of camera 'cam1'" in error and "re-record" in error, result.stderr
+    if how == "truncated":
+        assert "truncated" in error, result.stderr
+    assert "Traceback" not in result.stderr
+
+
 # --- Rigs, actors, sessions: integers checked before they narrow, numbers finite --------------
 
 def rig_text(tmp_path) -> str:

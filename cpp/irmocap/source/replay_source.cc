@@ -5,12 +5,12 @@
 #include <fstream>
 #include <mutex>
 #include <thread>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "irmocap/util/check.h"
 #include "irmocap/source/image_checksum.h"
+#include "irmocap/source/png_reader.h"
 #include "irmocap/util/clock.h"
 #include "irmocap/util/regular_file.h"
 
@@ -256,18 +256,21 @@ void ReplaySource::DecodeCamera(size_t c, uint64_t index, FrameBuffer& buffer) {
       if (size < 8 || !std::equal(kPngSignature, kPngSignature + 8, decoder.file_bytes.data())) {
         IRMOCAP_THROW(FileError) << path.string() << ": not a PNG file (corrupt, or written in another format)";
       }
-      cv::Mat encoded(1, static_cast<int>(size), CV_8UC1, decoder.file_bytes.data());
-      cv::Mat decoded = target;  // imdecode writes in place when size and type match
-      cv::imdecode(encoded, cv::IMREAD_UNCHANGED, &decoded);
-      if (decoded.empty()) {
-        IRMOCAP_THROW(FileError) << path.string() << ": not a readable image (corrupt or truncated PNG)";
+      // libpng through our handlers: a broken file is this one error, and nothing on stderr.
+      const PngDecodeResult png = DecodeGreyPng(decoder.file_bytes, static_cast<uint32_t>(buffer.width),
+                                                static_cast<uint32_t>(buffer.height), buffer.data(),
+                                                static_cast<size_t>(buffer.width));
+      if (png.status == PngDecodeResult::Status::kUnreadable) {
+        IRMOCAP_THROW(FileError) << path.string() << ": not a readable PNG image (" << png.problem << "): frame "
+                                 << index << " of camera '" << cameras_[c].name
+                                 << "'; replace the file or re-record the take";
       }
-      if (decoded.type() != CV_8UC1 || decoded.cols != buffer.width || decoded.rows != buffer.height) {
-        IRMOCAP_THROW(FileError) << path.string() << ": image is " << decoded.cols << "x" << decoded.rows << " "
-                                 << DescribeType(decoded.type()) << " but rig camera '" << cameras_[c].name
-                                 << "' needs " << buffer.width << "x" << buffer.height << " 8-bit grey";
+      if (png.status == PngDecodeResult::Status::kOtherImage) {
+        IRMOCAP_THROW(FileError) << path.string() << ": image is " << png.header.width << "x" << png.header.height
+                                 << " " << png.header.Describe() << " but rig camera '" << cameras_[c].name
+                                 << "' needs " << buffer.width << "x" << buffer.height << " 8-bit grey (frame "
+                                 << index << ")";
       }
-      if (decoded.data != buffer.data()) decoded.copyTo(target);
     }
   }
 }

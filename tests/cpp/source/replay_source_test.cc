@@ -126,11 +126,69 @@ TEST_F(ReplayTest, CorruptImageNamesTheFile) {
   EXPECT_NE(error.find("corrupt"), std::string::npos) << error;
 }
 
+// PNG's CRC-32 of `size` bytes, to rewrite a chunk's CRC after changing its data.
+uint32_t Crc32(const uint8_t* data, size_t size) {
+  uint32_t crc = 0xFFFFFFFFu;
+  for (size_t i = 0; i < size; ++i) {
+    crc ^= data[i];
+    for (int k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+  }
+  return ~crc;
+}
+
+std::vector<uint8_t> ReadBytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void WriteBytes(const std::filesystem::path& path, const std::vector<uint8_t>& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+}
+
+// A broken PNG is our one error naming the file and the frame, and libpng prints nothing (OpenCV's
+// decoder let it print "libpng error: ..." to stderr first).
+TEST_F(ReplayTest, TruncatedOrCorruptPngIsOneErrorAndNothingOnStderr) {
+  const auto path = Write("broken_png", ImageStorage::kPng);
+  const auto image = path / "cam1" / "000004.png";
+  const std::vector<uint8_t> whole = ReadBytes(image);
+  // Cut in half; then the deflate data broken under a valid CRC (only a faulty writer does this,
+  // so a check of the chunks alone would pass it on to libpng).
+  std::vector<uint8_t> broken = whole;
+  const size_t idat = 8 + 25;  // signature, IHDR chunk
+  ASSERT_EQ(std::string(broken.begin() + idat + 4, broken.begin() + idat + 8), "IDAT");
+  const size_t idat_length = static_cast<size_t>(broken[idat]) << 24 | broken[idat + 1] << 16 | broken[idat + 2] << 8 | broken[idat + 3];
+  for (size_t i = idat + 8 + 2; i < idat + 8 + idat_length; i += 7) broken[i] ^= 0x5A;
+  const uint32_t crc = Crc32(broken.data() + idat + 4, 4 + idat_length);
+  for (int k = 0; k < 4; ++k) broken[idat + 8 + idat_length + k] = static_cast<uint8_t>(crc >> (24 - 8 * k));
+  for (const auto& [bytes, reason] : {std::pair{std::vector<uint8_t>(whole.begin(), whole.begin() + whole.size() / 2),
+                                                std::string("truncated")},
+                                      std::pair{broken, std::string("")}}) {
+    WriteBytes(image, bytes);
+    ::testing::internal::CaptureStderr();
+    const std::string error = ReplayError(path);
+    const std::string printed = ::testing::internal::GetCapturedStderr();
+    EXPECT_EQ(printed, "");
+    EXPECT_NE(error.find("cam1/000004.png: not a readable PNG image ("), std::string::npos) << error;
+    EXPECT_NE(error.find("frame 4 of camera 'cam1'"), std::string::npos) << error;
+    EXPECT_NE(error.find(reason), std::string::npos) << error;
+  }
+  WriteBytes(image, whole);
+  EXPECT_EQ(ReplayAll(path).size(), 12u);  // the same file whole replays
+}
+
 TEST_F(ReplayTest, WrongImageSizeOrTypeNamesTheFile) {
   const auto path = Write("size", ImageStorage::kPng);
   cv::imwrite((path / "cam0" / "000001.png").string(), cv::Mat(100, 100, CV_8UC3, cv::Scalar(1, 2, 3)));
   const std::string error = ReplayError(path);
   EXPECT_NE(error.find("000001.png: image is 100x100 8-bit colour"), std::string::npos) << error;
+  cv::imwrite((path / "cam0" / "000001.png").string(),
+              cv::Mat(rig_[0].model.height, rig_[0].model.width, CV_16UC1, cv::Scalar(1000)));
+  const std::string deep = ReplayError(path);
+  const std::string size = std::to_string(rig_[0].model.width) + "x" + std::to_string(rig_[0].model.height);
+  EXPECT_NE(deep.find("000001.png: image is " + size + " 16-bit grey but rig camera 'cam0' needs " + size + " 8-bit grey"),
+            std::string::npos)
+      << deep;
 }
 
 TEST_F(ReplayTest, TruncatedVideoNamesTheFile) {
