@@ -4,6 +4,7 @@
 #include "irmocap/io/bvh.h"
 #include "irmocap/io/c3d.h"
 #include "irmocap/io/csm.h"
+#include "irmocap/io/point_kinds.h"
 #include "irmocap/io/raw.h"
 #include "irmocap/io/trc.h"
 
@@ -99,17 +100,23 @@ void BindIo(py::module_& m) {
         out["positions_mm"] = positions;
         out["residuals_mm"] = residuals;
         out["camera_masks"] = masks;
+        out["point_kinds"] = c3d.point_kinds;
         return out;
       },
       py::arg("path"),
       "Read a C3D file's 3D points: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3)\n"
-      "in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N)}.");
+      "in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N),\n"
+      "'point_kinds': per label 'marker' or the model output it is ('angle', 'force', 'moment', 'power',\n"
+      "'scalar', 'reaction' as POINT:ANGLES ... list them; 'segment', 'centre of mass', 'joint centre' by\n"
+      "Plug-in-Gait's names; 'model output': a further list POINT:TYPE_GROUPS names)}.");
   m.def(
       "write_c3d",
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
          double rate_hz, const py::object& residuals_mm, const py::object& camera_masks,
-         std::vector<std::string> descriptions, uint32_t first_frame, bool overwrite) {
+         std::vector<std::string> descriptions, uint32_t first_frame, bool overwrite,
+         std::vector<std::string> point_kinds) {
         C3dPoints c3d;
+        c3d.point_kinds = std::move(point_kinds);
         c3d.num_frames = PositionsFromArray(positions_mm, labels.size(), &c3d.positions_mm);
         c3d.rate_hz = rate_hz;
         c3d.first_frame = first_frame;
@@ -132,8 +139,11 @@ void BindIo(py::module_& m) {
       py::arg("path"), py::arg("labels"), py::arg("positions_mm"), py::arg("rate_hz"),
       py::arg("residuals_mm") = py::none(), py::arg("camera_masks") = py::none(),
       py::arg("descriptions") = std::vector<std::string>{}, py::arg("first_frame") = 1, py::arg("overwrite") = false,
+      py::arg("point_kinds") = std::vector<std::string>{},
       "Write labelled 3D points (F, N, 3) mm as a C3D file (Intel float), atomically; NaN = invalid.\n"
-      "Refuses to overwrite an existing file unless overwrite=True.");
+      "Refuses to overwrite an existing file unless overwrite=True. point_kinds (one per label, as\n"
+      "read_c3d gives them; empty: all markers) lists the angles, forces, moments, powers, scalars and\n"
+      "reactions in POINT:ANGLES ... and POINT:TYPE_GROUPS, as Vicon Nexus does.");
   m.def(
       "read_trc",
       [](const std::filesystem::path& path) {
@@ -144,9 +154,14 @@ void BindIo(py::module_& m) {
         }
         py::dict out = TrajectoriesDict(trc);
         out["units"] = trc.units;
+        std::vector<std::string> kinds;  // a TRC has no lists: Plug-in-Gait's output names tell
+        for (const std::string& label : trc.labels) kinds.emplace_back(PlugInGaitPointKind(label));
+        out["point_kinds"] = kinds;
         return out;
       },
-      py::arg("path"), "Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.");
+      py::arg("path"),
+      "Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps,\n"
+      "'point_kinds': per label 'marker' or, by Plug-in-Gait's output names, the model output it is}.");
   m.def(
       "write_trc",
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,

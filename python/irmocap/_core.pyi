@@ -2597,7 +2597,10 @@ def raw_capacity(memory_budget_bytes: typing.SupportsInt | typing.SupportsIndex)
 def read_c3d(path: os.PathLike | str | bytes) -> dict:
     """
     Read a C3D file's 3D points: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3)
-    in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N)}.
+    in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N),
+    'point_kinds': per label 'marker' or the model output it is ('angle', 'force', 'moment', 'power',
+    'scalar', 'reaction' as POINT:ANGLES ... list them; 'segment', 'centre of mass', 'joint centre' by
+    Plug-in-Gait's names; 'model output': a further list POINT:TYPE_GROUPS names)}.
     """
 def read_csm(path: os.PathLike | str | bytes) -> dict:
     """
@@ -2613,7 +2616,8 @@ def read_raw(path: os.PathLike | str | bytes) -> numpy.typing.NDArray[numpy.floa
     """
 def read_trc(path: os.PathLike | str | bytes) -> dict:
     """
-    Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps}.
+    Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps,
+    'point_kinds': per label 'marker' or, by Plug-in-Gait's output names, the model output it is}.
     """
 def read_wand_session(folder: os.PathLike | str | bytes, wand_length_mm: typing.SupportsFloat | typing.SupportsIndex, detector: BlobDetectorOptions | None = None, progress: typing.Any = None) -> WandRecording:
     """
@@ -2698,10 +2702,12 @@ def write_bvh(path: os.PathLike | str | bytes, joints_mm: typing.Any, rotations:
     joint rotations (rotations = world_from_joint (R, 20, 3, 3), e.g. SkeletonFitter.fit_trial()['rotations']).
     unit_mm = 10 writes centimetres. Y up: world (x, y, z) -> (x, z, -y). Atomic; refuses to overwrite.
     """
-def write_c3d(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[str], positions_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex, residuals_mm: typing.Any = None, camera_masks: typing.Any = None, descriptions: collections.abc.Sequence[str] = [], first_frame: typing.SupportsInt | typing.SupportsIndex = 1, overwrite: bool = False) -> None:
+def write_c3d(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[str], positions_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex, residuals_mm: typing.Any = None, camera_masks: typing.Any = None, descriptions: collections.abc.Sequence[str] = [], first_frame: typing.SupportsInt | typing.SupportsIndex = 1, overwrite: bool = False, point_kinds: collections.abc.Sequence[str] = []) -> None:
     """
     Write labelled 3D points (F, N, 3) mm as a C3D file (Intel float), atomically; NaN = invalid.
-    Refuses to overwrite an existing file unless overwrite=True.
+    Refuses to overwrite an existing file unless overwrite=True. point_kinds (one per label, as
+    read_c3d gives them; empty: all markers) lists the angles, forces, moments, powers, scalars and
+    reactions in POINT:ANGLES ... and POINT:TYPE_GROUPS, as Vicon Nexus does.
     """
 def write_csm(path: os.PathLike | str | bytes, labels: collections.abc.Sequence[str], positions_mm: typing.Any, rate_hz: typing.SupportsFloat | typing.SupportsIndex, first_frame: typing.SupportsInt | typing.SupportsIndex = 1, overwrite: bool = False) -> None:
     """

@@ -110,3 +110,35 @@ def test_blender_imports_our_bvh_with_our_joint_positions(take, tmp_path):
     errors = joint_errors(positions, joints)
     print(f"Blender: max {np.nanmax(errors):.3f} mm, RMS {np.sqrt(np.nanmean(errors ** 2)):.3f} mm")
     assert np.nanmax(errors) < 1.0
+
+
+def test_blender_imports_our_bvh_at_human_size_and_its_frame_rate_with_the_settings_we_print(take, tmp_path):
+    """Blender's default import makes a 160 m actor at 24 frames/s (the file is in cm at 100 Hz):
+    the hint `export` and `label` print, `export --help` and the README give the settings, and with
+    exactly those Blender makes an actor 1.5-2.1 m tall playing at the file's rate."""
+    from click.testing import CliRunner
+
+    from irmocap.cli import main
+    from irmocap.cli.common import BVH_IMPORT_HINT
+
+    assert BVH_IMPORT_HINT == "BVH is in cm: in Blender import with Scale 0.01 and 'Update Scene FPS'"
+    scale = float(re.search(r"Scale ([0-9.]+)", BVH_IMPORT_HINT).group(1))
+    help_text = " ".join(CliRunner().invoke(main, ["export", "--help"]).output.split())
+    assert "Scale 0.01" in help_text and "'Update Scene FPS'" in help_text and "global_scale=0.01" in help_text
+    readme = " ".join((HERE.parents[1] / "README.md").read_text().split())
+    assert BVH_IMPORT_HINT in readme and "global_scale=0.01, update_scene_fps=True" in readme
+
+    path, _ = take
+    rate_hz = 1.0 / float(re.search(r"Frame Time: ([0-9.eE+-]+)", path.read_text()).group(1))
+    assert shutil.which("blender"), "Blender is not installed: scripts/install_deps.sh installs it (Debian 'blender')"
+    out = tmp_path / "blender.json"
+    run = subprocess.run(["blender", "-b", "--factory-startup", "--python", str(HERE / "blender_bvh_positions.py"), "--",
+                          str(path), str(out), str(scale), "1"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0 and out.exists(), run.stdout[-2000:] + run.stderr[-2000:]
+    result = json.loads(out.read_text())
+    assert result["fps"] == pytest.approx(rate_hz) and rate_hz == 100.0
+    heights = []
+    for heads, tails in zip(result["frames"], result["tails"]):
+        z = [p[2] for p in list(heads.values()) + list(tails.values())]
+        heights.append(max(z) - min(z))  # Blender units: metres at this scale
+    assert 1.5 <= np.median(heights) <= 2.1, np.median(heights)

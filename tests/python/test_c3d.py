@@ -58,6 +58,63 @@ def test_our_reader_agrees_with_ezc3d_on_real_files(name: str) -> None:
     np.testing.assert_allclose(ours["positions_mm"], theirs, rtol=0, atol=1e-9, equal_nan=True)
 
 
+OUTPUT_LISTS = {"ANGLES": "angle", "FORCES": "force", "MOMENTS": "moment", "POWERS": "power", "SCALARS": "scalar"}
+
+
+def test_a_vicon_plug_in_gait_trial_has_its_35_markers_and_158_model_outputs() -> None:
+    """PiG_Motion-FlatFoot-One (Vicon) stores 193 points: 35 markers, 80 outputs its POINT:ANGLES,
+    FORCES, MOMENTS and POWERS list, and 78 more known by Plug-in-Gait's names (19 segments x 4
+    points, the centre of mass and its floor projection)."""
+    from irmocap import plug_in_gait
+    path = REAL / "PiG_Motion-FlatFoot-One.c3d"
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    ours = irmocap.read_c3d(path)
+    kinds = dict(zip(ours["labels"], ours["point_kinds"]))
+    assert len(kinds) == 193
+    assert [label for label, kind in kinds.items() if kind == "marker"] == list(plug_in_gait.MARKERS)
+    point = ezc3d.c3d(str(path))["parameters"]["POINT"]
+    listed = 0
+    for parameter, kind in OUTPUT_LISTS.items():
+        for label in point.get(parameter, {}).get("value", []):
+            assert kinds[label.strip()] == kind, label
+            listed += 1
+    assert listed == 80
+    assert kinds["CentreOfMass"] == kinds["CentreOfMassFloor"] == "centre of mass"
+    assert sum(kind == "segment" for kind in kinds.values()) == 76 and kinds["LFEO"] == "segment"
+
+
+def test_a_trial_without_output_lists_has_its_outputs_known_by_name() -> None:
+    """hockey_ti003 lists no outputs in POINT parameters: Plug-in-Gait's names tell them; the
+    stick and puck markers stay markers."""
+    path = REAL / "hockey_ti003.c3d"
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    ours = irmocap.read_c3d(path)
+    markers = [label for label, kind in zip(ours["labels"], ours["point_kinds"]) if kind == "marker"]
+    assert len(ours["labels"]) == 124 and len(markers) == 46
+    assert "Puck" in markers and "Stick 6" in markers and "LUPA" in markers and "HEDO" not in markers
+
+
+def test_a_written_c3d_lists_its_angles_in_point_angles(tmp_path) -> None:
+    """Outputs named like no Plug-in-Gait output are known only by the file's POINT:ANGLES/FORCES."""
+    path = tmp_path / "outputs.c3d"
+    labels = ["LASI", "RASI", "knee flexion", "hip flexion", "ground reaction", "LTOE"]
+    kinds = ["marker", "marker", "angle", "angle", "force", "marker"]
+    irmocap.write_c3d(path, labels, np.ones((3, 6, 3)), 100.0, point_kinds=kinds)
+    point = ezc3d.c3d(str(path))["parameters"]["POINT"]
+    assert [v.strip() for v in point["ANGLES"]["value"]] == ["knee flexion", "hip flexion"]
+    assert [v.strip() for v in point["FORCES"]["value"]] == ["ground reaction"]
+    assert [v.strip() for v in point["TYPE_GROUPS"]["value"]] == ["ANGLES", "ANGLE", "FORCES", "FORCE"]
+    assert irmocap.read_c3d(path)["point_kinds"] == kinds
+    plain = tmp_path / "plain.c3d"
+    irmocap.write_c3d(plain, labels, np.ones((3, 6, 3)), 100.0)
+    assert irmocap.read_c3d(plain)["point_kinds"] == ["marker"] * 6
+    assert "ANGLES" not in ezc3d.c3d(str(plain))["parameters"]["POINT"]
+    with pytest.raises(ValueError, match="unknown point kind 'bone'"):
+        irmocap.write_c3d(tmp_path / "bad.c3d", labels, np.ones((3, 6, 3)), 100.0, point_kinds=["bone"] * 6)
+
+
 def test_a_c3d_trial_is_labelled_offline(tmp_path) -> None:
     """Offline labelling through the io reader: unlabeled points in a C3D file in, skeletons out."""
     actor = irmocap.SyntheticActor()

@@ -106,6 +106,9 @@ def test_export_writes_every_format_readers_open(actor_session, tmp_path):  # no
     args = [a for out in outs for a in ("--out", out)]
     result = run("export", folder / "rec", *actor_args(folder), *args, "--count", 30)
     assert result.exit_code == 0, result.output
+    assert "BVH is in cm: in Blender import with Scale 0.01 and 'Update Scene FPS'" in result.output
+    no_bvh = run("export", folder / "rec", *actor_args(folder), "--out", tmp_path / "only.trc")
+    assert no_bvh.exit_code == 0 and "BVH is in cm" not in no_bvh.output
     c3d = ezc3d.c3d(str(outs[0]))
     assert c3d["data"]["points"].shape[2] == FRAMES
     assert "head:front_left" in [label.strip() for label in c3d["parameters"]["POINT"]["LABELS"]["value"]]
@@ -209,6 +212,8 @@ def test_label_an_unlabeled_c3d_trial(tmp_path):
     assert np.nanmax(np.linalg.norm(labelled["positions_mm"][:, wrist] - truth[:, wrist], axis=1)) < 5.0
     bvh = run("label", trial, "--models", models, "--mocap", mocap, "--out", tmp_path / "labelled.bvh")
     assert bvh.exit_code == 0 and (tmp_path / "labelled.bvh").read_text().startswith("HIERARCHY")
+    assert "BVH is in cm: in Blender import with Scale 0.01 and 'Update Scene FPS'" in bvh.output
+    assert "BVH is in cm" not in result.output  # the TRC
     # Bad input.
     assert run("label", tmp_path / "none.c3d", "--models", models, "--mocap", mocap, "--out", out).exit_code == 1
     wrong = run("label", models, "--models", models, "--mocap", mocap, "--out", tmp_path / "x.trc")
@@ -219,6 +224,62 @@ def test_label_an_unlabeled_c3d_trial(tmp_path):
     broken.write_bytes(b"not a c3d file at all" * 10)
     bad = run("label", broken, "--models", models, "--mocap", mocap, "--out", tmp_path / "y.trc")
     assert bad.exit_code == 1 and "broken.c3d" in bad.output
+
+
+def summary_value(output: str, quantity: str) -> str:
+    match = re.search(rf"^\s*{re.escape(quantity)}\s+│\s+(.+?)\s*$", output, re.MULTILINE)
+    assert match, output
+    return match.group(1)
+
+
+def test_label_feeds_and_counts_only_the_markers_of_a_trial_with_model_outputs(tmp_path):
+    """A C3D whose POINT:ANGLES lists three angle points: they are neither fitted nor counted."""
+    actor = irmocap.SyntheticActor()
+    markers = np.stack([actor.pose("walking", f / 100.0)["markers_mm"] for f in range(30)])
+    angles = np.tile([[12.0, -3.0, 40.0], [5.0, 1.0, -2.0], [60.0, 0.5, 8.0]], (30, 1, 1))  # degrees, not mm
+    points = np.concatenate([markers, angles], axis=1)
+    labels = [f"U{i}" for i in range(markers.shape[1])] + ["knee flexion", "hip flexion", "ankle flexion"]
+    kinds = ["marker"] * markers.shape[1] + ["angle"] * 3
+    trial = tmp_path / "with_angles.c3d"
+    irmocap.write_c3d(trial, labels, points, 100.0, point_kinds=kinds)
+    models, mocap = tmp_path / "models.toml", tmp_path / "actor.mocap"
+    irmocap.save_models(models, actor.models())
+    actor.config().save(mocap)
+    result = run("label", trial, "--models", models, "--mocap", mocap, "--out", tmp_path / "out.trc")
+    assert result.exit_code == 0, result.output
+    assert summary_value(result.output, "markers per frame (max)") == str(markers.shape[1])
+    assert summary_value(result.output, "model outputs left out") == "3"
+    assert "left out 3 (3 angle) model outputs" in " ".join(result.output.split())
+    assert summary_value(result.output, "skeleton fitted") == "100.0 %"
+    only_angles = tmp_path / "only_angles.c3d"
+    irmocap.write_c3d(only_angles, labels[-3:], angles, 100.0, point_kinds=["angle"] * 3)
+    none = run("label", only_angles, "--models", models, "--mocap", mocap, "--out", tmp_path / "none.trc")
+    assert none.exit_code == 1 and "holds no markers" in none.output and not (tmp_path / "none.trc").exists()
+
+
+def test_label_a_vicon_plug_in_gait_trial_counts_35_markers_not_193(tmp_path):
+    """The issue's trial: 35 Plug-in-Gait markers and 158 model outputs (angles, forces, moments,
+    powers, segment points, centre of mass) stored as points."""
+    from irmocap import plug_in_gait
+    from irmocap.labelled_trial import read_labelled_trial
+    real = Path(__file__).resolve().parents[3] / "shared/data/real"
+    static_path, walk = real / "PiG_Calibration-FlatFoot-One.c3d", real / "PiG_Motion-FlatFoot-One.c3d"
+    if not static_path.is_file() or not walk.is_file():
+        pytest.skip(f"{real} has no Plug-in-Gait trials")
+    static = read_labelled_trial(static_path)
+    columns = [static.labels.index(m) for m in plug_in_gait.MARKERS]
+    models_list, config = plug_in_gait.teach_from_static(plug_in_gait.MARKERS, static.positions_mm[0][columns])
+    models, mocap = tmp_path / "models.toml", tmp_path / "subject.mocap"
+    irmocap.save_models(models, models_list)
+    config.save(mocap)
+    result = run("label", walk, "--models", models, "--mocap", mocap, "--out", tmp_path / "walk.bvh")
+    assert result.exit_code == 0, result.output
+    assert summary_value(result.output, "markers per frame (max)") == "35"
+    assert summary_value(result.output, "model outputs left out") == "158"
+    assert ("left out 158 (76 segment, 26 angle, 20 force, 18 moment, 16 power, 2 centre of mass) model outputs"
+            in " ".join(result.output.split()))
+    fitted = float(summary_value(result.output, "skeleton fitted").split()[0])
+    assert fitted > 90.0, result.output
 
 
 def test_demo_runs_the_sample_session(tmp_path):

@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "irmocap/io/marker_trajectories.h"
+#include "irmocap/io/point_kinds.h"
 #include "irmocap/util/atomic_file.h"
 #include "irmocap/util/check.h"
 #include "irmocap/util/regular_file.h"
@@ -178,6 +179,39 @@ std::vector<std::string> Strings(const Bytes& bytes, const Parameters& params, c
   return out;
 }
 
+std::string WithoutSubject(const std::string& label) {
+  const size_t colon = label.rfind(':');
+  return colon == std::string::npos ? label : label.substr(colon + 1);
+}
+
+// Each label's kind: the file's own lists of model outputs first, then Plug-in-Gait's names.
+std::vector<std::string> ReadPointKinds(const Bytes& bytes, const Parameters& params,
+                                        const std::vector<std::string>& labels) {
+  std::map<std::string, std::string> listed;  // label without its subject prefix -> kind
+  auto add = [&](const std::string& parameter, std::string_view kind) {
+    for (const std::string& label : Strings(bytes, params, "POINT:" + parameter))
+      if (!label.empty()) listed.emplace(WithoutSubject(label), kind);
+  };
+  for (std::string_view kind : PointKinds())
+    if (const auto list = C3dListOf(kind)) add(std::string(list->parameter), kind);
+  // Vicon's POINT:TYPE_GROUPS pairs each list with its unit's name ("ANGLES", "ANGLE", ...); a list
+  // it names beyond the standard six holds model outputs too.
+  for (const std::string& name : Strings(bytes, params, "POINT:TYPE_GROUPS")) {
+    const std::string group = Upper(name);
+    const bool point_parameter = group.starts_with("LABELS") || group.starts_with("DESCRIPTIONS") ||
+                                 group == "UNITS" || group.ends_with("_UNITS") || group.ends_with("_SCREEN");
+    if (group.empty() || point_parameter || KindOfC3dList(group)) continue;
+    add(group, "model output");
+  }
+  std::vector<std::string> kinds;
+  kinds.reserve(labels.size());
+  for (const std::string& label : labels) {
+    const auto it = listed.find(WithoutSubject(label));
+    kinds.emplace_back(it != listed.end() ? it->second : PlugInGaitPointKind(label));
+  }
+  return kinds;
+}
+
 // Little-endian writers for the output buffer.
 void PutU8(std::string& out, uint8_t v) { out.push_back(static_cast<char>(v)); }
 void PutI16(std::string& out, int v) {
@@ -255,6 +289,14 @@ void C3dPoints::Check() const {
   IRMOCAP_THROW_CHECK(camera_masks.empty() || camera_masks.size() == positions_mm.size())
       << "C3dPoints: camera_masks must be empty or one per position";
   IRMOCAP_THROW_CHECK(rate_hz > 0.0 && std::isfinite(rate_hz)) << "C3dPoints: rate_hz must be positive";
+  IRMOCAP_THROW_CHECK(point_kinds.empty() || point_kinds.size() == n)
+      << "C3dPoints: point_kinds must be empty or one per label (" << point_kinds.size() << " for " << n << " labels)";
+  for (const std::string& kind : point_kinds) {
+    const auto kinds = PointKinds();
+    IRMOCAP_THROW_CHECK(std::find(kinds.begin(), kinds.end(), kind) != kinds.end())
+        << "C3dPoints: unknown point kind '" << kind << "' (marker, angle, force, moment, power, scalar, reaction, "
+        << "segment, centre of mass, joint centre or model output)";
+  }
 }
 
 static C3dPoints ReadC3dUnchecked(const std::filesystem::path& path);
@@ -321,6 +363,7 @@ static C3dPoints ReadC3dUnchecked(const std::filesystem::path& path) {
   out.labels.resize(num_points);
   for (size_t i = 0; i < num_points; ++i)
     if (out.labels[i].empty()) out.labels[i] = "point" + std::to_string(i + 1);
+  out.point_kinds = ReadPointKinds(bytes, params, out.labels);
   out.descriptions = Strings(bytes, params, "POINT:DESCRIPTIONS");
   out.descriptions.resize(num_points);
   const std::vector<std::string> units = Strings(bytes, params, "POINT:UNITS");
@@ -437,6 +480,28 @@ void WriteC3d(const std::filesystem::path& path, const C3dPoints& points, const 
                                     TextColumn(descs, description_width), "point descriptions")});
     }
     list.push_back({1, "UNITS", ParameterBody(-1, {2}, "mm", "length unit")});
+    // The model outputs' lists, and POINT:TYPE_GROUPS naming them (list, unit name), as Vicon writes them.
+    std::vector<std::string> type_groups;
+    for (std::string_view kind : PointKinds()) {
+      const auto c3d_list = C3dListOf(kind);
+      if (!c3d_list) continue;
+      std::vector<std::string> listed;
+      for (size_t i = 0; i < points.point_kinds.size(); ++i)
+        if (points.point_kinds[i] == kind) listed.push_back(points.labels[i]);
+      if (listed.empty()) continue;
+      IRMOCAP_THROW_CHECK(listed.size() <= 255)
+          << "WriteC3d: " << listed.size() << " points of kind " << kind << "; a C3D list holds at most 255";
+      list.push_back({1, std::string(c3d_list->parameter),
+                      ParameterBody(-1, {label_width, static_cast<int>(listed.size())}, TextColumn(listed, label_width),
+                                    std::string(kind) + " outputs")});
+      type_groups.emplace_back(c3d_list->parameter);
+      type_groups.emplace_back(c3d_list->type_name);
+    }
+    if (!type_groups.empty()) {
+      constexpr int kWidth = 9;  // "REACTIONS"
+      list.push_back({1, "TYPE_GROUPS", ParameterBody(-1, {kWidth, static_cast<int>(type_groups.size())},
+                                                      TextColumn(type_groups, kWidth), "lists of model outputs")});
+    }
     list.push_back({-2, "ANALOG", GroupBody("analog data")});
     list.push_back({2, "USED", ParameterBody(2, {}, Int16Data(0), "no analog channels")});
     list.push_back({2, "RATE", ParameterBody(4, {}, FloatData(static_cast<float>(points.rate_hz)), "samples per second")});

@@ -9,6 +9,12 @@
 // residual (in steps of |POINT:SCALE|) << 8 | camera mask, as ezc3d reads and writes it.
 // Writing: residuals in steps of 0.1 mm (POINT:SCALE -0.1); a residual of exactly 0 means a computed
 // point (C3D's convention), so a measured one is written as at least one step.
+//
+// Model outputs (point_kinds.h): reading tells each point's kind from the file's POINT:ANGLES,
+// FORCES, MOMENTS, POWERS, SCALARS, REACTIONS and the further lists POINT:TYPE_GROUPS names, then
+// from Plug-in-Gait's output names. Writing lists the points of those six kinds in their POINT
+// parameter and POINT:TYPE_GROUPS, as Vicon Nexus does; other outputs (segment points, ...) are
+// written as points whose names say what they are.
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -29,6 +35,9 @@ struct C3dPoints {
   std::vector<Vec3d> positions_mm;     // NaN where invalid
   std::vector<float> residuals_mm;     // -1 where invalid
   std::vector<uint8_t> camera_masks;   // which of up to 7 cameras saw it (bit per camera)
+  // Per label, one of PointKinds(): "marker", or which model output it is ("angle", "segment", ...).
+  // Reading fills it; writing takes it empty (every point a marker) or one per label.
+  std::vector<std::string> point_kinds;
 
   size_t NumPoints() const { return labels.size(); }
   const Vec3d& At(size_t frame, size_t point) const { return positions_mm[frame * labels.size() + point]; }

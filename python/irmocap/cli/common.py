@@ -15,6 +15,9 @@ from .. import _core
 
 console = Console(highlight=False)
 
+# Said wherever a BVH is written: Blender's default import makes a 100x too tall actor at 24 frames/s.
+BVH_IMPORT_HINT = "BVH is in cm: in Blender import with Scale 0.01 and 'Update Scene FPS'"
+
 
 def friendly_errors(command: Callable) -> Callable:
     """Turns the engine's errors (bad files, bad values) into one clear line and exit code 1."""

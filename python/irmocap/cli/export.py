@@ -11,7 +11,8 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, open_session, rate_text, session_options, table
+from .common import (BVH_IMPORT_HINT, console, frames_progress, friendly_errors, open_session, rate_text,
+                     session_options, table)
 
 FORMATS = {".c3d": "C3D (markers with residuals and camera masks, joints)", ".trc": "TRC (joints)",
            ".csm": "CSM (joints)", ".bvh": "BVH (skeleton with rotations)", ".raw": "RAW (the thesis' joints)"}
@@ -49,6 +50,10 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
 
     Skeleton outputs (TRC, CSM, BVH, RAW) need --models and --mocap; C3D needs --models (its model
     markers carry residuals and camera masks; joints are added with --mocap).
+
+    The BVH is in centimetres at the session's frame rate: in Blender, import it with Scale 0.01
+    and 'Update Scene FPS' (Python: bpy.ops.import_anim.bvh(global_scale=0.01,
+    update_scene_fps=True)); the defaults make a 100 times too tall actor at 24 frames/s.
 
     \b
     Example:
@@ -108,6 +113,8 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         finish()
         summary.add_row(str(out), FORMATS[out.suffix.lower()].split(" ")[0], str(written()))
     console.print(summary)
+    if any(out.suffix.lower() == ".bvh" for out in outputs):
+        console.print(BVH_IMPORT_HINT)
 
 
 def _finish_raw(capture) -> None:

@@ -10,7 +10,7 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import console, frames_progress, friendly_errors, table
+from .common import BVH_IMPORT_HINT, console, frames_progress, friendly_errors, table
 
 READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
 WRITERS = (".c3d", ".trc", ".csm", ".bvh", ".raw")
@@ -31,6 +31,28 @@ def write_skeleton(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz
         _core.write_bvh(out, joints, rotations, rate_hz, overwrite=overwrite)
     else:
         _core.write_raw(out, joints, rate_hz, overwrite=overwrite)
+
+
+def physical_markers(trial: Path, data: dict) -> tuple[np.ndarray, dict[str, int]]:
+    """The trial's markers (F, M, 3) without the model outputs a lab file stores as points beside
+    them (Plug-in-Gait's angles, forces, moments, powers, segment points, centre of mass: the
+    reader's point_kinds), and how many of each kind were left out."""
+    kinds = list(data["point_kinds"])
+    is_marker = np.array([kind == "marker" for kind in kinds], dtype=bool)
+    outputs: dict[str, int] = {}
+    for kind in kinds:
+        if kind != "marker":
+            outputs[kind] = outputs.get(kind, 0) + 1
+    if not is_marker.any():
+        raise click.ClickException(f"{trial} holds no markers: its {len(kinds)} points are all model outputs "
+                                   f"({outputs_text(outputs)})")
+    return np.asarray(data["positions_mm"], dtype=float)[:, is_marker], outputs
+
+
+def outputs_text(outputs: dict[str, int]) -> str:
+    """"158 (76 segment, 26 angle, ...)": how many model outputs, of which kinds."""
+    by_count = sorted(outputs.items(), key=lambda item: (-item[1], item[0]))
+    return f"{sum(outputs.values())} (" + ", ".join(f"{n} {kind}" for kind, n in by_count) + ")"
 
 
 @click.command()
@@ -61,7 +83,8 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool) ->
     if out.exists() and not overwrite:
         raise click.ClickException(f"{out} exists: choose another --out or pass --overwrite")
     data = reader(trial)
-    points, rate_hz = np.asarray(data["positions_mm"], dtype=float), float(data["rate_hz"]) or 100.0
+    points, outputs = physical_markers(trial, data)
+    rate_hz = float(data["rate_hz"]) or 100.0
     model_list = _core.load_models(models)
     fitter = _core.SkeletonFitter(model_list, _core.MocapConfig.load(mocap))
     parts = []
@@ -79,10 +102,15 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool) ->
     frames = len(points)
     summary = table(f"{trial.name} -> {out.name}", ["Quantity", "value"])
     summary.add_row("frames", str(frames))
-    summary.add_row("markers per frame (max)", str(points.shape[1]))
+    summary.add_row("markers per frame (max)", str(int(np.isfinite(points[..., 0]).sum(axis=1).max(initial=0))))
+    summary.add_row("model outputs left out", str(sum(outputs.values())))
     summary.add_row("skeleton fitted", f"{100.0 * np.mean(fit['status'] == 0):.1f} %")
     for m, model in enumerate(model_list):
         summary.add_row(f"model {model.name} found", f"{100.0 * np.mean(fit['models_found'][:, m]):.1f} %")
     joints_known = np.all(np.isfinite(fit["joints_mm"]), axis=2)
     summary.add_row("joints known (mean of 20)", f"{joints_known.sum(axis=1).mean():.1f}")
     console.print(summary)
+    if outputs:
+        console.print(f"left out {outputs_text(outputs)} model outputs the trial stores as points (not markers)")
+    if out.suffix.lower() == ".bvh":
+        console.print(BVH_IMPORT_HINT)

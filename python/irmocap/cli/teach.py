@@ -21,7 +21,8 @@ def frame_points(source: Path, frame: int) -> tuple[np.ndarray, int]:
         if not source.is_file():
             raise click.ClickException(f"{source} does not exist")
         data = (_core.read_c3d if source.suffix.lower() == ".c3d" else _core.read_trc)(source)
-        positions = np.asarray(data["positions_mm"], dtype=float)
+        markers = [kind == "marker" for kind in data["point_kinds"]]  # not a lab's model outputs (angles, ...)
+        positions = np.asarray(data["positions_mm"], dtype=float)[:, markers]
         if not 0 <= frame < len(positions):
             raise click.BadParameter(f"{source} has frames 0..{len(positions) - 1}", param_hint="--frame")
         points = positions[frame]

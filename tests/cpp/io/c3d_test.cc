@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "irmocap/io/point_kinds.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -87,6 +88,43 @@ TEST(C3d, RefusesToOverwriteAndNamesBadFiles) {
   EXPECT_THROW(ReadC3d(path), FileError);
   EXPECT_THROW(ReadC3d(Temp("missing.c3d")), FileError);
   std::filesystem::remove(path);
+}
+
+// Model outputs stored as points: the file's own lists (POINT:ANGLES, ...) say which, and where it
+// lists nothing, Plug-in-Gait's names do.
+TEST(C3d, ModelOutputsAreToldFromMarkersByTheFilesListsAndByName) {
+  C3dPoints written = Sample(3, 8);
+  written.labels = {"LASI", "LKNE", "Knee flexion", "Ground force", "LFEO", "CentreOfMass", "Reed:LHipAngles", "LTOE"};
+  written.point_kinds = {"marker", "marker", "angle", "force", "segment", "centre of mass", "marker", "marker"};
+  const auto path = Temp("kinds.c3d");
+  std::filesystem::remove(path);
+  WriteC3d(path, written);
+  const C3dPoints read = ReadC3d(path);
+  // "Knee flexion" and "Ground force" are named by no rule: only POINT:ANGLES and POINT:FORCES tell.
+  // "Reed:LHipAngles", written as a marker, is an output by its name.
+  EXPECT_EQ(read.point_kinds, (std::vector<std::string>{"marker", "marker", "angle", "force", "segment",
+                                                         "centre of mass", "angle", "marker"}));
+  written.point_kinds = {"marker", "angle"};
+  EXPECT_THROW(WriteC3d(path, written, C3dWriteOptions{.overwrite = true}), std::invalid_argument);
+  written.point_kinds.assign(8, "bone");
+  EXPECT_THROW(WriteC3d(path, written, C3dWriteOptions{.overwrite = true}), std::invalid_argument);
+  std::filesystem::remove(path);
+}
+
+TEST(C3d, PlugInGaitOutputNames) {
+  for (const char* marker : {"LASI", "RTOE", "LFHD", "C7", "T10", "LTIB", "LTOE", "RFIN", "Stick 1", "Puck", "LHEE",
+                             "SACR", "LFOF0", "Reed:LELB", "PELVIS", "LJC"})
+    EXPECT_EQ(PlugInGaitPointKind(marker), "marker") << marker;
+  EXPECT_EQ(PlugInGaitPointKind("LKneeAngles"), "angle");
+  EXPECT_EQ(PlugInGaitPointKind("LAbsAnkleAngle"), "angle");
+  EXPECT_EQ(PlugInGaitPointKind("RGroundReactionForce"), "force");
+  EXPECT_EQ(PlugInGaitPointKind("LNormalisedGRF"), "force");
+  EXPECT_EQ(PlugInGaitPointKind("Subject:RHipMoment"), "moment");
+  EXPECT_EQ(PlugInGaitPointKind("LAnklePower"), "power");
+  EXPECT_EQ(PlugInGaitPointKind("CentreOfMassFloor"), "centre of mass");
+  for (const char* segment : {"HEDO", "PELA", "LFEL", "RTOP", "TRXO"}) EXPECT_EQ(PlugInGaitPointKind(segment), "segment");
+  EXPECT_EQ(PlugInGaitPointKind("LHJC"), "joint centre");
+  EXPECT_EQ(PlugInGaitPointKind("RAJC"), "joint centre");
 }
 
 TEST(C3d, DecFloatsConvert) {
