@@ -175,7 +175,8 @@ def test_corrupt_image_names_the_file(small_session, tmp_path):
     folder = copy_session(small_session, tmp_path / "corrupt")
     path = folder / "cam0" / "000003.png"
     path.write_bytes(path.read_bytes()[:200])  # truncated PNG
-    with pytest.raises(irmocap.FileError, match=r"cam0/000003\.png: not a readable image"):
+    with pytest.raises(irmocap.FileError, match=r"cam0/000003\.png: not a readable PNG image \(the file ends before "
+                                                r"the image does \(truncated\)\): frame 3 of camera 'cam0'"):
         for _ in irmocap.Session(source=f"replay:{folder}"):
             pass
 
