@@ -16,7 +16,7 @@ fi
 seconds="${FUZZ_SECONDS:-600}"
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(c3d trc csm raw rig models mocap session natnet_request vrpn_messages)
+  targets=(c3d trc csm raw rig models mocap session png natnet_request vrpn_messages)
 fi
 instrument="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g"
 cmake -S . -B build/fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang \

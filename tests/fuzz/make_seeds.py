@@ -36,6 +36,28 @@ def c3d_parameter_data_at(data: bytes, name: bytes, group_id: int = 1) -> int:
         at = offset_at + int.from_bytes(data[offset_at:offset_at + 2], "little", signed=True)
 
 
+def png_seeds() -> None:
+    """Recorded images (64 x 48, as fuzz_png decodes): ours, one cut in half, one with its deflate
+    data scrambled under a valid CRC, and the other formats a PNG can hold (PIL writes them)."""
+    import io
+    import zlib
+    from PIL import Image
+    image = (np.arange(64 * 48) % 251).astype(np.uint8).reshape(48, 64)
+    ours = irmocap.encode_grey_image(image, ".png")
+    put("png", "valid", ours)
+    put("png", "truncated", ours[: len(ours) // 2])
+    at = 8 + 25
+    length = struct.unpack(">I", ours[at:at + 4])[0]
+    data = bytes(b ^ 0x5A if i % 7 == 2 else b for i, b in enumerate(ours[at + 8:at + 8 + length]))
+    chunk = ours[at:at + 8] + data + struct.pack(">I", zlib.crc32(b"IDAT" + data))
+    put("png", "scrambled", ours[:at] + chunk + ours[at + 12 + length:])
+    for name, picture in (("grey_1bit", Image.fromarray(image > 120)), ("grey_16bit", Image.fromarray(image.astype(np.uint16) * 200)),
+                          ("colour", Image.fromarray(np.dstack([image] * 3))), ("palette", Image.fromarray(image).convert("P"))):
+        out = io.BytesIO()
+        picture.save(out, format="PNG")
+        put("png", name, out.getvalue())
+
+
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -87,6 +109,7 @@ def main() -> None:
         put("session", "frame_count_huge",
             re.sub(rb"frame_count = \d+", b"frame_count = 1099511627776", toml) + b"\n%%\n" + csv)
 
+    png_seeds()
     put("natnet_request", "connect", b"\x00\x00\x05\x00Ping\x00")
     put("natnet_request", "modeldef", b"\x04\x00\x00\x00")
     put("natnet_request", "bitstream", b"\x02\x00\x0a\x00Bitstream\x00")
