@@ -51,8 +51,9 @@ def png_seeds() -> None:
     data = bytes(b ^ 0x5A if i % 7 == 2 else b for i, b in enumerate(ours[at + 8:at + 8 + length]))
     chunk = ours[at:at + 8] + data + struct.pack(">I", zlib.crc32(b"IDAT" + data))
     put("png", "scrambled", ours[:at] + chunk + ours[at + 12 + length:])
-    for name, picture in (("grey_1bit", Image.fromarray(image > 120)), ("grey_16bit", Image.fromarray(image.astype(np.uint16) * 200)),
-                          ("colour", Image.fromarray(np.dstack([image] * 3))), ("palette", Image.fromarray(image).convert("P"))):
+    others = {"grey_1bit": Image.fromarray(image > 120), "grey_16bit": Image.fromarray(image.astype(np.uint16) * 200),
+              "colour": Image.fromarray(np.dstack([image] * 3)), "palette": Image.fromarray(image).convert("P")}
+    for name, picture in others.items():
         out = io.BytesIO()
         picture.save(out, format="PNG")
         put("png", name, out.getvalue())

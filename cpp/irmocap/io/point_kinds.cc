@@ -60,8 +60,8 @@ std::string_view PlugInGaitPointKind(std::string_view label) {
       if (name.substr(0, 3) == segment) return "segment";
   }
   // Virtual joint centres: L/R + hip, knee, ankle, shoulder, elbow, wrist + JC.
-  if (name.size() == 4 && (name[0] == 'L' || name[0] == 'R') && std::string_view("HKASEW").find(name[1]) != std::string_view::npos &&
-      name.substr(2) == "JC") {
+  const bool side = name.size() == 4 && (name[0] == 'L' || name[0] == 'R');
+  if (side && std::string_view("HKASEW").find(name[1]) != std::string_view::npos && name.substr(2) == "JC") {
     return "joint centre";
   }
   return kMarkerKind;

@@ -3,6 +3,7 @@ irmocap_add_library(source
           v4l2_device.cc v4l2_source.cc nominal_rig.cc png_writer.cc png_reader.cc recorder.cc image_checksum.cc
           frame_set_synchronizer.cc mono_pixels.cc aravis_camera.cc aravis_source.cc
   PUBLIC_DEPS irmocap_camera
-  PRIVATE_DEPS tomlplusplus::tomlplusplus opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio ${LIBDEFLATE_LIBRARY} PNG::PNG
+  PRIVATE_DEPS tomlplusplus::tomlplusplus opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio ${LIBDEFLATE_LIBRARY}
+               PNG::PNG
                PkgConfig::ARAVIS)
 target_include_directories(irmocap_source PRIVATE ${LIBDEFLATE_INCLUDE_DIR})

@@ -122,7 +122,8 @@ TEST(C3d, PlugInGaitOutputNames) {
   EXPECT_EQ(PlugInGaitPointKind("Subject:RHipMoment"), "moment");
   EXPECT_EQ(PlugInGaitPointKind("LAnklePower"), "power");
   EXPECT_EQ(PlugInGaitPointKind("CentreOfMassFloor"), "centre of mass");
-  for (const char* segment : {"HEDO", "PELA", "LFEL", "RTOP", "TRXO"}) EXPECT_EQ(PlugInGaitPointKind(segment), "segment");
+  for (const char* segment : {"HEDO", "PELA", "LFEL", "RTOP", "TRXO"})
+    EXPECT_EQ(PlugInGaitPointKind(segment), "segment") << segment;
   EXPECT_EQ(PlugInGaitPointKind("LHJC"), "joint centre");
   EXPECT_EQ(PlugInGaitPointKind("RAJC"), "joint centre");
 }

@@ -157,7 +157,8 @@ TEST_F(ReplayTest, TruncatedOrCorruptPngIsOneErrorAndNothingOnStderr) {
   std::vector<uint8_t> broken = whole;
   const size_t idat = 8 + 25;  // signature, IHDR chunk
   ASSERT_EQ(std::string(broken.begin() + idat + 4, broken.begin() + idat + 8), "IDAT");
-  const size_t idat_length = static_cast<size_t>(broken[idat]) << 24 | broken[idat + 1] << 16 | broken[idat + 2] << 8 | broken[idat + 3];
+  size_t idat_length = 0;
+  for (int k = 0; k < 4; ++k) idat_length = idat_length << 8 | broken[idat + k];
   for (size_t i = idat + 8 + 2; i < idat + 8 + idat_length; i += 7) broken[i] ^= 0x5A;
   const uint32_t crc = Crc32(broken.data() + idat + 4, 4 + idat_length);
   for (int k = 0; k < 4; ++k) broken[idat + 8 + idat_length + k] = static_cast<uint8_t>(crc >> (24 - 8 * k));
@@ -186,9 +187,8 @@ TEST_F(ReplayTest, WrongImageSizeOrTypeNamesTheFile) {
               cv::Mat(rig_[0].model.height, rig_[0].model.width, CV_16UC1, cv::Scalar(1000)));
   const std::string deep = ReplayError(path);
   const std::string size = std::to_string(rig_[0].model.width) + "x" + std::to_string(rig_[0].model.height);
-  EXPECT_NE(deep.find("000001.png: image is " + size + " 16-bit grey but rig camera 'cam0' needs " + size + " 8-bit grey"),
-            std::string::npos)
-      << deep;
+  const std::string expected = "000001.png: image is " + size + " 16-bit grey but rig camera 'cam0' needs " + size;
+  EXPECT_NE(deep.find(expected + " 8-bit grey"), std::string::npos) << deep;
 }
 
 TEST_F(ReplayTest, TruncatedVideoNamesTheFile) {
