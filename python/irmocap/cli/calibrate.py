@@ -8,8 +8,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors,
-                     progress_callback, table)
+from .common import (check_output_writable, check_session_folder, console, exit_interrupted, frames_progress,
+                     friendly_errors, progress_callback, table)
 
 # Exit code of `calibrate check` when the rig has drifted (1 is an error, 2 a usage error).
 EXIT_DRIFTED = 3
@@ -127,6 +127,7 @@ def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, o
     Example:
       irmocap calibrate wand recordings/wand --wand-mm 500 --out rig.toml
     """
+    check_session_folder(session, "the wand wave `irmocap record` wrote")
     if single_marker == (wand_mm is not None):
         raise click.UsageError("give either --wand-mm LENGTH or --single-marker")
     if wand_mm is not None and wand_mm <= 0:
@@ -171,6 +172,7 @@ def floor(session: Path, rig_path: Path, x_leg_mm: float, y_leg_mm: float, marke
     Example:
       irmocap calibrate floor recordings/lframe --rig rig.toml --marker-height-mm 7
     """
+    check_session_folder(session, "the L-frame take `irmocap record` wrote")
     rig = _core.Rig.load(rig_path)
     check_output_writable(out or rig_path, overwrite=True, option="--out" if out else "--rig")
     spec = _core.LFrameSpec(x_leg_mm, y_leg_mm, marker_height_mm)
@@ -202,6 +204,7 @@ def check(session: Path, rig_path: Path, wand_mm: float, max_rms_mm: float) -> N
     Example:
       irmocap calibrate check recordings/wand2 --rig rig.toml --wand-mm 500
     """
+    check_session_folder(session, "the wand wave `irmocap record` wrote")
     if wand_mm <= 0:
         raise click.BadParameter(f"the wand length must be > 0 mm, got {wand_mm}", param_hint="--wand-mm")
     rig = _core.Rig.load(rig_path)

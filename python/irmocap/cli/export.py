@@ -11,7 +11,7 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import (check_output_writable, console, exit_interrupted, frames_progress, frames_text,
+from .common import (BVH_IMPORT_HINT, check_output_writable, console, exit_interrupted, frames_progress, frames_text,
                      friendly_errors, open_session, rate_text, session_options, table)
 from .quality import QualityTally, distinct_poses, min_complete_option, require_skeleton_for_min_complete
 
@@ -57,6 +57,10 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     warns when that is low (another actor's models, markers the cameras do not see). Frames
     without a fit repeat the last fitted skeleton. Ctrl-C writes every file with the frames done
     so far (exit code 130).
+
+    The BVH is in centimetres at the session's frame rate: in Blender, import it with Scale 0.01
+    and 'Update Scene FPS' (Python: bpy.ops.import_anim.bvh(global_scale=0.01,
+    update_scene_fps=True)); the defaults make a 100 times too tall actor at 24 frames/s.
 
     \b
     Example:
@@ -129,6 +133,8 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         written.append(f"{out.name} written with {frames_text(frames_written())}")
         summary.add_row(str(out), FORMATS[out.suffix.lower()].split(" ")[0], str(frames_written()))
     console.print(summary)
+    if any(out.suffix.lower() == ".bvh" for out in outputs):
+        console.print(BVH_IMPORT_HINT)
     quality = table("quality", ["Quantity", "value"])
     tally.add_rows(quality)
     if quality.row_count:

@@ -10,8 +10,8 @@ import click
 import numpy as np
 
 from .. import _core
-from .common import (check_output_writable, console, exit_interrupted, frames_progress, frames_text, friendly_errors,
-                     rate_text, table)
+from .common import (BVH_IMPORT_HINT, check_output_writable, console, exit_interrupted, frames_progress, frames_text,
+                     friendly_errors, rate_text, table)
 from .quality import QualityTally, distinct_poses, min_complete_option
 
 READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
@@ -51,6 +51,28 @@ def write_skeleton(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz
         _core.write_raw(out, joints, rate_hz, overwrite=overwrite)
 
 
+def physical_markers(trial: Path, data: dict) -> tuple[np.ndarray, dict[str, int]]:
+    """The trial's markers (F, M, 3) without the model outputs a lab file stores as points beside
+    them (Plug-in-Gait's angles, forces, moments, powers, segment points, centre of mass: the
+    reader's point_kinds), and how many of each kind were left out."""
+    kinds = list(data["point_kinds"])
+    is_marker = np.array([kind == "marker" for kind in kinds], dtype=bool)
+    outputs: dict[str, int] = {}
+    for kind in kinds:
+        if kind != "marker":
+            outputs[kind] = outputs.get(kind, 0) + 1
+    if not is_marker.any():
+        raise click.ClickException(f"{trial} holds no markers: its {len(kinds)} points are all model outputs "
+                                   f"({outputs_text(outputs)})")
+    return np.asarray(data["positions_mm"], dtype=float)[:, is_marker], outputs
+
+
+def outputs_text(outputs: dict[str, int]) -> str:
+    """"158 (76 segment, 26 angle, ...)": how many model outputs, of which kinds."""
+    by_count = sorted(outputs.items(), key=lambda item: (-item[1], item[0]))
+    return f"{sum(outputs.values())} (" + ", ".join(f"{n} {kind}" for kind, n in by_count) + ")"
+
+
 @click.command()
 @click.argument("trial", type=click.Path(path_type=Path))
 @click.option("--models", required=True, type=click.Path(path_type=Path), help="models.toml of the actor's rigid models.")
@@ -83,7 +105,8 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
             raise click.ClickException(f"{what} {path} does not exist")
     check_output_writable(out, overwrite)
     data = reader(trial)
-    points, rate_hz = np.asarray(data["positions_mm"], dtype=float), float(data["rate_hz"]) or 100.0
+    points, outputs = physical_markers(trial, data)
+    rate_hz = float(data["rate_hz"]) or 100.0
     model_list = _core.load_models(models)
     fitter = _core.SkeletonFitter(model_list, _core.MocapConfig.load(mocap))
     if not len(points):
@@ -111,11 +134,16 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     tally.add_trial(fit, [model.name for model in model_list])
     summary = table(f"{trial.name} -> {out.name}", ["Quantity", "value"])
     summary.add_row("frames", str(done) if not interrupted else f"{done} of {len(points)}")
-    summary.add_row("markers per frame (max)", str(points.shape[1]))
+    summary.add_row("markers per frame (max)", str(int(np.isfinite(points[..., 0]).sum(axis=1).max(initial=0))))
+    summary.add_row("model outputs left out", str(sum(outputs.values())))
     tally.add_rows(summary)
     joints_known = np.all(np.isfinite(fit["joints_mm"]), axis=2)
     summary.add_row("joints known (mean of 20)", f"{joints_known.sum(axis=1).mean():.1f}")
     console.print(summary)
+    if outputs:
+        console.print(f"left out {outputs_text(outputs)} model outputs the trial stores as points (not markers)")
+    if out.suffix.lower() == ".bvh":
+        console.print(BVH_IMPORT_HINT)
     poses = {out.name: distinct_poses(fit["joints_mm"], fit["rotations"])} if out.suffix.lower() == ".bvh" else None
     if interrupted:
         tally.report(bvh_poses=poses)

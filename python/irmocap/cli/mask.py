@@ -7,8 +7,8 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import (check_output_writable, console, exit_interrupted, frames_progress, friendly_errors, progress_callback,
-                     table)
+from .common import (check_output_writable, check_session_folder, console, exit_interrupted, frames_progress,
+                     friendly_errors, progress_callback, table)
 
 
 def mask_table(title: str, rig: _core.Rig, cameras=None):
@@ -59,10 +59,8 @@ def mask(session: Path, out: Path, rig_path: Path | None, threshold: int, margin
       irmocap record --source aravis --seconds 3 --out recordings/empty
       irmocap mask recordings/empty --rig studio/rig.toml --out studio/rig.toml --overwrite
     """
+    check_session_folder(session, "the folder `irmocap record` wrote while the volume was empty")
     check_output_writable(out, overwrite)
-    out_folder = out.parent if str(out.parent) else Path(".")
-    if not out_folder.is_dir():
-        raise click.ClickException(f"{out_folder} is not a folder: create it first, or choose another --out")
     options = _core.StaticMaskOptions(threshold=threshold, margin_px=margin_px)
     target = _core.Rig.load(rig_path) if rig_path is not None else None
     with frames_progress("reading the empty volume") as progress:
