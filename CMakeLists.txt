@@ -49,12 +49,16 @@ if(IRMOCAP_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
 
+# The bindings first: their unity batches are a fresh build's longest jobs, and ninja starts jobs
+# in the order the targets are defined, so they run beside the layers instead of after them.
+if(IRMOCAP_BUILD_PYTHON)
+  add_subdirectory(bindings)
+endif()
 set(CMAKE_UNITY_BUILD ${IRMOCAP_UNITY_BUILD})
 add_subdirectory(cpp)
 set(CMAKE_UNITY_BUILD OFF)  # tests, benchmarks and fuzz targets: one source each
-
 if(IRMOCAP_BUILD_PYTHON)
-  add_subdirectory(bindings)
+  irmocap_link_layer_objects(_core)
 endif()
 
 if(IRMOCAP_BUILD_TESTS)

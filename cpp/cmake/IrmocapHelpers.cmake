@@ -55,6 +55,16 @@ function(irmocap_add_library layer)
     COMPONENT cpp FILES_MATCHING PATTERN "*.h" PATTERN "internal" EXCLUDE)
 endfunction()
 
+# irmocap_link_layer_objects(<target>): links every layer's objects themselves (not the layer
+# libraries) into <target>, the Python extension: it holds the whole engine, and a tree that also
+# builds the shared layer libraries compiles each source once.
+function(irmocap_link_layer_objects target)
+  get_property(layers GLOBAL PROPERTY IRMOCAP_LAYERS)
+  foreach(layer IN LISTS layers)
+    target_link_libraries(${target} PRIVATE irmocap_${layer}_objects)
+  endforeach()
+endfunction()
+
 # irmocap_add_test(<layer> <name> [DEPS ...]): tests/cpp/<layer>/<name>_test.cc, ctest name <layer>/<name>.
 function(irmocap_add_test layer name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
