@@ -12,6 +12,10 @@ cd "$here"
 
 tests=OFF
 [ "${1:-}" = "--tests" ] && tests=ON
+# Without the tests only the extension is built (the layers' objects and _core; not the shared
+# layer libraries for C++ users, which the tests' tree adds).
+targets=(-Cbuild.targets=_core)
+[ "$tests" = ON ] && targets=()
 # A tree that already holds the tests keeps them (turning them off would not save a thing).
 if grep -q "^IRMOCAP_BUILD_TESTS:BOOL=ON" build/cpp/CMakeCache.txt 2>/dev/null; then
   tests=ON
@@ -35,6 +39,7 @@ set +e
   -Ccmake.define.BUILD_SHARED_LIBS=ON \
   -Ccmake.define.IRMOCAP_BUILD_TESTS="$tests" \
   -Ccmake.define.IRMOCAP_BUILD_BENCH="$tests" \
+  "${targets[@]}" \
   . 2>&1 | .venv/bin/python scripts/build_progress.py build/install.log
 status="${PIPESTATUS[0]}"
 set -e
