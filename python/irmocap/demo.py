@@ -149,6 +149,8 @@ def _run_actor(cameras: int, every: int, folder: Path, out) -> int:
     print(f"  pipeline per frame       median {np.median(pipeline_ms):.3f} ms, max {np.max(pipeline_ms):.3f} ms", file=out)
     print(f"  dropped frames           {stats['source_dropped']}", file=out)
     print("next", file=out)
+    if activation_hint():
+        print(f"  {activation_hint()}", file=out)
     print(f"  irmocap ui {folder} --models {models} --mocap {mocap}", file=out)
     print(f"  irmocap export {folder} --models {models} --mocap {mocap} --out walk.bvh", file=out)
     return 0 if frames > 0 and complete > 0 else 1
@@ -199,7 +201,30 @@ def _run(cameras: int, every: int, folder: Path, out) -> int:
     if all_err.size:
         print(f"  3D error vs truth        RMS {np.sqrt(np.mean(all_err**2)):.3f} mm over {all_err.size} markers", file=out)
     print(f"  dropped frames           {stats['source_dropped']}", file=out)
+    print_next_steps(folder, out)
     return 0 if frames > 0 else 1
+
+
+def activation_hint() -> str | None:
+    """`source .venv/bin/activate` when this Python is a virtual environment's (where `irmocap` is)."""
+    if sys.prefix == sys.base_prefix:
+        return None
+    return f"source {Path(sys.prefix) / 'bin' / 'activate'}"
+
+
+def print_next_steps(folder: Path, out) -> None:
+    """What to try after the plain demo: the command line on a kept session, the studio, the actor."""
+    kept = folder if not str(folder).startswith(tempfile.gettempdir() + "/irmocap-demo-") else Path("/tmp/walk")
+    print("next (irmocap --help lists every command; the README walks through them all)", file=out)
+    hint = activation_hint()
+    if hint:
+        print(f"  {hint}    # first: puts irmocap on the PATH of this shell", file=out)
+    if kept != folder:
+        print(f"  irmocap demo --session {kept}    # keep the sample session this time", file=out)
+    print(f"  irmocap replay {kept}", file=out)
+    print(f"  irmocap ui {kept}    # watch it in the browser", file=out)
+    print("  irmocap demo --actor --session /tmp/actor    # an actor with models and a skeleton", file=out)
+    print("  irmocap demo --wand --session /tmp/calibration    # calibration takes to calibrate from", file=out)
 
 
 def main(argv: list[str] | None = None) -> int:
