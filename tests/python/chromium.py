@@ -1,11 +1,26 @@
 """Debian's chromium for the browser tests (driven by PyPI playwright; no browser download).
 Software rendering only: no GPU on the test machines (SwiftShader WebGL)."""
 
+from contextlib import contextmanager
 from pathlib import Path
 
 CHROMIUM = Path("/usr/bin/chromium")
 LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
                "--no-first-run", "--disable-sync", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
+
+
+@contextmanager
+def running_studio(spec, workdir: Path):
+    """A SessionRunner for `spec` playing, served by a studio on a free port: (runner, background)."""
+    from irmocap.ui import BackgroundStudio, SessionRunner, StudioServer
+
+    runner = SessionRunner(spec)
+    try:
+        with BackgroundStudio(StudioServer(runner, workdir=workdir), port=0) as background:
+            runner.start()
+            yield runner, background
+    finally:
+        runner.close()
 
 
 def open_studio_page(playwright, url: str):

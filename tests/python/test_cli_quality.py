@@ -6,7 +6,6 @@ what was kept (exit code 130), files complete with the frames done or not writte
 from __future__ import annotations
 
 import importlib
-import os
 import re
 import select
 import signal
@@ -27,7 +26,6 @@ from irmocap.cli.quality import EXIT_BELOW_MIN_COMPLETE, MODEL_FOUND_WARN_PCT, S
 from test_mocap_session import FRAMES, actor_session  # noqa: F401  (the rendered actor fixture)
 
 ezc3d = pytest.importorskip("ezc3d")
-REPO = Path(__file__).resolve().parents[2]
 
 
 def run(*args):
@@ -448,9 +446,9 @@ def test_ctrl_c_stops_label_of_a_slow_trial_at_once(tmp_path):
              "        return super().fit_trial(frames)\n"
              "irmocap._core.SkeletonFitter = Announcing\n"
              "main(sys.argv[1:], prog_name='irmocap')\n")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO / "python"), os.environ.get("PYTHONPATH", "")]))
+    # The installed package (the source tree's python/ has no built extension).
     process = subprocess.Popen([sys.executable, "-c", child, "label", str(trial), *map(str, other), "--out", str(out)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         ready, _, _ = select.select([process.stderr], [], [], 60.0)
         assert ready and process.stderr.readline().strip() == "fitting"

@@ -107,7 +107,7 @@ def test_the_help_walkthrough_is_the_readmes():
     from irmocap.cli import main
 
     help_text = CliRunner().invoke(main, ["--help"], prog_name="irmocap").output
-    section = help_text[help_text.index("The walk-through"):help_text.index("With cameras")]
+    section = help_text[help_text.index("Example, the walk-through"):help_text.index("With cameras")]
     shown = [shlex.split(line) for line in section.splitlines() if line.strip().startswith("irmocap ")]
     readme = walkthrough_lines()
     assert len(shown) >= 8

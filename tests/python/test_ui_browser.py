@@ -18,14 +18,14 @@ import numpy as np
 import pytest
 
 import irmocap
-from chromium import CHROMIUM, LAUNCH_ARGS
+from chromium import CHROMIUM, LAUNCH_ARGS, running_studio
 from irmocap import simulate
 
 playwright_sync = pytest.importorskip("playwright.sync_api", reason="playwright (PyPI) is not installed")
 if not CHROMIUM.exists():
     pytest.skip("Debian chromium is not installed (apt-get install chromium)", allow_module_level=True)
 
-from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer  # noqa: E402
+from irmocap.ui import SessionSpec  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "tests" / "artifacts"
@@ -61,13 +61,9 @@ def take(tmp_path_factory):
 @pytest.fixture(scope="module")
 def studio(take):
     folder, _ = take
-    runner = SessionRunner(SessionSpec(source=folder / "rec", models=folder / "models.toml",
-                                       mocap=folder / "actor.mocap", speed=0.5))
-    server = StudioServer(runner, workdir=folder)
-    with BackgroundStudio(server, port=0) as background:
-        runner.start()
+    spec = SessionSpec(source=folder / "rec", models=folder / "models.toml", mocap=folder / "actor.mocap", speed=0.5)
+    with running_studio(spec, folder) as (runner, background):
         yield runner, background
-    runner.close()
 
 
 @pytest.fixture(scope="module")

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import irmocap
-from chromium import CHROMIUM, assert_every_camera_framed, open_studio_page, scene_framing
+from chromium import CHROMIUM, assert_every_camera_framed, open_studio_page, running_studio, scene_framing
 from irmocap import simulate
-from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
+from irmocap.ui import SessionSpec
 
 playwright_sync = pytest.importorskip("playwright.sync_api", reason="playwright (PyPI) is not installed")
 if not CHROMIUM.exists():
@@ -36,11 +36,8 @@ def three_cameras(tmp_path_factory):
 @pytest.fixture(scope="module")
 def studio(three_cameras):
     folder, _ = three_cameras
-    runner = SessionRunner(SessionSpec(source=folder / "rec"))
-    with BackgroundStudio(StudioServer(runner, workdir=folder), port=0) as background:
-        runner.start()
+    with running_studio(SessionSpec(source=folder / "rec"), folder) as (runner, background):
         yield runner, background
-    runner.close()
 
 
 @pytest.fixture(scope="module")

@@ -26,7 +26,7 @@ def main() -> None:
     """irmocap: real-time marker-based optical motion capture.
 
     \b
-    The walk-through, on built-in sample takes (README.md has it all; your own takes work alike):
+    Example, the walk-through on built-in sample takes (README.md has it all; your own takes work alike):
       irmocap demo --session /tmp/walk
       irmocap replay /tmp/walk
       irmocap demo --wand --session /tmp/calibration
