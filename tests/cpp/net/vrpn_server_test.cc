@@ -448,7 +448,9 @@ TEST(VrpnServer, AClientThatStopsReadingNeverBlocksPublishAndIsDisconnected) {
   VrpnServerOptions options = AnyPort();
   options.client_buffer_bytes = 16 * 1024;
   options.socket_send_buffer_bytes = 8 * 1024;
-  options.stuck_client_timeout_ms = 300;
+  // Long enough that the reading client, starved of the CPU on a loaded 2-core machine (ctest runs
+  // tests in parallel), is not taken for a stuck one: at 300 ms it once was, and stopped receiving.
+  options.stuck_client_timeout_ms = 1000;
   VrpnServer server(Description(), options);
   server.Start();
   auto stuck = TestClient::Connect(server.Port(), 4096);
@@ -486,10 +488,10 @@ TEST(VrpnServer, AClientThatStopsReadingNeverBlocksPublishAndIsDisconnected) {
   std::printf("Publish median %.4f ms, worst %.3f ms; frames skipped for the slow client %llu; last error: %s\n", median_ns * 1e-6,
               worst_ns * 1e-6,
               static_cast<unsigned long long>(stats.frames_skipped_for_slow_clients), stats.last_error.c_str());
-  // A Publish that waited for the stuck client would take the 300 ms stuck timeout (or forever); the
+  // A Publish that waited for the stuck client would take the 1 s stuck timeout (or forever); the
   // worst case allows for preemption on a loaded 2-core machine.
   EXPECT_LT(median_ns, 100'000) << "Publish waited";
-  EXPECT_LT(worst_ns, 100'000'000) << "Publish waited";  // a waiting Publish takes the 300 ms stuck timeout
+  EXPECT_LT(worst_ns, 100'000'000) << "Publish waited";  // a waiting Publish takes the 1 s stuck timeout
   EXPECT_GT(stats.frames_skipped_for_slow_clients, 0u);
   EXPECT_NE(stats.last_error.find("took no data"), std::string::npos) << stats.last_error;
   EXPECT_EQ(stats.clients_connected, 1u);
