@@ -10,7 +10,6 @@ from typing import Callable
 import click
 import numpy as np
 
-from .. import _core
 from .common import console
 
 #: Below these shares of frames the summary warns.
@@ -127,21 +126,6 @@ class QualityTally:
             console.print(f"[red]skeleton complete in {self.complete_pct:.1f} % of frames, below --min-complete "
                           f"{min_complete_pct:g}: exit code {EXIT_BELOW_MIN_COMPLETE} ({kept})", soft_wrap=True)
             raise SystemExit(EXIT_BELOW_MIN_COMPLETE)
-
-
-class QualityModule(_core.Module):
-    """Tallies every frame the pipeline makes, for commands that do not iterate the frames
-    themselves (serve streams them from a module)."""
-
-    def __init__(self, tally: QualityTally) -> None:
-        super().__init__()
-        self.tally = tally
-
-    def name(self) -> str:
-        return "quality"
-
-    def process(self, frame) -> None:
-        self.tally.add_frame(frame)
 
 
 def distinct_poses(joints_mm: np.ndarray, rotations: np.ndarray) -> int:

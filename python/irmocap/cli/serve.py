@@ -11,7 +11,7 @@ import click
 
 from .. import _core
 from .common import console, exit_interrupted, friendly_errors, open_session, session_options, table
-from .quality import QualityModule, QualityTally, min_complete_option, require_skeleton_for_min_complete
+from .quality import QualityTally, min_complete_option, require_skeleton_for_min_complete
 from .stream_status import StreamStatus
 
 
@@ -92,14 +92,14 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
         while True:
             with open_session(session, models, mocap, rig, paced=True, speed=speed) as s:
                 s.add_module(_core.StreamModule(servers))
-                s.add_module(QualityModule(tally))
                 if frames == 0:
                     outputs = [server.name for server in servers] + (["lsl"] if outlet else [])
                     console.print(f"streaming {session} to {', '.join(outputs)} on {host} (Ctrl-C stops)")
                     status.start()
-                for fc in s:
+                for fc in s:  # every frame: a replay waits for its iterator
                     if outlet is not None:
                         outlet(fc)
+                    tally.add_frame(fc)
                     frames += 1
                     status.frames = frames
                     if seconds is not None and time.perf_counter() - started >= seconds:
