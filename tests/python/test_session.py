@@ -110,7 +110,9 @@ def test_a_raising_python_module_becomes_an_event(small_session):
 
 def test_callable_sees_frames_in_order_and_a_slow_one_is_dropped_not_waited_for(small_session):
     seen = []
-    s = irmocap.Session(source=f"replay:{small_session}", callback_queue=2)
+    # A queue that holds the whole replay: however the machine schedules the callback thread,
+    # a fast callback loses nothing (with a short queue a starved thread may see a drop).
+    s = irmocap.Session(source=f"replay:{small_session}", callback_queue=64)
     s.add_module(lambda fc: seen.append(fc.index))
     s.run()
     assert seen == list(range(40)), "a fast callback sees every frame"

@@ -297,8 +297,10 @@ def test_the_wizard_in_the_browser_collects_calibrates_and_saves(studio, wave):
         covered = page.eval_on_selector_all(".calib-camera", "boxes => boxes.map(b => Number(b.dataset.covered))")
         assert len(covered) == 2 and all(n >= 6 for n in covered), covered
 
-        if page.is_enabled("#btn-calib-stop"):  # (the collection ends by itself once every frame is in)
-            page.click("#btn-calib-stop")
+        # The collection ends by itself once every frame is in, and may do so at any moment, so the
+        # button is pressed in the page only if it is still enabled (one atomic step, no race).
+        page.evaluate("""() => { const stop = document.getElementById('btn-calib-stop');
+            if (!stop.disabled) stop.click(); }""")
         page.wait_for_function("document.getElementById('calibration').dataset.state === 'collected'")
         page.click("#btn-calib-solve")
         page.wait_for_selector("#calib-status", timeout=60000)
