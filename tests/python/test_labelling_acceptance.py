@@ -101,3 +101,33 @@ def test_recognition_tracks_instead_of_searching_on_clean_trials(acceptance, tri
         run = run + 1 if searched else 0
         longest = max(longest, run)
     assert longest <= 5, (trial, longest)
+
+
+@pytest.mark.parametrize("trial", sorted(SLOW_PATH_TRIALS + ["hockey_wrist_shot_009.c3d"]))
+def test_a_marker_is_never_two_joints(acceptance, trial):
+    """Arms and legs are chosen from one pool of free markers: a hand held low (the hockey
+    stance) must not lend its elbow or wrist marker to a leg, nor one knee serve both legs."""
+    import irmocap
+    from irmocap import plug_in_gait
+
+    points, _, static_labels, static = load_trial(acceptance, trial)
+    models, config = plug_in_gait.teach_from_static(static_labels, static)
+    fitter = irmocap.SkeletonFitter(models, config)
+    rng = np.random.default_rng(0)
+    for index, frame in enumerate(points):
+        cloud = frame[np.all(np.isfinite(frame), axis=1)]
+        fit = fitter.fit(cloud[rng.permutation(len(cloud))])
+        used = [p for p in fit.point_of_joint if p >= 0]
+        assert len(used) == len(set(used)), (trial, index, fit.labels)
+
+
+def test_the_wrist_shots_legs_are_its_own_while_its_pelvis_holds(acceptance):
+    """hockey_wrist_shot_009's first 200 frames (a crouched stance, hands at knee height, before
+    its pelvis markers start to slide): every limb joint right. The legs once took the elbow and
+    the opposite wrist markers (nearer the spine than the wide-set knee) and a thigh marker as the
+    foot (a tie on the spine rule, which looks at knee and ankle only)."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points[:200], labels, fit_frame, np.random.default_rng(0))
+    assert score["limb_accuracy"] >= 0.995, score["per_joint"]

@@ -242,10 +242,28 @@ int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const
   return best;
 }
 
-int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> legs) {
+double LegMisfit(const Vec3d& hip, std::span<const double, 3> segment_mm, std::span<const double, 3> tolerance_mm,
+                 std::span<const Vec3d> points, const Chain& leg) {
+  double sum = 0.0;
+  for (size_t j = 0; j < 3; ++j) {
+    if (leg.points[j] == -1) break;
+    const Vec3d& parent = j == 0 ? hip : leg.Position(points, j - 1);
+    const double off = (glm::length(leg.Position(points, j) - parent) - segment_mm[j]) / std::max(tolerance_mm[j], 1e-9);
+    sum += off * off;
+  }
+  return sum;
+}
+
+int ChooseLeg(const Spine& spine, const Vec3d& hip, std::span<const double, 3> segment_mm,
+              std::span<const double, 3> tolerance_mm, std::span<const Vec3d> points, std::span<const Chain> legs) {
+  constexpr double kSameFit = 0.25 * 0.25;  // squared, in tolerances
+  auto misfit = [&](const Chain& leg) { return LegMisfit(hip, segment_mm, tolerance_mm, points, leg); };
+  double least = std::numeric_limits<double>::infinity();
+  for (const Chain& leg : legs) least = std::min(least, misfit(leg));
   int best = -1;
   double best_distance = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < legs.size(); ++i) {
+    if (misfit(legs[i]) > least + kSameFit) continue;
     const double d = DistanceFromSpineLine(spine, legs[i].Position(points, 0)) +
                      DistanceFromSpineLine(spine, legs[i].Position(points, 1));
     if (d < best_distance) {

@@ -112,7 +112,17 @@ double DistanceFromSpineLine(const Spine& spine, const Vec3d& p_mm);
 // the spine line). Leg: the one whose knee and ankle are closest to the downward extension of
 // the spine. Index into `chains`, or -1 when empty.
 int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> arms);
-int ChooseLeg(const Spine& spine, std::span<const Vec3d> points, std::span<const Chain> legs);
+// A leg chosen afresh: the chain whose segments best match the leg's shells (its lengths as
+// taught and learned, in units of each segment's tolerance); of chains that match about equally
+// well (within a quarter of a tolerance in all), the thesis' rule: the one nearest the spine line.
+// A real leg's segments hold their lengths to a few mm; another limb's markers or a foot's
+// neighbours (heel, thigh and shank markers) fit a shell only by chance, anywhere within it.
+// How far a leg's segments are from its shells: sum over the segments of (length - taught) over
+// the segment's tolerance, squared.
+double LegMisfit(const Vec3d& hip, std::span<const double, 3> segment_mm, std::span<const double, 3> tolerance_mm,
+                 std::span<const Vec3d> points, const Chain& leg);
+int ChooseLeg(const Spine& spine, const Vec3d& hip, std::span<const double, 3> segment_mm,
+              std::span<const double, 3> tolerance_mm, std::span<const Vec3d> points, std::span<const Chain> legs);
 // Identity over time (beyond the thesis): of the candidates whose joints all lie within their
 // gate of where `expected` puts them (joints without an expectation are skipped), the one with
 // the most real points, then the smallest total distance. -1 when no candidate qualifies (the

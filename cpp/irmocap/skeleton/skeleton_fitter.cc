@@ -366,22 +366,63 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       if (any_real) std::erase_if(chains, [&](const fitting::Chain& c) { return fitting::RealJoints(c, joints) == 0; });
     };
     drop_stand_in_only(arms, 2);
-    drop_stand_in_only(legs, 3);
     // Step 7: final choice. Continuity first (the same markers as before), else the thesis' rule
     // among the chains of real markers only.
     int arm = config_.prefer_continuity ? fitting::ChooseByContinuity(shoulder, points, arms, 2, arm_expected) : -1;
-    int leg = config_.prefer_continuity ? fitting::ChooseByContinuity(hip, points, legs, 3, leg_expected) : -1;
     if (arm < 0) {
       std::erase_if(arms, [](const fitting::Chain& c) { return fitting::RealJoints(c, 2) < 2; });
       arm = fitting::ChooseArm(spine, points, arms);
     }
+    if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
+    for (size_t j = 0; j < 3; ++j) {
+      leg_segment_mm_[side][j] = leg_segments[j];
+      leg_tolerance_mm_[side][j] = leg_tolerances[j];
+    }
+  }
+  // The legs, once both arms are chosen: a marker is one joint, and a hand held low (a hockey
+  // stance, a child's hands on the knees) offers its elbow and wrist markers to the legs' shells.
+  // A leg chain through a marker an arm took is no candidate.
+  auto shares_a_marker = [](const fitting::Chain& a, size_t a_joints, const fitting::Chain& b, size_t b_joints) {
+    for (size_t i = 0; i < a_joints; ++i) {
+      if (a.points[i] < 0) continue;
+      for (size_t j = 0; j < b_joints; ++j)
+        if (a.points[i] == b.points[j]) return true;
+    }
+    return false;
+  };
+  auto choose_leg = [&](size_t side) {
+    std::vector<fitting::Chain>& legs = chains_[2 + side];
+    const Vec3d hip = LegStart(side, world_from_pelvis);
+    const bool any_real = std::any_of(legs.begin(), legs.end(),
+                                      [&](const fitting::Chain& c) { return fitting::RealJoints(c, 3) > 0; });
+    if (any_real) std::erase_if(legs, [&](const fitting::Chain& c) { return fitting::RealJoints(c, 3) == 0; });
+    std::array<fitting::ExpectedJoint, 3> leg_expected;
+    for (size_t j = 0; j < 3; ++j) leg_expected[j] = expected_[static_cast<size_t>(kLeg[side][j])];
+    int leg = config_.prefer_continuity ? fitting::ChooseByContinuity(hip, points, legs, 3, leg_expected) : -1;
     leg_followed[side] = leg >= 0;
     if (leg < 0) {
       std::erase_if(legs, [](const fitting::Chain& c) { return fitting::RealJoints(c, 3) < 3; });
-      leg = fitting::ChooseLeg(leg_spine, points, legs);
+      leg = fitting::ChooseLeg(leg_spine, hip, leg_segment_mm_[side], leg_tolerance_mm_[side], points, legs);
     }
-    if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
-    if (leg >= 0) chosen_leg[side] = legs[static_cast<size_t>(leg)];
+    chosen_leg[side] = leg >= 0 ? legs[static_cast<size_t>(leg)] : fitting::Chain{};
+    leg_misfit_[side] = leg >= 0 ? fitting::LegMisfit(hip, leg_segment_mm_[side], leg_tolerance_mm_[side], points,
+                                                     chosen_leg[side])
+                                 : 0.0;
+  };
+  for (size_t side = 0; side < 2; ++side) {
+    std::erase_if(chains_[2 + side], [&](const fitting::Chain& leg) {
+      return shares_a_marker(leg, 3, chosen_arm[0], 2) || shares_a_marker(leg, 3, chosen_arm[1], 2);
+    });
+    choose_leg(side);
+  }
+  // Both legs on one marker (a knee in both hips' shells): the leg followed from the last frames
+  // keeps it, else the one that fits its shells better; the other chooses again without it.
+  if (shares_a_marker(chosen_leg[0], 3, chosen_leg[1], 3)) {
+    size_t yields = leg_misfit_[0] <= leg_misfit_[1] ? 1 : 0;
+    if (leg_followed[0] != leg_followed[1]) yields = leg_followed[0] ? 1 : 0;
+    const fitting::Chain kept = chosen_leg[1 - yields];
+    std::erase_if(chains_[2 + yields], [&](const fitting::Chain& leg) { return shares_a_marker(leg, 3, kept, 3); });
+    choose_leg(yields);
   }
 
   // Step 8: validation of the legs, of new picks only: a leg whose markers were followed from the

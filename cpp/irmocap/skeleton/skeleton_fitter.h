@@ -123,6 +123,10 @@ class SkeletonFitter {
   std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
   std::array<bool, kNumJoints> agreed_{};
   std::array<fitting::ExpectedJoint, kNumJoints> expected_{};
+  // This frame's leg shells (segment length and tolerance per leg joint), kept for the legs'
+  // choice after both arms are chosen.
+  std::array<std::array<double, 3>, 2> leg_segment_mm_{}, leg_tolerance_mm_{};
+  std::array<double, 2> leg_misfit_{};
   // The last wrist band per side: both markers and the centre, moved along with the marker seen.
   struct BandMemory {
     std::array<Vec3d, 2> marker{};  // [0]: the marker the arm's chain took, [1]: its partner

@@ -236,7 +236,27 @@ TEST(FinalChoice, LegWithKneeAndAnkleClosestToTheSpineExtension) {
   const std::vector<Vec3d> points = {Vec3d(0, 300, 500), Vec3d(0, 350, 80), Vec3d(0, 110, 520),
                                      Vec3d(0, 120, 90), Vec3d(140, 120, 40)};
   const Chain legs[] = {Chain{{0, 1, 4}}, Chain{{2, 3, 4}}};
-  EXPECT_EQ(ChooseLeg(spine, points, legs), 1);
+  // Shells so wide that both chains fit them equally well: the thesis' rule decides.
+  const Vec3d hip(0, 100, 950);
+  const std::array<double, 3> segments = {450.0, 430.0, 100.0}, wide = {1e4, 1e4, 1e4};
+  EXPECT_EQ(ChooseLeg(spine, hip, segments, wide, points, legs), 1);
+}
+
+TEST(FinalChoice, LegWhoseSegmentsMatchTheShellsBeatsOneNearerTheSpine) {
+  // Chain 0 (the real leg, 150 mm out: a wide stance) has the taught lengths to 2 mm; chain 1,
+  // nearer the spine (a hand held low and a foot), fits the shells only within 20 mm.
+  const Spine spine = UprightSpine();
+  const Vec3d hip(0, 100, 950);
+  const std::vector<Vec3d> points = {Vec3d(0, 250, 525), Vec3d(0, 270, 80), Vec3d(0, 120, 515),
+                                     Vec3d(0, 110, 90),  Vec3d(140, 270, 40), Vec3d(140, 110, 60)};
+  const double l00 = glm::length(points[0] - hip), l01 = glm::length(points[1] - points[0]);
+  const double l02 = glm::length(points[4] - points[1]);
+  const std::array<double, 3> segments = {l00 + 2.0, l01 - 2.0, l02}, tolerance = {25.0, 25.0, 25.0};
+  const Chain legs[] = {Chain{{0, 1, 4}}, Chain{{2, 3, 5}}};
+  ASSERT_LT(std::abs(glm::length(points[2] - hip) - segments[0]), 25.0) << "chain 1 lies within the shells";
+  ASSERT_LT(std::abs(glm::length(points[3] - points[2]) - segments[1]), 25.0);
+  ASSERT_LT(std::abs(glm::length(points[5] - points[3]) - segments[2]), 25.0);
+  EXPECT_EQ(ChooseLeg(spine, hip, segments, tolerance, points, legs), 0);
   EXPECT_NEAR(DistanceFromSpineLine(spine, Vec3d(0, 110, -2000)), 110.0, kEps) << "the line extends downwards";
 }
 

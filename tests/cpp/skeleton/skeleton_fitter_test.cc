@@ -544,9 +544,9 @@ TEST(FitterRules, TheLegNearestTheSpinesExtensionIsChosen) {
   for (bool decoy_first : {true, false}) {
     LegScene scene;
     int32_t knee = -1;
-    if (decoy_first) scene.AddLeg({300, -455, 120});  // in the left hip's shell, far out to the side
+    if (decoy_first) scene.AddLeg({300, -462.3, 120});  // at the left hip's length too, far out to the side
     knee = scene.AddLeg({147.5, -499, 120});
-    if (!decoy_first) scene.AddLeg({300, -455, 120});
+    if (!decoy_first) scene.AddLeg({300, -462.3, 120});
     SkeletonFitter fitter(scene.actor.Models(), scene.config);
     EXPECT_EQ(scene.Fit(fitter).point_of_joint[static_cast<size_t>(Joint::kLKnee)], knee) << decoy_first;
   }
@@ -568,16 +568,31 @@ TEST(FitterRules, TheSkullbaseIsTheHeadPositionPlusTheOffsetInTheHeadFrame) {
 }
 
 TEST(FitterRules, SwappedKneesAreRepaired) {
-  // K1 (left of the spine) is in both hips' shells; K2 (right of it, nearer the spine) only in
-  // the left hip's: the left leg takes K2, the right leg K1 -- crossed, so the repair swaps them.
+  // Both knees lie in both hips' shells (hips at x = +-125, 429.6 mm to the knee): K2 (right of
+  // the spine) at the left hip's length exactly, K1 (left of it) at the right hip's: the left leg
+  // takes K2, the right leg K1 -- crossed, so the repair swaps them.
   LegScene scene;
-  const int32_t k1 = scene.AddLeg({20, -480, 120});
-  const int32_t k2 = scene.AddLeg({-10, -465.5, 120});
+  const int32_t k1 = scene.AddLeg({20, -474.4, 120});
+  const int32_t k2 = scene.AddLeg({-10, -477.8, 120});
   SkeletonFitter fitter(scene.actor.Models(), scene.config);
   const SkeletonFit& fit = scene.Fit(fitter);
   EXPECT_GE(fit.legs_swapped, 1);
   EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k1);
   EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kRKnee)], k2);
+}
+
+TEST(FitterRules, AKneeInBothHipsShellsIsOneLegsOnly) {
+  // K1, left of the spine, at the left hip's length exactly and within the right hip's shell
+  // (11.5 mm long); K3, the right knee, only in the right hip's shell (13 mm long). Both legs'
+  // best fit is K1: the left leg, which fits it better, keeps it; the right leg chooses again
+  // without it and takes K3 (had it kept K1, the side rule would drop it: no right knee at all).
+  LegScene scene;
+  const int32_t k1 = scene.AddLeg({20, -486.6, 120});
+  const int32_t k3 = scene.AddLeg({-150, -511.9, 120});
+  SkeletonFitter fitter(scene.actor.Models(), scene.config);
+  const SkeletonFit& fit = scene.Fit(fitter);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k1);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kRKnee)], k3);
 }
 
 TEST(FitterRules, ALegJointAcrossTheSpineIsDropped) {
