@@ -131,3 +131,17 @@ def test_the_wrist_shots_legs_are_its_own_while_its_pelvis_holds(acceptance):
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points[:200], labels, fit_frame, np.random.default_rng(0))
     assert score["limb_accuracy"] >= 0.995, score["per_joint"]
+
+
+def test_a_forearm_marker_near_the_pelvis_in_a_crouched_static_stays_on_the_forearm(acceptance):
+    """The wrist shot is taught from its first frame, a hockey stance with the left forearm at the
+    hip: its forearm marker LFRA lies nearer an ASIS than the elbow or the wrist marker, but on the
+    forearm's bone. It once rode on the pelvis as a loose marker (and the limb search lost it)."""
+    from irmocap import plug_in_gait
+
+    _, _, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    models, _ = plug_in_gait.teach_from_static(static_labels, static)
+    names = {model.name: list(model.marker_names) for model in models}
+    assert names["pelvis"] == ["LASI", "RASI", "LPSI", "RPSI"], names
+    limb_extras = {"LUPA", "LFRA", "LFIN", "RUPA", "RFRA", "RFIN", "LTHI", "LTIB", "LHEE", "RTHI", "RTIB", "RHEE"}
+    assert not limb_extras & {marker for markers in names.values() for marker in markers}, names

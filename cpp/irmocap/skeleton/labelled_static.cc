@@ -95,18 +95,39 @@ bool IsValidPosition(const Vec3d& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z) && !(v.x == 0.0 && v.y == 0.0 && v.z == 0.0);
 }
 
+double DistanceToSegment(const Vec3d& p, const Vec3d& a, const Vec3d& b) {
+  const Vec3d ab = b - a;
+  const double length2 = glm::dot(ab, ab);
+  const double t = length2 > 0.0 ? std::clamp(glm::dot(p - a, ab) / length2, 0.0, 1.0) : 0.0;
+  return glm::length(p - (a + t * ab));
+}
+
 // The set's extra markers that sit on the trunk become loose markers of the nearest torso model
 // (chest, pelvis or body; not the head): an extra rides on a model when one of the model's rigid
-// markers is nearer to it than every limb joint marker (elbow down, knee down) is. The rest
-// (finger, thigh, shank, heel) stay extras. Notes say which rode on which model.
+// markers is nearer to it than every limb is (each limb as the bones between its joint markers:
+// shoulder-elbow-wrist, hip-knee-ankle-toe). The rest (upper-arm and forearm wands, finger,
+// thigh, shank, heel) stay extras. A limb's bones, not only its joint markers: a static in a
+// crouch (a hockey stance, hands at the knees) puts a forearm marker nearer an ASIS than the elbow
+// or the wrist, but it still lies on the forearm. Notes say which rode on which model.
 void RideExtrasOnTheTorso(const MarkerSet& set, std::span<const std::string> labels, std::span<const Vec3d> points_mm,
                           const std::map<std::string, Vec3d>& p, const std::map<std::string, Rigid3>& world_from_taught,
                           TaughtActor* taught) {
-  std::vector<Vec3d> limb_markers;
-  for (Joint joint : kMarkerSetJoints) {
-    if (joint == Joint::kLShoulder || joint == Joint::kRShoulder || joint == Joint::kLHip || joint == Joint::kRHip)
-      continue;
-    for (const std::string& label : set.JointMarkers(joint)) limb_markers.push_back(p.at(label));
+  auto joint_at = [&](Joint joint) {
+    Vec3d sum(0.0);
+    const std::vector<std::string>& markers = set.JointMarkers(joint);
+    for (const std::string& label : markers) sum += p.at(label);
+    return sum / static_cast<double>(markers.size());
+  };
+  std::vector<std::array<Vec3d, 2>> limb_bones;
+  for (const auto& chain : {std::array{Joint::kLShoulder, Joint::kLElbow, Joint::kLWrist, Joint::kLWrist},
+                            std::array{Joint::kRShoulder, Joint::kRElbow, Joint::kRWrist, Joint::kRWrist},
+                            std::array{Joint::kLHip, Joint::kLKnee, Joint::kLAnkle, Joint::kLMetatarsal},
+                            std::array{Joint::kRHip, Joint::kRKnee, Joint::kRAnkle, Joint::kRMetatarsal}}) {
+    // The shoulder's and the hip's markers are the trunk's: the first bone counts from its middle
+    // on, so a trunk extra beside the acromion or the ASIS is not taken for the limb's.
+    const Vec3d start = joint_at(chain[0]), elbow_or_knee = joint_at(chain[1]);
+    limb_bones.push_back({0.5 * (start + elbow_or_knee), elbow_or_knee});
+    for (size_t j = 1; j + 1 < chain.size(); ++j) limb_bones.push_back({joint_at(chain[j]), joint_at(chain[j + 1])});
   }
   std::vector<std::string> rode;
   for (const std::string& label : set.OtherMarkers()) {
@@ -115,7 +136,7 @@ void RideExtrasOnTheTorso(const MarkerSet& set, std::span<const std::string> lab
     const Vec3d& extra = points_mm[static_cast<size_t>(at - labels.begin())];
     if (!IsValidPosition(extra)) continue;
     double nearest_limb_mm = 1e300;
-    for (const Vec3d& q : limb_markers) nearest_limb_mm = std::min(nearest_limb_mm, glm::length(extra - q));
+    for (const auto& [a, b] : limb_bones) nearest_limb_mm = std::min(nearest_limb_mm, DistanceToSegment(extra, a, b));
     const MarkerSetModel* best = nullptr;
     double best_mm = nearest_limb_mm;
     for (const MarkerSetModel& m : set.models) {
