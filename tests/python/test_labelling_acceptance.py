@@ -145,3 +145,25 @@ def test_a_forearm_marker_near_the_pelvis_in_a_crouched_static_stays_on_the_fore
     assert names["pelvis"] == ["LASI", "RASI", "LPSI", "RPSI"], names
     limb_extras = {"LUPA", "LFRA", "LFIN", "RUPA", "RFRA", "RFIN", "LTHI", "LTIB", "LHEE", "RTHI", "RTIB", "RHEE"}
     assert not limb_extras & {marker for markers in names.values() for marker in markers}, names
+
+
+@pytest.mark.parametrize("trial", ["HC033A10.c3d", "HC039A17.c3d", "PiG_Motion-FlatFoot-Hole.c3d"])
+def test_a_heel_marker_never_becomes_the_ankle(acceptance, trial):
+    """With 20 % hidden and 10 ghosts, a frame with the ankle marker hidden once gave the heel to
+    the ankle; the foot's shell then widened (learned like the shank's) until heel-toe fitted it
+    and the heel was followed as the ankle for good (22 frames of HC033A10). The foot is rigid."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, trial)
+    index = {label: i for i, label in enumerate(labels)}
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    rng = np.random.default_rng(0)
+    heel_as_ankle = []
+    for f, frame in enumerate(points):
+        cloud, _ = labelling.perturb(frame, rng, 0.3, 0.2, 10, return_kept=True)
+        joints = fit_frame(cloud)
+        for side in "LR":
+            ankle = joints[f"{side.lower()}_ankle"]
+            heel = frame[index[f"{side}HEE"]]
+            if ankle is not None and np.all(np.isfinite(heel)) and np.linalg.norm(ankle - heel) < 2.0:
+                heel_as_ankle.append((f, side))
+    assert not heel_as_ankle, heel_as_ankle

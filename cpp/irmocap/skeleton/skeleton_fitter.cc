@@ -69,7 +69,12 @@ void SkeletonFitter::LearnLegRanges() {
   for (size_t side = 0; side < 2; ++side) {
     const LimbDistances& d = side == 0 ? config_.left : config_.right;
     const double taught[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
-    for (size_t j = 0; j < 3; ++j) {
+    // The thigh and the shank only: their markers slide on skin over a moving knee (a child's
+    // knee-ankle 30 mm shorter in swing than at the static). The foot is one rigid bone under its
+    // markers (ankle-toe within 5-11 mm over every trial we have, against 20-35 mm knee-ankle):
+    // its shell stays as taught, so a heel taken once for the ankle (its heel-toe distance is
+    // 25-40 mm longer) cannot widen the foot's shell until it fits, and be followed for good.
+    for (size_t j = 0; j < 2; ++j) {
       const auto index = static_cast<size_t>(kLeg[side][j]);
       // A marker that the history followed, measured from a measured parent.
       if (fit_.point_of_joint[index] < 0 || !agreed_[index]) continue;

@@ -143,7 +143,8 @@ class SkeletonFitter {
   // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and may grow by up
   // to one tolerance either way; the shell searched is this range grown by the tolerance. Learned
   // from the take itself: flexion changes the distance between skin markers (a child's knee-ankle
-  // distance shrinks by 30 mm in swing), by an amount no static shows.
+  // distance shrinks by 30 mm in swing), by an amount no static shows. The foot (ankle-foot) is
+  // a rigid bone and keeps its taught shell: LearnLegRanges widens the thigh and shank only.
   std::array<std::array<std::array<double, 2>, 3>, 2> leg_range_mm_{};
   void ResetLegRanges();
   void LearnLegRanges();
