@@ -27,6 +27,9 @@ ASSERTED = {
     # take matter (knee-ankle 30 mm shorter in swing than at the static)
     "HC033A22.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
     "HC038A27.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, None)],  # jumps: not yet
+    # another subject's wrist shot: a crouched stance, pelvis markers on sliding clothing (hide10:
+    # not yet, its pelvis is lost where a marker is hidden while the clothing slides)
+    "hockey_wrist_shot_009.c3d": [("clean", 0.0, 0, 0.995, 0)],
     # a child's turn with a three-marker pelvis (LASI, RASI, SACR)
     "HC039A17.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.96, None)],  # hide10: not yet
 }
@@ -74,11 +77,12 @@ def test_the_acceptance_measure_holds(acceptance, trial):
 
 
 # Issue 14: "recognition never takes its slow path for more than 5 frames in a row on a clean
-# trial". hockey_wrist_shot_009 is left out: its posterior pelvis markers move against the ASIS
-# (no rigid pelvis to track in that set; BENCHMARKS.md), the one trial where it does not hold.
+# trial". hockey_wrist_shot_009's pelvis markers sit on clothing that slides (an ASIS 130 mm
+# nearer its PSIS after the turn): its track follows them frame by frame.
 SLOW_PATH_TRIALS = [
     "PiG_Motion-FlatFoot-One.c3d", "PiG_Motion-FlatFoot-Hole.c3d", "HC033A10.c3d", "HC033A22.c3d",
     "HC038A11.c3d", "HC038A27.c3d", "HC039A17.c3d", "HC040A40.c3d", "hockey_ti003.c3d",
+    "hockey_wrist_shot_009.c3d",
 ]
 
 
@@ -103,7 +107,7 @@ def test_recognition_tracks_instead_of_searching_on_clean_trials(acceptance, tri
     assert longest <= 5, (trial, longest)
 
 
-@pytest.mark.parametrize("trial", sorted(SLOW_PATH_TRIALS + ["hockey_wrist_shot_009.c3d"]))
+@pytest.mark.parametrize("trial", sorted(SLOW_PATH_TRIALS))
 def test_a_marker_is_never_two_joints(acceptance, trial):
     """Arms and legs are chosen from one pool of free markers: a hand held low (the hockey
     stance) must not lend its elbow or wrist marker to a leg, nor one knee serve both legs."""

@@ -65,6 +65,7 @@ void SkeletonFitter::ResetLegRanges() {
 
 void SkeletonFitter::LearnLegRanges() {
   constexpr double kLegRangeFadeMm = 1.0;  // per frame
+  constexpr double kLegRangeGrowMm = 2.0;  // per frame, beyond a tolerance of the taught length
   const std::array<double, 3> tolerance = config_.LegTolerances();
   for (size_t side = 0; side < 2; ++side) {
     const LimbDistances& d = side == 0 ? config_.left : config_.right;
@@ -79,9 +80,16 @@ void SkeletonFitter::LearnLegRanges() {
       // A marker that the history followed, measured from a measured parent.
       if (fit_.point_of_joint[index] < 0 || !agreed_[index]) continue;
       if (j > 0 && fit_.point_of_joint[static_cast<size_t>(kLeg[side][j - 1])] < 0) continue;
-      const double length = std::clamp(glm::length(chain_position_[index] - chain_parent_[index]),
-                                       taught[j] - tolerance[j], taught[j] + tolerance[j]);
+      // Within a tolerance of the taught length. Beyond it only the thigh, while the pelvis'
+      // markers are followed beyond the skin's drift (clothing that slides carries the hip joint
+      // centres along: hip-knee 60-70 mm longer after a hockey player's turn, at under 1 mm per
+      // frame), by at most kLegRangeGrowMm per frame. Elsewhere a wrong chain followed for a few
+      // frames (a child's thigh, tibia and shank markers) would widen the shell until it fits.
       auto& range = leg_range_mm_[side][j];
+      const double grow_mm = j == 0 && pelvis_layout_followed_ ? kLegRangeGrowMm : 0.0;
+      const double length = std::clamp(glm::length(chain_position_[index] - chain_parent_[index]),
+                                       std::min(taught[j] - tolerance[j], range[0] - grow_mm),
+                                       std::max(taught[j] + tolerance[j], range[1] + grow_mm));
       range[0] = std::min(range[0], length);
       range[1] = std::max(range[1], length);
     }
@@ -144,6 +152,7 @@ void SkeletonFitter::Reset() {
   recognizer_.ResetTracking();
   has_last_valid_ = has_last_head_ = false;
   torso_ = TorsoMemory{};
+  pelvis_layout_followed_ = false;
   ResetLegRanges();
 }
 
@@ -269,6 +278,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
     fit_.predicted[j] = false;
   }
   RememberLimbs(frame_index);
+  pelvis_layout_followed_ = pelvis.layout_followed;
   LearnLegRanges();
   ComputeJointRotations(fit_.skeleton, fit_.world_from_head, chest.world_from_model.rotation,
                         pelvis.world_from_model.rotation, &fit_.rotations);

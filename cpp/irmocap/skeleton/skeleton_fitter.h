@@ -127,6 +127,7 @@ class SkeletonFitter {
   // choice after both arms are chosen.
   std::array<std::array<double, 3>, 2> leg_segment_mm_{}, leg_tolerance_mm_{};
   std::array<double, 2> leg_misfit_{};
+  bool pelvis_layout_followed_ = false;  // this frame's pelvis match: ModelMatch::layout_followed
   // The last wrist band per side: both markers and the centre, moved along with the marker seen.
   struct BandMemory {
     std::array<Vec3d, 2> marker{};  // [0]: the marker the arm's chain took, [1]: its partner
@@ -140,11 +141,13 @@ class SkeletonFitter {
   Vec3d WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm, uint64_t frame_index);
   std::array<JointMemory, kNumJoints> memory_{};
   // Each leg segment's marker distance as measured while its marker was followed: [side][hip-knee,
-  // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and may grow by up
-  // to one tolerance either way; the shell searched is this range grown by the tolerance. Learned
-  // from the take itself: flexion changes the distance between skin markers (a child's knee-ankle
-  // distance shrinks by 30 mm in swing), by an amount no static shows. The foot (ankle-foot) is
-  // a rigid bone and keeps its taught shell: LearnLegRanges widens the thigh and shank only.
+  // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and grows with
+  // every length measured on a marker the history followed (and fades back towards the taught
+  // length, 1 mm per frame, where nothing is measured); the shell searched is this range grown by
+  // the tolerance. Learned from the take itself: flexion changes the distance between skin
+  // markers (a child's knee-ankle distance shrinks by 30 mm in swing), pelvis markers on sliding
+  // clothing move the hip centres, by amounts no static shows. The foot (ankle-foot) is a rigid
+  // bone and keeps its taught shell: LearnLegRanges widens the thigh and shank only.
   std::array<std::array<std::array<double, 2>, 3>, 2> leg_range_mm_{};
   void ResetLegRanges();
   void LearnLegRanges();

@@ -79,7 +79,7 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.has_last = t.has_before = false;
   t.frames_since = 0;
   t.two_marker_frames = 0;
-  t.has_seen_local = false;
+  t.has_seen_local = t.layout_followed = false;
   t.seen_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.loose_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
 }
@@ -283,7 +283,17 @@ bool ModelRecognizer::AnchorToTaughtLayout(const RigidModel& model, std::span<co
       track->seen_local[m] = model_from_world * points[static_cast<size_t>(assignment[m])];
   }
   track->has_seen_local = true;
+  track->layout_followed = false;
   return true;
+}
+
+void ModelRecognizer::FollowLayout(const RigidModel& model, std::span<const Vec3d> points,
+                                   std::span<const int32_t> assignment, const Rigid3& world_from_model, Track* track) {
+  const Rigid3 model_from_world = world_from_model.Inverse();
+  for (size_t m = 0; m < model.markers_mm.size(); ++m) {
+    if (model.IsRigid(m) && assignment[m] >= 0)
+      track->seen_local[m] = model_from_world * points[static_cast<size_t>(assignment[m])];
+  }
 }
 
 void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<ModelMatch>* matches) {
@@ -316,7 +326,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     ModelMatch& match = (*matches)[model_index];
     // Reset field by field: the vectors keep their capacity (no allocation per frame).
     match.found = false;
-    match.predicted = false;
+    match.predicted = match.layout_followed = false;
     match.world_from_model = Rigid3{};
     match.position_mm = Vec3d(0.0);
     match.rms_mm = 0.0;
@@ -356,9 +366,18 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         Hypothesis full = h;
         if (full.matched < num_rigid)
           full.matched += AddDriftedMarkers(model, points, tracked_layout, track.loose_local, full.world_from_model);
+        // Markers on clothing that slides (hockey pants: an ASIS 130 mm closer to its PSIS after
+        // a turn, over 150 frames) leave the skin's drift from the taught layout far behind. A
+        // track seen in the last frame whose every marker lies within the tolerance of where it
+        // was follows them: the layout moves with them, one frame at a time.
+        const bool follow_clothing = h.matched == num_rigid && FollowsSkin(model) && track.has_seen_local &&
+                                     track.frames_since == 0;
         if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
           best = full;
           best_assignment_ = assignment_;
+        } else if (follow_clothing) {
+          FollowLayout(model, points, best_assignment_, h.world_from_model, &track);  // best stays h
+          track.layout_followed = true;
         } else if (h.matched == num_rigid && FollowsSkin(model)) {
           best = Hypothesis{};  // beyond the drift the taught layout allows: not this model's points
           best_assignment_.clear();
@@ -488,7 +507,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     if (!best.tracked) {
       // Found afresh: the layout starts from what this frame shows, markers the skin has carried
       // beyond the tolerance included (the next frames' tracking then finds them where they are).
-      track.has_seen_local = false;
+      track.has_seen_local = track.layout_followed = false;
       assignment_ = best_assignment_;
       Hypothesis full = best;
       full.matched += AddDriftedMarkers(model, points, model.markers_mm, track.loose_local, best.world_from_model);
@@ -509,6 +528,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       if (p >= 0) used_[static_cast<size_t>(p)] = true;
     Publish(model, points, best.world_from_model, true, track.loose_local, &match);
     match.num_matched += best.matched;
+    match.layout_followed = track.layout_followed;
   }
 }
 

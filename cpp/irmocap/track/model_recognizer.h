@@ -73,6 +73,7 @@ class ModelRecognizer {
     // marker does not turn the model by that marker's share of the deformation.
     std::vector<Vec3d> seen_local;
     bool has_seen_local = false;
+    bool layout_followed = false;  // seen_local has left the skin's drift (FollowLayout)
   };
   void ResetTrack(size_t model_index);
   // Assigns to every model marker the nearest free point within `first_radius_mm` of where the
@@ -98,6 +99,10 @@ class ModelRecognizer {
   // carried a marker beyond skin_drift_mm from its taught place. Updates the track's seen layout.
   bool AnchorToTaughtLayout(const RigidModel& model, std::span<const Vec3d> points, std::span<const int32_t> assignment,
                             Track* track, Hypothesis* h);
+  // Markers on sliding clothing, beyond the skin's drift from the taught layout: the track's
+  // seen layout moves to where a tracked pose that matched every rigid marker puts them.
+  void FollowLayout(const RigidModel& model, std::span<const Vec3d> points, std::span<const int32_t> assignment,
+                    const Rigid3& world_from_model, Track* track);
   // Fills `match` from a pose: found (with the matched points) or predicted (all theoretical).
   void Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
                bool found, std::vector<Vec3d>& loose_local, ModelMatch* match);

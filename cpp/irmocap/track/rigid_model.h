@@ -26,7 +26,10 @@ struct RigidModel {
   // Skin under the markers (a torso model from a labelled static; 0 = a rigid body): how far a
   // rigid marker may drift from its taught place over a take while the model is tracked. The
   // tracker learns the drifted layout and keeps such markers (models of >= 4 rigid markers: three
-  // cannot tell a drifted marker from a wrong point); a hard body (a cap, a tool) has 0.
+  // cannot tell a drifted marker from a wrong point); a hard body (a cap, a tool) has 0. Beyond
+  // this allowance the layout still follows markers that every frame's tracked pose matches within
+  // the tolerance of where they were (clothing that slides); a marker off by more in one frame
+  // than the tolerance, beyond the allowance, is not the model's.
   double skin_drift_mm = 0.0;
 
   bool IsRigid(size_t marker) const { return marker_slack_mm.empty() || marker_slack_mm[marker] == 0.0; }
@@ -54,6 +57,9 @@ struct ModelMatch {
   int num_matched = 0;                 // rigid and loose markers that found a point
   std::vector<int32_t> point_of_marker;  // per model marker: index into the frame's points, -1 = hidden
   std::vector<Vec3d> marker_in_world;    // where every model marker is (hidden ones: theoretical)
+  // The tracker follows the markers beyond the skin's drift from the taught layout (clothing that
+  // slides, RigidModel::skin_drift_mm): what hangs on the model (hip joint centres) moves with it.
+  bool layout_followed = false;
 };
 
 }  // namespace irmocap

@@ -329,22 +329,31 @@ TEST(ModelRecognizerTracking, SkinDriftIsFollowedAndAHiddenMarkerDoesNotTurnTheM
     ASSERT_TRUE(matches[0].found) << f;
     EXPECT_EQ(matches[0].num_matched, 3) << f;
   }
-  // Beyond the drift off the taught layout fitted to the markers (a marker 1 mm further each
-  // frame: the fit takes up part of it), a marker is not the model's: it has come off.
+  // Clothing: a marker sliding 1 mm further each frame, far beyond the skin's drift (60 mm after
+  // 60 frames), stays the model's while every frame's tracked pose matches it within the
+  // tolerance. Then it jumps 20 mm in one frame (beyond the tolerance and the drift allowance):
+  // not the model's.
   ModelRecognizer again({pelvis});
-  for (int f = 0; f < 40; ++f) {
+  for (int f = 0; f <= 60; ++f) {
     std::vector<Vec3d> points;
     for (size_t m = 0; m < 4; ++m)
       points.push_back(pelvis.markers_mm[m] + Vec3d(0, 0, 1000) + (m == 0 ? Vec3d(0, 0, 1.0 * f) : Vec3d(0.0)));
     again.Recognize(points, &matches);
     ASSERT_TRUE(matches[0].found) << f;
-    if (f < 15) {
-      EXPECT_EQ(matches[0].point_of_marker[0], 0) << f;
-    }
-    if (f >= 30) {
-      EXPECT_EQ(matches[0].point_of_marker[0], -1) << f;
-    }
+    EXPECT_EQ(matches[0].point_of_marker[0], 0) << "followed, frame " << f;
   }
+  std::vector<Vec3d> jumped;
+  for (size_t m = 0; m < 4; ++m)
+    jumped.push_back(pelvis.markers_mm[m] + Vec3d(0, 0, 1000) + (m == 0 ? Vec3d(0, 0, 80.0) : Vec3d(0.0)));
+  again.Recognize(jumped, &matches);
+  ASSERT_TRUE(matches[0].found);
+  EXPECT_EQ(matches[0].point_of_marker[0], -1) << "a jump beyond the tolerance is not followed";
+  // A track that was not seen in the last frame does not follow: found afresh from the three
+  // markers where they were taught, the far one is not the model's.
+  ModelRecognizer cold({pelvis});
+  cold.Recognize(jumped, &matches);
+  ASSERT_TRUE(matches[0].found);
+  EXPECT_EQ(matches[0].point_of_marker[0], -1);
 }
 
 // A hidden rigid marker of a skin model is not given the point of one of the model's loose
