@@ -66,6 +66,11 @@ void BindCalibrate(py::module_& m) {
       .def_readonly("camera_names", &WandRecording::camera_names)
       .def_readonly("intrinsics", &WandRecording::intrinsics)
       .def_readonly("wand_length_mm", &WandRecording::wand_length_mm)
+      .def_property_readonly("intrinsics_sources", [](const WandRecording& r) {
+        std::vector<std::string> out;
+        for (IntrinsicsSource s : r.intrinsics_sources) out.emplace_back(ToString(s));
+        return out;
+      }, "per camera 'board', 'wand' or '' (not recorded); empty when the recording does not say")
       .def_property_readonly("num_frames", [](const WandRecording& r) { return r.frames.size(); })
       .def_property_readonly("blobs", &BlobsList, "[frame][camera] -> (K, 2) pixel centroids")
       .def("__repr__", [](const WandRecording& r) {
@@ -203,6 +208,19 @@ void BindCalibrate(py::module_& m) {
       .def_readonly("time_s", &BundleAdjustmentSummary::time_s)
       .def_readonly("message", &BundleAdjustmentSummary::message);
 
+  py::class_<IntrinsicsUncertainty>(m, "IntrinsicsUncertainty",
+                                    "How well a wand calibration determined one camera's intrinsics: standard\n"
+                                    "deviations (inf: not determined by the data) and, in pixels, at the image corners.")
+      .def_readonly("refined", &IntrinsicsUncertainty::refined)
+      .def_readonly("aspect_refined", &IntrinsicsUncertainty::aspect_refined)
+      .def_readonly("focal_sd_px", &IntrinsicsUncertainty::focal_sd_px)
+      .def_readonly("fy_sd_px", &IntrinsicsUncertainty::fy_sd_px)
+      .def_readonly("cx_sd_px", &IntrinsicsUncertainty::cx_sd_px)
+      .def_readonly("cy_sd_px", &IntrinsicsUncertainty::cy_sd_px)
+      .def_readonly("k1_sd", &IntrinsicsUncertainty::k1_sd)
+      .def_readonly("k2_sd", &IntrinsicsUncertainty::k2_sd)
+      .def_readonly("corner_sd_px", &IntrinsicsUncertainty::corner_sd_px);
+
   py::class_<CameraCalibrationQuality>(m, "CameraCalibrationQuality")
       .def_readonly("name", &CameraCalibrationQuality::name)
       .def_readonly("frames_seen", &CameraCalibrationQuality::frames_seen)
@@ -210,7 +228,14 @@ void BindCalibrate(py::module_& m) {
       .def_readonly("outliers", &CameraCalibrationQuality::outliers)
       .def_readonly("rms_px", &CameraCalibrationQuality::rms_px)
       .def_readonly("coverage", &CameraCalibrationQuality::coverage, "observations per image third, row-major")
-      .def_readonly("coverage_fraction", &CameraCalibrationQuality::coverage_fraction);
+      .def_readonly("coverage_fraction", &CameraCalibrationQuality::coverage_fraction)
+      .def_readonly("intrinsics_refined", &CameraCalibrationQuality::intrinsics_refined)
+      .def_property_readonly("intrinsics_source",
+                             [](const CameraCalibrationQuality& q) { return std::string(ToString(q.intrinsics_source)); })
+      .def_readonly("intrinsics_before", &CameraCalibrationQuality::intrinsics_before)
+      .def_readonly("intrinsics_after", &CameraCalibrationQuality::intrinsics_after)
+      .def_readonly("uncertainty", &CameraCalibrationQuality::uncertainty)
+      .def_readonly("intrinsics_determined", &CameraCalibrationQuality::intrinsics_determined);
 
   // A coverage region counts as covered from this many used observations on (the report's
   // coverage_fraction and image; the studio wizard's live count).
@@ -245,6 +270,22 @@ void BindCalibrate(py::module_& m) {
       .def_readwrite("min_coverage_regions", &WandCalibrationOptions::min_coverage_regions)
       .def_readwrite("max_rms_px", &WandCalibrationOptions::max_rms_px)
       .def_readwrite("max_wand_error_mm", &WandCalibrationOptions::max_wand_error_mm)
+      .def_readwrite("max_corner_sd_px", &WandCalibrationOptions::max_corner_sd_px)
+      .def_property(
+          "intrinsics", [](const WandCalibrationOptions& o) { return std::string(ToString(o.intrinsics)); },
+          [](WandCalibrationOptions& o, const std::string& mode) {
+            if (mode == "fixed") {
+              o.intrinsics = IntrinsicsMode::kFixed;
+            } else if (mode == "refine") {
+              o.intrinsics = IntrinsicsMode::kRefine;
+            } else if (mode == "auto") {
+              o.intrinsics = IntrinsicsMode::kAuto;
+            } else {
+              throw std::invalid_argument("intrinsics must be 'fixed', 'refine' or 'auto', got '" + mode + "'");
+            }
+          },
+          "'fixed' (held as given), 'refine' (every camera's focal length, principal point, k1, k2) or 'auto'\n"
+          "(the cameras whose intrinsics did not come from `calibrate intrinsics`)")
       .def_property(
           "refine_intrinsics", [](const WandCalibrationOptions& o) { return o.adjustment.refine_intrinsics; },
           [](WandCalibrationOptions& o, bool v) { o.adjustment.refine_intrinsics = v; })

@@ -79,6 +79,22 @@ void BindCamera(py::module_& m) {
             c.mask = std::move(mask);
           },
           "pixels detection ignores (static reflections): (N, 4) int32 rectangles [x0, y0, x1, y1], inclusive")
+      .def_property(
+          "intrinsics_source", [](const Camera& c) { return std::string(ToString(c.intrinsics_source)); },
+          [](Camera& c, const std::string& source) {
+            if (source == "board") {
+              c.intrinsics_source = IntrinsicsSource::kBoard;
+            } else if (source == "wand") {
+              c.intrinsics_source = IntrinsicsSource::kWand;
+            } else if (source.empty()) {
+              c.intrinsics_source = IntrinsicsSource::kUnknown;
+            } else {
+              throw std::invalid_argument("intrinsics_source must be 'board', 'wand' or '' (not recorded), got '" +
+                                          source + "'");
+            }
+          },
+          "where the intrinsics came from: 'board' (calibrate intrinsics), 'wand' (calibrate wand) or '' (not "
+          "recorded); rig.toml's intrinsics_from")
       .def_property_readonly("masked_pixels", [](const Camera& c) { return c.mask.MaskedPixels(c.model.width, c.model.height); },
                              "pixels the mask covers (overlaps counted once)")
       .def_property_readonly("rotation", [](const Camera& c) { return MatToArray(c.cam_from_world.rotation); })

@@ -3,6 +3,9 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <Eigen/Dense>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -40,14 +43,43 @@ bool ProjectResidual(const T* pose, const K* intrinsics, const T* point, const V
   return true;
 }
 
-// Intrinsics estimated too: a parameter block.
-struct ReprojectionCost {
-  explicit ReprojectionCost(const Vec2d& observed) : observed_px(observed) {}
+// Intrinsics estimated: a parameter block [f, cx, cy, k1, k2] with fy = aspect * f, or, with
+// kAspect, [fx, fy, cx, cy, k1, k2]; p1, p2 and k3 are constants.
+template <bool kAspect>
+struct RefinedIntrinsicsReprojectionCost {
+  static constexpr int kBlockSize = kAspect ? 6 : 5;
+  RefinedIntrinsicsReprojectionCost(const Vec2d& observed, double aspect_ratio, double p1_, double p2_, double k3_)
+      : observed_px(observed), aspect(aspect_ratio), p1(p1_), p2(p2_), k3(k3_) {}
   template <typename T>
-  bool operator()(const T* pose, const T* intrinsics, const T* point, T* residual) const {
-    return ProjectResidual(pose, intrinsics, point, observed_px, residual);
+  bool operator()(const T* pose, const T* k, const T* point, T* residual) const {
+    constexpr int o = kAspect ? 1 : 0;
+    const T full[9] = {k[0], kAspect ? k[1] : T(aspect) * k[0], k[1 + o], k[2 + o], k[3 + o], k[4 + o],
+                       T(p1), T(p2), T(k3)};
+    return ProjectResidual(pose, full, point, observed_px, residual);
   }
   Vec2d observed_px;
+  double aspect, p1, p2, k3;
+};
+
+// The principal point's prior (see BundleAdjustmentOptions::principal_point_prior_px).
+struct PrincipalPointPrior {
+  PrincipalPointPrior(double cx, double cy, double sigma, int offset) : cx0(cx), cy0(cy), sigma_px(sigma), o(offset) {}
+  template <typename T>
+  bool operator()(const T* k, T* residual) const {
+    residual[0] = (k[o] - T(cx0)) / T(sigma_px);
+    residual[1] = (k[o + 1] - T(cy0)) / T(sigma_px);
+    return true;
+  }
+  double cx0, cy0, sigma_px;
+  int o;
+};
+
+// Every partial derivative of one projection (for the uncertainty estimate).
+struct ProjectionCost {
+  template <typename T>
+  bool operator()(const T* pose, const T* intrinsics, const T* point, T* residual) const {
+    return ProjectResidual(pose, intrinsics, point, Vec2d(0.0), residual);
+  }
 };
 
 // Intrinsics held: constants in the functor, so automatic differentiation carries 9 partials
@@ -99,16 +131,25 @@ Rigid3 RigidFromPoseBlock(const std::array<double, kPoseSize>& block) {
   return pose;
 }
 
-std::array<double, kIntrinsicsSize> IntrinsicsBlock(const CameraModel& m) {
-  return {m.fx, m.fy, m.cx, m.cy, m.distortion[0], m.distortion[1], m.distortion[2], m.distortion[3], m.distortion[4]};
+// The refined parameters of a camera, laid out as RefinedIntrinsicsReprojectionCost reads them.
+std::vector<double> RefinedBlock(const CameraModel& m, bool aspect) {
+  if (aspect) return {m.fx, m.fy, m.cx, m.cy, m.distortion[0], m.distortion[1]};
+  return {m.fx, m.cx, m.cy, m.distortion[0], m.distortion[1]};
 }
 
-void CopyIntrinsics(const std::array<double, kIntrinsicsSize>& b, CameraModel& m) {
+void CopyRefined(const std::vector<double>& b, bool aspect, CameraModel& m) {
+  const double ratio = m.fy / m.fx;
+  const int o = aspect ? 1 : 0;
   m.fx = b[0];
-  m.fy = b[1];
-  m.cx = b[2];
-  m.cy = b[3];
-  for (int k = 0; k < 5; ++k) m.distortion[k] = b[4 + k];
+  m.fy = aspect ? b[1] : ratio * b[0];
+  m.cx = b[1 + o];
+  m.cy = b[2 + o];
+  m.distortion[0] = b[3 + o];
+  m.distortion[1] = b[4 + o];
+}
+
+std::array<double, kIntrinsicsSize> IntrinsicsBlock(const CameraModel& m) {
+  return {m.fx, m.fy, m.cx, m.cy, m.distortion[0], m.distortion[1], m.distortion[2], m.distortion[3], m.distortion[4]};
 }
 
 double Rms(const std::vector<double>& errors) {
@@ -129,6 +170,13 @@ void BundleAdjustmentOptions::Check() const {
   IRMOCAP_THROW_CHECK(length_weight_px_per_mm > 0.0)
       << "length_weight_px_per_mm must be > 0, got " << length_weight_px_per_mm;
   IRMOCAP_THROW_CHECK(max_iterations > 0) << "max_iterations must be > 0, got " << max_iterations;
+  IRMOCAP_THROW_CHECK(principal_point_prior_px > 0.0)
+      << "principal_point_prior_px must be > 0, got " << principal_point_prior_px;
+}
+
+bool BundleAdjustmentOptions::RefinesIntrinsicsOf(size_t camera) const {
+  if (refine_intrinsics_of_camera.empty()) return refine_intrinsics;
+  return camera < refine_intrinsics_of_camera.size() && refine_intrinsics_of_camera[camera];
 }
 
 std::vector<double> ReprojectionErrors(const BundleProblem& problem) {
@@ -152,6 +200,9 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   IRMOCAP_THROW_CHECK(num_cameras >= 1) << "bundle adjustment needs cameras";
   IRMOCAP_THROW_CHECK(options.fixed_camera >= 0 && static_cast<size_t>(options.fixed_camera) < num_cameras)
       << "fixed_camera " << options.fixed_camera << " is not a camera index";
+  IRMOCAP_THROW_CHECK(options.refine_intrinsics_of_camera.empty() || options.refine_intrinsics_of_camera.size() == num_cameras)
+      << "refine_intrinsics_of_camera has " << options.refine_intrinsics_of_camera.size() << " flags for "
+      << num_cameras << " cameras";
   for (const BundleObservation& o : problem.observations) {
     IRMOCAP_THROW_CHECK(o.camera < num_cameras && o.point < problem.points.size())
         << "an observation refers to camera " << o.camera << " / point " << o.point << " which does not exist";
@@ -172,14 +223,33 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   BundleAdjustmentSummary summary;
   summary.initial_rms_px = Rms(ReprojectionErrors(problem));
 
-  std::vector<std::array<double, kPoseSize>> poses(num_cameras);
+  // Every parameter in one buffer, points first, then poses, then refined intrinsics, in index
+  // order: Ceres orders the blocks of an elimination group by address, so separate allocations
+  // (whose addresses differ from run to run) would change the order of the sums, and the last bits.
+  const size_t refined_size = options.refine_aspect ? 6 : 5;
+  const size_t num_points = problem.points.size();
+  std::vector<double> parameters(3 * num_points + (kPoseSize + refined_size) * num_cameras, 0.0);
   std::vector<std::array<double, kIntrinsicsSize>> intrinsics(num_cameras);
+  std::vector<bool> refines(num_cameras, false);
+  double* const point_base = parameters.data();
+  double* const pose_base = point_base + 3 * num_points;
+  double* const refined_base = pose_base + kPoseSize * num_cameras;
+  const auto point_block = [&](size_t i) { return point_base + 3 * i; };
+  const auto pose_block = [&](size_t c) { return pose_base + kPoseSize * c; };
+  const auto refined_block = [&](size_t c) { return refined_base + refined_size * c; };
   for (size_t c = 0; c < num_cameras; ++c) {
-    poses[c] = PoseBlock(problem.cameras[c].cam_from_world);
+    const std::array<double, kPoseSize> pose = PoseBlock(problem.cameras[c].cam_from_world);
+    std::copy(pose.begin(), pose.end(), pose_block(c));
     intrinsics[c] = IntrinsicsBlock(problem.cameras[c].model);
+    refines[c] = options.RefinesIntrinsicsOf(c);
+    const std::vector<double> r = RefinedBlock(problem.cameras[c].model, options.refine_aspect);
+    std::copy(r.begin(), r.end(), refined_block(c));
   }
-  std::vector<std::array<double, 3>> points(problem.points.size());
-  for (size_t i = 0; i < points.size(); ++i) points[i] = {problem.points[i].x, problem.points[i].y, problem.points[i].z};
+  for (size_t i = 0; i < num_points; ++i) {
+    point_block(i)[0] = problem.points[i].x;
+    point_block(i)[1] = problem.points[i].y;
+    point_block(i)[2] = problem.points[i].z;
+  }
 
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -187,31 +257,62 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   ceres::Problem ceres_problem(problem_options);
   // One loss object per residual: Ceres owns them (shared ownership is not allowed with TAKE_OWNERSHIP).
   for (const BundleObservation& o : problem.observations) {
-    if (options.refine_intrinsics) {
-      auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, kPoseSize, kIntrinsicsSize, 3>(
-          new ReprojectionCost(o.pixel));
-      ceres_problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), poses[o.camera].data(),
-                                     intrinsics[o.camera].data(), points[o.point].data());
+    if (refines[o.camera]) {
+      const CameraModel& m = problem.cameras[o.camera].model;
+      const double aspect = m.fy / m.fx;
+      ceres::CostFunction* cost = nullptr;
+      if (options.refine_aspect) {
+        using Cost = RefinedIntrinsicsReprojectionCost<true>;
+        cost = new ceres::AutoDiffCostFunction<Cost, 2, kPoseSize, Cost::kBlockSize, 3>(
+            new Cost(o.pixel, aspect, m.distortion[2], m.distortion[3], m.distortion[4]));
+      } else {
+        using Cost = RefinedIntrinsicsReprojectionCost<false>;
+        cost = new ceres::AutoDiffCostFunction<Cost, 2, kPoseSize, Cost::kBlockSize, 3>(
+            new Cost(o.pixel, aspect, m.distortion[2], m.distortion[3], m.distortion[4]));
+      }
+      ceres_problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), pose_block(o.camera),
+                                     refined_block(o.camera), point_block(o.point));
     } else {
       auto* cost = new ceres::AutoDiffCostFunction<FixedIntrinsicsReprojectionCost, 2, kPoseSize, 3>(
           new FixedIntrinsicsReprojectionCost(o.pixel, intrinsics[o.camera]));
-      ceres_problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), poses[o.camera].data(),
-                                     points[o.point].data());
+      ceres_problem.AddResidualBlock(cost, new ceres::HuberLoss(options.huber_px), pose_block(o.camera),
+                                     point_block(o.point));
     }
   }
   for (const BundleLengthConstraint& l : problem.lengths) {
     auto* cost = new ceres::AutoDiffCostFunction<LengthCost, 1, 3, 3>(
         new LengthCost(l.length_mm, options.length_weight_px_per_mm));
-    ceres_problem.AddResidualBlock(cost, nullptr, points[l.point_a].data(), points[l.point_b].data());
+    ceres_problem.AddResidualBlock(cost, nullptr, point_block(l.point_a), point_block(l.point_b));
   }
 
   // Gauge: the fixed camera's pose; the scale from lengths or from one camera's distance.
   const int fixed = options.fixed_camera;
   for (size_t c = 0; c < num_cameras; ++c) {
-    if (!ceres_problem.HasParameterBlock(poses[c].data())) continue;
-    if (static_cast<int>(c) == fixed) ceres_problem.SetParameterBlockConstant(poses[c].data());
-    if (options.refine_intrinsics && ceres_problem.HasParameterBlock(intrinsics[c].data())) {
-      ceres_problem.SetManifold(intrinsics[c].data(), new ceres::SubsetManifold(kIntrinsicsSize, {6, 7, 8}));
+    if (!ceres_problem.HasParameterBlock(pose_block(c))) continue;
+    if (static_cast<int>(c) == fixed) ceres_problem.SetParameterBlockConstant(pose_block(c));
+    if (refines[c] && ceres_problem.HasParameterBlock(refined_block(c))) {
+      // Bounds and the principal point's prior: the gauge of the intrinsics (see the options).
+      const CameraModel& m = problem.cameras[c].model;
+      double* block = refined_block(c);
+      const int o = options.refine_aspect ? 1 : 0;
+      // (Widened to contain the start: Ceres refuses a start outside its bounds.)
+      const auto bound = [&](int index, double lower, double upper) {
+        ceres_problem.SetParameterLowerBound(block, index, std::min(lower, block[index]));
+        ceres_problem.SetParameterUpperBound(block, index, std::max(upper, block[index]));
+      };
+      for (int f = 0; f <= o; ++f) bound(f, 0.5 * block[f], 2.0 * block[f]);
+      bound(1 + o, 0.25 * m.width, 0.75 * m.width);
+      bound(2 + o, 0.25 * m.height, 0.75 * m.height);
+      bound(3 + o, -2.0, 2.0);
+      bound(4 + o, -2.0, 2.0);
+      auto* prior_functor = new PrincipalPointPrior(m.cx, m.cy, options.principal_point_prior_px, 1 + o);
+      ceres::CostFunction* prior = nullptr;
+      if (options.refine_aspect) {
+        prior = new ceres::AutoDiffCostFunction<PrincipalPointPrior, 2, 6>(prior_functor);
+      } else {
+        prior = new ceres::AutoDiffCostFunction<PrincipalPointPrior, 2, 5>(prior_functor);
+      }
+      ceres_problem.AddResidualBlock(prior, nullptr, block);
     }
   }
   if (problem.lengths.empty() && num_cameras >= 2) {
@@ -223,8 +324,8 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
     // With the fixed camera at the world origin the scale camera's translation norm is its
     // distance from it; hold that norm (a sphere manifold on the translation). Otherwise only
     // the direction moves, which in general also holds the distance within the gauge.
-    if (ceres_problem.HasParameterBlock(poses[scale_camera].data())) {
-      ceres_problem.SetManifold(poses[scale_camera].data(),
+    if (ceres_problem.HasParameterBlock(pose_block(scale_camera))) {
+      ceres_problem.SetManifold(pose_block(scale_camera),
                                 new ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::SphereManifold<3>>(
                                     ceres::EuclideanManifold<3>(), ceres::SphereManifold<3>()));
     }
@@ -240,15 +341,15 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   // Schur elimination needs an independent first group. Without length terms all points are;
   // with them, a length ties two points, so the second end of every wand joins the cameras and
   // the reduced system is large but sparse.
-  std::vector<bool> second_end(points.size(), false);
+  std::vector<bool> second_end(num_points, false);
   for (const BundleLengthConstraint& l : problem.lengths) second_end[l.point_b] = true;
   solver_options.linear_solver_type = problem.lengths.empty() ? ceres::DENSE_SCHUR : ceres::SPARSE_SCHUR;
   auto* ordering = new ceres::ParameterBlockOrdering;
-  for (size_t i = 0; i < points.size(); ++i)
-    if (ceres_problem.HasParameterBlock(points[i].data())) ordering->AddElementToGroup(points[i].data(), second_end[i] ? 1 : 0);
+  for (size_t i = 0; i < num_points; ++i)
+    if (ceres_problem.HasParameterBlock(point_block(i))) ordering->AddElementToGroup(point_block(i), second_end[i] ? 1 : 0);
   for (size_t c = 0; c < num_cameras; ++c) {
-    if (ceres_problem.HasParameterBlock(poses[c].data())) ordering->AddElementToGroup(poses[c].data(), 1);
-    if (ceres_problem.HasParameterBlock(intrinsics[c].data())) ordering->AddElementToGroup(intrinsics[c].data(), 1);
+    if (ceres_problem.HasParameterBlock(pose_block(c))) ordering->AddElementToGroup(pose_block(c), 1);
+    if (refines[c] && ceres_problem.HasParameterBlock(refined_block(c))) ordering->AddElementToGroup(refined_block(c), 1);
   }
   solver_options.linear_solver_ordering.reset(ordering);
 
@@ -256,10 +357,15 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   ceres::Solve(solver_options, &ceres_problem, &ceres_summary);
 
   for (size_t c = 0; c < num_cameras; ++c) {
-    problem.cameras[c].cam_from_world = RigidFromPoseBlock(poses[c]);
-    CopyIntrinsics(intrinsics[c], problem.cameras[c].model);
+    std::array<double, kPoseSize> pose;
+    std::copy(pose_block(c), pose_block(c) + kPoseSize, pose.begin());
+    problem.cameras[c].cam_from_world = RigidFromPoseBlock(pose);
+    if (refines[c]) {
+      CopyRefined(std::vector<double>(refined_block(c), refined_block(c) + refined_size), options.refine_aspect,
+                  problem.cameras[c].model);
+    }
   }
-  for (size_t i = 0; i < points.size(); ++i) problem.points[i] = Vec3d(points[i][0], points[i][1], points[i][2]);
+  for (size_t i = 0; i < num_points; ++i) problem.points[i] = Vec3d(point_block(i)[0], point_block(i)[1], point_block(i)[2]);
 
   summary.converged = ceres_summary.termination_type == ceres::CONVERGENCE;
   summary.iterations = static_cast<int>(ceres_summary.iterations.size());
@@ -267,6 +373,135 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   summary.final_rms_px = Rms(ReprojectionErrors(problem));
   summary.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
+}
+
+std::vector<IntrinsicsUncertainty> EstimateIntrinsicsUncertainty(const BundleProblem& problem,
+                                                                 const BundleAdjustmentOptions& options) {
+  using Matrix = Eigen::MatrixXd;
+  const size_t num_cameras = problem.cameras.size();
+  std::vector<IntrinsicsUncertainty> out(num_cameras);
+  bool any = false;
+  for (size_t c = 0; c < num_cameras; ++c) any = any || options.RefinesIntrinsicsOf(c);
+  if (!any) return out;
+  const bool aspect = options.refine_aspect;
+  const int k = aspect ? 6 : 5;  // refined intrinsics per camera
+  // The Jacobian of every observation w.r.t. pose (6), all 9 intrinsics and the point (3).
+  ceres::AutoDiffCostFunction<ProjectionCost, 2, kPoseSize, kIntrinsicsSize, 3> projection(new ProjectionCost);
+  struct Jacobians {
+    Eigen::Matrix<double, 2, kPoseSize, Eigen::RowMajor> pose;
+    Eigen::Matrix<double, 2, kIntrinsicsSize, Eigen::RowMajor> intrinsics;
+    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> point;
+    bool ok = false;
+  };
+  std::vector<std::array<double, kPoseSize>> poses(num_cameras);
+  std::vector<std::array<double, kIntrinsicsSize>> intrinsics(num_cameras);
+  for (size_t c = 0; c < num_cameras; ++c) {
+    poses[c] = PoseBlock(problem.cameras[c].cam_from_world);
+    intrinsics[c] = IntrinsicsBlock(problem.cameras[c].model);
+  }
+  const std::vector<double> errors = ReprojectionErrors(problem);
+  std::vector<Jacobians> jacobians(problem.observations.size());
+  std::vector<Eigen::Matrix3d> point_information(problem.points.size(), Eigen::Matrix3d::Zero());
+  std::vector<double> sum_sq(num_cameras, 0.0);
+  std::vector<size_t> count(num_cameras, 0);
+  for (size_t i = 0; i < problem.observations.size(); ++i) {
+    if (!std::isfinite(errors[i])) continue;
+    const BundleObservation& o = problem.observations[i];
+    const double point[3] = {problem.points[o.point].x, problem.points[o.point].y, problem.points[o.point].z};
+    const double* parameters[3] = {poses[o.camera].data(), intrinsics[o.camera].data(), point};
+    double residual[2];
+    Jacobians& j = jacobians[i];
+    double* blocks[3] = {j.pose.data(), j.intrinsics.data(), j.point.data()};
+    j.ok = projection.Evaluate(parameters, residual, blocks);
+    if (!j.ok) continue;
+    point_information[o.point] += j.point.transpose() * j.point;
+    sum_sq[o.camera] += errors[i] * errors[i];
+    ++count[o.camera];
+  }
+  // Each camera: its information matrix over [pose, refined intrinsics], points marginalised
+  // (Schur complement), other cameras held. The gauge camera's pose is free here too: holding
+  // the others and moving it is the same freedom as moving the world.
+  for (size_t c = 0; c < num_cameras; ++c) {
+    if (!options.RefinesIntrinsicsOf(c)) continue;
+    IntrinsicsUncertainty& u = out[c];
+    u.refined = true;
+    u.aspect_refined = aspect;
+    const CameraModel& m = problem.cameras[c].model;
+    const double ratio = m.fy / m.fx;
+    const int pose_size = kPoseSize;
+    const int n = pose_size + k;
+    // Intrinsics columns of the refined parameterization from the 9 full ones.
+    const auto camera_jacobian = [&](const Jacobians& j) {
+      Eigen::Matrix<double, 2, Eigen::Dynamic> jc(2, n);
+      if (pose_size) jc.leftCols(kPoseSize) = j.pose;
+      const int o = aspect ? 1 : 0;
+      jc.col(pose_size) = aspect ? j.intrinsics.col(0) : Eigen::Vector2d(j.intrinsics.col(0) + ratio * j.intrinsics.col(1));
+      if (aspect) jc.col(pose_size + 1) = j.intrinsics.col(1);
+      for (int q = 0; q < 4; ++q) jc.col(pose_size + 1 + o + q) = j.intrinsics.col(2 + q);  // cx cy k1 k2
+      return jc;
+    };
+    Matrix information = Matrix::Zero(n, n);
+    std::vector<Eigen::Matrix<double, Eigen::Dynamic, 3>> coupling(problem.points.size());
+    std::vector<uint32_t> points_seen;
+    for (size_t i = 0; i < problem.observations.size(); ++i) {
+      const BundleObservation& o = problem.observations[i];
+      if (o.camera != c || !jacobians[i].ok) continue;
+      const Eigen::Matrix<double, 2, Eigen::Dynamic> jc = camera_jacobian(jacobians[i]);
+      information += jc.transpose() * jc;
+      if (coupling[o.point].size() == 0) {
+        coupling[o.point] = Eigen::Matrix<double, Eigen::Dynamic, 3>::Zero(n, 3);
+        points_seen.push_back(o.point);
+      }
+      coupling[o.point] += jc.transpose() * jacobians[i].point;
+    }
+    for (uint32_t p : points_seen) {
+      Eigen::FullPivLU<Eigen::Matrix3d> lu(point_information[p]);
+      if (!lu.isInvertible()) continue;
+      information -= coupling[p] * lu.inverse() * coupling[p].transpose();
+    }
+    const double variance_per_axis = count[c] > 0 ? sum_sq[c] / (2.0 * static_cast<double>(count[c])) : 0.0;
+    Eigen::SelfAdjointEigenSolver<Matrix> eigen(information);
+    const double largest = eigen.eigenvalues().maxCoeff();
+    const double inf = std::numeric_limits<double>::infinity();
+    if (!(largest > 0.0) || eigen.eigenvalues().minCoeff() <= 1e-12 * largest) {
+      u.focal_sd_px = u.fy_sd_px = u.cx_sd_px = u.cy_sd_px = u.k1_sd = u.k2_sd = u.corner_sd_px = inf;
+      continue;
+    }
+    const Matrix covariance = variance_per_axis * information.inverse();
+    const Matrix intrinsics_covariance = covariance.bottomRightCorner(k, k);
+    const int o = aspect ? 1 : 0;
+    const auto sd = [&](int index) { return std::sqrt(std::max(0.0, intrinsics_covariance(index, index))); };
+    u.focal_sd_px = sd(0);
+    u.fy_sd_px = aspect ? sd(1) : ratio * sd(0);
+    u.cx_sd_px = sd(1 + o);
+    u.cy_sd_px = sd(2 + o);
+    u.k1_sd = sd(3 + o);
+    u.k2_sd = sd(4 + o);
+    // What that means in the image: a point on the ray through each image corner, at the median
+    // depth of the camera's observations, projected with the uncertain pose and intrinsics.
+    std::vector<double> depths;
+    for (const BundleObservation& o : problem.observations)
+      if (o.camera == c) depths.push_back(problem.cameras[c].DepthOf(problem.points[o.point]));
+    if (depths.empty()) continue;
+    std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+    const double depth = depths[depths.size() / 2];
+    const Rigid3 world_from_cam = problem.cameras[c].cam_from_world.Inverse();
+    for (const Vec2d corner : {Vec2d(0.0, 0.0), Vec2d(m.width - 1.0, 0.0), Vec2d(0.0, m.height - 1.0),
+                               Vec2d(m.width - 1.0, m.height - 1.0)}) {
+      const Vec2d n = m.NormalizedFromPixel(corner);
+      const Vec3d x = world_from_cam * (depth * Vec3d(n.x, n.y, 1.0));
+      const double point[3] = {x.x, x.y, x.z};
+      const double* parameters[3] = {poses[c].data(), intrinsics[c].data(), point};
+      double residual[2];
+      Jacobians j;
+      double* blocks[3] = {j.pose.data(), j.intrinsics.data(), j.point.data()};
+      if (!projection.Evaluate(parameters, residual, blocks)) continue;
+      const Eigen::Matrix<double, 2, Eigen::Dynamic> g = camera_jacobian(j);
+      const double var = (g * covariance * g.transpose()).trace();
+      u.corner_sd_px = std::max(u.corner_sd_px, std::sqrt(std::max(0.0, var)));
+    }
+  }
+  return out;
 }
 
 }  // namespace irmocap

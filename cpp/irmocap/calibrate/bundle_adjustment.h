@@ -37,14 +37,30 @@ struct BundleAdjustmentOptions {
   // Without length constraints the scale is free: this camera's distance from the fixed camera
   // is then held at its initial value. -1 = choose the first camera that is not fixed.
   int scale_camera = -1;
-  // Also estimate fx, fy, cx, cy, k1, k2 per camera (p1, p2, k3 stay as given).
+  // Also estimate intrinsics: of every camera (refine_intrinsics), or of the cameras flagged in
+  // refine_intrinsics_of_camera (one flag per camera; when not empty it replaces
+  // refine_intrinsics). Estimated: the focal length, the principal point, k1 and k2; p1, p2 and k3
+  // stay as given (wand data rarely tells them from the pose and k1).
   bool refine_intrinsics = false;
+  std::vector<bool> refine_intrinsics_of_camera;
+  // fx and fy separately; otherwise one focal length with fy/fx held at its given ratio (sensor
+  // pixels are square to far better than a wand wave can measure; a free aspect ratio only adds
+  // an unknown the focal length trades against).
+  bool refine_aspect = false;
+  // Gauge of the principal point, which trades against the camera's rotation when the wand is
+  // seen mostly in the middle of the image: a prior towards its given value, under which a shift
+  // of this many pixels costs as much as one observation 1 px off (negligible wherever the data
+  // determine it), and bounds keeping it in the middle half of the image. The focal length is
+  // bounded to [1/2, 2] times its given value, k1 and k2 to [-2, 2].
+  double principal_point_prior_px = 30.0;
   double huber_px = 1.0;  // reprojection errors beyond this count linearly
   // Weight of a length residual: 1 mm of length error costs as much as this many pixels.
   double length_weight_px_per_mm = 1.0;
   int max_iterations = 100;
   double function_tolerance = 1e-12;
   void Check() const;  // throws std::invalid_argument
+  // True if camera `camera`'s intrinsics are estimated.
+  bool RefinesIntrinsicsOf(size_t camera) const;
 };
 
 struct BundleAdjustmentSummary {
@@ -61,5 +77,27 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
 
 // Per-observation reprojection error (distorted pixels); NaN if the point is behind the camera.
 std::vector<double> ReprojectionErrors(const BundleProblem& problem);
+
+// How well an adjustment determined one camera's intrinsics: standard deviations from the
+// information matrix of that camera's pose and intrinsics with the 3D points marginalised out
+// (the other cameras held), scaled by the camera's residual variance. Infinite where the data
+// cannot tell the parameter apart from the others (a singular information matrix).
+struct IntrinsicsUncertainty {
+  bool refined = false;
+  bool aspect_refined = false;
+  double focal_sd_px = 0.0;  // fx (fy follows it unless the aspect is refined)
+  double fy_sd_px = 0.0;     // only with the aspect refined
+  double cx_sd_px = 0.0, cy_sd_px = 0.0;
+  double k1_sd = 0.0, k2_sd = 0.0;
+  // What those uncertainties (with the pose's, and their correlations) mean in the image: the
+  // standard deviation of where the camera projects a point seen in an image corner (at the
+  // median depth of its observations), the worst corner, in pixels.
+  double corner_sd_px = 0.0;
+};
+
+// One entry per camera of `problem` (after BundleAdjust with the same options); cameras whose
+// intrinsics were not refined get refined = false and zeros.
+std::vector<IntrinsicsUncertainty> EstimateIntrinsicsUncertainty(const BundleProblem& problem,
+                                                                 const BundleAdjustmentOptions& options);
 
 }  // namespace irmocap

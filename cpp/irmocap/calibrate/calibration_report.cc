@@ -54,6 +54,37 @@ std::string JsonNumber(double v) {
   return s.str();
 }
 
+std::string ModelJson(const CameraModel& m) {
+  std::ostringstream j;
+  j << "{\"fx\": " << JsonNumber(m.fx) << ", \"fy\": " << JsonNumber(m.fy) << ", \"cx\": " << JsonNumber(m.cx)
+    << ", \"cy\": " << JsonNumber(m.cy) << ", \"distortion\": [";
+  for (size_t k = 0; k < m.distortion.size(); ++k) j << (k ? ", " : "") << JsonNumber(m.distortion[k]);
+  j << "]}";
+  return j.str();
+}
+
+// What was refined, from what to what, and how well it is determined (null: not determined).
+std::string IntrinsicsJson(const CameraCalibrationQuality& c) {
+  std::ostringstream j;
+  j << "{\"refined\": " << (c.intrinsics_refined ? "true" : "false")
+    << ", \"source\": " << JsonString(ToString(c.intrinsics_source));
+  if (c.intrinsics_refined) {
+    const IntrinsicsUncertainty& u = c.uncertainty;
+    j << ", \"parameters\": [\"focal length\"" << (u.aspect_refined ? ", \"aspect ratio\"" : "")
+      << ", \"principal point\", \"k1\", \"k2\"], \"held\": [" << (u.aspect_refined ? "" : "\"aspect ratio\", ")
+      << "\"p1\", \"p2\", \"k3\"]"
+      << ", \"focal_change_percent\": "
+      << JsonNumber(100.0 * (c.intrinsics_after.fx / c.intrinsics_before.fx - 1.0))
+      << ", \"determined\": " << (c.intrinsics_determined ? "true" : "false") << ", \"sd\": {\"fx_px\": "
+      << JsonNumber(u.focal_sd_px) << ", \"fy_px\": " << JsonNumber(u.fy_sd_px) << ", \"cx_px\": "
+      << JsonNumber(u.cx_sd_px) << ", \"cy_px\": " << JsonNumber(u.cy_sd_px) << ", \"k1\": " << JsonNumber(u.k1_sd)
+      << ", \"k2\": " << JsonNumber(u.k2_sd) << ", \"corner_px\": " << JsonNumber(u.corner_sd_px) << "}";
+    j << ", \"before\": " << ModelJson(c.intrinsics_before);
+  }
+  j << ", \"after\": " << ModelJson(c.intrinsics_after) << "}";
+  return j.str();
+}
+
 }  // namespace
 
 const char* ToString(CalibrationStatus status) {
@@ -155,7 +186,7 @@ std::string CalibrationReport::ToJson() const {
       << ", \"rms_px\": " << JsonNumber(c.rms_px) << ", \"coverage_fraction\": " << JsonNumber(c.coverage_fraction)
       << ", \"coverage\": [";
     for (size_t k = 0; k < c.coverage.size(); ++k) j << (k ? ", " : "") << c.coverage[k];
-    j << "]}";
+    j << "],\n     \"intrinsics\": " << IntrinsicsJson(c) << "}";
   }
   j << "\n  ]\n}\n";
   return j.str();

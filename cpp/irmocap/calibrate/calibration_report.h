@@ -31,6 +31,14 @@ struct CameraCalibrationQuality {
   std::vector<Vec2d> samples_px;  // the used observations (for the coverage image)
   // Fraction of the 9 regions holding at least kCoveredRegionMinSamples observations.
   double coverage_fraction = 0.0;
+  // Intrinsics: estimated by this calibration (focal length, principal point, k1, k2; fy/fx held
+  // unless uncertainty.aspect_refined) or held as given, before and after, and how well the
+  // data determined them.
+  bool intrinsics_refined = false;
+  IntrinsicsSource intrinsics_source = IntrinsicsSource::kUnknown;  // of the calibrated rig's entry
+  CameraModel intrinsics_before, intrinsics_after;
+  IntrinsicsUncertainty uncertainty;
+  bool intrinsics_determined = true;  // false: refined, but corner_sd_px above the limit
 };
 
 struct WandLengthStats {

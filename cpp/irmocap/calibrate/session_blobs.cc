@@ -31,6 +31,7 @@ SessionBlobs DetectSessionBlobs(const std::filesystem::path& folder, const BlobD
   for (const Camera& camera : rig.cameras()) {
     out.camera_names.push_back(camera.name);
     out.intrinsics.push_back(camera.model);
+    out.intrinsics_sources.push_back(camera.intrinsics_source);
   }
   const uint64_t total = source.FrameCount().value_or(0);
   out.blobs_px.reserve(total);
@@ -58,6 +59,7 @@ WandRecording WandRecordingFromBlobs(SessionBlobs blobs, double wand_length_mm) 
   WandRecording recording;
   recording.camera_names = std::move(blobs.camera_names);
   recording.intrinsics = std::move(blobs.intrinsics);
+  recording.intrinsics_sources = std::move(blobs.intrinsics_sources);
   recording.wand_length_mm = wand_length_mm;
   for (size_t f = 0; f < blobs.blobs_px.size(); ++f)
     recording.frames.push_back(WandFrame{f, std::move(blobs.blobs_px[f])});

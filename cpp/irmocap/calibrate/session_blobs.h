@@ -18,6 +18,7 @@ namespace irmocap {
 struct SessionBlobs {
   std::vector<std::string> camera_names;
   std::vector<CameraModel> intrinsics;
+  std::vector<IntrinsicsSource> intrinsics_sources;  // from the session's rig.toml
   std::vector<std::vector<std::vector<Vec2d>>> blobs_px;  // [frame][camera], distorted centroids
 };
 

@@ -63,11 +63,36 @@ AssembledProblem Assemble(const std::vector<Camera>& cameras, const WandRecordin
 
 }  // namespace
 
+const char* ToString(IntrinsicsMode mode) {
+  switch (mode) {
+    case IntrinsicsMode::kFixed: return "fixed";
+    case IntrinsicsMode::kRefine: return "refine";
+    case IntrinsicsMode::kAuto: return "auto";
+  }
+  return "?";
+}
+
+std::vector<bool> CamerasToRefine(const WandRecording& recording, const WandCalibrationOptions& options) {
+  const size_t n = recording.num_cameras();
+  std::vector<bool> refine(n, false);
+  for (size_t c = 0; c < n; ++c) {
+    switch (options.intrinsics) {
+      case IntrinsicsMode::kFixed: refine[c] = options.adjustment.RefinesIntrinsicsOf(c); break;
+      case IntrinsicsMode::kRefine: refine[c] = true; break;
+      case IntrinsicsMode::kAuto:
+        refine[c] = recording.intrinsics_sources.empty() || recording.intrinsics_sources[c] != IntrinsicsSource::kBoard;
+        break;
+    }
+  }
+  return refine;
+}
+
 void WandCalibrationOptions::Check() const {
   adjustment.Check();
   IRMOCAP_THROW_CHECK(outlier_threshold_px > 0) << "outlier_threshold_px must be > 0, got " << outlier_threshold_px;
   IRMOCAP_THROW_CHECK(min_frames_per_camera >= 8) << "min_frames_per_camera must be >= 8";
   IRMOCAP_THROW_CHECK(min_coverage_regions >= 0 && min_coverage_regions <= 9) << "min_coverage_regions must be 0..9";
+  IRMOCAP_THROW_CHECK(max_corner_sd_px > 0) << "max_corner_sd_px must be > 0, got " << max_corner_sd_px;
 }
 
 WandLengthStats LengthStats(const std::vector<double>& length_mm, double nominal_mm) {
@@ -186,17 +211,25 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
   }
   result.reference = initial.reference;
 
-  // Pass 1: Huber loss from the initial poses; pass 2: outliers removed, re-paired ends.
+  // Pass 1: Huber loss from the initial poses (with intrinsics refined: poses first, then the
+  // intrinsics too, then the ends paired again with them); last pass: outliers removed.
   BundleAdjustmentOptions adjustment = options.adjustment;
   adjustment.fixed_camera = static_cast<int>(initial.reference);
+  adjustment.refine_intrinsics_of_camera = CamerasToRefine(recording, options);
+  const bool refine = std::find(adjustment.refine_intrinsics_of_camera.begin(),
+                                adjustment.refine_intrinsics_of_camera.end(), true) !=
+                      adjustment.refine_intrinsics_of_camera.end();
+  BundleAdjustmentOptions poses_only = adjustment;
+  poses_only.refine_intrinsics_of_camera.assign(num_cameras, false);
   std::vector<Camera> cameras = initial.cameras;
   WandAssociation association;
   AssembledProblem assembled;
   std::vector<bool> inlier;
-  for (int pass = 0; pass < 2; ++pass) {
+  const int passes = refine ? 3 : 2;
+  for (int pass = 0; pass < passes; ++pass) {
     association = AssociateWandFrames(cameras, initial.posed, recording, options.association);
     assembled = Assemble(cameras, recording, association);
-    if (pass == 1) {
+    if (pass == passes - 1) {
       // Reject what the first pass could not explain.
       const std::vector<double> errors = ReprojectionErrors(assembled.problem);
       std::vector<double> finite;
@@ -218,8 +251,25 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
       }
       assembled.problem.observations = std::move(kept.observations);
     }
-    report.adjustment = BundleAdjust(assembled.problem, adjustment);
+    if (pass == 0) {
+      report.adjustment = BundleAdjust(assembled.problem, poses_only);
+      if (refine) report.adjustment = BundleAdjust(assembled.problem, adjustment);
+    } else {
+      report.adjustment = BundleAdjust(assembled.problem, adjustment);
+    }
     cameras = assembled.problem.cameras;
+  }
+  const std::vector<IntrinsicsUncertainty> uncertainty = EstimateIntrinsicsUncertainty(assembled.problem, adjustment);
+  for (size_t c = 0; c < num_cameras; ++c) {
+    CameraCalibrationQuality& q = report.cameras[c];
+    q.intrinsics_refined = adjustment.refine_intrinsics_of_camera[c];
+    q.intrinsics_before = recording.intrinsics[c];
+    q.intrinsics_after = cameras[c].model;
+    q.uncertainty = uncertainty[c];
+    const IntrinsicsSource given =
+        recording.intrinsics_sources.empty() ? IntrinsicsSource::kUnknown : recording.intrinsics_sources[c];
+    cameras[c].intrinsics_source = q.intrinsics_refined ? IntrinsicsSource::kWand : given;
+    q.intrinsics_source = cameras[c].intrinsics_source;
   }
   report.frames_used = association.frames.size();
   report.frames_ambiguous = association.ambiguous_frames;
@@ -253,6 +303,14 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
     if (auto reason = DescribeWeakCoverage(q.name, q.frames_seen, q.samples_px, recording.intrinsics[c].width,
                                            recording.intrinsics[c].height, options.min_coverage_regions)) {
       report.reasons.push_back(*reason);
+      weak = true;
+    }
+    if (q.intrinsics_refined && !(q.uncertainty.corner_sd_px <= options.max_corner_sd_px)) {
+      q.intrinsics_determined = false;
+      report.reasons.push_back(StrCat(q.name, "'s lens model is uncertain by ", q.uncertainty.corner_sd_px,
+                                      " px in its image corners (limit ", options.max_corner_sd_px,
+                                      "): wave the wand through the corners and edges of its view, near and far, "
+                                      "or calibrate its intrinsics with a board (calibrate intrinsics)"));
       weak = true;
     }
     if (q.rms_px > options.max_rms_px) {

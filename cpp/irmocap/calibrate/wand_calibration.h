@@ -3,6 +3,8 @@
 // initialization (extrinsics_initialization.h) -> which blob is which wand end
 // (wand_association.h) -> robust bundle adjustment (bundle_adjustment.h): a first pass under a
 // Huber loss, outliers rejected, a second pass -> quality report (calibration_report.h).
+// With intrinsics refined the adjustment is staged: poses with the given intrinsics first, then
+// the intrinsics too, the ends paired again with them, then the robust pass.
 // The rig comes out in the frame of the reference camera; put it into the room frame with
 // reference_frame.h. Deterministic: the same recording gives the same rig, bit for bit.
 #include <array>
@@ -17,7 +19,15 @@
 
 namespace irmocap {
 
+// Which cameras' intrinsics the wand adjustment estimates (focal length, principal point, k1, k2):
+// none (kFixed: as adjustment.refine_intrinsics* say, by default none), every camera's (kRefine),
+// or those whose intrinsics did not come from a board (kAuto: WandRecording::intrinsics_sources
+// other than kBoard; every camera's when the sources are not recorded).
+enum class IntrinsicsMode { kFixed, kRefine, kAuto };
+const char* ToString(IntrinsicsMode mode);
+
 struct WandCalibrationOptions {
+  IntrinsicsMode intrinsics = IntrinsicsMode::kFixed;
   ExtrinsicsInitializationOptions initialization;
   WandAssociationOptions association;
   BundleAdjustmentOptions adjustment;  // fixed_camera is set to the initialization's reference
@@ -27,6 +37,9 @@ struct WandCalibrationOptions {
   int min_coverage_regions = 6;       // of the 9 image regions; fewer: a warning
   double max_rms_px = 1.0;            // a camera fitting worse is reported as weak
   double max_wand_error_mm = 2.0;     // a wand length RMS error above this is reported as weak
+  // A refined camera whose lens model is less certain than this at its image corners
+  // (IntrinsicsUncertainty::corner_sd_px) is reported as weak, with where to wave.
+  double max_corner_sd_px = 0.3;
   void Check() const;  // throws std::invalid_argument
 };
 
@@ -39,6 +52,9 @@ struct WandCalibrationResult {
   std::vector<size_t> frames;
   std::vector<std::array<Vec3d, 2>> ends;
 };
+
+// The per-camera flags `options` give for `recording` (BundleAdjustmentOptions::refine_intrinsics_of_camera).
+std::vector<bool> CamerasToRefine(const WandRecording& recording, const WandCalibrationOptions& options);
 
 WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCalibrationOptions& options = {});
 

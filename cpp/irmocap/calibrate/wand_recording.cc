@@ -12,6 +12,9 @@ void WandRecording::Check() const {
       << "a calibration needs at least 2 cameras; this recording has " << camera_names.size();
   IRMOCAP_THROW_CHECK(intrinsics.size() == camera_names.size())
       << "the recording names " << camera_names.size() << " cameras but has intrinsics for " << intrinsics.size();
+  IRMOCAP_THROW_CHECK(intrinsics_sources.empty() || intrinsics_sources.size() == camera_names.size())
+      << "the recording names " << camera_names.size() << " cameras but has intrinsics sources for "
+      << intrinsics_sources.size();
   std::set<std::string> unique(camera_names.begin(), camera_names.end());
   IRMOCAP_THROW_CHECK(unique.size() == camera_names.size()) << "camera names must be unique";
   for (size_t c = 0; c < intrinsics.size(); ++c) {

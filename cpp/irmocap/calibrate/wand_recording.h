@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "irmocap/camera/camera_model.h"
+#include "irmocap/camera/rig.h"
 #include "irmocap/geometry/types.h"
 
 namespace irmocap {
@@ -21,6 +22,8 @@ struct WandFrame {
 struct WandRecording {
   std::vector<std::string> camera_names;
   std::vector<CameraModel> intrinsics;  // per camera: image size, focal length, principal point, distortion
+  // Per camera, where those intrinsics came from (the session's rig.toml), or empty: not recorded.
+  std::vector<IntrinsicsSource> intrinsics_sources;
   // Distance between the two wand markers; 0 = single-marker recording (scale then comes from
   // the reference frame).
   double wand_length_mm = 0.0;

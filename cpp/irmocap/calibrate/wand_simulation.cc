@@ -70,6 +70,7 @@ WandRecording ObserveMarkers(const Rig& rig, const std::vector<std::vector<Vec3d
   for (const Camera& camera : rig.cameras()) {
     recording.camera_names.push_back(camera.name);
     recording.intrinsics.push_back(camera.model);
+    recording.intrinsics_sources.push_back(camera.intrinsics_source);
   }
   // A separate stream from the motion's, so noise changes do not change the path.
   std::mt19937_64 rng(options.seed * 0x9E3779B97F4A7C15ull + 17);

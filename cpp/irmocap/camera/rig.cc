@@ -53,6 +53,15 @@ ImageMask ReadMask(const toml::table& table, const std::string& where, const Cam
 
 }  // namespace
 
+const char* ToString(IntrinsicsSource source) {
+  switch (source) {
+    case IntrinsicsSource::kUnknown: return "";
+    case IntrinsicsSource::kBoard: return "board";
+    case IntrinsicsSource::kWand: return "wand";
+  }
+  return "";
+}
+
 Rig::Rig(std::vector<Camera> cameras) : cameras_(std::move(cameras)) {
   std::set<std::string> names;
   for (const Camera& camera : cameras_) {
@@ -92,7 +101,7 @@ static Rig RigLoadUnchecked(const std::filesystem::path& path) {
     if (auto name = (*table)["name"].value<std::string>()) where = path.string() + ": camera '" + *name + "'";
     const internal::TableReader reader(*table, where);
     reader.WarnUnknownKeys(
-        {"name", "width", "height", "fx", "fy", "cx", "cy", "distortion", "rotation", "translation", "mask"});
+        {"name", "width", "height", "fx", "fy", "cx", "cy", "distortion", "rotation", "translation", "mask", "intrinsics_from"});
     Camera camera;
     camera.name = reader.RequireString("name");
     camera.model.width = static_cast<int>(reader.RequireIntegerIn("width", 1, kMaxImageSide));
@@ -119,6 +128,17 @@ static Rig RigLoadUnchecked(const std::filesystem::path& path) {
       IRMOCAP_THROW(FileError) << where << ": key 'rotation' is not a rotation matrix (orthonormal, det +1)";
     }
     if (reader.Has("mask")) camera.mask = ReadMask(*table, where, camera.model);
+    if (reader.Has("intrinsics_from")) {
+      const std::string source = reader.RequireString("intrinsics_from");
+      if (source == "board") {
+        camera.intrinsics_source = IntrinsicsSource::kBoard;
+      } else if (source == "wand") {
+        camera.intrinsics_source = IntrinsicsSource::kWand;
+      } else {
+        IRMOCAP_THROW(FileError) << where << ": key 'intrinsics_from' is '" << source
+                                 << "'; it must be \"board\" or \"wand\" (or left out)";
+      }
+    }
     for (const Camera& other : cameras) {
       if (other.name == camera.name) IRMOCAP_THROW(FileError) << where << ": camera name used twice";
     }
@@ -144,6 +164,8 @@ std::string Rig::ToToml() const {
     const Vec3d& t = camera.cam_from_world.translation;
     out << "]  # cam_from_world, row-major\ntranslation = [" << t.x << ", " << t.y << ", " << t.z
         << "]  # cam_from_world, mm\n";
+    if (camera.intrinsics_source != IntrinsicsSource::kUnknown)
+      out << "intrinsics_from = \"" << ToString(camera.intrinsics_source) << "\"  # calibrate intrinsics (board) or wand\n";
     if (!camera.mask.empty()) {
       out << "mask = [  # pixels detection ignores: [x0, y0, x1, y1] inclusive (irmocap mask)\n";
       for (const MaskRect& r : camera.mask.rects())

@@ -4,6 +4,8 @@
 //   [[camera]] name, width, height, fx, fy, cx, cy, distortion = [k1 k2 p1 p2 k3],
 //              rotation = 3x3 row-major cam_from_world, translation = cam_from_world (mm),
 //              mask = [[x0, y0, x1, y1], ...] (optional: pixels detection ignores, image_mask.h)
+//              intrinsics_from = "board" | "wand" (optional: where the intrinsics came from;
+//              absent = not recorded, e.g. typed in from the lens' data sheet or an older file)
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -15,11 +17,17 @@
 
 namespace irmocap {
 
+// Where a camera's intrinsics came from: `calibrate wand --intrinsics auto` refines the ones
+// that did not come from a board.
+enum class IntrinsicsSource { kUnknown, kBoard, kWand };
+const char* ToString(IntrinsicsSource source);  // "", "board", "wand"
+
 struct Camera {
   std::string name;
   CameraModel model;
   Rigid3 cam_from_world;
   ImageMask mask;  // static reflections detection ignores (empty: none)
+  IntrinsicsSource intrinsics_source = IntrinsicsSource::kUnknown;
 
   Vec3d CenterInWorld() const { return cam_from_world.Inverse().translation; }
   Vec2d ProjectWorld(const Vec3d& point_in_world) const { return model.Project(cam_from_world * point_in_world); }

@@ -152,7 +152,8 @@ TEST(WandCalibration, ToleratesDropsAndOutliers) {
 TEST(WandCalibration, RefinesIntrinsicsThatAreSlightlyOff) {
   const Rig truth = StudioRig(4);
   SimulatedWandSession session = SimulateWandSession(truth, StudioWave());
-  // The recording's intrinsics are 1 % off in focal length and 3 px off in principal point.
+  // The recording's intrinsics are 1 % off in focal length (fx and fy in opposite directions, so
+  // the aspect ratio is refined too) and 3 px off in principal point.
   for (CameraModel& m : session.recording.intrinsics) {
     m.fx *= 1.01;
     m.fy *= 0.99;
@@ -161,6 +162,7 @@ TEST(WandCalibration, RefinesIntrinsicsThatAreSlightlyOff) {
   const WandCalibrationResult fixed = CalibrateWand(session.recording);
   WandCalibrationOptions options;
   options.adjustment.refine_intrinsics = true;
+  options.adjustment.refine_aspect = true;
   const WandCalibrationResult refined = CalibrateWand(session.recording, options);
   ASSERT_TRUE(fixed.ok && refined.ok);
   EXPECT_GT(fixed.report.adjustment.final_rms_px, 2.0 * refined.report.adjustment.final_rms_px);
