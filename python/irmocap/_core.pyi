@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsUncertainty', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -111,6 +111,14 @@ class Camera:
         """
     @mask.setter
     def mask(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def intrinsics_source(self) -> str:
+        """
+        where the intrinsics came from: 'board' (calibrate intrinsics), 'wand' (calibrate wand) or '' (not recorded); rig.toml's intrinsics_from
+        """
+    @intrinsics_source.setter
+    def intrinsics_source(self, arg1: str) -> None:
         ...
     @property
     def masked_pixels(self) -> int:
@@ -1743,6 +1751,11 @@ class WandRecording:
     def intrinsics(self) -> list[CameraModel]:
         ...
     @property
+    def intrinsics_sources(self) -> list[str]:
+        """
+        per camera 'board', 'wand' or '' (not recorded); empty when the recording does not say
+        """
+    @property
     def num_frames(self) -> int:
         ...
     @property
@@ -1786,6 +1799,38 @@ class BundleAdjustmentSummary:
     @property
     def time_s(self) -> float:
         ...
+class IntrinsicsUncertainty:
+    """
+    How well a wand calibration determined one camera's intrinsics: standard
+    deviations (inf: not determined by the data) and, in pixels, at the image corners.
+    """
+    @property
+    def aspect_refined(self) -> bool:
+        ...
+    @property
+    def corner_sd_px(self) -> float:
+        ...
+    @property
+    def cx_sd_px(self) -> float:
+        ...
+    @property
+    def cy_sd_px(self) -> float:
+        ...
+    @property
+    def focal_sd_px(self) -> float:
+        ...
+    @property
+    def fy_sd_px(self) -> float:
+        ...
+    @property
+    def k1_sd(self) -> float:
+        ...
+    @property
+    def k2_sd(self) -> float:
+        ...
+    @property
+    def refined(self) -> bool:
+        ...
 class CameraCalibrationQuality:
     @property
     def coverage(self) -> typing.Annotated[list[int], "FixedSize(9)"]:
@@ -1805,10 +1850,28 @@ class CameraCalibrationQuality:
     def observations(self) -> int:
         ...
     @property
+    def intrinsics_after(self) -> CameraModel:
+        ...
+    @property
+    def intrinsics_before(self) -> CameraModel:
+        ...
+    @property
+    def intrinsics_determined(self) -> bool:
+        ...
+    @property
+    def intrinsics_refined(self) -> bool:
+        ...
+    @property
+    def intrinsics_source(self) -> str:
+        ...
+    @property
     def outliers(self) -> int:
         ...
     @property
     def rms_px(self) -> float:
+        ...
+    @property
+    def uncertainty(self) -> IntrinsicsUncertainty:
         ...
 class CalibrationReport:
     """
@@ -1859,6 +1922,21 @@ class CalibrationReport:
 class WandCalibrationOptions:
     refine_intrinsics: bool
     def __init__(self) -> None:
+        ...
+    @property
+    def intrinsics(self) -> str:
+        """
+        'fixed' (held as given), 'refine' (every camera's focal length, principal point, k1, k2) or 'auto'
+        (the cameras whose intrinsics did not come from `calibrate intrinsics`)
+        """
+    @intrinsics.setter
+    def intrinsics(self, arg1: str) -> None:
+        ...
+    @property
+    def max_corner_sd_px(self) -> float:
+        ...
+    @max_corner_sd_px.setter
+    def max_corner_sd_px(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def huber_px(self) -> float:

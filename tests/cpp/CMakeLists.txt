@@ -59,6 +59,7 @@ irmocap_add_test(calibrate wand_calibration DEPS irmocap_source)
 irmocap_add_test(calibrate wand_intrinsics DEPS irmocap_source)
 irmocap_add_test(calibrate calibration_report DEPS opencv_core opencv_imgcodecs)
 irmocap_add_test(calibrate reference_frame DEPS irmocap_source)
+irmocap_add_test(calibrate upright_world DEPS irmocap_source)
 foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_v4l2_source test_source_recorder test_engine_record_module test_source_replay_source test_detect_blob_detector test_detect_blob_splitter test_detect_static_mask test_detect_image_filter
           test_reconstruct_reconstructor test_reconstruct_marker_continuation test_engine_session test_engine_mocap_module)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -130,7 +130,14 @@ ReferenceFrameResult ReferenceFromLFrameObservations(const Rig& rig,
                                                      const LFrameSpec& spec, bool estimate_scale) {
   spec.Check();
   const StaticMarkers measured = MeasureStaticMarkers(rig, blobs_px, 3);
-  if (measured.ok) return ReferenceFromLFrame(measured.points_mm, spec, estimate_scale);
+  std::vector<Vec3d> take_markers;
+  for (const StaticCandidate& candidate : measured.candidates)
+    if (candidate.confirmed) take_markers.push_back(candidate.position_mm);
+  const auto upright = [&](ReferenceFrameResult result) {
+    EnsureUpright(rig, take_markers, spec.marker_height_mm, result);
+    return result;
+  };
+  if (measured.ok) return upright(ReferenceFromLFrame(measured.points_mm, spec, estimate_scale));
   const auto& c = measured.candidates;
   auto disjoint = [&](size_t i, size_t j) {
     for (const auto& v : c[i].views)
@@ -159,7 +166,60 @@ ReferenceFrameResult ReferenceFromLFrameObservations(const Rig& rig,
                                "cameras see all three markers and nothing else");
     return result;
   }
-  return ReferenceFromLFrame({best[0], best[1], best[2]}, spec, estimate_scale);
+  take_markers.insert(take_markers.end(), best.begin(), best.end());
+  return upright(ReferenceFromLFrame({best[0], best[1], best[2]}, spec, estimate_scale));
+}
+
+void EnsureUpright(const Rig& rig, const std::vector<Vec3d>& take_markers_in_rig, double marker_height_mm,
+                   ReferenceFrameResult& result, double tolerance_mm) {
+  if (!result.ok) return;
+  const auto refuse = [&](std::string reason) {
+    result.ok = false;
+    result.reasons.insert(result.reasons.begin(), std::move(reason));
+  };
+  if (!(std::abs(glm::determinant(result.world_from_rig.rotation) - 1.0) < 1e-6)) {
+    refuse("the reference frame is mirrored (its axes are left-handed), which would turn the whole capture into "
+           "its mirror image: redo the floor step with the L-frame (Z = X x Y)");
+    return;
+  }
+  // Heights in the new world (mm): the scale applies after the transform (TransformRig).
+  const auto height = [&](const Vec3d& in_rig) { return result.scale * (result.world_from_rig * in_rig).z; };
+  size_t below = 0;
+  for (const Camera& camera : rig.cameras()) below += height(camera.CenterInWorld()) <= 0.0;
+  if (rig.size() > 0 && below == rig.size()) {
+    // Turn over about X; the marker plane goes back up to marker_height above the floor.
+    Rigid3 turn;
+    turn.rotation = Mat3d(Vec3d(1.0, 0.0, 0.0), Vec3d(0.0, -1.0, 0.0), Vec3d(0.0, 0.0, -1.0));  // columns
+    result.world_from_rig = turn * result.world_from_rig;
+    result.world_from_rig.translation.z += 2.0 * marker_height_mm / result.scale;
+    result.reasons.push_back(
+        "warning: every camera was below the floor the L-frame gave, i.e. the L-frame was seen from below (lying face "
+        "down, or its legs given swapped: seen from above, the Y leg must be 90 degrees counter-clockwise from the X "
+        "leg): the frame was turned over, so Z points up to the cameras, X along the X leg and +Y "
+        "away from the Y leg; if that is not the room's frame, swap --x-leg-mm and --y-leg-mm or turn the L-frame over");
+  }
+  for (const Camera& camera : rig.cameras()) {
+    const double h = height(camera.CenterInWorld());
+    if (h <= 0.0) {
+      refuse(StrCat(camera.name, " is ", -h, " mm below the floor the L-frame gives while other cameras are above it: "
+                    "lay the L-frame flat on the floor of the volume, below every camera"));
+      return;
+    }
+  }
+  double lowest = 0.0;
+  size_t buried = 0;
+  for (const Vec3d& m : take_markers_in_rig) {
+    const double h = height(m);
+    if (h < -tolerance_mm) {
+      ++buried;
+      lowest = std::min(lowest, h);
+    }
+  }
+  if (buried > 0) {
+    refuse(StrCat(buried, " marker(s) of the take are below the floor (the lowest ", -lowest,
+                  " mm): lay the L-frame on the floor and give its marker height (--marker-height-mm), or remove "
+                  "markers lying under it"));
+  }
 }
 
 ReferenceFrameResult ReferenceFromFourPoints(const Vec3d& origin, const Vec3d& on_x, const Vec3d& on_y,

@@ -45,6 +45,7 @@ ReferenceFrameResult ReferenceFromLFrame(const std::vector<Vec3d>& markers, cons
 // The L-frame measured by the rig over many frames of a still L-frame: blobs_px[frame][camera]
 // (distorted centroids, three per camera). Where the cameras cannot tell its markers from ghosts,
 // the three candidates that use distinct blobs and best fit the L-frame's shape are taken.
+// The result is made upright (EnsureUpright) with the take's confirmed markers.
 ReferenceFrameResult ReferenceFromLFrameObservations(const Rig& rig,
                                                      const std::vector<std::vector<std::vector<Vec2d>>>& blobs_px,
                                                      const LFrameSpec& spec, bool estimate_scale = false);
@@ -53,6 +54,17 @@ ReferenceFrameResult ReferenceFromLFrameObservations(const Rig& rig,
 // The Y axis is made exactly orthogonal to X; Z points towards `above`.
 ReferenceFrameResult ReferenceFromFourPoints(const Vec3d& origin, const Vec3d& on_x, const Vec3d& on_y,
                                              const Vec3d& above, double origin_height_mm = 0.0);
+
+// Never a mirrored or buried world: after a reference frame the world is right-handed, every
+// camera is above the floor (z > 0) and the take's markers (rig frame) are not below it by more
+// than `tolerance_mm`. A frame with every camera below the floor (an L-frame seen from below: it
+// lies face down, or its legs were given swapped, so the L is the mirror image of the spec's) is
+// turned over, 180 degrees about X: X stays along the X leg, Z points up to the cameras, +Y points
+// away from the Y leg; a warning in `reasons` says so. What cannot be fixed is refused (ok =
+// false, the reason first in `reasons`): a reflection, cameras on both sides of the floor,
+// markers under it. `marker_height_mm` is the spec's (the origin stays that far below the marker plane).
+void EnsureUpright(const Rig& rig, const std::vector<Vec3d>& take_markers_in_rig, double marker_height_mm,
+                   ReferenceFrameResult& result, double tolerance_mm = 20.0);
 
 // The rig moved into the reference frame: every camera's cam_from_world re-expressed, and the
 // scale applied to the translations.

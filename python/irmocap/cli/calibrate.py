@@ -87,17 +87,31 @@ def intrinsics(images: Path, board: str, square_mm: float, rig_path: Path, camer
         import numpy as np
 
         cameras.append(_core.Camera(camera, m, np.eye(3), np.zeros(3)))
+    for c in cameras:
+        if c.name == camera:
+            c.intrinsics_source = "board"  # `calibrate wand --intrinsics auto` keeps these
     _core.Rig(cameras).save(rig_path)
     console.print(f"fx {m.fx:.2f}  fy {m.fy:.2f}  cx {m.cx:.2f}  cy {m.cy:.2f}  distortion "
                   f"{' '.join(f'{d:.5f}' for d in m.distortion)}  RMS {result.rms_px:.3f} px -> {rig_path}")
 
 
+def _intrinsics_cell(c) -> str:
+    """What happened to a camera's intrinsics, e.g. 'refined: f 1000.2 (-9.1 %, sd 0.02 %), corners sd 0.09 px'."""
+    if not c.intrinsics_refined:
+        return f"held ({c.intrinsics_source or 'as given'})"
+    u, before, after = c.uncertainty, c.intrinsics_before, c.intrinsics_after
+    change = 100.0 * (after.fx / before.fx - 1.0)
+    cell = (f"refined: f {after.fx:.1f} ({change:+.1f} %, sd {100.0 * u.focal_sd_px / after.fx:.2f} %), "
+            f"c {after.cx:.1f},{after.cy:.1f}, k1 {after.distortion[0]:.3f}, corners sd {u.corner_sd_px:.2f} px")
+    return cell if c.intrinsics_determined else cell + " [yellow](weak)"
+
+
 def _print_report(report) -> None:
     t = table(f"calibration: {report.status} ({report.frames_used} of {report.frames_total} frames used)",
-              ["Camera", "frames", "observations", "outliers", "rms px", "coverage"])
+              ["Camera", "frames", "observations", "outliers", "rms px", "coverage", "intrinsics"])
     for c in report.cameras:
         t.add_row(c.name, str(c.frames_seen), str(c.observations), str(c.outliers), f"{c.rms_px:.3f}",
-                  f"{c.coverage_fraction * 9:.0f}/9")
+                  f"{c.coverage_fraction * 9:.0f}/9", _intrinsics_cell(c))
     console.print(t)
     if report.wand.frames:
         w = report.wand
@@ -114,8 +128,13 @@ def _print_report(report) -> None:
 @click.option("--single-marker", is_flag=True, help="One marker was waved (the scale then comes from `floor`).")
 @click.option("--out", "out", required=True, type=click.Path(path_type=Path), help="The calibrated rig.toml.")
 @click.option("--overwrite", is_flag=True, help="Replace --out if it exists.")
+@click.option("--intrinsics", "intrinsics_mode", type=click.Choice(["auto", "refine", "fixed"]), default="auto",
+              show_default=True,
+              help="Estimate focal length, principal point and k1 k2 from the wave: 'auto' for the cameras whose "
+                   "intrinsics did not come from `calibrate intrinsics`, 'refine' for all, 'fixed' for none.")
 @friendly_errors
-def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, overwrite: bool) -> None:
+def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, overwrite: bool,
+         intrinsics_mode: str) -> None:
     """Camera poses from a recorded wand wave.
 
     SESSION is a recorded session folder (its rig.toml gives the cameras' intrinsics). Wave the wand
@@ -142,7 +161,9 @@ def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, o
             recording = None
     if recording is None:
         exit_interrupted(f"while detecting the wand, after {detected.done} frames: {out} not written")
-    result = _core.calibrate_wand(recording)
+    options = _core.WandCalibrationOptions()
+    options.intrinsics = intrinsics_mode
+    result = _core.calibrate_wand(recording, options)
     _print_report(result.report)
     if not result.ok:
         raise click.ClickException("the calibration failed: " + (result.report.reasons[0] if result.report.reasons else ""))
