@@ -93,17 +93,21 @@ class Initializer {
   InitialExtrinsics Run() {
     if (!InitialPair()) return result_;
     while (true) {
+      // A camera that sees enough triangulated frames: PnP. Otherwise (a ring or a chain of
+      // volumes where it sees the wand only together with one placed camera at a time) the edge
+      // of the pair graph from a placed camera with the most shared frames, i.e. a maximum
+      // spanning tree grown from the first pair: the pair's relative pose composed onto the
+      // placed camera, the scale from the wand.
+      // PnP failing (intrinsics far off throw the ends out of its RANSAC) falls back to the pair.
       const int next = NextCamera();
-      if (next < 0) break;
-      if (!AddCamera(static_cast<size_t>(next))) break;
+      if (next >= 0 && AddCamera(static_cast<size_t>(next))) continue;
+      size_t from = 0, to = 0;
+      if (ends_ != 2 || !StrongestEdgeFromPosed(from, to)) break;
+      if (next >= 0) result_.reasons.pop_back();  // AddCamera's; the pair decides now
+      if (!AddCameraByPair(from, to)) break;
     }
     for (size_t c = 0; c < result_.posed.size(); ++c) {
-      if (!result_.posed[c]) {
-        result_.reasons.push_back(StrCat(recording_.camera_names[c], " could not be placed: it saw the wand in ",
-                                         CountUsable(c), " frames, ", SharedWithPosed(c),
-                                         " of them together with placed cameras (needs ", options_.min_shared_frames,
-                                         "): wave the wand where it and the other cameras overlap"));
-      }
+      if (!result_.posed[c]) result_.reasons.push_back(WhyNotPlaced(c));
     }
     result_.ok = result_.reasons.empty();
     return result_;
@@ -119,6 +123,143 @@ class Initializer {
     size_t n = 0;
     for (size_t f = 0; f < recording_.frames.size(); ++f) n += recording_.Usable(f, c) && std::isfinite(tri_.ends[f][0].x);
     return n;
+  }
+
+  size_t SharedFrames(size_t i, size_t j) const {
+    size_t count = 0;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) count += recording_.Usable(f, i) && recording_.Usable(f, j);
+    return count;
+  }
+
+  // The (placed, unplaced) pair sharing the most frames, if it shares enough; ties: lowest indices.
+  bool StrongestEdgeFromPosed(size_t& from, size_t& to) const {
+    size_t best = 0;
+    for (size_t i = 0; i < result_.posed.size(); ++i) {
+      if (!result_.posed[i]) continue;
+      for (size_t j = 0; j < result_.posed.size(); ++j) {
+        if (result_.posed[j]) continue;
+        const size_t shared = SharedFrames(i, j);
+        if (shared > best) {
+          best = shared;
+          from = i;
+          to = j;
+        }
+      }
+    }
+    return best >= static_cast<size_t>(options_.min_shared_frames);
+  }
+
+  // Why camera c has no place, naming the camera it overlaps most and what to do.
+  std::string WhyNotPlaced(size_t c) const {
+    size_t best = 0, partner = c;
+    for (size_t j = 0; j < result_.posed.size(); ++j) {
+      if (j == c) continue;
+      const size_t shared = SharedFrames(c, j);
+      if (shared > best) {
+        best = shared;
+        partner = j;
+      }
+    }
+    const std::string& name = recording_.camera_names[c];
+    if (best < static_cast<size_t>(options_.min_shared_frames)) {
+      return StrCat(name, " has no path to the other cameras: it saw the wand in ", CountUsable(c), " frames but ",
+                    partner == c ? std::string("never together with another camera")
+                                 : StrCat("together with another camera in at most ", best, " (",
+                                          recording_.camera_names[partner], ")"),
+                    ", and it needs ", options_.min_shared_frames,
+                    " with one of them: wave the wand where its view overlaps a neighbour's",
+                    partner == c ? std::string() : StrCat(" (", recording_.camera_names[partner], "'s)"),
+                    ", or leave it out of the rig");
+    }
+    return StrCat(name, " could not be placed: it saw the wand in ", CountUsable(c), " frames, ", SharedWithPosed(c),
+                  " of them together with placed cameras and ", best, " with ", recording_.camera_names[partner],
+                  " (needs ", options_.min_shared_frames, "): wave the wand where it and the other cameras overlap");
+  }
+
+  // Relative pose of camera j from camera i's frames shared with it (essential matrix from the
+  // wand centres, the ends paired by it, again from the ends; see InitialPair), unit baseline.
+  bool PairPose(size_t i, size_t j, Rigid3& j_from_i) {
+    const double focal = MeanFocal(recording_.intrinsics[i], recording_.intrinsics[j]);
+    std::vector<cv::Point2d> a, b;
+    std::vector<size_t> frames;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) {
+      if (!recording_.Usable(f, i) || !recording_.Usable(f, j)) continue;
+      const Vec2d ca = Centre(normalized_[f][i]), cb = Centre(normalized_[f][j]);
+      a.emplace_back(ca.x, ca.y);
+      b.emplace_back(cb.x, cb.y);
+      frames.push_back(f);
+    }
+    cv::Matx33d essential;
+    if (!RelativePose(a, b, options_.centre_threshold_px / focal, essential, j_from_i)) return false;
+    for (int pass = 0; pass < 2; ++pass) {
+      a.clear();
+      b.clear();
+      for (size_t f : frames) {
+        const auto& na = normalized_[f][i];
+        const auto& nb = normalized_[f][j];
+        const double straight = Sampson(essential, na[0], nb[0]) + Sampson(essential, na[1], nb[1]);
+        const double crossed = Sampson(essential, na[0], nb[1]) + Sampson(essential, na[1], nb[0]);
+        if (std::max(straight, crossed) < 3.0 * std::min(straight, crossed) + 2.0 / focal) continue;  // ambiguous
+        const int partner0 = straight < crossed ? 0 : 1;
+        for (int k = 0; k < 2; ++k) {
+          a.emplace_back(na[k].x, na[k].y);
+          const Vec2d& m = nb[k == 0 ? partner0 : 1 - partner0];
+          b.emplace_back(m.x, m.y);
+        }
+      }
+      if (!RelativePose(a, b, options_.end_threshold_px / focal, essential, j_from_i)) return false;
+    }
+    return true;
+  }
+
+  // Places camera `to` from its pair with placed camera `from` (a wand: the scale from its length).
+  bool AddCameraByPair(size_t from, size_t to) {
+    Rigid3 to_from_from;
+    if (!PairPose(from, to, to_from_from)) return FailPair(from, to);
+    // The wand in the pair's frame (camera `from` at the origin, unit baseline): its median
+    // length sets the baseline in mm.
+    Camera a = result_.cameras[from], b = result_.cameras[to];
+    a.cam_from_world = Rigid3{};
+    b.cam_from_world = to_from_from;
+    std::vector<double> lengths;
+    std::vector<Observation> observations;
+    for (size_t f = 0; f < recording_.frames.size(); ++f) {
+      if (!recording_.Usable(f, from) || !recording_.Usable(f, to)) continue;
+      double best_error = std::numeric_limits<double>::infinity(), second_error = best_error, best_length = 0.0;
+      for (int pairing = 0; pairing < 2; ++pairing) {
+        std::array<Vec3d, 2> ends;
+        double error = 0.0;
+        bool ok = true;
+        for (int end = 0; end < 2 && ok; ++end) {
+          observations.clear();
+          observations.push_back({&a, a.model.UndistortPixel(recording_.frames[f].blobs_px[from][end])});
+          const int blob = pairing == 0 ? end : 1 - end;
+          observations.push_back({&b, b.model.UndistortPixel(recording_.frames[f].blobs_px[to][blob])});
+          const TriangulationResult t = Triangulate(observations, 2);
+          ok = t.ok;
+          ends[end] = t.point;
+          error += t.rms_error_px;
+        }
+        if (!ok) continue;
+        if (error < best_error) {
+          second_error = best_error;
+          best_error = error;
+          best_length = glm::length(ends[0] - ends[1]);
+        } else {
+          second_error = std::min(second_error, error);
+        }
+      }
+      if (std::isfinite(best_error) && second_error >= 3.0 * best_error + 1.0)
+        lengths.push_back(best_length);
+    }
+    if (lengths.size() < static_cast<size_t>(options_.min_shared_frames)) return FailPair(from, to);
+    std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
+    to_from_from.translation *= recording_.wand_length_mm / lengths[lengths.size() / 2];
+    result_.cameras[to].cam_from_world = to_from_from * result_.cameras[from].cam_from_world;
+    result_.posed[to] = true;
+    PairEnds(to, 4.0 * options_.end_threshold_px);
+    TriangulateFrames();
+    return true;
   }
 
   bool InitialPair() {

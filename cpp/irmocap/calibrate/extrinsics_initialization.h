@@ -10,6 +10,12 @@
 //  3. Every further camera, the one seeing most triangulated frames first: PnP from the wand
 //     centres, the ends paired by reprojection, PnP again from both ends; more frames
 //     triangulated.
+//  4. When no camera left sees enough triangulated frames (a ring of cameras where each sees the
+//     wand only with its neighbours, two volumes joined by a chain of overlaps), the graph of
+//     camera pairs that saw the wand together: the pair of a placed and an unplaced camera with
+//     the most shared frames (a maximum spanning tree grown from the first pair) gives the
+//     unplaced camera's pose relative to the placed one as in 1., its baseline from the wand's
+//     length; then 3. again. A camera with no such path is named with the camera it overlaps most.
 #include <string>
 #include <vector>
 

@@ -11,6 +11,9 @@
 namespace irmocap {
 namespace {
 
+// How much wider the initialization's RANSAC thresholds are when intrinsics are to be refined.
+constexpr double kLooseInitializationFactor = 3.0;
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -204,7 +207,16 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
   }
   if (!report.reasons.empty()) return finish(CalibrationStatus::kFailed);
 
-  const InitialExtrinsics initial = InitializeExtrinsics(recording, options.initialization);
+  // Intrinsics to be refined may be far off (a nominal focal length, no distortion): the wand
+  // then lands pixels off where the given model puts it, so the initialization's RANSAC accepts
+  // wider errors (the adjustment sorts the rest out).
+  const std::vector<bool> to_refine = CamerasToRefine(recording, options);
+  ExtrinsicsInitializationOptions initialization = options.initialization;
+  if (std::find(to_refine.begin(), to_refine.end(), true) != to_refine.end()) {
+    initialization.centre_threshold_px *= kLooseInitializationFactor;
+    initialization.end_threshold_px *= kLooseInitializationFactor;
+  }
+  const InitialExtrinsics initial = InitializeExtrinsics(recording, initialization);
   if (!initial.ok) {
     report.reasons = initial.reasons;
     return finish(CalibrationStatus::kFailed);
@@ -215,7 +227,7 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
   // intrinsics too, then the ends paired again with them); last pass: outliers removed.
   BundleAdjustmentOptions adjustment = options.adjustment;
   adjustment.fixed_camera = static_cast<int>(initial.reference);
-  adjustment.refine_intrinsics_of_camera = CamerasToRefine(recording, options);
+  adjustment.refine_intrinsics_of_camera = to_refine;
   const bool refine = std::find(adjustment.refine_intrinsics_of_camera.begin(),
                                 adjustment.refine_intrinsics_of_camera.end(), true) !=
                       adjustment.refine_intrinsics_of_camera.end();
