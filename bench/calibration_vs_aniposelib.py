@@ -23,8 +23,20 @@ warm-up), final reprojection RMS computed here the same way for all rows from th
 and points (RMS of the 2D error length over all observations), and the camera-centre error against
 the truth after a similarity (Umeyama) alignment of the four centres.
 
+With --intrinsics (issue 19: "16 cameras x 1000 samples with intrinsics refined in <= 10 s"): the same
+kind of data, ring_rig(16) and 1000 wand frames by default (--cameras, --frames), every camera's focal
+length 10 % off (alternately long and short) in the initial guess besides the pose perturbation, and the
+intrinsics refined in both: irmocap `bundle_adjust(refine_intrinsics=True)` (focal length with the aspect
+held, principal point, k1, k2) and aniposelib `bundle_adjust(only_extrinsics=False)` with extra_dist=True
+(focal length, k1, k2; it holds the principal point). Plus irmocap's whole `calibrate_wand(intrinsics=
+'refine')` from the recording (initialization from scratch, association, staged adjustment, report) with
+the nominal intrinsics (focal 10 % off, principal point at the image centre, no distortion). Each timed
+once after a warm-up of irmocap (aniposelib's first call includes its numba/jax compilation: it is run twice
+and the second call is reported).
+
 Needs aniposelib (pip install -r bench/requirements.txt). Prints markdown; about 15 s on a 2-core machine (--quick: a few seconds).
   python3 bench/calibration_vs_aniposelib.py [--quick]
+  python3 bench/calibration_vs_aniposelib.py --intrinsics [--cameras 16 --frames 1000]
 """
 import argparse
 import os
@@ -251,10 +263,131 @@ def run_aniposelib(prob, ftol):
     return elapsed, Rs, ts, points, info, timed.elapsed, cpu
 
 
+FOCAL_ERROR = 0.10
+
+
+def nominal(model, factor):
+    """The lens' nominal intrinsics: focal length off by `factor`, principal point at the centre, no distortion."""
+    return irmocap.CameraModel(model.width, model.height, model.fx * factor, model.fy * factor,
+                               0.5 * (model.width - 1), 0.5 * (model.height - 1))
+
+
+def main_intrinsics(args):
+    global NUM_CAMERAS, NUM_FRAMES
+    NUM_CAMERAS, NUM_FRAMES = args.cameras, args.frames
+    load_before = os.getloadavg()
+    t_all = time.perf_counter()
+    prob = build_problem()
+    factors = [1.0 + FOCAL_ERROR if c % 2 == 0 else 1.0 - FOCAL_ERROR for c in range(NUM_CAMERAS)]
+    start_models = [irmocap.CameraModel(c.model.width, c.model.height, c.model.fx * f, c.model.fy * f,
+                                        c.model.cx, c.model.cy) for c, f in zip(prob.cams, factors)]
+    Ks0 = [intrinsic_matrix(m) for m in start_models]
+    X0 = triangulate_dlt(Ks0, prob.R0, prob.t0, prob.cam_of, prob.pt_of, prob.pixels, len(prob.X0))
+    rows = []
+
+    def focal_error(fs):
+        return max(abs(f / c.model.fx - 1.0) for f, c in zip(fs, prob.cams))
+
+    def add_row(label, elapsed, Ks, Rs, ts, points, info):
+        rms = reprojection_rms(Ks, Rs, ts, points, prob.cam_of, prob.pt_of, prob.pixels) if points is not None else None
+        centers = np.array([-R.T @ t for R, t in zip(Rs, ts)])
+        c_rms, c_max, scale = umeyama_residual(centers, prob.centers_true)
+        rows.append((label, elapsed, rms, c_rms, c_max, scale, focal_error([K[0, 0] for K in Ks]), info))
+
+    add_row("initial guess (both)", None, Ks0, prob.R0, prob.t0, X0, "")
+
+    def run_ours():
+        cams = [irmocap.Camera(c.name, m, R, t) for c, m, R, t in zip(prob.cams, start_models, prob.R0, prob.t0)]
+        t0 = time.perf_counter()
+        out, points, summary = irmocap.bundle_adjust(cams, X0.copy(), prob.cam_of, prob.pt_of, prob.pixels,
+                                                     prob.lengths, fixed_camera=0, refine_intrinsics=True,
+                                                     huber_px=1e6, max_iterations=100)
+        return time.perf_counter() - t0, out, np.asarray(points, float), summary
+
+    run_ours()  # warm-up
+    elapsed, out, points, summary = run_ours()
+    # Distortion is refined too: the error is measured with each row's own model (projection with k1 k2).
+    add_row(f"irmocap `bundle_adjust`, intrinsics refined, + {len(prob.lengths)} wand lengths", elapsed,
+            [intrinsic_matrix(c.model) for c in out], [np.asarray(c.rotation) for c in out],
+            [np.asarray(c.translation) for c in out], None,
+            f"{summary.iterations} iterations, converged={summary.converged}, final RMS {summary.final_rms_px:.5f} px "
+            f"(with its k1 k2: max |k1| {max(abs(c.model.distortion[0]) for c in out):.1e})")
+
+    def run_anipose():
+        acams = []
+        for c, K, R, t in zip(prob.cams, Ks0, prob.R0, prob.t0):
+            rvec, _ = cv2.Rodrigues(R)
+            acams.append(acameras.Camera(matrix=K, dist=np.zeros(5), size=(c.model.width, c.model.height),
+                                         rvec=rvec.ravel(), tvec=t, name=c.name, extra_dist=True))
+        group = acameras.CameraGroup(acams)
+        n = len(X0)
+        p2ds = np.full((NUM_CAMERAS, n, 2), np.nan)
+        p2ds[prob.cam_of, prob.pt_of] = prob.pixels
+        x0 = np.hstack([cam.get_params() for cam in acams] + [X0.ravel()])
+        timed = _TimedOptimize(acameras.optimize)
+        acameras.optimize = timed
+        try:
+            t0 = time.perf_counter()
+            group.bundle_adjust(p2ds, loss="linear", ftol=1e-4, max_nfev=1000, start_params=x0, only_extrinsics=False,
+                                verbose=False)
+            elapsed = time.perf_counter() - t0
+        finally:
+            acameras.optimize = timed.real
+        return elapsed, acams, timed
+
+    if not args.no_aniposelib:
+        run_anipose()  # first call: numba / jax compilation
+        elapsed, acams, timed = run_anipose()
+        add_row("aniposelib `bundle_adjust(only_extrinsics=False)`, extra_dist, defaults (ftol=1e-4)", elapsed,
+                [np.asarray(c.get_camera_matrix()) for c in acams],
+                [cv2.Rodrigues(np.asarray(c.get_rotation()))[0] for c in acams],
+                [np.asarray(c.get_translation()) for c in acams], None,
+                f"{timed.result.nfev} evaluations, status {timed.result.status}; scipy least_squares alone "
+                f"{timed.elapsed:.2f} s")
+
+    # The whole calibration from the recording, with the nominal intrinsics.
+    rig = irmocap.ring_rig(NUM_CAMERAS, focal_px=1000.0, radius_mm=1800.0, height_mm=1600.0)
+    recording, _ = irmocap.simulate_wand_session(rig, volume_half_size_mm=(500, 500, 400), num_frames=NUM_FRAMES,
+                                                  noise_px=NOISE_PX, wand_length_mm=WAND_MM, seed=1)
+    blobs = recording.blobs
+    nominal_models = [nominal(m, f) for m, f in zip(recording.intrinsics, factors)]
+    nominal_recording = irmocap.WandRecording(list(recording.camera_names), nominal_models, blobs, WAND_MM)
+    options = irmocap.WandCalibrationOptions()
+    options.intrinsics = "refine"
+    t0 = time.perf_counter()
+    result = irmocap.calibrate_wand(nominal_recording, options)
+    elapsed = time.perf_counter() - t0
+    cams = list(result.rig.cameras)
+    # Compared after a similarity alignment of the centres (the rig is in camera 0's frame).
+    add_row("irmocap `calibrate_wand(intrinsics='refine')`, whole calibration from nominal intrinsics", elapsed,
+            [intrinsic_matrix(c.model) for c in cams], [np.asarray(c.rotation) for c in cams],
+            [np.asarray(c.translation) for c in cams], None,
+            f"status {result.report.status}, {result.report.frames_used} frames used, final RMS "
+            f"{result.report.adjustment.final_rms_px:.4f} px, wand RMS error {result.report.wand.rms_error_mm:.3f} mm")
+    load_after = os.getloadavg()
+    print(f"Intrinsics refined: {NUM_CAMERAS} VGA cameras (f = 1000 px, ring r = 1.8 m), {NUM_FRAMES} wand frames, "
+          f"noise {NOISE_PX} px; {len(prob.X0)} points, {len(prob.cam_of)} observations; initial guess: focal lengths "
+          f"{FOCAL_ERROR:.0%} off (alternately), cameras 1-{NUM_CAMERAS - 1} rotated {PERTURB_DEG:g} deg and moved "
+          f"{PERTURB_MM:g} mm, points triangulated with that rig. Load average {load_before[0]:.2f} before, "
+          f"{load_after[0]:.2f} after; total {time.perf_counter() - t_all:.0f} s.")
+    print()
+    print("| solver | wall (s) | camera-centre error RMS / max (mm) | scale | worst focal error | solver report |")
+    print("|---|---:|---:|---:|---:|---|")
+    for label, t, rms, c_rms, c_max, scale, ferr, info in rows:
+        print(f"| {label} | {'' if t is None else f'{t:.2f}'} | {c_rms:.3f} / {c_max:.3f} | {scale:.5f} | "
+              f"{100 * ferr:.3f} % | {info} |")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats (smoke test)")
+    parser.add_argument("--intrinsics", action="store_true", help="intrinsics refined (issue 19), see above")
+    parser.add_argument("--cameras", type=int, default=16, help="with --intrinsics")
+    parser.add_argument("--frames", type=int, default=1000, help="with --intrinsics")
+    parser.add_argument("--no-aniposelib", action="store_true", help="with --intrinsics: irmocap rows only")
     args = parser.parse_args()
+    if args.intrinsics:
+        return main_intrinsics(args)
     rounds = 1 if args.quick else 7
     t_all = time.perf_counter()
     load_before = os.getloadavg()

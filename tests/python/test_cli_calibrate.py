@@ -111,3 +111,46 @@ def test_bad_input_gets_one_clear_line_and_a_nonzero_exit(sessions, tmp_path):
     # A session that is not an L-frame: the wand session has two markers per camera.
     not_lframe = run("calibrate", "floor", root / "wand", "--rig", root / "wand" / "rig.toml")
     assert not_lframe.exit_code == 1 and "floor could not be set" in not_lframe.output
+
+
+def test_wand_refines_the_intrinsics_that_did_not_come_from_a_board(sessions, tmp_path):
+    """`--intrinsics auto` (the default): cam0's intrinsics came from `calibrate intrinsics` and are kept;
+    cam1's and cam2's are the lenses' nominal focal lengths (10 % off) and are refined; the rig records
+    where each came from and the report says per camera what was refined."""
+    import shutil
+
+    root, truth = sessions
+    session = tmp_path / "wand"
+    shutil.copytree(root / "wand", session)
+    cameras = []
+    for i, c in enumerate(truth.cameras):
+        m = c.model
+        factor = [1.0, 1.1, 0.9][i]
+        camera = irmocap.Camera(c.name, irmocap.CameraModel(m.width, m.height, m.fx * factor, m.fy * factor, m.cx, m.cy),
+                                c.rotation, c.translation)
+        if i == 0:
+            camera.intrinsics_source = "board"
+        cameras.append(camera)
+    irmocap.Rig(cameras).save(session / "rig.toml")
+    assert 'intrinsics_from = "board"' in (session / "rig.toml").read_text()
+
+    rig_path = tmp_path / "rig.toml"
+    result = run("calibrate", "wand", session, "--wand-mm", 500, "--out", rig_path)
+    assert result.exit_code == 0, result.output
+    assert "held (board)" in result.output and "refined: f" in result.output
+    rig = irmocap.Rig.load(rig_path)
+    assert [c.intrinsics_source for c in rig.cameras] == ["board", "wand", "wand"]
+    assert rig.cameras[0].model.fx == truth.cameras[0].model.fx
+    for true_camera, camera in zip(truth.cameras, rig.cameras):
+        assert abs(camera.model.fx / true_camera.model.fx - 1) < 0.005, camera.name
+    report = json.loads((tmp_path / "rig.report.json").read_text())
+    refined = {c["name"]: c["intrinsics"] for c in report["cameras"]}
+    assert refined["cam0"]["refined"] is False and refined["cam0"]["source"] == "board"
+    assert refined["cam1"]["refined"] is True and "principal point" in refined["cam1"]["parameters"]
+    assert refined["cam1"]["sd"]["fx_px"] > 0 and abs(refined["cam1"]["focal_change_percent"] + 9.1) < 0.5
+
+    # Held, the same nominal intrinsics do not fit; a bad mode is a usage error.
+    held = run("calibrate", "wand", session, "--wand-mm", 500, "--out", tmp_path / "held.toml", "--intrinsics", "fixed")
+    assert "calibration: good" not in held.output
+    bogus = run("calibrate", "wand", session, "--wand-mm", 500, "--out", tmp_path / "b.toml", "--intrinsics", "some")
+    assert bogus.exit_code == 2 and "--intrinsics" in bogus.output
