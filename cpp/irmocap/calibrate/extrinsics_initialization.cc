@@ -6,6 +6,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include "irmocap/calibrate/bundle_adjustment.h"
 #include "irmocap/reconstruct/triangulate.h"
 #include "irmocap/util/check.h"
 
@@ -221,11 +222,15 @@ class Initializer {
     Camera a = result_.cameras[from], b = result_.cameras[to];
     a.cam_from_world = Rigid3{};
     b.cam_from_world = to_from_from;
+    // Each shared frame's ends in the pair's frame, paired by the smaller triangulation error.
     std::vector<double> lengths;
     std::vector<Observation> observations;
+    BundleProblem pair;
     for (size_t f = 0; f < recording_.frames.size(); ++f) {
       if (!recording_.Usable(f, from) || !recording_.Usable(f, to)) continue;
-      double best_error = std::numeric_limits<double>::infinity(), second_error = best_error, best_length = 0.0;
+      double best_error = std::numeric_limits<double>::infinity(), second_error = best_error;
+      std::array<Vec3d, 2> best_ends;
+      int best_pairing = 0;
       for (int pairing = 0; pairing < 2; ++pairing) {
         std::array<Vec3d, 2> ends;
         double error = 0.0;
@@ -244,17 +249,38 @@ class Initializer {
         if (error < best_error) {
           second_error = best_error;
           best_error = error;
-          best_length = glm::length(ends[0] - ends[1]);
+          best_ends = ends;
+          best_pairing = pairing;
         } else {
           second_error = std::min(second_error, error);
         }
       }
-      if (std::isfinite(best_error) && second_error >= 3.0 * best_error + 1.0)
-        lengths.push_back(best_length);
+      if (!std::isfinite(best_error) || !(second_error >= 3.0 * best_error + 1.0)) continue;
+      lengths.push_back(glm::length(best_ends[0] - best_ends[1]));
+      const uint32_t first = static_cast<uint32_t>(pair.points.size());
+      for (int end = 0; end < 2; ++end) {
+        pair.points.push_back(best_ends[end]);
+        pair.observations.push_back({0, first + end, recording_.frames[f].blobs_px[from][end]});
+        pair.observations.push_back(
+            {1, first + end, recording_.frames[f].blobs_px[to][best_pairing == 0 ? end : 1 - end]});
+      }
     }
     if (lengths.size() < static_cast<size_t>(options_.min_shared_frames)) return FailPair(from, to);
     std::nth_element(lengths.begin(), lengths.begin() + lengths.size() / 2, lengths.end());
-    to_from_from.translation *= recording_.wand_length_mm / lengths[lengths.size() / 2];
+    const double scale = recording_.wand_length_mm / lengths[lengths.size() / 2];
+    // The pair adjusted on its own with the wand's length (camera `from` held): an accurate
+    // edge, so that the poses composed round a ring close on themselves well enough for the
+    // whole adjustment to close the loop.
+    to_from_from.translation *= scale;
+    b.cam_from_world = to_from_from;
+    pair.cameras = {a, b};
+    for (Vec3d& p : pair.points) p *= scale;
+    for (uint32_t i = 0; i + 1 < pair.points.size(); i += 2) pair.lengths.push_back({i, i + 1, recording_.wand_length_mm});
+    BundleAdjustmentOptions adjust;
+    adjust.fixed_camera = 0;
+    adjust.max_iterations = 50;
+    BundleAdjust(pair, adjust);
+    to_from_from = pair.cameras[1].cam_from_world;
     result_.cameras[to].cam_from_world = to_from_from * result_.cameras[from].cam_from_world;
     result_.posed[to] = true;
     PairEnds(to, 4.0 * options_.end_threshold_px);
