@@ -459,6 +459,18 @@ std::vector<IntrinsicsUncertainty> EstimateIntrinsicsUncertainty(const BundlePro
       if (!lu.isInvertible()) continue;
       information -= coupling[p] * lu.inverse() * coupling[p].transpose();
     }
+    if (problem.lengths.empty() && num_cameras == 2) {
+      // No wand and one other camera held: the baseline's length is the free scale (the
+      // adjustment holds it, see scale_camera). Hold it here too: moving the centre along the
+      // baseline moves the translation along R * baseline.
+      const Camera& other = problem.cameras[1 - c];
+      const Vec3d baseline = problem.cameras[c].CenterInWorld() - other.CenterInWorld();
+      if (glm::length(baseline) > 0.0) {
+        const Vec3d u = problem.cameras[c].cam_from_world.rotation * glm::normalize(baseline);
+        const Eigen::Vector3d v(u.x, u.y, u.z);
+        information.block<3, 3>(3, 3) += 1e6 * information.trace() * (v * v.transpose());
+      }
+    }
     const double variance_per_axis = count[c] > 0 ? sum_sq[c] / (2.0 * static_cast<double>(count[c])) : 0.0;
     Eigen::SelfAdjointEigenSolver<Matrix> eigen(information);
     const double largest = eigen.eigenvalues().maxCoeff();

@@ -233,13 +233,19 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
                       adjustment.refine_intrinsics_of_camera.end();
   BundleAdjustmentOptions poses_only = adjustment;
   poses_only.refine_intrinsics_of_camera.assign(num_cameras, false);
+  // Before the intrinsics: only to bring the poses near (with intrinsics far off it cannot fit).
+  if (refine) poses_only.max_iterations = std::min(poses_only.max_iterations, 20);
   std::vector<Camera> cameras = initial.cameras;
   WandAssociation association;
   AssembledProblem assembled;
   std::vector<bool> inlier;
   const int passes = refine ? 3 : 2;
   for (int pass = 0; pass < passes; ++pass) {
-    association = AssociateWandFrames(cameras, initial.posed, recording, options.association);
+    // From intrinsics still far off, the first pairing accepts wider errors too (else a camera
+    // whose focal length is 10 % off loses most of its frames and never recovers).
+    WandAssociationOptions association_options = options.association;
+    if (refine && pass == 0) association_options.max_rms_px *= kLooseInitializationFactor;
+    association = AssociateWandFrames(cameras, initial.posed, recording, association_options);
     assembled = Assemble(cameras, recording, association);
     if (pass == passes - 1) {
       // Reject what the first pass could not explain.
