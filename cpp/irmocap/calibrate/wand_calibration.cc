@@ -162,9 +162,11 @@ WandMeasurement MeasureWand(const Rig& rig, const WandRecording& recording, cons
   return m;
 }
 
-WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCalibrationOptions& options) {
-  recording.Check();
-  options.Check();
+namespace {
+
+// The calibration with the intrinsics of the cameras flagged in `to_refine` estimated.
+WandCalibrationResult CalibrateWandRefining(const WandRecording& recording, const WandCalibrationOptions& options,
+                                            const std::vector<bool>& to_refine) {
   const auto start = std::chrono::steady_clock::now();
   WandCalibrationResult result;
   CalibrationReport& report = result.report;
@@ -210,7 +212,6 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
   // Intrinsics to be refined may be far off (a nominal focal length, no distortion): the wand
   // then lands pixels off where the given model puts it, so the initialization's RANSAC accepts
   // wider errors (the adjustment sorts the rest out).
-  const std::vector<bool> to_refine = CamerasToRefine(recording, options);
   ExtrinsicsInitializationOptions initialization = options.initialization;
   if (std::find(to_refine.begin(), to_refine.end(), true) != to_refine.end()) {
     initialization.centre_threshold_px *= kLooseInitializationFactor;
@@ -355,6 +356,36 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
     report.reasons.push_back("single marker: the scale is arbitrary until the reference frame (an L-frame) sets it");
   }
   return finish(weak ? CalibrationStatus::kWeak : CalibrationStatus::kGood);
+}
+
+}  // namespace
+
+WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCalibrationOptions& options) {
+  recording.Check();
+  options.Check();
+  std::vector<bool> to_refine = CamerasToRefine(recording, options);
+  WandCalibrationResult result = CalibrateWandRefining(recording, options, to_refine);
+  if (options.intrinsics != IntrinsicsMode::kAuto || !result.ok) return result;
+  // auto: intrinsics the wave does not determine are held as given instead (a single marker seen
+  // by two cameras, a camera that sees the wand only in part of its image), and the calibration
+  // is run again with them held.
+  std::vector<std::string> held;
+  for (size_t c = 0; c < to_refine.size(); ++c) {
+    const CameraCalibrationQuality& q = result.report.cameras[c];
+    if (!q.intrinsics_refined || q.intrinsics_determined) continue;
+    to_refine[c] = false;
+    held.push_back(StrCat(q.name, "'s intrinsics were held as given: this wave does not determine them (they would be "
+                          "uncertain by ", q.uncertainty.corner_sd_px, " px in its image corners, limit ",
+                          options.max_corner_sd_px,
+                          "): wave the wand through the corners and edges of its view, near and far, or calibrate "
+                          "its intrinsics with a board (calibrate intrinsics)"));
+  }
+  if (held.empty()) return result;
+  const double first_time_s = result.report.time_s;
+  result = CalibrateWandRefining(recording, options, to_refine);
+  result.report.reasons.insert(result.report.reasons.begin(), held.begin(), held.end());
+  result.report.time_s += first_time_s;
+  return result;
 }
 
 }  // namespace irmocap

@@ -8,6 +8,7 @@
 
 #include "calibration_test_util.h"
 #include "irmocap/calibrate/wand_calibration.h"
+#include "irmocap/source/thesis_rig.h"
 
 namespace irmocap {
 namespace {
@@ -155,6 +156,33 @@ TEST(WandIntrinsics, AutoRefinesOnlyCamerasWithoutBoardIntrinsics) {
   const std::string json = result.report.ToJson();
   EXPECT_NE(json.find("\"refined\": true, \"source\": \"wand\""), std::string::npos);
   EXPECT_NE(json.find("\"refined\": false, \"source\": \"board\""), std::string::npos);
+}
+
+TEST(WandIntrinsics, AutoHoldsIntrinsicsTheWaveDoesNotDetermine) {
+  // A single marker seen by two cameras: without the wand's length two views cannot tell focal
+  // length and principal point from the pose (refined, they are reported as undetermined); auto
+  // holds them as given and says why, with what to do.
+  const Rig truth = ThesisRig(2);
+  WandSimulationOptions wave;
+  wave.wand_length_mm = 0.0;
+  const SimulatedWandSession session = SimulateWandSession(truth, wave);
+  WandCalibrationOptions refine;
+  refine.intrinsics = IntrinsicsMode::kRefine;
+  const WandCalibrationResult refined = CalibrateWand(session.recording, refine);
+  ASSERT_TRUE(refined.ok);
+  EXPECT_FALSE(refined.report.cameras[0].intrinsics_determined);
+  WandCalibrationOptions automatic;
+  automatic.intrinsics = IntrinsicsMode::kAuto;
+  const WandCalibrationResult result = CalibrateWand(session.recording, automatic);
+  ASSERT_TRUE(result.ok) << (result.report.reasons.empty() ? "" : result.report.reasons[0]);
+  for (size_t c = 0; c < 2; ++c) {
+    EXPECT_FALSE(result.report.cameras[c].intrinsics_refined) << c;
+    EXPECT_EQ(std::memcmp(&result.rig[c].model, &truth[c].model, sizeof(CameraModel)), 0) << c;
+  }
+  ASSERT_FALSE(result.report.reasons.empty());
+  EXPECT_NE(result.report.reasons[0].find("cam0's intrinsics were held as given: this wave does not determine them"),
+            std::string::npos)
+      << result.report.reasons[0];
 }
 
 }  // namespace
