@@ -63,6 +63,26 @@ TEST(Rig, SaveLoadRoundTripIsExact) {
   EXPECT_EQ(back.IndexOf("right"), 1u);
 }
 
+TEST(Rig, WhereTheIntrinsicsCameFromTravelsWithTheRigAndOldFilesStillLoad) {
+  const auto folder = Folder();
+  // An older file (no intrinsics_from): not recorded, and written back without the key.
+  WriteText(folder / "old.toml", std::string("format = \"irmocap.rig/1\"\n") + kCamera);
+  const Rig old = Rig::Load(folder / "old.toml");
+  EXPECT_EQ(old[0].intrinsics_source, IntrinsicsSource::kUnknown);
+  EXPECT_EQ(old.ToToml().find("intrinsics_from"), std::string::npos);
+  Rig rig = TwoCameras();
+  rig[0].intrinsics_source = IntrinsicsSource::kBoard;
+  rig[1].intrinsics_source = IntrinsicsSource::kWand;
+  rig.Save(folder / "sources.toml");
+  const Rig back = Rig::Load(folder / "sources.toml");
+  EXPECT_EQ(back[0].intrinsics_source, IntrinsicsSource::kBoard);
+  EXPECT_EQ(back[1].intrinsics_source, IntrinsicsSource::kWand);
+  WriteText(folder / "bad_source.toml",
+            std::string("format = \"irmocap.rig/1\"\n") + kCamera + "intrinsics_from = \"guess\"\n");
+  const std::string error = ErrorOf(folder / "bad_source.toml");
+  EXPECT_NE(error.find("camera 'cam0': key 'intrinsics_from' is 'guess'"), std::string::npos) << error;
+}
+
 TEST(Rig, TheMaskOfStaticReflectionsTravelsWithTheRig) {
   const auto path = Folder() / "masked.toml";
   Rig rig = TwoCameras();
