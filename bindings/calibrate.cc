@@ -438,7 +438,8 @@ void BindCalibrate(py::module_& m) {
       py::arg("huber_px") = 1.0, py::arg("max_iterations") = 100,
       "Ceres bundle adjustment of camera poses and points from observations (camera_of[i], point_of[i],\n"
       "pixels[i]) with optional wand lengths (K, 3) = (point_a, point_b, length_mm). Returns\n"
-      "(cameras, points (N, 3), BundleAdjustmentSummary).");
+      "(cameras, points (N, 3), BundleAdjustmentSummary). refine_intrinsics: also every camera's focal length\n"
+      "(fy/fx held), principal point (weak prior towards its start, bounded to the middle of the image), k1, k2.");
 }
 
 }  // namespace irmocap::bindings

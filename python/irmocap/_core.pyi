@@ -2563,7 +2563,8 @@ def bundle_adjust(cameras: collections.abc.Sequence[Camera], points_mm: typing.A
     """
     Ceres bundle adjustment of camera poses and points from observations (camera_of[i], point_of[i],
     pixels[i]) with optional wand lengths (K, 3) = (point_a, point_b, length_mm). Returns
-    (cameras, points (N, 3), BundleAdjustmentSummary).
+    (cameras, points (N, 3), BundleAdjustmentSummary). refine_intrinsics: also every camera's focal length
+    (fy/fx held), principal point (weak prior towards its start, bounded to the middle of the image), k1, k2.
     """
 def calibrate_intrinsics(images: collections.abc.Sequence, board: CalibrationBoard, **kwargs) -> IntrinsicsResult:
     """
