@@ -365,7 +365,20 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
   options.Check();
   std::vector<bool> to_refine = CamerasToRefine(recording, options);
   WandCalibrationResult result = CalibrateWandRefining(recording, options, to_refine);
-  if (options.intrinsics != IntrinsicsMode::kAuto || !result.ok) return result;
+  if (options.intrinsics != IntrinsicsMode::kAuto) return result;
+  const bool any = std::find(to_refine.begin(), to_refine.end(), true) != to_refine.end();
+  if (!result.ok && any) {
+    // auto: the given intrinsics held instead, when that calibrates.
+    WandCalibrationResult held = CalibrateWandRefining(recording, options, std::vector<bool>(to_refine.size(), false));
+    if (!held.ok) return result;
+    held.report.reasons.insert(held.report.reasons.begin(),
+                               StrCat("the intrinsics were held as given: refining them failed (",
+                                      result.report.reasons.empty() ? std::string("no reason") : result.report.reasons[0],
+                                      "); check them, or calibrate them with a board (calibrate intrinsics)"));
+    held.report.time_s += result.report.time_s;
+    return held;
+  }
+  if (!result.ok) return result;
   // auto: intrinsics the wave does not determine are held as given instead (a single marker seen
   // by two cameras, a camera that sees the wand only in part of its image), and the calibration
   // is run again with them held.
