@@ -89,6 +89,8 @@ RingError CompareRing(const Rig& truth, const WandCalibrationResult& result) {
               "%.4f px, wand RMS %.3f mm, %.2f s\n",
               e.centre_mm, e.rotation_deg, 100.0 * e.focal, result.report.adjustment.final_rms_px,
               result.report.wand.rms_error_mm, result.report.time_s);
+  std::printf("frames: %zu used, %zu ambiguous, %zu poor of %zu\n", result.report.frames_used,
+              result.report.frames_ambiguous, result.report.frames_poor, result.report.frames_total);
   return e;
 }
 
