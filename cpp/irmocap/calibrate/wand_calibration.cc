@@ -11,6 +11,9 @@
 namespace irmocap {
 namespace {
 
+// How much wider the initialization's RANSAC thresholds are when intrinsics are to be refined.
+constexpr double kLooseInitializationFactor = 3.0;
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -63,11 +66,36 @@ AssembledProblem Assemble(const std::vector<Camera>& cameras, const WandRecordin
 
 }  // namespace
 
+const char* ToString(IntrinsicsMode mode) {
+  switch (mode) {
+    case IntrinsicsMode::kFixed: return "fixed";
+    case IntrinsicsMode::kRefine: return "refine";
+    case IntrinsicsMode::kAuto: return "auto";
+  }
+  return "?";
+}
+
+std::vector<bool> CamerasToRefine(const WandRecording& recording, const WandCalibrationOptions& options) {
+  const size_t n = recording.num_cameras();
+  std::vector<bool> refine(n, false);
+  for (size_t c = 0; c < n; ++c) {
+    switch (options.intrinsics) {
+      case IntrinsicsMode::kFixed: refine[c] = options.adjustment.RefinesIntrinsicsOf(c); break;
+      case IntrinsicsMode::kRefine: refine[c] = true; break;
+      case IntrinsicsMode::kAuto:
+        refine[c] = recording.intrinsics_sources.empty() || recording.intrinsics_sources[c] != IntrinsicsSource::kBoard;
+        break;
+    }
+  }
+  return refine;
+}
+
 void WandCalibrationOptions::Check() const {
   adjustment.Check();
   IRMOCAP_THROW_CHECK(outlier_threshold_px > 0) << "outlier_threshold_px must be > 0, got " << outlier_threshold_px;
   IRMOCAP_THROW_CHECK(min_frames_per_camera >= 8) << "min_frames_per_camera must be >= 8";
   IRMOCAP_THROW_CHECK(min_coverage_regions >= 0 && min_coverage_regions <= 9) << "min_coverage_regions must be 0..9";
+  IRMOCAP_THROW_CHECK(max_corner_sd_px > 0) << "max_corner_sd_px must be > 0, got " << max_corner_sd_px;
 }
 
 WandLengthStats LengthStats(const std::vector<double>& length_mm, double nominal_mm) {
@@ -134,9 +162,11 @@ WandMeasurement MeasureWand(const Rig& rig, const WandRecording& recording, cons
   return m;
 }
 
-WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCalibrationOptions& options) {
-  recording.Check();
-  options.Check();
+namespace {
+
+// The calibration with the intrinsics of the cameras flagged in `to_refine` estimated.
+WandCalibrationResult CalibrateWandRefining(const WandRecording& recording, const WandCalibrationOptions& options,
+                                            const std::vector<bool>& to_refine) {
   const auto start = std::chrono::steady_clock::now();
   WandCalibrationResult result;
   CalibrationReport& report = result.report;
@@ -179,24 +209,46 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
   }
   if (!report.reasons.empty()) return finish(CalibrationStatus::kFailed);
 
-  const InitialExtrinsics initial = InitializeExtrinsics(recording, options.initialization);
+  // Intrinsics to be refined may be far off (a nominal focal length, no distortion): the wand
+  // then lands pixels off where the given model puts it, so the initialization's RANSAC accepts
+  // wider errors (the adjustment sorts the rest out).
+  ExtrinsicsInitializationOptions initialization = options.initialization;
+  if (std::find(to_refine.begin(), to_refine.end(), true) != to_refine.end()) {
+    initialization.centre_threshold_px *= kLooseInitializationFactor;
+    initialization.end_threshold_px *= kLooseInitializationFactor;
+  }
+  const InitialExtrinsics initial = InitializeExtrinsics(recording, initialization);
   if (!initial.ok) {
     report.reasons = initial.reasons;
     return finish(CalibrationStatus::kFailed);
   }
   result.reference = initial.reference;
 
-  // Pass 1: Huber loss from the initial poses; pass 2: outliers removed, re-paired ends.
+  // Pass 1: Huber loss from the initial poses (with intrinsics refined: poses first, then the
+  // intrinsics too, then the ends paired again with them); last pass: outliers removed.
   BundleAdjustmentOptions adjustment = options.adjustment;
   adjustment.fixed_camera = static_cast<int>(initial.reference);
+  adjustment.refine_intrinsics_of_camera = to_refine;
+  const bool refine = std::find(adjustment.refine_intrinsics_of_camera.begin(),
+                                adjustment.refine_intrinsics_of_camera.end(), true) !=
+                      adjustment.refine_intrinsics_of_camera.end();
+  BundleAdjustmentOptions poses_only = adjustment;
+  poses_only.refine_intrinsics_of_camera.assign(num_cameras, false);
+  // Before the intrinsics: only to bring the poses near (with intrinsics far off it cannot fit).
+  if (refine) poses_only.max_iterations = std::min(poses_only.max_iterations, 20);
   std::vector<Camera> cameras = initial.cameras;
   WandAssociation association;
   AssembledProblem assembled;
   std::vector<bool> inlier;
-  for (int pass = 0; pass < 2; ++pass) {
-    association = AssociateWandFrames(cameras, initial.posed, recording, options.association);
+  const int passes = refine ? 3 : 2;
+  for (int pass = 0; pass < passes; ++pass) {
+    // From intrinsics still far off, the first pairing accepts wider errors too (else a camera
+    // whose focal length is 10 % off loses most of its frames and never recovers).
+    WandAssociationOptions association_options = options.association;
+    if (refine && pass == 0) association_options.max_rms_px *= kLooseInitializationFactor;
+    association = AssociateWandFrames(cameras, initial.posed, recording, association_options);
     assembled = Assemble(cameras, recording, association);
-    if (pass == 1) {
+    if (pass == passes - 1) {
       // Reject what the first pass could not explain.
       const std::vector<double> errors = ReprojectionErrors(assembled.problem);
       std::vector<double> finite;
@@ -218,8 +270,25 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
       }
       assembled.problem.observations = std::move(kept.observations);
     }
-    report.adjustment = BundleAdjust(assembled.problem, adjustment);
+    if (pass == 0) {
+      report.adjustment = BundleAdjust(assembled.problem, poses_only);
+      if (refine) report.adjustment = BundleAdjust(assembled.problem, adjustment);
+    } else {
+      report.adjustment = BundleAdjust(assembled.problem, adjustment);
+    }
     cameras = assembled.problem.cameras;
+  }
+  const std::vector<IntrinsicsUncertainty> uncertainty = EstimateIntrinsicsUncertainty(assembled.problem, adjustment);
+  for (size_t c = 0; c < num_cameras; ++c) {
+    CameraCalibrationQuality& q = report.cameras[c];
+    q.intrinsics_refined = adjustment.refine_intrinsics_of_camera[c];
+    q.intrinsics_before = recording.intrinsics[c];
+    q.intrinsics_after = cameras[c].model;
+    q.uncertainty = uncertainty[c];
+    const IntrinsicsSource given =
+        recording.intrinsics_sources.empty() ? IntrinsicsSource::kUnknown : recording.intrinsics_sources[c];
+    cameras[c].intrinsics_source = q.intrinsics_refined ? IntrinsicsSource::kWand : given;
+    q.intrinsics_source = cameras[c].intrinsics_source;
   }
   report.frames_used = association.frames.size();
   report.frames_ambiguous = association.ambiguous_frames;
@@ -255,6 +324,14 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
       report.reasons.push_back(*reason);
       weak = true;
     }
+    if (q.intrinsics_refined && !(q.uncertainty.corner_sd_px <= options.max_corner_sd_px)) {
+      q.intrinsics_determined = false;
+      report.reasons.push_back(StrCat(q.name, "'s lens model is uncertain by ", q.uncertainty.corner_sd_px,
+                                      " px in its image corners (limit ", options.max_corner_sd_px,
+                                      "): wave the wand through the corners and edges of its view, near and far, "
+                                      "or calibrate its intrinsics with a board (calibrate intrinsics)"));
+      weak = true;
+    }
     if (q.rms_px > options.max_rms_px) {
       report.reasons.push_back(StrCat(q.name, " reprojects at ", q.rms_px, " px RMS (limit ", options.max_rms_px,
                                       "): check its intrinsics and that it did not move during the wave"));
@@ -279,6 +356,49 @@ WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCa
     report.reasons.push_back("single marker: the scale is arbitrary until the reference frame (an L-frame) sets it");
   }
   return finish(weak ? CalibrationStatus::kWeak : CalibrationStatus::kGood);
+}
+
+}  // namespace
+
+WandCalibrationResult CalibrateWand(const WandRecording& recording, const WandCalibrationOptions& options) {
+  recording.Check();
+  options.Check();
+  std::vector<bool> to_refine = CamerasToRefine(recording, options);
+  WandCalibrationResult result = CalibrateWandRefining(recording, options, to_refine);
+  if (options.intrinsics != IntrinsicsMode::kAuto) return result;
+  const bool any = std::find(to_refine.begin(), to_refine.end(), true) != to_refine.end();
+  if (!result.ok && any) {
+    // auto: the given intrinsics held instead, when that calibrates.
+    WandCalibrationResult held = CalibrateWandRefining(recording, options, std::vector<bool>(to_refine.size(), false));
+    if (!held.ok) return result;
+    held.report.reasons.insert(held.report.reasons.begin(),
+                               StrCat("the intrinsics were held as given: refining them failed (",
+                                      result.report.reasons.empty() ? std::string("no reason") : result.report.reasons[0],
+                                      "); check them, or calibrate them with a board (calibrate intrinsics)"));
+    held.report.time_s += result.report.time_s;
+    return held;
+  }
+  if (!result.ok) return result;
+  // auto: intrinsics the wave does not determine are held as given instead (a single marker seen
+  // by two cameras, a camera that sees the wand only in part of its image), and the calibration
+  // is run again with them held.
+  std::vector<std::string> held;
+  for (size_t c = 0; c < to_refine.size(); ++c) {
+    const CameraCalibrationQuality& q = result.report.cameras[c];
+    if (!q.intrinsics_refined || q.intrinsics_determined) continue;
+    to_refine[c] = false;
+    held.push_back(StrCat(q.name, "'s intrinsics were held as given: this wave does not determine them (they would be "
+                          "uncertain by ", q.uncertainty.corner_sd_px, " px in its image corners, limit ",
+                          options.max_corner_sd_px,
+                          "): wave the wand through the corners and edges of its view, near and far, or calibrate "
+                          "its intrinsics with a board (calibrate intrinsics)"));
+  }
+  if (held.empty()) return result;
+  const double first_time_s = result.report.time_s;
+  result = CalibrateWandRefining(recording, options, to_refine);
+  result.report.reasons.insert(result.report.reasons.begin(), held.begin(), held.end());
+  result.report.time_s += first_time_s;
+  return result;
 }
 
 }  // namespace irmocap
