@@ -12,6 +12,7 @@ namespace irmocap::bindings {
 
 py::dict Markers2DToDict(const std::vector<Marker2D>& markers);
 py::dict ReconstructionToDict(const Reconstruction& r);
+py::dict DriftStatusToDict(const RigDriftStatus& status, const Rig& rig);
 
 namespace {
 
@@ -72,13 +73,42 @@ class PySession {
   std::unique_ptr<Session> session_;
 };
 
+py::dict DriftCameraToDict(const CameraDriftStatus& c, const std::string& name) {
+  py::dict d;
+  d["name"] = name;
+  d["state"] = ToString(c.state);
+  d["shift_px"] = c.shift_px;
+  d["significance"] = c.significance;
+  d["rest_significance"] = c.rest_significance;
+  d["baseline_rms_px"] = c.baseline_rms_px;
+  d["rms_px"] = c.window_rms_px;
+  d["samples"] = c.samples;
+  d["drifted_at_s"] = c.drifted_at_ns >= 0 ? py::cast(c.drifted_at_ns * 1e-9) : py::none();
+  return d;
+}
+
 }  // namespace
+
+// RigDriftStatus as a dict (camera names from `rig`).
+py::dict DriftStatusToDict(const RigDriftStatus& status, const Rig& rig) {
+  py::list cameras;
+  for (size_t c = 0; c < status.cameras.size() && c < rig.size(); ++c)
+    cameras.append(DriftCameraToDict(status.cameras[c], rig[c].name));
+  py::dict d;
+  d["cameras"] = cameras;
+  d["pair_only"] = status.pair_only;
+  d["pair"] = DriftCameraToDict(status.pair, rig.size() >= 2 ? rig[0].name + "+" + rig[1].name : "");
+  d["inconsistent"] = status.inconsistent;
+  d["inconsistent_at_s"] = status.inconsistent_at_ns >= 0 ? py::cast(status.inconsistent_at_ns * 1e-9) : py::none();
+  return d;
+}
 
 void BindEngine(py::module_& m) {
   py::enum_<EventKind>(m, "EventKind")
       .value("CAMERA_DROPPED", EventKind::kCameraDropped)
       .value("MODULE_ERROR", EventKind::kModuleError)
-      .value("WARNING", EventKind::kWarning);
+      .value("WARNING", EventKind::kWarning)
+      .value("CAMERA_DRIFT", EventKind::kCameraDrift);
 
   py::class_<FrameContext, std::shared_ptr<FrameContext>>(
       m, "FrameContext", "Everything the pipeline knows about one frame set: images, 2D and 3D markers, timings.")
@@ -290,7 +320,7 @@ void BindEngine(py::module_& m) {
                        const BlobDetectorOptions& detector, const ReconstructorOptions& reconstructor,
                        const py::object& filter, size_t callback_queue, size_t iteration_queue,
                        const SourceOptions& source_options, const py::object& models, const py::object& mocap,
-                       bool allow_nominal_rig, bool predict) {
+                       bool allow_nominal_rig, bool predict, bool watch_drift) {
              SessionOptions options;
              options.allow_nominal_rig = allow_nominal_rig;
              // models: a models.toml path or a list of RigidModel; mocap: a .mocap path or a MocapConfig.
@@ -324,6 +354,7 @@ void BindEngine(py::module_& m) {
                options.filter = filter.cast<ImageFilterOptions>();
              }
              options.predict = predict;
+             options.watch_drift = watch_drift;
              options.callback_queue = callback_queue;
              options.iteration_queue = iteration_queue;
              options.context_pool = std::max<size_t>(options.context_pool, callback_queue + iteration_queue + 2);
@@ -334,14 +365,15 @@ void BindEngine(py::module_& m) {
            py::arg("detector") = BlobDetectorOptions{}, py::arg("reconstructor") = ReconstructorOptions{},
            py::arg("filter") = py::none(), py::arg("callback_queue") = 8, py::arg("iteration_queue") = 4,
            py::arg("source_options") = SourceOptions{}, py::arg("models") = py::none(), py::arg("mocap") = py::none(),
-           py::arg("allow_nominal_rig") = false, py::arg("predict") = true,
+           py::arg("allow_nominal_rig") = false, py::arg("predict") = true, py::arg("watch_drift") = true,
            "source: \"replay:<folder>\", \"v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]\" or\n"
            "\"synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]\".\n"
            "allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).\n"
            "models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.\n"
            "With models the frames carry fc.models; with models and mocap also fc.skeleton.\n"
            "predict: the previous frames' markers, projected into each camera, tell the detector how many markers a\n"
-           "merged blob holds (False: every frame detected on its own).")
+           "merged blob holds (False: every frame detected on its own).\n"
+           "watch_drift: the 'drift' stage names a camera that moves during the take (camera_drift).")
       .def("add_module", [](PySession& self, const py::object& module, const std::string& before) {
         if (self.started) throw py::value_error("add_module: the session is already running");
         if (py::isinstance<Module>(module)) {
@@ -479,6 +511,13 @@ void BindEngine(py::module_& m) {
         d["source_cameras_recovered"] = s.source.cameras_recovered;
         return d;
       })
+      .def_property_readonly("camera_drift", [](PySession& self) -> py::object {
+        const DriftModule* drift = self.get().drift_module();
+        if (!drift) return py::none();
+        return DriftStatusToDict(drift->Status(), self.get().rig());
+      }, "each camera's pose against the others' markers (the 'drift' stage): {'cameras': [{name, state\n"
+         "('untested', 'learning', 'steady', 'drifted'), shift_px, significance, baseline_rms_px, rms_px,\n"
+         "samples, drifted_at_s}], 'pair_only', 'inconsistent', 'inconsistent_at_s'}; None without the stage")
       .def("source_events", [](PySession& self) { return self.get().TakeSourceEvents(); },
            "events of a live source since the last call (irmocap.SourceEvent: camera lost / recovered, incomplete\n"
            "sets, late or dropped frames), oldest first")

@@ -129,7 +129,7 @@ void BindSource(py::module_& m) {
       "render_session",
       [](const std::filesystem::path& folder, const Rig& rig, const py::object& positions_mm, double fps,
          const SyntheticOptions& options, const py::object& occluders, std::vector<std::string> marker_names,
-         const std::string& storage, bool overwrite) {
+         const std::string& storage, bool overwrite, const std::optional<Rig>& moved_rig, size_t moved_from_frame) {
         SyntheticScene scene = SceneFromArrays(positions_mm, fps, occluders, std::move(marker_names));
         SessionWriterOptions writer;
         if (storage == "png") {
@@ -140,14 +140,20 @@ void BindSource(py::module_& m) {
           throw py::value_error("storage must be 'png' or 'ffv1', got '" + storage + "'");
         }
         writer.overwrite = overwrite;
+        if (moved_rig && moved_rig->Names() != rig.Names())
+          throw py::value_error("moved_rig must have the same cameras as rig, in the same order");
         py::gil_scoped_release release;
-        WriteSyntheticSession(folder, rig, scene, options, writer);
+        WriteSyntheticSession(folder, rig, scene, options, writer, moved_rig ? *moved_rig : rig,
+                              moved_rig ? moved_from_frame : scene.markers_in_world.size());
       },
       py::arg("folder"), py::arg("rig"), py::arg("positions_mm"), py::arg("fps"),
       py::arg("options") = SyntheticOptions{}, py::arg("occluders") = py::none(),
       py::arg("marker_names") = std::vector<std::string>{}, py::arg("storage") = "png", py::arg("overwrite") = false,
+      py::arg("moved_rig") = py::none(), py::arg("moved_from_frame") = 0,
       "Render a recorded session folder with the simulator, with ground truth in <folder>/truth/.\n"
-      "positions_mm: (frames, markers, 3), NaN = absent. occluders: (frames, capsules, 7) body proxy.");
+      "positions_mm: (frames, markers, 3), NaN = absent. occluders: (frames, capsules, 7) body proxy.\n"
+      "moved_rig: the frames from moved_from_frame on are rendered with it (a camera bumped mid-take);\n"
+      "rig.toml stays `rig`.");
 
   m.def(
       "render_frame",

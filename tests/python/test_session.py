@@ -17,14 +17,14 @@ from irmocap import simulate
 def test_iteration_yields_every_frame_in_order_with_arrays(small_session):
     with irmocap.Session(source=f"replay:{small_session}") as s:
         assert s.frame_count == 40
-        assert s.module_names == ["detect", "reconstruct"]
+        assert s.module_names == ["detect", "reconstruct", "drift"]
         indices = []
         for fc in s:
             indices.append(fc.index)
             assert fc.markers3d.dtype == np.float64 and fc.markers3d.shape[1] == 3
             assert len(fc.markers2d) == 2 and fc.markers2d[0].shape[1] == 2
             assert fc.timestamps_ns.shape == (2,)
-            assert set(fc.timings_ms) == {"detect", "reconstruct"}
+            assert set(fc.timings_ms) == {"detect", "reconstruct", "drift"}
             assert fc.pipeline_ms > 0
     assert indices == list(range(40))
 
@@ -81,7 +81,7 @@ def test_python_module_sees_every_frame_in_order_after_the_builtin_stages(small_
     module = Recorder()
     s = irmocap.Session(source=f"replay:{small_session}")
     s.add_module(module)
-    assert s.module_names == ["detect", "reconstruct", "recorder"]
+    assert s.module_names == ["detect", "reconstruct", "drift", "recorder"]
     events = {}
     for fc in s:
         if fc.events:

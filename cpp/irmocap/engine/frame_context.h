@@ -19,6 +19,7 @@ enum class EventKind : uint8_t {
   kCameraDropped = 0,  // a camera delivered no image for this frame set
   kModuleError = 1,    // a module threw; the frame went on without its result
   kWarning = 2,
+  kCameraDrift = 3,   // a camera moved during the take (the "drift" stage names it; camera -1: a 2-camera rig)
 };
 
 struct Event {

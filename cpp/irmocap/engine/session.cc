@@ -106,6 +106,7 @@ void SessionOptions::Check() const {
   if (use_filter) filter.Check();
   reconstructor.Check();
   if (predict) predictor.Check();
+  if (watch_drift) drift.Check();
   IRMOCAP_THROW_CHECK(iteration_queue >= 1 && callback_queue >= 1) << "SessionOptions queues need room for 1 frame";
   IRMOCAP_THROW_CHECK(context_pool >= iteration_queue + callback_queue + 2)
       << "SessionOptions.context_pool must be at least iteration_queue + callback_queue + 2";
@@ -185,6 +186,10 @@ void Session::Init() {
   detect_ = std::make_shared<DetectModule>(options_.detector, options_.use_filter, options_.filter, predictor);
   pipeline_.Add(detect_);
   if (rig_.size() >= 2) pipeline_.Add(std::make_shared<ReconstructModule>(options_.reconstructor, predictor));
+  if (rig_.size() >= 2 && options_.watch_drift) {
+    drift_ = std::make_shared<DriftModule>(options_.drift);
+    pipeline_.Add(drift_);
+  }
   std::vector<RigidModel> models = options_.models.empty() ? options_.rigid_models : LoadModels(options_.models);
   if (!models.empty()) {
     IRMOCAP_THROW_CHECK(rig_.size() >= 2) << "Session: rigid models need 3D markers, i.e. at least 2 cameras";

@@ -21,6 +21,7 @@
 #include "irmocap/detect/blob_detector.h"
 #include "irmocap/detect/image_filter.h"
 #include "irmocap/engine/builtin_modules.h"
+#include "irmocap/engine/drift_module.h"
 #include "irmocap/engine/frame_context.h"
 #include "irmocap/engine/module.h"
 #include "irmocap/engine/pipeline.h"
@@ -52,6 +53,10 @@ struct SessionOptions {
   // markers a merged blob holds (MarkerPredictor). Off: each frame is detected on its own.
   bool predict = true;
   MarkerPredictorOptions predictor;
+  // The "drift" stage after "reconstruct" (2 or more cameras): names a camera that moves during
+  // the take (camera_drift.h). Off: nobody watches.
+  bool watch_drift = true;
+  CameraDriftOptions drift;
   // Rigid models: a models.toml file, or models given directly (used when `models` is empty).
   std::string models;
   std::vector<RigidModel> rigid_models;
@@ -125,6 +130,8 @@ class Session {
   // The MoCap module when the session has models and an actor (else nullptr): live configuration.
   MocapModule* mocap_module() { return mocap_.get(); }
   TrackModule* track_module() { return track_.get(); }
+  // The drift stage (nullptr: fewer than 2 cameras or watch_drift off): each camera's health.
+  const DriftModule* drift_module() const { return drift_.get(); }
   const Pipeline& pipeline() const { return pipeline_; }
   SessionStats Stats() const;
   // The source's events (a live camera lost or back, incomplete sets) since the last call.
@@ -147,6 +154,7 @@ class Session {
   std::shared_ptr<DetectModule> detect_;
   std::shared_ptr<TrackModule> track_;
   std::shared_ptr<MocapModule> mocap_;
+  std::shared_ptr<DriftModule> drift_;
   std::vector<SharedFrameCallback> callbacks_;
   bool iterate_ = false;
   bool configured_ = false;

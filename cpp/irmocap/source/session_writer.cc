@@ -162,8 +162,17 @@ void SessionWriter::Commit() {
 
 void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, const SyntheticScene& scene,
                            const SyntheticOptions& options, SessionWriterOptions writer_options) {
+  WriteSyntheticSession(folder, rig, scene, options, writer_options, rig, scene.markers_in_world.size());
+}
+
+void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, const SyntheticScene& scene,
+                           const SyntheticOptions& options, SessionWriterOptions writer_options,
+                           const Rig& rendered_after, size_t change_frame) {
   scene.Check();
+  IRMOCAP_THROW_CHECK(rendered_after.Names() == rig.Names())
+      << "WriteSyntheticSession: the rig rendered after the change must have the same cameras";
   SyntheticRenderer renderer(rig, options);
+  SyntheticRenderer renderer_after(rendered_after, options);
   SessionWriter writer(folder, rig, scene.fps, writer_options);
   std::vector<FrameBuffer> buffers;
   std::vector<FrameBuffer*> targets;
@@ -184,7 +193,8 @@ void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, 
     const auto& markers = scene.markers_in_world[f];
     velocities.clear();
     if (options.exposure_s > 0.0) scene.VelocitiesAt(f, &velocities);
-    renderer.Render(f, markers, scene.occluders.empty() ? kNoOccluders : scene.occluders[f], targets, &truth, velocities);
+    (f < change_frame ? renderer : renderer_after)
+        .Render(f, markers, scene.occluders.empty() ? kNoOccluders : scene.occluders[f], targets, &truth, velocities);
     const auto t_ns = static_cast<int64_t>(std::llround(static_cast<double>(f) * 1e9 / scene.fps));
     writer.Write(views, std::vector<int64_t>(rig.size(), t_ns));
     for (size_t m = 0; m < markers.size(); ++m) {

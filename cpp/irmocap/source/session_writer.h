@@ -73,5 +73,10 @@ class SessionWriter {
 // (marker -1 = glint; state names as in BlobState, e.g. "visible", "occluded_by_body").
 void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, const SyntheticScene& scene,
                            const SyntheticOptions& options, SessionWriterOptions writer_options = {});
+// The same, but the frames from `change_frame` on are rendered with `rendered_after` (the same
+// cameras, one or more posed differently: a camera bumped mid-take); rig.toml stays `rig`.
+void WriteSyntheticSession(const std::filesystem::path& folder, const Rig& rig, const SyntheticScene& scene,
+                           const SyntheticOptions& options, SessionWriterOptions writer_options,
+                           const Rig& rendered_after, size_t change_frame);
 
 }  // namespace irmocap

@@ -62,7 +62,7 @@ TEST_F(SessionTest, ModulesSeeEveryFrameInOrderAfterTheBuiltInStages) {
   ASSERT_EQ(order->indices.size(), 30u);
   for (size_t i = 0; i < 30; ++i) EXPECT_EQ(order->indices[i], i);
   EXPECT_EQ(order->saw_markers, 30);
-  EXPECT_EQ(session.pipeline().ModuleNames(), (std::vector<std::string>{"detect", "reconstruct", "order"}));
+  EXPECT_EQ(session.pipeline().ModuleNames(), (std::vector<std::string>{"detect", "reconstruct", "drift", "order"}));
 }
 
 // Polls `done` for up to 10 s (generous: the machine is shared); structural, not timed.
@@ -111,7 +111,7 @@ TEST_F(SessionTest, IterationIsLosslessAndCarriesTimingsAndMarkers) {
   uint64_t expected = 0;
   while (auto fc = session.Next()) {
     EXPECT_EQ(fc->index, expected++);
-    EXPECT_EQ(fc->module_ns.size(), 2u);
+    EXPECT_EQ(fc->module_ns.size(), 3u);  // detect, reconstruct, drift
     EXPECT_GT(fc->module_ns[0], 0);
     EXPECT_EQ(fc->timestamps_ns[0], static_cast<int64_t>(fc->index) * 10'000'000);
     EXPECT_GE(fc->reconstruction.markers.size(), 10u);
