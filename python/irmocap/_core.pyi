@@ -1360,6 +1360,7 @@ class EventKind:
     
       WARNING
     """
+    CAMERA_DRIFT: typing.ClassVar[EventKind]
     CAMERA_DROPPED: typing.ClassVar[EventKind]
     MODULE_ERROR: typing.ClassVar[EventKind]
     WARNING: typing.ClassVar[EventKind]
@@ -1585,7 +1586,7 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True) -> None:
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True, watch_drift: bool = True) -> None:
         """
         source: "replay:<folder>", "v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]" or
         "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]".
@@ -1637,6 +1638,13 @@ class Session:
         """
     def stop(self) -> None:
         ...
+    @property
+    def camera_drift(self) -> typing.Any:
+        """
+        each camera's pose against the others' markers (the 'drift' stage): {'cameras': [{name, state
+        ('untested', 'learning', 'steady', 'drifted'), shift_px, significance, baseline_rms_px, rms_px,
+        samples, drifted_at_s}], 'pair_only', 'inconsistent', 'inconsistent_at_s'}; None without the stage
+        """
     @property
     def camera_stats(self) -> dict:
         """
@@ -2647,10 +2655,12 @@ def render_frame(rig: Rig, markers_mm: typing.Any, options: SyntheticOptions = .
     Render one frame: (list of (H, W) uint8 images, list of per-camera truth dicts).
     truth state codes: 0 visible, 1 occluded_by_body, 2 hidden_by_marker, 3 dropped, 4 outside_image, 5 absent.
     """
-def render_session(folder: os.PathLike | str | bytes, rig: Rig, positions_mm: typing.Any, fps: typing.SupportsFloat | typing.SupportsIndex, options: SyntheticOptions = ..., occluders: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], storage: str = 'png', overwrite: bool = False) -> None:
+def render_session(folder: os.PathLike | str | bytes, rig: Rig, positions_mm: typing.Any, fps: typing.SupportsFloat | typing.SupportsIndex, options: SyntheticOptions = ..., occluders: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], storage: str = 'png', overwrite: bool = False, moved_rig: Rig | None = None, moved_from_frame: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
     Render a recorded session folder with the simulator, with ground truth in <folder>/truth/.
     positions_mm: (frames, markers, 3), NaN = absent. occluders: (frames, capsules, 7) body proxy.
+    moved_rig: the frames from moved_from_frame on are rendered with it (a camera bumped mid-take);
+    rig.toml stays `rig`.
     """
 def ring_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 4, *, radius_mm: typing.SupportsFloat | typing.SupportsIndex = 2500.0, height_mm: typing.SupportsFloat | typing.SupportsIndex = 2200.0, target_mm: typing.Any = [0.0, 0.0, 1000.0], step_deg: typing.SupportsFloat | typing.SupportsIndex = 0.0, focal_px: typing.SupportsFloat | typing.SupportsIndex = 620.0, width: typing.SupportsInt | typing.SupportsIndex = 640, height: typing.SupportsInt | typing.SupportsIndex = 480, distortion: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(5)"] = [0.0, 0.0, 0.0, 0.0, 0.0]) -> Rig:
     """

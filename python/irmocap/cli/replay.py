@@ -34,7 +34,7 @@ class ReplayTally:
         self.continued.append(int(np.sum(status == _core.MARKER_PREDICTED)))
         self.quality.add_frame(fc)
 
-    def summary(self, title: str, elapsed_s: float, stats: dict, rig=None):
+    def summary(self, title: str, elapsed_s: float, stats: dict, rig=None, drift: dict | None = None):
         t = table(title, ["Quantity", "value"])
         t.add_row("frames", str(self.frames))
         t.add_row("frames/s (replay)", f"{self.frames / max(elapsed_s, 1e-9):.0f}")
@@ -46,9 +46,43 @@ class ReplayTally:
             t.add_row("continued along one camera's ray per frame (mean)", f"{np.mean(self.continued):.2f}")
         self.quality.add_rows(t)
         t.add_row("frames dropped by the source", str(stats.get("source_dropped", 0)))
+        if drift is not None:
+            add_drift_rows(t, drift)
         if rig is not None:
             add_mask_rows(t, rig)
         return t
+
+
+def add_drift_rows(t, drift: dict) -> None:
+    """What the drift stage (Session.camera_drift) made of the take: the cameras that moved during it."""
+    if drift["pair_only"]:
+        if drift["inconsistent"]:
+            t.add_row("camera drift", f"the two cameras stopped agreeing at {drift['inconsistent_at_s']:.2f} s: one of "
+                      "them moved (with two cameras the moved one cannot be told from the other): calibrate again")
+        else:
+            t.add_row("camera drift", "none seen (with two cameras only the pair is watched, not each camera)")
+        return
+    cameras = drift["cameras"]
+    moved = [c for c in cameras if c["state"] == "drifted"]
+    for c in moved:
+        t.add_row(f"camera drift: {c['name']}", f"moved at {c['drifted_at_s']:.2f} s: markers {c['shift_px']:.2f} px "
+                  f"off (RMS {c['baseline_rms_px']:.3f} px at first)")
+    if not moved:
+        untested = [c["name"] for c in cameras if c["state"] in ("untested", "learning")]
+        text = "none: every camera agrees with the others as at the start"
+        if untested:
+            text += f" (not watched, too few markers seen with two other cameras: {', '.join(untested)})"
+        t.add_row("camera drift", text)
+
+
+def report_moved_cameras(drift: dict | None, session: Path) -> None:
+    """A warning per camera that moved during the take, with the command that re-estimates it."""
+    if drift is None or drift["pair_only"]:
+        return
+    for c in drift["cameras"]:
+        if c["state"] == "drifted":
+            console.print(f"[yellow]Camera {c['name']} moved during the take (at {c['drifted_at_s']:.2f} s): "
+                          f"irmocap calibrate refine {session} --rig RIG re-estimates its pose from this take.[/]")
 
 
 def add_mask_rows(t, rig) -> None:
@@ -85,7 +119,8 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     Rerun recording as well (open it with `rerun out.rrd`; install with pip install 'irmocap[rerun]').
 
     The summary says how often each model was found and the skeleton fitted and complete, and
-    warns when that is low. Ctrl-C ends the replay with its summary (and the --rerun recording of
+    warns when that is low. It also names a camera that moved during the take (its markers no longer
+    where the other cameras put them; `irmocap calibrate refine` re-estimates it). Ctrl-C ends the replay with its summary (and the --rerun recording of
     the frames done so far), exit code 130.
 
     \b
@@ -125,7 +160,9 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         elapsed = time.perf_counter() - started
         stats = s.stats
         session_rig = s.rig
-    console.print(tally.summary(f"replay of {session}", elapsed, stats, session_rig))
+        drift = s.camera_drift
+    console.print(tally.summary(f"replay of {session}", elapsed, stats, session_rig, drift))
+    report_moved_cameras(drift, session)
     kept = "nothing is written without --rerun"
     if rerun_log is not None:
         console.print(f"Rerun recording of {rerun_log.frames} frames -> {rerun_log.path} (open it with: rerun {rerun_log.path})")

@@ -288,12 +288,32 @@ class SessionRunner:
             "ui_skipped": stats["callback_dropped"],
             "pipeline_ms_median": float(np.median(times)) if times.size else None,
             "pipeline_ms_p90": float(np.percentile(times, 90)) if times.size else None,
-            "cameras": [{"name": self.rig[c].name, "dropped": drops[c], "healthy": drops[c] == 0}
-                        for c in range(len(self.rig))],
+            "cameras": self._camera_health(drops),
+            "rig_inconsistent": self._rig_inconsistent(),
             "events": events,
             "capture": capture,
             "recording": recording,
         }
+
+    def _camera_health(self, drops: list[int]) -> list[dict]:
+        """Per camera: frames without an image, and whether it moved during the take (the drift stage)."""
+        drift = self.session.camera_drift
+        states = drift["cameras"] if drift is not None and not drift["pair_only"] else []
+        health = []
+        for c in range(len(self.rig)):
+            moved = c < len(states) and states[c]["state"] == "drifted"
+            note = None
+            if moved:
+                note = (f"moved at {states[c]['drifted_at_s']:.1f} s: its markers lie {states[c]['shift_px']:.1f} px "
+                        "from where the other cameras put them (irmocap calibrate refine re-estimates it)")
+            health.append({"name": self.rig[c].name, "dropped": drops[c], "moved": moved, "drift_note": note,
+                           "healthy": drops[c] == 0 and not moved})
+        return health
+
+    def _rig_inconsistent(self) -> bool:
+        """Two cameras that stopped agreeing (with two, the moved one cannot be named)."""
+        drift = self.session.camera_drift
+        return bool(drift is not None and drift["pair_only"] and drift["inconsistent"])
 
     # --- transport (any thread) -------------------------------------------------------------------
     def start(self) -> None:

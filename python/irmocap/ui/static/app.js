@@ -111,7 +111,7 @@ function onStatus(status) {
   setText("dropped", String(status.source_dropped));
   setText("skipped", String(status.ui_skipped));
   const health = $("camera-health");
-  const healthKey = JSON.stringify(status.cameras);
+  const healthKey = JSON.stringify([status.cameras, status.rig_inconsistent]);
   if (health.dataset.key !== healthKey) {
     health.dataset.key = healthKey;
     health.innerHTML = "";
@@ -119,7 +119,18 @@ function onStatus(status) {
       const dot = document.createElement("span");
       dot.className = `cam-dot${cam.healthy ? "" : " bad"}`;
       dot.textContent = cam.name;
-      dot.title = cam.healthy ? `${cam.name}: every frame arrived` : `${cam.name}: ${cam.dropped} frames without an image`;
+      const problems = [];
+      if (cam.dropped) problems.push(`${cam.dropped} frames without an image`);
+      if (cam.moved) problems.push(cam.drift_note);
+      dot.title = problems.length ? `${cam.name}: ${problems.join("; ")}` : `${cam.name}: every frame arrived`;
+      if (cam.moved) dot.textContent = `${cam.name} moved`;
+      health.append(dot);
+    }
+    if (status.rig_inconsistent) {
+      const dot = document.createElement("span");
+      dot.className = "cam-dot bad";
+      dot.textContent = "rig inconsistent";
+      dot.title = "the two cameras stopped agreeing: one of them moved (with two cameras it cannot be told which): calibrate again";
       health.append(dot);
     }
   }

@@ -1,0 +1,113 @@
+"""Drift caught live (issue 19, item 4): a camera bumped mid-take is named within 5 s of take time,
+by the "drift" stage (an event, Session.camera_drift, the studio's camera health, `irmocap replay`'s
+summary), and `irmocap calibrate refine` re-estimates its new pose from the same ordinary take."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from irmocap import _core
+from irmocap.cli import main
+from irmocap.sample_takes import _rotation_about
+
+FPS = 50.0
+SECONDS = 7.0
+MOVE_AT_S = 2.5  # after the drift stage's baseline (its first 2 s)
+MOVED = 1  # the camera that is bumped
+CAMERAS = 4
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], prog_name="irmocap", catch_exceptions=False)
+
+
+def plain(output: str) -> str:
+    """The CLI's output as one line of words (the summary table wraps long cells)."""
+    return " ".join(output.replace("│", " ").split())
+
+
+def studio_rig() -> _core.Rig:
+    """Four cameras on a ring around the actor's walk (3 m radius)."""
+    return _core.ring_rig(CAMERAS, radius_mm=3000.0, target_mm=(950.0, 0.0, 900.0))
+
+
+def bumped(rig: _core.Rig, camera: int, *, shift_mm=(0.0, 0.0, 0.0), turn_deg: float = 0.0,
+           axis=(0.0, 0.0, 1.0)) -> _core.Rig:
+    """`rig` with one camera's centre moved by shift_mm (world) and turned by turn_deg about axis (world)."""
+    cameras = list(rig.cameras)
+    c = cameras[camera]
+    rotation = np.asarray(c.rotation, dtype=float) @ _rotation_about(np.asarray(axis, float), np.radians(turn_deg)).T
+    centre = np.asarray(c.center, dtype=float) + np.asarray(shift_mm, dtype=float)
+    cameras[camera] = _core.Camera(c.name, c.model, rotation, -rotation @ centre)
+    return _core.Rig(cameras)
+
+
+def render_take(folder: Path, moved_rig: _core.Rig | None) -> Path:
+    """The simulator's actor walking (4 s loop) for SECONDS, seen by studio_rig(); from MOVE_AT_S on
+    the images come from `moved_rig` (the session's rig.toml stays the one calibrated before)."""
+    actor = _core.SyntheticActor()
+    positions = np.array([actor.pose("walking", (f / FPS) % 4.0)["markers_mm"] for f in range(int(FPS * SECONDS))])
+    _core.render_session(folder, studio_rig(), positions, FPS, moved_rig=moved_rig,
+                         moved_from_frame=int(MOVE_AT_S * FPS))
+    return folder
+
+
+@pytest.fixture(scope="module")
+def takes(tmp_path_factory) -> dict[str, tuple[Path, _core.Rig | None]]:
+    root = tmp_path_factory.mktemp("drift")
+    rig = studio_rig()
+    moves = {
+        "steady": None,
+        # 2 mm in a direction neither along the camera's axis nor across it
+        "shifted": bumped(rig, MOVED, shift_mm=2.0 * np.array([0.6, -0.48, 0.64])),
+        "turned": bumped(rig, MOVED, turn_deg=0.1, axis=(0.3, 0.2, 1.0)),
+    }
+    return {name: (render_take(root / name, moved), moved) for name, moved in moves.items()}
+
+
+def replay_drift(take: Path) -> tuple[list[tuple[float, int, str]], dict]:
+    """The CAMERA_DRIFT events (take time s, camera, message) of a replay, and Session.camera_drift at its end."""
+    events = []
+    with _core.Session(source=f"replay:{take}") as s:
+        assert "drift" in s.module_names
+        for fc in s:
+            for kind, camera, message in fc.events:
+                if kind == _core.EventKind.CAMERA_DRIFT:
+                    events.append((fc.timestamps_ns[0] * 1e-9, camera, message))
+        drift = s.camera_drift
+    return events, drift
+
+
+@pytest.mark.parametrize("name", ["shifted", "turned"])
+def test_a_camera_moved_2mm_or_turned_0_1_degrees_mid_take_is_named_within_5s_and_no_other(takes, name):
+    events, drift = replay_drift(takes[name][0])
+    assert len(events) == 1, events  # one camera named, once
+    t_s, camera, message = events[0]
+    assert camera == MOVED and f"camera 'cam{MOVED}' has moved" in message, events
+    assert MOVE_AT_S < t_s <= MOVE_AT_S + 5.0, f"named {t_s - MOVE_AT_S:.2f} s after the move"
+    states = [c["state"] for c in drift["cameras"]]
+    assert states == ["drifted" if c == MOVED else "steady" for c in range(CAMERAS)], drift
+    assert drift["cameras"][MOVED]["drifted_at_s"] == pytest.approx(t_s)
+    assert drift["cameras"][MOVED]["shift_px"] > 5 * drift["cameras"][MOVED]["baseline_rms_px"]
+
+
+def test_a_take_without_a_move_names_nobody(takes):
+    events, drift = replay_drift(takes["steady"][0])
+    assert events == []
+    assert [c["state"] for c in drift["cameras"]] == ["steady"] * CAMERAS
+    assert all(c["samples"] > 2000 for c in drift["cameras"]), drift
+
+
+def test_replay_summary_names_the_moved_camera(takes):
+    moved = run("replay", takes["turned"][0])
+    assert moved.exit_code == 0, moved.output
+    text = plain(moved.output)
+    assert f"camera drift: cam{MOVED}" in text and "moved at" in text, moved.output
+    assert f"Camera cam{MOVED} moved during the take" in text and "irmocap calibrate refine" in text, moved.output
+    steady = run("replay", takes["steady"][0])
+    assert steady.exit_code == 0, steady.output
+    assert "none: every camera agrees with the others" in plain(steady.output), steady.output
