@@ -46,6 +46,7 @@ void BindEngine(py::module_& m);
 void BindRecord(py::module_& m);  // engine: irmocap.Recording (record.cc)
 void BindIo(py::module_& m);
 void BindCalibrate(py::module_& m);
+void BindPoseRefinement(py::module_& m);  // calibrate: `calibrate refine` (calibrate_refine.cc)
 void BindNet(py::module_& m);
 void BindVmc(py::module_& m);
 void BindNatNet(py::module_& m);

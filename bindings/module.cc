@@ -60,6 +60,7 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindRecord(m);
   irmocap::bindings::BindIo(m);
   irmocap::bindings::BindCalibrate(m);
+  irmocap::bindings::BindPoseRefinement(m);
   irmocap::bindings::BindIntrinsics(m);
   irmocap::bindings::BindNet(m);
   irmocap::bindings::BindVmc(m);

@@ -5,7 +5,7 @@
 set(calibrate_intrinsics_sources calibration_board.cc board_renderer.cc intrinsics.cc image_files.cc)  # intrinsics: board images and calibration
 set(calibrate_extrinsics_sources wand_recording.cc wand_simulation.cc bundle_adjustment.cc reference_frame.cc
     wand_association.cc extrinsics_initialization.cc calibration_report.cc wand_calibration.cc static_markers.cc
-    accuracy_check.cc session_blobs.cc session_mask.cc)  # extrinsics: wand sessions, bundle adjustment, reference frame, report
+    accuracy_check.cc session_blobs.cc session_mask.cc pose_refinement.cc)  # extrinsics: wand sessions, bundle adjustment, reference frame, report
 irmocap_add_library(calibrate
   SOURCES ${calibrate_intrinsics_sources} ${calibrate_extrinsics_sources}
   PUBLIC_DEPS irmocap_reconstruct irmocap_detect  # detect (and source): session folders, ImageView

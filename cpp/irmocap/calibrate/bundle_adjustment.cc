@@ -152,6 +152,9 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   IRMOCAP_THROW_CHECK(num_cameras >= 1) << "bundle adjustment needs cameras";
   IRMOCAP_THROW_CHECK(options.fixed_camera >= 0 && static_cast<size_t>(options.fixed_camera) < num_cameras)
       << "fixed_camera " << options.fixed_camera << " is not a camera index";
+  for (int also : options.also_fixed_cameras)
+    IRMOCAP_THROW_CHECK(also >= 0 && static_cast<size_t>(also) < num_cameras) << "also_fixed_cameras: " << also
+                                                                                << " is not a camera index";
   for (const BundleObservation& o : problem.observations) {
     IRMOCAP_THROW_CHECK(o.camera < num_cameras && o.point < problem.points.size())
         << "an observation refers to camera " << o.camera << " / point " << o.point << " which does not exist";
@@ -210,11 +213,13 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   for (size_t c = 0; c < num_cameras; ++c) {
     if (!ceres_problem.HasParameterBlock(poses[c].data())) continue;
     if (static_cast<int>(c) == fixed) ceres_problem.SetParameterBlockConstant(poses[c].data());
+    for (int also : options.also_fixed_cameras)
+      if (also == static_cast<int>(c)) ceres_problem.SetParameterBlockConstant(poses[c].data());
     if (options.refine_intrinsics && ceres_problem.HasParameterBlock(intrinsics[c].data())) {
       ceres_problem.SetManifold(intrinsics[c].data(), new ceres::SubsetManifold(kIntrinsicsSize, {6, 7, 8}));
     }
   }
-  if (problem.lengths.empty() && num_cameras >= 2) {
+  if (problem.lengths.empty() && num_cameras >= 2 && options.also_fixed_cameras.empty()) {
     int scale_camera = options.scale_camera;
     if (scale_camera < 0) scale_camera = fixed == 0 ? 1 : 0;
     IRMOCAP_THROW_CHECK(static_cast<size_t>(scale_camera) < num_cameras && scale_camera != fixed)

@@ -37,6 +37,9 @@ struct BundleAdjustmentOptions {
   // Without length constraints the scale is free: this camera's distance from the fixed camera
   // is then held at its initial value. -1 = choose the first camera that is not fixed.
   int scale_camera = -1;
+  // More cameras whose poses stay where they are (`calibrate refine`: the cameras that did not
+  // move). With any, they and fixed_camera hold the scale too: scale_camera is not used.
+  std::vector<int> also_fixed_cameras;
   // Also estimate fx, fy, cx, cy, k1, k2 per camera (p1, p2, k3 stay as given).
   bool refine_intrinsics = false;
   double huber_px = 1.0;  // reprojection errors beyond this count linearly
