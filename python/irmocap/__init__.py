@@ -106,6 +106,7 @@ from ._core import (
     simulate_wand_session,
     read_wand_session,
     detect_session_blobs,
+    refine_camera_poses,
     RigMaskLearner,
     SessionMask,
     StaticMaskLearner,
@@ -232,4 +233,5 @@ __all__ = [
     "simulate_wand_session",
     "read_wand_session",
     "detect_session_blobs",
+    "refine_camera_poses",
 ]

@@ -111,3 +111,74 @@ def test_replay_summary_names_the_moved_camera(takes):
     steady = run("replay", takes["steady"][0])
     assert steady.exit_code == 0, steady.output
     assert "none: every camera agrees with the others" in plain(steady.output), steady.output
+
+
+def pose_error(a: _core.Camera, b: _core.Camera) -> tuple[float, float]:
+    """Distance of the centres (mm) and angle between the orientations (degrees)."""
+    centre = float(np.linalg.norm(np.asarray(a.center) - np.asarray(b.center)))
+    turn = np.asarray(a.rotation).T @ np.asarray(b.rotation)
+    return centre, float(np.degrees(np.arccos(np.clip((np.trace(turn) - 1.0) / 2.0, -1.0, 1.0))))
+
+
+@pytest.mark.parametrize("name", ["shifted", "turned"])
+def test_calibrate_refine_brings_the_moved_camera_within_0_3mm_and_0_02_degrees_of_its_new_pose(takes, name, tmp_path):
+    take, moved_rig = takes[name]
+    out = tmp_path / "refined.toml"
+    result = run("calibrate", "refine", take, "--rig", take / "rig.toml", "--out", out)
+    assert result.exit_code == 0, result.output
+    assert "named by the drift watch" in plain(result.output) and f"cam{MOVED}" in result.output
+    refined, before = _core.Rig.load(out), _core.Rig.load(take / "rig.toml")
+    centre_mm, turn_deg = pose_error(refined[MOVED], moved_rig[MOVED])
+    assert centre_mm <= 0.3 and turn_deg <= 0.02, (centre_mm, turn_deg)
+    was_mm, was_deg = pose_error(before[MOVED], moved_rig[MOVED])  # what the move was
+    assert was_mm > 1.5 or was_deg > 0.09
+    for c in range(CAMERAS):  # the others hold the world: untouched, bit for bit
+        if c != MOVED:
+            assert np.array_equal(np.asarray(refined[c].rotation), np.asarray(before[c].rotation))
+            assert np.array_equal(np.asarray(refined[c].translation), np.asarray(before[c].translation))
+    if name == "turned":  # the same take gives the same rig, bit for bit
+        again = _core.refine_camera_poses(take, before)["rig"]
+        assert np.array_equal(np.asarray(again[MOVED].rotation), np.asarray(refined[MOVED].rotation))
+        assert np.array_equal(np.asarray(again[MOVED].translation), np.asarray(refined[MOVED].translation))
+
+
+def test_calibrate_refine_writes_beside_the_rig_and_never_over_a_file_unasked(takes, tmp_path):
+    take, _ = takes["turned"]
+    rig = tmp_path / "rig.toml"
+    rig.write_text((take / "rig.toml").read_text())
+    original = rig.read_text()
+    first = run("calibrate", "refine", take, "--rig", rig)
+    assert first.exit_code == 0, first.output
+    assert (tmp_path / "rig.refined.toml").is_file() and rig.read_text() == original
+    again = run("calibrate", "refine", take, "--rig", rig)
+    assert again.exit_code == 1 and "rig.refined.toml exists" in plain(again.output), again.output
+    into_rig = run("calibrate", "refine", take, "--rig", rig, "--out", rig)
+    assert into_rig.exit_code == 1 and rig.read_text() == original, into_rig.output
+
+
+def test_calibrate_refine_bad_input_gets_one_clear_line(takes, small_session, tmp_path):
+    take, _ = takes["turned"]
+    not_a_session = tmp_path / "empty"
+    not_a_session.mkdir()
+    cases = {
+        "not a session": ([not_a_session, "--rig", take / "rig.toml"], "without session.toml, not a recorded session"),
+        "no rig": ([take, "--rig", tmp_path / "none.toml"], "does not exist"),
+        "nothing moved": ([takes["steady"][0], "--rig", takes["steady"][0] / "rig.toml"], "no camera moved during"),
+        "unknown camera": ([take, "--rig", take / "rig.toml", "--camera", "cam9"], "there is no camera 'cam9'"),
+        "two cameras": ([small_session, "--rig", small_session / "rig.toml", "--camera", "cam1"], "two or more cameras stayed"),
+    }
+    wrong = bumped(studio_rig(), 0)  # the same cameras, one renamed: not the rig this take was captured with
+    cams = list(wrong.cameras)
+    cams[3] = _core.Camera("side", cams[3].model, cams[3].rotation, cams[3].translation)
+    _core.Rig(cams).save(tmp_path / "wrong.toml")
+    cases["rig with other cameras"] = ([take, "--rig", tmp_path / "wrong.toml"], "the rig has no camera 'cam3'")
+    # An empty volume: no marker for the cameras that stayed to reconstruct.
+    empty = tmp_path / "empty_volume"
+    _core.render_session(empty, studio_rig(), np.full((20, 1, 3), np.nan), FPS)
+    cases["no usable frames"] = ([empty, "--rig", empty / "rig.toml", "--camera", "cam1"], "nothing to re-estimate from")
+    for what, (args, message) in cases.items():
+        out = tmp_path / f"{what}.toml"
+        result = run("calibrate", "refine", *args, "--out", out)
+        assert result.exit_code == 1, (what, result.output)
+        assert message in plain(result.output), (what, result.output)
+        assert "Traceback" not in result.output and not out.exists(), what

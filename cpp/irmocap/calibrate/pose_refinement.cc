@@ -200,12 +200,22 @@ PoseRefinementResult RefineCameraPoses(const std::filesystem::path& session, con
       << "the rig has " << rig.size() << " camera" << (rig.size() == 1 ? "" : "s")
       << ": a moved camera's pose comes back from an ordinary take only when two or more cameras stayed in place "
          "(they hold the world and its scale); calibrate again with the wand (irmocap calibrate wand)";
+  std::vector<size_t> moved;
+  for (const std::string& name : options.cameras) {  // before the take is read
+    const auto index = rig.IndexOf(name);
+    IRMOCAP_THROW_CHECK(index.has_value())
+        << "there is no camera '" << name << "' to re-estimate (the rig's cameras: " << NamesOf(rig.Names()) << ")";
+    if (std::find(moved.begin(), moved.end(), *index) == moved.end()) moved.push_back(*index);
+  }
+  std::sort(moved.begin(), moved.end());
+  IRMOCAP_THROW_CHECK(moved.size() + 2 <= rig.size())
+      << "only " << rig.size() - moved.size() << " camera" << (rig.size() - moved.size() == 1 ? "" : "s")
+      << " would stay fixed: two or more must (they hold the world and its scale); calibrate again with the wand";
   const TakeBlobs take = ReadTake(source, session, rig, options.detector, progress);
   source.Close();
 
   PoseRefinementResult result;
   result.frames = take.t_ns.size();
-  std::vector<size_t> moved;
   uint64_t from_frame = 0;
   if (options.cameras.empty()) {
     moved = MovedCameras(take, rig, options, &from_frame);
@@ -214,14 +224,6 @@ PoseRefinementResult RefineCameraPoses(const std::filesystem::path& session, con
         << ": every camera's markers agree with the others' as in the take's first seconds; if a camera moved before "
            "the take began, name it (--camera NAME)";
     result.named_by_drift = true;
-  } else {
-    for (const std::string& name : options.cameras) {
-      const auto index = rig.IndexOf(name);
-      IRMOCAP_THROW_CHECK(index.has_value())
-          << "there is no camera '" << name << "' to re-estimate (the rig's cameras: " << NamesOf(rig.Names()) << ")";
-      if (std::find(moved.begin(), moved.end(), *index) == moved.end()) moved.push_back(*index);
-    }
-    std::sort(moved.begin(), moved.end());
   }
   std::vector<size_t> fixed;
   for (size_t c = 0; c < rig.size(); ++c)

@@ -235,3 +235,8 @@ def check(session: Path, rig_path: Path, wand_mm: float, max_rms_mm: float) -> N
         console.print("[red]the rig has drifted: recalibrate")
         raise SystemExit(EXIT_DRIFTED)
     console.print("the rig is fine")
+
+
+from .calibrate_refine import refine  # noqa: E402  (its own module: `calibrate refine`, issue 19 item 4)
+
+calibrate.add_command(refine)
