@@ -9,7 +9,8 @@
 //   synthetic   Session(SyntheticSource): frames rendered on the fly (no decoding, but rendering
 //               costs the source thread time)
 //   decode only ReplaySource drained without a pipeline: the PNG decoding rate alone
-// Per-module medians come from FrameContext::module_ns (names: FrameContext::module_names).
+// Per-module medians come from FrameContext::module_ns (names: FrameContext::module_names); "drift"
+// is the camera drift watch (camera_drift.h).
 // Baseline: the thesis' measured pipeline, 7.3-9.0 ms per frame, 20.5-21.1 frames/s in a
 // session with 2 cameras (SYSTEM.md §9). Prints markdown tables. --quick: fewer frames/passes.
 #include <unistd.h>
@@ -124,8 +125,8 @@ int main(int argc, char** argv) {
               "medians over all frames of all passes.\n\n",
               frames, markers, passes);
   std::printf("| cameras | source | frames/s end to end | pipeline ms/frame median / p90 | detect ms | reconstruct ms "
-              "| 2D markers/camera | confirmed 3D markers | vs thesis (7.3-9.0 ms, 20.5-21.1 fps, 2 cameras) |\n");
-  std::printf("|---:|---|---:|---:|---:|---:|---:|---:|---|\n");
+              "| drift ms | 2D markers/camera | confirmed 3D markers | vs thesis (7.3-9.0 ms, 20.5-21.1 fps, 2 cameras) |\n");
+  std::printf("|---:|---|---:|---:|---:|---:|---:|---:|---:|---|\n");
   std::vector<std::string> notes;
 
   for (int n : {2, 4, 8}) {
@@ -190,11 +191,12 @@ int main(int argc, char** argv) {
       const Summary p = Summarize(r.pipeline_ms);
       char vs[96] = "";
       if (n == 2) std::snprintf(vs, sizeof vs, "%.0f-%.0fx faster per frame", 7.3 / p.median, 9.0 / p.median);
-      std::printf("| %d | %s | %.1f | %.3f / %.3f | %.3f | %.3f | %.1f | %.1f | %s |\n", n, v.name, r.fps, p.median,
-                  p.p90, module("detect"), module("reconstruct"), r.markers2d, r.markers3d, vs);
+      std::printf("| %d | %s | %.1f | %.3f / %.3f | %.3f | %.3f | %.4f | %.1f | %.1f | %s |\n", n, v.name, r.fps,
+                  p.median, p.p90, module("detect"), module("reconstruct"), module("drift"), r.markers2d, r.markers3d,
+                  vs);
       std::fflush(stdout);
     }
-    std::printf("| %d | decode only (ReplaySource, no pipeline) | %.1f | | | | | | |\n", n, decode_fps);
+    std::printf("| %d | decode only (ReplaySource, no pipeline) | %.1f | | | | | | | |\n", n, decode_fps);
     std::fflush(stdout);
     char note[160];
     std::snprintf(note, sizeof note, "%d cameras: writing the %d-frame PNG session took %.1f s", n, frames, write_s);

@@ -16,6 +16,7 @@ void CameraDriftOptions::Check() const {
   if (baseline_blocks < 2 || baseline_blocks > 256) fail("baseline_blocks must be 2-256");
   if (!(significance > 0.0)) fail("significance must be positive");
   if (min_block_samples < 3) fail("min_block_samples must be at least 3");
+  if (max_markers_per_frame < 0) fail("max_markers_per_frame must not be negative (0: all)");
   if (!(gate_px > 0.0)) fail("gate_px must be positive");
 }
 
@@ -138,6 +139,7 @@ void CameraDriftMonitor::Reset() {
   status_.inconsistent = false;
   status_.inconsistent_at_ns = -1;
   has_block_ = false;
+  next_marker_ = 0;
 }
 
 void CameraDriftMonitor::AddResidual(Watch& watch, CameraDriftStatus& status, size_t camera, const Vec2d& observed_px,
@@ -193,7 +195,12 @@ DriftFinding CameraDriftMonitor::AddFrame(int64_t t_ns, const Reconstruction& re
     finding = CloseBlock(t_ns);
     block_start_ns_ = t_ns;
   }
-  for (const Marker3D& marker : reconstruction.markers) {
+  const size_t count = reconstruction.markers.size();
+  const size_t limit = options_.max_markers_per_frame > 0 ? static_cast<size_t>(options_.max_markers_per_frame) : count;
+  size_t watched = 0, m = 0;
+  const size_t start = count > 0 ? next_marker_ % count : 0;
+  for (; m < count && watched < limit; ++m) {
+    const Marker3D& marker = reconstruction.markers[(start + m) % count];
     if (marker.status != MarkerStatus::kConfirmed) continue;
     const auto views = reconstruction.ViewsOf(marker);
     bool usable = true;
@@ -203,11 +210,15 @@ DriftFinding CameraDriftMonitor::AddFrame(int64_t t_ns, const Reconstruction& re
     }
     if (!usable) continue;
     if (status_.pair_only) {
-      if (views.size() == 2) AddPair(marker, views, points_px);
-    } else if (views.size() >= 3) {
+      if (views.size() != 2) continue;
+      AddPair(marker, views, points_px);
+    } else {
+      if (views.size() < 3) continue;
       AddLeaveOneOut(marker, views, points_px);
     }
+    ++watched;
   }
+  next_marker_ = start + m;  // the next frame starts where this one stopped
   return finding;
 }
 

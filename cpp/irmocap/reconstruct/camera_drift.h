@@ -24,7 +24,8 @@
 // other. The pair's residuals (second camera, full triangulation) are watched the same way and a
 // change names the rig inconsistent, no camera.
 //
-// Cost: one small triangulation per view of each such marker; no allocation per frame.
+// Cost: one small triangulation per view of each such marker (at most max_markers_per_frame
+// markers a frame, in turn); no allocation per frame.
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -41,6 +42,9 @@ struct CameraDriftOptions {
   double significance = 6.0;   // standard errors of the window's difference from the baseline
   int min_block_samples = 20;  // a block with fewer residuals of a camera is not used for it
   double gate_px = 3.0;        // a leave-one-out residual larger than this is a mismatch, not drift
+  // Markers watched per frame at most (0: all), taken in turn: the cost stays small with many
+  // cameras and markers, and a block still gathers hundreds of residuals per camera.
+  int max_markers_per_frame = 12;
   void Check() const;          // throws std::invalid_argument naming the field
 };
 
@@ -146,6 +150,7 @@ class CameraDriftMonitor {
   RigDriftStatus status_;
   bool has_block_ = false;
   int64_t block_start_ns_ = 0;
+  size_t next_marker_ = 0;  // where this frame's turn of markers starts
   std::vector<Observation> observations_;  // scratch
 };
 
