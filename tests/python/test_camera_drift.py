@@ -4,6 +4,7 @@ summary), and `irmocap calibrate refine` re-estimates its new pose from the same
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -182,3 +183,20 @@ def test_calibrate_refine_bad_input_gets_one_clear_line(takes, small_session, tm
         assert result.exit_code == 1, (what, result.output)
         assert message in plain(result.output), (what, result.output)
         assert "Traceback" not in result.output and not out.exists(), what
+
+
+def test_the_studio_shows_the_moved_camera_in_its_camera_health(takes):
+    from irmocap.ui.runner import SessionRunner, SessionSpec
+
+    runner = SessionRunner(SessionSpec(source=takes["turned"][0], paced=False, loop=False))
+    try:
+        runner.start()
+        deadline = time.monotonic() + 60
+        while not runner.session.finished and time.monotonic() < deadline:
+            time.sleep(0.02)
+        cameras = runner.status()["cameras"]
+    finally:
+        runner.close()
+    assert [c["moved"] for c in cameras] == [c == MOVED for c in range(CAMERAS)], cameras
+    assert not cameras[MOVED]["healthy"] and "moved at" in cameras[MOVED]["drift_note"]
+    assert all(c["healthy"] and c["drift_note"] is None for i, c in enumerate(cameras) if i != MOVED), cameras
