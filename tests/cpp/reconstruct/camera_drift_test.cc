@@ -34,10 +34,13 @@ struct TakeResult {
 // A take of `seconds` at 100 fps: 30 markers wandering in the volume, observed (ideal pixels,
 // Gaussian noise) by `seen_by`'s cameras, reconstructed and watched with `rig`'s. From
 // `move_at_s` on, camera `moved` of the observing rig is `moved_camera`.
+// `camera_noise_px` (optional, one per camera): that camera's noise instead of noise_px.
 TakeResult RunTake(const Rig& rig, double seconds, double noise_px, int moved = -1, double move_at_s = 0.0,
-                   const Camera* moved_camera = nullptr, uint64_t seed = 3) {
+                   const Camera* moved_camera = nullptr, uint64_t seed = 3,
+                   const std::vector<double>& camera_noise_px = {}, bool hide_one_view = false) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, noise_px);
+  std::normal_distribution<double> unit(0.0, 1.0);
   Rig seen_by = rig;
   Reconstructor reconstructor(rig);
   CameraDriftMonitor monitor(rig);
@@ -60,11 +63,15 @@ TakeResult RunTake(const Rig& rig, double seconds, double noise_px, int moved = 
     }
     for (size_t c = 0; c < rig.size(); ++c) {
       points[c].clear();
-      for (const Vec3d& x : markers) {
+      for (size_t m = 0; m < markers.size(); ++m) {
+        // hide_one_view: each marker hidden from one camera (the body in the way), a new one every 0.5 s
+        if (hide_one_view && (m * 7 + static_cast<size_t>(f / 50)) % rig.size() == c) continue;
+        const Vec3d& x = markers[m];
         const Vec3d q = seen_by[c].cam_from_world * x;
         const CameraModel& k = seen_by[c].model;
         const Vec2d p(k.fx * q.x / q.z + k.cx, k.fy * q.y / q.z + k.cy);
-        if (k.InImage(p)) points[c].push_back(p + Vec2d(noise(rng), noise(rng)));
+        const double sigma = c < camera_noise_px.size() ? camera_noise_px[c] : noise_px;
+        if (k.InImage(p)) points[c].push_back(p + sigma * Vec2d(unit(rng), unit(rng)));
       }
     }
     reconstructor.Reconstruct(points, &reconstruction);
@@ -128,6 +135,25 @@ TEST(CameraDrift, ACameraMoved2mmOrTurned0_1DegreesIsNamedWithin5sAndNoOther) {
       EXPECT_EQ(take.status.cameras[moved].state, DriftState::kDrifted);
       std::printf("%d cameras, %-30s named after %.2f s\n", n, bump.what, take.finding_s[0] - move_at_s);
     }
+  }
+}
+
+TEST(CameraDrift, TheMovedCameraIsNamedNotTheOnesItPulls) {
+  // Four cameras, the moved one with a blurrier image (0.25 px of noise, the others 0.02), every
+  // second take each marker hidden from one camera (three views): the points the moved camera
+  // helps triangulate shift the others' leave-one-out residuals by a part of its own change, and
+  // with their sharper images that part is the more significant (naming the most significant
+  // camera names a wrong one here). What names the moved one is that the cameras left when it is
+  // left out still agree with each other.
+  const Rig rig = Ring(4);
+  for (int moved = 0; moved < 4; ++moved) {
+    const Camera bumped = Moved(rig[moved], Vec3d(0.0), 0.1, Vec3d(0.3, 0.2, 1.0));
+    std::vector<double> noise(4, 0.02);
+    noise[static_cast<size_t>(moved)] = 0.25;
+    const TakeResult take = RunTake(rig, 5.0, 0.05, moved, 3.0, &bumped, 5, noise, moved % 2 == 1);
+    ASSERT_FALSE(take.findings.empty()) << "camera " << moved;
+    EXPECT_EQ(take.findings[0].camera, moved);
+    EXPECT_EQ(take.findings.size(), 1u) << "camera " << moved;
   }
 }
 
