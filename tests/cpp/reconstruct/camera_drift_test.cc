@@ -109,7 +109,7 @@ struct Bump {
   Vec3d axis;
 };
 
-TEST(CameraDrift, ACameraMoved2mmOrTurned0_1DegreesIsNamedWithin5sAndNoOther) {
+TEST(CameraDrift, ACameraMoved1or2mmOrTurned0_05or0_1DegreesIsNamedWithin5sAndNoOther) {
   const Bump bumps[] = {
       {"2 mm sideways", Vec3d(0.0, 2.0, 0.0), 0.0, Vec3d(0, 0, 1)},
       {"2 mm up", Vec3d(0.0, 0.0, 2.0), 0.0, Vec3d(0, 0, 1)},
@@ -117,6 +117,11 @@ TEST(CameraDrift, ACameraMoved2mmOrTurned0_1DegreesIsNamedWithin5sAndNoOther) {
       {"0.1 deg about the vertical", Vec3d(0.0), 0.1, Vec3d(0, 0, 1)},
       {"0.1 deg about the horizontal", Vec3d(0.0), 0.1, Vec3d(0, 1, 0)},
       {"0.1 deg roll", Vec3d(0.0), 0.1, Vec3d(1, 0, 0)},
+      // the threshold: more than 1 mm or 0.05 degree is named
+      {"1 mm towards the volume", Vec3d(-1.0, 0.0, 0.0), 0.0, Vec3d(0, 0, 1)},
+      {"1 mm sideways", Vec3d(0.0, 1.0, 0.0), 0.0, Vec3d(0, 0, 1)},
+      {"0.05 deg roll", Vec3d(0.0), 0.05, Vec3d(1, 0, 0)},
+      {"0.05 deg about the vertical", Vec3d(0.0), 0.05, Vec3d(0, 0, 1)},
   };
   for (int n : {3, 4, 8}) {
     const Rig rig = Ring(n);
