@@ -200,3 +200,30 @@ def test_the_studio_shows_the_moved_camera_in_its_camera_health(takes):
     assert [c["moved"] for c in cameras] == [c == MOVED for c in range(CAMERAS)], cameras
     assert not cameras[MOVED]["healthy"] and "moved at" in cameras[MOVED]["drift_note"]
     assert all(c["healthy"] and c["drift_note"] is None for i, c in enumerate(cameras) if i != MOVED), cameras
+
+
+def test_the_studio_page_marks_the_moved_camera(takes):
+    """In the browser: the session bar's camera dots say which camera moved (headless Chromium)."""
+    playwright_sync = pytest.importorskip("playwright.sync_api", reason="playwright (PyPI) is not installed")
+    from chromium import CHROMIUM, LAUNCH_ARGS, running_studio
+    from irmocap.ui import SessionSpec
+
+    if not CHROMIUM.exists():
+        pytest.skip("Debian chromium is not installed (apt-get install chromium)")
+    take = takes["turned"][0]
+    with running_studio(SessionSpec(source=take, paced=False, loop=False), take.parent) as (runner, background):
+        with playwright_sync.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=LAUNCH_ARGS)
+            try:
+                page = browser.new_page(viewport={"width": 1400, "height": 900})
+                errors: list[str] = []
+                page.on("pageerror", lambda error: errors.append(str(error)))
+                page.goto(background.url)
+                page.wait_for_selector("#camera-health .cam-dot.bad", timeout=60000)
+                dots = page.eval_on_selector_all("#camera-health .cam-dot",
+                                                 "ds => ds.map(d => [d.textContent, d.className, d.title])")
+            finally:
+                browser.close()
+    assert [d[0] for d in dots] == [f"cam{c} moved" if c == MOVED else f"cam{c}" for c in range(CAMERAS)], dots
+    assert "bad" in dots[MOVED][1] and "moved at" in dots[MOVED][2], dots
+    assert not errors, errors
