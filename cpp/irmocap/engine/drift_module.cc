@@ -71,6 +71,9 @@ void DriftModule::Process(FrameContext& frame) {
               << " px from where the other cameras put them (RMS " << FormatPx(camera.window_rms_px)
               << " px, " << FormatPx(camera.baseline_rms_px)
               << " px when the take began); recalibrate it: irmocap calibrate refine SESSION --rig RIG";
+    } else if (!status.pair_only) {
+      message << "the cameras no longer agree with each other and no one camera explains it (more than one moved?): "
+                 "calibrate again (irmocap calibrate wand)";
     } else {
       message << "the two cameras no longer agree (markers " << FormatPx(status.pair.shift_px)
               << " px off where the pair put them at first, RMS " << FormatPx(status.pair.window_rms_px) << " px, "

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -37,10 +38,12 @@ void CameraDriftMonitor::Sums::Clear() {
   rr = 0.0;
   n = 0;
   rest_sq = 0.0;
+  rest_sq2 = 0.0;
 }
 
 void CameraDriftMonitor::Sums::Add(const Vec2d& d, const Vec2d& r, double rest_ms) {
   rest_sq += rest_ms;
+  rest_sq2 += rest_ms * rest_ms;
   // The two rows of the design matrix: r_x = t_x + a d_x - b d_y, r_y = t_y + a d_y + b d_x.
   const double row_x[4] = {1.0, 0.0, d.x, -d.y};
   const double row_y[4] = {0.0, 1.0, d.y, d.x};
@@ -60,6 +63,7 @@ void CameraDriftMonitor::Sums::Accumulate(const Sums& other) {
   rr += other.rr;
   n += other.n;
   rest_sq += other.rest_sq;
+  rest_sq2 += other.rest_sq2;
 }
 
 // Least squares with a tiny ridge (markers all on one line of the image, or a pair whose
@@ -140,6 +144,7 @@ void CameraDriftMonitor::Reset() {
   status_.inconsistent_at_ns = -1;
   has_block_ = false;
   next_marker_ = 0;
+  unattributed_blocks_ = 0;
 }
 
 void CameraDriftMonitor::AddResidual(Watch& watch, CameraDriftStatus& status, size_t camera, const Vec2d& observed_px,
@@ -223,6 +228,7 @@ DriftFinding CameraDriftMonitor::AddFrame(int64_t t_ns, const Reconstruction& re
 }
 
 bool CameraDriftMonitor::CloseWatch(Watch& watch, CameraDriftStatus& status) const {
+  watch.compared = false;
   Sums block = watch.block;
   watch.block.Clear();
   if (block.n < static_cast<uint64_t>(options_.min_block_samples)) return false;
@@ -288,11 +294,19 @@ bool CameraDriftMonitor::CloseWatch(Watch& watch, CameraDriftStatus& status) con
     if (standard_error > 0.0 && change_px > status.baseline_rms_px) z = std::max(z, change / standard_error);
   }
   status.significance = z;
-  const double rest_se = std::sqrt(watch.baseline_rest_variance * (1.0 / k + 1.0 / n));
+  // The rest's standard error: the baseline blocks' spread, and never below what the rest
+  // residuals' own noise gives the window and the baseline.
   const double rest_ms = window.rest_sq / static_cast<double>(window.n);
+  const auto noise_of_mean = [](const Sums& sums) {
+    const double count = static_cast<double>(sums.n), mean = sums.rest_sq / count;
+    return std::max(0.0, sums.rest_sq2 / count - mean * mean) / count;
+  };
+  const double rest_se = std::sqrt(std::max(watch.baseline_rest_variance / k, noise_of_mean(window)) +
+                                   std::max(watch.baseline_rest_variance / n, noise_of_mean(watch.baseline_sums)));
   status.rest_significance = rest_se > 0.0 ? (rest_ms - watch.baseline_rest_ms) / rest_se : 0.0;
   status.shift_px = std::hypot(params.p[0] - watch.baseline.p[0], params.p[1] - watch.baseline.p[1]);
   status.window_rms_px = std::sqrt(window.rr / (2.0 * static_cast<double>(window.n)));
+  watch.compared = true;
   return z > options_.significance;
 }
 
@@ -311,14 +325,34 @@ DriftFinding CameraDriftMonitor::CloseBlock(int64_t t_ns) {
   // agrees no significantly worse than at first (otherwise the moved camera is among the rest
   // and will show itself).
   int worst = -1;
+  double cleanest_rest = std::numeric_limits<double>::infinity();  // over every camera compared this block
   for (size_t c = 0; c < watches_.size(); ++c) {
     const bool suspect = CloseWatch(watches_[c], status_.cameras[c]);
+    if (watches_[c].compared && status_.cameras[c].state != DriftState::kDrifted)
+      cleanest_rest = std::min(cleanest_rest, status_.cameras[c].rest_significance);
     if (!suspect || status_.cameras[c].state == DriftState::kDrifted) continue;
     if (worst < 0 ||
         status_.cameras[c].rest_significance < status_.cameras[static_cast<size_t>(worst)].rest_significance)
       worst = static_cast<int>(c);
   }
-  if (worst < 0 || status_.cameras[static_cast<size_t>(worst)].rest_significance > options_.significance) return finding;
+  if (worst < 0) {
+    unattributed_blocks_ = 0;
+    return finding;
+  }
+  if (status_.cameras[static_cast<size_t>(worst)].rest_significance > options_.significance) {
+    // Cameras disagree but no one of them explains it. When no camera's rest agrees as at first
+    // (two moved at once, a whole truss) for two windows' worth of blocks, the rig is named
+    // inconsistent, no camera; while one's does, that one will show itself.
+    if (cleanest_rest <= options_.significance) {
+      unattributed_blocks_ = 0;
+    } else if (++unattributed_blocks_ >= 2 * options_.window_blocks && !status_.inconsistent) {
+      status_.inconsistent = true;
+      status_.inconsistent_at_ns = t_ns;
+      finding.rig_inconsistent = true;
+    }
+    return finding;
+  }
+  unattributed_blocks_ = 0;
   status_.cameras[static_cast<size_t>(worst)].state = DriftState::kDrifted;
   status_.cameras[static_cast<size_t>(worst)].drifted_at_ns = t_ns;
   // The others' windows held residuals the moved camera pulled: they start again without it.

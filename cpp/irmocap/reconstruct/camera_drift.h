@@ -22,7 +22,8 @@
 //
 // With 2 cameras no leave-one-out triangulation exists: a moved camera is not separable from the
 // other. The pair's residuals (second camera, full triangulation) are watched the same way and a
-// change names the rig inconsistent, no camera.
+// change names the rig inconsistent, no camera. So does a larger rig where no camera's rest
+// agrees as at first for two windows' worth of blocks (two cameras moved at once).
 //
 // Cost: one small triangulation per view of each such marker (at most max_markers_per_frame
 // markers a frame, in turn); no allocation per frame.
@@ -74,7 +75,9 @@ struct RigDriftStatus {
   std::vector<CameraDriftStatus> cameras;  // rig order
   bool pair_only = false;     // 2 cameras: the pair is watched, not each camera
   CameraDriftStatus pair;     // the pair's (pair_only)
-  bool inconsistent = false;  // pair_only: the two cameras stopped agreeing
+  // The cameras stopped agreeing and no single camera explains it: the pair (pair_only), or
+  // several cameras of a larger rig (more than one moved at once).
+  bool inconsistent = false;
   int64_t inconsistent_at_ns = -1;
 };
 
@@ -108,7 +111,8 @@ class CameraDriftMonitor {
     double atr[4];
     double rr;
     uint64_t n;
-    double rest_sq;  // the other views' mean square residual in the leave-one-out triangulations
+    double rest_sq;   // the other views' mean square residual in the leave-one-out triangulations
+    double rest_sq2;  // ... its squares (the rest residual's own noise)
     void Clear();
     void Add(const Vec2d& d, const Vec2d& r, double rest_ms);
     void Accumulate(const Sums& other);
@@ -129,13 +133,14 @@ class CameraDriftMonitor {
     double baseline_rest_ms = 0.0, baseline_rest_variance = 0.0;  // the rest residual's, per block
     bool ready = false;
     double corner = 0.5;  // the image corner's distance from the principal point (normalized)
+    bool compared = false;  // its window was compared with its baseline at the last block
   };
   void InitWatch(Watch& watch) const;
   void ResetWatch(Watch& watch, CameraDriftStatus& status) const;
   // Closes the current block of every watch; returns what was newly found.
   DriftFinding CloseBlock(int64_t t_ns);
   // Block into window/baseline; updates `status`; true if the window differs significantly.
-  bool CloseWatch(Watch& watch, CameraDriftStatus& status) const;
+  bool CloseWatch(Watch& watch, CameraDriftStatus& status) const;  // (sets watch.compared)
   static bool Solve(const Sums& sums, Params* params, double* variance);
   void AddLeaveOneOut(const Marker3D& marker, std::span<const MarkerView> views,
                       std::span<const std::vector<Vec2d>> points_px);
@@ -151,6 +156,7 @@ class CameraDriftMonitor {
   bool has_block_ = false;
   int64_t block_start_ns_ = 0;
   size_t next_marker_ = 0;  // where this frame's turn of markers starts
+  int unattributed_blocks_ = 0;  // blocks in a row with suspects none of which explains the change
   std::vector<Observation> observations_;  // scratch
 };
 

@@ -64,10 +64,13 @@ def add_drift_rows(t, drift: dict) -> None:
         return
     cameras = drift["cameras"]
     moved = [c for c in cameras if c["state"] == "drifted"]
+    if drift["inconsistent"]:
+        t.add_row("camera drift", f"the cameras stopped agreeing at {drift['inconsistent_at_s']:.2f} s and no one "
+                  "camera explains it (more than one moved?): calibrate again")
     for c in moved:
         t.add_row(f"camera drift: {c['name']}", f"moved at {c['drifted_at_s']:.2f} s: markers {c['shift_px']:.2f} px "
                   f"off (RMS {c['baseline_rms_px']:.3f} px at first)")
-    if not moved:
+    if not moved and not drift["inconsistent"]:
         untested = [c["name"] for c in cameras if c["state"] in ("untested", "learning")]
         text = "none: every camera agrees with the others as at the start"
         if untested:

@@ -311,9 +311,10 @@ class SessionRunner:
         return health
 
     def _rig_inconsistent(self) -> bool:
-        """Two cameras that stopped agreeing (with two, the moved one cannot be named)."""
+        """Cameras that stopped agreeing with no one of them to blame (two cameras: the moved one cannot
+        be named; more: several moved at once)."""
         drift = self.session.camera_drift
-        return bool(drift is not None and drift["pair_only"] and drift["inconsistent"])
+        return bool(drift is not None and drift["inconsistent"])
 
     # --- transport (any thread) -------------------------------------------------------------------
     def start(self) -> None:

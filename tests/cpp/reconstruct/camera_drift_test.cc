@@ -37,7 +37,8 @@ struct TakeResult {
 // `camera_noise_px` (optional, one per camera): that camera's noise instead of noise_px.
 TakeResult RunTake(const Rig& rig, double seconds, double noise_px, int moved = -1, double move_at_s = 0.0,
                    const Camera* moved_camera = nullptr, uint64_t seed = 3,
-                   const std::vector<double>& camera_noise_px = {}, bool hide_one_view = false) {
+                   const std::vector<double>& camera_noise_px = {}, bool hide_one_view = false,
+                   int moved2 = -1, const Camera* moved2_camera = nullptr) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0.0, noise_px);
   std::normal_distribution<double> unit(0.0, 1.0);
@@ -53,6 +54,7 @@ TakeResult RunTake(const Rig& rig, double seconds, double noise_px, int moved = 
   for (int f = 0; f < frames; ++f) {
     const double t_s = f / kFps;
     if (moved >= 0 && t_s >= move_at_s) seen_by[static_cast<size_t>(moved)] = *moved_camera;
+    if (moved2 >= 0 && t_s >= move_at_s) seen_by[static_cast<size_t>(moved2)] = *moved2_camera;
     for (size_t m = 0; m < markers.size(); ++m) {  // a smooth random walk inside the volume
       velocity[m] = 0.95 * velocity[m] + 40.0 * Vec3d(noise(rng), noise(rng), noise(rng)) / noise_px;
       markers[m] += velocity[m] / kFps;
@@ -159,6 +161,23 @@ TEST(CameraDrift, TheMovedCameraIsNamedNotTheOnesItPulls) {
     ASSERT_FALSE(take.findings.empty()) << "camera " << moved;
     EXPECT_EQ(take.findings[0].camera, moved);
     EXPECT_EQ(take.findings.size(), 1u) << "camera " << moved;
+  }
+}
+
+TEST(CameraDrift, TwoCamerasMovedAtOnceAreNamedOrTheRigInconsistentButNoOtherCamera) {
+  for (int n : {4, 8}) {
+    const Rig rig = Ring(n);
+    const Camera first = Moved(rig[0], Vec3d(0.0), 0.1, Vec3d(0.3, 0.2, 1.0));
+    const Camera second = Moved(rig[2], Vec3d(0.0), 0.1, Vec3d(0.0, 1.0, 0.2));
+    const TakeResult take = RunTake(rig, 6.0, 0.05, 0, 3.0, &first, 3, {}, false, 2, &second);
+    ASSERT_FALSE(take.findings.empty()) << n << " cameras";
+    for (const DriftFinding& finding : take.findings) {
+      EXPECT_TRUE(finding.rig_inconsistent || finding.camera == 0 || finding.camera == 2)
+          << n << " cameras: camera " << finding.camera << " named";
+    }
+    std::printf("%d cameras, two moved: %s\n", n,
+                take.status.inconsistent ? "rig inconsistent"
+                                         : (take.findings.size() == 2 ? "both named" : "one named"));
   }
 }
 

@@ -130,7 +130,9 @@ function onStatus(status) {
       const dot = document.createElement("span");
       dot.className = "cam-dot bad";
       dot.textContent = "rig inconsistent";
-      dot.title = "the two cameras stopped agreeing: one of them moved (with two cameras it cannot be told which): calibrate again";
+      dot.title = status.cameras.length === 2
+        ? "the two cameras stopped agreeing: one of them moved (with two cameras it cannot be told which): calibrate again"
+        : "the cameras stopped agreeing and no one camera explains it (more than one moved?): calibrate again";
       health.append(dot);
     }
   }
