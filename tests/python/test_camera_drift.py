@@ -166,7 +166,8 @@ def test_calibrate_refine_bad_input_gets_one_clear_line(takes, small_session, tm
         "no rig": ([take, "--rig", tmp_path / "none.toml"], "does not exist"),
         "nothing moved": ([takes["steady"][0], "--rig", takes["steady"][0] / "rig.toml"], "no camera moved during"),
         "unknown camera": ([take, "--rig", take / "rig.toml", "--camera", "cam9"], "there is no camera 'cam9'"),
-        "two cameras": ([small_session, "--rig", small_session / "rig.toml", "--camera", "cam1"], "two or more cameras stayed"),
+        "two cameras": ([small_session, "--rig", small_session / "rig.toml", "--camera", "cam1"],
+                        "two or more cameras stayed"),
     }
     wrong = bumped(studio_rig(), 0)  # the same cameras, one renamed: not the rig this take was captured with
     cams = list(wrong.cameras)
@@ -176,7 +177,8 @@ def test_calibrate_refine_bad_input_gets_one_clear_line(takes, small_session, tm
     # An empty volume: no marker for the cameras that stayed to reconstruct.
     empty = tmp_path / "empty_volume"
     _core.render_session(empty, studio_rig(), np.full((20, 1, 3), np.nan), FPS)
-    cases["no usable frames"] = ([empty, "--rig", empty / "rig.toml", "--camera", "cam1"], "nothing to re-estimate from")
+    cases["no usable frames"] = ([empty, "--rig", empty / "rig.toml", "--camera", "cam1"],
+                                 "nothing to re-estimate from")
     for what, (args, message) in cases.items():
         out = tmp_path / f"{what}.toml"
         result = run("calibrate", "refine", *args, "--out", out)

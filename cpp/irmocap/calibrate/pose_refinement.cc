@@ -31,11 +31,13 @@ Rig MatchRig(const Rig& rig, const Rig& session_rig, const std::filesystem::path
   for (const Camera& recorded : session_rig.cameras()) {
     const auto index = rig.IndexOf(recorded.name);
     if (!index.has_value())
-      IRMOCAP_THROW(FileError) << "the rig has no camera '" << recorded.name << "' but " << session.string() << " recorded it (rig cameras: "
+      IRMOCAP_THROW(FileError) << "the rig has no camera '" << recorded.name << "' but " << session.string()
+                               << " recorded it (rig cameras: "
         << NamesOf(rig.Names()) << "): give the rig this session was recorded with";
     const Camera& camera = rig[*index];
     if (camera.model.width != recorded.model.width || camera.model.height != recorded.model.height)
-      IRMOCAP_THROW(FileError) << "the rig's camera '" << recorded.name << "' is " << camera.model.width << "x" << camera.model.height
+      IRMOCAP_THROW(FileError) << "the rig's camera '" << recorded.name << "' is " << camera.model.width << "x"
+                               << camera.model.height
         << " but " << session.string() << " recorded " << recorded.model.width << "x" << recorded.model.height
         << " images: give the rig this session was recorded with";
     ordered.push_back(camera);
@@ -185,7 +187,8 @@ void PoseRefinementOptions::Check() const {
   detector.Check();
   reconstructor.Check();
   drift.Check();
-  IRMOCAP_THROW_CHECK(search_px > 0.0 && rematch_px > 0.0) << "PoseRefinementOptions: search_px and rematch_px must be positive";
+  IRMOCAP_THROW_CHECK(search_px > 0.0 && rematch_px > 0.0)
+      << "PoseRefinementOptions: search_px and rematch_px must be positive";
   IRMOCAP_THROW_CHECK(max_points >= 100) << "PoseRefinementOptions.max_points must be at least 100";
   IRMOCAP_THROW_CHECK(huber_px > 0.0) << "PoseRefinementOptions.huber_px must be positive";
 }
@@ -232,7 +235,8 @@ PoseRefinementResult RefineCameraPoses(const std::filesystem::path& session, con
       << "only " << fixed.size() << " camera" << (fixed.size() == 1 ? "" : "s")
       << " would stay fixed: two or more must (they hold the world and its scale); calibrate again with the wand";
   result.from_frame = from_frame;
-  result.from_s = from_frame < take.t_ns.size() ? static_cast<double>(take.t_ns[from_frame] - take.t_ns[0]) * 1e-9 : 0.0;
+  result.from_s =
+      from_frame < take.t_ns.size() ? static_cast<double>(take.t_ns[from_frame] - take.t_ns[0]) * 1e-9 : 0.0;
 
   // The markers the fixed cameras reconstruct (confirmed, >= 2 views), frames from from_frame on.
   std::vector<Camera> fixed_cameras;

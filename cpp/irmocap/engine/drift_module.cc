@@ -1,6 +1,7 @@
 #include "irmocap/engine/drift_module.h"
 
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <sstream>
 
@@ -35,8 +36,7 @@ namespace {
 
 std::string FormatPx(double px) {
   std::ostringstream out;
-  out.precision(px < 0.1 ? 1 : 2);
-  out << (px < 0.1 ? std::scientific : std::fixed) << px;
+  out << std::fixed << std::setprecision(px < 0.1 ? 3 : 2) << px;
   return out.str();
 }
 

@@ -161,9 +161,8 @@ void CameraDriftMonitor::AddResidual(Watch& watch, CameraDriftStatus& status, si
   ++status.samples;
 }
 
-void CameraDriftMonitor::AddLeaveOneOut(const Marker3D& marker, std::span<const MarkerView> views,
+void CameraDriftMonitor::AddLeaveOneOut(std::span<const MarkerView> views,
                                         std::span<const std::vector<Vec2d>> points_px) {
-  (void)marker;
   for (const MarkerView& left_out : views) {
     observations_.clear();
     for (const MarkerView& view : views) {
@@ -219,7 +218,7 @@ DriftFinding CameraDriftMonitor::AddFrame(int64_t t_ns, const Reconstruction& re
       AddPair(marker, views, points_px);
     } else {
       if (views.size() < 3) continue;
-      AddLeaveOneOut(marker, views, points_px);
+      AddLeaveOneOut(views, points_px);
     }
     ++watched;
   }

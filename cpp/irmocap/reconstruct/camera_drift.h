@@ -142,9 +142,9 @@ class CameraDriftMonitor {
   // Block into window/baseline; updates `status`; true if the window differs significantly.
   bool CloseWatch(Watch& watch, CameraDriftStatus& status) const;  // (sets watch.compared)
   static bool Solve(const Sums& sums, Params* params, double* variance);
-  void AddLeaveOneOut(const Marker3D& marker, std::span<const MarkerView> views,
-                      std::span<const std::vector<Vec2d>> points_px);
-  void AddPair(const Marker3D& marker, std::span<const MarkerView> views, std::span<const std::vector<Vec2d>> points_px);
+  void AddLeaveOneOut(std::span<const MarkerView> views, std::span<const std::vector<Vec2d>> points_px);
+  void AddPair(const Marker3D& marker, std::span<const MarkerView> views,
+               std::span<const std::vector<Vec2d>> points_px);
   void AddResidual(Watch& watch, CameraDriftStatus& status, size_t camera, const Vec2d& observed_px,
                    const Vec3d& point_in_world, double rest_ms) const;
 

@@ -123,8 +123,8 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
 
     The summary says how often each model was found and the skeleton fitted and complete, and
     warns when that is low. It also names a camera that moved during the take (its markers no longer
-    where the other cameras put them; `irmocap calibrate refine` re-estimates it). Ctrl-C ends the replay with its summary (and the --rerun recording of
-    the frames done so far), exit code 130.
+    where the other cameras put them; `irmocap calibrate refine` re-estimates it). Ctrl-C ends the
+    replay with its summary (and the --rerun recording of the frames done so far), exit code 130.
 
     \b
     Examples:

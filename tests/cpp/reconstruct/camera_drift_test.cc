@@ -77,7 +77,8 @@ TakeResult RunTake(const Rig& rig, double seconds, double noise_px, int moved = 
       }
     }
     reconstructor.Reconstruct(points, &reconstruction);
-    const DriftFinding finding = monitor.AddFrame(static_cast<int64_t>(std::llround(t_s * 1e9)), reconstruction, points);
+    const auto t_ns = static_cast<int64_t>(std::llround(t_s * 1e9));
+    const DriftFinding finding = monitor.AddFrame(t_ns, reconstruction, points);
     if (finding) {
       result.findings.push_back(finding);
       result.finding_s.push_back(t_s);
