@@ -41,7 +41,7 @@ def refine(session: Path, rig_path: Path, out: Path | None, cameras: tuple[str, 
     without --overwrite).
 
     \b
-    Example:
+    Examples:
       irmocap calibrate refine takes/walk --rig rig.toml              # -> rig.refined.toml
       irmocap calibrate refine takes/walk --rig rig.toml --camera cam3 --out rig.toml --overwrite
     """
