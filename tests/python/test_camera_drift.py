@@ -229,3 +229,23 @@ def test_the_studio_page_marks_the_moved_camera(takes):
     assert [d[0] for d in dots] == [f"cam{c} moved" if c == MOVED else f"cam{c}" for c in range(CAMERAS)], dots
     assert "bad" in dots[MOVED][1] and "moved at" in dots[MOVED][2], dots
     assert not errors, errors
+
+
+def test_with_two_cameras_a_move_makes_the_rig_inconsistent_and_no_camera_is_named(tmp_path):
+    """Two cameras cannot tell which of them moved: the event names no camera (-1), the summary says
+    the pair stopped agreeing, and `calibrate refine` explains why it cannot help."""
+    rig = _core.ring_rig(2, radius_mm=3000.0, target_mm=(950.0, 0.0, 900.0))
+    actor = _core.SyntheticActor()
+    positions = np.array([actor.pose("walking", (f / FPS) % 4.0)["markers_mm"] for f in range(int(FPS * SECONDS))])
+    take = tmp_path / "pair"
+    _core.render_session(take, rig, positions, FPS, moved_rig=bumped(rig, 1, turn_deg=0.1, axis=(0.3, 0.2, 1.0)),
+                         moved_from_frame=int(MOVE_AT_S * FPS))
+    events, drift = replay_drift(take)
+    assert [camera for _, camera, _ in events] == [-1], events
+    assert MOVE_AT_S < events[0][0] <= MOVE_AT_S + 5.0 and "cannot be told from the other" in events[0][2]
+    assert drift["pair_only"] and drift["inconsistent"]
+    assert all(c["state"] != "drifted" for c in drift["cameras"])
+    summary = plain(run("replay", take).output)
+    assert "the two cameras stopped agreeing" in summary and "camera drift: cam" not in summary, summary
+    refine = run("calibrate", "refine", take, "--rig", take / "rig.toml", "--camera", "cam1", "--out", tmp_path / "r.toml")
+    assert refine.exit_code == 1 and "two or more cameras stayed" in plain(refine.output), refine.output
