@@ -247,5 +247,6 @@ def test_with_two_cameras_a_move_makes_the_rig_inconsistent_and_no_camera_is_nam
     assert all(c["state"] != "drifted" for c in drift["cameras"])
     summary = plain(run("replay", take).output)
     assert "the two cameras stopped agreeing" in summary and "camera drift: cam" not in summary, summary
-    refine = run("calibrate", "refine", take, "--rig", take / "rig.toml", "--camera", "cam1", "--out", tmp_path / "r.toml")
+    refine = run("calibrate", "refine", take, "--rig", take / "rig.toml", "--camera", "cam1",
+                 "--out", tmp_path / "r.toml")
     assert refine.exit_code == 1 and "two or more cameras stayed" in plain(refine.output), refine.output
