@@ -107,6 +107,7 @@ from ._core import (
     simulate_wand_session,
     read_wand_session,
     detect_session_blobs,
+    refine_camera_poses,
     RigMaskLearner,
     SessionMask,
     StaticMaskLearner,
@@ -234,4 +235,5 @@ __all__ = [
     "simulate_wand_session",
     "read_wand_session",
     "detect_session_blobs",
+    "refine_camera_poses",
 ]

@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsUncertainty', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsUncertainty', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'refine_camera_poses', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1368,6 +1368,7 @@ class EventKind:
     
       WARNING
     """
+    CAMERA_DRIFT: typing.ClassVar[EventKind]
     CAMERA_DROPPED: typing.ClassVar[EventKind]
     MODULE_ERROR: typing.ClassVar[EventKind]
     WARNING: typing.ClassVar[EventKind]
@@ -1593,7 +1594,7 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True) -> None:
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True, watch_drift: bool = True) -> None:
         """
         source: "replay:<folder>", "v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]" or
         "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]".
@@ -1645,6 +1646,13 @@ class Session:
         """
     def stop(self) -> None:
         ...
+    @property
+    def camera_drift(self) -> typing.Any:
+        """
+        each camera's pose against the others' markers (the 'drift' stage): {'cameras': [{name, state
+        ('untested', 'learning', 'steady', 'drifted'), shift_px, significance, baseline_rms_px, rms_px,
+        samples, drifted_at_s}], 'pair_only', 'inconsistent', 'inconsistent_at_s'}; None without the stage
+        """
     @property
     def camera_stats(self) -> dict:
         """
@@ -2714,6 +2722,15 @@ def reference_from_lframe(rig: Rig, blobs: typing.Any, spec: LFrameSpec = ..., e
     """
     The room frame from a still L-frame: blobs[frame][camera] are (3, 2) pixel centroids.
     """
+def refine_camera_poses(session: os.PathLike | str | bytes, rig: Rig, cameras: collections.abc.Sequence[str] = [], progress: typing.Any = None) -> dict:
+    """
+    Re-estimate the pose of cameras that moved, from an ordinary take (no wand): the cameras that
+    stayed hold the world and its scale. cameras: names to re-estimate; empty: those the drift stage
+    names during the take (then only the frames after it are used). Returns {rig (the input rig with
+    the new poses), cameras: [{name, moved_mm, turned_deg, observations, rms_before_px, rms_after_px}],
+    named_by_drift, from_frame, from_s, frames, frames_used, points, converged, rms_px, time_s}.
+    FileError / ValueError name what is wrong (rig and session cameras differ, no camera moved, ...).
+    """
 def render_board_image(camera_model: CameraModel, cam_from_board: typing.Any, board: CalibrationBoard, **kwargs) -> numpy.typing.NDArray[numpy.uint8]:
     """
     The board seen through `camera_model` (with its distortion) at cam_from_board = (rotation (3, 3),
@@ -2726,10 +2743,12 @@ def render_frame(rig: Rig, markers_mm: typing.Any, options: SyntheticOptions = .
     Render one frame: (list of (H, W) uint8 images, list of per-camera truth dicts).
     truth state codes: 0 visible, 1 occluded_by_body, 2 hidden_by_marker, 3 dropped, 4 outside_image, 5 absent.
     """
-def render_session(folder: os.PathLike | str | bytes, rig: Rig, positions_mm: typing.Any, fps: typing.SupportsFloat | typing.SupportsIndex, options: SyntheticOptions = ..., occluders: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], storage: str = 'png', overwrite: bool = False) -> None:
+def render_session(folder: os.PathLike | str | bytes, rig: Rig, positions_mm: typing.Any, fps: typing.SupportsFloat | typing.SupportsIndex, options: SyntheticOptions = ..., occluders: typing.Any = None, marker_names: collections.abc.Sequence[str] = [], storage: str = 'png', overwrite: bool = False, moved_rig: Rig | None = None, moved_from_frame: typing.SupportsInt | typing.SupportsIndex = 0) -> None:
     """
     Render a recorded session folder with the simulator, with ground truth in <folder>/truth/.
     positions_mm: (frames, markers, 3), NaN = absent. occluders: (frames, capsules, 7) body proxy.
+    moved_rig: the frames from moved_from_frame on are rendered with it (a camera bumped mid-take);
+    rig.toml stays `rig`.
     """
 def ring_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 4, *, radius_mm: typing.SupportsFloat | typing.SupportsIndex = 2500.0, height_mm: typing.SupportsFloat | typing.SupportsIndex = 2200.0, target_mm: typing.Any = [0.0, 0.0, 1000.0], step_deg: typing.SupportsFloat | typing.SupportsIndex = 0.0, focal_px: typing.SupportsFloat | typing.SupportsIndex = 620.0, width: typing.SupportsInt | typing.SupportsIndex = 640, height: typing.SupportsInt | typing.SupportsIndex = 480, distortion: typing.Annotated[collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(5)"] = [0.0, 0.0, 0.0, 0.0, 0.0]) -> Rig:
     """

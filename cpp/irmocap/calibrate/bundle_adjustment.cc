@@ -203,6 +203,9 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   IRMOCAP_THROW_CHECK(options.refine_intrinsics_of_camera.empty() || options.refine_intrinsics_of_camera.size() == num_cameras)
       << "refine_intrinsics_of_camera has " << options.refine_intrinsics_of_camera.size() << " flags for "
       << num_cameras << " cameras";
+  for (int also : options.also_fixed_cameras)
+    IRMOCAP_THROW_CHECK(also >= 0 && static_cast<size_t>(also) < num_cameras) << "also_fixed_cameras: " << also
+                                                                                << " is not a camera index";
   for (const BundleObservation& o : problem.observations) {
     IRMOCAP_THROW_CHECK(o.camera < num_cameras && o.point < problem.points.size())
         << "an observation refers to camera " << o.camera << " / point " << o.point << " which does not exist";
@@ -290,6 +293,8 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
   for (size_t c = 0; c < num_cameras; ++c) {
     if (!ceres_problem.HasParameterBlock(pose_block(c))) continue;
     if (static_cast<int>(c) == fixed) ceres_problem.SetParameterBlockConstant(pose_block(c));
+    for (int also : options.also_fixed_cameras)
+      if (also == static_cast<int>(c)) ceres_problem.SetParameterBlockConstant(pose_block(c));
     if (refines[c] && ceres_problem.HasParameterBlock(refined_block(c))) {
       // Bounds and the principal point's prior: the gauge of the intrinsics (see the options).
       const CameraModel& m = problem.cameras[c].model;
@@ -315,7 +320,7 @@ BundleAdjustmentSummary BundleAdjust(BundleProblem& problem, const BundleAdjustm
       ceres_problem.AddResidualBlock(prior, nullptr, block);
     }
   }
-  if (problem.lengths.empty() && num_cameras >= 2) {
+  if (problem.lengths.empty() && num_cameras >= 2 && options.also_fixed_cameras.empty()) {
     int scale_camera = options.scale_camera;
     if (scale_camera < 0) scale_camera = fixed == 0 ? 1 : 0;
     IRMOCAP_THROW_CHECK(static_cast<size_t>(scale_camera) < num_cameras && scale_camera != fixed)

@@ -37,6 +37,9 @@ struct BundleAdjustmentOptions {
   // Without length constraints the scale is free: this camera's distance from the fixed camera
   // is then held at its initial value. -1 = choose the first camera that is not fixed.
   int scale_camera = -1;
+  // More cameras whose poses stay where they are (`calibrate refine`: the cameras that did not
+  // move). With any, they and fixed_camera hold the scale too: scale_camera is not used.
+  std::vector<int> also_fixed_cameras;
   // Also estimate intrinsics: of every camera (refine_intrinsics), or of the cameras flagged in
   // refine_intrinsics_of_camera (one flag per camera; when not empty it replaces
   // refine_intrinsics). Estimated: the focal length, the principal point, k1 and k2; p1, p2 and k3
