@@ -309,40 +309,21 @@ class Initializer {
                                        " frames): wave the wand where the cameras' views overlap"));
       return false;
     }
-    const double focal = MeanFocal(recording_.intrinsics[best_i], recording_.intrinsics[best_j]);
-    std::vector<cv::Point2d> a, b;
-    std::vector<size_t> frames;
-    for (size_t f = 0; f < recording_.frames.size(); ++f) {
-      if (!recording_.Usable(f, best_i) || !recording_.Usable(f, best_j)) continue;
-      const Vec2d ca = Centre(normalized_[f][best_i]), cb = Centre(normalized_[f][best_j]);
-      a.emplace_back(ca.x, ca.y);
-      b.emplace_back(cb.x, cb.y);
-      frames.push_back(f);
-    }
-    cv::Matx33d essential;
     Rigid3 j_from_i;
-    const double first_threshold = (ends_ == 2 ? options_.centre_threshold_px : options_.end_threshold_px) / focal;
-    if (!RelativePose(a, b, first_threshold, essential, j_from_i)) return FailPair(best_i, best_j);
     if (ends_ == 2) {
       // Pair the ends by the epipolar geometry of the centres, then estimate again from the ends.
-      for (int pass = 0; pass < 2; ++pass) {
-        a.clear();
-        b.clear();
-        for (size_t f : frames) {
-          const auto& na = normalized_[f][best_i];
-          const auto& nb = normalized_[f][best_j];
-          const double straight = Sampson(essential, na[0], nb[0]) + Sampson(essential, na[1], nb[1]);
-          const double crossed = Sampson(essential, na[0], nb[1]) + Sampson(essential, na[1], nb[0]);
-          if (std::max(straight, crossed) < 3.0 * std::min(straight, crossed) + 2.0 / focal) continue;  // ambiguous
-          const int partner0 = straight < crossed ? 0 : 1;
-          for (int k = 0; k < 2; ++k) {
-            a.emplace_back(na[k].x, na[k].y);
-            const Vec2d& m = nb[k == 0 ? partner0 : 1 - partner0];
-            b.emplace_back(m.x, m.y);
-          }
-        }
-        if (!RelativePose(a, b, options_.end_threshold_px / focal, essential, j_from_i)) return FailPair(best_i, best_j);
+      if (!PairPose(best_i, best_j, j_from_i)) return FailPair(best_i, best_j);
+    } else {
+      const double focal = MeanFocal(recording_.intrinsics[best_i], recording_.intrinsics[best_j]);
+      std::vector<cv::Point2d> a, b;
+      for (size_t f = 0; f < recording_.frames.size(); ++f) {
+        if (!recording_.Usable(f, best_i) || !recording_.Usable(f, best_j)) continue;
+        const Vec2d ca = Centre(normalized_[f][best_i]), cb = Centre(normalized_[f][best_j]);
+        a.emplace_back(ca.x, ca.y);
+        b.emplace_back(cb.x, cb.y);
       }
+      cv::Matx33d essential;
+      if (!RelativePose(a, b, options_.end_threshold_px / focal, essential, j_from_i)) return FailPair(best_i, best_j);
     }
     result_.reference = best_i;
     result_.cameras[best_i].cam_from_world = Rigid3{};
