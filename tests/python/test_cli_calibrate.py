@@ -92,6 +92,30 @@ def test_intrinsics_writes_the_camera_into_the_rig(tmp_path):
     model = irmocap.Rig.load(rig_path).cameras[0].model
     assert abs(model.fx / TRUTH.fx - 1) < 0.002
 
+    # Calibrated again into a rig where the camera has a pose and a reflection mask: the new
+    # intrinsics replace the old, the pose and the mask stay (the mask was once dropped).
+    posed = irmocap.Rig.load(rig_path).cameras[0]
+    posed = irmocap.Camera("cam0", posed.model, np.eye(3), np.array([100.0, -20.0, 3000.0]))
+    posed.mask = np.array([[10, 20, 40, 60], [300, 200, 310, 215]], dtype=np.int32)
+    irmocap.Rig([posed]).save(rig_path)
+    again = run("calibrate", "intrinsics", folder, "--board", "9x6", "--square-mm", 25, "--rig", rig_path,
+                "--camera", "cam0")
+    assert again.exit_code == 0, again.output
+    kept = irmocap.Rig.load(rig_path).cameras[0]
+    assert np.array_equal(kept.mask, posed.mask), kept.mask
+    assert np.allclose(kept.translation, [100.0, -20.0, 3000.0]) and kept.intrinsics_source == "board"
+
+    # A mask drawn for a larger image than the boards show does not fit: refused, the rig unchanged.
+    wide = irmocap.CameraModel(2 * TRUTH.width, 2 * TRUTH.height, 1000.0, 1000.0, TRUTH.width, TRUTH.height)
+    other = irmocap.Camera("cam0", wide, np.eye(3), np.zeros(3))
+    other.mask = np.array([[TRUTH.width + 5, 0, TRUTH.width + 20, 10]], dtype=np.int32)
+    irmocap.Rig([other]).save(rig_path)
+    before = rig_path.read_bytes()
+    refused = run("calibrate", "intrinsics", folder, "--board", "9x6", "--square-mm", 25, "--rig", rig_path,
+                  "--camera", "cam0")
+    assert refused.exit_code == 1 and "mask" in refused.output and "not changed" in refused.output, refused.output
+    assert rig_path.read_bytes() == before
+
 
 def test_bad_input_gets_one_clear_line_and_a_nonzero_exit(sessions, tmp_path):
     root, _ = sessions

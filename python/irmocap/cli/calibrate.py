@@ -82,6 +82,15 @@ def intrinsics(images: Path, board: str, square_mm: float, rig_path: Path, camer
     for i, c in enumerate(cameras):
         if c.name == camera:
             cameras[i] = _core.Camera(camera, m, c.rotation, c.translation)
+            # The camera's reflection mask (`irmocap mask`) is the same camera's: it is kept.
+            if c.masked_pixels > 0:
+                try:
+                    cameras[i].mask = c.mask
+                except ValueError as e:
+                    raise click.ClickException(
+                        f"{camera}'s reflection mask in {rig_path} does not fit the new intrinsics' "
+                        f"{m.width}x{m.height} image ({e}); {rig_path} not changed: learn the mask again "
+                        "(irmocap mask) after removing it from the rig") from None
             replaced = True
     if not replaced:
         import numpy as np
