@@ -228,34 +228,10 @@ class Initializer {
     BundleProblem pair;
     for (size_t f = 0; f < recording_.frames.size(); ++f) {
       if (!recording_.Usable(f, from) || !recording_.Usable(f, to)) continue;
-      double best_error = std::numeric_limits<double>::infinity(), second_error = best_error;
-      std::array<Vec3d, 2> best_ends;
-      int best_pairing = 0;
-      for (int pairing = 0; pairing < 2; ++pairing) {
-        std::array<Vec3d, 2> ends;
-        double error = 0.0;
-        bool ok = true;
-        for (int end = 0; end < 2 && ok; ++end) {
-          observations.clear();
-          observations.push_back({&a, a.model.UndistortPixel(recording_.frames[f].blobs_px[from][end])});
-          const int blob = pairing == 0 ? end : 1 - end;
-          observations.push_back({&b, b.model.UndistortPixel(recording_.frames[f].blobs_px[to][blob])});
-          const TriangulationResult t = Triangulate(observations, 2);
-          ok = t.ok;
-          ends[end] = t.point;
-          error += t.rms_error_px;
-        }
-        if (!ok) continue;
-        if (error < best_error) {
-          second_error = best_error;
-          best_error = error;
-          best_ends = ends;
-          best_pairing = pairing;
-        } else {
-          second_error = std::min(second_error, error);
-        }
-      }
-      if (!std::isfinite(best_error) || !(second_error >= 3.0 * best_error + 1.0)) continue;
+      const TwoViewEnds two = TriangulateEnds(a, from, b, to, f, observations);
+      if (!std::isfinite(two.best_error) || !(two.second_error >= 3.0 * two.best_error + 1.0)) continue;
+      const std::array<Vec3d, 2>& best_ends = two.ends;
+      const int best_pairing = two.pairing;
       lengths.push_back(glm::length(best_ends[0] - best_ends[1]));
       const uint32_t first = static_cast<uint32_t>(pair.points.size());
       for (int end = 0; end < 2; ++end) {
@@ -389,6 +365,45 @@ class Initializer {
   // Triangulates every frame seen by >= 2 posed cameras; the first posed camera seeing a frame
   // that has no labels yet defines end 0 (initial pair: camera `reference`, paired with the
   // second by the essential matrix).
+  // Frame f's ends (or marker) triangulated from cameras a (recording index ia) and b (ib) under
+  // each pairing of their blobs: the best pairing, its summed RMS error and the other's (infinite
+  // where a triangulation failed).
+  struct TwoViewEnds {
+    std::array<Vec3d, 2> ends{Vec3d(kNaN), Vec3d(kNaN)};
+    int pairing = 0;
+    double best_error = std::numeric_limits<double>::infinity();
+    double second_error = std::numeric_limits<double>::infinity();
+  };
+  TwoViewEnds TriangulateEnds(const Camera& a, size_t ia, const Camera& b, size_t ib, size_t f,
+                              std::vector<Observation>& observations) const {
+    TwoViewEnds best;
+    for (int pairing = 0; pairing < (ends_ == 2 ? 2 : 1); ++pairing) {
+      std::array<Vec3d, 2> ends{Vec3d(kNaN), Vec3d(kNaN)};
+      double error = 0.0;
+      bool ok = true;
+      for (int end = 0; end < ends_ && ok; ++end) {
+        observations.clear();
+        observations.push_back({&a, a.model.UndistortPixel(recording_.frames[f].blobs_px[ia][end])});
+        const int blob = pairing == 0 ? end : 1 - end;
+        observations.push_back({&b, b.model.UndistortPixel(recording_.frames[f].blobs_px[ib][blob])});
+        const TriangulationResult t = Triangulate(observations, 2);
+        ok = t.ok;
+        ends[end] = t.point;
+        error += t.rms_error_px;
+      }
+      if (!ok) continue;
+      if (error < best.best_error) {
+        best.second_error = best.best_error;
+        best.best_error = error;
+        best.ends = ends;
+        best.pairing = pairing;
+      } else {
+        best.second_error = std::min(best.second_error, error);
+      }
+    }
+    return best;
+  }
+
   void TriangulateFrames() {
     std::vector<Observation> observations;
     for (size_t f = 0; f < recording_.frames.size(); ++f) {
@@ -400,40 +415,12 @@ class Initializer {
       // Pick end pairing for the two first cameras by the smaller triangulation error.
       const size_t c0 = seen[0];
       tri_.end0_blob[f][c0] = 0;
-      std::array<Vec3d, 2> best_ends{Vec3d(kNaN), Vec3d(kNaN)};
-      double best_error = std::numeric_limits<double>::infinity(), second_error = best_error;
-      int best_pairing = 0;
-      for (int pairing = 0; pairing < (ends_ == 2 ? 2 : 1); ++pairing) {
-        std::array<Vec3d, 2> ends{Vec3d(kNaN), Vec3d(kNaN)};
-        double error = 0.0;
-        bool ok = true;
-        for (int end = 0; end < ends_ && ok; ++end) {
-          observations.clear();
-          observations.push_back(
-              {&result_.cameras[c0], result_.cameras[c0].model.UndistortPixel(recording_.frames[f].blobs_px[c0][end])});
-          const size_t c1 = seen[1];
-          const int blob = pairing == 0 ? end : 1 - end;
-          observations.push_back(
-              {&result_.cameras[c1], result_.cameras[c1].model.UndistortPixel(recording_.frames[f].blobs_px[c1][blob])});
-          const TriangulationResult t = Triangulate(observations, 2);
-          ok = t.ok;
-          ends[end] = t.point;
-          error += t.rms_error_px;
-        }
-        if (!ok) continue;
-        if (error < best_error) {
-          second_error = best_error;
-          best_error = error;
-          best_ends = ends;
-          best_pairing = pairing;
-        } else {
-          second_error = std::min(second_error, error);
-        }
-      }
-      if (!std::isfinite(best_error)) continue;
-      if (ends_ == 2 && !(second_error >= 3.0 * best_error + 1.0)) continue;  // ambiguous
-      tri_.ends[f] = best_ends;
-      tri_.end0_blob[f][seen[1]] = best_pairing;
+      const TwoViewEnds two =
+          TriangulateEnds(result_.cameras[c0], c0, result_.cameras[seen[1]], seen[1], f, observations);
+      if (!std::isfinite(two.best_error)) continue;
+      if (ends_ == 2 && !(two.second_error >= 3.0 * two.best_error + 1.0)) continue;  // ambiguous
+      tri_.ends[f] = two.ends;
+      tri_.end0_blob[f][seen[1]] = two.pairing;
     }
   }
 
