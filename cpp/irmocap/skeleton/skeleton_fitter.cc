@@ -1,6 +1,8 @@
 #include "irmocap/skeleton/skeleton_fitter.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "irmocap/util/check.h"
 
@@ -75,6 +77,9 @@ void SkeletonFitter::LearnLegRanges() {
     // markers (ankle-toe within 5-11 mm over every trial we have, against 20-35 mm knee-ankle):
     // its shell stays as taught, so a heel taken once for the ankle (its heel-toe distance is
     // 25-40 mm longer) cannot widen the foot's shell until it fits, and be followed for good.
+    // Per segment: the length measured this frame (NaN: none).
+    std::array<double, 3> measured;
+    measured.fill(std::numeric_limits<double>::quiet_NaN());
     for (size_t j = 0; j < 2; ++j) {
       const auto index = static_cast<size_t>(kLeg[side][j]);
       // A marker that the history followed, measured from a measured parent.
@@ -92,13 +97,17 @@ void SkeletonFitter::LearnLegRanges() {
                                        std::max(taught[j] + tolerance[j], range[1] + grow_mm));
       range[0] = std::min(range[0], length);
       range[1] = std::max(range[1], length);
+      measured[j] = length;
     }
     // What is not measured again fades back towards the taught length (a wrong pick, a ghost
-    // followed for a frame, must not widen the shell for the rest of the take).
+    // followed for a frame, must not widen the shell for the rest of the take); never past this
+    // frame's length, so a thigh that keeps growing is not chased from one frame behind.
     for (size_t j = 0; j < 3; ++j) {
       auto& range = leg_range_mm_[side][j];
-      range[0] = std::min(range[0] + kLegRangeFadeMm, taught[j]);
-      range[1] = std::max(range[1] - kLegRangeFadeMm, taught[j]);
+      const double low_floor = std::isnan(measured[j]) ? taught[j] : std::min(taught[j], measured[j]);
+      const double high_floor = std::isnan(measured[j]) ? taught[j] : std::max(taught[j], measured[j]);
+      range[0] = std::min(range[0] + kLegRangeFadeMm, low_floor);
+      range[1] = std::max(range[1] - kLegRangeFadeMm, high_floor);
     }
   }
 }
@@ -221,6 +230,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   fit_.point_of_joint.fill(-1);
   fit_.head_from_past = false;
   fit_.predicted.fill(false);
+  identity_changed_.fill(false);
   fit_.body_predicted = !chest.found || !pelvis.found;
   fit_.body_followed = body_followed;
   fit_.history_dropped = fit_.legs_swapped = fit_.joints_across_spine = 0;
@@ -271,7 +281,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   FitLimbs(points, matches, spine, pelvis.world_from_model, frame_index);
 
   // Step 10: history.
-  fit_.history_dropped = queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor);
+  fit_.history_dropped =
+      queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor, identity_changed_);
   for (size_t j = 0; j < kNumJoints; ++j) {
     if (fit_.skeleton.IsSet(static_cast<Joint>(j))) continue;
     fit_.point_of_joint[j] = -1;
@@ -383,12 +394,37 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     drop_stand_in_only(arms, 2);
     // Step 7: final choice. Continuity first (the same markers as before), else the thesis' rule
     // among the chains of real markers only.
+    // A set with a two-marker wrist band: a wrist marker with its band partner beside it beats
+    // one without, also against continuity (a hand held against the thigh offers the thigh marker
+    // in the elbow's shell; the thesis' rule takes the chain farthest from the spine, and once
+    // taken with both band markers hidden, continuity would keep it).
+    auto band_partner = [&](const fitting::Chain& c) -> int32_t {
+      if (d.wrist_band_mm <= 0.0 || c.IsFromModel(1) || c.points[1] < 0) return -1;
+      return fitting::FindWristBandPartner(points, free_points_, c.points[1], c.points[0], c.Position(points, 0),
+                                           d.wrist_band_mm, config_.WristBandTolerance(), d.elbow_wrist_mm,
+                                           arm_tolerances[1]);
+    };
+    auto has_band_partner = [&](const fitting::Chain& c) { return band_partner(c) >= 0; };
+    const bool any_band = std::any_of(arms.begin(), arms.end(), has_band_partner);
     int arm = config_.prefer_continuity ? fitting::ChooseByContinuity(shoulder, points, arms, 2, arm_expected) : -1;
+    // A followed wrist marker that never had its band partner beside it (the band's memory holds
+    // no recent state) gives way to a banded chain.
+    const BandMemory& band = band_[side];
+    const bool band_known = band.valid && frame_index > band.frame &&
+                            frame_index - band.frame <= static_cast<uint64_t>(std::max(config_.predict_frames, 1));
+    bool band_outranks_history = false;
+    if (arm >= 0 && any_band && !band_known && !has_band_partner(arms[static_cast<size_t>(arm)])) {
+      arm = -1;
+      band_outranks_history = true;
+    }
     if (arm < 0) {
       std::erase_if(arms, [](const fitting::Chain& c) { return fitting::RealJoints(c, 2) < 2; });
+      if (any_band) std::erase_if(arms, [&](const fitting::Chain& c) { return !has_band_partner(c); });
       arm = fitting::ChooseArm(spine, points, arms);
     }
     if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
+    if (band_outranks_history && arm >= 0)
+      for (size_t j = 0; j < 2; ++j) identity_changed_[static_cast<size_t>(kArm[side][j])] = true;
     for (size_t j = 0; j < 3; ++j) {
       leg_segment_mm_[side][j] = leg_segments[j];
       leg_tolerance_mm_[side][j] = leg_tolerances[j];
@@ -567,7 +603,7 @@ void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
         JointMemory& m = memory_[index];
         const Vec3d offset = chain_position_[index] - chain_parent_[index];
         // A rate from measurements at most 3 frames apart: older ones say little about now.
-        m.has_velocity = m.valid && frame_index > m.frame && frame_index <= m.frame + 3;
+        m.has_velocity = m.valid && frame_index > m.frame && frame_index <= m.frame + 3 && !identity_changed_[index];
         m.offset_velocity_mm =
             m.has_velocity ? (offset - m.offset_mm) / static_cast<double>(frame_index - m.frame) : Vec3d(0.0);
         m.confirmed = agreed_[index] ? m.confirmed + 1 : 1;

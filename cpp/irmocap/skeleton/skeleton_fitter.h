@@ -122,6 +122,10 @@ class SkeletonFitter {
   // each agreed with what the memory expected.
   std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
   std::array<bool, kNumJoints> agreed_{};
+  // This frame: a joint whose marker identity was changed on evidence that outranks the history
+  // (a wrist band's two markers against a followed marker that never had a partner). The history
+  // step does not drop it, and its memory starts anew (no rate from the old marker).
+  std::array<bool, kNumJoints> identity_changed_{};
   std::array<fitting::ExpectedJoint, kNumJoints> expected_{};
   // This frame's leg shells (segment length and tolerance per leg joint), kept for the legs'
   // choice after both arms are chosen.

@@ -20,10 +20,12 @@ const SkeletonQueue::Entry& SkeletonQueue::FromYoungest(size_t k) const {
   return ring_[(next_ + ring_.size() - 1 - k) % ring_.size()];
 }
 
-int SkeletonQueue::Filter(Skeleton& current, uint64_t frame_index, const MaxStep& max_step, double factor) const {
+int SkeletonQueue::Filter(Skeleton& current, uint64_t frame_index, const MaxStep& max_step, double factor,
+                          std::span<const bool> exempt) const {
   if (depth_ <= 0) return 0;
   int dropped = 0;
   for (size_t j = 0; j < kNumJoints; ++j) {
+    if (j < exempt.size() && exempt[j]) continue;
     const auto joint = static_cast<Joint>(j);
     const auto position = current.Get(joint);
     if (!position) continue;

@@ -5,6 +5,7 @@
 // from the same joint in the youngest queued skeleton where that joint was set (age = frames
 // between the two). No comparable past joint: the joint is accepted. Depth <= 0 disables it.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "irmocap/skeleton/mocap_config.h"
@@ -20,8 +21,10 @@ class SkeletonQueue {
  public:
   explicit SkeletonQueue(int depth);
 
-  // Unsets the joints of `current` (frame `frame_index`) that jumped; returns how many.
-  int Filter(Skeleton& current, uint64_t frame_index, const MaxStep& max_step, double factor) const;
+  // Unsets the joints of `current` (frame `frame_index`) that jumped; returns how many. Joints
+  // flagged in `exempt` (indexed by Joint; empty: none) are not checked.
+  int Filter(Skeleton& current, uint64_t frame_index, const MaxStep& max_step, double factor,
+             std::span<const bool> exempt = {}) const;
   // Remembers `skeleton` as frame `frame_index`; the oldest entry goes beyond `depth`.
   void Push(const Skeleton& skeleton, uint64_t frame_index);
   // The youngest queued position of `joint` and its frame; false when no queued skeleton has it.

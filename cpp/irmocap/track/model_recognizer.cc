@@ -216,9 +216,10 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
   return true;
 }
 
-int ModelRecognizer::AddDriftedMarkers(const RigidModel& model, std::span<const Vec3d> points,
+int ModelRecognizer::AddDriftedMarkers(size_t model_index, std::span<const Vec3d> points,
                                        const std::vector<Vec3d>& layout, std::span<const Vec3d> loose_layout,
                                        const Rigid3& world_from_model) {
+  const RigidModel& model = models_[model_index];
   if (!FollowsSkin(model)) return 0;  // a rigid body: its markers are where taught
   // Twice the allowance: a pose from the other markers alone puts a drifted marker up to about
   // twice as far off as the fit over all of them (which AnchorToTaughtLayout then checks).
@@ -232,6 +233,9 @@ int ModelRecognizer::AddDriftedMarkers(const RigidModel& model, std::span<const 
     for (size_t p = 0; p < points.size(); ++p) {
       if (used_[p] || std::find(assignment_.begin(), assignment_.end(), static_cast<int32_t>(p)) != assignment_.end())
         continue;
+      // Where another model's track predicts one of its markers, the point is that marker (a
+      // crouched actor's sternum marker hidden beside the pelvis' ASIS), not this one drifted.
+      if (predicted_owner_[p] != kNoOwner && predicted_owner_[p] != static_cast<int32_t>(model_index)) continue;
       const double d = glm::length(points[p] - predicted);
       if (d >= second_mm) continue;
       // A point at one of the model's loose markers' places is that marker (T2 beside C7), not
@@ -296,12 +300,45 @@ void ModelRecognizer::FollowLayout(const RigidModel& model, std::span<const Vec3
   }
 }
 
+Rigid3 ModelRecognizer::PredictedPose(const Track& track) {
+  if (track.has_before && track.frames_since == 0) {  // seen in the previous frame
+    const Rigid3 step = track.last * track.before.Inverse();  // world motion over one frame
+    return step * track.last;
+  }
+  return track.last;
+}
+
+void ModelRecognizer::MarkPredictedOwners(std::span<const Vec3d> points) {
+  predicted_owner_.assign(points.size(), kNoOwner);
+  if (!options_.track) return;
+  for (size_t model_index = 0; model_index < models_.size(); ++model_index) {
+    const Track& track = tracks_[model_index];
+    if (!track.has_last || track.frames_since != 0) continue;  // only a track seen in the last frame
+    const RigidModel& model = models_[model_index];
+    const Rigid3 predicted = PredictedPose(track);
+    const std::vector<Vec3d>& layout = track.has_seen_local ? track.seen_local : model.markers_mm;
+    const double tol2 = model.tolerance_mm * model.tolerance_mm;
+    for (size_t m = 0; m < model.markers_mm.size(); ++m) {
+      if (!model.IsRigid(m)) continue;
+      const Vec3d place = predicted * layout[m];
+      for (size_t p = 0; p < points.size(); ++p) {
+        const Vec3d d = points[p] - place;
+        if (glm::dot(d, d) > tol2) continue;
+        const int32_t owner = predicted_owner_[p];
+        predicted_owner_[p] = owner == kNoOwner || owner == static_cast<int32_t>(model_index) ? static_cast<int32_t>(model_index)
+                                                                                              : kSeveralOwners;
+      }
+    }
+  }
+}
+
 void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<ModelMatch>* matches) {
   matches->resize(models_.size());
   used_.assign(points.size(), false);
   taken_stamp_.resize(points.size());
   std::fill(taken_stamp_.begin(), taken_stamp_.end(), 0u);
   stamp_ = 0;
+  MarkPredictedOwners(points);
   // All point-to-point distances, once per frame and shared by every model, but only when a
   // model needs the full search (tracked models usually do not).
   const size_t np = points.size();
@@ -338,11 +375,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // Tracking: the pose predicted from the last two poses (constant velocity) is tried first.
     Track& track = tracks_[model_index];
     const bool tracking = options_.track && track.has_last && track.frames_since < options_.max_track_gap_frames + 1;
-    Rigid3 predicted = track.last;
-    if (tracking && track.has_before && track.frames_since == 0) {  // seen in the previous frame
-      const Rigid3 step = track.last * track.before.Inverse();       // world motion over one frame
-      predicted = step * track.last;
-    }
+    const Rigid3 predicted = tracking ? PredictedPose(track) : track.last;
     auto near_prediction = [&](const Rigid3& pose) {
       return RotationAngleDeg(glm::transpose(predicted.rotation) * pose.rotation) <= options_.track_max_rotation_deg &&
              glm::length(pose.translation - predicted.translation) <= options_.track_radius_mm;
@@ -365,13 +398,16 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         // the model when its point is the only one near and the taught fit holds it.
         Hypothesis full = h;
         if (full.matched < num_rigid)
-          full.matched += AddDriftedMarkers(model, points, tracked_layout, track.loose_local, full.world_from_model);
+          full.matched += AddDriftedMarkers(model_index, points, tracked_layout, track.loose_local, full.world_from_model);
         // Markers on clothing that slides (hockey pants: an ASIS 130 mm closer to its PSIS after
         // a turn, over 150 frames) leave the skin's drift from the taught layout far behind. A
         // track seen in the last frame whose every marker lies within the tolerance of where it
-        // was follows them: the layout moves with them, one frame at a time.
-        const bool follow_clothing = h.matched == num_rigid && FollowsSkin(model) && track.has_seen_local &&
-                                     track.frames_since == 0;
+        // was follows them: the layout moves with them, one frame at a time. A layout already
+        // followed also survives a gap of a few frames (the pelvis with two or three of its
+        // markers hidden): the whole layout found again where the prediction puts it.
+        const bool follow_clothing =
+            h.matched == num_rigid && FollowsSkin(model) && track.has_seen_local &&
+            (track.frames_since == 0 || (track.layout_followed && track.frames_since <= options_.coast_frames));
         if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
           best = full;
           best_assignment_ = assignment_;
@@ -387,9 +423,11 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // A three-marker model with one marker hidden (a pelvis of LASI, RASI, SACR): its two other
     // markers where the prediction puts them say the model is there, posed by those two and the
     // prediction's turn about their axis, for a few frames. Without this the full search takes
-    // the first stray triangle that fits (a model of 4 or more has the reacquire rule below).
+    // the first stray triangle that fits (a model of 4 or more has the reacquire rule below). So
+    // is a model whose layout is followed (clothing that slides) with two markers seen: the full
+    // search, on the taught layout, would not find it again.
     bool two_marker_track = false;
-    if (tracking && best.matched < 3 && model.NumRigid() == 3 &&
+    if (tracking && best.matched < 3 && (model.NumRigid() == 3 || track.layout_followed) &&
         track.two_marker_frames < options_.max_track_gap_frames) {
       Hypothesis h{predicted, 0.0, 0, true};
       if (TwoMarkerPose(model, points, tracked_layout, &h) && near_prediction(h.world_from_model)) {
@@ -510,7 +548,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       track.has_seen_local = track.layout_followed = false;
       assignment_ = best_assignment_;
       Hypothesis full = best;
-      full.matched += AddDriftedMarkers(model, points, model.markers_mm, track.loose_local, best.world_from_model);
+      full.matched += AddDriftedMarkers(model_index, points, model.markers_mm, track.loose_local, best.world_from_model);
       if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
         best = full;
         best_assignment_ = assignment_;

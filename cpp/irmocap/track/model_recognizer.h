@@ -15,8 +15,9 @@
 // Tracking (identity between frames): a model found in a recent frame is first looked for where
 // its pose predicts it (constant velocity); that hypothesis wins ties against the full search, so
 // a near-symmetric model does not flip to its mirror pose, and when it matches every marker the
-// full search is skipped. A tracked three-marker model with one marker hidden is posed from the
-// other two and the prediction (ModelMatch::num_matched == 2) for up to max_track_gap_frames.
+// full search is skipped. A tracked three-marker model with one marker hidden (and a model whose
+// layout follows sliding clothing, with two seen) is posed from the two and the prediction
+// (ModelMatch::num_matched == 2) for up to max_track_gap_frames.
 // Feed frames in time order; ResetTracking() between takes.
 #include <span>
 #include <vector>
@@ -92,8 +93,15 @@ class ModelRecognizer {
   // Gives each rigid marker still unmatched the one free point within twice the drift allowance
   // of where the layout puts it (none when two are there; a point nearer a loose marker's place
   // in `loose_layout` is not one); returns how many were given one.
-  int AddDriftedMarkers(const RigidModel& model, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
+  // A point where another model's track predicts one of its markers is not given.
+  int AddDriftedMarkers(size_t model_index, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
                         std::span<const Vec3d> loose_layout, const Rigid3& world_from_model);
+  // The pose a track predicts for this frame: constant velocity from its last two poses when it
+  // was seen in the previous frame, else its last pose.
+  static Rigid3 PredictedPose(const Track& track);
+  // predicted_owner_: per point, the model whose track (seen in the last frame) predicts one of
+  // its rigid markers within the model's tolerance of it; kSeveralOwners when more than one.
+  void MarkPredictedOwners(std::span<const Vec3d> points);
   // A tracked pose matching every rigid marker, refitted to the taught layout (which anchors the
   // model's frame); false for a rigid body (RigidModel::skin_drift_mm 0) and when the skin has
   // carried a marker beyond skin_drift_mm from its taught place. Updates the track's seen layout.
@@ -116,6 +124,8 @@ class ModelRecognizer {
   std::vector<size_t> search_order_;                  // largest model first
   // Scratch, reused.
   std::vector<uint8_t> used_;  // per point: taken by a model this frame
+  static constexpr int32_t kNoOwner = -1, kSeveralOwners = -2;
+  std::vector<int32_t> predicted_owner_;  // per point: MarkPredictedOwners
   std::vector<uint32_t> taken_stamp_;  // per point: == stamp_ when taken in the current pass
   uint32_t stamp_ = 0;
   size_t rigid_count_ = 0;  // of the model being evaluated

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "alloc_counter.h"
+#include "irmocap/geometry/rigid3.h"
 #include "irmocap/skeleton/synthetic_actor.h"
 #include "irmocap/track/model_teaching.h"
 
@@ -379,6 +380,42 @@ TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsItsCentreOrTheMarkerSeen) {
   points[static_cast<size_t>(wrist)] += 30.0 * frame.world_from_vest.rotation[2];
   EXPECT_NEAR(glm::length(*single.Fit(points, 0).skeleton.Get(Joint::kLWrist) - frame.markers_mm[static_cast<size_t>(wrist)]),
               30.0, 1e-6);
+}
+
+// A hand held against the thigh, both band markers hidden: the thigh marker in the elbow's shell
+// is taken for the wrist, and continuity and the history would keep it. Once the band's two
+// markers are seen beside each other, the band wins, and the history does not drop the wrist's
+// move back onto it (hockey_wrist_shot_009: the right wrist on RTHI for the whole take).
+TEST(SkeletonFitter, ABandSeenWithItsPartnerWinsOverAFollowedMarkerThatNeverHadOne) {
+  const SyntheticActor actor;
+  MocapConfig config = actor.Config();
+  config.left.wrist_band_mm = 60.0;
+  SkeletonFitter fitter(actor.Models(), config);
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  const int32_t wrist = PointOf(frame, "l_wrist");
+  const Vec3d elbow = frame.markers_mm[static_cast<size_t>(PointOf(frame, "l_elbow"))];
+  const Vec3d centre = frame.markers_mm[static_cast<size_t>(wrist)];
+  const Vec3d across = 30.0 * frame.world_from_vest.rotation[2];
+  // The thigh marker: the wrist turned 60 degrees about the elbow, forwards (in the elbow's shell,
+  // a forearm's length from the band).
+  const Vec3d thigh = elbow + Rigid3::RotationFromAxisAngle(frame.world_from_vest.rotation[0] * (std::numbers::pi / 3.0)) *
+                                  (centre - elbow);
+  for (int f = 0; f < 8; ++f) {
+    std::vector<Vec3d> points = frame.markers_mm;
+    points[static_cast<size_t>(wrist)] = f < 2 ? Vec3d(9000) : centre + across;  // front marker
+    points.push_back(thigh);
+    const int32_t thigh_point = static_cast<int32_t>(points.size() - 1);
+    if (f >= 2) points.push_back(centre - across);  // back marker
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(f));
+    ASSERT_EQ(fit.status, FitStatus::kFitted) << f;
+    if (f < 2) {
+      EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLWrist)], thigh_point) << "the only candidate, frame " << f;
+      continue;
+    }
+    ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << "not dropped as a jump, frame " << f;
+    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - centre), 1.5) << "the band's centre, frame " << f;
+  }
 }
 
 // Two torso models (SYSTEM.md §10): the chest bends over the pelvis, the skeleton follows.

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+
 namespace irmocap {
 namespace {
 
@@ -31,6 +33,12 @@ TEST(SkeletonQueue, DropsAJointThatMovedFartherThanItsClassAllows) {
   EXPECT_EQ(queue.Filter(scaled, 11, Steps(), 2.0), 0);
   EXPECT_EQ(MaxStepOf(Joint::kLShoulder, Steps()), 50.0);
   EXPECT_EQ(MaxStepOf(Joint::kRMetatarsal, MaxStep{}), MaxStep{}.foot_mm);
+  // A joint flagged exempt (its marker identity changed on better evidence) is not checked.
+  std::array<bool, kNumJoints> exempt{};
+  exempt[static_cast<size_t>(Joint::kLWrist)] = true;
+  Skeleton moved = WristAt(500);
+  EXPECT_EQ(queue.Filter(moved, 11, Steps(), 1.0, exempt), 0);
+  EXPECT_TRUE(moved.IsSet(Joint::kLWrist));
 }
 
 TEST(SkeletonQueue, ComparesWithTheYoungestSkeletonWhereTheJointWasSetAndScalesWithAge) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -354,6 +355,73 @@ TEST(ModelRecognizerTracking, SkinDriftIsFollowedAndAHiddenMarkerDoesNotTurnTheM
   cold.Recognize(jumped, &matches);
   ASSERT_TRUE(matches[0].found);
   EXPECT_EQ(matches[0].point_of_marker[0], -1);
+}
+
+// Clothing that slides while markers hide (hockey pants: an ASIS 3 mm a frame towards its PSIS,
+// 130 mm over a turn): the layout follows the sliding marker through frames where it or another
+// marker is hidden, and, once it has left the drift allowance behind, through frames where two
+// are hidden (posed from the two seen and the prediction) and after a frame where the model is not
+// seen at all (the followed layout found again where the prediction puts it).
+TEST(ModelRecognizerTracking, ClothingThatSlidesIsFollowedWhileItsMarkersHide) {
+  RigidModel pelvis = Pelvis();
+  pelvis.skin_drift_mm = 15.0;
+  ModelRecognizer recognizer({pelvis});
+  std::vector<ModelMatch> matches;
+  constexpr double kSlideMmPerFrame = 3.0;
+  for (int f = 0; f <= 45; ++f) {  // 135 mm: the back markers are 160 mm behind
+    const Rigid3 truth{Mat3d(1.0), Vec3d(4.0 * f, 0, 1000)};
+    const bool gap = f == 40;                                              // only marker 2 seen
+    const bool two_hidden = f > 20 && f % 7 == 0;                          // markers 2 and 3
+    const bool one_hidden = f > 5 && f % 3 == 0 && !two_hidden;            // marker 1
+    const bool slider_hidden = f > 20 && f % 5 == 0 && !gap && !two_hidden && !one_hidden;  // marker 0
+    std::vector<Vec3d> points;
+    std::array<int32_t, 4> point_of{-1, -1, -1, -1};
+    for (size_t m = 0; m < 4; ++m) {
+      if ((one_hidden && m == 1) || (two_hidden && (m == 2 || m == 3)) || (slider_hidden && m == 0) ||
+          (gap && m != 2))
+        continue;
+      Vec3d local = pelvis.markers_mm[m];
+      if (m == 0) local += Vec3d(0, 0, -kSlideMmPerFrame * f);  // towards the back markers
+      point_of[m] = static_cast<int32_t>(points.size());
+      points.push_back(truth * local);
+    }
+    recognizer.Recognize(points, &matches);
+    if (gap) {
+      EXPECT_TRUE(matches[0].predicted) << "one marker seen: the model coasts";
+      continue;
+    }
+    ASSERT_TRUE(matches[0].found) << "frame " << f;
+    for (size_t m = 0; m < 4; ++m)
+      EXPECT_EQ(matches[0].point_of_marker[m], point_of[m]) << "marker " << m << ", frame " << f;
+  }
+}
+
+// A skin model's hidden marker is not given, as drifted, the point where another model's track
+// predicts one of its own markers: a crouched actor's sternum marker (chest) hidden beside the
+// pelvis' ASIS. The chest is searched first (more markers); without the claim it takes the ASIS.
+TEST(ModelRecognizerTracking, AHiddenMarkerDoesNotTakeAnotherTrackedModelsMarker) {
+  RigidModel pelvis = Pelvis();
+  pelvis.skin_drift_mm = 15.0;
+  pelvis.tolerance_mm = 12.0;
+  // A chest above the pelvis, its marker 4 (the sternum) 40 mm above the pelvis' marker 0:
+  // within twice the chest's drift allowance of it, farther than either tolerance.
+  RigidModel chest{"chest", {{0, 0, 300}, {-120, 10, 420}, {120, 20, 430}, {-10, 150, 380}, {115, 0, 40}}, 12.0, -1};
+  chest.skin_drift_mm = 36.0;
+  ModelRecognizer recognizer({pelvis, chest});
+  std::vector<ModelMatch> matches;
+  for (int f = 0; f < 8; ++f) {
+    const Vec3d at(3.0 * f, 0, 1000);
+    std::vector<Vec3d> points;
+    for (const Vec3d& m : pelvis.markers_mm) points.push_back(m + at);
+    const size_t chest_first = points.size();
+    for (size_t m = 0; m < chest.markers_mm.size(); ++m)
+      if (f < 4 || m != 4) points.push_back(chest.markers_mm[m] + at);
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found && matches[1].found) << f;
+    EXPECT_EQ(matches[0].point_of_marker[0], 0) << "the pelvis keeps its marker, frame " << f;
+    EXPECT_EQ(matches[1].point_of_marker[4], f < 4 ? static_cast<int32_t>(chest_first + 4) : -1)
+        << "the sternum is hidden, not at the ASIS, frame " << f;
+  }
 }
 
 // A hidden rigid marker of a skin model is not given the point of one of the model's loose
