@@ -65,7 +65,7 @@ class LabellingReport:
     models_found: dict[str, float]         # fraction of frames each model was found in
     fitted_fraction: float                 # frames with status "fitted"
     jumps: list[tuple[str, int, float]] = field(default_factory=list)  # (joint, frame, mm)
-    error_to_marker_mm: dict[str, float] = field(default_factory=dict)  # median |joint - true marker (band centre)|
+    error_to_marker_mm: dict[str, float] = field(default_factory=dict)  # median |joint - nearest true marker (or band centre)|
     error_to_centre_mm: dict[str, float] = field(default_factory=dict)  # median |joint - PiG joint centre|
 
     def summary(self) -> str:
@@ -120,14 +120,17 @@ def evaluate_labelling(
             hidden = [r for r in true_rows if r not in source[f]]
             position = positions[f]
             is_set = bool(np.all(np.isfinite(position)))
+            # The right places: the true marker; for a band, either of its markers or their centre.
+            places = truth_mm[f, true_rows]
+            if len(true_rows) > 1:
+                places = np.vstack([places, places.mean(axis=0)])
             if taken in true_labels:
                 ok = True
-                # One true marker: the joint is that marker; a band of markers: their centre.
-                marker_errors.append(np.linalg.norm(position - truth_mm[f, true_rows].mean(axis=0)))
+                marker_errors.append(float(np.min(np.linalg.norm(places - position, axis=1))))
             elif taken is None:
-                # Standing in for a hidden marker: near the true joint (the band centre for a band).
+                # Standing in for a hidden marker: near one of its right places.
                 near_hidden = bool(hidden) and is_set and (
-                    np.linalg.norm(position - truth_mm[f, true_rows].mean(axis=0)) <= stand_in_radius_mm
+                    float(np.min(np.linalg.norm(places - position, axis=1))) <= stand_in_radius_mm
                 )
                 ok = near_hidden or (not visible and not is_set)
             else:

@@ -419,7 +419,24 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     }
     if (arm < 0) {
       std::erase_if(arms, [](const fitting::Chain& c) { return fitting::RealJoints(c, 2) < 2; });
-      if (any_band) std::erase_if(arms, [&](const fitting::Chain& c) { return !has_band_partner(c); });
+      if (any_band) {
+        std::erase_if(arms, [&](const fitting::Chain& c) { return !has_band_partner(c); });
+        // Of the banded chains, those whose pair fits the band best: its width, and both markers at
+        // the elbow-wrist distance (a finger marker beside a band marker is farther from the elbow).
+        auto band_misfit = [&](const fitting::Chain& c) {
+          const Vec3d& a = c.Position(points, 1);
+          const Vec3d& b = points[static_cast<size_t>(band_partner(c))];
+          const Vec3d& e = c.Position(points, 0);
+          const double width = (glm::length(a - b) - d.wrist_band_mm) / config_.WristBandTolerance();
+          const double to_a = (glm::length(a - e) - d.elbow_wrist_mm) / arm_tolerances[1];
+          const double to_b = (glm::length(b - e) - d.elbow_wrist_mm) / arm_tolerances[1];
+          return width * width + to_a * to_a + to_b * to_b;
+        };
+        constexpr double kSameFit = 0.25 * 0.25;  // squared, in tolerances
+        double least = std::numeric_limits<double>::infinity();
+        for (const fitting::Chain& c : arms) least = std::min(least, band_misfit(c));
+        std::erase_if(arms, [&](const fitting::Chain& c) { return band_misfit(c) > least + kSameFit; });
+      }
       arm = fitting::ChooseArm(spine, points, arms);
     }
     if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
@@ -505,7 +522,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     const Vec3d hip = LegStart(side, world_from_pelvis);
     for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
     if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1 && !chosen_arm[side].IsFromModel(1)) {
-      fit_.skeleton.Set(kArm[side][1], WristBandCentre(side, points, chosen_arm[side], frame_index));
+      FollowWristBand(side, points, chosen_arm[side], frame_index);
     }
     // A leg joint dropped by step 8 leaves its children without a parent: they go too.
     for (size_t j = 0; j < 3; ++j) {
@@ -524,72 +541,91 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
   }
 }
 
-Vec3d SkeletonFitter::WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm,
-                                      uint64_t frame_index) {
-  // The wrist of a two-marker band: the centre when both markers are seen. With one seen: the
-  // chain's own marker is the wrist (a centre guessed from one marker and the band's last state
-  // is off by up to half the band as the forearm turns); when the chain's marker is hidden, the
-  // partner moves the band's last centre along (taking the partner itself would move the wrist
-  // by the band's full width from one frame to the next).
+void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm,
+                                     uint64_t frame_index) {
+  // The wrist of a two-marker band is one of its markers, the same one from frame to frame (the
+  // band's followed marker), as every other limb joint of the fitter is a marker; the band's centre
+  // is the midpoint with fit.wrist_band_partner. A wrist that moved from the centre to the marker
+  // seen where one was hidden, or from one marker to the other, moved by half or all of the band
+  // (41 / 82 mm on an adult's Plug-in-Gait wrist, 130 mm on hockey gloves), and a wrong partner
+  // put every centre off (a band re-strapped after its static).
   const LimbDistances& d = side == 0 ? config_.left : config_.right;
-  const Vec3d marker = arm.Position(points, 1);
+  const auto wrist = static_cast<size_t>(kArm[side][1]);
   const Vec3d elbow = arm.Position(points, 0);
   BandMemory& band = band_[side];
   const bool recent = band.valid && frame_index > band.frame &&
                       frame_index - band.frame <= static_cast<uint64_t>(std::max(config_.predict_frames, 1));
   const double gate = config_.identity_gate_mm;
-  if (arm.IsStandIn(1)) {
-    // The chain's band marker is hidden: its partner, where the band's last state puts it,
-    // carries the band's centre.
-    if (!recent) return marker;
-    const Vec3d expected_partner = band.marker[1] + (marker - band.marker[0]);
-    int32_t partner = -1;
+  // Where the band's markers would be had the band moved with the elbow.
+  const Vec3d moved = elbow - band.elbow;
+  auto nearer_followed = [&](const Vec3d& p) {
+    return glm::length(p - (band.marker[0] + moved)) <= glm::length(p - (band.marker[1] + moved));
+  };
+  // This frame's band markers: `seen` (the chain's, or with the chain's hidden, a free point where
+  // the band's last state puts one of them) and its partner.
+  int32_t seen = arm.IsStandIn(1) ? -1 : arm.points[1];
+  if (seen < 0) {
+    if (!recent) return;  // the chain's stand-in stays the wrist
     double best = gate;
     for (int32_t p : free_points_) {
       if (p == arm.points[0]) continue;
-      const double distance = glm::length(points[static_cast<size_t>(p)] - expected_partner);
-      if (distance <= best) {
-        best = distance;
-        partner = p;
+      for (const Vec3d& place : band.marker) {
+        const double distance = glm::length(points[static_cast<size_t>(p)] - (place + moved));
+        if (distance <= best) {
+          best = distance;
+          seen = p;
+        }
       }
     }
-    if (partner < 0) return marker;
-    const Vec3d& other = points[static_cast<size_t>(partner)];
-    const Vec3d shift = other - band.marker[1];
-    band = BandMemory{{band.marker[0] + shift, other}, band.centre + shift, elbow, frame_index, true};
-    fit_.wrist_band_partner[side] = partner;
-    fit_.predicted[static_cast<size_t>(kArm[side][1])] = false;
-    return band.centre;
+    if (seen < 0) return;
   }
-  // Which band marker the chain took, by nearness to where the band would be had it moved with
-  // the elbow; its partner is then expected at the other marker's place.
-  const Vec3d moved = elbow - band.elbow;
-  size_t k = 0;
-  if (recent) k = glm::length(marker - (band.marker[0] + moved)) <= glm::length(marker - (band.marker[1] + moved)) ? 0 : 1;
-  std::optional<Vec3d> expected_partner;
-  if (recent) expected_partner = band.marker[1 - k] + (marker - band.marker[k]);
-  // The band's width as last measured: a strap that slides along the forearm changes it
-  // (20 mm over a child's trial); the static's width starts it.
-  const double band_mm = recent ? glm::length(band.marker[1] - band.marker[0]) : d.wrist_band_mm;
-  const int32_t partner = fitting::FindWristBandPartner(
-      points, free_points_, arm.points[1], arm.points[0] < 0 ? -1 : arm.points[0], elbow, band_mm,
-      config_.WristBandTolerance(), d.elbow_wrist_mm, config_.ArmTolerances()[1], expected_partner, gate);
+  const Vec3d& seen_mm = points[static_cast<size_t>(seen)];
+  int32_t partner = -1;
+  if (!arm.IsStandIn(1)) {
+    const size_t k = recent && !nearer_followed(seen_mm) ? 1 : 0;
+    std::optional<Vec3d> expected_partner;
+    if (recent) expected_partner = band.marker[1 - k] + (seen_mm - band.marker[k]);
+    // The band's width as last measured: a strap that slides along the forearm changes it (20 mm
+    // over a child's trial); the static's width starts it.
+    const double band_mm = recent ? glm::length(band.marker[1] - band.marker[0]) : d.wrist_band_mm;
+    partner = fitting::FindWristBandPartner(points, free_points_, seen, arm.points[0] < 0 ? -1 : arm.points[0], elbow,
+                                            band_mm, config_.WristBandTolerance(), d.elbow_wrist_mm,
+                                            config_.ArmTolerances()[1], expected_partner, gate);
+  }
+  auto output = [&](int32_t point, const Vec3d& position, bool predicted) {
+    fit_.skeleton.Set(kArm[side][1], position);
+    fit_.point_of_joint[wrist] = point;
+    fit_.predicted[wrist] = predicted;
+    chain_position_[wrist] = position;
+  };
   if (partner >= 0) {
-    fit_.wrist_band_partner[side] = partner;
-    const Vec3d& other = points[static_cast<size_t>(partner)];
-    band = BandMemory{{marker, other}, 0.5 * (marker + other), elbow, frame_index, true};
-    return band.centre;
+    // Both seen: the followed marker is the one nearer its last place (the chain's, afresh).
+    const Vec3d& partner_mm = points[static_cast<size_t>(partner)];
+    const bool partner_followed = recent && nearer_followed(partner_mm) && !nearer_followed(seen_mm);
+    const int32_t followed = partner_followed ? partner : seen, other = partner_followed ? seen : partner;
+    band = BandMemory{{points[static_cast<size_t>(followed)], points[static_cast<size_t>(other)]}, elbow, frame_index, true};
+    fit_.wrist_band_partner[side] = other;
+    output(followed, band.marker[0], false);
+    return;
   }
-  if (recent) {  // one band marker seen: the band's state moves along with it
-    const Vec3d shift = marker - band.marker[k];
-    band.marker[1 - k] += shift;
-    band.marker[k] = marker;
-    if (k == 1) std::swap(band.marker[0], band.marker[1]);  // [0] is the chain's marker
-    band.centre += shift;
-    band.elbow = elbow;
-    band.frame = frame_index;
+  if (!recent) {  // one marker and no band state yet: the marker seen is the wrist
+    if (seen != arm.points[1]) output(seen, seen_mm, false);
+    return;
   }
-  return marker;
+  // One seen: the band's state moves along with it; the followed marker is it, or where the
+  // band puts it (hidden: predicted).
+  const size_t k = nearer_followed(seen_mm) ? 0 : 1;
+  const Vec3d shift = seen_mm - band.marker[k];
+  band.marker[1 - k] += shift;
+  band.marker[k] = seen_mm;
+  band.elbow = elbow;
+  band.frame = frame_index;
+  if (k == 0) {
+    output(seen, seen_mm, false);
+  } else {
+    fit_.wrist_band_partner[side] = seen;
+    output(-1, band.marker[0], true);
+  }
 }
 
 void SkeletonFitter::RememberLimbs(uint64_t frame_index) {

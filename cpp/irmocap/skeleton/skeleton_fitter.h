@@ -132,17 +132,17 @@ class SkeletonFitter {
   std::array<std::array<double, 3>, 2> leg_segment_mm_{}, leg_tolerance_mm_{};
   std::array<double, 2> leg_misfit_{};
   bool pelvis_layout_followed_ = false;  // this frame's pelvis match: ModelMatch::layout_followed
-  // The last wrist band per side: both markers and the centre, moved along with the marker seen.
+  // The last wrist band per side, moved along with the marker seen where only one is.
   struct BandMemory {
-    std::array<Vec3d, 2> marker{};  // [0]: the marker the arm's chain took, [1]: its partner
-    Vec3d centre{0.0};
+    std::array<Vec3d, 2> marker{};  // [0]: the followed marker (the wrist joint), [1]: the other
     Vec3d elbow{0.0};               // where the elbow was then: the band moves along with it
     uint64_t frame = 0;
     bool valid = false;
   };
   std::array<BandMemory, 2> band_{};
-  // The wrist joint of a band: its centre from the marker(s) seen this frame and the memory.
-  Vec3d WristBandCentre(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm, uint64_t frame_index);
+  // The wrist joint of a two-marker band: the band's followed marker, measured or (hidden) where
+  // the other one and the band's last state put it; sets the wrist, its point, wrist_band_partner.
+  void FollowWristBand(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm, uint64_t frame_index);
   std::array<JointMemory, kNumJoints> memory_{};
   // Each leg segment's marker distance as measured while its marker was followed: [side][hip-knee,
   // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and grows with

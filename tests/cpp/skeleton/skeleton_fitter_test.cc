@@ -347,30 +347,38 @@ TEST(SkeletonFitter, ContinuityKeepsTheElbowOnItsBandMarker) {
   }
 }
 
-// A two-marker wrist band: the wrist joint is the band's centre where both markers are seen,
-// whichever the chain finds; with one hidden, the marker seen (a measured point, not a centre
-// guessed 30 mm off).
-TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsItsCentreOrTheMarkerSeen) {
+// A two-marker wrist band: the wrist joint is one of its markers, the same one from frame to
+// frame whichever the chain finds; with that one hidden, where the other and the band put it
+// (predicted). The other marker is the band partner wherever it is seen. Moving between the
+// centre and a marker, or between the markers, moved the wrist by half or all of the band.
+TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsTheSameOneOfItsMarkersEveryFrame) {
   const SyntheticActor actor;
   MocapConfig config = actor.Config();
   config.left.wrist_band_mm = 60.0;
   SkeletonFitter fitter(actor.Models(), config);
   ActorFrame frame;
+  int followed = -1;  // 0: the front marker, 1: the back one
   for (int i = 0; i < 12; ++i) {
     actor.Pose(ActorMotion::kWalking, i / 100.0, &frame);
     const int32_t wrist = PointOf(frame, "l_wrist");
     const Vec3d centre = frame.markers_mm[static_cast<size_t>(wrist)];
     const Vec3d across = 30.0 * frame.world_from_vest.rotation[2];  // the band runs front to back
+    const Vec3d marker_mm[2] = {centre + across, centre - across};
     std::vector<Vec3d> points = frame.markers_mm;
-    points[static_cast<size_t>(wrist)] = centre + across;              // front marker
-    if (i % 4 != 3) points.push_back(centre - across);                  // back marker, hidden every 4th frame
-    if (i % 4 == 1) points[static_cast<size_t>(wrist)] = Vec3d(9000);   // front marker hidden
+    const bool hidden[2] = {i % 4 == 1, i % 4 == 3};  // front, back
+    points[static_cast<size_t>(wrist)] = hidden[0] ? Vec3d(9000) : marker_mm[0];
+    const int32_t point_of[2] = {wrist, static_cast<int32_t>(points.size())};
+    if (!hidden[1]) points.push_back(marker_mm[1]);
     const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
     ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << i;
-    const Vec3d expected = i % 4 == 1 ? centre - across : (i % 4 == 3 ? centre + across : centre);
-    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - expected), 1.5) << "frame " << i;
-    EXPECT_EQ(fit.wrist_band_partner[0] >= 0, i % 4 == 0 || i % 4 == 2) << "frame " << i;
-    EXPECT_FALSE(fit.predicted[static_cast<size_t>(Joint::kLWrist)]) << "frame " << i;
+    const Vec3d joint = *fit.skeleton.Get(Joint::kLWrist);
+    if (followed < 0) followed = glm::length(joint - marker_mm[0]) < glm::length(joint - marker_mm[1]) ? 0 : 1;
+    const int other = 1 - followed;
+    EXPECT_LT(glm::length(joint - marker_mm[followed]), 1.5) << "the followed marker, frame " << i;
+    EXPECT_EQ(fit.predicted[static_cast<size_t>(Joint::kLWrist)], hidden[followed]) << "frame " << i;
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLWrist)], hidden[followed] ? -1 : point_of[followed])
+        << "frame " << i;
+    EXPECT_EQ(fit.wrist_band_partner[0], hidden[other] ? -1 : point_of[other]) << "frame " << i;
   }
   // Without the band setting the wrist is the marker itself (30 mm off the centre).
   SkeletonFitter single(actor.Models(), actor.Config());
@@ -414,7 +422,10 @@ TEST(SkeletonFitter, ABandSeenWithItsPartnerWinsOverAFollowedMarkerThatNeverHadO
       continue;
     }
     ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << "not dropped as a jump, frame " << f;
-    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLWrist) - centre), 1.5) << "the band's centre, frame " << f;
+    const Vec3d joint = *fit.skeleton.Get(Joint::kLWrist);
+    EXPECT_LT(std::min(glm::length(joint - (centre + across)), glm::length(joint - (centre - across))), 1.5)
+        << "a band marker, frame " << f;
+    EXPECT_GE(fit.wrist_band_partner[0], 0) << f;
   }
 }
 
