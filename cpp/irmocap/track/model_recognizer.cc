@@ -82,6 +82,7 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.has_seen_local = t.layout_followed = false;
   t.seen_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.loose_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
+  t.loose_unseen_frames.assign(models_[model_index].markers_mm.size(), kNeverSeen);
 }
 
 void ModelRecognizer::ForgetTrack(size_t model_index) {
@@ -537,7 +538,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
           const Rigid3 step = track.last * track.before.Inverse();
           for (int f = 0; f < track.frames_since; ++f) coasted = step * coasted;
         }
-        Publish(model, points, coasted, false, track.loose_local, &match);
+        Publish(model, points, coasted, false, &track, &match);
       }
       if (track.frames_since > options_.max_track_gap_frames) ResetTrack(model_index);
       continue;
@@ -564,32 +565,39 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     match.point_of_marker = best_assignment_;
     for (int32_t p : best_assignment_)
       if (p >= 0) used_[static_cast<size_t>(p)] = true;
-    Publish(model, points, best.world_from_model, true, track.loose_local, &match);
+    Publish(model, points, best.world_from_model, true, &track, &match);
     match.num_matched += best.matched;
     match.layout_followed = track.layout_followed;
   }
 }
 
 void ModelRecognizer::Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
-                              bool found, std::vector<Vec3d>& loose_local, ModelMatch* match) {
+                              bool found, Track* track, ModelMatch* match) {
   const size_t n = model.markers_mm.size();
+  std::vector<Vec3d>& loose_local = track->loose_local;
   match->found = found;
   match->predicted = !found;
   match->world_from_model = world_from_model;
   match->num_matched = 0;
   if (!found) match->point_of_marker.assign(n, -1);
   // Loose markers: the nearest free point to where the marker was last seen, within its slack of
-  // the taught position (so it cannot wander off).
-  for (size_t m = 0; m < n && found; ++m) {
+  // the taught position (so it cannot wander off) and, once seen, within the model's tolerance per
+  // frame since of where it was (a ghost 50 mm from a hidden shoulder marker is not it, and would
+  // leave the marker's last place there for the frames after).
+  for (size_t m = 0; m < n; ++m) {
     if (model.IsRigid(m)) continue;
+    int& unseen = track->loose_unseen_frames[m];
+    if (unseen < kNeverSeen) ++unseen;
+    if (!found) continue;
     const Vec3d last_seen = world_from_model * loose_local[m];
     const Vec3d taught = world_from_model * model.markers_mm[m];
     const double slack = model.marker_slack_mm[m];
-    double nearest = std::numeric_limits<double>::infinity();
+    const double gate = unseen < kNeverSeen ? model.tolerance_mm * unseen : slack;
+    double nearest = gate;
     for (size_t p = 0; p < points.size(); ++p) {
       if (used_[p] || glm::length(points[p] - taught) > slack) continue;
       const double d = glm::length(points[p] - last_seen);
-      if (d < nearest) {
+      if (d <= nearest) {
         nearest = d;
         match->point_of_marker[m] = static_cast<int32_t>(p);
       }
@@ -598,6 +606,7 @@ void ModelRecognizer::Publish(const RigidModel& model, std::span<const Vec3d> po
       const Vec3d& seen = points[static_cast<size_t>(match->point_of_marker[m])];
       used_[static_cast<size_t>(match->point_of_marker[m])] = true;
       loose_local[m] = world_from_model.Inverse() * seen;
+      unseen = 0;
       ++match->num_matched;
     }
   }

@@ -69,6 +69,7 @@ class ModelRecognizer {
     // Where each loose marker was last seen, in the model frame (starts at the taught position):
     // a hidden loose marker stays where the skin last put it, not where it was at teaching time.
     std::vector<Vec3d> loose_local;
+    std::vector<int> loose_unseen_frames;  // per marker: frames since its point was last taken
     // Where each rigid marker sat on the model when every one was last seen (the skin under a
     // torso model shifts over a take): the tracked pose is fitted to this layout, so hiding one
     // marker does not turn the model by that marker's share of the deformation.
@@ -111,9 +112,11 @@ class ModelRecognizer {
   // seen layout moves to where a tracked pose that matched every rigid marker puts them.
   void FollowLayout(const RigidModel& model, std::span<const Vec3d> points, std::span<const int32_t> assignment,
                     const Rigid3& world_from_model, Track* track);
-  // Fills `match` from a pose: found (with the matched points) or predicted (all theoretical).
+  // Fills `match` from a pose: found (with the matched points) or predicted (all theoretical);
+  // places the loose markers and updates the track's loose layout.
   void Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
-               bool found, std::vector<Vec3d>& loose_local, ModelMatch* match);
+               bool found, Track* track, ModelMatch* match);
+  static constexpr int kNeverSeen = 1 << 20;  // Track::loose_unseen_frames of a marker not seen yet
 
   std::vector<RigidModel> models_;
   ModelRecognizerOptions options_;

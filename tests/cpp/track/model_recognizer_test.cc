@@ -497,6 +497,23 @@ TEST(ModelRecognizerLooseMarkers, TakeTheNearestPointWithinTheirSlackAndDoNotPos
   points[3] = pose * chest.markers_mm[3] + Vec3d(0, 45, 0);
   recognizer.Recognize(points, &matches);
   EXPECT_EQ(matches[0].point_of_marker[3], -1);
+  // Once seen, a loose marker moves by at most the model's tolerance per frame since: a ghost
+  // within its slack but 30 mm from where it was last seen (its marker hidden) is not it, and
+  // does not move its last place; two frames later, 2 x tolerance away, a point is.
+  ModelRecognizer gated({chest});
+  std::vector<Vec3d> seen;
+  for (const Vec3d& m : chest.markers_mm) seen.push_back(pose * m);
+  gated.Recognize(seen, &matches);
+  ASSERT_EQ(matches[0].point_of_marker[3], 3);
+  std::vector<Vec3d> ghost = seen;
+  ghost[3] = pose * chest.markers_mm[3] + Vec3d(0, 30, 0);
+  gated.Recognize(ghost, &matches);
+  EXPECT_EQ(matches[0].point_of_marker[3], -1) << "a ghost 30 mm off, tolerance 3 mm";
+  EXPECT_LT(glm::length(matches[0].marker_in_world[3] - pose * chest.markers_mm[3]), 1e-6);
+  std::vector<Vec3d> moved = seen;
+  moved[3] = pose * chest.markers_mm[3] + Vec3d(0, 5, 0);  // 5 mm after two frames: within 2 x 3 mm
+  gated.Recognize(moved, &matches);
+  EXPECT_EQ(matches[0].point_of_marker[3], 3);
   // Loose markers cannot make up for missing rigid ones.
   RigidModel mostly_loose = Vest();
   mostly_loose.marker_slack_mm = {0, 0, 10, 10, 10, 10, 10};
