@@ -556,9 +556,8 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   const bool recent = band.valid && frame_index > band.frame &&
                       frame_index - band.frame <= static_cast<uint64_t>(std::max(config_.predict_frames, 1));
   const double gate = config_.identity_gate_mm;
-  // Where the band's markers would be had the band moved with the elbow (a measured one: a
-  // stand-in elbow, off by tens of mm, would move them to the other marker's place).
-  const Vec3d moved = arm.IsStandIn(0) ? Vec3d(0.0) : elbow - band.elbow;
+  // Where the band's markers would be had the band moved with the elbow.
+  const Vec3d moved = elbow - band.elbow;
   // Which of the band's markers a point is: the nearer one's place, moved with the elbow; where
   // neither lies within half the band of its place so moved (a wrong point taken for the elbow),
   // the nearer one's place as it was.
