@@ -242,16 +242,21 @@ int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const
   return best;
 }
 
-double LegMisfit(const Vec3d& hip, std::span<const double, 3> segment_mm, std::span<const double, 3> tolerance_mm,
-                 std::span<const Vec3d> points, const Chain& leg) {
+double ChainMisfit(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
+                   std::span<const Vec3d> points, const Chain& chain) {
   double sum = 0.0;
-  for (size_t j = 0; j < 3; ++j) {
-    if (leg.points[j] == -1) break;
-    const Vec3d& parent = j == 0 ? hip : leg.Position(points, j - 1);
-    const double off = (glm::length(leg.Position(points, j) - parent) - segment_mm[j]) / std::max(tolerance_mm[j], 1e-9);
+  for (size_t j = 0; j < segment_mm.size() && j < kMaxChainJoints; ++j) {
+    if (chain.points[j] == -1) break;
+    const Vec3d& parent = j == 0 ? fixed_joint_mm : chain.Position(points, j - 1);
+    const double off = (glm::length(chain.Position(points, j) - parent) - segment_mm[j]) / std::max(tolerance_mm[j], 1e-9);
     sum += off * off;
   }
   return sum;
+}
+
+double LegMisfit(const Vec3d& hip, std::span<const double, 3> segment_mm, std::span<const double, 3> tolerance_mm,
+                 std::span<const Vec3d> points, const Chain& leg) {
+  return ChainMisfit(hip, segment_mm, tolerance_mm, points, leg);
 }
 
 int ChooseLeg(const Spine& spine, const Vec3d& hip, std::span<const double, 3> segment_mm,
@@ -344,6 +349,14 @@ int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis
     }
   }
   return dropped;
+}
+
+double WristBandMisfit(const Vec3d& elbow_mm, const Vec3d& a_mm, const Vec3d& b_mm, double band_mm, double band_tolerance_mm,
+                       double elbow_wrist_mm, double elbow_wrist_tolerance_mm) {
+  const double width = (glm::length(a_mm - b_mm) - band_mm) / band_tolerance_mm;
+  const double to_a = (glm::length(a_mm - elbow_mm) - elbow_wrist_mm) / elbow_wrist_tolerance_mm;
+  const double to_b = (glm::length(b_mm - elbow_mm) - elbow_wrist_mm) / elbow_wrist_tolerance_mm;
+  return width * width + to_a * to_a + to_b * to_b;
 }
 
 int32_t FindWristBandPartner(std::span<const Vec3d> points, std::span<const int32_t> free_points, int32_t wrist_point,

@@ -117,8 +117,11 @@ int ChooseArm(const Spine& spine, std::span<const Vec3d> points, std::span<const
 // well (within a quarter of a tolerance in all), the thesis' rule: the one nearest the spine line.
 // A real leg's segments hold their lengths to a few mm; another limb's markers or a foot's
 // neighbours (heel, thigh and shank markers) fit a shell only by chance, anywhere within it.
-// How far a leg's segments are from its shells: sum over the segments of (length - taught) over
-// the segment's tolerance, squared.
+// How far a chain's segments are from its shells: sum over the segments of (length - taught) over
+// the segment's tolerance, squared (the segments up to the first joint the chain lacks).
+double ChainMisfit(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
+                   std::span<const Vec3d> points, const Chain& chain);
+// ChainMisfit of a leg (hip -> knee -> ankle -> metatarsal).
 double LegMisfit(const Vec3d& hip, std::span<const double, 3> segment_mm, std::span<const double, 3> tolerance_mm,
                  std::span<const Vec3d> points, const Chain& leg);
 int ChooseLeg(const Spine& spine, const Vec3d& hip, std::span<const double, 3> segment_mm,
@@ -149,6 +152,11 @@ int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis
 // distance (+- its tolerance) from the elbow; the best band distance wins, or, when the band's
 // last state predicts the partner (`expected_partner_mm`), the nearest point within `gate_mm` of
 // that prediction (none there: the best band distance again). -1 when none.
+// How well two points fit a wrist band, in tolerances squared: their distance against the band's
+// width, and each one's distance from the elbow against the elbow-wrist distance (a finger marker
+// beside a band marker makes a pair of about the band's width, but lies farther from the elbow).
+double WristBandMisfit(const Vec3d& elbow_mm, const Vec3d& a_mm, const Vec3d& b_mm, double band_mm, double band_tolerance_mm,
+                       double elbow_wrist_mm, double elbow_wrist_tolerance_mm);
 int32_t FindWristBandPartner(std::span<const Vec3d> points, std::span<const int32_t> free_points, int32_t wrist_point,
                              int32_t elbow_point, const Vec3d& elbow_mm, double band_mm, double band_tolerance_mm,
                              double elbow_wrist_mm, double elbow_wrist_tolerance_mm,

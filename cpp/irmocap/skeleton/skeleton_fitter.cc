@@ -424,18 +424,26 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
         // Of the banded chains, those whose pair fits the band best: its width, and both markers at
         // the elbow-wrist distance (a finger marker beside a band marker is farther from the elbow).
         auto band_misfit = [&](const fitting::Chain& c) {
-          const Vec3d& a = c.Position(points, 1);
-          const Vec3d& b = points[static_cast<size_t>(band_partner(c))];
-          const Vec3d& e = c.Position(points, 0);
-          const double width = (glm::length(a - b) - d.wrist_band_mm) / config_.WristBandTolerance();
-          const double to_a = (glm::length(a - e) - d.elbow_wrist_mm) / arm_tolerances[1];
-          const double to_b = (glm::length(b - e) - d.elbow_wrist_mm) / arm_tolerances[1];
-          return width * width + to_a * to_a + to_b * to_b;
+          return fitting::WristBandMisfit(c.Position(points, 0), c.Position(points, 1),
+                                          points[static_cast<size_t>(band_partner(c))], d.wrist_band_mm,
+                                          config_.WristBandTolerance(), d.elbow_wrist_mm, arm_tolerances[1]);
         };
         constexpr double kSameFit = 0.25 * 0.25;  // squared, in tolerances
         double least = std::numeric_limits<double>::infinity();
         for (const fitting::Chain& c : arms) least = std::min(least, band_misfit(c));
         std::erase_if(arms, [&](const fitting::Chain& c) { return band_misfit(c) > least + kSameFit; });
+      }
+      // As for the legs: of the chains left, those whose segments fit the arm's best (a finger
+      // marker lies in the elbow's shell, a hand's length beyond the wrist); the thesis' rule
+      // (farthest from the spine) among them.
+      {
+        constexpr double kSameFit = 0.25 * 0.25;  // squared, in tolerances
+        auto misfit = [&](const fitting::Chain& c) {
+          return fitting::ChainMisfit(shoulder, arm_segments, arm_tolerances, points, c);
+        };
+        double least = std::numeric_limits<double>::infinity();
+        for (const fitting::Chain& c : arms) least = std::min(least, misfit(c));
+        std::erase_if(arms, [&](const fitting::Chain& c) { return misfit(c) > least + kSameFit; });
       }
       arm = fitting::ChooseArm(spine, points, arms);
     }
@@ -558,14 +566,17 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   const double gate = config_.identity_gate_mm;
   // Where the band's markers would be had the band moved with the elbow.
   const Vec3d moved = elbow - band.elbow;
-  // Which of the band's markers a point is: the nearer one's place, moved with the elbow; where
-  // neither lies within half the band of its place so moved (a wrong point taken for the elbow),
-  // the nearer one's place as it was.
-  auto nearer_followed = [&](const Vec3d& p) {
+  // Which of the band's markers a point is (0: the followed one, 1: the other): the one whose place,
+  // moved with the elbow, lies within half the band of it; failing that (a wrong point taken for
+  // the elbow), whose place as it was does. -1: neither (a forearm or finger marker the chain took).
+  auto band_identity = [&](const Vec3d& p) -> int {
+    if (!recent) return -1;
     const double half_band = 0.5 * glm::length(band.marker[1] - band.marker[0]);
-    const double d0 = glm::length(p - (band.marker[0] + moved)), d1 = glm::length(p - (band.marker[1] + moved));
-    if (std::min(d0, d1) <= half_band) return d0 <= d1;
-    return glm::length(p - band.marker[0]) <= glm::length(p - band.marker[1]);
+    for (const Vec3d& shift : {moved, Vec3d(0.0)}) {
+      const double d0 = glm::length(p - (band.marker[0] + shift)), d1 = glm::length(p - (band.marker[1] + shift));
+      if (std::min(d0, d1) <= half_band) return d0 <= d1 ? 0 : 1;
+    }
+    return -1;
   };
   // This frame's band markers: `seen` (the chain's, or with the chain's hidden, a free point where
   // the band's last state puts one of them) and its partner.
@@ -585,12 +596,12 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     }
     if (seen < 0) return;
   }
-  const Vec3d& seen_mm = points[static_cast<size_t>(seen)];
   int32_t partner = -1;
   if (!arm.IsStandIn(1)) {
-    const size_t k = recent && !nearer_followed(seen_mm) ? 1 : 0;
+    const Vec3d& seen_mm = points[static_cast<size_t>(seen)];
+    const int k = band_identity(seen_mm);
     std::optional<Vec3d> expected_partner;
-    if (recent) expected_partner = band.marker[1 - k] + (seen_mm - band.marker[k]);
+    if (k >= 0) expected_partner = band.marker[1 - k] + (seen_mm - band.marker[k]);
     // The band's width as last measured: a strap that slides along the forearm changes it (20 mm
     // over a child's trial); the static's width starts it.
     const double band_mm = recent ? glm::length(band.marker[1] - band.marker[0]) : d.wrist_band_mm;
@@ -604,32 +615,67 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     fit_.predicted[wrist] = predicted;
     chain_position_[wrist] = position;
   };
-  if (partner >= 0) {
-    // Both seen: the followed marker is the one nearer its last place (the chain's, afresh).
-    const Vec3d& partner_mm = points[static_cast<size_t>(partner)];
-    const bool partner_followed = recent && nearer_followed(partner_mm) && !nearer_followed(seen_mm);
-    const int32_t followed = partner_followed ? partner : seen, other = partner_followed ? seen : partner;
+  auto start_band = [&](int32_t followed, int32_t other) {
     band = BandMemory{{points[static_cast<size_t>(followed)], points[static_cast<size_t>(other)]}, elbow, frame_index, true};
     fit_.wrist_band_partner[side] = other;
     output(followed, band.marker[0], false);
+  };
+  const int seen_id = band_identity(points[static_cast<size_t>(seen)]);
+  const int partner_id = partner >= 0 ? band_identity(points[static_cast<size_t>(partner)]) : -1;
+  if (partner >= 0 && seen_id >= 0 && partner_id >= 0 && seen_id != partner_id) {
+    // Both seen where the band was: the followed one stays the wrist.
+    if (seen_id == 0) start_band(seen, partner);
+    else start_band(partner, seen);
     return;
   }
-  if (!recent) {  // one marker and no band state yet: the marker seen is the wrist
-    if (seen != arm.points[1]) output(seen, seen_mm, false);
+  // The chain's marker and its partner are not where the band was, or only one of them is: a
+  // pair that fits the band better than the remembered pair does now is the band (the band
+  // started on a finger marker beside one band marker while the other was hidden).
+  if (partner >= 0 && recent && (seen_id < 0 || partner_id < 0 || seen_id == partner_id)) {
+    const Vec3d& one_mm = points[static_cast<size_t>(partner_id >= 0 ? partner : seen)];
+    const int k = partner_id >= 0 ? partner_id : std::max(seen_id, 0);
+    const Vec3d remembered_other = band.marker[static_cast<size_t>(1 - k)] + (one_mm - band.marker[static_cast<size_t>(k)]);
+    auto misfit = [&](const Vec3d& a, const Vec3d& b) {
+      return fitting::WristBandMisfit(elbow, a, b, d.wrist_band_mm, config_.WristBandTolerance(), d.elbow_wrist_mm,
+                                      config_.ArmTolerances()[1]);
+    };
+    constexpr double kClearlyBetter = 1.0;  // in tolerances squared
+    if (misfit(points[static_cast<size_t>(seen)], points[static_cast<size_t>(partner)]) + kClearlyBetter <
+        misfit(one_mm, remembered_other)) {
+      start_band(seen, partner);
+      return;
+    }
+  }
+  if (seen_id < 0 && partner_id < 0) {
+    // No band state, or neither point where it puts the band: afresh, the chain's marker. The band
+    // starts here with a partner beside it that makes a pair as the static taught (a ghost or a
+    // finger marker at about the band's width from it does not); otherwise the marker is the wrist.
+    constexpr double kBandStartMisfit = 1.0;  // in tolerances squared (WristBandMisfit)
+    if (partner >= 0 && fitting::WristBandMisfit(elbow, points[static_cast<size_t>(seen)],
+                                                 points[static_cast<size_t>(partner)], d.wrist_band_mm,
+                                                 config_.WristBandTolerance(), d.elbow_wrist_mm,
+                                                 config_.ArmTolerances()[1]) <= kBandStartMisfit) {
+      start_band(seen, partner);
+    } else if (seen != arm.points[1]) {
+      output(seen, points[static_cast<size_t>(seen)], false);
+    }
     return;
   }
-  // One seen: the band's state moves along with it; the followed marker is it, or where the
-  // band puts it (hidden: predicted).
-  const size_t k = nearer_followed(seen_mm) ? 0 : 1;
-  const Vec3d shift = seen_mm - band.marker[k];
-  band.marker[1 - k] += shift;
-  band.marker[k] = seen_mm;
+  // One band marker seen (the other hidden, or a point that is not the band's): the band's state
+  // moves along with it; the followed marker is it, or where the band puts it (predicted).
+  const bool seen_is_band = seen_id >= 0 && (partner_id < 0 || seen_id == partner_id);
+  const int32_t one = seen_is_band ? seen : partner;
+  const int k = seen_is_band ? seen_id : partner_id;
+  const Vec3d& one_mm = points[static_cast<size_t>(one)];
+  const Vec3d shift = one_mm - band.marker[static_cast<size_t>(k)];
+  band.marker[static_cast<size_t>(1 - k)] += shift;
+  band.marker[static_cast<size_t>(k)] = one_mm;
   band.elbow = elbow;
   band.frame = frame_index;
   if (k == 0) {
-    output(seen, seen_mm, false);
+    output(one, one_mm, false);
   } else {
-    fit_.wrist_band_partner[side] = seen;
+    fit_.wrist_band_partner[side] = one;
     output(-1, band.marker[0], true);
   }
 }

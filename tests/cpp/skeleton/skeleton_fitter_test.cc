@@ -322,6 +322,8 @@ TEST(SkeletonFitter, ALegSegmentThatShrinksGraduallyKeepsItsMarkers) {
 
 // A second marker on the elbow band (the thesis' bands carry five): continuity keeps the elbow
 // on the marker it had, the thesis' rule alone jumps to whichever lies farther from the body.
+// Both markers fit the arm's segments alike: they lie on the circle about the shoulder-wrist axis
+// through the elbow marker (a chain that fits the segments better is chosen before the rule).
 TEST(SkeletonFitter, ContinuityKeepsTheElbowOnItsBandMarker) {
   const SyntheticActor actor;
   for (bool continuity : {true, false}) {
@@ -332,19 +334,48 @@ TEST(SkeletonFitter, ContinuityKeepsTheElbowOnItsBandMarker) {
     ActorFrame frame;
     actor.Pose(ActorMotion::kStanding, 0.0, &frame);
     const int32_t elbow = PointOf(frame, "l_elbow");
+    const Vec3d elbow_mm = frame.markers_mm[static_cast<size_t>(elbow)];
+    const Vec3d shoulder = *fitter.Fit(frame.markers_mm, 0).skeleton.Get(Joint::kLShoulder);
+    fitter.Reset();
+    const Vec3d wrist = frame.markers_mm[static_cast<size_t>(PointOf(frame, "l_wrist"))];
+    const Vec3d axis = glm::normalize(wrist - shoulder);
+    const Vec3d radial = (elbow_mm - shoulder) - axis * glm::dot(elbow_mm - shoulder, axis);
     const Vec3d left = frame.world_from_vest.rotation[0];
-    const Vec3d forward = frame.world_from_vest.rotation[2];
+    // Turned about the axis by an arc of `mm`, outwards (away from the body).
+    auto outwards = [&](double mm) {
+      const double angle = mm / glm::length(radial);
+      const Vec3d a = shoulder + Rigid3::RotationFromAxisAngle(axis * angle) * (elbow_mm - shoulder);
+      const Vec3d b = shoulder + Rigid3::RotationFromAxisAngle(axis * -angle) * (elbow_mm - shoulder);
+      return glm::dot(a - elbow_mm, left) > glm::dot(b - elbow_mm, left) ? a : b;
+    };
     std::vector<Vec3d> points = frame.markers_mm;
     // Frame 0: the band marker lies 25 mm outside the elbow marker: the rule picks it.
-    points.push_back(frame.markers_mm[static_cast<size_t>(elbow)] + 25.0 * left);
+    points.push_back(outwards(25.0));
     const int32_t band = static_cast<int32_t>(points.size() - 1);
     EXPECT_EQ(fitter.Fit(points, 0).point_of_joint[static_cast<size_t>(Joint::kLElbow)], band);
     // Frame 1: the band marker barely moved; the elbow marker slid outwards past it.
-    points[static_cast<size_t>(band)] = frame.markers_mm[static_cast<size_t>(elbow)] + 22.0 * left;
-    points[static_cast<size_t>(elbow)] += 35.0 * left + 10.0 * forward;
+    points[static_cast<size_t>(band)] = outwards(22.0);
+    points[static_cast<size_t>(elbow)] = outwards(60.0);
     const int32_t chosen = fitter.Fit(points, 1).point_of_joint[static_cast<size_t>(Joint::kLElbow)];
     EXPECT_EQ(chosen, continuity ? band : elbow) << (continuity ? "with" : "without") << " continuity";
   }
+}
+
+// A finger marker a hand's length beyond the wrist, inside the elbow's shell and farther from the
+// spine: the thesis' rule alone takes it; the chain whose segments fit the arm better is the arm.
+TEST(SkeletonFitter, AFingerMarkerInTheElbowsShellIsNotTheWrist) {
+  const SyntheticActor actor;
+  const MocapConfig config = actor.Config();
+  SkeletonFitter fitter(actor.Models(), config);
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  const int32_t wrist = PointOf(frame, "l_wrist");
+  const Vec3d wrist_mm = frame.markers_mm[static_cast<size_t>(wrist)];
+  const Vec3d elbow_mm = frame.markers_mm[static_cast<size_t>(PointOf(frame, "l_elbow"))];
+  const Vec3d left = frame.world_from_vest.rotation[0];
+  std::vector<Vec3d> points = frame.markers_mm;
+  points.push_back(wrist_mm + 0.6 * config.ArmTolerances()[1] * glm::normalize(wrist_mm - elbow_mm) + 10.0 * left);
+  EXPECT_EQ(fitter.Fit(points, 0).point_of_joint[static_cast<size_t>(Joint::kLWrist)], wrist);
 }
 
 // A two-marker wrist band: the wrist joint is one of its markers, the same one from frame to
