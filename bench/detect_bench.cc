@@ -115,7 +115,7 @@ Frameset Render(int width, int height, int blobs, uint64_t seed) {
 
 // `singles` isolated markers plus `merged` pairs whose discs touch or overlap (centres 1.5-2.2
 // radii apart, at one depth): 50 blobs of which 10 merged = (40, 10), 60 markers.
-Frameset RenderMerged(int width, int height, int singles, int merged, uint64_t seed) {
+Frameset RenderMerged(int width, int height, int singles, int merged, uint64_t seed, double margin_px = 8.0) {
   Rig rig({BenchCamera("cam0", width, height, kFocalPx, 3500.0)});
   SyntheticOptions options;
   options.seed = seed;
@@ -126,7 +126,7 @@ Frameset RenderMerged(int width, int height, int singles, int merged, uint64_t s
   Frameset set;
   for (int f = 0; f < kFramesPerConfig; ++f) {
     auto markers = SeparatedMarkers(rig[0], singles + merged, seed * 1000 + static_cast<uint64_t>(f), kMinDistancePx,
-                                    8.0, 2800.0, 4200.0);
+                                    margin_px, 2800.0, 4200.0);
     for (int i = 0; i < merged; ++i) {
       const Vec3d in_cam = rig[0].cam_from_world * markers[static_cast<size_t>(i)];
       const double radius_px = kFocalPx * 7.0 / in_cam.z;
@@ -218,6 +218,39 @@ Accuracy Score(const std::vector<std::vector<BlobTruth>>& truth, const std::vect
   return a;
 }
 
+// --centres: every centre the detector reports on scenes that take every path of the splitter
+// (touching pairs and triples, blobs the image edge cuts, the mask's walls, crescents, predicted
+// markers), printed in full precision, to compare two builds' output line by line.
+int PrintCentres() {
+  std::vector<Marker2D> markers;
+  size_t scene = 0;
+  auto print = [&](const ImageView& image, BlobDetector& detector, const std::vector<Vec2d>* predicted) {
+    detector.Detect(image, nullptr, &markers, predicted);
+    for (const Marker2D& m : markers)
+      std::printf("%zu %.17g %.17g area %.17g flux %.17g u %.17g merged %d split %d truncated %d\n", scene, m.pixel.x,
+                  m.pixel.y, m.area_px, m.flux, m.uncertainty_px, m.merged, m.split, m.truncated);
+    ++scene;
+  };
+  for (uint64_t seed = 99; seed < 107; ++seed) {
+    for (const Frameset& set : {RenderMerged(640, 480, 40, 10, seed), RenderMerged(640, 480, 20, 60, seed, -2.0),
+                                RenderMerged(1280, 1024, 50, 150, seed)}) {
+      BlobDetector plain, crescents(BlobDetectorOptions{.crescents = true});
+      for (size_t f = 0; f < set.images.size(); ++f) {
+        std::vector<Vec2d> truth;
+        for (const BlobTruth& b : set.truth[f]) truth.push_back(b.pixel);
+        print(set.images[f].View(), plain, nullptr);
+        print(set.images[f].View(), crescents, nullptr);
+        print(set.images[f].View(), plain, &truth);
+      }
+    }
+  }
+  const ReflectionScene reflections = RenderWithReflections(640, 480, 80, 77);
+  BlobDetector masked;
+  masked.set_mask(reflections.mask);
+  for (const FrameBuffer& image : reflections.set.images) print(image.View(), masked, nullptr);
+  return 0;
+}
+
 }  // namespace
 }  // namespace irmocap::bench
 
@@ -227,6 +260,8 @@ int main(int argc, char** argv) {
   const bool quick = HasFlag(argc, argv, "--quick");
   const double seconds = quick ? 0.15 : 0.8;  // per method and config
   const int threshold = BlobDetectorOptions{}.threshold;
+
+  if (HasFlag(argc, argv, "--centres")) return PrintCentres();
 
   // --profile WxHxN [--seconds S] [--merged]: only irmocap on that config, for perf record / perf stat.
   if (const char* spec = FlagValue(argc, argv, "--profile", nullptr)) {
