@@ -40,6 +40,73 @@ inline int FindBackground(const uint8_t* row, int x, int width, uint8_t threshol
   return width;
 }
 
+// A run's integer sums: weight (grey - threshold + 1), weight * x, weight * x^2, and its brightest grey.
+struct RunSums {
+  int64_t w = 0, wx = 0, wxx = 0;
+  uint8_t peak = 0;
+};
+
+// The run that starts at x0 (row[x0] >= threshold) and ends before `limit`: its end, and its sums.
+inline int MeasureRun(const uint8_t* row, int x0, int limit, int width, uint8_t threshold, RunSums* sums) {
+#if defined(__SSE2__)
+  // Most runs of a marker are shorter than 16 pixels: one load gives the run's end and its sums
+  // (no loop whose exit the branch predictor misses). The sums are integers, exact in any order.
+  if (x0 + 16 <= width) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x0));
+    const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
+    unsigned background = ~static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v))) & 0xFFFFu;
+    if (limit - x0 < 16) background |= 0xFFFFu << (limit - x0);  // masked pixels end the run too
+    if (background != 0) {
+      const int length = __builtin_ctz(background);
+      const __m128i lane = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+      const __m128i in_run = _mm_cmpgt_epi8(_mm_set1_epi8(static_cast<char>(length)), lane);
+      const __m128i grey = _mm_and_si128(v, in_run);
+      const __m128i weight = _mm_and_si128(_mm_subs_epu8(v, _mm_set1_epi8(static_cast<char>(threshold - 1))), in_run);
+      const __m128i zero = _mm_setzero_si128();
+      const __m128i sad = _mm_sad_epu8(weight, zero);
+      const __m128i w_lo = _mm_unpacklo_epi8(weight, zero), w_hi = _mm_unpackhi_epi8(weight, zero);
+      const __m128i j_lo = _mm_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7), j_hi = _mm_setr_epi16(8, 9, 10, 11, 12, 13, 14, 15);
+      const __m128i jj_lo = _mm_setr_epi16(0, 1, 4, 9, 16, 25, 36, 49);
+      const __m128i jj_hi = _mm_setr_epi16(64, 81, 100, 121, 144, 169, 196, 225);
+      __m128i wj = _mm_add_epi32(_mm_madd_epi16(w_lo, j_lo), _mm_madd_epi16(w_hi, j_hi));
+      __m128i wjj = _mm_add_epi32(_mm_madd_epi16(w_lo, jj_lo), _mm_madd_epi16(w_hi, jj_hi));
+      wj = _mm_add_epi32(wj, _mm_shuffle_epi32(wj, _MM_SHUFFLE(1, 0, 3, 2)));
+      wj = _mm_add_epi32(wj, _mm_shuffle_epi32(wj, _MM_SHUFFLE(2, 3, 0, 1)));
+      wjj = _mm_add_epi32(wjj, _mm_shuffle_epi32(wjj, _MM_SHUFFLE(1, 0, 3, 2)));
+      wjj = _mm_add_epi32(wjj, _mm_shuffle_epi32(wjj, _MM_SHUFFLE(2, 3, 0, 1)));
+      __m128i peak = _mm_max_epu8(grey, _mm_srli_si128(grey, 8));
+      peak = _mm_max_epu8(peak, _mm_srli_si128(peak, 4));
+      peak = _mm_max_epu8(peak, _mm_srli_si128(peak, 2));
+      peak = _mm_max_epu8(peak, _mm_srli_si128(peak, 1));
+      // Pixel x0 + j: weight * x = weight * x0 + weight * j, weight * x^2 likewise.
+      const int64_t w = _mm_cvtsi128_si32(sad) + _mm_extract_epi16(sad, 4);
+      const int64_t sum_j = _mm_cvtsi128_si32(wj), sum_jj = _mm_cvtsi128_si32(wjj);
+      sums->w = w;
+      sums->wx = w * x0 + sum_j;
+      sums->wxx = w * x0 * x0 + 2 * sum_j * x0 + sum_jj;
+      sums->peak = static_cast<uint8_t>(_mm_cvtsi128_si32(peak) & 0xFF);
+      return x0 + length;
+    }
+  }
+#endif
+  const int x1 = FindBackground(row, x0, limit, threshold);
+  const int weight_offset = threshold - 1;
+  int64_t sw = 0, swx = 0, swxx = 0;
+  uint8_t peak = 0;
+  for (int i = x0; i < x1; ++i) {
+    const int64_t w = row[i] - weight_offset;
+    sw += w;
+    swx += w * i;
+    swxx += w * i * i;
+    if (row[i] > peak) peak = row[i];
+  }
+  sums->w = sw;
+  sums->wx = swx;
+  sums->wxx = swxx;
+  sums->peak = peak;
+  return x1;
+}
+
 }  // namespace
 
 void BlobDetectorOptions::Check() const {
@@ -130,7 +197,6 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
   moments_.clear();
   ++stats_.frames;
   const auto threshold = static_cast<uint8_t>(options_.threshold);
-  const int weight_offset = options_.threshold - 1;  // weight = grey - threshold + 1
   const bool masked = !mask_.empty();
   if (masked && walls_.capacity() < 4) walls_.reserve(4);  // (a copied detector has no spare room)
   if (masked && (mask_width_ != image.width || mask_height_ != image.height)) {
@@ -161,22 +227,15 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         if (span != spans_end) run_limit = span->x0;
       }
       const int x0 = x;
-      x = FindBackground(row, x, run_limit, threshold);
+      // Moments of this run: integer sums over the run (exact), converted once.
+      RunSums sums;
+      x = MeasureRun(row, x0, run_limit, image.width, threshold, &sums);
       const int x1 = x;
-      // Moments of this run.
-      // Integer sums over the run (exact), converted once.
       Moments m;
-      int64_t sw = 0, swx = 0, swxx = 0;
-      for (int i = x0; i < x1; ++i) {
-        const int64_t w = row[i] - weight_offset;
-        sw += w;
-        swx += w * i;
-        swxx += w * i * i;
-        if (row[i] > m.peak) m.peak = row[i];
-      }
-      m.w = static_cast<double>(sw);
-      m.wx = static_cast<double>(swx);
-      m.wxx = static_cast<double>(swxx);
+      m.peak = sums.peak;
+      m.w = static_cast<double>(sums.w);
+      m.wx = static_cast<double>(sums.wx);
+      m.wxx = static_cast<double>(sums.wxx);
       m.wy = m.w * y;
       m.wyy = m.w * y * y;
       m.wxy = m.wx * y;
