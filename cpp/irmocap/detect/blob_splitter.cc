@@ -72,7 +72,7 @@ void BlobSplitter::Reserve(double max_area_px) {
   max_pixels_ = static_cast<size_t>(std::max(16.0, max_area_px));
   // Pixel lists padded to a multiple of 4 (SIMD); the grid holds the box grown by a border of 1
   // and rows padded to a multiple of 4, for boxes of up to 4 max_pixels_.
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->reserve(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
+  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
   stack_.reserve(max_pixels_);
   const size_t grid = 4 * max_pixels_ + 8 * static_cast<size_t>(std::sqrt(4.0 * static_cast<double>(max_pixels_))) + 64;
   grid_.reserve(grid);
@@ -98,9 +98,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   grid_width_ = (w + 2 + 3) & ~3;
   grid_height_ = h + 2;
   grid_.assign(static_cast<size_t>(grid_width_) * static_cast<size_t>(grid_height_), 0);
-  // Sized for the whole box (within the reserve), filled by index, cut to size at the end.
-  const size_t most = static_cast<size_t>(w) * static_cast<size_t>(h) + 4;
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(most);
+  // The lists are sized for the largest box (Reserve) and filled by index; padded_pixels_ ends them.
   size_t n = 0;
   float *xs = px_.data(), *ys = py_.data(), *ws = pw_.data(), *cs = pc_.data();  // (locals: no reloads)
   uint8_t* grid = grid_.data();
@@ -122,8 +120,19 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
         if (row[x] >= threshold && !mask->Masked(x, y)) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
       continue;
     }
-    for (int x = box.x0; x <= box.x1; ++x)
-      if (row[x] >= threshold) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
+    // Every pixel is written, and kept (n advances) when foreground: no branch on the pixel.
+    const int gy = y - box.y0 + 1;
+    uint8_t* grid_row = grid + gy * grid_width + 1;
+    for (int gx = 1, x = box.x0; x <= box.x1; ++x, ++gx) {
+      const int weight = row[x] - threshold + 1;
+      const int foreground = weight > 0 ? 1 : 0;
+      grid_row[gx - 1] = static_cast<uint8_t>(std::min(255, weight) * foreground);
+      xs[n] = static_cast<float>(gx);
+      ys[n] = static_cast<float>(gy);
+      ws[n] = static_cast<float>(weight);
+      cs[n] = 1.0f;
+      n += static_cast<size_t>(foreground);
+    }
   }
   if (static_cast<int>(n) != area_px) {
     // Another blob reaches into the box: flood fill from the seed (8-connected, as the
@@ -155,7 +164,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     xs[n] = ys[n] = ws[n] = cs[n] = 0.0f;
     ++n;
   }
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(n);
+  padded_pixels_ = n;
   foreground_.resize(grid_.size());
   for (size_t k = 0; k < grid_.size(); ++k) foreground_[k] = grid_[k] != 0 ? 1.0f : 0.0f;
   // The image edges the box touches (the image ends half a pixel beyond its outer pixels).
@@ -192,7 +201,7 @@ void BlobSplitter::WindowSumsOfAPair(float nx, float ny, float offset, float cut
   const __m128 distance = _mm_set1_ps(cut_a + cut_b);  // the two cuts meet on the line
   const __m128 ca = _mm_add_ps(half, _mm_set1_ps(cut_a)), cb = _mm_add_ps(half, _mm_set1_ps(cut_b));
   __m128 w_a = zero, x_a = zero, y_a = zero, area_a = zero, w_b = zero, x_b = zero, y_b = zero, area_b = zero;
-  for (size_t i = 0; i < px_.size(); i += 4) {
+  for (size_t i = 0; i < padded_pixels_; i += 4) {
     const __m128 x = _mm_loadu_ps(&px_[i]), y = _mm_loadu_ps(&py_[i]), w = _mm_loadu_ps(&pw_[i]), c = _mm_loadu_ps(&pc_[i]);
     const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, n_x), _mm_mul_ps(y, n_y)), origin);  // from a toward b
     const __m128 v = _mm_sub_ps(distance, u);                                                 // from b toward a
@@ -238,7 +247,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
     before[a][0] = before[a][1] = discs[a].x;
     before[a][2] = before[a][3] = discs[a].y;
   }
-  const size_t padded = px_.size();
+  const size_t padded = padded_pixels_;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
@@ -425,11 +434,11 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
     if (weight[i] < dimmest_peak) continue;
     const int k = static_cast<int>(gy[i]) * gw + static_cast<int>(gx[i]);
     const int v = grid[k];
-    bool is_peak = true;
-    for (int j = 0; j < 8 && is_peak; ++j) {
-      const int n = grid[k + offsets[j]];
-      is_peak = n < v || (n == v && j >= 4);  // j < 4: the neighbour comes earlier in raster order
-    }
+    // Above every neighbour earlier in raster order, at least level with every later one (one
+    // test, no branch per neighbour: which neighbour ends the test is unpredictable).
+    const uint8_t* c = grid + k;
+    const bool is_peak = ((c[offsets[0]] < v) & (c[offsets[1]] < v) & (c[offsets[2]] < v) & (c[offsets[3]] < v) &
+                          (c[offsets[4]] <= v) & (c[offsets[5]] <= v) & (c[offsets[6]] <= v) & (c[offsets[7]] <= v)) != 0;
     if (is_peak) peaks_.push_back(k);
   }
   if (peaks_.size() < 2) return;
@@ -521,7 +530,10 @@ void BlobSplitter::ComputeMoments() {
   m.major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
 }
 
-bool BlobSplitter::BlobHasAWaist() const { return HasAWaist(moments_.cx, moments_.cy, moments_.major_angle); }
+bool BlobSplitter::BlobHasAWaist() const {
+  if (waist_ < 0) waist_ = HasAWaist(moments_.cx, moments_.cy, moments_.major_angle) ? 1 : 0;  // once per Split
+  return waist_ != 0;
+}
 
 bool BlobSplitter::HasAWaist(double cx, double cy, double major_angle) const {
   // The blob's width along its long axis (pixels per 1 px bin, smoothed over three bins: a
@@ -569,7 +581,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   // heaviest at its chord), through its outermost pixels there.
   const double cx = moments_.cx, cy = moments_.cy, major_angle = moments_.major_angle;
   // Touching markers leave a waist between them; a disc cut by a line has none.
-  if (HasAWaist(cx, cy, major_angle)) return false;
+  if (BlobHasAWaist()) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
   double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
   for (size_t i = 0; i < num_pixels_; ++i) {
@@ -600,15 +612,23 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   }
   if (brightest_at_line < 0.4f * brightest) return false;
   const Edge wall{nx, ny, line};
-  // Beyond the line the image holds no evidence (the limb hides what is there).
-  evidence_.assign(grid_.size(), 1.0f);
-  for (int gy = 0; gy < grid_height_; ++gy)
-    for (int gx = 0; gx < grid_width_; ++gx) {
-      const size_t k = static_cast<size_t>(gy * grid_width_ + gx);
-      if ((!in_image_.empty() && in_image_[k] == 0.0f) || gx * nx + gy * ny > wall.c) evidence_[k] = 0.0f;
-    }
-  in_image_.swap(evidence_);
-  edges_.push_back(wall);
+  // Beyond the line the image holds no evidence (the limb hides what is there). Only the
+  // mismatch of the explanation (consider) needs it.
+  if (consider) {
+    evidence_.assign(grid_.size(), 1.0f);
+    for (int gy = 0; gy < grid_height_; ++gy)
+      for (int gx = 0; gx < grid_width_; ++gx) {
+        const size_t k = static_cast<size_t>(gy * grid_width_ + gx);
+        if ((!in_image_.empty() && in_image_[k] == 0.0f) || gx * nx + gy * ny > wall.c) evidence_[k] = 0.0f;
+      }
+    in_image_.swap(evidence_);
+    edges_.push_back(wall);
+  }
+  auto restore = [&] {
+    if (!consider) return;
+    edges_.pop_back();
+    in_image_.swap(evidence_);
+  };
   // The centre: a circle fitted (algebraically, Kasa) to the blob's outline away from the line,
   // the arc the limb leaves. Outline pixels lie about half a pixel inside the threshold
   // contour all round: that shrinks the circle, it does not move its centre.
@@ -625,8 +645,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
     sxz += x * z, syz += y * z, sz += z;
   }
   if (s1 < 8.0) {  // too little arc to fit
-    edges_.pop_back();
-    in_image_.swap(evidence_);
+    restore();
     return false;
   }
   // [x y 1] [D E F]^T = -(x^2 + y^2), least squares: the 3 x 3 normal equations (Cramer).
@@ -646,8 +665,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   const double centre_x = -0.5 * solution[0], centre_y = -0.5 * solution[1];
   const double outline_radius_sq = centre_x * centre_x + centre_y * centre_y - solution[2];
   if (std::abs(det) <= 1e-9 || !(outline_radius_sq > 0.0)) {
-    edges_.pop_back();
-    in_image_.swap(evidence_);
+    restore();
     return false;
   }
   Disc disc{centre_x, centre_y, std::sqrt(outline_radius_sq) + 0.5};  // the outline pixels' centres lie inside
@@ -673,8 +691,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
     trial_.assign(1, disc);
     Consider(best_mismatch, true);
   }
-  edges_.pop_back();
-  in_image_.swap(evidence_);
+  restore();
   return plausible;
 }
 
@@ -684,10 +701,11 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   const size_t box_area = static_cast<size_t>(box.x1 - box.x0 + 1) * static_cast<size_t>(box.y1 - box.y0 + 1);
   if (box.x1 < box.x0 || box.y1 < box.y0 || box_area > 4 * max_pixels_) return false;
   // A copied splitter has empty buffers (vector copies keep no spare room): reserve on first use.
-  if (px_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
+  if (stack_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
   CollectPixels(image, threshold, box, seed_x, seed_y, area_px, hints.mask, hints.walls);
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
   ComputeMoments();
+  waist_ = -1;
 
   best_.clear();
   best_score_ = std::numeric_limits<double>::infinity();

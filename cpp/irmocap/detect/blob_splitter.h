@@ -124,7 +124,7 @@ class BlobSplitter {
   bool HasAWaist(double cx, double cy, double major_angle) const;
   // The blob's weighted centroid and second moments, into moments_ (once per Split).
   void ComputeMoments();
-  bool BlobHasAWaist() const;
+  bool BlobHasAWaist() const;  // HasAWaist at the blob's moments, computed once per Split
   // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
   bool FitDiscs(std::vector<Disc>& discs) const;
   // FitDiscs' sums for two discs and no image edge (the common case), in one pass.
@@ -137,8 +137,9 @@ class BlobSplitter {
   size_t max_pixels_ = 1024;
   // The blob's pixels in grid coordinates (x, y), weight (grey - threshold + 1) and count (1;
   // 0 for the padding to a multiple of 4).
-  std::vector<float> px_, py_, pw_, pc_;
+  std::vector<float> px_, py_, pw_, pc_;  // sized for the largest box (Reserve)
   size_t num_pixels_ = 0;
+  size_t padded_pixels_ = 0;        // num_pixels_ rounded up to a multiple of 4
   struct Moments {
     double cx = 0, cy = 0;          // weighted centroid, grid coordinates
     double major = 0, minor = 0;    // second moments along the principal axes (px^2)
@@ -154,6 +155,7 @@ class BlobSplitter {
   double best_score_ = 0.0;         // of best_: mismatch plus the tolls for its discs and wall
   bool best_cut_by_a_wall_ = false; // best_ is one disc behind an occluding line
   bool peaks_distinct_ = false;     // PeakStarts found two or more distinct brightness peaks
+  mutable int waist_ = -1;          // BlobHasAWaist's answer for this Split (-1: not asked yet)
   int grid_width_ = 0, grid_height_ = 0;
   std::vector<int32_t> stack_;      // flood fill
   std::vector<Disc> best_, trial_;
