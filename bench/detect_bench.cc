@@ -263,7 +263,7 @@ int main(int argc, char** argv) {
 
   if (HasFlag(argc, argv, "--centres")) return PrintCentres();
 
-  // --profile WxHxN [--seconds S] [--merged]: only irmocap on that config, for perf record / perf stat.
+  // --profile WxHxN [--seconds S] [--merged] [--no-split]: only irmocap on that config, for perf record / perf stat.
   if (const char* spec = FlagValue(argc, argv, "--profile", nullptr)) {
     int w = 0, h = 0, n = 0;
     if (std::sscanf(spec, "%dx%dx%d", &w, &h, &n) != 3) {
@@ -272,7 +272,7 @@ int main(int argc, char** argv) {
     }
     const bool merged = HasFlag(argc, argv, "--merged");  // n blobs of which n / 5 merged pairs
     const Frameset set = merged ? RenderMerged(w, h, n - n / 5, n / 5, 99) : Render(w, h, n, 1);
-    BlobDetector detector;
+    BlobDetector detector(BlobDetectorOptions{.split_merged = !HasFlag(argc, argv, "--no-split")});
     std::vector<Marker2D> markers;
     size_t k = 0;
     const auto t = Summarize(TimeCalls([&] { detector.Detect(set.images[k++ % set.images.size()].View(), nullptr, &markers); }, 20, 50,

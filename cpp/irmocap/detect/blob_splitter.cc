@@ -80,7 +80,7 @@ void BlobSplitter::Reserve(double max_area_px) {
   in_image_.reserve(grid);
   evidence_.reserve(grid);
   edges_.reserve(kMaxEdges + 1);  // (+1: a crescent's occluding line)
-  peaks_.reserve(max_pixels_);
+  peaks_.resize(max_pixels_);  // filled by index (PeakStarts)
   best_.reserve(8);
   trial_.reserve(8);
 }
@@ -379,7 +379,15 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
   const __m128 sign = _mm_set1_ps(-0.0f);
   const __m128 step = _mm_set_ps(3.0f, 2.0f, 1.0f, 0.0f);
   __m128 acc = zero;
-  for (int gy = 0; gy < grid_height_; ++gy) {
+  // The grid's first and last rows hold no foreground: where no disc reaches them (with a margin
+  // far beyond rounding) every cell adds exactly 0.
+  auto reached = [&](int gy) {
+    for (size_t k = 0; k < k_count; ++k)
+      if (std::abs(gy - discs[k].y) <= discs[k].r + 0.5 + 1e-3) return true;
+    return false;
+  };
+  const int first_row = reached(0) ? 0 : 1, last_row = reached(grid_height_ - 1) ? grid_height_ - 1 : grid_height_ - 2;
+  for (int gy = first_row; gy <= last_row; ++gy) {
     const float* row = &foreground_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
     const float* inside = in_image_.empty() ? nullptr : &in_image_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
     for (int gx = 0; gx < grid_width_; gx += 4) {
@@ -423,7 +431,8 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   // top gives one). The grid's border of zeros needs no bounds checks.
   const int gw = grid_width_;
   const int offsets[8] = {-gw - 1, -gw, -gw + 1, -1, 1, gw - 1, gw, gw + 1};
-  peaks_.clear();
+  size_t num_peaks = 0;
+  int32_t* peaks = peaks_.data();  // room for every pixel (Reserve; num_pixels_ <= max_pixels_)
   // A marker's peak is at least a quarter of the brightest: dimmer pixels are its flanks.
   const float *weight = pw_.data(), *gx = px_.data(), *gy = py_.data();  // (locals: no reloads in the loop)
   const uint8_t* grid = grid_.data();
@@ -431,27 +440,28 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   for (size_t i = 0; i < num_pixels_; ++i) brightest = std::max(brightest, weight[i]);
   const float dimmest_peak = 0.25f * brightest;
   for (size_t i = 0; i < num_pixels_; ++i) {
-    if (weight[i] < dimmest_peak) continue;
     const int k = static_cast<int>(gy[i]) * gw + static_cast<int>(gx[i]);
     const int v = grid[k];
     // Above every neighbour earlier in raster order, at least level with every later one (one
     // test, no branch per neighbour: which neighbour ends the test is unpredictable).
     const uint8_t* c = grid + k;
     const bool is_peak = ((c[offsets[0]] < v) & (c[offsets[1]] < v) & (c[offsets[2]] < v) & (c[offsets[3]] < v) &
-                          (c[offsets[4]] <= v) & (c[offsets[5]] <= v) & (c[offsets[6]] <= v) & (c[offsets[7]] <= v)) != 0;
-    if (is_peak) peaks_.push_back(k);
+                          (c[offsets[4]] <= v) & (c[offsets[5]] <= v) & (c[offsets[6]] <= v) & (c[offsets[7]] <= v) &
+                          (weight[i] >= dimmest_peak)) != 0;
+    peaks[num_peaks] = k;  // kept when a peak
+    num_peaks += is_peak ? 1 : 0;
   }
-  if (peaks_.size() < 2) return;
-  std::sort(peaks_.begin(), peaks_.end(), [&](int32_t a, int32_t b) { return grid_[static_cast<size_t>(a)] > grid_[static_cast<size_t>(b)]; });
+  if (num_peaks < 2) return;
+  std::sort(peaks, peaks + num_peaks, [&](int32_t a, int32_t b) { return grid_[static_cast<size_t>(a)] > grid_[static_cast<size_t>(b)]; });
   // A peak is a marker of its own when the dip on the straight way to every brighter distinct
   // peak falls below 3/4 of its height above the threshold (noise on a flat top does not).
   size_t distinct = 0;
-  for (size_t i = 0; i < peaks_.size(); ++i) {
-    const int px = peaks_[i] % gw, py = peaks_[i] / gw;
-    const double height = grid_[static_cast<size_t>(peaks_[i])];
+  for (size_t i = 0; i < num_peaks; ++i) {
+    const int px = peaks[i] % gw, py = peaks[i] / gw;
+    const double height = grid_[static_cast<size_t>(peaks[i])];
     bool own = true;
     for (size_t j = 0; j < distinct && own; ++j) {
-      const int qx = peaks_[j] % gw, qy = peaks_[j] / gw;
+      const int qx = peaks[j] % gw, qy = peaks[j] / gw;
       const int steps = 2 * std::max(std::abs(qx - px), std::abs(qy - py));
       double dip = height;
       for (int s = 1; s < steps; ++s) {
@@ -462,7 +472,7 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
       }
       own = dip < 0.75 * height;
     }
-    if (own) peaks_[distinct++] = peaks_[i];
+    if (own) peaks[distinct++] = peaks[i];
   }
   if (distinct < 2) return;
   peaks_distinct_ = true;
@@ -470,7 +480,7 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   // the peak pixel: fewer iterations).
   const double r = std::sqrt(static_cast<double>(num_pixels_) / (kPi * static_cast<double>(distinct)));
   for (size_t i = 0; i < distinct && static_cast<int>(i) < options_.max_markers; ++i) {
-    const int k = peaks_[i];
+    const int k = peaks[i];
     static constexpr int kDx[8] = {-1, 0, 1, -1, 1, -1, 0, 1}, kDy[8] = {-1, -1, -1, 0, 0, 1, 1, 1};  // of offsets[]
     double w = grid_[static_cast<size_t>(k)], wx = 0.0, wy = 0.0;
     for (int j = 0; j < 8; ++j) {
@@ -756,6 +766,14 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
         double worst = 1.0;  // a pixel this far outside every disc needs a disc of its own
         size_t at = num_pixels_;
         for (size_t i = 0; i < num_pixels_; ++i) {
+          // A pixel within a disc's reach (by the squared distance, with a margin far beyond
+          // rounding) is less than `worst` (>= 1) outside it: no square root needed.
+          bool within_reach = false;
+          for (const Disc& d : trial_) {
+            const double dx = px_[i] - d.x, dy = py_[i] - d.y;
+            within_reach = within_reach || dx * dx + dy * dy < (d.r + 1.0) * (d.r + 1.0) * (1.0 - 1e-9);
+          }
+          if (within_reach) continue;
           double outside = 1e9;
           for (const Disc& d : trial_)
             outside = std::min(outside, std::sqrt((px_[i] - d.x) * (px_[i] - d.x) + (py_[i] - d.y) * (py_[i] - d.y)) - d.r);
