@@ -9,6 +9,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__SSE2__) && defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define IRMOCAP_SPLITTER_AVX 1  // WindowSumsOfAPair has an AVX path, chosen at run time
+#endif
 
 namespace irmocap {
 namespace {
@@ -191,9 +195,98 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   }
 }
 
+#if defined(IRMOCAP_SPLITTER_AVX)
+namespace {
+
+// WindowSumsOfAPair's loop with 8 pixels per step (AVX, no FMA): each lane computes exactly what
+// the SSE loop computes, and each 4-pixel half is added to 4-lane sums in the SSE loop's order,
+// so the sums are the same to the bit. Returns the 8 sums' lanes (w, x, y, area of a; of b).
+// The low 4 pixels of v, then the high 4, added to a 4-lane sum: the SSE loop's order.
+__attribute__((target("avx"))) inline __m128 AddHalves(__m128 sum, __m256 v) {
+  return _mm_add_ps(_mm_add_ps(sum, _mm256_castps256_ps128(v)), _mm256_extractf128_ps(v, 1));
+}
+
+__attribute__((target("avx"))) void PairSumsAvx(const float* px, const float* py, const float* pw, const float* pc,
+                                                size_t padded, float nx, float ny, float offset, float cut_a,
+                                                float cut_b, __m128 sums[8]) {
+  const __m256 half = _mm256_set1_ps(0.5f), zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 n_x = _mm256_set1_ps(nx), n_y = _mm256_set1_ps(ny), origin = _mm256_set1_ps(offset);
+  const __m256 distance = _mm256_set1_ps(cut_a + cut_b);
+  const __m256 ca = _mm256_add_ps(half, _mm256_set1_ps(cut_a)), cb = _mm256_add_ps(half, _mm256_set1_ps(cut_b));
+  __m128 acc[8];
+  for (__m128& a : acc) a = _mm_setzero_ps();
+  size_t i = 0;
+  for (; i + 8 <= padded; i += 8) {
+    const __m256 x = _mm256_loadu_ps(px + i), y = _mm256_loadu_ps(py + i), w = _mm256_loadu_ps(pw + i),
+                 c = _mm256_loadu_ps(pc + i);
+    const __m256 u = _mm256_sub_ps(_mm256_add_ps(_mm256_mul_ps(x, n_x), _mm256_mul_ps(y, n_y)), origin);
+    const __m256 v = _mm256_sub_ps(distance, u);
+    const __m256 own_a = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_sub_ps(ca, u)));
+    const __m256 mirror_a = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_add_ps(ca, u)));
+    const __m256 own_b = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_sub_ps(cb, v)));
+    const __m256 mirror_b = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_add_ps(cb, v)));
+    const __m256 m_a = _mm256_mul_ps(own_a, mirror_a), m_b = _mm256_mul_ps(own_b, mirror_b);
+    const __m256 shift_a = _mm256_mul_ps(half, _mm256_sub_ps(own_a, mirror_a));
+    const __m256 shift_b = _mm256_mul_ps(half, _mm256_sub_ps(mirror_b, own_b));
+    const __m256 mw_a = _mm256_mul_ps(m_a, w), mw_b = _mm256_mul_ps(m_b, w);
+    acc[0] = AddHalves(acc[0], mw_a);
+    acc[1] = AddHalves(acc[1], _mm256_mul_ps(mw_a, _mm256_add_ps(x, _mm256_mul_ps(shift_a, n_x))));
+    acc[2] = AddHalves(acc[2], _mm256_mul_ps(mw_a, _mm256_add_ps(y, _mm256_mul_ps(shift_a, n_y))));
+    acc[3] = AddHalves(acc[3], _mm256_mul_ps(m_a, c));
+    acc[4] = AddHalves(acc[4], mw_b);
+    acc[5] = AddHalves(acc[5], _mm256_mul_ps(mw_b, _mm256_add_ps(x, _mm256_mul_ps(shift_b, n_x))));
+    acc[6] = AddHalves(acc[6], _mm256_mul_ps(mw_b, _mm256_add_ps(y, _mm256_mul_ps(shift_b, n_y))));
+    acc[7] = AddHalves(acc[7], _mm256_mul_ps(m_b, c));
+  }
+  if (i < padded) {  // a last 4 pixels: the SSE loop's step
+    const __m128 h = _mm_set1_ps(0.5f), z = _mm_setzero_ps(), o = _mm_set1_ps(1.0f);
+    const __m128 n_x4 = _mm_set1_ps(nx), n_y4 = _mm_set1_ps(ny);
+    const __m128 ca4 = _mm256_castps256_ps128(ca), cb4 = _mm256_castps256_ps128(cb);
+    const __m128 x = _mm_loadu_ps(px + i), y = _mm_loadu_ps(py + i), w = _mm_loadu_ps(pw + i), c = _mm_loadu_ps(pc + i);
+    const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, n_x4), _mm_mul_ps(y, n_y4)), _mm_set1_ps(offset));
+    const __m128 v = _mm_sub_ps(_mm256_castps256_ps128(distance), u);
+    const __m128 own_a = _mm_min_ps(o, _mm_max_ps(z, _mm_sub_ps(ca4, u)));
+    const __m128 mirror_a = _mm_min_ps(o, _mm_max_ps(z, _mm_add_ps(ca4, u)));
+    const __m128 own_b = _mm_min_ps(o, _mm_max_ps(z, _mm_sub_ps(cb4, v)));
+    const __m128 mirror_b = _mm_min_ps(o, _mm_max_ps(z, _mm_add_ps(cb4, v)));
+    const __m128 m_a = _mm_mul_ps(own_a, mirror_a), m_b = _mm_mul_ps(own_b, mirror_b);
+    const __m128 shift_a = _mm_mul_ps(h, _mm_sub_ps(own_a, mirror_a));
+    const __m128 shift_b = _mm_mul_ps(h, _mm_sub_ps(mirror_b, own_b));
+    const __m128 mw_a = _mm_mul_ps(m_a, w), mw_b = _mm_mul_ps(m_b, w);
+    acc[0] = _mm_add_ps(acc[0], mw_a);
+    acc[1] = _mm_add_ps(acc[1], _mm_mul_ps(mw_a, _mm_add_ps(x, _mm_mul_ps(shift_a, n_x4))));
+    acc[2] = _mm_add_ps(acc[2], _mm_mul_ps(mw_a, _mm_add_ps(y, _mm_mul_ps(shift_a, n_y4))));
+    acc[3] = _mm_add_ps(acc[3], _mm_mul_ps(m_a, c));
+    acc[4] = _mm_add_ps(acc[4], mw_b);
+    acc[5] = _mm_add_ps(acc[5], _mm_mul_ps(mw_b, _mm_add_ps(x, _mm_mul_ps(shift_b, n_x4))));
+    acc[6] = _mm_add_ps(acc[6], _mm_mul_ps(mw_b, _mm_add_ps(y, _mm_mul_ps(shift_b, n_y4))));
+    acc[7] = _mm_add_ps(acc[7], _mm_mul_ps(m_b, c));
+  }
+  for (int k = 0; k < 8; ++k) sums[k] = acc[k];
+}
+
+const bool kHasAvx = __builtin_cpu_supports("avx");
+
+}  // namespace
+#endif
+
 #if defined(__SSE2__)
 void BlobSplitter::WindowSumsOfAPair(float nx, float ny, float offset, float cut_a, float cut_b, double* sum_w,
                                      double* sum_x, double* sum_y, double* sum_a) const {
+  auto total = [](__m128 v) {
+    float lanes[4];
+    _mm_storeu_ps(lanes, v);
+    return static_cast<double>(lanes[0]) + lanes[1] + lanes[2] + lanes[3];
+  };
+#if defined(IRMOCAP_SPLITTER_AVX)
+  if (kHasAvx) {
+    __m128 sums[8];
+    PairSumsAvx(px_.data(), py_.data(), pw_.data(), pc_.data(), padded_pixels_, nx, ny, offset, cut_a, cut_b, sums);
+    sum_w[0] = total(sums[0]), sum_x[0] = total(sums[1]), sum_y[0] = total(sums[2]), sum_a[0] = total(sums[3]);
+    sum_w[1] = total(sums[4]), sum_x[1] = total(sums[5]), sum_y[1] = total(sums[6]), sum_a[1] = total(sums[7]);
+    return;
+  }
+#endif
   // Two discs, one line between them: disc b's coordinate along b -> a is the distance
   // between the centres minus disc a's coordinate along a -> b, so one dot product serves both.
   const __m128 half = _mm_set1_ps(0.5f), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
@@ -223,11 +316,6 @@ void BlobSplitter::WindowSumsOfAPair(float nx, float ny, float offset, float cut
     y_b = _mm_add_ps(y_b, _mm_mul_ps(mw_b, _mm_add_ps(y, _mm_mul_ps(shift_b, n_y))));
     area_b = _mm_add_ps(area_b, _mm_mul_ps(m_b, c));
   }
-  auto total = [](__m128 v) {
-    float lanes[4];
-    _mm_storeu_ps(lanes, v);
-    return static_cast<double>(lanes[0]) + lanes[1] + lanes[2] + lanes[3];
-  };
   sum_w[0] = total(w_a), sum_x[0] = total(x_a), sum_y[0] = total(y_a), sum_a[0] = total(area_a);
   sum_w[1] = total(w_b), sum_x[1] = total(x_b), sum_y[1] = total(y_b), sum_a[1] = total(area_b);
 }
