@@ -29,6 +29,8 @@ constexpr size_t kMaxEdges = 4;
 // How far a blob's centroid may lie from the one marker predicted inside it for the blob to be
 // taken for that marker alone (twice that for the centre of a disc behind a limb).
 constexpr double kOnePredictedMarkerPx = 0.35;
+// Zero cells after the grid's last row, so that 16 cells can be read from anywhere in it.
+constexpr size_t kGridSlack = 32;
 
 // The limit of the sequence x0, x1, x2 if it converges geometrically; x2 when it does not.
 inline double Aitken(double x0, double x1, double x2) {
@@ -79,7 +81,7 @@ void BlobSplitter::Reserve(double max_area_px) {
   for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
   stack_.reserve(max_pixels_);
   const size_t grid = 4 * max_pixels_ + 8 * static_cast<size_t>(std::sqrt(4.0 * static_cast<double>(max_pixels_))) + 64;
-  grid_.reserve(grid);
+  grid_.reserve(grid + kGridSlack);
   foreground_.reserve(grid);
   in_image_.reserve(grid);
   evidence_.reserve(grid);
@@ -101,7 +103,9 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   const int w = box.x1 - box.x0 + 1, h = box.y1 - box.y0 + 1;
   grid_width_ = (w + 2 + 3) & ~3;
   grid_height_ = h + 2;
-  grid_.assign(static_cast<size_t>(grid_width_) * static_cast<size_t>(grid_height_), 0);
+  grid_cells_ = static_cast<size_t>(grid_width_) * static_cast<size_t>(grid_height_);
+  grid_.assign(grid_cells_ + kGridSlack, 0);  // (zeros after the last row: PeakStarts reads 16 cells at a time)
+  raster_order_ = true;
   // The lists are sized for the largest box (Reserve) and filled by index; padded_pixels_ ends them.
   size_t n = 0;
   float *xs = px_.data(), *ys = py_.data(), *ws = pw_.data(), *cs = pc_.data();  // (locals: no reloads)
@@ -142,6 +146,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     // Another blob reaches into the box: flood fill from the seed (8-connected, as the
     // detector joins runs).
     std::fill(grid_.begin(), grid_.end(), uint8_t{0});
+    raster_order_ = false;
     n = 0;
     stack_.clear();
     auto push = [&](int x, int y) {
@@ -169,8 +174,8 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     ++n;
   }
   padded_pixels_ = n;
-  foreground_.resize(grid_.size());
-  for (size_t k = 0; k < grid_.size(); ++k) foreground_[k] = grid_[k] != 0 ? 1.0f : 0.0f;
+  foreground_.resize(grid_cells_);
+  for (size_t k = 0; k < grid_cells_; ++k) foreground_[k] = grid_[k] != 0 ? 1.0f : 0.0f;
   // The image edges the box touches (the image ends half a pixel beyond its outer pixels).
   edges_.clear();
   if (box.x0 == 0) edges_.push_back({-1.0, 0.0, -0.5});
@@ -185,7 +190,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   }
   in_image_.clear();  // empty: the whole grid lies inside the image and is seen
   if (edges_.empty() && mask == nullptr) return;
-  in_image_.assign(grid_.size(), 1.0f);
+  in_image_.assign(grid_cells_, 1.0f);
   for (int gy = 0; gy < grid_height_; ++gy) {
     for (int gx = 0; gx < grid_width_; ++gx) {
       const int x = box.x0 + gx - 1, y = box.y0 + gy - 1;
@@ -527,6 +532,32 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   float brightest = 0.0f;
   for (size_t i = 0; i < num_pixels_; ++i) brightest = std::max(brightest, weight[i]);
   const float dimmest_peak = 0.25f * brightest;
+#if defined(__SSE2__)
+  if (raster_order_) {
+    // The pixels are the grid's foreground cells in raster order: test 16 cells at a time.
+    // A weight (an integer) is >= dimmest_peak when it is >= its ceiling.
+    const __m128i lowest = _mm_set1_epi8(static_cast<char>(static_cast<int>(std::ceil(dimmest_peak))));
+    const __m128i zero = _mm_setzero_si128();
+    const int w = box_.x1 - box_.x0 + 1, h = box_.y1 - box_.y0 + 1;
+    auto at = [&](int k) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(grid + k)); };
+    for (int row = 1; row <= h; ++row) {
+      for (int col = 1; col <= w; col += 16) {
+        const int k = row * gw + col;
+        const __m128i v = at(k);
+        // Earlier neighbours must be below (v - n > 0), later ones not above (n - v == 0).
+        const __m128i below = _mm_min_epu8(_mm_min_epu8(_mm_subs_epu8(v, at(k + offsets[0])), _mm_subs_epu8(v, at(k + offsets[1]))),
+                                           _mm_min_epu8(_mm_subs_epu8(v, at(k + offsets[2])), _mm_subs_epu8(v, at(k + offsets[3]))));
+        const __m128i above = _mm_or_si128(_mm_or_si128(_mm_subs_epu8(at(k + offsets[4]), v), _mm_subs_epu8(at(k + offsets[5]), v)),
+                                           _mm_or_si128(_mm_subs_epu8(at(k + offsets[6]), v), _mm_subs_epu8(at(k + offsets[7]), v)));
+        const __m128i bright = _mm_cmpeq_epi8(_mm_max_epu8(v, lowest), v);
+        const unsigned fails = static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(below, zero)));
+        const unsigned holds = static_cast<unsigned>(_mm_movemask_epi8(_mm_and_si128(_mm_cmpeq_epi8(above, zero), bright)));
+        unsigned bits = holds & ~fails & (w - col + 1 >= 16 ? 0xFFFFu : (1u << (w - col + 1)) - 1u);
+        for (; bits != 0; bits &= bits - 1) peaks[num_peaks++] = k + __builtin_ctz(bits);
+      }
+    }
+  } else
+#endif
   for (size_t i = 0; i < num_pixels_; ++i) {
     const int k = static_cast<int>(gy[i]) * gw + static_cast<int>(gx[i]);
     const int v = grid[k];
@@ -713,7 +744,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   // Beyond the line the image holds no evidence (the limb hides what is there). Only the
   // mismatch of the explanation (consider) needs it.
   if (consider) {
-    evidence_.assign(grid_.size(), 1.0f);
+    evidence_.assign(grid_cells_, 1.0f);
     for (int gy = 0; gy < grid_height_; ++gy)
       for (int gx = 0; gx < grid_width_; ++gx) {
         const size_t k = static_cast<size_t>(gy * grid_width_ + gx);

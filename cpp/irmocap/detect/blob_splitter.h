@@ -157,6 +157,8 @@ class BlobSplitter {
   bool peaks_distinct_ = false;     // PeakStarts found two or more distinct brightness peaks
   mutable int waist_ = -1;          // BlobHasAWaist's answer for this Split (-1: not asked yet)
   int grid_width_ = 0, grid_height_ = 0;
+  size_t grid_cells_ = 0;           // grid_width_ * grid_height_ (grid_ has a few zero cells more)
+  bool raster_order_ = true;        // the pixel lists hold the grid's foreground cells in raster order
   std::vector<int32_t> stack_;      // flood fill
   std::vector<Disc> best_, trial_;
   std::vector<int32_t> peaks_;      // box indices of local maxima
