@@ -270,6 +270,52 @@ __attribute__((target("avx"))) void PairSumsAvx(const float* px, const float* py
   for (int k = 0; k < 8; ++k) sums[k] = acc[k];
 }
 
+// Mismatch's sum over the grid cells [first, end) (multiples of 4; rows of `width` cells, a
+// multiple of 4), 8 cells a step; as PairSumsAvx, each lane computes what the SSE loop computes
+// and each 4-cell half is added in its order.
+__attribute__((target("avx"))) __m128 MismatchSumAvx(const float* foreground, const float* inside, int width, int first,
+                                                     int end, const float* disc_x, const float* disc_y,
+                                                     const float* disc_r, size_t k_count) {
+  const __m256 half = _mm256_set1_ps(0.5f), zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 sign = _mm256_set1_ps(-0.0f);
+  const __m128 step = _mm_set_ps(3.0f, 2.0f, 1.0f, 0.0f);
+  __m128 acc = _mm_setzero_ps();
+  int k = first;
+  for (; k + 8 <= end; k += 8) {
+    const int x0 = k % width, y0 = k / width, x1 = (k + 4) % width, y1 = (k + 4) / width;
+    const __m256 x = _mm256_set_m128(_mm_add_ps(_mm_set1_ps(static_cast<float>(x1)), step),
+                                     _mm_add_ps(_mm_set1_ps(static_cast<float>(x0)), step));
+    const __m256 y = _mm256_set_m128(_mm_set1_ps(static_cast<float>(y1)), _mm_set1_ps(static_cast<float>(y0)));
+    __m256 covered = zero;
+    for (size_t j = 0; j < k_count; ++j) {
+      const __m256 dx = _mm256_sub_ps(x, _mm256_set1_ps(disc_x[j]));
+      const __m256 dy = _mm256_sub_ps(y, _mm256_set1_ps(disc_y[j]));
+      const __m256 d = _mm256_sqrt_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)));
+      const __m256 c = _mm256_add_ps(half, _mm256_sub_ps(_mm256_set1_ps(disc_r[j]), d));
+      covered = _mm256_max_ps(covered, _mm256_min_ps(one, _mm256_max_ps(zero, c)));
+    }
+    __m256 difference = _mm256_andnot_ps(sign, _mm256_sub_ps(_mm256_loadu_ps(foreground + k), covered));
+    if (inside != nullptr) difference = _mm256_mul_ps(difference, _mm256_loadu_ps(inside + k));
+    acc = AddHalves(acc, difference);
+  }
+  if (k < end) {  // a last 4 cells: the SSE loop's step
+    const __m128 h = _mm_set1_ps(0.5f), z = _mm_setzero_ps(), o = _mm_set1_ps(1.0f), sg = _mm_set1_ps(-0.0f);
+    const __m128 x = _mm_add_ps(_mm_set1_ps(static_cast<float>(k % width)), step);
+    const __m128 y = _mm_set1_ps(static_cast<float>(k / width));
+    __m128 covered = z;
+    for (size_t j = 0; j < k_count; ++j) {
+      const __m128 dx = _mm_sub_ps(x, _mm_set1_ps(disc_x[j]));
+      const __m128 dy = _mm_sub_ps(y, _mm_set1_ps(disc_y[j]));
+      const __m128 d = _mm_sqrt_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)));
+      const __m128 c = _mm_add_ps(h, _mm_sub_ps(_mm_set1_ps(disc_r[j]), d));
+      covered = _mm_max_ps(covered, _mm_min_ps(o, _mm_max_ps(z, c)));
+    }
+    const __m128 difference = _mm_andnot_ps(sg, _mm_sub_ps(_mm_loadu_ps(foreground + k), covered));
+    acc = _mm_add_ps(acc, inside != nullptr ? _mm_mul_ps(difference, _mm_loadu_ps(inside + k)) : difference);
+  }
+  return acc;
+}
+
 const bool kHasAvx = __builtin_cpu_supports("avx");
 
 }  // namespace
@@ -480,6 +526,18 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
     return false;
   };
   const int first_row = reached(0) ? 0 : 1, last_row = reached(grid_height_ - 1) ? grid_height_ - 1 : grid_height_ - 2;
+#if defined(IRMOCAP_SPLITTER_AVX)
+  if (kHasAvx) {
+    float disc_x[6], disc_y[6], disc_r[6];
+    for (size_t k = 0; k < k_count; ++k) {
+      disc_x[k] = static_cast<float>(discs[k].x);
+      disc_y[k] = static_cast<float>(discs[k].y);
+      disc_r[k] = static_cast<float>(discs[k].r);
+    }
+    acc = MismatchSumAvx(foreground_.data(), in_image_.empty() ? nullptr : in_image_.data(), grid_width_,
+                         first_row * grid_width_, (last_row + 1) * grid_width_, disc_x, disc_y, disc_r, k_count);
+  } else
+#endif
   for (int gy = first_row; gy <= last_row; ++gy) {
     const float* row = &foreground_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
     const float* inside = in_image_.empty() ? nullptr : &in_image_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
