@@ -128,10 +128,34 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
         if (row[x] >= threshold && !mask->Masked(x, y)) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
       continue;
     }
-    // Every pixel is written, and kept (n advances) when foreground: no branch on the pixel.
     const int gy = y - box.y0 + 1;
     uint8_t* grid_row = grid + gy * grid_width + 1;
-    for (int gx = 1, x = box.x0; x <= box.x1; ++x, ++gx) {
+    int gx = 1;
+#if defined(__SSE2__)
+    // 16 pixels a step: their weights into the grid row at once (zeros past the box, into cells
+    // not written yet or left empty), the foreground ones into the lists.
+    const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
+    const __m128i offset = _mm_set1_epi8(static_cast<char>(threshold - 1));
+    const __m128i lane = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    for (; gx <= w && box.x0 + gx - 1 + 16 <= image.width; gx += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + box.x0 + gx - 1));
+      const __m128i in_box = _mm_cmpgt_epi8(_mm_set1_epi8(static_cast<char>(std::min(16, w - gx + 1))), lane);
+      const __m128i foreground = _mm_and_si128(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v), in_box);
+      const __m128i weight = _mm_and_si128(_mm_subs_epu8(v, offset), foreground);  // grey - threshold + 1
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(grid_row + gx - 1), weight);
+      const uint8_t* weights = grid_row + gx - 1;
+      for (unsigned bits = static_cast<unsigned>(_mm_movemask_epi8(foreground)); bits != 0; bits &= bits - 1) {
+        const int j = __builtin_ctz(bits);
+        xs[n] = static_cast<float>(gx + j);
+        ys[n] = static_cast<float>(gy);
+        ws[n] = static_cast<float>(weights[j]);
+        cs[n] = 1.0f;
+        ++n;
+      }
+    }
+#endif
+    // Every pixel is written, and kept (n advances) when foreground: no branch on the pixel.
+    for (int x = box.x0 + gx - 1; x <= box.x1; ++x, ++gx) {
       const int weight = row[x] - threshold + 1;
       const int foreground = weight > 0 ? 1 : 0;
       grid_row[gx - 1] = static_cast<uint8_t>(std::min(255, weight) * foreground);
@@ -387,6 +411,11 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
     before[a][2] = before[a][3] = discs[a].y;
   }
   const size_t padded = padded_pixels_;
+#if defined(__SSE2__)
+  const bool pair = k_count == 2 && edges_.empty();  // WindowSumsOfAPair: of disc b's line only its cut
+#else
+  const bool pair = false;
+#endif
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
@@ -395,9 +424,11 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
         const double dx = discs[b].x - discs[a].x, dy = discs[b].y - discs[a].y;
         const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
         const double power_line = (d * d + discs[a].r * discs[a].r - discs[b].r * discs[b].r) / (2.0 * d);
-        nx[a][j] = static_cast<float>(dx / d);
-        ny[a][j] = static_cast<float>(dy / d);
-        offset[a][j] = static_cast<float>((discs[a].x * dx + discs[a].y * dy) / d);
+        if (!(pair && a == 1)) {
+          nx[a][j] = static_cast<float>(dx / d);
+          ny[a][j] = static_cast<float>(dy / d);
+          offset[a][j] = static_cast<float>((discs[a].x * dx + discs[a].y * dy) / d);
+        }
         cut[a][j] = static_cast<float>(std::clamp(power_line, 0.2 * d, 0.8 * d));
         ++j;
       }
@@ -413,7 +444,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
     // Each disc's window: its own side of every line, and the mirror image of that side about
     // its centre; a pixel the window's edge cuts counts with the fraction inside.
 #if defined(__SSE2__)
-    if (k_count == 2 && edges_.empty()) {
+    if (pair) {
       WindowSumsOfAPair(nx[0][0], ny[0][0], offset[0][0], cut[0][0], cut[1][0], sum_w, sum_x, sum_y, sum_a);
     } else
 #endif
