@@ -18,9 +18,15 @@ inline int FindForeground(const uint8_t* row, int x, int width, uint8_t threshol
   // Most of an IR image is dark: skip 64 bytes per step while their maximum is below threshold.
   for (; x + 64 <= width; x += 64) {
     const auto* p = reinterpret_cast<const __m128i*>(row + x);
-    const __m128i m = _mm_max_epu8(_mm_max_epu8(_mm_loadu_si128(p), _mm_loadu_si128(p + 1)),
-                                   _mm_max_epu8(_mm_loadu_si128(p + 2), _mm_loadu_si128(p + 3)));
-    if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(m, t), m)) != 0) break;
+    const __m128i a = _mm_loadu_si128(p), b = _mm_loadu_si128(p + 1), c = _mm_loadu_si128(p + 2), d = _mm_loadu_si128(p + 3);
+    const __m128i m = _mm_max_epu8(_mm_max_epu8(a, b), _mm_max_epu8(c, d));
+    if (_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(m, t), m)) != 0) {
+      // The first foreground pixel of the 64, from their four masks at once (v >= t).
+      auto mask = [&](__m128i v) {
+        return static_cast<uint64_t>(static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v))));
+      };
+      return x + __builtin_ctzll(mask(a) | mask(b) << 16 | mask(c) << 32 | mask(d) << 48);
+    }
   }
   for (; x + 16 <= width; x += 16) {
     const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + x));
