@@ -802,31 +802,36 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   if (BlobHasAWaist()) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
   double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
+  // One pass for the skew, the brightest weight and how far the blob reaches either way along
+  // the normal (the far side's reach is minus the near side's: negation rounds exactly).
+  double reach_plus = -1e9, reach_minus = 1e9;
+  float interior = 0.0f;
   for (size_t i = 0; i < num_pixels_; ++i) {
     const double u = (px_[i] - cx) * nx + (py_[i] - cy) * ny;
     skew += pw_[i] * u * u * u;
+    const double along = px_[i] * nx + py_[i] * ny;
+    reach_plus = std::max(reach_plus, along);
+    reach_minus = std::min(reach_minus, along);
+    interior = std::max(interior, pw_[i]);
   }
+  double reach = reach_plus;
   if (skew > 0.0) {  // the long tail points away from the chord
     nx = -nx;
     ny = -ny;
+    reach = -reach_minus;
   }
-  double reach = -1e9;
-  for (size_t i = 0; i < num_pixels_; ++i) reach = std::max(reach, px_[i] * nx + py_[i] * ny);
   // The line itself: where the light falls to half the interior's. A pixel the line covers by
   // a fraction f (its brightness over the interior's) has its centre f - 1/2 inside the line.
-  float interior = 0.0f;
-  for (size_t i = 0; i < num_pixels_; ++i) interior = std::max(interior, pw_[i]);
-  double line = -1e9;
-  for (size_t i = 0; i < num_pixels_; ++i) {
-    const double covered = std::min(1.0, static_cast<double>(pw_[i]) / interior);
-    if (covered >= 0.1) line = std::max(line, px_[i] * nx + py_[i] * ny + covered - 0.5);
-  }
   // A limb cuts through the marker's bright interior: the blob is bright right up to the line.
   // A round edge (touching markers, a small marker) fades out there.
-  float brightest = 0.0f, brightest_at_line = 0.0f;
+  const float brightest = interior;
+  float brightest_at_line = 0.0f;
+  double line = -1e9;
   for (size_t i = 0; i < num_pixels_; ++i) {
-    brightest = std::max(brightest, pw_[i]);
-    if (px_[i] * nx + py_[i] * ny >= reach - 0.75) brightest_at_line = std::max(brightest_at_line, pw_[i]);
+    const double along = px_[i] * nx + py_[i] * ny;
+    const double covered = std::min(1.0, static_cast<double>(pw_[i]) / interior);
+    if (covered >= 0.1) line = std::max(line, along + covered - 0.5);
+    if (along >= reach - 0.75) brightest_at_line = std::max(brightest_at_line, pw_[i]);
   }
   if (brightest_at_line < 0.4f * brightest) return false;
   const Edge wall{nx, ny, line};
