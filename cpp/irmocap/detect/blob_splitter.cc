@@ -416,13 +416,15 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
 #else
   const bool pair = false;
 #endif
+  double distance[6][6];  // between the centres; b -> a is a -> b negated, the same to the bit
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
       for (size_t b = 0; b < k_count; ++b) {
         if (a == b) continue;
         const double dx = discs[b].x - discs[a].x, dy = discs[b].y - discs[a].y;
-        const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+        if (b > a) distance[a][b] = distance[b][a] = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+        const double d = distance[a][b];
         const double power_line = (d * d + discs[a].r * discs[a].r - discs[b].r * discs[b].r) / (2.0 * d);
         if (!(pair && a == 1)) {
           nx[a][j] = static_cast<float>(dx / d);
@@ -501,12 +503,12 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
       }
 #endif
     }
-    double largest_move = 0.0;
+    double largest_move_sq = 0.0;
     for (size_t a = 0; a < k_count; ++a) {
       if (sum_w[a] <= 0.0 || sum_a[a] < 2.0) return false;
       Disc& disc = discs[a];
       const double x = sum_x[a] / sum_w[a], y = sum_y[a] / sum_w[a];
-      largest_move = std::max(largest_move, std::sqrt((x - disc.x) * (x - disc.x) + (y - disc.y) * (y - disc.y)));
+      largest_move_sq = std::max(largest_move_sq, (x - disc.x) * (x - disc.x) + (y - disc.y) * (y - disc.y));
       // The windowed centroid approaches its fixed point geometrically (each step about 0.6
       // of the last, the same way): every third step jumps to the limit (Aitken's delta-squared).
       if (iteration % 3 == 2) {
@@ -528,7 +530,12 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
       // One Newton step per iteration: the radius converges along with the centres.
       disc.r = RadiusFromSlabArea(sum_a[a], h, disc.r, 1);
     }
-    if (largest_move < kConvergedPx) break;
+    // The largest move below kConvergedPx (the square root only near the limit: it rounds
+    // monotonically, so the comparison is the one of the moves themselves).
+    constexpr double kConvergedSq = kConvergedPx * kConvergedPx;
+    if (largest_move_sq < kConvergedSq * (1.0 - 1e-9) ||
+        (largest_move_sq <= kConvergedSq * (1.0 + 1e-9) && std::sqrt(largest_move_sq) < kConvergedPx))
+      break;
   }
   for (Disc& disc : discs) disc.r = RadiusFromSlabArea(disc.area, disc.slab_half_width, disc.r);
   for (size_t a = 0; a < k_count; ++a)
