@@ -33,6 +33,13 @@ inline int FindForeground(const uint8_t* row, int x, int width, uint8_t threshol
     const int mask = _mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v));  // v >= t
     if (mask != 0) return x + __builtin_ctz(static_cast<unsigned>(mask));
   }
+  if (x < width && width >= 16) {  // the last 16 of the row, without the ones before x
+    const int start = width - 16;
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + start));
+    const unsigned mask = static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v))) &
+                          ~((1u << (x - start)) - 1u);
+    return mask != 0 ? start + __builtin_ctz(mask) : width;
+  }
 #endif
   for (; x < width; ++x)
     if (row[x] >= threshold) return x;
