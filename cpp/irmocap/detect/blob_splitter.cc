@@ -708,6 +708,56 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   }
 }
 
+size_t BlobSplitter::WorstExplainedPixel() const {
+  double worst = 1.0;  // a pixel this far outside every disc needs a disc of its own
+  size_t at = num_pixels_;
+  auto consider = [&](size_t i) {
+    // A pixel within a disc's reach (by the squared distance, with a margin far beyond
+    // rounding) is less than `worst` (>= 1) outside it: no square root needed.
+    bool within_reach = false;
+    for (const Disc& d : trial_) {
+      const double dx = px_[i] - d.x, dy = py_[i] - d.y;
+      within_reach = within_reach || dx * dx + dy * dy < (d.r + 1.0) * (d.r + 1.0) * (1.0 - 1e-9);
+    }
+    if (within_reach) return;
+    double outside = 1e9;
+    for (const Disc& d : trial_)
+      outside = std::min(outside, std::sqrt((px_[i] - d.x) * (px_[i] - d.x) + (py_[i] - d.y) * (py_[i] - d.y)) - d.r);
+    if (outside > worst) {
+      worst = outside;
+      at = i;
+    }
+  };
+#if defined(__SSE2__)
+  // Most pixels lie well within a disc's reach: 4 at a time in float, with a margin (a thousandth
+  // of the reach) far beyond float's rounding; only the others are looked at one by one.
+  if (trial_.size() <= 6) {
+    float reach_sq[6], disc_x[6], disc_y[6];
+    const size_t k_count = trial_.size();
+    for (size_t k = 0; k < k_count; ++k) {
+      reach_sq[k] = static_cast<float>((trial_[k].r + 1.0) * (trial_[k].r + 1.0) * (1.0 - 1e-3));
+      disc_x[k] = static_cast<float>(trial_[k].x);
+      disc_y[k] = static_cast<float>(trial_[k].y);
+    }
+    for (size_t i = 0; i < num_pixels_; i += 4) {
+      const __m128 x = _mm_loadu_ps(&px_[i]), y = _mm_loadu_ps(&py_[i]);
+      __m128 near = _mm_setzero_ps();
+      for (size_t k = 0; k < k_count; ++k) {
+        const __m128 dx = _mm_sub_ps(x, _mm_set1_ps(disc_x[k])), dy = _mm_sub_ps(y, _mm_set1_ps(disc_y[k]));
+        near = _mm_or_ps(near, _mm_cmplt_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_set1_ps(reach_sq[k])));
+      }
+      const int within = _mm_movemask_ps(near);
+      if (within == 0xF) continue;
+      for (size_t j = 0; j < 4 && i + j < num_pixels_; ++j)
+        if ((within & (1 << j)) == 0) consider(i + j);
+    }
+    return at;
+  }
+#endif
+  for (size_t i = 0; i < num_pixels_; ++i) consider(i);
+  return at;
+}
+
 bool BlobSplitter::TryFit(double* best_mismatch) {
   if (!FitDiscs(trial_)) return false;
   Consider(best_mismatch, false);
@@ -983,25 +1033,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
                    Disc{cx - offset * std::cos(angle), cy - offset * std::sin(angle), r0}});
     for (int k = 2; k <= options_.max_markers; ++k) {
       if (k > 2) {
-        double worst = 1.0;  // a pixel this far outside every disc needs a disc of its own
-        size_t at = num_pixels_;
-        for (size_t i = 0; i < num_pixels_; ++i) {
-          // A pixel within a disc's reach (by the squared distance, with a margin far beyond
-          // rounding) is less than `worst` (>= 1) outside it: no square root needed.
-          bool within_reach = false;
-          for (const Disc& d : trial_) {
-            const double dx = px_[i] - d.x, dy = py_[i] - d.y;
-            within_reach = within_reach || dx * dx + dy * dy < (d.r + 1.0) * (d.r + 1.0) * (1.0 - 1e-9);
-          }
-          if (within_reach) continue;
-          double outside = 1e9;
-          for (const Disc& d : trial_)
-            outside = std::min(outside, std::sqrt((px_[i] - d.x) * (px_[i] - d.x) + (py_[i] - d.y) * (py_[i] - d.y)) - d.r);
-          if (outside > worst) {
-            worst = outside;
-            at = i;
-          }
-        }
+        const size_t at = WorstExplainedPixel();
         if (at == num_pixels_) break;
         double mean_r = 0.0;
         for (const Disc& d : trial_) mean_r += d.r / static_cast<double>(trial_.size());

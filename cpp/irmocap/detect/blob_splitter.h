@@ -109,6 +109,9 @@ class BlobSplitter {
   // Fits `trial_` and keeps it in `best_` when it explains the blob clearly better; false if
   // the fit failed (a disc lost its pixels, or two discs became one).
   bool TryFit(double* best_mismatch);
+  // The pixel farthest outside every disc of `trial_`, if one lies more than a pixel outside;
+  // num_pixels_ if none does.
+  size_t WorstExplainedPixel() const;
   // Keeps `trial_` in `best_` when it explains the blob better (after the tolls).
   void Consider(double* best_mismatch, bool cut_by_a_wall);
   // The blob as the one marker predicted at `predicted` (grid coordinates), into best_: its
