@@ -340,7 +340,11 @@ __attribute__((target("avx"))) __m128 MismatchSumAvx(const float* foreground, co
   return acc;
 }
 
-const bool kHasAvx = __builtin_cpu_supports("avx");
+// (__builtin_cpu_init first: this runs among the static initialisers, perhaps before libgcc's own.)
+const bool kHasAvx = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx") != 0;
+}();
 
 }  // namespace
 #endif
