@@ -111,12 +111,21 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   float *xs = px_.data(), *ys = py_.data(), *ws = pw_.data(), *cs = pc_.data();  // (locals: no reloads)
   uint8_t* grid = grid_.data();
   const int grid_width = grid_width_;
+  // The weighted sums of the centroid, pixel by pixel in list order as ComputeMoments would add
+  // them (a background pixel adds exactly 0).
+  double sum_w = 0.0, sum_x = 0.0, sum_y = 0.0;
+  auto add = [&](float weight, float x, float y) {
+    sum_w += weight;
+    sum_x += weight * x;
+    sum_y += weight * y;
+  };
   auto take = [&](int gx, int gy, int weight) {
     grid[gy * grid_width + gx] = static_cast<uint8_t>(std::min(255, weight));
     xs[n] = static_cast<float>(gx);
     ys[n] = static_cast<float>(gy);
     ws[n] = static_cast<float>(weight);
     cs[n] = 1.0f;
+    add(ws[n], xs[n], ys[n]);
     ++n;
   };
   // Usually the box holds this blob alone: every foreground pixel in it is the blob's (the
@@ -150,6 +159,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
         ys[n] = static_cast<float>(gy);
         ws[n] = static_cast<float>(weights[j]);
         cs[n] = 1.0f;
+        add(ws[n], xs[n], ys[n]);
         ++n;
       }
     }
@@ -163,6 +173,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
       ys[n] = static_cast<float>(gy);
       ws[n] = static_cast<float>(weight);
       cs[n] = 1.0f;
+      add(static_cast<float>(weight * foreground), xs[n], ys[n]);
       n += static_cast<size_t>(foreground);
     }
   }
@@ -172,6 +183,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     std::fill(grid_.begin(), grid_.end(), uint8_t{0});
     raster_order_ = false;
     n = 0;
+    sum_w = sum_x = sum_y = 0.0;
     stack_.clear();
     auto push = [&](int x, int y) {
       if (x < box.x0 || x > box.x1 || y < box.y0 || y > box.y1) return;
@@ -193,6 +205,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     }
   }
   num_pixels_ = n;
+  centroid_sums_[0] = sum_w, centroid_sums_[1] = sum_x, centroid_sums_[2] = sum_y;
   while (n % 4 != 0) {  // padding: no weight, no area
     xs[n] = ys[n] = ws[n] = cs[n] = 0.0f;
     ++n;
@@ -783,12 +796,7 @@ void BlobSplitter::Consider(double* best_mismatch, bool cut_by_a_wall) {
 }
 
 void BlobSplitter::ComputeMoments() {
-  double sw = 0, sx = 0, sy = 0;
-  for (size_t i = 0; i < num_pixels_; ++i) {
-    sw += pw_[i];
-    sx += pw_[i] * px_[i];
-    sy += pw_[i] * py_[i];
-  }
+  const double sw = centroid_sums_[0], sx = centroid_sums_[1], sy = centroid_sums_[2];  // (CollectPixels)
   Moments& m = moments_;
   m.cx = sx / sw;
   m.cy = sy / sw;

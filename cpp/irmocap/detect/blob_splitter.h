@@ -143,6 +143,7 @@ class BlobSplitter {
   std::vector<float> px_, py_, pw_, pc_;  // sized for the largest box (Reserve)
   size_t num_pixels_ = 0;
   size_t padded_pixels_ = 0;        // num_pixels_ rounded up to a multiple of 4
+  double centroid_sums_[3] = {0, 0, 0};  // sum of weight, weight x, weight y (CollectPixels)
   struct Moments {
     double cx = 0, cy = 0;          // weighted centroid, grid coordinates
     double major = 0, minor = 0;    // second moments along the principal axes (px^2)
