@@ -9,6 +9,10 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__SSE2__) && defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define IRMOCAP_SPLITTER_AVX 1  // WindowSumsOfAPair has an AVX path, chosen at run time
+#endif
 
 namespace irmocap {
 namespace {
@@ -25,6 +29,8 @@ constexpr size_t kMaxEdges = 4;
 // How far a blob's centroid may lie from the one marker predicted inside it for the blob to be
 // taken for that marker alone (twice that for the centre of a disc behind a limb).
 constexpr double kOnePredictedMarkerPx = 0.35;
+// Zero cells after the grid's last row, so that 16 cells can be read from anywhere in it.
+constexpr size_t kGridSlack = 32;
 
 // The limit of the sequence x0, x1, x2 if it converges geometrically; x2 when it does not.
 inline double Aitken(double x0, double x1, double x2) {
@@ -72,15 +78,15 @@ void BlobSplitter::Reserve(double max_area_px) {
   max_pixels_ = static_cast<size_t>(std::max(16.0, max_area_px));
   // Pixel lists padded to a multiple of 4 (SIMD); the grid holds the box grown by a border of 1
   // and rows padded to a multiple of 4, for boxes of up to 4 max_pixels_.
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->reserve(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
+  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
   stack_.reserve(max_pixels_);
   const size_t grid = 4 * max_pixels_ + 8 * static_cast<size_t>(std::sqrt(4.0 * static_cast<double>(max_pixels_))) + 64;
-  grid_.reserve(grid);
+  grid_.reserve(grid + kGridSlack);
   foreground_.reserve(grid);
   in_image_.reserve(grid);
   evidence_.reserve(grid);
   edges_.reserve(kMaxEdges + 1);  // (+1: a crescent's occluding line)
-  peaks_.reserve(max_pixels_);
+  peaks_.resize(max_pixels_);  // filled by index (PeakStarts)
   best_.reserve(8);
   trial_.reserve(8);
 }
@@ -97,20 +103,29 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   const int w = box.x1 - box.x0 + 1, h = box.y1 - box.y0 + 1;
   grid_width_ = (w + 2 + 3) & ~3;
   grid_height_ = h + 2;
-  grid_.assign(static_cast<size_t>(grid_width_) * static_cast<size_t>(grid_height_), 0);
-  // Sized for the whole box (within the reserve), filled by index, cut to size at the end.
-  const size_t most = static_cast<size_t>(w) * static_cast<size_t>(h) + 4;
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(most);
+  grid_cells_ = static_cast<size_t>(grid_width_) * static_cast<size_t>(grid_height_);
+  grid_.assign(grid_cells_ + kGridSlack, 0);  // (zeros after the last row: PeakStarts reads 16 cells at a time)
+  raster_order_ = true;
+  // The lists are sized for the largest box (Reserve) and filled by index; padded_pixels_ ends them.
   size_t n = 0;
   float *xs = px_.data(), *ys = py_.data(), *ws = pw_.data(), *cs = pc_.data();  // (locals: no reloads)
   uint8_t* grid = grid_.data();
   const int grid_width = grid_width_;
+  // The weighted sums of the centroid, pixel by pixel in list order as ComputeMoments would add
+  // them (a background pixel adds exactly 0).
+  double sum_w = 0.0, sum_x = 0.0, sum_y = 0.0;
+  auto add = [&](float weight, float x, float y) {
+    sum_w += weight;
+    sum_x += weight * x;
+    sum_y += weight * y;
+  };
   auto take = [&](int gx, int gy, int weight) {
     grid[gy * grid_width + gx] = static_cast<uint8_t>(std::min(255, weight));
     xs[n] = static_cast<float>(gx);
     ys[n] = static_cast<float>(gy);
     ws[n] = static_cast<float>(weight);
     cs[n] = 1.0f;
+    add(ws[n], xs[n], ys[n]);
     ++n;
   };
   // Usually the box holds this blob alone: every foreground pixel in it is the blob's (the
@@ -122,14 +137,53 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
         if (row[x] >= threshold && !mask->Masked(x, y)) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
       continue;
     }
-    for (int x = box.x0; x <= box.x1; ++x)
-      if (row[x] >= threshold) take(x - box.x0 + 1, y - box.y0 + 1, row[x] - threshold + 1);
+    const int gy = y - box.y0 + 1;
+    uint8_t* grid_row = grid + gy * grid_width + 1;
+    int gx = 1;
+#if defined(__SSE2__)
+    // 16 pixels a step: their weights into the grid row at once (zeros past the box, into cells
+    // not written yet or left empty), the foreground ones into the lists.
+    const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
+    const __m128i offset = _mm_set1_epi8(static_cast<char>(threshold - 1));
+    const __m128i lane = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    for (; gx <= w && box.x0 + gx - 1 + 16 <= image.width; gx += 16) {
+      const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + box.x0 + gx - 1));
+      const __m128i in_box = _mm_cmpgt_epi8(_mm_set1_epi8(static_cast<char>(std::min(16, w - gx + 1))), lane);
+      const __m128i foreground = _mm_and_si128(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v), in_box);
+      const __m128i weight = _mm_and_si128(_mm_subs_epu8(v, offset), foreground);  // grey - threshold + 1
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(grid_row + gx - 1), weight);
+      const uint8_t* weights = grid_row + gx - 1;
+      for (unsigned bits = static_cast<unsigned>(_mm_movemask_epi8(foreground)); bits != 0; bits &= bits - 1) {
+        const int j = __builtin_ctz(bits);
+        xs[n] = static_cast<float>(gx + j);
+        ys[n] = static_cast<float>(gy);
+        ws[n] = static_cast<float>(weights[j]);
+        cs[n] = 1.0f;
+        add(ws[n], xs[n], ys[n]);
+        ++n;
+      }
+    }
+#endif
+    // Every pixel is written, and kept (n advances) when foreground: no branch on the pixel.
+    for (int x = box.x0 + gx - 1; x <= box.x1; ++x, ++gx) {
+      const int weight = row[x] - threshold + 1;
+      const int foreground = weight > 0 ? 1 : 0;
+      grid_row[gx - 1] = static_cast<uint8_t>(std::min(255, weight) * foreground);
+      xs[n] = static_cast<float>(gx);
+      ys[n] = static_cast<float>(gy);
+      ws[n] = static_cast<float>(weight);
+      cs[n] = 1.0f;
+      add(static_cast<float>(weight * foreground), xs[n], ys[n]);
+      n += static_cast<size_t>(foreground);
+    }
   }
   if (static_cast<int>(n) != area_px) {
     // Another blob reaches into the box: flood fill from the seed (8-connected, as the
     // detector joins runs).
     std::fill(grid_.begin(), grid_.end(), uint8_t{0});
+    raster_order_ = false;
     n = 0;
+    sum_w = sum_x = sum_y = 0.0;
     stack_.clear();
     auto push = [&](int x, int y) {
       if (x < box.x0 || x > box.x1 || y < box.y0 || y > box.y1) return;
@@ -151,13 +205,14 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     }
   }
   num_pixels_ = n;
+  centroid_sums_[0] = sum_w, centroid_sums_[1] = sum_x, centroid_sums_[2] = sum_y;
   while (n % 4 != 0) {  // padding: no weight, no area
     xs[n] = ys[n] = ws[n] = cs[n] = 0.0f;
     ++n;
   }
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(n);
-  foreground_.resize(grid_.size());
-  for (size_t k = 0; k < grid_.size(); ++k) foreground_[k] = grid_[k] != 0 ? 1.0f : 0.0f;
+  padded_pixels_ = n;
+  foreground_.resize(grid_cells_);
+  for (size_t k = 0; k < grid_cells_; ++k) foreground_[k] = grid_[k] != 0 ? 1.0f : 0.0f;
   // The image edges the box touches (the image ends half a pixel beyond its outer pixels).
   edges_.clear();
   if (box.x0 == 0) edges_.push_back({-1.0, 0.0, -0.5});
@@ -172,7 +227,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   }
   in_image_.clear();  // empty: the whole grid lies inside the image and is seen
   if (edges_.empty() && mask == nullptr) return;
-  in_image_.assign(grid_.size(), 1.0f);
+  in_image_.assign(grid_cells_, 1.0f);
   for (int gy = 0; gy < grid_height_; ++gy) {
     for (int gx = 0; gx < grid_width_; ++gx) {
       const int x = box.x0 + gx - 1, y = box.y0 + gy - 1;
@@ -182,9 +237,148 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   }
 }
 
+#if defined(IRMOCAP_SPLITTER_AVX)
+namespace {
+
+// WindowSumsOfAPair's loop with 8 pixels per step (AVX, no FMA): each lane computes exactly what
+// the SSE loop computes, and each 4-pixel half is added to 4-lane sums in the SSE loop's order,
+// so the sums are the same to the bit. Returns the 8 sums' lanes (w, x, y, area of a; of b).
+// The low 4 pixels of v, then the high 4, added to a 4-lane sum: the SSE loop's order.
+__attribute__((target("avx"))) inline __m128 AddHalves(__m128 sum, __m256 v) {
+  return _mm_add_ps(_mm_add_ps(sum, _mm256_castps256_ps128(v)), _mm256_extractf128_ps(v, 1));
+}
+
+__attribute__((target("avx"))) void PairSumsAvx(const float* px, const float* py, const float* pw, const float* pc,
+                                                size_t padded, float nx, float ny, float offset, float cut_a,
+                                                float cut_b, __m128 sums[8]) {
+  const __m256 half = _mm256_set1_ps(0.5f), zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 n_x = _mm256_set1_ps(nx), n_y = _mm256_set1_ps(ny), origin = _mm256_set1_ps(offset);
+  const __m256 distance = _mm256_set1_ps(cut_a + cut_b);
+  const __m256 ca = _mm256_add_ps(half, _mm256_set1_ps(cut_a)), cb = _mm256_add_ps(half, _mm256_set1_ps(cut_b));
+  __m128 acc[8];
+  for (__m128& a : acc) a = _mm_setzero_ps();
+  size_t i = 0;
+  for (; i + 8 <= padded; i += 8) {
+    const __m256 x = _mm256_loadu_ps(px + i), y = _mm256_loadu_ps(py + i), w = _mm256_loadu_ps(pw + i),
+                 c = _mm256_loadu_ps(pc + i);
+    const __m256 u = _mm256_sub_ps(_mm256_add_ps(_mm256_mul_ps(x, n_x), _mm256_mul_ps(y, n_y)), origin);
+    const __m256 v = _mm256_sub_ps(distance, u);
+    const __m256 own_a = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_sub_ps(ca, u)));
+    const __m256 mirror_a = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_add_ps(ca, u)));
+    const __m256 own_b = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_sub_ps(cb, v)));
+    const __m256 mirror_b = _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_add_ps(cb, v)));
+    const __m256 m_a = _mm256_mul_ps(own_a, mirror_a), m_b = _mm256_mul_ps(own_b, mirror_b);
+    const __m256 shift_a = _mm256_mul_ps(half, _mm256_sub_ps(own_a, mirror_a));
+    const __m256 shift_b = _mm256_mul_ps(half, _mm256_sub_ps(mirror_b, own_b));
+    const __m256 mw_a = _mm256_mul_ps(m_a, w), mw_b = _mm256_mul_ps(m_b, w);
+    acc[0] = AddHalves(acc[0], mw_a);
+    acc[1] = AddHalves(acc[1], _mm256_mul_ps(mw_a, _mm256_add_ps(x, _mm256_mul_ps(shift_a, n_x))));
+    acc[2] = AddHalves(acc[2], _mm256_mul_ps(mw_a, _mm256_add_ps(y, _mm256_mul_ps(shift_a, n_y))));
+    acc[3] = AddHalves(acc[3], _mm256_mul_ps(m_a, c));
+    acc[4] = AddHalves(acc[4], mw_b);
+    acc[5] = AddHalves(acc[5], _mm256_mul_ps(mw_b, _mm256_add_ps(x, _mm256_mul_ps(shift_b, n_x))));
+    acc[6] = AddHalves(acc[6], _mm256_mul_ps(mw_b, _mm256_add_ps(y, _mm256_mul_ps(shift_b, n_y))));
+    acc[7] = AddHalves(acc[7], _mm256_mul_ps(m_b, c));
+  }
+  if (i < padded) {  // a last 4 pixels: the SSE loop's step
+    const __m128 h = _mm_set1_ps(0.5f), z = _mm_setzero_ps(), o = _mm_set1_ps(1.0f);
+    const __m128 n_x4 = _mm_set1_ps(nx), n_y4 = _mm_set1_ps(ny);
+    const __m128 ca4 = _mm256_castps256_ps128(ca), cb4 = _mm256_castps256_ps128(cb);
+    const __m128 x = _mm_loadu_ps(px + i), y = _mm_loadu_ps(py + i), w = _mm_loadu_ps(pw + i), c = _mm_loadu_ps(pc + i);
+    const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, n_x4), _mm_mul_ps(y, n_y4)), _mm_set1_ps(offset));
+    const __m128 v = _mm_sub_ps(_mm256_castps256_ps128(distance), u);
+    const __m128 own_a = _mm_min_ps(o, _mm_max_ps(z, _mm_sub_ps(ca4, u)));
+    const __m128 mirror_a = _mm_min_ps(o, _mm_max_ps(z, _mm_add_ps(ca4, u)));
+    const __m128 own_b = _mm_min_ps(o, _mm_max_ps(z, _mm_sub_ps(cb4, v)));
+    const __m128 mirror_b = _mm_min_ps(o, _mm_max_ps(z, _mm_add_ps(cb4, v)));
+    const __m128 m_a = _mm_mul_ps(own_a, mirror_a), m_b = _mm_mul_ps(own_b, mirror_b);
+    const __m128 shift_a = _mm_mul_ps(h, _mm_sub_ps(own_a, mirror_a));
+    const __m128 shift_b = _mm_mul_ps(h, _mm_sub_ps(mirror_b, own_b));
+    const __m128 mw_a = _mm_mul_ps(m_a, w), mw_b = _mm_mul_ps(m_b, w);
+    acc[0] = _mm_add_ps(acc[0], mw_a);
+    acc[1] = _mm_add_ps(acc[1], _mm_mul_ps(mw_a, _mm_add_ps(x, _mm_mul_ps(shift_a, n_x4))));
+    acc[2] = _mm_add_ps(acc[2], _mm_mul_ps(mw_a, _mm_add_ps(y, _mm_mul_ps(shift_a, n_y4))));
+    acc[3] = _mm_add_ps(acc[3], _mm_mul_ps(m_a, c));
+    acc[4] = _mm_add_ps(acc[4], mw_b);
+    acc[5] = _mm_add_ps(acc[5], _mm_mul_ps(mw_b, _mm_add_ps(x, _mm_mul_ps(shift_b, n_x4))));
+    acc[6] = _mm_add_ps(acc[6], _mm_mul_ps(mw_b, _mm_add_ps(y, _mm_mul_ps(shift_b, n_y4))));
+    acc[7] = _mm_add_ps(acc[7], _mm_mul_ps(m_b, c));
+  }
+  for (int k = 0; k < 8; ++k) sums[k] = acc[k];
+}
+
+// Mismatch's sum over the grid cells [first, end) (multiples of 4; rows of `width` cells, a
+// multiple of 4), 8 cells a step; as PairSumsAvx, each lane computes what the SSE loop computes
+// and each 4-cell half is added in its order.
+__attribute__((target("avx"))) __m128 MismatchSumAvx(const float* foreground, const float* inside, int width, int first,
+                                                     int end, const float* disc_x, const float* disc_y,
+                                                     const float* disc_r, size_t k_count) {
+  const __m256 half = _mm256_set1_ps(0.5f), zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  const __m256 sign = _mm256_set1_ps(-0.0f);
+  const __m128 step = _mm_set_ps(3.0f, 2.0f, 1.0f, 0.0f);
+  __m128 acc = _mm_setzero_ps();
+  int k = first;
+  for (; k + 8 <= end; k += 8) {
+    const int x0 = k % width, y0 = k / width, x1 = (k + 4) % width, y1 = (k + 4) / width;
+    const __m256 x = _mm256_set_m128(_mm_add_ps(_mm_set1_ps(static_cast<float>(x1)), step),
+                                     _mm_add_ps(_mm_set1_ps(static_cast<float>(x0)), step));
+    const __m256 y = _mm256_set_m128(_mm_set1_ps(static_cast<float>(y1)), _mm_set1_ps(static_cast<float>(y0)));
+    __m256 covered = zero;
+    for (size_t j = 0; j < k_count; ++j) {
+      const __m256 dx = _mm256_sub_ps(x, _mm256_set1_ps(disc_x[j]));
+      const __m256 dy = _mm256_sub_ps(y, _mm256_set1_ps(disc_y[j]));
+      const __m256 d = _mm256_sqrt_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)));
+      const __m256 c = _mm256_add_ps(half, _mm256_sub_ps(_mm256_set1_ps(disc_r[j]), d));
+      covered = _mm256_max_ps(covered, _mm256_min_ps(one, _mm256_max_ps(zero, c)));
+    }
+    __m256 difference = _mm256_andnot_ps(sign, _mm256_sub_ps(_mm256_loadu_ps(foreground + k), covered));
+    if (inside != nullptr) difference = _mm256_mul_ps(difference, _mm256_loadu_ps(inside + k));
+    acc = AddHalves(acc, difference);
+  }
+  if (k < end) {  // a last 4 cells: the SSE loop's step
+    const __m128 h = _mm_set1_ps(0.5f), z = _mm_setzero_ps(), o = _mm_set1_ps(1.0f), sg = _mm_set1_ps(-0.0f);
+    const __m128 x = _mm_add_ps(_mm_set1_ps(static_cast<float>(k % width)), step);
+    const __m128 y = _mm_set1_ps(static_cast<float>(k / width));
+    __m128 covered = z;
+    for (size_t j = 0; j < k_count; ++j) {
+      const __m128 dx = _mm_sub_ps(x, _mm_set1_ps(disc_x[j]));
+      const __m128 dy = _mm_sub_ps(y, _mm_set1_ps(disc_y[j]));
+      const __m128 d = _mm_sqrt_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)));
+      const __m128 c = _mm_add_ps(h, _mm_sub_ps(_mm_set1_ps(disc_r[j]), d));
+      covered = _mm_max_ps(covered, _mm_min_ps(o, _mm_max_ps(z, c)));
+    }
+    const __m128 difference = _mm_andnot_ps(sg, _mm_sub_ps(_mm_loadu_ps(foreground + k), covered));
+    acc = _mm_add_ps(acc, inside != nullptr ? _mm_mul_ps(difference, _mm_loadu_ps(inside + k)) : difference);
+  }
+  return acc;
+}
+
+// (__builtin_cpu_init first: this runs among the static initialisers, perhaps before libgcc's own.)
+const bool kHasAvx = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx") != 0;
+}();
+
+}  // namespace
+#endif
+
 #if defined(__SSE2__)
 void BlobSplitter::WindowSumsOfAPair(float nx, float ny, float offset, float cut_a, float cut_b, double* sum_w,
                                      double* sum_x, double* sum_y, double* sum_a) const {
+  auto total = [](__m128 v) {
+    float lanes[4];
+    _mm_storeu_ps(lanes, v);
+    return static_cast<double>(lanes[0]) + lanes[1] + lanes[2] + lanes[3];
+  };
+#if defined(IRMOCAP_SPLITTER_AVX)
+  if (kHasAvx) {
+    __m128 sums[8];
+    PairSumsAvx(px_.data(), py_.data(), pw_.data(), pc_.data(), padded_pixels_, nx, ny, offset, cut_a, cut_b, sums);
+    sum_w[0] = total(sums[0]), sum_x[0] = total(sums[1]), sum_y[0] = total(sums[2]), sum_a[0] = total(sums[3]);
+    sum_w[1] = total(sums[4]), sum_x[1] = total(sums[5]), sum_y[1] = total(sums[6]), sum_a[1] = total(sums[7]);
+    return;
+  }
+#endif
   // Two discs, one line between them: disc b's coordinate along b -> a is the distance
   // between the centres minus disc a's coordinate along a -> b, so one dot product serves both.
   const __m128 half = _mm_set1_ps(0.5f), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f);
@@ -192,7 +386,7 @@ void BlobSplitter::WindowSumsOfAPair(float nx, float ny, float offset, float cut
   const __m128 distance = _mm_set1_ps(cut_a + cut_b);  // the two cuts meet on the line
   const __m128 ca = _mm_add_ps(half, _mm_set1_ps(cut_a)), cb = _mm_add_ps(half, _mm_set1_ps(cut_b));
   __m128 w_a = zero, x_a = zero, y_a = zero, area_a = zero, w_b = zero, x_b = zero, y_b = zero, area_b = zero;
-  for (size_t i = 0; i < px_.size(); i += 4) {
+  for (size_t i = 0; i < padded_pixels_; i += 4) {
     const __m128 x = _mm_loadu_ps(&px_[i]), y = _mm_loadu_ps(&py_[i]), w = _mm_loadu_ps(&pw_[i]), c = _mm_loadu_ps(&pc_[i]);
     const __m128 u = _mm_sub_ps(_mm_add_ps(_mm_mul_ps(x, n_x), _mm_mul_ps(y, n_y)), origin);  // from a toward b
     const __m128 v = _mm_sub_ps(distance, u);                                                 // from b toward a
@@ -214,11 +408,6 @@ void BlobSplitter::WindowSumsOfAPair(float nx, float ny, float offset, float cut
     y_b = _mm_add_ps(y_b, _mm_mul_ps(mw_b, _mm_add_ps(y, _mm_mul_ps(shift_b, n_y))));
     area_b = _mm_add_ps(area_b, _mm_mul_ps(m_b, c));
   }
-  auto total = [](__m128 v) {
-    float lanes[4];
-    _mm_storeu_ps(lanes, v);
-    return static_cast<double>(lanes[0]) + lanes[1] + lanes[2] + lanes[3];
-  };
   sum_w[0] = total(w_a), sum_x[0] = total(x_a), sum_y[0] = total(y_a), sum_a[0] = total(area_a);
   sum_w[1] = total(w_b), sum_x[1] = total(x_b), sum_y[1] = total(y_b), sum_a[1] = total(area_b);
 }
@@ -238,18 +427,27 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
     before[a][0] = before[a][1] = discs[a].x;
     before[a][2] = before[a][3] = discs[a].y;
   }
-  const size_t padded = px_.size();
+  const size_t padded = padded_pixels_;
+#if defined(__SSE2__)
+  const bool pair = k_count == 2 && edges_.empty();  // WindowSumsOfAPair: of disc b's line only its cut
+#else
+  const bool pair = false;
+#endif
+  double distance[6][6];  // between the centres; b -> a is a -> b negated, the same to the bit
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
       for (size_t b = 0; b < k_count; ++b) {
         if (a == b) continue;
         const double dx = discs[b].x - discs[a].x, dy = discs[b].y - discs[a].y;
-        const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+        if (b > a) distance[a][b] = distance[b][a] = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+        const double d = distance[a][b];
         const double power_line = (d * d + discs[a].r * discs[a].r - discs[b].r * discs[b].r) / (2.0 * d);
-        nx[a][j] = static_cast<float>(dx / d);
-        ny[a][j] = static_cast<float>(dy / d);
-        offset[a][j] = static_cast<float>((discs[a].x * dx + discs[a].y * dy) / d);
+        if (!(pair && a == 1)) {
+          nx[a][j] = static_cast<float>(dx / d);
+          ny[a][j] = static_cast<float>(dy / d);
+          offset[a][j] = static_cast<float>((discs[a].x * dx + discs[a].y * dy) / d);
+        }
         cut[a][j] = static_cast<float>(std::clamp(power_line, 0.2 * d, 0.8 * d));
         ++j;
       }
@@ -265,7 +463,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
     // Each disc's window: its own side of every line, and the mirror image of that side about
     // its centre; a pixel the window's edge cuts counts with the fraction inside.
 #if defined(__SSE2__)
-    if (k_count == 2 && edges_.empty()) {
+    if (pair) {
       WindowSumsOfAPair(nx[0][0], ny[0][0], offset[0][0], cut[0][0], cut[1][0], sum_w, sum_x, sum_y, sum_a);
     } else
 #endif
@@ -322,12 +520,12 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
       }
 #endif
     }
-    double largest_move = 0.0;
+    double largest_move_sq = 0.0;
     for (size_t a = 0; a < k_count; ++a) {
       if (sum_w[a] <= 0.0 || sum_a[a] < 2.0) return false;
       Disc& disc = discs[a];
       const double x = sum_x[a] / sum_w[a], y = sum_y[a] / sum_w[a];
-      largest_move = std::max(largest_move, std::sqrt((x - disc.x) * (x - disc.x) + (y - disc.y) * (y - disc.y)));
+      largest_move_sq = std::max(largest_move_sq, (x - disc.x) * (x - disc.x) + (y - disc.y) * (y - disc.y));
       // The windowed centroid approaches its fixed point geometrically (each step about 0.6
       // of the last, the same way): every third step jumps to the limit (Aitken's delta-squared).
       if (iteration % 3 == 2) {
@@ -349,7 +547,12 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
       // One Newton step per iteration: the radius converges along with the centres.
       disc.r = RadiusFromSlabArea(sum_a[a], h, disc.r, 1);
     }
-    if (largest_move < kConvergedPx) break;
+    // The largest move below kConvergedPx (the square root only near the limit: it rounds
+    // monotonically, so the comparison is the one of the moves themselves).
+    constexpr double kConvergedSq = kConvergedPx * kConvergedPx;
+    if (largest_move_sq < kConvergedSq * (1.0 - 1e-9) ||
+        (largest_move_sq <= kConvergedSq * (1.0 + 1e-9) && std::sqrt(largest_move_sq) < kConvergedPx))
+      break;
   }
   for (Disc& disc : discs) disc.r = RadiusFromSlabArea(disc.area, disc.slab_half_width, disc.r);
   for (size_t a = 0; a < k_count; ++a)
@@ -370,7 +573,27 @@ double BlobSplitter::Mismatch(const std::vector<Disc>& discs) const {
   const __m128 sign = _mm_set1_ps(-0.0f);
   const __m128 step = _mm_set_ps(3.0f, 2.0f, 1.0f, 0.0f);
   __m128 acc = zero;
-  for (int gy = 0; gy < grid_height_; ++gy) {
+  // The grid's first and last rows hold no foreground: where no disc reaches them (with a margin
+  // far beyond rounding) every cell adds exactly 0.
+  auto reached = [&](int gy) {
+    for (size_t k = 0; k < k_count; ++k)
+      if (std::abs(gy - discs[k].y) <= discs[k].r + 0.5 + 1e-3) return true;
+    return false;
+  };
+  const int first_row = reached(0) ? 0 : 1, last_row = reached(grid_height_ - 1) ? grid_height_ - 1 : grid_height_ - 2;
+#if defined(IRMOCAP_SPLITTER_AVX)
+  if (kHasAvx) {
+    float disc_x[6], disc_y[6], disc_r[6];
+    for (size_t k = 0; k < k_count; ++k) {
+      disc_x[k] = static_cast<float>(discs[k].x);
+      disc_y[k] = static_cast<float>(discs[k].y);
+      disc_r[k] = static_cast<float>(discs[k].r);
+    }
+    acc = MismatchSumAvx(foreground_.data(), in_image_.empty() ? nullptr : in_image_.data(), grid_width_,
+                         first_row * grid_width_, (last_row + 1) * grid_width_, disc_x, disc_y, disc_r, k_count);
+  } else
+#endif
+  for (int gy = first_row; gy <= last_row; ++gy) {
     const float* row = &foreground_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
     const float* inside = in_image_.empty() ? nullptr : &in_image_[static_cast<size_t>(gy) * static_cast<size_t>(grid_width_)];
     for (int gx = 0; gx < grid_width_; gx += 4) {
@@ -414,35 +637,63 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   // top gives one). The grid's border of zeros needs no bounds checks.
   const int gw = grid_width_;
   const int offsets[8] = {-gw - 1, -gw, -gw + 1, -1, 1, gw - 1, gw, gw + 1};
-  peaks_.clear();
+  size_t num_peaks = 0;
+  int32_t* peaks = peaks_.data();  // room for every pixel (Reserve; num_pixels_ <= max_pixels_)
   // A marker's peak is at least a quarter of the brightest: dimmer pixels are its flanks.
   const float *weight = pw_.data(), *gx = px_.data(), *gy = py_.data();  // (locals: no reloads in the loop)
   const uint8_t* grid = grid_.data();
   float brightest = 0.0f;
   for (size_t i = 0; i < num_pixels_; ++i) brightest = std::max(brightest, weight[i]);
   const float dimmest_peak = 0.25f * brightest;
+#if defined(__SSE2__)
+  if (raster_order_) {
+    // The pixels are the grid's foreground cells in raster order: test 16 cells at a time.
+    // A weight (an integer) is >= dimmest_peak when it is >= its ceiling.
+    const __m128i lowest = _mm_set1_epi8(static_cast<char>(static_cast<int>(std::ceil(dimmest_peak))));
+    const __m128i zero = _mm_setzero_si128();
+    const int w = box_.x1 - box_.x0 + 1, h = box_.y1 - box_.y0 + 1;
+    auto at = [&](int k) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(grid + k)); };
+    for (int row = 1; row <= h; ++row) {
+      for (int col = 1; col <= w; col += 16) {
+        const int k = row * gw + col;
+        const __m128i v = at(k);
+        // Earlier neighbours must be below (v - n > 0), later ones not above (n - v == 0).
+        const __m128i below = _mm_min_epu8(_mm_min_epu8(_mm_subs_epu8(v, at(k + offsets[0])), _mm_subs_epu8(v, at(k + offsets[1]))),
+                                           _mm_min_epu8(_mm_subs_epu8(v, at(k + offsets[2])), _mm_subs_epu8(v, at(k + offsets[3]))));
+        const __m128i above = _mm_or_si128(_mm_or_si128(_mm_subs_epu8(at(k + offsets[4]), v), _mm_subs_epu8(at(k + offsets[5]), v)),
+                                           _mm_or_si128(_mm_subs_epu8(at(k + offsets[6]), v), _mm_subs_epu8(at(k + offsets[7]), v)));
+        const __m128i bright = _mm_cmpeq_epi8(_mm_max_epu8(v, lowest), v);
+        const unsigned fails = static_cast<unsigned>(_mm_movemask_epi8(_mm_cmpeq_epi8(below, zero)));
+        const unsigned holds = static_cast<unsigned>(_mm_movemask_epi8(_mm_and_si128(_mm_cmpeq_epi8(above, zero), bright)));
+        unsigned bits = holds & ~fails & (w - col + 1 >= 16 ? 0xFFFFu : (1u << (w - col + 1)) - 1u);
+        for (; bits != 0; bits &= bits - 1) peaks[num_peaks++] = k + __builtin_ctz(bits);
+      }
+    }
+  } else
+#endif
   for (size_t i = 0; i < num_pixels_; ++i) {
-    if (weight[i] < dimmest_peak) continue;
     const int k = static_cast<int>(gy[i]) * gw + static_cast<int>(gx[i]);
     const int v = grid[k];
-    bool is_peak = true;
-    for (int j = 0; j < 8 && is_peak; ++j) {
-      const int n = grid[k + offsets[j]];
-      is_peak = n < v || (n == v && j >= 4);  // j < 4: the neighbour comes earlier in raster order
-    }
-    if (is_peak) peaks_.push_back(k);
+    // Above every neighbour earlier in raster order, at least level with every later one (one
+    // test, no branch per neighbour: which neighbour ends the test is unpredictable).
+    const uint8_t* c = grid + k;
+    const bool is_peak = ((c[offsets[0]] < v) & (c[offsets[1]] < v) & (c[offsets[2]] < v) & (c[offsets[3]] < v) &
+                          (c[offsets[4]] <= v) & (c[offsets[5]] <= v) & (c[offsets[6]] <= v) & (c[offsets[7]] <= v) &
+                          (weight[i] >= dimmest_peak)) != 0;
+    peaks[num_peaks] = k;  // kept when a peak
+    num_peaks += is_peak ? 1 : 0;
   }
-  if (peaks_.size() < 2) return;
-  std::sort(peaks_.begin(), peaks_.end(), [&](int32_t a, int32_t b) { return grid_[static_cast<size_t>(a)] > grid_[static_cast<size_t>(b)]; });
+  if (num_peaks < 2) return;
+  std::sort(peaks, peaks + num_peaks, [&](int32_t a, int32_t b) { return grid_[static_cast<size_t>(a)] > grid_[static_cast<size_t>(b)]; });
   // A peak is a marker of its own when the dip on the straight way to every brighter distinct
   // peak falls below 3/4 of its height above the threshold (noise on a flat top does not).
   size_t distinct = 0;
-  for (size_t i = 0; i < peaks_.size(); ++i) {
-    const int px = peaks_[i] % gw, py = peaks_[i] / gw;
-    const double height = grid_[static_cast<size_t>(peaks_[i])];
+  for (size_t i = 0; i < num_peaks; ++i) {
+    const int px = peaks[i] % gw, py = peaks[i] / gw;
+    const double height = grid_[static_cast<size_t>(peaks[i])];
     bool own = true;
     for (size_t j = 0; j < distinct && own; ++j) {
-      const int qx = peaks_[j] % gw, qy = peaks_[j] / gw;
+      const int qx = peaks[j] % gw, qy = peaks[j] / gw;
       const int steps = 2 * std::max(std::abs(qx - px), std::abs(qy - py));
       double dip = height;
       for (int s = 1; s < steps; ++s) {
@@ -453,7 +704,7 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
       }
       own = dip < 0.75 * height;
     }
-    if (own) peaks_[distinct++] = peaks_[i];
+    if (own) peaks[distinct++] = peaks[i];
   }
   if (distinct < 2) return;
   peaks_distinct_ = true;
@@ -461,7 +712,7 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   // the peak pixel: fewer iterations).
   const double r = std::sqrt(static_cast<double>(num_pixels_) / (kPi * static_cast<double>(distinct)));
   for (size_t i = 0; i < distinct && static_cast<int>(i) < options_.max_markers; ++i) {
-    const int k = peaks_[i];
+    const int k = peaks[i];
     static constexpr int kDx[8] = {-1, 0, 1, -1, 1, -1, 0, 1}, kDy[8] = {-1, -1, -1, 0, 0, 1, 1, 1};  // of offsets[]
     double w = grid_[static_cast<size_t>(k)], wx = 0.0, wy = 0.0;
     for (int j = 0; j < 8; ++j) {
@@ -472,6 +723,56 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
     }
     discs->push_back(Disc{k % gw + wx / w, k / gw + wy / w, r});
   }
+}
+
+size_t BlobSplitter::WorstExplainedPixel() const {
+  double worst = 1.0;  // a pixel this far outside every disc needs a disc of its own
+  size_t at = num_pixels_;
+  auto consider = [&](size_t i) {
+    // A pixel within a disc's reach (by the squared distance, with a margin far beyond
+    // rounding) is less than `worst` (>= 1) outside it: no square root needed.
+    bool within_reach = false;
+    for (const Disc& d : trial_) {
+      const double dx = px_[i] - d.x, dy = py_[i] - d.y;
+      within_reach = within_reach || dx * dx + dy * dy < (d.r + 1.0) * (d.r + 1.0) * (1.0 - 1e-9);
+    }
+    if (within_reach) return;
+    double outside = 1e9;
+    for (const Disc& d : trial_)
+      outside = std::min(outside, std::sqrt((px_[i] - d.x) * (px_[i] - d.x) + (py_[i] - d.y) * (py_[i] - d.y)) - d.r);
+    if (outside > worst) {
+      worst = outside;
+      at = i;
+    }
+  };
+#if defined(__SSE2__)
+  // Most pixels lie well within a disc's reach: 4 at a time in float, with a margin (a thousandth
+  // of the reach) far beyond float's rounding; only the others are looked at one by one.
+  if (trial_.size() <= 6) {
+    float reach_sq[6], disc_x[6], disc_y[6];
+    const size_t k_count = trial_.size();
+    for (size_t k = 0; k < k_count; ++k) {
+      reach_sq[k] = static_cast<float>((trial_[k].r + 1.0) * (trial_[k].r + 1.0) * (1.0 - 1e-3));
+      disc_x[k] = static_cast<float>(trial_[k].x);
+      disc_y[k] = static_cast<float>(trial_[k].y);
+    }
+    for (size_t i = 0; i < num_pixels_; i += 4) {
+      const __m128 x = _mm_loadu_ps(&px_[i]), y = _mm_loadu_ps(&py_[i]);
+      __m128 near = _mm_setzero_ps();
+      for (size_t k = 0; k < k_count; ++k) {
+        const __m128 dx = _mm_sub_ps(x, _mm_set1_ps(disc_x[k])), dy = _mm_sub_ps(y, _mm_set1_ps(disc_y[k]));
+        near = _mm_or_ps(near, _mm_cmplt_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_set1_ps(reach_sq[k])));
+      }
+      const int within = _mm_movemask_ps(near);
+      if (within == 0xF) continue;
+      for (size_t j = 0; j < 4 && i + j < num_pixels_; ++j)
+        if ((within & (1 << j)) == 0) consider(i + j);
+    }
+    return at;
+  }
+#endif
+  for (size_t i = 0; i < num_pixels_; ++i) consider(i);
+  return at;
 }
 
 bool BlobSplitter::TryFit(double* best_mismatch) {
@@ -495,12 +796,7 @@ void BlobSplitter::Consider(double* best_mismatch, bool cut_by_a_wall) {
 }
 
 void BlobSplitter::ComputeMoments() {
-  double sw = 0, sx = 0, sy = 0;
-  for (size_t i = 0; i < num_pixels_; ++i) {
-    sw += pw_[i];
-    sx += pw_[i] * px_[i];
-    sy += pw_[i] * py_[i];
-  }
+  const double sw = centroid_sums_[0], sx = centroid_sums_[1], sy = centroid_sums_[2];  // (CollectPixels)
   Moments& m = moments_;
   m.cx = sx / sw;
   m.cy = sy / sw;
@@ -521,7 +817,10 @@ void BlobSplitter::ComputeMoments() {
   m.major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
 }
 
-bool BlobSplitter::BlobHasAWaist() const { return HasAWaist(moments_.cx, moments_.cy, moments_.major_angle); }
+bool BlobSplitter::BlobHasAWaist() const {
+  if (waist_ < 0) waist_ = HasAWaist(moments_.cx, moments_.cy, moments_.major_angle) ? 1 : 0;  // once per Split
+  return waist_ != 0;
+}
 
 bool BlobSplitter::HasAWaist(double cx, double cy, double major_angle) const {
   // The blob's width along its long axis (pixels per 1 px bin, smoothed over three bins: a
@@ -569,46 +868,59 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   // heaviest at its chord), through its outermost pixels there.
   const double cx = moments_.cx, cy = moments_.cy, major_angle = moments_.major_angle;
   // Touching markers leave a waist between them; a disc cut by a line has none.
-  if (HasAWaist(cx, cy, major_angle)) return false;
+  if (BlobHasAWaist()) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
   double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
+  // One pass for the skew, the brightest weight and how far the blob reaches either way along
+  // the normal (the far side's reach is minus the near side's: negation rounds exactly).
+  double reach_plus = -1e9, reach_minus = 1e9;
+  float interior = 0.0f;
   for (size_t i = 0; i < num_pixels_; ++i) {
     const double u = (px_[i] - cx) * nx + (py_[i] - cy) * ny;
     skew += pw_[i] * u * u * u;
+    const double along = px_[i] * nx + py_[i] * ny;
+    reach_plus = std::max(reach_plus, along);
+    reach_minus = std::min(reach_minus, along);
+    interior = std::max(interior, pw_[i]);
   }
+  double reach = reach_plus;
   if (skew > 0.0) {  // the long tail points away from the chord
     nx = -nx;
     ny = -ny;
+    reach = -reach_minus;
   }
-  double reach = -1e9;
-  for (size_t i = 0; i < num_pixels_; ++i) reach = std::max(reach, px_[i] * nx + py_[i] * ny);
   // The line itself: where the light falls to half the interior's. A pixel the line covers by
   // a fraction f (its brightness over the interior's) has its centre f - 1/2 inside the line.
-  float interior = 0.0f;
-  for (size_t i = 0; i < num_pixels_; ++i) interior = std::max(interior, pw_[i]);
-  double line = -1e9;
-  for (size_t i = 0; i < num_pixels_; ++i) {
-    const double covered = std::min(1.0, static_cast<double>(pw_[i]) / interior);
-    if (covered >= 0.1) line = std::max(line, px_[i] * nx + py_[i] * ny + covered - 0.5);
-  }
   // A limb cuts through the marker's bright interior: the blob is bright right up to the line.
   // A round edge (touching markers, a small marker) fades out there.
-  float brightest = 0.0f, brightest_at_line = 0.0f;
+  const float brightest = interior;
+  float brightest_at_line = 0.0f;
+  double line = -1e9;
   for (size_t i = 0; i < num_pixels_; ++i) {
-    brightest = std::max(brightest, pw_[i]);
-    if (px_[i] * nx + py_[i] * ny >= reach - 0.75) brightest_at_line = std::max(brightest_at_line, pw_[i]);
+    const double along = px_[i] * nx + py_[i] * ny;
+    const double covered = std::min(1.0, static_cast<double>(pw_[i]) / interior);
+    if (covered >= 0.1) line = std::max(line, along + covered - 0.5);
+    if (along >= reach - 0.75) brightest_at_line = std::max(brightest_at_line, pw_[i]);
   }
   if (brightest_at_line < 0.4f * brightest) return false;
   const Edge wall{nx, ny, line};
-  // Beyond the line the image holds no evidence (the limb hides what is there).
-  evidence_.assign(grid_.size(), 1.0f);
-  for (int gy = 0; gy < grid_height_; ++gy)
-    for (int gx = 0; gx < grid_width_; ++gx) {
-      const size_t k = static_cast<size_t>(gy * grid_width_ + gx);
-      if ((!in_image_.empty() && in_image_[k] == 0.0f) || gx * nx + gy * ny > wall.c) evidence_[k] = 0.0f;
-    }
-  in_image_.swap(evidence_);
-  edges_.push_back(wall);
+  // Beyond the line the image holds no evidence (the limb hides what is there). Only the
+  // mismatch of the explanation (consider) needs it.
+  if (consider) {
+    evidence_.assign(grid_cells_, 1.0f);
+    for (int gy = 0; gy < grid_height_; ++gy)
+      for (int gx = 0; gx < grid_width_; ++gx) {
+        const size_t k = static_cast<size_t>(gy * grid_width_ + gx);
+        if ((!in_image_.empty() && in_image_[k] == 0.0f) || gx * nx + gy * ny > wall.c) evidence_[k] = 0.0f;
+      }
+    in_image_.swap(evidence_);
+    edges_.push_back(wall);
+  }
+  auto restore = [&] {
+    if (!consider) return;
+    edges_.pop_back();
+    in_image_.swap(evidence_);
+  };
   // The centre: a circle fitted (algebraically, Kasa) to the blob's outline away from the line,
   // the arc the limb leaves. Outline pixels lie about half a pixel inside the threshold
   // contour all round: that shrinks the circle, it does not move its centre.
@@ -625,8 +937,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
     sxz += x * z, syz += y * z, sz += z;
   }
   if (s1 < 8.0) {  // too little arc to fit
-    edges_.pop_back();
-    in_image_.swap(evidence_);
+    restore();
     return false;
   }
   // [x y 1] [D E F]^T = -(x^2 + y^2), least squares: the 3 x 3 normal equations (Cramer).
@@ -646,8 +957,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   const double centre_x = -0.5 * solution[0], centre_y = -0.5 * solution[1];
   const double outline_radius_sq = centre_x * centre_x + centre_y * centre_y - solution[2];
   if (std::abs(det) <= 1e-9 || !(outline_radius_sq > 0.0)) {
-    edges_.pop_back();
-    in_image_.swap(evidence_);
+    restore();
     return false;
   }
   Disc disc{centre_x, centre_y, std::sqrt(outline_radius_sq) + 0.5};  // the outline pixels' centres lie inside
@@ -673,8 +983,7 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
     trial_.assign(1, disc);
     Consider(best_mismatch, true);
   }
-  edges_.pop_back();
-  in_image_.swap(evidence_);
+  restore();
   return plausible;
 }
 
@@ -684,10 +993,11 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   const size_t box_area = static_cast<size_t>(box.x1 - box.x0 + 1) * static_cast<size_t>(box.y1 - box.y0 + 1);
   if (box.x1 < box.x0 || box.y1 < box.y0 || box_area > 4 * max_pixels_) return false;
   // A copied splitter has empty buffers (vector copies keep no spare room): reserve on first use.
-  if (px_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
+  if (stack_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
   CollectPixels(image, threshold, box, seed_x, seed_y, area_px, hints.mask, hints.walls);
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
   ComputeMoments();
+  waist_ = -1;
 
   best_.clear();
   best_score_ = std::numeric_limits<double>::infinity();
@@ -735,17 +1045,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
                    Disc{cx - offset * std::cos(angle), cy - offset * std::sin(angle), r0}});
     for (int k = 2; k <= options_.max_markers; ++k) {
       if (k > 2) {
-        double worst = 1.0;  // a pixel this far outside every disc needs a disc of its own
-        size_t at = num_pixels_;
-        for (size_t i = 0; i < num_pixels_; ++i) {
-          double outside = 1e9;
-          for (const Disc& d : trial_)
-            outside = std::min(outside, std::sqrt((px_[i] - d.x) * (px_[i] - d.x) + (py_[i] - d.y) * (py_[i] - d.y)) - d.r);
-          if (outside > worst) {
-            worst = outside;
-            at = i;
-          }
-        }
+        const size_t at = WorstExplainedPixel();
         if (at == num_pixels_) break;
         double mean_r = 0.0;
         for (const Disc& d : trial_) mean_r += d.r / static_cast<double>(trial_.size());

@@ -109,6 +109,9 @@ class BlobSplitter {
   // Fits `trial_` and keeps it in `best_` when it explains the blob clearly better; false if
   // the fit failed (a disc lost its pixels, or two discs became one).
   bool TryFit(double* best_mismatch);
+  // The pixel farthest outside every disc of `trial_`, if one lies more than a pixel outside;
+  // num_pixels_ if none does.
+  size_t WorstExplainedPixel() const;
   // Keeps `trial_` in `best_` when it explains the blob better (after the tolls).
   void Consider(double* best_mismatch, bool cut_by_a_wall);
   // The blob as the one marker predicted at `predicted` (grid coordinates), into best_: its
@@ -124,7 +127,7 @@ class BlobSplitter {
   bool HasAWaist(double cx, double cy, double major_angle) const;
   // The blob's weighted centroid and second moments, into moments_ (once per Split).
   void ComputeMoments();
-  bool BlobHasAWaist() const;
+  bool BlobHasAWaist() const;  // HasAWaist at the blob's moments, computed once per Split
   // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
   bool FitDiscs(std::vector<Disc>& discs) const;
   // FitDiscs' sums for two discs and no image edge (the common case), in one pass.
@@ -137,8 +140,10 @@ class BlobSplitter {
   size_t max_pixels_ = 1024;
   // The blob's pixels in grid coordinates (x, y), weight (grey - threshold + 1) and count (1;
   // 0 for the padding to a multiple of 4).
-  std::vector<float> px_, py_, pw_, pc_;
+  std::vector<float> px_, py_, pw_, pc_;  // sized for the largest box (Reserve)
   size_t num_pixels_ = 0;
+  size_t padded_pixels_ = 0;        // num_pixels_ rounded up to a multiple of 4
+  double centroid_sums_[3] = {0, 0, 0};  // sum of weight, weight x, weight y (CollectPixels)
   struct Moments {
     double cx = 0, cy = 0;          // weighted centroid, grid coordinates
     double major = 0, minor = 0;    // second moments along the principal axes (px^2)
@@ -154,7 +159,10 @@ class BlobSplitter {
   double best_score_ = 0.0;         // of best_: mismatch plus the tolls for its discs and wall
   bool best_cut_by_a_wall_ = false; // best_ is one disc behind an occluding line
   bool peaks_distinct_ = false;     // PeakStarts found two or more distinct brightness peaks
+  mutable int waist_ = -1;          // BlobHasAWaist's answer for this Split (-1: not asked yet)
   int grid_width_ = 0, grid_height_ = 0;
+  size_t grid_cells_ = 0;           // grid_width_ * grid_height_ (grid_ has a few zero cells more)
+  bool raster_order_ = true;        // the pixel lists hold the grid's foreground cells in raster order
   std::vector<int32_t> stack_;      // flood fill
   std::vector<Disc> best_, trial_;
   std::vector<int32_t> peaks_;      // box indices of local maxima
