@@ -35,14 +35,39 @@ find_package(Ceres 2 REQUIRED)  # private: bundle adjustment in calibrate
 # oscpack (Debian liboscpack-dev, no CMake package): OSC for the VMC stream, private to net.
 find_path(OSCPACK_INCLUDE_DIR oscpack/osc/OscOutboundPacketStream.h REQUIRED)
 find_library(OSCPACK_LIBRARY oscpack REQUIRED)
-# libdeflate (Debian libdeflate-dev): the recorder's fast PNG compression, private to source.
-find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
-find_library(LIBDEFLATE_LIBRARY deflate REQUIRED)
+# Optional engines (irmocap_optional_feature in IrmocapHelpers.cmake): AUTO (the default) builds
+# with the engine when it is found, ON requires it, OFF builds without. `irmocap --version` and
+# irmocap::BuildFeatures() report what a build has (cpp/irmocap/util/build_features.h).
+# libdeflate (Debian libdeflate-dev): the recorder's fast PNG compression, private to source;
+# without it the PNG writer deflates with zlib (which libpng brings), several times slower.
+find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h)
+find_library(LIBDEFLATE_LIBRARY deflate)
+irmocap_optional_feature(LIBDEFLATE "libdeflate: fast PNG compression in the recorder" LIBDEFLATE_INCLUDE_DIR AND LIBDEFLATE_LIBRARY)
+if(NOT IRMOCAP_WITH_LIBDEFLATE)
+  set(LIBDEFLATE_INCLUDE_DIR "")
+  set(LIBDEFLATE_LIBRARY "")
+endif()
 # libpng (Debian libpng-dev): the replay source decodes recorded PNGs with it, private to source.
 find_package(PNG REQUIRED)
 # Aravis 0.8 (Debian libaravis-dev): GigE Vision / USB3 Vision cameras, private to source.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+if(NOT IRMOCAP_WITH_ARAVIS STREQUAL "OFF")
+  pkg_check_modules(ARAVIS IMPORTED_TARGET aravis-0.8)
+endif()
+irmocap_optional_feature(ARAVIS "Aravis: GigE Vision / USB3 Vision cameras" ARAVIS_FOUND)
+# Cyclone DDS (Debian cyclonedds-dev, cyclonedds-tools for idlc): camera nodes and the solver's
+# "dds:" source across hosts (cpp/irmocap/dds/); idlc compiles the IDL types to C at build time.
+if(NOT IRMOCAP_WITH_DDS STREQUAL "OFF")
+  find_package(CycloneDDS QUIET CONFIG)
+  find_program(IRMOCAP_IDLC idlc)  # idlc_generate finds it again; the package alone does not bring it
+endif()
+irmocap_optional_feature(DDS "Cyclone DDS: camera nodes and the dds: source" CycloneDDS_FOUND AND IRMOCAP_IDLC)
+if(IRMOCAP_WITH_DDS)
+  enable_language(C)  # idlc writes C
+endif()
+configure_file(cpp/irmocap/util/build_config.h.in ${PROJECT_BINARY_DIR}/generated/irmocap/util/build_config.h @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/generated/irmocap/util/build_config.h
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/irmocap/util COMPONENT cpp)
 
 if(IRMOCAP_BUILD_TESTS)
   enable_testing()

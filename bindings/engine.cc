@@ -6,7 +6,10 @@
 #include "irmocap/engine/trajectory_export.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
+#include "irmocap/util/build_config.h"
+#if IRMOCAP_WITH_ARAVIS
 #include "irmocap/source/aravis_source.h"
+#endif
 
 namespace irmocap::bindings {
 
@@ -523,6 +526,7 @@ void BindEngine(py::module_& m) {
            "sets, late or dropped frames), oldest first")
       .def_property_readonly("camera_stats", [](PySession& self) {
         py::dict out;
+#if IRMOCAP_WITH_ARAVIS
         const auto* aravis = dynamic_cast<const AravisSource*>(&self.get().source());
         if (!aravis) return out;
         for (const AravisSourceCameraStats& c : aravis->CameraStats()) {
@@ -538,6 +542,7 @@ void BindEngine(py::module_& m) {
           d["clock_offset_ns"] = c.stats.clock_offset_ns;
           out[py::str(c.name)] = d;
         }
+#endif
         return out;
       }, "per-camera counters of a live (Aravis) source: {camera name: {frames, failed_buffers, lost, ...}}; {} otherwise");
 }

@@ -1,5 +1,6 @@
 // PYBIND11_MODULE(_core): one Bind<Layer>() per layer, mirroring cpp/irmocap/<layer>/.
 #include "common.h"
+#include "irmocap/util/build_features.h"
 #include "irmocap/util/check.h"
 #include "irmocap/version.h"
 
@@ -12,6 +13,20 @@ using irmocap::bindings::SetErrorReplacingInvalidUtf8;
 PYBIND11_MODULE(_core, m) {
   m.doc() = "irmocap engine (C++): cameras, sources, detection, reconstruction, pipeline";
   m.attr("__version__") = IRMOCAP_VERSION_STRING;
+  m.def(
+      "build_features",
+      [] {
+        py::dict out;
+        for (const irmocap::BuildFeature& f : irmocap::BuildFeatures()) {
+          py::dict d;
+          d["enabled"] = f.enabled;
+          d["description"] = f.description;
+          out[py::str(f.name)] = d;
+        }
+        return out;
+      },
+      "the optional engines of this build: {'aravis' | 'dds' | 'libdeflate': {'enabled': bool, 'description': str}}\n"
+      "(chosen at configure time, IRMOCAP_WITH_<NAME>; `irmocap --version` prints them)");
   // The standard exceptions as pybind11 maps them, with the message decoded leniently. Registered
   // first, so tried after every specific translator (those registered later come first).
   py::register_exception_translator([](std::exception_ptr p) {

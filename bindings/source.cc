@@ -3,8 +3,8 @@
 #include "common.h"
 #include "irmocap/source/session_writer.h"
 #include "irmocap/source/synthetic.h"
-#include "irmocap/source/ring_rig.h"
-#include "irmocap/source/thesis_rig.h"
+#include "irmocap/camera/ring_rig.h"
+#include "irmocap/camera/thesis_rig.h"
 
 namespace irmocap::bindings {
 namespace {

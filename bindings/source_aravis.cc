@@ -1,6 +1,11 @@
 // Live cameras through Aravis: listing, the in-process fake camera, source events.
 #include "common.h"
+#include "irmocap/source/camera_device_info.h"
+#include "irmocap/source/source_event.h"
+#include "irmocap/util/build_config.h"
+#if IRMOCAP_WITH_ARAVIS
 #include "irmocap/source/aravis_source.h"
+#endif
 
 namespace irmocap::bindings {
 
@@ -28,6 +33,7 @@ void BindAravis(py::module_& m) {
                ")";
       });
 
+#if IRMOCAP_WITH_ARAVIS
   m.def(
       "list_aravis_cameras",
       [] {
@@ -38,6 +44,15 @@ void BindAravis(py::module_& m) {
       "Open them with Session(source='aravis:<source_id>,<source_id>', rig=...).");
   m.def("enable_aravis_fake_interface", &EnableAravisFakeInterface,
         "Adds Aravis' in-process fake camera (id 'Fake_1', no network) to the cameras found: for tests and demos.");
+#else  // the same names, saying what is missing (build_features() tells what a build has)
+  constexpr const char* kNoAravis =
+      "this irmocap was built without Aravis (IRMOCAP_WITH_ARAVIS=OFF or libaravis-dev missing): install "
+      "libaravis-dev and rebuild to use GigE Vision / USB3 Vision cameras";
+  m.def("list_aravis_cameras", []() -> std::vector<CameraDeviceInfo> { throw std::runtime_error(kNoAravis); },
+        "Not in this build (built without Aravis): raises RuntimeError.");
+  m.def("enable_aravis_fake_interface", [] { throw std::runtime_error(kNoAravis); },
+        "Not in this build (built without Aravis): raises RuntimeError.");
+#endif
 
   py::enum_<SourceEventKind>(m, "SourceEventKind")
       .value("CAMERA_LOST", SourceEventKind::kCameraLost)

@@ -3,6 +3,40 @@
 # missing-field-initializers would flag each of those.
 set(IRMOCAP_WARNING_FLAGS -Wall -Wextra -Wno-missing-field-initializers)
 
+# irmocap_optional_feature(<NAME> <description> <found condition...>): the cache variable
+# IRMOCAP_WITH_<NAME> is AUTO (default: ON when the condition holds), ON (required: the configure
+# fails without it) or OFF; afterwards IRMOCAP_WITH_<NAME> is ON or OFF and
+# IRMOCAP_WITH_<NAME>_01 is 1 or 0 (for build_config.h.in).
+function(irmocap_optional_feature name description)
+  set(IRMOCAP_WITH_${name} AUTO CACHE STRING "${description}: AUTO (when found), ON or OFF")
+  set_property(CACHE IRMOCAP_WITH_${name} PROPERTY STRINGS AUTO ON OFF)
+  set(value ${IRMOCAP_WITH_${name}})
+  if(${ARGN})
+    set(found ON)
+  else()
+    set(found OFF)
+  endif()
+  if(value STREQUAL "OFF" OR value STREQUAL "0" OR value STREQUAL "FALSE" OR value STREQUAL "NO")
+    set(enabled OFF)
+  elseif(found)
+    set(enabled ON)
+  elseif(value STREQUAL "AUTO")
+    message(STATUS "irmocap: ${description}: not found, building without it (install it and reconfigure)")
+    set(enabled OFF)
+  else()
+    message(FATAL_ERROR "IRMOCAP_WITH_${name}=${value} but ${description} was not found: install it "
+                        "(scripts/install_deps.sh) or configure with -DIRMOCAP_WITH_${name}=OFF")
+  endif()
+  message(STATUS "irmocap: ${description}: ${enabled}")
+  # A normal variable shadows the cache entry from here on: ON or OFF, never AUTO.
+  set(IRMOCAP_WITH_${name} ${enabled} PARENT_SCOPE)
+  if(enabled)
+    set(IRMOCAP_WITH_${name}_01 1 PARENT_SCOPE)
+  else()
+    set(IRMOCAP_WITH_${name}_01 0 PARENT_SCOPE)
+  endif()
+endfunction()
+
 # The layers irmocap_add_library made, in order: the Python extension links their objects.
 set_property(GLOBAL PROPERTY IRMOCAP_LAYERS "")
 
@@ -31,6 +65,7 @@ function(irmocap_add_library layer)
   endforeach()
   add_library(${objects} OBJECT ${ARG_SOURCES})
   target_include_directories(${objects} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/cpp>
+                                               $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
                                         PRIVATE ${ARG_PRIVATE_INCLUDE_DIRS})
   target_compile_features(${objects} PUBLIC cxx_std_20)
   target_compile_options(${objects} PRIVATE ${IRMOCAP_WARNING_FLAGS} -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
@@ -43,6 +78,7 @@ function(irmocap_add_library layer)
                                              INSTALL_RPATH "$ORIGIN")  # installed layers find each other
   target_include_directories(${target} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/cpp>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_features(${target} PUBLIC cxx_std_20)
   target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
@@ -74,4 +110,57 @@ function(irmocap_add_test layer name)
   target_compile_options(${target} PRIVATE ${IRMOCAP_WARNING_FLAGS})
   add_test(NAME ${layer}/${name} COMMAND ${target})
   set_tests_properties(${layer}/${name} PROPERTIES ENVIRONMENT "IRMOCAP_TEST_DATA=${PROJECT_SOURCE_DIR}/tests/data")
+endfunction()
+
+# irmocap_add_source_schemes(<layer> HEADER <header> FUNCTION <function>): the layer registers
+# source schemes (source/source_registry.h) by calling `void <function>()` from <header>
+# ("irmocap/<layer>/....h"). The engine, configured last, calls every such function before it
+# opens a source (engine/linked_source_schemes.cc is generated from this list) and links the
+# layer: a new backend plugs in here, not in engine/session.cc.
+set_property(GLOBAL PROPERTY IRMOCAP_SOURCE_SCHEMES "")
+function(irmocap_add_source_schemes layer)
+  cmake_parse_arguments(ARG "" "HEADER;FUNCTION" "" ${ARGN})
+  if(NOT ARG_HEADER OR NOT ARG_FUNCTION)
+    message(FATAL_ERROR "irmocap_add_source_schemes(${layer}) needs HEADER and FUNCTION")
+  endif()
+  set_property(GLOBAL APPEND PROPERTY IRMOCAP_SOURCE_SCHEMES "${layer}|${ARG_HEADER}|${ARG_FUNCTION}")
+endfunction()
+
+# irmocap_generate_source_schemes(<out.cc> <layers variable>): writes the engine's
+# RegisterLinkedSourceSchemes() calling every function irmocap_add_source_schemes named, and
+# sets <layers variable> to the irmocap_<layer> libraries that provide them.
+function(irmocap_generate_source_schemes out layers_var)
+  get_property(entries GLOBAL PROPERTY IRMOCAP_SOURCE_SCHEMES)
+  set(includes "")
+  set(calls "")
+  set(layers "")
+  foreach(entry IN LISTS entries)
+    string(REPLACE "|" ";" parts "${entry}")
+    list(GET parts 0 layer)
+    list(GET parts 1 header)
+    list(GET parts 2 function)
+    string(APPEND includes "#include \"${header}\"\n")
+    string(APPEND calls "    ${function}();\n")
+    list(APPEND layers irmocap_${layer})
+  endforeach()
+  list(REMOVE_DUPLICATES layers)
+  list(REMOVE_ITEM layers irmocap_engine)
+  file(CONFIGURE OUTPUT ${out} @ONLY CONTENT
+"// Generated by CMake (irmocap_generate_source_schemes): the source schemes of the layers this
+// build links, from their irmocap_add_source_schemes() calls.
+#include <mutex>
+
+#include \"irmocap/engine/source_schemes.h\"
+@includes@
+namespace irmocap {
+
+void RegisterLinkedSourceSchemes() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+@calls@  });
+}
+
+}  // namespace irmocap
+")
+  set(${layers_var} ${layers} PARENT_SCOPE)
 endfunction()

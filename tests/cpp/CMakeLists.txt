@@ -38,6 +38,7 @@ irmocap_add_test(engine session)
 irmocap_add_test(engine mocap_module)
 irmocap_add_test(engine raw_capture)
 irmocap_add_test(engine record_module)
+irmocap_add_test(engine source_registry)
 irmocap_add_test(skeleton skeleton)
 irmocap_add_test(skeleton mocap_config)
 irmocap_add_test(skeleton skeleton_queue)
@@ -64,9 +65,16 @@ irmocap_add_test(calibrate calibration_report DEPS opencv_core opencv_imgcodecs)
 irmocap_add_test(calibrate reference_frame DEPS irmocap_source)
 irmocap_add_test(calibrate upright_world DEPS irmocap_source)
 foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_v4l2_source test_source_recorder test_engine_record_module test_source_replay_source test_detect_blob_detector test_detect_blob_splitter test_detect_static_mask test_detect_image_filter
-          test_reconstruct_reconstructor test_reconstruct_marker_continuation test_engine_session test_engine_mocap_module)
+          test_reconstruct_reconstructor test_reconstruct_marker_continuation test_engine_session test_engine_mocap_module
+          test_engine_source_registry)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 endforeach()
+
+# The optional engines off (IRMOCAP_WITH_ARAVIS/DDS/LIBDEFLATE=OFF): configures, leaves them out, says so.
+add_test(NAME build/optional_engines_off
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${PROJECT_BINARY_DIR}/optional_off_test
+                 -P ${PROJECT_SOURCE_DIR}/tests/cmake_optional/run_optional_test.cmake)
+set_tests_properties(build/optional_engines_off PROPERTIES TIMEOUT 300)
 
 # The installed package, used from outside the tree (find_package(irmocap)): the shared layer
 # libraries (static ones would need every private dependency found by the consumer).

@@ -9,7 +9,7 @@
 
 #include "irmocap/camera/rig.h"
 #include "irmocap/geometry/rigid3.h"
-#include "irmocap/source/thesis_rig.h"
+#include "irmocap/camera/thesis_rig.h"
 
 namespace irmocap::testing {
 

@@ -1,17 +1,12 @@
 #include "irmocap/engine/session.h"
 
 #include <chrono>
-#include <cmath>
 #include <sstream>
 
 #include "irmocap/engine/builtin_modules.h"
-#include "irmocap/skeleton/synthetic_actor.h"
-#include "irmocap/source/aravis_source.h"
+#include "irmocap/engine/source_schemes.h"
 #include "irmocap/source/nominal_rig.h"
-#include "irmocap/source/replay_source.h"
-#include "irmocap/source/synthetic.h"
-#include "irmocap/source/thesis_rig.h"
-#include "irmocap/source/v4l2_source.h"
+#include "irmocap/source/source_registry.h"
 #include "irmocap/track/model_file.h"
 #include "irmocap/util/check.h"
 #include "irmocap/util/clock.h"
@@ -22,7 +17,7 @@ namespace {
 constexpr auto kPollInterval = std::chrono::milliseconds(50);
 
 // `rig` reordered to the source's camera order; every source camera must be in it with the
-// same image size.
+// same image size (a source of blobs, 0x0, has none to compare).
 Rig MatchRigToSource(const Rig& rig, const FrameSource& source, const std::string& rig_name) {
   std::vector<Camera> ordered;
   for (const CameraStream& stream : source.Cameras()) {
@@ -34,7 +29,8 @@ Rig MatchRigToSource(const Rig& rig, const FrameSource& source, const std::strin
                                << " delivers it (rig cameras:" << names.str() << ")";
     }
     const Camera& camera = rig[*index];
-    if (camera.model.width != stream.width || camera.model.height != stream.height) {
+    const bool has_images = stream.width > 0 || stream.height > 0;  // 0x0: blobs only (camera nodes)
+    if (has_images && (camera.model.width != stream.width || camera.model.height != stream.height)) {
       IRMOCAP_THROW(FileError) << rig_name << ": camera '" << stream.name << "' is " << camera.model.width << "x"
                                << camera.model.height << " but " << source.Describe() << " delivers " << stream.width
                                << "x" << stream.height << " images";
@@ -42,60 +38,6 @@ Rig MatchRigToSource(const Rig& rig, const FrameSource& source, const std::strin
     ordered.push_back(camera);
   }
   return Rig(std::move(ordered));
-}
-
-// "cameras=2,width=640,..." -> the synthetic source: the simulator's actor walking (4 s loop)
-// in front of the thesis rig.
-std::unique_ptr<FrameSource> OpenSyntheticSource(const std::string& spec, const std::string& text,
-                                                 const SourceOptions& options) {
-  int cameras = 2, width = 640, height = 480, frames = 1200;
-  double fps = 120.0;
-  std::istringstream in(text);
-  std::string pair;
-  while (std::getline(in, pair, ',')) {
-    if (pair.empty()) continue;
-    const auto eq = pair.find('=');
-    const std::string key = pair.substr(0, eq), value = eq == std::string::npos ? "" : pair.substr(eq + 1);
-    double number = 0.0;
-    size_t used = 0;
-    try {
-      number = std::stod(value, &used);
-    } catch (...) {
-      used = 0;
-    }
-    IRMOCAP_THROW_CHECK(eq != std::string::npos && used == value.size() && number > 0.0)
-        << "source '" << spec << "': '" << pair << "' is not key=positive number (keys: cameras, width, height, fps, frames)";
-    if (key == "cameras") {
-      cameras = static_cast<int>(number);
-    } else if (key == "width") {
-      width = static_cast<int>(number);
-    } else if (key == "height") {
-      height = static_cast<int>(number);
-    } else if (key == "fps") {
-      fps = number;
-    } else if (key == "frames") {
-      frames = static_cast<int>(number);
-    } else {
-      IRMOCAP_THROW_CHECK(false) << "source '" << spec << "': unknown key '" << key
-                                 << "' (keys: cameras, width, height, fps, frames)";
-    }
-  }
-  IRMOCAP_THROW_CHECK(cameras >= 1 && cameras <= 16 && width >= 16 && height >= 16 && frames >= 1)
-      << "source '" << spec << "': needs 1-16 cameras, images of at least 16x16 and at least 1 frame";
-  ThesisRigOptions rig_options;
-  rig_options.width = width;
-  rig_options.height = height;
-  rig_options.focal_px = 620.0 * width / 640.0;
-  const Rig rig = ThesisRig(cameras, rig_options);
-  const SyntheticActor actor;
-  SyntheticScene scene;
-  scene.fps = fps;
-  ActorFrame pose;
-  for (int f = 0; f < frames; ++f) {
-    actor.Pose(ActorMotion::kWalking, std::fmod(f / fps, 4.0), &pose);
-    scene.markers_in_world.push_back(pose.markers_mm);
-  }
-  return std::make_unique<SyntheticSource>(rig, std::move(scene), SyntheticOptions{}, options);
 }
 
 }  // namespace
@@ -119,28 +61,8 @@ void SessionOptions::Check() const {
 }
 
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options) {
-  std::string folder = spec;
-  if (spec == "synthetic") return OpenSyntheticSource(spec, "", options);
-  const auto colon = spec.find(':');
-  if (colon != std::string::npos && colon > 1) {  // "C:" style paths are not a concern on Linux
-    const std::string scheme = spec.substr(0, colon), rest = spec.substr(colon + 1);
-    if (scheme == "v4l2") return std::make_unique<V4l2Source>(ParseV4l2Spec(rest), options);
-    if (scheme == "synthetic") return OpenSyntheticSource(spec, rest, options);
-    if (scheme == "aravis") {  // live cameras never wait: a slow consumer loses the oldest sets
-      SourceOptions live = options;
-      live.queue_policy = QueueFullPolicy::kDropOldest;
-      return std::make_unique<AravisSource>(ParseAravisSpec(rest), live);
-    }
-    if (scheme != "replay") {
-      IRMOCAP_THROW_CHECK(false) << "unknown source '" << spec
-                                 << "': use \"replay:<session folder>\", \"aravis:<id>,<id>\" (GigE Vision / USB3 "
-                                    "Vision cameras; `irmocap cameras` lists them), \"v4l2:/dev/video0[,/dev/video1]\" "
-                                    "or \"synthetic\"";
-    }
-    folder = rest;
-  }
-  IRMOCAP_THROW_CHECK(!folder.empty()) << "source '" << spec << "' names no folder";
-  return std::make_unique<ReplaySource>(folder, options);
+  RegisterLinkedSourceSchemes();
+  return OpenSourceFromSpec(spec, options);
 }
 
 Session::Session(SessionOptions options) : options_(std::move(options)) {
@@ -152,10 +74,8 @@ Session::Session(SessionOptions options) : options_(std::move(options)) {
   source_ = OpenSource(options_.source, options_.source_options);
   source_->Open();
   if (options_.rig.empty()) {
-    if (auto* replay = dynamic_cast<ReplaySource*>(source_.get())) {
-      rig_ = replay->SessionRig();
-    } else if (auto* synthetic = dynamic_cast<SyntheticSource*>(source_.get())) {
-      rig_ = synthetic->rig();
+    if (std::optional<Rig> own = source_->OwnRig()) {
+      rig_ = std::move(*own);
     } else {
       IRMOCAP_THROW_CHECK(options_.allow_nominal_rig)
           << "SessionOptions.rig is empty and " << source_->Describe()

@@ -175,10 +175,11 @@ class Session {
   SessionStats stats_;
 };
 
-// "replay:<folder>" or "<folder>" -> a ReplaySource; "aravis:<id>,<id>[?options]" -> an
-// AravisSource (aravis_source.h); "v4l2:..." -> a V4l2Source; "synthetic[:...]" -> a
-// SyntheticSource. Live sources drop the oldest queued set. Throws std::invalid_argument for an
-// unknown scheme or a bad option (naming it).
+// The source of `spec`, by its scheme (source/source_registry.h): "replay:<folder>" or "<folder>"
+// -> a ReplaySource; "aravis:<id>,<id>[?options]" -> an AravisSource (aravis_source.h); "v4l2:..."
+// -> a V4l2Source; "synthetic[:...]" -> a SyntheticSource; "dds:..." -> camera nodes (dds layer);
+// any scheme registered with RegisterSourceScheme. Live sources drop the oldest queued set.
+// Throws std::invalid_argument for an unknown scheme or a bad option (naming it).
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options);
 
 }  // namespace irmocap

@@ -41,13 +41,6 @@
 
 namespace irmocap {
 
-// A camera was lost and the source was told to stop (on_camera_loss = kStop).
-class CameraLostError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-enum class CameraLossPolicy : uint8_t { kContinue = 0, kStop = 1 };
 
 struct AravisCameraSpec {
   std::string name;  // rig camera name

@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "irmocap/camera/rig.h"
 #include "irmocap/source/frame.h"
 #include "irmocap/source/source_event.h"
 #include "irmocap/util/bounded_queue.h"
@@ -71,6 +72,9 @@ class FrameSource {
   const std::vector<CameraStream>& Cameras() const { return cameras_; }
   virtual std::optional<uint64_t> FrameCount() const { return std::nullopt; }
   virtual double NominalFps() const = 0;
+  // The rig the source's cameras come with, after Open(): a recorded session's, the simulator's;
+  // none for live cameras (Session then needs a rig file).
+  virtual std::optional<Rig> OwnRig() const { return std::nullopt; }
   virtual std::string Describe() const = 0;
   // Repositions a seekable source; the next set delivered has index `frame_index`.
   // Allowed while stopped or running. Throws std::invalid_argument if out of range or unsupported.

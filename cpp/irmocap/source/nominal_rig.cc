@@ -1,6 +1,6 @@
 #include "irmocap/source/nominal_rig.h"
 
-#include "irmocap/source/ring_rig.h"
+#include "irmocap/camera/ring_rig.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {

@@ -1,9 +1,16 @@
 #include "irmocap/source/png_writer.h"
 
 #include <fcntl.h>
-#include <libdeflate.h>
 #include <unistd.h>
 
+#include "irmocap/util/build_config.h"
+#if IRMOCAP_WITH_LIBDEFLATE
+#include <libdeflate.h>
+#else
+#include <zlib.h>  // built without libdeflate: zlib (libpng's own) deflates, slower, same format
+#endif
+
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -27,7 +34,11 @@ void PutBigEndian32(uint8_t* out, uint32_t value) {
 
 // Fills the CRC of the chunk whose type starts at `type` and has `data_length` bytes of data.
 void PutChunkCrc(uint8_t* type, size_t data_length) {
+#if IRMOCAP_WITH_LIBDEFLATE
   const uint32_t crc = libdeflate_crc32(0, type, 4 + data_length);
+#else
+  const auto crc = static_cast<uint32_t>(crc32(0, type, static_cast<uInt>(4 + data_length)));
+#endif
   PutBigEndian32(type + 4 + data_length, crc);
 }
 
@@ -36,17 +47,21 @@ void PutChunkCrc(uint8_t* type, size_t data_length) {
 PngWriter::PngWriter() : compressors_(kMaxLevel + 1, nullptr) {}
 
 PngWriter::~PngWriter() {
+#if IRMOCAP_WITH_LIBDEFLATE
   for (libdeflate_compressor* c : compressors_)
     if (c) libdeflate_free_compressor(c);
+#endif
 }
 
 libdeflate_compressor* PngWriter::Compressor(int level) {
   IRMOCAP_THROW_CHECK(level >= 0 && level <= kMaxLevel) << "PNG compression level must be 0..12, got " << level;
   auto& c = compressors_[static_cast<size_t>(level)];
+#if IRMOCAP_WITH_LIBDEFLATE
   if (!c) {
     c = libdeflate_alloc_compressor(level);
     IRMOCAP_CHECK(c != nullptr) << "libdeflate_alloc_compressor(" << level << ") failed (out of memory)";
   }
+#endif
   return c;
 }
 
@@ -62,7 +77,12 @@ size_t PngWriter::EncodeInto(const ImageView& image, int level) {
     row[0] = 0;  // filter: none
     std::memcpy(row + 1, image.Row(static_cast<int>(y)), w);
   }
+#if IRMOCAP_WITH_LIBDEFLATE
   const size_t bound = libdeflate_zlib_compress_bound(compressor, raw_size);
+#else
+  (void)compressor;
+  const size_t bound = compressBound(static_cast<uLong>(raw_size));
+#endif
   const size_t capacity = sizeof(kSignature) + kIhdrChunk + kIdatHeader + bound + 4 + kIendChunk;
   if (encoded_.size() < capacity) encoded_.resize(capacity);
   uint8_t* out = encoded_.data();
@@ -79,8 +99,16 @@ size_t PngWriter::EncodeInto(const ImageView& image, int level) {
   ihdr[20] = 0;  // no interlace
   PutChunkCrc(ihdr + 4, 13);
   uint8_t* idat = ihdr + kIhdrChunk;
+#if IRMOCAP_WITH_LIBDEFLATE
   const size_t compressed = libdeflate_zlib_compress(compressor, rows_.data(), raw_size, idat + kIdatHeader, bound);
   IRMOCAP_CHECK(compressed > 0) << "libdeflate: the output bound was too small";
+#else
+  uLongf zlib_size = static_cast<uLongf>(bound);
+  const int zlib_status = compress2(idat + kIdatHeader, &zlib_size, rows_.data(), static_cast<uLong>(raw_size),
+                                    std::min(level, Z_BEST_COMPRESSION));  // zlib's levels end at 9
+  IRMOCAP_CHECK(zlib_status == Z_OK) << "zlib compress2 failed with status " << zlib_status;
+  const auto compressed = static_cast<size_t>(zlib_size);
+#endif
   PutBigEndian32(idat, static_cast<uint32_t>(compressed));
   std::memcpy(idat + 4, "IDAT", 4);
   PutChunkCrc(idat + 4, compressed);

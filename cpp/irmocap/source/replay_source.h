@@ -24,6 +24,7 @@ class ReplaySource : public FrameSource {
 
   std::optional<uint64_t> FrameCount() const override { return info_.frame_count; }
   double NominalFps() const override { return info_.fps; }
+  std::optional<Rig> OwnRig() const override { return rig_; }
   std::string Describe() const override { return "replay of " + folder_.string(); }
   bool IsSeekable() const override { return true; }
   // frame_corrupt events: images whose pixels do not match the recorded checksum (delivered missing).

@@ -3,6 +3,7 @@
 // without some camera, a frame that arrived after its set had gone. Rare by design (a healthy
 // rig reports none), so they carry a readable message.
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 namespace irmocap {
@@ -16,6 +17,15 @@ enum class SourceEventKind : uint8_t {
   kFrameCorrupt = 5,     // a replayed image of `camera` does not match its recorded checksum: delivered missing
 };
 const char* ToString(SourceEventKind kind);
+
+// A live source's camera was lost and the source was told to stop (on_camera_loss = kStop).
+class CameraLostError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// What a live source does when a camera is lost: go on with the others, or end with CameraLostError.
+enum class CameraLossPolicy : uint8_t { kContinue = 0, kStop = 1 };
 
 struct SourceEvent {
   SourceEventKind kind = SourceEventKind::kCameraLost;

@@ -137,6 +137,7 @@ class SyntheticSource : public FrameSource {
   ~SyntheticSource() override;
   std::optional<uint64_t> FrameCount() const override { return scene_.markers_in_world.size(); }
   double NominalFps() const override { return scene_.fps; }
+  std::optional<Rig> OwnRig() const override { return rig(); }
   std::string Describe() const override { return "synthetic source"; }
   bool IsSeekable() const override { return true; }
   const Rig& rig() const { return renderer_.rig(); }

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from .. import __version__
+from .. import __version__, build_features
 from .calibrate import calibrate
 from .cameras import cameras
 from .config import config
@@ -20,8 +20,16 @@ from .teach import teach
 from .ui import ui
 
 
+def version_message() -> str:
+    """`irmocap --version`: the version and the optional engines this build has (IRMOCAP_WITH_<NAME>)."""
+    lines = [f"irmocap {__version__}"]
+    for name, feature in build_features().items():
+        lines.append(f"  {name}: {'yes' if feature['enabled'] else 'no'} - {feature['description']}")
+    return "\n".join(lines)
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
-@click.version_option(__version__, prog_name="irmocap")
+@click.version_option(__version__, prog_name="irmocap", message=version_message())
 def main() -> None:
     """irmocap: real-time marker-based optical motion capture.
 

@@ -10,7 +10,7 @@
 #include "irmocap/calibrate/reference_frame.h"
 #include "irmocap/calibrate/wand_simulation.h"
 #include "irmocap/camera/rig.h"
-#include "irmocap/source/ring_rig.h"
+#include "irmocap/camera/ring_rig.h"
 
 namespace irmocap::testing {
 

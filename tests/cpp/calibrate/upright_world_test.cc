@@ -9,7 +9,7 @@
 
 #include "irmocap/calibrate/reference_frame.h"
 #include "irmocap/calibrate/wand_simulation.h"
-#include "irmocap/source/ring_rig.h"
+#include "irmocap/camera/ring_rig.h"
 
 namespace irmocap {
 namespace {

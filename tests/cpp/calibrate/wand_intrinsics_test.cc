@@ -8,7 +8,7 @@
 
 #include "calibration_test_util.h"
 #include "irmocap/calibrate/wand_calibration.h"
-#include "irmocap/source/thesis_rig.h"
+#include "irmocap/camera/thesis_rig.h"
 
 namespace irmocap {
 namespace {

@@ -6,7 +6,7 @@
 #include <random>
 
 #include "alloc_counter.h"
-#include "irmocap/source/ring_rig.h"
+#include "irmocap/camera/ring_rig.h"
 #include "test_scenes.h"
 
 namespace irmocap {

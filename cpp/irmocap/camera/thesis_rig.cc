@@ -1,4 +1,4 @@
-#include "irmocap/source/thesis_rig.h"
+#include "irmocap/camera/thesis_rig.h"
 
 #include <cmath>
 #include <random>

@@ -1,4 +1,4 @@
-#include "irmocap/source/ring_rig.h"
+#include "irmocap/camera/ring_rig.h"
 
 #include <cmath>
 #include <numbers>

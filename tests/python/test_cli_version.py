@@ -1,0 +1,39 @@
+"""`irmocap --version` names the optional engines of this build (issue 18, item 5): Aravis, Cyclone DDS and
+libdeflate, each chosen at configure time (IRMOCAP_WITH_<NAME>)."""
+
+from __future__ import annotations
+
+import re
+
+from click.testing import CliRunner
+
+import irmocap
+from irmocap.cli import main
+
+
+def test_version_reports_every_optional_engine_as_built() -> None:
+    result = CliRunner().invoke(main, ["--version"])
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith(f"irmocap {irmocap.__version__}\n")
+    features = irmocap.build_features()
+    assert sorted(features) == ["aravis", "dds", "libdeflate"]
+    for name, feature in features.items():
+        line = re.search(rf"^  {name}: (yes|no) - (.*)$", result.output, re.MULTILINE)
+        assert line, result.output
+        assert line.group(1) == ("yes" if feature["enabled"] else "no")
+        assert line.group(2) == feature["description"]
+
+
+def test_the_features_match_what_the_extension_can_do() -> None:
+    features = irmocap.build_features()
+    # Built with Aravis: its fake camera can be listed; without: the call says what is missing.
+    if features["aravis"]["enabled"]:
+        assert "Aravis 0.8" in features["aravis"]["description"]
+    else:
+        try:
+            irmocap.list_aravis_cameras()
+        except RuntimeError as error:
+            assert "built without Aravis" in str(error)
+        else:
+            raise AssertionError("list_aravis_cameras worked in a build without Aravis")
+    assert ("Cyclone DDS" in features["dds"]["description"]) == features["dds"]["enabled"]
