@@ -14,7 +14,7 @@ pybind11_add_module(_core MODULE
   calibrate.cc detect.cc io.cc source_aravis.cc net_natnet.cc module.cc
   engine.cc intrinsics.cc track.cc net_vrpn.cc record.cc marker_set.cc
   skeleton.cc net.cc source.cc camera.cc reconstruct.cc net_vmc.cc
-  calibrate_refine.cc)
+  calibrate_refine.cc dds.cc)
 # The engine is linked in once the layers exist (irmocap_link_layer_objects, top-level CMakeLists).
 # Glue code: a unity build in batches of 6 parses pybind11 and our headers 3 times, not 18.
 set_target_properties(_core PROPERTIES UNITY_BUILD ${IRMOCAP_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 6)

@@ -44,6 +44,7 @@ void BindSkeleton(py::module_& m);
 void BindMarkerSet(py::module_& m);  // skeleton: marker sets, labelled statics (marker_set.cc)
 void BindEngine(py::module_& m);
 void BindRecord(py::module_& m);  // engine: irmocap.Recording (record.cc)
+void BindDds(py::module_& m);  // dds: camera nodes (dds.cc)
 void BindIo(py::module_& m);
 void BindCalibrate(py::module_& m);
 void BindPoseRefinement(py::module_& m);  // calibrate: `calibrate refine` (calibrate_refine.cc)

@@ -193,6 +193,15 @@ void BindEngine(py::module_& m) {
       .def_property_readonly("latency_ms", [](const FrameContext& fc) {
         return (fc.processed_host_ns - fc.delivered_host_ns) * 1e-6;
       }, "from the source handing over the frame set to the end of the pipeline (ms)")
+      .def_property_readonly("capture_to_result_ms", [](const FrameContext& fc) -> py::object {
+        int64_t last_ns = 0;
+        if (fc.frames)
+          for (size_t c = 0; c < fc.frames->frames.size(); ++c)
+            if (fc.Delivered(c)) last_ns = std::max(last_ns, fc.frames->frames[c].captured_host_ns);
+        if (last_ns == 0) return py::none();
+        return py::float_((fc.processed_host_ns - last_ns) * 1e-6);
+      }, "from the set's last camera frame being captured (steady clock; a camera node's host) to the end of\n"
+         "the pipeline (ms); None when no camera delivered")
       .def_property_readonly("events", [](const FrameContext& fc) {
         py::list out;
         for (const Event& e : fc.events) out.append(py::make_tuple(e.kind, e.camera, e.message));

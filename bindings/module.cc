@@ -73,6 +73,7 @@ PYBIND11_MODULE(_core, m) {
   irmocap::bindings::BindMarkerSet(m);
   irmocap::bindings::BindEngine(m);
   irmocap::bindings::BindRecord(m);
+  irmocap::bindings::BindDds(m);
   irmocap::bindings::BindIo(m);
   irmocap::bindings::BindCalibrate(m);
   irmocap::bindings::BindPoseRefinement(m);

@@ -9,6 +9,9 @@ add_subdirectory(irmocap/track)
 add_subdirectory(irmocap/skeleton)
 add_subdirectory(irmocap/io)
 add_subdirectory(irmocap/net)
+if(IRMOCAP_WITH_DDS)  # camera nodes and the dds: source; before the engine, which registers its scheme
+  add_subdirectory(irmocap/dds)
+endif()
 add_subdirectory(irmocap/engine)
 
 # irmocap::irmocap: every layer plus the umbrella header <irmocap/irmocap.h>.

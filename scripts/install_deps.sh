@@ -11,9 +11,10 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 
 # libusb-1.0-0-dev: aravis-0.8.pc requires libusb-1.0.pc, which libaravis-dev does not pull in.
+# cyclonedds-dev + cyclonedds-tools (idlc): camera nodes and the dds: source (IRMOCAP_WITH_DDS).
 debian_packages=(build-essential pkg-config cmake ninja-build libopencv-dev libglm-dev libtomlplusplus-dev libeigen3-dev
                  libceres-dev liboscpack-dev libdeflate-dev libpng-dev libaravis-dev libusb-1.0-0-dev aravis-tools
-                 libgtest-dev libgmock-dev python3-venv python3-dev)
+                 cyclonedds-dev cyclonedds-tools libgtest-dev libgmock-dev python3-venv python3-dev)
 # Third-party readers the tests check our outputs with (Blender imports our BVH headless, assimp
 # our CSM), the browser the `irmocap ui` tests drive (chromium, through playwright) and three.js,
 # which the UI serves itself (no CDN); installed without their recommended extras.

@@ -37,3 +37,10 @@ def test_the_features_match_what_the_extension_can_do() -> None:
         else:
             raise AssertionError("list_aravis_cameras worked in a build without Aravis")
     assert ("Cyclone DDS" in features["dds"]["description"]) == features["dds"]["enabled"]
+    # The "dds" source scheme exists exactly when DDS is built (the registry's error lists the schemes).
+    try:
+        irmocap.Session(source="nosuchscheme:x")
+    except ValueError as error:
+        assert ('"dds:domain=<N>?cameras=cam0,cam1"' in str(error)) == features["dds"]["enabled"], str(error)
+    else:
+        raise AssertionError("an unknown scheme opened")

@@ -33,6 +33,13 @@ void DetectModule::LearnBackground(size_t camera, const ImageView& image) {
 
 void DetectModule::Process(FrameContext& frame) {
   for (size_t c = 0; c < frame.NumCameras() && c < detectors_.size(); ++c) {
+    if (frame.frames && c < frame.frames->frames.size() && frame.frames->frames[c].markers2d) {
+      // Detected on the camera's host (a camera node): its blobs, undistorted with this rig.
+      std::vector<Marker2D>& markers = frame.markers2d[c];
+      markers = *frame.frames->frames[c].markers2d;
+      for (Marker2D& marker : markers) marker.undistorted = (*rig_)[c].model.UndistortPixel(marker.pixel);
+      continue;
+    }
     ImageView image = frame.Image(c);
     if (image.empty()) continue;
     if (use_filter_) {
@@ -54,7 +61,7 @@ namespace {
 // has no time), or none at all.
 std::optional<int64_t> FrameSetTimeNs(const FrameContext& frame) {
   for (size_t c = 0; c < frame.timestamps_ns.size(); ++c)
-    if (!frame.Image(c).empty()) return frame.timestamps_ns[c];
+    if (frame.Delivered(c)) return frame.timestamps_ns[c];
   return std::nullopt;
 }
 

@@ -47,7 +47,7 @@ void DriftModule::Process(FrameContext& frame) {
   int64_t t_ns = 0;
   bool has_time = false;
   for (size_t c = 0; c < frame.timestamps_ns.size() && !has_time; ++c) {
-    if (frame.Image(c).empty()) continue;
+    if (!frame.Delivered(c)) continue;
     t_ns = frame.timestamps_ns[c];
     has_time = true;
   }

@@ -55,6 +55,10 @@ struct FrameContext {
   ImageView Image(size_t camera) const {
     return frames && camera < frames->frames.size() ? frames->frames[camera].image : ImageView{};
   }
+  // The camera delivered for this set: an image, or a camera node's blobs (source/frame.h).
+  bool Delivered(size_t camera) const {
+    return !Image(camera).empty() || (frames && camera < frames->frames.size() && frames->frames[camera].markers2d);
+  }
   void Reset(size_t num_cameras, size_t num_modules);
 };
 

@@ -6,6 +6,8 @@
 
 namespace irmocap {
 
+struct Marker2D;  // detect/marker2d.h; only pointed to here (the source layer sits below detect)
+
 // A read-only view of an 8-bit grey image; `stride` is bytes per row.
 struct ImageView {
   const uint8_t* data = nullptr;
@@ -38,6 +40,13 @@ struct Frame {
   uint64_t device_frame_id = 0;  // live cameras: the camera's own frame/trigger id (else 0)
   std::shared_ptr<const FrameBuffer> buffer;  // keeps the pixels alive; returns to the pool when released
   ImageView image;
+  // A source of centroids instead of pixels (camera nodes, "dds:"): the blobs its host detected
+  // (pixel and detector columns; `undistorted` is the solver's to fill). The detect stage takes
+  // them instead of scanning an image. Null for image sources.
+  std::shared_ptr<const std::vector<Marker2D>> markers2d;
+  // Steady clock on the capturing host when the frame was captured (camera nodes on this machine
+  // share the clock: latency from capture to result); 0 when unknown.
+  int64_t captured_host_ns = 0;
 };
 
 struct FrameSet {

@@ -123,6 +123,7 @@ bool FrameSetSynchronizer::Pop(int64_t now_ns, SyncedSet* out) {
         earliest_ns = std::min(earliest_ns, out->frames[c].timestamp_ns);
       } else {
         out->frames[c].image.reset();
+        out->frames[c].markers2d.reset();
         if (camera.active) {
           ++missing_active;
           Emit(SyncEventKind::kMissingFrame, static_cast<int>(c), anchor);
@@ -140,7 +141,10 @@ bool FrameSetSynchronizer::Pop(int64_t now_ns, SyncedSet* out) {
     ++stats_.incomplete_sets;
     if (options_.deliver_incomplete) return true;
     ++stats_.dropped_sets;
-    for (SyncFrame& frame : out->frames) frame.image.reset();
+    for (SyncFrame& frame : out->frames) {
+      frame.image.reset();
+      frame.markers2d.reset();
+    }
   }
 }
 

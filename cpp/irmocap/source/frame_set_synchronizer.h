@@ -49,6 +49,9 @@ struct SyncFrame {
   uint64_t frame_id = 0;     // camera frame/trigger id, counted from the same instant on every camera
   int64_t arrival_ns = 0;    // host steady clock when the frame arrived (for the wait deadline)
   std::shared_ptr<FrameBuffer> image;  // the pixels (opaque to the synchronizer)
+  std::shared_ptr<const std::vector<Marker2D>> markers2d;  // or a camera node's blobs (opaque too)
+  int64_t captured_host_ns = 0;  // opaque: passed through
+  uint64_t device_frame_id = 0;  // opaque: the camera's own id, passed through
 };
 
 struct SyncedSet {
@@ -118,6 +121,7 @@ class FrameSetSynchronizer {
     const SyncFrame& Head() const { return ring[head]; }
     void PopHead() {
       ring[head].image.reset();
+      ring[head].markers2d.reset();
       head = (head + 1) % ring.size();
       --count;
     }

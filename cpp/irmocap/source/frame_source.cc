@@ -126,7 +126,13 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
       std::vector<std::shared_ptr<FrameBuffer>>& buffers = producer_buffers_;
       buffers.assign(cameras_.size(), nullptr);  // capacity kept: no allocation after the first set
       // A recycled set still references the buffers of its previous use: release them first.
-      if (set) for (Frame& frame : set->frames) frame.buffer.reset();
+      if (set) {
+        for (Frame& frame : set->frames) {
+          frame.buffer.reset();
+          frame.markers2d.reset();
+          frame.captured_host_ns = 0;
+        }
+      }
       bool have_buffers = set != nullptr;
       for (size_t c = 0; have_buffers && c < cameras_.size(); ++c) {
         while (!buffers[c] && !stop.stop_requested()) {
@@ -156,7 +162,8 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         frame.index = index;
         frame.host_timestamp_ns = now_ns;
         // A camera missing from this set (dropped, lost) has no image: the pipeline skips it.
-        frame.image = frame.valid ? buffers[c]->View() : ImageView{};
+        // A camera node's frame is its blobs (Frame::markers2d): no image either.
+        frame.image = frame.valid && !frame.markers2d ? buffers[c]->View() : ImageView{};
         frame.buffer = std::move(buffers[c]);
       }
       if (paced_) {
@@ -174,6 +181,11 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         SleepUntilSteadyNs(pace_origin_host_ns + offset_ns);
         if (stop.stop_requested()) break;
       }
+      // Captured here (after pacing: a paced replay stands in for a live camera), unless the
+      // backend knows better (a camera node said when its host captured it).
+      const int64_t captured_ns = paced_ ? SteadyNowNs() : now_ns;
+      for (Frame& frame : set->frames)
+        if (frame.captured_host_ns == 0) frame.captured_host_ns = captured_ns;
       ++next_index_;
       // A drop policy's losses are counted by the queue (Stats() adds them); a blocking push
       // only fails when Stop() closed the queue.

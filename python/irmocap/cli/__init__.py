@@ -13,6 +13,7 @@ from .demo import demo
 from .export import export
 from .label import label
 from .mask import mask
+from .node import node
 from .record import record
 from .replay import replay
 from .serve import serve
@@ -51,7 +52,7 @@ def main() -> None:
     """
 
 
-for command in (demo, cameras, record, replay, calibrate, mask, teach, label, export, serve, config, ui):
+for command in (demo, cameras, record, replay, calibrate, mask, teach, label, export, serve, config, ui, node):
     main.add_command(command)
 
 __all__ = ["main"]

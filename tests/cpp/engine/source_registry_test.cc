@@ -81,6 +81,10 @@ TEST(SourceRegistry, TheBuiltInSchemesAreRegisteredByTheirLayers) {
   const std::vector<std::string> names = SourceSchemeNames();
   for (const char* name : {"aravis", "replay", "synthetic", "v4l2"})
     EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
+  bool dds_built = false;
+  for (const BuildFeature& feature : BuildFeatures()) dds_built |= feature.name == "dds" && feature.enabled;
+  // The dds layer registers "dds" only when this build has Cyclone DDS.
+  EXPECT_EQ(std::find(names.begin(), names.end(), "dds") != names.end(), dds_built);
   // A bare scheme name is a scheme only where the scheme allows it; otherwise it is a folder.
   EXPECT_EQ(OpenSource("synthetic", {})->Describe(), "synthetic source");
   EXPECT_EQ(OpenSource("v4l2", {})->Describe(), "replay of v4l2");

@@ -1,0 +1,68 @@
+// Camera nodes over Cyclone DDS (`irmocap node`); the solver's side is Session(source="dds:...").
+#include "common.h"
+#include "irmocap/engine/session.h"
+#include "irmocap/util/build_config.h"
+#if IRMOCAP_WITH_DDS
+#include "irmocap/dds/camera_node.h"
+#endif
+
+namespace irmocap::bindings {
+
+void BindDds(py::module_& m) {
+  m.def(
+      "run_camera_node",
+      [](const std::string& source, const std::string& rig, int domain, std::vector<std::string> cameras, bool paced,
+         double wait_for_solver_s, uint64_t max_frames, int64_t clock_start_ns, py::object keep_going) -> py::dict {
+#if IRMOCAP_WITH_DDS
+        CameraNodeOptions options;
+        options.domain = domain;
+        options.cameras = std::move(cameras);
+        options.wait_for_solver_s = wait_for_solver_s;
+        options.max_frames = max_frames;
+        options.clock_start_ns = clock_start_ns;
+        SourceOptions source_options;
+        source_options.paced = paced;
+        const Rig loaded = Rig::Load(rig);
+        CameraNode node(OpenSource(source, source_options), loaded, options);
+        bool matched = false;
+        {
+          py::gil_scoped_release release;
+          matched = node.Run([&] {
+            if (keep_going.is_none()) return true;
+            py::gil_scoped_acquire acquire;
+            if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+            return keep_going().cast<bool>();
+          });
+        }
+        const CameraNodeStats stats = node.Stats();
+        py::dict out;
+        out["solver_found"] = matched;
+        out["sets"] = stats.sets;
+        out["samples"] = stats.samples;
+        out["bytes"] = stats.bytes;
+        out["blobs"] = stats.blobs;
+        out["detect_s"] = stats.detect_ns * 1e-9;
+        out["publish_s"] = stats.publish_ns * 1e-9;
+        out["source_dropped"] = node.source().Stats().dropped;
+        out["node"] = node.Name();
+        return out;
+#else
+        (void)source, (void)rig, (void)domain, (void)cameras, (void)paced, (void)wait_for_solver_s, (void)max_frames,
+            (void)clock_start_ns, (void)keep_going;
+        throw std::runtime_error(
+            "this irmocap was built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF or cyclonedds-dev missing): install "
+            "cyclonedds-dev and cyclonedds-tools and rebuild to run camera nodes");
+#endif
+      },
+      py::arg("source"), py::arg("rig"), py::arg("domain"), py::arg("cameras") = std::vector<std::string>{},
+      py::arg("paced") = false, py::arg("wait_for_solver_s") = 0.0, py::arg("max_frames") = 0,
+      py::arg("clock_start_ns") = 0, py::arg("keep_going") = py::none(),
+      "A camera node (`irmocap node`): opens `source`, detects each camera's blobs with `rig` and publishes them on\n"
+      "DDS `domain` until the source ends (or max_frames sets, or keep_going() returns False; checked every 50 ms).\n"
+      "wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:\n"
+      "simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts\n"
+      "at the current frame). Returns counters:\n"
+      "{solver_found, sets, samples, bytes, blobs, detect_s, publish_s, source_dropped, node}.");
+}
+
+}  // namespace irmocap::bindings

@@ -1,0 +1,73 @@
+#pragma once
+// CameraNode: `irmocap node` -- capture and detection on a camera's host. It takes the frame
+// sets of a local source (live cameras, a replay, the simulator), detects each camera's blobs
+// with the rig's intrinsics and mask (the same BlobDetector as the solver's detect stage) and
+// publishes one CameraFrame per camera and set on a DDS domain (camera_frames.idl): the blobs with
+// their detector columns, the mid-exposure time, frame ids and health. The solver reads them
+// with Session(source = "dds:domain=N?cameras=..."), dds_source.h.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "irmocap/camera/rig.h"
+#include "irmocap/detect/blob_detector.h"
+#include "irmocap/detect/image_filter.h"
+#include "irmocap/source/frame_source.h"
+
+namespace irmocap {
+
+struct CameraNodeOptions {
+  int domain = 0;
+  std::vector<std::string> cameras;  // the source's cameras to publish; empty: all
+  BlobDetectorOptions detector;
+  bool use_filter = false;
+  ImageFilterOptions filter;
+  double wait_for_solver_s = 0.0;  // before starting the source: wait this long for a subscriber
+  uint64_t max_frames = 0;         // stop after this many sets (0: until the source ends)
+  // Simulated cameras (replay, simulator) on one shared clock, like cameras on one trigger: the
+  // steady-clock time (CLOCK_MONOTONIC, ns) at which the take's first frame is "exposed". Frame k
+  // goes out at clock_start_ns + (its time - the first frame's time); a node started late begins
+  // at the current frame (the source must be seekable). 0: the source's own pace.
+  int64_t clock_start_ns = 0;
+  void Check() const;
+};
+
+struct CameraNodeStats {
+  uint64_t sets = 0;         // frame sets published
+  uint64_t samples = 0;      // camera frames published
+  uint64_t bytes = 0;        // serialized payload estimate: header + blobs
+  uint64_t blobs = 0;
+  int64_t detect_ns = 0;     // time spent detecting
+  int64_t publish_ns = 0;    // time spent in dds_write
+};
+
+class CameraNode {
+ public:
+  // `rig` must have every published camera of `source` (by name, same image size).
+  CameraNode(std::unique_ptr<FrameSource> source, const Rig& rig, CameraNodeOptions options);
+  ~CameraNode();
+  CameraNode(const CameraNode&) = delete;
+  CameraNode& operator=(const CameraNode&) = delete;
+
+  // Runs until the source ends, max_frames sets were published, or `keep_going()` (called about
+  // every 50 ms) returns false; then tells the solver the stream ended. Returns false when no
+  // subscriber appeared within wait_for_solver_s (nothing was published then).
+  bool Run(const std::function<bool()>& keep_going);
+  CameraNodeStats Stats() const;
+  const FrameSource& source() const { return *source_; }
+  std::string Name() const { return name_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<FrameSource> source_;
+  CameraNodeOptions options_;
+  std::vector<size_t> source_index_;  // per published camera: its index in the source's sets
+  std::vector<Camera> cameras_;       // per published camera: the rig's camera
+  std::string name_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace irmocap

@@ -1,0 +1,132 @@
+"""Issue 18, items 1-2: camera nodes publish their blobs on Cyclone DDS and Session(source="dds:...")
+solves from them. 4 node processes replaying one camera each give, frame by frame and bit for bit, the 3D
+markers and skeleton of one process replaying the take; a killed node is a camera-lost event within
+200 ms and is taken back when it returns. Traffic stays on loopback (dds_helpers.LOOPBACK_CONFIG) on a
+domain id of this test's own."""
+
+from __future__ import annotations
+
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import irmocap
+from irmocap import simulate
+
+from dds_helpers import dds_built, private_domain, start_node, use_loopback
+
+pytestmark = pytest.mark.skipif(not dds_built(), reason="built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF)")
+
+FPS = 100.0
+CAMERAS = ["cam0", "cam1", "cam2", "cam3"]
+
+
+@pytest.fixture(scope="module")
+def take(tmp_path_factory) -> Path:
+    """The synthetic actor walking in front of 4 thesis cameras (small images), rendered to a session."""
+    actor = irmocap.SyntheticActor()
+    frames = 40
+    poses = [actor.pose("walking", f / FPS) for f in range(frames)]
+    folder = tmp_path_factory.mktemp("dds_take")
+    rig = simulate.thesis_rig(4, width=320, height=240, focal_px=310.0)
+    irmocap.render_session(folder / "rec", rig, np.stack([p["markers_mm"] for p in poses]), FPS,
+                           marker_names=poses[0]["labels"])
+    irmocap.save_models(folder / "models.toml", actor.models())
+    actor.config().save(folder / "actor.mocap")
+    return folder
+
+
+def frame_results(fc) -> tuple:
+    skeleton = fc.skeleton
+    joints = tuple(None if skeleton[name] is None else skeleton[name].tobytes() for name in irmocap.JOINT_NAMES)
+    return fc.markers3d.copy(), joints
+
+
+def solve(session) -> list:
+    return [frame_results(fc) for fc in session]
+
+
+def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, monkeypatch) -> None:
+    env = use_loopback(monkeypatch)
+    domain = private_domain()
+    options = dict(models=take / "models.toml", mocap=take / "actor.mocap", predict=False)
+    # The nodes detect without the solver's predictions (no way back to them): the reference neither.
+    with irmocap.Session(source=f"replay:{take / 'rec'}", **options) as s:
+        reference = solve(s)
+    assert len(reference) == 40 and sum(len(m) > 0 for m, _ in reference) == 40
+    spec = f"dds:domain={domain}?cameras={','.join(CAMERAS)}&fps={FPS:g}&start_ms=20000"
+    solver = irmocap.Session(source=spec, rig=str(take / "rec" / "rig.toml"), **options)
+    clock_start_ns = time.monotonic_ns() + 6_000_000_000  # every node is up by then: all deliver frame 0
+    nodes = [start_node(env, f"replay:{take / 'rec'}", take / "rec" / "rig.toml", domain, [camera],
+                        "--wait-s", "20", "--clock-start-ns", str(clock_start_ns)) for camera in CAMERAS]
+    try:
+        with solver as s:
+            distributed = solve(s)
+            stats = s.stats
+            events = s.source_events()
+    finally:
+        outputs = [node.communicate(timeout=30)[0] for node in nodes]
+    for node, output in zip(nodes, outputs):
+        assert node.returncode == 0, output
+    assert len(distributed) == len(reference), (stats, events, outputs)
+    for f, ((markers, joints), (want_markers, want_joints)) in enumerate(zip(distributed, reference)):
+        assert markers.tobytes() == want_markers.tobytes(), f"frame {f}: 3D markers differ"
+        assert joints == want_joints, f"frame {f}: skeleton differs"
+    assert stats["source_late_frames"] == 0 and stats["source_incomplete_sets"] == 0 and stats["source_dropped"] == 0, stats
+
+
+def test_a_killed_node_is_lost_within_200_ms_and_taken_back_when_it_returns(take, monkeypatch, tmp_path) -> None:
+    env = use_loopback(monkeypatch)
+    domain = private_domain() + 1
+    # A longer take: 6 s at 100 frames/s, 3 cameras (one per node); the walk's first 1.5 s over and
+    # over, so that every camera always sees the actor.
+    actor = irmocap.SyntheticActor()
+    poses = [actor.pose("walking", (f % 150) / FPS) for f in range(600)]
+    rig = simulate.thesis_rig(3, width=160, height=120, focal_px=155.0)
+    irmocap.render_session(tmp_path / "rec", rig, np.stack([p["markers_mm"] for p in poses]), FPS)
+    rec, rig_file = tmp_path / "rec", tmp_path / "rec" / "rig.toml"
+    spec = f"dds:domain={domain}?cameras=cam0,cam1,cam2&fps={FPS:g}&loss_ms=100&start_ms=20000"
+    clock_start_ns = time.monotonic_ns() + 5_000_000_000
+    node_args = ("--wait-s", "20", "--clock-start-ns", str(clock_start_ns))
+    with irmocap.Session(source=spec, rig=str(rig_file), predict=False) as s:
+        nodes = {c: start_node(env, f"replay:{rec}", rig_file, domain, [c], *node_args) for c in ("cam0", "cam1", "cam2")}
+        try:
+            events, seen_cam2, frames = [], [], 0
+            killed_ns = returned_ns = None
+            for fc in s:
+                frames += 1
+                events += s.source_events()
+                seen_cam2.append((time.monotonic_ns(), len(fc.markers2d[2]) > 0))
+                now = time.monotonic_ns()
+                if killed_ns is None and now > clock_start_ns + 1_500_000_000:
+                    nodes["cam2"].send_signal(signal.SIGKILL)
+                    killed_ns = time.monotonic_ns()
+                if returned_ns is None and killed_ns is not None and now > killed_ns + 1_000_000_000:
+                    nodes["cam2"].wait(timeout=10)
+                    nodes["cam2"] = start_node(env, f"replay:{rec}", rig_file, domain, ["cam2"], *node_args)
+                    returned_ns = time.monotonic_ns()
+            events += s.source_events()
+            stats = s.stats
+        finally:
+            outputs = {}
+            for camera, node in nodes.items():
+                if node.poll() is None:
+                    node.wait(timeout=30)
+                outputs[camera] = node.stdout.read() if node.stdout else ""
+    assert killed_ns is not None and returned_ns is not None, (frames, events)
+    lost = [e for e in events if e.kind == irmocap.SourceEventKind.CAMERA_LOST and e.camera_name == "cam2"]
+    back = [e for e in events if e.kind == irmocap.SourceEventKind.CAMERA_RECOVERED and e.camera_name == "cam2"]
+    assert len(lost) == 1, events
+    assert 0 < lost[0].host_time_ns - killed_ns < 200_000_000, (lost[0].host_time_ns - killed_ns) * 1e-6
+    assert len(back) == 1 and back[0].host_time_ns > returned_ns, events
+    # The session went on with the others meanwhile, and cam2's blobs are back in the sets after it returned.
+    during = [has for t, has in seen_cam2 if lost[0].host_time_ns < t < back[0].host_time_ns]
+    after = [has for t, has in seen_cam2 if t > back[0].host_time_ns + 100_000_000]
+    assert len(during) > 30 and not any(during)
+    missing = [i for i, has in enumerate(after) if not has]
+    assert len(after) > 30 and not missing, (missing, len(after), [str(e) for e in events], stats)
+    assert not [e for e in events if e.camera_name in ("cam0", "cam1")], events
+    assert stats["source_cameras_lost"] == 1 and stats["source_cameras_recovered"] == 1
