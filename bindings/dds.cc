@@ -4,11 +4,36 @@
 #include "irmocap/util/build_config.h"
 #if IRMOCAP_WITH_DDS
 #include "irmocap/dds/camera_node.h"
+#include "irmocap/engine/dds_results_module.h"
 #endif
 
 namespace irmocap::bindings {
 
 void BindDds(py::module_& m) {
+  m.def(
+      "dds_results",
+      [](int domain, const std::string& world_frame, double wait_for_subscriber_s) -> std::shared_ptr<Module> {
+#if IRMOCAP_WITH_DDS
+        ResultsPublisherOptions options;
+        options.domain = domain;
+        options.world_frame = world_frame;
+        options.wait_for_subscriber_s = wait_for_subscriber_s;
+        py::gil_scoped_release release;
+        return std::make_shared<DdsResultsModule>(options);
+#else
+        (void)domain, (void)world_frame, (void)wait_for_subscriber_s;
+        throw std::runtime_error(
+            "this irmocap was built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF or cyclonedds-dev missing): install "
+            "cyclonedds-dev and cyclonedds-tools and rebuild to publish results on DDS");
+#endif
+      },
+      py::arg("domain"), py::arg("world_frame") = "world", py::arg("wait_for_subscriber_s") = 0.0,
+      "A module that publishes every frame's results on DDS `domain` with ROS 2 names and types:\n"
+      "rt/irmocap/markers (geometry_msgs/msg/PoseArray, the confirmed markers), rt/irmocap/skeleton\n"
+      "(PoseArray, the 20 joints in JOINT_NAMES order, NaN where not found) and rt/tf (tf2_msgs/msg/TFMessage,\n"
+      "world_frame -> each found model); metres, REP 103. session.add_module(irmocap.dds_results(17)).\n"
+      "wait_for_subscriber_s: first wait up to that long for a reader on every topic.");
+
   m.def(
       "run_camera_node",
       [](const std::string& source, const std::string& rig, int domain, std::vector<std::string> cameras, bool paced,
