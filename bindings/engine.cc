@@ -125,7 +125,8 @@ void BindEngine(py::module_& m) {
         for (size_t c = 0; fc.frames && c < present.size() && c < fc.frames->frames.size(); ++c)
           present[c] = fc.frames->frames[c].valid;
         return present;
-      }, "per camera: True if it delivered an image for this set (False: dropped or lost; image(c) is None)")
+      }, "per camera: True if it delivered an image (or a camera node its blobs) for this set (False: dropped or\n"
+         "lost; image(c) is None)")
       .def_property_readonly("device_frame_ids", [](const FrameContext& fc) {
         std::vector<uint64_t> ids(fc.NumCameras(), 0);
         for (size_t c = 0; fc.frames && c < ids.size() && c < fc.frames->frames.size(); ++c)
@@ -551,6 +552,8 @@ void BindEngine(py::module_& m) {
           d["clock_offset_ns"] = c.stats.clock_offset_ns;
           out[py::str(c.name)] = d;
         }
+#else
+        (void)self;  // no live Aravis source in this build
 #endif
         return out;
       }, "per-camera counters of a live (Aravis) source: {camera name: {frames, failed_buffers, lost, ...}}; {} otherwise");

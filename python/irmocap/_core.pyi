@@ -1428,7 +1428,8 @@ class FrameContext:
     @property
     def cameras_present(self) -> list[bool]:
         """
-        per camera: True if it delivered an image for this set (False: dropped or lost; image(c) is None)
+        per camera: True if it delivered an image (or a camera node its blobs) for this set (False: dropped or
+        lost; image(c) is None)
         """
     @property
     def confirmed3d(self) -> numpy.typing.NDArray[numpy.float64]:
