@@ -68,6 +68,8 @@ void BindDds(py::module_& m) {
         out["blobs"] = stats.blobs;
         out["detect_s"] = stats.detect_ns * 1e-9;
         out["publish_s"] = stats.publish_ns * 1e-9;
+        out["behind_ms_mean"] = stats.sets > 0 ? stats.behind_ns_total * 1e-6 / static_cast<double>(stats.sets) : 0.0;
+        out["behind_ms_max"] = stats.behind_ns_max * 1e-6;
         out["source_dropped"] = node.source().Stats().dropped;
         out["node"] = node.Name();
         return out;
@@ -87,7 +89,8 @@ void BindDds(py::module_& m) {
       "wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:\n"
       "simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts\n"
       "at the current frame). Returns counters:\n"
-      "{solver_found, sets, samples, bytes, blobs, detect_s, publish_s, source_dropped, node}.");
+      "{solver_found, sets, samples, bytes, blobs, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:\n"
+      "how long after its due time a set went out), source_dropped, node}.");
 }
 
 }  // namespace irmocap::bindings

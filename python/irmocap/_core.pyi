@@ -2782,7 +2782,8 @@ def run_camera_node(source: str, rig: str, domain: typing.SupportsInt, cameras: 
     wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:
     simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts
     at the current frame). Returns counters:
-    {solver_found, sets, samples, bytes, blobs, detect_s, publish_s, source_dropped, node}.
+    {solver_found, sets, samples, bytes, blobs, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:
+    how long after its due time a set went out), source_dropped, node}.
     """
 def save_models(path: os.PathLike | str | bytes, models: collections.abc.Sequence[RigidModel]) -> None:
     """

@@ -15,15 +15,17 @@ irmocap_add_test(source v4l2_source DEPS opencv_core opencv_imgcodecs opencv_img
 irmocap_add_test(source recorder DEPS opencv_core opencv_imgcodecs)
 irmocap_add_test(source frame_set_synchronizer)
 irmocap_add_test(source mono_pixels)
-irmocap_add_test(source aravis_source DEPS GTest::gmock)
-# Two fake GigE Vision cameras need a private network namespace with a second loopback address.
-# (so ctest runs it through run_in_netns.sh; it skips, saying why, where no namespace can be made).
-add_executable(test_source_aravis_gige ${CMAKE_CURRENT_SOURCE_DIR}/source/aravis_gige_test.cc)
-target_link_libraries(test_source_aravis_gige PRIVATE irmocap::source GTest::gmock GTest::gtest GTest::gtest_main)
-target_compile_options(test_source_aravis_gige PRIVATE ${IRMOCAP_WARNING_FLAGS})
-add_test(NAME source/aravis_gige
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/source/run_in_netns.sh $<TARGET_FILE:test_source_aravis_gige>)
-set_tests_properties(source/aravis_gige PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TIMEOUT 120)
+if(IRMOCAP_WITH_ARAVIS)  # optional at configure time
+  irmocap_add_test(source aravis_source DEPS GTest::gmock)
+  # Two fake GigE Vision cameras need a private network namespace with a second loopback address.
+  # (so ctest runs it through run_in_netns.sh; it skips, saying why, where no namespace can be made).
+  add_executable(test_source_aravis_gige ${CMAKE_CURRENT_SOURCE_DIR}/source/aravis_gige_test.cc)
+  target_link_libraries(test_source_aravis_gige PRIVATE irmocap::source GTest::gmock GTest::gtest GTest::gtest_main)
+  target_compile_options(test_source_aravis_gige PRIVATE ${IRMOCAP_WARNING_FLAGS})
+  add_test(NAME source/aravis_gige
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/source/run_in_netns.sh $<TARGET_FILE:test_source_aravis_gige>)
+  set_tests_properties(source/aravis_gige PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TIMEOUT 120)
+endif()
 irmocap_add_test(detect blob_detector DEPS irmocap_source irmocap_reconstruct)
 irmocap_add_test(detect image_filter DEPS irmocap_source)
 irmocap_add_test(detect blob_splitter DEPS irmocap_source)

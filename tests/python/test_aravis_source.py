@@ -16,6 +16,9 @@ import irmocap
 from irmocap.cli import main
 from net_helpers import run_in_network_namespace
 
+pytestmark = pytest.mark.skipif(not irmocap.build_features()["aravis"]["enabled"],
+                                reason="built without Aravis (IRMOCAP_WITH_ARAVIS=OFF)")
+
 needs_fake_gige = pytest.mark.skipif(
     shutil.which("arv-fake-gv-camera-0.8") is None or shutil.which("unshare") is None,
     reason="needs arv-fake-gv-camera-0.8 (Debian aravis-tools) and util-linux unshare for a private network namespace")

@@ -36,7 +36,7 @@ def test_the_features_match_what_the_extension_can_do() -> None:
             assert "built without Aravis" in str(error)
         else:
             raise AssertionError("list_aravis_cameras worked in a build without Aravis")
-    assert ("Cyclone DDS" in features["dds"]["description"]) == features["dds"]["enabled"]
+    assert ("(Cyclone DDS 0." in features["dds"]["description"]) == features["dds"]["enabled"]
     # The "dds" source scheme exists exactly when DDS is built (the registry's error lists the schemes).
     try:
         irmocap.Session(source="nosuchscheme:x")

@@ -204,6 +204,11 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
     }
     impl_->stats.detect_ns += SteadyNowNs() - t0;
     for (size_t k = 0; k < cameras_.size(); ++k) publish(k, &set->frames[source_index_[k]], false);
+    if (due_ns > 0) {
+      const int64_t behind_ns = SteadyNowNs() - due_ns;
+      impl_->stats.behind_ns_total += behind_ns;
+      impl_->stats.behind_ns_max = std::max(impl_->stats.behind_ns_max, behind_ns);
+    }
     ++impl_->stats.sets;
   }
   (void)stopped;

@@ -42,6 +42,10 @@ struct CameraNodeStats {
   uint64_t blobs = 0;
   int64_t detect_ns = 0;     // time spent detecting
   int64_t publish_ns = 0;    // time spent in dds_write
+  // Shared clock only: how long after its due time each set went out (detection, and a node
+  // that falls behind), summed and the largest.
+  int64_t behind_ns_total = 0;
+  int64_t behind_ns_max = 0;
 };
 
 class CameraNode {

@@ -1,0 +1,145 @@
+"""Camera nodes over Cyclone DDS against one process (issue 18): N simulated cameras, each replayed by
+its own `irmocap node` process (a one-camera session rendered from the same take), and the solver
+Session(source="dds:...") in this process; then the same take (all cameras in one session) replayed
+paced in one process. Reported per run: frame sets solved, sets incomplete / late frames / dropped,
+CPU per node, bytes per camera frame on the wire (payload), and the latency from a set's last
+capture (the shared clock's mid-exposure instant) to the solver's result, p50 / p99.
+
+    .venv/bin/python bench/dds_nodes.py --cameras 4 --width 640 --height 480 --fps 120 --markers 100
+    .venv/bin/python bench/dds_nodes.py --cameras 8 --width 1280 --height 1024 --fps 240 --markers 100
+
+Traffic stays on loopback (unicast discovery, tests/python/dds_helpers.py's configuration).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import irmocap
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python"))
+from dds_helpers import LOOPBACK_CONFIG  # noqa: E402
+
+NODE = ("import json, sys, irmocap; a = json.loads(sys.argv[1]); "
+        "print(json.dumps(irmocap._core.run_camera_node(a['source'], a['rig'], a['domain'], a['cameras'], "
+        "wait_for_solver_s=60.0, clock_start_ns=a['clock_start_ns'])))")
+
+
+def moving_markers(count: int, frames: int, fps: float, seed: int = 7) -> np.ndarray:
+    """`count` markers in a 1.2 m box around the ring's target, each circling slowly (50 mm, 0.5 Hz)."""
+    rng = np.random.default_rng(seed)
+    base = rng.uniform(-600.0, 600.0, size=(count, 3)) + np.array([0.0, 0.0, 1000.0])
+    phase = rng.uniform(0.0, 2 * np.pi, size=count)
+    t = np.arange(frames)[:, None] / fps
+    out = np.repeat(base[None], frames, axis=0)
+    out[:, :, 0] += 50.0 * np.cos(2 * np.pi * 0.5 * t + phase)
+    out[:, :, 1] += 50.0 * np.sin(2 * np.pi * 0.5 * t + phase)
+    return out
+
+
+def percentiles(values: list[float]) -> str:
+    if not values:
+        return "-"
+    return f"{np.percentile(values, 50):.2f} / {np.percentile(values, 99):.2f}"
+
+
+def run_in_process(take: Path) -> dict:
+    latencies, frames = [], 0
+    cpu0 = time.process_time()
+    with irmocap.Session(source=f"replay:{take}", paced=True, predict=False) as s:
+        for fc in s:
+            frames += 1
+            if fc.capture_to_result_ms is not None:
+                latencies.append(fc.capture_to_result_ms)
+        stats = s.stats
+    return {"frames": frames, "latency": latencies, "dropped": stats["source_dropped"],
+            "cpu_s": time.process_time() - cpu0}
+
+
+def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: int) -> dict:
+    env = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_CONFIG)
+    os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
+    spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
+    latencies, frames = [], 0
+    cpu0 = time.process_time()
+    with irmocap.Session(source=spec, rig=str(rig_file), predict=False) as s:
+        clock_start_ns = time.monotonic_ns() + 15_000_000_000  # every node is up by then
+        nodes = []
+        for name in names:
+            args = {"source": f"replay:{root / name}", "rig": str(rig_file), "domain": domain, "cameras": [name],
+                    "clock_start_ns": clock_start_ns}
+            nodes.append(subprocess.Popen([sys.executable, "-c", NODE, json.dumps(args)], env=env,
+                                          stdout=subprocess.PIPE, text=True))
+        for fc in s:
+            frames += 1
+            if fc.capture_to_result_ms is not None:
+                latencies.append(fc.capture_to_result_ms)
+        stats = s.stats
+    node_stats, node_cpu = [], []
+    for node in nodes:
+        _, status, usage = os.wait4(node.pid, 0)
+        node_cpu.append(usage.ru_utime + usage.ru_stime)
+        node_stats.append(json.loads(node.stdout.read().strip().splitlines()[-1]))
+    return {"frames": frames, "latency": latencies, "dropped": stats["source_dropped"],
+            "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
+            "cpu_s": time.process_time() - cpu0, "node_cpu_s": node_cpu, "node_stats": node_stats}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--cameras", type=int, default=4)
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--fps", type=float, default=120.0)
+    parser.add_argument("--markers", type=int, default=100)
+    parser.add_argument("--seconds", type=float, default=2.0)
+    args = parser.parse_args()
+    frames = int(round(args.seconds * args.fps))
+    rig = irmocap.ring_rig(args.cameras, focal_px=620.0 * args.width / 640, width=args.width, height=args.height)
+    names = rig.names
+    positions = moving_markers(args.markers, frames, args.fps)
+    with tempfile.TemporaryDirectory(prefix="irmocap_dds_bench_") as tmp:
+        root = Path(tmp)
+        t0 = time.monotonic()
+        irmocap.render_session(root / "all", rig, positions, args.fps)
+        for k, name in enumerate(names):  # one session per node: each decodes only its camera
+            irmocap.render_session(root / name, irmocap.Rig([rig[k]]), positions, args.fps)
+        render_s = time.monotonic() - t0
+        rig_file = root / "all" / "rig.toml"
+        local = run_in_process(root / "all")
+        distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120)
+    samples = sum(n["samples"] for n in distributed["node_stats"])
+    wire_bytes = sum(n["bytes"] for n in distributed["node_stats"])
+    node_cpu = distributed["node_cpu_s"]
+    work = [n["detect_s"] + n["publish_s"] for n in distributed["node_stats"]]
+    print(f"\n{args.cameras} cameras {args.width}x{args.height} at {args.fps:g} frames/s, {args.markers} markers, "
+          f"{frames} frame sets ({args.seconds:g} s); rendering took {render_s:.0f} s\n")
+    print("| run | sets solved | incomplete / late / dropped | CPU | bytes per camera frame | "
+          "capture -> 3D ms p50 / p99 |")
+    print("|---|---|---|---|---|---|")
+    print(f"| {args.cameras} node processes + solver | {distributed['frames']} of {frames} | "
+          f"{distributed['incomplete']} / {distributed['late']} / {distributed['dropped']} | "
+          f"per node: detect + publish {np.mean(work) / args.seconds * 100:.0f} % of a core, the process "
+          f"{np.mean(node_cpu):.1f} s (with Python's start-up); solver {distributed['cpu_s'] / args.seconds * 100:.0f} % | "
+          f"{wire_bytes / max(samples, 1):.0f} | "
+          f"{percentiles(distributed['latency'])} |")
+    behind = [n["behind_ms_mean"] for n in distributed["node_stats"]]
+    print(f"\nnodes behind their clock (publish - due), mean per node: {', '.join(f'{b:.2f}' for b in behind)} ms; "
+          f"worst {max(n['behind_ms_max'] for n in distributed['node_stats']):.1f} ms\n")
+    print(f"| one process (paced replay) | {local['frames']} of {frames} | - / - / {local['dropped']} | "
+          f"{local['cpu_s'] / args.seconds * 100:.0f} % (decoding, detection, reconstruction) | - | "
+          f"{percentiles(local['latency'])} |")
+
+
+if __name__ == "__main__":
+    main()
