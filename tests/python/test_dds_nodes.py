@@ -6,6 +6,7 @@ domain id of this test's own."""
 
 from __future__ import annotations
 
+import re
 import signal
 import time
 from pathlib import Path
@@ -130,3 +131,26 @@ def test_a_killed_node_is_lost_within_200_ms_and_taken_back_when_it_returns(take
     assert len(after) > 30 and not missing, (missing, len(after), [str(e) for e in events], stats)
     assert not [e for e in events if e.camera_name in ("cam0", "cam1")], events
     assert stats["source_cameras_lost"] == 1 and stats["source_cameras_recovered"] == 1
+
+
+def test_irmocap_replay_solves_from_camera_nodes(take, monkeypatch) -> None:
+    """`irmocap replay dds:...` (and serve, through the same opening) takes camera nodes as its session."""
+    from click.testing import CliRunner
+    from irmocap.cli import main
+
+    env = use_loopback(monkeypatch)
+    domain = private_domain() + 3
+    rig = take / "rec" / "rig.toml"
+    clock_start_ns = time.monotonic_ns() + 5_000_000_000
+    nodes = [start_node(env, f"replay:{take / 'rec'}", rig, domain, [camera], "--wait-s", "20",
+                        "--clock-start-ns", str(clock_start_ns)) for camera in ("cam0", "cam1")]
+    try:
+        result = CliRunner().invoke(main, ["replay", f"dds:domain={domain}?cameras=cam0,cam1&start_ms=20000",
+                                           "--rig", str(rig), "--models", str(take / "models.toml")])
+    finally:
+        outputs = [node.communicate(timeout=30)[0] for node in nodes]
+    assert result.exit_code == 0, (result.output, outputs)
+    assert re.search(r"^ frames +│ +40 $", result.output, re.MULTILINE), result.output
+    assert re.search(r"^ model vest found +│ +100.0 % $", result.output, re.MULTILINE), result.output
+    missing_rig = CliRunner().invoke(main, ["replay", f"dds:domain={domain}?cameras=cam0"])
+    assert missing_rig.exit_code == 2 and "needs --rig" in missing_rig.output

@@ -135,14 +135,22 @@ def check_session_folder(session: Path, what: str = "the folder that `irmocap re
 
 
 def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, **options) -> _core.Session:
-    """A replay Session with checks that name the missing file and what to do."""
-    check_session_folder(session)
+    """A replay Session with checks that name the missing file and what to do. SESSION may also be camera
+    nodes on DDS ("dds:domain=N?cameras=cam0,cam1", `irmocap node`): live, with the rig from --rig."""
+    if str(session).startswith("dds:"):
+        if rig is None:
+            raise click.UsageError("a dds: source (camera nodes) needs --rig rig.toml with the cameras' calibration")
+        options.pop("paced", None)  # live cameras come at their own pace
+        options.pop("speed", None)
+    else:
+        check_session_folder(session)
     for path, what in ((models, "--models"), (mocap, "--mocap"), (rig, "--rig")):
         if path is not None and not path.is_file():
             raise click.ClickException(f"{what} {path} does not exist")
     if mocap is not None and models is None:
         raise click.UsageError("--mocap needs --models (the actor's rigid models)")
-    return _core.Session(source=f"replay:{session}", models=models, mocap=mocap, rig=str(rig or ""), **options)
+    source = str(session) if str(session).startswith("dds:") else f"replay:{session}"
+    return _core.Session(source=source, models=models, mocap=mocap, rig=str(rig or ""), **options)
 
 
 def rate_text(done: int, started_s: float) -> str:

@@ -115,8 +115,9 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
            min_complete_pct: float | None) -> None:
     """Replay a recorded session: detection, reconstruction, models and skeleton, with a summary.
 
-    SESSION is a folder with session.toml (what `irmocap record` writes). With --models the rigid
-    models are recognized; with --models and --mocap the skeleton is fitted as well.
+    SESSION is a folder with session.toml (what `irmocap record` writes), or camera nodes on DDS
+    (dds:domain=N?cameras=cam0,cam1 with --rig; `irmocap node`). With --models the rigid models are
+    recognized; with --models and --mocap the skeleton is fitted as well.
 
     With --rerun out.rrd the markers, models, skeleton, blobs and cameras of every frame go into a
     Rerun recording as well (open it with `rerun out.rrd`; install with pip install 'irmocap[rerun]').
