@@ -140,7 +140,9 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
     impl_->stats.publish_ns += SteadyNowNs() - t0;
     ++impl_->stats.samples;
     impl_->stats.blobs += impl_->blobs.size();
-    impl_->stats.bytes += 96 + camera_name.size() + node_name.size() + impl_->blobs.size() * 52;  // XCDR1 payload
+    // The XCDR1 payload: the fixed fields with their alignment padding (about 104 bytes), the two
+    // strings, and 56 bytes a blob (6 doubles and 4 octets, padded to the next blob's 8-byte alignment).
+    impl_->stats.bytes += 104 + camera_name.size() + node_name.size() + impl_->blobs.size() * 56;
   };
 
   int64_t first_stream_ns = 0;

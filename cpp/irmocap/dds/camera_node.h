@@ -38,7 +38,7 @@ struct CameraNodeOptions {
 struct CameraNodeStats {
   uint64_t sets = 0;         // frame sets published
   uint64_t samples = 0;      // camera frames published
-  uint64_t bytes = 0;        // serialized payload estimate: header + blobs
+  uint64_t bytes = 0;        // serialized payload (XCDR1) estimate: fixed fields, names, blobs
   uint64_t blobs = 0;
   int64_t detect_ns = 0;     // time spent detecting
   int64_t publish_ns = 0;    // time spent in dds_write

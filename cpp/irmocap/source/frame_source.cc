@@ -166,6 +166,7 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         frame.image = frame.valid && !frame.markers2d ? buffers[c]->View() : ImageView{};
         frame.buffer = std::move(buffers[c]);
       }
+      int64_t due_ns = 0;  // paced: when this set is due (steady clock)
       if (paced_) {
         const int64_t stream_ns = set->frames[0].timestamp_ns;
         if (pace_epoch != pacing_epoch_) {  // speed changed or pacing restarted: new origin
@@ -178,12 +179,14 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
           pace_started = true;
         }
         const auto offset_ns = static_cast<int64_t>(static_cast<double>(stream_ns - pace_origin_stream_ns) / speed_);
-        SleepUntilSteadyNs(pace_origin_host_ns + offset_ns);
+        due_ns = pace_origin_host_ns + offset_ns;
+        SleepUntilSteadyNs(due_ns);
         if (stop.stop_requested()) break;
       }
-      // Captured here (after pacing: a paced replay stands in for a live camera), unless the
-      // backend knows better (a camera node said when its host captured it).
-      const int64_t captured_ns = paced_ ? SteadyNowNs() : now_ns;
+      // Captured here, unless the backend knows better (a camera node said when its host captured
+      // it); a paced replay stands in for a live camera: its frame is "captured" when it is due
+      // (a producer running late does not hide its delay).
+      const int64_t captured_ns = due_ns != 0 ? due_ns : now_ns;
       for (Frame& frame : set->frames)
         if (frame.captured_host_ns == 0) frame.captured_host_ns = captured_ns;
       ++next_index_;
