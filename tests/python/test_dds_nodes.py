@@ -58,7 +58,9 @@ def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, 
     with irmocap.Session(source=f"replay:{take / 'rec'}", **options) as s:
         reference = solve(s)
     assert len(reference) == 40 and sum(len(m) > 0 for m, _ in reference) == 40
-    spec = f"dds:domain={domain}?cameras={','.join(CAMERAS)}&fps={FPS:g}&start_ms=20000"
+    # Sets wait for a slow node (a loaded machine) rather than go out without it: this test is about
+    # the data; the next one about timing.
+    spec = f"dds:domain={domain}?cameras={','.join(CAMERAS)}&fps={FPS:g}&start_ms=20000&wait_ms=5000&loss_ms=10000"
     solver = irmocap.Session(source=spec, rig=str(take / "rec" / "rig.toml"), **options)
     clock_start_ns = time.monotonic_ns() + 6_000_000_000  # every node is up by then: all deliver frame 0
     nodes = [start_node(env, f"replay:{take / 'rec'}", take / "rec" / "rig.toml", domain, [camera],
@@ -73,10 +75,10 @@ def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, 
     for node, output in zip(nodes, outputs):
         assert node.returncode == 0, output
     assert len(distributed) == len(reference), (stats, events, outputs)
+    assert stats["source_late_frames"] == 0 and stats["source_incomplete_sets"] == 0 and stats["source_dropped"] == 0, stats
     for f, ((markers, joints), (want_markers, want_joints)) in enumerate(zip(distributed, reference)):
         assert markers.tobytes() == want_markers.tobytes(), f"frame {f}: 3D markers differ"
         assert joints == want_joints, f"frame {f}: skeleton differs"
-    assert stats["source_late_frames"] == 0 and stats["source_incomplete_sets"] == 0 and stats["source_dropped"] == 0, stats
 
 
 def test_a_killed_node_is_lost_within_200_ms_and_taken_back_when_it_returns(take, monkeypatch, tmp_path) -> None:
@@ -145,7 +147,7 @@ def test_irmocap_replay_solves_from_camera_nodes(take, monkeypatch) -> None:
     nodes = [start_node(env, f"replay:{take / 'rec'}", rig, domain, [camera], "--wait-s", "20",
                         "--clock-start-ns", str(clock_start_ns)) for camera in ("cam0", "cam1")]
     try:
-        result = CliRunner().invoke(main, ["replay", f"dds:domain={domain}?cameras=cam0,cam1&start_ms=20000",
+        result = CliRunner().invoke(main, ["replay", f"dds:domain={domain}?cameras=cam0,cam1&start_ms=20000&wait_ms=5000&loss_ms=10000",
                                            "--rig", str(rig), "--models", str(take / "models.toml")])
     finally:
         outputs = [node.communicate(timeout=30)[0] for node in nodes]
