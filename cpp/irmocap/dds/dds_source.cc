@@ -204,8 +204,11 @@ void DdsSource::TakeSamples(int64_t now_ns) {
         continue;
       }
       camera.seen = true;
-      camera.ended = false;
       camera.last_arrival_ns = now_ns;
+      if (camera.ended) {  // its node started again after its source had ended
+        camera.ended = false;
+        if (!camera.lost) impl_->sync->SetActive(c, true);
+      }
       if (camera.lost) {
         camera.lost = false;
         impl_->sync->SetActive(c, true);
