@@ -62,9 +62,10 @@ def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, 
     # the data; the next one about timing.
     spec = f"dds:domain={domain}?cameras={','.join(CAMERAS)}&fps={FPS:g}&start_ms=20000&wait_ms=5000&loss_ms=10000"
     solver = irmocap.Session(source=spec, rig=str(take / "rec" / "rig.toml"), **options)
-    clock_start_ns = time.monotonic_ns() + 6_000_000_000  # every node is up by then: all deliver frame 0
-    nodes = [start_node(env, f"replay:{take / 'rec'}", take / "rec" / "rig.toml", domain, [camera],
-                        "--wait-s", "20", "--clock-start-ns", str(clock_start_ns)) for camera in CAMERAS]
+    # As fast as each node can (no shared clock: a node slow to start on a loaded machine must not skip
+    # frames); the sets wait for the slowest.
+    nodes = [start_node(env, f"replay:{take / 'rec'}", take / "rec" / "rig.toml", domain, [camera], "--wait-s", "20")
+             for camera in CAMERAS]
     try:
         with solver as s:
             distributed = solve(s)
@@ -143,12 +144,11 @@ def test_irmocap_replay_solves_from_camera_nodes(take, monkeypatch) -> None:
     env = use_loopback(monkeypatch)
     domain = private_domain() + 3
     rig = take / "rec" / "rig.toml"
-    clock_start_ns = time.monotonic_ns() + 5_000_000_000
-    nodes = [start_node(env, f"replay:{take / 'rec'}", rig, domain, [camera], "--wait-s", "20",
-                        "--clock-start-ns", str(clock_start_ns)) for camera in ("cam0", "cam1")]
+    nodes = [start_node(env, f"replay:{take / 'rec'}", rig, domain, [camera], "--wait-s", "20")
+             for camera in ("cam0", "cam1")]
     try:
-        result = CliRunner().invoke(main, ["replay", f"dds:domain={domain}?cameras=cam0,cam1&start_ms=20000&wait_ms=5000&loss_ms=10000",
-                                           "--rig", str(rig), "--models", str(take / "models.toml")])
+        spec = f"dds:domain={domain}?cameras=cam0,cam1&start_ms=20000&wait_ms=5000&loss_ms=10000"
+        result = CliRunner().invoke(main, ["replay", spec, "--rig", str(rig), "--models", str(take / "models.toml")])
     finally:
         outputs = [node.communicate(timeout=30)[0] for node in nodes]
     assert result.exit_code == 0, (result.output, outputs)
