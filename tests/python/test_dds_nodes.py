@@ -62,10 +62,10 @@ def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, 
     # the data; the next one about timing.
     spec = f"dds:domain={domain}?cameras={','.join(CAMERAS)}&fps={FPS:g}&start_ms=20000&wait_ms=5000&loss_ms=10000"
     solver = irmocap.Session(source=spec, rig=str(take / "rec" / "rig.toml"), **options)
-    # As fast as each node can (no shared clock: a node slow to start on a loaded machine must not skip
-    # frames); the sets wait for the slowest.
-    nodes = [start_node(env, f"replay:{take / 'rec'}", take / "rec" / "rig.toml", domain, [camera], "--wait-s", "20")
-             for camera in CAMERAS]
+    # Each node at the recorded rate from its own start (no shared clock, which a node slow to start on a
+    # loaded machine would miss, skipping frames); the sets wait for the slowest.
+    nodes = [start_node(env, f"replay:{take / 'rec'}", take / "rec" / "rig.toml", domain, [camera], "--wait-s", "20",
+                        "--paced") for camera in CAMERAS]
     try:
         with solver as s:
             distributed = solve(s)
@@ -144,7 +144,7 @@ def test_irmocap_replay_solves_from_camera_nodes(take, monkeypatch) -> None:
     env = use_loopback(monkeypatch)
     domain = private_domain() + 3
     rig = take / "rec" / "rig.toml"
-    nodes = [start_node(env, f"replay:{take / 'rec'}", rig, domain, [camera], "--wait-s", "20")
+    nodes = [start_node(env, f"replay:{take / 'rec'}", rig, domain, [camera], "--wait-s", "20", "--paced")
              for camera in ("cam0", "cam1")]
     try:
         spec = f"dds:domain={domain}?cameras=cam0,cam1&start_ms=20000&wait_ms=5000&loss_ms=10000"
