@@ -36,6 +36,9 @@ def test_the_features_match_what_the_extension_can_do() -> None:
             assert "built without Aravis" in str(error)
         else:
             raise AssertionError("list_aravis_cameras worked in a build without Aravis")
+        # The command says it in one line (exit 1), no traceback.
+        result = CliRunner().invoke(main, ["cameras"])
+        assert result.exit_code == 1 and "built without Aravis" in result.output, result.output
     assert ("(Cyclone DDS 0." in features["dds"]["description"]) == features["dds"]["enabled"]
     # The "dds" source scheme exists exactly when DDS is built (the registry's error lists the schemes).
     try:

@@ -110,12 +110,14 @@ std::unique_ptr<FrameSource> OpenSourceFromSpec(const std::string& spec, const S
     }
     const auto found = registry.schemes.find(name);
     if (found == registry.schemes.end()) {
+      // replay (the default: a bare folder is one) first, then the others by name.
+      std::vector<const SourceScheme*> listed;
+      if (auto replay = registry.schemes.find("replay"); replay != registry.schemes.end()) listed.push_back(&replay->second);
+      for (const auto& [scheme_name, scheme] : registry.schemes)
+        if (scheme_name != "replay") listed.push_back(&scheme);
       std::ostringstream usages;
-      size_t i = 0;
-      for (const auto& [scheme_name, scheme] : registry.schemes) {
-        usages << (i == 0 ? "" : i + 1 == registry.schemes.size() ? " or " : ", ") << scheme.usage;
-        ++i;
-      }
+      for (size_t i = 0; i < listed.size(); ++i)
+        usages << (i == 0 ? "" : i + 1 == listed.size() ? " or " : ", ") << listed[i]->usage;
       IRMOCAP_THROW_CHECK(false) << "unknown source '" << spec << "': use " << usages.str();
     }
     open = found->second.open;  // called outside the lock: a factory may take long (cameras)

@@ -50,6 +50,10 @@ def cameras(backends: tuple[str, ...], as_json: bool, fake: bool) -> None:
 
     Exits with code 3 when no camera is found.
     """
+    if not _core.build_features()["aravis"]["enabled"]:
+        raise click.ClickException("this irmocap was built without Aravis (IRMOCAP_WITH_ARAVIS=OFF or libaravis-dev "
+                                   "missing), so it lists no GigE Vision / USB3 Vision cameras: install libaravis-dev "
+                                   "and rebuild")
     if fake:
         _core.enable_aravis_fake_interface()
     rows = []
