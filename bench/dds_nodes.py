@@ -30,6 +30,23 @@ import irmocap
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python"))
 from dds_helpers import LOOPBACK_CONFIG  # noqa: E402
 
+# Reads rt/irmocap/markers (the solver's results, item 3) with the Python cyclonedds package and prints,
+# per message, its stamp and when it arrived (time.monotonic_ns); polls every 0.5 ms.
+SUBSCRIBER = ("import json, sys, time; sys.path.insert(0, sys.argv[2]); import ros2_subscriber as r; "
+              "from cyclonedds.domain import DomainParticipant; from cyclonedds.sub import DataReader; "
+              "from cyclonedds.topic import Topic; from cyclonedds.core import Qos, Policy; "
+              "from cyclonedds.util import duration; p = DomainParticipant(int(sys.argv[1])); "
+              "q = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)), "
+              "Policy.History.KeepLast(1000)); "
+              "rd = DataReader(p, Topic(p, 'rt/irmocap/markers', r.PoseArray_), qos=q); print('ready', flush=True); "
+              "out = []; last = time.monotonic()\n"
+              "while time.monotonic() - last < (3.0 if out else 120.0):\n"
+              "    for m in rd.take(N=100):\n"
+              "        out.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, time.monotonic_ns())); "
+              "last = time.monotonic()\n"
+              "    time.sleep(0.0005)\n"
+              "print(json.dumps(out), flush=True)")
+
 NODE = ("import json, sys, irmocap; a = json.loads(sys.argv[1]); "
         "print(json.dumps(irmocap._core.run_camera_node(a['source'], a['rig'], a['domain'], a['cameras'], "
         "wait_for_solver_s=60.0, clock_start_ns=a['clock_start_ns'])))")
@@ -71,8 +88,13 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
     spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
     latencies, frames = [], 0
+    subscriber = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, str(domain),
+                                   str(Path(__file__).resolve().parents[1] / "tests" / "python")],
+                                  env=env, stdout=subprocess.PIPE, text=True)
+    assert subscriber.stdout.readline().strip() == "ready"
     cpu0 = time.process_time()
     with irmocap.Session(source=spec, rig=str(rig_file), predict=False) as s:
+        s.add_module(irmocap.dds_results(domain, wait_for_subscriber_s=30.0))
         clock_start_ns = time.monotonic_ns() + 15_000_000_000  # every node is up by then
         nodes = []
         for name in names:
@@ -85,12 +107,16 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
             if fc.capture_to_result_ms is not None:
                 latencies.append(fc.capture_to_result_ms)
         stats = s.stats
+    arrivals = json.loads(subscriber.communicate(timeout=60)[0].strip().splitlines()[-1])
+    # A set's markers message is stamped with its mid-exposure time in the take (frame k: k periods);
+    # it was due at clock_start + that.
+    to_subscriber = [(arrived - (clock_start_ns + stamp)) * 1e-6 for stamp, arrived in arrivals]
     node_stats, node_cpu = [], []
     for node in nodes:
         _, status, usage = os.wait4(node.pid, 0)
         node_cpu.append(usage.ru_utime + usage.ru_stime)
         node_stats.append(json.loads(node.stdout.read().strip().splitlines()[-1]))
-    return {"frames": frames, "latency": latencies, "dropped": stats["source_dropped"],
+    return {"frames": frames, "latency": latencies, "to_subscriber": to_subscriber, "dropped": stats["source_dropped"],
             "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
             "cpu_s": time.process_time() - cpu0, "node_cpu_s": node_cpu, "node_stats": node_stats}
 
@@ -125,20 +151,21 @@ def main() -> None:
     print(f"\n{args.cameras} cameras {args.width}x{args.height} at {args.fps:g} frames/s, {args.markers} markers, "
           f"{frames} frame sets ({args.seconds:g} s); rendering took {render_s:.0f} s\n")
     print("| run | sets solved | incomplete / late / dropped | CPU | bytes per camera frame | "
-          "capture -> 3D ms p50 / p99 |")
-    print("|---|---|---|---|---|---|")
+          "capture -> 3D ms p50 / p99 | capture -> a DDS subscriber of the results ms p50 / p99 |")
+    print("|---|---|---|---|---|---|---|")
     print(f"| {args.cameras} node processes + solver | {distributed['frames']} of {frames} | "
           f"{distributed['incomplete']} / {distributed['late']} / {distributed['dropped']} | "
           f"per node: detect + publish {np.mean(work) / args.seconds * 100:.0f} % of a core, the process "
           f"{np.mean(node_cpu):.1f} s (with Python's start-up); solver {distributed['cpu_s'] / args.seconds * 100:.0f} % | "
           f"{wire_bytes / max(samples, 1):.0f} | "
-          f"{percentiles(distributed['latency'])} |")
+          f"{percentiles(distributed['latency'])} | {percentiles(distributed['to_subscriber'])} "
+          f"({len(distributed['to_subscriber'])} messages) |")
     behind = [n["behind_ms_mean"] for n in distributed["node_stats"]]
     print(f"\nnodes behind their clock (publish - due), mean per node: {', '.join(f'{b:.2f}' for b in behind)} ms; "
           f"worst {max(n['behind_ms_max'] for n in distributed['node_stats']):.1f} ms\n")
     print(f"| one process (paced replay) | {local['frames']} of {frames} | - / - / {local['dropped']} | "
           f"{local['cpu_s'] / args.seconds * 100:.0f} % (decoding, detection, reconstruction) | - | "
-          f"{percentiles(local['latency'])} |")
+          f"{percentiles(local['latency'])} | - |")
 
 
 if __name__ == "__main__":
