@@ -6,7 +6,10 @@
 #include "irmocap/engine/trajectory_export.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
+#include "irmocap/util/build_config.h"
+#if IRMOCAP_WITH_ARAVIS
 #include "irmocap/source/aravis_source.h"
+#endif
 
 namespace irmocap::bindings {
 
@@ -122,7 +125,8 @@ void BindEngine(py::module_& m) {
         for (size_t c = 0; fc.frames && c < present.size() && c < fc.frames->frames.size(); ++c)
           present[c] = fc.frames->frames[c].valid;
         return present;
-      }, "per camera: True if it delivered an image for this set (False: dropped or lost; image(c) is None)")
+      }, "per camera: True if it delivered an image (or a camera node its blobs) for this set (False: dropped or\n"
+         "lost; image(c) is None)")
       .def_property_readonly("device_frame_ids", [](const FrameContext& fc) {
         std::vector<uint64_t> ids(fc.NumCameras(), 0);
         for (size_t c = 0; fc.frames && c < ids.size() && c < fc.frames->frames.size(); ++c)
@@ -190,6 +194,15 @@ void BindEngine(py::module_& m) {
       .def_property_readonly("latency_ms", [](const FrameContext& fc) {
         return (fc.processed_host_ns - fc.delivered_host_ns) * 1e-6;
       }, "from the source handing over the frame set to the end of the pipeline (ms)")
+      .def_property_readonly("capture_to_result_ms", [](const FrameContext& fc) -> py::object {
+        int64_t last_ns = 0;
+        if (fc.frames)
+          for (size_t c = 0; c < fc.frames->frames.size(); ++c)
+            if (fc.Delivered(c)) last_ns = std::max(last_ns, fc.frames->frames[c].captured_host_ns);
+        if (last_ns == 0) return py::none();
+        return py::float_((fc.processed_host_ns - last_ns) * 1e-6);
+      }, "from the set's last camera frame being captured (steady clock; a camera node's host) to the end of\n"
+         "the pipeline (ms); None when no camera delivered")
       .def_property_readonly("events", [](const FrameContext& fc) {
         py::list out;
         for (const Event& e : fc.events) out.append(py::make_tuple(e.kind, e.camera, e.message));
@@ -523,6 +536,7 @@ void BindEngine(py::module_& m) {
            "sets, late or dropped frames), oldest first")
       .def_property_readonly("camera_stats", [](PySession& self) {
         py::dict out;
+#if IRMOCAP_WITH_ARAVIS
         const auto* aravis = dynamic_cast<const AravisSource*>(&self.get().source());
         if (!aravis) return out;
         for (const AravisSourceCameraStats& c : aravis->CameraStats()) {
@@ -538,6 +552,9 @@ void BindEngine(py::module_& m) {
           d["clock_offset_ns"] = c.stats.clock_offset_ns;
           out[py::str(c.name)] = d;
         }
+#else
+        (void)self;  // no live Aravis source in this build
+#endif
         return out;
       }, "per-camera counters of a live (Aravis) source: {camera name: {frames, failed_buffers, lost, ...}}; {} otherwise");
 }

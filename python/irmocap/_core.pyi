@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsUncertainty', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'refine_camera_poses', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsUncertainty', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'build_features', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'dds_results', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'refine_camera_poses', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'run_camera_node', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1428,7 +1428,8 @@ class FrameContext:
     @property
     def cameras_present(self) -> list[bool]:
         """
-        per camera: True if it delivered an image for this set (False: dropped or lost; image(c) is None)
+        per camera: True if it delivered an image (or a camera node its blobs) for this set (False: dropped or
+        lost; image(c) is None)
         """
     @property
     def confirmed3d(self) -> numpy.typing.NDArray[numpy.float64]:
@@ -1458,6 +1459,12 @@ class FrameContext:
     def latency_ms(self) -> float:
         """
         from the source handing over the frame set to the end of the pipeline (ms)
+        """
+    @property
+    def capture_to_result_ms(self) -> float | None:
+        """
+        from the set's last camera frame being captured (steady clock; a camera node's host) to the end of
+        the pipeline (ms); None when no camera delivered
         """
     @property
     def markers2d(self) -> list:
@@ -2567,6 +2574,11 @@ def add_marker(model: RigidModel, rotation: typing.Any, translation: typing.Any,
     """
     The model with one more marker, seen at marker_mm while the model was at (rotation, translation).
     """
+def build_features() -> dict:
+    """
+    the optional engines of this build: {'aravis' | 'dds' | 'libdeflate': {'enabled': bool, 'description': str}}
+    (chosen at configure time, IRMOCAP_WITH_<NAME>; `irmocap --version` prints them)
+    """
 def bundle_adjust(cameras: collections.abc.Sequence[Camera], points_mm: typing.Any, camera_of: typing.Annotated[numpy.typing.ArrayLike, numpy.int64], point_of: typing.Annotated[numpy.typing.ArrayLike, numpy.int64], pixels: typing.Any, lengths: typing.Any = None, *, fixed_camera: typing.SupportsInt | typing.SupportsIndex = 0, refine_intrinsics: bool = False, huber_px: typing.SupportsFloat | typing.SupportsIndex = 1.0, max_iterations: typing.SupportsInt | typing.SupportsIndex = 100) -> tuple[list[Camera], numpy.typing.NDArray[numpy.float64], BundleAdjustmentSummary]:
     """
     Ceres bundle adjustment of camera poses and points from observations (camera_of[i], point_of[i],
@@ -2592,6 +2604,14 @@ def check_distinct(model: RigidModel, others: collections.abc.Sequence[RigidMode
 def check_wand_accuracy(rig: Rig, recording: WandRecording, *, max_rms_error_mm: typing.SupportsFloat | typing.SupportsIndex = 1.0, max_mean_error_mm: typing.SupportsFloat | typing.SupportsIndex = 0.5, max_camera_rms_px: typing.SupportsFloat | typing.SupportsIndex = 0.5) -> AccuracyReport:
     """
     Measures a wand with an existing rig: length error by volume octant, per-camera reprojection, drift.
+    """
+def dds_results(domain: typing.SupportsInt, world_frame: str = 'world', wait_for_subscriber_s: typing.SupportsFloat = 0.0) -> Module:
+    """
+    A module that publishes every frame's results on DDS `domain` with ROS 2 names and types:
+    rt/irmocap/markers (geometry_msgs/msg/PoseArray, the confirmed markers), rt/irmocap/skeleton
+    (PoseArray, the 20 joints in JOINT_NAMES order, NaN where not found) and rt/tf (tf2_msgs/msg/TFMessage,
+    world_frame -> each found model); metres, REP 103. session.add_module(irmocap.dds_results(17)).
+    wait_for_subscriber_s: first wait up to that long for a reader on every topic.
     """
 def describe_stream(models: collections.abc.Sequence[RigidModel], has_skeleton: bool = True) -> StreamDescription:
     """
@@ -2754,6 +2774,16 @@ def ring_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 4, *, radi
     """
     A studio rig: cameras on a ring of radius_mm around target_mm, mounted at height_mm and looking at it
     (step_deg apart; 0 = evenly round the circle, two cameras 90 degrees apart).
+    """
+def run_camera_node(source: str, rig: str, domain: typing.SupportsInt, cameras: collections.abc.Sequence[str] = [], paced: bool = False, wait_for_solver_s: typing.SupportsFloat = 0.0, max_frames: typing.SupportsInt = 0, clock_start_ns: typing.SupportsInt = 0, keep_going: typing.Any = None) -> dict:
+    """
+    A camera node (`irmocap node`): opens `source`, detects each camera's blobs with `rig` and publishes them on
+    DDS `domain` until the source ends (or max_frames sets, or keep_going() returns False; checked every 50 ms).
+    wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:
+    simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts
+    at the current frame). Returns counters:
+    {solver_found, sets, samples, bytes, blobs, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:
+    how long after its due time a set went out), source_dropped, node}.
     """
 def save_models(path: os.PathLike | str | bytes, models: collections.abc.Sequence[RigidModel]) -> None:
     """
