@@ -3,7 +3,7 @@
 The engine is C++ (``irmocap._core``); this package re-exports it and adds what is better in
 Python: the simulator helpers (:mod:`irmocap.simulate`), the built-in sample data
 (:mod:`irmocap.sample_data`), the demo (``python -m irmocap.demo``) and the studio, a local web UI
-(:mod:`irmocap.ui`, ``irmocap ui``).
+(:mod:`irmocap.ui`, ``irmocap ui``) and batches of takes on Dask (:func:`irmocap.batch`, ``irmocap batch``).
 """
 
 from ._core import (
@@ -121,8 +121,11 @@ from ._core import (
     enable_aravis_fake_interface,
     list_aravis_cameras,
 )
+from .batches import TakeResult, batch
 
 __all__ = [
+    "TakeResult",
+    "batch",
     "RigMaskLearner",
     "SessionMask",
     "StaticMaskLearner",

@@ -6,6 +6,7 @@ from __future__ import annotations
 import click
 
 from .. import __version__
+from .batch import batch
 from .calibrate import calibrate
 from .cameras import cameras
 from .config import config
@@ -38,12 +39,14 @@ def main() -> None:
       irmocap demo --actor --session /tmp/actor
       irmocap export /tmp/actor --models /tmp/me/models.toml --mocap /tmp/me/me.mocap --out /tmp/walk.bvh --out /tmp/walk.c3d
     \b
+    Many takes at once (Dask): irmocap batch label trials/*.c3d --models M --mocap C --out labelled
+    \b
     With cameras: irmocap cameras, then
       irmocap record --source v4l2:/dev/video0,/dev/video2 --out recordings/wand --seconds 30
     """
 
 
-for command in (demo, cameras, record, replay, calibrate, mask, teach, label, export, serve, config, ui):
+for command in (demo, cameras, record, replay, calibrate, mask, teach, label, export, batch, serve, config, ui):
     main.add_command(command)
 
 __all__ = ["main"]
