@@ -103,6 +103,15 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         raise ValueError("label writes one format per take: give one --format")
     if command == "export" and not formats:
         raise ValueError("export needs at least one --format (c3d, trc, csm, bvh, raw)")
+    # What every take would be refused for alike is said once, before any work.
+    if mocap is not None and models is None:
+        raise ValueError("--mocap needs --models (the actor's rigid models)")
+    if min_complete_pct is not None and mocap is None:
+        raise ValueError("--min-complete gates the skeleton: give --models and --mocap")
+    if command == "export" and mocap is None and any(f != ".c3d" for f in formats):
+        raise ValueError("the formats other than C3D hold the skeleton: give --models and --mocap")
+    if command == "export" and models is None:
+        raise ValueError("export needs --models (C3D's labelled markers and the skeleton come from the models)")
     out = Path(out).absolute()
     by_name: dict[str, Path] = {}
     for take in takes:
@@ -176,14 +185,20 @@ def write_whole(path: Path, text: str) -> None:
         partial.unlink(missing_ok=True)
 
 
-@contextlib.contextmanager
-def dask_client(scheduler: str | None, workers: int):
-    """A client of the scheduler at `scheduler`, or of a local cluster of `workers` single-threaded
-    worker processes (the engine releases the GIL, but each take's report is captured per process)."""
+def require_distributed():
+    """The distributed module, or ImportError saying how to install it."""
     try:
         import distributed
     except ImportError:
         raise ImportError(f"irmocap batch needs Dask distributed: {INSTALL_HINT}") from None
+    return distributed
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None, workers: int):
+    """A client of the scheduler at `scheduler`, or of a local cluster of `workers` single-threaded
+    worker processes (the engine releases the GIL, but each take's report is captured per process)."""
+    distributed = require_distributed()
     if scheduler is not None:
         try:
             client = distributed.Client(scheduler)  # waits distributed.comm.timeouts.connect (Dask's config)
@@ -217,6 +232,7 @@ def batch(command: str, takes: Iterable[str | Path], out: str | Path, *, models:
     at most one per take)."""
     plans = plan_batch(command, takes, out, models=models, mocap=mocap, rig=rig, formats=formats,
                        overwrite=overwrite, min_complete_pct=min_complete_pct)
+    require_distributed()  # before the out folder is made
     folder = Path(out).absolute()
     if folder.exists() and not folder.is_dir():
         raise ValueError(f"--out {folder} is a file: give a folder for the takes' outputs")

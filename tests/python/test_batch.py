@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import socket
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -156,6 +157,21 @@ def test_the_python_api_returns_every_take_in_order_and_refuses_before_any_work(
     assert sorted(p.name for p in out.iterdir()) == ["walk1.bvh", "walk1.label.txt", "walk2.bvh", "walk2.label.txt"]
 
 
+def test_every_batch_command_explains_itself_with_an_example():
+    for command in ("label", "export", "replay"):
+        result = run("batch", command, "--help")
+        assert result.exit_code == 0 and f"irmocap batch {command} " in result.output, result.output
+    assert "irmocap batch label" in run("batch", "--help").output
+    assert "batch " in run("--help").output
+
+
+def test_without_dask_batch_says_what_to_install(trials, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails as when it is not installed
+    result = run("batch", "label", trials[0], *actor_files(trials[0]), "--out", tmp_path / "o")
+    assert result.exit_code == 1 and "needs Dask distributed: pip install 'irmocap[batch]'" in result.output
+    assert not (tmp_path / "o").exists()
+
+
 def test_bad_batches_say_what_to_do(trials, tmp_path):
     models = actor_files(trials[0])
     twin = tmp_path / "other" / trials[0].name
@@ -166,6 +182,8 @@ def test_bad_batches_say_what_to_do(trials, tmp_path):
     assert run("batch", "label", *models, "--out", tmp_path / "o").exit_code == 2  # no takes
     assert run("batch", "label", trials[0], *models, "--format", "png", "--out", tmp_path / "o").exit_code == 2
     assert run("batch", "export", trials[0], *models, "--out", tmp_path / "o").exit_code == 2  # no --format
+    bvh_without_actor = run("batch", "export", trials[0], "--format", "bvh", "--out", tmp_path / "o")
+    assert bvh_without_actor.exit_code == 2 and "give --models and --mocap" in bvh_without_actor.output
     a_file = tmp_path / "file"
     a_file.write_text("x")
     assert run("batch", "label", trials[0], *models, "--out", a_file).exit_code == 2

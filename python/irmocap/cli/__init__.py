@@ -39,10 +39,10 @@ def main() -> None:
       irmocap demo --actor --session /tmp/actor
       irmocap export /tmp/actor --models /tmp/me/models.toml --mocap /tmp/me/me.mocap --out /tmp/walk.bvh --out /tmp/walk.c3d
     \b
-    Many takes at once (Dask): irmocap batch label trials/*.c3d --models M --mocap C --out labelled
-    \b
     With cameras: irmocap cameras, then
       irmocap record --source v4l2:/dev/video0,/dev/video2 --out recordings/wand --seconds 30
+    \b
+    Many takes at once, on Dask: irmocap batch label trials/*.c3d --models M --mocap C --out labelled
     """
 
 
