@@ -238,7 +238,8 @@ def batch(command: str, takes: Iterable[str | Path], out: str | Path, *, models:
         raise ValueError(f"--out {folder} is a file: give a folder for the takes' outputs")
     folder.mkdir(parents=True, exist_ok=True)
     if workers is None:
-        workers = min(os.cpu_count() or 1, len(plans))
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        workers = min(cores, len(plans))
     results: dict[int, TakeResult] = {}
     with dask_client(scheduler, workers) as client:
         import distributed
