@@ -232,6 +232,8 @@ def batch(command: str, takes: Iterable[str | Path], out: str | Path, *, models:
     at most one per take)."""
     plans = plan_batch(command, takes, out, models=models, mocap=mocap, rig=rig, formats=formats,
                        overwrite=overwrite, min_complete_pct=min_complete_pct)
+    if scheduler is not None and workers is not None:
+        raise ValueError("--workers sizes the local cluster: a running --scheduler has the workers started for it")
     require_distributed()  # before the out folder is made
     folder = Path(out).absolute()
     if folder.exists() and not folder.is_dir():

@@ -187,6 +187,8 @@ def test_bad_batches_say_what_to_do(trials, tmp_path):
     a_file = tmp_path / "file"
     a_file.write_text("x")
     assert run("batch", "label", trials[0], *models, "--out", a_file).exit_code == 2
+    both = run("batch", "label", trials[0], *models, "--out", tmp_path / "o", "--workers", 2, "--scheduler", "tcp://x:1")
+    assert both.exit_code == 2 and "--workers sizes the local cluster" in both.output
     assert not (tmp_path / "o").exists()
     # A scheduler that is not there: one line, exit code 1.
     with socket.socket() as s:
