@@ -157,6 +157,21 @@ def test_the_python_api_returns_every_take_in_order_and_refuses_before_any_work(
     assert sorted(p.name for p in out.iterdir()) == ["walk1.bvh", "walk1.label.txt", "walk2.bvh", "walk2.label.txt"]
 
 
+def test_takes_below_min_complete_keep_their_outputs_and_give_exit_code_3(trials, scheduler, tmp_path):
+    actor = irmocap.SyntheticActor()
+    poses = [actor.pose("walking", f / 100.0) for f in range(20)]
+    keep = [i for i, name in enumerate(poses[0]["labels"]) if name != "l_wrist"]  # the wrist is never seen
+    no_wrist = tmp_path / "no_wrist.c3d"
+    irmocap.write_c3d(no_wrist, [f"U{i}" for i in keep], np.stack([p["markers_mm"][keep] for p in poses]), 100.0)
+    out = tmp_path / "gated"
+    result = run("batch", "label", trials[0], no_wrist, *actor_files(trials[0]), "--min-complete", 50, "--out", out,
+                 "--scheduler", scheduler)
+    assert result.exit_code == 3, result.output
+    assert re.search(r"no_wrist .*below gate \(3\)", result.output), result.output
+    assert "1 of 2 takes are below --min-complete (their outputs are kept): no_wrist" in result.output
+    assert (out / "no_wrist.bvh").is_file() and (out / "walk0.bvh").is_file()
+
+
 def test_every_batch_command_explains_itself_with_an_example():
     for command in ("label", "export", "replay"):
         result = run("batch", command, "--help")

@@ -152,7 +152,7 @@ def run(command: str, takes: tuple[Path, ...], out: Path, scheduler: str | None,
     summary = table(f"batch {command}: {len(results)} takes in {elapsed:.1f} s -> {out}",
                     ["Take", "result", "skeleton complete", "seconds", "Outputs or error"])
     for r in results:
-        outcome = "ok" if r.ok else ("below --min-complete" if r.exit_code == EXIT_BELOW_MIN_COMPLETE and r.error is None
+        outcome = "ok" if r.ok else ("below gate (3)" if r.exit_code == EXIT_BELOW_MIN_COMPLETE and r.error is None
                                      else f"failed ({r.exit_code})")
         files = [p.name for p in r.outputs[:-1]] or [p.name for p in r.outputs]  # the report last: shown alone
         detail = r.error if r.error is not None else ", ".join(files)
