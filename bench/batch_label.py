@@ -2,9 +2,9 @@
 """`irmocap batch label` against the same takes labelled one after another (issue 18, item 4).
 
 An archive of one subject: 8 takes made from the real Plug-in-Gait walks of ANTO_M
-(../shared/data/real, PiG_Motion-FlatFoot-One and -Hole in turn), each with its labels stripped,
-its markers shuffled and 0.3 mm noise (a seed per take), the walk repeated --repeat times; plus one
-broken file. The actor is taught from the subject's static trial. Then, with wall clocks:
+(../shared/data/real, PiG_Motion-FlatFoot-One and -Hole in turn), the walk repeated --repeat times,
+its labels stripped, every frame shuffled, 0.3 mm noise, 5 % of the markers hidden and 2 ghosts a
+frame (evaluation.corrupt_trial, a seed per take); plus one broken file. The actor is taught from the subject's static trial. Then, with wall clocks:
 
 - sequential: `irmocap label TAKE --out ...` for each take, one process after another (a shell loop);
 - batch: `irmocap batch label TAKES... --workers W --out DIR` (a local cluster, its start included),
@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 import irmocap
-from irmocap import plug_in_gait
+from irmocap import evaluation, plug_in_gait
 from irmocap.labelled_trial import read_labelled_trial
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
@@ -43,8 +43,8 @@ def make_takes(data: pathlib.Path, folder: pathlib.Path, count: int, repeat: int
     for k in range(count):
         walk = read_labelled_trial(data / WALKS[k % len(WALKS)])
         points = np.tile(walk.positions_mm[:, [walk.labels.index(m) for m in plug_in_gait.MARKERS]], (repeat, 1, 1))
-        rng = np.random.default_rng(k)
-        points = points[:, rng.permutation(points.shape[1])] + rng.normal(0.0, 0.3, points.shape)
+        points, _ = evaluation.corrupt_trial(points, np.random.default_rng(k), noise_mm=0.3, hide_fraction=0.05,
+                                             ghosts_per_frame=2)
         takes.append(folder / f"take{k}.c3d")
         irmocap.write_c3d(takes[-1], [f"M{i}" for i in range(points.shape[1])], points, 100.0)
     return takes
