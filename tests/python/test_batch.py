@@ -126,7 +126,8 @@ def test_batch_export_and_replay_on_a_running_scheduler_equal_single_runs(sessio
         single_replay = run("replay", take, *actor_files(take))
         assert single_replay.exit_code == 0, single_replay.output
         report = (reports / f"{take.name}.replay.txt").read_text()
-        assert re.search(r"^\s*frames\s+│\s+" + str(len(list((take / "cam0").iterdir()))), report, re.MULTILINE), report
+        frames = len(list((take / "cam0").iterdir()))
+        assert re.search(rf"^\s*frames\s+│\s+{frames}\b", report, re.MULTILINE), report
         assert without_timing(report) == without_timing(single_replay.stdout)
 
 
@@ -202,7 +203,8 @@ def test_bad_batches_say_what_to_do(trials, tmp_path):
     a_file = tmp_path / "file"
     a_file.write_text("x")
     assert run("batch", "label", trials[0], *models, "--out", a_file).exit_code == 2
-    both = run("batch", "label", trials[0], *models, "--out", tmp_path / "o", "--workers", 2, "--scheduler", "tcp://x:1")
+    both = run("batch", "label", trials[0], *models, "--out", tmp_path / "o", "--workers", 2,
+               "--scheduler", "tcp://x:1")
     assert both.exit_code == 2 and "--workers sizes the local cluster" in both.output
     assert not (tmp_path / "o").exists()
     # A scheduler that is not there: one line, exit code 1.
@@ -212,8 +214,10 @@ def test_bad_batches_say_what_to_do(trials, tmp_path):
     import dask
 
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
-        nobody = run("batch", "label", trials[0], *models, "--out", tmp_path / "n", "--scheduler", f"tcp://127.0.0.1:{port}")
-    assert nobody.exit_code == 1 and f"no Dask scheduler answers at tcp://127.0.0.1:{port}" in nobody.output, nobody.output
+        nobody = run("batch", "label", trials[0], *models, "--out", tmp_path / "n",
+                     "--scheduler", f"tcp://127.0.0.1:{port}")
+    assert nobody.exit_code == 1, nobody.output
+    assert f"no Dask scheduler answers at tcp://127.0.0.1:{port}" in nobody.output, nobody.output
 
 
 def test_batch_label_of_real_trials_equals_single_runs(scheduler, tmp_path):
@@ -238,6 +242,7 @@ def test_batch_label_of_real_trials_equals_single_runs(scheduler, tmp_path):
     for name in names:
         alone = tmp_path / "alone"
         alone.mkdir(exist_ok=True)
-        single = run("label", REAL / f"{name}.c3d", "--models", models, "--mocap", mocap, "--out", alone / f"{name}.bvh")
+        single = run("label", REAL / f"{name}.c3d", "--models", models, "--mocap", mocap,
+                     "--out", alone / f"{name}.bvh")
         assert single.exit_code == 0, single.output
         assert (out / f"{name}.bvh").read_bytes() == (alone / f"{name}.bvh").read_bytes(), name

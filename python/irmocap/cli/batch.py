@@ -20,12 +20,14 @@ def batch_options(command: Callable) -> Callable:
     """--out DIR, --scheduler, --workers, --overwrite: what every batch subcommand takes."""
     command = click.option("--overwrite", is_flag=True, help="Replace the takes' existing outputs in --out.")(command)
     command = click.option("--workers", type=click.IntRange(min=1), default=None,
-                           help="Local cluster: worker processes (default: one per core, at most one per take).")(command)
+                           help="Local cluster: worker processes (default: one per core, at most one per "
+                                "take).")(command)
     command = click.option("--scheduler", default=None, metavar="ADDRESS",
                            help="A running Dask scheduler (tcp://HOST:8786) instead of a local cluster; its workers "
                                 "need irmocap and must see the takes and --out at the same paths.")(command)
     command = click.option("--out", required=True, type=click.Path(path_type=Path),
-                           help="The folder for every take's outputs, named after the take (created if missing).")(command)
+                           help="The folder for every take's outputs, named after the take (created if "
+                                "missing).")(command)
     return command
 
 
@@ -55,14 +57,15 @@ def batch() -> None:
     \b
     Examples:
       irmocap batch label trials/*.c3d --models actor/models.toml --mocap actor/actor.mocap --out labelled
-      irmocap batch export takes/* --models actor/models.toml --mocap actor/actor.mocap --format bvh --format c3d --out exported
+      irmocap batch export takes/* --models actor/models.toml --mocap actor/actor.mocap --format bvh --out exported
       irmocap batch replay takes/* --out reports --scheduler tcp://192.168.1.10:8786
     """
 
 
 @batch.command("label")
 @takes_argument
-@click.option("--models", required=True, type=click.Path(path_type=Path), help="models.toml of the actor's rigid models.")
+@click.option("--models", required=True, type=click.Path(path_type=Path),
+              help="models.toml of the actor's rigid models.")
 @click.option("--mocap", required=True, type=click.Path(path_type=Path), help="The actor's .mocap configuration.")
 @click.option("--format", "output_format", type=click.Choice([f[1:] for f in LABEL_FORMATS]), default="bvh",
               show_default=True, help="The labelled skeleton's format, one file per trial.")
@@ -151,20 +154,19 @@ def run(command: str, takes: tuple[Path, ...], out: Path, scheduler: str | None,
     elapsed = time.perf_counter() - started
     summary = table(f"batch {command}: {len(results)} takes in {elapsed:.1f} s -> {out}",
                     ["Take", "result", "skeleton complete", "seconds", "Outputs or error"])
+    below = [r for r in results if r.exit_code == EXIT_BELOW_MIN_COMPLETE and r.error is None]
+    failed = [r for r in results if not r.ok and r not in below]
     for r in results:
-        outcome = "ok" if r.ok else ("below gate (3)" if r.exit_code == EXIT_BELOW_MIN_COMPLETE and r.error is None
-                                     else f"failed ({r.exit_code})")
+        outcome = "ok" if r.ok else "below gate (3)" if r in below else f"failed ({r.exit_code})"
         files = [p.name for p in r.outputs[:-1]] or [p.name for p in r.outputs]  # the report last: shown alone
-        detail = r.error if r.error is not None else ", ".join(files)
+        detail = (r.error or f"exit code {r.exit_code}") if r in failed else ", ".join(files)
         summary.add_row(r.name, outcome, r.skeleton_complete or "", f"{r.seconds:.1f}", detail)
     console.print(summary)
-    errors = [r for r in results if r.error is not None]
-    low = [r for r in results if r.error is None and not r.ok]
-    if errors:
-        console.print(f"[red]{len(errors)} of {len(results)} takes failed: "
-                      + "; ".join(f"{r.name}: {r.error}" for r in errors), soft_wrap=True)
+    if failed:
+        console.print(f"[red]{len(failed)} of {len(results)} takes failed: "
+                      + "; ".join(f"{r.name}: {r.error or f'exit code {r.exit_code}'}" for r in failed), soft_wrap=True)
         raise SystemExit(1)
-    if low:
-        console.print(f"[yellow]{len(low)} of {len(results)} takes are below --min-complete (their outputs are kept): "
-                      + ", ".join(r.name for r in low), soft_wrap=True)
+    if below:
+        console.print(f"[yellow]{len(below)} of {len(results)} takes are below --min-complete (their outputs are "
+                      "kept): " + ", ".join(r.name for r in below), soft_wrap=True)
         raise SystemExit(EXIT_BELOW_MIN_COMPLETE)
