@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 import socket
+import subprocess
 import sys
 from pathlib import Path
 
@@ -28,12 +29,34 @@ def run(*args):
     return CliRunner().invoke(main, [str(a) for a in args], prog_name="irmocap", catch_exceptions=False)
 
 
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 @pytest.fixture(scope="module")
 def scheduler():
-    """A running Dask scheduler with two single-threaded worker processes on a free loopback port."""
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  scheduler_port=0, dashboard_address=None) as cluster:
-        yield cluster.scheduler_address
+    """A running Dask scheduler on a free loopback port and two single-threaded worker processes,
+    started as a cluster's hosts start them (`dask scheduler`, `dask worker ADDRESS`)."""
+    address = f"tcp://127.0.0.1:{free_port()}"
+    dask_cli = [sys.executable, "-m", "dask"]
+    started = [subprocess.Popen([*dask_cli, "scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
+                                 "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        started.append(subprocess.Popen([*dask_cli, "worker", address, "--nworkers", "2", "--nthreads", "1",
+                                         "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with distributed.Client(address, timeout="60s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for process in reversed(started):
+            process.terminate()
+            try:
+                process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
 
 
 def write_trials(folder: Path, count: int) -> list[Path]:
@@ -208,9 +231,7 @@ def test_bad_batches_say_what_to_do(trials, tmp_path):
     assert both.exit_code == 2 and "--workers sizes the local cluster" in both.output
     assert not (tmp_path / "o").exists()
     # A scheduler that is not there: one line, exit code 1.
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     import dask
 
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
