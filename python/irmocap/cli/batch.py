@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..batches import EXIT_BELOW_MIN_COMPLETE, LABEL_FORMATS, TakeResult, batch as run_batch
-from .common import console, friendly_errors, table
+from .common import console, exit_interrupted, friendly_errors, table
 from .quality import min_complete_option
 
 
@@ -147,6 +147,10 @@ def run(command: str, takes: tuple[Path, ...], out: Path, scheduler: str | None,
         with progress:
             task = progress.add_task(f"batch {command}", total=len(takes), failed="")
             results = run_batch(command, takes, out, scheduler=scheduler, workers=workers, on_result=ended, **options)
+    except KeyboardInterrupt:
+        ended_takes = int(progress.tasks[0].completed) if progress.tasks else 0
+        exit_interrupted(f"after {ended_takes} of {len(takes)} takes: their files are in {out}; a take still running "
+                         "wrote its files whole or not at all")
     except (ImportError, ConnectionError) as error:
         raise click.ClickException(str(error)) from None
     except ValueError as error:
