@@ -17,6 +17,7 @@ prints a markdown table.
 """
 import argparse
 import pathlib
+import resource
 import subprocess
 import sys
 import tempfile
@@ -50,10 +51,16 @@ def make_takes(data: pathlib.Path, folder: pathlib.Path, count: int, repeat: int
     return takes
 
 
-def timed(command: list[str]) -> tuple[float, subprocess.CompletedProcess]:
-    started = time.perf_counter()
+def children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)  # every process waited for, with their own children
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed(command: list[str]) -> tuple[float, float, subprocess.CompletedProcess]:
+    """(wall s, CPU s of the command and its processes, what it did)."""
+    started, cpu = time.perf_counter(), children_cpu_s()
     done = subprocess.run(command, capture_output=True, text=True)
-    return time.perf_counter() - started, done
+    return time.perf_counter() - started, children_cpu_s() - cpu, done
 
 
 def main() -> None:
@@ -73,20 +80,21 @@ def main() -> None:
         frames = sum(len(irmocap.read_c3d(t)["positions_mm"]) for t in takes)
         alone = folder / "alone"
         alone.mkdir()
-        sequential_s, batch_s = float("inf"), {}
+        sequential_s, batch_s, cpu_s = (float("inf"), float("inf")), {}, {}
         for _ in range(args.runs):
-            loop_s = 0.0
+            loop_s = loop_cpu_s = 0.0
             for take in [*takes, broken]:
-                seconds, done = timed([*IRMOCAP, "label", str(take), *actor, "--out", str(alone / f"{take.stem}.bvh"),
-                                       "--overwrite"])
+                seconds, cpu, done = timed([*IRMOCAP, "label", str(take), *actor, "--out",
+                                            str(alone / f"{take.stem}.bvh"), "--overwrite"])
                 loop_s += seconds
+                loop_cpu_s += cpu
                 assert done.returncode == (1 if take == broken else 0), done.stdout + done.stderr
-            sequential_s = min(sequential_s, loop_s)
+            sequential_s = min(sequential_s, (loop_s, loop_cpu_s))
             for workers in sorted({1, args.workers}):
                 out = folder / f"batch{workers}"
-                seconds, done = timed([*IRMOCAP, "batch", "label", *map(str, [*takes, broken]), *actor,
-                                       "--out", str(out), "--workers", str(workers), "--overwrite"])
-                batch_s[workers] = min(batch_s.get(workers, float("inf")), seconds)
+                seconds, cpu, done = timed([*IRMOCAP, "batch", "label", *map(str, [*takes, broken]), *actor,
+                                            "--out", str(out), "--workers", str(workers), "--overwrite"])
+                batch_s[workers] = min(batch_s.get(workers, (float("inf"), 0.0)), (seconds, cpu))
                 assert done.returncode == 1 and f"1 of {len(takes) + 1} takes failed: broken" in done.stdout, \
                     done.stdout + done.stderr
                 same = all((out / f"{t.stem}.bvh").read_bytes() == (alone / f"{t.stem}.bvh").read_bytes()
@@ -95,16 +103,16 @@ def main() -> None:
     print(f"{args.takes} takes ({frames} frames, {frames // args.takes} per take) + 1 broken, "
           f"{args.workers} workers; the batch's {args.takes} BVH files equal the single runs' byte for byte, "
           f"the broken take listed with its error; best of {args.runs} runs.\n")
-    print("| run | wall s | frames/s |")
-    print("|---|---|---|")
-    print(f"| sequential: `irmocap label` x {args.takes + 1}, one after another | {sequential_s:.1f} | "
-          f"{frames / sequential_s:.0f} |")
-    for workers, seconds in batch_s.items():
+    print("| run | wall s | frames/s | CPU s |")
+    print("|---|---|---|---|")
+    print(f"| sequential: `irmocap label` x {args.takes + 1}, one after another | {sequential_s[0]:.1f} | "
+          f"{frames / sequential_s[0]:.0f} | {sequential_s[1]:.1f} |")
+    for workers, (seconds, cpu) in batch_s.items():
         print(f"| `irmocap batch label --workers {workers}` (cluster start included) | {seconds:.1f} | "
-              f"{frames / seconds:.0f} |")
-    print(f"\nspeed-up of the batch on {args.workers} workers: {sequential_s / batch_s[args.workers]:.2f}x against "
-          f"the sequential runs, {batch_s[1] / batch_s[args.workers]:.2f}x against 1 worker")
-
+              f"{frames / seconds:.0f} | {cpu:.1f} |")
+    best = batch_s[args.workers][0]
+    print(f"\nspeed-up of the batch on {args.workers} workers: {sequential_s[0] / best:.2f}x against "
+          f"the sequential runs, {batch_s[1][0] / best:.2f}x against 1 worker")
 
 if __name__ == "__main__":
     main()
