@@ -6,6 +6,7 @@ from __future__ import annotations
 import click
 
 from .. import __version__, build_features
+from .batch import batch
 from .calibrate import calibrate
 from .cameras import cameras
 from .config import config
@@ -49,10 +50,12 @@ def main() -> None:
     \b
     With cameras: irmocap cameras, then
       irmocap record --source v4l2:/dev/video0,/dev/video2 --out recordings/wand --seconds 30
+    \b
+    Many takes at once, on Dask: irmocap batch label trials/*.c3d --models M --mocap C --out labelled
     """
 
 
-for command in (demo, cameras, record, replay, calibrate, mask, teach, label, export, serve, config, ui, node):
+for command in (demo, cameras, record, replay, calibrate, mask, teach, label, export, batch, serve, config, ui, node):
     main.add_command(command)
 
 __all__ = ["main"]
