@@ -174,3 +174,17 @@ def test_a_heel_marker_never_becomes_the_ankle(acceptance, trial):
             if ankle is not None and np.all(np.isfinite(heel)) and np.linalg.norm(ankle - heel) < 2.0:
                 heel_as_ankle.append((f, side))
     assert not heel_as_ankle, heel_as_ankle
+
+
+def test_the_wrist_shots_pelvis_holds_with_a_fifth_of_the_markers_hidden(acceptance):
+    """hockey_wrist_shot_009 with 20 % hidden and 10 ghosts, seed 1: its pelvis (hockey pants that
+    slide, RASI-RPSI 429 -> 261 mm) comes back from a few frames with two markers hidden with its
+    sliding marker beyond the tolerance of its last place, the one point within the drift
+    allowance there; the layout must follow it again (0.39 while it stayed unmatched: the hips off,
+    the legs lost for the rest of the take)."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(1), hide=0.20, ghosts=10)
+    assert score["limb_accuracy"] >= 0.90, score["per_joint"]
+

@@ -405,15 +405,19 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         // track seen in the last frame whose every marker lies within the tolerance of where it
         // was follows them: the layout moves with them, one frame at a time. A layout already
         // followed also survives a gap of a few frames (the pelvis with two or three of its
-        // markers hidden): the whole layout found again where the prediction puts it.
+        // markers hidden): the whole layout found again where the prediction puts it. A marker
+        // that slid beyond the tolerance while hidden is followed when it is the only point
+        // within the drift allowance of its place (AddDriftedMarkers above).
         const bool follow_clothing =
-            h.matched == num_rigid && FollowsSkin(model) && track.has_seen_local &&
+            full.matched == num_rigid && FollowsSkin(model) && track.has_seen_local &&
             (track.frames_since == 0 || (track.layout_followed && track.frames_since <= options_.coast_frames));
         if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
           best = full;
           best_assignment_ = assignment_;
         } else if (follow_clothing) {
-          FollowLayout(model, points, best_assignment_, h.world_from_model, &track);  // best stays h
+          FollowLayout(model, points, assignment_, h.world_from_model, &track);  // the pose stays h's
+          best = full;
+          best_assignment_ = assignment_;
           track.layout_followed = true;
         } else if (h.matched == num_rigid && FollowsSkin(model)) {
           best = Hypothesis{};  // beyond the drift the taught layout allows: not this model's points
