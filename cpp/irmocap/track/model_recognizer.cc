@@ -80,6 +80,8 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.frames_since = 0;
   t.two_marker_frames = 0;
   t.has_seen_local = t.layout_followed = false;
+  t.shape_frames_ago = kNeverSeen;
+  t.shape_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.seen_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.loose_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.loose_unseen_frames.assign(models_[model_index].markers_mm.size(), kNeverSeen);
@@ -302,7 +304,10 @@ void ModelRecognizer::FollowLayout(const RigidModel& model, std::span<const Vec3
 }
 
 Rigid3 ModelRecognizer::PredictedPose(const Track& track) {
-  if (track.has_before && track.frames_since == 0) {  // seen in the previous frame
+  // A pose from two markers leaves the turn about their axis to the prediction: a rate through
+  // it would spin the model about that axis frame after frame (from one frame whose third
+  // marker was a stray point, the hidden ASIS 20 mm further off each frame). It stays put.
+  if (track.has_before && track.frames_since == 0 && track.two_marker_frames == 0) {  // seen in the previous frame
     const Rigid3 step = track.last * track.before.Inverse();  // world motion over one frame
     return step * track.last;
   }
@@ -387,11 +392,31 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     const int reacquire_markers = std::min(static_cast<int>(model.NumRigid()), 4);
     const int num_rigid = static_cast<int>(model.NumRigid());
     const std::vector<Vec3d>& tracked_layout = track.has_seen_local ? track.seen_local : model.markers_mm;
+    // A three-marker model's three points fit any pose they give, a stray one among them included:
+    // a ghost in a hidden ASIS' place bent a pelvis by 11 mm rms (3 mm the frame before) and the
+    // legs were lost for 15 frames. Against the shape its markers showed in the last frames (which
+    // the skin changes by a few mm at most) such a fit shows: beyond half the tolerance, the three
+    // points (assignment_) are not the tracked model's markers; two of them and the prediction pose
+    // it. (A larger model's fourth marker shows a stray point; its three of four points are judged
+    // against the followed layout, which must be able to move on: clothing slides.)
+    auto bent = [&](const Hypothesis& x) {
+      if (num_rigid != 3 || x.matched != 3 || !tracking || track.shape_frames_ago > options_.coast_frames) return false;
+      fit_source_.clear();
+      fit_target_.clear();
+      for (size_t m = 0; m < n; ++m) {
+        if (!model.IsRigid(m) || assignment_[m] < 0) continue;
+        fit_source_.push_back(track.shape_local[m]);
+        fit_target_.push_back(points[static_cast<size_t>(assignment_[m])]);
+      }
+      const auto fit = FitRigid(fit_source_, fit_target_);
+      return !fit || fit->rms_error_mm > 0.5 * tol;
+    };
     if (tracking) {
       Hypothesis h{predicted, 0.0, 0, true};
-      // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction.
+      // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction,
+      // and three points must keep the seen layout's shape (two of them and the prediction pose it below).
       if (Evaluate(model, points, &h, options_.track_radius_mm, 3, &tracked_layout, track.loose_local) &&
-          near_prediction(h.world_from_model)) {
+          near_prediction(h.world_from_model) && !bent(h)) {
         best = h;
         best_assignment_ = assignment_;
         // Every marker: the pose from the taught layout. A marker the skin has carried beyond
@@ -521,6 +546,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                     continue;
                   // Two of the model's markers are where it was: a few points elsewhere are not it.
                   if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
+                  if (bent(h)) continue;
                   if (h.matched > best.matched ||
                       (h.matched == best.matched && !best.tracked && cost(h) < cost(best))) {
                     best = h;
@@ -534,6 +560,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       }
     }
     ++track.frames_since;
+    if (track.shape_frames_ago < kNeverSeen) ++track.shape_frames_ago;
     if (best.matched < 2 || (best.matched == 2 && !two_marker_track)) {
       // Not seen: coast on the prediction for a few frames, then forget the track.
       if (options_.track && track.has_last && track.frames_since <= options_.coast_frames) {
@@ -571,6 +598,12 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       if (p >= 0) used_[static_cast<size_t>(p)] = true;
     Publish(model, points, best.world_from_model, true, &track, &match);
     match.num_matched += best.matched;
+    if (num_rigid == 3 && best.matched == 3) {  // the shape its three markers show now (bent() above)
+      const Rigid3 model_from_world = best.world_from_model.Inverse();
+      for (size_t m = 0; m < n; ++m)
+        if (model.IsRigid(m)) track.shape_local[m] = model_from_world * points[static_cast<size_t>(best_assignment_[m])];
+      track.shape_frames_ago = 0;
+    }
     match.layout_followed = track.layout_followed;
   }
 }

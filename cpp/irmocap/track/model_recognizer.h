@@ -61,6 +61,7 @@ class ModelRecognizer {
     int matched = 0;
     bool tracked = false;  // from the prediction: wins ties
   };
+  static constexpr int kNeverSeen = 1 << 20;  // Track::loose_unseen_frames of a marker not seen yet
   struct Track {
     Rigid3 last, before;  // the two most recent poses
     bool has_last = false, has_before = false;
@@ -76,6 +77,10 @@ class ModelRecognizer {
     std::vector<Vec3d> seen_local;
     bool has_seen_local = false;
     bool layout_followed = false;  // seen_local has left the skin's drift (FollowLayout)
+    // A three-marker model: its markers in the model frame when all three were last matched, and
+    // how many frames ago (kNeverSeen: not yet); the shape a pose from three points must keep.
+    std::vector<Vec3d> shape_local;
+    int shape_frames_ago = kNeverSeen;
   };
   void ResetTrack(size_t model_index);
   // Assigns to every model marker the nearest free point within `first_radius_mm` of where the
@@ -98,7 +103,7 @@ class ModelRecognizer {
   int AddDriftedMarkers(size_t model_index, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
                         std::span<const Vec3d> loose_layout, const Rigid3& world_from_model);
   // The pose a track predicts for this frame: constant velocity from its last two poses when it
-  // was seen in the previous frame, else its last pose.
+  // was seen in the previous frame (and not posed from two markers), else its last pose.
   static Rigid3 PredictedPose(const Track& track);
   // predicted_owner_: per point, the model whose track (seen in the last frame) predicts one of
   // its rigid markers within the model's tolerance of it; kSeveralOwners when more than one.
@@ -116,7 +121,6 @@ class ModelRecognizer {
   // places the loose markers and updates the track's loose layout.
   void Publish(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
                bool found, Track* track, ModelMatch* match);
-  static constexpr int kNeverSeen = 1 << 20;  // Track::loose_unseen_frames of a marker not seen yet
 
   std::vector<RigidModel> models_;
   ModelRecognizerOptions options_;

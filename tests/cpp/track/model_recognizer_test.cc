@@ -1,5 +1,7 @@
 #include "irmocap/track/model_recognizer.h"
 
+#include "irmocap/geometry/rigid_fit.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -281,6 +283,60 @@ TEST(ModelRecognizerThreeMarkers, OneMarkerHiddenTheTwoOthersKeepTheModelWhereIt
   std::vector<Vec3d> two{pelvis.markers_mm[0] + Vec3d(0, 1000, 0), pelvis.markers_mm[1] + Vec3d(0, 1000, 0)};
   fresh.Recognize(two, &matches);
   EXPECT_FALSE(matches[0].found);
+}
+
+TEST(ModelRecognizerThreeMarkers, AStrayPointInAHiddenMarkersPlaceDoesNotBendTheModel) {
+  // Walking along X; at frame 6 the back marker hides and a stray point 22 mm from its place makes
+  // a triangle that fits the model within its tolerance, but far worse than the frames before.
+  // The stray point is not the marker: the two others and the prediction pose the model, and the
+  // marker is taken again where it reappears.
+  const RigidModel pelvis = ThreeMarkerPelvis();
+  ModelRecognizer recognizer({pelvis}, YUp());
+  std::vector<ModelMatch> matches;
+  for (int f = 0; f < 12; ++f) {
+    const Rigid3 truth{Rigid3::RotationFromAxisAngle(Vec3d(0, 0.01 * f, 0)), Vec3d(10.0 * f, 1000, 0)};
+    std::vector<Vec3d> points;
+    const bool hidden = f >= 6 && f < 9;
+    for (size_t m = 0; m < 3; ++m)
+      if (!(hidden && m == 2)) points.push_back(truth * pelvis.markers_mm[m]);
+    if (f == 6) {
+      const Vec3d stray = truth * (pelvis.markers_mm[2] + Vec3d(22, 0, 0));
+      points.push_back(stray);
+      // The scene is the case meant: the stray triangle fits within the tolerance, by more than half.
+      const std::vector<Vec3d> stray_triangle{points[0], points[1], stray};
+      const auto fit = FitRigid(pelvis.markers_mm, stray_triangle);
+      ASSERT_TRUE(fit);
+      ASSERT_GT(fit->rms_error_mm, 0.5 * pelvis.tolerance_mm);
+      ASSERT_LT(fit->rms_error_mm, pelvis.tolerance_mm);
+    }
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    EXPECT_EQ(matches[0].num_matched, hidden ? 2 : 3) << f;
+    EXPECT_EQ(matches[0].point_of_marker[2], hidden ? -1 : 2) << f;
+    EXPECT_LT(glm::length(matches[0].world_from_model * pelvis.markers_mm[2] - truth * pelvis.markers_mm[2]), 3.0) << f;
+  }
+}
+
+TEST(ModelRecognizerThreeMarkers, PosedFromTwoMarkersTheModelDoesNotSpinOnAboutTheirAxis) {
+  // The pelvis tilts forwards about the axis of its two front markers (4 degrees a frame) and
+  // stops as the back marker hides for 8 frames: the turn about that axis, which two markers do
+  // not show, is not carried on frame after frame (32 degrees, 60 mm at the back marker).
+  const RigidModel pelvis = ThreeMarkerPelvis();
+  ModelRecognizer recognizer({pelvis}, YUp());
+  std::vector<ModelMatch> matches;
+  const double step_rad = 4.0 * 3.14159265358979 / 180.0;
+  for (int f = 0; f < 14; ++f) {
+    const double tilt = step_rad * std::min(f, 4);
+    const Rigid3 truth{Rigid3::RotationFromAxisAngle(Vec3d(tilt, 0, 0)), Vec3d(0, 1000, 0)};
+    std::vector<Vec3d> points;
+    const bool hidden = f >= 5;
+    for (size_t m = 0; m < 3; ++m)
+      if (!(hidden && m == 2)) points.push_back(truth * pelvis.markers_mm[m]);
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    // One frame's turn at most (the first hidden frame carries the last rate once): 7.8 mm.
+    EXPECT_LT(glm::length(matches[0].world_from_model * pelvis.markers_mm[2] - truth * pelvis.markers_mm[2]), 9.0) << f;
+  }
 }
 
 TEST(ModelRecognizerTracking, SkinDriftIsFollowedAndAHiddenMarkerDoesNotTurnTheModel) {
