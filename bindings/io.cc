@@ -101,6 +101,14 @@ void BindIo(py::module_& m) {
         out["residuals_mm"] = residuals;
         out["camera_masks"] = masks;
         out["point_kinds"] = c3d.point_kinds;
+        py::list subjects;
+        for (const C3dSubject& subject : c3d.subjects) {
+          py::dict one;
+          one["name"] = subject.name;
+          one["label_prefix"] = subject.label_prefix;
+          subjects.append(one);
+        }
+        out["subjects"] = subjects;
         return out;
       },
       py::arg("path"),
@@ -108,7 +116,8 @@ void BindIo(py::module_& m) {
       "in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N),\n"
       "'point_kinds': per label 'marker' or the model output it is ('angle', 'force', 'moment', 'power',\n"
       "'scalar', 'reaction' as POINT:ANGLES ... list them; 'segment', 'centre of mass', 'joint centre' by\n"
-      "Plug-in-Gait's names; 'model output': a further list POINT:TYPE_GROUPS names)}.");
+      "Plug-in-Gait's names; 'model output': a further list POINT:TYPE_GROUPS names or POINT:MODELED_MARKERS),\n"
+      "'subjects': [{'name', 'label_prefix'}] from the SUBJECTS group (people and props; empty if none)}.");
   m.def(
       "write_c3d",
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,
@@ -157,11 +166,13 @@ void BindIo(py::module_& m) {
         std::vector<std::string> kinds;  // a TRC has no lists: Plug-in-Gait's output names tell
         for (const std::string& label : trc.labels) kinds.emplace_back(PlugInGaitPointKind(label));
         out["point_kinds"] = kinds;
+        out["subjects"] = py::list();  // a TRC names no subjects
         return out;
       },
       py::arg("path"),
       "Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps,\n"
-      "'point_kinds': per label 'marker' or, by Plug-in-Gait's output names, the model output it is}.");
+      "'point_kinds': per label 'marker' or, by Plug-in-Gait's output names, the model output it is,\n"
+      "'subjects': [] (a TRC names none)}.");
   m.def(
       "write_trc",
       [](const std::filesystem::path& path, std::vector<std::string> labels, const py::object& positions_mm,

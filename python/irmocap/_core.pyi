@@ -2710,7 +2710,8 @@ def read_c3d(path: os.PathLike | str | bytes) -> dict:
     in mm with NaN where invalid, 'residuals_mm' (F, N) -1 where invalid, 'camera_masks' (F, N),
     'point_kinds': per label 'marker' or the model output it is ('angle', 'force', 'moment', 'power',
     'scalar', 'reaction' as POINT:ANGLES ... list them; 'segment', 'centre of mass', 'joint centre' by
-    Plug-in-Gait's names; 'model output': a further list POINT:TYPE_GROUPS names)}.
+    Plug-in-Gait's names; 'model output': a further list POINT:TYPE_GROUPS names or POINT:MODELED_MARKERS),
+    'subjects': [{'name', 'label_prefix'}] from the SUBJECTS group (people and props; empty if none)}.
     """
 def read_csm(path: os.PathLike | str | bytes) -> dict:
     """
@@ -2727,7 +2728,8 @@ def read_raw(path: os.PathLike | str | bytes) -> numpy.typing.NDArray[numpy.floa
 def read_trc(path: os.PathLike | str | bytes) -> dict:
     """
     Read a TRC file: {'labels', 'rate_hz', 'units', 'first_frame', 'positions_mm' (F, N, 3) mm, NaN gaps,
-    'point_kinds': per label 'marker' or, by Plug-in-Gait's output names, the model output it is}.
+    'point_kinds': per label 'marker' or, by Plug-in-Gait's output names, the model output it is,
+    'subjects': [] (a TRC names none)}.
     """
 def read_wand_session(folder: os.PathLike | str | bytes, wand_length_mm: typing.SupportsFloat | typing.SupportsIndex, detector: BlobDetectorOptions | None = None, progress: typing.Any = None) -> WandRecording:
     """

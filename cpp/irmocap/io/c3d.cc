@@ -203,6 +203,7 @@ std::vector<std::string> ReadPointKinds(const Bytes& bytes, const Parameters& pa
     if (group.empty() || point_parameter || KindOfC3dList(group)) continue;
     add(group, "model output");
   }
+  add("MODELED_MARKERS", "model output");  // virtual markers a model computed, where a file lists them
   std::vector<std::string> kinds;
   kinds.reserve(labels.size());
   for (const std::string& label : labels) {
@@ -210,6 +211,16 @@ std::vector<std::string> ReadPointKinds(const Bytes& bytes, const Parameters& pa
     kinds.emplace_back(it != listed.end() ? it->second : PlugInGaitPointKind(label));
   }
   return kinds;
+}
+
+// SUBJECTS:NAMES with their LABEL_PREFIXES (a missing prefix reads as empty).
+std::vector<C3dSubject> ReadSubjects(const Bytes& bytes, const Parameters& params) {
+  const std::vector<std::string> names = Strings(bytes, params, "SUBJECTS:NAMES");
+  const std::vector<std::string> prefixes = Strings(bytes, params, "SUBJECTS:LABEL_PREFIXES");
+  std::vector<C3dSubject> subjects;
+  for (size_t i = 0; i < names.size(); ++i)
+    if (!names[i].empty()) subjects.push_back({names[i], i < prefixes.size() ? prefixes[i] : std::string()});
+  return subjects;
 }
 
 // Little-endian writers for the output buffer.
@@ -364,6 +375,7 @@ static C3dPoints ReadC3dUnchecked(const std::filesystem::path& path) {
   for (size_t i = 0; i < num_points; ++i)
     if (out.labels[i].empty()) out.labels[i] = "point" + std::to_string(i + 1);
   out.point_kinds = ReadPointKinds(bytes, params, out.labels);
+  out.subjects = ReadSubjects(bytes, params);
   out.descriptions = Strings(bytes, params, "POINT:DESCRIPTIONS");
   out.descriptions.resize(num_points);
   const std::vector<std::string> units = Strings(bytes, params, "POINT:UNITS");

@@ -12,7 +12,8 @@
 //
 // Model outputs (point_kinds.h): reading tells each point's kind from the file's POINT:ANGLES,
 // FORCES, MOMENTS, POWERS, SCALARS, REACTIONS and the further lists POINT:TYPE_GROUPS names, then
-// from Plug-in-Gait's output names. Writing lists the points of those six kinds in their POINT
+// from Plug-in-Gait's output names; POINT:MODELED_MARKERS (a model's virtual markers) are model
+// outputs too. Writing lists the points of those six kinds in their POINT
 // parameter and POINT:TYPE_GROUPS, as Vicon Nexus does; other outputs (segment points, ...) are
 // written as points whose names say what they are.
 #include <cstdint>
@@ -23,6 +24,14 @@
 #include "irmocap/geometry/types.h"
 
 namespace irmocap {
+
+// One subject of a Vicon trial (SUBJECTS:NAMES and LABEL_PREFIXES): a person or a prop ("Stick").
+// Its points' labels start with `label_prefix` ("Reed:LASI") when the file uses prefixes; Nexus
+// writes an empty prefix otherwise.
+struct C3dSubject {
+  std::string name;
+  std::string label_prefix;
+};
 
 struct C3dPoints {
   double rate_hz = 0.0;
@@ -38,6 +47,8 @@ struct C3dPoints {
   // Per label, one of PointKinds(): "marker", or which model output it is ("angle", "segment", ...).
   // Reading fills it; writing takes it empty (every point a marker) or one per label.
   std::vector<std::string> point_kinds;
+  // The SUBJECTS group as read (empty when the file has none); not written.
+  std::vector<C3dSubject> subjects;
 
   size_t NumPoints() const { return labels.size(); }
   const Vec3d& At(size_t frame, size_t point) const { return positions_mm[frame * labels.size() + point]; }

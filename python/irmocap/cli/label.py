@@ -10,6 +10,8 @@ import click
 import numpy as np
 
 from .. import _core
+from ..prop_tracking import Prop, PropTracks, teach_props, track_point_props, track_rigid_props
+from ..trial_subjects import TrialOwners, known_marker_labels, split_subjects
 from .common import (BVH_IMPORT_HINT, check_output_writable, console, exit_interrupted, frames_progress, frames_text,
                      friendly_errors, rate_text, table)
 from .quality import QualityTally, distinct_poses, min_complete_option
@@ -36,25 +38,33 @@ class FitChunks:
         self.size = max(1, min(per_target, 2 * max(frames, 1), self.most_frames))
 
 
-def write_skeleton(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz: float, overwrite: bool) -> None:
+def write_labelled(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz: float, overwrite: bool,
+                   actor: str, props: list[Prop], tracks: PropTracks) -> None:
+    """The skeleton's joints and, in the formats that take labelled points (C3D, TRC, CSM), every
+    prop's markers. With props every label names its owner as Vicon writes it ("Subject 8:l_hip",
+    "Stick:Stick 1"); a rigid prop's hidden markers are where its found pose puts them."""
     kind = out.suffix.lower()
-    labels = list(_core.JOINT_NAMES)
-    if kind == ".c3d":
-        _core.write_c3d(out, labels, joints, rate_hz, overwrite=overwrite)
-    elif kind == ".trc":
-        _core.write_trc(out, labels, joints, rate_hz, overwrite=overwrite)
-    elif kind == ".csm":
-        _core.write_csm(out, labels, joints, rate_hz, overwrite=overwrite)
-    elif kind == ".bvh":
+    if kind == ".bvh":
         _core.write_bvh(out, joints, rotations, rate_hz, overwrite=overwrite)
-    else:
+        return
+    if kind == ".raw":
         _core.write_raw(out, joints, rate_hz, overwrite=overwrite)
+        return
+    labels, positions = list(_core.JOINT_NAMES), [joints]
+    if props:
+        labels = [f"{actor}:{joint}" if actor else joint for joint in labels]
+        for prop in props:
+            labels += [f"{prop.name}:{name}" for name in prop.marker_names]
+            positions.append(tracks.positions_mm[prop.name][:len(joints)])
+    points = np.concatenate(positions, axis=1)
+    writer = {".c3d": _core.write_c3d, ".trc": _core.write_trc, ".csm": _core.write_csm}[kind]
+    writer(out, labels, points, rate_hz, overwrite=overwrite)
 
 
-def physical_markers(trial: Path, data: dict) -> tuple[np.ndarray, dict[str, int]]:
-    """The trial's markers (F, M, 3) without the model outputs a lab file stores as points beside
-    them (Plug-in-Gait's angles, forces, moments, powers, segment points, centre of mass: the
-    reader's point_kinds), and how many of each kind were left out."""
+def physical_markers(trial: Path, data: dict) -> tuple[np.ndarray, list[str], dict[str, int]]:
+    """The trial's markers (F, M, 3) and their labels, without the model outputs a lab file stores
+    as points beside them (Plug-in-Gait's angles, forces, moments, powers, segment points, centre of
+    mass: the reader's point_kinds), and how many of each kind were left out."""
     kinds = list(data["point_kinds"])
     is_marker = np.array([kind == "marker" for kind in kinds], dtype=bool)
     outputs: dict[str, int] = {}
@@ -64,13 +74,37 @@ def physical_markers(trial: Path, data: dict) -> tuple[np.ndarray, dict[str, int
     if not is_marker.any():
         raise click.ClickException(f"{trial} holds no markers: its {len(kinds)} points are all model outputs "
                                    f"({outputs_text(outputs)})")
-    return np.asarray(data["positions_mm"], dtype=float)[:, is_marker], outputs
+    labels = [label for label, marker in zip(data["labels"], is_marker) if marker]
+    return np.asarray(data["positions_mm"], dtype=float)[:, is_marker], labels, outputs
 
 
 def outputs_text(outputs: dict[str, int]) -> str:
     """"158 (76 segment, 26 angle, ...)": how many model outputs, of which kinds."""
     by_count = sorted(outputs.items(), key=lambda item: (-item[1], item[0]))
     return f"{sum(outputs.values())} (" + ", ".join(f"{n} {kind}" for kind, n in by_count) + ")"
+
+
+def props_text(props: list[Prop]) -> str:
+    """"Stick (rigid, 6 markers), Puck (1 marker)"."""
+    def one(prop: Prop) -> str:
+        count = len(prop.columns)
+        markers = f"{count} marker" + ("s" if count != 1 else "")
+        return f"{prop.name} (rigid, {markers})" if prop.model is not None else f"{prop.name} ({markers})"
+    return ", ".join(one(p) for p in props) if props else "none"
+
+
+def find_props(points: np.ndarray, labels: list[str], subjects: list[dict],
+               actor_models: list) -> tuple[TrialOwners, list[Prop], PropTracks]:
+    """The trial's subject and props by its labels (trial_subjects), the props taught from its
+    frames and the rigid ones found in every frame; warns when a prop looks like one of the
+    actor's models (the recognizer could take one for the other)."""
+    owners = split_subjects(labels, ["marker"] * len(labels), subjects, known_marker_labels())
+    props = teach_props(points, owners)
+    models = [p.model for p in props if p.model is not None]
+    for model in models:
+        for problem in _core.check_distinct(model, actor_models + [m for m in models if m is not model]):
+            console.print(f"[yellow]warning: prop {problem}", soft_wrap=True)
+    return owners, props, track_rigid_props(points, props)
 
 
 @click.command()
@@ -85,6 +119,12 @@ def outputs_text(outputs: dict[str, int]) -> str:
 def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, min_complete_pct: float | None) -> None:
     """Label TRIAL (a C3D or TRC file of unlabeled 3D markers, any order, gaps allowed): find the
     actor's models and fit the skeleton in every frame, then write the joints to --out.
+
+    Only physical markers are fed: the model outputs a lab file stores as points (Plug-in-Gait's
+    angles, forces, segment points, ...) are left out. The props the file names (its SUBJECTS and
+    label prefixes, e.g. a stick and a puck) are taught from its first frame that shows them, found
+    in every frame beside the actor and written with owner-prefixed labels ("Stick:Stick 1") to a
+    C3D, TRC or CSM --out.
 
     The summary says how often each model was found and the skeleton fitted and complete, and
     warns when that is low (another actor's models). Ctrl-C writes --out with the frames fitted
@@ -105,20 +145,24 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
             raise click.ClickException(f"{what} {path} does not exist")
     check_output_writable(out, overwrite)
     data = reader(trial)
-    points, outputs = physical_markers(trial, data)
+    points, labels, outputs = physical_markers(trial, data)
     rate_hz = float(data["rate_hz"]) or 100.0
     model_list = _core.load_models(models)
     fitter = _core.SkeletonFitter(model_list, _core.MocapConfig.load(mocap))
     if not len(points):
         raise click.ClickException(f"{trial} holds no frames")
+    started_s = time.perf_counter()
+    owners, props, tracks = find_props(points, labels, list(data.get("subjects", [])), list(model_list))
+    # A point a prop took is not offered to the actor; the actor gets every other physical marker.
+    fed = np.where(tracks.taken[..., None], np.nan, points)
     parts, interrupted, chunks = [], False, FitChunks()
     try:
         with frames_progress("label") as progress:
-            task = progress.add_task("label", total=len(points), rate="")
+            task = progress.add_task("label", total=len(fed), rate="")
             started, done = time.perf_counter(), 0
-            while done < len(points):
+            while done < len(fed):
                 call_started = time.perf_counter()
-                parts.append(fitter.fit_trial(points[done:done + chunks.size]))
+                parts.append(fitter.fit_trial(fed[done:done + chunks.size]))
                 fitted = len(parts[-1]["status"])
                 chunks.took(fitted, time.perf_counter() - call_started)
                 done += fitted
@@ -129,19 +173,38 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     if interrupted and not done:
         exit_interrupted(f"after 0 of {len(points)} frames: {out} not written")
     fit = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
-    write_skeleton(out, fit["joints_mm"], fit["rotations"], rate_hz, overwrite)
+    # Single-marker props last: a point the actor made a joint of, or a rigid prop took, is not theirs.
+    free = np.all(np.isfinite(fed[:done]), axis=2)
+    for f, joint_points in enumerate(fit["point_of_joint"]):
+        free[f, joint_points[joint_points >= 0]] = False
+    starts = {p.name: points[p.taught_frame, p.columns] for p in props if p.model is None and p.taught_frame >= 0}
+    track_point_props(points[:done], props, tracks, free, starts)
+    ms_per_frame = 1000.0 * (time.perf_counter() - started_s) / max(done, 1)
+    actor = owners.actor or mocap.stem  # the file names no subject: the .mocap names the actor
+    write_labelled(out, fit["joints_mm"], fit["rotations"], rate_hz, overwrite, actor, props, tracks)
     tally = QualityTally(has_skeleton=True)
     tally.add_trial(fit, [model.name for model in model_list])
     summary = table(f"{trial.name} -> {out.name}", ["Quantity", "value"])
     summary.add_row("frames", str(done) if not interrupted else f"{done} of {len(points)}")
-    summary.add_row("markers per frame (max)", str(int(np.isfinite(points[..., 0]).sum(axis=1).max(initial=0))))
+    summary.add_row("points in the trial", str(len(data["labels"])))
     summary.add_row("model outputs left out", str(sum(outputs.values())))
+    summary.add_row(f"subject {actor}: markers", str(len(owners.actor_columns)))
+    summary.add_row("props", props_text(props))
+    summary.add_row("markers fed per frame (max)", str(int(np.isfinite(fed[..., 0]).sum(axis=1).max(initial=0))))
+    summary.add_row("ms per frame", f"{ms_per_frame:.2f}")
     tally.add_rows(summary)
     joints_known = np.all(np.isfinite(fit["joints_mm"]), axis=2)
     summary.add_row("joints known (mean of 20)", f"{joints_known.sum(axis=1).mean():.1f}")
+    for prop in props:
+        summary.add_row(f"prop {prop.name} found", f"{100.0 * tracks.found[prop.name][:done].mean():.1f} %")
     console.print(summary)
     if outputs:
         console.print(f"left out {outputs_text(outputs)} model outputs the trial stores as points (not markers)")
+    if owners.other_people:
+        console.print(f"[yellow]warning: the trial names further persons ({', '.join(owners.other_people)}): "
+                      f"their markers were fed to {actor}'s skeleton too (one actor per label run)", soft_wrap=True)
+    if props and out.suffix.lower() in (".bvh", ".raw"):
+        console.print(f"the props are not in {out.name} (a skeleton format): write .c3d, .trc or .csm to have them")
     if out.suffix.lower() == ".bvh":
         console.print(BVH_IMPORT_HINT)
     poses = {out.name: distinct_poses(fit["joints_mm"], fit["rotations"])} if out.suffix.lower() == ".bvh" else None
