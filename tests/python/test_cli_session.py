@@ -247,7 +247,7 @@ def test_label_feeds_and_counts_only_the_markers_of_a_trial_with_model_outputs(t
     actor.config().save(mocap)
     result = run("label", trial, "--models", models, "--mocap", mocap, "--out", tmp_path / "out.trc")
     assert result.exit_code == 0, result.output
-    assert summary_value(result.output, "markers per frame (max)") == str(markers.shape[1])
+    assert summary_value(result.output, "markers fed per frame (max)") == str(markers.shape[1])
     assert summary_value(result.output, "model outputs left out") == "3"
     assert "left out 3 (3 angle) model outputs" in " ".join(result.output.split())
     assert summary_value(result.output, "skeleton fitted") == "100.0 %"
@@ -274,7 +274,7 @@ def test_label_a_vicon_plug_in_gait_trial_counts_35_markers_not_193(tmp_path):
     config.save(mocap)
     result = run("label", walk, "--models", models, "--mocap", mocap, "--out", tmp_path / "walk.bvh")
     assert result.exit_code == 0, result.output
-    assert summary_value(result.output, "markers per frame (max)") == "35"
+    assert summary_value(result.output, "markers fed per frame (max)") == "35"
     assert summary_value(result.output, "model outputs left out") == "158"
     assert ("left out 158 (76 segment, 26 angle, 20 force, 18 moment, 16 power, 2 centre of mass) model outputs"
             in " ".join(result.output.split()))

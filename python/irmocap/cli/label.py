@@ -151,7 +151,6 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     fitter = _core.SkeletonFitter(model_list, _core.MocapConfig.load(mocap))
     if not len(points):
         raise click.ClickException(f"{trial} holds no frames")
-    started_s = time.perf_counter()
     owners, props, tracks = find_props(points, labels, list(data.get("subjects", [])), list(model_list))
     # A point a prop took is not offered to the actor; the actor gets every other physical marker.
     fed = np.where(tracks.taken[..., None], np.nan, points)
@@ -179,7 +178,6 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
         free[f, joint_points[joint_points >= 0]] = False
     starts = {p.name: points[p.taught_frame, p.columns] for p in props if p.model is None and p.taught_frame >= 0}
     track_point_props(points[:done], props, tracks, free, starts)
-    ms_per_frame = 1000.0 * (time.perf_counter() - started_s) / max(done, 1)
     actor = owners.actor or mocap.stem  # the file names no subject: the .mocap names the actor
     write_labelled(out, fit["joints_mm"], fit["rotations"], rate_hz, overwrite, actor, props, tracks)
     tally = QualityTally(has_skeleton=True)
@@ -191,7 +189,6 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     summary.add_row(f"subject {actor}: markers", str(len(owners.actor_columns)))
     summary.add_row("props", props_text(props))
     summary.add_row("markers fed per frame (max)", str(int(np.isfinite(fed[..., 0]).sum(axis=1).max(initial=0))))
-    summary.add_row("ms per frame", f"{ms_per_frame:.2f}")
     tally.add_rows(summary)
     joints_known = np.all(np.isfinite(fit["joints_mm"]), axis=2)
     summary.add_row("joints known (mean of 20)", f"{joints_known.sum(axis=1).mean():.1f}")
