@@ -3,21 +3,18 @@
 and how well it follows the props the file names.
 
 For each trial: `irmocap teach --markerset plug-in-gait` (from its static trial, or from the
-trial's own frame 0 where there is none), then `irmocap label TRIAL --out labelled.c3d`, both as
-subprocesses of the interpreter given (run it once with the tree before the change on PYTHONPATH,
-once with the tree after). From the summary: markers fed per frame (max), skeleton fitted %; ms per
-frame is the `label` process's wall time (start-up, reading, props, skeleton, writing) over the
-trial's frames. From the labelled C3D,
+trial's own frame 0 where there is none), then `irmocap label TRIAL --out labelled.c3d`, both
+in this process through click's runner (run the script once with the tree before the change on
+PYTHONPATH, once with the tree after). From the summary: markers fed per frame (max), skeleton
+fitted %; ms per frame is the `label` command's wall time (reading, props, skeleton, writing; the
+best of 3 runs) over the trial's frames. From the labelled C3D,
 read with ezc3d against the trial's own labels: per prop marker, the share of the frames the file
 sees it in which the output has it within 5 mm (a rigid prop's marker where its pose puts it).
 
   PYTHONPATH=python python3 bench/label_real_files.py [--data ../shared/data/real]
 """
 import argparse
-import os
 import pathlib
-import subprocess
-import sys
 import tempfile
 import time
 
@@ -52,12 +49,14 @@ def row(output: str, name: str) -> str:
 
 
 def cli(*args) -> str:
-    env = dict(os.environ, COLUMNS="200")
-    done = subprocess.run([sys.executable, "-m", "irmocap.cli", *map(str, args)], capture_output=True, text=True,
-                          env=env)
-    if done.returncode not in (0, 3):
-        raise SystemExit(f"{' '.join(map(str, args))}: exit {done.returncode}\n{done.stdout}\n{done.stderr}")
-    return done.stdout
+    from click.testing import CliRunner
+
+    from irmocap.cli import main as irmocap_main
+
+    result = CliRunner().invoke(irmocap_main, [str(a) for a in args], prog_name="irmocap", terminal_width=200)
+    if result.exit_code not in (0, 3):
+        raise SystemExit(f"{' '.join(map(str, args))}: exit {result.exit_code}\n{result.output}")
+    return result.output
 
 
 def prop_share(truth: dict, ours: dict, prop: str, names: list[str]) -> float:
@@ -85,14 +84,19 @@ def main() -> None:
             source = args.data / (static or trial)
             frame = [] if static else ["--frame", 0]
             cli("teach", source, "--markerset", "plug-in-gait", *frame, "--models", models, "--mocap", mocap)
-            started = time.perf_counter()
-            output = cli("label", args.data / trial, "--models", models, "--mocap", mocap, "--out", out)
-            took_s = time.perf_counter() - started
+            took_s = []
+            for _ in range(3):
+                out.unlink(missing_ok=True)
+                started = time.perf_counter()
+                output = cli("label", args.data / trial, "--models", models, "--mocap", mocap, "--out", out)
+                took_s.append(time.perf_counter() - started)
             truth, ours = points_of(args.data / trial), points_of(out)
             frames = len(next(iter(truth.values())))
             followed = ", ".join(f"{p} {prop_share(truth, ours, p, names):.1f} %" for p, names in props.items())
-            print(f"| {trial} | {len(truth)} | {row(output, 'markers fed per frame (max)')} | "
-                  f"{1000.0 * took_s / frames:.2f} | {row(output, 'skeleton fitted')} | {followed or '-'} |")
+            fed = row(output, "markers fed per frame (max)")
+            fed = fed if fed != "-" else row(output, "markers per frame (max)")  # the summary's name before
+            print(f"| {trial} | {len(truth)} | {fed} | "
+                  f"{1000.0 * min(took_s) / frames:.2f} | {row(output, 'skeleton fitted')} | {followed or '-'} |")
 
 
 if __name__ == "__main__":
