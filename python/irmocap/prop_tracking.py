@@ -63,10 +63,16 @@ def teach_props(positions_mm: np.ndarray, owners: TrialOwners, tolerance_mm: flo
         names = [owners.marker_names[c] for c in columns]
         seen = np.isfinite(positions_mm[:, columns, 0])
         complete = np.flatnonzero(seen.all(axis=1))
+        model = None
         if len(columns) >= 3 and len(complete):
             frame = int(complete[0])
             tolerance = max(tolerance_mm, FLEX_MARGIN * flex_mm(positions_mm[complete][:, columns]))
-            model = _core.teach_model(name, positions_mm[frame, columns], marker_names=names, tolerance_mm=tolerance)
+            try:
+                model = _core.teach_model(name, positions_mm[frame, columns], marker_names=names,
+                                          tolerance_mm=tolerance)
+            except ValueError:
+                model = None  # no frame to teach from (markers in a line, two on one spot): followed one by one
+        if model is not None:
             props.append(Prop(name, names, columns, model, frame))
         else:
             first = np.flatnonzero(seen.any(axis=1))

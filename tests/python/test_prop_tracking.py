@@ -70,3 +70,16 @@ def test_a_lone_marker_that_jumps_beyond_its_gate_is_lost_not_swapped() -> None:
     away = np.array([[800.0, 0.0, 0.0]])
     assert [follower.step(away, np.array([True])) for _ in range(3)] == [-1, -1, -1]
     assert follower.lost and follower.step(np.array([[0.0, 40.0, 0.0]]), np.array([True])) == -1
+
+
+def test_a_prop_with_no_shape_to_teach_is_followed_marker_by_marker() -> None:
+    """Three markers in a line (no frame to teach) or never all seen at once: no rigid model."""
+    line = np.zeros((5, 6, 3))
+    line[:, :3, 0] = [0.0, 100.0, 200.0]
+    line[:, 3:] = [[0.0, 50.0, 0.0], [80.0, 10.0, 0.0], [30.0, 90.0, 5.0]]
+    line[:, 5] = np.nan
+    line[0, 3:5] = np.nan
+    owners = TrialOwners("", [], {"Rod": [0, 1, 2], "Toy": [3, 4, 5]}, ["a", "b", "c", "d", "e", "f"])
+    rod, toy = teach_props(line, owners)
+    assert rod.model is None and rod.taught_frame == 0
+    assert toy.model is None and toy.taught_frame == 1
