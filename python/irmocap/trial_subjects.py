@@ -5,9 +5,10 @@ Vicon Nexus lists every labelled object of a trial in the C3D's SUBJECTS group: 
 alike ("Subject 8", "Stick", "Puck"). With SUBJECTS:USES_PREFIXES its labels carry the subject's
 prefix ("Reed:LASI", "Stick:1"); without, the prop's markers are named after it ("Stick 1",
 "Puck") and the person's are the marker set's ("LASI"). A subject whose markers are mostly those of
-a known marker set is a person; any other named subject is a prop. A file without SUBJECTS has
-props only where its labels carry a prefix that no known marker set's labels follow. Model outputs
-(read_c3d's point_kinds) are neither: the caller leaves them out first.
+a known marker set is a person; any other named subject is a prop. A file without SUBJECTS (a TRC,
+a C3D of another maker, irmocap's own export whose labels carry the actor's model names:
+"head:front_left") names no props: all its markers are the person's. Model outputs (read_c3d's
+point_kinds) are neither: the caller leaves them out first.
 
 >>> owners = split_subjects(data["labels"], data["point_kinds"], data["subjects"], known_marker_labels())
 >>> owners.actor, owners.props
@@ -66,7 +67,8 @@ def split_subjects(labels: list[str], point_kinds: list[str], subjects: list[dic
         if name.startswith("*"):
             owner_of[column] = ""  # an unlabelled trajectory ("*196"): a marker of no known owner
         elif prefix:
-            owner_of[column] = by_prefix.get(prefix, prefix)  # Vicon: the prefix is the name
+            # Vicon: the prefix is the subject's name; a prefix SUBJECTS does not name is no subject.
+            owner_of[column] = by_prefix.get(prefix, prefix if prefix in subject_names else "")
         else:
             # Without prefixes a prop's markers are named after it; the longest name wins ("Stick
             # tip" over "Stick").

@@ -69,12 +69,19 @@ def test_without_prefixes_the_props_markers_are_named_after_them(tmp_path) -> No
     assert split.props == {"Stick": [3, 4, 5], "Puck": [6]}
 
 
-def test_a_file_without_subjects_has_props_only_where_prefixes_say_so(tmp_path) -> None:
-    """No SUBJECTS group: a prefix no marker set follows is a prop; an unlabelled trajectory ("*12")
-    and a marker of no known set ("T6") stay with the person."""
-    labels = ["LASI", "RASI", "Tool:a", "Tool:b", "Tool:c", "*12", "T6", "Stick 1"]
+def test_a_file_without_subjects_names_no_props(tmp_path) -> None:
+    """No SUBJECTS group (irmocap's own export prefixes labels with the actor's model names,
+    "head:front_left"): every marker is the person's, an unlabelled trajectory ("*12") too."""
+    labels = ["LASI", "RASI", "head:front_left", "head:back", "vest:c7", "*12", "T6", "Stick 1"]
     data = vicon_c3d(tmp_path / "bare.c3d", labels, None, {})
     assert data["subjects"] == []
     split = owners(data)
-    assert split.actor == "" and split.props == {"Tool": [2, 3, 4]}
-    assert split.actor_columns == [0, 1, 5, 6, 7]
+    assert split.actor == "" and split.props == {}
+    assert split.actor_columns == list(range(8))
+
+
+def test_a_prefix_the_subjects_do_not_name_stays_with_the_person(tmp_path) -> None:
+    labels = ["Reed:LASI", "Reed:RASI", "Reed:LKNE", "head:front_left", "Stick:1", "Stick:2", "Stick:3"]
+    data = vicon_c3d(tmp_path / "extra.c3d", labels, [("Reed", "Reed:"), ("Stick", "Stick:")], {})
+    split = owners(data)
+    assert split.actor == "Reed" and split.actor_columns == [0, 1, 2, 3] and split.props == {"Stick": [4, 5, 6]}
