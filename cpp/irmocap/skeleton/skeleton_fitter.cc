@@ -478,6 +478,18 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     leg_followed[side] = leg >= 0;
     if (leg < 0) {
       std::erase_if(legs, [](const fitting::Chain& c) { return fitting::RealJoints(c, 3) < 3; });
+      // Chosen afresh, a leg must pass step 8's side rule whole: a chain through a marker across
+      // the spine (a child's other thigh marker, at the thigh's length from this hip) would lose
+      // that joint and every joint below it there, while the true leg stood among the candidates.
+      // Where every candidate crosses (legs crossed in a turn), step 8 judges as before.
+      const int hip_side = side == 0 ? +1 : -1;
+      auto crosses = [&](const fitting::Chain& c) {
+        for (size_t j = 0; j < 3; ++j)
+          if (c.points[j] != -1 && fitting::SideOfSpine(leg_spine, world_from_pelvis, c.Position(points, j)) == -hip_side)
+            return true;
+        return false;
+      };
+      if (!std::all_of(legs.begin(), legs.end(), crosses)) std::erase_if(legs, crosses);
       leg = fitting::ChooseLeg(leg_spine, hip, leg_segment_mm_[side], leg_tolerance_mm_[side], points, legs);
     }
     chosen_leg[side] = leg >= 0 ? legs[static_cast<size_t>(leg)] : fitting::Chain{};

@@ -647,17 +647,21 @@ TEST(FitterRules, TheSkullbaseIsTheHeadPositionPlusTheOffsetInTheHeadFrame) {
 }
 
 TEST(FitterRules, SwappedKneesAreRepaired) {
-  // Both knees lie in both hips' shells (hips at x = +-125, 429.6 mm to the knee): K2 (right of
-  // the spine) at the left hip's length exactly, K1 (left of it) at the right hip's: the left leg
-  // takes K2, the right leg K1 -- crossed, so the repair swaps them.
-  LegScene scene;
-  const int32_t k1 = scene.AddLeg({20, -474.4, 120});
-  const int32_t k2 = scene.AddLeg({-10, -477.8, 120});
-  SkeletonFitter fitter(scene.actor.Models(), scene.config);
-  const SkeletonFit& fit = scene.Fit(fitter);
-  EXPECT_GE(fit.legs_swapped, 1);
-  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k1);
-  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kRKnee)], k2);
+  // Hips at x = +-125, 429.6 mm to the knee. Each knee lies in the other hip's shell only: K2
+  // (right of the spine) at the left hip's length, K1 (left of it) at the right hip's, 36 mm short
+  // of its own: the left leg takes K2, the right leg K1 -- crossed, so the repair swaps them.
+  // (Where a knee on the hip's own side is in its shell too, the fresh choice takes that one:
+  // ALegChosenAfreshPassesTheSideRuleWhole.)
+  for (bool each_in_both_shells : {false, true}) {
+    LegScene scene;
+    const int32_t k1 = each_in_both_shells ? scene.AddLeg({20, -474.4, 120}) : scene.AddLeg({60, -457.7, 120});
+    const int32_t k2 = each_in_both_shells ? scene.AddLeg({-10, -477.8, 120}) : scene.AddLeg({-60, -457.7, 120});
+    SkeletonFitter fitter(scene.actor.Models(), scene.config);
+    const SkeletonFit& fit = scene.Fit(fitter);
+    if (!each_in_both_shells) EXPECT_GE(fit.legs_swapped, 1);
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k1) << each_in_both_shells;
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kRKnee)], k2) << each_in_both_shells;
+  }
 }
 
 TEST(FitterRules, AKneeInBothHipsShellsIsOneLegsOnly) {
@@ -681,6 +685,23 @@ TEST(FitterRules, ALegJointAcrossTheSpineIsDropped) {
   const SkeletonFit& fit = scene.Fit(fitter);
   EXPECT_NE(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k2);
   EXPECT_GE(fit.joints_across_spine, 1);
+}
+
+TEST(FitterRules, ALegChosenAfreshPassesTheSideRuleWhole) {
+  // The true left leg's shank 8 mm short of its taught length (a knee flexed in the first frame of
+  // a walk); a chain right of the spine fits the left hip's shells exactly (a child's other thigh
+  // marker at the thigh's length). Chosen on fit alone, the side rule then dropped that chain's
+  // joints and the left leg had none; the true leg is the one that passes it.
+  LegScene scene;
+  const int32_t knee = scene.Add({147.5, -499, 120});
+  const int32_t ankle = scene.Add({147.5, -499 - 402, 120});
+  const int32_t toe = scene.Add({147.5, -499 - 402 - 51, 261});
+  scene.AddLeg({-10, -465.5, 120});
+  SkeletonFitter fitter(scene.actor.Models(), scene.config);
+  const SkeletonFit& fit = scene.Fit(fitter);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], knee);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLAnkle)], ankle);
+  EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLMetatarsal)], toe);
 }
 
 TEST(FitterRules, ElbowIkMovesTheElbowOntoTheCircleOfItsSegmentLengths) {
