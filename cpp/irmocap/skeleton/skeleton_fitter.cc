@@ -167,6 +167,16 @@ void SkeletonFitter::Reset() {
 
 const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
   recognizer_.Recognize(points, &matches_);
+  if (!HeadOnTheTorso(matches_)) {
+    // Not this actor's head (the cap's two markers seen and three foot markers of its shape in a
+    // take's first frame): its points go back to the limbs, and the next frame looks afresh.
+    ModelMatch& head = matches_[static_cast<size_t>(head_index_)];
+    head.found = head.predicted = false;
+    std::fill(head.point_of_marker.begin(), head.point_of_marker.end(), -1);
+    head.marker_in_world.clear();
+    head.num_matched = 0;
+    recognizer_.ForgetTrack(static_cast<size_t>(head_index_));
+  }
   const SkeletonFit& fit = FitRecognized(points, matches_, frame_index);
   if (fit.status == FitStatus::kBodyTilted) {
     // A wrong torso is not held: the tracker would follow the same stray markers next frame.
@@ -177,6 +187,22 @@ const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t f
     }
   }
   return fit;
+}
+
+bool SkeletonFitter::HeadOnTheTorso(std::span<const ModelMatch> matches) const {
+  const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
+  const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
+  if (!head.HasPose() || !chest.HasPose() || head.marker_in_world.empty()) return true;  // nothing to judge by
+  // The head sits on the shoulders' side of the chest, within twice the shoulders' width of their
+  // midpoint, whichever way the trunk leans (the chest's own up, not the world's: a bow).
+  const Vec3d left = chest.marker_in_world[static_cast<size_t>(shoulder_markers_[0])];
+  const Vec3d right = chest.marker_in_world[static_cast<size_t>(shoulder_markers_[1])];
+  const Vec3d mid = 0.5 * (left + right);
+  Vec3d centre(0.0);
+  for (const Vec3d& m : head.marker_in_world) centre += m;
+  centre /= static_cast<double>(head.marker_in_world.size());
+  const Vec3d chest_up = chest.world_from_model.rotation[1];
+  return glm::dot(centre - mid, chest_up) > 0.0 && glm::length(centre - mid) <= 2.0 * glm::length(left - right);
 }
 
 fitting::ExpectedJoint SkeletonFitter::Expected(Joint joint, uint64_t frame_index) const {

@@ -144,6 +144,8 @@ class SkeletonFitter {
   // the other one and the band's last state put it; sets the wrist, its point, wrist_band_partner.
   void FollowWristBand(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm, uint64_t frame_index);
   std::array<JointMemory, kNumJoints> memory_{};
+  // Whether the head model's pose (if any) lies where a head can be on the chest found with it.
+  bool HeadOnTheTorso(std::span<const ModelMatch> matches) const;
   // Each leg segment's marker distance as measured while its marker was followed: [side][hip-knee,
   // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and grows with
   // every length measured on a marker the history followed (and fades back towards the taught

@@ -250,6 +250,35 @@ TEST(SkeletonFitter, AShortlyHiddenVestCoastsOnItsPredictedPose) {
   }
 }
 
+TEST(SkeletonFitter, ACapFoundOffTheShouldersIsNoHead) {
+  // The cap hidden, and three points of its shape in front of the feet (in a take's first frame a
+  // heel, an ankle and a toe made the cap of a child whose cap showed two markers): no head, and
+  // those points stay free for the limbs; the cap on the shoulders is the head again.
+  const SyntheticActor actor;
+  SkeletonFitter fitter(actor.Models(), actor.Config());
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  std::vector<Vec3d> points;
+  std::vector<Vec3d> cap;
+  for (size_t k = 0; k < frame.markers_mm.size(); ++k) {
+    if (frame.labels[k].starts_with("head/")) cap.push_back(frame.markers_mm[k]);
+    else points.push_back(frame.markers_mm[k]);
+  }
+  ASSERT_EQ(cap.size(), 4u);
+  const Vec3d down = -actor.Config().world_up * 1400.0 + frame.world_from_vest.rotation[2] * 400.0;
+  for (size_t m = 0; m < 3; ++m) points.push_back(cap[m] + down);
+  const SkeletonFit& fit = fitter.Fit(points, 0);
+  EXPECT_EQ(fit.status, FitStatus::kFitted);
+  EXPECT_FALSE(fit.skeleton.IsSet(Joint::kSkullbase));
+  EXPECT_FALSE(fitter.matches()[0].HasPose());  // models: head, vest
+  std::vector<Vec3d> with_cap = points;
+  for (const Vec3d& m : cap) with_cap.push_back(m);
+  const SkeletonFit& next = fitter.Fit(with_cap, 1);
+  ASSERT_TRUE(next.skeleton.IsSet(Joint::kSkullbase));
+  const Vec3d shoulders = 0.5 * (*next.skeleton.Get(Joint::kLShoulder) + *next.skeleton.Get(Joint::kRShoulder));
+  EXPECT_GT(glm::dot(*next.skeleton.Get(Joint::kSkullbase) - shoulders, actor.Config().world_up), 0.0);
+}
+
 TEST(SkeletonFitter, WithoutTheHeadModelThePastHeadIsUsed) {
   const SyntheticActor actor;
   SkeletonFitter fitter(actor.Models(), actor.Config(), NoCoasting());
