@@ -27,14 +27,17 @@ ASSERTED = {
     # take matter (knee-ankle 30 mm shorter in swing than at the static)
     "HC033A22.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
     "HC038A27.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
-    # a child whose left wrist band was re-strapped after the static (hide10: not yet)
-    "HC040A40.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.955, None)],
+    # a child whose left wrist band was re-strapped after the static, its strap sliding (band
+    # 39-64 mm), and a three-marker pelvis that ghosts in a hidden ASIS' place must not bend
+    "HC040A40.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
+    # a child's walk whose first frames hold a cap of foot markers and a leg through the other thigh
+    "HC033A10.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
     # another subject's wrist shot: a crouched stance, pelvis markers on sliding clothing, a hand
     # held against the thigh, glove markers 130 mm apart
     "hockey_wrist_shot_009.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0),
                                   ("hide20+10ghosts", 0.20, 10, 0.90, None)],
     # a child's turn with a three-marker pelvis (LASI, RASI, SACR)
-    "HC039A17.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.96, 0)],  # hide10: not yet
+    "HC039A17.c3d": [("clean", 0.0, 0, 0.995, 0), ("hide10+5ghosts", 0.10, 5, 0.97, 0)],
 }
 
 
