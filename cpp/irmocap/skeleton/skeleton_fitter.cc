@@ -646,6 +646,29 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     partner = fitting::FindWristBandPartner(points, free_points_, seen, arm.points[0] < 0 ? -1 : arm.points[0], elbow,
                                             band_mm, config_.WristBandTolerance(), d.elbow_wrist_mm,
                                             config_.ArmTolerances()[1], expected_partner, gate);
+    // No partner where the chain's marker puts it, but a point where the band, moved with the
+    // elbow, puts one of its markers (the other one, where the chain's marker is one), and not at
+    // the band's width from the chain's marker: the chain took a stray point beside the hidden band
+    // marker (a ghost 33-47 mm off it), and the point seen is the band's other marker.
+    if (false && partner < 0 && recent) {
+      int32_t other = -1;
+      double nearest = 0.5 * gate;
+      for (int j = 0; j < 2; ++j) {
+        if (j == k) continue;
+        const Vec3d place = band.marker[static_cast<size_t>(j)] + moved;
+        for (int32_t p : free_points_) {
+          if (p == seen || p == arm.points[0]) continue;
+          const double distance = glm::length(points[static_cast<size_t>(p)] - place);
+          if (distance <= nearest) {
+            nearest = distance;
+            other = p;
+          }
+        }
+      }
+      if (other >= 0 &&
+          std::abs(glm::length(points[static_cast<size_t>(other)] - seen_mm) - band_mm) > config_.WristBandTolerance())
+        seen = other;
+    }
   }
   auto output = [&](int32_t point, const Vec3d& position, bool predicted) {
     fit_.skeleton.Set(kArm[side][1], position);

@@ -454,6 +454,47 @@ TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsTheSameOneOfItsMarkersEveryFrame)
 // is taken for the wrist, and continuity and the history would keep it. Once the band's two
 // markers are seen beside each other, the band wins, and the history does not drop the wrist's
 // move back onto it (hockey_wrist_shot_009: the right wrist on RTHI for the whole take).
+TEST(SkeletonFitter, AStrayPointBesideAHiddenBandMarkerIsNotTheWrist) {
+  // A 60 mm band followed for 6 frames; then its followed marker and the elbow hide and a ghost
+  // lies 28 mm beyond the marker along the band. The arm's chain, from the elbow's stand-in,
+  // takes the ghost for the wrist; the band's other marker, seen where the band puts it, says the ghost is none of the
+  // band's: the wrist is where the band puts its followed marker (predicted), not the ghost.
+  const SyntheticActor actor;
+  MocapConfig config = actor.Config();
+  config.left.wrist_band_mm = 60.0;
+  SkeletonFitter fitter(actor.Models(), config);
+  ActorFrame frame;
+  int followed = -1;  // 0: the front marker, 1: the back one
+  for (int i = 0; i < 8; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 100.0, &frame);
+    const int32_t wrist = PointOf(frame, "l_wrist");
+    const Vec3d centre = frame.markers_mm[static_cast<size_t>(wrist)];
+    const Vec3d across = 30.0 * frame.world_from_vest.rotation[2];  // the band runs front to back
+    const Vec3d marker_mm[2] = {centre + across, centre - across};
+    std::vector<Vec3d> points = frame.markers_mm;
+    points[static_cast<size_t>(wrist)] = marker_mm[0];
+    points.push_back(marker_mm[1]);
+    const bool ghost_frame = i == 6;
+    int32_t ghost = -1;
+    if (ghost_frame) {
+      // The followed marker hidden; the ghost 28 mm beyond it along the band (88 mm from the other).
+      const size_t hidden = followed == 0 ? static_cast<size_t>(wrist) : points.size() - 1;
+      const Vec3d ghost_mm = marker_mm[followed] + 28.0 * glm::normalize(marker_mm[followed] - marker_mm[1 - followed]);
+      points[hidden] = ghost_mm;  // the hidden marker's slot holds the ghost
+      ghost = static_cast<int32_t>(hidden);
+      points[static_cast<size_t>(PointOf(frame, "l_elbow"))] = Vec3d(9000);  // the elbow hidden too
+    }
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
+    ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << i;
+    const Vec3d joint = *fit.skeleton.Get(Joint::kLWrist);
+    if (followed < 0) followed = glm::length(joint - marker_mm[0]) < glm::length(joint - marker_mm[1]) ? 0 : 1;
+    if (!ghost_frame) continue;
+    EXPECT_NE(fit.point_of_joint[static_cast<size_t>(Joint::kLWrist)], ghost);
+    EXPECT_TRUE(fit.predicted[static_cast<size_t>(Joint::kLWrist)]);
+    EXPECT_LT(glm::length(joint - marker_mm[followed]), 10.0);
+  }
+}
+
 TEST(SkeletonFitter, ABandSeenWithItsPartnerWinsOverAFollowedMarkerThatNeverHadOne) {
   const SyntheticActor actor;
   MocapConfig config = actor.Config();
