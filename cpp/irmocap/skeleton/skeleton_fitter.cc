@@ -650,7 +650,7 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     // elbow, puts one of its markers (the other one, where the chain's marker is one), and not at
     // the band's width from the chain's marker: the chain took a stray point beside the hidden band
     // marker (a ghost 33-47 mm off it), and the point seen is the band's other marker.
-    if (false && partner < 0 && recent) {
+    if (partner < 0 && recent) {
       int32_t other = -1;
       double nearest = 0.5 * gate;
       for (int j = 0; j < 2; ++j) {
