@@ -18,3 +18,5 @@ irmocap_add_bench(stream_latency DEPS irmocap::irmocap)
 target_include_directories(irmocap_bench_stream_latency PRIVATE ${OSCPACK_INCLUDE_DIR})
 target_link_libraries(irmocap_bench_stream_latency PRIVATE ${OSCPACK_LIBRARY})
 irmocap_add_bench(record DEPS irmocap::irmocap opencv_core opencv_imgproc opencv_imgcodecs)
+# How well a wave round a ring of narrow overlaps determines the rig (issue 19; BENCHMARKS.md).
+irmocap_add_bench(wand_ring DEPS irmocap::calibrate)

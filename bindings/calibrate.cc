@@ -221,6 +221,14 @@ void BindCalibrate(py::module_& m) {
       .def_readonly("k2_sd", &IntrinsicsUncertainty::k2_sd)
       .def_readonly("corner_sd_px", &IntrinsicsUncertainty::corner_sd_px);
 
+  py::class_<PoseUncertainty>(m, "PoseUncertainty",
+                              "How well a wand calibration determined one camera's pose, jointly with every other\n"
+                              "camera's: the expected error of its centre and rotation relative to the rig as a whole.")
+      .def_readonly("estimated", &PoseUncertainty::estimated)
+      .def_readonly("centre_sd_mm", &PoseUncertainty::centre_sd_mm)
+      .def_readonly("rotation_sd_deg", &PoseUncertainty::rotation_sd_deg)
+      .def_readonly("focal_sd_percent", &PoseUncertainty::focal_sd_percent);
+
   py::class_<CameraCalibrationQuality>(m, "CameraCalibrationQuality")
       .def_readonly("name", &CameraCalibrationQuality::name)
       .def_readonly("frames_seen", &CameraCalibrationQuality::frames_seen)
@@ -235,7 +243,9 @@ void BindCalibrate(py::module_& m) {
       .def_readonly("intrinsics_before", &CameraCalibrationQuality::intrinsics_before)
       .def_readonly("intrinsics_after", &CameraCalibrationQuality::intrinsics_after)
       .def_readonly("uncertainty", &CameraCalibrationQuality::uncertainty)
-      .def_readonly("intrinsics_determined", &CameraCalibrationQuality::intrinsics_determined);
+      .def_readonly("intrinsics_determined", &CameraCalibrationQuality::intrinsics_determined)
+      .def_readonly("pose_uncertainty", &CameraCalibrationQuality::pose_uncertainty)
+      .def_readonly("pose_determined", &CameraCalibrationQuality::pose_determined);
 
   // A coverage region counts as covered from this many used observations on (the report's
   // coverage_fraction and image; the studio wizard's live count).
@@ -271,6 +281,8 @@ void BindCalibrate(py::module_& m) {
       .def_readwrite("max_rms_px", &WandCalibrationOptions::max_rms_px)
       .def_readwrite("max_wand_error_mm", &WandCalibrationOptions::max_wand_error_mm)
       .def_readwrite("max_corner_sd_px", &WandCalibrationOptions::max_corner_sd_px)
+      .def_readwrite("max_centre_error_mm", &WandCalibrationOptions::max_centre_error_mm)
+      .def_readwrite("max_rotation_error_deg", &WandCalibrationOptions::max_rotation_error_deg)
       .def_property(
           "intrinsics", [](const WandCalibrationOptions& o) { return std::string(ToString(o.intrinsics)); },
           [](WandCalibrationOptions& o, const std::string& mode) {

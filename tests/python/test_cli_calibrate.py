@@ -58,6 +58,12 @@ def test_wand_then_floor_then_check(sessions, tmp_path):
     report = json.loads((tmp_path / "rig.report.json").read_text())
     assert report["status"] == "good"
     assert (tmp_path / "rig.coverage.png").exists()
+    # How well each pose is determined, jointly with the others' (the report's expected errors).
+    assert "poses, expected error relative to the rig: cam0" in result.output
+    for camera in report["cameras"]:
+        assert camera["pose"]["determined"] is True
+        assert 0 < camera["pose"]["expected_error"]["centre_mm"] < 0.5, camera["name"]
+        assert 0 < camera["pose"]["expected_error"]["rotation_deg"] < 0.025, camera["name"]
 
     again = run("calibrate", "wand", root / "wand", "--wand-mm", 500, "--out", rig_path)
     assert again.exit_code == 1 and "exists" in again.output and "--overwrite" in again.output

@@ -522,3 +522,254 @@ std::vector<IntrinsicsUncertainty> EstimateIntrinsicsUncertainty(const BundlePro
 }
 
 }  // namespace irmocap
+
+namespace irmocap {
+namespace {
+
+// The centre (world) and the camera-frame rotation of a pose block, and their derivatives by
+// its 6 parameters (central differences: the angle-axis map has no simple closed form here).
+struct PoseDerivatives {
+  Eigen::Matrix<double, 3, kPoseSize> centre;
+  Eigen::Matrix<double, 3, kPoseSize> rotation;  // small-angle vector of R(p + dp) R(p)^T
+};
+
+PoseDerivatives DifferentiatePose(const std::array<double, kPoseSize>& block) {
+  PoseDerivatives d;
+  const Rigid3 at = RigidFromPoseBlock(block);
+  for (int k = 0; k < kPoseSize; ++k) {
+    const double h = k < 3 ? 1e-6 : 1e-3;  // radians, millimetres
+    std::array<double, kPoseSize> plus = block, minus = block;
+    plus[k] += h;
+    minus[k] -= h;
+    const Rigid3 p = RigidFromPoseBlock(plus), m = RigidFromPoseBlock(minus);
+    const Vec3d dc = (p.Inverse().translation - m.Inverse().translation) / (2.0 * h);
+    // R(p) R(at)^T - R(m) R(at)^T = [w]x: read w off the antisymmetric part.
+    const Mat3d dr = (p.rotation - m.rotation) * glm::transpose(at.rotation);
+    const Vec3d w(0.5 * (dr[1][2] - dr[2][1]), 0.5 * (dr[2][0] - dr[0][2]), 0.5 * (dr[0][1] - dr[1][0]));
+    d.centre.col(k) = Eigen::Vector3d(dc.x, dc.y, dc.z);
+    d.rotation.col(k) = Eigen::Vector3d(w.x, w.y, w.z) / (2.0 * h);
+  }
+  return d;
+}
+
+Eigen::Matrix3d Cross(const Vec3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0;
+  return m;
+}
+
+}  // namespace
+
+std::vector<PoseUncertainty> EstimatePoseUncertainty(const BundleProblem& problem,
+                                                     const BundleAdjustmentOptions& options) {
+  using Matrix = Eigen::MatrixXd;
+  const size_t num_cameras = problem.cameras.size();
+  std::vector<PoseUncertainty> out(num_cameras);
+  if (problem.lengths.empty() || num_cameras < 2) return out;
+  const bool aspect = options.refine_aspect;
+  const int k = aspect ? 6 : 5;
+  // Columns of the reduced camera system: each free pose (6), then each refined camera's intrinsics.
+  std::vector<int> pose_column(num_cameras, -1), intrinsics_column(num_cameras, -1);
+  int n = 0;
+  for (size_t c = 0; c < num_cameras; ++c) {
+    bool held = static_cast<int>(c) == options.fixed_camera;
+    for (int also : options.also_fixed_cameras) held = held || also == static_cast<int>(c);
+    if (!held) {
+      pose_column[c] = n;
+      n += kPoseSize;
+    }
+  }
+  for (size_t c = 0; c < num_cameras; ++c) {
+    if (!options.RefinesIntrinsicsOf(c)) continue;
+    intrinsics_column[c] = n;
+    n += k;
+  }
+  // Points tied by a wand length are marginalised together.
+  const size_t num_points = problem.points.size();
+  std::vector<int> partner(num_points, -1);
+  for (const BundleLengthConstraint& l : problem.lengths) {
+    partner[l.point_a] = static_cast<int>(l.point_b);
+    partner[l.point_b] = static_cast<int>(l.point_a);
+  }
+  // group of a point = its own index or its partner's, whichever is smaller; slot 0 or 1 in it.
+  const auto group_of = [&](size_t p) { return partner[p] >= 0 ? std::min<size_t>(p, partner[p]) : p; };
+  const auto slot_of = [&](size_t p) { return partner[p] >= 0 && static_cast<size_t>(partner[p]) < p ? 1 : 0; };
+
+  ceres::AutoDiffCostFunction<ProjectionCost, 2, kPoseSize, kIntrinsicsSize, 3> projection(new ProjectionCost);
+  std::vector<std::array<double, kPoseSize>> poses(num_cameras);
+  std::vector<std::array<double, kIntrinsicsSize>> intrinsics(num_cameras);
+  for (size_t c = 0; c < num_cameras; ++c) {
+    poses[c] = PoseBlock(problem.cameras[c].cam_from_world);
+    intrinsics[c] = IntrinsicsBlock(problem.cameras[c].model);
+  }
+  const std::vector<double> errors = ReprojectionErrors(problem);
+  Matrix camera_information = Matrix::Zero(n, n);
+  // Per group: its 6 x 6 information and, per camera that saw it, the camera-by-point coupling.
+  struct Coupling {
+    uint32_t camera;
+    Eigen::Matrix<double, Eigen::Dynamic, 6> block;  // (6 + k) x 6: the camera's pose, intrinsics
+  };
+  std::vector<Eigen::Matrix<double, 6, 6>> group_information(num_points, Eigen::Matrix<double, 6, 6>::Zero());
+  std::vector<std::vector<Coupling>> couplings(num_points);
+  double sum_sq = 0.0;
+  size_t count = 0;
+  Eigen::Matrix<double, 2, kPoseSize, Eigen::RowMajor> j_pose;
+  Eigen::Matrix<double, 2, kIntrinsicsSize, Eigen::RowMajor> j_intrinsics;
+  Eigen::Matrix<double, 2, 3, Eigen::RowMajor> j_point;
+  for (size_t i = 0; i < problem.observations.size(); ++i) {
+    if (!std::isfinite(errors[i])) continue;
+    const BundleObservation& o = problem.observations[i];
+    const double point[3] = {problem.points[o.point].x, problem.points[o.point].y, problem.points[o.point].z};
+    const double* parameters[3] = {poses[o.camera].data(), intrinsics[o.camera].data(), point};
+    double residual[2];
+    double* blocks[3] = {j_pose.data(), j_intrinsics.data(), j_point.data()};
+    if (!projection.Evaluate(parameters, residual, blocks)) continue;
+    sum_sq += errors[i] * errors[i];
+    ++count;
+    // This observation's camera columns: [pose (6), refined intrinsics (k)].
+    const CameraModel& m = problem.cameras[o.camera].model;
+    Eigen::Matrix<double, 2, Eigen::Dynamic> jc(2, kPoseSize + k);
+    jc.leftCols(kPoseSize) = j_pose;
+    const int a = aspect ? 1 : 0;
+    jc.col(kPoseSize) = aspect ? Eigen::Vector2d(j_intrinsics.col(0))
+                               : Eigen::Vector2d(j_intrinsics.col(0) + (m.fy / m.fx) * j_intrinsics.col(1));
+    if (aspect) jc.col(kPoseSize + 1) = j_intrinsics.col(1);
+    for (int q = 0; q < 4; ++q) jc.col(kPoseSize + 1 + a + q) = j_intrinsics.col(2 + q);
+    if (intrinsics_column[o.camera] < 0) jc.rightCols(k).setZero();
+    if (pose_column[o.camera] < 0) jc.leftCols(kPoseSize).setZero();
+    const size_t g = group_of(o.point);
+    const int s = slot_of(o.point);
+    Eigen::Matrix<double, 2, 6> jp = Eigen::Matrix<double, 2, 6>::Zero();
+    jp.block<2, 3>(0, 3 * s) = j_point;
+    group_information[g] += jp.transpose() * jp;
+    const Matrix jtj = jc.transpose() * jc;
+    const int pc = pose_column[o.camera], ic = intrinsics_column[o.camera];
+    // Scatter the camera's (6 + k) x (6 + k) block into the reduced system's columns.
+    const auto scatter = [&](int from_row, int to_row, int rows, int from_col, int to_col, int cols) {
+      if (to_row >= 0 && to_col >= 0) camera_information.block(to_row, to_col, rows, cols) += jtj.block(from_row, from_col, rows, cols);
+    };
+    scatter(0, pc, kPoseSize, 0, pc, kPoseSize);
+    scatter(0, pc, kPoseSize, kPoseSize, ic, k);
+    scatter(kPoseSize, ic, k, 0, pc, kPoseSize);
+    scatter(kPoseSize, ic, k, kPoseSize, ic, k);
+    std::vector<Coupling>& list = couplings[g];
+    auto it = std::find_if(list.begin(), list.end(), [&](const Coupling& cp) { return cp.camera == o.camera; });
+    if (it == list.end()) {
+      list.push_back({o.camera, Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(kPoseSize + k, 6)});
+      it = list.end() - 1;
+    }
+    it->block += jc.transpose() * jp;
+  }
+  if (count == 0) return out;
+  for (const BundleLengthConstraint& l : problem.lengths) {
+    const Vec3d d = problem.points[l.point_a] - problem.points[l.point_b];
+    const double norm = glm::length(d);
+    if (!(norm > 0.0)) continue;
+    const Vec3d u = d / norm * options.length_weight_px_per_mm;
+    Eigen::Matrix<double, 1, 6> j;
+    const int sa = slot_of(l.point_a);
+    j.segment<3>(3 * sa) = Eigen::Vector3d(u.x, u.y, u.z);
+    j.segment<3>(3 * (1 - sa)) = -Eigen::Vector3d(u.x, u.y, u.z);
+    group_information[group_of(l.point_a)] += j.transpose() * j;
+  }
+  // The principal point's prior.
+  for (size_t c = 0; c < num_cameras; ++c) {
+    if (intrinsics_column[c] < 0) continue;
+    const int a = aspect ? 1 : 0;
+    const double w = 1.0 / (options.principal_point_prior_px * options.principal_point_prior_px);
+    camera_information(intrinsics_column[c] + 1 + a, intrinsics_column[c] + 1 + a) += w;
+    camera_information(intrinsics_column[c] + 2 + a, intrinsics_column[c] + 2 + a) += w;
+  }
+  // Marginalise the points (Schur complement), group by group, in index order.
+  const auto columns_of = [&](uint32_t c, std::vector<int>& from, std::vector<int>& to) {
+    from.clear();
+    to.clear();
+    for (int q = 0; q < kPoseSize; ++q)
+      if (pose_column[c] >= 0) from.push_back(q), to.push_back(pose_column[c] + q);
+    for (int q = 0; q < k; ++q)
+      if (intrinsics_column[c] >= 0) from.push_back(kPoseSize + q), to.push_back(intrinsics_column[c] + q);
+  };
+  std::vector<int> from_a, to_a, from_b, to_b;
+  for (size_t g = 0; g < num_points; ++g) {
+    if (couplings[g].empty()) continue;
+    const bool pair = partner[g] >= 0;
+    const int size = pair ? 6 : 3;
+    const Matrix information = group_information[g].topLeftCorner(size, size);
+    Eigen::LDLT<Matrix> ldlt(information);
+    if (ldlt.info() != Eigen::Success || !(information.determinant() > 0.0)) continue;
+    for (const Coupling& ca : couplings[g]) {
+      const Matrix left = ldlt.solve(Matrix(ca.block.leftCols(size).transpose()));  // size x (6 + k)
+      columns_of(ca.camera, from_a, to_a);
+      for (const Coupling& cb : couplings[g]) {
+        const Matrix product = Matrix(cb.block.leftCols(size)) * left;  // (6 + k)_b x (6 + k)_a
+        columns_of(cb.camera, from_b, to_b);
+        for (size_t r = 0; r < from_b.size(); ++r)
+          for (size_t q = 0; q < from_a.size(); ++q) camera_information(to_b[r], to_a[q]) -= product(from_b[r], from_a[q]);
+      }
+    }
+  }
+  Eigen::LDLT<Matrix> reduced(camera_information);
+  if (reduced.info() != Eigen::Success || n == 0) return out;
+  const Eigen::VectorXd d = reduced.vectorD();
+  if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return out;
+  const double variance_per_axis = sum_sq / (2.0 * static_cast<double>(count));
+  const Matrix covariance = variance_per_axis * reduced.solve(Matrix::Identity(n, n));
+
+  // Each camera's centre (world) and rotation (camera frame) error from the pose parameters, then
+  // the rigid motion that best maps the centres (linearised Kabsch) taken out.
+  const int m6 = 6 * static_cast<int>(num_cameras);
+  Matrix to_errors = Matrix::Zero(m6, n);
+  for (size_t c = 0; c < num_cameras; ++c) {
+    if (pose_column[c] < 0) continue;
+    const PoseDerivatives dp = DifferentiatePose(poses[c]);
+    to_errors.block(6 * c, pose_column[c], 3, kPoseSize) = dp.centre;
+    to_errors.block(6 * c + 3, pose_column[c], 3, kPoseSize) = dp.rotation;
+  }
+  Vec3d centroid(0.0);
+  for (const Camera& camera : problem.cameras) centroid += camera.CenterInWorld() / static_cast<double>(num_cameras);
+  Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
+  for (const Camera& camera : problem.cameras) {
+    const Eigen::Matrix3d x = Cross(camera.CenterInWorld() - centroid);
+    spread += x.transpose() * x;
+  }
+  // aligned = e_i - [d_i]x w, w = spread^-1 sum_j [d_j]x^T e_j, e_i = dC_i - mean(dC); rotations a_i - R_i w.
+  Matrix alignment = Matrix::Identity(m6, m6);
+  const Eigen::FullPivLU<Eigen::Matrix3d> spread_lu(spread);
+  if (!spread_lu.isInvertible()) return out;
+  const Eigen::Matrix3d spread_inverse = spread_lu.inverse();
+  Matrix centred = Matrix::Identity(3 * num_cameras, 3 * num_cameras);  // e from dC
+  for (size_t i = 0; i < num_cameras; ++i)
+    for (size_t j = 0; j < num_cameras; ++j) centred.block<3, 3>(3 * i, 3 * j) -= Eigen::Matrix3d::Identity() / num_cameras;
+  Matrix omega = Matrix::Zero(3, 3 * num_cameras);  // w from dC
+  for (size_t j = 0; j < num_cameras; ++j) {
+    const Eigen::Matrix3d x = Cross(problem.cameras[j].CenterInWorld() - centroid);
+    for (size_t i = 0; i < num_cameras; ++i)
+      omega.block<3, 3>(0, 3 * i) += spread_inverse * x.transpose() * centred.block<3, 3>(3 * j, 3 * i);
+  }
+  for (size_t i = 0; i < num_cameras; ++i) {
+    const Eigen::Matrix3d x = Cross(problem.cameras[i].CenterInWorld() - centroid);
+    const Mat3d& r = problem.cameras[i].cam_from_world.rotation;
+    Eigen::Matrix3d rotation;
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) rotation(a, b) = r[b][a];  // glm is column-major
+    for (size_t j = 0; j < num_cameras; ++j) {
+      alignment.block<3, 3>(6 * i, 6 * j) = centred.block<3, 3>(3 * i, 3 * j) - x * omega.block<3, 3>(0, 3 * j);
+      alignment.block<3, 3>(6 * i + 3, 6 * j) = -rotation * omega.block<3, 3>(0, 3 * j);
+    }
+  }
+  const Matrix map = alignment * to_errors;
+  const Matrix aligned = map * covariance * map.transpose();
+  constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+  for (size_t c = 0; c < num_cameras; ++c) {
+    PoseUncertainty& u = out[c];
+    u.estimated = true;
+    u.centre_sd_mm = std::sqrt(std::max(0.0, aligned.block<3, 3>(6 * c, 6 * c).trace()));
+    u.rotation_sd_deg = std::sqrt(std::max(0.0, aligned.block<3, 3>(6 * c + 3, 6 * c + 3).trace())) * kDegPerRad;
+    if (intrinsics_column[c] >= 0)
+      u.focal_sd_percent =
+          100.0 * std::sqrt(std::max(0.0, covariance(intrinsics_column[c], intrinsics_column[c]))) / problem.cameras[c].model.fx;
+  }
+  return out;
+}
+
+}  // namespace irmocap

@@ -103,4 +103,22 @@ struct IntrinsicsUncertainty {
 std::vector<IntrinsicsUncertainty> EstimateIntrinsicsUncertainty(const BundleProblem& problem,
                                                                  const BundleAdjustmentOptions& options);
 
+// How well an adjustment determined every camera's pose, jointly: the covariance of all poses and
+// refined intrinsics (the Cramer-Rao bound at the solution: the information matrix of every
+// observation, wand length and principal point prior, the 3D points marginalised out, the gauge
+// camera held, scaled by the residual variance), expressed for each camera as the expected
+// error of its centre and rotation relative to the rig as a whole, i.e. after the rigid motion
+// that best maps all camera centres onto their true places (the gauge the fixed camera sets
+// is removed; a room alignment such as the L-frame's adds its own error). Unlike
+// IntrinsicsUncertainty, nothing is held: errors that add up along a chain of narrow overlaps
+// (a ring) are in it. Needs wand lengths (the scale); without any, every entry is not estimated.
+struct PoseUncertainty {
+  bool estimated = false;
+  double centre_sd_mm = 0.0;    // RMS length of the centre's error vector
+  double rotation_sd_deg = 0.0;  // RMS angle of the rotation error
+  double focal_sd_percent = 0.0;  // of a refined camera's focal length (0 when held)
+};
+std::vector<PoseUncertainty> EstimatePoseUncertainty(const BundleProblem& problem,
+                                                     const BundleAdjustmentOptions& options);
+
 }  // namespace irmocap

@@ -85,6 +85,22 @@ std::string IntrinsicsJson(const CameraCalibrationQuality& c) {
   return j.str();
 }
 
+// How well the pose is determined (expected errors relative to the rig as a whole; null: not
+// estimated, e.g. a single marker without a scale).
+std::string PoseJson(const CameraCalibrationQuality& c) {
+  std::ostringstream j;
+  const PoseUncertainty& u = c.pose_uncertainty;
+  j << "{\"determined\": " << (c.pose_determined ? "true" : "false") << ", \"expected_error\": ";
+  if (u.estimated) {
+    j << "{\"centre_mm\": " << JsonNumber(u.centre_sd_mm) << ", \"rotation_deg\": " << JsonNumber(u.rotation_sd_deg)
+      << ", \"focal_percent\": " << JsonNumber(u.focal_sd_percent) << "}";
+  } else {
+    j << "null";
+  }
+  j << "}";
+  return j.str();
+}
+
 }  // namespace
 
 const char* ToString(CalibrationStatus status) {
@@ -186,7 +202,7 @@ std::string CalibrationReport::ToJson() const {
       << ", \"rms_px\": " << JsonNumber(c.rms_px) << ", \"coverage_fraction\": " << JsonNumber(c.coverage_fraction)
       << ", \"coverage\": [";
     for (size_t k = 0; k < c.coverage.size(); ++k) j << (k ? ", " : "") << c.coverage[k];
-    j << "],\n     \"intrinsics\": " << IntrinsicsJson(c) << "}";
+    j << "],\n     \"pose\": " << PoseJson(c) << ",\n     \"intrinsics\": " << IntrinsicsJson(c) << "}";
   }
   j << "\n  ]\n}\n";
   return j.str();

@@ -39,6 +39,10 @@ struct CameraCalibrationQuality {
   CameraModel intrinsics_before, intrinsics_after;
   IntrinsicsUncertainty uncertainty;
   bool intrinsics_determined = true;  // false: refined, but corner_sd_px above the limit
+  // How well the wave determined its pose, jointly with every other camera's (the expected error
+  // of its centre and rotation relative to the rig as a whole, EstimatePoseUncertainty).
+  PoseUncertainty pose_uncertainty;
+  bool pose_determined = true;  // false: pose_uncertainty above the limits
 };
 
 struct WandLengthStats {

@@ -14,6 +14,12 @@ namespace {
 // How much wider the initialization's RANSAC thresholds are when intrinsics are to be refined.
 constexpr double kLooseInitializationFactor = 3.0;
 
+// `value` to `digits` decimals, for a sentence.
+double Rounded(double value, int digits) {
+  const double scale = std::pow(10.0, digits);
+  return std::round(value * scale) / scale;
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
@@ -96,6 +102,8 @@ void WandCalibrationOptions::Check() const {
   IRMOCAP_THROW_CHECK(min_frames_per_camera >= 8) << "min_frames_per_camera must be >= 8";
   IRMOCAP_THROW_CHECK(min_coverage_regions >= 0 && min_coverage_regions <= 9) << "min_coverage_regions must be 0..9";
   IRMOCAP_THROW_CHECK(max_corner_sd_px > 0) << "max_corner_sd_px must be > 0, got " << max_corner_sd_px;
+  IRMOCAP_THROW_CHECK(max_centre_error_mm > 0) << "max_centre_error_mm must be > 0, got " << max_centre_error_mm;
+  IRMOCAP_THROW_CHECK(max_rotation_error_deg > 0) << "max_rotation_error_deg must be > 0, got " << max_rotation_error_deg;
 }
 
 WandLengthStats LengthStats(const std::vector<double>& length_mm, double nominal_mm) {
@@ -279,12 +287,14 @@ WandCalibrationResult CalibrateWandRefining(const WandRecording& recording, cons
     cameras = assembled.problem.cameras;
   }
   const std::vector<IntrinsicsUncertainty> uncertainty = EstimateIntrinsicsUncertainty(assembled.problem, adjustment);
+  const std::vector<PoseUncertainty> pose_uncertainty = EstimatePoseUncertainty(assembled.problem, adjustment);
   for (size_t c = 0; c < num_cameras; ++c) {
     CameraCalibrationQuality& q = report.cameras[c];
     q.intrinsics_refined = adjustment.refine_intrinsics_of_camera[c];
     q.intrinsics_before = recording.intrinsics[c];
     q.intrinsics_after = cameras[c].model;
     q.uncertainty = uncertainty[c];
+    q.pose_uncertainty = pose_uncertainty[c];
     const IntrinsicsSource given =
         recording.intrinsics_sources.empty() ? IntrinsicsSource::kUnknown : recording.intrinsics_sources[c];
     cameras[c].intrinsics_source = q.intrinsics_refined ? IntrinsicsSource::kWand : given;
@@ -330,6 +340,20 @@ WandCalibrationResult CalibrateWandRefining(const WandRecording& recording, cons
                                       " px in its image corners (limit ", options.max_corner_sd_px,
                                       "): wave the wand through the corners and edges of its view, near and far, "
                                       "or calibrate its intrinsics with a board (calibrate intrinsics)"));
+      weak = true;
+    }
+    if (const PoseUncertainty& u = q.pose_uncertainty;
+        u.estimated && (u.centre_sd_mm > options.max_centre_error_mm || u.rotation_sd_deg > options.max_rotation_error_deg)) {
+      // The expected error falls with the square root of the number of frames.
+      const double ratio = std::max(u.centre_sd_mm / options.max_centre_error_mm,
+                                    u.rotation_sd_deg / options.max_rotation_error_deg);
+      q.pose_determined = false;
+      report.reasons.push_back(StrCat(q.name, "'s pose is determined to about ", Rounded(u.centre_sd_mm, 2), " mm and ",
+                                      Rounded(u.rotation_sd_deg, 3), " degrees (limits ", options.max_centre_error_mm,
+                                      " mm, ", options.max_rotation_error_deg,
+                                      " degrees): wave the wand about ", Rounded(ratio * ratio, 1),
+                                      " times as long, through the views it shares with other cameras, near and far "
+                                      "and across its whole image"));
       weak = true;
     }
     if (q.rms_px > options.max_rms_px) {

@@ -40,6 +40,11 @@ struct WandCalibrationOptions {
   // A refined camera whose lens model is less certain than this at its image corners
   // (IntrinsicsUncertainty::corner_sd_px) is reported as weak, with where to wave.
   double max_corner_sd_px = 0.3;
+  // A camera whose pose the wave determines worse than this (the expected error of its centre or
+  // its rotation relative to the rig as a whole, PoseUncertainty) is reported as weak, with how
+  // much longer to wave. The errors that add up along a chain of narrow overlaps (a ring) are in it.
+  double max_centre_error_mm = 0.5;
+  double max_rotation_error_deg = 0.025;
   void Check() const;  // throws std::invalid_argument
 };
 

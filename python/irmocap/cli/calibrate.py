@@ -115,6 +115,13 @@ def _intrinsics_cell(c) -> str:
     return cell if c.intrinsics_determined else cell + " [yellow](weak)"
 
 
+def _pose_cell(c) -> str:
+    """How well the wave determined a camera's pose, e.g. 'cam1 0.31 mm 0.014°' (expected errors)."""
+    u = c.pose_uncertainty
+    cell = f"{c.name} {u.centre_sd_mm:.2f} mm {u.rotation_sd_deg:.3f}°"
+    return cell if c.pose_determined else f"[yellow]{cell} (weak)[/yellow]"
+
+
 def _print_report(report) -> None:
     t = table(f"calibration: {report.status} ({report.frames_used} of {report.frames_total} frames used)",
               ["Camera", "frames", "observations", "outliers", "rms px", "coverage", "intrinsics"])
@@ -122,6 +129,9 @@ def _print_report(report) -> None:
         t.add_row(c.name, str(c.frames_seen), str(c.observations), str(c.outliers), f"{c.rms_px:.3f}",
                   f"{c.coverage_fraction * 9:.0f}/9", _intrinsics_cell(c))
     console.print(t)
+    if any(c.pose_uncertainty.estimated for c in report.cameras):
+        console.print("poses, expected error relative to the rig: "
+                      + ", ".join(_pose_cell(c) for c in report.cameras if c.pose_uncertainty.estimated))
     if report.wand.frames:
         w = report.wand
         console.print(f"wand: {w.frames} frames, mean {w.mean_mm:.3f} mm, SD {w.sd_mm:.3f} mm, RMS error "

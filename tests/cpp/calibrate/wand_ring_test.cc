@@ -1,67 +1,26 @@
 // Any layout (issue 19, item 2): a ring of 12 inward-looking cameras where each camera sees the
 // wand only together with its neighbours: at most two at once (so no third camera ever shares a
 // frame with a placed pair: only the graph of pairs places them), or at most a camera and its two
-// neighbours, from nominal intrinsics; and a camera that never shares the wand with another, named.
+// neighbours, from nominal intrinsics (a long wave meets the issue's bounds, a short one is
+// reported as not determining the poses, with how much longer to wave); and a camera that never
+// shares the wand with another, named.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <numbers>
 
 #include "calibration_test_util.h"
+#include "ring_wave.h"
 #include "irmocap/calibrate/wand_calibration.h"
 #include "irmocap/geometry/rigid_fit.h"
 
 namespace irmocap {
 namespace {
 
-constexpr int kRingCameras = 12;
-constexpr double kStepRad = 2.0 * std::numbers::pi / kRingCameras;
-
-// Cameras 3 m out and 2.2 m up, each looking at the wand's path (1.3 m from the centre, 1 m up)
-// straight in front of it; VGA with barrel distortion.
-Rig Ring(double focal_px) {
-  std::vector<Camera> cameras;
-  for (int i = 0; i < kRingCameras; ++i) {
-    const double a = i * kStepRad;
-    Camera c;
-    c.name = "ring" + std::to_string(i);
-    c.model = CameraModel{640, 480, focal_px * (1.0 + 0.01 * std::sin(1.7 * i)), 0.0, 319.5 + 4.0 * std::sin(i), 239.5 + 3.0 * std::cos(i),
-                          {-0.18, 0.05, 0.0, 0.0, 0.0}};
-    c.model.fy = c.model.fx;
-    c.cam_from_world = Rigid3::LookAt(Vec3d(3000.0 * std::cos(a), 3000.0 * std::sin(a), 2200.0),
-                                      Vec3d(1300.0 * std::cos(a), 1300.0 * std::sin(a), 1000.0), Vec3d(0, 0, 1));
-    cameras.push_back(c);
-  }
-  return Rig(std::move(cameras));
-}
-
-// The wand walked twice round the path, waved through a 0.9 x 0.9 x 1.1 m box that travels with
-// it; a camera sees it only while its centre is less than `sectors` camera steps (30 degrees)
-// away round the ring: just under 1, at most the two cameras either side of it see a frame; just
-// under 1.5, at most three neighbours.
-SimulatedWandSession RingWave(const Rig& truth, int frames, double sectors) {
-  WandSimulationOptions options;
-  options.num_frames = frames;
-  options.volume_center_mm = Vec3d(0.0);
-  options.volume_half_size_mm = Vec3d(450.0, 450.0, 550.0);
-  options.seed = 11;
-  SimulatedWandSession session;
-  session.markers_in_world = SimulateWandMotion(options);
-  std::vector<double> angle(frames);
-  for (int f = 0; f < frames; ++f) {
-    angle[f] = 2.0 * 2.0 * std::numbers::pi * f / frames;
-    const Vec3d on_path(1300.0 * std::cos(angle[f]), 1300.0 * std::sin(angle[f]), 1000.0);
-    for (Vec3d& end : session.markers_in_world[f]) end += on_path;
-  }
-  session.recording = ObserveMarkers(truth, session.markers_in_world, options);
-  for (int f = 0; f < frames; ++f) {
-    for (int c = 0; c < kRingCameras; ++c) {
-      const double d = std::remainder(angle[f] - c * kStepRad, 2.0 * std::numbers::pi);
-      if (std::abs(d) >= sectors * kStepRad) session.recording.frames[f].blobs_px[c].clear();
-    }
-  }
-  return session;
-}
+using testing::kRingCameras;
+using testing::Ring;
+using testing::RingWave;
 
 struct RingError {
   double centre_mm = 0.0, rotation_deg = 0.0, focal = 0.0;
@@ -114,35 +73,107 @@ TEST(WandRing, TwelveCamerasSeeingTheWandOnlyInPairsOfNeighboursCalibrate) {
   EXPECT_LE(e.rotation_deg, 0.05);
 }
 
-TEST(WandRing, TwelveCamerasSeeingTheWandWithTheirTwoNeighboursFromNominalIntrinsics) {
-  const Rig truth = Ring(600.0);
-  SimulatedWandSession session = RingWave(truth, 3600, 1.48);
+// The ring of TwelveCamerasSeeingTheWandWithTheirTwoNeighbours..., seen by at most three
+// neighbours at once, from the lens' nominal values as in wand_intrinsics_test.
+WandRecording NominalRingRecording(const SimulatedWandSession& session) {
   for (const WandFrame& frame : session.recording.frames) {
     size_t seen = 0;
     for (int c = 0; c < kRingCameras; ++c) seen += !frame.blobs_px[c].empty();
-    ASSERT_LE(seen, 3u);
+    EXPECT_LE(seen, 3u);
   }
-  // From the lens' nominal values, as in wand_intrinsics_test.
-  for (size_t c = 0; c < truth.size(); ++c) {
-    CameraModel& m = session.recording.intrinsics[c];
-    m.fx = m.fy = m.fx * (c % 2 == 0 ? 1.10 : 0.90);
-    m.cx = 319.5;
-    m.cy = 239.5;
-    m.distortion = {};
-  }
+  return testing::WithNominalIntrinsics(session.recording);
+}
+
+WandCalibrationResult CalibrateRefining(const WandRecording& recording) {
   WandCalibrationOptions options;
   options.intrinsics = IntrinsicsMode::kRefine;
-  const WandCalibrationResult result = CalibrateWand(session.recording, options);
+  return CalibrateWand(recording, options);
+}
+
+// The issue's bounds. Each camera shares the wand only with its neighbours, so its pose is tied to
+// the rest through a chain of narrow overlaps, and with intrinsics estimated too (focal length
+// trades against the distance along the optical axis, the principal point against the rotation)
+// that takes a longer wave than a rig whose cameras all see the middle: 14400 frames, two minutes
+// at 120 Hz walking twice round the ring. (3600 frames are not enough: see the next test.)
+TEST(WandRing, TwelveCamerasSeeingTheWandWithTheirTwoNeighboursFromNominalIntrinsics) {
+  const Rig truth = Ring(600.0);
+  const SimulatedWandSession session = RingWave(truth, 14400, 1.48);
+  const WandCalibrationResult result = CalibrateRefining(NominalRingRecording(session));
   ASSERT_TRUE(result.ok) << (result.report.reasons.empty() ? "" : result.report.reasons[0]);
   const RingError e = CompareRing(truth, result);
-  for (size_t c = 0; c < truth.size(); ++c)
-    EXPECT_LE(result.report.cameras[c].rms_px, 1.2 * std::sqrt(2.0) * 0.1) << truth[c].name;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const CameraCalibrationQuality& q = result.report.cameras[c];
+    EXPECT_LE(q.rms_px, 1.2 * std::sqrt(2.0) * 0.1) << truth[c].name;
+    // The report knows these poses are determined well enough.
+    EXPECT_TRUE(q.pose_determined) << truth[c].name << " expected " << q.pose_uncertainty.centre_sd_mm << " mm";
+  }
   EXPECT_LE(e.focal, 0.002);
-  // Not yet the issue's 1 mm / 0.05 degrees (measured 1.12 mm, 0.055 degrees): with 600 px
-  // lenses a principal point 0.5 px off is a 0.05 degree turn, and each camera sees the wand in
-  // only a third of the ring. These bounds hold what is reached.
+  EXPECT_LE(e.centre_mm, 1.0);
+  EXPECT_LE(e.rotation_deg, 0.05);
+}
+
+// A quarter of that wave: the calibration still reaches what the data allow (started from the
+// truth, the same adjustment ends within 0.01 mm of it; see BENCHMARKS.md), but that is not the
+// issue's bounds, and the report says so: its expected errors match the real ones, it names the
+// cameras whose pose is not determined well enough, and it says how much longer to wave.
+TEST(WandRing, AShortWaveRoundTheRingIsReportedAsNotDeterminingThePoses) {
+  const Rig truth = Ring(600.0);
+  const SimulatedWandSession session = RingWave(truth, 3600, 1.48);
+  const WandRecording recording = NominalRingRecording(session);
+  const WandCalibrationResult result = CalibrateRefining(recording);
+  ASSERT_TRUE(result.ok) << (result.report.reasons.empty() ? "" : result.report.reasons[0]);
+  const RingError e = CompareRing(truth, result);
+  EXPECT_LE(e.focal, 0.002);
   EXPECT_LE(e.centre_mm, 1.5);
   EXPECT_LE(e.rotation_deg, 0.07);
+  // The expected errors (relative to the rig as a whole, as CompareRing aligns) against the real
+  // ones: over the 12 cameras the RMS of each agrees within a factor 1.6. (An estimate that held
+  // the other cameras, as the intrinsics' uncertainty does, is 3 to 5 times too small here.)
+  std::vector<Vec3d> estimated, expected;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    estimated.push_back(result.rig[c].CenterInWorld());
+    expected.push_back(truth[c].CenterInWorld());
+  }
+  const Rig aligned = TransformRig(result.rig, FitRigid(estimated, expected)->target_from_source);
+  double centre_sq = 0.0, rotation_sq = 0.0, expected_centre_sq = 0.0, expected_rotation_sq = 0.0;
+  size_t undetermined = 0;
+  for (size_t c = 0; c < truth.size(); ++c) {
+    const double centre = glm::length(aligned[c].CenterInWorld() - truth[c].CenterInWorld());
+    const double rotation =
+        testing::RotationAngleDeg(aligned[c].cam_from_world.rotation, truth[c].cam_from_world.rotation);
+    const PoseUncertainty& u = result.report.cameras[c].pose_uncertainty;
+    ASSERT_TRUE(u.estimated);
+    centre_sq += centre * centre;
+    rotation_sq += rotation * rotation;
+    expected_centre_sq += u.centre_sd_mm * u.centre_sd_mm;
+    expected_rotation_sq += u.rotation_sd_deg * u.rotation_sd_deg;
+    undetermined += !result.report.cameras[c].pose_determined;
+  }
+  const double centre_ratio = std::sqrt(centre_sq / expected_centre_sq);
+  const double rotation_ratio = std::sqrt(rotation_sq / expected_rotation_sq);
+  std::printf("real / expected error RMS: centres %.2f, rotations %.2f; %zu poses not determined\n", centre_ratio,
+              rotation_ratio, undetermined);
+  EXPECT_GT(centre_ratio, 1.0 / 1.6);
+  EXPECT_LT(centre_ratio, 1.6);
+  EXPECT_GT(rotation_ratio, 1.0 / 1.6);
+  EXPECT_LT(rotation_ratio, 1.6);
+  EXPECT_GE(undetermined, 3u);
+  EXPECT_EQ(result.report.status, CalibrationStatus::kWeak);
+  bool says_wave_longer = false;
+  for (const std::string& reason : result.report.reasons)
+    says_wave_longer |= reason.find("'s pose is determined to about") != std::string::npos &&
+                        reason.find("times as long") != std::string::npos;
+  EXPECT_TRUE(says_wave_longer);
+  // Bit for bit the same on a second run.
+  const WandCalibrationResult again = CalibrateRefining(recording);
+  EXPECT_EQ(again.rig.ToToml(), result.rig.ToToml());
+  for (size_t c = 0; c < truth.size(); ++c) {
+    EXPECT_EQ(std::memcmp(&again.rig[c].cam_from_world, &result.rig[c].cam_from_world, sizeof(Rigid3)), 0) << c;
+    EXPECT_EQ(std::memcmp(&again.rig[c].model, &result.rig[c].model, sizeof(CameraModel)), 0) << c;
+    const PoseUncertainty &a = again.report.cameras[c].pose_uncertainty, &b = result.report.cameras[c].pose_uncertainty;
+    EXPECT_EQ(std::memcmp(&a.centre_sd_mm, &b.centre_sd_mm, sizeof(double)), 0) << c;
+    EXPECT_EQ(std::memcmp(&a.rotation_sd_deg, &b.rotation_sd_deg, sizeof(double)), 0) << c;
+  }
 }
 
 TEST(WandRing, ACameraWithNoOverlapIsNamedWithWhatToDo) {
@@ -169,3 +200,4 @@ TEST(WandRing, ACameraWithNoOverlapIsNamedWithWhatToDo) {
 
 }  // namespace
 }  // namespace irmocap
+
