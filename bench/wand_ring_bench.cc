@@ -90,9 +90,15 @@ int Run(int frames, int seeds, bool pipeline) {
     BundleAdjustmentOptions options;
     options.fixed_camera = 0;
     options.refine_intrinsics = true;
+    const int64_t adjust_start_ns = bench::NowNs();
     BundleAdjust(problem, options);
+    const int64_t adjust_end_ns = bench::NowNs();
     const WorstError e = Compare(truth, Rig(problem.cameras));
     const std::vector<PoseUncertainty> u = EstimatePoseUncertainty(problem, options);
+    if (seed == 1)
+      std::fprintf(stderr, "adjustment from the truth %.2f s, EstimatePoseUncertainty %.2f s\n",
+                   1e-9 * static_cast<double>(adjust_end_ns - adjust_start_ns),
+                   1e-9 * static_cast<double>(bench::NowNs() - adjust_end_ns));
     double centre_sq = 0.0, rotation_sq = 0.0;
     for (const PoseUncertainty& p : u) {
       centre_sq += p.centre_sd_mm * p.centre_sd_mm / static_cast<double>(u.size());

@@ -62,7 +62,9 @@ TEST(WandRing, TwelveCamerasSeeingTheWandOnlyInPairsOfNeighboursCalibrate) {
     for (int c = 0; c < kRingCameras; ++c)
       if (!frame.blobs_px[c].empty()) seen.push_back(c);
     ASSERT_LE(seen.size(), 2u);
-    if (seen.size() == 2) ASSERT_TRUE(seen[1] - seen[0] == 1 || (seen[0] == 0 && seen[1] == kRingCameras - 1));
+    if (seen.size() == 2) {
+      ASSERT_TRUE(seen[1] - seen[0] == 1 || (seen[0] == 0 && seen[1] == kRingCameras - 1));
+    }
   }
   // Intrinsics from a board (exact), held.
   const WandCalibrationResult result = CalibrateWand(session.recording);
@@ -127,8 +129,8 @@ TEST(WandRing, AShortWaveRoundTheRingIsReportedAsNotDeterminingThePoses) {
   EXPECT_LE(e.centre_mm, 1.5);
   EXPECT_LE(e.rotation_deg, 0.07);
   // The expected errors (relative to the rig as a whole, as CompareRing aligns) against the real
-  // ones: over the 12 cameras the RMS of each agrees within a factor 1.6. (An estimate that held
-  // the other cameras, as the intrinsics' uncertainty does, is 3 to 5 times too small here.)
+  // ones: over the 12 cameras the RMS of each agrees within a factor 1.6. (Without the 3D points
+  // marginalised out the expected errors come out 2.6 to 2.9 times too small.)
   std::vector<Vec3d> estimated, expected;
   for (size_t c = 0; c < truth.size(); ++c) {
     estimated.push_back(result.rig[c].CenterInWorld());
