@@ -7,6 +7,7 @@
 // lens' nominal intrinsics (calibrate_wand), to see that it reaches the same solution.
 //
 //   irmocap_bench_wand_ring [--frames 3600] [--seeds 10] [--pipeline]
+//   irmocap_bench_wand_ring --sixteen    (the cost of EstimatePoseUncertainty at 16 cameras x 1000 frames)
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -18,6 +19,8 @@
 #include "irmocap/calibrate/bundle_adjustment.h"
 #include "irmocap/calibrate/reference_frame.h"
 #include "irmocap/calibrate/wand_calibration.h"
+#include "irmocap/calibrate/wand_simulation.h"
+#include "irmocap/camera/ring_rig.h"
 #include "irmocap/geometry/rigid_fit.h"
 
 namespace irmocap {
@@ -73,6 +76,35 @@ BundleProblem ProblemFromTruth(const Rig& truth, const SimulatedWandSession& ses
     p.lengths.push_back({first, first + 1, session.recording.wand_length_mm});
   }
   return p;
+}
+
+// The cost of EstimatePoseUncertainty at the size of the speed target (section 7's rig:
+// 16 cameras that all see the middle, 1000 frames), against the adjustment it follows.
+int TimeSixteenCameras() {
+  RingRigOptions ring;
+  ring.focal_px = 1000.0;
+  ring.radius_mm = 1800.0;
+  ring.height_mm = 1600.0;
+  const Rig truth = RingRig(16, ring);
+  WandSimulationOptions wave;
+  wave.num_frames = 1000;
+  wave.volume_half_size_mm = Vec3d(500.0, 500.0, 400.0);
+  const SimulatedWandSession session = SimulateWandSession(truth, wave);
+  BundleProblem problem = ProblemFromTruth(truth, session);
+  BundleAdjustmentOptions options;
+  options.refine_intrinsics = true;
+  const int64_t t0 = bench::NowNs();
+  BundleAdjust(problem, options);
+  const int64_t t1 = bench::NowNs();
+  const std::vector<PoseUncertainty> u = EstimatePoseUncertainty(problem, options);
+  const int64_t t2 = bench::NowNs();
+  double worst = 0.0;
+  for (const PoseUncertainty& p : u) worst = std::max(worst, p.centre_sd_mm);
+  std::printf("16 cameras x 1000 frames, %zu observations: adjustment from the truth %.3f s, "
+              "EstimatePoseUncertainty %.3f s (worst expected centre error %.3f mm)\n",
+              problem.observations.size(), 1e-9 * static_cast<double>(t1 - t0), 1e-9 * static_cast<double>(t2 - t1),
+              worst);
+  return 0;
 }
 
 int Run(int frames, int seeds, bool pipeline) {
@@ -135,8 +167,10 @@ int main(int argc, char** argv) {
       seeds = std::atoi(argv[++i]);
     } else if (a == "--pipeline") {
       pipeline = true;
+    } else if (a == "--sixteen") {
+      return irmocap::TimeSixteenCameras();
     } else {
-      std::fprintf(stderr, "usage: %s [--frames N] [--seeds K] [--pipeline]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--frames N] [--seeds K] [--pipeline] | --sixteen\n", argv[0]);
       return 2;
     }
   }
