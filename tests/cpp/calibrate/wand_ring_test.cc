@@ -114,8 +114,8 @@ TEST(WandRing, TwelveCamerasSeeingTheWandWithTheirTwoNeighboursFromNominalIntrin
   EXPECT_LE(e.rotation_deg, 0.05);
 }
 
-// A quarter of that wave: the calibration still reaches what the data allow (started from the
-// truth, the same adjustment ends within 0.01 mm of it; see BENCHMARKS.md), but that is not the
+// A quarter of that wave: the calibration still reaches what the data allow (the adjustment
+// started at the truth gives the same errors within 0.03 mm; see BENCHMARKS.md), but that is not the
 // issue's bounds, and the report says so: its expected errors match the real ones, it names the
 // cameras whose pose is not determined well enough, and it says how much longer to wave.
 TEST(WandRing, AShortWaveRoundTheRingIsReportedAsNotDeterminingThePoses) {
