@@ -694,11 +694,16 @@ std::vector<PoseUncertainty> EstimatePoseUncertainty(const BundleProblem& proble
     if (couplings[g].empty()) continue;
     const bool pair = partner[g] >= 0;
     const int size = pair ? 6 : 3;
-    const Matrix information = group_information[g].topLeftCorner(size, size);
-    Eigen::LDLT<Matrix> ldlt(information);
-    if (ldlt.info() != Eigen::Success || !(information.determinant() > 0.0)) continue;
+    // A pseudo-inverse: a point left with one observation (after outlier removal) tells nothing
+    // about the cameras, and its unobserved direction is absent from the coupling too.
+    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(group_information[g].topLeftCorner(size, size));
+    const double largest = eigen.eigenvalues().maxCoeff();
+    if (!(largest > 0.0)) continue;
+    Eigen::VectorXd inverse_values = eigen.eigenvalues();
+    for (int q = 0; q < size; ++q) inverse_values[q] = inverse_values[q] > 1e-10 * largest ? 1.0 / inverse_values[q] : 0.0;
+    const Matrix inverse = eigen.eigenvectors() * inverse_values.asDiagonal() * eigen.eigenvectors().transpose();
     for (const Coupling& ca : couplings[g]) {
-      const Matrix left = ldlt.solve(Matrix(ca.block.leftCols(size).transpose()));  // size x (6 + k)
+      const Matrix left = inverse * Matrix(ca.block.leftCols(size).transpose());  // size x (6 + k)
       columns_of(ca.camera, from_a, to_a);
       for (const Coupling& cb : couplings[g]) {
         const Matrix product = Matrix(cb.block.leftCols(size)) * left;  // (6 + k)_b x (6 + k)_a
