@@ -157,7 +157,9 @@ def wand(session: Path, wand_mm: float | None, single_marker: bool, out: Path, o
     """Camera poses from a recorded wand wave.
 
     SESSION is a recorded session folder (its rig.toml gives the cameras' intrinsics). Wave the wand
-    through the whole volume so that every camera sees it everywhere in its image, 300+ frames.
+    through the whole volume so that every camera sees it everywhere in its image, 300+ frames
+    (cameras that share the wand only with their neighbours, as in a ring, need several times
+    longer: the report gives each pose's expected error and says how much longer to wave).
     Writes the rig (in the frame of one camera until `floor` is run) and, beside it,
     <rig>.report.json and <rig>.coverage.png.
 
