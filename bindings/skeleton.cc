@@ -7,6 +7,7 @@
 #include "irmocap/util/check.h"
 #include "irmocap/skeleton/skeleton.h"
 #include "irmocap/skeleton/initial_pose.h"
+#include "irmocap/skeleton/multi_actor_fitter.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/skeleton/synthetic_actor.h"
 
@@ -381,6 +382,76 @@ void BindSkeleton(py::module_& m) {
       .def_property_readonly("matches", [](const SkeletonFitter& f) { return MatchesToDict(f.models(), f.matches()); },
                              "the models found in the last frame (as ModelRecognizer.recognize)")
       .def("reset", &SkeletonFitter::Reset, "forget the history (a new take)");
+
+  py::class_<MultiActorFitter>(m, "MultiActorFitter",
+                               "Several actors in one volume: one SkeletonFitter each; a point taken by one actor is\n"
+                               "not offered to the others (the actors fitted last frame go first).")
+      .def(py::init([](const py::dict& actors, bool track, double track_radius_mm, int coast_frames) {
+             std::vector<ActorSpec> specs;
+             for (const auto& [name, value] : actors) {
+               const auto pair = value.cast<py::tuple>();
+               if (pair.size() != 2) throw py::value_error("actors: give each actor as name: (models, config)");
+               specs.push_back(ActorSpec{name.cast<std::string>(), pair[0].cast<std::vector<RigidModel>>(),
+                                         pair[1].is_none() ? MocapConfig{} : pair[1].cast<MocapConfig>()});
+             }
+             ModelRecognizerOptions options;
+             options.track = track;
+             options.track_radius_mm = track_radius_mm;
+             options.coast_frames = coast_frames;
+             return std::make_unique<MultiActorFitter>(std::move(specs), options);
+           }),
+           py::arg("actors"), py::arg("track") = true, py::arg("track_radius_mm") = ModelRecognizerOptions{}.track_radius_mm,
+           py::arg("coast_frames") = ModelRecognizerOptions{}.coast_frames,
+           "actors: {name: (models, config)} in priority order for the first frame (config None: defaults).\n"
+           "track / track_radius_mm / coast_frames: model tracking between frames, for every actor.")
+      .def(
+          "fit",
+          [](MultiActorFitter& fitter, const py::object& points_mm, std::optional<uint64_t> frame_index) {
+            std::vector<int32_t> rows;
+            const std::vector<Vec3d> points = FinitePoints(points_mm, &rows);
+            const uint64_t frame = frame_index ? *frame_index : fitter.last_frame_index() + 1;
+            {
+              py::gil_scoped_release release;
+              fitter.Fit(points, frame);
+            }
+            py::dict out;
+            for (size_t a = 0; a < fitter.size(); ++a) {
+              SkeletonFit fit = fitter.fit(a);
+              for (int32_t& p : fit.point_of_joint)
+                if (p >= 0) p = rows[static_cast<size_t>(p)];
+              for (int32_t& p : fit.wrist_band_partner)
+                if (p >= 0) p = rows[static_cast<size_t>(p)];
+              out[py::str(fitter.name(a))] = fit;
+            }
+            return out;
+          },
+          py::arg("points_mm"), py::arg("frame_index") = py::none(),
+          "points_mm: (N, 3) unlabeled markers of one frame, every actor's (rows with NaN are skipped;\n"
+          "indices refer to the rows given). Returns {actor name: SkeletonFit}.")
+      .def_property_readonly("names",
+                             [](const MultiActorFitter& f) {
+                               std::vector<std::string> names;
+                               for (size_t a = 0; a < f.size(); ++a) names.push_back(f.name(a));
+                               return names;
+                             })
+      .def_property_readonly("problems", &MultiActorFitter::problems,
+                             "models of different actors that recognition could confuse, in words (warnings)")
+      .def_property_readonly("order",
+                             [](const MultiActorFitter& f) {
+                               std::vector<std::string> names;
+                               for (const size_t a : f.order()) names.push_back(f.name(a));
+                               return names;
+                             },
+                             "the order the actors were fitted in the last frame")
+      .def(
+          "matches",
+          [](const MultiActorFitter& f, const std::string& name) {
+            const int a = f.ActorIndex(name);
+            if (a < 0) throw py::key_error("no actor '" + name + "'; the actors are MultiActorFitter.names");
+            return MatchesToDict(f.fitter(static_cast<size_t>(a)).models(), f.matches(static_cast<size_t>(a)));
+          },
+          py::arg("name"), "the actor's models found in the last frame (point indices among the finite rows)")
+      .def("reset", &MultiActorFitter::Reset, "forget every actor's history (a new take)");
 
   py::class_<SyntheticActor>(m, "SyntheticActor",
                              "An actor in the thesis' suit (cap, vest, limb markers) that stands, waves or walks.")

@@ -11,7 +11,7 @@ import numpy.typing
 import os
 import pathlib
 import typing
-__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsUncertainty', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'build_features', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'dds_results', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'refine_camera_poses', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'run_camera_node', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
+__all__: list[str] = ['AccuracyRegion', 'AccuracyReport', 'BlobDetector', 'BlobDetectorOptions', 'BoardDetector', 'BoardRenderOptions', 'BundleAdjustmentSummary', 'C3dExport', 'COVERED_REGION_MIN_SAMPLES', 'CalibrationBoard', 'CalibrationReport', 'Camera', 'CameraAccuracy', 'CameraCalibrationQuality', 'CameraDeviceInfo', 'CameraLostError', 'CameraModel', 'EventKind', 'FileError', 'FrameContext', 'ImageFilterOptions', 'IntrinsicsOptions', 'IntrinsicsUncertainty', 'IntrinsicsResult', 'IntrinsicsView', 'JOINT_NAMES', 'JOINT_PARENTS', 'LFrameSpec', 'LimbDistances', 'LimbModel', 'MARKER_AMBIGUOUS', 'MARKER_CONFIRMED', 'MARKER_PREDICTED', 'MarkerSet', 'MarkerSetModel', 'MaxStep', 'MocapConfig', 'ModelMatch', 'ModelRecognizer', 'Module', 'MultiActorFitter', 'NatNetServer', 'RawCapture', 'Reconstructor', 'ReconstructorOptions', 'Recording', 'ReferenceFrameResult', 'Rig', 'RigidModel', 'SegmentTolerances', 'Session', 'Skeleton', 'SkeletonFit', 'SkeletonFitter', 'SourceEvent', 'SourceEventKind', 'SourceOptions', 'StreamDescription', 'StreamModule', 'StreamServer', 'SyntheticActor', 'SyntheticOptions', 'TrajectoryExport', 'ViewStatus', 'VmcServer', 'VrpnServer', 'WandCalibrationOptions', 'WandCalibrationResult', 'WandLengthStats', 'WandRecording', 'add_marker', 'builtin_marker_set_names', 'builtin_marker_set_text', 'build_features', 'bundle_adjust', 'calibrate_intrinsics', 'calibrate_wand', 'check_distinct', 'check_wand_accuracy', 'dds_results', 'describe_stream', 'detect_session_blobs', 'enable_aravis_fake_interface', 'encode_grey_image', 'frame_from_markers', 'lframe_markers', 'list_aravis_cameras', 'list_image_files', 'load_models', 'raw_capacity', 'read_c3d', 'read_csm', 'read_grey_images', 'read_raw', 'read_trc', 'read_wand_session', 'reference_from_four_points', 'reference_from_lframe', 'refine_camera_poses', 'render_board_image', 'render_frame', 'render_session', 'ring_rig', 'run_camera_node', 'save_models', 'simulate_wand_session', 'teach_from_initial_pose', 'teach_from_labelled_static', 'teach_model', 'thesis_rig', 'triangulate', 'write_bvh', 'write_c3d', 'write_csm', 'write_grey_image', 'write_raw', 'write_trc']
 class FileError(ValueError):
     pass
 class CameraModel:
@@ -1298,6 +1298,42 @@ class SkeletonFit:
     def wrist_band_partner(self) -> typing.Annotated[list[int], "FixedSize(2)"]:
         """
         left, right: the second wrist band marker's point, or -1
+        """
+class MultiActorFitter:
+    """
+    Several actors in one volume: one SkeletonFitter each; a point taken by one actor is
+    not offered to the others (the actors fitted last frame go first).
+    """
+    def __init__(self, actors: dict, track: bool = True, track_radius_mm: typing.SupportsFloat | typing.SupportsIndex = 50.0, coast_frames: typing.SupportsInt | typing.SupportsIndex = 3) -> None:
+        """
+        actors: {name: (models, config)} in priority order for the first frame (config None: defaults).
+        track / track_radius_mm / coast_frames: model tracking between frames, for every actor.
+        """
+    def fit(self, points_mm: typing.Any, frame_index: typing.SupportsInt | typing.SupportsIndex | None = None) -> dict:
+        """
+        points_mm: (N, 3) unlabeled markers of one frame, every actor's (rows with NaN are skipped;
+        indices refer to the rows given). Returns {actor name: SkeletonFit}.
+        """
+    def matches(self, name: str) -> dict:
+        """
+        the actor's models found in the last frame (point indices among the finite rows)
+        """
+    def reset(self) -> None:
+        """
+        forget every actor's history (a new take)
+        """
+    @property
+    def names(self) -> list[str]:
+        ...
+    @property
+    def order(self) -> list[str]:
+        """
+        the order the actors were fitted in the last frame
+        """
+    @property
+    def problems(self) -> list[str]:
+        """
+        models of different actors that recognition could confuse, in words (warnings)
         """
 class SkeletonFitter:
     """

@@ -62,6 +62,7 @@ irmocap_add_test(net natnet_server)
 irmocap_add_test(net vrpn_server)
 irmocap_add_test(skeleton fitting_steps)
 irmocap_add_test(skeleton skeleton_fitter)
+irmocap_add_test(skeleton multi_actor_fitter)
 irmocap_add_test(skeleton joint_rotations)
 irmocap_add_test(skeleton initial_pose)
 irmocap_add_test(skeleton marker_set)
@@ -71,7 +72,7 @@ irmocap_add_test(calibrate wand_ring DEPS irmocap_source)
 irmocap_add_test(calibrate calibration_report DEPS opencv_core opencv_imgcodecs)
 irmocap_add_test(calibrate reference_frame DEPS irmocap_source)
 irmocap_add_test(calibrate upright_world DEPS irmocap_source)
-foreach(t test_skeleton_skeleton_fitter test_source_synthetic test_source_v4l2_source test_source_recorder test_engine_record_module test_source_replay_source test_detect_blob_detector test_detect_blob_splitter test_detect_static_mask test_detect_image_filter
+foreach(t test_skeleton_skeleton_fitter test_skeleton_multi_actor_fitter test_source_synthetic test_source_v4l2_source test_source_recorder test_engine_record_module test_source_replay_source test_detect_blob_detector test_detect_blob_splitter test_detect_static_mask test_detect_image_filter
           test_reconstruct_reconstructor test_reconstruct_marker_continuation test_engine_session test_engine_mocap_module
           test_engine_source_registry)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -1,0 +1,119 @@
+#include "irmocap/skeleton/multi_actor_fitter.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "irmocap/track/model_teaching.h"
+
+namespace irmocap {
+
+MultiActorFitter::MultiActorFitter(std::vector<ActorSpec> actors, ModelRecognizerOptions recognizer) {
+  if (actors.empty()) throw std::invalid_argument("MultiActorFitter: no actor; give at least one");
+  for (size_t a = 0; a < actors.size(); ++a) {
+    if (actors[a].name.empty()) throw std::invalid_argument("MultiActorFitter: actor " + std::to_string(a) + " has no name; name every actor");
+    for (size_t b = 0; b < a; ++b)
+      if (actors[b].name == actors[a].name)
+        throw std::invalid_argument("MultiActorFitter: two actors are called '" + actors[a].name + "'; give each its own name");
+  }
+  // Across actors: a model that fits another actor's model could be taken for it.
+  for (size_t a = 0; a < actors.size(); ++a) {
+    std::vector<RigidModel> others;
+    for (size_t b = 0; b < actors.size(); ++b)
+      if (b != a) others.insert(others.end(), actors[b].models.begin(), actors[b].models.end());
+    for (const RigidModel& model : actors[a].models) {
+      const std::vector<std::string> alone = CheckDistinct(model);  // its own symmetry: not an actor's concern here
+      for (const std::string& problem : CheckDistinct(model, others))
+        if (std::find(alone.begin(), alone.end(), problem) == alone.end())
+          problems_.push_back("actor '" + actors[a].name + "', model '" + model.name + "': " + problem);
+    }
+  }
+  names_.reserve(actors.size());
+  fitters_.reserve(actors.size());
+  for (ActorSpec& actor : actors) {
+    try {
+      fitters_.emplace_back(std::move(actor.models), std::move(actor.config), recognizer);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("actor '" + actor.name + "': " + e.what());
+    }
+    names_.push_back(std::move(actor.name));
+  }
+  fits_.resize(fitters_.size());
+  matches_.resize(fitters_.size());
+  rank_.resize(fitters_.size());
+  order_.resize(fitters_.size());
+  for (size_t a = 0; a < order_.size(); ++a) order_[a] = a;
+}
+
+int MultiActorFitter::ActorIndex(const std::string& name) const {
+  for (size_t a = 0; a < names_.size(); ++a)
+    if (names_[a] == name) return static_cast<int>(a);
+  return -1;
+}
+
+void MultiActorFitter::Reset() {
+  for (SkeletonFitter& fitter : fitters_) fitter.Reset();
+  for (size_t a = 0; a < fits_.size(); ++a) {
+    fits_[a] = SkeletonFit{};
+    matches_[a].clear();
+  }
+}
+
+void MultiActorFitter::ChooseOrder() {
+  for (size_t a = 0; a < fitters_.size(); ++a) {
+    int rank = -1;  // not fitted last frame: after every actor that was
+    if (fits_[a].status == FitStatus::kFitted) {
+      rank = 0;
+      for (const ModelMatch& match : matches_[a])
+        if (match.found)
+          for (const int32_t point : match.point_of_marker) rank += point >= 0;
+    }
+    rank_[a] = rank;
+    order_[a] = a;
+  }
+  // Insertion sort (a handful of actors; stable, no allocation).
+  for (size_t i = 1; i < order_.size(); ++i) {
+    const size_t actor = order_[i];
+    size_t j = i;
+    for (; j > 0 && rank_[order_[j - 1]] < rank_[actor]; --j) order_[j] = order_[j - 1];
+    order_[j] = actor;
+  }
+}
+
+void MultiActorFitter::Take(size_t actor, int32_t point) {
+  if (point >= 0) owner_[static_cast<size_t>(point)] = static_cast<int32_t>(actor);
+}
+
+void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
+  last_frame_ = frame_index;
+  ChooseOrder();
+  owner_.assign(points.size(), -1);
+  for (const size_t actor : order_) {
+    offered_.clear();
+    point_of_offered_.clear();
+    for (size_t i = 0; i < points.size(); ++i) {
+      if (owner_[i] >= 0) continue;
+      offered_.push_back(points[i]);
+      point_of_offered_.push_back(static_cast<int32_t>(i));
+    }
+    SkeletonFitter& fitter = fitters_[actor];
+    fitter.Fit(offered_, frame_index);
+    auto to_caller = [&](int32_t offered) { return offered >= 0 ? point_of_offered_[static_cast<size_t>(offered)] : -1; };
+
+    SkeletonFit& fit = fits_[actor];
+    fit = fitter.last();
+    for (int32_t& p : fit.point_of_joint) p = to_caller(p);
+    for (int32_t& p : fit.wrist_band_partner) p = to_caller(p);
+    std::vector<ModelMatch>& matches = matches_[actor];
+    matches = fitter.matches();
+    for (ModelMatch& match : matches)
+      for (int32_t& p : match.point_of_marker) p = to_caller(p);
+
+    // What this actor took is not offered to the next.
+    for (const ModelMatch& match : matches)
+      for (const int32_t p : match.point_of_marker) Take(actor, p);
+    for (const int32_t p : fit.point_of_joint) Take(actor, p);
+    for (const int32_t p : fit.wrist_band_partner) Take(actor, p);
+  }
+}
+
+}  // namespace irmocap

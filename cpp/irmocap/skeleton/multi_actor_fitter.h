@@ -1,0 +1,78 @@
+#pragma once
+// MultiActorFitter: several actors in one volume, each with its own models, MocapConfig and
+// history (one SkeletonFitter per actor). Every frame the actors are fitted one after another;
+// the points an actor took (its models' markers, its joints' markers, a wrist band's second
+// marker) are not offered to the actors after it, so a marker belongs to one actor at most.
+//
+// Order: the actors fitted in the last frame first, most model markers matched first (a tracked
+// actor keeps its markers before one that is searching afresh could take them for its own);
+// ties and actors not fitted keep their declared order. Deterministic.
+//
+// Not thread-safe; one per stream. No allocation per frame after warm-up.
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "irmocap/skeleton/mocap_config.h"
+#include "irmocap/skeleton/skeleton_fitter.h"
+#include "irmocap/track/model_recognizer.h"
+#include "irmocap/track/rigid_model.h"
+
+namespace irmocap {
+
+struct ActorSpec {
+  std::string name;
+  std::vector<RigidModel> models;
+  MocapConfig config;
+};
+
+class MultiActorFitter {
+ public:
+  // Throws std::invalid_argument: no actor, an empty or repeated name, or an actor whose config
+  // or models its SkeletonFitter refuses (the message names the actor).
+  explicit MultiActorFitter(std::vector<ActorSpec> actors, ModelRecognizerOptions recognizer = {});
+
+  // Fits every actor to `points` (world mm). Results by actor index (declared order), with point
+  // indices into `points`.
+  void Fit(std::span<const Vec3d> points, uint64_t frame_index);
+
+  size_t size() const { return fitters_.size(); }
+  const std::string& name(size_t actor) const { return names_[actor]; }
+  // The index of the actor called `name`, or -1.
+  int ActorIndex(const std::string& name) const;
+  const SkeletonFit& fit(size_t actor) const { return fits_[actor]; }
+  // The actor's models found in the last frame (in the order of its models), indices into the points.
+  const std::vector<ModelMatch>& matches(size_t actor) const { return matches_[actor]; }
+  const SkeletonFitter& fitter(size_t actor) const { return fitters_[actor]; }
+  // The order the actors were fitted in the last frame.
+  std::span<const size_t> order() const { return order_; }
+  // Per point of the last frame: the actor that took it, or -1.
+  std::span<const int32_t> owner_of_point() const { return owner_; }
+  // Models of different actors that recognition could confuse (CheckDistinct across actors),
+  // in words; tracking keeps such actors apart once found, so these are warnings.
+  const std::vector<std::string>& problems() const { return problems_; }
+  uint64_t last_frame_index() const { return last_frame_; }
+  // Forgets every actor's history (a new take).
+  void Reset();
+
+ private:
+  void ChooseOrder();
+  void Take(size_t actor, int32_t point);
+
+  std::vector<std::string> names_;
+  std::vector<SkeletonFitter> fitters_;
+  std::vector<std::string> problems_;
+  uint64_t last_frame_ = 0;
+  // Results in the caller's numbering.
+  std::vector<SkeletonFit> fits_;
+  std::vector<std::vector<ModelMatch>> matches_;
+  // Scratch, reused every frame.
+  std::vector<size_t> order_;
+  std::vector<int> rank_;          // per actor: its priority this frame (higher first)
+  std::vector<int32_t> owner_;     // per point
+  std::vector<Vec3d> offered_;     // the points not yet taken
+  std::vector<int32_t> point_of_offered_;  // offered_[i] is points[point_of_offered_[i]]
+};
+
+}  // namespace irmocap
