@@ -8,6 +8,7 @@ within 0.5 points of its figure alone, and no joint or model marker ever taken f
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +75,7 @@ def test_bad_actors_are_refused_with_a_sentence():
 def two_subjects():
     spec = importlib.util.spec_from_file_location("two_actors_real", BENCH)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
     spec.loader.exec_module(module)
     if not (module.EVAL / "labelling.py").is_file() or not all((module.REAL / t).is_file() for p in module.PAIR for t in p):
         pytest.skip(f"{module.SHARED} not present")
