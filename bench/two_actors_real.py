@@ -7,7 +7,7 @@ its true marker, where that marker was seen), once alone (a SkeletonFitter on it
 and ghosts) and once beside the other (a MultiActorFitter on both clouds, shuffled together).
 Also counts every joint or model marker of one actor taken from the other actor's markers.
 
-Usage: python bench/two_actors_real.py [--data ../shared/data/real] [--apart-mm 450]
+Usage: python bench/two_actors_real.py [--data ../shared/data/real] [--apart-mm 300]
 tests/python/test_multi_actor_fitter.py imports this module (the scene and the scorer).
 """
 from __future__ import annotations
@@ -65,7 +65,7 @@ def _rot_z(angle):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def make_scene(apart_mm=450.0, data=REAL):
+def make_scene(apart_mm=300.0, data=REAL):
     """Both walks over their common length; the second turned about the vertical to walk against
     the first and moved so that at the middle frame its centre is `apart_mm` beside the first's."""
     check_labelling, _, mocapdata = eval_modules()
@@ -205,7 +205,7 @@ def run_together(scene, frames):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--data", type=Path, default=REAL)
-    ap.add_argument("--apart-mm", type=float, default=450.0)
+    ap.add_argument("--apart-mm", type=float, default=300.0)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     scene = make_scene(a.apart_mm, a.data)

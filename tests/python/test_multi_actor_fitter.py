@@ -1,7 +1,7 @@
 """MultiActorFitter (issue 20): several actors in one volume, each with its own models and config.
 
 The real-data test places two walks of different subjects (bench/two_actors_real.py: the second
-turned to walk against the first and time-shifted so that they pass, centres 450 mm apart at the
+turned to walk against the first and time-shifted so that they pass, centres 300 mm apart at the
 closest) in one cloud and scores each actor with ../shared/eval/labelling.py's JOINT_TRUTH rule:
 within 0.5 points of its figure alone, and no joint or model marker ever taken from the other."""
 
@@ -80,7 +80,7 @@ def two_subjects():
     if not (module.EVAL / "labelling.py").is_file() or not all((module.REAL / t).is_file() for p in module.PAIR for t in p):
         pytest.skip(f"{module.SHARED} not present")
     pytest.importorskip("ezc3d")
-    return module, module.make_scene(apart_mm=450.0)
+    return module, module.make_scene(apart_mm=300.0)
 
 
 @pytest.mark.parametrize("condition", ["clean", "hide10+5ghosts"])

@@ -119,6 +119,8 @@ TEST(MultiActorFitter, AnActorWithoutItsMarkersDoesNotTakeTheOthers) {
     std::vector<Vec3d> only_a(scene.points.begin() + static_cast<std::ptrdiff_t>(scene.first_of_a), scene.points.end());
     fitter.Fit(only_a, static_cast<uint64_t>(i));
     EXPECT_EQ(fitter.fit(0).status, FitStatus::kFitted) << "frame " << i;
+    EXPECT_NE(fitter.fit(1).status, FitStatus::kFitted) << "frame " << i;
+    for (const ModelMatch& match : fitter.matches(1)) EXPECT_FALSE(match.HasPose()) << "frame " << i;
     for (const int32_t owner : fitter.owner_of_point()) EXPECT_NE(owner, 1) << "frame " << i;
   }
 }
