@@ -52,6 +52,8 @@ int MultiActorFitter::ActorIndex(const std::string& name) const {
 
 void MultiActorFitter::Reset() {
   for (SkeletonFitter& fitter : fitters_) fitter.Reset();
+  last_taken_.clear();
+  last_taken_owner_.clear();
   for (size_t a = 0; a < fits_.size(); ++a) {
     fits_[a] = SkeletonFit{};
     matches_[a].clear();
@@ -83,15 +85,45 @@ void MultiActorFitter::Take(size_t actor, int32_t point) {
   if (point >= 0) owner_[static_cast<size_t>(point)] = static_cast<int32_t>(actor);
 }
 
+void MultiActorFitter::Reserve(std::span<const Vec3d> points) {
+  reserved_.assign(points.size(), -1);
+  for (size_t i = 0; i < points.size(); ++i) {
+    double best_mm2 = kReserveRadiusMm * kReserveRadiusMm;
+    for (size_t t = 0; t < last_taken_.size(); ++t) {
+      const Vec3d d = points[i] - last_taken_[t];
+      const double d2 = glm::dot(d, d);
+      if (d2 < best_mm2) {
+        best_mm2 = d2;
+        reserved_[i] = last_taken_owner_[t];
+      }
+    }
+  }
+}
+
+void MultiActorFitter::RememberTaken(std::span<const Vec3d> points) {
+  last_taken_.clear();
+  last_taken_owner_.clear();
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (owner_[i] < 0) continue;
+    last_taken_.push_back(points[i]);
+    last_taken_owner_.push_back(owner_[i]);
+  }
+}
+
 void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
+  if (frame_index <= last_frame_ || frame_index > last_frame_ + 1) {
+    last_taken_.clear();  // not the next frame: the last frame's points say nothing about this one
+    last_taken_owner_.clear();
+  }
   last_frame_ = frame_index;
   ChooseOrder();
   owner_.assign(points.size(), -1);
+  Reserve(points);
   for (const size_t actor : order_) {
     offered_.clear();
     point_of_offered_.clear();
     for (size_t i = 0; i < points.size(); ++i) {
-      if (owner_[i] >= 0) continue;
+      if (owner_[i] >= 0 || (reserved_[i] >= 0 && reserved_[i] != static_cast<int32_t>(actor))) continue;
       offered_.push_back(points[i]);
       point_of_offered_.push_back(static_cast<int32_t>(i));
     }
@@ -114,6 +146,7 @@ void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) 
     for (const int32_t p : fit.point_of_joint) Take(actor, p);
     for (const int32_t p : fit.wrist_band_partner) Take(actor, p);
   }
+  RememberTaken(points);
 }
 
 }  // namespace irmocap

@@ -8,6 +8,11 @@
 // actor keeps its markers before one that is searching afresh could take them for its own);
 // ties and actors not fitted keep their declared order. Deterministic.
 //
+// Continuity across actors: a point whose nearest point taken in the last frame (within
+// kReserveRadiusMm) was another actor's is offered to that actor only. Where two actors' knees
+// pass each other, the actor fitted first would otherwise take the other's knee while its own is
+// hidden, and both would keep the swapped markers from then on.
+//
 // Not thread-safe; one per stream. No allocation per frame after warm-up.
 #include <cstdint>
 #include <span>
@@ -57,7 +62,11 @@ class MultiActorFitter {
   void Reset();
 
  private:
+  // A frame's marker motion at 100 frames/s (a foot in swing: up to 5 m/s).
+  static constexpr double kReserveRadiusMm = 50.0;
   void ChooseOrder();
+  void Reserve(std::span<const Vec3d> points);
+  void RememberTaken(std::span<const Vec3d> points);
   void Take(size_t actor, int32_t point);
 
   std::vector<std::string> names_;
@@ -71,6 +80,9 @@ class MultiActorFitter {
   std::vector<size_t> order_;
   std::vector<int> rank_;          // per actor: its priority this frame (higher first)
   std::vector<int32_t> owner_;     // per point
+  std::vector<int32_t> reserved_;  // per point: the actor whose last-frame point is nearest, or -1
+  std::vector<Vec3d> last_taken_;  // the points taken in the last frame
+  std::vector<int32_t> last_taken_owner_;
   std::vector<Vec3d> offered_;     // the points not yet taken
   std::vector<int32_t> point_of_offered_;  // offered_[i] is points[point_of_offered_[i]]
 };
