@@ -103,10 +103,24 @@ void MultiActorFitter::Reserve(std::span<const Vec3d> points) {
 void MultiActorFitter::RememberTaken(std::span<const Vec3d> points) {
   last_taken_.clear();
   last_taken_owner_.clear();
-  for (size_t i = 0; i < points.size(); ++i) {
-    if (owner_[i] < 0) continue;
-    last_taken_.push_back(points[i]);
-    last_taken_owner_.push_back(owner_[i]);
+  auto remember = [&](const Vec3d& position, size_t actor) {
+    last_taken_.push_back(position);
+    last_taken_owner_.push_back(static_cast<int32_t>(actor));
+  };
+  for (size_t i = 0; i < points.size(); ++i)
+    if (owner_[i] >= 0) remember(points[i], static_cast<size_t>(owner_[i]));
+  // Where an actor's hidden markers are thought to be: a marker hidden for a frame or two is still
+  // the actor's when it shows again beside another actor's.
+  for (size_t actor = 0; actor < fits_.size(); ++actor) {
+    const SkeletonFit& fit = fits_[actor];
+    if (fit.status != FitStatus::kFitted) continue;
+    for (size_t j = 0; j < kNumJoints; ++j)
+      if (fit.predicted[j] && fit.point_of_joint[j] < 0)
+        if (const auto position = fit.skeleton.Get(static_cast<Joint>(j))) remember(*position, actor);
+    for (const ModelMatch& match : matches_[actor])
+      if (match.HasPose())
+        for (size_t m = 0; m < match.point_of_marker.size(); ++m)
+          if (match.point_of_marker[m] < 0 && m < match.marker_in_world.size()) remember(match.marker_in_world[m], actor);
   }
 }
 

@@ -8,8 +8,9 @@
 // actor keeps its markers before one that is searching afresh could take them for its own);
 // ties and actors not fitted keep their declared order. Deterministic.
 //
-// Continuity across actors: a point whose nearest point taken in the last frame (within
-// kReserveRadiusMm) was another actor's is offered to that actor only. Where two actors' knees
+// Continuity across actors: a point whose nearest last-frame marker (within kReserveRadiusMm: the
+// points taken, and where the fits put hidden limb and model markers) was another actor's is
+// offered to that actor only. Where two actors' knees
 // pass each other, the actor fitted first would otherwise take the other's knee while its own is
 // hidden, and both would keep the swapped markers from then on.
 //
@@ -81,7 +82,7 @@ class MultiActorFitter {
   std::vector<int> rank_;          // per actor: its priority this frame (higher first)
   std::vector<int32_t> owner_;     // per point
   std::vector<int32_t> reserved_;  // per point: the actor whose last-frame point is nearest, or -1
-  std::vector<Vec3d> last_taken_;  // the points taken in the last frame
+  std::vector<Vec3d> last_taken_;  // the last frame's markers: taken, and hidden ones as fitted
   std::vector<int32_t> last_taken_owner_;
   std::vector<Vec3d> offered_;     // the points not yet taken
   std::vector<int32_t> point_of_offered_;  // offered_[i] is points[point_of_offered_[i]]
