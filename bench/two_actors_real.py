@@ -7,7 +7,8 @@ its true marker, where that marker was seen), once alone (a SkeletonFitter on it
 and ghosts) and once beside the other (a MultiActorFitter on both clouds, shuffled together).
 Also counts every joint or model marker of one actor taken from the other actor's markers.
 
-Usage: python bench/two_actors_real.py [--data ../shared/data/real] [--apart-mm 300]
+Usage: python bench/two_actors_real.py [--data ../shared/data/real] [--apart-mm 300] [--seed 0] [--repeats 3]
+Times are from Python (fit() with its array conversion), per frame the fastest of --repeats runs.
 tests/python/test_multi_actor_fitter.py imports this module (the scene and the scorer).
 """
 from __future__ import annotations
@@ -207,18 +208,23 @@ def main():
     ap.add_argument("--data", type=Path, default=REAL)
     ap.add_argument("--apart-mm", type=float, default=300.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="runs per configuration; a frame's time is its fastest run (the fit is deterministic: "
+                         "the slower runs are the machine's other work)")
     a = ap.parse_args()
     scene = make_scene(a.apart_mm, a.data)
     print(f"{scene.frames} frames; centres at the closest {scene.closest_centre_mm:.0f} mm apart, "
           f"closest markers {scene.closest_marker_mm:.0f} mm")
     for cond, hide, ghosts in CONDITIONS:
         frames = perturbed_frames(scene, hide, ghosts, a.seed)
-        together = run_together(scene, frames)
-        us = 1e6 * np.asarray(together[0].times_s)
+        runs = [run_together(scene, frames) for _ in range(a.repeats)]
+        together = runs[0]
+        us = 1e6 * np.min([r[0].times_s for r in runs], axis=0)
         singles_us = []
         for i, s in enumerate(scene.subjects):
-            alone = run_single(scene, frames, i)
-            singles_us.append(1e6 * np.asarray(alone.times_s))
+            alone_runs = [run_single(scene, frames, i) for _ in range(a.repeats)]
+            alone = alone_runs[0]
+            singles_us.append(1e6 * np.min([r.times_s for r in alone_runs], axis=0))
             print(f"{cond} {s.name}: limb accuracy alone {alone.limb_accuracy:.4f}, beside the other "
                   f"{together[i].limb_accuracy:.4f}, joints/markers from the other {together[i].foreign}")
         for i, s in enumerate(scene.subjects):
