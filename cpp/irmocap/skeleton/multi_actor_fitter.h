@@ -40,7 +40,8 @@ class MultiActorFitter {
   explicit MultiActorFitter(std::vector<ActorSpec> actors, ModelRecognizerOptions recognizer = {});
 
   // Fits every actor to `points` (world mm). Results by actor index (declared order), with point
-  // indices into `points`.
+  // indices into `points`. Use consecutive frame indices: after a gap (or out of order) the last
+  // frame's markers reserve nothing.
   void Fit(std::span<const Vec3d> points, uint64_t frame_index);
 
   size_t size() const { return fitters_.size(); }
