@@ -178,10 +178,32 @@ void BindEngine(py::module_& m) {
       }, "indices into markers3d of the markers no model claims")
       .def_property_readonly("skeleton", [](const FrameContext& fc) -> py::object {
         return fc.has_skeleton ? py::cast(fc.skeleton.skeleton) : py::none();
-      }, "the actor's Skeleton (fc.skeleton['l_wrist'], .is_complete), or None without an actor")
+      }, "the actor's Skeleton (fc.skeleton['l_wrist'], .is_complete), or None without an actor; with several\n"
+         "actors (Session(actors=...)) the first actor's")
       .def_property_readonly("skeleton_fit", [](const FrameContext& fc) -> py::object {
         return fc.has_skeleton ? py::cast(fc.skeleton) : py::none();
-      }, "the SkeletonFit: status, which marker became which joint, ...")
+      }, "the SkeletonFit: status, which marker became which joint, ...; with several actors the first actor's")
+      .def_property_readonly("skeletons", [](const FrameContext& fc) {
+        py::dict d;
+        if (fc.actor_names) {
+          for (size_t a = 0; a < fc.skeletons.size() && a < fc.actor_names->size(); ++a)
+            d[py::str((*fc.actor_names)[a])] = fc.skeletons[a].skeleton;
+        } else if (fc.has_skeleton) {
+          d["actor"] = fc.skeleton.skeleton;
+        }
+        return d;
+      }, "{actor name: Skeleton} in the actors' order (Session(actors=...)); a session of one actor given by\n"
+         "mocap= has one, named 'actor'; empty without an actor")
+      .def_property_readonly("skeleton_fits", [](const FrameContext& fc) {
+        py::dict d;
+        if (fc.actor_names) {
+          for (size_t a = 0; a < fc.skeletons.size() && a < fc.actor_names->size(); ++a)
+            d[py::str((*fc.actor_names)[a])] = fc.skeletons[a];
+        } else if (fc.has_skeleton) {
+          d["actor"] = fc.skeleton;
+        }
+        return d;
+      }, "{actor name: SkeletonFit}, as skeletons; point indices refer to markers3d, none in two actors' fits")
       .def_property_readonly("timings_ms", [](const FrameContext& fc) {
         py::dict d;
         for (size_t i = 0; i < fc.module_ns.size(); ++i) {
@@ -333,7 +355,7 @@ void BindEngine(py::module_& m) {
                        const BlobDetectorOptions& detector, const ReconstructorOptions& reconstructor,
                        const py::object& filter, size_t callback_queue, size_t iteration_queue,
                        const SourceOptions& source_options, const py::object& models, const py::object& mocap,
-                       bool allow_nominal_rig, bool predict, bool watch_drift) {
+                       bool allow_nominal_rig, bool predict, bool watch_drift, const py::object& actors) {
              SessionOptions options;
              options.allow_nominal_rig = allow_nominal_rig;
              // models: a models.toml path or a list of RigidModel; mocap: a .mocap path or a MocapConfig.
@@ -353,6 +375,43 @@ void BindEngine(py::module_& m) {
                  options.mocap = path(mocap);
                } else {
                  throw py::type_error("mocap must be a .mocap path or a MocapConfig");
+               }
+             }
+             if (!actors.is_none()) {
+               // [(name, models, mocap), ...] or {name: (models, mocap)}, each as for models= and mocap=.
+               std::vector<std::pair<py::object, py::object>> items;  // name, (models, mocap)
+               if (py::isinstance<py::dict>(actors)) {
+                 for (const auto& [name, value] : actors.cast<py::dict>())
+                   items.emplace_back(py::reinterpret_borrow<py::object>(name), py::reinterpret_borrow<py::object>(value));
+               } else {
+                 for (const auto& item : actors) {
+                   const auto triple = py::reinterpret_borrow<py::sequence>(item);
+                   if (py::isinstance<py::str>(item) || triple.size() != 3)
+                     throw py::type_error("actors: give each actor as (name, models, mocap)");
+                   items.emplace_back(triple[0], py::make_tuple(triple[1], triple[2]));
+                 }
+               }
+               for (const auto& [name, pair_object] : items) {
+                 const auto pair = py::reinterpret_borrow<py::sequence>(pair_object);
+                 if (!py::isinstance<py::str>(name)) throw py::type_error("actors: an actor's name must be a str");
+                 if (py::isinstance<py::str>(pair_object) || pair.size() != 2)
+                   throw py::type_error("actors: give each actor as name: (models, mocap)");
+                 SessionActor actor;
+                 actor.name = name.cast<std::string>();
+                 const py::object actor_models = pair[0], actor_mocap = pair[1];
+                 if (is_path(actor_models)) {
+                   actor.models = path(actor_models);
+                 } else {
+                   actor.rigid_models = actor_models.cast<std::vector<RigidModel>>();
+                 }
+                 if (py::isinstance<MocapConfig>(actor_mocap)) {
+                   actor.mocap_config = actor_mocap.cast<MocapConfig>();
+                 } else if (is_path(actor_mocap)) {
+                   actor.mocap = path(actor_mocap);
+                 } else {
+                   throw py::type_error("actors: actor '" + actor.name + "': mocap must be a .mocap path or a MocapConfig");
+                 }
+                 options.actors.push_back(std::move(actor));
                }
              }
              options.source = source;
@@ -379,11 +438,15 @@ void BindEngine(py::module_& m) {
            py::arg("filter") = py::none(), py::arg("callback_queue") = 8, py::arg("iteration_queue") = 4,
            py::arg("source_options") = SourceOptions{}, py::arg("models") = py::none(), py::arg("mocap") = py::none(),
            py::arg("allow_nominal_rig") = false, py::arg("predict") = true, py::arg("watch_drift") = true,
+           py::arg("actors") = py::none(),
            "source: \"replay:<folder>\", \"v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]\" or\n"
            "\"synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]\".\n"
            "allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).\n"
            "models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.\n"
            "With models the frames carry fc.models; with models and mocap also fc.skeleton.\n"
+           "actors: several actors instead of models + mocap: [(name, models, mocap), ...] or {name: (models, mocap)};\n"
+           "every frame carries fc.skeletons[name] (fc.skeleton is the first actor's) and fc.models named\n"
+           "'name:model'; a marker one actor took is never in another's fit.\n"
            "predict: the previous frames' markers, projected into each camera, tell the detector how many markers a\n"
            "merged blob holds (False: every frame detected on its own).\n"
            "watch_drift: the 'drift' stage names a camera that moves during the take (camera_drift).")
@@ -493,6 +556,10 @@ void BindEngine(py::module_& m) {
       .def_property_readonly("nominal_fps", [](PySession& self) { return self.get().source().NominalFps(); },
                              "the source's frame rate (recorded, simulated or negotiated with the cameras)")
       .def_property_readonly("module_names", [](PySession& self) { return self.get().pipeline().ModuleNames(); })
+      .def_property_readonly("actor_names", [](PySession& self) {
+        const MultiActorModule* actors = self.get().multi_actor_module();
+        return actors ? actors->actor_names() : std::vector<std::string>{};
+      }, "the actors' names in their order (Session(actors=...)); empty otherwise")
       .def_property(
           "mocap_config",
           [](PySession& self) -> py::object {
@@ -501,6 +568,9 @@ void BindEngine(py::module_& m) {
           },
           [](PySession& self, const MocapConfig& config) {
             MocapModule* mocap = self.get().mocap_module();
+            if (!mocap && self.get().multi_actor_module())
+              throw py::value_error("a session of several actors takes each actor's configuration when opened "
+                                    "(actors=...); changing it while running is for one actor (mocap=...)");
             if (!mocap) throw py::value_error("this session has no actor: open it with models=... and mocap=...");
             mocap->SetConfig(config);
           },

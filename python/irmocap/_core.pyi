@@ -1531,12 +1531,24 @@ class FrameContext:
     @property
     def skeleton(self) -> typing.Any:
         """
-        the actor's Skeleton (fc.skeleton['l_wrist'], .is_complete), or None without an actor
+        the actor's Skeleton (fc.skeleton['l_wrist'], .is_complete), or None without an actor; with several
+        actors (Session(actors=...)) the first actor's
         """
     @property
     def skeleton_fit(self) -> typing.Any:
         """
-        the SkeletonFit: status, which marker became which joint, ...
+        the SkeletonFit: status, which marker became which joint, ...; with several actors the first actor's
+        """
+    @property
+    def skeleton_fits(self) -> dict:
+        """
+        {actor name: SkeletonFit}, as skeletons; point indices refer to markers3d, none in two actors' fits
+        """
+    @property
+    def skeletons(self) -> dict:
+        """
+        {actor name: Skeleton} in the actors' order (Session(actors=...)); a session of one actor given by
+        mocap= has one, named 'actor'; empty without an actor
         """
     @property
     def timestamps_ns(self) -> numpy.typing.NDArray[numpy.int64]:
@@ -1637,13 +1649,16 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True, watch_drift: bool = True) -> None:
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True, watch_drift: bool = True, actors: typing.Any = None) -> None:
         """
         source: "replay:<folder>", "v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]" or
         "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]".
         allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).
         models: models.toml (path) or [RigidModel]; mocap: the actor, a .mocap path or a MocapConfig.
         With models the frames carry fc.models; with models and mocap also fc.skeleton.
+        actors: several actors instead of models + mocap: [(name, models, mocap), ...] or {name: (models, mocap)};
+        every frame carries fc.skeletons[name] (fc.skeleton is the first actor's) and fc.models named
+        'name:model'; a marker one actor took is never in another's fit.
         """
     def __iter__(self) -> Session:
         ...
@@ -1718,6 +1733,11 @@ class Session:
     @mocap_config.setter
     def mocap_config(self, arg1: MocapConfig) -> None:
         ...
+    @property
+    def actor_names(self) -> list[str]:
+        """
+        the actors' names in their order (Session(actors=...)); empty otherwise
+        """
     @property
     def module_names(self) -> list[str]:
         ...

@@ -38,6 +38,7 @@ target_include_directories(test_reconstruct_camera_drift PRIVATE ${CMAKE_CURRENT
 irmocap_add_test(calibrate intrinsics DEPS opencv_core opencv_imgproc)
 irmocap_add_test(engine session)
 irmocap_add_test(engine mocap_module)
+irmocap_add_test(engine multi_actor_session)
 irmocap_add_test(engine raw_capture)
 irmocap_add_test(engine record_module)
 irmocap_add_test(engine source_registry)
@@ -73,7 +74,7 @@ irmocap_add_test(calibrate calibration_report DEPS opencv_core opencv_imgcodecs)
 irmocap_add_test(calibrate reference_frame DEPS irmocap_source)
 irmocap_add_test(calibrate upright_world DEPS irmocap_source)
 foreach(t test_skeleton_skeleton_fitter test_skeleton_multi_actor_fitter test_source_synthetic test_source_v4l2_source test_source_recorder test_engine_record_module test_source_replay_source test_detect_blob_detector test_detect_blob_splitter test_detect_static_mask test_detect_image_filter
-          test_reconstruct_reconstructor test_reconstruct_marker_continuation test_engine_session test_engine_mocap_module
+          test_reconstruct_reconstructor test_reconstruct_marker_continuation test_engine_session test_engine_mocap_module test_engine_multi_actor_session
           test_engine_source_registry)
   target_include_directories(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 endforeach()

@@ -202,4 +202,49 @@ void MocapModule::Process(FrameContext& frame) {
   frame.has_skeleton = true;
 }
 
+namespace {
+
+std::vector<std::string> ActorNamesOf(const std::vector<ActorSpec>& actors) {
+  std::vector<std::string> names;
+  for (const ActorSpec& actor : actors) names.push_back(actor.name);
+  return names;
+}
+
+std::vector<RigidModel> ActorPrefixedModels(const std::vector<ActorSpec>& actors) {
+  std::vector<RigidModel> models;
+  for (const ActorSpec& actor : actors)
+    for (RigidModel model : actor.models) {
+      model.name = actor.name + ":" + model.name;
+      models.push_back(std::move(model));
+    }
+  return models;
+}
+
+}  // namespace
+
+MultiActorModule::MultiActorModule(std::vector<ActorSpec> actors, ModelRecognizerOptions options)
+    : names_(ActorNamesOf(actors)), models_(ActorPrefixedModels(actors)), fitter_(std::move(actors), options) {
+  points_.reserve(256);
+}
+
+void MultiActorModule::Process(FrameContext& frame) {
+  CopyPositions(frame.reconstruction, &points_);
+  fitter_.Fit(points_, frame.index);
+  frame.skeletons.resize(fitter_.size());  // the same size every frame: allocates once per context
+  size_t num_models = 0;
+  for (size_t a = 0; a < fitter_.size(); ++a) {
+    frame.skeletons[a] = fitter_.fit(a);
+    num_models += fitter_.matches(a).size();
+  }
+  frame.models.resize(num_models);
+  size_t m = 0;
+  for (size_t a = 0; a < fitter_.size(); ++a)
+    for (const ModelMatch& match : fitter_.matches(a)) frame.models[m++] = match;  // keeps the storage
+  frame.model_definitions = &models_;
+  frame.actor_names = &names_;
+  frame.skeleton = frame.skeletons.front();
+  frame.has_skeleton = true;
+  UnclaimedMarkers(points_.size(), frame.models, &frame.free_markers);
+}
+
 }  // namespace irmocap

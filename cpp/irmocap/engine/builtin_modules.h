@@ -9,6 +9,7 @@
 #include "irmocap/reconstruct/marker_continuation.h"
 #include "irmocap/reconstruct/marker_predictor.h"
 #include "irmocap/reconstruct/reconstructor.h"
+#include "irmocap/skeleton/multi_actor_fitter.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/track/model_recognizer.h"
 
@@ -103,6 +104,30 @@ class MocapModule : public Module {
   mutable std::mutex config_mutex_;
   std::optional<MocapConfig> pending_;
   MocapConfig current_;
+  std::vector<Vec3d> points_;
+};
+
+// Several actors (SessionOptions::actors; issue 20): every actor's skeleton every frame with a
+// MultiActorFitter (each actor recognizes its own models; a marker one actor took is not offered
+// to another). Sets frame.skeletons (by actor, declared order), frame.actor_names,
+// frame.skeleton (the first actor's, for the outputs that know one actor), frame.models (every
+// actor's models, actor after actor, named "<actor>:<model>" as Vicon names a subject's
+// segments) and frame.free_markers. No allocation per frame after warm-up.
+class MultiActorModule : public Module {
+ public:
+  explicit MultiActorModule(std::vector<ActorSpec> actors, ModelRecognizerOptions options = {});
+  std::string Name() const override { return "mocap"; }
+  void Reset() override { fitter_.Reset(); }
+  void Process(FrameContext& frame) override;
+  const std::vector<std::string>& actor_names() const { return names_; }
+  // Every actor's models, prefixed with its name, in the order of frame.models.
+  const std::vector<RigidModel>& models() const { return models_; }
+  const MultiActorFitter& fitter() const { return fitter_; }
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<RigidModel> models_;
+  MultiActorFitter fitter_;
   std::vector<Vec3d> points_;
 };
 

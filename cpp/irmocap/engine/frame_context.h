@@ -42,8 +42,14 @@ struct FrameContext {
   // Indices of the 3D markers no model claims (the limb search's candidates).
   std::vector<int32_t> free_markers;
   // The skeleton (the "mocap" stage); has_skeleton is false without an actor configuration.
+  // With several actors (SessionOptions::actors) this is the first actor's.
   bool has_skeleton = false;
   SkeletonFit skeleton;
+  // Several actors (SessionOptions::actors): every actor's fit, in the order of *actor_names
+  // (the declared order); point indices refer to reconstruction.markers, and no point is in two
+  // actors' fits. Empty (actor_names null) in a session of one actor given by `mocap`.
+  std::vector<SkeletonFit> skeletons;
+  const std::vector<std::string>* actor_names = nullptr;
   std::vector<int64_t> module_ns;                 // per pipeline module, same order as Pipeline::ModuleNames()
   const std::vector<std::string>* module_names = nullptr;
   int64_t pipeline_ns = 0;       // all modules

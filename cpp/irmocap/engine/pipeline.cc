@@ -19,6 +19,7 @@ void FrameContext::Reset(size_t num_cameras, size_t num_modules) {
   model_definitions = nullptr;  // the stage that recognizes the models sets it again
   free_markers.clear();
   has_skeleton = false;
+  actor_names = nullptr;  // skeletons keep their storage; the multi-actor stage overwrites them
   module_ns.assign(num_modules, 0);
   pipeline_ns = 0;
   delivered_host_ns = processed_host_ns = 0;

@@ -58,6 +58,17 @@ void SessionOptions::Check() const {
   const bool has_actor = !mocap.empty() || mocap_config.has_value();
   IRMOCAP_THROW_CHECK(has_models || !has_actor)
       << "SessionOptions: an actor (.mocap) needs the rigid models too: set models = \"models.toml\"";
+  IRMOCAP_THROW_CHECK(actors.empty() || (!has_models && !has_actor))
+      << "SessionOptions: give either actors or models + mocap, not both (each actor has its own models)";
+  for (size_t a = 0; a < actors.size(); ++a) {
+    const SessionActor& actor = actors[a];
+    const std::string what = actor.name.empty() ? "actor " + std::to_string(a) : "actor '" + actor.name + "'";
+    IRMOCAP_THROW_CHECK(!actor.name.empty()) << "SessionOptions: " << what << " has no name; name every actor";
+    IRMOCAP_THROW_CHECK(!actor.models.empty() || !actor.rigid_models.empty())
+        << "SessionOptions: " << what << " has no models: give its models.toml";
+    IRMOCAP_THROW_CHECK(!actor.mocap.empty() || actor.mocap_config.has_value())
+        << "SessionOptions: " << what << " has no .mocap: give its actor configuration";
+  }
 }
 
 std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOptions& options) {
@@ -109,6 +120,17 @@ void Session::Init() {
   if (rig_.size() >= 2 && options_.watch_drift) {
     drift_ = std::make_shared<DriftModule>(options_.drift);
     pipeline_.Add(drift_);
+  }
+  if (!options_.actors.empty()) {
+    IRMOCAP_THROW_CHECK(rig_.size() >= 2) << "Session: actors need 3D markers, i.e. at least 2 cameras";
+    std::vector<ActorSpec> actors;
+    for (const SessionActor& actor : options_.actors) {
+      ActorSpec spec{actor.name, actor.models.empty() ? actor.rigid_models : LoadModels(actor.models),
+                     actor.mocap.empty() ? *actor.mocap_config : MocapConfig::Load(actor.mocap)};
+      actors.push_back(std::move(spec));
+    }
+    actors_ = std::make_shared<MultiActorModule>(std::move(actors), options_.recognizer);
+    pipeline_.Add(actors_);
   }
   std::vector<RigidModel> models = options_.models.empty() ? options_.rigid_models : LoadModels(options_.models);
   if (!models.empty()) {

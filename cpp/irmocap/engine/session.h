@@ -32,6 +32,15 @@
 
 namespace irmocap {
 
+// One of several actors in a session (SessionOptions::actors): its own models and .mocap.
+struct SessionActor {
+  std::string name;
+  std::string models;                   // models.toml, or the models given directly (used when empty)
+  std::vector<RigidModel> rigid_models;
+  std::string mocap;                    // the actor's .mocap, or a configuration given directly
+  std::optional<MocapConfig> mocap_config;
+};
+
 struct SessionOptions {
   std::string rig;     // rig.toml; empty: the replayed session's (or the synthetic source's) own rig
   // "replay:<session folder>" (a plain folder path works too), "aravis:<id>,<id>[?...]"
@@ -64,6 +73,9 @@ struct SessionOptions {
   // fits a skeleton every frame; without, the models alone are tracked.
   std::string mocap;
   std::optional<MocapConfig> mocap_config;
+  // Several actors (instead of models + mocap): each actor's skeleton every frame
+  // (MultiActorModule, the "mocap" stage): frame.skeletons by actor, frame.skeleton the first's.
+  std::vector<SessionActor> actors;
   ModelRecognizerOptions recognizer;
   size_t iteration_queue = 4;  // frames waiting for Next()
   size_t callback_queue = 8;   // frames waiting for callbacks (then the oldest is dropped)
@@ -129,6 +141,8 @@ class Session {
   DetectModule& detect_module() { return *detect_; }
   // The MoCap module when the session has models and an actor (else nullptr): live configuration.
   MocapModule* mocap_module() { return mocap_.get(); }
+  // The actors' stage when the session has SessionOptions::actors (else nullptr).
+  const MultiActorModule* multi_actor_module() const { return actors_.get(); }
   TrackModule* track_module() { return track_.get(); }
   // The drift stage (nullptr: fewer than 2 cameras or watch_drift off): each camera's health.
   const DriftModule* drift_module() const { return drift_.get(); }
@@ -154,6 +168,7 @@ class Session {
   std::shared_ptr<DetectModule> detect_;
   std::shared_ptr<TrackModule> track_;
   std::shared_ptr<MocapModule> mocap_;
+  std::shared_ptr<MultiActorModule> actors_;
   std::shared_ptr<DriftModule> drift_;
   std::vector<SharedFrameCallback> callbacks_;
   bool iterate_ = false;

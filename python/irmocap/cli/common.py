@@ -112,10 +112,33 @@ def table(title: str, columns: list[str]) -> Table:
     return t
 
 
+def parse_actor_options(ctx, param, values: tuple[str, ...]) -> tuple[tuple[str, Path, Path], ...]:
+    """--actor NAME=models.toml,actor.mocap (repeated): (name, models, mocap) per actor, in order.
+    A malformed one is a bad option (exit 2) with one sentence saying what is wrong."""
+    actors = []
+    for text in values:
+        name, equals, files = text.partition("=")
+        parts = files.split(",")
+        if not equals or not name.strip() or len(parts) != 2 or not all(part.strip() for part in parts):
+            raise click.BadParameter(f"'{text}' is not NAME=models.toml,actor.mocap (e.g. alice=alice/models.toml,"
+                                     "alice/actor.mocap)", ctx=ctx, param=param)
+        name = name.strip()
+        if any(name == known for known, _, _ in actors):
+            raise click.BadParameter(f"two actors are called '{name}'; give each --actor its own name", ctx=ctx,
+                                     param=param)
+        actors.append((name, Path(parts[0].strip()), Path(parts[1].strip())))
+    return tuple(actors)
+
+
 def session_options(command: Callable) -> Callable:
     """SESSION (a recorded session folder) and the actor files every replaying command takes."""
     command = click.option("--rig", "rig", type=click.Path(path_type=Path), default=None,
                            help="rig.toml to use instead of the session's own.")(command)
+    command = click.option("--actor", "actors", multiple=True, metavar="NAME=MODELS,MOCAP",
+                           callback=parse_actor_options,
+                           help="One of several actors: NAME=models.toml,actor.mocap (repeat for each; instead of "
+                                "--models and --mocap). Fits every actor's skeleton; a marker one actor took is "
+                                "never another's.")(command)
     command = click.option("--mocap", type=click.Path(path_type=Path), default=None,
                            help="The actor's .mocap configuration (needs --models): fits the skeleton.")(command)
     command = click.option("--models", type=click.Path(path_type=Path), default=None,
@@ -134,9 +157,11 @@ def check_session_folder(session: Path, what: str = "the folder that `irmocap re
         raise click.ClickException(f"{session} is a folder without session.toml, not a recorded session: give {what}")
 
 
-def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, **options) -> _core.Session:
+def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Path | None,
+                 actors: tuple[tuple[str, Path, Path], ...] = (), **options) -> _core.Session:
     """A replay Session with checks that name the missing file and what to do. SESSION may also be camera
-    nodes on DDS ("dds:domain=N?cameras=cam0,cam1", `irmocap node`): live, with the rig from --rig."""
+    nodes on DDS ("dds:domain=N?cameras=cam0,cam1", `irmocap node`): live, with the rig from --rig.
+    `actors` (--actor): several actors, (name, models, mocap) each, instead of models + mocap."""
     if str(session).startswith("dds:"):
         if rig is None:
             raise click.UsageError("a dds: source (camera nodes) needs --rig rig.toml with the cameras' calibration")
@@ -149,7 +174,16 @@ def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Pa
             raise click.ClickException(f"{what} {path} does not exist")
     if mocap is not None and models is None:
         raise click.UsageError("--mocap needs --models (the actor's rigid models)")
+    if actors and (models is not None or mocap is not None):
+        raise click.UsageError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both")
+    for name, actor_models, actor_mocap in actors:
+        for path, what in ((actor_models, "models"), (actor_mocap, ".mocap")):
+            if not path.is_file():
+                raise click.ClickException(f"--actor {name}: its {what} {path} does not exist")
     source = str(session) if str(session).startswith("dds:") else f"replay:{session}"
+    if actors:
+        return _core.Session(source=source, actors=[(name, m, c) for name, m, c in actors], rig=str(rig or ""),
+                             **options)
     return _core.Session(source=source, models=models, mocap=mocap, rig=str(rig or ""), **options)
 
 

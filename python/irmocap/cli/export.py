@@ -24,16 +24,18 @@ def session_fps(session: Path) -> float:
 
 
 class BvhCollector:
-    """Joints and rotations of every frame, written as one BVH at the end (its header holds the offsets)."""
+    """Joints and rotations of every frame, written as one BVH at the end (its header holds the offsets).
+    `actor`: the skeleton of that actor (a session of several, --actor); None: the session's one."""
 
-    def __init__(self) -> None:
+    def __init__(self, actor: str | None = None) -> None:
+        self.actor = actor
         self.joints: list[np.ndarray] = []
         self.rotations: list[np.ndarray] = []
 
     def add(self, fc) -> None:
-        fit = fc.skeleton_fit
+        fit = fc.skeleton_fit if self.actor is None else fc.skeleton_fits.get(self.actor)
         nan = np.full((20, 3), np.nan)
-        self.joints.append(fc.skeleton.positions_mm if fit is not None else nan)
+        self.joints.append(fit.skeleton.positions_mm if fit is not None else nan)
         self.rotations.append(fit.rotations if fit is not None else np.full((20, 3, 3), np.nan))
 
 
@@ -46,12 +48,15 @@ class BvhCollector:
 @click.option("--overwrite", is_flag=True, help="Replace existing files.")
 @min_complete_option
 @friendly_errors
-def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, outputs: tuple[Path, ...],
-           count: int | None, overwrite: bool, min_complete_pct: float | None) -> None:
+def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, actors: tuple,
+           outputs: tuple[Path, ...], count: int | None, overwrite: bool, min_complete_pct: float | None) -> None:
     """Replay SESSION and export the result: each --out file is written once, atomically.
 
     Skeleton outputs (TRC, CSM, BVH, RAW) need --models and --mocap; C3D needs --models (its model
     markers carry residuals and camera masks; joints are added with --mocap).
+
+    With --actor (repeated, several actors) each --out X.bvh is written once per actor, as
+    X_NAME.bvh with that actor's skeleton; the other formats hold one actor and are refused.
 
     The summary says how often each model was found and the skeleton fitted and complete, and
     warns when that is low (another actor's models, markers the cameras do not see). Frames
@@ -65,22 +70,30 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     \b
     Example:
       irmocap export takes/walk --models models.toml --mocap actor.mocap --out walk.c3d --out walk.bvh
+      irmocap export takes/duet --actor ann=ann.toml,ann.mocap --actor bo=bo.toml,bo.mocap --out duet.bvh
     """
     for out in outputs:
         if out.suffix.lower() not in FORMATS:
             raise click.BadParameter(f"{out}: unknown format '{out.suffix}'; use one of {', '.join(FORMATS)}",
                                      param_hint="--out")
-        if out.suffix.lower() != ".c3d" and mocap is None:
+        if actors and out.suffix.lower() != ".bvh":
+            raise click.UsageError(f"{out}: with --actor, export writes BVH (one file per actor) only so far; "
+                                   "write the other formats per actor with --models and --mocap")
+        if out.suffix.lower() != ".c3d" and mocap is None and not actors:
             raise click.UsageError(f"{out} holds the skeleton: give --models and --mocap")
         if out.suffix.lower() == ".c3d" and models is None:
             raise click.UsageError(f"{out}: C3D export needs --models (the labelled markers come from the models)")
-    require_skeleton_for_min_complete(min_complete_pct, mocap)
+    require_skeleton_for_min_complete(min_complete_pct, mocap or (actors[0][2] if actors else None))
+    actor_of: dict[Path, str | None] = {out: None for out in outputs}
+    if actors:  # X.bvh -> X_NAME.bvh per actor
+        actor_of = {out.with_name(f"{out.stem}_{name}{out.suffix}"): name for out in outputs for name, _, _ in actors}
+        outputs = tuple(actor_of)
     if len({out.resolve() for out in outputs}) != len(outputs):
         raise click.BadParameter("the same file is given twice", param_hint="--out")
     for out in outputs:
         check_output_writable(out, overwrite)
     fps = session_fps(session) if (session / "session.toml").is_file() else 100.0
-    with open_session(session, models, mocap, rig) as s:
+    with open_session(session, models, mocap, rig, actors) as s:
         frames = s.frame_count or 0
         modules, finishers, bvh, raw = [], [], [], None
         for out in outputs:
@@ -94,7 +107,7 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
                 modules.append(module)
                 finishers.append((out, module.finish, lambda m=module: m.status["frames_written"]))
             elif kind == ".bvh":
-                collector = BvhCollector()
+                collector = BvhCollector(actor_of[out])
                 bvh.append((out, collector))
                 finishers.append((out, lambda o=out, c=collector: _core.write_bvh(
                     o, np.stack(c.joints), np.stack(c.rotations), fps, overwrite=overwrite),
@@ -110,7 +123,7 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
                 finishers.append((out, lambda r=raw: _finish_raw(r), lambda r=raw: r.status["captured"]))
         for module in modules:
             s.add_module(module)
-        tally = QualityTally(has_skeleton=mocap is not None)
+        tally = QualityTally(has_skeleton=mocap is not None or bool(actors))
         done, started, interrupted = 0, time.perf_counter(), False
         try:
             with frames_progress("export") as progress:

@@ -38,6 +38,9 @@ class QualityTally:
         self.model_found: dict[str, int] = {name: 0 for name in model_names}
         self.fitted = 0
         self.complete = 0
+        # Several actors (--actor): per actor, frames fitted and complete (fitted/complete: the first's).
+        self.actor_fitted: dict[str, int] = {}
+        self.actor_complete: dict[str, int] = {}
 
     def add_frame(self, fc) -> None:
         """One frame of a session (a FrameContext)."""
@@ -48,6 +51,12 @@ class QualityTally:
         if fit is not None and fit.fitted:
             self.fitted += 1
             self.complete += int(fc.skeleton.is_complete)
+        fits = fc.skeleton_fits
+        if len(fits) > 1:
+            for name, actor_fit in fits.items():
+                self.actor_fitted[name] = self.actor_fitted.get(name, 0) + int(actor_fit.fitted)
+                self.actor_complete[name] = (self.actor_complete.get(name, 0) +
+                                             int(actor_fit.fitted and actor_fit.skeleton.is_complete))
 
     def add_trial(self, fit: dict, model_names: list[str]) -> None:
         """Frames fitted by SkeletonFitter.fit_trial (status 0 = fitted, joints NaN where unset)."""
@@ -77,7 +86,11 @@ class QualityTally:
         """The summary's rows: each model's found %, the skeleton's fitted and complete %."""
         for name in self.model_found:
             t.add_row(f"model {name} found", f"{self.found_pct(name):.1f} %")
-        if self.has_skeleton:
+        if self.actor_fitted:
+            for name in self.actor_fitted:
+                t.add_row(f"skeleton {name} fitted", f"{self._pct(self.actor_fitted[name]):.1f} %")
+                t.add_row(f"skeleton {name} complete (all 20 joints)", f"{self._pct(self.actor_complete[name]):.1f} %")
+        elif self.has_skeleton:
             t.add_row("skeleton fitted", f"{self.fitted_pct:.1f} %")
             t.add_row("skeleton complete (all 20 joints)", f"{self.complete_pct:.1f} %")
 

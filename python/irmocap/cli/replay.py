@@ -110,14 +110,16 @@ def add_mask_rows(t, rig) -> None:
 @click.option("--overwrite", is_flag=True, help="Replace the --rerun file if it exists.")
 @min_complete_option
 @friendly_errors
-def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, paced: bool, speed: float,
+def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, actors: tuple, paced: bool,
+           speed: float,
            max_frames: int | None, rerun_path: Path | None, rerun_images: bool, overwrite: bool,
            min_complete_pct: float | None) -> None:
     """Replay a recorded session: detection, reconstruction, models and skeleton, with a summary.
 
     SESSION is a folder with session.toml (what `irmocap record` writes), or camera nodes on DDS
     (dds:domain=N?cameras=cam0,cam1 with --rig; `irmocap node`). With --models the rigid models are
-    recognized; with --models and --mocap the skeleton is fitted as well.
+    recognized; with --models and --mocap the skeleton is fitted as well. With --actor (repeated) every
+    actor's skeleton is fitted, and the summary gives each actor's share of fitted and complete frames.
 
     With --rerun out.rrd the markers, models, skeleton, blobs and cameras of every frame go into a
     Rerun recording as well (open it with `rerun out.rrd`; install with pip install 'irmocap[rerun]').
@@ -131,15 +133,16 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     Examples:
       irmocap replay takes/walk --models actor/models.toml --mocap actor/actor.mocap
       irmocap replay takes/walk --models actor/models.toml --mocap actor/actor.mocap --rerun walk.rrd
+      irmocap replay takes/duet --actor ann=ann/models.toml,ann/actor.mocap --actor bo=bo/models.toml,bo/actor.mocap
     """
     if rerun_images and rerun_path is None:
         raise click.UsageError("--rerun-images needs --rerun FILE.rrd")
-    require_skeleton_for_min_complete(min_complete_pct, mocap)
+    require_skeleton_for_min_complete(min_complete_pct, mocap or (actors[0][2] if actors else None))
     if rerun_path is not None:
         check_output_writable(rerun_path, overwrite, "--rerun")
-    tally = ReplayTally(has_skeleton=mocap is not None)
+    tally = ReplayTally(has_skeleton=mocap is not None or bool(actors))
     interrupted = False
-    with open_session(session, models, mocap, rig, paced=paced, speed=speed) as s:
+    with open_session(session, models, mocap, rig, actors, paced=paced, speed=speed) as s:
         rerun_log = _open_rerun_log(rerun_path, s.rig, rerun_images, overwrite) if rerun_path else None
         total = s.frame_count if max_frames is None else min(max_frames, s.frame_count or max_frames)
         started = time.perf_counter()

@@ -48,7 +48,7 @@ def parse_endpoint(text: str) -> tuple[str, int]:
               help="Replay speed factor (the stream is paced at the recorded rate times this).")
 @min_complete_option
 @friendly_errors
-def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, vrpn_port: int | None,
+def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, actors: tuple, vrpn_port: int | None,
           vrpn_call_back: str, natnet: bool, natnet_unicast: bool, vmc_target: str | None, lsl: bool, host: str, loop: bool, seconds: float | None,
           speed: float, min_complete_pct: float | None) -> None:
     """Replay SESSION at its recorded rate and stream every frame to the chosen outputs.
@@ -60,6 +60,9 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     Example:
       irmocap serve takes/walk --models models.toml --mocap actor.mocap --vrpn 3883 --natnet --loop
     """
+    if actors:
+        raise click.UsageError("serve streams one actor so far (the streams describing several are to come): "
+                               "give --models and --mocap instead of --actor")
     if not (vrpn_port or natnet or natnet_unicast or vmc_target or lsl):
         raise click.UsageError("choose at least one output: --vrpn PORT, --natnet, --vmc HOST:PORT or --lsl")
     if models is None:

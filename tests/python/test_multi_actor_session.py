@@ -1,0 +1,202 @@
+"""Issue 20: several actors in one Session and on the CLI (--actor NAME=models.toml,actor.mocap).
+Two synthetic actors walk side by side, 1 m apart, rendered for the thesis' three cameras and
+replayed: each actor's skeleton on its own markers, no marker in both, one BVH per actor."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bvhio
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import irmocap
+from irmocap import simulate
+from irmocap.cli import main
+
+FPS = 60.0
+FRAMES = 40
+APART_MM = 1000.0
+UNIT_MM = 10.0  # BVH files are in centimetres
+# Actor "b" wears its vest with the marker "back" 45 mm lower than "a"'s (two people's suits are
+# never laid out alike), so the first frame can tell the two apart.
+VEST_BACK_SHIFT_MM = np.array([0.0, 0.0, -45.0])
+
+
+def models_of_b(actor: irmocap.SyntheticActor) -> list:
+    models = actor.models()
+    vest = models[1]
+    markers = vest.markers_mm.copy()
+    markers[vest.marker_names.index("back")] += VEST_BACK_SHIFT_MM
+    models[1] = irmocap.RigidModel(vest.name, markers, vest.tolerance_mm, vest.position_marker, vest.marker_names,
+                                   vest.max_tilt_deg, vest.marker_slack_mm, vest.skin_drift_mm)
+    return models
+
+
+def shift_back_of_b(markers_mm: np.ndarray, labels: list[str], vest_model) -> np.ndarray:
+    """b's "back" marker where b's vest model has it: the vest's pose from its other markers (Kabsch)."""
+    names = vest_model.marker_names
+    rows = [labels.index(f"vest/{name}") for name in names]
+    back = names.index("back")
+    keep = [i for i in range(len(names)) if i != back]
+    local, world = vest_model.markers_mm[keep], markers_mm[[rows[i] for i in keep]]
+    lc, wc = local.mean(axis=0), world.mean(axis=0)
+    u, _, vt = np.linalg.svd((local - lc).T @ (world - wc))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rotation = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    out = markers_mm.copy()
+    out[rows[back]] = rotation @ (vest_model.markers_mm[back] + VEST_BACK_SHIFT_MM - lc) + wc
+    return out
+
+
+@pytest.fixture(scope="module")
+def duet(tmp_path_factory):
+    """(folder, truth {name: (F, 20, 3)}, first marker row of b in the rendered positions)."""
+    a = irmocap.SyntheticActor(start_mm=(-500.0, -APART_MM / 2, 0.0))
+    b = irmocap.SyntheticActor(start_mm=(-500.0, APART_MM / 2, 0.0))
+    vest = b.models()[1]
+    positions, truth_a, truth_b, labels = [], [], [], []
+    for f in range(FRAMES):
+        pa, pb = a.pose("walking", f / FPS), b.pose("walking", f / FPS)
+        positions.append(np.vstack([pa["markers_mm"], shift_back_of_b(pb["markers_mm"], pb["labels"], vest)]))
+        truth_a.append(pa["truth_mm"])
+        truth_b.append(pb["truth_mm"])
+        labels = [f"a:{label}" for label in pa["labels"]] + [f"b:{label}" for label in pb["labels"]]
+    folder = tmp_path_factory.mktemp("duet")
+    irmocap.render_session(folder / "rec", simulate.thesis_rig(3), np.stack(positions), FPS, marker_names=labels)
+    irmocap.save_models(folder / "a.toml", a.models())
+    irmocap.save_models(folder / "b.toml", models_of_b(b))
+    a.config().save(folder / "a.mocap")
+    b.config().save(folder / "b.mocap")
+    return folder, {"a": np.stack(truth_a), "b": np.stack(truth_b)}
+
+
+def points_of(fc, name: str) -> set[int]:
+    fit = fc.skeleton_fits[name]
+    points = {p for p in fit.labels.values()}
+    for model_name, match in fc.models.items():
+        if model_name.startswith(f"{name}:") and match.found:
+            points |= {int(p) for p in match.point_of_marker if p >= 0}
+    return points
+
+
+def test_session_fits_every_actor_on_its_own_markers(duet) -> None:
+    folder, truth = duet
+    actors = [("a", folder / "a.toml", folder / "a.mocap"), ("b", folder / "b.toml", folder / "b.mocap")]
+    complete = {"a": 0, "b": 0}
+    near = {"a": 0, "b": 0}
+    frames = 0
+    with irmocap.Session(source=f"replay:{folder / 'rec'}", actors=actors) as s:
+        assert s.actor_names == ["a", "b"]
+        assert "mocap" in s.module_names and "track" not in s.module_names
+        for fc in s:
+            frames += 1
+            assert list(fc.skeletons) == ["a", "b"]
+            assert sorted(fc.models) == ["a:head", "a:vest", "b:head", "b:vest"]
+            # fc.skeleton: the first actor's.
+            np.testing.assert_array_equal(fc.skeleton.positions_mm, fc.skeletons["a"].positions_mm)
+            assert not points_of(fc, "a") & points_of(fc, "b"), f"frame {fc.index}: a marker in both actors"
+            for name in ("a", "b"):
+                skeleton = fc.skeletons[name]
+                complete[name] += skeleton.is_complete
+                wrist = skeleton["l_wrist"]
+                expected = truth[name][fc.index, irmocap.JOINT_NAMES.index("l_wrist")]
+                near[name] += wrist is not None and np.linalg.norm(wrist - expected) < 5.0
+    assert frames == FRAMES
+    for name in ("a", "b"):
+        assert complete[name] >= FRAMES - 3, f"{name}: complete in {complete[name]} of {FRAMES}"
+        assert near[name] >= FRAMES - 3, f"{name}: left wrist on its own marker in {near[name]} of {FRAMES}"
+
+
+def test_actors_as_a_dict_of_configs_and_bad_actors_refused(duet) -> None:
+    folder, _ = duet
+    a = irmocap.SyntheticActor()
+    actors = {"b": (folder / "b.toml", folder / "b.mocap"), "a": (a.models(), a.config())}
+    with irmocap.Session(source=f"replay:{folder / 'rec'}", actors=actors) as s:
+        fc = next(iter(s))
+        assert list(fc.skeletons) == ["b", "a"] and fc.skeleton_fits["b"].fitted
+    with pytest.raises(TypeError, match=r"\(name, models, mocap\)"):
+        irmocap.Session(source=f"replay:{folder / 'rec'}", actors=[("a", folder / "a.toml")])
+    with pytest.raises(ValueError, match="either actors or models"):
+        irmocap.Session(source=f"replay:{folder / 'rec'}", actors=actors, models=folder / "a.toml")
+
+
+def test_a_session_of_one_actor_has_one_skeleton_named_actor(duet) -> None:
+    folder, _ = duet
+    with irmocap.Session(source=f"replay:{folder / 'rec'}", models=folder / "a.toml", mocap=folder / "a.mocap") as s:
+        assert s.actor_names == []
+        fc = next(iter(s))
+        assert list(fc.skeletons) == ["actor"]
+        np.testing.assert_array_equal(fc.skeletons["actor"].positions_mm, fc.skeleton.positions_mm)
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], prog_name="irmocap", catch_exceptions=False)
+
+
+def actor_args(folder: Path) -> list:
+    return ["--actor", f"a={folder / 'a.toml'},{folder / 'a.mocap'}", "--actor", f"b={folder / 'b.toml'},{folder / 'b.mocap'}"]
+
+
+def test_cli_replay_reports_every_actor(duet) -> None:
+    folder, _ = duet
+    result = run("replay", folder / "rec", *actor_args(folder))
+    assert result.exit_code == 0, result.output
+    for name in ("a", "b"):
+        assert f"skeleton {name} fitted" in result.output and f"skeleton {name} complete" in result.output
+
+
+@pytest.mark.parametrize("bad, words", [
+    ("a", "is not NAME=models.toml,actor.mocap"),
+    ("a=models.toml", "is not NAME=models.toml,actor.mocap"),
+    ("=m.toml,a.mocap", "is not NAME=models.toml,actor.mocap"),
+    ("a=m.toml,", "is not NAME=models.toml,actor.mocap"),
+])
+def test_cli_a_malformed_actor_is_a_bad_option(duet, bad, words) -> None:
+    folder, _ = duet
+    result = run("replay", folder / "rec", "--actor", bad)
+    assert result.exit_code == 2
+    assert words in result.output and "Traceback" not in result.output
+
+
+def test_cli_actor_errors(duet) -> None:
+    folder, _ = duet
+    twice = run("replay", folder / "rec", "--actor", f"a={folder / 'a.toml'},{folder / 'a.mocap'}",
+                "--actor", f"a={folder / 'b.toml'},{folder / 'b.mocap'}")
+    assert twice.exit_code == 2 and "two actors are called 'a'" in twice.output
+    missing = run("replay", folder / "rec", "--actor", f"a={folder / 'nope.toml'},{folder / 'a.mocap'}")
+    assert missing.exit_code == 1 and "--actor a: its models" in missing.output and "does not exist" in missing.output
+    both = run("replay", folder / "rec", *actor_args(folder), "--models", folder / "a.toml")
+    assert both.exit_code == 2 and "not both" in both.output
+    trc = run("export", folder / "rec", *actor_args(folder), "--out", folder / "duet.trc")
+    assert trc.exit_code == 2 and "BVH (one file per actor)" in trc.output
+    serve = run("serve", folder / "rec", *actor_args(folder), "--natnet")
+    assert serve.exit_code == 2 and "one actor so far" in serve.output
+
+
+def world_from_bvh(p):
+    """BVH (x, y, z) in centimetres -> world mm: the inverse of (x, y, z) -> (x, z, -y)."""
+    p = np.asarray(p, dtype=float)
+    return np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1) * UNIT_MM
+
+
+def test_cli_export_writes_one_bvh_per_actor_that_bvhio_reads(duet, tmp_path) -> None:
+    folder, truth = duet
+    result = run("export", folder / "rec", *actor_args(folder), "--out", tmp_path / "duet.bvh")
+    assert result.exit_code == 0, result.output
+    assert not (tmp_path / "duet.bvh").exists()
+    knee = irmocap.JOINT_NAMES.index("l_knee")
+    for name in ("a", "b"):
+        path = tmp_path / f"duet_{name}.bvh"
+        assert path.is_file(), result.output
+        root = bvhio.readAsHierarchy(str(path))
+        errors = []
+        for f in range(5, FRAMES):
+            root.loadPose(f)
+            for joint, _, _ in root.layout():
+                if joint.Name == "l_knee":
+                    p = joint.PositionWorld
+                    errors.append(np.linalg.norm(world_from_bvh([p.x, p.y, p.z]) - truth[name][f, knee]))
+        # Each file holds its own actor: the other's knee is 1 m away.
+        assert len(errors) == FRAMES - 5 and np.median(errors) < 10.0, f"{name}: {np.median(errors):.1f} mm"
