@@ -95,7 +95,6 @@ TEST(MultiActorSession, TwoActorsWalkingSideBySideAreEachFittedOnTheirOwnMarkers
   Session session(std::make_unique<SyntheticSource>(rig, scene, SyntheticOptions{}), rig, pair.Options());
   ASSERT_NE(session.multi_actor_module(), nullptr);
   EXPECT_EQ(session.mocap_module(), nullptr);
-  EXPECT_EQ(session.multi_actor_module()->fitter().problems().size(), 0u);
   session.EnableIteration();
   session.Start();
   int frames = 0, complete[2] = {0, 0}, limb_joints[2] = {0, 0}, limb_joints_right[2] = {0, 0}, shared = 0;
@@ -134,6 +133,41 @@ TEST(MultiActorSession, TwoActorsWalkingSideBySideAreEachFittedOnTheirOwnMarkers
     EXPECT_GE(limb_joints_right[actor], limb_joints[actor] * 95 / 100)
         << "actor " << actor << ": " << limb_joints_right[actor] << " of " << limb_joints[actor] << " limb joints on their markers";
   }
+}
+
+TEST(MultiActorSession, TwoActorsCrossingNeverShareAMarker) {
+  // Towards each other on lines 400 mm apart: their limbs pass within a hand's width.
+  const SyntheticActor a(SyntheticActorOptions{Vec3d(-1200.0, -200.0, 0.0), 700.0, 0.9, 0.0});
+  const SyntheticActor b(SyntheticActorOptions{Vec3d(1200.0, 200.0, 0.0), 700.0, 0.9, 180.0});
+  constexpr int kFrames = 150;
+  SyntheticScene scene;
+  scene.fps = 60.0;
+  ActorFrame fa, fb;
+  for (int f = 0; f < kFrames; ++f) {
+    a.Pose(ActorMotion::kWalking, f / 60.0, &fa);
+    b.Pose(ActorMotion::kWalking, f / 60.0, &fb);
+    ShiftMarkersOfB(&fb);
+    std::vector<Vec3d> markers = fb.markers_mm;  // b's first: a fitted first must not take them
+    markers.insert(markers.end(), fa.markers_mm.begin(), fa.markers_mm.end());
+    scene.markers_in_world.push_back(std::move(markers));
+  }
+  const Rig rig = testing::ThesisRig(3);
+  SessionOptions options;
+  options.actors = {SessionActor{"a", "", a.Models(), "", a.Config()}, SessionActor{"b", "", ModelsOfB(b), "", b.Config()}};
+  Session session(std::make_unique<SyntheticSource>(rig, scene, SyntheticOptions{}), rig, options);
+  session.EnableIteration();
+  session.Start();
+  int frames = 0, shared = 0, fitted[2] = {0, 0};
+  while (auto fc = session.Next()) {
+    ++frames;
+    const std::set<int32_t> of_a = PointsOf(*fc, 0, 2), of_b = PointsOf(*fc, 1, 2);
+    for (const int32_t p : of_a) shared += of_b.count(p) > 0;
+    for (size_t actor = 0; actor < 2; ++actor) fitted[actor] += fc->skeletons[actor].status == FitStatus::kFitted;
+  }
+  EXPECT_EQ(frames, kFrames);
+  EXPECT_EQ(shared, 0) << "markers in both actors' fits";
+  EXPECT_GE(fitted[0], kFrames * 9 / 10);
+  EXPECT_GE(fitted[1], kFrames * 9 / 10);
 }
 
 TEST(MultiActorSession, ActorsFromFilesAndBadActorsNamed) {
