@@ -82,8 +82,11 @@ def take_name(take: Path) -> str:
 
 def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, models: str | Path | None = None,
                mocap: str | Path | None = None, rig: str | Path | None = None, formats: Sequence[str] = (),
-               overwrite: bool = False, min_complete_pct: float | None = None) -> list[TakePlan]:
-    """Every take's task, with absolute paths (a worker's folder is not ours). Raises ValueError for
+               overwrite: bool = False, min_complete_pct: float | None = None,
+               actors: Sequence[tuple[str, str | Path, str | Path]] = ()) -> list[TakePlan]:
+    """Every take's task, with absolute paths (a worker's folder is not ours). `actors` (replay,
+    export): several actors, (name, models, mocap) each, instead of models + mocap; export then
+    writes BVH only, TAKE_NAME.bvh per actor. Raises ValueError for
     arguments that cannot work (no takes, two takes of one name, a format the command does not
     write) and FileExistsError when outputs exist without `overwrite`, before any work starts."""
     if command not in BATCH_COMMANDS:
@@ -97,6 +100,8 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         if f not in allowed:
             raise ValueError(f"{command} writes no '{f}' files; use " + (", ".join(allowed) if allowed else
                              "no --format (replay writes its report)"))
+    if actors and command == "label":
+        raise ValueError("batch label takes one actor (--models and --mocap); --actor is for replay and export")
     if command == "label" and (models is None or mocap is None):
         raise ValueError("label needs --models and --mocap (the actor's)")
     if command == "label" and len(formats) != 1:
@@ -104,6 +109,12 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
     if command == "export" and not formats:
         raise ValueError("export needs at least one --format (c3d, trc, csm, bvh, raw)")
     # What every take would be refused for alike is said once, before any work.
+    if actors and (models is not None or mocap is not None):
+        raise ValueError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both")
+    if actors and command == "export" and any(f != ".bvh" for f in formats):
+        raise ValueError("with --actor, export writes BVH (one file per actor) only so far: give --format bvh")
+    if actors:  # the checks below ask for an actor: the first stands for them
+        models, mocap = actors[0][1], actors[0][2]
     if mocap is not None and models is None:
         raise ValueError("--mocap needs --models (the actor's rigid models)")
     if min_complete_pct is not None and mocap is None:
@@ -120,7 +131,10 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
             raise ValueError(f"two takes would write outputs of one name, {take_name(take)}: {other} and {take}; "
                              "give takes with different names (or run them in two batches with two --out folders)")
     shared: list[str] = []
-    for option, path in (("--models", models), ("--mocap", mocap), ("--rig", rig)):
+    for name, actor_models, actor_mocap in actors:
+        shared += ["--actor", f"{name}={Path(actor_models).absolute()},{Path(actor_mocap).absolute()}"]
+    for option, path in (("--models", None if actors else models), ("--mocap", None if actors else mocap),
+                         ("--rig", rig)):
         if path is not None:
             shared += [option, str(Path(path).absolute())]
     if min_complete_pct is not None:
@@ -134,6 +148,8 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         arguments = [command, str(take), *shared]
         for path in outputs:
             arguments += ["--out", str(path)]
+        if actors:  # export writes X_NAME.bvh per actor for --out X.bvh
+            outputs = [path.with_name(f"{path.stem}_{actor}{path.suffix}") for path in outputs for actor, _, _ in actors]
         plans.append(TakePlan(take, name, arguments, outputs, out / f"{name}.{command}.txt"))
     if not overwrite:
         existing = [p for plan in plans for p in (*plan.outputs, plan.report) if p.exists()]
@@ -219,7 +235,7 @@ def dask_client(scheduler: str | None, workers: int):
 def batch(command: str, takes: Iterable[str | Path], out: str | Path, *, models: str | Path | None = None,
           mocap: str | Path | None = None, rig: str | Path | None = None, formats: Sequence[str] = (),
           overwrite: bool = False, min_complete_pct: float | None = None, scheduler: str | None = None,
-          workers: int | None = None,
+          workers: int | None = None, actors: Sequence[tuple[str, str | Path, str | Path]] = (),
           on_result: Callable[[TakeResult], None] | None = None) -> list[TakeResult]:
     """Runs `irmocap COMMAND` on every take, one Dask task each, and returns each take's result in
     the order of `takes` (`on_result` is called as each one ends, in the order they end).
@@ -230,7 +246,7 @@ def batch(command: str, takes: Iterable[str | Path], out: str | Path, *, models:
     mocap, rig, min_complete_pct, overwrite: as the single command's options. scheduler: a running
     Dask scheduler's address, else a local cluster of `workers` processes (default: one per core,
     at most one per take)."""
-    plans = plan_batch(command, takes, out, models=models, mocap=mocap, rig=rig, formats=formats,
+    plans = plan_batch(command, takes, out, models=models, mocap=mocap, rig=rig, formats=formats, actors=actors,
                        overwrite=overwrite, min_complete_pct=min_complete_pct)
     if scheduler is not None and workers is not None:
         raise ValueError("--workers sizes the local cluster: a running --scheduler has the workers started for it")

@@ -200,3 +200,31 @@ def test_cli_export_writes_one_bvh_per_actor_that_bvhio_reads(duet, tmp_path) ->
                     errors.append(np.linalg.norm(world_from_bvh([p.x, p.y, p.z]) - truth[name][f, knee]))
         # Each file holds its own actor: the other's knee is 1 m away.
         assert len(errors) == FRAMES - 5 and np.median(errors) < 10.0, f"{name}: {np.median(errors):.1f} mm"
+
+
+def test_batch_plans_every_actor_and_refuses_what_cannot_work(duet, tmp_path) -> None:
+    from irmocap.batches import plan_batch
+
+    folder, _ = duet
+    actors = [("a", folder / "a.toml", folder / "a.mocap"), ("b", folder / "b.toml", folder / "b.mocap")]
+    (plan,) = plan_batch("export", [folder / "rec"], tmp_path, formats=["bvh"], actors=actors)
+    assert plan.arguments[plan.arguments.index("--actor") + 1] == f"a={folder / 'a.toml'},{folder / 'a.mocap'}"
+    assert plan.arguments.count("--actor") == 2 and "--models" not in plan.arguments
+    assert [p.name for p in plan.outputs] == ["rec_a.bvh", "rec_b.bvh"]
+    with pytest.raises(ValueError, match="BVH"):
+        plan_batch("export", [folder / "rec"], tmp_path, formats=["trc"], actors=actors)
+    with pytest.raises(ValueError, match="--actor is for replay and export"):
+        plan_batch("label", [folder / "rec"], tmp_path, formats=["bvh"], actors=actors)
+    (tmp_path / "rec_b.bvh").write_text("")
+    with pytest.raises(FileExistsError, match="rec_b.bvh"):
+        plan_batch("export", [folder / "rec"], tmp_path, formats=["bvh"], actors=actors)
+
+
+def test_batch_export_with_actors_writes_one_bvh_per_actor(duet, tmp_path) -> None:
+    pytest.importorskip("distributed")
+    folder, _ = duet
+    result = run("batch", "export", folder / "rec", *actor_args(folder), "--format", "bvh", "--out", tmp_path,
+                 "--workers", 1)
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "rec_a.bvh").is_file() and (tmp_path / "rec_b.bvh").is_file()
+    assert "skeleton b fitted" in (tmp_path / "rec.export.txt").read_text()

@@ -12,7 +12,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from ..batches import EXIT_BELOW_MIN_COMPLETE, LABEL_FORMATS, TakeResult, batch as run_batch
-from .common import console, exit_interrupted, friendly_errors, table
+from .common import console, exit_interrupted, friendly_errors, parse_actor_options, table
 from .quality import min_complete_option
 
 
@@ -34,6 +34,10 @@ def batch_options(command: Callable) -> Callable:
 def actor_options(command: Callable) -> Callable:
     command = click.option("--rig", type=click.Path(path_type=Path), default=None,
                            help="rig.toml to use instead of each session's own.")(command)
+    command = click.option("--actor", "actors", multiple=True, metavar="NAME=MODELS,MOCAP",
+                           callback=parse_actor_options,
+                           help="One of several actors: NAME=models.toml,actor.mocap (repeat for each; instead of "
+                                "--models and --mocap; export: BVH only, TAKE_NAME.bvh per actor).")(command)
     command = click.option("--mocap", type=click.Path(path_type=Path), default=None,
                            help="The actor's .mocap configuration (needs --models): fits the skeleton.")(command)
     return click.option("--models", type=click.Path(path_type=Path), default=None,
@@ -93,7 +97,7 @@ def batch_label(takes: tuple[Path, ...], models: Path, mocap: Path, output_forma
 @min_complete_option
 @batch_options
 @friendly_errors
-def batch_export(takes: tuple[Path, ...], models: Path | None, mocap: Path | None, rig: Path | None,
+def batch_export(takes: tuple[Path, ...], models: Path | None, mocap: Path | None, rig: Path | None, actors: tuple,
                  formats: tuple[str, ...], min_complete_pct: float | None, out: Path, scheduler: str | None,
                  workers: int | None, overwrite: bool) -> None:
     """Replay every SESSION folder and export it as `irmocap export` does, one task each.
@@ -102,7 +106,7 @@ def batch_export(takes: tuple[Path, ...], models: Path | None, mocap: Path | Non
     Example:
       irmocap batch export takes/* --models actor/models.toml --mocap actor/actor.mocap --format bvh --out exported
     """
-    run("export", takes, out, scheduler, workers, models=models, mocap=mocap, rig=rig, formats=formats,
+    run("export", takes, out, scheduler, workers, models=models, mocap=mocap, rig=rig, actors=actors, formats=formats,
         overwrite=overwrite, min_complete_pct=min_complete_pct)
 
 
@@ -112,7 +116,7 @@ def batch_export(takes: tuple[Path, ...], models: Path | None, mocap: Path | Non
 @min_complete_option
 @batch_options
 @friendly_errors
-def batch_replay(takes: tuple[Path, ...], models: Path | None, mocap: Path | None, rig: Path | None,
+def batch_replay(takes: tuple[Path, ...], models: Path | None, mocap: Path | None, rig: Path | None, actors: tuple,
                  min_complete_pct: float | None, out: Path, scheduler: str | None, workers: int | None,
                  overwrite: bool) -> None:
     """Replay every SESSION folder as `irmocap replay` does, one task each; each take's summary
@@ -122,7 +126,7 @@ def batch_replay(takes: tuple[Path, ...], models: Path | None, mocap: Path | Non
     Example:
       irmocap batch replay takes/* --models actor/models.toml --mocap actor/actor.mocap --out reports
     """
-    run("replay", takes, out, scheduler, workers, models=models, mocap=mocap, rig=rig, overwrite=overwrite,
+    run("replay", takes, out, scheduler, workers, models=models, mocap=mocap, rig=rig, actors=actors, overwrite=overwrite,
         min_complete_pct=min_complete_pct)
 
 
