@@ -228,3 +228,22 @@ def test_batch_export_with_actors_writes_one_bvh_per_actor(duet, tmp_path) -> No
     assert result.exit_code == 0, result.output
     assert (tmp_path / "rec_a.bvh").is_file() and (tmp_path / "rec_b.bvh").is_file()
     assert "skeleton b fitted" in (tmp_path / "rec.export.txt").read_text()
+
+
+def test_cli_min_complete_judges_every_actor(duet, tmp_path) -> None:
+    """An actor whose suit is not in the volume (cap and vest 1.4 times as large as any here) is never
+    fitted: --min-complete fails the replay though the other actor is complete."""
+    folder, _ = duet
+    models = []
+    for m in irmocap.SyntheticActor().models():
+        markers = m.markers_mm.mean(axis=0) + 1.4 * (m.markers_mm - m.markers_mm.mean(axis=0))
+        models.append(irmocap.RigidModel(m.name, markers, m.tolerance_mm, m.position_marker, m.marker_names,
+                                         m.max_tilt_deg, m.marker_slack_mm, m.skin_drift_mm))
+    irmocap.save_models(tmp_path / "c.toml", models)
+    absent = ["--actor", f"c={tmp_path / 'c.toml'},{folder / 'a.mocap'}"]
+    ok = run("replay", folder / "rec", "--actor", f"a={folder / 'a.toml'},{folder / 'a.mocap'}", "--min-complete", 50)
+    assert ok.exit_code == 0, ok.output
+    low = run("replay", folder / "rec", "--actor", f"a={folder / 'a.toml'},{folder / 'a.mocap'}", *absent,
+              "--min-complete", 50)
+    assert low.exit_code == 3, low.output
+    assert "skeleton c fitted" in low.output

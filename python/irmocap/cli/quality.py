@@ -38,7 +38,7 @@ class QualityTally:
         self.model_found: dict[str, int] = {name: 0 for name in model_names}
         self.fitted = 0
         self.complete = 0
-        # Several actors (--actor): per actor, frames fitted and complete (fitted/complete: the first's).
+        # Several actors (--actor): per actor, frames fitted and complete (fitted/complete: every actor's).
         self.actor_fitted: dict[str, int] = {}
         self.actor_complete: dict[str, int] = {}
 
@@ -47,16 +47,24 @@ class QualityTally:
         self.frames += 1
         for name, match in fc.models.items():
             self.model_found[name] = self.model_found.get(name, 0) + int(match.found)
+        fits = fc.skeleton_fits
+        if len(fits) > 1:
+            # Several actors: a frame counts as fitted (complete) when every actor's skeleton is, so
+            # the warnings and --min-complete judge the worst actor.
+            every_fitted = every_complete = True
+            for name, actor_fit in fits.items():
+                complete = actor_fit.fitted and actor_fit.skeleton.is_complete
+                self.actor_fitted[name] = self.actor_fitted.get(name, 0) + int(actor_fit.fitted)
+                self.actor_complete[name] = self.actor_complete.get(name, 0) + int(complete)
+                every_fitted &= actor_fit.fitted
+                every_complete &= complete
+            self.fitted += int(every_fitted)
+            self.complete += int(every_complete)
+            return
         fit = fc.skeleton_fit
         if fit is not None and fit.fitted:
             self.fitted += 1
             self.complete += int(fc.skeleton.is_complete)
-        fits = fc.skeleton_fits
-        if len(fits) > 1:
-            for name, actor_fit in fits.items():
-                self.actor_fitted[name] = self.actor_fitted.get(name, 0) + int(actor_fit.fitted)
-                self.actor_complete[name] = (self.actor_complete.get(name, 0) +
-                                             int(actor_fit.fitted and actor_fit.skeleton.is_complete))
 
     def add_trial(self, fit: dict, model_names: list[str]) -> None:
         """Frames fitted by SkeletonFitter.fit_trial (status 0 = fitted, joints NaN where unset)."""
