@@ -86,7 +86,7 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
                actors: Sequence[tuple[str, str | Path, str | Path]] = ()) -> list[TakePlan]:
     """Every take's task, with absolute paths (a worker's folder is not ours). `actors` (replay,
     export): several actors, (name, models, mocap) each, instead of models + mocap; export then
-    writes BVH only, TAKE_NAME.bvh per actor. Raises ValueError for
+    writes BVH (TAKE_NAME.bvh per actor) and C3D (every actor). Raises ValueError for
     arguments that cannot work (no takes, two takes of one name, a format the command does not
     write) and FileExistsError when outputs exist without `overwrite`, before any work starts."""
     if command not in BATCH_COMMANDS:
@@ -111,8 +111,9 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
     # What every take would be refused for alike is said once, before any work.
     if actors and (models is not None or mocap is not None):
         raise ValueError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both")
-    if actors and command == "export" and any(f != ".bvh" for f in formats):
-        raise ValueError("with --actor, export writes BVH (one file per actor) only so far: give --format bvh")
+    if actors and command == "export" and any(f not in (".bvh", ".c3d") for f in formats):
+        raise ValueError("with --actor, export writes BVH (one file per actor) and C3D only so far: give --format "
+                         "bvh or c3d")
     if actors:  # the checks below ask for an actor: the first stands for them
         models, mocap = actors[0][1], actors[0][2]
     if mocap is not None and models is None:
@@ -148,8 +149,9 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         arguments = [command, str(take), *shared]
         for path in outputs:
             arguments += ["--out", str(path)]
-        if actors:  # export writes X_NAME.bvh per actor for --out X.bvh
-            outputs = [path.with_name(f"{path.stem}_{actor}{path.suffix}") for path in outputs for actor, _, _ in actors]
+        if actors:  # export writes X_NAME.bvh per actor for --out X.bvh (a C3D holds every actor)
+            outputs = [p for path in outputs for p in ([path.with_name(f"{path.stem}_{actor}{path.suffix}")
+                                                          for actor, _, _ in actors] if path.suffix == ".bvh" else [path])]
         plans.append(TakePlan(take, name, arguments, outputs, out / f"{name}.{command}.txt"))
     if not overwrite:
         existing = [p for plan in plans for p in (*plan.outputs, plan.report) if p.exists()]

@@ -247,3 +247,20 @@ def test_cli_min_complete_judges_every_actor(duet, tmp_path) -> None:
               "--min-complete", 50)
     assert low.exit_code == 3, low.output
     assert "skeleton c fitted" in low.output
+
+
+def test_cli_export_c3d_names_every_actors_markers_and_joints_for_ezc3d(duet, tmp_path) -> None:
+    ezc3d = pytest.importorskip("ezc3d")
+    folder, truth = duet
+    result = run("export", folder / "rec", *actor_args(folder), "--out", tmp_path / "duet.c3d")
+    assert result.exit_code == 0, result.output
+    c3d = ezc3d.c3d(str(tmp_path / "duet.c3d"))
+    labels = c3d["parameters"]["POINT"]["LABELS"]["value"]
+    assert "a:vest:back" in labels and "b:vest:back" in labels  # "<actor>:<model>:<marker>"
+    points = np.transpose(c3d["data"]["points"][:3], (2, 1, 0)).astype(float)  # (frames, points, 3)
+    assert points.shape[0] == FRAMES
+    for name in ("a", "b"):
+        joint = labels.index(f"{name}:l_knee")
+        errors = np.linalg.norm(points[5:, joint] - truth[name][5:, irmocap.JOINT_NAMES.index("l_knee")], axis=1)
+        assert np.nanmedian(errors) < 5.0, f"{name}: {np.nanmedian(errors):.1f} mm"
+    assert sum(label.endswith(":l_knee") for label in labels) == 2 and "l_knee" not in labels

@@ -57,9 +57,19 @@ void C3dExportModule::Prepare(const FrameContext& frame) {
       }
     }
   }
-  for (size_t j = 0; j < kNumJoints; ++j) {
-    points_.labels.emplace_back(JointName(static_cast<Joint>(j)));
-    points_.descriptions.emplace_back("H-Anim joint (computed)");
+  if (frame.actor_names != nullptr) {
+    // Several actors: every actor's joints, prefixed with its name as Vicon names a subject's points.
+    for (const std::string& actor : *frame.actor_names) {
+      for (size_t j = 0; j < kNumJoints; ++j) {
+        points_.labels.push_back(actor + ":" + std::string(JointName(static_cast<Joint>(j))));
+        points_.descriptions.push_back("H-Anim joint of actor " + actor + " (computed)");
+      }
+    }
+  } else {
+    for (size_t j = 0; j < kNumJoints; ++j) {
+      points_.labels.emplace_back(JointName(static_cast<Joint>(j)));
+      points_.descriptions.emplace_back("H-Anim joint (computed)");
+    }
   }
   const size_t n = points_.labels.size();
   const size_t capacity = budget_bytes_ / BytesPerFrame(n);
@@ -104,11 +114,18 @@ void C3dExportModule::Process(FrameContext& frame) {
       }
     }
   }
-  for (size_t j = 0; j < kNumJoints; ++j, ++point) {
-    const auto p = frame.has_skeleton ? frame.skeleton.skeleton.Get(static_cast<Joint>(j)) : std::nullopt;
-    points_.positions_mm.push_back(p.value_or(Vec3d(kNaN)));
-    points_.residuals_mm.push_back(p ? 0.0f : -1.0f);
-    points_.camera_masks.push_back(0);
+  auto add_joints = [&](const SkeletonFit* fit) {
+    for (size_t j = 0; j < kNumJoints; ++j, ++point) {
+      const auto p = fit != nullptr ? fit->skeleton.Get(static_cast<Joint>(j)) : std::nullopt;
+      points_.positions_mm.push_back(p.value_or(Vec3d(kNaN)));
+      points_.residuals_mm.push_back(p ? 0.0f : -1.0f);
+      points_.camera_masks.push_back(0);
+    }
+  };
+  if (frame.actor_names != nullptr) {
+    for (size_t a = 0; a < frame.actor_names->size(); ++a) add_joints(a < frame.skeletons.size() ? &frame.skeletons[a] : nullptr);
+  } else {
+    add_joints(frame.has_skeleton ? &frame.skeleton : nullptr);
   }
   IRMOCAP_CHECK(point == points_.labels.size()) << "the session's models changed while exporting C3D";
   ++points_.num_frames;

@@ -13,6 +13,8 @@
 //     hidden in this frame is invalid (residual -1, as the C3D spec says).
 //   then the joints, labelled with their H-Anim names: computed points, so residual 0 and mask 0
 //   (the spec's "not measured" value), invalid where the MoCap module did not find the joint.
+//   Several actors (SessionOptions::actors): the models are already "<actor>:<model>", and every
+//   actor's 20 joints follow, actor after actor, labelled "<actor>:<joint>".
 //
 // Memory: the module holds up to Capacity() frames (from the memory budget; known at the first
 // frame, when the number of points is); later frames are counted as dropped. It reserves the

@@ -37,7 +37,7 @@ def actor_options(command: Callable) -> Callable:
     command = click.option("--actor", "actors", multiple=True, metavar="NAME=MODELS,MOCAP",
                            callback=parse_actor_options,
                            help="One of several actors: NAME=models.toml,actor.mocap (repeat for each; instead of "
-                                "--models and --mocap; export: BVH only, TAKE_NAME.bvh per actor).")(command)
+                                "--models and --mocap; export: BVH, TAKE_NAME.bvh per actor, and C3D).")(command)
     command = click.option("--mocap", type=click.Path(path_type=Path), default=None,
                            help="The actor's .mocap configuration (needs --models): fits the skeleton.")(command)
     return click.option("--models", type=click.Path(path_type=Path), default=None,

@@ -56,7 +56,8 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     markers carry residuals and camera masks; joints are added with --mocap).
 
     With --actor (repeated, several actors) each --out X.bvh is written once per actor, as
-    X_NAME.bvh with that actor's skeleton; the other formats hold one actor and are refused.
+    X_NAME.bvh with that actor's skeleton, and a C3D holds every actor (markers "NAME:model:marker",
+    joints "NAME:joint"); TRC, CSM and RAW hold one actor and are refused.
 
     The summary says how often each model was found and the skeleton fitted and complete, and
     warns when that is low (another actor's models, markers the cameras do not see). Frames
@@ -76,17 +77,22 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         if out.suffix.lower() not in FORMATS:
             raise click.BadParameter(f"{out}: unknown format '{out.suffix}'; use one of {', '.join(FORMATS)}",
                                      param_hint="--out")
-        if actors and out.suffix.lower() != ".bvh":
-            raise click.UsageError(f"{out}: with --actor, export writes BVH (one file per actor) only so far; "
-                                   "write the other formats per actor with --models and --mocap")
+        if actors and out.suffix.lower() not in (".bvh", ".c3d"):
+            raise click.UsageError(f"{out}: with --actor, export writes BVH (one file per actor) and C3D only so "
+                                   "far; write the other formats per actor with --models and --mocap")
         if out.suffix.lower() != ".c3d" and mocap is None and not actors:
             raise click.UsageError(f"{out} holds the skeleton: give --models and --mocap")
-        if out.suffix.lower() == ".c3d" and models is None:
+        if out.suffix.lower() == ".c3d" and models is None and not actors:
             raise click.UsageError(f"{out}: C3D export needs --models (the labelled markers come from the models)")
     require_skeleton_for_min_complete(min_complete_pct, mocap or (actors[0][2] if actors else None))
     actor_of: dict[Path, str | None] = {out: None for out in outputs}
-    if actors:  # X.bvh -> X_NAME.bvh per actor
-        actor_of = {out.with_name(f"{out.stem}_{name}{out.suffix}"): name for out in outputs for name, _, _ in actors}
+    if actors:  # X.bvh -> X_NAME.bvh per actor; a C3D holds every actor
+        actor_of = {}
+        for out in outputs:
+            if out.suffix.lower() == ".bvh":
+                actor_of.update({out.with_name(f"{out.stem}_{name}{out.suffix}"): name for name, _, _ in actors})
+            else:
+                actor_of[out] = None
         outputs = tuple(actor_of)
     if len({out.resolve() for out in outputs}) != len(outputs):
         raise click.BadParameter("the same file is given twice", param_hint="--out")
