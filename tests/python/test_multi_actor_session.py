@@ -131,6 +131,19 @@ def test_a_session_of_one_actor_has_one_skeleton_named_actor(duet) -> None:
         np.testing.assert_array_equal(fc.skeletons["actor"].positions_mm, fc.skeleton.positions_mm)
 
 
+def test_one_actor_in_actors_gives_the_skeletons_of_the_single_actor_path_bit_for_bit(duet) -> None:
+    folder, _ = duet
+
+    def skeletons(**session) -> np.ndarray:
+        with irmocap.Session(source=f"replay:{folder / 'rec'}", **session) as s:
+            return np.stack([fc.skeleton.positions_mm.copy() for fc in s])
+
+    single = skeletons(models=folder / "a.toml", mocap=folder / "a.mocap")
+    several = skeletons(actors=[("a", folder / "a.toml", folder / "a.mocap")])
+    assert single.shape == (FRAMES, 20, 3)
+    np.testing.assert_array_equal(single, several)
+
+
 def run(*args):
     return CliRunner().invoke(main, [str(a) for a in args], prog_name="irmocap", catch_exceptions=False)
 
