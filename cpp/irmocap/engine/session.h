@@ -75,6 +75,8 @@ struct SessionOptions {
   std::optional<MocapConfig> mocap_config;
   // Several actors (instead of models + mocap): each actor's skeleton every frame
   // (MultiActorModule, the "mocap" stage): frame.skeletons by actor, frame.skeleton the first's.
+  // There is no "track" stage then: each actor recognizes its own models inside "mocap" (a module
+  // added before "mocap" sees the 3D markers, not the models). Configuration fixed while running.
   std::vector<SessionActor> actors;
   ModelRecognizerOptions recognizer;
   size_t iteration_queue = 4;  // frames waiting for Next()
