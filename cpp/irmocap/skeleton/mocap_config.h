@@ -23,7 +23,8 @@ struct LimbDistances {
   double knee_ankle_mm = 410.0;
   double ankle_foot_mm = 150.0;
   // A wrist band with two markers (front/back, e.g. Plug-in-Gait's WRA/WRB): their distance. The
-  // wrist joint is then the band's centre, whichever of its markers are seen. 0: one marker.
+  // wrist joint is then one of the band's markers, the same one every frame (where the band puts
+  // it while hidden); SkeletonFit::wrist_band_partner is the other. 0: one marker.
   double wrist_band_mm = 0.0;
 };
 

@@ -48,10 +48,9 @@ struct SkeletonFit {
   bool body_predicted = false; // a torso model was not seen: its pose is the tracker's prediction
   // The torso continues the last frames' (near their poses): the tilt rule did not judge it.
   bool body_followed = false;
-  // Two-marker wrist bands (distances wrist_band_mm > 0): the second marker's point, or -1. The
-  // wrist joint is the band's centre when both are seen, else the marker seen (the chain's own
-  // marker hidden: the band's last centre moved along with its partner); point_of_joint holds
-  // the band marker the chain found.
+  // Two-marker wrist bands (distances wrist_band_mm > 0): the band's other marker's point, or -1.
+  // The wrist joint is the band's followed marker, the same one every frame (hidden: where its
+  // partner and the band's last state put it, predicted); the band's centre is the midpoint.
   std::array<int32_t, 2> wrist_band_partner{-1, -1};
   int history_dropped = 0;     // joints the history check removed
   int legs_swapped = 0;        // joints the leg-swap repair exchanged
