@@ -191,3 +191,17 @@ def test_the_wrist_shots_pelvis_holds_with_a_fifth_of_the_markers_hidden(accepta
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(1), hide=0.20, ghosts=10)
     assert score["limb_accuracy"] >= 0.90, score["per_joint"]
 
+
+
+@pytest.mark.parametrize("trial, seed", [("hockey_wrist_shot_009.c3d", 1), ("PiG_Motion-FlatFoot-Hole.c3d", 0),
+                                         ("PiG_Motion-FlatFoot-Hole.c3d", 2)])
+def test_a_wrist_band_does_not_jump_when_its_marker_and_the_elbow_hide(acceptance, trial, seed):
+    """hide10 seeds whose frames hide a band's followed marker with the elbow: the wrist shot's arm
+    chain took an upper-arm marker 480 mm off for the elbow, and from it the glove's finger marker
+    and the band's other marker restarted the band (the wrist jumped by the glove's 126 mm, and
+    back); PiG Hole's chain took a ghost 33-47 mm from the hidden band marker. No jump."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, trial)
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
+    assert score["jumps"] == 0, score

@@ -691,8 +691,12 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   }
   // The chain's marker and its partner are not where the band was, or only one of them is: a
   // pair that fits the band better than the remembered pair does now is the band (the band
-  // started on a finger marker beside one band marker while the other was hidden).
-  if (partner >= 0 && recent && (seen_id < 0 || partner_id < 0 || seen_id == partner_id)) {
+  // started on a finger marker beside one band marker while the other was hidden). Judged from an
+  // elbow that is where the band's was, give or take the band's width: from a wrong one (the
+  // elbow marker hidden and an upper-arm marker 480 mm off taken for it), a glove's finger marker
+  // and the band's other marker fit as well as the band did.
+  const bool elbow_kept = recent && glm::length(moved) <= glm::length(band.marker[1] - band.marker[0]);
+  if (partner >= 0 && recent && elbow_kept && (seen_id < 0 || partner_id < 0 || seen_id == partner_id)) {
     const Vec3d& one_mm = points[static_cast<size_t>(partner_id >= 0 ? partner : seen)];
     const int k = partner_id >= 0 ? partner_id : std::max(seen_id, 0);
     const Vec3d remembered_other = band.marker[static_cast<size_t>(1 - k)] + (one_mm - band.marker[static_cast<size_t>(k)]);
