@@ -84,6 +84,7 @@ void ReconstructModule::Configure(const ModuleSetup& setup) {
   index_of_.resize(setup.rig->size());
   merged_.resize(setup.rig->size());
   uncertainty_.resize(setup.rig->size());
+  width_.resize(setup.rig->size());
 }
 
 void ReconstructModule::Process(FrameContext& frame) {
@@ -92,6 +93,7 @@ void ReconstructModule::Process(FrameContext& frame) {
     index_of_[c].clear();
     merged_[c].clear();
     uncertainty_[c].clear();
+    width_[c].clear();
     if (c >= frame.markers2d.size()) continue;
     const auto& markers = frame.markers2d[c];
     for (size_t i = 0; i < markers.size(); ++i) {
@@ -102,9 +104,10 @@ void ReconstructModule::Process(FrameContext& frame) {
       points_[c].push_back(markers[i].undistorted);
       index_of_[c].push_back(static_cast<uint32_t>(i));
       uncertainty_[c].push_back(markers[i].uncertainty_px);
+      width_[c].push_back(BlobWidthPx(markers[i].area_px, markers[i].roundness));
     }
   }
-  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_);
+  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_, width_);
   const std::optional<int64_t> t_ns = FrameSetTimeNs(frame);
   if (predictor_ != nullptr && t_ns) {
     // Markers one camera lost continue along the other's ray for a few frames (kPredicted).

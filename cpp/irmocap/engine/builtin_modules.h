@@ -60,6 +60,7 @@ class ReconstructModule : public Module {
   std::vector<std::vector<uint32_t>> index_of_;
   std::vector<std::vector<Vec3d>> merged_;  // per camera: merged blobs (x, y, radius), ideal pixels
   std::vector<std::vector<double>> uncertainty_;  // per camera: each point's stated uncertainty (split markers)
+  std::vector<std::vector<double>> width_;        // per camera: each blob's half width (BlobWidthPx), to tell cut views
 };
 
 // Recognizes the rigid models among the frame's 3D markers (SYSTEM.md §2.5): frame.models,

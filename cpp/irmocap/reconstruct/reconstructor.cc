@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <numeric>
 #include <stdexcept>
@@ -59,6 +60,8 @@ Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::
   if (rig_.size() > 64) throw std::invalid_argument("reconstruction supports at most 64 cameras");
   const size_t n = rig_.size();
   grids_.resize(n);
+  cut_uncertainty_.assign(n, 0.0);
+  scaled_width_.reserve(n);
   fundamental_.assign(n * n, Mat3d(0.0));
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = 0; j < n; ++j) {
@@ -80,15 +83,55 @@ bool Reconstructor::InsideLimits(const Vec3d& point) const {
   return true;
 }
 
+bool Reconstructor::FindCutViews(const Candidate& candidate, const Vec3d& point) {
+  // Each view's width scaled to the marker's size (width x depth / fx) is the same in every camera
+  // that sees the whole disc; the second widest view is the reference (one view may be wider: a
+  // blob bloomed into a neighbour's). A view clearly narrower is cut: its centroid may lie off the
+  // centre by up to the missing part of the radius.
+  const size_t n = rig_.size();
+  std::fill(cut_uncertainty_.begin(), cut_uncertainty_.end(), 0.0);
+  if (width_px_.empty()) return false;
+  scaled_width_.clear();
+  for (size_t c = 0; c < n; ++c) {
+    const int32_t k = Key(candidate, c);
+    if (k >= 0) scaled_width_.push_back(width_px_[c][static_cast<size_t>(k)] * rig_[c].DepthOf(point) / rig_[c].model.fx);
+  }
+  if (scaled_width_.size() < 3) return false;
+  std::nth_element(scaled_width_.begin(), scaled_width_.begin() + 1, scaled_width_.end(), std::greater<double>());
+  const double reference = scaled_width_[1];
+  bool cut = false;
+  for (size_t c = 0; c < n; ++c) {
+    const int32_t k = Key(candidate, c);
+    if (k < 0) continue;
+    const double expected_px = reference * rig_[c].model.fx / rig_[c].DepthOf(point);
+    const double width = width_px_[c][static_cast<size_t>(k)];
+    if (width >= kCutWidthRatio * expected_px) continue;
+    cut_uncertainty_[c] = expected_px - width;
+    cut = true;
+  }
+  return cut;
+}
+
 bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px) {
   const size_t n = rig_.size();
+  std::fill(cut_uncertainty_.begin(), cut_uncertainty_.end(), 0.0);
   observations_.clear();
   for (size_t c = 0; c < n; ++c) {
     const int32_t k = keys_[candidate.key_offset + c];
     if (k >= 0) observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)], UncertaintyOf(c, k)});
   }
-  const TriangulationResult t = Triangulate(observations_);
+  TriangulationResult t = Triangulate(observations_);
   if (!t.ok) return false;
+  if (observations_.size() >= 3 && FindCutViews(candidate, t.point)) {
+    // Again, the cut views weighing what their centres are worth.
+    observations_.clear();
+    for (size_t c = 0; c < n; ++c) {
+      const int32_t k = keys_[candidate.key_offset + c];
+      if (k >= 0) observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)], ViewUncertainty(c, k)});
+    }
+    t = Triangulate(observations_);
+    if (!t.ok) return false;
+  }
   for (size_t c = 0; c < n; ++c) {
     if (keys_[candidate.key_offset + c] < 0) continue;
     const double depth = rig_[c].DepthOf(t.point);
@@ -104,7 +147,8 @@ bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const s
 void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                                 std::span<const std::vector<uint32_t>> index_of,
                                 std::span<const std::vector<Vec3d>> merged_px,
-                                std::span<const std::vector<double>> uncertainty_px) {
+                                std::span<const std::vector<double>> uncertainty_px,
+                                std::span<const std::vector<double>> width_px) {
   const size_t n = rig_.size();
   if (points_px.size() != n) throw std::invalid_argument("Reconstruct: need one point list per rig camera");
   if (!index_of.empty() && index_of.size() != n) throw std::invalid_argument("Reconstruct: index_of needs one list per camera");
@@ -115,7 +159,14 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       if (uncertainty_px[c].size() != points_px[c].size())
         throw std::invalid_argument("Reconstruct: uncertainty_px needs one value per point");
   }
+  if (!width_px.empty()) {
+    if (width_px.size() != n) throw std::invalid_argument("Reconstruct: width_px needs one list per camera");
+    for (size_t c = 0; c < n; ++c)
+      if (width_px[c].size() != points_px[c].size())
+        throw std::invalid_argument("Reconstruct: width_px needs one value per point");
+  }
   uncertainty_px_ = uncertainty_px;
+  width_px_ = width_px;
   out->Clear();
   ++stats_.frames;
 
@@ -128,6 +179,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
   uncertainty_px_ = {};  // (the caller's lists live for this call only)
+  width_px_ = {};
 }
 
 void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
@@ -224,7 +276,7 @@ bool Reconstructor::ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t 
     const int32_t p = keys_[candidate.key_offset + k];
     if (p < 0 || k == i || k == j) continue;
     if (ReprojectionError(rig_[k], candidate.point, points_px[k][static_cast<size_t>(p)]) >
-        options_.reprojection_tolerance_px) {
+        options_.reprojection_tolerance_px + 3.0 * cut_uncertainty_[k]) {
       keys_[candidate.key_offset + k] = -1;
       removed = true;
     }

@@ -17,6 +17,8 @@
 //    of a 2D point: a two-view candidate whose point's epipolar line crosses a merged blob in
 //    the other camera is never confirmed (a marker seen in one camera only gives only ghosts).
 // 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -27,6 +29,17 @@
 #include "irmocap/reconstruct/triangulate.h"
 
 namespace irmocap {
+
+// A view's blob narrower than this share of the width the marker's other views give it at its
+// depth is cut by something in front (rendered walks: slivers a limb leaves are 0.4-0.6, whole and
+// blurred blobs 0.8-1.25).
+inline constexpr double kCutWidthRatio = 0.7;
+
+// Half width (px) of a blob across its narrow axis, from its area and roundness (an ellipse's
+// minor semi-axis): a disc's radius; motion blur lengthens a blob but leaves this.
+inline double BlobWidthPx(double area_px, double roundness) {
+  return std::sqrt(std::max(0.0, area_px * roundness) / 3.14159265358979);
+}
 
 struct ReconstructorOptions {
   double epipolar_tolerance_px = 1.5;     // max distance of a 2D point from the epipolar line
@@ -70,10 +83,16 @@ class Reconstructor {
   // `uncertainty_px[c]` (optional, same lengths as points_px): each point's stated uncertainty
   // (Marker2D::uncertainty_px; a split marker's): its pairs' epipolar tolerance grows by three
   // of them, and triangulation weighs it less.
+  // `width_px[c]` (optional, same lengths): each blob's half width across its narrow axis (px;
+  // BlobWidthPx), which motion blur does not widen. A marker of >= 3 views whose blob in one
+  // camera is much narrower than its depth predicts from the others is cut there (a limb hides
+  // part of it, so its centroid lies on the visible part): that view keeps the marker's 2D point
+  // but weighs little (SYSTEM.md §2.4; issue 15).
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
                    std::span<const std::vector<Vec3d>> merged_px = {},
-                   std::span<const std::vector<double>> uncertainty_px = {});
+                   std::span<const std::vector<double>> uncertainty_px = {},
+                   std::span<const std::vector<double>> width_px = {});
 
   const Rig& rig() const { return rig_; }
   const ReconstructorOptions& options() const { return options_; }
@@ -105,6 +124,12 @@ class Reconstructor {
     return uncertainty_px_.empty() ? 0.0 : uncertainty_px_[camera][static_cast<size_t>(point)];
   }
   bool InsideLimits(const Vec3d& point) const;
+  // Extra uncertainty (px) of each view of the candidate whose blob is cut (into cut_uncertainty_),
+  // from the views' widths at `point`'s depths; false when no view is cut.
+  bool FindCutViews(const Candidate& candidate, const Vec3d& point);
+  double ViewUncertainty(size_t camera, int32_t point) const {
+    return std::hypot(UncertaintyOf(camera, point), cut_uncertainty_[camera]);
+  }
 
   Rig rig_;
   ReconstructorOptions options_;
@@ -120,6 +145,9 @@ class Reconstructor {
   std::vector<int32_t> group_of_;
   std::vector<PointGrid> grids_;  // per camera, for the extension into other views
   std::span<const std::vector<double>> uncertainty_px_;  // of the frame being reconstructed
+  std::span<const std::vector<double>> width_px_;        // of the frame being reconstructed
+  std::vector<double> cut_uncertainty_;  // per camera, of the candidate TriangulateCandidate last solved
+  std::vector<double> scaled_width_;     // scratch: per view, width x depth / fx
 };
 
 }  // namespace irmocap

@@ -155,6 +155,65 @@ TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
   }
 }
 
+// Each camera's blob half width of a 14 mm marker at `x` (px), as BlobWidthPx gives it for a whole disc.
+std::vector<std::vector<double>> WholeDiscWidths(const Rig& rig, const Vec3d& x) {
+  std::vector<std::vector<double>> widths;
+  for (const Camera& camera : rig.cameras()) widths.push_back({camera.model.fx * 7.0 / camera.DepthOf(x)});
+  return widths;
+}
+
+TEST(Reconstructor, AViewCutByALimbWeighsLittle) {
+  // Four cameras see one marker; in camera 2 a limb hides most of its disc, and the centroid of
+  // the sliver left lies 0.8 px off the centre (rendered walks: 0.7-1.2 px). Its blob is less than
+  // half as wide as the depth says (0.45): with the widths, the point comes from the whole views.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  std::vector<std::vector<Vec2d>> points;
+  for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
+  points[2][0] += Vec2d(0.8, -0.3);
+  std::vector<std::vector<double>> widths = WholeDiscWidths(rig, x);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  ASSERT_EQ(out.markers[0].num_views, 4);
+  const double plain_mm = glm::length(out.markers[0].position - x);
+  reconstructor.Reconstruct(points, &out, {}, {}, {}, widths);  // whole widths everywhere: the same point
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_NEAR(glm::length(out.markers[0].position - x), plain_mm, 1e-9);
+  widths[2][0] *= 0.45;
+  reconstructor.Reconstruct(points, &out, {}, {}, {}, widths);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].status, MarkerStatus::kConfirmed);
+  EXPECT_EQ(out.markers[0].num_views, 4) << "the sliver is still the marker's";
+  const double weighed_mm = glm::length(out.markers[0].position - x);
+  EXPECT_LT(weighed_mm, 0.1 * plain_mm) << plain_mm << " mm unweighed";
+}
+
+TEST(Reconstructor, AWiderOrBlurredViewIsNoCutOne) {
+  // Motion blur lengthens a blob, but its width stays; a view wider than the others (a halo)
+  // and views within 0.7 of the reference change nothing. Two of three cut: no reference to
+  // trust, nothing changes either.
+  const Rig rig = testing::ThesisRig(3);
+  const Vec3d x(-40.0, 20.0, 1500.0);
+  std::vector<std::vector<Vec2d>> points;
+  for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
+  points[1][0] += Vec2d(0.5, 0.2);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  const Vec3d plain = out.markers[0].position;
+  for (const std::vector<double>& scale : {std::vector<double>{1.0, 1.3, 1.0}, std::vector<double>{0.8, 1.0, 1.2},
+                                           std::vector<double>{1.0, 0.5, 0.5}}) {
+    std::vector<std::vector<double>> widths = WholeDiscWidths(rig, x);
+    for (size_t c = 0; c < 3; ++c) widths[c][0] *= scale[c];
+    reconstructor.Reconstruct(points, &out, {}, {}, {}, widths);
+    ASSERT_EQ(out.markers.size(), 1u);
+    EXPECT_LT(glm::length(out.markers[0].position - plain), 1e-9) << scale[0] << " " << scale[1] << " " << scale[2];
+  }
+}
+
 TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
