@@ -35,6 +35,11 @@ namespace irmocap {
 // blurred blobs 0.8-1.25).
 inline constexpr double kCutWidthRatio = 0.7;
 
+// A split or recentred marker's centre farther than this from where a marker's other views put
+// it (and beyond 3 sigma of its stated uncertainty) is not that marker's: a wrong split lies
+// >= 1 px off every true centre, right ones 0.2-0.3 px RMS under occlusion and blur.
+inline constexpr double kDisagreeingCentrePx = 0.75;
+
 // Half width (px) of a blob across its narrow axis, from its area and roundness (an ellipse's
 // minor semi-axis): a disc's radius; motion blur lengthens a blob but leaves this.
 inline double BlobWidthPx(double area_px, double roundness) {
@@ -124,6 +129,9 @@ class Reconstructor {
     return uncertainty_px_.empty() ? 0.0 : uncertainty_px_[camera][static_cast<size_t>(point)];
   }
   bool InsideLimits(const Vec3d& point) const;
+  // Of a candidate with >= 3 views, the one view with a stated uncertainty that the others
+  // disagree with (residual beyond 3 sigma and kDisagreeingCentrePx) leaves.
+  void DropADisagreeingCentre(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
   // Extra uncertainty (px) of each view of the candidate whose blob is cut (into cut_uncertainty_),
   // from the views' widths at `point`'s depths; false when no view is cut.
   bool FindCutViews(const Candidate& candidate, const Vec3d& point);

@@ -214,6 +214,31 @@ TEST(Reconstructor, AWiderOrBlurredViewIsNoCutOne) {
   }
 }
 
+TEST(Reconstructor, ASplitTheOtherViewsDisagreeWithIsNotTheMarkers) {
+  // Four cameras; camera 1 saw the marker in a merged blob and split it, stating 0.1 px of
+  // uncertainty. A wrong split (its centre 1.2 px off, between two markers) is left out of the
+  // marker the other three views agree on; a right one (0.3 px off) stays.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  std::vector<std::vector<Vec2d>> points;
+  for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
+  const std::vector<std::vector<double>> uncertainty = {{0.0}, {0.1}, {0.0}, {0.0}};
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  const Vec2d on_camera_1 = points[1][0];
+  points[1][0] = on_camera_1 + Vec2d(1.0, -0.65);
+  reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].status, MarkerStatus::kConfirmed);
+  EXPECT_EQ(out.markers[0].num_views, 3);
+  for (const MarkerView& view : out.ViewsOf(out.markers[0])) EXPECT_NE(view.camera, 1) << "the wrong split is used";
+  EXPECT_LT(glm::length(out.markers[0].position - x), 1e-6);
+  points[1][0] = on_camera_1 + Vec2d(0.25, -0.15);
+  reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].num_views, 4);
+}
+
 TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
