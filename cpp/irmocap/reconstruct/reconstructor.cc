@@ -289,8 +289,10 @@ bool Reconstructor::ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t 
 void Reconstructor::DropADisagreeingCentre(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px) {
   // A centre the detector estimated (a split or recentred marker, with a stated uncertainty) is
   // one of this marker's views only when the others agree with it within that uncertainty: a
-  // split that put its marker between two (a wrong one) lies a pixel or more off where the whole
-  // views put the marker. The worst such view leaves, when two or more views stay.
+  // split that put its marker between two (a wrong one) lies a pixel or more off where the other
+  // views put the marker. Each such view is checked against the point its other views give
+  // (with it, it would pull the point towards itself); the worst one beyond 3 sigma and
+  // kDisagreeingCentrePx leaves, when two or more views stay.
   if (candidate.num_views < 3 || uncertainty_px_.empty()) return;
   const size_t n = rig_.size();
   size_t worst = n;
@@ -298,7 +300,12 @@ void Reconstructor::DropADisagreeingCentre(Candidate& candidate, std::span<const
   for (size_t c = 0; c < n; ++c) {
     const int32_t k = Key(candidate, c);
     if (k < 0 || UncertaintyOf(c, k) <= 0.0) continue;
-    const double residual = ReprojectionError(rig_[c], candidate.point, points_px[c][static_cast<size_t>(k)]);
+    Candidate others = candidate;  // (shares keys_: the key is put back below)
+    keys_[candidate.key_offset + c] = -1;
+    const bool solved = TriangulateCandidate(others, points_px);
+    keys_[candidate.key_offset + c] = k;
+    if (!solved) continue;
+    const double residual = ReprojectionError(rig_[c], others.point, points_px[c][static_cast<size_t>(k)]);
     const double sigma = std::hypot(kCentroidSigmaPx, UncertaintyOf(c, k));
     if (residual <= std::max(kDisagreeingCentrePx, 3.0 * sigma)) continue;
     if (residual / sigma > worst_sigmas) {
@@ -310,11 +317,9 @@ void Reconstructor::DropADisagreeingCentre(Candidate& candidate, std::span<const
   const Candidate with_it = candidate;
   const int32_t key = keys_[candidate.key_offset + worst];
   keys_[candidate.key_offset + worst] = -1;
-  if (!TriangulateCandidate(candidate, points_px)) {
-    candidate = with_it;
-    keys_[candidate.key_offset + worst] = key;
-    TriangulateCandidate(candidate, points_px);  // (restores cut_uncertainty_)
-  }
+  if (TriangulateCandidate(candidate, points_px)) return;
+  keys_[candidate.key_offset + worst] = key;
+  candidate = with_it;
 }
 
 void Reconstructor::RemoveDuplicates() {

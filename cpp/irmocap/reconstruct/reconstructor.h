@@ -130,7 +130,7 @@ class Reconstructor {
   }
   bool InsideLimits(const Vec3d& point) const;
   // Of a candidate with >= 3 views, the one view with a stated uncertainty that the others
-  // disagree with (residual beyond 3 sigma and kDisagreeingCentrePx) leaves.
+  // disagree with (its residual at the point they give beyond 3 sigma and kDisagreeingCentrePx) leaves.
   void DropADisagreeingCentre(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
   // Extra uncertainty (px) of each view of the candidate whose blob is cut (into cut_uncertainty_),
   // from the views' widths at `point`'s depths; false when no view is cut.
