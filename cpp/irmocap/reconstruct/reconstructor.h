@@ -8,6 +8,9 @@
 //    every other camera that reprojects within `reprojection_tolerance_px`, then triangulated
 //    from all its views. Candidates behind a camera, outside the depth range or the optional
 //    capture volume are dropped, and so are duplicates (the same views found from several pairs).
+//    Of a candidate with >= 3 views, a view whose blob is much narrower than the others give it
+//    at its depth (a limb cuts it) weighs little, and a split centre the other views disagree
+//    with leaves (issue 15).
 // 2. Resolution, "each 2D point is used once": candidates are taken best first (more views,
 //    then lower error). One whose 2D points no other open candidate uses is confirmed; one
 //    that shares a point with a confirmed candidate is ruled out. A candidate also wins over
@@ -92,7 +95,7 @@ class Reconstructor {
   // BlobWidthPx), which motion blur does not widen. A marker of >= 3 views whose blob in one
   // camera is much narrower than its depth predicts from the others is cut there (a limb hides
   // part of it, so its centroid lies on the visible part): that view keeps the marker's 2D point
-  // but weighs little (SYSTEM.md §2.4; issue 15).
+  // but weighs little (issue 15).
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
                    std::span<const std::vector<Vec3d>> merged_px = {},
