@@ -120,6 +120,48 @@ inline int MeasureRun(const uint8_t* row, int x0, int limit, int width, uint8_t 
   return x1;
 }
 
+
+// A small blob flagged merged by its shape may be one marker a limb cuts: its pixels are then
+// lopsided across its narrow axis (flat on the cut side), while two touching markers are
+// symmetric about their middle. Rendered walks (2 cameras, ~1 px discs): |skewness| along the
+// narrow axis <= 0.08 for 95 % of merged pairs, median 0.31 for cut discs. The centroid of a cut
+// disc lies on its visible part, off the centre along that axis by about kCutDiscShift x radius x
+// (1 - roundness) (fitted there: 0.258 -> 0.111 px RMS).
+constexpr double kMaxCutDiscAreaPx = 30.0;     // larger blobs are the splitter's (crescent fit)
+constexpr double kMinCutDiscRoundness = 0.66;  // thinner: a sliver, less than half a disc (0.3-0.65), no centre
+constexpr double kCutDiscSkewness = 0.15;
+constexpr double kCutDiscShift = 0.6;
+constexpr double kCutDiscUncertaintyPx = 0.12;
+
+bool CutDiscCentre(const ImageView& image, int threshold, const PixelBox& box, double cx, double cy, double sxx,
+                   double syy, double sxy, double area_px, double roundness, Vec2d* centre) {
+  const double half_trace = 0.5 * (sxx + syy);
+  const double minor = half_trace - std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+  if (!(minor > 1e-6)) return false;
+  // The narrow axis: the eigenvector of the smaller second moment (the better conditioned form).
+  Vec2d axis = std::abs(sxy) + std::abs(minor - sxx) >= std::abs(minor - syy) + std::abs(sxy) ? Vec2d(sxy, minor - sxx)
+                                                                                             : Vec2d(minor - syy, sxy);
+  const double norm = glm::length(axis);
+  if (!(norm > 1e-12)) return false;
+  axis /= norm;
+  double sum_w = 0.0, sum_t3 = 0.0;
+  for (int y = box.y0; y <= box.y1; ++y) {
+    const uint8_t* row = image.Row(y);
+    for (int x = box.x0; x <= box.x1; ++x) {
+      if (row[x] < threshold) continue;
+      const double w = row[x] - threshold + 1;
+      const double t = (x - cx) * axis.x + (y - cy) * axis.y;
+      sum_w += w;
+      sum_t3 += w * t * t * t;
+    }
+  }
+  const double skewness = sum_t3 / sum_w / (minor * std::sqrt(minor));
+  if (!(std::abs(skewness) >= kCutDiscSkewness)) return false;
+  const double shift = kCutDiscShift * std::sqrt(area_px / 3.14159265358979) * (1.0 - roundness);
+  *centre = Vec2d(cx, cy) - (skewness > 0.0 ? shift : -shift) * axis;
+  return true;
+}
+
 }  // namespace
 
 void BlobDetectorOptions::Check() const {
@@ -336,6 +378,15 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
     if (beside_mask && !split) {
       marker.merged = true;
       marker.truncated = true;
+    }
+    Vec2d cut_centre;
+    if (!split && marker.merged && !cut_by_edge && m.area <= kMaxCutDiscAreaPx && roundness >= kMinCutDiscRoundness &&
+        CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, &cut_centre)) {
+      marker.pixel = cut_centre;  // one marker a limb cuts, centred on its whole disc
+      marker.merged = false;
+      marker.truncated = true;
+      marker.uncertainty_px = kCutDiscUncertaintyPx;
+      ++stats_.truncated;
     }
     if (split) {
       if (split_.size() == 1) {  // one marker the image edge or a limb cuts

@@ -238,8 +238,9 @@ TEST(BlobSplitter, AMarkerPartlyBehindALimbIsCentredOnItsWholeDisc) {
 
 TEST(BlobSplitter, AMarkerPredictedBehindALimbIsOneMarkerAtItsCentre) {
   // The previous frames predict one marker in the blob (0.1 px off): a small marker whose disc
-  // the limb cuts a little is that marker (without the prediction it stays merged, lost), a
-  // large one is centred as a crescent (crescents off: the prediction tells it from a pair).
+  // the limb cuts a little is that marker (without the prediction it stays merged, lost, unless
+  // its lopsided shape tells it from a pair: CutDiscCentre), a large one is centred as a crescent
+  // (crescents off: the prediction tells it from a pair).
   const Rig rig = testing::ThesisRig(2, kFocalPx);
   SyntheticOptions options;
   options.partial_occlusion = true;
@@ -257,7 +258,7 @@ TEST(BlobSplitter, AMarkerPredictedBehindALimbIsOneMarkerAtItsCentre) {
     const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
     if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.99) continue;
     detector.Detect(image.View(), nullptr, &found);
-    if (found.size() != 1 || !found[0].merged) continue;  // round enough already
+    if (found.size() != 1 || !(found[0].merged || found[0].truncated)) continue;  // round enough already
     ++merged_without;
     const std::vector<Vec2d> predicted = {t.pixel + Vec2d(0.07, -0.07)};
     detector.Detect(image.View(), nullptr, &found, &predicted);
@@ -277,6 +278,65 @@ TEST(BlobSplitter, AMarkerPredictedBehindALimbIsOneMarkerAtItsCentre) {
   ASSERT_GE(large, 15);
   EXPECT_LE(small_rms, 0.3);
   EXPECT_LE(large_rms, 0.3);
+}
+
+TEST(BlobSplitter, ASmallMarkerBehindALimbIsCentredOnItsWholeDiscWithoutAPrediction) {
+  // Discs of 1-2 px radius that a limb cuts (60-97 % visible) look merged by their shape; lopsided
+  // across their narrow axis, they are one marker centred on the whole disc, not on the visible
+  // part (issue 15: crescents <= 0.3 px), with no prediction to tell them from a pair.
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({rig[0]}), options);
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int merged_by_shape = 0, centred = 0;
+  double sum_sq = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
+    const double edge_px = radius_px * (0.3 + 0.65 * ((k * 7) % 13) / 12.0);
+    FrameBuffer image(rig[0].model.width, rig[0].model.height);
+    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
+    if (t.state != BlobState::kVisible || t.visible_fraction < 0.6 || t.visible_fraction > 0.97) continue;
+    detector.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1 || found[0].roundness >= BlobDetectorOptions{}.merged_roundness ||
+        found[0].area_px < BlobDetectorOptions{}.min_merged_area_px)
+      continue;
+    ++merged_by_shape;
+    if (found[0].merged) continue;
+    EXPECT_TRUE(found[0].truncated);
+    EXPECT_GT(found[0].uncertainty_px, 0.0);
+    sum_sq += glm::dot(found[0].pixel - t.pixel, found[0].pixel - t.pixel);
+    ++centred;
+  }
+  const double rms = std::sqrt(sum_sq / std::max(1, centred));
+  std::printf("small markers behind a limb, merged by their shape: %d; centred on the whole disc: %d (RMS %.3f px)\n",
+              merged_by_shape, centred, rms);
+  ASSERT_GE(merged_by_shape, 20);
+  EXPECT_GE(centred, merged_by_shape / 2);
+  EXPECT_LE(rms, 0.2);
+}
+
+TEST(BlobSplitter, SmallTouchingPairsAreNoMarkerBehindALimb) {
+  // Two touching markers of 1-2 px radius are symmetric about their middle: never one marker
+  // centred as if cut by a limb (between them), whatever their spacing (0.8-1.6 radii).
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticRenderer renderer(Rig({rig[0]}), SyntheticOptions{});
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int pairs = 0, taken_for_one = 0;
+  for (int k = 0; k < 150; ++k) {
+    const double radius_px = 1.0 + 1.0 * (k % 7) / 6.0, spacing = 0.8 + 0.8 * (k % 5) / 4.0;
+    const Rendered r = Render(renderer, MarkersInARow(rig, 2, spacing, radius_px, k), static_cast<uint64_t>(k));
+    if (r.truth[0].state != BlobState::kVisible || r.truth[1].state != BlobState::kVisible || r.truth[0].min_gap_px >= 0)
+      continue;
+    ++pairs;
+    detector.Detect(r.image.View(), nullptr, &found);
+    for (const Marker2D& m : found) taken_for_one += m.truncated && !m.split;
+  }
+  std::printf("small touching pairs: %d; taken for one marker behind a limb: %d\n", pairs, taken_for_one);
+  ASSERT_GE(pairs, 80);
+  EXPECT_EQ(taken_for_one, 0);
 }
 
 TEST(BlobSplitter, APairIsNeverTakenForTheOneMarkerPredictedInIt) {
