@@ -164,3 +164,21 @@ def test_four_cameras_weigh_a_view_the_body_cuts_little(tmp_path):
     assert s.distinct_recall >= 0.975, f"{s.distinct_found}/{s.distinct}"
     assert s.ghosts_unflagged <= 20
     assert s.confirmed_wrong_splits == 0
+
+
+def test_two_cameras_centre_a_small_disc_the_body_cuts(tmp_path):
+    """Issue 15, the issue's conditions with the thesis' 2 cameras: a limb cuts a ~1 px disc in
+    one camera, its shape looks merged and it was given no position, so with only two cameras the
+    marker was lost. Lopsided across its narrow axis (a pair is symmetric), it is now one marker
+    centred on its whole disc (BlobDetector, CutDiscCentre): recall 0.902 -> 0.969 on these 80
+    frames. The cost: confirmed points farther than 5 mm 4 -> 16 (cut centres 0.1 px off are
+    4-9 mm in depth at this geometry); every merged pair is still flagged or split."""
+    options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, partial_occlusion=True, exposure_s=0.002)
+    folder = simulate.render_walking_session(tmp_path / "occluded2", options=options, max_frames=80)
+    s = score_session(folder, volume_options())
+    print(f"2 cameras, occlusion and blur: distinct recall {s.distinct_recall:.4f}, confirmed ghosts {s.ghosts_unflagged}")
+    assert s.distinct > 1500
+    assert s.distinct_recall >= 0.96, f"{s.distinct_found}/{s.distinct}"
+    assert s.ghosts_unflagged <= 20
+    assert s.confirmed_wrong_splits == 0
+    assert s.merged_flagged == s.merged_pairs and s.between == 0

@@ -175,6 +175,21 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   stats_.candidates += candidates_.size();
   RemoveDuplicates();
   if (!merged_px.empty()) MarkDoubtful(points_px, merged_px);
+  if (!uncertainty_px.empty()) {
+    // A two-view candidate is doubtful, too, when one of its points is a centre the detector
+    // estimated (a split, a cut disc) and the other view disagrees with it beyond 3 sigma of its
+    // stated uncertainty: two estimated centres can meet on a wrong point (a cut disc and a wrong
+    // split of the same marker's sliver, 1.1 px off). Left open, it is reported kAmbiguous.
+    for (Candidate& c : candidates_) {
+      if (c.state == 3 || c.num_views != 2 || c.doubtful) continue;
+      for (size_t cam = 0; cam < n; ++cam) {
+        const int32_t k = Key(c, cam);
+        if (k < 0 || UncertaintyOf(cam, k) <= 0.0) continue;
+        const double sigma = std::hypot(kCentroidSigmaPx, UncertaintyOf(cam, k));
+        if (ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) > 3.0 * sigma) c.doubtful = true;
+      }
+    }
+  }
   ResolveBestFirst();
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
