@@ -136,7 +136,9 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     predicted = score_session(folder, volume_options())
     print(f"distinct recall with the body hiding parts of discs: {alone.distinct_recall:.4f} frame by frame, "
           f"{predicted.distinct_recall:.4f} with the prediction")
-    assert predicted.distinct_recall >= alone.distinct_recall + 0.02
+    # Frame by frame the detector now centres most small cut discs itself (CutDiscCentre: 0.859 ->
+    # 0.957 here), so the prediction adds less than the 2 points it did (0.957 -> 0.974).
+    assert predicted.distinct_recall >= alone.distinct_recall + 0.01
     assert predicted.confirmed_wrong_splits == 0
     # Markers one camera lost continue along the other's ray (MARKER_PREDICTED), nearly all of
     # them within 5 mm of the truth; frame by frame there are none.
