@@ -239,6 +239,24 @@ TEST(Reconstructor, ASplitTheOtherViewsDisagreeWithIsNotTheMarkers) {
   EXPECT_EQ(out.markers[0].num_views, 4);
 }
 
+TEST(Reconstructor, TwoEstimatedCentresThatDisagreeAreNotConfirmed) {
+  // Two cameras; camera 1's point is a centre the detector estimated (0.12 px stated), 0.8 px
+  // off the epipolar line: within the widened tolerance, but 6 sigma off what camera 0 says.
+  // Reported, not confirmed (kAmbiguous); 0.2 px off (within 3 sigma), confirmed.
+  const Rig rig = testing::ThesisRig(2);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  const std::vector<double> none = {0.0}, estimated = {0.12};
+  const std::vector<std::vector<double>> uncertainty = {none, estimated};
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  for (const double off_px : {0.8, 0.2}) {
+    const std::vector<std::vector<Vec2d>> points = {{rig[0].ProjectWorld(x)}, {rig[1].ProjectWorld(x) + Vec2d(0.0, off_px)}};
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+    ASSERT_EQ(out.markers.size(), 1u) << off_px;
+    EXPECT_EQ(out.markers[0].status, off_px > 0.5 ? MarkerStatus::kAmbiguous : MarkerStatus::kConfirmed) << off_px;
+  }
+}
+
 TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
