@@ -315,14 +315,19 @@ void Reconstructor::DropADisagreeingCentre(Candidate& candidate, std::span<const
   for (size_t c = 0; c < n; ++c) {
     const int32_t k = Key(candidate, c);
     if (k < 0 || UncertaintyOf(c, k) <= 0.0) continue;
+    const double sigma = std::hypot(kCentroidSigmaPx, UncertaintyOf(c, k));
+    const double limit = std::max(kDisagreeingCentrePx, 3.0 * sigma);
+    // First a cheap look at the point fitted with it: a centre far inside the limit there is kept
+    // without the check (8 cameras: the check on every split view cost 10-15 % of the
+    // reconstruction; on the 4-camera walks it also keeps right splits the check dropped).
+    if (ReprojectionError(rig_[c], candidate.point, points_px[c][static_cast<size_t>(k)]) < 0.25 * limit) continue;
     Candidate others = candidate;  // (shares keys_: the key is put back below)
     keys_[candidate.key_offset + c] = -1;
     const bool solved = TriangulateCandidate(others, points_px);
     keys_[candidate.key_offset + c] = k;
     if (!solved) continue;
     const double residual = ReprojectionError(rig_[c], others.point, points_px[c][static_cast<size_t>(k)]);
-    const double sigma = std::hypot(kCentroidSigmaPx, UncertaintyOf(c, k));
-    if (residual <= std::max(kDisagreeingCentrePx, 3.0 * sigma)) continue;
+    if (residual <= limit) continue;
     if (residual / sigma > worst_sigmas) {
       worst_sigmas = residual / sigma;
       worst = c;
