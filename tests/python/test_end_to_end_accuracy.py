@@ -158,7 +158,7 @@ def test_four_cameras_weigh_a_view_the_body_cuts_little(tmp_path):
     centre; joined to the marker's whole views it pulled the 3D point 5-15 mm away (a miss and a
     confirmed ghost at once). Narrower than its depth predicts from the other views, it now weighs
     little (Reconstructor, width_px): recall 0.948 -> 0.982 and confirmed ghosts 79 -> 4 on these
-    80 frames. A split centre the other views disagree with leaves the marker: confirmed points with
+    80 frames (0.995 with the detector's cut-disc centres too). A split centre the other views disagree with leaves the marker: confirmed points with
     a wrong split among their views 3 -> 0."""
     options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, partial_occlusion=True, exposure_s=0.002)
     folder = simulate.render_walking_session(tmp_path / "occluded4", num_cameras=4, options=options, max_frames=80)
