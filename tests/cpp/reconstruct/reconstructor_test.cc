@@ -155,6 +155,108 @@ TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
   }
 }
 
+// Each camera's blob half width of a 14 mm marker at `x` (px), as BlobWidthPx gives it for a whole disc.
+std::vector<std::vector<double>> WholeDiscWidths(const Rig& rig, const Vec3d& x) {
+  std::vector<std::vector<double>> widths;
+  for (const Camera& camera : rig.cameras()) widths.push_back({camera.model.fx * 7.0 / camera.DepthOf(x)});
+  return widths;
+}
+
+TEST(Reconstructor, AViewCutByALimbWeighsLittle) {
+  // Four cameras see one marker; in camera 2 a limb hides most of its disc, and the centroid of
+  // the sliver left lies 0.8 px off the centre (rendered walks: 0.7-1.2 px). Its blob is less than
+  // half as wide as the depth says (0.45): with the widths, the point comes from the whole views.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  std::vector<std::vector<Vec2d>> points;
+  for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
+  points[2][0] += Vec2d(0.8, -0.3);
+  std::vector<std::vector<double>> widths = WholeDiscWidths(rig, x);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  ASSERT_EQ(out.markers[0].num_views, 4);
+  const double plain_mm = glm::length(out.markers[0].position - x);
+  reconstructor.Reconstruct(points, &out, {}, {}, {}, widths);  // whole widths everywhere: the same point
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_NEAR(glm::length(out.markers[0].position - x), plain_mm, 1e-9);
+  widths[2][0] *= 0.45;
+  reconstructor.Reconstruct(points, &out, {}, {}, {}, widths);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].status, MarkerStatus::kConfirmed);
+  EXPECT_EQ(out.markers[0].num_views, 4) << "the sliver is still the marker's";
+  const double weighed_mm = glm::length(out.markers[0].position - x);
+  EXPECT_LT(weighed_mm, 0.1 * plain_mm) << plain_mm << " mm unweighed";
+}
+
+TEST(Reconstructor, AWiderOrBlurredViewIsNoCutOne) {
+  // Motion blur lengthens a blob, but its width stays; a view wider than the others (a halo)
+  // and views within 0.7 of the reference change nothing. Two of three cut: no reference to
+  // trust, nothing changes either.
+  const Rig rig = testing::ThesisRig(3);
+  const Vec3d x(-40.0, 20.0, 1500.0);
+  std::vector<std::vector<Vec2d>> points;
+  for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
+  points[1][0] += Vec2d(0.5, 0.2);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  const Vec3d plain = out.markers[0].position;
+  for (const std::vector<double>& scale : {std::vector<double>{1.0, 1.3, 1.0}, std::vector<double>{0.8, 1.0, 1.2},
+                                           std::vector<double>{1.0, 0.5, 0.5}}) {
+    std::vector<std::vector<double>> widths = WholeDiscWidths(rig, x);
+    for (size_t c = 0; c < 3; ++c) widths[c][0] *= scale[c];
+    reconstructor.Reconstruct(points, &out, {}, {}, {}, widths);
+    ASSERT_EQ(out.markers.size(), 1u);
+    EXPECT_LT(glm::length(out.markers[0].position - plain), 1e-9) << scale[0] << " " << scale[1] << " " << scale[2];
+  }
+}
+
+TEST(Reconstructor, ASplitTheOtherViewsDisagreeWithIsNotTheMarkers) {
+  // Four cameras; camera 1 saw the marker in a merged blob and split it, stating 0.1 px of
+  // uncertainty. A wrong split (its centre 1.2 px off, between two markers) is left out of the
+  // marker the other three views agree on; a right one (0.3 px off) stays.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  std::vector<std::vector<Vec2d>> points;
+  for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
+  const std::vector<std::vector<double>> uncertainty = {{0.0}, {0.1}, {0.0}, {0.0}};
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  const Vec2d on_camera_1 = points[1][0];
+  points[1][0] = on_camera_1 + Vec2d(1.0, -0.65);
+  reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].status, MarkerStatus::kConfirmed);
+  EXPECT_EQ(out.markers[0].num_views, 3);
+  for (const MarkerView& view : out.ViewsOf(out.markers[0])) EXPECT_NE(view.camera, 1) << "the wrong split is used";
+  EXPECT_LT(glm::length(out.markers[0].position - x), 1e-6);
+  points[1][0] = on_camera_1 + Vec2d(0.25, -0.15);
+  reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].num_views, 4);
+}
+
+TEST(Reconstructor, TwoEstimatedCentresThatDisagreeAreNotConfirmed) {
+  // Two cameras; camera 1's point is a centre the detector estimated (0.12 px stated), 0.8 px
+  // off the epipolar line: within the widened tolerance, but 6 sigma off what camera 0 says.
+  // Reported, not confirmed (kAmbiguous); 0.2 px off (within 3 sigma), confirmed.
+  const Rig rig = testing::ThesisRig(2);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  const std::vector<double> none = {0.0}, estimated = {0.12};
+  const std::vector<std::vector<double>> uncertainty = {none, estimated};
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  for (const double off_px : {0.8, 0.2}) {
+    const std::vector<std::vector<Vec2d>> points = {{rig[0].ProjectWorld(x)}, {rig[1].ProjectWorld(x) + Vec2d(0.0, off_px)}};
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+    ASSERT_EQ(out.markers.size(), 1u) << off_px;
+    EXPECT_EQ(out.markers[0].status, off_px > 0.5 ? MarkerStatus::kAmbiguous : MarkerStatus::kConfirmed) << off_px;
+  }
+}
+
 TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
