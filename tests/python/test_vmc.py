@@ -72,8 +72,11 @@ def test_a_replayed_session_streams_every_frame(actor_session):  # noqa: F811
     sent, received = result["sent"], result["received"]
     assert len(sent) == FRAMES
     frames = [m[1] for m in received if m[0] == "/irmocap/frame"]
-    # UDP on loopback with a slow receiver may lose a frame; the stream keeps going.
-    assert len(frames) >= FRAMES - 2 and frames == sorted(frames) and frames[-1] == FRAMES - 1
+    # UDP on loopback with a slow receiver may lose a frame, and on a loaded machine deliver two
+    # datagrams out of order (seen once: 0, 1, 3, 2, ...); the stream keeps going, each frame once.
+    assert len(frames) >= FRAMES - 2 and len(set(frames)) == len(frames) and max(frames) == FRAMES - 1
+    out_of_order = sum(1 for a, b in zip(frames, frames[1:]) if b < a)
+    assert out_of_order <= 2, frames
     hips = {}
     current = None
     for m in received:
