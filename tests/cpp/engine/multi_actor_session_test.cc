@@ -7,6 +7,7 @@
 #include <set>
 
 #include "alloc_counter.h"
+#include "second_actor_suit.h"
 #include "irmocap/engine/session.h"
 #include "irmocap/skeleton/synthetic_actor.h"
 #include "irmocap/source/synthetic.h"
@@ -20,26 +21,9 @@ constexpr Joint kLimbs[] = {Joint::kLElbow, Joint::kRElbow, Joint::kLWrist,     
                             Joint::kLKnee,  Joint::kRKnee,  Joint::kLAnkle,      Joint::kRAnkle,
                             Joint::kLMetatarsal, Joint::kRMetatarsal};
 
-// Actor "b" wears its cap and vest with one marker placed differently from "a"'s (two people's
-// suits are never laid out alike), so the first frame can tell them apart.
-const Vec3d kVestBackShift{0.0, 0.0, -45.0};    // vest marker "back" (6), body frame
-const Vec3d kCapBackLeftShift{0.0, 0.0, -35.0};  // cap marker "back_left" (2), head frame
-
-std::vector<RigidModel> ModelsOfB(const SyntheticActor& actor) {
-  std::vector<RigidModel> models = actor.Models();
-  models[0].markers_mm[2] += kCapBackLeftShift;
-  models[1].markers_mm[6] += kVestBackShift;
-  return models;
-}
-
-void ShiftMarkersOfB(ActorFrame* frame) {
-  for (size_t i = 0; i < frame->labels.size(); ++i) {
-    if (frame->labels[i] == "vest/back")
-      frame->markers_mm[i] = frame->world_from_vest * (frame->world_from_vest.Inverse() * frame->markers_mm[i] + kVestBackShift);
-    if (frame->labels[i] == "head/back_left")
-      frame->markers_mm[i] = frame->world_from_head * (frame->world_from_head.Inverse() * frame->markers_mm[i] + kCapBackLeftShift);
-  }
-}
+// Actor "b" wears the second suit (second_actor_suit.h).
+using testing::ModelsOfSecondSuit;
+using testing::WearSecondSuit;
 
 // Two actors side by side, `apart_mm` between their lines, doing `motion`.
 struct Pair {
@@ -56,7 +40,7 @@ struct Pair {
     for (int f = 0; f < num_frames; ++f) {
       a.Pose(motion, f / fps, &fa);
       b.Pose(motion, f / fps, &fb);
-      ShiftMarkersOfB(&fb);
+      WearSecondSuit(&fb);
       std::vector<Vec3d> markers = fa.markers_mm;
       markers.insert(markers.end(), fb.markers_mm.begin(), fb.markers_mm.end());
       scene.markers_in_world.push_back(std::move(markers));
@@ -67,7 +51,7 @@ struct Pair {
   }
   SessionOptions Options() const {
     SessionOptions options;
-    options.actors = {SessionActor{"a", "", a.Models(), "", a.Config()}, SessionActor{"b", "", ModelsOfB(b), "", b.Config()}};
+    options.actors = {SessionActor{"a", "", a.Models(), "", a.Config()}, SessionActor{"b", "", ModelsOfSecondSuit(b), "", b.Config()}};
     return options;
   }
 };
@@ -146,14 +130,14 @@ TEST(MultiActorSession, TwoActorsCrossingNeverShareAMarker) {
   for (int f = 0; f < kFrames; ++f) {
     a.Pose(ActorMotion::kWalking, f / 60.0, &fa);
     b.Pose(ActorMotion::kWalking, f / 60.0, &fb);
-    ShiftMarkersOfB(&fb);
+    WearSecondSuit(&fb);
     std::vector<Vec3d> markers = fb.markers_mm;  // b's first: a fitted first must not take them
     markers.insert(markers.end(), fa.markers_mm.begin(), fa.markers_mm.end());
     scene.markers_in_world.push_back(std::move(markers));
   }
   const Rig rig = testing::ThesisRig(3);
   SessionOptions options;
-  options.actors = {SessionActor{"a", "", a.Models(), "", a.Config()}, SessionActor{"b", "", ModelsOfB(b), "", b.Config()}};
+  options.actors = {SessionActor{"a", "", a.Models(), "", a.Config()}, SessionActor{"b", "", ModelsOfSecondSuit(b), "", b.Config()}};
   Session session(std::make_unique<SyntheticSource>(rig, scene, SyntheticOptions{}), rig, options);
   session.EnableIteration();
   session.Start();
@@ -174,7 +158,7 @@ TEST(MultiActorSession, ActorsFromFilesAndBadActorsNamed) {
   const Pair pair(1000.0);
   const auto folder = testing::TempFolder("multi_actor_session");
   SaveModels(folder / "a.toml", pair.a.Models());
-  SaveModels(folder / "b.toml", ModelsOfB(pair.b));
+  SaveModels(folder / "b.toml", ModelsOfSecondSuit(pair.b));
   pair.a.Config().Save(folder / "a.mocap");
   pair.b.Config().Save(folder / "b.mocap");
   const SyntheticScene scene = pair.Scene(ActorMotion::kStanding, 10, 60.0, nullptr, nullptr);

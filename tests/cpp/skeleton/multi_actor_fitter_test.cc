@@ -6,6 +6,7 @@
 #include <random>
 
 #include "alloc_counter.h"
+#include "second_actor_suit.h"
 #include "irmocap/skeleton/synthetic_actor.h"
 
 namespace irmocap {
@@ -15,27 +16,10 @@ constexpr Joint kLimbJoints[] = {Joint::kLElbow, Joint::kRElbow, Joint::kLWrist,
                                  Joint::kLKnee,  Joint::kRKnee,  Joint::kLAnkle,      Joint::kRAnkle,
                                  Joint::kLMetatarsal, Joint::kRMetatarsal};
 
-// Actor "b" wears its cap and vest with one marker placed differently from "a"'s (two people's
-// suits are never laid out alike), so the first frame can tell them apart; where they cross,
-// tracking must keep them apart.
-const Vec3d kVestBackShift{0.0, 0.0, -45.0};    // vest marker "back" (6), body frame
-const Vec3d kCapBackLeftShift{0.0, 0.0, -35.0};  // cap marker "back_left" (2), head frame
-
-std::vector<RigidModel> ModelsOfB(const SyntheticActor& actor) {
-  std::vector<RigidModel> models = actor.Models();
-  models[0].markers_mm[2] += kCapBackLeftShift;
-  models[1].markers_mm[6] += kVestBackShift;
-  return models;
-}
-
-void ShiftMarkersOfB(ActorFrame* frame) {
-  for (size_t i = 0; i < frame->labels.size(); ++i) {
-    if (frame->labels[i] == "vest/back")
-      frame->markers_mm[i] = frame->world_from_vest * (frame->world_from_vest.Inverse() * frame->markers_mm[i] + kVestBackShift);
-    if (frame->labels[i] == "head/back_left")
-      frame->markers_mm[i] = frame->world_from_head * (frame->world_from_head.Inverse() * frame->markers_mm[i] + kCapBackLeftShift);
-  }
-}
+// Actor "b" wears the second suit (second_actor_suit.h): where they cross, tracking must keep them
+// apart.
+using testing::ModelsOfSecondSuit;
+using testing::WearSecondSuit;
 
 int32_t IndexOf(const ActorFrame& frame, std::string_view label) {
   for (size_t i = 0; i < frame.labels.size(); ++i)
@@ -52,13 +36,13 @@ struct Crossing {
   size_t first_of_a = 0;
 
   std::vector<ActorSpec> Actors() const {
-    return {ActorSpec{"a", a.Models(), a.Config()}, ActorSpec{"b", ModelsOfB(b), b.Config()}};
+    return {ActorSpec{"a", a.Models(), a.Config()}, ActorSpec{"b", ModelsOfSecondSuit(b), b.Config()}};
   }
   void Pose(int frame_index, std::mt19937& rng) {
     const double t_s = frame_index / 60.0;
     a.Pose(ActorMotion::kWalking, t_s, &frame_a);
     b.Pose(ActorMotion::kWalking, t_s, &frame_b);
-    ShiftMarkersOfB(&frame_b);
+    WearSecondSuit(&frame_b);
     std::normal_distribution<double> noise(0.0, 0.3);
     points.clear();
     for (const Vec3d& p : frame_b.markers_mm) points.push_back(p + Vec3d(noise(rng), noise(rng), noise(rng)));

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <numbers>
 #include <random>
 
@@ -407,6 +408,14 @@ TEST(SkeletonFitter, AFingerMarkerInTheElbowsShellIsNotTheWrist) {
   EXPECT_EQ(fitter.Fit(points, 0).point_of_joint[static_cast<size_t>(Joint::kLWrist)], wrist);
 }
 
+// A 60 mm two-marker band on the left wrist of a posed actor, running front to back (vest Z),
+// centred on the frame's wrist marker: its front and back markers.
+std::array<Vec3d, 2> LeftWristBand60(const ActorFrame& frame) {
+  const Vec3d centre = frame.markers_mm[static_cast<size_t>(PointOf(frame, "l_wrist"))];
+  const Vec3d across = 30.0 * frame.world_from_vest.rotation[2];
+  return {centre + across, centre - across};
+}
+
 // A two-marker wrist band: the wrist joint is one of its markers, the same one from frame to
 // frame whichever the chain finds; with that one hidden, where the other and the band put it
 // (predicted). The other marker is the band partner wherever it is seen. Moving between the
@@ -421,9 +430,7 @@ TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsTheSameOneOfItsMarkersEveryFrame)
   for (int i = 0; i < 12; ++i) {
     actor.Pose(ActorMotion::kWalking, i / 100.0, &frame);
     const int32_t wrist = PointOf(frame, "l_wrist");
-    const Vec3d centre = frame.markers_mm[static_cast<size_t>(wrist)];
-    const Vec3d across = 30.0 * frame.world_from_vest.rotation[2];  // the band runs front to back
-    const Vec3d marker_mm[2] = {centre + across, centre - across};
+    const std::array<Vec3d, 2> marker_mm = LeftWristBand60(frame);
     std::vector<Vec3d> points = frame.markers_mm;
     const bool hidden[2] = {i % 4 == 1, i % 4 == 3};  // front, back
     points[static_cast<size_t>(wrist)] = hidden[0] ? Vec3d(9000) : marker_mm[0];
@@ -450,15 +457,12 @@ TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsTheSameOneOfItsMarkersEveryFrame)
               30.0, 1e-6);
 }
 
-// A hand held against the thigh, both band markers hidden: the thigh marker in the elbow's shell
-// is taken for the wrist, and continuity and the history would keep it. Once the band's two
-// markers are seen beside each other, the band wins, and the history does not drop the wrist's
-// move back onto it (hockey_wrist_shot_009: the right wrist on RTHI for the whole take).
 TEST(SkeletonFitter, AStrayPointBesideAHiddenBandMarkerIsNotTheWrist) {
   // A 60 mm band followed for 6 frames; then its followed marker and the elbow hide and a ghost
   // lies 28 mm beyond the marker along the band. The arm's chain, from the elbow's stand-in,
-  // takes the ghost for the wrist; the band's other marker, seen where the band puts it, says the ghost is none of the
-  // band's: the wrist is where the band puts its followed marker (predicted), not the ghost.
+  // takes the ghost for the wrist; the band's other marker, seen where the band puts it, says
+  // the ghost is none of the band's: the wrist is where the band puts its followed marker
+  // (predicted), not the ghost.
   const SyntheticActor actor;
   MocapConfig config = actor.Config();
   config.left.wrist_band_mm = 60.0;
@@ -468,9 +472,7 @@ TEST(SkeletonFitter, AStrayPointBesideAHiddenBandMarkerIsNotTheWrist) {
   for (int i = 0; i < 8; ++i) {
     actor.Pose(ActorMotion::kWalking, i / 100.0, &frame);
     const int32_t wrist = PointOf(frame, "l_wrist");
-    const Vec3d centre = frame.markers_mm[static_cast<size_t>(wrist)];
-    const Vec3d across = 30.0 * frame.world_from_vest.rotation[2];  // the band runs front to back
-    const Vec3d marker_mm[2] = {centre + across, centre - across};
+    const std::array<Vec3d, 2> marker_mm = LeftWristBand60(frame);
     std::vector<Vec3d> points = frame.markers_mm;
     points[static_cast<size_t>(wrist)] = marker_mm[0];
     points.push_back(marker_mm[1]);
@@ -495,6 +497,10 @@ TEST(SkeletonFitter, AStrayPointBesideAHiddenBandMarkerIsNotTheWrist) {
   }
 }
 
+// A hand held against the thigh, both band markers hidden: the thigh marker in the elbow's shell
+// is taken for the wrist, and continuity and the history would keep it. Once the band's two
+// markers are seen beside each other, the band wins, and the history does not drop the wrist's
+// move back onto it (hockey_wrist_shot_009: the right wrist on RTHI for the whole take).
 TEST(SkeletonFitter, ABandSeenWithItsPartnerWinsOverAFollowedMarkerThatNeverHadOne) {
   const SyntheticActor actor;
   MocapConfig config = actor.Config();
@@ -728,7 +734,9 @@ TEST(FitterRules, SwappedKneesAreRepaired) {
     const int32_t k2 = each_in_both_shells ? scene.AddLeg({-10, -477.8, 120}) : scene.AddLeg({-60, -457.7, 120});
     SkeletonFitter fitter(scene.actor.Models(), scene.config);
     const SkeletonFit& fit = scene.Fit(fitter);
-    if (!each_in_both_shells) EXPECT_GE(fit.legs_swapped, 1);
+    if (!each_in_both_shells) {
+      EXPECT_GE(fit.legs_swapped, 1);
+    }
     EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLKnee)], k1) << each_in_both_shells;
     EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kRKnee)], k2) << each_in_both_shells;
   }
