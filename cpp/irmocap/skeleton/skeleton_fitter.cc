@@ -619,19 +619,27 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   // This frame's band markers: `seen` (the chain's, or with the chain's hidden, a free point where
   // the band's last state puts one of them) and its partner.
   int32_t seen = arm.IsStandIn(1) ? -1 : arm.points[1];
-  if (seen < 0) {
-    if (!recent) return;  // the chain's stand-in stays the wrist
-    double best = gate;
+  // The free point nearest where the band, moved with the elbow, puts one of its markers (not
+  // marker `skip`), within `radius_mm`; neither `exclude` nor the chain's elbow. -1: none.
+  auto at_band_place = [&](int skip, int32_t exclude, double radius_mm) {
+    int32_t found = -1;
+    double best = radius_mm;
     for (int32_t p : free_points_) {
-      if (p == arm.points[0]) continue;
-      for (const Vec3d& place : band.marker) {
-        const double distance = glm::length(points[static_cast<size_t>(p)] - (place + moved));
+      if (p == exclude || p == arm.points[0]) continue;
+      for (int j = 0; j < 2; ++j) {
+        if (j == skip) continue;
+        const double distance = glm::length(points[static_cast<size_t>(p)] - (band.marker[static_cast<size_t>(j)] + moved));
         if (distance <= best) {
           best = distance;
-          seen = p;
+          found = p;
         }
       }
     }
+    return found;
+  };
+  if (seen < 0) {
+    if (!recent) return;  // the chain's stand-in stays the wrist
+    seen = at_band_place(-1, -1, gate);
     if (seen < 0) return;
   }
   int32_t partner = -1;
@@ -651,20 +659,7 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     // the band's width from the chain's marker: the chain took a stray point beside the hidden band
     // marker (a ghost 33-47 mm off it), and the point seen is the band's other marker.
     if (partner < 0 && recent) {
-      int32_t other = -1;
-      double nearest = 0.5 * gate;
-      for (int j = 0; j < 2; ++j) {
-        if (j == k) continue;
-        const Vec3d place = band.marker[static_cast<size_t>(j)] + moved;
-        for (int32_t p : free_points_) {
-          if (p == seen || p == arm.points[0]) continue;
-          const double distance = glm::length(points[static_cast<size_t>(p)] - place);
-          if (distance <= nearest) {
-            nearest = distance;
-            other = p;
-          }
-        }
-      }
+      const int32_t other = at_band_place(k, seen, 0.5 * gate);
       if (other >= 0 &&
           std::abs(glm::length(points[static_cast<size_t>(other)] - seen_mm) - band_mm) > config_.WristBandTolerance())
         seen = other;
