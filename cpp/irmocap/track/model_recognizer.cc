@@ -411,6 +411,28 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       const auto fit = FitRigid(fit_source_, fit_target_);
       return !fit || fit->rms_error_mm > 0.5 * tol;
     };
+    // Identity from the last frame: a model seen there, in the layout it showed, predicts each of
+    // its markers within a few mm. A pose from the full search that gives a marker the point where
+    // the track puts another of the model's markers has slid along a row of them (a chest with
+    // T10, CLAV and STRN hidden fitted C7 to T2's point and T10 to T12's, one vertebra down, at
+    // 6 mm rms against the true pose's 16): not this model's markers.
+    const bool identity_known = tracking && track.frames_since == 0 && track.has_seen_local;
+    bool slid = false;  // the full search found a pose that slid (contradicts_track)
+    auto contradicts_track = [&] {
+      if (!identity_known) return false;
+      for (size_t m = 0; m < n; ++m) {
+        if (!model.IsRigid(m) || assignment_[m] < 0) continue;
+        const Vec3d& q = points[static_cast<size_t>(assignment_[m])];
+        const Vec3d own = q - predicted * tracked_layout[m];
+        const double own2 = glm::dot(own, own);
+        for (size_t k = 0; k < n; ++k) {
+          if (k == m) continue;
+          const Vec3d other = q - predicted * (model.IsRigid(k) ? tracked_layout[k] : track.loose_local[k]);
+          if (glm::dot(other, other) < own2) return true;
+        }
+      }
+      return false;
+    };
     if (tracking) {
       Hypothesis h{predicted, 0.0, 0, true};
       // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction,
@@ -547,6 +569,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                   // Two of the model's markers are where it was: a few points elsewhere are not it.
                   if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
                   if (bent(h)) continue;
+                  if (contradicts_track()) {
+                    slid = true;
+                    continue;
+                  }
                   if (h.matched > best.matched ||
                       (h.matched == best.matched && !best.tracked && cost(h) < cost(best))) {
                     best = h;
@@ -557,6 +583,20 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
             }
           }
         }
+      }
+    }
+    // The full search found only poses that slid along the markers of a model seen in the last
+    // frame: two of its markers where the prediction puts them pose it, as for the models above.
+    // Coasting on the prediction alone put a child's chest, and with it the shoulders, 15-40 mm
+    // off within a frame. (Not whenever nothing was found: in a hockey stance, the sternum beside
+    // the ASIS, two points near their predicted places are as often the other model's.)
+    if (best.matched < 3 && slid && !two_marker_track &&
+        track.two_marker_frames < options_.max_track_gap_frames) {
+      Hypothesis h{predicted, 0.0, 0, true};
+      if (TwoMarkerPose(model, points, tracked_layout, &h) && near_prediction(h.world_from_model)) {
+        best = h;
+        best_assignment_ = assignment_;
+        two_marker_track = true;
       }
     }
     ++track.frames_since;

@@ -17,7 +17,10 @@
 // a near-symmetric model does not flip to its mirror pose, and when it matches every marker the
 // full search is skipped. A tracked three-marker model with one marker hidden (and a model whose
 // layout follows sliding clothing, with two seen) is posed from the two and the prediction
-// (ModelMatch::num_matched == 2) for up to max_track_gap_frames.
+// (ModelMatch::num_matched == 2) for up to max_track_gap_frames. A skin model seen in the last
+// frame keeps its markers' identities: a pose from the full search that gives a marker the point
+// the track expects another of its markers at (a chest slid one vertebra down its spine markers)
+// is not taken, and two markers where the track puts them pose the model instead.
 // Feed frames in time order; ResetTracking() between takes.
 #include <span>
 #include <vector>

@@ -501,6 +501,36 @@ TEST(ModelRecognizerTracking, AHiddenMarkersDriftDoesNotTakeALooseMarkersPoint) 
   }
 }
 
+// A skin model whose loose markers sit a fixed step beside its rigid ones (Plug-in-Gait's T2 below
+// C7, T12 below T10): with most rigid markers hidden, the loose markers' points fit the model
+// exactly one step along (a child's chest slid one vertebra down, at a lower residual than the
+// true pose). A model seen in the last frame is not slid onto its own loose markers: the two rigid
+// markers still where the track puts them pose it.
+TEST(ModelRecognizerTracking, AModelDoesNotSlideOntoItsOwnLooseMarkers) {
+  const Vec3d step(0, -30, 0);
+  RigidModel spine{"spine", {{0, 0, 0}, {0, -60, 0}, {80, -30, 40}, {-80, -30, 40}, {0, -30, 90}}, 3.0, -1};
+  spine.skin_drift_mm = 15.0;
+  for (size_t m = 0; m < 3; ++m) spine.markers_mm.push_back(spine.markers_mm[m] + step);  // loose
+  spine.marker_slack_mm = {0, 0, 0, 0, 0, 20, 20, 20};
+  ModelRecognizer recognizer({spine});
+  std::vector<ModelMatch> matches;
+  for (int f = 0; f < 9; ++f) {
+    const Vec3d at(5.0 * f, 0, 1000);
+    const bool most_hidden = f == 6 || f == 7;  // markers 0, 3 and 4
+    std::vector<Vec3d> points;
+    std::vector<int32_t> point_of(spine.markers_mm.size(), -1);
+    for (size_t m = 0; m < spine.markers_mm.size(); ++m) {
+      if (most_hidden && (m == 0 || m == 3 || m == 4)) continue;
+      point_of[m] = static_cast<int32_t>(points.size());
+      points.push_back(spine.markers_mm[m] + at);
+    }
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    EXPECT_LT(glm::length(matches[0].world_from_model.translation - at), 1.0) << f;
+    for (size_t m = 0; m < spine.markers_mm.size(); ++m) EXPECT_EQ(matches[0].point_of_marker[m], point_of[m]) << f << " " << m;
+  }
+}
+
 // A three-marker model has no fourth marker to confirm a pose far from its track: while the
 // track is fresh it coasts instead of taking a stray triangle of its shape.
 TEST(ModelRecognizerThreeMarkers, WhileTheTrackIsFreshAFarTriangleIsNotTaken) {
