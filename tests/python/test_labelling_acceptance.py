@@ -207,13 +207,15 @@ def test_a_wrist_band_does_not_jump_when_its_marker_and_the_elbow_hide(acceptanc
     assert score["jumps"] == 0, score
 
 
-def test_a_childs_chest_does_not_slide_down_its_spine_markers(acceptance):
-    """HC040A40, hide10 seed 1: with T10, CLAV and STRN hidden the chest's full search fitted C7 to
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_childs_chest_keeps_its_markers(acceptance, seed):
+    """HC040A40, hide10. Seed 1: with T10, CLAV and STRN hidden the chest's full search fitted C7 to
     T2's point and T10 to T12's (one vertebra down, 6 mm rms against the true pose's 16); the
-    shoulder fell 44 mm and the arm's chain took the finger marker for the wrist (3 jumps). The
-    track keeps the markers' identities: no jump."""
+    shoulder fell 44 mm and the arm's chain took the finger marker for the wrist (3 jumps). Seed 2:
+    the chest's frame shifted 15 mm when fitted to all its markers after three, and the loose
+    shoulder marker went unmatched for three frames (the shoulder 50 mm off, then back). No jump."""
     check_labelling, labelling, _ = acceptance
     points, labels, static_labels, static = load_trial(acceptance, "HC040A40.c3d")
     fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(1), hide=0.10, ghosts=5)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
     assert score["jumps"] == 0, score

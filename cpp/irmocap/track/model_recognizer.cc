@@ -85,6 +85,8 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.seen_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.loose_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.loose_unseen_frames.assign(models_[model_index].markers_mm.size(), kNeverSeen);
+  t.last_point_mm.assign(models_[model_index].markers_mm.size(), Vec3d(0.0));
+  t.had_point.assign(models_[model_index].markers_mm.size(), 0);
 }
 
 void ModelRecognizer::ForgetTrack(size_t model_index) {
@@ -611,6 +613,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         }
         Publish(model, points, coasted, false, &track, &match);
       }
+      std::fill(track.had_point.begin(), track.had_point.end(), 0);
       if (track.frames_since > options_.max_track_gap_frames) ResetTrack(model_index);
       continue;
     }
@@ -657,23 +660,39 @@ void ModelRecognizer::Publish(const RigidModel& model, std::span<const Vec3d> po
   match->world_from_model = world_from_model;
   match->num_matched = 0;
   if (!found) match->point_of_marker.assign(n, -1);
+  // How the model's points moved since the last frame: the mean step of its rigid markers matched
+  // in both. A deformed model's frame shifts with the markers it is fitted to (a child's chest
+  // fitted to three of its markers, then to all five: 15 mm), its points do not.
+  Vec3d step(0.0);
+  int stepped = 0;
+  for (size_t m = 0; m < n && found; ++m) {
+    const int32_t p = match->point_of_marker[m];
+    if (!model.IsRigid(m) || p < 0 || !track->had_point[m]) continue;
+    step += points[static_cast<size_t>(p)] - track->last_point_mm[m];
+    ++stepped;
+  }
+  if (stepped > 0) step /= static_cast<double>(stepped);
   // Loose markers: the nearest free point to where the marker was last seen, within its slack of
   // the taught position (so it cannot wander off) and, once seen, within the model's tolerance per
   // frame since of where it was (a ghost 50 mm from a hidden shoulder marker is not it, and would
-  // leave the marker's last place there for the frames after).
+  // leave the marker's last place there for the frames after): where it was on the model, or, seen
+  // in the last frame, where its point moved with the model's points.
   for (size_t m = 0; m < n; ++m) {
     if (model.IsRigid(m)) continue;
     int& unseen = track->loose_unseen_frames[m];
     if (unseen < kNeverSeen) ++unseen;
     if (!found) continue;
     const Vec3d last_seen = world_from_model * loose_local[m];
+    const bool moved_known = stepped > 0 && track->had_point[m];
+    const Vec3d moved_point = track->last_point_mm[m] + step;
     const Vec3d taught = world_from_model * model.markers_mm[m];
     const double slack = model.marker_slack_mm[m];
     const double gate = unseen < kNeverSeen ? model.tolerance_mm * unseen : slack;
     double nearest = gate;
     for (size_t p = 0; p < points.size(); ++p) {
       if (used_[p] || glm::length(points[p] - taught) > slack) continue;
-      const double d = glm::length(points[p] - last_seen);
+      double d = glm::length(points[p] - last_seen);
+      if (moved_known) d = std::min(d, glm::length(points[p] - moved_point));
       if (d <= nearest) {
         nearest = d;
         match->point_of_marker[m] = static_cast<int32_t>(p);
@@ -686,6 +705,11 @@ void ModelRecognizer::Publish(const RigidModel& model, std::span<const Vec3d> po
       unseen = 0;
       ++match->num_matched;
     }
+  }
+  for (size_t m = 0; m < n; ++m) {
+    const int32_t p = match->point_of_marker[m];
+    track->had_point[m] = p >= 0;
+    if (p >= 0) track->last_point_mm[m] = points[static_cast<size_t>(p)];
   }
   match->marker_in_world.clear();
   Vec3d centroid(0.0);

@@ -20,7 +20,9 @@
 // (ModelMatch::num_matched == 2) for up to max_track_gap_frames. A skin model seen in the last
 // frame keeps its markers' identities: a pose from the full search that gives a marker the point
 // the track expects another of its markers at (a chest slid one vertebra down its spine markers)
-// is not taken, and two markers where the track puts them pose the model instead.
+// is not taken, and two markers where the track puts them pose the model instead. A loose marker
+// seen in the last frame is also looked for where its point moved with the model's points (a
+// deformed model's frame shifts with the markers it is fitted to; the points do not).
 // Feed frames in time order; ResetTracking() between takes.
 #include <span>
 #include <vector>
@@ -74,6 +76,10 @@ class ModelRecognizer {
     // a hidden loose marker stays where the skin last put it, not where it was at teaching time.
     std::vector<Vec3d> loose_local;
     std::vector<int> loose_unseen_frames;  // per marker: frames since its point was last taken
+    // Every marker's point in the last frame it was published found (world mm), and whether the
+    // marker had one: the points' own motion, free of how the model's frame was fitted.
+    std::vector<Vec3d> last_point_mm;
+    std::vector<uint8_t> had_point;
     // Where each rigid marker sat on the model when every one was last seen (the skin under a
     // torso model shifts over a take): the tracked pose is fitted to this layout, so hiding one
     // marker does not turn the model by that marker's share of the deformation.

@@ -531,6 +531,38 @@ TEST(ModelRecognizerTracking, AModelDoesNotSlideOntoItsOwnLooseMarkers) {
   }
 }
 
+// A deformed skin model's frame moves with the markers it is fitted to: a child's chest fitted to
+// three of its markers, then to all of them, shifted by 15 mm, and its loose shoulder marker, 40 mm
+// off where it was on the model, went unmatched for three frames (the shoulder joint 50 mm off).
+// A loose marker seen in the last frame is also looked for where its point moved with the model's.
+TEST(ModelRecognizerTracking, ALooseMarkerStaysMatchedWhenTheModelsFrameShifts) {
+  RigidModel chest{"chest", {{0, 0, 0}, {120, 0, 0}, {0, 140, 0}, {60, 70, 90}, {60, 420, 40}}, 12.0, -1};
+  chest.skin_drift_mm = 36.0;
+  chest.marker_slack_mm = {0, 0, 0, 0, 60};  // marker 4 rides loose (an acromion marker)
+  const Vec3d bent(0, 0, 20);  // the skin has carried marker 3 20 mm from its taught place
+  ModelRecognizer recognizer({chest});
+  std::vector<ModelMatch> matches;
+  Vec3d frame0_place(0.0);
+  for (int f = 0; f < 4; ++f) {
+    const Vec3d at(5.0 * f, 0, 1000);
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 5; ++m) {
+      if (f == 0 && m == 3) continue;  // hidden in the first frame: the frame is fitted to 0, 1, 2
+      points.push_back(chest.markers_mm[m] + at + (m == 3 ? bent : Vec3d(0.0)));
+    }
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].found) << f;
+    const int32_t loose_point = static_cast<int32_t>(points.size()) - 1;
+    EXPECT_EQ(matches[0].point_of_marker[4], loose_point) << f;
+    // The premise: fitted to all four, the frame puts the loose marker's last place on the model
+    // beyond the tolerance of its point.
+    if (f == 0) frame0_place = matches[0].world_from_model.Inverse() * points[static_cast<size_t>(loose_point)];
+    if (f == 1)
+      EXPECT_GT(glm::length(matches[0].world_from_model * frame0_place - points[static_cast<size_t>(loose_point)]),
+                chest.tolerance_mm);
+  }
+}
+
 // A three-marker model has no fourth marker to confirm a pose far from its track: while the
 // track is fresh it coasts instead of taking a stray triangle of its shape.
 TEST(ModelRecognizerThreeMarkers, WhileTheTrackIsFreshAFarTriangleIsNotTaken) {
