@@ -6,6 +6,7 @@
 #include "irmocap/engine/trajectory_export.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/engine/session.h"
+#include "irmocap/engine/stream_module.h"
 #include "irmocap/util/build_config.h"
 #if IRMOCAP_WITH_ARAVIS
 #include "irmocap/source/aravis_source.h"
@@ -446,7 +447,8 @@ void BindEngine(py::module_& m) {
            "With models the frames carry fc.models; with models and mocap also fc.skeleton.\n"
            "actors: several actors instead of models + mocap: [(name, models, mocap), ...] or {name: (models, mocap)};\n"
            "every frame carries fc.skeletons[name] (fc.skeleton is the first actor's) and fc.models named\n"
-           "'name:model'; a marker one actor took is never in another's fit.\n"
+           "'name:model'; a marker one actor took is never in another's fit. models= beside actors (no mocap) are\n"
+           "props: tracked among the markers no actor took, in fc.models after the actors' under their own names.\n"
            "predict: the previous frames' markers, projected into each camera, tell the detector how many markers a\n"
            "merged blob holds (False: every frame detected on its own).\n"
            "watch_drift: the 'drift' stage names a camera that moves during the take (camera_drift).")
@@ -560,6 +562,22 @@ void BindEngine(py::module_& m) {
         const MultiActorModule* actors = self.get().multi_actor_module();
         return actors ? actors->actor_names() : std::vector<std::string>{};
       }, "the actors' names in their order (Session(actors=...)); empty otherwise")
+      .def_property_readonly("models", [](PySession& self) {
+        Session& s = self.get();
+        if (const MultiActorModule* actors = s.multi_actor_module()) return actors->models();
+        if (MocapModule* mocap = s.mocap_module()) return mocap->models();
+        if (TrackModule* track = s.track_module()) return track->models();
+        return std::vector<RigidModel>{};
+      }, "the rigid models in the order of fc.models: every actor's ('name:model'), then the props; or the models")
+      .def_property_readonly("stream_description", [](PySession& self) {
+        Session& s = self.get();
+        if (const MultiActorModule* actors = s.multi_actor_module())
+          return DescribeStream(actors->models(), actors->actor_names());
+        if (MocapModule* mocap = s.mocap_module()) return DescribeStream(mocap->models(), true);
+        if (TrackModule* track = s.track_module()) return DescribeStream(track->models(), false);
+        return DescribeStream({}, false);
+      }, "what the streams name for this session: its models (rigid bodies, in fc.models order) and a skeleton\n"
+         "per actor (the actors' names; 'actor' for a session of one)")
       .def_property(
           "mocap_config",
           [](PySession& self) -> py::object {

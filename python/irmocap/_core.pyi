@@ -1739,6 +1739,17 @@ class Session:
         the actors' names in their order (Session(actors=...)); empty otherwise
         """
     @property
+    def models(self) -> list[RigidModel]:
+        """
+        the rigid models in the order of fc.models: every actor's ('name:model'), then the props; or the models
+        """
+    @property
+    def stream_description(self) -> StreamDescription:
+        """
+        what the streams name for this session: its models (rigid bodies, in fc.models order) and a skeleton
+        per actor (the actors' names; 'actor' for a session of one)
+        """
+    @property
     def module_names(self) -> list[str]:
         ...
     @property
@@ -2530,9 +2541,10 @@ class StreamDescription:
     """
     What a stream names: rigid bodies, marker labels, the skeleton.
     """
-    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor', rigid_body_markers: collections.abc.Sequence[collections.abc.Sequence[tuple]] = []) -> None:
+    def __init__(self, rigid_bodies: collections.abc.Sequence[str] = [], marker_labels: collections.abc.Sequence[str] = [], skeleton_name: str = 'actor', rigid_body_markers: collections.abc.Sequence[collections.abc.Sequence[tuple]] = [], *, skeletons: collections.abc.Sequence[str] | None = None) -> None:
         """
-        rigid_body_markers: per rigid body a list of (name, offset_mm) relative to the body's position, in its axes
+        rigid_body_markers: per rigid body a list of (name, offset_mm) relative to the body's position, in its axes;
+        skeletons: several actors, one skeleton per name (instead of skeleton_name; [] = none)
         """
     @property
     def marker_labels(self) -> list[str]:
@@ -2554,11 +2566,16 @@ class StreamDescription:
     @property
     def skeleton_name(self) -> str:
         """
-        empty: no skeleton
+        empty: no skeleton (the first of skeleton_names)
         """
     @skeleton_name.setter
     def skeleton_name(self, arg0: str) -> None:
         ...
+    @property
+    def skeleton_names(self) -> list[str]:
+        """
+        every skeleton's name (one per actor), in order; empty: no skeleton
+        """
 class StreamServer:
     """
     Base of the streaming servers: start() binds (loopback unless told otherwise), stop(), stats.
@@ -2568,10 +2585,11 @@ class StreamServer:
         ...
     def __exit__(self, arg0: typing.Any, arg1: typing.Any, arg2: typing.Any) -> None:
         ...
-    def publish(self, frame_number: typing.SupportsInt | typing.SupportsIndex, timestamp_ns: typing.SupportsInt | typing.SupportsIndex, *, rigid_bodies: typing.Any = None, markers_mm: typing.Any = None, joints_mm: typing.Any = None, joint_rotations: typing.Any = None) -> None:
+    def publish(self, frame_number: typing.SupportsInt | typing.SupportsIndex, timestamp_ns: typing.SupportsInt | typing.SupportsIndex, *, rigid_bodies: typing.Any = None, markers_mm: typing.Any = None, joints_mm: typing.Any = None, joint_rotations: typing.Any = None, skeletons: typing.Any = None) -> None:
         """
         Publish one frame: rigid_bodies = [(tracked, position_mm, (w, x, y, z)), ...] in description order,
-        markers_mm (N, 3), joints_mm (20, 3) and joint_rotations (20, 4) world_from_joint quaternions.
+        markers_mm (N, 3), joints_mm (20, 3) and joint_rotations (20, 4) world_from_joint quaternions; several
+        actors: skeletons = [(joints_mm, joint_rotations) or None, ...] in the description's skeleton order.
         """
     def start(self) -> None:
         ...
@@ -2704,9 +2722,11 @@ def dds_results(domain: typing.SupportsInt, world_frame: str = 'world', wait_for
     world_frame -> each found model); metres, REP 103. session.add_module(irmocap.dds_results(17)).
     wait_for_subscriber_s: first wait up to that long for a reader on every topic.
     """
-def describe_stream(models: collections.abc.Sequence[RigidModel], has_skeleton: bool = True) -> StreamDescription:
+def describe_stream(models: collections.abc.Sequence[RigidModel], has_skeleton: bool = True, *, skeletons: collections.abc.Sequence[str] | None = None) -> StreamDescription:
     """
-    The stream description of a session: its models' names (rigid body ids 1..N in this order).
+    The stream description of a session: its models' names (rigid body ids 1..N in this order) and a skeleton
+    'actor' (has_skeleton), or one per name of `skeletons` (several actors). Session.stream_description gives
+    a session's own.
     """
 class SessionMask:
     """

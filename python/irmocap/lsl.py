@@ -9,6 +9,11 @@ Three streams, each sample carrying the frame number and the mid-exposure time:
 * ``irmocap markers`` (type ``MoCap``): frame, mid-exposure s, the marker count, then
   ``max_markers`` x y z triples (NaN padding).
 
+Several actors (``Session(actors=...)``): one skeleton stream per actor, ``irmocap skeleton <name>``
+(its description names the actor: ``<desc><actor>name</actor>``), in the actors' order; the models
+stream carries every actor's models (``name:model``) and the props. One actor: the one stream
+``irmocap skeleton`` as always.
+
 Use it as a session callback, off the pipeline's thread: ``session.add_module(LslOutlet(models))``.
 The liblsl inside the ``pylsl`` wheel does the networking; set ``LSLAPICFG`` (see
 ``loopback_config``) to keep discovery on this machine.
@@ -50,17 +55,20 @@ def _quaternion(r: np.ndarray) -> np.ndarray:
 class LslOutlet:
     """The three outlets; call it with each FrameContext (a session callback)."""
 
-    def __init__(self, model_names: list[str], *, source_id: str = "irmocap", max_markers: int = 64,
-                 nominal_rate_hz: float = 0.0):
+    def __init__(self, model_names: list[str], *, actors: list[str] | None = None, source_id: str = "irmocap",
+                 max_markers: int = 64, nominal_rate_hz: float = 0.0):
         import pylsl  # the wheel's liblsl; imported here so the rest of irmocap does not need it
 
         if max_markers < 1:
             raise ValueError(f"max_markers must be >= 1, got {max_markers}")
         self._pylsl = pylsl
         self.model_names = list(model_names)
+        self.actors = list(actors) if actors else []
+        if len(set(self.actors)) != len(self.actors):
+            raise ValueError(f"two actors share a name in {self.actors}: name each actor once")
         self.max_markers = max_markers
 
-        def outlet(name, labels, units):
+        def outlet(name, labels, units, actor=None):
             info = pylsl.StreamInfo(name, "MoCap", len(labels), nominal_rate_hz, pylsl.cf_double64, f"{source_id}-{name}")
             channels = info.desc().append_child("channels")
             for label, unit in zip(labels, units):
@@ -68,6 +76,8 @@ class LslOutlet:
                 c.append_child_value("label", label)
                 c.append_child_value("unit", unit)
             info.desc().append_child_value("manufacturer", "irmocap")
+            if actor is not None:
+                info.desc().append_child_value("actor", actor)
             return pylsl.StreamOutlet(info)
 
         head, head_units = ["frame", "mid_exposure"], ["count", "s"]
@@ -75,7 +85,12 @@ class LslOutlet:
         for j in _core.JOINT_NAMES:
             joint_labels += [f"{j}_{a}" for a in ("x", "y", "z", "qw", "qx", "qy", "qz")]
             joint_units += ["mm"] * 3 + ["normalized"] * 4
-        self.skeleton = outlet(SKELETON_STREAM, head + joint_labels, head_units + joint_units)
+        if self.actors:  # one stream per actor
+            self.skeletons = [outlet(f"{SKELETON_STREAM} {a}", head + joint_labels, head_units + joint_units, a)
+                              for a in self.actors]
+        else:
+            self.skeletons = [outlet(SKELETON_STREAM, head + joint_labels, head_units + joint_units)]
+        self.skeleton = self.skeletons[0]
         model_labels, model_units = [], []
         for m in self.model_names:
             model_labels += [f"{m}_{a}" for a in ("tracked", "x", "y", "z", "qw", "qx", "qy", "qz")]
@@ -85,19 +100,30 @@ class LslOutlet:
         self.markers = outlet(MARKERS_STREAM, head + ["count"] + marker_labels,
                               head_units + ["count"] + ["mm"] * 3 * max_markers)
 
+    def skeleton_samples(self, fc) -> list[np.ndarray]:
+        """Each skeleton stream's sample of a frame (one per actor; NaN where not fitted)."""
+        t = fc.timestamps_ns[0] * 1e-9 if len(fc.timestamps_ns) else np.nan
+        fits = fc.skeleton_fits
+        names = self.actors or ["actor"]
+        out = []
+        for name in names:
+            skeleton = np.full(2 + 7 * 20, np.nan)
+            skeleton[:2] = [float(fc.index), t]
+            fit = fits.get(name) if self.actors else fc.skeleton_fit
+            if fit is not None:
+                positions = fit.skeleton.positions_mm
+                rotations = fit.rotations
+                for j in range(20):
+                    skeleton[2 + 7 * j: 5 + 7 * j] = positions[j]
+                    skeleton[5 + 7 * j: 9 + 7 * j] = _quaternion(rotations[j])
+            out.append(skeleton)
+        return out
+
     def samples(self, fc) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The three samples of a frame (what __call__ pushes)."""
+        """The three samples of a frame (what __call__ pushes; several actors: the first's skeleton)."""
         t = fc.timestamps_ns[0] * 1e-9 if len(fc.timestamps_ns) else np.nan
         head = [float(fc.index), t]
-        skeleton = np.full(2 + 7 * 20, np.nan)
-        skeleton[:2] = head
-        fit = fc.skeleton_fit
-        if fit is not None:
-            positions = fit.skeleton.positions_mm
-            rotations = fit.rotations
-            for j in range(20):
-                skeleton[2 + 7 * j: 5 + 7 * j] = positions[j]
-                skeleton[5 + 7 * j: 9 + 7 * j] = _quaternion(rotations[j])
+        skeleton = self.skeleton_samples(fc)[0]
         models = np.full(2 + 8 * len(self.model_names), np.nan)
         models[:2] = head
         matches = fc.models
@@ -115,7 +141,8 @@ class LslOutlet:
         return skeleton, models, markers
 
     def __call__(self, fc) -> None:
-        skeleton, models, markers = self.samples(fc)
-        self.skeleton.push_sample(skeleton)
+        _, models, markers = self.samples(fc)
+        for outlet, sample in zip(self.skeletons, self.skeleton_samples(fc)):
+            outlet.push_sample(sample)
         self.models.push_sample(models)
         self.markers.push_sample(markers)

@@ -118,8 +118,9 @@ def test_actors_as_a_dict_of_configs_and_bad_actors_refused(duet) -> None:
         assert list(fc.skeletons) == ["b", "a"] and fc.skeleton_fits["b"].fitted
     with pytest.raises(TypeError, match=r"\(name, models, mocap\)"):
         irmocap.Session(source=f"replay:{folder / 'rec'}", actors=[("a", folder / "a.toml")])
-    with pytest.raises(ValueError, match="either actors or models"):
-        irmocap.Session(source=f"replay:{folder / 'rec'}", actors=actors, models=folder / "a.toml")
+    with pytest.raises(ValueError, match="either actors or models"):  # models beside actors are props; mocap is not
+        irmocap.Session(source=f"replay:{folder / 'rec'}", actors=actors, models=folder / "a.toml",
+                        mocap=folder / "a.mocap")
 
 
 def test_a_session_of_one_actor_has_one_skeleton_named_actor(duet) -> None:
@@ -180,12 +181,11 @@ def test_cli_actor_errors(duet) -> None:
     assert twice.exit_code == 2 and "two actors are called 'a'" in twice.output
     missing = run("replay", folder / "rec", "--actor", f"a={folder / 'nope.toml'},{folder / 'a.mocap'}")
     assert missing.exit_code == 1 and "--actor a: its models" in missing.output and "does not exist" in missing.output
-    both = run("replay", folder / "rec", *actor_args(folder), "--models", folder / "a.toml")
+    both = run("replay", folder / "rec", *actor_args(folder), "--models", folder / "a.toml", "--mocap",
+               folder / "a.mocap")
     assert both.exit_code == 2 and "not both" in both.output
     trc = run("export", folder / "rec", *actor_args(folder), "--out", folder / "duet.trc")
     assert trc.exit_code == 2 and "BVH (one file per actor)" in trc.output
-    serve = run("serve", folder / "rec", *actor_args(folder), "--natnet")
-    assert serve.exit_code == 2 and "one actor so far" in serve.output
 
 
 def world_from_bvh(p):

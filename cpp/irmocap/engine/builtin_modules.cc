@@ -213,21 +213,34 @@ std::vector<std::string> ActorNamesOf(const std::vector<ActorSpec>& actors) {
   return names;
 }
 
-std::vector<RigidModel> ActorPrefixedModels(const std::vector<ActorSpec>& actors) {
+std::vector<RigidModel> ActorPrefixedModels(const std::vector<ActorSpec>& actors, const std::vector<RigidModel>& props) {
   std::vector<RigidModel> models;
   for (const ActorSpec& actor : actors)
     for (RigidModel model : actor.models) {
       model.name = actor.name + ":" + model.name;
       models.push_back(std::move(model));
     }
+  for (const RigidModel& prop : props) {
+    for (const RigidModel& other : models)
+      IRMOCAP_THROW_CHECK(other.name != prop.name)
+          << "MultiActorModule: two models are called '" << prop.name << "'; rename the prop";
+    models.push_back(prop);
+  }
   return models;
 }
 
 }  // namespace
 
-MultiActorModule::MultiActorModule(std::vector<ActorSpec> actors, ModelRecognizerOptions options)
-    : names_(ActorNamesOf(actors)), models_(ActorPrefixedModels(actors)), fitter_(std::move(actors), options) {
+MultiActorModule::MultiActorModule(std::vector<ActorSpec> actors, ModelRecognizerOptions options,
+                                   std::vector<RigidModel> props)
+    : names_(ActorNamesOf(actors)),
+      models_(ActorPrefixedModels(actors, props)),
+      fitter_(std::move(actors), options),
+      props_(std::move(props), options) {
   points_.reserve(256);
+  unclaimed_points_.reserve(256);
+  unclaimed_index_.reserve(256);
+  claimed_.reserve(256);
 }
 
 void MultiActorModule::Process(FrameContext& frame) {
@@ -239,10 +252,40 @@ void MultiActorModule::Process(FrameContext& frame) {
     frame.skeletons[a] = fitter_.fit(a);
     num_models += fitter_.matches(a).size();
   }
-  frame.models.resize(num_models);
+  frame.models.resize(num_models + props_.models().size());
   size_t m = 0;
   for (size_t a = 0; a < fitter_.size(); ++a)
     for (const ModelMatch& match : fitter_.matches(a)) frame.models[m++] = match;  // keeps the storage
+  if (!props_.models().empty()) {
+    // The props among the markers no actor took (its models' and its limbs' points); their
+    // point indices back into the frame's.
+    claimed_.assign(points_.size(), 0);
+    auto claim = [&](int32_t p) {
+      if (p >= 0 && static_cast<size_t>(p) < claimed_.size()) claimed_[static_cast<size_t>(p)] = 1;
+    };
+    for (size_t i = 0; i < num_models; ++i)
+      if (frame.models[i].found)
+        for (int32_t p : frame.models[i].point_of_marker) claim(p);
+    for (const SkeletonFit& fit : frame.skeletons) {
+      for (int32_t p : fit.point_of_joint) claim(p);
+      for (int32_t p : fit.wrist_band_partner) claim(p);
+    }
+    unclaimed_index_.clear();
+    unclaimed_points_.clear();
+    for (size_t p = 0; p < points_.size(); ++p) {
+      if (claimed_[p]) continue;
+      unclaimed_index_.push_back(static_cast<int32_t>(p));
+      unclaimed_points_.push_back(points_[p]);
+    }
+    props_.Recognize(unclaimed_points_, &prop_matches_);
+    frame.models.resize(num_models + prop_matches_.size());
+    for (const ModelMatch& match : prop_matches_) {
+      ModelMatch& out = frame.models[m++];
+      out = match;
+      for (int32_t& q : out.point_of_marker)
+        if (q >= 0) q = unclaimed_index_[static_cast<size_t>(q)];
+    }
+  }
   frame.model_definitions = &models_;
   frame.actor_names = &names_;
   frame.skeleton = frame.skeletons.front();

@@ -113,23 +113,35 @@ class MocapModule : public Module {
 // to another). Sets frame.skeletons (by actor, declared order), frame.actor_names,
 // frame.skeleton (the first actor's, for the outputs that know one actor), frame.models (every
 // actor's models, actor after actor, named "<actor>:<model>" as Vicon names a subject's
-// segments) and frame.free_markers. No allocation per frame after warm-up.
+// segments, then the props) and frame.free_markers. No allocation per frame after warm-up.
+// Props (models that belong to no actor: a stick, a controller) are recognized among the markers
+// no actor took, after the actors, and keep their own names.
 class MultiActorModule : public Module {
  public:
-  explicit MultiActorModule(std::vector<ActorSpec> actors, ModelRecognizerOptions options = {});
+  explicit MultiActorModule(std::vector<ActorSpec> actors, ModelRecognizerOptions options = {},
+                            std::vector<RigidModel> props = {});
   std::string Name() const override { return "mocap"; }
-  void Reset() override { fitter_.Reset(); }
+  void Reset() override {
+    fitter_.Reset();
+    props_.ResetTracking();
+  }
   void Process(FrameContext& frame) override;
   const std::vector<std::string>& actor_names() const { return names_; }
-  // Every actor's models, prefixed with its name, in the order of frame.models.
+  // Every actor's models, prefixed with its name, then the props, in the order of frame.models.
   const std::vector<RigidModel>& models() const { return models_; }
+  size_t num_props() const { return props_.models().size(); }
   const MultiActorFitter& fitter() const { return fitter_; }
 
  private:
   std::vector<std::string> names_;
   std::vector<RigidModel> models_;
   MultiActorFitter fitter_;
+  ModelRecognizer props_;
   std::vector<Vec3d> points_;
+  std::vector<Vec3d> unclaimed_points_;    // the points no actor took (the props' candidates)
+  std::vector<int32_t> unclaimed_index_;   // their index in points_
+  std::vector<uint8_t> claimed_;           // per point: an actor took it
+  std::vector<ModelMatch> prop_matches_;
 };
 
 }  // namespace irmocap

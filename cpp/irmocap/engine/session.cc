@@ -58,8 +58,9 @@ void SessionOptions::Check() const {
   const bool has_actor = !mocap.empty() || mocap_config.has_value();
   IRMOCAP_THROW_CHECK(has_models || !has_actor)
       << "SessionOptions: an actor (.mocap) needs the rigid models too: set models = \"models.toml\"";
-  IRMOCAP_THROW_CHECK(actors.empty() || (!has_models && !has_actor))
-      << "SessionOptions: give either actors or models + mocap, not both (each actor has its own models)";
+  IRMOCAP_THROW_CHECK(actors.empty() || !has_actor)
+      << "SessionOptions: give either actors or models + mocap, not both (each actor has its own .mocap; models "
+         "beside actors, without mocap, are props)";
   for (size_t a = 0; a < actors.size(); ++a) {
     const SessionActor& actor = actors[a];
     const std::string what = actor.name.empty() ? "actor " + std::to_string(a) : "actor '" + actor.name + "'";
@@ -129,10 +130,13 @@ void Session::Init() {
                      actor.mocap.empty() ? *actor.mocap_config : MocapConfig::Load(actor.mocap)};
       actors.push_back(std::move(spec));
     }
-    actors_ = std::make_shared<MultiActorModule>(std::move(actors), options_.recognizer);
+    // Models beside the actors are props: recognized among the markers no actor took.
+    std::vector<RigidModel> props = options_.models.empty() ? options_.rigid_models : LoadModels(options_.models);
+    actors_ = std::make_shared<MultiActorModule>(std::move(actors), options_.recognizer, std::move(props));
     pipeline_.Add(actors_);
   }
-  std::vector<RigidModel> models = options_.models.empty() ? options_.rigid_models : LoadModels(options_.models);
+  std::vector<RigidModel> models;
+  if (options_.actors.empty()) models = options_.models.empty() ? options_.rigid_models : LoadModels(options_.models);
   if (!models.empty()) {
     IRMOCAP_THROW_CHECK(rig_.size() >= 2) << "Session: rigid models need 3D markers, i.e. at least 2 cameras";
     std::optional<MocapConfig> actor = options_.mocap_config;

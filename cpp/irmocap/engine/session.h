@@ -67,6 +67,8 @@ struct SessionOptions {
   bool watch_drift = true;
   CameraDriftOptions drift;
   // Rigid models: a models.toml file, or models given directly (used when `models` is empty).
+  // Beside `actors` (and without mocap) they are props: models that belong to no actor, tracked
+  // among the markers no actor took, in frame.models after the actors' (named as in the file).
   std::string models;
   std::vector<RigidModel> rigid_models;
   // The actor (a .mocap file, or a configuration given directly): with models, the MoCap module

@@ -4,6 +4,21 @@
 
 namespace irmocap {
 
+namespace {
+
+void FillStreamSkeleton(const SkeletonFit& fit, StreamSkeleton* out) {
+  out->has_skeleton = true;
+  for (size_t j = 0; j < kNumJoints; ++j) {
+    const auto p = fit.skeleton.Get(static_cast<Joint>(j));
+    out->joint_known[j] = p.has_value() && fit.rotations.known[j];
+    out->joint_mm[j] = p.value_or(Vec3d(0.0));
+    out->joint_rotation[j] = fit.rotations.known[j] ? glm::quat_cast(fit.rotations.world_from_joint[j])
+                                                    : Quatd(1.0, 0.0, 0.0, 0.0);
+  }
+}
+
+}  // namespace
+
 void FillStreamFrame(const FrameContext& frame, StreamFrame* out) {
   out->frame_number = frame.index;
   out->timestamp_ns = frame.timestamps_ns.empty() ? 0 : frame.timestamps_ns.front();
@@ -23,20 +38,22 @@ void FillStreamFrame(const FrameContext& frame, StreamFrame* out) {
     out->markers[i].id = 0;
     out->markers[i].position_mm = frame.reconstruction.markers[i].position;
   }
-  out->has_skeleton = frame.has_skeleton;
-  if (frame.has_skeleton) {
-    const SkeletonFit& fit = frame.skeleton;
-    for (size_t j = 0; j < kNumJoints; ++j) {
-      const auto p = fit.skeleton.Get(static_cast<Joint>(j));
-      out->joint_known[j] = p.has_value() && fit.rotations.known[j];
-      out->joint_mm[j] = p.value_or(Vec3d(0.0));
-      out->joint_rotation[j] = fit.rotations.known[j] ? glm::quat_cast(fit.rotations.world_from_joint[j])
-                                                      : Quatd(1.0, 0.0, 0.0, 0.0);
-    }
+  // Several actors: each actor's fit, in the actors' order; one actor: frame.skeleton.
+  const size_t num_actors = frame.actor_names != nullptr ? frame.skeletons.size() : 0;
+  out->more_skeletons.resize(num_actors > 1 ? num_actors - 1 : 0);
+  if (num_actors > 0) {
+    for (size_t a = 0; a < num_actors; ++a) FillStreamSkeleton(frame.skeletons[a], &out->skeleton(a));
+  } else {
+    out->has_skeleton = frame.has_skeleton;
+    if (frame.has_skeleton) FillStreamSkeleton(frame.skeleton, out);
   }
 }
 
 StreamDescription DescribeStream(const std::vector<RigidModel>& models, bool has_skeleton) {
+  return DescribeStream(models, has_skeleton ? std::vector<std::string>{"actor"} : std::vector<std::string>{});
+}
+
+StreamDescription DescribeStream(const std::vector<RigidModel>& models, const std::vector<std::string>& skeletons) {
   StreamDescription d;
   for (const RigidModel& m : models) {
     d.rigid_bodies.push_back(m.name);
@@ -53,7 +70,8 @@ StreamDescription DescribeStream(const std::vector<RigidModel>& models, bool has
                                          m.markers_mm[i] - pivot});
     }
   }
-  if (!has_skeleton) d.skeleton_name.clear();
+  d.skeleton_name = skeletons.empty() ? "" : skeletons.front();
+  if (skeletons.size() > 1) d.more_skeletons.assign(skeletons.begin() + 1, skeletons.end());
   return d;
 }
 

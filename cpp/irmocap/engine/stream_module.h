@@ -15,6 +15,9 @@ void FillStreamFrame(const FrameContext& frame, StreamFrame* out);
 
 // Names of what a session streams: the rigid models' names and whether there is a skeleton.
 StreamDescription DescribeStream(const std::vector<RigidModel>& models, bool has_skeleton);
+// Several actors: the models of every actor ("<actor>:<model>") and the props, one skeleton per
+// name (the actors' names, in their order; empty: none).
+StreamDescription DescribeStream(const std::vector<RigidModel>& models, const std::vector<std::string>& skeletons);
 
 class StreamModule : public Module {
  public:

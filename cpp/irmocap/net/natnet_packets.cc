@@ -130,9 +130,10 @@ Layout Layout::FromDescription(const StreamDescription& description) {
     for (int32_t label : set.labels) layout.owner_of_label[static_cast<size_t>(label - 1)] = static_cast<int32_t>(b + 1);
     layout.marker_sets.push_back(std::move(set));
   }
-  if (!description.skeleton_name.empty()) {
-    layout.marker_sets.push_back(MarkerSet{description.skeleton_name, set_of(description.skeleton_name)});
-    layout.skeleton_id = static_cast<int32_t>(description.rigid_bodies.size() + 1);
+  const std::vector<std::string> skeletons = description.SkeletonNames();
+  for (size_t k = 0; k < skeletons.size(); ++k) {
+    layout.marker_sets.push_back(MarkerSet{skeletons[k], set_of(skeletons[k])});
+    layout.skeleton_ids.push_back(static_cast<int32_t>(description.rigid_bodies.size() + 1 + k));
   }
   MarkerSet all{"all", {}};
   for (size_t i = 0; i < num_labels; ++i) all.labels.push_back(static_cast<int32_t>(i + 1));
@@ -144,7 +145,7 @@ Layout Layout::FromDescription(const StreamDescription& description) {
   return layout;
 }
 
-BoneOffsets BoneOffsetsFromFrame(const StreamFrame& frame) {
+BoneOffsets BoneOffsetsFromFrame(const StreamSkeleton& frame) {
   BoneOffsets offsets{};
   if (!frame.has_skeleton) return offsets;
   for (size_t j = 0; j < kNumJoints; ++j) {
@@ -187,8 +188,8 @@ void EncodeServerInfo(const ServerInfo& info, std::vector<uint8_t>* out) {
   w.FinishHeader();
 }
 
-void EncodeModelDefinitions(const StreamDescription& description, const Layout& layout, const BoneOffsets& offsets,
-                            UpAxis up_axis, std::vector<uint8_t>* out) {
+void EncodeModelDefinitions(const StreamDescription& description, const Layout& layout,
+                            const std::vector<BoneOffsets>& offsets, UpAxis up_axis, std::vector<uint8_t>* out) {
   Writer w(out);
   w.Header(kModelDef);
   const size_t count_at = w.Reserve32();
@@ -216,15 +217,16 @@ void EncodeModelDefinitions(const StreamDescription& description, const Layout& 
     w.PatchSize(size_at);
     ++count;
   }
-  if (layout.skeleton_id != 0) {
+  const std::vector<std::string> skeletons = description.SkeletonNames();
+  for (size_t k = 0; k < layout.skeleton_ids.size() && k < skeletons.size(); ++k) {
     w.Put<int32_t>(2);  // skeleton
     const size_t size_at = w.Reserve32();
-    w.PutString(description.skeleton_name);
-    w.Put<int32_t>(layout.skeleton_id);
+    w.PutString(skeletons[k]);
+    w.Put<int32_t>(layout.skeleton_ids[k]);
     w.Put<int32_t>(static_cast<int32_t>(kNumJoints));
     for (size_t j = 0; j < kNumJoints; ++j) {
       PutRigidBodyDescription(w, JointName(static_cast<Joint>(j)), static_cast<int32_t>(j + 1), layout.bone_parent[j],
-                              offsets[j]);
+                              k < offsets.size() ? offsets[k][j] : Vec3d(0.0));
     }
     w.PatchSize(size_at);
     ++count;
@@ -281,25 +283,30 @@ size_t EncodeFrame(const StreamFrame& frame, const Layout& layout, const EncodeO
                    b.tracked);
     }
     w.PatchSize(size_at);
-    // Skeletons.
-    const bool skeleton = layout.skeleton_id != 0 && frame.has_skeleton;
-    w.Put<int32_t>(skeleton ? 1 : 0);
+    // Skeletons: those of the description fitted in this frame.
+    int32_t num_skeletons = 0;
+    for (size_t k = 0; k < layout.skeleton_ids.size() && k < frame.NumSkeletons(); ++k)
+      num_skeletons += frame.skeleton(k).has_skeleton ? 1 : 0;
+    w.Put<int32_t>(num_skeletons);
     size_at = w.Reserve32();
-    if (skeleton) {
-      w.Put<int32_t>(layout.skeleton_id);
+    for (size_t k = 0; k < layout.skeleton_ids.size() && k < frame.NumSkeletons(); ++k) {
+      const StreamSkeleton& skeleton = frame.skeleton(k);
+      if (!skeleton.has_skeleton) continue;
+      const int32_t skeleton_id = layout.skeleton_ids[k];
+      w.Put<int32_t>(skeleton_id);
       w.Put<int32_t>(static_cast<int32_t>(kNumJoints));
       for (size_t j = 0; j < kNumJoints; ++j) {
-        const int32_t bone_id = (layout.skeleton_id << 16) | static_cast<int32_t>(j + 1);
+        const int32_t bone_id = (skeleton_id << 16) | static_cast<int32_t>(j + 1);
         const int32_t parent_bone = layout.bone_parent[j];
-        const bool known = frame.joint_known[j];
+        const bool known = skeleton.joint_known[j];
         if (parent_bone == 0 || !options.skeleton_local) {
-          PutRigidBody(w, bone_id, ToNatNetPosition(frame.joint_mm[j], axis),
-                       ToNatNetJointRotation(frame.joint_rotation[j], axis), 0.0, known);
+          PutRigidBody(w, bone_id, ToNatNetPosition(skeleton.joint_mm[j], axis),
+                       ToNatNetJointRotation(skeleton.joint_rotation[j], axis), 0.0, known);
         } else {
           const size_t p = static_cast<size_t>(parent_bone - 1);
-          const Quatd parent_from_world = glm::inverse(frame.joint_rotation[p]);
-          PutRigidBody(w, bone_id, parent_from_world * (frame.joint_mm[j] - frame.joint_mm[p]) * 1e-3,
-                       parent_from_world * frame.joint_rotation[j], 0.0, known && frame.joint_known[p]);
+          const Quatd parent_from_world = glm::inverse(skeleton.joint_rotation[p]);
+          PutRigidBody(w, bone_id, parent_from_world * (skeleton.joint_mm[j] - skeleton.joint_mm[p]) * 1e-3,
+                       parent_from_world * skeleton.joint_rotation[j], 0.0, known && skeleton.joint_known[p]);
         }
       }
     }

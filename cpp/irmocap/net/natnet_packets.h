@@ -15,7 +15,8 @@
 //    are H-Anim (Y up in the actor) and only the world turns (C q): an upright actor facing +Z
 //    has identity rotations, as in Motive. Rigid body and marker errors are in metres.
 //  - rigid body ids are StreamRigidBody::id (1-based); the skeleton's id is the number of rigid
-//    bodies + 1; its bones are the 20 H-Anim joints, bone id = joint index + 1, parent id = the
+//    bodies + 1 (several actors: skeleton k of StreamDescription::SkeletonNames(), 0-based, has
+//    id rigid bodies + 1 + k, each with its own description, marker set and bone offsets); its bones are the 20 H-Anim joints, bone id = joint index + 1, parent id = the
 //    H-Anim parent's bone id (0 for humanoidroot). In frames a bone's id is
 //    (skeleton id << 16) | bone id, as Motive sends it. With `skeleton_local` (Motive's default
 //    "Skeleton Coordinates: Local") a bone's pose is relative to its parent bone: position
@@ -25,7 +26,7 @@
 //  - rigid body descriptions list the model's markers (StreamDescription::rigid_body_markers):
 //    offsets from the body's position in its axes (turned like positions, C o), passive (active
 //    label 0), with their names, so a client can draw the model and check its markers.
-//  - marker sets: one per rigid body, one for the skeleton, and "all"; a marker label
+//  - marker sets: one per rigid body, one per skeleton, and "all"; a marker label
 //    "<set>:<name>" belongs to that set (set = a rigid body or skeleton name), every label to
 //    "all". Each set lists its markers in label order; a marker missing from the frame is sent at
 //    (0, 0, 0), as Motive sends an occluded marker.
@@ -103,21 +104,22 @@ struct Layout {
   };
   std::vector<MarkerSet> marker_sets;
   std::vector<int32_t> owner_of_label;  // [label index - 1] -> rigid body id (0: none)
-  int32_t skeleton_id = 0;              // 0: no skeleton
+  std::vector<int32_t> skeleton_ids;    // per skeleton of the description (empty: none)
   std::array<int32_t, kNumJoints> bone_parent{};  // parent bone id, 0 for the root
   static Layout FromDescription(const StreamDescription& description);
 };
 
-// Bone offsets of the skeleton description, metres, in the parent bone's frame.
+// Bone offsets of a skeleton description, metres, in the parent bone's frame.
 using BoneOffsets = std::array<Vec3d, kNumJoints>;
 // Offsets from a frame where the skeleton is known (zero where a joint or its parent is not).
-BoneOffsets BoneOffsetsFromFrame(const StreamFrame& frame);
+BoneOffsets BoneOffsetsFromFrame(const StreamSkeleton& skeleton);
 
 // Each writes one whole packet (header included) into *out, replacing its content.
 void EncodeServerInfo(const ServerInfo& info, std::vector<uint8_t>* out);
 // Rigid bodies list their markers (StreamDescription::rigid_body_markers), offsets in `up_axis`.
-void EncodeModelDefinitions(const StreamDescription& description, const Layout& layout, const BoneOffsets& offsets,
-                            UpAxis up_axis, std::vector<uint8_t>* out);
+// `offsets`: per skeleton (in layout order; missing ones are zero).
+void EncodeModelDefinitions(const StreamDescription& description, const Layout& layout,
+                            const std::vector<BoneOffsets>& offsets, UpAxis up_axis, std::vector<uint8_t>* out);
 // Returns the number of markers left out to fit the packet in one datagram (0 normally).
 size_t EncodeFrame(const StreamFrame& frame, const Layout& layout, const EncodeOptions& options,
                    int64_t transmit_host_ns, std::vector<uint8_t>* out);

@@ -42,6 +42,7 @@ NatNetServer::NatNetServer(StreamDescription description, NatNetOptions options)
     : StreamServer(std::move(description), options.queue_frames), options_(std::move(options)) {
   options_.Check();
   layout_ = natnet::Layout::FromDescription(this->description());
+  bone_offsets_.assign(layout_.skeleton_ids.size(), natnet::BoneOffsets{});
   encode_ = natnet::EncodeOptions{options_.up_axis, options_.skeleton_local, options_.marker_size_mm};
   info_.application_name = options_.application_name;
   info_.server_version = {IRMOCAP_VERSION_MAJOR, IRMOCAP_VERSION_MINOR, IRMOCAP_VERSION_PATCH, 0};
@@ -254,9 +255,13 @@ void NatNetServer::Poll() {
 }
 
 void NatNetServer::Send(const StreamFrame& frame) {
-  if (frame.has_skeleton &&
-      std::all_of(frame.joint_known.begin(), frame.joint_known.end(), [](bool known) { return known; }))
-    bone_offsets_ = natnet::BoneOffsetsFromFrame(frame);
+  // Each skeleton's bone offsets (its description) from its latest frame with every joint known.
+  for (size_t k = 0; k < bone_offsets_.size() && k < frame.NumSkeletons(); ++k) {
+    const StreamSkeleton& skeleton = frame.skeleton(k);
+    if (skeleton.has_skeleton &&
+        std::all_of(skeleton.joint_known.begin(), skeleton.joint_known.end(), [](bool known) { return known; }))
+      bone_offsets_[k] = natnet::BoneOffsetsFromFrame(skeleton);
+  }
   const size_t left_out = natnet::EncodeFrame(frame, layout_, encode_, SteadyNowNs(), &frame_packet_);
   if (left_out > 0) {
     markers_left_out_.fetch_add(left_out, std::memory_order_relaxed);

@@ -108,7 +108,7 @@ class NatNetServer : public StreamServer {
   sockaddr_in multicast_to_{};
   bool multicast_ = false;
   std::vector<Client> clients_;  // server thread only
-  natnet::BoneOffsets bone_offsets_{};
+  std::vector<natnet::BoneOffsets> bone_offsets_;  // per skeleton
   std::vector<uint8_t> frame_packet_, reply_packet_, latest_frame_packet_;
   std::vector<uint8_t> receive_buffer_;
   std::atomic<uint16_t> command_port_{0}, data_port_{0};

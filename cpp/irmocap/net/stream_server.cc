@@ -19,15 +19,26 @@ void CopyFrame(const StreamFrame& from, StreamFrame* to) {
   to->joint_mm = from.joint_mm;
   to->joint_rotation = from.joint_rotation;
   to->joint_known = from.joint_known;
+  to->more_skeletons.assign(from.more_skeletons.begin(), from.more_skeletons.end());
 }
 
 }  // namespace
 
 StreamServer::StreamServer(StreamDescription description, size_t queue_frames)
     : description_(std::move(description)), ring_(std::max<size_t>(queue_frames, 2)) {
+  IRMOCAP_THROW_CHECK(description_.more_skeletons.empty() || !description_.skeleton_name.empty())
+      << "StreamDescription: more skeletons need a first one: set skeleton_name";
+  const std::vector<std::string> skeletons = description_.SkeletonNames();
+  for (size_t i = 0; i < skeletons.size(); ++i) {
+    IRMOCAP_THROW_CHECK(!skeletons[i].empty()) << "StreamDescription: skeleton " << i + 1 << " has no name";
+    for (size_t k = 0; k < i; ++k)
+      IRMOCAP_THROW_CHECK(skeletons[k] != skeletons[i])
+          << "StreamDescription: two skeletons are called '" << skeletons[i] << "'; name each actor once";
+  }
   for (StreamFrame& f : ring_) {
     f.rigid_bodies.reserve(description_.rigid_bodies.size());
     f.markers.reserve(256);
+    f.more_skeletons.reserve(description_.more_skeletons.size());
   }
 }
 
@@ -84,6 +95,7 @@ void StreamServer::Loop() {
   StreamFrame local;  // the sender works on its own copy, outside the lock
   local.rigid_bodies.reserve(description_.rigid_bodies.size());
   local.markers.reserve(256);
+  local.more_skeletons.reserve(description_.more_skeletons.size());
   std::unique_lock<std::mutex> lock(mutex_);
   while (!stop_) {
     if (tail_ == head_) {

@@ -2,6 +2,7 @@
 
 #include <oscpack/osc/OscOutboundPacketStream.h>
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "irmocap/skeleton/joint_rotations.h"
@@ -62,7 +63,7 @@ const char* VmcBoneName(Joint joint) {
   return nullptr;
 }
 
-std::vector<std::pair<std::string, VmcPose>> VmcBonePoses(const StreamFrame& frame) {
+std::vector<std::pair<std::string, VmcPose>> VmcBonePoses(const StreamSkeleton& frame) {
   std::vector<std::pair<std::string, VmcPose>> bones;
   if (!frame.has_skeleton) return bones;
   for (size_t j = 0; j < kNumJoints; ++j) {
@@ -90,6 +91,13 @@ VmcPose VmcTrackerPose(const StreamRigidBody& body) {
               kUnityFromWorld * glm::mat3_cast(body.rotation) * kUnityFromWorld);
 }
 
+std::vector<UdpEndpoint> VmcServerOptions::Targets(size_t num_skeletons) const {
+  std::vector<UdpEndpoint> targets;
+  for (size_t k = 0; k < std::max<size_t>(num_skeletons, 1); ++k)
+    targets.push_back(UdpEndpoint{target.host, static_cast<uint16_t>(target.port + k)});
+  return targets;
+}
+
 void VmcServerOptions::Check() const {
   IRMOCAP_THROW_CHECK(target.port > 0) << "VMC: the target port must be > 0";
   ToSockaddr(target.host, target.port);
@@ -99,13 +107,18 @@ void VmcServerOptions::Check() const {
 VmcServer::VmcServer(StreamDescription description, VmcServerOptions options)
     : StreamServer(std::move(description), options.queue_frames), options_(std::move(options)), buffer_(kBufferBytes) {
   options_.Check();
+  const size_t num_skeletons = this->description().NumSkeletons();
+  IRMOCAP_THROW_CHECK(options_.target.port + std::max<size_t>(num_skeletons, 1) - 1 <= 65535)
+      << "VMC: " << num_skeletons << " actors need the ports " << options_.target.port << " to "
+      << options_.target.port + num_skeletons - 1 << " (one avatar application each): give a lower port";
 }
 
 VmcServer::~VmcServer() { Stop(); }
 
 void VmcServer::Open() {
   socket_.Bind(UdpEndpoint{options_.local_host, 0});
-  target_ = ToSockaddr(options_.target.host, options_.target.port);
+  targets_.clear();
+  for (const UdpEndpoint& t : options_.Targets(description().NumSkeletons())) targets_.push_back(ToSockaddr(t.host, t.port));
   first_ = true;
 }
 
@@ -116,31 +129,40 @@ void VmcServer::Send(const StreamFrame& frame) {
     first_timestamp_ns_ = frame.timestamp_ns;
     first_ = false;
   }
-  osc::OutboundPacketStream p(buffer_.data(), buffer_.size());
-  p << osc::BeginBundleImmediate;
-  p << osc::BeginMessage("/VMC/Ext/OK") << 1 << osc::EndMessage;
-  p << osc::BeginMessage("/VMC/Ext/T") << static_cast<float>(static_cast<double>(frame.timestamp_ns - first_timestamp_ns_) * 1e-9)
-    << osc::EndMessage;
-  p << osc::BeginMessage("/irmocap/frame") << static_cast<osc::int64>(frame.frame_number)
-    << static_cast<osc::int64>(frame.timestamp_ns) << osc::EndMessage;
-  p << osc::BeginMessage("/VMC/Ext/Root/Pos") << "root" << 0.0f << 0.0f << 0.0f << 0.0f << 0.0f << 0.0f << 1.0f
-    << osc::EndMessage;
-  for (const auto& [name, pose] : VmcBonePoses(frame)) {
-    p << osc::BeginMessage("/VMC/Ext/Bone/Pos") << name.c_str() << pose.position[0] << pose.position[1]
-      << pose.position[2] << pose.rotation[0] << pose.rotation[1] << pose.rotation[2] << pose.rotation[3]
+  // One bundle per avatar: skeleton k (or none) to targets_[k].
+  const std::vector<std::string> skeletons = description().SkeletonNames();
+  for (size_t k = 0; k < targets_.size(); ++k) {
+    const StreamSkeleton* skeleton = k < frame.NumSkeletons() ? &frame.skeleton(k) : nullptr;
+    osc::OutboundPacketStream p(buffer_.data(), buffer_.size());
+    p << osc::BeginBundleImmediate;
+    p << osc::BeginMessage("/VMC/Ext/OK") << 1 << osc::EndMessage;
+    p << osc::BeginMessage("/VMC/Ext/T")
+      << static_cast<float>(static_cast<double>(frame.timestamp_ns - first_timestamp_ns_) * 1e-9) << osc::EndMessage;
+    p << osc::BeginMessage("/irmocap/frame") << static_cast<osc::int64>(frame.frame_number)
+      << static_cast<osc::int64>(frame.timestamp_ns) << osc::EndMessage;
+    // Which actor this avatar is (several actors only: one actor's bundle is as it always was).
+    if (skeletons.size() > 1) p << osc::BeginMessage("/irmocap/actor") << skeletons[k].c_str() << osc::EndMessage;
+    p << osc::BeginMessage("/VMC/Ext/Root/Pos") << "root" << 0.0f << 0.0f << 0.0f << 0.0f << 0.0f << 0.0f << 1.0f
       << osc::EndMessage;
+    if (skeleton != nullptr) {
+      for (const auto& [name, pose] : VmcBonePoses(*skeleton)) {
+        p << osc::BeginMessage("/VMC/Ext/Bone/Pos") << name.c_str() << pose.position[0] << pose.position[1]
+          << pose.position[2] << pose.rotation[0] << pose.rotation[1] << pose.rotation[2] << pose.rotation[3]
+          << osc::EndMessage;
+      }
+    }
+    const auto& names = description().rigid_bodies;
+    for (const StreamRigidBody& body : frame.rigid_bodies) {
+      if (!body.tracked || body.id < 1 || static_cast<size_t>(body.id) > names.size()) continue;
+      const VmcPose pose = VmcTrackerPose(body);
+      p << osc::BeginMessage("/VMC/Ext/Tra/Pos") << names[static_cast<size_t>(body.id - 1)].c_str() << pose.position[0]
+        << pose.position[1] << pose.position[2] << pose.rotation[0] << pose.rotation[1] << pose.rotation[2]
+        << pose.rotation[3] << osc::EndMessage;
+    }
+    p << osc::EndBundle;
+    if (!socket_.SendTo(targets_[k], std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(p.Data()), p.Size())))
+      CountSendError();  // the receiver is gone or its buffer is full: this frame is lost, the next one goes
   }
-  const auto& names = description().rigid_bodies;
-  for (const StreamRigidBody& body : frame.rigid_bodies) {
-    if (!body.tracked || body.id < 1 || static_cast<size_t>(body.id) > names.size()) continue;
-    const VmcPose pose = VmcTrackerPose(body);
-    p << osc::BeginMessage("/VMC/Ext/Tra/Pos") << names[static_cast<size_t>(body.id - 1)].c_str() << pose.position[0]
-      << pose.position[1] << pose.position[2] << pose.rotation[0] << pose.rotation[1] << pose.rotation[2]
-      << pose.rotation[3] << osc::EndMessage;
-  }
-  p << osc::EndBundle;
-  if (!socket_.SendTo(target_, std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(p.Data()), p.Size())))
-    CountSendError();  // the receiver is gone or its buffer is full: this frame is lost, the next one goes
 }
 
 }  // namespace irmocap

@@ -12,6 +12,12 @@
 // Bones: Hips = humanoidroot (its pose in the world, relative to the root), Spine = vl15,
 // Chest = vt10, UpperChest = vc7, Head = skullbase, Left/RightUpperArm = shoulder,
 // LowerArm = elbow, Hand = wrist, UpperLeg = hip, LowerLeg = knee, Foot = ankle, Toes = metatarsal.
+//
+// Several actors (issue 20): a VMC receiver drives one avatar, so each actor has its own target:
+// actor k (0-based, StreamDescription::SkeletonNames() order) goes to the target's host at port
+// target.port + k, every frame, each bundle also saying `/irmocap/actor <name>` after
+// /irmocap/frame. Every bundle carries every tracked rigid model (the actors' and the props) as
+// /VMC/Ext/Tra/Pos. One actor (or none): one bundle to the target, as always.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -27,6 +33,8 @@ struct VmcServerOptions {
   std::string local_host = "127.0.0.1";    // the interface we send from
   size_t queue_frames = 4;
   void Check() const;  // throws std::invalid_argument
+  // Where each actor's avatar is: target, then the next ports (at least the target).
+  std::vector<UdpEndpoint> Targets(size_t num_skeletons) const;
 };
 
 // The Unity humanoid bone a joint drives, or nullptr (sacroiliac).
@@ -38,7 +46,7 @@ struct VmcPose {
   std::array<float, 4> rotation{0.0f, 0.0f, 0.0f, 1.0f};
 };
 // The bones of a frame as sent (in JoinName order, skipping unmapped joints); exposed for tests.
-std::vector<std::pair<std::string, VmcPose>> VmcBonePoses(const StreamFrame& frame);
+std::vector<std::pair<std::string, VmcPose>> VmcBonePoses(const StreamSkeleton& skeleton);
 // A rigid model's world pose as sent.
 VmcPose VmcTrackerPose(const StreamRigidBody& body);
 
@@ -57,7 +65,7 @@ class VmcServer : public StreamServer {
  private:
   VmcServerOptions options_;
   UdpSocket socket_;
-  sockaddr_in target_{};
+  std::vector<sockaddr_in> targets_;  // per actor (one without a skeleton)
   std::vector<char> buffer_;
   bool first_ = true;
   int64_t first_timestamp_ns_ = 0;

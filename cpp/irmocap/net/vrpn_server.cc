@@ -72,10 +72,9 @@ VrpnServer::VrpnServer(StreamDescription description, VrpnServerOptions options)
     sender_names_.push_back(name);
   };
   for (const std::string& name : d.rigid_bodies) add_sender(name, "rigid model");
-  if (!d.skeleton_name.empty()) {
-    skeleton_sender_ = static_cast<int32_t>(sender_names_.size());
-    add_sender(d.skeleton_name, "skeleton");
-  }
+  const std::vector<std::string> skeletons = d.SkeletonNames();
+  if (!skeletons.empty()) skeleton_sender_ = static_cast<int32_t>(sender_names_.size());
+  for (const std::string& name : skeletons) add_sender(name, "skeleton");
   frame_sender_ = static_cast<int32_t>(sender_names_.size());
   add_sender(kFrameSenderName, "frame sender");
   IRMOCAP_THROW_CHECK(options_.client_buffer_bytes >= 4096) << "VRPN: client_buffer_bytes must be at least 4096";
@@ -482,15 +481,19 @@ void VrpnServer::Send(const StreamFrame& frame) {
     vrpn::AppendMessage(frame_bytes_, time, body.id - 1, kTypePosQuat, vrpn::EncodePosQuat(pose), sequence_++);
     ++messages;
   }
-  if (frame.has_skeleton && skeleton_sender_ >= 0) {
+  const size_t num_skeletons = skeleton_sender_ >= 0 ? description().NumSkeletons() : 0;
+  for (size_t k = 0; k < num_skeletons && k < frame.NumSkeletons(); ++k) {
+    const StreamSkeleton& skeleton = frame.skeleton(k);
+    if (!skeleton.has_skeleton) continue;
+    const int32_t sender = skeleton_sender_ + static_cast<int32_t>(k);
     for (size_t j = 0; j < kNumJoints; ++j) {
-      if (!frame.joint_known[j]) continue;
+      if (!skeleton.joint_known[j]) continue;
       vrpn::PosQuat pose;
       pose.sensor = static_cast<int32_t>(j);
-      for (int k = 0; k < 3; ++k) pose.position[k] = frame.joint_mm[j][k] * 1e-3;
-      const Quatd& q = frame.joint_rotation[j];
+      for (int c = 0; c < 3; ++c) pose.position[c] = skeleton.joint_mm[j][c] * 1e-3;
+      const Quatd& q = skeleton.joint_rotation[j];
       pose.quat_xyzw = {q.x, q.y, q.z, q.w};
-      vrpn::AppendMessage(frame_bytes_, time, skeleton_sender_, kTypePosQuat, vrpn::EncodePosQuat(pose), sequence_++);
+      vrpn::AppendMessage(frame_bytes_, time, sender, kTypePosQuat, vrpn::EncodePosQuat(pose), sequence_++);
       ++messages;
     }
   }

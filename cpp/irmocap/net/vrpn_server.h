@@ -4,8 +4,9 @@
 //
 // Devices (VRPN "senders"):
 //   - one tracker per rigid model, named like the model, sensor 0 ("cap@127.0.0.1" on the client);
-//   - one tracker for the skeleton, named StreamDescription::skeleton_name, one sensor per joint
-//     (sensor = joint index in JOINT_NAMES order);
+//   - one tracker per skeleton (per actor), named as in StreamDescription::SkeletonNames(), one
+//     sensor per joint (sensor = joint index in JOINT_NAMES order); several actors' models and
+//     the props are rigid models like any other ("alice:head", "stick");
 //   - "irmocap", which sends one "irmocap frame" message per frame (frame number, timestamp ns)
 //     before the frame's poses.
 // Values: positions in metres (VRPN's convention; irmocap works in mm), irmocap's world axes
@@ -81,7 +82,7 @@ class VrpnServer : public StreamServer {
   VrpnServerStats ClientStats() const;
   std::optional<uint64_t> ClientsConnected() const override { return clients_connected_.load(); }
   const VrpnServerOptions& options() const { return options_; }
-  // Sender names in id order: rigid bodies, then the skeleton (if any), then "irmocap".
+  // Sender names in id order: rigid bodies, then the skeletons (if any), then "irmocap".
   const std::vector<std::string>& sender_names() const { return sender_names_; }
 
   static constexpr const char* kFrameSenderName = "irmocap";
@@ -114,7 +115,7 @@ class VrpnServer : public StreamServer {
 
   VrpnServerOptions options_;
   std::vector<std::string> sender_names_;
-  int32_t skeleton_sender_ = -1;
+  int32_t skeleton_sender_ = -1;  // the first skeleton's; the others follow it
   int32_t frame_sender_ = 0;
   std::atomic<uint16_t> port_{0};
   int listen_fd_ = -1;

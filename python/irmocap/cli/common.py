@@ -142,7 +142,8 @@ def session_options(command: Callable) -> Callable:
     command = click.option("--mocap", type=click.Path(path_type=Path), default=None,
                            help="The actor's .mocap configuration (needs --models): fits the skeleton.")(command)
     command = click.option("--models", type=click.Path(path_type=Path), default=None,
-                           help="models.toml with the rigid models (cap, vest, tools) to recognize.")(command)
+                           help="models.toml with the rigid models (cap, vest, tools) to recognize; beside --actor, "
+                                "the props (models that belong to no actor).")(command)
     return click.argument("session", type=click.Path(path_type=Path))(command)
 
 
@@ -161,7 +162,8 @@ def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Pa
                  actors: tuple[tuple[str, Path, Path], ...] = (), **options) -> _core.Session:
     """A replay Session with checks that name the missing file and what to do. SESSION may also be camera
     nodes on DDS ("dds:domain=N?cameras=cam0,cam1", `irmocap node`): live, with the rig from --rig.
-    `actors` (--actor): several actors, (name, models, mocap) each, instead of models + mocap."""
+    `actors` (--actor): several actors, (name, models, mocap) each, instead of models + mocap; `models`
+    beside them are the props (models that belong to no actor, tracked beside the actors)."""
     if str(session).startswith("dds:"):
         if rig is None:
             raise click.UsageError("a dds: source (camera nodes) needs --rig rig.toml with the cameras' calibration")
@@ -174,16 +176,17 @@ def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Pa
             raise click.ClickException(f"{what} {path} does not exist")
     if mocap is not None and models is None:
         raise click.UsageError("--mocap needs --models (the actor's rigid models)")
-    if actors and (models is not None or mocap is not None):
-        raise click.UsageError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both")
+    if actors and mocap is not None:
+        raise click.UsageError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both "
+                               "(--models beside --actor names the props)")
     for name, actor_models, actor_mocap in actors:
         for path, what in ((actor_models, "models"), (actor_mocap, ".mocap")):
             if not path.is_file():
                 raise click.ClickException(f"--actor {name}: its {what} {path} does not exist")
     source = str(session) if str(session).startswith("dds:") else f"replay:{session}"
     if actors:
-        return _core.Session(source=source, actors=[(name, m, c) for name, m, c in actors], rig=str(rig or ""),
-                             **options)
+        return _core.Session(source=source, actors=[(name, m, c) for name, m, c in actors], models=models,
+                             rig=str(rig or ""), **options)
     return _core.Session(source=source, models=models, mocap=mocap, rig=str(rig or ""), **options)
 
 

@@ -56,22 +56,34 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     The summary says how often each model was found and the skeleton fitted and complete in the
     frames streamed, and warns when that is low. Ctrl-C stops with the summary, exit code 130.
 
+    Several actors (--actor NAME=models.toml,actor.mocap, repeated; --models beside them are the
+    props): every output carries every actor's skeleton and every model, the actors' named
+    NAME:model. NatNet: one skeleton per actor (ids after the rigid bodies'); VRPN: a tracker per
+    actor (its joints as sensors) and per model or prop; VMC: one avatar per actor, actor k (in
+    --actor order, from 0) to PORT + k of --vmc HOST:PORT; LSL: a stream "irmocap skeleton NAME"
+    per actor.
+
     \b
     Example:
       irmocap serve takes/walk --models models.toml --mocap actor.mocap --vrpn 3883 --natnet --loop
+      irmocap serve takes/duet --actor ann=ann.toml,ann.mocap --actor bob=bob.toml,bob.mocap \\
+        --models props.toml --natnet --vmc 127.0.0.1:39539
     """
-    if actors:
-        raise click.UsageError("serve streams one actor so far (the streams describing several are to come): "
-                               "give --models and --mocap instead of --actor")
     if not (vrpn_port or natnet or natnet_unicast or vmc_target or lsl):
         raise click.UsageError("choose at least one output: --vrpn PORT, --natnet, --vmc HOST:PORT or --lsl")
-    if models is None:
-        raise click.UsageError("streams carry models and the skeleton: give --models (and --mocap for the skeleton)")
-    if not models.is_file():
+    if models is None and not actors:
+        raise click.UsageError("streams carry models and the skeleton: give --models (and --mocap for the skeleton), "
+                               "or --actor for each actor")
+    if models is not None and not models.is_file():
         raise click.ClickException(f"--models {models} does not exist")
-    require_skeleton_for_min_complete(min_complete_pct, mocap)
-    model_list = _core.load_models(models)
-    description = _core.describe_stream(model_list, mocap is not None)
+    require_skeleton_for_min_complete(min_complete_pct, mocap or (actors[0][2] if actors else None))
+    # The first replay's session names what the streams describe (its models, one skeleton per actor).
+    first = open_session(session, models, mocap, rig, actors, paced=True, speed=speed)
+    description = first.stream_description
+    vmc_port = parse_endpoint(vmc_target)[1] if vmc_target else 0
+    if vmc_port + max(len(description.skeleton_names), 1) - 1 > 65535:
+        raise click.BadParameter(f"{len(description.skeleton_names)} actors need {len(description.skeleton_names)} "
+                                 f"ports from {vmc_port} (one avatar each): give a lower port", param_hint="--vmc")
     servers = []
     if vrpn_port:
         servers.append(_core.VrpnServer(description, host=host, port=vrpn_port, call_back=vrpn_call_back))
@@ -85,15 +97,17 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     if lsl:
         from ..lsl import LslOutlet
 
-        outlet = LslOutlet([m.name for m in model_list])
+        outlet = LslOutlet([m.name for m in first.models], actors=list(first.actor_names) or None)
     for server in servers:
         server.start()
     frames, started, interrupted = 0, time.perf_counter(), False
-    tally = QualityTally(has_skeleton=mocap is not None)
+    tally = QualityTally(has_skeleton=mocap is not None or bool(actors))
     status = StreamStatus(servers, outlet)  # the live line on stderr: clients, frames/s, dropped
     try:
         while True:
-            with open_session(session, models, mocap, rig, paced=True, speed=speed) as s:
+            s = first if first is not None else open_session(session, models, mocap, rig, actors, paced=True, speed=speed)
+            first = None
+            with s:
                 s.add_module(_core.StreamModule(servers))
                 if frames == 0:
                     outputs = [server.name for server in servers] + (["lsl"] if outlet else [])

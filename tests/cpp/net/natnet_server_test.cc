@@ -424,5 +424,58 @@ TEST(NatNetPackets, SkeletonBonesAreRelativeToTheirParents) {
   EXPECT_NEAR(glm::angle(local), 0.1 * (double(knee) - double(hip)), 1e-5);
 }
 
+
+// Several actors (issue 20): one skeleton per actor, ids after the rigid bodies', each with its
+// own bone ids and its own description; a skeleton not fitted in a frame is left out of it.
+TEST(NatNetPackets, SeveralSkeletonsEachWithItsOwnIdAfterTheRigidBodies) {
+  StreamDescription d{{"cap"}, {}, "ann"};
+  d.more_skeletons = {"bob"};
+  const natnet::Layout layout = natnet::Layout::FromDescription(d);
+  ASSERT_EQ(layout.skeleton_ids, (std::vector<int32_t>{2, 3}));
+  StreamFrame f;
+  f.rigid_bodies.push_back(StreamRigidBody{1, true, Vec3d(1.0, 2.0, 3.0)});
+  f.more_skeletons.resize(1);
+  for (size_t k = 0; k < 2; ++k) {
+    StreamSkeleton& s = f.skeleton(k);
+    s.has_skeleton = true;
+    for (size_t j = 0; j < kNumJoints; ++j) {
+      s.joint_known[j] = true;
+      s.joint_mm[j] = Vec3d(10.0 * j, 1000.0 * k, 900.0 + j);
+      s.joint_rotation[j] = Quatd(1.0, 0.0, 0.0, 0.0);
+    }
+  }
+  const natnet::EncodeOptions world{natnet::UpAxis::kZ, false, 14.0};
+  std::vector<uint8_t> b;
+  natnet::EncodeFrame(f, layout, world, 0, &b);
+  size_t at = RigidBodySectionAt(b);
+  at += 8 + Read<uint32_t>(b, at + 4);  // the rigid body
+  ASSERT_EQ(Read<int32_t>(b, at), 2) << "two skeletons";
+  at += 8;
+  for (int32_t id : {2, 3}) {
+    EXPECT_EQ(Read<int32_t>(b, at), id) << "skeleton id";
+    ASSERT_EQ(Read<int32_t>(b, at + 4), static_cast<int32_t>(kNumJoints));
+    at += 8;
+    EXPECT_EQ(Read<int32_t>(b, at), (id << 16) | 1) << "its root bone";
+    EXPECT_NEAR(Read<float>(b, at + 8), 1.0 * (id - 2), 1e-6) << "its own joints (y = 1 m for the second)";
+    at += kNumJoints * 38;
+  }
+  // The second actor not fitted: one skeleton, the first's.
+  f.more_skeletons[0].has_skeleton = false;
+  natnet::EncodeFrame(f, layout, world, 0, &b);
+  at = RigidBodySectionAt(b);
+  at += 8 + Read<uint32_t>(b, at + 4);
+  ASSERT_EQ(Read<int32_t>(b, at), 1);
+  EXPECT_EQ(Read<int32_t>(b, at + 8), 2);
+  // Definitions: a skeleton description per actor, named, with its id.
+  natnet::EncodeModelDefinitions(d, layout, {}, natnet::UpAxis::kZ, &b);
+  const std::string bytes(b.begin(), b.end());
+  for (const auto& [name, id] : {std::pair<std::string, int32_t>{"ann", 2}, {"bob", 3}}) {
+    const size_t name_at = bytes.rfind(name + std::string(1, '\0'));  // after its marker set
+    ASSERT_NE(name_at, std::string::npos) << name;
+    EXPECT_EQ(Read<int32_t>(b, name_at + name.size() + 1), id) << name;
+    EXPECT_EQ(Read<int32_t>(b, name_at + name.size() + 5), static_cast<int32_t>(kNumJoints)) << name;
+  }
+}
+
 }  // namespace
 }  // namespace irmocap
