@@ -20,6 +20,7 @@ os.environ["LSLAPICFG"] = CONFIG  # before pylsl is imported: discovery stays on
 
 import irmocap  # noqa: E402
 
+ROOT = irmocap.JOINT_NAMES.index("humanoidroot")  # the root bone (NatNet) and Hips (VMC)
 ACTORS = [("a", FOLDER / "a.toml", FOLDER / "a.mocap"), ("b", FOLDER / "b.toml", FOLDER / "b.mocap")]
 VMC_PORT = 39539
 lock = threading.Lock()
@@ -34,15 +35,16 @@ def expected():
                              for p in (skeleton[j] for j in irmocap.JOINT_NAMES)]
                       for name, skeleton in fc.skeletons.items()}
             frames.append({"frame": fc.index, "joints_mm": joints,
-                           "hips_mm": {name: j[0] for name, j in joints.items()},
+                           "hips_mm": {name: j[ROOT] for name, j in joints.items()},
                            "models": {name: [bool(m.found), m.position_mm.tolist()] for name, m in fc.models.items()}})
     return frames
 
 
 def vmc_receivers():
-    """A python-osc receiver per avatar port; each bundle as {frame, actor, hips, trackers}."""
+    """A python-osc receiver per avatar port (one thread each, bundles in order); each bundle as
+    {frame, actor, hips, trackers}."""
     from pythonosc.dispatcher import Dispatcher
-    from pythonosc.osc_server import ThreadingOSCUDPServer
+    from pythonosc.osc_server import BlockingOSCUDPServer
 
     bundles = {0: [], 1: []}
     servers = []
@@ -66,7 +68,7 @@ def vmc_receivers():
 
         dispatcher = Dispatcher()
         dispatcher.set_default_handler(on_message)
-        server = ThreadingOSCUDPServer(("127.0.0.1", VMC_PORT + k), dispatcher)
+        server = BlockingOSCUDPServer(("127.0.0.1", VMC_PORT + k), dispatcher)
         threading.Thread(target=server.serve_forever, daemon=True).start()
         servers.append(server)
     return bundles, servers
@@ -89,7 +91,7 @@ def natnetsdk_client():
         offset, m = unpack_frame(data, packet_size, major, minor)
         skeletons = []
         for s in m.skeleton_data.skeleton_list:
-            root = s.rigid_body_list[0]
+            root = s.rigid_body_list[ROOT]
             skeletons.append([s.id_num, root.id_num, list(root.pos)])
         with lock:
             got["frames"].append({

@@ -17,11 +17,13 @@ from click.testing import CliRunner
 
 import irmocap
 from irmocap import simulate
+from irmocap.lsl import loopback_config
 from irmocap.cli import main
 from net_helpers import run_in_network_namespace
 from test_multi_actor_session import APART_MM, FPS, models_of_b, shift_back_of_b
 
 FRAMES = 40
+ROOT = irmocap.JOINT_NAMES.index("humanoidroot")  # the root bone (NatNet) and Hips (VMC)
 # The stick: four markers, no two distances alike, moving and turning between the two actors.
 STICK_MM = np.array([[0.0, 0.0, 0.0], [160.0, 0.0, 0.0], [30.0, 90.0, 0.0], [60.0, 20.0, 110.0]])
 
@@ -99,7 +101,7 @@ def test_props_need_no_actor_file_and_a_mocap_beside_actors_is_refused(scene) ->
 def served(scene, tmp_path_factory):
     """What each client received from `irmocap serve` with two actors and the stick, and what the
     session computes for every frame (net_actors_run.py)."""
-    config = irmocap.lsl.loopback_config(tmp_path_factory.mktemp("lsl") / "lsl.cfg")
+    config = loopback_config(tmp_path_factory.mktemp("lsl") / "lsl.cfg")
     return run_in_network_namespace("net_actors_run.py", scene, config, timeout=150, result_prefix="RESULT ")
 
 
@@ -122,10 +124,10 @@ def test_natnet_client_gets_every_actor_s_skeleton_and_every_rigid_body(served) 
     # One skeleton description per actor, ids after the rigid bodies', 20 bones each.
     assert [(name, i, n) for name, i, n in d["skeletons"]] == [("a", 6, 20), ("b", 7, 20)]
     assert len(natnet["frames"]) >= 20, f"natnetsdk parsed {len(natnet['frames'])} frames"
-    stick_seen = 0
+    stick_seen = hips_checked = 0
     for frame in natnet["frames"]:
         want = expected[frame["frame"]]
-        assert frame["bytes_parsed"] == frame["packet_size"]
+        assert frame["bytes_parsed"] == frame["packet_size"] - 4, "parsed up to the end-of-data tag"
         assert [b[0] for b in frame["rigid_bodies"]] == [1, 2, 3, 4, 5]
         for (body_id, position, tracked), name in zip(frame["rigid_bodies"], bodies):
             found, position_mm = want["models"][name]
@@ -136,9 +138,12 @@ def test_natnet_client_gets_every_actor_s_skeleton_and_every_rigid_body(served) 
         # Both skeletons, each with its own bone ids; the root bone is the actor's hips in the world.
         assert [s[0] for s in frame["skeletons"]] == [6, 7]
         for (skeleton_id, root_id, root), name in zip(frame["skeletons"], ("a", "b")):
-            assert root_id == (skeleton_id << 16) | 1
-            np.testing.assert_allclose(root, Y_UP_FROM_Z_UP @ np.array(want["hips_mm"][name]) / 1000, atol=1e-6)
+            assert root_id == (skeleton_id << 16) | (ROOT + 1)
+            if want["hips_mm"][name] is not None:
+                np.testing.assert_allclose(root, Y_UP_FROM_Z_UP @ np.array(want["hips_mm"][name]) / 1000, atol=1e-6)
+                hips_checked += 1
     assert stick_seen >= len(natnet["frames"]) - 3
+    assert hips_checked >= 2 * len(natnet["frames"]) - 4
 
 
 def test_vrpn_client_gets_a_tracker_per_actor_and_per_prop(served) -> None:

@@ -174,11 +174,11 @@ def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Pa
     for path, what in ((models, "--models"), (mocap, "--mocap"), (rig, "--rig")):
         if path is not None and not path.is_file():
             raise click.ClickException(f"{what} {path} does not exist")
-    if mocap is not None and models is None:
-        raise click.UsageError("--mocap needs --models (the actor's rigid models)")
     if actors and mocap is not None:
         raise click.UsageError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both "
                                "(--models beside --actor names the props)")
+    if mocap is not None and models is None:
+        raise click.UsageError("--mocap needs --models (the actor's rigid models)")
     for name, actor_models, actor_mocap in actors:
         for path, what in ((actor_models, "models"), (actor_mocap, ".mocap")):
             if not path.is_file():
