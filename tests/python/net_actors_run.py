@@ -146,8 +146,10 @@ def main():
     lsl = {"skeleton_streams": {}, "samples": {}, "models": {}}
     inlets = {}
     for name in ("a", "b"):
-        (info,) = pylsl.resolve_byprop("name", f"irmocap skeleton {name}", timeout=5.0)
-        inlet = pylsl.StreamInlet(info)
+        found = pylsl.resolve_byprop("name", f"irmocap skeleton {name}", timeout=3.0)
+        if not found:  # told by the test (no stream for this actor)
+            continue
+        inlet = pylsl.StreamInlet(found[0])
         full = inlet.info(timeout=5.0)
         lsl["skeleton_streams"][full.name()] = full.desc().child_value("actor")
         inlets[name] = inlet
@@ -186,4 +188,10 @@ def main():
     os._exit(0)  # client threads may be blocked in recvfrom
 
 
-main()
+try:
+    main()
+except BaseException:  # say what went wrong instead of hanging on the clients' threads
+    import traceback
+
+    print("RESULT " + json.dumps({"error": traceback.format_exc()}), flush=True)
+    os._exit(1)
