@@ -88,6 +88,16 @@ def test_session_tracks_the_prop_beside_the_actors_on_markers_no_actor_took(scen
     assert found >= FRAMES - 2, f"the stick found in {found} of {FRAMES} frames"
 
 
+def test_a_prop_is_never_found_on_markers_an_actor_took(scene) -> None:
+    # A prop laid out like both actors' caps: the caps' markers are the actors', so it is never found
+    # on them (offered the actors' markers, it would be found on a cap every frame).
+    cap = irmocap.load_models(scene / "a.toml")[0]
+    spare = irmocap.RigidModel("spare_cap", cap.markers_mm, cap.tolerance_mm, cap.position_marker, cap.marker_names)
+    with irmocap.Session(source=f"replay:{scene / 'rec'}", actors=actors_of(scene), models=[spare]) as s:
+        found = [fc.models["spare_cap"].found for fc in s if fc.models["a:head"].found and fc.models["b:head"].found]
+    assert len(found) >= FRAMES - 2 and not any(found)
+
+
 def test_props_need_no_actor_file_and_a_mocap_beside_actors_is_refused(scene) -> None:
     with pytest.raises(ValueError, match="either actors or models \\+ mocap"):
         irmocap.Session(source=f"replay:{scene / 'rec'}", actors=actors_of(scene), mocap=scene / "a.mocap",
