@@ -85,8 +85,8 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
                overwrite: bool = False, min_complete_pct: float | None = None,
                actors: Sequence[tuple[str, str | Path, str | Path]] = ()) -> list[TakePlan]:
     """Every take's task, with absolute paths (a worker's folder is not ours). `actors` (replay,
-    export): several actors, (name, models, mocap) each, instead of models + mocap; export then
-    writes BVH (TAKE_NAME.bvh per actor) and C3D (every actor). Raises ValueError for
+    export): several actors, (name, models, mocap) each, instead of models + mocap (`models` beside
+    them: the props); export then writes BVH (TAKE_NAME.bvh per actor) and C3D (every actor). Raises ValueError for
     arguments that cannot work (no takes, two takes of one name, a format the command does not
     write) and FileExistsError when outputs exist without `overwrite`, before any work starts."""
     if command not in BATCH_COMMANDS:
@@ -109,8 +109,10 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
     if command == "export" and not formats:
         raise ValueError("export needs at least one --format (c3d, trc, csm, bvh, raw)")
     # What every take would be refused for alike is said once, before any work.
-    if actors and (models is not None or mocap is not None):
-        raise ValueError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both")
+    if actors and mocap is not None:
+        raise ValueError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both "
+                         "(--models beside --actor names the props)")
+    props = models if actors else None  # models beside actors: the props
     if actors and command == "export" and any(f not in (".bvh", ".c3d") for f in formats):
         raise ValueError("with --actor, export writes BVH (one file per actor) and C3D only so far: give --format "
                          "bvh or c3d")
@@ -134,7 +136,7 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
     shared: list[str] = []
     for name, actor_models, actor_mocap in actors:
         shared += ["--actor", f"{name}={Path(actor_models).absolute()},{Path(actor_mocap).absolute()}"]
-    for option, path in (("--models", None if actors else models), ("--mocap", None if actors else mocap),
+    for option, path in (("--models", props if actors else models), ("--mocap", None if actors else mocap),
                          ("--rig", rig)):
         if path is not None:
             shared += [option, str(Path(path).absolute())]

@@ -221,3 +221,44 @@ def test_lsl_has_a_skeleton_stream_per_actor(served) -> None:
         assert sample[-8] == float(found)
         if found:
             np.testing.assert_allclose(sample[-7:-4], stick_mm, atol=1e-6)
+
+
+def test_stream_descriptions_of_several_actors_and_what_they_refuse() -> None:
+    d = irmocap.StreamDescription(["cap", "stick"], skeletons=["ann", "bob"])
+    assert d.skeleton_name == "ann" and d.skeleton_names == ["ann", "bob"]
+    assert irmocap.StreamDescription(["cap"], skeletons=[]).skeleton_names == []
+    assert irmocap.StreamDescription(["cap"]).skeleton_names == ["actor"]  # one actor, as always
+    assert irmocap.describe_stream([], skeletons=["ann", "bob"]).skeleton_names == ["ann", "bob"]
+    # VRPN: a tracker per actor after the models' trackers.
+    assert irmocap.VrpnServer(d, port=0).device_names == ["cap", "stick", "ann", "bob", "irmocap"]
+    with pytest.raises(ValueError, match="two skeletons are called 'ann'"):
+        irmocap.VrpnServer(irmocap.StreamDescription(["cap"], skeletons=["ann", "ann"]), port=0)
+    with pytest.raises(ValueError, match="two devices are named 'stick'"):
+        irmocap.VrpnServer(irmocap.StreamDescription(["stick"], skeletons=["ann", "stick"]), port=0)
+    # VMC: one port per actor from the target's.
+    with pytest.raises(ValueError, match="the ports 65535 to 65536"):
+        irmocap.VmcServer(d, port=65535)
+    server = irmocap.NatNetServer(d, multicast_group=None)
+    with pytest.raises(ValueError, match="either joints_mm .* or skeletons"):
+        server.publish(1, 0, joints_mm=np.zeros((20, 3)), skeletons=[(np.zeros((20, 3)), None)])
+
+
+def test_export_and_batch_carry_the_props_beside_the_actors(scene, tmp_path) -> None:
+    import ezc3d
+
+    from irmocap.batches import plan_batch
+
+    actor_options = [f"--actor=a={scene / 'a.toml'},{scene / 'a.mocap'}", f"--actor=b={scene / 'b.toml'},{scene / 'b.mocap'}"]
+    result = CliRunner().invoke(main, ["export", str(scene / "rec"), *actor_options, "--models", str(scene / "props.toml"),
+                                       "--out", str(tmp_path / "duet.c3d")], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "model stick found" in result.output
+    labels = ezc3d.c3d(str(tmp_path / "duet.c3d"))["parameters"]["POINT"]["LABELS"]["value"]
+    assert [label for label in labels if label.startswith("stick:")] == ["stick:M1", "stick:M2", "stick:M3", "stick:M4"]
+    assert "a:head:front_left" in labels and "b:skullbase" in labels
+    (plan,) = plan_batch("export", [scene / "rec"], tmp_path / "batch", formats=["c3d"], actors=actors_of(scene),
+                         models=scene / "props.toml")
+    assert plan.arguments[plan.arguments.index("--models") + 1] == str(scene / "props.toml")
+    with pytest.raises(ValueError, match="not both"):
+        plan_batch("export", [scene / "rec"], tmp_path / "batch", formats=["c3d"], actors=actors_of(scene),
+                   models=scene / "props.toml", mocap=scene / "a.mocap")

@@ -62,8 +62,9 @@ class StreamStatus:
             rate = self._rates[id(server)].update(stats["sent"])
             out.append((server.name, who, f"{rate:.0f} frames/s", f"{stats['dropped']} dropped"))
         if self.lsl_outlet is not None:
-            # LSL knows whether anyone listens, not how many.
-            who = "inlet connected" if self.lsl_outlet.skeleton.have_consumers() else "no inlet"
+            # LSL knows whether anyone listens, not how many (to any actor's skeleton stream).
+            skeletons = getattr(self.lsl_outlet, "skeletons", [self.lsl_outlet.skeleton])
+            who = "inlet connected" if any(o.have_consumers() for o in skeletons) else "no inlet"
             rate = self._lsl_rate.update(self.frames)
             out.append(("lsl", who, f"{rate:.0f} frames/s", "0 dropped"))
         return out
