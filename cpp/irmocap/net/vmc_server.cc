@@ -107,7 +107,8 @@ void VmcServerOptions::Check() const {
 VmcServer::VmcServer(StreamDescription description, VmcServerOptions options)
     : StreamServer(std::move(description), options.queue_frames), options_(std::move(options)), buffer_(kBufferBytes) {
   options_.Check();
-  const size_t num_skeletons = this->description().NumSkeletons();
+  skeleton_names_ = this->description().SkeletonNames();
+  const size_t num_skeletons = skeleton_names_.size();
   IRMOCAP_THROW_CHECK(options_.target.port + std::max<size_t>(num_skeletons, 1) - 1 <= 65535)
       << "VMC: " << num_skeletons << " actors need the ports " << options_.target.port << " to "
       << options_.target.port + num_skeletons - 1 << " (one avatar application each): give a lower port";
@@ -130,7 +131,7 @@ void VmcServer::Send(const StreamFrame& frame) {
     first_ = false;
   }
   // One bundle per avatar: skeleton k (or none) to targets_[k].
-  const std::vector<std::string> skeletons = description().SkeletonNames();
+  const std::vector<std::string>& skeletons = skeleton_names_;
   for (size_t k = 0; k < targets_.size(); ++k) {
     const StreamSkeleton* skeleton = k < frame.NumSkeletons() ? &frame.skeleton(k) : nullptr;
     osc::OutboundPacketStream p(buffer_.data(), buffer_.size());

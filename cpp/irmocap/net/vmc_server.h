@@ -66,6 +66,7 @@ class VmcServer : public StreamServer {
   VmcServerOptions options_;
   UdpSocket socket_;
   std::vector<sockaddr_in> targets_;  // per actor (one without a skeleton)
+  std::vector<std::string> skeleton_names_;
   std::vector<char> buffer_;
   bool first_ = true;
   int64_t first_timestamp_ns_ = 0;

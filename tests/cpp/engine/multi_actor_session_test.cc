@@ -189,8 +189,9 @@ TEST(MultiActorSession, ActorsFromFilesAndBadActorsNamed) {
   SessionOptions no_mocap = options;
   no_mocap.actors[1].mocap.clear();
   refused(no_mocap, "actor 'b' has no .mocap");
-  SessionOptions both = options;
+  SessionOptions both = options;  // models beside actors are props; a mocap beside them is refused
   both.models = (folder / "a.toml").string();
+  both.mocap = (folder / "a.mocap").string();
   refused(both, "either actors or models + mocap");
   std::filesystem::remove_all(folder);
 }
@@ -212,6 +213,46 @@ TEST(MultiActorSession, NoAllocationPerFrameAfterWarmUp) {
   }
   EXPECT_GE(fitted, 55);
   EXPECT_GT(at_warm, 0);
+  EXPECT_EQ(at_end - at_warm, 0) << "allocations during 25 frames";
+}
+
+TEST(MultiActorSession, APropBesideTheActorsIsTrackedOnFreeMarkersWithoutAllocation) {
+  // A stick (a model of no actor, SessionOptions::rigid_models beside the actors) held still
+  // between two standing actors: found every frame on markers no actor holds, in frame.models
+  // after the actors' models under its own name; no allocation per frame after warm-up.
+  const Pair pair(1000.0);
+  SyntheticScene scene = pair.Scene(ActorMotion::kStanding, 60, 60.0, nullptr, nullptr);
+  const std::vector<Vec3d> stick = {Vec3d(0, 0, 0), Vec3d(160, 0, 0), Vec3d(30, 90, 0), Vec3d(60, 20, 110)};
+  const Vec3d at(-400.0, -60.0, 1300.0);
+  for (auto& markers : scene.markers_in_world)
+    for (const Vec3d& m : stick) markers.push_back(at + m);
+  const Rig rig = testing::ThesisRig(3);
+  SessionOptions options = pair.Options();
+  options.rigid_models = {RigidModel{"stick", stick}};
+  Session session(std::make_unique<SyntheticSource>(rig, scene, SyntheticOptions{}), rig, options);
+  session.EnableIteration();
+  session.Start();
+  const size_t models_per_actor = pair.a.Models().size();
+  long at_warm = 0, at_end = 0;
+  int found = 0, shared = 0;
+  while (auto fc = session.Next()) {
+    ASSERT_EQ(fc->models.size(), 2 * models_per_actor + 1);
+    ASSERT_EQ(fc->model_definitions->back().name, "stick");
+    const ModelMatch& m = fc->models.back();
+    if (m.found) {
+      ++found;
+      EXPECT_LT(glm::length(m.position_mm - (at + Vec3d(62.5, 27.5, 27.5))), 3.0) << "frame " << fc->index;
+      const bool measured = fc->index >= 30 && fc->index <= 55;  // PointsOf allocates (a std::set)
+      for (size_t actor = 0; actor < 2 && !measured; ++actor) {
+        const std::set<int32_t> points = PointsOf(*fc, actor, models_per_actor);
+        for (const int32_t p : m.point_of_marker) shared += points.count(p) > 0;
+      }
+    }
+    if (fc->index == 30) at_warm = testing::g_allocations.load();
+    if (fc->index == 55) at_end = testing::g_allocations.load();
+  }
+  EXPECT_GE(found, 58);
+  EXPECT_EQ(shared, 0) << "stick markers in an actor's fit";
   EXPECT_EQ(at_end - at_warm, 0) << "allocations during 25 frames";
 }
 
