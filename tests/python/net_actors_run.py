@@ -1,7 +1,7 @@
 """Run inside a private network namespace (see test_streams_actors.py): `irmocap serve` on FOLDER
 (rec/, a.toml, a.mocap, b.toml, b.mocap, props.toml) with two actors and the props, streaming
 NatNet (unicast), VRPN, VMC and LSL at once, and a client we did not write on each: natnetsdk
-(OptiTrack's Python sample), motioncapture's VRPN client (net_vrpn_run.py client), python-osc
+(OptiTrack's Python sample) and the natnet PyPI client, motioncapture's VRPN client (net_vrpn_run.py client), python-osc
 receivers on the two avatar ports (39539 for actor a, 39540 for b) and pylsl inlets. Also what the
 same session computes for every frame (replayed here without pacing): the truth the clients' values
 are compared with. argv: FOLDER LSL_CONFIG. Prints one line 'RESULT <json>'."""
@@ -116,13 +116,39 @@ def natnetsdk_client():
     return client, got
 
 
+def natnet_pypi_client():
+    """The natnet PyPI client, unicast: per frame its skeletons' ids and root bones, its rigid bodies."""
+    import natnet
+
+    client = natnet.NatNetClient(server_ip_address="127.0.0.1", local_ip_address="127.0.0.1", use_multicast=False)
+    got = {"frames": [], "descriptions": []}
+
+    def on_frame(f):
+        with lock:
+            got["frames"].append({
+                "frame": f.prefix.frame_number,
+                "rigid_bodies": [[b.id_num, list(b.pos), bool(b.tracking_valid)] for b in f.rigid_bodies],
+                "skeletons": [[s.id_num, s.rigid_bodies[ROOT].id_num, list(s.rigid_bodies[ROOT].pos)]
+                              for s in f.skeletons]})
+
+    def on_descriptions(d):
+        with lock:
+            got["descriptions"].append({
+                "rigid_bodies": [[r.name, r.id_num, r.parent_id] for r in d.rigid_bodies],
+                "skeletons": [[s.name, s.id_num, len(s.rigid_body_descriptions)] for s in d.skeletons]})
+
+    client.on_data_frame_received_event.handlers.append(on_frame)
+    client.on_data_description_received_event.handlers.append(on_descriptions)
+    return client, got
+
+
 def main():
     truth = expected()
     bundles, vmc_servers = vmc_receivers()
     serve = subprocess.Popen(
         [sys.executable, "-c", "from irmocap.cli import main; main()", "serve", str(FOLDER / "rec"),
          *[f"--actor={name}={models},{mocap}" for name, models, mocap in ACTORS], "--models", str(FOLDER / "props.toml"),
-         "--vrpn", "3883", "--natnet-unicast", "--vmc", f"127.0.0.1:{VMC_PORT}", "--lsl", "--loop", "--seconds", "9"],
+         "--vrpn", "3883", "--natnet-unicast", "--vmc", f"127.0.0.1:{VMC_PORT}", "--lsl", "--loop", "--seconds", "7"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     for line in serve.stdout:
         if line.startswith(b"streaming "):
@@ -140,6 +166,10 @@ def main():
     while not client.connected() and time.time() < deadline:
         time.sleep(0.02)
     client.send_request(client.command_socket, client.NAT_REQUEST_MODELDEF, "", ("127.0.0.1", 1510))
+    pypi, natnet_pypi = natnet_pypi_client()
+    pypi.connect(timeout=5.0)
+    pypi.request_modeldef()
+    pypi.run_async()
 
     import pylsl
 
@@ -178,11 +208,12 @@ def main():
     vrpn_result = {"samples": [json.loads(line) for line in out.splitlines() if line.startswith("[")],
                    "returncode": vrpn.returncode, "stderr": err[-2000:]}
     client.stop_threads = True  # its shutdown() joins a thread blocked in recvfrom
+    pypi.shutdown()
     serve.wait(timeout=30)
     for server in vmc_servers:
         server.shutdown()
     with lock:
-        result = {"expected": truth, "natnet": natnet, "vrpn": vrpn_result,
+        result = {"expected": truth, "natnet": natnet, "natnet_pypi": natnet_pypi, "vrpn": vrpn_result,
                   "vmc": {str(k): v for k, v in bundles.items()}, "lsl": lsl, "serve_returncode": serve.returncode}
         print("RESULT " + json.dumps(result), flush=True)
     os._exit(0)  # client threads may be blocked in recvfrom

@@ -123,21 +123,23 @@ Y_UP_FROM_Z_UP = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # NatNet's defa
 UNITY_FROM_WORLD = np.array([[1.0, 0, 0], [0, 0, 1], [0, 1, 0]])  # VMC's
 
 
-def test_natnet_client_gets_every_actor_s_skeleton_and_every_rigid_body(served) -> None:
-    natnet = served["natnet"]
+@pytest.mark.parametrize("client", ["natnet", "natnet_pypi"])  # natnetsdk (OptiTrack's sample), natnet (PyPI)
+def test_natnet_clients_get_every_actor_s_skeleton_and_every_rigid_body(served, client) -> None:
+    natnet = served[client]
     expected = expected_frames(served)
     bodies = ["a:head", "a:vest", "b:head", "b:vest", "stick"]
-    assert natnet["descriptions"], "natnetsdk received no data descriptions"
+    assert natnet["descriptions"], f"{client} received no data descriptions"
     d = natnet["descriptions"][-1]
     assert [name for name, _, _ in d["rigid_bodies"]] == bodies
     assert [i for _, i, _ in d["rigid_bodies"]] == [1, 2, 3, 4, 5]
     # One skeleton description per actor, ids after the rigid bodies', 20 bones each.
     assert [(name, i, n) for name, i, n in d["skeletons"]] == [("a", 6, 20), ("b", 7, 20)]
-    assert len(natnet["frames"]) >= 20, f"natnetsdk parsed {len(natnet['frames'])} frames"
+    assert len(natnet["frames"]) >= 20, f"{client} parsed {len(natnet['frames'])} frames"
     stick_seen = hips_checked = 0
     for frame in natnet["frames"]:
         want = expected[frame["frame"]]
-        assert frame["bytes_parsed"] == frame["packet_size"] - 4, "parsed up to the end-of-data tag"
+        if "bytes_parsed" in frame:
+            assert frame["bytes_parsed"] == frame["packet_size"] - 4, "parsed up to the end-of-data tag"
         assert [b[0] for b in frame["rigid_bodies"]] == [1, 2, 3, 4, 5]
         for (body_id, position, tracked), name in zip(frame["rigid_bodies"], bodies):
             found, position_mm = want["models"][name]
