@@ -36,7 +36,8 @@ struct FrameContext {
   std::vector<std::vector<Marker2D>> markers2d;  // per camera
   Reconstruction reconstruction;                  // 3D markers (confirmed and ghost candidates)
   // Rigid models (the "track" or "mocap" stage), in the order of *model_definitions; points are
-  // indices into reconstruction.markers. Empty when the session has no models.
+  // indices into reconstruction.markers. Empty when the session has no models. Several actors:
+  // every actor's models ("<actor>:<model>"), then the props (on markers no actor took).
   std::vector<ModelMatch> models;
   const std::vector<RigidModel>* model_definitions = nullptr;
   // Indices of the 3D markers no model claims (the limb search's candidates).
