@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""Labelling on motions the code was not tuned on (issue 14): every trial of the acceptance measure
+(../shared/eval/check_labelling.py) turned into takes that are not in ../shared/data: the subject
+mirrored left for right (coordinates and labels), the take played backwards, and the whole take
+(static included) turned 90 degrees about the vertical and moved 1.5 m. Each is taught from its own
+(equally transformed) static and scored with the measure's protocol (labelling.score): clean, and
+10 % hidden + 5 ghosts over 3 seeds (the minimum, and the jumps summed).
+
+  python3 bench/label_variants.py [--data ../shared/data/real] [--seeds 3]
+"""
+import argparse
+import pathlib
+import sys
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+
+
+def mirrored_labels(labels):
+    """LASI <-> RASI and so on; a one-sided marker without a partner (Plug-in-Gait's RBAK) keeps its name."""
+    names = set(labels)
+    out = []
+    for label in labels:
+        other = {"L": "R", "R": "L"}.get(label[:1], "") + label[1:]
+        out.append(other if len(label) > 1 and other in names else label)
+    return out
+
+
+def vertical_axis(static, labels):
+    """The axis (0, 1 or 2) along which the head is farthest above the feet."""
+    head = [i for i, label in enumerate(labels) if label.endswith("FHD") or label.endswith("BHD")]
+    feet = [i for i, label in enumerate(labels) if label.endswith("HEE") or label.endswith("TOE")]
+    rise = np.nanmean(static[head], axis=0) - np.nanmean(static[feet], axis=0)
+    return int(np.argmax(np.abs(rise)))
+
+
+def transform(name, static_pts, static_labels, pts, labels):
+    """(static points, static labels, trial points, trial labels) of the variant `name`."""
+    up = vertical_axis(static_pts, static_labels)
+    if name == "mirrored":
+        across = (up + 1) % 3  # a horizontal axis
+        flip = np.ones(3)
+        flip[across] = -1.0
+        return static_pts * flip, mirrored_labels(static_labels), pts * flip, mirrored_labels(labels)
+    if name == "reversed":
+        return static_pts, static_labels, pts[::-1].copy(), labels
+    if name == "turned":
+        a, b = (up + 1) % 3, (up + 2) % 3
+        turn = np.eye(3)
+        turn[a, a], turn[a, b], turn[b, a], turn[b, b] = 0.0, -1.0, 1.0, 0.0
+        shift = np.zeros(3)
+        shift[a] = 1500.0
+        return static_pts @ turn.T + shift, static_labels, pts @ turn.T + shift, labels
+    raise ValueError(name)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default=str(REPO.parent / "shared/data/real"))
+    parser.add_argument("--seeds", type=int, default=3)
+    args = parser.parse_args()
+    sys.path.insert(0, str(REPO.parent / "shared/eval"))
+    import check_labelling
+    import labelling
+    import mocapdata
+
+    data = pathlib.Path(args.data)
+    print("| trial | variant | clean | hide10 min | hide10 jumps |")
+    print("|---|---|---:|---:|---:|")
+    for trial, static_name in check_labelling.TRIALS.items():
+        pts, labels, _ = mocapdata.load(str(data / trial))
+        if static_name:
+            static_pts, static_labels, _ = mocapdata.load(str(data / static_name))
+        else:
+            static_pts, static_labels = pts, labels
+        for variant in ("mirrored", "reversed", "turned"):
+            # The static frame is chosen before the transform (turning the take backwards must not
+            # move a trial's standing first frame to its end).
+            static = check_labelling.static_frame(static_pts, first=static_name is None)
+            s_pts, s_labels, t_pts, t_labels = transform(variant, static, static_labels, pts, labels)
+            # The scorer reads the trial's labels in the static's order.
+            order = [t_labels.index(label) for label in s_labels if label in t_labels]
+            t_pts, t_labels = t_pts[:, order], [t_labels[i] for i in order]
+            keep = [i for i, label in enumerate(s_labels) if label in t_labels]
+            s_pts, s_labels = s_pts[keep], [s_labels[i] for i in keep]
+            fit_frame, _ = check_labelling.adapter(s_labels, s_pts)
+            clean = labelling.score(t_pts, t_labels, fit_frame, np.random.default_rng(0))
+            accs, jumps = [], 0
+            for seed in range(args.seeds):
+                fit_frame, _ = check_labelling.adapter(s_labels, s_pts)
+                s = labelling.score(t_pts, t_labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
+                accs.append(s["limb_accuracy"])
+                jumps += s["jumps"]
+            print(f"| {trial} | {variant} | {clean['limb_accuracy']:.4f} | {min(accs):.4f} | {jumps} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
