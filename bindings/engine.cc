@@ -562,6 +562,11 @@ void BindEngine(py::module_& m) {
         const MultiActorModule* actors = self.get().multi_actor_module();
         return actors ? actors->actor_names() : std::vector<std::string>{};
       }, "the actors' names in their order (Session(actors=...)); empty otherwise")
+      .def_property_readonly("model_warnings", [](PySession& self) {
+        const MultiActorModule* actors = self.get().multi_actor_module();
+        return actors ? actors->problems() : std::vector<std::string>{};
+      }, "models recognition could confuse, in words: one actor's with another's, a prop with an actor's\n"
+         "model or another prop (Session(actors=...)); tracking keeps them apart once found")
       .def_property_readonly("models", [](PySession& self) {
         Session& s = self.get();
         if (const MultiActorModule* actors = s.multi_actor_module()) return actors->models();

@@ -1739,6 +1739,12 @@ class Session:
         the actors' names in their order (Session(actors=...)); empty otherwise
         """
     @property
+    def model_warnings(self) -> list[str]:
+        """
+        models recognition could confuse, in words: one actor's with another's, a prop with an actor's
+        model or another prop (Session(actors=...)); tracking keeps them apart once found
+        """
+    @property
     def models(self) -> list[RigidModel]:
         """
         the rigid models in the order of fc.models: every actor's ('name:model'), then the props; or the models

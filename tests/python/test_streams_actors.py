@@ -264,3 +264,22 @@ def test_export_and_batch_carry_the_props_beside_the_actors(scene, tmp_path) -> 
     with pytest.raises(ValueError, match="not both"):
         plan_batch("export", [scene / "rec"], tmp_path / "batch", formats=["c3d"], actors=actors_of(scene),
                    models=scene / "props.toml", mocap=scene / "a.mocap")
+
+
+def test_a_prop_that_could_be_taken_for_an_actors_model_is_warned_about(scene, tmp_path) -> None:
+    # The stick is like no actor's model: no warning names it. A spare cap laid out like the actors'
+    # caps could be taken for one: the Session says so, and every command with --actor prints it.
+    with irmocap.Session(source=f"replay:{scene / 'rec'}", actors=actors_of(scene),
+                         models=str(scene / "props.toml")) as s:
+        assert not [w for w in s.model_warnings if "prop" in w], s.model_warnings
+    cap = irmocap.load_models(scene / "a.toml")[0]
+    spare = irmocap.RigidModel("spare_cap", cap.markers_mm, cap.tolerance_mm, cap.position_marker, cap.marker_names)
+    with irmocap.Session(source=f"replay:{scene / 'rec'}", actors=actors_of(scene), models=[spare]) as s:
+        warned = [w for w in s.model_warnings if w.startswith("prop 'spare_cap'")]
+    assert warned and "head" in warned[0], warned
+    irmocap.save_models(tmp_path / "spare.toml", [spare])
+    result = CliRunner().invoke(main, ["replay", str(scene / "rec"), f"--actor=a={scene / 'a.toml'},{scene / 'a.mocap'}",
+                                       f"--actor=b={scene / 'b.toml'},{scene / 'b.mocap'}", "--models",
+                                       str(tmp_path / "spare.toml")], catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "warning: prop 'spare_cap'" in result.output

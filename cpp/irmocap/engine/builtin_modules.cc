@@ -1,9 +1,10 @@
 #include "irmocap/engine/builtin_modules.h"
 
+#include <algorithm>
+#include <cmath>
 #include <optional>
 
-#include <cmath>
-
+#include "irmocap/track/model_teaching.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -237,6 +238,22 @@ MultiActorModule::MultiActorModule(std::vector<ActorSpec> actors, ModelRecognize
       models_(ActorPrefixedModels(actors, props)),
       fitter_(std::move(actors), options),
       props_(std::move(props), options) {
+  problems_ = fitter_.problems();
+  // A prop that fits an actor's model or another prop could be taken for it.
+  const std::vector<RigidModel>& props_models = props_.models();
+  for (size_t p = 0; p < props_models.size(); ++p) {
+    std::vector<RigidModel> others;
+    for (size_t a = 0; a < fitter_.size(); ++a) {
+      const std::vector<RigidModel>& actor_models = fitter_.fitter(a).models();
+      others.insert(others.end(), actor_models.begin(), actor_models.end());
+    }
+    for (size_t q = 0; q < props_models.size(); ++q)
+      if (q != p) others.push_back(props_models[q]);
+    const std::vector<std::string> alone = CheckDistinct(props_models[p]);  // its own symmetry
+    for (const std::string& problem : CheckDistinct(props_models[p], others))
+      if (std::find(alone.begin(), alone.end(), problem) == alone.end())
+        problems_.push_back("prop '" + props_models[p].name + "': " + problem);
+  }
   points_.reserve(256);
   unclaimed_points_.reserve(256);
   unclaimed_index_.reserve(256);

@@ -131,10 +131,15 @@ class MultiActorModule : public Module {
   const std::vector<RigidModel>& models() const { return models_; }
   size_t num_props() const { return props_.models().size(); }
   const MultiActorFitter& fitter() const { return fitter_; }
+  // Models that recognition could confuse, in words: an actor's with another actor's
+  // (MultiActorFitter::problems), and a prop with an actor's model or with another prop
+  // (CheckDistinct). Tracking keeps them apart once found, so these are warnings for the user.
+  const std::vector<std::string>& problems() const { return problems_; }
 
  private:
   std::vector<std::string> names_;
   std::vector<RigidModel> models_;
+  std::vector<std::string> problems_;
   MultiActorFitter fitter_;
   ModelRecognizer props_;
   std::vector<Vec3d> points_;

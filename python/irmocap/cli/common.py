@@ -185,8 +185,11 @@ def open_session(session: Path, models: Path | None, mocap: Path | None, rig: Pa
                 raise click.ClickException(f"--actor {name}: its {what} {path} does not exist")
     source = str(session) if str(session).startswith("dds:") else f"replay:{session}"
     if actors:
-        return _core.Session(source=source, actors=[(name, m, c) for name, m, c in actors], models=models,
-                             rig=str(rig or ""), **options)
+        opened = _core.Session(source=source, actors=[(name, m, c) for name, m, c in actors], models=models,
+                               rig=str(rig or ""), **options)
+        for warning in opened.model_warnings:  # models recognition could confuse: the user should know
+            click.echo(f"warning: {warning}", err=True)
+        return opened
     return _core.Session(source=source, models=models, mocap=mocap, rig=str(rig or ""), **options)
 
 
