@@ -4,72 +4,26 @@ replayed: each actor's skeleton on its own markers, no marker in both, one BVH p
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import bvhio
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
 import irmocap
-from irmocap import simulate
+from duet_scene import actor_args, write_duet
 from irmocap.cli import main
 
 FPS = 60.0
 FRAMES = 40
 APART_MM = 1000.0
 UNIT_MM = 10.0  # BVH files are in centimetres
-# Actor "b" wears its vest with the marker "back" 45 mm lower than "a"'s (two people's suits are
-# never laid out alike), so the first frame can tell the two apart.
-VEST_BACK_SHIFT_MM = np.array([0.0, 0.0, -45.0])
-
-
-def models_of_b(actor: irmocap.SyntheticActor) -> list:
-    models = actor.models()
-    vest = models[1]
-    markers = vest.markers_mm.copy()
-    markers[vest.marker_names.index("back")] += VEST_BACK_SHIFT_MM
-    models[1] = irmocap.RigidModel(vest.name, markers, vest.tolerance_mm, vest.position_marker, vest.marker_names,
-                                   vest.max_tilt_deg, vest.marker_slack_mm, vest.skin_drift_mm)
-    return models
-
-
-def shift_back_of_b(markers_mm: np.ndarray, labels: list[str], vest_model) -> np.ndarray:
-    """b's "back" marker where b's vest model has it: the vest's pose from its other markers (Kabsch)."""
-    names = vest_model.marker_names
-    rows = [labels.index(f"vest/{name}") for name in names]
-    back = names.index("back")
-    keep = [i for i in range(len(names)) if i != back]
-    local, world = vest_model.markers_mm[keep], markers_mm[[rows[i] for i in keep]]
-    lc, wc = local.mean(axis=0), world.mean(axis=0)
-    u, _, vt = np.linalg.svd((local - lc).T @ (world - wc))
-    d = np.sign(np.linalg.det(vt.T @ u.T))
-    rotation = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
-    out = markers_mm.copy()
-    out[rows[back]] = rotation @ (vest_model.markers_mm[back] + VEST_BACK_SHIFT_MM - lc) + wc
-    return out
 
 
 @pytest.fixture(scope="module")
 def duet(tmp_path_factory):
-    """(folder, truth {name: (F, 20, 3)}, first marker row of b in the rendered positions)."""
-    a = irmocap.SyntheticActor(start_mm=(-500.0, -APART_MM / 2, 0.0))
-    b = irmocap.SyntheticActor(start_mm=(-500.0, APART_MM / 2, 0.0))
-    vest = b.models()[1]
-    positions, truth_a, truth_b, labels = [], [], [], []
-    for f in range(FRAMES):
-        pa, pb = a.pose("walking", f / FPS), b.pose("walking", f / FPS)
-        positions.append(np.vstack([pa["markers_mm"], shift_back_of_b(pb["markers_mm"], pb["labels"], vest)]))
-        truth_a.append(pa["truth_mm"])
-        truth_b.append(pb["truth_mm"])
-        labels = [f"a:{label}" for label in pa["labels"]] + [f"b:{label}" for label in pb["labels"]]
+    """(folder, truth {name: (F, 20, 3)}): the two actors' session (duet_scene)."""
     folder = tmp_path_factory.mktemp("duet")
-    irmocap.render_session(folder / "rec", simulate.thesis_rig(3), np.stack(positions), FPS, marker_names=labels)
-    irmocap.save_models(folder / "a.toml", a.models())
-    irmocap.save_models(folder / "b.toml", models_of_b(b))
-    a.config().save(folder / "a.mocap")
-    b.config().save(folder / "b.mocap")
-    return folder, {"a": np.stack(truth_a), "b": np.stack(truth_b)}
+    return folder, write_duet(folder, FRAMES, FPS, cameras=3, apart_mm=APART_MM)
 
 
 def points_of(fc, name: str) -> set[int]:
@@ -146,10 +100,6 @@ def test_one_actor_in_actors_gives_the_skeletons_of_the_single_actor_path_bit_fo
 
 def run(*args):
     return CliRunner().invoke(main, [str(a) for a in args], prog_name="irmocap", catch_exceptions=False)
-
-
-def actor_args(folder: Path) -> list:
-    return ["--actor", f"a={folder / 'a.toml'},{folder / 'a.mocap'}", "--actor", f"b={folder / 'b.toml'},{folder / 'b.mocap'}"]
 
 
 def test_cli_replay_reports_every_actor(duet) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from .common import console, friendly_errors
+from .common import console, friendly_errors, parse_actor_options
 
 
 @click.command()
@@ -17,6 +17,10 @@ from .common import console, friendly_errors
 @click.option("--models", type=click.Path(path_type=Path), help="models.toml: the rigid models to track.")
 @click.option("--mocap", type=click.Path(path_type=Path),
               help="The actor (.mocap): with --models the skeleton is fitted and the MoCap panel tunes it live.")
+@click.option("--actor", "actors", multiple=True, metavar="NAME=MODELS,MOCAP", callback=parse_actor_options,
+              help="One of several actors: NAME=models.toml,actor.mocap (repeat for each; instead of --models and "
+                   "--mocap). The 3D view draws every actor in its colour with its name; the MoCap panel tunes "
+                   "the actor chosen in its selector.")
 @click.option("--rig", type=click.Path(path_type=Path), help="rig.toml (default: the session's own rig).")
 @click.option("--host", default="127.0.0.1", show_default=True,
               help="Address to listen on. Another than loopback needs --allow-remote.")
@@ -44,7 +48,8 @@ from .common import console, friendly_errors
               help="Camera images as JPEG (small) or PNG (the exact pixels).")
 @click.option("--open", "open_browser", is_flag=True, help="Open the page in the default browser.")
 @friendly_errors
-def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, host: str, allow_remote: bool,
+def ui(source: str, models: Path | None, mocap: Path | None, actors: tuple, rig: Path | None, host: str,
+       allow_remote: bool,
        workdir: Path | None, exports_dir: Path | None, port: int, speed: float, unpaced: bool, no_loop: bool, max_hz: float, image_width: int,
        image_format: str, open_browser: bool) -> None:
     """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
@@ -66,6 +71,7 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
     \b
     Examples:
       irmocap ui recordings/take1 --models studio/models.toml --mocap studio/actor.mocap
+      irmocap ui takes/duet --actor ann=ann/models.toml,ann/actor.mocap --actor bo=bo/models.toml,bo/actor.mocap
       irmocap ui recordings/wand        # the calibration wizard on a recorded wand wave
       # then open the address it prints: http://127.0.0.1:8080/?token=...
       irmocap ui synthetic --port 8081
@@ -79,7 +85,9 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
         raise click.UsageError(str(error)) from None
     if workdir is not None and not workdir.is_dir():
         raise click.UsageError(f"--workdir {workdir} is not an existing folder: create it first")
-    spec = SessionSpec(source=source, rig=rig, models=models, mocap=mocap, paced=not unpaced,
+    if actors and (models is not None or mocap is not None):
+        raise click.UsageError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both")
+    spec = SessionSpec(source=source, rig=rig, models=models, mocap=mocap, actors=actors, paced=not unpaced,
                        speed=speed, loop=not no_loop)
     runner = SessionRunner(spec)
     try:
@@ -98,8 +106,8 @@ def ui(source: str, models: Path | None, mocap: Path | None, rig: Path | None, h
         bound = app_runner.addresses[0][1]
         shown_host = f"[{host}]" if ":" in host else host
         url = f"http://{shown_host}:{bound}/?token={server.token}"
-        console.print(f"irmocap studio ({runner.frame_count} frames, {len(runner.rig)} cameras"
-                      f"{', actor' if runner.has_actor else ''}); open\n  {url}\n"
+        who = (f", actors {', '.join(runner.actor_names)}" if actors else ", actor" if runner.has_actor else "")
+        console.print(f"irmocap studio ({runner.frame_count} frames, {len(runner.rig)} cameras{who}); open\n  {url}\n"
                       f"files go to {server.workdir}; RAW exports to {server.exports_dir}; Ctrl+C stops",
                       soft_wrap=True)
         runner.start()

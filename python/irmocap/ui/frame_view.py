@@ -19,6 +19,18 @@ from ..skeleton_bones import BONE_CHILD, BONE_PARENT
 from .png import downscale_max, encode_grey_png
 
 AXIS_LENGTH_MM = 120.0
+# Each actor's colour in the views, by its place among the session's actors (the first keeps the
+# one actor's yellow); told apart on the dark background, and from the markers' green and orange.
+ACTOR_COLOURS = ("#ffe14f", "#ff5fd2", "#4fe3ff", "#ff8a3d", "#a98bff", "#9dff5f")
+
+
+def actor_colour(index: int) -> str:
+    return ACTOR_COLOURS[index % len(ACTOR_COLOURS)]
+
+
+def actors_description(names: list[str]) -> list[dict]:
+    """The hello's actors: name and colour each, in the session's order."""
+    return [{"name": name, "colour": actor_colour(i)} for i, name in enumerate(names)]
 
 
 def _finite_rows(points: np.ndarray, decimals: int = 1) -> list:
@@ -90,6 +102,9 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
     models = fc.models
     skeleton = fc.skeleton
     fit = fc.skeleton_fit
+    # Every actor's skeleton ({name: Skeleton}: one named "actor" for a session of one actor).
+    skeletons = fc.skeletons
+    fits = fc.skeleton_fits
 
     model_views = []
     for name, match in models.items():
@@ -107,17 +122,26 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
             "markers_mm": _finite_rows(np.asarray(match.marker_in_world)),
         })
 
-    joints = None
-    bones_world = np.zeros((0, 2, 3))
-    joint_positions = np.zeros((0, 3))
-    if skeleton is not None:
-        joint_positions = np.asarray(skeleton.positions_mm)
-        joints = dict(zip(_core.JOINT_NAMES, _finite_rows(joint_positions)))
-        child, parent = BONE_CHILD, BONE_PARENT
-        ok = np.isfinite(joint_positions[child]).all(axis=1) & np.isfinite(joint_positions[parent]).all(axis=1)
-        bones_world = np.stack([joint_positions[child[ok]], joint_positions[parent[ok]]], axis=1)
-    joint_known = np.isfinite(joint_positions).all(axis=1)
-    joint_names_known = [n for n, k in zip(_core.JOINT_NAMES, joint_known.tolist()) if k]
+    # The camera views draw every actor's bones and joints.
+    actor_views, all_bones, all_joints, all_joint_names = [], [], [], []
+    child, parent = BONE_CHILD, BONE_PARENT
+    for name, actor_skeleton in skeletons.items():
+        positions_mm = np.asarray(actor_skeleton.positions_mm)
+        ok = np.isfinite(positions_mm[child]).all(axis=1) & np.isfinite(positions_mm[parent]).all(axis=1)
+        all_bones.append(np.stack([positions_mm[child[ok]], positions_mm[parent[ok]]], axis=1))
+        known = np.isfinite(positions_mm).all(axis=1)
+        all_joints.append(positions_mm[known])
+        all_joint_names += [n for n, k in zip(_core.JOINT_NAMES, known.tolist()) if k]
+        actor_fit = fits.get(name)
+        actor_views.append({
+            "name": name,
+            "joints": dict(zip(_core.JOINT_NAMES, _finite_rows(positions_mm))),
+            "complete": bool(actor_skeleton.is_complete),
+            "num_set": int(actor_skeleton.num_set),
+            "status": actor_fit.status if actor_fit is not None else None,
+        })
+    bones_world = np.concatenate(all_bones) if all_bones else np.zeros((0, 2, 3))
+    known_positions = np.concatenate(all_joints) if all_joints else np.zeros((0, 3))
 
     cameras = []
     images = fc.images if with_images else [None] * fc.num_cameras
@@ -144,10 +168,10 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
             px = _project(cam, bones_world.reshape(-1, 3)).reshape(-1, 2, 2)
             bones = np.round(px[np.isfinite(px).all(axis=(1, 2))], 1).tolist()
         joint_px = []
-        if joint_names_known:
-            px = _project(cam, joint_positions[joint_known])
+        if all_joint_names:
+            px = _project(cam, known_positions)
             ok = np.isfinite(px).all(axis=1).tolist()
-            joint_px = [[n, *q] for n, q, k in zip(joint_names_known, np.round(px, 1).tolist(), ok) if k]
+            joint_px = [[n, *q] for n, q, k in zip(all_joint_names, np.round(px, 1).tolist(), ok) if k]
         cameras.append({
             "name": cam.name,
             "width": cam.model.width,
@@ -170,14 +194,15 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
         "markers3d": [[*p, s] for p, s in zip(np.round(positions, 1).tolist(), status.tolist())],
         "ghosts": int(np.sum(status == _core.MARKER_AMBIGUOUS)),
         "models": model_views,
-        "skeleton": None,
+        "skeleton": None,  # the (first) actor's
+        "skeletons": actor_views,  # every actor's, in the session's order
         "pipeline_ms": round(float(fc.pipeline_ms), 3),
         "timings_ms": {k: round(float(v), 3) for k, v in fc.timings_ms.items()},
         "events": [{"kind": k.name, "camera": cam, "message": msg} for k, cam, msg in fc.events],
     }
     if skeleton is not None:
         view["skeleton"] = {
-            "joints": joints,
+            "joints": dict(zip(_core.JOINT_NAMES, _finite_rows(np.asarray(skeleton.positions_mm)))),
             "complete": bool(skeleton.is_complete),
             "num_set": int(skeleton.num_set),
             "status": fit.status if fit is not None else None,

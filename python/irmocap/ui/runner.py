@@ -32,12 +32,14 @@ RECORD_QUEUE_FRAMES = 16
 @dataclass
 class SessionSpec:
     """What `irmocap ui` opens: a source (a recorded session folder, "replay:<folder>", "synthetic[:...]"
-    or "v4l2:/dev/video0,...") and optionally the actor."""
+    or "v4l2:/dev/video0,...") and optionally the actor (models + mocap) or several actors
+    (`actors`: (name, models.toml, actor.mocap) each, as --actor gives them)."""
 
     source: str | Path
     rig: Path | None = None
     models: Path | None = None
     mocap: Path | None = None
+    actors: tuple = ()
     paced: bool = True
     speed: float = 1.0
     loop: bool = True
@@ -85,15 +87,36 @@ class SessionRunner:
                 raise FileNotFoundError(f"--{name} {path} does not exist")
         if spec.mocap is not None and spec.models is None:
             raise ValueError("--mocap needs --models too: the actor is fitted to the rigid models (models.toml)")
+        if spec.actors and (spec.models is not None or spec.mocap is not None):
+            raise ValueError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both")
+        names = [name for name, _, _ in spec.actors]
+        if len(set(names)) != len(names):
+            twice = next(name for name in names if names.count(name) > 1)
+            raise ValueError(f"two actors are called '{twice}': give each --actor its own name")
+        for name, models, mocap in spec.actors:
+            for path, what in ((models, "models"), (mocap, ".mocap")):
+                if not Path(path).is_file():
+                    raise FileNotFoundError(f"--actor {name}: its {what} {path} does not exist")
+        # Several actors: each one's configuration, as its .mocap gives it and the MoCap panel
+        # changes it (the session of several actors takes them when it is opened: see apply_config).
+        self.actor_configs: dict[str, _core.MocapConfig] = {
+            name: _core.MocapConfig.load(mocap) for name, _, mocap in spec.actors}
         self.spec = spec
         self.recording: _core.Recording | None = None
         self.raw_capture: _core.RawCapture | None = None
         self.session = self._open_session()
         self.rig = self.session.rig
         self.frame_count = self.session.frame_count
-        self.has_actor = self.session.mocap_config is not None
+        self.has_actor = self.session.mocap_config is not None or bool(spec.actors)
+        # The actors' names in their order: several (--actor), or the one actor as the engine names
+        # it ("actor", fc.skeletons' key); none without an actor.
+        self.actor_names: list[str] = names or (["actor"] if self.has_actor else [])
         self.default_config = _core.MocapConfig()
         self.loaded_config_path: Path | None = spec.mocap
+        # The .mocap each actor's panel loads from and saves to (the one it was started with).
+        self.config_paths: dict[str, Path | None] = (
+            {name: Path(mocap) for name, _, mocap in spec.actors} if spec.actors else
+            {name: spec.mocap for name in self.actor_names})
         self.config_version = 0  # counts apply_config calls
         self._lock = threading.Lock()  # the latest frame and the counters
         self._transport = threading.RLock()  # start/stop/seek from the UI and the loop watcher
@@ -114,16 +137,17 @@ class SessionRunner:
         """A new session on the spec's source, with the RAW capture (with an actor) and optionally a
         recording; modules must be added before a session starts, hence a new one to record."""
         spec = self.spec
+        actor_options = ({"actors": [(name, Path(models), self.actor_configs[name]) for name, models, _ in spec.actors]}
+                         if spec.actors else {"models": spec.models, "mocap": spec.mocap})
         session = _core.Session(
             source=self.source,
             rig=str(spec.rig) if spec.rig else "",
             allow_nominal_rig=self.folder is None and spec.rig is None,
             paced=spec.paced,
             speed=spec.speed,
-            models=spec.models,
-            mocap=spec.mocap,
             callback_queue=spec.callback_queue,
             source_options=_source_options(spec.source_pool),
+            **actor_options,
             **spec.extra,
         )
         raw_capture = None
@@ -392,23 +416,63 @@ class SessionRunner:
                                              "message": f"restarting the replay failed: {error}"})
                     self._started = False
 
-    # --- the actor's configuration ----------------------------------------------------------------
+    # --- the actors' configurations -----------------------------------------------------------------
     @property
     def config(self) -> _core.MocapConfig | None:
+        """The (first) actor's configuration; None without an actor."""
+        return self.config_of(self.actor_names[0]) if self.actor_names else None
+
+    def actor_name(self, actor: str | None) -> str:
+        """`actor` checked (None: the first actor); ValueError naming this session's actors."""
+        if not self.actor_names:
+            raise ValueError("this session has no actor: start `irmocap ui` with --models and --mocap (or --actor)")
+        if actor is None:
+            return self.actor_names[0]
+        if actor not in self.actor_names:
+            raise ValueError(f"no actor '{actor}' in this session: its actors are {', '.join(self.actor_names)}")
+        return actor
+
+    def config_of(self, actor: str | None = None) -> _core.MocapConfig:
+        actor = self.actor_name(actor)
+        if self.spec.actors:
+            return self.actor_configs[actor]
         return self.session.mocap_config
 
-    def apply_config(self, config: _core.MocapConfig) -> None:
+    def apply_config(self, config: _core.MocapConfig, actor: str | None = None) -> None:
+        """Tunes the actor's fitter from the next frame. One actor: the running MoCap module takes
+        it live. Several: the engine takes the actors' configurations when a session opens, so the
+        session is reopened at the frame it was at (paused or not as it was; the actors are found
+        afresh in the next frame); refused while a recording or RAW export runs, which that would cut."""
+        actor = self.actor_name(actor)
         problem = config.validate()
         if problem:
             raise ValueError(problem)
-        self.session.mocap_config = config
+        if self.spec.actors:
+            with self._transport:
+                self.refuse_while_writing(f"change {actor}'s configuration")
+                previous = self.actor_configs[actor]
+                self.actor_configs[actor] = config
+                try:
+                    self._reopen(None)
+                except Exception:
+                    self.actor_configs[actor] = previous
+                    raise
+                if self._started and self.session.paused and self.frame_count is not None:
+                    self.session.step(1)  # paused: the frame it is at, fitted with the new configuration
+        else:
+            self.session.mocap_config = config
         self.config_version += 1  # after the change: see config_state
 
     def config_state(self) -> tuple[int, _core.MocapConfig | None]:
         """(version, configuration): the version is read first, so a configuration is never paired
         with a newer version than its own (a page drops what is older than what it shows)."""
         version = self.config_version
-        return version, self.session.mocap_config
+        return version, self.config
+
+    def configs_state(self) -> tuple[int, dict[str, _core.MocapConfig]]:
+        """(version, {actor: configuration}) for every actor, read as config_state."""
+        version = self.config_version
+        return version, {name: self.config_of(name) for name in self.actor_names}
 
     def close(self) -> None:
         self._stop_watch.set()

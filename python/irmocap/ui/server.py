@@ -13,7 +13,8 @@ inside the exports folder (exports.py: the replayed session's exports/ unless gi
 new numbered name where the file exists.
 
 Actions (POST /api/..., JSON in and out; errors are {"error": "..."} with status 400):
-transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save),
+transport (start, stop, play, pause, step, seek, speed), config (change, reset, load, save; each
+names its actor with "actor", the first when absent),
 export (RAW capture of N records into the exports folder), record (start into a folder, stop),
 calibration (the wizard: start collecting a wand wave, stop, clear, calibrate, collect an L-frame and
 set the floor, save the rig and optionally run the session on it: every page then gets a new
@@ -37,7 +38,7 @@ from .access import AccessPolicy, confine_path, new_token
 from .calibration_wizard import CalibrationWizard
 from .config_fields import apply_changes, config_to_dict
 from .exports import exports_folder, free_path
-from .frame_view import IMAGE_FORMATS, build_frame_view, rig_description
+from .frame_view import IMAGE_FORMATS, actors_description, build_frame_view, rig_description
 from .runner import SessionRunner
 
 log = logging.getLogger("irmocap.ui")
@@ -246,9 +247,12 @@ class StudioServer:
             "joint_names": list(_core.JOINT_NAMES),
             "joint_parents": list(_core.JOINT_PARENTS),
             "has_actor": runner.has_actor,
+            # Every actor (name, colour): the 3D view draws each, the MoCap panel tunes each.
+            "actors": actors_description(runner.actor_names),
             **self._config_state(),
             "defaults": config_to_dict(runner.default_config),
             "config_path": str(runner.loaded_config_path) if runner.loaded_config_path else "",
+            "config_paths": {name: str(path) if path else "" for name, path in runner.config_paths.items()},
             "export_capacity": capture.capacity if capture else 0,
             "exports_dir": str(self.exports_dir),
             "recorder": True,  # the session bar's Rec: irmocap.Recording (lossless session folder)
@@ -260,9 +264,10 @@ class StudioServer:
         return web.json_response(self._hello())
 
     async def _listing(self, request: web.Request) -> web.Response:
-        config = self.runner.config
-        if config is None:
-            return _error("this session has no actor: start `irmocap ui` with --models and --mocap")
+        try:
+            config = self.runner.config_of(request.query.get("actor"))
+        except ValueError as error:
+            return _error(str(error))
         return web.Response(text=config.listing(), content_type="text/plain")
 
     async def _transport(self, request: web.Request) -> web.Response:
@@ -293,32 +298,39 @@ class StudioServer:
         return web.json_response(self._status_message())
 
     def _config_state(self) -> dict:
-        """The running configuration and its version: a status built before a change can arrive
-        after the change's answer; the page keeps the newer one."""
-        version, config = self.runner.config_state()
-        return {"config": config_to_dict(config) if config is not None else None, "config_version": version}
+        """The running configurations and their version: a status built before a change can arrive
+        after the change's answer; the page keeps the newer one. "config" is the first actor's,
+        "configs" every actor's by name."""
+        version, configs = self.runner.configs_state()
+        shown = {name: config_to_dict(config) for name, config in configs.items()}
+        first = next(iter(shown.values()), None)
+        return {"config": first, "configs": shown, "config_version": version}
 
-    def _need_actor(self):
-        if not self.runner.has_actor:
-            raise ValueError("this session has no actor: start `irmocap ui` with --models and --mocap")
+    def _need_actor(self, body: dict | None = None) -> str:
+        """The actor a request names ("actor"; the first when absent), checked."""
+        actor = (body or {}).get("actor")
+        if actor is not None and not isinstance(actor, str):
+            raise ValueError("'actor' must be an actor's name (a string)")
+        return self.runner.actor_name(actor)
 
     async def _config_change(self, request: web.Request) -> web.Response:
         body = await _json(request)
         try:
-            self._need_actor()
-            config = apply_changes(self.runner.config, body.get("changes", {}))
-            self.runner.apply_config(config)
+            actor = self._need_actor(body)
+            config = apply_changes(self.runner.config_of(actor), body.get("changes", {}))
+            await _blocking(self.runner.apply_config, config, actor)  # several actors: the session reopens
         except ValueError as error:
             return _error(str(error))
-        return web.json_response(self._config_state())
+        return web.json_response({**self._config_state(), "actor": actor})
 
     async def _config_reset(self, request: web.Request) -> web.Response:
+        body = await _json(request)
         try:
-            self._need_actor()
-            self.runner.apply_config(_core.MocapConfig())
+            actor = self._need_actor(body)
+            await _blocking(self.runner.apply_config, _core.MocapConfig(), actor)
         except ValueError as error:
             return _error(str(error))
-        return web.json_response(self._config_state())
+        return web.json_response({**self._config_state(), "actor": actor})
 
     def _path(self, body: dict, key: str = "path", suffix: str | None = None) -> Path:
         return confine_path(self.workdir, body.get(key), key, suffix)
@@ -326,29 +338,31 @@ class StudioServer:
     async def _config_load(self, request: web.Request) -> web.Response:
         body = await _json(request)
         try:
-            self._need_actor()
+            actor = self._need_actor(body)
             path = self._path(body)
             if not path.is_file():
                 what = "is not a file" if path.exists() else "does not exist"
                 raise ValueError(f"{path.relative_to(self.workdir)} {what} in {self.workdir}: give a .mocap file")
             config = _core.MocapConfig.load(path)
-            self.runner.apply_config(config)
-            self.runner.loaded_config_path = path
+            await _blocking(self.runner.apply_config, config, actor)
+            self.runner.config_paths[actor] = path
+            if actor == self.runner.actor_names[0]:
+                self.runner.loaded_config_path = path
         except (ValueError, _core.FileError) as error:
             return _error(str(error))
-        return web.json_response({**self._config_state(), "path": str(path)})
+        return web.json_response({**self._config_state(), "path": str(path), "actor": actor})
 
     async def _config_save(self, request: web.Request) -> web.Response:
         body = await _json(request)
         try:
-            self._need_actor()
+            actor = self._need_actor(body)
             path = self._path(body, suffix=".mocap")
             if path.exists() and not body.get("overwrite", False):
                 return web.json_response({"exists": True, "path": str(path)}, status=409)
-            self.runner.config.save(path)
+            self.runner.config_of(actor).save(path)
         except (ValueError, _core.FileError, OSError) as error:
             return _error(str(error))
-        return web.json_response({"path": str(path)})
+        return web.json_response({"path": str(path), "actor": actor})
 
     async def _record(self, request: web.Request) -> web.Response:
         body = await _json(request)
@@ -415,6 +429,9 @@ class StudioServer:
         capture = self.runner.raw_capture
         try:
             self._need_actor()
+            if capture is None:
+                raise ValueError("the RAW export holds one actor's skeleton: with several actors use "
+                                 "`irmocap export SESSION --actor ...` (one BVH per actor)")
             asked = confine_path(self.exports_dir, body.get("path"), "path", suffix=".raw",
                                  folder="the exports folder", option="--exports")
             count = body.get("count")

@@ -79,8 +79,10 @@ function paintPending() {
   const index = $("frame-index");
   index.textContent = String(frame.index);
   index.dataset.frame = String(frame.index);
-  setText("skeleton-status", frame.skeleton ? `${frame.skeleton.status}${frame.skeleton.complete ? ", complete" : ""}` : "no actor");
-  setText("skeleton-joints", frame.skeleton ? String(frame.skeleton.num_set) : "–");
+  // The skeleton line: the actor the MoCap panel tunes (the one actor's, or the chosen one's).
+  const tuned = (frame.skeletons || []).find((s) => s.name === studio.mocap.actor) || frame.skeleton;
+  setText("skeleton-status", tuned ? `${tuned.status}${tuned.complete ? ", complete" : ""}` : "no actor");
+  setText("skeleton-joints", tuned ? String(tuned.num_set) : "–");
   // The slower widgets (seek bar, timings) follow at the status rate: every repaint costs.
   const now = performance.now();
   if (now - (studio.lastSlowUpdate || 0) < 250) return;
@@ -149,7 +151,7 @@ function onStatus(status) {
   if ([...$("speed").options].some((o) => o.value === speed) && document.activeElement !== $("speed")) $("speed").value = speed;
   studio.mocap.showCapture(status.capture);
   showRecording(status.recording);
-  studio.mocap.showRunning(status.config, status.config_version);
+  studio.mocap.showRunning(status.configs, status.config_version);
   if (status.calibration) studio.calibration.show(status.calibration);
 }
 

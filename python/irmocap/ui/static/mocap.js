@@ -1,6 +1,9 @@
 // The MoCap panel: the thesis' MoCap window (SYSTEM.md §8) applied live to the running fitter.
 // Every control sends only what it changed; the server validates, applies the new MocapConfig
 // from the next frame and answers with the whole configuration, which the panel then shows.
+// Several actors (irmocap ui --actor ...): the panel tunes one actor at a time, chosen in its
+// actor selector (each actor's name in its colour); every request names that actor, and the
+// panel shows that actor's configuration (each one's from its own .mocap).
 "use strict";
 
 const LIMB_ROWS = [
@@ -13,6 +16,9 @@ class MocapPanel {
     this.$ = (id) => document.getElementById(id);
     this.message = this.$("mocap-message");
     this.config = null;
+    this.configs = {};        // every actor's configuration, by name (what the server last sent)
+    this.actor = null;        // the actor the panel tunes
+    this.configPaths = {};    // each actor's .mocap (where Load and Save start from)
     this.configVersion = -1;  // the server's count of configuration changes, of what is shown
     this.timers = {};
   }
@@ -22,7 +28,14 @@ class MocapPanel {
     this.$("no-actor").hidden = enabled;
     this.$("mocap-panel").hidden = !enabled;
     if (!enabled) return;
-    this.$("config-path").value = hello.config_path || "actor.mocap";
+    const actors = hello.actors || [];
+    this.configPaths = { ...(hello.config_paths || {}) };
+    if (!actors.some((a) => a.name === this.actor)) this.actor = actors.length ? actors[0].name : null;
+    this._buildActorSelect(actors);
+    this.$("config-path").value = this.configPaths[this.actor] || hello.config_path || "actor.mocap";
+    // The RAW export holds one actor's skeleton: none for several actors.
+    this.$("export-section").hidden = !hello.export_capacity;
+    this.$("export-several").hidden = !!hello.export_capacity;
     this.$("export-capacity").textContent = String(hello.export_capacity);
     this.$("export-folder").textContent = hello.exports_dir;
     this.$("export-count").max = String(hello.export_capacity);
@@ -32,7 +45,54 @@ class MocapPanel {
       this.built = true;
     }
     this.configVersion = -1;  // a new server counts from 0
-    this.show(hello.config, hello.config_version);
+    this.showAll(hello.configs, hello.config_version);
+  }
+
+  // One option per actor, named and coloured as the 3D view draws it; hidden for one actor.
+  _buildActorSelect(actors) {
+    const select = this.$("actor-select");
+    select.innerHTML = "";
+    for (const a of actors) {
+      const option = document.createElement("option");
+      option.value = a.name;
+      option.textContent = a.name;
+      option.style.color = a.colour;
+      select.append(option);
+    }
+    select.value = this.actor || "";
+    this.colours = Object.fromEntries(actors.map((a) => [a.name, a.colour]));
+    this.$("actor-row").hidden = actors.length < 2;
+    this._markActor();
+    if (!select.dataset.wired) {
+      select.dataset.wired = "1";
+      select.addEventListener("change", () => this.choose(select.value));
+    }
+  }
+
+  _markActor() {
+    const panel = this.$("mocap-panel");
+    panel.dataset.actor = this.actor || "";
+    this.$("actor-select").style.color = (this.colours || {})[this.actor] || "";
+  }
+
+  // The panel now tunes `actor`: its configuration and its .mocap in the controls.
+  choose(actor) {
+    for (const key of Object.keys(this.timers)) { clearTimeout(this.timers[key]); this.timers[key] = null; }
+    this.configPaths[this.actor] = this.$("config-path").value;
+    this.actor = actor;
+    this.$("actor-select").value = actor;
+    this.$("config-path").value = this.configPaths[actor] || `${actor}.mocap`;
+    this._markActor();
+    if (this.configs[actor]) this.show(this.configs[actor]);
+    this.say(`tuning ${actor}`);
+  }
+
+  // Every actor's configuration (from a hello, an answer or the status); shows the chosen one's.
+  showAll(configs, version) {
+    if (!configs || !this.actor || !configs[this.actor]) return;
+    if (version !== undefined && version < this.configVersion) return;
+    this.configs = configs;
+    this.show(configs[this.actor], version);
   }
 
   say(text, isError) {
@@ -126,33 +186,39 @@ class MocapPanel {
   }
 
   async change(changes, note) {
-    const { ok, data } = await postJSON("/api/config", { changes });
+    const actor = this.actor;
+    const { ok, data } = await postJSON("/api/config", { changes, actor });
     if (!ok) { this.say(data.error, true); if (this.config) this.show(this.config); return; }
-    this.show(data.config, data.config_version);
-    this.say(note || `applied ${Object.keys(changes).join(", ")}`);
+    this.showAll(data.configs, data.config_version);
+    this.say((note || `applied ${Object.keys(changes).join(", ")}`) + this._forWhom(actor));
   }
+
+  _forWhom(actor) { return Object.keys(this.configs).length > 1 ? ` (${actor})` : ""; }
 
   async reset() {
     if (!window.confirm("Reset every MoCap parameter to its default? The current values are lost unless saved.")) {
       this.say("reset cancelled");
       return;
     }
-    const { ok, data } = await postJSON("/api/config/reset");
+    const actor = this.actor;
+    const { ok, data } = await postJSON("/api/config/reset", { actor });
     if (!ok) { this.say(data.error, true); return; }
-    this.show(data.config, data.config_version);
-    this.say("reset to the defaults");
+    this.showAll(data.configs, data.config_version);
+    this.say("reset to the defaults" + this._forWhom(actor));
   }
 
   async load() {
-    const { ok, data } = await postJSON("/api/config/load", { path: this.$("config-path").value });
+    const actor = this.actor;
+    const { ok, data } = await postJSON("/api/config/load", { path: this.$("config-path").value, actor });
     if (!ok) { this.say(data.error, true); return; }
-    this.show(data.config, data.config_version);
-    this.say(`loaded ${data.path}`);
+    this.configPaths[actor] = data.path;
+    this.showAll(data.configs, data.config_version);
+    this.say(`loaded ${data.path}` + this._forWhom(actor));
   }
 
   async save(overwrite) {
     const path = this.$("config-path").value;
-    const { ok, status, data } = await postJSON("/api/config/save", { path, overwrite });
+    const { ok, status, data } = await postJSON("/api/config/save", { path, overwrite, actor: this.actor });
     if (status === 409 && data.exists) {
       if (window.confirm(`${data.path} exists. Overwrite it?`)) return this.save(true);
       this.say("not saved");
@@ -163,7 +229,7 @@ class MocapPanel {
   }
 
   async showParameters() {
-    const response = await apiFetch("/api/config/listing");
+    const response = await apiFetch(`/api/config/listing?actor=${encodeURIComponent(this.actor || "")}`);
     const text = await response.text();
     this.$("params-text").textContent = text;
     this.$("params-dialog").showModal();
@@ -180,10 +246,14 @@ class MocapPanel {
       (data.renamed ? ` (${data.asked.split("/").pop()} exists: kept)` : ""));
   }
 
-  // From the status stream: the running configuration (shown unless a control is being moved).
-  showRunning(config, version) {
-    if (!config || Object.values(this.timers).some((t) => t !== null)) return;
+  // From the status stream: the running configurations (the chosen actor's shown unless a control
+  // is being moved).
+  showRunning(configs, version) {
+    if (!configs || !this.actor || Object.values(this.timers).some((t) => t !== null)) return;
     if (version < this.configVersion) return;
+    this.configs = configs;
+    const config = configs[this.actor];
+    if (!config) return;
     if (JSON.stringify(config) !== JSON.stringify(this.config)) this.show(config, version);
     else this.configVersion = version;
   }

@@ -1,5 +1,6 @@
 // 3D view (three.js r111, world Z up, mm): markers (confirmed / ghost), models with their axes,
-// the skeleton with bones, the capture volume and the cameras; joint labels on hover.
+// every actor's skeleton with bones, in the actor's colour and with its name over its head, the
+// capture volume and the cameras; joint labels on hover.
 // Renders on demand (new frame, camera move), never in a busy loop.
 //
 // Framing: every preset view (orbit, front, side, top) puts every camera of the rig, the capture
@@ -15,6 +16,8 @@ const MAX_MARKERS = 512;
 // camera names above their glyphs, the view buttons).
 const FRAME_FILL = 0.8;
 const LABEL_GAP_PX = 4;
+// An actor's name stands this far above its highest joint (the head).
+const ACTOR_LABEL_RISE_MM = 250;
 
 class Scene3D {
   constructor(container, messageBox, tooltip) {
@@ -69,8 +72,7 @@ class Scene3D {
     this.modelMarker = new THREE.BoxBufferGeometry(18, 18, 18);
     this.skeleton = new THREE.Group();
     this.scene.add(this.skeleton);
-    this.joints = {};       // name -> mesh
-    this.bones = null;      // LineSegments
+    this.actors = [];       // per actor: {name, colour, joints (name -> mesh), bones (LineSegments), label}
     this.rigObjects = new THREE.Group();  // the capture volume and the cameras, from the hello
     this.scene.add(this.rigObjects);
     this.raycaster = new THREE.Raycaster();
@@ -89,21 +91,36 @@ class Scene3D {
       group.traverse((o) => { if (o.geometry) o.geometry.dispose(); });
       while (group.children.length) group.remove(group.children[0]);
     }
-    this.joints = {};
+    for (const actor of this.actors) actor.label.remove();
     this.jointNames = hello.joint_names;
     this.jointParents = hello.joint_parents;
     const sphere = new THREE.SphereBufferGeometry(28, 12, 8);
-    for (const name of this.jointNames) {
-      const mesh = new THREE.Mesh(sphere, new THREE.MeshLambertMaterial({ color: 0xffe14f }));
-      mesh.userData.joint = name;
-      mesh.visible = false;
-      this.skeleton.add(mesh);
-      this.joints[name] = mesh;
-    }
-    const boneGeometry = new THREE.BufferGeometry();
-    boneGeometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(this.jointNames.length * 6), 3));
-    this.bones = new THREE.LineSegments(boneGeometry, new THREE.LineBasicMaterial({ color: 0xffffff }));
-    this.skeleton.add(this.bones);
+    const several = (hello.actors || []).length > 1;
+    this.actors = (hello.actors || []).map(({ name, colour }) => {
+      const joints = {};
+      for (const joint of this.jointNames) {
+        const mesh = new THREE.Mesh(sphere, new THREE.MeshLambertMaterial({ color: new THREE.Color(colour) }));
+        mesh.userData.joint = joint;
+        mesh.userData.actor = several ? name : "";
+        mesh.visible = false;
+        this.skeleton.add(mesh);
+        joints[joint] = mesh;
+      }
+      const boneGeometry = new THREE.BufferGeometry();
+      boneGeometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(this.jointNames.length * 6), 3));
+      // One actor: white bones as before; several: each one's bones in its colour.
+      const bones = new THREE.LineSegments(boneGeometry,
+                                           new THREE.LineBasicMaterial({ color: several ? new THREE.Color(colour) : 0xffffff }));
+      this.skeleton.add(bones);
+      const label = document.createElement("span");
+      label.className = "actor-label";
+      label.dataset.actor = name;
+      label.textContent = name;
+      label.style.color = colour;
+      label.hidden = true;
+      this.labels.append(label);
+      return { name, colour, joints, bones, label, top: null };
+    });
     this.rigPoints = [];
     this.markerPoints = [];
     this._addVolume(hello.cameras);
@@ -115,6 +132,9 @@ class Scene3D {
     this.userMoved = false;  // a new rig: frame it, whatever the view was moved to
     this.setView(this.view || "orbit");
   }
+
+  // The (first) actor's joint meshes by name.
+  get joints() { return this.actors.length ? this.actors[0].joints : {}; }
 
   // Capture volume: the floor grid and a 2 x 2 x 2 m box around the origin (the thesis' volume),
   // enlarged to the cameras' footprint when they stand wider apart.
@@ -167,6 +187,21 @@ class Scene3D {
   _placeLabels() {
     const width = this.container.clientWidth, height = this.container.clientHeight;
     const view = this.camera.matrixWorldInverse;
+    // Each actor's name over its head (hidden while it has no joint, or out of the picture).
+    for (const actor of this.actors) {
+      const element = actor.label;
+      let visible = !!actor.top && actor.top.clone().applyMatrix4(view).z < -this.camera.near;
+      let x = 0, y = 0;
+      if (visible) {
+        const v = actor.top.clone().project(this.camera);
+        x = (v.x + 1) / 2 * width; y = (1 - v.y) / 2 * height;
+        visible = x >= 0 && x <= width && y >= 0 && y <= height;
+      }
+      if (element.hidden === visible) element.hidden = !visible;
+      if (!visible) continue;
+      const transform = `translate(${Math.round(x - element.offsetWidth / 2)}px, ${Math.round(y - element.offsetHeight)}px)`;
+      if (element.style.transform !== transform) element.style.transform = transform;
+    }
     const placed = [];
     const items = this.cameraLabels.map((label) => {
       const inView = label.position.clone().applyMatrix4(view).z < -this.camera.near;
@@ -286,30 +321,34 @@ class Scene3D {
     }
     for (const [name, view] of Object.entries(this.modelViews)) if (!seen.has(name)) view.group.visible = false;
 
-    // Skeleton: joints as spheres, bones between each joint and its parent.
-    let set = 0;
-    const bonePositions = this.bones ? this.bones.geometry.attributes.position : null;
-    let b = 0;
-    if (frame.skeleton) {
-      const joints = frame.skeleton.joints;
+    // Every actor's skeleton: joints as spheres, bones between each joint and its parent.
+    let set = 0, bonesDrawn = 0, actorsDrawn = 0;
+    const skeletons = Object.fromEntries((frame.skeletons || []).map((s) => [s.name, s]));
+    for (const actor of this.actors) {
+      const skeleton = skeletons[actor.name];
+      const joints = skeleton ? skeleton.joints : {};
+      const bonePositions = actor.bones.geometry.attributes.position;
+      let b = 0, shown = 0, top = null;
       for (const name of this.jointNames) {
         const p = joints[name];
-        const mesh = this.joints[name];
+        const mesh = actor.joints[name];
         mesh.visible = !!p;
-        if (p) { mesh.position.set(p[0], p[1], p[2]); set++; }
+        if (!p) continue;
+        mesh.position.set(p[0], p[1], p[2]);
+        shown++;
+        if (!top || p[2] > top[2]) top = p;
       }
       this.jointNames.forEach((name, j) => {
         const parent = this.jointParents[j];
         const a = joints[name], c = parent ? joints[parent] : null;
         if (a && c) { bonePositions.setXYZ(b++, a[0], a[1], a[2]); bonePositions.setXYZ(b++, c[0], c[1], c[2]); }
       });
-    } else {
-      for (const name of this.jointNames || []) this.joints[name].visible = false;
-    }
-    if (bonePositions) {
       bonePositions.needsUpdate = true;
-      this.bones.geometry.setDrawRange(0, b);
-      this.bones.geometry.computeBoundingSphere();
+      actor.bones.geometry.setDrawRange(0, b);
+      actor.bones.geometry.computeBoundingSphere();
+      actor.top = top ? new THREE.Vector3(top[0], top[1], top[2] + ACTOR_LABEL_RISE_MM) : null;
+      actor.label.dataset.joints = String(shown);
+      set += shown; bonesDrawn += b / 2; actorsDrawn += shown > 0;
     }
     if (!this.markerPoints.length && n > 0) {  // the first confirmed markers seen are framed too (not ghosts)
       for (let i = 0; i < n; i++) {
@@ -320,7 +359,8 @@ class Scene3D {
     }
     this.container.dataset.frame = String(frame.index);
     this.container.dataset.joints = String(set);
-    this.container.dataset.bones = String(b / 2);
+    this.container.dataset.bones = String(bonesDrawn);
+    this.container.dataset.actors = String(actorsDrawn);
     this.container.dataset.markers = String(n);
     if (immediate) this._renderNow(); else this.render();
   }
@@ -349,12 +389,13 @@ class Scene3D {
     this.mouse.x = ((event.clientX - rect.left) / rect.width) * 2 - 1;
     this.mouse.y = -((event.clientY - rect.top) / rect.height) * 2 + 1;
     this.raycaster.setFromCamera(this.mouse, this.camera);
-    const visible = Object.values(this.joints).filter((m) => m.visible);
+    const visible = this.actors.flatMap((a) => Object.values(a.joints)).filter((m) => m.visible);
     const hit = this.raycaster.intersectObjects(visible)[0];
     if (!hit) { this.tooltip.hidden = true; return; }
     const p = hit.object.position;
     this.tooltip.hidden = false;
-    this.tooltip.textContent = `${hit.object.userData.joint} (${p.x.toFixed(0)}, ${p.y.toFixed(0)}, ${p.z.toFixed(0)}) mm`;
+    const who = hit.object.userData.actor ? `${hit.object.userData.actor}: ` : "";
+    this.tooltip.textContent = `${who}${hit.object.userData.joint} (${p.x.toFixed(0)}, ${p.y.toFixed(0)}, ${p.z.toFixed(0)}) mm`;
     this.tooltip.style.left = `${event.clientX - rect.left + 12}px`;
     this.tooltip.style.top = `${event.clientY - rect.top + 12}px`;
   }
