@@ -13,7 +13,7 @@ from .. import _core
 from ..prop_tracking import Prop, PropTracks, teach_props, track_point_props, track_rigid_props
 from ..trial_subjects import TrialOwners, known_marker_labels, split_subjects
 from .common import (BVH_IMPORT_HINT, check_output_writable, console, exit_interrupted, frames_progress, frames_text,
-                     friendly_errors, rate_text, table)
+                     friendly_errors, parse_actor_options, rate_text, table)
 from .quality import QualityTally, distinct_poses, min_complete_option
 
 READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
@@ -59,6 +59,69 @@ def write_labelled(out: Path, joints: np.ndarray, rotations: np.ndarray, rate_hz
     points = np.concatenate(positions, axis=1)
     writer = {".c3d": _core.write_c3d, ".trc": _core.write_trc, ".csm": _core.write_csm}[kind]
     writer(out, labels, points, rate_hz, overwrite=overwrite)
+
+
+def write_labelled_actors(out: Path, fits: dict[str, dict], rate_hz: float, overwrite: bool, props: list[Prop],
+                          tracks: PropTracks) -> list[Path]:
+    """Several actors (--actor): a C3D, TRC or CSM holds every actor's joints as "NAME:joint" (Vicon's
+    subject prefixes) and the props' markers; a BVH or RAW holds one skeleton, so X.bvh is written
+    as X_NAME.bvh per actor. Returns the files written."""
+    kind = out.suffix.lower()
+    if kind in (".bvh", ".raw"):
+        written = []
+        for name, fit in fits.items():
+            path = actor_output(out, name)
+            write_labelled(path, fit["joints_mm"], fit["rotations"], rate_hz, overwrite, "", [], tracks)
+            written.append(path)
+        return written
+    labels, positions = [], []
+    for name, fit in fits.items():
+        labels += [f"{name}:{joint}" for joint in _core.JOINT_NAMES]
+        positions.append(fit["joints_mm"])
+    frames = len(positions[0])
+    for prop in props:
+        labels += [f"{prop.name}:{marker}" for marker in prop.marker_names]
+        positions.append(tracks.positions_mm[prop.name][:frames])
+    writer = {".c3d": _core.write_c3d, ".trc": _core.write_trc, ".csm": _core.write_csm}[kind]
+    writer(out, labels, np.concatenate(positions, axis=1), rate_hz, overwrite=overwrite)
+    return [out]
+
+
+def actor_output(out: Path, actor: str) -> Path:
+    """X.bvh -> X_NAME.bvh: one skeleton file per actor (as `irmocap export --actor`)."""
+    return out.with_name(f"{out.stem}_{actor}{out.suffix}")
+
+
+def fit_actors(fitter, fed: np.ndarray, model_names: dict[str, list[str]]) -> tuple[dict[str, dict], bool]:
+    """Every actor's skeleton in every frame of `fed` (F, N, 3) with a MultiActorFitter: per actor
+    the arrays SkeletonFitter.fit_trial gives, and whether Ctrl-C cut the run short (the frames
+    fitted so far are kept)."""
+    names = list(model_names)
+    frames = len(fed)
+    out = {name: {"joints_mm": np.full((frames, 20, 3), np.nan), "rotations": np.full((frames, 20, 3, 3), np.nan),
+                  "status": np.ones(frames, dtype=np.uint8), "point_of_joint": np.full((frames, 20), -1, np.int32),
+                  "models_found": np.zeros((frames, len(model_names[name])), dtype=bool)} for name in names}
+    done, interrupted = 0, False
+    try:
+        with frames_progress("label") as progress:
+            task = progress.add_task("label", total=frames, rate="")
+            started = time.perf_counter()
+            for f in range(frames):
+                fits = fitter.fit(fed[f], f)
+                for name in names:
+                    fit, record = fits[name], out[name]
+                    record["joints_mm"][f] = fit.skeleton.positions_mm
+                    record["rotations"][f] = fit.rotations
+                    record["status"][f] = 0 if fit.fitted else 1
+                    record["point_of_joint"][f] = fit.point_of_joint
+                    found = fitter.matches(name)
+                    record["models_found"][f] = [found[m].found for m in model_names[name]]
+                done = f + 1
+                if done % 50 == 0 or done == frames:
+                    progress.update(task, completed=done, rate=rate_text(done, started))
+    except KeyboardInterrupt:
+        interrupted = True
+    return {name: {key: value[:done] for key, value in record.items()} for name, record in out.items()}, interrupted
 
 
 def physical_markers(trial: Path, data: dict) -> tuple[np.ndarray, list[str], dict[str, int]]:
@@ -109,14 +172,19 @@ def find_props(points: np.ndarray, labels: list[str], subjects: list[dict],
 
 @click.command()
 @click.argument("trial", type=click.Path(path_type=Path))
-@click.option("--models", required=True, type=click.Path(path_type=Path), help="models.toml of the actor's rigid models.")
-@click.option("--mocap", required=True, type=click.Path(path_type=Path), help="The actor's .mocap configuration.")
+@click.option("--models", type=click.Path(path_type=Path), help="models.toml of the actor's rigid models.")
+@click.option("--mocap", type=click.Path(path_type=Path), help="The actor's .mocap configuration.")
+@click.option("--actor", "actors", multiple=True, metavar="NAME=MODELS,MOCAP", callback=parse_actor_options,
+              help="One of several actors in the trial: NAME=models.toml,actor.mocap (repeat for each; instead of "
+                   "--models and --mocap). Every actor's skeleton is fitted, a marker one actor took is never "
+                   "another's, and each output joint is named NAME:joint.")
 @click.option("--out", required=True, type=click.Path(path_type=Path),
               help="The labelled skeleton: " + ", ".join(WRITERS) + " (by extension).")
 @click.option("--overwrite", is_flag=True, help="Replace an existing --out file.")
 @min_complete_option
 @friendly_errors
-def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, min_complete_pct: float | None) -> None:
+def label(trial: Path, models: Path | None, mocap: Path | None, actors: tuple, out: Path, overwrite: bool,
+          min_complete_pct: float | None) -> None:
     """Label TRIAL (a C3D or TRC file of unlabeled 3D markers, any order, gaps allowed): find the
     actor's models and fit the skeleton in every frame, then write the joints to --out.
 
@@ -126,6 +194,10 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     in every frame beside the actor and written with owner-prefixed labels ("Stick:Stick 1") to a
     C3D, TRC or CSM --out.
 
+    With --actor (repeated) the trial holds several people: each actor's skeleton is fitted to the
+    markers no other actor took, and --out names each joint by its actor as Vicon names a subject's
+    markers ("Anna:l_knee"); a BVH or RAW --out X.bvh is written as X_NAME.bvh per actor.
+
     The summary says how often each model was found and the skeleton fitted and complete, and
     warns when that is low (another actor's models). Ctrl-C writes --out with the frames fitted
     so far (exit code 130).
@@ -133,6 +205,7 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     \b
     Example:
       irmocap label session01.c3d --models models.toml --mocap actor.mocap --out session01.bvh
+      irmocap label duet.c3d --actor Anna=anna/models.toml,anna/anna.mocap --actor Bo=bo/models.toml,bo/bo.mocap --out duet.c3d
     """
     reader = READERS.get(trial.suffix.lower())
     if reader is None:
@@ -140,7 +213,16 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
     if out.suffix.lower() not in WRITERS:
         raise click.BadParameter(f"{out}: unknown format '{out.suffix}'; use one of {', '.join(WRITERS)}",
                                  param_hint="--out")
-    for path, what in ((trial, "TRIAL"), (models, "--models"), (mocap, "--mocap")):
+    if actors and (models is not None or mocap is not None):
+        raise click.UsageError("give either --actor (each actor's models and .mocap) or --models and --mocap, not both")
+    if not actors and (models is None or mocap is None):
+        raise click.UsageError("give the actor: --models and --mocap (or --actor NAME=models.toml,actor.mocap for each "
+                               "of several)")
+    if not trial.is_file():
+        raise click.ClickException(f"TRIAL {trial} does not exist")
+    if actors:
+        return label_actors(trial, reader, actors, out, overwrite, min_complete_pct)
+    for path, what in ((models, "--models"), (mocap, "--mocap")):
         if not path.is_file():
             raise click.ClickException(f"{what} {path} does not exist")
     check_output_writable(out, overwrite)
@@ -209,3 +291,68 @@ def label(trial: Path, models: Path, mocap: Path, out: Path, overwrite: bool, mi
         tally.report(bvh_poses=poses)
         exit_interrupted(f"after {done} of {len(points)} frames: {out} written with {frames_text(done)}")
     tally.report(min_complete_pct, f"{out} is written and kept", poses)
+
+
+def label_actors(trial: Path, reader, actors: tuple, out: Path, overwrite: bool, min_complete_pct: float | None) -> None:
+    """``label --actor ...``: several actors in one trial (a MultiActorFitter over its frames)."""
+    for name, models, mocap in actors:
+        for path, what in ((models, "models"), (mocap, ".mocap")):
+            if not path.is_file():
+                raise click.ClickException(f"--actor {name}: its {what} {path} does not exist")
+    outputs_written = [actor_output(out, name) for name, _, _ in actors] if out.suffix.lower() in (".bvh", ".raw") else [out]
+    for path in outputs_written:
+        check_output_writable(path, overwrite)
+    loaded = {name: (list(_core.load_models(models)), _core.MocapConfig.load(mocap)) for name, models, mocap in actors}
+    fitter = _core.MultiActorFitter(actors=loaded)
+    for problem in fitter.problems:
+        console.print(f"[yellow]warning: {problem}", soft_wrap=True)
+    data = reader(trial)
+    points, labels, outputs = physical_markers(trial, data)
+    rate_hz = float(data["rate_hz"]) or 100.0
+    if not len(points):
+        raise click.ClickException(f"{trial} holds no frames")
+    every_model = [model for models, _ in loaded.values() for model in models]
+    owners, props, tracks = find_props(points, labels, list(data.get("subjects", [])), every_model)
+    fed = np.where(tracks.taken[..., None], np.nan, points)  # a point a prop took is no actor's
+    model_names = {name: [model.name for model in models] for name, (models, _) in loaded.items()}
+    fits, interrupted = fit_actors(fitter, fed, model_names)
+    done = len(next(iter(fits.values()))["status"])
+    if interrupted and not done:
+        exit_interrupted(f"after 0 of {len(points)} frames: {out} not written")
+    free = np.all(np.isfinite(fed[:done]), axis=2)
+    for fit in fits.values():
+        for f, joint_points in enumerate(fit["point_of_joint"]):
+            free[f, joint_points[joint_points >= 0]] = False
+    starts = {p.name: points[p.taught_frame, p.columns] for p in props if p.model is None and p.taught_frame >= 0}
+    track_point_props(points[:done], props, tracks, free, starts)
+    written = write_labelled_actors(out, fits, rate_hz, overwrite, props, tracks)
+    tally = QualityTally(has_skeleton=True)
+    for name, fit in fits.items():
+        tally.add_actor_trial(name, fit, [f"{name}:{m}" for m in model_names[name]])
+    summary = table(f"{trial.name} -> {', '.join(p.name for p in written)}", ["Quantity", "value"])
+    summary.add_row("frames", str(done) if not interrupted else f"{done} of {len(points)}")
+    summary.add_row("points in the trial", str(len(data["labels"])))
+    summary.add_row("model outputs left out", str(sum(outputs.values())))
+    summary.add_row("actors", ", ".join(fits))
+    summary.add_row("props", props_text(props))
+    summary.add_row("markers fed per frame (max)", str(int(np.isfinite(fed[..., 0]).sum(axis=1).max(initial=0))))
+    tally.add_rows(summary)
+    for name, fit in fits.items():
+        joints_known = np.all(np.isfinite(fit["joints_mm"]), axis=2)
+        summary.add_row(f"{name}: joints known (mean of 20)", f"{joints_known.sum(axis=1).mean():.1f}")
+    for prop in props:
+        summary.add_row(f"prop {prop.name} found", f"{100.0 * tracks.found[prop.name][:done].mean():.1f} %")
+    console.print(summary)
+    if outputs:
+        console.print(f"left out {outputs_text(outputs)} model outputs the trial stores as points (not markers)")
+    if props and out.suffix.lower() in (".bvh", ".raw"):
+        console.print(f"the props are not in {out.name} (a skeleton format): write .c3d, .trc or .csm to have them")
+    if out.suffix.lower() == ".bvh":
+        console.print(BVH_IMPORT_HINT)
+    poses = ({path.name: distinct_poses(fit["joints_mm"], fit["rotations"]) for path, fit in zip(written, fits.values())}
+             if out.suffix.lower() == ".bvh" else None)
+    kept = ", ".join(str(p) for p in written)
+    if interrupted:
+        tally.report(bvh_poses=poses)
+        exit_interrupted(f"after {done} of {len(points)} frames: {kept} written with {frames_text(done)}")
+    tally.report(min_complete_pct, f"{kept} {'is' if len(written) == 1 else 'are'} written and kept", poses)

@@ -41,6 +41,9 @@ class QualityTally:
         # Several actors (--actor): per actor, frames fitted and complete (fitted/complete: every actor's).
         self.actor_fitted: dict[str, int] = {}
         self.actor_complete: dict[str, int] = {}
+        # A trial of several actors (add_actor_trial): per frame, every actor fitted / complete so far.
+        self._every_fitted: np.ndarray | None = None
+        self._every_complete: np.ndarray | None = None
 
     def add_frame(self, fc) -> None:
         """One frame of a session (a FrameContext)."""
@@ -75,6 +78,25 @@ class QualityTally:
             self.model_found[name] = self.model_found.get(name, 0) + int(np.sum(fit["models_found"][:, m]))
         self.fitted += int(np.sum(fitted))
         self.complete += int(np.sum(complete))
+
+    def add_actor_trial(self, actor: str, fit: dict, model_names: list[str]) -> None:
+        """One actor's frames of a trial of several (label --actor): as add_trial, per actor; a frame
+        counts as fitted (complete) when every actor's skeleton is, as in add_frame. Call it for
+        every actor over the same frames."""
+        fitted = np.asarray(fit["status"]) == 0
+        complete = fitted & np.all(np.isfinite(fit["joints_mm"]), axis=(1, 2))
+        for m, name in enumerate(model_names):
+            self.model_found[name] = self.model_found.get(name, 0) + int(np.sum(fit["models_found"][:, m]))
+        self.actor_fitted[actor] = self.actor_fitted.get(actor, 0) + int(np.sum(fitted))
+        self.actor_complete[actor] = self.actor_complete.get(actor, 0) + int(np.sum(complete))
+        if self._every_fitted is None:
+            self.frames += len(fitted)
+            self._every_fitted, self._every_complete = fitted.copy(), complete.copy()
+        else:
+            self._every_fitted &= fitted
+            self._every_complete &= complete
+        self.fitted = int(np.sum(self._every_fitted))
+        self.complete = int(np.sum(self._every_complete))
 
     def _pct(self, count: int) -> float:
         return 100.0 * count / self.frames if self.frames else 0.0
