@@ -1,5 +1,6 @@
 """Labelled marker trials (a lab's C3D or TRC file) for subject calibration: the labels without
-subject prefixes, the frames, and the static frame to teach from.
+subject prefixes, the frames, the static frame to teach from, and the subjects of a static that
+holds several people (Vicon prefixes each subject's labels with its name: "Anna:LASI", "Bo:LASI").
 
 >>> trial = read_labelled_trial("static.c3d")
 >>> marker_set = MarkerSet.choose("plug-in-gait", trial.labels)
@@ -9,7 +10,7 @@ subject prefixes, the frames, and the static frame to teach from.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ class LabelledTrial:
     labels: list[str]          # per column, without a subject prefix ("Reed:LASI" -> "LASI")
     positions_mm: np.ndarray   # (frames, markers, 3), NaN where a marker was not seen
     rate_hz: float
+    prefixes: list[str] = field(default_factory=list)  # per column, the subject prefix ("Reed") or ""
 
 
 def read_labelled_trial(path: str | Path) -> LabelledTrial:
@@ -35,12 +37,38 @@ def read_labelled_trial(path: str | Path) -> LabelledTrial:
     data = (read_c3d if suffix == ".c3d" else read_trc)(path)
     positions = np.array(data["positions_mm"], dtype=float)
     positions[np.all(positions == 0.0, axis=2)] = np.nan
+    prefixes = [raw.rpartition(":")[0].strip() for raw in data["labels"]]
+    return LabelledTrial(path, _unique([raw.split(":")[-1].strip() for raw in data["labels"]]), positions,
+                         float(data["rate_hz"]) or 100.0, prefixes)
+
+
+def _unique(names: list[str]) -> list[str]:
+    """A name that appears twice keeps its first column; the others become "<name>#2", ..."""
     labels, seen = [], {}
-    for raw in data["labels"]:
-        label = raw.split(":")[-1].strip()
+    for label in names:
         seen[label] = seen.get(label, 0) + 1
         labels.append(label if seen[label] == 1 else f"{label}#{seen[label]}")
-    return LabelledTrial(path, labels, positions, float(data["rate_hz"]) or 100.0)
+    return labels
+
+
+def trial_subjects(trial: LabelledTrial, known_markers: set[str]) -> list[str]:
+    """The people of a static by its label prefixes, in the order of their first column: each
+    prefix most of whose markers a marker set names (known_markers; a prop's "Stick:1" is not one).
+    [] or one name: the static holds one subject (taught as before)."""
+    people = []
+    for prefix in dict.fromkeys(p for p in trial.prefixes if p):
+        names = [label.split("#")[0] for label, p in zip(trial.labels, trial.prefixes) if p == prefix]
+        if 2 * sum(name in known_markers for name in names) > len(names):
+            people.append(prefix)
+    return people
+
+
+def subject_trial(trial: LabelledTrial, subject: str) -> LabelledTrial:
+    """The columns of one subject (its prefix), labelled without it."""
+    columns = [c for c, p in enumerate(trial.prefixes) if p == subject]
+    names = [trial.labels[c].split("#")[0] for c in columns]
+    return replace(trial, labels=_unique(names), positions_mm=trial.positions_mm[:, columns],
+                   prefixes=[subject] * len(columns))
 
 
 def static_frame(trial: LabelledTrial, required: list[str], frame: int | None = None) -> int:

@@ -10,8 +10,9 @@ import click
 import numpy as np
 
 from .. import _core
-from ..labelled_trial import read_labelled_trial, static_frame
-from .common import console, friendly_errors, open_session, table
+from ..labelled_trial import read_labelled_trial, static_frame, subject_trial, trial_subjects
+from ..trial_subjects import known_marker_labels
+from .common import console, friendly_errors, open_session, parse_actor_options, table
 
 
 def frame_points(source: Path, frame: int) -> tuple[np.ndarray, int]:
@@ -38,6 +39,25 @@ def frame_points(source: Path, frame: int) -> tuple[np.ndarray, int]:
             return (reconstruction["positions"][status == _core.MARKER_CONFIRMED],
                     int(np.sum(status == _core.MARKER_AMBIGUOUS)))
     raise click.ClickException(f"{source} delivered no frame {frame}")
+
+
+def parse_teach_actors(ctx, param, values: tuple[str, ...]) -> tuple[str | None, tuple]:
+    """--actor NAME (the actor's name; once) or, for a static of several subjects, NAME=models.toml,
+    actor.mocap per subject to teach (parse_actor_options): (name or None, ((name, models, mocap), ...))."""
+    plain = [value for value in values if "=" not in value]
+    subjects = tuple(value for value in values if "=" in value)
+    if len(plain) > 1:
+        raise click.BadParameter("give the actor's name once (--actor NAME), or NAME=models.toml,actor.mocap for "
+                                 "each subject of the static", ctx=ctx, param=param)
+    if plain and subjects:
+        raise click.BadParameter("give either --actor NAME (one actor) or NAME=models.toml,actor.mocap for each "
+                                 "subject, not both", ctx=ctx, param=param)
+    return (plain[0] if plain else None), parse_actor_options(ctx, param, subjects)
+
+
+def subject_file(path: Path, subject: str) -> Path:
+    """models.toml -> models_Anna.toml: each subject's file of a static of several."""
+    return path.with_name(f"{path.stem}_{subject}{path.suffix}")
 
 
 def parse_markers(text: str, available: int) -> list[int]:
@@ -67,30 +87,43 @@ def parse_markers(text: str, available: int) -> list[int]:
 @click.option("--markers", default=None, help="With --model: indices of the frame's markers (see --list), e.g. 0,3,5,7.")
 @click.option("--tolerance-mm", default=4.0, show_default=True, type=click.FloatRange(min=0.1, max=100.0),
               help="With --model: distance tolerance of the new model.")
-@click.option("--actor", default="actor", show_default=True, help="Initial pose: the actor's name.")
+@click.option("--actor", "actor_option", multiple=True, metavar="NAME | NAME=MODELS,MOCAP", callback=parse_teach_actors,
+              help="The actor's name [default: actor]. With --markerset on a static of several subjects (labels "
+                   "prefixed by each one's name, 'Anna:LASI'): NAME=models.toml,actor.mocap teaches subject NAME into "
+                   "those files (repeat for each); without it every subject is taught, into --models and --mocap "
+                   "named after it (models_Anna.toml, ...).")
 @click.option("--list", "list_markers", is_flag=True, help="Print the frame's markers with their indices and stop.")
 @click.option("--overwrite", is_flag=True, help="Replace existing files (or a model of the same name).")
 @friendly_errors
 def teach(source: Path, frame: int | None, marker_set_name: str | None, models_path: Path | None,
-          mocap_path: Path | None, model_name: str | None, markers: str | None, tolerance_mm: float, actor: str,
-          list_markers: bool, overwrite: bool) -> None:
+          mocap_path: Path | None, model_name: str | None, markers: str | None, tolerance_mm: float,
+          actor_option: tuple, list_markers: bool, overwrite: bool) -> None:
     """Teach models from one frame of SOURCE (a recorded session folder, or a C3D/TRC file).
 
     Without --model: the initial pose. The actor stands in a T-pose; the cap, the vest and the limb
     markers are found, 'head' and 'vest' taught and the limb distances measured; --models and
     --mocap are written. With --model NAME --markers i,j,k: one rigid model (a tool, a prop) from
     those markers, added to --models. With --markerset: SOURCE is a lab's labelled static trial
-    (the subject standing still); the set's models and the actor are taught from its labels.
+    (the subject standing still); the set's models and the actor are taught from its labels. A static
+    of several subjects (each one's labels prefixed by its name, as Vicon writes them: "Anna:LASI")
+    teaches one models.toml and .mocap per subject, to give `label` and `replay` as --actor.
 
     \b
     Example:
       irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
       irmocap teach static.c3d --markerset plug-in-gait --models subject/models.toml --mocap subject/subject.mocap
+      irmocap teach duet_static.c3d --markerset plug-in-gait --actor Anna=anna/models.toml,anna/anna.mocap --actor Bo=bo/models.toml,bo/bo.mocap
       irmocap teach takes/wand --frame 10 --list
       irmocap teach takes/wand --frame 10 --model wand --markers 0,2,5 --models actor/models.toml
     """
+    actor, subjects = actor_option
+    actor = actor or "actor"
+    if subjects and marker_set_name is None:
+        raise click.UsageError("--actor NAME=models.toml,actor.mocap teaches a subject of a labelled static: give "
+                               "--markerset (the initial pose takes the actor's name: --actor NAME)")
     if marker_set_name is not None:
-        return teach_labelled_static(source, marker_set_name, frame, models_path, mocap_path, actor, overwrite)
+        return teach_labelled_static(source, marker_set_name, frame, models_path, mocap_path, actor, overwrite,
+                                     subjects)
     frame = 0 if frame is None else frame
     points, ghosts = frame_points(source, frame)
     if list_markers:
@@ -140,16 +173,28 @@ def teach(source: Path, frame: int | None, marker_set_name: str | None, models_p
 
 
 def teach_labelled_static(source: Path, marker_set_name: str, frame: int | None, models_path: Path | None,
-                          mocap_path: Path | None, actor: str, overwrite: bool) -> None:
-    """``teach --markerset``: subject calibration from a lab's labelled static trial."""
-    if models_path is None or mocap_path is None:
+                          mocap_path: Path | None, actor: str, overwrite: bool, subjects: tuple = ()) -> None:
+    """``teach --markerset``: subject calibration from a lab's labelled static trial (one subject, or
+    one models/mocap pair per subject of a static of several)."""
+    if subjects and (models_path is not None or mocap_path is not None):
+        raise click.UsageError("give either --actor NAME=models.toml,actor.mocap for each subject or --models and "
+                               "--mocap, not both")
+    if not subjects and (models_path is None or mocap_path is None):
         raise click.UsageError("--markerset teaches the models and the actor: give --models and --mocap")
-    for path in (models_path, mocap_path):
-        if path.exists() and not overwrite:
-            raise click.ClickException(f"{path} exists: choose another name or pass --overwrite")
     if not source.is_file():
         raise click.ClickException(f"{source} does not exist (with --markerset SOURCE is a labelled .c3d or .trc file)")
     trial = read_labelled_trial(source)
+    known = known_marker_labels()
+    if marker_set_name not in _core.builtin_marker_set_names():  # a markerset.toml: its labels name people too
+        known |= set(_core.MarkerSet.choose(marker_set_name, trial.labels).markers)
+    people = trial_subjects(trial, known)
+    if subjects or len(people) > 1:
+        if not subjects:
+            subjects = tuple((name, subject_file(models_path, name), subject_file(mocap_path, name)) for name in people)
+        return teach_subjects(source, trial, people, marker_set_name, frame, subjects, overwrite)
+    for path in (models_path, mocap_path):
+        if path.exists() and not overwrite:
+            raise click.ClickException(f"{path} exists: choose another name or pass --overwrite")
     marker_set = _core.MarkerSet.choose(marker_set_name, trial.labels)
     chosen = static_frame(trial, marker_set.required_labels(), frame)
     taught = _core.teach_from_labelled_static(marker_set, trial.labels, trial.positions_mm[chosen], actor=actor)
@@ -166,3 +211,52 @@ def teach_labelled_static(source: Path, marker_set_name: str, frame: int | None,
     for note in taught["notes"]:
         console.print(f"note: {note}")
     console.print(f"wrote {models_path} ({', '.join(m.name for m in taught['models'])}) and {mocap_path}")
+
+
+def teach_subjects(source: Path, trial, people: list[str], marker_set_name: str, frame: int | None,
+                   subjects: tuple, overwrite: bool) -> None:
+    """One models.toml and .mocap per subject of a static of several (each one's prefixed labels),
+    every subject taught before any file is written; warns where two subjects' models could be
+    taken for each other (the suits are too alike for recognition to tell them apart)."""
+    missing = [name for name, _, _ in subjects if name not in people]
+    if missing:
+        raise click.ClickException(f"{source} has no subject '{missing[0]}': its subjects (label prefixes) are "
+                                   f"{', '.join(people) if people else 'none (its labels carry no prefix)'}")
+    for _, models_path, mocap_path in subjects:
+        for path in (models_path, mocap_path):
+            if path.exists() and not overwrite:
+                raise click.ClickException(f"{path} exists: choose another name or pass --overwrite")
+    taught_of, summary = {}, table(f"{source.name}: {len(subjects)} subjects", ["Subject", "frame", "marker set", "models"])
+    for name, _, _ in subjects:
+        own = subject_trial(trial, name)
+        marker_set = _core.MarkerSet.choose(marker_set_name, own.labels)
+        try:
+            chosen = static_frame(own, marker_set.required_labels(), frame)
+        except ValueError as error:
+            raise click.ClickException(f"subject {name}: {error}") from None
+        taught = _core.teach_from_labelled_static(marker_set, own.labels, own.positions_mm[chosen], actor=name)
+        taught_of[name] = taught
+        summary.add_row(name, str(chosen), marker_set.name, ", ".join(m.name for m in taught["models"]))
+    names = list(taught_of)
+    for i, name in enumerate(names):  # each pair of subjects once; a model's own symmetry is in its notes
+        for other in names[i + 1:]:
+            for model in taught_of[name]["models"]:
+                own = set(_core.check_distinct(model, []))
+                for problem in _core.check_distinct(model, taught_of[other]["models"]):
+                    if problem not in own:
+                        console.print(f"[yellow]warning: {name}'s and {other}'s models: {problem}", soft_wrap=True)
+    for name, models_path, mocap_path in subjects:
+        for path in (models_path, mocap_path):
+            path.parent.mkdir(parents=True, exist_ok=True)
+        _core.save_models(models_path, taught_of[name]["models"])
+        taught_of[name]["config"].save(mocap_path)
+    console.print(summary)
+    for name, taught in taught_of.items():
+        for note in taught["notes"]:
+            console.print(f"note: {name}: {note}")
+    untaught = [p for p in people if p not in taught_of]
+    if untaught:
+        console.print(f"not taught: {', '.join(untaught)} (no --actor for them)")
+    arguments = " ".join(f"--actor {name}={models},{mocap}" for name, models, mocap in subjects)
+    console.print(f"wrote {', '.join(f'{m} and {c}' for _, m, c in subjects)}; label or replay them with\n  {arguments}",
+                  soft_wrap=True)
