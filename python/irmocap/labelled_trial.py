@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -51,14 +52,13 @@ def _unique(names: list[str]) -> list[str]:
     return labels
 
 
-def trial_subjects(trial: LabelledTrial, known_markers: set[str]) -> list[str]:
+def trial_subjects(trial: LabelledTrial, is_person: Callable[[list[str]], bool]) -> list[str]:
     """The people of a static by its label prefixes, in the order of their first column: each
-    prefix most of whose markers a marker set names (known_markers; a prop's "Stick:1" is not one).
+    prefix whose labels `is_person` takes (they fit the marker set; a prop's "Stick:1" do not).
     [] or one name: the static holds one subject (taught as before)."""
     people = []
     for prefix in dict.fromkeys(p for p in trial.prefixes if p):
-        names = [label.split("#")[0] for label, p in zip(trial.labels, trial.prefixes) if p == prefix]
-        if 2 * sum(name in known_markers for name in names) > len(names):
+        if is_person(subject_trial(trial, prefix).labels):
             people.append(prefix)
     return people
 

@@ -11,7 +11,6 @@ import numpy as np
 
 from .. import _core
 from ..labelled_trial import read_labelled_trial, static_frame, subject_trial, trial_subjects
-from ..trial_subjects import known_marker_labels
 from .common import console, friendly_errors, open_session, parse_actor_options, table
 
 
@@ -53,6 +52,15 @@ def parse_teach_actors(ctx, param, values: tuple[str, ...]) -> tuple[str | None,
         raise click.BadParameter("give either --actor NAME (one actor) or NAME=models.toml,actor.mocap for each "
                                  "subject, not both", ctx=ctx, param=param)
     return (plain[0] if plain else None), parse_actor_options(ctx, param, subjects)
+
+
+def fits_marker_set(marker_set_name: str, labels: list[str]) -> bool:
+    """The labels are a person's of the marker set (its required markers are all labelled)."""
+    try:
+        _core.MarkerSet.choose(marker_set_name, labels)
+    except ValueError:
+        return False
+    return True
 
 
 def subject_file(path: Path, subject: str) -> Path:
@@ -184,10 +192,7 @@ def teach_labelled_static(source: Path, marker_set_name: str, frame: int | None,
     if not source.is_file():
         raise click.ClickException(f"{source} does not exist (with --markerset SOURCE is a labelled .c3d or .trc file)")
     trial = read_labelled_trial(source)
-    known = known_marker_labels()
-    if marker_set_name not in _core.builtin_marker_set_names():  # a markerset.toml: its labels name people too
-        known |= set(_core.MarkerSet.choose(marker_set_name, trial.labels).markers)
-    people = trial_subjects(trial, known)
+    people = trial_subjects(trial, lambda labels: fits_marker_set(marker_set_name, labels))
     if subjects or len(people) > 1:
         if not subjects:
             subjects = tuple((name, subject_file(models_path, name), subject_file(mocap_path, name)) for name in people)
