@@ -84,19 +84,33 @@ def test_ui_runs_the_studio_with_every_actor(duet_session, tmp_path):
         process.wait(timeout=30)
 
 
+class Finished:
+    """A finished `irmocap` process as the checks read it (exit_code, output)."""
+
+    def __init__(self, process: subprocess.CompletedProcess) -> None:
+        self.exit_code, self.output = process.returncode, process.stdout
+
+
+def run_ui(*args) -> Finished:
+    """`irmocap ui ...` in its own process, bounded: an input that is not refused would serve forever."""
+    command = [sys.executable, "-c", "from irmocap.cli import main; main()", "ui", *map(str, args), "--port", "0"]
+    return Finished(subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=60,
+                                   env={**os.environ, "COLUMNS": "300"}, stdin=subprocess.DEVNULL))
+
+
 def test_ui_actor_errors(duet_session):
     folder = duet_session
     rec = folder / "rec"
-    missing = run("ui", rec, "--actor", f"a={folder / 'nope.toml'},{folder / 'a.mocap'}", "--port", 0)
+    missing = run_ui(rec, "--actor", f"a={folder / 'nope.toml'},{folder / 'a.mocap'}")
     one_sentence_error(missing, 1, "--actor a: its models", "nope.toml does not exist")
-    no_mocap = run("ui", rec, "--actor", f"a={folder / 'a.toml'},{folder / 'nope.mocap'}", "--port", 0)
+    no_mocap = run_ui(rec, "--actor", f"a={folder / 'a.toml'},{folder / 'nope.mocap'}")
     one_sentence_error(no_mocap, 1, "--actor a: its .mocap", "does not exist")
-    twice = run("ui", rec, "--actor", f"a={folder / 'a.toml'},{folder / 'a.mocap'}",
-                "--actor", f"a={folder / 'b.toml'},{folder / 'b.mocap'}", "--port", 0)
+    twice = run_ui(rec, "--actor", f"a={folder / 'a.toml'},{folder / 'a.mocap'}",
+                   "--actor", f"a={folder / 'b.toml'},{folder / 'b.mocap'}")
     one_sentence_error(twice, 2, "two actors are called 'a'")
-    both = run("ui", rec, *actor_args(folder), "--models", folder / "a.toml", "--port", 0)
+    both = run_ui(rec, *actor_args(folder), "--models", folder / "a.toml")
     one_sentence_error(both, 2, "not both")
-    malformed = run("ui", rec, "--actor", "a=only.toml", "--port", 0)
+    malformed = run_ui(rec, "--actor", "a=only.toml")
     one_sentence_error(malformed, 2, "is not NAME=models.toml,actor.mocap")
 
 
