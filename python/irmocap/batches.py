@@ -85,8 +85,9 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
                overwrite: bool = False, min_complete_pct: float | None = None,
                actors: Sequence[tuple[str, str | Path, str | Path]] = ()) -> list[TakePlan]:
     """Every take's task, with absolute paths (a worker's folder is not ours). `actors` (replay,
-    export): several actors, (name, models, mocap) each, instead of models + mocap; export then
-    writes BVH (TAKE_NAME.bvh per actor) and C3D (every actor). Raises ValueError for
+    export, label): several actors, (name, models, mocap) each, instead of models + mocap; export
+    then writes BVH (TAKE_NAME.bvh per actor) and C3D (every actor), label a BVH or RAW per actor
+    and a C3D, TRC or CSM with every actor's joints. Raises ValueError for
     arguments that cannot work (no takes, two takes of one name, a format the command does not
     write) and FileExistsError when outputs exist without `overwrite`, before any work starts."""
     if command not in BATCH_COMMANDS:
@@ -100,10 +101,8 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         if f not in allowed:
             raise ValueError(f"{command} writes no '{f}' files; use " + (", ".join(allowed) if allowed else
                              "no --format (replay writes its report)"))
-    if actors and command == "label":
-        raise ValueError("batch label takes one actor (--models and --mocap); --actor is for replay and export")
-    if command == "label" and (models is None or mocap is None):
-        raise ValueError("label needs --models and --mocap (the actor's)")
+    if command == "label" and not actors and (models is None or mocap is None):
+        raise ValueError("label needs --models and --mocap (the actor's), or --actor for each of several")
     if command == "label" and len(formats) != 1:
         raise ValueError("label writes one format per take: give one --format")
     if command == "export" and not formats:
@@ -149,9 +148,10 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         arguments = [command, str(take), *shared]
         for path in outputs:
             arguments += ["--out", str(path)]
-        if actors:  # export writes X_NAME.bvh per actor for --out X.bvh (a C3D holds every actor)
+        if actors:  # X_NAME.bvh per actor for --out X.bvh (label: .raw too); the other files hold every actor
+            per_actor = (".bvh", ".raw") if command == "label" else (".bvh",)
             outputs = [p for path in outputs for p in ([path.with_name(f"{path.stem}_{actor}{path.suffix}")
-                                                          for actor, _, _ in actors] if path.suffix == ".bvh" else [path])]
+                                                          for actor, _, _ in actors] if path.suffix in per_actor else [path])]
         plans.append(TakePlan(take, name, arguments, outputs, out / f"{name}.{command}.txt"))
     if not overwrite:
         existing = [p for plan in plans for p in (*plan.outputs, plan.report) if p.exists()]

@@ -293,3 +293,16 @@ def test_label_two_real_subjects_as_each_alone(two_subjects, tmp_path):
         fitted = float(next(line for line in result.output.splitlines() if f"skeleton {name} fitted" in line)
                        .split()[-2])
         assert fitted >= 95.0, result.output
+
+
+def test_batch_label_with_actors_writes_every_actors_joints(duet_trial, tmp_path):
+    pytest.importorskip("distributed")
+    folder, truth = duet_trial
+    result = run("batch", "label", folder / "duet.c3d", *actor_args(folder), "--format", "bvh", "--out", tmp_path,
+                 "--workers", 1)
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "duet_a.bvh").is_file() and (tmp_path / "duet_b.bvh").is_file()
+    assert "skeleton b fitted" in (tmp_path / "duet.label.txt").read_text()
+    refused = run("batch", "label", folder / "duet.c3d", *actor_args(folder), "--models", folder / "a.toml",
+                  "--format", "bvh", "--out", tmp_path / "again")
+    one_sentence_error(refused, 2, "not both")

@@ -176,8 +176,10 @@ def test_batch_plans_every_actor_and_refuses_what_cannot_work(duet, tmp_path) ->
     assert [p.name for p in plan.outputs] == ["rec_a.bvh", "rec_b.bvh"]
     with pytest.raises(ValueError, match="BVH"):
         plan_batch("export", [folder / "rec"], tmp_path, formats=["trc"], actors=actors)
-    with pytest.raises(ValueError, match="--actor is for replay and export"):
-        plan_batch("label", [folder / "rec"], tmp_path, formats=["bvh"], actors=actors)
+    (labelled,) = plan_batch("label", [folder / "rec.c3d"], tmp_path, formats=["bvh"], actors=actors)
+    assert labelled.arguments.count("--actor") == 2 and [p.name for p in labelled.outputs] == ["rec_a.bvh", "rec_b.bvh"]
+    (labelled,) = plan_batch("label", [folder / "rec.c3d"], tmp_path, formats=["c3d"], actors=actors)
+    assert [p.name for p in labelled.outputs] == ["rec.c3d"]
     (tmp_path / "rec_b.bvh").write_text("")
     with pytest.raises(FileExistsError, match="rec_b.bvh"):
         plan_batch("export", [folder / "rec"], tmp_path, formats=["bvh"], actors=actors)

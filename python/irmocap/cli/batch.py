@@ -68,16 +68,20 @@ def batch() -> None:
 
 @batch.command("label")
 @takes_argument
-@click.option("--models", required=True, type=click.Path(path_type=Path),
-              help="models.toml of the actor's rigid models.")
-@click.option("--mocap", required=True, type=click.Path(path_type=Path), help="The actor's .mocap configuration.")
+@click.option("--models", type=click.Path(path_type=Path), help="models.toml of the actor's rigid models.")
+@click.option("--mocap", type=click.Path(path_type=Path), help="The actor's .mocap configuration.")
+@click.option("--actor", "actors", multiple=True, metavar="NAME=MODELS,MOCAP", callback=parse_actor_options,
+              help="One of several actors in every trial: NAME=models.toml,actor.mocap (repeat for each; instead of "
+                   "--models and --mocap; bvh, raw: TRIAL_NAME.bvh per actor; c3d, trc, csm: every actor's joints "
+                   "as NAME:joint).")
 @click.option("--format", "output_format", type=click.Choice([f[1:] for f in LABEL_FORMATS]), default="bvh",
               show_default=True, help="The labelled skeleton's format, one file per trial.")
 @min_complete_option
 @batch_options
 @friendly_errors
-def batch_label(takes: tuple[Path, ...], models: Path, mocap: Path, output_format: str, min_complete_pct: float | None,
-                out: Path, scheduler: str | None, workers: int | None, overwrite: bool) -> None:
+def batch_label(takes: tuple[Path, ...], models: Path | None, mocap: Path | None, actors: tuple, output_format: str,
+                min_complete_pct: float | None, out: Path, scheduler: str | None, workers: int | None,
+                overwrite: bool) -> None:
     """Label every TRIAL (C3D or TRC files) as `irmocap label` does, one task each.
 
     \b
@@ -85,7 +89,7 @@ def batch_label(takes: tuple[Path, ...], models: Path, mocap: Path, output_forma
       irmocap batch label trials/*.c3d --models actor/models.toml --mocap actor/actor.mocap --out labelled --format trc
     """
     run("label", takes, out, scheduler, workers, models=models, mocap=mocap, formats=[output_format],
-        overwrite=overwrite, min_complete_pct=min_complete_pct)
+        overwrite=overwrite, min_complete_pct=min_complete_pct, actors=actors)
 
 
 @batch.command("export")
