@@ -133,6 +133,10 @@ def test_the_3d_view_draws_every_actor_in_its_colour_with_its_name(page, studio)
         assert abs(label["bottom"] - actor["top"]["y"]) <= 2, actor
     assert abs(drawn[0]["label"]["x"] - drawn[1]["label"]["x"]) > 40, drawn
     assert drawn[0]["label"]["colour"] != drawn[1]["label"]["colour"]
+    # The camera views draw each actor's bones in its colour too.
+    bones = [json.loads(b) for b in page.eval_on_selector_all("#cameras canvas", "cs => cs.map((c) => c.dataset.bones)")]
+    for actor in drawn:
+        assert max(b.get(actor["colour"], 0) for b in bones) >= 10, (actor["name"], bones)
     page.click("#btn-play")
 
 

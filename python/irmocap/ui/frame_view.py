@@ -20,8 +20,9 @@ from .png import downscale_max, encode_grey_png
 
 AXIS_LENGTH_MM = 120.0
 # Each actor's colour in the views, by its place among the session's actors (the first keeps the
-# one actor's yellow); told apart on the dark background, and from the markers' green and orange.
-ACTOR_COLOURS = ("#ffe14f", "#ff5fd2", "#4fe3ff", "#ff8a3d", "#a98bff", "#9dff5f")
+# one actor's yellow); told apart on the dark background and from what else is drawn (blobs cyan,
+# merged blobs magenta, markers green, orange and purple, models blue).
+ACTOR_COLOURS = ("#ffe14f", "#ff6f61", "#2ec4b6", "#f4a6ff", "#d9a066", "#ffffff")
 
 
 def actor_colour(index: int) -> str:
@@ -123,12 +124,13 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
         })
 
     # The camera views draw every actor's bones and joints.
-    actor_views, all_bones, all_joints, all_joint_names = [], [], [], []
+    actor_views, all_bones, all_joints, all_joint_names, bone_actor = [], [], [], [], []
     child, parent = BONE_CHILD, BONE_PARENT
     for name, actor_skeleton in skeletons.items():
         positions_mm = np.asarray(actor_skeleton.positions_mm)
         ok = np.isfinite(positions_mm[child]).all(axis=1) & np.isfinite(positions_mm[parent]).all(axis=1)
         all_bones.append(np.stack([positions_mm[child[ok]], positions_mm[parent[ok]]], axis=1))
+        bone_actor += [len(actor_views)] * int(ok.sum())
         known = np.isfinite(positions_mm).all(axis=1)
         all_joints.append(positions_mm[known])
         all_joint_names += [n for n, k in zip(_core.JOINT_NAMES, known.tolist()) if k]
@@ -163,10 +165,12 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
             px = _project(cam, np.vstack([origin, ends]))
             if np.all(np.isfinite(px)):
                 axes.append({"model": view["name"], "found": view["found"], "pixels": px.round(1).tolist()})
-        bones = []
+        bones, bones_of = [], []
         if len(bones_world):
             px = _project(cam, bones_world.reshape(-1, 3)).reshape(-1, 2, 2)
-            bones = np.round(px[np.isfinite(px).all(axis=(1, 2))], 1).tolist()
+            shown_bones = np.isfinite(px).all(axis=(1, 2))
+            bones = np.round(px[shown_bones], 1).tolist()
+            bones_of = np.asarray(bone_actor)[shown_bones].tolist()
         joint_px = []
         if all_joint_names:
             px = _project(cam, known_positions)
@@ -184,6 +188,7 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
                                                           status[shown].tolist())],
             "axes": axes,
             "bones": bones,
+            "bone_actor": bones_of,  # per bone: its actor's place in the frame's skeletons
             "joints": joint_px,
         })
 

@@ -44,6 +44,7 @@ function onHello(hello) {
   studio.pending = null;
   document.title = `irmocap studio · ${hello.source}`;
   studio.cameras.setup(hello.cameras);
+  studio.cameras.actorColours = (hello.actors || []).map((a) => a.colour);
   studio.scene.setup(hello);
   studio.mocap.setup(hello);
   const last = Math.max(0, (hello.frame_count || 1) - 1);

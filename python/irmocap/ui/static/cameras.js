@@ -92,9 +92,21 @@ class CameraViews {
       build();
       ctx.stroke();
     };
-    strokePath(CAMERA_COLORS.bone, [], () => {
-      for (const [a, b] of cam.bones) { ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]); }
-    });
+    // One actor: white bones; several: each actor's in its colour (this.actorColours, from the hello).
+    const colours = this.actorColours || [];
+    const owners = colours.length > 1 && cam.bone_actor ? [...new Set(cam.bone_actor)] : [null];
+    const bonesByColour = {};
+    for (const owner of owners) {
+      const colour = owner === null ? CAMERA_COLORS.bone : colours[owner % colours.length];
+      strokePath(colour, [], () => {
+        cam.bones.forEach(([a, b], i) => {
+          if (owner !== null && cam.bone_actor[i] !== owner) return;
+          ctx.moveTo(a[0], a[1]); ctx.lineTo(b[0], b[1]);
+          bonesByColour[colour] = (bonesByColour[colour] || 0) + 1;
+        });
+      });
+    }
+    view.canvas.dataset.bones = JSON.stringify(bonesByColour);  // bones drawn, by colour
     ctx.fillStyle = CAMERA_COLORS.joint;
     for (const [, x, y] of cam.joints) ctx.fillRect(x - r / 3, y - r / 3, (2 * r) / 3, (2 * r) / 3);
     for (let k = 0; k < 3; k++) {
