@@ -281,7 +281,7 @@ def label(trial: Path, models: Path | None, mocap: Path | None, actors: tuple, o
         console.print(f"left out {outputs_text(outputs)} model outputs the trial stores as points (not markers)")
     if owners.other_people:
         console.print(f"[yellow]warning: the trial names further persons ({', '.join(owners.other_people)}): "
-                      f"their markers were fed to {actor}'s skeleton too (one actor per label run)", soft_wrap=True)
+                      f"their markers were fed to {actor}'s skeleton too (give each person's models and .mocap as --actor NAME=models.toml,actor.mocap to fit them all)", soft_wrap=True)
     if props and out.suffix.lower() in (".bvh", ".raw"):
         console.print(f"the props are not in {out.name} (a skeleton format): write .c3d, .trc or .csm to have them")
     if out.suffix.lower() == ".bvh":

@@ -96,7 +96,9 @@ class Scene3D {
     this.jointParents = hello.joint_parents;
     const sphere = new THREE.SphereBufferGeometry(28, 12, 8);
     const several = (hello.actors || []).length > 1;
-    this.actors = (hello.actors || []).map(({ name, colour }) => {
+    // A session without an actor keeps one (hidden) skeleton, as before there were several.
+    const actors = (hello.actors || []).length ? hello.actors : [{ name: "", colour: "#ffe14f" }];
+    this.actors = actors.map(({ name, colour }) => {
       const joints = {};
       for (const joint of this.jointNames) {
         const mesh = new THREE.Mesh(sphere, new THREE.MeshLambertMaterial({ color: new THREE.Color(colour) }));
