@@ -281,7 +281,8 @@ def label(trial: Path, models: Path | None, mocap: Path | None, actors: tuple, o
         console.print(f"left out {outputs_text(outputs)} model outputs the trial stores as points (not markers)")
     if owners.other_people:
         console.print(f"[yellow]warning: the trial names further persons ({', '.join(owners.other_people)}): "
-                      f"their markers were fed to {actor}'s skeleton too (give each person's models and .mocap as --actor NAME=models.toml,actor.mocap to fit them all)", soft_wrap=True)
+                      f"their markers were fed to {actor}'s skeleton too (fit every person with --actor "
+                      "NAME=models.toml,actor.mocap for each)", soft_wrap=True)
     if props and out.suffix.lower() in (".bvh", ".raw"):
         console.print(f"the props are not in {out.name} (a skeleton format): write .c3d, .trc or .csm to have them")
     if out.suffix.lower() == ".bvh":
@@ -293,14 +294,15 @@ def label(trial: Path, models: Path | None, mocap: Path | None, actors: tuple, o
     tally.report(min_complete_pct, f"{out} is written and kept", poses)
 
 
-def label_actors(trial: Path, reader, actors: tuple, out: Path, overwrite: bool, min_complete_pct: float | None) -> None:
+def label_actors(trial: Path, reader, actors: tuple, out: Path, overwrite: bool,
+                 min_complete_pct: float | None) -> None:
     """``label --actor ...``: several actors in one trial (a MultiActorFitter over its frames)."""
     for name, models, mocap in actors:
         for path, what in ((models, "models"), (mocap, ".mocap")):
             if not path.is_file():
                 raise click.ClickException(f"--actor {name}: its {what} {path} does not exist")
-    outputs_written = [actor_output(out, name) for name, _, _ in actors] if out.suffix.lower() in (".bvh", ".raw") else [out]
-    for path in outputs_written:
+    per_actor = out.suffix.lower() in (".bvh", ".raw")
+    for path in ([actor_output(out, name) for name, _, _ in actors] if per_actor else [out]):
         check_output_writable(path, overwrite)
     loaded = {name: (list(_core.load_models(models)), _core.MocapConfig.load(mocap)) for name, models, mocap in actors}
     fitter = _core.MultiActorFitter(actors=loaded)
@@ -349,8 +351,9 @@ def label_actors(trial: Path, reader, actors: tuple, out: Path, overwrite: bool,
         console.print(f"the props are not in {out.name} (a skeleton format): write .c3d, .trc or .csm to have them")
     if out.suffix.lower() == ".bvh":
         console.print(BVH_IMPORT_HINT)
-    poses = ({path.name: distinct_poses(fit["joints_mm"], fit["rotations"]) for path, fit in zip(written, fits.values())}
-             if out.suffix.lower() == ".bvh" else None)
+    poses = None
+    if out.suffix.lower() == ".bvh":
+        poses = {path.name: distinct_poses(fit["joints_mm"], fit["rotations"]) for path, fit in zip(written, fits.values())}
     kept = ", ".join(str(p) for p in written)
     if interrupted:
         tally.report(bvh_poses=poses)

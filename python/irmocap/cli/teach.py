@@ -231,7 +231,8 @@ def teach_subjects(source: Path, trial, people: list[str], marker_set_name: str,
         for path in (models_path, mocap_path):
             if path.exists() and not overwrite:
                 raise click.ClickException(f"{path} exists: choose another name or pass --overwrite")
-    taught_of, summary = {}, table(f"{source.name}: {len(subjects)} subjects", ["Subject", "frame", "marker set", "models"])
+    taught_of = {}
+    summary = table(f"{source.name}: {len(subjects)} subjects", ["Subject", "frame", "marker set", "models"])
     for name, _, _ in subjects:
         own = subject_trial(trial, name)
         marker_set = _core.MarkerSet.choose(marker_set_name, own.labels)
@@ -263,5 +264,5 @@ def teach_subjects(source: Path, trial, people: list[str], marker_set_name: str,
     if untaught:
         console.print(f"not taught: {', '.join(untaught)} (no --actor for them)")
     arguments = " ".join(f"--actor {name}={models},{mocap}" for name, models, mocap in subjects)
-    console.print(f"wrote {', '.join(f'{m} and {c}' for _, m, c in subjects)}; label or replay them with\n  {arguments}",
-                  soft_wrap=True)
+    written = ", ".join(f"{models} and {mocap}" for _, models, mocap in subjects)
+    console.print(f"wrote {written}; label or replay them with\n  {arguments}", soft_wrap=True)
