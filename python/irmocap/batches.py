@@ -111,6 +111,9 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
     if actors and mocap is not None:
         raise ValueError("give either --actor (each actor's models and .mocap) or --models/--mocap, not both "
                          "(--models beside --actor names the props)")
+    if actors and command == "label" and models is not None:
+        raise ValueError("give either --actor (each actor's models and .mocap) or --models and --mocap, not both "
+                         "(label reads a trial's props from its labels)")
     props = models if actors else None  # models beside actors: the props
     if actors and command == "export" and any(f not in (".bvh", ".c3d") for f in formats):
         raise ValueError("with --actor, export writes BVH (one file per actor) and C3D only so far: give --format "

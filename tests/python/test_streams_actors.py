@@ -20,7 +20,8 @@ from irmocap import simulate
 from irmocap.lsl import loopback_config
 from irmocap.cli import main
 from net_helpers import run_in_network_namespace
-from test_multi_actor_session import APART_MM, FPS, models_of_b, shift_back_of_b
+from duet_scene import models_of_b, shift_back_of_b
+from test_multi_actor_session import APART_MM, FPS
 
 FRAMES = 40
 ROOT = irmocap.JOINT_NAMES.index("humanoidroot")  # the root bone (NatNet) and Hips (VMC)
