@@ -288,8 +288,10 @@ def test_label_two_real_subjects_as_each_alone(two_subjects, tmp_path):
         assert alone.exit_code == 0, alone.output
         own = np.asarray(irmocap.read_c3d(tmp_path / f"{name}.c3d")["positions_mm"])
         errors = np.linalg.norm(both[:, 20 * k:20 * k + 20] - own, axis=2)
-        assert np.nanmedian(errors) < 1.0, f"{name}: {np.nanmedian(errors):.1f} mm from its own labelling"
-        assert np.mean(errors < 20.0) >= 0.9, f"{name}: {np.mean(errors < 20.0):.2f} of the joints as alone"
+        # The same skeleton as alone, frame by frame (the other subject's pelvis, 3 m away, fitted
+        # Anna's pelvis model better than her own markers in the first frames: her root went 5 m off).
+        assert np.isfinite(errors).mean() > 0.9, f"{name}: fitted in too few frames"
+        assert np.nanmax(errors) < 1e-3, f"{name}: {np.nanmax(errors):.1f} mm from its own labelling"
         fitted = float(next(line for line in result.output.splitlines() if f"skeleton {name} fitted" in line)
                        .split()[-2])
         assert fitted >= 95.0, result.output

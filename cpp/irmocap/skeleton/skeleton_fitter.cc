@@ -51,6 +51,7 @@ SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig confi
       queue_(config_.history_depth) {
   if (auto problem = config_.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
   ResolveRoles();
+  SetTorsoReach();
   matches_.reserve(recognizer_.models().size());
   free_points_.reserve(256);
   for (auto& c : chains_) c.reserve(256);
@@ -131,6 +132,16 @@ void SkeletonFitter::ResolveRoles() {
   hip_markers_ = fitting::HipMarkers(models[static_cast<size_t>(pelvis_index_)], config_);
 }
 
+void SkeletonFitter::SetTorsoReach() {
+  // An actor's pelvis lies within a trunk's length of its chest, and a trunk is shorter than a leg
+  // (a child's too): another actor's pelvis or a ghost quad metres away is not this one's.
+  recognizer_.ClearReach();
+  if (!config_.TwoTorsoModels()) return;
+  const double leg_mm = std::max(config_.left.hip_knee_mm + config_.left.knee_ankle_mm,
+                                 config_.right.hip_knee_mm + config_.right.knee_ankle_mm);
+  recognizer_.SetReach(static_cast<size_t>(pelvis_index_), static_cast<size_t>(chest_index_), leg_mm);
+}
+
 void SkeletonFitter::SetConfig(MocapConfig config) {
   if (auto problem = config.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
   // What can fail comes first (the new queue's allocation, the roles); then everything is taken
@@ -151,6 +162,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
   }
   if (queue) queue_ = std::move(*queue);
   if (recognizer) recognizer_ = std::move(*recognizer);
+  SetTorsoReach();
   ResetLegRanges();
 }
 

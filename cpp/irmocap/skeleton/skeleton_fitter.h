@@ -145,6 +145,8 @@ class SkeletonFitter {
   std::array<JointMemory, kNumJoints> memory_{};
   // Whether the head model's pose (if any) lies where a head can be on the chest found with it.
   bool HeadOnTheTorso(std::span<const ModelMatch> matches) const;
+  // The recognizer's reach of the pelvis from the chest (ModelRecognizer::SetReach), from the config.
+  void SetTorsoReach();
   // Each leg segment's marker distance as measured while its marker was followed: [side][hip-knee,
   // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and grows with
   // every length measured on a marker the history followed (and fades back towards the taught

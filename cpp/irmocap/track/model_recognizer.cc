@@ -72,6 +72,9 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   std::stable_sort(search_order_.begin(), search_order_.end(), [&](size_t a, size_t b) {
     return models_[a].markers_mm.size() > models_[b].markers_mm.size();
   });
+  search_rank_.resize(models_.size());
+  for (size_t r = 0; r < search_order_.size(); ++r) search_rank_[search_order_[r]] = r;
+  reach_.assign(models_.size(), Reach{});
 }
 
 void ModelRecognizer::ResetTrack(size_t model_index) {
@@ -93,6 +96,15 @@ void ModelRecognizer::ForgetTrack(size_t model_index) {
   IRMOCAP_THROW_CHECK(model_index < tracks_.size()) << "ForgetTrack: no model " << model_index;
   ResetTrack(model_index);
 }
+
+void ModelRecognizer::SetReach(size_t model_index, size_t anchor_index, double reach_mm) {
+  IRMOCAP_THROW_CHECK(model_index < models_.size() && anchor_index < models_.size() && model_index != anchor_index)
+      << "SetReach: models " << model_index << " and " << anchor_index << " of " << models_.size();
+  IRMOCAP_THROW_CHECK(reach_mm > 0.0) << "SetReach: reach_mm must be > 0 (got " << reach_mm << ")";
+  reach_[model_index] = Reach{static_cast<int>(anchor_index), reach_mm};
+}
+
+void ModelRecognizer::ClearReach() { reach_.assign(models_.size(), Reach{}); }
 
 void ModelRecognizer::ResetTracking() {
   for (size_t m = 0; m < tracks_.size(); ++m) ResetTrack(m);
@@ -418,6 +430,16 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // the track puts another of the model's markers has slid along a row of them (a chest with
     // T10, CLAV and STRN hidden fitted C7 to T2's point and T10 to T12's, one vertebra down, at
     // 6 mm rms against the true pose's 16): not this model's markers.
+    // The model's anchor (SetReach), found earlier in this frame: no pose beyond its reach.
+    const Reach& reach = reach_[model_index];
+    const ModelMatch* anchor = nullptr;
+    if (reach.anchor >= 0 && search_rank_[static_cast<size_t>(reach.anchor)] < search_rank_[model_index] &&
+        (*matches)[static_cast<size_t>(reach.anchor)].found)
+      anchor = &(*matches)[static_cast<size_t>(reach.anchor)];
+    auto beyond_reach = [&](const Hypothesis& x) {
+      return anchor != nullptr &&
+             glm::length(x.world_from_model.translation - anchor->world_from_model.translation) > reach.reach_mm;
+    };
     const bool identity_known = tracking && track.frames_since == 0 && track.has_seen_local;
     bool slid = false;  // the full search found a pose that slid (contradicts_track)
     auto contradicts_track = [&] {
@@ -440,7 +462,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction,
       // and three points must keep the seen layout's shape (two of them and the prediction pose it below).
       if (Evaluate(model, points, &h, options_.track_radius_mm, 3, &tracked_layout, track.loose_local) &&
-          near_prediction(h.world_from_model) && !bent(h)) {
+          near_prediction(h.world_from_model) && !bent(h) && !beyond_reach(h)) {
         best = h;
         best_assignment_ = assignment_;
         // Every marker: the pose from the taught layout. A marker the skin has carried beyond
@@ -570,7 +592,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                     continue;
                   // Two of the model's markers are where it was: a few points elsewhere are not it.
                   if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
-                  if (bent(h)) continue;
+                  if (bent(h) || beyond_reach(h)) continue;
                   if (contradicts_track()) {
                     slid = true;
                     continue;

@@ -58,6 +58,12 @@ class ModelRecognizer {
   void ForgetTrack(size_t model_index);
   // How often the prediction alone found a model (the full search was skipped), for statistics.
   uint64_t tracked_hits() const { return tracked_hits_; }
+  // Model `model_index` belongs with model `anchor_index` (a pelvis with its actor's chest): when
+  // the anchor is found earlier in the same frame (models are searched largest first), the full
+  // search takes no pose of the model farther than `reach_mm` from the anchor's (origin to origin).
+  // Another actor's pelvis 3 m away fitted an adult's pelvis model better than her own markers did.
+  void SetReach(size_t model_index, size_t anchor_index, double reach_mm);
+  void ClearReach();  // every model searched anywhere again
 
  private:
   struct Hypothesis {
@@ -138,6 +144,12 @@ class ModelRecognizer {
   uint64_t tracked_hits_ = 0;
   std::vector<std::vector<double>> model_distances_;  // per model, i * n + j
   std::vector<size_t> search_order_;                  // largest model first
+  struct Reach {
+    int anchor = -1;  // none
+    double reach_mm = 0.0;
+  };
+  std::vector<Reach> reach_;  // per model (SetReach)
+  std::vector<size_t> search_rank_;  // per model: its place in search_order_
   // Scratch, reused.
   std::vector<uint8_t> used_;  // per point: taken by a model this frame
   static constexpr int32_t kNoOwner = -1, kSeveralOwners = -2;

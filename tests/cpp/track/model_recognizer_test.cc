@@ -563,6 +563,34 @@ TEST(ModelRecognizerTracking, ALooseMarkerStaysMatchedWhenTheModelsFrameShifts) 
   }
 }
 
+// An actor's pelvis lies within its chest's reach: a copy of its shape 3 m away (another actor's
+// pelvis markers), found before its own skin-shifted markers, is not taken for it.
+TEST(ModelRecognizer, AModelIsNotTakenBeyondItsAnchorsReach) {
+  RigidModel chest{"chest", {{0, 400, 0}, {-130, 440, 5}, {120, 455, 10}, {-60, 560, 20}, {50, 540, 60}}, 5.0, -1};
+  const RigidModel pelvis = Pelvis();
+  const Vec3d at(0, 0, 1000), far(3000, 0, 0);
+  std::vector<Vec3d> points;
+  for (const Vec3d& m : chest.markers_mm) points.push_back(m + at);
+  for (const Vec3d& m : pelvis.markers_mm) points.push_back(m + at + far);  // the exact shape, far away
+  const Vec3d skin[4] = {{2, 0, 1}, {-1, 2, 0}, {0, -2, 2}, {1, 1, -2}};  // its own markers, a few mm off
+  for (size_t m = 0; m < 4; ++m) points.push_back(pelvis.markers_mm[m] + at + skin[m]);
+  std::vector<ModelMatch> matches;
+  {
+    ModelRecognizer anywhere({chest, pelvis});
+    anywhere.Recognize(points, &matches);
+    ASSERT_TRUE(matches[1].found);
+    EXPECT_GT(matches[1].world_from_model.translation.x, 2000.0) << "the premise: the far copy fits better";
+  }
+  ModelRecognizer within({chest, pelvis});
+  within.SetReach(1, 0, 800.0);
+  within.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found && matches[1].found);
+  EXPECT_LT(glm::length(matches[1].world_from_model.translation - at), 10.0);
+  for (size_t m = 0; m < 4; ++m) EXPECT_EQ(matches[1].point_of_marker[m], static_cast<int32_t>(9 + m));
+  EXPECT_THROW(within.SetReach(1, 1, 800.0), std::invalid_argument);
+  EXPECT_THROW(within.SetReach(1, 0, 0.0), std::invalid_argument);
+}
+
 // A three-marker model has no fourth marker to confirm a pose far from its track: while the
 // track is fresh it coasts instead of taking a stray triangle of its shape.
 TEST(ModelRecognizerThreeMarkers, WhileTheTrackIsFreshAFarTriangleIsNotTaken) {
