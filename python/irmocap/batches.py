@@ -86,8 +86,8 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
                actors: Sequence[tuple[str, str | Path, str | Path]] = ()) -> list[TakePlan]:
     """Every take's task, with absolute paths (a worker's folder is not ours). `actors` (replay,
     export, label): several actors, (name, models, mocap) each, instead of models + mocap (`models`
-    beside them: the props); export then writes BVH (TAKE_NAME.bvh per actor) and C3D (every actor),
-    label a BVH or RAW per actor and a C3D, TRC or CSM with every actor's joints. Raises ValueError for
+    beside them: the props); export and label then write a BVH or RAW per actor (TAKE_NAME.bvh) and a
+    C3D, TRC or CSM with every actor's joints. Raises ValueError for
     arguments that cannot work (no takes, two takes of one name, a format the command does not
     write) and FileExistsError when outputs exist without `overwrite`, before any work starts."""
     if command not in BATCH_COMMANDS:
@@ -115,9 +115,6 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         raise ValueError("give either --actor (each actor's models and .mocap) or --models and --mocap, not both "
                          "(label reads a trial's props from its labels)")
     props = models if actors else None  # models beside actors: the props
-    if actors and command == "export" and any(f not in (".bvh", ".c3d") for f in formats):
-        raise ValueError("with --actor, export writes BVH (one file per actor) and C3D only so far: give --format "
-                         "bvh or c3d")
     if actors:  # the checks below ask for an actor: the first stands for them
         models, mocap = actors[0][1], actors[0][2]
     if mocap is not None and models is None:
@@ -153,8 +150,8 @@ def plan_batch(command: str, takes: Iterable[str | Path], out: str | Path, *, mo
         arguments = [command, str(take), *shared]
         for path in outputs:
             arguments += ["--out", str(path)]
-        if actors:  # X_NAME.bvh per actor for --out X.bvh (label: .raw too); the other files hold every actor
-            per_actor = (".bvh", ".raw") if command == "label" else (".bvh",)
+        if actors:  # X_NAME.bvh (.raw) per actor for --out X.bvh; the other files hold every actor
+            per_actor = (".bvh", ".raw")
             outputs = [p for path in outputs for p in ([path.with_name(f"{path.stem}_{actor}{path.suffix}")
                                                           for actor, _, _ in actors] if path.suffix in per_actor else [path])]
         plans.append(TakePlan(take, name, arguments, outputs, out / f"{name}.{command}.txt"))

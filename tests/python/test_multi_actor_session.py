@@ -134,8 +134,6 @@ def test_cli_actor_errors(duet) -> None:
     both = run("replay", folder / "rec", *actor_args(folder), "--models", folder / "a.toml", "--mocap",
                folder / "a.mocap")
     assert both.exit_code == 2 and "not both" in both.output
-    trc = run("export", folder / "rec", *actor_args(folder), "--out", folder / "duet.trc")
-    assert trc.exit_code == 2 and "BVH (one file per actor)" in trc.output
 
 
 def world_from_bvh(p):
@@ -174,8 +172,8 @@ def test_batch_plans_every_actor_and_refuses_what_cannot_work(duet, tmp_path) ->
     assert plan.arguments[plan.arguments.index("--actor") + 1] == f"a={folder / 'a.toml'},{folder / 'a.mocap'}"
     assert plan.arguments.count("--actor") == 2 and "--models" not in plan.arguments
     assert [p.name for p in plan.outputs] == ["rec_a.bvh", "rec_b.bvh"]
-    with pytest.raises(ValueError, match="BVH"):
-        plan_batch("export", [folder / "rec"], tmp_path, formats=["trc"], actors=actors)
+    (trc,) = plan_batch("export", [folder / "rec"], tmp_path, formats=["trc", "raw"], actors=actors)
+    assert [p.name for p in trc.outputs] == ["rec.trc", "rec_a.raw", "rec_b.raw"]
     (labelled,) = plan_batch("label", [folder / "rec.c3d"], tmp_path, formats=["bvh"], actors=actors)
     assert labelled.arguments.count("--actor") == 2 and [p.name for p in labelled.outputs] == ["rec_a.bvh", "rec_b.bvh"]
     (labelled,) = plan_batch("label", [folder / "rec.c3d"], tmp_path, formats=["c3d"], actors=actors)
@@ -229,3 +227,26 @@ def test_cli_export_c3d_names_every_actors_markers_and_joints_for_ezc3d(duet, tm
         errors = np.linalg.norm(points[5:, joint] - truth[name][5:, irmocap.JOINT_NAMES.index("l_knee")], axis=1)
         assert np.nanmedian(errors) < 5.0, f"{name}: {np.nanmedian(errors):.1f} mm"
     assert sum(label.endswith(":l_knee") for label in labels) == 2 and "l_knee" not in labels
+
+
+def test_cli_export_trc_csm_hold_every_actor_and_raw_one_each(duet, tmp_path) -> None:
+    """TRC and CSM name every actor's joints "NAME:joint" (read back with the readers); RAW holds one
+    skeleton, so --out X.raw is written once per actor."""
+    folder, truth = duet
+    outs = [tmp_path / "duet.trc", tmp_path / "duet.csm", tmp_path / "duet.raw"]
+    result = run("export", folder / "rec", *actor_args(folder), *[a for o in outs for a in ("--out", o)])
+    assert result.exit_code == 0, result.output
+    knee = irmocap.JOINT_NAMES.index("l_knee")
+    for read in (irmocap.read_trc(tmp_path / "duet.trc"), irmocap.read_csm(tmp_path / "duet.csm")):
+        labels = list(read["labels"])
+        assert labels == [f"{name}:{joint}" for name in ("a", "b") for joint in irmocap.JOINT_NAMES], labels[:3]
+        points = np.asarray(read["positions_mm"])
+        assert points.shape[0] == FRAMES
+        for name in ("a", "b"):
+            errors = np.linalg.norm(points[5:, labels.index(f"{name}:l_knee")] - truth[name][5:, knee], axis=1)
+            assert np.nanmedian(errors) < 5.0, f"{name}: {np.nanmedian(errors):.1f} mm"
+    assert not (tmp_path / "duet.raw").exists()
+    for name in ("a", "b"):
+        joints = np.asarray(irmocap.read_raw(tmp_path / f"duet_{name}.raw"))  # (records, 20, 3) mm
+        errors = np.linalg.norm(joints[5:, knee] - truth[name][5:, knee], axis=1)
+        assert len(joints) == FRAMES and np.nanmedian(errors) < 5.0, f"{name}: {np.nanmedian(errors):.1f} mm"

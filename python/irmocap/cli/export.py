@@ -55,9 +55,9 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     Skeleton outputs (TRC, CSM, BVH, RAW) need --models and --mocap; C3D needs --models (its model
     markers carry residuals and camera masks; joints are added with --mocap).
 
-    With --actor (repeated, several actors) each --out X.bvh is written once per actor, as
-    X_NAME.bvh with that actor's skeleton, and a C3D holds every actor (markers "NAME:model:marker",
-    joints "NAME:joint"); TRC, CSM and RAW hold one actor and are refused.
+    With --actor (repeated, several actors) each --out X.bvh or X.raw is written once per actor, as
+    X_NAME.bvh (X_NAME.raw) with that actor's skeleton, and a C3D, TRC or CSM holds every actor
+    (joints "NAME:joint" as Vicon names a subject's; a C3D's markers "NAME:model:marker").
 
     The summary says how often each model was found and the skeleton fitted and complete, and
     warns when that is low (another actor's models, markers the cameras do not see). Frames
@@ -77,19 +77,16 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         if out.suffix.lower() not in FORMATS:
             raise click.BadParameter(f"{out}: unknown format '{out.suffix}'; use one of {', '.join(FORMATS)}",
                                      param_hint="--out")
-        if actors and out.suffix.lower() not in (".bvh", ".c3d"):
-            raise click.UsageError(f"{out}: with --actor, export writes BVH (one file per actor) and C3D only so "
-                                   "far; write the other formats per actor with --models and --mocap")
         if out.suffix.lower() != ".c3d" and mocap is None and not actors:
             raise click.UsageError(f"{out} holds the skeleton: give --models and --mocap")
         if out.suffix.lower() == ".c3d" and models is None and not actors:
             raise click.UsageError(f"{out}: C3D export needs --models (the labelled markers come from the models)")
     require_skeleton_for_min_complete(min_complete_pct, mocap or (actors[0][2] if actors else None))
     actor_of: dict[Path, str | None] = {out: None for out in outputs}
-    if actors:  # X.bvh -> X_NAME.bvh per actor; a C3D holds every actor
+    if actors:  # X.bvh -> X_NAME.bvh (and RAW) per actor; a C3D, TRC or CSM holds every actor
         actor_of = {}
         for out in outputs:
-            if out.suffix.lower() == ".bvh":
+            if out.suffix.lower() in (".bvh", ".raw"):
                 actor_of.update({out.with_name(f"{out.stem}_{name}{out.suffix}"): name for name, _, _ in actors})
             else:
                 actor_of[out] = None
@@ -102,12 +99,20 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     with open_session(session, models, mocap, rig, actors) as s:
         frames = s.frame_count or 0
         modules, finishers, bvh, raw = [], [], [], None
+        collected: list[BvhCollector] = []  # the actors' joints for a TRC, CSM or RAW
         for out in outputs:
             kind = out.suffix.lower()
             if kind == ".c3d":
                 module = _core.C3dExport(out, rate_hz=fps, overwrite=overwrite)
                 modules.append(module)
                 finishers.append((out, module.finish, lambda m=module: m.status["frames"]))
+            elif kind in (".trc", ".csm", ".raw") and actors:
+                # Every actor's joints (TRC, CSM) or one actor's (RAW), written at the end.
+                names = [actor_of[out]] if kind == ".raw" else [name for name, _, _ in actors]
+                collectors = [BvhCollector(name) for name in names]
+                collected.extend(collectors)
+                finishers.append((out, lambda o=out, n=names, c=collectors: _write_actors(o, n, c, fps, overwrite),
+                                  lambda c=collectors: len(c[0].joints)))
             elif kind in (".trc", ".csm"):
                 module = _core.TrajectoryExport(out, kind[1:], rate_hz=fps, overwrite=overwrite)
                 modules.append(module)
@@ -137,6 +142,8 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
                 for fc in s:
                     for _, collector in bvh:
                         collector.add(fc)
+                    for collector in collected:
+                        collector.add(fc)
                     tally.add_frame(fc)
                     done += 1
                     progress.update(task, completed=done, rate=rate_text(done, started))
@@ -145,8 +152,8 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
     summary = table(f"export of {session} ({done} frames)", ["File", "format", "frames"])
     written = []
     for out, finish, frames_written in finishers:
-        if out.suffix.lower() == ".bvh" and done == 0:
-            summary.add_row(str(out), "BVH", "not written (no frames)")
+        if (out.suffix.lower() == ".bvh" or (actors and out.suffix.lower() != ".c3d")) and done == 0:
+            summary.add_row(str(out), FORMATS[out.suffix.lower()].split(" ")[0], "not written (no frames)")
             continue
         finish()
         written.append(f"{out.name} written with {frames_text(frames_written())}")
@@ -165,6 +172,17 @@ def export(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         exit_interrupted(f"after {done} of {frames} frames: {kept}" if frames else f"after {done} frames: {kept}")
     tally.report(min_complete_pct, ("the files are written and kept: " + ", ".join(str(o) for o, *_ in finishers)),
                  poses)
+
+
+def _write_actors(out: Path, names: list[str], collectors: list[BvhCollector], fps: float, overwrite: bool) -> None:
+    """A TRC or CSM of every actor's joints ("NAME:joint"), or one actor's RAW."""
+    if out.suffix.lower() == ".raw":
+        _core.write_raw(out, np.stack(collectors[0].joints), fps, overwrite=overwrite)
+        return
+    labels = [f"{name}:{joint}" for name in names for joint in _core.JOINT_NAMES]
+    points = np.concatenate([np.stack(c.joints) for c in collectors], axis=1)
+    writer = _core.write_trc if out.suffix.lower() == ".trc" else _core.write_csm
+    writer(out, labels, points, fps, overwrite=overwrite)
 
 
 def _finish_raw(capture) -> None:
