@@ -1,6 +1,8 @@
 #include "irmocap/skeleton/multi_actor_fitter.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <stdexcept>
 
 #include "irmocap/track/model_teaching.h"
@@ -85,19 +87,100 @@ void MultiActorFitter::Take(size_t actor, int32_t point) {
   if (point >= 0) owner_[static_cast<size_t>(point)] = static_cast<int32_t>(actor);
 }
 
-void MultiActorFitter::Reserve(std::span<const Vec3d> points) {
-  reserved_.assign(points.size(), -1);
-  for (size_t i = 0; i < points.size(); ++i) {
-    double best_mm2 = kReserveRadiusMm * kReserveRadiusMm;
-    for (size_t t = 0; t < last_taken_.size(); ++t) {
-      const Vec3d d = points[i] - last_taken_[t];
-      const double d2 = glm::dot(d, d);
-      if (d2 < best_mm2) {
-        best_mm2 = d2;
-        reserved_[i] = last_taken_owner_[t];
-      }
+void MultiActorFitter::PredictBodies(bool consecutive) {
+  const size_t actors = fitters_.size();
+  whole_cloud_.assign(actors, 1);
+  reaches_.clear();
+  if (!consecutive) return;
+  constexpr Joint kShoulders[2] = {Joint::kLShoulder, Joint::kRShoulder}, kHips[2] = {Joint::kLHip, Joint::kRHip};
+  constexpr Joint kArms[2][2] = {{Joint::kLElbow, Joint::kLWrist}, {Joint::kRElbow, Joint::kRWrist}};
+  constexpr Joint kLegs[2][3] = {{Joint::kLKnee, Joint::kLAnkle, Joint::kLMetatarsal},
+                                 {Joint::kRKnee, Joint::kRAnkle, Joint::kRMetatarsal}};
+  for (size_t a = 0; a < actors; ++a) {
+    const SkeletonFit& fit = fits_[a];
+    if (fit.status != FitStatus::kFitted) continue;
+    bool posed = true;
+    for (const ModelMatch& match : matches_[a]) posed &= match.HasPose();
+    if (!posed) continue;  // a model's markers could be anywhere near the body: every point
+    whole_cloud_[a] = 0;
+    auto followed = [&](Joint j) {
+      const auto index = static_cast<size_t>(j);
+      return fit.point_of_joint[index] >= 0 || fit.predicted[index];
+    };
+    const MocapConfig& config = fitters_[a].config();
+    for (size_t side = 0; side < 2; ++side) {
+      const LimbDistances& d = side == 0 ? config.left : config.right;
+      // A limb's reach: its segments, a quarter longer (skin markers, learned leg ranges), 200 mm
+      // for a hip joint centre off the hip marker, and a frame's motion.
+      auto add_reach = [&](Joint from, double segments_mm) {
+        const auto centre = fit.skeleton.Get(from);
+        if (!centre) {
+          whole_cloud_[a] = 1;
+          return;
+        }
+        const double r = 1.25 * segments_mm + 200.0 + kNearBodyMm;
+        reaches_.push_back(Reach{*centre, r * r, a});
+      };
+      if (!followed(kArms[side][0]) || !followed(kArms[side][1]))
+        add_reach(kShoulders[side], d.shoulder_elbow_mm + d.elbow_wrist_mm + d.wrist_band_mm);
+      if (!followed(kLegs[side][0]) || !followed(kLegs[side][1]) || !followed(kLegs[side][2]))
+        add_reach(kHips[side], d.hip_knee_mm + d.knee_ankle_mm + d.ankle_foot_mm);
     }
   }
+}
+
+namespace {
+// The bucket of the cell of side `cell_mm` at integer coordinates (x, y, z), among `buckets` (a
+// power of two).
+size_t CellBucket(int64_t x, int64_t y, int64_t z, size_t buckets) {
+  const uint64_t h = static_cast<uint64_t>(x) * 73856093ULL ^ static_cast<uint64_t>(y) * 19349663ULL ^
+                     static_cast<uint64_t>(z) * 83492791ULL;
+  return static_cast<size_t>((h ^ (h >> 29)) & (buckets - 1));
+}
+std::array<int64_t, 3> CellOf(const Vec3d& p, double cell_mm) {
+  return {static_cast<int64_t>(std::floor(p.x / cell_mm)), static_cast<int64_t>(std::floor(p.y / cell_mm)),
+          static_cast<int64_t>(std::floor(p.z / cell_mm))};
+}
+}  // namespace
+
+void MultiActorFitter::Reserve(std::span<const Vec3d> points) {
+  const size_t actors = fitters_.size();
+  reserved_.assign(points.size(), -1);
+  near_body_.assign(points.size() * actors, 0);
+  if (last_taken_.empty()) return;
+  // The nearest last-frame marker within kReserveRadiusMm (ties: the first, as a scan in order).
+  last_taken_grid_.Build(last_taken_, 2.0 * kReserveRadiusMm);
+  for (size_t i = 0; i < points.size(); ++i) {
+    double best_mm2 = kReserveRadiusMm * kReserveRadiusMm;
+    int32_t best = -1;
+    last_taken_grid_.ForEachNear(points[i], kReserveRadiusMm, [&](int32_t t, double d2) {
+      if (d2 < best_mm2 || (d2 == best_mm2 && best >= 0 && t < best)) {
+        best_mm2 = d2;
+        best = t;
+      }
+    });
+    if (best >= 0) reserved_[i] = last_taken_owner_[static_cast<size_t>(best)];
+  }
+  // Near each body: the cells around its last markers.
+  body_cells_.assign(kBodyCells * actors, 0);
+  for (size_t t = 0; t < last_taken_.size(); ++t) {
+    const auto c = CellOf(last_taken_[t], kNearBodyMm);
+    const auto actor = static_cast<size_t>(last_taken_owner_[t]);
+    for (int64_t dx = -1; dx <= 1; ++dx)
+      for (int64_t dy = -1; dy <= 1; ++dy)
+        for (int64_t dz = -1; dz <= 1; ++dz)
+          body_cells_[CellBucket(c[0] + dx, c[1] + dy, c[2] + dz, kBodyCells) * actors + actor] = 1;
+  }
+  for (size_t i = 0; i < points.size(); ++i) {
+    const auto c = CellOf(points[i], kNearBodyMm);
+    const uint8_t* cell = &body_cells_[CellBucket(c[0], c[1], c[2], kBodyCells) * actors];
+    std::copy(cell, cell + actors, &near_body_[i * actors]);
+  }
+  for (const Reach& reach : reaches_)
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Vec3d d = points[i] - reach.centre_mm;
+      if (glm::dot(d, d) <= reach.radius2_mm2) near_body_[i * actors + reach.actor] = 1;
+    }
 }
 
 void MultiActorFitter::RememberTaken(std::span<const Vec3d> points) {
@@ -125,19 +208,24 @@ void MultiActorFitter::RememberTaken(std::span<const Vec3d> points) {
 }
 
 void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
-  if (frame_index <= last_frame_ || frame_index > last_frame_ + 1) {
+  const bool consecutive = frame_index > last_frame_ && frame_index <= last_frame_ + 1;
+  if (!consecutive) {
     last_taken_.clear();  // not the next frame: the last frame's points say nothing about this one
     last_taken_owner_.clear();
   }
   last_frame_ = frame_index;
   ChooseOrder();
   owner_.assign(points.size(), -1);
+  PredictBodies(consecutive && !last_taken_.empty());
   Reserve(points);
+  const size_t actors = fitters_.size();
   for (const size_t actor : order_) {
     offered_.clear();
     point_of_offered_.clear();
+    const bool whole = whole_cloud_[actor] != 0;
     for (size_t i = 0; i < points.size(); ++i) {
       if (owner_[i] >= 0 || (reserved_[i] >= 0 && reserved_[i] != static_cast<int32_t>(actor))) continue;
+      if (!whole && !near_body_[i * actors + actor]) continue;  // far from where the actor was
       offered_.push_back(points[i]);
       point_of_offered_.push_back(static_cast<int32_t>(i));
     }

@@ -14,12 +14,20 @@
 // pass each other, the actor fitted first would otherwise take the other's knee while its own is
 // hidden, and both would keep the swapped markers from then on.
 //
+// Per-actor prediction (issue 20, item 5): an actor fitted in the last frame, every one of its
+// models posed, is offered only the points near its last-frame markers (taken, or hidden where its
+// fit put them: every point within kNearBodyMm of one, some up to about three times as far), so that its recognition and limb search cost what its own
+// body's points do, not the whole cloud's. A limb with a joint neither seen nor predicted in the
+// last frame widens this by a ball of the limb's reach around its shoulder or hip. Any other actor
+// (new, lost, a model unposed) is offered every point, as before.
+//
 // Not thread-safe; one per stream. No allocation per frame after warm-up.
 #include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "irmocap/geometry/cloud_grid.h"
 #include "irmocap/skeleton/mocap_config.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/track/model_recognizer.h"
@@ -66,8 +74,13 @@ class MultiActorFitter {
  private:
   // A frame's marker motion at 100 frames/s (a foot in swing: up to 5 m/s).
   static constexpr double kReserveRadiusMm = 50.0;
+  // A marker's motion over one frame and then some (a foot in swing at 5 m/s moves 170 mm at 30
+  // frames/s): a point farther than this from all of an actor's last markers is not one of them.
+  static constexpr double kNearBodyMm = 250.0;
   void ChooseOrder();
+  // Also marks near_body_ and whole_cloud_ (the per-actor prediction).
   void Reserve(std::span<const Vec3d> points);
+  void PredictBodies(bool consecutive);
   void RememberTaken(std::span<const Vec3d> points);
   void Take(size_t actor, int32_t point);
 
@@ -85,6 +98,21 @@ class MultiActorFitter {
   std::vector<int32_t> reserved_;  // per point: the actor whose last-frame point is nearest, or -1
   std::vector<Vec3d> last_taken_;  // the last frame's markers: taken, and hidden ones as fitted
   std::vector<int32_t> last_taken_owner_;
+  CloudGrid last_taken_grid_;      // over last_taken_: Reserve asks it, not every marker
+  std::vector<uint8_t> whole_cloud_;  // per actor: offered every point this frame
+  std::vector<uint8_t> near_body_;    // per point x actor: near its last markers (or in a reach)
+  // Cells of kNearBodyMm, hashed into kBodyCells buckets x actors: set where a cell lies next to
+  // (or is) one holding one of the actor's last markers. A point in a set cell is near that body
+  // (at least every point within kNearBodyMm of its markers; a bucket shared by two cells only
+  // offers a few more points).
+  static constexpr size_t kBodyCells = 4096;
+  std::vector<uint8_t> body_cells_;
+  struct Reach {
+    Vec3d centre_mm;
+    double radius2_mm2;
+    size_t actor;
+  };
+  std::vector<Reach> reaches_;        // limbs not followed in the last frame: where they can be
   std::vector<Vec3d> offered_;     // the points not yet taken
   std::vector<int32_t> point_of_offered_;  // offered_[i] is points[point_of_offered_[i]]
 };

@@ -14,6 +14,11 @@ namespace {
 
 // The tracker follows skin drift on a model of four or more rigid markers: three markers have no
 // redundancy to tell a drifted marker from a wrong point (any triangle near the shape would do).
+// Grid queries ask a little wider than the test they serve (which stays as it was, on the
+// candidates): a point the old scan took at the edge of a radius is among them.
+constexpr double kQueryPad = 1.0 + 1e-9;
+constexpr double kQueryPadMm = 1e-6;
+
 bool FollowsSkin(const RigidModel& model) { return model.skin_drift_mm > 0.0 && model.NumRigid() >= 4; }
 
 // target_from_source mapping the triad (origin p0, X towards p1, p2 in the XY plane) of the source
@@ -65,6 +70,7 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
     std::vector<double> d(n * n, 0.0);
     for (size_t i = 0; i < n; ++i)
       for (size_t j = 0; j < n; ++j) d[i * n + j] = glm::length(model.markers_mm[i] - model.markers_mm[j]);
+    for (const double x : d) max_model_reach_mm_ = std::max(max_model_reach_mm_, x + model.tolerance_mm);
     model_distances_.push_back(std::move(d));
   }
   search_order_.resize(models_.size());
@@ -126,7 +132,9 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
       --rigid_left;
       const Vec3d predicted = h->world_from_model * markers[m];
       double best2 = radius * radius;
-      for (size_t p = 0; p < points.size(); ++p) {
+      grid_.Near(predicted, radius * kQueryPad + kQueryPadMm, &near_);
+      for (const int32_t q : near_) {
+        const auto p = static_cast<size_t>(q);
         if (used_[p] || taken_stamp_[p] == stamp_) continue;
         const Vec3d d = points[p] - predicted;
         const double d2 = glm::dot(d, d);
@@ -168,7 +176,9 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
     if (!model.IsRigid(m)) continue;
     const Vec3d predicted = h->world_from_model * layout[m];
     double best2 = radius2;
-    for (size_t p = 0; p < points.size(); ++p) {
+    grid_.Near(predicted, options_.track_radius_mm * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
       if (used_[p]) continue;
       const Vec3d d = points[p] - predicted;
       if (glm::dot(d, d) <= best2) {
@@ -233,7 +243,9 @@ int ModelRecognizer::AddDriftedMarkers(size_t model_index, std::span<const Vec3d
     const Vec3d predicted = world_from_model * layout[m];
     int32_t nearest = -1, second = -1;
     double nearest_mm = radius, second_mm = radius;
-    for (size_t p = 0; p < points.size(); ++p) {
+    grid_.Near(predicted, radius * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
       if (used_[p] || std::find(assignment_.begin(), assignment_.end(), static_cast<int32_t>(p)) != assignment_.end())
         continue;
       // Where another model's track predicts one of its markers, the point is that marker (a
@@ -327,7 +339,9 @@ void ModelRecognizer::MarkPredictedOwners(std::span<const Vec3d> points) {
     for (size_t m = 0; m < model.markers_mm.size(); ++m) {
       if (!model.IsRigid(m)) continue;
       const Vec3d place = predicted * layout[m];
-      for (size_t p = 0; p < points.size(); ++p) {
+      grid_.Near(place, model.tolerance_mm * kQueryPad + kQueryPadMm, &near_);
+      for (const int32_t q : near_) {
+        const auto p = static_cast<size_t>(q);
         const Vec3d d = points[p] - place;
         if (glm::dot(d, d) > tol2) continue;
         const int32_t owner = predicted_owner_[p];
@@ -344,23 +358,31 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
   taken_stamp_.resize(points.size());
   std::fill(taken_stamp_.begin(), taken_stamp_.end(), 0u);
   stamp_ = 0;
+  grid_.Build(points, kGridCellMm);
   MarkPredictedOwners(points);
-  // All point-to-point distances, once per frame and shared by every model, but only when a
-  // model needs the full search (tracked models usually do not).
+  // Each point's neighbours within the largest model's reach, with their distances: once per
+  // frame and shared by every model, but only when a model needs the full search (tracked models
+  // usually do not). A pair of points farther apart than that matches no pair of markers.
   const size_t np = points.size();
   bool have_distances = false;
   auto compute_distances = [&] {
     if (have_distances) return;
-    point_distances_.resize(np * np);
+    const double reach = max_model_reach_mm_ * kQueryPad + kQueryPadMm;
+    reach_grid_.Build(points, std::max(reach, 1.0));
+    neighbour_start_.assign(np + 1, 0);
+    neighbour_.clear();
+    neighbour_mm_.clear();
     for (size_t a = 0; a < np; ++a) {
-      point_distances_[a * np + a] = 0.0;
-      for (size_t b = a + 1; b < np; ++b) {
-        point_distances_[a * np + b] = point_distances_[b * np + a] = glm::length(points[a] - points[b]);
+      reach_grid_.Near(points[a], reach, &near_);
+      for (const int32_t b : near_) {
+        neighbour_.push_back(b);
+        neighbour_mm_.push_back(glm::length(points[a] - points[static_cast<size_t>(b)]));
       }
+      neighbour_start_[a + 1] = static_cast<uint32_t>(neighbour_.size());
     }
     have_distances = true;
   };
-  auto distance = [&](size_t a, size_t b) { return point_distances_[a * np + b]; };
+  auto distance = [&](size_t a, size_t b) { return glm::length(points[a] - points[b]); };
   for (size_t model_index : search_order_) {
     const RigidModel& model = models_[model_index];
     const std::vector<double>& distances = model_distances_[model_index];
@@ -476,7 +498,9 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       for (size_t m = 0; m < n && explained; ++m) {
         if (!model.IsRigid(m) || best_assignment_[m] >= 0) continue;
         const Vec3d predicted_marker = best.world_from_model * tracked_layout[m];
-        for (size_t p = 0; p < np && explained; ++p) {
+        grid_.Near(predicted_marker, 3.0 * tol * kQueryPad + kQueryPadMm, &near_);
+        for (size_t q = 0; q < near_.size() && explained; ++q) {
+          const auto p = static_cast<size_t>(near_[q]);
           const Vec3d d = points[p] - predicted_marker;
           if (!used_[p] && glm::dot(d, d) <= near2) explained = false;
         }
@@ -507,9 +531,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       for (size_t l = 0; l < n; ++l) {
         if (l == i || l == j || l == k || !model.IsRigid(l)) continue;
         const double dil = distances[i * n + l], djl = distances[j * n + l], dkl = distances[k * n + l];
-        for (size_t d = 0; d < np; ++d) {
+        for (uint32_t e = neighbour_start_[a]; e < neighbour_start_[a + 1]; ++e) {
+          const auto d = static_cast<size_t>(neighbour_[e]);
           if (d == a || d == b || d == c || used_[d]) continue;
-          if (std::abs(distance(a, d) - dil) <= tol && std::abs(distance(b, d) - djl) <= tol &&
+          if (std::abs(neighbour_mm_[e] - dil) <= tol && std::abs(distance(b, d) - djl) <= tol &&
               std::abs(distance(c, d) - dkl) <= tol)
             return true;
         }
@@ -525,14 +550,18 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
           const double dij = distances[i * n + j];
           for (size_t a = 0; a < np && !complete(); ++a) {
             if (used_[a]) continue;
-            for (size_t b = 0; b < np && !complete(); ++b) {
-              if (b == a || used_[b] || std::abs(distance(a, b) - dij) > tol) continue;
+            // b and c match a marker's distance from a: both among a's neighbours.
+            const uint32_t first = neighbour_start_[a], last = neighbour_start_[a + 1];
+            for (uint32_t eb = first; eb < last && !complete(); ++eb) {
+              const auto b = static_cast<size_t>(neighbour_[eb]);
+              if (b == a || used_[b] || std::abs(neighbour_mm_[eb] - dij) > tol) continue;
               for (size_t k = 0; k < n && !complete(); ++k) {
                 if (k == i || k == j || !model.IsRigid(k)) continue;
                 const double dik = distances[i * n + k], djk = distances[j * n + k];
-                for (size_t c = 0; c < np && !complete(); ++c) {
+                for (uint32_t ec = first; ec < last && !complete(); ++ec) {
+                  const auto c = static_cast<size_t>(neighbour_[ec]);
                   if (c == a || c == b || used_[c]) continue;
-                  if (std::abs(distance(a, c) - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
+                  if (std::abs(neighbour_mm_[ec] - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
                   if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
                   // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
                   // refits over every matched marker anyway).
@@ -631,7 +660,9 @@ void ModelRecognizer::Publish(const RigidModel& model, std::span<const Vec3d> po
     const double slack = model.marker_slack_mm[m];
     const double gate = unseen < kNeverSeen ? model.tolerance_mm * unseen : slack;
     double nearest = gate;
-    for (size_t p = 0; p < points.size(); ++p) {
+    grid_.Near(taught, slack * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
       if (used_[p] || glm::length(points[p] - taught) > slack) continue;
       const double d = glm::length(points[p] - last_seen);
       if (d <= nearest) {

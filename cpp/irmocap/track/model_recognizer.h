@@ -22,6 +22,7 @@
 #include <span>
 #include <vector>
 
+#include "irmocap/geometry/cloud_grid.h"
 #include "irmocap/track/rigid_model.h"
 
 namespace irmocap {
@@ -139,7 +140,18 @@ class ModelRecognizer {
   std::vector<int32_t> assignment_, best_assignment_;
   std::vector<Vec3d> fit_source_, fit_target_;
   std::vector<Vec3d> loose_in_world_;  // Evaluate: the loose markers' places for the hypothesis
-  std::vector<double> point_distances_;  // np x np
+  // The frame's points, indexed (issue 20, item 5): every "nearest point within r" asks the grid,
+  // and the full search walks each point's neighbours within max_model_reach_mm_ (the largest
+  // distance between two markers of a model, plus its tolerance), not the whole cloud. Both give
+  // the points in index order, as the scans they replace: the same hypotheses, the same winner.
+  static constexpr double kGridCellMm = 100.0;
+  CloudGrid grid_;
+  std::vector<int32_t> near_;  // scratch: a grid query's answer
+  double max_model_reach_mm_ = 0.0;
+  std::vector<uint32_t> neighbour_start_;  // per point + 1: its run in neighbour_/neighbour_mm_
+  std::vector<int32_t> neighbour_;         // ascending per point (the point itself included)
+  std::vector<double> neighbour_mm_;       // the distance to each
+  CloudGrid reach_grid_;                   // cells of max_model_reach_mm_, for the neighbour lists
 };
 
 }  // namespace irmocap

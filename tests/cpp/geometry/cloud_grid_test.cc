@@ -1,7 +1,8 @@
-#include "irmocap/geometry/point_grid.h"
+#include "irmocap/geometry/cloud_grid.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 namespace irmocap {
@@ -16,11 +17,11 @@ std::vector<int32_t> BruteForce(std::span<const Vec3d> points, const Vec3d& c, d
   return out;
 }
 
-TEST(PointGrid, NearEqualsBruteForceOnRandomClouds) {
+TEST(CloudGrid, NearEqualsBruteForceOnRandomClouds) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(-3000.0, 3000.0), radius(0.0, 900.0), cell(20.0, 400.0);
   std::vector<int32_t> got;
-  PointGrid grid;
+  CloudGrid grid;
   for (int cloud = 0; cloud < 40; ++cloud) {
     std::vector<Vec3d> points(static_cast<size_t>(cloud * 7));
     for (Vec3d& p : points) p = Vec3d(u(rng), u(rng), 0.3 * u(rng) + 1000.0);
@@ -35,7 +36,16 @@ TEST(PointGrid, NearEqualsBruteForceOnRandomClouds) {
                                                      : Vec3d(u(rng), u(rng), u(rng));
       const double r = q % 7 == 0 ? 0.0 : radius(rng);
       grid.Near(c, r, &got);
-      EXPECT_EQ(got, BruteForce(points, c, r)) << "cloud " << cloud << " query " << q;
+      const std::vector<int32_t> expected = BruteForce(points, c, r);
+      EXPECT_EQ(got, expected) << "cloud " << cloud << " query " << q;
+      std::vector<int32_t> visited;
+      grid.ForEachNear(c, r, [&](int32_t i, double d2) {
+        visited.push_back(i);
+        const Vec3d d = points[static_cast<size_t>(i)] - c;
+        EXPECT_EQ(d2, glm::dot(d, d));
+      });
+      std::sort(visited.begin(), visited.end());
+      EXPECT_EQ(visited, expected) << "each point within the ball once";
     }
     // A ball larger than the table falls back to the scan, same answer.
     grid.Near(Vec3d(0.0), 1e6, &got);
@@ -43,8 +53,8 @@ TEST(PointGrid, NearEqualsBruteForceOnRandomClouds) {
   }
 }
 
-TEST(PointGrid, EmptyCloudAndRebuild) {
-  PointGrid grid;
+TEST(CloudGrid, EmptyCloudAndRebuild) {
+  CloudGrid grid;
   std::vector<int32_t> got{5};
   grid.Build({}, 100.0);
   grid.Near(Vec3d(0.0), 1000.0, &got);
