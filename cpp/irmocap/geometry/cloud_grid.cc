@@ -31,7 +31,7 @@ void CloudGrid::Build(std::span<const Vec3d> points, double cell_mm) {
 
 bool CloudGrid::CollectBuckets(const Vec3d& center, double radius_mm) const {
   buckets_.clear();
-  if (points_.size() <= kScanBelow) return false;
+  if (points_.size() <= kScanBelow || scan_only_for_testing_) return false;
   auto lo = [&](double c) { return static_cast<int64_t>(std::floor((c - radius_mm) * inv_cell_)); };
   auto hi = [&](double c) { return static_cast<int64_t>(std::floor((c + radius_mm) * inv_cell_)); };
   const int64_t x0 = lo(center.x), x1 = hi(center.x), y0 = lo(center.y), y1 = hi(center.y), z0 = lo(center.z),
@@ -53,7 +53,7 @@ void CloudGrid::Near(const Vec3d& center, double radius_mm, std::vector<int32_t>
   out->clear();
   ForEachNear(center, radius_mm, [&](int32_t i, double) { out->push_back(i); });
   // One bucket's run (and a scan) is ascending already.
-  if (!(points_.size() <= kScanBelow) && buckets_.size() > 1) std::sort(out->begin(), out->end());
+  if (buckets_.size() > 1) std::sort(out->begin(), out->end());
 }
 
 }  // namespace irmocap

@@ -34,7 +34,9 @@ class CloudGrid {
   size_t size() const { return points_.size(); }
   double cell_mm() const { return cell_mm_; }
 
- static constexpr size_t kScanBelow = 48;
+  static constexpr size_t kScanBelow = 48;
+  // Tests only: every query of every grid scans every point (the answer the grid must give).
+  static void SetScanOnlyForTesting(bool scan_only) { scan_only_for_testing_ = scan_only; }
 
  private:
   // The distinct non-empty buckets the ball touches, into buckets_; false: scan every point
@@ -46,6 +48,7 @@ class CloudGrid {
                        static_cast<uint64_t>(z) * 83492791ULL;
     return static_cast<size_t>((h ^ (h >> 29)) & mask_);
   }
+  static inline bool scan_only_for_testing_ = false;
   std::span<const Vec3d> points_;
   double cell_mm_ = 1.0, inv_cell_ = 1.0;
   size_t mask_ = 0;

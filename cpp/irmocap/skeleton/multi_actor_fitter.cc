@@ -42,6 +42,7 @@ MultiActorFitter::MultiActorFitter(std::vector<ActorSpec> actors, ModelRecognize
   fits_.resize(fitters_.size());
   matches_.resize(fitters_.size());
   rank_.resize(fitters_.size());
+  offered_counts_.resize(fitters_.size());
   order_.resize(fitters_.size());
   for (size_t a = 0; a < order_.size(); ++a) order_[a] = a;
 }
@@ -216,7 +217,7 @@ void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) 
   last_frame_ = frame_index;
   ChooseOrder();
   owner_.assign(points.size(), -1);
-  PredictBodies(consecutive && !last_taken_.empty());
+  PredictBodies(predict_bodies_ && consecutive && !last_taken_.empty());
   Reserve(points);
   const size_t actors = fitters_.size();
   for (const size_t actor : order_) {
@@ -229,6 +230,7 @@ void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) 
       offered_.push_back(points[i]);
       point_of_offered_.push_back(static_cast<int32_t>(i));
     }
+    offered_counts_[actor] = offered_.size();
     SkeletonFitter& fitter = fitters_[actor];
     fitter.Fit(offered_, frame_index);
     auto to_caller = [&](int32_t offered) { return offered >= 0 ? point_of_offered_[static_cast<size_t>(offered)] : -1; };

@@ -70,6 +70,11 @@ class MultiActorFitter {
   uint64_t last_frame_index() const { return last_frame_; }
   // Forgets every actor's history (a new take).
   void Reset();
+  // The per-actor prediction (on by default); off, every actor is offered every point not taken.
+  void set_predict_bodies(bool on) { predict_bodies_ = on; }
+  bool predict_bodies() const { return predict_bodies_; }
+  // How many points each actor was offered in the last frame (by actor index).
+  std::span<const size_t> offered_counts() const { return offered_counts_; }
 
  private:
   // A frame's marker motion at 100 frames/s (a foot in swing: up to 5 m/s).
@@ -99,6 +104,8 @@ class MultiActorFitter {
   std::vector<Vec3d> last_taken_;  // the last frame's markers: taken, and hidden ones as fitted
   std::vector<int32_t> last_taken_owner_;
   CloudGrid last_taken_grid_;      // over last_taken_: Reserve asks it, not every marker
+  bool predict_bodies_ = true;
+  std::vector<size_t> offered_counts_;
   std::vector<uint8_t> whole_cloud_;  // per actor: offered every point this frame
   std::vector<uint8_t> near_body_;    // per point x actor: near its last markers (or in a reach)
   // Cells of kNearBodyMm, hashed into kBodyCells buckets x actors: set where a cell lies next to
