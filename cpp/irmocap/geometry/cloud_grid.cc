@@ -16,6 +16,7 @@ void CloudGrid::Build(std::span<const Vec3d> points, double cell_mm) {
   size_t buckets = 16;
   while (buckets < 2 * points.size()) buckets *= 2;
   mask_ = buckets - 1;
+  buckets_.reserve(buckets);  // a query touches at most every bucket: no allocation in Near
   start_.assign(buckets + 1, 0);
   order_.resize(points.size());
   auto bucket_of = [&](const Vec3d& p) {

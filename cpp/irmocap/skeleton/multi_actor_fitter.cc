@@ -43,6 +43,7 @@ MultiActorFitter::MultiActorFitter(std::vector<ActorSpec> actors, ModelRecognize
   matches_.resize(fitters_.size());
   rank_.resize(fitters_.size());
   offered_counts_.resize(fitters_.size());
+  reaches_.reserve(4 * fitters_.size());  // at most one per limb
   order_.resize(fitters_.size());
   for (size_t a = 0; a < order_.size(); ++a) order_[a] = a;
 }

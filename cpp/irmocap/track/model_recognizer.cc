@@ -359,6 +359,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
   std::fill(taken_stamp_.begin(), taken_stamp_.end(), 0u);
   stamp_ = 0;
   grid_.Build(points, kGridCellMm);
+  near_.reserve(points.size());  // a query's answer: at most every point (no allocation once warm)
   MarkPredictedOwners(points);
   // Each point's neighbours within the largest model's reach, with their distances: once per
   // frame and shared by every model, but only when a model needs the full search (tracked models
@@ -372,6 +373,9 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     neighbour_start_.assign(np + 1, 0);
     neighbour_.clear();
     neighbour_mm_.clear();
+    // At most every pair: reserved so that a frame of closer points does not allocate.
+    neighbour_.reserve(np * np);
+    neighbour_mm_.reserve(np * np);
     for (size_t a = 0; a < np; ++a) {
       reach_grid_.Near(points[a], reach, &near_);
       for (const int32_t b : near_) {
