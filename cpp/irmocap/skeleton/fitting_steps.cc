@@ -64,10 +64,31 @@ std::array<int, 2> LeftRightMarkers(const RigidModel& model, const std::string& 
   return result;
 }
 
-void Extend(const Vec3d& parent, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
-            std::span<const Vec3d> points, std::span<const int32_t> free_points,
+// The free points in the shell around a parent point, per depth, scanned once per parent (issue
+// 20, item 5): a point reached as the child of several chains (an ankle candidate under every knee
+// candidate) has its own children's shell scanned once, not once per chain. In free_points' order,
+// as the scan gives them.
+struct ShellCache {
+  std::array<std::vector<int32_t>, kMaxChainJoints> first;  // per depth, per point: into `found`, or -1
+  std::array<std::vector<int32_t>, kMaxChainJoints> count;
+  std::vector<int32_t> found;
+  // Per depth: the free points a joint at that depth can reach at all (within the segments'
+  // outer radii, summed from the fixed joint or from a limb model's joint above it), in order.
+  std::array<std::vector<int32_t>, kMaxChainJoints> within_reach;
+  void Reset(size_t num_points) {
+    for (auto& f : first) f.assign(num_points, -1);
+    for (auto& c : count) c.resize(num_points);
+    found.clear();
+    // Each depth below the first lists at most every point for every parent: reserved (up to a
+    // bound) so that a frame with fuller shells does not allocate.
+    found.reserve(std::min<size_t>((kMaxChainJoints - 1) * num_points * num_points, size_t{1} << 20));
+  }
+};
+
+void Extend(const Vec3d& parent, int32_t parent_point, std::span<const double> segment_mm,
+            std::span<const double> tolerance_mm, std::span<const Vec3d> points, std::span<const int32_t> free_points,
             std::span<const ExpectedJoint> expected, Chain& chain, size_t depth, std::vector<Chain>* chains,
-            size_t max_chains, bool* truncated) {
+            size_t max_chains, bool* truncated, ShellCache* cache) {
   if (depth == segment_mm.size()) {
     if (chains->size() >= max_chains) {
       *truncated = true;
@@ -80,23 +101,44 @@ void Extend(const Vec3d& parent, std::span<const double> segment_mm, std::span<c
   if (depth < expected.size() && expected[depth].from_model_mm) {
     chain.points[depth] = kFromModel;
     chain.stand_in_mm[depth] = *expected[depth].from_model_mm;
-    Extend(chain.stand_in_mm[depth], segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1, chains,
-           max_chains, truncated);
+    Extend(chain.stand_in_mm[depth], -1, segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1,
+           chains, max_chains, truncated, cache);
     chain.points[depth] = -1;
     return;
   }
   const SphereShell shell(parent, std::max(0.0, segment_mm[depth] - tolerance_mm[depth]),
                           segment_mm[depth] + tolerance_mm[depth]);
-  for (int32_t p : free_points) {
-    if (!shell.Contains(points[static_cast<size_t>(p)])) continue;
+  auto visit = [&](int32_t p) {
     // No rings: a point appears once in a chain.
     if (std::find(chain.points.begin(), chain.points.begin() + static_cast<std::ptrdiff_t>(depth), p) !=
         chain.points.begin() + static_cast<std::ptrdiff_t>(depth))
-      continue;
+      return;
     chain.points[depth] = p;  // forks: the parents stay, the child varies
-    Extend(points[static_cast<size_t>(p)], segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1,
-           chains, max_chains, truncated);
-    if (*truncated) return;
+    Extend(points[static_cast<size_t>(p)], p, segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1,
+           chains, max_chains, truncated, cache);
+  };
+  const std::span<const int32_t> candidates = cache->within_reach[depth];
+  if (parent_point < 0) {
+    for (int32_t p : candidates) {
+      if (!shell.Contains(points[static_cast<size_t>(p)])) continue;
+      visit(p);
+      if (*truncated) return;
+    }
+  } else {
+    const auto parent_index = static_cast<size_t>(parent_point);
+    if (cache->first[depth][parent_index] < 0) {
+      cache->first[depth][parent_index] = static_cast<int32_t>(cache->found.size());
+      for (int32_t p : candidates)
+        if (shell.Contains(points[static_cast<size_t>(p)])) cache->found.push_back(p);
+      cache->count[depth][parent_index] = static_cast<int32_t>(cache->found.size()) - cache->first[depth][parent_index];
+    }
+    // By index: the recursion appends to cache->found.
+    const auto first = static_cast<size_t>(cache->first[depth][parent_index]);
+    const auto last = first + static_cast<size_t>(cache->count[depth][parent_index]);
+    for (size_t k = first; k < last; ++k) {
+      visit(cache->found[k]);
+      if (*truncated) return;
+    }
   }
   // The hidden marker's stand-in: where the history puts it relative to this chain's parent.
   if (depth < expected.size() && expected[depth].valid && expected[depth].stand_in) {
@@ -104,8 +146,8 @@ void Extend(const Vec3d& parent, std::span<const double> segment_mm, std::span<c
     if (shell.Contains(stand_in)) {
       chain.points[depth] = kStandIn;
       chain.stand_in_mm[depth] = stand_in;
-      Extend(stand_in, segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1, chains, max_chains,
-             truncated);
+      Extend(stand_in, -1, segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1, chains, max_chains,
+             truncated, cache);
       if (*truncated) return;
     }
   }
@@ -185,8 +227,29 @@ bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, st
   chains->clear();
   Chain chain;
   bool truncated = false;
-  Extend(fixed_joint, segment_mm, tolerance_mm, points, free_points, expected, chain, 0, chains, search.max_chains,
-         &truncated);
+  thread_local ShellCache cache;  // reused: no allocation once warm
+  cache.Reset(points.size());
+  // A joint lies within its segment's outer radius of its parent, so within the sum of the outer
+  // radii from the fixed joint (triangle inequality; a limb model's joint restarts the sum from
+  // its distance): no other free point can be in a shell at that depth.
+  double reach_mm = 0.0;
+  for (size_t depth = 0; depth < segment_mm.size(); ++depth) {
+    if (depth < expected.size() && expected[depth].from_model_mm) {
+      reach_mm = glm::length(*expected[depth].from_model_mm - fixed_joint);
+    } else {
+      reach_mm += segment_mm[depth] + tolerance_mm[depth];
+    }
+    const double r = reach_mm * (1.0 + 1e-9) + 1e-6;
+    std::vector<int32_t>& within = cache.within_reach[depth];
+    within.clear();
+    within.reserve(free_points.size());
+    for (int32_t p : free_points) {
+      const Vec3d d = points[static_cast<size_t>(p)] - fixed_joint;
+      if (glm::dot(d, d) <= r * r) within.push_back(p);
+    }
+  }
+  Extend(fixed_joint, -1, segment_mm, tolerance_mm, points, free_points, expected, chain, 0, chains, search.max_chains,
+         &truncated, &cache);
   return !truncated;
 }
 
