@@ -20,8 +20,7 @@ void CloudGrid::Build(std::span<const Vec3d> points, double cell_mm) {
   start_.assign(buckets + 1, 0);
   order_.resize(points.size());
   auto bucket_of = [&](const Vec3d& p) {
-    return Bucket(static_cast<int64_t>(std::floor(p.x * inv_cell_)), static_cast<int64_t>(std::floor(p.y * inv_cell_)),
-                  static_cast<int64_t>(std::floor(p.z * inv_cell_)));
+    return Bucket(FloorToInt(p.x * inv_cell_), FloorToInt(p.y * inv_cell_), FloorToInt(p.z * inv_cell_));
   };
   // Counting sort by bucket; points in index order, so each bucket's run is ascending.
   for (const Vec3d& p : points) ++start_[bucket_of(p) + 1];
@@ -33,8 +32,8 @@ void CloudGrid::Build(std::span<const Vec3d> points, double cell_mm) {
 bool CloudGrid::CollectBuckets(const Vec3d& center, double radius_mm) const {
   buckets_.clear();
   if (points_.size() <= kScanBelow || scan_only_for_testing_) return false;
-  auto lo = [&](double c) { return static_cast<int64_t>(std::floor((c - radius_mm) * inv_cell_)); };
-  auto hi = [&](double c) { return static_cast<int64_t>(std::floor((c + radius_mm) * inv_cell_)); };
+  auto lo = [&](double c) { return FloorToInt((c - radius_mm) * inv_cell_); };
+  auto hi = [&](double c) { return FloorToInt((c + radius_mm) * inv_cell_); };
   const int64_t x0 = lo(center.x), x1 = hi(center.x), y0 = lo(center.y), y1 = hi(center.y), z0 = lo(center.z),
                 z1 = hi(center.z);
   const double cells = static_cast<double>(x1 - x0 + 1) * static_cast<double>(y1 - y0 + 1) * static_cast<double>(z1 - z0 + 1);

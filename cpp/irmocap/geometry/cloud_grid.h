@@ -38,6 +38,13 @@ class CloudGrid {
   // Tests only: every query of every grid scans every point (the answer the grid must give).
   static void SetScanOnlyForTesting(bool scan_only) { scan_only_for_testing_ = scan_only; }
 
+  // floor(v) as an integer, inline (std::floor is a library call on baseline x86-64). Cell
+  // coordinates of points within +-2^62 cells.
+  static int64_t FloorToInt(double v) {
+    const auto i = static_cast<int64_t>(v);
+    return i - static_cast<int64_t>(v < static_cast<double>(i));
+  }
+
  private:
   // The distinct non-empty buckets the ball touches, into buckets_; false: scan every point
   // instead (few points, or a ball wider than the table).

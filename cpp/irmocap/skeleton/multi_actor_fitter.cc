@@ -140,8 +140,7 @@ size_t CellBucket(int64_t x, int64_t y, int64_t z, size_t buckets) {
   return static_cast<size_t>((h ^ (h >> 29)) & (buckets - 1));
 }
 std::array<int64_t, 3> CellOf(const Vec3d& p, double cell_mm) {
-  return {static_cast<int64_t>(std::floor(p.x / cell_mm)), static_cast<int64_t>(std::floor(p.y / cell_mm)),
-          static_cast<int64_t>(std::floor(p.z / cell_mm))};
+  return {CloudGrid::FloorToInt(p.x / cell_mm), CloudGrid::FloorToInt(p.y / cell_mm), CloudGrid::FloorToInt(p.z / cell_mm)};
 }
 }  // namespace
 
@@ -150,20 +149,7 @@ void MultiActorFitter::Reserve(std::span<const Vec3d> points) {
   reserved_.assign(points.size(), -1);
   near_body_.assign(points.size() * actors, 0);
   if (last_taken_.empty()) return;
-  // The nearest last-frame marker within kReserveRadiusMm (ties: the first, as a scan in order).
-  last_taken_grid_.Build(last_taken_, 2.0 * kReserveRadiusMm);
-  for (size_t i = 0; i < points.size(); ++i) {
-    double best_mm2 = kReserveRadiusMm * kReserveRadiusMm;
-    int32_t best = -1;
-    last_taken_grid_.ForEachNear(points[i], kReserveRadiusMm, [&](int32_t t, double d2) {
-      if (d2 < best_mm2 || (d2 == best_mm2 && best >= 0 && t < best)) {
-        best_mm2 = d2;
-        best = t;
-      }
-    });
-    if (best >= 0) reserved_[i] = last_taken_owner_[static_cast<size_t>(best)];
-  }
-  // Near each body: the cells around its last markers.
+  // Near each body: the cells around its last markers, and the reaches of its lost limbs.
   body_cells_.assign(kBodyCells * actors, 0);
   for (size_t t = 0; t < last_taken_.size(); ++t) {
     const auto c = CellOf(last_taken_[t], kNearBodyMm);
@@ -183,6 +169,27 @@ void MultiActorFitter::Reserve(std::span<const Vec3d> points) {
       const Vec3d d = points[i] - reach.centre_mm;
       if (glm::dot(d, d) <= reach.radius2_mm2) near_body_[i * actors + reach.actor] = 1;
     }
+  // The nearest last-frame marker within kReserveRadiusMm (ties: the first, as a scan in order),
+  // where it can matter: a point offered to one actor at most (near one body only, and no actor
+  // offered the whole cloud) goes to that actor whoever reserves it. A point within
+  // kReserveRadiusMm of an actor's last marker is near that actor's body.
+  const bool any_whole = std::find(whole_cloud_.begin(), whole_cloud_.end(), uint8_t{1}) != whole_cloud_.end();
+  last_taken_grid_.Build(last_taken_, 2.0 * kReserveRadiusMm);
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (!any_whole) {
+      const uint8_t* near_body = &near_body_[i * actors];
+      if (std::count(near_body, near_body + actors, uint8_t{1}) <= 1) continue;
+    }
+    double best_mm2 = kReserveRadiusMm * kReserveRadiusMm;
+    int32_t best = -1;
+    last_taken_grid_.ForEachNear(points[i], kReserveRadiusMm, [&](int32_t t, double d2) {
+      if (d2 < best_mm2 || (d2 == best_mm2 && best >= 0 && t < best)) {
+        best_mm2 = d2;
+        best = t;
+      }
+    });
+    if (best >= 0) reserved_[i] = last_taken_owner_[static_cast<size_t>(best)];
+  }
 }
 
 void MultiActorFitter::RememberTaken(std::span<const Vec3d> points) {
