@@ -375,16 +375,33 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     neighbour_mm_.clear();
     // At most every pair: reserved so that a frame of closer points does not allocate.
     neighbour_.reserve(np * np);
+    run_.reserve(np);
+    b_candidates_.reserve(np);
+    c_candidates_.reserve(np);
     neighbour_mm_.reserve(np * np);
     for (size_t a = 0; a < np; ++a) {
-      reach_grid_.Near(points[a], reach, &near_);
-      for (const int32_t b : near_) {
+      run_.clear();
+      reach_grid_.ForEachNear(points[a], reach, [&](int32_t b, double) {
+        run_.emplace_back(glm::length(points[a] - points[static_cast<size_t>(b)]), b);
+      });
+      std::sort(run_.begin(), run_.end());
+      for (const auto& [mm, b] : run_) {
         neighbour_.push_back(b);
-        neighbour_mm_.push_back(glm::length(points[a] - points[static_cast<size_t>(b)]));
+        neighbour_mm_.push_back(mm);
       }
       neighbour_start_[a + 1] = static_cast<uint32_t>(neighbour_.size());
     }
     have_distances = true;
+  };
+  // a's neighbours within tol of distance_mm (a little wider: the callers test exactly), as a
+  // range of its distance-sorted list.
+  auto neighbours_at = [&](size_t a, double distance_mm, double tol_mm) {
+    const auto begin = neighbour_mm_.begin() + neighbour_start_[a], end = neighbour_mm_.begin() + neighbour_start_[a + 1];
+    const double pad = 1e-9 * (distance_mm + tol_mm) + 1e-9;
+    const auto lo = std::lower_bound(begin, end, distance_mm - tol_mm - pad);
+    const auto hi = std::upper_bound(lo, end, distance_mm + tol_mm + pad);
+    return std::pair<uint32_t, uint32_t>(static_cast<uint32_t>(lo - neighbour_mm_.begin()),
+                                         static_cast<uint32_t>(hi - neighbour_mm_.begin()));
   };
   auto distance = [&](size_t a, size_t b) { return glm::length(points[a] - points[b]); };
   for (size_t model_index : search_order_) {
@@ -535,7 +552,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       for (size_t l = 0; l < n; ++l) {
         if (l == i || l == j || l == k || !model.IsRigid(l)) continue;
         const double dil = distances[i * n + l], djl = distances[j * n + l], dkl = distances[k * n + l];
-        for (uint32_t e = neighbour_start_[a]; e < neighbour_start_[a + 1]; ++e) {
+        const auto [first, last] = neighbours_at(a, dil, tol);
+        for (uint32_t e = first; e < last; ++e) {
           const auto d = static_cast<size_t>(neighbour_[e]);
           if (d == a || d == b || d == c || used_[d]) continue;
           if (std::abs(neighbour_mm_[e] - dil) <= tol && std::abs(distance(b, d) - djl) <= tol &&
@@ -554,18 +572,27 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
           const double dij = distances[i * n + j];
           for (size_t a = 0; a < np && !complete(); ++a) {
             if (used_[a]) continue;
-            // b and c match a marker's distance from a: both among a's neighbours.
-            const uint32_t first = neighbour_start_[a], last = neighbour_start_[a + 1];
-            for (uint32_t eb = first; eb < last && !complete(); ++eb) {
-              const auto b = static_cast<size_t>(neighbour_[eb]);
-              if (b == a || used_[b] || std::abs(neighbour_mm_[eb] - dij) > tol) continue;
+            // b and c match a marker's distance from a: among a's neighbours at that distance,
+            // in index order (as a scan of every point).
+            auto at_distance = [&](double distance_mm, std::vector<int32_t>* out) {
+              out->clear();
+              const auto [first, last] = neighbours_at(a, distance_mm, tol);
+              for (uint32_t e = first; e < last; ++e)
+                if (std::abs(neighbour_mm_[e] - distance_mm) <= tol) out->push_back(neighbour_[e]);
+              std::sort(out->begin(), out->end());
+            };
+            at_distance(dij, &b_candidates_);
+            for (size_t eb = 0; eb < b_candidates_.size() && !complete(); ++eb) {
+              const auto b = static_cast<size_t>(b_candidates_[eb]);
+              if (b == a || used_[b]) continue;
               for (size_t k = 0; k < n && !complete(); ++k) {
                 if (k == i || k == j || !model.IsRigid(k)) continue;
                 const double dik = distances[i * n + k], djk = distances[j * n + k];
-                for (uint32_t ec = first; ec < last && !complete(); ++ec) {
-                  const auto c = static_cast<size_t>(neighbour_[ec]);
+                at_distance(dik, &c_candidates_);
+                for (size_t ec = 0; ec < c_candidates_.size() && !complete(); ++ec) {
+                  const auto c = static_cast<size_t>(c_candidates_[ec]);
                   if (c == a || c == b || used_[c]) continue;
-                  if (std::abs(neighbour_mm_[ec] - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
+                  if (std::abs(distance(b, c) - djk) > tol) continue;
                   if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
                   // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
                   // refits over every matched marker anyway).
@@ -573,7 +600,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                                               points[b], points[c]);
                   if (!pose) continue;
                   Hypothesis h{*pose, 0.0, 3, false};
-                  if (!Evaluate(model, points, &h, tol, std::max(3, best.matched))) continue;
+                  // A tracked best wins ties: only more markers can beat it (Evaluate gives up sooner).
+                  if (!Evaluate(model, points, &h, tol, std::max(3, best.matched + (best.tracked ? 1 : 0)))) continue;
                   // A three-marker model has no fourth marker to confirm a far pose: it coasts.
                   if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
                     continue;

@@ -143,14 +143,18 @@ class ModelRecognizer {
   // The frame's points, indexed (issue 20, item 5): every "nearest point within r" asks the grid,
   // and the full search walks each point's neighbours within max_model_reach_mm_ (the largest
   // distance between two markers of a model, plus its tolerance), not the whole cloud. Both give
-  // the points in index order, as the scans they replace: the same hypotheses, the same winner.
+  // the points in index order, as the scans they replace: the same hypotheses, the same winner
+  // (a neighbour list is sorted by distance, so that the points at a marker pair's distance are
+  // one range of it; that range is then taken in index order).
   static constexpr double kGridCellMm = 100.0;
   CloudGrid grid_;
   std::vector<int32_t> near_;  // scratch: a grid query's answer
   double max_model_reach_mm_ = 0.0;
   std::vector<uint32_t> neighbour_start_;  // per point + 1: its run in neighbour_/neighbour_mm_
-  std::vector<int32_t> neighbour_;         // ascending per point (the point itself included)
-  std::vector<double> neighbour_mm_;       // the distance to each
+  std::vector<int32_t> neighbour_;         // per point by distance (the point itself included)
+  std::vector<double> neighbour_mm_;       // the distance to each, ascending per point
+  std::vector<std::pair<double, int32_t>> run_;  // scratch: one point's neighbours, to sort
+  std::vector<int32_t> b_candidates_, c_candidates_;  // scratch: at a marker's distance, ascending index
   CloudGrid reach_grid_;                   // cells of max_model_reach_mm_, for the neighbour lists
 };
 
