@@ -14,6 +14,11 @@ namespace {
 
 // The tracker follows skin drift on a model of four or more rigid markers: three markers have no
 // redundancy to tell a drifted marker from a wrong point (any triangle near the shape would do).
+// Grid queries ask a little wider than the test they serve (which stays as it was, on the
+// candidates): a point the old scan took at the edge of a radius is among them.
+constexpr double kQueryPad = 1.0 + 1e-9;
+constexpr double kQueryPadMm = 1e-6;
+
 bool FollowsSkin(const RigidModel& model) { return model.skin_drift_mm > 0.0 && model.NumRigid() >= 4; }
 
 // target_from_source mapping the triad (origin p0, X towards p1, p2 in the XY plane) of the source
@@ -65,6 +70,7 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
     std::vector<double> d(n * n, 0.0);
     for (size_t i = 0; i < n; ++i)
       for (size_t j = 0; j < n; ++j) d[i * n + j] = glm::length(model.markers_mm[i] - model.markers_mm[j]);
+    for (const double x : d) max_model_reach_mm_ = std::max(max_model_reach_mm_, x + model.tolerance_mm);
     model_distances_.push_back(std::move(d));
   }
   search_order_.resize(models_.size());
@@ -140,7 +146,9 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
       --rigid_left;
       const Vec3d predicted = h->world_from_model * markers[m];
       double best2 = radius * radius;
-      for (size_t p = 0; p < points.size(); ++p) {
+      grid_.Near(predicted, radius * kQueryPad + kQueryPadMm, &near_);
+      for (const int32_t q : near_) {
+        const auto p = static_cast<size_t>(q);
         if (used_[p] || taken_stamp_[p] == stamp_) continue;
         const Vec3d d = points[p] - predicted;
         const double d2 = glm::dot(d, d);
@@ -182,7 +190,9 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
     if (!model.IsRigid(m)) continue;
     const Vec3d predicted = h->world_from_model * layout[m];
     double best2 = radius2;
-    for (size_t p = 0; p < points.size(); ++p) {
+    grid_.Near(predicted, options_.track_radius_mm * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
       if (used_[p]) continue;
       const Vec3d d = points[p] - predicted;
       if (glm::dot(d, d) <= best2) {
@@ -247,7 +257,9 @@ int ModelRecognizer::AddDriftedMarkers(size_t model_index, std::span<const Vec3d
     const Vec3d predicted = world_from_model * layout[m];
     int32_t nearest = -1, second = -1;
     double nearest_mm = radius, second_mm = radius;
-    for (size_t p = 0; p < points.size(); ++p) {
+    grid_.Near(predicted, radius * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
       if (used_[p] || std::find(assignment_.begin(), assignment_.end(), static_cast<int32_t>(p)) != assignment_.end())
         continue;
       // Where another model's track predicts one of its markers, the point is that marker (a
@@ -341,7 +353,9 @@ void ModelRecognizer::MarkPredictedOwners(std::span<const Vec3d> points) {
     for (size_t m = 0; m < model.markers_mm.size(); ++m) {
       if (!model.IsRigid(m)) continue;
       const Vec3d place = predicted * layout[m];
-      for (size_t p = 0; p < points.size(); ++p) {
+      grid_.Near(place, model.tolerance_mm * kQueryPad + kQueryPadMm, &near_);
+      for (const int32_t q : near_) {
+        const auto p = static_cast<size_t>(q);
         const Vec3d d = points[p] - place;
         if (glm::dot(d, d) > tol2) continue;
         const int32_t owner = predicted_owner_[p];
@@ -358,23 +372,52 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
   taken_stamp_.resize(points.size());
   std::fill(taken_stamp_.begin(), taken_stamp_.end(), 0u);
   stamp_ = 0;
+  grid_.Build(points, kGridCellMm);
+  near_.reserve(points.size());  // a query's answer: at most every point (no allocation once warm)
   MarkPredictedOwners(points);
-  // All point-to-point distances, once per frame and shared by every model, but only when a
-  // model needs the full search (tracked models usually do not).
+  // Each point's neighbours within the largest model's reach, with their distances: once per
+  // frame and shared by every model, but only when a model needs the full search (tracked models
+  // usually do not). A pair of points farther apart than that matches no pair of markers.
   const size_t np = points.size();
   bool have_distances = false;
   auto compute_distances = [&] {
     if (have_distances) return;
-    point_distances_.resize(np * np);
+    const double reach = max_model_reach_mm_ * kQueryPad + kQueryPadMm;
+    reach_grid_.Build(points, std::max(reach, 1.0));
+    neighbour_start_.assign(np + 1, 0);
+    neighbour_.clear();
+    neighbour_mm_.clear();
+    // At most every pair: reserved so that a frame of closer points does not allocate.
+    neighbour_.reserve(np * np);
+    run_.reserve(np);
+    b_candidates_.reserve(np);
+    c_candidates_.reserve(np);
+    neighbour_mm_.reserve(np * np);
     for (size_t a = 0; a < np; ++a) {
-      point_distances_[a * np + a] = 0.0;
-      for (size_t b = a + 1; b < np; ++b) {
-        point_distances_[a * np + b] = point_distances_[b * np + a] = glm::length(points[a] - points[b]);
+      run_.clear();
+      reach_grid_.ForEachNear(points[a], reach, [&](int32_t b, double) {
+        run_.emplace_back(glm::length(points[a] - points[static_cast<size_t>(b)]), b);
+      });
+      std::sort(run_.begin(), run_.end());
+      for (const auto& [mm, b] : run_) {
+        neighbour_.push_back(b);
+        neighbour_mm_.push_back(mm);
       }
+      neighbour_start_[a + 1] = static_cast<uint32_t>(neighbour_.size());
     }
     have_distances = true;
   };
-  auto distance = [&](size_t a, size_t b) { return point_distances_[a * np + b]; };
+  // a's neighbours within tol of distance_mm (a little wider: the callers test exactly), as a
+  // range of its distance-sorted list.
+  auto neighbours_at = [&](size_t a, double distance_mm, double tol_mm) {
+    const auto begin = neighbour_mm_.begin() + neighbour_start_[a], end = neighbour_mm_.begin() + neighbour_start_[a + 1];
+    const double pad = 1e-9 * (distance_mm + tol_mm) + 1e-9;
+    const auto lo = std::lower_bound(begin, end, distance_mm - tol_mm - pad);
+    const auto hi = std::upper_bound(lo, end, distance_mm + tol_mm + pad);
+    return std::pair<uint32_t, uint32_t>(static_cast<uint32_t>(lo - neighbour_mm_.begin()),
+                                         static_cast<uint32_t>(hi - neighbour_mm_.begin()));
+  };
+  auto distance = [&](size_t a, size_t b) { return glm::length(points[a] - points[b]); };
   for (size_t model_index : search_order_) {
     const RigidModel& model = models_[model_index];
     const std::vector<double>& distances = model_distances_[model_index];
@@ -522,7 +565,9 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       for (size_t m = 0; m < n && explained; ++m) {
         if (!model.IsRigid(m) || best_assignment_[m] >= 0) continue;
         const Vec3d predicted_marker = best.world_from_model * tracked_layout[m];
-        for (size_t p = 0; p < np && explained; ++p) {
+        grid_.Near(predicted_marker, 3.0 * tol * kQueryPad + kQueryPadMm, &near_);
+        for (size_t q = 0; q < near_.size() && explained; ++q) {
+          const auto p = static_cast<size_t>(near_[q]);
           const Vec3d d = points[p] - predicted_marker;
           if (!used_[p] && glm::dot(d, d) <= near2) explained = false;
         }
@@ -553,9 +598,11 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       for (size_t l = 0; l < n; ++l) {
         if (l == i || l == j || l == k || !model.IsRigid(l)) continue;
         const double dil = distances[i * n + l], djl = distances[j * n + l], dkl = distances[k * n + l];
-        for (size_t d = 0; d < np; ++d) {
+        const auto [first, last] = neighbours_at(a, dil, tol);
+        for (uint32_t e = first; e < last; ++e) {
+          const auto d = static_cast<size_t>(neighbour_[e]);
           if (d == a || d == b || d == c || used_[d]) continue;
-          if (std::abs(distance(a, d) - dil) <= tol && std::abs(distance(b, d) - djl) <= tol &&
+          if (std::abs(neighbour_mm_[e] - dil) <= tol && std::abs(distance(b, d) - djl) <= tol &&
               std::abs(distance(c, d) - dkl) <= tol)
             return true;
         }
@@ -571,14 +618,27 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
           const double dij = distances[i * n + j];
           for (size_t a = 0; a < np && !complete(); ++a) {
             if (used_[a]) continue;
-            for (size_t b = 0; b < np && !complete(); ++b) {
-              if (b == a || used_[b] || std::abs(distance(a, b) - dij) > tol) continue;
+            // b and c match a marker's distance from a: among a's neighbours at that distance,
+            // in index order (as a scan of every point).
+            auto at_distance = [&](double distance_mm, std::vector<int32_t>* out) {
+              out->clear();
+              const auto [first, last] = neighbours_at(a, distance_mm, tol);
+              for (uint32_t e = first; e < last; ++e)
+                if (std::abs(neighbour_mm_[e] - distance_mm) <= tol) out->push_back(neighbour_[e]);
+              std::sort(out->begin(), out->end());
+            };
+            at_distance(dij, &b_candidates_);
+            for (size_t eb = 0; eb < b_candidates_.size() && !complete(); ++eb) {
+              const auto b = static_cast<size_t>(b_candidates_[eb]);
+              if (b == a || used_[b]) continue;
               for (size_t k = 0; k < n && !complete(); ++k) {
                 if (k == i || k == j || !model.IsRigid(k)) continue;
                 const double dik = distances[i * n + k], djk = distances[j * n + k];
-                for (size_t c = 0; c < np && !complete(); ++c) {
+                at_distance(dik, &c_candidates_);
+                for (size_t ec = 0; ec < c_candidates_.size() && !complete(); ++ec) {
+                  const auto c = static_cast<size_t>(c_candidates_[ec]);
                   if (c == a || c == b || used_[c]) continue;
-                  if (std::abs(distance(a, c) - dik) > tol || std::abs(distance(b, c) - djk) > tol) continue;
+                  if (std::abs(distance(b, c) - djk) > tol) continue;
                   if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
                   // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
                   // refits over every matched marker anyway).
@@ -586,7 +646,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                                               points[b], points[c]);
                   if (!pose) continue;
                   Hypothesis h{*pose, 0.0, 3, false};
-                  if (!Evaluate(model, points, &h, tol, std::max(3, best.matched))) continue;
+                  // A tracked best wins ties: only more markers can beat it (Evaluate gives up sooner).
+                  if (!Evaluate(model, points, &h, tol, std::max(3, best.matched + (best.tracked ? 1 : 0)))) continue;
                   // A three-marker model has no fourth marker to confirm a far pose: it coasts.
                   if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
                     continue;
@@ -711,7 +772,9 @@ void ModelRecognizer::Publish(const RigidModel& model, std::span<const Vec3d> po
     const double slack = model.marker_slack_mm[m];
     const double gate = unseen < kNeverSeen ? model.tolerance_mm * unseen : slack;
     double nearest = gate;
-    for (size_t p = 0; p < points.size(); ++p) {
+    grid_.Near(taught, slack * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
       if (used_[p] || glm::length(points[p] - taught) > slack) continue;
       double d = glm::length(points[p] - last_seen);
       if (moved_known) d = std::min(d, glm::length(points[p] - moved_point));
