@@ -132,9 +132,22 @@ constexpr double kMinCutDiscRoundness = 0.66;  // thinner: a sliver, less than h
 constexpr double kCutDiscSkewness = 0.15;
 constexpr double kCutDiscShift = 0.6;
 constexpr double kCutDiscUncertaintyPx = 0.12;
+// With the one marker the previous frames predict inside the blob (and no other), the blob is that
+// marker whatever its skewness: the prediction tells which side the limb cut (a cut disc barely
+// lopsided, |skewness| < 0.15, gives its side by skewness only half the time: 0.20 px RMS against
+// 0.10 from the prediction's side on PiG One's 2-camera render), and a thinner blob down to
+// kMinPredictedCutDiscRoundness is still half a disc (0.18 px RMS at roundness 0.5-0.66). The centre
+// must lie within kPredictedCutDiscGatePx of the prediction (a sliver's estimate does not; 0.5 took
+// a touching pair for one marker on a rendered walk), and nearer to it than the centroid the
+// splitter gives the one predicted marker (a blob barely cut, whose shape is no cut's).
+constexpr double kMinPredictedCutDiscRoundness = 0.5;
+constexpr double kPredictedCutDiscGatePx = 0.45;
 
+// The centre of a cut disc (one marker a limb cuts): its centroid moved across its narrow axis to
+// the flat side. `side_hint` (optional): a point on the side the centre lies (the prediction);
+// without it the blob must be lopsided enough to tell its side itself.
 bool CutDiscCentre(const ImageView& image, int threshold, const PixelBox& box, double cx, double cy, double sxx,
-                   double syy, double sxy, double area_px, double roundness, Vec2d* centre) {
+                   double syy, double sxy, double area_px, double roundness, const Vec2d* side_hint, Vec2d* centre) {
   const double half_trace = 0.5 * (sxx + syy);
   const double minor = half_trace - std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
   if (!(minor > 1e-6)) return false;
@@ -156,9 +169,16 @@ bool CutDiscCentre(const ImageView& image, int threshold, const PixelBox& box, d
     }
   }
   const double skewness = sum_t3 / sum_w / (minor * std::sqrt(minor));
-  if (!(std::abs(skewness) >= kCutDiscSkewness)) return false;
   const double shift = kCutDiscShift * std::sqrt(area_px / 3.14159265358979) * (1.0 - roundness);
-  *centre = Vec2d(cx, cy) - (skewness > 0.0 ? shift : -shift) * axis;
+  double towards;  // +1: the centre lies along +axis from the centroid
+  if (std::abs(skewness) >= kCutDiscSkewness) {
+    towards = skewness > 0.0 ? -1.0 : 1.0;  // the long tail points away from the cut
+  } else if (side_hint != nullptr) {
+    towards = (side_hint->x - cx) * axis.x + (side_hint->y - cy) * axis.y >= 0.0 ? 1.0 : -1.0;
+  } else {
+    return false;
+  }
+  *centre = Vec2d(cx, cy) + towards * shift * axis;
   return true;
 }
 
@@ -380,13 +400,27 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
       marker.truncated = true;
     }
     Vec2d cut_centre;
-    if (!split && marker.merged && !cut_by_edge && m.area <= kMaxCutDiscAreaPx && roundness >= kMinCutDiscRoundness &&
-        CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, &cut_centre)) {
-      marker.pixel = cut_centre;  // one marker a limb cuts, centred on its whole disc
-      marker.merged = false;
-      marker.truncated = true;
-      marker.uncertainty_px = kCutDiscUncertaintyPx;
-      ++stats_.truncated;
+    if (marker.merged && !cut_by_edge && !beside_mask && m.area <= kMaxCutDiscAreaPx && (!split || split_.size() == 1)) {
+      // A small blob that is one marker: a cut disc. With the one marker predicted inside (the
+      // splitter's answer then is its centroid, which lies on the visible part), the prediction
+      // tells the side of the cut; without, only a lopsided blob is taken.
+      const std::vector<Vec2d>* in_blob = predicted_px != nullptr ? PredictedIn(m.box, *predicted_px) : nullptr;
+      const Vec2d* prediction = in_blob != nullptr && in_blob->size() == 1 ? &(*in_blob)[0] : nullptr;
+      bool centred = false;
+      if (prediction != nullptr && roundness >= kMinPredictedCutDiscRoundness &&
+          CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, prediction, &cut_centre))
+        centred = glm::length(cut_centre - *prediction) <= kPredictedCutDiscGatePx &&
+                  (!split || glm::length(cut_centre - *prediction) < glm::length(split_[0].pixel - *prediction));
+      if (!centred && !split && roundness >= kMinCutDiscRoundness)
+        centred = CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, nullptr, &cut_centre);
+      if (centred) {
+        split = false;
+        marker.pixel = cut_centre;  // one marker a limb cuts, centred on its whole disc
+        marker.merged = false;
+        marker.truncated = true;
+        marker.uncertainty_px = kCutDiscUncertaintyPx;
+        ++stats_.truncated;
+      }
     }
     if (split) {
       if (split_.size() == 1) {  // one marker the image edge or a limb cuts

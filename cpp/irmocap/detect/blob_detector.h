@@ -49,7 +49,8 @@ class BlobDetector {
   // Replaces *markers with the blobs of `image`. With `camera`, also fills Marker2D::undistorted.
   // `predicted_px` (optional): where the previous frames put markers in this image
   // (MarkerPredictor::PredictInImage); a merged blob with one inside is one marker, with
-  // several it is split from them (BlobSplitter, SplitHints).
+  // several it is split from them (BlobSplitter, SplitHints); a small one with one inside is
+  // that marker cut by a limb, centred on its whole disc on the prediction's side.
   void Detect(const ImageView& image, const CameraModel* camera, std::vector<Marker2D>* markers,
               const std::vector<Vec2d>* predicted_px = nullptr);
 

@@ -112,6 +112,27 @@ bool Reconstructor::FindCutViews(const Candidate& candidate, const Vec3d& point)
   return cut;
 }
 
+bool Reconstructor::HasASliverView(const Candidate& candidate) const {
+  // Of two views, the one a limb leaves a sliver of is much narrower than the other at the
+  // marker's depth (scaled widths, as in FindCutViews); a plain blob there (not recentred by the
+  // detector) has its centroid on the sliver, up to a pixel off the centre: 10-20 mm in depth
+  // with the thesis' two cameras. Without a third view nothing tells where the marker is.
+  const size_t n = rig_.size();
+  size_t cams[2], k = 0;
+  for (size_t c = 0; c < n && k < 2; ++c)
+    if (Key(candidate, c) >= 0) cams[k++] = c;
+  if (k < 2) return false;
+  double scaled[2];
+  for (int v = 0; v < 2; ++v)
+    scaled[v] = width_px_[cams[v]][static_cast<size_t>(Key(candidate, cams[v]))] * rig_[cams[v]].DepthOf(candidate.point) /
+                rig_[cams[v]].model.fx;
+  const int narrow = scaled[0] < scaled[1] ? 0 : 1;
+  // A centre the detector estimated (a cut disc recentred, a split) may be that narrow: only a
+  // narrower one is a sliver's.
+  const bool estimated = UncertaintyOf(cams[narrow], Key(candidate, cams[narrow])) > 0.0;
+  return scaled[narrow] < (estimated ? kSliverOfAnEstimatedCentreRatio : kCutWidthRatio) * scaled[1 - narrow];
+}
+
 bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px) {
   const size_t n = rig_.size();
   std::fill(cut_uncertainty_.begin(), cut_uncertainty_.end(), 0.0);
@@ -175,6 +196,10 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   stats_.candidates += candidates_.size();
   RemoveDuplicates();
   if (!merged_px.empty()) MarkDoubtful(points_px, merged_px);
+  if (!width_px.empty()) {  // a sliver's centroid in one of two views: where the marker is, nothing tells
+    for (Candidate& c : candidates_)
+      if (c.state != 3 && c.num_views == 2 && !c.doubtful && HasASliverView(c)) c.doubtful = true;
+  }
   if (!uncertainty_px.empty()) {
     // A two-view candidate is doubtful, too, when one of its points is a centre the detector
     // estimated (a split, a cut disc) and the other view disagrees with it beyond 3 sigma of its

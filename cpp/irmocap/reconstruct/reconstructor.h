@@ -19,6 +19,9 @@
 //    A merged blob (two or more markers in one spot, not used for 3D) may hide the true partner
 //    of a 2D point: a two-view candidate whose point's epipolar line crosses a merged blob in
 //    the other camera is never confirmed (a marker seen in one camera only gives only ghosts).
+//    Nor is a two-view candidate one of whose views is a plain blob much narrower than the other
+//    at its depth (a sliver a limb leaves, centred on the sliver), nor one whose estimated centre
+//    (a split, a cut disc) the other view disagrees with.
 // 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
 #include <algorithm>
 #include <cmath>
@@ -37,6 +40,12 @@ namespace irmocap {
 // depth is cut by something in front (rendered walks: slivers a limb leaves are 0.4-0.6, whole and
 // blurred blobs 0.8-1.25).
 inline constexpr double kCutWidthRatio = 0.7;
+
+// Of two views, an estimated centre (a cut disc the detector recentred, a split) whose blob is
+// narrower than this share of the other view's at its depth is a sliver's: rendered 2-camera
+// walks, recentred views of markers at least half visible 0.59-0.82 (5-95 %), of slivers (less
+// than half) 0.49-0.78; below 0.6 lie 25 of the 29 recentred centres > 1 px off.
+inline constexpr double kSliverOfAnEstimatedCentreRatio = 0.6;
 
 // A split or recentred marker's centre farther than this from where a marker's other views put
 // it (and beyond 3 sigma of its stated uncertainty) is not that marker's: a wrong split lies
@@ -95,7 +104,8 @@ class Reconstructor {
   // BlobWidthPx), which motion blur does not widen. A marker of >= 3 views whose blob in one
   // camera is much narrower than its depth predicts from the others is cut there (a limb hides
   // part of it, so its centroid lies on the visible part): that view keeps the marker's 2D point
-  // but weighs little (issue 15).
+  // but weighs little; of a two-view candidate, one view much narrower than the other is a
+  // sliver's and the candidate is not confirmed (kAmbiguous) (issue 15).
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
                    std::span<const std::vector<Vec3d>> merged_px = {},
@@ -135,6 +145,9 @@ class Reconstructor {
   // Of a candidate with >= 3 views, the one view with a stated uncertainty that the others
   // disagree with (its residual at the point they give beyond 3 sigma and kDisagreeingCentrePx) leaves.
   void DropADisagreeingCentre(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
+  // Of a two-view candidate: whether one view is a plain blob much narrower than the other at the
+  // candidate's depth (a sliver a limb leaves; its centroid is not the marker's centre).
+  bool HasASliverView(const Candidate& candidate) const;
   // Extra uncertainty (px) of each view of the candidate whose blob is cut (into cut_uncertainty_),
   // from the views' widths at `point`'s depths; false when no view is cut.
   bool FindCutViews(const Candidate& candidate, const Vec3d& point);

@@ -317,6 +317,48 @@ TEST(BlobSplitter, ASmallMarkerBehindALimbIsCentredOnItsWholeDiscWithoutAPredict
   EXPECT_LE(rms, 0.2);
 }
 
+TEST(BlobSplitter, ASmallMarkerBehindALimbThatLooksMergedIsCentredOnThePredictionsSide) {
+  // The small cut discs the detector leaves merged by itself (barely lopsided: it cannot tell the
+  // cut's side; or thinner than roundness 0.66), with the previous frames' prediction inside
+  // (0.15 px off the truth, as constant velocity predicts a walk): one marker centred on its whole
+  // disc, not on its visible part (issue 15: with the thesis' two cameras these markers were lost).
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({rig[0]}), options);
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int left_merged = 0, centred = 0;
+  double sum_sq = 0.0, centroid_sq = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
+    const double edge_px = radius_px * (0.1 + 0.85 * ((k * 7) % 13) / 12.0);
+    FrameBuffer image(rig[0].model.width, rig[0].model.height);
+    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
+    if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.97) continue;
+    detector.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1 || !found[0].merged || found[0].area_px > 30.0) continue;
+    ++left_merged;
+    const Vec2d centroid = found[0].pixel;
+    const std::vector<Vec2d> predicted = {t.pixel + 0.15 * Vec2d(std::cos(1.3 * k), std::sin(1.3 * k))};
+    detector.Detect(image.View(), nullptr, &found, &predicted);
+    ASSERT_EQ(found.size(), 1u);
+    if (found[0].merged) continue;
+    EXPECT_TRUE(found[0].truncated && !found[0].split);
+    EXPECT_GT(found[0].uncertainty_px, 0.0);
+    sum_sq += glm::dot(found[0].pixel - t.pixel, found[0].pixel - t.pixel);
+    centroid_sq += glm::dot(centroid - t.pixel, centroid - t.pixel);
+    ++centred;
+  }
+  const double rms = std::sqrt(sum_sq / std::max(1, centred)), centroid_rms = std::sqrt(centroid_sq / std::max(1, centred));
+  std::printf("small cut discs left merged without a prediction: %d; centred with one: %d (RMS %.3f px; their "
+              "centroids %.3f px)\n", left_merged, centred, rms, centroid_rms);
+  ASSERT_GE(left_merged, 20);
+  EXPECT_GE(centred, left_merged / 2);
+  EXPECT_LE(rms, 0.2);
+  EXPECT_LT(rms, 0.75 * centroid_rms);
+}
+
 TEST(BlobSplitter, SmallTouchingPairsAreNoMarkerBehindALimb) {
   // Two touching markers of 1-2 px radius are symmetric about their middle: never one marker
   // centred as if cut by a limb (between them), whatever their spacing (0.8-1.6 radii).
@@ -324,7 +366,11 @@ TEST(BlobSplitter, SmallTouchingPairsAreNoMarkerBehindALimb) {
   SyntheticRenderer renderer(Rig({rig[0]}), SyntheticOptions{});
   BlobDetector detector;
   std::vector<Marker2D> found;
-  int pairs = 0, taken_for_one = 0;
+  // With one of them predicted (the other was hidden before), not one cut disc either: only the
+  // closest pairs (0.8 radii of 1 px, the splitter's answer: their centroid lies at the
+  // prediction) are taken for the predicted marker, and then centred near it, not beyond.
+  int pairs = 0, taken_for_one = 0, taken_for_the_predicted = 0;
+  double farthest_from_the_predicted_px = 0.0;
   for (int k = 0; k < 150; ++k) {
     const double radius_px = 1.0 + 1.0 * (k % 7) / 6.0, spacing = 0.8 + 0.8 * (k % 5) / 4.0;
     const Rendered r = Render(renderer, MarkersInARow(rig, 2, spacing, radius_px, k), static_cast<uint64_t>(k));
@@ -333,10 +379,20 @@ TEST(BlobSplitter, SmallTouchingPairsAreNoMarkerBehindALimb) {
     ++pairs;
     detector.Detect(r.image.View(), nullptr, &found);
     for (const Marker2D& m : found) taken_for_one += m.truncated && !m.split;
+    const std::vector<Vec2d> one = {r.truth[k % 2].pixel};
+    detector.Detect(r.image.View(), nullptr, &found, &one);
+    for (const Marker2D& m : found) {
+      if (!m.truncated || m.split) continue;
+      ++taken_for_the_predicted;
+      farthest_from_the_predicted_px = std::max(farthest_from_the_predicted_px, glm::length(m.pixel - one[0]));
+    }
   }
-  std::printf("small touching pairs: %d; taken for one marker behind a limb: %d\n", pairs, taken_for_one);
+  std::printf("small touching pairs: %d; taken for one marker behind a limb: %d, with one of them predicted: %d (at most "
+              "%.2f px from it)\n", pairs, taken_for_one, taken_for_the_predicted, farthest_from_the_predicted_px);
   ASSERT_GE(pairs, 80);
   EXPECT_EQ(taken_for_one, 0);
+  EXPECT_LE(taken_for_the_predicted, 2);
+  EXPECT_LE(farthest_from_the_predicted_px, 0.4);
 }
 
 TEST(BlobSplitter, APairIsNeverTakenForTheOneMarkerPredictedInIt) {

@@ -257,6 +257,33 @@ TEST(Reconstructor, TwoEstimatedCentresThatDisagreeAreNotConfirmed) {
   }
 }
 
+TEST(Reconstructor, OfTwoViewsASliverIsNotConfirmed) {
+  // Two cameras; in camera 1 a limb leaves a sliver of the marker, whose centroid lies on the
+  // sliver (here 0.4 px off along the epipolar line: nothing but a third view could tell).
+  // Its blob is much narrower than camera 0's at the marker's depth: the point is reported, not
+  // confirmed (kAmbiguous). A whole blob in both, or a cut disc the detector recentred (stated
+  // uncertainty) that is still more than kSliverOfAnEstimatedCentreRatio as wide: confirmed.
+  const Rig rig = testing::ThesisRig(2);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  const double whole_px = 1.5 * rig[1].model.fx / rig[1].DepthOf(x);  // camera 1's whole width at the depth
+  const double whole0_px = 1.5 * rig[0].model.fx / rig[0].DepthOf(x);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  struct Case {
+    double width_share, uncertainty_px;
+    MarkerStatus expected;
+  };
+  for (const Case& c : {Case{0.5, 0.0, MarkerStatus::kAmbiguous}, Case{1.0, 0.0, MarkerStatus::kConfirmed},
+                        Case{0.65, 0.12, MarkerStatus::kConfirmed}, Case{0.5, 0.12, MarkerStatus::kAmbiguous}}) {
+    const std::vector<std::vector<Vec2d>> points = {{rig[0].ProjectWorld(x)}, {rig[1].ProjectWorld(x) + Vec2d(0.4, 0.0)}};
+    const std::vector<std::vector<double>> uncertainty = {{0.0}, {c.uncertainty_px}};
+    const std::vector<std::vector<double>> width = {{whole0_px}, {c.width_share * whole_px}};
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, width);
+    ASSERT_EQ(out.markers.size(), 1u);
+    EXPECT_EQ(out.markers[0].status, c.expected) << c.width_share << " " << c.uncertainty_px;
+  }
+}
+
 TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
