@@ -136,19 +136,23 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     predicted = score_session(folder, volume_options())
     print(f"distinct recall with the body hiding parts of discs: {alone.distinct_recall:.4f} frame by frame, "
           f"{predicted.distinct_recall:.4f} with the prediction")
-    # Frame by frame the detector now centres most small cut discs itself (CutDiscCentre: 0.859 ->
-    # 0.957 here), so the prediction adds less than the 2 points it did (0.957 -> 0.974).
-    assert predicted.distinct_recall >= alone.distinct_recall + 0.01
+    # Frame by frame the detector centres most small cut discs itself (CutDiscCentre: 0.859 ->
+    # 0.957 here); with the prediction it also centres those it cannot tell the cut side of, on the
+    # prediction's side (0.957 -> 0.989; 0.974 when the prediction only kept their centroid).
+    assert predicted.distinct_recall >= alone.distinct_recall + 0.025
     assert predicted.confirmed_wrong_splits == 0
     # Markers one camera lost continue along the other's ray (MARKER_PREDICTED), nearly all of
     # them within 5 mm of the truth; frame by frame there are none.
     print(f"continued along one camera's ray: {predicted.continued}, {predicted.continued_wrong} farther than 5 mm")
     assert predicted.continued > 30 and alone.continued == 0
     assert predicted.continued_wrong <= 0.1 * predicted.continued
-    # Was + 2 (16 -> 17) before the detector centred small cut discs; now 18 -> 32: with the
-    # prediction, 14 more confirmed points farther than 5 mm, all of two plain blobs (open, issue 15;
-    # BENCHMARKS.md, "Cut discs centred ...").
-    assert predicted.ghosts_unflagged <= alone.ghosts_unflagged + 16
+    # Confirmed points farther than 5 mm: 0 frame by frame, 5 with the prediction (was 18 -> 32).
+    # The 18 were slivers (3-21 % of a disc left) whose centroid, 1-1.5 px off, met the whole view
+    # in the other camera: a two-view candidate with a view that narrow is not confirmed now. The
+    # 14 more with the prediction were cut discs taken for the one predicted marker at their
+    # centroid, 0.3-0.45 px off (5-10 mm in depth): now centred on the prediction's side.
+    assert alone.ghosts_unflagged <= 2
+    assert predicted.ghosts_unflagged <= alone.ghosts_unflagged + 6
     assert predicted.merged_flagged == predicted.merged_pairs
 
 
@@ -176,14 +180,15 @@ def test_two_cameras_centre_a_small_disc_the_body_cuts(tmp_path):
     one camera, its shape looks merged and it was given no position, so with only two cameras the
     marker was lost. Lopsided across its narrow axis (a pair is symmetric), it is now one marker
     centred on its whole disc (BlobDetector, CutDiscCentre): recall 0.902 -> 0.969 on these 80
-    frames. The cost: confirmed points farther than 5 mm 4 -> 16 (cut centres 0.1 px off are
-    4-9 mm in depth at this geometry); every merged pair is still flagged or split."""
+    frames; with the marker predicted inside a blob barely lopsided, on the prediction's side:
+    0.969 -> 0.988. Confirmed points farther than 5 mm 4 -> 16 -> 2 (a sliver's centroid in one
+    of the two views is not confirmed); every merged pair is still flagged or split."""
     options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, partial_occlusion=True, exposure_s=0.002)
     folder = simulate.render_walking_session(tmp_path / "occluded2", options=options, max_frames=80)
     s = score_session(folder, volume_options())
     print(f"2 cameras, occlusion and blur: distinct recall {s.distinct_recall:.4f}, confirmed ghosts {s.ghosts_unflagged}")
     assert s.distinct > 1500
-    assert s.distinct_recall >= 0.96, f"{s.distinct_found}/{s.distinct}"
-    assert s.ghosts_unflagged <= 20
+    assert s.distinct_recall >= 0.98, f"{s.distinct_found}/{s.distinct}"
+    assert s.ghosts_unflagged <= 6
     assert s.confirmed_wrong_splits == 0
     assert s.merged_flagged == s.merged_pairs and s.between == 0
