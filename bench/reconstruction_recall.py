@@ -7,7 +7,8 @@ and scored against the truth (irmocap.reconstruction_evaluation): of the markers
 are >= 3 px from every other blob's centre in >= 2 cameras, the share reconstructed within 5 mm
 ("distinct"), the same for markers whose blobs are >= 3 px apart ("separable"), RMS, ghosts,
 and the markers taken out of merged blobs: how many, how many wrong (> 1 px from every true
-centre), confirmed 3D points using a wrong one, and the split centres' RMS error.
+centre), confirmed 3D points using a wrong one, and the split centres' RMS error; the same counts
+for the markers recentred as one cut disc.
 
 With --reflections each camera also sees static reflections (glints, two other cameras' strobe
 rings, hot pixels): every trial is scored without a mask and with the mask `irmocap mask` learns
@@ -60,9 +61,9 @@ def main() -> int:
     session = {"predict": False} if args.no_predict else {}
     options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, **effects)
     print("| trial | cameras | reflections | frames | distinct wanted | distinct recall | separable recall | RMS mm (distinct) "
-          "| ghosts / confirmed | split markers / wrong / confirmed wrong | split RMS px | merged pairs flagged "
-          "| continued / wrong | s |")
-    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| ghosts / confirmed | split markers / wrong / confirmed wrong | split RMS px "
+          "| recentred (cut discs) / wrong / confirmed wrong | merged pairs flagged | continued / wrong | s |")
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.trials:
             trial = simulate.labelled_walk(args.data / f"{name}.c3d")
@@ -84,6 +85,7 @@ def main() -> int:
                     print(f"| {name} | {cameras} | {label} | {frames} | {s.distinct} | {s.distinct_recall:.4f} | "
                           f"{s.separable_recall:.4f} | {s.distinct_rms_mm:.3f} | {s.ghosts} / {s.ghosts_unflagged} | "
                           f"{s.split_markers} / {s.wrong_splits} / {s.confirmed_wrong_splits} | {s.split_rms_px:.3f} | "
+                          f"{s.recentred_markers} / {s.wrong_recentred} / {s.confirmed_wrong_recentred} | "
                           f"{s.merged_flagged}/{s.merged_pairs} | {s.continued} / {s.continued_wrong} | "
                           f"{time.perf_counter() - start:.0f} |",
                           flush=True)

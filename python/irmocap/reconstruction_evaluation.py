@@ -17,7 +17,9 @@ it as the reflection it covers does.
 A wanted marker is *found* when a 3D point lies within 5 mm of it. A 3D point farther than 5 mm
 from every true marker is a *ghost*. A marker the splitter took out of a merged blob is a *wrong
 split* when its centre lies more than 1 px from every true blob centre in its image; a confirmed
-3D point with a wrong split among its views is counted in ``confirmed_wrong_splits``. A marker the
+3D point with a wrong split among its views is counted in ``confirmed_wrong_splits``; the same for
+the markers the detector recentred as one cut disc (``truncated``, not split) in
+``confirmed_wrong_recentred``. A marker the
 reconstruction continued along one camera's ray (``MARKER_PREDICTED``) is counted in ``continued``,
 and in ``continued_wrong`` when it lies farther than 5 mm from every true marker (never a ghost).
 """
@@ -53,6 +55,9 @@ class ReconstructionScore:
     split_errors_px: list = field(default_factory=list)  # each one's distance to the nearest true centre
     wrong_splits: int = 0      # split markers farther than 1 px from every true centre
     confirmed_wrong_splits: int = 0  # confirmed 3D points with a wrong split among their views
+    recentred_markers: int = 0  # 2D markers recentred as one cut disc (truncated, not split)
+    wrong_recentred: int = 0    # of those, farther than 1 px from every true centre
+    confirmed_wrong_recentred: int = 0  # confirmed 3D points with a wrong recentred marker among their views
     merged_pairs: int = 0      # pairs of overlapping visible markers at least 0.8 radius apart (one blob)
     merged_flagged: int = 0    # of those, the detector's blob nearest their middle is flagged merged or split
     between: int = 0           # 3D views on a merged (unsplit) blob
@@ -161,7 +166,7 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
             score.distinct_errors_mm.append(float(distance_to_output[m]))
 
     detected = [fc.blobs(c) for c in range(num_cameras)]
-    wrong_split = []
+    wrong_split, wrong_recentred = [], []
     for camera, d in enumerate(detected):
         cam_blobs = visible_by_camera[camera]
         wrong = np.zeros(len(d["pixel"]), bool)
@@ -173,8 +178,18 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
             wrong[k] = error > WRONG_SPLIT_PX
         score.wrong_splits += int(wrong.sum())
         wrong_split.append(wrong)
+        # One marker whose blob is cut (a limb, the image edge, the mask), centred on its whole disc.
+        off = np.zeros(len(d["pixel"]), bool)
+        for k in np.flatnonzero(d["truncated"] & ~d["split"] & ~d["merged"]):
+            error = np.hypot(cam_blobs["u_px"] - d["pixel"][k, 0], cam_blobs["v_px"] - d["pixel"][k, 1]).min() \
+                if len(cam_blobs) else np.inf
+            score.recentred_markers += 1
+            off[k] = error > WRONG_SPLIT_PX
+        score.wrong_recentred += int(off.sum())
+        wrong_recentred.append(off)
     for i in np.flatnonzero(status == _core.MARKER_CONFIRMED):
         score.confirmed_wrong_splits += any(wrong_split[c][k] for c, k, _ in rec["views"][i])
+        score.confirmed_wrong_recentred += any(wrong_recentred[c][k] for c, k, _ in rec["views"][i])
     for i in range(len(positions)):
         near_a_marker = np.nanmin(np.linalg.norm(true_mm - positions[i], axis=1)) <= FOUND_WITHIN_MM
         if status[i] == _core.MARKER_PREDICTED:

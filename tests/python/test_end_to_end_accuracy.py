@@ -141,6 +141,8 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     # prediction's side (0.957 -> 0.989; 0.974 when the prediction only kept their centroid).
     assert predicted.distinct_recall >= alone.distinct_recall + 0.025
     assert predicted.confirmed_wrong_splits == 0
+    # Nor a marker recentred as one cut disc more than 1 px off (a sliver's: was 1 each way).
+    assert predicted.confirmed_wrong_recentred == 0 and alone.confirmed_wrong_recentred == 0
     # Markers one camera lost continue along the other's ray (MARKER_PREDICTED), nearly all of
     # them within 5 mm of the truth; frame by frame there are none.
     print(f"continued along one camera's ray: {predicted.continued}, {predicted.continued_wrong} farther than 5 mm")
@@ -190,5 +192,5 @@ def test_two_cameras_centre_a_small_disc_the_body_cuts(tmp_path):
     assert s.distinct > 1500
     assert s.distinct_recall >= 0.98, f"{s.distinct_found}/{s.distinct}"
     assert s.ghosts_unflagged <= 6
-    assert s.confirmed_wrong_splits == 0
+    assert s.confirmed_wrong_splits == 0 and s.confirmed_wrong_recentred == 0
     assert s.merged_flagged == s.merged_pairs and s.between == 0
