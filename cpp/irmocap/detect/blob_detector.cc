@@ -138,8 +138,8 @@ constexpr double kCutDiscUncertaintyPx = 0.12;
 // 0.10 from the prediction's side on PiG One's 2-camera render), and a thinner blob down to
 // kMinPredictedCutDiscRoundness is still half a disc (0.18 px RMS at roundness 0.5-0.66). The centre
 // must lie within kPredictedCutDiscGatePx of the prediction (a sliver's estimate does not; 0.5 took
-// a touching pair for one marker on a rendered walk), and nearer to it than the centroid the
-// splitter gives the one predicted marker (a blob barely cut, whose shape is no cut's).
+// a touching pair for one marker on a rendered walk), and nearer to it than what the splitter
+// gives (its centroid, for a blob barely cut whose shape is no cut's; two halves of a cut disc).
 constexpr double kMinPredictedCutDiscRoundness = 0.5;
 constexpr double kPredictedCutDiscGatePx = 0.45;
 
@@ -400,17 +400,22 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
       marker.truncated = true;
     }
     Vec2d cut_centre;
-    if (marker.merged && !cut_by_edge && !beside_mask && m.area <= kMaxCutDiscAreaPx && (!split || split_.size() == 1)) {
-      // A small blob that is one marker: a cut disc. With the one marker predicted inside (the
-      // splitter's answer then is its centroid, which lies on the visible part), the prediction
-      // tells the side of the cut; without, only a lopsided blob is taken.
+    if (marker.merged && !cut_by_edge && !beside_mask && m.area <= kMaxCutDiscAreaPx) {
+      // A small blob that is one marker: a cut disc. With the one marker predicted inside, the
+      // prediction tells the side of the cut, and the cut disc's centre wins over the splitter's
+      // answer when it lies nearer the prediction than every marker of that answer (the one
+      // predicted marker at its centroid, which lies on the visible part; or two halves of the
+      // cut disc); without a prediction, only a lopsided blob the splitter left is taken.
       const std::vector<Vec2d>* in_blob = predicted_px != nullptr ? PredictedIn(m.box, *predicted_px) : nullptr;
       const Vec2d* prediction = in_blob != nullptr && in_blob->size() == 1 ? &(*in_blob)[0] : nullptr;
       bool centred = false;
       if (prediction != nullptr && roundness >= kMinPredictedCutDiscRoundness &&
-          CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, prediction, &cut_centre))
-        centred = glm::length(cut_centre - *prediction) <= kPredictedCutDiscGatePx &&
-                  (!split || glm::length(cut_centre - *prediction) < glm::length(split_[0].pixel - *prediction));
+          CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, prediction, &cut_centre)) {
+        const double from_prediction = glm::length(cut_centre - *prediction);
+        centred = from_prediction <= kPredictedCutDiscGatePx;
+        if (split)
+          for (const SplitMarker& part : split_) centred &= from_prediction < glm::length(part.pixel - *prediction);
+      }
       if (!centred && !split && roundness >= kMinCutDiscRoundness)
         centred = CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, nullptr, &cut_centre);
       if (centred) {

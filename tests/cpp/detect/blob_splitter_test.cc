@@ -359,6 +359,47 @@ TEST(BlobSplitter, ASmallMarkerBehindALimbThatLooksMergedIsCentredOnThePredictio
   EXPECT_LT(rms, 0.75 * centroid_rms);
 }
 
+TEST(BlobSplitter, ASmallMarkerBehindALimbIsNotSplitInTwoWhereOneIsPredicted) {
+  // A small cut disc the splitter takes apart by its shape alone (two discs explain it better than
+  // one): with the one marker the previous frames predict inside, it is that marker, centred on
+  // its whole disc (a split of it put one half 0.3-0.5 px off the centre and the other on nothing;
+  // with two cameras the halves paired with other points).
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({rig[0]}), options);
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int split_alone = 0, split_predicted = 0, one_centred = 0;
+  double sum_sq = 0.0;
+  for (int k = 0; k < 1200; ++k) {
+    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
+    const double edge_px = radius_px * (0.1 + 0.85 * ((k * 7) % 13) / 12.0);
+    FrameBuffer image(rig[0].model.width, rig[0].model.height);
+    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
+    if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.97) continue;
+    detector.Detect(image.View(), nullptr, &found);
+    if (found.size() < 2) continue;
+    ++split_alone;
+    const std::vector<Vec2d> predicted = {t.pixel + 0.15 * Vec2d(std::cos(1.3 * k), std::sin(1.3 * k))};
+    detector.Detect(image.View(), nullptr, &found, &predicted);
+    if (found.size() >= 2) {
+      ++split_predicted;
+      continue;
+    }
+    ASSERT_EQ(found.size(), 1u);
+    if (found[0].merged) continue;
+    ++one_centred;
+    sum_sq += glm::dot(found[0].pixel - t.pixel, found[0].pixel - t.pixel);
+  }
+  const double rms = std::sqrt(sum_sq / std::max(1, one_centred));
+  std::printf("small cut discs split in two without a prediction: %d; with one: still split %d, one marker %d "
+              "(RMS %.3f px)\n", split_alone, split_predicted, one_centred, rms);
+  ASSERT_GE(split_alone, 10);
+  EXPECT_LE(split_predicted, split_alone / 4);
+  EXPECT_LE(rms, 0.25);
+}
+
 TEST(BlobSplitter, SmallTouchingPairsAreNoMarkerBehindALimb) {
   // Two touching markers of 1-2 px radius are symmetric about their middle: never one marker
   // centred as if cut by a limb (between them), whatever their spacing (0.8-1.6 radii).
