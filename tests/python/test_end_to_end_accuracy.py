@@ -148,7 +148,7 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     print(f"continued along one camera's ray: {predicted.continued}, {predicted.continued_wrong} farther than 5 mm")
     assert predicted.continued > 30 and alone.continued == 0
     assert predicted.continued_wrong <= 0.1 * predicted.continued
-    # Confirmed points farther than 5 mm: 0 frame by frame, 5 with the prediction (was 18 -> 32).
+    # Confirmed points farther than 5 mm: 0 frame by frame, 6 with the prediction (was 18 -> 32).
     # The 18 were slivers (3-21 % of a disc left) whose centroid, 1-1.5 px off, met the whole view
     # in the other camera: a two-view candidate with a view that narrow is not confirmed now. The
     # 14 more with the prediction were cut discs taken for the one predicted marker at their
