@@ -165,6 +165,7 @@ void BindIo(py::module_& m) {
         out["units"] = trc.units;
         std::vector<std::string> kinds;  // a TRC has no lists: Plug-in-Gait's output names tell
         for (const std::string& label : trc.labels) kinds.emplace_back(PlugInGaitPointKind(label));
+        MarkModelOutputsByShape(trc.labels, trc.positions_mm, &kinds);
         out["point_kinds"] = kinds;
         out["subjects"] = py::list();  // a TRC names no subjects
         return out;

@@ -430,6 +430,7 @@ static C3dPoints ReadC3dUnchecked(const std::filesystem::path& path) {
       out.camera_masks[i] = static_cast<uint8_t>(mask);
     }
   }
+  MarkModelOutputsByShape(out.labels, out.positions_mm, &out.point_kinds);
   return out;
 }
 

@@ -13,6 +13,9 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include "irmocap/geometry/types.h"
 
 namespace irmocap {
 
@@ -38,5 +41,17 @@ std::optional<std::string_view> KindOfC3dList(std::string_view parameter);
 // and O, A, L or P ("LFEO", "PELA", "HEDP") -> segment; "LHJC", "RAJC" -> joint centre;
 // "marker" for any other label.
 std::string_view PlugInGaitPointKind(std::string_view label);
+
+// What the names and the values tell beyond Plug-in-Gait's names, for the points `kinds` still
+// calls markers (`kinds` one per label; `positions_mm` frame-major, labels.size() per frame, NaN
+// where a point is missing):
+// - a segment's origin and axis points stored as STEM0, STEM1, STEM2, STEM3 (the Oxford Foot
+//   Model's LFOF0..LFOF3, LHDF0..3, LHLX0..3 beside the physical LHLX marker): the three axis
+//   points at one distance from the origin and at right angles in every frame: "segment";
+// - a value stored as a point, two of its coordinates exactly 0 in every frame it has (the
+//   Oxford Foot Model's LArchHeight: 0, 0, 23 mm): "scalar". No marker a camera saw lies on a
+//   coordinate plane through the whole take.
+void MarkModelOutputsByShape(std::span<const std::string> labels, std::span<const Vec3d> positions_mm,
+                             std::vector<std::string>* kinds);
 
 }  // namespace irmocap

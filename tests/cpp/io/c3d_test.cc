@@ -4,7 +4,9 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 
+#include "irmocap/geometry/rigid3.h"
 #include "irmocap/io/point_kinds.h"
 #include "irmocap/util/check.h"
 
@@ -126,6 +128,45 @@ TEST(C3d, PlugInGaitOutputNames) {
     EXPECT_EQ(PlugInGaitPointKind(segment), "segment") << segment;
   EXPECT_EQ(PlugInGaitPointKind("LHJC"), "joint centre");
   EXPECT_EQ(PlugInGaitPointKind("RAJC"), "joint centre");
+}
+
+// Beyond Plug-in-Gait's names, the Oxford Foot Model's outputs in children's gait files: a
+// segment's origin and axis points (LFOF0..LFOF3: 50 mm at right angles in every frame) and a
+// value stored as a point (LArchHeight: 0, 0, 23 mm). Four markers named alike but not a frame
+// ("Marker0".."Marker3") stay markers, and so does a marker with one coordinate 0.
+TEST(C3d, TheOxfordFootModelsOutputsAreToldByTheirShape) {
+  const std::vector<std::string> labels = {"LHLX", "LFOF0", "LFOF1", "LFOF2", "LFOF3", "LArchHeight",
+                                           "Marker0", "Marker1", "Marker2", "Marker3", "Floor"};
+  const size_t n = labels.size(), frames = 5;
+  std::vector<Vec3d> positions(frames * n);
+  for (size_t f = 0; f < frames; ++f) {
+    const double t = 0.1 * static_cast<double>(f);
+    const Rigid3 foot{Rigid3::RotationFromAxisAngle(Vec3d(0.3 * t, 0.2, -0.1 * t)), Vec3d(100 + 20 * t, 40, 60)};
+    Vec3d* row = &positions[f * n];
+    row[0] = foot * Vec3d(30, 10, 5);
+    row[1] = foot * Vec3d(0, 0, 0);
+    row[2] = foot * Vec3d(50, 0, 0);
+    row[3] = foot * Vec3d(0, 50, 0);
+    row[4] = foot * Vec3d(0, 0, 50);
+    row[5] = Vec3d(0, 0, 23.0 + t);
+    for (size_t k = 0; k < 4; ++k) row[6 + k] = foot * Vec3d(20.0 * static_cast<double>(k), 7.0 * static_cast<double>(k * k), 3.0);
+    row[10] = Vec3d(0.0, 100.0 + t, 5.0);  // on the plane x = 0 all take: one coordinate is no value
+  }
+  positions[2 * n + 3] = Vec3d(std::numeric_limits<double>::quiet_NaN());  // a gap does not matter
+  std::vector<std::string> kinds(n, "marker");
+  MarkModelOutputsByShape(labels, positions, &kinds);
+  EXPECT_EQ(kinds, (std::vector<std::string>{"marker", "segment", "segment", "segment", "segment", "scalar", "marker",
+                                             "marker", "marker", "marker", "marker"}));
+  // Read from a file too.
+  const auto path = std::filesystem::temp_directory_path() / "irmocap_ofm_kinds.c3d";
+  C3dPoints written;
+  written.labels = labels;
+  written.num_frames = frames;
+  written.rate_hz = 100.0;
+  written.positions_mm = positions;
+  WriteC3d(path, written, C3dWriteOptions{.overwrite = true});
+  EXPECT_EQ(ReadC3d(path).point_kinds, kinds);
+  std::filesystem::remove(path);
 }
 
 TEST(C3d, DecFloatsConvert) {
