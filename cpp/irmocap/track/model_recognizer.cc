@@ -546,15 +546,16 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // is a model whose layout is followed (clothing that slides) with two markers seen: the full
     // search, on the taught layout, would not find it again.
     bool two_marker_track = false;
-    if (tracking && best.matched < 3 && (model.NumRigid() == 3 || track.layout_followed) &&
-        track.two_marker_frames < options_.max_track_gap_frames) {
+    auto pose_from_two_markers = [&] {
+      if (track.two_marker_frames >= options_.max_track_gap_frames) return;
       Hypothesis h{predicted, 0.0, 0, true};
       if (TwoMarkerPose(model, points, tracked_layout, &h) && near_prediction(h.world_from_model)) {
         best = h;
         best_assignment_ = assignment_;
         two_marker_track = true;
       }
-    }
+    };
+    if (tracking && best.matched < 3 && (model.NumRigid() == 3 || track.layout_followed)) pose_from_two_markers();
     // Every marker matched: no hypothesis can beat it on count, stop searching. A tracked pose
     // whose unmatched markers have no point anywhere near their predicted places explains the
     // frame as well (those markers are hidden): no search either.
@@ -675,15 +676,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // Coasting on the prediction alone put a child's chest, and with it the shoulders, 15-40 mm
     // off within a frame. (Not whenever nothing was found: in a hockey stance, the sternum beside
     // the ASIS, two points near their predicted places are as often the other model's.)
-    if (best.matched < 3 && slid && !two_marker_track &&
-        track.two_marker_frames < options_.max_track_gap_frames) {
-      Hypothesis h{predicted, 0.0, 0, true};
-      if (TwoMarkerPose(model, points, tracked_layout, &h) && near_prediction(h.world_from_model)) {
-        best = h;
-        best_assignment_ = assignment_;
-        two_marker_track = true;
-      }
-    }
+    if (best.matched < 3 && slid && !two_marker_track) pose_from_two_markers();
     ++track.frames_since;
     if (track.shape_frames_ago < kNeverSeen) ++track.shape_frames_ago;
     if (best.matched < 2 || (best.matched == 2 && !two_marker_track)) {
