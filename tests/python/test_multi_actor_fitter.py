@@ -3,8 +3,8 @@
 The real-data test places two walks of different subjects (bench/two_actors_real.py: the second
 turned to walk against the first and time-shifted so that they pass, centres 450 or 300 mm apart
 at the closest) in one cloud and scores each actor with ../shared/eval/labelling.py's JOINT_TRUTH
-rule: within 0.5 points of its figure alone, and no joint or model marker taken from the other
-(at 300 mm, where the ankles pass 17 mm apart, one at most)."""
+rule: within 0.5 points of its figure alone, and no joint or model marker taken from the other,
+even where their ankles pass 17 mm apart."""
 
 from __future__ import annotations
 
@@ -85,9 +85,10 @@ def bench():
 
 
 # (centres apart at the closest, mm; the most joints or model markers an actor may take from the
-# other's markers over the take). At 300 mm the two left legs brush (ankles 17 mm apart): at the
-# closest frame an ankle may go to the other subject for that frame, not longer.
-DISTANCES = [(450.0, 0), (300.0, 1)]
+# other's markers over the take). At 300 mm the two left legs brush (ankles 17 mm apart, passing
+# in opposite directions): each ankle was nearer the other's last place, and the two swapped for a
+# frame, until the reservation looked where each marker's last step takes it.
+DISTANCES = [(450.0, 0), (300.0, 0)]
 RUNS = [("clean", 0)] + [("hide10+5ghosts", seed) for seed in range(4)]
 
 

@@ -58,6 +58,7 @@ void MultiActorFitter::Reset() {
   for (SkeletonFitter& fitter : fitters_) fitter.Reset();
   last_taken_.clear();
   last_taken_owner_.clear();
+  history_.clear();
   for (size_t a = 0; a < fits_.size(); ++a) {
     fits_[a] = SkeletonFit{};
     matches_[a].clear();
@@ -199,21 +200,54 @@ void MultiActorFitter::RememberTaken(std::span<const Vec3d> points) {
     last_taken_.push_back(position);
     last_taken_owner_.push_back(static_cast<int32_t>(actor));
   };
-  for (size_t i = 0; i < points.size(); ++i)
-    if (owner_[i] >= 0) remember(points[i], static_cast<size_t>(owner_[i]));
-  // Where an actor's hidden markers are thought to be: a marker hidden for a frame or two is still
-  // the actor's when it shows again beside another actor's.
+  covered_.assign(points.size(), 0);
+  if (history_.size() != fits_.size()) history_.resize(fits_.size());
   for (size_t actor = 0; actor < fits_.size(); ++actor) {
+    MarkerHistory& h = history_[actor];
+    size_t identities = kNumJoints;
+    for (const ModelMatch& match : matches_[actor]) identities += match.point_of_marker.size();
+    if (h.last.size() != identities) {  // first frame (or the models changed): no history yet
+      h.last.assign(identities, Vec3d(0.0));
+      h.before.assign(identities, Vec3d(0.0));
+      h.has_last.assign(identities, 0);
+      h.has_before.assign(identities, 0);
+    }
+    std::swap(h.last, h.before);
+    std::swap(h.has_last, h.has_before);
+    std::fill(h.has_last.begin(), h.has_last.end(), uint8_t{0});
+    auto set = [&](size_t identity, int32_t point, const Vec3d& position) {
+      if (point >= 0) covered_[static_cast<size_t>(point)] = 1;
+      h.last[identity] = position;
+      h.has_last[identity] = 1;
+    };
+    // Taken markers, and where its hidden ones are thought to be: a marker hidden for a frame or
+    // two is still the actor's when it shows again beside another actor's.
     const SkeletonFit& fit = fits_[actor];
-    if (fit.status != FitStatus::kFitted) continue;
-    for (size_t j = 0; j < kNumJoints; ++j)
-      if (fit.predicted[j] && fit.point_of_joint[j] < 0)
-        if (const auto position = fit.skeleton.Get(static_cast<Joint>(j))) remember(*position, actor);
-    for (const ModelMatch& match : matches_[actor])
-      if (match.HasPose())
-        for (size_t m = 0; m < match.point_of_marker.size(); ++m)
-          if (match.point_of_marker[m] < 0 && m < match.marker_in_world.size()) remember(match.marker_in_world[m], actor);
+    for (size_t j = 0; j < kNumJoints; ++j) {
+      const int32_t p = fit.point_of_joint[j];
+      if (p >= 0 && owner_[static_cast<size_t>(p)] == static_cast<int32_t>(actor)) {
+        set(j, p, points[static_cast<size_t>(p)]);
+      } else if (fit.status == FitStatus::kFitted && fit.predicted[j] && p < 0) {
+        if (const auto position = fit.skeleton.Get(static_cast<Joint>(j))) set(j, -1, *position);
+      }
+    }
+    size_t identity = kNumJoints;
+    for (const ModelMatch& match : matches_[actor]) {
+      for (size_t m = 0; m < match.point_of_marker.size(); ++m, ++identity) {
+        const int32_t p = match.point_of_marker[m];
+        if (p >= 0 && owner_[static_cast<size_t>(p)] == static_cast<int32_t>(actor)) {
+          set(identity, p, points[static_cast<size_t>(p)]);
+        } else if (fit.status == FitStatus::kFitted && match.HasPose() && p < 0 && m < match.marker_in_world.size()) {
+          set(identity, -1, match.marker_in_world[m]);
+        }
+      }
+    }
+    for (size_t k = 0; k < identities; ++k)
+      if (h.has_last[k]) remember(h.has_before[k] ? 2.0 * h.last[k] - h.before[k] : h.last[k], actor);
   }
+  // Taken points without an identity here (a wrist band's other marker): where they were.
+  for (size_t i = 0; i < points.size(); ++i)
+    if (owner_[i] >= 0 && !covered_[i]) remember(points[i], static_cast<size_t>(owner_[i]));
 }
 
 void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
@@ -221,6 +255,7 @@ void MultiActorFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) 
   if (!consecutive) {
     last_taken_.clear();  // not the next frame: the last frame's points say nothing about this one
     last_taken_owner_.clear();
+    history_.clear();
   }
   last_frame_ = frame_index;
   ChooseOrder();

@@ -101,8 +101,19 @@ class MultiActorFitter {
   std::vector<int> rank_;          // per actor: its priority this frame (higher first)
   std::vector<int32_t> owner_;     // per point
   std::vector<int32_t> reserved_;  // per point: the actor whose last-frame point is nearest, or -1
-  std::vector<Vec3d> last_taken_;  // the last frame's markers: taken, and hidden ones as fitted
+  // Where each actor's markers are expected this frame: the last frame's, taken and hidden ones as
+  // fitted, moved on by their last step where the frame before had the same marker (two ankles
+  // passing 17 mm apart in opposite directions were each nearer the other's last place).
+  std::vector<Vec3d> last_taken_;
   std::vector<int32_t> last_taken_owner_;
+  // Per actor, per identity (the 20 joints, then every model's markers in order): the marker's
+  // place in the last frame and in the one before, and whether it had one.
+  struct MarkerHistory {
+    std::vector<Vec3d> last, before;
+    std::vector<uint8_t> has_last, has_before;
+  };
+  std::vector<MarkerHistory> history_;
+  std::vector<uint8_t> covered_;  // RememberTaken's scratch: per point, remembered by identity
   CloudGrid last_taken_grid_;      // over last_taken_: Reserve asks it, not every marker
   bool predict_bodies_ = true;
   std::vector<size_t> offered_counts_;
