@@ -80,12 +80,7 @@ def test_session_tracks_the_prop_beside_the_actors_on_markers_no_actor_took(scen
             np.testing.assert_allclose(stick.position_mm, stick_markers(fc.index).mean(axis=0), atol=3.0)
             taken = {int(p) for p in stick.point_of_marker if p >= 0}
             for name in ("a", "b"):
-                fit = fc.skeleton_fits[name]
-                points = set(fit.labels.values())
-                for model_name, match in fc.models.items():
-                    if model_name.startswith(f"{name}:") and match.found:
-                        points |= {int(p) for p in match.point_of_marker if p >= 0}
-                assert not taken & points, f"frame {fc.index}: a stick marker in actor {name}"
+                assert not taken & points_of_actor(fc, name), f"frame {fc.index}: a stick marker in actor {name}"
     assert found >= FRAMES - 2, f"the stick found in {found} of {FRAMES} frames"
 
 
@@ -284,3 +279,65 @@ def test_a_prop_that_could_be_taken_for_an_actors_model_is_warned_about(scene, t
                                        str(tmp_path / "spare.toml")], catch_exceptions=False)
     assert result.exit_code == 0, result.output
     assert "warning: prop 'spare_cap'" in result.output
+
+
+@pytest.fixture(scope="module")
+def handover(tmp_path_factory):
+    """Two actors 700 mm apart, hands nearly touching; the stick goes from a's left hand to b's
+    right one (80 mm below the hands) over frames 10 to 30. (folder, stick centre per frame, truth)."""
+    a = irmocap.SyntheticActor(start_mm=(-500.0, -350.0, 0.0))
+    b = irmocap.SyntheticActor(start_mm=(-500.0, 350.0, 0.0))
+    vest = b.models()[1]
+    positions, centres, truth = [], [], {"a": [], "b": []}
+    for f in range(FRAMES):
+        pa, pb = a.pose("walking", f / FPS), b.pose("walking", f / FPS)
+        ma, mb = np.asarray(pa["markers_mm"]), shift_back_of_b(np.asarray(pb["markers_mm"]), pb["labels"], vest)
+        s = min(max((f - 10) / 20.0, 0.0), 1.0)
+        hand = (1 - s) * ma[pa["labels"].index("l_wrist")] + s * mb[pb["labels"].index("r_wrist")]
+        centre = hand + np.array([0.0, 0.0, -80.0])
+        positions.append(np.vstack([ma, mb, STICK_MM - STICK_MM.mean(axis=0) + centre]))
+        centres.append(centre)
+        truth["a"].append(pa["truth_mm"])
+        truth["b"].append(pb["truth_mm"])
+    labels = ([f"a:{label}" for label in pa["labels"]] + [f"b:{label}" for label in pb["labels"]]
+              + [f"stick:{i}" for i in range(len(STICK_MM))])
+    folder = tmp_path_factory.mktemp("handover")
+    irmocap.render_session(folder / "rec", simulate.thesis_rig(3), np.stack(positions), FPS, marker_names=labels)
+    irmocap.save_models(folder / "a.toml", a.models())
+    irmocap.save_models(folder / "b.toml", models_of_b(b))
+    irmocap.save_models(folder / "props.toml", [irmocap.RigidModel("stick", STICK_MM - STICK_MM.mean(axis=0))])
+    a.config().save(folder / "a.mocap")
+    b.config().save(folder / "b.mocap")
+    return folder, np.stack(centres), {k: np.stack(v) for k, v in truth.items()}
+
+
+def test_a_prop_handed_from_one_actor_to_the_other_keeps_every_identity(handover) -> None:
+    """The stick passes from a's hand to b's: it stays the stick (found where it is), never takes an
+    actor's marker, no actor takes one of its markers, and both skeletons are what they are without
+    the stick in the session, frame by frame."""
+    folder, centres, _ = handover
+    def skeletons(**props):
+        with irmocap.Session(source=f"replay:{folder / 'rec'}", actors=actors_of(folder), **props) as s:
+            return [(fc.index, {name: fc.skeleton_fits[name].skeleton.positions_mm for name in ("a", "b")},
+                     fc.models.get("stick"), {name: points_of_actor(fc, name) for name in ("a", "b")}) for fc in s]
+    with_stick, without = skeletons(models=folder / "props.toml"), skeletons()
+    assert len(with_stick) == len(without) == FRAMES
+    found = 0
+    for (f, joints, stick, points), (_, alone, _, _) in zip(with_stick, without):
+        for name in ("a", "b"):
+            np.testing.assert_array_equal(joints[name], alone[name], err_msg=f"frame {f}, actor {name}")
+        if stick.found:
+            found += 1
+            np.testing.assert_allclose(stick.position_mm, centres[f], atol=3.0)
+            taken = {int(p) for p in stick.point_of_marker if p >= 0}
+            assert not taken & (points["a"] | points["b"]), f"frame {f}: a stick marker in an actor"
+    assert found >= FRAMES - 2, f"the stick found in {found} of {FRAMES} frames"
+
+
+def points_of_actor(fc, name: str) -> set[int]:
+    fit = fc.skeleton_fits[name]
+    points = set(fit.labels.values())
+    for model_name, match in fc.models.items():
+        if model_name.startswith(f"{name}:") and match.found:
+            points |= {int(p) for p in match.point_of_marker if p >= 0}
+    return points
