@@ -4,7 +4,7 @@
 // tolerance, outer = length + tolerance.
 //
 // Contains(p): inside the outer sphere and not strictly inside the inner one; both surfaces
-// count as inside. The outer sphere is tested first (most markers are far away).
+// count as inside.
 // IsOnEdge(p): on either surface, within `edge_tolerance_mm`.
 #include "irmocap/geometry/types.h"
 
@@ -19,8 +19,9 @@ class SphereShell {
   bool Contains(const Vec3d& point_mm) const {
     const Vec3d d = point_mm - center_;
     const double d2 = glm::dot(d, d);
-    if (d2 > outer2_) return false;  // outside both spheres
-    return d2 >= inner2_;            // strictly inside the inner sphere is not in the shell
+    // Inside the outer sphere and not strictly inside the inner one; both tests, no branch (the
+    // limb search asks of every candidate, and the answer is hard to predict).
+    return static_cast<bool>(static_cast<int>(d2 <= outer2_) & static_cast<int>(d2 >= inner2_));
   }
   bool IsOnEdge(const Vec3d& point_mm, double edge_tolerance_mm = 1e-6) const;
 

@@ -75,6 +75,9 @@ struct ShellCache {
   // Per depth: the free points a joint at that depth can reach at all (within the segments'
   // outer radii, summed from the fixed joint or from a limb model's joint above it), in order.
   std::array<std::vector<int32_t>, kMaxChainJoints> within_reach;
+  // Their positions, in the same order: a shell's scan reads them in sequence, not scattered
+  // through the cloud.
+  std::array<std::vector<Vec3d>, kMaxChainJoints> within_reach_mm;
   void Reset(size_t num_points) {
     for (auto& f : first) f.assign(num_points, -1);
     for (auto& c : count) c.resize(num_points);
@@ -127,10 +130,19 @@ void Extend(const Vec3d& parent, int32_t parent_point, std::span<const double> s
   } else {
     const auto parent_index = static_cast<size_t>(parent_point);
     if (cache->first[depth][parent_index] < 0) {
-      cache->first[depth][parent_index] = static_cast<int32_t>(cache->found.size());
-      for (int32_t p : candidates)
-        if (shell.Contains(points[static_cast<size_t>(p)])) cache->found.push_back(p);
-      cache->count[depth][parent_index] = static_cast<int32_t>(cache->found.size()) - cache->first[depth][parent_index];
+      // Without a branch per candidate (whether a point is in the shell is a coin toss to the
+      // predictor): each is written, and kept by moving on past it.
+      const std::vector<Vec3d>& positions = cache->within_reach_mm[depth];
+      const size_t begin = cache->found.size();
+      cache->found.resize(begin + candidates.size());
+      size_t end = begin;
+      for (size_t i = 0; i < candidates.size(); ++i) {
+        cache->found[end] = candidates[i];
+        end += shell.Contains(positions[i]) ? 1 : 0;
+      }
+      cache->found.resize(end);
+      cache->first[depth][parent_index] = static_cast<int32_t>(begin);
+      cache->count[depth][parent_index] = static_cast<int32_t>(end - begin);
     }
     // By index: the recursion appends to cache->found.
     const auto first = static_cast<size_t>(cache->first[depth][parent_index]);
@@ -241,11 +253,18 @@ bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, st
     }
     const double r = reach_mm * (1.0 + 1e-9) + 1e-6;
     std::vector<int32_t>& within = cache.within_reach[depth];
+    std::vector<Vec3d>& within_mm = cache.within_reach_mm[depth];
     within.clear();
+    within_mm.clear();
     within.reserve(free_points.size());
+    within_mm.reserve(free_points.size());
     for (int32_t p : free_points) {
-      const Vec3d d = points[static_cast<size_t>(p)] - fixed_joint;
-      if (glm::dot(d, d) <= r * r) within.push_back(p);
+      const Vec3d& q = points[static_cast<size_t>(p)];
+      const Vec3d d = q - fixed_joint;
+      if (glm::dot(d, d) <= r * r) {
+        within.push_back(p);
+        within_mm.push_back(q);
+      }
     }
   }
   Extend(fixed_joint, -1, segment_mm, tolerance_mm, points, free_points, expected, chain, 0, chains, search.max_chains,
