@@ -51,6 +51,22 @@ bool CloudGrid::CollectBuckets(const Vec3d& center, double radius_mm) const {
 
 void CloudGrid::Near(const Vec3d& center, double radius_mm, std::vector<int32_t>* out) const {
   out->clear();
+  if (points_.empty() || !(radius_mm >= 0.0)) return;
+  if (points_.size() <= kScanBelow || scan_only_for_testing_) {
+    // The scan without a branch per point (near or not is hard to predict): each index is
+    // written, and kept by moving on past it. Ascending, as the scan gives them.
+    const double r2 = radius_mm * radius_mm;
+    out->resize(points_.size());
+    int32_t* const kept = out->data();
+    size_t count = 0;
+    for (size_t i = 0; i < points_.size(); ++i) {
+      const Vec3d d = points_[i] - center;
+      kept[count] = static_cast<int32_t>(i);
+      count += glm::dot(d, d) <= r2 ? 1 : 0;
+    }
+    out->resize(count);
+    return;
+  }
   ForEachNear(center, radius_mm, [&](int32_t i, double) { out->push_back(i); });
   // One bucket's run (and a scan) is ascending already.
   if (buckets_.size() > 1) std::sort(out->begin(), out->end());

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -81,6 +82,19 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   search_rank_.resize(models_.size());
   for (size_t r = 0; r < search_order_.size(); ++r) search_rank_[search_order_[r]] = r;
   reach_.assign(models_.size(), Reach{});
+}
+
+std::optional<RigidFit> ModelRecognizer::FitSourceToTarget() {
+  // Bit for bit the same inputs (memcmp: -0.0 is not 0.0 here), so the same answer.
+  auto same = [](const std::vector<Vec3d>& a, const std::vector<Vec3d>& b) {
+    return a.size() == b.size() && (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3d)) == 0);
+  };
+  if (has_last_fit_ && same(fit_source_, last_fit_source_) && same(fit_target_, last_fit_target_)) return last_fit_;
+  last_fit_ = FitRigid(fit_source_, fit_target_);
+  last_fit_source_.assign(fit_source_.begin(), fit_source_.end());
+  last_fit_target_.assign(fit_target_.begin(), fit_target_.end());
+  has_last_fit_ = true;
+  return last_fit_;
 }
 
 void ModelRecognizer::ResetTrack(size_t model_index) {
@@ -171,7 +185,7 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     }
     // Too few markers to beat (or tie) the best hypothesis so far: no refit needed.
     if (fit_source_.size() < 3 || static_cast<int>(fit_source_.size()) < min_matched) return false;
-    const auto fit = FitRigid(fit_source_, fit_target_);
+    const auto fit = FitSourceToTarget();
     if (!fit || (pass == 1 && fit->rms_error_mm > model.tolerance_mm) || !plausible(fit->target_from_source)) return false;
     h->world_from_model = fit->target_from_source;
     h->rms_mm = fit->rms_error_mm;
@@ -302,7 +316,7 @@ bool ModelRecognizer::AnchorToTaughtLayout(const RigidModel& model, std::span<co
     fit_source_.push_back(model.markers_mm[m]);
     fit_target_.push_back(points[static_cast<size_t>(assignment[m])]);
   }
-  const auto fit = FitRigid(fit_source_, fit_target_);
+  const auto fit = FitSourceToTarget();
   if (!fit) return false;
   const Rigid3 model_from_world = fit->target_from_source.Inverse();
   for (size_t k = 0; k < fit_source_.size(); ++k) {
@@ -465,7 +479,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         fit_source_.push_back(track.shape_local[m]);
         fit_target_.push_back(points[static_cast<size_t>(assignment_[m])]);
       }
-      const auto fit = FitRigid(fit_source_, fit_target_);
+      const auto fit = FitSourceToTarget();
       return !fit || fit->rms_error_mm > 0.5 * tol;
     };
     // Identity from the last frame: a model seen there, in the layout it showed, predicts each of

@@ -24,10 +24,12 @@
 // seen in the last frame is also looked for where its point moved with the model's points (a
 // deformed model's frame shifts with the markers it is fitted to; the points do not).
 // Feed frames in time order; ResetTracking() between takes.
+#include <optional>
 #include <span>
 #include <vector>
 
 #include "irmocap/geometry/cloud_grid.h"
+#include "irmocap/geometry/rigid_fit.h"
 #include "irmocap/track/rigid_model.h"
 
 namespace irmocap {
@@ -160,6 +162,13 @@ class ModelRecognizer {
   size_t rigid_count_ = 0;  // of the model being evaluated
   std::vector<int32_t> assignment_, best_assignment_;
   std::vector<Vec3d> fit_source_, fit_target_;
+  // FitRigid of fit_source_ onto fit_target_, remembering the last inputs and answer: Evaluate's
+  // second pass and AnchorToTaughtLayout often fit the very points the step before fitted (the
+  // same answer, bit for bit, without the work).
+  std::optional<RigidFit> FitSourceToTarget();
+  std::vector<Vec3d> last_fit_source_, last_fit_target_;
+  std::optional<RigidFit> last_fit_;
+  bool has_last_fit_ = false;
   std::vector<Vec3d> loose_in_world_;  // Evaluate: the loose markers' places for the hypothesis
   // The frame's points, indexed (issue 20, item 5): every "nearest point within r" asks the grid,
   // and the full search walks each point's neighbours within max_model_reach_mm_ (the largest
