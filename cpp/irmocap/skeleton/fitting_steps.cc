@@ -280,12 +280,28 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
                 std::vector<Chain>* legs) {
   const Rigid3 pelvis_from_world = world_from_pelvis.Inverse();
   const Vec3d hip_local = pelvis_from_world * hip;
+  // A point is the joint of many chains: each point in the pelvis frame once, when first asked.
+  thread_local std::vector<Vec3d> point_local;
+  thread_local std::vector<uint8_t> point_local_known;
+  point_local.resize(points.size());
+  point_local_known.assign(points.size(), 0);
+  auto local = [&](const Chain& leg, size_t j) {
+    const int32_t p = leg.points[j];
+    if (p < 0) return pelvis_from_world * leg.stand_in_mm[j];
+    const auto i = static_cast<size_t>(p);
+    if (!point_local_known[i]) {
+      point_local[i] = pelvis_from_world * points[i];
+      point_local_known[i] = 1;
+    }
+    return point_local[i];
+  };
   std::erase_if(*legs, [&](const Chain& leg) {
-    const Vec3d knee = pelvis_from_world * leg.Position(points, 0);
-    const Vec3d ankle = pelvis_from_world * leg.Position(points, 1);
-    const Vec3d toe = pelvis_from_world * leg.Position(points, 2);
+    const Vec3d knee = local(leg, 0);
+    const Vec3d ankle = local(leg, 1);
     const bool knee_above_hip = knee.y > hip_local.y;
     const bool ankle_above_knee = ankle.y > knee.y;
+    if (knee_above_hip || ankle_above_knee) return true;  // the foot's tests need not be made
+    const Vec3d toe = local(leg, 2);
     // The toe may lie up to a quarter of the foot behind the ankle along the pelvis' forward axis:
     // the foot points down at push-off, and in a turn the pelvis leads the swing foot (a child's
     // turn: 1-14 mm behind for 10 frames per step, where the whole leg was dropped). A heel
@@ -299,7 +315,7 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
     const Vec3d shank = ankle - knee, foot = toe - ankle;
     const double lengths = glm::length(shank) * glm::length(foot);
     const bool foot_folded_on_shank = lengths > 0.0 && glm::dot(shank, foot) < kMaxFootShankCos * lengths;
-    return knee_above_hip || ankle_above_knee || toe_not_in_front || foot_folded_on_shank;
+    return toe_not_in_front || foot_folded_on_shank;
   });
 }
 
