@@ -206,14 +206,18 @@ void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> mode
   free_points->clear();
   const double r2 = radius_mm * radius_mm;
   for (size_t p = 0; p < points.size(); ++p) {
+    const Vec3d& q = points[p];
     bool taken = false;
     for (const ModelMatch& model : models) {
       if (!model.HasPose()) continue;  // a predicted model still claims its markers
-      for (size_t m = 0; m < model.marker_in_world.size() && !taken; ++m) {
-        if (model.point_of_marker[m] == static_cast<int32_t>(p)) taken = true;
-        const Vec3d d = points[p] - model.marker_in_world[m];
-        if (glm::dot(d, d) <= r2) taken = true;
+      // Every marker of the model, without a branch each: taken by any of them is taken.
+      int claimed = 0;
+      for (size_t m = 0; m < model.marker_in_world.size(); ++m) {
+        const Vec3d d = q - model.marker_in_world[m];
+        claimed |= static_cast<int>(model.point_of_marker[m] == static_cast<int32_t>(p)) |
+                   static_cast<int>(glm::dot(d, d) <= r2);
       }
+      taken = claimed != 0;
       if (taken) break;
     }
     if (!taken) free_points->push_back(static_cast<int32_t>(p));
