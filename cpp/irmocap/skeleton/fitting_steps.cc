@@ -466,12 +466,20 @@ int32_t FindWristBandPartner(std::span<const Vec3d> points, std::span<const int3
                              double elbow_wrist_mm, double elbow_wrist_tolerance_mm,
                              const std::optional<Vec3d>& expected_partner, double gate_mm) {
   const Vec3d& wrist = points[static_cast<size_t>(wrist_point)];
+  // The band's distance range squared, a millionth wider each way: a point outside it is
+  // outside the exact test below too (whatever the rounding), and needs no square root.
+  const double band_far = (band_mm + band_tolerance_mm) * (1.0 + 1e-6);
+  const double band_near = std::max(0.0, (band_mm - band_tolerance_mm) * (1.0 - 1e-6));
+  const double band_far2 = band_far * band_far, band_near2 = band_near * band_near;
   auto search = [&](bool use_expectation) {
     int32_t best = -1;
     double best_score = std::numeric_limits<double>::infinity();
     for (int32_t p : free_points) {
       if (p == wrist_point || p == elbow_point) continue;
       const Vec3d& q = points[static_cast<size_t>(p)];
+      const Vec3d to_wrist = q - wrist;
+      const double wrist2 = glm::dot(to_wrist, to_wrist);
+      if (wrist2 > band_far2 || wrist2 < band_near2) continue;
       const double band_error = std::abs(glm::length(q - wrist) - band_mm);
       if (band_error > band_tolerance_mm) continue;
       if (std::abs(glm::length(q - elbow) - elbow_wrist_mm) > elbow_wrist_tolerance_mm) continue;
