@@ -310,16 +310,20 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
     // the foot points down at push-off, and in a turn the pelvis leads the swing foot (a child's
     // turn: 1-14 mm behind for 10 frames per step, where the whole leg was dropped). A heel
     // marker is no candidate here: at ~60 mm from the ankle it lies outside the foot's shell.
-    const bool toe_not_in_front = toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
+    // (A toe above the ankle in z is in front whatever the length: the square root only when not.)
+    const bool toe_not_in_front = toe.z <= ankle.z && toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
     // Beyond the thesis: the foot cannot fold back onto the shank. The angle between knee->ankle
     // and ankle->toe is ~90 deg standing, towards 0 on tiptoe (plantar flexion) and at most
     // ~120 deg at full dorsiflexion (30 deg past neutral). A shank marker (Plug-in-Gait's TIB,
     // 150-165 deg on every trial we have) lies beyond the limit even when its distance from the
     // ankle matches the foot's.
+    if (toe_not_in_front) return true;
     const Vec3d shank = ankle - knee, foot = toe - ankle;
+    // An angle of at most 90 deg (the dot product not negative) is no fold: no square roots.
+    const double along = glm::dot(shank, foot);
+    if (along >= 0.0) return false;
     const double lengths = glm::length(shank) * glm::length(foot);
-    const bool foot_folded_on_shank = lengths > 0.0 && glm::dot(shank, foot) < kMaxFootShankCos * lengths;
-    return toe_not_in_front || foot_folded_on_shank;
+    return lengths > 0.0 && along < kMaxFootShankCos * lengths;
   });
 }
 
