@@ -121,36 +121,39 @@ void Extend(const Vec3d& parent, int32_t parent_point, std::span<const double> s
            chains, max_chains, truncated, cache);
   };
   const std::span<const int32_t> candidates = cache->within_reach[depth];
-  if (parent_point < 0) {
-    for (int32_t p : candidates) {
-      if (!shell.Contains(points[static_cast<size_t>(p)])) continue;
-      visit(p);
-      if (*truncated) return;
+  // The candidates in the shell, appended to cache->found: without a branch per candidate
+  // (whether a point is in the shell is a coin toss to the predictor), each is written, and kept
+  // by moving on past it. Returns the first index of the run.
+  auto collect = [&]() {
+    const std::vector<Vec3d>& positions = cache->within_reach_mm[depth];
+    const size_t begin = cache->found.size();
+    cache->found.resize(begin + candidates.size());
+    size_t end = begin;
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      cache->found[end] = candidates[i];
+      end += shell.Contains(positions[i]) ? 1 : 0;
     }
+    cache->found.resize(end);
+    return begin;
+  };
+  size_t first = 0, last = 0;
+  if (parent_point < 0) {  // a stand-in's or a model's joint (or the fixed one): not cached
+    first = collect();
+    last = cache->found.size();
   } else {
     const auto parent_index = static_cast<size_t>(parent_point);
     if (cache->first[depth][parent_index] < 0) {
-      // Without a branch per candidate (whether a point is in the shell is a coin toss to the
-      // predictor): each is written, and kept by moving on past it.
-      const std::vector<Vec3d>& positions = cache->within_reach_mm[depth];
-      const size_t begin = cache->found.size();
-      cache->found.resize(begin + candidates.size());
-      size_t end = begin;
-      for (size_t i = 0; i < candidates.size(); ++i) {
-        cache->found[end] = candidates[i];
-        end += shell.Contains(positions[i]) ? 1 : 0;
-      }
-      cache->found.resize(end);
+      const size_t begin = collect();
       cache->first[depth][parent_index] = static_cast<int32_t>(begin);
-      cache->count[depth][parent_index] = static_cast<int32_t>(end - begin);
+      cache->count[depth][parent_index] = static_cast<int32_t>(cache->found.size() - begin);
     }
-    // By index: the recursion appends to cache->found.
-    const auto first = static_cast<size_t>(cache->first[depth][parent_index]);
-    const auto last = first + static_cast<size_t>(cache->count[depth][parent_index]);
-    for (size_t k = first; k < last; ++k) {
-      visit(cache->found[k]);
-      if (*truncated) return;
-    }
+    first = static_cast<size_t>(cache->first[depth][parent_index]);
+    last = first + static_cast<size_t>(cache->count[depth][parent_index]);
+  }
+  // By index: the recursion appends to cache->found.
+  for (size_t k = first; k < last; ++k) {
+    visit(cache->found[k]);
+    if (*truncated) return;
   }
   // The hidden marker's stand-in: where the history puts it relative to this chain's parent.
   if (depth < expected.size() && expected[depth].valid && expected[depth].stand_in) {
