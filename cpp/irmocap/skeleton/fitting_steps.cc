@@ -208,22 +208,34 @@ void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> mode
                  std::vector<int32_t>* free_points) {
   free_points->clear();
   const double r2 = radius_mm * radius_mm;
-  for (size_t p = 0; p < points.size(); ++p) {
-    const Vec3d& q = points[p];
-    bool taken = false;
-    for (const ModelMatch& model : models) {
-      if (!model.HasPose()) continue;  // a predicted model still claims its markers
-      // Every marker of the model, without a branch each: taken by any of them is taken.
-      int claimed = 0;
-      for (size_t m = 0; m < model.marker_in_world.size(); ++m) {
-        const Vec3d d = q - model.marker_in_world[m];
-        claimed |= static_cast<int>(model.point_of_marker[m] == static_cast<int32_t>(p)) |
-                   static_cast<int>(glm::dot(d, d) <= r2);
-      }
-      taken = claimed != 0;
-      if (taken) break;
+  // The points the models use, flagged; every posed model's markers (a predicted model still
+  // claims its markers) in one array per coordinate, so that a point's test against all of
+  // them takes two markers per instruction and no branch.
+  thread_local std::vector<uint8_t> used;
+  thread_local std::vector<double> xs, ys, zs;
+  used.assign(points.size(), 0);
+  xs.clear();
+  ys.clear();
+  zs.clear();
+  for (const ModelMatch& model : models) {
+    if (!model.HasPose()) continue;
+    for (size_t m = 0; m < model.marker_in_world.size(); ++m) {
+      const int32_t p = model.point_of_marker[m];
+      if (p >= 0 && static_cast<size_t>(p) < points.size()) used[static_cast<size_t>(p)] = 1;
+      xs.push_back(model.marker_in_world[m].x);
+      ys.push_back(model.marker_in_world[m].y);
+      zs.push_back(model.marker_in_world[m].z);
     }
-    if (!taken) free_points->push_back(static_cast<int32_t>(p));
+  }
+  for (size_t p = 0; p < points.size(); ++p) {
+    if (used[p]) continue;
+    const Vec3d& q = points[p];
+    int64_t claimed = 0;
+    for (size_t k = 0; k < xs.size(); ++k) {
+      const double dx = q.x - xs[k], dy = q.y - ys[k], dz = q.z - zs[k];
+      claimed |= dx * dx + dy * dy + dz * dz <= r2 ? 1 : 0;  // glm::dot's sum, in its order
+    }
+    if (claimed == 0) free_points->push_back(static_cast<int32_t>(p));
   }
 }
 
