@@ -273,18 +273,20 @@ bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, st
     const double r = reach_mm * (1.0 + 1e-9) + 1e-6;
     std::vector<int32_t>& within = cache.within_reach[depth];
     std::vector<Vec3d>& within_mm = cache.within_reach_mm[depth];
-    within.clear();
-    within_mm.clear();
-    within.reserve(free_points.size());
-    within_mm.reserve(free_points.size());
+    // Without a branch per point: each written, and kept by moving on past it.
+    within.resize(free_points.size());
+    within_mm.resize(free_points.size());
+    const double r2 = r * r;
+    size_t kept = 0;
     for (int32_t p : free_points) {
       const Vec3d& q = points[static_cast<size_t>(p)];
       const Vec3d d = q - fixed_joint;
-      if (glm::dot(d, d) <= r * r) {
-        within.push_back(p);
-        within_mm.push_back(q);
-      }
+      within[kept] = p;
+      within_mm[kept] = q;
+      kept += glm::dot(d, d) <= r2 ? 1 : 0;
     }
+    within.resize(kept);
+    within_mm.resize(kept);
   }
   Extend(fixed_joint, -1, segment_mm, tolerance_mm, points, free_points, expected, chain, 0, chains, search.max_chains,
          &truncated, &cache);
