@@ -75,6 +75,9 @@ struct ShellCache {
   // Per depth: the free points a joint at that depth can reach at all (within the segments'
   // outer radii, summed from the fixed joint or from a limb model's joint above it), in order.
   std::array<std::vector<int32_t>, kMaxChainJoints> within_reach;
+  // Their positions, in the same order: a shell's scan reads them in sequence, not scattered
+  // through the cloud.
+  std::array<std::vector<Vec3d>, kMaxChainJoints> within_reach_mm;
   void Reset(size_t num_points) {
     for (auto& f : first) f.assign(num_points, -1);
     for (auto& c : count) c.resize(num_points);
@@ -118,27 +121,39 @@ void Extend(const Vec3d& parent, int32_t parent_point, std::span<const double> s
            chains, max_chains, truncated, cache);
   };
   const std::span<const int32_t> candidates = cache->within_reach[depth];
-  if (parent_point < 0) {
-    for (int32_t p : candidates) {
-      if (!shell.Contains(points[static_cast<size_t>(p)])) continue;
-      visit(p);
-      if (*truncated) return;
+  // The candidates in the shell, appended to cache->found: without a branch per candidate
+  // (whether a point is in the shell is a coin toss to the predictor), each is written, and kept
+  // by moving on past it. Returns the first index of the run.
+  auto collect = [&]() {
+    const std::vector<Vec3d>& positions = cache->within_reach_mm[depth];
+    const size_t begin = cache->found.size();
+    cache->found.resize(begin + candidates.size());
+    size_t end = begin;
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      cache->found[end] = candidates[i];
+      end += shell.Contains(positions[i]) ? 1 : 0;
     }
+    cache->found.resize(end);
+    return begin;
+  };
+  size_t first = 0, last = 0;
+  if (parent_point < 0) {  // a stand-in's or a model's joint (or the fixed one): not cached
+    first = collect();
+    last = cache->found.size();
   } else {
     const auto parent_index = static_cast<size_t>(parent_point);
     if (cache->first[depth][parent_index] < 0) {
-      cache->first[depth][parent_index] = static_cast<int32_t>(cache->found.size());
-      for (int32_t p : candidates)
-        if (shell.Contains(points[static_cast<size_t>(p)])) cache->found.push_back(p);
-      cache->count[depth][parent_index] = static_cast<int32_t>(cache->found.size()) - cache->first[depth][parent_index];
+      const size_t begin = collect();
+      cache->first[depth][parent_index] = static_cast<int32_t>(begin);
+      cache->count[depth][parent_index] = static_cast<int32_t>(cache->found.size() - begin);
     }
-    // By index: the recursion appends to cache->found.
-    const auto first = static_cast<size_t>(cache->first[depth][parent_index]);
-    const auto last = first + static_cast<size_t>(cache->count[depth][parent_index]);
-    for (size_t k = first; k < last; ++k) {
-      visit(cache->found[k]);
-      if (*truncated) return;
-    }
+    first = static_cast<size_t>(cache->first[depth][parent_index]);
+    last = first + static_cast<size_t>(cache->count[depth][parent_index]);
+  }
+  // By index: the recursion appends to cache->found.
+  for (size_t k = first; k < last; ++k) {
+    visit(cache->found[k]);
+    if (*truncated) return;
   }
   // The hidden marker's stand-in: where the history puts it relative to this chain's parent.
   if (depth < expected.size() && expected[depth].valid && expected[depth].stand_in) {
@@ -193,18 +208,34 @@ void FreeMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> mode
                  std::vector<int32_t>* free_points) {
   free_points->clear();
   const double r2 = radius_mm * radius_mm;
-  for (size_t p = 0; p < points.size(); ++p) {
-    bool taken = false;
-    for (const ModelMatch& model : models) {
-      if (!model.HasPose()) continue;  // a predicted model still claims its markers
-      for (size_t m = 0; m < model.marker_in_world.size() && !taken; ++m) {
-        if (model.point_of_marker[m] == static_cast<int32_t>(p)) taken = true;
-        const Vec3d d = points[p] - model.marker_in_world[m];
-        if (glm::dot(d, d) <= r2) taken = true;
-      }
-      if (taken) break;
+  // The points the models use, flagged; every posed model's markers (a predicted model still
+  // claims its markers) in one array per coordinate, so that a point's test against all of
+  // them takes two markers per instruction and no branch.
+  thread_local std::vector<uint8_t> used;
+  thread_local std::vector<double> xs, ys, zs;
+  used.assign(points.size(), 0);
+  xs.clear();
+  ys.clear();
+  zs.clear();
+  for (const ModelMatch& model : models) {
+    if (!model.HasPose()) continue;
+    for (size_t m = 0; m < model.marker_in_world.size(); ++m) {
+      const int32_t p = model.point_of_marker[m];
+      if (p >= 0 && static_cast<size_t>(p) < points.size()) used[static_cast<size_t>(p)] = 1;
+      xs.push_back(model.marker_in_world[m].x);
+      ys.push_back(model.marker_in_world[m].y);
+      zs.push_back(model.marker_in_world[m].z);
     }
-    if (!taken) free_points->push_back(static_cast<int32_t>(p));
+  }
+  for (size_t p = 0; p < points.size(); ++p) {
+    if (used[p]) continue;
+    const Vec3d& q = points[p];
+    int64_t claimed = 0;
+    for (size_t k = 0; k < xs.size(); ++k) {
+      const double dx = q.x - xs[k], dy = q.y - ys[k], dz = q.z - zs[k];
+      claimed |= dx * dx + dy * dy + dz * dz <= r2 ? 1 : 0;  // glm::dot's sum, in its order
+    }
+    if (claimed == 0) free_points->push_back(static_cast<int32_t>(p));
   }
 }
 
@@ -241,12 +272,21 @@ bool FindChains(const Vec3d& fixed_joint, std::span<const double> segment_mm, st
     }
     const double r = reach_mm * (1.0 + 1e-9) + 1e-6;
     std::vector<int32_t>& within = cache.within_reach[depth];
-    within.clear();
-    within.reserve(free_points.size());
+    std::vector<Vec3d>& within_mm = cache.within_reach_mm[depth];
+    // Without a branch per point: each written, and kept by moving on past it.
+    within.resize(free_points.size());
+    within_mm.resize(free_points.size());
+    const double r2 = r * r;
+    size_t kept = 0;
     for (int32_t p : free_points) {
-      const Vec3d d = points[static_cast<size_t>(p)] - fixed_joint;
-      if (glm::dot(d, d) <= r * r) within.push_back(p);
+      const Vec3d& q = points[static_cast<size_t>(p)];
+      const Vec3d d = q - fixed_joint;
+      within[kept] = p;
+      within_mm[kept] = q;
+      kept += glm::dot(d, d) <= r2 ? 1 : 0;
     }
+    within.resize(kept);
+    within_mm.resize(kept);
   }
   Extend(fixed_joint, -1, segment_mm, tolerance_mm, points, free_points, expected, chain, 0, chains, search.max_chains,
          &truncated, &cache);
@@ -261,26 +301,46 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
                 std::vector<Chain>* legs) {
   const Rigid3 pelvis_from_world = world_from_pelvis.Inverse();
   const Vec3d hip_local = pelvis_from_world * hip;
+  // A point is the joint of many chains: each point in the pelvis frame once, when first asked.
+  thread_local std::vector<Vec3d> point_local;
+  thread_local std::vector<uint8_t> point_local_known;
+  point_local.resize(points.size());
+  point_local_known.assign(points.size(), 0);
+  auto local = [&](const Chain& leg, size_t j) {
+    const int32_t p = leg.points[j];
+    if (p < 0) return pelvis_from_world * leg.stand_in_mm[j];
+    const auto i = static_cast<size_t>(p);
+    if (!point_local_known[i]) {
+      point_local[i] = pelvis_from_world * points[i];
+      point_local_known[i] = 1;
+    }
+    return point_local[i];
+  };
   std::erase_if(*legs, [&](const Chain& leg) {
-    const Vec3d knee = pelvis_from_world * leg.Position(points, 0);
-    const Vec3d ankle = pelvis_from_world * leg.Position(points, 1);
-    const Vec3d toe = pelvis_from_world * leg.Position(points, 2);
+    const Vec3d knee = local(leg, 0);
+    const Vec3d ankle = local(leg, 1);
     const bool knee_above_hip = knee.y > hip_local.y;
     const bool ankle_above_knee = ankle.y > knee.y;
+    if (knee_above_hip || ankle_above_knee) return true;  // the foot's tests need not be made
+    const Vec3d toe = local(leg, 2);
     // The toe may lie up to a quarter of the foot behind the ankle along the pelvis' forward axis:
     // the foot points down at push-off, and in a turn the pelvis leads the swing foot (a child's
     // turn: 1-14 mm behind for 10 frames per step, where the whole leg was dropped). A heel
     // marker is no candidate here: at ~60 mm from the ankle it lies outside the foot's shell.
-    const bool toe_not_in_front = toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
+    // (A toe above the ankle in z is in front whatever the length: the square root only when not.)
+    const bool toe_not_in_front = toe.z <= ankle.z && toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
     // Beyond the thesis: the foot cannot fold back onto the shank. The angle between knee->ankle
     // and ankle->toe is ~90 deg standing, towards 0 on tiptoe (plantar flexion) and at most
     // ~120 deg at full dorsiflexion (30 deg past neutral). A shank marker (Plug-in-Gait's TIB,
     // 150-165 deg on every trial we have) lies beyond the limit even when its distance from the
     // ankle matches the foot's.
+    if (toe_not_in_front) return true;
     const Vec3d shank = ankle - knee, foot = toe - ankle;
+    // An angle of at most 90 deg (the dot product not negative) is no fold: no square roots.
+    const double along = glm::dot(shank, foot);
+    if (along >= 0.0) return false;
     const double lengths = glm::length(shank) * glm::length(foot);
-    const bool foot_folded_on_shank = lengths > 0.0 && glm::dot(shank, foot) < kMaxFootShankCos * lengths;
-    return knee_above_hip || ankle_above_knee || toe_not_in_front || foot_folded_on_shank;
+    return lengths > 0.0 && along < kMaxFootShankCos * lengths;
   });
 }
 
@@ -427,12 +487,20 @@ int32_t FindWristBandPartner(std::span<const Vec3d> points, std::span<const int3
                              double elbow_wrist_mm, double elbow_wrist_tolerance_mm,
                              const std::optional<Vec3d>& expected_partner, double gate_mm) {
   const Vec3d& wrist = points[static_cast<size_t>(wrist_point)];
+  // The band's distance range squared, a millionth wider each way: a point outside it is
+  // outside the exact test below too (whatever the rounding), and needs no square root.
+  const double band_far = (band_mm + band_tolerance_mm) * (1.0 + 1e-6);
+  const double band_near = std::max(0.0, (band_mm - band_tolerance_mm) * (1.0 - 1e-6));
+  const double band_far2 = band_far * band_far, band_near2 = band_near * band_near;
   auto search = [&](bool use_expectation) {
     int32_t best = -1;
     double best_score = std::numeric_limits<double>::infinity();
     for (int32_t p : free_points) {
       if (p == wrist_point || p == elbow_point) continue;
       const Vec3d& q = points[static_cast<size_t>(p)];
+      const Vec3d to_wrist = q - wrist;
+      const double wrist2 = glm::dot(to_wrist, to_wrist);
+      if (wrist2 > band_far2 || wrist2 < band_near2) continue;
       const double band_error = std::abs(glm::length(q - wrist) - band_mm);
       if (band_error > band_tolerance_mm) continue;
       if (std::abs(glm::length(q - elbow) - elbow_wrist_mm) > elbow_wrist_tolerance_mm) continue;
