@@ -42,14 +42,19 @@ def scene(tmp_path_factory):
     a = irmocap.SyntheticActor(start_mm=(-500.0, -APART_MM / 2, 0.0))
     b = irmocap.SyntheticActor(start_mm=(-500.0, APART_MM / 2, 0.0))
     vest = b.models()[1]
-    positions, labels = [], []
+    positions = []
     for f in range(FRAMES):
         pa, pb = a.pose("walking", f / FPS), b.pose("walking", f / FPS)
         positions.append(np.vstack([pa["markers_mm"], shift_back_of_b(pb["markers_mm"], pb["labels"], vest),
                                     stick_markers(f)]))
-        labels = ([f"a:{label}" for label in pa["labels"]] + [f"b:{label}" for label in pb["labels"]]
-                  + [f"stick:{i}" for i in range(len(STICK_MM))])
-    folder = tmp_path_factory.mktemp("duet_stick")
+    return write_scene(tmp_path_factory.mktemp("duet_stick"), a, b, pa["labels"], pb["labels"], positions)
+
+
+def write_scene(folder: Path, a, b, labels_a: list[str], labels_b: list[str], positions: list) -> Path:
+    """folder/rec (a's markers, b's, the stick's, rendered for three cameras), a.toml, a.mocap,
+    b.toml, b.mocap and props.toml (the stick)."""
+    labels = ([f"a:{label}" for label in labels_a] + [f"b:{label}" for label in labels_b]
+              + [f"stick:{i}" for i in range(len(STICK_MM))])
     irmocap.render_session(folder / "rec", simulate.thesis_rig(3), np.stack(positions), FPS, marker_names=labels)
     irmocap.save_models(folder / "a.toml", a.models())
     irmocap.save_models(folder / "b.toml", models_of_b(b))
@@ -299,15 +304,7 @@ def handover(tmp_path_factory):
         centres.append(centre)
         truth["a"].append(pa["truth_mm"])
         truth["b"].append(pb["truth_mm"])
-    labels = ([f"a:{label}" for label in pa["labels"]] + [f"b:{label}" for label in pb["labels"]]
-              + [f"stick:{i}" for i in range(len(STICK_MM))])
-    folder = tmp_path_factory.mktemp("handover")
-    irmocap.render_session(folder / "rec", simulate.thesis_rig(3), np.stack(positions), FPS, marker_names=labels)
-    irmocap.save_models(folder / "a.toml", a.models())
-    irmocap.save_models(folder / "b.toml", models_of_b(b))
-    irmocap.save_models(folder / "props.toml", [irmocap.RigidModel("stick", STICK_MM - STICK_MM.mean(axis=0))])
-    a.config().save(folder / "a.mocap")
-    b.config().save(folder / "b.mocap")
+    folder = write_scene(tmp_path_factory.mktemp("handover"), a, b, pa["labels"], pb["labels"], positions)
     return folder, np.stack(centres), {k: np.stack(v) for k, v in truth.items()}
 
 
