@@ -194,6 +194,27 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
   return true;
 }
 
+double ModelRecognizer::LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model) {
+  // Right after Evaluate: the points its last pass took carry the current stamp.
+  double miss = 0.0;
+  int loose = 0;
+  for (size_t m = 0; m < model.markers_mm.size(); ++m) {
+    if (model.IsRigid(m)) continue;
+    ++loose;
+    const double slack = model.marker_slack_mm[m];
+    const Vec3d place = world_from_model * model.markers_mm[m];
+    double nearest = slack;
+    grid_.Near(place, slack * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
+      if (used_[p] || taken_stamp_[p] == stamp_) continue;
+      nearest = std::min(nearest, glm::length(points[p] - place));
+    }
+    miss += nearest / slack;
+  }
+  return loose > 0 ? miss / loose : 0.0;
+}
+
 bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points,
                                     const std::vector<Vec3d>& layout, Hypothesis* h) {
   const size_t n = model.markers_mm.size();
@@ -595,7 +616,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // plausible orientations (a torso) the more upright one, each against its limit.
     const double max_tilt_rad = model.max_tilt_deg * std::numbers::pi / 180.0;
     auto cost = [&](const Hypothesis& x) {
-      double c = x.rms_mm / tol;
+      double c = x.rms_mm / tol + x.loose_miss;
       if (model.max_tilt_deg < 180.0) {
         c += std::acos(std::clamp(glm::dot(x.world_from_model.rotation[1], up_), -1.0, 1.0)) / max_tilt_rad;
       }
@@ -673,6 +694,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                     slid = true;
                     continue;
                   }
+                  h.loose_miss = LooseMiss(model, points, h.world_from_model);
                   if (h.matched > best.matched ||
                       (h.matched == best.matched && !best.tracked && cost(h) < cost(best))) {
                     best = h;

@@ -74,6 +74,7 @@ class ModelRecognizer {
     double rms_mm = 0.0;
     int matched = 0;
     bool tracked = false;  // from the prediction: wins ties
+    double loose_miss = 0.0;  // full search: how far its loose markers are from free points (LooseMiss)
   };
   static constexpr int kNeverSeen = 1 << 20;  // Track::loose_unseen_frames of a marker not seen yet
   struct Track {
@@ -112,6 +113,11 @@ class ModelRecognizer {
                 std::span<const Vec3d> loose_layout = {});
   // The tracked pose (hypothesis in: the prediction) corrected to the two rigid markers that lie
   // nearest their predicted places at the model's distance; false when no such pair.
+  // A full-search pose's loose markers against the free points (0: each has one at its taught place,
+  // 1: none within its slack), averaged: of two poses matching as many rigid markers, the one whose
+  // loose markers are where it puts them is the model (a child's chest slid one vertebra down fits
+  // its three seen rigid markers better than the true pose, its shoulders 30 mm off).
+  double LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model);
   bool TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
                      Hypothesis* hypothesis);
   // Gives each rigid marker still unmatched the one free point within twice the drift allowance

@@ -666,5 +666,47 @@ TEST(ModelRecognizerLooseMarkers, TakeTheNearestPointWithinTheirSlackAndDoNotPos
   EXPECT_THROW(mostly_loose.Check(), std::invalid_argument);
 }
 
+// Found afresh, a deformed chest's three seen rigid markers fit its taught triangle worse (a child
+// standing otherwise than in the static: 10-15 mm) than three other points of the same shape (on
+// real data the back row slid one vertebra down, T2 taken for C7). Its loose shoulder markers tell
+// them apart: at the true pose they find their points, at the other they miss them.
+TEST(ModelRecognizerLooseMarkers, OfTwoFreshPosesOfAsManyMarkersTheOneItsLooseMarkersConfirmWins) {
+  RigidModel chest{"chest", {{0, 0, 0}, {0, -250, 0}, {0, -30, 160}, {0, -150, 180}, {-70, -170, -10}}, 12.0, -1};
+  chest.skin_drift_mm = 36.0;
+  chest.markers_mm.push_back({160, 0, 80});   // loose: the shoulders
+  chest.markers_mm.push_back({-160, 0, 80});
+  chest.marker_slack_mm = {0, 0, 0, 0, 0, 60, 60};
+  const Rigid3 pose{Mat3d(1.0), Vec3d(0, 1400, 0)};
+  // Seen: rigid markers 0, 2 and 4 (1 and 3 hidden), each moved off the taught layout.
+  const std::array<size_t, 3> seen_rigid{0, 2, 4};
+  const std::array<Vec3d, 3> deformation{Vec3d(0, 7, -4), Vec3d(0, -5, 5), Vec3d(5, 4, -5)};
+  std::vector<Vec3d> points;
+  for (size_t k = 0; k < 3; ++k) points.push_back(pose * (chest.markers_mm[seen_rigid[k]] + deformation[k]));
+  points.push_back(pose * chest.markers_mm[5]);
+  points.push_back(pose * chest.markers_mm[6]);
+  // Three stray points in the exact shape of the seen triangle, 80 mm lower.
+  const Vec3d lower(0, -80, 0);
+  for (size_t m : seen_rigid) points.push_back(pose * (chest.markers_mm[m] + lower));
+  // The precondition: the deformed true triangle fits worse than the stray one.
+  std::vector<Vec3d> source, target;
+  for (size_t k = 0; k < 3; ++k) {
+    source.push_back(chest.markers_mm[seen_rigid[k]]);
+    target.push_back(points[k]);
+  }
+  const auto true_fit = FitRigid(source, target);
+  ASSERT_TRUE(true_fit);
+  ASSERT_GT(true_fit->rms_error_mm, 4.0);
+  ModelRecognizer recognizer({chest});
+  std::vector<ModelMatch> matches;
+  recognizer.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found);
+  EXPECT_EQ(matches[0].point_of_marker[0], 0);
+  EXPECT_EQ(matches[0].point_of_marker[2], 1);
+  EXPECT_EQ(matches[0].point_of_marker[4], 2);
+  EXPECT_EQ(matches[0].point_of_marker[5], 3);
+  EXPECT_EQ(matches[0].point_of_marker[6], 4);
+  EXPECT_LT(glm::length(matches[0].world_from_model.translation - pose.translation), 15.0);
+}
+
 }  // namespace
 }  // namespace irmocap
