@@ -82,6 +82,8 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   search_rank_.resize(models_.size());
   for (size_t r = 0; r < search_order_.size(); ++r) search_rank_[search_order_[r]] = r;
   reach_.assign(models_.size(), Reach{});
+  learned_layout_.resize(models_.size());
+  has_learned_layout_.assign(models_.size(), 0);
 }
 
 std::optional<RigidFit> ModelRecognizer::FitSourceToTarget() {
@@ -128,6 +130,7 @@ void ModelRecognizer::ClearReach() { reach_.assign(models_.size(), Reach{}); }
 
 void ModelRecognizer::ResetTracking() {
   for (size_t m = 0; m < tracks_.size(); ++m) ResetTrack(m);
+  has_learned_layout_.assign(models_.size(), 0);
 }
 
 bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h,
@@ -192,6 +195,11 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     h->matched = static_cast<int>(fit_source_.size());
   }
   return true;
+}
+
+void ModelRecognizer::LearnLayout(size_t model_index, const std::vector<Vec3d>& layout) {
+  learned_layout_[model_index].assign(layout.begin(), layout.end());  // capacity kept: no allocation once warm
+  has_learned_layout_[model_index] = 1;
 }
 
 double ModelRecognizer::LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model) {
@@ -563,6 +571,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
           best = full;
           best_assignment_ = assignment_;
+          LearnLayout(model_index, track.seen_local);
         } else if (follow_clothing) {
           FollowLayout(model, points, assignment_, h.world_from_model, &track);  // the pose stays h's
           best = full;
@@ -676,29 +685,34 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                   if (c == a || c == b || used_[c]) continue;
                   if (std::abs(distance(b, c) - djk) > tol) continue;
                   if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
-                  // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
-                  // refits over every matched marker anyway).
-                  const auto pose = TriadPose(model.markers_mm[i], model.markers_mm[j], model.markers_mm[k], points[a],
-                                              points[b], points[c]);
-                  if (!pose) continue;
-                  Hypothesis h{*pose, 0.0, 3, false};
-                  // A tracked best wins ties: only more markers can beat it (Evaluate gives up sooner).
-                  if (!Evaluate(model, points, &h, tol, std::max(3, best.matched + (best.tracked ? 1 : 0)))) continue;
-                  // A three-marker model has no fourth marker to confirm a far pose: it coasts.
-                  if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
-                    continue;
-                  // Two of the model's markers are where it was: a few points elsewhere are not it.
-                  if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
-                  if (bent(h) || beyond_reach(h)) continue;
-                  if (contradicts_track()) {
-                    slid = true;
-                    continue;
-                  }
-                  h.loose_miss = LooseMiss(model, points, h.world_from_model);
-                  if (h.matched > best.matched ||
-                      (h.matched == best.matched && !best.tracked && cost(h) < cost(best))) {
-                    best = h;
-                    best_assignment_ = assignment_;
+                  // In the taught layout, and in the one the subject showed last (learned_layout_).
+                  for (int choice = 0; choice < (has_learned_layout_[model_index] ? 2 : 1); ++choice) {
+                    const std::vector<Vec3d>& layout = choice == 0 ? model.markers_mm : learned_layout_[model_index];
+                    // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
+                    // refits over every matched marker anyway).
+                    const auto pose = TriadPose(layout[i], layout[j], layout[k], points[a], points[b],
+                                                points[c]);
+                    if (!pose) continue;
+                    Hypothesis h{*pose, 0.0, 3, false};
+                    // A tracked best wins ties: only more markers can beat it (Evaluate gives up sooner).
+                    if (!Evaluate(model, points, &h, tol, std::max(3, best.matched + (best.tracked ? 1 : 0)), &layout))
+                      continue;
+                    // A three-marker model has no fourth marker to confirm a far pose: it coasts.
+                    if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
+                      continue;
+                    // Two of the model's markers are where it was: a few points elsewhere are not it.
+                    if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
+                    if (bent(h) || beyond_reach(h)) continue;
+                    if (contradicts_track()) {
+                      slid = true;
+                      continue;
+                    }
+                    h.loose_miss = LooseMiss(model, points, h.world_from_model);
+                    if (h.matched > best.matched ||
+                        (h.matched == best.matched && !best.tracked && cost(h) < cost(best))) {
+                      best = h;
+                      best_assignment_ = assignment_;
+                    }
                   }
                 }
               }
@@ -739,6 +753,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
         best = full;
         best_assignment_ = assignment_;
+        LearnLayout(model_index, track.seen_local);
       }
     }
     track.before = track.last;

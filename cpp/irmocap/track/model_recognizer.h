@@ -117,6 +117,7 @@ class ModelRecognizer {
   // 1: none within its slack), averaged: of two poses matching as many rigid markers, the one whose
   // loose markers are where it puts them is the model (a child's chest slid one vertebra down fits
   // its three seen rigid markers better than the true pose, its shoulders 30 mm off).
+  void LearnLayout(size_t model_index, const std::vector<Vec3d>& layout);
   double LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model);
   bool TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
                      Hypothesis* hypothesis);
@@ -152,6 +153,13 @@ class ModelRecognizer {
   std::vector<Track> tracks_;
   uint64_t tracked_hits_ = 0;
   std::vector<std::vector<double>> model_distances_;  // per model, i * n + j
+  // Per model: the layout its rigid markers last showed all together (AnchorToTaughtLayout), kept
+  // through lost tracks until ResetTracking: a full search poses the model in it. A subject stands
+  // otherwise than in the static (a child's chest 13 mm rms off its taught layout, in every frame):
+  // fitted to the taught layout, the true pose of three seen markers loses to three wrong points
+  // of the same shape.
+  std::vector<std::vector<Vec3d>> learned_layout_;
+  std::vector<uint8_t> has_learned_layout_;
   std::vector<size_t> search_order_;                  // largest model first
   struct Reach {
     int anchor = -1;  // none

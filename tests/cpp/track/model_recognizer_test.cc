@@ -708,5 +708,43 @@ TEST(ModelRecognizerLooseMarkers, OfTwoFreshPosesOfAsManyMarkersTheOneItsLooseMa
   EXPECT_LT(glm::length(matches[0].world_from_model.translation - pose.translation), 15.0);
 }
 
+// A subject stands otherwise than in the static: its chest's markers 5-10 mm off the taught layout
+// in every frame. Seen whole once, that layout is learned; found afresh after its track was lost,
+// the chest's three seen markers fit it exactly, and beat three other points of the taught shape
+// (within 1 mm) that fit the taught layout better than the chest itself does.
+TEST(ModelRecognizerTracking, AFreshSearchPosesTheModelInTheLayoutItLastShowedWhole) {
+  RigidModel chest{"chest", {{0, 0, 0}, {0, -250, 0}, {0, -30, 160}, {0, -150, 180}, {-70, -170, -10}}, 12.0, -1};
+  chest.skin_drift_mm = 36.0;
+  const std::array<Vec3d, 5> deformation{Vec3d(0, 7, -4), Vec3d(3, -4, 2), Vec3d(0, -5, 5), Vec3d(-2, 3, 4),
+                                         Vec3d(5, 4, -5)};
+  const Rigid3 pose{Mat3d(1.0), Vec3d(0, 1400, 0)};
+  ModelRecognizerOptions options;
+  ModelRecognizer recognizer({chest}, options);
+  std::vector<ModelMatch> matches;
+  std::vector<Vec3d> whole;
+  for (size_t m = 0; m < 5; ++m) whole.push_back(pose * (chest.markers_mm[m] + deformation[m]));
+  recognizer.Recognize(whole, &matches);
+  ASSERT_TRUE(matches[0].found);
+  ASSERT_EQ(matches[0].num_matched, 5);
+  // Gone long enough for the track to be forgotten.
+  for (int f = 0; f <= options.max_track_gap_frames + 1; ++f) recognizer.Recognize(std::vector<Vec3d>{}, &matches);
+  ASSERT_FALSE(matches[0].found);
+  // Back with markers 0, 2 and 4 seen, beside three points of their taught shape 100 mm lower.
+  const std::array<size_t, 3> seen{0, 2, 4};
+  const std::array<Vec3d, 3> off{Vec3d(0.6, -0.5, 0.3), Vec3d(-0.4, 0.7, -0.5), Vec3d(0.2, 0.3, 0.8)};
+  std::vector<Vec3d> points;
+  for (size_t m : seen) points.push_back(whole[m]);
+  for (size_t k = 0; k < 3; ++k) points.push_back(pose * (chest.markers_mm[seen[k]] + Vec3d(0, -100, 0) + off[k]));
+  recognizer.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found);
+  for (size_t k = 0; k < 3; ++k) EXPECT_EQ(matches[0].point_of_marker[seen[k]], static_cast<int32_t>(k)) << seen[k];
+  EXPECT_LT(matches[0].rms_mm, 1e-6) << "posed in the layout it showed";
+  // Forgotten with the take: a new recognizer (or ResetTracking) poses it in the taught layout.
+  ModelRecognizer fresh({chest}, options);
+  fresh.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found);
+  EXPECT_EQ(matches[0].point_of_marker[0], 3) << "the precondition: the taught layout alone takes the other three";
+}
+
 }  // namespace
 }  // namespace irmocap
