@@ -219,3 +219,38 @@ def test_a_childs_chest_keeps_its_markers(acceptance, seed):
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
     assert score["jumps"] == 0, score
+
+
+def test_a_child_standing_otherwise_than_in_the_static_keeps_her_chest(acceptance):
+    """HC040A40, a fifth of the markers hidden and 10 ghosts. This child's chest is 12-15 mm rms off
+    its static's layout in every frame, so three seen rigid markers fitted the taught layout worse
+    than three other points of the same shape: seed 2's chest was found slid one vertebra down in
+    frame 0, 70-450 mm off until frame 35, and 60-90 mm off until frame 62 (62 frames more than
+    25 mm off). Now loose markers decide ties of a fresh search (a slid chest's shoulders are 30 mm
+    off their points) and a fresh search also poses the chest in the layout it last showed whole:
+    at most a few frames per seed, at the take's start."""
+    import irmocap
+    from irmocap import plug_in_gait
+
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "HC040A40.c3d")
+    models, config = plug_in_gait.teach_from_static(static_labels, static)
+    chest = next(i for i, m in enumerate(models) if m.name == "chest")
+    rigid = [i for i, slack in enumerate(models[chest].marker_slack_mm) if slack == 0.0]
+    row = {label: i for i, label in enumerate(labels)}
+    for seed in range(3):
+        fitter = irmocap.SkeletonFitter(models, config)
+        rng = np.random.default_rng(seed)
+        off = []
+        for index, frame in enumerate(points):
+            cloud, _ = labelling.perturb(frame, rng, 0.3, 0.20, 10, return_kept=True)
+            fitter.fit(cloud)
+            match = fitter.matches[models[chest].name]
+            if not len(match.marker_in_world):
+                off.append(index)
+                continue
+            error = max(np.linalg.norm(np.asarray(match.marker_in_world[i]) - frame[row[models[chest].marker_names[i]]])
+                        for i in rigid)
+            if error > 25.0:
+                off.append(index)
+        assert len(off) <= 12, (seed, off)
