@@ -198,8 +198,15 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
 }
 
 void ModelRecognizer::LearnLayout(size_t model_index, const std::vector<Vec3d>& layout) {
-  learned_layout_[model_index].assign(layout.begin(), layout.end());  // capacity kept: no allocation once warm
-  has_learned_layout_[model_index] = 1;
+  const RigidModel& model = models_[model_index];
+  // A layout within a quarter of the tolerance of the taught one poses the model as that does: the
+  // full search need not try it too (it would double its cost).
+  double farthest_mm = 0.0;
+  for (size_t m = 0; m < model.markers_mm.size(); ++m)
+    if (model.IsRigid(m)) farthest_mm = std::max(farthest_mm, glm::length(layout[m] - model.markers_mm[m]));
+  has_learned_layout_[model_index] = farthest_mm > 0.25 * model.tolerance_mm;
+  if (has_learned_layout_[model_index])
+    learned_layout_[model_index].assign(layout.begin(), layout.end());  // capacity kept: no allocation once warm
 }
 
 double ModelRecognizer::LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model) {

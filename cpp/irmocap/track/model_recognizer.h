@@ -157,7 +157,7 @@ class ModelRecognizer {
   // through lost tracks until ResetTracking: a full search poses the model in it. A subject stands
   // otherwise than in the static (a child's chest 13 mm rms off its taught layout, in every frame):
   // fitted to the taught layout, the true pose of three seen markers loses to three wrong points
-  // of the same shape.
+  // of the same shape. Only a layout farther than a quarter of the tolerance from the taught one.
   std::vector<std::vector<Vec3d>> learned_layout_;
   std::vector<uint8_t> has_learned_layout_;
   std::vector<size_t> search_order_;                  // largest model first
