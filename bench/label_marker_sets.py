@@ -9,7 +9,7 @@ in order by one SkeletonFitter. A limb joint (elbow, wrist, knee, ankle, metatar
 its marker was seen and is right within 2 mm of it (a wrist band: either marker or their centre).
 Prints a markdown table: limb accuracy per trial and per joint, and the fit's time per frame.
 
-  python3 bench/label_marker_sets.py [--data ../shared/data/real]
+  python3 bench/label_marker_sets.py [--data ../shared/data/real] [--repeat N]
 """
 import argparse
 import pathlib
@@ -74,13 +74,20 @@ def label_trial(data, static_name, trial_name, set_name, seed=0):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default=str(REPO.parent / "shared/data/real"))
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="label each trial N times and time each frame by its fastest run (a shared "
+                             "machine's other work only ever adds time; the labelling is the same each run)")
     args = parser.parse_args()
+    if args.repeat < 1:
+        parser.error("--repeat must be at least 1")
     data = pathlib.Path(args.data)
     print("| static -> trial | marker set | frames | limb accuracy | " + " | ".join(LIMBS) +
           " | fit median / p99 us |")
     print("|---|---|---:|---:|" + "---:|" * len(LIMBS) + "---:|")
     for static_name, trial_name, set_name in PAIRS:
         name, right, asked, us, frames = label_trial(data, static_name, trial_name, set_name)
+        for _ in range(args.repeat - 1):
+            us = np.minimum(us, label_trial(data, static_name, trial_name, set_name)[3])
         total = sum(right.values()) / max(sum(asked.values()), 1)
         per = " | ".join(f"{right[j] / asked[j]:.3f}" if asked[j] else "-" for j in LIMBS)
         print(f"| {static_name} -> {trial_name} | {name} | {frames} | {total:.3f} | {per} | "
