@@ -47,3 +47,14 @@ def test_the_features_match_what_the_extension_can_do() -> None:
         assert ('"dds:domain=<N>?cameras=cam0,cam1"' in str(error)) == features["dds"]["enabled"], str(error)
     else:
         raise AssertionError("an unknown scheme opened")
+
+
+def test_the_cli_runs_as_a_module() -> None:
+    """`python -m irmocap.cli` works like the `irmocap` script (it had no __main__.py)."""
+    import subprocess
+    import sys
+
+    result = subprocess.run([sys.executable, "-m", "irmocap.cli", "--version"], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"irmocap {irmocap.__version__}\n"), result.stdout
