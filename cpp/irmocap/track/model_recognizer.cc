@@ -117,6 +117,7 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
 void ModelRecognizer::ForgetTrack(size_t model_index) {
   IRMOCAP_THROW_CHECK(model_index < tracks_.size()) << "ForgetTrack: no model " << model_index;
   ResetTrack(model_index);
+  has_learned_layout_[model_index] = 0;  // the layout may have come from the pose found impossible
 }
 
 void ModelRecognizer::SetReach(size_t model_index, size_t anchor_index, double reach_mm) {

@@ -56,8 +56,8 @@ class ModelRecognizer {
   const ModelRecognizerOptions& options() const { return options_; }
   // Forgets the previous poses (a new take, or frames out of order).
   void ResetTracking();
-  // Forgets one model's track: the next frame looks for it afresh (a caller found the tracked
-  // pose impossible, e.g. a torso lying on its side).
+  // Forgets one model's track and its learned layout: the next frame looks for it afresh (a caller
+  // found the tracked pose impossible, e.g. a torso lying on its side).
   void ForgetTrack(size_t model_index);
   // How often the prediction alone found a model (the full search was skipped), for statistics.
   uint64_t tracked_hits() const { return tracked_hits_; }
@@ -111,14 +111,15 @@ class ModelRecognizer {
   bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
                 double first_radius_mm, int min_matched, const std::vector<Vec3d>* layout = nullptr,
                 std::span<const Vec3d> loose_layout = {});
-  // The tracked pose (hypothesis in: the prediction) corrected to the two rigid markers that lie
-  // nearest their predicted places at the model's distance; false when no such pair.
+  // Keeps `layout` (model frame, every rigid marker as seen) as the model's learned layout.
+  void LearnLayout(size_t model_index, const std::vector<Vec3d>& layout);
   // A full-search pose's loose markers against the free points (0: each has one at its taught place,
   // 1: none within its slack), averaged: of two poses matching as many rigid markers, the one whose
   // loose markers are where it puts them is the model (a child's chest slid one vertebra down fits
   // its three seen rigid markers better than the true pose, its shoulders 30 mm off).
-  void LearnLayout(size_t model_index, const std::vector<Vec3d>& layout);
   double LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model);
+  // The tracked pose (hypothesis in: the prediction) corrected to the two rigid markers that lie
+  // nearest their predicted places at the model's distance; false when no such pair.
   bool TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
                      Hypothesis* hypothesis);
   // Gives each rigid marker still unmatched the one free point within twice the drift allowance
