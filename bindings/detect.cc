@@ -102,11 +102,12 @@ void BindDetect(py::module_& m) {
         out["merged"] = s.merged;
         out["split_blobs"] = s.split_blobs;
         out["split_markers"] = s.split_markers;
+        out["slivers"] = s.slivers;
         out["truncated"] = s.truncated;
         out["beside_mask"] = s.beside_mask;
         out["clipped_frames"] = s.clipped_frames;
         return out;
-      }, "counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, truncated, beside_mask, clipped_frames");
+      }, "counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, slivers, truncated, beside_mask, clipped_frames");
 
   py::class_<StaticMaskOptions>(m, "StaticMaskOptions", "How static bright regions are learnt from the empty volume.")
       .def(py::init([](py::kwargs kwargs) {

@@ -143,6 +143,16 @@ constexpr double kCutDiscUncertaintyPx = 0.12;
 constexpr double kMinPredictedCutDiscRoundness = 0.5;
 constexpr double kPredictedCutDiscGatePx = 0.45;
 
+// A part of a split blob holding less than this share of the flux of the blob's brightest part is
+// a sliver the body leaves of a marker beside a whole one (or a wisp of noise), not a disc: its
+// fitted centre lies about a pixel or more off the marker's. Rendered walks under occlusion and
+// blur (2 and 4 cameras, 9069 split parts): below 0.12 all 16 parts were > 1 px off (3-17 % of
+// their discs visible), 0.12-0.15 10 of 19 (the others 0.8-1 px off but one, slivers too), 0.15-0.2
+// 18 of 42 with 7 right parts of markers at least half visible. Such a part gives no position, so
+// no 3D point is made of it (with 4 cameras one was confirmed with a recentred view of its marker
+// in another camera, 7.8 mm off).
+constexpr double kSliverFluxShare = 0.15;
+
 // The centre of a cut disc (one marker a limb cuts): its centroid moved across its narrow axis to
 // the flat side. `side_hint` (optional): a point on the side the centre lies (the prediction);
 // without it the blob must be lopsided enough to tell its side itself.
@@ -447,7 +457,13 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         ++stats_.clipped_frames;
         break;
       }
+      double brightest = 0.0;
+      for (const SplitMarker& part : split_) brightest = std::max(brightest, part.flux);
       for (const SplitMarker& part : split_) {
+        if (part.flux < kSliverFluxShare * brightest) {
+          ++stats_.slivers;
+          continue;
+        }
         Marker2D one = marker;
         one.merged = false;
         one.split = true;
@@ -459,8 +475,8 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         one.uncertainty_px = part.uncertainty_px;
         one.undistorted = camera != nullptr ? camera->UndistortPixel(one.pixel) : one.pixel;
         markers->push_back(one);
+        ++stats_.split_markers;
       }
-      stats_.split_markers += split_.size();
       continue;
     }
     marker.undistorted = camera != nullptr ? camera->UndistortPixel(marker.pixel) : marker.pixel;

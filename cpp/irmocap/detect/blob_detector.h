@@ -37,6 +37,7 @@ struct BlobDetectorStats {
   uint64_t merged = 0;          // blobs flagged merged (before splitting)
   uint64_t split_blobs = 0;     // of those, taken apart
   uint64_t split_markers = 0;   // markers they gave
+  uint64_t slivers = 0;         // parts of split blobs too faint to be a marker's disc (no position)
   uint64_t truncated = 0;       // single blobs cut by the image edge, the mask or a limb, centred on their visible part
   uint64_t beside_mask = 0;     // blobs that touch the mask (their masked pixels are not theirs)
   uint64_t clipped_frames = 0;

@@ -436,6 +436,70 @@ TEST(BlobSplitter, SmallTouchingPairsAreNoMarkerBehindALimb) {
   EXPECT_LE(farthest_from_the_predicted_px, 0.4);
 }
 
+TEST(BlobSplitter, ASliverBesideAWholeMarkerGivesNoPosition) {
+  // Two markers touching in the image, the second behind a limb but for a sliver (3-12 % of its
+  // disc) on the first one's side: one merged blob. A second disc fitted to the sliver lies a pixel
+  // or more off its marker; that part holds a tenth of the whole marker's flux or less and gives no
+  // position (on a rendered walk with 4 cameras such a part made a confirmed 3D point 7.8 mm off).
+  // Where the blob is split, the whole marker is found. (Slivers of 14-20 % give parts of 12-20 %
+  // of the flux, some of them still reported 1.2-1.9 px off: on the walks right parts of markers
+  // at least half visible hold that share too.)
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  const Camera& camera = rig[0];
+  const Rigid3 world_from_cam = camera.cam_from_world.Inverse();
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({camera}), options);
+  BlobDetector plain(BlobDetectorOptions{.split_merged = false}), detector;
+  std::vector<Marker2D> found;
+  int blobs = 0, split = 0, wrong = 0, whole_found = 0;
+  double whole_sq = 0.0;
+  for (int k = 0; k < 240; ++k) {
+    const double radius_px = 1.3 + 0.9 * (k % 7) / 6.0, spacing_radii = 2.2 + 0.8 * (k % 5) / 4.0;
+    const double edge_px = radius_px * (-0.85 + 0.3 * ((k * 3) % 8) / 7.0);  // the limb's edge from the sliver's centre
+    const double depth = kFocalPx * kMarkerRadiusMm / radius_px, angle = 0.61 * k;
+    const Vec2d across(std::cos(angle), std::sin(angle)), along(-std::sin(angle), std::cos(angle));
+    const Vec2d whole_px(-80.0 + 3.0 * k, 50.0 - 2.0 * k);  // from the principal point
+    const Vec2d sliver_px = whole_px + across * (spacing_radii * radius_px);
+    const double limb_depth = 0.5 * depth, limb_radius_mm = 40.0, half_width_px = kFocalPx * limb_radius_mm / limb_depth;
+    const Vec2d limb_px = sliver_px + across * (edge_px + half_width_px);
+    auto in_world = [&](const Vec2d& px, double z) { return world_from_cam * Vec3d(px.x / kFocalPx * z, px.y / kFocalPx * z, z); };
+    const Capsule limb{in_world(limb_px - along * 200.0, limb_depth), in_world(limb_px + along * 200.0, limb_depth), limb_radius_mm};
+    std::vector<std::vector<BlobTruth>> truth;
+    FrameBuffer image(camera.model.width, camera.model.height);
+    renderer.Render(static_cast<uint64_t>(k), {in_world(whole_px, depth), in_world(sliver_px, depth)}, {limb}, {&image}, &truth);
+    const BlobTruth &whole = truth[0][0], &sliver = truth[0][1];
+    if (whole.state != BlobState::kVisible || whole.visible_fraction < 1.0 || sliver.state != BlobState::kVisible ||
+        sliver.visible_fraction < 0.03 || sliver.visible_fraction > 0.12)
+      continue;
+    plain.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1 || !found[0].merged) continue;  // not one merged blob: not this case
+    ++blobs;
+    detector.Detect(image.View(), nullptr, &found);
+    double nearest_whole = 1e9;
+    bool any_position = false;
+    for (const Marker2D& m : found) {
+      if (m.merged) continue;
+      any_position = true;
+      const double to_whole = glm::length(m.pixel - whole.pixel), to_sliver = glm::length(m.pixel - sliver.pixel);
+      wrong += std::min(to_whole, to_sliver) > 1.0;
+      nearest_whole = std::min(nearest_whole, to_whole);
+    }
+    split += any_position;
+    if (nearest_whole <= 0.5) {
+      ++whole_found;
+      whole_sq += nearest_whole * nearest_whole;
+    }
+  }
+  std::printf("a marker beside a sliver of another, one merged blob: %d, split %d, markers > 1 px from both centres %d, "
+              "whole marker found %d (RMS %.3f px)\n", blobs, split, wrong, whole_found,
+              std::sqrt(whole_sq / std::max(1, whole_found)));
+  ASSERT_GE(blobs, 30);
+  ASSERT_GE(split, 10);  // (the others stay merged: no position at all)
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(whole_found, split);
+}
+
 TEST(BlobSplitter, APairIsNeverTakenForTheOneMarkerPredictedInIt) {
   // Two touching markers of which the previous frames saw one (the other was hidden): not one
   // marker between them. With both predicted, both are found.
