@@ -30,15 +30,11 @@ Mat3d IntrinsicMatrix(const CameraModel& m) {
   return k;
 }
 
-// Distance of x_j from the epipolar line F x_i, and of x_i from F^T x_j; the larger.
-double EpipolarDistance(const Mat3d& f, const Vec2d& xi, const Vec2d& xj) {
-  const Vec3d a(xi, 1.0), b(xj, 1.0);
-  const Vec3d line_j = f * a;
-  const Vec3d line_i = glm::transpose(f) * b;
-  const double algebraic = std::abs(glm::dot(b, line_j));
-  const double dj = algebraic / std::sqrt(line_j.x * line_j.x + line_j.y * line_j.y);
-  const double di = algebraic / std::sqrt(line_i.x * line_i.x + line_i.y * line_i.y);
-  return std::max(di, dj);
+// The epipolar line F x (a x + b y + c = 0 in the other camera's ideal pixels) and the length of
+// its normal.
+Reconstructor::EpipolarLine LineOf(const Mat3d& f, const Vec2d& x) {
+  const Vec3d line = f * Vec3d(x, 1.0);
+  return {line, std::sqrt(line.x * line.x + line.y * line.y)};
 }
 
 }  // namespace
@@ -249,16 +245,31 @@ void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
 void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> points_px) {
   // For every camera pair, every pair of 2D points on each other's epipolar line; a marker
   // seen by many cameras is generated once (from its first pair), then extended.
+  // A pair's distance is the larger of x_j's from the line F x_i and x_i's from F^T x_j: one
+  // algebraic residual x_j^T F x_i over the shorter of the two lines' normals. The lines are
+  // computed once per point and camera pair, not once per pair of points (8 cameras: most of
+  // the reconstruction's time went to them), and a pair clearly beyond the tolerance is left
+  // without a division; the distances compared are the same numbers as before, bit for bit.
   const size_t n = rig_.size();
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
       const Mat3d& f = fundamental_[i * n + j];
+      const Mat3d f_transposed = glm::transpose(f);
+      lines_in_j_.clear();
+      for (const Vec2d& x : points_px[i]) lines_in_j_.push_back(LineOf(f, x));
+      lines_in_i_.clear();
+      for (const Vec2d& x : points_px[j]) lines_in_i_.push_back(LineOf(f_transposed, x));
       for (size_t a = 0; a < points_px[i].size(); ++a) {
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
+        const EpipolarLine& line_j = lines_in_j_[a];
         for (size_t b = 0; b < points_px[j].size(); ++b) {
           const double tolerance = options_.epipolar_tolerance_px +
                                    3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
-          if (EpipolarDistance(f, points_px[i][a], points_px[j][b]) > tolerance) continue;
+          const double algebraic = std::abs(glm::dot(Vec3d(points_px[j][b], 1.0), line_j.line));
+          const double shorter_norm = std::min(line_j.norm, lines_in_i_[b].norm);
+          // (Clearly beyond: no division; the margin is far above the product's rounding.)
+          if (algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) continue;
+          if (algebraic / shorter_norm > tolerance) continue;
           bool known = false;  // already part of a candidate found from an earlier camera pair
           for (uint32_t u : users_of_a) known |= Key(candidates_[u], j) == static_cast<int32_t>(b);
           if (known) continue;

@@ -116,6 +116,12 @@ class Reconstructor {
   const ReconstructorOptions& options() const { return options_; }
   const ReconstructorStats& stats() const { return stats_; }
 
+ public:
+  struct EpipolarLine {  // (MakePairCandidates' scratch)
+    Vec3d line;
+    double norm;
+  };
+
  private:
   struct Candidate {
     Vec3d point;
@@ -172,6 +178,8 @@ class Reconstructor {
   std::span<const std::vector<double>> width_px_;        // of the frame being reconstructed
   std::vector<double> cut_uncertainty_;  // per camera, of the candidate TriangulateCandidate last solved
   std::vector<double> scaled_width_;     // scratch: per view, width x depth / fx
+  // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.
+  std::vector<EpipolarLine> lines_in_i_, lines_in_j_;
 };
 
 }  // namespace irmocap
