@@ -1,6 +1,8 @@
 #pragma once
 // A uniform grid over one camera's 2D points, for "which points lie within r pixels of this
-// pixel" in constant time. Rebuilt every frame by counting sort into reused vectors.
+// pixel" in constant time. Rebuilt every frame into reused vectors; only the cells that hold
+// points are touched (a VGA image has ~19000 cells of 4 px and a frame ~40 points: clearing and
+// summing every cell per camera and frame cost 8 cameras ~0.15 ms).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -15,19 +17,36 @@ class PointGrid {
   // Cells of `cell_px` pixels covering [0, width) x [0, height); points outside fall into the
   // border cells, so every point is found.
   void Build(const std::vector<Vec2d>& points, int width, int height, double cell_px) {
-    cell_px_ = cell_px;
-    columns_ = std::max(1, static_cast<int>(std::ceil(width / cell_px)));
-    rows_ = std::max(1, static_cast<int>(std::ceil(height / cell_px)));
-    start_.assign(static_cast<size_t>(columns_ * rows_) + 1, 0);
+    const int columns = std::max(1, static_cast<int>(std::ceil(width / cell_px)));
+    const int rows = std::max(1, static_cast<int>(std::ceil(height / cell_px)));
+    if (columns != columns_ || rows != rows_ || cell_px != cell_px_ || count_.empty()) {
+      cell_px_ = cell_px;
+      columns_ = columns;
+      rows_ = rows;
+      count_.assign(static_cast<size_t>(columns_ * rows_), 0);
+      first_.assign(static_cast<size_t>(columns_ * rows_), 0);
+      touched_.clear();
+    }
+    for (int cell : touched_) count_[static_cast<size_t>(cell)] = 0;  // the last frame's cells
+    touched_.clear();
     cell_of_.resize(points.size());
     for (size_t i = 0; i < points.size(); ++i) {
-      cell_of_[i] = CellIndex(Column(points[i].x), Row(points[i].y));
-      ++start_[static_cast<size_t>(cell_of_[i]) + 1];
+      const int cell = CellIndex(Column(points[i].x), Row(points[i].y));
+      cell_of_[i] = cell;
+      if (count_[static_cast<size_t>(cell)]++ == 0) touched_.push_back(cell);
     }
-    for (size_t c = 1; c < start_.size(); ++c) start_[c] += start_[c - 1];
+    uint32_t next = 0;
+    for (int cell : touched_) {
+      first_[static_cast<size_t>(cell)] = next;
+      next += count_[static_cast<size_t>(cell)];
+    }
     items_.resize(points.size());
-    fill_.assign(start_.begin(), start_.end() - 1);
-    for (size_t i = 0; i < points.size(); ++i) items_[fill_[static_cast<size_t>(cell_of_[i])]++] = static_cast<uint32_t>(i);
+    // Each cell's points in index order, as a counting sort gives them (count_ counts again).
+    for (int cell : touched_) count_[static_cast<size_t>(cell)] = 0;
+    for (size_t i = 0; i < points.size(); ++i) {
+      const auto cell = static_cast<size_t>(cell_of_[i]);
+      items_[first_[cell] + count_[cell]++] = static_cast<uint32_t>(i);
+    }
   }
 
   // Calls fn(index) for every point whose cell touches the square of half-size `radius_px`
@@ -40,7 +59,8 @@ class PointGrid {
     for (int r = r0; r <= r1; ++r) {
       for (int c = c0; c <= c1; ++c) {
         const auto cell = static_cast<size_t>(CellIndex(c, r));
-        for (uint32_t k = start_[cell]; k < start_[cell + 1]; ++k) fn(items_[k]);
+        const uint32_t first = first_[cell];
+        for (uint32_t k = first; k < first + count_[cell]; ++k) fn(items_[k]);
       }
     }
   }
@@ -51,9 +71,11 @@ class PointGrid {
   int CellIndex(int column, int row) const { return row * columns_ + column; }
 
   double cell_px_ = 8.0;
-  int columns_ = 1, rows_ = 1;
-  std::vector<uint32_t> start_, fill_, items_;
-  std::vector<int> cell_of_;
+  int columns_ = 0, rows_ = 0;
+  std::vector<uint32_t> count_, first_;  // per cell: its points' number and first slot in items_ (valid where count_ > 0)
+  std::vector<uint32_t> items_;          // point indices, cell by cell
+  std::vector<int> cell_of_, touched_;   // each point's cell; the cells holding points
+
 };
 
 }  // namespace irmocap
