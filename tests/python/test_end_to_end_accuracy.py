@@ -172,7 +172,7 @@ def test_four_cameras_weigh_a_view_the_body_cuts_little(tmp_path):
     print(f"4 cameras, occlusion and blur: distinct recall {s.distinct_recall:.4f}, confirmed ghosts {s.ghosts_unflagged}, "
           f"confirmed wrong splits {s.confirmed_wrong_splits}")
     assert s.distinct > 1500
-    assert s.distinct_recall >= 0.975, f"{s.distinct_found}/{s.distinct}"
+    assert s.distinct_recall >= 0.98, f"{s.distinct_found}/{s.distinct}"  # the issue's bound (0.9992 here)
     assert s.ghosts_unflagged <= 20
     assert s.confirmed_wrong_splits == 0
 
@@ -194,3 +194,28 @@ def test_two_cameras_centre_a_small_disc_the_body_cuts(tmp_path):
     assert s.ghosts_unflagged <= 6
     assert s.confirmed_wrong_splits == 0 and s.confirmed_wrong_recentred == 0
     assert s.merged_flagged == s.merged_pairs and s.between == 0
+
+
+@pytest.mark.parametrize("cameras", [2, 4])
+def test_the_issues_conditions_with_masked_reflections(cameras, tmp_path):
+    """Issue 15's Done-when with everything on at once: the body hiding parts of discs, a 2 ms
+    exposure, and static reflections (glints, two other cameras' strobe rings, hot pixels) masked
+    by the mask learnt from the same rig's empty volume (irmocap.learn_session_mask): >= 98 % of
+    the distinct markers within 5 mm, no confirmed point from a wrong split or a wrong recentred
+    centre, and the ghosts the reflections make without the mask are fewer with it."""
+    options = irmocap.SyntheticOptions(drop_probability=0.02, seed=11, partial_occlusion=True, exposure_s=0.002,
+                                       glints_per_camera=6, strobes_per_camera=2, hot_pixels_per_camera=10)
+    rig = simulate.thesis_rig(cameras, target_mm=simulate.walking_target_mm(simulate.walking_scene()))
+    folder = simulate.render_walking_session(tmp_path / "walk", rig=rig, options=options, max_frames=60)
+    irmocap.render_session(tmp_path / "empty", rig, np.full((40, 1, 3), np.nan), 100.0, options)
+    irmocap.learn_session_mask(tmp_path / "empty").rig.save(tmp_path / "masked.toml")
+    unmasked = score_session(folder, volume_options())
+    masked = score_session(folder, volume_options(), rig=str(tmp_path / "masked.toml"))
+    print(f"{cameras} cameras, occlusion, blur, reflections: distinct recall {unmasked.distinct_recall:.4f} unmasked, "
+          f"{masked.distinct_recall:.4f} masked; ghosts / confirmed {unmasked.ghosts} / {unmasked.ghosts_unflagged} -> "
+          f"{masked.ghosts} / {masked.ghosts_unflagged}")
+    assert masked.distinct > 1000
+    assert masked.distinct_recall >= 0.98, f"{masked.distinct_found}/{masked.distinct}"
+    for s in (unmasked, masked):
+        assert s.confirmed_wrong_splits == 0 and s.confirmed_wrong_recentred == 0
+    assert masked.ghosts < unmasked.ghosts and masked.ghosts_unflagged <= unmasked.ghosts_unflagged
