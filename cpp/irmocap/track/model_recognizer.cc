@@ -83,6 +83,7 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   for (size_t r = 0; r < search_order_.size(); ++r) search_rank_[search_order_[r]] = r;
   reach_.assign(models_.size(), Reach{});
   learned_layout_.resize(models_.size());
+  for (size_t m = 0; m < models_.size(); ++m) learned_layout_[m].reserve(models_[m].markers_mm.size());  // no allocation when learned
   has_learned_layout_.assign(models_.size(), 0);
 }
 
@@ -207,7 +208,7 @@ void ModelRecognizer::LearnLayout(size_t model_index, const std::vector<Vec3d>& 
     if (model.IsRigid(m)) farthest_mm = std::max(farthest_mm, glm::length(layout[m] - model.markers_mm[m]));
   has_learned_layout_[model_index] = farthest_mm > 0.25 * model.tolerance_mm;
   if (has_learned_layout_[model_index])
-    learned_layout_[model_index].assign(layout.begin(), layout.end());  // capacity kept: no allocation once warm
+    learned_layout_[model_index].assign(layout.begin(), layout.end());  // within the capacity reserved
 }
 
 double ModelRecognizer::LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model) {
