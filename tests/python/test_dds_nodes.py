@@ -1,8 +1,9 @@
 """Issue 18, items 1-2: camera nodes publish their blobs on Cyclone DDS and Session(source="dds:...")
 solves from them. 4 node processes replaying one camera each give, frame by frame and bit for bit, the 3D
 markers and skeleton of one process replaying the take; a killed node is a camera-lost event within
-200 ms and is taken back when it returns. Traffic stays on loopback (dds_helpers.LOOPBACK_CONFIG) on a
-domain id of this test's own."""
+200 ms and is taken back when it returns. Those two run inside a private network namespace (`unshare -rn`)
+whose loopback has multicast on, with Cyclone DDS' default configuration (multicast discovery); the rest keep
+their traffic on loopback by unicast discovery (dds_helpers.LOOPBACK_CONFIG). Each on a domain id of its own."""
 
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ import pytest
 import irmocap
 from irmocap import simulate
 
-from dds_helpers import dds_built, private_domain, start_node, use_loopback
+from dds_helpers import (dds_built, in_private_network, multicast_trace, node_env, private_domain, start_node,
+                         use_loopback, uses_multicast)
 
 pytestmark = pytest.mark.skipif(not dds_built(), reason="built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF)")
 
@@ -50,8 +52,13 @@ def solve(session) -> list:
     return [frame_results(fc) for fc in session]
 
 
-def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, monkeypatch) -> None:
-    env = use_loopback(monkeypatch)
+def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(request, monkeypatch, tmp_path) -> None:
+    if not in_private_network(request, monkeypatch):
+        return  # it ran in the namespace
+    take = request.getfixturevalue("take")
+    trace_config, trace = multicast_trace(tmp_path)
+    monkeypatch.setenv("CYCLONEDDS_URI", trace_config)  # the solver's configuration, traced
+    env = node_env()
     domain = private_domain()
     options = dict(models=take / "models.toml", mocap=take / "actor.mocap", predict=False)
     # The nodes detect without the solver's predictions (no way back to them): the reference neither.
@@ -75,6 +82,7 @@ def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, 
         outputs = [node.communicate(timeout=30)[0] for node in nodes]
     for node, output in zip(nodes, outputs):
         assert node.returncode == 0, output
+    assert uses_multicast(trace), trace.read_text(errors="replace")[-3000:]
     assert len(distributed) == len(reference), (stats, events, outputs)
     assert stats["source_late_frames"] == 0 and stats["source_incomplete_sets"] == 0 and stats["source_dropped"] == 0, stats
     for f, ((markers, joints), (want_markers, want_joints)) in enumerate(zip(distributed, reference)):
@@ -82,8 +90,10 @@ def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(take, 
         assert joints == want_joints, f"frame {f}: skeleton differs"
 
 
-def test_a_killed_node_is_lost_within_200_ms_and_taken_back_when_it_returns(take, monkeypatch, tmp_path) -> None:
-    env = use_loopback(monkeypatch)
+def test_a_killed_node_is_lost_within_200_ms_and_taken_back_when_it_returns(request, monkeypatch, tmp_path) -> None:
+    if not in_private_network(request, monkeypatch):
+        return  # it ran in the namespace
+    env = node_env()
     domain = private_domain() + 1
     # A longer take: 6 s at 100 frames/s, 3 cameras (one per node); the walk's first 1.5 s over and
     # over, so that every camera always sees the actor.
