@@ -37,7 +37,8 @@ void BindDds(py::module_& m) {
   m.def(
       "run_camera_node",
       [](const std::string& source, const std::string& rig, int domain, std::vector<std::string> cameras, bool paced,
-         double wait_for_solver_s, uint64_t max_frames, int64_t clock_start_ns, py::object keep_going) -> py::dict {
+         double wait_for_solver_s, uint64_t max_frames, int64_t clock_start_ns, py::object keep_going,
+         double max_image_hz) -> py::dict {
 #if IRMOCAP_WITH_DDS
         CameraNodeOptions options;
         options.domain = domain;
@@ -45,6 +46,7 @@ void BindDds(py::module_& m) {
         options.wait_for_solver_s = wait_for_solver_s;
         options.max_frames = max_frames;
         options.clock_start_ns = clock_start_ns;
+        options.max_image_hz = max_image_hz;
         SourceOptions source_options;
         source_options.paced = paced;
         const Rig loaded = Rig::Load(rig);
@@ -66,6 +68,8 @@ void BindDds(py::module_& m) {
         out["samples"] = stats.samples;
         out["bytes"] = stats.bytes;
         out["blobs"] = stats.blobs;
+        out["images"] = stats.images;
+        out["image_bytes"] = stats.image_bytes;
         out["detect_s"] = stats.detect_ns * 1e-9;
         out["publish_s"] = stats.publish_ns * 1e-9;
         out["behind_ms_mean"] = stats.sets > 0 ? stats.behind_ns_total * 1e-6 / static_cast<double>(stats.sets) : 0.0;
@@ -75,7 +79,7 @@ void BindDds(py::module_& m) {
         return out;
 #else
         (void)source, (void)rig, (void)domain, (void)cameras, (void)paced, (void)wait_for_solver_s, (void)max_frames,
-            (void)clock_start_ns, (void)keep_going;
+            (void)clock_start_ns, (void)keep_going, (void)max_image_hz;
         throw std::runtime_error(
             "this irmocap was built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF or cyclonedds-dev missing): install "
             "cyclonedds-dev and cyclonedds-tools and rebuild to run camera nodes");
@@ -83,13 +87,14 @@ void BindDds(py::module_& m) {
       },
       py::arg("source"), py::arg("rig"), py::arg("domain"), py::arg("cameras") = std::vector<std::string>{},
       py::arg("paced") = false, py::arg("wait_for_solver_s") = 0.0, py::arg("max_frames") = 0,
-      py::arg("clock_start_ns") = 0, py::arg("keep_going") = py::none(),
+      py::arg("clock_start_ns") = 0, py::arg("keep_going") = py::none(), py::arg("max_image_hz") = 5.0,
       "A camera node (`irmocap node`): opens `source`, detects each camera's blobs with `rig` and publishes them on\n"
       "DDS `domain` until the source ends (or max_frames sets, or keep_going() returns False; checked every 50 ms).\n"
       "wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:\n"
       "simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts\n"
-      "at the current frame). Returns counters:\n"
-      "{solver_found, sets, samples, bytes, blobs, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:\n"
+      "at the current frame). max_image_hz: the most images a second it sends of a camera a solver asks images\n"
+      "of (dds:...&images=N; 0: none). Returns counters:\n"
+      "{solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:\n"
       "how long after its due time a set went out), source_dropped, node}.");
 }
 

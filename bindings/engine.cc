@@ -615,6 +615,9 @@ void BindEngine(py::module_& m) {
         d["source_incomplete_buffers"] = s.source.incomplete_buffers;
         d["source_cameras_lost"] = s.source.cameras_lost;
         d["source_cameras_recovered"] = s.source.cameras_recovered;
+        d["source_rejected_blobs"] = s.source.rejected_blobs;
+        d["source_rejected_images"] = s.source.rejected_images;
+        d["source_late_images"] = s.source.late_images;
         return d;
       })
       .def_property_readonly("camera_drift", [](PySession& self) -> py::object {

@@ -1,7 +1,5 @@
 #include "irmocap/dds/camera_node.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -20,6 +18,8 @@ using dds_internal::Check;
 void CameraNodeOptions::Check() const {
   IRMOCAP_THROW_CHECK(domain >= 0 && domain <= 232) << "node: the DDS domain must be 0..232, got " << domain;
   IRMOCAP_THROW_CHECK(wait_for_solver_s >= 0.0) << "node: the wait for the solver must not be negative";
+  IRMOCAP_THROW_CHECK(std::isfinite(max_image_hz) && max_image_hz >= 0.0)
+      << "node: the image rate must be a number >= 0 (images a second), got " << max_image_hz;
   detector.Check();
   if (use_filter) filter.Check();
 }
@@ -34,7 +34,19 @@ struct CameraNode::Impl {
   std::vector<irmocap_dds_Blob> blobs;  // one camera's, reused
   std::vector<uint64_t> frames, missing;
   CameraNodeStats stats;
+  // Images on request: per published camera the rate asked for (the most any live request asks)
+  // and when its last image went out.
+  dds_entity_t request_reader = 0, image_writer = 0;
+  std::vector<double> image_hz;
+  std::vector<int64_t> last_image_ns;
+  std::vector<uint8_t> pixels;  // one image, rows packed, reused
+  int64_t last_request_check_ns = 0;
 };
+
+namespace {
+constexpr int64_t kRequestCheckNs = 100'000'000;  // how often a node looks at the image requests
+constexpr int kMaxRequests = 256;                // read at a time
+}  // namespace
 
 CameraNode::CameraNode(std::unique_ptr<FrameSource> source, const Rig& rig, CameraNodeOptions options)
     : source_(std::move(source)), options_(std::move(options)), impl_(std::make_unique<Impl>()) {
@@ -62,9 +74,7 @@ CameraNode::CameraNode(std::unique_ptr<FrameSource> source, const Rig& rig, Came
     source_index_.push_back(index);
     cameras_.push_back(camera);
   }
-  char host[256] = {};
-  ::gethostname(host, sizeof(host) - 1);
-  name_ = std::string(host) + ":" + std::to_string(::getpid());
+  name_ = dds_internal::HostPid();
   for (const Camera& camera : cameras_) {
     impl_->detectors.emplace_back(options_.detector);
     impl_->detectors.back().set_mask(camera.mask);
@@ -79,6 +89,69 @@ CameraNode::CameraNode(std::unique_ptr<FrameSource> source, const Rig& rig, Came
   impl_->writer = dds_create_writer(impl_->participant->participant(), impl_->participant->topic(), qos, nullptr);
   dds_delete_qos(qos);
   Check(impl_->writer, "cannot create the DDS writer of " + std::string(dds_internal::kCameraFramesTopic));
+  impl_->image_hz.assign(cameras_.size(), 0.0);
+  impl_->last_image_ns.assign(cameras_.size(), 0);
+  if (options_.max_image_hz > 0.0) {
+    const dds_entity_t participant = impl_->participant->participant();
+    const dds_entity_t requests =
+        impl_->participant->MakeTopic(&irmocap_dds_ImageRequest_desc, dds_internal::kImageRequestsTopic);
+    const dds_entity_t images = impl_->participant->MakeTopic(&irmocap_dds_CameraImage_desc, dds_internal::kCameraImagesTopic);
+    dds_qos_t* request_qos = dds_internal::Participant::NewRequestQos();
+    impl_->request_reader = dds_create_reader(participant, requests, request_qos, nullptr);
+    dds_delete_qos(request_qos);
+    Check(impl_->request_reader, "cannot create the DDS reader of " + std::string(dds_internal::kImageRequestsTopic));
+    dds_qos_t* image_qos = dds_internal::Participant::NewImageQos();
+    impl_->image_writer = dds_create_writer(participant, images, image_qos, nullptr);
+    dds_delete_qos(image_qos);
+    Check(impl_->image_writer, "cannot create the DDS writer of " + std::string(dds_internal::kCameraImagesTopic));
+  }
+}
+
+void CameraNode::ReadImageRequests() {
+  if (impl_->request_reader == 0) return;
+  std::fill(impl_->image_hz.begin(), impl_->image_hz.end(), 0.0);
+  void* samples[kMaxRequests] = {};
+  dds_sample_info_t infos[kMaxRequests];
+  // Read, not take: a request holds until its writer withdraws it (rate 0) or goes away (the
+  // instance is then no longer alive).
+  const dds_return_t n = dds_read_mask(impl_->request_reader, samples, infos, kMaxRequests, kMaxRequests,
+                                       DDS_ANY_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ALIVE_INSTANCE_STATE);
+  Check(n, "DDS read of the image requests");
+  for (dds_return_t i = 0; i < n; ++i) {
+    if (!infos[i].valid_data) continue;
+    const auto& request = *static_cast<const irmocap_dds_ImageRequest*>(samples[i]);
+    if (!std::isfinite(request.rate_hz) || request.rate_hz <= 0.0 || request.camera == nullptr) continue;
+    for (size_t k = 0; k < cameras_.size(); ++k)
+      if (cameras_[k].name == request.camera)
+        impl_->image_hz[k] = std::max(impl_->image_hz[k], std::min(request.rate_hz, options_.max_image_hz));
+  }
+  if (n > 0) dds_return_loan(impl_->request_reader, samples, n);
+}
+
+void CameraNode::PublishImage(size_t k, const Frame& frame) {
+  if (impl_->image_hz[k] <= 0.0 || !frame.valid || frame.image.empty()) return;
+  const int64_t now_ns = SteadyNowNs();
+  const auto period_ns = static_cast<int64_t>(1e9 / impl_->image_hz[k]);
+  if (impl_->last_image_ns[k] != 0 && now_ns - impl_->last_image_ns[k] < period_ns) return;
+  impl_->last_image_ns[k] = now_ns;
+  const ImageView& view = frame.image;
+  const size_t row = static_cast<size_t>(view.width);
+  impl_->pixels.resize(row * static_cast<size_t>(view.height));
+  for (int y = 0; y < view.height; ++y)
+    std::copy_n(view.Row(y), row, impl_->pixels.data() + row * static_cast<size_t>(y));
+  irmocap_dds_CameraImage image{};
+  image.camera = const_cast<char*>(cameras_[k].name.c_str());
+  image.node = const_cast<char*>(name_.c_str());
+  image.frame_index = frame.index;
+  image.timestamp_ns = frame.timestamp_ns;
+  image.width = view.width;
+  image.height = view.height;
+  image.pixels._buffer = impl_->pixels.data();
+  image.pixels._length = image.pixels._maximum = static_cast<uint32_t>(impl_->pixels.size());
+  image.pixels._release = false;
+  Check(dds_write(impl_->image_writer, &image), "DDS write of a camera image");
+  ++impl_->stats.images;
+  impl_->stats.image_bytes += impl_->pixels.size();
 }
 
 CameraNode::~CameraNode() {
@@ -205,7 +278,14 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
       ++impl_->frames[k];
     }
     impl_->stats.detect_ns += SteadyNowNs() - t0;
-    for (size_t k = 0; k < cameras_.size(); ++k) publish(k, &set->frames[source_index_[k]], false);
+    if (impl_->request_reader != 0 && t0 - impl_->last_request_check_ns >= kRequestCheckNs) {
+      impl_->last_request_check_ns = t0;
+      ReadImageRequests();
+    }
+    for (size_t k = 0; k < cameras_.size(); ++k) {
+      PublishImage(k, set->frames[source_index_[k]]);  // first: the solver has it when the set is complete
+      publish(k, &set->frames[source_index_[k]], false);
+    }
     if (due_ns > 0) {
       const int64_t behind_ns = SteadyNowNs() - due_ns;
       impl_->stats.behind_ns_total += behind_ns;

@@ -4,7 +4,9 @@
 // with the rig's intrinsics and mask (the same BlobDetector as the solver's detect stage) and
 // publishes one CameraFrame per camera and set on a DDS domain (camera_frames.idl): the blobs with
 // their detector columns, the mid-exposure time, frame ids and health. The solver reads them
-// with Session(source = "dds:domain=N?cameras=..."), dds_source.h.
+// with Session(source = "dds:domain=N?cameras=..."), dds_source.h. On request (a solver's
+// ImageRequest, e.g. the studio's) it also sends a camera's raw images, at most max_image_hz a
+// second each, just before that set's camera frame.
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -27,6 +29,7 @@ struct CameraNodeOptions {
   ImageFilterOptions filter;
   double wait_for_solver_s = 0.0;  // before starting the source: wait this long for a subscriber
   uint64_t max_frames = 0;         // stop after this many sets (0: until the source ends)
+  double max_image_hz = 5.0;       // images sent a second per camera at most, whatever is asked (0: none)
   // Simulated cameras (replay, simulator) on one shared clock, like cameras on one trigger: the
   // steady-clock time (CLOCK_MONOTONIC, ns) at which the take's first frame is "exposed". Frame k
   // goes out at clock_start_ns + (its time - the first frame's time); a node started late begins
@@ -40,6 +43,8 @@ struct CameraNodeStats {
   uint64_t samples = 0;      // camera frames published
   uint64_t bytes = 0;        // serialized payload (XCDR1) estimate: fixed fields, names, blobs
   uint64_t blobs = 0;
+  uint64_t images = 0;       // camera images sent on request
+  uint64_t image_bytes = 0;  // their pixels
   int64_t detect_ns = 0;     // time spent detecting
   int64_t publish_ns = 0;    // time spent in dds_write
   // Shared clock only: how long after its due time each set went out (detection, and a node
@@ -66,6 +71,8 @@ class CameraNode {
 
  private:
   struct Impl;
+  void ReadImageRequests();                        // the rate each camera's images are asked at
+  void PublishImage(size_t k, const Frame& frame);  // if asked for and due
   std::unique_ptr<FrameSource> source_;
   CameraNodeOptions options_;
   std::vector<size_t> source_index_;  // per published camera: its index in the source's sets

@@ -1,6 +1,7 @@
 #include "irmocap/dds/dds_source.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <sstream>
 
@@ -21,6 +22,7 @@ constexpr int kMaxTake = 64;
 constexpr uint32_t kMaxBlobs = 4096;   // per camera and frame: far beyond any real image
 constexpr double kMaxPixel = 1.0e5;    // a coordinate beyond this is no camera's pixel
 constexpr int64_t kPollNs = 5'000'000;  // the longest wait between liveness checks
+constexpr int kMaxImageSide = 16384;     // px: no camera's image is larger
 
 std::vector<std::string> SplitList(const std::string& text, char sep) {
   std::vector<std::string> parts;
@@ -41,6 +43,8 @@ void DdsSourceOptions::Check() const {
       IRMOCAP_THROW_CHECK(cameras[i] != cameras[j]) << "dds: camera '" << cameras[i] << "' is named twice";
   IRMOCAP_THROW_CHECK(loss_timeout_ns > 0 && start_timeout_ns >= 0 && fps > 0.0)
       << "dds: loss_ms and fps must be positive, start_ms not negative";
+  IRMOCAP_THROW_CHECK(std::isfinite(images_hz) && images_hz >= 0.0 && images_hz <= 1000.0)
+      << "dds: images is the images a second asked of each camera, 0..1000; got " << images_hz;
   sync.Check();
 }
 
@@ -51,7 +55,7 @@ DdsSourceOptions ParseDdsSpec(const std::string& spec) {
   const auto question = text.find('?');
   if (question != std::string::npos) text[question] = '&';
   bool have_domain = false;
-  const char* keys = "domain, cameras, loss_ms, sync, tolerance_ms, wait_ms, start_ms, fps";
+  const char* keys = "domain, cameras, loss_ms, sync, tolerance_ms, wait_ms, start_ms, fps, images";
   for (const std::string& pair : SplitList(text, '&')) {
     const auto eq = pair.find('=');
     IRMOCAP_THROW_CHECK(eq != std::string::npos) << "source 'dds:" << spec << "': '" << pair
@@ -89,6 +93,8 @@ DdsSourceOptions ParseDdsSpec(const std::string& spec) {
       options.start_timeout_ns = static_cast<int64_t>(number * 1e6);
     } else if (key == "fps") {
       options.fps = number;
+    } else if (key == "images") {
+      options.images_hz = number;
     } else {
       IRMOCAP_THROW_CHECK(false) << "source 'dds:" << spec << "': unknown key '" << key << "' (keys: " << keys << ")";
     }
@@ -113,7 +119,15 @@ struct DdsSource::Impl {
   int64_t start_deadline_ns = 0;
   std::vector<SyncEvent> sync_events;
   uint64_t unknown_camera_samples = 0;
-  uint64_t rejected_blobs = 0;  // non-finite or beyond a plausible image: a hostile or broken node
+  // Images on request: the request writer, the image reader, and per camera the newest image
+  // not yet handed out with its set.
+  dds_entity_t request_writer = 0, image_reader = 0, image_condition = 0;
+  std::string requester;
+  struct PendingImage {
+    std::shared_ptr<FrameBuffer> buffer;  // null: none pending
+    int64_t timestamp_ns = 0;
+  };
+  std::vector<PendingImage> images;
 };
 
 DdsSource::DdsSource(DdsSourceOptions options, SourceOptions source_options)
@@ -141,14 +155,80 @@ void DdsSource::OpenImpl() {
   impl_->waitset = Check(dds_create_waitset(participant), "DDS waitset");
   Check(dds_waitset_attach(impl_->waitset, impl_->read_condition, 0), "DDS waitset attach");
   Check(dds_waitset_attach(impl_->waitset, impl_->guard, 1), "DDS waitset attach");
+  impl_->images.assign(options_dds_.cameras.size(), Impl::PendingImage{});
+  if (options_dds_.images_hz > 0.0) {
+    const dds_entity_t requests =
+        impl_->participant->MakeTopic(&irmocap_dds_ImageRequest_desc, dds_internal::kImageRequestsTopic);
+    const dds_entity_t images = impl_->participant->MakeTopic(&irmocap_dds_CameraImage_desc, dds_internal::kCameraImagesTopic);
+    dds_qos_t* request_qos = dds_internal::Participant::NewRequestQos();
+    impl_->request_writer = dds_create_writer(participant, requests, request_qos, nullptr);
+    dds_delete_qos(request_qos);
+    Check(impl_->request_writer, "cannot create the DDS writer of " + std::string(dds_internal::kImageRequestsTopic));
+    dds_qos_t* image_qos = dds_internal::Participant::NewImageQos();
+    dds_qset_history(image_qos, DDS_HISTORY_KEEP_LAST, 2);  // the newest two per camera: one may wait for its set
+    impl_->image_reader = dds_create_reader(participant, images, image_qos, nullptr);
+    dds_delete_qos(image_qos);
+    Check(impl_->image_reader, "cannot create the DDS reader of " + std::string(dds_internal::kCameraImagesTopic));
+    impl_->image_condition = Check(dds_create_readcondition(impl_->image_reader, DDS_ANY_STATE), "DDS read condition");
+    Check(dds_waitset_attach(impl_->waitset, impl_->image_condition, 2), "DDS waitset attach");
+    static std::atomic<int> sources{0};
+    impl_->requester = dds_internal::HostPid() + "/" + std::to_string(sources++);
+    RequestImages();
+  }
   cameras_.clear();
   // No pixels cross the network: the streams have no image size (the rig's is not checked).
   for (const std::string& name : options_dds_.cameras) cameras_.push_back({name, 0, 0});
 }
 
 void DdsSource::CloseImpl() {
-  impl_->participant.reset();  // deletes the reader, conditions and waitset with it
+  // Deletes the readers, writers (their requests withdrawn), conditions and waitset with it.
+  impl_->participant.reset();
   impl_->reader = impl_->read_condition = impl_->guard = impl_->waitset = 0;
+  impl_->request_writer = impl_->image_reader = impl_->image_condition = 0;
+  impl_->images.clear();
+}
+
+void DdsSource::RequestImages() {
+  for (const std::string& name : options_dds_.cameras) {
+    irmocap_dds_ImageRequest request{};
+    request.requester = const_cast<char*>(impl_->requester.c_str());
+    request.camera = const_cast<char*>(name.c_str());
+    request.rate_hz = options_dds_.images_hz;
+    Check(dds_write(impl_->request_writer, &request), "DDS write of an image request");
+  }
+}
+
+void DdsSource::TakeImages() {
+  void* samples[kMaxTake] = {};
+  dds_sample_info_t infos[kMaxTake];
+  uint64_t rejected = 0;
+  while (true) {
+    const dds_return_t n = dds_take(impl_->image_reader, samples, infos, kMaxTake, kMaxTake);
+    Check(n, "DDS take of camera images");
+    for (dds_return_t i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto& image = *static_cast<const irmocap_dds_CameraImage*>(samples[i]);
+      const auto found = std::find(options_dds_.cameras.begin(), options_dds_.cameras.end(), image.camera);
+      if (found == options_dds_.cameras.end()) continue;  // another session's camera
+      // An image is any node's word: its size must add up, and be a camera's.
+      if (image.width <= 0 || image.height <= 0 || image.width > kMaxImageSide || image.height > kMaxImageSide ||
+          static_cast<uint64_t>(image.width) * static_cast<uint64_t>(image.height) != image.pixels._length) {
+        ++rejected;
+        continue;
+      }
+      auto buffer = std::make_shared<FrameBuffer>(image.width, image.height);
+      std::copy_n(image.pixels._buffer, image.pixels._length, buffer->data());
+      Impl::PendingImage& pending = impl_->images[static_cast<size_t>(found - options_dds_.cameras.begin())];
+      pending.buffer = std::move(buffer);
+      pending.timestamp_ns = image.timestamp_ns;
+    }
+    if (n > 0) dds_return_loan(impl_->image_reader, samples, n);
+    if (n < kMaxTake) break;
+  }
+  if (rejected > 0) {
+    std::lock_guard lock(mutex_);
+    stats_.rejected_images += rejected;
+  }
 }
 
 void DdsSource::StartImpl() {
@@ -184,11 +264,16 @@ void DdsSource::AddBackendStats(SourceStats& stats) const {
   stats.late_frames += stats_.late_frames;
   stats.cameras_lost += stats_.cameras_lost;
   stats.cameras_recovered += stats_.cameras_recovered;
+  stats.rejected_blobs += stats_.rejected_blobs;
+  stats.rejected_images += stats_.rejected_images;
+  stats.late_images += stats_.late_images;
 }
 
 void DdsSource::TakeSamples(int64_t now_ns) {
+  if (impl_->image_reader != 0) TakeImages();  // first: a node sends a frame's image before the frame
   void* samples[kMaxTake] = {};
   dds_sample_info_t infos[kMaxTake];
+  uint64_t rejected = 0;
   while (true) {
     const dds_return_t n = dds_take(impl_->reader, samples, infos, kMaxTake, kMaxTake);
     Check(n, "DDS take");
@@ -222,7 +307,7 @@ void DdsSource::TakeSamples(int64_t now_ns) {
       if (!sample.valid) continue;  // the node had no image of it for this set: missing here too
       // Any packet may be hostile: at most kMaxBlobs blobs are taken, and only finite ones.
       const uint32_t count = std::min<uint32_t>(sample.blobs._length, kMaxBlobs);
-      impl_->rejected_blobs += sample.blobs._length - count;
+      rejected += sample.blobs._length - count;
       auto markers = std::make_shared<std::vector<Marker2D>>();
       markers->reserve(count);
       for (uint32_t b = 0; b < count; ++b) {
@@ -230,7 +315,7 @@ void DdsSource::TakeSamples(int64_t now_ns) {
         if (!std::isfinite(blob.x_px) || !std::isfinite(blob.y_px) || std::abs(blob.x_px) > kMaxPixel ||
             std::abs(blob.y_px) > kMaxPixel || !std::isfinite(blob.area_px) || !std::isfinite(blob.flux) ||
             !std::isfinite(blob.uncertainty_px) || !std::isfinite(blob.roundness)) {
-          ++impl_->rejected_blobs;
+          ++rejected;
           continue;
         }
         Marker2D& marker = markers->emplace_back();
@@ -256,6 +341,10 @@ void DdsSource::TakeSamples(int64_t now_ns) {
     }
     if (n > 0) dds_return_loan(impl_->reader, samples, n);
     if (n < kMaxTake) break;
+  }
+  if (rejected > 0) {
+    std::lock_guard lock(mutex_);
+    stats_.rejected_blobs += rejected;
   }
 }
 
@@ -326,24 +415,39 @@ bool DdsSource::NextSet(SyncedSet* out) {
     int64_t wait_ns = kPollNs;
     const int64_t deadline = impl_->sync->NextDeadlineNs();
     if (deadline != INT64_MAX) wait_ns = std::clamp<int64_t>(deadline - now_ns, 0, kPollNs);
-    dds_attach_t triggered[2];
-    Check(dds_waitset_wait(impl_->waitset, triggered, 2, wait_ns), "DDS wait");
+    dds_attach_t triggered[3];
+    Check(dds_waitset_wait(impl_->waitset, triggered, 3, wait_ns), "DDS wait");
     bool interrupted = false;
     dds_read_guardcondition(impl_->guard, &interrupted);
     if (interrupted) return false;
   }
 }
 
-bool DdsSource::ProduceNext(uint64_t /*index*/, FrameSet& set, std::vector<std::shared_ptr<FrameBuffer>>& /*buffers*/) {
+bool DdsSource::ProduceNext(uint64_t /*index*/, FrameSet& set, std::vector<std::shared_ptr<FrameBuffer>>& buffers) {
   if (!NextSet(&synced_)) return false;
+  uint64_t late_images = 0;
   for (size_t c = 0; c < set.frames.size(); ++c) {
     Frame& frame = set.frames[c];
     const bool present = synced_.present[c] != 0;
-    frame.valid = present;  // no image: the detect stage takes markers2d instead
+    frame.valid = present;  // the detect stage takes markers2d, not the image
     frame.timestamp_ns = present ? synced_.frames[c].timestamp_ns : 0;
     frame.device_frame_id = present ? synced_.frames[c].device_frame_id : 0;
     frame.captured_host_ns = present ? synced_.frames[c].captured_host_ns : 0;
     frame.markers2d = present ? std::move(synced_.frames[c].markers2d) : nullptr;
+    frame.image = ImageView{};
+    if (!present || c >= impl_->images.size() || !impl_->images[c].buffer) continue;
+    Impl::PendingImage& pending = impl_->images[c];
+    if (pending.timestamp_ns == frame.timestamp_ns) {  // the image of this very frame
+      buffers[c] = std::move(pending.buffer);  // the set keeps it (Frame::buffer); the pool's goes back
+      frame.image = buffers[c]->View();
+    } else if (pending.timestamp_ns < frame.timestamp_ns) {  // its set went out before it came
+      pending.buffer.reset();
+      ++late_images;
+    }
+  }
+  if (late_images > 0) {
+    std::lock_guard lock(mutex_);
+    stats_.late_images += late_images;
   }
   return true;
 }

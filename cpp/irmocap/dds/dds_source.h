@@ -10,7 +10,16 @@
 //   silent that long is lost), sync (timestamp | frame_id), tolerance_ms (2: timestamps of one
 //   set), wait_ms (60: how long a set waits for a missing camera), start_ms (10000: how long
 //   Start() waits for every camera's first frame before going on without the silent ones),
-//   fps (120: the nodes' nominal frame rate).
+//   fps (120: the nodes' nominal frame rate), images (0: images a second asked of each camera's
+//   node, for the studio and masks; a node sends at most its own cap, 5 by default).
+//
+// Images: with images=N the source asks the nodes (an ImageRequest per camera, withdrawn when it
+// closes) and a set's Frame carries the camera's image (Frame::image, FrameContext.image(c)) when
+// its node sent the image of that very frame; the blobs stay what the detect stage takes.
+//
+// Hostile packets: a blob that is not finite or lies beyond any image, blobs past 4096 in a frame
+// and an image whose size does not add up are refused and counted (SourceStats::rejected_blobs,
+// rejected_images; Session.stats "source_rejected_blobs"); the rest of the frame is used.
 //
 // Live behaviour: a node that stops is a kCameraLost event (and the camera is not waited for)
 // once it has been silent for loss_ms; its next frame is a kCameraRecovered event. A frame that
@@ -34,6 +43,7 @@ struct DdsSourceOptions {
   int64_t loss_timeout_ns = 100'000'000;
   int64_t start_timeout_ns = 10'000'000'000;
   double fps = 120.0;  // the nodes' nominal rate (what the pipeline's stages are configured with)
+  double images_hz = 0.0;  // images a second asked of each camera (0: none)
   SynchronizerOptions sync;
   void Check() const;  // throws std::invalid_argument
 };
@@ -64,6 +74,8 @@ class DdsSource : public FrameSource {
   struct Impl;
   bool NextSet(SyncedSet* out);  // false at the end of the stream or when interrupted
   void TakeSamples(int64_t now_ns);
+  void TakeImages();
+  void RequestImages();
   void CheckLiveness(int64_t now_ns);
   void AddEvent(SourceEventKind kind, int camera, const std::string& message);
 

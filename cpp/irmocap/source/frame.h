@@ -44,6 +44,8 @@ struct Frame {
   // (pixel and detector columns; `undistorted` is the solver's to fill). The detect stage takes
   // them instead of scanning an image. Null for image sources.
   std::shared_ptr<const std::vector<Marker2D>> markers2d;
+  // A camera node's frame may carry its image too (sent on request, at a low rate): then `image`
+  // and `buffer` are set beside markers2d, and the blobs are still what the detect stage takes.
   // Steady clock on the capturing host when the frame was captured (camera nodes on this machine
   // share the clock: latency from capture to result); 0 when unknown.
   int64_t captured_host_ns = 0;
@@ -66,6 +68,13 @@ struct SourceStats {
   uint64_t incomplete_buffers = 0;  // camera buffers with missing packets (discarded)
   uint64_t cameras_lost = 0;        // times a camera was lost
   uint64_t cameras_recovered = 0;   // times a lost camera came back
+  // Camera nodes ("dds:"): what a node sent that could be no camera's and was refused -- blobs
+  // not finite, beyond any image (|x|, |y| > 1e5 px) or past 4096 in one frame, and images whose
+  // size does not add up. A broken or hostile node; the rest of its frame is used.
+  uint64_t rejected_blobs = 0;
+  uint64_t rejected_images = 0;
+  // Images a camera node sent on request (dds: images=N) that came after their frame set had gone.
+  uint64_t late_images = 0;
 };
 
 }  // namespace irmocap

@@ -162,8 +162,9 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
         frame.index = index;
         frame.host_timestamp_ns = now_ns;
         // A camera missing from this set (dropped, lost) has no image: the pipeline skips it.
-        // A camera node's frame is its blobs (Frame::markers2d): no image either.
-        frame.image = frame.valid && !frame.markers2d ? buffers[c]->View() : ImageView{};
+        // A camera node's frame is its blobs (Frame::markers2d): its backend set the image, if
+        // the node sent one (in buffers[c]), or none.
+        if (!frame.markers2d) frame.image = frame.valid ? buffers[c]->View() : ImageView{};
         frame.buffer = std::move(buffers[c]);
       }
       int64_t due_ns = 0;  // paced: when this set is due (steady clock)

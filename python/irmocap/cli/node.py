@@ -30,9 +30,12 @@ from .common import console, friendly_errors, table
               help="Simulated cameras in several nodes on one machine, as if on one trigger: the steady clock time "
                    "(time.monotonic_ns()) of the take's first frame. Frame k goes out k periods later; a node started "
                    "late begins at the current frame. Replay and synthetic sources only.")
+@click.option("--max-image-hz", type=click.FloatRange(0.0, 1000.0), default=5.0, show_default=True,
+              help="Camera images on request (the studio, masks: dds:...&images=N): at most this many a second of a "
+                   "camera, whatever is asked (0: never send images).")
 @friendly_errors
 def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s: float, frames: int,
-         clock_start_ns: int) -> None:
+         clock_start_ns: int, max_image_hz: float) -> None:
     """Run a camera node: detect each camera's blobs here and publish them on DDS, per frame set, with their
     detector columns (area, roundness, merged, flux), mid-exposure times, frame ids and health.
 
@@ -61,7 +64,7 @@ def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s:
         try:
             stats = _core.run_camera_node(source, str(rig), domain, names, paced=paced, wait_for_solver_s=wait_s,
                                           max_frames=frames, clock_start_ns=clock_start_ns,
-                                          keep_going=lambda: not stopping["now"])
+                                          keep_going=lambda: not stopping["now"], max_image_hz=max_image_hz)
         except KeyboardInterrupt:
             console.print("[yellow]node stopped (Ctrl-C)")
             return
@@ -78,5 +81,6 @@ def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s:
     t.add_row("blobs per camera frame (mean)", f"{stats['blobs'] / max(stats['samples'], 1):.1f}")
     t.add_row("bytes per camera frame (mean, payload)", f"{stats['bytes'] / max(stats['samples'], 1):.0f}")
     t.add_row("detection ms per set (mean)", f"{1e3 * stats['detect_s'] / max(stats['sets'], 1):.3f}")
+    t.add_row("camera images sent on request", str(stats["images"]))
     t.add_row("frame sets the source dropped", str(stats["source_dropped"]))
     console.print(t)

@@ -8,7 +8,12 @@
 namespace irmocap::dds_internal {
 
 constexpr const char* kCameraFramesTopic = "irmocap/camera_frames";
+constexpr const char* kImageRequestsTopic = "irmocap/image_requests";
+constexpr const char* kCameraImagesTopic = "irmocap/camera_images";
 constexpr int kHistoryDepth = 64;  // samples kept per camera (instance) by writer and reader
+
+// "host:pid": names this process to the others on the domain (messages, image requests).
+std::string HostPid();
 
 // Throws std::runtime_error "<what>: <dds error>" when `rc` is a DDS error (negative).
 dds_entity_t Check(dds_entity_t rc, const std::string& what);
@@ -26,6 +31,14 @@ class Participant {
   // Reliable, keep the last kHistoryDepth samples per camera: a slow reader loses the oldest
   // frames, a writer never waits for it.
   dds_qos_t* NewQos() const;
+  // Another topic on this participant (deleted with it); throws when it cannot be made.
+  dds_entity_t MakeTopic(const dds_topic_descriptor_t* type, const char* name) const;
+  // Images (camera_frames.idl: CameraImage): reliable, the last image per camera only: a slow
+  // reader gets the newest, a writer never waits for it.
+  static dds_qos_t* NewImageQos();
+  // Image requests: reliable, the last request per requester and camera, kept for nodes that start
+  // later (transient-local).
+  static dds_qos_t* NewRequestQos();
 
  private:
   dds_entity_t participant_ = 0;

@@ -1,0 +1,94 @@
+"""Issue 18, item 1: camera images on demand at a low rate. A solver that opens dds:...&images=N asks the
+nodes for their cameras' images; each node sends at most min(N, its --max-image-hz) a second of a camera,
+and the set's FrameContext.image(c) is then that frame's image, bit for bit the recorded one, while the
+blobs stay the node's (the same as in the sets without an image). Without images=N no image is sent."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import irmocap
+from irmocap import simulate
+
+from dds_helpers import dds_built, private_domain, start_node, use_loopback
+
+pytestmark = pytest.mark.skipif(not dds_built(), reason="built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF)")
+
+FPS = 100.0
+FRAMES = 200  # 2 s paced
+
+
+@pytest.fixture(scope="module")
+def take(tmp_path_factory) -> Path:
+    actor = irmocap.SyntheticActor()
+    poses = [actor.pose("walking", (f % 100) / FPS) for f in range(FRAMES)]
+    folder = tmp_path_factory.mktemp("dds_images") / "rec"
+    irmocap.render_session(folder, simulate.thesis_rig(2, width=160, height=120, focal_px=155.0),
+                           np.stack([p["markers_mm"] for p in poses]), FPS)
+    return folder
+
+
+def recorded(take: Path) -> dict:
+    """Per mid-exposure time of camera 0: the recorded images and the 2D blobs found in them."""
+    out = {}
+    with irmocap.Session(source=f"replay:{take}", predict=False) as s:
+        for fc in s:
+            out[int(fc.timestamps_ns[0])] = ([fc.image(c).copy() for c in range(2)],
+                                             [m.copy() for m in fc.markers2d])
+    return out
+
+
+def solve_with_nodes(take: Path, monkeypatch, domain: int, images: str, cam1_cap: str) -> tuple[list, dict, list]:
+    env = use_loopback(monkeypatch)
+    spec = f"dds:domain={domain}?cameras=cam0,cam1&fps={FPS:g}{images}&start_ms=20000&wait_ms=5000&loss_ms=10000"
+    rig = take / "rig.toml"
+    frames = []
+    with irmocap.Session(source=spec, rig=str(rig), predict=False) as s:
+        nodes = [start_node(env, f"replay:{take}", rig, domain, ["cam0"], "--wait-s", "20", "--paced"),
+                 start_node(env, f"replay:{take}", rig, domain, ["cam1"], "--wait-s", "20", "--paced",
+                            "--max-image-hz", cam1_cap)]
+        try:
+            for fc in s:
+                frames.append((time.monotonic(), int(fc.timestamps_ns[0]),
+                               [None if fc.image(c) is None else fc.image(c).copy() for c in range(2)],
+                               [m.copy() for m in fc.markers2d]))
+            stats = s.stats
+        finally:
+            outputs = [node.communicate(timeout=30)[0] for node in nodes]
+    for node, output in zip(nodes, outputs):
+        assert node.returncode == 0, output
+    return frames, stats, outputs
+
+
+def test_a_node_sends_the_images_asked_for_at_most_at_its_rate(take, monkeypatch) -> None:
+    want = recorded(take)
+    frames, stats, outputs = solve_with_nodes(take, monkeypatch, private_domain() + 5, "&images=4", "2")
+    assert len(frames) == FRAMES, (len(frames), stats, outputs)
+    with_images = [[f for f in frames if f[2][c] is not None] for c in range(2)]
+    span_s = frames[-1][0] - frames[0][0]
+    # cam0: asked 4 a second (its node allows 5); cam1: its node allows 2 a second.
+    for c, rate in ((0, 4.0), (1, 2.0)):
+        count = len(with_images[c])
+        assert 2 <= count <= rate * span_s + 1, (c, count, span_s)
+        times = [t for t, *_ in with_images[c]]
+        # Arrival times of consecutive images: no faster than the rate (the node's clock, so some jitter).
+        assert all(b - a > 0.7 / rate for a, b in zip(times, times[1:])), (c, np.diff(times))
+    for _, timestamp, images, blobs in frames:
+        want_images, want_blobs = want[timestamp]
+        for c in range(2):
+            assert blobs[c].tobytes() == want_blobs[c].tobytes(), "a node's blobs differ from the replay's"
+            if images[c] is not None:
+                assert images[c].shape == (120, 160) and np.array_equal(images[c], want_images[c]), \
+                    "an image is not its frame's"
+    assert stats["source_late_images"] <= 2, stats
+    assert stats["source_rejected_images"] == 0, stats
+
+
+def test_no_image_is_sent_unless_asked(take, monkeypatch) -> None:
+    frames, stats, _ = solve_with_nodes(take, monkeypatch, private_domain() + 6, "", "5")
+    assert len(frames) == FRAMES
+    assert not [f for f in frames if f[2][0] is not None or f[2][1] is not None]
