@@ -5,6 +5,7 @@ blobs stay the node's (the same as in the sets without an image). Without images
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -92,3 +93,54 @@ def test_no_image_is_sent_unless_asked(take, monkeypatch) -> None:
     frames, stats, _ = solve_with_nodes(take, monkeypatch, private_domain() + 6, "", "5")
     assert len(frames) == FRAMES
     assert not [f for f in frames if f[2][0] is not None or f[2][1] is not None]
+
+
+async def _first_frame_with_images(url: str, origin: str, cameras: int, timeout_s: float = 60.0) -> dict:
+    """The first frame message over the studio's websocket in which every camera has an image."""
+    import asyncio
+
+    import aiohttp
+
+    deadline = asyncio.get_running_loop().time() + timeout_s
+    async with aiohttp.ClientSession() as http:
+        async with http.ws_connect(url, origin=origin, max_msg_size=1 << 24) as ws:
+            while asyncio.get_running_loop().time() < deadline:
+                message = json.loads((await ws.receive(timeout=30)).data)
+                if message["type"] == "frame" and all(c["image"] for c in message["cameras"][:cameras]):
+                    return message
+    raise AssertionError("no frame with every camera's image")
+
+
+def test_the_studio_runs_on_camera_nodes_and_shows_their_images(take, monkeypatch, tmp_path) -> None:
+    """`irmocap ui dds:...` (SessionRunner + StudioServer, as the command builds them) asks the nodes for
+    images and serves frames with each camera's image and the nodes' blobs; without --rig it is refused."""
+    import asyncio
+
+    from click.testing import CliRunner
+
+    from irmocap.cli import main
+    from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
+
+    env = use_loopback(monkeypatch)
+    domain = private_domain() + 8
+    rig = take / "rig.toml"
+    spec = f"dds:domain={domain}?cameras=cam0,cam1&fps={FPS:g}&start_ms=20000&loss_ms=10000"
+    refused = CliRunner().invoke(main, ["ui", spec, "--port", "0"])
+    assert refused.exit_code != 0 and "needs --rig" in refused.output, refused.output
+    runner = SessionRunner(SessionSpec(source=spec, rig=rig))
+    assert runner.source.endswith("&images=2")  # the studio asks for images
+    nodes = []
+    try:
+        with BackgroundStudio(StudioServer(runner, workdir=tmp_path), port=0) as background:
+            runner.start()
+            nodes = [start_node(env, f"replay:{take}", rig, domain, [camera], "--wait-s", "20", "--paced")
+                     for camera in ("cam0", "cam1")]
+            ws = background.api("ws").replace("http://", "ws://") + f"?token={background.server.token}"
+            frame = asyncio.run(_first_frame_with_images(ws, f"http://127.0.0.1:{background.port}", 2))
+    finally:
+        runner.close()
+        for node in nodes:
+            node.terminate()
+            node.wait(timeout=30)
+    for camera in frame["cameras"]:
+        assert camera["image"].startswith("data:image/jpeg;base64,") and camera["blobs"], camera["name"]

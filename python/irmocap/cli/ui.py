@@ -55,7 +55,9 @@ def ui(source: str, models: Path | None, mocap: Path | None, actors: tuple, rig:
     """The studio: what the cameras see, what the engine made of it, and the MoCap panel.
 
     SOURCE is a recorded session folder (or replay:<folder>), or live: synthetic[:cameras=4,...]
-    (the simulator), v4l2:/dev/video0,/dev/video2 or aravis:<id>,<id> (cameras). The page shows
+    (the simulator), v4l2:/dev/video0,/dev/video2 or aravis:<id>,<id> (cameras), or camera nodes
+    (dds:domain=N?cameras=cam0,cam1 with --rig; `irmocap node`: their images come on request, 2 a second
+    unless the source says images=N). The page shows
     every camera's image with the blobs, reprojected 3D markers, ghosts, merged blobs, model axes and the
     skeleton drawn over it; a 3D view; the session bar (start/stop, record, play, pause, step, seek,
     speed, frames/s, timings, drops, camera health, events); and the MoCap panel, which changes
@@ -75,6 +77,7 @@ def ui(source: str, models: Path | None, mocap: Path | None, actors: tuple, rig:
       irmocap ui recordings/wand        # the calibration wizard on a recorded wand wave
       # then open the address it prints: http://127.0.0.1:8080/?token=...
       irmocap ui synthetic --port 8081
+      irmocap ui "dds:domain=17?cameras=cam0,cam1,cam2,cam3" --rig studio/rig.toml
     """
     from ..ui import SessionRunner, SessionSpec, StudioServer, serve
     from ..ui.access import check_bind_address

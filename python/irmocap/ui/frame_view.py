@@ -95,7 +95,7 @@ def _project(camera: _core.Camera, points_mm: np.ndarray) -> np.ndarray:
 
 
 def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: int = 320,
-                     with_images: bool = True, image_format: str = "jpg") -> dict:
+                     with_images: bool = True, image_format: str = "jpg", newest_images: list | None = None) -> dict:
     """The JSON-ready dict of one frame (see static/app.js for how each field is drawn)."""
     recon = fc.reconstruction
     positions = np.asarray(recon["positions"]).reshape(-1, 3)
@@ -147,6 +147,9 @@ def build_frame_view(fc: _core.FrameContext, rig: _core.Rig, max_image_width: in
 
     cameras = []
     images = fc.images if with_images else [None] * fc.num_cameras
+    if with_images and newest_images is not None:  # camera nodes: an image now and then, the newest meanwhile
+        images = [image if image is not None else newest_images[c] if c < len(newest_images) else None
+                  for c, image in enumerate(images)]
     for c in range(fc.num_cameras):
         cam = rig[c]
         factor = image_scale_for(cam.model.width, max_image_width)

@@ -25,7 +25,10 @@ TIMING_WINDOW = 1024
 EVENT_HISTORY = 50
 
 
-LIVE_SCHEMES = ("synthetic", "v4l2", "aravis")
+LIVE_SCHEMES = ("synthetic", "v4l2", "aravis", "dds")
+# Camera nodes ("dds:") send their images only on request: the studio asks this many a second of
+# each camera unless the source names its own rate (dds:...&images=N; 0 for none).
+DDS_IMAGES_HZ = 2
 RECORD_QUEUE_FRAMES = 16
 
 
@@ -56,11 +59,15 @@ def source_spec(source: str | Path) -> tuple[str, Path | None]:
     is checked first (clear messages for the usual mistakes)."""
     text = str(source)
     scheme, sep, rest = text.partition(":")
+    if scheme == "dds" and sep:
+        if "images=" not in rest:
+            text += f"{'&' if '?' in rest else '?'}images={DDS_IMAGES_HZ}"
+        return text, None
     if text in LIVE_SCHEMES or (sep and scheme in LIVE_SCHEMES):
         return text, None
     if sep and scheme != "replay" and len(scheme) > 1:
-        raise ValueError(f"unknown source '{text}': use a session folder, replay:<folder>, synthetic[:...] or "
-                         "v4l2:/dev/video0[,/dev/video1]")
+        raise ValueError(f"unknown source '{text}': use a session folder, replay:<folder>, synthetic[:...], "
+                         "v4l2:/dev/video0[,/dev/video1] or dds:domain=N?cameras=cam0,cam1 (camera nodes)")
     folder = Path(rest if sep and scheme == "replay" else text)
     check_session_folder(folder)
     return f"replay:{folder}", folder
@@ -82,6 +89,8 @@ class SessionRunner:
 
     def __init__(self, spec: SessionSpec) -> None:
         self.source, self.folder = source_spec(spec.source)
+        if self.source.startswith("dds:") and spec.rig is None:
+            raise ValueError("a dds: source (camera nodes) needs --rig rig.toml with the cameras' calibration")
         for name, path in (("rig", spec.rig), ("models", spec.models), ("mocap", spec.mocap)):
             if path is not None and not Path(path).is_file():
                 raise FileNotFoundError(f"--{name} {path} does not exist")
@@ -131,6 +140,10 @@ class SessionRunner:
         self._stop_watch = threading.Event()
         self._watch_thread: threading.Thread | None = None
         self._frame_listener = None  # the calibration wizard's collector while it collects
+        # Camera nodes send an image now and then (on request): the newest of each camera (a copy:
+        # holding the frame's own would keep its set from the source's pool) is shown meanwhile.
+        self.images_on_request = self.source.startswith("dds:")
+        self._newest_images: list = [None] * len(self.rig)
         self.session.on_frame(self._on_frame)
 
     def _open_session(self, recording: _core.Recording | None = None) -> _core.Session:
@@ -248,7 +261,12 @@ class SessionRunner:
         if listener is not None:
             listener(fc)  # sees every frame the callback queue delivers (a slow one makes it drop)
         events = fc.events
+        fresh = ([(c, fc.image(c)) for c in range(min(fc.num_cameras, len(self._newest_images)))]
+                 if self.images_on_request else [])
+        fresh = [(c, image.copy()) for c, image in fresh if image is not None]
         with self._lock:
+            for c, image in fresh:
+                self._newest_images[c] = image
             self._latest = fc
             self._latest_seq += 1
             self._pipeline_ms[self._timing_count % TIMING_WINDOW] = fc.pipeline_ms
@@ -267,6 +285,14 @@ class SessionRunner:
     def latest(self) -> tuple[int, _core.FrameContext | None]:
         with self._lock:
             return self._latest_seq, self._latest
+
+    def newest_images(self) -> list | None:
+        """Camera nodes: each camera's newest image (None before its first); other sources: None
+        (every frame has its images)."""
+        if not self.images_on_request:
+            return None
+        with self._lock:
+            return list(self._newest_images)
 
     def pipeline_times_ms(self) -> np.ndarray:
         """The pipeline time (ms) of the last delivered frames, oldest first."""

@@ -154,7 +154,8 @@ class StudioServer:
             await asyncio.sleep(max(0.0, period - (time.monotonic() - started)))
 
     def _build_view(self, fc: _core.FrameContext) -> str:
-        view = build_frame_view(fc, self.runner.rig, self.max_image_width, image_format=self.image_format)
+        view = build_frame_view(fc, self.runner.rig, self.max_image_width, image_format=self.image_format,
+                                newest_images=self.runner.newest_images())
         view["seq"] = self.frames_built
         self.frames_built += 1
         return json.dumps(view, separators=(",", ":"))
