@@ -38,7 +38,7 @@ void BindDds(py::module_& m) {
       "run_camera_node",
       [](const std::string& source, const std::string& rig, int domain, std::vector<std::string> cameras, bool paced,
          double wait_for_solver_s, uint64_t max_frames, int64_t clock_start_ns, py::object keep_going,
-         double max_image_hz) -> py::dict {
+         double max_image_hz, const std::string& record, const std::string& record_format, bool overwrite) -> py::dict {
 #if IRMOCAP_WITH_DDS
         CameraNodeOptions options;
         options.domain = domain;
@@ -49,6 +49,15 @@ void BindDds(py::module_& m) {
         options.max_image_hz = max_image_hz;
         SourceOptions source_options;
         source_options.paced = paced;
+        if (!record.empty()) {
+          IRMOCAP_THROW_CHECK(record_format == "png" || record_format == "ffv1")
+              << "record_format is png or ffv1, got '" << record_format << "'";
+          options.record_folder = record;
+          options.record.storage = record_format == "png" ? ImageStorage::kPng : ImageStorage::kFfv1;
+          options.record.overwrite = overwrite;
+          // The recorder holds the source's pooled buffers while it writes.
+          source_options.pool_size = Recorder::RecommendedPoolSize(source_options.queue_size, options.record.queue_frames);
+        }
         const Rig loaded = Rig::Load(rig);
         CameraNode node(OpenSource(source, source_options), loaded, options);
         bool matched = false;
@@ -75,11 +84,20 @@ void BindDds(py::module_& m) {
         out["behind_ms_mean"] = stats.sets > 0 ? stats.behind_ns_total * 1e-6 / static_cast<double>(stats.sets) : 0.0;
         out["behind_ms_max"] = stats.behind_ns_max * 1e-6;
         out["source_dropped"] = node.source().Stats().dropped;
+        if (!record.empty()) {
+          py::dict recording;
+          recording["written"] = stats.recording.written;
+          recording["dropped"] = stats.recording.dropped;
+          recording["source_lost"] = stats.recording.source_lost;
+          recording["error"] = stats.recording.error;
+          recording["folder"] = stats.recording.folder.string();
+          out["recording"] = recording;
+        }
         out["node"] = node.Name();
         return out;
 #else
         (void)source, (void)rig, (void)domain, (void)cameras, (void)paced, (void)wait_for_solver_s, (void)max_frames,
-            (void)clock_start_ns, (void)keep_going, (void)max_image_hz;
+            (void)clock_start_ns, (void)keep_going, (void)max_image_hz, (void)record, (void)record_format, (void)overwrite;
         throw std::runtime_error(
             "this irmocap was built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF or cyclonedds-dev missing): install "
             "cyclonedds-dev and cyclonedds-tools and rebuild to run camera nodes");
@@ -88,14 +106,17 @@ void BindDds(py::module_& m) {
       py::arg("source"), py::arg("rig"), py::arg("domain"), py::arg("cameras") = std::vector<std::string>{},
       py::arg("paced") = false, py::arg("wait_for_solver_s") = 0.0, py::arg("max_frames") = 0,
       py::arg("clock_start_ns") = 0, py::arg("keep_going") = py::none(), py::arg("max_image_hz") = 5.0,
+      py::arg("record") = "", py::arg("record_format") = "png", py::arg("overwrite") = false,
       "A camera node (`irmocap node`): opens `source`, detects each camera's blobs with `rig` and publishes them on\n"
       "DDS `domain` until the source ends (or max_frames sets, or keep_going() returns False; checked every 50 ms).\n"
       "wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:\n"
       "simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts\n"
       "at the current frame). max_image_hz: the most images a second it sends of a camera a solver asks images\n"
-      "of (dds:...&images=N; 0: none). Returns counters:\n"
+      "of (dds:...&images=N; 0: none). record: also record its cameras' images into this session folder\n"
+      "(record_format png or ffv1; overwrite replaces it): they replay to the same blobs. Returns counters:\n"
       "{solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:\n"
-      "how long after its due time a set went out), source_dropped, node}.");
+      "how long after its due time a set went out), source_dropped, node, recording (with record: {written,\n"
+      "dropped, source_lost, error, folder})}.");
 }
 
 }  // namespace irmocap::bindings

@@ -2894,16 +2894,18 @@ def ring_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 4, *, radi
     A studio rig: cameras on a ring of radius_mm around target_mm, mounted at height_mm and looking at it
     (step_deg apart; 0 = evenly round the circle, two cameras 90 degrees apart).
     """
-def run_camera_node(source: str, rig: str, domain: typing.SupportsInt, cameras: collections.abc.Sequence[str] = [], paced: bool = False, wait_for_solver_s: typing.SupportsFloat = 0.0, max_frames: typing.SupportsInt = 0, clock_start_ns: typing.SupportsInt = 0, keep_going: typing.Any = None, max_image_hz: typing.SupportsFloat = 5.0) -> dict:
+def run_camera_node(source: str, rig: str, domain: typing.SupportsInt, cameras: collections.abc.Sequence[str] = [], paced: bool = False, wait_for_solver_s: typing.SupportsFloat = 0.0, max_frames: typing.SupportsInt = 0, clock_start_ns: typing.SupportsInt = 0, keep_going: typing.Any = None, max_image_hz: typing.SupportsFloat = 5.0, record: str = '', record_format: str = 'png', overwrite: bool = False) -> dict:
     """
     A camera node (`irmocap node`): opens `source`, detects each camera's blobs with `rig` and publishes them on
     DDS `domain` until the source ends (or max_frames sets, or keep_going() returns False; checked every 50 ms).
     wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:
     simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts
     at the current frame). max_image_hz: the most images a second it sends of a camera a solver asks images
-    of (dds:...&images=N; 0: none). Returns counters:
+    of (dds:...&images=N; 0: none). record: also record its cameras' images into this session folder
+    (record_format png or ffv1; overwrite replaces it): they replay to the same blobs. Returns counters:
     {solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:
-    how long after its due time a set went out), source_dropped, node}.
+    how long after its due time a set went out), source_dropped, node, recording (with record: {written,
+    dropped, source_lost, error, folder})}.
     """
 def save_models(path: os.PathLike | str | bytes, models: collections.abc.Sequence[RigidModel]) -> None:
     """

@@ -166,3 +166,38 @@ def test_irmocap_replay_solves_from_camera_nodes(take, monkeypatch) -> None:
     assert re.search(r"^ model vest found +│ +100.0 % $", result.output, re.MULTILINE), result.output
     missing_rig = CliRunner().invoke(main, ["replay", f"dds:domain={domain}?cameras=cam0"])
     assert missing_rig.exit_code == 2 and "needs --rig" in missing_rig.output
+
+
+def test_nodes_record_their_cameras_and_the_recordings_replay_to_the_same_blobs(take, monkeypatch, tmp_path) -> None:
+    """Camera nodes send no pixels: a take is recorded on the camera hosts (`irmocap node --record`), and each
+    host's folder replays to the very blobs the solver got from it; `irmocap record --source dds:...` says so."""
+    from click.testing import CliRunner
+    from irmocap.cli import main
+
+    env = use_loopback(monkeypatch)
+    domain = private_domain() + 4
+    rig = take / "rec" / "rig.toml"
+    spec = f"dds:domain={domain}?cameras={','.join(CAMERAS)}&fps={FPS:g}&start_ms=20000&wait_ms=5000&loss_ms=10000"
+    halves = {"a": ["cam0", "cam1"], "b": ["cam2", "cam3"]}
+    with irmocap.Session(source=spec, rig=str(rig), predict=False) as s:
+        nodes = [start_node(env, f"replay:{take / 'rec'}", rig, domain, cameras, "--wait-s", "20", "--paced",
+                            "--record", str(tmp_path / name)) for name, cameras in halves.items()]
+        try:
+            live = [[m.copy() for m in fc.markers2d] for fc in s]
+        finally:
+            outputs = [node.communicate(timeout=30)[0] for node in nodes]
+    for node, output in zip(nodes, outputs):
+        assert node.returncode == 0, output
+        assert re.search(r"frames recorded +│ +40 in ", output), output
+    assert len(live) == 40
+    for h, (name, cameras) in enumerate(halves.items()):
+        with irmocap.Session(source=f"replay:{tmp_path / name}", predict=False) as replayed:
+            assert [replayed.rig[c].name for c in range(len(replayed.rig))] == cameras
+            again = [[m.copy() for m in fc.markers2d] for fc in replayed]
+        assert len(again) == 40
+        for f in range(40):
+            for k in range(2):
+                assert again[f][k].tobytes() == live[f][2 * h + k].tobytes(), f"frame {f}, {cameras[k]}: blobs differ"
+    refused = CliRunner().invoke(main, ["record", "--source", spec, "--out", str(tmp_path / "solver")])
+    assert refused.exit_code == 2 and "irmocap node" in refused.output and "--record" in refused.output, refused.output
+    assert not (tmp_path / "solver").exists()

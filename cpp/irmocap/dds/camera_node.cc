@@ -41,6 +41,7 @@ struct CameraNode::Impl {
   std::vector<int64_t> last_image_ns;
   std::vector<uint8_t> pixels;  // one image, rows packed, reused
   int64_t last_request_check_ns = 0;
+  std::unique_ptr<Recorder> recorder;
 };
 
 namespace {
@@ -176,6 +177,11 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
+  if (!options_.record_folder.empty()) {  // (not before a solver came: no empty recording)
+    RecorderOptions record = options_.record;
+    record.wait_when_full = source_->IsSeekable();  // a replay or the simulator: record every frame
+    impl_->recorder = std::make_unique<Recorder>(options_.record_folder, Rig(cameras_), source_->NominalFps(), record);
+  }
   irmocap_dds_CameraFrame sample{};
   int64_t due_ns = 0;  // shared clock: when the current set is "exposed"
   const std::string node_name = name_;
@@ -286,6 +292,12 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
       PublishImage(k, set->frames[source_index_[k]]);  // first: the solver has it when the set is complete
       publish(k, &set->frames[source_index_[k]], false);
     }
+    if (impl_->recorder) {  // after publishing: the solver does not wait for the disk
+      auto recorded = std::make_shared<FrameSet>();
+      recorded->index = set->index;
+      for (size_t k = 0; k < cameras_.size(); ++k) recorded->frames.push_back(set->frames[source_index_[k]]);
+      impl_->recorder->Offer(std::move(recorded));
+    }
     if (due_ns > 0) {
       const int64_t behind_ns = SteadyNowNs() - due_ns;
       impl_->stats.behind_ns_total += behind_ns;
@@ -298,6 +310,7 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
   // The end of the stream, then give the reliable protocol time to deliver everything.
   for (size_t k = 0; k < cameras_.size(); ++k) publish(k, nullptr, true);
   dds_wait_for_acks(impl_->writer, DDS_SECS(2));
+  if (impl_->recorder) impl_->stats.recording = impl_->recorder->Finish();
   return true;
 }
 

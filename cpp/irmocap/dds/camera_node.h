@@ -6,7 +6,10 @@
 // their detector columns, the mid-exposure time, frame ids and health. The solver reads them
 // with Session(source = "dds:domain=N?cameras=..."), dds_source.h. On request (a solver's
 // ImageRequest, e.g. the studio's) it also sends a camera's raw images, at most max_image_hz a
-// second each, just before that set's camera frame.
+// second each, just before that set's camera frame. With a record folder it also records its
+// cameras' images where they are captured (the Recorder, lossless): camera nodes send no pixels, so
+// a take of a studio of nodes is recorded on the camera hosts, and each host's folder replays to
+// the very blobs the node published.
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -18,6 +21,7 @@
 #include "irmocap/detect/blob_detector.h"
 #include "irmocap/detect/image_filter.h"
 #include "irmocap/source/frame_source.h"
+#include "irmocap/source/recorder.h"
 
 namespace irmocap {
 
@@ -30,6 +34,11 @@ struct CameraNodeOptions {
   double wait_for_solver_s = 0.0;  // before starting the source: wait this long for a subscriber
   uint64_t max_frames = 0;         // stop after this many sets (0: until the source ends)
   double max_image_hz = 5.0;       // images sent a second per camera at most, whatever is asked (0: none)
+  // Record the published cameras' images into this session folder (empty: no recording). The
+  // recorder waits for the disk with a replay or the simulator, drops (dropped.csv) with live
+  // cameras; the source's pool needs Recorder::RecommendedPoolSize() sets then.
+  std::filesystem::path record_folder;
+  RecorderOptions record;
   // Simulated cameras (replay, simulator) on one shared clock, like cameras on one trigger: the
   // steady-clock time (CLOCK_MONOTONIC, ns) at which the take's first frame is "exposed". Frame k
   // goes out at clock_start_ns + (its time - the first frame's time); a node started late begins
@@ -51,6 +60,7 @@ struct CameraNodeStats {
   // that falls behind), summed and the largest.
   int64_t behind_ns_total = 0;
   int64_t behind_ns_max = 0;
+  RecorderStatus recording;  // with a record folder: the recording's, after Run()
 };
 
 class CameraNode {

@@ -84,9 +84,9 @@ def progress_callback(progress: Progress, task) -> Callable[[int, int], None]:
     return update
 
 
-def refuse_overwrite(path: Path, overwrite: bool) -> None:
+def refuse_overwrite(path: Path, overwrite: bool, option: str = "--out") -> None:
     if path.exists() and not overwrite:
-        raise click.ClickException(f"{path} exists: choose another --out or pass --overwrite")
+        raise click.ClickException(f"{path} exists: choose another {option} or pass --overwrite")
 
 
 def check_output_writable(path: Path, overwrite: bool, option: str = "--out") -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, friendly_errors, table
+from .common import console, friendly_errors, refuse_overwrite, table
 
 
 @click.command()
@@ -33,9 +33,15 @@ from .common import console, friendly_errors, table
 @click.option("--max-image-hz", type=click.FloatRange(0.0, 1000.0), default=5.0, show_default=True,
               help="Camera images on request (the studio, masks: dds:...&images=N): at most this many a second of a "
                    "camera, whatever is asked (0: never send images).")
+@click.option("--record", "record", type=click.Path(path_type=Path), default=None,
+              help="Also record this node's cameras' images into this session folder (lossless, on this host: nodes "
+                   "send no pixels); it replays to the same blobs (irmocap replay FOLDER).")
+@click.option("--record-format", type=click.Choice(["png", "ffv1"]), default="png", show_default=True,
+              help="png: one 8-bit grey PNG per camera and frame; ffv1: one lossless FFV1 video per camera.")
+@click.option("--overwrite", is_flag=True, help="Replace the --record folder if it exists.")
 @friendly_errors
 def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s: float, frames: int,
-         clock_start_ns: int, max_image_hz: float) -> None:
+         clock_start_ns: int, max_image_hz: float, record: Path | None, record_format: str, overwrite: bool) -> None:
     """Run a camera node: detect each camera's blobs here and publish them on DDS, per frame set, with their
     detector columns (area, roundness, merged, flux), mid-exposure times, frame ids and health.
 
@@ -43,12 +49,15 @@ def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s:
     Examples (one node per camera host, one solver):
       irmocap node --source aravis:cam0=CAM1,cam1=CAM2 --rig rig.toml --domain 17
       irmocap node --source replay:takes/walk --cameras cam2,cam3 --rig rig.toml --domain 17 --paced
+      irmocap node --source aravis:cam0=CAM1 --rig rig.toml --domain 17 --record takes/walk-cam0
       python -c "import irmocap; s = irmocap.Session(source='dds:domain=17?cameras=cam0,cam1,cam2,cam3', rig='rig.toml')"
     Cyclone DDS picks the network from CYCLONEDDS_URI (e.g. a studio's camera network interface).
     """
     if paced and clock_start_ns:
         raise click.BadParameter("--paced and --clock-start-ns both pace the frames: give one",
                                  param_hint="--clock-start-ns")
+    if record is not None:
+        refuse_overwrite(record, overwrite, "--record")
     features = _core.build_features()
     if not features["dds"]["enabled"]:
         raise click.ClickException("this irmocap was built without Cyclone DDS: install cyclonedds-dev and "
@@ -64,7 +73,9 @@ def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s:
         try:
             stats = _core.run_camera_node(source, str(rig), domain, names, paced=paced, wait_for_solver_s=wait_s,
                                           max_frames=frames, clock_start_ns=clock_start_ns,
-                                          keep_going=lambda: not stopping["now"], max_image_hz=max_image_hz)
+                                          keep_going=lambda: not stopping["now"], max_image_hz=max_image_hz,
+                                          record=str(record) if record is not None else "",
+                                          record_format=record_format, overwrite=overwrite)
         except KeyboardInterrupt:
             console.print("[yellow]node stopped (Ctrl-C)")
             return
@@ -83,4 +94,12 @@ def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s:
     t.add_row("detection ms per set (mean)", f"{1e3 * stats['detect_s'] / max(stats['sets'], 1):.3f}")
     t.add_row("camera images sent on request", str(stats["images"]))
     t.add_row("frame sets the source dropped", str(stats["source_dropped"]))
+    recording = stats.get("recording")
+    if recording is not None:
+        t.add_row("frames recorded", f"{recording['written']} in {recording['folder']}")
+        t.add_row("frames not recorded (writers behind, source lost)",
+                  str(recording["dropped"] + recording["source_lost"]))
     console.print(t)
+    if recording is not None and recording["error"]:
+        raise click.ClickException(f"the recording stopped early: {recording['error']} ({recording['written']} frames "
+                                   f"are in {recording['folder']})")

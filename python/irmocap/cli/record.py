@@ -19,6 +19,9 @@ QUEUE_FRAMES = 24
 def _check_source(source: str) -> str:
     """Usage errors in --source (exit code 2) before anything is opened; returns the spec to open."""
     scheme, sep, rest = source.partition(":")
+    if scheme == "dds" and sep:
+        raise click.BadParameter("camera nodes send blobs, not images: record on each camera host with `irmocap node "
+                                 "... --record FOLDER` (lossless; it replays to the same blobs)", param_hint="--source")
     if source == "synthetic" or (sep and scheme in ("synthetic", "v4l2")):
         return source
     if sep and scheme != "replay":
