@@ -87,7 +87,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     env = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_CONFIG)
     os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
     spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
-    latencies, frames = [], 0
+    latencies, handed, pipeline, frames = [], [], [], 0
     subscriber = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, str(domain),
                                    str(Path(__file__).resolve().parents[1] / "tests" / "python")],
                                   env=env, stdout=subprocess.PIPE, text=True)
@@ -106,6 +106,10 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
             frames += 1
             if fc.capture_to_result_ms is not None:
                 latencies.append(fc.capture_to_result_ms)
+                # Where the time goes: due -> handed to the pipeline (the node, DDS, the synchronizer, the
+                # source's queue), then the pipeline.
+                handed.append(fc.capture_to_result_ms - fc.latency_ms)
+                pipeline.append(fc.latency_ms)
         stats = s.stats
     arrivals = json.loads(subscriber.communicate(timeout=60)[0].strip().splitlines()[-1])
     # A set's markers message is stamped with its mid-exposure time in the take (frame k: k periods);
@@ -116,7 +120,8 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
         _, status, usage = os.wait4(node.pid, 0)
         node_cpu.append(usage.ru_utime + usage.ru_stime)
         node_stats.append(json.loads(node.stdout.read().strip().splitlines()[-1]))
-    return {"frames": frames, "latency": latencies, "to_subscriber": to_subscriber, "dropped": stats["source_dropped"],
+    return {"frames": frames, "latency": latencies, "handed": handed, "pipeline": pipeline,
+            "to_subscriber": to_subscriber, "dropped": stats["source_dropped"],
             "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
             "cpu_s": time.process_time() - cpu0, "node_cpu_s": node_cpu, "node_stats": node_stats}
 
@@ -160,6 +165,8 @@ def main() -> None:
           f"{wire_bytes / max(samples, 1):.0f} | "
           f"{percentiles(distributed['latency'])} | {percentiles(distributed['to_subscriber'])} "
           f"({len(distributed['to_subscriber'])} messages) |")
+    print(f"\nnodes: due -> handed to the solver's pipeline {percentiles(distributed['handed'])} ms, the pipeline "
+          f"{percentiles(distributed['pipeline'])} ms (p50 / p99); load average {os.getloadavg()[0]:.1f}")
     behind = [n["behind_ms_mean"] for n in distributed["node_stats"]]
     print(f"\nnodes behind their clock (publish - due), mean per node: {', '.join(f'{b:.2f}' for b in behind)} ms; "
           f"worst {max(n['behind_ms_max'] for n in distributed['node_stats']):.1f} ms\n")
