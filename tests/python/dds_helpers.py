@@ -26,9 +26,36 @@ def dds_built() -> bool:
     return bool(irmocap.build_features()["dds"]["enabled"])
 
 
+DOMAINS_PER_PROCESS = 10  # private_domain() + 0..9
+_claimed: list = []
+
+
 def private_domain() -> int:
-    """A domain id of this test process's own (0..232; the pid spreads concurrent runs apart)."""
-    return 100 + os.getpid() % 120
+    """The first of DOMAINS_PER_PROCESS domain ids (0..232) no other test process on this machine uses
+    while this one runs: each block is claimed with an exclusive lock on a file in the temporary folder,
+    which the system lets go when the process ends (concurrent test runs would otherwise see each other's
+    camera nodes on a shared domain)."""
+    if not _claimed:
+        import fcntl
+        import tempfile
+
+        folder = Path(tempfile.gettempdir()) / "irmocap-dds-domains"
+        folder.mkdir(exist_ok=True)
+        for block in range(1, 23):  # domains 10..229 (0, the default, is left to other software)
+            try:
+                handle = open(folder / f"block-{block}.lock", "w")
+            except OSError:
+                continue
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                handle.close()
+                continue
+            _claimed.extend([handle, block * DOMAINS_PER_PROCESS])  # the handle keeps the lock
+            break
+        else:
+            raise RuntimeError("every DDS domain block is claimed by other test processes on this machine")
+    return _claimed[1]
 
 
 def use_loopback(monkeypatch) -> dict:
