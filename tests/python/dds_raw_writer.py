@@ -93,7 +93,8 @@ MANY = 5000
 def main() -> None:
     domain, cameras, frames = int(sys.argv[1]), sys.argv[2].split(","), int(sys.argv[3])
     participant = DomainParticipant(domain)
-    qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(64))
+    qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(64),
+              Policy.Durability.TransientLocal)
     writer = DataWriter(participant, Topic(participant, "irmocap/camera_frames", CameraFrame, qos=qos), qos=qos)
     image_qos = Qos(Policy.Reliability.Reliable(duration(milliseconds=100)), Policy.History.KeepLast(1))
     images = DataWriter(participant, Topic(participant, "irmocap/camera_images", CameraImage, qos=qos), qos=image_qos)

@@ -103,13 +103,16 @@ async def _first_frame_with_images(url: str, origin: str, cameras: int, timeout_
     import aiohttp
 
     deadline = asyncio.get_running_loop().time() + timeout_s
+    seen = []  # per frame message: which cameras had an image
     async with aiohttp.ClientSession() as http:
         async with http.ws_connect(url, origin=origin, max_msg_size=1 << 24) as ws:
             while asyncio.get_running_loop().time() < deadline:
                 message = json.loads((await ws.receive(timeout=30)).data)
-                if message["type"] == "frame" and all(c["image"] for c in message["cameras"][:cameras]):
-                    return message
-    raise AssertionError("no frame with every camera's image")
+                if message["type"] == "frame":
+                    seen.append([bool(c["image"]) for c in message["cameras"][:cameras]])
+                    if all(seen[-1]):
+                        return message
+    raise AssertionError(f"no frame with every camera's image: {len(seen)} frames, {seen[-5:]}")
 
 
 def test_the_studio_runs_on_camera_nodes_and_shows_their_images(take, monkeypatch, tmp_path) -> None:
@@ -121,27 +124,38 @@ def test_the_studio_runs_on_camera_nodes_and_shows_their_images(take, monkeypatc
 
     from irmocap.cli import main
     from irmocap.ui import BackgroundStudio, SessionRunner, SessionSpec, StudioServer
+    from irmocap.ui.runner import DDS_IMAGES_HZ, source_spec
 
     env = use_loopback(monkeypatch)
     domain = private_domain() + 8
     rig = take / "rig.toml"
-    spec = f"dds:domain={domain}?cameras=cam0,cam1&fps={FPS:g}&start_ms=20000&loss_ms=10000"
+    # The nodes are paced each from its own start (no shared clock): the sets wait for the later one.
+    spec = f"dds:domain={domain}?cameras=cam0,cam1&fps={FPS:g}&start_ms=20000&wait_ms=5000&loss_ms=10000"
     refused = CliRunner().invoke(main, ["ui", spec, "--port", "0"])
     assert refused.exit_code != 0 and "needs --rig" in refused.output, refused.output
-    runner = SessionRunner(SessionSpec(source=spec, rig=rig))
-    assert runner.source.endswith("&images=2")  # the studio asks for images
+    assert source_spec(spec) == (f"{spec}&images={DDS_IMAGES_HZ}", None)  # the studio asks for images
+    assert source_spec(f"{spec}&images=0") == (f"{spec}&images=0", None)  # unless told otherwise
+    # 10 a second here (the default 2 would be 4 or 5 in the 2 s take: a loaded machine's callback
+    # queue may drop every frame of a camera that has one).
+    runner = SessionRunner(SessionSpec(source=f"{spec}&images=10", rig=rig))
     nodes = []
     try:
         with BackgroundStudio(StudioServer(runner, workdir=tmp_path), port=0) as background:
             runner.start()
-            nodes = [start_node(env, f"replay:{take}", rig, domain, [camera], "--wait-s", "20", "--paced")
-                     for camera in ("cam0", "cam1")]
+            nodes = [start_node(env, f"replay:{take}", rig, domain, [camera], "--wait-s", "20", "--paced",
+                                "--max-image-hz", "10") for camera in ("cam0", "cam1")]
             ws = background.api("ws").replace("http://", "ws://") + f"?token={background.server.token}"
-            frame = asyncio.run(_first_frame_with_images(ws, f"http://127.0.0.1:{background.port}", 2))
+            try:
+                frame = asyncio.run(_first_frame_with_images(ws, f"http://127.0.0.1:{background.port}", 2))
+            except AssertionError as error:
+                stats = runner.session.stats
+                outputs = [node.communicate(timeout=30)[0] for node in nodes]
+                raise AssertionError(f"{error}; {stats}; {outputs}") from None
     finally:
         runner.close()
         for node in nodes:
-            node.terminate()
-            node.wait(timeout=30)
+            if node.poll() is None:
+                node.terminate()
+                node.wait(timeout=30)
     for camera in frame["cameras"]:
         assert camera["image"].startswith("data:image/jpeg;base64,") and camera["blobs"], camera["name"]

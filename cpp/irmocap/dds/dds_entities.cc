@@ -40,6 +40,10 @@ dds_qos_t* Participant::NewQos() const {
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
   dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, kHistoryDepth);
+  // Transient-local: a reader gets what the writer wrote before the reader knew it. A node starts
+  // once its writer matched the solver's reader, but the reader may match the writer a moment
+  // later (discovery runs both ways at once); volatile, the first frames would be lost then.
+  dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
   return qos;
 }
 

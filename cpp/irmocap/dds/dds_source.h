@@ -15,7 +15,9 @@
 //
 // Images: with images=N the source asks the nodes (an ImageRequest per camera, withdrawn when it
 // closes) and a set's Frame carries the camera's image (Frame::image, FrameContext.image(c)) when
-// its node sent the image of that very frame; the blobs stay what the detect stage takes.
+// its node sent the image of that very frame; the blobs stay what the detect stage takes. Up to
+// 8 images a camera wait for their sets (a node ahead of the others); one whose set went out
+// first is counted (SourceStats::late_images) and dropped.
 //
 // Hostile packets: a blob that is not finite or lies beyond any image, blobs past 4096 in a frame
 // and an image whose size does not add up are refused and counted (SourceStats::rejected_blobs,

@@ -29,7 +29,8 @@ class Participant {
   dds_entity_t participant() const { return participant_; }
   dds_entity_t topic() const { return topic_; }
   // Reliable, keep the last kHistoryDepth samples per camera: a slow reader loses the oldest
-  // frames, a writer never waits for it.
+  // frames, a writer never waits for it; transient-local (a reader that matches a moment late
+  // still gets them).
   dds_qos_t* NewQos() const;
   // Another topic on this participant (deleted with it); throws when it cannot be made.
   dds_entity_t MakeTopic(const dds_topic_descriptor_t* type, const char* name) const;
