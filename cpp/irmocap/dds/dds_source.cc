@@ -23,8 +23,12 @@ constexpr int kMaxTake = 64;
 constexpr uint32_t kMaxBlobs = 4096;   // per camera and frame: far beyond any real image
 constexpr double kMaxPixel = 1.0e5;    // a coordinate beyond this is no camera's pixel
 constexpr int64_t kPollNs = 5'000'000;  // the longest wait between liveness checks
-constexpr int kMaxImageSide = 16384;     // px: no camera's image is larger
+constexpr int kMaxImageSide = 16384;     // px: no camera's image is wider or higher
+constexpr uint64_t kMaxImagePixels = uint64_t{1} << 26;  // 64 Mpx: no camera's image is larger (the largest are ~26)
 constexpr size_t kMaxPendingImages = 8;  // per camera: images waiting for their sets (the oldest go)
+// Per camera, the pixels those waiting images may hold together (the oldest go first): a hostile
+// node sending the largest images allowed keeps the solver's memory within cameras x this.
+constexpr uint64_t kMaxPendingImagePixels = uint64_t{1} << 27;
 
 std::vector<std::string> SplitList(const std::string& text, char sep) {
   std::vector<std::string> parts;
@@ -129,6 +133,7 @@ struct DdsSource::Impl {
   struct PendingImage {
     std::shared_ptr<FrameBuffer> buffer;
     int64_t timestamp_ns = 0;
+    uint64_t pixels = 0;
   };
   std::vector<std::deque<PendingImage>> images;
 };
@@ -211,22 +216,32 @@ void DdsSource::TakeImages() {
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
       const auto& image = *static_cast<const irmocap_dds_CameraImage*>(samples[i]);
+      if (image.camera == nullptr) {
+        ++rejected;
+        continue;
+      }
       const auto found = std::find(options_dds_.cameras.begin(), options_dds_.cameras.end(), image.camera);
       if (found == options_dds_.cameras.end()) continue;  // another session's camera
       // An image is any node's word: its size must add up, and be a camera's.
-      if (image.width <= 0 || image.height <= 0 || image.width > kMaxImageSide || image.height > kMaxImageSide ||
-          static_cast<uint64_t>(image.width) * static_cast<uint64_t>(image.height) != image.pixels._length) {
+      const uint64_t pixels = image.width > 0 && image.height > 0
+                                  ? static_cast<uint64_t>(image.width) * static_cast<uint64_t>(image.height)
+                                  : 0;
+      if (pixels == 0 || image.width > kMaxImageSide || image.height > kMaxImageSide || pixels > kMaxImagePixels ||
+          pixels != image.pixels._length || image.pixels._buffer == nullptr) {
         ++rejected;
         continue;
       }
       auto buffer = std::make_shared<FrameBuffer>(image.width, image.height);
       std::copy_n(image.pixels._buffer, image.pixels._length, buffer->data());
       auto& pending = impl_->images[static_cast<size_t>(found - options_dds_.cameras.begin())];
-      if (pending.size() == kMaxPendingImages) {
+      uint64_t held = pixels;
+      for (const Impl::PendingImage& waiting : pending) held += waiting.pixels;
+      while (!pending.empty() && (pending.size() == kMaxPendingImages || held > kMaxPendingImagePixels)) {
+        held -= pending.front().pixels;
         pending.pop_front();
         ++late;
       }
-      pending.push_back({std::move(buffer), image.timestamp_ns});
+      pending.push_back({std::move(buffer), image.timestamp_ns, pixels});
     }
     if (n > 0) dds_return_loan(impl_->image_reader, samples, n);
     if (n < kMaxTake) break;
@@ -287,7 +302,9 @@ void DdsSource::TakeSamples(int64_t now_ns) {
     for (dds_return_t i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
       const auto& sample = *static_cast<const irmocap_dds_CameraFrame*>(samples[i]);
-      const auto found = std::find(options_dds_.cameras.begin(), options_dds_.cameras.end(), sample.camera);
+      const auto found = sample.camera == nullptr
+                             ? options_dds_.cameras.end()
+                             : std::find(options_dds_.cameras.begin(), options_dds_.cameras.end(), sample.camera);
       if (found == options_dds_.cameras.end()) {
         ++impl_->unknown_camera_samples;  // another session's camera on this domain
         continue;

@@ -75,7 +75,6 @@ class PointGrid {
   std::vector<uint32_t> count_, first_;  // per cell: its points' number and first slot in items_ (valid where count_ > 0)
   std::vector<uint32_t> items_;          // point indices, cell by cell
   std::vector<int> cell_of_, touched_;   // each point's cell; the cells holding points
-
 };
 
 }  // namespace irmocap

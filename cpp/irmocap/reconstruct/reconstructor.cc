@@ -30,14 +30,12 @@ Mat3d IntrinsicMatrix(const CameraModel& m) {
   return k;
 }
 
-// The epipolar line F x (a x + b y + c = 0 in the other camera's ideal pixels) and the length of
-// its normal.
-Reconstructor::EpipolarLine LineOf(const Mat3d& f, const Vec2d& x) {
+}  // namespace
+
+Reconstructor::EpipolarLine Reconstructor::EpipolarLine::Of(const Mat3d& f, const Vec2d& x) {
   const Vec3d line = f * Vec3d(x, 1.0);
   return {line, std::sqrt(line.x * line.x + line.y * line.y)};
 }
-
-}  // namespace
 
 void ReconstructorOptions::Check() const {
   auto fail = [](const char* message) { throw std::invalid_argument(std::string("ReconstructorOptions: ") + message); };
@@ -256,9 +254,9 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
       const Mat3d& f = fundamental_[i * n + j];
       const Mat3d f_transposed = glm::transpose(f);
       lines_in_j_.clear();
-      for (const Vec2d& x : points_px[i]) lines_in_j_.push_back(LineOf(f, x));
+      for (const Vec2d& x : points_px[i]) lines_in_j_.push_back(EpipolarLine::Of(f, x));
       lines_in_i_.clear();
-      for (const Vec2d& x : points_px[j]) lines_in_i_.push_back(LineOf(f_transposed, x));
+      for (const Vec2d& x : points_px[j]) lines_in_i_.push_back(EpipolarLine::Of(f_transposed, x));
       for (size_t a = 0; a < points_px[i].size(); ++a) {
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         const EpipolarLine& line_j = lines_in_j_[a];

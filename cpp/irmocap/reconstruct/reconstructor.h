@@ -116,13 +116,14 @@ class Reconstructor {
   const ReconstructorOptions& options() const { return options_; }
   const ReconstructorStats& stats() const { return stats_; }
 
- public:
-  struct EpipolarLine {  // (MakePairCandidates' scratch)
+ private:
+  // The epipolar line F x (a x + b y + c = 0 in the other camera's ideal pixels) and the length of
+  // its normal (MakePairCandidates' scratch).
+  struct EpipolarLine {
     Vec3d line;
     double norm;
+    static EpipolarLine Of(const Mat3d& f, const Vec2d& x);
   };
-
- private:
   struct Candidate {
     Vec3d point;
     double error_px;

@@ -70,7 +70,7 @@ struct SourceStats {
   uint64_t cameras_recovered = 0;   // times a lost camera came back
   // Camera nodes ("dds:"): what a node sent that could be no camera's and was refused -- blobs
   // not finite, beyond any image (|x|, |y| > 1e5 px) or past 4096 in one frame, and images whose
-  // size does not add up. A broken or hostile node; the rest of its frame is used.
+  // size does not add up (or beyond 64 Mpx). A broken or hostile node; the rest of its frame is used.
   uint64_t rejected_blobs = 0;
   uint64_t rejected_images = 0;
   // Images a camera node sent on request (dds: images=N) that came after their frame set had gone.
