@@ -619,10 +619,17 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   // Which of the band's markers a point is (0: the followed one, 1: the other): the one whose place,
   // moved with the elbow, lies within half the band of it; failing that (a wrong point taken for
   // the elbow), whose place as it was does. -1: neither (a forearm or finger marker the chain took).
+  // The band's places moved with the elbow are trusted while the elbow moved less than the band's
+  // width since; an arm that swung further also turned its forearm (a child's fast arm: the band's
+  // places moved with the elbow 26-60 mm off after three frames, where a finger marker then took
+  // the followed marker's place), and the band's own pace carries it on instead.
+  const bool elbow_kept = recent && glm::length(moved) <= glm::length(band.marker[1] - band.marker[0]);
+  const Vec3d carried = elbow_kept || !recent ? moved
+                                              : band.velocity_mm_per_frame * static_cast<double>(frame_index - band.frame);
   auto band_identity = [&](const Vec3d& p) -> int {
     if (!recent) return -1;
     const double half_band = 0.5 * glm::length(band.marker[1] - band.marker[0]);
-    for (const Vec3d& shift : {moved, Vec3d(0.0)}) {
+    for (const Vec3d& shift : {carried, Vec3d(0.0)}) {
       const double d0 = glm::length(p - (band.marker[0] + shift)), d1 = glm::length(p - (band.marker[1] + shift));
       if (std::min(d0, d1) <= half_band) return d0 <= d1 ? 0 : 1;
     }
@@ -683,8 +690,14 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     fit_.predicted[wrist] = predicted;
     chain_position_[wrist] = position;
   };
+  // The band's pace: its centre's move per frame since its last state, kept while it is recent.
+  auto pace = [&](const std::array<Vec3d, 2>& now) {
+    if (!recent) return Vec3d(0.0);
+    return (0.5 * (now[0] + now[1]) - 0.5 * (band.marker[0] + band.marker[1])) / static_cast<double>(frame_index - band.frame);
+  };
   auto start_band = [&](int32_t followed, int32_t other) {
-    band = BandMemory{{points[static_cast<size_t>(followed)], points[static_cast<size_t>(other)]}, elbow, frame_index, true};
+    const std::array<Vec3d, 2> now{points[static_cast<size_t>(followed)], points[static_cast<size_t>(other)]};
+    band = BandMemory{now, elbow, pace(now), frame_index, true};
     fit_.wrist_band_partner[side] = other;
     output(followed, band.marker[0], false);
   };
@@ -702,7 +715,6 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   // elbow that is where the band's was, give or take the band's width: from a wrong one (the
   // elbow marker hidden and an upper-arm marker 480 mm off taken for it), a glove's finger marker
   // and the band's other marker fit as well as the band did.
-  const bool elbow_kept = recent && glm::length(moved) <= glm::length(band.marker[1] - band.marker[0]);
   if (partner >= 0 && recent && elbow_kept && (seen_id < 0 || partner_id < 0 || seen_id == partner_id)) {
     const Vec3d& one_mm = points[static_cast<size_t>(partner_id >= 0 ? partner : seen)];
     const int k = partner_id >= 0 ? partner_id : std::max(seen_id, 0);
@@ -740,8 +752,11 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   const int k = seen_is_band ? seen_id : partner_id;
   const Vec3d& one_mm = points[static_cast<size_t>(one)];
   const Vec3d shift = one_mm - band.marker[static_cast<size_t>(k)];
-  band.marker[static_cast<size_t>(1 - k)] += shift;
-  band.marker[static_cast<size_t>(k)] = one_mm;
+  std::array<Vec3d, 2> now = band.marker;
+  now[static_cast<size_t>(1 - k)] += shift;
+  now[static_cast<size_t>(k)] = one_mm;
+  band.velocity_mm_per_frame = pace(now);
+  band.marker = now;
   band.elbow = elbow;
   band.frame = frame_index;
   if (k == 0) {

@@ -135,6 +135,8 @@ class SkeletonFitter {
   struct BandMemory {
     std::array<Vec3d, 2> marker{};  // [0]: the followed marker (the wrist joint), [1]: the other
     Vec3d elbow{0.0};               // where the elbow was then: the band moves along with it
+    // The band centre's move per frame between its last two states (0 until it has two).
+    Vec3d velocity_mm_per_frame{0.0};
     uint64_t frame = 0;
     bool valid = false;
   };
