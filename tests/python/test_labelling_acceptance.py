@@ -254,3 +254,19 @@ def test_a_child_standing_otherwise_than_in_the_static_keeps_her_chest(acceptanc
             if error > 25.0:
                 off.append(index)
         assert len(off) <= 12, (seed, off)
+
+
+@pytest.mark.parametrize("seed", [3, 7])
+def test_a_chest_found_front_to_back_at_the_start_is_turned_round(acceptance, seed):
+    """PiG Hole, the measure's 10 % hidden + 5 ghosts, seeds 3 and 7: in frame 0, C7 (seed 3) or CLAV
+    (seed 7) is hidden, and the chest turned front to back (RSHO's point taken for C7, STRN for T10,
+    RBAK for CLAV) matches one rigid marker more than the true pose. It was then tracked so for the
+    whole take: no arm was found in one frame (limb accuracy 0.58). A tracked pose that matches every
+    rigid marker but leaves its loose markers without points is now doubted, and the true pose, of as
+    many markers and a clearly lower cost, replaces it; the prediction does not turn it back."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-Hole.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.96, score
+    assert score["per_joint"]["l_elbow"] >= 0.95 and score["per_joint"]["r_elbow"] >= 0.95, score

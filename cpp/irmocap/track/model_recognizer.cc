@@ -19,6 +19,12 @@ namespace {
 // candidates): a point the old scan took at the edge of a radius is among them.
 constexpr double kQueryPad = 1.0 + 1e-9;
 constexpr double kQueryPadMm = 1e-6;
+// A tracked pose whose loose markers are on average this far from any free point (in slacks, as
+// LooseMiss) is doubtful: half of them unexplained. A pose found afresh replaces it when its cost
+// is lower by this much (a tenth of the tolerance in rms and a fifth of the loose markers' slack
+// together would not do).
+constexpr double kDoubtfulLooseMiss = 0.5;
+constexpr double kClearlyBetterCost = 0.5;
 
 bool FollowsSkin(const RigidModel& model) { return model.skin_drift_mm > 0.0 && model.NumRigid() >= 4; }
 
@@ -211,15 +217,17 @@ void ModelRecognizer::LearnLayout(size_t model_index, const std::vector<Vec3d>& 
     learned_layout_[model_index].assign(layout.begin(), layout.end());  // within the capacity reserved
 }
 
-double ModelRecognizer::LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model) {
+double ModelRecognizer::LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
+                                  std::span<const Vec3d> loose_layout) {
   // Right after Evaluate: the points its last pass took carry the current stamp.
+  const std::span<const Vec3d> loose_places = loose_layout.empty() ? std::span<const Vec3d>(model.markers_mm) : loose_layout;
   double miss = 0.0;
   int loose = 0;
   for (size_t m = 0; m < model.markers_mm.size(); ++m) {
     if (model.IsRigid(m)) continue;
     ++loose;
     const double slack = model.marker_slack_mm[m];
-    const Vec3d place = world_from_model * model.markers_mm[m];
+    const Vec3d place = world_from_model * loose_places[m];
     double nearest = slack;
     grid_.Near(place, slack * kQueryPad + kQueryPadMm, &near_);
     for (const int32_t q : near_) {
@@ -558,6 +566,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       // and three points must keep the seen layout's shape (two of them and the prediction pose it below).
       if (Evaluate(model, points, &h, options_.track_radius_mm, 3, &tracked_layout, track.loose_local) &&
           near_prediction(h.world_from_model) && !bent(h) && !beyond_reach(h)) {
+        h.loose_miss = LooseMiss(model, points, h.world_from_model, track.loose_local);  // where the track saw them
         best = h;
         best_assignment_ = assignment_;
         // Every marker: the pose from the taught layout. A marker the skin has carried beyond
@@ -629,7 +638,19 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     }
     // A full match of a three-marker model is any triangle of the right shape, and stray ones
     // abound (an elbow, a wrist and a hip): every candidate is weighed, not the first taken.
-    auto complete = [&] { return explained || (best.matched == num_rigid && (best.tracked || num_rigid > 3)); };
+    // A tracked pose that matches every rigid marker but leaves half its loose markers without a
+    // point near their places may be the model turned about (a chest found front to back with C7
+    // hidden, RSHO's point taken for C7, and tracked so, C7's point then taken for RSHO): the full
+    // search runs, and a pose of as many markers that explains the frame clearly better (cost
+    // below) replaces it. Its identities are not trusted (contradicts_track): they are the
+    // doubtful pose's. (With rigid markers hidden, a loose one hidden too is no doubt: the turned
+    // pose then matches more markers than the true one.)
+    const bool doubtful_track = best.tracked && best.matched == num_rigid && model.NumRigid() < n &&
+                                best.loose_miss >= kDoubtfulLooseMiss;
+    auto complete = [&] {
+      return !(doubtful_track && best.tracked) &&
+             (explained || (best.matched == num_rigid && (best.tracked || num_rigid > 3)));
+    };
     // Among hypotheses matching as many markers: the lower residual, and for a model with
     // plausible orientations (a torso) the more upright one, each against its limit.
     const double max_tilt_rad = model.max_tilt_deg * std::numbers::pi / 180.0;
@@ -704,7 +725,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                     if (!pose) continue;
                     Hypothesis h{*pose, 0.0, 3, false};
                     // A tracked best wins ties: only more markers can beat it (Evaluate gives up sooner).
-                    if (!Evaluate(model, points, &h, tol, std::max(3, best.matched + (best.tracked ? 1 : 0)), &layout))
+                    if (!Evaluate(model, points, &h, tol,
+                                  std::max(3, best.matched + (best.tracked && !doubtful_track ? 1 : 0)), &layout))
                       continue;
                     // A three-marker model has no fourth marker to confirm a far pose: it coasts.
                     if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
@@ -712,13 +734,15 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                     // Two of the model's markers are where it was: a few points elsewhere are not it.
                     if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
                     if (bent(h) || beyond_reach(h)) continue;
-                    if (contradicts_track()) {
+                    if (!doubtful_track && contradicts_track()) {
                       slid = true;
                       continue;
                     }
                     h.loose_miss = LooseMiss(model, points, h.world_from_model);
                     if (h.matched > best.matched ||
-                        (h.matched == best.matched && !best.tracked && cost(h) < cost(best))) {
+                        (h.matched == best.matched && !best.tracked && cost(h) < cost(best)) ||
+                        (h.matched == best.matched && best.tracked && doubtful_track &&
+                         h.loose_miss < best.loose_miss && cost(h) + kClearlyBetterCost < cost(best))) {
                       best = h;
                       best_assignment_ = assignment_;
                     }
@@ -766,7 +790,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       }
     }
     track.before = track.last;
-    track.has_before = track.has_last && track.frames_since == 1;
+    // A doubtful track replaced: the turn from its pose to this one is no step of the model's
+    // motion, and the constant-velocity prediction from the two would turn the model about again.
+    track.has_before = track.has_last && track.frames_since == 1 &&
+                       !(doubtful_track && !best.tracked && !near_prediction(best.world_from_model));
     track.last = best.world_from_model;
     track.has_last = true;
     track.frames_since = 0;

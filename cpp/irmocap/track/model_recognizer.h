@@ -117,7 +117,8 @@ class ModelRecognizer {
   // 1: none within its slack), averaged: of two poses matching as many rigid markers, the one whose
   // loose markers are where it puts them is the model (a child's chest slid one vertebra down fits
   // its three seen rigid markers better than the true pose, its shoulders 30 mm off).
-  double LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model);
+  double LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
+                   std::span<const Vec3d> loose_layout = {});  // loose places in the model (default: taught)
   // The tracked pose (hypothesis in: the prediction) corrected to the two rigid markers that lie
   // nearest their predicted places at the model's distance; false when no such pair.
   bool TwoMarkerPose(const RigidModel& model, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
