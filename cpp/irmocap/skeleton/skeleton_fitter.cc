@@ -134,12 +134,17 @@ void SkeletonFitter::ResolveRoles() {
 
 void SkeletonFitter::SetTorsoReach() {
   // An actor's pelvis lies within a trunk's length of its chest, and a trunk is shorter than a leg
-  // (a child's too): another actor's pelvis or a ghost quad metres away is not this one's.
+  // (a child's too): another actor's pelvis or a ghost quad metres away is not this one's. Nor is
+  // a pelvis turned further from its chest than a spine bends and twists (flexion 60-80 degrees,
+  // twist 30-45; the hockey wrist shot's reached 61 in its body frames): a pelvis found front to
+  // back, turned 140-180 degrees, is a triangle of other markers.
+  constexpr double kMaxTrunkTurnDeg = 120.0;
   recognizer_.ClearReach();
   if (!config_.TwoTorsoModels()) return;
   const double leg_mm = std::max(config_.left.hip_knee_mm + config_.left.knee_ankle_mm,
                                  config_.right.hip_knee_mm + config_.right.knee_ankle_mm);
-  recognizer_.SetReach(static_cast<size_t>(pelvis_index_), static_cast<size_t>(chest_index_), leg_mm);
+  recognizer_.SetReach(static_cast<size_t>(pelvis_index_), static_cast<size_t>(chest_index_), leg_mm,
+                       kMaxTrunkTurnDeg);
 }
 
 void SkeletonFitter::SetConfig(MocapConfig config) {

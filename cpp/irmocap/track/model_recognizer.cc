@@ -127,11 +127,13 @@ void ModelRecognizer::ForgetTrack(size_t model_index) {
   has_learned_layout_[model_index] = 0;  // the layout may have come from the pose found impossible
 }
 
-void ModelRecognizer::SetReach(size_t model_index, size_t anchor_index, double reach_mm) {
+void ModelRecognizer::SetReach(size_t model_index, size_t anchor_index, double reach_mm, double max_turn_deg) {
   IRMOCAP_THROW_CHECK(model_index < models_.size() && anchor_index < models_.size() && model_index != anchor_index)
       << "SetReach: models " << model_index << " and " << anchor_index << " of " << models_.size();
   IRMOCAP_THROW_CHECK(reach_mm > 0.0) << "SetReach: reach_mm must be > 0 (got " << reach_mm << ")";
-  reach_[model_index] = Reach{static_cast<int>(anchor_index), reach_mm};
+  IRMOCAP_THROW_CHECK(max_turn_deg > 0.0 && max_turn_deg <= 180.0)
+      << "SetReach: max_turn_deg must be in (0, 180] (got " << max_turn_deg << ")";
+  reach_[model_index] = Reach{static_cast<int>(anchor_index), reach_mm, max_turn_deg};
 }
 
 void ModelRecognizer::ClearReach() { reach_.assign(models_.size(), Reach{}); }
@@ -541,7 +543,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       anchor = &(*matches)[static_cast<size_t>(reach.anchor)];
     auto beyond_reach = [&](const Hypothesis& x) {
       return anchor != nullptr &&
-             glm::length(x.world_from_model.translation - anchor->world_from_model.translation) > reach.reach_mm;
+             (glm::length(x.world_from_model.translation - anchor->world_from_model.translation) > reach.reach_mm ||
+              (reach.max_turn_deg < 180.0 &&
+               RotationAngleDeg(glm::transpose(anchor->world_from_model.rotation) * x.world_from_model.rotation) >
+                   reach.max_turn_deg));
     };
     const bool identity_known = tracking && track.frames_since == 0 && track.has_seen_local;
     bool slid = false;  // the full search found a pose that slid (contradicts_track)

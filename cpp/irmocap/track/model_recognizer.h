@@ -65,7 +65,10 @@ class ModelRecognizer {
   // the anchor is found earlier in the same frame (models are searched largest first), the full
   // search takes no pose of the model farther than `reach_mm` from the anchor's (origin to origin).
   // Another actor's pelvis 3 m away fitted an adult's pelvis model better than her own markers did.
-  void SetReach(size_t model_index, size_t anchor_index, double reach_mm);
+  // Nor a pose turned more than `max_turn_deg` from the anchor's (both in body frames, H-Anim): a
+  // three-marker pelvis with an ASIS hidden fitted an elbow, the sacrum and the other ASIS turned
+  // front to back under its chest. 180: any turn.
+  void SetReach(size_t model_index, size_t anchor_index, double reach_mm, double max_turn_deg = 180.0);
   void ClearReach();  // every model searched anywhere again
 
  private:
@@ -166,6 +169,7 @@ class ModelRecognizer {
   struct Reach {
     int anchor = -1;  // none
     double reach_mm = 0.0;
+    double max_turn_deg = 180.0;
   };
   std::vector<Reach> reach_;  // per model (SetReach)
   std::vector<size_t> search_rank_;  // per model: its place in search_order_
