@@ -286,3 +286,20 @@ def test_a_pelvis_is_never_turned_front_to_back_under_its_chest(acceptance, seed
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.96, score
     assert min(score["per_joint"][j] for j in ("l_knee", "r_knee", "l_ankle", "r_ankle")) >= 0.95, score
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_wrist_band_followed_through_a_fast_swing_keeps_its_marker(acceptance, seed):
+    """HC040A40, the measure's 20 % hidden + 10 ghosts (target >= 90 %), seeds 1 and 2. Her left band
+    was strapped 42 mm wide after a static that taught 60, and her finger marker sits 61-64 mm from
+    both band markers, so only the band's last places tell them apart. With the elbow swinging
+    22 mm a frame and the band's markers hidden for two or three frames, their places moved along
+    with the elbow were 26-60 mm off, and the finger marker took the followed marker's place for
+    the rest of the take (limb accuracy 0.889 / 0.888). Past the band's width of elbow travel the
+    band's places now go on at the band's own pace."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "HC040A40.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.20, ghosts=10)
+    assert score["limb_accuracy"] >= 0.90, score
+    assert score["per_joint"]["l_wrist"] >= 0.70, score
