@@ -244,7 +244,9 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
       << "FitRecognized: " << matches.size() << " model matches for " << recognizer_.models().size() << " models";
   last_frame_ = frame_index;
   const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
-  const ModelMatch& pelvis = matches[static_cast<size_t>(pelvis_index_)];
+  const ModelMatch* carried = nullptr;
+  if (chest.HasPose() && !matches[static_cast<size_t>(pelvis_index_)].HasPose()) carried = CarriedPelvis(chest);
+  const ModelMatch& pelvis = carried != nullptr ? *carried : matches[static_cast<size_t>(pelvis_index_)];
   const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
 
   // Step 11: no body model, or one leaning further than an actor can -> the last valid skeleton.
@@ -340,6 +342,26 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   last_valid_ = fit_;
   has_last_valid_ = true;
   return fit_;
+}
+
+const ModelMatch* SkeletonFitter::CarriedPelvis(const ModelMatch& chest) {
+  // The upper body goes on without its pelvis (arms hang on the chest's shoulders), the legs start
+  // from hips where the trunk last held them; body_predicted says so.
+  if (!config_.TwoTorsoModels() || !torso_.valid) return nullptr;
+  const RigidModel& model = recognizer_.models()[static_cast<size_t>(pelvis_index_)];
+  const Rigid3 chest_from_pelvis = torso_.world_from_chest.Inverse() * torso_.world_from_pelvis;
+  ModelMatch& m = carried_pelvis_;
+  m.found = false;
+  m.predicted = true;
+  m.layout_followed = false;
+  m.world_from_model = chest.world_from_model * chest_from_pelvis;
+  m.position_mm = m.world_from_model.translation;
+  m.rms_mm = 0.0;
+  m.num_matched = 0;
+  m.point_of_marker.assign(model.markers_mm.size(), -1);
+  m.marker_in_world.resize(model.markers_mm.size());
+  for (size_t k = 0; k < model.markers_mm.size(); ++k) m.marker_in_world[k] = m.world_from_model * model.markers_mm[k];
+  return &m;
 }
 
 bool SkeletonFitter::TorsoFollowed(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis,
@@ -621,20 +643,27 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   const double gate = config_.identity_gate_mm;
   // Where the band's markers would be had the band moved with the elbow.
   const Vec3d moved = elbow - band.elbow;
-  // Which of the band's markers a point is (0: the followed one, 1: the other): the one whose place,
-  // moved with the elbow, lies within half the band of it; failing that (a wrong point taken for
-  // the elbow), whose place as it was does. -1: neither (a forearm or finger marker the chain took).
-  // The band's places moved with the elbow are trusted while the elbow moved less than the band's
-  // width since; an arm that swung further also turned its forearm (a child's fast arm: the band's
-  // places moved with the elbow 26-60 mm off after three frames, where a finger marker then took
-  // the followed marker's place), and the band's own pace carries it on instead.
+  // Which of the band's markers a point is (0: the followed one, 1: the other): the one whose place
+  // lies within half the band of it, the places carried on (in this order) at the band's own pace
+  // (its centre's last step per frame), moved with the elbow, and as they were. The elbow's move is
+  // trusted while it is less than the band's width: an arm that swung further also turned its
+  // forearm (a child's fast arm: the places moved with the elbow 26-60 mm off after three frames,
+  // where a finger marker then took the followed marker's place). The pace comes first: a wrong
+  // point taken for the elbow (another actor passing) had moved the places 63 mm where the band
+  // moved 28, and the band's markers swapped for 17 frames. -1: neither (a forearm or finger marker
+  // the chain took).
   const bool elbow_kept = recent && glm::length(moved) <= glm::length(band.marker[1] - band.marker[0]);
-  const Vec3d carried = elbow_kept || !recent ? moved
-                                              : band.velocity_mm_per_frame * static_cast<double>(frame_index - band.frame);
+  const Vec3d carried = band.velocity_mm_per_frame * static_cast<double>(frame_index - band.frame);
+  std::array<Vec3d, 3> shifts{};
+  size_t num_shifts = 0;
+  if (recent && band.paced) shifts[num_shifts++] = carried;
+  if (elbow_kept) shifts[num_shifts++] = moved;
+  shifts[num_shifts++] = Vec3d(0.0);
   auto band_identity = [&](const Vec3d& p) -> int {
     if (!recent) return -1;
     const double half_band = 0.5 * glm::length(band.marker[1] - band.marker[0]);
-    for (const Vec3d& shift : {carried, Vec3d(0.0)}) {
+    for (size_t k = 0; k < num_shifts; ++k) {
+      const Vec3d& shift = shifts[k];
       const double d0 = glm::length(p - (band.marker[0] + shift)), d1 = glm::length(p - (band.marker[1] + shift));
       if (std::min(d0, d1) <= half_band) return d0 <= d1 ? 0 : 1;
     }
@@ -702,7 +731,7 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   };
   auto start_band = [&](int32_t followed, int32_t other) {
     const std::array<Vec3d, 2> now{points[static_cast<size_t>(followed)], points[static_cast<size_t>(other)]};
-    band = BandMemory{now, elbow, pace(now), frame_index, true};
+    band = BandMemory{now, elbow, pace(now), recent, frame_index, true};
     fit_.wrist_band_partner[side] = other;
     output(followed, band.marker[0], false);
   };
@@ -761,6 +790,7 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   now[static_cast<size_t>(1 - k)] += shift;
   now[static_cast<size_t>(k)] = one_mm;
   band.velocity_mm_per_frame = pace(now);
+  band.paced = recent;
   band.marker = now;
   band.elbow = elbow;
   band.frame = frame_index;

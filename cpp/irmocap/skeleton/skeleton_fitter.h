@@ -98,6 +98,12 @@ class SkeletonFitter {
     bool valid = false;
   };
   TorsoMemory torso_;
+  // The pelvis carried by the chest (CarriedPelvis): reused, so no allocation per frame once warm.
+  ModelMatch carried_pelvis_;
+  // With the chest's pose and no pelvis pose (a three-marker pelvis with one marker hidden and no
+  // track, hockey pants slid beyond the layout): the pelvis where the chest puts it, as the two
+  // were the last time both had a pose. nullptr when there is no such time.
+  const ModelMatch* CarriedPelvis(const ModelMatch& chest);
   // Where a leg's chain starts: the hip joint centre (config.hip_centres) or the hip marker.
   Vec3d LegStart(size_t side, const Rigid3& world_from_pelvis) const;
   void FitLimbs(std::span<const Vec3d> points, std::span<const ModelMatch> matches, const fitting::Spine& spine,
@@ -137,6 +143,7 @@ class SkeletonFitter {
     Vec3d elbow{0.0};               // where the elbow was then: the band moves along with it
     // The band centre's move per frame between its last two states (0 until it has two).
     Vec3d velocity_mm_per_frame{0.0};
+    bool paced = false;  // velocity_mm_per_frame is known
     uint64_t frame = 0;
     bool valid = false;
   };

@@ -581,6 +581,48 @@ TEST(SkeletonFitter, TwoTorsoModelsLetTheSpineBend) {
   EXPECT_GT(glm::length(*rigid_fit.skeleton.Get(Joint::kLHip) - *frame.truth.Get(Joint::kLHip)), 50.0);
 }
 
+TEST(SkeletonFitter, AChestWithoutItsPelvisCarriesItWhereTheyLastWere) {
+  // The pelvis' markers all gone for longer than its track coasts: the upper body goes on (arms on
+  // their markers), the pelvis where the chest last held it, flagged body_predicted; it was the
+  // last valid skeleton, sent again, for every frame (hockey pants slid beyond the pelvis' layout:
+  // a third of the wrist shot's frames at 10 % hidden).
+  const SyntheticActor actor;
+  const RigidModel vest = actor.Models()[1];
+  RigidModel chest{"chest", {}, 6.0, -1, {}}, pelvis{"pelvis", {}, 6.0, 0, {}};
+  for (size_t i = 0; i < vest.markers_mm.size(); ++i) {
+    RigidModel& part = vest.markers_mm[i].y > 150.0 ? chest : pelvis;
+    part.markers_mm.push_back(vest.markers_mm[i]);
+    part.marker_names.push_back(vest.marker_names[i]);
+  }
+  MocapConfig config = actor.Config();
+  config.chest_model = "chest";
+  config.pelvis_model = "pelvis";
+  config.left_hip_marker = "l_hip";
+  config.right_hip_marker = "r_hip";
+  SkeletonFitter fitter({actor.Models()[0], chest, pelvis}, config);
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  for (uint64_t f = 0; f < 5; ++f) ASSERT_EQ(fitter.Fit(frame.markers_mm, f).status, FitStatus::kFitted);
+  const Vec3d left_hip = *fitter.Fit(frame.markers_mm, 5).skeleton.Get(Joint::kLHip);
+  std::vector<Vec3d> without_pelvis;
+  int32_t left_wrist = -1;
+  for (size_t i = 0; i < frame.labels.size(); ++i) {
+    const std::string& label = frame.labels[i];
+    if (label.starts_with("vest/") && pelvis.MarkerIndex(label.substr(5)) >= 0) continue;
+    if (label == "l_wrist") left_wrist = static_cast<int32_t>(without_pelvis.size());
+    without_pelvis.push_back(frame.markers_mm[i]);
+  }
+  ASSERT_EQ(without_pelvis.size() + pelvis.markers_mm.size(), frame.markers_mm.size());
+  for (uint64_t f = 6; f < 40; ++f) {
+    const SkeletonFit& fit = fitter.Fit(without_pelvis, f);
+    ASSERT_EQ(fit.status, FitStatus::kFitted) << "frame " << f;
+    EXPECT_TRUE(fit.body_predicted) << "frame " << f;
+    EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kLWrist)], left_wrist) << "frame " << f;
+    ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLHip));
+    EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLHip) - left_hip), 1.0) << "frame " << f;
+  }
+}
+
 TEST(SkeletonFitter, JointRotationsFollowTheLimbs) {
   const SyntheticActor actor;
   SkeletonFitter fitter(actor.Models(), actor.Config());
