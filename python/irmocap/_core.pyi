@@ -1139,6 +1139,30 @@ class MocapConfig:
     def root_offset_mm(self, arg1: typing.Any) -> None:
         ...
     @property
+    def torso_relation(self) -> bool:
+        """
+        the pelvis' place in the chest's frame is known (from the static)
+        """
+    @torso_relation.setter
+    def torso_relation(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def pelvis_in_chest_mm(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        """
+        pelvis model origin (chest model frame) (mm)
+        """
+    @pelvis_in_chest_mm.setter
+    def pelvis_in_chest_mm(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def pelvis_in_chest_deg(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        """
+        pelvis model turn in the chest model frame, Euler X Y Z (deg)
+        """
+    @pelvis_in_chest_deg.setter
+    def pelvis_in_chest_deg(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def hip_centres(self) -> bool:
         """
         legs start at the hip joint centres (not the markers)

@@ -176,6 +176,21 @@ Mat3d RotationFromEulerXyzDeg(const Vec3d& euler_deg) {
          RotationAbout(0, euler_deg.x * kDegToRad);
 }
 
+Vec3d EulerXyzDegFromRotation(const Mat3d& r) {
+  // glm is column-major: r[c][row]. For R = Rz Ry Rx: R(2,0) = -sin y, R(2,1) = cos y sin x,
+  // R(2,2) = cos y cos x, R(1,0) = sin z cos y, R(0,0) = cos z cos y.
+  const double sin_y = std::clamp(-r[0][2], -1.0, 1.0);
+  const double y = std::asin(sin_y);
+  double x = 0.0, z = 0.0;
+  if (std::abs(sin_y) < 1.0 - 1e-12) {
+    x = std::atan2(r[1][2], r[2][2]);
+    z = std::atan2(r[0][1], r[0][0]);
+  } else {  // gimbal lock: x and z turn about the same axis; all in z
+    z = std::atan2(-r[1][0], r[1][1]);
+  }
+  return Vec3d(x, y, z) / kDegToRad;
+}
+
 HeadPose HeadFromModel(const ModelMatch& head, const MocapConfig& config) {
   HeadPose pose;
   pose.skullbase_mm = head.position_mm + head.world_from_model.rotation * config.head_offset_mm;

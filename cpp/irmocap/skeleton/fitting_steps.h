@@ -21,6 +21,8 @@ namespace irmocap::fitting {
 // --- Step 1: head (§5.6.1) -----------------------------------------------------------------
 // Rotation matrix of Euler angles in degrees, applied X first, then Y, then Z (R = Rz Ry Rx).
 Mat3d RotationFromEulerXyzDeg(const Vec3d& euler_deg);
+// Its inverse: R = Rz * Ry * Rx -> (x, y, z) degrees, y in [-90, 90].
+Vec3d EulerXyzDegFromRotation(const Mat3d& rotation);
 struct HeadPose {
   Vec3d skullbase_mm{0.0};
   Mat3d world_from_head{1.0};  // model rotation x user rotation offset

@@ -5,6 +5,7 @@
 #include <array>
 #include <map>
 
+#include "irmocap/skeleton/fitting_steps.h"
 #include "irmocap/track/model_teaching.h"
 #include "irmocap/util/check.h"
 
@@ -225,6 +226,11 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   } else {
     config.chest_model = set.ModelWithRole(ModelRole::kChest)->name;
     config.pelvis_model = set.ModelWithRole(ModelRole::kPelvis)->name;
+    const Rigid3 chest_from_pelvis =
+        world_from_taught.at(config.chest_model).Inverse() * world_from_taught.at(config.pelvis_model);
+    config.torso_relation = true;
+    config.pelvis_in_chest_mm = chest_from_pelvis.translation;
+    config.pelvis_in_chest_deg = fitting::EulerXyzDegFromRotation(chest_from_pelvis.rotation);
   }
   auto marker_of = [&](Joint joint) -> const std::vector<std::string>& { return set.JointMarkers(joint); };
   config.left_shoulder_marker = marker_of(Joint::kLShoulder)[0];

@@ -97,6 +97,12 @@ struct MocapConfig {
   // hip joints stay at the hip markers (SYSTEM.md §4: the markers are the joints).
   bool hip_centres = false;
   Vec3d left_hip_centre_mm{0.0}, right_hip_centre_mm{0.0};
+  // Two torso models: the pelvis model's origin and turn (Euler X Y Z) in the chest model's frame
+  // as the static showed them. Where the chest is found and the pelvis is not, before the two were
+  // ever seen together (a three-marker pelvis with a marker hidden in the first frame), the fitter
+  // carries the pelvis there and goes on; later it carries it as they were last seen together.
+  bool torso_relation = false;
+  Vec3d pelvis_in_chest_mm{0.0}, pelvis_in_chest_deg{0.0};
   // Identity over time: of the limb candidates, prefer the one whose joints stay nearest to the
   // joints of the previous skeleton (within the history limits); the thesis' rule decides otherwise.
   bool prefer_continuity = true;

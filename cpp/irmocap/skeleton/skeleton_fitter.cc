@@ -347,9 +347,11 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
 const ModelMatch* SkeletonFitter::CarriedPelvis(const ModelMatch& chest) {
   // The upper body goes on without its pelvis (arms hang on the chest's shoulders), the legs start
   // from hips where the trunk last held them; body_predicted says so.
-  if (!config_.TwoTorsoModels() || !torso_.valid) return nullptr;
+  if (!config_.TwoTorsoModels() || !(torso_.valid || config_.torso_relation)) return nullptr;
   const RigidModel& model = recognizer_.models()[static_cast<size_t>(pelvis_index_)];
-  const Rigid3 chest_from_pelvis = torso_.world_from_chest.Inverse() * torso_.world_from_pelvis;
+  const Rigid3 chest_from_pelvis =
+      torso_.valid ? torso_.world_from_chest.Inverse() * torso_.world_from_pelvis
+                   : Rigid3{fitting::RotationFromEulerXyzDeg(config_.pelvis_in_chest_deg), config_.pelvis_in_chest_mm};
   ModelMatch& m = carried_pelvis_;
   m.found = false;
   m.predicted = true;

@@ -53,6 +53,17 @@ TEST(Head, EulerAnglesApplyXThenYThenZ) {
   EXPECT_TRUE(IsRotation(r));
 }
 
+TEST(Head, EulerAnglesFromARotationGiveItBack) {
+  for (const Vec3d& deg : {Vec3d(10, -20, 30), Vec3d(-170, 80, 5), Vec3d(0, 0, 0), Vec3d(35, -89, -120)}) {
+    const Mat3d r = RotationFromEulerXyzDeg(deg);
+    ExpectNear(EulerXyzDegFromRotation(r), deg);
+  }
+  // At y = 90 degrees x and z turn about the same axis: the angles differ, the rotation does not.
+  const Mat3d locked = RotationFromEulerXyzDeg(Vec3d(20, 90, 30));
+  const Mat3d back = RotationFromEulerXyzDeg(EulerXyzDegFromRotation(locked));
+  for (const Vec3d& v : {Vec3d(1, 0, 0), Vec3d(0, 1, 0), Vec3d(0, 0, 1)}) ExpectNear(back * v, locked * v);
+}
+
 // --- Step 2 ---
 RigidModel Vest() {
   return RigidModel{"vest",
