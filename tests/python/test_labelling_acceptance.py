@@ -303,3 +303,20 @@ def test_a_wrist_band_followed_through_a_fast_swing_keeps_its_marker(acceptance,
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.20, ghosts=10)
     assert score["limb_accuracy"] >= 0.90, score
     assert score["per_joint"]["l_wrist"] >= 0.70, score
+
+
+def test_the_static_teaches_where_the_pelvis_hangs_under_the_chest(acceptance):
+    """teach_from_static keeps the pelvis model's place in the chest model's frame (both H-Anim: X
+    left, Y up, Z forward), so that a chest found before its pelvis carries it (a child's first
+    frames with an ASIS hidden): below the chest by a trunk's length, facing the same way within the
+    lean of a hockey stance."""
+    from irmocap import plug_in_gait
+
+    check_labelling, _, _ = acceptance
+    for trial in check_labelling.TRIALS:
+        _, _, static_labels, static = load_trial(acceptance, trial)
+        _, config = plug_in_gait.teach_from_static(static_labels, static)
+        assert config.torso_relation, trial
+        below_mm = -config.pelvis_in_chest_mm[1]
+        assert 100.0 < below_mm < 600.0, (trial, config.pelvis_in_chest_mm)
+        assert max(abs(a) for a in config.pelvis_in_chest_deg) < 60.0, (trial, config.pelvis_in_chest_deg)

@@ -621,6 +621,17 @@ TEST(SkeletonFitter, AChestWithoutItsPelvisCarriesItWhereTheyLastWere) {
     ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLHip));
     EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLHip) - left_hip), 1.0) << "frame " << f;
   }
+  // Before the two were ever seen together: the static's relation (here both parts of one vest,
+  // in its frame: the same pose), or nothing.
+  SkeletonFitter unknown({actor.Models()[0], chest, pelvis}, config);
+  EXPECT_EQ(unknown.Fit(without_pelvis, 0).status, FitStatus::kNoBodyModel);
+  config.torso_relation = true;
+  SkeletonFitter from_static({actor.Models()[0], chest, pelvis}, config);
+  const SkeletonFit& first = from_static.Fit(without_pelvis, 0);
+  ASSERT_EQ(first.status, FitStatus::kFitted);
+  EXPECT_TRUE(first.body_predicted);
+  EXPECT_EQ(first.point_of_joint[static_cast<size_t>(Joint::kLWrist)], left_wrist);
+  EXPECT_LT(glm::length(*first.skeleton.Get(Joint::kLHip) - left_hip), 1.0);
 }
 
 TEST(SkeletonFitter, JointRotationsFollowTheLimbs) {
