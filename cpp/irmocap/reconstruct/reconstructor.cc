@@ -257,10 +257,35 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
       for (const Vec2d& x : points_px[i]) lines_in_j_.push_back(EpipolarLine::Of(f, x));
       lines_in_i_.clear();
       for (const Vec2d& x : points_px[j]) lines_in_i_.push_back(EpipolarLine::Of(f_transposed, x));
+      // Camera j's points side by side (x, y, their line's normal length, uncertainty) for the
+      // first test below, run over all of them without a branch: the pairs that pass it (a few
+      // of 1600) go on to the tests as they were.
+      const size_t m = points_px[j].size();
+      near_x_.resize(m);
+      near_y_.resize(m);
+      near_norm_.resize(m);
+      near_uncertainty_.resize(m);
+      passing_.resize(m);
+      for (size_t b = 0; b < m; ++b) {
+        near_x_[b] = points_px[j][b].x;
+        near_y_[b] = points_px[j][b].y;
+        near_norm_[b] = lines_in_i_[b].norm;
+        near_uncertainty_[b] = UncertaintyOf(j, static_cast<int32_t>(b));
+      }
       for (size_t a = 0; a < points_px[i].size(); ++a) {
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         const EpipolarLine& line_j = lines_in_j_[a];
-        for (size_t b = 0; b < points_px[j].size(); ++b) {
+        const double uncertainty_a = UncertaintyOf(i, static_cast<int32_t>(a));
+        size_t passed = 0;
+        for (size_t b = 0; b < m; ++b) {  // the first test below, the same numbers
+          const double tolerance = options_.epipolar_tolerance_px + 3.0 * (uncertainty_a + near_uncertainty_[b]);
+          const double algebraic = std::abs(near_x_[b] * line_j.line.x + near_y_[b] * line_j.line.y + line_j.line.z);
+          const double shorter_norm = std::min(line_j.norm, near_norm_[b]);
+          passing_[passed] = static_cast<uint32_t>(b);
+          passed += !(algebraic > tolerance * shorter_norm * (1.0 + 1e-9));
+        }
+        for (size_t pass = 0; pass < passed; ++pass) {
+          const size_t b = passing_[pass];
           const double tolerance = options_.epipolar_tolerance_px +
                                    3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
           const double algebraic = std::abs(glm::dot(Vec3d(points_px[j][b], 1.0), line_j.line));
