@@ -7,6 +7,10 @@
 #include <numeric>
 #include <stdexcept>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace irmocap {
 namespace {
 
@@ -265,7 +269,7 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
       near_y_.resize(m);
       near_norm_.resize(m);
       near_uncertainty_.resize(m);
-      passing_.resize(m);
+      passing_.resize(m + 1);  // (the loop below writes one slot past the last passing point)
       for (size_t b = 0; b < m; ++b) {
         near_x_[b] = points_px[j][b].x;
         near_y_[b] = points_px[j][b].y;
@@ -276,12 +280,39 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         const EpipolarLine& line_j = lines_in_j_[a];
         const double uncertainty_a = UncertaintyOf(i, static_cast<int32_t>(a));
-        size_t passed = 0;
-        for (size_t b = 0; b < m; ++b) {  // the first test below, the same numbers
-          const double tolerance = options_.epipolar_tolerance_px + 3.0 * (uncertainty_a + near_uncertainty_[b]);
-          const double algebraic = std::abs(near_x_[b] * line_j.line.x + near_y_[b] * line_j.line.y + line_j.line.z);
-          const double shorter_norm = std::min(line_j.norm, near_norm_[b]);
-          passing_[passed] = static_cast<uint32_t>(b);
+        // The first test below, the same numbers (the same operations in the same order), two
+        // points at a time where SSE2 is there: the passing points' indices into passing_.
+        const double epipolar_tolerance = options_.epipolar_tolerance_px;
+        const double lx = line_j.line.x, ly = line_j.line.y, lz = line_j.line.z, norm_a = line_j.norm;
+        const double* xs = near_x_.data();
+        const double* ys = near_y_.data();
+        const double* norms = near_norm_.data();
+        const double* uncertainties = near_uncertainty_.data();
+        uint32_t* passing = passing_.data();
+        size_t passed = 0, q = 0;
+#if defined(__SSE2__)
+        const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
+        const __m128d v_norm_a = _mm_set1_pd(norm_a), v_ua = _mm_set1_pd(uncertainty_a);
+        const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_three = _mm_set1_pd(3.0);
+        const __m128d v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
+        for (; q + 2 <= m; q += 2) {
+          const __m128d tolerance =
+              _mm_add_pd(v_epipolar, _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q))));
+          const __m128d sum = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
+          const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
+          const __m128d shorter_norm = _mm_min_pd(_mm_loadu_pd(norms + q), v_norm_a);  // norms[q] < norm_a ? norms[q] : norm_a
+          const int beyond = _mm_movemask_pd(_mm_cmpgt_pd(algebraic, _mm_mul_pd(_mm_mul_pd(tolerance, shorter_norm), v_margin)));
+          passing[passed] = static_cast<uint32_t>(q);
+          passed += (beyond & 1) == 0;
+          passing[passed] = static_cast<uint32_t>(q + 1);
+          passed += (beyond & 2) == 0;
+        }
+#endif
+        for (; q < m; ++q) {
+          const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[q]);
+          const double algebraic = std::abs(xs[q] * lx + ys[q] * ly + lz);
+          const double shorter_norm = std::min(norm_a, norms[q]);
+          passing[passed] = static_cast<uint32_t>(q);
           passed += !(algebraic > tolerance * shorter_norm * (1.0 + 1e-9));
         }
         for (size_t pass = 0; pass < passed; ++pass) {
@@ -325,10 +356,10 @@ bool Reconstructor::ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t 
   bool extended = false;
   for (size_t k = 0; k < n; ++k) {
     if (k == i || k == j || points_px[k].empty()) continue;
-    if (rig_[k].DepthOf(candidate.point) <= 0.0) continue;
+    const Vec3d q = rig_[k].cam_from_world * candidate.point;
+    if (q.z <= 0.0) continue;  // (behind camera k: its DepthOf)
     double best = options_.reprojection_tolerance_px;
     int32_t best_index = -1;
-    const Vec3d q = rig_[k].cam_from_world * candidate.point;
     const Vec2d projected = rig_[k].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
     grids_[k].ForEachNear(projected, options_.reprojection_tolerance_px, [&](uint32_t p) {
       const double e = glm::length(points_px[k][p] - projected);

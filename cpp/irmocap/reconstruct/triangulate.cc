@@ -39,11 +39,21 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
   }
   Vec3d x;
   if (!Solve3(a, b, &x)) return result;
+  // Each view's weight, once (not once per iteration); a rig has at most 64 cameras.
+  constexpr size_t kMaxWeights = 64;
+  double weights[kMaxWeights];
+  const auto weight_of = [](const Observation& o) {
+    return kCentroidSigmaPx * kCentroidSigmaPx / (kCentroidSigmaPx * kCentroidSigmaPx + o.uncertainty_px * o.uncertainty_px);
+  };
+  const bool weights_kept = observations.size() <= kMaxWeights;
+  if (weights_kept)
+    for (size_t v = 0; v < observations.size(); ++v) weights[v] = weight_of(observations[v]);
   // Gauss-Newton on pixel residuals.
   for (int iteration = 0; iteration < refine_iterations; ++iteration) {
     Mat3d jtj(0.0);
     Vec3d jtr(0.0);
-    for (const Observation& o : observations) {
+    for (size_t v = 0; v < observations.size(); ++v) {
+      const Observation& o = observations[v];
       const CameraModel& m = o.camera->model;
       const Mat3d& r = o.camera->cam_from_world.rotation;
       const Vec3d q = o.camera->cam_from_world * x;
@@ -55,8 +65,7 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
       const Vec3d dv_dq(0.0, m.fy * iz, -m.fy * q.y * iz * iz);
       const Vec3d ju = glm::transpose(r) * du_dq;  // row of J as a vector
       const Vec3d jv = glm::transpose(r) * dv_dq;
-      const double weight = kCentroidSigmaPx * kCentroidSigmaPx /
-                            (kCentroidSigmaPx * kCentroidSigmaPx + o.uncertainty_px * o.uncertainty_px);
+      const double weight = weights_kept ? weights[v] : weight_of(o);
       jtj += weight * (glm::outerProduct(ju, ju) + glm::outerProduct(jv, jv));
       jtr += weight * (ju * residual.x + jv * residual.y);
     }
@@ -67,8 +76,11 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
   }
   double sum_sq = 0.0;
   for (const Observation& o : observations) {
-    if (o.camera->DepthOf(x) <= 0.0) return result;
-    const double e = ReprojectionError(*o.camera, x, o.undistorted_px);
+    // (DepthOf and ReprojectionError, from one transform of the point.)
+    const Vec3d q = o.camera->cam_from_world * x;
+    if (q.z <= 0.0) return result;
+    const Vec2d p = o.camera->model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
+    const double e = glm::length(p - o.undistorted_px);
     sum_sq += e * e;
   }
   result.point = x;
