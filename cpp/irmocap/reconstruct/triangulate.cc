@@ -50,7 +50,9 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
     for (size_t v = 0; v < observations.size(); ++v) weights[v] = weight_of(observations[v]);
   // Gauss-Newton on pixel residuals.
   for (int iteration = 0; iteration < refine_iterations; ++iteration) {
-    Mat3d jtj(0.0);
+    // J^T J is symmetric: its upper triangle, element by element (each the same product and sum
+    // as the whole matrix's), mirrored below.
+    double jtj_00 = 0.0, jtj_01 = 0.0, jtj_02 = 0.0, jtj_11 = 0.0, jtj_12 = 0.0, jtj_22 = 0.0;
     Vec3d jtr(0.0);
     for (size_t v = 0; v < observations.size(); ++v) {
       const Observation& o = observations[v];
@@ -60,15 +62,25 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
       if (q.z <= 0.0) return result;
       const double iz = 1.0 / q.z;
       const Vec2d residual(m.fx * q.x * iz + m.cx - o.undistorted_px.x, m.fy * q.y * iz + m.cy - o.undistorted_px.y);
-      // d(residual)/dq, then chain with dq/dx = R.
-      const Vec3d du_dq(m.fx * iz, 0.0, -m.fx * q.x * iz * iz);
-      const Vec3d dv_dq(0.0, m.fy * iz, -m.fy * q.y * iz * iz);
-      const Vec3d ju = glm::transpose(r) * du_dq;  // row of J as a vector
-      const Vec3d jv = glm::transpose(r) * dv_dq;
+      // d(residual)/dq = (du_x, 0, du_z) and (0, dv_y, dv_z), then chained with dq/dx = R: the
+      // rows of J as vectors, R^T times them (the products with the zeros left out).
+      const double du_x = m.fx * iz, du_z = -m.fx * q.x * iz * iz;
+      const double dv_y = m.fy * iz, dv_z = -m.fy * q.y * iz * iz;
+      const Vec3d ju(r[0][0] * du_x + r[0][2] * du_z, r[1][0] * du_x + r[1][2] * du_z, r[2][0] * du_x + r[2][2] * du_z);
+      const Vec3d jv(r[0][1] * dv_y + r[0][2] * dv_z, r[1][1] * dv_y + r[1][2] * dv_z, r[2][1] * dv_y + r[2][2] * dv_z);
       const double weight = weights_kept ? weights[v] : weight_of(o);
-      jtj += weight * (glm::outerProduct(ju, ju) + glm::outerProduct(jv, jv));
+      jtj_00 += weight * (ju.x * ju.x + jv.x * jv.x);
+      jtj_01 += weight * (ju.y * ju.x + jv.y * jv.x);
+      jtj_02 += weight * (ju.z * ju.x + jv.z * jv.x);
+      jtj_11 += weight * (ju.y * ju.y + jv.y * jv.y);
+      jtj_12 += weight * (ju.z * ju.y + jv.z * jv.y);
+      jtj_22 += weight * (ju.z * ju.z + jv.z * jv.z);
       jtr += weight * (ju * residual.x + jv * residual.y);
     }
+    Mat3d jtj;
+    jtj[0] = Vec3d(jtj_00, jtj_01, jtj_02);
+    jtj[1] = Vec3d(jtj_01, jtj_11, jtj_12);
+    jtj[2] = Vec3d(jtj_02, jtj_12, jtj_22);
     Vec3d step;
     if (!Solve3(jtj, jtr, &step)) break;
     x -= step;
