@@ -486,16 +486,19 @@ void Reconstructor::ResolveBestFirst() {
   // confirmed candidate is ruled out; one beats its rivals with >= 3 views against fewer, or
   // when every rival's error exceeds its own by more than ghost_margin_px. Until nothing changes.
   const size_t n = rig_.size();
-  order_.clear();
+  // (Sorted as keys side by side, not through the candidates: the same strict order, so the same
+  // result.)
+  sort_keys_.clear();
   for (uint32_t x = 0; x < candidates_.size(); ++x) {
-    if (candidates_[x].state != 3) order_.push_back(x);
+    if (candidates_[x].state != 3) sort_keys_.push_back({candidates_[x].num_views, x, candidates_[x].error_px});
   }
-  std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
-    const Candidate &ca = candidates_[a], &cb = candidates_[b];
-    if (ca.num_views != cb.num_views) return ca.num_views > cb.num_views;
-    if (ca.error_px != cb.error_px) return ca.error_px < cb.error_px;
-    return a < b;  // deterministic
+  std::sort(sort_keys_.begin(), sort_keys_.end(), [](const SortKey& a, const SortKey& b) {
+    if (a.num_views != b.num_views) return a.num_views > b.num_views;
+    if (a.error_px != b.error_px) return a.error_px < b.error_px;
+    return a.index < b.index;  // deterministic
   });
+  order_.clear();
+  for (const SortKey& key : sort_keys_) order_.push_back(key.index);
   bool changed = true;
   while (changed) {
     changed = false;

@@ -171,6 +171,12 @@ class Reconstructor {
   std::vector<int32_t> keys_;
   std::vector<Observation> observations_;
   std::vector<uint32_t> order_;
+  struct SortKey {
+    int num_views;
+    uint32_t index;
+    double error_px;
+  };
+  std::vector<SortKey> sort_keys_;  // ResolveBestFirst's scratch
   std::vector<std::vector<uint32_t>> users_;  // per camera point offset: candidates using it
   std::vector<uint32_t> point_offset_;        // first users_ slot of each camera
   std::vector<int32_t> group_of_;
