@@ -20,3 +20,6 @@ target_link_libraries(irmocap_bench_stream_latency PRIVATE ${OSCPACK_LIBRARY})
 irmocap_add_bench(record DEPS irmocap::irmocap opencv_core opencv_imgproc opencv_imgcodecs)
 # How well a wave round a ring of narrow overlaps determines the rig (issue 19; BENCHMARKS.md).
 irmocap_add_bench(wand_ring DEPS irmocap::calibrate)
+# The reconstruction alone on the pipeline bench's frames (detections captured once), and its outputs
+# byte for byte (--dump) to show that a speed change leaves them as they were.
+irmocap_add_bench(reconstruct DEPS irmocap::irmocap)
