@@ -1,6 +1,7 @@
 #include "irmocap/reconstruct/reconstructor.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <functional>
 #include <iostream>
@@ -269,7 +270,6 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
       near_y_.resize(m);
       near_norm_.resize(m);
       near_uncertainty_.resize(m);
-      passing_.resize(m + 1);  // (the loop below writes one slot past the last passing point)
       for (size_t b = 0; b < m; ++b) {
         near_x_[b] = points_px[j][b].x;
         near_y_[b] = points_px[j][b].y;
@@ -280,67 +280,69 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         const EpipolarLine& line_j = lines_in_j_[a];
         const double uncertainty_a = UncertaintyOf(i, static_cast<int32_t>(a));
-        // The first test below, the same numbers (the same operations in the same order), two
-        // points at a time where SSE2 is there: the passing points' indices into passing_.
+        // The first test below, the same numbers (the same operations in the same order), for 64
+        // points of camera j at a time into a bit mask (two at a time where SSE2 is there; no store
+        // in the loop); then the tests as they were for the points that pass, in index order.
         const double epipolar_tolerance = options_.epipolar_tolerance_px;
         const double lx = line_j.line.x, ly = line_j.line.y, lz = line_j.line.z, norm_a = line_j.norm;
         const double* xs = near_x_.data();
         const double* ys = near_y_.data();
         const double* norms = near_norm_.data();
         const double* uncertainties = near_uncertainty_.data();
-        uint32_t* passing = passing_.data();
-        size_t passed = 0, q = 0;
+        for (size_t chunk = 0; chunk < m; chunk += 64) {
+          const size_t end = std::min(m, chunk + 64);
+          uint64_t beyond = 0;  // bit q - chunk: point q is clearly beyond the tolerance
+          size_t q = chunk;
 #if defined(__SSE2__)
-        const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
-        const __m128d v_norm_a = _mm_set1_pd(norm_a), v_ua = _mm_set1_pd(uncertainty_a);
-        const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_three = _mm_set1_pd(3.0);
-        const __m128d v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
-        for (; q + 2 <= m; q += 2) {
-          const __m128d tolerance =
-              _mm_add_pd(v_epipolar, _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q))));
-          const __m128d sum = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
-          const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
-          const __m128d shorter_norm = _mm_min_pd(_mm_loadu_pd(norms + q), v_norm_a);  // norms[q] < norm_a ? norms[q] : norm_a
-          const int beyond = _mm_movemask_pd(_mm_cmpgt_pd(algebraic, _mm_mul_pd(_mm_mul_pd(tolerance, shorter_norm), v_margin)));
-          passing[passed] = static_cast<uint32_t>(q);
-          passed += (beyond & 1) == 0;
-          passing[passed] = static_cast<uint32_t>(q + 1);
-          passed += (beyond & 2) == 0;
-        }
-#endif
-        for (; q < m; ++q) {
-          const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[q]);
-          const double algebraic = std::abs(xs[q] * lx + ys[q] * ly + lz);
-          const double shorter_norm = std::min(norm_a, norms[q]);
-          passing[passed] = static_cast<uint32_t>(q);
-          passed += !(algebraic > tolerance * shorter_norm * (1.0 + 1e-9));
-        }
-        for (size_t pass = 0; pass < passed; ++pass) {
-          const size_t b = passing_[pass];
-          const double tolerance = options_.epipolar_tolerance_px +
-                                   3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
-          const double algebraic = std::abs(glm::dot(Vec3d(points_px[j][b], 1.0), line_j.line));
-          const double shorter_norm = std::min(line_j.norm, lines_in_i_[b].norm);
-          // (Clearly beyond: no division; the margin is far above the product's rounding.)
-          if (algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) continue;
-          if (algebraic / shorter_norm > tolerance) continue;
-          bool known = false;  // already part of a candidate found from an earlier camera pair
-          for (uint32_t u : users_of_a) known |= Key(candidates_[u], j) == static_cast<int32_t>(b);
-          if (known) continue;
-          Candidate candidate{};
-          candidate.key_offset = static_cast<uint32_t>(keys_.size());
-          keys_.resize(keys_.size() + n, -1);
-          keys_[candidate.key_offset + i] = static_cast<int32_t>(a);
-          keys_[candidate.key_offset + j] = static_cast<int32_t>(b);
-          if (!TriangulateCandidate(candidate, points_px) || !ExtendIntoOtherViews(candidate, i, j, points_px)) {
-            keys_.resize(candidate.key_offset);
-            continue;
+          const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
+          const __m128d v_norm_a = _mm_set1_pd(norm_a), v_ua = _mm_set1_pd(uncertainty_a);
+          const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_three = _mm_set1_pd(3.0);
+          const __m128d v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
+          for (; q + 2 <= end; q += 2) {
+            const __m128d tolerance =
+                _mm_add_pd(v_epipolar, _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q))));
+            const __m128d sum =
+                _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
+            const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
+            const __m128d shorter_norm = _mm_min_pd(_mm_loadu_pd(norms + q), v_norm_a);  // norms[q] < norm_a ? norms[q] : norm_a
+            const __m128d limit = _mm_mul_pd(_mm_mul_pd(tolerance, shorter_norm), v_margin);
+            beyond |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, limit))) << (q - chunk);
           }
-          const auto index = static_cast<uint32_t>(candidates_.size());
-          candidates_.push_back(candidate);
-          for (size_t cam = 0; cam < n; ++cam) {
-            const int32_t p = Key(candidate, cam);
-            if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
+#endif
+          for (; q < end; ++q) {
+            const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[q]);
+            const double algebraic = std::abs(xs[q] * lx + ys[q] * ly + lz);
+            const double shorter_norm = std::min(norm_a, norms[q]);
+            beyond |= static_cast<uint64_t>(algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) << (q - chunk);
+          }
+          const uint64_t in_chunk = end - chunk == 64 ? ~uint64_t{0} : (uint64_t{1} << (end - chunk)) - 1;
+          for (uint64_t passing = ~beyond & in_chunk; passing != 0; passing &= passing - 1) {
+            const size_t b = chunk + static_cast<size_t>(std::countr_zero(passing));
+            const double tolerance = options_.epipolar_tolerance_px +
+                                     3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
+            const double algebraic = std::abs(glm::dot(Vec3d(points_px[j][b], 1.0), line_j.line));
+            const double shorter_norm = std::min(line_j.norm, lines_in_i_[b].norm);
+            // (Clearly beyond: no division; the margin is far above the product's rounding.)
+            if (algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) continue;
+            if (algebraic / shorter_norm > tolerance) continue;
+            bool known = false;  // already part of a candidate found from an earlier camera pair
+            for (uint32_t u : users_of_a) known |= Key(candidates_[u], j) == static_cast<int32_t>(b);
+            if (known) continue;
+            Candidate candidate{};
+            candidate.key_offset = static_cast<uint32_t>(keys_.size());
+            keys_.resize(keys_.size() + n, -1);
+            keys_[candidate.key_offset + i] = static_cast<int32_t>(a);
+            keys_[candidate.key_offset + j] = static_cast<int32_t>(b);
+            if (!TriangulateCandidate(candidate, points_px) || !ExtendIntoOtherViews(candidate, i, j, points_px)) {
+              keys_.resize(candidate.key_offset);
+              continue;
+            }
+            const auto index = static_cast<uint32_t>(candidates_.size());
+            candidates_.push_back(candidate);
+            for (size_t cam = 0; cam < n; ++cam) {
+              const int32_t p = Key(candidate, cam);
+              if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
+            }
           }
         }
       }

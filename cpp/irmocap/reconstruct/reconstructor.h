@@ -188,7 +188,6 @@ class Reconstructor {
   // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.
   std::vector<EpipolarLine> lines_in_i_, lines_in_j_;
   std::vector<double> near_x_, near_y_, near_norm_, near_uncertainty_;  // camera j's points, side by side
-  std::vector<uint32_t> passing_;  // camera j's points that pass the first test with one point of i
 };
 
 }  // namespace irmocap
