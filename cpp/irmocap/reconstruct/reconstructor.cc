@@ -1,11 +1,16 @@
 #include "irmocap/reconstruct/reconstructor.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <functional>
 #include <iostream>
 #include <numeric>
 #include <stdexcept>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace irmocap {
 namespace {
@@ -257,34 +262,87 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
       for (const Vec2d& x : points_px[i]) lines_in_j_.push_back(EpipolarLine::Of(f, x));
       lines_in_i_.clear();
       for (const Vec2d& x : points_px[j]) lines_in_i_.push_back(EpipolarLine::Of(f_transposed, x));
+      // Camera j's points side by side (x, y, their line's normal length, uncertainty) for the
+      // first test below, run over all of them without a branch: the pairs that pass it (a few
+      // of 1600) go on to the tests as they were.
+      const size_t m = points_px[j].size();
+      near_x_.resize(m);
+      near_y_.resize(m);
+      near_norm_.resize(m);
+      near_uncertainty_.resize(m);
+      for (size_t b = 0; b < m; ++b) {
+        near_x_[b] = points_px[j][b].x;
+        near_y_[b] = points_px[j][b].y;
+        near_norm_[b] = lines_in_i_[b].norm;
+        near_uncertainty_[b] = UncertaintyOf(j, static_cast<int32_t>(b));
+      }
       for (size_t a = 0; a < points_px[i].size(); ++a) {
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         const EpipolarLine& line_j = lines_in_j_[a];
-        for (size_t b = 0; b < points_px[j].size(); ++b) {
-          const double tolerance = options_.epipolar_tolerance_px +
-                                   3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
-          const double algebraic = std::abs(glm::dot(Vec3d(points_px[j][b], 1.0), line_j.line));
-          const double shorter_norm = std::min(line_j.norm, lines_in_i_[b].norm);
-          // (Clearly beyond: no division; the margin is far above the product's rounding.)
-          if (algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) continue;
-          if (algebraic / shorter_norm > tolerance) continue;
-          bool known = false;  // already part of a candidate found from an earlier camera pair
-          for (uint32_t u : users_of_a) known |= Key(candidates_[u], j) == static_cast<int32_t>(b);
-          if (known) continue;
-          Candidate candidate{};
-          candidate.key_offset = static_cast<uint32_t>(keys_.size());
-          keys_.resize(keys_.size() + n, -1);
-          keys_[candidate.key_offset + i] = static_cast<int32_t>(a);
-          keys_[candidate.key_offset + j] = static_cast<int32_t>(b);
-          if (!TriangulateCandidate(candidate, points_px) || !ExtendIntoOtherViews(candidate, i, j, points_px)) {
-            keys_.resize(candidate.key_offset);
-            continue;
+        const double uncertainty_a = UncertaintyOf(i, static_cast<int32_t>(a));
+        // The first test below, the same numbers (the same operations in the same order), for 64
+        // points of camera j at a time into a bit mask (two at a time where SSE2 is there; no store
+        // in the loop); then the tests as they were for the points that pass, in index order.
+        const double epipolar_tolerance = options_.epipolar_tolerance_px;
+        const double lx = line_j.line.x, ly = line_j.line.y, lz = line_j.line.z, norm_a = line_j.norm;
+        const double* xs = near_x_.data();
+        const double* ys = near_y_.data();
+        const double* norms = near_norm_.data();
+        const double* uncertainties = near_uncertainty_.data();
+        for (size_t chunk = 0; chunk < m; chunk += 64) {
+          const size_t end = std::min(m, chunk + 64);
+          uint64_t beyond = 0;  // bit q - chunk: point q is clearly beyond the tolerance
+          size_t q = chunk;
+#if defined(__SSE2__)
+          const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
+          const __m128d v_norm_a = _mm_set1_pd(norm_a), v_ua = _mm_set1_pd(uncertainty_a);
+          const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_three = _mm_set1_pd(3.0);
+          const __m128d v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
+          for (; q + 2 <= end; q += 2) {
+            const __m128d tolerance =
+                _mm_add_pd(v_epipolar, _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q))));
+            const __m128d sum =
+                _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
+            const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
+            const __m128d shorter_norm = _mm_min_pd(_mm_loadu_pd(norms + q), v_norm_a);  // norms[q] < norm_a ? norms[q] : norm_a
+            const __m128d limit = _mm_mul_pd(_mm_mul_pd(tolerance, shorter_norm), v_margin);
+            beyond |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, limit))) << (q - chunk);
           }
-          const auto index = static_cast<uint32_t>(candidates_.size());
-          candidates_.push_back(candidate);
-          for (size_t cam = 0; cam < n; ++cam) {
-            const int32_t p = Key(candidate, cam);
-            if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
+#endif
+          for (; q < end; ++q) {
+            const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[q]);
+            const double algebraic = std::abs(xs[q] * lx + ys[q] * ly + lz);
+            const double shorter_norm = std::min(norm_a, norms[q]);
+            beyond |= static_cast<uint64_t>(algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) << (q - chunk);
+          }
+          const uint64_t in_chunk = end - chunk == 64 ? ~uint64_t{0} : (uint64_t{1} << (end - chunk)) - 1;
+          for (uint64_t passing = ~beyond & in_chunk; passing != 0; passing &= passing - 1) {
+            const size_t b = chunk + static_cast<size_t>(std::countr_zero(passing));
+            const double tolerance = options_.epipolar_tolerance_px +
+                                     3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
+            const double algebraic = std::abs(glm::dot(Vec3d(points_px[j][b], 1.0), line_j.line));
+            const double shorter_norm = std::min(line_j.norm, lines_in_i_[b].norm);
+            // (Clearly beyond: no division; the margin is far above the product's rounding.)
+            if (algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) continue;
+            if (algebraic / shorter_norm > tolerance) continue;
+            bool known = false;  // already part of a candidate found from an earlier camera pair
+            for (uint32_t u : users_of_a) known |= Key(candidates_[u], j) == static_cast<int32_t>(b);
+            if (known) continue;
+            Candidate candidate{};
+            candidate.key_offset = static_cast<uint32_t>(keys_.size());
+            keys_.resize(keys_.size() + n, -1);
+            keys_[candidate.key_offset + i] = static_cast<int32_t>(a);
+            keys_[candidate.key_offset + j] = static_cast<int32_t>(b);
+            if (!TriangulateCandidate(candidate, points_px) || !ExtendIntoOtherViews(candidate, i, j, points_px)) {
+              keys_.resize(candidate.key_offset);
+              continue;
+            }
+            const auto index = static_cast<uint32_t>(candidates_.size());
+            candidates_.push_back(candidate);
+            for (size_t cam = 0; cam < n; ++cam) {
+              const int32_t p = Key(candidate, cam);
+              if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
+            }
           }
         }
       }
@@ -300,10 +358,10 @@ bool Reconstructor::ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t 
   bool extended = false;
   for (size_t k = 0; k < n; ++k) {
     if (k == i || k == j || points_px[k].empty()) continue;
-    if (rig_[k].DepthOf(candidate.point) <= 0.0) continue;
+    const Vec3d q = rig_[k].cam_from_world * candidate.point;
+    if (q.z <= 0.0) continue;  // (behind camera k: its DepthOf)
     double best = options_.reprojection_tolerance_px;
     int32_t best_index = -1;
-    const Vec3d q = rig_[k].cam_from_world * candidate.point;
     const Vec2d projected = rig_[k].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
     grids_[k].ForEachNear(projected, options_.reprojection_tolerance_px, [&](uint32_t p) {
       const double e = glm::length(points_px[k][p] - projected);
@@ -430,16 +488,19 @@ void Reconstructor::ResolveBestFirst() {
   // confirmed candidate is ruled out; one beats its rivals with >= 3 views against fewer, or
   // when every rival's error exceeds its own by more than ghost_margin_px. Until nothing changes.
   const size_t n = rig_.size();
-  order_.clear();
+  // (Sorted as keys side by side, not through the candidates: the same strict order, so the same
+  // result.)
+  sort_keys_.clear();
   for (uint32_t x = 0; x < candidates_.size(); ++x) {
-    if (candidates_[x].state != 3) order_.push_back(x);
+    if (candidates_[x].state != 3) sort_keys_.push_back({candidates_[x].num_views, x, candidates_[x].error_px});
   }
-  std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
-    const Candidate &ca = candidates_[a], &cb = candidates_[b];
-    if (ca.num_views != cb.num_views) return ca.num_views > cb.num_views;
-    if (ca.error_px != cb.error_px) return ca.error_px < cb.error_px;
-    return a < b;  // deterministic
+  std::sort(sort_keys_.begin(), sort_keys_.end(), [](const SortKey& a, const SortKey& b) {
+    if (a.num_views != b.num_views) return a.num_views > b.num_views;
+    if (a.error_px != b.error_px) return a.error_px < b.error_px;
+    return a.index < b.index;  // deterministic
   });
+  order_.clear();
+  for (const SortKey& key : sort_keys_) order_.push_back(key.index);
   bool changed = true;
   while (changed) {
     changed = false;
