@@ -31,20 +31,26 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python")
 from dds_helpers import LOOPBACK_CONFIG  # noqa: E402
 
 # Reads rt/irmocap/markers (the solver's results, item 3) with the Python cyclonedds package and prints,
-# per message, its stamp and when it arrived (time.monotonic_ns); polls every 0.5 ms.
+# per message, its stamp and when it arrived (time.monotonic_ns). Mode "poll": takes every 0.5 ms
+# (time.sleep; the earlier sections' subscriber); "wait": blocks on a WaitSet with a ReadCondition
+# and takes as soon as a message is in (no polling interval).
 SUBSCRIBER = ("import json, sys, time; sys.path.insert(0, sys.argv[2]); import ros2_subscriber as r; "
               "from cyclonedds.domain import DomainParticipant; from cyclonedds.sub import DataReader; "
-              "from cyclonedds.topic import Topic; from cyclonedds.core import Qos, Policy; "
-              "from cyclonedds.util import duration; p = DomainParticipant(int(sys.argv[1])); "
+              "from cyclonedds.topic import Topic; from cyclonedds.core import Qos, Policy, WaitSet, ReadCondition, "
+              "SampleState, ViewState, InstanceState; "
+              "from cyclonedds.util import duration; p = DomainParticipant(int(sys.argv[1])); mode = sys.argv[3]; "
               "q = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)), "
               "Policy.History.KeepLast(1000)); "
-              "rd = DataReader(p, Topic(p, 'rt/irmocap/markers', r.PoseArray_), qos=q); print('ready', flush=True); "
+              "rd = DataReader(p, Topic(p, 'rt/irmocap/markers', r.PoseArray_), qos=q); "
+              "ws = WaitSet(p); rc = ReadCondition(rd, SampleState.Any | ViewState.Any | InstanceState.Any); "
+              "ws.attach(rc); print('ready', flush=True); "
               "out = []; last = time.monotonic()\n"
               "while time.monotonic() - last < (3.0 if out else 120.0):\n"
+              "    if mode == 'wait': ws.wait(duration(milliseconds=100))\n"
               "    for m in rd.take(N=100):\n"
               "        out.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, time.monotonic_ns())); "
               "last = time.monotonic()\n"
-              "    time.sleep(0.0005)\n"
+              "    if mode == 'poll': time.sleep(0.0005)\n"
               "print(json.dumps(out), flush=True)")
 
 NODE = ("import json, sys, irmocap; a = json.loads(sys.argv[1]); "
@@ -70,39 +76,56 @@ def percentiles(values: list[float]) -> str:
     return f"{np.percentile(values, 50):.2f} / {np.percentile(values, 99):.2f}"
 
 
-def run_in_process(take: Path) -> dict:
-    latencies, frames = [], 0
+def run_in_process(take: Path, preload_mb: int) -> dict:
+    latencies, pipeline, frames = [], [], 0
+    load0 = os.getloadavg()[0]
     cpu0 = time.process_time()
-    with irmocap.Session(source=f"replay:{take}", paced=True, predict=False) as s:
+    t0 = time.monotonic()
+    spec = f"replay:{take}" + (f"?preload_mb={preload_mb}" if preload_mb else "")
+    with irmocap.Session(source=spec, paced=True, predict=False) as s:
+        open_s = time.monotonic() - t0  # with preload_mb: decoding the whole take
+        cpu_open = time.process_time() - cpu0
         for fc in s:
             frames += 1
             if fc.capture_to_result_ms is not None:
                 latencies.append(fc.capture_to_result_ms)
+                pipeline.append(fc.latency_ms)
         stats = s.stats
-    return {"frames": frames, "latency": latencies, "dropped": stats["source_dropped"],
-            "cpu_s": time.process_time() - cpu0}
+    return {"frames": frames, "latency": latencies, "pipeline": pipeline, "dropped": stats["source_dropped"],
+            "cpu_s": time.process_time() - cpu0 - cpu_open, "open_s": open_s,
+            "load": (load0, os.getloadavg()[0])}
 
 
-def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: int) -> dict:
+def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: int, preload_mb: int,
+              lead_s: float) -> dict:
     env = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_CONFIG)
     os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
     spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
     latencies, handed, pipeline, frames = [], [], [], 0
-    subscriber = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, str(domain),
-                                   str(Path(__file__).resolve().parents[1] / "tests" / "python")],
-                                  env=env, stdout=subprocess.PIPE, text=True)
-    assert subscriber.stdout.readline().strip() == "ready"
+    load0 = os.getloadavg()[0]
+    subscribers = {}
+    for mode in ("poll", "wait"):  # the earlier sections' polling reader, and one that waits on the sample
+        subscribers[mode] = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, str(domain),
+                                              str(Path(__file__).resolve().parents[1] / "tests" / "python"), mode],
+                                             env=env, stdout=subprocess.PIPE, text=True)
+    for subscriber in subscribers.values():
+        assert subscriber.stdout.readline().strip() == "ready"
     cpu0 = time.process_time()
     with irmocap.Session(source=spec, rig=str(rig_file), predict=False) as s:
         s.add_module(irmocap.dds_results(domain, wait_for_subscriber_s=30.0))
-        clock_start_ns = time.monotonic_ns() + 15_000_000_000  # every node is up by then
+        # Every node is up (and has its take in memory) by then.
+        clock_start_ns = time.monotonic_ns() + int(lead_s * 1e9)
         nodes = []
         for name in names:
-            args = {"source": f"replay:{root / name}", "rig": str(rig_file), "domain": domain, "cameras": [name],
+            source = f"replay:{root / name}" + (f"?preload_mb={preload_mb}" if preload_mb else "")
+            args = {"source": source, "rig": str(rig_file), "domain": domain, "cameras": [name],
                     "clock_start_ns": clock_start_ns}
             nodes.append(subprocess.Popen([sys.executable, "-c", NODE, json.dumps(args)], env=env,
                                           stdout=subprocess.PIPE, text=True))
         for fc in s:
+            if frames == 0:
+                cpu0 = time.process_time()  # the solver's CPU from its first set on
+                load0 = os.getloadavg()[0]
             frames += 1
             if fc.capture_to_result_ms is not None:
                 latencies.append(fc.capture_to_result_ms)
@@ -110,11 +133,15 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
                 # source's queue), then the pipeline.
                 handed.append(fc.capture_to_result_ms - fc.latency_ms)
                 pipeline.append(fc.latency_ms)
+        cpu_s = time.process_time() - cpu0
         stats = s.stats
-    arrivals = json.loads(subscriber.communicate(timeout=60)[0].strip().splitlines()[-1])
-    # A set's markers message is stamped with its mid-exposure time in the take (frame k: k periods);
-    # it was due at clock_start + that.
-    to_subscriber = [(arrived - (clock_start_ns + stamp)) * 1e-6 for stamp, arrived in arrivals]
+    load1 = os.getloadavg()[0]
+    to_subscriber = {}
+    for mode, subscriber in subscribers.items():
+        arrivals = json.loads(subscriber.communicate(timeout=60)[0].strip().splitlines()[-1])
+        # A set's markers message is stamped with its mid-exposure time in the take (frame k: k periods);
+        # it was due at clock_start + that.
+        to_subscriber[mode] = [(arrived - (clock_start_ns + stamp)) * 1e-6 for stamp, arrived in arrivals]
     node_stats, node_cpu = [], []
     for node in nodes:
         _, status, usage = os.wait4(node.pid, 0)
@@ -123,7 +150,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     return {"frames": frames, "latency": latencies, "handed": handed, "pipeline": pipeline,
             "to_subscriber": to_subscriber, "dropped": stats["source_dropped"],
             "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
-            "cpu_s": time.process_time() - cpu0, "node_cpu_s": node_cpu, "node_stats": node_stats}
+            "cpu_s": cpu_s, "node_cpu_s": node_cpu, "node_stats": node_stats, "load": (load0, load1)}
 
 
 def main() -> None:
@@ -134,6 +161,10 @@ def main() -> None:
     parser.add_argument("--fps", type=float, default=120.0)
     parser.add_argument("--markers", type=int, default=100)
     parser.add_argument("--seconds", type=float, default=2.0)
+    parser.add_argument("--preload-mb", type=int, default=0,
+                        help="Each replay (every node's, and the one process's) holds its whole take in memory, at "
+                             "most this many MB (replay:FOLDER?preload_mb=N): per frame a node only detects and "
+                             "publishes, as a camera host does. 0: decode the PNGs as the frames go out.")
     args = parser.parse_args()
     frames = int(round(args.seconds * args.fps))
     rig = irmocap.ring_rig(args.cameras, focal_px=620.0 * args.width / 640, width=args.width, height=args.height)
@@ -147,32 +178,46 @@ def main() -> None:
             irmocap.render_session(root / name, irmocap.Rig([rig[k]]), positions, args.fps)
         render_s = time.monotonic() - t0
         rig_file = root / "all" / "rig.toml"
-        local = run_in_process(root / "all")
-        distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120)
+        local = run_in_process(root / "all", args.preload_mb)
+        # The nodes start on a clock this far ahead: Python's start-up, and decoding the take (the one process
+        # decoded all of it in open_s, on both cores too).
+        lead_s = 15.0 + (2.0 * local["open_s"] if args.preload_mb else 0.0)
+        distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120, args.preload_mb, lead_s)
     samples = sum(n["samples"] for n in distributed["node_stats"])
     wire_bytes = sum(n["bytes"] for n in distributed["node_stats"])
     node_cpu = distributed["node_cpu_s"]
+    node_sets = [n["sets"] for n in distributed["node_stats"]]
     work = [n["detect_s"] + n["publish_s"] for n in distributed["node_stats"]]
+    detect_ms = [1e3 * n["detect_s"] / max(n["sets"], 1) for n in distributed["node_stats"]]
+    publish_ms = [1e3 * n["publish_s"] / max(n["samples"], 1) for n in distributed["node_stats"]]
     print(f"\n{args.cameras} cameras {args.width}x{args.height} at {args.fps:g} frames/s, {args.markers} markers, "
-          f"{frames} frame sets ({args.seconds:g} s); rendering took {render_s:.0f} s\n")
-    print("| run | sets solved | incomplete / late / dropped | CPU | bytes per camera frame | "
-          "capture -> 3D ms p50 / p99 | capture -> a DDS subscriber of the results ms p50 / p99 |")
-    print("|---|---|---|---|---|---|---|")
-    print(f"| {args.cameras} node processes + solver | {distributed['frames']} of {frames} | "
+          f"{frames} frame sets ({args.seconds:g} s); rendering took {render_s:.0f} s; "
+          f"{'preloaded (preload_mb=%d)' % args.preload_mb if args.preload_mb else 'PNGs decoded as the frames go'}; "
+          f"the one process opened its replay in {local['open_s']:.1f} s, the nodes' clock started {lead_s:.0f} s on\n")
+    subs = distributed["to_subscriber"]
+    print("| run | load (start, end) | sets solved | incomplete / late / dropped | CPU | bytes per camera frame | "
+          "capture -> 3D ms p50 / p99 | -> a DDS subscriber ms p50 / p99, polling 0.5 ms | waiting on a WaitSet |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    print(f"| {args.cameras} node processes + solver | {distributed['load'][0]:.1f}, {distributed['load'][1]:.1f} | "
+          f"{distributed['frames']} of {frames} | "
           f"{distributed['incomplete']} / {distributed['late']} / {distributed['dropped']} | "
           f"per node: detect + publish {np.mean(work) / args.seconds * 100:.0f} % of a core, the process "
-          f"{np.mean(node_cpu):.1f} s (with Python's start-up); solver {distributed['cpu_s'] / args.seconds * 100:.0f} % | "
+          f"{np.mean(node_cpu):.1f} s (with Python's start-up{' and the preload' if args.preload_mb else ''}); "
+          f"solver {distributed['cpu_s'] / args.seconds * 100:.0f} % | "
           f"{wire_bytes / max(samples, 1):.0f} | "
-          f"{percentiles(distributed['latency'])} | {percentiles(distributed['to_subscriber'])} "
-          f"({len(distributed['to_subscriber'])} messages) |")
-    print(f"\nnodes: due -> handed to the solver's pipeline {percentiles(distributed['handed'])} ms, the pipeline "
-          f"{percentiles(distributed['pipeline'])} ms (p50 / p99); load average {os.getloadavg()[0]:.1f}")
+          f"{percentiles(distributed['latency'])} | {percentiles(subs['poll'])} ({len(subs['poll'])} messages) | "
+          f"{percentiles(subs['wait'])} ({len(subs['wait'])} messages) |")
+    print(f"| one process (paced replay) | {local['load'][0]:.1f}, {local['load'][1]:.1f} | {local['frames']} of {frames} | "
+          f"- / - / {local['dropped']} | {local['cpu_s'] / args.seconds * 100:.0f} % "
+          f"({'detection' if args.preload_mb else 'decoding, detection'}, reconstruction) | - | "
+          f"{percentiles(local['latency'])} | - | - |")
+    print(f"\nnodes: sets published {min(node_sets)}-{max(node_sets)}; detection {min(detect_ms):.3f}-{max(detect_ms):.3f} "
+          f"ms a frame, dds_write {min(publish_ms):.3f}-{max(publish_ms):.3f} ms; due -> handed to the solver's pipeline "
+          f"{percentiles(distributed['handed'])} ms, the pipeline {percentiles(distributed['pipeline'])} ms "
+          f"(p50 / p99); one process: the pipeline {percentiles(local['pipeline'])} ms")
     behind = [n["behind_ms_mean"] for n in distributed["node_stats"]]
     print(f"\nnodes behind their clock (publish - due), mean per node: {', '.join(f'{b:.2f}' for b in behind)} ms; "
           f"worst {max(n['behind_ms_max'] for n in distributed['node_stats']):.1f} ms\n")
-    print(f"| one process (paced replay) | {local['frames']} of {frames} | - / - / {local['dropped']} | "
-          f"{local['cpu_s'] / args.seconds * 100:.0f} % (decoding, detection, reconstruction) | - | "
-          f"{percentiles(local['latency'])} | - |")
 
 
 if __name__ == "__main__":

@@ -201,3 +201,45 @@ def test_nodes_record_their_cameras_and_the_recordings_replay_to_the_same_blobs(
     refused = CliRunner().invoke(main, ["record", "--source", spec, "--out", str(tmp_path / "solver")])
     assert refused.exit_code == 2 and "irmocap node" in refused.output and "--record" in refused.output, refused.output
     assert not (tmp_path / "solver").exists()
+
+
+def test_a_node_replaying_its_take_from_memory_publishes_the_blobs_of_the_decoded_replay(take, monkeypatch) -> None:
+    """`replay:FOLDER?preload_mb=N` holds the whole take in memory before the clock starts (a camera host has its
+    image in memory when it arrives; it decodes no PNG): a node on it publishes, frame by frame and bit for bit, the
+    blobs of the replay decoded frame by frame, and the one-process replay from memory solves the same markers. A take
+    beyond N MB is refused before anything is published, with what to do."""
+    from click.testing import CliRunner
+    from irmocap.cli import main
+
+    with irmocap.Session(source=f"replay:{take / 'rec'}", predict=False) as s:
+        decoded = [([m.copy() for m in fc.markers2d], fc.markers3d.copy()) for fc in s]
+    with irmocap.Session(source=f"replay:{take / 'rec'}?preload_mb=50", predict=False) as s:
+        from_memory = [([m.copy() for m in fc.markers2d], fc.markers3d.copy()) for fc in s]
+    assert len(decoded) == len(from_memory) == 40
+    for f in range(40):
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(decoded[f][0], from_memory[f][0])), f"frame {f}: blobs"
+        assert decoded[f][1].tobytes() == from_memory[f][1].tobytes(), f"frame {f}: 3D markers"
+    env = use_loopback(monkeypatch)
+    domain = private_domain() + 5
+    rig = take / "rec" / "rig.toml"
+    spec = f"dds:domain={domain}?cameras={','.join(CAMERAS)}&fps={FPS:g}&start_ms=20000&wait_ms=5000&loss_ms=10000"
+    with irmocap.Session(source=spec, rig=str(rig), predict=False) as s:
+        node = start_node(env, f"replay:{take / 'rec'}?preload_mb=50", rig, domain, CAMERAS, "--wait-s", "20", "--paced")
+        try:
+            published = [[m.copy() for m in fc.markers2d] for fc in s]
+        finally:
+            output = node.communicate(timeout=30)[0]
+    assert node.returncode == 0, output
+    assert len(published) == 40
+    for f in range(40):
+        for k in range(4):
+            assert published[f][k].tobytes() == decoded[f][0][k].tobytes(), f"frame {f}, {CAMERAS[k]}: blobs differ"
+    # 40 frames of 4 cameras at 320x240 are 12.3 MB.
+    refused = CliRunner().invoke(main, ["node", "--source", f"replay:{take / 'rec'}?preload_mb=12", "--rig", str(rig),
+                                        "--domain", str(domain)])
+    assert refused.exit_code == 1, refused.output
+    assert "does not fit in preload_mb=12: its 40 frames of 4 camera(s) are 12.3 MB of pixels" in refused.output
+    assert "raise preload_mb" in refused.output and "Traceback" not in refused.output
+    bad = CliRunner().invoke(main, ["node", "--source", f"replay:{take / 'rec'}?preload_mb=lots", "--rig", str(rig),
+                                    "--domain", str(domain)])
+    assert bad.exit_code == 1 and "preload_mb=lots is not a whole number of MB" in bad.output, bad.output

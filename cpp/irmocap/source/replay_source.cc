@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <condition_variable>
 #include <fstream>
+#include <iomanip>
 #include <mutex>
+#include <sstream>
 #include <thread>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -80,8 +82,39 @@ struct ReplaySource::Decoders {
   }
 };
 
-ReplaySource::ReplaySource(std::filesystem::path folder, SourceOptions options)
-    : FrameSource(options), folder_(std::move(folder)) {}
+ReplaySource::ReplaySource(std::filesystem::path folder, SourceOptions options, ReplayOptions replay)
+    : FrameSource(options), folder_(std::move(folder)), replay_(replay) {}
+
+ReplaySpec ParseReplaySpec(const std::string& text) {
+  ReplaySpec spec;
+  const size_t query = text.rfind('?');
+  std::error_code error;
+  if (query == std::string::npos || std::filesystem::is_directory(text, error)) {
+    spec.folder = text;
+    return spec;
+  }
+  spec.folder = text.substr(0, query);
+  std::istringstream options(text.substr(query + 1));
+  for (std::string pair; std::getline(options, pair, '&');) {
+    if (pair.empty()) continue;
+    const size_t eq = pair.find('=');
+    const std::string key = pair.substr(0, eq), value = eq == std::string::npos ? "" : pair.substr(eq + 1);
+    IRMOCAP_THROW_CHECK(key == "preload_mb")
+        << "replay source: unknown option '" << pair << "' (options: preload_mb=N, hold the take in memory)";
+    size_t used = 0;
+    long long mb = -1;
+    try {
+      mb = std::stoll(value, &used);
+    } catch (...) {
+      used = 0;
+    }
+    IRMOCAP_THROW_CHECK(used == value.size() && !value.empty() && mb > 0 && mb <= (1ll << 30))
+        << "replay source: preload_mb=" << value
+        << " is not a whole number of MB > 0 (the most memory the take's images may take, e.g. preload_mb=4000)";
+    spec.options.preload_max_mb = static_cast<uint64_t>(mb);
+  }
+  return spec;
+}
 
 ReplaySource::~ReplaySource() { Close(); }
 
@@ -145,9 +178,39 @@ void ReplaySource::OpenImpl() {
   for (size_t i = 0; i < helpers; ++i) {
     decoders_->workers.emplace_back([d = decoders_.get()] { d->WorkerLoop(); });
   }
+  crc32_.assign(cameras_.size(), 0);
+  if (replay_.preload_max_mb > 0) Preload();
 }
 
-void ReplaySource::CloseImpl() { decoders_.reset(); }
+void ReplaySource::Preload() {
+  uint64_t bytes_per_frame = 0;
+  for (const CameraStream& camera : cameras_)
+    bytes_per_frame += static_cast<uint64_t>(camera.width) * static_cast<uint64_t>(camera.height);
+  const uint64_t limit_bytes = replay_.preload_max_mb * 1'000'000ull;
+  const uint64_t frames = info_.frame_count;
+  IRMOCAP_THROW_CHECK(bytes_per_frame == 0 || frames <= limit_bytes / bytes_per_frame)
+      << "replay of " << folder_.string() << ": the take does not fit in preload_mb=" << replay_.preload_max_mb << ": its "
+      << frames << " frames of " << cameras_.size() << " camera(s) are "
+      << StrCat(std::fixed, std::setprecision(1), static_cast<double>(frames * bytes_per_frame) * 1e-6)
+      << " MB of pixels; raise preload_mb if the machine has the memory, or replay it without preload_mb (decoded "
+         "frame by frame)";
+  preloaded_.assign(frames, {});
+  preloaded_crc32_.assign(frames, {});
+  for (uint64_t index = 0; index < frames; ++index) {
+    std::vector<std::shared_ptr<FrameBuffer>>& buffers = preloaded_[index];
+    for (const CameraStream& camera : cameras_) buffers.push_back(std::make_shared<FrameBuffer>(camera.width, camera.height));
+    DecodeFrame(index, buffers, crc32_);
+    preloaded_crc32_[index] = crc32_;
+  }
+  preloaded_bytes_ = frames * bytes_per_frame;
+}
+
+void ReplaySource::CloseImpl() {
+  decoders_.reset();
+  preloaded_.clear();
+  preloaded_crc32_.clear();
+  preloaded_bytes_ = 0;
+}
 
 void ReplaySource::SeekImpl(uint64_t frame_index) {
   if (!decoders_) return;
@@ -160,6 +223,37 @@ void ReplaySource::SeekImpl(uint64_t frame_index) {
 
 bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::shared_ptr<FrameBuffer>>& buffers) {
   if (index >= info_.frame_count) return false;
+  if (!preloaded_.empty()) {
+    // The image from memory: the set holds the preloaded buffer (Frame::buffer), the pool's goes back.
+    for (size_t c = 0; c < cameras_.size(); ++c) buffers[c] = preloaded_[index][c];
+    crc32_ = preloaded_crc32_[index];
+  } else {
+    DecodeFrame(index, buffers, crc32_);
+  }
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    set.frames[c].timestamp_ns = info_.timestamps_ns[index][c];
+    // A camera that delivered nothing when recorded (stored black) is missing again on replay.
+    set.frames[c].valid = !info_.IsBlank(index, c);
+    // An image whose pixels are not the recorded ones (a damaged file: FFV1 decodes flipped bits
+    // into wrong pixels without a word) is missing too, and said so: never wrong pixels.
+    if (!info_.image_crc32.empty() && crc32_[c] != info_.image_crc32[index][c]) {
+      set.frames[c].valid = false;
+      char detail[96];
+      std::snprintf(detail, sizeof(detail), " (recorded checksum %08x, read %08x)", info_.image_crc32[index][c],
+                    crc32_[c]);
+      SourceEvent event{SourceEventKind::kFrameCorrupt, static_cast<int>(c), cameras_[c].name, SteadyNowNs(),
+                        StrCat("frame ", index, " of camera '", cameras_[c].name, "' is damaged in ",
+                               DescribeStorage(c), detail, ": delivered as missing; restore the file from a copy")};
+      std::lock_guard lock(events_mutex_);
+      if (events_.size() < kMaxPendingEvents) events_.push_back(std::move(event));
+      ++corrupt_images_;
+    }
+  }
+  return true;
+}
+
+void ReplaySource::DecodeFrame(uint64_t index, std::vector<std::shared_ptr<FrameBuffer>>& buffers,
+                               std::vector<uint32_t>& crc32) {
   Decoders& d = *decoders_;
   {
     std::lock_guard lock(d.mutex);
@@ -179,25 +273,8 @@ bool ReplaySource::ProduceNext(uint64_t index, FrameSet& set, std::vector<std::s
   }
   for (size_t c = 0; c < cameras_.size(); ++c) {
     if (d.cameras[c].error) std::rethrow_exception(d.cameras[c].error);  // lowest camera first: deterministic
-    set.frames[c].timestamp_ns = info_.timestamps_ns[index][c];
-    // A camera that delivered nothing when recorded (stored black) is missing again on replay.
-    set.frames[c].valid = !info_.IsBlank(index, c);
-    // An image whose pixels are not the recorded ones (a damaged file: FFV1 decodes flipped bits
-    // into wrong pixels without a word) is missing too, and said so: never wrong pixels.
-    if (!info_.image_crc32.empty() && d.cameras[c].crc32 != info_.image_crc32[index][c]) {
-      set.frames[c].valid = false;
-      char detail[96];
-      std::snprintf(detail, sizeof(detail), " (recorded checksum %08x, read %08x)", info_.image_crc32[index][c],
-                    d.cameras[c].crc32);
-      SourceEvent event{SourceEventKind::kFrameCorrupt, static_cast<int>(c), cameras_[c].name, SteadyNowNs(),
-                        StrCat("frame ", index, " of camera '", cameras_[c].name, "' is damaged in ",
-                               DescribeStorage(c), detail, ": delivered as missing; restore the file from a copy")};
-      std::lock_guard lock(events_mutex_);
-      if (events_.size() < kMaxPendingEvents) events_.push_back(std::move(event));
-      ++corrupt_images_;
-    }
+    crc32[c] = d.cameras[c].crc32;
   }
-  return true;
 }
 
 std::string ReplaySource::DescribeStorage(size_t c) const {

@@ -21,7 +21,9 @@ void AddSourceLayerSchemes(std::map<std::string, SourceScheme>& schemes) {
   schemes["replay"] = {"replay", "\"replay:<session folder>\"",
                        [](const std::string& spec, const std::string& rest, const SourceOptions& options) {
                          IRMOCAP_THROW_CHECK(!rest.empty()) << "source '" << spec << "' names no folder";
-                         return std::make_unique<ReplaySource>(rest, options);
+                         const ReplaySpec replay = ParseReplaySpec(rest);
+                         IRMOCAP_THROW_CHECK(!replay.folder.empty()) << "source '" << spec << "' names no folder";
+                         return std::make_unique<ReplaySource>(replay.folder, options, replay.options);
                        }};
   schemes["v4l2"] = {"v4l2", "\"v4l2:/dev/video0[,/dev/video1]\"",
                      [](const std::string&, const std::string& rest, const SourceOptions& options) {

@@ -15,7 +15,9 @@ from .common import console, friendly_errors, refuse_overwrite, table
 @click.command()
 @click.option("--source", required=True,
               help="The cameras on this host: aravis:cam0=<id>,..., v4l2:/dev/video0, replay:<session folder> or "
-                   "synthetic[:cameras=2,...] (the simulator).")
+                   "synthetic[:cameras=2,...] (the simulator). replay:<folder>?preload_mb=N decodes the whole take "
+                   "into memory first (at most N MB, else refused), so that per frame the node does what a camera "
+                   "host does: detection and publishing, no image decoding.")
 @click.option("--rig", "rig", required=True, type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="rig.toml with these cameras' intrinsics and masks (the solver's rig).")
 @click.option("--domain", type=click.IntRange(0, 232), required=True,

@@ -22,8 +22,9 @@ SyntheticScene Scene(int frames) {
   return scene;
 }
 
-std::vector<std::vector<uint8_t>> ReplayAll(const std::filesystem::path& folder, SourceOptions options = {}) {
-  ReplaySource source(folder, options);
+std::vector<std::vector<uint8_t>> ReplayAll(const std::filesystem::path& folder, SourceOptions options = {},
+                                            ReplayOptions replay = {}) {
+  ReplaySource source(folder, options, replay);
   source.Open();
   source.Start();
   std::vector<std::vector<uint8_t>> images;
@@ -232,6 +233,94 @@ TEST_F(ReplayTest, WriterRefusesToOverwriteAndCleansUpWhenAbandoned) {
   }
   EXPECT_FALSE(std::filesystem::exists(folder_ / "abandoned"));
   EXPECT_FALSE(std::filesystem::exists(folder_ / "abandoned.partial"));
+}
+
+// preload_mb: the whole take decoded at Open(); frames then come from memory, the same pixels,
+// timestamps and seeks as decoded frame by frame.
+TEST_F(ReplayTest, PreloadedTakeGivesTheSameFramesAsDecodedOneByOne) {
+  for (const ImageStorage storage : {ImageStorage::kPng, ImageStorage::kFfv1}) {
+    const auto path = Write(storage == ImageStorage::kPng ? "preload_png" : "preload_mkv", storage, 8);
+    ReplayOptions preload;
+    preload.preload_max_mb = 100;
+    const auto streamed = ReplayAll(path);
+    EXPECT_EQ(ReplayAll(path, {}, preload), streamed);
+    ReplaySource source(path, {}, preload);
+    source.Open();
+    EXPECT_EQ(source.PreloadedBytes(), 8u * 2u * 640u * 480u);
+    // Every frame is in memory before the clock starts: deleting the files changes nothing.
+    for (const char* file : {"cam0", "cam1", "cam0.mkv", "cam1.mkv"}) std::filesystem::remove_all(path / file);
+    source.Start();
+    auto first = source.WaitForFrameSet(5s);
+    ASSERT_TRUE(first);
+    EXPECT_EQ(first->frames[0].buffer->pixels, streamed[0]);
+    source.Seek(5);
+    auto five = source.WaitForFrameSet(5s);
+    ASSERT_TRUE(five);
+    EXPECT_EQ(five->index, 5u);
+    EXPECT_EQ(five->frames[0].timestamp_ns, 100'000'000);
+    EXPECT_EQ(five->frames[1].buffer->pixels, streamed[11]);
+    EXPECT_TRUE(five->frames[0].valid && five->frames[1].valid);
+  }
+}
+
+TEST_F(ReplayTest, PreloadRefusesATakeBeyondItsLimitAndABrokenFileAtOpen) {
+  const auto path = Write("preload_big", ImageStorage::kPng, 6);  // 6 x 2 x 640 x 480: 3.7 MB
+  ReplayOptions preload;
+  preload.preload_max_mb = 3;
+  ReplaySource big(path, {}, preload);
+  try {
+    big.Open();
+    ADD_FAILURE() << "a take of 4 MB preloaded within 3 MB";
+  } catch (const std::invalid_argument& e) {
+    const std::string error = e.what();
+    EXPECT_NE(error.find("does not fit in preload_mb=3: its 6 frames of 2 camera(s) are 3.7 MB of pixels"),
+              std::string::npos)
+        << error;
+    EXPECT_NE(error.find("raise preload_mb"), std::string::npos) << error;
+  }
+  preload.preload_max_mb = 4;
+  ReplaySource fits(path, {}, preload);
+  EXPECT_NO_THROW(fits.Open());
+  fits.Close();
+  // A broken image is the streamed replay's error, at Open() instead of mid-take.
+  std::ofstream(path / "cam0" / "000002.png", std::ios::trunc) << "not a png";
+  ReplaySource broken(path, {}, preload);
+  try {
+    broken.Open();
+    ADD_FAILURE() << "a broken PNG was preloaded";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("cam0/000002.png: not a PNG file"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ReplaySpec, PreloadIsAnOptionOfTheFolder) {
+  EXPECT_EQ(ParseReplaySpec("takes/walk").folder, "takes/walk");
+  EXPECT_EQ(ParseReplaySpec("takes/walk").options.preload_max_mb, 0u);
+  const ReplaySpec spec = ParseReplaySpec("takes/walk?preload_mb=4000");
+  EXPECT_EQ(spec.folder, "takes/walk");
+  EXPECT_EQ(spec.options.preload_max_mb, 4000u);
+  for (const char* bad : {"takes/walk?preload_mb=0", "takes/walk?preload_mb=-1", "takes/walk?preload_mb=2GB",
+                          "takes/walk?preload_mb="}) {
+    try {
+      ParseReplaySpec(bad);
+      ADD_FAILURE() << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("is not a whole number of MB > 0"), std::string::npos) << e.what();
+    }
+  }
+  try {
+    ParseReplaySpec("takes/walk?preload=1");
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown option 'preload=1' (options: preload_mb=N"), std::string::npos)
+        << e.what();
+  }
+  // A folder whose name has a '?' is a folder.
+  const auto odd = testing::TempFolder("replay_spec") / "what?preload_mb=1";
+  std::filesystem::create_directories(odd);
+  EXPECT_EQ(ParseReplaySpec(odd.string()).folder, odd);
+  EXPECT_EQ(ParseReplaySpec(odd.string()).options.preload_max_mb, 0u);
+  std::filesystem::remove_all(odd.parent_path());
 }
 
 TEST_F(ReplayTest, PoolSizeBoundsTheFramesInFlight) {
