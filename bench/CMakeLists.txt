@@ -20,3 +20,8 @@ target_link_libraries(irmocap_bench_stream_latency PRIVATE ${OSCPACK_LIBRARY})
 irmocap_add_bench(record DEPS irmocap::irmocap opencv_core opencv_imgproc opencv_imgcodecs)
 # How well a wave round a ring of narrow overlaps determines the rig (issue 19; BENCHMARKS.md).
 irmocap_add_bench(wand_ring DEPS irmocap::calibrate)
+# A C subscriber of the solver's results for bench/dds_nodes.py (issue 18's latency to a subscriber).
+if(IRMOCAP_WITH_DDS)
+  irmocap_add_bench(dds_subscriber DEPS irmocap::dds CycloneDDS::ddsc)
+  target_include_directories(irmocap_bench_dds_subscriber PRIVATE ${PROJECT_BINARY_DIR}/cpp/irmocap/dds)
+endif()

@@ -97,17 +97,21 @@ def run_in_process(take: Path, preload_mb: int) -> dict:
 
 
 def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: int, preload_mb: int,
-              lead_s: float) -> dict:
+              lead_s: float, subscriber_kinds: list[str], subscriber_binary: Path) -> dict:
     env = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_CONFIG)
     os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
     spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
     latencies, handed, pipeline, frames = [], [], [], 0
+    modules: dict[str, list[float]] = {}  # the solver's pipeline, per module
     load0 = os.getloadavg()[0]
     subscribers = {}
-    for mode in ("poll", "wait"):  # the earlier sections' polling reader, and one that waits on the sample
-        subscribers[mode] = subprocess.Popen([sys.executable, "-c", SUBSCRIBER, str(domain),
-                                              str(Path(__file__).resolve().parents[1] / "tests" / "python"), mode],
-                                             env=env, stdout=subprocess.PIPE, text=True)
+    for kind in subscriber_kinds:
+        if kind == "c":
+            command = [str(subscriber_binary), str(domain)]
+        else:  # python-poll (the earlier sections' reader) or python-wait
+            command = [sys.executable, "-c", SUBSCRIBER, str(domain),
+                       str(Path(__file__).resolve().parents[1] / "tests" / "python"), kind.split("-")[1]]
+        subscribers[kind] = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, text=True)
     for subscriber in subscribers.values():
         assert subscriber.stdout.readline().strip() == "ready"
     cpu0 = time.process_time()
@@ -133,12 +137,15 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
                 # source's queue), then the pipeline.
                 handed.append(fc.capture_to_result_ms - fc.latency_ms)
                 pipeline.append(fc.latency_ms)
+                for module, ms in fc.timings_ms.items():
+                    modules.setdefault(module, []).append(ms)
         cpu_s = time.process_time() - cpu0
         stats = s.stats
     load1 = os.getloadavg()[0]
     to_subscriber = {}
     for mode, subscriber in subscribers.items():
         arrivals = json.loads(subscriber.communicate(timeout=60)[0].strip().splitlines()[-1])
+        assert subscriber.returncode == 0, mode
         # A set's markers message is stamped with its mid-exposure time in the take (frame k: k periods);
         # it was due at clock_start + that.
         to_subscriber[mode] = [(arrived - (clock_start_ns + stamp)) * 1e-6 for stamp, arrived in arrivals]
@@ -150,7 +157,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     return {"frames": frames, "latency": latencies, "handed": handed, "pipeline": pipeline,
             "to_subscriber": to_subscriber, "dropped": stats["source_dropped"],
             "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
-            "cpu_s": cpu_s, "node_cpu_s": node_cpu, "node_stats": node_stats, "load": (load0, load1)}
+            "cpu_s": cpu_s, "modules": modules, "node_cpu_s": node_cpu, "node_stats": node_stats, "load": (load0, load1)}
 
 
 def main() -> None:
@@ -165,7 +172,20 @@ def main() -> None:
                         help="Each replay (every node's, and the one process's) holds its whole take in memory, at "
                              "most this many MB (replay:FOLDER?preload_mb=N): per frame a node only detects and "
                              "publishes, as a camera host does. 0: decode the PNGs as the frames go out.")
+    parser.add_argument("--subscribers", default="python-poll,c",
+                        help="Readers of the results, each in its own process: python-poll (the Python cyclonedds "
+                             "package, taking every 0.5 ms: the earlier sections'), python-wait (the same on a "
+                             "WaitSet), c (irmocap_bench_dds_subscriber: C on a WaitSet, no Python deserialization).")
+    parser.add_argument("--subscriber-binary", type=Path,
+                        default=Path(__file__).resolve().parents[1] / "build" / "dev" / "bench" /
+                        "irmocap_bench_dds_subscriber",
+                        help="The C subscriber (cmake --build BUILD --target irmocap_bench_dds_subscriber).")
     args = parser.parse_args()
+    kinds = [k.strip() for k in args.subscribers.split(",") if k.strip()]
+    if not set(kinds) <= {"python-poll", "python-wait", "c"} or not kinds:
+        parser.error("--subscribers: python-poll, python-wait and/or c")
+    if "c" in kinds and not args.subscriber_binary.is_file():
+        parser.error(f"--subscriber-binary: {args.subscriber_binary} not built")
     frames = int(round(args.seconds * args.fps))
     rig = irmocap.ring_rig(args.cameras, focal_px=620.0 * args.width / 640, width=args.width, height=args.height)
     names = rig.names
@@ -182,7 +202,8 @@ def main() -> None:
         # The nodes start on a clock this far ahead: Python's start-up, and decoding the take (the one process
         # decoded all of it in open_s, on both cores too).
         lead_s = 15.0 + (2.0 * local["open_s"] if args.preload_mb else 0.0)
-        distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120, args.preload_mb, lead_s)
+        distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120, args.preload_mb, lead_s,
+                                kinds, args.subscriber_binary)
     samples = sum(n["samples"] for n in distributed["node_stats"])
     wire_bytes = sum(n["bytes"] for n in distributed["node_stats"])
     node_cpu = distributed["node_cpu_s"]
@@ -195,26 +216,28 @@ def main() -> None:
           f"{'preloaded (preload_mb=%d)' % args.preload_mb if args.preload_mb else 'PNGs decoded as the frames go'}; "
           f"the one process opened its replay in {local['open_s']:.1f} s, the nodes' clock started {lead_s:.0f} s on\n")
     subs = distributed["to_subscriber"]
+    labels = {"python-poll": "Python, polling 0.5 ms", "python-wait": "Python, WaitSet", "c": "C, WaitSet"}
     print("| run | load (start, end) | sets solved | incomplete / late / dropped | CPU | bytes per camera frame | "
-          "capture -> 3D ms p50 / p99 | -> a DDS subscriber ms p50 / p99, polling 0.5 ms | waiting on a WaitSet |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "capture -> 3D ms p50 / p99 | " + " | ".join(f"-> a DDS subscriber ({labels[k]}) ms p50 / p99" for k in kinds)
+          + " |")
+    print("|---|---|---|---|---|---|---|" + "---|" * len(kinds))
     print(f"| {args.cameras} node processes + solver | {distributed['load'][0]:.1f}, {distributed['load'][1]:.1f} | "
           f"{distributed['frames']} of {frames} | "
           f"{distributed['incomplete']} / {distributed['late']} / {distributed['dropped']} | "
           f"per node: detect + publish {np.mean(work) / args.seconds * 100:.0f} % of a core, the process "
           f"{np.mean(node_cpu):.1f} s (with Python's start-up{' and the preload' if args.preload_mb else ''}); "
           f"solver {distributed['cpu_s'] / args.seconds * 100:.0f} % | "
-          f"{wire_bytes / max(samples, 1):.0f} | "
-          f"{percentiles(distributed['latency'])} | {percentiles(subs['poll'])} ({len(subs['poll'])} messages) | "
-          f"{percentiles(subs['wait'])} ({len(subs['wait'])} messages) |")
+          f"{wire_bytes / max(samples, 1):.0f} | {percentiles(distributed['latency'])} | "
+          + " | ".join(f"{percentiles(subs[k])} ({len(subs[k])} messages)" for k in kinds) + " |")
     print(f"| one process (paced replay) | {local['load'][0]:.1f}, {local['load'][1]:.1f} | {local['frames']} of {frames} | "
           f"- / - / {local['dropped']} | {local['cpu_s'] / args.seconds * 100:.0f} % "
           f"({'detection' if args.preload_mb else 'decoding, detection'}, reconstruction) | - | "
-          f"{percentiles(local['latency'])} | - | - |")
+          f"{percentiles(local['latency'])} |" + " - |" * len(kinds))
     print(f"\nnodes: sets published {min(node_sets)}-{max(node_sets)}; detection {min(detect_ms):.3f}-{max(detect_ms):.3f} "
           f"ms a frame, dds_write {min(publish_ms):.3f}-{max(publish_ms):.3f} ms; due -> handed to the solver's pipeline "
           f"{percentiles(distributed['handed'])} ms, the pipeline {percentiles(distributed['pipeline'])} ms "
-          f"(p50 / p99); one process: the pipeline {percentiles(local['pipeline'])} ms")
+          f"(p50 / p99); per module "
+          + ", ".join(f"{m} {percentiles(v)}" for m, v in distributed["modules"].items()))
     behind = [n["behind_ms_mean"] for n in distributed["node_stats"]]
     print(f"\nnodes behind their clock (publish - due), mean per node: {', '.join(f'{b:.2f}' for b in behind)} ms; "
           f"worst {max(n['behind_ms_max'] for n in distributed['node_stats']):.1f} ms\n")
