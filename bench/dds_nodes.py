@@ -3,12 +3,18 @@ its own `irmocap node` process (a one-camera session rendered from the same take
 Session(source="dds:...") in this process; then the same take (all cameras in one session) replayed
 paced in one process. Reported per run: frame sets solved, sets incomplete / late frames / dropped,
 CPU per node, bytes per camera frame on the wire (payload), and the latency from a set's last
-capture (the shared clock's mid-exposure instant) to the solver's result, p50 / p99.
+capture (the shared clock's mid-exposure instant) to the solver's result and to subscribers of the
+results in their own processes (C, and the Python cyclonedds package), p50 / p99, with where it goes.
 
     .venv/bin/python bench/dds_nodes.py --cameras 4 --width 640 --height 480 --fps 120 --markers 100
-    .venv/bin/python bench/dds_nodes.py --cameras 8 --width 1280 --height 1024 --fps 240 --markers 100
+    .venv/bin/python bench/dds_nodes.py --cameras 8 --width 1280 --height 1024 --fps 240 --markers 100 \
+        --preload-mb 6000 --take-dir /tmp/take8
 
-Traffic stays on loopback (unicast discovery, tests/python/dds_helpers.py's configuration).
+--preload-mb N: every replay holds its take in memory (replay:FOLDER?preload_mb=N), so that a node does
+per frame what a camera host does (detect, publish), not PNG decoding. The C subscriber is
+irmocap_bench_dds_subscriber (cmake --build BUILD --target irmocap_bench_dds_subscriber; BUILD is
+build/dev by default, --subscriber-binary). Traffic stays on loopback (unicast discovery,
+tests/python/dds_helpers.py's configuration).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import argparse
 import json
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -155,7 +162,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
         node_cpu.append(usage.ru_utime + usage.ru_stime)
         node_stats.append(json.loads(node.stdout.read().strip().splitlines()[-1]))
     return {"frames": frames, "latency": latencies, "handed": handed, "pipeline": pipeline,
-            "to_subscriber": to_subscriber, "dropped": stats["source_dropped"],
+            "to_subscriber": to_subscriber, "clock_start_ns": clock_start_ns, "dropped": stats["source_dropped"],
             "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
             "cpu_s": cpu_s, "modules": modules, "node_cpu_s": node_cpu, "node_stats": node_stats, "load": (load0, load1)}
 
@@ -180,6 +187,9 @@ def main() -> None:
                         default=Path(__file__).resolve().parents[1] / "build" / "dev" / "bench" /
                         "irmocap_bench_dds_subscriber",
                         help="The C subscriber (cmake --build BUILD --target irmocap_bench_dds_subscriber).")
+    parser.add_argument("--take-dir", default="",
+                        help="Render the take into this folder, or reuse it if it holds this very take (rendering "
+                             "8 x 1280x1024 takes minutes); default: a temporary folder.")
     args = parser.parse_args()
     kinds = [k.strip() for k in args.subscribers.split(",") if k.strip()]
     if not set(kinds) <= {"python-poll", "python-wait", "c"} or not kinds:
@@ -191,17 +201,26 @@ def main() -> None:
     names = rig.names
     positions = moving_markers(args.markers, frames, args.fps)
     with tempfile.TemporaryDirectory(prefix="irmocap_dds_bench_") as tmp:
-        root = Path(tmp)
+        root = Path(args.take_dir) if args.take_dir else Path(tmp)
         t0 = time.monotonic()
-        irmocap.render_session(root / "all", rig, positions, args.fps)
-        for k, name in enumerate(names):  # one session per node: each decodes only its camera
-            irmocap.render_session(root / name, irmocap.Rig([rig[k]]), positions, args.fps)
+        made = {"cameras": args.cameras, "width": args.width, "height": args.height, "fps": args.fps,
+                "markers": args.markers, "frames": frames}
+        done = root / "rendered.json"
+        if not (done.is_file() and json.loads(done.read_text()) == made):
+            if root.exists() and args.take_dir:
+                shutil.rmtree(root)
+            irmocap.render_session(root / "all", rig, positions, args.fps)
+            for k, name in enumerate(names):  # one session per node: each decodes only its camera
+                irmocap.render_session(root / name, irmocap.Rig([rig[k]]), positions, args.fps)
+            done.write_text(json.dumps(made))
         render_s = time.monotonic() - t0
         rig_file = root / "all" / "rig.toml"
         local = run_in_process(root / "all", args.preload_mb)
         # The nodes start on a clock this far ahead: Python's start-up, and decoding the take (the one process
         # decoded all of it in open_s, on both cores too).
-        lead_s = 15.0 + (2.0 * local["open_s"] if args.preload_mb else 0.0)
+        # (The nodes decode one thread each, on the cores the one process's two threads had; a node still
+        # decoding when the clock starts would take the others' CPU: the run reports the margin.)
+        lead_s = 15.0 + (4.0 * local["open_s"] if args.preload_mb else 0.0)
         distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120, args.preload_mb, lead_s,
                                 kinds, args.subscriber_binary)
     samples = sum(n["samples"] for n in distributed["node_stats"])
@@ -238,6 +257,12 @@ def main() -> None:
           f"{percentiles(distributed['handed'])} ms, the pipeline {percentiles(distributed['pipeline'])} ms "
           f"(p50 / p99); per module "
           + ", ".join(f"{m} {percentiles(v)}" for m, v in distributed["modules"].items()))
+    margin_s = [(distributed["clock_start_ns"] - n["ready_ns"]) * 1e-9 for n in distributed["node_stats"]]
+    print(f"\nnodes ready (source open{', take in memory' if args.preload_mb else ''}) {min(margin_s):.1f}-"
+          f"{max(margin_s):.1f} s before the clock started" + ("" if min(node_sets) == frames else
+          f"; NOT EVERY NODE PUBLISHED EVERY SET (a node started late begins at the current frame)"))
+    print("nodes behind their clock (publish - due) p50 / p99 per node: " +
+          ", ".join(f"{n['behind_ms_p50']:.2f} / {n['behind_ms_p99']:.2f}" for n in distributed["node_stats"]) + " ms")
     behind = [n["behind_ms_mean"] for n in distributed["node_stats"]]
     print(f"\nnodes behind their clock (publish - due), mean per node: {', '.join(f'{b:.2f}' for b in behind)} ms; "
           f"worst {max(n['behind_ms_max'] for n in distributed['node_stats']):.1f} ms\n")

@@ -2,6 +2,7 @@
 #include "common.h"
 #include "irmocap/engine/session.h"
 #include "irmocap/util/build_config.h"
+#include "irmocap/util/clock.h"
 #if IRMOCAP_WITH_DDS
 #include "irmocap/dds/camera_node.h"
 #include "irmocap/engine/dds_results_module.h"
@@ -60,6 +61,7 @@ void BindDds(py::module_& m) {
         }
         const Rig loaded = Rig::Load(rig);
         CameraNode node(OpenSource(source, source_options), loaded, options);
+        const int64_t ready_ns = SteadyNowNs();  // the source open (a preloaded take in memory)
         bool matched = false;
         {
           py::gil_scoped_release release;
@@ -83,6 +85,9 @@ void BindDds(py::module_& m) {
         out["publish_s"] = stats.publish_ns * 1e-9;
         out["behind_ms_mean"] = stats.sets > 0 ? stats.behind_ns_total * 1e-6 / static_cast<double>(stats.sets) : 0.0;
         out["behind_ms_max"] = stats.behind_ns_max * 1e-6;
+        out["behind_ms_p50"] = stats.BehindPercentileNs(0.50) * 1e-6;
+        out["behind_ms_p99"] = stats.BehindPercentileNs(0.99) * 1e-6;
+        out["ready_ns"] = ready_ns;
         out["source_dropped"] = node.source().Stats().dropped;
         if (!record.empty()) {
           py::dict recording;

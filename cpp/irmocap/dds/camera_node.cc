@@ -24,6 +24,19 @@ void CameraNodeOptions::Check() const {
   if (use_filter) filter.Check();
 }
 
+int64_t CameraNodeStats::BehindPercentileNs(double q) const {
+  uint64_t total = 0;
+  for (const uint64_t n : behind_histogram) total += n;
+  if (total == 0) return 0;
+  const auto rank = static_cast<uint64_t>(std::ceil(q * static_cast<double>(total)));
+  uint64_t seen = 0;
+  for (size_t bin = 0; bin < behind_histogram.size(); ++bin) {
+    seen += behind_histogram[bin];
+    if (seen >= std::max<uint64_t>(rank, 1)) return static_cast<int64_t>(bin + 1) * kBehindBinNs;
+  }
+  return static_cast<int64_t>(behind_histogram.size()) * kBehindBinNs;
+}
+
 struct CameraNode::Impl {
   std::unique_ptr<dds_internal::Participant> participant;
   dds_entity_t writer = 0;
@@ -47,6 +60,7 @@ struct CameraNode::Impl {
 namespace {
 constexpr int64_t kRequestCheckNs = 100'000'000;  // how often a node looks at the image requests
 constexpr int kMaxRequests = 256;                // read at a time
+constexpr size_t kBehindBins = 10'001;
 }  // namespace
 
 CameraNode::CameraNode(std::unique_ptr<FrameSource> source, const Rig& rig, CameraNodeOptions options)
@@ -84,6 +98,7 @@ CameraNode::CameraNode(std::unique_ptr<FrameSource> source, const Rig& rig, Came
   impl_->filtered.resize(cameras_.size());
   impl_->markers.resize(cameras_.size());
   impl_->frames.assign(cameras_.size(), 0);
+  impl_->stats.behind_histogram.assign(kBehindBins, 0);  // 0..100 ms in 10 us bins, then beyond
   impl_->missing.assign(cameras_.size(), 0);
   impl_->participant = std::make_unique<dds_internal::Participant>(options_.domain);
   dds_qos_t* qos = impl_->participant->NewQos();
@@ -302,6 +317,8 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
       const int64_t behind_ns = SteadyNowNs() - due_ns;
       impl_->stats.behind_ns_total += behind_ns;
       impl_->stats.behind_ns_max = std::max(impl_->stats.behind_ns_max, behind_ns);
+      const auto bin = static_cast<size_t>(std::max<int64_t>(behind_ns, 0) / CameraNodeStats::kBehindBinNs);
+      ++impl_->stats.behind_histogram[std::min(bin, kBehindBins - 1)];
     }
     ++impl_->stats.sets;
   }

@@ -60,6 +60,10 @@ struct CameraNodeStats {
   // that falls behind), summed and the largest.
   int64_t behind_ns_total = 0;
   int64_t behind_ns_max = 0;
+  // ... and their distribution: sets per kBehindBinNs bin, the last bin for all beyond.
+  static constexpr int64_t kBehindBinNs = 10'000;
+  std::vector<uint64_t> behind_histogram;
+  int64_t BehindPercentileNs(double q) const;  // the bin's upper edge; 0 without sets
   RecorderStatus recording;  // with a record folder: the recording's, after Run()
 };
 
