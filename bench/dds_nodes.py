@@ -52,7 +52,7 @@ SUBSCRIBER = ("import json, sys, time; sys.path.insert(0, sys.argv[2]); import r
               "ws = WaitSet(p); rc = ReadCondition(rd, SampleState.Any | ViewState.Any | InstanceState.Any); "
               "ws.attach(rc); print('ready', flush=True); "
               "out = []; last = time.monotonic()\n"
-              "while time.monotonic() - last < (3.0 if out else 120.0):\n"
+              "while time.monotonic() - last < (3.0 if out else float(sys.argv[4])):\n"
               "    if mode == 'wait': ws.wait(duration(milliseconds=100))\n"
               "    for m in rd.take(N=100):\n"
               "        out.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, time.monotonic_ns())); "
@@ -85,6 +85,7 @@ def percentiles(values: list[float]) -> str:
 
 def run_in_process(take: Path, preload_mb: int) -> dict:
     latencies, pipeline, frames = [], [], 0
+    modules: dict[str, list[float]] = {}
     load0 = os.getloadavg()[0]
     cpu0 = time.process_time()
     t0 = time.monotonic()
@@ -92,14 +93,18 @@ def run_in_process(take: Path, preload_mb: int) -> dict:
     with irmocap.Session(source=spec, paced=True, predict=False) as s:
         open_s = time.monotonic() - t0  # with preload_mb: decoding the whole take
         cpu_open = time.process_time() - cpu0
+        wall0 = time.monotonic()
         for fc in s:
             frames += 1
             if fc.capture_to_result_ms is not None:
                 latencies.append(fc.capture_to_result_ms)
                 pipeline.append(fc.latency_ms)
+                for module, ms in fc.timings_ms.items():
+                    modules.setdefault(module, []).append(ms)
         stats = s.stats
     return {"frames": frames, "latency": latencies, "pipeline": pipeline, "dropped": stats["source_dropped"],
-            "cpu_s": time.process_time() - cpu0 - cpu_open, "open_s": open_s,
+            "cpu_s": time.process_time() - cpu0 - cpu_open, "wall_s": time.monotonic() - wall0, "open_s": open_s,
+            "modules": modules,
             "load": (load0, os.getloadavg()[0])}
 
 
@@ -112,12 +117,14 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     modules: dict[str, list[float]] = {}  # the solver's pipeline, per module
     load0 = os.getloadavg()[0]
     subscribers = {}
+    first_wait_s = lead_s + 60.0  # how long a subscriber waits for the first message
     for kind in subscriber_kinds:
         if kind == "c":
-            command = [str(subscriber_binary), str(domain)]
+            command = [str(subscriber_binary), str(domain), f"{first_wait_s:.0f}"]
         else:  # python-poll (the earlier sections' reader) or python-wait
             command = [sys.executable, "-c", SUBSCRIBER, str(domain),
-                       str(Path(__file__).resolve().parents[1] / "tests" / "python"), kind.split("-")[1]]
+                       str(Path(__file__).resolve().parents[1] / "tests" / "python"), kind.split("-")[1],
+                       f"{first_wait_s:.0f}"]
         subscribers[kind] = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, text=True)
     for subscriber in subscribers.values():
         assert subscriber.stdout.readline().strip() == "ready"
@@ -136,6 +143,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
         for fc in s:
             if frames == 0:
                 cpu0 = time.process_time()  # the solver's CPU from its first set on
+                wall0 = time.monotonic()
                 load0 = os.getloadavg()[0]
             frames += 1
             if fc.capture_to_result_ms is not None:
@@ -147,6 +155,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
                 for module, ms in fc.timings_ms.items():
                     modules.setdefault(module, []).append(ms)
         cpu_s = time.process_time() - cpu0
+        wall_s = time.monotonic() - wall0 if frames else 0.0
         stats = s.stats
     load1 = os.getloadavg()[0]
     to_subscriber = {}
@@ -164,7 +173,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     return {"frames": frames, "latency": latencies, "handed": handed, "pipeline": pipeline,
             "to_subscriber": to_subscriber, "clock_start_ns": clock_start_ns, "dropped": stats["source_dropped"],
             "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
-            "cpu_s": cpu_s, "modules": modules, "node_cpu_s": node_cpu, "node_stats": node_stats, "load": (load0, load1)}
+            "cpu_s": cpu_s, "wall_s": wall_s, "modules": modules, "node_cpu_s": node_cpu, "node_stats": node_stats, "load": (load0, load1)}
 
 
 def main() -> None:
@@ -220,7 +229,7 @@ def main() -> None:
         # decoded all of it in open_s, on both cores too).
         # (The nodes decode one thread each, on the cores the one process's two threads had; a node still
         # decoding when the clock starts would take the others' CPU: the run reports the margin.)
-        lead_s = 15.0 + (4.0 * local["open_s"] if args.preload_mb else 0.0)
+        lead_s = 15.0 + (2.5 * local["open_s"] if args.preload_mb else 0.0)
         distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120, args.preload_mb, lead_s,
                                 kinds, args.subscriber_binary)
     samples = sum(n["samples"] for n in distributed["node_stats"])
@@ -245,13 +254,15 @@ def main() -> None:
           f"{distributed['incomplete']} / {distributed['late']} / {distributed['dropped']} | "
           f"per node: detect + publish {np.mean(work) / args.seconds * 100:.0f} % of a core, the process "
           f"{np.mean(node_cpu):.1f} s (with Python's start-up{' and the preload' if args.preload_mb else ''}); "
-          f"solver {distributed['cpu_s'] / args.seconds * 100:.0f} % | "
+          f"solver {distributed['cpu_s']:.1f} s of CPU in {distributed['wall_s']:.1f} s (this process, with its "
+          f"Python loop) | "
           f"{wire_bytes / max(samples, 1):.0f} | {percentiles(distributed['latency'])} | "
           + " | ".join(f"{percentiles(subs[k])} ({len(subs[k])} messages)" for k in kinds) + " |")
     print(f"| one process (paced replay) | {local['load'][0]:.1f}, {local['load'][1]:.1f} | {local['frames']} of {frames} | "
-          f"- / - / {local['dropped']} | {local['cpu_s'] / args.seconds * 100:.0f} % "
+          f"- / - / {local['dropped']} | {local['cpu_s']:.1f} s of CPU in {local['wall_s']:.1f} s "
           f"({'detection' if args.preload_mb else 'decoding, detection'}, reconstruction) | - | "
           f"{percentiles(local['latency'])} |" + " - |" * len(kinds))
+    print("\none process, per module ms p50 / p99: " + ", ".join(f"{m} {percentiles(v)}" for m, v in local["modules"].items()))
     print(f"\nnodes: sets published {min(node_sets)}-{max(node_sets)}; detection {min(detect_ms):.3f}-{max(detect_ms):.3f} "
           f"ms a frame, dds_write {min(publish_ms):.3f}-{max(publish_ms):.3f} ms; due -> handed to the solver's pipeline "
           f"{percentiles(distributed['handed'])} ms, the pipeline {percentiles(distributed['pipeline'])} ms "

@@ -3,9 +3,9 @@
 // latency from a set's mid-exposure time to a subscriber without the Python cyclonedds package's
 // deserialization (about 1.2 ms for 100 markers, pure Python) in the measured path.
 //
-//   irmocap_bench_dds_subscriber DOMAIN
-// prints "ready" once its reader exists, then, after the stream (3 s without a message, or 120 s
-// before the first), one JSON line: [[stamp_ns, arrived_ns], ...], arrived_ns on CLOCK_MONOTONIC
+//   irmocap_bench_dds_subscriber DOMAIN [FIRST_WAIT_S]
+// prints "ready" once its reader exists, then, after the stream (3 s without a message, or
+// FIRST_WAIT_S, default 120, before the first), one JSON line: [[stamp_ns, arrived_ns], ...], arrived_ns on CLOCK_MONOTONIC
 // (Python's time.monotonic_ns(), the nodes' steady clock) just after the take.
 #include <dds/dds.h>
 
@@ -34,11 +34,12 @@ int Fail(const char* what, dds_return_t rc) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: %s DOMAIN\n", argv[0]);
+  if (argc != 2 && argc != 3) {
+    std::fprintf(stderr, "usage: %s DOMAIN [FIRST_WAIT_S]\n", argv[0]);
     return 2;
   }
   const auto domain = static_cast<dds_domainid_t>(std::atoi(argv[1]));
+  const int64_t first_wait_ns = (argc == 3 ? std::atoll(argv[2]) : 120) * 1'000'000'000ll;
   const dds_entity_t participant = dds_create_participant(domain, nullptr, nullptr);
   if (participant < 0) return Fail("participant", participant);
   dds_qos_t* qos = dds_create_qos();  // the publisher's: reliable; the history deep enough to lose none
@@ -61,7 +62,7 @@ int main(int argc, char** argv) {
   void* samples[kMax] = {};
   dds_sample_info_t infos[kMax];
   int64_t last_ns = MonotonicNs();
-  while (MonotonicNs() - last_ns < (arrivals.empty() ? 120'000'000'000 : 3'000'000'000)) {
+  while (MonotonicNs() - last_ns < (arrivals.empty() ? first_wait_ns : 3'000'000'000)) {
     dds_attach_t triggered = 0;
     dds_waitset_wait(waitset, &triggered, 1, DDS_MSECS(100));
     const dds_return_t n = dds_take(reader, samples, infos, kMax, kMax);
