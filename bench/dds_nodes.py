@@ -113,7 +113,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     env = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_CONFIG)
     os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
     spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
-    latencies, handed, pipeline, frames = [], [], [], 0
+    latencies, handed, pipeline, queued, frames = [], [], [], [], 0
     modules: dict[str, list[float]] = {}  # the solver's pipeline, per module
     load0 = os.getloadavg()[0]
     subscribers = {}
@@ -152,6 +152,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
                 # source's queue), then the pipeline.
                 handed.append(fc.capture_to_result_ms - fc.latency_ms)
                 pipeline.append(fc.latency_ms)
+                queued.append(fc.latency_ms - fc.pipeline_ms)  # the source's queue, the pipeline thread's wake-up
                 for module, ms in fc.timings_ms.items():
                     modules.setdefault(module, []).append(ms)
         cpu_s = time.process_time() - cpu0
@@ -170,7 +171,7 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
         _, status, usage = os.wait4(node.pid, 0)
         node_cpu.append(usage.ru_utime + usage.ru_stime)
         node_stats.append(json.loads(node.stdout.read().strip().splitlines()[-1]))
-    return {"frames": frames, "latency": latencies, "handed": handed, "pipeline": pipeline,
+    return {"frames": frames, "latency": latencies, "handed": handed, "pipeline": pipeline, "queued": queued,
             "to_subscriber": to_subscriber, "clock_start_ns": clock_start_ns, "dropped": stats["source_dropped"],
             "incomplete": stats["source_incomplete_sets"], "late": stats["source_late_frames"],
             "cpu_s": cpu_s, "wall_s": wall_s, "modules": modules, "node_cpu_s": node_cpu, "node_stats": node_stats, "load": (load0, load1)}
@@ -265,7 +266,8 @@ def main() -> None:
     print("\none process, per module ms p50 / p99: " + ", ".join(f"{m} {percentiles(v)}" for m, v in local["modules"].items()))
     print(f"\nnodes: sets published {min(node_sets)}-{max(node_sets)}; detection {min(detect_ms):.3f}-{max(detect_ms):.3f} "
           f"ms a frame, dds_write {min(publish_ms):.3f}-{max(publish_ms):.3f} ms; due -> handed to the solver's pipeline "
-          f"{percentiles(distributed['handed'])} ms, the pipeline {percentiles(distributed['pipeline'])} ms "
+          f"{percentiles(distributed['handed'])} ms, then the pipeline {percentiles(distributed['pipeline'])} ms, of which "
+          f"waiting in the source's queue for the pipeline thread {percentiles(distributed['queued'])} ms "
           f"(p50 / p99); per module "
           + ", ".join(f"{m} {percentiles(v)}" for m, v in distributed["modules"].items()))
     margin_s = [(distributed["clock_start_ns"] - n["ready_ns"]) * 1e-9 for n in distributed["node_stats"]]

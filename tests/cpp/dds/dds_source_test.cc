@@ -46,6 +46,21 @@ TEST(DdsSpec, ParsesKeysAndSaysWhatIsWrong) {
             std::string::npos);
 }
 
+// How late a node's sets went out, as percentiles of 10 us bins (the bench's node columns).
+TEST(CameraNodeStats, PercentilesOfHowLateTheSetsWentOut) {
+  CameraNodeStats stats;
+  EXPECT_EQ(stats.BehindPercentileNs(0.5), 0);  // no sets
+  stats.behind_histogram.assign(10'001, 0);
+  stats.behind_histogram[0] = 50;      // 0..10 us
+  stats.behind_histogram[3] = 49;      // 30..40 us
+  stats.behind_histogram[10'000] = 1;  // beyond 100 ms
+  EXPECT_EQ(stats.BehindPercentileNs(0.0), 10'000);
+  EXPECT_EQ(stats.BehindPercentileNs(0.50), 10'000);
+  EXPECT_EQ(stats.BehindPercentileNs(0.51), 40'000);
+  EXPECT_EQ(stats.BehindPercentileNs(0.99), 40'000);
+  EXPECT_EQ(stats.BehindPercentileNs(1.0), 100'010'000);
+}
+
 TEST(DdsSource, DeliversTheBlobsANodeDetected) {
   // Loopback only, unicast discovery (tests/python/dds_helpers.py has the same configuration).
   ::setenv("CYCLONEDDS_URI",
