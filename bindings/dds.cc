@@ -119,8 +119,9 @@ void BindDds(py::module_& m) {
       "at the current frame). max_image_hz: the most images a second it sends of a camera a solver asks images\n"
       "of (dds:...&images=N; 0: none). record: also record its cameras' images into this session folder\n"
       "(record_format png or ffv1; overwrite replaces it): they replay to the same blobs. Returns counters:\n"
-      "{solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:\n"
-      "how long after its due time a set went out), source_dropped, node, recording (with record: {written,\n"
+      "{solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max, behind_ms_p50,\n"
+      "behind_ms_p99 (clock_start_ns: how long after its due time a set went out; the percentiles in 10 us bins, up to 100 ms), ready_ns\n"
+      "(the steady clock once the source was open: a preloaded take in memory), source_dropped, node, recording (with record: {written,\n"
       "dropped, source_lost, error, folder})}.");
 }
 

@@ -2903,8 +2903,9 @@ def run_camera_node(source: str, rig: str, domain: typing.SupportsInt, cameras: 
     at the current frame). max_image_hz: the most images a second it sends of a camera a solver asks images
     of (dds:...&images=N; 0: none). record: also record its cameras' images into this session folder
     (record_format png or ffv1; overwrite replaces it): they replay to the same blobs. Returns counters:
-    {solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max (clock_start_ns:
-    how long after its due time a set went out), source_dropped, node, recording (with record: {written,
+    {solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max, behind_ms_p50,
+    behind_ms_p99 (clock_start_ns: how long after its due time a set went out; the percentiles in 10 us bins, up to 100 ms), ready_ns
+    (the steady clock once the source was open: a preloaded take in memory), source_dropped, node, recording (with record: {written,
     dropped, source_lost, error, folder})}.
     """
 def save_models(path: os.PathLike | str | bytes, models: collections.abc.Sequence[RigidModel]) -> None:
