@@ -23,3 +23,8 @@ irmocap_add_bench(wand_ring DEPS irmocap::calibrate)
 # The reconstruction alone on the pipeline bench's frames (detections captured once), and its outputs
 # byte for byte (--dump) to show that a speed change leaves them as they were.
 irmocap_add_bench(reconstruct DEPS irmocap::irmocap)
+# A C subscriber of the solver's results for bench/dds_nodes.py (issue 18's latency to a subscriber).
+if(IRMOCAP_WITH_DDS)
+  irmocap_add_bench(dds_subscriber DEPS irmocap::dds CycloneDDS::ddsc)
+  target_include_directories(irmocap_bench_dds_subscriber PRIVATE ${PROJECT_BINARY_DIR}/cpp/irmocap/dds)
+endif()
