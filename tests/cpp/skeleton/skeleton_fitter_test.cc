@@ -537,22 +537,34 @@ TEST(SkeletonFitter, ABandSeenWithItsPartnerWinsOverAFollowedMarkerThatNeverHadO
 }
 
 // Two torso models (SYSTEM.md §10): the chest bends over the pelvis, the skeleton follows.
-TEST(SkeletonFitter, TwoTorsoModelsLetTheSpineBend) {
-  const SyntheticActor actor;
-  const RigidModel vest = actor.Models()[1];
+// The synthetic actor's vest cut in two torso models: the chest (above 150 mm in the vest's frame)
+// and the pelvis (the sacrum and the two hips), both in the vest's frame; the config names them.
+struct TwoTorsoActor {
+  SyntheticActor actor;
+  RigidModel vest = actor.Models()[1];
   RigidModel chest{"chest", {}, 6.0, -1, {}}, pelvis{"pelvis", {}, 6.0, 0, {}};
-  for (size_t i = 0; i < vest.markers_mm.size(); ++i) {
-    RigidModel& part = vest.markers_mm[i].y > 150.0 ? chest : pelvis;
-    part.markers_mm.push_back(vest.markers_mm[i]);
-    part.marker_names.push_back(vest.marker_names[i]);
-  }
-  ASSERT_EQ(pelvis.markers_mm.size(), 3u);  // sacrum and the two hips
   MocapConfig config = actor.Config();
-  config.chest_model = "chest";
-  config.pelvis_model = "pelvis";
-  config.left_hip_marker = "l_hip";
-  config.right_hip_marker = "r_hip";
-  SkeletonFitter fitter({actor.Models()[0], chest, pelvis}, config);
+  TwoTorsoActor() {
+    for (size_t i = 0; i < vest.markers_mm.size(); ++i) {
+      RigidModel& part = vest.markers_mm[i].y > 150.0 ? chest : pelvis;
+      part.markers_mm.push_back(vest.markers_mm[i]);
+      part.marker_names.push_back(vest.marker_names[i]);
+    }
+    config.chest_model = "chest";
+    config.pelvis_model = "pelvis";
+    config.left_hip_marker = "l_hip";
+    config.right_hip_marker = "r_hip";
+  }
+  std::vector<RigidModel> Models() const { return {actor.Models()[0], chest, pelvis}; }
+};
+
+TEST(SkeletonFitter, TwoTorsoModelsLetTheSpineBend) {
+  const TwoTorsoActor torso;
+  const SyntheticActor& actor = torso.actor;
+  const RigidModel& vest = torso.vest;
+  const RigidModel& pelvis = torso.pelvis;
+  ASSERT_EQ(pelvis.markers_mm.size(), 3u);  // sacrum and the two hips
+  SkeletonFitter fitter(torso.Models(), torso.config);
   ActorFrame frame;
   actor.Pose(ActorMotion::kStanding, 0.0, &frame);
   ASSERT_TRUE(fitter.Fit(frame.markers_mm, 0).skeleton.IsComplete());
@@ -586,20 +598,11 @@ TEST(SkeletonFitter, AChestWithoutItsPelvisCarriesItWhereTheyLastWere) {
   // their markers), the pelvis where the chest last held it, flagged body_predicted; it was the
   // last valid skeleton, sent again, for every frame (hockey pants slid beyond the pelvis' layout:
   // a third of the wrist shot's frames at 10 % hidden).
-  const SyntheticActor actor;
-  const RigidModel vest = actor.Models()[1];
-  RigidModel chest{"chest", {}, 6.0, -1, {}}, pelvis{"pelvis", {}, 6.0, 0, {}};
-  for (size_t i = 0; i < vest.markers_mm.size(); ++i) {
-    RigidModel& part = vest.markers_mm[i].y > 150.0 ? chest : pelvis;
-    part.markers_mm.push_back(vest.markers_mm[i]);
-    part.marker_names.push_back(vest.marker_names[i]);
-  }
-  MocapConfig config = actor.Config();
-  config.chest_model = "chest";
-  config.pelvis_model = "pelvis";
-  config.left_hip_marker = "l_hip";
-  config.right_hip_marker = "r_hip";
-  SkeletonFitter fitter({actor.Models()[0], chest, pelvis}, config);
+  const TwoTorsoActor torso;
+  const SyntheticActor& actor = torso.actor;
+  const RigidModel& pelvis = torso.pelvis;
+  MocapConfig config = torso.config;
+  SkeletonFitter fitter(torso.Models(), config);
   ActorFrame frame;
   actor.Pose(ActorMotion::kStanding, 0.0, &frame);
   for (uint64_t f = 0; f < 5; ++f) ASSERT_EQ(fitter.Fit(frame.markers_mm, f).status, FitStatus::kFitted);
@@ -623,10 +626,10 @@ TEST(SkeletonFitter, AChestWithoutItsPelvisCarriesItWhereTheyLastWere) {
   }
   // Before the two were ever seen together: the static's relation (here both parts of one vest,
   // in its frame: the same pose), or nothing.
-  SkeletonFitter unknown({actor.Models()[0], chest, pelvis}, config);
+  SkeletonFitter unknown(torso.Models(), config);
   EXPECT_EQ(unknown.Fit(without_pelvis, 0).status, FitStatus::kNoBodyModel);
   config.torso_relation = true;
-  SkeletonFitter from_static({actor.Models()[0], chest, pelvis}, config);
+  SkeletonFitter from_static(torso.Models(), config);
   const SkeletonFit& first = from_static.Fit(without_pelvis, 0);
   ASSERT_EQ(first.status, FitStatus::kFitted);
   EXPECT_TRUE(first.body_predicted);
