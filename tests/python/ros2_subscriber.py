@@ -115,7 +115,9 @@ def tf_message(message: TFMessage_) -> dict:
 def main() -> None:
     domain, quiet_s = int(sys.argv[1]), float(sys.argv[2])
     participant = DomainParticipant(domain)
-    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)), Policy.History.KeepLast(1000))
+    # Transient-local: the frames irmocap wrote before this reader had matched its writer still come.
+    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)), Policy.History.KeepLast(1000),
+              Policy.Durability.TransientLocal)
     readers = {
         "rt/irmocap/markers": (DataReader(participant, Topic(participant, "rt/irmocap/markers", PoseArray_), qos=qos),
                                pose_array),
