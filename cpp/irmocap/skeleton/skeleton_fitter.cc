@@ -731,9 +731,12 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     if (!recent) return Vec3d(0.0);
     return (0.5 * (now[0] + now[1]) - 0.5 * (band.marker[0] + band.marker[1])) / static_cast<double>(frame_index - band.frame);
   };
-  auto start_band = [&](int32_t followed, int32_t other) {
+  // `continues`: the pair is the band's last pair (its pace carries on); else a new pair, whose centre
+  // may lie anywhere beside the old one's: no pace until its next state.
+  auto start_band = [&](int32_t followed, int32_t other, bool continues) {
     const std::array<Vec3d, 2> now{points[static_cast<size_t>(followed)], points[static_cast<size_t>(other)]};
-    band = BandMemory{now, elbow, pace(now), recent, frame_index, true};
+    const bool paced = continues && recent;
+    band = BandMemory{now, elbow, paced ? pace(now) : Vec3d(0.0), paced, frame_index, true};
     fit_.wrist_band_partner[side] = other;
     output(followed, band.marker[0], false);
   };
@@ -741,8 +744,8 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   const int partner_id = partner >= 0 ? band_identity(points[static_cast<size_t>(partner)]) : -1;
   if (partner >= 0 && seen_id >= 0 && partner_id >= 0 && seen_id != partner_id) {
     // Both seen where the band was: the followed one stays the wrist.
-    if (seen_id == 0) start_band(seen, partner);
-    else start_band(partner, seen);
+    if (seen_id == 0) start_band(seen, partner, true);
+    else start_band(partner, seen, true);
     return;
   }
   // The chain's marker and its partner are not where the band was, or only one of them is: a
@@ -762,7 +765,7 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     constexpr double kClearlyBetter = 1.0;  // in tolerances squared
     if (misfit(points[static_cast<size_t>(seen)], points[static_cast<size_t>(partner)]) + kClearlyBetter <
         misfit(one_mm, remembered_other)) {
-      start_band(seen, partner);
+      start_band(seen, partner, false);
       return;
     }
   }
@@ -775,7 +778,7 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
                                                  points[static_cast<size_t>(partner)], d.wrist_band_mm,
                                                  config_.WristBandTolerance(), d.elbow_wrist_mm,
                                                  config_.ArmTolerances()[1]) <= kBandStartMisfit) {
-      start_band(seen, partner);
+      start_band(seen, partner, false);
     } else if (seen != arm.points[1]) {
       output(seen, points[static_cast<size_t>(seen)], false);
     }
