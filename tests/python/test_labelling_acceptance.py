@@ -320,3 +320,40 @@ def test_the_static_teaches_where_the_pelvis_hangs_under_the_chest(acceptance):
         below_mm = -config.pelvis_in_chest_mm[1]
         assert 100.0 < below_mm < 600.0, (trial, config.pelvis_in_chest_mm)
         assert max(abs(a) for a in config.pelvis_in_chest_deg) < 60.0, (trial, config.pelvis_in_chest_deg)
+
+
+@pytest.mark.parametrize("seed", [6, 8])
+def test_markers_on_sliding_clothing_are_followed_through_a_lost_frame(acceptance, seed):
+    """The wrist shot, the measure's 10 % hidden + 5 ghosts, seeds 6 and 8. The pelvis' ASIS markers
+    ride on hockey pants that slide 170 mm against the PSIS markers during the crouch. (1) Seed 6:
+    with C7, CLAV and STRN hidden, the chest turned 8 degrees about its two back markers to take
+    RASI, 37 mm from the sternum, for the sternum, at 9 mm rms against the layout it showed in the
+    frame before (its true markers fit that layout at 1 mm); a tracked pose that strains a fresh
+    layout by more than half a tolerance per frame is now not the model's. (2) Seed 8: the pelvis,
+    lost for one frame with two markers hidden, came back with every marker where the track had
+    them but RASI beyond the skin's drift from the static, was refused, found afresh without RASI,
+    and never took RASI again (limb accuracy 0.51 / 0.52, legs lost for the rest of the take); a
+    layout now follows its markers through a gap of a few frames whether or not it had left the
+    skin's drift before."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+def test_a_marker_hidden_for_a_frame_leaves_the_other_models_point_beside_it(acceptance):
+    """The wrist shot measured by a noisier lab (1 mm on every marker, the static included), 10 %
+    hidden + 5 ghosts, seed 0. In the crouch the chest's sternum marker, hidden for one frame, was
+    given the pelvis' RASI 37 mm from it: the drifted-marker rule took any lone point within twice
+    the skin's drift (72 mm) of the place. The pelvis then lost RASI and the legs for the rest of
+    the take (0.53). A place the model showed k frames ago now gives the marker at most one
+    tolerance a frame to have slid from it."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    noise = np.random.default_rng(123)
+    static = static + noise.normal(0.0, 1.0, static.shape)
+    points = points + noise.normal(0.0, 1.0, points.shape)
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score

@@ -112,6 +112,7 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.frames_since = 0;
   t.two_marker_frames = 0;
   t.has_seen_local = t.layout_followed = false;
+  t.seen_local_frames_ago = kNeverSeen;
   t.shape_frames_ago = kNeverSeen;
   t.shape_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.seen_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
@@ -307,12 +308,17 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
 
 int ModelRecognizer::AddDriftedMarkers(size_t model_index, std::span<const Vec3d> points,
                                        const std::vector<Vec3d>& layout, std::span<const Vec3d> loose_layout,
-                                       const Rigid3& world_from_model) {
+                                       const Rigid3& world_from_model, int layout_frames_ago) {
   const RigidModel& model = models_[model_index];
   if (!FollowsSkin(model)) return 0;  // a rigid body: its markers are where taught
   // Twice the allowance: a pose from the other markers alone puts a drifted marker up to about
   // twice as far off as the fit over all of them (which AnchorToTaughtLayout then checks).
-  const double radius = 2.0 * model.skin_drift_mm;
+  // A layout seen a frame or two ago holds the marker nearer: skin does not slide a tolerance a
+  // frame (FollowLayout's own rule). Without this bound a crouched hockey player's chest, its
+  // sternum hidden for one frame, took the pelvis' ASIS 37 mm from it for the sternum.
+  double radius = 2.0 * model.skin_drift_mm;
+  if (layout_frames_ago < kNeverSeen)
+    radius = std::min(radius, model.tolerance_mm * (1.0 + static_cast<double>(layout_frames_ago)));
   int added = 0;
   for (size_t m = 0; m < model.markers_mm.size(); ++m) {
     if (!model.IsRigid(m) || assignment_[m] >= 0) continue;
@@ -378,6 +384,7 @@ bool ModelRecognizer::AnchorToTaughtLayout(const RigidModel& model, std::span<co
       track->seen_local[m] = model_from_world * points[static_cast<size_t>(assignment[m])];
   }
   track->has_seen_local = true;
+  track->seen_local_frames_ago = 0;
   track->layout_followed = false;
   return true;
 }
@@ -389,6 +396,7 @@ void ModelRecognizer::FollowLayout(const RigidModel& model, std::span<const Vec3
     if (model.IsRigid(m) && assignment[m] >= 0)
       track->seen_local[m] = model_from_world * points[static_cast<size_t>(assignment[m])];
   }
+  track->seen_local_frames_ago = 0;
 }
 
 Rigid3 ModelRecognizer::PredictedPose(const Track& track) {
@@ -499,6 +507,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     best_assignment_.clear();
     // Tracking: the pose predicted from the last two poses (constant velocity) is tried first.
     Track& track = tracks_[model_index];
+    if (track.seen_local_frames_ago < kNeverSeen) ++track.seen_local_frames_ago;
     const bool tracking = options_.track && track.has_last && track.frames_since < options_.max_track_gap_frames + 1;
     const Rigid3 predicted = tracking ? PredictedPose(track) : track.last;
     auto near_prediction = [&](const Rigid3& pose) {
@@ -529,6 +538,15 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       }
       const auto fit = FitSourceToTarget();
       return !fit || fit->rms_error_mm > 0.5 * tol;
+    };
+    // The layout the model's markers showed k frames ago holds its points now within the skin's
+    // change since then, a few mm a frame: fitted to it at more than half a tolerance per frame, a
+    // point is another model's (a crouched hockey player's chest with C7, CLAV and STRN hidden,
+    // turned 8 degrees about its two back markers to take the pelvis' ASIS 37 mm from the
+    // sternum for it, at 9 mm rms; its true markers fit the layout at 1 mm).
+    auto strained = [&](const Hypothesis& x) {
+      return track.has_seen_local && track.seen_local_frames_ago < kNeverSeen &&
+             x.rms_mm > 0.5 * tol * static_cast<double>(track.seen_local_frames_ago);
     };
     // Identity from the last frame: a model seen there, in the layout it showed, predicts each of
     // its markers within a few mm. A pose from the full search that gives a marker the point where
@@ -570,7 +588,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction,
       // and three points must keep the seen layout's shape (two of them and the prediction pose it below).
       if (Evaluate(model, points, &h, options_.track_radius_mm, 3, &tracked_layout, track.loose_local) &&
-          near_prediction(h.world_from_model) && !bent(h) && !beyond_reach(h)) {
+          near_prediction(h.world_from_model) && !bent(h) && !beyond_reach(h) && !strained(h)) {
         h.loose_miss = LooseMiss(model, points, h.world_from_model, track.loose_local);  // where the track saw them
         best = h;
         best_assignment_ = assignment_;
@@ -579,7 +597,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         // the model when its point is the only one near and the taught fit holds it.
         Hypothesis full = h;
         if (full.matched < num_rigid)
-          full.matched += AddDriftedMarkers(model_index, points, tracked_layout, track.loose_local, full.world_from_model);
+          full.matched += AddDriftedMarkers(model_index, points, tracked_layout, track.loose_local, full.world_from_model,
+                                            track.has_seen_local ? track.seen_local_frames_ago : kNeverSeen);
         // Markers on clothing that slides (hockey pants: an ASIS 130 mm closer to its PSIS after
         // a turn, over 150 frames) leave the skin's drift from the taught layout far behind. A
         // track seen in the last frame whose every marker lies within the tolerance of where it
@@ -590,7 +609,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         // within the drift allowance of its place (AddDriftedMarkers above).
         const bool follow_clothing =
             full.matched == num_rigid && FollowsSkin(model) && track.has_seen_local &&
-            (track.frames_since == 0 || (track.layout_followed && track.frames_since <= options_.coast_frames));
+            track.frames_since <= options_.coast_frames;
         if (full.matched == num_rigid && AnchorToTaughtLayout(model, points, assignment_, &track, &full)) {
           best = full;
           best_assignment_ = assignment_;
