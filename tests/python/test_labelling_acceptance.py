@@ -357,3 +357,17 @@ def test_a_marker_hidden_for_a_frame_leaves_the_other_models_point_beside_it(acc
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+def test_a_wrist_chosen_beyond_a_refused_elbow_goes_with_it(acceptance):
+    """The ice-hockey shot, the measure's 10 % hidden + 5 ghosts, seed 5, frame 366: with the elbow
+    and the band's followed marker hidden, a point 136 mm from the elbow's last place was taken for
+    the elbow, and in its shell the forearm marker (73 mm from the band's other marker on an 80 mm
+    band) for the wrist. The history then refused the elbow but kept the wrist: it jumped 52 mm to
+    the forearm marker and back (2 jumps). A limb joint chosen beyond a parent the history refused
+    goes too unless its own memory expects it there."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_ti003.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
+    assert score["jumps"] == 0 and score["limb_accuracy"] >= 0.97, score

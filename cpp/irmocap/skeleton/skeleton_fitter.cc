@@ -326,8 +326,26 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   FitLimbs(points, matches, spine, pelvis.world_from_model, frame_index);
 
   // Step 10: history.
+  for (size_t j = 0; j < kNumJoints; ++j) set_before_history_[j] = fit_.skeleton.IsSet(static_cast<Joint>(j));
   fit_.history_dropped =
       queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor, identity_changed_);
+  // A limb joint chosen beyond a parent the history refused was chosen from a wrong parent (the
+  // elbow hidden and a point 136 mm off taken for it: a forearm marker in that point's shell became
+  // the wrist, 52 mm from the band's marker, for one frame): it goes too, unless it is where its
+  // own memory expects it.
+  auto drop_orphans = [&](const Joint* chain, size_t count) {
+    for (size_t j = 1; j < count; ++j) {
+      const Joint parent = chain[j - 1], child = chain[j];
+      if (!set_before_history_[static_cast<size_t>(parent)] || fit_.skeleton.IsSet(parent)) continue;
+      if (!fit_.skeleton.IsSet(child) || agreed_[static_cast<size_t>(child)]) continue;
+      fit_.skeleton.Unset(child);
+      ++fit_.history_dropped;
+    }
+  };
+  for (size_t side = 0; side < 2; ++side) {
+    drop_orphans(kArm[side], 2);
+    drop_orphans(kLeg[side], 3);
+  }
   for (size_t j = 0; j < kNumJoints; ++j) {
     if (fit_.skeleton.IsSet(static_cast<Joint>(j))) continue;
     fit_.point_of_joint[j] = -1;

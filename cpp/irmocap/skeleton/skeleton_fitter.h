@@ -127,6 +127,7 @@ class SkeletonFitter {
   // each agreed with what the memory expected.
   std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
   std::array<bool, kNumJoints> agreed_{};
+  std::array<bool, kNumJoints> set_before_history_{};  // step 10: which joints the limbs' steps had set
   // This frame: a joint whose marker identity was changed on evidence that outranks the history
   // (a wrist band's two markers against a followed marker that never had a partner). The history
   // step does not drop it, and its memory starts anew (no rate from the old marker).
