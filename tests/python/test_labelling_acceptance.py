@@ -371,3 +371,21 @@ def test_a_wrist_chosen_beyond_a_refused_elbow_goes_with_it(acceptance):
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
     assert score["jumps"] == 0 and score["limb_accuracy"] >= 0.97, score
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_wrist_shot_at_120_hz_keeps_its_torso_and_legs(acceptance, seed):
+    """The wrist shot taken at 120 Hz instead of 240 (every second frame: the rate of many labs),
+    the measure's 10 % hidden + 5 ghosts. Two rules that counted in frames did not hold at half the
+    rate. (1) In the crouch the chest, its sternum hidden, took the pelvis' RASI 33-37 mm away for
+    it whenever the pelvis had been missed the frame before (two of its markers hidden): only a
+    track seen in the last frame owned its markers' places; a coasting one now does too. (2) The
+    hip-knee range, which follows the hip joint centres carried by sliding hockey pants, grew at most
+    2 mm a frame while the pants slide 5.6 mm a frame at 120 Hz: the right leg was lost for 200
+    frames. It now grows by up to half the thigh's tolerance a frame while the pelvis' layout is
+    followed. Before: 0.57 with 10 jumps."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points[::2].copy(), labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score

@@ -68,7 +68,6 @@ void SkeletonFitter::ResetLegRanges() {
 
 void SkeletonFitter::LearnLegRanges() {
   constexpr double kLegRangeFadeMm = 1.0;  // per frame
-  constexpr double kLegRangeGrowMm = 2.0;  // per frame, beyond a tolerance of the taught length
   const std::array<double, 3> tolerance = config_.LegTolerances();
   for (size_t side = 0; side < 2; ++side) {
     const LimbDistances& d = side == 0 ? config_.left : config_.right;
@@ -89,10 +88,12 @@ void SkeletonFitter::LearnLegRanges() {
       // Within a tolerance of the taught length. Beyond it only the thigh, while the pelvis'
       // markers are followed beyond the skin's drift (clothing that slides carries the hip joint
       // centres along: hip-knee 60-70 mm longer after a hockey player's turn, at under 1 mm per
-      // frame), by at most kLegRangeGrowMm per frame. Elsewhere a wrong chain followed for a few
-      // frames (a child's thigh, tibia and shank markers) would widen the shell until it fits.
+      // frame at 240 Hz, 5.6 mm at 120), by at most half the segment's tolerance per frame (a
+      // frame's growth is bounded by what the frame rate makes of the slide, not by a constant: at
+      // 2 mm per frame the shell lost the knee at 120 Hz). Elsewhere a wrong chain followed for a
+      // few frames (a child's thigh, tibia and shank markers) would widen the shell until it fits.
       auto& range = leg_range_mm_[side][j];
-      const double grow_mm = j == 0 && pelvis_layout_followed_ ? kLegRangeGrowMm : 0.0;
+      const double grow_mm = j == 0 && pelvis_layout_followed_ ? 0.5 * tolerance[j] : 0.0;
       const double length = std::clamp(glm::length(chain_position_[index] - chain_parent_[index]),
                                        std::min(taught[j] - tolerance[j], range[0] - grow_mm),
                                        std::max(taught[j] + tolerance[j], range[1] + grow_mm));

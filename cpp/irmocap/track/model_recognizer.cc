@@ -415,9 +415,16 @@ void ModelRecognizer::MarkPredictedOwners(std::span<const Vec3d> points) {
   if (!options_.track) return;
   for (size_t model_index = 0; model_index < models_.size(); ++model_index) {
     const Track& track = tracks_[model_index];
-    if (!track.has_last || track.frames_since != 0) continue;  // only a track seen in the last frame
+    // A track seen in the last frame, or coasting for a few frames: a pelvis missed for a frame
+    // with two markers hidden still owns its ASIS' place (a crouched hockey player's chest, its
+    // sternum hidden, took that ASIS 33-37 mm from it for the sternum).
+    if (!track.has_last || track.frames_since > options_.coast_frames) continue;
     const RigidModel& model = models_[model_index];
-    const Rigid3 predicted = PredictedPose(track);
+    Rigid3 predicted = PredictedPose(track);
+    if (track.frames_since > 0 && track.has_before) {
+      const Rigid3 step = track.last * track.before.Inverse();
+      for (int f = 0; f <= track.frames_since; ++f) predicted = step * predicted;
+    }
     const std::vector<Vec3d>& layout = track.has_seen_local ? track.seen_local : model.markers_mm;
     const double tol2 = model.tolerance_mm * model.tolerance_mm;
     for (size_t m = 0; m < model.markers_mm.size(); ++m) {

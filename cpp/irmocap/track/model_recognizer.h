@@ -139,7 +139,7 @@ class ModelRecognizer {
   // The pose a track predicts for this frame: constant velocity from its last two poses when it
   // was seen in the previous frame (and not posed from two markers), else its last pose.
   static Rigid3 PredictedPose(const Track& track);
-  // predicted_owner_: per point, the model whose track (seen in the last frame) predicts one of
+  // predicted_owner_: per point, the model whose track (seen in the last frame, or coasting) predicts one of
   // its rigid markers within the model's tolerance of it; kSeveralOwners when more than one.
   void MarkPredictedOwners(std::span<const Vec3d> points);
   // A tracked pose matching every rigid marker, refitted to the taught layout (which anchors the
