@@ -4,9 +4,13 @@
 mirrored left for right (coordinates and labels), the take played backwards, and the whole take
 (static included) turned 90 degrees about the vertical and moved 1.5 m. Each is taught from its own
 (equally transformed) static and scored with the measure's protocol (labelling.score): clean, and
-10 % hidden + 5 ghosts over 3 seeds (the minimum, and the jumps summed).
+10 % hidden + 5 ghosts over 3 seeds (the minimum, and the jumps summed). Further variants stand for
+other subjects and labs: the subject 1.3 and 0.75 times as large (static and take scaled about the
+static's centroid: an adult from a child, a small child), the take at half its rate (120 Hz for the
+240 Hz hockey trials, 50 Hz for the 100 Hz walks), and a noisier lab (1 mm more noise on every marker
+of the static and the take, fixed seed).
 
-  python3 bench/label_variants.py [--data ../shared/data/real] [--seeds 3]
+  python3 bench/label_variants.py [--data ../shared/data/real] [--seeds 3] [--variants mirrored,half-rate,...]
 """
 import argparse
 import pathlib
@@ -15,6 +19,9 @@ import sys
 import numpy as np
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
+
+
+VARIANTS = ("mirrored", "reversed", "turned", "scaled-1.3", "scaled-0.75", "half-rate", "noisier")
 
 
 def mirrored_labels(labels):
@@ -43,6 +50,16 @@ def transform(name, static_pts, static_labels, pts, labels):
         flip = np.ones(3)
         flip[across] = -1.0
         return static_pts * flip, mirrored_labels(static_labels), pts * flip, mirrored_labels(labels)
+    if name.startswith("scaled-"):
+        k = float(name.split("-", 1)[1])
+        centre = np.nanmean(static_pts, axis=0)
+        return (static_pts - centre) * k + centre, static_labels, (pts - centre) * k + centre, labels
+    if name == "half-rate":
+        return static_pts, static_labels, pts[::2].copy(), labels
+    if name == "noisier":
+        noise = np.random.default_rng(123)
+        return (static_pts + noise.normal(0.0, 1.0, static_pts.shape), static_labels,
+                pts + noise.normal(0.0, 1.0, pts.shape), labels)
     if name == "reversed":
         return static_pts, static_labels, pts[::-1].copy(), labels
     if name == "turned":
@@ -59,6 +76,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default=str(REPO.parent / "shared/data/real"))
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated, of: " + ", ".join(VARIANTS))
     args = parser.parse_args()
     sys.path.insert(0, str(REPO.parent / "shared/eval"))
     import check_labelling
@@ -74,7 +92,7 @@ def main():
             static_pts, static_labels, _ = mocapdata.load(str(data / static_name))
         else:
             static_pts, static_labels = pts, labels
-        for variant in ("mirrored", "reversed", "turned"):
+        for variant in args.variants.split(","):
             # The static frame is chosen before the transform (turning the take backwards must not
             # move a trial's standing first frame to its end).
             static = check_labelling.static_frame(static_pts, first=static_name is None)

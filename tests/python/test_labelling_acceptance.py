@@ -389,3 +389,18 @@ def test_the_wrist_shot_at_120_hz_keeps_its_torso_and_legs(acceptance, seed):
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points[::2].copy(), labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+def test_a_ghost_in_a_hidden_asis_place_does_not_bend_a_three_marker_pelvis(acceptance):
+    """HC039A17 at 50 Hz (every second frame), the measure's 10 % hidden + 5 ghosts, seed 2, frame 60:
+    with RASI hidden, a ghost in its place fitted the three-marker pelvis' (LASI, RASI, SACR) last
+    shape at 4.5 mm rms, under the 6 mm (half the tolerance) allowed, and turned the pelvis 25 degrees
+    about LASI-SACR: the right leg was lost for 15 frames (0.923). A pelvis' three markers on bone
+    change their shape by at most 0.4 mm a frame and 2.1 mm over six in six children's walks; a quarter
+    of the tolerance is now allowed."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "HC039A17.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points[::2].copy(), labels, fit_frame, np.random.default_rng(2), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.95, score
+    assert min(score["per_joint"][j] for j in ("r_knee", "r_ankle", "r_metatarsal")) >= 0.93, score

@@ -530,7 +530,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // A three-marker model's three points fit any pose they give, a stray one among them included:
     // a ghost in a hidden ASIS' place bent a pelvis by 11 mm rms (3 mm the frame before) and the
     // legs were lost for 15 frames. Against the shape its markers showed in the last frames (which
-    // the skin changes by a few mm at most) such a fit shows: beyond half the tolerance, the three
+    // the skin changes by a few mm at most) such a fit shows: beyond a quarter of the tolerance, the three
     // points (assignment_) are not the tracked model's markers; two of them and the prediction pose
     // it. (A larger model's fourth marker shows a stray point; its three of four points are judged
     // against the followed layout, which must be able to move on: clothing slides.)
@@ -544,7 +544,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         fit_target_.push_back(points[static_cast<size_t>(assignment_[m])]);
       }
       const auto fit = FitSourceToTarget();
-      return !fit || fit->rms_error_mm > 0.5 * tol;
+      // A quarter of the tolerance: a pelvis' three markers on bone change their shape by at most
+      // 0.4 mm rms a frame and 2.1 mm over six (six children's walks); a ghost in a hidden ASIS'
+      // place bent it by 4.5-5.1 mm and was taken at half the tolerance (6 mm).
+      return !fit || fit->rms_error_mm > 0.25 * tol;
     };
     // The layout the model's markers showed k frames ago holds its points now within the skin's
     // change since then, a few mm a frame: fitted to it at more than half a tolerance per frame, a
