@@ -29,7 +29,8 @@ struct FrameInput {  // one frame's Reconstruct arguments
   std::vector<std::vector<Vec2d>> points;
   std::vector<std::vector<uint32_t>> index_of;
   std::vector<std::vector<Vec3d>> merged;
-  std::vector<std::vector<double>> uncertainty, width;
+  std::vector<std::vector<double>> uncertainty, width, flux;
+  std::vector<std::vector<uint8_t>> recentred;
 };
 
 std::vector<FrameInput> DetectFrames(const Rig& rig, int frames) {
@@ -48,6 +49,8 @@ std::vector<FrameInput> DetectFrames(const Rig& rig, int frames) {
     in.merged.resize(n);
     in.uncertainty.resize(n);
     in.width.resize(n);
+    in.flux.resize(n);
+    in.recentred.resize(n);
     for (size_t c = 0; c < n && c < fc->markers2d.size(); ++c) {
       const auto& markers = fc->markers2d[c];
       for (size_t i = 0; i < markers.size(); ++i) {  // as ReconstructModule::Process
@@ -59,6 +62,8 @@ std::vector<FrameInput> DetectFrames(const Rig& rig, int frames) {
         in.index_of[c].push_back(static_cast<uint32_t>(i));
         in.uncertainty[c].push_back(markers[i].uncertainty_px);
         in.width[c].push_back(BlobWidthPx(markers[i].area_px, markers[i].roundness));
+        in.flux[c].push_back(markers[i].flux);
+        in.recentred[c].push_back(markers[i].truncated && !markers[i].split ? 1 : 0);
       }
     }
     inputs.push_back(std::move(in));
@@ -109,7 +114,7 @@ int main(int argc, char** argv) {
     for (size_t f = 0; f < inputs.size(); ++f) {
       const FrameInput& in = inputs[f];
       const int64_t t0 = NowNs();
-      reconstructor.Reconstruct(in.points, &out, in.index_of, in.merged, in.uncertainty, in.width);
+      reconstructor.Reconstruct(in.points, &out, in.index_of, in.merged, in.uncertainty, in.width, in.flux, in.recentred);
       const double us = static_cast<double>(NowNs() - t0) * 1e-3;
       all_us.push_back(us);
       fastest_us[f] = std::min(fastest_us[f], us);

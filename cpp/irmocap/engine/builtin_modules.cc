@@ -86,6 +86,8 @@ void ReconstructModule::Configure(const ModuleSetup& setup) {
   merged_.resize(setup.rig->size());
   uncertainty_.resize(setup.rig->size());
   width_.resize(setup.rig->size());
+  flux_.resize(setup.rig->size());
+  recentred_.resize(setup.rig->size());
 }
 
 void ReconstructModule::Process(FrameContext& frame) {
@@ -95,6 +97,8 @@ void ReconstructModule::Process(FrameContext& frame) {
     merged_[c].clear();
     uncertainty_[c].clear();
     width_[c].clear();
+    flux_[c].clear();
+    recentred_[c].clear();
     if (c >= frame.markers2d.size()) continue;
     const auto& markers = frame.markers2d[c];
     for (size_t i = 0; i < markers.size(); ++i) {
@@ -106,9 +110,11 @@ void ReconstructModule::Process(FrameContext& frame) {
       index_of_[c].push_back(static_cast<uint32_t>(i));
       uncertainty_[c].push_back(markers[i].uncertainty_px);
       width_[c].push_back(BlobWidthPx(markers[i].area_px, markers[i].roundness));
+      flux_[c].push_back(markers[i].flux);
+      recentred_[c].push_back(markers[i].truncated && !markers[i].split ? 1 : 0);
     }
   }
-  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_, width_);
+  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_, width_, flux_, recentred_);
   const std::optional<int64_t> t_ns = FrameSetTimeNs(frame);
   if (predictor_ != nullptr && t_ns) {
     // Markers one camera lost continue along the other's ray for a few frames (kPredicted).

@@ -62,6 +62,8 @@ class ReconstructModule : public Module {
   std::vector<std::vector<Vec3d>> merged_;  // per camera: merged blobs (x, y, radius), ideal pixels
   std::vector<std::vector<double>> uncertainty_;  // per camera: each point's stated uncertainty (split markers)
   std::vector<std::vector<double>> width_;        // per camera: each blob's half width (BlobWidthPx), to tell cut views
+  std::vector<std::vector<double>> flux_;         // per camera: each blob's flux, to tell a recentred sliver
+  std::vector<std::vector<uint8_t>> recentred_;   // per camera: 1 = a cut disc the detector recentred (truncated, not split)
 };
 
 // Recognizes the rigid models among the frame's 3D markers (SYSTEM.md §2.5): frame.models,

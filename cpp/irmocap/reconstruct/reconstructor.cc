@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -61,6 +62,8 @@ Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::
   grids_.resize(n);
   cut_uncertainty_.assign(n, 0.0);
   scaled_width_.reserve(n);
+  flux_reference_.assign(n, 0.0);
+  flux_reference_known_.assign(n, 0);
   fundamental_.assign(n * n, Mat3d(0.0));
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = 0; j < n; ++j) {
@@ -168,7 +171,9 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
                                 std::span<const std::vector<uint32_t>> index_of,
                                 std::span<const std::vector<Vec3d>> merged_px,
                                 std::span<const std::vector<double>> uncertainty_px,
-                                std::span<const std::vector<double>> width_px) {
+                                std::span<const std::vector<double>> width_px,
+                                std::span<const std::vector<double>> flux,
+                                std::span<const std::vector<uint8_t>> recentred) {
   const size_t n = rig_.size();
   if (points_px.size() != n) throw std::invalid_argument("Reconstruct: need one point list per rig camera");
   if (!index_of.empty() && index_of.size() != n) throw std::invalid_argument("Reconstruct: index_of needs one list per camera");
@@ -185,8 +190,18 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       if (width_px[c].size() != points_px[c].size())
         throw std::invalid_argument("Reconstruct: width_px needs one value per point");
   }
+  if (flux.empty() != recentred.empty()) throw std::invalid_argument("Reconstruct: flux and recentred go together");
+  if (!flux.empty()) {
+    if (flux.size() != n || recentred.size() != n)
+      throw std::invalid_argument("Reconstruct: flux and recentred need one list per camera");
+    for (size_t c = 0; c < n; ++c)
+      if (flux[c].size() != points_px[c].size() || recentred[c].size() != points_px[c].size())
+        throw std::invalid_argument("Reconstruct: flux and recentred need one value per point");
+  }
   uncertainty_px_ = uncertainty_px;
   width_px_ = width_px;
+  flux_ = flux;
+  recentred_ = recentred;
   out->Clear();
   ++stats_.frames;
 
@@ -215,10 +230,71 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
   }
   ResolveBestFirst();
+  if (!flux.empty() && MarkFaintRecentredViews()) {
+    // A confirmed candidate was a sliver's: the resolution again without it (its rivals may win).
+    for (Candidate& c : candidates_) {
+      if (c.state == 2) --stats_.ruled_out;
+      if (c.state == 1 || c.state == 2) c.state = 0;
+    }
+    ResolveBestFirst();
+  }
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
   uncertainty_px_ = {};  // (the caller's lists live for this call only)
   width_px_ = {};
+  flux_ = {};
+  recentred_ = {};
+}
+
+double Reconstructor::FluxReference(size_t camera) {
+  // A whole marker's flux at a depth, from this frame alone: the plain blobs (neither split nor
+  // recentred, no stated uncertainty) of the confirmed candidates, each scaled to a common depth
+  // (flux x depth^k); their median is robust to the few cut ones among them.
+  if (flux_reference_known_[camera]) return flux_reference_[camera];
+  flux_scratch_.clear();
+  for (const Candidate& c : candidates_) {
+    if (c.state != 1) continue;
+    const int32_t k = Key(c, camera);
+    if (k < 0 || UncertaintyOf(camera, k) > 0.0 || IsRecentred(camera, k)) continue;
+    const double flux = flux_[camera][static_cast<size_t>(k)];
+    if (!(flux > 0.0)) continue;
+    flux_scratch_.push_back(std::log(flux) + kFluxDepthExponent * std::log(rig_[camera].DepthOf(c.point)));
+  }
+  double reference = std::numeric_limits<double>::quiet_NaN();
+  if (flux_scratch_.size() >= kMinFluxReferences) {
+    const auto middle = flux_scratch_.begin() + static_cast<std::ptrdiff_t>(flux_scratch_.size() / 2);
+    std::nth_element(flux_scratch_.begin(), middle, flux_scratch_.end());
+    reference = *middle;
+  }
+  flux_reference_[camera] = reference;
+  flux_reference_known_[camera] = 1;
+  return reference;
+}
+
+bool Reconstructor::MarkFaintRecentredViews() {
+  // A cut disc the detector recentred assumes the visible part is most of a disc; a sliver the body
+  // leaves is recentred on a guess of the side of the cut, 1.1-1.5 px off on the rendered walks,
+  // and with two views the other agrees with it along the epipolar line (an error in depth only).
+  // Its blob holds much less flux than a whole marker of its camera at its depth.
+  const size_t n = rig_.size();
+  std::fill(flux_reference_known_.begin(), flux_reference_known_.end(), uint8_t{0});
+  bool unconfirmed = false;
+  for (Candidate& c : candidates_) {
+    if (c.state == 3 || c.num_views != 2) continue;
+    for (size_t cam = 0; cam < n; ++cam) {
+      const int32_t k = Key(c, cam);
+      if (k < 0 || !IsRecentred(cam, k)) continue;
+      const double reference = FluxReference(cam);
+      if (std::isnan(reference)) continue;
+      const double flux = flux_[cam][static_cast<size_t>(k)];
+      const double share = std::exp(std::log(std::max(flux, 1e-300)) +
+                                    kFluxDepthExponent * std::log(rig_[cam].DepthOf(c.point)) - reference);
+      if (share >= kFaintRecentredFluxShare) continue;
+      unconfirmed |= c.state == 1;
+      c.doubtful = true;
+    }
+  }
+  return unconfirmed;
 }
 
 void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {

@@ -21,7 +21,8 @@
 //    the other camera is never confirmed (a marker seen in one camera only gives only ghosts).
 //    Nor is a two-view candidate one of whose views is a plain blob much narrower than the other
 //    at its depth (a sliver a limb leaves, centred on the sliver), nor one whose estimated centre
-//    (a split, a cut disc) the other view disagrees with.
+//    (a split, a cut disc) the other view disagrees with, nor one whose cut disc the detector
+//    recentred holds too little flux for a whole marker of its camera at its depth (a sliver's).
 // 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
 #include <algorithm>
 #include <cmath>
@@ -51,6 +52,22 @@ inline constexpr double kSliverOfAnEstimatedCentreRatio = 0.6;
 // it (and beyond 3 sigma of its stated uncertainty) is not that marker's: a wrong split lies
 // >= 1 px off every true centre, right ones 0.2-0.3 px RMS under occlusion and blur.
 inline constexpr double kDisagreeingCentrePx = 0.75;
+
+// Of two views, a cut disc the detector recentred (Marker2D::truncated, not split) whose blob holds less
+// than this share of the flux a whole marker of its camera has at its depth is a sliver's, and its
+// recentring guessed the side of the cut: rendered 2-camera walks (--occlusion-blur --reflections),
+// against the frame's own reference (FluxReference), the 7 recentred centres 1.1-1.5 px off in
+// confirmed two-view points 0.20-0.42, the 4241 right ones 0.44 / 0.49 / 0.59 at 0.5 / 1 / 5 %.
+inline constexpr double kFaintRecentredFluxShare = 0.45;
+
+// A whole marker's flux falls with its depth as depth^-k: k = 2 for a disc whose image shrinks
+// with the square of the depth (rendered walks, fitted per frame: 1.3-2.9, median 1.99; the
+// share above moves by < 0.01 for k between 1.5 and 2.5).
+inline constexpr double kFluxDepthExponent = 2.0;
+
+// A camera's whole-marker flux at a depth is learnt per frame from at least this many plain views
+// (neither split nor recentred) of confirmed points; with fewer, no view is judged by its flux.
+inline constexpr size_t kMinFluxReferences = 5;
 
 // Half width (px) of a blob across its narrow axis, from its area and roundness (an ellipse's
 // minor semi-axis): a disc's radius; motion blur lengthens a blob but leaves this.
@@ -106,11 +123,19 @@ class Reconstructor {
   // part of it, so its centroid lies on the visible part): that view keeps the marker's 2D point
   // but weighs little; of a two-view candidate, one view much narrower than the other is a
   // sliver's and the candidate is not confirmed (kAmbiguous) (issue 15).
+  // `flux[c]` and `recentred[c]` (optional, together, same lengths): each blob's flux
+  // (Marker2D::flux) and whether it is a cut disc the detector recentred (truncated, not split).
+  // A two-view candidate one of whose views is recentred and holds less than
+  // kFaintRecentredFluxShare of the flux its camera's whole markers have at its depth is not
+  // confirmed (kAmbiguous); the whole-marker flux is learnt from this frame's own confirmed points
+  // (FluxReference), nothing carried between frames.
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
                    std::span<const std::vector<Vec3d>> merged_px = {},
                    std::span<const std::vector<double>> uncertainty_px = {},
-                   std::span<const std::vector<double>> width_px = {});
+                   std::span<const std::vector<double>> width_px = {},
+                   std::span<const std::vector<double>> flux = {},
+                   std::span<const std::vector<uint8_t>> recentred = {});
 
   const Rig& rig() const { return rig_; }
   const ReconstructorOptions& options() const { return options_; }
@@ -158,6 +183,16 @@ class Reconstructor {
   // Extra uncertainty (px) of each view of the candidate whose blob is cut (into cut_uncertainty_),
   // from the views' widths at `point`'s depths; false when no view is cut.
   bool FindCutViews(const Candidate& candidate, const Vec3d& point);
+  // After a first resolution: marks doubtful every two-view candidate with a recentred view too
+  // faint for a whole marker (kFaintRecentredFluxShare); true when one of them was confirmed (the
+  // resolution must run again).
+  bool MarkFaintRecentredViews();
+  // log(flux) + kFluxDepthExponent log(depth) of a whole marker in `camera`: the median over the
+  // plain views of this frame's confirmed candidates; NaN with fewer than kMinFluxReferences.
+  double FluxReference(size_t camera);
+  bool IsRecentred(size_t camera, int32_t point) const {
+    return !recentred_.empty() && recentred_[camera][static_cast<size_t>(point)] != 0;
+  }
   double ViewUncertainty(size_t camera, int32_t point) const {
     return std::hypot(UncertaintyOf(camera, point), cut_uncertainty_[camera]);
   }
@@ -183,6 +218,11 @@ class Reconstructor {
   std::vector<PointGrid> grids_;  // per camera, for the extension into other views
   std::span<const std::vector<double>> uncertainty_px_;  // of the frame being reconstructed
   std::span<const std::vector<double>> width_px_;        // of the frame being reconstructed
+  std::span<const std::vector<double>> flux_;            // of the frame being reconstructed
+  std::span<const std::vector<uint8_t>> recentred_;      // of the frame being reconstructed
+  std::vector<double> flux_reference_;  // per camera, this frame's FluxReference (NaN: none; unset: not yet asked)
+  std::vector<uint8_t> flux_reference_known_;
+  std::vector<double> flux_scratch_;    // FluxReference's values
   std::vector<double> cut_uncertainty_;  // per camera, of the candidate TriangulateCandidate last solved
   std::vector<double> scaled_width_;     // scratch: per view, width x depth / fx
   // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.

@@ -284,6 +284,101 @@ TEST(Reconstructor, OfTwoViewsASliverIsNotConfirmed) {
   }
 }
 
+// Two cameras see `markers` whole (flux gain / (depth / 1 m)^2, +-4 % from marker to marker); marker 0's
+// view in camera 1 is a cut disc the detector recentred (stated uncertainty 0.37 px) at `recentred_px`
+// holding `share` of a whole marker's flux.
+struct TwoViewScene {
+  std::vector<std::vector<Vec2d>> points{2};
+  std::vector<std::vector<double>> uncertainty{2}, width{2}, flux{2};
+  std::vector<std::vector<uint8_t>> recentred{2};
+};
+TwoViewScene RecentredScene(const Rig& rig, const std::vector<Vec3d>& markers, const Vec2d& recentred_px, double share) {
+  TwoViewScene scene;
+  const double gain[2] = {2.0e6, 1.4e6};  // each camera its own: the reference is per camera
+  for (size_t m = 0; m < markers.size(); ++m) {
+    for (size_t c = 0; c < 2; ++c) {
+      const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
+      const double whole = gain[c] / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(1.7 * static_cast<double>(m + 3 * c)));
+      const bool cut = m == 0 && c == 1;
+      scene.points[c].push_back(cut ? recentred_px : rig[c].ProjectWorld(markers[m]));
+      scene.uncertainty[c].push_back(cut ? 0.37 : 0.0);
+      scene.width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(markers[m]));  // a 14 mm disc, whole
+      scene.flux[c].push_back(cut ? share * whole : whole);
+      scene.recentred[c].push_back(cut ? 1 : 0);
+    }
+  }
+  return scene;
+}
+
+TEST(Reconstructor, ARecentredSliverOfTwoViewsIsNotConfirmed) {
+  // Two cameras. The body leaves a sliver of marker 0 in camera 1, and the detector recentred it as
+  // a cut disc on the wrong side: 15 mm along camera 0's ray, on the epipolar line, so the two
+  // views agree exactly and, without a third, geometry alone confirms a point 15 mm off (the
+  // 2-camera walks' confirmed wrong recentred centres, 1.1-1.5 px off). Its blob holds 0.3 of the
+  // flux camera 1's whole markers have at its depth (learnt from this frame's confirmed other markers):
+  // not confirmed. The same blob at 0.7 of the flux, or with too few markers in the frame to learn
+  // the whole-marker flux from, is confirmed as before; every confirmed point is classified against
+  // the truth.
+  const Rig rig = testing::ThesisRig(2);
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(40, 77))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  ASSERT_EQ(markers.size(), 20u);
+  const Vec3d ray = glm::normalize(markers[0] - rig[0].CenterInWorld());
+  const Vec3d wrong = markers[0] + 15.0 * ray;
+  const Vec2d wrong_px = rig[1].ProjectWorld(wrong);
+  const double off_px = glm::length(wrong_px - rig[1].ProjectWorld(markers[0]));
+  ASSERT_GT(off_px, 1.0);
+  ASSERT_LT(off_px, 1.6);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  // How the frame's confirmed points stand against the truth: right (within 0.5 mm of a marker)
+  // or wrong; and whether the one near `wrong` is confirmed.
+  struct Tally {
+    int right = 0, wrong = 0;
+    bool wrong_point_confirmed = false;
+  };
+  auto tally = [&](const Reconstruction& r) {
+    Tally t;
+    for (const Marker3D& m : r.markers) {
+      if (m.status != MarkerStatus::kConfirmed) continue;
+      (NearestDistance(markers, m.position) < 0.5 ? t.right : t.wrong) += 1;
+      t.wrong_point_confirmed |= glm::length(m.position - wrong) < 1.0;
+    }
+    return t;
+  };
+  for (const double share : {0.3, 0.7}) {
+    const TwoViewScene s = RecentredScene(rig, markers, wrong_px, share);
+    // Without the flux (as before this rule): the sliver's wrong point is confirmed.
+    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width);
+    const Tally without = tally(out);
+    EXPECT_TRUE(without.wrong_point_confirmed) << share;
+    EXPECT_EQ(without.wrong, 1) << share;
+    EXPECT_GE(without.right, 12) << share;  // (two cameras: some markers share an epipolar line with another)
+    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+    const Tally t = tally(out);
+    EXPECT_EQ(t.right, without.right) << share;  // no whole marker left unconfirmed
+    if (share < kFaintRecentredFluxShare) {
+      EXPECT_FALSE(t.wrong_point_confirmed) << share;
+      EXPECT_EQ(t.wrong, 0) << share;
+      bool reported = false;  // still reported, as a point geometry cannot confirm
+      for (const Marker3D& m : out.markers) reported |= m.status == MarkerStatus::kAmbiguous && glm::length(m.position - wrong) < 1.0;
+      EXPECT_TRUE(reported);
+    } else {
+      EXPECT_TRUE(t.wrong_point_confirmed) << share;  // a flux a whole marker may have: nothing tells
+    }
+  }
+  // Four markers in the frame: three plain references in camera 1, too few to learn from; no rule.
+  const std::vector<Vec3d> few(markers.begin(), markers.begin() + 4);
+  const TwoViewScene s = RecentredScene(rig, few, wrong_px, 0.3);
+  reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+  EXPECT_TRUE(tally(out).wrong_point_confirmed);
+  const std::vector<std::vector<double>> short_flux = {s.flux[0], {}};
+  EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, short_flux, s.recentred),
+               std::invalid_argument);
+  EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux), std::invalid_argument);
+}
+
 TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
@@ -356,11 +451,30 @@ TEST(Reconstructor, NoAllocationAfterWarmUp) {
   Reconstructor reconstructor(rig);
   std::vector<std::vector<std::vector<Vec2d>>> frames;
   for (uint64_t f = 0; f < 5; ++f) frames.push_back(Observe(rig, testing::RandomMarkers(40, 900 + f), 0.03, f));
+  // With each blob's flux and every fourth a recentred cut disc (the whole-marker flux learnt per
+  // frame into reused scratch).
+  std::vector<std::vector<std::vector<double>>> fluxes;
+  std::vector<std::vector<std::vector<uint8_t>>> recentred;
+  for (const auto& points : frames) {
+    fluxes.emplace_back(points.size());
+    recentred.emplace_back(points.size());
+    for (size_t c = 0; c < points.size(); ++c)
+      for (size_t p = 0; p < points[c].size(); ++p) {
+        fluxes.back()[c].push_back(p % 4 == 0 ? 300.0 : 1500.0);
+        recentred.back()[c].push_back(p % 4 == 0 ? 1 : 0);
+      }
+  }
   Reconstruction out;
   for (int warm = 0; warm < 2; ++warm)
-    for (const auto& points : frames) reconstructor.Reconstruct(points, &out);
+    for (size_t f = 0; f < frames.size(); ++f) {
+      reconstructor.Reconstruct(frames[f], &out);
+      reconstructor.Reconstruct(frames[f], &out, {}, {}, {}, {}, fluxes[f], recentred[f]);
+    }
   const long before = testing::g_allocations.load();
-  for (const auto& points : frames) reconstructor.Reconstruct(points, &out);
+  for (size_t f = 0; f < frames.size(); ++f) {
+    reconstructor.Reconstruct(frames[f], &out);
+    reconstructor.Reconstruct(frames[f], &out, {}, {}, {}, {}, fluxes[f], recentred[f]);
+  }
   EXPECT_EQ(testing::g_allocations.load() - before, 0);
 }
 
