@@ -238,6 +238,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
     ResolveBestFirst();
   }
+  if (!flux.empty()) DropFaintRecentredViews(points_px);
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
   uncertainty_px_ = {};  // (the caller's lists live for this call only)
@@ -271,6 +272,13 @@ double Reconstructor::FluxReference(size_t camera) {
   return reference;
 }
 
+double Reconstructor::WholeMarkerFluxShare(size_t camera, int32_t point, const Vec3d& at) {
+  const double reference = FluxReference(camera);
+  if (std::isnan(reference)) return reference;
+  const double flux = std::max(flux_[camera][static_cast<size_t>(point)], 1e-300);
+  return std::exp(std::log(flux) + kFluxDepthExponent * std::log(rig_[camera].DepthOf(at)) - reference);
+}
+
 bool Reconstructor::MarkFaintRecentredViews() {
   // A cut disc the detector recentred assumes the visible part is most of a disc; a sliver the body
   // leaves is recentred on a guess of the side of the cut, 1.1-1.5 px off on the rendered walks,
@@ -284,17 +292,33 @@ bool Reconstructor::MarkFaintRecentredViews() {
     for (size_t cam = 0; cam < n; ++cam) {
       const int32_t k = Key(c, cam);
       if (k < 0 || !IsRecentred(cam, k)) continue;
-      const double reference = FluxReference(cam);
-      if (std::isnan(reference)) continue;
-      const double flux = flux_[cam][static_cast<size_t>(k)];
-      const double share = std::exp(std::log(std::max(flux, 1e-300)) +
-                                    kFluxDepthExponent * std::log(rig_[cam].DepthOf(c.point)) - reference);
-      if (share >= kFaintRecentredFluxShare) continue;
+      if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
       unconfirmed |= c.state == 1;
       c.doubtful = true;
     }
   }
   return unconfirmed;
+}
+
+void Reconstructor::DropFaintRecentredViews(std::span<const std::vector<Vec2d>> points_px) {
+  // Of a confirmed point with >= 3 views, a recentred view too faint for a whole marker is a
+  // sliver's centre too (rendered 4-camera walks: 1.0-1.1 px off, kept within the tolerance of its
+  // stated uncertainty, weighing little): the point stands on its other views, and no view of it
+  // names that blob. (A camera's reference, once learnt in this frame, is kept.)
+  const size_t n = rig_.size();
+  for (Candidate& c : candidates_) {
+    if (c.state != 1 || c.num_views < 3) continue;
+    for (size_t cam = 0; cam < n && c.num_views >= 3; ++cam) {
+      const int32_t k = Key(c, cam);
+      if (k < 0 || !IsRecentred(cam, k)) continue;
+      if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
+      const Candidate with_it = c;
+      keys_[c.key_offset + cam] = -1;
+      if (TriangulateCandidate(c, points_px)) continue;
+      keys_[c.key_offset + cam] = k;
+      c = with_it;
+    }
+  }
 }
 
 void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {

@@ -127,8 +127,9 @@ class Reconstructor {
   // (Marker2D::flux) and whether it is a cut disc the detector recentred (truncated, not split).
   // A two-view candidate one of whose views is recentred and holds less than
   // kFaintRecentredFluxShare of the flux its camera's whole markers have at its depth is not
-  // confirmed (kAmbiguous); the whole-marker flux is learnt from this frame's own confirmed points
-  // (FluxReference), nothing carried between frames.
+  // confirmed (kAmbiguous), and a confirmed point of >= 3 views loses such a view; the whole-marker
+  // flux is learnt from this frame's own confirmed points (FluxReference), nothing carried between
+  // frames.
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
                    std::span<const std::vector<Vec3d>> merged_px = {},
@@ -187,9 +188,15 @@ class Reconstructor {
   // faint for a whole marker (kFaintRecentredFluxShare); true when one of them was confirmed (the
   // resolution must run again).
   bool MarkFaintRecentredViews();
+  // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint for
+  // a whole marker (it is triangulated again from the others).
+  void DropFaintRecentredViews(std::span<const std::vector<Vec2d>> points_px);
   // log(flux) + kFluxDepthExponent log(depth) of a whole marker in `camera`: the median over the
   // plain views of this frame's confirmed candidates; NaN with fewer than kMinFluxReferences.
   double FluxReference(size_t camera);
+  // The share of a whole marker's flux (FluxReference) that `point` of `camera` holds at `at`'s depth;
+  // NaN when the camera has no reference this frame.
+  double WholeMarkerFluxShare(size_t camera, int32_t point, const Vec3d& at);
   bool IsRecentred(size_t camera, int32_t point) const {
     return !recentred_.empty() && recentred_[camera][static_cast<size_t>(point)] != 0;
   }
