@@ -382,14 +382,20 @@ TEST(Reconstructor, ARecentredSliverOfTwoViewsIsNotConfirmed) {
 TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
   // Four cameras; marker 0's view in camera 2 is a sliver recentred 1.0 px off (stated 0.37 px: it
   // stays within its tolerance and weighs little). Holding 0.3 of a whole marker's flux at its depth,
-  // it leaves the point (confirmed from the other three, no view naming that blob); at 0.7 it stays.
+  // it leaves the point (confirmed from the other three, no view naming that blob); at 0.7 it stays,
+  // and so does a faint one the point agrees with (0.2 px off: most faint recentred views are right).
   const Rig rig = testing::ThesisRig(4);
   std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
   for (const Vec3d& m : testing::RandomMarkers(30, 78))
     if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
   Reconstructor reconstructor(rig);
   Reconstruction out;
-  for (const double share : {0.3, 0.7}) {
+  struct Case {
+    double share, off_px;
+    bool leaves;
+  };
+  for (const Case& cut_case : {Case{0.3, 1.0, true}, Case{0.7, 1.0, false}, Case{0.3, 0.2, false}}) {
+    const double share = cut_case.share;
     std::vector<std::vector<Vec2d>> points(4);
     std::vector<std::vector<double>> uncertainty(4), flux(4);
     std::vector<std::vector<uint8_t>> recentred(4);
@@ -400,13 +406,13 @@ TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
         const bool cut = m == 0 && c == 2;
         const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
         const double whole = 1.8e6 / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(2.3 * static_cast<double>(m + c)));
-        points[c].push_back(cut ? p + Vec2d(1.0, 0.0) : p);
+        points[c].push_back(cut ? p + Vec2d(cut_case.off_px, 0.0) : p);
         uncertainty[c].push_back(cut ? 0.37 : 0.0);
         flux[c].push_back(cut ? share * whole : whole);
         recentred[c].push_back(cut ? 1 : 0);
       }
     }
-    const Vec2d cut_px = rig[2].ProjectWorld(markers[0]) + Vec2d(1.0, 0.0);
+    const Vec2d cut_px = rig[2].ProjectWorld(markers[0]) + Vec2d(cut_case.off_px, 0.0);
     auto views_of_marker0 = [&](bool* names_cut_blob) {
       for (const Marker3D& m : out.markers) {
         if (m.status != MarkerStatus::kConfirmed || glm::length(m.position - markers[0]) > 1.0) continue;
@@ -421,8 +427,8 @@ TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
     EXPECT_EQ(views_of_marker0(&names_cut_blob), 4) << share;
     EXPECT_TRUE(names_cut_blob) << share;
     reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, {}, flux, recentred);
-    EXPECT_EQ(views_of_marker0(&names_cut_blob), share < kFaintRecentredFluxShare ? 3 : 4) << share;
-    EXPECT_EQ(names_cut_blob, share >= kFaintRecentredFluxShare) << share;
+    EXPECT_EQ(views_of_marker0(&names_cut_blob), cut_case.leaves ? 3 : 4) << share << " " << cut_case.off_px;
+    EXPECT_EQ(names_cut_blob, !cut_case.leaves) << share << " " << cut_case.off_px;
     for (const Marker3D& m : out.markers) {  // every confirmed point is a marker's
       if (m.status != MarkerStatus::kConfirmed) continue;
       EXPECT_LT(NearestDistance(markers, m.position), 0.5) << share;
