@@ -230,7 +230,10 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
   }
   ResolveBestFirst();
-  if (!flux.empty() && MarkFaintRecentredViews()) {
+  bool any_recentred = false;  // (most frames have none: nothing to judge)
+  for (size_t c = 0; c < recentred.size() && !any_recentred; ++c)
+    any_recentred = std::any_of(recentred[c].begin(), recentred[c].end(), [](uint8_t r) { return r != 0; });
+  if (any_recentred && MarkFaintRecentredViews()) {
     // A confirmed candidate was a sliver's: the resolution again without it (its rivals may win).
     for (Candidate& c : candidates_) {
       if (c.state == 2) --stats_.ruled_out;
@@ -238,7 +241,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
     ResolveBestFirst();
   }
-  if (!flux.empty()) DropFaintRecentredViews(points_px);
+  if (any_recentred) DropFaintRecentredViews(points_px);
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
   uncertainty_px_ = {};  // (the caller's lists live for this call only)
