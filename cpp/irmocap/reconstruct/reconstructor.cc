@@ -250,10 +250,12 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   recentred_ = {};
 }
 
+static_assert(kFluxDepthExponent == 2, "FluxReference and WholeMarkerFluxShare scale by depth * depth");
+
 double Reconstructor::FluxReference(size_t camera) {
   // A whole marker's flux at a depth, from this frame alone: the plain blobs (neither split nor
   // recentred, no stated uncertainty) of the confirmed candidates, each scaled to a common depth
-  // (flux x depth^k); their median is robust to the few cut ones among them.
+  // (flux x depth^2, kFluxDepthExponent); their median is robust to the few cut ones among them.
   if (flux_reference_known_[camera]) return flux_reference_[camera];
   flux_scratch_.clear();
   for (const Candidate& c : candidates_) {
@@ -262,7 +264,8 @@ double Reconstructor::FluxReference(size_t camera) {
     if (k < 0 || UncertaintyOf(camera, k) > 0.0 || IsRecentred(camera, k)) continue;
     const double flux = flux_[camera][static_cast<size_t>(k)];
     if (!(flux > 0.0)) continue;
-    flux_scratch_.push_back(std::log(flux) + kFluxDepthExponent * std::log(rig_[camera].DepthOf(c.point)));
+    const double depth = rig_[camera].DepthOf(c.point);
+    flux_scratch_.push_back(flux * depth * depth);
   }
   double reference = std::numeric_limits<double>::quiet_NaN();
   if (flux_scratch_.size() >= kMinFluxReferences) {
@@ -278,8 +281,8 @@ double Reconstructor::FluxReference(size_t camera) {
 double Reconstructor::WholeMarkerFluxShare(size_t camera, int32_t point, const Vec3d& at) {
   const double reference = FluxReference(camera);
   if (std::isnan(reference)) return reference;
-  const double flux = std::max(flux_[camera][static_cast<size_t>(point)], 1e-300);
-  return std::exp(std::log(flux) + kFluxDepthExponent * std::log(rig_[camera].DepthOf(at)) - reference);
+  const double depth = rig_[camera].DepthOf(at);
+  return flux_[camera][static_cast<size_t>(point)] * depth * depth / reference;
 }
 
 bool Reconstructor::MarkFaintRecentredViews() {

@@ -60,10 +60,11 @@ inline constexpr double kDisagreeingCentrePx = 0.75;
 // confirmed two-view points 0.20-0.42, the 4241 right ones 0.44 / 0.49 / 0.59 at 0.5 / 1 / 5 %.
 inline constexpr double kFaintRecentredFluxShare = 0.45;
 
-// A whole marker's flux falls with its depth as depth^-k: k = 2 for a disc whose image shrinks
-// with the square of the depth (rendered walks, fitted per frame: 1.3-2.9, median 1.99; the
-// share above moves by < 0.01 for k between 1.5 and 2.5).
-inline constexpr double kFluxDepthExponent = 2.0;
+// A whole marker's flux falls with its depth as depth^-k, k = 2 (kFluxDepthExponent) for a disc
+// whose image shrinks with the square of the depth (rendered walks, fitted per frame: 1.3-2.9 at 5-95 %,
+// median 1.99; the wrong ones' shares move by < 0.01 for k between 1.5 and 2.5): FluxReference and
+// WholeMarkerFluxShare scale each flux by depth^2.
+inline constexpr int kFluxDepthExponent = 2;
 
 // A camera's whole-marker flux at a depth is learnt per frame from at least this many plain views
 // (neither split nor recentred) of confirmed points; with fewer, no view is judged by its flux.
@@ -191,8 +192,8 @@ class Reconstructor {
   // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint for
   // a whole marker (it is triangulated again from the others).
   void DropFaintRecentredViews(std::span<const std::vector<Vec2d>> points_px);
-  // log(flux) + kFluxDepthExponent log(depth) of a whole marker in `camera`: the median over the
-  // plain views of this frame's confirmed candidates; NaN with fewer than kMinFluxReferences.
+  // flux x depth^2 (mm^2) of a whole marker in `camera`: the median over the plain views of this
+  // frame's confirmed candidates; NaN with fewer than kMinFluxReferences.
   double FluxReference(size_t camera);
   // The share of a whole marker's flux (FluxReference) that `point` of `camera` holds at `at`'s depth;
   // NaN when the camera has no reference this frame.
