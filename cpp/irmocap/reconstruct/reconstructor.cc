@@ -63,7 +63,7 @@ Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::
   cut_uncertainty_.assign(n, 0.0);
   scaled_width_.reserve(n);
   flux_reference_.assign(n, 0.0);
-  flux_reference_known_.assign(n, 0);
+  flux_scratch_.resize(n);
   fundamental_.assign(n * n, Mat3d(0.0));
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = 0; j < n; ++j) {
@@ -250,36 +250,38 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   recentred_ = {};
 }
 
-static_assert(kFluxDepthExponent == 2, "FluxReference and WholeMarkerFluxShare scale by depth * depth");
+static_assert(kFluxDepthExponent == 2, "LearnFluxReferences and WholeMarkerFluxShare scale by depth * depth");
 
-double Reconstructor::FluxReference(size_t camera) {
-  // A whole marker's flux at a depth, from this frame alone: the plain blobs (neither split nor
-  // recentred, no stated uncertainty) of the confirmed candidates, each scaled to a common depth
-  // (flux x depth^2, kFluxDepthExponent); their median is robust to the few cut ones among them.
-  if (flux_reference_known_[camera]) return flux_reference_[camera];
-  flux_scratch_.clear();
+void Reconstructor::LearnFluxReferences() {
+  // A whole marker's flux at a depth, per camera, from this frame alone: the plain blobs (neither
+  // split nor recentred, no stated uncertainty) of the confirmed candidates, each scaled to a common
+  // depth (flux x depth^2, kFluxDepthExponent); their median is robust to the few cut ones among
+  // them. (One pass over the candidates for every camera.)
+  const size_t n = rig_.size();
+  for (std::vector<double>& values : flux_scratch_) values.clear();
   for (const Candidate& c : candidates_) {
     if (c.state != 1) continue;
-    const int32_t k = Key(c, camera);
-    if (k < 0 || UncertaintyOf(camera, k) > 0.0 || IsRecentred(camera, k)) continue;
-    const double flux = flux_[camera][static_cast<size_t>(k)];
-    if (!(flux > 0.0)) continue;
-    const double depth = rig_[camera].DepthOf(c.point);
-    flux_scratch_.push_back(flux * depth * depth);
+    for (size_t camera = 0; camera < n; ++camera) {
+      const int32_t k = Key(c, camera);
+      if (k < 0 || UncertaintyOf(camera, k) > 0.0 || IsRecentred(camera, k)) continue;
+      const double flux = flux_[camera][static_cast<size_t>(k)];
+      if (!(flux > 0.0)) continue;
+      const double depth = rig_[camera].DepthOf(c.point);
+      flux_scratch_[camera].push_back(flux * depth * depth);
+    }
   }
-  double reference = std::numeric_limits<double>::quiet_NaN();
-  if (flux_scratch_.size() >= kMinFluxReferences) {
-    const auto middle = flux_scratch_.begin() + static_cast<std::ptrdiff_t>(flux_scratch_.size() / 2);
-    std::nth_element(flux_scratch_.begin(), middle, flux_scratch_.end());
-    reference = *middle;
+  for (size_t camera = 0; camera < n; ++camera) {
+    std::vector<double>& values = flux_scratch_[camera];
+    flux_reference_[camera] = std::numeric_limits<double>::quiet_NaN();
+    if (values.size() < kMinFluxReferences) continue;
+    const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+    std::nth_element(values.begin(), middle, values.end());
+    flux_reference_[camera] = *middle;
   }
-  flux_reference_[camera] = reference;
-  flux_reference_known_[camera] = 1;
-  return reference;
 }
 
 double Reconstructor::WholeMarkerFluxShare(size_t camera, int32_t point, const Vec3d& at) {
-  const double reference = FluxReference(camera);
+  const double reference = flux_reference_[camera];
   if (std::isnan(reference)) return reference;
   const double depth = rig_[camera].DepthOf(at);
   return flux_[camera][static_cast<size_t>(point)] * depth * depth / reference;
@@ -291,7 +293,7 @@ bool Reconstructor::MarkFaintRecentredViews() {
   // and with two views the other agrees with it along the epipolar line (an error in depth only).
   // Its blob holds much less flux than a whole marker of its camera at its depth.
   const size_t n = rig_.size();
-  std::fill(flux_reference_known_.begin(), flux_reference_known_.end(), uint8_t{0});
+  LearnFluxReferences();
   bool unconfirmed = false;
   for (Candidate& c : candidates_) {
     if (c.state == 3 || c.num_views != 2) continue;

@@ -56,13 +56,13 @@ inline constexpr double kDisagreeingCentrePx = 0.75;
 // Of two views, a cut disc the detector recentred (Marker2D::truncated, not split) whose blob holds less
 // than this share of the flux a whole marker of its camera has at its depth is a sliver's, and its
 // recentring guessed the side of the cut: rendered 2-camera walks (--occlusion-blur --reflections),
-// against the frame's own reference (FluxReference), the 7 recentred centres 1.1-1.5 px off in
+// against the frame's own reference (LearnFluxReferences), the 7 recentred centres 1.1-1.5 px off in
 // confirmed two-view points 0.20-0.42, the 4241 right ones 0.44 / 0.49 / 0.59 at 0.5 / 1 / 5 %.
 inline constexpr double kFaintRecentredFluxShare = 0.45;
 
 // A whole marker's flux falls with its depth as depth^-k, k = 2 (kFluxDepthExponent) for a disc
 // whose image shrinks with the square of the depth (rendered walks, fitted per frame: 1.3-2.9 at 5-95 %,
-// median 1.99; the wrong ones' shares move by < 0.01 for k between 1.5 and 2.5): FluxReference and
+// median 1.99; the wrong ones' shares move by < 0.01 for k between 1.5 and 2.5): LearnFluxReferences and
 // WholeMarkerFluxShare scale each flux by depth^2.
 inline constexpr int kFluxDepthExponent = 2;
 
@@ -129,7 +129,7 @@ class Reconstructor {
   // A two-view candidate one of whose views is recentred and holds less than
   // kFaintRecentredFluxShare of the flux its camera's whole markers have at its depth is not
   // confirmed (kAmbiguous), and a confirmed point of >= 3 views loses such a view; the whole-marker
-  // flux is learnt from this frame's own confirmed points (FluxReference), nothing carried between
+  // flux is learnt from this frame's own confirmed points (LearnFluxReferences), nothing carried between
   // frames.
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
@@ -192,11 +192,11 @@ class Reconstructor {
   // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint for
   // a whole marker (it is triangulated again from the others).
   void DropFaintRecentredViews(std::span<const std::vector<Vec2d>> points_px);
-  // flux x depth^2 (mm^2) of a whole marker in `camera`: the median over the plain views of this
-  // frame's confirmed candidates; NaN with fewer than kMinFluxReferences.
-  double FluxReference(size_t camera);
-  // The share of a whole marker's flux (FluxReference) that `point` of `camera` holds at `at`'s depth;
-  // NaN when the camera has no reference this frame.
+  // Into flux_reference_, per camera: flux x depth^2 (mm^2) of a whole marker, the median over the
+  // plain views of this frame's confirmed candidates; NaN with fewer than kMinFluxReferences.
+  void LearnFluxReferences();
+  // The share of a whole marker's flux (flux_reference_) that `point` of `camera` holds at `at`'s
+  // depth; NaN when the camera has no reference this frame.
   double WholeMarkerFluxShare(size_t camera, int32_t point, const Vec3d& at);
   bool IsRecentred(size_t camera, int32_t point) const {
     return !recentred_.empty() && recentred_[camera][static_cast<size_t>(point)] != 0;
@@ -228,9 +228,8 @@ class Reconstructor {
   std::span<const std::vector<double>> width_px_;        // of the frame being reconstructed
   std::span<const std::vector<double>> flux_;            // of the frame being reconstructed
   std::span<const std::vector<uint8_t>> recentred_;      // of the frame being reconstructed
-  std::vector<double> flux_reference_;  // per camera, this frame's FluxReference (NaN: none; unset: not yet asked)
-  std::vector<uint8_t> flux_reference_known_;
-  std::vector<double> flux_scratch_;    // FluxReference's values
+  std::vector<double> flux_reference_;  // per camera, this frame's (LearnFluxReferences; NaN: none)
+  std::vector<std::vector<double>> flux_scratch_;  // per camera, LearnFluxReferences' values
   std::vector<double> cut_uncertainty_;  // per camera, of the candidate TriangulateCandidate last solved
   std::vector<double> scaled_width_;     // scratch: per view, width x depth / fx
   // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.
