@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -61,6 +62,8 @@ Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::
   grids_.resize(n);
   cut_uncertainty_.assign(n, 0.0);
   scaled_width_.reserve(n);
+  flux_reference_.assign(n, 0.0);
+  flux_scratch_.resize(n);
   fundamental_.assign(n * n, Mat3d(0.0));
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = 0; j < n; ++j) {
@@ -168,7 +171,9 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
                                 std::span<const std::vector<uint32_t>> index_of,
                                 std::span<const std::vector<Vec3d>> merged_px,
                                 std::span<const std::vector<double>> uncertainty_px,
-                                std::span<const std::vector<double>> width_px) {
+                                std::span<const std::vector<double>> width_px,
+                                std::span<const std::vector<double>> flux,
+                                std::span<const std::vector<uint8_t>> recentred) {
   const size_t n = rig_.size();
   if (points_px.size() != n) throw std::invalid_argument("Reconstruct: need one point list per rig camera");
   if (!index_of.empty() && index_of.size() != n) throw std::invalid_argument("Reconstruct: index_of needs one list per camera");
@@ -185,8 +190,18 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       if (width_px[c].size() != points_px[c].size())
         throw std::invalid_argument("Reconstruct: width_px needs one value per point");
   }
+  if (flux.empty() != recentred.empty()) throw std::invalid_argument("Reconstruct: flux and recentred go together");
+  if (!flux.empty()) {
+    if (flux.size() != n || recentred.size() != n)
+      throw std::invalid_argument("Reconstruct: flux and recentred need one list per camera");
+    for (size_t c = 0; c < n; ++c)
+      if (flux[c].size() != points_px[c].size() || recentred[c].size() != points_px[c].size())
+        throw std::invalid_argument("Reconstruct: flux and recentred need one value per point");
+  }
   uncertainty_px_ = uncertainty_px;
   width_px_ = width_px;
+  flux_ = flux;
+  recentred_ = recentred;
   out->Clear();
   ++stats_.frames;
 
@@ -215,10 +230,106 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
   }
   ResolveBestFirst();
+  bool any_recentred = false;  // (most frames have none: nothing to judge)
+  for (size_t c = 0; c < recentred.size() && !any_recentred; ++c)
+    any_recentred = std::any_of(recentred[c].begin(), recentred[c].end(), [](uint8_t r) { return r != 0; });
+  if (any_recentred && MarkFaintRecentredViews()) {
+    // A confirmed candidate was a sliver's: the resolution again without it (its rivals may win).
+    for (Candidate& c : candidates_) {
+      if (c.state == 2) --stats_.ruled_out;
+      if (c.state == 1 || c.state == 2) c.state = 0;
+    }
+    ResolveBestFirst();
+  }
+  if (any_recentred) DropFaintRecentredViews(points_px);
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
   uncertainty_px_ = {};  // (the caller's lists live for this call only)
   width_px_ = {};
+  flux_ = {};
+  recentred_ = {};
+}
+
+static_assert(kFluxDepthExponent == 2, "LearnFluxReferences and WholeMarkerFluxShare scale by depth * depth");
+
+void Reconstructor::LearnFluxReferences() {
+  // A whole marker's flux at a depth, per camera, from this frame alone: the plain blobs (neither
+  // split nor recentred, no stated uncertainty) of the confirmed candidates, each scaled to a common
+  // depth (flux x depth^2, kFluxDepthExponent); their median is robust to the few cut ones among
+  // them. (One pass over the candidates for every camera.)
+  const size_t n = rig_.size();
+  for (std::vector<double>& values : flux_scratch_) values.clear();
+  for (const Candidate& c : candidates_) {
+    if (c.state != 1) continue;
+    for (size_t camera = 0; camera < n; ++camera) {
+      const int32_t k = Key(c, camera);
+      if (k < 0 || UncertaintyOf(camera, k) > 0.0 || IsRecentred(camera, k)) continue;
+      const double flux = flux_[camera][static_cast<size_t>(k)];
+      if (!(flux > 0.0)) continue;
+      const double depth = rig_[camera].DepthOf(c.point);
+      flux_scratch_[camera].push_back(flux * depth * depth);
+    }
+  }
+  for (size_t camera = 0; camera < n; ++camera) {
+    std::vector<double>& values = flux_scratch_[camera];
+    flux_reference_[camera] = std::numeric_limits<double>::quiet_NaN();
+    if (values.size() < kMinFluxReferences) continue;
+    const auto middle = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+    std::nth_element(values.begin(), middle, values.end());
+    flux_reference_[camera] = *middle;
+  }
+}
+
+double Reconstructor::WholeMarkerFluxShare(size_t camera, int32_t point, const Vec3d& at) {
+  const double reference = flux_reference_[camera];
+  if (std::isnan(reference)) return reference;
+  const double depth = rig_[camera].DepthOf(at);
+  return flux_[camera][static_cast<size_t>(point)] * depth * depth / reference;
+}
+
+bool Reconstructor::MarkFaintRecentredViews() {
+  // A cut disc the detector recentred assumes the visible part is most of a disc; a sliver the body
+  // leaves is recentred on a guess of the side of the cut, 1.1-1.5 px off on the rendered walks,
+  // and with two views the other agrees with it along the epipolar line (an error in depth only).
+  // Its blob holds much less flux than a whole marker of its camera at its depth.
+  const size_t n = rig_.size();
+  LearnFluxReferences();
+  bool unconfirmed = false;
+  for (Candidate& c : candidates_) {
+    if (c.state == 3 || c.num_views != 2) continue;
+    for (size_t cam = 0; cam < n; ++cam) {
+      const int32_t k = Key(c, cam);
+      if (k < 0 || !IsRecentred(cam, k)) continue;
+      if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
+      unconfirmed |= c.state == 1;
+      c.doubtful = true;
+    }
+  }
+  return unconfirmed;
+}
+
+void Reconstructor::DropFaintRecentredViews(std::span<const std::vector<Vec2d>> points_px) {
+  // Of a confirmed point with >= 3 views, a recentred view too faint for a whole marker is a
+  // sliver's centre too when the point lies farther than kDisagreeingCentrePx from it (rendered
+  // 4-camera walks: 1.0-1.1 px off, kept within the tolerance of its stated uncertainty, weighing
+  // little): the point stands on its other views, and no view of it names that blob. (A camera's
+  // reference, once learnt in this frame, is kept.)
+  const size_t n = rig_.size();
+  for (Candidate& c : candidates_) {
+    if (c.state != 1 || c.num_views < 3) continue;
+    for (size_t cam = 0; cam < n && c.num_views >= 3; ++cam) {
+      const int32_t k = Key(c, cam);
+      if (k < 0 || !IsRecentred(cam, k)) continue;
+      // (A faint one the point agrees with is kept: most are right, 1.0-1.1 px off are not.)
+      if (ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) <= kDisagreeingCentrePx) continue;
+      if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
+      const Candidate with_it = c;
+      keys_[c.key_offset + cam] = -1;
+      if (TriangulateCandidate(c, points_px)) continue;
+      keys_[c.key_offset + cam] = k;
+      c = with_it;
+    }
+  }
 }
 
 void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
