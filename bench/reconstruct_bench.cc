@@ -9,7 +9,11 @@
 // views with their residuals) as raw bytes: two builds that give the same file gave the same
 // reconstruction, bit for bit.
 //
-//   irmocap_bench_reconstruct [--cameras 8] [--frames 30] [--reps 30] [--dump FILE]
+// --rig ring --width 1280 --height 1024 --markers 100: issue 18's DDS benchmark's case instead (the
+// ring rig of bench/dds_nodes.py, f = 620 px x width / 640, markers in its 1.2 m box).
+//
+//   irmocap_bench_reconstruct [--cameras 8] [--frames 30] [--reps 30] [--markers 40] [--rig arc|ring]
+//                             [--width 640] [--height 480] [--dump FILE]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +22,7 @@
 #include <vector>
 
 #include "bench_common.h"
+#include "irmocap/camera/ring_rig.h"
 #include "irmocap/engine/session.h"
 #include "irmocap/reconstruct/reconstructor.h"
 #include "irmocap/source/synthetic.h"
@@ -32,10 +37,11 @@ struct FrameInput {  // one frame's Reconstruct arguments
   std::vector<std::vector<double>> uncertainty, width;
 };
 
-std::vector<FrameInput> DetectFrames(const Rig& rig, int frames) {
+std::vector<FrameInput> DetectFrames(const Rig& rig, int frames, int markers, double half_size_mm) {
   SyntheticScene scene;
   scene.fps = 100.0;
-  for (int f = 0; f < frames; ++f) scene.markers_in_world.push_back(RandomMarkers(40, 5000 + static_cast<uint64_t>(f)));
+  for (int f = 0; f < frames; ++f)
+    scene.markers_in_world.push_back(RandomMarkers(markers, 5000 + static_cast<uint64_t>(f), half_size_mm));
   std::vector<FrameInput> inputs;
   Session session(std::make_unique<SyntheticSource>(rig, scene, SyntheticOptions{}), rig);
   session.EnableIteration();
@@ -90,9 +96,22 @@ int main(int argc, char** argv) {
   const int cameras = std::atoi(FlagValue(argc, argv, "--cameras", "8"));
   const int frames = std::atoi(FlagValue(argc, argv, "--frames", "30"));
   const int reps = std::max(1, std::atoi(FlagValue(argc, argv, "--reps", "30")));
+  const int markers = std::atoi(FlagValue(argc, argv, "--markers", "40"));
+  const std::string rig_kind = FlagValue(argc, argv, "--rig", "arc");
+  const int width = std::atoi(FlagValue(argc, argv, "--width", "640"));
+  const int height = std::atoi(FlagValue(argc, argv, "--height", "480"));
   const std::string dump = FlagValue(argc, argv, "--dump", "");
-  const Rig rig = ArcRig(cameras);
-  const std::vector<FrameInput> inputs = DetectFrames(rig, frames);
+  if (rig_kind != "arc" && rig_kind != "ring") {
+    std::fprintf(stderr, "--rig must be arc or ring\n");
+    return 2;
+  }
+  const double focal_px = 620.0 * width / 640.0;
+  RingRigOptions ring;
+  ring.focal_px = focal_px;
+  ring.width = width;
+  ring.height = height;
+  const Rig rig = rig_kind == "arc" ? ArcRig(cameras, focal_px, width, height) : RingRig(cameras, ring);
+  const std::vector<FrameInput> inputs = DetectFrames(rig, frames, markers, rig_kind == "arc" ? 700.0 : 600.0);
   if (inputs.empty()) {
     std::fprintf(stderr, "no frames\n");
     return 1;
@@ -121,6 +140,7 @@ int main(int argc, char** argv) {
   double fastest_mean = 0.0;
   for (double us : fastest_us) fastest_mean += us / static_cast<double>(fastest_us.size());
   std::sort(all_us.begin(), all_us.end());
+  std::printf("%s rig, %dx%d, %d markers: ", rig_kind.c_str(), width, height, markers);
   std::printf("%d cameras, %zu frames x %d: Reconstruct median %.1f us, p10 %.1f, p90 %.1f; each frame's fastest, "
               "mean %.1f us; candidates %.1f, confirmed %.1f a frame\n",
               cameras, inputs.size(), reps, s.median, all_us[all_us.size() / 10], s.p90, fastest_mean,
