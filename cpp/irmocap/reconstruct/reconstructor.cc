@@ -138,7 +138,8 @@ bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const s
   observations_.clear();
   for (size_t c = 0; c < n; ++c) {
     const int32_t k = keys_[candidate.key_offset + c];
-    if (k >= 0) observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)], UncertaintyOf(c, k)});
+    if (k >= 0)
+      observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)], UncertaintyOf(c, k), RayOf(c, k)});
   }
   TriangulationResult t = Triangulate(observations_);
   if (!t.ok) return false;
@@ -147,7 +148,8 @@ bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const s
     observations_.clear();
     for (size_t c = 0; c < n; ++c) {
       const int32_t k = keys_[candidate.key_offset + c];
-      if (k >= 0) observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)], ViewUncertainty(c, k)});
+      if (k >= 0)
+        observations_.push_back({&rig_[c], points_px[c][static_cast<size_t>(k)], ViewUncertainty(c, k), RayOf(c, k)});
     }
     t = Triangulate(observations_);
     if (!t.ok) return false;
@@ -237,6 +239,11 @@ void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
     for (size_t p = before; p < grown; ++p) users_[p].reserve(8);
   }
   for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
+  // Each point's ray terms, once: a point takes part in several candidates (8 cameras, 100 markers:
+  // ~1500 triangulations a frame, most of two views), each of which computed them again.
+  ray_terms_.resize(point_offset_[n]);
+  for (size_t c = 0; c < n; ++c)
+    for (size_t p = 0; p < points_px[c].size(); ++p) ray_terms_[point_offset_[c] + p] = RayTermsOf(rig_[c], points_px[c][p]);
   if (n > 2) {  // grids for the extension into third cameras
     for (size_t c = 0; c < n; ++c) {
       grids_[c].Build(points_px[c], rig_[c].model.width, rig_[c].model.height,

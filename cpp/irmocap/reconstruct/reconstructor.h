@@ -148,6 +148,9 @@ class Reconstructor {
   double UncertaintyOf(size_t camera, int32_t point) const {
     return uncertainty_px_.empty() ? 0.0 : uncertainty_px_[camera][static_cast<size_t>(point)];
   }
+  const RayTerms* RayOf(size_t camera, int32_t point) const {
+    return &ray_terms_[point_offset_[camera] + static_cast<uint32_t>(point)];
+  }
   bool InsideLimits(const Vec3d& point) const;
   // Of a candidate with >= 3 views, the one view with a stated uncertainty that the others
   // disagree with (its residual at the point they give beyond 3 sigma and kDisagreeingCentrePx) leaves.
@@ -180,6 +183,7 @@ class Reconstructor {
   std::vector<std::vector<uint32_t>> users_;  // per camera point offset: candidates using it
   std::vector<uint32_t> point_offset_;        // first users_ slot of each camera
   std::vector<int32_t> group_of_;
+  std::vector<RayTerms> ray_terms_;  // per camera point offset: its ray's share of the linear triangulation
   std::vector<PointGrid> grids_;  // per camera, for the extension into other views
   std::span<const std::vector<double>> uncertainty_px_;  // of the frame being reconstructed
   std::span<const std::vector<double>> width_px_;        // of the frame being reconstructed

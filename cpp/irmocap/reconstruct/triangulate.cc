@@ -21,6 +21,18 @@ double ReprojectionError(const Camera& camera, const Vec3d& point_in_world, cons
   return glm::length(p - undistorted_px);
 }
 
+RayTerms RayTermsOf(const Camera& camera, const Vec2d& undistorted_px) {
+  const CameraModel& m = camera.model;
+  const Vec3d ray_in_cam((undistorted_px.x - m.cx) / m.fx, (undistorted_px.y - m.cy) / m.fy, 1.0);
+  const Mat3d world_from_cam_rotation = glm::transpose(camera.cam_from_world.rotation);
+  const Vec3d d = glm::normalize(world_from_cam_rotation * ray_in_cam);
+  const Vec3d c = camera.CenterInWorld();
+  RayTerms terms;
+  terms.projector = Mat3d(1.0) - glm::outerProduct(d, d);
+  terms.projector_times_center = terms.projector * c;
+  return terms;
+}
+
 TriangulationResult Triangulate(std::span<const Observation> observations, int refine_iterations) {
   TriangulationResult result;
   if (observations.size() < 2) return result;
@@ -28,14 +40,14 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
   Mat3d a(0.0);
   Vec3d b(0.0);
   for (const Observation& o : observations) {
-    const CameraModel& m = o.camera->model;
-    const Vec3d ray_in_cam((o.undistorted_px.x - m.cx) / m.fx, (o.undistorted_px.y - m.cy) / m.fy, 1.0);
-    const Mat3d world_from_cam_rotation = glm::transpose(o.camera->cam_from_world.rotation);
-    const Vec3d d = glm::normalize(world_from_cam_rotation * ray_in_cam);
-    const Vec3d c = o.camera->CenterInWorld();
-    const Mat3d projector = Mat3d(1.0) - glm::outerProduct(d, d);
-    a += projector;
-    b += projector * c;
+    if (o.ray != nullptr) {
+      a += o.ray->projector;
+      b += o.ray->projector_times_center;
+    } else {
+      const RayTerms terms = RayTermsOf(*o.camera, o.undistorted_px);
+      a += terms.projector;
+      b += terms.projector_times_center;
+    }
   }
   Vec3d x;
   if (!Solve3(a, b, &x)) return result;

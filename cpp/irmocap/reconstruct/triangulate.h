@@ -7,10 +7,21 @@
 
 namespace irmocap {
 
+// A view's share of the linear step: its viewing ray's projector I - d d^T (d the ray's unit direction
+// in the world) and that projector times the camera's centre. A caller that triangulates the same 2D
+// point many times (the reconstructor: every candidate through it) computes it once (RayTermsOf, the
+// same numbers Triangulate would compute) and hands it in.
+struct RayTerms {
+  Mat3d projector{0.0};
+  Vec3d projector_times_center{0.0};
+};
+RayTerms RayTermsOf(const Camera& camera, const Vec2d& undistorted_px);
+
 struct Observation {
   const Camera* camera = nullptr;
   Vec2d undistorted_px{0.0};  // ideal pixel (distortion removed)
   double uncertainty_px = 0.0;  // 1-sigma beyond an isolated blob's (a split marker's, Marker2D::uncertainty_px)
+  const RayTerms* ray = nullptr;  // optional: RayTermsOf(*camera, undistorted_px), computed beforehand
 };
 
 // An isolated blob centroid's error (1 sigma, px): the weight of a view with no stated
