@@ -11,6 +11,9 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#endif
 
 namespace irmocap {
 namespace {
@@ -33,6 +36,139 @@ Mat3d IntrinsicMatrix(const CameraModel& m) {
   k[2][0] = m.cx;
   k[2][1] = m.cy;
   return k;
+}
+
+
+// MakePairCandidates' first test for camera j's points [begin, end) (at most 64) against the line
+// (lx, ly, lz) of a point a: bit q - begin set when point q is clearly beyond the tolerance,
+// algebraic > (tolerance x shorter normal) x (1 + 1e-9). The same operations in the same order in
+// every variant (no fused multiply-add: the same numbers), two or four points at a time.
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#define IRMOCAP_AVX_DISPATCH 1
+#endif
+
+template <typename Body>
+inline uint64_t ScalarTail(size_t q, size_t begin, size_t end, uint64_t beyond, Body&& body) {
+  for (; q < end; ++q) beyond |= static_cast<uint64_t>(body(q)) << (q - begin);
+  return beyond;
+}
+
+uint64_t BeyondMaskPlain(const double* xs, const double* ys, const double* norms, const double* uncertainties,
+                         size_t begin, size_t end, double lx, double ly, double lz, double norm_a,
+                         double uncertainty_a, double epipolar_tolerance) {
+  uint64_t beyond = 0;
+  size_t q = begin;
+#if defined(__SSE2__)
+  const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
+  const __m128d v_norm_a = _mm_set1_pd(norm_a), v_ua = _mm_set1_pd(uncertainty_a);
+  const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_three = _mm_set1_pd(3.0);
+  const __m128d v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
+  for (; q + 2 <= end; q += 2) {
+    const __m128d tolerance =
+        _mm_add_pd(v_epipolar, _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q))));
+    const __m128d sum =
+        _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
+    const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
+    const __m128d shorter_norm = _mm_min_pd(_mm_loadu_pd(norms + q), v_norm_a);  // norms[q] < norm_a ? norms[q] : norm_a
+    const __m128d limit = _mm_mul_pd(_mm_mul_pd(tolerance, shorter_norm), v_margin);
+    beyond |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, limit))) << (q - begin);
+  }
+#endif
+  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
+    const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[p]);
+    const double algebraic = std::abs(xs[p] * lx + ys[p] * ly + lz);
+    const double shorter_norm = std::min(norm_a, norms[p]);
+    return algebraic > tolerance * shorter_norm * (1.0 + 1e-9);
+  });
+}
+
+// No uncertainty on either side: limits[q] and limit_a are each point's tolerance x normal x margin.
+uint64_t BeyondMaskCertainPlain(const double* xs, const double* ys, const double* limits, size_t begin, size_t end,
+                                double lx, double ly, double lz, double limit_a) {
+  uint64_t beyond = 0;
+  size_t q = begin;
+#if defined(__SSE2__)
+  const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
+  const __m128d v_limit_a = _mm_set1_pd(limit_a), v_sign = _mm_set1_pd(-0.0);
+  for (; q + 2 <= end; q += 2) {
+    const __m128d sum =
+        _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
+    const __m128d limit = _mm_min_pd(_mm_loadu_pd(limits + q), v_limit_a);
+    beyond |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(_mm_andnot_pd(v_sign, sum), limit))) << (q - begin);
+  }
+#endif
+  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
+    return std::abs(xs[p] * lx + ys[p] * ly + lz) > std::min(limit_a, limits[p]);
+  });
+}
+
+#if defined(IRMOCAP_AVX_DISPATCH)
+__attribute__((target("avx"))) uint64_t BeyondMaskAvx(const double* xs, const double* ys, const double* norms,
+                                                      const double* uncertainties, size_t begin, size_t end, double lx,
+                                                      double ly, double lz, double norm_a, double uncertainty_a,
+                                                      double epipolar_tolerance) {
+  uint64_t beyond = 0;
+  size_t q = begin;
+  const __m256d v_lx = _mm256_set1_pd(lx), v_ly = _mm256_set1_pd(ly), v_lz = _mm256_set1_pd(lz);
+  const __m256d v_norm_a = _mm256_set1_pd(norm_a), v_ua = _mm256_set1_pd(uncertainty_a);
+  const __m256d v_epipolar = _mm256_set1_pd(epipolar_tolerance), v_three = _mm256_set1_pd(3.0);
+  const __m256d v_margin = _mm256_set1_pd(1.0 + 1e-9), v_sign = _mm256_set1_pd(-0.0);
+  for (; q + 4 <= end; q += 4) {
+    const __m256d tolerance = _mm256_add_pd(
+        v_epipolar, _mm256_mul_pd(v_three, _mm256_add_pd(v_ua, _mm256_loadu_pd(uncertainties + q))));
+    const __m256d sum = _mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(_mm256_loadu_pd(xs + q), v_lx), _mm256_mul_pd(_mm256_loadu_pd(ys + q), v_ly)), v_lz);
+    const __m256d algebraic = _mm256_andnot_pd(v_sign, sum);
+    const __m256d shorter_norm = _mm256_min_pd(_mm256_loadu_pd(norms + q), v_norm_a);
+    const __m256d limit = _mm256_mul_pd(_mm256_mul_pd(tolerance, shorter_norm), v_margin);
+    beyond |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(algebraic, limit, _CMP_GT_OQ))) << (q - begin);
+  }
+  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
+    const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[p]);
+    const double algebraic = std::abs(xs[p] * lx + ys[p] * ly + lz);
+    const double shorter_norm = std::min(norm_a, norms[p]);
+    return algebraic > tolerance * shorter_norm * (1.0 + 1e-9);
+  });
+}
+
+__attribute__((target("avx"))) uint64_t BeyondMaskCertainAvx(const double* xs, const double* ys, const double* limits,
+                                                             size_t begin, size_t end, double lx, double ly, double lz,
+                                                             double limit_a) {
+  uint64_t beyond = 0;
+  size_t q = begin;
+  const __m256d v_lx = _mm256_set1_pd(lx), v_ly = _mm256_set1_pd(ly), v_lz = _mm256_set1_pd(lz);
+  const __m256d v_limit_a = _mm256_set1_pd(limit_a), v_sign = _mm256_set1_pd(-0.0);
+  for (; q + 4 <= end; q += 4) {
+    const __m256d sum = _mm256_add_pd(
+        _mm256_add_pd(_mm256_mul_pd(_mm256_loadu_pd(xs + q), v_lx), _mm256_mul_pd(_mm256_loadu_pd(ys + q), v_ly)), v_lz);
+    const __m256d limit = _mm256_min_pd(_mm256_loadu_pd(limits + q), v_limit_a);
+    beyond |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(_mm256_andnot_pd(v_sign, sum), limit, _CMP_GT_OQ)))
+              << (q - begin);
+  }
+  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
+    return std::abs(xs[p] * lx + ys[p] * ly + lz) > std::min(limit_a, limits[p]);
+  });
+}
+
+const bool kHasAvx = __builtin_cpu_supports("avx");
+#endif
+
+uint64_t BeyondMask(const double* xs, const double* ys, const double* norms, const double* uncertainties, size_t begin,
+                    size_t end, double lx, double ly, double lz, double norm_a, double uncertainty_a,
+                    double epipolar_tolerance) {
+#if defined(IRMOCAP_AVX_DISPATCH)
+  if (kHasAvx)
+    return BeyondMaskAvx(xs, ys, norms, uncertainties, begin, end, lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance);
+#endif
+  return BeyondMaskPlain(xs, ys, norms, uncertainties, begin, end, lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance);
+}
+
+uint64_t BeyondMaskCertain(const double* xs, const double* ys, const double* limits, size_t begin, size_t end,
+                           double lx, double ly, double lz, double limit_a) {
+#if defined(IRMOCAP_AVX_DISPATCH)
+  if (kHasAvx) return BeyondMaskCertainAvx(xs, ys, limits, begin, end, lx, ly, lz, limit_a);
+#endif
+  return BeyondMaskCertainPlain(xs, ys, limits, begin, end, lx, ly, lz, limit_a);
 }
 
 }  // namespace
@@ -283,6 +419,14 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
         near_norm_[b] = lines_in_i_[b].norm;
         near_uncertainty_[b] = UncertaintyOf(j, static_cast<int32_t>(b));
       }
+      // No point of camera j with a stated uncertainty (the common case): for a point a without one
+      // either, the first test's limit (tolerance x the shorter normal x margin) is the smaller of
+      // the two points' own limits (rounding is monotonic), each computed once.
+      bool all_certain = true;
+      for (size_t b = 0; b < m; ++b) all_certain &= near_uncertainty_[b] == 0.0;
+      near_limit_.resize(m);
+      if (all_certain)
+        for (size_t b = 0; b < m; ++b) near_limit_[b] = options_.epipolar_tolerance_px * near_norm_[b] * (1.0 + 1e-9);
       for (size_t a = 0; a < points_px[i].size(); ++a) {
         const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
         const EpipolarLine& line_j = lines_in_j_[a];
@@ -296,32 +440,15 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
         const double* ys = near_y_.data();
         const double* norms = near_norm_.data();
         const double* uncertainties = near_uncertainty_.data();
+        const double* limits = near_limit_.data();
+        const double limit_a = all_certain ? epipolar_tolerance * norm_a * (1.0 + 1e-9) : 0.0;
         for (size_t chunk = 0; chunk < m; chunk += 64) {
           const size_t end = std::min(m, chunk + 64);
-          uint64_t beyond = 0;  // bit q - chunk: point q is clearly beyond the tolerance
-          size_t q = chunk;
-#if defined(__SSE2__)
-          const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
-          const __m128d v_norm_a = _mm_set1_pd(norm_a), v_ua = _mm_set1_pd(uncertainty_a);
-          const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_three = _mm_set1_pd(3.0);
-          const __m128d v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
-          for (; q + 2 <= end; q += 2) {
-            const __m128d tolerance =
-                _mm_add_pd(v_epipolar, _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q))));
-            const __m128d sum =
-                _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
-            const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
-            const __m128d shorter_norm = _mm_min_pd(_mm_loadu_pd(norms + q), v_norm_a);  // norms[q] < norm_a ? norms[q] : norm_a
-            const __m128d limit = _mm_mul_pd(_mm_mul_pd(tolerance, shorter_norm), v_margin);
-            beyond |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, limit))) << (q - chunk);
-          }
-#endif
-          for (; q < end; ++q) {
-            const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[q]);
-            const double algebraic = std::abs(xs[q] * lx + ys[q] * ly + lz);
-            const double shorter_norm = std::min(norm_a, norms[q]);
-            beyond |= static_cast<uint64_t>(algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) << (q - chunk);
-          }
+          const uint64_t beyond =  // bit q - chunk: point q is clearly beyond the tolerance
+              all_certain && uncertainty_a == 0.0
+                  ? BeyondMaskCertain(xs, ys, limits, chunk, end, lx, ly, lz, limit_a)
+                  : BeyondMask(xs, ys, norms, uncertainties, chunk, end, lx, ly, lz, norm_a, uncertainty_a,
+                               epipolar_tolerance);
           const uint64_t in_chunk = end - chunk == 64 ? ~uint64_t{0} : (uint64_t{1} << (end - chunk)) - 1;
           for (uint64_t passing = ~beyond & in_chunk; passing != 0; passing &= passing - 1) {
             const size_t b = chunk + static_cast<size_t>(std::countr_zero(passing));

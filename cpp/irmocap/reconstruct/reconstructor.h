@@ -192,6 +192,7 @@ class Reconstructor {
   // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.
   std::vector<EpipolarLine> lines_in_i_, lines_in_j_;
   std::vector<double> near_x_, near_y_, near_norm_, near_uncertainty_;  // camera j's points, side by side
+  std::vector<double> near_limit_;  // their first test's limit when no point has an uncertainty
 };
 
 }  // namespace irmocap
