@@ -1,6 +1,7 @@
 #include "irmocap/reconstruct/triangulate.h"
 
 #include <cmath>
+#include <type_traits>
 
 namespace irmocap {
 namespace {
@@ -33,9 +34,16 @@ RayTerms RayTermsOf(const Camera& camera, const Vec2d& undistorted_px) {
   return terms;
 }
 
-TriangulationResult Triangulate(std::span<const Observation> observations, int refine_iterations) {
+namespace {
+
+// Triangulate's body; kViews > 0: exactly that many observations (the loops unrolled: two views are
+// most of the reconstruction's calls, its ghosts), 0: any number. The same operations in the same
+// order either way.
+template <size_t kViews>
+TriangulationResult TriangulateViews(std::span<const Observation> all_observations, int refine_iterations) {
+  using Views = std::conditional_t<kViews == 0, std::span<const Observation>, std::span<const Observation, kViews>>;
+  const Views observations(all_observations.data(), kViews == 0 ? all_observations.size() : kViews);
   TriangulationResult result;
-  if (observations.size() < 2) return result;
   // Point closest to all rays: sum (I - d d^T) (X - c) = 0.
   Mat3d a(0.0);
   Vec3d b(0.0);
@@ -111,6 +119,14 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
   result.rms_error_px = std::sqrt(sum_sq / static_cast<double>(observations.size()));
   result.ok = std::isfinite(result.rms_error_px);
   return result;
+}
+
+}  // namespace
+
+TriangulationResult Triangulate(std::span<const Observation> observations, int refine_iterations) {
+  if (observations.size() < 2) return {};
+  if (observations.size() == 2) return TriangulateViews<2>(observations, refine_iterations);
+  return TriangulateViews<0>(observations, refine_iterations);
 }
 
 }  // namespace irmocap
