@@ -38,7 +38,6 @@ Mat3d IntrinsicMatrix(const CameraModel& m) {
   return k;
 }
 
-
 // MakePairCandidates' first test for camera j's points [begin, end) (at most 64) against the line
 // (lx, ly, lz) of a point a: bit q - begin set when point q is clearly beyond the tolerance,
 // algebraic > (tolerance x shorter normal) x (1 + 1e-9). The same operations in the same order in
@@ -150,7 +149,11 @@ __attribute__((target("avx"))) uint64_t BeyondMaskCertainAvx(const double* xs, c
   });
 }
 
-const bool kHasAvx = __builtin_cpu_supports("avx");
+// (Initialized before main: __builtin_cpu_init first, whatever the order of the static constructors.)
+const bool kHasAvx = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx") != 0;
+}();
 #endif
 
 uint64_t BeyondMask(const double* xs, const double* ys, const double* norms, const double* uncertainties, size_t begin,
