@@ -108,10 +108,20 @@ def run_in_process(take: Path, preload_mb: int) -> dict:
             "load": (load0, os.getloadavg()[0])}
 
 
+def cyclone_config(fragment_bytes: int) -> str:
+    """The loopback configuration; fragment_bytes > 0: Cyclone's FragmentSize (default 1344 B, so that a
+    100-marker camera frame of 5.7 kB goes as 5 datagrams) raised to it, and MaxMessageSize with it."""
+    if fragment_bytes <= 0:
+        return LOOPBACK_CONFIG
+    sizes = f"<FragmentSize>{fragment_bytes} B</FragmentSize><MaxMessageSize>{max(fragment_bytes, 14720)} B</MaxMessageSize>"
+    return LOOPBACK_CONFIG.replace("</General>", sizes + "</General>", 1)
+
+
 def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: int, preload_mb: int,
-              lead_s: float, subscriber_kinds: list[str], subscriber_binary: Path) -> dict:
-    env = dict(os.environ, CYCLONEDDS_URI=LOOPBACK_CONFIG)
-    os.environ["CYCLONEDDS_URI"] = LOOPBACK_CONFIG
+              lead_s: float, subscriber_kinds: list[str], subscriber_binary: Path, fragment_bytes: int = 0) -> dict:
+    config = cyclone_config(fragment_bytes)
+    env = dict(os.environ, CYCLONEDDS_URI=config)
+    os.environ["CYCLONEDDS_URI"] = config
     spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
     latencies, handed, pipeline, queued, frames = [], [], [], [], 0
     modules: dict[str, list[float]] = {}  # the solver's pipeline, per module
@@ -197,6 +207,9 @@ def main() -> None:
                         default=Path(__file__).resolve().parents[1] / "build" / "dev" / "bench" /
                         "irmocap_bench_dds_subscriber",
                         help="The C subscriber (cmake --build BUILD --target irmocap_bench_dds_subscriber).")
+    parser.add_argument("--fragment-bytes", type=int, default=0,
+                        help="Cyclone DDS's FragmentSize for the node run (0: its default, 1344 B): on loopback "
+                             "(MTU 64 kB) a larger one sends each camera frame as one datagram.")
     parser.add_argument("--take-dir", default="",
                         help="Render the take into this folder, or reuse it if it holds this very take (rendering "
                              "8 x 1280x1024 takes minutes); default: a temporary folder.")
@@ -232,7 +245,7 @@ def main() -> None:
         # decoding when the clock starts would take the others' CPU: the run reports the margin.)
         lead_s = 15.0 + (2.5 * local["open_s"] if args.preload_mb else 0.0)
         distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120, args.preload_mb, lead_s,
-                                kinds, args.subscriber_binary)
+                                kinds, args.subscriber_binary, args.fragment_bytes)
     samples = sum(n["samples"] for n in distributed["node_stats"])
     wire_bytes = sum(n["bytes"] for n in distributed["node_stats"])
     node_cpu = distributed["node_cpu_s"]
