@@ -1,6 +1,7 @@
 #include "irmocap/reconstruct/triangulate.h"
 
 #include <cmath>
+#include <type_traits>
 
 namespace irmocap {
 namespace {
@@ -21,21 +22,40 @@ double ReprojectionError(const Camera& camera, const Vec3d& point_in_world, cons
   return glm::length(p - undistorted_px);
 }
 
-TriangulationResult Triangulate(std::span<const Observation> observations, int refine_iterations) {
+RayTerms RayTermsOf(const Camera& camera, const Vec2d& undistorted_px) {
+  const CameraModel& m = camera.model;
+  const Vec3d ray_in_cam((undistorted_px.x - m.cx) / m.fx, (undistorted_px.y - m.cy) / m.fy, 1.0);
+  const Mat3d world_from_cam_rotation = glm::transpose(camera.cam_from_world.rotation);
+  const Vec3d d = glm::normalize(world_from_cam_rotation * ray_in_cam);
+  const Vec3d c = camera.CenterInWorld();
+  RayTerms terms;
+  terms.projector = Mat3d(1.0) - glm::outerProduct(d, d);
+  terms.projector_times_center = terms.projector * c;
+  return terms;
+}
+
+namespace {
+
+// Triangulate's body; kViews > 0: exactly that many observations (the loops unrolled: two views are
+// most of the reconstruction's calls, its ghosts), 0: any number. The same operations in the same
+// order either way.
+template <size_t kViews>
+TriangulationResult TriangulateViews(std::span<const Observation> all_observations, int refine_iterations) {
+  using Views = std::conditional_t<kViews == 0, std::span<const Observation>, std::span<const Observation, kViews>>;
+  const Views observations(all_observations.data(), kViews == 0 ? all_observations.size() : kViews);
   TriangulationResult result;
-  if (observations.size() < 2) return result;
   // Point closest to all rays: sum (I - d d^T) (X - c) = 0.
   Mat3d a(0.0);
   Vec3d b(0.0);
   for (const Observation& o : observations) {
-    const CameraModel& m = o.camera->model;
-    const Vec3d ray_in_cam((o.undistorted_px.x - m.cx) / m.fx, (o.undistorted_px.y - m.cy) / m.fy, 1.0);
-    const Mat3d world_from_cam_rotation = glm::transpose(o.camera->cam_from_world.rotation);
-    const Vec3d d = glm::normalize(world_from_cam_rotation * ray_in_cam);
-    const Vec3d c = o.camera->CenterInWorld();
-    const Mat3d projector = Mat3d(1.0) - glm::outerProduct(d, d);
-    a += projector;
-    b += projector * c;
+    if (o.ray != nullptr) {
+      a += o.ray->projector;
+      b += o.ray->projector_times_center;
+    } else {
+      const RayTerms terms = RayTermsOf(*o.camera, o.undistorted_px);
+      a += terms.projector;
+      b += terms.projector_times_center;
+    }
   }
   Vec3d x;
   if (!Solve3(a, b, &x)) return result;
@@ -99,6 +119,14 @@ TriangulationResult Triangulate(std::span<const Observation> observations, int r
   result.rms_error_px = std::sqrt(sum_sq / static_cast<double>(observations.size()));
   result.ok = std::isfinite(result.rms_error_px);
   return result;
+}
+
+}  // namespace
+
+TriangulationResult Triangulate(std::span<const Observation> observations, int refine_iterations) {
+  if (observations.size() < 2) return {};
+  if (observations.size() == 2) return TriangulateViews<2>(observations, refine_iterations);
+  return TriangulateViews<0>(observations, refine_iterations);
 }
 
 }  // namespace irmocap
