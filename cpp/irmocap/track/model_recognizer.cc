@@ -612,9 +612,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         // Markers on clothing that slides (hockey pants: an ASIS 130 mm closer to its PSIS after
         // a turn, over 150 frames) leave the skin's drift from the taught layout far behind. A
         // track seen in the last frame whose every marker lies within the tolerance of where it
-        // was follows them: the layout moves with them, one frame at a time. A layout already
-        // followed also survives a gap of a few frames (the pelvis with two or three of its
-        // markers hidden): the whole layout found again where the prediction puts it. A marker
+        // was follows them: the layout moves with them, one frame at a time. So does a layout
+        // after a gap of a few frames (the pelvis with two or three of its markers hidden): the
+        // whole layout found again where the prediction puts it, whether or not it had left the
+        // skin's drift before the gap (the pants slid on while the pelvis was missed). A marker
         // that slid beyond the tolerance while hidden is followed when it is the only point
         // within the drift allowance of its place (AddDriftedMarkers above).
         const bool follow_clothing =
