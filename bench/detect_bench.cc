@@ -220,15 +220,24 @@ Accuracy Score(const std::vector<std::vector<BlobTruth>>& truth, const std::vect
 
 // --centres: every centre the detector reports on scenes that take every path of the splitter
 // (touching pairs and triples, blobs the image edge cuts, the mask's walls, crescents, predicted
-// markers), printed in full precision, to compare two builds' output line by line.
+// markers), printed in full precision with the detector's running counts (slivers dropped, blobs
+// rejected, ...) after each scene, to compare two builds' output line by line.
 int PrintCentres() {
   std::vector<Marker2D> markers;
   size_t scene = 0;
   auto print = [&](const ImageView& image, BlobDetector& detector, const std::vector<Vec2d>* predicted) {
     detector.Detect(image, nullptr, &markers, predicted);
     for (const Marker2D& m : markers)
-      std::printf("%zu %.17g %.17g area %.17g flux %.17g u %.17g merged %d split %d truncated %d\n", scene, m.pixel.x,
-                  m.pixel.y, m.area_px, m.flux, m.uncertainty_px, m.merged, m.split, m.truncated);
+      std::printf("%zu %.17g %.17g area %.17g flux %.17g u %.17g merged %d split %d truncated %d peak %d round %.17g\n",
+                  scene, m.pixel.x, m.pixel.y, m.area_px, m.flux, m.uncertainty_px, m.merged, m.split, m.truncated,
+                  m.peak, m.roundness);
+    const BlobDetectorStats& s = detector.stats();  // running totals: slivers dropped, blobs rejected, ...
+    std::printf("%zu stats area %llu shape %llu merged %llu split %llu markers %llu slivers %llu truncated %llu "
+                "beside_mask %llu\n", scene, static_cast<unsigned long long>(s.rejected_area),
+                static_cast<unsigned long long>(s.rejected_shape), static_cast<unsigned long long>(s.merged),
+                static_cast<unsigned long long>(s.split_blobs), static_cast<unsigned long long>(s.split_markers),
+                static_cast<unsigned long long>(s.slivers), static_cast<unsigned long long>(s.truncated),
+                static_cast<unsigned long long>(s.beside_mask));
     ++scene;
   };
   for (uint64_t seed = 99; seed < 107; ++seed) {
