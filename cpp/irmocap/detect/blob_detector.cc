@@ -7,12 +7,42 @@
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
+#if defined(__SSE2__) && defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#define IRMOCAP_DETECT_AVX2 1  // FindForeground skips dark pixels 128 at a time with AVX2, chosen at run time
+#endif
 
 namespace irmocap {
 namespace {
 
+#if defined(IRMOCAP_DETECT_AVX2)
+// (__builtin_cpu_init first: this runs among the static initialisers, perhaps before libgcc's own.)
+const bool kHasAvx2 = [] {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") != 0;
+}();
+
+// The first x from `x` on, in steps of 128, whose next 128 pixels are not all below threshold
+// (or fewer than 128 remain): the dark stretch before a blob in a quarter of the SSE2 loop's
+// instructions. The caller's scan then finds the foreground pixel itself, so it finds the same one.
+__attribute__((target("avx2"))) int SkipDarkAvx2(const uint8_t* row, int x, int width, uint8_t threshold) {
+  const __m256i t = _mm256_set1_epi8(static_cast<char>(threshold));
+  for (; x + 128 <= width; x += 128) {
+    const auto* p = reinterpret_cast<const __m256i*>(row + x);
+    const __m256i a = _mm256_loadu_si256(p), b = _mm256_loadu_si256(p + 1);
+    const __m256i c = _mm256_loadu_si256(p + 2), d = _mm256_loadu_si256(p + 3);
+    const __m256i m = _mm256_max_epu8(_mm256_max_epu8(a, b), _mm256_max_epu8(c, d));
+    if (_mm256_movemask_epi8(_mm256_cmpeq_epi8(_mm256_max_epu8(m, t), m)) != 0) break;  // some pixel >= t
+  }
+  return x;
+}
+#endif
+
 // First x in [x, width) with row[x] >= threshold, or width.
 inline int FindForeground(const uint8_t* row, int x, int width, uint8_t threshold) {
+#if defined(IRMOCAP_DETECT_AVX2)
+  if (kHasAvx2 && x + 128 <= width) x = SkipDarkAvx2(row, x, width, threshold);
+#endif
 #if defined(__SSE2__)
   const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
   // Most of an IR image is dark: skip 64 bytes per step while their maximum is below threshold.
