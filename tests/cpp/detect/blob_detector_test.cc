@@ -165,6 +165,30 @@ TEST(BlobDetector, JoinsUShapedComponentsIntoOne) {
   EXPECT_EQ(found[0].area_px, 31.0);
 }
 
+// The row scan skips dark pixels in blocks (16, 64 and, with AVX2, 128 at a time): a blob at
+// every column, alone or after another blob in its row, is found where it is, in rows whose
+// width is and is not a multiple of the blocks.
+TEST(BlobDetector, FindsABlobAtEveryColumn) {
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  for (int width : {17, 64, 127, 128, 129, 255, 256, 300, 640}) {
+    for (int x0 = 0; x0 + 2 <= width; ++x0) {
+      for (bool after_another : {false, true}) {
+        if (after_another && x0 < 4) continue;
+        FrameBuffer image(width, 3);
+        image.pixels[static_cast<size_t>(width + x0)] = image.pixels[static_cast<size_t>(width + x0 + 1)] = 200;
+        if (after_another) image.pixels[static_cast<size_t>(width)] = image.pixels[static_cast<size_t>(width + 1)] = 90;
+        detector.Detect(image.View(), nullptr, &found);
+        ASSERT_EQ(found.size(), after_another ? 2u : 1u) << "width " << width << ", blob at " << x0;
+        const Marker2D& blob = found.back().flux > 200.0 ? found.back() : found.front();
+        EXPECT_EQ(blob.pixel.x, x0 + 0.5) << "width " << width;
+        EXPECT_EQ(blob.pixel.y, 1.0);
+        EXPECT_EQ(blob.area_px, 2.0);
+      }
+    }
+  }
+}
+
 TEST(BlobDetector, UndistortsCentroids) {
   Rig rig = testing::ThesisRig(2);
   rig[0].model.distortion = {-0.25, 0.08, 0.0, 0.0, 0.0};
