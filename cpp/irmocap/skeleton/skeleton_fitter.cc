@@ -330,10 +330,12 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   for (size_t j = 0; j < kNumJoints; ++j) set_before_history_[j] = fit_.skeleton.IsSet(static_cast<Joint>(j));
   fit_.history_dropped =
       queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor, identity_changed_);
-  // A limb joint chosen beyond a parent the history refused was chosen from a wrong parent (the
-  // elbow hidden and a point 136 mm off taken for it: a forearm marker in that point's shell became
-  // the wrist, 52 mm from the band's marker, for one frame): it goes too, unless it is where its
-  // own memory expects it.
+  // A wrist chosen beyond an elbow the history refused was chosen from a wrong elbow (the elbow
+  // hidden and a point 136 mm off taken for it: a forearm marker in that point's shell became the
+  // wrist, 52 mm from the band's marker, for one frame): it goes too, unless it is where its own
+  // memory expects it. (Not the legs: after a jump of the whole body, a synthetic walk cut to a
+  // wave, the history refuses the knees for a frame while the ankles are right, and an ankle
+  // dropped then kept a stale memory that took a wrong point three frames later.)
   auto drop_orphans = [&](const Joint* chain, size_t count) {
     for (size_t j = 1; j < count; ++j) {
       const Joint parent = chain[j - 1], child = chain[j];
@@ -343,10 +345,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
       ++fit_.history_dropped;
     }
   };
-  for (size_t side = 0; side < 2; ++side) {
-    drop_orphans(kArm[side], 2);
-    drop_orphans(kLeg[side], 3);
-  }
+  for (size_t side = 0; side < 2; ++side) drop_orphans(kArm[side], 2);
   for (size_t j = 0; j < kNumJoints; ++j) {
     if (fit_.skeleton.IsSet(static_cast<Joint>(j))) continue;
     fit_.point_of_joint[j] = -1;
