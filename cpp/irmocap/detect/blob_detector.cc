@@ -1,4 +1,5 @@
 #include "irmocap/detect/blob_detector.h"
+#include "irmocap/util/cpu_features.h"
 
 #include <cmath>
 #include <iostream>
@@ -16,11 +17,7 @@ namespace irmocap {
 namespace {
 
 #if defined(IRMOCAP_DETECT_AVX2)
-// (__builtin_cpu_init first: this runs among the static initialisers, perhaps before libgcc's own.)
-const bool kHasAvx2 = [] {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") != 0;
-}();
+const bool kHasAvx2 = CpuHasAvx2();
 
 // The first x from `x` on, in steps of 128, whose next 128 pixels are not all below threshold
 // (or fewer than 128 remain): the dark stretch before a blob in a quarter of the SSE2 loop's

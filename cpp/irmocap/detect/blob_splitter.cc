@@ -1,4 +1,5 @@
 #include "irmocap/detect/blob_splitter.h"
+#include "irmocap/util/cpu_features.h"
 
 #include <algorithm>
 #include <cmath>
@@ -353,11 +354,7 @@ __attribute__((target("avx"))) __m128 MismatchSumAvx(const float* foreground, co
   return acc;
 }
 
-// (__builtin_cpu_init first: this runs among the static initialisers, perhaps before libgcc's own.)
-const bool kHasAvx = [] {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx") != 0;
-}();
+const bool kHasAvx = CpuHasAvx();
 
 }  // namespace
 #endif

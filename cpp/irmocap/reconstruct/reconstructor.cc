@@ -1,4 +1,5 @@
 #include "irmocap/reconstruct/reconstructor.h"
+#include "irmocap/util/cpu_features.h"
 
 #include <algorithm>
 #include <bit>
@@ -150,11 +151,7 @@ __attribute__((target("avx"))) uint64_t BeyondMaskCertainAvx(const double* xs, c
   });
 }
 
-// (Initialized before main: __builtin_cpu_init first, whatever the order of the static constructors.)
-const bool kHasAvx = [] {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx") != 0;
-}();
+const bool kHasAvx = CpuHasAvx();
 #endif
 
 uint64_t BeyondMask(const double* xs, const double* ys, const double* norms, const double* uncertainties, size_t begin,
