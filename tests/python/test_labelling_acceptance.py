@@ -404,3 +404,19 @@ def test_a_ghost_in_a_hidden_asis_place_does_not_bend_a_three_marker_pelvis(acce
     score = labelling.score(points[::2].copy(), labels, fit_frame, np.random.default_rng(2), hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.95, score
     assert min(score["per_joint"][j] for j in ("r_knee", "r_ankle", "r_metatarsal")) >= 0.93, score
+
+
+def test_a_foot_hidden_as_its_shank_starts_to_swing_is_taken_back(acceptance):
+    """HC038A11 at 50 Hz (every second frame), the measure's 10 % hidden + 5 ghosts, seed 1, frames
+    99-116: the left ankle, last seen as the shank stood still at the end of its stance, was hidden for
+    two frames while the shank began its swing (3, 8, 16, 24 mm a frame). Its memory, extrapolated at
+    the still shank's rate, was 48 mm off when LANK came back, outside the gate of 30 mm plus the rate,
+    so the chain of stand-ins won: the foot then drifted 150-230 mm off, took LANK for the toe, and was
+    lost for 15 frames (left metatarsal 0.872). The gate now also grows with how fast the segment's
+    rate changes, learned from its last measurements, by the square of the frames since."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "HC038A11.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points[::2].copy(), labels, fit_frame, np.random.default_rng(1), hide=0.10, ghosts=5)
+    assert min(score["per_joint"][j] for j in ("l_knee", "l_ankle", "l_metatarsal")) >= 0.95, score
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score

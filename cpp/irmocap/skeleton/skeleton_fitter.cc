@@ -233,9 +233,18 @@ fitting::ExpectedJoint SkeletonFitter::Expected(Joint joint, uint64_t frame_inde
   e.stand_in = m.confirmed >= kConfirmedToStandIn;
   e.offset_from_parent_mm = m.offset_mm + (m.has_velocity ? m.offset_velocity_mm * static_cast<double>(age) : Vec3d(0.0));
   // The gate grows with how fast the segment turns: a prediction is off by up to about one
-  // frame's change when the motion stops dead (a foot at heel strike).
+  // frame's change when the motion stops dead (a foot at heel strike); and with how fast that
+  // rate changes, by the square of the age: a shank at the end of its stance, still when its ankle
+  // was last seen, swings 50 mm off the extrapolated line in three frames at 50 Hz.
+  // Not for the followed marker of a two-marker wrist band: its partner lies a band's width (40-80
+  // mm) away, so a wider gate takes it for the followed one (the band's own state follows a hidden
+  // marker instead).
   const double rate = m.has_velocity ? glm::length(m.offset_velocity_mm) : 0.0;
-  e.gate_mm = config_.identity_gate_mm + rate * static_cast<double>(age);
+  const double frames = static_cast<double>(age);
+  const bool banded_wrist = (joint == Joint::kLWrist && config_.left.wrist_band_mm > 0.0) ||
+                            (joint == Joint::kRWrist && config_.right.wrist_band_mm > 0.0);
+  const double acceleration = banded_wrist ? 0.0 : m.acceleration_mm;
+  e.gate_mm = config_.identity_gate_mm + rate * frames + 0.5 * acceleration * frames * frames;
   return e;
 }
 
@@ -836,9 +845,13 @@ void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
         JointMemory& m = memory_[index];
         const Vec3d offset = chain_position_[index] - chain_parent_[index];
         // A rate from measurements at most 3 frames apart: older ones say little about now.
+        const bool had_velocity = m.has_velocity;
+        const Vec3d old_velocity = m.offset_velocity_mm;
         m.has_velocity = m.valid && frame_index > m.frame && frame_index <= m.frame + 3 && !identity_changed_[index];
-        m.offset_velocity_mm =
-            m.has_velocity ? (offset - m.offset_mm) / static_cast<double>(frame_index - m.frame) : Vec3d(0.0);
+        const double gap = m.has_velocity ? static_cast<double>(frame_index - m.frame) : 1.0;
+        m.offset_velocity_mm = m.has_velocity ? (offset - m.offset_mm) / gap : Vec3d(0.0);
+        const double change = had_velocity && m.has_velocity ? glm::length(m.offset_velocity_mm - old_velocity) / gap : 0.0;
+        m.acceleration_mm = m.has_velocity ? std::max(change, kAccelerationFade * m.acceleration_mm) : 0.0;
         m.confirmed = agreed_[index] ? m.confirmed + 1 : 1;
         m.offset_mm = offset;
         m.frame = frame_index;

@@ -116,6 +116,10 @@ class SkeletonFitter {
   // Last measurement of each limb joint's marker, relative to its parent joint then.
   struct JointMemory {
     Vec3d offset_mm{0.0}, offset_velocity_mm{0.0};  // velocity per frame
+    // How fast the segment's rate itself changes (mm per frame per frame), learned from its last
+    // measurements: the envelope of the change between two rates, fading by kAccelerationFade a
+    // measurement. A joint hidden while its segment starts to swing is that far off its line.
+    double acceleration_mm = 0.0;
     uint64_t frame = 0;
     int confirmed = 0;  // consecutive measurements that agreed with the memory
     bool valid = false, has_velocity = false;
@@ -123,6 +127,7 @@ class SkeletonFitter {
   // A memory stands in for a hidden marker only once this many measurements agreed with it: one
   // wrong pick (a ghost) must not lock out the real marker for predict_frames.
   static constexpr int kConfirmedToStandIn = 3;
+  static constexpr double kAccelerationFade = 0.8;
   // This frame's chosen limb joints and their parents (before IK), for the memory, and whether
   // each agreed with what the memory expected.
   std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
