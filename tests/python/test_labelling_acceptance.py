@@ -420,3 +420,17 @@ def test_a_foot_hidden_as_its_shank_starts_to_swing_is_taken_back(acceptance):
     score = labelling.score(points[::2].copy(), labels, fit_frame, np.random.default_rng(1), hide=0.10, ghosts=5)
     assert min(score["per_joint"][j] for j in ("l_knee", "l_ankle", "l_metatarsal")) >= 0.95, score
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+def test_a_layout_moves_on_with_the_markers_seen_while_one_is_hidden(acceptance):
+    """The wrist shot at 80 Hz (every third frame), the measure's 10 % hidden + 5 ghosts, seed 1,
+    frames 70-74: one pelvis marker hidden in each of four frames while RASI slid 6-7 mm a frame on
+    the hockey pants. A layout was learned or followed only from frames with every marker seen, so it
+    stood still; with all four seen again RASI lay 25 mm off its place and was never taken again, the
+    pelvis was lost at the next hidden marker and found on the elbow and a forearm marker (0.50 with
+    5 jumps). A marker hidden now leaves the seen markers' places moving on with them."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points[::3].copy(), labels, fit_frame, np.random.default_rng(1), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score

@@ -112,7 +112,7 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.frames_since = 0;
   t.two_marker_frames = 0;
   t.has_seen_local = t.layout_followed = false;
-  t.seen_local_frames_ago = kNeverSeen;
+  t.seen_local_frames_ago.assign(models_[model_index].markers_mm.size(), kNeverSeen);
   t.shape_frames_ago = kNeverSeen;
   t.shape_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
   t.seen_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
@@ -308,7 +308,7 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
 
 int ModelRecognizer::AddDriftedMarkers(size_t model_index, std::span<const Vec3d> points,
                                        const std::vector<Vec3d>& layout, std::span<const Vec3d> loose_layout,
-                                       const Rigid3& world_from_model, int layout_frames_ago) {
+                                       const Rigid3& world_from_model, std::span<const int> layout_frames_ago) {
   const RigidModel& model = models_[model_index];
   if (!FollowsSkin(model)) return 0;  // a rigid body: its markers are where taught
   // Twice the allowance: a pose from the other markers alone puts a drifted marker up to about
@@ -316,12 +316,12 @@ int ModelRecognizer::AddDriftedMarkers(size_t model_index, std::span<const Vec3d
   // A layout seen a frame or two ago holds the marker nearer: skin does not slide a tolerance a
   // frame (FollowLayout's own rule). Without this bound a crouched hockey player's chest, its
   // sternum hidden for one frame, took the pelvis' ASIS 37 mm from it for the sternum.
-  double radius = 2.0 * model.skin_drift_mm;
-  if (layout_frames_ago < kNeverSeen)
-    radius = std::min(radius, model.tolerance_mm * (1.0 + static_cast<double>(layout_frames_ago)));
   int added = 0;
   for (size_t m = 0; m < model.markers_mm.size(); ++m) {
     if (!model.IsRigid(m) || assignment_[m] >= 0) continue;
+    double radius = 2.0 * model.skin_drift_mm;
+    if (m < layout_frames_ago.size() && layout_frames_ago[m] < kNeverSeen)
+      radius = std::min(radius, model.tolerance_mm * (1.0 + static_cast<double>(layout_frames_ago[m])));
     const Vec3d predicted = world_from_model * layout[m];
     int32_t nearest = -1, second = -1;
     double nearest_mm = radius, second_mm = radius;
@@ -384,7 +384,9 @@ bool ModelRecognizer::AnchorToTaughtLayout(const RigidModel& model, std::span<co
       track->seen_local[m] = model_from_world * points[static_cast<size_t>(assignment[m])];
   }
   track->has_seen_local = true;
-  track->seen_local_frames_ago = 0;
+  for (size_t m = 0; m < n; ++m) {
+    if (model.IsRigid(m)) track->seen_local_frames_ago[m] = 0;
+  }
   track->layout_followed = false;
   return true;
 }
@@ -393,10 +395,11 @@ void ModelRecognizer::FollowLayout(const RigidModel& model, std::span<const Vec3
                                    std::span<const int32_t> assignment, const Rigid3& world_from_model, Track* track) {
   const Rigid3 model_from_world = world_from_model.Inverse();
   for (size_t m = 0; m < model.markers_mm.size(); ++m) {
-    if (model.IsRigid(m) && assignment[m] >= 0)
+    if (model.IsRigid(m) && assignment[m] >= 0) {
       track->seen_local[m] = model_from_world * points[static_cast<size_t>(assignment[m])];
+      track->seen_local_frames_ago[m] = 0;
+    }
   }
-  track->seen_local_frames_ago = 0;
 }
 
 Rigid3 ModelRecognizer::PredictedPose(const Track& track) {
@@ -514,7 +517,9 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     best_assignment_.clear();
     // Tracking: the pose predicted from the last two poses (constant velocity) is tried first.
     Track& track = tracks_[model_index];
-    if (track.seen_local_frames_ago < kNeverSeen) ++track.seen_local_frames_ago;
+    for (int& age : track.seen_local_frames_ago) {
+      if (age < kNeverSeen) ++age;
+    }
     const bool tracking = options_.track && track.has_last && track.frames_since < options_.max_track_gap_frames + 1;
     const Rigid3 predicted = tracking ? PredictedPose(track) : track.last;
     auto near_prediction = [&](const Rigid3& pose) {
@@ -554,9 +559,14 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // point is another model's (a crouched hockey player's chest with C7, CLAV and STRN hidden,
     // turned 8 degrees about its two back markers to take the pelvis' ASIS 37 mm from the
     // sternum for it, at 9 mm rms; its true markers fit the layout at 1 mm).
+    // (The age is that of the oldest place among the markers the pose matched.)
     auto strained = [&](const Hypothesis& x) {
-      return track.has_seen_local && track.seen_local_frames_ago < kNeverSeen &&
-             x.rms_mm > 0.5 * tol * static_cast<double>(track.seen_local_frames_ago);
+      if (!track.has_seen_local) return false;
+      int age = 0;
+      for (size_t m = 0; m < n; ++m) {
+        if (model.IsRigid(m) && assignment_[m] >= 0) age = std::max(age, track.seen_local_frames_ago[m]);
+      }
+      return age < kNeverSeen && x.rms_mm > 0.5 * tol * static_cast<double>(age);
     };
     // Identity from the last frame: a model seen there, in the layout it showed, predicts each of
     // its markers within a few mm. A pose from the full search that gives a marker the point where
@@ -608,7 +618,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         Hypothesis full = h;
         if (full.matched < num_rigid)
           full.matched += AddDriftedMarkers(model_index, points, tracked_layout, track.loose_local, full.world_from_model,
-                                            track.has_seen_local ? track.seen_local_frames_ago : kNeverSeen);
+                                            track.has_seen_local ? std::span<const int>(track.seen_local_frames_ago)
+                                                                 : std::span<const int>());
         // Markers on clothing that slides (hockey pants: an ASIS 130 mm closer to its PSIS after
         // a turn, over 150 frames) leave the skin's drift from the taught layout far behind. A
         // track seen in the last frame whose every marker lies within the tolerance of where it
@@ -633,6 +644,14 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         } else if (h.matched == num_rigid && FollowsSkin(model)) {
           best = Hypothesis{};  // beyond the drift the taught layout allows: not this model's points
           best_assignment_.clear();
+        } else if (FollowsSkin(model) && track.has_seen_local && h.matched >= 3 && h.matched < num_rigid &&
+                   track.frames_since <= options_.coast_frames) {
+          // A marker hidden: the markers seen, which pose the model, move their places on; the
+          // hidden one keeps its place and its age. Otherwise the layout would stand still while one
+          // marker after another hides (the wrist shot at 80 Hz: one pelvis marker hidden in each
+          // of four frames while RASI slid 6-7 mm a frame on the pants, 25 mm off its place when
+          // all four were seen again: never taken again).
+          FollowLayout(model, points, best_assignment_, h.world_from_model, &track);
         }
       }
     }

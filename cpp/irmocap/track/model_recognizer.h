@@ -98,7 +98,9 @@ class ModelRecognizer {
     // marker does not turn the model by that marker's share of the deformation.
     std::vector<Vec3d> seen_local;
     bool has_seen_local = false;
-    int seen_local_frames_ago = kNeverSeen;  // frames since seen_local was last written (this frame: 0)
+    // Per marker: frames since its seen_local place was last written (this frame: 0; kNeverSeen:
+    // never). A followed layout writes the places of the markers it matched, the others keep theirs.
+    std::vector<int> seen_local_frames_ago;
     bool layout_followed = false;  // seen_local has left the skin's drift (FollowLayout)
     // A three-marker model: its markers in the model frame when all three were last matched, and
     // how many frames ago (kNeverSeen: not yet); the shape a pose from three points must keep.
@@ -131,11 +133,12 @@ class ModelRecognizer {
   // of where the layout puts it (none when two are there; a point nearer a loose marker's place
   // in `loose_layout` is not one); returns how many were given one.
   // A point where another model's track predicts one of its markers is not given.
-  // `layout_frames_ago`: how old the layout's places are (kNeverSeen: taught, not seen). A place
-  // seen k frames ago gives the marker no more than one tolerance per frame to have slid from it.
+  // `layout_frames_ago`: per marker, how old its place in the layout is (empty or kNeverSeen: taught,
+  // not seen). A place seen k frames ago gives the marker no more than one tolerance per frame to
+  // have slid from it.
   int AddDriftedMarkers(size_t model_index, std::span<const Vec3d> points, const std::vector<Vec3d>& layout,
                         std::span<const Vec3d> loose_layout, const Rigid3& world_from_model,
-                        int layout_frames_ago = kNeverSeen);
+                        std::span<const int> layout_frames_ago = {});
   // The pose a track predicts for this frame: constant velocity from its last two poses when it
   // was seen in the previous frame (and not posed from two markers), else its last pose.
   static Rigid3 PredictedPose(const Track& track);
