@@ -434,3 +434,28 @@ def test_a_layout_moves_on_with_the_markers_seen_while_one_is_hidden(acceptance)
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points[::3].copy(), labels, fit_frame, np.random.default_rng(1), hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+@pytest.mark.parametrize("drop_mm", [500, 900])
+def test_a_chest_far_below_its_pelvis_is_not_this_actors(acceptance, drop_mm):
+    """Another lab's running trial (a chest of one thorax marker and the acromia, taught in a T-pose):
+    a chest triangle matched on shank and foot markers about 900 mm below the pelvis found in the
+    same frame, and arms were hung on foot markers for several frames. Here PiG One's chest markers
+    are moved that far down in one frame: the chest and the pelvis are both found, and a skeleton was
+    fitted. A pelvis further than 1.5 spine lengths (the static's chest-pelvis offset) from where the
+    static put it in the chest's frame now sends the last valid skeleton, with its own status."""
+    check_labelling, _, mocapdata = acceptance
+    import irmocap
+    from irmocap import plug_in_gait
+
+    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-One.c3d")
+    models, config = plug_in_gait.teach_from_static(static_labels, static)
+    fitter = irmocap.SkeletonFitter(models, config)
+    frame = points[10].copy()
+    assert fitter.fit(frame[~np.isnan(frame[:, 0])]).fitted
+    chest = [labels.index(label) for label in ("C7", "T10", "CLAV", "STRN", "RBAK", "LSHO", "RSHO")]
+    frame[chest] -= drop_mm * np.asarray(config.world_up)
+    fitter.reset()
+    fit = fitter.fit(frame[~np.isnan(frame[:, 0])])
+    assert fitter.matches["chest"].found and fitter.matches["pelvis"].found
+    assert fit.status == "chest and pelvis apart (last valid skeleton)", fit.status

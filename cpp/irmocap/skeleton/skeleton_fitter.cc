@@ -33,6 +33,7 @@ const char* FitStatusName(FitStatus status) {
     case FitStatus::kFitted: return "fitted";
     case FitStatus::kNoBodyModel: return "no body model (last valid skeleton)";
     case FitStatus::kBodyTilted: return "body model tilted (last valid skeleton)";
+    case FitStatus::kTorsoApart: return "chest and pelvis apart (last valid skeleton)";
   }
   return "?";
 }
@@ -196,6 +197,12 @@ const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t f
     recognizer_.ForgetTrack(static_cast<size_t>(head_index_));
   }
   const SkeletonFit& fit = FitRecognized(points, matches_, frame_index);
+  if (fit.status == FitStatus::kTorsoApart) {
+    // One of the two is not this actor's; both are searched afresh next frame (the same stray
+    // markers would otherwise be followed).
+    recognizer_.ForgetTrack(static_cast<size_t>(chest_index_));
+    recognizer_.ForgetTrack(static_cast<size_t>(pelvis_index_));
+  }
   if (fit.status == FitStatus::kBodyTilted) {
     // A wrong torso is not held: the tracker would follow the same stray markers next frame.
     for (const int index : {chest_index_, pelvis_index_}) {
@@ -205,6 +212,16 @@ const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t f
     }
   }
   return fit;
+}
+
+bool SkeletonFitter::TorsoTogether(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis) const {
+  if (!config_.TwoTorsoModels() || !config_.torso_relation) return true;
+  const Vec3d taught = config_.pelvis_in_chest_mm;
+  const Vec3d now = world_from_chest.Inverse() * world_from_pelvis.translation;
+  // 1.5 spine lengths: the chord of a bend of about 100 degrees at the static's length (the ten
+  // trials of the acceptance measure reach 0.08-0.44, a crouched hockey shot 0.37).
+  constexpr double kSpineLengths = 1.5;
+  return glm::length(now - taught) <= kSpineLengths * glm::length(taught);
 }
 
 bool SkeletonFitter::HeadOnTheTorso(std::span<const ModelMatch> matches) const {
@@ -271,6 +288,11 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
     return fit_;
   };
   if (!chest.HasPose() || !pelvis.HasPose()) return send_last_valid(FitStatus::kNoBodyModel);
+  // A chest and a pelvis further apart than a spine bends: one of them is not this actor's (a
+  // chest triangle of shank and foot markers 900 mm below the pelvis, in another lab's running
+  // trial whose chest had one thorax marker).
+  if (carried == nullptr && !TorsoTogether(chest.world_from_model, pelvis.world_from_model))
+    return send_last_valid(FitStatus::kTorsoApart);
   // The thesis' tilt rule judges a torso found afresh: one that continues the last frames' (a
   // trunk bending over in a hockey shot, a child picking something up) is not a wrong model.
   const bool body_followed = TorsoFollowed(chest.world_from_model, pelvis.world_from_model, frame_index);

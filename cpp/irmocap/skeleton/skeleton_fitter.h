@@ -29,6 +29,7 @@ enum class FitStatus : uint8_t {
   kFitted = 0,       // this frame's skeleton
   kNoBodyModel = 1,  // the torso model(s) not found: the last valid skeleton, sent again
   kBodyTilted = 2,   // a torso model found afresh leans beyond tilt_max_deg: taken as a wrong model
+  kTorsoApart = 3,   // chest and pelvis further apart than a spine bends from the static's relation
 };
 const char* FitStatusName(FitStatus status);
 
@@ -160,6 +161,10 @@ class SkeletonFitter {
   std::array<JointMemory, kNumJoints> memory_{};
   // Whether the head model's pose (if any) lies where a head can be on the chest found with it.
   bool HeadOnTheTorso(std::span<const ModelMatch> matches) const;
+  // The pelvis' origin, in the chest's frame, lies within 1.5 spine lengths (the static's chest to
+  // pelvis offset) of where the static put it: a spine's bend keeps it there, a chest found on the
+  // legs does not. True without the static's relation (nothing to judge by).
+  bool TorsoTogether(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis) const;
   // The recognizer's reach of the pelvis from the chest (ModelRecognizer::SetReach), from the config.
   void SetTorsoReach();
   // Each leg segment's marker distance as measured while its marker was followed: [side][hip-knee,
