@@ -16,7 +16,8 @@ box grown by 300 mm, fitted in order by one SkeletonFitter. The truth is the mar
 markers was seen in that frame and is right within 2 mm of it (or of the two markers' centre). A
 jump: a joint moving > 50 mm between frames while its marker moved < 25 mm. Beyond the protocol:
 a joint given in a frame where none of its markers was seen (it can only be another point), and,
-with --why, per joint what was taken where it was wrong (a label, a ghost, nothing).
+with --why, per joint what was taken where it was wrong (a label, a ghost, no point: a
+predicted joint, or nothing).
 """
 from __future__ import annotations
 
@@ -89,7 +90,7 @@ def score(trial, truth: dict[str, list[str]], models, config, rng, hide: float, 
             q = fit.skeleton[joint]
             q = None if q is None else np.asarray(q)
             row = taken.get(joint)
-            what = "nothing" if q is None else ("a prediction" if row is None else
+            what = "nothing" if q is None else ("no point" if row is None else
                                                 ("a ghost" if source[row] < 0 else trial.labels[source[row]]))
             T = [P[col[label]] for label in labels if label in col and col[label] in kept]
             if not T:
@@ -142,6 +143,9 @@ def main() -> int:
         config = irmocap.MocapConfig.load(mocap_path)
     marker_set = irmocap.MarkerSet.load(a.markerset)
     truth = {joint: list(labels) for joint, labels in marker_set.joints.items()}
+    if config.hip_centres:  # the legs start at the hip joint centres: no marker is the hip joint
+        truth = {j: ls for j, ls in truth.items() if not j.endswith("_hip")}
+        print("# hips: at the hip joint centres (hip_centres), no marker to score them against")
     trial = read_labelled_trial(a.trial)
     absent = {j: ls for j, ls in truth.items() if not any(label in trial.labels for label in ls)}
     if absent:

@@ -99,6 +99,20 @@ def test_a_bad_marker_set_file_is_refused_with_its_line(tmp_path):
     assert result.exit_code == 1 and "cmu-41 lacks" in result.output
 
 
+def test_a_model_with_fewer_than_3_rigid_markers_is_refused_with_its_line():
+    # A lab whose trunk carries a sternum and the two acromia only (Hamner et al. 2010): with the
+    # acromia loose the chest has one rigid marker. Said when the file is read, with its line, not
+    # when the static is taught (where the message named neither the file nor what to do).
+    text = irmocap.builtin_marker_set_text("plug-in-gait").replace(
+        'loose = ["LSHO", "RSHO"]', 'loose = ["LSHO", "RSHO", "C7", "T10", "CLAV"]')
+    line = next(i for i, row in enumerate(text.splitlines(), 1) if row.startswith("loose = "))
+    with pytest.raises(irmocap.FileError, match=rf"lab.toml:{line}: models.chest: 5 of its 7 markers are loose, 2 "
+                                                r"rigid; recognition needs at least 3 rigid markers"):
+        irmocap.MarkerSet.parse(text, "lab.toml")
+    ok = text.replace('loose = ["LSHO", "RSHO", "C7", "T10", "CLAV"]', 'loose = ["LSHO", "RSHO", "C7", "T10"]')
+    assert irmocap.MarkerSet.parse(ok, "lab.toml").models[1].loose == ["LSHO", "RSHO", "C7", "T10"]
+
+
 # A user's anatomical set (ISB-style landmark names) for the same suit, written as a file; the
 # Plug-in-Gait trials relabelled into it must be labelled exactly as with the built-in set.
 ANATOMICAL = {

@@ -146,6 +146,10 @@ static TrcData ReadTrcUnchecked(const std::filesystem::path& path) {
         }
         p[static_cast<int>(c)] = *v * to_mm;
       }
+      // A sample at exactly the origin is a gap, as in C3D: exporters of OpenSim-era labs (the
+      // Delaware running data of opensim-models) write 0 0 0 where a marker was not seen; fed as a
+      // point it would sit among the feet of a subject standing near the origin.
+      missing |= p.x == 0.0 && p.y == 0.0 && p.z == 0.0;
       data.positions_mm.push_back(missing ? Vec3d(nan) : p);
     }
     ++data.num_frames;

@@ -225,6 +225,14 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
     m.left = in_model("left", true);
     m.right = in_model("right", true);
     m.loose = in_model("loose", false);
+    // Recognition finds a model's pose from its rigid markers (RigidModel::Validate): say so here,
+    // with the line, rather than when the static is taught.
+    if (m.markers.size() - m.loose.size() < 3) {
+      r.Fail(t->get("loose"), StrCat(path, ": ", m.loose.size(), " of its ", m.markers.size(), " markers are loose, ",
+                                     m.markers.size() - m.loose.size(), " rigid; recognition needs at least 3 rigid "
+                                     "markers (loose ones do not count): add markers that move with the ", role,
+                                     " or make fewer of them loose"));
+    }
     m.hip_centres = r.String(*t, "hip_centres", path + ".hip_centres", false);
     if (!m.hip_centres.empty() && m.hip_centres != "harrington") {
       r.Fail(t->get("hip_centres"), StrCat(path, ".hip_centres = \"", m.hip_centres,

@@ -62,6 +62,25 @@ TEST(Trc, ReadsTheRealMotekFiles) {
   EXPECT_GT(ballet.num_frames, 10u);
 }
 
+// OpenSim-era exporters write a marker that was not seen as 0 0 0 (the Hamner 2010 running trial
+// of opensim-models: R.Elbow in every frame); it is a gap, as in C3D, not a point at the origin.
+TEST(Trc, ASampleAtTheOriginIsAGap) {
+  const auto path = Temp("zeros.trc");
+  std::ofstream(path) << "PathFileType\t4\t(X/Y/Z)\tx.trc\n"
+                      << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+                      << "60\t60\t2\t2\tmm\n"
+                      << "Frame#\tTime\tR.Elbow\t\t\tSternum\t\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n"
+                      << "1\t0.000\t0.000000\t0.000000\t0.000000\t0.000000\t0.000000\t5.5\t\n"
+                      << "2\t0.017\t-0.0\t0\t0.0\t1.0\t0.0\t0.0\t\n";
+  const TrcData read = ReadTrc(path);
+  ASSERT_EQ(read.positions_mm.size(), 4u);
+  EXPECT_TRUE(std::isnan(read.positions_mm[0].x));  // 0 0 0: not seen
+  EXPECT_EQ(read.positions_mm[1], Vec3d(0.0, 0.0, 5.5));  // one zero coordinate is a position
+  EXPECT_TRUE(std::isnan(read.positions_mm[2].x));
+  EXPECT_EQ(read.positions_mm[3], Vec3d(1.0, 0.0, 0.0));
+  std::filesystem::remove(path);
+}
+
 TEST(Trc, BadFilesNameTheLine) {
   const auto path = Temp("bad.trc");
   std::ofstream(path) << "PathFileType\t4\t(X/Y/Z)\tx.trc\n"
