@@ -18,6 +18,12 @@ jump: a joint moving > 50 mm between frames while its marker moved < 25 mm. Beyo
 a joint given in a frame where none of its markers was seen (it can only be another point), and,
 with --why, per joint what was taken where it was wrong (a label, a ghost, no point: a
 predicted joint, or nothing).
+
+Diagnostic (--teach-from-trial-frame N): teach with the Python API from the trial's frame N
+instead of the static, to tell what the static's posture costs from what the marker set lacks.
+Markers the trial does not have are carried from the static into frame N by a rigid fit of the
+markers named with --carry (OpenSim's cluster practice): --carry "R.Knee.Lat,R.Ankle.Lat=R.Shank.Upper,
+R.Shank.Front,R.Shank.Rear" (repeat per cluster); the others are left unseen.
 """
 from __future__ import annotations
 
@@ -64,6 +70,37 @@ def perturb(points: np.ndarray, rng, hide: float, ghosts: int, noise_mm: float =
         source += [-1] * ghosts
     order = rng.permutation(len(P))
     return P[order], np.asarray(source)[order]
+
+
+def rigid_fit(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and translation taking points a (K, 3) onto b (Kabsch)."""
+    ca, cb = a.mean(0), b.mean(0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return r, cb - r @ ca
+
+
+def frame_as_static(static, trial, frame: int, carry: list[str]) -> np.ndarray:
+    """The static's labels with trial frame `frame`'s positions; the markers only the static has,
+    carried by their cluster (--carry CARRIED=CLUSTER), else NaN."""
+    S = static.positions_mm[np.flatnonzero(np.all(np.isfinite(static.positions_mm[:, :, 0]), axis=1))[0]]
+    F = trial.positions_mm[frame]
+    by_cluster = {}
+    for spec in carry:
+        carried, cluster = spec.split("=")
+        for label in carried.split(","):
+            by_cluster[label.strip()] = [c.strip() for c in cluster.split(",")]
+    out = np.full((len(static.labels), 3), np.nan)
+    for i, label in enumerate(static.labels):
+        if label in trial.labels and np.isfinite(F[trial.labels.index(label), 0]):
+            out[i] = F[trial.labels.index(label)]
+        elif label in by_cluster:
+            cluster = by_cluster[label]
+            r, t = rigid_fit(np.array([S[static.labels.index(c)] for c in cluster]),
+                             np.array([F[trial.labels.index(c)] for c in cluster]))
+            out[i] = r @ S[i] + t
+    return out
 
 
 def score(trial, truth: dict[str, list[str]], models, config, rng, hide: float, ghosts: int):
@@ -123,6 +160,10 @@ def main() -> int:
     ap.add_argument("--markerset", required=True, type=Path, help="the set's markerset.toml")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--why", action="store_true", help="per joint: what was taken where it was wrong")
+    ap.add_argument("--teach-from-trial-frame", type=int, default=None, metavar="N",
+                    help="diagnostic: teach from the trial's frame N (Python API) instead of the static")
+    ap.add_argument("--carry", action="append", default=[], metavar="A,B=C1,C2,C3",
+                    help="with --teach-from-trial-frame: static-only markers A, B carried by cluster C1 C2 C3")
     a = ap.parse_args()
     print(f"# {platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
@@ -142,6 +183,12 @@ def main() -> int:
         models = irmocap.load_models(models_path)
         config = irmocap.MocapConfig.load(mocap_path)
     marker_set = irmocap.MarkerSet.load(a.markerset)
+    if a.teach_from_trial_frame is not None:
+        static = read_labelled_trial(a.static)
+        points = frame_as_static(static, read_labelled_trial(a.trial), a.teach_from_trial_frame, a.carry)
+        taught = irmocap.teach_from_labelled_static(marker_set, static.labels, points)
+        models, config = taught["models"], taught["config"]
+        print(f"# diagnostic: models and actor taught from trial frame {a.teach_from_trial_frame}, not the static")
     truth = {joint: list(labels) for joint, labels in marker_set.joints.items()}
     if config.hip_centres:  # the legs start at the hip joint centres: no marker is the hip joint
         truth = {j: ls for j, ls in truth.items() if not j.endswith("_hip")}

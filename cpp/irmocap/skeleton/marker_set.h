@@ -72,7 +72,7 @@ struct MarkerSet {
   std::vector<std::string> MissingLabels(std::span<const std::string> labels) const;
 
   // Throws FileError naming the file and the line of what is wrong (an unknown label, a model
-  // with fewer than 3 markers, a joint or marker named twice, ...).
+  // with fewer than 3 markers or fewer than 3 rigid ones, a joint or marker named twice, ...).
   static MarkerSet Load(const std::filesystem::path& path);
   // The same from text; `source` names it in messages.
   static MarkerSet Parse(std::string_view toml_text, const std::string& source);
