@@ -261,7 +261,8 @@ fitting::ExpectedJoint SkeletonFitter::Expected(Joint joint, uint64_t frame_inde
   const bool banded_wrist = (joint == Joint::kLWrist && config_.left.wrist_band_mm > 0.0) ||
                             (joint == Joint::kRWrist && config_.right.wrist_band_mm > 0.0);
   const double acceleration = banded_wrist ? 0.0 : m.acceleration_mm;
-  e.gate_mm = config_.identity_gate_mm + rate * frames + 0.5 * acceleration * frames * frames;
+  e.agree_gate_mm = config_.identity_gate_mm + rate * frames;
+  e.gate_mm = e.agree_gate_mm + 0.5 * acceleration * frames * frames;
   return e;
 }
 
@@ -290,8 +291,10 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   if (!chest.HasPose() || !pelvis.HasPose()) return send_last_valid(FitStatus::kNoBodyModel);
   // A chest and a pelvis further apart than a spine bends: one of them is not this actor's (a
   // chest triangle of shank and foot markers 900 mm below the pelvis, in another lab's running
-  // trial whose chest had one thorax marker).
-  if (carried == nullptr && !TorsoTogether(chest.world_from_model, pelvis.world_from_model))
+  // trial whose chest had one thorax marker). Judged between two models seen in this frame: a
+  // coasting one is the last frames' guess.
+  if (chest.found && pelvis.found && carried == nullptr &&
+      !TorsoTogether(chest.world_from_model, pelvis.world_from_model))
     return send_last_valid(FitStatus::kTorsoApart);
   // The thesis' tilt rule judges a torso found afresh: one that continues the last frames' (a
   // trunk bending over in a hockey shot, a child picking something up) is not a wrong model.
@@ -651,7 +654,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     chain_position_[index] = position;
     chain_parent_[index] = j == 0 ? fixed : chain.Position(points, j - 1);
     const fitting::ExpectedJoint& e = expected_[index];
-    agreed_[index] = e.valid && glm::length(position - (chain_parent_[index] + e.offset_from_parent_mm)) <= e.gate_mm;
+    agreed_[index] = e.valid && glm::length(position - (chain_parent_[index] + e.offset_from_parent_mm)) <= e.agree_gate_mm;
   };
   for (size_t side = 0; side < 2; ++side) {
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
