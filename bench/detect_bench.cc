@@ -260,6 +260,56 @@ int PrintCentres() {
   return 0;
 }
 
+// --split-accuracy [--seeds N]: the error of every centre the splitter gives against the truth, over N
+// seeds of the touching-markers scenes (VGA 40 singles + 10 pairs, 1280x1024 50 singles + 150 pairs,
+// plain detector): a split centre's error is its distance to the nearest true centre; singles' and
+// recall over all true centres (a centre within 1.5 px), to compare two builds' accuracy.
+int PrintSplitAccuracy(int seeds) {
+  std::vector<Marker2D> markers;
+  for (const bool large : {false, true}) {
+    double split_sq = 0.0, single_sq = 0.0, worst_split = 0.0;
+    size_t splits = 0, singles = 0, found = 0, total = 0, merged = 0;
+    for (uint64_t seed = 99; seed < 99 + static_cast<uint64_t>(seeds); ++seed) {
+      const Frameset set = large ? RenderMerged(1280, 1024, 50, 150, seed) : RenderMerged(640, 480, 40, 10, seed);
+      BlobDetector detector;
+      for (size_t f = 0; f < set.images.size(); ++f) {
+        detector.Detect(set.images[f].View(), nullptr, &markers);
+        for (const Marker2D& m : markers) {
+          if (m.merged) {
+            ++merged;
+            continue;
+          }
+          double best = std::numeric_limits<double>::infinity();
+          for (const BlobTruth& t : set.truth[f]) best = std::min(best, glm::length(m.pixel - t.pixel));
+          if (best > 1.5) continue;
+          if (m.split) {
+            split_sq += best * best;
+            worst_split = std::max(worst_split, best);
+            ++splits;
+          } else {
+            single_sq += best * best;
+            ++singles;
+          }
+        }
+        for (const BlobTruth& t : set.truth[f]) {
+          ++total;
+          for (const Marker2D& m : markers)
+            if (!m.merged && glm::length(m.pixel - t.pixel) <= 1.5) {
+              ++found;
+              break;
+            }
+        }
+      }
+    }
+    std::printf("%s, %d seeds: split centres %zu RMS %.5f px (worst %.4f), singles %zu RMS %.5f px, merged left %zu, "
+                "recall %.5f of %zu\n", large ? "1280x1024 50 + 150 pairs" : "640x480 40 + 10 pairs", seeds, splits,
+                std::sqrt(split_sq / static_cast<double>(std::max<size_t>(1, splits))), worst_split, singles,
+                std::sqrt(single_sq / static_cast<double>(std::max<size_t>(1, singles))), merged,
+                static_cast<double>(found) / static_cast<double>(std::max<size_t>(1, total)), total);
+  }
+  return 0;
+}
+
 }  // namespace
 }  // namespace irmocap::bench
 
@@ -271,6 +321,7 @@ int main(int argc, char** argv) {
   const int threshold = BlobDetectorOptions{}.threshold;
 
   if (HasFlag(argc, argv, "--centres")) return PrintCentres();
+  if (HasFlag(argc, argv, "--split-accuracy")) return PrintSplitAccuracy(std::atoi(FlagValue(argc, argv, "--seeds", "16")));
 
   // --profile WxHxN [--seconds S] [--merged] [--no-split]: only irmocap on that config, for perf record / perf stat.
   if (const char* spec = FlagValue(argc, argv, "--profile", nullptr)) {

@@ -112,13 +112,13 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   float *xs = px_.data(), *ys = py_.data(), *ws = pw_.data(), *cs = pc_.data();  // (locals: no reloads)
   uint8_t* grid = grid_.data();
   const int grid_width = grid_width_;
-  // The weighted sums of the centroid, pixel by pixel in list order as ComputeMoments would add
-  // them (a background pixel adds exactly 0).
-  double sum_w = 0.0, sum_x = 0.0, sum_y = 0.0;
-  auto add = [&](float weight, float x, float y) {
+  // The weighted sums of the centroid, as integers (a background pixel adds 0): exact, so the
+  // same as any order of adding them in double (each term and sum is far below 2^53).
+  int64_t sum_w = 0, sum_x = 0, sum_y = 0;
+  auto add = [&](int weight, int x, int y) {
     sum_w += weight;
-    sum_x += weight * x;
-    sum_y += weight * y;
+    sum_x += static_cast<int64_t>(weight) * x;
+    sum_y += static_cast<int64_t>(weight) * y;
   };
   auto take = [&](int gx, int gy, int weight) {
     grid[gy * grid_width + gx] = static_cast<uint8_t>(std::min(255, weight));
@@ -126,7 +126,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     ys[n] = static_cast<float>(gy);
     ws[n] = static_cast<float>(weight);
     cs[n] = 1.0f;
-    add(ws[n], xs[n], ys[n]);
+    add(weight, gx, gy);
     ++n;
   };
   // Usually the box holds this blob alone: every foreground pixel in it is the blob's (the
@@ -160,7 +160,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
         ys[n] = static_cast<float>(gy);
         ws[n] = static_cast<float>(weights[j]);
         cs[n] = 1.0f;
-        add(ws[n], xs[n], ys[n]);
+        add(weights[j], gx + j, gy);
         ++n;
       }
     }
@@ -174,7 +174,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
       ys[n] = static_cast<float>(gy);
       ws[n] = static_cast<float>(weight);
       cs[n] = 1.0f;
-      add(static_cast<float>(weight * foreground), xs[n], ys[n]);
+      add(weight * foreground, gx, gy);
       n += static_cast<size_t>(foreground);
     }
   }
@@ -184,7 +184,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     std::fill(grid_.begin(), grid_.end(), uint8_t{0});
     raster_order_ = false;
     n = 0;
-    sum_w = sum_x = sum_y = 0.0;
+    sum_w = sum_x = sum_y = 0;
     stack_.clear();
     auto push = [&](int x, int y) {
       if (x < box.x0 || x > box.x1 || y < box.y0 || y > box.y1) return;
@@ -206,7 +206,8 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     }
   }
   num_pixels_ = n;
-  centroid_sums_[0] = sum_w, centroid_sums_[1] = sum_x, centroid_sums_[2] = sum_y;
+  centroid_sums_[0] = static_cast<double>(sum_w), centroid_sums_[1] = static_cast<double>(sum_x),
+  centroid_sums_[2] = static_cast<double>(sum_y);
   while (n % 4 != 0) {  // padding: no weight, no area
     xs[n] = ys[n] = ws[n] = cs[n] = 0.0f;
     ++n;
@@ -792,7 +793,9 @@ void BlobSplitter::Consider(double* best_mismatch, bool cut_by_a_wall) {
   }
 }
 
-void BlobSplitter::ComputeMoments() {
+const BlobSplitter::Moments& BlobSplitter::BlobMoments() const {
+  if (moments_ready_) return moments_;
+  moments_ready_ = true;
   const double sw = centroid_sums_[0], sx = centroid_sums_[1], sy = centroid_sums_[2];  // (CollectPixels)
   Moments& m = moments_;
   m.cx = sx / sw;
@@ -812,10 +815,14 @@ void BlobSplitter::ComputeMoments() {
   m.major = half_trace + spread;
   m.minor = std::max(0.0, half_trace - spread);
   m.major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+  return m;
 }
 
 bool BlobSplitter::BlobHasAWaist() const {
-  if (waist_ < 0) waist_ = HasAWaist(moments_.cx, moments_.cy, moments_.major_angle) ? 1 : 0;  // once per Split
+  if (waist_ < 0) {  // once per Split
+    const Moments& m = BlobMoments();
+    waist_ = HasAWaist(m.cx, m.cy, m.major_angle) ? 1 : 0;
+  }
   return waist_ != 0;
 }
 
@@ -863,7 +870,8 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   // A marker partly behind a limb: a disc cut by a straight line. The line runs along the
   // blob's long axis, on its flat side (the side its mass leans to: a circular segment is
   // heaviest at its chord), through its outermost pixels there.
-  const double cx = moments_.cx, cy = moments_.cy, major_angle = moments_.major_angle;
+  const Moments& moments = BlobMoments();
+  const double cx = moments.cx, cy = moments.cy, major_angle = moments.major_angle;
   // Touching markers leave a waist between them; a disc cut by a line has none.
   if (BlobHasAWaist()) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
@@ -993,7 +1001,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (stack_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
   CollectPixels(image, threshold, box, seed_x, seed_y, area_px, hints.mask, hints.walls);
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
-  ComputeMoments();
+  moments_ready_ = false;
   waist_ = -1;
 
   best_.clear();
@@ -1014,7 +1022,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   // A blob the image's edge cuts may be one marker: a disc centred in the window mirrored
   // about the edge. More discs must then explain the blob clearly better.
   if (!edges_.empty()) {
-    trial_.assign(1, Disc{moments_.cx, moments_.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    trial_.assign(1, Disc{BlobMoments().cx, BlobMoments().cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
     TryFit(&best_mismatch);
   }
   // Several markers predicted: discs start where they were predicted.
@@ -1034,8 +1042,9 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (best_.size() < 2 || best_mismatch > 0.5 * options_.max_mismatch) {
     // Start 2: two discs along the blob's major axis (from its moments), then one more at a
     // time where the discs explain the blob worst (flat-topped blobs, whose peaks are noise).
-    const double cx = moments_.cx, cy = moments_.cy, major = moments_.major, minor = moments_.minor;
-    const double angle = moments_.major_angle;
+    const Moments& moments = BlobMoments();
+    const double cx = moments.cx, cy = moments.cy, major = moments.major, minor = moments.minor;
+    const double angle = moments.major_angle;
     const double offset = std::sqrt(std::max(major - minor, 0.25));
     const double r0 = std::max(1.0, 2.0 * std::sqrt(minor));
     trial_.assign({Disc{cx + offset * std::cos(angle), cy + offset * std::sin(angle), r0},
@@ -1077,11 +1086,12 @@ bool BlobSplitter::TakeThePredictedMarker(const Vec2d& predicted, double* best_m
   best_score_ = std::numeric_limits<double>::infinity();
   best_cut_by_a_wall_ = false;
   double mismatch = std::numeric_limits<double>::infinity();
-  const double from_centroid = std::hypot(predicted.x - moments_.cx, predicted.y - moments_.cy);
+  const Moments& moments = BlobMoments();
+  const double from_centroid = std::hypot(predicted.x - moments.cx, predicted.y - moments.cy);
   if (from_centroid <= kOnePredictedMarkerPx) {
     // The centroid is where the marker was predicted: the blob is that marker, and a second
     // one the previous frames did not see (it was hidden) would have pulled it away.
-    trial_.assign(1, Disc{moments_.cx, moments_.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    trial_.assign(1, Disc{moments.cx, moments.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
     if (!FitDiscs(trial_)) return false;
     best_ = trial_;
     mismatch = Mismatch(best_);

@@ -125,8 +125,10 @@ class BlobSplitter {
   bool TryCrescent(double* best_mismatch, bool consider);
   // Whether the blob narrows and widens again along its long axis (touching markers do).
   bool HasAWaist(double cx, double cy, double major_angle) const;
-  // The blob's weighted centroid and second moments, into moments_ (once per Split).
-  void ComputeMoments();
+  // The blob's weighted centroid and second moments, computed on first use in a Split: a blob
+  // whose brightness peaks start a fit that explains it needs none of them.
+  struct Moments;
+  const Moments& BlobMoments() const;
   bool BlobHasAWaist() const;  // HasAWaist at the blob's moments, computed once per Split
   // Windowed centroids of `discs` (iterated in place); false if a disc lost its pixels.
   bool FitDiscs(std::vector<Disc>& discs) const;
@@ -148,7 +150,9 @@ class BlobSplitter {
     double cx = 0, cy = 0;          // weighted centroid, grid coordinates
     double major = 0, minor = 0;    // second moments along the principal axes (px^2)
     double major_angle = 0;         // direction of the major axis (radians)
-  } moments_;
+  };
+  mutable Moments moments_;         // valid when moments_ready_ (BlobMoments)
+  mutable bool moments_ready_ = false;
   // The box grown by a border of one pixel, rows padded to a multiple of 4: each pixel's weight
   // (0 where the blob is not), and 1 / 0 as float for the mismatch.
   std::vector<uint8_t> grid_;
