@@ -20,7 +20,15 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 16;
-constexpr double kConvergedPx = 0.01;
+// The fit stops when no centre moves more than this in a step. Its centres' error is the windowed
+// centroid's own bias, not the distance left to its fixed point: on the bench's touching pairs
+// (irmocap_bench_detect --split-accuracy, 16 seeds, 38768 split centres) the RMS error is 0.0613 px
+// at 0.01, 0.0621 px run to 1e-5 and 0.0613 px at 0.03, which takes 3.7 steps a fit, not 4.9.
+// A blob an image edge or a wall cuts keeps the tighter test: there one disc and two compete by a
+// narrow margin of mismatch (at 0.03 three blobs the edge cuts, in the bench's 192 scenes of pairs
+// past the edge, changed between one marker and two).
+constexpr double kConvergedPx = 0.03;
+constexpr double kConvergedCutPx = 0.01;
 // Below this many pixels a blob's outline is too coarse to tell a crescent from touching
 // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below it).
 constexpr size_t kFewestShapePixels = 30;
@@ -432,6 +440,8 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const bool pair = false;
 #endif
   double distance[6][6];  // between the centres; b -> a is a -> b negated, the same to the bit
+  const double converged_px = edges_.empty() ? kConvergedPx : kConvergedCutPx;
+  const double converged_sq = converged_px * converged_px;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
@@ -545,11 +555,10 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
       // One Newton step per iteration: the radius converges along with the centres.
       disc.r = RadiusFromSlabArea(sum_a[a], h, disc.r, 1);
     }
-    // The largest move below kConvergedPx (the square root only near the limit: it rounds
+    // The largest move below converged_px (the square root only near the limit: it rounds
     // monotonically, so the comparison is the one of the moves themselves).
-    constexpr double kConvergedSq = kConvergedPx * kConvergedPx;
-    if (largest_move_sq < kConvergedSq * (1.0 - 1e-9) ||
-        (largest_move_sq <= kConvergedSq * (1.0 + 1e-9) && std::sqrt(largest_move_sq) < kConvergedPx))
+    if (largest_move_sq < converged_sq * (1.0 - 1e-9) ||
+        (largest_move_sq <= converged_sq * (1.0 + 1e-9) && std::sqrt(largest_move_sq) < converged_px))
       break;
   }
   for (Disc& disc : discs) disc.r = RadiusFromSlabArea(disc.area, disc.slab_half_width, disc.r);
