@@ -20,15 +20,17 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 16;
-// The fit stops when no centre moves more than this in a step. Its centres' error is the windowed
-// centroid's own bias, not the distance left to its fixed point: on the bench's touching pairs
-// (irmocap_bench_detect --split-accuracy, 16 seeds, 38768 split centres) the RMS error is 0.0613 px
-// at 0.01, 0.0621 px run to 1e-5 and 0.0613 px at 0.03, which takes 3.7 steps a fit, not 4.9.
-// A blob an image edge or a wall cuts keeps the tighter test: there one disc and two compete by a
-// narrow margin of mismatch (at 0.03 three blobs the edge cuts, in the bench's 192 scenes of pairs
-// past the edge, changed between one marker and two).
-constexpr double kConvergedPx = 0.03;
-constexpr double kConvergedCutPx = 0.01;
+// The fit stops when no centre moves more than kConvergedPx in a step. Its centres' error is the
+// windowed centroid's own bias, not the distance left to its fixed point: on the bench's touching
+// pairs (irmocap_bench_detect --split-accuracy, 16 seeds, 38 768 split centres, blobs of 33-74 px)
+// the RMS error is 0.0613 px at 0.01, 0.0621 px run to 1e-5 and 0.0609 px at 0.02 (VGA: 0.0624,
+// 0.0638, 0.0617), which takes about 4.3 steps a fit instead of 4.9. Where a count hangs on a narrow margin of mismatch the
+// tighter test stays: a blob an image edge or a wall cuts (one disc against two: at 0.03 three of
+// the bench's blobs past the edge changed count), and a blob too small for its shape to tell a
+// cut disc from touching markers (below kFewestShapePixels: at 0.02-0.03 BlobSplitter's test split
+// 20-23 small cut discs in two, not 13). (At 0.03 one of its large crescents was split too.)
+constexpr double kConvergedPx = 0.02;
+constexpr double kConvergedTightPx = 0.01;
 // Below this many pixels a blob's outline is too coarse to tell a crescent from touching
 // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below it).
 constexpr size_t kFewestShapePixels = 30;
@@ -87,7 +89,8 @@ void BlobSplitter::Reserve(double max_area_px) {
   max_pixels_ = static_cast<size_t>(std::max(16.0, max_area_px));
   // Pixel lists padded to a multiple of 4 (SIMD); the grid holds the box grown by a border of 1
   // and rows padded to a multiple of 4, for boxes of up to 4 max_pixels_.
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
+  // (a box holds up to 4 max_pixels_; +8: CollectPixels writes 8 entries at a time past the end)
+  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(4 * max_pixels_ + 8);
   stack_.reserve(max_pixels_);
   const size_t grid = 4 * max_pixels_ + 8 * static_cast<size_t>(std::sqrt(4.0 * static_cast<double>(max_pixels_))) + 64;
   grid_.reserve(grid + kGridSlack);
@@ -104,6 +107,65 @@ void BlobSplitter::set_options(const BlobSplitterOptions& options) {
   options.Check();
   options_ = options;
 }
+
+#if defined(IRMOCAP_SPLITTER_AVX)
+namespace {
+
+const bool kCollectWithAvx2 = CpuHasAvx2();
+
+// For each set of 8 lanes (a byte mask), the set lanes in order, one byte each (unused: 0).
+struct LaneLists {
+  uint64_t lanes[256];
+  constexpr LaneLists() : lanes() {
+    for (unsigned mask = 0; mask < 256; ++mask) {
+      uint64_t list = 0;
+      int count = 0;
+      for (unsigned lane = 0; lane < 8; ++lane)
+        if ((mask >> lane) & 1u) list |= static_cast<uint64_t>(lane) << (8 * count++);
+      lanes[mask] = list;
+    }
+  }
+};
+constexpr LaneLists kLaneLists;
+
+// CollectPixels' 16 grid cells from `gx` on in row `gy`: their weights (0 where not the blob's;
+// `bits`: the blob's cells) appended to the pixel lists at n, 8 cells at a time (AVX2 lane
+// permutes instead of a loop over the set bits: the same entries in the same order; it writes up
+// to 8 entries past the new end), and added to the integer centroid sums. Returns the new n.
+__attribute__((target("avx2"))) size_t AppendCellsAvx2(__m128i weights, unsigned bits, int gx, int gy, float* xs,
+                                                       float* ys, float* ws, float* cs, size_t n, int64_t* sum_w,
+                                                       int64_t* sum_x, int64_t* sum_y) {
+  const __m256 y = _mm256_set1_ps(static_cast<float>(gy)), one = _mm256_set1_ps(1.0f);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  for (int half = 0; half < 2; ++half) {
+    const unsigned mask = (bits >> (8 * half)) & 0xFFu;
+    if (mask == 0) continue;
+    const __m128i w8 = half == 0 ? weights : _mm_srli_si128(weights, 8);
+    const __m256i w = _mm256_cvtepu8_epi32(w8);
+    const __m256i x = _mm256_add_epi32(lane, _mm256_set1_epi32(gx + 8 * half));
+    const __m256i order = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(static_cast<long long>(kLaneLists.lanes[mask])));
+    _mm256_storeu_ps(xs + n, _mm256_cvtepi32_ps(_mm256_permutevar8x32_epi32(x, order)));
+    _mm256_storeu_ps(ys + n, y);
+    _mm256_storeu_ps(ws + n, _mm256_cvtepi32_ps(_mm256_permutevar8x32_epi32(w, order)));
+    _mm256_storeu_ps(cs + n, one);
+    n += static_cast<size_t>(__builtin_popcount(mask));
+  }
+  // Sums of weight and weight x lane over the 16 (integers, exact): weight <= 255, lane <= 15.
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i total = _mm_sad_epu8(weights, zero);
+  const int64_t w = _mm_cvtsi128_si32(total) + _mm_extract_epi16(total, 4);
+  const __m128i by_lane = _mm_madd_epi16(_mm_maddubs_epi16(weights, _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)),
+                                         _mm_set1_epi16(1));
+  const __m128i pairs = _mm_add_epi32(by_lane, _mm_shuffle_epi32(by_lane, _MM_SHUFFLE(1, 0, 3, 2)));
+  const int64_t wj = _mm_cvtsi128_si32(_mm_add_epi32(pairs, _mm_shuffle_epi32(pairs, _MM_SHUFFLE(2, 3, 0, 1))));
+  *sum_w += w;
+  *sum_x += w * gx + wj;
+  *sum_y += w * gy;
+  return n;
+}
+
+}  // namespace
+#endif
 
 void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
                                  int area_px, const MaskedRows* mask, const std::vector<PixelWall>* walls) {
@@ -161,6 +223,13 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
       const __m128i foreground = _mm_and_si128(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v), in_box);
       const __m128i weight = _mm_and_si128(_mm_subs_epu8(v, offset), foreground);  // grey - threshold + 1
       _mm_storeu_si128(reinterpret_cast<__m128i*>(grid_row + gx - 1), weight);
+      const unsigned set = static_cast<unsigned>(_mm_movemask_epi8(foreground));
+#if defined(IRMOCAP_SPLITTER_AVX)
+      if (kCollectWithAvx2) {
+        if (set != 0) n = AppendCellsAvx2(weight, set, gx, gy, xs, ys, ws, cs, n, &sum_w, &sum_x, &sum_y);
+        continue;
+      }
+#endif
       const uint8_t* weights = grid_row + gx - 1;
       for (unsigned bits = static_cast<unsigned>(_mm_movemask_epi8(foreground)); bits != 0; bits &= bits - 1) {
         const int j = __builtin_ctz(bits);
@@ -440,7 +509,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const bool pair = false;
 #endif
   double distance[6][6];  // between the centres; b -> a is a -> b negated, the same to the bit
-  const double converged_px = edges_.empty() ? kConvergedPx : kConvergedCutPx;
+  const double converged_px = edges_.empty() && num_pixels_ >= kFewestShapePixels ? kConvergedPx : kConvergedTightPx;
   const double converged_sq = converged_px * converged_px;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
