@@ -185,7 +185,9 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   // The weighted sums of the centroid, as integers (a background pixel adds 0): exact, so the
   // same as any order of adding them in double (each term and sum is far below 2^53).
   int64_t sum_w = 0, sum_x = 0, sum_y = 0;
+  int brightest = 0;  // the largest weight
   auto add = [&](int weight, int x, int y) {
+    brightest = std::max(brightest, weight);
     sum_w += weight;
     sum_x += static_cast<int64_t>(weight) * x;
     sum_y += static_cast<int64_t>(weight) * y;
@@ -217,12 +219,14 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
     const __m128i offset = _mm_set1_epi8(static_cast<char>(threshold - 1));
     const __m128i lane = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    __m128i row_brightest = _mm_setzero_si128();
     for (; gx <= w && box.x0 + gx - 1 + 16 <= image.width; gx += 16) {
       const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + box.x0 + gx - 1));
       const __m128i in_box = _mm_cmpgt_epi8(_mm_set1_epi8(static_cast<char>(std::min(16, w - gx + 1))), lane);
       const __m128i foreground = _mm_and_si128(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v), in_box);
       const __m128i weight = _mm_and_si128(_mm_subs_epu8(v, offset), foreground);  // grey - threshold + 1
       _mm_storeu_si128(reinterpret_cast<__m128i*>(grid_row + gx - 1), weight);
+      row_brightest = _mm_max_epu8(row_brightest, weight);
       const unsigned set = static_cast<unsigned>(_mm_movemask_epi8(foreground));
 #if defined(IRMOCAP_SPLITTER_AVX)
       if (kCollectWithAvx2) {
@@ -240,6 +244,13 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
         add(weights[j], gx + j, gy);
         ++n;
       }
+    }
+    if (gx > 1) {  // the row's largest weight of the 16-pixel steps
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 8));
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 4));
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 2));
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 1));
+      brightest = std::max(brightest, _mm_cvtsi128_si32(row_brightest) & 0xFF);
     }
 #endif
     // Every pixel is written, and kept (n advances) when foreground: no branch on the pixel.
@@ -262,6 +273,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     raster_order_ = false;
     n = 0;
     sum_w = sum_x = sum_y = 0;
+    brightest = 0;
     stack_.clear();
     auto push = [&](int x, int y) {
       if (x < box.x0 || x > box.x1 || y < box.y0 || y > box.y1) return;
@@ -285,6 +297,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   num_pixels_ = n;
   centroid_sums_[0] = static_cast<double>(sum_w), centroid_sums_[1] = static_cast<double>(sum_x),
   centroid_sums_[2] = static_cast<double>(sum_y);
+  brightest_weight_ = static_cast<float>(brightest);
   while (n % 4 != 0) {  // padding: no weight, no area
     xs[n] = ys[n] = ws[n] = cs[n] = 0.0f;
     ++n;
@@ -718,8 +731,7 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   // A marker's peak is at least a quarter of the brightest: dimmer pixels are its flanks.
   const float *weight = pw_.data(), *gx = px_.data(), *gy = py_.data();  // (locals: no reloads in the loop)
   const uint8_t* grid = grid_.data();
-  float brightest = 0.0f;
-  for (size_t i = 0; i < num_pixels_; ++i) brightest = std::max(brightest, weight[i]);
+  const float brightest = brightest_weight_;
   const float dimmest_peak = 0.25f * brightest;
 #if defined(__SSE2__)
   if (raster_order_) {
@@ -954,17 +966,16 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   if (BlobHasAWaist()) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
   double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
-  // One pass for the skew, the brightest weight and how far the blob reaches either way along
-  // the normal (the far side's reach is minus the near side's: negation rounds exactly).
+  // One pass for the skew and how far the blob reaches either way along the normal (the far
+  // side's reach is minus the near side's: negation rounds exactly).
   double reach_plus = -1e9, reach_minus = 1e9;
-  float interior = 0.0f;
+  const float interior = brightest_weight_;
   for (size_t i = 0; i < num_pixels_; ++i) {
     const double u = (px_[i] - cx) * nx + (py_[i] - cy) * ny;
     skew += pw_[i] * u * u * u;
     const double along = px_[i] * nx + py_[i] * ny;
     reach_plus = std::max(reach_plus, along);
     reach_minus = std::min(reach_minus, along);
-    interior = std::max(interior, pw_[i]);
   }
   double reach = reach_plus;
   if (skew > 0.0) {  // the long tail points away from the chord

@@ -146,6 +146,7 @@ class BlobSplitter {
   size_t num_pixels_ = 0;
   size_t padded_pixels_ = 0;        // num_pixels_ rounded up to a multiple of 4
   double centroid_sums_[3] = {0, 0, 0};  // sum of weight, weight x, weight y (CollectPixels)
+  float brightest_weight_ = 0.0f;   // the largest of the pixels' weights (CollectPixels)
   struct Moments {
     double cx = 0, cy = 0;          // weighted centroid, grid coordinates
     double major = 0, minor = 0;    // second moments along the principal axes (px^2)
