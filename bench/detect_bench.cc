@@ -11,6 +11,8 @@
 // Same threshold for all: BlobDetectorOptions{}.threshold (foreground = grey >= threshold, so
 // cv::threshold gets threshold - 1 because THRESH_BINARY keeps grey > thresh).
 // Prints markdown tables on stdout. --quick: fewer repetitions.
+// --centres: every centre on scenes that take every path of the splitter (to compare two builds);
+// --split-accuracy [--seeds N]: the split centres' error against the truth; --profile WxHxN: one config.
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
