@@ -22,15 +22,17 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 16;
 // The fit stops when no centre moves more than kConvergedPx in a step. Its centres' error is the
 // windowed centroid's own bias, not the distance left to its fixed point: on the bench's touching
-// pairs (irmocap_bench_detect --split-accuracy, 16 seeds, 38 768 split centres, blobs of 33-74 px)
-// the RMS error is 0.0613 px at 0.01, 0.0621 px run to 1e-5 and 0.0609 px at 0.02 (VGA: 0.0624,
-// 0.0638, 0.0617), which takes about 4.3 steps a fit instead of 4.9. Where a count hangs on a narrow margin of mismatch the
-// tighter test stays: a blob an image edge or a wall cuts (one disc against two: at 0.03 three of
-// the bench's blobs past the edge changed count), and a blob too small for its shape to tell a
-// cut disc from touching markers (below kFewestShapePixels: at 0.02-0.03 BlobSplitter's test split
-// 20-23 small cut discs in two, not 13). (At 0.03 one of its large crescents was split too.)
-constexpr double kConvergedPx = 0.02;
+// pairs (irmocap_bench_detect --split-accuracy, 16 seeds, 38 768 split centres) the RMS error is
+// 0.0613 px at 0.01, 0.0621 px run to 1e-5 and 0.0614 px at 0.03 (VGA: 0.0624, 0.0638, 0.0611),
+// which takes about 3.7 steps a fit instead of 4.9. Where a count hangs on the last steps the
+// tighter test stays: a blob an image edge or a wall cuts (one disc against two by a narrow margin
+// of mismatch: at 0.03 three of the bench's blobs past the edge changed count), and two discs
+// closer than kNearMergeRadii of the larger's radius, which may still be drifting into one (the
+// fit then fails on min_separation; stopped short at 0.03, a large crescent and 10 small cut discs
+// of BlobSplitter's tests were split in two).
+constexpr double kConvergedPx = 0.03;
 constexpr double kConvergedTightPx = 0.01;
+constexpr double kNearMergeRadii = 0.8;
 // Below this many pixels a blob's outline is too coarse to tell a crescent from touching
 // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below it).
 constexpr size_t kFewestShapePixels = 30;
@@ -522,8 +524,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const bool pair = false;
 #endif
   double distance[6][6];  // between the centres; b -> a is a -> b negated, the same to the bit
-  const double converged_px = edges_.empty() && num_pixels_ >= kFewestShapePixels ? kConvergedPx : kConvergedTightPx;
-  const double converged_sq = converged_px * converged_px;
+  const double loose_px = edges_.empty() ? kConvergedPx : kConvergedTightPx;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
@@ -639,6 +640,14 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
     }
     // The largest move below converged_px (the square root only near the limit: it rounds
     // monotonically, so the comparison is the one of the moves themselves).
+    double converged_px = loose_px;
+    for (size_t a = 0; a < k_count && converged_px > kConvergedTightPx; ++a)
+      for (size_t b = a + 1; b < k_count; ++b) {
+        const double dx = discs[b].x - discs[a].x, dy = discs[b].y - discs[a].y;
+        const double near = kNearMergeRadii * std::max(discs[a].r, discs[b].r);
+        if (dx * dx + dy * dy < near * near) converged_px = kConvergedTightPx;
+      }
+    const double converged_sq = converged_px * converged_px;
     if (largest_move_sq < converged_sq * (1.0 - 1e-9) ||
         (largest_move_sq <= converged_sq * (1.0 + 1e-9) && std::sqrt(largest_move_sq) < converged_px))
       break;
