@@ -24,12 +24,13 @@ constexpr int kMaxIterations = 16;
 // windowed centroid's own bias, not the distance left to its fixed point: on the bench's touching
 // pairs (irmocap_bench_detect --split-accuracy, 16 seeds, 38 768 split centres) the RMS error is
 // 0.0613 px at 0.01, 0.0621 px run to 1e-5 and 0.0614 px at 0.03 (VGA: 0.0624, 0.0638, 0.0611),
-// which takes about 3.7 steps a fit instead of 4.9. Where a count hangs on the last steps the
+// which takes about 3.8 steps a fit instead of 4.9. Where a count hangs on the last steps the
 // tighter test stays: a blob an image edge or a wall cuts (one disc against two by a narrow margin
-// of mismatch: at 0.03 three of the bench's blobs past the edge changed count), and two discs
-// closer than kNearMergeRadii of the larger's radius, which may still be drifting into one (the
-// fit then fails on min_separation; stopped short at 0.03, a large crescent and 10 small cut discs
-// of BlobSplitter's tests were split in two).
+// of mismatch: at 0.03 three of the bench's blobs past the edge changed count); two discs closer
+// than kNearMergeRadii of the larger's radius, which may still be drifting into one (the fit then
+// fails on min_separation; stopped short at 0.03, a large crescent and 10 small cut discs of
+// BlobSplitter's tests were split in two); and a blob below kFewestShapePixels (on a rendered walk,
+// bench/reconstruction_recall.py, a few such small blobs changed between merged and recentred).
 constexpr double kConvergedPx = 0.03;
 constexpr double kConvergedTightPx = 0.01;
 constexpr double kNearMergeRadii = 0.8;
@@ -524,7 +525,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const bool pair = false;
 #endif
   double distance[6][6];  // between the centres; b -> a is a -> b negated, the same to the bit
-  const double loose_px = edges_.empty() ? kConvergedPx : kConvergedTightPx;
+  const double loose_px = edges_.empty() && num_pixels_ >= kFewestShapePixels ? kConvergedPx : kConvergedTightPx;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
