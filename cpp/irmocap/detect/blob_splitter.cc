@@ -20,7 +20,20 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxIterations = 16;
-constexpr double kConvergedPx = 0.01;
+// The fit stops when no centre moves more than kConvergedPx in a step. Its centres' error is the
+// windowed centroid's own bias, not the distance left to its fixed point: on the bench's touching
+// pairs (irmocap_bench_detect --split-accuracy, 16 seeds, 38 768 split centres) the RMS error is
+// 0.0613 px at 0.01, 0.0621 px run to 1e-5 and 0.0614 px at 0.03 (VGA: 0.0624, 0.0638, 0.0611),
+// which takes about 3.8 steps a fit instead of 4.9. Where a count hangs on the last steps the
+// tighter test stays: a blob an image edge or a wall cuts (one disc against two by a narrow margin
+// of mismatch: at 0.03 three of the bench's blobs past the edge changed count); two discs closer
+// than kNearMergeRadii of the larger's radius, which may still be drifting into one (the fit then
+// fails on min_separation; stopped short at 0.03, a large crescent and 10 small cut discs of
+// BlobSplitter's tests were split in two); and a blob below kFewestShapePixels (on a rendered walk,
+// bench/reconstruction_recall.py, a few such small blobs changed between merged and recentred).
+constexpr double kConvergedPx = 0.03;
+constexpr double kConvergedTightPx = 0.01;
+constexpr double kNearMergeRadii = 0.8;
 // Below this many pixels a blob's outline is too coarse to tell a crescent from touching
 // markers (rendered pairs of 1.2 px radius: 12 of 40 were taken for crescents below it).
 constexpr size_t kFewestShapePixels = 30;
@@ -79,7 +92,8 @@ void BlobSplitter::Reserve(double max_area_px) {
   max_pixels_ = static_cast<size_t>(std::max(16.0, max_area_px));
   // Pixel lists padded to a multiple of 4 (SIMD); the grid holds the box grown by a border of 1
   // and rows padded to a multiple of 4, for boxes of up to 4 max_pixels_.
-  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(4 * max_pixels_ + 4);  // a box holds up to 4 max_pixels_
+  // (a box holds up to 4 max_pixels_; +8: CollectPixels writes 8 entries at a time past the end)
+  for (auto* v : {&px_, &py_, &pw_, &pc_}) v->resize(4 * max_pixels_ + 8);
   stack_.reserve(max_pixels_);
   const size_t grid = 4 * max_pixels_ + 8 * static_cast<size_t>(std::sqrt(4.0 * static_cast<double>(max_pixels_))) + 64;
   grid_.reserve(grid + kGridSlack);
@@ -97,6 +111,65 @@ void BlobSplitter::set_options(const BlobSplitterOptions& options) {
   options_ = options;
 }
 
+#if defined(IRMOCAP_SPLITTER_AVX)
+namespace {
+
+const bool kCollectWithAvx2 = CpuHasAvx2();
+
+// For each set of 8 lanes (a byte mask), the set lanes in order, one byte each (unused: 0).
+struct LaneLists {
+  uint64_t lanes[256];
+  constexpr LaneLists() : lanes() {
+    for (unsigned mask = 0; mask < 256; ++mask) {
+      uint64_t list = 0;
+      int count = 0;
+      for (unsigned lane = 0; lane < 8; ++lane)
+        if ((mask >> lane) & 1u) list |= static_cast<uint64_t>(lane) << (8 * count++);
+      lanes[mask] = list;
+    }
+  }
+};
+constexpr LaneLists kLaneLists;
+
+// CollectPixels' 16 grid cells from `gx` on in row `gy`: their weights (0 where not the blob's;
+// `bits`: the blob's cells) appended to the pixel lists at n, 8 cells at a time (AVX2 lane
+// permutes instead of a loop over the set bits: the same entries in the same order; it writes up
+// to 8 entries past the new end), and added to the integer centroid sums. Returns the new n.
+__attribute__((target("avx2"))) size_t AppendCellsAvx2(__m128i weights, unsigned bits, int gx, int gy, float* xs,
+                                                       float* ys, float* ws, float* cs, size_t n, int64_t* sum_w,
+                                                       int64_t* sum_x, int64_t* sum_y) {
+  const __m256 y = _mm256_set1_ps(static_cast<float>(gy)), one = _mm256_set1_ps(1.0f);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  for (int half = 0; half < 2; ++half) {
+    const unsigned mask = (bits >> (8 * half)) & 0xFFu;
+    if (mask == 0) continue;
+    const __m128i w8 = half == 0 ? weights : _mm_srli_si128(weights, 8);
+    const __m256i w = _mm256_cvtepu8_epi32(w8);
+    const __m256i x = _mm256_add_epi32(lane, _mm256_set1_epi32(gx + 8 * half));
+    const __m256i order = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(static_cast<long long>(kLaneLists.lanes[mask])));
+    _mm256_storeu_ps(xs + n, _mm256_cvtepi32_ps(_mm256_permutevar8x32_epi32(x, order)));
+    _mm256_storeu_ps(ys + n, y);
+    _mm256_storeu_ps(ws + n, _mm256_cvtepi32_ps(_mm256_permutevar8x32_epi32(w, order)));
+    _mm256_storeu_ps(cs + n, one);
+    n += static_cast<size_t>(__builtin_popcount(mask));
+  }
+  // Sums of weight and weight x lane over the 16 (integers, exact): weight <= 255, lane <= 15.
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i total = _mm_sad_epu8(weights, zero);
+  const int64_t w = _mm_cvtsi128_si32(total) + _mm_extract_epi16(total, 4);
+  const __m128i by_lane = _mm_madd_epi16(_mm_maddubs_epi16(weights, _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)),
+                                         _mm_set1_epi16(1));
+  const __m128i pairs = _mm_add_epi32(by_lane, _mm_shuffle_epi32(by_lane, _MM_SHUFFLE(1, 0, 3, 2)));
+  const int64_t wj = _mm_cvtsi128_si32(_mm_add_epi32(pairs, _mm_shuffle_epi32(pairs, _MM_SHUFFLE(2, 3, 0, 1))));
+  *sum_w += w;
+  *sum_x += w * gx + wj;
+  *sum_y += w * gy;
+  return n;
+}
+
+}  // namespace
+#endif
+
 void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const PixelBox& box, int seed_x, int seed_y,
                                  int area_px, const MaskedRows* mask, const std::vector<PixelWall>* walls) {
   if (mask != nullptr && mask->empty()) mask = nullptr;
@@ -112,13 +185,15 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
   float *xs = px_.data(), *ys = py_.data(), *ws = pw_.data(), *cs = pc_.data();  // (locals: no reloads)
   uint8_t* grid = grid_.data();
   const int grid_width = grid_width_;
-  // The weighted sums of the centroid, pixel by pixel in list order as ComputeMoments would add
-  // them (a background pixel adds exactly 0).
-  double sum_w = 0.0, sum_x = 0.0, sum_y = 0.0;
-  auto add = [&](float weight, float x, float y) {
+  // The weighted sums of the centroid, as integers (a background pixel adds 0): exact, so the
+  // same as any order of adding them in double (each term and sum is far below 2^53).
+  int64_t sum_w = 0, sum_x = 0, sum_y = 0;
+  int brightest = 0;  // the largest weight
+  auto add = [&](int weight, int x, int y) {
+    brightest = std::max(brightest, weight);
     sum_w += weight;
-    sum_x += weight * x;
-    sum_y += weight * y;
+    sum_x += static_cast<int64_t>(weight) * x;
+    sum_y += static_cast<int64_t>(weight) * y;
   };
   auto take = [&](int gx, int gy, int weight) {
     grid[gy * grid_width + gx] = static_cast<uint8_t>(std::min(255, weight));
@@ -126,7 +201,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     ys[n] = static_cast<float>(gy);
     ws[n] = static_cast<float>(weight);
     cs[n] = 1.0f;
-    add(ws[n], xs[n], ys[n]);
+    add(weight, gx, gy);
     ++n;
   };
   // Usually the box holds this blob alone: every foreground pixel in it is the blob's (the
@@ -147,12 +222,21 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     const __m128i t = _mm_set1_epi8(static_cast<char>(threshold));
     const __m128i offset = _mm_set1_epi8(static_cast<char>(threshold - 1));
     const __m128i lane = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    __m128i row_brightest = _mm_setzero_si128();
     for (; gx <= w && box.x0 + gx - 1 + 16 <= image.width; gx += 16) {
       const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(row + box.x0 + gx - 1));
       const __m128i in_box = _mm_cmpgt_epi8(_mm_set1_epi8(static_cast<char>(std::min(16, w - gx + 1))), lane);
       const __m128i foreground = _mm_and_si128(_mm_cmpeq_epi8(_mm_max_epu8(v, t), v), in_box);
       const __m128i weight = _mm_and_si128(_mm_subs_epu8(v, offset), foreground);  // grey - threshold + 1
       _mm_storeu_si128(reinterpret_cast<__m128i*>(grid_row + gx - 1), weight);
+      row_brightest = _mm_max_epu8(row_brightest, weight);
+      const unsigned set = static_cast<unsigned>(_mm_movemask_epi8(foreground));
+#if defined(IRMOCAP_SPLITTER_AVX)
+      if (kCollectWithAvx2) {
+        if (set != 0) n = AppendCellsAvx2(weight, set, gx, gy, xs, ys, ws, cs, n, &sum_w, &sum_x, &sum_y);
+        continue;
+      }
+#endif
       const uint8_t* weights = grid_row + gx - 1;
       for (unsigned bits = static_cast<unsigned>(_mm_movemask_epi8(foreground)); bits != 0; bits &= bits - 1) {
         const int j = __builtin_ctz(bits);
@@ -160,9 +244,16 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
         ys[n] = static_cast<float>(gy);
         ws[n] = static_cast<float>(weights[j]);
         cs[n] = 1.0f;
-        add(ws[n], xs[n], ys[n]);
+        add(weights[j], gx + j, gy);
         ++n;
       }
+    }
+    if (gx > 1) {  // the row's largest weight of the 16-pixel steps
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 8));
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 4));
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 2));
+      row_brightest = _mm_max_epu8(row_brightest, _mm_srli_si128(row_brightest, 1));
+      brightest = std::max(brightest, _mm_cvtsi128_si32(row_brightest) & 0xFF);
     }
 #endif
     // Every pixel is written, and kept (n advances) when foreground: no branch on the pixel.
@@ -174,7 +265,7 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
       ys[n] = static_cast<float>(gy);
       ws[n] = static_cast<float>(weight);
       cs[n] = 1.0f;
-      add(static_cast<float>(weight * foreground), xs[n], ys[n]);
+      add(weight * foreground, gx, gy);
       n += static_cast<size_t>(foreground);
     }
   }
@@ -184,7 +275,8 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     std::fill(grid_.begin(), grid_.end(), uint8_t{0});
     raster_order_ = false;
     n = 0;
-    sum_w = sum_x = sum_y = 0.0;
+    sum_w = sum_x = sum_y = 0;
+    brightest = 0;
     stack_.clear();
     auto push = [&](int x, int y) {
       if (x < box.x0 || x > box.x1 || y < box.y0 || y > box.y1) return;
@@ -206,7 +298,9 @@ void BlobSplitter::CollectPixels(const ImageView& image, int threshold, const Pi
     }
   }
   num_pixels_ = n;
-  centroid_sums_[0] = sum_w, centroid_sums_[1] = sum_x, centroid_sums_[2] = sum_y;
+  centroid_sums_[0] = static_cast<double>(sum_w), centroid_sums_[1] = static_cast<double>(sum_x),
+  centroid_sums_[2] = static_cast<double>(sum_y);
+  brightest_weight_ = static_cast<float>(brightest);
   while (n % 4 != 0) {  // padding: no weight, no area
     xs[n] = ys[n] = ws[n] = cs[n] = 0.0f;
     ++n;
@@ -431,6 +525,7 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
   const bool pair = false;
 #endif
   double distance[6][6];  // between the centres; b -> a is a -> b negated, the same to the bit
+  const double loose_px = edges_.empty() && num_pixels_ >= kFewestShapePixels ? kConvergedPx : kConvergedTightPx;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (size_t a = 0; a < k_count; ++a) {
       size_t j = 0;
@@ -544,11 +639,18 @@ bool BlobSplitter::FitDiscs(std::vector<Disc>& discs) const {
       // One Newton step per iteration: the radius converges along with the centres.
       disc.r = RadiusFromSlabArea(sum_a[a], h, disc.r, 1);
     }
-    // The largest move below kConvergedPx (the square root only near the limit: it rounds
+    // The largest move below converged_px (the square root only near the limit: it rounds
     // monotonically, so the comparison is the one of the moves themselves).
-    constexpr double kConvergedSq = kConvergedPx * kConvergedPx;
-    if (largest_move_sq < kConvergedSq * (1.0 - 1e-9) ||
-        (largest_move_sq <= kConvergedSq * (1.0 + 1e-9) && std::sqrt(largest_move_sq) < kConvergedPx))
+    double converged_px = loose_px;
+    for (size_t a = 0; a < k_count && converged_px > kConvergedTightPx; ++a)
+      for (size_t b = a + 1; b < k_count; ++b) {
+        const double dx = discs[b].x - discs[a].x, dy = discs[b].y - discs[a].y;
+        const double near = kNearMergeRadii * std::max(discs[a].r, discs[b].r);
+        if (dx * dx + dy * dy < near * near) converged_px = kConvergedTightPx;
+      }
+    const double converged_sq = converged_px * converged_px;
+    if (largest_move_sq < converged_sq * (1.0 - 1e-9) ||
+        (largest_move_sq <= converged_sq * (1.0 + 1e-9) && std::sqrt(largest_move_sq) < converged_px))
       break;
   }
   for (Disc& disc : discs) disc.r = RadiusFromSlabArea(disc.area, disc.slab_half_width, disc.r);
@@ -639,8 +741,7 @@ void BlobSplitter::PeakStarts(std::vector<Disc>* discs) {
   // A marker's peak is at least a quarter of the brightest: dimmer pixels are its flanks.
   const float *weight = pw_.data(), *gx = px_.data(), *gy = py_.data();  // (locals: no reloads in the loop)
   const uint8_t* grid = grid_.data();
-  float brightest = 0.0f;
-  for (size_t i = 0; i < num_pixels_; ++i) brightest = std::max(brightest, weight[i]);
+  const float brightest = brightest_weight_;
   const float dimmest_peak = 0.25f * brightest;
 #if defined(__SSE2__)
   if (raster_order_) {
@@ -792,7 +893,9 @@ void BlobSplitter::Consider(double* best_mismatch, bool cut_by_a_wall) {
   }
 }
 
-void BlobSplitter::ComputeMoments() {
+const BlobSplitter::Moments& BlobSplitter::BlobMoments() const {
+  if (moments_ready_) return moments_;
+  moments_ready_ = true;
   const double sw = centroid_sums_[0], sx = centroid_sums_[1], sy = centroid_sums_[2];  // (CollectPixels)
   Moments& m = moments_;
   m.cx = sx / sw;
@@ -812,10 +915,14 @@ void BlobSplitter::ComputeMoments() {
   m.major = half_trace + spread;
   m.minor = std::max(0.0, half_trace - spread);
   m.major_angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+  return m;
 }
 
 bool BlobSplitter::BlobHasAWaist() const {
-  if (waist_ < 0) waist_ = HasAWaist(moments_.cx, moments_.cy, moments_.major_angle) ? 1 : 0;  // once per Split
+  if (waist_ < 0) {  // once per Split
+    const Moments& m = BlobMoments();
+    waist_ = HasAWaist(m.cx, m.cy, m.major_angle) ? 1 : 0;
+  }
   return waist_ != 0;
 }
 
@@ -863,22 +970,22 @@ bool BlobSplitter::TryCrescent(double* best_mismatch, bool consider) {
   // A marker partly behind a limb: a disc cut by a straight line. The line runs along the
   // blob's long axis, on its flat side (the side its mass leans to: a circular segment is
   // heaviest at its chord), through its outermost pixels there.
-  const double cx = moments_.cx, cy = moments_.cy, major_angle = moments_.major_angle;
+  const Moments& moments = BlobMoments();
+  const double cx = moments.cx, cy = moments.cy, major_angle = moments.major_angle;
   // Touching markers leave a waist between them; a disc cut by a line has none.
   if (BlobHasAWaist()) return false;
   const double angle = major_angle + 0.5 * kPi;  // the minor axis
   double nx = std::cos(angle), ny = std::sin(angle), skew = 0.0;
-  // One pass for the skew, the brightest weight and how far the blob reaches either way along
-  // the normal (the far side's reach is minus the near side's: negation rounds exactly).
+  // One pass for the skew and how far the blob reaches either way along the normal (the far
+  // side's reach is minus the near side's: negation rounds exactly).
   double reach_plus = -1e9, reach_minus = 1e9;
-  float interior = 0.0f;
+  const float interior = brightest_weight_;
   for (size_t i = 0; i < num_pixels_; ++i) {
     const double u = (px_[i] - cx) * nx + (py_[i] - cy) * ny;
     skew += pw_[i] * u * u * u;
     const double along = px_[i] * nx + py_[i] * ny;
     reach_plus = std::max(reach_plus, along);
     reach_minus = std::min(reach_minus, along);
-    interior = std::max(interior, pw_[i]);
   }
   double reach = reach_plus;
   if (skew > 0.0) {  // the long tail points away from the chord
@@ -993,7 +1100,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (stack_.capacity() < max_pixels_) Reserve(static_cast<double>(max_pixels_));
   CollectPixels(image, threshold, box, seed_x, seed_y, area_px, hints.mask, hints.walls);
   if (num_pixels_ > max_pixels_ || num_pixels_ < 4) return false;
-  ComputeMoments();
+  moments_ready_ = false;
   waist_ = -1;
 
   best_.clear();
@@ -1014,7 +1121,7 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   // A blob the image's edge cuts may be one marker: a disc centred in the window mirrored
   // about the edge. More discs must then explain the blob clearly better.
   if (!edges_.empty()) {
-    trial_.assign(1, Disc{moments_.cx, moments_.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    trial_.assign(1, Disc{BlobMoments().cx, BlobMoments().cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
     TryFit(&best_mismatch);
   }
   // Several markers predicted: discs start where they were predicted.
@@ -1034,8 +1141,9 @@ bool BlobSplitter::Split(const ImageView& image, int threshold, const PixelBox& 
   if (best_.size() < 2 || best_mismatch > 0.5 * options_.max_mismatch) {
     // Start 2: two discs along the blob's major axis (from its moments), then one more at a
     // time where the discs explain the blob worst (flat-topped blobs, whose peaks are noise).
-    const double cx = moments_.cx, cy = moments_.cy, major = moments_.major, minor = moments_.minor;
-    const double angle = moments_.major_angle;
+    const Moments& moments = BlobMoments();
+    const double cx = moments.cx, cy = moments.cy, major = moments.major, minor = moments.minor;
+    const double angle = moments.major_angle;
     const double offset = std::sqrt(std::max(major - minor, 0.25));
     const double r0 = std::max(1.0, 2.0 * std::sqrt(minor));
     trial_.assign({Disc{cx + offset * std::cos(angle), cy + offset * std::sin(angle), r0},
@@ -1077,11 +1185,12 @@ bool BlobSplitter::TakeThePredictedMarker(const Vec2d& predicted, double* best_m
   best_score_ = std::numeric_limits<double>::infinity();
   best_cut_by_a_wall_ = false;
   double mismatch = std::numeric_limits<double>::infinity();
-  const double from_centroid = std::hypot(predicted.x - moments_.cx, predicted.y - moments_.cy);
+  const Moments& moments = BlobMoments();
+  const double from_centroid = std::hypot(predicted.x - moments.cx, predicted.y - moments.cy);
   if (from_centroid <= kOnePredictedMarkerPx) {
     // The centroid is where the marker was predicted: the blob is that marker, and a second
     // one the previous frames did not see (it was hidden) would have pulled it away.
-    trial_.assign(1, Disc{moments_.cx, moments_.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
+    trial_.assign(1, Disc{moments.cx, moments.cy, std::sqrt(static_cast<double>(num_pixels_) / kPi)});
     if (!FitDiscs(trial_)) return false;
     best_ = trial_;
     mismatch = Mismatch(best_);
