@@ -197,6 +197,7 @@ Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::
   const size_t n = rig_.size();
   grids_.resize(n);
   cut_uncertainty_.assign(n, 0.0);
+  cut_of_candidate_.assign(n, 0.0);
   scaled_width_.reserve(n);
   flux_reference_.assign(n, 0.0);
   flux_scratch_.resize(n);
@@ -347,6 +348,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   MakePairCandidates(points_px);
   stats_.candidates += candidates_.size();
   RemoveDuplicates();
+  RemoveWithTheDroppedView();
   if (!merged_px.empty()) MarkDoubtful(points_px, merged_px);
   if (!width_px.empty()) {  // a sliver's centroid in one of two views: where the marker is, nothing tells
     for (Candidate& c : candidates_)
@@ -367,17 +369,20 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       }
     }
   }
-  ResolveBestFirst();
+  ResolveBestFirst(points_px);
   bool any_recentred = false;  // (most frames have none: nothing to judge)
   for (size_t c = 0; c < recentred.size() && !any_recentred; ++c)
     any_recentred = std::any_of(recentred[c].begin(), recentred[c].end(), [](uint8_t r) { return r != 0; });
-  if (any_recentred && MarkFaintRecentredViews()) {
+  bool any_estimated = any_recentred;  // a recentred or split centre: judged by its flux
+  for (size_t c = 0; c < uncertainty_px.size() && !any_estimated && !flux.empty(); ++c)
+    any_estimated = std::any_of(uncertainty_px[c].begin(), uncertainty_px[c].end(), [](double u) { return u > 0.0; });
+  if (any_estimated && MarkFaintRecentredViews()) {
     // A confirmed candidate was a sliver's: the resolution again without it (its rivals may win).
     for (Candidate& c : candidates_) {
       if (c.state == 2) --stats_.ruled_out;
       if (c.state == 1 || c.state == 2) c.state = 0;
     }
-    ResolveBestFirst();
+    ResolveBestFirst(points_px);
   }
   if (any_recentred) DropFaintRecentredViews(points_px);
   GroupAmbiguous();
@@ -429,7 +434,10 @@ bool Reconstructor::MarkFaintRecentredViews() {
   // A cut disc the detector recentred assumes the visible part is most of a disc; a sliver the body
   // leaves is recentred on a guess of the side of the cut, 1.1-1.5 px off on the rendered walks,
   // and with two views the other agrees with it along the epipolar line (an error in depth only).
-  // Its blob holds much less flux than a whole marker of its camera at its depth.
+  // Its blob holds much less flux than a whole marker of its camera at its depth. The same holds
+  // for a split marker (a stated uncertainty, not recentred): the part a splitter takes out of a
+  // merged blob for a sliver's marker is placed on a guess too (19 mm markers, 2 cameras: 1.1-1.4 px
+  // off, holding 0.22-0.27 of a whole marker's flux; right splits 0.27 / 0.48 / 0.67 at 0.5 / 1 / 5 %).
   const size_t n = rig_.size();
   LearnFluxReferences();
   bool unconfirmed = false;
@@ -437,7 +445,7 @@ bool Reconstructor::MarkFaintRecentredViews() {
     if (c.state == 3 || c.num_views != 2) continue;
     for (size_t cam = 0; cam < n; ++cam) {
       const int32_t k = Key(c, cam);
-      if (k < 0 || !IsRecentred(cam, k)) continue;
+      if (k < 0 || !(IsRecentred(cam, k) || UncertaintyOf(cam, k) > 0.0)) continue;
       if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
       unconfirmed |= c.state == 1;
       c.doubtful = true;
@@ -635,6 +643,7 @@ bool Reconstructor::ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t 
   }
   if (removed && !TriangulateCandidate(candidate, points_px)) return false;
   DropADisagreeingCentre(candidate, points_px);
+  DropAnotherMarkersView(candidate, points_px);
   return true;
 }
 
@@ -679,6 +688,59 @@ void Reconstructor::DropADisagreeingCentre(Candidate& candidate, std::span<const
   candidate = with_it;
 }
 
+void Reconstructor::DropAnotherMarkersView(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px) {
+  // A plain blob (no stated uncertainty, not cut) joins a candidate when it reprojects within the
+  // tolerance; another marker's blob can, where that marker lies near this one's ray in that camera
+  // (a head marker seen behind another from a far camera: 1.5 px is 12 mm at 5 m). With three or
+  // more other views (kPlainViewJudgedFrom) they tell which view is not this marker's: the one
+  // without which the others agree best, when it lies farther than kDisagreeingCentrePx (and 3
+  // sigma) from the point they give. (The view farthest from its leave-one-out point is not it:
+  // with a wrong view among the others, an outer camera's point moves most.)
+  if (candidate.num_views < kPlainViewJudgedFrom) return;
+  const size_t n = rig_.size();
+  double largest_px = 0.0;  // a cheap look first: most candidates fit every view well
+  for (size_t c = 0; c < n; ++c) {
+    const int32_t k = Key(candidate, c);
+    if (k >= 0) largest_px = std::max(largest_px, ReprojectionError(rig_[c], candidate.point, points_px[c][static_cast<size_t>(k)]));
+  }
+  if (largest_px < 0.25 * kDisagreeingCentrePx) return;
+  FindCutViews(candidate, candidate.point);  // which views are cut (each triangulation below resets it)
+  std::copy(cut_uncertainty_.begin(), cut_uncertainty_.end(), cut_of_candidate_.begin());
+  size_t outlier = n;
+  double best_error_px = std::numeric_limits<double>::infinity();
+  for (size_t c = 0; c < n; ++c) {
+    const int32_t k = Key(candidate, c);
+    if (k < 0 || UncertaintyOf(c, k) > 0.0) continue;  // (estimated centres: DropADisagreeingCentre)
+    Candidate others = candidate;  // (shares keys_: the key is put back below)
+    keys_[candidate.key_offset + c] = -1;
+    const bool solved = TriangulateCandidate(others, points_px);
+    keys_[candidate.key_offset + c] = k;
+    if (!solved || others.error_px >= best_error_px) continue;
+    const double sigma = std::hypot(kCentroidSigmaPx, cut_of_candidate_[c]);  // a cut view may lie off
+    if (ReprojectionError(rig_[c], others.point, points_px[c][static_cast<size_t>(k)]) <= std::max(kDisagreeingCentrePx, 3.0 * sigma)) {
+      best_error_px = others.error_px;  // (the best subset keeps this view: no other one leaves)
+      outlier = n;
+      continue;
+    }
+    best_error_px = others.error_px;
+    outlier = c;
+  }
+  if (outlier == n) {
+    std::copy(cut_of_candidate_.begin(), cut_of_candidate_.end(), cut_uncertainty_.begin());
+    return;
+  }
+  const Candidate with_it = candidate;
+  const int32_t key = keys_[candidate.key_offset + outlier];
+  keys_[candidate.key_offset + outlier] = -1;
+  if (TriangulateCandidate(candidate, points_px)) {
+    candidate.dropped_camera = static_cast<int32_t>(outlier);
+    candidate.dropped_key = key;
+    return;
+  }
+  keys_[candidate.key_offset + outlier] = key;
+  candidate = with_it;
+}
+
 void Reconstructor::RemoveDuplicates() {
   // Exact duplicates (the same views found from several camera pairs) go; duplicates share
   // every point, so only candidates sharing the first point are compared. A strict subset
@@ -696,6 +758,25 @@ void Reconstructor::RemoveDuplicates() {
       bool same = true;
       for (size_t c = 0; c < n && same; ++c) same = Key(cx, c) == Key(candidates_[y], c);
       if (same) candidates_[y].state = 3;
+    }
+  }
+}
+
+void Reconstructor::RemoveWithTheDroppedView() {
+  // The view DropAnotherMarkersView took out of a candidate is free again and makes candidates with
+  // two or more of that candidate's views (three cameras: nothing tells those which view is wrong,
+  // so they would stay its rivals, and both be reported kAmbiguous). They are that marker with the
+  // view that is not its own.
+  const size_t n = rig_.size();
+  for (const Candidate& cx : candidates_) {
+    if (cx.state == 3 || cx.dropped_camera < 0) continue;
+    const size_t dropped = static_cast<size_t>(cx.dropped_camera);
+    for (uint32_t y : users_[point_offset_[dropped] + static_cast<uint32_t>(cx.dropped_key)]) {
+      Candidate& cy = candidates_[y];
+      if (cy.state == 3 || &cy == &cx || Key(cy, dropped) != cx.dropped_key) continue;
+      int shared = 0;
+      for (size_t c = 0; c < n; ++c) shared += c != dropped && Key(cy, c) >= 0 && Key(cy, c) == Key(cx, c);
+      if (shared >= 2) cy.state = 3;
     }
   }
 }
@@ -727,7 +808,7 @@ void Reconstructor::MarkDoubtful(std::span<const std::vector<Vec2d>> points_px,
   }
 }
 
-void Reconstructor::ResolveBestFirst() {
+void Reconstructor::ResolveBestFirst(std::span<const std::vector<Vec2d>> points_px) {
   // "Each 2D point is used once": best candidates first (more views, then lower error). One
   // whose points no other open candidate uses is confirmed; one that shares a point with a
   // confirmed candidate is ruled out; one beats its rivals with >= 3 views against fewer, or
@@ -759,6 +840,7 @@ void Reconstructor::ResolveBestFirst() {
         for (uint32_t y : users_[point_offset_[c] + static_cast<uint32_t>(k)]) {
           if (y == x) continue;
           const Candidate& cy = candidates_[y];
+          if (Key(cy, c) != k) continue;  // (it gave this view up: KeepFreeViews)
           if (cy.state == 1) {
             point_taken = true;
             break;
@@ -771,8 +853,10 @@ void Reconstructor::ResolveBestFirst() {
         }
       }
       if (point_taken) {
-        cx.state = 2;
-        ++stats_.ruled_out;
+        if (!KeepFreeViews(x, points_px)) {
+          cx.state = 2;
+          ++stats_.ruled_out;
+        }
         changed = true;
       } else if ((!has_rival || beats_all) && (!cx.doubtful || cx.num_views >= 3)) {
         cx.state = 1;
@@ -780,6 +864,49 @@ void Reconstructor::ResolveBestFirst() {
       }
     }
   }
+}
+
+bool Reconstructor::KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>> points_px) {
+  // One blob can be the image of two markers: where one hides the other in a camera (a head
+  // marker behind another, seen edge-on), both project onto it within the tolerance. A candidate
+  // of >= kPlainViewJudgedFrom views (four rays meeting: a ghost seldom does) whose points a
+  // confirmed marker took in some cameras keeps its other views when two or more are left, and
+  // stays open on them; with two, it is doubtful (reported kAmbiguous, never confirmed on its own).
+  // False: ruled out as before.
+  Candidate& cx = candidates_[x];
+  if (cx.num_views < kPlainViewJudgedFrom) return false;
+  const size_t n = rig_.size();
+  taken_.assign(n, 0);
+  int free_views = 0;
+  for (size_t c = 0; c < n; ++c) {
+    const int32_t k = Key(cx, c);
+    if (k < 0) continue;
+    for (uint32_t y : users_[point_offset_[c] + static_cast<uint32_t>(k)])
+      if (y != x && candidates_[y].state == 1 && Key(candidates_[y], c) == k) taken_[c] = 1;
+    free_views += taken_[c] ? 0 : 1;
+  }
+  if (free_views < 2) return false;
+  const Candidate with_all = cx;
+  saved_keys_.assign(keys_.begin() + cx.key_offset, keys_.begin() + cx.key_offset + n);
+  for (size_t c = 0; c < n; ++c)
+    if (taken_[c]) keys_[cx.key_offset + c] = -1;
+  // The same views as another candidate's: that one stands for them.
+  size_t first = 0;
+  while (Key(cx, first) < 0) ++first;
+  bool duplicate = false;
+  for (uint32_t y : users_[point_offset_[first] + static_cast<uint32_t>(Key(cx, first))]) {
+    if (y == x || candidates_[y].state == 3) continue;
+    bool same = true;
+    for (size_t c = 0; c < n && same; ++c) same = Key(cx, c) == Key(candidates_[y], c);
+    duplicate |= same;
+  }
+  if (duplicate || !TriangulateCandidate(cx, points_px)) {
+    std::copy(saved_keys_.begin(), saved_keys_.end(), keys_.begin() + cx.key_offset);
+    cx = with_all;
+    return false;
+  }
+  if (cx.num_views == 2) cx.doubtful = true;
+  return true;
 }
 
 void Reconstructor::GroupAmbiguous() {

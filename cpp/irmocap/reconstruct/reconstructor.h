@@ -10,19 +10,24 @@
 //    capture volume are dropped, and so are duplicates (the same views found from several pairs).
 //    Of a candidate with >= 3 views, a view whose blob is much narrower than the others give it
 //    at its depth (a limb cuts it) weighs little, and a split centre the other views disagree
-//    with leaves (issue 15).
+//    with leaves (issue 15); with >= 4 views, so does a plain one (another marker's blob on
+//    this marker's ray).
 // 2. Resolution, "each 2D point is used once": candidates are taken best first (more views,
 //    then lower error). One whose 2D points no other open candidate uses is confirmed; one
 //    that shares a point with a confirmed candidate is ruled out. A candidate also wins over
 //    its rivals when it has >= 3 views and they have fewer, or when every rival's error
 //    exceeds its own by more than `ghost_margin_px`. This repeats until nothing changes.
+//    One blob may be the image of two markers (one hidden behind the other in that camera): a
+//    candidate of >= 4 views whose points a confirmed one took in some cameras keeps its other
+//    views (two or more) instead of being ruled out.
 //    A merged blob (two or more markers in one spot, not used for 3D) may hide the true partner
 //    of a 2D point: a two-view candidate whose point's epipolar line crosses a merged blob in
 //    the other camera is never confirmed (a marker seen in one camera only gives only ghosts).
 //    Nor is a two-view candidate one of whose views is a plain blob much narrower than the other
 //    at its depth (a sliver a limb leaves, centred on the sliver), nor one whose estimated centre
 //    (a split, a cut disc) the other view disagrees with, nor one whose cut disc the detector
-//    recentred holds too little flux for a whole marker of its camera at its depth (a sliver's).
+//    recentred, or a split marker, holds too little flux for a whole marker of its camera at its
+//    depth (a sliver's).
 // 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
 #include <algorithm>
 #include <cmath>
@@ -52,6 +57,12 @@ inline constexpr double kSliverOfAnEstimatedCentreRatio = 0.6;
 // it (and beyond 3 sigma of its stated uncertainty) is not that marker's: a wrong split lies
 // >= 1 px off every true centre, right ones 0.2-0.3 px RMS under occlusion and blur.
 inline constexpr double kDisagreeingCentrePx = 0.75;
+
+// Of a candidate with at least this many views, a plain view (no stated uncertainty) is another
+// marker's when the other views agree best without it and it lies farther than kDisagreeingCentrePx
+// (and 3 sigma of a cut view's uncertainty) from the point they give (DropAnotherMarkersView): three
+// others tell which view is not this marker's; two cannot (either may be).
+inline constexpr int kPlainViewJudgedFrom = 4;
 
 // Of two views, a cut disc the detector recentred (Marker2D::truncated, not split) whose blob holds less
 // than this share of the flux a whole marker of its camera has at its depth is a sliver's, and its
@@ -126,8 +137,8 @@ class Reconstructor {
   // sliver's and the candidate is not confirmed (kAmbiguous) (issue 15).
   // `flux[c]` and `recentred[c]` (optional, together, same lengths): each blob's flux
   // (Marker2D::flux) and whether it is a cut disc the detector recentred (truncated, not split).
-  // A two-view candidate one of whose views is recentred and holds less than
-  // kFaintRecentredFluxShare of the flux its camera's whole markers have at its depth is not
+  // A two-view candidate one of whose views is recentred or split (a stated uncertainty) and holds
+  // less than kFaintRecentredFluxShare of the flux its camera's whole markers have at its depth is not
   // confirmed (kAmbiguous), and a confirmed point of >= 3 views loses such a view; the whole-marker
   // flux is learnt from this frame's own confirmed points (LearnFluxReferences), nothing carried between
   // frames.
@@ -158,14 +169,21 @@ class Reconstructor {
     uint32_t key_offset;  // into keys_: one entry per camera, -1 = no view
     int state;            // 0 open, 1 confirmed, 2 ruled out, 3 removed (duplicate/subset)
     bool doubtful;        // a merged blob may hold the true partner of one of its points
+    int32_t dropped_camera = -1, dropped_key = -1;  // the plain view DropAnotherMarkersView took out
   };
   // The steps of Reconstruct, in order.
   void StartFrame(std::span<const std::vector<Vec2d>> points_px);
   void MakePairCandidates(std::span<const std::vector<Vec2d>> points_px);
   bool ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t j, std::span<const std::vector<Vec2d>> points_px);
   void RemoveDuplicates();
+  // A candidate holding the view another one's DropAnotherMarkersView took out, and two or more of
+  // that one's other views, is the same marker with the view that is not its: removed.
+  void RemoveWithTheDroppedView();
   void MarkDoubtful(std::span<const std::vector<Vec2d>> points_px, std::span<const std::vector<Vec3d>> merged_px);
-  void ResolveBestFirst();
+  void ResolveBestFirst(std::span<const std::vector<Vec2d>> points_px);
+  // Of a candidate `x` one of whose points a confirmed one took: whether it keeps its other views
+  // (a blob that is the image of two markers, one hidden behind the other); false: ruled out.
+  bool KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>> points_px);
   void GroupAmbiguous();
   void WriteOutput(std::span<const std::vector<Vec2d>> points_px, std::span<const std::vector<uint32_t>> index_of,
                    Reconstruction* out);
@@ -182,6 +200,9 @@ class Reconstructor {
   // Of a candidate with >= 3 views, the one view with a stated uncertainty that the others
   // disagree with (its residual at the point they give beyond 3 sigma and kDisagreeingCentrePx) leaves.
   void DropADisagreeingCentre(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
+  // Of a candidate with >= kPlainViewJudgedFrom views, the plain view without which the others agree
+  // best leaves when it lies beyond kDisagreeingCentrePx from the point they give.
+  void DropAnotherMarkersView(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
   // Of a two-view candidate: whether one view is a plain blob much narrower than the other at the
   // candidate's depth (a sliver a limb leaves; its centroid is not the marker's centre).
   bool HasASliverView(const Candidate& candidate) const;
@@ -235,6 +256,9 @@ class Reconstructor {
   std::vector<double> flux_reference_;  // per camera, this frame's (LearnFluxReferences; NaN: none)
   std::vector<std::vector<double>> flux_scratch_;  // per camera, LearnFluxReferences' values
   std::vector<double> cut_uncertainty_;  // per camera, of the candidate TriangulateCandidate last solved
+  std::vector<double> cut_of_candidate_;  // DropAnotherMarkersView's copy of it
+  std::vector<uint8_t> taken_;          // KeepFreeViews: per camera, the view a confirmed candidate took
+  std::vector<int32_t> saved_keys_;     // KeepFreeViews: the candidate's keys before
   std::vector<double> scaled_width_;     // scratch: per view, width x depth / fx
   // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.
   std::vector<EpipolarLine> lines_in_i_, lines_in_j_;

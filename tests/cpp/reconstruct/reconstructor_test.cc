@@ -164,13 +164,15 @@ std::vector<std::vector<double>> WholeDiscWidths(const Rig& rig, const Vec3d& x)
 
 TEST(Reconstructor, AViewCutByALimbWeighsLittle) {
   // Four cameras see one marker; in camera 2 a limb hides most of its disc, and the centroid of
-  // the sliver left lies 0.8 px off the centre (rendered walks: 0.7-1.2 px). Its blob is less than
-  // half as wide as the depth says (0.45): with the widths, the point comes from the whole views.
+  // the sliver left lies 0.7 px off the centre (rendered walks: 0.7-1.2 px; without widths, a plain
+  // view farther than kDisagreeingCentrePx from the other three leaves: see
+  // AnotherMarkersBlobOnTheRayLeavesAPointOfFourViews). Its blob is less than half as wide as the
+  // depth says (0.45): with the widths, the point comes from the whole views.
   const Rig rig = testing::ThesisRig(4);
   const Vec3d x(60.0, 80.0, 1600.0);
   std::vector<std::vector<Vec2d>> points;
   for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
-  points[2][0] += Vec2d(0.8, -0.3);
+  points[2][0] += Vec2d(0.65, -0.26);
   std::vector<std::vector<double>> widths = WholeDiscWidths(rig, x);
   Reconstructor reconstructor(rig);
   Reconstruction out;
@@ -239,6 +241,72 @@ TEST(Reconstructor, ASplitTheOtherViewsDisagreeWithIsNotTheMarkers) {
   EXPECT_EQ(out.markers[0].num_views, 4);
 }
 
+TEST(Reconstructor, AnotherMarkersBlobOnTheRayLeavesAPointOfFourViews) {
+  // Four cameras; in camera 2 the marker is hidden, and another marker's blob (a plain centroid,
+  // no stated uncertainty) lies 1.2 px from where this one projects: within the reprojection
+  // tolerance, so it joins, but the three other views agree on a point it is 1.2 px off. It
+  // leaves (without the rule the four-view point moves by millimetres); a view 0.3 px off stays.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  std::vector<std::vector<Vec2d>> points;
+  for (const Camera& camera : rig.cameras()) points.push_back({camera.ProjectWorld(x)});
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  const Vec2d on_camera_2 = points[2][0];
+  points[2][0] = on_camera_2 + Vec2d(0.95, 0.75);
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].num_views, 3);
+  for (const MarkerView& view : out.ViewsOf(out.markers[0])) EXPECT_NE(view.camera, 2) << "another marker's blob is used";
+  EXPECT_LT(glm::length(out.markers[0].position - x), 1e-6);
+  points[2][0] = on_camera_2 + Vec2d(0.25, -0.15);
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].num_views, 4);
+  // Of three views, nothing tells which one is not the marker's: it stays.
+  const Rig rig3 = testing::ThesisRig(3);
+  std::vector<std::vector<Vec2d>> three;
+  for (size_t c = 0; c < 3; ++c) three.push_back({rig3[c].ProjectWorld(x) + (c == 2 ? Vec2d(0.95, 0.75) : Vec2d(0.0))});
+  Reconstructor reconstructor3(rig3);
+  reconstructor3.Reconstruct(three, &out);
+  ASSERT_EQ(out.markers.size(), 1u);
+  EXPECT_EQ(out.markers[0].num_views, 3);
+}
+
+TEST(Reconstructor, AMarkerHiddenBehindAnotherInOneCameraKeepsItsOtherViews) {
+  // Five cameras; marker B lies 60 mm behind marker A on camera 0's ray, so camera 0 sees one blob
+  // for both, and camera 4 does not see B. A is confirmed from all five views; B's candidate (that
+  // shared blob and its own three) loses the shared one to A. It keeps its other three views and is
+  // confirmed on them (without that, B was ruled out: no point of it at all).
+  const Rig rig = testing::ThesisRig(5);
+  const Vec3d a(60.0, 80.0, 1600.0);
+  const Vec3d b = a + 60.0 * glm::normalize(a - rig[0].CenterInWorld());
+  std::vector<std::vector<Vec2d>> points(5);
+  for (size_t c = 0; c < 5; ++c) {
+    points[c].push_back(rig[c].ProjectWorld(a));
+    if (c != 0 && c != 4) points[c].push_back(rig[c].ProjectWorld(b));
+  }
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out);
+  int found_a = 0, found_b = 0;
+  for (const Marker3D& m : out.markers) {
+    EXPECT_EQ(m.status, MarkerStatus::kConfirmed);
+    if (glm::length(m.position - a) < 1e-6) {
+      ++found_a;
+      EXPECT_EQ(m.num_views, 5);
+    }
+    if (glm::length(m.position - b) < 1e-6) {
+      ++found_b;
+      EXPECT_EQ(m.num_views, 3);
+      for (const MarkerView& view : out.ViewsOf(m)) EXPECT_NE(view.camera, 0) << "A's blob used twice";
+    }
+  }
+  EXPECT_EQ(found_a, 1);
+  EXPECT_EQ(found_b, 1);
+  EXPECT_EQ(out.markers.size(), 2u);
+}
+
 TEST(Reconstructor, TwoEstimatedCentresThatDisagreeAreNotConfirmed) {
   // Two cameras; camera 1's point is a centre the detector estimated (0.12 px stated), 0.8 px
   // off the epipolar line: within the widened tolerance, but 6 sigma off what camera 0 says.
@@ -286,13 +354,15 @@ TEST(Reconstructor, OfTwoViewsASliverIsNotConfirmed) {
 
 // Two cameras see `markers` whole (flux gain / (depth / 1 m)^2, +-4 % from marker to marker); marker 0's
 // view in camera 1 is a cut disc the detector recentred (stated uncertainty 0.37 px) at `recentred_px`
-// holding `share` of a whole marker's flux.
+// holding `share` of a whole marker's flux; with `split`, a marker the splitter took out of a merged
+// blob there instead (stated uncertainty 0.1 px, not recentred).
 struct TwoViewScene {
   std::vector<std::vector<Vec2d>> points{2};
   std::vector<std::vector<double>> uncertainty{2}, width{2}, flux{2};
   std::vector<std::vector<uint8_t>> recentred{2};
 };
-TwoViewScene RecentredScene(const Rig& rig, const std::vector<Vec3d>& markers, const Vec2d& recentred_px, double share) {
+TwoViewScene RecentredScene(const Rig& rig, const std::vector<Vec3d>& markers, const Vec2d& recentred_px, double share,
+                            bool split = false) {
   TwoViewScene scene;
   const double gain[2] = {2.0e6, 1.4e6};  // each camera its own: the reference is per camera
   for (size_t m = 0; m < markers.size(); ++m) {
@@ -301,10 +371,10 @@ TwoViewScene RecentredScene(const Rig& rig, const std::vector<Vec3d>& markers, c
       const double whole = gain[c] / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(1.7 * static_cast<double>(m + 3 * c)));
       const bool cut = m == 0 && c == 1;
       scene.points[c].push_back(cut ? recentred_px : rig[c].ProjectWorld(markers[m]));
-      scene.uncertainty[c].push_back(cut ? 0.37 : 0.0);
+      scene.uncertainty[c].push_back(cut ? (split ? 0.1 : 0.37) : 0.0);
       scene.width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(markers[m]));  // a 14 mm disc, whole
       scene.flux[c].push_back(cut ? share * whole : whole);
-      scene.recentred[c].push_back(cut ? 1 : 0);
+      scene.recentred[c].push_back(cut && !split ? 1 : 0);
     }
   }
   return scene;
@@ -377,6 +447,32 @@ TEST(Reconstructor, ARecentredSliverOfTwoViewsIsNotConfirmed) {
   EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, short_flux, s.recentred),
                std::invalid_argument);
   EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux), std::invalid_argument);
+}
+
+TEST(Reconstructor, AFaintSplitOfTwoViewsIsNotConfirmed) {
+  // As above, but camera 1's view of marker 0 is a marker the splitter took out of a merged blob
+  // (a sliver's, 19 mm markers: 1.1-1.4 px off, on the epipolar line): holding 0.25 of a whole
+  // marker's flux it is not confirmed (reported kAmbiguous); at 0.7 it is.
+  const Rig rig = testing::ThesisRig(2);
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(40, 77))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const Vec3d wrong = markers[0] + 15.0 * glm::normalize(markers[0] - rig[0].CenterInWorld());
+  const Vec2d wrong_px = rig[1].ProjectWorld(wrong);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  for (const double share : {0.25, 0.7}) {
+    const TwoViewScene s = RecentredScene(rig, markers, wrong_px, share, /*split=*/true);
+    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+    bool confirmed = false, reported = false;
+    for (const Marker3D& m : out.markers) {
+      if (glm::length(m.position - wrong) > 1.0) continue;
+      confirmed |= m.status == MarkerStatus::kConfirmed;
+      reported |= m.status == MarkerStatus::kAmbiguous;
+    }
+    EXPECT_EQ(confirmed, share >= kFaintRecentredFluxShare) << share;
+    EXPECT_EQ(reported, share < kFaintRecentredFluxShare) << share;
+  }
 }
 
 TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
