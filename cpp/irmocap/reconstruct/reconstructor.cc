@@ -198,6 +198,9 @@ Reconstructor::Reconstructor(Rig rig, ReconstructorOptions options) : rig_(std::
   grids_.resize(n);
   cut_uncertainty_.assign(n, 0.0);
   cut_of_candidate_.assign(n, 0.0);
+  judged_views_.assign(n, 0);
+  dropped_views_.assign(n, 0);
+  off_camera_.assign(n, 0);
   scaled_width_.reserve(n);
   flux_reference_.assign(n, 0.0);
   flux_scratch_.resize(n);
@@ -348,6 +351,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   MakePairCandidates(points_px);
   stats_.candidates += candidates_.size();
   RemoveDuplicates();
+  KeepTheViewsOfAnOffCamera(points_px);
   RemoveWithTheDroppedView();
   if (!merged_px.empty()) MarkDoubtful(points_px, merged_px);
   if (!width_px.empty()) {  // a sliver's centroid in one of two views: where the marker is, nothing tells
@@ -701,7 +705,8 @@ void Reconstructor::DropAnotherMarkersView(Candidate& candidate, std::span<const
   double largest_px = 0.0;  // a cheap look first: most candidates fit every view well
   for (size_t c = 0; c < n; ++c) {
     const int32_t k = Key(candidate, c);
-    if (k >= 0) largest_px = std::max(largest_px, ReprojectionError(rig_[c], candidate.point, points_px[c][static_cast<size_t>(k)]));
+    if (k < 0) continue;
+    largest_px = std::max(largest_px, ReprojectionError(rig_[c], candidate.point, points_px[c][static_cast<size_t>(k)]));
   }
   if (largest_px < 0.25 * kDisagreeingCentrePx) return;
   FindCutViews(candidate, candidate.point);  // which views are cut (each triangulation below resets it)
@@ -760,6 +765,45 @@ void Reconstructor::RemoveDuplicates() {
       if (same) candidates_[y].state = 3;
     }
   }
+}
+
+void Reconstructor::KeepTheViewsOfAnOffCamera(std::span<const std::vector<Vec2d>> points_px) {
+  // Another marker's blob on a marker's ray is a one-off; a camera whose views the others disagree
+  // with in many candidates of this frame is off itself (it moved: CameraDrift must see its
+  // residuals), and its views go back into their candidates as before DropAnotherMarkersView.
+  const size_t n = rig_.size();
+  // (Counted over the candidates left after RemoveDuplicates: one marker is found from many pairs.)
+  std::fill(judged_views_.begin(), judged_views_.end(), 0);
+  std::fill(dropped_views_.begin(), dropped_views_.end(), 0);
+  bool any_dropped = false;
+  for (const Candidate& cx : candidates_) {
+    if (cx.state == 3 || cx.num_views + (cx.dropped_camera >= 0 ? 1 : 0) < kPlainViewJudgedFrom) continue;
+    for (size_t c = 0; c < n; ++c) judged_views_[c] += Key(cx, c) >= 0 || cx.dropped_camera == static_cast<int32_t>(c);
+    if (cx.dropped_camera >= 0) ++dropped_views_[static_cast<size_t>(cx.dropped_camera)];
+    any_dropped |= cx.dropped_camera >= 0;
+  }
+  if (!any_dropped) return;
+  bool any_off = false;
+  for (size_t c = 0; c < n; ++c) {
+    off_camera_[c] = dropped_views_[c] >= kOffCameraDroppedViews && 3 * dropped_views_[c] >= judged_views_[c];
+    any_off |= off_camera_[c] != 0;
+  }
+  if (!any_off) return;
+  for (uint32_t x = 0; x < candidates_.size(); ++x) {
+    Candidate& cx = candidates_[x];
+    if (cx.state == 3 || cx.dropped_camera < 0 || !off_camera_[static_cast<size_t>(cx.dropped_camera)]) continue;
+    const size_t c = static_cast<size_t>(cx.dropped_camera);
+    const Candidate without = cx;
+    keys_[cx.key_offset + c] = cx.dropped_key;
+    if (!TriangulateCandidate(cx, points_px)) {
+      keys_[cx.key_offset + c] = -1;
+      cx = without;
+      continue;
+    }
+    users_[point_offset_[c] + static_cast<uint32_t>(cx.dropped_key)].push_back(x);
+    cx.dropped_camera = cx.dropped_key = -1;
+  }
+  RemoveDuplicates();  // (a view back may make two candidates the same)
 }
 
 void Reconstructor::RemoveWithTheDroppedView() {

@@ -64,6 +64,11 @@ inline constexpr double kDisagreeingCentrePx = 0.75;
 // others tell which view is not this marker's; two cannot (either may be).
 inline constexpr int kPlainViewJudgedFrom = 4;
 
+// A camera of which DropAnotherMarkersView took at least this many views out of candidates in one
+// frame, and at least a third of the views it judged, is off itself (moved), not seeing other
+// markers' blobs: its views stay (CameraDrift names it from their residuals).
+inline constexpr int kOffCameraDroppedViews = 3;
+
 // Of two views, a cut disc the detector recentred (Marker2D::truncated, not split) whose blob holds less
 // than this share of the flux a whole marker of its camera has at its depth is a sliver's, and its
 // recentring guessed the side of the cut: rendered 2-camera walks (--occlusion-blur --reflections),
@@ -179,6 +184,8 @@ class Reconstructor {
   // A candidate holding the view another one's DropAnotherMarkersView took out, and two or more of
   // that one's other views, is the same marker with the view that is not its: removed.
   void RemoveWithTheDroppedView();
+  // A camera off in many candidates of the frame (kOffCameraDroppedViews) gets its views back.
+  void KeepTheViewsOfAnOffCamera(std::span<const std::vector<Vec2d>> points_px);
   void MarkDoubtful(std::span<const std::vector<Vec2d>> points_px, std::span<const std::vector<Vec3d>> merged_px);
   void ResolveBestFirst(std::span<const std::vector<Vec2d>> points_px);
   // Of a candidate `x` one of whose points a confirmed one took: whether it keeps its other views
@@ -259,6 +266,8 @@ class Reconstructor {
   std::vector<double> cut_of_candidate_;  // DropAnotherMarkersView's copy of it
   std::vector<uint8_t> taken_;          // KeepFreeViews: per camera, the view a confirmed candidate took
   std::vector<int32_t> saved_keys_;     // KeepFreeViews: the candidate's keys before
+  std::vector<int> judged_views_, dropped_views_;  // per camera, this frame's DropAnotherMarkersView
+  std::vector<uint8_t> off_camera_;     // KeepTheViewsOfAnOffCamera: per camera
   std::vector<double> scaled_width_;     // scratch: per view, width x depth / fx
   // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.
   std::vector<EpipolarLine> lines_in_i_, lines_in_j_;
