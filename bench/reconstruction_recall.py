@@ -30,6 +30,7 @@ shots) of ../shared/data/real the default run does not render.
 from __future__ import annotations
 
 import argparse
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -151,6 +152,9 @@ def main() -> int:
                               f"{s.merged_flagged}/{s.merged_pairs} | {s.continued} / {s.continued_wrong} | "
                               f"{time.perf_counter() - start:.0f} |",
                               flush=True)
+                    # (A whole table's sessions would fill gigabytes of a shared disk: each goes once scored.)
+                    for done in (folder, Path(tmp) / f"{tag}_empty"):
+                        shutil.rmtree(done, ignore_errors=True)
     return 0
 
 
