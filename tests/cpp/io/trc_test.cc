@@ -14,6 +14,12 @@ std::filesystem::path Temp(const std::string& name) {
   return std::filesystem::temp_directory_path() / ("irmocap_trc_" + std::to_string(::getpid()) + "_" + name);
 }
 
+// The header of a hand-written TRC file: its rate, frame and marker counts and its label rows.
+std::string TrcHeader(const std::string& rate_frames_markers, const std::string& label_rows) {
+  return "PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n" +
+         rate_frames_markers + "\tmm\n" + label_rows;
+}
+
 // ../shared/data/real beside the checkout (CI has it there).
 std::filesystem::path RealData(const std::string& name) {
   return std::filesystem::path(__FILE__).parent_path() / "../../../../shared/data/real" / name;
@@ -66,10 +72,7 @@ TEST(Trc, ReadsTheRealMotekFiles) {
 // of opensim-models: R.Elbow in every frame); it is a gap, as in C3D, not a point at the origin.
 TEST(Trc, ASampleAtTheOriginIsAGap) {
   const auto path = Temp("zeros.trc");
-  std::ofstream(path) << "PathFileType\t4\t(X/Y/Z)\tx.trc\n"
-                      << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
-                      << "60\t60\t2\t2\tmm\n"
-                      << "Frame#\tTime\tR.Elbow\t\t\tSternum\t\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n"
+  std::ofstream(path) << TrcHeader("60\t60\t2\t2", "Frame#\tTime\tR.Elbow\t\t\tSternum\t\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n")
                       << "1\t0.000\t0.000000\t0.000000\t0.000000\t0.000000\t0.000000\t5.5\t\n"
                       << "2\t0.017\t-0.0\t0\t0.0\t1.0\t0.0\t0.0\t\n";
   const TrcData read = ReadTrc(path);
@@ -83,10 +86,7 @@ TEST(Trc, ASampleAtTheOriginIsAGap) {
 
 TEST(Trc, BadFilesNameTheLine) {
   const auto path = Temp("bad.trc");
-  std::ofstream(path) << "PathFileType\t4\t(X/Y/Z)\tx.trc\n"
-                      << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
-                      << "100\t100\t3\t1\tmm\n"
-                      << "Frame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n"
+  std::ofstream(path) << TrcHeader("100\t100\t3\t1", "Frame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n")
                       << "1\t0.00\t1\t2\t3\n"
                       << "2\t0.01\t1\tabc\t3\n";
   try {
@@ -95,10 +95,7 @@ TEST(Trc, BadFilesNameTheLine) {
   } catch (const FileError& e) {
     EXPECT_NE(std::string(e.what()).find(":8: field 4 is not a number"), std::string::npos) << e.what();
   }
-  std::ofstream(path) << "PathFileType\t4\t(X/Y/Z)\tx.trc\n"
-                      << "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
-                      << "100\t100\t3\t1\tmm\n"
-                      << "Frame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n"
+  std::ofstream(path) << TrcHeader("100\t100\t3\t1", "Frame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n")
                       << "1\t0.00\t1\t2\t3\n";
   try {
     ReadTrc(path);
