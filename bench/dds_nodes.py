@@ -62,7 +62,8 @@ SUBSCRIBER = ("import json, sys, time; sys.path.insert(0, sys.argv[2]); import r
 
 NODE = ("import json, sys, irmocap; a = json.loads(sys.argv[1]); "
         "print(json.dumps(irmocap._core.run_camera_node(a['source'], a['rig'], a['domain'], a['cameras'], "
-        "wait_for_solver_s=60.0, clock_start_ns=a['clock_start_ns'])))")
+        "wait_for_solver_s=60.0, clock_start_ns=a['clock_start_ns'], realtime_priority=a['realtime_priority'], "
+        "lock_memory=a['lock_memory'])))")
 
 
 def moving_markers(count: int, frames: int, fps: float, seed: int = 7) -> np.ndarray:
@@ -108,18 +109,31 @@ def run_in_process(take: Path, preload_mb: int) -> dict:
             "load": (load0, os.getloadavg()[0])}
 
 
-def cyclone_config(fragment_bytes: int) -> str:
+# Cyclone DDS's own threads that carry a sample: the receive threads (one for unicast, one for
+# multicast, the rest on "recv") and the timed-event thread (heartbeats, retransmits).
+CYCLONE_THREADS = ("recv", "recvUC", "recvMC", "tev")
+
+
+def cyclone_config(fragment_bytes: int, thread_priority: int = 0) -> str:
     """The loopback configuration; fragment_bytes > 0: Cyclone's FragmentSize (default 1344 B, so that a
-    100-marker camera frame of 5.7 kB goes as 5 datagrams) raised to it, and MaxMessageSize with it."""
-    if fragment_bytes <= 0:
-        return LOOPBACK_CONFIG
-    sizes = f"<FragmentSize>{fragment_bytes} B</FragmentSize><MaxMessageSize>{max(fragment_bytes, 14720)} B</MaxMessageSize>"
-    return LOOPBACK_CONFIG.replace("</General>", sizes + "</General>", 1)
+    100-marker camera frame of 5.7 kB goes as 5 datagrams) raised to it, and MaxMessageSize with it.
+    thread_priority > 0: Cyclone's receive and event threads under SCHED_FIFO at it (its Threads setting)."""
+    config = LOOPBACK_CONFIG
+    if fragment_bytes > 0:
+        sizes = (f"<FragmentSize>{fragment_bytes} B</FragmentSize>"
+                 f"<MaxMessageSize>{max(fragment_bytes, 14720)} B</MaxMessageSize>")
+        config = config.replace("</General>", sizes + "</General>", 1)
+    if thread_priority > 0:
+        threads = "".join(f"<Thread name='{name}'><Scheduling><Class>realtime</Class><Priority>{thread_priority}"
+                          f"</Priority></Scheduling></Thread>" for name in CYCLONE_THREADS)
+        config = config.replace("</Domain>", f"<Threads>{threads}</Threads></Domain>", 1)
+    return config
 
 
 def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: int, preload_mb: int,
-              lead_s: float, subscriber_kinds: list[str], subscriber_binary: Path, fragment_bytes: int = 0) -> dict:
-    config = cyclone_config(fragment_bytes)
+              lead_s: float, subscriber_kinds: list[str], subscriber_binary: Path, fragment_bytes: int = 0,
+              realtime_priority: int = 0, lock_memory: bool = False, realtime_dds: bool = False) -> dict:
+    config = cyclone_config(fragment_bytes, realtime_priority if realtime_dds else 0)
     env = dict(os.environ, CYCLONEDDS_URI=config)
     os.environ["CYCLONEDDS_URI"] = config
     spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
@@ -135,11 +149,14 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
             command = [sys.executable, "-c", SUBSCRIBER, str(domain),
                        str(Path(__file__).resolve().parents[1] / "tests" / "python"), kind.split("-")[1],
                        f"{first_wait_s:.0f}"]
+        if realtime_priority and kind == "c":  # the client as a real-time client runs (chrt: SCHED_FIFO)
+            command = ["chrt", "-f", str(realtime_priority), *command]
         subscribers[kind] = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, text=True)
     for subscriber in subscribers.values():
         assert subscriber.stdout.readline().strip() == "ready"
     cpu0 = time.process_time()
-    with irmocap.Session(source=spec, rig=str(rig_file), predict=False) as s:
+    with irmocap.Session(source=spec, rig=str(rig_file), predict=False, realtime_priority=realtime_priority,
+                         lock_memory=lock_memory) as s:
         s.add_module(irmocap.dds_results(domain, wait_for_subscriber_s=30.0))
         # Every node is up (and has its take in memory) by then.
         clock_start_ns = time.monotonic_ns() + int(lead_s * 1e9)
@@ -147,7 +164,8 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
         for name in names:
             source = f"replay:{root / name}" + (f"?preload_mb={preload_mb}" if preload_mb else "")
             args = {"source": source, "rig": str(rig_file), "domain": domain, "cameras": [name],
-                    "clock_start_ns": clock_start_ns}
+                    "clock_start_ns": clock_start_ns, "realtime_priority": realtime_priority,
+                    "lock_memory": lock_memory}
             nodes.append(subprocess.Popen([sys.executable, "-c", NODE, json.dumps(args)], env=env,
                                           stdout=subprocess.PIPE, text=True))
         for fc in s:
@@ -210,11 +228,27 @@ def main() -> None:
     parser.add_argument("--fragment-bytes", type=int, default=0,
                         help="Cyclone DDS's FragmentSize for the node run (0: its default, 1344 B): on loopback "
                              "(MTU 64 kB) a larger one sends each camera frame as one datagram.")
+    parser.add_argument("--realtime-priority", type=int, default=0,
+                        help="1-99: every node's loop and source thread, the solver's source and pipeline threads and "
+                             "the C subscriber under SCHED_FIFO at this priority (0: the normal scheduler).")
+    parser.add_argument("--lock-memory", action="store_true", help="Nodes and solver mlockall their memory.")
+    parser.add_argument("--realtime-dds", action="store_true",
+                        help="With --realtime-priority: Cyclone DDS's receive and event threads too (its Threads "
+                             "configuration), in every process.")
+    parser.add_argument("--no-one-process", action="store_true",
+                        help="Only the node run (the nodes' clock starts --lead-s on).")
+    parser.add_argument("--lead-s", type=float, default=60.0,
+                        help="With --no-one-process: the nodes' clock starts this long after they are launched "
+                             "(Python's start-up and each node's preload).")
     parser.add_argument("--take-dir", default="",
                         help="Render the take into this folder, or reuse it if it holds this very take (rendering "
                              "8 x 1280x1024 takes minutes); default: a temporary folder.")
     args = parser.parse_args()
     kinds = [k.strip() for k in args.subscribers.split(",") if k.strip()]
+    if not 0 <= args.realtime_priority <= 99:
+        parser.error("--realtime-priority: 1-99 (0: off)")
+    if args.realtime_dds and not args.realtime_priority:
+        parser.error("--realtime-dds needs --realtime-priority")
     if not set(kinds) <= {"python-poll", "python-wait", "c"} or not kinds:
         parser.error("--subscribers: python-poll, python-wait and/or c")
     if "c" in kinds and not args.subscriber_binary.is_file():
@@ -238,14 +272,20 @@ def main() -> None:
             done.write_text(json.dumps(made))
         render_s = time.monotonic() - t0
         rig_file = root / "all" / "rig.toml"
-        local = run_in_process(root / "all", args.preload_mb)
-        # The nodes start on a clock this far ahead: Python's start-up, and decoding the take (the one process
-        # decoded all of it in open_s, on both cores too).
-        # (The nodes decode one thread each, on the cores the one process's two threads had; a node still
-        # decoding when the clock starts would take the others' CPU: the run reports the margin.)
-        lead_s = 15.0 + (2.5 * local["open_s"] if args.preload_mb else 0.0)
+        if args.no_one_process:
+            local = {"frames": 0, "latency": [], "pipeline": [], "dropped": 0, "cpu_s": 0.0, "wall_s": 0.0,
+                     "open_s": 0.0, "modules": {}, "load": (0.0, 0.0)}
+            lead_s = args.lead_s
+        else:
+            local = run_in_process(root / "all", args.preload_mb)
+            # The nodes start on a clock this far ahead: Python's start-up, and decoding the take (the one process
+            # decoded all of it in open_s, on both cores too).
+            # (The nodes decode one thread each, on the cores the one process's two threads had; a node still
+            # decoding when the clock starts would take the others' CPU: the run reports the margin.)
+            lead_s = 15.0 + (2.5 * local["open_s"] if args.preload_mb else 0.0)
         distributed = run_nodes(root, names, rig_file, args.fps, 100 + os.getpid() % 120, args.preload_mb, lead_s,
-                                kinds, args.subscriber_binary, args.fragment_bytes)
+                                kinds, args.subscriber_binary, args.fragment_bytes, args.realtime_priority,
+                                args.lock_memory, args.realtime_dds)
     samples = sum(n["samples"] for n in distributed["node_stats"])
     wire_bytes = sum(n["bytes"] for n in distributed["node_stats"])
     node_cpu = distributed["node_cpu_s"]
@@ -256,7 +296,10 @@ def main() -> None:
     print(f"\n{args.cameras} cameras {args.width}x{args.height} at {args.fps:g} frames/s, {args.markers} markers, "
           f"{frames} frame sets ({args.seconds:g} s); rendering took {render_s:.0f} s; "
           f"{'preloaded (preload_mb=%d)' % args.preload_mb if args.preload_mb else 'PNGs decoded as the frames go'}; "
-          f"the one process opened its replay in {local['open_s']:.1f} s, the nodes' clock started {lead_s:.0f} s on\n")
+          f"the one process opened its replay in {local['open_s']:.1f} s, the nodes' clock started {lead_s:.0f} s on; "
+          + (f"real-time: SCHED_FIFO {args.realtime_priority} (nodes, solver, C subscriber"
+             f"{', Cyclone threads' if args.realtime_dds else ''}{', mlockall' if args.lock_memory else ''})"
+             if args.realtime_priority else "real-time: off") + "\n")
     subs = distributed["to_subscriber"]
     labels = {"python-poll": "Python, polling 0.5 ms", "python-wait": "Python, WaitSet", "c": "C, WaitSet"}
     print("| run | load (start, end) | sets solved | incomplete / late / dropped | CPU | bytes per camera frame | "

@@ -39,9 +39,13 @@ void BindDds(py::module_& m) {
       "run_camera_node",
       [](const std::string& source, const std::string& rig, int domain, std::vector<std::string> cameras, bool paced,
          double wait_for_solver_s, uint64_t max_frames, int64_t clock_start_ns, py::object keep_going,
-         double max_image_hz, const std::string& record, const std::string& record_format, bool overwrite) -> py::dict {
+         double max_image_hz, const std::string& record, const std::string& record_format, bool overwrite,
+         int realtime_priority, bool lock_memory) -> py::dict {
 #if IRMOCAP_WITH_DDS
         CameraNodeOptions options;
+        options.realtime.priority = realtime_priority;
+        options.realtime.lock_memory = lock_memory;
+        options.realtime.Check();  // before opening anything
         options.domain = domain;
         options.cameras = std::move(cameras);
         options.wait_for_solver_s = wait_for_solver_s;
@@ -50,6 +54,7 @@ void BindDds(py::module_& m) {
         options.max_image_hz = max_image_hz;
         SourceOptions source_options;
         source_options.paced = paced;
+        source_options.realtime = options.realtime;  // its capture thread too
         if (!record.empty()) {
           IRMOCAP_THROW_CHECK(record_format == "png" || record_format == "ffv1")
               << "record_format is png or ffv1, got '" << record_format << "'";
@@ -102,7 +107,8 @@ void BindDds(py::module_& m) {
         return out;
 #else
         (void)source, (void)rig, (void)domain, (void)cameras, (void)paced, (void)wait_for_solver_s, (void)max_frames,
-            (void)clock_start_ns, (void)keep_going, (void)max_image_hz, (void)record, (void)record_format, (void)overwrite;
+            (void)clock_start_ns, (void)keep_going, (void)max_image_hz, (void)record, (void)record_format, (void)overwrite,
+            (void)realtime_priority, (void)lock_memory;
         throw std::runtime_error(
             "this irmocap was built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF or cyclonedds-dev missing): install "
             "cyclonedds-dev and cyclonedds-tools and rebuild to run camera nodes");
@@ -112,13 +118,16 @@ void BindDds(py::module_& m) {
       py::arg("paced") = false, py::arg("wait_for_solver_s") = 0.0, py::arg("max_frames") = 0,
       py::arg("clock_start_ns") = 0, py::arg("keep_going") = py::none(), py::arg("max_image_hz") = 5.0,
       py::arg("record") = "", py::arg("record_format") = "png", py::arg("overwrite") = false,
+      py::arg("realtime_priority") = 0, py::arg("lock_memory") = false,
       "A camera node (`irmocap node`): opens `source`, detects each camera's blobs with `rig` and publishes them on\n"
       "DDS `domain` until the source ends (or max_frames sets, or keep_going() returns False; checked every 50 ms).\n"
       "wait_for_solver_s: first wait that long for a subscriber (Session(source='dds:...')). clock_start_ns:\n"
       "simulated cameras on one shared clock (time.monotonic_ns() of the take's first frame; a late node starts\n"
       "at the current frame). max_image_hz: the most images a second it sends of a camera a solver asks images\n"
       "of (dds:...&images=N; 0: none). record: also record its cameras' images into this session folder\n"
-      "(record_format png or ffv1; overwrite replaces it): they replay to the same blobs. Returns counters:\n"
+      "(record_format png or ffv1; overwrite replaces it): they replay to the same blobs. realtime_priority 1-99:\n"
+      "the node's loop (this thread, while it runs) and its source's thread under SCHED_FIFO (0: off); lock_memory:\n"
+      "mlockall; refused by the OS, one warning on stderr and the node runs normally. Returns counters:\n"
       "{solver_found, sets, samples, bytes, blobs, images, image_bytes, detect_s, publish_s, behind_ms_mean, behind_ms_max, behind_ms_p50,\n"
       "behind_ms_p99 (clock_start_ns: how long after its due time a set went out; the percentiles in 10 us bins, up to 100 ms), ready_ns\n"
       "(the steady clock once the source was open: a preloaded take in memory), source_dropped, node, recording (with record: {written,\n"

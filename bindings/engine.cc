@@ -356,8 +356,11 @@ void BindEngine(py::module_& m) {
                        const BlobDetectorOptions& detector, const ReconstructorOptions& reconstructor,
                        const py::object& filter, size_t callback_queue, size_t iteration_queue,
                        const SourceOptions& source_options, const py::object& models, const py::object& mocap,
-                       bool allow_nominal_rig, bool predict, bool watch_drift, const py::object& actors) {
+                       bool allow_nominal_rig, bool predict, bool watch_drift, const py::object& actors,
+                       int realtime_priority, bool lock_memory) {
              SessionOptions options;
+             options.realtime.priority = realtime_priority;
+             options.realtime.lock_memory = lock_memory;
              options.allow_nominal_rig = allow_nominal_rig;
              // models: a models.toml path or a list of RigidModel; mocap: a .mocap path or a MocapConfig.
              auto is_path = [](const py::object& o) { return py::isinstance<py::str>(o) || py::hasattr(o, "__fspath__"); };
@@ -439,7 +442,7 @@ void BindEngine(py::module_& m) {
            py::arg("filter") = py::none(), py::arg("callback_queue") = 8, py::arg("iteration_queue") = 4,
            py::arg("source_options") = SourceOptions{}, py::arg("models") = py::none(), py::arg("mocap") = py::none(),
            py::arg("allow_nominal_rig") = false, py::arg("predict") = true, py::arg("watch_drift") = true,
-           py::arg("actors") = py::none(),
+           py::arg("actors") = py::none(), py::arg("realtime_priority") = 0, py::arg("lock_memory") = false,
            "source: \"replay:<folder>\", \"v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]\" or\n"
            "\"synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]\".\n"
            "allow_nominal_rig: a live source without rig= gets an uncalibrated placeholder rig (to record the wand wave).\n"
@@ -451,7 +454,9 @@ void BindEngine(py::module_& m) {
            "props: tracked among the markers no actor took, in fc.models after the actors' under their own names.\n"
            "predict: the previous frames' markers, projected into each camera, tell the detector how many markers a\n"
            "merged blob holds (False: every frame detected on its own).\n"
-           "watch_drift: the 'drift' stage names a camera that moves during the take (camera_drift).")
+           "watch_drift: the 'drift' stage names a camera that moves during the take (camera_drift).\n"
+           "realtime_priority 1-99: the pipeline thread and the source's thread under SCHED_FIFO at it (0: off);\n"
+           "lock_memory: mlockall. Refused by the OS: one warning on stderr, and the session runs normally.")
       .def("add_module", [](PySession& self, const py::object& module, const std::string& before) {
         if (self.started) throw py::value_error("add_module: the session is already running");
         if (py::isinstance<Module>(module)) {

@@ -1673,7 +1673,7 @@ class Session:
         ...
     def __exit__(self, *args) -> bool:
         ...
-    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True, watch_drift: bool = True, actors: typing.Any = None) -> None:
+    def __init__(self, *, source: str, rig: str = '', paced: bool = False, speed: typing.SupportsFloat | typing.SupportsIndex = 1.0, detector: BlobDetectorOptions = ..., reconstructor: ReconstructorOptions = ..., filter: typing.Any = None, callback_queue: typing.SupportsInt | typing.SupportsIndex = 8, iteration_queue: typing.SupportsInt | typing.SupportsIndex = 4, source_options: SourceOptions = ..., models: typing.Any = None, mocap: typing.Any = None, allow_nominal_rig: bool = False, predict: bool = True, watch_drift: bool = True, actors: typing.Any = None, realtime_priority: typing.SupportsInt | typing.SupportsIndex = 0, lock_memory: bool = False) -> None:
         """
         source: "replay:<folder>", "v4l2:/dev/video0,/dev/video1[?format=GREY&width=640&fps=120]" or
         "synthetic[:cameras=2,width=640,height=480,fps=120,frames=1200]".
@@ -2918,7 +2918,7 @@ def ring_rig(num_cameras: typing.SupportsInt | typing.SupportsIndex = 4, *, radi
     A studio rig: cameras on a ring of radius_mm around target_mm, mounted at height_mm and looking at it
     (step_deg apart; 0 = evenly round the circle, two cameras 90 degrees apart).
     """
-def run_camera_node(source: str, rig: str, domain: typing.SupportsInt, cameras: collections.abc.Sequence[str] = [], paced: bool = False, wait_for_solver_s: typing.SupportsFloat = 0.0, max_frames: typing.SupportsInt = 0, clock_start_ns: typing.SupportsInt = 0, keep_going: typing.Any = None, max_image_hz: typing.SupportsFloat = 5.0, record: str = '', record_format: str = 'png', overwrite: bool = False) -> dict:
+def run_camera_node(source: str, rig: str, domain: typing.SupportsInt, cameras: collections.abc.Sequence[str] = [], paced: bool = False, wait_for_solver_s: typing.SupportsFloat = 0.0, max_frames: typing.SupportsInt = 0, clock_start_ns: typing.SupportsInt = 0, keep_going: typing.Any = None, max_image_hz: typing.SupportsFloat = 5.0, record: str = '', record_format: str = 'png', overwrite: bool = False, realtime_priority: typing.SupportsInt = 0, lock_memory: bool = False) -> dict:
     """
     A camera node (`irmocap node`): opens `source`, detects each camera's blobs with `rig` and publishes them on
     DDS `domain` until the source ends (or max_frames sets, or keep_going() returns False; checked every 50 ms).

@@ -22,6 +22,7 @@ void CameraNodeOptions::Check() const {
       << "node: the image rate must be a number >= 0 (images a second), got " << max_image_hz;
   detector.Check();
   if (use_filter) filter.Check();
+  realtime.Check();
 }
 
 int64_t CameraNodeStats::BehindPercentileNs(double q) const {
@@ -197,6 +198,9 @@ bool CameraNode::Run(const std::function<bool()>& keep_going) {
     record.wait_when_full = source_->IsSeekable();  // a replay or the simulator: record every frame
     impl_->recorder = std::make_unique<Recorder>(options_.record_folder, Rig(cameras_), source_->NominalFps(), record);
   }
+  // After the recorder's writer threads started (they inherit the creating thread's policy and must
+  // not compete with this one); the source's thread, started below, sets its own.
+  const ScopedRealtime realtime(options_.realtime);
   irmocap_dds_CameraFrame sample{};
   int64_t due_ns = 0;  // shared clock: when the current set is "exposed"
   const std::string node_name = name_;

@@ -22,6 +22,7 @@
 #include "irmocap/detect/image_filter.h"
 #include "irmocap/source/frame_source.h"
 #include "irmocap/source/recorder.h"
+#include "irmocap/util/realtime.h"
 
 namespace irmocap {
 
@@ -44,6 +45,9 @@ struct CameraNodeOptions {
   // goes out at clock_start_ns + (its time - the first frame's time); a node started late begins
   // at the current frame (the source must be seekable). 0: the source's own pace.
   int64_t clock_start_ns = 0;
+  // Run()'s thread (wait for the set, detect, publish) under SCHED_FIFO while it runs (util/realtime.h;
+  // off by default). The source's own thread takes the source options' (run_camera_node sets both).
+  RealtimeOptions realtime;
   void Check() const;
 };
 

@@ -44,6 +44,7 @@ Rig MatchRigToSource(const Rig& rig, const FrameSource& source, const std::strin
 
 void SessionOptions::Check() const {
   source_options.Check();
+  realtime.Check();
   detector.Check();
   if (use_filter) filter.Check();
   reconstructor.Check();
@@ -80,6 +81,7 @@ std::unique_ptr<FrameSource> OpenSource(const std::string& spec, const SourceOpt
 Session::Session(SessionOptions options) : options_(std::move(options)) {
   options_.source_options.paced = options_.paced;
   options_.source_options.speed = options_.speed;
+  options_.source_options.realtime = options_.realtime;
   options_.Check();
   IRMOCAP_THROW_CHECK(!options_.source.empty())
       << "SessionOptions.source is empty: give \"replay:<folder>\", \"v4l2:/dev/video0\" or \"synthetic\"";
@@ -310,7 +312,9 @@ void Session::RethrowError() {
 }
 
 void Session::PipelineLoop(std::stop_token stop) {
+  NameThisThread("irm-pipeline");
   try {
+    const ScopedRealtime realtime(options_.realtime);
     // Idle pooled contexts still reference the frame sets (images) of their last use; those
     // must go back to the source's pool or the source would run dry.
     auto release_idle_frames = [this] { contexts_->ForEachIdle([](FrameContext& fc) { fc.frames.reset(); }); };

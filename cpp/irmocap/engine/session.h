@@ -29,6 +29,7 @@
 #include "irmocap/source/frame_source.h"
 #include "irmocap/util/bounded_queue.h"
 #include "irmocap/util/object_pool.h"
+#include "irmocap/util/realtime.h"
 
 namespace irmocap {
 
@@ -81,6 +82,9 @@ struct SessionOptions {
   // added before "mocap" sees the 3D markers, not the models). Configuration fixed while running.
   std::vector<SessionActor> actors;
   ModelRecognizerOptions recognizer;
+  // The pipeline thread and the source's thread under SCHED_FIFO (util/realtime.h; off by default):
+  // it overrides source_options.realtime.
+  RealtimeOptions realtime;
   size_t iteration_queue = 4;  // frames waiting for Next()
   size_t callback_queue = 8;   // frames waiting for callbacks (then the oldest is dropped)
   size_t context_pool = 24;    // FrameContexts in circulation before the pool grows (counted)

@@ -24,6 +24,7 @@ void SourceOptions::Check() const {
       << "SourceOptions.queue_size (" << queue_size << ") must be smaller than pool_size (" << pool_size
       << ") or the consumer could never hold a frame set";
   IRMOCAP_THROW_CHECK(speed > 0.0) << "SourceOptions.speed must be positive, got " << speed;
+  realtime.Check();
 }
 
 FrameSource::FrameSource(SourceOptions options) : options_(options) {
@@ -113,7 +114,9 @@ void FrameSource::ProducerLoop(std::stop_token stop) {
   int64_t pace_origin_host_ns = 0, pace_origin_stream_ns = 0;
   bool pace_started = false;
   uint64_t pace_epoch = pacing_epoch_;
+  NameThisThread("irm-source");
   try {
+    const ScopedRealtime realtime(options_.realtime);
     while (!stop.stop_requested()) {
       // Replay waits for a free set; a live source (drop policy) does not.
       const bool may_wait = options_.queue_policy == QueueFullPolicy::kBlock;

@@ -25,6 +25,7 @@
 #include "irmocap/source/source_event.h"
 #include "irmocap/util/bounded_queue.h"
 #include "irmocap/util/object_pool.h"
+#include "irmocap/util/realtime.h"
 
 namespace irmocap {
 
@@ -39,6 +40,8 @@ struct SourceOptions {
   double speed = 1.0;  // pacing speed factor (2.0 = twice as fast as recorded)
   // Live sources drop the oldest queued set when the consumer is slow; replay blocks.
   QueueFullPolicy queue_policy = QueueFullPolicy::kBlock;
+  // The producer thread (capture, decoding, a DDS source's samples in) under SCHED_FIFO (off by default).
+  RealtimeOptions realtime;
 
   void Check() const;  // throws std::invalid_argument
 };

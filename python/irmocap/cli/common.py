@@ -147,6 +147,18 @@ def session_options(command: Callable) -> Callable:
     return click.argument("session", type=click.Path(path_type=Path))(command)
 
 
+def realtime_options(command: Callable) -> Callable:
+    """--realtime-priority and --lock-memory: the time-critical threads (a node's capture and detect-and-publish
+    loop; the solver's source and pipeline threads) under SCHED_FIFO, as capture hosts run them."""
+    command = click.option("--lock-memory", is_flag=True,
+                           help="Lock the process's memory in RAM (mlockall): no page fault on the hot path.")(command)
+    return click.option("--realtime-priority", type=click.IntRange(1, 99), default=None, metavar="1-99",
+                        help="Run the time-critical threads under SCHED_FIFO at this priority (10-40 suits; off by "
+                             "default): a woken thread takes a core at once instead of waiting behind other work. "
+                             "Needs CAP_SYS_NICE or an rtprio limit (limits.conf); refused, it warns and runs "
+                             "normally.")(command)
+
+
 def check_session_folder(session: Path, what: str = "the folder that `irmocap record` wrote") -> None:
     """A SESSION argument is a recorded session's folder: say which of the usual mistakes it is (a
     path that does not exist, a file, a folder without session.toml) and what to give instead."""

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, friendly_errors, refuse_overwrite, table
+from .common import console, friendly_errors, realtime_options, refuse_overwrite, table
 
 
 @click.command()
@@ -41,9 +41,11 @@ from .common import console, friendly_errors, refuse_overwrite, table
 @click.option("--record-format", type=click.Choice(["png", "ffv1"]), default="png", show_default=True,
               help="png: one 8-bit grey PNG per camera and frame; ffv1: one lossless FFV1 video per camera.")
 @click.option("--overwrite", is_flag=True, help="Replace the --record folder if it exists.")
+@realtime_options
 @friendly_errors
 def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s: float, frames: int,
-         clock_start_ns: int, max_image_hz: float, record: Path | None, record_format: str, overwrite: bool) -> None:
+         clock_start_ns: int, max_image_hz: float, record: Path | None, record_format: str, overwrite: bool,
+         realtime_priority: int | None, lock_memory: bool) -> None:
     """Run a camera node: detect each camera's blobs here and publish them on DDS, per frame set, with their
     detector columns (area, roundness, merged, flux), mid-exposure times, frame ids and health.
 
@@ -77,7 +79,8 @@ def node(source: str, rig: Path, domain: int, cameras: str, paced: bool, wait_s:
                                           max_frames=frames, clock_start_ns=clock_start_ns,
                                           keep_going=lambda: not stopping["now"], max_image_hz=max_image_hz,
                                           record=str(record) if record is not None else "",
-                                          record_format=record_format, overwrite=overwrite)
+                                          record_format=record_format, overwrite=overwrite,
+                                          realtime_priority=realtime_priority or 0, lock_memory=lock_memory)
         except KeyboardInterrupt:
             console.print("[yellow]node stopped (Ctrl-C)")
             return

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import _core
 from .common import (check_output_writable, console, exit_interrupted, frames_progress, frames_text,
-                     friendly_errors, open_session, rate_text, session_options, table)
+                     friendly_errors, open_session, realtime_options, rate_text, session_options, table)
 from .quality import QualityTally, min_complete_option, require_skeleton_for_min_complete
 
 
@@ -109,11 +109,12 @@ def add_mask_rows(t, rig) -> None:
 @click.option("--rerun-images", is_flag=True, help="With --rerun: include every camera image (large files).")
 @click.option("--overwrite", is_flag=True, help="Replace the --rerun file if it exists.")
 @min_complete_option
+@realtime_options
 @friendly_errors
 def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, actors: tuple, paced: bool,
            speed: float,
            max_frames: int | None, rerun_path: Path | None, rerun_images: bool, overwrite: bool,
-           min_complete_pct: float | None) -> None:
+           min_complete_pct: float | None, realtime_priority: int | None, lock_memory: bool) -> None:
     """Replay a recorded session: detection, reconstruction, models and skeleton, with a summary.
 
     SESSION is a folder with session.toml (what `irmocap record` writes), or camera nodes on DDS
@@ -142,7 +143,8 @@ def replay(session: Path, models: Path | None, mocap: Path | None, rig: Path | N
         check_output_writable(rerun_path, overwrite, "--rerun")
     tally = ReplayTally(has_skeleton=mocap is not None or bool(actors))
     interrupted = False
-    with open_session(session, models, mocap, rig, actors, paced=paced, speed=speed) as s:
+    with open_session(session, models, mocap, rig, actors, paced=paced, speed=speed,
+                      realtime_priority=realtime_priority or 0, lock_memory=lock_memory) as s:
         rerun_log = _open_rerun_log(rerun_path, s.rig, rerun_images, overwrite) if rerun_path else None
         total = s.frame_count if max_frames is None else min(max_frames, s.frame_count or max_frames)
         started = time.perf_counter()

@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from .. import _core
-from .common import console, exit_interrupted, friendly_errors, open_session, session_options, table
+from .common import console, exit_interrupted, friendly_errors, open_session, realtime_options, session_options, table
 from .quality import QualityTally, min_complete_option, require_skeleton_for_min_complete
 from .stream_status import StreamStatus
 
@@ -47,10 +47,11 @@ def parse_endpoint(text: str) -> tuple[str, int]:
 @click.option("--speed", default=1.0, show_default=True, type=click.FloatRange(min=0.01, max=100.0),
               help="Replay speed factor (the stream is paced at the recorded rate times this).")
 @min_complete_option
+@realtime_options
 @friendly_errors
 def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | None, actors: tuple, vrpn_port: int | None,
           vrpn_call_back: str, natnet: bool, natnet_unicast: bool, vmc_target: str | None, lsl: bool, host: str, loop: bool, seconds: float | None,
-          speed: float, min_complete_pct: float | None) -> None:
+          speed: float, min_complete_pct: float | None, realtime_priority: int | None, lock_memory: bool) -> None:
     """Replay SESSION at its recorded rate and stream every frame to the chosen outputs.
 
     The summary says how often each model was found and the skeleton fitted and complete in the
@@ -77,8 +78,9 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     if models is not None and not models.is_file():
         raise click.ClickException(f"--models {models} does not exist")
     require_skeleton_for_min_complete(min_complete_pct, mocap or (actors[0][2] if actors else None))
+    realtime = dict(realtime_priority=realtime_priority or 0, lock_memory=lock_memory)
     # The first replay's session names what the streams describe (its models, one skeleton per actor).
-    first = open_session(session, models, mocap, rig, actors, paced=True, speed=speed)
+    first = open_session(session, models, mocap, rig, actors, paced=True, speed=speed, **realtime)
     description = first.stream_description
     vmc_port = parse_endpoint(vmc_target)[1] if vmc_target else 0
     if vmc_port + max(len(description.skeleton_names), 1) - 1 > 65535:
@@ -105,7 +107,7 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     status = StreamStatus(servers, outlet)  # the live line on stderr: clients, frames/s, dropped
     try:
         while True:
-            s = first if first is not None else open_session(session, models, mocap, rig, actors, paced=True, speed=speed)
+            s = first if first is not None else open_session(session, models, mocap, rig, actors, paced=True, speed=speed, **realtime)
             first = None
             with s:
                 s.add_module(_core.StreamModule(servers))
