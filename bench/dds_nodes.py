@@ -109,9 +109,10 @@ def run_in_process(take: Path, preload_mb: int) -> dict:
             "load": (load0, os.getloadavg()[0])}
 
 
-# Cyclone DDS's own threads that carry a sample: the receive threads (one for unicast, one for
-# multicast, the rest on "recv") and the timed-event thread (heartbeats, retransmits).
-CYCLONE_THREADS = ("recv", "recvUC", "recvMC", "tev")
+# Cyclone DDS's own threads that carry a sample: the receive thread (all sockets on one: Cyclone 0.10
+# cannot configure its separate unicast and multicast receive threads), the delivery queue and the
+# timed-event thread (heartbeats, retransmits).
+CYCLONE_THREADS = ("recv", "dq.user", "tev")
 
 
 def cyclone_config(fragment_bytes: int, thread_priority: int = 0) -> str:
@@ -126,7 +127,8 @@ def cyclone_config(fragment_bytes: int, thread_priority: int = 0) -> str:
     if thread_priority > 0:
         threads = "".join(f"<Thread name='{name}'><Scheduling><Class>realtime</Class><Priority>{thread_priority}"
                           f"</Priority></Scheduling></Thread>" for name in CYCLONE_THREADS)
-        config = config.replace("</Domain>", f"<Threads>{threads}</Threads></Domain>", 1)
+        config = config.replace("</Domain>", f"<Threads>{threads}</Threads><Internal><MultipleReceiveThreads>false"
+                                f"</MultipleReceiveThreads></Internal></Domain>", 1)
     return config
 
 
