@@ -138,7 +138,8 @@ def run_nodes(root: Path, names: list[str], rig_file: Path, fps: float, domain: 
     config = cyclone_config(fragment_bytes, realtime_priority if realtime_dds else 0)
     env = dict(os.environ, CYCLONEDDS_URI=config)
     os.environ["CYCLONEDDS_URI"] = config
-    spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms=60000"
+    # Start() waits for every camera's first frame: the nodes' clock starts lead_s on.
+    spec = f"dds:domain={domain}?cameras={','.join(names)}&fps={fps:g}&start_ms={int(lead_s * 1000) + 60000}"
     latencies, handed, pipeline, queued, frames = [], [], [], [], 0
     modules: dict[str, list[float]] = {}  # the solver's pipeline, per module
     load0 = os.getloadavg()[0]
