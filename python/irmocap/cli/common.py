@@ -156,7 +156,8 @@ def realtime_options(command: Callable) -> Callable:
                         help="Run the time-critical threads under SCHED_FIFO at this priority (10-40 suits; off by "
                              "default): a woken thread takes a core at once instead of waiting behind other work. "
                              "Needs CAP_SYS_NICE or an rtprio limit (limits.conf); refused, it warns and runs "
-                             "normally.")(command)
+                             "normally. Cyclone DDS's own threads take theirs from CYCLONEDDS_URI "
+                             "(Threads/Thread[@name=recv]/Scheduling, with Internal/MultipleReceiveThreads false).")(command)
 
 
 def check_session_folder(session: Path, what: str = "the folder that `irmocap record` wrote") -> None:
