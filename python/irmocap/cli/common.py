@@ -157,7 +157,8 @@ def realtime_options(command: Callable) -> Callable:
                              "default): a woken thread takes a core at once instead of waiting behind other work. "
                              "Needs CAP_SYS_NICE or an rtprio limit (limits.conf); refused, it warns and runs "
                              "normally. Cyclone DDS's own threads take theirs from CYCLONEDDS_URI "
-                             "(Threads/Thread[@name=recv]/Scheduling, with Internal/MultipleReceiveThreads false).")(command)
+                             "(Threads/Thread[@name=recv]/Scheduling, with Internal/MultipleReceiveThreads "
+                             "false).")(command)
 
 
 def check_session_folder(session: Path, what: str = "the folder that `irmocap record` wrote") -> None:

@@ -107,7 +107,8 @@ def serve(session: Path, models: Path | None, mocap: Path | None, rig: Path | No
     status = StreamStatus(servers, outlet)  # the live line on stderr: clients, frames/s, dropped
     try:
         while True:
-            s = first if first is not None else open_session(session, models, mocap, rig, actors, paced=True, speed=speed, **realtime)
+            s = first if first is not None else open_session(session, models, mocap, rig, actors, paced=True,
+                                                             speed=speed, **realtime)
             first = None
             with s:
                 s.add_module(_core.StreamModule(servers))
