@@ -79,13 +79,13 @@ struct ExpectedJoint {
   bool valid = false;
   Vec3d offset_from_parent_mm{0.0};
   double gate_mm = 0.0;
-  // The gate without the segment's acceleration: whether a marker taken agrees with the memory
-  // (its confirmations let it stand in for the marker); the wider gate only lets a real marker in.
-  double agree_gate_mm = 0.0;
   bool stand_in = false;
   // A rigid model on the limb gives this joint (beyond the thesis): the chain takes it as the
   // only candidate, without the shell search.
   std::optional<Vec3d> from_model_mm;
+  // The gate without the segment's acceleration: whether a marker taken agrees with the memory
+  // (its confirmations let it stand in for the marker); the wider gate only lets a real marker in.
+  double agree_gate_mm = 0.0;
 };
 // Every free point inside the shell (segment length +- tolerance, one per segment) around the
 // parent becomes a child candidate; each candidate forks a chain (parents copied); no point

@@ -272,7 +272,12 @@ TEST(FinalChoice, LegWhoseSegmentsMatchTheShellsBeatsOneNearerTheSpine) {
 }
 
 ExpectedJoint Expect(const Vec3d& offset, double gate_mm, bool stand_in = false) {
-  return ExpectedJoint{true, offset, gate_mm, stand_in};
+  ExpectedJoint e;
+  e.valid = true;
+  e.offset_from_parent_mm = offset;
+  e.gate_mm = e.agree_gate_mm = gate_mm;
+  e.stand_in = stand_in;
+  return e;
 }
 
 TEST(FinalChoice, ContinuityPrefersTheCandidateWhereTheHistoryExpectsItsMarkers) {
