@@ -2,7 +2,7 @@
 priority, a camera node's detect-and-publish loop and its source's thread, and the solver's pipeline
 and source threads, run under SCHED_FIFO at that priority (read back from the kernel, thread by
 thread); every other thread keeps the normal scheduler, and the node's thread gets it back when the
-node ends. When the OS refuses (a user without CAP_SYS_NICE and RLIMIT_RTPRIO 0: `setpriv` to nobody
+node ends. When the OS refuses (RLIMIT_RTPRIO 0, and `setpriv` dropping CAP_SYS_NICE and CAP_IPC_LOCK
 when the tests run as root), one warning says what to do and the work goes on. Priorities outside 1-99
 are refused (exit 2)."""
 
@@ -102,13 +102,14 @@ def test_a_camera_node_runs_its_loop_and_its_source_under_sched_fifo(monkeypatch
 
 
 def run_refused(command: list[str]) -> subprocess.CompletedProcess:
-    """`command` as a user the OS refuses SCHED_FIFO: nobody (no capabilities) when the tests run as root,
-    else this user; RLIMIT_RTPRIO 0 either way."""
+    """`command` as a process the OS refuses SCHED_FIFO and mlockall: RLIMIT_RTPRIO 0, and when the tests
+    run as root, without CAP_SYS_NICE and CAP_IPC_LOCK (still root otherwise: another user could not
+    read a checkout in a private temporary folder, as CI's clone is)."""
     def lower_limit() -> None:
         resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
 
     if os.geteuid() == 0:
-        command = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", *command]
+        command = ["setpriv", "--bounding-set=-sys_nice,-ipc_lock", "--inh-caps=-sys_nice,-ipc_lock", *command]
     return subprocess.run(command, env=node_env(LOOPBACK_CONFIG), capture_output=True, text=True, timeout=120,
                           preexec_fn=lower_limit)
 
