@@ -91,6 +91,11 @@ constexpr int64_t kStartupGraceNs = 1'000'000'000;  // first frame after (re)sta
 // After a re-open, the camera (and a loaded host) may stall again while its stream settles:
 // for this long after the first frame, a gap counts as a loss only past this, not the timeout.
 constexpr int64_t kReconnectGraceNs = 1'000'000'000;
+// A re-opened camera is back once it has delivered this many frames, not at its first: a
+// camera that answers, sends a frame and stalls (seen in CI with a restarted fake camera on a
+// loaded machine: one frame, then none for over a second) has not come back; it is dropped and
+// re-opened quietly like one that sends nothing, instead of being reported back and lost again.
+constexpr uint64_t kFramesToBeBack = 5;
 
 }  // namespace
 
@@ -684,11 +689,11 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
     }
     if (device) {
       const uint64_t frames_before = FramesSoFar();
-      const int64_t loss_timeout_ns = SteadyNowNs() < grace_until_ns
+      const int64_t loss_timeout_ns = recovering || SteadyNowNs() < grace_until_ns
                                           ? std::max(options_.loss_timeout_ns, kReconnectGraceNs)
                                           : options_.loss_timeout_ns;
       if (CaptureOne(*device, &last_frame_ns, loss_timeout_ns)) {
-        if (recovering && FramesSoFar() > frames_before) {
+        if (recovering && FramesSoFar() > frames_before && FramesSoFar() - frames_at_connect >= kFramesToBeBack) {
           recovering = false;
           grace_until_ns = SteadyNowNs() + kReconnectGraceNs;
           {
@@ -700,9 +705,10 @@ void AravisCamera::CaptureLoop(std::stop_token stop) {
         continue;
       }
       const bool control_lost = device->control_lost;
-      // A re-opened camera that never delivered a frame is not lost again: it was never back
-      // (a restarted camera may answer its control channel before it streams). Dropped quietly
-      // and re-opened; the loss already reported stands until frames come.
+      // A re-opened camera that did not deliver kFramesToBeBack frames is not lost again: it was
+      // never back (a restarted camera may answer its control channel before it streams, or
+      // send a frame and stall). Dropped quietly and re-opened; the loss already reported stands
+      // until frames come.
       const bool never_back = recovering;
       std::unique_ptr<Device> dead;
       guint64 completed = 0, failures = 0, underruns = 0;

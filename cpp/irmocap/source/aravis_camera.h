@@ -35,10 +35,11 @@
 // Aravis 0.8 defaults, less once the camera answers again); that happens on a background
 // thread (joined at process exit), so Stop()/Close() do not wait for it. Re-opening does: the
 // release's "leave control" write would otherwise take control from the new connection on a
-// camera that knows its controller by address alone. For 1 s after a re-opened camera's first
-// frame, a gap is a loss only past 1 s (its stream settling). Every loss message gives the gap
-// and the frames since the camera was (re-)opened. A re-opened camera that delivers no frame is
-// not lost a second time: it is dropped and re-opened quietly (it never came back).
+// camera that knows its controller by address alone. A re-opened camera is back (recovered)
+// once it has delivered 5 frames; until then, and for 1 s after, a gap is a loss only past 1 s
+// (its stream settling). Every loss message gives the gap and the frames since the camera was
+// (re-)opened. A re-opened camera that stalls before it is back is not lost a second time: it
+// is dropped and re-opened quietly (it never came back).
 #include <atomic>
 #include <cstdint>
 #include <functional>

@@ -15,8 +15,10 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "irmocap/source/aravis_source.h"
 #include "irmocap/util/clock.h"
@@ -45,8 +47,11 @@ class FakeCamera {
  public:
   FakeCamera(std::string address, std::string serial) : address_(std::move(address)), serial_(std::move(serial)) {}
   ~FakeCamera() { Kill(); }
+  // Each start logs to a file of its own, with the fake's controller and stream events
+  // (ARV_DEBUG), so that a failure can show what the camera did (PrintLog).
   void Start() {
-    const std::string log = "/tmp/irmocap-fake-" + serial_ + ".log";
+    log_ = "/tmp/irmocap-fake-" + serial_ + "-" + std::to_string(getpid()) + "-" + std::to_string(++starts_) + ".log";
+    const std::string& log = log_;
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);
     posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -61,7 +66,14 @@ class FakeCamera {
                          serial_.data(), nullptr};
     char* plain[] = {program.data(), i.data(), address_.data(), s.data(), serial_.data(), nullptr};
     const bool realtime = std::system("chrt -f 20 true >/dev/null 2>&1") == 0;
-    ASSERT_EQ(posix_spawnp(&pid_, realtime ? "chrt" : kFakeCamera, &actions, nullptr, realtime ? with_chrt : plain, environ), 0)
+    std::vector<std::string> env_strings;
+    for (char** e = environ; *e; ++e)
+      if (std::string(*e).rfind("ARV_DEBUG=", 0) != 0) env_strings.emplace_back(*e);
+    env_strings.emplace_back("ARV_DEBUG=device:3,stream-thread:3");
+    std::vector<char*> env;
+    for (std::string& e : env_strings) env.push_back(e.data());
+    env.push_back(nullptr);
+    ASSERT_EQ(posix_spawnp(&pid_, realtime ? "chrt" : kFakeCamera, &actions, nullptr, realtime ? with_chrt : plain, env.data()), 0)
         << "cannot start " << kFakeCamera;
     posix_spawn_file_actions_destroy(&actions);
   }
@@ -72,9 +84,32 @@ class FakeCamera {
     waitpid(pid_, nullptr, 0);
     pid_ = -1;
   }
+  // The last start's log without the per-packet lines (register reads, packets received): who
+  // took and left control, heartbeat timeouts, ignored writes, streams started and stopped, and
+  // the last frames sent.
+  void PrintLog() const {
+    std::ifstream in(log_);
+    std::string line;
+    std::vector<std::string> frames;
+    std::printf("--- %s (the fake camera %s) ---\n", log_.c_str(), serial_.c_str());
+    while (std::getline(in, line)) {
+      if (line.find("Read register") != std::string::npos || line.find("Read memory") != std::string::npos ||
+          line.find("Control packet received") != std::string::npos)
+        continue;
+      if (line.find("Send frame") != std::string::npos) {
+        frames.push_back(line);
+        continue;
+      }
+      if (!frames.empty()) std::printf("  (%zu frames sent, the last: %s)\n", frames.size(), frames.back().c_str());
+      frames.clear();
+      std::printf("  %s\n", line.c_str());
+    }
+    if (!frames.empty()) std::printf("  (%zu frames sent, the last: %s)\n", frames.size(), frames.back().c_str());
+  }
 
  private:
-  std::string address_, serial_;
+  std::string address_, serial_, log_;
+  int starts_ = 0;
   pid_t pid_ = -1;
 };
 
@@ -203,7 +238,16 @@ SourceEvent WaitForEvent(AravisSource& source, SourceEventKind kind, std::chrono
   return SourceEvent{kind, -1, "", 0, "timed out"};
 }
 
+// On a failure (also one that returns early), what the killed and restarted camera did.
+struct PrintLogOnFailure {
+  const FakeCamera& camera;
+  ~PrintLogOnFailure() {
+    if (::testing::Test::HasFailure()) camera.PrintLog();
+  }
+};
+
 TEST_F(AravisGigE, GoesOnWithoutALostCameraAndTakesItBack) {
+  const PrintLogOnFailure print_log_on_failure{cam2_};
   AravisSource source(ParseAravisSpec("cam0=CAM1,cam1=CAM2?fps=25&region=0,0,256,256&clock=shared&tolerance_ms=12&on_loss=continue&loss_timeout_ms=150&reconnect_ms=200"));
   source.Open();
   source.Start();
