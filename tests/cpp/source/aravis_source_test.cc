@@ -125,16 +125,33 @@ TEST_F(AravisFake, SoftwareTriggerModeConfiguresAndStreams) {
 
 // Capture thread, synchronizer and producer reuse their buffers: after warm-up, delivering a
 // frame set allocates nothing on the C++ heap (Aravis' own GLib allocations are not counted).
+// That is the normal path: a set dropped because the consumer fell behind, or a buffer the camera
+// failed, is an event with a message (allocated). On a loaded machine such a window of 50 sets is
+// measured again (up to 4 windows, at least one without any): CI once saw 3 allocations there.
 TEST_F(AravisFake, NoAllocationPerFrameAfterWarmUp) {
   AravisSource source(OneFake("?fps=100&region=0,0,64,32"));
   source.Open();
   source.Start();
   for (int i = 0; i < 30; ++i) ASSERT_NE(source.WaitForFrameSet(std::chrono::seconds(5)), nullptr);  // warm-up
-  const long before = testing::g_allocations.load();
-  for (int i = 0; i < 50; ++i) ASSERT_NE(source.WaitForFrameSet(std::chrono::seconds(5)), nullptr);
-  const long allocations = testing::g_allocations.load() - before;
+  auto abnormal = [&] {
+    const SourceStats s = source.Stats();
+    uint64_t camera_underruns = 0;
+    for (const auto& camera : source.CameraStats()) camera_underruns += camera.stats.capture_underruns;
+    return s.dropped + s.pool_underruns + s.late_frames + s.failed_buffers + s.incomplete_buffers + camera_underruns;
+  };
+  int clean_windows = 0;
+  for (int window = 0; window < 4 && clean_windows == 0; ++window) {
+    source.TakeEvents();
+    const uint64_t abnormal_before = abnormal();
+    const long before = testing::g_allocations.load();
+    for (int i = 0; i < 50; ++i) ASSERT_NE(source.WaitForFrameSet(std::chrono::seconds(5)), nullptr);
+    const long allocations = testing::g_allocations.load() - before;
+    if (abnormal() != abnormal_before) continue;  // a drop or a failed buffer: its event allocates
+    ++clean_windows;
+    EXPECT_EQ(allocations, 0) << "heap allocations while 50 frame sets went through (none dropped)";
+  }
   source.Stop();
-  EXPECT_EQ(allocations, 0) << "heap allocations while 50 frame sets went through";
+  EXPECT_EQ(clean_windows, 1) << "every window of 50 sets had a dropped set or a failed buffer";
 }
 
 TEST_F(AravisFake, AnUnknownIdSaysWhichCamerasThereAre) {
