@@ -2,6 +2,7 @@
 #include "common.h"
 #include "irmocap/skeleton/labelled_static.h"
 #include "irmocap/skeleton/marker_set.h"
+#include "irmocap/skeleton/range_of_motion.h"
 
 namespace irmocap::bindings {
 
@@ -84,6 +85,40 @@ void BindMarkerSet(py::module_& m) {
       "actor's MocapConfig. points_mm (N, 3) world mm, labels[i] names row i (other labels ignored).\n"
       "up: the world's up (None: from the static, feet to head, snapped to an axis within 20 degrees).\n"
       "Returns {'models', 'config', 'notes'}; ValueError naming missing or invalid markers.");
+
+  m.def(
+      "learn_from_range_of_motion",
+      [](const MarkerSet& set, const py::dict& taught_in, const std::vector<std::string>& labels,
+         const py::object& frames_mm, double coverage, double margin_mm, size_t min_frames) {
+        auto array = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(frames_mm);
+        if (!array || array.ndim() != 3 || array.shape(2) != 3 || static_cast<size_t>(array.shape(1)) != labels.size())
+          throw py::value_error("frames_mm must be an (F, N, 3) array in mm, N = len(labels)");
+        const size_t num_frames = static_cast<size_t>(array.shape(0));
+        std::vector<Vec3d> frames(num_frames * labels.size());
+        const double* data = array.data();
+        for (size_t i = 0; i < frames.size(); ++i) frames[i] = Vec3d(data[3 * i], data[3 * i + 1], data[3 * i + 2]);
+        TaughtActor taught;
+        taught.models = taught_in["models"].cast<std::vector<RigidModel>>();
+        taught.config = taught_in["config"].cast<MocapConfig>();
+        taught.notes = taught_in["notes"].cast<std::vector<std::string>>();
+        const RangeOfMotionOptions options{.coverage = coverage, .margin_mm = margin_mm, .extrapolation = 0.5, .min_frames = min_frames};
+        {
+          py::gil_scoped_release release;
+          LearnFromRangeOfMotion(set, labels, frames, num_frames, &taught, options);
+        }
+        py::dict out;
+        out["models"] = taught.models;
+        out["config"] = taught.config;
+        out["notes"] = taught.notes;
+        return out;
+      },
+      py::arg("marker_set"), py::arg("taught"), py::arg("labels"), py::arg("frames_mm"), py::arg("coverage") = 0.99,
+      py::arg("margin_mm") = 3.0, py::arg("min_frames") = 20,
+      "Subject calibration from a labelled range-of-motion trial, after teach_from_labelled_static:\n"
+      "taught is its result (not changed); frames_mm (F, N, 3) world mm, labels[i] names column i,\n"
+      "NaN or 0 0 0 a gap. Learns each model's distance tolerance, skin drift and loose markers' slack,\n"
+      "and every limb segment's distance range (its middle and half its width + margin_mm, holding\n"
+      "the coverage fraction of the trial's samples). Returns {'models', 'config', 'notes'}.");
 }
 
 }  // namespace irmocap::bindings

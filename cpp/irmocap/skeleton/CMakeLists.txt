@@ -13,7 +13,7 @@ configure_file(internal/builtin_marker_sets.cc.in ${CMAKE_CURRENT_BINARY_DIR}/bu
 
 irmocap_add_library(skeleton
   SOURCES skeleton.cc mocap_config.cc skeleton_queue.cc fitting_steps.cc skeleton_fitter.cc multi_actor_fitter.cc synthetic_actor.cc
-          joint_rotations.cc initial_pose.cc marker_set.cc labelled_static.cc mocap_parameters.cc
+          joint_rotations.cc initial_pose.cc marker_set.cc labelled_static.cc range_of_motion.cc mocap_parameters.cc
           ${CMAKE_CURRENT_BINARY_DIR}/builtin_marker_sets.cc
   PUBLIC_DEPS irmocap_geometry irmocap_track
   PRIVATE_DEPS tomlplusplus::tomlplusplus)

@@ -100,12 +100,16 @@ def parse_markers(text: str, available: int) -> list[int]:
                    "prefixed by each one's name, 'Anna:LASI'): NAME=models.toml,actor.mocap teaches subject NAME into "
                    "those files (repeat for each); without it every subject is taught, into --models and --mocap "
                    "named after it (models_Anna.toml, ...).")
+@click.option("--rom", "rom_path", type=click.Path(path_type=Path), default=None,
+              help="With --markerset: a labelled range-of-motion trial of the same subject (C3D/TRC, the static's "
+                   "labels): the limb distances' ranges, the skin's drift and the loose markers' slack are learned "
+                   "from it instead of the static's defaults.")
 @click.option("--list", "list_markers", is_flag=True, help="Print the frame's markers with their indices and stop.")
 @click.option("--overwrite", is_flag=True, help="Replace existing files (or a model of the same name).")
 @friendly_errors
 def teach(source: Path, frame: int | None, marker_set_name: str | None, models_path: Path | None,
           mocap_path: Path | None, model_name: str | None, markers: str | None, tolerance_mm: float,
-          actor_option: tuple, list_markers: bool, overwrite: bool) -> None:
+          actor_option: tuple, rom_path: Path | None, list_markers: bool, overwrite: bool) -> None:
     """Teach models from one frame of SOURCE (a recorded session folder, or a C3D/TRC file).
 
     Without --model: the initial pose. The actor stands in a T-pose; the cap, the vest and the limb
@@ -120,6 +124,7 @@ def teach(source: Path, frame: int | None, marker_set_name: str | None, models_p
     Example:
       irmocap teach takes/tpose --models actor/models.toml --mocap actor/actor.mocap
       irmocap teach static.c3d --markerset plug-in-gait --models subject/models.toml --mocap subject/subject.mocap
+      irmocap teach static.c3d --markerset plug-in-gait --rom rom.c3d --models subject/models.toml --mocap subject/subject.mocap
       irmocap teach duet_static.c3d --markerset plug-in-gait --actor Anna=anna/models.toml,anna/anna.mocap --actor Bo=bo/models.toml,bo/bo.mocap
       irmocap teach takes/wand --frame 10 --list
       irmocap teach takes/wand --frame 10 --model wand --markers 0,2,5 --models actor/models.toml
@@ -129,9 +134,11 @@ def teach(source: Path, frame: int | None, marker_set_name: str | None, models_p
     if subjects and marker_set_name is None:
         raise click.UsageError("--actor NAME=models.toml,actor.mocap teaches a subject of a labelled static: give "
                                "--markerset (the initial pose takes the actor's name: --actor NAME)")
+    if rom_path is not None and marker_set_name is None:
+        raise click.UsageError("--rom refines a subject taught from a labelled static: give --markerset too")
     if marker_set_name is not None:
         return teach_labelled_static(source, marker_set_name, frame, models_path, mocap_path, actor, overwrite,
-                                     subjects)
+                                     subjects, rom_path)
     frame = 0 if frame is None else frame
     points, ghosts = frame_points(source, frame)
     if list_markers:
@@ -180,8 +187,31 @@ def teach(source: Path, frame: int | None, marker_set_name: str | None, models_p
     console.print(f"wrote {models_path} ({', '.join(m.name for m in taught['models'])}) and {mocap_path}")
 
 
+def read_rom_trial(rom_path: Path | None):
+    """The range-of-motion trial of --rom (None without it)."""
+    if rom_path is None:
+        return None
+    if not rom_path.is_file():
+        raise click.ClickException(f"{rom_path} does not exist (--rom is a labelled .c3d or .trc trial)")
+    try:
+        return read_labelled_trial(rom_path)
+    except ValueError as error:
+        raise click.ClickException(str(error)) from None
+
+
+def learn_rom(marker_set, taught: dict, rom) -> dict:
+    """`taught` refined by the range-of-motion trial `rom` (unchanged without one)."""
+    if rom is None:
+        return taught
+    try:
+        return _core.learn_from_range_of_motion(marker_set, taught, rom.labels, rom.positions_mm)
+    except ValueError as error:
+        raise click.ClickException(f"--rom {rom.path}: {error}") from None
+
+
 def teach_labelled_static(source: Path, marker_set_name: str, frame: int | None, models_path: Path | None,
-                          mocap_path: Path | None, actor: str, overwrite: bool, subjects: tuple = ()) -> None:
+                          mocap_path: Path | None, actor: str, overwrite: bool, subjects: tuple = (),
+                          rom_path: Path | None = None) -> None:
     """``teach --markerset``: subject calibration from a lab's labelled static trial (one subject, or
     one models/mocap pair per subject of a static of several)."""
     if subjects and (models_path is not None or mocap_path is not None):
@@ -192,17 +222,19 @@ def teach_labelled_static(source: Path, marker_set_name: str, frame: int | None,
     if not source.is_file():
         raise click.ClickException(f"{source} does not exist (with --markerset SOURCE is a labelled .c3d or .trc file)")
     trial = read_labelled_trial(source)
+    rom = read_rom_trial(rom_path)
     people = trial_subjects(trial, lambda labels: fits_marker_set(marker_set_name, labels))
     if subjects or len(people) > 1:
         if not subjects:
             subjects = tuple((name, subject_file(models_path, name), subject_file(mocap_path, name)) for name in people)
-        return teach_subjects(source, trial, people, marker_set_name, frame, subjects, overwrite)
+        return teach_subjects(source, trial, people, marker_set_name, frame, subjects, overwrite, rom)
     for path in (models_path, mocap_path):
         if path.exists() and not overwrite:
             raise click.ClickException(f"{path} exists: choose another name or pass --overwrite")
     marker_set = _core.MarkerSet.choose(marker_set_name, trial.labels)
     chosen = static_frame(trial, marker_set.required_labels(), frame)
     taught = _core.teach_from_labelled_static(marker_set, trial.labels, trial.positions_mm[chosen], actor=actor)
+    taught = learn_rom(marker_set, taught, rom)
     for path in (models_path, mocap_path):
         path.parent.mkdir(parents=True, exist_ok=True)
     _core.save_models(models_path, taught["models"])
@@ -219,7 +251,7 @@ def teach_labelled_static(source: Path, marker_set_name: str, frame: int | None,
 
 
 def teach_subjects(source: Path, trial, people: list[str], marker_set_name: str, frame: int | None,
-                   subjects: tuple, overwrite: bool) -> None:
+                   subjects: tuple, overwrite: bool, rom=None) -> None:
     """One models.toml and .mocap per subject of a static of several (each one's prefixed labels),
     every subject taught before any file is written; warns where two subjects' models could be
     taken for each other (the suits are too alike for recognition to tell them apart)."""
@@ -241,6 +273,7 @@ def teach_subjects(source: Path, trial, people: list[str], marker_set_name: str,
         except ValueError as error:
             raise click.ClickException(f"subject {name}: {error}") from None
         taught = _core.teach_from_labelled_static(marker_set, own.labels, own.positions_mm[chosen], actor=name)
+        taught = learn_rom(marker_set, taught, None if rom is None else subject_trial(rom, name))
         taught_of[name] = taught
         summary.add_row(name, str(chosen), marker_set.name, ", ".join(m.name for m in taught["models"]))
     names = list(taught_of)

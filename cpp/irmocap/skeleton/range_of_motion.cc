@@ -1,0 +1,297 @@
+#include "irmocap/skeleton/range_of_motion.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <optional>
+#include <sstream>
+
+#include "irmocap/geometry/rigid_fit.h"
+#include "irmocap/util/check.h"
+
+namespace irmocap {
+// Named, not anonymous: the build may join this file with others into one unit (UNITY_BUILD).
+namespace range_of_motion_detail {
+
+bool IsGap(const Vec3d& p) {
+  return !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || (p.x == 0.0 && p.y == 0.0 && p.z == 0.0);
+}
+
+// The q-quantile of `values` (0 <= q <= 1; nearest rank). `values` is reordered.
+double Quantile(std::vector<double>& values, double q) {
+  const size_t rank = static_cast<size_t>(std::ceil(q * static_cast<double>(values.size()))) - (q > 0.0 ? 1 : 0);
+  const size_t k = std::min(rank, values.size() - 1);
+  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
+  return values[k];
+}
+
+std::string JoinLabels(const std::vector<std::string>& list) {
+  std::string out;
+  for (const std::string& s : list) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+std::string Mm(double v) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(1);
+  out << v;
+  return out.str();
+}
+
+// The trial's points by label, frame by frame.
+class LabelledFrames {
+ public:
+  LabelledFrames(std::span<const std::string> labels, std::span<const Vec3d> frames_mm, size_t num_frames)
+      : labels_(labels), frames_mm_(frames_mm), num_frames_(num_frames) {}
+  size_t num_frames() const { return num_frames_; }
+  int Column(const std::string& label) const {
+    const auto at = std::find(labels_.begin(), labels_.end(), label);
+    return at == labels_.end() ? -1 : static_cast<int>(at - labels_.begin());
+  }
+  // The point of `column` in `frame`, or nullopt (no such label, or a gap).
+  std::optional<Vec3d> At(size_t frame, int column) const {
+    if (column < 0) return std::nullopt;
+    const Vec3d& p = frames_mm_[frame * labels_.size() + static_cast<size_t>(column)];
+    if (IsGap(p)) return std::nullopt;
+    return p;
+  }
+
+ private:
+  std::span<const std::string> labels_;
+  std::span<const Vec3d> frames_mm_;
+  size_t num_frames_;
+};
+
+// The pose of `model` in `frame` from its labelled rigid markers (nullopt: fewer than 3 seen).
+std::optional<Rigid3> PoseInFrame(const RigidModel& model, const std::vector<int>& columns, const LabelledFrames& trial,
+                                  size_t frame) {
+  std::vector<Vec3d> local, world;
+  for (size_t i = 0; i < model.markers_mm.size(); ++i) {
+    if (!model.IsRigid(i)) continue;
+    if (auto p = trial.At(frame, columns[i])) {
+      local.push_back(model.markers_mm[i]);
+      world.push_back(*p);
+    }
+  }
+  if (local.size() < 3) return std::nullopt;
+  auto fit = FitRigid(local, world);
+  if (!fit) return std::nullopt;
+  return fit->target_from_source;
+}
+
+void LearnModel(RigidModel* model, const LabelledFrames& trial, const RangeOfMotionOptions& options,
+                std::vector<std::string>* notes) {
+  std::vector<int> columns;
+  for (size_t i = 0; i < model->markers_mm.size(); ++i)
+    columns.push_back(i < model->marker_names.size() ? trial.Column(model->marker_names[i]) : -1);
+  std::vector<double> pair_deviation, drift;
+  std::vector<std::vector<double>> stray(model->markers_mm.size());
+  for (size_t f = 0; f < trial.num_frames(); ++f) {
+    const std::optional<Rigid3> pose = PoseInFrame(*model, columns, trial, f);
+    if (!pose) continue;
+    double worst_pair = 0.0, worst_drift = 0.0;
+    for (size_t a = 0; a < model->markers_mm.size(); ++a) {
+      const std::optional<Vec3d> pa = trial.At(f, columns[a]);
+      if (!pa) continue;
+      const double off = glm::length(*pose * model->markers_mm[a] - *pa);
+      if (!model->IsRigid(a)) {
+        stray[a].push_back(off);
+        continue;
+      }
+      worst_drift = std::max(worst_drift, off);
+      for (size_t b = a + 1; b < model->markers_mm.size(); ++b) {
+        if (!model->IsRigid(b)) continue;
+        if (auto pb = trial.At(f, columns[b])) {
+          const double taught = glm::length(model->markers_mm[a] - model->markers_mm[b]);
+          worst_pair = std::max(worst_pair, std::abs(glm::length(*pa - *pb) - taught));
+        }
+      }
+    }
+    pair_deviation.push_back(worst_pair);
+    drift.push_back(worst_drift);
+  }
+  if (pair_deviation.size() < options.min_frames) {
+    notes->push_back(StrCat("range of motion: model ", model->name, " posed in ", pair_deviation.size(), " frames (",
+                            options.min_frames, " needed): its static tolerances stay"));
+    return;
+  }
+  const double tolerance = Quantile(pair_deviation, options.coverage) + options.margin_mm;
+  const double skin = Quantile(drift, options.coverage) + options.margin_mm;
+  std::string note = StrCat("range of motion: model ", model->name, " (", drift.size(), " frames): distances within ",
+                            Mm(tolerance), " mm of the static's (tolerance stays ", Mm(model->tolerance_mm), ")");
+  // The distance tolerance stays the static's: it is how far one frame's distances may differ from
+  // the tracked layout, which follows the skin (tried: the trial's deviation from the static as
+  // the tolerance, 12 -> 21-24 mm on the Plug-in-Gait torso, let ghosts and wrong triangles in:
+  // hide10 0.976 -> 0.951). What a trial shows is how far the skin goes: the drift allowance and
+  // a loose marker's slack widen to it (never narrower than the static's defaults).
+  (void)tolerance;
+  if (model->skin_drift_mm > 0.0 && skin > model->skin_drift_mm) {
+    note += StrCat(", skin drift ", Mm(skin), " mm (default ", Mm(model->skin_drift_mm), ")");
+    model->skin_drift_mm = skin;
+  }
+  for (size_t i = 0; i < stray.size(); ++i) {
+    if (model->IsRigid(i) || stray[i].size() < options.min_frames) continue;  // a loose marker
+    const double slack = Quantile(stray[i], options.coverage) + options.margin_mm;
+    note += StrCat(", ", model->MarkerName(i), " strays ", Mm(slack), " mm (default ", Mm(model->marker_slack_mm[i]), ")");
+    model->marker_slack_mm[i] = std::max(model->marker_slack_mm[i], slack);
+  }
+  notes->push_back(note);
+}
+
+// One limb segment's learned range: [lo, hi] with the static's value inside.
+struct SegmentRange {
+  bool learned = false;
+  double middle_mm = 0.0, half_range_mm = 0.0, lo_mm = 0.0, hi_mm = 0.0;
+  size_t samples = 0;
+};
+
+SegmentRange LearnSegment(double static_mm, std::vector<double> samples, const RangeOfMotionOptions& options) {
+  SegmentRange range;
+  range.samples = samples.size();
+  if (samples.size() < options.min_frames) return range;
+  range.lo_mm = std::min(static_mm, Quantile(samples, 1.0 - options.coverage));
+  range.hi_mm = std::max(static_mm, Quantile(samples, options.coverage));
+  range.middle_mm = 0.5 * (range.lo_mm + range.hi_mm);
+  range.half_range_mm = 0.5 * (range.hi_mm - range.lo_mm) * (1.0 + options.extrapolation) + options.margin_mm;
+  range.learned = true;
+  return range;
+}
+
+}  // namespace range_of_motion_detail
+
+using namespace range_of_motion_detail;
+
+void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> labels, std::span<const Vec3d> frames_mm,
+                            size_t num_frames, TaughtActor* taught, const RangeOfMotionOptions& options) {
+  IRMOCAP_THROW_CHECK(taught != nullptr) << "LearnFromRangeOfMotion: no taught actor";
+  IRMOCAP_THROW_CHECK(frames_mm.size() == num_frames * labels.size())
+      << "the range-of-motion trial has " << frames_mm.size() << " points for " << num_frames << " frames of "
+      << labels.size() << " labels";
+  IRMOCAP_THROW_CHECK(options.coverage > 0.5 && options.coverage <= 1.0 && options.margin_mm >= 0.0)
+      << "LearnFromRangeOfMotion: coverage must lie in (0.5, 1] and the margin be >= 0 mm";
+  IRMOCAP_THROW_CHECK(num_frames >= options.min_frames)
+      << "the range-of-motion trial has " << num_frames << " frames; it needs at least " << options.min_frames
+      << " (a few seconds of the subject moving every joint)";
+  const LabelledFrames trial(labels, frames_mm, num_frames);
+  const std::vector<std::string> missing = set.MissingLabels(labels);
+  IRMOCAP_THROW_CHECK(missing.empty()) << "the range-of-motion trial lacks " << set.name << " markers "
+                                       << JoinLabels(missing) << "; label them (the static's labels) or leave --rom out";
+  for (RigidModel& model : taught->models) LearnModel(&model, trial, options, &taught->notes);
+
+  MocapConfig& config = taught->config;
+  auto columns_of = [&](Joint joint) {
+    std::vector<int> columns;
+    for (const std::string& label : set.JointMarkers(joint)) columns.push_back(trial.Column(label));
+    return columns;
+  };
+  // The static's distance definition (labelled_static.cc): the mean over the two joints' markers,
+  // in frames where all of them are seen.
+  auto distance_in = [&](size_t f, Joint a, Joint b) -> std::optional<double> {
+    double sum = 0.0;
+    int n = 0;
+    for (int x : columns_of(a)) {
+      for (int y : columns_of(b)) {
+        const auto px = trial.At(f, x), py = trial.At(f, y);
+        if (!px || !py) return std::nullopt;
+        sum += glm::length(*px - *py);
+        ++n;
+      }
+    }
+    return n ? std::optional<double>(sum / n) : std::nullopt;
+  };
+  const RigidModel* pelvis = nullptr;
+  std::vector<int> pelvis_columns;
+  if (config.hip_centres) {
+    for (const RigidModel& m : taught->models)
+      if (m.name == config.pelvis_model || (config.pelvis_model.empty() && m.name == config.body_model)) pelvis = &m;
+    if (pelvis != nullptr)
+      for (const std::string& name : pelvis->marker_names) pelvis_columns.push_back(trial.Column(name));
+  }
+  const Joint kSides[2][7] = {
+      {Joint::kLShoulder, Joint::kLElbow, Joint::kLWrist, Joint::kLHip, Joint::kLKnee, Joint::kLAnkle, Joint::kLMetatarsal},
+      {Joint::kRShoulder, Joint::kRElbow, Joint::kRWrist, Joint::kRHip, Joint::kRKnee, Joint::kRAnkle, Joint::kRMetatarsal}};
+  enum Segment { kShoulderElbow, kElbowWrist, kHipKnee, kKneeAnkle, kAnkleFoot, kWristBand, kNumSegments };
+  static const char* const kSegmentName[kNumSegments] = {"shoulder-elbow", "elbow-wrist", "hip-knee",
+                                                         "knee-ankle",     "ankle-foot",  "wrist band"};
+  // Each segment's tolerance as the fitter reads it (0 there: the arm's or the leg's accuracy; a
+  // band: 10 mm), and what the range of motion makes of it: the larger side's.
+  const SegmentTolerances& given = config.segment_tolerance;
+  auto or_default = [](double tolerance_mm, double fallback_mm) { return tolerance_mm > 0.0 ? tolerance_mm : fallback_mm; };
+  const std::array<double, kNumSegments> default_tolerance = {
+      or_default(given.shoulder_elbow_mm, config.arm_accuracy_mm), or_default(given.elbow_wrist_mm, config.arm_accuracy_mm),
+      or_default(given.hip_knee_mm, config.leg_accuracy_mm),       or_default(given.knee_ankle_mm, config.leg_accuracy_mm),
+      or_default(given.ankle_foot_mm, config.leg_accuracy_mm),     or_default(given.wrist_band_mm, 10.0)};
+  std::array<double, kNumSegments> tolerance = default_tolerance;
+  std::array<bool, kNumSegments> any_learned{};
+  for (int side = 0; side < 2; ++side) {
+    const auto& j = kSides[side];
+    LimbDistances& d = side == 0 ? config.left : config.right;
+    std::array<double*, kNumSegments> value = {&d.shoulder_elbow_mm, &d.elbow_wrist_mm, &d.hip_knee_mm,
+                                               &d.knee_ankle_mm,     &d.ankle_foot_mm,  &d.wrist_band_mm};
+    std::array<std::vector<double>, kNumSegments> samples;
+    const Vec3d hip_centre_local = side == 0 ? config.left_hip_centre_mm : config.right_hip_centre_mm;
+    const std::vector<int> band = columns_of(j[2]);
+    for (size_t f = 0; f < num_frames; ++f) {
+      const std::array<std::pair<Joint, Joint>, 5> pairs = {{{j[0], j[1]}, {j[1], j[2]}, {j[3], j[4]}, {j[4], j[5]}, {j[5], j[6]}}};
+      for (size_t s = 0; s < pairs.size(); ++s) {
+        if (s == kHipKnee && config.hip_centres) continue;
+        if (auto dist = distance_in(f, pairs[s].first, pairs[s].second)) samples[s].push_back(*dist);
+      }
+      if (config.hip_centres && pelvis != nullptr) {
+        if (auto pose = PoseInFrame(*pelvis, pelvis_columns, trial, f)) {
+          const Vec3d hip = *pose * hip_centre_local;
+          double sum = 0.0;
+          bool all = true;
+          for (int knee : columns_of(j[4])) {
+            const auto p = trial.At(f, knee);
+            if (!p) all = false;
+            else sum += glm::length(*p - hip);
+          }
+          if (all) samples[kHipKnee].push_back(sum / static_cast<double>(columns_of(j[4]).size()));
+        }
+      }
+      if (band.size() == 2 && d.wrist_band_mm > 0.0) {
+        const auto a = trial.At(f, band[0]), b = trial.At(f, band[1]);
+        if (a && b) samples[kWristBand].push_back(glm::length(*a - *b));
+      }
+    }
+    for (int s = 0; s < kNumSegments; ++s) {
+      if (s == kWristBand && d.wrist_band_mm <= 0.0) continue;
+      const SegmentRange range = LearnSegment(*value[static_cast<size_t>(s)], samples[static_cast<size_t>(s)], options);
+      if (!range.learned) {
+        taught->notes.push_back(StrCat("range of motion: ", side == 0 ? "left " : "right ", kSegmentName[s], " seen in ",
+                                       range.samples, " frames (", options.min_frames, " needed): the static's stays"));
+        continue;
+      }
+      // The static's shell, its distance +- the default tolerance, widened to hold what the trial
+      // needs: a learned range never narrows it (tried: the learned range alone, 6-19 mm where the
+      // defaults are 25-45, took more true markers out than ghosts: hide10 0.9715 -> 0.9672 on a
+      // child's walk taught with another of its walks).
+      const double static_mm = *value[static_cast<size_t>(s)];
+      const double lo = std::min(static_mm - default_tolerance[s], range.middle_mm - range.half_range_mm);
+      const double hi = std::max(static_mm + default_tolerance[s], range.middle_mm + range.half_range_mm);
+      const bool widened = hi - lo > 2.0 * default_tolerance[s] + 1e-9;
+      taught->notes.push_back(StrCat("range of motion: ", side == 0 ? "left " : "right ", kSegmentName[s], " ",
+                                     Mm(static_mm), " mm at the static, ", Mm(range.lo_mm), "-", Mm(range.hi_mm), " in ",
+                                     range.samples, " frames",
+                                     widened ? StrCat(": ", Mm(0.5 * (lo + hi)), " +- ", Mm(0.5 * (hi - lo)), " mm")
+                                             : StrCat(", within the static's +- ", Mm(default_tolerance[s]), " mm")));
+      if (!widened) continue;
+      *value[static_cast<size_t>(s)] = 0.5 * (lo + hi);
+      tolerance[static_cast<size_t>(s)] = std::max(tolerance[static_cast<size_t>(s)], 0.5 * (hi - lo));
+      any_learned[static_cast<size_t>(s)] = true;
+    }
+  }
+  SegmentTolerances& t = config.segment_tolerance;
+  std::array<double*, kNumSegments> tolerance_of = {&t.shoulder_elbow_mm, &t.elbow_wrist_mm, &t.hip_knee_mm,
+                                                    &t.knee_ankle_mm,     &t.ankle_foot_mm,  &t.wrist_band_mm};
+  for (size_t s = 0; s < kNumSegments; ++s)
+    if (any_learned[s]) *tolerance_of[s] = tolerance[s];
+  if (auto problem = config.Validate()) {
+    IRMOCAP_THROW_CHECK(false) << "the range-of-motion trial gives an invalid MoCap configuration: " << *problem
+                               << " (are its labels the static's subject's?)";
+  }
+}
+
+}  // namespace irmocap

@@ -1,0 +1,122 @@
+"""Issue 14, items 2-3: a subject's ranges learned from a labelled range-of-motion trial
+(`irmocap teach STATIC --markerset ... --rom TRIAL`, `irmocap.learn_from_range_of_motion`).
+
+Real data of ../shared/data/real: a child's static (HC033A01) and two of its walks (HC033A10 as the
+range of motion, HC033A22 to label). The child's knee marker slides: its distance to the ankle
+marker is 384 mm in the static and 351-388 mm while walking, beyond the static's default shell
+(+-25 mm); the learned shell holds every frame of the trial it was learned from."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import irmocap
+from irmocap import plug_in_gait
+from irmocap.cli import main
+from irmocap.labelled_trial import read_labelled_trial, static_frame
+
+REPO = Path(__file__).resolve().parents[2]
+REAL = REPO.parent / "shared/data/real"
+EVAL = REPO.parent / "shared/eval"
+
+
+def real(name: str) -> Path:
+    path = REAL / name
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    return path
+
+
+def taught_from(static_name: str):
+    static = read_labelled_trial(real(static_name))
+    marker_set = plug_in_gait.marker_set(static.labels)
+    frame = static_frame(static, marker_set.required_labels())
+    return marker_set, irmocap.teach_from_labelled_static(marker_set, static.labels, static.positions_mm[frame])
+
+
+def knee_ankle_mm(trial, side: str) -> np.ndarray:
+    knee, ankle = trial.labels.index(side + "KNE"), trial.labels.index(side + "ANK")
+    d = np.linalg.norm(trial.positions_mm[:, knee] - trial.positions_mm[:, ankle], axis=1)
+    return d[np.isfinite(d)]
+
+
+def test_the_learned_shell_holds_every_frame_of_the_range_of_motion():
+    marker_set, taught = taught_from("HC033A01.c3d")
+    rom = read_labelled_trial(real("HC033A10.c3d"))
+    learned = irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, rom.positions_mm, coverage=1.0)
+    before, after = taught["config"], learned["config"]
+    tolerance = after.segment_tolerance.knee_ankle_mm
+    for side, limbs_before, limbs_after in (("L", before.left, after.left), ("R", before.right, after.right)):
+        d = knee_ankle_mm(rom, side)
+        # The static's shell misses the walk's bent knee ...
+        assert d.min() < limbs_before.knee_ankle_mm - 25.0
+        # ... the learned one holds every frame, and still the static's own distance.
+        assert np.all(np.abs(d - limbs_after.knee_ankle_mm) <= tolerance)
+        assert abs(limbs_before.knee_ankle_mm - limbs_after.knee_ankle_mm) <= tolerance - 25.0 + 1e-6
+    # Ranges the static's defaults already hold are left as they are: never a narrower shell.
+    assert after.segment_tolerance.elbow_wrist_mm == before.segment_tolerance.elbow_wrist_mm
+    assert after.left.elbow_wrist_mm == before.left.elbow_wrist_mm
+    assert any("knee-ankle" in note and "+-" in note for note in learned["notes"])
+    # The models: skin drift and loose slack never below the static's defaults.
+    for m_before, m_after in zip(taught["models"], learned["models"]):
+        assert m_after.tolerance_mm == m_before.tolerance_mm
+        assert m_after.skin_drift_mm >= m_before.skin_drift_mm
+        assert all(a >= b for a, b in zip(m_after.marker_slack_mm, m_before.marker_slack_mm))
+
+
+def test_teach_with_a_range_of_motion_then_label_another_trial(tmp_path):
+    models, mocap = tmp_path / "models.toml", tmp_path / "subject.mocap"
+    result = CliRunner().invoke(main, ["teach", str(real("HC033A01.c3d")), "--markerset", "plug-in-gait", "--rom",
+                                       str(real("HC033A10.c3d")), "--models", str(models), "--mocap", str(mocap)],
+                                prog_name="irmocap", catch_exceptions=False)
+    assert result.exit_code == 0, result.output
+    assert "range of motion: left knee-ankle" in result.output
+    config = irmocap.MocapConfig.load(mocap)
+    assert config.segment_tolerance.knee_ankle_mm > 25.0
+    # The acceptance measure's protocol (../shared/eval) on the child's other walk, with what was taught.
+    sys.path.insert(0, str(EVAL))
+    import labelling
+    import mocapdata
+
+    pts, labels, _ = mocapdata.load(str(real("HC033A22.c3d")))
+    fitter_models = irmocap.load_models(models)
+
+    def score(seed, hide, ghosts):
+        fitter = irmocap.SkeletonFitter(fitter_models, config)
+
+        def fit_frame(points):
+            skeleton = fitter.fit(points).skeleton
+            return {j: (None if skeleton[j] is None else np.asarray(skeleton[j])) for j in labelling.JOINT_TRUTH}
+
+        return labelling.score(pts, labels, fit_frame, np.random.default_rng(seed), hide=hide, ghosts=ghosts)
+
+    clean, hidden = score(0, 0.0, 0), score(0, 0.10, 5)
+    assert clean["limb_accuracy"] >= 0.995 and clean["jumps"] == 0
+    assert hidden["limb_accuracy"] >= 0.97 and hidden["jumps"] == 0
+
+
+def test_a_range_of_motion_without_the_sets_markers_or_frames_is_refused(tmp_path):
+    marker_set, taught = taught_from("HC033A01.c3d")
+    rom = read_labelled_trial(real("HC033A10.c3d"))
+    without = [i for i, label in enumerate(rom.labels) if label != "LKNE"]
+    with pytest.raises(ValueError, match="lacks plug-in-gait-sacr markers LKNE"):
+        irmocap.learn_from_range_of_motion(marker_set, taught, [rom.labels[i] for i in without],
+                                           rom.positions_mm[:, without])
+    with pytest.raises(ValueError, match="has 5 frames; it needs at least 20"):
+        irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, rom.positions_mm[:5])
+    with pytest.raises(ValueError, match=r"\(F, N, 3\)"):
+        irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, rom.positions_mm[0])
+    run = CliRunner().invoke(main, ["teach", str(real("HC033A01.c3d")), "--rom", str(real("HC033A10.c3d")),
+                                    "--models", str(tmp_path / "m.toml"), "--mocap", str(tmp_path / "s.mocap")],
+                             prog_name="irmocap")
+    assert run.exit_code == 2 and "--rom refines a subject taught from a labelled static" in run.output
+    run = CliRunner().invoke(main, ["teach", str(real("HC033A01.c3d")), "--markerset", "plug-in-gait", "--rom",
+                                    str(tmp_path / "none.c3d"), "--models", str(tmp_path / "m.toml"), "--mocap",
+                                    str(tmp_path / "s.mocap")], prog_name="irmocap")
+    assert run.exit_code != 0 and "none.c3d does not exist" in run.output
+    assert not (tmp_path / "m.toml").exists()
