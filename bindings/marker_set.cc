@@ -46,7 +46,17 @@ void BindMarkerSet(py::module_& m) {
                                }
                                return joints;
                              },
-                             "{joint: [its marker] or [the two whose centre it is]}")
+                             "{joint: [its marker] or [the two whose centre it is]} (a cluster's point: its calibration markers)")
+      .def_property_readonly("joint_clusters",
+                             [](const MarkerSet& set) {
+                               py::dict clusters;
+                               for (size_t i = 0; i < kMarkerSetJoints.size(); ++i) {
+                                 if (set.joint_cluster[i].empty()) continue;
+                                 clusters[py::str(std::string(JointName(kMarkerSetJoints[i])))] = set.joint_cluster[i];
+                               }
+                               return clusters;
+                             },
+                             "{joint: the limb cluster (a 'segment' model) whose pose gives it}, for joints that are a cluster's point")
       .def("required_labels", &MarkerSet::RequiredLabels, "every model and joint marker")
       .def("other_markers", &MarkerSet::OtherMarkers, "known markers that are no joint's or model's (extras)")
       .def("missing_labels", [](const MarkerSet& set, const std::vector<std::string>& labels) {

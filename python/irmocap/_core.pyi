@@ -1015,7 +1015,12 @@ class MarkerSet:
     @property
     def joints(self) -> dict:
         """
-        {joint: [its marker] or [the two whose centre it is]}
+        {joint: [its marker] or [the two whose centre it is]} (a cluster's point: its calibration markers)
+        """
+    @property
+    def joint_clusters(self) -> dict:
+        """
+        {joint: the limb cluster (a 'segment' model) whose pose gives it}, for joints that are a cluster's point
         """
 class MocapConfig:
     """

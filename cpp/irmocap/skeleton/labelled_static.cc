@@ -141,7 +141,7 @@ void RideExtrasOnTheTorso(const MarkerSet& set, std::span<const std::string> lab
     const MarkerSetModel* best = nullptr;
     double best_mm = nearest_limb_mm;
     for (const MarkerSetModel& m : set.models) {
-      if (m.role == ModelRole::kHead) continue;
+      if (m.role == ModelRole::kHead || m.role == ModelRole::kSegment) continue;
       for (const std::string& marker : m.markers) {
         if (std::find(m.loose.begin(), m.loose.end(), marker) != m.loose.end()) continue;
         const double d = glm::length(extra - p.at(marker));
@@ -190,20 +190,33 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   for (const MarkerSetModel& m : set.models) {
     std::vector<Vec3d> markers;
     for (const std::string& label : m.markers) markers.push_back(p.at(label));
-    // H-Anim frame: X towards the subject's left, Y up.
-    const Vec3d origin = centre(m.origin);
-    const Vec3d left = centre(m.left) - centre(m.right);  // H-Anim X
     Rigid3 world_from_model;
-    try {
-      world_from_model = FrameFromMarkers(origin, origin + left, origin + 1000.0 * up);
-    } catch (const std::invalid_argument&) {
-      IRMOCAP_THROW_CHECK(false) << "model '" << m.name << "': its left and right markers ("
-                                 << Join(m.left) << " / " << Join(m.right)
-                                 << ") do not span a left-right direction across world up; check the labels";
-    }
     TeachOptions teach;
-    teach.tolerance_mm = m.role == ModelRole::kHead ? kHeadToleranceMm : kTorsoToleranceMm;
-    teach.max_tilt_deg = kTorsoMaxTiltDeg;
+    if (m.role == ModelRole::kSegment) {
+      // A limb cluster: its frame from its own markers (the centroid, towards the first, the
+      // second in the XY plane); only the joint's place in it matters. A limb turns any way.
+      try {
+        world_from_model = FrameFromMarkers(centre(m.markers), markers[0], markers[1]);
+      } catch (const std::invalid_argument&) {
+        IRMOCAP_THROW_CHECK(false) << "limb cluster '" << m.name << "': its markers (" << Join(m.markers)
+                                   << ") lie on a line in the static; a cluster's pose needs three not in a line";
+      }
+      teach.tolerance_mm = kTorsoToleranceMm;  // skin-mounted, as the torso's
+      teach.max_tilt_deg = 180.0;
+    } else {
+      // H-Anim frame: X towards the subject's left, Y up.
+      const Vec3d origin = centre(m.origin);
+      const Vec3d left = centre(m.left) - centre(m.right);  // H-Anim X
+      try {
+        world_from_model = FrameFromMarkers(origin, origin + left, origin + 1000.0 * up);
+      } catch (const std::invalid_argument&) {
+        IRMOCAP_THROW_CHECK(false) << "model '" << m.name << "': its left and right markers ("
+                                   << Join(m.left) << " / " << Join(m.right)
+                                   << ") do not span a left-right direction across world up; check the labels";
+      }
+      teach.tolerance_mm = m.role == ModelRole::kHead ? kHeadToleranceMm : kTorsoToleranceMm;
+      teach.max_tilt_deg = kTorsoMaxTiltDeg;
+    }
     teach.skin_drift_mm =
         (m.role == ModelRole::kPelvis ? kPelvisSkinDriftTolerances : kSkinDriftTolerances) * teach.tolerance_mm;
     if (!m.loose.empty()) {
@@ -238,12 +251,28 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   config.left_hip_marker = marker_of(Joint::kLHip)[0];
   config.right_hip_marker = marker_of(Joint::kRHip)[0];
 
+  // A joint that is a point of a limb cluster: the centre of its calibration markers, in the
+  // cluster's frame as the static showed it; the fitter takes it from the cluster's pose
+  // ([[limb_model]]) and searches no shell for it.
+  for (Joint joint : kMarkerSetJoints) {
+    const std::string& cluster = set.JointCluster(joint);
+    if (cluster.empty()) continue;
+    config.limb_models.push_back(
+        LimbModel{std::string(JointName(joint)), cluster, world_from_taught.at(cluster).Inverse() * centre(marker_of(joint))});
+  }
+  if (!config.limb_models.empty()) {
+    std::vector<std::string> given;
+    for (const LimbModel& limb : config.limb_models) given.push_back(StrCat(limb.joint, " by ", limb.model));
+    taught.notes.push_back(StrCat("joints given by limb clusters ([[limb_model]]; their calibration markers need not be in "
+                                  "the motion): ", Join(given)));
+  }
   // Limb chains run marker to marker; a two-marker joint is reached at either marker.
   for (Joint joint : kMarkerSetJoints) {
     const bool wrist = joint == Joint::kLWrist || joint == Joint::kRWrist;
-    IRMOCAP_THROW_CHECK(wrist || marker_of(joint).size() == 1)
+    IRMOCAP_THROW_CHECK(wrist || marker_of(joint).size() == 1 || !set.JointCluster(joint).empty())
         << set.source << ": joints." << JointName(joint) << " is the centre of two markers; so far the fitter "
-        << "takes two-marker joints at the wrists only (a band): give one marker (e.g. the lateral one)";
+        << "takes two-marker joints at the wrists only (a band): give one marker (e.g. the lateral one), or make the "
+        << "joint a point of a limb cluster (" << JointName(joint) << " = { cluster = \"...\", at = [...] })";
   }
   // The hip joint centres, where the marker set asks for them (the legs' chains start there).
   std::array<Vec3d, 2> hip_centre{};
@@ -255,11 +284,20 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     config.left_hip_centre_mm = pelvis_from_world * hip_centre[0];
     config.right_hip_centre_mm = pelvis_from_world * hip_centre[1];
   }
+  // Where the chain reaches a joint: at its marker, either of a band's two, or a cluster's point
+  // (the centre of its calibration markers).
+  auto reached_at = [&](Joint joint) {
+    if (!set.JointCluster(joint).empty()) return std::vector<Vec3d>{centre(marker_of(joint))};
+    std::vector<Vec3d> at;
+    for (const std::string& label : marker_of(joint)) at.push_back(p.at(label));
+    return at;
+  };
   auto distance = [&](Joint a, Joint b) {
     double sum = 0.0;
-    for (const std::string& x : marker_of(a))
-      for (const std::string& y : marker_of(b)) sum += glm::length(p.at(x) - p.at(y));
-    return sum / static_cast<double>(marker_of(a).size() * marker_of(b).size());
+    const std::vector<Vec3d> from = reached_at(a), to = reached_at(b);
+    for (const Vec3d& x : from)
+      for (const Vec3d& y : to) sum += glm::length(x - y);
+    return sum / static_cast<double>(from.size() * to.size());
   };
   const Joint kSides[2][7] = {
       {Joint::kLShoulder, Joint::kLElbow, Joint::kLWrist, Joint::kLHip, Joint::kLKnee, Joint::kLAnkle, Joint::kLMetatarsal},
@@ -271,15 +309,16 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     d.elbow_wrist_mm = distance(j[1], j[2]);
     if (config.hip_centres) {  // from the hip joint centre, not the hip marker
       double sum = 0.0;
-      for (const std::string& knee : marker_of(j[4])) sum += glm::length(p.at(knee) - hip_centre[static_cast<size_t>(side)]);
-      d.hip_knee_mm = sum / static_cast<double>(marker_of(j[4]).size());
+      const std::vector<Vec3d> knee = reached_at(j[4]);
+      for (const Vec3d& k : knee) sum += glm::length(k - hip_centre[static_cast<size_t>(side)]);
+      d.hip_knee_mm = sum / static_cast<double>(knee.size());
     } else {
       d.hip_knee_mm = distance(j[3], j[4]);
     }
     d.knee_ankle_mm = distance(j[4], j[5]);
     d.ankle_foot_mm = distance(j[5], j[6]);
     const auto& band = marker_of(j[2]);
-    d.wrist_band_mm = band.size() == 2 ? glm::length(p.at(band[0]) - p.at(band[1])) : 0.0;
+    d.wrist_band_mm = band.size() == 2 && set.JointCluster(j[2]).empty() ? glm::length(p.at(band[0]) - p.at(band[1])) : 0.0;
   }
   config.arm_accuracy_mm = kLimbAccuracyMm;
   config.leg_accuracy_mm = kLimbAccuracyMm;

@@ -84,7 +84,7 @@ class Reader {
 };
 
 std::optional<ModelRole> RoleFromName(std::string_view name) {
-  for (ModelRole role : {ModelRole::kHead, ModelRole::kChest, ModelRole::kPelvis, ModelRole::kBody})
+  for (ModelRole role : {ModelRole::kHead, ModelRole::kChest, ModelRole::kPelvis, ModelRole::kBody, ModelRole::kSegment})
     if (ModelRoleName(role) == name) return role;
   return std::nullopt;
 }
@@ -101,6 +101,7 @@ std::string_view ModelRoleName(ModelRole role) {
     case ModelRole::kChest: return "chest";
     case ModelRole::kPelvis: return "pelvis";
     case ModelRole::kBody: return "body";
+    case ModelRole::kSegment: return "segment";
   }
   return "?";
 }
@@ -116,6 +117,13 @@ const std::vector<std::string>& MarkerSet::JointMarkers(Joint joint) const {
     if (kMarkerSetJoints[i] == joint) return joint_markers[i];
   IRMOCAP_THROW_CHECK(false) << "MarkerSet::JointMarkers: " << JointName(joint) << " is not a limb joint of a marker set";
   return joint_markers[0];
+}
+
+const std::string& MarkerSet::JointCluster(Joint joint) const {
+  for (size_t i = 0; i < kMarkerSetJoints.size(); ++i)
+    if (kMarkerSetJoints[i] == joint) return joint_cluster[i];
+  IRMOCAP_THROW_CHECK(false) << "MarkerSet::JointCluster: " << JointName(joint) << " is not a limb joint of a marker set";
+  return joint_cluster[0];
 }
 
 std::vector<std::string> MarkerSet::RequiredLabels() const {
@@ -198,9 +206,12 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
     m.name = name;
     const std::string role = r.String(*t, "role", path + ".role", true);
     const auto parsed = RoleFromName(role);
-    if (!parsed) r.Fail(t->get("role"), StrCat(path, ".role = \"", role, "\": use head, chest, pelvis or body"));
+    if (!parsed) {
+      r.Fail(t->get("role"), StrCat(path, ".role = \"", role, "\": use head, chest, pelvis, body or segment (a limb "
+                                    "cluster)"));
+    }
     m.role = *parsed;
-    if (set.ModelWithRole(m.role)) {
+    if (m.role != ModelRole::kSegment && set.ModelWithRole(m.role)) {
       r.Fail(t->get("role"), StrCat(path, ": a second model with role '", role, "'"));
     }
     m.markers = r.Labels(*t, "markers", path + ".markers", true, &known);
@@ -221,9 +232,20 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
       }
       return labels;
     };
-    m.origin = in_model("origin", true);
-    m.left = in_model("left", true);
-    m.right = in_model("right", true);
+    const bool segment = m.role == ModelRole::kSegment;
+    if (segment) {
+      // A limb cluster's frame is its markers' own (any frame carries the joint's point); it has
+      // no left or right, and every marker is rigid on the segment.
+      for (const char* field : {"origin", "left", "right", "loose"}) {
+        if (t->get(field) != nullptr) {
+          r.Fail(t->get(field), StrCat(path, ".", field, ": a limb cluster (role = \"segment\") takes its frame from "
+                                       "its markers, all rigid: leave out origin, left, right and loose"));
+        }
+      }
+    }
+    m.origin = in_model("origin", !segment);
+    m.left = in_model("left", !segment);
+    m.right = in_model("right", !segment);
     m.loose = in_model("loose", false);
     // Recognition finds a model's pose from its rigid markers (RigidModel::Validate): say so here,
     // with the line, rather than when the static is taught.
@@ -265,7 +287,34 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
                            "metatarsal"));
     }
     const size_t index = static_cast<size_t>(it - kMarkerSetJoints.begin());
-    std::vector<std::string> labels = r.Labels(*joints, name, "joints." + name, true, &known);
+    std::vector<std::string> labels;
+    if (const toml::table* point = node.as_table()) {
+      // A point of a limb cluster: { cluster = "r_shank", at = ["R.Ankle.Lat", "R.Ankle.Med"] }.
+      const std::string path = "joints." + name;
+      r.WarnUnknownKeys(*point, path, {"cluster", "at"});
+      const std::string cluster = r.String(*point, "cluster", path + ".cluster", true);
+      const auto model = std::find_if(set.models.begin(), set.models.end(),
+                                      [&](const MarkerSetModel& m) { return m.name == cluster; });
+      if (model == set.models.end() || model->role != ModelRole::kSegment) {
+        std::string clusters;
+        for (const MarkerSetModel& m : set.models)
+          if (m.role == ModelRole::kSegment) clusters += (clusters.empty() ? "'" : ", '") + m.name + "'";
+        r.Fail(point->get("cluster"),
+               StrCat(path, ".cluster = \"", cluster, "\": ",
+                      model == set.models.end() ? "no model of that name"
+                                                : StrCat("model '", cluster, "' has role = \"", ModelRoleName(model->role),
+                                                         "\", not a limb cluster"),
+                      "; the set's limb clusters (role = \"segment\") are ",
+                      clusters.empty() ? std::string("none: add [models.") + cluster + "] with role = \"segment\"" : clusters));
+      }
+      if (*joint == Joint::kLShoulder || *joint == Joint::kRShoulder || *joint == Joint::kLHip || *joint == Joint::kRHip) {
+        r.Fail(&node, StrCat(path, ": shoulders and hips are markers of the torso models, not points of a limb cluster"));
+      }
+      labels = r.Labels(*point, "at", path + ".at", true, &known);
+      set.joint_cluster[index] = cluster;
+    } else {
+      labels = r.Labels(*joints, name, "joints." + name, true, &known);
+    }
     if (labels.size() > 2) r.Fail(&node, StrCat("joints.", name, ": one marker, or the two whose centre is the joint"));
     for (const std::string& label : labels) {
       auto [other, fresh] = joint_of_marker.emplace(label, name);
@@ -291,6 +340,15 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
   for (size_t i = 0; i < kMarkerSetJoints.size(); ++i) {
     if (set.joint_markers[i].empty()) {
       r.Fail(joints, StrCat("joints: ", JointName(kMarkerSetJoints[i]), " is missing (every limb joint needs its marker)"));
+    }
+  }
+  for (const auto& [name, model_node] : in_file_order) {
+    const auto model = std::find_if(set.models.begin(), set.models.end(), [&](const MarkerSetModel& m) { return m.name == name; });
+    if (model->role != ModelRole::kSegment) continue;
+    if (std::find(set.joint_cluster.begin(), set.joint_cluster.end(), name) == set.joint_cluster.end()) {
+      r.Fail(model_node, StrCat("models.", name, " is a limb cluster (role = \"segment\") but no joint is a point of it: "
+                                "give one, e.g. r_knee = { cluster = \"", name, "\", at = [\"KNEE_LAT\", \"KNEE_MED\"] }, "
+                                "or remove the model"));
     }
   }
   return set;

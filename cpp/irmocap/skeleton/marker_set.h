@@ -6,11 +6,13 @@
 //   name = "plug-in-gait"            # what users type (--markerset plug-in-gait)
 //   family = "plug-in-gait"          # optional: variants of one set; the labels choose
 //   markers = ["LFHD", ...]          # every label the set knows (the rest are extras: no joint)
-//   [models.<name>]                  # the rigid models: one "head", and "chest" + "pelvis" or "body"
-//   role = "head" | "chest" | "pelvis" | "body"
+//   [models.<name>]                  # the rigid models: one "head", and "chest" + "pelvis" or "body",
+//                                    # and any number of limb clusters ("segment")
+//   role = "head" | "chest" | "pelvis" | "body" | "segment"
 //   markers = [...]                  # >= 3 labels
 //   origin = "T10" | ["LPSI", "RPSI"]   # the model frame's origin: a marker or the centre of several
 //   left = ..., right = ...          # the frame's X axis points from the centre of right to left's
+//                                    # (not for a segment: its frame comes from its own markers)
 //   loose = [...]                    # markers that move against the model (an acromion on a thorax)
 //   hip_centres = "harrington"       # pelvis only: the legs start at the hip joint centres, from
 //                                    # left/right (the ASIS) and origin (PSIS or sacrum) by
@@ -19,6 +21,11 @@
 //   l_shoulder = "LSHO"              # shoulders: markers of the chest (or body) model
 //   l_hip = "LASI"                   # hips: markers of the pelvis (or body) model
 //   l_wrist = ["LWRA", "LWRB"]       # ... elbows, wrists, knees, ankles, metatarsals
+//   r_knee = { cluster = "r_thigh", at = ["R.Knee.Lat", "R.Knee.Med"] }
+//                                    # a point of a limb cluster (a "segment" model): in the static
+//                                    # the centre of the `at` markers, which the motion need not
+//                                    # have (calibration markers); in motion the cluster's pose
+//                                    # carries it (the .mocap's [[limb_model]])
 //
 // The frame convention of the models is H-Anim's (X to the subject's left, Y up, Z forward); "up"
 // comes from the static trial. Built-in sets: BuiltinMarkerSetNames().
@@ -33,7 +40,9 @@
 
 namespace irmocap {
 
-enum class ModelRole : uint8_t { kHead, kChest, kPelvis, kBody };
+// kSegment: a cluster of >= 3 markers on one limb segment (a thigh or shank plate) whose pose
+// gives joints (MarkerSet::joint_cluster).
+enum class ModelRole : uint8_t { kHead, kChest, kPelvis, kBody, kSegment };
 std::string_view ModelRoleName(ModelRole role);
 
 struct MarkerSetModel {
@@ -58,11 +67,17 @@ struct MarkerSet {
   std::vector<std::string> markers;
   std::vector<MarkerSetModel> models;
   // Per kMarkerSetJoints entry: its marker, or the two whose centre is the joint.
+  // For a joint that is a point of a limb cluster: those are the static's calibration markers
+  // (`at`) whose centre is the joint, and joint_cluster names the "segment" model; else "".
   std::array<std::vector<std::string>, kMarkerSetJoints.size()> joint_markers;
+  std::array<std::string, kMarkerSetJoints.size()> joint_cluster;
 
   const MarkerSetModel* ModelWithRole(ModelRole role) const;
   const std::vector<std::string>& JointMarkers(Joint joint) const;
-  // The labels a static trial must have: every model marker and every joint marker.
+  // The "segment" model whose pose gives `joint`, or "" (the joint is one marker or two).
+  const std::string& JointCluster(Joint joint) const;
+  // The labels a static trial must have: every model marker and every joint marker (a cluster
+  // joint's calibration markers too: a motion trial need not have those).
   std::vector<std::string> RequiredLabels() const;
   // The known markers that are neither model nor joint markers (finger, thigh, heel, T12, ...).
   // Those on the trunk ride on a torso model as loose markers (TeachFromLabelledStatic), so the

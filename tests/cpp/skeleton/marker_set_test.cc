@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <string>
 
 #include "irmocap/skeleton/labelled_static.h"
 #include "irmocap/skeleton/skeleton_fitter.h"
 #include "irmocap/skeleton/synthetic_actor.h"
+#include "irmocap/track/model_teaching.h"
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -322,6 +324,161 @@ TEST(LabelledStatic, TrunkExtrasRideOnTheTorsoAndLimbExtrasStayExtras) {
   bool noted = false;
   for (const std::string& note : taught.notes) noted |= note.find("T12 on chest") != std::string::npos;
   EXPECT_TRUE(noted);
+}
+
+
+// --- Joints as points of limb clusters (a "segment" model of >= 3 markers on a thigh or shank) ---
+
+// The thesis' suit with a cluster of three markers on each thigh and shank; the knees and ankles
+// are points of the clusters, their markers calibration markers.
+std::string ClusterSuitText() {
+  std::string text(BuiltinMarkerSetText("thesis-suit"));
+  text = Replace(text, "  \"l_metatarsal\", \"r_metatarsal\",\n",
+                 "  \"l_metatarsal\", \"r_metatarsal\",\n"
+                 "  \"lt1\", \"lt2\", \"lt3\", \"rt1\", \"rt2\", \"rt3\", \"ls1\", \"ls2\", \"ls3\", \"rs1\", \"rs2\", \"rs3\",\n");
+  text = Replace(text, "[joints]\n",
+                 "[models.l_thigh]\nrole = \"segment\"\nmarkers = [\"lt1\", \"lt2\", \"lt3\"]\n"
+                 "[models.r_thigh]\nrole = \"segment\"\nmarkers = [\"rt1\", \"rt2\", \"rt3\"]\n"
+                 "[models.l_shank]\nrole = \"segment\"\nmarkers = [\"ls1\", \"ls2\", \"ls3\"]\n"
+                 "[models.r_shank]\nrole = \"segment\"\nmarkers = [\"rs1\", \"rs2\", \"rs3\"]\n"
+                 "[joints]\n");
+  text = Replace(text, "l_knee = \"l_knee\"", "l_knee = { cluster = \"l_thigh\", at = \"l_knee\" }");
+  text = Replace(text, "r_knee = \"r_knee\"", "r_knee = { cluster = \"r_thigh\", at = \"r_knee\" }");
+  text = Replace(text, "l_ankle = \"l_ankle\"", "l_ankle = { cluster = \"l_shank\", at = \"l_ankle\" }");
+  text = Replace(text, "r_ankle = \"r_ankle\"", "r_ankle = { cluster = \"r_shank\", at = \"r_ankle\" }");
+  return text;
+}
+
+// The synthetic actor's frame with the clusters' markers added (rigid on the thigh, hip -> knee,
+// and the shank, knee -> ankle; each cluster its own shape, as a lab's hand-placed plates are) and,
+// unless `with_calibration_markers`, without its knee and ankle markers.
+void AddClusters(ActorFrame* frame, bool with_calibration_markers) {
+  const Vec3d left = frame->world_from_vest.rotation[0];  // H-Anim X: the actor's left
+  const char* const kSide[2] = {"l", "r"};
+  const Joint kKnee[2] = {Joint::kLKnee, Joint::kRKnee}, kAnkle[2] = {Joint::kLAnkle, Joint::kRAnkle};
+  const Joint kHip[2] = {Joint::kLHip, Joint::kRHip};
+  // Per cluster: three markers in the segment's frame (X from its lower joint towards its upper
+  // one, Y outwards, Z = X x Y), mm.
+  const Vec3d kShape[4][3] = {{{150, 70, 10}, {240, 60, 70}, {200, 75, -60}},
+                              {{140, -72, 15}, {255, -58, 60}, {190, -80, -75}},
+                              {{120, 65, 40}, {210, 60, -20}, {160, 72, -90}},
+                              {{110, -60, 35}, {230, -66, -30}, {175, -75, -70}}};
+  for (size_t side = 0; side < 2; ++side) {
+    const Vec3d hip = *frame->truth.Get(kHip[side]), knee = *frame->truth.Get(kKnee[side]);
+    const Vec3d ankle = *frame->truth.Get(kAnkle[side]);
+    const Vec3d outwards = side == 0 ? left : -left;
+    const Rigid3 thigh = FrameFromMarkers(knee, hip, knee + outwards);
+    const Rigid3 shank = FrameFromMarkers(ankle, knee, ankle + outwards);
+    for (size_t k = 0; k < 3; ++k) {
+      frame->labels.push_back(StrCat(kSide[side], "t", k + 1));
+      frame->markers_mm.push_back(thigh * kShape[side][k]);
+      frame->labels.push_back(StrCat(kSide[side], "s", k + 1));
+      frame->markers_mm.push_back(shank * kShape[2 + side][k]);
+    }
+  }
+  if (with_calibration_markers) return;
+  for (size_t i = frame->labels.size(); i-- > 0;) {
+    if (frame->labels[i].ends_with("_knee") || frame->labels[i].ends_with("_ankle")) {
+      frame->labels.erase(frame->labels.begin() + static_cast<std::ptrdiff_t>(i));
+      frame->markers_mm.erase(frame->markers_mm.begin() + static_cast<std::ptrdiff_t>(i));
+    }
+  }
+}
+
+TEST(MarkerSet, AJointAsAPointOfALimbClusterParses) {
+  const MarkerSet set = MarkerSet::Parse(ClusterSuitText(), "lab.toml");
+  EXPECT_EQ(set.JointCluster(Joint::kLKnee), "l_thigh");
+  EXPECT_EQ(set.JointCluster(Joint::kRAnkle), "r_shank");
+  EXPECT_EQ(set.JointCluster(Joint::kLElbow), "");
+  EXPECT_EQ(set.JointMarkers(Joint::kLKnee), std::vector<std::string>{"l_knee"});
+  ASSERT_EQ(set.models.size(), 6u);
+  EXPECT_EQ(set.models[2].role, ModelRole::kSegment);
+  // The calibration markers are the static's to show.
+  const std::vector<std::string> required = set.RequiredLabels();
+  EXPECT_NE(std::find(required.begin(), required.end(), "l_ankle"), required.end());
+  EXPECT_NE(std::find(required.begin(), required.end(), "rs3"), required.end());
+}
+
+TEST(MarkerSet, ABadLimbClusterIsRefusedWithTheFileAndTheLine) {
+  struct Case {
+    std::string from, to, expected;
+  };
+  const Case cases[] = {
+      // A cluster of two markers.
+      {"markers = [\"lt1\", \"lt2\", \"lt3\"]", "markers = [\"lt1\", \"lt2\"]",
+       "lab.toml:32: models.l_thigh has 2 markers; a rigid model needs at least 3"},
+      // A joint naming an unknown cluster, and one naming a torso model.
+      {"cluster = \"l_thigh\"", "cluster = \"l_thihg\"",
+       "lab.toml:51: joints.l_knee.cluster = \"l_thihg\": no model of that name; the set's limb clusters (role = "
+       "\"segment\") are 'l_thigh', 'r_thigh', 'l_shank', 'r_shank'"},
+      {"cluster = \"l_thigh\"", "cluster = \"vest\"", "lab.toml:51: joints.l_knee.cluster = \"vest\": model 'vest' has role = \"body\""},
+      // A cluster no joint uses.
+      {"l_knee = { cluster = \"l_thigh\", at = \"l_knee\" }", "l_knee = \"l_knee\"",
+       "lab.toml:30: models.l_thigh is a limb cluster (role = \"segment\") but no joint is a point of it"},
+      // A cluster with a frame of its own, a hip as a cluster's point, an unknown calibration marker.
+      {"markers = [\"rt1\", \"rt2\", \"rt3\"]", "markers = [\"rt1\", \"rt2\", \"rt3\"]\norigin = \"rt1\"",
+       "lab.toml:36: models.r_thigh.origin: a limb cluster (role = \"segment\") takes its frame from its markers"},
+      {"l_hip = \"vest/l_hip\"", "l_hip = { cluster = \"l_thigh\", at = \"vest/l_hip\" }",
+       "lab.toml:45: joints.l_hip: shoulders and hips are markers of the torso models"},
+      {"at = \"l_ankle\"", "at = \"l_ankel\"", "lab.toml:53: joints.l_ankle.at: unknown label 'l_ankel'"},
+      {"at = \"l_ankle\"", "at = [\"l_ankle\", \"r_ankle\", \"l_knee\"]",
+       "lab.toml:53: joints.l_ankle: one marker, or the two whose centre is the joint"},
+  };
+  for (const Case& c : cases) {
+    const std::string message = ErrorOf(Replace(ClusterSuitText(), c.from, c.to));
+    EXPECT_NE(message.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << message;
+  }
+  EXPECT_EQ(ErrorOf(ClusterSuitText()), "");
+}
+
+// Taught from a static that shows the knee and ankle markers, the clusters carry the knees and
+// ankles through a walk that has none: the .mocap's [[limb_model]] tables, the clusters' models.
+TEST(LabelledStatic, LimbClustersCarryTheKneesAndAnklesTheMotionLacks) {
+  const SyntheticActor actor(SyntheticActorOptions{.heading_deg = 25.0});
+  const MarkerSet set = MarkerSet::Parse(ClusterSuitText(), "lab.toml");
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kTPose, 0.0, &frame);
+  AddClusters(&frame, true);
+  const TaughtActor taught = TeachFromLabelledStatic(set, frame.labels, frame.markers_mm);
+  ASSERT_EQ(taught.models.size(), 6u);
+  ASSERT_EQ(taught.config.limb_models.size(), 4u);
+  EXPECT_EQ(taught.config.limb_models[0].joint, "l_knee");
+  EXPECT_EQ(taught.config.limb_models[0].model, "l_thigh");
+  // The thigh and shank lengths run from the clusters' points (the actor's own lengths).
+  EXPECT_NEAR(taught.config.left.knee_ankle_mm, actor.Config().left.knee_ankle_mm, 0.5);
+  EXPECT_NEAR(taught.config.right.ankle_foot_mm, actor.Config().right.ankle_foot_mm, 0.5);
+  // The .mocap keeps them.
+  const MocapConfig again = [&] {
+    const std::filesystem::path path = std::filesystem::temp_directory_path() / "irmocap_cluster_test.mocap";
+    taught.config.Save(path);
+    MocapConfig loaded = MocapConfig::Load(path);
+    std::filesystem::remove(path);
+    return loaded;
+  }();
+  ASSERT_EQ(again.limb_models.size(), 4u);
+  EXPECT_LT(glm::length(again.limb_models[3].joint_in_model_mm - taught.config.limb_models[3].joint_in_model_mm), 1e-3);  // written to 1 um
+
+  SkeletonFitter fitter(taught.models, again);
+  int right = 0, asked = 0;
+  for (int i = 0; i < 100; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
+    AddClusters(&frame, false);
+    const SkeletonFit& fit = fitter.Fit(frame.markers_mm, static_cast<uint64_t>(i + 1));
+    for (Joint joint : {Joint::kLKnee, Joint::kRKnee, Joint::kLAnkle, Joint::kRAnkle, Joint::kLMetatarsal,
+                        Joint::kRMetatarsal}) {
+      const auto got = fit.skeleton.Get(joint);
+      ++asked;
+      right += got && glm::length(*got - *frame.truth.Get(joint)) < 1.0;
+    }
+  }
+  EXPECT_GE(right, asked * 99 / 100);
+  // The thesis' suit on the same walk finds no knee: it has no marker.
+  actor.Pose(ActorMotion::kTPose, 0.0, &frame);
+  const TaughtActor suit = TeachFromLabelledStatic(BuiltinMarkerSet("thesis-suit"), frame.labels, frame.markers_mm);
+  SkeletonFitter without(suit.models, suit.config);
+  actor.Pose(ActorMotion::kWalking, 0.2, &frame);
+  AddClusters(&frame, false);
+  EXPECT_FALSE(without.Fit(frame.markers_mm, 1).skeleton.IsSet(Joint::kLKnee));
 }
 
 }  // namespace
