@@ -91,6 +91,30 @@ struct ShellCache {
 void Extend(const Vec3d& parent, int32_t parent_point, std::span<const double> segment_mm,
             std::span<const double> tolerance_mm, std::span<const Vec3d> points, std::span<const int32_t> free_points,
             std::span<const ExpectedJoint> expected, Chain& chain, size_t depth, std::vector<Chain>* chains,
+            size_t max_chains, bool* truncated, ShellCache* cache);
+
+// Extend, and where no chain goes on from a joint a limb model gave (a limb cluster's knee with
+// the toe marker hidden or out of its shell), the chain up to that joint: the model's joints do
+// not hang on the markers after them.
+void ExtendOrEnd(const Vec3d& parent, int32_t parent_point, std::span<const double> segment_mm,
+                 std::span<const double> tolerance_mm, std::span<const Vec3d> points,
+                 std::span<const int32_t> free_points, std::span<const ExpectedJoint> expected, Chain& chain,
+                 size_t depth, std::vector<Chain>* chains, size_t max_chains, bool* truncated, ShellCache* cache) {
+  const size_t before = chains->size();
+  Extend(parent, parent_point, segment_mm, tolerance_mm, points, free_points, expected, chain, depth, chains, max_chains,
+         truncated, cache);
+  if (chains->size() > before || *truncated || depth == 0 || chain.points[depth - 1] != kFromModel) return;
+  if (chains->size() >= max_chains) {
+    *truncated = true;
+    return;
+  }
+  chains->push_back(chain);
+  for (size_t j = depth; j < kMaxChainJoints; ++j) chains->back().points[j] = -1;
+}
+
+void Extend(const Vec3d& parent, int32_t parent_point, std::span<const double> segment_mm,
+            std::span<const double> tolerance_mm, std::span<const Vec3d> points, std::span<const int32_t> free_points,
+            std::span<const ExpectedJoint> expected, Chain& chain, size_t depth, std::vector<Chain>* chains,
             size_t max_chains, bool* truncated, ShellCache* cache) {
   if (depth == segment_mm.size()) {
     if (chains->size() >= max_chains) {
@@ -104,8 +128,8 @@ void Extend(const Vec3d& parent, int32_t parent_point, std::span<const double> s
   if (depth < expected.size() && expected[depth].from_model_mm) {
     chain.points[depth] = kFromModel;
     chain.stand_in_mm[depth] = *expected[depth].from_model_mm;
-    Extend(chain.stand_in_mm[depth], -1, segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1,
-           chains, max_chains, truncated, cache);
+    ExtendOrEnd(chain.stand_in_mm[depth], -1, segment_mm, tolerance_mm, points, free_points, expected, chain, depth + 1,
+                chains, max_chains, truncated, cache);
     chain.points[depth] = -1;
     return;
   }
@@ -331,32 +355,52 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
     }
     return point_local[i];
   };
-  std::erase_if(*legs, [&](const Chain& leg) {
+  // Which joint of the leg fails a rule, or -1: the knee (0), the ankle (1) or the toe (2).
+  auto failing_joint = [&](const Chain& leg) -> int {
+    // A joint a limb model gives is not judged (a thigh or shank cluster knows where its joint is:
+    // a runner's ankle rises above the knee in the swing), nor what a chain that ended after one
+    // lacks (FindChains).
     const Vec3d knee = local(leg, 0);
+    if (!leg.IsFromModel(0) && knee.y > hip_local.y) return 0;  // the knee above the hip
+    if (leg.points[1] == -1) return -1;
     const Vec3d ankle = local(leg, 1);
-    const bool knee_above_hip = knee.y > hip_local.y;
-    const bool ankle_above_knee = ankle.y > knee.y;
-    if (knee_above_hip || ankle_above_knee) return true;  // the foot's tests need not be made
+    if (!leg.IsFromModel(1) && ankle.y > knee.y) return 1;  // the ankle above the knee: no foot tests
+    if (leg.points[2] == -1) return -1;
     const Vec3d toe = local(leg, 2);
-    // The toe may lie up to a quarter of the foot behind the ankle along the pelvis' forward axis:
-    // the foot points down at push-off, and in a turn the pelvis leads the swing foot (a child's
-    // turn: 1-14 mm behind for 10 frames per step, where the whole leg was dropped). A heel
-    // marker is no candidate here: at ~60 mm from the ankle it lies outside the foot's shell.
-    // (A toe above the ankle in z is in front whatever the length: the square root only when not.)
-    const bool toe_not_in_front = toe.z <= ankle.z && toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
-    // Beyond the thesis: the foot cannot fold back onto the shank. The angle between knee->ankle
-    // and ankle->toe is ~90 deg standing, towards 0 on tiptoe (plantar flexion) and at most
-    // ~120 deg at full dorsiflexion (30 deg past neutral). A shank marker (Plug-in-Gait's TIB,
-    // 150-165 deg on every trial we have) lies beyond the limit even when its distance from the
-    // ankle matches the foot's.
-    if (toe_not_in_front) return true;
-    const Vec3d shank = ankle - knee, foot = toe - ankle;
-    // An angle of at most 90 deg (the dot product not negative) is no fold: no square roots.
-    const double along = glm::dot(shank, foot);
-    if (along >= 0.0) return false;
-    const double lengths = glm::length(shank) * glm::length(foot);
-    return lengths > 0.0 && along < kMaxFootShankCos * lengths;
-  });
+    const bool toe_fails = [&] {
+      // The toe may lie up to a quarter of the foot behind the ankle along the pelvis' forward axis:
+      // the foot points down at push-off, and in a turn the pelvis leads the swing foot (a child's
+      // turn: 1-14 mm behind for 10 frames per step, where the whole leg was dropped). A heel
+      // marker is no candidate here: at ~60 mm from the ankle it lies outside the foot's shell.
+      // (A toe above the ankle in z is in front whatever the length: the square root only when not.)
+      const bool toe_not_in_front = toe.z <= ankle.z && toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
+      // Beyond the thesis: the foot cannot fold back onto the shank. The angle between knee->ankle
+      // and ankle->toe is ~90 deg standing, towards 0 on tiptoe (plantar flexion) and at most
+      // ~120 deg at full dorsiflexion (30 deg past neutral). A shank marker (Plug-in-Gait's TIB,
+      // 150-165 deg on every trial we have) lies beyond the limit even when its distance from the
+      // ankle matches the foot's.
+      if (toe_not_in_front) return true;
+      const Vec3d shank = ankle - knee, foot = toe - ankle;
+      // An angle of at most 90 deg (the dot product not negative) is no fold: no square roots.
+      const double along = glm::dot(shank, foot);
+      if (along >= 0.0) return false;
+      const double lengths = glm::length(shank) * glm::length(foot);
+      return lengths > 0.0 && along < kMaxFootShankCos * lengths;
+    }();
+    return toe_fails ? 2 : -1;
+  };
+  // A chain with a failing joint goes, unless a limb model gave the joint before it: then it ends
+  // there (the model's joints stand on their own).
+  size_t kept = 0;
+  for (size_t i = 0; i < legs->size(); ++i) {
+    Chain& leg = (*legs)[i];
+    const int j = failing_joint(leg);
+    if (j == 0 || (j > 0 && !leg.IsFromModel(static_cast<size_t>(j - 1)))) continue;
+    if (j > 0) std::fill(leg.points.begin() + j, leg.points.end(), -1);
+    if (kept != i) (*legs)[kept] = leg;
+    ++kept;
+  }
+  legs->resize(kept);
 }
 
 double DistanceFromSpineLine(const Spine& spine, const Vec3d& p) {
@@ -423,6 +467,16 @@ int RealJoints(const Chain& chain, size_t joints) {
   return real;
 }
 
+bool RealOrEndedAfterModel(const Chain& chain, size_t joints) {
+  for (size_t j = 0; j < joints; ++j) {
+    if (chain.points[j] >= 0 || chain.points[j] == kFromModel) continue;
+    return chain.points[j] == -1 && j > 0 && chain.points[j - 1] == kFromModel &&
+           std::all_of(chain.points.begin() + static_cast<std::ptrdiff_t>(j),
+                       chain.points.begin() + static_cast<std::ptrdiff_t>(joints), [](int32_t p) { return p == -1; });
+  }
+  return true;
+}
+
 int ChooseByContinuity(const Vec3d& fixed_joint, std::span<const Vec3d> points, std::span<const Chain> chains,
                        size_t joints, std::span<const ExpectedJoint> expected) {
   int best = -1, best_real = -1;
@@ -466,6 +520,7 @@ int RepairSwappedLegs(const Spine& spine, const Rigid3& world_from_pelvis, std::
   for (size_t j = 0; j < kMaxChainJoints; ++j) {
     const int32_t l = left_leg->points[j], r = right_leg->points[j];
     if (l == -1 || r == -1 || (l >= 0 && l == r)) continue;
+    if (left_leg->IsFromModel(j) || right_leg->IsFromModel(j)) continue;  // a limb cluster knows its side
     if (SideOfSpine(spine, world_from_pelvis, left_leg->Position(points, j)) < 0 &&
         SideOfSpine(spine, world_from_pelvis, right_leg->Position(points, j)) > 0) {
       std::swap(left_leg->points[j], right_leg->points[j]);
@@ -480,7 +535,7 @@ int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis
                              int hip_side, Chain* leg) {
   int dropped = 0;
   for (size_t j = 0; j < kMaxChainJoints; ++j) {
-    if (leg->points[j] == -1) continue;
+    if (leg->points[j] == -1 || leg->IsFromModel(j)) continue;  // a limb cluster knows its side
     if (SideOfSpine(spine, world_from_pelvis, leg->Position(points, j)) == -hip_side) {
       leg->points[j] = -1;
       ++dropped;

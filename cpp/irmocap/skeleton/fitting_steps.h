@@ -89,7 +89,8 @@ struct ExpectedJoint {
 };
 // Every free point inside the shell (segment length +- tolerance, one per segment) around the
 // parent becomes a child candidate; each candidate forks a chain (parents copied); no point
-// twice in a chain; chains that cannot be completed are dropped. `segment_mm.size()` joints per
+// twice in a chain; chains that cannot be completed are dropped (but a chain ends after a joint a
+// limb model gives, its later joints -1, where no chain goes on from there). `segment_mm.size()` joints per
 // chain. `expected` (optional, one per joint) adds the stand-in candidates. Returns false when
 // the search stopped at `max_chains`.
 bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm, std::span<const double> tolerance_mm,
@@ -101,6 +102,9 @@ bool FindChains(const Vec3d& fixed_joint_mm, std::span<const double> segment_mm,
                 const ChainSearch& search = {});
 // Number of joints of `chain` taken from real points or limb models (not stand-ins).
 int RealJoints(const Chain& chain, size_t joints);
+// Every one of the first `joints` joints is a real point or a limb model's, or the chain ended
+// after a limb model's joint (FindChains): what a chain chosen afresh must be.
+bool RealOrEndedAfterModel(const Chain& chain, size_t joints);
 
 // --- Step 6: leg reduction (§5.6.4.4), in pelvis-local coordinates --------------------------
 // Drops leg chains whose knee lies above the hip, ankle above the knee, or toe not in front of

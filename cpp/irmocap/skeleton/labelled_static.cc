@@ -263,8 +263,8 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   if (!config.limb_models.empty()) {
     std::vector<std::string> given;
     for (const LimbModel& limb : config.limb_models) given.push_back(StrCat(limb.joint, " by ", limb.model));
-    taught.notes.push_back(StrCat("joints given by limb clusters ([[limb_model]]; their calibration markers need not be in "
-                                  "the motion): ", Join(given)));
+    taught.notes.push_back(StrCat("joints given by limb clusters (the .mocap's limb_model tables; their calibration "
+                                  "markers need not be in the motion): ", Join(given)));
   }
   // Limb chains run marker to marker; a two-marker joint is reached at either marker.
   for (Joint joint : kMarkerSetJoints) {

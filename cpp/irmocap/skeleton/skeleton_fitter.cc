@@ -596,7 +596,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     int leg = config_.prefer_continuity ? fitting::ChooseByContinuity(hip, points, legs, 3, leg_expected) : -1;
     leg_followed[side] = leg >= 0;
     if (leg < 0) {
-      std::erase_if(legs, [](const fitting::Chain& c) { return fitting::RealJoints(c, 3) < 3; });
+      std::erase_if(legs, [](const fitting::Chain& c) { return !fitting::RealOrEndedAfterModel(c, 3); });
       // Chosen afresh, a leg must pass step 8's side rule whole: a chain through a marker across
       // the spine (a child's other thigh marker, at the thigh's length from this hip) would lose
       // that joint and every joint below it there, while the true leg stood among the candidates.
@@ -604,7 +604,8 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       const int hip_side = side == 0 ? +1 : -1;
       auto crosses = [&](const fitting::Chain& c) {
         for (size_t j = 0; j < 3; ++j)
-          if (c.points[j] != -1 && fitting::SideOfSpine(leg_spine, world_from_pelvis, c.Position(points, j)) == -hip_side)
+          if (c.points[j] != -1 && !c.IsFromModel(j) &&  // a limb cluster knows its side
+              fitting::SideOfSpine(leg_spine, world_from_pelvis, c.Position(points, j)) == -hip_side)
             return true;
         return false;
       };

@@ -232,6 +232,44 @@ TEST(LegReduction, AFootFoldedBackOntoTheShankIsDropped) {
   EXPECT_EQ(legs[1].points[2], 4);
 }
 
+// A limb cluster's joints (kFromModel) are not judged by the rules for markers: a runner's ankle
+// rises above the knee in the swing. A marker after them that fails a rule ends the chain there.
+TEST(LegReduction, ALimbModelsJointsStandAndTheChainEndsBeforeAFailingMarker) {
+  const Rigid3 pelvis = FacingPlusX();
+  const Vec3d hip(0, 120, 950);
+  const Vec3d knee(120, 120, 560), ankle(-250, 120, 600);  // the heel kicked up behind
+  // points: 0 a toe behind the ankle (pointing back and down in the swing: a rule for a toe chosen
+  // from markers), 1 a marker ankle above the knee, 2 a knee marker.
+  const std::vector<Vec3d> points = {Vec3d(-420, 120, 560), Vec3d(-250, 120, 600), Vec3d(120, 120, 560)};
+  Chain models;
+  models.points = {kFromModel, kFromModel, 0};
+  models.stand_in_mm = {knee, ankle, Vec3d(0.0)};
+  Chain model_knee;
+  model_knee.points = {kFromModel, 1, 0};
+  model_knee.stand_in_mm = {knee, Vec3d(0.0), Vec3d(0.0)};
+  std::vector<Chain> legs = {models, model_knee, Chain{{2, 1, 0}}};
+  ReduceLegs(hip, pelvis, points, &legs);
+  ASSERT_EQ(legs.size(), 2u);  // the markers' chain goes, as before
+  EXPECT_EQ(legs[0].points, (std::array<int32_t, 3>{kFromModel, kFromModel, -1}));
+  EXPECT_EQ(legs[1].points, (std::array<int32_t, 3>{kFromModel, -1, -1}));
+  EXPECT_TRUE(RealOrEndedAfterModel(legs[0], 3));
+  EXPECT_TRUE(RealOrEndedAfterModel(legs[1], 3));
+  EXPECT_FALSE(RealOrEndedAfterModel(Chain{{2, -1, -1}}, 3));
+  EXPECT_TRUE(RealOrEndedAfterModel(Chain{{2, 1, 0}}, 3));
+
+  // FindChains: the toe marker hidden, the cluster's knee and ankle make a chain that ends there.
+  std::array<ExpectedJoint, 3> expected{};
+  expected[0].from_model_mm = knee;
+  expected[1].from_model_mm = ankle;
+  const double segments[3] = {420.0, 410.0, 150.0};
+  std::vector<Chain> chains;
+  const std::vector<int32_t> none;
+  EXPECT_TRUE(FindChains(hip, segments, std::array<double, 3>{25.0, 25.0, 25.0}, points, none, &chains, {}, expected));
+  ASSERT_EQ(chains.size(), 1u);
+  EXPECT_EQ(chains[0].points, (std::array<int32_t, 3>{kFromModel, kFromModel, -1}));
+  EXPECT_EQ(chains[0].stand_in_mm[1], ankle);
+}
+
 // --- Step 7 ---
 TEST(FinalChoice, ArmWithElbowAndWristFarthestFromTheBody) {
   const Spine spine = UprightSpine();
@@ -362,6 +400,13 @@ TEST(LegValidation, JointsOnTheOtherSideOfTheSpineThanTheirHipAreDropped) {
   EXPECT_EQ(SideOfSpine(spine, pelvis, points[1]), +1);
   EXPECT_EQ(DropLegJointsAcrossSpine(spine, pelvis, points, +1, &left), 1);
   EXPECT_EQ(left.points, (std::array<int32_t, 3>{-1, 1, 2}));
+  // A knee the left thigh's cluster gives is the left knee wherever it is (legs crossing in a run).
+  Chain clustered{{kFromModel, 1, 2}};
+  clustered.stand_in_mm[0] = points[0];
+  EXPECT_EQ(DropLegJointsAcrossSpine(spine, pelvis, points, +1, &clustered), 0);
+  Chain right{{kFromModel, -1, -1}};
+  right.stand_in_mm[0] = Vec3d(0, 120, 520);
+  EXPECT_EQ(RepairSwappedLegs(spine, pelvis, points, &clustered, &right), 0);
 }
 
 // --- Wrist band ---

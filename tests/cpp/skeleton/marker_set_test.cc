@@ -459,19 +459,35 @@ TEST(LabelledStatic, LimbClustersCarryTheKneesAndAnklesTheMotionLacks) {
   EXPECT_LT(glm::length(again.limb_models[3].joint_in_model_mm - taught.config.limb_models[3].joint_in_model_mm), 1e-3);  // written to 1 um
 
   SkeletonFitter fitter(taught.models, again);
-  int right = 0, asked = 0;
+  int right = 0, asked = 0, toes_right = 0, toes_asked = 0;
   for (int i = 0; i < 100; ++i) {
     actor.Pose(ActorMotion::kWalking, i / 60.0, &frame);
     AddClusters(&frame, false);
+    // The toe markers hidden for 30 frames (longer than any prediction): the knees and ankles the
+    // clusters give do not hang on them.
+    const bool toes_hidden = i >= 40 && i < 70;
+    if (toes_hidden) {
+      for (size_t k = frame.labels.size(); k-- > 0;) {
+        if (!frame.labels[k].ends_with("_metatarsal")) continue;
+        frame.labels.erase(frame.labels.begin() + static_cast<std::ptrdiff_t>(k));
+        frame.markers_mm.erase(frame.markers_mm.begin() + static_cast<std::ptrdiff_t>(k));
+      }
+    }
     const SkeletonFit& fit = fitter.Fit(frame.markers_mm, static_cast<uint64_t>(i + 1));
-    for (Joint joint : {Joint::kLKnee, Joint::kRKnee, Joint::kLAnkle, Joint::kRAnkle, Joint::kLMetatarsal,
-                        Joint::kRMetatarsal}) {
+    for (Joint joint : {Joint::kLKnee, Joint::kRKnee, Joint::kLAnkle, Joint::kRAnkle}) {
       const auto got = fit.skeleton.Get(joint);
       ++asked;
       right += got && glm::length(*got - *frame.truth.Get(joint)) < 1.0;
     }
+    for (Joint joint : {Joint::kLMetatarsal, Joint::kRMetatarsal}) {
+      if (toes_hidden) continue;
+      const auto got = fit.skeleton.Get(joint);
+      ++toes_asked;
+      toes_right += got && glm::length(*got - *frame.truth.Get(joint)) < 1.0;
+    }
   }
   EXPECT_GE(right, asked * 99 / 100);
+  EXPECT_GE(toes_right, toes_asked * 99 / 100);
   // The thesis' suit on the same walk finds no knee: it has no marker.
   actor.Pose(ActorMotion::kTPose, 0.0, &frame);
   const TaughtActor suit = TeachFromLabelledStatic(BuiltinMarkerSet("thesis-suit"), frame.labels, frame.markers_mm);
