@@ -19,6 +19,12 @@ a joint given in a frame where none of its markers was seen (it can only be anot
 with --why, per joint what was taken where it was wrong (a label, a ghost, no point: a
 predicted joint, or nothing).
 
+A joint that is a point of a limb cluster (markerset.toml `{ cluster = ..., at = [...] }`: a knee
+whose epicondyle markers the static has and the motion lacks) is scored against its reference as
+OpenSim makes it: the static's `at` markers' centre carried into each frame by a rigid fit
+(Kabsch) of the cluster's markers, static to trial; counted where at least two of the cluster's
+markers were seen.
+
 Diagnostic (--teach-from-trial-frame N): teach with the Python API from the trial's frame N
 instead of the static, to tell what the static's posture costs from what the marker set lacks.
 Markers the trial does not have are carried from the static into frame N by a rigid fit of the
@@ -103,8 +109,32 @@ def frame_as_static(static, trial, frame: int, carry: list[str]) -> np.ndarray:
     return out
 
 
-def score(trial, truth: dict[str, list[str]], models, config, rng, hide: float, ghosts: int):
+def cluster_references(static, trial, marker_set) -> dict[str, tuple[np.ndarray, list[int]]]:
+    """Per cluster joint: its reference in every frame (F, 3; NaN where a cluster marker is missing)
+    and the trial columns of its cluster's markers."""
+    S = static.positions_mm[np.flatnonzero(np.all(np.isfinite(static.positions_mm[:, :, 0]), axis=1))[0]]
+    models = {m.name: m for m in marker_set.models}
+    out = {}
+    for joint, cluster in marker_set.joint_clusters.items():
+        markers = models[cluster].markers
+        if not all(label in trial.labels for label in markers):
+            continue
+        columns = [trial.labels.index(label) for label in markers]
+        local = np.array([S[static.labels.index(label)] for label in markers])
+        point = np.mean([S[static.labels.index(label)] for label in marker_set.joints[joint]], axis=0)
+        ref = np.full((len(trial.positions_mm), 3), np.nan)
+        for f, P in enumerate(trial.positions_mm):
+            if np.all(np.isfinite(P[columns, 0])):
+                r, t = rigid_fit(local, P[columns])
+                ref[f] = r @ point + t
+        out[joint] = (ref, columns)
+    return out
+
+
+def score(trial, truth: dict[str, list[str]], models, config, rng, hide: float, ghosts: int, references=None,
+          cluster_tol_mm: float = TOL_MM):
     """One run of the protocol over the trial's frames."""
+    references = references or {}
     col = {label: i for i, label in enumerate(trial.labels)}
     fitter = irmocap.SkeletonFitter(models, config)
     asked = collections.Counter()
@@ -130,6 +160,9 @@ def score(trial, truth: dict[str, list[str]], models, config, rng, hide: float, 
             what = "nothing" if q is None else ("no point" if row is None else
                                                 ("a ghost" if source[row] < 0 else trial.labels[source[row]]))
             T = [P[col[label]] for label in labels if label in col and col[label] in kept]
+            if joint in references:  # a cluster's point: its reference where the cluster was seen
+                ref, columns = references[joint]
+                T = [ref[f]] if np.isfinite(ref[f, 0]) and sum(c in kept for c in columns) >= 2 else []
             if not T:
                 if q is not None:
                     given_unseen[joint] += 1
@@ -138,7 +171,8 @@ def score(trial, truth: dict[str, list[str]], models, config, rng, hide: float, 
             if len(T) == 2:
                 T.append(0.5 * (T[0] + T[1]))
             asked[joint] += 1
-            if q is not None and min(np.linalg.norm(q - t) for t in T) <= TOL_MM:
+            tol_mm = cluster_tol_mm if joint in references else TOL_MM
+            if q is not None and min(np.linalg.norm(q - t) for t in T) <= tol_mm:
                 right[joint] += 1
             else:
                 wrong_took[joint][what] += 1
@@ -160,6 +194,9 @@ def main() -> int:
     ap.add_argument("--markerset", required=True, type=Path, help="the set's markerset.toml")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--why", action="store_true", help="per joint: what was taken where it was wrong")
+    ap.add_argument("--cluster-tol-mm", type=float, default=TOL_MM,
+                    help="a cluster's point is right within this of its reference (the cluster's noise, levered over "
+                         "the 200-400 mm to a knee or ankle, makes 2 mm strict)")
     ap.add_argument("--teach-from-trial-frame", type=int, default=None, metavar="N",
                     help="diagnostic: teach from the trial's frame N (Python API) instead of the static")
     ap.add_argument("--carry", action="append", default=[], metavar="A,B=C1,C2,C3",
@@ -194,13 +231,17 @@ def main() -> int:
         truth = {j: ls for j, ls in truth.items() if not j.endswith("_hip")}
         print("# hips: at the hip joint centres (hip_centres), no marker to score them against")
     trial = read_labelled_trial(a.trial)
-    absent = {j: ls for j, ls in truth.items() if not any(label in trial.labels for label in ls)}
+    references = cluster_references(read_labelled_trial(a.static), trial, marker_set)
+    if references:
+        print(f"# {', '.join(references)}: points of limb clusters, scored against the static's markers carried by "
+              "their cluster (a rigid fit per frame)")
+    absent = {j: ls for j, ls in truth.items() if not any(label in trial.labels for label in ls) and j not in references}
     if absent:
         print(f"# the trial never has the markers of {', '.join(absent)}: those joints are not asked; a joint "
               "given there is another point (counted as 'given, marker not in the frame')")
     failed = False
     for cond, hide, ghosts in CONDITIONS:
-        runs = [score(trial, truth, models, config, np.random.default_rng(seed), hide, ghosts)
+        runs = [score(trial, truth, models, config, np.random.default_rng(seed), hide, ghosts, references, a.cluster_tol_mm)
                 for seed in range(a.seeds if hide > 0 else 1)]
         accs = [r["limb_accuracy"] for r in runs]
         times = np.concatenate([r["times_us"] for r in runs])
