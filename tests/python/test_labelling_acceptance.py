@@ -459,3 +459,37 @@ def test_a_chest_far_below_its_pelvis_is_not_this_actors(acceptance, drop_mm):
     fit = fitter.fit(frame[~np.isnan(frame[:, 0])])
     assert fitter.matches["chest"].found and fitter.matches["pelvis"].found
     assert fit.status == "chest and pelvis apart (last valid skeleton)", fit.status
+
+
+@pytest.mark.parametrize("offset_mm", [10.0, 12.0, 16.0])
+def test_three_points_with_a_ghost_do_not_pose_a_four_marker_pelvis(acceptance, offset_mm):
+    """PiG One at 10 % hidden, seed 8: with RASI and RPSI hidden, a ghost near RPSI's place posed the
+    pelvis with the seen LASI and LPSI at 5.4 mm rms (2.3 the frame before); the right leg then took
+    the heel for the ankle and a ghost for the knee, two jumps. Three points posing a model of four
+    have no fourth to show a stray one: they are now held to a three-marker model's bound on its
+    shape (a quarter of the tolerance a frame since their layout was seen). Here the walk is tracked
+    clean, then RASI and RPSI are hidden and a point put 10-16 mm from where RPSI is (nearer, 4-8 mm,
+    it bends the triangle by 1.5-2.8 mm rms, as much as skin does: taken)."""
+    import irmocap
+    from irmocap import plug_in_gait
+
+    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-One.c3d")
+    models, config = plug_in_gait.teach_from_static(static_labels, static)
+    fitter = irmocap.SkeletonFitter(models, config)
+    for f in range(54):
+        frame = points[f]
+        fitter.fit(frame[~np.isnan(frame[:, 0])])
+    frame = points[54].copy()
+    rpsi, rasi = labels.index("RPSI"), labels.index("RASI")
+    # Away from the other pelvis markers, so that the stray point bends the triangle.
+    away = frame[rpsi] - 0.5 * (frame[labels.index("LPSI")] + frame[labels.index("LASI")])
+    ghost = frame[rpsi] + offset_mm * (np.cross(away, config.world_up) / np.linalg.norm(np.cross(away, config.world_up)))
+    seen = [i for i in range(len(labels)) if i not in (rpsi, rasi) and np.isfinite(frame[i, 0])]
+    cloud = np.vstack([frame[seen], ghost])
+    fit = fitter.fit(cloud)
+    pelvis = fitter.matches["pelvis"]
+    assert len(cloud) - 1 not in list(pelvis.point_of_marker), "the ghost was taken for a pelvis marker"
+    assert fit.fitted
+    for joint, label in (("r_knee", "RKNE"), ("r_ankle", "RANK")):
+        q = fit.skeleton[joint]
+        assert q is not None and np.linalg.norm(np.asarray(q) - frame[labels.index(label)]) < 2.0, joint

@@ -539,20 +539,33 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // points (assignment_) are not the tracked model's markers; two of them and the prediction pose
     // it. (A larger model's fourth marker shows a stray point; its three of four points are judged
     // against the followed layout, which must be able to move on: clothing slides.)
+    // So are three points posing a model of four or more (the others hidden): no fourth shows a
+    // stray one among them. They are held to the places the model's markers showed when last seen
+    // (its followed layout), a quarter of the tolerance for every frame since: a ghost in a hidden
+    // RPSI's place, beside the seen LASI and LPSI, posed a walking adult's pelvis at 5.4 mm rms
+    // (2.3 mm the frame before) and put the right leg on the heel and a ghost.
     auto bent = [&](const Hypothesis& x) {
-      if (num_rigid != 3 || x.matched != 3 || !tracking || track.shape_frames_ago > options_.coast_frames) return false;
+      if (x.matched != 3 || !tracking) return false;
+      const bool three_marker_model = num_rigid == 3;
+      // (Not a layout that follows clothing: it slides 6-7 mm a frame, hockey pants.)
+      if (three_marker_model ? track.shape_frames_ago > options_.coast_frames
+                             : !track.has_seen_local || track.layout_followed || track.frames_since > options_.coast_frames)
+        return false;
       fit_source_.clear();
       fit_target_.clear();
+      int age = 1;
       for (size_t m = 0; m < n; ++m) {
         if (!model.IsRigid(m) || assignment_[m] < 0) continue;
-        fit_source_.push_back(track.shape_local[m]);
+        fit_source_.push_back(three_marker_model ? track.shape_local[m] : track.seen_local[m]);
         fit_target_.push_back(points[static_cast<size_t>(assignment_[m])]);
+        if (!three_marker_model) age = std::max(age, track.seen_local_frames_ago[m]);
       }
+      if (!three_marker_model && age >= kNeverSeen) return false;
       const auto fit = FitSourceToTarget();
       // A quarter of the tolerance: a pelvis' three markers on bone change their shape by at most
       // 0.4 mm rms a frame and 2.1 mm over six (six children's walks); a ghost in a hidden ASIS'
       // place bent it by 4.5-5.1 mm and was taken at half the tolerance (6 mm).
-      return !fit || fit->rms_error_mm > 0.25 * tol;
+      return !fit || fit->rms_error_mm > 0.25 * tol * static_cast<double>(three_marker_model ? 1 : age);
     };
     // The layout the model's markers showed k frames ago holds its points now within the skin's
     // change since then, a few mm a frame: fitted to it at more than half a tolerance per frame, a
