@@ -79,6 +79,9 @@ def test_teach_with_a_range_of_motion_then_label_another_trial(tmp_path):
     config = irmocap.MocapConfig.load(mocap)
     assert config.segment_tolerance.knee_ankle_mm > 25.0
     # The acceptance measure's protocol (../shared/eval) on the child's other walk, with what was taught.
+    if not (EVAL / "labelling.py").is_file():
+        pytest.skip(f"{EVAL} not present")
+    pytest.importorskip("ezc3d")
     sys.path.insert(0, str(EVAL))
     import labelling
     import mocapdata
