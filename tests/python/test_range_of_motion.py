@@ -83,8 +83,11 @@ def test_teach_with_a_range_of_motion_then_label_another_trial(tmp_path):
         pytest.skip(f"{EVAL} not present")
     pytest.importorskip("ezc3d")
     sys.path.insert(0, str(EVAL))
-    import labelling
-    import mocapdata
+    try:
+        import labelling
+        import mocapdata
+    finally:
+        sys.path.remove(str(EVAL))
 
     pts, labels, _ = mocapdata.load(str(real("HC033A22.c3d")))
     fitter_models = irmocap.load_models(models)
