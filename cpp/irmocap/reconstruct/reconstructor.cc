@@ -40,137 +40,163 @@ Mat3d IntrinsicMatrix(const CameraModel& m) {
   return k;
 }
 
-// MakePairCandidates' first test for camera j's points [begin, end) (at most 64) against the line
-// (lx, ly, lz) of a point a: bit q - begin set when point q is clearly beyond the tolerance,
-// algebraic > (tolerance x shorter normal) x (1 + 1e-9). The same operations in the same order in
-// every variant (no fused multiply-add: the same numbers), two or four points at a time.
+// The pairing's first epipolar test (MakeNearMasks) for camera j's points [begin, end) (at most 64)
+// against the line (lx, ly, lz) of a point a: bit q - begin of `pairing` set when point q is clearly
+// beyond the tolerance, algebraic > (tolerance x shorter normal) x (1 + 1e-9), and of `wide` when it
+// is beyond the near masks' wider one (the same test with wide_tolerance for epipolar_tolerance). The
+// same operations in the same order in every variant (no fused multiply-add: the same numbers), two
+// or four points at a time.
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
 #define IRMOCAP_AVX_DISPATCH 1
 #endif
 
-template <typename Body>
-inline uint64_t ScalarTail(size_t q, size_t begin, size_t end, uint64_t beyond, Body&& body) {
-  for (; q < end; ++q) beyond |= static_cast<uint64_t>(body(q)) << (q - begin);
+struct Beyond {
+  uint64_t pairing = 0, wide = 0;
+};
+
+inline Beyond BeyondTailPlain(Beyond beyond, size_t q, size_t begin, size_t end, const double* xs, const double* ys,
+                              const double* norms, const double* uncertainties, double lx, double ly, double lz,
+                              double norm_a, double uncertainty_a, double epipolar_tolerance, double wide_tolerance) {
+  for (; q < end; ++q) {
+    const double spread = 3.0 * (uncertainty_a + uncertainties[q]);
+    const double algebraic = std::abs(xs[q] * lx + ys[q] * ly + lz);
+    const double shorter_norm = std::min(norm_a, norms[q]);
+    beyond.pairing |= static_cast<uint64_t>(algebraic > (epipolar_tolerance + spread) * shorter_norm * (1.0 + 1e-9)) << (q - begin);
+    beyond.wide |= static_cast<uint64_t>(algebraic > (wide_tolerance + spread) * shorter_norm * (1.0 + 1e-9)) << (q - begin);
+  }
   return beyond;
 }
 
-uint64_t BeyondMaskPlain(const double* xs, const double* ys, const double* norms, const double* uncertainties,
-                         size_t begin, size_t end, double lx, double ly, double lz, double norm_a,
-                         double uncertainty_a, double epipolar_tolerance) {
-  uint64_t beyond = 0;
+inline Beyond BeyondTailCertain(Beyond beyond, size_t q, size_t begin, size_t end, const double* xs, const double* ys,
+                                const double* limits, const double* wide_limits, double lx, double ly, double lz,
+                                double limit_a, double wide_limit_a) {
+  for (; q < end; ++q) {
+    const double algebraic = std::abs(xs[q] * lx + ys[q] * ly + lz);
+    beyond.pairing |= static_cast<uint64_t>(algebraic > std::min(limit_a, limits[q])) << (q - begin);
+    beyond.wide |= static_cast<uint64_t>(algebraic > std::min(wide_limit_a, wide_limits[q])) << (q - begin);
+  }
+  return beyond;
+}
+
+Beyond BeyondMaskPlain(const double* xs, const double* ys, const double* norms, const double* uncertainties,
+                       size_t begin, size_t end, double lx, double ly, double lz, double norm_a, double uncertainty_a,
+                       double epipolar_tolerance, double wide_tolerance) {
+  Beyond beyond;
   size_t q = begin;
 #if defined(__SSE2__)
   const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
   const __m128d v_norm_a = _mm_set1_pd(norm_a), v_ua = _mm_set1_pd(uncertainty_a);
-  const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_three = _mm_set1_pd(3.0);
-  const __m128d v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
+  const __m128d v_epipolar = _mm_set1_pd(epipolar_tolerance), v_wide = _mm_set1_pd(wide_tolerance);
+  const __m128d v_three = _mm_set1_pd(3.0), v_margin = _mm_set1_pd(1.0 + 1e-9), v_sign = _mm_set1_pd(-0.0);
   for (; q + 2 <= end; q += 2) {
-    const __m128d tolerance =
-        _mm_add_pd(v_epipolar, _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q))));
+    const __m128d spread = _mm_mul_pd(v_three, _mm_add_pd(v_ua, _mm_loadu_pd(uncertainties + q)));
     const __m128d sum =
         _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
     const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
     const __m128d shorter_norm = _mm_min_pd(_mm_loadu_pd(norms + q), v_norm_a);  // norms[q] < norm_a ? norms[q] : norm_a
-    const __m128d limit = _mm_mul_pd(_mm_mul_pd(tolerance, shorter_norm), v_margin);
-    beyond |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, limit))) << (q - begin);
+    const __m128d limit = _mm_mul_pd(_mm_mul_pd(_mm_add_pd(v_epipolar, spread), shorter_norm), v_margin);
+    const __m128d wide_limit = _mm_mul_pd(_mm_mul_pd(_mm_add_pd(v_wide, spread), shorter_norm), v_margin);
+    beyond.pairing |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, limit))) << (q - begin);
+    beyond.wide |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, wide_limit))) << (q - begin);
   }
 #endif
-  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
-    const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[p]);
-    const double algebraic = std::abs(xs[p] * lx + ys[p] * ly + lz);
-    const double shorter_norm = std::min(norm_a, norms[p]);
-    return algebraic > tolerance * shorter_norm * (1.0 + 1e-9);
-  });
+  return BeyondTailPlain(beyond, q, begin, end, xs, ys, norms, uncertainties, lx, ly, lz, norm_a, uncertainty_a,
+                         epipolar_tolerance, wide_tolerance);
 }
 
-// No uncertainty on either side: limits[q] and limit_a are each point's tolerance x normal x margin.
-uint64_t BeyondMaskCertainPlain(const double* xs, const double* ys, const double* limits, size_t begin, size_t end,
-                                double lx, double ly, double lz, double limit_a) {
-  uint64_t beyond = 0;
+// No uncertainty on either side: limits[q] and limit_a (wide_limits[q], wide_limit_a) are each point's
+// tolerance x normal x margin.
+Beyond BeyondMaskCertainPlain(const double* xs, const double* ys, const double* limits, const double* wide_limits,
+                              size_t begin, size_t end, double lx, double ly, double lz, double limit_a,
+                              double wide_limit_a) {
+  Beyond beyond;
   size_t q = begin;
 #if defined(__SSE2__)
   const __m128d v_lx = _mm_set1_pd(lx), v_ly = _mm_set1_pd(ly), v_lz = _mm_set1_pd(lz);
-  const __m128d v_limit_a = _mm_set1_pd(limit_a), v_sign = _mm_set1_pd(-0.0);
+  const __m128d v_limit_a = _mm_set1_pd(limit_a), v_wide_limit_a = _mm_set1_pd(wide_limit_a);
+  const __m128d v_sign = _mm_set1_pd(-0.0);
   for (; q + 2 <= end; q += 2) {
     const __m128d sum =
         _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_loadu_pd(xs + q), v_lx), _mm_mul_pd(_mm_loadu_pd(ys + q), v_ly)), v_lz);
+    const __m128d algebraic = _mm_andnot_pd(v_sign, sum);
     const __m128d limit = _mm_min_pd(_mm_loadu_pd(limits + q), v_limit_a);
-    beyond |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(_mm_andnot_pd(v_sign, sum), limit))) << (q - begin);
+    const __m128d wide_limit = _mm_min_pd(_mm_loadu_pd(wide_limits + q), v_wide_limit_a);
+    beyond.pairing |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, limit))) << (q - begin);
+    beyond.wide |= static_cast<uint64_t>(_mm_movemask_pd(_mm_cmpgt_pd(algebraic, wide_limit))) << (q - begin);
   }
 #endif
-  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
-    return std::abs(xs[p] * lx + ys[p] * ly + lz) > std::min(limit_a, limits[p]);
-  });
+  return BeyondTailCertain(beyond, q, begin, end, xs, ys, limits, wide_limits, lx, ly, lz, limit_a, wide_limit_a);
 }
 
 #if defined(IRMOCAP_AVX_DISPATCH)
-__attribute__((target("avx"))) uint64_t BeyondMaskAvx(const double* xs, const double* ys, const double* norms,
-                                                      const double* uncertainties, size_t begin, size_t end, double lx,
-                                                      double ly, double lz, double norm_a, double uncertainty_a,
-                                                      double epipolar_tolerance) {
-  uint64_t beyond = 0;
+__attribute__((target("avx"))) Beyond BeyondMaskAvx(const double* xs, const double* ys, const double* norms,
+                                                    const double* uncertainties, size_t begin, size_t end, double lx,
+                                                    double ly, double lz, double norm_a, double uncertainty_a,
+                                                    double epipolar_tolerance, double wide_tolerance) {
+  Beyond beyond;
   size_t q = begin;
   const __m256d v_lx = _mm256_set1_pd(lx), v_ly = _mm256_set1_pd(ly), v_lz = _mm256_set1_pd(lz);
   const __m256d v_norm_a = _mm256_set1_pd(norm_a), v_ua = _mm256_set1_pd(uncertainty_a);
-  const __m256d v_epipolar = _mm256_set1_pd(epipolar_tolerance), v_three = _mm256_set1_pd(3.0);
-  const __m256d v_margin = _mm256_set1_pd(1.0 + 1e-9), v_sign = _mm256_set1_pd(-0.0);
+  const __m256d v_epipolar = _mm256_set1_pd(epipolar_tolerance), v_wide = _mm256_set1_pd(wide_tolerance);
+  const __m256d v_three = _mm256_set1_pd(3.0), v_margin = _mm256_set1_pd(1.0 + 1e-9), v_sign = _mm256_set1_pd(-0.0);
   for (; q + 4 <= end; q += 4) {
-    const __m256d tolerance = _mm256_add_pd(
-        v_epipolar, _mm256_mul_pd(v_three, _mm256_add_pd(v_ua, _mm256_loadu_pd(uncertainties + q))));
+    const __m256d spread = _mm256_mul_pd(v_three, _mm256_add_pd(v_ua, _mm256_loadu_pd(uncertainties + q)));
     const __m256d sum = _mm256_add_pd(
         _mm256_add_pd(_mm256_mul_pd(_mm256_loadu_pd(xs + q), v_lx), _mm256_mul_pd(_mm256_loadu_pd(ys + q), v_ly)), v_lz);
     const __m256d algebraic = _mm256_andnot_pd(v_sign, sum);
     const __m256d shorter_norm = _mm256_min_pd(_mm256_loadu_pd(norms + q), v_norm_a);
-    const __m256d limit = _mm256_mul_pd(_mm256_mul_pd(tolerance, shorter_norm), v_margin);
-    beyond |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(algebraic, limit, _CMP_GT_OQ))) << (q - begin);
+    const __m256d limit = _mm256_mul_pd(_mm256_mul_pd(_mm256_add_pd(v_epipolar, spread), shorter_norm), v_margin);
+    const __m256d wide_limit = _mm256_mul_pd(_mm256_mul_pd(_mm256_add_pd(v_wide, spread), shorter_norm), v_margin);
+    beyond.pairing |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(algebraic, limit, _CMP_GT_OQ))) << (q - begin);
+    beyond.wide |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(algebraic, wide_limit, _CMP_GT_OQ))) << (q - begin);
   }
-  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
-    const double tolerance = epipolar_tolerance + 3.0 * (uncertainty_a + uncertainties[p]);
-    const double algebraic = std::abs(xs[p] * lx + ys[p] * ly + lz);
-    const double shorter_norm = std::min(norm_a, norms[p]);
-    return algebraic > tolerance * shorter_norm * (1.0 + 1e-9);
-  });
+  return BeyondTailPlain(beyond, q, begin, end, xs, ys, norms, uncertainties, lx, ly, lz, norm_a, uncertainty_a,
+                         epipolar_tolerance, wide_tolerance);
 }
 
-__attribute__((target("avx"))) uint64_t BeyondMaskCertainAvx(const double* xs, const double* ys, const double* limits,
-                                                             size_t begin, size_t end, double lx, double ly, double lz,
-                                                             double limit_a) {
-  uint64_t beyond = 0;
+__attribute__((target("avx"))) Beyond BeyondMaskCertainAvx(const double* xs, const double* ys, const double* limits,
+                                                           const double* wide_limits, size_t begin, size_t end, double lx,
+                                                           double ly, double lz, double limit_a, double wide_limit_a) {
+  Beyond beyond;
   size_t q = begin;
   const __m256d v_lx = _mm256_set1_pd(lx), v_ly = _mm256_set1_pd(ly), v_lz = _mm256_set1_pd(lz);
-  const __m256d v_limit_a = _mm256_set1_pd(limit_a), v_sign = _mm256_set1_pd(-0.0);
+  const __m256d v_limit_a = _mm256_set1_pd(limit_a), v_wide_limit_a = _mm256_set1_pd(wide_limit_a);
+  const __m256d v_sign = _mm256_set1_pd(-0.0);
   for (; q + 4 <= end; q += 4) {
     const __m256d sum = _mm256_add_pd(
         _mm256_add_pd(_mm256_mul_pd(_mm256_loadu_pd(xs + q), v_lx), _mm256_mul_pd(_mm256_loadu_pd(ys + q), v_ly)), v_lz);
+    const __m256d algebraic = _mm256_andnot_pd(v_sign, sum);
     const __m256d limit = _mm256_min_pd(_mm256_loadu_pd(limits + q), v_limit_a);
-    beyond |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(_mm256_andnot_pd(v_sign, sum), limit, _CMP_GT_OQ)))
-              << (q - begin);
+    const __m256d wide_limit = _mm256_min_pd(_mm256_loadu_pd(wide_limits + q), v_wide_limit_a);
+    beyond.pairing |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(algebraic, limit, _CMP_GT_OQ))) << (q - begin);
+    beyond.wide |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(algebraic, wide_limit, _CMP_GT_OQ))) << (q - begin);
   }
-  return ScalarTail(q, begin, end, beyond, [&](size_t p) {
-    return std::abs(xs[p] * lx + ys[p] * ly + lz) > std::min(limit_a, limits[p]);
-  });
+  return BeyondTailCertain(beyond, q, begin, end, xs, ys, limits, wide_limits, lx, ly, lz, limit_a, wide_limit_a);
 }
 
 const bool kHasAvx = CpuHasAvx();
 #endif
 
-uint64_t BeyondMask(const double* xs, const double* ys, const double* norms, const double* uncertainties, size_t begin,
-                    size_t end, double lx, double ly, double lz, double norm_a, double uncertainty_a,
-                    double epipolar_tolerance) {
+Beyond BeyondMask(const double* xs, const double* ys, const double* norms, const double* uncertainties, size_t begin,
+                  size_t end, double lx, double ly, double lz, double norm_a, double uncertainty_a,
+                  double epipolar_tolerance, double wide_tolerance) {
 #if defined(IRMOCAP_AVX_DISPATCH)
   if (kHasAvx)
-    return BeyondMaskAvx(xs, ys, norms, uncertainties, begin, end, lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance);
+    return BeyondMaskAvx(xs, ys, norms, uncertainties, begin, end, lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance,
+                         wide_tolerance);
 #endif
-  return BeyondMaskPlain(xs, ys, norms, uncertainties, begin, end, lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance);
+  return BeyondMaskPlain(xs, ys, norms, uncertainties, begin, end, lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance,
+                         wide_tolerance);
 }
 
-uint64_t BeyondMaskCertain(const double* xs, const double* ys, const double* limits, size_t begin, size_t end,
-                           double lx, double ly, double lz, double limit_a) {
+Beyond BeyondMaskCertain(const double* xs, const double* ys, const double* limits, const double* wide_limits,
+                         size_t begin, size_t end, double lx, double ly, double lz, double limit_a, double wide_limit_a) {
 #if defined(IRMOCAP_AVX_DISPATCH)
-  if (kHasAvx) return BeyondMaskCertainAvx(xs, ys, limits, begin, end, lx, ly, lz, limit_a);
+  if (kHasAvx) return BeyondMaskCertainAvx(xs, ys, limits, wide_limits, begin, end, lx, ly, lz, limit_a, wide_limit_a);
 #endif
-  return BeyondMaskCertainPlain(xs, ys, limits, begin, end, lx, ly, lz, limit_a);
+  return BeyondMaskCertainPlain(xs, ys, limits, wide_limits, begin, end, lx, ly, lz, limit_a, wide_limit_a);
 }
+
 
 }  // namespace
 
@@ -348,31 +374,14 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   ++stats_.frames;
 
   StartFrame(points_px);
+  MakeNearMasks(points_px);
   MakePairCandidates(points_px);
-  stats_.candidates += candidates_.size();
   RemoveDuplicates();
   KeepTheViewsOfAnOffCamera(points_px);
   RemoveWithTheDroppedView();
-  if (!merged_px.empty()) MarkDoubtful(points_px, merged_px);
-  if (!width_px.empty()) {  // a sliver's centroid in one of two views: where the marker is, nothing tells
-    for (Candidate& c : candidates_)
-      if (c.state != 3 && c.num_views == 2 && !c.doubtful && HasASliverView(c)) c.doubtful = true;
-  }
-  if (!uncertainty_px.empty()) {
-    // A two-view candidate is doubtful, too, when one of its points is a centre the detector
-    // estimated (a split, a cut disc) and the other view disagrees with it beyond 3 sigma of its
-    // stated uncertainty: two estimated centres can meet on a wrong point (a cut disc and a wrong
-    // split of the same marker's sliver, 1.1 px off). Left open, it is reported kAmbiguous.
-    for (Candidate& c : candidates_) {
-      if (c.state == 3 || c.num_views != 2 || c.doubtful) continue;
-      for (size_t cam = 0; cam < n; ++cam) {
-        const int32_t k = Key(c, cam);
-        if (k < 0 || UncertaintyOf(cam, k) <= 0.0) continue;
-        const double sigma = std::hypot(kCentroidSigmaPx, UncertaintyOf(cam, k));
-        if (ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) > 3.0 * sigma) c.doubtful = true;
-      }
-    }
-  }
+  AddFreeTwoViewCandidates(points_px);
+  stats_.candidates += candidates_.size();
+  MarkTwoViewDoubts(0, points_px, merged_px);
   ResolveBestFirst(points_px);
   bool any_recentred = false;  // (most frames have none: nothing to judge)
   for (size_t c = 0; c < recentred.size() && !any_recentred; ++c)
@@ -382,6 +391,16 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     any_estimated = std::any_of(uncertainty_px[c].begin(), uncertainty_px[c].end(), [](double u) { return u > 0.0; });
   if (any_estimated && MarkFaintRecentredViews()) {
     // A confirmed candidate was a sliver's: the resolution again without it (its rivals may win).
+    // The pairs AddFreeTwoViewCandidates left out join it now (the markers that took their points may
+    // not be confirmed again), marked as the others were.
+    if (!skipped_.empty()) {
+      const size_t first = candidates_.size();
+      for (const PointPair& pair : skipped_) AddPairCandidate(pair, points_px, true);
+      skipped_.clear();
+      stats_.candidates += candidates_.size() - first;
+      MarkTwoViewDoubts(first, points_px, merged_px);
+      MarkFaintRecentredViews();  // (the same references: the new ones are open)
+    }
     for (Candidate& c : candidates_) {
       if (c.state == 2) --stats_.ruled_out;
       if (c.state == 1 || c.state == 2) c.state = 0;
@@ -511,26 +530,31 @@ void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
   }
 }
 
-void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> points_px) {
-  // For every camera pair, every pair of 2D points on each other's epipolar line; a marker
-  // seen by many cameras is generated once (from its first pair), then extended.
-  // A pair's distance is the larger of x_j's from the line F x_i and x_i's from F^T x_j: one
-  // algebraic residual x_j^T F x_i over the shorter of the two lines' normals. The lines are
-  // computed once per point and camera pair, not once per pair of points (8 cameras: most of
-  // the reconstruction's time went to them), and a pair clearly beyond the tolerance is left
-  // without a division; the distances compared are the same numbers as before, bit for bit.
+void Reconstructor::MakeNearMasks(std::span<const std::vector<Vec2d>> points_px) {
+  // For every camera pair, which points of the one lie near which points' epipolar lines in the
+  // other: one bit per pair of points (both directions), from the first epipolar test of the pairing
+  // (the same numbers, the same operations in the same order), with the tolerance
+  // NearMaskTolerancePx(): the pairing's own with two cameras, wider with more (a third view must lie
+  // near both points' lines; see MayHaveAThirdView). The lines are kept for the pairing's exact test.
   const size_t n = rig_.size();
+  double mask_tolerance = NearMaskTolerancePx();
+  mask_words_.resize(n);
+  for (size_t c = 0; c < n; ++c) mask_words_[c] = (points_px[c].size() + 63) / 64;
+  near_masks_.resize(n * n);
+  pairing_masks_.resize(n * n);
+  lines_.resize(n * n);
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
       const Mat3d& f = fundamental_[i * n + j];
       const Mat3d f_transposed = glm::transpose(f);
-      lines_in_j_.clear();
-      for (const Vec2d& x : points_px[i]) lines_in_j_.push_back(EpipolarLine::Of(f, x));
-      lines_in_i_.clear();
-      for (const Vec2d& x : points_px[j]) lines_in_i_.push_back(EpipolarLine::Of(f_transposed, x));
-      // Camera j's points side by side (x, y, their line's normal length, uncertainty) for the
-      // first test below, run over all of them without a branch: the pairs that pass it (a few
-      // of 1600) go on to the tests as they were.
+      std::vector<EpipolarLine>& lines_in_j = lines_[i * n + j];  // of camera i's points
+      std::vector<EpipolarLine>& lines_in_i = lines_[j * n + i];  // of camera j's points
+      lines_in_j.clear();
+      for (const Vec2d& x : points_px[i]) lines_in_j.push_back(EpipolarLine::Of(f, x));
+      lines_in_i.clear();
+      for (const Vec2d& x : points_px[j]) lines_in_i.push_back(EpipolarLine::Of(f_transposed, x));
+      // Camera j's points side by side (x, y, their line's normal length, uncertainty) for the test,
+      // run over all of them without a branch.
       const size_t m = points_px[j].size();
       near_x_.resize(m);
       near_y_.resize(m);
@@ -539,71 +563,224 @@ void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> point
       for (size_t b = 0; b < m; ++b) {
         near_x_[b] = points_px[j][b].x;
         near_y_[b] = points_px[j][b].y;
-        near_norm_[b] = lines_in_i_[b].norm;
+        near_norm_[b] = lines_in_i[b].norm;
         near_uncertainty_[b] = UncertaintyOf(j, static_cast<int32_t>(b));
       }
       // No point of camera j with a stated uncertainty (the common case): for a point a without one
-      // either, the first test's limit (tolerance x the shorter normal x margin) is the smaller of
-      // the two points' own limits (rounding is monotonic), each computed once.
+      // either, the test's limit (tolerance x the shorter normal x margin) is the smaller of the two
+      // points' own limits (rounding is monotonic), each computed once.
       bool all_certain = true;
       for (size_t b = 0; b < m; ++b) all_certain &= near_uncertainty_[b] == 0.0;
       near_limit_.resize(m);
-      if (all_certain)
-        for (size_t b = 0; b < m; ++b) near_limit_[b] = options_.epipolar_tolerance_px * near_norm_[b] * (1.0 + 1e-9);
+      wide_limit_.resize(m);
+      if (all_certain) {
+        for (size_t b = 0; b < m; ++b) {
+          near_limit_[b] = options_.epipolar_tolerance_px * near_norm_[b] * (1.0 + 1e-9);
+          wide_limit_[b] = mask_tolerance * near_norm_[b] * (1.0 + 1e-9);
+        }
+      }
+      const size_t words_j = mask_words_[j], words_i = mask_words_[i];
+      std::vector<uint64_t>& pairing = pairing_masks_[i * n + j];  // row a: camera j's points that may pair with a
+      std::vector<uint64_t>& near_j = near_masks_[i * n + j];  // row a: camera j's points near a's line
+      std::vector<uint64_t>& near_i = near_masks_[j * n + i];  // row b: camera i's points near b's line
+      pairing.assign(points_px[i].size() * words_j, 0);
+      near_j.assign(points_px[i].size() * words_j, 0);
+      near_i.assign(m * words_i, 0);
+      const double epipolar_tolerance = options_.epipolar_tolerance_px;
       for (size_t a = 0; a < points_px[i].size(); ++a) {
-        const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
-        const EpipolarLine& line_j = lines_in_j_[a];
+        const EpipolarLine& line_j = lines_in_j[a];
         const double uncertainty_a = UncertaintyOf(i, static_cast<int32_t>(a));
-        // The first test below, the same numbers (the same operations in the same order), for 64
-        // points of camera j at a time into a bit mask (two at a time where SSE2 is there; no store
-        // in the loop); then the tests as they were for the points that pass, in index order.
-        const double epipolar_tolerance = options_.epipolar_tolerance_px;
         const double lx = line_j.line.x, ly = line_j.line.y, lz = line_j.line.z, norm_a = line_j.norm;
-        const double* xs = near_x_.data();
-        const double* ys = near_y_.data();
-        const double* norms = near_norm_.data();
-        const double* uncertainties = near_uncertainty_.data();
-        const double* limits = near_limit_.data();
         const double limit_a = all_certain ? epipolar_tolerance * norm_a * (1.0 + 1e-9) : 0.0;
+        const double wide_limit_a = all_certain ? mask_tolerance * norm_a * (1.0 + 1e-9) : 0.0;
         for (size_t chunk = 0; chunk < m; chunk += 64) {
           const size_t end = std::min(m, chunk + 64);
-          const uint64_t beyond =  // bit q - chunk: point q is clearly beyond the tolerance
+          const Beyond beyond =  // bit q - chunk: point q is clearly beyond the tolerance
               all_certain && uncertainty_a == 0.0
-                  ? BeyondMaskCertain(xs, ys, limits, chunk, end, lx, ly, lz, limit_a)
-                  : BeyondMask(xs, ys, norms, uncertainties, chunk, end, lx, ly, lz, norm_a, uncertainty_a,
-                               epipolar_tolerance);
+                  ? BeyondMaskCertain(near_x_.data(), near_y_.data(), near_limit_.data(), wide_limit_.data(), chunk, end,
+                                      lx, ly, lz, limit_a, wide_limit_a)
+                  : BeyondMask(near_x_.data(), near_y_.data(), near_norm_.data(), near_uncertainty_.data(), chunk, end,
+                               lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance, mask_tolerance);
           const uint64_t in_chunk = end - chunk == 64 ? ~uint64_t{0} : (uint64_t{1} << (end - chunk)) - 1;
-          for (uint64_t passing = ~beyond & in_chunk; passing != 0; passing &= passing - 1) {
-            const size_t b = chunk + static_cast<size_t>(std::countr_zero(passing));
+          pairing[a * words_j + chunk / 64] = ~beyond.pairing & in_chunk;
+          const uint64_t near = ~beyond.wide & in_chunk;
+          near_j[a * words_j + chunk / 64] = near;
+          for (uint64_t bits = near; bits != 0; bits &= bits - 1) {
+            const size_t b = chunk + static_cast<size_t>(std::countr_zero(bits));
+            near_i[b * words_i + a / 64] |= uint64_t{1} << (a % 64);
+          }
+        }
+      }
+    }
+  }
+}
+
+bool Reconstructor::MayHaveAThirdView(size_t i, size_t a, size_t j, size_t b, double pair_tolerance_px,
+                                      std::span<const std::vector<Vec2d>> points_px) const {
+  // The point two views give lies on both rays within their residuals, so a third camera's point
+  // within the reprojection tolerance of it lies near both points' epipolar lines there: first, some
+  // point of a third camera must be in both near masks (NearMaskTolerancePx leaves room for the
+  // residuals as they look from there).
+  const size_t n = rig_.size();
+  uint64_t cameras = 0;  // bit k: camera k has points near both lines
+  for (size_t k = 0; k < n; ++k) {
+    if (k == i || k == j) continue;
+    const size_t words = mask_words_[k];
+    const uint64_t* near_a = near_masks_[i * n + k].data() + a * words;
+    const uint64_t* near_b = near_masks_[j * n + k].data() + b * words;
+    for (size_t w = 0; w < words; ++w) {
+      if ((near_a[w] & near_b[w]) != 0) {
+        cameras |= uint64_t{1} << k;
+        break;
+      }
+    }
+  }
+  if (cameras == 0) return false;
+  // Then, where the rays pass closest to each other (the linear step of Triangulate: the middle of
+  // their common perpendicular). The two-view point lies on that perpendicular too (moving off it
+  // brings it no nearer either ray, to first order), less than its length from the middle; that
+  // length is the pair's epipolar distance (at most pair_tolerance_px) at the depth of the point, and
+  // it looks at most kThirdViewDepthRatio times as long from a third camera. Rays within a few degrees
+  // of parallel meet nowhere in particular: such a pair goes on without this look.
+  const RayTerms* ray_a = RayOf(i, static_cast<int32_t>(a));
+  const RayTerms* ray_b = RayOf(j, static_cast<int32_t>(b));
+  const Mat3d m = ray_a->projector + ray_b->projector;
+  // (Of two unit rays at an angle t: det = 2 sin^2 t.)
+  if (!(glm::determinant(m) > 2.0 * kThirdViewMinSinAngle * kThirdViewMinSinAngle)) return true;
+  const Vec3d closest = glm::inverse(m) * (ray_a->projector_times_center + ray_b->projector_times_center);
+  const double radius_px = options_.reprojection_tolerance_px + kThirdViewDepthRatio * pair_tolerance_px;
+  for (uint64_t bits = cameras; bits != 0; bits &= bits - 1) {
+    const auto k = static_cast<size_t>(std::countr_zero(bits));
+    const Vec3d q = rig_[k].cam_from_world * closest;
+    if (q.z <= 0.0) return true;  // (behind camera k: left to the triangulation)
+    const Vec2d projected = rig_[k].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
+    const size_t words = mask_words_[k];
+    const uint64_t* near_a = near_masks_[i * n + k].data() + a * words;
+    const uint64_t* near_b = near_masks_[j * n + k].data() + b * words;
+    for (size_t w = 0; w < words; ++w) {
+      for (uint64_t both = near_a[w] & near_b[w]; both != 0; both &= both - 1) {
+        const size_t c = w * 64 + static_cast<size_t>(std::countr_zero(both));
+        if (glm::length(points_px[k][c] - projected) <= radius_px) return true;
+      }
+    }
+  }
+  return false;
+}
+
+void Reconstructor::MakePairCandidates(std::span<const std::vector<Vec2d>> points_px) {
+  // For every camera pair, every pair of 2D points on each other's epipolar line; a marker
+  // seen by many cameras is generated once (from its first pair), then extended.
+  // A pair's distance is the larger of x_j's from the line F x_i and x_i's from F^T x_j: one
+  // algebraic residual x_j^T F x_i over the shorter of the two lines' normals. The lines are
+  // computed once per point and camera pair (MakeNearMasks), and the pairs its mask leaves out are
+  // beyond the tolerance; a pair clearly beyond it is left without a division; the distances compared
+  // are the same numbers as before, bit for bit.
+  // With three or more cameras, a pair with no point of any other camera near both its points' lines
+  // (MayHaveAThirdView: it cannot be extended) waits in deferred_ (AddFreeTwoViewCandidates): most such
+  // pairs are ghosts whose points a marker of three or more views takes.
+  const size_t n = rig_.size();
+  deferred_.clear();
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t j = i + 1; j < n; ++j) {
+      const std::vector<EpipolarLine>& lines_in_j = lines_[i * n + j];
+      const std::vector<EpipolarLine>& lines_in_i = lines_[j * n + i];
+      const size_t words_j = mask_words_[j];
+      const uint64_t* pairing = pairing_masks_[i * n + j].data();
+      for (size_t a = 0; a < points_px[i].size(); ++a) {
+        const auto& users_of_a = users_[point_offset_[i] + static_cast<uint32_t>(a)];
+        const EpipolarLine& line_j = lines_in_j[a];
+        for (size_t word = 0; word < words_j; ++word) {
+          for (uint64_t passing = pairing[a * words_j + word]; passing != 0; passing &= passing - 1) {
+            const size_t b = word * 64 + static_cast<size_t>(std::countr_zero(passing));
             const double tolerance = options_.epipolar_tolerance_px +
                                      3.0 * (UncertaintyOf(i, static_cast<int32_t>(a)) + UncertaintyOf(j, static_cast<int32_t>(b)));
             const double algebraic = std::abs(glm::dot(Vec3d(points_px[j][b], 1.0), line_j.line));
-            const double shorter_norm = std::min(line_j.norm, lines_in_i_[b].norm);
+            const double shorter_norm = std::min(line_j.norm, lines_in_i[b].norm);
             // (Clearly beyond: no division; the margin is far above the product's rounding.)
             if (algebraic > tolerance * shorter_norm * (1.0 + 1e-9)) continue;
             if (algebraic / shorter_norm > tolerance) continue;
             bool known = false;  // already part of a candidate found from an earlier camera pair
             for (uint32_t u : users_of_a) known |= Key(candidates_[u], j) == static_cast<int32_t>(b);
             if (known) continue;
-            Candidate candidate{};
-            candidate.key_offset = static_cast<uint32_t>(keys_.size());
-            keys_.resize(keys_.size() + n, -1);
-            keys_[candidate.key_offset + i] = static_cast<int32_t>(a);
-            keys_[candidate.key_offset + j] = static_cast<int32_t>(b);
-            if (!TriangulateCandidate(candidate, points_px) || !ExtendIntoOtherViews(candidate, i, j, points_px)) {
-              keys_.resize(candidate.key_offset);
+            const PointPair pair{static_cast<uint32_t>(i), static_cast<uint32_t>(a), static_cast<uint32_t>(j),
+                                 static_cast<uint32_t>(b)};
+            if (n > 2 && !MayHaveAThirdView(i, a, j, b, tolerance, points_px)) {
+              deferred_.push_back(pair);
               continue;
             }
-            const auto index = static_cast<uint32_t>(candidates_.size());
-            candidates_.push_back(candidate);
-            for (size_t cam = 0; cam < n; ++cam) {
-              const int32_t p = Key(candidate, cam);
-              if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
-            }
+            AddPairCandidate(pair, points_px, false);
           }
         }
       }
     }
+  }
+}
+
+void Reconstructor::AddPairCandidate(const PointPair& pair, std::span<const std::vector<Vec2d>> points_px,
+                                     bool unless_duplicate) {
+  const size_t n = rig_.size();
+  Candidate candidate{};
+  candidate.key_offset = static_cast<uint32_t>(keys_.size());
+  keys_.resize(keys_.size() + n, -1);
+  keys_[candidate.key_offset + pair.camera_a] = static_cast<int32_t>(pair.point_a);
+  keys_[candidate.key_offset + pair.camera_b] = static_cast<int32_t>(pair.point_b);
+  if (!TriangulateCandidate(candidate, points_px) || !ExtendIntoOtherViews(candidate, pair.camera_a, pair.camera_b, points_px)) {
+    keys_.resize(candidate.key_offset);
+    return;
+  }
+  if (unless_duplicate) {
+    // The same views as a candidate made before (from another pair, which lost its other view): that
+    // one stands for them, as RemoveDuplicates keeps the first.
+    size_t first = 0;
+    while (Key(candidate, first) < 0) ++first;
+    for (uint32_t y : users_[point_offset_[first] + static_cast<uint32_t>(Key(candidate, first))]) {
+      if (candidates_[y].state == 3) continue;
+      bool same = true;
+      for (size_t c = 0; c < n && same; ++c) same = Key(candidate, c) == Key(candidates_[y], c);
+      if (same) {
+        keys_.resize(candidate.key_offset);
+        return;
+      }
+    }
+  }
+  const auto index = static_cast<uint32_t>(candidates_.size());
+  candidates_.push_back(candidate);
+  for (size_t cam = 0; cam < n; ++cam) {
+    const int32_t p = Key(candidate, cam);
+    if (p >= 0) users_[point_offset_[cam] + static_cast<uint32_t>(p)].push_back(index);
+  }
+}
+
+void Reconstructor::AddFreeTwoViewCandidates(std::span<const std::vector<Vec2d>> points_px) {
+  // A two-view candidate never decides the fate of one with three or more views (ResolveBestFirst:
+  // those beat it, and it is confirmed only once none of them that shares a point is open), so the
+  // resolution of the candidates made so far tells which 2D points markers of >= 3 views take. A
+  // deferred pair with such a point would be ruled out by that marker: it is left out (skipped_, made
+  // after all if the resolution must run again, Reconstruct). The others are made now, as they would
+  // have been (their pairs could not be extended, so no later pair saw them).
+  skipped_.clear();
+  if (deferred_.empty()) return;
+  const size_t n = rig_.size();
+  saved_candidates_ = candidates_;
+  saved_all_keys_ = keys_;
+  const ReconstructorStats saved_stats = stats_;
+  ResolveBestFirst(points_px);
+  taken_by_marker_.assign(point_offset_[n], 0);
+  for (const Candidate& c : candidates_) {
+    if (c.state != 1 || c.num_views < 3) continue;
+    for (size_t cam = 0; cam < n; ++cam)
+      if (Key(c, cam) >= 0) taken_by_marker_[point_offset_[cam] + static_cast<uint32_t>(Key(c, cam))] = 1;
+  }
+  candidates_.swap(saved_candidates_);  // as before the resolution (KeepFreeViews changed keys)
+  keys_.swap(saved_all_keys_);
+  stats_ = saved_stats;
+  for (const PointPair& pair : deferred_) {
+    if (taken_by_marker_[point_offset_[pair.camera_a] + pair.point_a] ||
+        taken_by_marker_[point_offset_[pair.camera_b] + pair.point_b]) {
+      skipped_.push_back(pair);
+      continue;
+    }
+    AddPairCandidate(pair, points_px, true);
   }
 }
 
@@ -825,12 +1002,41 @@ void Reconstructor::RemoveWithTheDroppedView() {
   }
 }
 
-void Reconstructor::MarkDoubtful(std::span<const std::vector<Vec2d>> points_px,
+void Reconstructor::MarkTwoViewDoubts(size_t first, std::span<const std::vector<Vec2d>> points_px,
+                                      std::span<const std::vector<Vec3d>> merged_px) {
+  const size_t n = rig_.size();
+  if (!merged_px.empty()) MarkDoubtful(first, points_px, merged_px);
+  if (!width_px_.empty()) {  // a sliver's centroid in one of two views: where the marker is, nothing tells
+    for (size_t x = first; x < candidates_.size(); ++x) {
+      Candidate& c = candidates_[x];
+      if (c.state != 3 && c.num_views == 2 && !c.doubtful && HasASliverView(c)) c.doubtful = true;
+    }
+  }
+  if (!uncertainty_px_.empty()) {
+    // A two-view candidate is doubtful, too, when one of its points is a centre the detector
+    // estimated (a split, a cut disc) and the other view disagrees with it beyond 3 sigma of its
+    // stated uncertainty: two estimated centres can meet on a wrong point (a cut disc and a wrong
+    // split of the same marker's sliver, 1.1 px off). Left open, it is reported kAmbiguous.
+    for (size_t x = first; x < candidates_.size(); ++x) {
+      Candidate& c = candidates_[x];
+      if (c.state == 3 || c.num_views != 2 || c.doubtful) continue;
+      for (size_t cam = 0; cam < n; ++cam) {
+        const int32_t k = Key(c, cam);
+        if (k < 0 || UncertaintyOf(cam, k) <= 0.0) continue;
+        const double sigma = std::hypot(kCentroidSigmaPx, UncertaintyOf(cam, k));
+        if (ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) > 3.0 * sigma) c.doubtful = true;
+      }
+    }
+  }
+}
+
+void Reconstructor::MarkDoubtful(size_t first, std::span<const std::vector<Vec2d>> points_px,
                                  std::span<const std::vector<Vec3d>> merged_px) {
   // A two-view candidate is doubtful when a merged blob in one of its cameras lies on the
   // epipolar line of its point in the other: that blob may hold the point's true partner.
   const size_t n = rig_.size();
-  for (Candidate& c : candidates_) {
+  for (size_t index = first; index < candidates_.size(); ++index) {
+    Candidate& c = candidates_[index];
     c.doubtful = false;
     if (c.state == 3 || c.num_views != 2) continue;
     size_t cams[2], k = 0;

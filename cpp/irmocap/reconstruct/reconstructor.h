@@ -8,6 +8,12 @@
 //    every other camera that reprojects within `reprojection_tolerance_px`, then triangulated
 //    from all its views. Candidates behind a camera, outside the depth range or the optional
 //    capture volume are dropped, and so are duplicates (the same views found from several pairs).
+//    With three or more cameras, a pair is triangulated at once only when some point of another
+//    camera lies near both its points' epipolar lines there and near where its rays pass closest
+//    (MayHaveAThirdView: a view that could join it); the others (most of them ghosts) wait until the
+//    candidates made so far are resolved: a pair one of whose points a marker of >= 3 views takes
+//    would be ruled out by it and is never made (AddFreeTwoViewCandidates; a two-view candidate
+//    cannot change the fate of one with more views, so the outputs are the same).
 //    Of a candidate with >= 3 views, a view whose blob is much narrower than the others give it
 //    at its depth (a limb cuts it) weighs little, and a split centre the other views disagree
 //    with leaves (issue 15); with >= 4 views, so does a plain one (another marker's blob on
@@ -85,6 +91,22 @@ inline constexpr int kFluxDepthExponent = 2;
 // A camera's whole-marker flux at a depth is learnt per frame from at least this many plain views
 // (neither split nor recentred) of confirmed points; with fewer, no view is judged by its flux.
 inline constexpr size_t kMinFluxReferences = 5;
+
+// A third view within the reprojection tolerance of the point two views give lies near both views'
+// epipolar lines in its camera, within that tolerance plus the two-view point's residuals as they look
+// from there (they grow with the ratio of the depths); pairs with no point of any third camera within
+// this factor x (epipolar + reprojection tolerance) of both lines are left to the end
+// (MayHaveAThirdView).
+inline constexpr double kThirdViewLineToleranceFactor = 2.0;
+
+// The two-view point's distance from the middle of its rays' common perpendicular, seen from a third
+// camera, against the pair's epipolar distance seen from its own: at most the ratio of the depths,
+// assumed below this (MayHaveAThirdView; measured on the ring and arc rigs: below 0.5 -- see BENCHMARKS.md).
+inline constexpr double kThirdViewDepthRatio = 2.0;
+
+// Rays closer to parallel than this (sine of their angle) meet nowhere in particular: the look at their
+// closest point is skipped (MayHaveAThirdView).
+inline constexpr double kThirdViewMinSinAngle = 0.05;
 
 // Half width (px) of a blob across its narrow axis, from its area and roundness (an ellipse's
 // minor semi-axis): a disc's radius; motion blur lengthens a blob but leaves this.
@@ -178,7 +200,29 @@ class Reconstructor {
   };
   // The steps of Reconstruct, in order.
   void StartFrame(std::span<const std::vector<Vec2d>> points_px);
+  // Two 2D points of two cameras that may make a candidate (MakePairCandidates).
+  struct PointPair {
+    uint32_t camera_a, point_a, camera_b, point_b;
+  };
+  void MakeNearMasks(std::span<const std::vector<Vec2d>> points_px);
+  // The near masks' tolerance (px): the pairing's with two cameras; with more, wide enough that a pair
+  // whose candidate a third view would join passes MayHaveAThirdView (kThirdViewLineToleranceFactor).
+  double NearMaskTolerancePx() const {
+    return rig_.size() > 2 ? kThirdViewLineToleranceFactor * (options_.epipolar_tolerance_px + options_.reprojection_tolerance_px)
+                           : options_.epipolar_tolerance_px;
+  }
+  // Whether some point of a camera other than i and j lies near both the epipolar line of camera i's
+  // point a and that of camera j's point b (their near masks share a bit).
+  // Then, a third camera's point near both lines must lie near the projection of the middle of the
+  // rays' common perpendicular (pair_tolerance_px: the pair's epipolar tolerance).
+  bool MayHaveAThirdView(size_t i, size_t a, size_t j, size_t b, double pair_tolerance_px,
+                         std::span<const std::vector<Vec2d>> points_px) const;
   void MakePairCandidates(std::span<const std::vector<Vec2d>> points_px);
+  // Triangulates the pair, extends it into the other views and adds it (unless_duplicate: not when a
+  // candidate with the same views is there).
+  void AddPairCandidate(const PointPair& pair, std::span<const std::vector<Vec2d>> points_px, bool unless_duplicate);
+  // The deferred pairs none of whose points a marker of >= 3 views takes become candidates.
+  void AddFreeTwoViewCandidates(std::span<const std::vector<Vec2d>> points_px);
   bool ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t j, std::span<const std::vector<Vec2d>> points_px);
   void RemoveDuplicates();
   // A candidate holding the view another one's DropAnotherMarkersView took out, and two or more of
@@ -186,7 +230,12 @@ class Reconstructor {
   void RemoveWithTheDroppedView();
   // A camera off in many candidates of the frame (kOffCameraDroppedViews) gets its views back.
   void KeepTheViewsOfAnOffCamera(std::span<const std::vector<Vec2d>> points_px);
-  void MarkDoubtful(std::span<const std::vector<Vec2d>> points_px, std::span<const std::vector<Vec3d>> merged_px);
+  // The doubts of two-view candidates (MarkDoubtful, HasASliverView, an estimated centre the other
+  // view disagrees with), for the candidates from index `first` on.
+  void MarkTwoViewDoubts(size_t first, std::span<const std::vector<Vec2d>> points_px,
+                         std::span<const std::vector<Vec3d>> merged_px);
+  void MarkDoubtful(size_t first, std::span<const std::vector<Vec2d>> points_px,
+                    std::span<const std::vector<Vec3d>> merged_px);
   void ResolveBestFirst(std::span<const std::vector<Vec2d>> points_px);
   // Of a candidate `x` one of whose points a confirmed one took: whether it keeps its other views
   // (a blob that is the image of two markers, one hidden behind the other); false: ruled out.
@@ -269,10 +318,19 @@ class Reconstructor {
   std::vector<int> judged_views_, dropped_views_;  // per camera, this frame's DropAnotherMarkersView
   std::vector<uint8_t> off_camera_;     // KeepTheViewsOfAnOffCamera: per camera
   std::vector<double> scaled_width_;     // scratch: per view, width x depth / fx
-  // Scratch of MakePairCandidates: each point's epipolar line in the other camera of the pair.
-  std::vector<EpipolarLine> lines_in_i_, lines_in_j_;
+  // Scratch of MakeNearMasks and MakePairCandidates: [i * n + j] camera i's points' epipolar lines in
+  // camera j, and their near masks (row a: mask_words_[j] words, bit b: camera j's point b near a's line).
+  std::vector<std::vector<EpipolarLine>> lines_;
+  std::vector<std::vector<uint64_t>> near_masks_;
+  std::vector<std::vector<uint64_t>> pairing_masks_;  // [i * n + j], i < j: the same with the pairing's tolerance
+  std::vector<size_t> mask_words_;  // per camera: 64-bit words of a mask over its points
+  std::vector<PointPair> deferred_;  // pairs MayHaveAThirdView left for AddFreeTwoViewCandidates
+  std::vector<PointPair> skipped_;   // deferred pairs a marker of >= 3 views took a point of
+  std::vector<uint8_t> taken_by_marker_;  // per point offset: a confirmed candidate of >= 3 views holds it
+  std::vector<Candidate> saved_candidates_;  // AddFreeTwoViewCandidates: before its trial resolution
+  std::vector<int32_t> saved_all_keys_;
   std::vector<double> near_x_, near_y_, near_norm_, near_uncertainty_;  // camera j's points, side by side
-  std::vector<double> near_limit_;  // their first test's limit when no point has an uncertainty
+  std::vector<double> near_limit_, wide_limit_;  // their first test's limits when no point has an uncertainty
 };
 
 }  // namespace irmocap
