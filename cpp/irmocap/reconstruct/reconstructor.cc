@@ -640,8 +640,8 @@ bool Reconstructor::MayHaveAThirdView(size_t i, size_t a, size_t j, size_t b, do
   // their common perpendicular). The two-view point lies on that perpendicular too (moving off it
   // brings it no nearer either ray, to first order), less than its length from the middle; that
   // length is the pair's epipolar distance (at most pair_tolerance_px) at the depth of the point, and
-  // it looks at most kThirdViewDepthRatio times as long from a third camera. Rays within a few degrees
-  // of parallel meet nowhere in particular: such a pair goes on without this look.
+  // from a third camera it looks as long times the ratio of the depths (kThirdViewDepthRatio). Rays
+  // within a few degrees of parallel meet nowhere in particular: such a pair goes on without this look.
   const RayTerms* ray_a = RayOf(i, static_cast<int32_t>(a));
   const RayTerms* ray_b = RayOf(j, static_cast<int32_t>(b));
   const Mat3d m = ray_a->projector + ray_b->projector;

@@ -100,9 +100,12 @@ inline constexpr size_t kMinFluxReferences = 5;
 inline constexpr double kThirdViewLineToleranceFactor = 2.0;
 
 // The two-view point's distance from the middle of its rays' common perpendicular, seen from a third
-// camera, against the pair's epipolar distance seen from its own: at most the ratio of the depths,
-// assumed below this (MayHaveAThirdView; measured on the ring and arc rigs: below 0.5 -- see BENCHMARKS.md).
-inline constexpr double kThirdViewDepthRatio = 2.0;
+// camera, against the pair's epipolar distance seen from its own: it grows with the ratio of the depths;
+// measured on the ring and arc rigs at 2-8 cameras, at most 0.58 (BENCHMARKS.md). A third view is
+// looked for within the reprojection tolerance plus this times the pair's tolerance (MayHaveAThirdView).
+// (A marker whose first pair misses its third view this way is still found from its next pair, which
+// sees the first pair's view: only a pair of two views is ever left out.)
+inline constexpr double kThirdViewDepthRatio = 1.0;
 
 // Rays closer to parallel than this (sine of their angle) meet nowhere in particular: the look at their
 // closest point is skipped (MayHaveAThirdView).
