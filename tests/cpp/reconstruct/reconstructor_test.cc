@@ -155,6 +155,45 @@ TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
   }
 }
 
+TEST(Reconstructor, AGhostPairWhosePointsMarkersOfThreeViewsTakeIsNeverACandidate) {
+  // The scene above with its third camera: the two markers lie on one epipolar line of the pair
+  // (left, right), so that pair gives two ghost pairs, which no view of the top camera can join. Both
+  // markers have three views and take the ghosts' points: the ghost pairs are never triangulated
+  // (AddFreeTwoViewCandidates), while a marker the top camera does not see, whose pair waits the same
+  // way, is made from it and confirmed.
+  Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
+              Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
+  Camera right = left;
+  right.name = "right";
+  right.cam_from_world = Rigid3::LookAt(Vec3d(3000, 500, 1000), Vec3d(0, 500, 1000), Vec3d(0, 0, 1));
+  Camera top = left;
+  top.name = "top";
+  top.cam_from_world = Rigid3::LookAt(Vec3d(2500, 0, 2800), Vec3d(0, 0, 1000), Vec3d(0, 0, 1));
+  const Rig rig({left, right, top});
+  const std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200), Vec3d(100, 0, 700)};
+  std::vector<std::vector<int>> truth;
+  auto points = Observe(rig, markers, 0.0, 1, &truth);
+  for (size_t p = 0; p < points[2].size(); ++p) {  // the third marker hidden from the top camera
+    if (truth[2][p] != 2) continue;
+    points[2].erase(points[2].begin() + static_cast<std::ptrdiff_t>(p));
+    break;
+  }
+  ASSERT_EQ(points[2].size(), 2u);
+  Reconstruction out;
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 3u);
+  for (const Marker3D& m : out.markers) {
+    EXPECT_EQ(m.status, MarkerStatus::kConfirmed);
+    EXPECT_LT(NearestDistance(markers, m.position), 1e-3);
+  }
+  EXPECT_EQ(out.markers[2].num_views, 2);  // (confirmed markers best first: the two of three views first)
+  EXPECT_LT(glm::length(out.markers[2].position - markers[2]), 1e-3);
+  // The three markers and nothing else: the two ghost pairs were never made.
+  EXPECT_EQ(reconstructor.stats().candidates, 3u);
+  EXPECT_EQ(reconstructor.stats().ruled_out, 0u);
+}
+
 // Each camera's blob half width of a 14 mm marker at `x` (px), as BlobWidthPx gives it for a whole disc.
 std::vector<std::vector<double>> WholeDiscWidths(const Rig& rig, const Vec3d& x) {
   std::vector<std::vector<double>> widths;
