@@ -584,8 +584,9 @@ void Reconstructor::MakeNearMasks(std::span<const std::vector<Vec2d>> points_px)
       std::vector<uint64_t>& near_j = near_masks_[i * n + j];  // row a: camera j's points near a's line
       std::vector<uint64_t>& near_i = near_masks_[j * n + i];  // row b: camera i's points near b's line
       pairing.assign(points_px[i].size() * words_j, 0);
-      near_j.assign(points_px[i].size() * words_j, 0);
-      near_i.assign(m * words_i, 0);
+      const bool third_views = n > 2;  // (two cameras: no near masks, only the pairing's)
+      near_j.assign(third_views ? points_px[i].size() * words_j : 0, 0);
+      near_i.assign(third_views ? m * words_i : 0, 0);
       const double epipolar_tolerance = options_.epipolar_tolerance_px;
       for (size_t a = 0; a < points_px[i].size(); ++a) {
         const EpipolarLine& line_j = lines_in_j[a];
@@ -603,6 +604,7 @@ void Reconstructor::MakeNearMasks(std::span<const std::vector<Vec2d>> points_px)
                                lx, ly, lz, norm_a, uncertainty_a, epipolar_tolerance, mask_tolerance);
           const uint64_t in_chunk = end - chunk == 64 ? ~uint64_t{0} : (uint64_t{1} << (end - chunk)) - 1;
           pairing[a * words_j + chunk / 64] = ~beyond.pairing & in_chunk;
+          if (!third_views) continue;
           const uint64_t near = ~beyond.wide & in_chunk;
           near_j[a * words_j + chunk / 64] = near;
           for (uint64_t bits = near; bits != 0; bits &= bits - 1) {
