@@ -117,14 +117,23 @@ TEST(Reconstructor, ReconstructsEveryMarkerWithNoisyCentroids) {
   }
 }
 
-TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
-  // Two cameras side by side (baseline along world Y), parallel: epipolar lines are image rows.
+// Two cameras side by side (baseline along world Y), parallel: epipolar lines are image rows; and a
+// third above them.
+std::vector<Camera> SideBySideAndTop() {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
   Camera right = left;
   right.name = "right";
   right.cam_from_world = Rigid3::LookAt(Vec3d(3000, 500, 1000), Vec3d(0, 500, 1000), Vec3d(0, 0, 1));
-  const Rig rig({left, right});
+  Camera top = left;
+  top.name = "top";
+  top.cam_from_world = Rigid3::LookAt(Vec3d(2500, 0, 2800), Vec3d(0, 0, 1000), Vec3d(0, 0, 1));
+  return {left, right, top};
+}
+
+TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
+  const std::vector<Camera> cameras = SideBySideAndTop();
+  const Rig rig({cameras[0], cameras[1]});
   // Same height (Z) and same depth: both on one epipolar line in both views.
   const std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200)};
   Reconstruction out;
@@ -141,10 +150,7 @@ TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
   EXPECT_EQ(real, 2) << "the two real markers are among the candidates";
 
   // A third camera above resolves it: the ghosts are ruled out.
-  Camera top = left;
-  top.name = "top";
-  top.cam_from_world = Rigid3::LookAt(Vec3d(2500, 0, 2800), Vec3d(0, 0, 1000), Vec3d(0, 0, 1));
-  const Rig rig3({left, right, top});
+  const Rig rig3(cameras);
   Reconstructor reconstructor3(rig3);
   reconstructor3.Reconstruct(Observe(rig3, markers, 0.0, 1), &out);
   ASSERT_EQ(out.markers.size(), 2u);
@@ -161,15 +167,7 @@ TEST(Reconstructor, AGhostPairWhosePointsMarkersOfThreeViewsTakeIsNeverACandidat
   // markers have three views and take the ghosts' points: the ghost pairs are never triangulated
   // (AddFreeTwoViewCandidates), while a marker the top camera does not see, whose pair waits the same
   // way, is made from it and confirmed.
-  Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
-              Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
-  Camera right = left;
-  right.name = "right";
-  right.cam_from_world = Rigid3::LookAt(Vec3d(3000, 500, 1000), Vec3d(0, 500, 1000), Vec3d(0, 0, 1));
-  Camera top = left;
-  top.name = "top";
-  top.cam_from_world = Rigid3::LookAt(Vec3d(2500, 0, 2800), Vec3d(0, 0, 1000), Vec3d(0, 0, 1));
-  const Rig rig({left, right, top});
+  const Rig rig(SideBySideAndTop());
   const std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200), Vec3d(100, 0, 700)};
   std::vector<std::vector<int>> truth;
   auto points = Observe(rig, markers, 0.0, 1, &truth);
