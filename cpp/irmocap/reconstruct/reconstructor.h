@@ -13,7 +13,8 @@
 //    (MayHaveAThirdView: a view that could join it); the others (most of them ghosts) wait until the
 //    candidates made so far are resolved: a pair one of whose points a marker of >= 3 views takes
 //    would be ruled out by it and is never made (AddFreeTwoViewCandidates; a two-view candidate
-//    cannot change the fate of one with more views, so the outputs are the same).
+//    cannot change the fate of one with more views, so the outputs are those of making every pair,
+//    as long as MayHaveAThirdView misses no view that would have joined: BENCHMARKS.md).
 //    Of a candidate with >= 3 views, a view whose blob is much narrower than the others give it
 //    at its depth (a limb cuts it) weighs little, and a split centre the other views disagree
 //    with leaves (issue 15); with >= 4 views, so does a plain one (another marker's blob on
@@ -131,7 +132,7 @@ struct ReconstructorOptions {
 
 struct ReconstructorStats {
   uint64_t frames = 0;
-  uint64_t candidates = 0;   // before resolution
+  uint64_t candidates = 0;   // before resolution (pairs AddFreeTwoViewCandidates left out are not made)
   uint64_t ruled_out = 0;    // ghosts geometry ruled out
   uint64_t confirmed = 0;
   uint64_t ambiguous = 0;
