@@ -192,6 +192,69 @@ TEST(Reconstructor, AGhostPairWhosePointsMarkersOfThreeViewsTakeIsNeverACandidat
   EXPECT_EQ(reconstructor.stats().ruled_out, 0u);
 }
 
+TEST(Reconstructor, GhostPairsLeftOutJoinWhenTheResolutionRunsAgain) {
+  // The scene above with five more markers (each camera's whole-marker flux is learnt from the plain
+  // views of confirmed points), and the marker the top camera does not see recentred in the left one
+  // and too faint for a whole marker: confirmed at first, it is a sliver's, and the resolution runs
+  // again (MarkFaintRecentredViews); the ghost pairs left out before are made for it, as every pair
+  // was before they were left out: 10 candidates.
+  const Rig rig(SideBySideAndTop());
+  std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200), Vec3d(100, 0, 700)};
+  for (const double z : {800.0, 900.0, 1000.0, 1100.0, 1300.0}) markers.push_back(Vec3d(50, z / 10.0 - 100.0, z));
+  std::vector<std::vector<int>> truth;
+  auto points = Observe(rig, markers, 0.0, 1, &truth);
+  for (size_t p = 0; p < points[2].size(); ++p) {  // the third marker hidden from the top camera
+    if (truth[2][p] != 2) continue;
+    points[2].erase(points[2].begin() + static_cast<std::ptrdiff_t>(p));
+    truth[2].erase(truth[2].begin() + static_cast<std::ptrdiff_t>(p));
+    break;
+  }
+  ASSERT_EQ(points[0].size(), markers.size());
+  ASSERT_EQ(points[1].size(), markers.size());
+  ASSERT_EQ(points[2].size(), markers.size() - 1);
+  std::vector<std::vector<double>> flux(3);
+  std::vector<std::vector<uint8_t>> recentred(3);
+  for (size_t c = 0; c < 3; ++c) {
+    for (int m : truth[c]) {
+      const bool faint = c == 0 && m == 2;
+      flux[c].push_back(faint ? 300.0 : 1500.0);
+      recentred[c].push_back(faint ? 1 : 0);
+    }
+  }
+  Reconstruction out;
+  {
+    // Its view whole (no recentred view): one resolution, and the ghost pairs are never made.
+    std::vector<std::vector<double>> whole_flux(3);
+    std::vector<std::vector<uint8_t>> none(3);
+    for (size_t c = 0; c < 3; ++c) {
+      whole_flux[c].assign(points[c].size(), 1500.0);
+      none[c].assign(points[c].size(), 0);
+    }
+    Reconstructor whole(rig);
+    whole.Reconstruct(points, &out, {}, {}, {}, {}, whole_flux, none);
+    EXPECT_EQ(whole.stats().candidates, 8u);
+    EXPECT_EQ(whole.stats().confirmed, 8u);
+  }
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(points, &out, {}, {}, {}, {}, flux, recentred);
+  int confirmed = 0;
+  bool faint_reported = false;
+  for (const Marker3D& m : out.markers) {
+    const bool is_faint = glm::length(m.position - markers[2]) < 1e-3;
+    if (m.status == MarkerStatus::kConfirmed) {
+      ++confirmed;
+      EXPECT_FALSE(is_faint);
+      EXPECT_LT(NearestDistance(markers, m.position), 1e-3);
+    } else {
+      faint_reported |= is_faint;
+    }
+  }
+  EXPECT_EQ(confirmed, 7);
+  EXPECT_TRUE(faint_reported);
+  EXPECT_EQ(reconstructor.stats().candidates, 10u);  // 8 markers and the 2 ghosts, made for the second resolution
+  EXPECT_EQ(reconstructor.stats().ruled_out, 2u);
+}
+
 // Each camera's blob half width of a 14 mm marker at `x` (px), as BlobWidthPx gives it for a whole disc.
 std::vector<std::vector<double>> WholeDiscWidths(const Rig& rig, const Vec3d& x) {
   std::vector<std::vector<double>> widths;
