@@ -117,14 +117,23 @@ TEST(Reconstructor, ReconstructsEveryMarkerWithNoisyCentroids) {
   }
 }
 
-TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
-  // Two cameras side by side (baseline along world Y), parallel: epipolar lines are image rows.
+// Two cameras side by side (baseline along world Y), parallel: epipolar lines are image rows; and a
+// third above them.
+std::vector<Camera> SideBySideAndTop() {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
   Camera right = left;
   right.name = "right";
   right.cam_from_world = Rigid3::LookAt(Vec3d(3000, 500, 1000), Vec3d(0, 500, 1000), Vec3d(0, 0, 1));
-  const Rig rig({left, right});
+  Camera top = left;
+  top.name = "top";
+  top.cam_from_world = Rigid3::LookAt(Vec3d(2500, 0, 2800), Vec3d(0, 0, 1000), Vec3d(0, 0, 1));
+  return {left, right, top};
+}
+
+TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
+  const std::vector<Camera> cameras = SideBySideAndTop();
+  const Rig rig({cameras[0], cameras[1]});
   // Same height (Z) and same depth: both on one epipolar line in both views.
   const std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200)};
   Reconstruction out;
@@ -141,10 +150,7 @@ TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
   EXPECT_EQ(real, 2) << "the two real markers are among the candidates";
 
   // A third camera above resolves it: the ghosts are ruled out.
-  Camera top = left;
-  top.name = "top";
-  top.cam_from_world = Rigid3::LookAt(Vec3d(2500, 0, 2800), Vec3d(0, 0, 1000), Vec3d(0, 0, 1));
-  const Rig rig3({left, right, top});
+  const Rig rig3(cameras);
   Reconstructor reconstructor3(rig3);
   reconstructor3.Reconstruct(Observe(rig3, markers, 0.0, 1), &out);
   ASSERT_EQ(out.markers.size(), 2u);
@@ -153,6 +159,100 @@ TEST(Reconstructor, TwoPointsOnOneEpipolarLineGiveFourAmbiguousCandidates) {
     EXPECT_EQ(m.num_views, 3);
     EXPECT_LT(NearestDistance(markers, m.position), 1e-3);
   }
+}
+
+TEST(Reconstructor, AGhostPairWhosePointsMarkersOfThreeViewsTakeIsNeverACandidate) {
+  // The scene above with its third camera: the two markers lie on one epipolar line of the pair
+  // (left, right), so that pair gives two ghost pairs, which no view of the top camera can join. Both
+  // markers have three views and take the ghosts' points: the ghost pairs are never triangulated
+  // (AddFreeTwoViewCandidates), while a marker the top camera does not see, whose pair waits the same
+  // way, is made from it and confirmed.
+  const Rig rig(SideBySideAndTop());
+  const std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200), Vec3d(100, 0, 700)};
+  std::vector<std::vector<int>> truth;
+  auto points = Observe(rig, markers, 0.0, 1, &truth);
+  for (size_t p = 0; p < points[2].size(); ++p) {  // the third marker hidden from the top camera
+    if (truth[2][p] != 2) continue;
+    points[2].erase(points[2].begin() + static_cast<std::ptrdiff_t>(p));
+    break;
+  }
+  ASSERT_EQ(points[2].size(), 2u);
+  Reconstruction out;
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(points, &out);
+  ASSERT_EQ(out.markers.size(), 3u);
+  for (const Marker3D& m : out.markers) {
+    EXPECT_EQ(m.status, MarkerStatus::kConfirmed);
+    EXPECT_LT(NearestDistance(markers, m.position), 1e-3);
+  }
+  EXPECT_EQ(out.markers[2].num_views, 2);  // (confirmed markers best first: the two of three views first)
+  EXPECT_LT(glm::length(out.markers[2].position - markers[2]), 1e-3);
+  // The three markers and nothing else: the two ghost pairs were never made.
+  EXPECT_EQ(reconstructor.stats().candidates, 3u);
+  EXPECT_EQ(reconstructor.stats().ruled_out, 0u);
+}
+
+TEST(Reconstructor, GhostPairsLeftOutJoinWhenTheResolutionRunsAgain) {
+  // The scene above with five more markers (each camera's whole-marker flux is learnt from the plain
+  // views of confirmed points), and the marker the top camera does not see recentred in the left one
+  // and too faint for a whole marker: confirmed at first, it is a sliver's, and the resolution runs
+  // again (MarkFaintRecentredViews); the ghost pairs left out before are made for it, as every pair
+  // was before they were left out: 10 candidates.
+  const Rig rig(SideBySideAndTop());
+  std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200), Vec3d(100, 0, 700)};
+  for (const double z : {800.0, 900.0, 1000.0, 1100.0, 1300.0}) markers.push_back(Vec3d(50, z / 10.0 - 100.0, z));
+  std::vector<std::vector<int>> truth;
+  auto points = Observe(rig, markers, 0.0, 1, &truth);
+  for (size_t p = 0; p < points[2].size(); ++p) {  // the third marker hidden from the top camera
+    if (truth[2][p] != 2) continue;
+    points[2].erase(points[2].begin() + static_cast<std::ptrdiff_t>(p));
+    truth[2].erase(truth[2].begin() + static_cast<std::ptrdiff_t>(p));
+    break;
+  }
+  ASSERT_EQ(points[0].size(), markers.size());
+  ASSERT_EQ(points[1].size(), markers.size());
+  ASSERT_EQ(points[2].size(), markers.size() - 1);
+  std::vector<std::vector<double>> flux(3);
+  std::vector<std::vector<uint8_t>> recentred(3);
+  for (size_t c = 0; c < 3; ++c) {
+    for (int m : truth[c]) {
+      const bool faint = c == 0 && m == 2;
+      flux[c].push_back(faint ? 300.0 : 1500.0);
+      recentred[c].push_back(faint ? 1 : 0);
+    }
+  }
+  Reconstruction out;
+  {
+    // Its view whole (no recentred view): one resolution, and the ghost pairs are never made.
+    std::vector<std::vector<double>> whole_flux(3);
+    std::vector<std::vector<uint8_t>> none(3);
+    for (size_t c = 0; c < 3; ++c) {
+      whole_flux[c].assign(points[c].size(), 1500.0);
+      none[c].assign(points[c].size(), 0);
+    }
+    Reconstructor whole(rig);
+    whole.Reconstruct(points, &out, {}, {}, {}, {}, whole_flux, none);
+    EXPECT_EQ(whole.stats().candidates, 8u);
+    EXPECT_EQ(whole.stats().confirmed, 8u);
+  }
+  Reconstructor reconstructor(rig);
+  reconstructor.Reconstruct(points, &out, {}, {}, {}, {}, flux, recentred);
+  int confirmed = 0;
+  bool faint_reported = false;
+  for (const Marker3D& m : out.markers) {
+    const bool is_faint = glm::length(m.position - markers[2]) < 1e-3;
+    if (m.status == MarkerStatus::kConfirmed) {
+      ++confirmed;
+      EXPECT_FALSE(is_faint);
+      EXPECT_LT(NearestDistance(markers, m.position), 1e-3);
+    } else {
+      faint_reported |= is_faint;
+    }
+  }
+  EXPECT_EQ(confirmed, 7);
+  EXPECT_TRUE(faint_reported);
+  EXPECT_EQ(reconstructor.stats().candidates, 10u);  // 8 markers and the 2 ghosts, made for the second resolution
+  EXPECT_EQ(reconstructor.stats().ruled_out, 2u);
 }
 
 // Each camera's blob half width of a 14 mm marker at `x` (px), as BlobWidthPx gives it for a whole disc.
