@@ -7,11 +7,11 @@ the trials not asserted here do not reach the thresholds yet (issue 14 stays ope
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_eval import eval_modules
 
 EVAL = Path(__file__).resolve().parents[3] / "shared/eval"
 
@@ -43,17 +43,7 @@ ASSERTED = {
 
 @pytest.fixture(scope="module")
 def acceptance():
-    if not (EVAL / "check_labelling.py").is_file():
-        pytest.skip(f"{EVAL} not present")
-    pytest.importorskip("ezc3d")
-    sys.path.insert(0, str(EVAL))
-    try:
-        import check_labelling
-        import labelling
-        import mocapdata
-    finally:
-        sys.path.remove(str(EVAL))
-    return check_labelling, labelling, mocapdata
+    return eval_modules()
 
 
 def load_trial(acceptance, trial):

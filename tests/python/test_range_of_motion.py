@@ -8,7 +8,6 @@ marker is 384 mm in the static and 351-388 mm while walking, beyond the static's
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +18,10 @@ import irmocap
 from irmocap import plug_in_gait
 from irmocap.cli import main
 from irmocap.labelled_trial import read_labelled_trial, static_frame
+from shared_eval import eval_modules
 
 REPO = Path(__file__).resolve().parents[2]
 REAL = REPO.parent / "shared/data/real"
-EVAL = REPO.parent / "shared/eval"
 
 
 def real(name: str) -> Path:
@@ -79,15 +78,7 @@ def test_teach_with_a_range_of_motion_then_label_another_trial(tmp_path):
     config = irmocap.MocapConfig.load(mocap)
     assert config.segment_tolerance.knee_ankle_mm > 25.0
     # The acceptance measure's protocol (../shared/eval) on the child's other walk, with what was taught.
-    if not (EVAL / "labelling.py").is_file():
-        pytest.skip(f"{EVAL} not present")
-    pytest.importorskip("ezc3d")
-    sys.path.insert(0, str(EVAL))
-    try:
-        import labelling
-        import mocapdata
-    finally:
-        sys.path.remove(str(EVAL))
+    _, labelling, mocapdata = eval_modules()
 
     pts, labels, _ = mocapdata.load(str(real("HC033A22.c3d")))
     fitter_models = irmocap.load_models(models)
