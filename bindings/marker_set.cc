@@ -111,7 +111,10 @@ void BindMarkerSet(py::module_& m) {
         taught.models = taught_in["models"].cast<std::vector<RigidModel>>();
         taught.config = taught_in["config"].cast<MocapConfig>();
         taught.notes = taught_in["notes"].cast<std::vector<std::string>>();
-        const RangeOfMotionOptions options{.coverage = coverage, .margin_mm = margin_mm, .extrapolation = 0.5, .min_frames = min_frames};
+        RangeOfMotionOptions options;
+        options.coverage = coverage;
+        options.margin_mm = margin_mm;
+        options.min_frames = min_frames;
         {
           py::gil_scoped_release release;
           LearnFromRangeOfMotion(set, labels, frames, num_frames, &taught, options);
@@ -126,9 +129,9 @@ void BindMarkerSet(py::module_& m) {
       py::arg("margin_mm") = 3.0, py::arg("min_frames") = 20,
       "Subject calibration from a labelled range-of-motion trial, after teach_from_labelled_static:\n"
       "taught is its result (not changed); frames_mm (F, N, 3) world mm, labels[i] names column i,\n"
-      "NaN or 0 0 0 a gap. Learns each model's distance tolerance, skin drift and loose markers' slack,\n"
-      "and every limb segment's distance range (its middle and half its width + margin_mm, holding\n"
-      "the coverage fraction of the trial's samples). Returns {'models', 'config', 'notes'}.");
+      "NaN or 0 0 0 a gap. Widens, where the trial goes beyond them, each limb segment's shell (to the\n"
+      "range holding the coverage fraction of its samples, + margin_mm), each torso model's skin drift\n"
+      "and each loose marker's slack; never narrows them. Returns {'models', 'config', 'notes'}.");
 }
 
 }  // namespace irmocap::bindings

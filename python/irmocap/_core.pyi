@@ -2961,8 +2961,8 @@ def teach_from_labelled_static(marker_set: MarkerSet, labels: collections.abc.Se
 def learn_from_range_of_motion(marker_set: MarkerSet, taught: dict, labels: collections.abc.Sequence[str], frames_mm: typing.Any, coverage: typing.SupportsFloat | typing.SupportsIndex = 0.99, margin_mm: typing.SupportsFloat | typing.SupportsIndex = 3.0, min_frames: typing.SupportsInt | typing.SupportsIndex = 20) -> dict:
     """
     Subject calibration from a labelled range-of-motion trial, after teach_from_labelled_static:
-    each model's distance tolerance, skin drift and loose markers' slack, and every limb segment's
-    distance range. Returns {'models', 'config', 'notes'}.
+    widens, where the trial goes beyond them, each limb segment's shell, each torso model's skin
+    drift and each loose marker's slack (never narrows them). Returns {'models', 'config', 'notes'}.
     """
 def teach_from_initial_pose(points_mm: typing.Any, cap_markers: typing.SupportsInt | typing.SupportsIndex = 4, cap_radius_mm: typing.SupportsFloat | typing.SupportsIndex = 200.0, head_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 4.0, vest_tolerance_mm: typing.SupportsFloat | typing.SupportsIndex = 6.0, actor: str = 'actor') -> dict:
     """

@@ -144,3 +144,26 @@ def test_a_joint_naming_an_unknown_cluster_is_refused_with_its_line():
     with pytest.raises(irmocap.FileError, match=rf"lab.toml:{line}: joints.l_knee.cluster = \"l_thigh\": no model of "
                                                 r"that name; the set's limb clusters \(role = \"segment\"\) are 'lth'"):
         irmocap.MarkerSet.parse(text, "lab.toml")
+
+
+def test_a_range_of_motion_of_a_cluster_set_needs_no_calibration_markers():
+    # A lab's motion trials carry the plates, not the static's knee and ankle markers: a range of
+    # motion of such a set is learned without them, and the cluster joints' segments keep the
+    # static's (the clusters' poses place those joints).
+    marker_set = irmocap.MarkerSet.parse(cluster_set_text(), "clusters.toml")
+    static, _ = with_plates(read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d")), keep_calibration=True)
+    taught = irmocap.teach_from_labelled_static(marker_set, static.labels,
+                                                static.positions_mm[static_frame(static, marker_set.required_labels())])
+    motion, _ = with_plates(read_labelled_trial(real("PiG_Motion-FlatFoot-Hole.c3d")), keep_calibration=False)
+    learned = irmocap.learn_from_range_of_motion(marker_set, taught, motion.labels, motion.positions_mm)
+    notes = [note for note in learned["notes"] if note.startswith("range of motion")]
+    assert any("left elbow-wrist" in note for note in notes)
+    assert not any(word in note for note in notes for word in ("hip-knee", "knee-ankle", "ankle-foot"))
+    before, after = taught["config"], learned["config"]
+    assert (after.left.knee_ankle_mm, after.segment_tolerance.knee_ankle_mm) == \
+        (before.left.knee_ankle_mm, before.segment_tolerance.knee_ankle_mm)
+    # A set's model marker missing from the trial is still refused, naming it.
+    without = [i for i, label in enumerate(motion.labels) if label != "LTH2"]
+    with pytest.raises(ValueError, match="lacks plug-in-gait markers LTH2"):
+        irmocap.learn_from_range_of_motion(marker_set, taught, [motion.labels[i] for i in without],
+                                           motion.positions_mm[:, without])

@@ -125,7 +125,6 @@ void LearnModel(RigidModel* model, const LabelledFrames& trial, const RangeOfMot
   // the tolerance, 12 -> 21-24 mm on the Plug-in-Gait torso, let ghosts and wrong triangles in:
   // hide10 0.976 -> 0.951). What a trial shows is how far the skin goes: the drift allowance and
   // a loose marker's slack widen to it (never narrower than the static's defaults).
-  (void)tolerance;
   if (model->skin_drift_mm > 0.0 && skin > model->skin_drift_mm) {
     note += StrCat(", skin drift ", Mm(skin), " mm (default ", Mm(model->skin_drift_mm), ")");
     model->skin_drift_mm = skin;
@@ -133,7 +132,9 @@ void LearnModel(RigidModel* model, const LabelledFrames& trial, const RangeOfMot
   for (size_t i = 0; i < stray.size(); ++i) {
     if (model->IsRigid(i) || stray[i].size() < options.min_frames) continue;  // a loose marker
     const double slack = Quantile(stray[i], options.coverage) + options.margin_mm;
-    note += StrCat(", ", model->MarkerName(i), " strays ", Mm(slack), " mm (default ", Mm(model->marker_slack_mm[i]), ")");
+    note += StrCat(", ", model->MarkerName(i), " strays ", Mm(slack), " mm",
+                   slack > model->marker_slack_mm[i] ? StrCat(" (slack widened from ", Mm(model->marker_slack_mm[i]), ")")
+                                                     : StrCat(" (slack stays ", Mm(model->marker_slack_mm[i]), ")"));
     model->marker_slack_mm[i] = std::max(model->marker_slack_mm[i], slack);
   }
   notes->push_back(note);
@@ -174,7 +175,20 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
       << "the range-of-motion trial has " << num_frames << " frames; it needs at least " << options.min_frames
       << " (a few seconds of the subject moving every joint)";
   const LabelledFrames trial(labels, frames_mm, num_frames);
-  const std::vector<std::string> missing = set.MissingLabels(labels);
+  // Every model marker and every joint marker, but a cluster joint's calibration markers: the
+  // static's only (a lab's motion trials carry the cluster instead).
+  std::vector<std::string> missing;
+  for (const std::string& label : set.MissingLabels(labels)) {
+    bool calibration_only = true;
+    for (const MarkerSetModel& m : set.models)
+      calibration_only &= std::find(m.markers.begin(), m.markers.end(), label) == m.markers.end();
+    for (size_t i = 0; i < kMarkerSetJoints.size(); ++i) {
+      const auto& markers = set.joint_markers[i];
+      if (set.joint_cluster[i].empty() && std::find(markers.begin(), markers.end(), label) != markers.end())
+        calibration_only = false;
+    }
+    if (!calibration_only) missing.push_back(label);
+  }
   IRMOCAP_THROW_CHECK(missing.empty()) << "the range-of-motion trial lacks " << set.name << " markers "
                                        << JoinLabels(missing) << "; label them (the static's labels) or leave --rom out";
   for (RigidModel& model : taught->models) LearnModel(&model, trial, options, &taught->notes);
@@ -214,14 +228,12 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
   enum Segment { kShoulderElbow, kElbowWrist, kHipKnee, kKneeAnkle, kAnkleFoot, kWristBand, kNumSegments };
   static const char* const kSegmentName[kNumSegments] = {"shoulder-elbow", "elbow-wrist", "hip-knee",
                                                          "knee-ankle",     "ankle-foot",  "wrist band"};
-  // Each segment's tolerance as the fitter reads it (0 there: the arm's or the leg's accuracy; a
-  // band: 10 mm), and what the range of motion makes of it: the larger side's.
-  const SegmentTolerances& given = config.segment_tolerance;
-  auto or_default = [](double tolerance_mm, double fallback_mm) { return tolerance_mm > 0.0 ? tolerance_mm : fallback_mm; };
-  const std::array<double, kNumSegments> default_tolerance = {
-      or_default(given.shoulder_elbow_mm, config.arm_accuracy_mm), or_default(given.elbow_wrist_mm, config.arm_accuracy_mm),
-      or_default(given.hip_knee_mm, config.leg_accuracy_mm),       or_default(given.knee_ankle_mm, config.leg_accuracy_mm),
-      or_default(given.ankle_foot_mm, config.leg_accuracy_mm),     or_default(given.wrist_band_mm, 10.0)};
+  // Each segment's tolerance as the fitter reads it, and what the range of motion makes of it: the
+  // larger side's.
+  const std::array<double, 2> arm = config.ArmTolerances();
+  const std::array<double, 3> leg = config.LegTolerances();
+  const std::array<double, kNumSegments> default_tolerance = {arm[0], arm[1], leg[0], leg[1], leg[2],
+                                                              config.WristBandTolerance()};
   std::array<double, kNumSegments> tolerance = default_tolerance;
   std::array<bool, kNumSegments> any_learned{};
   for (int side = 0; side < 2; ++side) {
@@ -232,8 +244,8 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
     std::array<std::vector<double>, kNumSegments> samples;
     const Vec3d hip_centre_local = side == 0 ? config.left_hip_centre_mm : config.right_hip_centre_mm;
     const std::vector<int> band = columns_of(j[2]);
+    const std::array<std::pair<Joint, Joint>, 5> pairs = {{{j[0], j[1]}, {j[1], j[2]}, {j[3], j[4]}, {j[4], j[5]}, {j[5], j[6]}}};
     for (size_t f = 0; f < num_frames; ++f) {
-      const std::array<std::pair<Joint, Joint>, 5> pairs = {{{j[0], j[1]}, {j[1], j[2]}, {j[3], j[4]}, {j[4], j[5]}, {j[5], j[6]}}};
       for (size_t s = 0; s < pairs.size(); ++s) {
         if (s == kHipKnee && config.hip_centres) continue;
         if (auto dist = distance_in(f, pairs[s].first, pairs[s].second)) samples[s].push_back(*dist);
@@ -256,8 +268,14 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
         if (a && b) samples[kWristBand].push_back(glm::length(*a - *b));
       }
     }
+    // A segment ending at a joint a limb cluster gives (its calibration markers are the static's
+    // only) keeps the static's: the cluster's pose, not a marker distance, places that joint.
+    const std::array<std::pair<Joint, Joint>, kNumSegments> ends = {
+        {{j[0], j[1]}, {j[1], j[2]}, {j[3], j[4]}, {j[4], j[5]}, {j[5], j[6]}, {j[2], j[2]}}};
     for (int s = 0; s < kNumSegments; ++s) {
       if (s == kWristBand && d.wrist_band_mm <= 0.0) continue;
+      const auto [from, to] = ends[static_cast<size_t>(s)];
+      if (!set.JointCluster(from).empty() || !set.JointCluster(to).empty()) continue;
       const SegmentRange range = LearnSegment(*value[static_cast<size_t>(s)], samples[static_cast<size_t>(s)], options);
       if (!range.learned) {
         taught->notes.push_back(StrCat("range of motion: ", side == 0 ? "left " : "right ", kSegmentName[s], " seen in ",

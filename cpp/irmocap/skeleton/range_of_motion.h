@@ -15,7 +15,9 @@
 // - per limb segment (shoulder-elbow, elbow-wrist, hip-knee from the hip marker or the hip joint
 //   centre, knee-ankle, ankle-foot, the wrist band's width): the distance becomes the middle of
 //   its range (the static's value included) and the segment's tolerance half the range, widened
-//   by `extrapolation`, replacing the static's default tolerance.
+//   by `extrapolation`, replacing the static's default tolerance. A segment ending at a joint a
+//   limb cluster gives is not learned (the cluster's pose places it), and the trial need not have
+//   such a joint's calibration markers.
 // A range is the `coverage` quantile of the samples (a few mislabelled ones, which lab trials
 // have, do not widen it), plus `margin_mm` for noise.
 #include <span>

@@ -537,10 +537,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // legs were lost for 15 frames. Against the shape its markers showed in the last frames (which
     // the skin changes by a few mm at most) such a fit shows: beyond a quarter of the tolerance, the three
     // points (assignment_) are not the tracked model's markers; two of them and the prediction pose
-    // it. (A larger model's fourth marker shows a stray point; its three of four points are judged
-    // against the followed layout, which must be able to move on: clothing slides.)
-    // So are three points posing a model of four or more (the others hidden): no fourth shows a
-    // stray one among them. They are held to the places the model's markers showed when last seen
+    // it. So are three points posing a model of four or more (the others hidden): no fourth shows
+    // a stray one among them. They are held to the places the model's markers showed when last seen
     // (its followed layout), a quarter of the tolerance for every frame since: a ghost in a hidden
     // RPSI's place, beside the seen LASI and LPSI, posed a walking adult's pelvis at 5.4 mm rms
     // (2.3 mm the frame before) and put the right leg on the heel and a ghost.
