@@ -10,6 +10,7 @@
 #include "irmocap/camera/rig.h"
 #include "irmocap/geometry/rigid3.h"
 #include "irmocap/camera/thesis_rig.h"
+#include "test_temp.h"
 
 namespace irmocap::testing {
 
@@ -27,11 +28,7 @@ inline std::vector<Vec3d> RandomMarkers(int count, uint64_t seed, double half_si
 }
 
 inline std::filesystem::path TempFolder(const std::string& name) {
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("irmocap_test_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(path);
-  std::filesystem::create_directories(path);
-  return path;
+  return FreshTestFolder(name);
 }
 
 }  // namespace irmocap::testing

@@ -33,7 +33,8 @@ def main() -> None:
 
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
     subprocess.run(["ip", "addr", "add", "127.0.0.2/8", "dev", "lo"], check=True)
-    work = Path(tempfile.mkdtemp())
+    scratch = tempfile.TemporaryDirectory(prefix="irmocap_aravis_")  # removed when the process ends
+    work = Path(scratch.name)
     rig = work / "rig.toml"
     irmocap.thesis_rig(2, width=256, height=256).save(str(rig))
     cameras = [start_camera("127.0.0.1", "CAM1"), start_camera("127.0.0.2", "CAM2")]

@@ -94,7 +94,8 @@ def events(session) -> list[dict]:
 def main() -> None:
     subprocess.run(["ip", "addr", "add", "127.0.0.2/8", "dev", "lo"], check=True)
     out: dict = {}
-    work = Path(tempfile.mkdtemp())
+    scratch = tempfile.TemporaryDirectory(prefix="irmocap_aravis_")  # removed when the process ends
+    work = Path(scratch.name)
     rig = work / "rig.toml"
     irmocap.thesis_rig(2, width=256, height=256).save(str(rig))
 

@@ -18,6 +18,7 @@
 #include "irmocap/calibrate/calibration_board.h"
 #include "irmocap/calibrate/image_files.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
@@ -451,9 +452,7 @@ TEST(CalibrateIntrinsics, BadParametersThrowWithTheName) {
 
 TEST(ImageFiles, ReadsAFolderBackAndNamesBadFiles) {
   const Scene& scene = SharedScene();
-  const auto folder = std::filesystem::temp_directory_path() / "irmocap_intrinsics_test_images";
-  std::filesystem::remove_all(folder);
-  std::filesystem::create_directories(folder);
+  const auto folder = FreshTestFolder("intrinsics_images");
   EXPECT_THROW(ListImageFiles(folder), FileError);  // empty
   for (int i = 0; i < 3; ++i) WriteGreyImage(folder / ("board_" + std::to_string(i) + ".png"), scene.images[i].View());
   std::ofstream(folder / "notes.txt") << "not an image";

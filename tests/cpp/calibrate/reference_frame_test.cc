@@ -10,6 +10,7 @@
 #include "irmocap/calibrate/wand_calibration.h"
 #include "irmocap/calibrate/wand_simulation.h"
 #include "irmocap/camera/ring_rig.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
@@ -129,9 +130,7 @@ TEST(CalibrationReport, IsSavedBesideTheRigAsJsonAndPng) {
   options.volume_half_size_mm = Vec3d(900.0, 900.0, 600.0);
   const WandCalibrationResult result = CalibrateWand(SimulateWandSession(truth, options).recording);
   ASSERT_TRUE(result.ok);
-  const auto dir = std::filesystem::temp_directory_path() / "irmocap_report_test";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
+  const auto dir = FreshTestFolder("report");
   result.rig.Save(dir / "rig.toml");
   result.report.Save(dir / "rig.toml");
   std::ifstream json(dir / "rig.report.json");

@@ -6,14 +6,13 @@
 #include <fstream>
 
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path Folder() {
-  const auto path = std::filesystem::temp_directory_path() / ("irmocap_rig_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(path);
-  return path;
+  return TestTempFolder();
 }
 
 Rig TwoCameras() {

@@ -6,15 +6,13 @@
 
 #include "irmocap/engine/raw_capture.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path TempDir() {
-  const auto dir = std::filesystem::temp_directory_path() / "irmocap_raw_capture_test";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return FreshTestFolder("raw_capture");
 }
 
 FrameContext FrameWithSkeleton(uint64_t index) {

@@ -10,6 +10,7 @@
 
 #include "irmocap/io/bvh.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
@@ -110,9 +111,7 @@ TEST(Bvh, EulerAnglesReproduceTheLocalRotations) {
 }
 
 TEST(Bvh, WritesAtomicallyAndRefusesToOverwrite) {
-  const auto dir = std::filesystem::temp_directory_path() / "irmocap_bvh_test";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
+  const auto dir = FreshTestFolder("bvh");
   const std::vector<BvhFrame> take = Take(5);
   WriteBvh(dir / "take.bvh", take);
   EXPECT_THROW(WriteBvh(dir / "take.bvh", take), FileError);

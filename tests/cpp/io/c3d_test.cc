@@ -9,12 +9,13 @@
 #include "irmocap/geometry/rigid3.h"
 #include "irmocap/io/point_kinds.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path Temp(const std::string& name) {
-  return std::filesystem::temp_directory_path() / ("irmocap_c3d_" + std::to_string(::getpid()) + "_" + name);
+  return TestTempPath(name);
 }
 
 C3dPoints Sample(size_t frames, size_t points) {
@@ -158,7 +159,7 @@ TEST(C3d, TheOxfordFootModelsOutputsAreToldByTheirShape) {
   EXPECT_EQ(kinds, (std::vector<std::string>{"marker", "segment", "segment", "segment", "segment", "scalar", "marker",
                                              "marker", "marker", "marker", "marker"}));
   // Read from a file too.
-  const auto path = std::filesystem::temp_directory_path() / "irmocap_ofm_kinds.c3d";
+  const auto path = TestTempPath("ofm_kinds.c3d");
   C3dPoints written;
   written.labels = labels;
   written.num_frames = frames;

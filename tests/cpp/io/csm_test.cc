@@ -7,15 +7,13 @@
 
 #include "irmocap/io/csm.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path TempDir() {
-  const auto dir = std::filesystem::temp_directory_path() / "irmocap_csm_test";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return FreshTestFolder("csm");
 }
 
 TEST(Csm, RoundTripsWithDropouts) {

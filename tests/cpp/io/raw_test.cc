@@ -7,12 +7,13 @@
 #include <sstream>
 
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path Temp(const std::string& name) {
-  return std::filesystem::temp_directory_path() / ("irmocap_raw_" + std::to_string(::getpid()) + "_" + name);
+  return TestTempPath(name);
 }
 
 // `count` records with known joints; record 1 has no left wrist.

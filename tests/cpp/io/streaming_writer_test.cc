@@ -9,15 +9,13 @@
 #include "irmocap/io/streaming_writer.h"
 #include "irmocap/io/trc.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path TempDir() {
-  const auto dir = std::filesystem::temp_directory_path() / "irmocap_streaming_writer_test";
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return FreshTestFolder("streaming_writer");
 }
 
 MarkerTrajectories Meta() {

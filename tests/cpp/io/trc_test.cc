@@ -6,12 +6,13 @@
 #include <fstream>
 
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path Temp(const std::string& name) {
-  return std::filesystem::temp_directory_path() / ("irmocap_trc_" + std::to_string(::getpid()) + "_" + name);
+  return TestTempPath(name);
 }
 
 // The header of a hand-written TRC file: its rate, frame and marker counts and its label rows.

@@ -13,6 +13,7 @@
 #include "irmocap/skeleton/synthetic_actor.h"
 #include "irmocap/track/model_teaching.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
@@ -449,7 +450,7 @@ TEST(LabelledStatic, LimbClustersCarryTheKneesAndAnklesTheMotionLacks) {
   EXPECT_NEAR(taught.config.right.ankle_foot_mm, actor.Config().right.ankle_foot_mm, 0.5);
   // The .mocap keeps them.
   const MocapConfig again = [&] {
-    const std::filesystem::path path = std::filesystem::temp_directory_path() / "irmocap_cluster_test.mocap";
+    const std::filesystem::path path = TestTempPath("cluster_test.mocap");
     taught.config.Save(path);
     MocapConfig loaded = MocapConfig::Load(path);
     std::filesystem::remove(path);

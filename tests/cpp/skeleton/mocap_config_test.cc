@@ -7,14 +7,13 @@
 
 #include "irmocap/skeleton/mocap_parameters.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path Temp(const std::string& name) {
-  const auto folder = std::filesystem::temp_directory_path() / ("irmocap_mocap_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(folder);
-  return folder / name;
+  return TestTempPath(name);
 }
 
 std::string LoadError(const std::string& text) {

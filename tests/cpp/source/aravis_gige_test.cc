@@ -22,6 +22,7 @@
 
 #include "irmocap/source/aravis_source.h"
 #include "irmocap/util/clock.h"
+#include "../test_temp.h"
 
 extern char** environ;
 
@@ -50,7 +51,7 @@ class FakeCamera {
   // Each start logs to a file of its own, with the fake's controller and stream events
   // (ARV_DEBUG), so that a failure can show what the camera did (PrintLog).
   void Start() {
-    log_ = "/tmp/irmocap-fake-" + serial_ + "-" + std::to_string(getpid()) + "-" + std::to_string(++starts_) + ".log";
+    log_ = TestTempPath("fake-" + serial_ + "-" + std::to_string(++starts_) + ".log").string();
     const std::string& log = log_;
     posix_spawn_file_actions_t actions;
     posix_spawn_file_actions_init(&actions);

@@ -8,12 +8,13 @@
 #include "irmocap/track/model_file.h"
 #include "irmocap/track/model_recognizer.h"
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 std::filesystem::path Temp(const std::string& name) {
-  return std::filesystem::temp_directory_path() / ("irmocap_teach_" + std::to_string(::getpid()) + "_" + name);
+  return TestTempPath(name);
 }
 
 const std::vector<Vec3d> kCapWorld = {{1000, 200, 1700}, {1060, 230, 1705}, {985, 140, 1712}, {1030, 190, 1760}};

@@ -4,13 +4,13 @@
 #include <unistd.h>
 
 #include "irmocap/util/check.h"
+#include "../test_temp.h"
 
 namespace irmocap {
 namespace {
 
 TEST(AtomicFile, WritesAndReplacesWithoutLeavingTemporaries) {
-  const auto folder = std::filesystem::temp_directory_path() / ("irmocap_atomic_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(folder);
+  const auto folder = FreshTestFolder("atomic");
   const auto path = folder / "x.toml";
   WriteFileAtomically(path, "one");
   WriteFileAtomically(path, "two");
