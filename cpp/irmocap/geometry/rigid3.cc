@@ -14,6 +14,16 @@ double RotationAngleDeg(const Mat3d& rotation) {
   return std::acos(c) * 180.0 / std::numbers::pi;
 }
 
+Mat3d RotationBetweenDirections(const Vec3d& from, const Vec3d& to) {
+  const double from_length = glm::length(from), to_length = glm::length(to);
+  if (from_length <= 0.0 || to_length <= 0.0) return Mat3d(1.0);
+  const Vec3d a = from / from_length, b = to / to_length;
+  const Vec3d axis = glm::cross(a, b);
+  const double sine = glm::length(axis);
+  if (sine < 1e-12) return Mat3d(1.0);
+  return Rigid3::RotationFromAxisAngle(axis / sine * std::atan2(sine, glm::dot(a, b)));
+}
+
 Mat3d Rigid3::RotationFromRowMajor(const std::array<double, 9>& rows) {
   Mat3d m;
   for (int r = 0; r < 3; ++r)

@@ -35,6 +35,11 @@ struct Rigid3 {
 // orientations a and b: RotationAngleDeg(transpose(a) * b).
 double RotationAngleDeg(const Mat3d& rotation);
 
+// The smallest rotation that turns direction `from` into direction `to` (about their common
+// perpendicular). Identity where either is zero or they are parallel; for opposite directions the
+// axis is undefined and it is identity too (callers use it for a segment's turn between frames).
+Mat3d RotationBetweenDirections(const Vec3d& from, const Vec3d& to);
+
 // True if `rotation` is orthonormal with det +1 within `tolerance`.
 bool IsRotation(const Mat3d& rotation, double tolerance = 1e-6);
 

@@ -843,9 +843,18 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   const int32_t one = seen_is_band ? seen : partner;
   const int k = seen_is_band ? seen_id : partner_id;
   const Vec3d& one_mm = points[static_cast<size_t>(one)];
-  const Vec3d shift = one_mm - band.marker[static_cast<size_t>(k)];
+  // The band sits on the forearm and turns with it: the hidden marker keeps its place against the
+  // seen one turned as the forearm (elbow -> seen marker) turned since the band's last state.
+  // Shifted alone, the predicted wrist lay within 2 mm of its hidden marker in 68 % of such frames
+  // over ten real trials (walks, turns, hockey; bench/wrist_band_prediction.py), turned in 84 %
+  // (p90 3.7 -> 2.4 mm); the forearm's twist about its own axis is what is left. Not from an elbow
+  // that is a stand-in or that moved more than the band's width (it may be a wrong point).
+  const bool forearm_seen = elbow_kept && (arm.points[0] >= 0 || arm.IsFromModel(0));
+  const Mat3d forearm_turn =
+      forearm_seen ? RotationBetweenDirections(band.marker[static_cast<size_t>(k)] - band.elbow, one_mm - elbow) : Mat3d(1.0);
   std::array<Vec3d, 2> now = band.marker;
-  now[static_cast<size_t>(1 - k)] += shift;
+  now[static_cast<size_t>(1 - k)] =
+      one_mm + forearm_turn * (band.marker[static_cast<size_t>(1 - k)] - band.marker[static_cast<size_t>(k)]);
   now[static_cast<size_t>(k)] = one_mm;
   band.velocity_mm_per_frame = pace(now);
   band.paced = recent;

@@ -38,6 +38,24 @@ TEST(Rigid3, RowMajorRoundTrip) {
   EXPECT_EQ(Rigid3::RowMajorFromRotation(r)[3], r[0][1]);
 }
 
+TEST(Rigid3, RotationBetweenDirectionsIsTheSmallestTurn) {
+  const Vec3d from(100, 0, 0), to(0, 3, 3);
+  const Mat3d r = RotationBetweenDirections(from, to);
+  EXPECT_TRUE(IsRotation(r));
+  const Vec3d turned = r * from;
+  ExpectNear(turned, 100.0 * glm::normalize(to), 1e-9);
+  EXPECT_NEAR(RotationAngleDeg(r), 90.0, 1e-9);
+  // About the common perpendicular: a vector along it stays.
+  const Vec3d axis = glm::cross(from, to);
+  ExpectNear(r * axis, axis, 1e-9);
+  // A small turn, parallel, zero and opposite directions.
+  EXPECT_NEAR(RotationAngleDeg(RotationBetweenDirections(Vec3d(1, 0, 0), Vec3d(1, 1e-4, 0))), 1e-4 * 180.0 / 3.141592653589793, 1e-9);
+  for (const Vec3d& other : {Vec3d(7, 0, 0), Vec3d(0.0), Vec3d(-2, 0, 0)}) {
+    const Mat3d same = RotationBetweenDirections(from, other);
+    for (int c = 0; c < 3; ++c) ExpectNear(same[c], Mat3d(1.0)[c], 0.0);
+  }
+}
+
 TEST(Rigid3, LookAtPutsTheTargetOnTheOpticalAxisWithUpUp) {
   const Vec3d eye(3000, 500, 1500), target(0, 0, 1000);
   const Rigid3 cam_from_world = Rigid3::LookAt(eye, target, Vec3d(0, 0, 1));

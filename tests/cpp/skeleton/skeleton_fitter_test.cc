@@ -457,6 +457,49 @@ TEST(SkeletonFitter, TheWristOfATwoMarkerBandIsTheSameOneOfItsMarkersEveryFrame)
               30.0, 1e-6);
 }
 
+// A band strapped across the forearm turns with it as the arm swings. With its followed marker
+// hidden for a frame, the wrist is where the seen marker and the forearm's turn put it, not where
+// shifting the band along with the seen marker puts it (up to 3 mm and more off here, as on real walks).
+TEST(SkeletonFitter, AHiddenBandMarkerTurnsWithTheForearm) {
+  const SyntheticActor actor;
+  MocapConfig config = actor.Config();
+  config.left.wrist_band_mm = 60.0;
+  SkeletonFitter fitter(actor.Models(), config);
+  ActorFrame frame;
+  int followed = -1;  // 0: the first marker, 1: the second
+  std::array<Vec3d, 2> last_mm{};
+  int checked = 0;
+  double largest_shifted_off_mm = 0.0;
+  for (int i = 0; i < 24; ++i) {
+    actor.Pose(ActorMotion::kWalking, i / 30.0, &frame);
+    const int32_t wrist = PointOf(frame, "l_wrist");
+    const Vec3d wrist_mm = frame.markers_mm[static_cast<size_t>(wrist)];
+    const Vec3d forearm = glm::normalize(wrist_mm - frame.markers_mm[static_cast<size_t>(PointOf(frame, "l_elbow"))]);
+    // Across the forearm, in the plane the arm swings in.
+    const Vec3d across = 30.0 * glm::normalize(glm::cross(forearm, frame.world_from_vest.rotation[0]));
+    const std::array<Vec3d, 2> marker_mm{wrist_mm + across, wrist_mm - across};
+    const bool hide_followed = followed >= 0 && i % 4 == 2;
+    std::vector<Vec3d> points = frame.markers_mm;
+    points[static_cast<size_t>(wrist)] = hide_followed && followed == 0 ? Vec3d(9000) : marker_mm[0];
+    points.push_back(hide_followed && followed == 1 ? Vec3d(9000) : marker_mm[1]);
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
+    ASSERT_TRUE(fit.skeleton.IsSet(Joint::kLWrist)) << i;
+    const Vec3d joint = *fit.skeleton.Get(Joint::kLWrist);
+    if (followed < 0) followed = glm::length(joint - marker_mm[0]) < glm::length(joint - marker_mm[1]) ? 0 : 1;
+    if (hide_followed) {
+      const int other = 1 - followed;
+      const Vec3d shifted = marker_mm[other] + (last_mm[followed] - last_mm[other]);
+      largest_shifted_off_mm = std::max(largest_shifted_off_mm, glm::length(shifted - marker_mm[followed]));
+      EXPECT_TRUE(fit.predicted[static_cast<size_t>(Joint::kLWrist)]) << "frame " << i;
+      EXPECT_LT(glm::length(joint - marker_mm[followed]), 1.0) << "frame " << i;
+      ++checked;
+    }
+    last_mm = marker_mm;
+  }
+  EXPECT_GE(checked, 5);
+  EXPECT_GT(largest_shifted_off_mm, 3.0) << "the arm swings too little to tell";
+}
+
 TEST(SkeletonFitter, AStrayPointBesideAHiddenBandMarkerIsNotTheWrist) {
   // A 60 mm band followed for 6 frames; then its followed marker and the elbow hide and a ghost
   // lies 28 mm beyond the marker along the band. The arm's chain, from the elbow's stand-in,
