@@ -1168,6 +1168,22 @@ class MocapConfig:
     def pelvis_in_chest_deg(self, arg1: typing.Any) -> None:
         ...
     @property
+    def head_relation(self) -> bool:
+        """
+        the head's turn in the chest's frame is known (from the static)
+        """
+    @head_relation.setter
+    def head_relation(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def head_in_chest_deg(self) -> typing.Annotated[list[float], "FixedSize(3)"]:
+        """
+        head model turn in the chest (or vest) model frame, Euler X Y Z (deg)
+        """
+    @head_in_chest_deg.setter
+    def head_in_chest_deg(self, arg1: typing.Any) -> None:
+        ...
+    @property
     def hip_centres(self) -> bool:
         """
         legs start at the hip joint centres (not the markers)

@@ -245,6 +245,12 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     config.pelvis_in_chest_mm = chest_from_pelvis.translation;
     config.pelvis_in_chest_deg = fitting::EulerXyzDegFromRotation(chest_from_pelvis.rotation);
   }
+  {
+    const std::string& trunk = config.TwoTorsoModels() ? config.chest_model : config.body_model;
+    const Rigid3 chest_from_head = world_from_taught.at(trunk).Inverse() * world_from_taught.at(config.head_model);
+    config.head_relation = true;
+    config.head_in_chest_deg = fitting::EulerXyzDegFromRotation(chest_from_head.rotation);
+  }
   auto marker_of = [&](Joint joint) -> const std::vector<std::string>& { return set.JointMarkers(joint); };
   config.left_shoulder_marker = marker_of(Joint::kLShoulder)[0];
   config.right_shoulder_marker = marker_of(Joint::kRShoulder)[0];

@@ -186,7 +186,15 @@ void SkeletonFitter::Reset() {
 
 const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t frame_index) {
   recognizer_.Recognize(points, &matches_);
-  if (!HeadOnTheTorso(matches_)) {
+  const bool head_turned_away = HeadTurnedBeyondANeck(matches_);
+  if (head_turned_away) {
+    // The head or the chest was matched front to back (a chest with its clavicle marker hidden
+    // fits its layout turned round as well as the right way); which one, a fresh search of both
+    // tells: the chest's and pelvis' tracks are not followed into the next frame.
+    recognizer_.ForgetTrack(static_cast<size_t>(chest_index_));
+    recognizer_.ForgetTrack(static_cast<size_t>(pelvis_index_));
+  }
+  if (head_turned_away || !HeadOnTheTorso(matches_)) {
     // Not this actor's head (the cap's two markers seen and three foot markers of its shape in a
     // take's first frame): its points go back to the limbs, and the next frame looks afresh.
     ModelMatch& head = matches_[static_cast<size_t>(head_index_)];
@@ -222,6 +230,24 @@ bool SkeletonFitter::TorsoTogether(const Rigid3& world_from_chest, const Rigid3&
   // trials of the acceptance measure reach 0.08-0.44, a crouched hockey shot 0.37).
   constexpr double kSpineLengths = 1.5;
   return glm::length(now - taught) <= kSpineLengths * glm::length(taught);
+}
+
+bool SkeletonFitter::HeadTurnedBeyondANeck(std::span<const ModelMatch> matches) const {
+  if (!config_.head_relation) return false;
+  const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
+  const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
+  if (!head.found || !chest.found) return false;  // a predicted pose says nothing new
+  // Judged from a head of four markers or more: three points of a cap pose it two ways as well (a
+  // hockey shot's cap of three turned 105-166 degrees against a right chest, its fourth hidden).
+  if (head.num_matched < 4) return false;
+  // A neck turns the head about 80 degrees to either side, bends it 50-70 degrees forward or
+  // back and 45 to the side; the head's turn against the chest, from where the static had it,
+  // stays well under 120 degrees in any motion, while a model matched front to back is turned
+  // about 180 degrees.
+  constexpr double kMaxHeadTurnDeg = 120.0;
+  const Mat3d taught = fitting::RotationFromEulerXyzDeg(config_.head_in_chest_deg);
+  const Mat3d now = glm::transpose(chest.world_from_model.rotation) * head.world_from_model.rotation;
+  return RotationAngleDeg(glm::transpose(taught) * now) > kMaxHeadTurnDeg;
 }
 
 bool SkeletonFitter::HeadOnTheTorso(std::span<const ModelMatch> matches) const {

@@ -159,6 +159,9 @@ class SkeletonFitter {
   // the other one and the band's last state put it; sets the wrist, its point, wrist_band_partner.
   void FollowWristBand(size_t side, std::span<const Vec3d> points, const fitting::Chain& arm, uint64_t frame_index);
   std::array<JointMemory, kNumJoints> memory_{};
+  // Whether the head model and the chest, both found in this frame, are turned against each other
+  // by more than a neck can turn them from where the static had them (config head_relation).
+  bool HeadTurnedBeyondANeck(std::span<const ModelMatch> matches) const;
   // Whether the head model's pose (if any) lies where a head can be on the chest found with it.
   bool HeadOnTheTorso(std::span<const ModelMatch> matches) const;
   // The pelvis' origin, in the chest's frame, lies within 1.5 spine lengths (the static's chest to

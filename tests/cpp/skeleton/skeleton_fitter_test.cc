@@ -280,6 +280,50 @@ TEST(SkeletonFitter, ACapFoundOffTheShouldersIsNoHead) {
   EXPECT_GT(glm::dot(*next.skeleton.Get(Joint::kSkullbase) - shoulders, actor.Config().world_up), 0.0);
 }
 
+// A head turned against the chest by more than a neck turns it, from where the static had it, is
+// one of the two matched front to back: with the head's relation taught, the cap turned round
+// (180 degrees about up, where it was) is no head; turned 60 degrees (looking aside) it is.
+TEST(SkeletonFitter, AHeadTurnedRoundAgainstTheChestIsNoHead) {
+  const SyntheticActor actor;
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  MocapConfig config = actor.Config();
+  {
+    SkeletonFitter teacher(actor.Models(), config);
+    teacher.Fit(frame.markers_mm, 0);
+    const auto& m = teacher.matches();  // models: head, vest
+    ASSERT_TRUE(m[0].found && m[1].found);
+    config.head_relation = true;
+    config.head_in_chest_deg =
+        fitting::EulerXyzDegFromRotation(glm::transpose(m[1].world_from_model.rotation) * m[0].world_from_model.rotation);
+  }
+  auto with_cap_turned = [&](double deg) {
+    std::vector<Vec3d> points = frame.markers_mm;
+    Vec3d centre(0.0);
+    int cap = 0;
+    for (size_t k = 0; k < points.size(); ++k)
+      if (frame.labels[k].starts_with("head/")) centre += points[k], ++cap;
+    centre /= cap;
+    const Mat3d turn = Rigid3::RotationFromAxisAngle(glm::normalize(config.world_up) * (deg * 3.141592653589793 / 180.0));
+    for (size_t k = 0; k < points.size(); ++k)
+      if (frame.labels[k].starts_with("head/")) points[k] = centre + turn * (points[k] - centre);
+    return points;
+  };
+  for (const bool taught : {true, false}) {
+    MocapConfig c = config;
+    c.head_relation = taught;
+    SkeletonFitter fitter(actor.Models(), c, NoCoasting());
+    const SkeletonFit& round = fitter.Fit(with_cap_turned(180.0), 0);
+    EXPECT_EQ(round.status, FitStatus::kFitted);
+    EXPECT_EQ(fitter.matches()[0].HasPose(), !taught) << "taught " << taught;
+    EXPECT_EQ(round.skeleton.IsSet(Joint::kSkullbase), !taught) << "taught " << taught;
+    EXPECT_TRUE(round.skeleton.IsSet(Joint::kLWrist));
+    const SkeletonFit& aside = fitter.Fit(with_cap_turned(60.0), 1);
+    EXPECT_TRUE(fitter.matches()[0].HasPose()) << "taught " << taught;
+    EXPECT_TRUE(aside.skeleton.IsSet(Joint::kSkullbase)) << "taught " << taught;
+  }
+}
+
 TEST(SkeletonFitter, WithoutTheHeadModelThePastHeadIsUsed) {
   const SyntheticActor actor;
   SkeletonFitter fitter(actor.Models(), actor.Config(), NoCoasting());
