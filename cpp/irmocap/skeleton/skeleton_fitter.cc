@@ -65,6 +65,8 @@ void SkeletonFitter::ResetLegRanges() {
     const double taught[3] = {d.hip_knee_mm, d.knee_ankle_mm, d.ankle_foot_mm};
     for (size_t j = 0; j < 3; ++j) leg_range_mm_[side][j] = {taught[j], taught[j]};
   }
+  leg_lost_frames_.fill(0);
+  leg_widened_.fill(false);
 }
 
 void SkeletonFitter::LearnLegRanges() {
@@ -94,7 +96,9 @@ void SkeletonFitter::LearnLegRanges() {
       // 2 mm per frame the shell lost the knee at 120 Hz). Elsewhere a wrong chain followed for a
       // few frames (a child's thigh, tibia and shank markers) would widen the shell until it fits.
       auto& range = leg_range_mm_[side][j];
-      const double grow_mm = j == 0 && pelvis_layout_followed_ ? 0.5 * tolerance[j] : 0.0;
+      // A thigh found in a shell widened for its lost leg grows its range as the pelvis' followed
+      // layout lets it: else the next frame's narrower shell loses it again.
+      const double grow_mm = j == 0 && (pelvis_layout_followed_ || leg_widened_[side]) ? 0.5 * tolerance[j] : 0.0;
       const double length = std::clamp(glm::length(chain_position_[index] - chain_parent_[index]),
                                        std::min(taught[j] - tolerance[j], range[0] - grow_mm),
                                        std::max(taught[j] + tolerance[j], range[1] + grow_mm));
@@ -491,6 +495,16 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       leg_segments[j] = 0.5 * (range[0] + range[1]);
       leg_tolerances[j] += 0.5 * (range[1] - range[0]);
     }
+    // A leg lost while its thigh kept growing (a hockey player's hip centres slid with the
+    // clothing: hip-knee 470 -> 550 mm while the knee was a stand-in, and the learned range, not
+    // measured, faded back) is never found again in the learned shell, and the range only learns
+    // from a leg that is found. Lost, the thigh's shell reaches half its tolerance further per
+    // frame, up to twice the tolerance; the shank and the foot keep theirs, so the chain still has
+    // to be a leg below the knee.
+    const double widened_mm = 0.5 * config_.LegTolerances()[0] * leg_lost_frames_[side];
+    leg_segments[0] += 0.5 * widened_mm;  // longer only: a thigh marker nearer the hip stays out
+    leg_tolerances[0] += 0.5 * widened_mm;
+    leg_widened_[side] = leg_lost_frames_[side] > 0;
     std::vector<fitting::Chain>& arms = chains_[side];
     std::vector<fitting::Chain>& legs = chains_[2 + side];
     const std::array<double, 2> arm_tolerances = config_.ArmTolerances();
@@ -694,6 +708,19 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     for (size_t j = 0; j < 3; ++j) {
       if (j > 0 && chosen_leg[side].points[j - 1] == -1) chosen_leg[side].points[j] = -1;
       take(chosen_leg[side], j, kLeg[side][j], hip);
+    }
+    // Found again, the widening goes as it came, a step a frame, once the history follows the
+    // knee (only then does the learned range follow the thigh: LearnLegRanges, half the tolerance
+    // a frame).
+    const bool knee_followed = chosen_leg[side].points[0] >= 0 && agreed_[static_cast<size_t>(kLeg[side][0])];
+    // Lost only after the history had followed the knee (confirmed): a leg not yet found at the
+    // take's start has no learned thigh to outgrow, and a wide shell there took a forearm marker
+    // for the knee of a hockey player's leg.
+    const JointMemory& knee_memory = memory_[static_cast<size_t>(kLeg[side][0])];
+    if (chosen_leg[side].points[0] == -1 && knee_memory.valid && knee_memory.confirmed >= kConfirmedToStandIn) {
+      leg_lost_frames_[side] = std::min(leg_lost_frames_[side] + 1, kLostLegWideningFrames);
+    } else if (knee_followed) {
+      leg_lost_frames_[side] = std::max(leg_lost_frames_[side] - 1, 0);
     }
     // Step 9: the elbow by IK (it keeps its marker's label; only the position moves).
     const auto elbow = fit_.skeleton.Get(kArm[side][0]);

@@ -179,6 +179,11 @@ class SkeletonFitter {
   // clothing move the hip centres, by amounts no static shows. The foot (ankle-foot) is a rigid
   // bone and keeps its taught shell: LearnLegRanges widens the thigh and shank only.
   std::array<std::array<std::array<double, 2>, 3>, 2> leg_range_mm_{};
+  // Per leg: frames without a knee (the leg lost), up to kLostLegWideningFrames, one less per frame
+  // with one; its thigh's shell widens by half a tolerance per frame counted.
+  static constexpr int kLostLegWideningFrames = 4;
+  std::array<int, 2> leg_lost_frames_{};
+  std::array<bool, 2> leg_widened_{};  // this frame's thigh shell was widened (leg_lost_frames_ > 0)
   void ResetLegRanges();
   void LearnLegRanges();
 

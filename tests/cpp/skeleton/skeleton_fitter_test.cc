@@ -324,6 +324,40 @@ TEST(SkeletonFitter, AHeadTurnedRoundAgainstTheChestIsNoHead) {
   }
 }
 
+// A leg whose thigh grew while it was hidden (hip centres that slid with the clothing) lies beyond
+// the shell its learned range gives, and the range only learns from a leg that is found: lost, the
+// thigh's shell widens until the leg is found again, within a few frames of its markers' return.
+TEST(SkeletonFitter, ALegLostWhileItsThighGrewIsFoundAgain) {
+  const SyntheticActor actor;
+  const MocapConfig config = actor.Config();
+  SkeletonFitter fitter(actor.Models(), config, NoCoasting());
+  ActorFrame frame;
+  const double longer_mm = 1.8 * config.LegTolerances()[0];
+  int found_again_at = -1;
+  for (int i = 0; i < 20; ++i) {
+    actor.Pose(ActorMotion::kStanding, i / 100.0, &frame);
+    std::vector<Vec3d> points = frame.markers_mm;
+    const size_t knee = static_cast<size_t>(PointOf(frame, "r_knee"));
+    const Vec3d down = glm::normalize(points[knee] - *frame.truth.Get(Joint::kRHip));
+    for (const char* label : {"r_knee", "r_ankle", "r_metatarsal"}) {
+      Vec3d& p = points[static_cast<size_t>(PointOf(frame, label))];
+      if (i >= 6 && i < 9) p = Vec3d(9000.0);      // hidden for three frames
+      else if (i >= 9) p += longer_mm * down;       // back, the thigh 1.8 tolerances longer
+    }
+    const SkeletonFit& fit = fitter.Fit(points, static_cast<uint64_t>(i));
+    ASSERT_EQ(fit.status, FitStatus::kFitted) << i;
+    const bool knee_found = fit.point_of_joint[static_cast<size_t>(Joint::kRKnee)] == static_cast<int32_t>(knee);
+    if (i < 6) EXPECT_TRUE(knee_found) << i;
+    if (i >= 9 && knee_found && found_again_at < 0) found_again_at = i;
+    if (found_again_at >= 0) {
+      EXPECT_TRUE(knee_found) << "held from frame " << found_again_at << ", frame " << i;
+      EXPECT_EQ(fit.point_of_joint[static_cast<size_t>(Joint::kRAnkle)], PointOf(frame, "r_ankle")) << i;
+    }
+  }
+  ASSERT_GE(found_again_at, 9) << "never found again";
+  EXPECT_LE(found_again_at, 11);
+}
+
 TEST(SkeletonFitter, WithoutTheHeadModelThePastHeadIsUsed) {
   const SyntheticActor actor;
   SkeletonFitter fitter(actor.Models(), actor.Config(), NoCoasting());
