@@ -84,6 +84,41 @@ TEST(Reconstructor, StatedUncertaintyWidensTheEpipolarTolerance) {
   EXPECT_THROW(reconstructor.Reconstruct(points, &out, {}, {}, wrong_length), std::invalid_argument);
 }
 
+TEST(Reconstructor, StatedUncertaintyWidensTheEpipolarToleranceAmongPointsWithout) {
+  // The same among 69 markers with no stated uncertainty, seen by three cameras: the marker with the
+  // uncertain view (2 px off, 0.3 px) is seen by cameras 0 and 1 only, its view the 67th of that
+  // camera's points (the second 64-point word of the pairing's masks). The uncertain view in camera
+  // 1 (the second camera of the pair, among points whose limits are worked out once) and in camera 0
+  // (the first): found in both; as an ordinary point in neither.
+  const Rig rig = testing::ThesisRig(3);
+  const Vec3d x(60.0, 80.0, 1600.0);
+  const auto others = testing::RandomMarkers(69, 77);
+  for (size_t uncertain_camera : {size_t{1}, size_t{0}}) {
+    std::vector<std::vector<Vec2d>> points = Observe(rig, others, 0.0, 5);
+    ASSERT_GT(points[1].size(), 66u);
+    ASSERT_GT(points[0].size(), 66u);
+    std::vector<std::vector<double>> uncertainty(3);
+    for (size_t c = 0; c < 3; ++c) uncertainty[c].assign(points[c].size(), 0.0);
+    for (size_t c = 0; c < 2; ++c) {
+      const Vec2d view = rig[c].ProjectWorld(x) + (c == uncertain_camera ? Vec2d(0.0, 2.0) : Vec2d(0.0, 0.0));
+      points[c].insert(points[c].begin() + 66, view);
+      uncertainty[c].insert(uncertainty[c].begin() + 66, c == uncertain_camera ? 0.3 : 0.0);
+    }
+    auto found = [&](const Reconstruction& out) {
+      for (const Marker3D& m : out.markers)
+        if (glm::length(m.position - x) < 20.0) return true;
+      return false;
+    };
+    Reconstructor reconstructor(rig);
+    Reconstruction out;
+    reconstructor.Reconstruct(points, &out);
+    EXPECT_FALSE(found(out)) << "uncertain view in camera " << uncertain_camera;
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);
+    EXPECT_TRUE(found(out)) << "uncertain view in camera " << uncertain_camera;
+    EXPECT_GE(out.markers.size(), 60u);
+  }
+}
+
 TEST(Reconstructor, ReconstructsEveryMarkerWithNoisyCentroids) {
   for (int n : {2, 3, 4, 8}) {
     const Rig rig = testing::ThesisRig(n);
