@@ -11,9 +11,12 @@
 //
 // --rig ring --width 1280 --height 1024 --markers 100: issue 18's DDS benchmark's case instead (the
 // ring rig of bench/dds_nodes.py, f = 620 px x width / 640, markers in its 1.2 m box).
+// --evict-mb N: before each call (untimed), every cache line of an N MB buffer is read and written,
+// as a camera node's pixels go through the caches between two sets (8 x 1280x1024: ~10 MB): the
+// reconstruction's data come from memory, as in the DDS solver, not from the cache of the last call.
 //
 //   irmocap_bench_reconstruct [--cameras 8] [--frames 30] [--reps 30] [--markers 40] [--rig arc|ring]
-//                             [--width 640] [--height 480] [--dump FILE]
+//                             [--width 640] [--height 480] [--dump FILE] [--evict-mb 0]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -106,6 +109,8 @@ int main(int argc, char** argv) {
   const int width = std::atoi(FlagValue(argc, argv, "--width", "640"));
   const int height = std::atoi(FlagValue(argc, argv, "--height", "480"));
   const std::string dump = FlagValue(argc, argv, "--dump", "");
+  const int evict_mb = std::max(0, std::atoi(FlagValue(argc, argv, "--evict-mb", "0")));
+  std::vector<unsigned char> evict(static_cast<size_t>(evict_mb) << 20);
   if (rig_kind != "arc" && rig_kind != "ring") {
     std::fprintf(stderr, "--rig must be arc or ring\n");
     return 2;
@@ -132,6 +137,8 @@ int main(int argc, char** argv) {
   for (int rep = 0; rep < reps; ++rep) {
     for (size_t f = 0; f < inputs.size(); ++f) {
       const FrameInput& in = inputs[f];
+      volatile unsigned char* lines = evict.data();  // (volatile: the stores are not left out)
+      for (size_t i = 0; i < evict.size(); i += 64) lines[i] = static_cast<unsigned char>(lines[i] + 1);
       const int64_t t0 = NowNs();
       reconstructor.Reconstruct(in.points, &out, in.index_of, in.merged, in.uncertainty, in.width, in.flux, in.recentred);
       const double us = static_cast<double>(NowNs() - t0) * 1e-3;
@@ -145,7 +152,8 @@ int main(int argc, char** argv) {
   double fastest_mean = 0.0;
   for (double us : fastest_us) fastest_mean += us / static_cast<double>(fastest_us.size());
   std::sort(all_us.begin(), all_us.end());
-  std::printf("%s rig, %dx%d, %d markers: ", rig_kind.c_str(), width, height, markers);
+  std::printf("%s rig, %dx%d, %d markers%s: ", rig_kind.c_str(), width, height, markers,
+              evict_mb > 0 ? (", caches evicted (" + std::to_string(evict_mb) + " MB) before each call").c_str() : "");
   std::printf("%d cameras, %zu frames x %d: Reconstruct median %.1f us, p10 %.1f, p90 %.1f; each frame's fastest, "
               "mean %.1f us; candidates %.1f, confirmed %.1f a frame\n",
               cameras, inputs.size(), reps, s.median, all_us[all_us.size() / 10], s.p90, fastest_mean,
