@@ -104,10 +104,11 @@ void BindDetect(py::module_& m) {
         out["split_markers"] = s.split_markers;
         out["slivers"] = s.slivers;
         out["truncated"] = s.truncated;
+        out["uncentred"] = s.uncentred;
         out["beside_mask"] = s.beside_mask;
         out["clipped_frames"] = s.clipped_frames;
         return out;
-      }, "counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, slivers, truncated, beside_mask, clipped_frames");
+      }, "counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, slivers, truncated, uncentred, beside_mask, clipped_frames");
 
   py::class_<StaticMaskOptions>(m, "StaticMaskOptions", "How static bright regions are learnt from the empty volume.")
       .def(py::init([](py::kwargs kwargs) {

@@ -523,7 +523,7 @@ class BlobDetector:
     @property
     def stats(self) -> dict:
         """
-        counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, slivers, truncated, beside_mask, clipped_frames
+        counts since construction: frames, rejected_area, rejected_shape, merged, split_blobs, split_markers, slivers, truncated, uncentred, beside_mask, clipped_frames
         """
 class StaticMaskOptions:
     """

@@ -55,7 +55,7 @@ class ReconstructionScore:
     split_errors_px: list = field(default_factory=list)  # each one's distance to the nearest true centre
     wrong_splits: int = 0      # split markers farther than 1 px from every true centre
     confirmed_wrong_splits: int = 0  # confirmed 3D points with a wrong split among their views
-    recentred_markers: int = 0  # 2D markers recentred as one cut disc (truncated, not split)
+    recentred_markers: int = 0  # 2D markers recentred as one cut disc (truncated, not split), or merged blobs that may be one
     wrong_recentred: int = 0    # of those, farther than 1 px from every true centre
     confirmed_wrong_recentred: int = 0  # confirmed 3D points with a wrong recentred marker among their views
     merged_pairs: int = 0      # pairs of overlapping visible markers at least 0.8 radius apart (one blob)
@@ -178,9 +178,12 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
             wrong[k] = error > WRONG_SPLIT_PX
         score.wrong_splits += int(wrong.sum())
         wrong_split.append(wrong)
-        # One marker whose blob is cut (a limb, the image edge, the mask), centred on its whole disc.
+        # One marker whose blob is cut (a limb, the image edge, the mask), centred on its whole disc;
+        # and a merged blob that may be one cut disc at its centroid (merged, not truncated, with an
+        # uncertainty: Marker2D::MayBeOneCutDisc), which 3D points may use too.
         off = np.zeros(len(d["pixel"]), bool)
-        for k in np.flatnonzero(d["truncated"] & ~d["split"] & ~d["merged"]):
+        may_be_one = d["merged"] & ~d["truncated"] & (d["uncertainty_px"] > 0)
+        for k in np.flatnonzero((d["truncated"] & ~d["split"] & ~d["merged"]) | may_be_one):
             error = np.hypot(cam_blobs["u_px"] - d["pixel"][k, 0], cam_blobs["v_px"] - d["pixel"][k, 1]).min() \
                 if len(cam_blobs) else np.inf
             score.recentred_markers += 1
@@ -232,5 +235,6 @@ def _score_frame(fc, truth, frame_blobs, num_cameras: int, score: Reconstruction
             mid = ((b["u_px"] + other["u_px"]) / 2, (b["v_px"] + other["v_px"]) / 2)
             k = int(np.argmin(np.hypot(found["pixel"][:, 0] - mid[0], found["pixel"][:, 1] - mid[1])))
             score.merged_flagged += bool(found["merged"][k] or found["split"][k])
-            if found["merged"][k]:  # an unsplit merged blob is no marker: no 3D point may use it
+            if found["merged"][k] and not (not found["truncated"][k] and found["uncertainty_px"][k] > 0):
+                # an unsplit merged blob is no marker: no 3D point may use it (but one that may be one cut disc)
                 score.between += sum(1 for views in rec["views"] for c, index, _ in views if c == camera and index == k)

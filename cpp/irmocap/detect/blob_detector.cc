@@ -169,6 +169,14 @@ constexpr double kCutDiscUncertaintyPx = 0.12;
 // gives (its centroid, for a blob barely cut whose shape is no cut's; two halves of a cut disc).
 constexpr double kMinPredictedCutDiscRoundness = 0.5;
 constexpr double kPredictedCutDiscGatePx = 0.45;
+// A small blob flagged merged that is neither lopsided enough to tell its side, nor split, nor has
+// any marker predicted inside it (none followed there yet: a marker coming out from behind a limb,
+// or missed in the frames before) stays merged, with the uncertainty of one cut disc centred at its
+// centroid: the shift the cut-disc model gives (the centre lies that far to one side or the other,
+// kCutDiscShift x radius x (1 - roundness)). The reconstruction may use it as one marker's view
+// whose centre is not known (Marker2D::MayBeOneCutDisc): it weighs little among three or more views
+// and never confirms a point of two (it may be two touching markers, and of two views its error
+// along the epipolar line is depth).
 
 // A part of a split blob holding less than this share of the flux of the blob's brightest part is
 // a sliver the body leaves of a marker beside a whole one (or a wisp of noise), not a disc: its
@@ -462,6 +470,12 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         marker.truncated = true;
         marker.uncertainty_px = kCutDiscUncertaintyPx;
         ++stats_.truncated;
+      } else if (!split && in_blob == nullptr && roundness >= kMinPredictedCutDiscRoundness) {
+        // Still merged (it may be two touching markers), but maybe one cut disc whose centre lies
+        // on either side of the centroid: the stated uncertainty says so.
+        marker.uncertainty_px =
+            std::max(kCutDiscUncertaintyPx, kCutDiscShift * std::sqrt(m.area / 3.14159265358979) * (1.0 - roundness));
+        ++stats_.uncentred;
       }
     }
     if (split) {

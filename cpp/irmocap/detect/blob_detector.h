@@ -39,6 +39,7 @@ struct BlobDetectorStats {
   uint64_t split_markers = 0;   // markers they gave
   uint64_t slivers = 0;         // parts of split blobs too faint to be a marker's disc (no position)
   uint64_t truncated = 0;       // single blobs cut by the image edge, the mask or a limb, centred on their visible part
+  uint64_t uncentred = 0;       // merged blobs that may be one cut disc at their centroid (Marker2D::MayBeOneCutDisc)
   uint64_t beside_mask = 0;     // blobs that touch the mask (their masked pixels are not theirs)
   uint64_t clipped_frames = 0;
 };

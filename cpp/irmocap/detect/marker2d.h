@@ -17,7 +17,12 @@ struct Marker2D {
                            // the mask cuts that cannot be recentred; not used for 3D
   bool split = false;      // one marker of a blob of touching markers, taken apart (BlobSplitter)
   bool truncated = false;  // the image edge or a limb in front cuts the blob: centred on the mirror window of its visible part
-  double uncertainty_px = 0.0;  // 1-sigma estimate of the centre's error (0: an isolated blob's, ~0.02 px)
+  double uncertainty_px = 0.0;  // 1-sigma estimate of the centre's error (0: an isolated blob's, ~0.02 px); of a merged
+                                // blob, see MayBeOneCutDisc
+
+  // A merged blob that may be one marker a limb cuts, its centre on an unknown side of the centroid
+  // (`pixel`) by about uncertainty_px; or two touching markers. Not a confirmed marker's position.
+  bool MayBeOneCutDisc() const { return merged && !truncated && uncertainty_px > 0.0; }
 };
 
 }  // namespace irmocap

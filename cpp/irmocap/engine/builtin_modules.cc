@@ -102,7 +102,8 @@ void ReconstructModule::Process(FrameContext& frame) {
     if (c >= frame.markers2d.size()) continue;
     const auto& markers = frame.markers2d[c];
     for (size_t i = 0; i < markers.size(); ++i) {
-      if (markers[i].merged) {  // a merged blob is no marker's position, but may hide one
+      const bool may_be_one = markers[i].MayBeOneCutDisc();
+      if (markers[i].merged && !may_be_one) {  // a merged blob is no marker's position, but may hide one
         merged_[c].emplace_back(markers[i].undistorted, std::sqrt(markers[i].area_px / 3.14159265358979));
         continue;
       }
@@ -111,7 +112,9 @@ void ReconstructModule::Process(FrameContext& frame) {
       uncertainty_[c].push_back(markers[i].uncertainty_px);
       width_[c].push_back(BlobWidthPx(markers[i].area_px, markers[i].roundness));
       flux_[c].push_back(markers[i].flux);
-      recentred_[c].push_back(markers[i].truncated && !markers[i].split ? 1 : 0);
+      recentred_[c].push_back(may_be_one                                   ? kCentreUnknown
+                              : markers[i].truncated && !markers[i].split ? kRecentred
+                                                                           : kNotRecentred);
     }
   }
   reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_, width_, flux_, recentred_);

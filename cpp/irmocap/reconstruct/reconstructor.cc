@@ -280,6 +280,14 @@ bool Reconstructor::FindCutViews(const Candidate& candidate, const Vec3d& point)
   return cut;
 }
 
+bool Reconstructor::HasACentreUnknownView(const Candidate& candidate) const {
+  for (size_t c = 0; c < rig_.size(); ++c) {
+    const int32_t k = Key(candidate, c);
+    if (k >= 0 && IsCentreUnknown(c, k)) return true;
+  }
+  return false;
+}
+
 bool Reconstructor::HasASliverView(const Candidate& candidate) const {
   // Of two views, the one a limb leaves a sliver of is much narrower than the other at the
   // marker's depth (scaled widths, as in FindCutViews); a plain blob there (not recentred by the
@@ -389,7 +397,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   bool any_estimated = any_recentred;  // a recentred or split centre: judged by its flux
   for (size_t c = 0; c < uncertainty_px.size() && !any_estimated && !flux.empty(); ++c)
     any_estimated = std::any_of(uncertainty_px[c].begin(), uncertainty_px[c].end(), [](double u) { return u > 0.0; });
-  if (any_estimated && MarkFaintRecentredViews()) {
+  if (any_estimated && MarkRecentredViewsNotOneMarker()) {
     // A confirmed candidate was a sliver's: the resolution again without it (its rivals may win).
     // The pairs AddFreeTwoViewCandidates left out join it now (the markers that took their points may
     // not be confirmed again), marked as the others were.
@@ -399,7 +407,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       skipped_.clear();
       stats_.candidates += candidates_.size() - first;
       MarkTwoViewDoubts(first, points_px, merged_px);
-      MarkFaintRecentredViews();  // (the same references: the new ones are open)
+      MarkRecentredViewsNotOneMarker();  // (the same references: the new ones are open)
     }
     for (Candidate& c : candidates_) {
       if (c.state == 2) --stats_.ruled_out;
@@ -407,7 +415,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     }
     ResolveBestFirst(points_px);
   }
-  if (any_recentred) DropFaintRecentredViews(points_px);
+  if (any_recentred) DropRecentredViewsNotOneMarker(points_px);
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
   uncertainty_px_ = {};  // (the caller's lists live for this call only)
@@ -453,7 +461,7 @@ double Reconstructor::WholeMarkerFluxShare(size_t camera, int32_t point, const V
   return flux_[camera][static_cast<size_t>(point)] * depth * depth / reference;
 }
 
-bool Reconstructor::MarkFaintRecentredViews() {
+bool Reconstructor::MarkRecentredViewsNotOneMarker() {
   // A cut disc the detector recentred assumes the visible part is most of a disc; a sliver the body
   // leaves is recentred on a guess of the side of the cut, 1.1-1.5 px off on the rendered walks,
   // and with two views the other agrees with it along the epipolar line (an error in depth only).
@@ -461,15 +469,30 @@ bool Reconstructor::MarkFaintRecentredViews() {
   // for a split marker (a stated uncertainty, not recentred): the part a splitter takes out of a
   // merged blob for a sliver's marker is placed on a guess too (19 mm markers, 2 cameras: 1.1-1.4 px
   // off, holding 0.22-0.27 of a whole marker's flux; right splits 0.27 / 0.48 / 0.67 at 0.5 / 1 / 5 %).
+  // A recentred blob holding much more than a whole marker (kBrightRecentredFluxShare) is two markers.
   const size_t n = rig_.size();
   LearnFluxReferences();
   bool unconfirmed = false;
   for (Candidate& c : candidates_) {
+    if (c.state != 3 && c.num_views == 3 && HasACentreUnknownView(c)) {
+      // A view whose centre is unknown weighs little: the point stands on the other two, and a
+      // sliver among them (too faint for a whole marker) leaves it unchecked along that view's
+      // epipolar line, as of two views (rendered 4-camera walks: three slivers' views agreeing on
+      // a point 10-16 mm off).
+      for (size_t cam = 0; cam < n && !c.doubtful; ++cam) {
+        const int32_t k = Key(c, cam);
+        if (k < 0 || IsCentreUnknown(cam, k)) continue;
+        if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
+        unconfirmed |= c.state == 1;
+        c.doubtful = true;
+      }
+      continue;
+    }
     if (c.state == 3 || c.num_views != 2) continue;
     for (size_t cam = 0; cam < n; ++cam) {
       const int32_t k = Key(c, cam);
       if (k < 0 || !(IsRecentred(cam, k) || UncertaintyOf(cam, k) > 0.0)) continue;
-      if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
+      if (!NotOneMarkersFlux(WholeMarkerFluxShare(cam, k, c.point), IsRecentred(cam, k))) continue;
       unconfirmed |= c.state == 1;
       c.doubtful = true;
     }
@@ -477,7 +500,7 @@ bool Reconstructor::MarkFaintRecentredViews() {
   return unconfirmed;
 }
 
-void Reconstructor::DropFaintRecentredViews(std::span<const std::vector<Vec2d>> points_px) {
+void Reconstructor::DropRecentredViewsNotOneMarker(std::span<const std::vector<Vec2d>> points_px) {
   // Of a confirmed point with >= 3 views, a recentred view too faint for a whole marker is a
   // sliver's centre too when the point lies farther than kDisagreeingCentrePx from it (rendered
   // 4-camera walks: 1.0-1.1 px off, kept within the tolerance of its stated uncertainty, weighing
@@ -491,7 +514,7 @@ void Reconstructor::DropFaintRecentredViews(std::span<const std::vector<Vec2d>> 
       if (k < 0 || !IsRecentred(cam, k)) continue;
       // (A faint one the point agrees with is kept: most are right, 1.0-1.1 px off are not.)
       if (ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) <= kDisagreeingCentrePx) continue;
-      if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
+      if (!NotOneMarkersFlux(WholeMarkerFluxShare(cam, k, c.point), true)) continue;
       const Candidate with_it = c;
       keys_[c.key_offset + cam] = -1;
       if (TriangulateCandidate(c, points_px)) continue;
@@ -1014,6 +1037,12 @@ void Reconstructor::MarkTwoViewDoubts(size_t first, std::span<const std::vector<
       if (c.state != 3 && c.num_views == 2 && !c.doubtful && HasASliverView(c)) c.doubtful = true;
     }
   }
+  if (!recentred_.empty()) {  // a merged blob taken for one cut disc at its centroid: its depth unchecked
+    for (size_t x = first; x < candidates_.size(); ++x) {
+      Candidate& c = candidates_[x];
+      if (c.state != 3 && c.num_views == 2 && !c.doubtful && HasACentreUnknownView(c)) c.doubtful = true;
+    }
+  }
   if (!uncertainty_px_.empty()) {
     // A two-view candidate is doubtful, too, when one of its points is a centre the detector
     // estimated (a split, a cut disc) and the other view disagrees with it beyond 3 sigma of its
@@ -1110,7 +1139,7 @@ void Reconstructor::ResolveBestFirst(std::span<const std::vector<Vec2d>> points_
           ++stats_.ruled_out;
         }
         changed = true;
-      } else if ((!has_rival || beats_all) && (!cx.doubtful || cx.num_views >= 3)) {
+      } else if ((!has_rival || beats_all) && !cx.doubtful) {  // (doubtful: of two views, or three with one unknown centre)
         cx.state = 1;
         changed = true;
       }
@@ -1124,19 +1153,28 @@ bool Reconstructor::KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>
   // of >= kPlainViewJudgedFrom views (four rays meeting: a ghost seldom does) whose points a
   // confirmed marker took in some cameras keeps its other views when two or more are left, and
   // stays open on them; with two, it is doubtful (reported kAmbiguous, never confirmed on its own).
+  // So does a candidate of three views whose only taken views are blobs the detector recentred as
+  // one cut disc: such a blob may be two touching markers' (a cut disc's centre is uncertain
+  // enough to join both markers' candidates), and the two views left are what the marker had
+  // without it (the pair of them was never made: the three-view candidate took it); of two plain
+  // views left it is judged as any two-view candidate (a sliver's is doubtful).
   // False: ruled out as before.
   Candidate& cx = candidates_[x];
-  if (cx.num_views < kPlainViewJudgedFrom) return false;
+  if (cx.num_views < 3) return false;
   const size_t n = rig_.size();
   taken_.assign(n, 0);
   int free_views = 0;
+  bool only_recentred_taken = true;
   for (size_t c = 0; c < n; ++c) {
     const int32_t k = Key(cx, c);
     if (k < 0) continue;
     for (uint32_t y : users_[point_offset_[c] + static_cast<uint32_t>(k)])
       if (y != x && candidates_[y].state == 1 && Key(candidates_[y], c) == k) taken_[c] = 1;
     free_views += taken_[c] ? 0 : 1;
+    if (taken_[c] && !IsRecentred(c, k)) only_recentred_taken = false;
   }
+  const bool a_recentred_blob_of_two = cx.num_views < kPlainViewJudgedFrom;
+  if (a_recentred_blob_of_two && !only_recentred_taken) return false;
   if (free_views < 2) return false;
   const Candidate with_all = cx;
   saved_keys_.assign(keys_.begin() + cx.key_offset, keys_.begin() + cx.key_offset + n);
@@ -1157,7 +1195,8 @@ bool Reconstructor::KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>
     cx = with_all;
     return false;
   }
-  if (cx.num_views == 2) cx.doubtful = true;
+  if (cx.num_views == 2)
+    cx.doubtful = !a_recentred_blob_of_two || HasACentreUnknownView(cx) || (!width_px_.empty() && HasASliverView(cx));
   return true;
 }
 

@@ -83,6 +83,17 @@ inline constexpr int kOffCameraDroppedViews = 3;
 // confirmed two-view points 0.20-0.42, the 4241 right ones 0.44 / 0.49 / 0.59 at 0.5 / 1 / 5 %.
 inline constexpr double kFaintRecentredFluxShare = 0.45;
 
+// The mirror image: a recentred view (not split) holding more than this share of a whole marker's
+// flux at its depth is two markers whose blobs ran together, taken for one cut disc (a cut disc holds
+// at most one whole marker's flux, two touching markers about twice it): of two views it is not
+// confirmed, and of more it leaves a point that lies farther than kDisagreeingCentrePx from it.
+inline constexpr double kBrightRecentredFluxShare = 1.5;
+
+// The values of Reconstruct's `recentred` lists.
+inline constexpr uint8_t kNotRecentred = 0;   // a whole blob's centroid, or a split marker
+inline constexpr uint8_t kRecentred = 1;      // a cut disc the detector recentred on its whole disc
+inline constexpr uint8_t kCentreUnknown = 2;  // a merged blob that may be one cut disc, at its centroid
+
 // A whole marker's flux falls with its depth as depth^-k, k = 2 (kFluxDepthExponent) for a disc
 // whose image shrinks with the square of the depth (rendered walks, fitted per frame: 1.3-2.9 at 5-95 %,
 // median 1.99; the wrong ones' shares move by < 0.01 for k between 1.5 and 2.5): LearnFluxReferences and
@@ -167,7 +178,12 @@ class Reconstructor {
   // but weighs little; of a two-view candidate, one view much narrower than the other is a
   // sliver's and the candidate is not confirmed (kAmbiguous) (issue 15).
   // `flux[c]` and `recentred[c]` (optional, together, same lengths): each blob's flux
-  // (Marker2D::flux) and whether it is a cut disc the detector recentred (truncated, not split).
+  // (Marker2D::flux) and whether it is a cut disc the detector recentred (kRecentred: truncated, not
+  // split), or a merged blob that may be one cut disc at its centroid, its centre's side unknown
+  // (kCentreUnknown: Marker2D::MayBeOneCutDisc): such a view weighs little among three or more and
+  // never confirms a point of two (reported kAmbiguous; it may be two touching markers, and of two
+  // views its error along the epipolar line is depth); a candidate of three views that loses it to
+  // another marker keeps its other two (KeepFreeViews).
   // A two-view candidate one of whose views is recentred or split (a stated uncertainty) and holds
   // less than kFaintRecentredFluxShare of the flux its camera's whole markers have at its depth is not
   // confirmed (kAmbiguous), and a confirmed point of >= 3 views loses such a view; the whole-marker
@@ -199,7 +215,8 @@ class Reconstructor {
     int num_views;
     uint32_t key_offset;  // into keys_: one entry per camera, -1 = no view
     int state;            // 0 open, 1 confirmed, 2 ruled out, 3 removed (duplicate/subset)
-    bool doubtful;        // a merged blob may hold the true partner of one of its points
+    bool doubtful;        // not confirmed on its own: of two views (a merged blob may hold the true partner of one
+                          // of its points, ...), or of three with one view of unknown centre and a sliver
     int32_t dropped_camera = -1, dropped_key = -1;  // the plain view DropAnotherMarkersView took out
   };
   // The steps of Reconstruct, in order.
@@ -270,21 +287,30 @@ class Reconstructor {
   // from the views' widths at `point`'s depths; false when no view is cut.
   bool FindCutViews(const Candidate& candidate, const Vec3d& point);
   // After a first resolution: marks doubtful every two-view candidate with a recentred view too
-  // faint for a whole marker (kFaintRecentredFluxShare); true when one of them was confirmed (the
-  // resolution must run again).
-  bool MarkFaintRecentredViews();
-  // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint for
-  // a whole marker (it is triangulated again from the others).
-  void DropFaintRecentredViews(std::span<const std::vector<Vec2d>> points_px);
+  // faint for a whole marker (kFaintRecentredFluxShare) or too bright for one (kBrightRecentredFluxShare);
+  // true when one of them was confirmed (the resolution must run again).
+  bool MarkRecentredViewsNotOneMarker();
+  // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint or
+  // too bright for one whole marker (it is triangulated again from the others).
+  void DropRecentredViewsNotOneMarker(std::span<const std::vector<Vec2d>> points_px);
+  // Whether a recentred view's flux share (WholeMarkerFluxShare) is no one whole marker's; a split
+  // view (`recentred` false) is judged only as too faint. False for NaN (no reference).
+  static bool NotOneMarkersFlux(double share, bool recentred) {
+    return share < kFaintRecentredFluxShare || (recentred && share > kBrightRecentredFluxShare);
+  }
   // Into flux_reference_, per camera: flux x depth^2 (mm^2) of a whole marker, the median over the
   // plain views of this frame's confirmed candidates; NaN with fewer than kMinFluxReferences.
   void LearnFluxReferences();
   // The share of a whole marker's flux (flux_reference_) that `point` of `camera` holds at `at`'s
   // depth; NaN when the camera has no reference this frame.
   double WholeMarkerFluxShare(size_t camera, int32_t point, const Vec3d& at);
-  bool IsRecentred(size_t camera, int32_t point) const {
-    return !recentred_.empty() && recentred_[camera][static_cast<size_t>(point)] != 0;
+  bool IsRecentred(size_t camera, int32_t point) const {  // (kRecentred or kCentreUnknown)
+    return !recentred_.empty() && recentred_[camera][static_cast<size_t>(point)] != kNotRecentred;
   }
+  bool IsCentreUnknown(size_t camera, int32_t point) const {
+    return !recentred_.empty() && recentred_[camera][static_cast<size_t>(point)] == kCentreUnknown;
+  }
+  bool HasACentreUnknownView(const Candidate& candidate) const;
   double ViewUncertainty(size_t camera, int32_t point) const {
     return std::hypot(UncertaintyOf(camera, point), cut_uncertainty_[camera]);
   }

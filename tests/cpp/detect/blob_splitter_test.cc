@@ -359,6 +359,47 @@ TEST(BlobSplitter, ASmallMarkerBehindALimbThatLooksMergedIsCentredOnThePredictio
   EXPECT_LT(rms, 0.75 * centroid_rms);
 }
 
+TEST(BlobSplitter, ASmallCutDiscWithNoPredictionStaysMergedButMayBeOneMarker) {
+  // The small cut discs the detector leaves merged and no prediction reaches (no marker followed
+  // there yet): still merged (they may be two touching markers), but flagged as maybe one cut disc
+  // at the centroid (Marker2D::MayBeOneCutDisc) with the uncertainty of the cut-disc model's shift,
+  // which the centroid's error stays within (the reconstruction weighs such a view by it). With
+  // two markers predicted inside, the blob is two: no such flag.
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({rig[0]}), options);
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int left_merged = 0, may_be_one = 0, within_three_sigma = 0;
+  double sum_sq = 0.0, sum_sq_sigma = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
+    const double edge_px = radius_px * (0.1 + 0.85 * ((k * 7) % 13) / 12.0);
+    FrameBuffer image(rig[0].model.width, rig[0].model.height);
+    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
+    if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.97) continue;
+    detector.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1 || !found[0].merged || found[0].area_px > 30.0) continue;
+    ++left_merged;
+    if (!found[0].MayBeOneCutDisc()) continue;
+    ++may_be_one;
+    const double error = glm::length(found[0].pixel - t.pixel);
+    sum_sq += error * error;
+    sum_sq_sigma += found[0].uncertainty_px * found[0].uncertainty_px;
+    within_three_sigma += error <= 3.0 * std::hypot(found[0].uncertainty_px, 0.1);
+    const std::vector<Vec2d> two = {t.pixel + Vec2d(0.4, 0.0), t.pixel - Vec2d(0.4, 0.0)};
+    detector.Detect(image.View(), nullptr, &found, &two);
+    for (const Marker2D& m : found) EXPECT_FALSE(m.MayBeOneCutDisc()) << "two markers predicted inside";
+  }
+  const double rms = std::sqrt(sum_sq / std::max(1, may_be_one)), sigma_rms = std::sqrt(sum_sq_sigma / std::max(1, may_be_one));
+  std::printf("small cut discs left merged without a prediction: %d; may be one cut disc: %d (centroid error RMS %.3f px, "
+              "stated %.3f px; within 3 sigma %d)\n", left_merged, may_be_one, rms, sigma_rms, within_three_sigma);
+  ASSERT_GE(left_merged, 20);
+  EXPECT_GE(may_be_one, left_merged * 3 / 4);
+  EXPECT_GE(within_three_sigma, may_be_one * 9 / 10);
+}
+
 TEST(BlobSplitter, ASmallMarkerBehindALimbIsNotSplitInTwoWhereOneIsPredicted) {
   // A small cut disc the splitter takes apart by its shape alone (two discs explain it better than
   // one): with the one marker the previous frames predict inside, it is that marker, centred on

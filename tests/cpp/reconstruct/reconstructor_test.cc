@@ -196,7 +196,7 @@ TEST(Reconstructor, GhostPairsLeftOutJoinWhenTheResolutionRunsAgain) {
   // The scene above with five more markers (each camera's whole-marker flux is learnt from the plain
   // views of confirmed points), and the marker the top camera does not see recentred in the left one
   // and too faint for a whole marker: confirmed at first, it is a sliver's, and the resolution runs
-  // again (MarkFaintRecentredViews); the ghost pairs left out before are made for it, as every pair
+  // again (MarkRecentredViewsNotOneMarker); the ghost pairs left out before are made for it, as every pair
   // was before they were left out: 10 candidates.
   const Rig rig(SideBySideAndTop());
   std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200), Vec3d(100, 0, 700)};
@@ -407,6 +407,51 @@ TEST(Reconstructor, AMarkerHiddenBehindAnotherInOneCameraKeepsItsOtherViews) {
   EXPECT_EQ(out.markers.size(), 2u);
 }
 
+TEST(Reconstructor, AMarkerOfThreeViewsKeepsTwoWhenAnotherTakesTheRecentredBlobTheyShare) {
+  // Four cameras; B lies 40 mm behind A on camera 2's ray, and camera 2's one blob for both is a
+  // cut disc the detector recentred, or a merged blob that may be one (kCentreUnknown): a centre
+  // uncertain enough to join both markers' candidates. Camera 3 sees A only. A is confirmed from
+  // four views; B's
+  // candidate loses the shared blob to A and keeps its two plain views (cameras 0 and 1), confirmed
+  // on them. With the shared blob a plain one (another marker's blob on B's ray) B is ruled out as
+  // before: of three views, which one is the wrong one nothing tells.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d a(60.0, 80.0, 1600.0);
+  const Vec3d b = a + 40.0 * glm::normalize(a - rig[2].CenterInWorld());
+  for (const uint8_t kind : {kRecentred, kCentreUnknown, kNotRecentred}) {
+    std::vector<std::vector<Vec2d>> points(4);
+    std::vector<std::vector<double>> uncertainty(4), width(4), flux(4);
+    std::vector<std::vector<uint8_t>> recentred(4);
+    for (size_t c = 0; c < 4; ++c) {
+      for (int which = 0; which < 2; ++which) {
+        if (c >= 2 && which == 1) continue;  // (one blob for both in camera 2; camera 3 sees A only)
+        const Vec3d& m = which == 0 ? a : b;
+        points[c].push_back(rig[c].ProjectWorld(m));
+        const bool shared = c == 2;
+        uncertainty[c].push_back(shared && kind != kNotRecentred ? 0.3 : 0.0);
+        width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(m));
+        flux[c].push_back(1000.0);
+        recentred[c].push_back(shared ? kind : kNotRecentred);
+      }
+    }
+    Reconstructor reconstructor(rig);
+    Reconstruction out;
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, width, flux, recentred);
+    int found_a = 0, found_b = 0;
+    for (const Marker3D& m : out.markers) {
+      if (m.status != MarkerStatus::kConfirmed) continue;
+      found_a += glm::length(m.position - a) < 0.1 && m.num_views == 4;
+      if (glm::length(m.position - b) < 0.1) {
+        ++found_b;
+        EXPECT_EQ(m.num_views, 2) << int(kind);
+        for (const MarkerView& view : out.ViewsOf(m)) EXPECT_NE(view.camera, 2) << "the shared blob used twice";
+      }
+    }
+    EXPECT_EQ(found_a + found_b, kind == kNotRecentred ? 1 : 2) << int(kind);
+    if (kind != kNotRecentred) EXPECT_EQ(found_b, 1) << int(kind);
+  }
+}
+
 TEST(Reconstructor, TwoEstimatedCentresThatDisagreeAreNotConfirmed) {
   // Two cameras; camera 1's point is a centre the detector estimated (0.12 px stated), 0.8 px
   // off the epipolar line: within the widened tolerance, but 6 sigma off what camera 0 says.
@@ -572,6 +617,65 @@ TEST(Reconstructor, AFaintSplitOfTwoViewsIsNotConfirmed) {
     }
     EXPECT_EQ(confirmed, share >= kFaintRecentredFluxShare) << share;
     EXPECT_EQ(reported, share < kFaintRecentredFluxShare) << share;
+  }
+}
+
+TEST(Reconstructor, ARecentredBlobOfTwoMarkersOfTwoViewsIsNotConfirmed) {
+  // The mirror image of the faint rule: camera 1's view of marker 0 is a blob the detector took for
+  // one cut disc (recentred), 15 mm along camera 0's ray, but it holds 1.9 times the flux a whole
+  // marker of camera 1 has at its depth: two touching markers, not one cut disc (a cut disc holds at
+  // most one marker's flux). Not confirmed, still reported (kAmbiguous). At 1.2 (a whole marker and
+  // the noise of the reference) it is confirmed as before; a split marker (not recentred) holding 1.9
+  // is not judged as too bright (the splitter shares a blob's flux between its parts).
+  const Rig rig = testing::ThesisRig(2);
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(40, 77))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const Vec3d wrong = markers[0] + 15.0 * glm::normalize(markers[0] - rig[0].CenterInWorld());
+  const Vec2d wrong_px = rig[1].ProjectWorld(wrong);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  struct Case {
+    double share;
+    bool split, confirmed;
+  };
+  for (const Case& c : {Case{1.9, false, false}, Case{1.2, false, true}, Case{1.9, true, true}}) {
+    const TwoViewScene s = RecentredScene(rig, markers, wrong_px, c.share, c.split);
+    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+    bool confirmed = false, reported = false;
+    for (const Marker3D& m : out.markers) {
+      if (glm::length(m.position - wrong) > 1.0) continue;
+      confirmed |= m.status == MarkerStatus::kConfirmed;
+      reported |= m.status == MarkerStatus::kAmbiguous;
+    }
+    EXPECT_EQ(confirmed, c.confirmed) << c.share << " split " << c.split;
+    EXPECT_EQ(reported, !c.confirmed) << c.share << " split " << c.split;
+  }
+}
+
+TEST(Reconstructor, AViewWhoseCentreIsUnknownNeverConfirmsAPointOfTwo) {
+  // Two cameras; camera 1's view of marker 0 is a merged blob that may be one cut disc at its
+  // centroid (kCentreUnknown), here exactly on the marker: of two views its error along the
+  // epipolar line would be depth, which nothing checks, so the point is reported (kAmbiguous), not
+  // confirmed, whatever its flux. The same view recentred by the detector (kRecentred) is confirmed.
+  const Rig rig = testing::ThesisRig(2);
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(40, 77))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  for (const uint8_t kind : {kCentreUnknown, kRecentred}) {
+    TwoViewScene s = RecentredScene(rig, markers, rig[1].ProjectWorld(markers[0]), 0.9);
+    s.recentred[1][0] = kind;
+    Reconstructor reconstructor(rig);
+    Reconstruction out;
+    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+    bool confirmed = false, reported = false;
+    for (const Marker3D& m : out.markers) {
+      if (glm::length(m.position - markers[0]) > 0.5) continue;
+      confirmed |= m.status == MarkerStatus::kConfirmed;
+      reported |= m.status == MarkerStatus::kAmbiguous;
+    }
+    EXPECT_EQ(confirmed, kind == kRecentred) << int(kind);
+    EXPECT_EQ(reported, kind == kCentreUnknown) << int(kind);
   }
 }
 
