@@ -34,7 +34,9 @@
 //    at its depth (a sliver a limb leaves, centred on the sliver), nor one whose estimated centre
 //    (a split, a cut disc) the other view disagrees with, nor one whose cut disc the detector
 //    recentred, or a split marker, holds too little flux for a whole marker of its camera at its
-//    depth (a sliver's).
+//    depth (a sliver's), nor one whose recentred blob holds about two markers' flux, nor one of a
+//    merged blob that may be one cut disc at its centroid (its centre's side unknown: kCentreUnknown),
+//    nor one of three views with such a view and a sliver's among the others.
 // 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
 #include <algorithm>
 #include <cmath>

@@ -679,6 +679,53 @@ TEST(Reconstructor, AViewWhoseCentreIsUnknownNeverConfirmsAPointOfTwo) {
   }
 }
 
+TEST(Reconstructor, ThreeViewsOneOfUnknownCentreAndASliverAreNotConfirmed) {
+  // Three cameras. Marker 0's views: camera 1's plain and whole; camera 0's a plain sliver a limb
+  // leaves (0.25 of a whole marker's flux), its centroid where a point 12 mm along camera 1's ray
+  // projects; camera 2's a merged blob that may be one cut disc (kCentreUnknown), 0.3 px from there
+  // (within its stated uncertainty). The three agree on the wrong point; the unknown centre weighs
+  // little, so it stands on the other two, one of them a sliver's: not confirmed (kAmbiguous). With
+  // camera 0's blob holding 0.8 of the flux (a whole marker), confirmed.
+  const Rig rig = testing::ThesisRig(3);
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(40, 77))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const Vec3d wrong = markers[0] + 12.0 * glm::normalize(markers[0] - rig[1].CenterInWorld());
+  for (const double share : {0.25, 0.8}) {
+    std::vector<std::vector<Vec2d>> points(3);
+    std::vector<std::vector<double>> uncertainty(3), width(3), flux(3);
+    std::vector<std::vector<uint8_t>> recentred(3);
+    for (size_t m = 0; m < markers.size(); ++m) {
+      for (size_t c = 0; c < 3; ++c) {
+        const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
+        const double whole = 1.5e6 / (depth_m * depth_m);
+        const bool sliver = m == 0 && c == 0, unknown = m == 0 && c == 2;
+        points[c].push_back(sliver ? rig[c].ProjectWorld(wrong)
+                            : unknown ? rig[c].ProjectWorld(wrong) + Vec2d(0.0, 0.3)
+                                      : rig[c].ProjectWorld(markers[m]));
+        uncertainty[c].push_back(unknown ? 0.35 : 0.0);
+        width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(markers[m]));
+        flux[c].push_back(sliver ? share * whole : whole);
+        recentred[c].push_back(unknown ? kCentreUnknown : kNotRecentred);
+      }
+    }
+    Reconstructor reconstructor(rig);
+    Reconstruction out;
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, width, flux, recentred);
+    bool confirmed = false, reported = false;
+    int right = 0;
+    for (const Marker3D& m : out.markers) {
+      if (m.status == MarkerStatus::kConfirmed && NearestDistance(markers, m.position) < 0.5) ++right;
+      if (glm::length(m.position - wrong) > 1.5) continue;
+      confirmed |= m.status == MarkerStatus::kConfirmed;
+      reported |= m.status == MarkerStatus::kAmbiguous;
+    }
+    EXPECT_EQ(confirmed, share >= kFaintRecentredFluxShare) << share;
+    EXPECT_EQ(reported, share < kFaintRecentredFluxShare) << share;
+    EXPECT_GE(right, 15) << share;
+  }
+}
+
 TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
   // Four cameras; marker 0's view in camera 2 is a sliver recentred 1.0 px off (stated 0.37 px: it
   // stays within its tolerance and weighs little). Holding 0.3 of a whole marker's flux at its depth,
