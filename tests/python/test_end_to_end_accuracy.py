@@ -138,8 +138,12 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
           f"{predicted.distinct_recall:.4f} with the prediction")
     # Frame by frame the detector centres most small cut discs itself (CutDiscCentre: 0.859 ->
     # 0.957 here); with the prediction it also centres those it cannot tell the cut side of, on the
-    # prediction's side (0.957 -> 0.989; 0.974 when the prediction only kept their centroid).
-    assert predicted.distinct_recall >= alone.distinct_recall + 0.025
+    # prediction's side (0.957 -> 0.989; 0.974 when the prediction only kept their centroid). Those
+    # no prediction reaches may be one cut disc at their centroid (merged, with the cut's shift as
+    # uncertainty), reported (kAmbiguous) of two views: frame by frame 0.957 -> 0.986, with the
+    # prediction 0.989 -> 0.991.
+    assert predicted.distinct_recall >= alone.distinct_recall + 0.003
+    assert predicted.distinct_recall >= 0.989
     assert predicted.confirmed_wrong_splits == 0
     # Nor a marker recentred as one cut disc more than 1 px off (a sliver's: was 1 each way).
     assert predicted.confirmed_wrong_recentred == 0 and alone.confirmed_wrong_recentred == 0

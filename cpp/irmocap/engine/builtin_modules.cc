@@ -103,9 +103,11 @@ void ReconstructModule::Process(FrameContext& frame) {
     const auto& markers = frame.markers2d[c];
     for (size_t i = 0; i < markers.size(); ++i) {
       const bool may_be_one = markers[i].MayBeOneCutDisc();
-      if (markers[i].merged && !may_be_one) {  // a merged blob is no marker's position, but may hide one
+      if (markers[i].merged) {  // a merged blob is no marker's position, but may hide one
         merged_[c].emplace_back(markers[i].undistorted, std::sqrt(markers[i].area_px / 3.14159265358979));
-        continue;
+        // One that may be one cut disc is also a view of unknown centre (kCentreUnknown): it makes
+        // no two-view point confirmed either way.
+        if (!may_be_one) continue;
       }
       points_[c].push_back(markers[i].undistorted);
       index_of_[c].push_back(static_cast<uint32_t>(i));

@@ -474,15 +474,21 @@ bool Reconstructor::MarkRecentredViewsNotOneMarker() {
   LearnFluxReferences();
   bool unconfirmed = false;
   for (Candidate& c : candidates_) {
-    if (c.state != 3 && c.num_views == 3 && HasACentreUnknownView(c)) {
-      // A view whose centre is unknown weighs little: the point stands on the other two, and a
-      // sliver among them (too faint for a whole marker) leaves it unchecked along that view's
-      // epipolar line, as of two views (rendered 4-camera walks: three slivers' views agreeing on
-      // a point 10-16 mm off).
-      for (size_t cam = 0; cam < n && !c.doubtful; ++cam) {
+    if (c.state != 3 && c.num_views >= 3 && HasACentreUnknownView(c)) {
+      // A view whose centre is unknown weighs little: the point stands on the others. With fewer
+      // than two of them, or of three views with a sliver among the other two (too faint for a whole
+      // marker), it is unchecked along a view's epipolar line, as of two views (rendered 4-camera
+      // walks: three slivers' views agreeing on a point 10-16 mm off; two unknown centres 0.8-1.0 px
+      // off and one split, 7 mm off).
+      int known = 0;
+      bool faint_known = false;
+      for (size_t cam = 0; cam < n; ++cam) {
         const int32_t k = Key(c, cam);
         if (k < 0 || IsCentreUnknown(cam, k)) continue;
-        if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;  // (NaN: no reference)
+        ++known;
+        faint_known |= WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare;  // (NaN: no reference)
+      }
+      if (known < 2 || (c.num_views == 3 && faint_known)) {
         unconfirmed |= c.state == 1;
         c.doubtful = true;
       }

@@ -448,7 +448,9 @@ TEST(Reconstructor, AMarkerOfThreeViewsKeepsTwoWhenAnotherTakesTheRecentredBlobT
       }
     }
     EXPECT_EQ(found_a + found_b, kind == kNotRecentred ? 1 : 2) << int(kind);
-    if (kind != kNotRecentred) EXPECT_EQ(found_b, 1) << int(kind);
+    if (kind != kNotRecentred) {
+      EXPECT_EQ(found_b, 1) << int(kind);
+    }
   }
 }
 
@@ -679,19 +681,25 @@ TEST(Reconstructor, AViewWhoseCentreIsUnknownNeverConfirmsAPointOfTwo) {
   }
 }
 
-TEST(Reconstructor, ThreeViewsOneOfUnknownCentreAndASliverAreNotConfirmed) {
+TEST(Reconstructor, APointOfThreeViewsWithAnUnknownCentreNeedsTwoWholeKnownOnes) {
   // Three cameras. Marker 0's views: camera 1's plain and whole; camera 0's a plain sliver a limb
   // leaves (0.25 of a whole marker's flux), its centroid where a point 12 mm along camera 1's ray
   // projects; camera 2's a merged blob that may be one cut disc (kCentreUnknown), 0.3 px from there
   // (within its stated uncertainty). The three agree on the wrong point; the unknown centre weighs
   // little, so it stands on the other two, one of them a sliver's: not confirmed (kAmbiguous). With
-  // camera 0's blob holding 0.8 of the flux (a whole marker), confirmed.
+  // camera 0's blob holding 0.8 of the flux (a whole marker), confirmed; but not when camera 0's view
+  // is of unknown centre too (one known view left).
   const Rig rig = testing::ThesisRig(3);
   std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
   for (const Vec3d& m : testing::RandomMarkers(40, 77))
     if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
   const Vec3d wrong = markers[0] + 12.0 * glm::normalize(markers[0] - rig[1].CenterInWorld());
-  for (const double share : {0.25, 0.8}) {
+  struct Case {
+    double share;
+    bool both_unknown, confirmed;
+  };
+  for (const Case& test : {Case{0.25, false, false}, Case{0.8, false, true}, Case{0.8, true, false}}) {
+    const double share = test.share;
     std::vector<std::vector<Vec2d>> points(3);
     std::vector<std::vector<double>> uncertainty(3), width(3), flux(3);
     std::vector<std::vector<uint8_t>> recentred(3);
@@ -699,7 +707,7 @@ TEST(Reconstructor, ThreeViewsOneOfUnknownCentreAndASliverAreNotConfirmed) {
       for (size_t c = 0; c < 3; ++c) {
         const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
         const double whole = 1.5e6 / (depth_m * depth_m);
-        const bool sliver = m == 0 && c == 0, unknown = m == 0 && c == 2;
+        const bool sliver = m == 0 && c == 0, unknown = m == 0 && (c == 2 || (c == 0 && test.both_unknown));
         points[c].push_back(sliver ? rig[c].ProjectWorld(wrong)
                             : unknown ? rig[c].ProjectWorld(wrong) + Vec2d(0.0, 0.3)
                                       : rig[c].ProjectWorld(markers[m]));
@@ -720,8 +728,8 @@ TEST(Reconstructor, ThreeViewsOneOfUnknownCentreAndASliverAreNotConfirmed) {
       confirmed |= m.status == MarkerStatus::kConfirmed;
       reported |= m.status == MarkerStatus::kAmbiguous;
     }
-    EXPECT_EQ(confirmed, share >= kFaintRecentredFluxShare) << share;
-    EXPECT_EQ(reported, share < kFaintRecentredFluxShare) << share;
+    EXPECT_EQ(confirmed, test.confirmed) << share << " " << test.both_unknown;
+    EXPECT_EQ(reported, !test.confirmed) << share << " " << test.both_unknown;
     EXPECT_GE(right, 15) << share;
   }
 }
