@@ -317,39 +317,48 @@ TEST(BlobSplitter, ASmallMarkerBehindALimbIsCentredOnItsWholeDiscWithoutAPredict
   EXPECT_LE(rms, 0.2);
 }
 
-TEST(BlobSplitter, ASmallMarkerBehindALimbThatLooksMergedIsCentredOnThePredictionsSide) {
-  // The small cut discs the detector leaves merged by itself (barely lopsided: it cannot tell the
-  // cut's side; or thinner than roundness 0.66), with the previous frames' prediction inside
-  // (0.15 px off the truth, as constant velocity predicts a walk): one marker centred on its whole
-  // disc, not on its visible part (issue 15: with the thesis' two cameras these markers were lost).
+// Discs of 1-2 px radius a limb cuts (50-97 % visible), one per image, the cut turning with k:
+// visit(k, image, truth) for each of `trials`.
+template <typename Visit>
+void ForEachSmallCutDisc(int trials, Visit visit) {
   const Rig rig = testing::ThesisRig(2, kFocalPx);
   SyntheticOptions options;
   options.partial_occlusion = true;
   SyntheticRenderer renderer(Rig({rig[0]}), options);
-  BlobDetector detector;
-  std::vector<Marker2D> found;
-  int left_merged = 0, centred = 0;
-  double sum_sq = 0.0, centroid_sq = 0.0;
-  for (int k = 0; k < 400; ++k) {
+  for (int k = 0; k < trials; ++k) {
     const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
     const double edge_px = radius_px * (0.1 + 0.85 * ((k * 7) % 13) / 12.0);
     FrameBuffer image(rig[0].model.width, rig[0].model.height);
     const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
     if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.97) continue;
+    visit(k, image, t);
+  }
+}
+
+TEST(BlobSplitter, ASmallMarkerBehindALimbThatLooksMergedIsCentredOnThePredictionsSide) {
+  // The small cut discs the detector leaves merged by itself (barely lopsided: it cannot tell the
+  // cut's side; or thinner than roundness 0.66), with the previous frames' prediction inside
+  // (0.15 px off the truth, as constant velocity predicts a walk): one marker centred on its whole
+  // disc, not on its visible part (issue 15: with the thesis' two cameras these markers were lost).
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int left_merged = 0, centred = 0;
+  double sum_sq = 0.0, centroid_sq = 0.0;
+  ForEachSmallCutDisc(400, [&](int k, const FrameBuffer& image, const BlobTruth& t) {
     detector.Detect(image.View(), nullptr, &found);
-    if (found.size() != 1 || !found[0].merged || found[0].area_px > 30.0) continue;
+    if (found.size() != 1 || !found[0].merged || found[0].area_px > 30.0) return;
     ++left_merged;
     const Vec2d centroid = found[0].pixel;
     const std::vector<Vec2d> predicted = {t.pixel + 0.15 * Vec2d(std::cos(1.3 * k), std::sin(1.3 * k))};
     detector.Detect(image.View(), nullptr, &found, &predicted);
     ASSERT_EQ(found.size(), 1u);
-    if (found[0].merged) continue;
+    if (found[0].merged) return;
     EXPECT_TRUE(found[0].truncated && !found[0].split);
     EXPECT_GT(found[0].uncertainty_px, 0.0);
     sum_sq += glm::dot(found[0].pixel - t.pixel, found[0].pixel - t.pixel);
     centroid_sq += glm::dot(centroid - t.pixel, centroid - t.pixel);
     ++centred;
-  }
+  });
   const double rms = std::sqrt(sum_sq / std::max(1, centred)), centroid_rms = std::sqrt(centroid_sq / std::max(1, centred));
   std::printf("small cut discs left merged without a prediction: %d; centred with one: %d (RMS %.3f px; their "
               "centroids %.3f px)\n", left_merged, centred, rms, centroid_rms);
@@ -365,24 +374,15 @@ TEST(BlobSplitter, ASmallCutDiscWithNoPredictionStaysMergedButMayBeOneMarker) {
   // at the centroid (Marker2D::MayBeOneCutDisc) with the uncertainty of the cut-disc model's shift,
   // which the centroid's error stays within (the reconstruction weighs such a view by it). With
   // two markers predicted inside, the blob is two: no such flag.
-  const Rig rig = testing::ThesisRig(2, kFocalPx);
-  SyntheticOptions options;
-  options.partial_occlusion = true;
-  SyntheticRenderer renderer(Rig({rig[0]}), options);
   BlobDetector detector;
   std::vector<Marker2D> found;
   int left_merged = 0, may_be_one = 0, within_three_sigma = 0;
   double sum_sq = 0.0, sum_sq_sigma = 0.0;
-  for (int k = 0; k < 400; ++k) {
-    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
-    const double edge_px = radius_px * (0.1 + 0.85 * ((k * 7) % 13) / 12.0);
-    FrameBuffer image(rig[0].model.width, rig[0].model.height);
-    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
-    if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.97) continue;
+  ForEachSmallCutDisc(400, [&](int /*k*/, const FrameBuffer& image, const BlobTruth& t) {
     detector.Detect(image.View(), nullptr, &found);
-    if (found.size() != 1 || !found[0].merged || found[0].area_px > 30.0) continue;
+    if (found.size() != 1 || !found[0].merged || found[0].area_px > 30.0) return;
     ++left_merged;
-    if (!found[0].MayBeOneCutDisc()) continue;
+    if (!found[0].MayBeOneCutDisc()) return;
     ++may_be_one;
     const double error = glm::length(found[0].pixel - t.pixel);
     sum_sq += error * error;
@@ -391,7 +391,7 @@ TEST(BlobSplitter, ASmallCutDiscWithNoPredictionStaysMergedButMayBeOneMarker) {
     const std::vector<Vec2d> two = {t.pixel + Vec2d(0.4, 0.0), t.pixel - Vec2d(0.4, 0.0)};
     detector.Detect(image.View(), nullptr, &found, &two);
     for (const Marker2D& m : found) EXPECT_FALSE(m.MayBeOneCutDisc()) << "two markers predicted inside";
-  }
+  });
   const double rms = std::sqrt(sum_sq / std::max(1, may_be_one)), sigma_rms = std::sqrt(sum_sq_sigma / std::max(1, may_be_one));
   std::printf("small cut discs left merged without a prediction: %d; may be one cut disc: %d (centroid error RMS %.3f px, "
               "stated %.3f px; within 3 sigma %d)\n", left_merged, may_be_one, rms, sigma_rms, within_three_sigma);
@@ -405,34 +405,25 @@ TEST(BlobSplitter, ASmallMarkerBehindALimbIsNotSplitInTwoWhereOneIsPredicted) {
   // one): with the one marker the previous frames predict inside, it is that marker, centred on
   // its whole disc (a split of it put one half 0.3-0.5 px off the centre and the other on nothing;
   // with two cameras the halves paired with other points).
-  const Rig rig = testing::ThesisRig(2, kFocalPx);
-  SyntheticOptions options;
-  options.partial_occlusion = true;
-  SyntheticRenderer renderer(Rig({rig[0]}), options);
   BlobDetector detector;
   std::vector<Marker2D> found;
   int split_alone = 0, split_predicted = 0, one_centred = 0;
   double sum_sq = 0.0;
-  for (int k = 0; k < 1200; ++k) {
-    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
-    const double edge_px = radius_px * (0.1 + 0.85 * ((k * 7) % 13) / 12.0);
-    FrameBuffer image(rig[0].model.width, rig[0].model.height);
-    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
-    if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.97) continue;
+  ForEachSmallCutDisc(1200, [&](int k, const FrameBuffer& image, const BlobTruth& t) {
     detector.Detect(image.View(), nullptr, &found);
-    if (found.size() < 2) continue;
+    if (found.size() < 2) return;
     ++split_alone;
     const std::vector<Vec2d> predicted = {t.pixel + 0.15 * Vec2d(std::cos(1.3 * k), std::sin(1.3 * k))};
     detector.Detect(image.View(), nullptr, &found, &predicted);
     if (found.size() >= 2) {
       ++split_predicted;
-      continue;
+      return;
     }
     ASSERT_EQ(found.size(), 1u);
-    if (found[0].merged) continue;
+    if (found[0].merged) return;
     ++one_centred;
     sum_sq += glm::dot(found[0].pixel - t.pixel, found[0].pixel - t.pixel);
-  }
+  });
   const double rms = std::sqrt(sum_sq / std::max(1, one_centred));
   std::printf("small cut discs split in two without a prediction: %d; with one: still split %d, one marker %d "
               "(RMS %.3f px)\n", split_alone, split_predicted, one_centred, rms);

@@ -503,6 +503,29 @@ TEST(Reconstructor, OfTwoViewsASliverIsNotConfirmed) {
 // view in camera 1 is a cut disc the detector recentred (stated uncertainty 0.37 px) at `recentred_px`
 // holding `share` of a whole marker's flux; with `split`, a marker the splitter took out of a merged
 // blob there instead (stated uncertainty 0.1 px, not recentred).
+// Marker 0 at (60, 80, 1600) mm and 19 random markers at least 300 mm from it (the scenes of the
+// flux rules' tests: enough whole markers to learn each camera's whole-marker flux from).
+std::vector<Vec3d> MarkerZeroAndNineteenFarFromIt() {
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(40, 77))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  return markers;
+}
+
+// Whether a point within `within_mm` of `at` is confirmed, and whether one is reported (kAmbiguous).
+struct StatusNear {
+  bool confirmed = false, reported = false;
+};
+StatusNear PointsNear(const Reconstruction& out, const Vec3d& at, double within_mm) {
+  StatusNear near;
+  for (const Marker3D& m : out.markers) {
+    if (glm::length(m.position - at) > within_mm) continue;
+    near.confirmed |= m.status == MarkerStatus::kConfirmed;
+    near.reported |= m.status == MarkerStatus::kAmbiguous;
+  }
+  return near;
+}
+
 struct TwoViewScene {
   std::vector<std::vector<Vec2d>> points{2};
   std::vector<std::vector<double>> uncertainty{2}, width{2}, flux{2};
@@ -537,9 +560,7 @@ TEST(Reconstructor, ARecentredSliverOfTwoViewsIsNotConfirmed) {
   // the whole-marker flux from, is confirmed as before; every confirmed point is classified against
   // the truth.
   const Rig rig = testing::ThesisRig(2);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(40, 77))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
   ASSERT_EQ(markers.size(), 20u);
   const Vec3d ray = glm::normalize(markers[0] - rig[0].CenterInWorld());
   const Vec3d wrong = markers[0] + 15.0 * ray;
@@ -596,29 +617,28 @@ TEST(Reconstructor, ARecentredSliverOfTwoViewsIsNotConfirmed) {
   EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux), std::invalid_argument);
 }
 
+// Two cameras, marker 0's camera-1 view an estimated centre (a recentred cut disc, or a split) 15 mm
+// along camera 0's ray (on the epipolar line: the two views agree exactly), holding `share` of the
+// flux a whole marker of camera 1 has at its depth: the status of the point there.
+StatusNear AWrongEstimatedCentreOfTwoViews(double share, bool split) {
+  const Rig rig = testing::ThesisRig(2);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
+  const Vec3d wrong = markers[0] + 15.0 * glm::normalize(markers[0] - rig[0].CenterInWorld());
+  const TwoViewScene s = RecentredScene(rig, markers, rig[1].ProjectWorld(wrong), share, split);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+  return PointsNear(out, wrong, 1.0);
+}
+
 TEST(Reconstructor, AFaintSplitOfTwoViewsIsNotConfirmed) {
   // As above, but camera 1's view of marker 0 is a marker the splitter took out of a merged blob
   // (a sliver's, 19 mm markers: 1.1-1.4 px off, on the epipolar line): holding 0.25 of a whole
   // marker's flux it is not confirmed (reported kAmbiguous); at 0.7 it is.
-  const Rig rig = testing::ThesisRig(2);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(40, 77))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
-  const Vec3d wrong = markers[0] + 15.0 * glm::normalize(markers[0] - rig[0].CenterInWorld());
-  const Vec2d wrong_px = rig[1].ProjectWorld(wrong);
-  Reconstructor reconstructor(rig);
-  Reconstruction out;
   for (const double share : {0.25, 0.7}) {
-    const TwoViewScene s = RecentredScene(rig, markers, wrong_px, share, /*split=*/true);
-    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
-    bool confirmed = false, reported = false;
-    for (const Marker3D& m : out.markers) {
-      if (glm::length(m.position - wrong) > 1.0) continue;
-      confirmed |= m.status == MarkerStatus::kConfirmed;
-      reported |= m.status == MarkerStatus::kAmbiguous;
-    }
-    EXPECT_EQ(confirmed, share >= kFaintRecentredFluxShare) << share;
-    EXPECT_EQ(reported, share < kFaintRecentredFluxShare) << share;
+    const StatusNear near = AWrongEstimatedCentreOfTwoViews(share, /*split=*/true);
+    EXPECT_EQ(near.confirmed, share >= kFaintRecentredFluxShare) << share;
+    EXPECT_EQ(near.reported, share < kFaintRecentredFluxShare) << share;
   }
 }
 
@@ -629,29 +649,14 @@ TEST(Reconstructor, ARecentredBlobOfTwoMarkersOfTwoViewsIsNotConfirmed) {
   // most one marker's flux). Not confirmed, still reported (kAmbiguous). At 1.2 (a whole marker and
   // the noise of the reference) it is confirmed as before; a split marker (not recentred) holding 1.9
   // is not judged as too bright (the splitter shares a blob's flux between its parts).
-  const Rig rig = testing::ThesisRig(2);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(40, 77))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
-  const Vec3d wrong = markers[0] + 15.0 * glm::normalize(markers[0] - rig[0].CenterInWorld());
-  const Vec2d wrong_px = rig[1].ProjectWorld(wrong);
-  Reconstructor reconstructor(rig);
-  Reconstruction out;
   struct Case {
     double share;
     bool split, confirmed;
   };
   for (const Case& c : {Case{1.9, false, false}, Case{1.2, false, true}, Case{1.9, true, true}}) {
-    const TwoViewScene s = RecentredScene(rig, markers, wrong_px, c.share, c.split);
-    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
-    bool confirmed = false, reported = false;
-    for (const Marker3D& m : out.markers) {
-      if (glm::length(m.position - wrong) > 1.0) continue;
-      confirmed |= m.status == MarkerStatus::kConfirmed;
-      reported |= m.status == MarkerStatus::kAmbiguous;
-    }
-    EXPECT_EQ(confirmed, c.confirmed) << c.share << " split " << c.split;
-    EXPECT_EQ(reported, !c.confirmed) << c.share << " split " << c.split;
+    const StatusNear near = AWrongEstimatedCentreOfTwoViews(c.share, c.split);
+    EXPECT_EQ(near.confirmed, c.confirmed) << c.share << " split " << c.split;
+    EXPECT_EQ(near.reported, !c.confirmed) << c.share << " split " << c.split;
   }
 }
 
@@ -661,21 +666,15 @@ TEST(Reconstructor, AViewWhoseCentreIsUnknownNeverConfirmsAPointOfTwo) {
   // epipolar line would be depth, which nothing checks, so the point is reported (kAmbiguous), not
   // confirmed, whatever its flux. The same view recentred by the detector (kRecentred) is confirmed.
   const Rig rig = testing::ThesisRig(2);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(40, 77))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
   for (const uint8_t kind : {kCentreUnknown, kRecentred}) {
     TwoViewScene s = RecentredScene(rig, markers, rig[1].ProjectWorld(markers[0]), 0.9);
     s.recentred[1][0] = kind;
     Reconstructor reconstructor(rig);
     Reconstruction out;
     reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
-    bool confirmed = false, reported = false;
-    for (const Marker3D& m : out.markers) {
-      if (glm::length(m.position - markers[0]) > 0.5) continue;
-      confirmed |= m.status == MarkerStatus::kConfirmed;
-      reported |= m.status == MarkerStatus::kAmbiguous;
-    }
+    const StatusNear near = PointsNear(out, markers[0], 0.5);
+    const bool confirmed = near.confirmed, reported = near.reported;
     EXPECT_EQ(confirmed, kind == kRecentred) << int(kind);
     EXPECT_EQ(reported, kind == kCentreUnknown) << int(kind);
   }
@@ -690,9 +689,7 @@ TEST(Reconstructor, APointOfThreeViewsWithAnUnknownCentreNeedsTwoWholeKnownOnes)
   // camera 0's blob holding 0.8 of the flux (a whole marker), confirmed; but not when camera 0's view
   // is of unknown centre too (one known view left).
   const Rig rig = testing::ThesisRig(3);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(40, 77))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
   const Vec3d wrong = markers[0] + 12.0 * glm::normalize(markers[0] - rig[1].CenterInWorld());
   struct Case {
     double share;
