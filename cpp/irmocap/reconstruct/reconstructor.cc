@@ -1133,6 +1133,11 @@ void Reconstructor::ResolveBestFirst(std::span<const std::vector<Vec2d>> points_
             break;
           }
           if (cy.state != 0) continue;
+          // A view of unknown centre (a merged blob that may be one cut disc, or two touching
+          // markers') makes no rivals: the first confirmed takes it, the other keeps its other views
+          // (KeepFreeViews). (Else two markers each seen whole by six cameras of eight and merged
+          // in one stayed ambiguous.)
+          if (IsCentreUnknown(c, k)) continue;
           has_rival = true;
           const bool more_views = cx.num_views >= 3 && cx.num_views > cy.num_views;
           const bool clearly_better = cy.num_views <= cx.num_views && cy.error_px > cx.error_px + options_.ghost_margin_px;

@@ -631,6 +631,36 @@ StatusNear AWrongEstimatedCentreOfTwoViews(double share, bool split) {
   return PointsNear(out, wrong, 1.0);
 }
 
+TEST(Reconstructor, TwoMarkersSharingOnlyAViewOfUnknownCentreAreBothConfirmed) {
+  // Five cameras; B lies 40 mm behind A on camera 0's ray, and camera 0's one blob for both is a
+  // merged blob that may be one cut disc (kCentreUnknown). The other four cameras see both whole:
+  // two candidates of five views, equally good, sharing only that view. Such a view makes no
+  // rivals: both markers are confirmed (one with it, one from its four other views), not both left
+  // ambiguous (the 8-camera pipeline benchmark lost a marker a frame to that).
+  const Rig rig = testing::ThesisRig(5);
+  const Vec3d a(60.0, 80.0, 1600.0);
+  const Vec3d b = a + 40.0 * glm::normalize(a - rig[0].CenterInWorld());
+  std::vector<std::vector<Vec2d>> points(5);
+  std::vector<std::vector<double>> uncertainty(5), width(5), flux(5);
+  std::vector<std::vector<uint8_t>> recentred(5);
+  for (size_t c = 0; c < 5; ++c) {
+    for (int which = 0; which < 2; ++which) {
+      if (c == 0 && which == 1) continue;  // (one blob for both in camera 0)
+      const Vec3d& m = which == 0 ? a : b;
+      points[c].push_back(rig[c].ProjectWorld(m));
+      uncertainty[c].push_back(c == 0 ? 0.3 : 0.0);
+      width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(m));
+      flux[c].push_back(1000.0);
+      recentred[c].push_back(c == 0 ? kCentreUnknown : kNotRecentred);
+    }
+  }
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, width, flux, recentred);
+  EXPECT_TRUE(PointsNear(out, a, 0.1).confirmed);
+  EXPECT_TRUE(PointsNear(out, b, 0.1).confirmed);
+}
+
 TEST(Reconstructor, AFaintSplitOfTwoViewsIsNotConfirmed) {
   // As above, but camera 1's view of marker 0 is a marker the splitter took out of a merged blob
   // (a sliver's, 19 mm markers: 1.1-1.4 px off, on the epipolar line): holding 0.25 of a whole
