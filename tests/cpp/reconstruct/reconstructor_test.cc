@@ -231,7 +231,7 @@ TEST(Reconstructor, GhostPairsLeftOutJoinWhenTheResolutionRunsAgain) {
   // The scene above with five more markers (each camera's whole-marker flux is learnt from the plain
   // views of confirmed points), and the marker the top camera does not see recentred in the left one
   // and too faint for a whole marker: confirmed at first, it is a sliver's, and the resolution runs
-  // again (MarkFaintRecentredViews); the ghost pairs left out before are made for it, as every pair
+  // again (MarkRecentredViewsNotOneMarker); the ghost pairs left out before are made for it, as every pair
   // was before they were left out: 10 candidates.
   const Rig rig(SideBySideAndTop());
   std::vector<Vec3d> markers{Vec3d(0, -200, 1200), Vec3d(0, 150, 1200), Vec3d(100, 0, 700)};
@@ -442,6 +442,53 @@ TEST(Reconstructor, AMarkerHiddenBehindAnotherInOneCameraKeepsItsOtherViews) {
   EXPECT_EQ(out.markers.size(), 2u);
 }
 
+TEST(Reconstructor, AMarkerOfThreeViewsKeepsTwoWhenAnotherTakesTheRecentredBlobTheyShare) {
+  // Four cameras; B lies 40 mm behind A on camera 2's ray, and camera 2's one blob for both is a
+  // cut disc the detector recentred, or a merged blob that may be one (kCentreUnknown): a centre
+  // uncertain enough to join both markers' candidates. Camera 3 sees A only. A is confirmed from
+  // four views; B's
+  // candidate loses the shared blob to A and keeps its two plain views (cameras 0 and 1), confirmed
+  // on them. With the shared blob a plain one (another marker's blob on B's ray) B is ruled out as
+  // before: of three views, which one is the wrong one nothing tells.
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d a(60.0, 80.0, 1600.0);
+  const Vec3d b = a + 40.0 * glm::normalize(a - rig[2].CenterInWorld());
+  for (const uint8_t kind : {kRecentred, kCentreUnknown, kNotRecentred}) {
+    std::vector<std::vector<Vec2d>> points(4);
+    std::vector<std::vector<double>> uncertainty(4), width(4), flux(4);
+    std::vector<std::vector<uint8_t>> recentred(4);
+    for (size_t c = 0; c < 4; ++c) {
+      for (int which = 0; which < 2; ++which) {
+        if (c >= 2 && which == 1) continue;  // (one blob for both in camera 2; camera 3 sees A only)
+        const Vec3d& m = which == 0 ? a : b;
+        points[c].push_back(rig[c].ProjectWorld(m));
+        const bool shared = c == 2;
+        uncertainty[c].push_back(shared && kind != kNotRecentred ? 0.3 : 0.0);
+        width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(m));
+        flux[c].push_back(1000.0);
+        recentred[c].push_back(shared ? kind : kNotRecentred);
+      }
+    }
+    Reconstructor reconstructor(rig);
+    Reconstruction out;
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, width, flux, recentred);
+    int found_a = 0, found_b = 0;
+    for (const Marker3D& m : out.markers) {
+      if (m.status != MarkerStatus::kConfirmed) continue;
+      found_a += glm::length(m.position - a) < 0.1 && m.num_views == 4;
+      if (glm::length(m.position - b) < 0.1) {
+        ++found_b;
+        EXPECT_EQ(m.num_views, 2) << int(kind);
+        for (const MarkerView& view : out.ViewsOf(m)) EXPECT_NE(view.camera, 2) << "the shared blob used twice";
+      }
+    }
+    EXPECT_EQ(found_a + found_b, kind == kNotRecentred ? 1 : 2) << int(kind);
+    if (kind != kNotRecentred) {
+      EXPECT_EQ(found_b, 1) << int(kind);
+    }
+  }
+}
+
 TEST(Reconstructor, TwoEstimatedCentresThatDisagreeAreNotConfirmed) {
   // Two cameras; camera 1's point is a centre the detector estimated (0.12 px stated), 0.8 px
   // off the epipolar line: within the widened tolerance, but 6 sigma off what camera 0 says.
@@ -491,6 +538,29 @@ TEST(Reconstructor, OfTwoViewsASliverIsNotConfirmed) {
 // view in camera 1 is a cut disc the detector recentred (stated uncertainty 0.37 px) at `recentred_px`
 // holding `share` of a whole marker's flux; with `split`, a marker the splitter took out of a merged
 // blob there instead (stated uncertainty 0.1 px, not recentred).
+// Marker 0 at (60, 80, 1600) mm and 19 random markers at least 300 mm from it (the scenes of the
+// flux rules' tests: enough whole markers to learn each camera's whole-marker flux from).
+std::vector<Vec3d> MarkerZeroAndNineteenFarFromIt() {
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(40, 77))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  return markers;
+}
+
+// Whether a point within `within_mm` of `at` is confirmed, and whether one is reported (kAmbiguous).
+struct StatusNear {
+  bool confirmed = false, reported = false;
+};
+StatusNear PointsNear(const Reconstruction& out, const Vec3d& at, double within_mm) {
+  StatusNear near;
+  for (const Marker3D& m : out.markers) {
+    if (glm::length(m.position - at) > within_mm) continue;
+    near.confirmed |= m.status == MarkerStatus::kConfirmed;
+    near.reported |= m.status == MarkerStatus::kAmbiguous;
+  }
+  return near;
+}
+
 struct TwoViewScene {
   std::vector<std::vector<Vec2d>> points{2};
   std::vector<std::vector<double>> uncertainty{2}, width{2}, flux{2};
@@ -525,9 +595,7 @@ TEST(Reconstructor, ARecentredSliverOfTwoViewsIsNotConfirmed) {
   // the whole-marker flux from, is confirmed as before; every confirmed point is classified against
   // the truth.
   const Rig rig = testing::ThesisRig(2);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(40, 77))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
   ASSERT_EQ(markers.size(), 20u);
   const Vec3d ray = glm::normalize(markers[0] - rig[0].CenterInWorld());
   const Vec3d wrong = markers[0] + 15.0 * ray;
@@ -584,29 +652,147 @@ TEST(Reconstructor, ARecentredSliverOfTwoViewsIsNotConfirmed) {
   EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux), std::invalid_argument);
 }
 
+// Two cameras, marker 0's camera-1 view an estimated centre (a recentred cut disc, or a split) 15 mm
+// along camera 0's ray (on the epipolar line: the two views agree exactly), holding `share` of the
+// flux a whole marker of camera 1 has at its depth: the status of the point there.
+StatusNear AWrongEstimatedCentreOfTwoViews(double share, bool split) {
+  const Rig rig = testing::ThesisRig(2);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
+  const Vec3d wrong = markers[0] + 15.0 * glm::normalize(markers[0] - rig[0].CenterInWorld());
+  const TwoViewScene s = RecentredScene(rig, markers, rig[1].ProjectWorld(wrong), share, split);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+  return PointsNear(out, wrong, 1.0);
+}
+
+TEST(Reconstructor, TwoMarkersSharingOnlyAViewOfUnknownCentreAreBothConfirmed) {
+  // Five cameras; B lies 40 mm behind A on camera 0's ray, and camera 0's one blob for both is a
+  // merged blob that may be one cut disc (kCentreUnknown). The other four cameras see both whole:
+  // two candidates of five views, equally good, sharing only that view. Such a view makes no
+  // rivals: both markers are confirmed (one with it, one from its four other views), not both left
+  // ambiguous (the 8-camera pipeline benchmark lost a marker a frame to that).
+  const Rig rig = testing::ThesisRig(5);
+  const Vec3d a(60.0, 80.0, 1600.0);
+  const Vec3d b = a + 40.0 * glm::normalize(a - rig[0].CenterInWorld());
+  std::vector<std::vector<Vec2d>> points(5);
+  std::vector<std::vector<double>> uncertainty(5), width(5), flux(5);
+  std::vector<std::vector<uint8_t>> recentred(5);
+  for (size_t c = 0; c < 5; ++c) {
+    for (int which = 0; which < 2; ++which) {
+      if (c == 0 && which == 1) continue;  // (one blob for both in camera 0)
+      const Vec3d& m = which == 0 ? a : b;
+      points[c].push_back(rig[c].ProjectWorld(m));
+      uncertainty[c].push_back(c == 0 ? 0.3 : 0.0);
+      width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(m));
+      flux[c].push_back(1000.0);
+      recentred[c].push_back(c == 0 ? kCentreUnknown : kNotRecentred);
+    }
+  }
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, width, flux, recentred);
+  EXPECT_TRUE(PointsNear(out, a, 0.1).confirmed);
+  EXPECT_TRUE(PointsNear(out, b, 0.1).confirmed);
+}
+
 TEST(Reconstructor, AFaintSplitOfTwoViewsIsNotConfirmed) {
   // As above, but camera 1's view of marker 0 is a marker the splitter took out of a merged blob
   // (a sliver's, 19 mm markers: 1.1-1.4 px off, on the epipolar line): holding 0.25 of a whole
   // marker's flux it is not confirmed (reported kAmbiguous); at 0.7 it is.
-  const Rig rig = testing::ThesisRig(2);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(40, 77))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
-  const Vec3d wrong = markers[0] + 15.0 * glm::normalize(markers[0] - rig[0].CenterInWorld());
-  const Vec2d wrong_px = rig[1].ProjectWorld(wrong);
-  Reconstructor reconstructor(rig);
-  Reconstruction out;
   for (const double share : {0.25, 0.7}) {
-    const TwoViewScene s = RecentredScene(rig, markers, wrong_px, share, /*split=*/true);
+    const StatusNear near = AWrongEstimatedCentreOfTwoViews(share, /*split=*/true);
+    EXPECT_EQ(near.confirmed, share >= kFaintRecentredFluxShare) << share;
+    EXPECT_EQ(near.reported, share < kFaintRecentredFluxShare) << share;
+  }
+}
+
+TEST(Reconstructor, ARecentredBlobOfTwoMarkersOfTwoViewsIsNotConfirmed) {
+  // The mirror image of the faint rule: camera 1's view of marker 0 is a blob the detector took for
+  // one cut disc (recentred), 15 mm along camera 0's ray, but it holds 1.9 times the flux a whole
+  // marker of camera 1 has at its depth: two touching markers, not one cut disc (a cut disc holds at
+  // most one marker's flux). Not confirmed, still reported (kAmbiguous). At 1.2 (a whole marker and
+  // the noise of the reference) it is confirmed as before; a split marker (not recentred) holding 1.9
+  // is not judged as too bright (the splitter shares a blob's flux between its parts).
+  struct Case {
+    double share;
+    bool split, confirmed;
+  };
+  for (const Case& c : {Case{1.9, false, false}, Case{1.2, false, true}, Case{1.9, true, true}}) {
+    const StatusNear near = AWrongEstimatedCentreOfTwoViews(c.share, c.split);
+    EXPECT_EQ(near.confirmed, c.confirmed) << c.share << " split " << c.split;
+    EXPECT_EQ(near.reported, !c.confirmed) << c.share << " split " << c.split;
+  }
+}
+
+TEST(Reconstructor, AViewWhoseCentreIsUnknownNeverConfirmsAPointOfTwo) {
+  // Two cameras; camera 1's view of marker 0 is a merged blob that may be one cut disc at its
+  // centroid (kCentreUnknown), here exactly on the marker: of two views its error along the
+  // epipolar line would be depth, which nothing checks, so the point is reported (kAmbiguous), not
+  // confirmed, whatever its flux. The same view recentred by the detector (kRecentred) is confirmed.
+  const Rig rig = testing::ThesisRig(2);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
+  for (const uint8_t kind : {kCentreUnknown, kRecentred}) {
+    TwoViewScene s = RecentredScene(rig, markers, rig[1].ProjectWorld(markers[0]), 0.9);
+    s.recentred[1][0] = kind;
+    Reconstructor reconstructor(rig);
+    Reconstruction out;
     reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred);
+    const StatusNear near = PointsNear(out, markers[0], 0.5);
+    const bool confirmed = near.confirmed, reported = near.reported;
+    EXPECT_EQ(confirmed, kind == kRecentred) << int(kind);
+    EXPECT_EQ(reported, kind == kCentreUnknown) << int(kind);
+  }
+}
+
+TEST(Reconstructor, APointOfThreeViewsWithAnUnknownCentreNeedsTwoWholeKnownOnes) {
+  // Three cameras. Marker 0's views: camera 1's plain and whole; camera 0's a plain sliver a limb
+  // leaves (0.25 of a whole marker's flux), its centroid where a point 12 mm along camera 1's ray
+  // projects; camera 2's a merged blob that may be one cut disc (kCentreUnknown), 0.3 px from there
+  // (within its stated uncertainty). The three agree on the wrong point; the unknown centre weighs
+  // little, so it stands on the other two, one of them a sliver's: not confirmed (kAmbiguous). With
+  // camera 0's blob holding 0.8 of the flux (a whole marker), confirmed; but not when camera 0's view
+  // is of unknown centre too (one known view left).
+  const Rig rig = testing::ThesisRig(3);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
+  const Vec3d wrong = markers[0] + 12.0 * glm::normalize(markers[0] - rig[1].CenterInWorld());
+  struct Case {
+    double share;
+    bool both_unknown, confirmed;
+  };
+  for (const Case& test : {Case{0.25, false, false}, Case{0.8, false, true}, Case{0.8, true, false}}) {
+    const double share = test.share;
+    std::vector<std::vector<Vec2d>> points(3);
+    std::vector<std::vector<double>> uncertainty(3), width(3), flux(3);
+    std::vector<std::vector<uint8_t>> recentred(3);
+    for (size_t m = 0; m < markers.size(); ++m) {
+      for (size_t c = 0; c < 3; ++c) {
+        const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
+        const double whole = 1.5e6 / (depth_m * depth_m);
+        const bool sliver = m == 0 && c == 0, unknown = m == 0 && (c == 2 || (c == 0 && test.both_unknown));
+        points[c].push_back(sliver ? rig[c].ProjectWorld(wrong)
+                            : unknown ? rig[c].ProjectWorld(wrong) + Vec2d(0.0, 0.3)
+                                      : rig[c].ProjectWorld(markers[m]));
+        uncertainty[c].push_back(unknown ? 0.35 : 0.0);
+        width[c].push_back(7.0 * rig[c].model.fx / rig[c].DepthOf(markers[m]));
+        flux[c].push_back(sliver ? share * whole : whole);
+        recentred[c].push_back(unknown ? kCentreUnknown : kNotRecentred);
+      }
+    }
+    Reconstructor reconstructor(rig);
+    Reconstruction out;
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, width, flux, recentred);
     bool confirmed = false, reported = false;
+    int right = 0;
     for (const Marker3D& m : out.markers) {
-      if (glm::length(m.position - wrong) > 1.0) continue;
+      if (m.status == MarkerStatus::kConfirmed && NearestDistance(markers, m.position) < 0.5) ++right;
+      if (glm::length(m.position - wrong) > 1.5) continue;
       confirmed |= m.status == MarkerStatus::kConfirmed;
       reported |= m.status == MarkerStatus::kAmbiguous;
     }
-    EXPECT_EQ(confirmed, share >= kFaintRecentredFluxShare) << share;
-    EXPECT_EQ(reported, share < kFaintRecentredFluxShare) << share;
+    EXPECT_EQ(confirmed, test.confirmed) << share << " " << test.both_unknown;
+    EXPECT_EQ(reported, !test.confirmed) << share << " " << test.both_unknown;
+    EXPECT_GE(right, 15) << share;
   }
 }
 
