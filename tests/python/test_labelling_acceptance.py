@@ -483,3 +483,41 @@ def test_three_points_with_a_ghost_do_not_pose_a_four_marker_pelvis(acceptance, 
     for joint, label in (("r_knee", "RKNE"), ("r_ankle", "RANK")):
         q = fit.skeleton[joint]
         assert q is not None and np.linalg.norm(np.asarray(q) - frame[labels.index(label)]) < 2.0, joint
+
+
+def test_a_leg_lost_while_its_thigh_grew_is_found_again(acceptance):
+    """The wrist shot, 20 % hidden and 10 ghosts, seed 5: the right knee a stand-in for nine frames
+    while its hip-knee distance grew 484 -> 518 mm (hip centres on sliding clothing); the learned
+    thigh range, not measured, faded back, and the knee lay beyond every shell for the rest of the
+    take (the right leg missing in 460 of the last 477 frames, limb accuracy 0.77). A leg lost
+    after it was followed widens its thigh's shell until it is found again."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.20, ghosts=10)
+    assert score["per_joint"]["r_knee"] >= 0.9, score["per_joint"]
+    assert score["limb_accuracy"] >= 0.90, score["per_joint"]
+
+
+def test_a_chest_turned_round_against_its_head_is_let_go(acceptance):
+    """PiG Hole, hide10 seed 7: with CLAV hidden in the first frames the chest fits its layout turned
+    front to back (6.6 mm rms against the true pose's 7.0) and was followed for six frames with every
+    limb lost, while the cap, all four markers seen, faced the other way (a head turned 180 degrees
+    against its chest). The head's turn against the chest taught from the static lets it go."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-Hole.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(7), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+def test_chains_the_history_cannot_tell_apart_are_told_apart_by_their_shells(acceptance):
+    """HC039A17, hide10 seed 3: early in the take the left knee was followed but no ankle yet, and
+    of the chains through that knee the first found took the right heel beside the left ankle (8 mm
+    off the foot's length, the ankle 0.3): the ankle jumped 108 mm to its marker a frame later."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "HC039A17.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(3), hide=0.10, ghosts=5)
+    assert score["jumps"] == 0, score
+

@@ -635,6 +635,27 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     for (size_t j = 0; j < 3; ++j) leg_expected[j] = expected_[static_cast<size_t>(kLeg[side][j])];
     int leg = config_.prefer_continuity ? fitting::ChooseByContinuity(hip, points, legs, 3, leg_expected) : -1;
     leg_followed[side] = leg >= 0;
+    if (leg >= 0) {
+      // Continuity judges the joints the history expects only; chains with the same markers there
+      // and as many real ones, differing below (no ankle remembered yet, early in a take), are
+      // told apart by their shells, not by the order they were found in (a child's left knee
+      // followed, and the right heel beside the left ankle taken for it: 8 mm off the foot's
+      // length where the ankle was 0.3).
+      const fitting::Chain chosen = legs[static_cast<size_t>(leg)];
+      double best_misfit = fitting::LegMisfit(hip, leg_segment_mm_[side], leg_tolerance_mm_[side], points, chosen);
+      for (size_t i = 0; i < legs.size(); ++i) {
+        const fitting::Chain& other = legs[i];
+        bool same_where_expected = fitting::RealJoints(other, 3) == fitting::RealJoints(chosen, 3);
+        for (size_t j = 0; j < 3 && same_where_expected; ++j)
+          if (leg_expected[j].valid) same_where_expected = other.points[j] == chosen.points[j];
+        if (!same_where_expected) continue;
+        const double misfit = fitting::LegMisfit(hip, leg_segment_mm_[side], leg_tolerance_mm_[side], points, other);
+        if (misfit < best_misfit) {
+          best_misfit = misfit;
+          leg = static_cast<int>(i);
+        }
+      }
+    }
     if (leg < 0) {
       std::erase_if(legs, [](const fitting::Chain& c) { return !fitting::RealOrEndedAfterModel(c, 3); });
       // Chosen afresh, a leg must pass step 8's side rule whole: a chain through a marker across
