@@ -83,7 +83,9 @@ def test_four_node_processes_give_the_markers_and_skeleton_of_one_process(reques
     for node, output in zip(nodes, outputs):
         assert node.returncode == 0, output
     assert uses_multicast(trace), trace.read_text(errors="replace")[-3000:]
-    assert len(distributed) == len(reference), (stats, events, outputs)
+    # As text: pytest shortens a tuple's repr, and a failure here (37 of 40 sets once, in a CI run
+    # beside other load) must show every counter and the nodes' own reports.
+    assert len(distributed) == len(reference), f"{len(distributed)} of {len(reference)} sets\n{dict(stats)}\n{events}\n" + "\n".join(outputs)
     assert stats["source_late_frames"] == 0 and stats["source_incomplete_sets"] == 0 and stats["source_dropped"] == 0, stats
     for f, ((markers, joints), (want_markers, want_joints)) in enumerate(zip(distributed, reference)):
         assert markers.tobytes() == want_markers.tobytes(), f"frame {f}: 3D markers differ"
