@@ -105,7 +105,7 @@ struct MocapConfig {
   Vec3d pelvis_in_chest_mm{0.0}, pelvis_in_chest_deg{0.0};
   // The head model's turn (Euler X Y Z) in the chest's frame (or the vest's, with one torso model)
   // as the static showed them. A head turned against the chest by more than a neck can turn (see
-  // SkeletonFitter::HeadOnTheTorso) is not this pose: one of the two was matched front to back.
+  // SkeletonFitter::HeadTurnedBeyondANeck) is not this pose: one of the two was matched front to back.
   bool head_relation = false;
   Vec3d head_in_chest_deg{0.0};
   // Identity over time: of the limb candidates, prefer the one whose joints stay nearest to the
