@@ -521,3 +521,39 @@ def test_chains_the_history_cannot_tell_apart_are_told_apart_by_their_shells(acc
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(3), hide=0.10, ghosts=5)
     assert score["jumps"] == 0, score
 
+
+
+def test_three_chest_markers_with_no_shoulder_near_are_no_chest(acceptance):
+    """PiG Hole, hide10 seed 5: in the take's first frame, with C7, STRN and RBAK hidden, the chest
+    was posed afresh on the cap's two front-left markers and the clavicle (three points at its
+    distances, neither shoulder marker near where that pose puts them). The head lost its markers,
+    the pelvis was sought within the wrong chest's reach, and that skeleton's history refused the
+    true joints for six frames (0.968). Three rigid markers found afresh need a loose one near."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-Hole.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+def test_a_pelvis_carried_from_the_static_is_put_on_its_two_seen_markers(acceptance):
+    """PiG One, hide10 seed 5: in the take's second frame both PSIS were hidden, and the pelvis,
+    carried by the chest as the static held them, put the right ASIS 49 mm off its marker; the hip
+    jumped 53 mm once the pelvis was seen. The two ASIS seen, at their layout's distance, place it."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-One.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
+    assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
+
+
+def test_no_rate_from_an_offset_against_a_posed_hip(acceptance):
+    """HC033A22, hide10 seed 4, frames 315-317: with RASI hidden the pelvis' pose put the right hip
+    13 mm off; the knee's offset from it, and the rate from that offset, were 13 mm off each, so the
+    knee's stand-in next frame lay 26 mm from its marker and the knee then took a point 36 mm off (a
+    jump). An offset from a parent not at its marker gives no rate."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "HC033A22.c3d")
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(4), hide=0.10, ghosts=5)
+    assert score["jumps"] == 0, score

@@ -303,7 +303,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   last_frame_ = frame_index;
   const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
   const ModelMatch* carried = nullptr;
-  if (chest.HasPose() && !matches[static_cast<size_t>(pelvis_index_)].HasPose()) carried = CarriedPelvis(chest);
+  if (chest.HasPose() && !matches[static_cast<size_t>(pelvis_index_)].HasPose())
+    carried = CarriedPelvis(chest, points, matches);
   const ModelMatch& pelvis = carried != nullptr ? *carried : matches[static_cast<size_t>(pelvis_index_)];
   const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
 
@@ -426,7 +427,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   return fit_;
 }
 
-const ModelMatch* SkeletonFitter::CarriedPelvis(const ModelMatch& chest) {
+const ModelMatch* SkeletonFitter::CarriedPelvis(const ModelMatch& chest, std::span<const Vec3d> points,
+                                                std::span<const ModelMatch> matches) {
   // The upper body goes on without its pelvis (arms hang on the chest's shoulders), the legs start
   // from hips where the trunk last held them; body_predicted says so.
   if (!config_.TwoTorsoModels() || !(torso_.valid || config_.torso_relation)) return nullptr;
@@ -445,7 +447,62 @@ const ModelMatch* SkeletonFitter::CarriedPelvis(const ModelMatch& chest) {
   m.point_of_marker.assign(model.markers_mm.size(), -1);
   m.marker_in_world.resize(model.markers_mm.size());
   for (size_t k = 0; k < model.markers_mm.size(); ++k) m.marker_in_world[k] = m.world_from_model * model.markers_mm[k];
+  CorrectByTwoSeenMarkers(points, matches, &m);
   return &m;
+}
+
+void SkeletonFitter::CorrectByTwoSeenMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> matches,
+                                             ModelMatch* m) {
+  // Where the chest carries the pelvis is a guess: from the static's relation (a take's first
+  // frames) the ASIS of a walking subject lay 49 mm off, and the hips and the legs started there,
+  // to jump 53 mm once the pelvis was seen. Two of its markers seen say where it is (three would
+  // have posed it in the recognizer).
+  const RigidModel& model = recognizer_.models()[static_cast<size_t>(pelvis_index_)];
+  const size_t n = model.markers_mm.size();
+  taken_by_a_model_.assign(points.size(), 0);
+  for (const ModelMatch& match : matches)
+    for (const int32_t p : match.point_of_marker)
+      if (p >= 0 && static_cast<size_t>(p) < points.size()) taken_by_a_model_[static_cast<size_t>(p)] = 1;
+  size_t seen[2] = {0, 0};
+  int32_t point_of[2] = {-1, -1};
+  int num_seen = 0;
+  for (size_t k = 0; k < n; ++k) {
+    if (!model.IsRigid(k)) continue;
+    double neighbour_mm = std::numeric_limits<double>::infinity();
+    for (size_t l = 0; l < n; ++l)
+      if (l != k && model.IsRigid(l))
+        neighbour_mm = std::min(neighbour_mm, glm::length(model.markers_mm[l] - model.markers_mm[k]));
+    // Within half the way to the nearest other marker a point can be no other marker's of this model.
+    double nearest_mm = 0.5 * neighbour_mm;
+    int32_t nearest = -1;
+    for (size_t p = 0; p < points.size(); ++p) {
+      if (taken_by_a_model_[p]) continue;
+      const double d = glm::length(points[p] - m->marker_in_world[k]);
+      if (d < nearest_mm) {
+        nearest_mm = d;
+        nearest = static_cast<int32_t>(p);
+      }
+    }
+    if (nearest < 0) continue;
+    if (num_seen == 2) return;  // three or more: the recognizer refused to pose them; so do we
+    seen[num_seen] = k;
+    point_of[num_seen] = nearest;
+    ++num_seen;
+  }
+  if (num_seen < 2 || point_of[0] == point_of[1]) return;
+  const Vec3d seen_a = points[static_cast<size_t>(point_of[0])], seen_b = points[static_cast<size_t>(point_of[1])];
+  const Vec3d carried_a = m->marker_in_world[seen[0]], carried_b = m->marker_in_world[seen[1]];
+  const double layout_mm = glm::length(model.markers_mm[seen[1]] - model.markers_mm[seen[0]]);
+  if (std::abs(glm::length(seen_b - seen_a) - layout_mm) > model.tolerance_mm) return;
+  const Mat3d turn = RotationBetweenDirections(carried_b - carried_a, seen_b - seen_a);
+  const Vec3d carried_mid = 0.5 * (carried_a + carried_b), seen_mid = 0.5 * (seen_a + seen_b);
+  const Rigid3 correction{turn, seen_mid - turn * carried_mid};
+  m->world_from_model = correction * m->world_from_model;
+  m->position_mm = m->world_from_model.translation;
+  for (size_t k = 0; k < n; ++k) m->marker_in_world[k] = m->world_from_model * model.markers_mm[k];
+  m->point_of_marker[seen[0]] = point_of[0];
+  m->point_of_marker[seen[1]] = point_of[1];
+  m->num_matched = 2;
 }
 
 bool SkeletonFitter::TorsoFollowed(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis,
@@ -706,7 +763,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
                                                                   side == 0 ? +1 : -1, &chosen_leg[side]);
   }
 
-  auto take = [&](const fitting::Chain& chain, size_t j, Joint joint, const Vec3d& fixed) {
+  auto take = [&](const fitting::Chain& chain, size_t j, Joint joint, const Vec3d& fixed, bool fixed_measured) {
     if (chain.points[j] == -1) return;
     const auto index = static_cast<size_t>(joint);
     const Vec3d& position = chain.Position(points, j);
@@ -715,20 +772,23 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     fit_.predicted[index] = chain.IsStandIn(j);
     chain_position_[index] = position;
     chain_parent_[index] = j == 0 ? fixed : chain.Position(points, j - 1);
+    parent_measured_[index] = j == 0 ? fixed_measured : chain.points[j - 1] >= 0 || chain.IsFromModel(j - 1);
     const fitting::ExpectedJoint& e = expected_[index];
     agreed_[index] = e.valid && glm::length(position - (chain_parent_[index] + e.offset_from_parent_mm)) <= e.agree_gate_mm;
   };
   for (size_t side = 0; side < 2; ++side) {
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
     const Vec3d hip = LegStart(side, world_from_pelvis);
-    for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
+    const bool shoulder_seen = fit_.point_of_joint[static_cast<size_t>(kShoulder[side])] >= 0;
+    const bool hip_seen = fit_.point_of_joint[static_cast<size_t>(kHip[side])] >= 0;
+    for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder, shoulder_seen);
     if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1 && !chosen_arm[side].IsFromModel(1)) {
       FollowWristBand(side, points, chosen_arm[side], frame_index);
     }
     // A leg joint dropped by step 8 leaves its children without a parent: they go too.
     for (size_t j = 0; j < 3; ++j) {
       if (j > 0 && chosen_leg[side].points[j - 1] == -1) chosen_leg[side].points[j] = -1;
-      take(chosen_leg[side], j, kLeg[side][j], hip);
+      take(chosen_leg[side], j, kLeg[side][j], hip, hip_seen);
     }
     // Found again, the widening goes as it came, a step a frame, once the history follows the
     // knee (only then does the learned range follow the thigh: LearnLegRanges, half the tolerance
@@ -956,11 +1016,23 @@ void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
         // A rate from measurements at most 3 frames apart: older ones say little about now.
         const bool had_velocity = m.has_velocity;
         const Vec3d old_velocity = m.offset_velocity_mm;
+        // An offset from a parent placed by a pose or a prediction carries that estimate's error
+        // (a child's hip 13 mm off where its pelvis was posed with RASI hidden): a rate from it
+        // doubles the error in the next frame's prediction (the knee's stand-in lay 26 mm from its
+        // marker, and the frame after the knee took a point 36 mm off it, a jump). Such an offset
+        // is kept, but the rate stays the last one measured (nor is one taken from the next offset
+        // against it). With no rate to keep, one is taken as before: without a rate the next
+        // frame's gate is the identity gate alone, and a swinging foot leaves it (dropping the rate
+        // after two such offsets in a row cost 2-4 % of every walk at 20 % hidden).
+        const bool rate_measurable = parent_measured_[index] && m.parent_measured;
+        m.parent_measured = parent_measured_[index];
         m.has_velocity = m.valid && frame_index > m.frame && frame_index <= m.frame + 3 && !identity_changed_[index];
-        const double gap = m.has_velocity ? static_cast<double>(frame_index - m.frame) : 1.0;
-        m.offset_velocity_mm = m.has_velocity ? (offset - m.offset_mm) / gap : Vec3d(0.0);
-        const double change = had_velocity && m.has_velocity ? glm::length(m.offset_velocity_mm - old_velocity) / gap : 0.0;
-        m.acceleration_mm = m.has_velocity ? std::max(change, kAccelerationFade * m.acceleration_mm) : 0.0;
+        if (rate_measurable || !had_velocity || !m.has_velocity) {
+          const double gap = m.has_velocity ? static_cast<double>(frame_index - m.frame) : 1.0;
+          m.offset_velocity_mm = m.has_velocity ? (offset - m.offset_mm) / gap : Vec3d(0.0);
+          const double change = had_velocity && m.has_velocity ? glm::length(m.offset_velocity_mm - old_velocity) / gap : 0.0;
+          m.acceleration_mm = m.has_velocity ? std::max(change, kAccelerationFade * m.acceleration_mm) : 0.0;
+        }
         m.confirmed = agreed_[index] ? m.confirmed + 1 : 1;
         m.offset_mm = offset;
         m.frame = frame_index;

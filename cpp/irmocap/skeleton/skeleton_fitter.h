@@ -104,7 +104,16 @@ class SkeletonFitter {
   // With the chest's pose and no pelvis pose (a three-marker pelvis with one marker hidden and no
   // track, hockey pants slid beyond the layout): the pelvis where the chest puts it, as the two
   // were the last time both had a pose. nullptr when there is no such time.
-  const ModelMatch* CarriedPelvis(const ModelMatch& chest);
+  // The pose is then corrected by the pelvis' own markers where two of them are seen
+  // (CorrectByTwoSeenMarkers).
+  const ModelMatch* CarriedPelvis(const ModelMatch& chest, std::span<const Vec3d> points,
+                                  std::span<const ModelMatch> matches);
+  // A carried pelvis moved onto two of its rigid markers' points: each the nearest point no model
+  // took within half the marker's distance to its nearest neighbour in the layout, the two as far
+  // apart as the layout has them (within the model's tolerance). Turned about the carried pair's
+  // midpoint by the least rotation that aligns the pair, then moved onto the seen pair's midpoint.
+  void CorrectByTwoSeenMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> matches, ModelMatch* m);
+  std::vector<char> taken_by_a_model_;  // per point, for CorrectByTwoSeenMarkers (capacity kept)
   // Where a leg's chain starts: the hip joint centre (config.hip_centres) or the hip marker.
   Vec3d LegStart(size_t side, const Rigid3& world_from_pelvis) const;
   void FitLimbs(std::span<const Vec3d> points, std::span<const ModelMatch> matches, const fitting::Spine& spine,
@@ -124,6 +133,7 @@ class SkeletonFitter {
     uint64_t frame = 0;
     int confirmed = 0;  // consecutive measurements that agreed with the memory
     bool valid = false, has_velocity = false;
+    bool parent_measured = false;  // the last offset's parent was at a marker seen then
   };
   // A memory stands in for a hidden marker only once this many measurements agreed with it: one
   // wrong pick (a ghost) must not lock out the real marker for predict_frames.
@@ -132,6 +142,9 @@ class SkeletonFitter {
   // This frame's chosen limb joints and their parents (before IK), for the memory, and whether
   // each agreed with what the memory expected.
   std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
+  // Per limb joint of this frame: its parent joint was at a marker seen in this frame (not a
+  // stand-in, nor a torso marker placed by its model's pose). Only such offsets feed the memory.
+  std::array<bool, kNumJoints> parent_measured_{};
   std::array<bool, kNumJoints> agreed_{};
   std::array<bool, kNumJoints> set_before_history_{};  // step 10: which joints the limbs' steps had set
   // This frame: a joint whose marker identity was changed on evidence that outranks the history

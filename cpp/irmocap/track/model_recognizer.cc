@@ -804,6 +804,16 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                       continue;
                     }
                     h.loose_miss = LooseMiss(model, points, h.world_from_model);
+                    // Three rigid markers of four or more, posed afresh (no track near), with no
+                    // point near any of the model's loose markers: three points at the right
+                    // distances are all it has, and among a full body's markers such triples
+                    // happen by chance (a take's first frame, a chest with C7, STRN and RBAK
+                    // hidden posed on the cap's two markers and the clavicle: the head then had
+                    // no markers, the pelvis was sought within the wrong chest's reach, and the
+                    // history of that skeleton refused the true joints for six frames).
+                    if (h.matched == 3 && num_rigid >= 4 && static_cast<int>(n) > num_rigid &&
+                        h.loose_miss >= 1.0 && !(tracking && near_prediction(h.world_from_model)))
+                      continue;
                     if (h.matched > best.matched ||
                         (h.matched == best.matched && !best.tracked && cost(h) < cost(best)) ||
                         (h.matched == best.matched && best.tracked && doubtful_track &&

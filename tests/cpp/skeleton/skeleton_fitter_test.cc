@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <numbers>
 #include <random>
@@ -756,6 +757,62 @@ TEST(SkeletonFitter, AChestWithoutItsPelvisCarriesItWhereTheyLastWere) {
   EXPECT_TRUE(first.body_predicted);
   EXPECT_EQ(first.point_of_joint[static_cast<size_t>(Joint::kLWrist)], left_wrist);
   EXPECT_LT(glm::length(*first.skeleton.Get(Joint::kLHip) - left_hip), 1.0);
+}
+
+TEST(SkeletonFitter, ACarriedPelvisIsMovedOntoTwoOfItsMarkersSeen) {
+  // Carried from the static's relation (a take's first frame), the pelvis is where the static held
+  // it: here 30 mm forward of this frame's and turned 8 degrees. Its two hip markers, seen as far
+  // apart as the layout has them, put it where it is; one alone, or two at another distance, do not.
+  const TwoTorsoActor torso;
+  const SyntheticActor& actor = torso.actor;
+  const RigidModel& pelvis = torso.pelvis;
+  MocapConfig config = torso.config;
+  config.torso_relation = true;
+  config.pelvis_in_chest_mm += Vec3d(0, 0, 30);
+  config.pelvis_in_chest_deg += Vec3d(8, 0, 0);
+  ActorFrame frame;
+  actor.Pose(ActorMotion::kStanding, 0.0, &frame);
+  auto without = [&](std::initializer_list<std::string> hidden_pelvis_markers, std::vector<Vec3d>* points) {
+    points->clear();
+    Vec3d hip[2];
+    for (size_t i = 0; i < frame.labels.size(); ++i) {
+      const std::string& label = frame.labels[i];
+      if (label == "vest/l_hip") hip[0] = frame.markers_mm[i];
+      if (label == "vest/r_hip") hip[1] = frame.markers_mm[i];
+      bool hidden = label.starts_with("vest/") && pelvis.MarkerIndex(label.substr(5)) >= 0 &&
+                    std::find(hidden_pelvis_markers.begin(), hidden_pelvis_markers.end(), label.substr(5)) !=
+                        hidden_pelvis_markers.end();
+      if (!hidden) points->push_back(frame.markers_mm[i]);
+    }
+    return std::array<Vec3d, 2>{hip[0], hip[1]};
+  };
+  std::string sacrum;
+  for (const std::string& name : pelvis.marker_names)
+    if (name != "l_hip" && name != "r_hip") sacrum = name;
+  ASSERT_FALSE(sacrum.empty());
+  std::vector<Vec3d> points;
+  const auto hips = without({sacrum}, &points);
+  SkeletonFitter fitter(torso.Models(), config);
+  const SkeletonFit& fit = fitter.Fit(points, 0);
+  ASSERT_EQ(fit.status, FitStatus::kFitted);
+  EXPECT_TRUE(fit.body_predicted);
+  EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kLHip) - hips[0]), 1e-6);
+  EXPECT_LT(glm::length(*fit.skeleton.Get(Joint::kRHip) - hips[1]), 1e-6);
+  // One hip marker seen: the static's relation is all there is.
+  without({sacrum, "r_hip"}, &points);
+  SkeletonFitter one(torso.Models(), config);
+  const SkeletonFit& one_fit = one.Fit(points, 0);
+  ASSERT_EQ(one_fit.status, FitStatus::kFitted);
+  EXPECT_GT(glm::length(*one_fit.skeleton.Get(Joint::kLHip) - hips[0]), 20.0);
+  // Two points near the hips' carried places but 30 mm further apart than the layout's hips.
+  without({sacrum, "l_hip", "r_hip"}, &points);
+  const Vec3d across = glm::normalize(hips[1] - hips[0]);
+  points.push_back(hips[0] - 15.0 * across);
+  points.push_back(hips[1] + 15.0 * across);
+  SkeletonFitter apart(torso.Models(), config);
+  const SkeletonFit& apart_fit = apart.Fit(points, 0);
+  ASSERT_EQ(apart_fit.status, FitStatus::kFitted);
+  EXPECT_GT(glm::length(*apart_fit.skeleton.Get(Joint::kLHip) - hips[0]), 20.0);
 }
 
 TEST(SkeletonFitter, JointRotationsFollowTheLimbs) {

@@ -708,6 +708,38 @@ TEST(ModelRecognizerLooseMarkers, OfTwoFreshPosesOfAsManyMarkersTheOneItsLooseMa
   EXPECT_LT(glm::length(matches[0].world_from_model.translation - pose.translation), 15.0);
 }
 
+// Found afresh (no track), three rigid markers of a model of four or more with no point near any
+// of its loose markers are only three points at the right distances: a take's first frame posed a
+// chest with C7, STRN and RBAK hidden on the cap's two markers and the clavicle. Not taken; one
+// loose marker seen at its place makes it a pose.
+TEST(ModelRecognizerLooseMarkers, ThreeRigidMarkersFoundAfreshWithNoLooseMarkerNearAreNotAPose) {
+  RigidModel chest{"chest", {{0, 0, 0}, {0, -250, 0}, {0, -30, 160}, {0, -150, 180}, {-70, -170, -10}}, 12.0, -1};
+  chest.markers_mm.push_back({160, 0, 80});  // loose: the shoulders
+  chest.markers_mm.push_back({-160, 0, 80});
+  chest.marker_slack_mm = {0, 0, 0, 0, 0, 60, 60};
+  const Rigid3 pose{Mat3d(1.0), Vec3d(0, 1400, 0)};
+  std::vector<Vec3d> points;
+  for (size_t m : {0, 2, 4}) points.push_back(pose * chest.markers_mm[m]);
+  points.push_back(Vec3d(900, 0, 0));  // elsewhere
+  std::vector<ModelMatch> matches;
+  ModelRecognizer bare({chest});
+  bare.Recognize(points, &matches);
+  EXPECT_FALSE(matches[0].found) << "three points and nothing else";
+  points.push_back(pose * chest.markers_mm[5] + Vec3d(0, 10, 0));  // a shoulder, 10 mm off its place
+  ModelRecognizer confirmed({chest});
+  confirmed.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found);
+  EXPECT_EQ(matches[0].point_of_marker[0], 0);
+  EXPECT_EQ(matches[0].point_of_marker[5], 4);
+  // A model without loose markers has no such evidence to ask for: its three points pose it.
+  RigidModel rigid_only{"pelvis", {{0, 0, 0}, {0, -250, 0}, {0, -30, 160}, {0, -150, 180}}, 12.0, -1};
+  std::vector<Vec3d> three;
+  for (size_t m : {0, 1, 2}) three.push_back(pose * rigid_only.markers_mm[m]);
+  ModelRecognizer plain({rigid_only});
+  plain.Recognize(three, &matches);
+  EXPECT_TRUE(matches[0].found);
+}
+
 // A subject stands otherwise than in the static: its chest's markers 5-10 mm off the taught layout
 // in every frame. Seen whole once, that layout is learned; found afresh after its track was lost,
 // the chest's three seen markers fit it exactly, and beat three other points of the taught shape
