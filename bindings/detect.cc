@@ -10,7 +10,7 @@ py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
   const auto n = static_cast<py::ssize_t>(markers.size());
   py::array_t<double> pixel({n, py::ssize_t{2}}), undistorted({n, py::ssize_t{2}}), area(n), roundness(n), flux(n);
   py::array_t<bool> merged(n), split(n), truncated(n);
-  py::array_t<double> uncertainty(n);
+  py::array_t<double> uncertainty(n), cut_shift({n, py::ssize_t{2}});
   py::array_t<uint8_t> peak(n);
   for (py::ssize_t i = 0; i < n; ++i) {
     const Marker2D& m = markers[static_cast<size_t>(i)];
@@ -25,6 +25,8 @@ py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
     split.mutable_at(i) = m.split;
     truncated.mutable_at(i) = m.truncated;
     uncertainty.mutable_at(i) = m.uncertainty_px;
+    cut_shift.mutable_at(i, 0) = m.cut_shift_px.x;
+    cut_shift.mutable_at(i, 1) = m.cut_shift_px.y;
     peak.mutable_at(i) = m.peak;
   }
   py::dict d;
@@ -37,6 +39,7 @@ py::dict Markers2DToDict(const std::vector<Marker2D>& markers) {
   d["split"] = split;
   d["truncated"] = truncated;
   d["uncertainty_px"] = uncertainty;
+  d["cut_shift_px"] = cut_shift;
   d["peak"] = peak;
   return d;
 }
@@ -87,7 +90,8 @@ void BindDetect(py::module_& m) {
           py::arg("image"), py::arg("camera") = nullptr,
           "Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),\n"
           "area_px, roundness, flux, peak, merged (bool: not split, no marker's position), split (bool: one marker\n"
-          "of a blob of touching markers), truncated (bool: cut by the image edge), uncertainty_px. With `camera`, `undistorted` has distortion removed.")
+          "of a blob of touching markers), truncated (bool: cut by the image edge), uncertainty_px, cut_shift_px (N, 2: of a merged\n"
+          "blob that may be one cut disc, its centre is pixel +/- it; else 0). With `camera`, `undistorted` has distortion removed.")
       .def_property_readonly("options", &BlobDetector::options)
       .def_property(
           "mask", [](const BlobDetector& d) { return MaskToArray(d.mask()); },

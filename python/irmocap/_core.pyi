@@ -507,7 +507,8 @@ class BlobDetector:
         """
         Detect blobs in a (H, W) uint8 image. Returns a dict of arrays: pixel (N, 2), undistorted (N, 2),
         area_px, roundness, flux, peak, merged (bool: not split, no marker's position), split (bool: one marker
-        of a blob of touching markers), truncated (bool: cut by the image edge), uncertainty_px. With `camera`, `undistorted` has distortion removed.
+        of a blob of touching markers), truncated (bool: cut by the image edge), uncertainty_px, cut_shift_px (N, 2: of a merged
+        blob that may be one cut disc, its centre is pixel +/- it; else 0). With `camera`, `undistorted` has distortion removed.
         """
     @property
     def options(self) -> BlobDetectorOptions:

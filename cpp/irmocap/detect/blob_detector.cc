@@ -188,20 +188,29 @@ constexpr double kPredictedCutDiscGatePx = 0.45;
 // in another camera, 7.8 mm off).
 constexpr double kSliverFluxShare = 0.15;
 
+// The narrow axis of a blob of second moments sxx, syy, sxy (a unit vector: the eigenvector of the
+// smaller moment, in its better conditioned form) and that moment; false when the blob is too thin
+// or round to tell.
+bool NarrowAxis(double sxx, double syy, double sxy, Vec2d* axis, double* minor) {
+  const double half_trace = 0.5 * (sxx + syy);
+  *minor = half_trace - std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
+  if (!(*minor > 1e-6)) return false;
+  const Vec2d v = std::abs(sxy) + std::abs(*minor - sxx) >= std::abs(*minor - syy) + std::abs(sxy) ? Vec2d(sxy, *minor - sxx)
+                                                                                                  : Vec2d(*minor - syy, sxy);
+  const double norm = glm::length(v);
+  if (!(norm > 1e-12)) return false;
+  *axis = v / norm;
+  return true;
+}
+
 // The centre of a cut disc (one marker a limb cuts): its centroid moved across its narrow axis to
 // the flat side. `side_hint` (optional): a point on the side the centre lies (the prediction);
 // without it the blob must be lopsided enough to tell its side itself.
 bool CutDiscCentre(const ImageView& image, int threshold, const PixelBox& box, double cx, double cy, double sxx,
                    double syy, double sxy, double area_px, double roundness, const Vec2d* side_hint, Vec2d* centre) {
-  const double half_trace = 0.5 * (sxx + syy);
-  const double minor = half_trace - std::sqrt(std::max(0.0, 0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy));
-  if (!(minor > 1e-6)) return false;
-  // The narrow axis: the eigenvector of the smaller second moment (the better conditioned form).
-  Vec2d axis = std::abs(sxy) + std::abs(minor - sxx) >= std::abs(minor - syy) + std::abs(sxy) ? Vec2d(sxy, minor - sxx)
-                                                                                             : Vec2d(minor - syy, sxy);
-  const double norm = glm::length(axis);
-  if (!(norm > 1e-12)) return false;
-  axis /= norm;
+  double minor = 0.0;
+  Vec2d axis;
+  if (!NarrowAxis(sxx, syy, sxy, &axis, &minor)) return false;
   double sum_w = 0.0, sum_t3 = 0.0;
   for (int y = box.y0; y <= box.y1; ++y) {
     const uint8_t* row = image.Row(y);
@@ -472,9 +481,13 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         ++stats_.truncated;
       } else if (!split && in_blob == nullptr && roundness >= kMinPredictedCutDiscRoundness) {
         // Still merged (it may be two touching markers), but maybe one cut disc whose centre lies
-        // on either side of the centroid: the stated uncertainty says so.
-        marker.uncertainty_px =
-            std::max(kCutDiscUncertaintyPx, kCutDiscShift * std::sqrt(m.area / 3.14159265358979) * (1.0 - roundness));
+        // on either side of the centroid: the stated uncertainty says so, and cut_shift_px where (the
+        // narrow axis and the model's shift; another camera's epipolar line may tell the side).
+        const double shift_px = kCutDiscShift * std::sqrt(m.area / 3.14159265358979) * (1.0 - roundness);
+        marker.uncertainty_px = std::max(kCutDiscUncertaintyPx, shift_px);
+        Vec2d axis;
+        double narrow_moment = 0.0;
+        if (NarrowAxis(sxx, syy, sxy, &axis, &narrow_moment)) marker.cut_shift_px = shift_px * axis;
         ++stats_.uncentred;
       }
     }

@@ -19,9 +19,12 @@ struct Marker2D {
   bool truncated = false;  // the image edge or a limb in front cuts the blob: centred on the mirror window of its visible part
   double uncertainty_px = 0.0;  // 1-sigma estimate of the centre's error (0: an isolated blob's, ~0.02 px); of a merged
                                 // blob, see MayBeOneCutDisc
+  Vec2d cut_shift_px{0.0};  // of a blob that may be one cut disc: its centre is pixel + or - this (along the blob's
+                            // narrow axis, the cut-disc model's shift; distorted pixels); zero: not known
 
   // A merged blob that may be one marker a limb cuts, its centre on an unknown side of the centroid
-  // (`pixel`) by about uncertainty_px; or two touching markers. Not a confirmed marker's position.
+  // (`pixel`) by about uncertainty_px (at pixel +/- cut_shift_px when that is known); or two touching markers.
+  // Not a confirmed marker's position.
   bool MayBeOneCutDisc() const { return merged && !truncated && uncertainty_px > 0.0; }
 };
 

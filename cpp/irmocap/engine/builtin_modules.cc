@@ -88,6 +88,7 @@ void ReconstructModule::Configure(const ModuleSetup& setup) {
   width_.resize(setup.rig->size());
   flux_.resize(setup.rig->size());
   recentred_.resize(setup.rig->size());
+  cut_shift_.resize(setup.rig->size());
 }
 
 void ReconstructModule::Process(FrameContext& frame) {
@@ -99,6 +100,7 @@ void ReconstructModule::Process(FrameContext& frame) {
     width_[c].clear();
     flux_[c].clear();
     recentred_[c].clear();
+    cut_shift_[c].clear();
     if (c >= frame.markers2d.size()) continue;
     const auto& markers = frame.markers2d[c];
     for (size_t i = 0; i < markers.size(); ++i) {
@@ -114,12 +116,18 @@ void ReconstructModule::Process(FrameContext& frame) {
       uncertainty_[c].push_back(markers[i].uncertainty_px);
       width_[c].push_back(BlobWidthPx(markers[i].area_px, markers[i].roundness));
       flux_[c].push_back(markers[i].flux);
+      // (Its narrow axis and the model's shift, in ideal pixels: the other view's epipolar line may place
+      // its centre on that axis, Reconstructor::PlaceCentresOnTheirAxes.)
+      cut_shift_[c].push_back(may_be_one && (markers[i].cut_shift_px.x != 0.0 || markers[i].cut_shift_px.y != 0.0)
+                                  ? reconstructor_->rig()[c].model.UndistortPixel(markers[i].pixel + markers[i].cut_shift_px) -
+                                        markers[i].undistorted
+                                  : Vec2d(0.0));
       recentred_[c].push_back(may_be_one                                   ? kCentreUnknown
                               : markers[i].truncated && !markers[i].split ? kRecentred
                                                                            : kNotRecentred);
     }
   }
-  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_, width_, flux_, recentred_);
+  reconstructor_->Reconstruct(points_, &frame.reconstruction, index_of_, merged_, uncertainty_, width_, flux_, recentred_, cut_shift_);
   const std::optional<int64_t> t_ns = FrameSetTimeNs(frame);
   if (predictor_ != nullptr && t_ns) {
     // Markers one camera lost continue along the other's ray for a few frames (kPredicted).

@@ -64,6 +64,7 @@ class ReconstructModule : public Module {
   std::vector<std::vector<double>> width_;        // per camera: each blob's half width (BlobWidthPx), to tell cut views
   std::vector<std::vector<double>> flux_;         // per camera: each blob's flux, to tell a recentred sliver
   std::vector<std::vector<uint8_t>> recentred_;   // per camera: 1 = a cut disc the detector recentred (truncated, not split)
+  std::vector<std::vector<Vec2d>> cut_shift_;     // per camera: of a view of unknown centre, Marker2D::cut_shift_px in ideal pixels
 };
 
 // Recognizes the rigid models among the frame's 3D markers (SYSTEM.md §2.5): frame.models,

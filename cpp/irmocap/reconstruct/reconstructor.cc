@@ -349,7 +349,8 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
                                 std::span<const std::vector<double>> uncertainty_px,
                                 std::span<const std::vector<double>> width_px,
                                 std::span<const std::vector<double>> flux,
-                                std::span<const std::vector<uint8_t>> recentred) {
+                                std::span<const std::vector<uint8_t>> recentred,
+                                std::span<const std::vector<Vec2d>> cut_shift_px) {
   const size_t n = rig_.size();
   if (points_px.size() != n) throw std::invalid_argument("Reconstruct: need one point list per rig camera");
   if (!index_of.empty() && index_of.size() != n) throw std::invalid_argument("Reconstruct: index_of needs one list per camera");
@@ -374,8 +375,15 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       if (flux[c].size() != points_px[c].size() || recentred[c].size() != points_px[c].size())
         throw std::invalid_argument("Reconstruct: flux and recentred need one value per point");
   }
+  if (!cut_shift_px.empty()) {
+    if (cut_shift_px.size() != n) throw std::invalid_argument("Reconstruct: cut_shift_px needs one list per camera");
+    for (size_t c = 0; c < n; ++c)
+      if (cut_shift_px[c].size() != points_px[c].size())
+        throw std::invalid_argument("Reconstruct: cut_shift_px needs one value per point");
+  }
   uncertainty_px_ = uncertainty_px;
   width_px_ = width_px;
+  cut_shift_px_ = cut_shift_px;
   flux_ = flux;
   recentred_ = recentred;
   out->Clear();
@@ -388,6 +396,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   KeepTheViewsOfAnOffCamera(points_px);
   RemoveWithTheDroppedView();
   AddFreeTwoViewCandidates(points_px);
+  PlaceCentresOnTheirAxes(points_px);
   stats_.candidates += candidates_.size();
   MarkTwoViewDoubts(0, points_px, merged_px);
   ResolveBestFirst(points_px);
@@ -405,6 +414,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
       const size_t first = candidates_.size();
       for (const PointPair& pair : skipped_) AddPairCandidate(pair, points_px, true);
       skipped_.clear();
+      PlaceCentresOnTheirAxes(points_px);  // (the new ones; the others are placed again as they were)
       stats_.candidates += candidates_.size() - first;
       MarkTwoViewDoubts(first, points_px, merged_px);
       MarkRecentredViewsNotOneMarker();  // (the same references: the new ones are open)
@@ -422,6 +432,62 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
   width_px_ = {};
   flux_ = {};
   recentred_ = {};
+  cut_shift_px_ = {};
+}
+
+void Reconstructor::PlaceCentresOnTheirAxes(std::span<const std::vector<Vec2d>> points_px) {
+  // A merged blob that may be one cut disc has its centre on its narrow axis through the centroid,
+  // on a side nothing in its camera tells. Of two views, the other view's epipolar line in its camera
+  // is where the marker's image must lie: the centre is where the line crosses the axis. (With the
+  // centroid, the point's error along the line is depth: 5-15 mm at the thesis' geometry.)
+  if (cut_shift_px_.empty() || recentred_.empty()) return;
+  const size_t n = rig_.size();
+  for (Candidate& c : candidates_) {
+    if (c.state == 3 || c.num_views != 2) continue;
+    size_t cams[2], k = 0;
+    for (size_t cam = 0; cam < n && k < 2; ++cam)
+      if (Key(c, cam) >= 0) cams[k++] = cam;
+    const bool first_unknown = IsCentreUnknown(cams[0], Key(c, cams[0]));
+    if (first_unknown == IsCentreUnknown(cams[1], Key(c, cams[1]))) continue;  // (none, or both unknown)
+    const size_t unknown = first_unknown ? cams[0] : cams[1], other = first_unknown ? cams[1] : cams[0];
+    const auto u = static_cast<size_t>(Key(c, unknown));
+    const auto o = static_cast<size_t>(Key(c, other));
+    const Vec2d shift = cut_shift_px_[unknown][u];
+    const double shift_px = glm::length(shift);
+    if (!(shift_px > 0.0)) continue;  // (no axis: the centroid, as before)
+    const Vec2d axis = shift / shift_px;
+    const Vec3d line = fundamental_[other * n + unknown] * Vec3d(points_px[other][o], 1.0);
+    const double norm = std::sqrt(line.x * line.x + line.y * line.y);
+    if (!(norm > 0.0)) continue;
+    const Vec2d& centroid = points_px[unknown][u];
+    const double centroid_distance = (line.x * centroid.x + line.y * centroid.y + line.z) / norm;  // signed
+    const double crossing = (line.x * axis.x + line.y * axis.y) / norm;  // cos(axis, the line's normal)
+    if (std::abs(crossing) < kMinAxisCrossing) continue;  // nearly along the line: the side is not told
+    const double offset_px = -centroid_distance / crossing;  // along the axis, to the line
+    const double width_px = width_px_.empty() ? 0.0 : width_px_[unknown][u];
+    if (!(std::abs(offset_px) <= kMaxCentreOffsetWidths * width_px)) continue;  // no centre of this blob
+    const Vec2d centre = centroid + offset_px * axis;
+    observations_.clear();
+    observations_.push_back({&rig_[other], points_px[other][o], UncertaintyOf(other, static_cast<int32_t>(o)),
+                             RayOf(other, static_cast<int32_t>(o))});
+    observations_.push_back({&rig_[unknown], centre, 0.0, nullptr});
+    const TriangulationResult t = Triangulate(observations_);
+    if (!t.ok || !InsideLimits(t.point)) continue;
+    bool in_depth = true;
+    for (size_t cam : cams) {
+      const double depth = rig_[cam].DepthOf(t.point);
+      in_depth &= depth >= options_.min_depth_mm && depth <= options_.max_depth_mm;
+    }
+    if (!in_depth) continue;
+    c.point = t.point;  // (error_px stays the centroid's: the candidates rank as before)
+    // The side beyond doubt: the axis crosses the line steeply, the centroid lies clearly off the line
+    // (the candidate centre on the other side at least as far off again), and the other view is a
+    // whole blob's centroid (no estimated centre, not recentred).
+    const double sigma_px = std::hypot(kCentroidSigmaPx, kCentroidSigmaPx);
+    c.centre_placed = std::abs(crossing) >= kConfirmAxisCrossing && std::abs(centroid_distance) > 3.0 * sigma_px &&
+                      std::abs(offset_px) <= kMaxConfirmedOffsetShifts * shift_px &&
+                      UncertaintyOf(other, static_cast<int32_t>(o)) == 0.0 && !IsRecentred(other, static_cast<int32_t>(o));
+  }
 }
 
 static_assert(kFluxDepthExponent == 2, "LearnFluxReferences and WholeMarkerFluxShare scale by depth * depth");
@@ -498,6 +564,13 @@ bool Reconstructor::MarkRecentredViewsNotOneMarker() {
     for (size_t cam = 0; cam < n; ++cam) {
       const int32_t k = Key(c, cam);
       if (k < 0 || !(IsRecentred(cam, k) || UncertaintyOf(cam, k) > 0.0)) continue;
+      if (c.centre_placed && IsCentreUnknown(cam, k) && !(WholeMarkerFluxShare(cam, k, c.point) <= kMaxCutDiscFluxShare)) {
+        // A centre placed on its axis is one cut disc's only when its blob holds less than a whole
+        // marker (else two touching markers: kMaxCutDiscFluxShare); NaN (no reference) is no proof.
+        unconfirmed |= c.state == 1;
+        c.doubtful = true;
+        continue;
+      }
       if (!NotOneMarkersFlux(WholeMarkerFluxShare(cam, k, c.point), IsRecentred(cam, k))) continue;
       unconfirmed |= c.state == 1;
       c.doubtful = true;
@@ -1046,7 +1119,8 @@ void Reconstructor::MarkTwoViewDoubts(size_t first, std::span<const std::vector<
   if (!recentred_.empty()) {  // a merged blob taken for one cut disc at its centroid: its depth unchecked
     for (size_t x = first; x < candidates_.size(); ++x) {
       Candidate& c = candidates_[x];
-      if (c.state != 3 && c.num_views == 2 && !c.doubtful && HasACentreUnknownView(c)) c.doubtful = true;
+      // (Unless its centre was placed on its axis with the side beyond doubt: PlaceCentresOnTheirAxes.)
+      if (c.state != 3 && c.num_views == 2 && !c.doubtful && !c.centre_placed && HasACentreUnknownView(c)) c.doubtful = true;
     }
   }
   if (!uncertainty_px_.empty()) {
@@ -1060,6 +1134,7 @@ void Reconstructor::MarkTwoViewDoubts(size_t first, std::span<const std::vector<
       for (size_t cam = 0; cam < n; ++cam) {
         const int32_t k = Key(c, cam);
         if (k < 0 || UncertaintyOf(cam, k) <= 0.0) continue;
+        if (c.centre_placed && IsCentreUnknown(cam, k)) continue;  // (its centre is not its centroid: placed on the line)
         const double sigma = std::hypot(kCentroidSigmaPx, UncertaintyOf(cam, k));
         if (ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) > 3.0 * sigma) c.doubtful = true;
       }
@@ -1084,7 +1159,11 @@ void Reconstructor::MarkDoubtful(size_t first, std::span<const std::vector<Vec2d
       const Vec2d& x = points_px[from][static_cast<size_t>(Key(c, from))];
       const Vec3d line = fundamental_[from * n + to] * Vec3d(x, 1.0);
       const double norm = std::sqrt(line.x * line.x + line.y * line.y);
+      const Vec2d& own = points_px[to][static_cast<size_t>(Key(c, to))];
       for (const Vec3d& blob : merged_px[to]) {
+        // (A view of unknown centre is a merged blob too: of a candidate whose centre was placed on its
+        // axis, that blob is its own view, not another marker's.)
+        if (c.centre_placed && blob.x == own.x && blob.y == own.y) continue;
         const double distance = std::abs(line.x * blob.x + line.y * blob.y + line.z) / norm;
         if (distance <= options_.epipolar_tolerance_px + blob.z) {
           c.doubtful = true;

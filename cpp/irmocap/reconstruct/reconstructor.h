@@ -91,6 +91,35 @@ inline constexpr double kFaintRecentredFluxShare = 0.45;
 // confirmed, and of more it leaves a point that lies farther than kDisagreeingCentrePx from it.
 inline constexpr double kBrightRecentredFluxShare = 1.5;
 
+// A view of unknown centre (kCentreUnknown) with its blob's narrow axis (Reconstruct's `cut_shift_px`)
+// in a two-view candidate: the disc's centre lies on that axis through the centroid (rendered 2-camera
+// walks: 0.03 px off it, median), 1-2.6 times the cut-disc model's shift to one side (10-90 %). The
+// other view's epipolar line crosses the axis where the centre is (PlaceCentresOnTheirAxes). Where the
+// axis runs nearly along the line (|cos| of the angle between the axis and the line's normal below
+// this), the crossing says nothing about the side: the centroid as before (rendered walks: 138 of 449
+// such blobs; above 0.2 the crossing's error along the line, i.e. in depth, is 0.1-0.3 px RMS against
+// the centroid's 0.6).
+inline constexpr double kMinAxisCrossing = 0.2;
+// The crossing farther from the centroid than this many of the blob's half widths (BlobWidthPx) is no
+// centre of this blob (rendered walks: the true centres lie within 1.1 half widths at 90 %).
+inline constexpr double kMaxCentreOffsetWidths = 1.5;
+// Such a placed centre may confirm its two-view point only when the side is beyond doubt: the axis
+// crosses the line steeply (|cos| at least this; rendered walks, 89 of 449 blobs, all on the right
+// side, 0.05 px median error in depth, 4 above 0.25 px), the centroid lies beyond 3 sigma off the
+// line (the other side's candidate clearly inconsistent), and the other view is a plain blob.
+inline constexpr double kConfirmAxisCrossing = 0.4;
+// And only when its blob holds less flux than a whole marker of its camera at its depth: a disc a chord
+// cuts to below the detector's merged roundness (0.86) shows less than 0.9 of its area, while two
+// touching markers hold more than one's flux (rendered walks, the placed centres of confirmed two-view
+// points: 23 of 28 were ghosts 5-21 mm off, every one two markers' blob, 1.06-1.67 times the camera's
+// median blob flux; the five right ones 0.44-0.62). No flux reference this frame: not confirmed.
+inline constexpr double kMaxCutDiscFluxShare = 0.9;
+// And only when the placed centre lies within this many of the cut-disc model's shifts of the centroid:
+// a disc a chord cuts, of roundness 0.53-0.86 (the blobs flagged merged and given a shift), has its
+// centroid 1.3-2.1 model shifts off its centre (the model's 0.6 x radius x (1 - roundness) is fitted to
+// blurred discs); the ghosts above lay 4.2-5.3 shifts off, the right ones 1.1-2.0.
+inline constexpr double kMaxConfirmedOffsetShifts = 3.0;
+
 // The values of Reconstruct's `recentred` lists.
 inline constexpr uint8_t kNotRecentred = 0;   // a whole blob's centroid, or a split marker
 inline constexpr uint8_t kRecentred = 1;      // a cut disc the detector recentred on its whole disc
@@ -191,13 +220,19 @@ class Reconstructor {
   // confirmed (kAmbiguous), and a confirmed point of >= 3 views loses such a view; the whole-marker
   // flux is learnt from this frame's own confirmed points (LearnFluxReferences), nothing carried between
   // frames.
+  // `cut_shift_px[c]` (optional, same lengths): of a view of unknown centre, the cut-disc model's shift
+  // along its blob's narrow axis (ideal pixels; Marker2D::cut_shift_px); its centre lies on that axis.
+  // Of two views, the other view's epipolar line then places the centre where it crosses the axis
+  // (PlaceCentresOnTheirAxes), and the point is triangulated from it; such a point is confirmed only
+  // when the side is beyond doubt (kConfirmAxisCrossing), else reported kAmbiguous as before.
   void Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
                    std::span<const std::vector<uint32_t>> index_of = {},
                    std::span<const std::vector<Vec3d>> merged_px = {},
                    std::span<const std::vector<double>> uncertainty_px = {},
                    std::span<const std::vector<double>> width_px = {},
                    std::span<const std::vector<double>> flux = {},
-                   std::span<const std::vector<uint8_t>> recentred = {});
+                   std::span<const std::vector<uint8_t>> recentred = {},
+                   std::span<const std::vector<Vec2d>> cut_shift_px = {});
 
   const Rig& rig() const { return rig_; }
   const ReconstructorOptions& options() const { return options_; }
@@ -220,6 +255,8 @@ class Reconstructor {
     bool doubtful;        // not confirmed on its own: of two views (a merged blob may hold the true partner of one
                           // of its points, ...), or of three with one view of unknown centre and a sliver
     int32_t dropped_camera = -1, dropped_key = -1;  // the plain view DropAnotherMarkersView took out
+    bool centre_placed = false;  // of two views: the view of unknown centre placed on its axis, the side beyond
+                                 // doubt (PlaceCentresOnTheirAxes); its centroid's doubts do not apply
   };
   // The steps of Reconstruct, in order.
   void StartFrame(std::span<const std::vector<Vec2d>> points_px);
@@ -248,6 +285,10 @@ class Reconstructor {
   void AddFreeTwoViewCandidates(std::span<const std::vector<Vec2d>> points_px);
   bool ExtendIntoOtherViews(Candidate& candidate, size_t i, size_t j, std::span<const std::vector<Vec2d>> points_px);
   void RemoveDuplicates();
+  // Of each two-view candidate with one view of unknown centre whose narrow axis is known and the other
+  // of known centre: the centre where the other view's epipolar line crosses that axis, and the point
+  // triangulated from it (its error stays the centroid's: the ranking as before).
+  void PlaceCentresOnTheirAxes(std::span<const std::vector<Vec2d>> points_px);
   // A candidate holding the view another one's DropAnotherMarkersView took out, and two or more of
   // that one's other views, is the same marker with the view that is not its: removed.
   void RemoveWithTheDroppedView();
@@ -341,6 +382,7 @@ class Reconstructor {
   std::span<const std::vector<double>> width_px_;        // of the frame being reconstructed
   std::span<const std::vector<double>> flux_;            // of the frame being reconstructed
   std::span<const std::vector<uint8_t>> recentred_;      // of the frame being reconstructed
+  std::span<const std::vector<Vec2d>> cut_shift_px_;     // of the frame being reconstructed
   std::vector<double> flux_reference_;  // per camera, this frame's (LearnFluxReferences; NaN: none)
   std::vector<std::vector<double>> flux_scratch_;  // per camera, LearnFluxReferences' values
   std::vector<double> cut_uncertainty_;  // per camera, of the candidate TriangulateCandidate last solved
