@@ -487,6 +487,16 @@ void Reconstructor::PlaceCentresOnTheirAxes(std::span<const std::vector<Vec2d>> 
     c.centre_placed = std::abs(crossing) >= kConfirmAxisCrossing && std::abs(centroid_distance) > 3.0 * sigma_px &&
                       std::abs(offset_px) <= kMaxConfirmedOffsetShifts * shift_px &&
                       UncertaintyOf(other, static_cast<int32_t>(o)) == 0.0 && !IsRecentred(other, static_cast<int32_t>(o));
+    // Nor when another camera of the rig has the point in its image and saw no view of it: it disagrees,
+    // or something hides the marker there; either way the two views alone decide nothing (rendered
+    // 4-camera walks: such placed points confirmed raised the confirmed ghosts, 234 -> 239, 37 -> 39).
+    for (size_t cam = 0; cam < n && c.centre_placed; ++cam) {
+      if (cam == cams[0] || cam == cams[1]) continue;
+      const Vec3d q = rig_[cam].cam_from_world * t.point;
+      if (q.z <= 0.0) continue;
+      const Vec2d seen = rig_[cam].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
+      c.centre_placed = !(seen.x >= 0.0 && seen.y >= 0.0 && seen.x < rig_[cam].model.width && seen.y < rig_[cam].model.height);
+    }
   }
 }
 
