@@ -725,6 +725,126 @@ TEST(Reconstructor, ARecentredBlobOfTwoMarkersOfTwoViewsIsNotConfirmed) {
   }
 }
 
+// A scene of `cameras` cameras (the thesis' rig) in which camera 1's view of marker 0 is a merged blob
+// that may be one cut disc (kCentreUnknown): its true centre lies `offset_px` along the unit axis
+// `axis` from its centroid, and the detector's model gives the shift `shift_px` (sign: `shift_sign`).
+// `flux_share` is its flux against a whole marker's. Camera 2 (if any) sees every marker but marker 0.
+struct AxisScene {
+  std::vector<std::vector<Vec2d>> points, cut_shift;
+  std::vector<std::vector<double>> uncertainty, width, flux;
+  std::vector<std::vector<uint8_t>> recentred;
+};
+AxisScene CutDiscOnItsAxis(const Rig& rig, const std::vector<Vec3d>& markers, const Vec2d& axis, double offset_px,
+                           double shift_px, double shift_sign, double flux_share) {
+  const size_t n = rig.size();
+  AxisScene s;
+  s.points.resize(n);
+  s.cut_shift.resize(n);
+  s.uncertainty.resize(n);
+  s.width.resize(n);
+  s.flux.resize(n);
+  s.recentred.resize(n);
+  for (size_t m = 0; m < markers.size(); ++m) {
+    for (size_t c = 0; c < n; ++c) {
+      if (m == 0 && c == 2) continue;  // (something hides marker 0 from camera 2)
+      const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
+      const double whole = 1.5e6 / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(1.7 * static_cast<double>(m + 3 * c)));
+      const bool cut = m == 0 && c == 1;
+      const double whole_width_px = 7.0 * rig[c].model.fx / rig[c].DepthOf(markers[m]);  // a 14 mm disc
+      s.points[c].push_back(cut ? rig[c].ProjectWorld(markers[m]) - offset_px * axis : rig[c].ProjectWorld(markers[m]));
+      s.cut_shift[c].push_back(cut ? shift_sign * shift_px * axis : Vec2d(0.0));
+      s.uncertainty[c].push_back(cut ? std::max(0.12, shift_px) : 0.0);
+      s.width[c].push_back(cut ? 0.75 * whole_width_px : whole_width_px);
+      s.flux[c].push_back(cut ? flux_share * whole : whole);
+      s.recentred[c].push_back(cut ? kCentreUnknown : kNotRecentred);
+    }
+  }
+  return s;
+}
+
+TEST(Reconstructor, TheOtherViewsEpipolarLinePlacesAnUnknownCentreOnItsAxis) {
+  // Two cameras; camera 1's view of marker 0 is a merged blob that may be one cut disc, its centroid
+  // 0.55 px off its centre along its narrow axis (the model's shift 0.3 px: the centre is 1.8 shifts
+  // off). Where the axis crosses camera 0's epipolar line steeply, the line places the centre on the
+  // axis: the point is within 0.3 mm of the marker and confirmed, whichever sign the shift was given
+  // with. Without the axis (as before), the centroid's point is a few mm off and only reported. What
+  // must not be confirmed (reported kAmbiguous, never a confirmed point off a marker): the axis nearly
+  // along the line (the side is not told); the centroid on the line (the centre on either side); the
+  // line crossing the axis 5 shifts off (no cut disc's centre); a blob holding 1.8 markers' flux (two
+  // touching markers); and, with a third camera that has the point in its image but no view of it, a
+  // point two views alone decide.
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
+  const Rig rig = testing::ThesisRig(2);
+  // Camera 0's epipolar line of marker 0 in camera 1: its direction and normal there.
+  const Vec3d ray = glm::normalize(markers[0] - rig[0].CenterInWorld());
+  const Vec2d along = glm::normalize(rig[1].ProjectWorld(markers[0] + 50.0 * ray) - rig[1].ProjectWorld(markers[0]));
+  const Vec2d normal(-along.y, along.x);
+  const Vec2d steep = glm::normalize(normal + 0.6 * along);     // crossing the line: cos 0.86 with its normal
+  const Vec2d shallow = glm::normalize(0.1 * normal + along);   // nearly along it: cos 0.10
+  auto run = [&](const Rig& r, const AxisScene& s, bool with_axis) {
+    Reconstructor reconstructor(r);
+    Reconstruction out;
+    reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred,
+                              with_axis ? std::span<const std::vector<Vec2d>>(s.cut_shift) : std::span<const std::vector<Vec2d>>());
+    for (const Marker3D& m : out.markers) {
+      if (m.status == MarkerStatus::kConfirmed) {
+        EXPECT_LT(NearestDistance(markers, m.position), 1.0) << "a confirmed ghost";
+      }
+    }
+    return out;
+  };
+  for (const double sign : {1.0, -1.0}) {
+    const AxisScene s = CutDiscOnItsAxis(rig, markers, steep, 0.55, 0.3, sign, 0.6);
+    const StatusNear placed = PointsNear(run(rig, s, true), markers[0], 0.3);
+    EXPECT_TRUE(placed.confirmed) << sign;
+    const Reconstruction centroid_only = run(rig, s, false);
+    EXPECT_FALSE(PointsNear(centroid_only, markers[0], 1.0).confirmed || PointsNear(centroid_only, markers[0], 1.0).reported)
+        << "the centroid's point lies within 1 mm: the scene tests nothing";
+    EXPECT_TRUE(PointsNear(centroid_only, markers[0], 8.0).reported);
+  }
+  // Crossing the line at cos 0.3: placed (above kMinAxisCrossing), not steep enough to confirm.
+  const Vec2d between = 0.3 * normal + std::sqrt(1.0 - 0.09) * along;
+  struct Case {
+    const char* what;
+    Vec2d axis;
+    double offset_px, shift_px, flux_share;
+  };
+  for (const Case& test : {Case{"along the line", shallow, 0.55, 0.3, 0.6}, Case{"at cos 0.3", between, 0.8, 0.3, 0.6},
+                           Case{"on the line", steep, 0.0, 0.3, 0.6}, Case{"3.7 shifts off", steep, 0.55, 0.15, 0.6},
+                           Case{"more than a whole marker's flux", steep, 0.55, 0.3, 1.2},
+                           Case{"two markers' flux", steep, 0.55, 0.3, 1.8}}) {
+    const AxisScene s = CutDiscOnItsAxis(rig, markers, test.axis, test.offset_px, test.shift_px, 1.0, test.flux_share);
+    ASSERT_GT(kMaxCentreOffsetWidths * s.width[1][0], test.offset_px) << test.what << ": not placed at all";
+    const Reconstruction out = run(rig, s, true);
+    EXPECT_FALSE(PointsNear(out, markers[0], 15.0).confirmed) << test.what;
+    EXPECT_TRUE(PointsNear(out, markers[0], 15.0).reported) << test.what;
+  }
+  // Three cameras: camera 2 has marker 0 in its image but no view of it.
+  const Rig rig3 = testing::ThesisRig(3);
+  ASSERT_TRUE(rig3[2].model.InImage(rig3[2].ProjectWorld(markers[0])));
+  const Vec3d ray3 = glm::normalize(markers[0] - rig3[0].CenterInWorld());
+  const Vec2d along3 = glm::normalize(rig3[1].ProjectWorld(markers[0] + 50.0 * ray3) - rig3[1].ProjectWorld(markers[0]));
+  const Vec2d steep3 = glm::normalize(Vec2d(-along3.y, along3.x) + 0.6 * along3);
+  const Reconstruction out3 = run(rig3, CutDiscOnItsAxis(rig3, markers, steep3, 0.55, 0.3, 1.0, 0.6), true);
+  EXPECT_FALSE(PointsNear(out3, markers[0], 15.0).confirmed);
+  EXPECT_TRUE(PointsNear(out3, markers[0], 0.3).reported) << "placed on its axis all the same";
+}
+
+TEST(Reconstructor, CutShiftListsAreCheckedAgainstThePoints) {
+  const Rig rig = testing::ThesisRig(2);
+  const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
+  const AxisScene s = CutDiscOnItsAxis(rig, markers, Vec2d(1.0, 0.0), 0.5, 0.3, 1.0, 0.6);
+  std::vector<std::vector<Vec2d>> short_list = s.cut_shift;
+  short_list[1].pop_back();
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred, short_list),
+               std::invalid_argument);
+  const std::vector<std::vector<Vec2d>> one_camera(1);
+  EXPECT_THROW(reconstructor.Reconstruct(s.points, &out, {}, {}, s.uncertainty, s.width, s.flux, s.recentred, one_camera),
+               std::invalid_argument);
+}
+
 TEST(Reconstructor, AViewWhoseCentreIsUnknownNeverConfirmsAPointOfTwo) {
   // Two cameras; camera 1's view of marker 0 is a merged blob that may be one cut disc at its
   // centroid (kCentreUnknown), here exactly on the marker: of two views its error along the
