@@ -373,11 +373,12 @@ TEST(BlobSplitter, ASmallCutDiscWithNoPredictionStaysMergedButMayBeOneMarker) {
   // there yet): still merged (they may be two touching markers), but flagged as maybe one cut disc
   // at the centroid (Marker2D::MayBeOneCutDisc) with the uncertainty of the cut-disc model's shift,
   // which the centroid's error stays within (the reconstruction weighs such a view by it). With
-  // two markers predicted inside, the blob is two: no such flag.
+  // two markers predicted inside, the blob is two: no such flag. Each carries its narrow axis
+  // (cut_shift_px): the true centre lies along it from the centroid, hardly across it.
   BlobDetector detector;
   std::vector<Marker2D> found;
-  int left_merged = 0, may_be_one = 0, within_three_sigma = 0;
-  double sum_sq = 0.0, sum_sq_sigma = 0.0;
+  int left_merged = 0, may_be_one = 0, within_three_sigma = 0, with_axis = 0;
+  double sum_sq = 0.0, sum_sq_sigma = 0.0, sum_sq_across = 0.0, sum_sq_along = 0.0;
   ForEachSmallCutDisc(400, [&](int /*k*/, const FrameBuffer& image, const BlobTruth& t) {
     detector.Detect(image.View(), nullptr, &found);
     if (found.size() != 1 || !found[0].merged || found[0].area_px > 30.0) return;
@@ -388,6 +389,17 @@ TEST(BlobSplitter, ASmallCutDiscWithNoPredictionStaysMergedButMayBeOneMarker) {
     sum_sq += error * error;
     sum_sq_sigma += found[0].uncertainty_px * found[0].uncertainty_px;
     within_three_sigma += error <= 3.0 * std::hypot(found[0].uncertainty_px, 0.1);
+    // Its narrow axis (cut_shift_px, the model's shift long): the true centre lies on it, off the
+    // centroid along it, not across it (the other camera's epipolar line places it there).
+    const Vec2d shift = found[0].cut_shift_px;
+    if (glm::length(shift) > 0.0) {
+      ++with_axis;
+      const Vec2d axis = glm::normalize(shift);
+      const Vec2d off = t.pixel - found[0].pixel;
+      sum_sq_across += std::pow(off.x * axis.y - off.y * axis.x, 2);
+      sum_sq_along += std::pow(glm::dot(off, axis), 2);
+      EXPECT_GE(found[0].uncertainty_px, glm::length(shift) - 1e-12) << "the stated uncertainty is at least the shift";
+    }
     const std::vector<Vec2d> two = {t.pixel + Vec2d(0.4, 0.0), t.pixel - Vec2d(0.4, 0.0)};
     detector.Detect(image.View(), nullptr, &found, &two);
     for (const Marker2D& m : found) EXPECT_FALSE(m.MayBeOneCutDisc()) << "two markers predicted inside";
@@ -395,9 +407,15 @@ TEST(BlobSplitter, ASmallCutDiscWithNoPredictionStaysMergedButMayBeOneMarker) {
   const double rms = std::sqrt(sum_sq / std::max(1, may_be_one)), sigma_rms = std::sqrt(sum_sq_sigma / std::max(1, may_be_one));
   std::printf("small cut discs left merged without a prediction: %d; may be one cut disc: %d (centroid error RMS %.3f px, "
               "stated %.3f px; within 3 sigma %d)\n", left_merged, may_be_one, rms, sigma_rms, within_three_sigma);
+  const double across_rms = std::sqrt(sum_sq_across / std::max(1, with_axis));
+  const double along_rms = std::sqrt(sum_sq_along / std::max(1, with_axis));
+  std::printf("with their narrow axis: %d; the true centre off the centroid along it %.3f px RMS, across it %.3f px\n",
+              with_axis, along_rms, across_rms);
   ASSERT_GE(left_merged, 20);
   EXPECT_GE(may_be_one, left_merged * 3 / 4);
   EXPECT_GE(within_three_sigma, may_be_one * 9 / 10);
+  EXPECT_EQ(with_axis, may_be_one);
+  EXPECT_LT(across_rms, 0.5 * along_rms) << "the axis is not the narrow one";
 }
 
 TEST(BlobSplitter, ASmallMarkerBehindALimbIsNotSplitInTwoWhereOneIsPredicted) {
