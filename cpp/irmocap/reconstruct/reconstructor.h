@@ -36,7 +36,10 @@
 //    recentred, or a split marker, holds too little flux for a whole marker of its camera at its
 //    depth (a sliver's), nor one whose recentred blob holds about two markers' flux, nor one of a
 //    merged blob that may be one cut disc at its centroid (its centre's side unknown: kCentreUnknown),
-//    nor one of three views with such a view and a sliver's among the others.
+//    nor one of three views with such a view and a sliver's among the others. (With the blob's narrow
+//    axis, the other view's epipolar line places such a centre where it crosses the axis, and the
+//    point is triangulated from there; it is confirmed only when the side is beyond doubt and nothing
+//    else speaks against it: PlaceCentresOnTheirAxes.)
 // 3. What is left open is reported as kAmbiguous, with one group id per set of rivals.
 #include <algorithm>
 #include <cmath>
@@ -96,16 +99,16 @@ inline constexpr double kBrightRecentredFluxShare = 1.5;
 // walks: 0.03 px off it, median), 1-2.6 times the cut-disc model's shift to one side (10-90 %). The
 // other view's epipolar line crosses the axis where the centre is (PlaceCentresOnTheirAxes). Where the
 // axis runs nearly along the line (|cos| of the angle between the axis and the line's normal below
-// this), the crossing says nothing about the side: the centroid as before (rendered walks: 138 of 449
-// such blobs; above 0.2 the crossing's error along the line, i.e. in depth, is 0.1-0.3 px RMS against
-// the centroid's 0.6).
+// this), the crossing says nothing about the side: the centroid as before (five rendered 2-camera walks,
+// 445 such blobs of one marker whose other view is known: 138 below 0.1, 83 at 0.1-0.2 where the crossing
+// is 0.85 px RMS off in depth; above 0.2 it is 0.1-0.3 px RMS off, the centroid 0.6).
 inline constexpr double kMinAxisCrossing = 0.2;
 // The crossing farther from the centroid than this many of the blob's half widths (BlobWidthPx) is no
 // centre of this blob (rendered walks: the true centres lie within 1.1 half widths at 90 %).
 inline constexpr double kMaxCentreOffsetWidths = 1.5;
 // Such a placed centre may confirm its two-view point only when the side is beyond doubt: the axis
-// crosses the line steeply (|cos| at least this; rendered walks, 89 of 449 blobs, all on the right
-// side, 0.05 px median error in depth, 4 above 0.25 px), the centroid lies beyond 3 sigma off the
+// crosses the line steeply (|cos| at least this; rendered walks, with the centroid beyond 3 sigma: 86
+// of the 445 blobs, all on the right side, 0.05 px median error in depth, 4 above 0.25 px), the centroid lies beyond 3 sigma off the
 // line (the other side's candidate clearly inconsistent), and the other view is a plain blob.
 inline constexpr double kConfirmAxisCrossing = 0.4;
 // And only when its blob holds less flux than a whole marker of its camera at its depth: a disc a chord
