@@ -497,6 +497,12 @@ void Reconstructor::PlaceCentresOnTheirAxes(std::span<const std::vector<Vec2d>> 
       const Vec2d seen = rig_[cam].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
       c.centre_placed = !(seen.x >= 0.0 && seen.y >= 0.0 && seen.x < rig_[cam].model.width && seen.y < rig_[cam].model.height);
     }
+    // Nor when another candidate shares the blob: it makes no rivals (ResolveBestFirst), so one pairing
+    // of it must be the only one (a marker the other camera's dropout left alone paired with a blob of two
+    // other markers, 1 m off, on a rendered walk with lens distortion).
+    for (uint32_t y : users_[point_offset_[unknown] + static_cast<uint32_t>(u)])
+      if (&candidates_[y] != &c && candidates_[y].state != 3 && Key(candidates_[y], unknown) == static_cast<int32_t>(u))
+        c.centre_placed = false;
   }
 }
 

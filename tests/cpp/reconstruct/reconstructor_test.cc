@@ -819,6 +819,25 @@ TEST(Reconstructor, TheOtherViewsEpipolarLinePlacesAnUnknownCentreOnItsAxis) {
     EXPECT_FALSE(PointsNear(out, markers[0], 15.0).confirmed) << test.what;
     EXPECT_TRUE(PointsNear(out, markers[0], 15.0).reported) << test.what;
   }
+  {
+    // A marker camera 1 does not see, on camera 1's ray through the blob 300 mm farther: camera 0's view
+    // of it pairs with the same blob. The blob makes no rivals, so neither pairing is confirmed.
+    AxisScene s = CutDiscOnItsAxis(rig, markers, steep, 0.55, 0.3, 1.0, 0.6);
+    const CameraModel& m1 = rig[1].model;
+    const Vec2d normalized((s.points[1][0].x - m1.cx) / m1.fx, (s.points[1][0].y - m1.cy) / m1.fy);
+    const double depth_mm = rig[1].DepthOf(markers[0]) + 300.0;
+    const Vec3d hidden = rig[1].cam_from_world.Inverse() * Vec3d(normalized * depth_mm, depth_mm);
+    ASSERT_LT(glm::length(rig[1].ProjectWorld(hidden) - s.points[1][0]), 1e-6);
+    s.points[0].push_back(rig[0].ProjectWorld(hidden));
+    s.cut_shift[0].push_back(Vec2d(0.0));
+    s.uncertainty[0].push_back(0.0);
+    s.width[0].push_back(s.width[0][0]);
+    s.flux[0].push_back(s.flux[0][0]);
+    s.recentred[0].push_back(kNotRecentred);
+    const Reconstruction out = run(rig, s, true);
+    EXPECT_FALSE(PointsNear(out, markers[0], 15.0).confirmed) << "the blob shared with another pairing";
+    EXPECT_TRUE(PointsNear(out, markers[0], 0.3).reported);
+  }
   // Three cameras: camera 2 has marker 0 in its image but no view of it.
   const Rig rig3 = testing::ThesisRig(3);
   ASSERT_TRUE(rig3[2].model.InImage(rig3[2].ProjectWorld(markers[0])));
