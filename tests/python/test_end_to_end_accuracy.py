@@ -141,9 +141,13 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     # prediction's side (0.957 -> 0.989; 0.974 when the prediction only kept their centroid). Those
     # no prediction reaches may be one cut disc at their centroid (merged, with the cut's shift as
     # uncertainty), reported (kAmbiguous) of two views: frame by frame 0.957 -> 0.986, with the
-    # prediction 0.989 -> 0.991.
-    assert predicted.distinct_recall >= alone.distinct_recall + 0.003
+    # prediction 0.989 -> 0.991. The other view's epipolar line now places those on their narrow axis
+    # (Reconstructor::PlaceCentresOnTheirAxes): frame by frame 0.986 -> 0.9925, with the prediction
+    # 0.991 -> 0.9917. So the prediction no longer adds recall here (the blobs it centres on its side by
+    # the cut-disc model's shift are placed at least as well by the line); it must cost little.
+    assert alone.distinct_recall >= 0.99
     assert predicted.distinct_recall >= 0.989
+    assert predicted.distinct_recall >= alone.distinct_recall - 0.002
     assert predicted.confirmed_wrong_splits == 0
     # Nor a marker recentred as one cut disc more than 1 px off (a sliver's: was 1 each way).
     assert predicted.confirmed_wrong_recentred == 0 and alone.confirmed_wrong_recentred == 0
