@@ -730,6 +730,8 @@ TEST(Reconstructor, ARecentredBlobOfTwoMarkersOfTwoViewsIsNotConfirmed) {
 // `axis` from its centroid, and the detector's model gives the shift `shift_px` (sign: `shift_sign`).
 // `flux_share` is its flux against a whole marker's. Camera 2 (if any) sees every marker but marker 0.
 struct AxisScene {
+  explicit AxisScene(size_t cameras)
+      : points(cameras), cut_shift(cameras), uncertainty(cameras), width(cameras), flux(cameras), recentred(cameras) {}
   std::vector<std::vector<Vec2d>> points, cut_shift;
   std::vector<std::vector<double>> uncertainty, width, flux;
   std::vector<std::vector<uint8_t>> recentred;
@@ -737,13 +739,7 @@ struct AxisScene {
 AxisScene CutDiscOnItsAxis(const Rig& rig, const std::vector<Vec3d>& markers, const Vec2d& axis, double offset_px,
                            double shift_px, double shift_sign, double flux_share) {
   const size_t n = rig.size();
-  AxisScene s;
-  s.points.resize(n);
-  s.cut_shift.resize(n);
-  s.uncertainty.resize(n);
-  s.width.resize(n);
-  s.flux.resize(n);
-  s.recentred.resize(n);
+  AxisScene s(n);
   for (size_t m = 0; m < markers.size(); ++m) {
     for (size_t c = 0; c < n; ++c) {
       if (m == 0 && c == 2) continue;  // (something hides marker 0 from camera 2)
