@@ -456,7 +456,7 @@ void SkeletonFitter::CorrectByTwoSeenMarkers(std::span<const Vec3d> points, std:
   // Where the chest carries the pelvis is a guess: from the static's relation (a take's first
   // frames) the ASIS of a walking subject lay 49 mm off, and the hips and the legs started there,
   // to jump 53 mm once the pelvis was seen. Two of its markers seen say where it is (three would
-  // have posed it in the recognizer).
+  // have posed it in the recognizer). Only the hip markers are moved onto (see below).
   const RigidModel& model = recognizer_.models()[static_cast<size_t>(pelvis_index_)];
   const size_t n = model.markers_mm.size();
   taken_by_a_model_.assign(points.size(), 0);
@@ -490,6 +490,13 @@ void SkeletonFitter::CorrectByTwoSeenMarkers(std::span<const Vec3d> points, std:
     ++num_seen;
   }
   if (num_seen < 2 || point_of[0] == point_of[1]) return;
+  // The two hip markers only: they fix the hips the legs start from, and the pelvis' turn about
+  // them matters little. Any other pair leaves a hip's place to the turn about the pair (a child's
+  // pelvis of LASI, RASI and SACR with RASI hidden: turned onto LASI and SACR, RASI's place moved
+  // 19 mm the wrong way, and the right leg took the left heel for its ankle; moved only, 43 mm off).
+  const bool the_hips = (static_cast<int>(seen[0]) == hip_markers_[0] && static_cast<int>(seen[1]) == hip_markers_[1]) ||
+                        (static_cast<int>(seen[0]) == hip_markers_[1] && static_cast<int>(seen[1]) == hip_markers_[0]);
+  if (!the_hips) return;
   const Vec3d seen_a = points[static_cast<size_t>(point_of[0])], seen_b = points[static_cast<size_t>(point_of[1])];
   const Vec3d carried_a = m->marker_in_world[seen[0]], carried_b = m->marker_in_world[seen[1]];
   const double layout_mm = glm::length(model.markers_mm[seen[1]] - model.markers_mm[seen[0]]);
@@ -1019,12 +1026,15 @@ void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
         // An offset from a parent placed by a pose or a prediction carries that estimate's error
         // (a child's hip 13 mm off where its pelvis was posed with RASI hidden): a rate from it
         // doubles the error in the next frame's prediction (the knee's stand-in lay 26 mm from its
-        // marker, and the frame after the knee took a point 36 mm off it, a jump). Such an offset
-        // is kept, but the rate stays the last one measured (nor is one taken from the next offset
-        // against it). With no rate to keep, one is taken as before: without a rate the next
-        // frame's gate is the identity gate alone, and a swinging foot leaves it (dropping the rate
-        // after two such offsets in a row cost 2-4 % of every walk at 20 % hidden).
-        const bool rate_measurable = parent_measured_[index] && m.parent_measured;
+        // marker, and the frame after the knee took a point 36 mm off it, a jump). The error is in
+        // the rate where the parent's source changed between the two offsets (its marker in one,
+        // a pose or a stand-in in the other); there the rate stays the last one (a parent never at
+        // its marker, a shoulder marker beyond its slack all take long, errs alike in every frame
+        // and its rate is taken as before). With no rate to keep, one is taken as before: without a
+        // rate the next frame's gate is the identity gate alone, and a swinging foot leaves it
+        // (dropping the rate after two such offsets in a row cost 2-4 % of every walk at 20 %
+        // hidden).
+        const bool rate_measurable = parent_measured_[index] == m.parent_measured;
         m.parent_measured = parent_measured_[index];
         m.has_velocity = m.valid && frame_index > m.frame && frame_index <= m.frame + 3 && !identity_changed_[index];
         if (rate_measurable || !had_velocity || !m.has_velocity) {

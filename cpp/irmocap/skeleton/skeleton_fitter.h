@@ -108,10 +108,11 @@ class SkeletonFitter {
   // (CorrectByTwoSeenMarkers).
   const ModelMatch* CarriedPelvis(const ModelMatch& chest, std::span<const Vec3d> points,
                                   std::span<const ModelMatch> matches);
-  // A carried pelvis moved onto two of its rigid markers' points: each the nearest point no model
-  // took within half the marker's distance to its nearest neighbour in the layout, the two as far
-  // apart as the layout has them (within the model's tolerance). Turned about the carried pair's
-  // midpoint by the least rotation that aligns the pair, then moved onto the seen pair's midpoint.
+  // A carried pelvis moved onto its two hip markers' points, when those are the only two of its
+  // rigid markers seen: each the nearest point no model took within half the marker's distance to
+  // its nearest neighbour in the layout, the two as far apart as the layout has them (within the
+  // model's tolerance). Turned about the carried pair's midpoint by the least rotation that aligns
+  // the pair, then moved onto the seen pair's midpoint.
   void CorrectByTwoSeenMarkers(std::span<const Vec3d> points, std::span<const ModelMatch> matches, ModelMatch* m);
   std::vector<char> taken_by_a_model_;  // per point, for CorrectByTwoSeenMarkers (capacity kept)
   // Where a leg's chain starts: the hip joint centre (config.hip_centres) or the hip marker.

@@ -762,7 +762,8 @@ TEST(SkeletonFitter, AChestWithoutItsPelvisCarriesItWhereTheyLastWere) {
 TEST(SkeletonFitter, ACarriedPelvisIsMovedOntoTwoOfItsMarkersSeen) {
   // Carried from the static's relation (a take's first frame), the pelvis is where the static held
   // it: here 30 mm forward of this frame's and turned 8 degrees. Its two hip markers, seen as far
-  // apart as the layout has them, put it where it is; one alone, or two at another distance, do not.
+  // apart as the layout has them, put it where it is; one alone, a hip and the sacrum, or two at
+  // another distance, do not.
   const TwoTorsoActor torso;
   const SyntheticActor& actor = torso.actor;
   const RigidModel& pelvis = torso.pelvis;
@@ -804,6 +805,12 @@ TEST(SkeletonFitter, ACarriedPelvisIsMovedOntoTwoOfItsMarkersSeen) {
   const SkeletonFit& one_fit = one.Fit(points, 0);
   ASSERT_EQ(one_fit.status, FitStatus::kFitted);
   EXPECT_GT(glm::length(*one_fit.skeleton.Get(Joint::kLHip) - hips[0]), 20.0);
+  // A hip and the sacrum seen: the turn about them would place the other hip, and is not taken.
+  without({"r_hip"}, &points);
+  SkeletonFitter other_pair(torso.Models(), config);
+  const SkeletonFit& other_fit = other_pair.Fit(points, 0);
+  ASSERT_EQ(other_fit.status, FitStatus::kFitted);
+  EXPECT_GT(glm::length(*other_fit.skeleton.Get(Joint::kLHip) - hips[0]), 20.0);
   // Two points near the hips' carried places but 30 mm further apart than the layout's hips.
   without({sacrum, "l_hip", "r_hip"}, &points);
   const Vec3d across = glm::normalize(hips[1] - hips[0]);
