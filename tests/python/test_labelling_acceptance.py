@@ -546,15 +546,3 @@ def test_a_pelvis_carried_from_the_static_is_put_on_its_two_seen_markers(accepta
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
 
-
-def test_no_rate_from_an_offset_against_a_posed_hip(acceptance):
-    """HC033A22, hide10 seed 4, frames 315-317: with RASI hidden the pelvis' pose put the right hip
-    13 mm off; the knee's offset from it, and the rate from that offset, were 13 mm off each, so the
-    knee's stand-in next frame lay 26 mm from its marker and the knee then took a point 36 mm off (a
-    jump). Where the parent's source changed between two offsets (its marker, then a pose), the
-    joint's rate stays the last one."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "HC033A22.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(4), hide=0.10, ghosts=5)
-    assert score["jumps"] == 0, score

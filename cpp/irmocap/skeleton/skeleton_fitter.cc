@@ -770,7 +770,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
                                                                   side == 0 ? +1 : -1, &chosen_leg[side]);
   }
 
-  auto take = [&](const fitting::Chain& chain, size_t j, Joint joint, const Vec3d& fixed, bool fixed_measured) {
+  auto take = [&](const fitting::Chain& chain, size_t j, Joint joint, const Vec3d& fixed) {
     if (chain.points[j] == -1) return;
     const auto index = static_cast<size_t>(joint);
     const Vec3d& position = chain.Position(points, j);
@@ -779,23 +779,20 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     fit_.predicted[index] = chain.IsStandIn(j);
     chain_position_[index] = position;
     chain_parent_[index] = j == 0 ? fixed : chain.Position(points, j - 1);
-    parent_measured_[index] = j == 0 ? fixed_measured : chain.points[j - 1] >= 0 || chain.IsFromModel(j - 1);
     const fitting::ExpectedJoint& e = expected_[index];
     agreed_[index] = e.valid && glm::length(position - (chain_parent_[index] + e.offset_from_parent_mm)) <= e.agree_gate_mm;
   };
   for (size_t side = 0; side < 2; ++side) {
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
     const Vec3d hip = LegStart(side, world_from_pelvis);
-    const bool shoulder_seen = fit_.point_of_joint[static_cast<size_t>(kShoulder[side])] >= 0;
-    const bool hip_seen = fit_.point_of_joint[static_cast<size_t>(kHip[side])] >= 0;
-    for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder, shoulder_seen);
+    for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
     if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1 && !chosen_arm[side].IsFromModel(1)) {
       FollowWristBand(side, points, chosen_arm[side], frame_index);
     }
     // A leg joint dropped by step 8 leaves its children without a parent: they go too.
     for (size_t j = 0; j < 3; ++j) {
       if (j > 0 && chosen_leg[side].points[j - 1] == -1) chosen_leg[side].points[j] = -1;
-      take(chosen_leg[side], j, kLeg[side][j], hip, hip_seen);
+      take(chosen_leg[side], j, kLeg[side][j], hip);
     }
     // Found again, the widening goes as it came, a step a frame, once the history follows the
     // knee (only then does the learned range follow the thigh: LearnLegRanges, half the tolerance
@@ -1023,26 +1020,11 @@ void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
         // A rate from measurements at most 3 frames apart: older ones say little about now.
         const bool had_velocity = m.has_velocity;
         const Vec3d old_velocity = m.offset_velocity_mm;
-        // An offset from a parent placed by a pose or a prediction carries that estimate's error
-        // (a child's hip 13 mm off where its pelvis was posed with RASI hidden): a rate from it
-        // doubles the error in the next frame's prediction (the knee's stand-in lay 26 mm from its
-        // marker, and the frame after the knee took a point 36 mm off it, a jump). The error is in
-        // the rate where the parent's source changed between the two offsets (its marker in one,
-        // a pose or a stand-in in the other); there the rate stays the last one (a parent never at
-        // its marker, a shoulder marker beyond its slack all take long, errs alike in every frame
-        // and its rate is taken as before). With no rate to keep, one is taken as before: without a
-        // rate the next frame's gate is the identity gate alone, and a swinging foot leaves it
-        // (dropping the rate after two such offsets in a row cost 2-4 % of every walk at 20 %
-        // hidden).
-        const bool rate_measurable = parent_measured_[index] == m.parent_measured;
-        m.parent_measured = parent_measured_[index];
         m.has_velocity = m.valid && frame_index > m.frame && frame_index <= m.frame + 3 && !identity_changed_[index];
-        if (rate_measurable || !had_velocity || !m.has_velocity) {
-          const double gap = m.has_velocity ? static_cast<double>(frame_index - m.frame) : 1.0;
-          m.offset_velocity_mm = m.has_velocity ? (offset - m.offset_mm) / gap : Vec3d(0.0);
-          const double change = had_velocity && m.has_velocity ? glm::length(m.offset_velocity_mm - old_velocity) / gap : 0.0;
-          m.acceleration_mm = m.has_velocity ? std::max(change, kAccelerationFade * m.acceleration_mm) : 0.0;
-        }
+        const double gap = m.has_velocity ? static_cast<double>(frame_index - m.frame) : 1.0;
+        m.offset_velocity_mm = m.has_velocity ? (offset - m.offset_mm) / gap : Vec3d(0.0);
+        const double change = had_velocity && m.has_velocity ? glm::length(m.offset_velocity_mm - old_velocity) / gap : 0.0;
+        m.acceleration_mm = m.has_velocity ? std::max(change, kAccelerationFade * m.acceleration_mm) : 0.0;
         m.confirmed = agreed_[index] ? m.confirmed + 1 : 1;
         m.offset_mm = offset;
         m.frame = frame_index;

@@ -134,7 +134,6 @@ class SkeletonFitter {
     uint64_t frame = 0;
     int confirmed = 0;  // consecutive measurements that agreed with the memory
     bool valid = false, has_velocity = false;
-    bool parent_measured = false;  // the last offset's parent was at a marker seen then
   };
   // A memory stands in for a hidden marker only once this many measurements agreed with it: one
   // wrong pick (a ghost) must not lock out the real marker for predict_frames.
@@ -143,9 +142,6 @@ class SkeletonFitter {
   // This frame's chosen limb joints and their parents (before IK), for the memory, and whether
   // each agreed with what the memory expected.
   std::array<Vec3d, kNumJoints> chain_position_{}, chain_parent_{};
-  // Per limb joint of this frame: its parent joint was at a marker seen in this frame (not a
-  // stand-in, nor a torso marker placed by its model's pose). Only such offsets feed the memory.
-  std::array<bool, kNumJoints> parent_measured_{};
   std::array<bool, kNumJoints> agreed_{};
   std::array<bool, kNumJoints> set_before_history_{};  // step 10: which joints the limbs' steps had set
   // This frame: a joint whose marker identity was changed on evidence that outranks the history
