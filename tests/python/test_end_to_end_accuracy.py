@@ -143,8 +143,16 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     # uncertainty), reported (kAmbiguous) of two views: frame by frame 0.957 -> 0.986, with the
     # prediction 0.989 -> 0.991. The other view's epipolar line now places those on their narrow axis
     # (Reconstructor::PlaceCentresOnTheirAxes): frame by frame 0.986 -> 0.9925, with the prediction
-    # 0.991 -> 0.9917. So the prediction no longer adds recall here (the blobs it centres on its side by
-    # the cut-disc model's shift are placed at least as well by the line); it must cost little.
+    # 0.991 -> 0.9917. So the prediction no longer adds recall here; it must cost little. Why (h15-pred):
+    # of the 9 markers found frame by frame and lost with the prediction, 7 are barely cut discs
+    # (roundness 0.83-0.86, 90-97 % visible) the prediction recentres on the wrong side (its own error
+    # exceeds the centroid's 0.15 px offset), their narrow axis along the epipolar line, so the side is
+    # depth: confirmed points 5-6 mm off; 2 are blobs whose one predicted marker did not centre them,
+    # which gave no position (now maybe one cut disc as frame by frame: 0.9917 -> 0.9909, the other
+    # markers the prediction kept losing theirs to the new views; on the bench's 2-camera rows +76
+    # markers). Refusing the prediction's side within one model shift of the centroid wins this take
+    # back (0.9929 > 0.9925) but lost 7 / 17 markers on the bench's 2- / 4-camera rows and raised
+    # confirmed ghosts in 14 rows: not built.
     assert alone.distinct_recall >= 0.99
     assert predicted.distinct_recall >= 0.989
     assert predicted.distinct_recall >= alone.distinct_recall - 0.002

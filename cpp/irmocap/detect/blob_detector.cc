@@ -170,8 +170,9 @@ constexpr double kCutDiscUncertaintyPx = 0.12;
 constexpr double kMinPredictedCutDiscRoundness = 0.5;
 constexpr double kPredictedCutDiscGatePx = 0.45;
 // A small blob flagged merged that is neither lopsided enough to tell its side, nor split, nor has
-// any marker predicted inside it (none followed there yet: a marker coming out from behind a limb,
-// or missed in the frames before) stays merged, with the uncertainty of one cut disc centred at its
+// more than one marker predicted inside it, nor was centred by the one predicted (none followed there
+// yet: a marker coming out from behind a limb, or missed in the frames before; or a prediction its
+// cut-disc centre does not meet) stays merged, with the uncertainty of one cut disc centred at its
 // centroid: the shift the cut-disc model gives (the centre lies that far to one side or the other,
 // kCutDiscShift x radius x (1 - roundness)). The reconstruction may use it as one marker's view
 // whose centre is not known (Marker2D::MayBeOneCutDisc): it weighs little among three or more views
@@ -479,10 +480,15 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
         marker.truncated = true;
         marker.uncertainty_px = kCutDiscUncertaintyPx;
         ++stats_.truncated;
-      } else if (!split && in_blob == nullptr && roundness >= kMinPredictedCutDiscRoundness) {
+      } else if (!split && (in_blob == nullptr || in_blob->size() == 1) && roundness >= kMinPredictedCutDiscRoundness) {
         // Still merged (it may be two touching markers), but maybe one cut disc whose centre lies
         // on either side of the centroid: the stated uncertainty says so, and cut_shift_px where (the
-        // narrow axis and the model's shift; another camera's epipolar line may tell the side).
+        // narrow axis and the model's shift; another camera's epipolar line may tell the side). So is
+        // one with the one predicted marker inside that its cut-disc centre does not meet (it lies
+        // beyond kPredictedCutDiscGatePx of the prediction, or the splitter's answer nearer): that says
+        // nothing against one cut disc, and frame by frame the same blob may be one (rendered walks,
+        // --occlusion-blur --reflections: such blobs given no position were 2-camera misses the line
+        // places). Two predicted inside: two markers.
         const double shift_px = kCutDiscShift * std::sqrt(m.area / 3.14159265358979) * (1.0 - roundness);
         marker.uncertainty_px = std::max(kCutDiscUncertaintyPx, shift_px);
         Vec2d axis;

@@ -558,19 +558,16 @@ bool Reconstructor::MarkRecentredViewsNotOneMarker() {
   for (Candidate& c : candidates_) {
     if (c.state != 3 && c.num_views >= 3 && HasACentreUnknownView(c)) {
       // A view whose centre is unknown weighs little: the point stands on the others. With fewer
-      // than two of them, or of three views with a sliver among the other two (too faint for a whole
-      // marker), it is unchecked along a view's epipolar line, as of two views (rendered 4-camera
-      // walks: three slivers' views agreeing on a point 10-16 mm off; two unknown centres 0.8-1.0 px
-      // off and one split, 7 mm off).
+      // than kMinKnownViewsBesideAnUnknownCentre of them it is unchecked along a view's epipolar line,
+      // as of two views (rendered 4-camera walks: three slivers' views agreeing on a point 10-16 mm off;
+      // two unknown centres 0.8-1.0 px off and one split, 7 mm off; two known views and a blob of two
+      // markers). (Of three views, a sliver among the other two was the reason before the bound was 3.)
       int known = 0;
-      bool faint_known = false;
       for (size_t cam = 0; cam < n; ++cam) {
         const int32_t k = Key(c, cam);
-        if (k < 0 || IsCentreUnknown(cam, k)) continue;
-        ++known;
-        faint_known |= WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare;  // (NaN: no reference)
+        known += k >= 0 && !IsCentreUnknown(cam, k);
       }
-      if (known < 2 || (c.num_views == 3 && faint_known)) {
+      if (known < kMinKnownViewsBesideAnUnknownCentre) {
         unconfirmed |= c.state == 1;
         c.doubtful = true;
       }

@@ -123,6 +123,15 @@ inline constexpr double kMaxCutDiscFluxShare = 0.9;
 // blurred discs); the ghosts above lay 4.2-5.3 shifts off, the right ones 1.1-2.0.
 inline constexpr double kMaxConfirmedOffsetShifts = 3.0;
 
+// A candidate of three or more views with a view of unknown centre (kCentreUnknown) is confirmed only with
+// at least this many views of known centre besides: two known views and a merged blob agree on a point
+// whether that blob is the marker's cut disc or two touching markers (rendered 4-camera walks,
+// --occlusion-blur --reflections, with the blobs whose one predicted marker does not centre them
+// flagged as maybe one cut disc too: with two, confirmed points with such a view > 1 px off every
+// marker rose 0 -> 8 and 1 -> 4, confirmed ghosts 4 -> 6; with three, 0 -> 0 and 1 -> 1, the
+// recall of every 4-camera row within -3 .. +9 markers). Such a point is reported (kAmbiguous).
+inline constexpr int kMinKnownViewsBesideAnUnknownCentre = 3;
+
 // The values of Reconstruct's `recentred` lists.
 inline constexpr uint8_t kNotRecentred = 0;   // a whole blob's centroid, or a split marker
 inline constexpr uint8_t kRecentred = 1;      // a cut disc the detector recentred on its whole disc

@@ -418,6 +418,35 @@ TEST(BlobSplitter, ASmallCutDiscWithNoPredictionStaysMergedButMayBeOneMarker) {
   EXPECT_LT(across_rms, 0.5 * along_rms) << "the axis is not the narrow one";
 }
 
+TEST(BlobSplitter, ACutDiscItsOnePredictedMarkerDoesNotCentreMayStillBeOneMarker) {
+  // The small cut discs the detector leaves merged and flags as maybe one cut disc without a prediction.
+  // With the one predicted marker inside lying 0.8 px across the narrow axis from the centroid (its
+  // cut-disc centre, on the axis, lies beyond kPredictedCutDiscGatePx of it: not centred), the blob is
+  // still maybe one cut disc, with the same centroid, axis and shift as without the prediction: the
+  // prediction says nothing against it (before, such a blob gave no position, and with two cameras the
+  // marker was lost where frame by frame it was placed on its axis).
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int may_be_one = 0, kept = 0;
+  ForEachSmallCutDisc(400, [&](int /*k*/, const FrameBuffer& image, const BlobTruth& /*t*/) {
+    detector.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1 || !found[0].MayBeOneCutDisc() || glm::length(found[0].cut_shift_px) == 0.0) return;
+    const Marker2D alone = found[0];
+    const Vec2d axis = glm::normalize(alone.cut_shift_px);
+    const std::vector<Vec2d> across = {alone.pixel + 0.8 * Vec2d(-axis.y, axis.x)};
+    ++may_be_one;
+    detector.Detect(image.View(), nullptr, &found, &across);
+    ASSERT_EQ(found.size(), 1u);
+    if (!found[0].merged) return;  // (centred by the splitter's answer: not this rule's)
+    EXPECT_TRUE(found[0].MayBeOneCutDisc()) << "one predicted marker inside that does not centre it";
+    kept += found[0].MayBeOneCutDisc() && glm::length(found[0].pixel - alone.pixel) < 1e-12 &&
+            glm::length(found[0].cut_shift_px - alone.cut_shift_px) < 1e-12;
+  });
+  std::printf("maybe one cut disc alone: %d; still so with one predicted marker 0.8 px across its axis: %d\n", may_be_one, kept);
+  ASSERT_GE(may_be_one, 20);
+  EXPECT_GE(kept, may_be_one * 3 / 4);
+}
+
 TEST(BlobSplitter, ASmallMarkerBehindALimbIsNotSplitInTwoWhereOneIsPredicted) {
   // A small cut disc the splitter takes apart by its shape alone (two discs explain it better than
   // one): with the one marker the previous frames predict inside, it is that marker, centred on

@@ -880,14 +880,16 @@ TEST(Reconstructor, AViewWhoseCentreIsUnknownNeverConfirmsAPointOfTwo) {
   }
 }
 
-TEST(Reconstructor, APointOfThreeViewsWithAnUnknownCentreNeedsTwoWholeKnownOnes) {
+TEST(Reconstructor, APointOfThreeViewsWithAnUnknownCentreNeedsThreeKnownOnes) {
   // Three cameras. Marker 0's views: camera 1's plain and whole; camera 0's a plain sliver a limb
   // leaves (0.25 of a whole marker's flux), its centroid where a point 12 mm along camera 1's ray
   // projects; camera 2's a merged blob that may be one cut disc (kCentreUnknown), 0.3 px from there
   // (within its stated uncertainty). The three agree on the wrong point; the unknown centre weighs
   // little, so it stands on the other two, one of them a sliver's: not confirmed (kAmbiguous). With
-  // camera 0's blob holding 0.8 of the flux (a whole marker), confirmed; but not when camera 0's view
-  // is of unknown centre too (one known view left).
+  // camera 0's blob holding 0.8 of the flux (a whole marker), not confirmed either: two known views
+  // and a merged blob agree whether the blob is the marker's cut disc or two touching markers
+  // (kMinKnownViewsBesideAnUnknownCentre); nor when camera 0's view is of unknown centre too. Every
+  // other marker (three whole views) is confirmed.
   const Rig rig = testing::ThesisRig(3);
   const std::vector<Vec3d> markers = MarkerZeroAndNineteenFarFromIt();
   const Vec3d wrong = markers[0] + 12.0 * glm::normalize(markers[0] - rig[1].CenterInWorld());
@@ -895,7 +897,7 @@ TEST(Reconstructor, APointOfThreeViewsWithAnUnknownCentreNeedsTwoWholeKnownOnes)
     double share;
     bool both_unknown, confirmed;
   };
-  for (const Case& test : {Case{0.25, false, false}, Case{0.8, false, true}, Case{0.8, true, false}}) {
+  for (const Case& test : {Case{0.25, false, false}, Case{0.8, false, false}, Case{0.8, true, false}}) {
     const double share = test.share;
     std::vector<std::vector<Vec2d>> points(3);
     std::vector<std::vector<double>> uncertainty(3), width(3), flux(3);
