@@ -148,11 +148,10 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     # (roundness 0.83-0.86, 90-97 % visible) the prediction recentres on the wrong side (its own error
     # exceeds the centroid's 0.15 px offset), their narrow axis along the epipolar line, so the side is
     # depth: confirmed points 5-6 mm off; 2 are blobs whose one predicted marker did not centre them,
-    # which gave no position (now maybe one cut disc as frame by frame: 0.9917 -> 0.9909, the other
-    # markers the prediction kept losing theirs to the new views; on the bench's 2-camera rows +76
-    # markers). Refusing the prediction's side within one model shift of the centroid wins this take
-    # back (0.9929 > 0.9925) but lost 7 / 17 markers on the bench's 2- / 4-camera rows and raised
-    # confirmed ghosts in 14 rows: not built.
+    # which gave no position (now maybe one cut disc as frame by frame: 0.9917 -> 0.9909 here, +76
+    # markers on the bench's 2-camera rows). Refusing the prediction's side within one model shift of
+    # the centroid wins this take back (0.9933 > 0.9925) but lost 7 / 17 markers on the bench's 2- /
+    # 4-camera rows and raised confirmed counts in 22 of its 48 rows: not built (BENCHMARKS.md).
     assert alone.distinct_recall >= 0.99
     assert predicted.distinct_recall >= 0.989
     assert predicted.distinct_recall >= alone.distinct_recall - 0.002
