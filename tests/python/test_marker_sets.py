@@ -280,3 +280,35 @@ def test_the_legs_start_at_the_hip_joint_centres_so_a_crouch_keeps_them():
         "plug-in-gait", "hockey_ti003.c3d", "hockey_ti003.c3d", at_the_markers, first_frame=True, cold=True
     )
     assert cold_with >= 0.80 and cold_with >= cold_without + 0.10, (cold_with, cold_without)
+
+
+def test_a_band_marker_seen_again_far_from_its_prediction_is_taken_back():
+    """CMU ballet (the 41-marker set's 127 mm wrist bar), taught from T.trc, fitted frame by frame as
+    bench/label_marker_sets.py does: the right bar's followed marker hid with the chain's wrist a
+    stand-in; its place, predicted from the seen marker as the forearm turned, drifted 13 mm a frame
+    with the forearm's twist, the band's state went on with it, and the marker, seen again 100 mm
+    from the prediction, was never taken back (r_wrist right in 0.38 of the frames; 0.77 now)."""
+    static = read_labelled_trial(real("T.trc"))
+    marker_set = irmocap.MarkerSet.choose("cmu-41", static.labels)
+    taught = irmocap.teach_from_labelled_static(
+        marker_set, static.labels, static.positions_mm[static_frame(static, marker_set.required_labels())])
+    fitter = irmocap.SkeletonFitter(taught["models"], taught["config"])
+    trial = read_labelled_trial(real("ballet_reduced.trc"))
+    columns = [i for i, label in enumerate(trial.labels) if label in marker_set.markers]
+    labels = [trial.labels[i] for i in columns]
+    band = [labels.index(m) for m in marker_set.joints["r_wrist"]]
+    rng = np.random.default_rng(0)
+    right = asked = 0
+    for points in trial.positions_mm[:, columns]:
+        seen = np.isfinite(points[:, 0])
+        cloud = points[seen] + rng.normal(0.0, 0.3, (int(seen.sum()), 3))
+        fit = fitter.fit(cloud[rng.permutation(len(cloud))])
+        truth = [points[i] for i in band if seen[i]]
+        if not truth:
+            continue
+        if len(truth) == 2:
+            truth.append(0.5 * (truth[0] + truth[1]))
+        asked += 1
+        q = fit.skeleton["r_wrist"]
+        right += q is not None and min(np.linalg.norm(np.asarray(q) - t) for t in truth) <= 2.0
+    assert asked > 50 and right / asked >= 0.7, (right, asked)

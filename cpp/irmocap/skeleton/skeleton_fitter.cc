@@ -994,6 +994,32 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   now[static_cast<size_t>(1 - k)] =
       one_mm + forearm_turn * (band.marker[static_cast<size_t>(1 - k)] - band.marker[static_cast<size_t>(k)]);
   now[static_cast<size_t>(k)] = one_mm;
+  if (k == 1 && forearm_seen) {
+    // The followed marker predicted while a free point lies where the band puts it, within half
+    // the band, at the band's width from the marker seen: it is seen again. Otherwise a prediction
+    // off by the forearm's twist (13 mm a frame on a dancer's 127 mm bar, the chain's wrist a
+    // stand-in, so no partner was sought) carries the band's state on, the band stays recent, and
+    // the marker, seen 100 mm from its prediction, is never taken back (CMU ballet: r_wrist 0.67
+    // -> 0.38 once the hidden marker turned with the forearm). Judged from an elbow seen where the
+    // band's was: beside a stand-in elbow the band's other marker was taken for it (a child's band
+    // swapped for four frames).
+    const double band_mm = glm::length(band.marker[1] - band.marker[0]);
+    double nearest_mm = 0.5 * band_mm;
+    int32_t back = -1;
+    for (const int32_t p : free_points_) {
+      if (p == one || p == arm.points[0]) continue;
+      const Vec3d& q = points[static_cast<size_t>(p)];
+      const double distance = glm::length(q - now[0]);
+      if (distance < nearest_mm && std::abs(glm::length(q - one_mm) - band_mm) <= config_.WristBandTolerance()) {
+        nearest_mm = distance;
+        back = p;
+      }
+    }
+    if (back >= 0) {
+      start_band(back, one, true);
+      return;
+    }
+  }
   band.velocity_mm_per_frame = pace(now);
   band.paced = recent;
   band.marker = now;
