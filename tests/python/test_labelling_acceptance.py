@@ -60,6 +60,14 @@ def load_trial(acceptance, trial):
     return points, labels, static_labels, check_labelling.static_frame(static_points, first=static_name is None)
 
 
+def measure(acceptance, trial, seed, hide, ghosts):
+    """The measure's score of `trial` at one seed, hide and ghosts, as check_labelling runs it."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, trial)
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    return labelling.score(points, labels, fit_frame, np.random.default_rng(seed), hide=hide, ghosts=ghosts)
+
+
 @pytest.mark.parametrize("trial", sorted(ASSERTED))
 def test_the_acceptance_measure_holds(acceptance, trial):
     check_labelling, labelling, _ = acceptance
@@ -175,10 +183,7 @@ def test_the_wrist_shots_pelvis_holds_with_a_fifth_of_the_markers_hidden(accepta
     sliding marker beyond the tolerance of its last place, the one point within the drift
     allowance there; the layout must follow it again (0.39 while it stayed unmatched: the hips off,
     the legs lost for the rest of the take)."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(1), hide=0.20, ghosts=10)
+    score = measure(acceptance, "hockey_wrist_shot_009.c3d", seed=1, hide=0.20, ghosts=10)
     assert score["limb_accuracy"] >= 0.90, score["per_joint"]
 
 
@@ -356,10 +361,7 @@ def test_a_wrist_chosen_beyond_a_refused_elbow_goes_with_it(acceptance):
     band) for the wrist. The history then refused the elbow but kept the wrist: it jumped 52 mm to
     the forearm marker and back (2 jumps). A limb joint chosen beyond a parent the history refused
     goes too unless its own memory expects it there."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "hockey_ti003.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
+    score = measure(acceptance, "hockey_ti003.c3d", seed=5, hide=0.10, ghosts=5)
     assert score["jumps"] == 0 and score["limb_accuracy"] >= 0.97, score
 
 
@@ -491,10 +493,7 @@ def test_a_leg_lost_while_its_thigh_grew_is_found_again(acceptance):
     thigh range, not measured, faded back, and the knee lay beyond every shell for the rest of the
     take (the right leg missing in 460 of the last 477 frames, limb accuracy 0.77). A leg lost
     after it was followed widens its thigh's shell until it is found again."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.20, ghosts=10)
+    score = measure(acceptance, "hockey_wrist_shot_009.c3d", seed=5, hide=0.20, ghosts=10)
     assert score["per_joint"]["r_knee"] >= 0.9, score["per_joint"]
     assert score["limb_accuracy"] >= 0.90, score["per_joint"]
 
@@ -504,10 +503,7 @@ def test_a_chest_turned_round_against_its_head_is_let_go(acceptance):
     front to back (6.6 mm rms against the true pose's 7.0) and was followed for six frames with every
     limb lost, while the cap, all four markers seen, faced the other way (a head turned 180 degrees
     against its chest). The head's turn against the chest taught from the static lets it go."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-Hole.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(7), hide=0.10, ghosts=5)
+    score = measure(acceptance, "PiG_Motion-FlatFoot-Hole.c3d", seed=7, hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
 
 
@@ -515,12 +511,8 @@ def test_chains_the_history_cannot_tell_apart_are_told_apart_by_their_shells(acc
     """HC039A17, hide10 seed 3: early in the take the left knee was followed but no ankle yet, and
     of the chains through that knee the first found took the right heel beside the left ankle (8 mm
     off the foot's length, the ankle 0.3): the ankle jumped 108 mm to its marker a frame later."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "HC039A17.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(3), hide=0.10, ghosts=5)
+    score = measure(acceptance, "HC039A17.c3d", seed=3, hide=0.10, ghosts=5)
     assert score["jumps"] == 0, score
-
 
 
 def test_three_chest_markers_with_no_shoulder_near_are_no_chest(acceptance):
@@ -529,10 +521,7 @@ def test_three_chest_markers_with_no_shoulder_near_are_no_chest(acceptance):
     distances, neither shoulder marker near where that pose puts them). The head lost its markers,
     the pelvis was sought within the wrong chest's reach, and that skeleton's history refused the
     true joints for six frames (0.968). Three rigid markers found afresh need a loose one near."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-Hole.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
+    score = measure(acceptance, "PiG_Motion-FlatFoot-Hole.c3d", seed=5, hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
 
 
@@ -540,9 +529,6 @@ def test_a_pelvis_carried_from_the_static_is_put_on_its_two_seen_markers(accepta
     """PiG One, hide10 seed 5: in the take's second frame both PSIS were hidden, and the pelvis,
     carried by the chest as the static held them, put the right ASIS 49 mm off its marker; the hip
     jumped 53 mm once the pelvis was seen. The two ASIS seen, at their layout's distance, place it."""
-    check_labelling, labelling, _ = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-One.c3d")
-    fit_frame, _ = check_labelling.adapter(static_labels, static)
-    score = labelling.score(points, labels, fit_frame, np.random.default_rng(5), hide=0.10, ghosts=5)
+    score = measure(acceptance, "PiG_Motion-FlatFoot-One.c3d", seed=5, hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
 
