@@ -58,11 +58,14 @@ struct ResultsPublisher::Impl {
   dds_entity_t Writer(const dds_topic_descriptor_t* type, const char* name) {
     dds_qos_t* qos = dds_create_qos();  // a ROS 2 publisher's defaults, but transient-local:
     dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
-    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 10);
+    // 64 frames (a quarter second at 240 Hz) to resend from: with 10, a replay writing faster than a
+    // loaded subscriber acknowledged pushed a session's first markers message out of the history before
+    // its resend (29 of 30 frames in a CI run).
+    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 64);
     // The writer sees a subscriber before the subscriber has seen the writer, and a volatile reader
     // drops what came before its own match: on a loaded machine a session's first frame was lost
     // right after wait_for_subscriber_s returned. A transient-local reader (rviz's "Transient Local")
-    // gets the last 10 frames on joining; a volatile one (ROS 2's default) matches as before.
+    // gets the last 64 frames on joining; a volatile one (ROS 2's default) matches as before.
     dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
     const dds_entity_t topic = Check(dds_create_topic(participant->participant(), type, name, qos, nullptr),
                                      std::string("cannot create the DDS topic ") + name);

@@ -8,7 +8,7 @@
 //                                                        child frame = the model's name
 // Units and frames as REP 103 asks: metres, right-handed, world Z up (irmocap's world, mm / 1000),
 // rotations as unit quaternions. Stamps: the frame set's mid-exposure time, the session's clock.
-// QoS as a ROS 2 publisher's default: reliable, keep last 10, volatile.
+// QoS: reliable, keep last 64, transient-local (a ROS 2 reader of either durability matches).
 #include <cstdint>
 #include <memory>
 #include <optional>
