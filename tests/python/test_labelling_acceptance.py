@@ -202,13 +202,16 @@ def test_a_wrist_band_does_not_jump_when_its_marker_and_the_elbow_hide(acceptanc
     assert score["jumps"] == 0, score
 
 
-@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("seed", [1, 2, 9])
 def test_a_childs_chest_keeps_its_markers(acceptance, seed):
     """HC040A40, hide10. Seed 1: with T10, CLAV and STRN hidden the chest's full search fitted C7 to
     T2's point and T10 to T12's (one vertebra down, 6 mm rms against the true pose's 16); the
     shoulder fell 44 mm and the arm's chain took the finger marker for the wrist (3 jumps). Seed 2:
     the chest's frame shifted 15 mm when fitted to all its markers after three, and the loose
-    shoulder marker went unmatched for three frames (the shoulder 50 mm off, then back). No jump."""
+    shoulder marker went unmatched for three frames (the shoulder 50 mm off, then back). Seed 9: the
+    chest, never seen whole (its RBAK 18 mm nearer T10 than in the static), had no layout of its
+    own to tell identities by; with STRN seen again in frame 2 it slid one vertebra down and the
+    shoulder stayed 44 mm off until frame 30 (then jumped back). No jump."""
     check_labelling, labelling, _ = acceptance
     points, labels, static_labels, static = load_trial(acceptance, "HC040A40.c3d")
     fit_frame, _ = check_labelling.adapter(static_labels, static)

@@ -597,10 +597,31 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                RotationAngleDeg(glm::transpose(anchor->world_from_model.rotation) * x.world_from_model.rotation) >
                    reach.max_turn_deg));
     };
-    const bool identity_known = tracking && track.frames_since == 0 && track.has_seen_local;
+    // A skin model never seen whole (a rigid marker worn elsewhere than in the static, never
+    // matched) has no seen layout, and the taught one may be 40 mm off its markers (a child's
+    // chest): the points its markers had in the last frame, carried by the predicted step, tell
+    // the identities then. Without it the chest with STRN hidden, then seen again, slid down the
+    // spine where its RBAK, 18 mm nearer T10 than in the static, fitted better.
+    const bool identity_known = tracking && track.frames_since == 0 && (track.has_seen_local || FollowsSkin(model));
+    const Rigid3 last_to_predicted = predicted * track.last.Inverse();
+    auto contradicts_last_points = [&] {
+      for (size_t m = 0; m < n; ++m) {
+        if (!model.IsRigid(m) || assignment_[m] < 0 || !track.had_point[m]) continue;
+        const Vec3d& q = points[static_cast<size_t>(assignment_[m])];
+        const Vec3d own = q - last_to_predicted * track.last_point_mm[m];
+        const double own2 = glm::dot(own, own);
+        for (size_t k = 0; k < n; ++k) {
+          if (k == m || !track.had_point[k]) continue;
+          const Vec3d other = q - last_to_predicted * track.last_point_mm[k];
+          if (glm::dot(other, other) < own2) return true;
+        }
+      }
+      return false;
+    };
     bool slid = false;  // the full search found a pose that slid (contradicts_track)
     auto contradicts_track = [&] {
       if (!identity_known) return false;
+      if (!track.has_seen_local) return contradicts_last_points();
       for (size_t m = 0; m < n; ++m) {
         if (!model.IsRigid(m) || assignment_[m] < 0) continue;
         const Vec3d& q = points[static_cast<size_t>(assignment_[m])];
