@@ -202,6 +202,23 @@ def test_a_wrist_band_does_not_jump_when_its_marker_and_the_elbow_hide(acceptanc
     assert score["jumps"] == 0, score
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_an_arm_whose_markers_are_hidden_is_not_put_on_others_that_contradict_its_memory(acceptance, seed):
+    """hockey_ti003 as a small player (static and take 0.75 times as large about the static's
+    centroid, as bench/label_variants.py's scaled-0.75), hide10. With the left elbow and band
+    hidden, the forearm marker 78 mm from where the elbow's memory put it (gate 34 mm) and the
+    upper-arm marker as the wrist were taken; the next frames' rate came from them, the true elbow
+    then lay beyond the gate, and continuity held the forearm and finger markers for ten frames
+    (3, 2 and 7 jumps at seeds 0-2). No jump."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_ti003.c3d")
+    centre = np.nanmean(static, axis=0)
+    small_static, small_points = (static - centre) * 0.75 + centre, (points - centre) * 0.75 + centre
+    fit_frame, _ = check_labelling.adapter(static_labels, small_static)
+    score = labelling.score(small_points, labels, fit_frame, np.random.default_rng(seed), hide=0.10, ghosts=5)
+    assert score["jumps"] == 0, score
+
+
 @pytest.mark.parametrize("seed", [1, 2, 9])
 def test_a_childs_chest_keeps_its_markers(acceptance, seed):
     """HC040A40, hide10. Seed 1: with T10, CLAV and STRN hidden the chest's full search fitted C7 to

@@ -20,6 +20,11 @@ int ModelIndex(const std::vector<RigidModel>& models, const std::string& name, c
   return -1;
 }
 
+// A chain's joint farther than this many of its gates from where a fresh memory expects it
+// contradicts it: a marker that moved within the gate's acceleration allowance lies within 1-1.1
+// gates (a hockey wrist shot's elbow, 40 mm against a 39 mm gate); another marker taken for it lies
+// at 1.8 gates or more (a band's other marker 57-60 mm from the followed one's place, 31-35 mm gates).
+constexpr double kContradictingGates = 1.5;
 constexpr Joint kShoulder[2] = {Joint::kLShoulder, Joint::kRShoulder};
 constexpr Joint kHip[2] = {Joint::kLHip, Joint::kRHip};
 constexpr Joint kArm[2][2] = {{Joint::kLElbow, Joint::kLWrist}, {Joint::kRElbow, Joint::kRWrist}};
@@ -185,6 +190,7 @@ void SkeletonFitter::Reset() {
   has_last_valid_ = has_last_head_ = false;
   torso_ = TorsoMemory{};
   pelvis_layout_followed_ = false;
+  arm_refused_.fill(false);
   ResetLegRanges();
 }
 
@@ -394,6 +400,7 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   // Step 10: history.
   for (size_t j = 0; j < kNumJoints; ++j) set_before_history_[j] = fit_.skeleton.IsSet(static_cast<Joint>(j));
   fit_.history_dropped =
+      arm_joints_refused_ +
       queue_.Filter(fit_.skeleton, frame_index, config_.max_step, config_.history_factor, identity_changed_);
   // A wrist chosen beyond an elbow the history refused was chosen from a wrong elbow (the elbow
   // hidden and a point 136 mm off taken for it: a forearm marker in that point's shell became the
@@ -533,6 +540,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
                               const fitting::Spine& spine, const Rigid3& world_from_pelvis, uint64_t frame_index) {
   const LimbDistances* distances[2] = {&config_.left, &config_.right};
   fitting::Chain chosen_arm[2], chosen_leg[2];
+  arm_joints_refused_ = 0;
   bool leg_followed[2] = {false, false};  // the leg's chain chosen by continuity (the same markers)
   // The legs hang from the pelvis: with two torso models their rules (the choice, the side of
   // the body) use the pelvis' own vertical axis midway between the legs' starts, not the spine
@@ -615,6 +623,35 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       if (any_real) std::erase_if(chains, [&](const fitting::Chain& c) { return fitting::RealJoints(c, joints) == 0; });
     };
     drop_stand_in_only(arms, 2);
+    // A fresh memory of the arm (both joints may stand in) that every chain of real markers
+    // contradicts, each beyond kContradictingGates of a joint's gate: the arm's markers are hidden
+    // or taken this frame, and it is not placed (its memory goes on). Taken, such a chain (a small
+    // hockey player's elbow and band hidden: the forearm marker 78 mm from the elbow's place, the
+    // upper-arm marker 397 mm from the wrist's) gave the next frames' rate, the true elbow then lay
+    // beyond the gate, and continuity held the forearm and finger markers for ten frames.
+    // One frame at a time: refused again, a memory the arm outran (a large player's fast shot) would
+    // keep the true chain out until it expired (five frames).
+    const bool refused_last_frame = arm_refused_[side] && frame_index == arm_refused_frame_[side] + 1;
+    arm_refused_[side] = false;
+    if (config_.prefer_continuity && !refused_last_frame && arm_expected[0].valid && arm_expected[0].stand_in &&
+        arm_expected[1].valid && arm_expected[1].stand_in && !arms.empty()) {
+      auto agrees = [&](const fitting::Chain& c) {
+        for (size_t j = 0; j < 2; ++j) {
+          if (c.IsFromModel(j) || c.IsStandIn(j)) continue;
+          const Vec3d& parent = j == 0 ? shoulder : c.Position(points, j - 1);
+          if (glm::length(c.Position(points, j) - (parent + arm_expected[j].offset_from_parent_mm)) >
+              kContradictingGates * arm_expected[j].gate_mm)
+            return false;
+        }
+        return true;
+      };
+      if (std::none_of(arms.begin(), arms.end(), agrees)) {
+        arms.clear();
+        arm_joints_refused_ += 2;
+        arm_refused_[side] = true;
+        arm_refused_frame_[side] = frame_index;
+      }
+    }
     // Step 7: final choice. Continuity first (the same markers as before), else the thesis' rule
     // among the chains of real markers only.
     // A set with a two-marker wrist band: a wrist marker with its band partner beside it beats

@@ -53,7 +53,9 @@ struct SkeletonFit {
   // The wrist joint is the band's followed marker, the same one every frame (hidden: where its
   // partner and the band's last state put it, predicted); the band's centre is the midpoint.
   std::array<int32_t, 2> wrist_band_partner{-1, -1};
-  int history_dropped = 0;     // joints the history check removed
+  // Joints the history check removed, and the joints of an arm whose every chain contradicted
+  // its fresh memory (not placed).
+  int history_dropped = 0;
   int legs_swapped = 0;        // joints the leg-swap repair exchanged
   int joints_across_spine = 0; // leg joints dropped by the spine-side rule
   std::array<size_t, 4> candidates{};  // chains found: left arm, right arm, left leg, right leg
@@ -153,6 +155,9 @@ class SkeletonFitter {
   // choice after both arms are chosen.
   std::array<std::array<double, 3>, 2> leg_segment_mm_{}, leg_tolerance_mm_{};
   std::array<double, 2> leg_misfit_{};
+  int arm_joints_refused_ = 0;  // this frame's arms not placed: every chain contradicted a fresh memory
+  std::array<bool, 2> arm_refused_{};  // per arm: refused in frame arm_refused_frame_ (one frame at a time)
+  std::array<uint64_t, 2> arm_refused_frame_{};
   bool pelvis_layout_followed_ = false;  // this frame's pelvis match: ModelMatch::layout_followed
   // The last wrist band per side, moved along with the marker seen where only one is.
   struct BandMemory {
