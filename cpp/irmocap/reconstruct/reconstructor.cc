@@ -426,6 +426,7 @@ void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, R
     ResolveBestFirst(points_px);
   }
   if (any_recentred) DropRecentredViewsNotOneMarker(points_px);
+  if (!flux.empty()) DropFaintPlainViews(points_px, any_estimated);
   GroupAmbiguous();
   WriteOutput(points_px, index_of, out);
   uncertainty_px_ = {};  // (the caller's lists live for this call only)
@@ -616,6 +617,29 @@ void Reconstructor::DropRecentredViewsNotOneMarker(std::span<const std::vector<V
   }
 }
 
+void Reconstructor::DropFaintPlainViews(std::span<const std::vector<Vec2d>> points_px, bool references_learnt) {
+  // Of a confirmed point with >= 3 views, a plain view (neither recentred nor split) whose blob
+  // holds less than kFaintRecentredFluxShare of a whole marker's flux at its depth is a sliver the
+  // body leaves, which the detector did not take for a cut disc: its centroid lies on the visible
+  // part (rendered 4-camera walks: 0.3-0.7 px off, the points 5-11 mm off). The point stands on its
+  // other views. (The references are learnt here when no recentred or split view asked for them.)
+  if (!references_learnt) LearnFluxReferences();
+  const size_t n = rig_.size();
+  for (Candidate& c : candidates_) {
+    if (c.state != 1 || c.num_views < 3) continue;
+    for (size_t cam = 0; cam < n && c.num_views >= 3; ++cam) {
+      const int32_t k = Key(c, cam);
+      if (k < 0 || IsRecentred(cam, k) || UncertaintyOf(cam, k) > 0.0) continue;
+      if (!(WholeMarkerFluxShare(cam, k, c.point) < kFaintRecentredFluxShare)) continue;
+      const Candidate with_it = c;
+      keys_[c.key_offset + cam] = -1;
+      if (TriangulateCandidate(c, points_px)) continue;
+      keys_[c.key_offset + cam] = k;
+      c = with_it;
+    }
+  }
+}
+
 void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
   const size_t n = rig_.size();
   candidates_.clear();
@@ -632,6 +656,11 @@ void Reconstructor::StartFrame(std::span<const std::vector<Vec2d>> points_px) {
     for (size_t p = before; p < grown; ++p) users_[p].reserve(8);
   }
   for (uint32_t p = 0; p < point_offset_[n]; ++p) users_[p].clear();
+  // LearnFluxReferences takes at most one value per 2D point of a camera (it runs every frame with
+  // the detector's flux): room for them, with room to spare, so that it does not allocate later.
+  for (size_t c = 0; c < n; ++c)
+    if (flux_scratch_[c].capacity() < points_px[c].size())
+      flux_scratch_[c].reserve(std::max(points_px[c].size(), 2 * flux_scratch_[c].capacity()));
   // Each point's ray terms, once: a point takes part in several candidates (8 cameras, 100 markers:
   // ~1500 triangulations a frame, most of two views), each of which computed them again.
   ray_terms_.resize(point_offset_[n]);

@@ -348,6 +348,10 @@ class Reconstructor {
   // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint or
   // too bright for one whole marker (it is triangulated again from the others).
   void DropRecentredViewsNotOneMarker(std::span<const std::vector<Vec2d>> points_px);
+  // After the resolution: a confirmed candidate with >= 3 views loses a plain view (not recentred,
+  // no stated uncertainty) too faint for one whole marker (kFaintRecentredFluxShare): a sliver's
+  // centroid. `references_learnt`: LearnFluxReferences already ran in this frame.
+  void DropFaintPlainViews(std::span<const std::vector<Vec2d>> points_px, bool references_learnt);
   // Whether a recentred view's flux share (WholeMarkerFluxShare) is no one whole marker's; a split
   // view (`recentred` false) is judged only as too faint. False for NaN (no reference).
   static bool NotOneMarkersFlux(double share, bool recentred) {

@@ -990,6 +990,58 @@ TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
   }
 }
 
+TEST(Reconstructor, AFaintPlainViewLeavesAPointOfMoreViews) {
+  // Four cameras; marker 0's view in camera 2 is a plain blob (not recentred, no stated uncertainty)
+  // 0.7 px off: the sliver a limb leaves, its centroid on the visible part. Holding 0.3 of a whole
+  // marker's flux at its depth, it leaves the point, which stands on the other three (within 0.05 mm
+  // of the marker, against 0.3 mm or more with it); at 0.7 of the flux it stays.
+  const Rig rig = testing::ThesisRig(4);
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(30, 78))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  for (const double share : {0.3, 0.7}) {
+    std::vector<std::vector<Vec2d>> points(4);
+    std::vector<std::vector<double>> uncertainty(4), flux(4);
+    std::vector<std::vector<uint8_t>> recentred(4);
+    for (size_t m = 0; m < markers.size(); ++m) {
+      for (size_t c = 0; c < 4; ++c) {
+        const Vec2d p = rig[c].ProjectWorld(markers[m]);
+        if (!rig[c].model.InImage(p)) continue;
+        const bool sliver = m == 0 && c == 2;
+        const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
+        const double whole = 1.8e6 / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(2.3 * static_cast<double>(m + c)));
+        points[c].push_back(sliver ? p + Vec2d(0.5, 0.5) : p);
+        uncertainty[c].push_back(0.0);
+        flux[c].push_back(sliver ? share * whole : whole);
+        recentred[c].push_back(0);
+      }
+    }
+    auto marker0 = [&]() -> const Marker3D* {
+      for (const Marker3D& m : out.markers)
+        if (m.status == MarkerStatus::kConfirmed && glm::length(m.position - markers[0]) < 5.0) return &m;
+      return nullptr;
+    };
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty);  // without the flux: all four views
+    ASSERT_NE(marker0(), nullptr);
+    EXPECT_EQ(marker0()->num_views, 4u);
+    const double error_with_the_sliver = glm::length(marker0()->position - markers[0]);
+    EXPECT_GT(error_with_the_sliver, 0.3) << "the premise: the sliver's view pulls the point off";
+    reconstructor.Reconstruct(points, &out, {}, {}, uncertainty, {}, flux, recentred);
+    ASSERT_NE(marker0(), nullptr) << share;
+    EXPECT_EQ(marker0()->num_views, share < kFaintRecentredFluxShare ? 3u : 4u) << share;
+    if (share < kFaintRecentredFluxShare)
+      EXPECT_LT(glm::length(marker0()->position - markers[0]), 0.05) << share;
+    else
+      EXPECT_NEAR(glm::length(marker0()->position - markers[0]), error_with_the_sliver, 1e-9) << share;
+    for (const Marker3D& m : out.markers) {  // every other confirmed point is a marker's
+      if (m.status != MarkerStatus::kConfirmed || glm::length(m.position - markers[0]) < 5.0) continue;
+      EXPECT_LT(NearestDistance(markers, m.position), 0.5) << share;
+    }
+  }
+}
+
 TEST(Reconstructor, ReprojectionErrorRulesOutAClearlyWorseGhost) {
   Camera left{"left", CameraModel{640, 480, 600, 600, 319.5, 239.5, {}},
               Rigid3::LookAt(Vec3d(3000, -500, 1000), Vec3d(0, -500, 1000), Vec3d(0, 0, 1))};
