@@ -933,15 +933,53 @@ TEST(Reconstructor, APointOfThreeViewsWithAnUnknownCentreNeedsThreeKnownOnes) {
   }
 }
 
+// Marker 0 at (60, 80, 1600) and 19 random markers at least 300 mm from it (the flux tests' scene).
+std::vector<Vec3d> MarkerAmongNineteen() {
+  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
+  for (const Vec3d& m : testing::RandomMarkers(30, 78))
+    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  return markers;
+}
+
+// A whole marker's flux in `camera` at the marker's depth (falling with its square), a few per cent
+// apart from blob to blob (`salt`).
+double WholeMarkerFlux(const Camera& camera, const Vec3d& marker, size_t salt) {
+  const double depth_m = camera.DepthOf(marker) / 1000.0;
+  return 1.8e6 / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(2.3 * static_cast<double>(salt)));
+}
+
+// One frame of `markers` in four cameras, every view where the marker projects, with each blob's
+// flux; marker 0's view in camera 2 is `offset_px` off, holds `share` of a whole marker's flux and
+// has the stated uncertainty and recentred flag given.
+struct FrameWithAFaintView {
+  std::vector<std::vector<Vec2d>> points;
+  std::vector<std::vector<double>> uncertainty, flux;
+  std::vector<std::vector<uint8_t>> recentred;
+  FrameWithAFaintView(const Rig& rig, std::span<const Vec3d> markers, double share, const Vec2d& offset_px,
+                      double uncertainty_px, uint8_t recentred_flag)
+      : points(4), uncertainty(4), flux(4), recentred(4) {
+    for (size_t m = 0; m < markers.size(); ++m) {
+      for (size_t c = 0; c < 4; ++c) {
+        const Vec2d p = rig[c].ProjectWorld(markers[m]);
+        if (!rig[c].model.InImage(p)) continue;
+        const bool faint = m == 0 && c == 2;
+        const double whole = WholeMarkerFlux(rig[c], markers[m], m + c);
+        points[c].push_back(faint ? p + offset_px : p);
+        uncertainty[c].push_back(faint ? uncertainty_px : 0.0);
+        flux[c].push_back(faint ? share * whole : whole);
+        recentred[c].push_back(faint ? recentred_flag : 0);
+      }
+    }
+  }
+};
+
 TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
   // Four cameras; marker 0's view in camera 2 is a sliver recentred 1.0 px off (stated 0.37 px: it
   // stays within its tolerance and weighs little). Holding 0.3 of a whole marker's flux at its depth,
   // it leaves the point (confirmed from the other three, no view naming that blob); at 0.7 it stays,
   // and so does a faint one the point agrees with (0.2 px off: most faint recentred views are right).
   const Rig rig = testing::ThesisRig(4);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(30, 78))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const std::vector<Vec3d> markers = MarkerAmongNineteen();
   Reconstructor reconstructor(rig);
   Reconstruction out;
   struct Case {
@@ -950,22 +988,8 @@ TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
   };
   for (const Case& cut_case : {Case{0.3, 1.0, true}, Case{0.7, 1.0, false}, Case{0.3, 0.2, false}}) {
     const double share = cut_case.share;
-    std::vector<std::vector<Vec2d>> points(4);
-    std::vector<std::vector<double>> uncertainty(4), flux(4);
-    std::vector<std::vector<uint8_t>> recentred(4);
-    for (size_t m = 0; m < markers.size(); ++m) {
-      for (size_t c = 0; c < 4; ++c) {
-        const Vec2d p = rig[c].ProjectWorld(markers[m]);
-        if (!rig[c].model.InImage(p)) continue;
-        const bool cut = m == 0 && c == 2;
-        const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
-        const double whole = 1.8e6 / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(2.3 * static_cast<double>(m + c)));
-        points[c].push_back(cut ? p + Vec2d(cut_case.off_px, 0.0) : p);
-        uncertainty[c].push_back(cut ? 0.37 : 0.0);
-        flux[c].push_back(cut ? share * whole : whole);
-        recentred[c].push_back(cut ? 1 : 0);
-      }
-    }
+    const FrameWithAFaintView frame(rig, markers, share, Vec2d(cut_case.off_px, 0.0), 0.37, 1);
+    const auto& [points, uncertainty, flux, recentred] = frame;
     const Vec2d cut_px = rig[2].ProjectWorld(markers[0]) + Vec2d(cut_case.off_px, 0.0);
     auto views_of_marker0 = [&](bool* names_cut_blob) {
       for (const Marker3D& m : out.markers) {
@@ -996,28 +1020,12 @@ TEST(Reconstructor, AFaintPlainViewLeavesAPointOfMoreViews) {
   // marker's flux at its depth, it leaves the point, which stands on the other three (within 0.05 mm
   // of the marker, against 0.3 mm or more with it); at 0.7 of the flux it stays.
   const Rig rig = testing::ThesisRig(4);
-  std::vector<Vec3d> markers = {Vec3d(60.0, 80.0, 1600.0)};
-  for (const Vec3d& m : testing::RandomMarkers(30, 78))
-    if (markers.size() < 20 && glm::length(m - markers[0]) > 300.0) markers.push_back(m);
+  const std::vector<Vec3d> markers = MarkerAmongNineteen();
   Reconstructor reconstructor(rig);
   Reconstruction out;
   for (const double share : {0.3, 0.7}) {
-    std::vector<std::vector<Vec2d>> points(4);
-    std::vector<std::vector<double>> uncertainty(4), flux(4);
-    std::vector<std::vector<uint8_t>> recentred(4);
-    for (size_t m = 0; m < markers.size(); ++m) {
-      for (size_t c = 0; c < 4; ++c) {
-        const Vec2d p = rig[c].ProjectWorld(markers[m]);
-        if (!rig[c].model.InImage(p)) continue;
-        const bool sliver = m == 0 && c == 2;
-        const double depth_m = rig[c].DepthOf(markers[m]) / 1000.0;
-        const double whole = 1.8e6 / (depth_m * depth_m) * (1.0 + 0.04 * std::sin(2.3 * static_cast<double>(m + c)));
-        points[c].push_back(sliver ? p + Vec2d(0.5, 0.5) : p);
-        uncertainty[c].push_back(0.0);
-        flux[c].push_back(sliver ? share * whole : whole);
-        recentred[c].push_back(0);
-      }
-    }
+    const FrameWithAFaintView frame(rig, markers, share, Vec2d(0.5, 0.5), 0.0, 0);
+    const auto& [points, uncertainty, flux, recentred] = frame;
     auto marker0 = [&]() -> const Marker3D* {
       for (const Marker3D& m : out.markers)
         if (m.status == MarkerStatus::kConfirmed && glm::length(m.position - markers[0]) < 5.0) return &m;

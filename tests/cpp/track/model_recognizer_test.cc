@@ -502,16 +502,16 @@ TEST(ModelRecognizerTracking, AHiddenMarkersDriftDoesNotTakeALooseMarkersPoint) 
 }
 
 // A skin model whose loose markers sit a fixed step beside its rigid ones (Plug-in-Gait's T2 below
-// C7, T12 below T10): with most rigid markers hidden, the loose markers' points fit the model
-// exactly one step along (a child's chest slid one vertebra down, at a lower residual than the
-// true pose). A model seen in the last frame is not slid onto its own loose markers: the two rigid
-// markers still where the track puts them pose it.
-TEST(ModelRecognizerTracking, AModelDoesNotSlideOntoItsOwnLooseMarkers) {
+// C7, T12 below T10): with most rigid markers hidden (frames 6 and 7), the loose markers' points fit
+// the model exactly one step along. Tracked, it keeps its identities; its fifth rigid marker is worn
+// `marker4_off` from its taught place (beyond every allowance when not zero: never matched).
+void ExpectTheSpineNotToSlideOntoItsLooseMarkers(const Vec3d& marker4_off) {
   const Vec3d step(0, -30, 0);
   RigidModel spine{"spine", {{0, 0, 0}, {0, -60, 0}, {80, -30, 40}, {-80, -30, 40}, {0, -30, 90}}, 3.0, -1};
   spine.skin_drift_mm = 15.0;
   for (size_t m = 0; m < 3; ++m) spine.markers_mm.push_back(spine.markers_mm[m] + step);  // loose
   spine.marker_slack_mm = {0, 0, 0, 0, 0, 20, 20, 20};
+  const bool worn_elsewhere = glm::length(marker4_off) > 0.0;
   ModelRecognizer recognizer({spine});
   std::vector<ModelMatch> matches;
   for (int f = 0; f < 9; ++f) {
@@ -521,8 +521,8 @@ TEST(ModelRecognizerTracking, AModelDoesNotSlideOntoItsOwnLooseMarkers) {
     std::vector<int32_t> point_of(spine.markers_mm.size(), -1);
     for (size_t m = 0; m < spine.markers_mm.size(); ++m) {
       if (most_hidden && (m == 0 || m == 3 || m == 4)) continue;
-      point_of[m] = static_cast<int32_t>(points.size());
-      points.push_back(spine.markers_mm[m] + at);
+      if (!(m == 4 && worn_elsewhere)) point_of[m] = static_cast<int32_t>(points.size());
+      points.push_back(spine.markers_mm[m] + at + (m == 4 ? marker4_off : Vec3d(0.0)));
     }
     recognizer.Recognize(points, &matches);
     ASSERT_TRUE(matches[0].found) << f;
@@ -531,35 +531,20 @@ TEST(ModelRecognizerTracking, AModelDoesNotSlideOntoItsOwnLooseMarkers) {
   }
 }
 
+// (A child's chest slid one vertebra down, at a lower residual than the true pose.) A model seen in
+// the last frame is not slid onto its own loose markers: the two rigid markers still where the track
+// puts them pose it.
+TEST(ModelRecognizerTracking, AModelDoesNotSlideOntoItsOwnLooseMarkers) {
+  ExpectTheSpineNotToSlideOntoItsLooseMarkers(Vec3d(0.0));
+}
+
 // The same when the model's layout was never seen whole: a rigid marker the subject wears elsewhere
 // than in the static (a child's RBAK 18 mm nearer T10 in the trial) is never matched, so no seen
-// layout exists, and the track's identities are those of the taught layout. The chest with STRN
-// hidden, then seen again, slid one vertebra down (C7 on T2's point, T10 on T12's) where its RBAK
-// fitted better, the shoulder then 44 mm off for 28 frames.
+// layout exists, and the track's identities are those of the points its markers had in the last
+// frame. The chest with STRN hidden, then seen again, slid one vertebra down (C7 on T2's point, T10
+// on T12's) where its RBAK fitted better, the shoulder then 44 mm off for 28 frames.
 TEST(ModelRecognizerTracking, AModelNeverSeenWholeDoesNotSlideOntoItsOwnLooseMarkers) {
-  const Vec3d step(0, -30, 0);
-  RigidModel spine{"spine", {{0, 0, 0}, {0, -60, 0}, {80, -30, 40}, {-80, -30, 40}, {0, -30, 90}}, 3.0, -1};
-  spine.skin_drift_mm = 15.0;
-  for (size_t m = 0; m < 3; ++m) spine.markers_mm.push_back(spine.markers_mm[m] + step);  // loose
-  spine.marker_slack_mm = {0, 0, 0, 0, 0, 20, 20, 20};
-  const Vec3d elsewhere(0, 0, 50);  // marker 4, worn beyond every allowance of its taught place
-  ModelRecognizer recognizer({spine});
-  std::vector<ModelMatch> matches;
-  for (int f = 0; f < 9; ++f) {
-    const Vec3d at(5.0 * f, 0, 1000);
-    const bool most_hidden = f == 6 || f == 7;  // markers 0, 3 and 4
-    std::vector<Vec3d> points;
-    std::vector<int32_t> point_of(spine.markers_mm.size(), -1);
-    for (size_t m = 0; m < spine.markers_mm.size(); ++m) {
-      if (most_hidden && (m == 0 || m == 3 || m == 4)) continue;
-      if (m != 4) point_of[m] = static_cast<int32_t>(points.size());
-      points.push_back(spine.markers_mm[m] + at + (m == 4 ? elsewhere : Vec3d(0.0)));
-    }
-    recognizer.Recognize(points, &matches);
-    ASSERT_TRUE(matches[0].found) << f;
-    EXPECT_LT(glm::length(matches[0].world_from_model.translation - at), 1.0) << f;
-    for (size_t m = 0; m < spine.markers_mm.size(); ++m) EXPECT_EQ(matches[0].point_of_marker[m], point_of[m]) << f << " " << m;
-  }
+  ExpectTheSpineNotToSlideOntoItsLooseMarkers(Vec3d(0, 0, 50));
 }
 
 // A deformed skin model's frame moves with the markers it is fitted to: a child's chest fitted to
