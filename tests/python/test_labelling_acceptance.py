@@ -219,6 +219,27 @@ def test_an_arm_whose_markers_are_hidden_is_not_put_on_others_that_contradict_it
     assert score["jumps"] == 0, score
 
 
+def test_a_larger_subject_is_labelled_with_tolerances_grown_with_its_legs(acceptance):
+    """hockey_wrist_shot_009 as a player 1.3 times as large (static and take scaled about the static's
+    centroid, as bench/label_variants.py's scaled-1.3), clean: with the limb tolerances measured on
+    an adult's walk the shoulder-elbow shell lost the elbow in 68 frames of the shot (0.9818); grown
+    with the subject's legs they hold it (0.9999). The real trials, none longer-legged than that
+    adult, keep the tolerances as they were."""
+    from irmocap import plug_in_gait
+
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "hockey_wrist_shot_009.c3d")
+    centre = np.nanmean(static, axis=0)
+    large_static, large_points = (static - centre) * 1.3 + centre, (points - centre) * 1.3 + centre
+    _, config = plug_in_gait.teach_from_static(static_labels, static)
+    _, large_config = plug_in_gait.teach_from_static(static_labels, large_static)
+    assert config.arm_accuracy_mm == pytest.approx(45.0)
+    assert large_config.arm_accuracy_mm > 1.2 * config.arm_accuracy_mm
+    fit_frame, _ = check_labelling.adapter(static_labels, large_static)
+    score = labelling.score(large_points, labels, fit_frame, np.random.default_rng(0))
+    assert score["limb_accuracy"] >= 0.995, score["per_joint"]
+
+
 @pytest.mark.parametrize("seed", [1, 2, 9])
 def test_a_childs_chest_keeps_its_markers(acceptance, seed):
     """HC040A40, hide10. Seed 1: with T10, CLAV and STRN hidden the chest's full search fitted C7 to

@@ -31,6 +31,12 @@ constexpr double kElbowWristMm = 30.0;
 constexpr double kKneeAnkleMm = 25.0;      // keeps the heel marker out of the ankle's shell
 constexpr double kAnkleFootMm = 25.0;
 constexpr double kWristBandMm = 15.0;      // WRA-WRB: 78 mm standing, 78-91 mm while walking
+// The limb tolerances above were measured on an adult's walk (PiG_Motion-FlatFoot-One) whose legs
+// (hip-knee + knee-ankle, the two sides' mean) are this long. A longer-legged subject moves its
+// markers against its joints as far in proportion, and the tolerances grow with its legs (a hockey
+// player 1.3 times as large: the shoulder-elbow shell lost the elbow in 68 frames of the clean shot,
+// 0.982 -> 0.9999). A shorter one keeps them (the children's walks hold with them as they are).
+constexpr double kToleranceReferenceLegMm = 886.0;
 // A set's extra marker on the trunk (T2, T6, T12 of Plug-in-Gait) rides on the torso model it is
 // nearest as a loose marker, so the limb search never takes it for an elbow. Its slack: the
 // acromion's, and at most half its distance at the static to the nearest limb joint marker.
@@ -326,14 +332,17 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     const auto& band = marker_of(j[2]);
     d.wrist_band_mm = band.size() == 2 && set.JointCluster(j[2]).empty() ? glm::length(p.at(band[0]) - p.at(band[1])) : 0.0;
   }
-  config.arm_accuracy_mm = kLimbAccuracyMm;
-  config.leg_accuracy_mm = kLimbAccuracyMm;
-  config.segment_tolerance.elbow_wrist_mm = kElbowWristMm;
-  config.segment_tolerance.knee_ankle_mm = kKneeAnkleMm;
+  const double legs_mm = 0.5 * (config.left.hip_knee_mm + config.left.knee_ankle_mm + config.right.hip_knee_mm +
+                                config.right.knee_ankle_mm);
+  const double size = std::max(1.0, legs_mm / kToleranceReferenceLegMm);
+  config.arm_accuracy_mm = kLimbAccuracyMm * size;
+  config.leg_accuracy_mm = kLimbAccuracyMm * size;
+  config.segment_tolerance.elbow_wrist_mm = kElbowWristMm * size;
+  config.segment_tolerance.knee_ankle_mm = kKneeAnkleMm * size;
   // From the hip joint centre the thigh is a bone like the shank: its tolerance, not the hip
   // marker's (a wide shell there reaches the other leg's knee when the legs are together).
-  if (config.hip_centres) config.segment_tolerance.hip_knee_mm = kKneeAnkleMm;
-  config.segment_tolerance.ankle_foot_mm = kAnkleFootMm;
+  if (config.hip_centres) config.segment_tolerance.hip_knee_mm = kKneeAnkleMm * size;
+  config.segment_tolerance.ankle_foot_mm = kAnkleFootMm * size;
   config.segment_tolerance.wrist_band_mm = kWristBandMm;
   config.ik_enabled = false;  // the markers are the joints (SYSTEM.md §4); IK would move them
   config.world_up = glm::normalize(up);
