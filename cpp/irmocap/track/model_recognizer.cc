@@ -603,7 +603,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // the identities then. Without it the chest with STRN hidden, then seen again, slid down the
     // spine where its RBAK, 18 mm nearer T10 than in the static, fitted better.
     const bool identity_known = tracking && track.frames_since == 0 && (track.has_seen_local || FollowsSkin(model));
-    const Rigid3 last_to_predicted = predicted * track.last.Inverse();
+    const Rigid3 last_to_predicted = identity_known && !track.has_seen_local ? predicted * track.last.Inverse() : Rigid3{};
     auto contradicts_last_points = [&] {
       for (size_t m = 0; m < n; ++m) {
         if (!model.IsRigid(m) || assignment_[m] < 0 || !track.had_point[m]) continue;
