@@ -18,6 +18,7 @@ irmocap_add_test(source frame_set_synchronizer)
 irmocap_add_test(source mono_pixels)
 if(IRMOCAP_WITH_ARAVIS)  # optional at configure time
   irmocap_add_test(source aravis_source DEPS GTest::gmock)
+  irmocap_add_test(source gobject_release DEPS PkgConfig::ARAVIS)
   # Two fake GigE Vision cameras need a private network namespace with a second loopback address.
   # (so ctest runs it through run_in_netns.sh; it skips, saying why, where no namespace can be made).
   add_executable(test_source_aravis_gige ${CMAKE_CURRENT_SOURCE_DIR}/source/aravis_gige_test.cc)

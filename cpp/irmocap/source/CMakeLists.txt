@@ -4,7 +4,7 @@ set(source_sources
   frame_set_synchronizer.cc mono_pixels.cc)
 set(source_private_deps "")
 if(IRMOCAP_WITH_ARAVIS)  # optional at configure time (top-level CMakeLists.txt)
-  list(APPEND source_sources aravis_camera.cc aravis_source.cc)
+  list(APPEND source_sources aravis_camera.cc aravis_source.cc gobject_release.cc)
   list(APPEND source_private_deps PkgConfig::ARAVIS)
 endif()
 irmocap_add_library(source

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "irmocap/source/gobject_release.h"
 #include "irmocap/util/check.h"
 #include "irmocap/util/clock.h"
 #include "irmocap/util/object_pool.h"
@@ -96,6 +97,8 @@ constexpr int64_t kReconnectGraceNs = 1'000'000'000;
 // loaded machine: one frame, then none for over a second) has not come back; it is dropped and
 // re-opened quietly like one that sends nothing, instead of being reported back and lost again.
 constexpr uint64_t kFramesToBeBack = 5;
+// A signal emission lets go of its instance within microseconds; a holder past this is not one.
+constexpr int64_t kDeviceReleaseWaitNs = 1'000'000'000;
 
 }  // namespace
 
@@ -188,8 +191,13 @@ struct AravisCamera::Device {
   ~Device() {
     if (stream) g_object_unref(stream);
     if (camera) {
-      if (control_lost_handler) g_signal_handler_disconnect(arv_camera_get_device(camera), control_lost_handler);
+      // The ArvDevice must be finalized here, never on its heartbeat thread while that emits
+      // "control-lost" (gobject_release.h): our own reference outlives the camera's, and the
+      // handler goes first, so that no emission can begin once we wait for the running one.
+      auto* arv_device = static_cast<ArvDevice*>(g_object_ref(arv_camera_get_device(camera)));
+      if (control_lost_handler) g_signal_handler_disconnect(arv_device, control_lost_handler);
       g_object_unref(camera);
+      ReleaseAsSoleOwner(G_OBJECT(arv_device), kDeviceReleaseWaitNs);
     }
   }
   static void OnControlLost(ArvDevice* /*device*/, gpointer self) {
