@@ -340,7 +340,28 @@ bool Reconstructor::TriangulateCandidate(Candidate& candidate, std::span<const s
   candidate.point = t.point;
   candidate.error_px = t.rms_error_px;
   candidate.num_views = static_cast<int>(observations_.size());
+  candidate.hidden_in = candidate.empty_in = -1;  // (looked at again where asked: HowOtherCamerasSeeIt)
   return true;
+}
+
+void Reconstructor::HowOtherCamerasSeeIt(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px) {
+  if (candidate.hidden_in >= 0) return;
+  int hidden = 0, empty = 0;
+  for (size_t k = 0; k < rig_.size(); ++k) {
+    if (Key(candidate, k) >= 0) continue;
+    const Vec3d q = rig_[k].cam_from_world * candidate.point;
+    if (q.z <= 0.0) continue;
+    const Vec2d projected = rig_[k].model.IdealPixelFromNormalized({q.x / q.z, q.y / q.z});
+    if (!rig_[k].model.InImage(projected)) continue;  // (ideal pixels: near enough to the image's edges)
+    bool over_a_blob = false;
+    for (size_t b = 0; b < points_px[k].size() && !over_a_blob; ++b) {
+      const double half_width_px = width_px_.empty() ? 0.0 : 0.5 * width_px_[k][b];
+      over_a_blob = glm::length(points_px[k][b] - projected) <= options_.reprojection_tolerance_px + half_width_px;
+    }
+    ++(over_a_blob ? hidden : empty);
+  }
+  candidate.hidden_in = static_cast<int8_t>(hidden);
+  candidate.empty_in = static_cast<int8_t>(empty);
 }
 
 void Reconstructor::Reconstruct(std::span<const std::vector<Vec2d>> points_px, Reconstruction* out,
@@ -1247,7 +1268,7 @@ void Reconstructor::ResolveBestFirst(std::span<const std::vector<Vec2d>> points_
         if (k < 0) continue;
         for (uint32_t y : users_[point_offset_[c] + static_cast<uint32_t>(k)]) {
           if (y == x) continue;
-          const Candidate& cy = candidates_[y];
+          Candidate& cy = candidates_[y];
           if (Key(cy, c) != k) continue;  // (it gave this view up: KeepFreeViews)
           if (cy.state == 1) {
             point_taken = true;
@@ -1262,7 +1283,12 @@ void Reconstructor::ResolveBestFirst(std::span<const std::vector<Vec2d>> points_
           has_rival = true;
           const bool more_views = cx.num_views >= 3 && cx.num_views > cy.num_views;
           const bool clearly_better = cy.num_views <= cx.num_views && cy.error_px > cx.error_px + options_.ghost_margin_px;
-          if (!more_views && !clearly_better) beats_all = false;
+          // Two views of a marker hidden behind a confirmed one's blob in a third camera (KeepFreeViews:
+          // three rays met) beat a rival of two views whose point no other camera's blob covers while
+          // one of them sees that place (a ghost's pair: its point seldom falls on a blob).
+          const bool hidden_against_absent = !more_views && !clearly_better && cx.behind_its_taker &&
+                                             cy.num_views == 2 && !cy.behind_its_taker && SeenNowhereElse(cy, points_px);
+          if (!more_views && !clearly_better && !hidden_against_absent) beats_all = false;
         }
       }
       if (point_taken) {
@@ -1289,7 +1315,11 @@ bool Reconstructor::KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>
   // one cut disc: such a blob may be two touching markers' (a cut disc's centre is uncertain
   // enough to join both markers' candidates), and the two views left are what the marker had
   // without it (the pair of them was never made: the three-view candidate took it); of two plain
-  // views left it is judged as any two-view candidate (a sliver's is doubtful).
+  // views left it is judged as any two-view candidate (a sliver's is doubtful). And so does one of
+  // three views whose taken view is plain: the marker may hide behind the one that took it (a head
+  // marker behind another in one camera, turned away from a third: the pair of its two views was never
+  // made either). Judged as any two-view candidate, it is marked behind_its_taker: against a rival of
+  // two views that no other camera's blob covers (a ghost's pair, ResolveBestFirst) it wins.
   // False: ruled out as before.
   Candidate& cx = candidates_[x];
   if (cx.num_views < 3) return false;
@@ -1305,8 +1335,8 @@ bool Reconstructor::KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>
     free_views += taken_[c] ? 0 : 1;
     if (taken_[c] && !IsRecentred(c, k)) only_recentred_taken = false;
   }
-  const bool a_recentred_blob_of_two = cx.num_views < kPlainViewJudgedFrom;
-  if (a_recentred_blob_of_two && !only_recentred_taken) return false;
+  const bool three_views = cx.num_views < kPlainViewJudgedFrom;
+  const bool hidden_behind_the_taker = three_views && !only_recentred_taken;
   if (free_views < 2) return false;
   const Candidate with_all = cx;
   saved_keys_.assign(keys_.begin() + cx.key_offset, keys_.begin() + cx.key_offset + n);
@@ -1328,7 +1358,8 @@ bool Reconstructor::KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>
     return false;
   }
   if (cx.num_views == 2)
-    cx.doubtful = !a_recentred_blob_of_two || HasACentreUnknownView(cx) || (!width_px_.empty() && HasASliverView(cx));
+    cx.doubtful = !three_views || HasACentreUnknownView(cx) || (!width_px_.empty() && HasASliverView(cx));
+  cx.behind_its_taker = hidden_behind_the_taker;
   return true;
 }
 

@@ -269,6 +269,11 @@ class Reconstructor {
     int32_t dropped_camera = -1, dropped_key = -1;  // the plain view DropAnotherMarkersView took out
     bool centre_placed = false;  // of two views: the view of unknown centre placed on its axis, the side beyond
                                  // doubt (PlaceCentresOnTheirAxes); its centroid's doubts do not apply
+    // Of two views, what the cameras it lacks show where its point is (HowOtherCamerasSeeIt): -1 not
+    // yet looked at; else the count of those whose image holds a blob over the point (it may hide there
+    // behind another marker) and of those whose image shows nothing there.
+    int8_t hidden_in = -1, empty_in = -1;
+    bool behind_its_taker = false;  // the two free views of three, a plain one taken (KeepFreeViews)
   };
   // The steps of Reconstruct, in order.
   void StartFrame(std::span<const std::vector<Vec2d>> points_px);
@@ -316,6 +321,16 @@ class Reconstructor {
   // Of a candidate `x` one of whose points a confirmed one took: whether it keeps its other views
   // (a blob that is the image of two markers, one hidden behind the other); false: ruled out.
   bool KeepFreeViews(uint32_t x, std::span<const std::vector<Vec2d>> points_px);
+  // Of a two-view candidate: looks at its point in every camera it lacks that sees that place (in
+  // front of it, in its image) and counts those with a blob over it, within the blob's half width and
+  // the reprojection tolerance (hidden_in), and those with none (empty_in). Cached in the candidate.
+  void HowOtherCamerasSeeIt(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px);
+  // Of a two-view candidate: no camera it lacks shows a blob over its point, and one of them sees
+  // that place (what a ghost's point looks like there).
+  bool SeenNowhereElse(Candidate& candidate, std::span<const std::vector<Vec2d>> points_px) {
+    HowOtherCamerasSeeIt(candidate, points_px);
+    return candidate.hidden_in == 0 && candidate.empty_in > 0;
+  }
   void GroupAmbiguous();
   void WriteOutput(std::span<const std::vector<Vec2d>> points_px, std::span<const std::vector<uint32_t>> index_of,
                    Reconstruction* out);

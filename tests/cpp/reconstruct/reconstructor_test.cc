@@ -448,8 +448,9 @@ TEST(Reconstructor, AMarkerOfThreeViewsKeepsTwoWhenAnotherTakesTheRecentredBlobT
   // uncertain enough to join both markers' candidates. Camera 3 sees A only. A is confirmed from
   // four views; B's
   // candidate loses the shared blob to A and keeps its two plain views (cameras 0 and 1), confirmed
-  // on them. With the shared blob a plain one (another marker's blob on B's ray) B is ruled out as
-  // before: of three views, which one is the wrong one nothing tells.
+  // on them. So it does with the shared blob a plain one (A's blob on B's ray: B hides behind A
+  // there); without a rival its two views stand as any pair's would (the pair of them was never made:
+  // B's three-view candidate took it).
   const Rig rig = testing::ThesisRig(4);
   const Vec3d a(60.0, 80.0, 1600.0);
   const Vec3d b = a + 40.0 * glm::normalize(a - rig[2].CenterInWorld());
@@ -482,11 +483,55 @@ TEST(Reconstructor, AMarkerOfThreeViewsKeepsTwoWhenAnotherTakesTheRecentredBlobT
         for (const MarkerView& view : out.ViewsOf(m)) EXPECT_NE(view.camera, 2) << "the shared blob used twice";
       }
     }
-    EXPECT_EQ(found_a + found_b, kind == kNotRecentred ? 1 : 2) << int(kind);
-    if (kind != kNotRecentred) {
-      EXPECT_EQ(found_b, 1) << int(kind);
+    EXPECT_EQ(found_a, 1) << int(kind);
+    EXPECT_EQ(found_b, 1) << int(kind);
+  }
+}
+
+TEST(Reconstructor, AMarkerHiddenBehindAnotherBeatsTheGhostItsFreeViewMakesWithALoneBlob) {
+  // Four cameras, a head seen as in the 1.3-times-larger child's take: B is seen by cameras 2 and 3
+  // only; in camera 1 it hides behind A (on camera 1's ray through B, 50 mm nearer); camera 0 does not
+  // see it (turned away). C is seen by camera 0 alone, on the ray through G, where camera 0's ray
+  // through C meets camera 2's through B: the pair of C's and B's blobs is a ghost at G, which no
+  // other camera's blob covers. A is confirmed from four views; B's candidate of three loses A's blob
+  // and keeps its two views; against the ghost's pair it wins, confirmed (before: B ruled out, the
+  // ghost confirmed in its place).
+  const Rig rig = testing::ThesisRig(4);
+  const Vec3d b(40.0, 60.0, 1700.0);
+  const Vec3d a = b + 50.0 * glm::normalize(rig[1].CenterInWorld() - b);
+  const Vec3d g = b + 240.0 * glm::normalize(b - rig[2].CenterInWorld());
+  const Vec3d c = g + 180.0 * glm::normalize(rig[0].CenterInWorld() - g);
+  std::vector<std::vector<Vec2d>> points(4);
+  for (size_t cam = 0; cam < 4; ++cam) points[cam].push_back(rig[cam].ProjectWorld(a));
+  points[0].push_back(rig[0].ProjectWorld(c));
+  points[2].push_back(rig[2].ProjectWorld(b));
+  points[3].push_back(rig[3].ProjectWorld(b));
+  for (size_t cam = 1; cam < 4; cam += 2) {
+    const Vec2d ghost_px = rig[cam].ProjectWorld(g);
+    for (const Vec2d& p : points[cam]) ASSERT_GT(glm::length(p - ghost_px), 8.0) << "the ghost's place must be empty";
+  }
+  Reconstructor reconstructor(rig);
+  Reconstruction out;
+  reconstructor.Reconstruct(points, &out);
+  int found_a = 0, found_b = 0, ghosts = 0;
+  for (const Marker3D& m : out.markers) {
+    if (glm::length(m.position - a) < 0.01) {
+      ++found_a;
+      EXPECT_EQ(m.status, MarkerStatus::kConfirmed);
+      EXPECT_EQ(m.num_views, 4);
+    } else if (glm::length(m.position - b) < 0.01) {
+      ++found_b;
+      EXPECT_EQ(m.status, MarkerStatus::kConfirmed);
+      EXPECT_EQ(m.num_views, 2);
+    } else {
+      ++ghosts;
+      EXPECT_NE(m.status, MarkerStatus::kConfirmed) << "a ghost confirmed at " << m.position.x << " " << m.position.y << " "
+                                                    << m.position.z;
     }
   }
+  EXPECT_EQ(found_a, 1);
+  EXPECT_EQ(found_b, 1);
+  EXPECT_EQ(ghosts, 0);
 }
 
 TEST(Reconstructor, TwoEstimatedCentresThatDisagreeAreNotConfirmed) {
