@@ -573,3 +573,29 @@ def test_a_pelvis_carried_from_the_static_is_put_on_its_two_seen_markers(accepta
     score = measure(acceptance, "PiG_Motion-FlatFoot-One.c3d", seed=5, hide=0.10, ghosts=5)
     assert score["limb_accuracy"] >= 0.97 and score["jumps"] == 0, score
 
+
+
+def test_a_hidden_wrist_is_found_where_its_band_walks_not_where_a_stood_in_elbow_moves_it(acceptance):
+    """HC039A17 from a noisier lab (1 mm more noise on every marker of static and take, as
+    bench/label_variants.py's noisier), hide10, seed 0. Frame 123: the left elbow's marker hidden,
+    its stand-in 33 mm off; the band's state was stored with it. Frame 124: the elbow seen again,
+    the band's places moved with it lay 33 mm off its markers, seen where they were, and the wrist
+    stood in 64 mm off (then 96), a jump there and one back. The band's own pace puts its markers
+    where they are: no jump of the wrist."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "HC039A17.c3d")
+    noise = np.random.default_rng(123)
+    static = static + noise.normal(0.0, 1.0, static.shape)
+    points = points + noise.normal(0.0, 1.0, points.shape)
+    order = [labels.index(label) for label in static_labels if label in labels]
+    points, labels = points[:, order], [labels[i] for i in order]
+    keep = [i for i, label in enumerate(static_labels) if label in labels]
+    static, static_labels = static[keep], [static_labels[i] for i in keep]
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+
+    def left_wrist_only(frame_points):
+        out = fit_frame(frame_points)
+        return {"l_wrist": out.get("l_wrist")}
+
+    score = labelling.score(points, labels, left_wrist_only, np.random.default_rng(0), hide=0.10, ghosts=5)
+    assert score["jumps"] == 0, score["per_joint"]["l_wrist"]

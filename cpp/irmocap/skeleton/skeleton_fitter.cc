@@ -902,16 +902,17 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   // This frame's band markers: `seen` (the chain's, or with the chain's hidden, a free point where
   // the band's last state puts one of them) and its partner.
   int32_t seen = arm.IsStandIn(1) ? -1 : arm.points[1];
-  // The free point nearest where the band, moved with the elbow, puts one of its markers (not
-  // marker `skip`), within `radius_mm`; neither `exclude` nor the chain's elbow. -1: none.
-  auto at_band_place = [&](int skip, int32_t exclude, double radius_mm) {
+  // The free point nearest where the band, moved by `shift` (with the elbow: `moved`), puts one of
+  // its markers (not marker `skip`), within `radius_mm`; neither `exclude` nor the chain's elbow.
+  // -1: none.
+  auto at_band_place = [&](int skip, int32_t exclude, double radius_mm, const Vec3d& shift) {
     int32_t found = -1;
     double best = radius_mm;
     for (int32_t p : free_points_) {
       if (p == exclude || p == arm.points[0]) continue;
       for (int j = 0; j < 2; ++j) {
         if (j == skip) continue;
-        const double distance = glm::length(points[static_cast<size_t>(p)] - (band.marker[static_cast<size_t>(j)] + moved));
+        const double distance = glm::length(points[static_cast<size_t>(p)] - (band.marker[static_cast<size_t>(j)] + shift));
         if (distance <= best) {
           best = distance;
           found = p;
@@ -922,7 +923,11 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   };
   if (seen < 0) {
     if (!recent) return;  // the chain's stand-in stays the wrist
-    seen = at_band_place(-1, -1, gate);
+    // Where the band's own pace carries it first, as band_identity looks: the elbow the band was
+    // last stored with may have stood in (its marker hidden, the stand-in 33 mm off), and the places
+    // moved with the real elbow seen again lay that far off the band's markers, seen where they were.
+    if (band.paced) seen = at_band_place(-1, -1, gate, carried);
+    if (seen < 0) seen = at_band_place(-1, -1, gate, moved);
     if (seen < 0) return;
   }
   int32_t partner = -1;
@@ -942,7 +947,7 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
     // the band's width from the chain's marker: the chain took a stray point beside the hidden band
     // marker (a ghost 33-47 mm off it), and the point seen is the band's other marker.
     if (partner < 0 && recent) {
-      const int32_t other = at_band_place(k, seen, 0.5 * gate);
+      const int32_t other = at_band_place(k, seen, 0.5 * gate, moved);
       if (other >= 0 &&
           std::abs(glm::length(points[static_cast<size_t>(other)] - seen_mm) - band_mm) > config_.WristBandTolerance())
         seen = other;
