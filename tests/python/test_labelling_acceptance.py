@@ -575,14 +575,10 @@ def test_a_pelvis_carried_from_the_static_is_put_on_its_two_seen_markers(accepta
 
 
 
-def test_a_hidden_wrist_is_found_where_its_band_walks_not_where_a_stood_in_elbow_moves_it(acceptance):
-    """HC039A17 from a noisier lab (1 mm more noise on every marker of static and take, as
-    bench/label_variants.py's noisier), hide10, seed 0. Frame 123: the left elbow's marker hidden,
-    its stand-in 33 mm off; the band's state was stored with it. Frame 124: the elbow seen again,
-    the band's places moved with it lay 33 mm off its markers, seen where they were, and the wrist
-    stood in 64 mm off (then 96), a jump there and one back. The band's own pace puts its markers
-    where they are: no jump of the wrist."""
-    check_labelling, labelling, _ = acceptance
+def noisier_hc039a17(acceptance):
+    """HC039A17 from a noisier lab, as bench/label_variants.py's noisier: 1 mm more noise on every
+    marker of the static and the take (a fixed seed); (take points, labels, fit_frame)."""
+    check_labelling, _, _ = acceptance
     points, labels, static_labels, static = load_trial(acceptance, "HC039A17.c3d")
     noise = np.random.default_rng(123)
     static = static + noise.normal(0.0, 1.0, static.shape)
@@ -592,6 +588,17 @@ def test_a_hidden_wrist_is_found_where_its_band_walks_not_where_a_stood_in_elbow
     keep = [i for i, label in enumerate(static_labels) if label in labels]
     static, static_labels = static[keep], [static_labels[i] for i in keep]
     fit_frame, _ = check_labelling.adapter(static_labels, static)
+    return points, labels, fit_frame
+
+
+def test_a_hidden_wrist_is_found_where_its_band_walks_not_where_a_stood_in_elbow_moves_it(acceptance):
+    """HC039A17 from a noisier lab, hide10, seed 0. Frame 123: the left elbow's marker hidden,
+    its stand-in 33 mm off; the band's state was stored with it. Frame 124: the elbow seen again,
+    the band's places moved with it lay 33 mm off its markers, seen where they were, and the wrist
+    stood in 64 mm off (then 96), a jump there and one back. The band's own pace puts its markers
+    where they are: no jump of the wrist."""
+    _, labelling, _ = acceptance
+    points, labels, fit_frame = noisier_hc039a17(acceptance)
 
     def left_wrist_only(frame_points):
         out = fit_frame(frame_points)
@@ -599,3 +606,16 @@ def test_a_hidden_wrist_is_found_where_its_band_walks_not_where_a_stood_in_elbow
 
     score = labelling.score(points, labels, left_wrist_only, np.random.default_rng(0), hide=0.10, ghosts=5)
     assert score["jumps"] == 0, score["per_joint"]["l_wrist"]
+
+
+def test_a_chest_predicted_a_vertebra_off_after_a_coasted_frame_keeps_its_markers(acceptance):
+    """HC039A17 from a noisier lab, hide10, seed 0. Frame 122: C7, STRN and RBAK hidden, the chest
+    coasted. Frame 123: its prediction 30 mm off, C7's place nearer T2's point than its own, and the
+    tracked fit took T2's point for C7 (5.66 mm rms); the layout followed on from it, the true back
+    markers were refused two frames later, the chest coasted with the shoulder 16.5 mm off, and the
+    elbow jumped. Recentred on its points after a coasted frame, the prediction finds each marker's
+    own point: no jump at all."""
+    _, labelling, _ = acceptance
+    points, labels, fit_frame = noisier_hc039a17(acceptance)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=0.10, ghosts=5)
+    assert score["jumps"] == 0, score

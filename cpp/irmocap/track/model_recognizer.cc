@@ -71,6 +71,9 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   up_ = glm::normalize(options_.up);
   tracks_.resize(models_.size());
   for (size_t m = 0; m < models_.size(); ++m) ResetTrack(m);
+  size_t most_markers = 0;
+  for (const RigidModel& model : models_) most_markers = std::max(most_markers, model.markers_mm.size());
+  for (auto& axis : recentre_offsets_) axis.reserve(most_markers);
   for (const RigidModel& model : models_) {
     model.Check();
     const size_t n = model.markers_mm.size();
@@ -206,6 +209,40 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
     h->matched = static_cast<int>(fit_source_.size());
   }
   return true;
+}
+
+Rigid3 ModelRecognizer::RecentredOnNearestPoints(const RigidModel& model, std::span<const Vec3d> points,
+                                                 const Rigid3& pose, const std::vector<Vec3d>& layout, double radius_mm) {
+  for (auto& axis : recentre_offsets_) axis.clear();
+  for (size_t m = 0; m < model.markers_mm.size(); ++m) {
+    if (!model.IsRigid(m)) continue;
+    const Vec3d place = pose * layout[m];
+    double best2 = radius_mm * radius_mm;
+    int32_t nearest = -1;
+    grid_.Near(place, radius_mm * kQueryPad + kQueryPadMm, &near_);
+    for (const int32_t q : near_) {
+      const auto p = static_cast<size_t>(q);
+      if (used_[p]) continue;
+      const Vec3d d = points[p] - place;
+      if (glm::dot(d, d) <= best2) {
+        best2 = glm::dot(d, d);
+        nearest = q;
+      }
+    }
+    if (nearest < 0) continue;
+    const Vec3d offset = points[static_cast<size_t>(nearest)] - place;
+    for (int k = 0; k < 3; ++k) recentre_offsets_[static_cast<size_t>(k)].push_back(offset[k]);
+  }
+  if (recentre_offsets_[0].size() < 3) return pose;
+  Vec3d median(0.0);
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double>& v = recentre_offsets_[static_cast<size_t>(k)];
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    median[k] = v[v.size() / 2];
+  }
+  Rigid3 moved = pose;
+  moved.translation += median;
+  return moved;
 }
 
 void ModelRecognizer::LearnLayout(size_t model_index, const std::vector<Vec3d>& layout) {
@@ -636,7 +673,12 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       return false;
     };
     if (tracking) {
-      Hypothesis h{predicted, 0.0, 0, true};
+      // After a frame the model coasted through (no identities from it), the prediction is recentred
+      // on the points first (RecentredOnNearestPoints).
+      const bool after_coasting = track.frames_since >= 1;
+      Hypothesis h{after_coasting ? RecentredOnNearestPoints(model, points, predicted, tracked_layout, options_.track_radius_mm)
+                                  : predicted,
+                   0.0, 0, true};
       // A wrong point near a hidden marker can drag the refit pose: it must stay near the prediction,
       // and three points must keep the seen layout's shape (two of them and the prediction pose it below).
       if (Evaluate(model, points, &h, options_.track_radius_mm, 3, &tracked_layout, track.loose_local) &&

@@ -26,6 +26,7 @@
 // Feed frames in time order; ResetTracking() between takes.
 #include <optional>
 #include <span>
+#include <array>
 #include <vector>
 
 #include "irmocap/geometry/cloud_grid.h"
@@ -117,6 +118,12 @@ class ModelRecognizer {
   bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
                 double first_radius_mm, int min_matched, const std::vector<Vec3d>* layout = nullptr,
                 std::span<const Vec3d> loose_layout = {});
+  // `pose` moved by the median offset (per axis) from its rigid markers' places (`layout`) to the
+  // nearest free point within `radius_mm` of each: a prediction a marker's spacing off (after a frame
+  // the model coasted through) puts some places nearer a neighbour's point, but most of them find
+  // their own, all off by the same step. Unchanged with fewer than three rigid markers near.
+  Rigid3 RecentredOnNearestPoints(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& pose,
+                                  const std::vector<Vec3d>& layout, double radius_mm);
   // Keeps `layout` (model frame, every rigid marker as seen) as the model's learned layout.
   void LearnLayout(size_t model_index, const std::vector<Vec3d>& layout);
   // A full-search pose's loose markers against the free points (0: each has one at its taught place,
@@ -172,6 +179,7 @@ class ModelRecognizer {
   // of the same shape. Only a layout farther than a quarter of the tolerance from the taught one.
   std::vector<std::vector<Vec3d>> learned_layout_;
   std::vector<uint8_t> has_learned_layout_;
+  std::array<std::vector<double>, 3> recentre_offsets_;  // (scratch: RecentredOnNearestPoints)
   std::vector<size_t> search_order_;                  // largest model first
   struct Reach {
     int anchor = -1;  // none
