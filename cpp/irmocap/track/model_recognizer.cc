@@ -211,24 +211,29 @@ bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> p
   return true;
 }
 
+int32_t ModelRecognizer::NearestFreePoint(std::span<const Vec3d> points, const Vec3d& place, double radius_mm) {
+  double best2 = radius_mm * radius_mm;
+  int32_t nearest = -1;
+  grid_.Near(place, radius_mm * kQueryPad + kQueryPadMm, &near_);
+  for (const int32_t q : near_) {
+    const auto p = static_cast<size_t>(q);
+    if (used_[p]) continue;
+    const Vec3d d = points[p] - place;
+    if (glm::dot(d, d) <= best2) {
+      best2 = glm::dot(d, d);
+      nearest = q;
+    }
+  }
+  return nearest;
+}
+
 Rigid3 ModelRecognizer::RecentredOnNearestPoints(const RigidModel& model, std::span<const Vec3d> points,
                                                  const Rigid3& pose, const std::vector<Vec3d>& layout, double radius_mm) {
   for (auto& axis : recentre_offsets_) axis.clear();
   for (size_t m = 0; m < model.markers_mm.size(); ++m) {
     if (!model.IsRigid(m)) continue;
     const Vec3d place = pose * layout[m];
-    double best2 = radius_mm * radius_mm;
-    int32_t nearest = -1;
-    grid_.Near(place, radius_mm * kQueryPad + kQueryPadMm, &near_);
-    for (const int32_t q : near_) {
-      const auto p = static_cast<size_t>(q);
-      if (used_[p]) continue;
-      const Vec3d d = points[p] - place;
-      if (glm::dot(d, d) <= best2) {
-        best2 = glm::dot(d, d);
-        nearest = q;
-      }
-    }
+    const int32_t nearest = NearestFreePoint(points, place, radius_mm);
     if (nearest < 0) continue;
     const Vec3d offset = points[static_cast<size_t>(nearest)] - place;
     for (int k = 0; k < 3; ++k) recentre_offsets_[static_cast<size_t>(k)].push_back(offset[k]);
@@ -285,21 +290,9 @@ bool ModelRecognizer::TwoMarkerPose(const RigidModel& model, std::span<const Vec
   const size_t n = model.markers_mm.size();
   assignment_.assign(n, -1);
   // Each rigid marker's nearest free point within the tracking radius of its predicted place.
-  const double radius2 = options_.track_radius_mm * options_.track_radius_mm;
   for (size_t m = 0; m < n; ++m) {
-    if (!model.IsRigid(m)) continue;
-    const Vec3d predicted = h->world_from_model * layout[m];
-    double best2 = radius2;
-    grid_.Near(predicted, options_.track_radius_mm * kQueryPad + kQueryPadMm, &near_);
-    for (const int32_t q : near_) {
-      const auto p = static_cast<size_t>(q);
-      if (used_[p]) continue;
-      const Vec3d d = points[p] - predicted;
-      if (glm::dot(d, d) <= best2) {
-        best2 = glm::dot(d, d);
-        assignment_[m] = static_cast<int32_t>(p);
-      }
-    }
+    if (model.IsRigid(m))
+      assignment_[m] = NearestFreePoint(points, h->world_from_model * layout[m], options_.track_radius_mm);
   }
   // The pair whose points are as far apart as the model's markers (within its tolerance), the
   // closest to the prediction if several are.

@@ -118,6 +118,8 @@ class ModelRecognizer {
   bool Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* hypothesis,
                 double first_radius_mm, int min_matched, const std::vector<Vec3d>* layout = nullptr,
                 std::span<const Vec3d> loose_layout = {});
+  // The free point (not used_) nearest `place` within `radius_mm`, -1: none.
+  int32_t NearestFreePoint(std::span<const Vec3d> points, const Vec3d& place, double radius_mm);
   // `pose` moved by the median offset (per axis) from its rigid markers' places (`layout`) to the
   // nearest free point within `radius_mm` of each: a prediction a marker's spacing off (after a frame
   // the model coasted through) puts some places nearer a neighbour's point, but most of them find
