@@ -1,6 +1,7 @@
 #include "irmocap/track/model_recognizer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -71,9 +72,6 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   up_ = glm::normalize(options_.up);
   tracks_.resize(models_.size());
   for (size_t m = 0; m < models_.size(); ++m) ResetTrack(m);
-  size_t most_markers = 0;
-  for (const RigidModel& model : models_) most_markers = std::max(most_markers, model.markers_mm.size());
-  for (auto& axis : recentre_offsets_) axis.reserve(most_markers);
   for (const RigidModel& model : models_) {
     model.Check();
     const size_t n = model.markers_mm.size();
@@ -229,21 +227,25 @@ int32_t ModelRecognizer::NearestFreePoint(std::span<const Vec3d> points, const V
 
 Rigid3 ModelRecognizer::RecentredOnNearestPoints(const RigidModel& model, std::span<const Vec3d> points,
                                                  const Rigid3& pose, const std::vector<Vec3d>& layout, double radius_mm) {
-  for (auto& axis : recentre_offsets_) axis.clear();
-  for (size_t m = 0; m < model.markers_mm.size(); ++m) {
+  // (On the stack: a copied recognizer keeps no spare room in its vectors, and this runs rarely.)
+  constexpr size_t kMostOffsets = 64;
+  std::array<std::array<double, kMostOffsets>, 3> offsets;
+  size_t count = 0;
+  for (size_t m = 0; m < model.markers_mm.size() && count < kMostOffsets; ++m) {
     if (!model.IsRigid(m)) continue;
     const Vec3d place = pose * layout[m];
     const int32_t nearest = NearestFreePoint(points, place, radius_mm);
     if (nearest < 0) continue;
     const Vec3d offset = points[static_cast<size_t>(nearest)] - place;
-    for (int k = 0; k < 3; ++k) recentre_offsets_[static_cast<size_t>(k)].push_back(offset[k]);
+    for (int k = 0; k < 3; ++k) offsets[static_cast<size_t>(k)][count] = offset[k];
+    ++count;
   }
-  if (recentre_offsets_[0].size() < 3) return pose;
+  if (count < 3) return pose;
   Vec3d median(0.0);
   for (int k = 0; k < 3; ++k) {
-    std::vector<double>& v = recentre_offsets_[static_cast<size_t>(k)];
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    median[k] = v[v.size() / 2];
+    auto& v = offsets[static_cast<size_t>(k)];
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(count / 2), v.begin() + static_cast<std::ptrdiff_t>(count));
+    median[k] = v[count / 2];
   }
   Rigid3 moved = pose;
   moved.translation += median;

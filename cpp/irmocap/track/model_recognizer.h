@@ -26,7 +26,6 @@
 // Feed frames in time order; ResetTracking() between takes.
 #include <optional>
 #include <span>
-#include <array>
 #include <vector>
 
 #include "irmocap/geometry/cloud_grid.h"
@@ -181,7 +180,6 @@ class ModelRecognizer {
   // of the same shape. Only a layout farther than a quarter of the tolerance from the taught one.
   std::vector<std::vector<Vec3d>> learned_layout_;
   std::vector<uint8_t> has_learned_layout_;
-  std::array<std::vector<double>, 3> recentre_offsets_;  // (scratch: RecentredOnNearestPoints)
   std::vector<size_t> search_order_;                  // largest model first
   struct Reach {
     int anchor = -1;  // none
