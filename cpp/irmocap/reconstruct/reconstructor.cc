@@ -502,6 +502,7 @@ void Reconstructor::PlaceCentresOnTheirAxes(std::span<const std::vector<Vec2d>> 
     }
     if (!in_depth) continue;
     c.point = t.point;  // (error_px stays the centroid's: the candidates rank as before)
+    c.hidden_in = c.empty_in = -1;  // (the other cameras are looked at again for this point)
     // The side beyond doubt: the axis crosses the line steeply, the centroid lies clearly off the line
     // (the candidate centre on the other side at least as far off again), and the other view is a
     // whole blob's centroid (no estimated centre, not recentred).
