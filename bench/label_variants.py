@@ -8,7 +8,10 @@ mirrored left for right (coordinates and labels), the take played backwards, and
 other subjects and labs: the subject 1.3 and 0.75 times as large (static and take scaled about the
 static's centroid: an adult from a child, a small child), the take at half its rate (120 Hz for the
 240 Hz hockey trials, 50 Hz for the 100 Hz walks), and a noisier lab (1 mm more noise on every marker
-of the static and the take, fixed seed).
+of the static and the take, fixed seed). `gaps` stands for occlusion as cameras see it, in runs rather
+than frame by frame: every marker of the take hidden in runs of 0.05-0.45 s at random places (fixed
+seed) until the runs add up to 10 % of the take (overlapping, so about 14 % of the marker frames are
+hidden); the static is whole.
 
   python3 bench/label_variants.py [--data ../shared/data/real] [--seeds 3] [--variants mirrored,half-rate,...]
 """
@@ -21,7 +24,7 @@ import numpy as np
 REPO = pathlib.Path(__file__).resolve().parent.parent
 
 
-VARIANTS = ("mirrored", "reversed", "turned", "scaled-1.3", "scaled-0.75", "half-rate", "noisier")
+VARIANTS = ("mirrored", "reversed", "turned", "scaled-1.3", "scaled-0.75", "half-rate", "noisier", "gaps")
 
 
 def mirrored_labels(labels):
@@ -42,7 +45,22 @@ def vertical_axis(static, labels):
     return int(np.argmax(np.abs(rise)))
 
 
-def transform(name, static_pts, static_labels, pts, labels):
+def hidden_in_runs(pts, rate_hz, rng, fraction=0.10, shortest_s=0.05, longest_s=0.45):
+    """The take with each marker hidden (NaN) in runs of shortest_s..longest_s at random places, until
+    the runs add up to `fraction` of the take's frames."""
+    out = pts.copy()
+    frames = len(pts)
+    for marker in range(pts.shape[1]):
+        covered = 0
+        while covered < fraction * frames:
+            length = int(rng.uniform(shortest_s, longest_s) * rate_hz) + 1
+            start = int(rng.integers(0, max(1, frames - length)))
+            out[start:start + length, marker] = np.nan
+            covered += length
+    return out
+
+
+def transform(name, static_pts, static_labels, pts, labels, rate_hz=100.0):
     """(static points, static labels, trial points, trial labels) of the variant `name`."""
     up = vertical_axis(static_pts, static_labels)
     if name == "mirrored":
@@ -60,6 +78,8 @@ def transform(name, static_pts, static_labels, pts, labels):
         noise = np.random.default_rng(123)
         return (static_pts + noise.normal(0.0, 1.0, static_pts.shape), static_labels,
                 pts + noise.normal(0.0, 1.0, pts.shape), labels)
+    if name == "gaps":
+        return static_pts, static_labels, hidden_in_runs(pts, rate_hz, np.random.default_rng(11)), labels
     if name == "reversed":
         return static_pts, static_labels, pts[::-1].copy(), labels
     if name == "turned":
@@ -87,7 +107,7 @@ def main():
     print("| trial | variant | clean | hide10 min | hide10 jumps |")
     print("|---|---|---:|---:|---:|")
     for trial, static_name in check_labelling.TRIALS.items():
-        pts, labels, _ = mocapdata.load(str(data / trial))
+        pts, labels, rate_hz = mocapdata.load(str(data / trial))
         if static_name:
             static_pts, static_labels, _ = mocapdata.load(str(data / static_name))
         else:
@@ -96,7 +116,7 @@ def main():
             # The static frame is chosen before the transform (turning the take backwards must not
             # move a trial's standing first frame to its end).
             static = check_labelling.static_frame(static_pts, first=static_name is None)
-            s_pts, s_labels, t_pts, t_labels = transform(variant, static, static_labels, pts, labels)
+            s_pts, s_labels, t_pts, t_labels = transform(variant, static, static_labels, pts, labels, rate_hz)
             # The scorer reads the trial's labels in the static's order.
             order = [t_labels.index(label) for label in s_labels if label in t_labels]
             t_pts, t_labels = t_pts[:, order], [t_labels[i] for i in order]

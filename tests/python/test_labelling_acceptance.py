@@ -619,3 +619,22 @@ def test_a_chest_predicted_a_vertebra_off_after_a_coasted_frame_keeps_its_marker
     points, labels, fit_frame = noisier_hc039a17(acceptance)
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(0), hide=0.10, ghosts=5)
     assert score["jumps"] == 0, score
+
+
+@pytest.mark.parametrize("hidden, kept", [(("LTOE",), ("l_knee", "l_ankle")), (("LWRA", "LWRB"), ("l_elbow",))])
+def test_a_marker_hidden_longer_than_its_stand_in_lasts_leaves_the_joints_above_it(acceptance, hidden, kept):
+    """PiG One with the left toe (or both wrist band markers) hidden for 46 frames, 14-59 (0.46 s,
+    an occlusion as long as a hand behind the body), the measure's noise and nothing else hidden.
+    The toe's stand-in lasts predict_frames (10); after it no chain reached the foot, and the knee
+    and ankle, seen all along, were dropped with it for the rest of the gap (0.871; the elbow 0.859
+    for the band). A chain now may end at its first joint neither seen nor standing in, where the
+    history follows every joint it has and no whole chain is found."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, "PiG_Motion-FlatFoot-One.c3d")
+    points = points.copy()
+    for label in hidden:
+        points[14:60, labels.index(label)] = np.nan
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
+    assert min(score["per_joint"][j] for j in kept) == 1.0, score
+    assert score["limb_accuracy"] >= 0.995 and score["jumps"] == 0, score

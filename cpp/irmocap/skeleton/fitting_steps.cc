@@ -486,12 +486,13 @@ int ChooseByContinuity(const Vec3d& fixed_joint, std::span<const Vec3d> points, 
     int compared = 0;
     bool within = true;
     for (size_t j = 0; j < joints && j < expected.size() && within; ++j) {
+      if (chains[i].points[j] == -1) break;  // the chain ended (after a limb model's joint, or early)
       if (!expected[j].valid || chains[i].IsFromModel(j)) continue;
       const Vec3d& parent = j == 0 ? fixed_joint : chains[i].Position(points, j - 1);
       const double d = glm::length(chains[i].Position(points, j) - (parent + expected[j].offset_from_parent_mm));
       within = d <= expected[j].gate_mm;
       cost += d;
-      ++compared;
+      compared += chains[i].points[j] >= 0 ? 1 : 0;
     }
     if (!within || compared == 0) continue;
     const int real = RealJoints(chains[i], joints);
@@ -502,6 +503,19 @@ int ChooseByContinuity(const Vec3d& fixed_joint, std::span<const Vec3d> points, 
     }
   }
   return best;
+}
+
+bool EndsEarlyOnTheHistory(const Vec3d& fixed_joint, std::span<const Vec3d> points, const Chain& chain, size_t joints,
+                           std::span<const ExpectedJoint> expected) {
+  if (joints == 0 || joints > expected.size()) return false;
+  for (size_t j = 0; j < joints; ++j) {
+    if (!expected[j].valid || chain.points[j] == -1 || chain.IsStandIn(j)) return false;
+    if (chain.IsFromModel(j)) continue;
+    const Vec3d& parent = j == 0 ? fixed_joint : chain.Position(points, j - 1);
+    if (glm::length(chain.Position(points, j) - (parent + expected[j].offset_from_parent_mm)) > expected[j].gate_mm)
+      return false;
+  }
+  return RealJoints(chain, joints) == static_cast<int>(joints);
 }
 
 int SideOfSpine(const Spine& spine, const Rigid3& world_from_pelvis, const Vec3d& p) {

@@ -138,9 +138,23 @@ int ChooseLeg(const Spine& spine, const Vec3d& hip, std::span<const double, 3> s
 // Identity over time (beyond the thesis): of the candidates whose joints all lie within their
 // gate of where `expected` puts them (joints without an expectation are skipped), the one with
 // the most real points, then the smallest total distance. -1 when no candidate qualifies (the
-// thesis' rule decides then).
+// thesis' rule decides then). A candidate qualifies only with a real point where the history
+// expects one: a stand-in lies where its expectation puts it, so a chain of a wrong marker where
+// nothing is expected and stand-ins below it (a finger marker in a thigh's shell taken for the
+// knee, the ankle and foot standing in) would agree with the history by construction. A chain
+// that ended early (below) is judged up to its end.
 int ChooseByContinuity(const Vec3d& fixed_joint_mm, std::span<const Vec3d> points, std::span<const Chain> chains,
                        size_t joints, std::span<const ExpectedJoint> expected);
+// A chain that ends early (beyond the thesis): its first joints found, the rest -1 where neither
+// a marker nor a stand-in is (a toe hidden for longer than the history stands in for it, which
+// took the knee and the ankle with it). Only the history may choose one: whether the first
+// `joints` joints of `chain` are each a real point or a limb model's, each with an expectation and
+// within its gate. No stand-in: an ankle measured from a knee standing in for longer and longer
+// keeps a memory that drifts with it (a child's right leg then took the left leg's markers, by an
+// ankle's memory no chain had measured from a real knee for 10 frames). A chain chosen afresh must
+// be whole (RealOrEndedAfterModel).
+bool EndsEarlyOnTheHistory(const Vec3d& fixed_joint_mm, std::span<const Vec3d> points, const Chain& chain,
+                           size_t joints, std::span<const ExpectedJoint> expected);
 
 // --- Step 8: validation (§5.6.5) ------------------------------------------------------------
 // +1 when p lies on the actor's left of the plane through the spine line that contains the

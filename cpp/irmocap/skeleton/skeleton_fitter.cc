@@ -61,6 +61,7 @@ SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig confi
   matches_.reserve(recognizer_.models().size());
   free_points_.reserve(256);
   for (auto& c : chains_) c.reserve(256);
+  for (auto& c : ended_chains_) c.reserve(256);
   ResetLegRanges();
 }
 
@@ -612,6 +613,9 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     fit_.chains_truncated |= !complete;
     // Step 6: leg reduction.
     fitting::ReduceLegs(hip, world_from_pelvis, points, &legs);
+    FindChainsEndingEarly(shoulder, arm_segments, arm_tolerances, points, arm_expected, arms, &ended_chains_[side]);
+    FindChainsEndingEarly(hip, leg_segments, leg_tolerances, points, leg_expected, legs, &ended_chains_[2 + side]);
+    fitting::ReduceLegs(hip, world_from_pelvis, points, &ended_chains_[2 + side]);
     fit_.candidates[side] = arms.size();
     fit_.candidates[2 + side] = legs.size();
 
@@ -707,7 +711,13 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       }
       arm = fitting::ChooseArm(spine, points, arms);
     }
-    if (arm >= 0) chosen_arm[side] = arms[static_cast<size_t>(arm)];
+    if (arm >= 0) {
+      chosen_arm[side] = arms[static_cast<size_t>(arm)];
+    } else if (!arm_refused_[side]) {
+      const std::vector<fitting::Chain>& ended = ended_chains_[side];
+      const int e = fitting::ChooseByContinuity(shoulder, points, ended, 2, arm_expected);
+      if (e >= 0) chosen_arm[side] = ended[static_cast<size_t>(e)];
+    }
     if (band_outranks_history && arm >= 0)
       for (size_t j = 0; j < 2; ++j) identity_changed_[static_cast<size_t>(kArm[side][j])] = true;
     for (size_t j = 0; j < 3; ++j) {
@@ -775,14 +785,22 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       leg = fitting::ChooseLeg(leg_spine, hip, leg_segment_mm_[side], leg_tolerance_mm_[side], points, legs);
     }
     chosen_leg[side] = leg >= 0 ? legs[static_cast<size_t>(leg)] : fitting::Chain{};
+    if (leg < 0) {
+      const std::vector<fitting::Chain>& ended = ended_chains_[2 + side];
+      const int e = fitting::ChooseByContinuity(hip, points, ended, 3, leg_expected);
+      leg_followed[side] = e >= 0;
+      if (e >= 0) chosen_leg[side] = ended[static_cast<size_t>(e)];
+    }
     leg_misfit_[side] = leg >= 0 ? fitting::LegMisfit(hip, leg_segment_mm_[side], leg_tolerance_mm_[side], points,
                                                      chosen_leg[side])
                                  : 0.0;
   };
   for (size_t side = 0; side < 2; ++side) {
-    std::erase_if(chains_[2 + side], [&](const fitting::Chain& leg) {
-      return shares_a_marker(leg, 3, chosen_arm[0], 2) || shares_a_marker(leg, 3, chosen_arm[1], 2);
-    });
+    for (std::vector<fitting::Chain>* legs : {&chains_[2 + side], &ended_chains_[2 + side]}) {
+      std::erase_if(*legs, [&](const fitting::Chain& leg) {
+        return shares_a_marker(leg, 3, chosen_arm[0], 2) || shares_a_marker(leg, 3, chosen_arm[1], 2);
+      });
+    }
     choose_leg(side);
   }
   // Both legs on one marker (a knee in both hips' shells): the leg followed from the last frames
@@ -791,7 +809,8 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     size_t yields = leg_misfit_[0] <= leg_misfit_[1] ? 1 : 0;
     if (leg_followed[0] != leg_followed[1]) yields = leg_followed[0] ? 1 : 0;
     const fitting::Chain kept = chosen_leg[1 - yields];
-    std::erase_if(chains_[2 + yields], [&](const fitting::Chain& leg) { return shares_a_marker(leg, 3, kept, 3); });
+    for (std::vector<fitting::Chain>* legs : {&chains_[2 + yields], &ended_chains_[2 + yields]})
+      std::erase_if(*legs, [&](const fitting::Chain& leg) { return shares_a_marker(leg, 3, kept, 3); });
     choose_leg(yields);
   }
 
@@ -1072,6 +1091,24 @@ void SkeletonFitter::FollowWristBand(size_t side, std::span<const Vec3d> points,
   } else {
     fit_.wrist_band_partner[side] = one;
     output(-1, band.marker[0], true);
+  }
+}
+
+void SkeletonFitter::FindChainsEndingEarly(const Vec3d& fixed_joint, std::span<const double> segment_mm,
+                                           std::span<const double> tolerance_mm, std::span<const Vec3d> points,
+                                           std::span<const fitting::ExpectedJoint> expected,
+                                           std::span<const fitting::Chain> whole, std::vector<fitting::Chain>* ended) {
+  ended->clear();
+  if (!config_.prefer_continuity || expected.empty() || !expected[0].valid) return;
+  if (fitting::ChooseByContinuity(fixed_joint, points, whole, segment_mm.size(), expected) >= 0) return;
+  // The longest ending first: a knee and an ankle the history follows beat the knee alone.
+  for (size_t joints = segment_mm.size() - 1; joints >= 1; --joints) {
+    fit_.chains_truncated |= !fitting::FindChains(fixed_joint, segment_mm.first(joints), tolerance_mm.first(joints),
+                                                  points, free_points_, ended, {}, expected.first(joints));
+    std::erase_if(*ended, [&](const fitting::Chain& c) {
+      return !fitting::EndsEarlyOnTheHistory(fixed_joint, points, c, joints, expected);
+    });
+    if (!ended->empty()) return;
   }
 }
 

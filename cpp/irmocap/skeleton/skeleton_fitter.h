@@ -125,6 +125,19 @@ class SkeletonFitter {
   // moved on at the offset's last rate of change. Invalid beyond predict_frames.
   fitting::ExpectedJoint Expected(Joint joint, uint64_t frame_index) const;
   void RememberLimbs(uint64_t frame_index);
+  // A limb none of whose whole chains (`whole`) follows its history (a toe hidden for longer than
+  // predict_frames: no chain reaches the foot, or only through other markers, and the knee and
+  // ankle seen went with it): the chains through its first joints only, as many as the history
+  // follows (fitting::EndsEarlyOnTheHistory), into `ended`. One is chosen (by continuity) only
+  // where the limb's choice afresh finds no whole chain either: a whole chain is evidence an ended
+  // one lacks, and where whole chains disagree with the history, the history may be the wrong one
+  // (a child's toe marker taken for the ankle while the ankle was hidden, the heel for the toe:
+  // ended, that pick was followed for the rest of the take).
+  void FindChainsEndingEarly(const Vec3d& fixed_joint, std::span<const double> segment_mm,
+                             std::span<const double> tolerance_mm, std::span<const Vec3d> points,
+                             std::span<const fitting::ExpectedJoint> expected, std::span<const fitting::Chain> whole,
+                             std::vector<fitting::Chain>* ended);
+  std::array<std::vector<fitting::Chain>, 4> ended_chains_;  // per limb as chains_, FindChainsEndingEarly's
 
   // Last measurement of each limb joint's marker, relative to its parent joint then.
   struct JointMemory {

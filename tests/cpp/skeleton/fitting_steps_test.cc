@@ -362,6 +362,55 @@ TEST(FinalChoice, AHiddenMarkersStandInCompletesTheChainButRealMarkersWin) {
   EXPECT_TRUE(chains.empty());
 }
 
+TEST(FinalChoice, StandInsBelowAMarkerNobodyExpectedDoNotMakeItTheSameMarker) {
+  // The knee's memory ran out; the ankle's and the foot's still stand in. A finger marker in the
+  // thigh's shell, with the two stand-ins below it, lies where the history expects every joint it
+  // has an expectation for: by construction, not by evidence.
+  const Vec3d hip(0, 0, 1000);
+  const std::vector<Vec3d> points = {Vec3d(60, 0, 560)};  // the finger marker
+  Chain leg{{0, kStandIn, kStandIn}};
+  leg.stand_in_mm[1] = points[0] + Vec3d(0, 0, -420);
+  leg.stand_in_mm[2] = leg.stand_in_mm[1] + Vec3d(0, 150, -40);
+  const ExpectedJoint expected[] = {ExpectedJoint{}, Expect(Vec3d(0, 0, -420), 30.0, true),
+                                    Expect(Vec3d(0, 150, -40), 30.0, true)};
+  EXPECT_EQ(ChooseByContinuity(hip, points, std::span<const Chain>(&leg, 1), 3, expected), -1);
+  // The same chain with a real ankle where the history expects it is followed.
+  const std::vector<Vec3d> with_ankle = {points[0], leg.stand_in_mm[1] + Vec3d(3, 0, 0)};
+  Chain followed{{0, 1, kStandIn}};
+  followed.stand_in_mm[2] = leg.stand_in_mm[2];
+  EXPECT_EQ(ChooseByContinuity(hip, with_ankle, std::span<const Chain>(&followed, 1), 3, expected), 0);
+}
+
+TEST(FinalChoice, AChainThatEndedEarlyIsJudgedUpToItsEndAndOnlyOnTheHistory) {
+  const Vec3d hip(0, 0, 1000);
+  const std::vector<Vec3d> points = {Vec3d(0, 20, 550), Vec3d(0, 30, 110)};  // knee, ankle; the toe hidden
+  const Chain ended{{0, 1, -1}};
+  const ExpectedJoint expected[] = {Expect(points[0] - hip + Vec3d(2, 0, 0), 20.0),
+                                    Expect(points[1] - points[0] + Vec3d(0, 2, 0), 20.0),
+                                    Expect(Vec3d(0, 150, -60), 20.0)};
+  EXPECT_EQ(ChooseByContinuity(hip, points, std::span<const Chain>(&ended, 1), 3, expected), 0)
+      << "the missing toe is not compared with its expectation";
+  EXPECT_TRUE(EndsEarlyOnTheHistory(hip, points, ended, 2, expected));
+  EXPECT_FALSE(EndsEarlyOnTheHistory(hip, points, ended, 3, expected)) << "it ends before the third joint";
+  // A joint without an expectation, or beyond its gate: not on the history.
+  const ExpectedJoint no_knee[] = {ExpectedJoint{}, expected[1], expected[2]};
+  EXPECT_FALSE(EndsEarlyOnTheHistory(hip, points, ended, 2, no_knee));
+  const ExpectedJoint moved[] = {Expect(points[0] - hip + Vec3d(40, 0, 0), 20.0), expected[1], expected[2]};
+  EXPECT_FALSE(EndsEarlyOnTheHistory(hip, points, ended, 2, moved));
+  // Stand-ins only: nothing seen to follow.
+  Chain stand_ins{{kStandIn, kStandIn, -1}};
+  stand_ins.stand_in_mm[0] = hip + expected[0].offset_from_parent_mm;
+  stand_ins.stand_in_mm[1] = stand_ins.stand_in_mm[0] + expected[1].offset_from_parent_mm;
+  EXPECT_FALSE(EndsEarlyOnTheHistory(hip, points, stand_ins, 2, expected));
+  // Nor a real ankle below a standing-in knee: its memory drifts with the stand-in.
+  Chain below_a_stand_in{{kStandIn, 1, -1}};
+  below_a_stand_in.stand_in_mm[0] = points[0];
+  EXPECT_FALSE(EndsEarlyOnTheHistory(hip, points, below_a_stand_in, 2, expected));
+  EXPECT_TRUE(EndsEarlyOnTheHistory(hip, points, Chain{{0, 1, -1}}, 2, expected)) << "the same, seen";
+  // Chosen afresh a chain must be whole.
+  EXPECT_FALSE(RealOrEndedAfterModel(ended, 3));
+}
+
 TEST(LimbChains, PerSegmentTolerancesKeepANearbyExtraMarkerOut) {
   // Knee at 450 mm below the hip, the ankle 446 mm below the knee, a heel marker beside the ankle, far from the
   // knee (491 mm): a leg accuracy of 45 mm takes both, a knee-ankle tolerance of 25 mm only the ankle.
