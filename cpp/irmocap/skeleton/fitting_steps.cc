@@ -483,18 +483,21 @@ int ChooseByContinuity(const Vec3d& fixed_joint, std::span<const Vec3d> points, 
   double best_cost = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < chains.size(); ++i) {
     double cost = 0.0;
-    int compared = 0;
+    int compared = 0;  // joints judged against their expectation
+    bool seen = false;  // a real point among them, or a limb model's joint in the chain
     bool within = true;
     for (size_t j = 0; j < joints && j < expected.size() && within; ++j) {
       if (chains[i].points[j] == -1) break;  // the chain ended (after a limb model's joint, or early)
+      seen |= chains[i].IsFromModel(j);
       if (!expected[j].valid || chains[i].IsFromModel(j)) continue;
       const Vec3d& parent = j == 0 ? fixed_joint : chains[i].Position(points, j - 1);
       const double d = glm::length(chains[i].Position(points, j) - (parent + expected[j].offset_from_parent_mm));
       within = d <= expected[j].gate_mm;
       cost += d;
-      compared += chains[i].points[j] >= 0 ? 1 : 0;
+      ++compared;
+      seen |= chains[i].points[j] >= 0;
     }
-    if (!within || compared == 0) continue;
+    if (!within || compared == 0 || !seen) continue;
     const int real = RealJoints(chains[i], joints);
     if (real > best_real || (real == best_real && cost < best_cost)) {
       best_real = real;

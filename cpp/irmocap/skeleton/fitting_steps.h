@@ -139,10 +139,10 @@ int ChooseLeg(const Spine& spine, const Vec3d& hip, std::span<const double, 3> s
 // gate of where `expected` puts them (joints without an expectation are skipped), the one with
 // the most real points, then the smallest total distance. -1 when no candidate qualifies (the
 // thesis' rule decides then). A candidate qualifies only with a real point where the history
-// expects one: a stand-in lies where its expectation puts it, so a chain of a wrong marker where
-// nothing is expected and stand-ins below it (a finger marker in a thigh's shell taken for the
-// knee, the ankle and foot standing in) would agree with the history by construction. A chain
-// that ended early (below) is judged up to its end.
+// expects one, or a limb model's joint: a stand-in lies where its expectation puts it, so a chain
+// of a wrong marker where nothing is expected and stand-ins below it (a finger marker in a thigh's
+// shell taken for the knee, the ankle and foot standing in) would agree with the history by
+// construction. A chain that ended early (below) is judged up to its end.
 int ChooseByContinuity(const Vec3d& fixed_joint_mm, std::span<const Vec3d> points, std::span<const Chain> chains,
                        size_t joints, std::span<const ExpectedJoint> expected);
 // A chain that ends early (beyond the thesis): its first joints found, the rest -1 where neither
