@@ -638,3 +638,22 @@ def test_a_marker_hidden_longer_than_its_stand_in_lasts_leaves_the_joints_above_
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
     assert min(score["per_joint"][j] for j in kept) == 1.0, score
     assert score["limb_accuracy"] >= 0.995 and score["jumps"] == 0, score
+
+
+@pytest.mark.parametrize("trial, hidden, kept", [("PiG_Motion-FlatFoot-One.c3d", "LKNE", ("l_ankle", "l_metatarsal")),
+                                                 ("HC033A10.c3d", "LELB", ("l_wrist",))])
+def test_a_joint_hidden_between_two_seen_markers_keeps_the_limb_below_it(acceptance, trial, hidden, kept):
+    """The knee (or the elbow) hidden for 46 frames, 14-59, the measure's noise and nothing else
+    hidden. The knee's stand-in, extrapolated at its last rate, drifted until the seen ankle left its
+    shell (8 frames) or ran out after predict_frames, and the seen ankle and toe went with it (PiG
+    One 0.859; the child's wrist 0.841). A stand-in with a seen child the history follows is now
+    placed on the circle at its last distances from its parent and its child, and goes on from
+    there; seen again, the marker takes its joint back."""
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, trial)
+    points = points.copy()
+    points[14:60, labels.index(hidden)] = np.nan
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
+    assert min(score["per_joint"][j] for j in kept) == 1.0, score
+    assert score["limb_accuracy"] >= 0.995 and score["jumps"] == 0, score

@@ -542,6 +542,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
   const LimbDistances* distances[2] = {&config_.left, &config_.right};
   fitting::Chain chosen_arm[2], chosen_leg[2];
   arm_joints_refused_ = 0;
+  anchored_.fill(false);
   bool leg_followed[2] = {false, false};  // the leg's chain chosen by continuity (the same markers)
   // The legs hang from the pelvis: with two torso models their rules (the choice, the side of
   // the body) use the pelvis' own vertical axis midway between the legs' starts, not the spine
@@ -671,6 +672,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     auto has_band_partner = [&](const fitting::Chain& c) { return band_partner(c) >= 0; };
     const bool any_band = std::any_of(arms.begin(), arms.end(), has_band_partner);
     int arm = config_.prefer_continuity ? fitting::ChooseByContinuity(shoulder, points, arms, 2, arm_expected) : -1;
+    arm = TakeBackAnchoredJoints(arms, arm, 2, kArm[side], points);
     // A followed wrist marker that never had its band partner beside it (the band's memory holds
     // no recent state) gives way to a banded chain.
     const BandMemory& band = band_[side];
@@ -766,6 +768,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
           leg = static_cast<int>(i);
         }
       }
+      leg = TakeBackAnchoredJoints(legs, leg, 3, kLeg[side], points);
     }
     if (leg < 0) {
       std::erase_if(legs, [](const fitting::Chain& c) { return !fitting::RealOrEndedAfterModel(c, 3); });
@@ -841,6 +844,8 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
   for (size_t side = 0; side < 2; ++side) {
     const Vec3d shoulder = *fit_.skeleton.Get(kShoulder[side]);
     const Vec3d hip = LegStart(side, world_from_pelvis);
+    AnchorStandIns(points, shoulder, kArm[side], 2, &chosen_arm[side], frame_index);
+    AnchorStandIns(points, hip, kLeg[side], 3, &chosen_leg[side], frame_index);
     for (size_t j = 0; j < 2; ++j) take(chosen_arm[side], j, kArm[side][j], shoulder);
     if (distances[side]->wrist_band_mm > 0.0 && chosen_arm[side].points[1] != -1 && !chosen_arm[side].IsFromModel(1)) {
       FollowWristBand(side, points, chosen_arm[side], frame_index);
@@ -1112,6 +1117,91 @@ void SkeletonFitter::FindChainsEndingEarly(const Vec3d& fixed_joint, std::span<c
   }
 }
 
+void SkeletonFitter::AnchorStandIns(std::span<const Vec3d> points, const Vec3d& fixed_joint, const Joint* joints,
+                                    size_t count, fitting::Chain* chain, uint64_t frame_index) {
+  for (size_t j = 0; j + 1 < count; ++j) {
+    if (!chain->IsStandIn(j) || chain->points[j + 1] < 0) continue;
+    const auto index = static_cast<size_t>(joints[j]), child = static_cast<size_t>(joints[j + 1]);
+    const JointMemory& own = memory_[index];
+    const JointMemory& below = memory_[child];
+    const fitting::ExpectedJoint& e = expected_[child];
+    if (!own.valid || !below.valid || !e.valid) continue;
+    // Only after the stand-in has stood in for half of predict_frames, or once anchored: for a
+    // few frames its last rate predicts better than a circle does, and the anchored memory has no
+    // rate (nothing measured its motion). Anchored at once, a marker hidden for a frame lost its
+    // rate and the next frames' picks jumped (9 jumps over ten seeds of the measure's 10 %
+    // hidden); after 3 frames, the 20 % hidden and a child's take at 1.3 times the size lost
+    // 1.5-2.5 % (a knee hidden for 3 frames came back, its ankle stood in 31 mm off). Waiting all
+    // of predict_frames was too late: a walk's ankle left the shell of its knee's drifting
+    // stand-in after 8 frames.
+    const uint64_t wait = static_cast<uint64_t>(std::max(config_.predict_frames / 2, 1));
+    if (!own.anchored && frame_index < own.frame + wait) continue;
+    const Vec3d parent = j == 0 ? fixed_joint : chain->Position(points, j - 1);
+    const Vec3d& stand_in = chain->stand_in_mm[j];
+    const Vec3d& seen = points[static_cast<size_t>(chain->points[j + 1])];
+    // The child is the marker the history follows there: within the gate of agreement.
+    if (glm::length(seen - (stand_in + e.offset_from_parent_mm)) > e.agree_gate_mm) continue;
+    // The circle of points at distance a from the parent and b from the child; a limb straighter
+    // than its last lengths allow (skin markers slide by a few mm): the point on the line between
+    // them that divides it as a and b do.
+    const double a = glm::length(own.offset_mm), b = glm::length(below.offset_mm);
+    const Vec3d axis = seen - parent;
+    const double d = glm::length(axis);
+    if (d < 1e-6 || d < std::abs(a - b) || a + b < 1e-6) continue;
+    const Vec3d u = axis / d;
+    if (d >= a + b) {
+      chain->stand_in_mm[j] = parent + u * (d * a / (a + b));
+    } else {
+      const double along = (d * d + a * a - b * b) / (2.0 * d);
+      const double radius = std::sqrt(std::max(a * a - along * along, 0.0));
+      const Vec3d centre = parent + u * along;
+      Vec3d across = stand_in - centre;
+      across -= u * glm::dot(across, u);
+      const double across_mm = glm::length(across);
+      if (across_mm < 1e-6) continue;
+      chain->stand_in_mm[j] = centre + across * (radius / across_mm);
+    }
+    anchored_[index] = true;
+    // The first time, the child's offset jumps with its parent's move: no rate from before.
+    if (!own.anchored) identity_changed_[child] = true;
+  }
+}
+
+int SkeletonFitter::TakeBackAnchoredJoints(std::span<const fitting::Chain> chains, int chosen, size_t count,
+                                           const Joint* joints, std::span<const Vec3d> points) {
+  if (chosen < 0) return chosen;
+  const fitting::Chain& c = chains[static_cast<size_t>(chosen)];
+  auto anchored = [&](size_t k) { return c.IsStandIn(k) && memory_[static_cast<size_t>(joints[k])].anchored; };
+  bool any = false;
+  for (size_t k = 0; k < count; ++k) any |= anchored(k);
+  if (!any) return chosen;
+  int best = chosen;
+  double best_mm = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < chains.size(); ++i) {
+    const fitting::Chain& other = chains[i];
+    bool same_elsewhere = true;
+    double off_mm = 0.0;
+    for (size_t k = 0; k < count && same_elsewhere; ++k) {
+      if (anchored(k)) {
+        same_elsewhere = other.points[k] >= 0;
+        if (same_elsewhere) off_mm += glm::length(points[static_cast<size_t>(other.points[k])] - c.stand_in_mm[k]);
+      } else {
+        same_elsewhere = other.points[k] == c.points[k];
+      }
+    }
+    if (same_elsewhere && off_mm < best_mm) {
+      best_mm = off_mm;
+      best = static_cast<int>(i);
+    }
+  }
+  if (best != chosen) {
+    for (size_t k = 0; k < count; ++k)
+      if (anchored(k))
+        for (size_t below = k; below < count; ++below) identity_changed_[static_cast<size_t>(joints[below])] = true;
+  }
+  return best;
+}
+
 void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
   // Only markers measured in this frame (and kept by the history check) feed the memory.
   for (size_t side = 0; side < 2; ++side) {
@@ -1119,8 +1209,18 @@ void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
       const size_t count = joints == kArm[side] ? 2 : 3;
       for (size_t j = 0; j < count; ++j) {
         const auto index = static_cast<size_t>(joints[j]);
-        if (fit_.point_of_joint[index] < 0) continue;
         JointMemory& m = memory_[index];
+        if (anchored_[index] && fit_.predicted[index]) {
+          // Goes on where AnchorStandIns put it, without a rate (nothing measured its motion).
+          m.offset_mm = chain_position_[index] - chain_parent_[index];
+          m.offset_velocity_mm = Vec3d(0.0);
+          m.has_velocity = false;
+          m.acceleration_mm = 0.0;
+          m.frame = frame_index;
+          m.anchored = true;
+          continue;
+        }
+        if (fit_.point_of_joint[index] < 0) continue;
         const Vec3d offset = chain_position_[index] - chain_parent_[index];
         // A rate from measurements at most 3 frames apart: older ones say little about now.
         const bool had_velocity = m.has_velocity;
@@ -1134,6 +1234,7 @@ void SkeletonFitter::RememberLimbs(uint64_t frame_index) {
         m.offset_mm = offset;
         m.frame = frame_index;
         m.valid = true;
+        m.anchored = false;
       }
     }
   }

@@ -138,6 +138,23 @@ class SkeletonFitter {
                              std::span<const fitting::ExpectedJoint> expected, std::span<const fitting::Chain> whole,
                              std::vector<fitting::Chain>* ended);
   std::array<std::vector<fitting::Chain>, 4> ended_chains_;  // per limb as chains_, FindChainsEndingEarly's
+  // A joint standing in between its parent and a child that is a real marker the history follows
+  // (a knee hidden for half a second of a walk while the ankle and the toe are seen): moved onto
+  // the circle of points at its last measured distances from both, to the point nearest where the
+  // memory put it, once it has stood in for half of predict_frames. Its memory then goes on from
+  // there (anchored_) instead of running out after predict_frames: the stand-in, extrapolated at
+  // its last rate, had drifted until the seen ankle left its shell, and the seen ankle and toe
+  // went with it.
+  void AnchorStandIns(std::span<const Vec3d> points, const Vec3d& fixed_joint, const Joint* joints, size_t count,
+                      fitting::Chain* chain, uint64_t frame_index);
+  std::array<bool, kNumJoints> anchored_{};  // this frame: a stand-in AnchorStandIns placed
+  // The chain chosen by continuity (`chosen`, index into `chains`) has a stand-in whose memory is
+  // anchored, and its marker is seen again: the chain with the same markers and stand-ins
+  // elsewhere and a real marker there (the one nearest the stand-in) takes its place. The anchored
+  // place is known to lie on a circle only, so the marker may come back well off it (a walk's knee
+  // 42 mm), beyond any gate, while the shells still hold it. Its joints' memories start anew.
+  int TakeBackAnchoredJoints(std::span<const fitting::Chain> chains, int chosen, size_t count, const Joint* joints,
+                             std::span<const Vec3d> points);
 
   // Last measurement of each limb joint's marker, relative to its parent joint then.
   struct JointMemory {
@@ -149,6 +166,9 @@ class SkeletonFitter {
     uint64_t frame = 0;
     int confirmed = 0;  // consecutive measurements that agreed with the memory
     bool valid = false, has_velocity = false;
+    // The last state is a stand-in AnchorStandIns placed, not a measurement: its marker, seen
+    // again, may lie anywhere on the circle it was put on (TakeBackAnchoredJoints).
+    bool anchored = false;
   };
   // A memory stands in for a hidden marker only once this many measurements agreed with it: one
   // wrong pick (a ghost) must not lock out the real marker for predict_frames.
