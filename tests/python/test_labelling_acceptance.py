@@ -7,6 +7,7 @@ the trials not asserted here do not reach the thresholds yet (issue 14 stays ope
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -657,3 +658,22 @@ def test_a_joint_hidden_between_two_seen_markers_keeps_the_limb_below_it(accepta
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
     assert min(score["per_joint"][j] for j in kept) == 1.0, score
     assert score["limb_accuracy"] >= 0.995 and score["jumps"] == 0, score
+
+
+@pytest.mark.parametrize("trial, at_least", [("PiG_Motion-FlatFoot-One.c3d", 0.94), ("hockey_ti003.c3d", 0.93)])
+def test_occlusion_in_runs_leaves_the_limbs_seen_around_it(acceptance, trial, at_least):
+    """bench/label_variants.py's `gaps`: every marker hidden in runs of 0.05-0.45 s until they add up
+    to a tenth of the take, as cameras lose markers (not frame by frame, as the measure does), clean.
+    78d18a0 reached 0.836 (PiG One) and 0.813 (the hockey shot): a hidden toe or knee took the seen
+    joints of its limb with it. Not yet the measure's 0.995 (BENCHMARKS: the wrist band, a torso
+    under long runs): a guard against going back."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from label_variants import hidden_in_runs
+
+    check_labelling, labelling, mocapdata = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, trial)
+    rate_hz = mocapdata.load(str(EVAL.parent / "data" / "real" / trial))[2]
+    points = hidden_in_runs(points, rate_hz, np.random.default_rng(11))
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
+    assert score["limb_accuracy"] >= at_least, score
