@@ -677,3 +677,42 @@ def test_occlusion_in_runs_leaves_the_limbs_seen_around_it(acceptance, trial, at
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
     assert score["limb_accuracy"] >= at_least, score
+
+
+def test_a_pelvis_is_not_found_on_the_last_frames_limb_markers(acceptance):
+    """The hockey wrist shot under `gaps` (as above), clean: RASI and RPSI hidden together for a
+    third of a second, the pelvis carried by its chest, then found on the left band's LWRB, LUPA on
+    the upper arm and LASI, 102 degrees turned against the chest (under the recognizer's reach of a
+    spine's turn), and held for the rest of the take: the legs were lost in 409 frames (0.66). A
+    pelvis taking a point that was one of the actor's limb markers in the last frame, away from
+    where that pelvis marker was, is not this pelvis."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from label_variants import hidden_in_runs
+
+    import irmocap
+    from irmocap import plug_in_gait
+
+    check_labelling, labelling, mocapdata = acceptance
+    trial = "hockey_wrist_shot_009.c3d"
+    points, labels, static_labels, static = load_trial(acceptance, trial)
+    rate_hz = mocapdata.load(str(EVAL.parent / "data" / "real" / trial))[2]
+    points = hidden_in_runs(points, rate_hz, np.random.default_rng(11))
+    models, config = plug_in_gait.teach_from_static(static_labels, static)
+    fitter = irmocap.SkeletonFitter(models, config)
+    pelvis_labels = {"LASI", "RASI", "LPSI", "RPSI", "SACR"}
+    rng = np.random.default_rng(0)
+    wrong = []
+    for frame, truth in enumerate(points):
+        seen = np.flatnonzero(np.isfinite(truth[:, 0]))
+        cloud = truth[seen] + rng.normal(0.0, 0.3, (len(seen), 3))
+        fitter.fit(cloud)
+        pelvis = fitter.matches["pelvis"]
+        if not pelvis.found:
+            continue
+        for p in pelvis.point_of_marker:
+            if p >= 0 and labels[seen[p]] not in pelvis_labels:
+                wrong.append((frame, labels[seen[p]]))
+    assert not wrong, wrong[:10]
+    fit_frame, _ = check_labelling.adapter(static_labels, static)
+    score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
+    assert score["limb_accuracy"] >= 0.85, score

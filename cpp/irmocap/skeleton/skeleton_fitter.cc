@@ -215,6 +215,14 @@ const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t f
     head.num_matched = 0;
     recognizer_.ForgetTrack(static_cast<size_t>(head_index_));
   }
+  if (PelvisOnLastLimbMarkers(points, frame_index)) {
+    ModelMatch& pelvis = matches_[static_cast<size_t>(pelvis_index_)];
+    pelvis.found = pelvis.predicted = false;
+    std::fill(pelvis.point_of_marker.begin(), pelvis.point_of_marker.end(), -1);
+    pelvis.marker_in_world.clear();
+    pelvis.num_matched = 0;
+    recognizer_.ForgetTrack(static_cast<size_t>(pelvis_index_));
+  }
   const SkeletonFit& fit = FitRecognized(points, matches_, frame_index);
   if (fit.status == FitStatus::kTorsoApart) {
     // One of the two is not this actor's; both are searched afresh next frame (the same stray
@@ -432,7 +440,40 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   queue_.Push(fit_.skeleton, frame_index);
   last_valid_ = fit_;
   has_last_valid_ = true;
+  RememberLimbPoints(points, pelvis, frame_index);
   return fit_;
+}
+
+void SkeletonFitter::RememberLimbPoints(std::span<const Vec3d> points, const ModelMatch& pelvis, uint64_t frame_index) {
+  limb_points_.frame = frame_index;
+  limb_points_.valid = true;
+  limb_points_.count = 0;
+  auto add = [&](int32_t p) {
+    if (p >= 0 && limb_points_.count < limb_points_.mm.size()) limb_points_.mm[limb_points_.count++] = points[static_cast<size_t>(p)];
+  };
+  for (size_t side = 0; side < 2; ++side) {
+    for (const Joint joint : kArm[side]) add(fit_.point_of_joint[static_cast<size_t>(joint)]);
+    for (const Joint joint : kLeg[side]) add(fit_.point_of_joint[static_cast<size_t>(joint)]);
+    add(fit_.wrist_band_partner[side]);
+  }
+  limb_points_.pelvis_mm.assign(pelvis.marker_in_world.begin(), pelvis.marker_in_world.end());
+}
+
+bool SkeletonFitter::PelvisOnLastLimbMarkers(std::span<const Vec3d> points, uint64_t frame_index) const {
+  const ModelMatch& pelvis = matches_[static_cast<size_t>(pelvis_index_)];
+  if (!pelvis.found || !limb_points_.valid || frame_index != limb_points_.frame + 1 ||
+      limb_points_.pelvis_mm.size() != pelvis.point_of_marker.size())
+    return false;
+  const double gate = config_.identity_gate_mm;
+  for (size_t k = 0; k < pelvis.point_of_marker.size(); ++k) {
+    const int32_t p = pelvis.point_of_marker[k];
+    if (p < 0) continue;
+    const Vec3d& q = points[static_cast<size_t>(p)];
+    if (glm::length(q - limb_points_.pelvis_mm[k]) <= gate) continue;  // where this marker was
+    for (size_t i = 0; i < limb_points_.count; ++i)
+      if (glm::length(q - limb_points_.mm[i]) <= gate) return true;
+  }
+  return false;
 }
 
 const ModelMatch* SkeletonFitter::CarriedPelvis(const ModelMatch& chest, std::span<const Vec3d> points,

@@ -148,6 +148,22 @@ class SkeletonFitter {
   void AnchorStandIns(std::span<const Vec3d> points, const Vec3d& fixed_joint, const Joint* joints, size_t count,
                       fitting::Chain* chain, uint64_t frame_index);
   std::array<bool, kNumJoints> anchored_{};  // this frame: a stand-in AnchorStandIns placed
+  // The last fitted frame's limb markers (the points of the limb joints and the bands' partners)
+  // and where the pelvis' markers were.
+  struct LimbPoints {
+    std::array<Vec3d, 12> mm{};
+    size_t count = 0;
+    std::vector<Vec3d> pelvis_mm;
+    uint64_t frame = 0;
+    bool valid = false;
+  };
+  LimbPoints limb_points_;
+  void RememberLimbPoints(std::span<const Vec3d> points, const ModelMatch& pelvis, uint64_t frame_index);
+  // The recognizer's pelvis takes a point, away from where that pelvis marker was, that was one of
+  // this actor's limb markers in the last frame (a hockey player's pelvis with three of its markers
+  // hidden for a third of a second, found on a wrist band marker, an upper-arm marker and one ASIS,
+  // and held for the rest of the take): not this pelvis. Marker identity holds across frames.
+  bool PelvisOnLastLimbMarkers(std::span<const Vec3d> points, uint64_t frame_index) const;
   // The chain chosen by continuity (`chosen`, index into `chains`) has a stand-in whose memory is
   // anchored, and its marker is seen again: the chain with the same markers and stand-ins
   // elsewhere and a real marker there (the one nearest the stand-in) takes its place. The anchored
