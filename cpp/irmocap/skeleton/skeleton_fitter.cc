@@ -208,21 +208,10 @@ const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t f
   if (head_turned_away || !HeadOnTheTorso(matches_)) {
     // Not this actor's head (the cap's two markers seen and three foot markers of its shape in a
     // take's first frame): its points go back to the limbs, and the next frame looks afresh.
-    ModelMatch& head = matches_[static_cast<size_t>(head_index_)];
-    head.found = head.predicted = false;
-    std::fill(head.point_of_marker.begin(), head.point_of_marker.end(), -1);
-    head.marker_in_world.clear();
-    head.num_matched = 0;
-    recognizer_.ForgetTrack(static_cast<size_t>(head_index_));
+    RefuseMatch(head_index_);
   }
-  if (PelvisOnLastLimbMarkers(points, frame_index)) {
-    ModelMatch& pelvis = matches_[static_cast<size_t>(pelvis_index_)];
-    pelvis.found = pelvis.predicted = false;
-    std::fill(pelvis.point_of_marker.begin(), pelvis.point_of_marker.end(), -1);
-    pelvis.marker_in_world.clear();
-    pelvis.num_matched = 0;
-    recognizer_.ForgetTrack(static_cast<size_t>(pelvis_index_));
-  }
+  // Not this actor's pelvis: it is carried by its chest this frame.
+  if (PelvisOnLastLimbMarkers(points, frame_index)) RefuseMatch(pelvis_index_);
   const SkeletonFit& fit = FitRecognized(points, matches_, frame_index);
   if (fit.status == FitStatus::kTorsoApart) {
     // One of the two is not this actor's; both are searched afresh next frame (the same stray
@@ -442,6 +431,15 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   has_last_valid_ = true;
   RememberLimbPoints(points, pelvis, frame_index);
   return fit_;
+}
+
+void SkeletonFitter::RefuseMatch(int model_index) {
+  ModelMatch& m = matches_[static_cast<size_t>(model_index)];
+  m.found = m.predicted = false;
+  std::fill(m.point_of_marker.begin(), m.point_of_marker.end(), -1);
+  m.marker_in_world.clear();
+  m.num_matched = 0;
+  recognizer_.ForgetTrack(static_cast<size_t>(model_index));
 }
 
 void SkeletonFitter::RememberLimbPoints(std::span<const Vec3d> points, const ModelMatch& pelvis, uint64_t frame_index) {

@@ -164,6 +164,9 @@ class SkeletonFitter {
   // hidden for a third of a second, found on a wrist band marker, an upper-arm marker and one ASIS,
   // and held for the rest of the take): not this pelvis. Marker identity holds across frames.
   bool PelvisOnLastLimbMarkers(std::span<const Vec3d> points, uint64_t frame_index) const;
+  // Takes a model match of this frame (matches_) as not found, its points back to the limbs, and
+  // has the recognizer look for the model afresh next frame.
+  void RefuseMatch(int model_index);
   // The chain chosen by continuity (`chosen`, index into `chains`) has a stand-in whose memory is
   // anchored, and its marker is seen again: the chain with the same markers and stand-ins
   // elsewhere and a real marker there (the one nearest the stand-in) takes its place. The anchored
