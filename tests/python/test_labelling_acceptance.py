@@ -660,6 +660,18 @@ def test_a_joint_hidden_between_two_seen_markers_keeps_the_limb_below_it(accepta
     assert score["limb_accuracy"] >= 0.995 and score["jumps"] == 0, score
 
 
+def take_with_gaps(acceptance, trial):
+    """load_trial's (points, labels, static labels, static) with the take as bench/label_variants.py's
+    `gaps` hides it (its own function, the same seed)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from label_variants import hidden_in_runs
+
+    _, _, mocapdata = acceptance
+    points, labels, static_labels, static = load_trial(acceptance, trial)
+    rate_hz = mocapdata.load(str(EVAL.parent / "data" / "real" / trial))[2]
+    return hidden_in_runs(points, rate_hz, np.random.default_rng(11)), labels, static_labels, static
+
+
 @pytest.mark.parametrize("trial, at_least", [("PiG_Motion-FlatFoot-One.c3d", 0.94), ("hockey_ti003.c3d", 0.93)])
 def test_occlusion_in_runs_leaves_the_limbs_seen_around_it(acceptance, trial, at_least):
     """bench/label_variants.py's `gaps`: every marker hidden in runs of 0.05-0.45 s until they add up
@@ -667,13 +679,8 @@ def test_occlusion_in_runs_leaves_the_limbs_seen_around_it(acceptance, trial, at
     78d18a0 reached 0.836 (PiG One) and 0.813 (the hockey shot): a hidden toe or knee took the seen
     joints of its limb with it. Not yet the measure's 0.995 (BENCHMARKS: the wrist band, a torso
     under long runs): a guard against going back."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    from label_variants import hidden_in_runs
-
-    check_labelling, labelling, mocapdata = acceptance
-    points, labels, static_labels, static = load_trial(acceptance, trial)
-    rate_hz = mocapdata.load(str(EVAL.parent / "data" / "real" / trial))[2]
-    points = hidden_in_runs(points, rate_hz, np.random.default_rng(11))
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = take_with_gaps(acceptance, trial)
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
     assert score["limb_accuracy"] >= at_least, score
@@ -686,17 +693,11 @@ def test_a_pelvis_is_not_found_on_the_last_frames_limb_markers(acceptance):
     spine's turn), and held for the rest of the take: the legs were lost in 409 frames (0.66). A
     pelvis taking a point that was one of the actor's limb markers in the last frame, away from
     where that pelvis marker was, is not this pelvis."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    from label_variants import hidden_in_runs
-
     import irmocap
     from irmocap import plug_in_gait
 
-    check_labelling, labelling, mocapdata = acceptance
-    trial = "hockey_wrist_shot_009.c3d"
-    points, labels, static_labels, static = load_trial(acceptance, trial)
-    rate_hz = mocapdata.load(str(EVAL.parent / "data" / "real" / trial))[2]
-    points = hidden_in_runs(points, rate_hz, np.random.default_rng(11))
+    check_labelling, labelling, _ = acceptance
+    points, labels, static_labels, static = take_with_gaps(acceptance, "hockey_wrist_shot_009.c3d")
     models, config = plug_in_gait.teach_from_static(static_labels, static)
     fitter = irmocap.SkeletonFitter(models, config)
     pelvis_labels = {"LASI", "RASI", "LPSI", "RPSI", "SACR"}

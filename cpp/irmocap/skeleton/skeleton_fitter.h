@@ -200,7 +200,9 @@ class SkeletonFitter {
   std::array<bool, kNumJoints> set_before_history_{};  // step 10: which joints the limbs' steps had set
   // This frame: a joint whose marker identity was changed on evidence that outranks the history
   // (a wrist band's two markers against a followed marker that never had a partner). The history
-  // step does not drop it, and its memory starts anew (no rate from the old marker).
+  // step does not drop it, and its memory starts anew (no rate from the old marker). Also a joint
+  // whose parent was just anchored or taken back (AnchorStandIns, TakeBackAnchoredJoints): its
+  // marker is the same, but its offset from the moved parent jumps.
   std::array<bool, kNumJoints> identity_changed_{};
   std::array<fitting::ExpectedJoint, kNumJoints> expected_{};
   // This frame's leg shells (segment length and tolerance per leg joint), kept for the legs'
