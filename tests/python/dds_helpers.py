@@ -143,3 +143,13 @@ def multicast_trace(tmp_path: Path) -> tuple[str, Path]:
 def uses_multicast(trace: Path) -> bool:
     text = trace.read_text(errors="replace") if trace.exists() else ""
     return "presumed robust multicast support" in text and "disabling multicast" not in text
+
+
+def sets_dropped_by_node(output: str) -> int:
+    """The frame sets a node's paced source dropped, from its closing table: a paced source is a camera
+    that does not wait, and on a starved machine it loses frames as one would (and says so)."""
+    import re
+
+    found = re.search(r"frame sets the source dropped\D*(\d+)", output)
+    assert found, f"no dropped-sets row in the node's output: {output}"
+    return int(found.group(1))

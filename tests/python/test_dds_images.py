@@ -15,7 +15,7 @@ import pytest
 import irmocap
 from irmocap import simulate
 
-from dds_helpers import dds_built, private_domain, start_node, use_loopback
+from dds_helpers import dds_built, private_domain, sets_dropped_by_node, start_node, use_loopback
 
 pytestmark = pytest.mark.skipif(not dds_built(), reason="built without Cyclone DDS (IRMOCAP_WITH_DDS=OFF)")
 
@@ -65,10 +65,17 @@ def solve_with_nodes(take: Path, monkeypatch, domain: int, images: str, cam1_cap
     return frames, stats, outputs
 
 
+def assert_every_set_came_or_was_dropped(frames: list, stats: dict, outputs: list) -> None:
+    """Every frame set reached the solver but those a node's paced source reported dropped (a starved
+    machine: the CI saw 195 of 200 once)."""
+    dropped = sum(sets_dropped_by_node(output) for output in outputs)
+    assert FRAMES - dropped <= len(frames) <= FRAMES and dropped <= 10, (len(frames), dropped, stats, outputs)
+
+
 def test_a_node_sends_the_images_asked_for_at_most_at_its_rate(take, monkeypatch) -> None:
     want = recorded(take)
     frames, stats, outputs = solve_with_nodes(take, monkeypatch, private_domain() + 5, "&images=4", "2")
-    assert len(frames) == FRAMES, (len(frames), stats, outputs)
+    assert_every_set_came_or_was_dropped(frames, stats, outputs)
     with_images = [[f for f in frames if f[2][c] is not None] for c in range(2)]
     span_s = (frames[-1][1] - frames[0][1]) * 1e-9
     # cam0: asked 4 a second (its node allows 5); cam1: its node allows 2 a second.
@@ -91,8 +98,8 @@ def test_a_node_sends_the_images_asked_for_at_most_at_its_rate(take, monkeypatch
 
 
 def test_no_image_is_sent_unless_asked(take, monkeypatch) -> None:
-    frames, stats, _ = solve_with_nodes(take, monkeypatch, private_domain() + 6, "", "5")
-    assert len(frames) == FRAMES
+    frames, stats, outputs = solve_with_nodes(take, monkeypatch, private_domain() + 6, "", "5")
+    assert_every_set_came_or_was_dropped(frames, stats, outputs)
     assert not [f for f in frames if f[2][0] is not None or f[2][1] is not None]
 
 
