@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <glm/gtc/quaternion.hpp>
+
 #include "irmocap/util/check.h"
 
 namespace irmocap {
@@ -12,6 +14,12 @@ double RotationAngleDeg(const Mat3d& rotation) {
   // trace = 1 + 2 cos(angle)
   const double c = std::clamp((rotation[0][0] + rotation[1][1] + rotation[2][2] - 1.0) / 2.0, -1.0, 1.0);
   return std::acos(c) * 180.0 / std::numbers::pi;
+}
+
+Rigid3 InterpolatePose(const Rigid3& a, const Rigid3& b, double t) {
+  const glm::dquat qa = glm::quat_cast(a.rotation), qb = glm::quat_cast(b.rotation);
+  // glm::slerp takes the shorter way round (it flips qb's sign where the two disagree).
+  return Rigid3{glm::mat3_cast(glm::slerp(qa, qb, t)), a.translation + t * (b.translation - a.translation)};
 }
 
 Mat3d RotationBetweenDirections(const Vec3d& from, const Vec3d& to) {

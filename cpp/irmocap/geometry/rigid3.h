@@ -40,6 +40,10 @@ double RotationAngleDeg(const Mat3d& rotation);
 // axis is undefined and it is identity too (callers use it for a segment's turn between frames).
 Mat3d RotationBetweenDirections(const Vec3d& from, const Vec3d& to);
 
+// The pose a fraction `t` of the way from `a` to `b`: the rotation turned that fraction of the way
+// about the axis between them (slerp), the translation interpolated linearly. t = 0 gives a, 1 gives b.
+Rigid3 InterpolatePose(const Rigid3& a, const Rigid3& b, double t);
+
 // True if `rotation` is orthonormal with det +1 within `tolerance`.
 bool IsRotation(const Mat3d& rotation, double tolerance = 1e-6);
 

@@ -922,11 +922,18 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
         LearnLayout(model_index, track.seen_local);
       }
     }
-    track.before = track.last;
+    // The pose one frame ago, for the constant-velocity prediction: the last one, or after frames
+    // it coasted through, the pose that far back on the way from the last seen one to this one
+    // (a child's pelvis seen again for one frame, then hidden again, stood still: its hips 13 mm
+    // off, and the knee measured against them then drifted 26 mm once the pelvis was seen).
     // A doubtful track replaced: the turn from its pose to this one is no step of the model's
     // motion, and the constant-velocity prediction from the two would turn the model about again.
-    track.has_before = track.has_last && track.frames_since == 1 &&
+    const int frames_since_seen = track.frames_since;  // 1: seen in the last frame
+    track.has_before = track.has_last && frames_since_seen >= 1 && frames_since_seen <= options_.coast_frames + 1 &&
                        !(doubtful_track && !best.tracked && !near_prediction(best.world_from_model));
+    track.before = track.has_before && frames_since_seen > 1
+                       ? InterpolatePose(track.last, best.world_from_model, 1.0 - 1.0 / frames_since_seen)
+                       : track.last;
     track.last = best.world_from_model;
     track.has_last = true;
     track.frames_since = 0;

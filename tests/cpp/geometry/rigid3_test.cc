@@ -69,5 +69,26 @@ TEST(Rigid3, LookAtPutsTheTargetOnTheOpticalAxisWithUpUp) {
   EXPECT_THROW(Rigid3::LookAt(Vec3d(0, 0, 5), Vec3d(0, 0, 0), Vec3d(0, 0, 1)), std::invalid_argument);
 }
 
+TEST(Rigid3, InterpolatePoseTurnsAndMovesThatFractionOfTheWay) {
+  const Rigid3 a{Rigid3::RotationFromAxisAngle(Vec3d(0.2, -0.1, 0.3)), Vec3d(10, 20, 30)};
+  const Vec3d axis = glm::normalize(Vec3d(1, 2, -1));
+  const Rigid3 b{a.rotation * Rigid3::RotationFromAxisAngle(0.9 * axis), Vec3d(40, -10, 90)};
+  for (const double t : {0.0, 0.25, 0.5, 1.0}) {
+    const Rigid3 m = InterpolatePose(a, b, t);
+    EXPECT_TRUE(IsRotation(m.rotation));
+    // The turn from a is t of a's turn to b, about the same axis.
+    const Mat3d turn = glm::transpose(a.rotation) * m.rotation;
+    EXPECT_NEAR(RotationAngleDeg(turn), t * 0.9 * 180.0 / std::numbers::pi, 1e-9) << t;
+    if (t > 0.0) {
+      const Vec3d turned = turn * Vec3d(1, 0, 0) - Vec3d(1, 0, 0);
+      EXPECT_NEAR(glm::dot(turned, axis), 0.0, 1e-9) << "turned about another axis, t " << t;
+    }
+    EXPECT_LT(glm::length(m.translation - (a.translation + t * (b.translation - a.translation))), 1e-12) << t;
+  }
+  // The shorter way round: 350 degrees one way is 10 the other.
+  const Rigid3 c{Rigid3::RotationFromAxisAngle(Vec3d(0, 0, 350.0 * std::numbers::pi / 180.0)), Vec3d(0.0)};
+  EXPECT_NEAR(RotationAngleDeg(InterpolatePose(Rigid3{}, c, 0.5).rotation), 5.0, 1e-9);
+}
+
 }  // namespace
 }  // namespace irmocap

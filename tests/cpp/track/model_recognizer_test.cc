@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numbers>
 #include <random>
 
 namespace irmocap {
@@ -180,6 +181,33 @@ TEST(ModelRecognizerTracking, AShortlyHiddenModelCoastsOnItsPredictedPose) {
   }
 }
 
+
+// Seen again for one frame between frames it coasted through, a model's next coast goes on at the
+// pace it kept meanwhile (the step from its last seen pose, shared over the frames between), not
+// from a standstill: a child's pelvis, seen for one frame between hidden ones, stood still for a
+// frame and its hips were 13 mm off.
+TEST(ModelRecognizerTracking, AModelSeenForOneFrameBetweenCoastsCoastsOnAtItsPace) {
+  ModelRecognizer recognizer({Vest()});
+  std::vector<ModelMatch> matches;
+  const std::array<bool, 8> seen{true, true, true, false, true, false, false, true};
+  for (size_t f = 0; f < seen.size(); ++f) {
+    // 12 mm a frame along x while turning 2 degrees a frame about the vertical.
+    const double angle = 2.0 * std::numbers::pi / 180.0 * static_cast<double>(f);
+    const Rigid3 truth{Rigid3::RotationFromAxisAngle(Vec3d(0, 0, angle)), Vec3d(12.0 * static_cast<double>(f), 0, 1000)};
+    std::vector<Vec3d> points;
+    if (seen[f])
+      for (const Vec3d& m : Vest().markers_mm) points.push_back(truth * m);
+    recognizer.Recognize(points, &matches);
+    ASSERT_TRUE(matches[0].HasPose()) << f;
+    EXPECT_EQ(matches[0].found, seen[f]) << f;
+    // Each marker where the constant motion puts it: standing still would leave them 12 mm and more
+    // off. (The prediction repeats the last step in the world's frame, which turns about the world's
+    // origin rather than the model's: 0.4 mm a frame here.)
+    for (size_t m = 0; m < Vest().markers_mm.size(); ++m)
+      EXPECT_LT(glm::length(matches[0].world_from_model * Vest().markers_mm[m] - truth * Vest().markers_mm[m]), 2.0)
+          << "frame " << f << " marker " << m;
+  }
+}
 TEST(ModelRecognizerTracking, FarFromThePredictionThreeMarkersAreNotEnough) {
   std::vector<ModelMatch> matches;
   auto scene = [](const Vec3d& at, size_t visible) {
