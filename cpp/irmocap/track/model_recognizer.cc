@@ -92,6 +92,13 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   learned_layout_.resize(models_.size());
   for (size_t m = 0; m < models_.size(); ++m) learned_layout_[m].reserve(models_[m].markers_mm.size());  // no allocation when learned
   has_learned_layout_.assign(models_.size(), 0);
+  followed_layout_.resize(models_.size());
+  followed_distances_.resize(models_.size());
+  for (size_t m = 0; m < models_.size(); ++m) {  // no allocation when kept
+    followed_layout_[m].reserve(models_[m].markers_mm.size());
+    followed_distances_[m].reserve(models_[m].markers_mm.size() * models_[m].markers_mm.size());
+  }
+  has_followed_layout_.assign(models_.size(), 0);
 }
 
 std::optional<RigidFit> ModelRecognizer::FitSourceToTarget() {
@@ -112,7 +119,7 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
   t.has_last = t.has_before = false;
   t.frames_since = 0;
   t.two_marker_frames = 0;
-  t.has_seen_local = t.layout_followed = false;
+  t.has_seen_local = t.layout_followed = t.kept_followed_layout = false;
   t.seen_local_frames_ago.assign(models_[model_index].markers_mm.size(), kNeverSeen);
   t.shape_frames_ago = kNeverSeen;
   t.shape_local.assign(models_[model_index].markers_mm.begin(), models_[model_index].markers_mm.end());
@@ -125,8 +132,11 @@ void ModelRecognizer::ResetTrack(size_t model_index) {
 
 void ModelRecognizer::ForgetTrack(size_t model_index) {
   IRMOCAP_THROW_CHECK(model_index < tracks_.size()) << "ForgetTrack: no model " << model_index;
+  // The layouts may have come from the pose found impossible (a followed one only if this track
+  // followed it: a wrong pose found afresh after the true track was lost leaves the true one's).
+  if (tracks_[model_index].kept_followed_layout) has_followed_layout_[model_index] = 0;
   ResetTrack(model_index);
-  has_learned_layout_[model_index] = 0;  // the layout may have come from the pose found impossible
+  has_learned_layout_[model_index] = 0;
 }
 
 void ModelRecognizer::SetReach(size_t model_index, size_t anchor_index, double reach_mm, double max_turn_deg) {
@@ -143,6 +153,7 @@ void ModelRecognizer::ClearReach() { reach_.assign(models_.size(), Reach{}); }
 void ModelRecognizer::ResetTracking() {
   for (size_t m = 0; m < tracks_.size(); ++m) ResetTrack(m);
   has_learned_layout_.assign(models_.size(), 0);
+  has_followed_layout_.assign(models_.size(), 0);
 }
 
 bool ModelRecognizer::Evaluate(const RigidModel& model, std::span<const Vec3d> points, Hypothesis* h,
@@ -262,6 +273,32 @@ void ModelRecognizer::LearnLayout(size_t model_index, const std::vector<Vec3d>& 
   has_learned_layout_[model_index] = farthest_mm > 0.25 * model.tolerance_mm;
   if (has_learned_layout_[model_index])
     learned_layout_[model_index].assign(layout.begin(), layout.end());  // within the capacity reserved
+}
+
+void ModelRecognizer::KeepFollowedLayout(size_t model_index, const std::vector<Vec3d>& layout) {
+  const RigidModel& model = models_[model_index];
+  const size_t n = model.markers_mm.size();
+  std::vector<double>& d = followed_distances_[model_index];
+  d.assign(n * n, 0.0);  // within the capacity reserved
+  bool within_reach = true;
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = 0; j < n; ++j) {
+      d[i * n + j] = glm::length(layout[i] - layout[j]);
+      // The frame's neighbour lists reach as far as the farthest taught pair (and tolerance): a
+      // layout that spread beyond it is not sought.
+      if (model.IsRigid(i) && model.IsRigid(j))
+        within_reach &= d[i * n + j] + kFollowedLayoutSlack * model.tolerance_mm <= max_model_reach_mm_;
+    }
+  // Only a layout whose distances left the taught ones by more than half the tolerance: nearer,
+  // the search at the taught distances finds it.
+  double farthest_mm = 0.0;
+  const std::vector<double>& taught = model_distances_[model_index];
+  for (size_t k = 0; k < n * n; ++k)
+    if (model.IsRigid(k / n) && model.IsRigid(k % n)) farthest_mm = std::max(farthest_mm, std::abs(d[k] - taught[k]));
+  const bool keep = within_reach && farthest_mm > 0.5 * model.tolerance_mm;
+  has_followed_layout_[model_index] = keep;
+  if (keep) followed_layout_[model_index].assign(layout.begin(), layout.end());
+  tracks_[model_index].kept_followed_layout = keep;
 }
 
 double ModelRecognizer::LooseMiss(const RigidModel& model, std::span<const Vec3d> points, const Rigid3& world_from_model,
@@ -532,7 +569,8 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
   auto distance = [&](size_t a, size_t b) { return glm::length(points[a] - points[b]); };
   for (size_t model_index : search_order_) {
     const RigidModel& model = models_[model_index];
-    const std::vector<double>& distances = model_distances_[model_index];
+    // The distances the full search looks for: the taught layout's, then the followed one's.
+    const std::vector<double>* search_distances = &model_distances_[model_index];
     const size_t n = model.markers_mm.size();
     const double tol = model.tolerance_mm;
     ModelMatch& match = (*matches)[model_index];
@@ -705,8 +743,10 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
           best = full;
           best_assignment_ = assignment_;
           LearnLayout(model_index, track.seen_local);
+          has_followed_layout_[model_index] = 0;  // back within the taught layout's drift
         } else if (follow_clothing) {
           FollowLayout(model, points, assignment_, h.world_from_model, &track);  // the pose stays h's
+          KeepFollowedLayout(model_index, track.seen_local);
           best = full;
           best_assignment_ = assignment_;
           track.layout_followed = true;
@@ -789,95 +829,115 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     } else {
       compute_distances();
     }
+    // The distance tolerance of the full search (wider at the followed distances, see below).
+    double search_tol = tol;
     // A triple (i, j, k) -> (a, b, c) is supported when some fourth marker finds a point at its
     // three distances: most true triples are, most chance matches are not. Supported triples are
     // tried first (pass 0), the rest only when no hypothesis matched every marker (pass 1).
     auto supported = [&](size_t i, size_t j, size_t k, size_t a, size_t b, size_t c) {
       for (size_t l = 0; l < n; ++l) {
         if (l == i || l == j || l == k || !model.IsRigid(l)) continue;
+        const std::vector<double>& distances = *search_distances;
         const double dil = distances[i * n + l], djl = distances[j * n + l], dkl = distances[k * n + l];
-        const auto [first, last] = neighbours_at(a, dil, tol);
+        const auto [first, last] = neighbours_at(a, dil, search_tol);
         for (uint32_t e = first; e < last; ++e) {
           const auto d = static_cast<size_t>(neighbour_[e]);
           if (d == a || d == b || d == c || used_[d]) continue;
-          if (std::abs(neighbour_mm_[e] - dil) <= tol && std::abs(distance(b, d) - djl) <= tol &&
-              std::abs(distance(c, d) - dkl) <= tol)
+          if (std::abs(neighbour_mm_[e] - dil) <= search_tol && std::abs(distance(b, d) - djl) <= search_tol &&
+              std::abs(distance(c, d) - dkl) <= search_tol)
             return true;
         }
       }
       return false;
     };
     const int passes = num_rigid >= 4 ? 2 : 1;
-    for (int pass = 0; pass < passes && !complete(); ++pass) {
-      for (size_t i = 0; i < n && !complete(); ++i) {
-        if (!model.IsRigid(i)) continue;
-        for (size_t j = i + 1; j < n && !complete(); ++j) {
-          if (!model.IsRigid(j)) continue;
-          const double dij = distances[i * n + j];
-          for (size_t a = 0; a < np && !complete(); ++a) {
-            if (used_[a]) continue;
-            // b and c match a marker's distance from a: among a's neighbours at that distance,
-            // in index order (as a scan of every point).
-            auto at_distance = [&](double distance_mm, std::vector<int32_t>* out) {
-              out->clear();
-              const auto [first, last] = neighbours_at(a, distance_mm, tol);
-              for (uint32_t e = first; e < last; ++e)
-                if (std::abs(neighbour_mm_[e] - distance_mm) <= tol) out->push_back(neighbour_[e]);
-              std::sort(out->begin(), out->end());
-            };
-            at_distance(dij, &b_candidates_);
-            for (size_t eb = 0; eb < b_candidates_.size() && !complete(); ++eb) {
-              const auto b = static_cast<size_t>(b_candidates_[eb]);
-              if (b == a || used_[b]) continue;
-              for (size_t k = 0; k < n && !complete(); ++k) {
-                if (k == i || k == j || !model.IsRigid(k)) continue;
-                const double dik = distances[i * n + k], djk = distances[j * n + k];
-                at_distance(dik, &c_candidates_);
-                for (size_t ec = 0; ec < c_candidates_.size() && !complete(); ++ec) {
-                  const auto c = static_cast<size_t>(c_candidates_[ec]);
-                  if (c == a || c == b || used_[c]) continue;
-                  if (std::abs(distance(b, c) - djk) > tol) continue;
-                  if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
-                  // In the taught layout, and in the one the subject showed last (learned_layout_).
-                  for (int choice = 0; choice < (has_learned_layout_[model_index] ? 2 : 1); ++choice) {
-                    const std::vector<Vec3d>& layout = choice == 0 ? model.markers_mm : learned_layout_[model_index];
-                    // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
-                    // refits over every matched marker anyway).
-                    const auto pose = TriadPose(layout[i], layout[j], layout[k], points[a], points[b],
-                                                points[c]);
-                    if (!pose) continue;
-                    Hypothesis h{*pose, 0.0, 3, false};
-                    // A tracked best wins ties: only more markers can beat it (Evaluate gives up sooner).
-                    if (!Evaluate(model, points, &h, tol,
-                                  std::max(3, best.matched + (best.tracked && !doubtful_track ? 1 : 0)), &layout))
-                      continue;
-                    // A three-marker model has no fourth marker to confirm a far pose: it coasts.
-                    if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
-                      continue;
-                    // Two of the model's markers are where it was: a few points elsewhere are not it.
-                    if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
-                    if (bent(h) || beyond_reach(h)) continue;
-                    if (!doubtful_track && contradicts_track()) {
-                      slid = true;
-                      continue;
-                    }
-                    h.loose_miss = LooseMiss(model, points, h.world_from_model);
-                    // Three rigid markers of four or more, posed afresh (no track near), with no
-                    // point near any of the model's loose markers: three points at the right
-                    // distances are all it has, and among a full body's markers such triples
-                    // happen by chance (a take's first frame, a chest with C7, STRN and RBAK
-                    // hidden posed on the cap's two markers and the clavicle: the head then had
-                    // no markers, the pelvis was sought within the wrong chest's reach, and the
-                    // history of that skeleton refused the true joints for six frames).
-                    if (h.matched == 3 && num_rigid >= 4 && static_cast<int>(n) > num_rigid &&
-                        h.loose_miss >= 1.0 && !(tracking && near_prediction(h.world_from_model)))
-                      continue;
-                    if (h.matched > best.matched ||
-                        (h.matched == best.matched && !best.tracked && cost(h) < cost(best)) ||
-                        (h.matched == best.matched && best.tracked && doubtful_track &&
-                         h.loose_miss < best.loose_miss && cost(h) + kClearlyBetterCost < cost(best))) {
-                      best = h;
-                      best_assignment_ = assignment_;
+    // Nothing found at the taught distances (nor tracked): those of the layout the model last
+    // followed (clothing that slid beyond the tolerance), where its poses must match every rigid marker.
+    const int sources = has_followed_layout_[model_index] && num_rigid >= 4 ? 2 : 1;
+    for (int source = 0; source < sources && !complete() && (source == 0 || best.matched < 3); ++source) {
+      const bool followed_source = source == 1;
+      search_distances = followed_source ? &followed_distances_[model_index] : &model_distances_[model_index];
+      search_tol = followed_source ? kFollowedLayoutSlack * tol : tol;
+      const std::vector<double>& distances = *search_distances;
+      // Every rigid marker is needed there, so a triple no fourth marker supports is none.
+      for (int pass = 0; pass < (followed_source ? 1 : passes) && !complete(); ++pass) {
+        for (size_t i = 0; i < n && !complete(); ++i) {
+          if (!model.IsRigid(i)) continue;
+          for (size_t j = i + 1; j < n && !complete(); ++j) {
+            if (!model.IsRigid(j)) continue;
+            const double dij = distances[i * n + j];
+            for (size_t a = 0; a < np && !complete(); ++a) {
+              if (used_[a]) continue;
+              // b and c match a marker's distance from a: among a's neighbours at that distance,
+              // in index order (as a scan of every point).
+              auto at_distance = [&](double distance_mm, std::vector<int32_t>* out) {
+                out->clear();
+                const auto [first, last] = neighbours_at(a, distance_mm, search_tol);
+                for (uint32_t e = first; e < last; ++e)
+                  if (std::abs(neighbour_mm_[e] - distance_mm) <= search_tol) out->push_back(neighbour_[e]);
+                std::sort(out->begin(), out->end());
+              };
+              at_distance(dij, &b_candidates_);
+              for (size_t eb = 0; eb < b_candidates_.size() && !complete(); ++eb) {
+                const auto b = static_cast<size_t>(b_candidates_[eb]);
+                if (b == a || used_[b]) continue;
+                for (size_t k = 0; k < n && !complete(); ++k) {
+                  if (k == i || k == j || !model.IsRigid(k)) continue;
+                  const double dik = distances[i * n + k], djk = distances[j * n + k];
+                  at_distance(dik, &c_candidates_);
+                  for (size_t ec = 0; ec < c_candidates_.size() && !complete(); ++ec) {
+                    const auto c = static_cast<size_t>(c_candidates_[ec]);
+                    if (c == a || c == b || used_[c]) continue;
+                    if (std::abs(distance(b, c) - djk) > search_tol) continue;
+                    if (passes == 2 && supported(i, j, k, a, b, c) != (pass == 0)) continue;
+                    // In the taught layout, and in the one the subject showed last (learned_layout_);
+                    // at the followed distances, in the followed layout.
+                    const int layouts = followed_source ? 1 : (has_learned_layout_[model_index] ? 2 : 1);
+                    for (int choice = 0; choice < layouts; ++choice) {
+                      const std::vector<Vec3d>& layout = followed_source ? followed_layout_[model_index]
+                                                         : choice == 0   ? model.markers_mm
+                                                                         : learned_layout_[model_index];
+                      // The first pose from the triad of the three pairs (cheaper than a fit; Evaluate
+                      // refits over every matched marker anyway).
+                      const auto pose = TriadPose(layout[i], layout[j], layout[k], points[a], points[b],
+                                                  points[c]);
+                      if (!pose) continue;
+                      Hypothesis h{*pose, 0.0, 3, false};
+                      h.in_followed_layout = followed_source;
+                      // A tracked best wins ties: only more markers can beat it (Evaluate gives up sooner).
+                      if (!Evaluate(model, points, &h, search_tol,
+                                    std::max(followed_source ? num_rigid : 3,
+                                             best.matched + (best.tracked && !doubtful_track ? 1 : 0)),
+                                    &layout))
+                        continue;
+                      // A three-marker model has no fourth marker to confirm a far pose: it coasts.
+                      if (fresh && (h.matched < reacquire_markers || num_rigid < 4) && !near_prediction(h.world_from_model))
+                        continue;
+                      // Two of the model's markers are where it was: a few points elsewhere are not it.
+                      if (two_marker_track && h.matched < 4 && !near_prediction(h.world_from_model)) continue;
+                      if (bent(h) || beyond_reach(h)) continue;
+                      if (!doubtful_track && contradicts_track()) {
+                        slid = true;
+                        continue;
+                      }
+                      h.loose_miss = LooseMiss(model, points, h.world_from_model);
+                      // Three rigid markers of four or more, posed afresh (no track near), with no
+                      // point near any of the model's loose markers: three points at the right
+                      // distances are all it has, and among a full body's markers such triples
+                      // happen by chance (a take's first frame, a chest with C7, STRN and RBAK
+                      // hidden posed on the cap's two markers and the clavicle: the head then had
+                      // no markers, the pelvis was sought within the wrong chest's reach, and the
+                      // history of that skeleton refused the true joints for six frames).
+                      if (h.matched == 3 && num_rigid >= 4 && static_cast<int>(n) > num_rigid &&
+                          h.loose_miss >= 1.0 && !(tracking && near_prediction(h.world_from_model)))
+                        continue;
+                      if (h.matched > best.matched ||
+                          (h.matched == best.matched && !best.tracked && cost(h) < cost(best)) ||
+                          (h.matched == best.matched && best.tracked && doubtful_track &&
+                           h.loose_miss < best.loose_miss && cost(h) + kClearlyBetterCost < cost(best))) {
+                        best = h;
+                        best_assignment_ = assignment_;
+                      }
                     }
                   }
                 }
@@ -909,7 +969,15 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
       if (track.frames_since > options_.max_track_gap_frames) ResetTrack(model_index);
       continue;
     }
-    if (!best.tracked) {
+    if (!best.tracked && best.in_followed_layout) {
+      // Found afresh in the layout the clothing last slid to: the track follows it on from there.
+      track.seen_local.assign(followed_layout_[model_index].begin(), followed_layout_[model_index].end());
+      std::fill(track.seen_local_frames_ago.begin(), track.seen_local_frames_ago.end(), 0);
+      track.has_seen_local = track.layout_followed = true;
+      assignment_ = best_assignment_;
+      FollowLayout(model, points, assignment_, best.world_from_model, &track);
+      KeepFollowedLayout(model_index, track.seen_local);
+    } else if (!best.tracked) {
       // Found afresh: the layout starts from what this frame shows, markers the skin has carried
       // beyond the tolerance included (the next frames' tracking then finds them where they are).
       track.has_seen_local = track.layout_followed = false;

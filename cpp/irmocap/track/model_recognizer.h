@@ -78,6 +78,7 @@ class ModelRecognizer {
     int matched = 0;
     bool tracked = false;  // from the prediction: wins ties
     double loose_miss = 0.0;  // full search: how far its loose markers are from free points (LooseMiss)
+    bool in_followed_layout = false;  // full search: posed in followed_layout_ (found at its distances)
   };
   static constexpr int kNeverSeen = 1 << 20;  // Track::loose_unseen_frames of a marker not seen yet
   struct Track {
@@ -102,6 +103,7 @@ class ModelRecognizer {
     // never). A followed layout writes the places of the markers it matched, the others keep theirs.
     std::vector<int> seen_local_frames_ago;
     bool layout_followed = false;  // seen_local has left the skin's drift (FollowLayout)
+    bool kept_followed_layout = false;  // this track wrote followed_layout_ (ForgetTrack drops it)
     // A three-marker model: its markers in the model frame when all three were last matched, and
     // how many frames ago (kNeverSeen: not yet); the shape a pose from three points must keep.
     std::vector<Vec3d> shape_local;
@@ -180,6 +182,19 @@ class ModelRecognizer {
   // of the same shape. Only a layout farther than a quarter of the tolerance from the taught one.
   std::vector<std::vector<Vec3d>> learned_layout_;
   std::vector<uint8_t> has_learned_layout_;
+  // Per model: the layout its rigid markers last showed all together while the track followed
+  // clothing that slid beyond the tolerance (FollowLayout), and its distances (i * n + j). Kept
+  // through a lost track: hockey pants slid 130 mm over a shot, and once the pelvis was lost behind
+  // a stick for a third of a second, no triple of points lay at the taught distances for the rest
+  // of the take. A full search also looks for triples at these distances, and takes a pose in this
+  // layout only with every rigid marker matched.
+  std::vector<std::vector<Vec3d>> followed_layout_;
+  std::vector<std::vector<double>> followed_distances_;
+  std::vector<uint8_t> has_followed_layout_;
+  void KeepFollowedLayout(size_t model_index, const std::vector<Vec3d>& layout);
+  // The clothing slides on while the model is lost (the pants 13-17 mm further in the 180 frames
+  // the wrist shot's pelvis was hidden): its distances are sought within this many tolerances.
+  static constexpr double kFollowedLayoutSlack = 2.0;
   std::vector<size_t> search_order_;                  // largest model first
   struct Reach {
     int anchor = -1;  // none

@@ -480,6 +480,56 @@ TEST(ModelRecognizerTracking, ClothingThatSlidesIsFollowedWhileItsMarkersHide) {
   }
 }
 
+// Clothing that slid beyond the tolerance and was followed, then lost for longer than the track
+// lasts (hockey pants, the pelvis behind the stick for a third of a second) and sliding on a little
+// meanwhile: found again as soon as every marker is back, in the layout last followed (no triple
+// of its points is at the taught distances any more). From three of its markers it is not.
+TEST(ModelRecognizerTracking, ClothingLostAfterItSlidIsFoundAgainInTheLayoutItSlidTo) {
+  RigidModel pelvis = Pelvis();
+  pelvis.skin_drift_mm = 15.0;
+  ModelRecognizer recognizer({pelvis});
+  const int gap_frames = recognizer.options().max_track_gap_frames + 10;
+  std::vector<ModelMatch> matches;
+  // Two markers slide 3 mm a frame for 30 frames (one backwards, one sideways), then 0.3 mm a
+  // frame while hidden: 6 mm (beyond the 5 mm tolerance) further when seen again.
+  auto slid_local = [&](size_t m, int f) {
+    const double mm = 3.0 * std::min(f, 30) + 0.3 * std::max(f - 30, 0);
+    if (m == 0) return pelvis.markers_mm[m] + Vec3d(0, 0, -mm);
+    if (m == 1) return pelvis.markers_mm[m] + Vec3d(mm, 0, 0);
+    return pelvis.markers_mm[m];
+  };
+  auto frame_points = [&](int f, int hidden_marker) {
+    const Rigid3 truth{Rigid3::RotationFromAxisAngle(Vec3d(0, 0, 0.01 * f)), Vec3d(4.0 * f, 0, 1000)};
+    std::vector<Vec3d> points;
+    for (size_t m = 0; m < 4; ++m)
+      if (static_cast<int>(m) != hidden_marker) points.push_back(truth * slid_local(m, f));
+    points.push_back(truth * Vec3d(300, 40, 0));  // another marker nearby
+    return points;
+  };
+  for (int f = 0; f <= 30; ++f) {
+    recognizer.Recognize(frame_points(f, -1), &matches);
+    ASSERT_TRUE(matches[0].found) << "followed, frame " << f;
+  }
+  for (int f = 31; f <= 30 + gap_frames; ++f) recognizer.Recognize({}, &matches);
+  const int back = 31 + gap_frames;
+  ModelRecognizer cold({pelvis});
+  cold.Recognize(frame_points(back, -1), &matches);
+  EXPECT_FALSE(matches[0].found) << "no triple at the taught distances (the test would show nothing)";
+  recognizer.Recognize(frame_points(back, 3), &matches);
+  EXPECT_FALSE(matches[0].found) << "three markers at the followed distances are not enough";
+  recognizer.Recognize(frame_points(back + 1, -1), &matches);
+  ASSERT_TRUE(matches[0].found) << "every marker back: found in the layout it slid to";
+  for (size_t m = 0; m < 4; ++m) EXPECT_EQ(matches[0].point_of_marker[m], static_cast<int32_t>(m)) << m;
+  recognizer.Recognize(frame_points(back + 2, 0), &matches);
+  ASSERT_TRUE(matches[0].found) << "and tracked on with a marker hidden";
+  EXPECT_EQ(matches[0].point_of_marker[1], 0);
+  // Forgotten (ForgetTrack: the pose was found impossible), the track's layout goes with it.
+  recognizer.ForgetTrack(0);
+  for (int f = 0; f <= gap_frames; ++f) recognizer.Recognize({}, &matches);
+  recognizer.Recognize(frame_points(back + 4 + gap_frames, -1), &matches);
+  EXPECT_FALSE(matches[0].found);
+}
+
 // A skin model's hidden marker is not given, as drifted, the point where another model's track
 // predicts one of its own markers: a crouched actor's sternum marker (chest) hidden beside the
 // pelvis' ASIS. The chest is searched first (more markers); without the claim it takes the ASIS.
