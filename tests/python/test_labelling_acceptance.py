@@ -717,3 +717,42 @@ def test_a_pelvis_is_not_found_on_the_last_frames_limb_markers(acceptance):
     fit_frame, _ = check_labelling.adapter(static_labels, static)
     score = labelling.score(points, labels, fit_frame, np.random.default_rng(0))
     assert score["limb_accuracy"] >= 0.85, score
+
+
+def test_a_lost_pelvis_on_clothing_that_slid_is_found_again_once_its_markers_are_back(acceptance):
+    """Item 4: "a lost torso is found again within 5 frames of its markers coming back". The hockey
+    wrist shot under `gaps` with the measure's 10 % hidden + 5 ghosts (seed 0): the pelvis markers on
+    the pants slide (RASI-LPSI 434 mm at the static, 303 mm late in the take); lost behind 100 frames of
+    hidden markers, the pelvis was never found again (no triple of its points at the taught distances),
+    and the legs went with it. Every frame whose cloud holds all four pelvis markers after the pelvis
+    was lost must see it found again within 5 frames, on its own markers."""
+    import irmocap
+    from irmocap import plug_in_gait
+
+    _, labelling, _ = acceptance
+    points, labels, static_labels, static = take_with_gaps(acceptance, "hockey_wrist_shot_009.c3d")
+    models, config = plug_in_gait.teach_from_static(static_labels, static)
+    fitter = irmocap.SkeletonFitter(models, config)
+    pelvis_labels = ["LASI", "RASI", "LPSI", "RPSI"]
+    index = {label: i for i, label in enumerate(labels)}
+    rng = np.random.default_rng(0)
+    lost_since, back_since, refound, late = None, None, [], []
+    for frame, truth in enumerate(points):
+        cloud, kept = labelling.perturb(truth, rng, 0.3, 0.10, 5, return_kept=True)
+        fitter.fit(cloud)
+        pelvis = fitter.matches["pelvis"]
+        all_back = all(index[label] in kept for label in pelvis_labels)
+        if pelvis.found:
+            if lost_since is not None:
+                refound.append((lost_since, frame if back_since is None else back_since, frame))
+            lost_since = back_since = None
+            continue
+        if lost_since is None:
+            lost_since = frame
+        if all_back and back_since is None:
+            back_since = frame
+        if back_since is not None and frame - back_since >= 5:
+            late.append((lost_since, back_since))
+            back_since = None  # counted once per return
+    assert not late, f"lost at, markers back at: {late}; found again: {refound}"
+    assert any(back - lost > 50 for lost, back, _ in refound), f"the take's long loss was not met: {refound}"
