@@ -997,7 +997,7 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     // A doubtful track replaced: the turn from its pose to this one is no step of the model's
     // motion, and the constant-velocity prediction from the two would turn the model about again.
     const int frames_since_seen = track.frames_since;  // 1: seen in the last frame
-    track.has_before = track.has_last && frames_since_seen >= 1 && frames_since_seen <= options_.coast_frames + 1 &&
+    track.has_before = track.has_last && frames_since_seen <= options_.coast_frames + 1 &&
                        !(doubtful_track && !best.tracked && !near_prediction(best.world_from_model));
     track.before = track.has_before && frames_since_seen > 1
                        ? InterpolatePose(track.last, best.world_from_model, 1.0 - 1.0 / frames_since_seen)

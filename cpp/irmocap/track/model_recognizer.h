@@ -184,16 +184,16 @@ class ModelRecognizer {
   std::vector<uint8_t> has_learned_layout_;
   // Per model: the layout its rigid markers last showed all together while the track followed
   // clothing that slid beyond the tolerance (FollowLayout), and its distances (i * n + j). Kept
-  // through a lost track: hockey pants slid 130 mm over a shot, and once the pelvis was lost behind
-  // a stick for a third of a second, no triple of points lay at the taught distances for the rest
+  // through a lost track: hockey pants slid 130 mm over a shot, and once the pelvis was lost for
+  // 0.4 s (its markers hidden in runs), no triple of points lay at the taught distances for the rest
   // of the take. A full search also looks for triples at these distances, and takes a pose in this
   // layout only with every rigid marker matched.
   std::vector<std::vector<Vec3d>> followed_layout_;
   std::vector<std::vector<double>> followed_distances_;
   std::vector<uint8_t> has_followed_layout_;
   void KeepFollowedLayout(size_t model_index, const std::vector<Vec3d>& layout);
-  // The clothing slides on while the model is lost (the pants 13-17 mm further in the 180 frames
-  // the wrist shot's pelvis was hidden): its distances are sought within this many tolerances.
+  // The clothing slides on while the model is lost (the pants 13-17 mm further in the 95 frames
+  // the wrist shot's pelvis was lost): its distances are sought within this many tolerances.
   static constexpr double kFollowedLayoutSlack = 2.0;
   std::vector<size_t> search_order_;                  // largest model first
   struct Reach {

@@ -481,7 +481,7 @@ TEST(ModelRecognizerTracking, ClothingThatSlidesIsFollowedWhileItsMarkersHide) {
 }
 
 // Clothing that slid beyond the tolerance and was followed, then lost for longer than the track
-// lasts (hockey pants, the pelvis behind the stick for a third of a second) and sliding on a little
+// lasts (hockey pants, the pelvis lost for 0.4 s) and sliding on a little
 // meanwhile: found again as soon as every marker is back, in the layout last followed (no triple
 // of its points is at the taught distances any more). From three of its markers it is not.
 TEST(ModelRecognizerTracking, ClothingLostAfterItSlidIsFoundAgainInTheLayoutItSlidTo) {
