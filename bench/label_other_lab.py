@@ -201,15 +201,38 @@ def main() -> int:
                     help="diagnostic: teach from the trial's frame N (Python API) instead of the static")
     ap.add_argument("--carry", action="append", default=[], metavar="A,B=C1,C2,C3",
                     help="with --teach-from-trial-frame: static-only markers A, B carried by cluster C1 C2 C3")
+    ap.add_argument("--rom", type=Path, default=None,
+                    help="a labelled range-of-motion trial of the subject, given to `irmocap teach --rom`")
+    ap.add_argument("--rom-frames", type=int, default=None, metavar="K",
+                    help="the trial's first K frames are the range of motion (`teach --rom`, as a user labels "
+                         "the start of a session); the rest of the trial is labelled and scored")
     a = ap.parse_args()
+    if a.rom is not None and a.rom_frames is not None:
+        ap.error("give --rom or --rom-frames, not both")
+    split = tempfile.TemporaryDirectory()
+    if a.rom_frames is not None:
+        whole = read_labelled_trial(a.trial)
+        if not 0 < a.rom_frames < len(whole.positions_mm):
+            ap.error(f"--rom-frames must lie in 1..{len(whole.positions_mm) - 1} ({a.trial.name} has "
+                     f"{len(whole.positions_mm)} frames)")
+        a.rom = Path(split.name) / f"rom_{a.trial.stem}.trc"
+        rest = Path(split.name) / f"{a.trial.stem}_from_{a.rom_frames}.trc"
+        irmocap.write_trc(a.rom, whole.labels, whole.positions_mm[:a.rom_frames], whole.rate_hz)
+        irmocap.write_trc(rest, whole.labels, whole.positions_mm[a.rom_frames:], whole.rate_hz,
+                          first_frame=a.rom_frames + 1)
+        print(f"# range of motion: {a.trial.name} frames 1-{a.rom_frames}; labelled and scored: frames "
+              f"{a.rom_frames + 1}-{len(whole.positions_mm)}")
+        a.trial = rest
     print(f"# {platform.node()} {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}")
     print(f"# static {a.static}, trial {a.trial}, marker set {a.markerset}")
     with tempfile.TemporaryDirectory() as scratch:
         models_path, mocap_path = Path(scratch) / "models.toml", Path(scratch) / "subject.mocap"
+        rom = ["--rom", str(a.rom)] if a.rom is not None else []
         taught = cli("teach", str(a.static), "--markerset", str(a.markerset), "--models", str(models_path),
-                     "--mocap", str(mocap_path))
-        print(f"$ irmocap teach {a.static.name} --markerset {a.markerset.name} ... -> exit {taught.returncode}")
+                     "--mocap", str(mocap_path), *rom)
+        print(f"$ irmocap teach {a.static.name} --markerset {a.markerset.name}"
+              f"{' --rom ' + a.rom.name if a.rom is not None else ''} ... -> exit {taught.returncode}")
         print(taught.stdout.rstrip() or taught.stderr.rstrip())
         if taught.returncode != 0:
             return 1

@@ -80,11 +80,113 @@ std::optional<Rigid3> PoseInFrame(const RigidModel& model, const std::vector<int
   return fit->target_from_source;
 }
 
+// The layout the trial holds a model's markers in, where the static's is not it. A T-pose static
+// holds a runner's acromia 342 mm apart and the run 391-414 mm (Hamner 2010's set, whose trunk has
+// one thorax marker, so the acromia are rigid on the chest): in most frames no triangle at the
+// static's distances is there to be found, whatever the tolerance, and the chest was found in 15 %
+// of the run. Where the static's rigid distances are off by more than the model's tolerance in the
+// median frame, the layout becomes the trial's mean shape (generalized Procrustes over the frames
+// that show every rigid marker), put on the static's layout by a least-squares fit so that the
+// model's frame stays where the static put it (the relations taught between the models hold);
+// each loose marker moves to its mean place in that frame. The static's layout stays where it
+// holds: the Plug-in-Gait torso's distances stay within a few mm of it in a walk. Returns the note's
+// text, empty when the layout stays.
+std::string LearnLayout(RigidModel* model, const std::vector<int>& columns, const LabelledFrames& trial,
+                        const RangeOfMotionOptions& options) {
+  std::vector<size_t> rigid;
+  for (size_t i = 0; i < model->markers_mm.size(); ++i)
+    if (model->IsRigid(i)) rigid.push_back(i);
+  std::vector<Vec3d> taught;
+  for (size_t i : rigid) taught.push_back(model->markers_mm[i]);
+  // The frames with every rigid marker, and how far the static's distances are off in each.
+  std::vector<std::vector<Vec3d>> frames;
+  std::vector<double> deviation;
+  for (size_t f = 0; f < trial.num_frames(); ++f) {
+    std::vector<Vec3d> world;
+    for (size_t i : rigid) {
+      const std::optional<Vec3d> p = trial.At(f, columns[i]);
+      if (!p) break;
+      world.push_back(*p);
+    }
+    if (world.size() != rigid.size()) continue;
+    double worst = 0.0;
+    for (size_t a = 0; a < rigid.size(); ++a)
+      for (size_t b = a + 1; b < rigid.size(); ++b)
+        worst = std::max(worst, std::abs(glm::length(world[a] - world[b]) - glm::length(taught[a] - taught[b])));
+    deviation.push_back(worst);
+    frames.push_back(std::move(world));
+  }
+  if (frames.size() < options.min_frames) return {};
+  const double median_deviation = Quantile(deviation, 0.5);
+  if (median_deviation <= model->tolerance_mm) return {};
+
+  std::vector<Vec3d> layout = taught;
+  std::vector<Rigid3> pose(frames.size());
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    std::vector<Vec3d> mean(rigid.size(), Vec3d(0.0));
+    for (size_t f = 0; f < frames.size(); ++f) {
+      const std::optional<RigidFit> fit = FitRigid(layout, frames[f]);
+      if (!fit) return {};
+      pose[f] = fit->target_from_source;
+      const Rigid3 local_from_world = pose[f].Inverse();
+      for (size_t k = 0; k < rigid.size(); ++k) mean[k] += local_from_world * frames[f][k];
+    }
+    for (Vec3d& m : mean) m /= static_cast<double>(frames.size());
+    const std::optional<RigidFit> onto_static = FitRigid(mean, taught);
+    if (!onto_static) return {};
+    double moved = 0.0;
+    for (size_t k = 0; k < rigid.size(); ++k) {
+      const Vec3d next = onto_static->target_from_source * mean[k];
+      moved = std::max(moved, glm::length(next - layout[k]));
+      layout[k] = next;
+    }
+    if (moved < 0.01) break;
+  }
+  // The pair whose distance changed most, for the note.
+  size_t pair_a = 0, pair_b = 1;
+  double most = -1.0;
+  for (size_t a = 0; a < rigid.size(); ++a)
+    for (size_t b = a + 1; b < rigid.size(); ++b) {
+      const double change = std::abs(glm::length(layout[a] - layout[b]) - glm::length(taught[a] - taught[b]));
+      if (change > most) {
+        most = change;
+        pair_a = a;
+        pair_b = b;
+      }
+    }
+  std::string note = StrCat("layout learned from the trial's mean shape (", frames.size(),
+                            " frames; the static's distances were ", Mm(median_deviation), " mm off in the median frame, ",
+                            "tolerance ", Mm(model->tolerance_mm), " mm; ", model->MarkerName(rigid[pair_a]), "-",
+                            model->MarkerName(rigid[pair_b]), " ", Mm(glm::length(taught[pair_a] - taught[pair_b])), " -> ",
+                            Mm(glm::length(layout[pair_a] - layout[pair_b])), " mm)");
+  for (size_t k = 0; k < rigid.size(); ++k) model->markers_mm[rigid[k]] = layout[k];
+  // A loose marker: its mean place in the poses of the new layout.
+  for (size_t i = 0; i < model->markers_mm.size(); ++i) {
+    if (model->IsRigid(i)) continue;
+    Vec3d sum(0.0);
+    size_t seen = 0;
+    for (size_t f = 0; f < trial.num_frames(); ++f) {
+      std::vector<Vec3d> world;
+      for (size_t r : rigid)
+        if (const std::optional<Vec3d> p = trial.At(f, columns[r])) world.push_back(*p);
+      if (world.size() != rigid.size()) continue;
+      const std::optional<RigidFit> fit = FitRigid(layout, world);
+      const std::optional<Vec3d> p = trial.At(f, columns[i]);
+      if (!fit || !p) continue;
+      sum += fit->target_from_source.Inverse() * *p;
+      ++seen;
+    }
+    if (seen >= options.min_frames) model->markers_mm[i] = sum / static_cast<double>(seen);
+  }
+  return note;
+}
+
 void LearnModel(RigidModel* model, const LabelledFrames& trial, const RangeOfMotionOptions& options,
                 std::vector<std::string>* notes) {
   std::vector<int> columns;
   for (size_t i = 0; i < model->markers_mm.size(); ++i)
     columns.push_back(i < model->marker_names.size() ? trial.Column(model->marker_names[i]) : -1);
+  const std::string layout_note = LearnLayout(model, columns, trial, options);
   std::vector<double> pair_deviation, drift;
   std::vector<std::vector<double>> stray(model->markers_mm.size());
   for (size_t f = 0; f < trial.num_frames(); ++f) {
@@ -118,7 +220,8 @@ void LearnModel(RigidModel* model, const LabelledFrames& trial, const RangeOfMot
   }
   const double tolerance = Quantile(pair_deviation, options.coverage) + options.margin_mm;
   const double skin = Quantile(drift, options.coverage) + options.margin_mm;
-  std::string note = StrCat("range of motion: model ", model->name, " (", drift.size(), " frames): distances within ",
+  std::string note = StrCat("range of motion: model ", model->name, " (", drift.size(), " frames): ",
+                            layout_note.empty() ? "" : layout_note + "; ", "distances within ",
                             Mm(tolerance), " mm of the static's (tolerance stays ", Mm(model->tolerance_mm), ")");
   // The distance tolerance stays the static's: it is how far one frame's distances may differ from
   // the tracked layout, which follows the skin (tried: the trial's deviation from the static as
