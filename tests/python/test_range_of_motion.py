@@ -8,6 +8,7 @@ marker is 384 mm in the static and 351-388 mm while walking, beyond the static's
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -117,3 +118,62 @@ def test_a_range_of_motion_without_the_sets_markers_or_frames_is_refused(tmp_pat
                                     str(tmp_path / "s.mocap")], prog_name="irmocap")
     assert run.exit_code != 0 and "none.c3d does not exist" in run.output
     assert not (tmp_path / "m.toml").exists()
+
+
+def one_thorax_marker_set() -> irmocap.MarkerSet:
+    """Plug-in-Gait as a lab whose trunk has one thorax marker writes it (Hamner 2010's set, for
+    one: the sternum and the two acromia): the chest is STRN, LSHO and RSHO, all three rigid (a
+    model needs three), the other trunk markers extras."""
+    text = (REPO / "cpp/irmocap/skeleton/markersets/plug-in-gait.toml").read_text()
+    chest = ('[models.chest]\nrole = "chest"\nmarkers = ["STRN", "LSHO", "RSHO"]\norigin = "STRN"\n'
+             'left = "LSHO"\nright = "RSHO"\n')
+    text = re.sub(r"\[models\.chest\].*?(?=\n\[models\.pelvis\])", chest, text, flags=re.S)
+    return irmocap.MarkerSet.parse(text.replace('name = "plug-in-gait"', 'name = "one-thorax-marker"'),
+                                   "one_thorax_marker.toml")
+
+
+def protocol_score(taught, trial_name: str, seed: int, hide: float, ghosts: int) -> dict:
+    _, labelling, mocapdata = eval_modules()
+    pts, labels, _ = mocapdata.load(str(real(trial_name)))
+    fitter = irmocap.SkeletonFitter(taught["models"], taught["config"])
+
+    def fit_frame(points):
+        skeleton = fitter.fit(points).skeleton
+        return {j: (None if skeleton[j] is None else np.asarray(skeleton[j])) for j in labelling.JOINT_TRUTH}
+
+    return labelling.score(pts, labels, fit_frame, np.random.default_rng(seed), hide=hide, ghosts=ghosts)
+
+
+def test_a_chest_whose_static_layout_the_motion_does_not_hold_takes_the_range_of_motions_shape():
+    # The subject's static holds the acromia 306 mm apart, its walks 332-339: with the acromia rigid
+    # on a three-marker chest, no triangle at the static's distances is there in the walk.
+    marker_set = one_thorax_marker_set()
+    static = read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d"))
+    taught = irmocap.teach_from_labelled_static(marker_set, static.labels,
+                                                static.positions_mm[static_frame(static, marker_set.required_labels())])
+    rom = read_labelled_trial(real("PiG_Motion-FlatFoot-Hole.c3d"))
+    learned = irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, rom.positions_mm)
+
+    def acromia_mm(model) -> float:
+        names = list(model.marker_names)
+        return float(np.linalg.norm(np.subtract(model.markers_mm[names.index("LSHO")],
+                                                model.markers_mm[names.index("RSHO")])))
+
+    walk = rom.positions_mm[:, [rom.labels.index("LSHO"), rom.labels.index("RSHO")]]
+    walk_mm = np.nanmedian(np.linalg.norm(walk[:, 0] - walk[:, 1], axis=1))
+    chest_before = next(m for m in taught["models"] if m.name == "chest")
+    chest_after = next(m for m in learned["models"] if m.name == "chest")
+    assert walk_mm - acromia_mm(chest_before) > 25.0
+    assert abs(acromia_mm(chest_after) - walk_mm) < 2.0
+    assert any("model chest" in n and "layout learned from the trial's mean shape" in n for n in learned["notes"])
+    # A model whose static layout the walk holds keeps it, to the bit.
+    for before, after in zip(taught["models"], learned["models"]):
+        if before.name != "chest":
+            assert [tuple(p) for p in after.markers_mm] == [tuple(p) for p in before.markers_mm], before.name
+    # The same subject's other walk, by the acceptance protocol: from the static alone the chest's
+    # shoulders are 15 mm off and the skeleton falls apart; with the shape the subject moves in it holds.
+    assert protocol_score(taught, "PiG_Motion-FlatFoot-One.c3d", 0, 0.0, 0)["limb_accuracy"] < 0.5
+    clean = protocol_score(learned, "PiG_Motion-FlatFoot-One.c3d", 0, 0.0, 0)
+    hidden = protocol_score(learned, "PiG_Motion-FlatFoot-One.c3d", 0, 0.10, 5)
+    assert clean["limb_accuracy"] >= 0.995 and clean["jumps"] == 0
+    assert hidden["limb_accuracy"] >= 0.97 and hidden["jumps"] == 0
