@@ -148,8 +148,9 @@ def test_a_joint_naming_an_unknown_cluster_is_refused_with_its_line():
 
 def test_a_range_of_motion_of_a_cluster_set_needs_no_calibration_markers():
     # A lab's motion trials carry the plates, not the static's knee and ankle markers: a range of
-    # motion of such a set is learned without them, and the cluster joints' segments keep the
-    # static's (the clusters' poses place those joints).
+    # motion of such a set is learned without them. The segments ending at a cluster's joint keep
+    # the static's (the clusters' poses place those joints); the foot's, from the ankle the shank
+    # cluster places to the toe marker, is learned (the fitter searches its shell).
     marker_set = irmocap.MarkerSet.parse(cluster_set_text(), "clusters.toml")
     static, _ = with_plates(read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d")), keep_calibration=True)
     taught = irmocap.teach_from_labelled_static(marker_set, static.labels,
@@ -158,7 +159,8 @@ def test_a_range_of_motion_of_a_cluster_set_needs_no_calibration_markers():
     learned = irmocap.learn_from_range_of_motion(marker_set, taught, motion.labels, motion.positions_mm)
     notes = [note for note in learned["notes"] if note.startswith("range of motion")]
     assert any("left elbow-wrist" in note for note in notes)
-    assert not any(word in note for note in notes for word in ("hip-knee", "knee-ankle", "ankle-foot"))
+    assert not any(word in note for note in notes for word in ("hip-knee", "knee-ankle"))
+    assert any(note.startswith("range of motion: left ankle-foot") and " frames" in note for note in notes)
     before, after = taught["config"], learned["config"]
     assert (after.left.knee_ankle_mm, after.segment_tolerance.knee_ankle_mm) == \
         (before.left.knee_ankle_mm, before.segment_tolerance.knee_ankle_mm)

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -302,20 +303,46 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
     for (const std::string& label : set.JointMarkers(joint)) columns.push_back(trial.Column(label));
     return columns;
   };
-  // The static's distance definition (labelled_static.cc): the mean over the two joints' markers,
-  // in frames where all of them are seen.
-  auto distance_in = [&](size_t f, Joint a, Joint b) -> std::optional<double> {
-    double sum = 0.0;
-    int n = 0;
-    for (int x : columns_of(a)) {
-      for (int y : columns_of(b)) {
-        const auto px = trial.At(f, x), py = trial.At(f, y);
-        if (!px || !py) return std::nullopt;
-        sum += glm::length(*px - *py);
-        ++n;
-      }
+  // Where a joint is in frame f: its markers (all of them seen), or for a point of a limb cluster
+  // (whose calibration markers the motion lacks) that point carried by the cluster's pose, as the
+  // fitter places it. Empty: not known in that frame.
+  struct ClusterJoint {
+    const RigidModel* cluster = nullptr;
+    std::vector<int> columns;
+    Vec3d point_mm{0.0};
+  };
+  std::map<Joint, ClusterJoint> cluster_joints;
+  for (const LimbModel& limb : config.limb_models) {
+    const std::optional<Joint> joint = JointFromName(limb.joint);
+    if (!joint) continue;
+    for (const RigidModel& m : taught->models) {
+      if (m.name != limb.model) continue;
+      ClusterJoint c{&m, {}, limb.joint_in_model_mm};
+      for (const std::string& name : m.marker_names) c.columns.push_back(trial.Column(name));
+      cluster_joints[*joint] = std::move(c);
     }
-    return n ? std::optional<double>(sum / n) : std::nullopt;
+  }
+  auto places_in = [&](size_t f, Joint joint) {
+    std::vector<Vec3d> places;
+    if (const auto c = cluster_joints.find(joint); c != cluster_joints.end()) {
+      if (auto pose = PoseInFrame(*c->second.cluster, c->second.columns, trial, f)) places.push_back(*pose * c->second.point_mm);
+      return places;
+    }
+    for (int column : columns_of(joint)) {
+      const auto p = trial.At(f, column);
+      if (!p) return std::vector<Vec3d>{};
+      places.push_back(*p);
+    }
+    return places;
+  };
+  // The static's distance definition (labelled_static.cc): the mean over the two joints' places.
+  auto distance_in = [&](size_t f, Joint a, Joint b) -> std::optional<double> {
+    const std::vector<Vec3d> from = places_in(f, a), to = places_in(f, b);
+    if (from.empty() || to.empty()) return std::nullopt;
+    double sum = 0.0;
+    for (const Vec3d& x : from)
+      for (const Vec3d& y : to) sum += glm::length(x - y);
+    return sum / static_cast<double>(from.size() * to.size());
   };
   const RigidModel* pelvis = nullptr;
   std::vector<int> pelvis_columns;
@@ -356,14 +383,10 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
       if (config.hip_centres && pelvis != nullptr) {
         if (auto pose = PoseInFrame(*pelvis, pelvis_columns, trial, f)) {
           const Vec3d hip = *pose * hip_centre_local;
+          const std::vector<Vec3d> knee = places_in(f, j[4]);
           double sum = 0.0;
-          bool all = true;
-          for (int knee : columns_of(j[4])) {
-            const auto p = trial.At(f, knee);
-            if (!p) all = false;
-            else sum += glm::length(*p - hip);
-          }
-          if (all) samples[kHipKnee].push_back(sum / static_cast<double>(columns_of(j[4]).size()));
+          for (const Vec3d& k : knee) sum += glm::length(k - hip);
+          if (!knee.empty()) samples[kHipKnee].push_back(sum / static_cast<double>(knee.size()));
         }
       }
       if (band.size() == 2 && d.wrist_band_mm > 0.0) {
@@ -371,14 +394,15 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
         if (a && b) samples[kWristBand].push_back(glm::length(*a - *b));
       }
     }
-    // A segment ending at a joint a limb cluster gives (its calibration markers are the static's
-    // only) keeps the static's: the cluster's pose, not a marker distance, places that joint.
+    // A segment ending at a joint a limb cluster gives keeps the static's: the cluster's pose, not
+    // a shell, places that joint. One starting there is learned (the ankle a shank cluster gives
+    // to a runner's toe tip: 171-218 mm against 205 at the static, beyond the foot's shell).
     const std::array<std::pair<Joint, Joint>, kNumSegments> ends = {
         {{j[0], j[1]}, {j[1], j[2]}, {j[3], j[4]}, {j[4], j[5]}, {j[5], j[6]}, {j[2], j[2]}}};
     for (int s = 0; s < kNumSegments; ++s) {
       if (s == kWristBand && d.wrist_band_mm <= 0.0) continue;
       const auto [from, to] = ends[static_cast<size_t>(s)];
-      if (!set.JointCluster(from).empty() || !set.JointCluster(to).empty()) continue;
+      if (!set.JointCluster(to).empty()) continue;
       const SegmentRange range = LearnSegment(*value[static_cast<size_t>(s)], samples[static_cast<size_t>(s)], options);
       if (!range.learned) {
         taught->notes.push_back(StrCat("range of motion: ", side == 0 ? "left " : "right ", kSegmentName[s], " seen in ",
