@@ -8,16 +8,20 @@
 // Shogun learn a subject from a calibration trial.
 //
 // What is learned, each from the frames where the markers it needs are labelled:
+// - per model, its layout where the static's is not the one the subject moves in (the static's
+//   distances off by more than the model's tolerance in the median frame: a T-pose static's
+//   acromia on a three-marker chest): the trial's mean shape, placed on the static's layout;
 // - per torso/head model: `skin_drift_mm` (how far a rigid marker lies from where the model's
 //   least-squares pose puts it) and each loose marker's slack (how far it lies from its place in
 //   that pose), where the trial shows more than the static's defaults allow; the distance
 //   tolerance stays (it is per frame, against the tracked layout; see the .cc);
 // - per limb segment (shoulder-elbow, elbow-wrist, hip-knee from the hip marker or the hip joint
-//   centre, knee-ankle, ankle-foot, the wrist band's width): the distance becomes the middle of
+//   centre, knee-ankle, ankle-foot, the wrist band's width; a joint a limb cluster gives is where
+//   the cluster's pose puts it): the distance becomes the middle of
 //   its range (the static's value included) and the segment's tolerance half the range, widened
 //   by `extrapolation`, replacing the static's default tolerance. A segment ending at a joint a
-//   limb cluster gives is not learned (the cluster's pose places it), and the trial need not have
-//   such a joint's calibration markers.
+//   limb cluster gives is not learned (the cluster's pose places it, no shell), and the trial need
+//   not have such a joint's calibration markers.
 // A range is the `coverage` quantile of the samples (a few mislabelled ones, which lab trials
 // have, do not widen it), plus `margin_mm` for noise.
 #include <span>

@@ -103,7 +103,8 @@ def parse_markers(text: str, available: int) -> list[int]:
 @click.option("--rom", "rom_path", type=click.Path(path_type=Path), default=None,
               help="With --markerset: a labelled range-of-motion trial of the same subject (C3D/TRC, the static's "
                    "labels): the limb distances' shells, the skin's drift and the loose markers' slack widen to "
-                   "what the subject does in it, where it goes beyond the static's defaults.")
+                   "what the subject does in it, where it goes beyond the static's defaults; a model whose "
+                   "static layout the trial does not hold takes the trial's mean shape.")
 @click.option("--list", "list_markers", is_flag=True, help="Print the frame's markers with their indices and stop.")
 @click.option("--overwrite", is_flag=True, help="Replace existing files (or a model of the same name).")
 @friendly_errors
