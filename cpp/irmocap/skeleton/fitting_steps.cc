@@ -537,7 +537,7 @@ int RepairSwappedLegs(const Spine& spine, const Rigid3& world_from_pelvis, std::
   for (size_t j = 0; j < kMaxChainJoints; ++j) {
     const int32_t l = left_leg->points[j], r = right_leg->points[j];
     if (l == -1 || r == -1 || (l >= 0 && l == r)) continue;
-    if (left_leg->IsFromModel(j) || right_leg->IsFromModel(j)) continue;  // a limb cluster knows its side
+    if (left_leg->SidedByModel(j) || right_leg->SidedByModel(j)) continue;  // a limb cluster knows its side
     if (SideOfSpine(spine, world_from_pelvis, left_leg->Position(points, j)) < 0 &&
         SideOfSpine(spine, world_from_pelvis, right_leg->Position(points, j)) > 0) {
       std::swap(left_leg->points[j], right_leg->points[j]);
@@ -552,7 +552,7 @@ int DropLegJointsAcrossSpine(const Spine& spine, const Rigid3& world_from_pelvis
                              int hip_side, Chain* leg) {
   int dropped = 0;
   for (size_t j = 0; j < kMaxChainJoints; ++j) {
-    if (leg->points[j] == -1 || leg->IsFromModel(j)) continue;  // a limb cluster knows its side
+    if (leg->points[j] == -1 || leg->SidedByModel(j)) continue;  // a limb cluster knows its side
     if (SideOfSpine(spine, world_from_pelvis, leg->Position(points, j)) == -hip_side) {
       leg->points[j] = -1;
       ++dropped;

@@ -64,6 +64,10 @@ struct Chain {
   std::array<Vec3d, kMaxChainJoints> stand_in_mm{};         // where points[j] is kStandIn or kFromModel
   bool IsStandIn(size_t j) const { return points[j] == kStandIn; }
   bool IsFromModel(size_t j) const { return points[j] == kFromModel; }
+  // The joint is a limb model's, or hangs on one (the marker after a cluster's ankle): it is on the
+  // model's side of the body, whichever side of the spine it lies (a runner's toe tip crosses the
+  // pelvis' midline at foot strike, under the other hip).
+  bool SidedByModel(size_t j) const { return IsFromModel(j) || (j > 0 && IsFromModel(j - 1)); }
   const Vec3d& Position(std::span<const Vec3d> all_points, size_t j) const {
     return points[j] < 0 ? stand_in_mm[j] : all_points[static_cast<size_t>(points[j])];
   }

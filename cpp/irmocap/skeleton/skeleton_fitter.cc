@@ -818,7 +818,7 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
       const int hip_side = side == 0 ? +1 : -1;
       auto crosses = [&](const fitting::Chain& c) {
         for (size_t j = 0; j < 3; ++j)
-          if (c.points[j] != -1 && !c.IsFromModel(j) &&  // a limb cluster knows its side
+          if (c.points[j] != -1 && !c.SidedByModel(j) &&  // a limb cluster knows its side
               fitting::SideOfSpine(leg_spine, world_from_pelvis, c.Position(points, j)) == -hip_side)
             return true;
         return false;
