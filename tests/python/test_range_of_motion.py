@@ -177,3 +177,33 @@ def test_a_chest_whose_static_layout_the_motion_does_not_hold_takes_the_range_of
     hidden = protocol_score(learned, "PiG_Motion-FlatFoot-One.c3d", 0, 0.10, 5)
     assert clean["limb_accuracy"] >= 0.995 and clean["jumps"] == 0
     assert hidden["limb_accuracy"] >= 0.97 and hidden["jumps"] == 0
+
+
+def test_a_range_of_motion_teaches_how_far_behind_the_ankle_the_foot_goes():
+    # A walk keeps the toe within the legs' rule (a quarter of the foot behind the ankle along the
+    # pelvis' forward axis): the rule stays. A runner's push-off takes it a third behind (Hamner
+    # 2010's runner: 0.35): put into 40 frames of the walk, the rule widens to it.
+    marker_set, taught = taught_from("HC033A01.c3d")
+    rom = read_labelled_trial(real("HC033A10.c3d"))
+    walked = irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, rom.positions_mm)
+    assert walked["config"].toe_behind_fraction == taught["config"].toe_behind_fraction == 0.25
+    assert any("of the foot behind the ankle" in n and "within the rule's 25.0 %" in n for n in walked["notes"])
+
+    P = rom.positions_mm.copy()
+    col = {label: i for i, label in enumerate(rom.labels)}
+    pushed = 0
+    for f in range(len(P)):
+        asis = 0.5 * (P[f, col["LASI"]] + P[f, col["RASI"]])
+        forward = asis - P[f, col["SACR"]]
+        forward[2] = 0.0  # the lab's Z is up
+        if not np.all(np.isfinite(forward)) or pushed == 40:
+            continue
+        forward /= np.linalg.norm(forward)
+        for side in "LR":
+            ankle, toe = P[f, col[side + "ANK"]], P[f, col[side + "TOE"]]
+            length = np.linalg.norm(toe - ankle)
+            P[f, col[side + "TOE"]] = ankle + length * (-0.33 * forward - np.sqrt(1 - 0.33**2) * np.array([0, 0, 1.0]))
+        pushed += 1
+    ran = irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, P)
+    assert ran["config"].toe_behind_fraction >= 0.31
+    assert any("the legs' rule takes the trial's" in n for n in ran["notes"])

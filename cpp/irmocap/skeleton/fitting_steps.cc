@@ -337,7 +337,7 @@ constexpr double kMaxFootShankCos = -0.7071067811865476;  // cos(135 deg)
 }  // namespace
 
 void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
-                std::vector<Chain>* legs) {
+                std::vector<Chain>* legs, double toe_behind_fraction) {
   const Rigid3 pelvis_from_world = world_from_pelvis.Inverse();
   const Vec3d hip_local = pelvis_from_world * hip;
   // A point is the joint of many chains: each point in the pelvis frame once, when first asked.
@@ -368,12 +368,14 @@ void ReduceLegs(const Vec3d& hip, const Rigid3& world_from_pelvis, std::span<con
     if (leg.points[2] == -1) return -1;
     const Vec3d toe = local(leg, 2);
     const bool toe_fails = [&] {
-      // The toe may lie up to a quarter of the foot behind the ankle along the pelvis' forward axis:
-      // the foot points down at push-off, and in a turn the pelvis leads the swing foot (a child's
-      // turn: 1-14 mm behind for 10 frames per step, where the whole leg was dropped). A heel
+      // The toe may lie up to `toe_behind_fraction` of the foot (a quarter, or what a range of
+      // motion showed) behind the ankle along the pelvis' forward axis: the foot points down at
+      // push-off, and in a turn the pelvis leads the swing foot (a child's turn: 1-14 mm behind for
+      // 10 frames per step, where the whole leg was dropped). A heel
       // marker is no candidate here: at ~60 mm from the ankle it lies outside the foot's shell.
       // (A toe above the ankle in z is in front whatever the length: the square root only when not.)
-      const bool toe_not_in_front = toe.z <= ankle.z && toe.z <= ankle.z - 0.25 * glm::length(toe - ankle);
+      const bool toe_not_in_front =
+          toe.z <= ankle.z && toe.z <= ankle.z - toe_behind_fraction * glm::length(toe - ankle);
       // Beyond the thesis: the foot cannot fold back onto the shank. The angle between knee->ankle
       // and ankle->toe is ~90 deg standing, towards 0 on tiptoe (plantar flexion) and at most
       // ~120 deg at full dorsiflexion (30 deg past neutral). A shank marker (Plug-in-Gait's TIB,

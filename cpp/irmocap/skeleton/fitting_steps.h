@@ -112,11 +112,12 @@ bool RealOrEndedAfterModel(const Chain& chain, size_t joints);
 
 // --- Step 6: leg reduction (§5.6.4.4), in pelvis-local coordinates --------------------------
 // Drops leg chains whose knee lies above the hip, ankle above the knee, or toe not in front of
-// the ankle (beyond the thesis: more than a quarter of the foot behind it), and (beyond the
-// thesis) whose foot folds back onto the shank: more than 135 deg between knee->ankle and
-// ankle->toe (full dorsiflexion is ~120). Arm chains are not reduced.
+// the ankle (beyond the thesis: more than `toe_behind_fraction` of the foot behind it along the
+// pelvis' forward axis; MocapConfig::toe_behind_fraction), and (beyond the thesis) whose foot
+// folds back onto the shank: more than 135 deg between knee->ankle and ankle->toe (full
+// dorsiflexion is ~120). Arm chains are not reduced.
 void ReduceLegs(const Vec3d& hip_mm, const Rigid3& world_from_pelvis, std::span<const Vec3d> points,
-                std::vector<Chain>* legs);
+                std::vector<Chain>* legs, double toe_behind_fraction = 0.25);
 
 // --- Step 7: final choice (§5.6.4.5) ------------------------------------------------------
 // Distance of a point from the spine line vc7 -> root (extended both ways).

@@ -88,6 +88,11 @@ struct MocapConfig {
   MaxStep max_step;
   bool ik_enabled = true;               // elbow by two-bone IK
   double tilt_max_deg = 60.0;           // a body model found afresh with its Y axis this far from up: wrong
+  // How far the foot's marker may lie behind the ankle along the pelvis' forward axis, as a fraction
+  // of the ankle-foot distance: the foot points down at push-off, the pelvis leads in a turn. A
+  // walk's toe stays within a quarter; a runner's went 0.35 behind at push-off (Hamner 2010), which
+  // a range of motion teaches (range_of_motion.h).
+  double toe_behind_fraction = 0.25;
   // The world's up in this actor's data (our world is Z up; a Y-up lab's files are read as they
   // are): the tilt rule and the models' max_tilt_deg measure against it. Taught from the static.
   Vec3d world_up{0.0, 0.0, 1.0};

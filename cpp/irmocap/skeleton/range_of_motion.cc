@@ -263,6 +263,56 @@ SegmentRange LearnSegment(double static_mm, std::vector<double> samples, const R
   return range;
 }
 
+// How far behind the ankle the foot's marker went along the pelvis' forward axis, as a fraction of
+// the foot (the leg rule's MocapConfig::toe_behind_fraction): a runner's toe tip at push-off lies
+// 0.35 of the foot behind a pelvis leaning forward, where a walk's stays within the default
+// quarter. Widened to the trial's, never narrowed. `places_in(frame, joint)`: where the joint is.
+template <typename PlacesIn>
+void LearnToeBehind(const std::vector<RigidModel>& models, const LabelledFrames& trial, const PlacesIn& places_in,
+                    const RangeOfMotionOptions& options, MocapConfig* config, std::vector<std::string>* notes) {
+  const std::string& pelvis_name = config->TwoTorsoModels() ? config->pelvis_model : config->body_model;
+  const RigidModel* pelvis = nullptr;
+  for (const RigidModel& m : models)
+    if (m.name == pelvis_name) pelvis = &m;
+  if (pelvis == nullptr) return;
+  std::vector<int> columns;
+  for (const std::string& name : pelvis->marker_names) columns.push_back(trial.Column(name));
+  std::vector<double> behind;
+  double foot_mm = 0.0;
+  for (size_t f = 0; f < trial.num_frames(); ++f) {
+    const std::optional<Rigid3> pose = PoseInFrame(*pelvis, columns, trial, f);
+    if (!pose) continue;
+    const Rigid3 pelvis_from_world = pose->Inverse();
+    for (const auto& [ankle_joint, toe_joint] : {std::pair{Joint::kLAnkle, Joint::kLMetatarsal},
+                                                 std::pair{Joint::kRAnkle, Joint::kRMetatarsal}}) {
+      const std::vector<Vec3d> ankles = places_in(f, ankle_joint), toes = places_in(f, toe_joint);
+      if (ankles.empty() || toes.empty()) continue;
+      Vec3d ankle(0.0), toe(0.0);
+      for (const Vec3d& a : ankles) ankle += a / static_cast<double>(ankles.size());
+      for (const Vec3d& t : toes) toe += t / static_cast<double>(toes.size());
+      const Vec3d a = pelvis_from_world * ankle, t = pelvis_from_world * toe;
+      const double length = glm::length(t - a);
+      if (!(length > 0.0)) continue;
+      behind.push_back((a.z - t.z) / length);
+      foot_mm += length;
+    }
+  }
+  if (behind.size() < options.min_frames) return;
+  foot_mm /= static_cast<double>(behind.size());
+  // The margin is a few mm at the toe, as every learned range's.
+  const double learned = std::min(0.95, Quantile(behind, options.coverage) + options.margin_mm / foot_mm);
+  if (learned <= config->toe_behind_fraction) {
+    notes->push_back(StrCat("range of motion: the foot's marker went ", Mm(100.0 * learned), " % of the foot behind the "
+                            "ankle (", behind.size(), " samples), within the rule's ",
+                            Mm(100.0 * config->toe_behind_fraction), " %"));
+    return;
+  }
+  notes->push_back(StrCat("range of motion: the foot's marker went ", Mm(100.0 * learned), " % of the foot behind the ankle (",
+                          behind.size(), " samples; the rule allowed ", Mm(100.0 * config->toe_behind_fraction),
+                          " %): the legs' rule takes the trial's"));
+  config->toe_behind_fraction = learned;
+}
+
 }  // namespace range_of_motion_detail
 
 using namespace range_of_motion_detail;
@@ -428,6 +478,7 @@ void LearnFromRangeOfMotion(const MarkerSet& set, std::span<const std::string> l
       any_learned[static_cast<size_t>(s)] = true;
     }
   }
+  LearnToeBehind(taught->models, trial, places_in, options, &config, &taught->notes);
   SegmentTolerances& t = config.segment_tolerance;
   std::array<double*, kNumSegments> tolerance_of = {&t.shoulder_elbow_mm, &t.elbow_wrist_mm, &t.hip_knee_mm,
                                                     &t.knee_ankle_mm,     &t.ankle_foot_mm,  &t.wrist_band_mm};

@@ -652,10 +652,10 @@ void SkeletonFitter::FitLimbs(std::span<const Vec3d> points, std::span<const Mod
     complete &= fitting::FindChains(hip, leg_segments, leg_tolerances, points, free_points_, &legs, {}, leg_expected);
     fit_.chains_truncated |= !complete;
     // Step 6: leg reduction.
-    fitting::ReduceLegs(hip, world_from_pelvis, points, &legs);
+    fitting::ReduceLegs(hip, world_from_pelvis, points, &legs, config_.toe_behind_fraction);
     FindChainsEndingEarly(shoulder, arm_segments, arm_tolerances, points, arm_expected, arms, &ended_chains_[side]);
     FindChainsEndingEarly(hip, leg_segments, leg_tolerances, points, leg_expected, legs, &ended_chains_[2 + side]);
-    fitting::ReduceLegs(hip, world_from_pelvis, points, &ended_chains_[2 + side]);
+    fitting::ReduceLegs(hip, world_from_pelvis, points, &ended_chains_[2 + side], config_.toe_behind_fraction);
     fit_.candidates[side] = arms.size();
     fit_.candidates[2 + side] = legs.size();
 

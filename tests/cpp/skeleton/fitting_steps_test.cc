@@ -213,6 +213,25 @@ TEST(LegReduction, KneeAboveHipAnkleAboveKneeAndToeBehindAnkleAreDropped) {
   EXPECT_EQ(legs2.size(), 1u);
 }
 
+// A runner's toe tip at push-off lies 0.3-0.35 of the foot behind the ankle (a pelvis leaning
+// forward, the foot pointing down and back): past the walk's quarter, within what a range of
+// motion teaches (MocapConfig::toe_behind_fraction).
+TEST(LegReduction, AToeBehindTheAnkleIsKeptWithinTheFractionTheRangeOfMotionTaught) {
+  const Rigid3 pelvis = FacingPlusX();
+  const Vec3d hip(0, 120, 950);
+  const Vec3d knee(60, 120, 520), ankle(0, 120, 100);
+  // 200 mm from the ankle, 0.3 of it behind (forward = +X).
+  const Vec3d toe = ankle + Vec3d(-60.0, 0.0, -std::sqrt(200.0 * 200.0 - 60.0 * 60.0));
+  const std::vector<Vec3d> points = {knee, ankle, toe};
+  std::vector<Chain> walk = {Chain{{0, 1, 2}}};
+  ReduceLegs(hip, pelvis, points, &walk);  // the default quarter
+  EXPECT_TRUE(walk.empty());
+  std::vector<Chain> run = {Chain{{0, 1, 2}}};
+  ReduceLegs(hip, pelvis, points, &run, 0.35);
+  ASSERT_EQ(run.size(), 1u);
+  EXPECT_EQ(run[0].points[2], 2);
+}
+
 TEST(LegReduction, AFootFoldedBackOntoTheShankIsDropped) {
   // A shank marker (Plug-in-Gait's TIB) in front of the ankle at the foot's distance: its angle
   // knee->ankle vs ankle->marker is ~160 deg, beyond any dorsiflexion; the real toe is at ~80.
@@ -456,6 +475,18 @@ TEST(LegValidation, JointsOnTheOtherSideOfTheSpineThanTheirHipAreDropped) {
   Chain right{{kFromModel, -1, -1}};
   right.stand_in_mm[0] = Vec3d(0, 120, 520);
   EXPECT_EQ(RepairSwappedLegs(spine, pelvis, points, &clustered, &right), 0);
+  // A marker hanging on a cluster's joint is on the cluster's side too: a runner's left toe tip
+  // lands under the right hip (crossover gait) and stays the left foot's. After a marker ankle it
+  // is judged as before.
+  const std::vector<Vec3d> run = {Vec3d(0, 120, 520), Vec3d(0, 40, 90), Vec3d(150, -15, 40)};
+  Chain left_run{{kFromModel, kFromModel, 2}};
+  left_run.stand_in_mm[0] = run[0];
+  left_run.stand_in_mm[1] = run[1];
+  EXPECT_EQ(DropLegJointsAcrossSpine(spine, pelvis, run, +1, &left_run), 0);
+  EXPECT_EQ(left_run.points[2], 2);
+  Chain left_markers{{0, 1, 2}};
+  EXPECT_EQ(DropLegJointsAcrossSpine(spine, pelvis, run, +1, &left_markers), 1);
+  EXPECT_EQ(left_markers.points[2], -1);
 }
 
 // --- Wrist band ---
