@@ -1,6 +1,7 @@
 """Label another lab's real trial with a marker set written as a user would, and score it.
 
 Usage: python bench/label_other_lab.py --static S.trc --trial T.trc --markerset M.toml [--seeds 3] [--why]
+       [--rom R.trc | --rom-frames K] [--cluster-tol-mm MM]
 
 The data are not in the repository (licence and size): give the files' paths. BENCHMARKS.md
 ("labelling another lab's set") used the Hamner et al. 2010 running data of the OpenSim models
@@ -24,6 +25,10 @@ whose epicondyle markers the static has and the motion lacks) is scored against 
 OpenSim makes it: the static's `at` markers' centre carried into each frame by a rigid fit
 (Kabsch) of the cluster's markers, static to trial; counted where at least two of the cluster's
 markers were seen.
+
+With --rom R.trc, teaching is `irmocap teach STATIC --rom R.trc` (a labelled range of motion of the
+subject); with --rom-frames K the trial's first K frames are that range of motion (as a user labels
+the start of a session by hand) and frames K+1.. are labelled and scored.
 
 Diagnostic (--teach-from-trial-frame N): teach with the Python API from the trial's frame N
 instead of the static, to tell what the static's posture costs from what the marker set lacks.
