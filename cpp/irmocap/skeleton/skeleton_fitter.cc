@@ -58,6 +58,7 @@ SkeletonFitter::SkeletonFitter(std::vector<RigidModel> models, MocapConfig confi
   if (auto problem = config_.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
   ResolveRoles();
   SetTorsoReach();
+  SetLimbClusterReach();
   matches_.reserve(recognizer_.models().size());
   free_points_.reserve(256);
   for (auto& c : chains_) c.reserve(256);
@@ -159,6 +160,53 @@ void SkeletonFitter::SetTorsoReach() {
                        kMaxTrunkTurnDeg);
 }
 
+void SkeletonFitter::SetLimbClusterReach() {
+  // A limb cluster's joint lies a segment's length from its parent joint, where a model gives that
+  // one too (the hip centre or hip marker in the pelvis, the shoulder marker in the chest, the
+  // joint of the cluster above): a nearly isosceles plate of three found turned over puts its
+  // joint hundreds of mm off (a runner's shank plate: the ankle on the wrong side of the knee).
+  // The shell is twice the segment's tolerance: the fitter's own shells widen as they learn.
+  const auto& models = recognizer_.models();
+  const std::array<double, 2> arm = config_.ArmTolerances();
+  const std::array<double, 3> leg = config_.LegTolerances();
+  for (size_t side = 0; side < 2; ++side) {
+    const LimbDistances& d = side == 0 ? config_.left : config_.right;
+    struct Link {
+      Joint parent, joint;
+      double distance_mm, tolerance_mm;
+    };
+    const Link links[] = {{kShoulder[side], kArm[side][0], d.shoulder_elbow_mm, arm[0]},
+                          {kArm[side][0], kArm[side][1], d.elbow_wrist_mm, arm[1]},
+                          {kHip[side], kLeg[side][0], d.hip_knee_mm, leg[0]},
+                          {kLeg[side][0], kLeg[side][1], d.knee_ankle_mm, leg[1]},
+                          {kLeg[side][1], kLeg[side][2], d.ankle_foot_mm, leg[2]}};
+    auto model_point = [&](Joint joint) -> std::optional<std::pair<int, Vec3d>> {
+      const int m = limb_model_of_[static_cast<size_t>(joint)];
+      if (m < 0) return std::nullopt;
+      for (const LimbModel& limb : config_.limb_models)
+        if (JointFromName(limb.joint) == joint) return std::pair{m, limb.joint_in_model_mm};
+      return std::nullopt;
+    };
+    for (const Link& link : links) {
+      const auto child = model_point(link.joint);
+      if (!child) continue;
+      std::optional<std::pair<int, Vec3d>> parent = model_point(link.parent);
+      if (!parent && link.parent == kHip[side]) {
+        const RigidModel& pelvis = models[static_cast<size_t>(pelvis_index_)];
+        parent = std::pair{pelvis_index_, config_.hip_centres
+                                              ? (side == 0 ? config_.left_hip_centre_mm : config_.right_hip_centre_mm)
+                                              : pelvis.markers_mm[static_cast<size_t>(hip_markers_[side])]};
+      } else if (!parent && link.parent == kShoulder[side]) {
+        parent = std::pair{chest_index_, models[static_cast<size_t>(chest_index_)]
+                                             .markers_mm[static_cast<size_t>(shoulder_markers_[side])]};
+      }
+      if (!parent || parent->first == child->first) continue;
+      recognizer_.SetJointReach(static_cast<size_t>(child->first), child->second, static_cast<size_t>(parent->first),
+                                parent->second, link.distance_mm, 2.0 * link.tolerance_mm);
+    }
+  }
+}
+
 void SkeletonFitter::SetConfig(MocapConfig config) {
   if (auto problem = config.Validate()) IRMOCAP_THROW_CHECK(false) << "SkeletonFitter: " << *problem;
   // What can fail comes first (the new queue's allocation, the roles); then everything is taken
@@ -180,6 +228,7 @@ void SkeletonFitter::SetConfig(MocapConfig config) {
   if (queue) queue_ = std::move(*queue);
   if (recognizer) recognizer_ = std::move(*recognizer);
   SetTorsoReach();
+  SetLimbClusterReach();
   ResetLegRanges();
 }
 

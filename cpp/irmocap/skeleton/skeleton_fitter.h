@@ -239,6 +239,7 @@ class SkeletonFitter {
   bool TorsoTogether(const Rigid3& world_from_chest, const Rigid3& world_from_pelvis) const;
   // The recognizer's reach of the pelvis from the chest (ModelRecognizer::SetReach), from the config.
   void SetTorsoReach();
+  void SetLimbClusterReach();  // after SetTorsoReach (which clears every reach)
   // Each leg segment's marker distance as measured while its marker was followed: [side][hip-knee,
   // knee-ankle, ankle-foot] = {shortest, longest}. Starts at the taught length and grows with
   // every length measured on a marker the history followed (and fades back towards the taught

@@ -89,6 +89,7 @@ ModelRecognizer::ModelRecognizer(std::vector<RigidModel> models, ModelRecognizer
   search_rank_.resize(models_.size());
   for (size_t r = 0; r < search_order_.size(); ++r) search_rank_[search_order_[r]] = r;
   reach_.assign(models_.size(), Reach{});
+  joint_reach_.assign(models_.size(), JointReach{});
   learned_layout_.resize(models_.size());
   for (size_t m = 0; m < models_.size(); ++m) learned_layout_[m].reserve(models_[m].markers_mm.size());  // no allocation when learned
   has_learned_layout_.assign(models_.size(), 0);
@@ -148,7 +149,20 @@ void ModelRecognizer::SetReach(size_t model_index, size_t anchor_index, double r
   reach_[model_index] = Reach{static_cast<int>(anchor_index), reach_mm, max_turn_deg};
 }
 
-void ModelRecognizer::ClearReach() { reach_.assign(models_.size(), Reach{}); }
+void ModelRecognizer::SetJointReach(size_t model_index, const Vec3d& point_in_model_mm, size_t anchor_index,
+                                    const Vec3d& point_in_anchor_mm, double distance_mm, double tolerance_mm) {
+  IRMOCAP_THROW_CHECK(model_index < models_.size() && anchor_index < models_.size() && model_index != anchor_index)
+      << "SetJointReach: models " << model_index << " and " << anchor_index << " of " << models_.size();
+  IRMOCAP_THROW_CHECK(distance_mm >= 0.0 && tolerance_mm > 0.0 && std::isfinite(distance_mm + tolerance_mm))
+      << "SetJointReach: distance_mm must be >= 0 and tolerance_mm > 0 (got " << distance_mm << ", " << tolerance_mm << ")";
+  joint_reach_[model_index] =
+      JointReach{static_cast<int>(anchor_index), point_in_model_mm, point_in_anchor_mm, distance_mm, tolerance_mm};
+}
+
+void ModelRecognizer::ClearReach() {
+  reach_.assign(models_.size(), Reach{});
+  joint_reach_.assign(models_.size(), JointReach{});
+}
 
 void ModelRecognizer::ResetTracking() {
   for (size_t m = 0; m < tracks_.size(); ++m) ResetTrack(m);
@@ -660,7 +674,19 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
     if (reach.anchor >= 0 && search_rank_[static_cast<size_t>(reach.anchor)] < search_rank_[model_index] &&
         (*matches)[static_cast<size_t>(reach.anchor)].found)
       anchor = &(*matches)[static_cast<size_t>(reach.anchor)];
+    // And its joint's parent (SetJointReach), in a model found earlier in this frame.
+    const JointReach& joint_reach = joint_reach_[model_index];
+    const ModelMatch* joint_anchor = nullptr;
+    if (joint_reach.anchor >= 0 && search_rank_[static_cast<size_t>(joint_reach.anchor)] < search_rank_[model_index] &&
+        (*matches)[static_cast<size_t>(joint_reach.anchor)].found)
+      joint_anchor = &(*matches)[static_cast<size_t>(joint_reach.anchor)];
+    const Vec3d parent_joint =
+        joint_anchor != nullptr ? joint_anchor->world_from_model * joint_reach.point_in_anchor_mm : Vec3d(0.0);
     auto beyond_reach = [&](const Hypothesis& x) {
+      if (joint_anchor != nullptr &&
+          std::abs(glm::length(x.world_from_model * joint_reach.point_in_model_mm - parent_joint) - joint_reach.distance_mm) >
+              joint_reach.tolerance_mm)
+        return true;
       return anchor != nullptr &&
              (glm::length(x.world_from_model.translation - anchor->world_from_model.translation) > reach.reach_mm ||
               (reach.max_turn_deg < 180.0 &&

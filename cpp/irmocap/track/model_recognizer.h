@@ -69,6 +69,13 @@ class ModelRecognizer {
   // three-marker pelvis with an ASIS hidden fitted an elbow, the sacrum and the other ASIS turned
   // front to back under its chest. 180: any turn.
   void SetReach(size_t model_index, size_t anchor_index, double reach_mm, double max_turn_deg = 180.0);
+  // A point of model `model_index` (a limb cluster's joint) lies `distance_mm` +- `tolerance_mm`
+  // from a point of model `anchor_index` (its parent joint: the hip centre in the pelvis, the knee
+  // in the thigh's cluster) when the anchor is found earlier in the same frame. A plate of three
+  // markers nearly isosceles fits its markers as well turned over, its joint then 300-600 mm off
+  // (a runner's shank plate, Hamner 2010: its ankle never within 5 mm in 200 frames).
+  void SetJointReach(size_t model_index, const Vec3d& point_in_model_mm, size_t anchor_index,
+                     const Vec3d& point_in_anchor_mm, double distance_mm, double tolerance_mm);
   void ClearReach();  // every model searched anywhere again
 
  private:
@@ -202,6 +209,12 @@ class ModelRecognizer {
     double max_turn_deg = 180.0;
   };
   std::vector<Reach> reach_;  // per model (SetReach)
+  struct JointReach {
+    int anchor = -1;  // none
+    Vec3d point_in_model_mm{0.0}, point_in_anchor_mm{0.0};
+    double distance_mm = 0.0, tolerance_mm = 0.0;
+  };
+  std::vector<JointReach> joint_reach_;  // per model (SetJointReach)
   std::vector<size_t> search_rank_;  // per model: its place in search_order_
   // Scratch, reused.
   std::vector<uint8_t> used_;  // per point: taken by a model this frame

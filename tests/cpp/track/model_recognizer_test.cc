@@ -685,6 +685,49 @@ TEST(ModelRecognizer, AModelIsNotTakenBeyondItsAnchorsReach) {
   EXPECT_THROW(within.SetReach(1, 0, 0.0), std::invalid_argument);
 }
 
+// A limb cluster's joint lies a segment's length from its parent joint: a plate of three markers
+// nearly isosceles, whose points fit it better turned over, is not taken turned where that puts
+// its joint (an ankle 300 mm below the plate) out of the shell around the joint above (a knee of
+// the thigh's cluster, found first). A runner's shank plate was found so for 200 frames.
+TEST(ModelRecognizer, ALimbClusterIsNotTakenTurnedOverWhereItsJointLeavesItsParentsShell) {
+  const RigidModel thigh{"thigh", {{0, 0, 0}, {100, 0, 0}, {0, 130, 20}}, 5.0, -1};
+  const RigidModel shank{"shank", {{0, 0, 0}, {80, 0, 0}, {39, 62, 0}}, 5.0, -1};
+  const Vec3d thigh_at(0, 0, 900), shank_at(0, -450, 900);
+  const Vec3d knee_in_thigh(150, -300, 100);  // world (150, -300, 1000)
+  const Vec3d ankle_in_shank(150, -300, 80);
+  const double knee_ankle_mm = glm::length((shank_at + ankle_in_shank) - (thigh_at + knee_in_thigh));
+  std::vector<Vec3d> points;
+  for (const Vec3d& m : thigh.markers_mm) points.push_back(m + thigh_at);
+  // The plate's third marker 2 mm off, mirrored: its points fit the plate turned over exactly.
+  points.push_back(shank.markers_mm[0] + shank_at);
+  points.push_back(shank.markers_mm[1] + shank_at);
+  points.push_back(Vec3d(41, 62, 0) + shank_at);
+  std::vector<ModelMatch> matches;
+  {
+    ModelRecognizer free({thigh, shank});
+    free.Recognize(points, &matches);
+    ASSERT_TRUE(matches[1].found);
+    EXPECT_EQ(matches[1].point_of_marker[0], 4) << "the premise: turned over, the plate fits better";
+  }
+  ModelRecognizer reached({thigh, shank});
+  reached.SetJointReach(1, ankle_in_shank, 0, knee_in_thigh, knee_ankle_mm, 20.0);
+  reached.Recognize(points, &matches);
+  ASSERT_TRUE(matches[0].found && matches[1].found);
+  EXPECT_EQ(matches[1].point_of_marker, (std::vector<int32_t>{3, 4, 5}));
+  // (Its third marker 2 mm off, levered 300 mm: a few mm; turned over, 200 mm and more.)
+  EXPECT_LT(glm::length(matches[1].world_from_model * ankle_in_shank - (shank_at + ankle_in_shank)), 10.0);
+  // And in the next frames, tracked.
+  for (int f = 1; f < 4; ++f) {
+    std::vector<Vec3d> moved;
+    for (const Vec3d& p : points) moved.push_back(p + Vec3d(4.0 * f, 0, 0));
+    reached.Recognize(moved, &matches);
+    ASSERT_TRUE(matches[1].found) << f;
+    EXPECT_EQ(matches[1].point_of_marker, (std::vector<int32_t>{3, 4, 5})) << f;
+  }
+  EXPECT_THROW(reached.SetJointReach(1, ankle_in_shank, 1, knee_in_thigh, 400.0, 20.0), std::invalid_argument);
+  EXPECT_THROW(reached.SetJointReach(1, ankle_in_shank, 0, knee_in_thigh, 400.0, 0.0), std::invalid_argument);
+}
+
 // A three-marker model has no fourth marker to confirm a pose far from its track: while the
 // track is fresh it coasts instead of taking a stray triangle of its shape.
 TEST(ModelRecognizerThreeMarkers, WhileTheTrackIsFreshAFarTriangleIsNotTaken) {
