@@ -142,15 +142,29 @@ void BindSkeleton(py::module_& m) {
       .def_readwrite("wrist_band_mm", &SegmentTolerances::wrist_band_mm, "band distance tolerance (0: 10 mm)");
 
   py::class_<LimbModel>(m, "LimbModel", "A rigid model on a limb segment that gives a joint (skips the shell search).")
-      .def(py::init([](std::string joint, std::string model, const py::object& joint_in_model_mm) {
-             return LimbModel{std::move(joint), std::move(model), ToVec3Single(joint_in_model_mm, "joint_in_model_mm")};
+      .def(py::init([](std::string joint, std::string model, const py::object& joint_in_model_mm,
+                       const py::object& parent_in_model_mm) {
+             LimbModel limb{std::move(joint), std::move(model), ToVec3Single(joint_in_model_mm, "joint_in_model_mm"), {}};
+             if (!parent_in_model_mm.is_none()) limb.parent_in_model_mm = ToVec3Single(parent_in_model_mm, "parent_in_model_mm");
+             return limb;
            }),
-           py::arg("joint"), py::arg("model"), py::arg("joint_in_model_mm"))
+           py::arg("joint"), py::arg("model"), py::arg("joint_in_model_mm"), py::arg("parent_in_model_mm") = py::none())
       .def_readwrite("joint", &LimbModel::joint)
       .def_readwrite("model", &LimbModel::model)
       .def_property(
           "joint_in_model_mm", [](const LimbModel& l) { return py::array_t<double>(3, &l.joint_in_model_mm.x); },
-          [](LimbModel& l, const py::object& v) { l.joint_in_model_mm = ToVec3Single(v, "joint_in_model_mm"); });
+          [](LimbModel& l, const py::object& v) { l.joint_in_model_mm = ToVec3Single(v, "joint_in_model_mm"); })
+      .def_property(
+          "parent_in_model_mm",
+          [](const LimbModel& l) -> py::object {
+            if (!l.parent_in_model_mm) return py::none();
+            return py::array_t<double>(3, &l.parent_in_model_mm->x);
+          },
+          [](LimbModel& l, const py::object& v) {
+            if (v.is_none()) l.parent_in_model_mm.reset();
+            else l.parent_in_model_mm = ToVec3Single(v, "parent_in_model_mm");
+          },
+          "the joint above, in the model's frame as the static showed it (None: not taught)");
 
   py::class_<MaxStep>(m, "MaxStep", "Largest plausible movement per frame of each joint class (mm).")
       .def(py::init<>())

@@ -876,13 +876,21 @@ class LimbModel:
     """
     joint: str
     model: str
-    def __init__(self, joint: str, model: str, joint_in_model_mm: typing.Any) -> None:
+    def __init__(self, joint: str, model: str, joint_in_model_mm: typing.Any, parent_in_model_mm: typing.Any = None) -> None:
         ...
     @property
     def joint_in_model_mm(self) -> numpy.typing.NDArray[numpy.float64]:
         ...
     @joint_in_model_mm.setter
     def joint_in_model_mm(self, arg1: typing.Any) -> None:
+        ...
+    @property
+    def parent_in_model_mm(self) -> numpy.typing.NDArray[numpy.float64] | None:
+        """
+        the joint above, in the model's frame as the static showed it (None: not taught)
+        """
+    @parent_in_model_mm.setter
+    def parent_in_model_mm(self, arg1: typing.Any) -> None:
         ...
 class MaxStep:
     """

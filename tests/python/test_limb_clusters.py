@@ -120,6 +120,34 @@ def test_the_clusters_put_the_knees_and_ankles_where_their_removed_markers_were(
         assert right[joint] >= 0.97 * asked[joint], (joint, right[joint], asked[joint])
 
 
+def test_an_isosceles_plate_is_not_taken_turned_over(tmp_path, monkeypatch):
+    # The right shank's plate an isosceles triangle (two markers mirrored across the third's line):
+    # its points fit it turned over as well, the ankle then on the other side of the plate's axis,
+    # 150 mm off. The ankle must lie a shank's length from the knee the thigh's cluster gives.
+    monkeypatch.setitem(PLATES, "RSH", ((150.0, -70.0, 40.0), (150.0, -70.0, -40.0), (230.0, -66.0, 0.0)))
+    path = tmp_path / "clusters.toml"
+    path.write_text(cluster_set_text())
+    marker_set = irmocap.MarkerSet.load(path)
+    static, _ = with_plates(read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d")), keep_calibration=True)
+    taught = irmocap.teach_from_labelled_static(marker_set, static.labels,
+                                                static.positions_mm[static_frame(static, marker_set.required_labels())])
+    motion, truth = with_plates(read_labelled_trial(real("PiG_Motion-FlatFoot-One.c3d")), keep_calibration=False)
+    fitter = irmocap.SkeletonFitter(taught["models"], taught["config"])
+    right = asked = 0
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        fitter.reset()
+        for f, points in enumerate(motion.positions_mm):
+            seen = points[np.isfinite(points[:, 0])]
+            cloud = seen + rng.normal(0.0, 0.3, seen.shape)
+            q = fitter.fit(cloud[rng.permutation(len(cloud))]).skeleton["r_ankle"]
+            if not np.isfinite(truth["RANK"][f, 0]):
+                continue
+            asked += 1
+            right += q is not None and np.linalg.norm(np.asarray(q) - truth["RANK"][f]) <= 3.0
+    assert asked > 300 and right >= 0.97 * asked, (right, asked)
+
+
 def test_teach_writes_the_clusters_and_the_limb_models_from_the_command_line(tmp_path):
     # `irmocap teach static --markerset FILE`: the clusters' models and the .mocap's [[limb_model]].
     path = tmp_path / "clusters.toml"

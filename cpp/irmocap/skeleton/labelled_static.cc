@@ -164,6 +164,24 @@ void RideExtrasOnTheTorso(const MarkerSet& set, std::span<const std::string> lab
     taught->notes.push_back(StrCat("extra markers riding on the torso as loose markers (never a joint): ", Join(rode)));
   }
 }
+// The joint above a limb joint in its chain (shoulder > elbow > wrist, hip > knee > ankle >
+// metatarsal); none for the others.
+std::optional<Joint> ParentLimbJoint(Joint joint) {
+  switch (joint) {
+    case Joint::kLElbow: return Joint::kLShoulder;
+    case Joint::kRElbow: return Joint::kRShoulder;
+    case Joint::kLWrist: return Joint::kLElbow;
+    case Joint::kRWrist: return Joint::kRElbow;
+    case Joint::kLKnee: return Joint::kLHip;
+    case Joint::kRKnee: return Joint::kRHip;
+    case Joint::kLAnkle: return Joint::kLKnee;
+    case Joint::kRAnkle: return Joint::kRKnee;
+    case Joint::kLMetatarsal: return Joint::kLAnkle;
+    case Joint::kRMetatarsal: return Joint::kRAnkle;
+    default: return std::nullopt;
+  }
+}
+
 }  // namespace
 
 TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::string> labels,
@@ -295,6 +313,16 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     config.hip_centres = true;
     config.left_hip_centre_mm = pelvis_from_world * hip_centre[0];
     config.right_hip_centre_mm = pelvis_from_world * hip_centre[1];
+  }
+  // Each cluster's place of the joint above it (the hip centre or hip marker, the knee, ...), as
+  // the static shows it: the segments share that point (SkeletonFitter checks a cluster's pose by it).
+  for (LimbModel& limb : config.limb_models) {
+    const Joint joint = *JointFromName(limb.joint);
+    const std::optional<Joint> parent = ParentLimbJoint(joint);
+    if (!parent) continue;
+    const bool hip = *parent == Joint::kLHip || *parent == Joint::kRHip;
+    const Vec3d parent_mm = hip && config.hip_centres ? hip_centre[*parent == Joint::kLHip ? 0 : 1] : centre(marker_of(*parent));
+    limb.parent_in_model_mm = world_from_taught.at(limb.model).Inverse() * parent_mm;
   }
   // Where the chain reaches a joint: at its marker, either of a band's two, or a cluster's point
   // (the centre of its calibration markers).

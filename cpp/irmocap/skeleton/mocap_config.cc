@@ -64,6 +64,8 @@ std::optional<std::string> MocapConfig::Validate() const {
     if (!std::isfinite(o.x) || !std::isfinite(o.y) || !std::isfinite(o.z)) {
       return "limb_model '" + limb.joint + "': joint_in_model_mm must be finite";
     }
+    if (const auto& q = limb.parent_in_model_mm; q && !(std::isfinite(q->x) && std::isfinite(q->y) && std::isfinite(q->z)))
+      return "limb_model '" + limb.joint + "': parent_in_model_mm must be finite";
   }
   if (head_model.empty()) return "models.head: must name the head model";
   if (!TwoTorsoModels() && body_model.empty()) {
@@ -130,12 +132,16 @@ static MocapConfig MocapConfigLoadUnchecked(const std::filesystem::path& path) {
       const toml::table* table = (*limbs)[i].as_table();
       if (table == nullptr) IRMOCAP_THROW(FileError) << path.string() << ": limb_model " << i << " is not a table";
       const internal::TableReader reader(*table, StrCat(path.string(), ": limb_model ", i));
-      reader.WarnUnknownKeys({"joint", "model", "joint_in_model_mm"});
+      reader.WarnUnknownKeys({"joint", "model", "joint_in_model_mm", "parent_in_model_mm"});
       LimbModel limb;
       limb.joint = reader.RequireString("joint");
       limb.model = reader.RequireString("model");
       const auto o = reader.RequireNumbers("joint_in_model_mm", 3);
       limb.joint_in_model_mm = Vec3d(o[0], o[1], o[2]);
+      if (reader.Has("parent_in_model_mm")) {
+        const auto q = reader.RequireNumbers("parent_in_model_mm", 3);
+        limb.parent_in_model_mm = Vec3d(q[0], q[1], q[2]);
+      }
       config.limb_models.push_back(std::move(limb));
     }
   }
@@ -198,6 +204,8 @@ std::string MocapConfig::ToToml() const {
     const Vec3d& o = limb.joint_in_model_mm;
     out << "\n[[limb_model]]  # a rigid model on a limb gives this joint\njoint = \"" << limb.joint << "\"\nmodel = \""
         << limb.model << "\"\njoint_in_model_mm = [" << o.x << ", " << o.y << ", " << o.z << "]\n";
+    if (const auto& q = limb.parent_in_model_mm)
+      out << "parent_in_model_mm = [" << q->x << ", " << q->y << ", " << q->z << "]  # the joint above, in this model\n";
   }
   return out.str();
 }

@@ -58,6 +58,11 @@ struct LimbModel {
   std::string joint;               // an H-Anim limb joint: l_elbow, r_wrist, l_knee, ...
   std::string model;               // a models.toml name
   Vec3d joint_in_model_mm{0.0};
+  // Where the joint above (the hip centre for a thigh's cluster, the knee for a shank's) lies in
+  // the model's frame, as the static showed it: the two segments share that point, so a model
+  // found turned over (a plate of three nearly isosceles) puts it far from where the segment above
+  // has it. Unset: not taught (a .mocap written before, or a model on a hand-made limb).
+  std::optional<Vec3d> parent_in_model_mm;
 };
 
 struct MocapConfig {

@@ -166,6 +166,7 @@ void SkeletonFitter::SetLimbClusterReach() {
   // joint of the cluster above): a nearly isosceles plate of three found turned over puts its
   // joint hundreds of mm off (a runner's shank plate: the ankle on the wrong side of the knee).
   // The shell is twice the segment's tolerance: the fitter's own shells widen as they learn.
+  // Stronger where the static taught the cluster's place of the joint above (parent_in_model_mm).
   const auto& models = recognizer_.models();
   const std::array<double, 2> arm = config_.ArmTolerances();
   const std::array<double, 3> leg = config_.LegTolerances();
@@ -180,12 +181,16 @@ void SkeletonFitter::SetLimbClusterReach() {
                           {kHip[side], kLeg[side][0], d.hip_knee_mm, leg[0]},
                           {kLeg[side][0], kLeg[side][1], d.knee_ankle_mm, leg[1]},
                           {kLeg[side][1], kLeg[side][2], d.ankle_foot_mm, leg[2]}};
-    auto model_point = [&](Joint joint) -> std::optional<std::pair<int, Vec3d>> {
-      const int m = limb_model_of_[static_cast<size_t>(joint)];
-      if (m < 0) return std::nullopt;
+    auto limb_model = [&](Joint joint) -> const LimbModel* {
+      if (limb_model_of_[static_cast<size_t>(joint)] < 0) return nullptr;
       for (const LimbModel& limb : config_.limb_models)
-        if (JointFromName(limb.joint) == joint) return std::pair{m, limb.joint_in_model_mm};
-      return std::nullopt;
+        if (JointFromName(limb.joint) == joint) return &limb;
+      return nullptr;
+    };
+    auto model_point = [&](Joint joint) -> std::optional<std::pair<int, Vec3d>> {
+      const LimbModel* limb = limb_model(joint);
+      if (limb == nullptr) return std::nullopt;
+      return std::pair{limb_model_of_[static_cast<size_t>(joint)], limb->joint_in_model_mm};
     };
     for (const Link& link : links) {
       const auto child = model_point(link.joint);
@@ -201,8 +206,21 @@ void SkeletonFitter::SetLimbClusterReach() {
                                              .markers_mm[static_cast<size_t>(shoulder_markers_[side])]};
       }
       if (!parent || parent->first == child->first) continue;
-      recognizer_.SetJointReach(static_cast<size_t>(child->first), child->second, static_cast<size_t>(parent->first),
-                                parent->second, link.distance_mm, 2.0 * link.tolerance_mm);
+      // Where the joint above is another cluster's (the knee a thigh's plate gives, for the shank's)
+      // and the static showed it in this cluster too, the two segments share it: the cluster's place
+      // of it must be where the segment above has it, within twice the segment's tolerance (a plate
+      // turned over about an axis along the limb keeps its joint's distance from the knee within 30
+      // mm but moves its place of the knee 150 mm; the true places part by the plates' soft tissue,
+      // in Hamner's runner 12-21 mm at the median, 51 at most). Else the distance: from the pelvis the hip centre is an
+      // estimate (Harrington's, 10-20 mm off the joint) and the shoulder a marker on the acromion.
+      const bool parent_is_a_cluster = limb_model(link.parent) != nullptr;
+      if (const auto& shared = limb_model(link.joint)->parent_in_model_mm; shared && parent_is_a_cluster) {
+        recognizer_.SetJointReach(static_cast<size_t>(child->first), *shared, static_cast<size_t>(parent->first),
+                                  parent->second, 0.0, 2.0 * link.tolerance_mm);
+      } else {
+        recognizer_.SetJointReach(static_cast<size_t>(child->first), child->second, static_cast<size_t>(parent->first),
+                                  parent->second, link.distance_mm, 2.0 * link.tolerance_mm);
+      }
     }
   }
 }

@@ -1,6 +1,8 @@
 #include "irmocap/skeleton/mocap_config.h"
 
 #include <gtest/gtest.h>
+
+#include <limits>
 #include <unistd.h>
 
 #include <fstream>
@@ -63,13 +65,24 @@ TEST(MocapConfig, AFileMaySetAnySubsetTheRestAreDefaults) {
 TEST(MocapConfig, LimbModelsRoundTripAndAreValidated) {
   MocapConfig config;
   config.limb_models.push_back(LimbModel{"l_wrist", "l_hand", Vec3d(1.5, -20, 33)});
+  // A cluster's place of the joint above (taught from a labelled static) round-trips; unset stays unset.
+  config.limb_models.push_back(LimbModel{"r_ankle", "r_shank", Vec3d(0, -310, 5), Vec3d(-2, 95, 0.25)});
   const auto path = Temp("limbs.mocap");
   config.Save(path);
   const MocapConfig loaded = MocapConfig::Load(path);
-  ASSERT_EQ(loaded.limb_models.size(), 1u);
+  ASSERT_EQ(loaded.limb_models.size(), 2u);
   EXPECT_EQ(loaded.limb_models[0].joint, "l_wrist");
   EXPECT_EQ(loaded.limb_models[0].model, "l_hand");
   EXPECT_EQ(loaded.limb_models[0].joint_in_model_mm, Vec3d(1.5, -20, 33));
+  EXPECT_FALSE(loaded.limb_models[0].parent_in_model_mm.has_value());
+  ASSERT_TRUE(loaded.limb_models[1].parent_in_model_mm.has_value());
+  EXPECT_EQ(*loaded.limb_models[1].parent_in_model_mm, Vec3d(-2, 95, 0.25));
+  {
+    MocapConfig infinite = config;
+    infinite.limb_models[1].parent_in_model_mm = Vec3d(0, std::numeric_limits<double>::infinity(), 0);
+    EXPECT_NE(infinite.Validate()->find("parent_in_model_mm must be finite"), std::string::npos);
+  }
+  config.limb_models.pop_back();
   EXPECT_NE(config.Listing().find("limb_model.l_wrist"), std::string::npos);
   MocapConfig bad = config;
   bad.limb_models[0].joint = "vc7";
