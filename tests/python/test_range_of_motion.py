@@ -187,7 +187,8 @@ def test_a_range_of_motion_teaches_how_far_behind_the_ankle_the_foot_goes():
     rom = read_labelled_trial(real("HC033A10.c3d"))
     walked = irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, rom.positions_mm)
     assert walked["config"].toe_behind_fraction == taught["config"].toe_behind_fraction == 0.25
-    assert any("of the foot behind the ankle" in n and "within the rule's 25.0 %" in n for n in walked["notes"])
+    assert any(n.startswith("range of motion: the foot's marker") and "within the rule's 25.0 %" in n
+               for n in walked["notes"])
 
     P = rom.positions_mm.copy()
     col = {label: i for i, label in enumerate(rom.labels)}

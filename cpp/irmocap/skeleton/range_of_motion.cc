@@ -302,9 +302,11 @@ void LearnToeBehind(const std::vector<RigidModel>& models, const LabelledFrames&
   // The margin is a few mm at the toe, as every learned range's.
   const double learned = std::min(0.95, Quantile(behind, options.coverage) + options.margin_mm / foot_mm);
   if (learned <= config->toe_behind_fraction) {
-    notes->push_back(StrCat("range of motion: the foot's marker went ", Mm(100.0 * learned), " % of the foot behind the "
-                            "ankle (", behind.size(), " samples), within the rule's ",
-                            Mm(100.0 * config->toe_behind_fraction), " %"));
+    notes->push_back(StrCat("range of motion: the foot's marker ",
+                            learned > 0.0 ? StrCat("went ", Mm(100.0 * learned), " % of the foot behind the ankle")
+                                          : std::string("stayed in front of the ankle"),
+                            " (", behind.size(), " samples), within the rule's ", Mm(100.0 * config->toe_behind_fraction),
+                            " % of the foot behind it"));
     return;
   }
   notes->push_back(StrCat("range of motion: the foot's marker went ", Mm(100.0 * learned), " % of the foot behind the ankle (",
