@@ -208,3 +208,16 @@ def test_a_range_of_motion_teaches_how_far_behind_the_ankle_the_foot_goes():
     ran = irmocap.learn_from_range_of_motion(marker_set, taught, rom.labels, P)
     assert ran["config"].toe_behind_fraction >= 0.31
     assert any("the legs' rule takes the trial's" in n for n in ran["notes"])
+
+
+def test_teaching_says_when_a_chest_holds_its_shoulder_markers_rigid():
+    # A set with one thorax marker must hold the acromia rigid on its chest; teaching says what
+    # that costs and what to do. The built-in Plug-in-Gait set (acromia loose) gets no such note.
+    static = read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d"))
+    for marker_set, expect in ((one_thorax_marker_set(), True), (irmocap.MarkerSet.builtin("plug-in-gait"), False)):
+        taught = irmocap.teach_from_labelled_static(
+            marker_set, static.labels, static.positions_mm[static_frame(static, marker_set.required_labels())])
+        said = [n for n in taught["notes"] if "shoulder marker(s)" in n]
+        assert bool(said) == expect, said
+        if expect:
+            assert "LSHO, RSHO rigid" in said[0] and "--rom" in said[0]

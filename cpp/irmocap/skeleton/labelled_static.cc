@@ -396,6 +396,24 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
       if (o.name != model.name) others.push_back(o);
     for (const std::string& problem : CheckDistinct(model, others)) taught.notes.push_back(problem);
   }
+  // A shoulder marker rigid on the chest (a trunk with one thorax marker leaves no other choice)
+  // moves with the shoulder girdle: the static holds it where this posture put it (a T-pose's
+  // acromia 342 mm apart, 391-414 while running, so the chest was found in 20 % of the run). Not
+  // the thesis' vest: a garment holds its shoulder markers (SYSTEM.md).
+  for (const RigidModel& model : taught.models) {
+    if (!config.TwoTorsoModels() || model.name != config.chest_model) continue;
+    std::vector<std::string> rigid_shoulders;
+    for (const std::string& marker : {config.left_shoulder_marker, config.right_shoulder_marker}) {
+      const int i = model.MarkerIndex(marker);
+      if (i >= 0 && model.IsRigid(static_cast<size_t>(i))) rigid_shoulders.push_back(marker);
+    }
+    if (!rigid_shoulders.empty()) {
+      taught.notes.push_back(StrCat("model '", model.name, "' holds its shoulder marker(s) ", Join(rigid_shoulders),
+                                    " rigid: they move with the shoulder girdle, and this static's posture may not be ",
+                                    "how they sit in motion; teach with a range of motion (irmocap teach ... --rom ",
+                                    "TRIAL, a labelled trial of the subject) to learn the shape the model moves in"));
+    }
+  }
   return taught;
 }
 
