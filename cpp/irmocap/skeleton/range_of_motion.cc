@@ -84,7 +84,7 @@ std::optional<Rigid3> PoseInFrame(const RigidModel& model, const std::vector<int
 // The layout the trial holds a model's markers in, where the static's is not it. A T-pose static
 // holds a runner's acromia 342 mm apart and the run 391-414 mm (Hamner 2010's set, whose trunk has
 // one thorax marker, so the acromia are rigid on the chest): in most frames no triangle at the
-// static's distances is there to be found, whatever the tolerance, and the chest was found in 15 %
+// static's distances is there to be found, whatever the tolerance, and the chest was found in 15-20 %
 // of the run. Where the static's rigid distances are off by more than the model's tolerance in the
 // median frame, the layout becomes the trial's mean shape (generalized Procrustes over the frames
 // that show every rigid marker), put on the static's layout by a least-squares fit so that the
@@ -122,14 +122,12 @@ std::string LearnLayout(RigidModel* model, const std::vector<int>& columns, cons
   if (median_deviation <= model->tolerance_mm) return {};
 
   std::vector<Vec3d> layout = taught;
-  std::vector<Rigid3> pose(frames.size());
   for (int iteration = 0; iteration < 20; ++iteration) {
     std::vector<Vec3d> mean(rigid.size(), Vec3d(0.0));
     for (size_t f = 0; f < frames.size(); ++f) {
       const std::optional<RigidFit> fit = FitRigid(layout, frames[f]);
       if (!fit) return {};
-      pose[f] = fit->target_from_source;
-      const Rigid3 local_from_world = pose[f].Inverse();
+      const Rigid3 local_from_world = fit->target_from_source.Inverse();
       for (size_t k = 0; k < rigid.size(); ++k) mean[k] += local_from_world * frames[f][k];
     }
     for (Vec3d& m : mean) m /= static_cast<double>(frames.size());
@@ -222,8 +220,9 @@ void LearnModel(RigidModel* model, const LabelledFrames& trial, const RangeOfMot
   const double tolerance = Quantile(pair_deviation, options.coverage) + options.margin_mm;
   const double skin = Quantile(drift, options.coverage) + options.margin_mm;
   std::string note = StrCat("range of motion: model ", model->name, " (", drift.size(), " frames): ",
-                            layout_note.empty() ? "" : layout_note + "; ", "distances within ",
-                            Mm(tolerance), " mm of the static's (tolerance stays ", Mm(model->tolerance_mm), ")");
+                            layout_note.empty() ? "" : layout_note + "; ", "distances within ", Mm(tolerance), " mm of ",
+                            layout_note.empty() ? "the static's" : "that shape's", " (tolerance stays ",
+                            Mm(model->tolerance_mm), ")");
   // The distance tolerance stays the static's: it is how far one frame's distances may differ from
   // the tracked layout, which follows the skin (tried: the trial's deviation from the static as
   // the tolerance, 12 -> 21-24 mm on the Plug-in-Gait torso, let ghosts and wrong triangles in:

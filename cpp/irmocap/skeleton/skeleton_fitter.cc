@@ -196,12 +196,12 @@ void SkeletonFitter::SetLimbClusterReach() {
       const auto child = model_point(link.joint);
       if (!child) continue;
       std::optional<std::pair<int, Vec3d>> parent = model_point(link.parent);
-      if (!parent && link.parent == kHip[side]) {
+      if (!parent && link.parent == kHip[side] && (config_.hip_centres || hip_markers_[side] >= 0)) {
         const RigidModel& pelvis = models[static_cast<size_t>(pelvis_index_)];
         parent = std::pair{pelvis_index_, config_.hip_centres
                                               ? (side == 0 ? config_.left_hip_centre_mm : config_.right_hip_centre_mm)
                                               : pelvis.markers_mm[static_cast<size_t>(hip_markers_[side])]};
-      } else if (!parent && link.parent == kShoulder[side]) {
+      } else if (!parent && link.parent == kShoulder[side] && shoulder_markers_[side] >= 0) {
         parent = std::pair{chest_index_, models[static_cast<size_t>(chest_index_)]
                                              .markers_mm[static_cast<size_t>(shoulder_markers_[side])]};
       }
@@ -211,8 +211,9 @@ void SkeletonFitter::SetLimbClusterReach() {
       // of it must be where the segment above has it, within twice the segment's tolerance (a plate
       // turned over about an axis along the limb keeps its joint's distance from the knee within 30
       // mm but moves its place of the knee 150 mm; the true places part by the plates' soft tissue,
-      // in Hamner's runner 12-21 mm at the median, 51 at most). Else the distance: from the pelvis the hip centre is an
-      // estimate (Harrington's, 10-20 mm off the joint) and the shoulder a marker on the acromion.
+      // in Hamner's runner 12-21 mm at the median, 51 at most). Else the distance: from the pelvis
+      // the hip centre is an estimate (Harrington's, 10-20 mm off the joint) and the shoulder a
+      // marker on the acromion.
       const bool parent_is_a_cluster = limb_model(link.parent) != nullptr;
       if (const auto& shared = limb_model(link.joint)->parent_in_model_mm; shared && parent_is_a_cluster) {
         recognizer_.SetJointReach(static_cast<size_t>(child->first), *shared, static_cast<size_t>(parent->first),
