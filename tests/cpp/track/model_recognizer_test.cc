@@ -728,6 +728,42 @@ TEST(ModelRecognizer, ALimbClusterIsNotTakenTurnedOverWhereItsJointLeavesItsPare
   EXPECT_THROW(reached.SetJointReach(1, ankle_in_shank, 0, knee_in_thigh, 400.0, 0.0), std::invalid_argument);
 }
 
+// A limb cluster's track that coasted behind its limb (hidden while the shank swung faster and
+// faster) is taken back where all three markers show again, far from the prediction, when its
+// joint's parent, found in the frame, confirms the pose: a three-marker model otherwise coasts on
+// while its track is fresh (the next test), a runner's ankle 12-175 mm off.
+TEST(ModelRecognizer, ALimbClusterFarFromItsCoastedTrackIsTakenWhereItsJointsParentConfirmsIt) {
+  const RigidModel thigh{"thigh", {{0, 0, 0}, {100, 0, 0}, {0, 130, 20}}, 5.0, -1};
+  const RigidModel shank{"shank", {{0, 0, 0}, {80, 0, 0}, {30, 70, 10}}, 5.0, -1};
+  const Vec3d knee_in_thigh(40, -120, 0);
+  const Vec3d knee_in_shank(40, 110, 0);  // the plate below the knee
+  // The leg swings faster and faster (a runner's shank: 11 -> 55 mm a frame): 10 mm a frame more
+  // each frame. The thigh is seen in every frame; the shank's plate is hidden in frames 3 and 4 and
+  // seen again in frame 5, 60 mm beyond where its track's constant pace puts it.
+  auto frame = [&](int f) {
+    const Vec3d at(5.0 * f * (f + 1), 0, 900);  // steps of 10, 20, 30, ... mm
+    std::vector<Vec3d> points;
+    for (const Vec3d& m : thigh.markers_mm) points.push_back(m + at);
+    const Vec3d shank_at = at + knee_in_thigh - knee_in_shank;
+    if (f < 3 || f > 4)
+      for (const Vec3d& m : shank.markers_mm) points.push_back(m + shank_at);
+    return points;
+  };
+  auto run = [&](ModelRecognizer* recognizer) {
+    std::vector<ModelMatch> matches;
+    for (int f = 0; f <= 5; ++f) recognizer->Recognize(frame(f), &matches);
+    return matches[1];
+  };
+  ModelRecognizer free({thigh, shank});
+  EXPECT_FALSE(run(&free).found) << "the premise: a fresh three-marker track coasts on";
+  ModelRecognizer reached({thigh, shank});
+  reached.SetJointReach(1, knee_in_shank, 0, knee_in_thigh, 0.0, 20.0);
+  const ModelMatch taken = run(&reached);
+  ASSERT_TRUE(taken.found);
+  EXPECT_EQ(taken.point_of_marker, (std::vector<int32_t>{3, 4, 5}));
+  EXPECT_LT(glm::length(taken.world_from_model * knee_in_shank - (Vec3d(150, 0, 900) + knee_in_thigh)), 1.0);
+}
+
 // A three-marker model has no fourth marker to confirm a pose far from its track: while the
 // track is fresh it coasts instead of taking a stray triangle of its shape.
 TEST(ModelRecognizerThreeMarkers, WhileTheTrackIsFreshAFarTriangleIsNotTaken) {
