@@ -6,6 +6,7 @@
 #include <map>
 
 #include "irmocap/skeleton/fitting_steps.h"
+#include "irmocap/skeleton/joint_rotations.h"
 #include "irmocap/track/model_teaching.h"
 #include "irmocap/util/check.h"
 
@@ -164,23 +165,6 @@ void RideExtrasOnTheTorso(const MarkerSet& set, std::span<const std::string> lab
     taught->notes.push_back(StrCat("extra markers riding on the torso as loose markers (never a joint): ", Join(rode)));
   }
 }
-// The joint above a limb joint in its chain (shoulder > elbow > wrist, hip > knee > ankle >
-// metatarsal); none for the others.
-std::optional<Joint> ParentLimbJoint(Joint joint) {
-  switch (joint) {
-    case Joint::kLElbow: return Joint::kLShoulder;
-    case Joint::kRElbow: return Joint::kRShoulder;
-    case Joint::kLWrist: return Joint::kLElbow;
-    case Joint::kRWrist: return Joint::kRElbow;
-    case Joint::kLKnee: return Joint::kLHip;
-    case Joint::kRKnee: return Joint::kRHip;
-    case Joint::kLAnkle: return Joint::kLKnee;
-    case Joint::kRAnkle: return Joint::kRKnee;
-    case Joint::kLMetatarsal: return Joint::kLAnkle;
-    case Joint::kRMetatarsal: return Joint::kRAnkle;
-    default: return std::nullopt;
-  }
-}
 
 }  // namespace
 
@@ -318,7 +302,7 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
   // the static shows it: the segments share that point (SkeletonFitter checks a cluster's pose by it).
   for (LimbModel& limb : config.limb_models) {
     const Joint joint = *JointFromName(limb.joint);
-    const std::optional<Joint> parent = ParentLimbJoint(joint);
+    const std::optional<Joint> parent = ParentOf(joint);  // H-Anim: the knee's is the hip
     if (!parent) continue;
     const bool hip = *parent == Joint::kLHip || *parent == Joint::kRHip;
     const Vec3d parent_mm = hip && config.hip_centres ? hip_centre[*parent == Joint::kLHip ? 0 : 1] : centre(marker_of(*parent));
