@@ -60,7 +60,7 @@ class TakeResult:
     @property
     def skeleton_complete(self) -> str | None:
         """"98.5 %": the report's share of frames with the whole skeleton, if it has one."""
-        match = re.search(r"skeleton complete \(all 20 joints\)\s*│\s*([\d.]+ %)", self.report)
+        match = re.search(r"skeleton complete \(all \d+ joints[^)]*\)\s*│\s*([\d.]+ %)", self.report)
         return match.group(1) if match else None
 
 

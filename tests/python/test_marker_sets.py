@@ -312,3 +312,54 @@ def test_a_band_marker_seen_again_far_from_its_prediction_is_taken_back():
         q = fit.skeleton["r_wrist"]
         right += q is not None and min(np.linalg.norm(np.asarray(q) - t) for t in truth) <= 2.0
     assert asked > 50 and right / asked >= 0.7, (right, asked)
+
+
+def test_a_set_without_head_markers_labels_the_limbs_as_the_full_set():
+    # Many labs put no markers on the head (OpenSim's Rajagopal 2016 set): a set without a head model
+    # is taught and fitted; the skeleton has no skullbase and every other joint as with the head.
+    import re
+
+    text = (Path(__file__).resolve().parents[2] / "cpp/irmocap/skeleton/markersets/plug-in-gait.toml").read_text()
+    head = ("LFHD", "RFHD", "LBHD", "RBHD")
+    text = re.sub(r"\[models\.head\].*?(?=\n\[models\.chest\])", "", text, flags=re.S)
+    text = text.replace('"LFHD", "RFHD", "LBHD", "RBHD",\n', "").replace('name = "plug-in-gait"', 'name = "no-head"')
+    headless = irmocap.MarkerSet.parse(text, "no_head.toml")
+    static = read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d"))
+    trial = read_labelled_trial(real("PiG_Motion-FlatFoot-One.c3d"))
+    keep = [i for i, label in enumerate(trial.labels)
+            if label in irmocap.MarkerSet.builtin("plug-in-gait").markers and label not in head]
+    trial.positions_mm = trial.positions_mm[:, keep]
+    trial.labels = [trial.labels[i] for i in keep]
+    no_head = lambda labels: labels  # noqa: E731
+    full, _ = fitted_joints(irmocap.MarkerSet.builtin("plug-in-gait"), static, trial, no_head)
+    headless_joints, models = fitted_joints(headless, static, trial, no_head)
+    assert [m.name for m in models] == ["chest", "pelvis"]
+    skullbase = irmocap.JOINT_NAMES.index("skullbase")
+    assert np.isnan(headless_joints[:, skullbase]).all()
+    limbs = [irmocap.JOINT_NAMES.index(j) for j in irmocap.JOINT_NAMES if j.endswith(("elbow", "wrist", "knee", "ankle", "metatarsal"))]
+    # Every limb joint the full set places (its head never seen here, its last head standing in),
+    # the headless set places too, at the same point.
+    np.testing.assert_array_equal(np.isfinite(full[:, limbs]), np.isfinite(headless_joints[:, limbs]))
+    np.testing.assert_allclose(np.nan_to_num(full[:, limbs]), np.nan_to_num(headless_joints[:, limbs]), atol=1e-6)
+    assert np.isfinite(headless_joints[:, limbs]).all(axis=2).mean() > 0.99
+
+
+def test_teach_and_label_with_a_set_without_head_markers(tmp_path):
+    # From the command line: the summary counts a skeleton complete without the skullbase it can
+    # never have, and does not warn.
+    import re
+
+    text = (Path(__file__).resolve().parents[2] / "cpp/irmocap/skeleton/markersets/plug-in-gait.toml").read_text()
+    text = re.sub(r"\[models\.head\].*?(?=\n\[models\.chest\])", "", text, flags=re.S)
+    text = text.replace('"LFHD", "RFHD", "LBHD", "RBHD",\n', "").replace('name = "plug-in-gait"', 'name = "no-head"')
+    (tmp_path / "no_head.toml").write_text(text)
+    models, mocap = tmp_path / "models.toml", tmp_path / "subject.mocap"
+    taught = run("teach", str(real("PiG_Calibration-FlatFoot-One.c3d")), "--markerset", str(tmp_path / "no_head.toml"),
+                 "--models", str(models), "--mocap", str(mocap))
+    assert taught.exit_code == 0, taught.output
+    assert irmocap.MocapConfig.load(mocap).head_model == ""
+    labelled = run("label", str(real("PiG_Motion-FlatFoot-One.c3d")), "--models", str(models), "--mocap", str(mocap),
+                   "--out", str(tmp_path / "out.trc"))
+    assert labelled.exit_code == 0, labelled.output
+    assert re.search(r"skeleton complete \(all 19 joints: no skullbase\)\s*│\s*100\.0 %", labelled.output), labelled.output
+    assert "skeleton complete in only" not in labelled.output

@@ -49,9 +49,14 @@ Vec3d UpFromStatic(const MarkerSet& set, const Centre& centre, std::vector<std::
   std::vector<std::string> feet;
   for (Joint joint : {Joint::kLAnkle, Joint::kRAnkle, Joint::kLMetatarsal, Joint::kRMetatarsal})
     for (const std::string& label : set.JointMarkers(joint)) feet.push_back(label);
-  const Vec3d rise = centre(set.ModelWithRole(ModelRole::kHead)->origin) - centre(feet);
+  // The head's origin, or without a head model the trunk's (the chest's, the vest's).
+  const MarkerSetModel* top = set.ModelWithRole(ModelRole::kHead);
+  if (top == nullptr) top = set.ModelWithRole(ModelRole::kChest);
+  if (top == nullptr) top = set.ModelWithRole(ModelRole::kBody);
+  const Vec3d rise = centre(top->origin) - centre(feet);
   IRMOCAP_THROW_CHECK(glm::length(rise) > 500.0)
-      << "the static's head is only " << glm::length(rise) << " mm from its feet: the subject does not stand "
+      << "the static's " << (top->role == ModelRole::kHead ? "head" : "trunk") << " is only " << glm::length(rise)
+      << " mm from its feet: the subject does not stand "
       << "upright (or the labels are wrong); give the world's up instead";
   Vec3d up = glm::normalize(rise);
   static const char* const kAxis[3] = {"X", "Y", "Z"};
@@ -239,7 +244,8 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
 
   MocapConfig& config = taught.config;
   config.actor = options.actor;
-  config.head_model = set.ModelWithRole(ModelRole::kHead)->name;
+  const MarkerSetModel* head = set.ModelWithRole(ModelRole::kHead);
+  config.head_model = head != nullptr ? head->name : "";
   if (const MarkerSetModel* body = set.ModelWithRole(ModelRole::kBody)) {
     config.body_model = body->name;
     config.chest_model.clear();
@@ -253,7 +259,7 @@ TaughtActor TeachFromLabelledStatic(const MarkerSet& set, std::span<const std::s
     config.pelvis_in_chest_mm = chest_from_pelvis.translation;
     config.pelvis_in_chest_deg = fitting::EulerXyzDegFromRotation(chest_from_pelvis.rotation);
   }
-  {
+  if (head != nullptr) {
     const std::string& trunk = config.TwoTorsoModels() ? config.chest_model : config.body_model;
     const Rigid3 chest_from_head = world_from_taught.at(trunk).Inverse() * world_from_taught.at(config.head_model);
     config.head_relation = true;

@@ -265,7 +265,8 @@ MarkerSet MarkerSet::Parse(std::string_view toml_text, const std::string& source
     }
     set.models.push_back(std::move(m));
   }
-  if (!set.ModelWithRole(ModelRole::kHead)) r.Fail(models, "no model with role = \"head\" (the cap)");
+  // A head model is optional: many labs' sets have no head markers (OpenSim's Rajagopal 2016 set);
+  // the skeleton then has no skullbase.
   const bool body = set.ModelWithRole(ModelRole::kBody) != nullptr;
   const bool chest = set.ModelWithRole(ModelRole::kChest) != nullptr;
   const bool pelvis = set.ModelWithRole(ModelRole::kPelvis) != nullptr;

@@ -67,7 +67,7 @@ std::optional<std::string> MocapConfig::Validate() const {
     if (const auto& q = limb.parent_in_model_mm; q && !(std::isfinite(q->x) && std::isfinite(q->y) && std::isfinite(q->z)))
       return "limb_model '" + limb.joint + "': parent_in_model_mm must be finite";
   }
-  if (head_model.empty()) return "models.head: must name the head model";
+  // models.head may be empty: a set without head markers (no skullbase).
   if (!TwoTorsoModels() && body_model.empty()) {
     return "models: name the rigid vest (models.body) or both torso models (models.chest and models.pelvis)";
   }

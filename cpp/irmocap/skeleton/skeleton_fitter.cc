@@ -128,7 +128,8 @@ void SkeletonFitter::LearnLegRanges() {
 
 void SkeletonFitter::ResolveRoles() {
   const auto& models = recognizer_.models();
-  head_index_ = ModelIndex(models, config_.head_model, "models.head");
+  // No head model (a set without head markers): no skullbase, and nothing judges a head.
+  head_index_ = config_.head_model.empty() ? -1 : ModelIndex(models, config_.head_model, "models.head");
   if (config_.TwoTorsoModels()) {
     chest_index_ = ModelIndex(models, config_.chest_model, "models.chest");
     pelvis_index_ = ModelIndex(models, config_.pelvis_model, "models.pelvis");
@@ -273,7 +274,7 @@ const SkeletonFit& SkeletonFitter::Fit(std::span<const Vec3d> points, uint64_t f
     recognizer_.ForgetTrack(static_cast<size_t>(chest_index_));
     recognizer_.ForgetTrack(static_cast<size_t>(pelvis_index_));
   }
-  if (head_turned_away || !HeadOnTheTorso(matches_)) {
+  if (head_index_ >= 0 && (head_turned_away || !HeadOnTheTorso(matches_))) {
     // Not this actor's head (the cap's two markers seen and three foot markers of its shape in a
     // take's first frame): its points go back to the limbs, and the next frame looks afresh.
     RefuseMatch(head_index_);
@@ -309,7 +310,7 @@ bool SkeletonFitter::TorsoTogether(const Rigid3& world_from_chest, const Rigid3&
 }
 
 bool SkeletonFitter::HeadTurnedBeyondANeck(std::span<const ModelMatch> matches) const {
-  if (!config_.head_relation) return false;
+  if (!config_.head_relation || head_index_ < 0) return false;
   const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
   const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
   if (!head.found || !chest.found) return false;  // a predicted pose says nothing new
@@ -327,6 +328,7 @@ bool SkeletonFitter::HeadTurnedBeyondANeck(std::span<const ModelMatch> matches) 
 }
 
 bool SkeletonFitter::HeadOnTheTorso(std::span<const ModelMatch> matches) const {
+  if (head_index_ < 0) return true;
   const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
   const ModelMatch& chest = matches[static_cast<size_t>(chest_index_)];
   if (!head.HasPose() || !chest.HasPose() || head.marker_in_world.empty()) return true;  // nothing to judge by
@@ -378,7 +380,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   if (chest.HasPose() && !matches[static_cast<size_t>(pelvis_index_)].HasPose())
     carried = CarriedPelvis(chest, points, matches);
   const ModelMatch& pelvis = carried != nullptr ? *carried : matches[static_cast<size_t>(pelvis_index_)];
-  const ModelMatch& head = matches[static_cast<size_t>(head_index_)];
+  const ModelMatch no_head;  // a set without head markers
+  const ModelMatch& head = head_index_ >= 0 ? matches[static_cast<size_t>(head_index_)] : no_head;
 
   // Step 11: no body model, or one leaning further than an actor can -> the last valid skeleton.
   auto send_last_valid = [&](FitStatus status) -> const SkeletonFit& {

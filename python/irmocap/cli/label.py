@@ -14,7 +14,7 @@ from ..prop_tracking import Prop, PropTracks, teach_props, track_point_props, tr
 from ..trial_subjects import TrialOwners, known_marker_labels, split_subjects
 from .common import (BVH_IMPORT_HINT, check_output_writable, console, exit_interrupted, frames_progress, frames_text,
                      friendly_errors, parse_actor_options, rate_text, table)
-from .quality import QualityTally, distinct_poses, min_complete_option
+from .quality import QualityTally, distinct_poses, joints_never_given, min_complete_option
 
 READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
 WRITERS = (".c3d", ".trc", ".csm", ".bvh", ".raw")
@@ -230,7 +230,8 @@ def label(trial: Path, models: Path | None, mocap: Path | None, actors: tuple, o
     points, labels, outputs = physical_markers(trial, data)
     rate_hz = float(data["rate_hz"]) or 100.0
     model_list = _core.load_models(models)
-    fitter = _core.SkeletonFitter(model_list, _core.MocapConfig.load(mocap))
+    config = _core.MocapConfig.load(mocap)
+    fitter = _core.SkeletonFitter(model_list, config)
     if not len(points):
         raise click.ClickException(f"{trial} holds no frames")
     owners, props, tracks = find_props(points, labels, list(data.get("subjects", [])), list(model_list))
@@ -262,7 +263,7 @@ def label(trial: Path, models: Path | None, mocap: Path | None, actors: tuple, o
     track_point_props(points[:done], props, tracks, free, starts)
     actor = owners.actor or mocap.stem  # the file names no subject: the .mocap names the actor
     write_labelled(out, fit["joints_mm"], fit["rotations"], rate_hz, overwrite, actor, props, tracks)
-    tally = QualityTally(has_skeleton=True)
+    tally = QualityTally(has_skeleton=True, without=joints_never_given(config))
     tally.add_trial(fit, [model.name for model in model_list])
     summary = table(f"{trial.name} -> {out.name}", ["Quantity", "value"])
     summary.add_row("frames", str(done) if not interrupted else f"{done} of {len(points)}")
@@ -328,7 +329,8 @@ def label_actors(trial: Path, reader, actors: tuple, out: Path, overwrite: bool,
     starts = {p.name: points[p.taught_frame, p.columns] for p in props if p.model is None and p.taught_frame >= 0}
     track_point_props(points[:done], props, tracks, free, starts)
     written = write_labelled_actors(out, fits, rate_hz, overwrite, props, tracks)
-    tally = QualityTally(has_skeleton=True)
+    tally = QualityTally(has_skeleton=True, without=tuple(sorted(set().union(
+        *(joints_never_given(config) for _, config in loaded.values())))))
     for name, fit in fits.items():
         tally.add_actor_trial(name, fit, [f"{name}:{m}" for m in model_names[name]])
     summary = table(f"{trial.name} -> {', '.join(p.name for p in written)}", ["Quantity", "value"])

@@ -10,6 +10,7 @@ from typing import Callable
 import click
 import numpy as np
 
+from .. import _core
 from .common import console
 
 #: Below these shares of frames the summary warns.
@@ -27,13 +28,24 @@ def min_complete_option(command: Callable) -> Callable:
              "the outputs are still written and kept. Needs --mocap.")(command)
 
 
+def joints_never_given(config) -> tuple[str, ...]:
+    """The joints an actor's configuration cannot give: the skullbase without a head model (a
+    marker set without head markers)."""
+    return ("skullbase",) if config is not None and not config.head_model else ()
+
+
 class QualityTally:
     """Per frame: which models were found, whether the skeleton was fitted, and whether all 20 of
     its joints were (a frame that is not fitted carries the last fitted skeleton, which does not
     count as complete)."""
 
-    def __init__(self, has_skeleton: bool, model_names: list[str] | tuple[str, ...] = ()) -> None:
+    def __init__(self, has_skeleton: bool, model_names: list[str] | tuple[str, ...] = (),
+                 without: tuple[str, ...] = ()) -> None:
         self.has_skeleton = has_skeleton
+        # Joints the actor's set never gives (the skullbase of a set without head markers): a
+        # skeleton with every other joint is complete.
+        self.without = tuple(without)
+        self._counted = [i for i, name in enumerate(_core.JOINT_NAMES) if name not in self.without]
         self.frames = 0
         self.model_found: dict[str, int] = {name: 0 for name in model_names}
         self.fitted = 0
@@ -56,7 +68,7 @@ class QualityTally:
             # the warnings and --min-complete judge the worst actor.
             every_fitted = every_complete = True
             for name, actor_fit in fits.items():
-                complete = actor_fit.fitted and actor_fit.skeleton.is_complete
+                complete = actor_fit.fitted and self._is_complete(actor_fit.skeleton)
                 self.actor_fitted[name] = self.actor_fitted.get(name, 0) + int(actor_fit.fitted)
                 self.actor_complete[name] = self.actor_complete.get(name, 0) + int(complete)
                 every_fitted &= actor_fit.fitted
@@ -67,12 +79,22 @@ class QualityTally:
         fit = fc.skeleton_fit
         if fit is not None and fit.fitted:
             self.fitted += 1
-            self.complete += int(fc.skeleton.is_complete)
+            self.complete += int(self._is_complete(fc.skeleton))
+
+    def _is_complete(self, skeleton) -> bool:
+        if not self.without:
+            return skeleton.is_complete
+        return all(skeleton[_core.JOINT_NAMES[i]] is not None for i in self._counted)
+
+    @property
+    def _complete_label(self) -> str:
+        n = len(self._counted)
+        return f"all {n} joints" + (f": no {', '.join(self.without)}" if self.without else "")
 
     def add_trial(self, fit: dict, model_names: list[str]) -> None:
         """Frames fitted by SkeletonFitter.fit_trial (status 0 = fitted, joints NaN where unset)."""
         fitted = np.asarray(fit["status"]) == 0
-        complete = fitted & np.all(np.isfinite(fit["joints_mm"]), axis=(1, 2))
+        complete = fitted & np.all(np.isfinite(np.asarray(fit["joints_mm"])[:, self._counted]), axis=(1, 2))
         self.frames += len(fitted)
         for m, name in enumerate(model_names):
             self.model_found[name] = self.model_found.get(name, 0) + int(np.sum(fit["models_found"][:, m]))
@@ -84,7 +106,7 @@ class QualityTally:
         counts as fitted (complete) when every actor's skeleton is, as in add_frame. Call it for
         every actor over the same frames."""
         fitted = np.asarray(fit["status"]) == 0
-        complete = fitted & np.all(np.isfinite(fit["joints_mm"]), axis=(1, 2))
+        complete = fitted & np.all(np.isfinite(np.asarray(fit["joints_mm"])[:, self._counted]), axis=(1, 2))
         for m, name in enumerate(model_names):
             self.model_found[name] = self.model_found.get(name, 0) + int(np.sum(fit["models_found"][:, m]))
         self.actor_fitted[actor] = self.actor_fitted.get(actor, 0) + int(np.sum(fitted))
@@ -119,10 +141,10 @@ class QualityTally:
         if self.actor_fitted:
             for name in self.actor_fitted:
                 t.add_row(f"skeleton {name} fitted", f"{self._pct(self.actor_fitted[name]):.1f} %")
-                t.add_row(f"skeleton {name} complete (all 20 joints)", f"{self._pct(self.actor_complete[name]):.1f} %")
+                t.add_row(f"skeleton {name} complete ({self._complete_label})", f"{self._pct(self.actor_complete[name]):.1f} %")
         elif self.has_skeleton:
             t.add_row("skeleton fitted", f"{self.fitted_pct:.1f} %")
-            t.add_row("skeleton complete (all 20 joints)", f"{self.complete_pct:.1f} %")
+            t.add_row(f"skeleton complete ({self._complete_label})", f"{self.complete_pct:.1f} %")
 
     def warnings(self) -> list[str]:
         """What is likely wrong and what to do, one line per problem below the thresholds."""
