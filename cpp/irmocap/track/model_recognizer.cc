@@ -938,8 +938,9 @@ void ModelRecognizer::Recognize(std::span<const Vec3d> points, std::vector<Model
                         continue;
                       // A three-marker model has no fourth marker to confirm a far pose: it coasts. Unless
                       // its joint's parent, found in this frame, confirms it (beyond_reach below): a
-                      // runner's shank plate, its prediction turned 20-40 degrees off after two frames with
-                      // a marker hidden, coasted on with all three seen, its ankle 12-175 mm off.
+                      // runner's shank plate, its track 45-165 mm behind the accelerating shank after a
+                      // frame or two with a marker hidden, coasted on with all three seen, its ankle
+                      // 12-175 mm off.
                       if (fresh && (h.matched < reacquire_markers || num_rigid < 4) &&
                           !near_prediction(h.world_from_model) && joint_anchor == nullptr)
                         continue;
