@@ -221,3 +221,34 @@ def test_teaching_says_when_a_chest_holds_its_shoulder_markers_rigid():
         assert bool(said) == expect, said
         if expect:
             assert "LSHO, RSHO rigid" in said[0] and "--rom" in said[0]
+
+
+def test_label_says_a_chest_with_rigid_shoulders_may_need_a_range_of_motion(tmp_path):
+    # The runner's case built from the team's own data: a static whose acromia (rigid on a
+    # three-marker chest) sit 80 mm closer than in the walk (a shrug, as a T-pose holds them). The
+    # chest is then found in too few frames, and `label`'s warning says what to do.
+    from irmocap.cli import main
+
+    static = read_labelled_trial(real("PiG_Calibration-FlatFoot-One.c3d"))
+    P = static.positions_mm.copy()
+    left, right = static.labels.index("LSHO"), static.labels.index("RSHO")
+    across = (P[:, left] - P[:, right]) / np.linalg.norm(P[:, left] - P[:, right], axis=1, keepdims=True)
+    P[:, left] -= 40.0 * across
+    P[:, right] += 40.0 * across
+    shrugged = tmp_path / "static.trc"
+    irmocap.write_trc(shrugged, static.labels, P, static.rate_hz or 100.0)
+    marker_set = tmp_path / "one_thorax_marker.toml"
+    marker_set.write_text(re.sub(r"\[models\.chest\].*?(?=\n\[models\.pelvis\])",
+                                 '[models.chest]\nrole = "chest"\nmarkers = ["STRN", "LSHO", "RSHO"]\norigin = "STRN"\n'
+                                 'left = "LSHO"\nright = "RSHO"\n',
+                                 (REPO / "cpp/irmocap/skeleton/markersets/plug-in-gait.toml").read_text(), flags=re.S))
+    models, mocap = tmp_path / "models.toml", tmp_path / "subject.mocap"
+    taught = CliRunner().invoke(main, ["teach", str(shrugged), "--markerset", str(marker_set), "--models", str(models),
+                                       "--mocap", str(mocap)], prog_name="irmocap", catch_exceptions=False)
+    assert taught.exit_code == 0, taught.output
+    labelled = CliRunner().invoke(main, ["label", str(real("PiG_Motion-FlatFoot-One.c3d")), "--models", str(models),
+                                         "--mocap", str(mocap), "--out", str(tmp_path / "out.trc")],
+                                  prog_name="irmocap", catch_exceptions=False)
+    assert labelled.exit_code == 0, labelled.output
+    warning = next(line for line in labelled.output.splitlines() if "model chest found in only" in line)
+    assert "LSHO, RSHO are rigid on it" in warning and "--rom" in warning

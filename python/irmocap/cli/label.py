@@ -14,7 +14,7 @@ from ..prop_tracking import Prop, PropTracks, teach_props, track_point_props, tr
 from ..trial_subjects import TrialOwners, known_marker_labels, split_subjects
 from .common import (BVH_IMPORT_HINT, check_output_writable, console, exit_interrupted, frames_progress, frames_text,
                      friendly_errors, parse_actor_options, rate_text, table)
-from .quality import QualityTally, distinct_poses, joints_never_given, min_complete_option
+from .quality import QualityTally, distinct_poses, joints_never_given, min_complete_option, model_hints
 
 READERS = {".c3d": _core.read_c3d, ".trc": _core.read_trc}
 WRITERS = (".c3d", ".trc", ".csm", ".bvh", ".raw")
@@ -264,6 +264,7 @@ def label(trial: Path, models: Path | None, mocap: Path | None, actors: tuple, o
     actor = owners.actor or mocap.stem  # the file names no subject: the .mocap names the actor
     write_labelled(out, fit["joints_mm"], fit["rotations"], rate_hz, overwrite, actor, props, tracks)
     tally = QualityTally(has_skeleton=True, without=joints_never_given(config))
+    tally.model_hints = model_hints(model_list, config)
     tally.add_trial(fit, [model.name for model in model_list])
     summary = table(f"{trial.name} -> {out.name}", ["Quantity", "value"])
     summary.add_row("frames", str(done) if not interrupted else f"{done} of {len(points)}")

@@ -28,6 +28,26 @@ def min_complete_option(command: Callable) -> Callable:
              "the outputs are still written and kept. Needs --mocap.")(command)
 
 
+def model_hints(models, config) -> dict[str, str]:
+    """Per model, a hint for its "found in only" warning: a chest that holds its shoulder markers
+    rigid (a trunk with one thorax marker) was taught in the static's posture, which may not be how
+    the shoulders sit in motion (a T-pose's acromia lie 60 mm closer than a runner's)."""
+    if config is None or not config.chest_model:
+        return {}
+    hints = {}
+    for model in models:
+        if model.name != config.chest_model:
+            continue
+        names = list(model.marker_names)
+        slack = list(model.marker_slack_mm) or [0.0] * len(names)
+        rigid = [m for m in (config.left_shoulder_marker, config.right_shoulder_marker) if m in names and slack[names.index(m)] == 0.0]
+        if rigid:
+            hints[model.name] = (f" Its shoulder markers {', '.join(rigid)} are rigid on it: if the static's posture held them "
+                                 "otherwise than the motion does (a T-pose), teach with a range of motion "
+                                 "(irmocap teach ... --rom TRIAL) to learn the shape it moves in.")
+    return hints
+
+
 def joints_never_given(config) -> tuple[str, ...]:
     """The joints an actor's configuration cannot give: the skullbase without a head model (a
     marker set without head markers)."""
@@ -45,6 +65,8 @@ class QualityTally:
         # Joints the actor's set never gives (the skullbase of a set without head markers): a
         # skeleton with every other joint is complete.
         self.without = tuple(without)
+        # Per model: what to add to its "found in only" warning (model_hints()).
+        self.model_hints: dict[str, str] = {}
         self._counted = [i for i, name in enumerate(_core.JOINT_NAMES) if name not in self.without]
         self.frames = 0
         self.model_found: dict[str, int] = {name: 0 for name in model_names}
@@ -161,7 +183,8 @@ class QualityTally:
         for name in self.model_found:
             if self.frames and self.found_pct(name) < MODEL_FOUND_WARN_PCT:
                 lines.append(f"model {name} found in only {self.found_pct(name):.1f} % of frames: is it this actor's "
-                             "(teach it from this actor), and are its markers seen (by at least two cameras)?")
+                             "(teach it from this actor), and are its markers seen (by at least two cameras)?"
+                             + self.model_hints.get(name, ""))
         return lines
 
     def unfitted_note(self, bvh_poses: dict[str, int] | None = None) -> str | None:
