@@ -101,6 +101,7 @@ std::string LearnLayout(RigidModel* model, const std::vector<int>& columns, cons
   for (size_t i : rigid) taught.push_back(model->markers_mm[i]);
   // The frames with every rigid marker, and how far the static's distances are off in each.
   std::vector<std::vector<Vec3d>> frames;
+  std::vector<size_t> frame_of;  // each of `frames`' frame in the trial
   std::vector<double> deviation;
   for (size_t f = 0; f < trial.num_frames(); ++f) {
     std::vector<Vec3d> world;
@@ -116,6 +117,7 @@ std::string LearnLayout(RigidModel* model, const std::vector<int>& columns, cons
         worst = std::max(worst, std::abs(glm::length(world[a] - world[b]) - glm::length(taught[a] - taught[b])));
     deviation.push_back(worst);
     frames.push_back(std::move(world));
+    frame_of.push_back(f);
   }
   if (frames.size() < options.min_frames) return {};
   const double median_deviation = Quantile(deviation, 0.5);
@@ -159,20 +161,19 @@ std::string LearnLayout(RigidModel* model, const std::vector<int>& columns, cons
                             model->MarkerName(rigid[pair_b]), " ", Mm(glm::length(taught[pair_a] - taught[pair_b])), " -> ",
                             Mm(glm::length(layout[pair_a] - layout[pair_b])), " mm)");
   for (size_t k = 0; k < rigid.size(); ++k) model->markers_mm[rigid[k]] = layout[k];
-  // A loose marker: its mean place in the poses of the new layout.
+  // A loose marker: its mean place in the poses of the new layout (each frame posed once).
+  if (model->NumRigid() == model->markers_mm.size()) return note;
+  std::vector<std::optional<Rigid3>> local_from_world(frames.size());
+  for (size_t k = 0; k < frames.size(); ++k)
+    if (const std::optional<RigidFit> fit = FitRigid(layout, frames[k])) local_from_world[k] = fit->target_from_source.Inverse();
   for (size_t i = 0; i < model->markers_mm.size(); ++i) {
     if (model->IsRigid(i)) continue;
     Vec3d sum(0.0);
     size_t seen = 0;
-    for (size_t f = 0; f < trial.num_frames(); ++f) {
-      std::vector<Vec3d> world;
-      for (size_t r : rigid)
-        if (const std::optional<Vec3d> p = trial.At(f, columns[r])) world.push_back(*p);
-      if (world.size() != rigid.size()) continue;
-      const std::optional<RigidFit> fit = FitRigid(layout, world);
-      const std::optional<Vec3d> p = trial.At(f, columns[i]);
-      if (!fit || !p) continue;
-      sum += fit->target_from_source.Inverse() * *p;
+    for (size_t k = 0; k < frames.size(); ++k) {
+      const std::optional<Vec3d> p = trial.At(frame_of[k], columns[i]);
+      if (!local_from_world[k] || !p) continue;
+      sum += *local_from_world[k] * *p;
       ++seen;
     }
     if (seen >= options.min_frames) model->markers_mm[i] = sum / static_cast<double>(seen);

@@ -380,8 +380,8 @@ const SkeletonFit& SkeletonFitter::FitRecognized(std::span<const Vec3d> points, 
   if (chest.HasPose() && !matches[static_cast<size_t>(pelvis_index_)].HasPose())
     carried = CarriedPelvis(chest, points, matches);
   const ModelMatch& pelvis = carried != nullptr ? *carried : matches[static_cast<size_t>(pelvis_index_)];
-  const ModelMatch no_head;  // a set without head markers
-  const ModelMatch& head = head_index_ >= 0 ? matches[static_cast<size_t>(head_index_)] : no_head;
+  static const ModelMatch kNoHead;  // a set without head markers: never found
+  const ModelMatch& head = head_index_ >= 0 ? matches[static_cast<size_t>(head_index_)] : kNoHead;
 
   // Step 11: no body model, or one leaning further than an actor can -> the last valid skeleton.
   auto send_last_valid = [&](FitStatus status) -> const SkeletonFit& {
