@@ -22,8 +22,9 @@ if(IRMOCAP_WITH_ARAVIS)  # optional at configure time
   # Two fake GigE Vision cameras need a private network namespace with a second loopback address.
   # (so ctest runs it through run_in_netns.sh; it skips, saying why, where no namespace can be made).
   add_executable(test_source_aravis_gige ${CMAKE_CURRENT_SOURCE_DIR}/source/aravis_gige_test.cc)
-  target_link_libraries(test_source_aravis_gige PRIVATE irmocap::source GTest::gmock GTest::gtest GTest::gtest_main)
+  target_link_libraries(test_source_aravis_gige PRIVATE irmocap::source PkgConfig::ARAVIS GTest::gmock GTest::gtest GTest::gtest_main)
   target_compile_options(test_source_aravis_gige PRIVATE ${IRMOCAP_WARNING_FLAGS})
+  set_target_properties(test_source_aravis_gige PROPERTIES ENABLE_EXPORTS ON)  # named frames in its stack traces
   add_test(NAME source/aravis_gige
            COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/source/run_in_netns.sh $<TARGET_FILE:test_source_aravis_gige>)
   set_tests_properties(source/aravis_gige PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]" TIMEOUT 120)

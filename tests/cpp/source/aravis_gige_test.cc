@@ -5,14 +5,19 @@
 // pattern in every pixel), then a killed camera: the loss event, the session going on without
 // it or stopping as configured, and the camera coming back when restarted.
 #include <gmock/gmock.h>
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
+#include <execinfo.h>
 #include <fcntl.h>
+#include <glib-object.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -33,6 +38,41 @@ using ::testing::HasSubstr;
 using namespace std::chrono_literals;
 
 constexpr const char* kFakeCamera = "arv-fake-gv-camera-0.8";
+
+// A GLib critical (a GObject used after it was finalized, say) or a crash in this process is a
+// defect, however rare: seen once in CI (a critical, then a segfault, under a loaded parallel
+// ctest) and not since. Both print the stack where they happen, so that the next occurrence
+// says whose call it was; a critical also fails the running test.
+void PrintStack() {
+  void* frames[64];
+  const int n = backtrace(frames, 64);
+  backtrace_symbols_fd(frames, n, 2);
+}
+
+GLogWriterOutput WriteGLibLog(GLogLevelFlags level, const GLogField* fields, gsize n_fields, gpointer /*data*/) {
+  if (level & (G_LOG_LEVEL_CRITICAL | G_LOG_LEVEL_ERROR)) {
+    for (gsize i = 0; i < n_fields; ++i)
+      if (std::string(fields[i].key) == "MESSAGE")
+        std::fprintf(stderr, "GLib critical in the test process: %s\n", static_cast<const char*>(fields[i].value));
+    PrintStack();
+    ADD_FAILURE() << "a GLib critical (its message and stack are above)";
+  }
+  return g_log_writer_default(level, fields, n_fields, nullptr);
+}
+
+void PrintStackAndDie(int signal_number) {
+  std::fprintf(stderr, "signal %d in the test process:\n", signal_number);
+  PrintStack();
+  std::signal(signal_number, SIG_DFL);
+  std::raise(signal_number);
+}
+
+[[maybe_unused]] const bool kTrapsInstalled = [] {
+  g_log_set_writer_func(WriteGLibLog, nullptr, nullptr);
+  std::signal(SIGSEGV, PrintStackAndDie);
+  std::signal(SIGABRT, PrintStackAndDie);
+  return true;
+}();
 
 std::string SkipReason() {
   if (const char* reason = std::getenv("IRMOCAP_NETNS_SKIP")) return reason;
@@ -153,6 +193,11 @@ class AravisGigE : public ::testing::Test {
   FakeCamera cam1_{"127.0.0.1", "CAM1"};
   FakeCamera cam2_{"127.0.0.2", "CAM2"};
 };
+
+// The trap above: a critical fails the test that caused it (needs no camera).
+TEST(GLibCriticalTrap, FailsTheRunningTest) {
+  EXPECT_NONFATAL_FAILURE(g_object_ref(static_cast<GObject*>(nullptr)), "a GLib critical");
+}
 
 TEST_F(AravisGigE, GrabsSynchronizedFrameSetsForTenSeconds) {
   // The fake cameras stamp a frame when their process wakes for it: on a busy shared 2-core
