@@ -152,9 +152,12 @@ def test_the_prediction_keeps_markers_the_body_partly_hides(tmp_path):
     # markers on the bench's 2-camera rows). Refusing the prediction's side within one model shift of
     # the centroid wins this take back (0.9933 > 0.9925) but lost 7 / 17 markers on the bench's 2- /
     # 4-camera rows and raised confirmed counts in 22 of its 48 rows: not built (BENCHMARKS.md).
-    assert alone.distinct_recall >= 0.99
-    assert predicted.distinct_recall >= 0.989
-    assert predicted.distinct_recall >= alone.distinct_recall - 0.002
+    # A strongly lopsided sliver (roundness 0.5-0.66, kSliverSkewness) is now centred from its shape
+    # alone: frame by frame 0.9925 -> 0.9949, with the prediction 0.9917 -> 0.9925 (the gap 6 markers
+    # of 2531; leaving a sliver the prediction does not centre maybe one, as before, made it 0.9921).
+    assert alone.distinct_recall >= 0.994
+    assert predicted.distinct_recall >= 0.992
+    assert predicted.distinct_recall >= alone.distinct_recall - 0.003
     assert predicted.confirmed_wrong_splits == 0
     # Nor a marker recentred as one cut disc more than 1 px off (a sliver's: was 1 each way).
     assert predicted.confirmed_wrong_recentred == 0 and alone.confirmed_wrong_recentred == 0

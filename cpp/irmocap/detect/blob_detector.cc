@@ -155,8 +155,17 @@ inline int MeasureRun(const uint8_t* row, int x0, int limit, int width, uint8_t 
 // disc lies on its visible part, off the centre along that axis by about kCutDiscShift x radius x
 // (1 - roundness) (fitted there: 0.258 -> 0.111 px RMS).
 constexpr double kMaxCutDiscAreaPx = 30.0;     // larger blobs are the splitter's (crescent fit)
-constexpr double kMinCutDiscRoundness = 0.66;  // thinner: a sliver, less than half a disc (0.3-0.65), no centre
+constexpr double kMinCutDiscRoundness = 0.66;  // thinner: a sliver, less than half a disc (0.3-0.65)
 constexpr double kCutDiscSkewness = 0.15;
+// A thinner blob (a sliver, roundness kMinPredictedCutDiscRoundness .. kMinCutDiscRoundness) is
+// taken for one cut disc without a prediction only when it is far more lopsided, as a sliver is
+// (its centroid lies further off the centre, so a wrong side costs more; the 2-camera misses of a
+// hockey shot were such slivers, left uncentred, 6-8 mm off in depth). Surveyed on the rendered
+// walks' 2-camera takes with body occlusion (every blob that might be one cut disc, matched to
+// the truth): of the blobs with roundness 0.5-0.58 and |skewness| >= 0.5 all
+// 223 held one marker (placed 0.32 px median, 0.60 p90 from its centre; the side right in every
+// one); of 0.58-0.66 and >= 0.3, 548 of 549.
+constexpr double kSliverSkewness = 0.5;
 constexpr double kCutDiscShift = 0.6;
 constexpr double kCutDiscUncertaintyPx = 0.12;
 // With the one marker the previous frames predict inside the blob (and no other), the blob is that
@@ -208,7 +217,8 @@ bool NarrowAxis(double sxx, double syy, double sxy, Vec2d* axis, double* minor) 
 // the flat side. `side_hint` (optional): a point on the side the centre lies (the prediction);
 // without it the blob must be lopsided enough to tell its side itself.
 bool CutDiscCentre(const ImageView& image, int threshold, const PixelBox& box, double cx, double cy, double sxx,
-                   double syy, double sxy, double area_px, double roundness, const Vec2d* side_hint, Vec2d* centre) {
+                   double syy, double sxy, double area_px, double roundness, const Vec2d* side_hint, double min_skewness,
+                   Vec2d* centre) {
   double minor = 0.0;
   Vec2d axis;
   if (!NarrowAxis(sxx, syy, sxy, &axis, &minor)) return false;
@@ -226,7 +236,7 @@ bool CutDiscCentre(const ImageView& image, int threshold, const PixelBox& box, d
   const double skewness = sum_t3 / sum_w / (minor * std::sqrt(minor));
   const double shift = kCutDiscShift * std::sqrt(area_px / 3.14159265358979) * (1.0 - roundness);
   double towards;  // +1: the centre lies along +axis from the centroid
-  if (std::abs(skewness) >= kCutDiscSkewness) {
+  if (std::abs(skewness) >= min_skewness) {
     towards = skewness > 0.0 ? -1.0 : 1.0;  // the long tail points away from the cut
   } else if (side_hint != nullptr) {
     towards = (side_hint->x - cx) * axis.x + (side_hint->y - cy) * axis.y >= 0.0 ? 1.0 : -1.0;
@@ -465,14 +475,16 @@ void BlobDetector::Detect(const ImageView& image, const CameraModel* camera, std
       const Vec2d* prediction = in_blob != nullptr && in_blob->size() == 1 ? &(*in_blob)[0] : nullptr;
       bool centred = false;
       if (prediction != nullptr && roundness >= kMinPredictedCutDiscRoundness &&
-          CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, prediction, &cut_centre)) {
+          CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, prediction,
+                        kCutDiscSkewness, &cut_centre)) {
         const double from_prediction = glm::length(cut_centre - *prediction);
         centred = from_prediction <= kPredictedCutDiscGatePx;
         if (split)
           for (const SplitMarker& part : split_) centred &= from_prediction < glm::length(part.pixel - *prediction);
       }
-      if (!centred && !split && roundness >= kMinCutDiscRoundness)
-        centred = CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, nullptr, &cut_centre);
+      if (!centred && !split && roundness >= kMinPredictedCutDiscRoundness)
+        centred = CutDiscCentre(image, options_.threshold, m.box, cx, cy, sxx, syy, sxy, m.area, roundness, nullptr,
+                                roundness >= kMinCutDiscRoundness ? kCutDiscSkewness : kSliverSkewness, &cut_centre);
       if (centred) {
         split = false;
         marker.pixel = cut_centre;  // one marker a limb cuts, centred on its whole disc

@@ -447,6 +447,68 @@ TEST(BlobSplitter, ACutDiscItsOnePredictedMarkerDoesNotCentreMayStillBeOneMarker
   EXPECT_GE(kept, may_be_one * 3 / 4);
 }
 
+// The centroid of the pixels at or above `threshold`, weighted as the detector weighs them (an
+// image holding one blob: the centroid the detector starts from).
+Vec2d IntensityCentroid(const FrameBuffer& image, int threshold) {
+  const ImageView view = image.View();
+  double sum_w = 0.0, sum_x = 0.0, sum_y = 0.0;
+  for (int y = 0; y < view.height; ++y) {
+    for (int x = 0; x < view.width; ++x) {
+      const int v = view.At(x, y);
+      if (v < threshold) continue;
+      sum_w += v - threshold + 1;
+      sum_x += (v - threshold + 1) * x;
+      sum_y += (v - threshold + 1) * y;
+    }
+  }
+  return Vec2d(sum_x / sum_w, sum_y / sum_w);
+}
+
+TEST(BlobSplitter, ALopsidedSliverOfASmallMarkerIsCentredWithoutAPrediction) {
+  // A limb hides more than half of a small marker (1-2 px radius, 25-50 % visible): a sliver, its
+  // roundness 0.5-0.66. Where it is strongly lopsided across its narrow axis (kSliverSkewness), it is
+  // one marker, centred on its whole disc from its shape alone (before, it stayed merged: with two
+  // cameras and the other view's epipolar line along its axis, the point lay 6-8 mm off in depth).
+  // Those not lopsided enough stay maybe one cut disc; touching pairs never pass (the test below).
+  // Measured: 38 of 233 slivers centred, 0.47 px RMS from the true centre against their centroids'
+  // 0.85 (the cut-disc model's shift, fitted on discs at least half visible, is about half what a
+  // sliver needs here; scaled up for slivers it lost recall on the rendered walks, whose noisy,
+  // blurred slivers it fits better: 0.32 px median there).
+  const Rig rig = testing::ThesisRig(2, kFocalPx);
+  SyntheticOptions options;
+  options.partial_occlusion = true;
+  SyntheticRenderer renderer(Rig({rig[0]}), options);
+  BlobDetector detector;
+  std::vector<Marker2D> found;
+  int slivers = 0, centred = 0, left_maybe_one = 0;
+  double sum_sq = 0.0, centroid_sq = 0.0;
+  for (int k = 0; k < 1200; ++k) {
+    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
+    const double edge_px = -radius_px * (0.05 + 0.45 * ((k * 7) % 13) / 12.0);  // past the centre
+    FrameBuffer image(rig[0].model.width, rig[0].model.height);
+    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
+    if (t.state != BlobState::kVisible || t.visible_fraction < 0.25 || t.visible_fraction > 0.5) continue;
+    detector.Detect(image.View(), nullptr, &found);
+    if (found.size() != 1 || found[0].split || found[0].area_px > 30.0 || found[0].roundness < 0.5 ||
+        found[0].roundness >= 0.66 || !(found[0].merged || found[0].truncated))
+      continue;  // not a sliver merged by its shape (or split by the splitter: not this rule's)
+    ++slivers;
+    if (found[0].MayBeOneCutDisc()) ++left_maybe_one;
+    if (found[0].merged) continue;
+    ++centred;
+    const Vec2d centroid = IntensityCentroid(image, BlobDetectorOptions{}.threshold);
+    sum_sq += glm::dot(found[0].pixel - t.pixel, found[0].pixel - t.pixel);
+    centroid_sq += glm::dot(centroid - t.pixel, centroid - t.pixel);
+  }
+  const double rms = std::sqrt(sum_sq / std::max(1, centred)), centroid_rms = std::sqrt(centroid_sq / std::max(1, centred));
+  std::printf("slivers of small markers (roundness 0.5-0.66): %d; centred without a prediction: %d (RMS %.3f px; their "
+              "centroids %.3f px); left maybe one cut disc: %d\n", slivers, centred, rms, centroid_rms, left_maybe_one);
+  ASSERT_GE(slivers, 40);
+  EXPECT_GE(centred, slivers / 8);
+  EXPECT_LE(rms, 0.55);
+  EXPECT_LT(rms, 0.7 * centroid_rms);
+}
+
 TEST(BlobSplitter, ASmallMarkerBehindALimbIsNotSplitInTwoWhereOneIsPredicted) {
   // A small cut disc the splitter takes apart by its shape alone (two discs explain it better than
   // one): with the one marker the previous frames predict inside, it is that marker, centred on
