@@ -317,20 +317,27 @@ TEST(BlobSplitter, ASmallMarkerBehindALimbIsCentredOnItsWholeDiscWithoutAPredict
   EXPECT_LE(rms, 0.2);
 }
 
-// Discs of 1-2 px radius a limb cuts (50-97 % visible), one per image, the cut turning with k:
-// visit(k, image, truth) for each of `trials`.
+// Discs of 1-2 px radius a limb cuts, one per image, the cut turning with k: visit(k, image, truth)
+// for each of `trials` whose visible fraction lies in `visible`. The limb's edge lies
+// `edge_radii` (from, to) radii from the disc's centre, towards the limb (negative: past it).
+struct CutDiscRange {
+  double edge_from_radii = 0.1, edge_to_radii = 0.95;  // 50-97 % visible
+  double min_visible = 0.5, max_visible = 0.97;
+};
 template <typename Visit>
-void ForEachSmallCutDisc(int trials, Visit visit) {
+void ForEachSmallCutDisc(int trials, Visit visit, CutDiscRange range = {}) {
   const Rig rig = testing::ThesisRig(2, kFocalPx);
   SyntheticOptions options;
   options.partial_occlusion = true;
   SyntheticRenderer renderer(Rig({rig[0]}), options);
   for (int k = 0; k < trials; ++k) {
     const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
-    const double edge_px = radius_px * (0.1 + 0.85 * ((k * 7) % 13) / 12.0);
+    const double edge_px =
+        radius_px * (range.edge_from_radii + (range.edge_to_radii - range.edge_from_radii) * ((k * 7) % 13) / 12.0);
     FrameBuffer image(rig[0].model.width, rig[0].model.height);
     const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
-    if (t.state != BlobState::kVisible || t.visible_fraction < 0.5 || t.visible_fraction > 0.97) continue;
+    if (t.state != BlobState::kVisible || t.visible_fraction < range.min_visible || t.visible_fraction > range.max_visible)
+      continue;
     visit(k, image, t);
   }
 }
@@ -474,32 +481,24 @@ TEST(BlobSplitter, ALopsidedSliverOfASmallMarkerIsCentredWithoutAPrediction) {
   // 0.85 (the cut-disc model's shift, fitted on discs at least half visible, is about half what a
   // sliver needs here; scaled up for slivers it lost recall on the rendered walks, whose noisy,
   // blurred slivers it fits better: 0.32 px median there).
-  const Rig rig = testing::ThesisRig(2, kFocalPx);
-  SyntheticOptions options;
-  options.partial_occlusion = true;
-  SyntheticRenderer renderer(Rig({rig[0]}), options);
   BlobDetector detector;
   std::vector<Marker2D> found;
   int slivers = 0, centred = 0, left_maybe_one = 0;
   double sum_sq = 0.0, centroid_sq = 0.0;
-  for (int k = 0; k < 1200; ++k) {
-    const double radius_px = 1.0 + 1.0 * (k % 11) / 10.0;
-    const double edge_px = -radius_px * (0.05 + 0.45 * ((k * 7) % 13) / 12.0);  // past the centre
-    FrameBuffer image(rig[0].model.width, rig[0].model.height);
-    const BlobTruth t = RenderBehindALimb(renderer, radius_px, edge_px, k, &image);
-    if (t.state != BlobState::kVisible || t.visible_fraction < 0.25 || t.visible_fraction > 0.5) continue;
+  const CutDiscRange slivers_only{.edge_from_radii = -0.05, .edge_to_radii = -0.5, .min_visible = 0.25, .max_visible = 0.5};
+  ForEachSmallCutDisc(1200, [&](int /*k*/, const FrameBuffer& image, const BlobTruth& t) {
     detector.Detect(image.View(), nullptr, &found);
     if (found.size() != 1 || found[0].split || found[0].area_px > 30.0 || found[0].roundness < 0.5 ||
         found[0].roundness >= 0.66 || !(found[0].merged || found[0].truncated))
-      continue;  // not a sliver merged by its shape (or split by the splitter: not this rule's)
+      return;  // not a sliver merged by its shape (or split by the splitter: not this rule's)
     ++slivers;
     if (found[0].MayBeOneCutDisc()) ++left_maybe_one;
-    if (found[0].merged) continue;
+    if (found[0].merged) return;
     ++centred;
     const Vec2d centroid = IntensityCentroid(image, BlobDetectorOptions{}.threshold);
     sum_sq += glm::dot(found[0].pixel - t.pixel, found[0].pixel - t.pixel);
     centroid_sq += glm::dot(centroid - t.pixel, centroid - t.pixel);
-  }
+  }, slivers_only);
   const double rms = std::sqrt(sum_sq / std::max(1, centred)), centroid_rms = std::sqrt(centroid_sq / std::max(1, centred));
   std::printf("slivers of small markers (roundness 0.5-0.66): %d; centred without a prediction: %d (RMS %.3f px; their "
               "centroids %.3f px); left maybe one cut disc: %d\n", slivers, centred, rms, centroid_rms, left_maybe_one);
