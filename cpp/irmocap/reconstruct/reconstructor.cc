@@ -617,19 +617,24 @@ bool Reconstructor::MarkRecentredViewsNotOneMarker() {
 
 void Reconstructor::DropRecentredViewsNotOneMarker(std::span<const std::vector<Vec2d>> points_px) {
   // Of a confirmed point with >= 3 views, a recentred view too faint for a whole marker is a
-  // sliver's centre too when the point lies farther than kDisagreeingCentrePx from it (rendered
-  // 4-camera walks: 1.0-1.1 px off, kept within the tolerance of its stated uncertainty, weighing
-  // little): the point stands on its other views, and no view of it names that blob. (A camera's
-  // reference, once learnt in this frame, is kept.)
+  // sliver's centre (rendered 4-camera walks: 1.0-1.1 px off, kept within the tolerance of its
+  // stated uncertainty, weighing little; or, where the detector centres a lopsided sliver itself,
+  // 0.3-0.6 px off, within kDisagreeingCentrePx, and the point 5-7 mm off); so is one too bright
+  // for one marker that the point lies farther than kDisagreeingCentrePx from. The point stands on
+  // its other views, and no view of it names that blob. (Keeping the faint views the point agrees
+  // with, as before: on the 90 4-camera takes of bench/reconstruction_recall.py's conditions, 199
+  // fewer markers found, 196 more confirmed ghosts, 26 more confirmed points with a wrong recentred
+  // view. A camera's reference, once learnt in this frame, is kept.)
   const size_t n = rig_.size();
   for (Candidate& c : candidates_) {
     if (c.state != 1 || c.num_views < 3) continue;
     for (size_t cam = 0; cam < n && c.num_views >= 3; ++cam) {
       const int32_t k = Key(c, cam);
       if (k < 0 || !IsRecentred(cam, k)) continue;
-      // (A faint one the point agrees with is kept: most are right, 1.0-1.1 px off are not.)
-      if (ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) <= kDisagreeingCentrePx) continue;
-      if (!NotOneMarkersFlux(WholeMarkerFluxShare(cam, k, c.point), true)) continue;
+      const double share = WholeMarkerFluxShare(cam, k, c.point);
+      const bool agrees =
+          ReprojectionError(rig_[cam], c.point, points_px[cam][static_cast<size_t>(k)]) <= kDisagreeingCentrePx;
+      if (agrees ? !(share < kFaintRecentredFluxShare) : !NotOneMarkersFlux(share, true)) continue;
       const Candidate with_it = c;
       keys_[c.key_offset + cam] = -1;
       if (TriangulateCandidate(c, points_px)) continue;

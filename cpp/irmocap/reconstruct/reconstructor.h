@@ -360,8 +360,9 @@ class Reconstructor {
   // faint for a whole marker (kFaintRecentredFluxShare) or too bright for one (kBrightRecentredFluxShare);
   // true when one of them was confirmed (the resolution must run again).
   bool MarkRecentredViewsNotOneMarker();
-  // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint or
-  // too bright for one whole marker (it is triangulated again from the others).
+  // After the resolution: a confirmed candidate with >= 3 views loses a recentred view too faint for
+  // one whole marker, or too bright for one and farther than kDisagreeingCentrePx from the point (it
+  // is triangulated again from the others).
   void DropRecentredViewsNotOneMarker(std::span<const std::vector<Vec2d>> points_px);
   // After the resolution: a confirmed candidate with >= 3 views loses a plain view (not recentred,
   // no stated uncertainty) too faint for one whole marker (kFaintRecentredFluxShare): a sliver's

@@ -1021,8 +1021,10 @@ struct FrameWithAFaintView {
 TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
   // Four cameras; marker 0's view in camera 2 is a sliver recentred 1.0 px off (stated 0.37 px: it
   // stays within its tolerance and weighs little). Holding 0.3 of a whole marker's flux at its depth,
-  // it leaves the point (confirmed from the other three, no view naming that blob); at 0.7 it stays,
-  // and so does a faint one the point agrees with (0.2 px off: most faint recentred views are right).
+  // it leaves the point (confirmed from the other three, no view naming that blob); at 0.7 it stays.
+  // A faint one the point agrees with (0.2 px off) leaves too: a sliver the detector centres is
+  // 0.3-0.6 px off, within kDisagreeingCentrePx, and pulled points of whole views 5-7 mm away on the
+  // rendered 4-camera walks; a whole marker's view (0.7) the point agrees with stays.
   const Rig rig = testing::ThesisRig(4);
   const std::vector<Vec3d> markers = MarkerAmongNineteen();
   Reconstructor reconstructor(rig);
@@ -1031,7 +1033,7 @@ TEST(Reconstructor, AFaintRecentredViewLeavesAPointOfMoreViews) {
     double share, off_px;
     bool leaves;
   };
-  for (const Case& cut_case : {Case{0.3, 1.0, true}, Case{0.7, 1.0, false}, Case{0.3, 0.2, false}}) {
+  for (const Case& cut_case : {Case{0.3, 1.0, true}, Case{0.7, 1.0, false}, Case{0.3, 0.2, true}, Case{0.7, 0.2, false}}) {
     const double share = cut_case.share;
     const FrameWithAFaintView frame(rig, markers, share, Vec2d(cut_case.off_px, 0.0), 0.37, 1);
     const auto& [points, uncertainty, flux, recentred] = frame;
