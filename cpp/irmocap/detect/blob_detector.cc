@@ -162,9 +162,9 @@ constexpr double kCutDiscSkewness = 0.15;
 // (its centroid lies further off the centre, so a wrong side costs more; the 2-camera misses of a
 // hockey shot were such slivers, left uncentred, 6-8 mm off in depth). Surveyed on the rendered
 // walks' 2-camera takes with body occlusion (every blob that might be one cut disc, matched to
-// the truth): of the blobs with roundness 0.5-0.58 and |skewness| >= 0.5 all
-// 223 held one marker (placed 0.32 px median, 0.60 p90 from its centre; the side right in every
-// one); of 0.58-0.66 and >= 0.3, 548 of 549.
+// the truth): of the blobs with roundness 0.5-0.58 and |skewness| >= 0.5 all 223 held one marker
+// (placed 0.32 px median, 0.60 p90 from its centre; the side right in every one); of 0.58-0.66
+// and >= 0.3, 548 of 549.
 constexpr double kSliverSkewness = 0.5;
 constexpr double kCutDiscShift = 0.6;
 constexpr double kCutDiscUncertaintyPx = 0.12;
